@@ -1,0 +1,8 @@
+//! `showc`: a compiler for drone light shows.
+//!
+//! A `.show` script goes through the stages listed in `ARCHITECTURE.md`:
+//! [`syntax`] (text to AST), [`lower`] (AST to IR: names, units, types,
+//! defaults, the timeline), then the compiler passes, and the outputs.
+
+pub mod source;
+pub mod syntax;

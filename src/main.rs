@@ -1,0 +1,2 @@
+//! The `showc` command.
+fn main() {}
