@@ -4,5 +4,15 @@
 //! [`syntax`] (text to AST), [`lower`] (AST to IR: names, units, types,
 //! defaults, the timeline), then the compiler passes, and the outputs.
 
+pub mod cli;
+pub mod diag;
+pub mod driver;
+pub mod geom;
+pub mod ir;
+pub mod lower;
+pub mod output;
+pub mod report;
 pub mod source;
+pub mod stdlib;
 pub mod syntax;
+pub mod units;

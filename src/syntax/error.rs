@@ -40,7 +40,9 @@ pub enum ParseError {
     #[error("the file is {size} bytes; files over {limit} bytes are refused")]
     #[diagnostic(
         code(showc::parse::too_large),
-        help("a show is a script, not data: generate repeated parts with `for` and parametric shapes, and load large geometry with `mesh(\"file.obj\")`")
+        help(
+            "a show is a script, not data: generate repeated parts with `for` and parametric shapes, and load large geometry with `mesh(\"file.obj\")`"
+        )
     )]
     TooLarge {
         /// The file's size.
@@ -94,7 +96,10 @@ pub enum ParseError {
 
     /// A block comment without its end.
     #[error("this comment has no closing `*/`")]
-    #[diagnostic(code(showc::parse::unterminated_comment), help("close the comment with `*/`"))]
+    #[diagnostic(
+        code(showc::parse::unterminated_comment),
+        help("close the comment with `*/`")
+    )]
     UnterminatedComment {
         /// The opening `/*`.
         #[label("the comment starts here")]
@@ -121,7 +126,9 @@ pub enum ParseError {
     #[error("the number `{text}` is out of range")]
     #[diagnostic(
         code(showc::parse::number),
-        help("numbers must be finite and at most about 1.8e308; use a unit prefix (km) for large values")
+        help(
+            "numbers must be finite and at most about 1.8e308; use a unit prefix (km) for large values"
+        )
     )]
     Number {
         /// The literal.

@@ -1,0 +1,441 @@
+//! The command line: `showc build | check | fmt | completions`, with the
+//! global flags of the contract. Maps results to exit codes: 0 ok, 1 the
+//! show fails a check, 2 the input is not understood or the usage is wrong.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, CommandFactory, Parser, Subcommand, ValueEnum};
+
+use crate::diag::{self, Diagnostics, Format};
+use crate::driver::{self, Compiled, DriverError};
+use crate::output::{self, Outputs};
+use crate::report;
+
+/// Exit code: the show is flyable and passes every check.
+pub const EXIT_OK: u8 = 0;
+/// Exit code: the show is understood but fails a check.
+pub const EXIT_FAIL: u8 = 1;
+/// Exit code: the input is not understood, or the usage is wrong.
+pub const EXIT_INPUT: u8 = 2;
+
+/// showc: a compiler for drone light shows.
+#[derive(Parser, Debug)]
+#[command(name = "showc", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    #[command(flatten)]
+    global: Global,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Debug, Clone)]
+struct Global {
+    /// How diagnostics are printed on stderr.
+    #[arg(long, value_enum, global = true, default_value_t = OutFormat::Human)]
+    format: OutFormat,
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    threads: Option<u16>,
+    /// Print only diagnostics.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    /// Print per-stage timings.
+    #[arg(long, short, global = true, conflicts_with = "quiet")]
+    verbose: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum OutFormat {
+    Human,
+    Json,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Compile a show and write its outputs.
+    Build {
+        /// The show file.
+        file: PathBuf,
+        /// Output folder (default: build/<file stem>/).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// What to write, comma-separated: ir, goals, assignment, splines, tables, skyc, report.
+        #[arg(long, value_delimiter = ',', default_value = "tables,skyc,report")]
+        emit: Vec<String>,
+        /// Write show.skyc even when the show fails a check.
+        #[arg(long)]
+        allow_unsafe: bool,
+    },
+    /// Compile and check a show without writing its outputs (what a show's CI runs).
+    Check {
+        /// The show file (or a library file).
+        file: PathBuf,
+        /// Write the report (JSON) here; `-` for stdout.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Write a JUnit XML file with one test case per check.
+        #[arg(long)]
+        junit: Option<PathBuf>,
+        /// Write the diagnostics as SARIF 2.1.0.
+        #[arg(long)]
+        sarif: Option<PathBuf>,
+    },
+    /// Format a show file canonically, keeping every comment.
+    Fmt {
+        /// The file.
+        file: PathBuf,
+        /// Do not write; exit 1 if the file is not formatted.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Print a shell completion script.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+}
+
+/// The `--emit` items and the files they write.
+pub const EMIT_ITEMS: &[(&str, &[&str])] = &[
+    ("ir", &["ir.ron"]),
+    ("goals", &["goals.json"]),
+    ("assignment", &["assignment.json"]),
+    ("splines", &["splines.json"]),
+    ("tables", &["trajectories.csv", "trajectories.json"]),
+    ("skyc", &["show.skyc"]),
+    ("report", &["report.json", "report.html"]),
+];
+
+/// The stage an `--emit` item needs.
+fn stage_of(item: &str) -> &'static str {
+    match item {
+        "ir" => "lower",
+        "goals" => "viewpoint",
+        "assignment" => "assign",
+        "splines" => "spline",
+        _ => "simulate",
+    }
+}
+
+/// Runs the command line; returns the exit code.
+#[must_use]
+pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return match e.kind() {
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
+                    EXIT_OK
+                }
+                _ => EXIT_INPUT,
+            };
+        }
+    };
+    if let Some(n) = cli.global.threads {
+        // Fails only if a pool exists already (a second call in one process).
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(usize::from(n))
+            .build_global();
+    }
+    let g = cli.global.clone();
+    match cli.command {
+        Command::Build {
+            file,
+            out,
+            emit,
+            allow_unsafe,
+        } => build(&g, &file, out, &emit, allow_unsafe),
+        Command::Check {
+            file,
+            report,
+            junit,
+            sarif,
+        } => check(
+            &g,
+            &file,
+            report.as_deref(),
+            junit.as_deref(),
+            sarif.as_deref(),
+        ),
+        Command::Fmt { file, check } => fmt(&g, &file, check),
+        Command::Completions { shell } => {
+            let mut cmd = Cli::command();
+            clap_complete::generate(shell, &mut cmd, "showc", &mut std::io::stdout());
+            EXIT_OK
+        }
+    }
+}
+
+fn format_of(g: &Global) -> Format {
+    match g.format {
+        OutFormat::Json => Format::Json,
+        OutFormat::Human => {
+            let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+            Format::Human { colour }
+        }
+    }
+}
+
+fn print_diags(g: &Global, c: &Compiled) {
+    let text = diag::render(&c.diags, &c.sources, format_of(g));
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes());
+    if g.format == OutFormat::Human && !g.quiet {
+        let errors = c.diags.error_count();
+        let warnings = c.diags.len() - errors;
+        if errors > 0 {
+            let _ = writeln!(
+                err,
+                "error: {errors} error{}{}",
+                if errors == 1 { "" } else { "s" },
+                if warnings > 0 {
+                    format!(
+                        ", {warnings} warning{}",
+                        if warnings == 1 { "" } else { "s" }
+                    )
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+}
+
+/// Prints diagnostics that have no compiled sources (usage, output folder).
+fn print_plain(g: &Global, d: DriverError) {
+    let mut diags = Diagnostics::default();
+    diags.push(d);
+    let sources = std::sync::Arc::new(crate::source::SourceMap::new());
+    let _ = std::io::stderr().write_all(diag::render(&diags, &sources, format_of(g)).as_bytes());
+}
+
+fn say(g: &Global, msg: &str) {
+    if !g.quiet {
+        eprintln!("{msg}");
+    }
+}
+
+fn timings(g: &Global, c: &Compiled) {
+    if g.verbose {
+        for (stage, t) in &c.timings {
+            eprintln!("  {stage:<10} {:>9.3} ms", t * 1000.0);
+        }
+    }
+}
+
+/// Says which stages ran and which the requested outputs would need.
+fn stages_note(g: &Global, wanted: &[&str]) {
+    let missing: Vec<&str> = driver::STAGES
+        .iter()
+        .copied()
+        .filter(|s| !driver::IMPLEMENTED.contains(s))
+        .collect();
+    say(
+        g,
+        &format!("stages run: {}", driver::IMPLEMENTED.join(", ")),
+    );
+    if !wanted.is_empty() {
+        say(
+            g,
+            &format!(
+                "not written: {} (they need the {} stages, which this version of showc does not have yet)",
+                wanted.join(", "),
+                missing.join(", ")
+            ),
+        );
+    }
+}
+
+fn default_out(file: &Path) -> PathBuf {
+    let stem = file
+        .file_stem()
+        .map_or_else(|| "show".into(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("build").join(stem)
+}
+
+fn build(
+    g: &Global,
+    file: &Path,
+    out: Option<PathBuf>,
+    emit: &[String],
+    _allow_unsafe: bool,
+) -> u8 {
+    let known: Vec<&str> = EMIT_ITEMS.iter().map(|(n, _)| *n).collect();
+    for item in emit {
+        if !known.contains(&item.as_str()) {
+            let help = crate::lower::types::fmt_num(0.0);
+            let _ = help;
+            print_plain(
+                g,
+                DriverError::UnknownEmit {
+                    item: item.clone(),
+                    help: Some(format!("the items are {}", known.join(", "))),
+                },
+            );
+            return EXIT_INPUT;
+        }
+    }
+    let dir = out.unwrap_or_else(|| default_out(file));
+    if let Err(e) = output::check_target(&dir) {
+        print_plain(g, e);
+        return EXIT_INPUT;
+    }
+    let t = Instant::now();
+    let c = driver::compile_file(file);
+    print_diags(g, &c);
+    timings(g, &c);
+    let Some(ir) = c.ir.as_ref() else {
+        return EXIT_INPUT;
+    };
+    let mut outputs = Outputs::default();
+    let mut not_written = Vec::new();
+    for item in emit {
+        let ready = driver::IMPLEMENTED.contains(&stage_of(item));
+        match item.as_str() {
+            "ir" => match report::ir_ron(ir) {
+                Ok(text) => outputs.add("ir.ron", text.into_bytes()),
+                Err(reason) => {
+                    print_plain(
+                        g,
+                        DriverError::Write {
+                            path: dir.join("ir.ron").to_string_lossy().into_owned(),
+                            reason,
+                        },
+                    );
+                    return EXIT_INPUT;
+                }
+            },
+            other if !ready => not_written.push(other),
+            _ => {}
+        }
+    }
+    for (stage, secs) in &c.timings {
+        outputs.timing(stage, *secs);
+    }
+    outputs.timing("total", t.elapsed().as_secs_f64());
+    let names: Vec<String> = outputs.names().map(str::to_string).collect();
+    if let Err(e) = outputs.commit(&dir) {
+        print_plain(g, e);
+        return EXIT_INPUT;
+    }
+    stages_note(g, &not_written);
+    let mut written = names;
+    written.push("manifest.json".into());
+    written.push("timings.json".into());
+    say(
+        g,
+        &format!("wrote {} to {}", written.join(", "), dir.display()),
+    );
+    EXIT_OK
+}
+
+fn check(
+    g: &Global,
+    file: &Path,
+    report_path: Option<&Path>,
+    junit: Option<&Path>,
+    sarif: Option<&Path>,
+) -> u8 {
+    let c = driver::compile_file(file);
+    print_diags(g, &c);
+    timings(g, &c);
+    let code = if c.diags.has_errors() {
+        EXIT_INPUT
+    } else {
+        EXIT_OK
+    };
+    let write = |path: &Path, text: String| -> bool {
+        if path == Path::new("-") {
+            let _ = std::io::stdout().write_all(text.as_bytes());
+            return true;
+        }
+        match std::fs::write(path, text) {
+            Ok(()) => true,
+            Err(e) => {
+                print_plain(
+                    g,
+                    DriverError::Write {
+                        path: path.to_string_lossy().into_owned(),
+                        reason: e.to_string(),
+                    },
+                );
+                false
+            }
+        }
+    };
+    if let Some(p) = report_path {
+        if !write(p, report::report_json(&c)) {
+            return EXIT_INPUT;
+        }
+    }
+    if let Some(p) = junit {
+        if !write(p, report::junit(&c, file)) {
+            return EXIT_INPUT;
+        }
+    }
+    if let Some(p) = sarif {
+        if !write(p, report::sarif(&c)) {
+            return EXIT_INPUT;
+        }
+    }
+    if code == EXIT_OK {
+        if c.library {
+            say(g, &format!("{}: library checked", file.display()));
+        } else if let Some(ir) = &c.ir {
+            say(
+                g,
+                &format!(
+                    "{}: \"{}\" understood: {} vehicles, {} keyframes, {} goal frames",
+                    file.display(),
+                    ir.title,
+                    ir.fleet.count,
+                    ir.timeline.keyframes.len(),
+                    ir.timeline.frames.len()
+                ),
+            );
+            stages_note(g, &[]);
+        }
+    }
+    code
+}
+
+fn fmt(g: &Global, file: &Path, check_only: bool) -> u8 {
+    let c = driver::compile_file_syntax(file);
+    let (formatted, original) = match c {
+        Ok(pair) => pair,
+        Err(c) => {
+            print_diags(g, &c);
+            return EXIT_INPUT;
+        }
+    };
+    if formatted == original {
+        return EXIT_OK;
+    }
+    if check_only {
+        say(
+            g,
+            &format!(
+                "{} is not formatted; run `showc fmt {}`",
+                file.display(),
+                file.display()
+            ),
+        );
+        return EXIT_FAIL;
+    }
+    match std::fs::write(file, formatted) {
+        Ok(()) => EXIT_OK,
+        Err(e) => {
+            print_plain(
+                g,
+                DriverError::Write {
+                    path: file.to_string_lossy().into_owned(),
+                    reason: e.to_string(),
+                },
+            );
+            EXIT_INPUT
+        }
+    }
+}

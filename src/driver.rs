@@ -1,0 +1,255 @@
+//! The pipeline driver: runs the stages in order on a show file and keeps
+//! their results, diagnostics and timings. The CLI and the tests both go
+//! through here.
+//!
+//! The order is the data's: parse and lower give the IR; the passes (goals,
+//! viewpoint, assign, spline, verify, simulate) each take the previous
+//! stage's output. A stage runs only when everything before it succeeded.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use miette::Diagnostic;
+use thiserror::Error;
+
+use crate::diag::Diagnostics;
+use crate::ir;
+use crate::lower::{self, program};
+use crate::source::SourceMap;
+use crate::syntax::{self, ParseError};
+
+/// Errors of the driver itself (files and folders, not the show's text).
+#[derive(Debug, Error, Diagnostic)]
+pub enum DriverError {
+    /// The input file cannot be read.
+    #[error("cannot read `{path}`: {reason}")]
+    #[diagnostic(code(showc::io::unreadable), help("check the path"))]
+    Unreadable {
+        /// The path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// The output folder exists and is not showc's.
+    #[error("`{path}` exists and was not written by showc; refusing to replace it")]
+    #[diagnostic(
+        code(showc::output::exists),
+        help(
+            "choose another folder with -o, or remove it; showc replaces only folders holding its own manifest.json"
+        )
+    )]
+    OutputExists {
+        /// The folder.
+        path: String,
+    },
+    /// The output path is a file.
+    #[error("`{path}` exists and is not a folder")]
+    #[diagnostic(code(showc::output::not_a_folder), help("choose a folder with -o"))]
+    OutputNotDir {
+        /// The path.
+        path: String,
+    },
+    /// Writing an output failed.
+    #[error("cannot write `{path}`: {reason}")]
+    #[diagnostic(
+        code(showc::output::write),
+        help("check that the folder is writable and the disk not full")
+    )]
+    Write {
+        /// The path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// An `--emit` item that does not exist.
+    #[error("unknown --emit item `{item}`")]
+    #[diagnostic(code(showc::usage::emit))]
+    UnknownEmit {
+        /// The item.
+        item: String,
+        /// The items.
+        #[help]
+        help: Option<String>,
+    },
+}
+
+/// The pipeline's stages, in order.
+pub const STAGES: &[&str] = &[
+    "parse",
+    "lower",
+    "goals",
+    "viewpoint",
+    "assign",
+    "spline",
+    "verify",
+    "simulate",
+];
+
+/// The stages this version of the compiler has.
+pub const IMPLEMENTED: &[&str] = &["parse", "lower"];
+
+/// What running the front end gave.
+pub struct Compiled {
+    /// Every source file read.
+    pub sources: Arc<SourceMap>,
+    /// The IR, if the show was understood.
+    pub ir: Option<ir::Show>,
+    /// Whether the main file holds no show (a library).
+    pub library: bool,
+    /// All diagnostics.
+    pub diags: Diagnostics,
+    /// Seconds per stage, in order.
+    pub timings: Vec<(&'static str, f64)>,
+}
+
+/// Reads and lowers the show at `path`.
+#[must_use]
+pub fn compile_file(path: &Path) -> Compiled {
+    let name = path.to_string_lossy().into_owned();
+    let bytes = match read_input(path) {
+        Ok(b) => b,
+        Err(e) => {
+            let mut diags = Diagnostics::default();
+            diags.push(e);
+            return Compiled {
+                sources: Arc::new(SourceMap::new()),
+                ir: None,
+                library: false,
+                diags,
+                timings: vec![],
+            };
+        }
+    };
+    let dir = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            PathBuf::from(".")
+        } else {
+            p.to_path_buf()
+        }
+    });
+    compile_bytes(&name, &bytes, dir)
+}
+
+fn read_input(path: &Path) -> Result<Vec<u8>, DriverError> {
+    let unreadable = |reason: String| DriverError::Unreadable {
+        path: path.to_string_lossy().into_owned(),
+        reason,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| unreadable(program::io_reason(&e)))?;
+    if meta.is_dir() {
+        return Err(unreadable("it is a folder, not a file".into()));
+    }
+    // Larger files are refused by the parser with a diagnostic; read at most
+    // one byte past the limit to say so without loading a huge file.
+    let limit = syntax::MAX_FILE_BYTES as u64 + 1;
+    let mut buf = Vec::new();
+    let f = std::fs::File::open(path).map_err(|e| unreadable(program::io_reason(&e)))?;
+    std::io::Read::read_to_end(&mut std::io::Read::take(f, limit), &mut buf)
+        .map_err(|e| unreadable(program::io_reason(&e)))?;
+    if meta.len() > limit {
+        #[allow(clippy::cast_possible_truncation)]
+        buf.resize(syntax::MAX_FILE_BYTES + 1, b' ');
+    }
+    Ok(buf)
+}
+
+/// Lowers a show given as bytes (`dir`: where relative imports start).
+#[must_use]
+pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled {
+    let t = Instant::now();
+    let text = match std::str::from_utf8(bytes) {
+        Ok(s) => s.to_string(),
+        Err(e) => {
+            let bad = e.valid_up_to();
+            let mut map = SourceMap::new();
+            let id = map.add(
+                name.to_string(),
+                String::from_utf8_lossy(bytes).into_owned(),
+            );
+            let span = map.file(id).span(bad, bad + 1);
+            let mut diags = Diagnostics::default();
+            diags.push(ParseError::Encoding { span });
+            return Compiled {
+                sources: Arc::new(map),
+                ir: None,
+                library: false,
+                diags,
+                timings: vec![],
+            };
+        }
+    };
+    let (prog, mut diags) = lower::load(name, text, dir);
+    let parse_time = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let has_show = prog.modules[prog.main]
+        .ast
+        .items
+        .iter()
+        .any(|i| matches!(i, syntax::ast::Item::Show(_)));
+    let mut ir = None;
+    if !diags.has_errors() {
+        if has_show {
+            let (out, d) = lower::lower(&prog);
+            ir = out;
+            diags.extend(d);
+        } else {
+            diags.extend(lower::check_library(&prog));
+        }
+    }
+    let lower_time = t.elapsed().as_secs_f64();
+    Compiled {
+        sources: Arc::new(prog.sources),
+        ir,
+        library: !has_show,
+        diags,
+        timings: vec![("parse", parse_time), ("lower", lower_time)],
+    }
+}
+
+/// Parses the file at `path` for `showc fmt`: the formatted text and the
+/// original, or the compilation with its syntax errors.
+///
+/// # Errors
+/// The file cannot be read or does not parse.
+pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Compiled> {
+    let name = path.to_string_lossy().into_owned();
+    let fail = |diags: Diagnostics, sources: SourceMap| Compiled {
+        sources: Arc::new(sources),
+        ir: None,
+        library: false,
+        diags,
+        timings: vec![],
+    };
+    let bytes = match read_input(path) {
+        Ok(b) => b,
+        Err(e) => {
+            let mut d = Diagnostics::default();
+            d.push(e);
+            return Err(fail(d, SourceMap::new()));
+        }
+    };
+    let mut map = SourceMap::new();
+    let text = match String::from_utf8(bytes) {
+        Ok(t) => t,
+        Err(e) => {
+            let bad = e.utf8_error().valid_up_to();
+            let id = map.add(name, String::from_utf8_lossy(e.as_bytes()).into_owned());
+            let mut d = Diagnostics::default();
+            d.push(ParseError::Encoding {
+                span: map.file(id).span(bad, bad + 1),
+            });
+            return Err(fail(d, map));
+        }
+    };
+    let id = map.add(name, text.clone());
+    let (ast, errors) = syntax::parse(map.file(id));
+    if !errors.is_empty() {
+        let mut d = Diagnostics::default();
+        for e in errors {
+            d.push(e);
+        }
+        return Err(fail(d, map));
+    }
+    Ok((syntax::fmt::format(map.file(id), &ast), text))
+}

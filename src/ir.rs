@@ -1,0 +1,608 @@
+//! The IR: a show with every name resolved, every quantity in SI units
+//! (metres, seconds, radians, kilograms), every default filled and the
+//! timeline laid out into goal frames. Plain serde data: `--emit ir` writes
+//! it as RON and tests replay it into the passes.
+//!
+//! Coordinates are metres in a right-handed frame, Z up, Z = 0 the ground
+//! (X front, Y left, as Skybrush). Times are show time (0 at the first
+//! keyframe) unless a field says otherwise.
+
+use serde::{Deserialize, Serialize};
+
+use crate::source::Span;
+
+/// The version of this IR's layout, written into `ir.ron`.
+pub const IR_VERSION: u32 = 1;
+
+/// A lowered show.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Show {
+    /// Layout version ([`IR_VERSION`]).
+    pub ir_version: u32,
+    /// The title.
+    pub title: String,
+    /// The fleet.
+    pub fleet: Fleet,
+    /// Where the vehicles take off from, one position per vehicle.
+    pub launch: Layout,
+    /// Where they land, one position per vehicle.
+    pub landing: Layout,
+    /// Where vehicles not used by a keyframe wait when they park.
+    pub park: Layout,
+    /// The site: altitudes, geofence, geographic origin.
+    pub site: Site,
+    /// The viewpoints; the first is the primary one.
+    pub viewpoints: Vec<Viewpoint>,
+    /// Keyframes and goal frames.
+    pub timeline: Timeline,
+    /// Goal sampling settings.
+    pub sampling: Sampling,
+    /// Trajectory optimisation settings.
+    pub spline: SplineSettings,
+    /// Simulation settings.
+    pub simulation: Simulation,
+    /// Output settings.
+    pub output: OutputSettings,
+    /// Source positions that later diagnostics refer to.
+    pub spans: ShowSpans,
+}
+
+/// Spans of the statements later passes point their diagnostics at.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ShowSpans {
+    /// The `show` item.
+    pub show: Span,
+    /// The `fleet` statement.
+    pub fleet: Span,
+    /// The `launch` statement, if written.
+    pub launch: Option<Span>,
+    /// The `land` statement, if written.
+    pub land: Option<Span>,
+    /// The `frames` statement, if written.
+    pub frames: Option<Span>,
+    /// The vehicle definition.
+    pub vehicle: Span,
+}
+
+/// The fleet: how many vehicles, of which type.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fleet {
+    /// How many vehicles.
+    pub count: usize,
+    /// Their type (every vehicle of a show is of one type).
+    pub vehicle: Vehicle,
+}
+
+/// How the space a vehicle needs is modelled for separation checks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SeparationModel {
+    /// The paper's vertical cylinder of radius r and height h: two vehicles
+    /// are clear when the horizontal distance is at least 2r + margin or the
+    /// vertical distance at least h + margin.
+    Cylinder,
+    /// An ellipsoid around each vehicle stretched below it for downwash:
+    /// clear when (d_xy / (2·horizontal))² + (d_z / (2·vertical))² ≥ 1.
+    Ellipsoid {
+        /// Horizontal semi-axis, m.
+        horizontal: f64,
+        /// Vertical semi-axis, m.
+        vertical: f64,
+    },
+}
+
+/// A vehicle type with its limits. All SI.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Vehicle {
+    /// Its name in the source.
+    pub name: String,
+    /// Radius r of its cylinder, m.
+    pub radius: f64,
+    /// Height h of its cylinder, m.
+    pub height: f64,
+    /// Maximum speed (norm of the velocity), m/s.
+    pub max_speed: f64,
+    /// Maximum horizontal speed, m/s (defaults to `max_speed`).
+    pub max_horizontal_speed: f64,
+    /// Maximum climb rate, m/s.
+    pub max_climb: f64,
+    /// Maximum descent rate, m/s.
+    pub max_descent: f64,
+    /// Maximum acceleration (norm), m/s².
+    pub max_accel: f64,
+    /// Maximum vertical acceleration, m/s² (defaults to `max_accel`).
+    pub max_vertical_accel: f64,
+    /// Minimum centre-to-centre distance, m.
+    pub min_separation: f64,
+    /// Margin added to the volumes in clearance checks, m.
+    pub margin: f64,
+    /// The separation model.
+    pub separation: SeparationModel,
+    /// Mass, kg (simulation).
+    pub mass: f64,
+    /// Maximum total thrust over weight (simulation).
+    pub thrust_to_weight: f64,
+    /// Maximum tilt angle, rad (simulation).
+    pub max_tilt: f64,
+    /// Attitude loop time constant, s (simulation).
+    pub attitude_time_constant: f64,
+}
+
+/// One position per vehicle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Layout {
+    /// How it was given.
+    pub kind: LayoutKind,
+    /// The positions, m, vehicle `i` at index `i` (before assignment).
+    pub positions: Vec<[f64; 3]>,
+}
+
+/// How a layout was written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum LayoutKind {
+    /// `grid(...)`: rows × columns at a spacing.
+    Grid {
+        /// Rows (along Y).
+        rows: usize,
+        /// Columns (along X).
+        cols: usize,
+        /// Spacing along X and Y, m.
+        spacing: [f64; 2],
+    },
+    /// An explicit list of positions.
+    Explicit,
+    /// The launch positions (landing default).
+    Launch,
+}
+
+/// A geofence: a convex polygon prism that every vehicle must stay in.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fence {
+    /// The polygon's corners (x, y), m, counter-clockwise.
+    pub points: Vec<[f64; 2]>,
+    /// Where it is written.
+    pub span: Span,
+}
+
+/// A geographic origin for outputs that fly on real ground control.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GeoOrigin {
+    /// Latitude, degrees.
+    pub latitude_deg: f64,
+    /// Longitude, degrees.
+    pub longitude_deg: f64,
+    /// Altitude of Z = 0 above mean sea level, m.
+    pub altitude_m: f64,
+    /// Heading of the X axis, degrees clockwise from north.
+    pub heading_deg: f64,
+}
+
+/// The site.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Site {
+    /// Lowest altitude in flight (ground phases exempt), m.
+    pub min_altitude: f64,
+    /// Highest altitude, m.
+    pub max_altitude: f64,
+    /// Below this altitude, vehicles move only vertically, m.
+    pub min_nav_altitude: f64,
+    /// Geofences (a vehicle must be inside every one).
+    pub geofence: Vec<Fence>,
+    /// Geographic origin, if given.
+    pub origin: Option<GeoOrigin>,
+}
+
+/// A viewpoint: where an audience stands, and how much the goals are
+/// optimised for it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Viewpoint {
+    /// Its name (generated if not given).
+    pub name: String,
+    /// Where, m.
+    pub position: [f64; 3],
+    /// The weight ĉ; `None` is ĉ = ∞ (volumetric coverage only).
+    pub weight: Option<f64>,
+    /// Where it is written.
+    pub span: Span,
+}
+
+/// An RGB colour, each channel 0-1.
+pub type Rgb = [f64; 3];
+
+/// A shape, fully evaluated: primitives in their local frame under
+/// transforms. Flat shapes lie in the local X-Z plane (upright, facing the
+/// Y axis), which is how a logo is shown in the sky.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Shape {
+    /// A ball centred at the origin.
+    Sphere {
+        /// Radius, m.
+        radius: f64,
+    },
+    /// A box centred at the origin.
+    Box {
+        /// Sizes along X, Y, Z, m.
+        size: [f64; 3],
+    },
+    /// A cylinder along Z, centred at the origin.
+    Cylinder {
+        /// Radius, m.
+        radius: f64,
+        /// Height, m.
+        height: f64,
+    },
+    /// A segment with a radius.
+    Capsule {
+        /// One end, m.
+        from: [f64; 3],
+        /// The other end, m.
+        to: [f64; 3],
+        /// Radius, m.
+        radius: f64,
+    },
+    /// A torus around Z, centred at the origin.
+    Torus {
+        /// Distance from the centre to the tube's centre, m.
+        major: f64,
+        /// Tube radius, m.
+        minor: f64,
+    },
+    /// A cone along Z, base at z = -height/2, apex at +height/2.
+    Cone {
+        /// Base radius, m.
+        radius: f64,
+        /// Height, m.
+        height: f64,
+    },
+    /// A point (zero volume).
+    Point,
+    /// A line segment (zero volume).
+    Line {
+        /// One end, m.
+        from: [f64; 3],
+        /// The other end, m.
+        to: [f64; 3],
+    },
+    /// A flat rectangle in the X-Z plane, centred.
+    Rect {
+        /// Width (X) and height (Z), m.
+        size: [f64; 2],
+    },
+    /// A flat disc in the X-Z plane, centred.
+    Disc {
+        /// Radius, m.
+        radius: f64,
+    },
+    /// A flat polygon in the X-Z plane (points are (x, z)).
+    Polygon {
+        /// Corners, m.
+        points: Vec<[f64; 2]>,
+    },
+    /// Text in the built-in font, in the X-Z plane, centred.
+    Text {
+        /// The text.
+        text: String,
+        /// Height of a capital letter, m.
+        size: f64,
+    },
+    /// Filled paths of an SVG file, in the X-Z plane, centred, scaled so
+    /// that the drawing is `height` tall.
+    Svg {
+        /// The file, as resolved.
+        path: String,
+        /// SHA-256 of its bytes.
+        sha256: String,
+        /// Height of the drawing, m.
+        height: f64,
+    },
+    /// A closed triangle mesh from a file, sampled as a solid, scaled so
+    /// that its largest extent is `size` (or as is, if `None`).
+    Mesh {
+        /// The file, as resolved.
+        path: String,
+        /// Its format.
+        format: MeshFormat,
+        /// SHA-256 of its bytes.
+        sha256: String,
+        /// Largest extent, m, or the file's own units (metres) if `None`.
+        size: Option<f64>,
+        /// Whether to centre the mesh's bounding box at the origin.
+        centre: bool,
+    },
+    /// The union of shapes.
+    Union(Vec<Shape>),
+    /// A shape moved by `offset`.
+    Translate {
+        /// Offset, m.
+        offset: [f64; 3],
+        /// The shape.
+        shape: Box<Shape>,
+    },
+    /// A shape rotated about the origin: first about X, then Y, then Z.
+    Rotate {
+        /// Angles about X, Y, Z, rad.
+        angles: [f64; 3],
+        /// The shape.
+        shape: Box<Shape>,
+    },
+    /// A shape scaled about the origin.
+    Scale {
+        /// Factors along X, Y, Z.
+        factors: [f64; 3],
+        /// The shape.
+        shape: Box<Shape>,
+    },
+    /// A shape lit in a colour (inner colours win).
+    Colour {
+        /// The colour.
+        rgb: Rgb,
+        /// The shape.
+        shape: Box<Shape>,
+    },
+    /// A shape drawn with lights off.
+    Dark(Box<Shape>),
+}
+
+/// A mesh file's format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MeshFormat {
+    /// Wavefront OBJ.
+    Obj,
+    /// STL, ASCII or binary.
+    Stl,
+    /// PLY, ASCII or binary.
+    Ply,
+}
+
+/// A shape placed in a keyframe under a name, so that it can be followed
+/// from one keyframe to the next.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Actor {
+    /// Its label, its `let` name, or `#k` for the k-th unnamed placement.
+    pub name: String,
+    /// The shape, in world coordinates.
+    pub shape: Shape,
+    /// Where it is placed.
+    pub span: Span,
+}
+
+/// What a goal frame shows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Scene {
+    /// These actors, each evaluated at this frame's time.
+    Actors(Vec<Actor>),
+    /// A morph between two keyframes whose shapes do not correspond: the
+    /// goals of `from` move toward those of `to` by `alpha` (0 to 1).
+    Morph {
+        /// The earlier keyframe's actors.
+        from: Vec<Actor>,
+        /// The later keyframe's actors.
+        to: Vec<Actor>,
+        /// Progress, 0 to 1, eased.
+        alpha: f64,
+    },
+}
+
+/// How the move into a keyframe is timed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Ease {
+    /// Constant rate.
+    #[default]
+    Linear,
+    /// Slow start.
+    In,
+    /// Slow end.
+    Out,
+    /// Slow start and end (smoothstep).
+    InOut,
+}
+
+impl Ease {
+    /// Progress at fraction `t` of the move.
+    #[must_use]
+    pub fn apply(self, t: f64) -> f64 {
+        let t = t.clamp(0.0, 1.0);
+        match self {
+            Ease::Linear => t,
+            Ease::In => t * t,
+            Ease::Out => t * (2.0 - t),
+            Ease::InOut => t * t * (3.0 - 2.0 * t),
+        }
+    }
+}
+
+/// What vehicles not drawing a keyframe do.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Spare {
+    /// Fly to the park layout and wait there, lights off.
+    #[default]
+    Park,
+    /// Stay with the formation, lights off.
+    Dark,
+}
+
+/// A keyframe, as written (times snapped to the frame grid).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Keyframe {
+    /// Its index among the show's keyframes.
+    pub index: usize,
+    /// Show time, s.
+    pub time: f64,
+    /// Its name (a cue in the outputs), if any.
+    pub name: Option<String>,
+    /// How long the formation holds still after `time`, s.
+    pub hold: f64,
+    /// How the move into it is timed.
+    pub ease: Ease,
+    /// Whether the move into it is flown with lights off.
+    pub dark_transition: bool,
+    /// How many vehicles draw it.
+    pub vehicles: usize,
+    /// What the others do.
+    pub spare: Spare,
+    /// What it shows.
+    pub actors: Vec<Actor>,
+    /// The keyframe's head (`at 5 s`): what diagnostics point at.
+    pub span: Span,
+    /// 1-based source line of the head.
+    pub line: usize,
+}
+
+/// A goal frame: one instant of the show on the regular frame grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Frame {
+    /// Its index.
+    pub index: usize,
+    /// Show time, s.
+    pub time: f64,
+    /// The keyframe at or before this frame.
+    pub keyframe: usize,
+    /// The keyframe this frame moves toward, if it is in a move.
+    pub toward: Option<usize>,
+    /// Whether the formation is holding still (vehicles at rest).
+    pub hold: bool,
+    /// Whether lights are off (a dark move).
+    pub dark: bool,
+    /// How many vehicles draw the frame.
+    pub vehicles: usize,
+    /// What the others do.
+    pub spare: Spare,
+    /// What it shows.
+    pub scene: Scene,
+}
+
+/// The timeline: keyframes and goal frames.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Timeline {
+    /// Time between goal frames Δt̃, s.
+    pub frame_period: f64,
+    /// Keyframes, in time order.
+    pub keyframes: Vec<Keyframe>,
+    /// Goal frames, every `frame_period` from the first keyframe to the end
+    /// of the last one's hold.
+    pub frames: Vec<Frame>,
+}
+
+impl Timeline {
+    /// Show time of the end of the last keyframe (its hold included), s.
+    #[must_use]
+    pub fn end(&self) -> f64 {
+        self.keyframes.last().map_or(0.0, |k| k.time + k.hold)
+    }
+}
+
+/// Goal sampling settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sampling {
+    /// Points sampled per vehicle in each frame.
+    pub points_per_vehicle: usize,
+    /// Seed of every random choice (sampling, k-means++ seeding).
+    pub seed: u64,
+    /// Lloyd iterations at most.
+    pub max_iterations: usize,
+    /// Relative tolerance on the k-means cost.
+    pub tolerance: f64,
+}
+
+/// Trajectory optimisation settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SplineSettings {
+    /// Speed samples per segment (the paper's k).
+    pub speed_samples: usize,
+}
+
+/// The controller gains of the paper's eq. (13)-(14).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Gains {
+    /// K_atp, 1/s.
+    pub along_p: f64,
+    /// K_atd.
+    pub along_d: f64,
+    /// K_ctp, 1/s.
+    pub cross_p: f64,
+    /// K_ctd.
+    pub cross_d: f64,
+    /// K_ff, s.
+    pub feed_forward: f64,
+    /// How far ahead x_j is taken, s.
+    pub lookahead: f64,
+}
+
+/// How strong the turbulence is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Turbulence {
+    /// None.
+    None,
+    /// Light (MIL-F-8785C).
+    Light,
+    /// Moderate.
+    Moderate,
+    /// Severe.
+    Severe,
+}
+
+/// What a failing vehicle does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FailureMode {
+    /// It stops following its trajectory and hovers in place.
+    Hover,
+    /// It drops out of the show (falls, lands, or is switched off).
+    Drop,
+}
+
+/// A vehicle failure in the disturbed simulation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Failure {
+    /// Which vehicle.
+    pub vehicle: usize,
+    /// Flight time, s.
+    pub at: f64,
+    /// What it does.
+    pub mode: FailureMode,
+}
+
+/// Disturbances of the disturbed simulation run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Disturbances {
+    /// Steady wind speed, m/s.
+    pub wind_speed: f64,
+    /// Direction the wind blows from, rad, counter-clockwise from +X.
+    pub wind_from: f64,
+    /// Turbulence (Dryden).
+    pub turbulence: Turbulence,
+    /// Standard deviation of position sensing noise, m.
+    pub position_noise: f64,
+    /// Failures.
+    pub failures: Vec<Failure>,
+}
+
+/// Pass/fail thresholds of the simulation; `None` leaves the default to
+/// the simulation pass (which derives it from the fleet's margins).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimThresholds {
+    /// Largest p99 tracking error allowed, m.
+    pub max_tracking_p99: Option<f64>,
+    /// Largest p99 synchrony error allowed, m.
+    pub max_synchrony_p99: Option<f64>,
+}
+
+/// Simulation settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Simulation {
+    /// Integration step, s.
+    pub step: f64,
+    /// Controller gains.
+    pub gains: Gains,
+    /// Seed of the disturbances.
+    pub seed: u64,
+    /// Disturbances of the disturbed run.
+    pub disturbances: Disturbances,
+    /// Thresholds.
+    pub thresholds: SimThresholds,
+}
+
+/// Output settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OutputSettings {
+    /// Rate of the sampled trajectory tables, Hz.
+    pub table_rate: f64,
+}

@@ -1,0 +1,627 @@
+//! Errors and warnings of the lowering stage: names, units, types, values,
+//! the show's structure and its timeline. Each has a stable code.
+
+use miette::Diagnostic;
+use thiserror::Error;
+
+use crate::source::Span;
+
+/// A problem found while lowering a show.
+#[derive(Debug, Error, Diagnostic)]
+pub enum LowerError {
+    // ------------------------------------------------------------ names
+    /// A name that is not defined.
+    #[error("unknown name `{name}`")]
+    #[diagnostic(code(showc::names::unknown))]
+    UnknownName {
+        /// The name.
+        name: String,
+        /// Where.
+        #[label("not defined here")]
+        span: Span,
+        /// A suggestion.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A name defined twice in one scope.
+    #[error("`{name}` is defined twice")]
+    #[diagnostic(code(showc::names::duplicate), help("rename one of them"))]
+    Duplicate {
+        /// The name.
+        name: String,
+        /// The second definition.
+        #[label("defined again here")]
+        span: Span,
+        /// The first.
+        #[label("first defined here")]
+        first: Span,
+    },
+
+    /// An import of a name the module does not have.
+    #[error("module `{module}` has no `{name}`")]
+    #[diagnostic(code(showc::names::unknown_import))]
+    UnknownImport {
+        /// The module.
+        module: String,
+        /// The name.
+        name: String,
+        /// Where.
+        #[label("not in `{module}`")]
+        span: Span,
+        /// What the module has.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A module that does not exist.
+    #[error("unknown module `{module}`")]
+    #[diagnostic(code(showc::names::unknown_module))]
+    UnknownModule {
+        /// The module path.
+        module: String,
+        /// Where.
+        #[label("no such module")]
+        span: Span,
+        /// What there is.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// Files that import each other.
+    #[error("import cycle: {chain}")]
+    #[diagnostic(
+        code(showc::names::import_cycle),
+        help("move what both files need into a third file that both import")
+    )]
+    ImportCycle {
+        /// The files, in order.
+        chain: String,
+        /// The import that closes the cycle.
+        #[label("this import leads back to a file that is being imported")]
+        span: Span,
+    },
+
+    /// A constant whose value depends on itself.
+    #[error("`{name}` is defined in terms of itself")]
+    #[diagnostic(
+        code(showc::names::cycle),
+        help("give `{name}` a value that does not use `{name}`")
+    )]
+    DefinitionCycle {
+        /// The name.
+        name: String,
+        /// Where it is used.
+        #[label("used here while its own value is computed")]
+        span: Span,
+    },
+
+    // ------------------------------------------------------------ files
+    /// A file that cannot be read.
+    #[error("cannot read `{path}`: {reason}")]
+    #[diagnostic(
+        code(showc::io::unreadable),
+        help("check the path; relative paths start at the folder of the file that names them")
+    )]
+    Unreadable {
+        /// The path as resolved.
+        path: String,
+        /// Why.
+        reason: String,
+        /// Where it is named.
+        #[label("named here")]
+        span: Span,
+    },
+
+    // ------------------------------------------------------------ units
+    /// A unit the compiler does not know.
+    #[error("unknown unit `{unit}`")]
+    #[diagnostic(code(showc::units::unknown))]
+    UnknownUnit {
+        /// The unit.
+        unit: String,
+        /// Where.
+        #[label("not a unit")]
+        span: Span,
+        /// Suggestion and the list of units.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A quantity of the wrong dimension.
+    #[error("expected {expected}, found {found}")]
+    #[diagnostic(code(showc::units::mismatch))]
+    UnitMismatch {
+        /// What is needed.
+        expected: String,
+        /// What is given.
+        found: String,
+        /// Where.
+        #[label("this is {found}")]
+        span: Span,
+        /// What to write.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A plain number where a unit is needed.
+    #[error("this number needs a unit: expected {expected}")]
+    #[diagnostic(code(showc::units::missing))]
+    MissingUnit {
+        /// What is needed.
+        expected: String,
+        /// Where.
+        #[label("no unit")]
+        span: Span,
+        /// An example.
+        #[help]
+        help: Option<String>,
+    },
+
+    // ------------------------------------------------------------ types
+    /// A value of the wrong kind.
+    #[error("expected {expected}, found {found}")]
+    #[diagnostic(code(showc::types::mismatch))]
+    TypeMismatch {
+        /// What is needed.
+        expected: String,
+        /// What is given.
+        found: String,
+        /// Where.
+        #[label("this is {found}")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// An argument that the callee does not take.
+    #[error("`{callee}` has no parameter `{name}`")]
+    #[diagnostic(code(showc::types::unknown_argument))]
+    UnknownArgument {
+        /// The callee.
+        callee: String,
+        /// The argument's name.
+        name: String,
+        /// Where.
+        #[label("unknown parameter")]
+        span: Span,
+        /// The parameters.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A required argument not given.
+    #[error("`{callee}` needs `{name}`")]
+    #[diagnostic(code(showc::types::missing_argument))]
+    MissingArgument {
+        /// The callee.
+        callee: String,
+        /// The missing parameter.
+        name: String,
+        /// The call.
+        #[label("`{name}` is not given")]
+        span: Span,
+        /// An example.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// More positional arguments than parameters.
+    #[error("`{callee}` takes {max} arguments, {given} given")]
+    #[diagnostic(code(showc::types::too_many_arguments))]
+    TooManyArguments {
+        /// The callee.
+        callee: String,
+        /// How many it takes.
+        max: usize,
+        /// How many were given.
+        given: usize,
+        /// The first extra one.
+        #[label("extra argument")]
+        span: Span,
+        /// The parameters.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// The same argument given twice.
+    #[error("`{name}` is given twice")]
+    #[diagnostic(code(showc::types::duplicate_argument), help("remove one of them"))]
+    DuplicateArgument {
+        /// The parameter.
+        name: String,
+        /// The second one.
+        #[label("given again here")]
+        span: Span,
+    },
+
+    /// A parameter type the language does not have.
+    #[error("unknown type `{name}`")]
+    #[diagnostic(code(showc::types::unknown_type))]
+    UnknownType {
+        /// The type name.
+        name: String,
+        /// Where.
+        #[label("not a type")]
+        span: Span,
+        /// The types.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A call of something that is not a function or shape.
+    #[error("`{name}` is {what}, not something to call")]
+    #[diagnostic(code(showc::types::not_callable))]
+    NotCallable {
+        /// The name.
+        name: String,
+        /// What it is.
+        what: String,
+        /// Where.
+        #[label("called here")]
+        span: Span,
+        /// What to do.
+        #[help]
+        help: Option<String>,
+    },
+
+    // ------------------------------------------------------------ values
+    /// A number outside what makes sense.
+    #[error("{what} must be {constraint}, found {value}")]
+    #[diagnostic(code(showc::value::out_of_range))]
+    OutOfRange {
+        /// What it is.
+        what: String,
+        /// What it must be.
+        constraint: String,
+        /// What it is.
+        value: String,
+        /// Where.
+        #[label("{what} is {value}")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A computation that gave infinity or NaN.
+    #[error("{what} is not a finite number")]
+    #[diagnostic(code(showc::value::not_finite))]
+    NotFinite {
+        /// What it is.
+        what: String,
+        /// Where.
+        #[label("evaluates to {value}")]
+        span: Span,
+        /// The value.
+        value: String,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A fraction where a whole number is needed.
+    #[error("{what} must be a whole number, found {value}")]
+    #[diagnostic(code(showc::value::not_integer))]
+    NotInteger {
+        /// What it is.
+        what: String,
+        /// The value.
+        value: String,
+        /// Where.
+        #[label("not a whole number")]
+        span: Span,
+    },
+
+    /// A colour literal that is not `#rgb` or `#rrggbb`.
+    #[error("`{text}` is not a colour")]
+    #[diagnostic(
+        code(showc::value::colour),
+        help("write a colour as #rrggbb (#ff8800) or #rgb (#f80), or rgb(255, 136, 0)")
+    )]
+    BadColour {
+        /// The literal.
+        text: String,
+        /// Where.
+        #[label("not #rrggbb")]
+        span: Span,
+    },
+
+    // ------------------------------------------------------------ show
+    /// A file with no show where one is needed.
+    #[error("this file has no show")]
+    #[diagnostic(
+        code(showc::show::missing),
+        help(
+            "add a `show \"Title\" {{ fleet ... }}` block; a file without one is a library to import"
+        )
+    )]
+    NoShow {
+        /// The file.
+        #[label("no `show` block in this file")]
+        span: Span,
+    },
+
+    /// More than one show in a file.
+    #[error("a file holds one show; this is a second")]
+    #[diagnostic(
+        code(showc::show::multiple),
+        help("put each show in a file of its own")
+    )]
+    MultipleShows {
+        /// The second show.
+        #[label("second show")]
+        span: Span,
+        /// The first.
+        #[label("first show")]
+        first: Span,
+    },
+
+    /// A statement a show needs that is not there.
+    #[error("the show has no {what}")]
+    #[diagnostic(code(showc::show::missing_statement))]
+    MissingStatement {
+        /// What is missing.
+        what: String,
+        /// The show.
+        #[label("in this show")]
+        span: Span,
+        /// An example.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A statement that may appear once, given twice.
+    #[error("`{what}` is given twice")]
+    #[diagnostic(code(showc::show::duplicate_statement), help("keep one of them"))]
+    DuplicateStatement {
+        /// The statement.
+        what: String,
+        /// The second one.
+        #[label("again here")]
+        span: Span,
+        /// The first.
+        #[label("first here")]
+        first: Span,
+    },
+
+    /// A property a block does not have.
+    #[error("`{block}` has no property `{key}`")]
+    #[diagnostic(code(showc::show::unknown_property))]
+    UnknownProperty {
+        /// The block.
+        block: String,
+        /// The key.
+        key: String,
+        /// Where.
+        #[label("unknown property")]
+        span: Span,
+        /// A suggestion and the list.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A property a block needs.
+    #[error("`{block}` needs `{key}`")]
+    #[diagnostic(code(showc::show::missing_property))]
+    MissingProperty {
+        /// The block.
+        block: String,
+        /// The key.
+        key: String,
+        /// The block.
+        #[label("`{key}` is not given")]
+        span: Span,
+        /// An example.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A settings block the language does not have.
+    #[error("unknown settings block `{name}`")]
+    #[diagnostic(code(showc::show::unknown_block))]
+    UnknownBlock {
+        /// The name.
+        name: String,
+        /// Where.
+        #[label("not a settings block")]
+        span: Span,
+        /// A suggestion and the list.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A word that is not one of the allowed choices.
+    #[error("`{word}` is not a {what}")]
+    #[diagnostic(code(showc::show::unknown_choice))]
+    UnknownChoice {
+        /// The word.
+        word: String,
+        /// What kind of word is expected.
+        what: String,
+        /// Where.
+        #[label("unknown {what}")]
+        span: Span,
+        /// The choices.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A layout with the wrong number of positions.
+    #[error("{what} gives {found} positions for a fleet of {expected}")]
+    #[diagnostic(code(showc::show::layout_count))]
+    LayoutCount {
+        /// Which layout.
+        what: String,
+        /// Positions given.
+        found: usize,
+        /// Fleet size.
+        expected: usize,
+        /// Where.
+        #[label("{found} positions")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A geofence polygon that is not convex or not a polygon.
+    #[error("this geofence is not a convex polygon: {reason}")]
+    #[diagnostic(code(showc::show::geofence))]
+    BadGeofence {
+        /// Why.
+        reason: String,
+        /// Where.
+        #[label("geofence")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    // ------------------------------------------------------------ timeline
+    /// Keyframes out of order.
+    #[error("keyframe at {time} comes before the previous one at {previous}")]
+    #[diagnostic(code(showc::timeline::order))]
+    KeyframeOrder {
+        /// Its time.
+        time: String,
+        /// The previous keyframe's end.
+        previous: String,
+        /// Where.
+        #[label("at {time}")]
+        span: Span,
+        /// The previous one.
+        #[label("previous keyframe")]
+        prev_span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// Two keyframes at one time.
+    #[error("two keyframes at {time}")]
+    #[diagnostic(code(showc::timeline::same_time))]
+    SameTime {
+        /// The time.
+        time: String,
+        /// The second.
+        #[label("second keyframe at {time}")]
+        span: Span,
+        /// The first.
+        #[label("first keyframe")]
+        prev_span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A keyframe between goal frames (warning: it is moved).
+    #[error("keyframe at {time} falls between goal frames; it is shown at {snapped}")]
+    #[diagnostic(code(showc::timeline::off_grid), severity(Warning))]
+    OffGrid {
+        /// Its time.
+        time: String,
+        /// Where it is moved.
+        snapped: String,
+        /// Where.
+        #[label("goal frames are every {period}")]
+        span: Span,
+        /// The frame period.
+        period: String,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A keyframe with nothing in it.
+    #[error("this keyframe shows nothing")]
+    #[diagnostic(
+        code(showc::timeline::empty_keyframe),
+        help("place at least one shape, for example `{{ ball at (0 m, 0 m, 10 m) }}`")
+    )]
+    EmptyKeyframe {
+        /// Where.
+        #[label("empty keyframe")]
+        span: Span,
+    },
+
+    // ------------------------------------------------------------ files of shapes
+    /// A mesh, SVG or text that cannot be used.
+    #[error("{what}: {reason}")]
+    #[diagnostic(code(showc::shape::invalid))]
+    InvalidShapeFile {
+        /// What it is (file name).
+        what: String,
+        /// Why.
+        reason: String,
+        /// Where it is named.
+        #[label("here")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    // ------------------------------------------------------------ evaluation
+    /// Shapes that call each other too deeply.
+    #[error("shape calls nest more than {limit} deep")]
+    #[diagnostic(
+        code(showc::eval::too_deep),
+        help(
+            "a shape that calls itself needs a condition that stops it; check for unbounded recursion"
+        )
+    )]
+    TooDeep {
+        /// The limit.
+        limit: usize,
+        /// The call that goes past it.
+        #[label("this call")]
+        span: Span,
+    },
+
+    /// Evaluation that takes too long.
+    #[error("this show takes more than {limit} evaluation steps")]
+    #[diagnostic(
+        code(showc::eval::budget),
+        help("a loop or a recursion is far too large; shapes need tens of parts, not millions")
+    )]
+    Budget {
+        /// The limit.
+        limit: u64,
+        /// Where it ran out.
+        #[label("still evaluating here")]
+        span: Span,
+    },
+
+    // ------------------------------------------------------------ lints
+    /// A binding that nothing uses.
+    #[error("`{name}` is never used")]
+    #[diagnostic(
+        code(showc::lint::unused),
+        severity(Warning),
+        help("remove it, or place it in a keyframe")
+    )]
+    Unused {
+        /// The name.
+        name: String,
+        /// Where.
+        #[label("defined here")]
+        span: Span,
+    },
+
+    /// A keyframe identical to the one before it.
+    #[error("this keyframe changes nothing from the one at {previous}")]
+    #[diagnostic(code(showc::lint::unchanged_keyframe), severity(Warning))]
+    Unchanged {
+        /// The previous keyframe's time.
+        previous: String,
+        /// Where.
+        #[label("same formation as before")]
+        span: Span,
+        /// What to write instead.
+        #[help]
+        help: Option<String>,
+    },
+}

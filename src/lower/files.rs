@@ -1,0 +1,125 @@
+//! Shapes that come from files or text (meshes, SVG drawings, text in the
+//! built-in font): the front end resolves and validates them, so that a
+//! bad file is a diagnostic with the span that names it, before any pass
+//! runs. Results are cached per file.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
+
+use super::error::LowerError;
+use super::program::read_bytes;
+use crate::ir::MeshFormat;
+use crate::source::Span;
+
+/// Validated files, by path.
+#[derive(Default)]
+pub struct ShapeFiles {
+    meshes: BTreeMap<PathBuf, Result<(MeshFormat, String), String>>,
+    svgs: BTreeMap<PathBuf, Result<String, String>>,
+}
+
+/// SHA-256 of bytes, in hex.
+#[must_use]
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl ShapeFiles {
+    /// Checks that every character of `text` is in the built-in font.
+    ///
+    /// # Errors
+    /// The first character the font lacks.
+    pub fn check_text(&mut self, text: &str, span: Span) -> Result<(), LowerError> {
+        if text.trim().is_empty() {
+            return Err(LowerError::InvalidShapeFile {
+                what: "text".into(),
+                reason: "the text is empty".into(),
+                span,
+                help: Some("write the letters to draw: `text(\"HELLO\")`".into()),
+            });
+        }
+        if let Some(c) = text
+            .chars()
+            .find(|c| crate::geom::font::glyph(*c).is_none() && *c != '\n')
+        {
+            return Err(LowerError::InvalidShapeFile {
+                what: "text".into(),
+                reason: format!("the built-in font has no glyph for {c:?}"),
+                span,
+                help: Some("the font covers printable ASCII (letters, digits, punctuation); draw other glyphs with svg(\"file.svg\")".into()),
+            });
+        }
+        Ok(())
+    }
+
+    /// Reads and validates an SVG drawing; returns its SHA-256.
+    ///
+    /// # Errors
+    /// The file cannot be read or holds no closed path.
+    pub fn check_svg(
+        &mut self,
+        path: &Path,
+        written: &str,
+        span: Span,
+    ) -> Result<String, LowerError> {
+        let res = self.svgs.entry(path.to_path_buf()).or_insert_with(|| {
+            let bytes = read_bytes(path)?;
+            let text = String::from_utf8(bytes.clone())
+                .map_err(|_| "the file is not UTF-8 text".to_string())?;
+            let polys = crate::geom::svg::load_svg(&text).map_err(|e| e.to_string())?;
+            if polys.is_empty() {
+                return Err("the drawing has no filled path, polygon or basic shape".into());
+            }
+            Ok(sha256_hex(&bytes))
+        });
+        res.clone().map_err(|reason| LowerError::InvalidShapeFile {
+            what: format!("`{written}`"),
+            reason,
+            span,
+            help: Some("svg() draws the filled paths of an SVG file; check the path and that it holds <path d=...> elements".into()),
+        })
+    }
+
+    /// Reads and validates a mesh as a closed solid; returns its format and
+    /// SHA-256.
+    ///
+    /// # Errors
+    /// Unknown format, unreadable file, or a mesh that is not a closed,
+    /// consistently oriented solid.
+    pub fn check_mesh(
+        &mut self,
+        path: &Path,
+        written: &str,
+        span: Span,
+    ) -> Result<(MeshFormat, String), LowerError> {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        let Some(gformat) = crate::geom::mesh::MeshFormat::from_extension(ext) else {
+            return Err(LowerError::InvalidShapeFile {
+                what: format!("`{written}`"),
+                reason: format!("`.{ext}` is not a mesh format the compiler reads"),
+                span,
+                help: Some("meshes are .obj, .stl or .ply files".into()),
+            });
+        };
+        let format = match gformat {
+            crate::geom::mesh::MeshFormat::Obj => MeshFormat::Obj,
+            crate::geom::mesh::MeshFormat::Stl => MeshFormat::Stl,
+            crate::geom::mesh::MeshFormat::Ply => MeshFormat::Ply,
+        };
+        let res = self.meshes.entry(path.to_path_buf()).or_insert_with(|| {
+            let bytes = read_bytes(path)?;
+            let mesh = crate::geom::mesh::load_mesh(&bytes, gformat).map_err(|e| e.to_string())?;
+            crate::geom::mesh::validate_solid(&mesh).map_err(|e| e.to_string())?;
+            Ok((format, sha256_hex(&bytes)))
+        });
+        res.clone().map_err(|reason| LowerError::InvalidShapeFile {
+            what: format!("`{written}`"),
+            reason,
+            span,
+            help: Some("a mesh is sampled as a solid: it must be closed (watertight) and consistently oriented".into()),
+        })
+    }
+}

@@ -1,0 +1,854 @@
+//! The show block to `ir::Show`: fleet, layouts, site, viewpoints and
+//! settings. The timeline is in `timeline.rs`.
+
+use super::error::LowerError;
+use super::eval::Eval;
+use super::props::{Props, Range, block_of, count, expr_of, number};
+use super::timeline;
+use super::types::{Ty, check, fmt_num};
+use super::value::{LayoutVal, Value};
+use super::vehicle::lower_vehicle;
+use crate::ir::{
+    self, Disturbances, Failure, FailureMode, Fence, Gains, GeoOrigin, Layout, LayoutKind,
+    OutputSettings, Sampling, ShowSpans, SimThresholds, Simulation, Site, SplineSettings,
+    Turbulence, Viewpoint,
+};
+use crate::source::Span;
+use crate::syntax::ast::{self, Stmt};
+use crate::units::Dim;
+
+/// The most vehicles a fleet may have.
+pub const MAX_FLEET: u64 = 100_000;
+
+/// Settings blocks a show may hold.
+pub const SETTINGS_BLOCKS: &[&str] = &["site", "sampling", "spline", "simulation", "output"];
+
+/// Lowers a show. Returns `None` if anything needed is missing (the
+/// reasons are in `ev.errors`).
+#[allow(clippy::too_many_lines)]
+pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
+    let mut fleet_stmt: Option<(&ast::Expr, &Vec<ast::Ident>, Span)> = None;
+    let mut launch: Option<(&ast::Expr, Span)> = None;
+    let mut land: Option<(Option<&ast::Expr>, Span)> = None;
+    let mut park: Option<(&ast::Expr, Span)> = None;
+    let mut frames: Option<(&ast::Expr, Span)> = None;
+    let mut settings: std::collections::BTreeMap<&str, (&ast::PropBlock, Span)> =
+        std::collections::BTreeMap::new();
+    let mut viewpoints = vec![];
+    let mut keyframes = vec![];
+    let mut lets = vec![];
+    let dup = |ev: &mut Eval<'_>, what: &str, span: Span, first: Span| {
+        ev.errors.push(LowerError::DuplicateStatement {
+            what: what.into(),
+            span,
+            first,
+        });
+    };
+    for s in &show.stmts {
+        match s {
+            Stmt::Fleet {
+                count,
+                vehicle,
+                span,
+            } => match fleet_stmt {
+                Some((_, _, f)) => dup(ev, "fleet", *span, f),
+                None => fleet_stmt = Some((count, vehicle, *span)),
+            },
+            Stmt::Launch { layout, span } => match launch {
+                Some((_, f)) => dup(ev, "launch", *span, f),
+                None => launch = Some((layout, *span)),
+            },
+            Stmt::Land { layout, span } => match land {
+                Some((_, f)) => dup(ev, "land", *span, f),
+                None => land = Some((layout.as_ref(), *span)),
+            },
+            Stmt::Park { layout, span } => match park {
+                Some((_, f)) => dup(ev, "park", *span, f),
+                None => park = Some((layout, *span)),
+            },
+            Stmt::Frames { rate, span } => match frames {
+                Some((_, f)) => dup(ev, "frames", *span, f),
+                None => frames = Some((rate, *span)),
+            },
+            Stmt::Viewpoint(v) => viewpoints.push(v),
+            Stmt::Let(l) => lets.push(l),
+            Stmt::Keyframe(k) => keyframes.push(k),
+            Stmt::Settings { name, props, span } => {
+                if !SETTINGS_BLOCKS.contains(&name.name.as_str()) {
+                    let help =
+                        super::suggest::did_you_mean(&name.name, SETTINGS_BLOCKS.iter().copied())
+                            .map(|s| format!("did you mean `{s}`?"))
+                            .or_else(|| {
+                                Some(format!(
+                                    "the settings blocks are {}",
+                                    SETTINGS_BLOCKS.join(", ")
+                                ))
+                            });
+                    ev.errors.push(LowerError::UnknownBlock {
+                        name: name.name.clone(),
+                        span: name.span,
+                        help,
+                    });
+                } else if let Some((_, f)) = settings.get(name.name.as_str()) {
+                    dup(ev, &name.name, *span, *f);
+                } else {
+                    settings.insert(name.name.as_str(), (props, *span));
+                }
+            }
+        }
+    }
+
+    // The show's `let`s, in order; a keyframe may use any of them.
+    let mark = ev.mark();
+    for l in &lets {
+        let v = ev.eval(&l.value);
+        ev.bind(&l.name.name, v, l.name.span, true);
+    }
+
+    let Some((count_expr, vehicle_path, fleet_span)) = fleet_stmt else {
+        ev.errors.push(LowerError::MissingStatement {
+            what: "fleet".into(),
+            span: show.title.span,
+            help: Some("say how many vehicles of which type: `fleet 15 × paper_quadrotor`".into()),
+        });
+        ev.unbind_to(mark);
+        return None;
+    };
+    let n = count(ev, count_expr, "the fleet's size", 1, MAX_FLEET);
+    let vehicle = fleet_vehicle(ev, vehicle_path, fleet_span);
+
+    let site = site(ev, settings.get("site").map(|s| s.0));
+    let (Some(n), Some((vehicle, vehicle_span))) = (n, vehicle) else {
+        ev.unbind_to(mark);
+        return None;
+    };
+    #[allow(clippy::cast_possible_truncation)]
+    let n = n as usize;
+
+    let launch_layout = match launch {
+        Some((e, _)) => layout(ev, e, "the launch layout", n, &vehicle),
+        None => Some(grid_positions(
+            n,
+            None,
+            None,
+            [default_spacing(&vehicle); 2],
+            [0.0; 3],
+        )),
+    };
+    let landing = match land {
+        Some((Some(e), _)) => layout(ev, e, "the landing layout", n, &vehicle),
+        _ => launch_layout.clone().map(|l| Layout {
+            kind: LayoutKind::Launch,
+            positions: l.positions,
+        }),
+    };
+    let park_layout = match park {
+        Some((e, _)) => layout(ev, e, "the park layout", n, &vehicle),
+        None => launch_layout.as_ref().map(|l| Layout {
+            kind: l.kind.clone(),
+            positions: l
+                .positions
+                .iter()
+                .map(|p| [p[0], p[1], p[2] + site.min_nav_altitude.max(2.0)])
+                .collect(),
+        }),
+    };
+
+    let period = match frames {
+        None => 0.5,
+        Some((e, _)) => frame_period(ev, e).unwrap_or(0.5),
+    };
+
+    let vps = viewpoints
+        .iter()
+        .enumerate()
+        .filter_map(|(i, v)| viewpoint(ev, v, i))
+        .collect();
+    let timeline = timeline::lower_timeline(ev, show, &keyframes, period, n);
+    ev.unbind_to(mark);
+
+    let sampling = sampling(ev, settings.get("sampling").map(|s| s.0));
+    let spline = spline(ev, settings.get("spline").map(|s| s.0));
+    let simulation = simulation(ev, settings.get("simulation").map(|s| s.0), n);
+    let output = output(ev, settings.get("output").map(|s| s.0));
+
+    let spans = ShowSpans {
+        show: show.span,
+        fleet: fleet_span,
+        launch: launch.map(|l| l.1),
+        land: land.map(|l| l.1),
+        frames: frames.map(|f| f.1),
+        vehicle: vehicle_span,
+    };
+    Some(ir::Show {
+        ir_version: ir::IR_VERSION,
+        title: show.title.value.clone(),
+        fleet: ir::Fleet { count: n, vehicle },
+        launch: launch_layout?,
+        landing: landing?,
+        park: park_layout?,
+        site,
+        viewpoints: vps,
+        timeline: timeline?,
+        sampling,
+        spline,
+        simulation,
+        output,
+        spans,
+    })
+}
+
+fn fleet_vehicle(
+    ev: &mut Eval<'_>,
+    path: &[ast::Ident],
+    span: Span,
+) -> Option<(ir::Vehicle, Span)> {
+    let pspan = path
+        .first()
+        .map_or(span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
+    let e = ast::Expr {
+        kind: ast::ExprKind::Path(path.to_vec()),
+        span: pspan,
+    };
+    match ev.eval(&e) {
+        Value::Vehicle(id) => {
+            let v = lower_vehicle(ev, id, 0)?;
+            let ast::Item::Vehicle(def) = &ev.prog.modules[id.module].ast.items[id.item] else {
+                return None;
+            };
+            Some((v, def.name.span))
+        }
+        Value::Error => None,
+        other => {
+            ev.errors.push(LowerError::TypeMismatch {
+                expected: "a vehicle".into(),
+                found: other.describe(),
+                span: pspan,
+                help: Some("define one with `vehicle NAME { ... }` or import one: `import std::vehicles::paper_quadrotor`".into()),
+            });
+            None
+        }
+    }
+}
+
+/// The spacing of the default launch grid: room for the vehicles to take
+/// off side by side at their minimum separation.
+fn default_spacing(v: &ir::Vehicle) -> f64 {
+    (v.min_separation * 1.25).max(2.0 * v.radius + 0.5)
+}
+
+/// Positions of a grid of `n` vehicles, row by row along X.
+#[must_use]
+pub fn grid_positions(
+    n: usize,
+    rows: Option<usize>,
+    cols: Option<usize>,
+    spacing: [f64; 2],
+    origin: [f64; 3],
+) -> Layout {
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_precision_loss
+    )]
+    let (rows, cols) = match (rows, cols) {
+        (Some(r), Some(c)) => (r, c),
+        (Some(r), None) => (r, n.div_ceil(r.max(1))),
+        (None, Some(c)) => (n.div_ceil(c.max(1)), c),
+        (None, None) => {
+            let c = (n as f64).sqrt().ceil().max(1.0) as usize;
+            (n.div_ceil(c), c)
+        }
+    };
+    #[allow(clippy::cast_precision_loss)]
+    let positions = (0..n)
+        .map(|i| {
+            let (r, c) = (i / cols.max(1), i % cols.max(1));
+            [
+                origin[0] + c as f64 * spacing[0],
+                origin[1] + r as f64 * spacing[1],
+                origin[2],
+            ]
+        })
+        .collect();
+    Layout {
+        kind: LayoutKind::Grid {
+            rows,
+            cols,
+            spacing,
+        },
+        positions,
+    }
+}
+
+fn layout(
+    ev: &mut Eval<'_>,
+    e: &ast::Expr,
+    what: &str,
+    n: usize,
+    vehicle: &ir::Vehicle,
+) -> Option<Layout> {
+    let v = ev.eval(e);
+    let (layout, span) = match v {
+        Value::Layout(LayoutVal::Grid {
+            rows,
+            cols,
+            spacing,
+            origin,
+            span,
+        }) => {
+            if let (Some(r), Some(c)) = (rows, cols) {
+                if r * c < n {
+                    ev.errors.push(LowerError::LayoutCount {
+                        what: what.into(),
+                        found: r * c,
+                        expected: n,
+                        span,
+                        help: Some(format!("a grid of {r} × {c} holds {}; give more rows or columns, or leave one out to fit the fleet", r * c)),
+                    });
+                    return None;
+                }
+            }
+            (grid_positions(n, rows, cols, spacing, origin), span)
+        }
+        Value::List(items) => {
+            let mut pts = Vec::with_capacity(items.len());
+            for it in items {
+                match check(it, &Ty::Vec3(Dim::LENGTH), e.span) {
+                    Ok(Value::Vector(c, _)) => pts.push([c[0], c[1], c[2]]),
+                    Ok(_) => return None,
+                    Err(err) => {
+                        ev.errors.push(err);
+                        return None;
+                    }
+                }
+            }
+            if pts.len() != n {
+                ev.errors.push(LowerError::LayoutCount {
+                    what: what.into(),
+                    found: pts.len(),
+                    expected: n,
+                    span: e.span,
+                    help: Some("give one position per vehicle, or use `grid(spacing: 2 m)`".into()),
+                });
+                return None;
+            }
+            (
+                Layout {
+                    kind: LayoutKind::Explicit,
+                    positions: pts,
+                },
+                e.span,
+            )
+        }
+        Value::Error => return None,
+        other => {
+            ev.errors.push(LowerError::TypeMismatch {
+                expected: "a layout: `grid(spacing: 2 m) at (x, y, z)` or a list of positions"
+                    .into(),
+                found: other.describe(),
+                span: e.span,
+                help: None,
+            });
+            return None;
+        }
+    };
+    if let Some((i, j, d)) = closest_pair(&layout.positions, 2.0 * vehicle.radius) {
+        ev.errors.push(LowerError::OutOfRange {
+            what: format!("the distance between positions {i} and {j} of {what}"),
+            constraint: format!(
+                "at least twice the vehicles' radius ({} m)",
+                fmt_num(2.0 * vehicle.radius)
+            ),
+            value: format!("{} m", fmt_num(d)),
+            span,
+            help: Some("the vehicles would touch on the ground: spread the positions".into()),
+        });
+        return None;
+    }
+    Some(layout)
+}
+
+/// The first pair of points closer than `limit` (a sweep along X, so it is
+/// near-linear for spread-out layouts).
+fn closest_pair(points: &[[f64; 3]], limit: f64) -> Option<(usize, usize, f64)> {
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| points[a][0].total_cmp(&points[b][0]).then(a.cmp(&b)));
+    let mut best: Option<(usize, usize, f64)> = None;
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if points[j][0] - points[i][0] >= limit {
+                break;
+            }
+            let d = dist(points[i], points[j]);
+            if d < limit && best.is_none_or(|b| d < b.2) {
+                best = Some((i.min(j), i.max(j), d));
+            }
+        }
+    }
+    best
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn frame_period(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<f64> {
+    let v = ev.eval(e);
+    let (x, d) = match v {
+        Value::Num(x, d) => (x, d),
+        Value::Error => return None,
+        other => {
+            ev.errors.push(LowerError::TypeMismatch {
+                expected: "a frame rate (2 Hz) or a period (0.5 s)".into(),
+                found: other.describe(),
+                span: e.span,
+                help: None,
+            });
+            return None;
+        }
+    };
+    let period = match d {
+        Dim::FREQUENCY => 1.0 / x,
+        Dim::TIME => x,
+        _ => {
+            let err = super::types::unit_error(Dim::FREQUENCY, d, e.span);
+            let err = match err {
+                LowerError::MissingUnit { expected, span, .. } => LowerError::MissingUnit {
+                    expected,
+                    span,
+                    help: Some("give a rate or a period: `frames 2 Hz` or `frames 0.5 s`".into()),
+                },
+                other => other,
+            };
+            ev.errors.push(err);
+            return None;
+        }
+    };
+    if !(0.01..=60.0).contains(&period) || !period.is_finite() {
+        ev.errors.push(LowerError::OutOfRange {
+            what: "the time between goal frames".into(),
+            constraint: "from 0.01 s to 60 s (100 Hz to 1/60 Hz)".into(),
+            value: format!("{} s", fmt_num(period)),
+            span: e.span,
+            help: Some(
+                "goal frames are keyframes of the trajectories; 1 to 10 Hz suits most shows".into(),
+            ),
+        });
+        return None;
+    }
+    Some(period)
+}
+
+fn viewpoint(ev: &mut Eval<'_>, v: &ast::Viewpoint, i: usize) -> Option<Viewpoint> {
+    let pos = ev.eval(&v.position);
+    let position = match check(pos, &Ty::Vec3(Dim::LENGTH), v.position.span) {
+        Ok(Value::Vector(c, _)) => [c[0], c[1], c[2]],
+        Ok(_) => return None,
+        Err(e) => {
+            ev.errors.push(e);
+            return None;
+        }
+    };
+    let weight = match &v.weight {
+        None => None,
+        Some(w) => match ev.eval(w) {
+            Value::Inf => None,
+            Value::Num(x, Dim::NONE) if x >= 0.0 => Some(x),
+            Value::Num(x, Dim::NONE) => {
+                ev.errors.push(LowerError::OutOfRange {
+                    what: "a viewpoint's weight ĉ".into(),
+                    constraint: "0 or more (or `inf`)".into(),
+                    value: fmt_num(x),
+                    span: w.span,
+                    help: Some("ĉ = 0 optimises the 2D view only, `inf` keeps the volumetric goals; 0.5 is a good middle".into()),
+                });
+                return None;
+            }
+            Value::Error => return None,
+            other => {
+                ev.errors.push(LowerError::TypeMismatch {
+                    expected: "a plain number or `inf`".into(),
+                    found: other.describe(),
+                    span: w.span,
+                    help: Some("`weight 0.5`".into()),
+                });
+                return None;
+            }
+        },
+    };
+    let name = v
+        .name
+        .as_ref()
+        .map_or_else(|| format!("viewpoint_{i}"), |n| n.name.clone());
+    Some(Viewpoint {
+        name,
+        position,
+        weight,
+        span: v.span,
+    })
+}
+
+/// Site defaults: ground to 120 m (a common legal ceiling), horizontal
+/// moves above 2 m.
+fn site(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> Site {
+    let mut site = Site {
+        min_altitude: 0.0,
+        max_altitude: 120.0,
+        min_nav_altitude: 2.0,
+        geofence: vec![],
+        origin: None,
+    };
+    let Some(b) = block else { return site };
+    let p = Props::new(
+        ev,
+        "site",
+        b,
+        &["min_altitude", "max_altitude", "min_nav_altitude", "origin"],
+        &["geofence"],
+    );
+    site.min_altitude = p.num(
+        ev,
+        "min_altitude",
+        Dim::LENGTH,
+        Range::NonNegative,
+        site.min_altitude,
+    );
+    site.max_altitude = p.num(
+        ev,
+        "max_altitude",
+        Dim::LENGTH,
+        Range::Positive,
+        site.max_altitude,
+    );
+    site.min_nav_altitude = p.num(
+        ev,
+        "min_nav_altitude",
+        Dim::LENGTH,
+        Range::NonNegative,
+        site.min_nav_altitude,
+    );
+    if site.max_altitude <= site.min_altitude.max(site.min_nav_altitude) {
+        if let Some(e) = p.expr(ev, "max_altitude") {
+            ev.errors.push(LowerError::OutOfRange {
+                what: "`max_altitude`".into(),
+                constraint: "above the minimum and navigation altitudes".into(),
+                value: format!("{} m", fmt_num(site.max_altitude)),
+                span: e.span,
+                help: None,
+            });
+        }
+    }
+    for prop in p.all("geofence") {
+        if let Some(e) = expr_of(ev, prop) {
+            if let Some(f) = fence(ev, e) {
+                site.geofence.push(f);
+            }
+        }
+    }
+    if let Some(ob) = p.block(ev, "origin") {
+        let o = Props::new(
+            ev,
+            "origin",
+            ob,
+            &["latitude", "longitude", "altitude", "heading"],
+            &[],
+        );
+        let lat = o.required(
+            ev,
+            "latitude",
+            Dim::ANGLE,
+            Range::Within(-90f64.to_radians(), 90f64.to_radians()),
+        );
+        let lon = o.required(
+            ev,
+            "longitude",
+            Dim::ANGLE,
+            Range::Within(-180f64.to_radians(), 180f64.to_radians()),
+        );
+        let alt = o.num(
+            ev,
+            "altitude",
+            Dim::LENGTH,
+            Range::Within(-500.0, 9000.0),
+            0.0,
+        );
+        let heading = o.num(
+            ev,
+            "heading",
+            Dim::ANGLE,
+            Range::Within(-360f64.to_radians(), 360f64.to_radians()),
+            0.0,
+        );
+        if let (Some(lat), Some(lon)) = (lat, lon) {
+            site.origin = Some(GeoOrigin {
+                latitude_deg: lat.to_degrees(),
+                longitude_deg: lon.to_degrees(),
+                altitude_m: alt,
+                heading_deg: heading.to_degrees().rem_euclid(360.0),
+            });
+        }
+    }
+    site
+}
+
+fn fence(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<Fence> {
+    let v = ev.eval(e);
+    let pts = match check(v, &Ty::List(Box::new(Ty::Vec2(Dim::LENGTH))), e.span) {
+        Ok(Value::List(items)) => items
+            .into_iter()
+            .filter_map(|v| {
+                if let Value::Vector(c, _) = v {
+                    Some([c[0], c[1]])
+                } else {
+                    None
+                }
+            })
+            .collect::<Vec<_>>(),
+        Ok(_) => return None,
+        Err(err) => {
+            ev.errors.push(err);
+            return None;
+        }
+    };
+    let bad = |ev: &mut Eval<'_>, reason: String| {
+        ev.errors.push(LowerError::BadGeofence {
+            reason,
+            span: e.span,
+            help: Some("give the corners of a convex polygon in order: `geofence [(-50 m, -50 m), (50 m, -50 m), (50 m, 50 m), (-50 m, 50 m)]`".into()),
+        });
+        None
+    };
+    if pts.len() < 3 {
+        return bad(
+            ev,
+            format!("{} corners; a polygon has at least 3", pts.len()),
+        );
+    }
+    let n = pts.len();
+    let cross = |i: usize| {
+        let (a, b, c) = (pts[i], pts[(i + 1) % n], pts[(i + 2) % n]);
+        (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+    };
+    let signs: Vec<f64> = (0..n).map(cross).collect();
+    let pos = signs.iter().filter(|s| **s > 1e-12).count();
+    let neg = signs.iter().filter(|s| **s < -1e-12).count();
+    if pos > 0 && neg > 0 {
+        return bad(ev, "its corners turn both ways".into());
+    }
+    if pos == 0 && neg == 0 {
+        return bad(ev, "its corners are on one line".into());
+    }
+    // Winding: the sum of the turns also catches a star that turns one way.
+    let area2: f64 = (0..n)
+        .map(|i| pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1])
+        .sum();
+    let mut points = pts;
+    if area2 < 0.0 {
+        points.reverse();
+    }
+    let total_turn: f64 = (0..n)
+        .map(|i| {
+            let (a, b, c) = (points[i], points[(i + 1) % n], points[(i + 2) % n]);
+            let u = (b[0] - a[0], b[1] - a[1]);
+            let w = (c[0] - b[0], c[1] - b[1]);
+            (u.0 * w.1 - u.1 * w.0).atan2(u.0 * w.0 + u.1 * w.1)
+        })
+        .sum();
+    if (total_turn - std::f64::consts::TAU).abs() > 1e-6 {
+        return bad(ev, "it crosses itself".into());
+    }
+    Some(Fence {
+        points,
+        span: e.span,
+    })
+}
+
+fn sampling(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> Sampling {
+    let mut s = Sampling {
+        points_per_vehicle: 100,
+        seed: 1,
+        max_iterations: 100,
+        tolerance: 1e-6,
+    };
+    let Some(b) = block else { return s };
+    let p = Props::new(
+        ev,
+        "sampling",
+        b,
+        &["points_per_vehicle", "seed", "max_iterations", "tolerance"],
+        &[],
+    );
+    #[allow(clippy::cast_possible_truncation)]
+    {
+        s.points_per_vehicle = p.count(ev, "points_per_vehicle", 1, 100_000, 100) as usize;
+        s.max_iterations = p.count(ev, "max_iterations", 1, 100_000, 100) as usize;
+    }
+    s.seed = p.count(ev, "seed", 0, u64::from(u32::MAX), 1);
+    s.tolerance = p.num(
+        ev,
+        "tolerance",
+        Dim::NONE,
+        Range::Within(0.0, 1.0),
+        s.tolerance,
+    );
+    s
+}
+
+fn spline(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> SplineSettings {
+    let Some(b) = block else {
+        return SplineSettings { speed_samples: 4 };
+    };
+    let p = Props::new(ev, "spline", b, &["speed_samples"], &[]);
+    #[allow(clippy::cast_possible_truncation)]
+    SplineSettings {
+        speed_samples: p.count(ev, "speed_samples", 1, 64, 4) as usize,
+    }
+}
+
+fn output(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> OutputSettings {
+    let Some(b) = block else {
+        return OutputSettings { table_rate: 10.0 };
+    };
+    let p = Props::new(ev, "output", b, &["table_rate"], &[]);
+    OutputSettings {
+        table_rate: p.num(
+            ev,
+            "table_rate",
+            Dim::FREQUENCY,
+            Range::Within(0.1, 1000.0),
+            10.0,
+        ),
+    }
+}
+
+/// Default gains of the trajectory-following controller (eq. 13-14).
+#[must_use]
+pub fn default_gains() -> Gains {
+    Gains {
+        along_p: 1.0,
+        along_d: 0.2,
+        cross_p: 1.5,
+        cross_d: 0.2,
+        feed_forward: 0.3,
+        lookahead: 0.5,
+    }
+}
+
+fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Simulation {
+    let mut s = Simulation {
+        step: 0.01,
+        gains: default_gains(),
+        seed: 1,
+        disturbances: Disturbances {
+            wind_speed: 0.0,
+            wind_from: 0.0,
+            turbulence: Turbulence::None,
+            position_noise: 0.0,
+            failures: vec![],
+        },
+        thresholds: SimThresholds {
+            max_tracking_p99: None,
+            max_synchrony_p99: None,
+        },
+    };
+    let Some(b) = block else { return s };
+    let p = Props::new(
+        ev,
+        "simulation",
+        b,
+        &["step", "seed", "gains", "wind", "noise", "thresholds"],
+        &["failure"],
+    );
+    s.step = p.num(ev, "step", Dim::TIME, Range::Within(1e-4, 0.1), s.step);
+    s.seed = p.count(ev, "seed", 0, u64::from(u32::MAX), 1);
+    s.disturbances.position_noise = p.num(ev, "noise", Dim::LENGTH, Range::Within(0.0, 10.0), 0.0);
+    if let Some(g) = p.block(ev, "gains") {
+        let names = [
+            "along_p",
+            "along_d",
+            "cross_p",
+            "cross_d",
+            "feed_forward",
+            "lookahead",
+        ];
+        let gp = Props::new(ev, "gains", g, &names, &[]);
+        let d = s.gains.clone();
+        s.gains = Gains {
+            along_p: gp.num(ev, "along_p", Dim::NONE, Range::NonNegative, d.along_p),
+            along_d: gp.num(ev, "along_d", Dim::NONE, Range::NonNegative, d.along_d),
+            cross_p: gp.num(ev, "cross_p", Dim::NONE, Range::NonNegative, d.cross_p),
+            cross_d: gp.num(ev, "cross_d", Dim::NONE, Range::NonNegative, d.cross_d),
+            feed_forward: gp.num(
+                ev,
+                "feed_forward",
+                Dim::NONE,
+                Range::NonNegative,
+                d.feed_forward,
+            ),
+            lookahead: gp.num(
+                ev,
+                "lookahead",
+                Dim::TIME,
+                Range::Within(0.0, 10.0),
+                d.lookahead,
+            ),
+        };
+    }
+    if let Some(w) = p.block(ev, "wind") {
+        let wp = Props::new(ev, "wind", w, &["speed", "from", "turbulence"], &[]);
+        s.disturbances.wind_speed = wp.num(ev, "speed", Dim::SPEED, Range::Within(0.0, 40.0), 0.0);
+        s.disturbances.wind_from = wp.num(ev, "from", Dim::ANGLE, Range::Any, 0.0);
+        let t = wp.word(
+            ev,
+            "turbulence",
+            "turbulence level",
+            &["none", "light", "moderate", "severe"],
+            "none",
+        );
+        s.disturbances.turbulence = match t.as_str() {
+            "light" => Turbulence::Light,
+            "moderate" => Turbulence::Moderate,
+            "severe" => Turbulence::Severe,
+            _ => Turbulence::None,
+        };
+    }
+    if let Some(t) = p.block(ev, "thresholds") {
+        let tp = Props::new(ev, "thresholds", t, &["tracking_p99", "synchrony_p99"], &[]);
+        s.thresholds.max_tracking_p99 =
+            tp.num_opt(ev, "tracking_p99", Dim::LENGTH, Range::Positive);
+        s.thresholds.max_synchrony_p99 =
+            tp.num_opt(ev, "synchrony_p99", Dim::LENGTH, Range::Positive);
+    }
+    for f in p.all("failure") {
+        let Some(fb) = block_of(ev, f) else { continue };
+        let fp = Props::new(ev, "failure", fb, &["vehicle", "at", "mode"], &[]);
+        let vehicle = fp
+            .expr(ev, "vehicle")
+            .and_then(|e| count(ev, e, "the failing vehicle", 0, n as u64 - 1));
+        let at = fp.required(ev, "at", Dim::TIME, Range::NonNegative);
+        let mode = fp.word(ev, "mode", "failure mode", &["hover", "drop"], "hover");
+        if fp.get("vehicle").is_none() {
+            ev.errors.push(LowerError::MissingProperty {
+                block: "failure".into(),
+                key: "vehicle".into(),
+                span: fb.span,
+                help: Some("add `vehicle 3` (vehicles are numbered from 0)".into()),
+            });
+        }
+        if let (Some(v), Some(at)) = (vehicle, at) {
+            #[allow(clippy::cast_possible_truncation)]
+            s.disturbances.failures.push(Failure {
+                vehicle: v as usize,
+                at,
+                mode: if mode == "drop" {
+                    FailureMode::Drop
+                } else {
+                    FailureMode::Hover
+                },
+            });
+        }
+    }
+    let _ = number;
+    s
+}

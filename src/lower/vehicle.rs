@@ -1,0 +1,261 @@
+//! Vehicle definitions to `ir::Vehicle`: limits checked, defaults filled.
+
+use super::error::LowerError;
+use super::eval::Eval;
+use super::props::{Props, Range, expr_of, number};
+use super::value::DefId;
+use crate::ir::{SeparationModel, Vehicle};
+use crate::syntax::ast::{self, ExprKind};
+use crate::units::Dim;
+
+/// Properties a vehicle takes.
+pub const VEHICLE_PROPS: &[&str] = &[
+    "radius",
+    "height",
+    "max_speed",
+    "max_horizontal_speed",
+    "max_climb",
+    "max_descent",
+    "max_accel",
+    "max_vertical_accel",
+    "min_separation",
+    "margin",
+    "separation",
+    "mass",
+    "thrust_to_weight",
+    "max_tilt",
+    "attitude_time_constant",
+];
+
+/// Default margin added to the vehicles' volumes, m.
+pub const DEFAULT_MARGIN: f64 = 0.1;
+
+/// Lowers a vehicle definition (and the one it extends).
+pub fn lower_vehicle(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<Vehicle> {
+    let prog = ev.prog;
+    let ast::Item::Vehicle(def) = &prog.modules[id.module].ast.items[id.item] else {
+        return None;
+    };
+    let base = match &def.base {
+        None => None,
+        Some(path) => {
+            if depth > 16 {
+                ev.errors.push(LowerError::DefinitionCycle {
+                    name: def.name.name.clone(),
+                    span: def.name.span,
+                });
+                return None;
+            }
+            let span = path.first().map_or(def.name.span, |f| {
+                f.span.to(path.last().map_or(f.span, |l| l.span))
+            });
+            let expr = ast::Expr {
+                kind: ExprKind::Path(path.clone()),
+                span,
+            };
+            match ev.in_module(id.module, |ev| ev.eval(&expr)) {
+                super::value::Value::Vehicle(b) => Some(lower_vehicle(ev, b, depth + 1)?),
+                super::value::Value::Error => return None,
+                other => {
+                    ev.errors.push(LowerError::TypeMismatch {
+                        expected: "a vehicle to extend".into(),
+                        found: other.describe(),
+                        span,
+                        help: None,
+                    });
+                    return None;
+                }
+            }
+        }
+    };
+    ev.in_module(id.module, |ev| vehicle_props(ev, def, base))
+}
+
+fn vehicle_props(
+    ev: &mut Eval<'_>,
+    def: &ast::VehicleDef,
+    base: Option<Vehicle>,
+) -> Option<Vehicle> {
+    let p = Props::new(
+        ev,
+        &format!("vehicle {}", def.name.name),
+        &def.props,
+        VEHICLE_PROPS,
+        &[],
+    );
+    let b = base.as_ref();
+    let need = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
+        match inherited {
+            Some(v) => Some(p.num(ev, key, dim, Range::Positive, v)),
+            None => p.required(ev, key, dim, Range::Positive),
+        }
+    };
+    let radius = need(ev, "radius", Dim::LENGTH, b.map(|b| b.radius));
+    let height = need(ev, "height", Dim::LENGTH, b.map(|b| b.height));
+    let max_speed = need(ev, "max_speed", Dim::SPEED, b.map(|b| b.max_speed));
+    let max_accel = need(ev, "max_accel", Dim::ACCEL, b.map(|b| b.max_accel));
+    let opt = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
+        p.num_opt(ev, key, dim, Range::Positive).or(inherited)
+    };
+    let max_horizontal_speed = opt(
+        ev,
+        "max_horizontal_speed",
+        Dim::SPEED,
+        b.map(|b| b.max_horizontal_speed),
+    );
+    let max_climb = opt(ev, "max_climb", Dim::SPEED, b.map(|b| b.max_climb));
+    let max_descent = opt(ev, "max_descent", Dim::SPEED, b.map(|b| b.max_descent));
+    let max_vertical_accel = opt(
+        ev,
+        "max_vertical_accel",
+        Dim::ACCEL,
+        b.map(|b| b.max_vertical_accel),
+    );
+    let margin = p.num(
+        ev,
+        "margin",
+        Dim::LENGTH,
+        Range::NonNegative,
+        b.map_or(DEFAULT_MARGIN, |b| b.margin),
+    );
+    let min_separation = opt(
+        ev,
+        "min_separation",
+        Dim::LENGTH,
+        b.map(|b| b.min_separation),
+    );
+    let mass = p.num(
+        ev,
+        "mass",
+        Dim::MASS,
+        Range::Positive,
+        b.map_or(1.0, |b| b.mass),
+    );
+    let thrust_to_weight = p.num(
+        ev,
+        "thrust_to_weight",
+        Dim::NONE,
+        Range::Within(1.05, 20.0),
+        b.map_or(2.0, |b| b.thrust_to_weight),
+    );
+    let max_tilt = p.num(
+        ev,
+        "max_tilt",
+        Dim::ANGLE,
+        Range::Within(1f64.to_radians(), 80f64.to_radians()),
+        b.map_or(35f64.to_radians(), |b| b.max_tilt),
+    );
+    let attitude_time_constant = p.num(
+        ev,
+        "attitude_time_constant",
+        Dim::TIME,
+        Range::Within(0.005, 2.0),
+        b.map_or(0.1, |b| b.attitude_time_constant),
+    );
+    let separation = match p.get("separation") {
+        None => b.map_or(SeparationModel::Cylinder, |b| b.separation.clone()),
+        Some(prop) => separation(ev, prop)?,
+    };
+    let (radius, height, max_speed, max_accel) = (radius?, height?, max_speed?, max_accel?);
+    let min_separation = min_separation.unwrap_or(2.0 * radius + margin);
+    if min_separation < 2.0 * radius {
+        if let Some(e) = p.expr(ev, "min_separation") {
+            ev.errors.push(LowerError::OutOfRange {
+                what: "`min_separation`".into(),
+                constraint: format!(
+                    "at least twice the radius ({} m)",
+                    super::types::fmt_num(2.0 * radius)
+                ),
+                value: format!("{} m", super::types::fmt_num(min_separation)),
+                span: e.span,
+                help: Some("two vehicles closer than 2 × radius touch".into()),
+            });
+        }
+        return None;
+    }
+    Some(Vehicle {
+        name: def.name.name.clone(),
+        radius,
+        height,
+        max_speed,
+        max_horizontal_speed: max_horizontal_speed.unwrap_or(max_speed).min(max_speed),
+        max_climb: max_climb.unwrap_or(max_speed).min(max_speed),
+        max_descent: max_descent.unwrap_or(max_speed).min(max_speed),
+        max_accel,
+        max_vertical_accel: max_vertical_accel.unwrap_or(max_accel).min(max_accel),
+        min_separation,
+        margin,
+        separation,
+        mass,
+        thrust_to_weight,
+        max_tilt,
+        attitude_time_constant,
+    })
+}
+
+fn separation(ev: &mut Eval<'_>, prop: &ast::Prop) -> Option<SeparationModel> {
+    let e = expr_of(ev, prop)?;
+    match &e.kind {
+        ExprKind::Path(p) if p.len() == 1 && p[0].name == "cylinder" => {
+            Some(SeparationModel::Cylinder)
+        }
+        ExprKind::Call { callee, args } if matches!(&callee.kind, ExprKind::Path(p) if p.len() == 1 && p[0].name == "ellipsoid") =>
+        {
+            let mut h = None;
+            let mut v = None;
+            for a in args {
+                let slot = match a.name.as_ref().map(|n| n.name.as_str()) {
+                    Some("horizontal") => &mut h,
+                    Some("vertical") => &mut v,
+                    _ => {
+                        ev.errors.push(LowerError::UnknownArgument {
+                            callee: "ellipsoid".into(),
+                            name: a
+                                .name
+                                .as_ref()
+                                .map_or_else(|| "(positional)".into(), |n| n.name.clone()),
+                            span: a.span,
+                            help: Some("`ellipsoid(horizontal: 0.3 m, vertical: 0.8 m)`".into()),
+                        });
+                        return None;
+                    }
+                };
+                *slot = number(ev, &a.value, "ellipsoid axis", Dim::LENGTH, Range::Positive);
+            }
+            match (h, v) {
+                (Some(horizontal), Some(vertical)) => Some(SeparationModel::Ellipsoid {
+                    horizontal,
+                    vertical,
+                }),
+                _ => {
+                    if args.len() < 2 {
+                        ev.errors.push(LowerError::MissingArgument {
+                            callee: "ellipsoid".into(),
+                            name: "horizontal and vertical".into(),
+                            span: e.span,
+                            help: Some("`ellipsoid(horizontal: 0.3 m, vertical: 0.8 m)`".into()),
+                        });
+                    }
+                    None
+                }
+            }
+        }
+        _ => {
+            let word = match &e.kind {
+                ExprKind::Path(p) => p
+                    .iter()
+                    .map(|s| s.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join("::"),
+                _ => "this".into(),
+            };
+            ev.errors.push(LowerError::UnknownChoice {
+                word,
+                what: "separation model".into(),
+                span: e.span,
+                help: Some("`separation cylinder` (the paper's r, h) or `separation ellipsoid(horizontal: 0.3 m, vertical: 0.8 m)` (downwash)".into()),
+            });
+            None
+        }
+    }
+}

@@ -1,0 +1,226 @@
+//! Machine-readable outputs of a run: the IR as RON, the report (JSON), and
+//! the CI formats (JUnit XML, SARIF 2.1.0). Everything here is
+//! deterministic: sorted keys, fixed float formatting, no times.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use miette::Severity;
+use serde_json::{Value, json};
+
+use crate::diag::primary_span;
+use crate::driver::{self, Compiled};
+use crate::ir;
+use crate::lower::sha256_hex;
+
+/// The version of `report.json`'s layout.
+pub const REPORT_SCHEMA_VERSION: u32 = 1;
+
+/// The IR as pretty RON.
+///
+/// # Errors
+/// Serialisation failed (it does not for IR values).
+pub fn ir_ron(ir: &ir::Show) -> Result<String, String> {
+    let cfg = ron::ser::PrettyConfig::new()
+        .depth_limit(8)
+        .struct_names(true);
+    let mut s = ron::ser::to_string_pretty(ir, cfg).map_err(|e| e.to_string())?;
+    s.push('\n');
+    Ok(s)
+}
+
+fn input_hash(c: &Compiled) -> Option<String> {
+    c.sources
+        .files()
+        .next()
+        .map(|(_, f)| sha256_hex(f.text.as_bytes()))
+}
+
+fn diag_list(c: &Compiled) -> Vec<Value> {
+    c.diags
+        .iter()
+        .map(|d| {
+            serde_json::from_str(&crate::diag::render_json(d.as_ref(), &c.sources))
+                .unwrap_or(Value::Null)
+        })
+        .collect()
+}
+
+/// `report.json` for what has run: the show's summary, the stages run and
+/// the diagnostics. Later stages add their sections (`verification`,
+/// `simulation`); keys are never renamed.
+#[must_use]
+pub fn report_json(c: &Compiled) -> String {
+    let summary = c.ir.as_ref().map(|ir| {
+        json!({
+            "title": ir.title,
+            "vehicles": ir.fleet.count,
+            "vehicle_type": ir.fleet.vehicle.name,
+            "keyframes": ir.timeline.keyframes.len(),
+            "frames": ir.timeline.frames.len(),
+            "frame_period_s": ir.timeline.frame_period,
+            "show_duration_s": ir.timeline.end() - ir.timeline.keyframes.first().map_or(0.0, |k| k.time),
+            "cues": ir.timeline.keyframes.iter().filter_map(|k| k.name.as_ref().map(|n| json!({"name": n, "show_time_s": k.time}))).collect::<Vec<_>>(),
+        })
+    });
+    let run: Vec<&str> = driver::IMPLEMENTED.to_vec();
+    let missing: Vec<&str> = driver::STAGES
+        .iter()
+        .copied()
+        .filter(|s| !run.contains(s))
+        .collect();
+    let v = json!({
+        "schema_version": REPORT_SCHEMA_VERSION,
+        "compiler": { "name": "showc", "version": env!("CARGO_PKG_VERSION") },
+        "input_sha256": input_hash(c),
+        "understood": c.ir.is_some() || (c.library && !c.diags.has_errors()),
+        "show": summary,
+        "stages": { "run": run, "not_available": missing },
+        "diagnostics": diag_list(c),
+    });
+    let mut s = serde_json::to_string_pretty(&v).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+fn xml_escape(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for ch in s.chars() {
+        match ch {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&apos;"),
+            c if (c as u32) < 0x20 && c != '\n' && c != '\t' => {}
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// JUnit XML: one test case per check that ran, failures with the
+/// diagnostics' messages.
+#[must_use]
+pub fn junit(c: &Compiled, file: &Path) -> String {
+    let errors: Vec<String> = c
+        .diags
+        .iter()
+        .filter(|d| matches!(d.severity(), None | Some(Severity::Error)))
+        .map(|d| {
+            let loc = primary_span(d.as_ref()).and_then(|s| c.sources.locate(s));
+            let at = loc
+                .map(|l| format!("{}:{}:{}: ", l.file, l.line, l.column))
+                .unwrap_or_default();
+            format!(
+                "{at}{} [{}]",
+                d,
+                d.code().map(|x| x.to_string()).unwrap_or_default()
+            )
+        })
+        .collect();
+    // The front end is one check: the show is understood.
+    let cases = [(
+        "the show is understood (syntax, names, units, types, timeline)",
+        errors,
+    )];
+    let failures = cases.iter().filter(|(_, e)| !e.is_empty()).count();
+    let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let suite = xml_escape(&file.to_string_lossy());
+    let _ = writeln!(
+        s,
+        "<testsuites tests=\"{}\" failures=\"{failures}\">",
+        cases.len()
+    );
+    let _ = writeln!(
+        s,
+        "  <testsuite name=\"{suite}\" tests=\"{}\" failures=\"{failures}\">",
+        cases.len()
+    );
+    for (name, errs) in &cases {
+        let _ = write!(
+            s,
+            "    <testcase classname=\"showc.check\" name=\"{}\"",
+            xml_escape(name)
+        );
+        if errs.is_empty() {
+            s.push_str("/>\n");
+        } else {
+            let _ = writeln!(
+                s,
+                ">\n      <failure message=\"{} error(s)\">{}</failure>\n    </testcase>",
+                errs.len(),
+                xml_escape(&errs.join("\n"))
+            );
+        }
+    }
+    s.push_str("  </testsuite>\n</testsuites>\n");
+    s
+}
+
+/// SARIF 2.1.0: every diagnostic as a result with its source location.
+#[must_use]
+pub fn sarif(c: &Compiled) -> String {
+    let mut rules: Vec<String> = c
+        .diags
+        .iter()
+        .filter_map(|d| d.code().map(|x| x.to_string()))
+        .collect();
+    rules.sort();
+    rules.dedup();
+    let results: Vec<Value> = c
+        .diags
+        .iter()
+        .map(|d| {
+            let level = match d.severity() {
+                Some(Severity::Warning) => "warning",
+                Some(Severity::Advice) => "note",
+                _ => "error",
+            };
+            let mut msg = d.to_string();
+            if let Some(h) = d.help() {
+                let _ = write!(msg, "\nhelp: {h}");
+            }
+            let locations: Vec<Value> = primary_span(d.as_ref())
+                .and_then(|s| c.sources.locate(s).map(|l| (s, l)))
+                .map(|(s, l)| {
+                    let end = c.sources.locate(crate::source::Span::new(s.end, s.end));
+                    vec![json!({
+                        "physicalLocation": {
+                            "artifactLocation": { "uri": l.file.replace('\\', "/") },
+                            "region": {
+                                "startLine": l.line,
+                                "startColumn": l.column,
+                                "endLine": end.map_or(l.line, |e| e.line),
+                                "endColumn": end.map_or(l.column, |e| e.column),
+                                "byteOffset": l.start,
+                                "byteLength": l.end - l.start,
+                            }
+                        }
+                    })]
+                })
+                .unwrap_or_default();
+            json!({
+                "ruleId": d.code().map(|x| x.to_string()),
+                "level": level,
+                "message": { "text": msg },
+                "locations": locations,
+            })
+        })
+        .collect();
+    let v = json!({
+        "$schema": "https://json.schemastore.org/sarif-2.1.0.json",
+        "version": "2.1.0",
+        "runs": [{
+            "tool": { "driver": {
+                "name": "showc",
+                "version": env!("CARGO_PKG_VERSION"),
+                "rules": rules.iter().map(|r| json!({"id": r})).collect::<Vec<_>>(),
+            }},
+            "results": results,
+        }],
+    });
+    let mut s = serde_json::to_string_pretty(&v).unwrap_or_default();
+    s.push('\n');
+    s
+}
