@@ -127,39 +127,21 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
         Err(e) => {
             let _ = e.print();
             return match e.kind() {
-                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
-                    EXIT_OK
-                }
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => EXIT_OK,
                 _ => EXIT_INPUT,
             };
         }
     };
     if let Some(n) = cli.global.threads {
         // Fails only if a pool exists already (a second call in one process).
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(usize::from(n))
-            .build_global();
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(usize::from(n)).build_global();
     }
     let g = cli.global.clone();
     match cli.command {
-        Command::Build {
-            file,
-            out,
-            emit,
-            allow_unsafe,
-        } => build(&g, &file, out, &emit, allow_unsafe),
-        Command::Check {
-            file,
-            report,
-            junit,
-            sarif,
-        } => check(
-            &g,
-            &file,
-            report.as_deref(),
-            junit.as_deref(),
-            sarif.as_deref(),
-        ),
+        Command::Build { file, out, emit, allow_unsafe } => build(&g, &file, out, &emit, allow_unsafe),
+        Command::Check { file, report, junit, sarif } => {
+            check(&g, &file, report.as_deref(), junit.as_deref(), sarif.as_deref())
+        }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Completions { shell } => {
             let mut cmd = Cli::command();
@@ -192,10 +174,7 @@ fn print_diags(g: &Global, c: &Compiled) {
                 "error: {errors} error{}{}",
                 if errors == 1 { "" } else { "s" },
                 if warnings > 0 {
-                    format!(
-                        ", {warnings} warning{}",
-                        if warnings == 1 { "" } else { "s" }
-                    )
+                    format!(", {warnings} warning{}", if warnings == 1 { "" } else { "s" })
                 } else {
                     String::new()
                 }
@@ -228,15 +207,8 @@ fn timings(g: &Global, c: &Compiled) {
 
 /// Says which stages ran and which the requested outputs would need.
 fn stages_note(g: &Global, wanted: &[&str]) {
-    let missing: Vec<&str> = driver::STAGES
-        .iter()
-        .copied()
-        .filter(|s| !driver::IMPLEMENTED.contains(s))
-        .collect();
-    say(
-        g,
-        &format!("stages run: {}", driver::IMPLEMENTED.join(", ")),
-    );
+    let missing: Vec<&str> = driver::STAGES.iter().copied().filter(|s| !driver::IMPLEMENTED.contains(s)).collect();
+    say(g, &format!("stages run: {}", driver::IMPLEMENTED.join(", ")));
     if !wanted.is_empty() {
         say(
             g,
@@ -250,19 +222,11 @@ fn stages_note(g: &Global, wanted: &[&str]) {
 }
 
 fn default_out(file: &Path) -> PathBuf {
-    let stem = file
-        .file_stem()
-        .map_or_else(|| "show".into(), |s| s.to_string_lossy().into_owned());
+    let stem = file.file_stem().map_or_else(|| "show".into(), |s| s.to_string_lossy().into_owned());
     PathBuf::from("build").join(stem)
 }
 
-fn build(
-    g: &Global,
-    file: &Path,
-    out: Option<PathBuf>,
-    emit: &[String],
-    _allow_unsafe: bool,
-) -> u8 {
+fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_unsafe: bool) -> u8 {
     let known: Vec<&str> = EMIT_ITEMS.iter().map(|(n, _)| *n).collect();
     for item in emit {
         if !known.contains(&item.as_str()) {
@@ -300,10 +264,7 @@ fn build(
                 Err(reason) => {
                     print_plain(
                         g,
-                        DriverError::Write {
-                            path: dir.join("ir.ron").to_string_lossy().into_owned(),
-                            reason,
-                        },
+                        DriverError::Write { path: dir.join("ir.ron").to_string_lossy().into_owned(), reason },
                     );
                     return EXIT_INPUT;
                 }
@@ -325,28 +286,15 @@ fn build(
     let mut written = names;
     written.push("manifest.json".into());
     written.push("timings.json".into());
-    say(
-        g,
-        &format!("wrote {} to {}", written.join(", "), dir.display()),
-    );
+    say(g, &format!("wrote {} to {}", written.join(", "), dir.display()));
     EXIT_OK
 }
 
-fn check(
-    g: &Global,
-    file: &Path,
-    report_path: Option<&Path>,
-    junit: Option<&Path>,
-    sarif: Option<&Path>,
-) -> u8 {
+fn check(g: &Global, file: &Path, report_path: Option<&Path>, junit: Option<&Path>, sarif: Option<&Path>) -> u8 {
     let c = driver::compile_file(file);
     print_diags(g, &c);
     timings(g, &c);
-    let code = if c.diags.has_errors() {
-        EXIT_INPUT
-    } else {
-        EXIT_OK
-    };
+    let code = if c.diags.has_errors() { EXIT_INPUT } else { EXIT_OK };
     let write = |path: &Path, text: String| -> bool {
         if path == Path::new("-") {
             let _ = std::io::stdout().write_all(text.as_bytes());
@@ -355,13 +303,7 @@ fn check(
         match std::fs::write(path, text) {
             Ok(()) => true,
             Err(e) => {
-                print_plain(
-                    g,
-                    DriverError::Write {
-                        path: path.to_string_lossy().into_owned(),
-                        reason: e.to_string(),
-                    },
-                );
+                print_plain(g, DriverError::Write { path: path.to_string_lossy().into_owned(), reason: e.to_string() });
                 false
             }
         }
@@ -415,26 +357,13 @@ fn fmt(g: &Global, file: &Path, check_only: bool) -> u8 {
         return EXIT_OK;
     }
     if check_only {
-        say(
-            g,
-            &format!(
-                "{} is not formatted; run `showc fmt {}`",
-                file.display(),
-                file.display()
-            ),
-        );
+        say(g, &format!("{} is not formatted; run `showc fmt {}`", file.display(), file.display()));
         return EXIT_FAIL;
     }
     match std::fs::write(file, formatted) {
         Ok(()) => EXIT_OK,
         Err(e) => {
-            print_plain(
-                g,
-                DriverError::Write {
-                    path: file.to_string_lossy().into_owned(),
-                    reason: e.to_string(),
-                },
-            );
+            print_plain(g, DriverError::Write { path: file.to_string_lossy().into_owned(), reason: e.to_string() });
             EXIT_INPUT
         }
     }

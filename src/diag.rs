@@ -21,9 +21,7 @@ pub struct Diagnostics {
 
 impl std::fmt::Debug for Diagnostics {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_list()
-            .entries(self.items.iter().map(|d| d.to_string()))
-            .finish()
+        f.debug_list().entries(self.items.iter().map(|d| d.to_string())).finish()
     }
 }
 
@@ -75,24 +73,17 @@ impl Diagnostics {
     /// The codes, in order (for tests).
     #[must_use]
     pub fn codes(&self) -> Vec<String> {
-        self.items
-            .iter()
-            .map(|d| d.code().map(|c| c.to_string()).unwrap_or_default())
-            .collect()
+        self.items.iter().map(|d| d.code().map(|c| c.to_string()).unwrap_or_default()).collect()
     }
 
     /// Sorts by position (file order, then offset), keeping the order of
     /// diagnostics at the same place, and drops exact repeats.
     pub fn sort(&mut self) {
-        self.items
-            .sort_by_key(|d| primary_span(d.as_ref()).map_or(u32::MAX, |s| s.start));
+        self.items.sort_by_key(|d| primary_span(d.as_ref()).map_or(u32::MAX, |s| s.start));
         let mut seen = std::collections::BTreeSet::new();
         self.items.retain(|d| {
-            let key = (
-                d.code().map(|c| c.to_string()),
-                d.to_string(),
-                primary_span(d.as_ref()).map(|s| (s.start, s.end)),
-            );
+            let key =
+                (d.code().map(|c| c.to_string()), d.to_string(), primary_span(d.as_ref()).map(|s| (s.start, s.end)));
             seen.insert(key)
         });
     }
@@ -142,23 +133,10 @@ pub fn render(diags: &Diagnostics, sources: &Arc<SourceMap>, format: Format) -> 
 
 /// A diagnostic for people.
 #[must_use]
-pub fn render_human(
-    d: &(dyn Diagnostic + Send + Sync),
-    sources: &Arc<SourceMap>,
-    colour: bool,
-) -> String {
-    let theme = if colour {
-        GraphicalTheme::unicode()
-    } else {
-        GraphicalTheme::unicode_nocolor()
-    };
-    let handler = GraphicalReportHandler::new_themed(theme)
-        .with_width(100)
-        .with_links(false);
-    let wrapped = WithSource {
-        inner: d,
-        sources: Sources(Arc::clone(sources)),
-    };
+pub fn render_human(d: &(dyn Diagnostic + Send + Sync), sources: &Arc<SourceMap>, colour: bool) -> String {
+    let theme = if colour { GraphicalTheme::unicode() } else { GraphicalTheme::unicode_nocolor() };
+    let handler = GraphicalReportHandler::new_themed(theme).with_width(100).with_links(false);
+    let wrapped = WithSource { inner: d, sources: Sources(Arc::clone(sources)) };
     let mut s = String::new();
     if handler.render_report(&mut s, &wrapped).is_err() {
         let _ = writeln!(s, "error: {d}");
@@ -211,10 +189,7 @@ impl Diagnostic for WithSource<'_> {
         #[allow(clippy::cast_possible_truncation)]
         let file = labels.first().and_then(|l| map.file_of(l.offset() as u32));
         #[allow(clippy::cast_possible_truncation)]
-        let kept: Vec<_> = labels
-            .into_iter()
-            .filter(|l| map.file_of(l.offset() as u32) == file)
-            .collect();
+        let kept: Vec<_> = labels.into_iter().filter(|l| map.file_of(l.offset() as u32) == file).collect();
         Some(Box::new(kept.into_iter()))
     }
     fn related<'b>(&'b self) -> Option<Box<dyn Iterator<Item = &'b dyn Diagnostic> + 'b>> {
@@ -277,26 +252,17 @@ pub fn render_json(d: &(dyn Diagnostic + Send + Sync), sources: &SourceMap) -> S
         file: primary.map(|p| p.file.to_string()),
         line: primary.map(|p| p.line),
         column: primary.map(|p| p.column),
-        span: primary.map(|p| JsonSpan {
-            start: p.start,
-            end: p.end,
-        }),
+        span: primary.map(|p| JsonSpan { start: p.start, end: p.end }),
         help: d.help().map(|h| h.to_string()),
         labels: labels
             .iter()
             .map(|l| {
                 let loc = locate(l);
                 JsonLabel {
-                    span: loc.map_or(
-                        JsonSpan {
-                            start: l.offset(),
-                            end: l.offset() + l.len(),
-                        },
-                        |p| JsonSpan {
-                            start: p.start,
-                            end: p.end,
-                        },
-                    ),
+                    span: loc.map_or(JsonSpan { start: l.offset(), end: l.offset() + l.len() }, |p| JsonSpan {
+                        start: p.start,
+                        end: p.end,
+                    }),
                     text: l.label().map(str::to_string),
                     file: loc.map(|p| p.file.to_string()),
                     line: loc.map(|p| p.line),

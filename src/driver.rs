@@ -35,9 +35,7 @@ pub enum DriverError {
     #[error("`{path}` exists and was not written by showc; refusing to replace it")]
     #[diagnostic(
         code(showc::output::exists),
-        help(
-            "choose another folder with -o, or remove it; showc replaces only folders holding its own manifest.json"
-        )
+        help("choose another folder with -o, or remove it; showc replaces only folders holding its own manifest.json")
     )]
     OutputExists {
         /// The folder.
@@ -52,10 +50,7 @@ pub enum DriverError {
     },
     /// Writing an output failed.
     #[error("cannot write `{path}`: {reason}")]
-    #[diagnostic(
-        code(showc::output::write),
-        help("check that the folder is writable and the disk not full")
-    )]
+    #[diagnostic(code(showc::output::write), help("check that the folder is writable and the disk not full"))]
     Write {
         /// The path.
         path: String,
@@ -75,16 +70,7 @@ pub enum DriverError {
 }
 
 /// The pipeline's stages, in order.
-pub const STAGES: &[&str] = &[
-    "parse",
-    "lower",
-    "goals",
-    "viewpoint",
-    "assign",
-    "spline",
-    "verify",
-    "simulate",
-];
+pub const STAGES: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
 
 /// The stages this version of the compiler has.
 pub const IMPLEMENTED: &[&str] = &["parse", "lower"];
@@ -112,30 +98,15 @@ pub fn compile_file(path: &Path) -> Compiled {
         Err(e) => {
             let mut diags = Diagnostics::default();
             diags.push(e);
-            return Compiled {
-                sources: Arc::new(SourceMap::new()),
-                ir: None,
-                library: false,
-                diags,
-                timings: vec![],
-            };
+            return Compiled { sources: Arc::new(SourceMap::new()), ir: None, library: false, diags, timings: vec![] };
         }
     };
-    let dir = path.parent().map(|p| {
-        if p.as_os_str().is_empty() {
-            PathBuf::from(".")
-        } else {
-            p.to_path_buf()
-        }
-    });
+    let dir = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
     compile_bytes(&name, &bytes, dir)
 }
 
 fn read_input(path: &Path) -> Result<Vec<u8>, DriverError> {
-    let unreadable = |reason: String| DriverError::Unreadable {
-        path: path.to_string_lossy().into_owned(),
-        reason,
-    };
+    let unreadable = |reason: String| DriverError::Unreadable { path: path.to_string_lossy().into_owned(), reason };
     let meta = std::fs::metadata(path).map_err(|e| unreadable(program::io_reason(&e)))?;
     if meta.is_dir() {
         return Err(unreadable("it is a folder, not a file".into()));
@@ -163,30 +134,17 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
         Err(e) => {
             let bad = e.valid_up_to();
             let mut map = SourceMap::new();
-            let id = map.add(
-                name.to_string(),
-                String::from_utf8_lossy(bytes).into_owned(),
-            );
+            let id = map.add(name.to_string(), String::from_utf8_lossy(bytes).into_owned());
             let span = map.file(id).span(bad, bad + 1);
             let mut diags = Diagnostics::default();
             diags.push(ParseError::Encoding { span });
-            return Compiled {
-                sources: Arc::new(map),
-                ir: None,
-                library: false,
-                diags,
-                timings: vec![],
-            };
+            return Compiled { sources: Arc::new(map), ir: None, library: false, diags, timings: vec![] };
         }
     };
     let (prog, mut diags) = lower::load(name, text, dir);
     let parse_time = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let has_show = prog.modules[prog.main]
-        .ast
-        .items
-        .iter()
-        .any(|i| matches!(i, syntax::ast::Item::Show(_)));
+    let has_show = prog.modules[prog.main].ast.items.iter().any(|i| matches!(i, syntax::ast::Item::Show(_)));
     let mut ir = None;
     if !diags.has_errors() {
         if has_show {
@@ -236,9 +194,7 @@ pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Compiled> {
             let bad = e.utf8_error().valid_up_to();
             let id = map.add(name, String::from_utf8_lossy(e.as_bytes()).into_owned());
             let mut d = Diagnostics::default();
-            d.push(ParseError::Encoding {
-                span: map.file(id).span(bad, bad + 1),
-            });
+            d.push(ParseError::Encoding { span: map.file(id).span(bad, bad + 1) });
             return Err(fail(d, map));
         }
     };

@@ -32,19 +32,13 @@ struct Manifest<'a> {
 pub fn check_target(dir: &Path) -> Result<(), DriverError> {
     match std::fs::metadata(dir) {
         Err(_) => Ok(()),
-        Ok(m) if !m.is_dir() => Err(DriverError::OutputNotDir {
-            path: dir.to_string_lossy().into_owned(),
-        }),
+        Ok(m) if !m.is_dir() => Err(DriverError::OutputNotDir { path: dir.to_string_lossy().into_owned() }),
         Ok(_) => {
-            let empty = std::fs::read_dir(dir)
-                .map(|mut d| d.next().is_none())
-                .unwrap_or(false);
+            let empty = std::fs::read_dir(dir).map(|mut d| d.next().is_none()).unwrap_or(false);
             if empty || is_showc_manifest(&dir.join("manifest.json")) {
                 Ok(())
             } else {
-                Err(DriverError::OutputExists {
-                    path: dir.to_string_lossy().into_owned(),
-                })
+                Err(DriverError::OutputExists { path: dir.to_string_lossy().into_owned() })
             }
         }
     }
@@ -56,11 +50,7 @@ fn is_showc_manifest(path: &Path) -> bool {
     };
     serde_json::from_slice::<serde_json::Value>(&bytes)
         .ok()
-        .and_then(|v| {
-            v.get("generator")
-                .and_then(|g| g.as_str())
-                .map(|g| g == "showc")
-        })
+        .and_then(|v| v.get("generator").and_then(|g| g.as_str()).map(|g| g == "showc"))
         .unwrap_or(false)
 }
 
@@ -87,18 +77,14 @@ impl Outputs {
     /// previous contents are then untouched.
     pub fn commit(self, dir: &Path) -> Result<(), DriverError> {
         check_target(dir)?;
-        let parent = dir
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        let parent =
+            dir.parent().filter(|p| !p.as_os_str().is_empty()).map_or_else(|| PathBuf::from("."), Path::to_path_buf);
         let werr = |p: &Path, e: &std::io::Error| DriverError::Write {
             path: p.to_string_lossy().into_owned(),
             reason: e.to_string(),
         };
         std::fs::create_dir_all(&parent).map_err(|e| werr(&parent, &e))?;
-        let name = dir
-            .file_name()
-            .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+        let name = dir.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
         let tmp = parent.join(format!(".{name}.showc-tmp-{}", std::process::id()));
         if tmp.exists() {
             let _ = std::fs::remove_dir_all(&tmp);
@@ -144,21 +130,14 @@ impl Outputs {
         let manifest = Manifest {
             generator: "showc",
             version: env!("CARGO_PKG_VERSION"),
-            files: self
-                .files
-                .iter()
-                .map(|(n, b)| (n.as_str(), sha256_hex(b)))
-                .collect(),
+            files: self.files.iter().map(|(n, b)| (n.as_str(), sha256_hex(b))).collect(),
         };
         let p = tmp.join("manifest.json");
-        let mut m = serde_json::to_vec_pretty(&manifest).map_err(|e| DriverError::Write {
-            path: p.to_string_lossy().into_owned(),
-            reason: e.to_string(),
-        })?;
+        let mut m = serde_json::to_vec_pretty(&manifest)
+            .map_err(|e| DriverError::Write { path: p.to_string_lossy().into_owned(), reason: e.to_string() })?;
         m.push(b'\n');
         std::fs::write(&p, m).map_err(|e| werr(&p, &e))?;
-        let timings: BTreeMap<&str, f64> =
-            self.timings.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+        let timings: BTreeMap<&str, f64> = self.timings.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         let p = tmp.join("timings.json");
         let mut t = serde_json::to_vec_pretty(&timings).unwrap_or_default();
         t.push(b'\n');

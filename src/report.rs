@@ -21,28 +21,20 @@ pub const REPORT_SCHEMA_VERSION: u32 = 1;
 /// # Errors
 /// Serialisation failed (it does not for IR values).
 pub fn ir_ron(ir: &ir::Show) -> Result<String, String> {
-    let cfg = ron::ser::PrettyConfig::new()
-        .depth_limit(8)
-        .struct_names(true);
+    let cfg = ron::ser::PrettyConfig::new().depth_limit(8).struct_names(true);
     let mut s = ron::ser::to_string_pretty(ir, cfg).map_err(|e| e.to_string())?;
     s.push('\n');
     Ok(s)
 }
 
 fn input_hash(c: &Compiled) -> Option<String> {
-    c.sources
-        .files()
-        .next()
-        .map(|(_, f)| sha256_hex(f.text.as_bytes()))
+    c.sources.files().next().map(|(_, f)| sha256_hex(f.text.as_bytes()))
 }
 
 fn diag_list(c: &Compiled) -> Vec<Value> {
     c.diags
         .iter()
-        .map(|d| {
-            serde_json::from_str(&crate::diag::render_json(d.as_ref(), &c.sources))
-                .unwrap_or(Value::Null)
-        })
+        .map(|d| serde_json::from_str(&crate::diag::render_json(d.as_ref(), &c.sources)).unwrap_or(Value::Null))
         .collect()
 }
 
@@ -64,11 +56,7 @@ pub fn report_json(c: &Compiled) -> String {
         })
     });
     let run: Vec<&str> = driver::IMPLEMENTED.to_vec();
-    let missing: Vec<&str> = driver::STAGES
-        .iter()
-        .copied()
-        .filter(|s| !run.contains(s))
-        .collect();
+    let missing: Vec<&str> = driver::STAGES.iter().copied().filter(|s| !run.contains(s)).collect();
     let v = json!({
         "schema_version": REPORT_SCHEMA_VERSION,
         "compiler": { "name": "showc", "version": env!("CARGO_PKG_VERSION") },
@@ -109,40 +97,19 @@ pub fn junit(c: &Compiled, file: &Path) -> String {
         .filter(|d| matches!(d.severity(), None | Some(Severity::Error)))
         .map(|d| {
             let loc = primary_span(d.as_ref()).and_then(|s| c.sources.locate(s));
-            let at = loc
-                .map(|l| format!("{}:{}:{}: ", l.file, l.line, l.column))
-                .unwrap_or_default();
-            format!(
-                "{at}{} [{}]",
-                d,
-                d.code().map(|x| x.to_string()).unwrap_or_default()
-            )
+            let at = loc.map(|l| format!("{}:{}:{}: ", l.file, l.line, l.column)).unwrap_or_default();
+            format!("{at}{} [{}]", d, d.code().map(|x| x.to_string()).unwrap_or_default())
         })
         .collect();
     // The front end is one check: the show is understood.
-    let cases = [(
-        "the show is understood (syntax, names, units, types, timeline)",
-        errors,
-    )];
+    let cases = [("the show is understood (syntax, names, units, types, timeline)", errors)];
     let failures = cases.iter().filter(|(_, e)| !e.is_empty()).count();
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let suite = xml_escape(&file.to_string_lossy());
-    let _ = writeln!(
-        s,
-        "<testsuites tests=\"{}\" failures=\"{failures}\">",
-        cases.len()
-    );
-    let _ = writeln!(
-        s,
-        "  <testsuite name=\"{suite}\" tests=\"{}\" failures=\"{failures}\">",
-        cases.len()
-    );
+    let _ = writeln!(s, "<testsuites tests=\"{}\" failures=\"{failures}\">", cases.len());
+    let _ = writeln!(s, "  <testsuite name=\"{suite}\" tests=\"{}\" failures=\"{failures}\">", cases.len());
     for (name, errs) in &cases {
-        let _ = write!(
-            s,
-            "    <testcase classname=\"showc.check\" name=\"{}\"",
-            xml_escape(name)
-        );
+        let _ = write!(s, "    <testcase classname=\"showc.check\" name=\"{}\"", xml_escape(name));
         if errs.is_empty() {
             s.push_str("/>\n");
         } else {
@@ -161,11 +128,7 @@ pub fn junit(c: &Compiled, file: &Path) -> String {
 /// SARIF 2.1.0: every diagnostic as a result with its source location.
 #[must_use]
 pub fn sarif(c: &Compiled) -> String {
-    let mut rules: Vec<String> = c
-        .diags
-        .iter()
-        .filter_map(|d| d.code().map(|x| x.to_string()))
-        .collect();
+    let mut rules: Vec<String> = c.diags.iter().filter_map(|d| d.code().map(|x| x.to_string())).collect();
     rules.sort();
     rules.dedup();
     let results: Vec<Value> = c

@@ -8,9 +8,7 @@ use miette::{MietteSpanContents, SourceCode, SourceSpan, SpanContents};
 use serde::{Deserialize, Serialize};
 
 /// A byte range in the shared offset space of a [`SourceMap`].
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct Span {
     /// First byte, inclusive.
     pub start: u32,
@@ -112,10 +110,7 @@ impl SourceMap {
     /// Adds a file and returns its id. A gap of one byte separates files so
     /// that an empty span at the end of a file still belongs to it.
     pub fn add(&mut self, name: impl Into<String>, text: String) -> FileId {
-        let base = self
-            .files
-            .last()
-            .map_or(0, |f| f.base + f.text.len() as u32 + 1);
+        let base = self.files.last().map_or(0, |f| f.base + f.text.len() as u32 + 1);
         let mut line_starts = vec![0];
         for (i, b) in text.bytes().enumerate() {
             if b == b'\n' {
@@ -125,12 +120,7 @@ impl SourceMap {
         }
         #[allow(clippy::cast_possible_truncation)]
         let id = FileId(self.files.len() as u32);
-        self.files.push(SourceFile {
-            name: name.into(),
-            text,
-            base,
-            line_starts,
-        });
+        self.files.push(SourceFile { name: name.into(), text, base, line_starts });
         id
     }
 
@@ -143,10 +133,7 @@ impl SourceMap {
     /// All files, in the order they were added.
     pub fn files(&self) -> impl Iterator<Item = (FileId, &SourceFile)> {
         #[allow(clippy::cast_possible_truncation)]
-        self.files
-            .iter()
-            .enumerate()
-            .map(|(i, f)| (FileId(i as u32), f))
+        self.files.iter().enumerate().map(|(i, f)| (FileId(i as u32), f))
     }
 
     /// The file a global offset falls in.
@@ -177,13 +164,7 @@ impl SourceMap {
         let start = (span.start - f.base) as usize;
         let end = ((span.end.max(span.start) - f.base) as usize).min(f.text.len());
         let (line, column) = f.line_col(start);
-        Some(Location {
-            file: &f.name,
-            start,
-            end,
-            line,
-            column,
-        })
+        Some(Location { file: &f.name, start, end, line, column })
     }
 }
 
@@ -216,20 +197,11 @@ impl SourceCode for Sources {
     ) -> Result<Box<dyn SpanContents<'a> + 'a>, miette::MietteError> {
         #[allow(clippy::cast_possible_truncation)]
         let offset = span.offset() as u32;
-        let id = self
-            .0
-            .file_of(offset)
-            .ok_or(miette::MietteError::OutOfBounds)?;
+        let id = self.0.file_of(offset).ok_or(miette::MietteError::OutOfBounds)?;
         let f = self.0.file(id);
         let local = SourceSpan::new(((offset - f.base) as usize).into(), span.len());
-        let inner = f
-            .text
-            .as_str()
-            .read_span(&local, context_lines_before, context_lines_after)?;
-        let global = SourceSpan::new(
-            (inner.span().offset() + f.base as usize).into(),
-            inner.span().len(),
-        );
+        let inner = f.text.as_str().read_span(&local, context_lines_before, context_lines_after)?;
+        let global = SourceSpan::new((inner.span().offset() + f.base as usize).into(), inner.span().len());
         Ok(Box::new(MietteSpanContents::new_named(
             f.name.clone(),
             inner.data(),

@@ -30,9 +30,7 @@ pub fn all_exports() -> Vec<(&'static str, &'static str)> {
         for line in src.lines() {
             for kw in ["vehicle ", "shape ", "let "] {
                 if let Some(rest) = line.strip_prefix(kw) {
-                    let end = rest
-                        .find(|c: char| !(c.is_alphanumeric() || c == '_'))
-                        .unwrap_or(rest.len());
+                    let end = rest.find(|c: char| !(c.is_alphanumeric() || c == '_')).unwrap_or(rest.len());
                     if end > 0 {
                         out.push((*m, &rest[..end]));
                     }
@@ -46,8 +44,5 @@ pub fn all_exports() -> Vec<(&'static str, &'static str)> {
 /// The module that defines `name`, if any.
 #[must_use]
 pub fn exporter(name: &str) -> Option<&'static str> {
-    all_exports()
-        .into_iter()
-        .find(|(_, n)| *n == name)
-        .map(|(m, _)| m)
+    all_exports().into_iter().find(|(_, n)| *n == name).map(|(m, _)| m)
 }

@@ -24,75 +24,25 @@ pub struct Dim {
 
 impl Dim {
     /// A plain number.
-    pub const NONE: Dim = Dim {
-        m: 0,
-        s: 0,
-        kg: 0,
-        rad: 0,
-    };
+    pub const NONE: Dim = Dim { m: 0, s: 0, kg: 0, rad: 0 };
     /// Metres.
-    pub const LENGTH: Dim = Dim {
-        m: 1,
-        s: 0,
-        kg: 0,
-        rad: 0,
-    };
+    pub const LENGTH: Dim = Dim { m: 1, s: 0, kg: 0, rad: 0 };
     /// Seconds.
-    pub const TIME: Dim = Dim {
-        m: 0,
-        s: 1,
-        kg: 0,
-        rad: 0,
-    };
+    pub const TIME: Dim = Dim { m: 0, s: 1, kg: 0, rad: 0 };
     /// Metres per second.
-    pub const SPEED: Dim = Dim {
-        m: 1,
-        s: -1,
-        kg: 0,
-        rad: 0,
-    };
+    pub const SPEED: Dim = Dim { m: 1, s: -1, kg: 0, rad: 0 };
     /// Metres per second squared.
-    pub const ACCEL: Dim = Dim {
-        m: 1,
-        s: -2,
-        kg: 0,
-        rad: 0,
-    };
+    pub const ACCEL: Dim = Dim { m: 1, s: -2, kg: 0, rad: 0 };
     /// Radians.
-    pub const ANGLE: Dim = Dim {
-        m: 0,
-        s: 0,
-        kg: 0,
-        rad: 1,
-    };
+    pub const ANGLE: Dim = Dim { m: 0, s: 0, kg: 0, rad: 1 };
     /// Per second.
-    pub const FREQUENCY: Dim = Dim {
-        m: 0,
-        s: -1,
-        kg: 0,
-        rad: 0,
-    };
+    pub const FREQUENCY: Dim = Dim { m: 0, s: -1, kg: 0, rad: 0 };
     /// Kilograms.
-    pub const MASS: Dim = Dim {
-        m: 0,
-        s: 0,
-        kg: 1,
-        rad: 0,
-    };
+    pub const MASS: Dim = Dim { m: 0, s: 0, kg: 1, rad: 0 };
     /// Newtons.
-    pub const FORCE: Dim = Dim {
-        m: 1,
-        s: -2,
-        kg: 1,
-        rad: 0,
-    };
+    pub const FORCE: Dim = Dim { m: 1, s: -2, kg: 1, rad: 0 };
     /// Radians per second.
-    pub const ANGULAR_SPEED: Dim = Dim {
-        m: 0,
-        s: -1,
-        kg: 0,
-        rad: 1,
-    };
+    pub const ANGULAR_SPEED: Dim = Dim { m: 0, s: -1, kg: 0, rad: 1 };
 
     /// The product's dimension.
     #[must_use]
@@ -126,12 +76,7 @@ impl Dim {
     #[must_use]
     pub fn sqrt(self) -> Option<Dim> {
         let h = |x: i8| (x % 2 == 0).then_some(x / 2);
-        Some(Dim {
-            m: h(self.m)?,
-            s: h(self.s)?,
-            kg: h(self.kg)?,
-            rad: h(self.rad)?,
-        })
+        Some(Dim { m: h(self.m)?, s: h(self.s)?, kg: h(self.kg)?, rad: h(self.rad)? })
     }
 
     /// A word for the dimension where there is one ("a length"), else its units.
@@ -149,10 +94,10 @@ impl Dim {
             (Dim::FORCE, "a force"),
             (Dim::ANGULAR_SPEED, "an angular speed"),
         ];
-        named.iter().find(|(d, _)| *d == self).map_or_else(
-            || format!("a quantity in {self}"),
-            |(_, n)| (*n).to_string(),
-        )
+        named
+            .iter()
+            .find(|(d, _)| *d == self)
+            .map_or_else(|| format!("a quantity in {self}"), |(_, n)| (*n).to_string())
     }
 
     /// An example of a quantity of this dimension, for help lines.
@@ -170,20 +115,13 @@ impl Dim {
             (Dim::FORCE, "30 N"),
             (Dim::ANGULAR_SPEED, "90 deg/s"),
         ];
-        ex.iter()
-            .find(|(d, _)| *d == self)
-            .map_or_else(|| format!("1 {self}"), |(_, e)| (*e).to_string())
+        ex.iter().find(|(d, _)| *d == self).map_or_else(|| format!("1 {self}"), |(_, e)| (*e).to_string())
     }
 }
 
 impl fmt::Display for Dim {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let parts = [
-            ("m", self.m),
-            ("s", self.s),
-            ("kg", self.kg),
-            ("rad", self.rad),
-        ];
+        let parts = [("m", self.m), ("s", self.s), ("kg", self.kg), ("rad", self.rad)];
         let mut first = true;
         for (u, e) in parts {
             if e == 0 {
@@ -216,86 +154,22 @@ struct UnitDef {
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 const UNITS: &[UnitDef] = &[
-    UnitDef {
-        name: "m",
-        scale: 1.0,
-        dim: Dim::LENGTH,
-    },
-    UnitDef {
-        name: "km",
-        scale: 1000.0,
-        dim: Dim::LENGTH,
-    },
-    UnitDef {
-        name: "cm",
-        scale: 0.01,
-        dim: Dim::LENGTH,
-    },
-    UnitDef {
-        name: "mm",
-        scale: 0.001,
-        dim: Dim::LENGTH,
-    },
-    UnitDef {
-        name: "s",
-        scale: 1.0,
-        dim: Dim::TIME,
-    },
-    UnitDef {
-        name: "ms",
-        scale: 0.001,
-        dim: Dim::TIME,
-    },
-    UnitDef {
-        name: "min",
-        scale: 60.0,
-        dim: Dim::TIME,
-    },
-    UnitDef {
-        name: "h",
-        scale: 3600.0,
-        dim: Dim::TIME,
-    },
-    UnitDef {
-        name: "Hz",
-        scale: 1.0,
-        dim: Dim::FREQUENCY,
-    },
-    UnitDef {
-        name: "kHz",
-        scale: 1000.0,
-        dim: Dim::FREQUENCY,
-    },
-    UnitDef {
-        name: "kg",
-        scale: 1.0,
-        dim: Dim::MASS,
-    },
-    UnitDef {
-        name: "g",
-        scale: 0.001,
-        dim: Dim::MASS,
-    },
-    UnitDef {
-        name: "N",
-        scale: 1.0,
-        dim: Dim::FORCE,
-    },
-    UnitDef {
-        name: "rad",
-        scale: 1.0,
-        dim: Dim::ANGLE,
-    },
-    UnitDef {
-        name: "deg",
-        scale: DEG,
-        dim: Dim::ANGLE,
-    },
-    UnitDef {
-        name: "°",
-        scale: DEG,
-        dim: Dim::ANGLE,
-    },
+    UnitDef { name: "m", scale: 1.0, dim: Dim::LENGTH },
+    UnitDef { name: "km", scale: 1000.0, dim: Dim::LENGTH },
+    UnitDef { name: "cm", scale: 0.01, dim: Dim::LENGTH },
+    UnitDef { name: "mm", scale: 0.001, dim: Dim::LENGTH },
+    UnitDef { name: "s", scale: 1.0, dim: Dim::TIME },
+    UnitDef { name: "ms", scale: 0.001, dim: Dim::TIME },
+    UnitDef { name: "min", scale: 60.0, dim: Dim::TIME },
+    UnitDef { name: "h", scale: 3600.0, dim: Dim::TIME },
+    UnitDef { name: "Hz", scale: 1.0, dim: Dim::FREQUENCY },
+    UnitDef { name: "kHz", scale: 1000.0, dim: Dim::FREQUENCY },
+    UnitDef { name: "kg", scale: 1.0, dim: Dim::MASS },
+    UnitDef { name: "g", scale: 0.001, dim: Dim::MASS },
+    UnitDef { name: "N", scale: 1.0, dim: Dim::FORCE },
+    UnitDef { name: "rad", scale: 1.0, dim: Dim::ANGLE },
+    UnitDef { name: "deg", scale: DEG, dim: Dim::ANGLE },
+    UnitDef { name: "°", scale: DEG, dim: Dim::ANGLE },
 ];
 
 /// What is wrong with a unit as written.
@@ -360,24 +234,16 @@ fn parse_term(term: &str, offset: usize) -> Result<(f64, Dim), UnitError> {
     } else if let Some(n) = term.strip_suffix('³') {
         (n, 3)
     } else if let Some((n, p)) = term.split_once('^') {
-        let p: i8 = p.parse().map_err(|_| UnitError::BadPower {
-            term: term.to_string(),
-        })?;
+        let p: i8 = p.parse().map_err(|_| UnitError::BadPower { term: term.to_string() })?;
         if !(-4..=4).contains(&p) {
-            return Err(UnitError::BadPower {
-                term: term.to_string(),
-            });
+            return Err(UnitError::BadPower { term: term.to_string() });
         }
         (n, p)
     } else {
         (term, 1)
     };
     let Some(u) = UNITS.iter().find(|u| u.name == name) else {
-        return Err(UnitError::Unknown {
-            name: name.to_string(),
-            offset,
-            suggestion: suggest_unit(name),
-        });
+        return Err(UnitError::Unknown { name: name.to_string(), offset, suggestion: suggest_unit(name) });
     };
     Ok((u.scale.powi(i32::from(pow)), u.dim.pow(pow)))
 }
@@ -448,11 +314,7 @@ mod tests {
             other => panic!("{other:?}"),
         }
         match parse_unit("m/sec") {
-            Err(UnitError::Unknown {
-                name,
-                offset,
-                suggestion,
-            }) => {
+            Err(UnitError::Unknown { name, offset, suggestion }) => {
                 assert_eq!((name.as_str(), offset, suggestion), ("sec", 2, Some("s")));
             }
             other => panic!("{other:?}"),

@@ -84,10 +84,7 @@ pub enum LowerError {
 
     /// A constant whose value depends on itself.
     #[error("`{name}` is defined in terms of itself")]
-    #[diagnostic(
-        code(showc::names::cycle),
-        help("give `{name}` a value that does not use `{name}`")
-    )]
+    #[diagnostic(code(showc::names::cycle), help("give `{name}` a value that does not use `{name}`"))]
     DefinitionCycle {
         /// The name.
         name: String,
@@ -333,9 +330,7 @@ pub enum LowerError {
     #[error("this file has no show")]
     #[diagnostic(
         code(showc::show::missing),
-        help(
-            "add a `show \"Title\" {{ fleet ... }}` block; a file without one is a library to import"
-        )
+        help("add a `show \"Title\" {{ fleet ... }}` block; a file without one is a library to import")
     )]
     NoShow {
         /// The file.
@@ -345,10 +340,7 @@ pub enum LowerError {
 
     /// More than one show in a file.
     #[error("a file holds one show; this is a second")]
-    #[diagnostic(
-        code(showc::show::multiple),
-        help("put each show in a file of its own")
-    )]
+    #[diagnostic(code(showc::show::multiple), help("put each show in a file of its own"))]
     MultipleShows {
         /// The second show.
         #[label("second show")]
@@ -569,9 +561,7 @@ pub enum LowerError {
     #[error("shape calls nest more than {limit} deep")]
     #[diagnostic(
         code(showc::eval::too_deep),
-        help(
-            "a shape that calls itself needs a condition that stops it; check for unbounded recursion"
-        )
+        help("a shape that calls itself needs a condition that stops it; check for unbounded recursion")
     )]
     TooDeep {
         /// The limit.
@@ -598,11 +588,7 @@ pub enum LowerError {
     // ------------------------------------------------------------ lints
     /// A binding that nothing uses.
     #[error("`{name}` is never used")]
-    #[diagnostic(
-        code(showc::lint::unused),
-        severity(Warning),
-        help("remove it, or place it in a keyframe")
-    )]
+    #[diagnostic(code(showc::lint::unused), severity(Warning), help("remove it, or place it in a keyframe"))]
     Unused {
         /// The name.
         name: String,

@@ -95,13 +95,7 @@ impl<'p> Eval<'p> {
 
     /// Binds a local name (a show's `let`, a loop variable, a parameter).
     pub fn bind(&mut self, name: &str, value: Value, span: Span, lint: bool) {
-        self.locals.push(Local {
-            name: name.to_string(),
-            value,
-            span,
-            used: false,
-            lint,
-        });
+        self.locals.push(Local { name: name.to_string(), value, span, used: false, lint });
     }
 
     /// Where the local scope stands, to `unbind_to` later.
@@ -114,10 +108,7 @@ impl<'p> Eval<'p> {
     pub fn unbind_to(&mut self, mark: usize) {
         for l in self.locals.drain(mark..) {
             if l.lint && !l.used && !l.name.starts_with('_') {
-                self.errors.push(LowerError::Unused {
-                    name: l.name,
-                    span: l.span,
-                });
+                self.errors.push(LowerError::Unused { name: l.name, span: l.span });
             }
         }
     }
@@ -125,11 +116,7 @@ impl<'p> Eval<'p> {
     /// Whether a local was used (marks nothing).
     #[must_use]
     pub fn local_value(&self, name: &str) -> Option<&Value> {
-        self.locals
-            .iter()
-            .rev()
-            .find(|l| l.name == name)
-            .map(|l| &l.value)
+        self.locals.iter().rev().find(|l| l.name == name).map(|l| &l.value)
     }
 
     fn step(&mut self, span: Span) -> bool {
@@ -137,10 +124,7 @@ impl<'p> Eval<'p> {
         if self.steps > MAX_STEPS {
             if !self.out_of_steps {
                 self.out_of_steps = true;
-                self.errors.push(LowerError::Budget {
-                    limit: MAX_STEPS,
-                    span,
-                });
+                self.errors.push(LowerError::Budget { limit: MAX_STEPS, span });
             }
             return false;
         }
@@ -160,10 +144,7 @@ impl<'p> Eval<'p> {
             ExprKind::Str(s) => Value::Str(s.clone()),
             ExprKind::Colour(text) => match parse_colour(text) {
                 Some(c) => Value::Colour(c),
-                None => self.err(LowerError::BadColour {
-                    text: text.clone(),
-                    span: e.span,
-                }),
+                None => self.err(LowerError::BadColour { text: text.clone(), span: e.span }),
             },
             ExprKind::Path(segs) => self.path(segs, e.span),
             ExprKind::Intrinsic(id) => match Intrinsic::lookup(&id.name) {
@@ -173,11 +154,7 @@ impl<'p> Eval<'p> {
                     let help = did_you_mean(&id.name, names.iter().copied())
                         .map(|s| format!("did you mean `@{s}`?"))
                         .or_else(|| Some(format!("the built-ins are @{}", names.join(", @"))));
-                    self.err(LowerError::UnknownName {
-                        name: format!("@{}", id.name),
-                        span: e.span,
-                        help,
-                    })
+                    self.err(LowerError::UnknownName { name: format!("@{}", id.name), span: e.span, help })
                 }
             },
             ExprKind::Call { callee, args } => {
@@ -207,11 +184,7 @@ impl<'p> Eval<'p> {
                 let v = self.eval(a);
                 self.modify(v, m, a.span, *mspan)
             }
-            ExprKind::If {
-                cond,
-                then,
-                otherwise,
-            } => match self.eval(cond) {
+            ExprKind::If { cond, then, otherwise } => match self.eval(cond) {
                 Value::Bool(true) => self.body(then),
                 Value::Bool(false) => self.body(otherwise),
                 Value::Error => Value::Error,
@@ -232,15 +205,11 @@ impl<'p> Eval<'p> {
                                 constraint: format!("at most {MAX_LIST} long"),
                                 value: format!("{} long", b - a),
                                 span: iter.span,
-                                help: Some(
-                                    "a show needs tens or hundreds of parts, not more".into(),
-                                ),
+                                help: Some("a show needs tens or hundreds of parts, not more".into()),
                             });
                         }
                         #[allow(clippy::cast_precision_loss)]
-                        (a..b.max(a))
-                            .map(|i| Value::Num(i as f64, Dim::NONE))
-                            .collect()
+                        (a..b.max(a)).map(|i| Value::Num(i as f64, Dim::NONE)).collect()
                     }
                     Value::List(v) => v,
                     Value::Error => return Value::Error,
@@ -290,30 +259,16 @@ impl<'p> Eval<'p> {
         };
         match parse_unit(u) {
             Ok((scale, dim)) => Value::Num(value * scale, dim),
-            Err(UnitError::Unknown {
-                name,
-                offset,
-                suggestion,
-            }) => {
+            Err(UnitError::Unknown { name, offset, suggestion }) => {
                 #[allow(clippy::cast_possible_truncation)]
-                let s = Span::new(
-                    uspan.start + offset as u32,
-                    uspan.start + (offset + name.len()) as u32,
-                );
+                let s = Span::new(uspan.start + offset as u32, uspan.start + (offset + name.len()) as u32);
                 let known: Vec<&str> = crate::units::unit_names().collect();
                 let help = match suggestion {
                     Some(sug) => format!("did you mean `{sug}`? Units are {}", known.join(", ")),
-                    None => format!(
-                        "units are {} (and combinations such as m/s, m/s²)",
-                        known.join(", ")
-                    ),
+                    None => format!("units are {} (and combinations such as m/s, m/s²)", known.join(", ")),
                 };
                 let _ = span;
-                self.err(LowerError::UnknownUnit {
-                    unit: name,
-                    span: s,
-                    help: Some(help),
-                })
+                self.err(LowerError::UnknownUnit { unit: name, span: s, help: Some(help) })
             }
             Err(UnitError::BadPower { term }) => self.err(LowerError::UnknownUnit {
                 unit: term,
@@ -363,38 +318,22 @@ impl<'p> Eval<'p> {
             return Value::Builtin(b);
         }
         let help = self.unknown_help(name);
-        self.err(LowerError::UnknownName {
-            name: name.to_string(),
-            span,
-            help,
-        })
+        self.err(LowerError::UnknownName { name: name.to_string(), span, help })
     }
 
     fn unknown_help(&self, name: &str) -> Option<String> {
         let mut candidates: Vec<&str> = self.locals.iter().map(|l| l.name.as_str()).collect();
-        candidates.extend(
-            self.prog.modules[self.module]
-                .scope
-                .keys()
-                .map(String::as_str),
-        );
+        candidates.extend(self.prog.modules[self.module].scope.keys().map(String::as_str));
         candidates.extend(Builtin::ALL.iter().map(|(n, _)| *n));
         if let Some(s) = did_you_mean(name, candidates.iter().copied()) {
             return Some(format!("did you mean `{s}`?"));
         }
         if let Some(module) = stdlib::exporter(name) {
-            return Some(format!(
-                "`{name}` is in the standard library: add `import {module}::{name}`"
-            ));
+            return Some(format!("`{name}` is in the standard library: add `import {module}::{name}`"));
         }
         let std_names = stdlib::all_exports();
-        if let Some((module, s)) = std_names
-            .iter()
-            .find(|(_, n)| did_you_mean(name, [*n]).is_some())
-        {
-            return Some(format!(
-                "did you mean `{s}`? It is in `{module}`: add `import {module}::{s}`"
-            ));
+        if let Some((module, s)) = std_names.iter().find(|(_, n)| did_you_mean(name, [*n]).is_some()) {
+            return Some(format!("did you mean `{s}`? It is in `{module}`: add `import {module}::{s}`"));
         }
         None
     }
@@ -402,10 +341,7 @@ impl<'p> Eval<'p> {
     /// The value of a global item.
     pub fn global(&mut self, g: Global, span: Span) -> Value {
         self.used.insert((g.module, g.item));
-        let id = DefId {
-            module: g.module,
-            item: g.item,
-        };
+        let id = DefId { module: g.module, item: g.item };
         match &self.prog.modules[g.module].ast.items[g.item] {
             ast::Item::Vehicle(_) => Value::Vehicle(id),
             ast::Item::Shape(_) => Value::ShapeDef(id),
@@ -413,10 +349,7 @@ impl<'p> Eval<'p> {
                 match self.consts.get(&(g.module, g.item)) {
                     Some(ConstState::Done(v)) => return v.clone(),
                     Some(ConstState::Busy) => {
-                        return self.err(LowerError::DefinitionCycle {
-                            name: l.name.name.clone(),
-                            span,
-                        });
+                        return self.err(LowerError::DefinitionCycle { name: l.name.name.clone(), span });
                     }
                     None => {}
                 }
@@ -426,8 +359,7 @@ impl<'p> Eval<'p> {
                 let v = self.eval(&l.value);
                 self.module = saved_module;
                 self.locals = saved;
-                self.consts
-                    .insert((g.module, g.item), ConstState::Done(v.clone()));
+                self.consts.insert((g.module, g.item), ConstState::Done(v.clone()));
                 v
             }
             _ => Value::Error,
@@ -460,11 +392,7 @@ impl<'p> Eval<'p> {
                                 d0.describe()
                             ));
                             let err = if *d == Dim::NONE {
-                                LowerError::MissingUnit {
-                                    expected: d0.describe(),
-                                    span: e.span,
-                                    help,
-                                }
+                                LowerError::MissingUnit { expected: d0.describe(), span: e.span, help }
                             } else {
                                 LowerError::UnitMismatch {
                                     expected: d0.describe(),
@@ -495,15 +423,9 @@ impl<'p> Eval<'p> {
     #[allow(clippy::too_many_lines)]
     fn binary(&mut self, op: BinOp, a: Value, b: Value, sa: Span, sb: Span, span: Span) -> Value {
         use Value::{Bool, Colour, Error, Num, Vector};
-        let mismatch =
-            |this: &mut Self, expected: String, found: &Value, at: Span, help: Option<String>| {
-                this.err(LowerError::TypeMismatch {
-                    expected,
-                    found: found.describe(),
-                    span: at,
-                    help,
-                })
-            };
+        let mismatch = |this: &mut Self, expected: String, found: &Value, at: Span, help: Option<String>| {
+            this.err(LowerError::TypeMismatch { expected, found: found.describe(), span: at, help })
+        };
         let v = match (op, &a, &b) {
             (_, Error, _) | (_, _, Error) => return Error,
             (BinOp::Add | BinOp::Sub, Num(x, dx), Num(y, dy)) => {
@@ -526,14 +448,8 @@ impl<'p> Eval<'p> {
             (BinOp::Mul, Num(k, dk), Vector(v, dv)) | (BinOp::Mul, Vector(v, dv), Num(k, dk)) => {
                 Vector(v.iter().map(|c| c * k).collect(), dv.mul(*dk))
             }
-            (BinOp::Mul, Colour(c), Num(k, d)) | (BinOp::Mul, Num(k, d), Colour(c))
-                if *d == Dim::NONE =>
-            {
-                Colour([
-                    (c[0] * k).clamp(0.0, 1.0),
-                    (c[1] * k).clamp(0.0, 1.0),
-                    (c[2] * k).clamp(0.0, 1.0),
-                ])
+            (BinOp::Mul, Colour(c), Num(k, d)) | (BinOp::Mul, Num(k, d), Colour(c)) if *d == Dim::NONE => {
+                Colour([(c[0] * k).clamp(0.0, 1.0), (c[1] * k).clamp(0.0, 1.0), (c[2] * k).clamp(0.0, 1.0)])
             }
             (BinOp::Div, Num(x, dx), Num(y, dy)) => {
                 if *y == 0.0 {
@@ -593,11 +509,7 @@ impl<'p> Eval<'p> {
                     });
                 }
             }
-            (
-                BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne,
-                Num(x, dx),
-                Num(y, dy),
-            ) => {
+            (BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne, Num(x, dx), Num(y, dy)) => {
                 if dx != dy {
                     return self.err(add_mismatch(op, *dx, *dy, sb));
                 }
@@ -636,11 +548,7 @@ impl<'p> Eval<'p> {
                 Value::Range(*x as i64, *y as i64)
             }
             (BinOp::And | BinOp::Or, x, y) => {
-                let (bad, at) = if matches!(x, Bool(_)) {
-                    (y, sb)
-                } else {
-                    (x, sa)
-                };
+                let (bad, at) = if matches!(x, Bool(_)) { (y, sb) } else { (x, sa) };
                 return mismatch(self, "a true/false value".into(), bad, at, None);
             }
             _ => {
@@ -659,14 +567,12 @@ impl<'p> Eval<'p> {
                 value: fmt_num(x),
                 help: Some("the numbers are too large; use smaller values".into()),
             }),
-            Vector(ref c, _) if c.iter().any(|x| !x.is_finite()) => {
-                self.err(LowerError::NotFinite {
-                    what: "this vector".into(),
-                    span,
-                    value: "a non-finite component".into(),
-                    help: None,
-                })
-            }
+            Vector(ref c, _) if c.iter().any(|x| !x.is_finite()) => self.err(LowerError::NotFinite {
+                what: "this vector".into(),
+                span,
+                value: "a non-finite component".into(),
+                help: None,
+            }),
             v => v,
         }
     }
@@ -678,11 +584,7 @@ impl<'p> Eval<'p> {
             (UnOp::Neg, Value::Vector(c, d)) => Value::Vector(c.iter().map(|x| -x).collect(), d),
             (UnOp::Not, Value::Bool(b)) => Value::Bool(!b),
             (op, v) => self.err(LowerError::TypeMismatch {
-                expected: if op == UnOp::Neg {
-                    "a number or a vector".into()
-                } else {
-                    "a true/false value".into()
-                },
+                expected: if op == UnOp::Neg { "a number or a vector".into() } else { "a true/false value".into() },
                 found: v.describe(),
                 span,
                 help: None,
@@ -736,11 +638,7 @@ impl<'p> Eval<'p> {
                 help: Some(format!(
                     "`{}` applies to shapes{}",
                     m.keyword(),
-                    if matches!(m, Modifier::At(_)) {
-                        " and layouts"
-                    } else {
-                        ""
-                    }
+                    if matches!(m, Modifier::At(_)) { " and layouts" } else { "" }
                 )),
             });
         };
@@ -758,14 +656,10 @@ impl<'p> Eval<'p> {
             },
             (Modifier::Rotate(_), Some((a, s))) => match a {
                 Value::Num(x, Dim::ANGLE) => ShapeVal::Rotate([0.0, 0.0, x], inner),
-                Value::Vector(c, Dim::ANGLE) if c.len() == 3 => {
-                    ShapeVal::Rotate([c[0], c[1], c[2]], inner)
-                }
+                Value::Vector(c, Dim::ANGLE) if c.len() == 3 => ShapeVal::Rotate([c[0], c[1], c[2]], inner),
                 Value::Num(_, d) | Value::Vector(_, d) if d != Dim::ANGLE => {
                     let mut e = unit_error(Dim::ANGLE, d, s);
-                    if let LowerError::MissingUnit { help, .. }
-                    | LowerError::UnitMismatch { help, .. } = &mut e
-                    {
+                    if let LowerError::MissingUnit { help, .. } | LowerError::UnitMismatch { help, .. } = &mut e {
                         *help = Some("rotate by an angle about Z (`rotate 30 deg`) or by angles about X, Y, Z (`rotate (0 deg, 90 deg, 0 deg)`)".into());
                     }
                     return self.err(e);
@@ -788,10 +682,7 @@ impl<'p> Eval<'p> {
                             expected: "a plain factor".into(),
                             found: d.describe(),
                             span: s,
-                            help: Some(
-                                "scale by a factor without unit: `scale 2` or `scale (1, 1, 2)`"
-                                    .into(),
-                            ),
+                            help: Some("scale by a factor without unit: `scale 2` or `scale (1, 1, 2)`".into()),
                         });
                     }
                     other => {
@@ -828,24 +719,18 @@ impl<'p> Eval<'p> {
             Value::ShapeDef(id) => self.call_shape(id, args, span),
             Value::Builtin(b) => self.call_builtin(b, args, span),
             Value::Intrinsic(i) => self.call_intrinsic(i, args, span),
+            Value::Shape(s) if has_instance(&s) => self.recall(s, callee, args, span),
             other => {
                 let name = match &callee.kind {
                     ExprKind::Path(p) => segs_name(p),
                     _ => "this".into(),
                 };
                 let help = match other {
-                    Value::Shape(_) => Some(format!(
-                        "`{name}` is already a shape: use it without parentheses"
-                    )),
+                    Value::Shape(_) => Some(format!("`{name}` is already a shape: use it without parentheses")),
                     Value::Vehicle(_) => Some("vehicles are used in `fleet N × vehicle`".into()),
                     _ => None,
                 };
-                self.err(LowerError::NotCallable {
-                    name,
-                    what: other.describe(),
-                    span: callee.span,
-                    help,
-                })
+                self.err(LowerError::NotCallable { name, what: other.describe(), span: callee.span, help })
             }
         }
     }
@@ -881,10 +766,7 @@ impl<'p> Eval<'p> {
                 }
                 Some(n) => match params.iter().position(|p| *p == n.name) {
                     Some(i) if slots[i].is_some() => {
-                        self.errors.push(LowerError::DuplicateArgument {
-                            name: n.name.clone(),
-                            span: n.span,
-                        });
+                        self.errors.push(LowerError::DuplicateArgument { name: n.name.clone(), span: n.span });
                         ok = false;
                     }
                     Some(i) => slots[i] = Some((v, a.value.span)),
@@ -937,10 +819,7 @@ impl<'p> Eval<'p> {
         span: Span,
     ) -> Value {
         if self.depth >= MAX_CALL_DEPTH {
-            return self.err(LowerError::TooDeep {
-                limit: MAX_CALL_DEPTH,
-                span,
-            });
+            return self.err(LowerError::TooDeep { limit: MAX_CALL_DEPTH, span });
         }
         let mut values = Vec::with_capacity(def.params.len());
         let mut ok = true;
@@ -953,11 +832,7 @@ impl<'p> Eval<'p> {
                         let help = did_you_mean(&t.name, TYPE_NAMES.iter().copied())
                             .map(|s| format!("did you mean `{s}`?"))
                             .or_else(|| Some(format!("the types are {}", TYPE_NAMES.join(", "))));
-                        self.errors.push(LowerError::UnknownType {
-                            name: t.name.clone(),
-                            span: t.span,
-                            help,
-                        });
+                        self.errors.push(LowerError::UnknownType { name: t.name.clone(), span: t.span, help });
                         ok = false;
                         Ty::Any
                     }
@@ -968,12 +843,7 @@ impl<'p> Eval<'p> {
                 None => match &p.default {
                     Some(d) => (self.eval(d), d.span),
                     None => {
-                        let help = Some(format!(
-                            "give it: `{}({}: {})`",
-                            def.name.name,
-                            p.name.name,
-                            ty.example()
-                        ));
+                        let help = Some(format!("give it: `{}({}: {})`", def.name.name, p.name.name, ty.example()));
                         self.errors.push(LowerError::MissingArgument {
                             callee: def.name.name.clone(),
                             name: p.name.name.clone(),
@@ -1010,13 +880,7 @@ impl<'p> Eval<'p> {
                 body: Box::new(s),
             }),
             Value::List(items) if items.iter().all(|v| matches!(v, Value::Shape(_))) => {
-                let parts = items.into_iter().filter_map(|v| {
-                    if let Value::Shape(s) = v {
-                        Some(s)
-                    } else {
-                        None
-                    }
-                });
+                let parts = items.into_iter().filter_map(|v| if let Value::Shape(s) = v { Some(s) } else { None });
                 Value::Shape(ShapeVal::Instance {
                     def: id,
                     name: def.name.name.clone(),
@@ -1034,18 +898,47 @@ impl<'p> Eval<'p> {
         }
     }
 
+    /// Calls a configured shape again with some parameters changed
+    /// (`walker(stride: 20 deg)` where `walker = human(height: 10 m) color
+    /// #fff`): the other arguments and the modifiers around the call stay.
+    fn recall(&mut self, s: ShapeVal, callee: &Expr, args: &[ast::Arg], span: Span) -> Value {
+        let wrap = |v: Value, f: &dyn Fn(Box<ShapeVal>) -> ShapeVal| match v {
+            Value::Shape(inner) => Value::Shape(f(Box::new(inner))),
+            other => other,
+        };
+        match s {
+            ShapeVal::Instance { def, args: old, .. } => {
+                let ast::Item::Shape(d) = &self.prog.modules[def.module].ast.items[def.item] else {
+                    return Value::Error;
+                };
+                let names: Vec<&str> = d.params.iter().map(|p| p.name.name.as_str()).collect();
+                let Some(slots) = self.bind_args(&d.name.name, &names, args, span) else { return Value::Error };
+                let new: Vec<(Value, Span)> =
+                    old.into_iter().zip(slots).map(|(o, n)| n.unwrap_or((o, span))).collect();
+                self.reapply_spanned(def, new, span)
+            }
+            ShapeVal::Translate(o, inner) => {
+                wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Translate(o, b))
+            }
+            ShapeVal::Rotate(a, inner) => wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Rotate(a, b)),
+            ShapeVal::Scale(k, inner) => wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Scale(k, b)),
+            ShapeVal::Colour(c, inner) => wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Colour(c, b)),
+            ShapeVal::Dark(inner) => wrap(self.recall(*inner, callee, args, span), &ShapeVal::Dark),
+            ShapeVal::Prim(_) | ShapeVal::Union(_) => Value::Error,
+        }
+    }
+
     /// Re-evaluates a shape definition with given argument values (used to
     /// interpolate a keyframe by its parameters).
     pub fn reapply(&mut self, id: DefId, args: Vec<Value>, span: Span) -> Value {
+        self.reapply_spanned(id, args.into_iter().map(|v| (v, span)).collect(), span)
+    }
+
+    fn reapply_spanned(&mut self, id: DefId, args: Vec<(Value, Span)>, span: Span) -> Value {
         let ast::Item::Shape(def) = &self.prog.modules[id.module].ast.items[id.item] else {
             return Value::Error;
         };
-        let given = def
-            .params
-            .iter()
-            .zip(args)
-            .map(|(p, v)| Some((v, span, p)))
-            .collect();
+        let given = def.params.iter().zip(args).map(|(p, (v, s))| Some((v, s, p))).collect();
         let saved = std::mem::take(&mut self.locals);
         let saved_module = std::mem::replace(&mut self.module, id.module);
         let out = self.apply_shape(id, def, given, span);
@@ -1095,10 +988,7 @@ impl<'p> Eval<'p> {
                         return self.err(LowerError::OutOfRange {
                             what: format!("every part of `{pname}`"),
                             constraint: "greater than 0".into(),
-                            value: format!(
-                                "({})",
-                                c.iter().map(|x| fmt_num(*x)).collect::<Vec<_>>().join(", ")
-                            ),
+                            value: format!("({})", c.iter().map(|x| fmt_num(*x)).collect::<Vec<_>>().join(", ")),
                             span: vs,
                             help: None,
                         });
@@ -1137,10 +1027,7 @@ impl<'p> Eval<'p> {
                 if let Err(e) = self.files.check_text(&text, ts) {
                     return self.err(e);
                 }
-                Shape::Text {
-                    text,
-                    size: nums.first().copied().unwrap_or(1.0),
-                }
+                Shape::Text { text, size: nums.first().copied().unwrap_or(1.0) }
             }
             Intrinsic::Svg | Intrinsic::Mesh => {
                 let Some((file, fs)) = strs.into_iter().next() else {
@@ -1149,23 +1036,19 @@ impl<'p> Eval<'p> {
                 let path = resolve(dir.as_ref(), &file);
                 let size = nums.first().copied().unwrap_or(1.0);
                 let res = if i == Intrinsic::Svg {
-                    self.files
-                        .check_svg(&path, &file, fs)
-                        .map(|sha256| Shape::Svg {
-                            path: path.to_string_lossy().into_owned(),
-                            sha256,
-                            height: size,
-                        })
+                    self.files.check_svg(&path, &file, fs).map(|sha256| Shape::Svg {
+                        path: path.to_string_lossy().into_owned(),
+                        sha256,
+                        height: size,
+                    })
                 } else {
-                    self.files
-                        .check_mesh(&path, &file, fs)
-                        .map(|(format, sha256)| Shape::Mesh {
-                            path: path.to_string_lossy().into_owned(),
-                            format,
-                            sha256,
-                            size: Some(size),
-                            centre: flag,
-                        })
+                    self.files.check_mesh(&path, &file, fs).map(|(format, sha256)| Shape::Mesh {
+                        path: path.to_string_lossy().into_owned(),
+                        format,
+                        sha256,
+                        size: Some(size),
+                        centre: flag,
+                    })
                 };
                 match res {
                     Ok(s) => s,
@@ -1187,24 +1070,15 @@ impl<'p> Eval<'p> {
             return self.grid(args, span);
         }
         if args.iter().any(|a| a.name.is_some()) && !matches!(b, Builtin::Grid) {
-            let a = args
-                .iter()
-                .find(|a| a.name.is_some())
-                .map_or(span, |a| a.span);
+            let a = args.iter().find(|a| a.name.is_some()).map_or(span, |a| a.span);
             return self.err(LowerError::UnknownArgument {
                 callee: name.to_string(),
-                name: args
-                    .iter()
-                    .find_map(|a| a.name.as_ref().map(|n| n.name.clone()))
-                    .unwrap_or_default(),
+                name: args.iter().find_map(|a| a.name.as_ref().map(|n| n.name.clone())).unwrap_or_default(),
                 span: a,
                 help: Some(format!("`{name}` takes its arguments by position")),
             });
         }
-        let vals: Vec<(Value, Span)> = args
-            .iter()
-            .map(|a| (self.eval(&a.value), a.value.span))
-            .collect();
+        let vals: Vec<(Value, Span)> = args.iter().map(|a| (self.eval(&a.value), a.value.span)).collect();
         if vals.iter().any(|(v, _)| matches!(v, Value::Error)) {
             return Value::Error;
         }
@@ -1225,10 +1099,7 @@ impl<'p> Eval<'p> {
                     callee: name.to_string(),
                     name: format!("argument {}", vals.len() + 1),
                     span,
-                    help: Some(format!(
-                        "`{name}` takes {n} argument{}",
-                        if n == 1 { "" } else { "s" }
-                    )),
+                    help: Some(format!("`{name}` takes {n} argument{}", if n == 1 { "" } else { "s" })),
                 }
             };
             this.errors.push(e);
@@ -1287,14 +1158,7 @@ impl<'p> Eval<'p> {
                         help: None,
                     });
                 }
-                Value::Num(
-                    if b == Builtin::Asin {
-                        x.asin()
-                    } else {
-                        x.acos()
-                    },
-                    Dim::ANGLE,
-                )
+                Value::Num(if b == Builtin::Asin { x.asin() } else { x.acos() }, Dim::ANGLE)
             }
             Builtin::Atan2 => {
                 if !arity(self, 2) {
@@ -1331,9 +1195,7 @@ impl<'p> Eval<'p> {
                         match d.sqrt() {
                             Some(r) => Value::Num(x.sqrt(), r),
                             None => self.err(LowerError::UnitMismatch {
-                                expected:
-                                    "a quantity with a square root (m², s², or a plain number)"
-                                        .into(),
+                                expected: "a quantity with a square root (m², s², or a plain number)".into(),
                                 found: d.describe(),
                                 span: vals[0].1,
                                 help: None,
@@ -1546,9 +1408,7 @@ impl<'p> Eval<'p> {
             Some((Value::Vector(c, Dim::LENGTH), _)) if c.len() == 2 => [c[0], c[1]],
             Some((v, s)) => {
                 let e = match v {
-                    Value::Num(_, d) | Value::Vector(_, d) if d != Dim::LENGTH => {
-                        unit_error(Dim::LENGTH, d, s)
-                    }
+                    Value::Num(_, d) | Value::Vector(_, d) if d != Dim::LENGTH => unit_error(Dim::LENGTH, d, s),
                     Value::Error => return Value::Error,
                     other => LowerError::TypeMismatch {
                         expected: "a length or (x, y) lengths".into(),
@@ -1560,20 +1420,15 @@ impl<'p> Eval<'p> {
                 return self.err(e);
             }
         };
-        let spacing_span = args
-            .iter()
-            .find(|a| a.name.as_ref().is_some_and(|n| n.name == "spacing"))
-            .map_or(span, |a| a.span);
+        let spacing_span =
+            args.iter().find(|a| a.name.as_ref().is_some_and(|n| n.name == "spacing")).map_or(span, |a| a.span);
         if spacing.iter().any(|x| *x <= 0.0) {
             return self.err(LowerError::OutOfRange {
                 what: "a grid's spacing".into(),
                 constraint: "greater than 0".into(),
                 value: format!("{} m", fmt_num(spacing[0].min(spacing[1]))),
                 span: spacing_span,
-                help: Some(
-                    "vehicles on the ground need room: a spacing of at least twice their radius"
-                        .into(),
-                ),
+                help: Some("vehicles on the ground need room: a spacing of at least twice their radius".into()),
             });
         }
         let mut dims = [None, None];
@@ -1596,13 +1451,20 @@ impl<'p> Eval<'p> {
                 }
             }
         }
-        Value::Layout(LayoutVal::Grid {
-            rows: dims[0],
-            cols: dims[1],
-            spacing,
-            origin: [0.0; 3],
-            span,
-        })
+        Value::Layout(LayoutVal::Grid { rows: dims[0], cols: dims[1], spacing, origin: [0.0; 3], span })
+    }
+}
+
+/// Whether a shape is a call of a definition under modifiers only.
+fn has_instance(s: &ShapeVal) -> bool {
+    match s {
+        ShapeVal::Instance { .. } => true,
+        ShapeVal::Translate(_, i)
+        | ShapeVal::Rotate(_, i)
+        | ShapeVal::Scale(_, i)
+        | ShapeVal::Colour(_, i)
+        | ShapeVal::Dark(i) => has_instance(i),
+        ShapeVal::Prim(_) | ShapeVal::Union(_) => false,
     }
 }
 
@@ -1615,42 +1477,19 @@ fn resolve(dir: Option<&PathBuf>, file: &str) -> PathBuf {
 }
 
 fn segs_name(segs: &[ast::Ident]) -> String {
-    segs.iter()
-        .map(|s| s.name.as_str())
-        .collect::<Vec<_>>()
-        .join("::")
+    segs.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join("::")
 }
 
 fn signature(callee: &str, params: &[&str]) -> String {
-    format!(
-        "`{callee}` takes: {}",
-        if params.is_empty() {
-            "nothing".to_string()
-        } else {
-            params.join(", ")
-        }
-    )
+    format!("`{callee}` takes: {}", if params.is_empty() { "nothing".to_string() } else { params.join(", ") })
 }
 
 fn add_mismatch(op: BinOp, a: Dim, b: Dim, span: Span) -> LowerError {
-    let help = Some(format!(
-        "`{}` needs both sides of one kind; the left is {}",
-        op.symbol(),
-        a.describe()
-    ));
+    let help = Some(format!("`{}` needs both sides of one kind; the left is {}", op.symbol(), a.describe()));
     if b == Dim::NONE {
-        LowerError::MissingUnit {
-            expected: a.describe(),
-            span,
-            help,
-        }
+        LowerError::MissingUnit { expected: a.describe(), span, help }
     } else {
-        LowerError::UnitMismatch {
-            expected: a.describe(),
-            found: b.describe(),
-            span,
-            help,
-        }
+        LowerError::UnitMismatch { expected: a.describe(), found: b.describe(), span, help }
     }
 }
 

@@ -41,10 +41,7 @@ impl ShapeFiles {
                 help: Some("write the letters to draw: `text(\"HELLO\")`".into()),
             });
         }
-        if let Some(c) = text
-            .chars()
-            .find(|c| crate::geom::font::glyph(*c).is_none() && *c != '\n')
-        {
+        if let Some(c) = text.chars().find(|c| crate::geom::font::glyph(*c).is_none() && *c != '\n') {
             return Err(LowerError::InvalidShapeFile {
                 what: "text".into(),
                 reason: format!("the built-in font has no glyph for {c:?}"),
@@ -59,16 +56,10 @@ impl ShapeFiles {
     ///
     /// # Errors
     /// The file cannot be read or holds no closed path.
-    pub fn check_svg(
-        &mut self,
-        path: &Path,
-        written: &str,
-        span: Span,
-    ) -> Result<String, LowerError> {
+    pub fn check_svg(&mut self, path: &Path, written: &str, span: Span) -> Result<String, LowerError> {
         let res = self.svgs.entry(path.to_path_buf()).or_insert_with(|| {
             let bytes = read_bytes(path)?;
-            let text = String::from_utf8(bytes.clone())
-                .map_err(|_| "the file is not UTF-8 text".to_string())?;
+            let text = String::from_utf8(bytes.clone()).map_err(|_| "the file is not UTF-8 text".to_string())?;
             let polys = crate::geom::svg::load_svg(&text).map_err(|e| e.to_string())?;
             if polys.is_empty() {
                 return Err("the drawing has no filled path, polygon or basic shape".into());
@@ -79,7 +70,10 @@ impl ShapeFiles {
             what: format!("`{written}`"),
             reason,
             span,
-            help: Some("svg() draws the filled paths of an SVG file; check the path and that it holds <path d=...> elements".into()),
+            help: Some(
+                "svg() draws the filled paths of an SVG file; check the path and that it holds <path d=...> elements"
+                    .into(),
+            ),
         })
     }
 
@@ -89,12 +83,7 @@ impl ShapeFiles {
     /// # Errors
     /// Unknown format, unreadable file, or a mesh that is not a closed,
     /// consistently oriented solid.
-    pub fn check_mesh(
-        &mut self,
-        path: &Path,
-        written: &str,
-        span: Span,
-    ) -> Result<(MeshFormat, String), LowerError> {
+    pub fn check_mesh(&mut self, path: &Path, written: &str, span: Span) -> Result<(MeshFormat, String), LowerError> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
         let Some(gformat) = crate::geom::mesh::MeshFormat::from_extension(ext) else {
             return Err(LowerError::InvalidShapeFile {

@@ -70,10 +70,7 @@ impl Intrinsic {
     /// Its name, with `@`.
     #[must_use]
     pub fn name(self) -> String {
-        let n = Self::ALL
-            .iter()
-            .find(|(_, i)| *i == self)
-            .map_or("?", |(n, _)| n);
+        let n = Self::ALL.iter().find(|(_, i)| *i == self).map_or("?", |(n, _)| n);
         format!("@{n}")
     }
 
@@ -94,11 +91,7 @@ impl Intrinsic {
             }
             Intrinsic::Text => vec![("text", Ty::Str, false), ("size", L, true)],
             Intrinsic::Svg => vec![("file", Ty::Str, false), ("height", L, true)],
-            Intrinsic::Mesh => vec![
-                ("file", Ty::Str, false),
-                ("size", L, true),
-                ("centre", Ty::Bool, false),
-            ],
+            Intrinsic::Mesh => vec![("file", Ty::Str, false), ("size", L, true), ("centre", Ty::Bool, false)],
         }
     }
 
@@ -106,42 +99,18 @@ impl Intrinsic {
     /// `nums` holds the scalar and vector arguments flattened in order.
     #[must_use]
     pub fn build(self, nums: &[f64]) -> Option<Shape> {
-        let v3 = |i: usize| -> Option<[f64; 3]> {
-            Some([*nums.get(i)?, *nums.get(i + 1)?, *nums.get(i + 2)?])
-        };
+        let v3 = |i: usize| -> Option<[f64; 3]> { Some([*nums.get(i)?, *nums.get(i + 1)?, *nums.get(i + 2)?]) };
         Some(match self {
-            Intrinsic::Sphere => Shape::Sphere {
-                radius: *nums.first()?,
-            },
+            Intrinsic::Sphere => Shape::Sphere { radius: *nums.first()? },
             Intrinsic::Box => Shape::Box { size: v3(0)? },
-            Intrinsic::Cylinder => Shape::Cylinder {
-                radius: *nums.first()?,
-                height: *nums.get(1)?,
-            },
-            Intrinsic::Capsule => Shape::Capsule {
-                from: v3(0)?,
-                to: v3(3)?,
-                radius: *nums.get(6)?,
-            },
-            Intrinsic::Torus => Shape::Torus {
-                major: *nums.first()?,
-                minor: *nums.get(1)?,
-            },
-            Intrinsic::Cone => Shape::Cone {
-                radius: *nums.first()?,
-                height: *nums.get(1)?,
-            },
+            Intrinsic::Cylinder => Shape::Cylinder { radius: *nums.first()?, height: *nums.get(1)? },
+            Intrinsic::Capsule => Shape::Capsule { from: v3(0)?, to: v3(3)?, radius: *nums.get(6)? },
+            Intrinsic::Torus => Shape::Torus { major: *nums.first()?, minor: *nums.get(1)? },
+            Intrinsic::Cone => Shape::Cone { radius: *nums.first()?, height: *nums.get(1)? },
             Intrinsic::Point => Shape::Point,
-            Intrinsic::Line => Shape::Line {
-                from: v3(0)?,
-                to: v3(3)?,
-            },
-            Intrinsic::Rect => Shape::Rect {
-                size: [*nums.first()?, *nums.get(1)?],
-            },
-            Intrinsic::Disc => Shape::Disc {
-                radius: *nums.first()?,
-            },
+            Intrinsic::Line => Shape::Line { from: v3(0)?, to: v3(3)? },
+            Intrinsic::Rect => Shape::Rect { size: [*nums.first()?, *nums.get(1)?] },
+            Intrinsic::Disc => Shape::Disc { radius: *nums.first()? },
             Intrinsic::Polygon | Intrinsic::Text | Intrinsic::Svg | Intrinsic::Mesh => return None,
         })
     }

@@ -35,28 +35,15 @@ use crate::syntax::ast;
 pub fn lower(prog: &Program) -> (Option<ir::Show>, Diagnostics) {
     let mut diags = Diagnostics::default();
     let main = &prog.modules[prog.main];
-    let shows: Vec<&ast::ShowDef> = main
-        .ast
-        .items
-        .iter()
-        .filter_map(|i| {
-            if let ast::Item::Show(s) = i {
-                Some(s)
-            } else {
-                None
-            }
-        })
-        .collect();
+    let shows: Vec<&ast::ShowDef> =
+        main.ast.items.iter().filter_map(|i| if let ast::Item::Show(s) = i { Some(s) } else { None }).collect();
     let Some(show) = shows.first() else {
         let f = prog.sources.file(main.file);
         diags.push(LowerError::NoShow { span: f.span(0, 0) });
         return (None, diags);
     };
     for extra in &shows[1..] {
-        diags.push(LowerError::MultipleShows {
-            span: extra.title.span,
-            first: show.title.span,
-        });
+        diags.push(LowerError::MultipleShows { span: extra.title.span, first: show.title.span });
     }
     let mut ev = eval::Eval::new(prog);
     let out = show::lower_show(&mut ev, show);
@@ -76,10 +63,7 @@ pub fn check_library(prog: &Program) -> Diagnostics {
     let mut ev = eval::Eval::new(prog);
     let main = &prog.modules[prog.main];
     for (i, item) in main.ast.items.iter().enumerate() {
-        let id = value::DefId {
-            module: prog.main,
-            item: i,
-        };
+        let id = value::DefId { module: prog.main, item: i };
         match item {
             ast::Item::Vehicle(_) => {
                 let _ = vehicle::lower_vehicle(&mut ev, id, 0);
@@ -87,20 +71,13 @@ pub fn check_library(prog: &Program) -> Diagnostics {
             ast::Item::Shape(s) if s.params.iter().all(|p| p.default.is_some()) => {
                 let _ = ev.call(
                     value::Value::ShapeDef(id),
-                    &ast::Expr {
-                        kind: ast::ExprKind::Error,
-                        span: s.name.span,
-                    },
+                    &ast::Expr { kind: ast::ExprKind::Error, span: s.name.span },
                     &[],
                     s.name.span,
                 );
             }
             ast::Item::Let(l) => {
-                let g = program::Global {
-                    module: prog.main,
-                    item: i,
-                    span: l.name.span,
-                };
+                let g = program::Global { module: prog.main, item: i, span: l.name.span };
                 let _ = ev.global(g, l.name.span);
             }
             _ => {}
@@ -115,10 +92,7 @@ pub fn check_library(prog: &Program) -> Diagnostics {
 }
 
 fn is_warning(e: &LowerError) -> bool {
-    matches!(
-        e,
-        LowerError::OffGrid { .. } | LowerError::Unused { .. } | LowerError::Unchanged { .. }
-    )
+    matches!(e, LowerError::OffGrid { .. } | LowerError::Unused { .. } | LowerError::Unchanged { .. })
 }
 
 /// Warns about shapes and constants of the main file that nothing uses.
@@ -131,10 +105,7 @@ fn lint_unused_items(prog: &Program, used: &BTreeSet<(usize, usize)>, out: &mut 
             _ => continue,
         };
         if !used.contains(&(prog.main, i)) && !name.name.starts_with('_') && !name.name.is_empty() {
-            out.push(LowerError::Unused {
-                name: name.name.clone(),
-                span: name.span,
-            });
+            out.push(LowerError::Unused { name: name.name.clone(), span: name.span });
         }
     }
 }

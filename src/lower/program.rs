@@ -72,16 +72,9 @@ pub fn load(name: &str, text: String, dir: Option<PathBuf>) -> (Program, Diagnos
         stack: vec![],
         diags: Diagnostics::default(),
     };
-    let key = dir.as_ref().map_or_else(
-        || name.to_string(),
-        |d| d.join(name).to_string_lossy().into_owned(),
-    );
+    let key = dir.as_ref().map_or_else(|| name.to_string(), |d| d.join(name).to_string_lossy().into_owned());
     let main = l.add_module(key, name.to_string(), text, dir);
-    let program = Program {
-        sources: l.sources,
-        modules: l.modules,
-        main,
-    };
+    let program = Program { sources: l.sources, modules: l.modules, main };
     (program, l.diags)
 }
 
@@ -91,12 +84,8 @@ pub fn load(name: &str, text: String, dir: Option<PathBuf>) -> (Program, Diagnos
 /// A message saying why it cannot be used.
 pub fn read_text(path: &Path) -> Result<String, String> {
     let bytes = read_bytes(path)?;
-    String::from_utf8(bytes).map_err(|e| {
-        format!(
-            "not UTF-8 text (invalid byte at offset {})",
-            e.utf8_error().valid_up_to()
-        )
-    })
+    String::from_utf8(bytes)
+        .map_err(|e| format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
 }
 
 /// Reads a file's bytes, refusing folders and files over the size limit.
@@ -109,10 +98,7 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>, String> {
         return Err("it is a folder, not a file".into());
     }
     if meta.len() > MAX_IMPORT_BYTES {
-        return Err(format!(
-            "it is {} bytes; the limit is {MAX_IMPORT_BYTES}",
-            meta.len()
-        ));
+        return Err(format!("it is {} bytes; the limit is {MAX_IMPORT_BYTES}", meta.len()));
     }
     std::fs::read(path).map_err(|e| io_reason(&e))
 }
@@ -128,13 +114,7 @@ pub fn io_reason(e: &std::io::Error) -> String {
 }
 
 impl Loader {
-    fn add_module(
-        &mut self,
-        key: String,
-        name: String,
-        text: String,
-        dir: Option<PathBuf>,
-    ) -> usize {
+    fn add_module(&mut self, key: String, name: String, text: String, dir: Option<PathBuf>) -> usize {
         let file = self.sources.add(name.clone(), text);
         let (ast, errors) = syntax::parse(self.sources.file(file));
         for e in errors {
@@ -155,42 +135,18 @@ impl Loader {
             }
             if let Some(&prev) = own.get(&name.name) {
                 let first = item_name_span(&ast.items[prev]);
-                self.diags.push(LowerError::Duplicate {
-                    name: name.name.clone(),
-                    span: name.span,
-                    first,
-                });
+                self.diags.push(LowerError::Duplicate { name: name.name.clone(), span: name.span, first });
                 continue;
             }
             own.insert(name.name.clone(), i);
-            scope.insert(
-                name.name.clone(),
-                Global {
-                    module: idx,
-                    item: i,
-                    span: name.span,
-                },
-            );
+            scope.insert(name.name.clone(), Global { module: idx, item: i, span: name.span });
         }
         let imports: Vec<ast::Import> = ast
             .items
             .iter()
-            .filter_map(|i| {
-                if let ast::Item::Import(im) = i {
-                    Some(im.clone())
-                } else {
-                    None
-                }
-            })
+            .filter_map(|i| if let ast::Item::Import(im) = i { Some(im.clone()) } else { None })
             .collect();
-        self.modules.push(Module {
-            name,
-            file,
-            ast,
-            dir,
-            scope,
-            own,
-        });
+        self.modules.push(Module { name, file, ast, dir, scope, own });
         self.by_key.insert(key.clone(), idx);
         self.stack.push(key);
         for im in imports {
@@ -209,10 +165,7 @@ impl Loader {
                 // `import std::shapes::sphere` names one item by its path.
                 let what = match (&im.what, rest) {
                     (ast::ImportWhat::Single, Some(id)) => {
-                        ast::ImportWhat::List(vec![ast::ImportName {
-                            name: id.clone(),
-                            alias: None,
-                        }])
+                        ast::ImportWhat::List(vec![ast::ImportName { name: id.clone(), alias: None }])
                     }
                     (w, _) => w.clone(),
                 };
@@ -237,39 +190,17 @@ impl Loader {
                     return;
                 }
                 let first = prev.span;
-                l.diags.push(LowerError::Duplicate {
-                    name: local.name.clone(),
-                    span: local.span,
-                    first,
-                });
+                l.diags.push(LowerError::Duplicate { name: local.name.clone(), span: local.span, first });
                 return;
             }
-            m.scope.insert(
-                local.name.clone(),
-                Global {
-                    span: local.span,
-                    ..g
-                },
-            );
+            m.scope.insert(local.name.clone(), Global { span: local.span, ..g });
         };
         match what {
             ast::ImportWhat::Glob(span) => {
-                let own: Vec<(String, usize)> = self.modules[target]
-                    .own
-                    .iter()
-                    .map(|(k, v)| (k.clone(), *v))
-                    .collect();
+                let own: Vec<(String, usize)> = self.modules[target].own.iter().map(|(k, v)| (k.clone(), *v)).collect();
                 for (name, item) in own {
                     let id = ast::Ident { name, span };
-                    bind(
-                        self,
-                        &id,
-                        Global {
-                            module: target,
-                            item,
-                            span,
-                        },
-                    );
+                    bind(self, &id, Global { module: target, item, span });
                 }
             }
             ast::ImportWhat::List(names) => {
@@ -280,14 +211,11 @@ impl Loader {
                         None => {
                             let module = &self.modules[target];
                             let names: Vec<&str> = module.own.keys().map(String::as_str).collect();
-                            let help =
-                                super::suggest::did_you_mean(&n.name.name, names.iter().copied())
-                                    .map(|s| format!("did you mean `{s}`?"))
-                                    .or_else(|| {
-                                        (!names.is_empty()).then(|| {
-                                            format!("`{module_name}` has: {}", names.join(", "))
-                                        })
-                                    });
+                            let help = super::suggest::did_you_mean(&n.name.name, names.iter().copied())
+                                .map(|s| format!("did you mean `{s}`?"))
+                                .or_else(|| {
+                                    (!names.is_empty()).then(|| format!("`{module_name}` has: {}", names.join(", ")))
+                                });
                             self.diags.push(LowerError::UnknownImport {
                                 module: module_name.clone(),
                                 name: n.name.name.clone(),
@@ -311,39 +239,24 @@ impl Loader {
         span: Span,
     ) -> Option<(usize, Option<&'a ast::Ident>)> {
         let full: Vec<&str> = segs.iter().map(|s| s.name.as_str()).collect();
-        let path_span = segs
-            .first()
-            .map_or(span, |f| f.span.to(segs.last().map_or(f.span, |l| l.span)));
+        let path_span = segs.first().map_or(span, |f| f.span.to(segs.last().map_or(f.span, |l| l.span)));
         let unknown = |l: &mut Loader, module: String| {
-            let help = Some(format!(
-                "the standard library has {}",
-                stdlib::module_names().join(", ")
-            ));
-            l.diags.push(LowerError::UnknownModule {
-                module,
-                span: path_span,
-                help,
-            });
+            let help = Some(format!("the standard library has {}", stdlib::module_names().join(", ")));
+            l.diags.push(LowerError::UnknownModule { module, span: path_span, help });
         };
         if full.first() != Some(&"std") {
             let help = Some(format!(
                 "modules are `std::...` ({}) or a file in quotes: `import \"parts.show\"::{{name}}`",
                 stdlib::module_names().join(", ")
             ));
-            self.diags.push(LowerError::UnknownModule {
-                module: full.join("::"),
-                span: path_span,
-                help,
-            });
+            self.diags.push(LowerError::UnknownModule { module: full.join("::"), span: path_span, help });
             return None;
         }
         let (module_segs, item) = match what {
             ast::ImportWhat::Single if segs.len() >= 3 => (&full[..full.len() - 1], segs.last()),
             ast::ImportWhat::Single => {
                 let module = full.join("::");
-                let help = Some(format!(
-                    "say which names: `import {module}::{{...}}` or `import {module}::*`"
-                ));
+                let help = Some(format!("say which names: `import {module}::{{...}}` or `import {module}::*`"));
                 self.diags.push(LowerError::UnknownImport {
                     module: module.clone(),
                     name: String::new(),
@@ -381,10 +294,7 @@ impl Loader {
         if self.stack.contains(&key) {
             let mut chain: Vec<String> = self.stack.iter().map(|k| short_name(k)).collect();
             chain.push(short_name(&key));
-            self.diags.push(LowerError::ImportCycle {
-                chain: chain.join(" → "),
-                span: s.span,
-            });
+            self.diags.push(LowerError::ImportCycle { chain: chain.join(" → "), span: s.span });
             return None;
         }
         if let Some(&idx) = self.by_key.get(&key) {
@@ -393,11 +303,7 @@ impl Loader {
         let text = match read_text(&path) {
             Ok(t) => t,
             Err(reason) => {
-                self.diags.push(LowerError::Unreadable {
-                    path: s.value.clone(),
-                    reason,
-                    span: s.span,
-                });
+                self.diags.push(LowerError::Unreadable { path: s.value.clone(), reason, span: s.span });
                 return None;
             }
         };
@@ -408,9 +314,7 @@ impl Loader {
 }
 
 fn short_name(key: &str) -> String {
-    Path::new(key)
-        .file_name()
-        .map_or_else(|| key.to_string(), |f| f.to_string_lossy().into_owned())
+    Path::new(key).file_name().map_or_else(|| key.to_string(), |f| f.to_string_lossy().into_owned())
 }
 
 /// The span of an item's name.

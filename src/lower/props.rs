@@ -38,13 +38,7 @@ pub enum Range {
 impl<'a> Props<'a> {
     /// Splits a block into its known keys; reports unknown keys and keys
     /// given twice (except those in `repeatable`).
-    pub fn new(
-        ev: &mut Eval<'_>,
-        block: &str,
-        props: &'a ast::PropBlock,
-        known: &[&str],
-        repeatable: &[&str],
-    ) -> Self {
+    pub fn new(ev: &mut Eval<'_>, block: &str, props: &'a ast::PropBlock, known: &[&str], repeatable: &[&str]) -> Self {
         let mut single: BTreeMap<&str, &ast::Prop> = BTreeMap::new();
         let mut repeated: BTreeMap<&str, Vec<&ast::Prop>> = BTreeMap::new();
         for p in &props.props {
@@ -76,12 +70,7 @@ impl<'a> Props<'a> {
             }
             single.insert(key, p);
         }
-        Self {
-            block: block.into(),
-            span: props.span,
-            single,
-            repeated,
-        }
+        Self { block: block.into(), span: props.span, single, repeated }
     }
 
     /// The property, if given.
@@ -142,14 +131,7 @@ impl<'a> Props<'a> {
     }
 
     /// A word among `choices`, or `default`.
-    pub fn word(
-        &self,
-        ev: &mut Eval<'_>,
-        key: &str,
-        what: &str,
-        choices: &[&str],
-        default: &'static str,
-    ) -> String {
+    pub fn word(&self, ev: &mut Eval<'_>, key: &str, what: &str, choices: &[&str], default: &'static str) -> String {
         let Some(e) = self.expr(ev, key) else {
             return default.into();
         };
@@ -204,14 +186,9 @@ pub fn number(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, dim: Dim, range: Ran
         Range::Any => (true, String::new()),
         Range::Positive => (x > 0.0, "greater than 0".into()),
         Range::NonNegative => (x >= 0.0, "0 or more".into()),
-        Range::Within(lo, hi) => (
-            (lo..=hi).contains(&x),
-            format!(
-                "from {} to {}",
-                fmt_quantity(lo, dim),
-                fmt_quantity(hi, dim)
-            ),
-        ),
+        Range::Within(lo, hi) => {
+            ((lo..=hi).contains(&x), format!("from {} to {}", fmt_quantity(lo, dim), fmt_quantity(hi, dim)))
+        }
     };
     if !ok {
         ev.errors.push(LowerError::OutOfRange {
@@ -230,11 +207,7 @@ pub fn number(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, dim: Dim, range: Ran
 pub fn count(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, lo: u64, hi: u64) -> Option<u64> {
     let v = ev.eval(e);
     match check(v, &Ty::Count, e.span) {
-        #[allow(
-            clippy::cast_precision_loss,
-            clippy::cast_possible_truncation,
-            clippy::cast_sign_loss
-        )]
+        #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         Ok(Value::Num(x, _)) => {
             if x < lo as f64 || x > hi as f64 {
                 ev.errors.push(LowerError::OutOfRange {
@@ -277,11 +250,6 @@ pub fn word(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, choices: &[&str]) -> O
     let help = did_you_mean(&name, choices.iter().copied())
         .map(|s| format!("did you mean `{s}`? The choices are {}", choices.join(", ")))
         .or_else(|| Some(format!("the choices are {}", choices.join(", "))));
-    ev.errors.push(LowerError::UnknownChoice {
-        word: name,
-        what: what.into(),
-        span: e.span,
-        help,
-    });
+    ev.errors.push(LowerError::UnknownChoice { word: name, what: what.into(), span: e.span, help });
     None
 }

@@ -9,9 +9,8 @@ use super::types::{Ty, check, fmt_num};
 use super::value::{LayoutVal, Value};
 use super::vehicle::lower_vehicle;
 use crate::ir::{
-    self, Disturbances, Failure, FailureMode, Fence, Gains, GeoOrigin, Layout, LayoutKind,
-    OutputSettings, Sampling, ShowSpans, SimThresholds, Simulation, Site, SplineSettings,
-    Turbulence, Viewpoint,
+    self, Disturbances, Failure, FailureMode, Fence, Gains, GeoOrigin, Layout, LayoutKind, OutputSettings, Sampling,
+    ShowSpans, SimThresholds, Simulation, Site, SplineSettings, Turbulence, Viewpoint,
 };
 use crate::source::Span;
 use crate::syntax::ast::{self, Stmt};
@@ -32,25 +31,16 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
     let mut land: Option<(Option<&ast::Expr>, Span)> = None;
     let mut park: Option<(&ast::Expr, Span)> = None;
     let mut frames: Option<(&ast::Expr, Span)> = None;
-    let mut settings: std::collections::BTreeMap<&str, (&ast::PropBlock, Span)> =
-        std::collections::BTreeMap::new();
+    let mut settings: std::collections::BTreeMap<&str, (&ast::PropBlock, Span)> = std::collections::BTreeMap::new();
     let mut viewpoints = vec![];
     let mut keyframes = vec![];
     let mut lets = vec![];
     let dup = |ev: &mut Eval<'_>, what: &str, span: Span, first: Span| {
-        ev.errors.push(LowerError::DuplicateStatement {
-            what: what.into(),
-            span,
-            first,
-        });
+        ev.errors.push(LowerError::DuplicateStatement { what: what.into(), span, first });
     };
     for s in &show.stmts {
         match s {
-            Stmt::Fleet {
-                count,
-                vehicle,
-                span,
-            } => match fleet_stmt {
+            Stmt::Fleet { count, vehicle, span } => match fleet_stmt {
                 Some((_, _, f)) => dup(ev, "fleet", *span, f),
                 None => fleet_stmt = Some((count, vehicle, *span)),
             },
@@ -75,20 +65,10 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
             Stmt::Keyframe(k) => keyframes.push(k),
             Stmt::Settings { name, props, span } => {
                 if !SETTINGS_BLOCKS.contains(&name.name.as_str()) {
-                    let help =
-                        super::suggest::did_you_mean(&name.name, SETTINGS_BLOCKS.iter().copied())
-                            .map(|s| format!("did you mean `{s}`?"))
-                            .or_else(|| {
-                                Some(format!(
-                                    "the settings blocks are {}",
-                                    SETTINGS_BLOCKS.join(", ")
-                                ))
-                            });
-                    ev.errors.push(LowerError::UnknownBlock {
-                        name: name.name.clone(),
-                        span: name.span,
-                        help,
-                    });
+                    let help = super::suggest::did_you_mean(&name.name, SETTINGS_BLOCKS.iter().copied())
+                        .map(|s| format!("did you mean `{s}`?"))
+                        .or_else(|| Some(format!("the settings blocks are {}", SETTINGS_BLOCKS.join(", "))));
+                    ev.errors.push(LowerError::UnknownBlock { name: name.name.clone(), span: name.span, help });
                 } else if let Some((_, f)) = settings.get(name.name.as_str()) {
                     dup(ev, &name.name, *span, *f);
                 } else {
@@ -127,30 +107,17 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
 
     let launch_layout = match launch {
         Some((e, _)) => layout(ev, e, "the launch layout", n, &vehicle),
-        None => Some(grid_positions(
-            n,
-            None,
-            None,
-            [default_spacing(&vehicle); 2],
-            [0.0; 3],
-        )),
+        None => Some(grid_positions(n, None, None, [default_spacing(&vehicle); 2], [0.0; 3])),
     };
     let landing = match land {
         Some((Some(e), _)) => layout(ev, e, "the landing layout", n, &vehicle),
-        _ => launch_layout.clone().map(|l| Layout {
-            kind: LayoutKind::Launch,
-            positions: l.positions,
-        }),
+        _ => launch_layout.clone().map(|l| Layout { kind: LayoutKind::Launch, positions: l.positions }),
     };
     let park_layout = match park {
         Some((e, _)) => layout(ev, e, "the park layout", n, &vehicle),
         None => launch_layout.as_ref().map(|l| Layout {
             kind: l.kind.clone(),
-            positions: l
-                .positions
-                .iter()
-                .map(|p| [p[0], p[1], p[2] + site.min_nav_altitude.max(2.0)])
-                .collect(),
+            positions: l.positions.iter().map(|p| [p[0], p[1], p[2] + site.min_nav_altitude.max(2.0)]).collect(),
         }),
     };
 
@@ -159,11 +126,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
         Some((e, _)) => frame_period(ev, e).unwrap_or(0.5),
     };
 
-    let vps = viewpoints
-        .iter()
-        .enumerate()
-        .filter_map(|(i, v)| viewpoint(ev, v, i))
-        .collect();
+    let vps = viewpoints.iter().enumerate().filter_map(|(i, v)| viewpoint(ev, v, i)).collect();
     let timeline = timeline::lower_timeline(ev, show, &keyframes, period, n);
     ev.unbind_to(mark);
 
@@ -198,18 +161,9 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
     })
 }
 
-fn fleet_vehicle(
-    ev: &mut Eval<'_>,
-    path: &[ast::Ident],
-    span: Span,
-) -> Option<(ir::Vehicle, Span)> {
-    let pspan = path
-        .first()
-        .map_or(span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
-    let e = ast::Expr {
-        kind: ast::ExprKind::Path(path.to_vec()),
-        span: pspan,
-    };
+fn fleet_vehicle(ev: &mut Eval<'_>, path: &[ast::Ident], span: Span) -> Option<(ir::Vehicle, Span)> {
+    let pspan = path.first().map_or(span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
+    let e = ast::Expr { kind: ast::ExprKind::Path(path.to_vec()), span: pspan };
     match ev.eval(&e) {
         Value::Vehicle(id) => {
             let v = lower_vehicle(ev, id, 0)?;
@@ -224,7 +178,10 @@ fn fleet_vehicle(
                 expected: "a vehicle".into(),
                 found: other.describe(),
                 span: pspan,
-                help: Some("define one with `vehicle NAME { ... }` or import one: `import std::vehicles::paper_quadrotor`".into()),
+                help: Some(
+                    "define one with `vehicle NAME { ... }` or import one: `import std::vehicles::paper_quadrotor`"
+                        .into(),
+                ),
             });
             None
         }
@@ -246,11 +203,7 @@ pub fn grid_positions(
     spacing: [f64; 2],
     origin: [f64; 3],
 ) -> Layout {
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
     let (rows, cols) = match (rows, cols) {
         (Some(r), Some(c)) => (r, c),
         (Some(r), None) => (r, n.div_ceil(r.max(1))),
@@ -264,39 +217,16 @@ pub fn grid_positions(
     let positions = (0..n)
         .map(|i| {
             let (r, c) = (i / cols.max(1), i % cols.max(1));
-            [
-                origin[0] + c as f64 * spacing[0],
-                origin[1] + r as f64 * spacing[1],
-                origin[2],
-            ]
+            [origin[0] + c as f64 * spacing[0], origin[1] + r as f64 * spacing[1], origin[2]]
         })
         .collect();
-    Layout {
-        kind: LayoutKind::Grid {
-            rows,
-            cols,
-            spacing,
-        },
-        positions,
-    }
+    Layout { kind: LayoutKind::Grid { rows, cols, spacing }, positions }
 }
 
-fn layout(
-    ev: &mut Eval<'_>,
-    e: &ast::Expr,
-    what: &str,
-    n: usize,
-    vehicle: &ir::Vehicle,
-) -> Option<Layout> {
+fn layout(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, n: usize, vehicle: &ir::Vehicle) -> Option<Layout> {
     let v = ev.eval(e);
     let (layout, span) = match v {
-        Value::Layout(LayoutVal::Grid {
-            rows,
-            cols,
-            spacing,
-            origin,
-            span,
-        }) => {
+        Value::Layout(LayoutVal::Grid { rows, cols, spacing, origin, span }) => {
             if let (Some(r), Some(c)) = (rows, cols) {
                 if r * c < n {
                     ev.errors.push(LowerError::LayoutCount {
@@ -333,19 +263,12 @@ fn layout(
                 });
                 return None;
             }
-            (
-                Layout {
-                    kind: LayoutKind::Explicit,
-                    positions: pts,
-                },
-                e.span,
-            )
+            (Layout { kind: LayoutKind::Explicit, positions: pts }, e.span)
         }
         Value::Error => return None,
         other => {
             ev.errors.push(LowerError::TypeMismatch {
-                expected: "a layout: `grid(spacing: 2 m) at (x, y, z)` or a list of positions"
-                    .into(),
+                expected: "a layout: `grid(spacing: 2 m) at (x, y, z)` or a list of positions".into(),
                 found: other.describe(),
                 span: e.span,
                 help: None,
@@ -356,10 +279,7 @@ fn layout(
     if let Some((i, j, d)) = closest_pair(&layout.positions, 2.0 * vehicle.radius) {
         ev.errors.push(LowerError::OutOfRange {
             what: format!("the distance between positions {i} and {j} of {what}"),
-            constraint: format!(
-                "at least twice the vehicles' radius ({} m)",
-                fmt_num(2.0 * vehicle.radius)
-            ),
+            constraint: format!("at least twice the vehicles' radius ({} m)", fmt_num(2.0 * vehicle.radius)),
             value: format!("{} m", fmt_num(d)),
             span,
             help: Some("the vehicles would touch on the ground: spread the positions".into()),
@@ -431,9 +351,7 @@ fn frame_period(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<f64> {
             constraint: "from 0.01 s to 60 s (100 Hz to 1/60 Hz)".into(),
             value: format!("{} s", fmt_num(period)),
             span: e.span,
-            help: Some(
-                "goal frames are keyframes of the trajectories; 1 to 10 Hz suits most shows".into(),
-            ),
+            help: Some("goal frames are keyframes of the trajectories; 1 to 10 Hz suits most shows".into()),
         });
         return None;
     }
@@ -461,7 +379,10 @@ fn viewpoint(ev: &mut Eval<'_>, v: &ast::Viewpoint, i: usize) -> Option<Viewpoin
                     constraint: "0 or more (or `inf`)".into(),
                     value: fmt_num(x),
                     span: w.span,
-                    help: Some("ĉ = 0 optimises the 2D view only, `inf` keeps the volumetric goals; 0.5 is a good middle".into()),
+                    help: Some(
+                        "ĉ = 0 optimises the 2D view only, `inf` keeps the volumetric goals; 0.5 is a good middle"
+                            .into(),
+                    ),
                 });
                 return None;
             }
@@ -477,57 +398,20 @@ fn viewpoint(ev: &mut Eval<'_>, v: &ast::Viewpoint, i: usize) -> Option<Viewpoin
             }
         },
     };
-    let name = v
-        .name
-        .as_ref()
-        .map_or_else(|| format!("viewpoint_{i}"), |n| n.name.clone());
-    Some(Viewpoint {
-        name,
-        position,
-        weight,
-        span: v.span,
-    })
+    let name = v.name.as_ref().map_or_else(|| format!("viewpoint_{i}"), |n| n.name.clone());
+    Some(Viewpoint { name, position, weight, span: v.span })
 }
 
 /// Site defaults: ground to 120 m (a common legal ceiling), horizontal
 /// moves above 2 m.
 fn site(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> Site {
-    let mut site = Site {
-        min_altitude: 0.0,
-        max_altitude: 120.0,
-        min_nav_altitude: 2.0,
-        geofence: vec![],
-        origin: None,
-    };
+    let mut site =
+        Site { min_altitude: 0.0, max_altitude: 120.0, min_nav_altitude: 2.0, geofence: vec![], origin: None };
     let Some(b) = block else { return site };
-    let p = Props::new(
-        ev,
-        "site",
-        b,
-        &["min_altitude", "max_altitude", "min_nav_altitude", "origin"],
-        &["geofence"],
-    );
-    site.min_altitude = p.num(
-        ev,
-        "min_altitude",
-        Dim::LENGTH,
-        Range::NonNegative,
-        site.min_altitude,
-    );
-    site.max_altitude = p.num(
-        ev,
-        "max_altitude",
-        Dim::LENGTH,
-        Range::Positive,
-        site.max_altitude,
-    );
-    site.min_nav_altitude = p.num(
-        ev,
-        "min_nav_altitude",
-        Dim::LENGTH,
-        Range::NonNegative,
-        site.min_nav_altitude,
-    );
+    let p = Props::new(ev, "site", b, &["min_altitude", "max_altitude", "min_nav_altitude", "origin"], &["geofence"]);
+    site.min_altitude = p.num(ev, "min_altitude", Dim::LENGTH, Range::NonNegative, site.min_altitude);
+    site.max_altitude = p.num(ev, "max_altitude", Dim::LENGTH, Range::Positive, site.max_altitude);
+    site.min_nav_altitude = p.num(ev, "min_nav_altitude", Dim::LENGTH, Range::NonNegative, site.min_nav_altitude);
     if site.max_altitude <= site.min_altitude.max(site.min_nav_altitude) {
         if let Some(e) = p.expr(ev, "max_altitude") {
             ev.errors.push(LowerError::OutOfRange {
@@ -547,39 +431,11 @@ fn site(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> Site {
         }
     }
     if let Some(ob) = p.block(ev, "origin") {
-        let o = Props::new(
-            ev,
-            "origin",
-            ob,
-            &["latitude", "longitude", "altitude", "heading"],
-            &[],
-        );
-        let lat = o.required(
-            ev,
-            "latitude",
-            Dim::ANGLE,
-            Range::Within(-90f64.to_radians(), 90f64.to_radians()),
-        );
-        let lon = o.required(
-            ev,
-            "longitude",
-            Dim::ANGLE,
-            Range::Within(-180f64.to_radians(), 180f64.to_radians()),
-        );
-        let alt = o.num(
-            ev,
-            "altitude",
-            Dim::LENGTH,
-            Range::Within(-500.0, 9000.0),
-            0.0,
-        );
-        let heading = o.num(
-            ev,
-            "heading",
-            Dim::ANGLE,
-            Range::Within(-360f64.to_radians(), 360f64.to_radians()),
-            0.0,
-        );
+        let o = Props::new(ev, "origin", ob, &["latitude", "longitude", "altitude", "heading"], &[]);
+        let lat = o.required(ev, "latitude", Dim::ANGLE, Range::Within(-90f64.to_radians(), 90f64.to_radians()));
+        let lon = o.required(ev, "longitude", Dim::ANGLE, Range::Within(-180f64.to_radians(), 180f64.to_radians()));
+        let alt = o.num(ev, "altitude", Dim::LENGTH, Range::Within(-500.0, 9000.0), 0.0);
+        let heading = o.num(ev, "heading", Dim::ANGLE, Range::Within(-360f64.to_radians(), 360f64.to_radians()), 0.0);
         if let (Some(lat), Some(lon)) = (lat, lon) {
             site.origin = Some(GeoOrigin {
                 latitude_deg: lat.to_degrees(),
@@ -597,13 +453,7 @@ fn fence(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<Fence> {
     let pts = match check(v, &Ty::List(Box::new(Ty::Vec2(Dim::LENGTH))), e.span) {
         Ok(Value::List(items)) => items
             .into_iter()
-            .filter_map(|v| {
-                if let Value::Vector(c, _) = v {
-                    Some([c[0], c[1]])
-                } else {
-                    None
-                }
-            })
+            .filter_map(|v| if let Value::Vector(c, _) = v { Some([c[0], c[1]]) } else { None })
             .collect::<Vec<_>>(),
         Ok(_) => return None,
         Err(err) => {
@@ -620,10 +470,7 @@ fn fence(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<Fence> {
         None
     };
     if pts.len() < 3 {
-        return bad(
-            ev,
-            format!("{} corners; a polygon has at least 3", pts.len()),
-        );
+        return bad(ev, format!("{} corners; a polygon has at least 3", pts.len()));
     }
     let n = pts.len();
     let cross = |i: usize| {
@@ -640,9 +487,7 @@ fn fence(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<Fence> {
         return bad(ev, "its corners are on one line".into());
     }
     // Winding: the sum of the turns also catches a star that turns one way.
-    let area2: f64 = (0..n)
-        .map(|i| pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1])
-        .sum();
+    let area2: f64 = (0..n).map(|i| pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1]).sum();
     let mut points = pts;
     if area2 < 0.0 {
         points.reverse();
@@ -658,40 +503,20 @@ fn fence(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<Fence> {
     if (total_turn - std::f64::consts::TAU).abs() > 1e-6 {
         return bad(ev, "it crosses itself".into());
     }
-    Some(Fence {
-        points,
-        span: e.span,
-    })
+    Some(Fence { points, span: e.span })
 }
 
 fn sampling(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> Sampling {
-    let mut s = Sampling {
-        points_per_vehicle: 100,
-        seed: 1,
-        max_iterations: 100,
-        tolerance: 1e-6,
-    };
+    let mut s = Sampling { points_per_vehicle: 100, seed: 1, max_iterations: 100, tolerance: 1e-6 };
     let Some(b) = block else { return s };
-    let p = Props::new(
-        ev,
-        "sampling",
-        b,
-        &["points_per_vehicle", "seed", "max_iterations", "tolerance"],
-        &[],
-    );
+    let p = Props::new(ev, "sampling", b, &["points_per_vehicle", "seed", "max_iterations", "tolerance"], &[]);
     #[allow(clippy::cast_possible_truncation)]
     {
         s.points_per_vehicle = p.count(ev, "points_per_vehicle", 1, 100_000, 100) as usize;
         s.max_iterations = p.count(ev, "max_iterations", 1, 100_000, 100) as usize;
     }
     s.seed = p.count(ev, "seed", 0, u64::from(u32::MAX), 1);
-    s.tolerance = p.num(
-        ev,
-        "tolerance",
-        Dim::NONE,
-        Range::Within(0.0, 1.0),
-        s.tolerance,
-    );
+    s.tolerance = p.num(ev, "tolerance", Dim::NONE, Range::Within(0.0, 1.0), s.tolerance);
     s
 }
 
@@ -701,9 +526,7 @@ fn spline(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> SplineSettings {
     };
     let p = Props::new(ev, "spline", b, &["speed_samples"], &[]);
     #[allow(clippy::cast_possible_truncation)]
-    SplineSettings {
-        speed_samples: p.count(ev, "speed_samples", 1, 64, 4) as usize,
-    }
+    SplineSettings { speed_samples: p.count(ev, "speed_samples", 1, 64, 4) as usize }
 }
 
 fn output(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> OutputSettings {
@@ -711,28 +534,13 @@ fn output(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> OutputSettings {
         return OutputSettings { table_rate: 10.0 };
     };
     let p = Props::new(ev, "output", b, &["table_rate"], &[]);
-    OutputSettings {
-        table_rate: p.num(
-            ev,
-            "table_rate",
-            Dim::FREQUENCY,
-            Range::Within(0.1, 1000.0),
-            10.0,
-        ),
-    }
+    OutputSettings { table_rate: p.num(ev, "table_rate", Dim::FREQUENCY, Range::Within(0.1, 1000.0), 10.0) }
 }
 
 /// Default gains of the trajectory-following controller (eq. 13-14).
 #[must_use]
 pub fn default_gains() -> Gains {
-    Gains {
-        along_p: 1.0,
-        along_d: 0.2,
-        cross_p: 1.5,
-        cross_d: 0.2,
-        feed_forward: 0.3,
-        lookahead: 0.5,
-    }
+    Gains { along_p: 1.0, along_d: 0.2, cross_p: 1.5, cross_d: 0.2, feed_forward: 0.3, lookahead: 0.5 }
 }
 
 fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Simulation {
@@ -747,31 +555,15 @@ fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Si
             position_noise: 0.0,
             failures: vec![],
         },
-        thresholds: SimThresholds {
-            max_tracking_p99: None,
-            max_synchrony_p99: None,
-        },
+        thresholds: SimThresholds { max_tracking_p99: None, max_synchrony_p99: None },
     };
     let Some(b) = block else { return s };
-    let p = Props::new(
-        ev,
-        "simulation",
-        b,
-        &["step", "seed", "gains", "wind", "noise", "thresholds"],
-        &["failure"],
-    );
+    let p = Props::new(ev, "simulation", b, &["step", "seed", "gains", "wind", "noise", "thresholds"], &["failure"]);
     s.step = p.num(ev, "step", Dim::TIME, Range::Within(1e-4, 0.1), s.step);
     s.seed = p.count(ev, "seed", 0, u64::from(u32::MAX), 1);
     s.disturbances.position_noise = p.num(ev, "noise", Dim::LENGTH, Range::Within(0.0, 10.0), 0.0);
     if let Some(g) = p.block(ev, "gains") {
-        let names = [
-            "along_p",
-            "along_d",
-            "cross_p",
-            "cross_d",
-            "feed_forward",
-            "lookahead",
-        ];
+        let names = ["along_p", "along_d", "cross_p", "cross_d", "feed_forward", "lookahead"];
         let gp = Props::new(ev, "gains", g, &names, &[]);
         let d = s.gains.clone();
         s.gains = Gains {
@@ -779,33 +571,15 @@ fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Si
             along_d: gp.num(ev, "along_d", Dim::NONE, Range::NonNegative, d.along_d),
             cross_p: gp.num(ev, "cross_p", Dim::NONE, Range::NonNegative, d.cross_p),
             cross_d: gp.num(ev, "cross_d", Dim::NONE, Range::NonNegative, d.cross_d),
-            feed_forward: gp.num(
-                ev,
-                "feed_forward",
-                Dim::NONE,
-                Range::NonNegative,
-                d.feed_forward,
-            ),
-            lookahead: gp.num(
-                ev,
-                "lookahead",
-                Dim::TIME,
-                Range::Within(0.0, 10.0),
-                d.lookahead,
-            ),
+            feed_forward: gp.num(ev, "feed_forward", Dim::NONE, Range::NonNegative, d.feed_forward),
+            lookahead: gp.num(ev, "lookahead", Dim::TIME, Range::Within(0.0, 10.0), d.lookahead),
         };
     }
     if let Some(w) = p.block(ev, "wind") {
         let wp = Props::new(ev, "wind", w, &["speed", "from", "turbulence"], &[]);
         s.disturbances.wind_speed = wp.num(ev, "speed", Dim::SPEED, Range::Within(0.0, 40.0), 0.0);
         s.disturbances.wind_from = wp.num(ev, "from", Dim::ANGLE, Range::Any, 0.0);
-        let t = wp.word(
-            ev,
-            "turbulence",
-            "turbulence level",
-            &["none", "light", "moderate", "severe"],
-            "none",
-        );
+        let t = wp.word(ev, "turbulence", "turbulence level", &["none", "light", "moderate", "severe"], "none");
         s.disturbances.turbulence = match t.as_str() {
             "light" => Turbulence::Light,
             "moderate" => Turbulence::Moderate,
@@ -815,17 +589,13 @@ fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Si
     }
     if let Some(t) = p.block(ev, "thresholds") {
         let tp = Props::new(ev, "thresholds", t, &["tracking_p99", "synchrony_p99"], &[]);
-        s.thresholds.max_tracking_p99 =
-            tp.num_opt(ev, "tracking_p99", Dim::LENGTH, Range::Positive);
-        s.thresholds.max_synchrony_p99 =
-            tp.num_opt(ev, "synchrony_p99", Dim::LENGTH, Range::Positive);
+        s.thresholds.max_tracking_p99 = tp.num_opt(ev, "tracking_p99", Dim::LENGTH, Range::Positive);
+        s.thresholds.max_synchrony_p99 = tp.num_opt(ev, "synchrony_p99", Dim::LENGTH, Range::Positive);
     }
     for f in p.all("failure") {
         let Some(fb) = block_of(ev, f) else { continue };
         let fp = Props::new(ev, "failure", fb, &["vehicle", "at", "mode"], &[]);
-        let vehicle = fp
-            .expr(ev, "vehicle")
-            .and_then(|e| count(ev, e, "the failing vehicle", 0, n as u64 - 1));
+        let vehicle = fp.expr(ev, "vehicle").and_then(|e| count(ev, e, "the failing vehicle", 0, n as u64 - 1));
         let at = fp.required(ev, "at", Dim::TIME, Range::NonNegative);
         let mode = fp.word(ev, "mode", "failure mode", &["hover", "drop"], "hover");
         if fp.get("vehicle").is_none() {
@@ -841,11 +611,7 @@ fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Si
             s.disturbances.failures.push(Failure {
                 vehicle: v as usize,
                 at,
-                mode: if mode == "drop" {
-                    FailureMode::Drop
-                } else {
-                    FailureMode::Hover
-                },
+                mode: if mode == "drop" { FailureMode::Drop } else { FailureMode::Hover },
             });
         }
     }

@@ -38,10 +38,7 @@ pub fn lower_timeline(
         ev.errors.push(LowerError::MissingStatement {
             what: "keyframe".into(),
             span: show.title.span,
-            help: Some(
-                "say what to show and when: `at 0 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }`"
-                    .into(),
-            ),
+            help: Some("say what to show and when: `at 0 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }`".into()),
         });
         return None;
     }
@@ -51,13 +48,7 @@ pub fn lower_timeline(
     let mut prev: Option<(f64, Span)> = None;
     let mut t0 = None;
     for (index, k) in keyframes.iter().enumerate() {
-        let Some(raw) = number(
-            ev,
-            &k.time,
-            "a keyframe's time",
-            Dim::TIME,
-            Range::NonNegative,
-        ) else {
+        let Some(raw) = number(ev, &k.time, "a keyframe's time", Dim::TIME, Range::NonNegative) else {
             ok = false;
             continue;
         };
@@ -77,7 +68,10 @@ pub fn lower_timeline(
                     span: k.head,
                     prev_span: pspan,
                     help: Some(if (written - time).abs() > 1e-9 {
-                        format!("goal frames are every {}: both keyframes fall on the same frame; move this one later", fmt_s(period))
+                        format!(
+                            "goal frames are every {}: both keyframes fall on the same frame; move this one later",
+                            fmt_s(period)
+                        )
                     } else {
                         "move this keyframe later, or merge the two".into()
                     }),
@@ -127,21 +121,11 @@ pub fn lower_timeline(
         return None;
     }
     for kf in &mut kfs {
-        kf.ir.actors = kf
-            .actors
-            .iter()
-            .map(|(n, s, sp)| Actor {
-                name: n.clone(),
-                shape: s.to_ir(),
-                span: *sp,
-            })
-            .collect();
+        kf.ir.actors =
+            kf.actors.iter().map(|(n, s, sp)| Actor { name: n.clone(), shape: s.to_ir(), span: *sp }).collect();
     }
     for w in kfs.windows(2) {
-        if w[0].ir.actors == w[1].ir.actors
-            && w[0].ir.hold == 0.0
-            && w[0].ir.vehicles == w[1].ir.vehicles
-        {
+        if w[0].ir.actors == w[1].ir.actors && w[0].ir.hold == 0.0 && w[0].ir.vehicles == w[1].ir.vehicles {
             let gap = w[1].ir.time - w[0].ir.time;
             ev.errors.push(LowerError::Unchanged {
                 previous: fmt_s(w[0].ir.time),
@@ -154,11 +138,7 @@ pub fn lower_timeline(
         }
     }
     let frames = frames(ev, &kfs, period)?;
-    Some(Timeline {
-        frame_period: period,
-        keyframes: kfs.into_iter().map(|k| k.ir).collect(),
-        frames,
-    })
+    Some(Timeline { frame_period: period, keyframes: kfs.into_iter().map(|k| k.ir).collect(), frames })
 }
 
 /// Moves `t` to the nearest goal frame; warns when it was not on one.
@@ -197,20 +177,13 @@ fn options(ev: &mut Eval<'_>, k: &ast::Keyframe, fleet: usize, out: &mut Options
             KeyframeOption::Dark(s) => ("dark", *s),
         };
         if let Some((_, first)) = seen.iter().find(|(n, _)| *n == name) {
-            ev.errors.push(LowerError::DuplicateStatement {
-                what: name.into(),
-                span,
-                first: *first,
-            });
+            ev.errors.push(LowerError::DuplicateStatement { what: name.into(), span, first: *first });
             continue;
         }
         seen.push((name, span));
         match o {
             KeyframeOption::Ease(id, _) => {
-                let e = ast::Expr {
-                    kind: ExprKind::Path(vec![id.clone()]),
-                    span: id.span,
-                };
+                let e = ast::Expr { kind: ExprKind::Path(vec![id.clone()]), span: id.span };
                 if let Some(w) = word(ev, &e, "easing", &["linear", "in", "out", "in_out"]) {
                     out.ease = match w.as_str() {
                         "in" => Ease::In,
@@ -232,16 +205,9 @@ fn options(ev: &mut Eval<'_>, k: &ast::Keyframe, fleet: usize, out: &mut Options
                 }
             }
             KeyframeOption::Spare(id, _) => {
-                let e = ast::Expr {
-                    kind: ExprKind::Path(vec![id.clone()]),
-                    span: id.span,
-                };
+                let e = ast::Expr { kind: ExprKind::Path(vec![id.clone()]), span: id.span };
                 if let Some(w) = word(ev, &e, "way to spare vehicles", &["park", "dark"]) {
-                    out.spare = if w == "dark" {
-                        Spare::Dark
-                    } else {
-                        Spare::Park
-                    };
+                    out.spare = if w == "dark" { Spare::Dark } else { Spare::Park };
                 }
             }
             KeyframeOption::Dark(_) => out.dark = true,
@@ -258,11 +224,7 @@ fn placements(ev: &mut Eval<'_>, k: &ast::Keyframe) -> Option<Vec<(String, Shape
     let mut out: Vec<(String, ShapeVal, Span)> = Vec::new();
     let mut ok = true;
     for (i, p) in k.placements.iter().enumerate() {
-        let name = p
-            .label
-            .as_ref()
-            .map(|l| (l.name.clone(), l.span))
-            .or_else(|| root_name(&p.expr));
+        let name = p.label.as_ref().map(|l| (l.name.clone(), l.span)).or_else(|| root_name(&p.expr));
         let v = ev.eval(&p.expr);
         let shape = match v {
             Value::Shape(s) => s,
@@ -283,11 +245,7 @@ fn placements(ev: &mut Eval<'_>, k: &ast::Keyframe) -> Option<Vec<(String, Shape
         };
         let (name, nspan) = name.unwrap_or_else(|| (format!("#{i}"), p.span));
         if let Some((_, _, first)) = out.iter().find(|(n, _, _)| *n == name) {
-            ev.errors.push(LowerError::Duplicate {
-                name: name.clone(),
-                span: nspan,
-                first: *first,
-            });
+            ev.errors.push(LowerError::Duplicate { name: name.clone(), span: nspan, first: *first });
             ok = false;
             continue;
         }
@@ -370,10 +328,8 @@ fn frames(ev: &mut Eval<'_>, kfs: &[Kf], period: f64) -> Option<Vec<Frame>> {
 /// parameters when every actor of one keyframe has a counterpart of the
 /// same structure in the other, else a morph.
 fn blend(ev: &mut Eval<'_>, a: &Kf, b: &Kf, alpha: f64) -> Scene {
-    let same_names = a.actors.len() == b.actors.len()
-        && a.actors
-            .iter()
-            .all(|(n, _, _)| b.actors.iter().any(|(m, _, _)| m == n));
+    let same_names =
+        a.actors.len() == b.actors.len() && a.actors.iter().all(|(n, _, _)| b.actors.iter().any(|(m, _, _)| m == n));
     if same_names {
         let mut actors = Vec::with_capacity(a.actors.len());
         for (name, sa, span) in &a.actors {
@@ -381,11 +337,7 @@ fn blend(ev: &mut Eval<'_>, a: &Kf, b: &Kf, alpha: f64) -> Scene {
                 break;
             };
             match lerp_shape(ev, sa, sb, alpha, *span) {
-                Some(s) => actors.push(Actor {
-                    name: name.clone(),
-                    shape: s.to_ir(),
-                    span: *span,
-                }),
+                Some(s) => actors.push(Actor { name: name.clone(), shape: s.to_ir(), span: *span }),
                 None => break,
             }
         }
@@ -393,9 +345,5 @@ fn blend(ev: &mut Eval<'_>, a: &Kf, b: &Kf, alpha: f64) -> Scene {
             return Scene::Actors(actors);
         }
     }
-    Scene::Morph {
-        from: a.ir.actors.clone(),
-        to: b.ir.actors.clone(),
-        alpha,
-    }
+    Scene::Morph { from: a.ir.actors.clone(), to: b.ir.actors.clone(), alpha }
 }

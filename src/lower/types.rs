@@ -112,9 +112,7 @@ impl Ty {
 }
 
 fn strip_article(s: &str) -> String {
-    s.trim_start_matches("an ")
-        .trim_start_matches("a ")
-        .to_string()
+    s.trim_start_matches("an ").trim_start_matches("a ").to_string()
 }
 
 /// Checks `v` against `ty`; the diagnostic points at `span`.
@@ -141,11 +139,7 @@ pub fn check(v: Value, ty: &Ty, span: Span) -> Result<Value, LowerError> {
                 });
             }
             if x.fract() != 0.0 {
-                return Err(LowerError::NotInteger {
-                    what: "a count".into(),
-                    value: fmt_num(*x),
-                    span,
-                });
+                return Err(LowerError::NotInteger { what: "a count".into(), value: fmt_num(*x), span });
             }
             if *x < 0.0 {
                 return Err(LowerError::OutOfRange {
@@ -168,11 +162,7 @@ pub fn check(v: Value, ty: &Ty, span: Span) -> Result<Value, LowerError> {
                     help: Some(format!("write {}", ty.example())),
                 });
             }
-            if vd == d {
-                Ok(v)
-            } else {
-                Err(unit_error(*d, *vd, span))
-            }
+            if vd == d { Ok(v) } else { Err(unit_error(*d, *vd, span)) }
         }
         (Ty::Colour, Value::Colour(_))
         | (Ty::Shape, Value::Shape(_))
@@ -185,9 +175,7 @@ pub fn check(v: Value, ty: &Ty, span: Span) -> Result<Value, LowerError> {
             }
             Ok(Value::List(out))
         }
-        (Ty::Num(d) | Ty::Vec3(d) | Ty::Vec2(d), Value::Num(_, vd) | Value::Vector(_, vd))
-            if vd != d =>
-        {
+        (Ty::Num(d) | Ty::Vec3(d) | Ty::Vec2(d), Value::Num(_, vd) | Value::Vector(_, vd)) if vd != d => {
             Err(unit_error(*d, *vd, span))
         }
         _ => Err(LowerError::TypeMismatch {
@@ -206,21 +194,14 @@ pub fn unit_error(expected: Dim, found: Dim, span: Span) -> LowerError {
         LowerError::MissingUnit {
             expected: expected.describe(),
             span,
-            help: Some(format!(
-                "write it with a unit, for example `{}`",
-                expected.example()
-            )),
+            help: Some(format!("write it with a unit, for example `{}`", expected.example())),
         }
     } else {
         LowerError::UnitMismatch {
             expected: expected.describe(),
             found: found.describe(),
             span,
-            help: Some(format!(
-                "{} is written like `{}`",
-                expected.describe(),
-                expected.example()
-            )),
+            help: Some(format!("{} is written like `{}`", expected.describe(), expected.example())),
         }
     }
 }
@@ -232,11 +213,7 @@ pub fn fmt_num(x: f64) -> String {
         return "NaN".into();
     }
     if x.is_infinite() {
-        return if x > 0.0 {
-            "infinity".into()
-        } else {
-            "-infinity".into()
-        };
+        return if x > 0.0 { "infinity".into() } else { "-infinity".into() };
     }
     let r = (x * 1000.0).round() / 1000.0;
     if r.abs() >= 1e9 || (r != 0.0 && r.abs() < 1e-3) {

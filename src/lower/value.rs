@@ -54,22 +54,10 @@ impl ShapeVal {
             ShapeVal::Prim(s) => s.clone(),
             ShapeVal::Instance { body, .. } => body.to_ir(),
             ShapeVal::Union(v) => Shape::Union(v.iter().map(ShapeVal::to_ir).collect()),
-            ShapeVal::Translate(o, s) => Shape::Translate {
-                offset: *o,
-                shape: Box::new(s.to_ir()),
-            },
-            ShapeVal::Rotate(a, s) => Shape::Rotate {
-                angles: *a,
-                shape: Box::new(s.to_ir()),
-            },
-            ShapeVal::Scale(f, s) => Shape::Scale {
-                factors: *f,
-                shape: Box::new(s.to_ir()),
-            },
-            ShapeVal::Colour(c, s) => Shape::Colour {
-                rgb: *c,
-                shape: Box::new(s.to_ir()),
-            },
+            ShapeVal::Translate(o, s) => Shape::Translate { offset: *o, shape: Box::new(s.to_ir()) },
+            ShapeVal::Rotate(a, s) => Shape::Rotate { angles: *a, shape: Box::new(s.to_ir()) },
+            ShapeVal::Scale(f, s) => Shape::Scale { factors: *f, shape: Box::new(s.to_ir()) },
+            ShapeVal::Colour(c, s) => Shape::Colour { rgb: *c, shape: Box::new(s.to_ir()) },
             ShapeVal::Dark(s) => Shape::Dark(Box::new(s.to_ir())),
         }
     }
@@ -100,25 +88,16 @@ impl LayoutVal {
     #[must_use]
     pub fn translated(self, o: [f64; 3]) -> Self {
         match self {
-            LayoutVal::Grid {
-                rows,
-                cols,
-                spacing,
-                origin,
-                span,
-            } => LayoutVal::Grid {
+            LayoutVal::Grid { rows, cols, spacing, origin, span } => LayoutVal::Grid {
                 rows,
                 cols,
                 spacing,
                 origin: [origin[0] + o[0], origin[1] + o[1], origin[2] + o[2]],
                 span,
             },
-            LayoutVal::Points(p, s) => LayoutVal::Points(
-                p.into_iter()
-                    .map(|q| [q[0] + o[0], q[1] + o[1], q[2] + o[2]])
-                    .collect(),
-                s,
-            ),
+            LayoutVal::Points(p, s) => {
+                LayoutVal::Points(p.into_iter().map(|q| [q[0] + o[0], q[1] + o[1], q[2] + o[2]]).collect(), s)
+            }
         }
     }
 }
@@ -199,10 +178,7 @@ impl Builtin {
     /// Its name.
     #[must_use]
     pub fn name(self) -> &'static str {
-        Self::ALL
-            .iter()
-            .find(|(_, b)| *b == self)
-            .map_or("?", |(n, _)| n)
+        Self::ALL.iter().find(|(_, b)| *b == self).map_or("?", |(n, _)| n)
     }
 }
 
@@ -252,13 +228,9 @@ impl Value {
             Value::Vector(v, d) if *d == Dim::NONE => {
                 format!("a vector of {} plain numbers", v.len())
             }
-            Value::Vector(v, d) => format!(
-                "a vector of {} ({})",
-                v.len(),
-                d.describe()
-                    .trim_start_matches("a ")
-                    .trim_start_matches("an ")
-            ),
+            Value::Vector(v, d) => {
+                format!("a vector of {} ({})", v.len(), d.describe().trim_start_matches("a ").trim_start_matches("an "))
+            }
             Value::Bool(_) => "a true/false value".into(),
             Value::Str(_) => "a string".into(),
             Value::Colour(_) => "a colour".into(),

@@ -40,19 +40,11 @@ pub fn lower_vehicle(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<Vehic
         None => None,
         Some(path) => {
             if depth > 16 {
-                ev.errors.push(LowerError::DefinitionCycle {
-                    name: def.name.name.clone(),
-                    span: def.name.span,
-                });
+                ev.errors.push(LowerError::DefinitionCycle { name: def.name.name.clone(), span: def.name.span });
                 return None;
             }
-            let span = path.first().map_or(def.name.span, |f| {
-                f.span.to(path.last().map_or(f.span, |l| l.span))
-            });
-            let expr = ast::Expr {
-                kind: ExprKind::Path(path.clone()),
-                span,
-            };
+            let span = path.first().map_or(def.name.span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
+            let expr = ast::Expr { kind: ExprKind::Path(path.clone()), span };
             match ev.in_module(id.module, |ev| ev.eval(&expr)) {
                 super::value::Value::Vehicle(b) => Some(lower_vehicle(ev, b, depth + 1)?),
                 super::value::Value::Error => return None,
@@ -71,18 +63,8 @@ pub fn lower_vehicle(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<Vehic
     ev.in_module(id.module, |ev| vehicle_props(ev, def, base))
 }
 
-fn vehicle_props(
-    ev: &mut Eval<'_>,
-    def: &ast::VehicleDef,
-    base: Option<Vehicle>,
-) -> Option<Vehicle> {
-    let p = Props::new(
-        ev,
-        &format!("vehicle {}", def.name.name),
-        &def.props,
-        VEHICLE_PROPS,
-        &[],
-    );
+fn vehicle_props(ev: &mut Eval<'_>, def: &ast::VehicleDef, base: Option<Vehicle>) -> Option<Vehicle> {
+    let p = Props::new(ev, &format!("vehicle {}", def.name.name), &def.props, VEHICLE_PROPS, &[]);
     let b = base.as_ref();
     let need = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
         match inherited {
@@ -97,47 +79,15 @@ fn vehicle_props(
     let opt = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
         p.num_opt(ev, key, dim, Range::Positive).or(inherited)
     };
-    let max_horizontal_speed = opt(
-        ev,
-        "max_horizontal_speed",
-        Dim::SPEED,
-        b.map(|b| b.max_horizontal_speed),
-    );
+    let max_horizontal_speed = opt(ev, "max_horizontal_speed", Dim::SPEED, b.map(|b| b.max_horizontal_speed));
     let max_climb = opt(ev, "max_climb", Dim::SPEED, b.map(|b| b.max_climb));
     let max_descent = opt(ev, "max_descent", Dim::SPEED, b.map(|b| b.max_descent));
-    let max_vertical_accel = opt(
-        ev,
-        "max_vertical_accel",
-        Dim::ACCEL,
-        b.map(|b| b.max_vertical_accel),
-    );
-    let margin = p.num(
-        ev,
-        "margin",
-        Dim::LENGTH,
-        Range::NonNegative,
-        b.map_or(DEFAULT_MARGIN, |b| b.margin),
-    );
-    let min_separation = opt(
-        ev,
-        "min_separation",
-        Dim::LENGTH,
-        b.map(|b| b.min_separation),
-    );
-    let mass = p.num(
-        ev,
-        "mass",
-        Dim::MASS,
-        Range::Positive,
-        b.map_or(1.0, |b| b.mass),
-    );
-    let thrust_to_weight = p.num(
-        ev,
-        "thrust_to_weight",
-        Dim::NONE,
-        Range::Within(1.05, 20.0),
-        b.map_or(2.0, |b| b.thrust_to_weight),
-    );
+    let max_vertical_accel = opt(ev, "max_vertical_accel", Dim::ACCEL, b.map(|b| b.max_vertical_accel));
+    let margin = p.num(ev, "margin", Dim::LENGTH, Range::NonNegative, b.map_or(DEFAULT_MARGIN, |b| b.margin));
+    let min_separation = opt(ev, "min_separation", Dim::LENGTH, b.map(|b| b.min_separation));
+    let mass = p.num(ev, "mass", Dim::MASS, Range::Positive, b.map_or(1.0, |b| b.mass));
+    let thrust_to_weight =
+        p.num(ev, "thrust_to_weight", Dim::NONE, Range::Within(1.05, 20.0), b.map_or(2.0, |b| b.thrust_to_weight));
     let max_tilt = p.num(
         ev,
         "max_tilt",
@@ -162,10 +112,7 @@ fn vehicle_props(
         if let Some(e) = p.expr(ev, "min_separation") {
             ev.errors.push(LowerError::OutOfRange {
                 what: "`min_separation`".into(),
-                constraint: format!(
-                    "at least twice the radius ({} m)",
-                    super::types::fmt_num(2.0 * radius)
-                ),
+                constraint: format!("at least twice the radius ({} m)", super::types::fmt_num(2.0 * radius)),
                 value: format!("{} m", super::types::fmt_num(min_separation)),
                 span: e.span,
                 help: Some("two vehicles closer than 2 × radius touch".into()),
@@ -196,9 +143,7 @@ fn vehicle_props(
 fn separation(ev: &mut Eval<'_>, prop: &ast::Prop) -> Option<SeparationModel> {
     let e = expr_of(ev, prop)?;
     match &e.kind {
-        ExprKind::Path(p) if p.len() == 1 && p[0].name == "cylinder" => {
-            Some(SeparationModel::Cylinder)
-        }
+        ExprKind::Path(p) if p.len() == 1 && p[0].name == "cylinder" => Some(SeparationModel::Cylinder),
         ExprKind::Call { callee, args } if matches!(&callee.kind, ExprKind::Path(p) if p.len() == 1 && p[0].name == "ellipsoid") =>
         {
             let mut h = None;
@@ -210,10 +155,7 @@ fn separation(ev: &mut Eval<'_>, prop: &ast::Prop) -> Option<SeparationModel> {
                     _ => {
                         ev.errors.push(LowerError::UnknownArgument {
                             callee: "ellipsoid".into(),
-                            name: a
-                                .name
-                                .as_ref()
-                                .map_or_else(|| "(positional)".into(), |n| n.name.clone()),
+                            name: a.name.as_ref().map_or_else(|| "(positional)".into(), |n| n.name.clone()),
                             span: a.span,
                             help: Some("`ellipsoid(horizontal: 0.3 m, vertical: 0.8 m)`".into()),
                         });
@@ -223,10 +165,7 @@ fn separation(ev: &mut Eval<'_>, prop: &ast::Prop) -> Option<SeparationModel> {
                 *slot = number(ev, &a.value, "ellipsoid axis", Dim::LENGTH, Range::Positive);
             }
             match (h, v) {
-                (Some(horizontal), Some(vertical)) => Some(SeparationModel::Ellipsoid {
-                    horizontal,
-                    vertical,
-                }),
+                (Some(horizontal), Some(vertical)) => Some(SeparationModel::Ellipsoid { horizontal, vertical }),
                 _ => {
                     if args.len() < 2 {
                         ev.errors.push(LowerError::MissingArgument {
@@ -242,11 +181,7 @@ fn separation(ev: &mut Eval<'_>, prop: &ast::Prop) -> Option<SeparationModel> {
         }
         _ => {
             let word = match &e.kind {
-                ExprKind::Path(p) => p
-                    .iter()
-                    .map(|s| s.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join("::"),
+                ExprKind::Path(p) => p.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join("::"),
                 _ => "this".into(),
             };
             ev.errors.push(LowerError::UnknownChoice {

@@ -56,10 +56,7 @@ pub enum ParseError {
 
     /// Brackets nested deeper than the limit.
     #[error("brackets are nested more than {limit} deep")]
-    #[diagnostic(
-        code(showc::parse::too_deep),
-        help("split the expression with `let` bindings or shape definitions")
-    )]
+    #[diagnostic(code(showc::parse::too_deep), help("split the expression with `let` bindings or shape definitions"))]
     TooDeep {
         /// The limit.
         limit: usize,
@@ -70,10 +67,7 @@ pub enum ParseError {
 
     /// An expression with too many operators in a chain.
     #[error("this expression is too long: more than {limit} operators deep")]
-    #[diagnostic(
-        code(showc::parse::too_deep),
-        help("split the expression with `let` bindings")
-    )]
+    #[diagnostic(code(showc::parse::too_deep), help("split the expression with `let` bindings"))]
     ExprTooDeep {
         /// The limit.
         limit: usize,
@@ -96,10 +90,7 @@ pub enum ParseError {
 
     /// A block comment without its end.
     #[error("this comment has no closing `*/`")]
-    #[diagnostic(
-        code(showc::parse::unterminated_comment),
-        help("close the comment with `*/`")
-    )]
+    #[diagnostic(code(showc::parse::unterminated_comment), help("close the comment with `*/`"))]
     UnterminatedComment {
         /// The opening `/*`.
         #[label("the comment starts here")]
@@ -126,9 +117,7 @@ pub enum ParseError {
     #[error("the number `{text}` is out of range")]
     #[diagnostic(
         code(showc::parse::number),
-        help(
-            "numbers must be finite and at most about 1.8e308; use a unit prefix (km) for large values"
-        )
+        help("numbers must be finite and at most about 1.8e308; use a unit prefix (km) for large values")
     )]
     Number {
         /// The literal.
@@ -140,10 +129,7 @@ pub enum ParseError {
 
     /// An unknown escape in a string.
     #[error("unknown escape `{text}` in a string")]
-    #[diagnostic(
-        code(showc::parse::escape),
-        help("the escapes are \\\" \\\\ \\n \\t and \\u{{hex}}")
-    )]
+    #[diagnostic(code(showc::parse::escape), help("the escapes are \\\" \\\\ \\n \\t and \\u{{hex}}"))]
     Escape {
         /// The escape.
         text: String,

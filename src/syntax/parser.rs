@@ -9,9 +9,9 @@ use pest::iterators::Pair;
 use pest::pratt_parser::{Assoc, Op, PrattParser};
 
 use super::ast::{
-    Arg, BinOp, Body, Expr, ExprKind, File, Ident, Import, ImportFrom, ImportName, ImportWhat,
-    Item, Keyframe, KeyframeOption, Let, Modifier, Param, Placement, Prop, PropBlock, PropValue,
-    ShapeDef, ShowDef, Stmt, StringLit, TimeAnchor, UnOp, VehicleDef, Viewpoint,
+    Arg, BinOp, Body, Expr, ExprKind, File, Ident, Import, ImportFrom, ImportName, ImportWhat, Item, Keyframe,
+    KeyframeOption, Let, Modifier, Param, Placement, Prop, PropBlock, PropValue, ShapeDef, ShowDef, Stmt, StringLit,
+    TimeAnchor, UnOp, VehicleDef, Viewpoint,
 };
 use super::error::ParseError;
 use super::{MAX_EXPR_DEPTH, MAX_FILE_BYTES, MAX_NESTING};
@@ -25,28 +25,12 @@ struct ShowParser;
 pub fn parse(file: &SourceFile) -> (File, Vec<ParseError>) {
     let whole = file.span(0, file.text.len());
     if file.text.len() > MAX_FILE_BYTES {
-        let err = ParseError::TooLarge {
-            size: file.text.len(),
-            limit: MAX_FILE_BYTES,
-            span: file.span(0, 0),
-        };
-        return (
-            File {
-                items: vec![],
-                span: whole,
-            },
-            vec![err],
-        );
+        let err = ParseError::TooLarge { size: file.text.len(), limit: MAX_FILE_BYTES, span: file.span(0, 0) };
+        return (File { items: vec![], span: whole }, vec![err]);
     }
     let lex = prescan(file);
     if !lex.is_empty() {
-        return (
-            File {
-                items: vec![],
-                span: whole,
-            },
-            lex,
-        );
+        return (File { items: vec![], span: whole }, lex);
     }
     // Bounds pest's work on adversarial input (it backtracks); a show file
     // needs far fewer calls than this per byte.
@@ -57,28 +41,12 @@ pub fn parse(file: &SourceFile) -> (File, Vec<ParseError>) {
         Ok(mut pairs) => {
             let b = Builder::new(file);
             let Some(top) = pairs.next() else {
-                return (
-                    File {
-                        items: vec![],
-                        span: whole,
-                    },
-                    vec![],
-                );
+                return (File { items: vec![], span: whole }, vec![]);
             };
-            let items = top
-                .into_inner()
-                .filter(|p| p.as_rule() != Rule::EOI)
-                .map(|p| b.item(p))
-                .collect();
+            let items = top.into_inner().filter(|p| p.as_rule() != Rule::EOI).map(|p| b.item(p)).collect();
             (File { items, span: whole }, b.errors.into_inner())
         }
-        Err(e) => (
-            File {
-                items: vec![],
-                span: whole,
-            },
-            vec![syntax_error(file, &e)],
-        ),
+        Err(e) => (File { items: vec![], span: whole }, vec![syntax_error(file, &e)]),
     }
 }
 
@@ -100,9 +68,7 @@ fn prescan(file: &SourceFile) -> Vec<ParseError> {
                 i += 2;
                 loop {
                     if i + 1 >= bytes.len() {
-                        return vec![ParseError::UnterminatedComment {
-                            span: file.span(start, start + 2),
-                        }];
+                        return vec![ParseError::UnterminatedComment { span: file.span(start, start + 2) }];
                     }
                     if bytes[i] == b'*' && bytes[i + 1] == b'/' {
                         i += 1;
@@ -117,9 +83,7 @@ fn prescan(file: &SourceFile) -> Vec<ParseError> {
                 loop {
                     match bytes.get(i) {
                         None | Some(b'\n') => {
-                            return vec![ParseError::UnterminatedString {
-                                span: file.span(start, start + 1),
-                            }];
+                            return vec![ParseError::UnterminatedString { span: file.span(start, start + 1) }];
                         }
                         Some(b'\\') => i += 2,
                         Some(b'"') => break,
@@ -130,10 +94,7 @@ fn prescan(file: &SourceFile) -> Vec<ParseError> {
             open @ (b'(' | b'[' | b'{') => {
                 stack.push((open, i));
                 if stack.len() > MAX_NESTING {
-                    return vec![ParseError::TooDeep {
-                        limit: MAX_NESTING,
-                        span: file.span(i, i + 1),
-                    }];
+                    return vec![ParseError::TooDeep { limit: MAX_NESTING, span: file.span(i, i + 1) }];
                 }
             }
             close @ (b')' | b']' | b'}') => {
@@ -148,15 +109,8 @@ fn prescan(file: &SourceFile) -> Vec<ParseError> {
                         return vec![ParseError::Unbalanced {
                             found: close as char,
                             span: file.span(i, i + 1),
-                            label: format!(
-                                "expected `{}` to close the `{}`",
-                                closer(open),
-                                open as char
-                            ),
-                            help: Some(format!(
-                                "the `{}` opened at byte {} is still open here",
-                                open as char, at
-                            )),
+                            label: format!("expected `{}` to close the `{}`", closer(open), open as char),
+                            help: Some(format!("the `{}` opened at byte {} is still open here", open as char, at)),
                         }];
                     }
                     None => {
@@ -199,11 +153,7 @@ fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
     };
     let rest = &file.text[pos.min(file.text.len())..];
     let found_len = token_len(rest);
-    let found = if rest.is_empty() {
-        "the end of the file".to_string()
-    } else {
-        format!("`{}`", &rest[..found_len])
-    };
+    let found = if rest.is_empty() { "the end of the file".to_string() } else { format!("`{}`", &rest[..found_len]) };
     let mut names: Vec<&'static str> = match &e.variant {
         pest::error::ErrorVariant::ParsingError { positives, .. } => {
             positives.iter().filter_map(|r| rule_name(*r)).collect()
@@ -222,12 +172,7 @@ fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
         n => format!("{} or {}", names[..n - 1].join(", "), names[n - 1]),
     };
     let help = hint(rest, &names);
-    ParseError::Syntax {
-        expected,
-        found,
-        span: file.span(pos, pos + found_len),
-        help,
-    }
+    ParseError::Syntax { expected, found, span: file.span(pos, pos + found_len), help }
 }
 
 /// The length of the token at the start of `rest`, for the error label.
@@ -245,10 +190,7 @@ fn token_len(rest: &str) -> usize {
 
 /// A help line for the common mistakes.
 fn hint(rest: &str, expected: &[&str]) -> Option<String> {
-    let word: String = rest
-        .chars()
-        .take_while(|c| c.is_alphanumeric() || *c == '_')
-        .collect();
+    let word: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
     let keywords = [
         "import",
         "vehicle",
@@ -293,9 +235,7 @@ fn hint(rest: &str, expected: &[&str]) -> Option<String> {
         return Some("a call's `(` must touch its name: write `f(x)`, not `f (x)`".into());
     }
     if expected.contains(&"a unit") || expected.contains(&"a number with a unit") {
-        return Some(
-            "write a unit right after the number, on the same line: `3 m`, `2 m/s`".into(),
-        );
+        return Some("write a unit right after the number, on the same line: `3 m`, `2 m/s`".into());
     }
     None
 }
@@ -339,12 +279,9 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::le | Rule::ge | Rule::eq | Rule::ne | Rule::lt | Rule::gt => "a comparison",
         Rule::add | Rule::mul | Rule::div | Rule::pow => "an operator",
         Rule::field => "`.`",
-        Rule::modifier
-        | Rule::mod_at
-        | Rule::mod_colour
-        | Rule::mod_rotate
-        | Rule::mod_scale
-        | Rule::mod_lights => "a modifier (`at`, `color`, `rotate`, `scale`)",
+        Rule::modifier | Rule::mod_at | Rule::mod_colour | Rule::mod_rotate | Rule::mod_scale | Rule::mod_lights => {
+            "a modifier (`at`, `color`, `rotate`, `scale`)"
+        }
         Rule::call | Rule::args => "`(`",
         Rule::arg => "an argument",
         Rule::intrinsic => "a built-in",
@@ -419,11 +356,7 @@ type P<'i> = Pair<'i, Rule>;
 
 impl<'f> Builder<'f> {
     fn new(file: &'f SourceFile) -> Self {
-        Self {
-            file,
-            pratt: pratt(),
-            errors: RefCell::new(vec![]),
-        }
+        Self { file, pratt: pratt(), errors: RefCell::new(vec![]) }
     }
 
     fn span(&self, p: &P<'_>) -> Span {
@@ -432,10 +365,7 @@ impl<'f> Builder<'f> {
     }
 
     fn ident(&self, p: &P<'_>) -> Ident {
-        Ident {
-            name: p.as_str().to_string(),
-            span: self.span(p),
-        }
+        Ident { name: p.as_str().to_string(), span: self.span(p) }
     }
 
     fn path(&self, p: &P<'_>) -> Vec<Ident> {
@@ -444,10 +374,7 @@ impl<'f> Builder<'f> {
         let mut offset = 0;
         for seg in p.as_str().split("::") {
             let s = base + offset;
-            out.push(Ident {
-                name: seg.to_string(),
-                span: self.file.span(s, s + seg.len()),
-            });
+            out.push(Ident { name: seg.to_string(), span: self.file.span(s, s + seg.len()) });
             offset += seg.len() + 2;
         }
         out
@@ -485,13 +412,8 @@ impl<'f> Builder<'f> {
                         .map(|n| {
                             let mut it = n.into_inner();
                             let name = it.next().map(|x| self.ident(&x));
-                            let alias = it
-                                .find(|x| x.as_rule() == Rule::ident)
-                                .map(|x| self.ident(&x));
-                            ImportName {
-                                name: name.unwrap_or_else(|| self.missing(span)),
-                                alias,
-                            }
+                            let alias = it.find(|x| x.as_rule() == Rule::ident).map(|x| self.ident(&x));
+                            ImportName { name: name.unwrap_or_else(|| self.missing(span)), alias }
                         })
                         .collect();
                     what = ImportWhat::List(names);
@@ -503,20 +425,14 @@ impl<'f> Builder<'f> {
     }
 
     fn missing(&self, span: Span) -> Ident {
-        Ident {
-            name: String::new(),
-            span,
-        }
+        Ident { name: String::new(), span }
     }
 
     fn vehicle(&self, p: P<'_>) -> VehicleDef {
         let span = self.span(&p);
         let mut name = self.missing(span);
         let mut base = None;
-        let mut props = PropBlock {
-            props: vec![],
-            span,
-        };
+        let mut props = PropBlock { props: vec![], span };
         for c in p.into_inner() {
             match c.as_rule() {
                 Rule::ident => name = self.ident(&c),
@@ -525,12 +441,7 @@ impl<'f> Builder<'f> {
                 _ => {}
             }
         }
-        VehicleDef {
-            name,
-            base,
-            props,
-            span,
-        }
+        VehicleDef { name, base, props, span }
     }
 
     fn prop_block(&self, p: P<'_>) -> PropBlock {
@@ -542,16 +453,11 @@ impl<'f> Builder<'f> {
     fn prop(&self, p: P<'_>) -> Prop {
         let span = self.span(&p);
         let mut it = p.into_inner();
-        let key = it
-            .next()
-            .map_or_else(|| self.missing(span), |k| self.ident(&k));
+        let key = it.next().map_or_else(|| self.missing(span), |k| self.ident(&k));
         let value = match it.next() {
             Some(v) if v.as_rule() == Rule::prop_block => PropValue::Block(self.prop_block(v)),
             Some(v) => PropValue::Expr(self.expr(v)),
-            None => PropValue::Expr(Expr {
-                kind: ExprKind::Error,
-                span,
-            }),
+            None => PropValue::Expr(Expr { kind: ExprKind::Error, span }),
         };
         Prop { key, value, span }
     }
@@ -570,12 +476,7 @@ impl<'f> Builder<'f> {
             }
         }
         let body = body.unwrap_or_else(|| self.error_body(span));
-        ShapeDef {
-            name,
-            params,
-            body,
-            span,
-        }
+        ShapeDef { name, params, body, span }
     }
 
     fn param(&self, p: P<'_>) -> Param {
@@ -590,23 +491,11 @@ impl<'f> Builder<'f> {
                 _ => default = Some(self.expr(c)),
             }
         }
-        Param {
-            name,
-            ty,
-            default,
-            span,
-        }
+        Param { name, ty, default, span }
     }
 
     fn error_body(&self, span: Span) -> Body {
-        Body {
-            lets: vec![],
-            value: Box::new(Expr {
-                kind: ExprKind::Error,
-                span,
-            }),
-            span,
-        }
+        Body { lets: vec![], value: Box::new(Expr { kind: ExprKind::Error, span }), span }
     }
 
     fn body(&self, p: P<'_>) -> Body {
@@ -619,20 +508,14 @@ impl<'f> Builder<'f> {
                 _ => value = Some(self.expr(c)),
             }
         }
-        let value = Box::new(value.unwrap_or(Expr {
-            kind: ExprKind::Error,
-            span,
-        }));
+        let value = Box::new(value.unwrap_or(Expr { kind: ExprKind::Error, span }));
         Body { lets, value, span }
     }
 
     fn let_stmt(&self, p: P<'_>) -> Let {
         let span = self.span(&p);
         let mut name = self.missing(span);
-        let mut value = Expr {
-            kind: ExprKind::Error,
-            span,
-        };
+        let mut value = Expr { kind: ExprKind::Error, span };
         for c in p.into_inner() {
             match c.as_rule() {
                 Rule::kw_let => {}
@@ -689,10 +572,7 @@ impl<'f> Builder<'f> {
 
     fn show(&self, p: P<'_>) -> ShowDef {
         let span = self.span(&p);
-        let mut title = StringLit {
-            value: String::new(),
-            span,
-        };
+        let mut title = StringLit { value: String::new(), span };
         let mut stmts = vec![];
         for c in p.into_inner() {
             match c.as_rule() {
@@ -711,29 +591,19 @@ impl<'f> Builder<'f> {
 
     fn stmt(&self, p: P<'_>) -> Stmt {
         let span = self.span(&p);
-        let error = Expr {
-            kind: ExprKind::Error,
-            span,
-        };
+        let error = Expr { kind: ExprKind::Error, span };
         match p.as_rule() {
             Rule::fleet_stmt => {
                 let mut it = Self::operands(p);
                 let count = it.next().map_or_else(|| error.clone(), |c| self.expr(c));
                 let vehicle = it.next().map(|v| self.path(&v)).unwrap_or_default();
-                Stmt::Fleet {
-                    count,
-                    vehicle,
-                    span,
-                }
+                Stmt::Fleet { count, vehicle, span }
             }
             Rule::launch_stmt => {
                 let layout = Self::operands(p).next().map_or(error, |c| self.expr(c));
                 Stmt::Launch { layout, span }
             }
-            Rule::land_stmt => Stmt::Land {
-                layout: Self::operands(p).next().map(|c| self.expr(c)),
-                span,
-            },
+            Rule::land_stmt => Stmt::Land { layout: Self::operands(p).next().map(|c| self.expr(c)), span },
             Rule::park_stmt => {
                 let layout = Self::operands(p).next().map_or(error, |c| self.expr(c));
                 Stmt::Park { layout, span }
@@ -757,27 +627,14 @@ impl<'f> Builder<'f> {
                         _ => weight = Some(self.expr(c)),
                     }
                 }
-                Stmt::Viewpoint(Viewpoint {
-                    name,
-                    position,
-                    weight,
-                    span,
-                })
+                Stmt::Viewpoint(Viewpoint { name, position, weight, span })
             }
             Rule::let_stmt => Stmt::Let(self.let_stmt(p)),
             Rule::keyframe => Stmt::Keyframe(self.keyframe(p)),
             _ => {
                 let mut it = p.into_inner();
-                let name = it
-                    .next()
-                    .map_or_else(|| self.missing(span), |n| self.ident(&n));
-                let props = it.next().map_or(
-                    PropBlock {
-                        props: vec![],
-                        span,
-                    },
-                    |b| self.prop_block(b),
-                );
+                let name = it.next().map_or_else(|| self.missing(span), |n| self.ident(&n));
+                let props = it.next().map_or(PropBlock { props: vec![], span }, |b| self.prop_block(b));
                 Stmt::Settings { name, props, span }
             }
         }
@@ -786,10 +643,7 @@ impl<'f> Builder<'f> {
     fn keyframe(&self, p: P<'_>) -> Keyframe {
         let span = self.span(&p);
         let mut anchor = TimeAnchor::At;
-        let mut time = Expr {
-            kind: ExprKind::Error,
-            span,
-        };
+        let mut time = Expr { kind: ExprKind::Error, span };
         let mut head = span;
         let mut name = None;
         let mut options = vec![];
@@ -816,36 +670,19 @@ impl<'f> Builder<'f> {
                 _ => {}
             }
         }
-        Keyframe {
-            anchor,
-            time,
-            name,
-            options,
-            placements,
-            head,
-            span,
-        }
+        Keyframe { anchor, time, name, options, placements, head, span }
     }
 
     fn kf_option(&self, p: P<'_>) -> KeyframeOption {
         let span = self.span(&p);
         let rule = p.as_rule();
         let arg = Self::operands(p).next();
-        let error = Expr {
-            kind: ExprKind::Error,
-            span,
-        };
+        let error = Expr { kind: ExprKind::Error, span };
         match rule {
-            Rule::kf_ease => KeyframeOption::Ease(
-                arg.map_or_else(|| self.missing(span), |a| self.ident(&a)),
-                span,
-            ),
+            Rule::kf_ease => KeyframeOption::Ease(arg.map_or_else(|| self.missing(span), |a| self.ident(&a)), span),
             Rule::kf_hold => KeyframeOption::Hold(arg.map_or(error, |a| self.expr(a)), span),
             Rule::kf_using => KeyframeOption::Using(arg.map_or(error, |a| self.expr(a)), span),
-            Rule::kf_spare => KeyframeOption::Spare(
-                arg.map_or_else(|| self.missing(span), |a| self.ident(&a)),
-                span,
-            ),
+            Rule::kf_spare => KeyframeOption::Spare(arg.map_or_else(|| self.missing(span), |a| self.ident(&a)), span),
             _ => KeyframeOption::Dark(span),
         }
     }
@@ -853,10 +690,7 @@ impl<'f> Builder<'f> {
     fn placement(&self, p: P<'_>) -> Placement {
         let span = self.span(&p);
         let mut label = None;
-        let mut expr = Expr {
-            kind: ExprKind::Error,
-            span,
-        };
+        let mut expr = Expr { kind: ExprKind::Error, span };
         for c in p.into_inner() {
             match c.as_rule() {
                 Rule::ident => label = Some(self.ident(&c)),
@@ -875,14 +709,8 @@ impl<'f> Builder<'f> {
             if matches!(c.as_rule(), Rule::neg | Rule::not_op) {
                 run += 1;
                 if run > MAX_EXPR_DEPTH {
-                    self.errors.borrow_mut().push(ParseError::ExprTooDeep {
-                        limit: MAX_EXPR_DEPTH,
-                        span,
-                    });
-                    return Expr {
-                        kind: ExprKind::Error,
-                        span,
-                    };
+                    self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
+                    return Expr { kind: ExprKind::Error, span };
                 }
             } else {
                 run = 0;
@@ -891,36 +719,17 @@ impl<'f> Builder<'f> {
         let too_deep = Cell::new(false);
         let depth_error = |span: Span| {
             if !too_deep.replace(true) {
-                self.errors.borrow_mut().push(ParseError::ExprTooDeep {
-                    limit: MAX_EXPR_DEPTH,
-                    span,
-                });
+                self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
             }
-            (
-                Expr {
-                    kind: ExprKind::Error,
-                    span,
-                },
-                0,
-            )
+            (Expr { kind: ExprKind::Error, span }, 0)
         };
         let (e, _) = self
             .pratt
             .map_primary(|x| (self.primary(x), 1u32))
             .map_prefix(|op, (rhs, d)| {
                 let span = self.span(&op).to(rhs.span);
-                let o = if op.as_rule() == Rule::neg {
-                    UnOp::Neg
-                } else {
-                    UnOp::Not
-                };
-                (
-                    Expr {
-                        kind: ExprKind::Unary(o, Box::new(rhs)),
-                        span,
-                    },
-                    d + 1,
-                )
+                let o = if op.as_rule() == Rule::neg { UnOp::Neg } else { UnOp::Not };
+                (Expr { kind: ExprKind::Unary(o, Box::new(rhs)), span }, d + 1)
             })
             .map_postfix(|(lhs, d), op| {
                 let span = lhs.span.to(self.span(&op));
@@ -929,10 +738,7 @@ impl<'f> Builder<'f> {
                 }
                 let kind = match op.as_rule() {
                     Rule::field => {
-                        let id = op
-                            .into_inner()
-                            .next()
-                            .map_or_else(|| self.missing(span), |i| self.ident(&i));
+                        let id = op.into_inner().next().map_or_else(|| self.missing(span), |i| self.ident(&i));
                         ExprKind::Field(Box::new(lhs), id)
                     }
                     _ => {
@@ -965,13 +771,7 @@ impl<'f> Builder<'f> {
                     Rule::div => BinOp::Div,
                     _ => BinOp::Pow,
                 };
-                (
-                    Expr {
-                        kind: ExprKind::Binary(o, Box::new(lhs), Box::new(rhs)),
-                        span,
-                    },
-                    d,
-                )
+                (Expr { kind: ExprKind::Binary(o, Box::new(lhs), Box::new(rhs)), span }, d)
             })
             .parse(p.into_inner());
         e
@@ -984,13 +784,7 @@ impl<'f> Builder<'f> {
         };
         let rule = m.as_rule();
         let arg = Self::operands(m).next();
-        let arg = Box::new(arg.map_or(
-            Expr {
-                kind: ExprKind::Error,
-                span,
-            },
-            |a| self.expr(a),
-        ));
+        let arg = Box::new(arg.map_or(Expr { kind: ExprKind::Error, span }, |a| self.expr(a)));
         match rule {
             Rule::mod_at => Modifier::At(arg),
             Rule::mod_colour => Modifier::Colour(arg),
@@ -1012,29 +806,17 @@ impl<'f> Builder<'f> {
             Rule::intrinsic => ExprKind::Intrinsic(self.intrinsic(&p)),
             Rule::call => {
                 let mut it = p.into_inner();
-                let callee = it.next().map_or(
-                    Expr {
-                        kind: ExprKind::Error,
-                        span,
-                    },
-                    |c| {
-                        let cs = self.span(&c);
-                        let k = if c.as_rule() == Rule::intrinsic {
-                            ExprKind::Intrinsic(self.intrinsic(&c))
-                        } else {
-                            ExprKind::Path(self.path(&c))
-                        };
-                        Expr { kind: k, span: cs }
-                    },
-                );
-                let args = it
-                    .next()
-                    .map(|a| a.into_inner().map(|x| self.arg(x)).collect())
-                    .unwrap_or_default();
-                ExprKind::Call {
-                    callee: Box::new(callee),
-                    args,
-                }
+                let callee = it.next().map_or(Expr { kind: ExprKind::Error, span }, |c| {
+                    let cs = self.span(&c);
+                    let k = if c.as_rule() == Rule::intrinsic {
+                        ExprKind::Intrinsic(self.intrinsic(&c))
+                    } else {
+                        ExprKind::Path(self.path(&c))
+                    };
+                    Expr { kind: k, span: cs }
+                });
+                let args = it.next().map(|a| a.into_inner().map(|x| self.arg(x)).collect()).unwrap_or_default();
+                ExprKind::Call { callee: Box::new(callee), args }
             }
             Rule::list => ExprKind::List(p.into_inner().map(|x| self.expr(x)).collect()),
             Rule::tuple => {
@@ -1056,10 +838,7 @@ impl<'f> Builder<'f> {
             Rule::if_expr => return self.if_expr(p),
             Rule::for_expr => {
                 let mut var = self.missing(span);
-                let mut iter = Expr {
-                    kind: ExprKind::Error,
-                    span,
-                };
+                let mut iter = Expr { kind: ExprKind::Error, span };
                 let mut body = self.error_body(span);
                 for c in Self::operands(p) {
                     match c.as_rule() {
@@ -1068,11 +847,7 @@ impl<'f> Builder<'f> {
                         _ => iter = self.expr(c),
                     }
                 }
-                ExprKind::For {
-                    var,
-                    iter: Box::new(iter),
-                    body,
-                }
+                ExprKind::For { var, iter: Box::new(iter), body }
             }
             _ => ExprKind::Error,
         };
@@ -1081,18 +856,12 @@ impl<'f> Builder<'f> {
 
     fn intrinsic(&self, p: &P<'_>) -> Ident {
         let s = p.as_span();
-        Ident {
-            name: p.as_str()[1..].to_string(),
-            span: self.file.span(s.start() + 1, s.end()),
-        }
+        Ident { name: p.as_str()[1..].to_string(), span: self.file.span(s.start() + 1, s.end()) }
     }
 
     fn if_expr(&self, p: P<'_>) -> Expr {
         let span = self.span(&p);
-        let mut cond = Expr {
-            kind: ExprKind::Error,
-            span,
-        };
+        let mut cond = Expr { kind: ExprKind::Error, span };
         let mut bodies = vec![];
         for c in Self::operands(p) {
             match c.as_rule() {
@@ -1100,11 +869,7 @@ impl<'f> Builder<'f> {
                 Rule::if_expr => {
                     let e = self.if_expr(c);
                     let s = e.span;
-                    bodies.push(Body {
-                        lets: vec![],
-                        value: Box::new(e),
-                        span: s,
-                    });
+                    bodies.push(Body { lets: vec![], value: Box::new(e), span: s });
                 }
                 _ => cond = self.expr(c),
             }
@@ -1112,23 +877,13 @@ impl<'f> Builder<'f> {
         let mut it = bodies.into_iter();
         let then = it.next().unwrap_or_else(|| self.error_body(span));
         let otherwise = it.next().unwrap_or_else(|| self.error_body(span));
-        Expr {
-            kind: ExprKind::If {
-                cond: Box::new(cond),
-                then,
-                otherwise,
-            },
-            span,
-        }
+        Expr { kind: ExprKind::If { cond: Box::new(cond), then, otherwise }, span }
     }
 
     fn arg(&self, p: P<'_>) -> Arg {
         let span = self.span(&p);
         let mut name = None;
-        let mut value = Expr {
-            kind: ExprKind::Error,
-            span,
-        };
+        let mut value = Expr { kind: ExprKind::Error, span };
         for c in p.into_inner() {
             match c.as_rule() {
                 Rule::ident => name = Some(self.ident(&c)),
@@ -1146,16 +901,10 @@ impl<'f> Builder<'f> {
         let value: f64 = text.replace('_', "").parse().unwrap_or(f64::NAN);
         if !value.is_finite() {
             let s = num.as_ref().map_or(span, |n| self.span(n));
-            self.errors.borrow_mut().push(ParseError::Number {
-                text: text.clone(),
-                span: s,
-            });
+            self.errors.borrow_mut().push(ParseError::Number { text: text.clone(), span: s });
         }
         let unit = it.next().map(|u| (u.as_str().to_string(), self.span(&u)));
-        Expr {
-            kind: ExprKind::Quantity { value, text, unit },
-            span,
-        }
+        Expr { kind: ExprKind::Quantity { value, text, unit }, span }
     }
 }
 
