@@ -187,3 +187,22 @@ pub fn sarif(c: &Compiled) -> String {
     s.push('\n');
     s
 }
+
+/// The IR as JSON with every source position removed: two texts that say
+/// the same thing (before and after `showc fmt`) give equal values.
+#[must_use]
+pub fn ir_without_spans(ir: &ir::Show) -> Value {
+    fn strip(v: &mut Value) {
+        match v {
+            Value::Object(m) => {
+                m.retain(|k, _| !matches!(k.as_str(), "span" | "line" | "spans"));
+                m.values_mut().for_each(strip);
+            }
+            Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    let mut v = serde_json::to_value(ir).unwrap_or(Value::Null);
+    strip(&mut v);
+    v
+}

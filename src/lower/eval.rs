@@ -913,8 +913,7 @@ impl<'p> Eval<'p> {
                 };
                 let names: Vec<&str> = d.params.iter().map(|p| p.name.name.as_str()).collect();
                 let Some(slots) = self.bind_args(&d.name.name, &names, args, span) else { return Value::Error };
-                let new: Vec<(Value, Span)> =
-                    old.into_iter().zip(slots).map(|(o, n)| n.unwrap_or((o, span))).collect();
+                let new: Vec<(Value, Span)> = old.into_iter().zip(slots).map(|(o, n)| n.unwrap_or((o, span))).collect();
                 self.reapply_spanned(def, new, span)
             }
             ShapeVal::Translate(o, inner) => {
