@@ -228,7 +228,7 @@ mod tests {
         // "x" is after a two-byte character: column 3 in characters.
         let loc = map.locate(fb.span(3, 4)).unwrap();
         assert_eq!((loc.line, loc.column, loc.start), (1, 3, 3));
-        let loc = map.locate(fb.span(7, 8)).unwrap();
+        let loc = map.locate(fb.span(6, 7)).unwrap();
         assert_eq!((loc.line, loc.column), (3, 1));
         assert_eq!(map.text(fb.span(3, 4)), "x");
     }
