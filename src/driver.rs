@@ -170,14 +170,10 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
 ///
 /// # Errors
 /// The file cannot be read or does not parse.
-pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Compiled> {
+pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Box<Compiled>> {
     let name = path.to_string_lossy().into_owned();
-    let fail = |diags: Diagnostics, sources: SourceMap| Compiled {
-        sources: Arc::new(sources),
-        ir: None,
-        library: false,
-        diags,
-        timings: vec![],
+    let fail = |diags: Diagnostics, sources: SourceMap| {
+        Box::new(Compiled { sources: Arc::new(sources), ir: None, library: false, diags, timings: vec![] })
     };
     let bytes = match read_input(path) {
         Ok(b) => b,

@@ -4,6 +4,9 @@
 //! [`syntax`] (text to AST), [`lower`] (AST to IR: names, units, types,
 //! defaults, the timeline), then the compiler passes, and the outputs.
 
+// Unit tests may unwrap: a panic there is a failed test.
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
+
 pub mod cli;
 pub mod diag;
 pub mod driver;

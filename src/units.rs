@@ -46,7 +46,7 @@ impl Dim {
 
     /// The product's dimension.
     #[must_use]
-    pub fn mul(self, o: Dim) -> Dim {
+    pub fn times(self, o: Dim) -> Dim {
         Dim {
             m: self.m.saturating_add(o.m),
             s: self.s.saturating_add(o.s),
@@ -57,8 +57,8 @@ impl Dim {
 
     /// The quotient's dimension.
     #[must_use]
-    pub fn div(self, o: Dim) -> Dim {
-        self.mul(o.pow(-1))
+    pub fn per(self, o: Dim) -> Dim {
+        self.times(o.pow(-1))
     }
 
     /// The dimension raised to an integer power.
@@ -212,10 +212,10 @@ pub fn parse_unit(text: &str) -> Result<(f64, Dim), UnitError> {
             let (s, d) = parse_term(term, start)?;
             if divide {
                 scale /= s;
-                dim = dim.div(d);
+                dim = dim.per(d);
             } else {
                 scale *= s;
-                dim = dim.mul(d);
+                dim = dim.times(d);
             }
             if at_end {
                 break;

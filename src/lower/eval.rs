@@ -444,9 +444,9 @@ impl<'p> Eval<'p> {
                 let s = if op == BinOp::Add { 1.0 } else { -1.0 };
                 Vector(x.iter().zip(y).map(|(p, q)| p + s * q).collect(), *dx)
             }
-            (BinOp::Mul, Num(x, dx), Num(y, dy)) => Num(x * y, dx.mul(*dy)),
+            (BinOp::Mul, Num(x, dx), Num(y, dy)) => Num(x * y, dx.times(*dy)),
             (BinOp::Mul, Num(k, dk), Vector(v, dv)) | (BinOp::Mul, Vector(v, dv), Num(k, dk)) => {
-                Vector(v.iter().map(|c| c * k).collect(), dv.mul(*dk))
+                Vector(v.iter().map(|c| c * k).collect(), dv.times(*dk))
             }
             (BinOp::Mul, Colour(c), Num(k, d)) | (BinOp::Mul, Num(k, d), Colour(c)) if *d == Dim::NONE => {
                 Colour([(c[0] * k).clamp(0.0, 1.0), (c[1] * k).clamp(0.0, 1.0), (c[2] * k).clamp(0.0, 1.0)])
@@ -460,7 +460,7 @@ impl<'p> Eval<'p> {
                         help: Some("the divisor is 0 here".into()),
                     });
                 }
-                Num(x / y, dx.div(*dy))
+                Num(x / y, dx.per(*dy))
             }
             (BinOp::Div, Vector(v, dv), Num(k, dk)) => {
                 if *k == 0.0 {
@@ -471,7 +471,7 @@ impl<'p> Eval<'p> {
                         help: Some("the divisor is 0 here".into()),
                     });
                 }
-                Vector(v.iter().map(|c| c / k).collect(), dv.div(*dk))
+                Vector(v.iter().map(|c| c / k).collect(), dv.per(*dk))
             }
             (BinOp::Pow, Num(x, dx), Num(n, dn)) => {
                 if *dn != Dim::NONE {
@@ -719,7 +719,7 @@ impl<'p> Eval<'p> {
             Value::ShapeDef(id) => self.call_shape(id, args, span),
             Value::Builtin(b) => self.call_builtin(b, args, span),
             Value::Intrinsic(i) => self.call_intrinsic(i, args, span),
-            Value::Shape(s) if has_instance(&s) => self.recall(s, callee, args, span),
+            Value::Shape(s) if has_instance(&s) => self.recall(s, args, span),
             other => {
                 let name = match &callee.kind {
                     ExprKind::Path(p) => segs_name(p),
@@ -901,7 +901,7 @@ impl<'p> Eval<'p> {
     /// Calls a configured shape again with some parameters changed
     /// (`walker(stride: 20 deg)` where `walker = human(height: 10 m) color
     /// #fff`): the other arguments and the modifiers around the call stay.
-    fn recall(&mut self, s: ShapeVal, callee: &Expr, args: &[ast::Arg], span: Span) -> Value {
+    fn recall(&mut self, s: ShapeVal, args: &[ast::Arg], span: Span) -> Value {
         let wrap = |v: Value, f: &dyn Fn(Box<ShapeVal>) -> ShapeVal| match v {
             Value::Shape(inner) => Value::Shape(f(Box::new(inner))),
             other => other,
@@ -916,13 +916,11 @@ impl<'p> Eval<'p> {
                 let new: Vec<(Value, Span)> = old.into_iter().zip(slots).map(|(o, n)| n.unwrap_or((o, span))).collect();
                 self.reapply_spanned(def, new, span)
             }
-            ShapeVal::Translate(o, inner) => {
-                wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Translate(o, b))
-            }
-            ShapeVal::Rotate(a, inner) => wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Rotate(a, b)),
-            ShapeVal::Scale(k, inner) => wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Scale(k, b)),
-            ShapeVal::Colour(c, inner) => wrap(self.recall(*inner, callee, args, span), &|b| ShapeVal::Colour(c, b)),
-            ShapeVal::Dark(inner) => wrap(self.recall(*inner, callee, args, span), &ShapeVal::Dark),
+            ShapeVal::Translate(o, inner) => wrap(self.recall(*inner, args, span), &|b| ShapeVal::Translate(o, b)),
+            ShapeVal::Rotate(a, inner) => wrap(self.recall(*inner, args, span), &|b| ShapeVal::Rotate(a, b)),
+            ShapeVal::Scale(k, inner) => wrap(self.recall(*inner, args, span), &|b| ShapeVal::Scale(k, b)),
+            ShapeVal::Colour(c, inner) => wrap(self.recall(*inner, args, span), &|b| ShapeVal::Colour(c, b)),
+            ShapeVal::Dark(inner) => wrap(self.recall(*inner, args, span), &ShapeVal::Dark),
             ShapeVal::Prim(_) | ShapeVal::Union(_) => Value::Error,
         }
     }
@@ -1435,7 +1433,7 @@ impl<'p> Eval<'p> {
             if let Some((v, s)) = slot {
                 match check(v, &Ty::Count, s) {
                     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                    Ok(Value::Num(x, _)) if x >= 1.0 && x <= 1e6 => *d = Some(x as usize),
+                    Ok(Value::Num(x, _)) if (1.0..=1e6).contains(&x) => *d = Some(x as usize),
                     Ok(Value::Num(x, _)) => {
                         return self.err(LowerError::OutOfRange {
                             what: "a grid's rows and columns".into(),
