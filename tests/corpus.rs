@@ -126,6 +126,11 @@ fn fmt_trial(path: PathBuf) -> Trial {
         if once != twice {
             return Err(format!("not idempotent:\n--- once\n{once}\n--- twice\n{twice}").into());
         }
+        // What the project ships (shows/, stdlib/) is written canonically.
+        let shipped = ["shows/", "stdlib/"].iter().any(|d| rel(&path).starts_with(d));
+        if shipped && once != text {
+            return Err(format!("not formatted: run `showc fmt {}`", rel(&path)).into());
+        }
         let comments = |t: &str| showc::syntax::fmt::comment_texts(t);
         if comments(&text) != comments(&once) {
             return Err(format!("comments changed:\n{:?}\n{:?}", comments(&text), comments(&once)).into());

@@ -11,7 +11,7 @@ use super::intrinsics::Intrinsic;
 use super::program::{Global, Program};
 use super::suggest::did_you_mean;
 use super::types::{TYPE_NAMES, Ty, check, fmt_num, unit_error};
-use super::value::{Builtin, DefId, LayoutVal, ShapeVal, Value};
+use super::value::{Builtin, DefId, LayoutVal, Origin, ShapeVal, Value};
 use crate::ir::Shape;
 use crate::source::Span;
 use crate::stdlib;
@@ -141,7 +141,7 @@ impl<'p> Eval<'p> {
             ExprKind::Quantity { value, unit, .. } => self.quantity(*value, unit.as_ref(), e.span),
             ExprKind::Inf => Value::Inf,
             ExprKind::Bool(b) => Value::Bool(*b),
-            ExprKind::Str(s) => Value::Str(s.clone()),
+            ExprKind::Str(s) => Value::Str(s.clone(), Origin(e.span)),
             ExprKind::Colour(text) => match parse_colour(text) {
                 Some(c) => Value::Colour(c),
                 None => self.err(LowerError::BadColour { text: text.clone(), span: e.span }),
@@ -992,7 +992,7 @@ impl<'p> Eval<'p> {
                     }
                     nums.extend(c);
                 }
-                Ok(Value::Str(s)) => strs.push((s, vs)),
+                Ok(Value::Str(s, Origin(at))) => strs.push((s, vs, at)),
                 Ok(Value::Bool(b)) => flag = b,
                 Ok(Value::List(items)) => {
                     for it in items {
@@ -1018,7 +1018,7 @@ impl<'p> Eval<'p> {
         let shape = match i {
             Intrinsic::Polygon => Shape::Polygon { points },
             Intrinsic::Text => {
-                let Some((text, ts)) = strs.into_iter().next() else {
+                let Some((text, ts, _)) = strs.into_iter().next() else {
                     return Value::Error;
                 };
                 if let Err(e) = self.files.check_text(&text, ts) {
@@ -1027,9 +1027,14 @@ impl<'p> Eval<'p> {
                 Shape::Text { text, size: nums.first().copied().unwrap_or(1.0) }
             }
             Intrinsic::Svg | Intrinsic::Mesh => {
-                let Some((file, fs)) = strs.into_iter().next() else {
+                let Some((file, _, written)) = strs.into_iter().next() else {
                     return Value::Error;
                 };
+                // Relative to the file the name is written in, and reported
+                // there: `mesh("gem.obj")` in a show means the show's folder,
+                // even though std::shapes makes the intrinsic call.
+                let dir = self.prog.module_of_span(written).and_then(|m| self.prog.modules[m].dir.clone()).or(dir);
+                let fs = written;
                 let path = resolve(dir.as_ref(), &file);
                 let size = nums.first().copied().unwrap_or(1.0);
                 let res = if i == Intrinsic::Svg {

@@ -16,8 +16,30 @@ use crate::source::Span;
 /// Validated files, by path.
 #[derive(Default)]
 pub struct ShapeFiles {
-    meshes: BTreeMap<PathBuf, Result<(MeshFormat, String), String>>,
-    svgs: BTreeMap<PathBuf, Result<String, String>>,
+    meshes: BTreeMap<PathBuf, Result<(MeshFormat, String), Problem>>,
+    svgs: BTreeMap<PathBuf, Result<String, Problem>>,
+}
+
+/// Why a file cannot be used.
+#[derive(Clone)]
+enum Problem {
+    /// It cannot be read at all.
+    Unreadable(String),
+    /// It is read but is not a usable drawing or solid.
+    Invalid(String),
+}
+
+impl Problem {
+    fn into_error(self, path: &Path, written: &str, span: Span, help: &str) -> LowerError {
+        match self {
+            Problem::Unreadable(reason) => {
+                LowerError::Unreadable { path: path.to_string_lossy().into_owned(), reason, span }
+            }
+            Problem::Invalid(reason) => {
+                LowerError::InvalidShapeFile { what: format!("`{written}`"), reason, span, help: Some(help.into()) }
+            }
+        }
+    }
 }
 
 /// SHA-256 of bytes, in hex.
@@ -58,22 +80,22 @@ impl ShapeFiles {
     /// The file cannot be read or holds no closed path.
     pub fn check_svg(&mut self, path: &Path, written: &str, span: Span) -> Result<String, LowerError> {
         let res = self.svgs.entry(path.to_path_buf()).or_insert_with(|| {
-            let bytes = read_bytes(path)?;
-            let text = String::from_utf8(bytes.clone()).map_err(|_| "the file is not UTF-8 text".to_string())?;
-            let polys = crate::geom::svg::load_svg(&text).map_err(|e| e.to_string())?;
+            let bytes = read_bytes(path).map_err(Problem::Unreadable)?;
+            let text =
+                String::from_utf8(bytes.clone()).map_err(|_| Problem::Invalid("the file is not UTF-8 text".into()))?;
+            let polys = crate::geom::svg::load_svg(&text).map_err(|e| Problem::Invalid(e.to_string()))?;
             if polys.is_empty() {
-                return Err("the drawing has no filled path, polygon or basic shape".into());
+                return Err(Problem::Invalid("the drawing has no filled path, polygon or basic shape".into()));
             }
             Ok(sha256_hex(&bytes))
         });
-        res.clone().map_err(|reason| LowerError::InvalidShapeFile {
-            what: format!("`{written}`"),
-            reason,
-            span,
-            help: Some(
-                "svg() draws the filled paths of an SVG file; check the path and that it holds <path d=...> elements"
-                    .into(),
-            ),
+        res.clone().map_err(|p| {
+            p.into_error(
+                path,
+                written,
+                span,
+                "svg() draws the filled paths of an SVG file: <path d=...>, <polygon>, <rect>, <circle>, <ellipse>",
+            )
         })
     }
 
@@ -99,16 +121,18 @@ impl ShapeFiles {
             crate::geom::mesh::MeshFormat::Ply => MeshFormat::Ply,
         };
         let res = self.meshes.entry(path.to_path_buf()).or_insert_with(|| {
-            let bytes = read_bytes(path)?;
-            let mesh = crate::geom::mesh::load_mesh(&bytes, gformat).map_err(|e| e.to_string())?;
-            crate::geom::mesh::validate_solid(&mesh).map_err(|e| e.to_string())?;
+            let bytes = read_bytes(path).map_err(Problem::Unreadable)?;
+            let mesh = crate::geom::mesh::load_mesh(&bytes, gformat).map_err(|e| Problem::Invalid(e.to_string()))?;
+            crate::geom::mesh::validate_solid(&mesh).map_err(|e| Problem::Invalid(e.to_string()))?;
             Ok((format, sha256_hex(&bytes)))
         });
-        res.clone().map_err(|reason| LowerError::InvalidShapeFile {
-            what: format!("`{written}`"),
-            reason,
-            span,
-            help: Some("a mesh is sampled as a solid: it must be closed (watertight) and consistently oriented".into()),
+        res.clone().map_err(|p| {
+            p.into_error(
+                path,
+                written,
+                span,
+                "a mesh is sampled as a solid: it must be closed (watertight) and consistently oriented",
+            )
         })
     }
 }

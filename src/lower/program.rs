@@ -50,6 +50,15 @@ pub struct Program {
     pub main: usize,
 }
 
+impl Program {
+    /// The module whose file holds `span`.
+    #[must_use]
+    pub fn module_of_span(&self, span: Span) -> Option<usize> {
+        let file = self.sources.file_of(span.start)?;
+        self.modules.iter().position(|m| m.file == file)
+    }
+}
+
 /// The most bytes read from one imported or mesh file.
 pub const MAX_IMPORT_BYTES: u64 = syntax::MAX_FILE_BYTES as u64;
 

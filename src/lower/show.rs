@@ -594,16 +594,16 @@ fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Si
     }
     for f in p.all("failure") {
         let Some(fb) = block_of(ev, f) else { continue };
-        let fp = Props::new(ev, "failure", fb, &["vehicle", "at", "mode"], &[]);
-        let vehicle = fp.expr(ev, "vehicle").and_then(|e| count(ev, e, "the failing vehicle", 0, n as u64 - 1));
-        let at = fp.required(ev, "at", Dim::TIME, Range::NonNegative);
+        let fp = Props::new(ev, "failure", fb, &["drone", "time", "mode"], &[]);
+        let vehicle = fp.expr(ev, "drone").and_then(|e| count(ev, e, "the failing vehicle", 0, n as u64 - 1));
+        let at = fp.required(ev, "time", Dim::TIME, Range::NonNegative);
         let mode = fp.word(ev, "mode", "failure mode", &["hover", "drop"], "hover");
-        if fp.get("vehicle").is_none() {
+        if fp.get("drone").is_none() {
             ev.errors.push(LowerError::MissingProperty {
                 block: "failure".into(),
-                key: "vehicle".into(),
+                key: "drone".into(),
                 span: fb.span,
-                help: Some("add `vehicle 3` (vehicles are numbered from 0)".into()),
+                help: Some("add `drone 3` (vehicles are numbered from 0)".into()),
             });
         }
         if let (Some(v), Some(at)) = (vehicle, at) {

@@ -166,7 +166,7 @@ pub fn check(v: Value, ty: &Ty, span: Span) -> Result<Value, LowerError> {
         }
         (Ty::Colour, Value::Colour(_))
         | (Ty::Shape, Value::Shape(_))
-        | (Ty::Str, Value::Str(_))
+        | (Ty::Str, Value::Str(..))
         | (Ty::Bool, Value::Bool(_)) => Ok(v),
         (Ty::List(t), Value::List(items)) => {
             let mut out = Vec::with_capacity(items.len());

@@ -182,6 +182,17 @@ impl Builtin {
     }
 }
 
+/// Where a string literal was written. Not part of the value: two equal
+/// strings are equal wherever they come from.
+#[derive(Clone, Copy, Debug)]
+pub struct Origin(pub Span);
+
+impl PartialEq for Origin {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// A value.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
@@ -191,8 +202,9 @@ pub enum Value {
     Vector(Vec<f64>, Dim),
     /// `true` or `false`.
     Bool(bool),
-    /// A string.
-    Str(String),
+    /// A string, with where it was written (a relative file name in it
+    /// is resolved from that file's folder, wherever it is used).
+    Str(String, Origin),
     /// A colour.
     Colour(Rgb),
     /// A list.
@@ -232,7 +244,7 @@ impl Value {
                 format!("a vector of {} ({})", v.len(), d.describe().trim_start_matches("a ").trim_start_matches("an "))
             }
             Value::Bool(_) => "a true/false value".into(),
-            Value::Str(_) => "a string".into(),
+            Value::Str(..) => "a string".into(),
             Value::Colour(_) => "a colour".into(),
             Value::List(_) => "a list".into(),
             Value::Range(..) => "a range".into(),
