@@ -148,7 +148,8 @@ fn fmt_trial(path: PathBuf) -> Trial {
 
 /// ```show blocks of the book: complete files, compiled like shows.
 fn book_trials(out: &mut Vec<Trial>) {
-    let mut files = vec![];
+    // The README's examples are held to the same standard.
+    let mut files = vec![root().join("README.md")];
     let mut stack = vec![root().join("book/src")];
     while let Some(d) = stack.pop() {
         let Ok(rd) = std::fs::read_dir(&d) else { continue };
@@ -161,7 +162,7 @@ fn book_trials(out: &mut Vec<Trial>) {
             }
         }
     }
-    files.sort();
+    files[1..].sort();
     for f in files {
         let Ok(text) = std::fs::read_to_string(&f) else { continue };
         let mut block: Option<(usize, String)> = None;
