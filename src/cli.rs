@@ -230,8 +230,6 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
     let known: Vec<&str> = EMIT_ITEMS.iter().map(|(n, _)| *n).collect();
     for item in emit {
         if !known.contains(&item.as_str()) {
-            let help = crate::lower::types::fmt_num(0.0);
-            let _ = help;
             print_plain(
                 g,
                 DriverError::UnknownEmit {
@@ -248,12 +246,19 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
         return EXIT_INPUT;
     }
     let t = Instant::now();
-    let c = driver::compile_file(file);
+    let mut c = driver::compile_file(file);
+    // As far as the last item needs (and no further).
+    let through =
+        emit.iter().map(|i| stage_of(i)).max_by_key(|s| driver::STAGES.iter().position(|x| x == s)).unwrap_or("lower");
+    let passes = driver::run_passes(&mut c, through);
     print_diags(g, &c);
     timings(g, &c);
     let Some(ir) = c.ir.as_ref() else {
         return EXIT_INPUT;
     };
+    if c.diags.has_input_errors() {
+        return EXIT_INPUT;
+    }
     let mut outputs = Outputs::default();
     let mut not_written = Vec::new();
     for item in emit {
@@ -268,6 +273,18 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
                     );
                     return EXIT_INPUT;
                 }
+            },
+            "goals" => match passes.goals.as_ref().map(crate::goals::to_json) {
+                Some(Ok(text)) => outputs.add("goals.json", text.into_bytes()),
+                Some(Err(reason)) => {
+                    print_plain(
+                        g,
+                        DriverError::Write { path: dir.join("goals.json").to_string_lossy().into_owned(), reason },
+                    );
+                    return EXIT_INPUT;
+                }
+                // Not computed: the diagnostics say why.
+                None => {}
             },
             other if !ready => not_written.push(other),
             _ => {}
@@ -287,14 +304,26 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
     written.push("manifest.json".into());
     written.push("timings.json".into());
     say(g, &format!("wrote {} to {}", written.join(", "), dir.display()));
-    EXIT_OK
+    exit_code(&c)
+}
+
+/// 2 when the input is not understood, 1 when the show cannot be flown.
+fn exit_code(c: &Compiled) -> u8 {
+    if c.diags.has_input_errors() {
+        EXIT_INPUT
+    } else if c.diags.has_flight_errors() {
+        EXIT_FAIL
+    } else {
+        EXIT_OK
+    }
 }
 
 fn check(g: &Global, file: &Path, report_path: Option<&Path>, junit: Option<&Path>, sarif: Option<&Path>) -> u8 {
-    let c = driver::compile_file(file);
+    let mut c = driver::compile_file(file);
+    let _ = driver::run_passes(&mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
     print_diags(g, &c);
     timings(g, &c);
-    let code = if c.diags.has_errors() { EXIT_INPUT } else { EXIT_OK };
+    let code = exit_code(&c);
     let write = |path: &Path, text: String| -> bool {
         if path == Path::new("-") {
             let _ = std::io::stdout().write_all(text.as_bytes());

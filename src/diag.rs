@@ -47,6 +47,21 @@ impl Diagnostics {
         self.items.iter().any(|d| is_error(d.as_ref()))
     }
 
+    /// Whether any error says the input is not understood (exit code 2):
+    /// every error but those of the flight checks.
+    #[must_use]
+    pub fn has_input_errors(&self) -> bool {
+        self.items.iter().any(|d| is_error(d.as_ref()) && !is_flight(d.as_ref()))
+    }
+
+    /// Whether any error says the show, understood, cannot be flown (exit
+    /// code 1): shapes too small for their vehicles, infeasible dynamics,
+    /// failed verification or simulation.
+    #[must_use]
+    pub fn has_flight_errors(&self) -> bool {
+        self.items.iter().any(|d| is_error(d.as_ref()) && is_flight(d.as_ref()))
+    }
+
     /// How many errors.
     #[must_use]
     pub fn error_count(&self) -> usize {
@@ -87,6 +102,18 @@ impl Diagnostics {
             seen.insert(key)
         });
     }
+}
+
+/// Code prefixes of the flight checks: a show with such an error is
+/// understood, but not flyable.
+pub const FLIGHT_CODES: &[&str] =
+    &["showc::goals::", "showc::assign::", "showc::spline::", "showc::verify::", "showc::sim::"];
+
+fn is_flight(d: &(dyn Diagnostic + Send + Sync)) -> bool {
+    d.code().is_some_and(|c| {
+        let c = c.to_string();
+        FLIGHT_CODES.iter().any(|p| c.starts_with(p))
+    })
 }
 
 fn is_error(d: &(dyn Diagnostic + Send + Sync)) -> bool {

@@ -73,7 +73,41 @@ pub enum DriverError {
 pub const STAGES: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
 
 /// The stages this version of the compiler has.
-pub const IMPLEMENTED: &[&str] = &["parse", "lower"];
+pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint"];
+
+/// The results of the compiler passes (after lowering).
+#[derive(Debug, Default)]
+pub struct Passes {
+    /// Goal positions per frame (goals and viewpoint stages).
+    pub goals: Option<crate::goals::Goals>,
+}
+
+/// Where `stage` is in [`STAGES`] (past the end if unknown).
+fn stage_index(stage: &str) -> usize {
+    STAGES.iter().position(|s| *s == stage).unwrap_or(STAGES.len())
+}
+
+/// Runs the implemented passes on a lowered show, as far as `through` (a
+/// stage of [`STAGES`]); their diagnostics and timings go into `c`. Nothing
+/// runs when the front end reported errors.
+pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
+    let mut out = Passes::default();
+    let Some(ir) = c.ir.as_ref() else { return out };
+    if c.diags.has_errors() {
+        return out;
+    }
+    let last = stage_index(through);
+    if last >= stage_index("goals") {
+        let o = crate::goals::generate(ir);
+        c.timings.push(("goals", o.goals_seconds));
+        c.timings.push(("viewpoint", o.viewpoint_seconds));
+        for e in o.errors {
+            c.diags.push(e);
+        }
+        out.goals = o.goals;
+    }
+    out
+}
 
 /// What running the front end gave.
 pub struct Compiled {

@@ -6,6 +6,7 @@
 //! gives an error that says what is wrong and where in the file, and the
 //! caller attaches the span of the reference in the `.show` script.
 
+pub mod affine;
 pub mod font;
 pub mod mesh;
 pub mod svg;

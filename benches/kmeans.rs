@@ -1,0 +1,92 @@
+//! k-means benchmark: Lloyd's algorithm on a thick spherical shell, the
+//! sizes of the goals pass at scale (50k points / 500 goals, 100k / 1000,
+//! 200k / 2000), 30 iterations from the same initial centres.
+//!
+//! `cargo bench --bench kmeans` prints the time per iteration and the
+//! inertia. `cargo bench --bench kmeans -- --dump DIR` also writes the
+//! points and initial centres (little-endian f64, row-major) and our
+//! figures as JSON, for `benches/kmeans_vs_sklearn.py` to run scikit-learn
+//! on the same data in the same run.
+
+use std::io::Write as _;
+use std::time::Instant;
+
+use showc::goals::kmeans::{Stop, Update, lloyd};
+use showc::rng::Rng;
+
+/// Points uniformly in the shell between radii 8 and 10 m.
+fn shell(n: usize, seed: u64) -> Vec<[f64; 3]> {
+    let mut r = Rng::new(seed, 0);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let p = [r.next_f64() * 20.0 - 10.0, r.next_f64() * 20.0 - 10.0, r.next_f64() * 20.0 - 10.0];
+        let d = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        if (8.0..=10.0).contains(&d) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Initial centres: k of the points, chosen at random without repeats.
+fn init(points: &[[f64; 3]], k: usize, seed: u64) -> Vec<[f64; 3]> {
+    let mut r = Rng::new(seed, 1);
+    let mut idx: Vec<usize> = (0..points.len()).collect();
+    for i in 0..k {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+        let j = i + (r.next_f64() * (points.len() - i) as f64) as usize;
+        idx.swap(i, j.min(points.len() - 1));
+    }
+    idx[..k].iter().map(|&i| points[i]).collect()
+}
+
+fn write_f64s(path: &std::path::Path, rows: &[[f64; 3]]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    for r in rows {
+        for x in r {
+            f.write_all(&x.to_le_bytes())?;
+        }
+    }
+    f.flush()
+}
+
+fn main() -> std::io::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let dump = args.iter().position(|a| a == "--dump").and_then(|i| args.get(i + 1)).map(std::path::PathBuf::from);
+    let quick = args.iter().any(|a| a == "--quick");
+    let iterations = 30;
+    let repeats = if quick { 1 } else { 5 };
+    println!("{:>8} {:>6} {:>12} {:>12} {:>22}", "points", "goals", "ms/iter", "total ms", "inertia");
+    let mut results = vec![];
+    for (n, k) in [(50_000, 500), (100_000, 1000), (200_000, 2000)] {
+        let pts = shell(n, 7);
+        let c0 = init(&pts, k, 7);
+        let stop = Stop { max_iterations: iterations, tolerance: 0.0, min_drift: 0.0 };
+        let mut best = f64::INFINITY;
+        let mut inertia = 0.0;
+        let mut ran = 0;
+        for _ in 0..repeats {
+            let t = Instant::now();
+            let r = lloyd(&pts, c0.clone(), Update::Mean, stop);
+            let secs = t.elapsed().as_secs_f64();
+            best = best.min(secs);
+            inertia = r.inertia;
+            ran = r.iterations;
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let per = best / ran.max(1) as f64;
+        println!("{n:>8} {k:>6} {:>12.3} {:>12.1} {inertia:>22.12e}", per * 1e3, best * 1e3);
+        results.push(format!(
+            "{{\"points\": {n}, \"goals\": {k}, \"iterations\": {ran}, \"seconds\": {best}, \"inertia\": {inertia:e}}}"
+        ));
+        if let Some(dir) = &dump {
+            std::fs::create_dir_all(dir)?;
+            write_f64s(&dir.join(format!("points_{n}.f64")), &pts)?;
+            write_f64s(&dir.join(format!("init_{n}.f64")), &c0)?;
+        }
+    }
+    if let Some(dir) = &dump {
+        std::fs::write(dir.join("showc.json"), format!("[{}]\n", results.join(",\n")))?;
+    }
+    Ok(())
+}

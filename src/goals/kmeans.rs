@@ -1,0 +1,482 @@
+//! Lloyd's k-means, exact, accelerated with Hamerly's bounds and a k-d tree
+//! over the centres; k-means++ seeding; the paper's adjusted update (eq. 3)
+//! for the viewpoint optimisation.
+//!
+//! Every iteration is an assignment step (each point to its nearest centre)
+//! and an update step. The bounds only skip distance computations that
+//! cannot change an assignment, so the result is Lloyd's, point for point.
+//! Work is split over threads by point, and every sum is taken in point
+//! order, so the result does not depend on the number of threads.
+
+use rayon::prelude::*;
+
+use super::kdtree::KdTree;
+use crate::rng::Rng;
+
+/// Points per parallel task.
+const CHUNK: usize = 2048;
+
+/// How the update step moves a centre.
+#[derive(Clone, Copy, Debug)]
+pub enum Update<'a, const K: usize> {
+    /// To the mean of its points (Lloyd); an empty cluster is re-seeded at
+    /// the point farthest from its centre.
+    Mean,
+    /// Eq. (3): `(Σ x + c·g0) / (|X_i| + c)`, anchored to `anchors` with
+    /// weight `c` ≥ 0; an empty cluster stays where it is.
+    Anchored {
+        /// The initial centres g0.
+        anchors: &'a [[f64; K]],
+        /// The weight c.
+        c: f64,
+    },
+}
+
+/// When to stop.
+#[derive(Clone, Copy, Debug)]
+pub struct Stop {
+    /// Iterations at most.
+    pub max_iterations: usize,
+    /// Stop when the objective falls by less than this fraction in one
+    /// iteration (0: only on convergence or the cap).
+    pub tolerance: f64,
+    /// Stop when no centre moves farther than this in one iteration (0:
+    /// only on convergence or the cap).
+    pub min_drift: f64,
+}
+
+/// The result.
+#[derive(Clone, Debug)]
+pub struct Clustering<const K: usize> {
+    /// The centres.
+    pub centres: Vec<[f64; K]>,
+    /// Each point's centre (nearest, with ties to the lower index).
+    pub assign: Vec<u32>,
+    /// Iterations run (assignment + update).
+    pub iterations: usize,
+    /// Σ |x − c(x)|², the within-cluster sum of squares (eq. 16).
+    pub inertia: f64,
+    /// The objective minimised: the inertia, plus c·Σ|g0 − g|² for the
+    /// anchored update (eq. 1).
+    pub objective: f64,
+    /// The objective after each iteration's update step.
+    pub history: Vec<f64>,
+    /// Whether the assignment stopped changing.
+    pub converged: bool,
+}
+
+#[inline]
+fn d2<const K: usize>(a: &[f64; K], b: &[f64; K]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..K {
+        let d = a[i] - b[i];
+        s += d * d;
+    }
+    s
+}
+
+/// Per-point state of Hamerly's algorithm.
+#[derive(Clone, Copy)]
+struct Bound {
+    /// Upper bound on the distance to the assigned centre.
+    upper: f64,
+    /// Lower bound on the distance to every other centre.
+    lower: f64,
+}
+
+/// The sum of `f(i)` over `0..n`, in a fixed order whatever the threads.
+fn ordered_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+    let parts: Vec<f64> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum::<f64>())
+        .collect();
+    parts.iter().sum()
+}
+
+/// k-means++ seeding (Arthur and Vassilvitskii): `k` centres chosen among
+/// the points, each with probability proportional to its squared distance
+/// to the centres already chosen. Fewer points than `k` repeat the last.
+#[must_use]
+pub fn kmeans_pp<const K: usize>(points: &[[f64; K]], k: usize, rng: &mut Rng) -> Vec<[f64; K]> {
+    kmeans_pp_from(points, vec![], k, rng)
+}
+
+/// k-means++ continued from centres already placed, up to `k` in all.
+#[must_use]
+pub fn kmeans_pp_from<const K: usize>(
+    points: &[[f64; K]],
+    mut centres: Vec<[f64; K]>,
+    k: usize,
+    rng: &mut Rng,
+) -> Vec<[f64; K]> {
+    let n = points.len();
+    if n == 0 || centres.len() >= k {
+        centres.resize(k, [0.0; K]);
+        return centres;
+    }
+    if centres.is_empty() {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+        let first = ((rng.next_f64() * n as f64) as usize).min(n - 1);
+        centres.push(points[first]);
+    }
+    let mut dist: Vec<f64> =
+        points.par_iter().map(|p| centres.iter().map(|c| d2(p, c)).fold(f64::INFINITY, f64::min)).collect();
+    while centres.len() < k {
+        let total = ordered_sum(n, |i| dist[i]);
+        let pick = if total > 0.0 && total.is_finite() {
+            let target = rng.next_f64() * total;
+            let mut acc = 0.0;
+            let mut chosen = n - 1;
+            for (i, d) in dist.iter().enumerate() {
+                acc += d;
+                if acc > target {
+                    chosen = i;
+                    break;
+                }
+            }
+            chosen
+        } else {
+            // Every point is already a centre: repeat.
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+            let i = ((rng.next_f64() * n as f64) as usize).min(n - 1);
+            i
+        };
+        let c = points[pick];
+        centres.push(c);
+        dist.par_iter_mut().zip(points.par_iter()).for_each(|(d, p)| *d = d.min(d2(p, &c)));
+    }
+    centres
+}
+
+/// Runs Lloyd's algorithm from `init` (one centre per cluster).
+#[must_use]
+#[allow(clippy::too_many_lines)]
+pub fn lloyd<const K: usize>(
+    points: &[[f64; K]],
+    init: Vec<[f64; K]>,
+    update: Update<'_, K>,
+    stop: Stop,
+) -> Clustering<K> {
+    let k = init.len();
+    let n = points.len();
+    let mut centres = init;
+    let mut assign = vec![0u32; n];
+    let mut bounds = vec![Bound { upper: 0.0, lower: 0.0 }; n];
+    let mut history = Vec::new();
+    let mut converged = false;
+    if k == 0 || n == 0 {
+        return Clustering { centres, assign, iterations: 0, inertia: 0.0, objective: 0.0, history, converged: true };
+    }
+    // Initial assignment: exact two nearest centres.
+    {
+        let tree = KdTree::new(&centres);
+        assign.par_chunks_mut(CHUNK).zip(bounds.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (a, b))| {
+            for (j, (ai, bi)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+                let nn = tree.nearest2(&points[c * CHUNK + j]);
+                *ai = nn.first;
+                *bi = Bound { upper: nn.d1.sqrt(), lower: nn.d2.sqrt() };
+            }
+        });
+    }
+    let mut iterations = 0;
+    let mut previous = f64::INFINITY;
+    let mut half_gap = vec![0.0; k];
+    loop {
+        if iterations >= stop.max_iterations {
+            break;
+        }
+        iterations += 1;
+        // Update step: sums in point order.
+        let mut sums = vec![[0.0; K]; k];
+        let mut counts = vec![0usize; k];
+        for (p, &a) in points.iter().zip(&assign) {
+            let s = &mut sums[a as usize];
+            for d in 0..K {
+                s[d] += p[d];
+            }
+            counts[a as usize] += 1;
+        }
+        let old = centres.clone();
+        for i in 0..k {
+            match update {
+                Update::Mean => {
+                    if counts[i] > 0 {
+                        #[allow(clippy::cast_precision_loss)]
+                        let m = counts[i] as f64;
+                        centres[i] = sums[i].map(|s| s / m);
+                    }
+                }
+                Update::Anchored { anchors, c } => {
+                    #[allow(clippy::cast_precision_loss)]
+                    let m = counts[i] as f64 + c;
+                    if m > 0.0 {
+                        let g0 = anchors[i];
+                        let mut g = [0.0; K];
+                        for d in 0..K {
+                            g[d] = (sums[i][d] + c * g0[d]) / m;
+                        }
+                        centres[i] = g;
+                    }
+                }
+            }
+        }
+        // Empty clusters (Lloyd only): re-seed at the points farthest from
+        // their centres, in a fixed order.
+        let mut reseeded = false;
+        if matches!(update, Update::Mean) {
+            let empty: Vec<usize> = (0..k).filter(|&i| counts[i] == 0).collect();
+            if !empty.is_empty() {
+                let mut far: Vec<(f64, usize)> =
+                    (0..n).map(|j| (d2(&points[j], &centres[assign[j] as usize]), j)).collect();
+                far.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                let mut taken = 0;
+                for &e in &empty {
+                    // Take a point whose cluster keeps at least one other.
+                    while taken < far.len() {
+                        let (_, j) = far[taken];
+                        taken += 1;
+                        let a = assign[j] as usize;
+                        if counts[a] > 1 {
+                            counts[a] -= 1;
+                            counts[e] = 1;
+                            centres[e] = points[j];
+                            #[allow(clippy::cast_possible_truncation)]
+                            {
+                                assign[j] = e as u32;
+                            }
+                            bounds[j] = Bound { upper: 0.0, lower: 0.0 };
+                            reseeded = true;
+                            break;
+                        }
+                    }
+                }
+                if reseeded {
+                    // Re-seeding moved points between clusters: means again.
+                    let mut sums = vec![[0.0; K]; k];
+                    let mut counts = vec![0usize; k];
+                    for (p, &a) in points.iter().zip(&assign) {
+                        for d in 0..K {
+                            sums[a as usize][d] += p[d];
+                        }
+                        counts[a as usize] += 1;
+                    }
+                    for i in 0..k {
+                        if counts[i] > 0 {
+                            #[allow(clippy::cast_precision_loss)]
+                            let m = counts[i] as f64;
+                            centres[i] = sums[i].map(|s| s / m);
+                        }
+                    }
+                }
+            }
+        }
+        let objective = objective_of(points, &assign, &centres, update);
+        history.push(objective);
+        // Drifts, and the largest two (a point's own centre is excluded
+        // from its lower bound's drift).
+        let drift: Vec<f64> = (0..k).map(|i| d2(&old[i], &centres[i]).sqrt()).collect();
+        let (mut m1, mut m1i, mut m2) = (0.0f64, usize::MAX, 0.0f64);
+        for (i, &d) in drift.iter().enumerate() {
+            if d > m1 {
+                m2 = m1;
+                m1 = d;
+                m1i = i;
+            } else if d > m2 {
+                m2 = d;
+            }
+        }
+        if m1 == 0.0 && !reseeded {
+            converged = true;
+            break;
+        }
+        let settled = m1 < stop.min_drift && !reseeded;
+        // Assignment step with bounds.
+        let tree = KdTree::new(&centres);
+        for (i, c) in centres.iter().enumerate() {
+            half_gap[i] = tree.nearest2(c).d2.sqrt() / 2.0;
+        }
+        let changed: usize = assign
+            .par_chunks_mut(CHUNK)
+            .zip(bounds.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (a, b))| {
+                let mut changed = 0;
+                for (j, (ai, bi)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+                    let own = *ai as usize;
+                    bi.upper += drift[own];
+                    bi.lower -= if own == m1i { m2 } else { m1 };
+                    let limit = half_gap[own].max(bi.lower);
+                    if bi.upper <= limit {
+                        continue;
+                    }
+                    let p = &points[c * CHUNK + j];
+                    bi.upper = d2(p, &centres[own]).sqrt();
+                    if bi.upper <= limit {
+                        continue;
+                    }
+                    let nn = tree.nearest2(p);
+                    if nn.first != *ai {
+                        changed += 1;
+                    }
+                    *ai = nn.first;
+                    *bi = Bound { upper: nn.d1.sqrt(), lower: nn.d2.sqrt() };
+                }
+                changed
+            })
+            .sum();
+        if changed == 0 && !reseeded {
+            // The centres are the update of this assignment: a fixed point.
+            converged = true;
+            break;
+        }
+        if settled
+            || (stop.tolerance > 0.0
+                && previous.is_finite()
+                && previous - objective <= stop.tolerance * objective.abs())
+        {
+            break;
+        }
+        previous = objective;
+    }
+    // `assign` is exact for the final centres: the last assignment step
+    // ran against them (bounds only skip points whose centre cannot change).
+    let inertia = ordered_sum(n, |j| d2(&points[j], &centres[assign[j] as usize]));
+    let objective = objective_of(points, &assign, &centres, update);
+    Clustering { centres, assign, iterations, inertia, objective, history, converged }
+}
+
+fn objective_of<const K: usize>(
+    points: &[[f64; K]],
+    assign: &[u32],
+    centres: &[[f64; K]],
+    update: Update<'_, K>,
+) -> f64 {
+    let inertia = ordered_sum(points.len(), |j| d2(&points[j], &centres[assign[j] as usize]));
+    match update {
+        Update::Mean => inertia,
+        Update::Anchored { anchors, c } => {
+            inertia + c * centres.iter().zip(anchors).map(|(g, g0)| d2(g, g0)).sum::<f64>()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn blob(n: usize, seed: u64) -> Vec<[f64; 3]> {
+        let mut r = Rng::new(seed, 0);
+        (0..n).map(|_| [r.next_f64() * 10.0, r.next_f64() * 10.0, r.next_f64() * 4.0]).collect()
+    }
+
+    /// Plain Lloyd, no bounds, no tree: the reference.
+    fn naive(points: &[[f64; 3]], mut c: Vec<[f64; 3]>, iters: usize) -> (Vec<[f64; 3]>, Vec<u32>) {
+        let nearest = |c: &[[f64; 3]], p: &[f64; 3]| {
+            let mut best = (f64::INFINITY, 0u32);
+            for (i, q) in c.iter().enumerate() {
+                let d = d2(p, q);
+                if d < best.0 {
+                    #[allow(clippy::cast_possible_truncation)]
+                    {
+                        best = (d, i as u32);
+                    }
+                }
+            }
+            best.1
+        };
+        let mut a: Vec<u32> = points.iter().map(|p| nearest(&c, p)).collect();
+        for _ in 0..iters {
+            let mut s = vec![[0.0; 3]; c.len()];
+            let mut m = vec![0usize; c.len()];
+            for (p, &i) in points.iter().zip(&a) {
+                for d in 0..3 {
+                    s[i as usize][d] += p[d];
+                }
+                m[i as usize] += 1;
+            }
+            for i in 0..c.len() {
+                if m[i] > 0 {
+                    #[allow(clippy::cast_precision_loss)]
+                    let k = m[i] as f64;
+                    c[i] = s[i].map(|x| x / k);
+                }
+            }
+            a = points.iter().map(|p| nearest(&c, p)).collect();
+        }
+        (c, a)
+    }
+
+    #[test]
+    fn bounds_change_nothing() {
+        let pts = blob(20_000, 1);
+        let init = kmeans_pp(&pts, 64, &mut Rng::new(9, 0));
+        let fast = lloyd(&pts, init.clone(), Update::Mean, Stop { max_iterations: 15, tolerance: 0.0, min_drift: 0.0 });
+        let (c, a) = naive(&pts, init, fast.iterations);
+        assert_eq!(fast.assign, a);
+        for (x, y) in fast.centres.iter().zip(&c) {
+            assert!(d2(x, y) < 1e-20);
+        }
+    }
+
+    #[test]
+    fn the_cost_never_increases_and_nothing_is_nan() {
+        let pts = blob(5000, 2);
+        let init = kmeans_pp(&pts, 50, &mut Rng::new(1, 0));
+        let r = lloyd(&pts, init, Update::Mean, Stop { max_iterations: 100, tolerance: 0.0, min_drift: 0.0 });
+        assert!(r.history.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "{:?}", r.history);
+        assert!(r.converged);
+        assert!(r.centres.iter().flatten().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn empty_clusters_are_reseeded() {
+        // Every centre starts at the same corner: all but one are empty.
+        let pts = blob(1000, 3);
+        let r = lloyd(
+            &pts,
+            vec![[100.0, 100.0, 100.0]; 10],
+            Update::Mean,
+            Stop { max_iterations: 50, tolerance: 0.0, min_drift: 0.0 },
+        );
+        let mut used = vec![0; 10];
+        for &a in &r.assign {
+            used[a as usize] += 1;
+        }
+        assert!(used.iter().all(|&u| u > 0), "{used:?}");
+        assert!(r.centres.iter().flatten().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn anchored_update_is_between_its_limits() {
+        let pts: Vec<[f64; 2]> = blob(4000, 4).iter().map(|p| [p[0], p[1]]).collect();
+        let g0 = kmeans_pp(&pts, 20, &mut Rng::new(2, 0));
+        let stop = Stop { max_iterations: 200, tolerance: 0.0, min_drift: 0.0 };
+        // c → ∞ keeps the anchors.
+        let inf = lloyd(&pts, g0.clone(), Update::Anchored { anchors: &g0, c: 1e15 }, stop);
+        for (a, b) in inf.centres.iter().zip(&g0) {
+            assert!(d2(a, b) < 1e-12);
+        }
+        // c = 0 is plain k-means.
+        let zero = lloyd(&pts, g0.clone(), Update::Anchored { anchors: &g0, c: 0.0 }, stop);
+        let mean = lloyd(&pts, g0.clone(), Update::Mean, stop);
+        assert!((zero.inertia - mean.inertia).abs() <= 1e-9 * mean.inertia);
+        // In between, eq. (1) never increases.
+        let mid = lloyd(&pts, g0.clone(), Update::Anchored { anchors: &g0, c: 100.0 }, stop);
+        assert!(mid.history.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "{:?}", mid.history);
+        assert!(mid.inertia >= zero.inertia * (1.0 - 1e-9));
+    }
+
+    #[test]
+    fn the_same_on_any_number_of_threads() {
+        let pts = blob(30_000, 5);
+        let init = kmeans_pp(&pts, 100, &mut Rng::new(4, 0));
+        let stop = Stop { max_iterations: 10, tolerance: 0.0, min_drift: 0.0 };
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let a = one.install(|| lloyd(&pts, init.clone(), Update::Mean, stop));
+        let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let b = three.install(|| lloyd(&pts, init.clone(), Update::Mean, stop));
+        assert_eq!(a.assign, b.assign);
+        assert_eq!(a.centres, b.centres);
+        assert_eq!(a.inertia.to_bits(), b.inertia.to_bits());
+    }
+}

@@ -1,0 +1,908 @@
+//! The goals pass (section III of the paper): each goal frame of the IR
+//! becomes one goal position per vehicle drawing it.
+//!
+//! 1. [`sample`]: the frame's shapes become a point set X that fills them.
+//! 2. [`kmeans`]: Lloyd's k-means over X into N centroids G0 — the
+//!    centroidal Voronoi tessellation, the optimal volumetric coverage. The
+//!    first frame is seeded with k-means++ (the show's seed); every later
+//!    frame starts from the previous frame's goals, moved with the shape
+//!    where it moved rigidly, so goals move coherently.
+//! 3. [`viewpoint`]: G0 optimised for the show's viewpoint (eq. 1-3).
+//!
+//! A frame whose shapes cannot hold their vehicles at the fleet's minimum
+//! separation is a diagnostic at the placement, saying how many fit or how
+//! much larger the shape must be.
+
+pub mod kdtree;
+pub mod kmeans;
+pub mod sample;
+pub mod viewpoint;
+
+use miette::Diagnostic;
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::geom::affine::Affine;
+use crate::ir::{self, Actor, Rgb, Scene, Shape};
+use crate::rng::Rng;
+use crate::source::Span;
+use kmeans::{Stop, Update, kmeans_pp, lloyd};
+use sample::{FileCache, PointSet};
+use viewpoint::ViewPlane;
+
+/// Errors of the goals pass.
+#[derive(Debug, Error, Diagnostic, Clone)]
+pub enum GoalError {
+    /// The shapes give fewer distinct points than there are vehicles.
+    #[error("{what} gives {points} point{} to draw, but {vehicles} vehicles draw it", if *points == 1 { "" } else { "s" })]
+    #[diagnostic(code(showc::goals::too_few_points))]
+    TooFewPoints {
+        /// What is drawn.
+        what: String,
+        /// Points sampled.
+        points: usize,
+        /// Vehicles.
+        vehicles: usize,
+        /// The placement.
+        #[label("drawn here")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// The shapes are too small for their vehicles at the fleet's minimum
+    /// separation.
+    #[error(
+        "{what} is too small for {vehicles} vehicles: at show time {time} s its goals come {spacing} m apart, and the fleet needs {needed} m"
+    )]
+    #[diagnostic(code(showc::goals::too_small))]
+    TooSmall {
+        /// What is drawn.
+        what: String,
+        /// Vehicles.
+        vehicles: usize,
+        /// Show time of the first frame where it happens.
+        time: String,
+        /// The smallest distance between two goals, m.
+        spacing: String,
+        /// The fleet's minimum separation, m.
+        needed: String,
+        /// The placement.
+        #[label("drawn here")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// A mesh or SVG file changed or vanished since the show was checked.
+    #[error("`{path}`: {reason}")]
+    #[diagnostic(code(showc::io::changed), help("compile again; the file must not change during a build"))]
+    File {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+        /// The placement.
+        #[label("drawn here")]
+        span: Span,
+    },
+}
+
+/// The 2-D coverage cost for one viewpoint.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ViewCost {
+    /// The viewpoint's name.
+    pub viewpoint: String,
+    /// Eq. (16) of the projected points and goals, m².
+    pub cost_2d: f64,
+}
+
+/// Coverage of a frame (eq. 16), `None` for a morph frame (its goals are
+/// between two shapes' and cover neither).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Coverage {
+    /// Σ over points of the squared distance to the nearest goal, m², for
+    /// the emitted goals.
+    pub cost_3d: Option<f64>,
+    /// The same in the primary viewpoint's image plane (`None` without a
+    /// viewpoint).
+    pub cost_2d: Option<f64>,
+    /// 3-D cost of the volumetric goals G0, before the viewpoint.
+    pub cost_3d_volumetric: Option<f64>,
+    /// 2-D cost of G0 in the primary viewpoint's plane.
+    pub cost_2d_volumetric: Option<f64>,
+    /// The 2-D cost for every viewpoint (the first is the primary).
+    pub views: Vec<ViewCost>,
+}
+
+/// How a frame's k-means started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Start {
+    /// k-means++ seeding.
+    Seeded,
+    /// From the previous frame's goals.
+    Previous,
+    /// From the previous frame's goals moved with the shape.
+    Moved,
+    /// The same shapes as the previous frame: its goals, unchanged.
+    Same,
+    /// Between two keyframes' goals (a morph).
+    Morph,
+}
+
+/// The goals of one frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameGoals {
+    /// The frame's index.
+    pub frame: usize,
+    /// Show time, s.
+    pub time: f64,
+    /// One position per vehicle drawing the frame, m.
+    pub positions: Vec<[f64; 3]>,
+    /// The LED colour of each goal (0-1).
+    pub colours: Vec<Rgb>,
+    /// Whether each goal is lit.
+    pub lit: Vec<bool>,
+    /// Points sampled.
+    pub points: usize,
+    /// How k-means started.
+    pub start: Start,
+    /// Lloyd iterations of the volumetric k-means.
+    pub kmeans_iterations: usize,
+    /// Iterations of the viewpoint's adjusted k-means.
+    pub viewpoint_iterations: usize,
+    /// How much of the viewpoint's move the goals make, 0 to 1 (less than 1
+    /// where the full move would bring goals closer than the separation);
+    /// `None` without a viewpoint optimisation.
+    pub viewpoint_blend: Option<f64>,
+    /// Coverage costs.
+    pub coverage: Coverage,
+}
+
+/// The pass's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct Goals {
+    /// The primary viewpoint's name, if any.
+    pub viewpoint: Option<String>,
+    /// Its weight ĉ (`None`: ∞, volumetric only).
+    pub weight: Option<f64>,
+    /// The goal frames, in order.
+    pub frames: Vec<FrameGoals>,
+}
+
+/// The goals of one scene.
+#[derive(Clone, Debug)]
+struct SceneGoals {
+    actors: Vec<Actor>,
+    set: PointSet,
+    /// The volumetric goals G0.
+    g0: Vec<[f64; 3]>,
+    /// Each goal's part (majority of its cluster).
+    part: Vec<u32>,
+    iterations: usize,
+    start: Start,
+    /// Where the viewpoint optimisation starts: the previous scene's
+    /// optimised goals, moved with the shape (`None`: from G0).
+    view_init: Option<Vec<[f64; 3]>>,
+    /// The goals after the viewpoint, once known.
+    view: Option<Vec<[f64; 3]>>,
+}
+
+/// Options of the pass (from the IR's sampling settings).
+struct Settings {
+    target: usize,
+    pitch: f64,
+    stop: Stop,
+    seed: u64,
+    min_separation: f64,
+}
+
+/// What the pass gave: the goals (unless a frame could not be computed at
+/// all), every problem found, and the time spent.
+#[derive(Debug)]
+pub struct Outcome {
+    /// The goals; present even when some frame is too small for its
+    /// vehicles (the show is then not flyable, but its goals are useful).
+    pub goals: Option<Goals>,
+    /// The problems, one per placement and kind.
+    pub errors: Vec<GoalError>,
+    /// Seconds in sampling and k-means.
+    pub goals_seconds: f64,
+    /// Seconds in the viewpoint optimisation.
+    pub viewpoint_seconds: f64,
+}
+
+/// A scene's goals after the viewpoint, kept for the frames that follow.
+struct Finished {
+    scene: SceneGoals,
+    goals: FrameGoals,
+}
+
+/// Runs the goals pass on a show.
+#[must_use]
+pub fn generate(show: &ir::Show) -> Outcome {
+    let started = std::time::Instant::now();
+    let mut viewpoint_seconds = 0.0;
+    let vehicle = &show.fleet.vehicle;
+    let s = Settings {
+        target: show.sampling.points_per_vehicle.max(1),
+        pitch: vehicle.min_separation,
+        // Goals that move less than a thousandth of the separation in an
+        // iteration have settled: nobody sees a millimetre.
+        stop: Stop {
+            max_iterations: show.sampling.max_iterations,
+            tolerance: show.sampling.tolerance,
+            min_drift: 1e-3 * vehicle.min_separation,
+        },
+        seed: show.sampling.seed,
+        min_separation: vehicle.min_separation,
+    };
+    let primary = show.viewpoints.first();
+    let kfs = &show.timeline.keyframes;
+    let mut files = FileCache::default();
+    let mut errors: Vec<GoalError> = vec![];
+    let mut last: Option<Finished> = None;
+    // Each keyframe's goals, for the morphs that leave from or go to it.
+    let mut at_keyframe: Vec<Option<(SceneGoals, FrameGoals)>> = vec![None; kfs.len()];
+    let mut ends: Option<((usize, usize), FrameGoals, FrameGoals)> = None;
+    let mut frames = Vec::with_capacity(show.timeline.frames.len());
+    let mut timed = |f: &mut dyn FnMut() -> FrameGoals| {
+        let t = std::time::Instant::now();
+        let out = f();
+        viewpoint_seconds += t.elapsed().as_secs_f64();
+        out
+    };
+    for f in &show.timeline.frames {
+        match &f.scene {
+            Scene::Actors(actors) => {
+                let n = f.vehicles;
+                let prev = last.as_ref().map(|l| &l.scene);
+                let sg = match scene_goals(actors, n, prev, &s, &mut files) {
+                    Ok(sg) => sg,
+                    Err(e) => {
+                        push_once(&mut errors, *e);
+                        last = None;
+                        continue;
+                    }
+                };
+                let fg = match &last {
+                    // The same shapes: the same goals (lights per frame).
+                    Some(l) if sg.start == Start::Same => relabel(&l.goals, f, &sg),
+                    _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s)),
+                };
+                check_fits(&sg, &fg, f, primary, &s, &mut errors);
+                if f.toward.is_none() {
+                    at_keyframe[f.keyframe] = Some((sg.clone(), fg.clone()));
+                }
+                frames.push(fg.clone());
+                let mut sg = sg;
+                sg.view = Some(fg.positions.clone());
+                last = Some(Finished { scene: sg, goals: fg });
+            }
+            Scene::Morph { from, to, alpha } => {
+                let Some(k1) = f.toward else { continue };
+                let key = (f.keyframe, k1);
+                if ends.as_ref().is_none_or(|(k, _, _)| *k != key) {
+                    let n0 = kfs[f.keyframe].vehicles;
+                    let n1 = kfs[k1].vehicles;
+                    let a = match at_keyframe[f.keyframe].clone() {
+                        Some((g, fg)) if g.actors == *from && g.g0.len() == n0 => (g, fg),
+                        _ => match scene_goals(from, n0, last.as_ref().map(|l| &l.scene), &s, &mut files) {
+                            Ok(g) => {
+                                let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s));
+                                (g, fg)
+                            }
+                            Err(e) => {
+                                push_once(&mut errors, *e);
+                                continue;
+                            }
+                        },
+                    };
+                    // The later keyframe's goals start from the earlier's, so
+                    // that goal i of one becomes goal i of the other.
+                    let b = match scene_goals(to, n1, Some(&a.0), &s, &mut files) {
+                        Ok(g) => {
+                            let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s));
+                            (g, fg)
+                        }
+                        Err(e) => {
+                            push_once(&mut errors, *e);
+                            continue;
+                        }
+                    };
+                    at_keyframe[k1] = Some(b.clone());
+                    let mut sb = b.0;
+                    sb.view = Some(b.1.positions.clone());
+                    last = Some(Finished { scene: sb, goals: b.1.clone() });
+                    ends = Some((key, a.1, b.1));
+                }
+                if let Some((_, a, b)) = &ends {
+                    frames.push(morph(f, a, b, *alpha));
+                }
+            }
+        }
+    }
+    let complete = frames.len() == show.timeline.frames.len();
+    let goals = complete.then(|| Goals {
+        viewpoint: primary.map(|v| v.name.clone()),
+        weight: primary.and_then(|v| v.weight),
+        frames,
+    });
+    let total = started.elapsed().as_secs_f64();
+    Outcome { goals, errors, goals_seconds: (total - viewpoint_seconds).max(0.0), viewpoint_seconds }
+}
+
+/// Keeps one diagnostic per placement and kind.
+fn push_once(errors: &mut Vec<GoalError>, e: GoalError) {
+    let key = |e: &GoalError| match e {
+        GoalError::TooFewPoints { span, .. } => (0, *span),
+        GoalError::TooSmall { span, .. } => (1, *span),
+        GoalError::File { span, .. } => (2, *span),
+    };
+    if !errors.iter().any(|x| key(x) == key(&e)) {
+        errors.push(e);
+    }
+}
+
+fn what(actor: &Actor) -> String {
+    if actor.name.starts_with('#') { "the shape".to_string() } else { format!("`{}`", actor.name) }
+}
+
+/// Samples a scene and runs k-means, warm-started from `prev`.
+fn scene_goals(
+    actors: &[Actor],
+    n: usize,
+    prev: Option<&SceneGoals>,
+    s: &Settings,
+    files: &mut FileCache,
+) -> Result<SceneGoals, Box<GoalError>> {
+    if let Some(p) = prev {
+        if p.actors == actors && p.g0.len() == n {
+            return Ok(SceneGoals { start: Start::Same, iterations: 0, view_init: None, view: None, ..p.clone() });
+        }
+    }
+    let set = sample::sample(actors, s.target * n, s.pitch, files).map_err(|e| match e {
+        sample::SampleError::File { path, reason, actor } => {
+            Box::new(GoalError::File { path, reason, span: actors.get(actor).map(|a| a.span).unwrap_or_default() })
+        }
+    })?;
+    let distinct = distinct_points(&set.points, n);
+    if distinct < n {
+        let first = actors.first();
+        return Err(Box::new(GoalError::TooFewPoints {
+            what: first.map_or_else(|| "the frame".into(), what),
+            points: distinct,
+            vehicles: n,
+            span: first.map(|a| a.span).unwrap_or_default(),
+            help: Some(if distinct <= 1 {
+                format!(
+                    "a point is drawn by one vehicle: draw it `using 1`, or draw a shape that {n} vehicles can fill"
+                )
+            } else {
+                format!(
+                    "draw it with at most {distinct} vehicles (`using {distinct}`), or give it length, area or volume"
+                )
+            }),
+        }));
+    }
+    let mut rng = Rng::new(s.seed, 0x6b6d_6561_6e73);
+    let (init, start, view_init) = match prev {
+        Some(p) => {
+            let w = warm_start(p, actors, &set, n);
+            let mut init = w.goals;
+            if init.len() < n {
+                // More vehicles than before: the new ones are seeded
+                // where the others leave room (k-means++ from them).
+                init = kmeans::kmeans_pp_from(&set.points, init, n, &mut rng);
+            }
+            let start = if w.rigid { Start::Moved } else { Start::Previous };
+            (init, start, w.view.filter(|v| v.len() == n))
+        }
+        None => (kmeans_pp(&set.points, n, &mut rng), Start::Seeded, None),
+    };
+    let mut c = lloyd(&set.points, init, Update::Mean, s.stop);
+    let mut start = start;
+    if start == Start::Previous {
+        // The shapes changed, not only moved: the previous goals may be a
+        // poor start (a ball's goals for a flat logo). Seed afresh too, keep
+        // the better, and order a fresh result like the previous goals so
+        // that goal i stays the same vehicle's as far as it can.
+        let fresh = lloyd(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, s.stop);
+        if fresh.inertia < c.inertia * 0.98 {
+            if let Some(p) = prev {
+                let order = follow(&p.g0, &fresh.centres);
+                c = reorder(fresh, &order);
+            } else {
+                c = fresh;
+            }
+            start = Start::Seeded;
+        }
+    }
+    let part = majority(&set, &c.assign, n);
+    Ok(SceneGoals {
+        actors: actors.to_vec(),
+        set,
+        g0: c.centres,
+        part,
+        iterations: c.iterations,
+        start,
+        view_init,
+        view: None,
+    })
+}
+
+/// An order of `new` following `old`: goal i of the result is near goal
+/// i of `old` (each old goal in turn takes the nearest new goal left).
+/// Greedy, not optimal: the assignment pass re-matches formation changes.
+fn follow(old: &[[f64; 3]], new: &[[f64; 3]]) -> Vec<usize> {
+    let mut free: Vec<usize> = (0..new.len()).collect();
+    let mut order = Vec::with_capacity(new.len());
+    for o in old.iter().take(new.len()) {
+        let best = free
+            .par_iter()
+            .enumerate()
+            .map(|(k, &j)| (crate::geom::affine::dist2(*o, new[j]), j, k))
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if let Some((_, j, k)) = best {
+            order.push(j);
+            free.swap_remove(k);
+        }
+    }
+    free.sort_unstable();
+    order.extend(free);
+    order
+}
+
+/// The clustering with its centres renumbered: new centre i is old
+/// `order[i]`.
+fn reorder(c: kmeans::Clustering<3>, order: &[usize]) -> kmeans::Clustering<3> {
+    let mut rank = vec![0u32; order.len()];
+    for (i, &j) in order.iter().enumerate() {
+        #[allow(clippy::cast_possible_truncation)]
+        {
+            rank[j] = i as u32;
+        }
+    }
+    kmeans::Clustering {
+        centres: order.iter().map(|&j| c.centres[j]).collect(),
+        assign: c.assign.iter().map(|&a| rank[a as usize]).collect(),
+        ..c
+    }
+}
+
+/// Distinct points, counted up to `enough`.
+fn distinct_points(points: &[[f64; 3]], enough: usize) -> usize {
+    let mut seen = std::collections::BTreeSet::new();
+    for p in points {
+        seen.insert(p.map(|c| (c + 0.0).to_bits()));
+        if seen.len() >= enough {
+            break;
+        }
+    }
+    seen.len()
+}
+
+/// Each goal's part: the part most of its cluster's points belong to (ties
+/// to the lower part index).
+fn majority(set: &PointSet, assign: &[u32], n: usize) -> Vec<u32> {
+    let parts = set.parts.len().max(1);
+    let mut counts = vec![0u32; n * parts];
+    for (&a, &p) in assign.iter().zip(&set.part) {
+        counts[a as usize * parts + p as usize] += 1;
+    }
+    (0..n)
+        .map(|g| {
+            let row = &counts[g * parts..(g + 1) * parts];
+            let mut best = 0usize;
+            for (i, &c) in row.iter().enumerate() {
+                if c > row[best] {
+                    best = i;
+                }
+            }
+            #[allow(clippy::cast_possible_truncation)]
+            let b = best as u32;
+            b
+        })
+        .collect()
+}
+
+/// The outer placement of a shape (its leading translate / rotate / scale)
+/// and what it places.
+fn placement(s: &Shape) -> (Affine, &Shape) {
+    match s {
+        Shape::Translate { offset, shape } => {
+            let (a, inner) = placement(shape);
+            (Affine::translation(*offset).then_after(&a), inner)
+        }
+        Shape::Rotate { angles, shape } => {
+            let (a, inner) = placement(shape);
+            (Affine::rotation(*angles).then_after(&a), inner)
+        }
+        Shape::Scale { factors, shape } => {
+            let (a, inner) = placement(shape);
+            (Affine::scaling(*factors).then_after(&a), inner)
+        }
+        other => (Affine::IDENTITY, other),
+    }
+}
+
+/// A warm start: the previous goals (at most `n` of them), moved.
+struct Warm {
+    goals: Vec<[f64; 3]>,
+    /// Whether every actor only changed its placement (the goals moved
+    /// with it exactly).
+    rigid: bool,
+    /// The previous frame's optimised goals, moved the same way (rigid
+    /// moves only).
+    view: Option<Vec<[f64; 3]>>,
+}
+
+/// Where every actor only changed its placement, each goal moves with its
+/// actor; otherwise the goals are mapped from the previous points'
+/// bounding box onto the new one.
+fn warm_start(prev: &SceneGoals, actors: &[Actor], set: &PointSet, n: usize) -> Warm {
+    let keep = prev.g0.len().min(n);
+    let rigid: Option<Vec<Affine>> = (prev.actors.len() == actors.len())
+        .then(|| {
+            prev.actors
+                .iter()
+                .zip(actors)
+                .map(|(a, b)| {
+                    let (pa, ia) = placement(&a.shape);
+                    let (pb, ib) = placement(&b.shape);
+                    (a.name == b.name && ia == ib).then(|| pa.inverse().map(|inv| pb.then_after(&inv))).flatten()
+                })
+                .collect()
+        })
+        .flatten();
+    if let Some(maps) = rigid {
+        let move_all = |goals: &[[f64; 3]]| -> Vec<[f64; 3]> {
+            goals
+                .iter()
+                .zip(&prev.part)
+                .take(keep)
+                .map(|(g, &p)| {
+                    let actor = prev.set.parts.get(p as usize).map_or(0, |q| q.actor);
+                    maps.get(actor).map_or(*g, |m| m.apply(*g))
+                })
+                .collect()
+        };
+        return Warm { goals: move_all(&prev.g0), rigid: true, view: prev.view.as_ref().map(|v| move_all(v)) };
+    }
+    let (lo0, hi0) = bbox(&prev.set.points);
+    let (lo1, hi1) = bbox(&set.points);
+    let goals = prev
+        .g0
+        .iter()
+        .take(keep)
+        .map(|g| {
+            let mut out = [0.0; 3];
+            for d in 0..3 {
+                let w0 = hi0[d] - lo0[d];
+                let w1 = hi1[d] - lo1[d];
+                let c0 = (lo0[d] + hi0[d]) / 2.0;
+                let c1 = (lo1[d] + hi1[d]) / 2.0;
+                out[d] = if w0 > 1e-9 && w1 > 1e-9 { lo1[d] + (g[d] - lo0[d]) / w0 * w1 } else { c1 + (g[d] - c0) };
+            }
+            out
+        })
+        .collect();
+    Warm { goals, rigid: false, view: None }
+}
+fn bbox(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    if !lo[0].is_finite() {
+        return ([0.0; 3], [0.0; 3]);
+    }
+    (lo, hi)
+}
+
+/// The smallest distance between two goals, and the two.
+fn closest_pair(goals: &[[f64; 3]]) -> Option<(f64, usize, usize)> {
+    if goals.len() < 2 {
+        return None;
+    }
+    let tree = kdtree::KdTree::new(goals);
+    goals
+        .par_iter()
+        .enumerate()
+        .map(|(i, g)| {
+            let nn = tree.nearest2(g);
+            // The nearest is the goal itself (or a copy of it at distance 0).
+            let (other, d) = if nn.first as usize == i { (nn.second, nn.d2) } else { (nn.first, nn.d1) };
+            (d, i, other as usize)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        .map(|(d, i, j)| (d.sqrt(), i, j))
+}
+
+/// Flags a frame whose emitted goals come closer than the fleet's minimum
+/// separation.
+fn check_fits(
+    sg: &SceneGoals,
+    fg: &FrameGoals,
+    f: &ir::Frame,
+    primary: Option<&ir::Viewpoint>,
+    s: &Settings,
+    errors: &mut Vec<GoalError>,
+) {
+    let min_sep = s.min_separation;
+    let Some((d, i, _)) = closest_pair(&fg.positions) else { return };
+    // A little slack for rounding.
+    if d >= min_sep * 0.999 {
+        return;
+    }
+    let n = fg.positions.len();
+    let part = sg.part.get(i).and_then(|&p| sg.set.parts.get(p as usize));
+    let actor = part.and_then(|p| sg.actors.get(p.actor)).or(sg.actors.first());
+    let dim = part.map_or(3, |p| p.dim.max(1));
+    let volumetric_ok = closest_pair(&sg.g0).is_some_and(|(d0, _, _)| d0 >= min_sep * 0.999);
+    let k = min_sep / d.max(1e-12);
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let fit = ((n as f64) / k.powi(i32::from(dim))).floor().max(1.0) as usize;
+    let mut help = if d <= 0.0 {
+        format!("two goals coincide: draw it with at most {fit} vehicles (`using {fit}`), or make the shape larger")
+    } else {
+        format!("scale the shape by at least {k:.2}, or draw it with at most {fit} vehicles (`using {fit}`)")
+    };
+    if volumetric_ok {
+        if let Some(w) = primary.and_then(|v| v.weight) {
+            help.push_str(&format!(
+                "; the volumetric goals are far enough apart, so a larger viewpoint weight (now {}) also helps",
+                fmt(w)
+            ));
+        }
+    }
+    push_once(
+        errors,
+        GoalError::TooSmall {
+            what: actor.map_or_else(|| "the frame".into(), what),
+            vehicles: n,
+            time: fmt(f.time),
+            spacing: fmt(d),
+            needed: fmt(min_sep),
+            span: actor.map(|a| a.span).unwrap_or_default(),
+            help: Some(help),
+        },
+    );
+}
+
+fn fmt(x: f64) -> String {
+    let s = format!("{x:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+/// Colours and lights of goals from their parts (a dark frame is unlit).
+fn lights(sg: &SceneGoals, dark: bool) -> (Vec<Rgb>, Vec<bool>) {
+    sg.part
+        .iter()
+        .map(|&p| {
+            let part = sg.set.parts.get(p as usize);
+            (part.map_or(sample::DEFAULT_RGB, |q| q.rgb), !dark && part.is_none_or(|q| q.lit))
+        })
+        .unzip()
+}
+
+/// The previous frame's goals for a frame that shows the same shapes.
+fn relabel(prev: &FrameGoals, f: &ir::Frame, sg: &SceneGoals) -> FrameGoals {
+    let (colours, lit) = lights(sg, f.dark);
+    FrameGoals {
+        frame: f.index,
+        time: f.time,
+        colours,
+        lit,
+        start: Start::Same,
+        kmeans_iterations: 0,
+        viewpoint_iterations: 0,
+        ..prev.clone()
+    }
+}
+
+fn finish(
+    f: &ir::Frame,
+    sg: &SceneGoals,
+    primary: Option<&ir::Viewpoint>,
+    views: &[ir::Viewpoint],
+    s: &Settings,
+) -> FrameGoals {
+    let points = &sg.set.points;
+    let plane = primary.and_then(|v| ViewPlane::new(points, v.position));
+    let mut positions = sg.g0.clone();
+    let mut viewpoint_iterations = 0;
+    let mut blend = None;
+    if let (Some(v), Some(plane)) = (primary, plane.as_ref()) {
+        if let Some(c_hat) = v.weight {
+            let o = viewpoint::optimise(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, s.stop);
+            viewpoint_iterations = o.clustering.iterations;
+            let (safe, lambda) = keep_apart(&sg.g0, &o.goals, s.min_separation);
+            positions = safe;
+            blend = Some(lambda);
+        }
+    }
+    let view_costs: Vec<ViewCost> = views
+        .iter()
+        .filter_map(|v| {
+            ViewPlane::new(points, v.position)
+                .map(|pl| ViewCost { viewpoint: v.name.clone(), cost_2d: viewpoint::cost_2d(points, &positions, &pl) })
+        })
+        .collect();
+    let coverage = Coverage {
+        cost_3d: Some(viewpoint::cost_3d(points, &positions)),
+        cost_2d: view_costs.first().map(|v| v.cost_2d),
+        cost_3d_volumetric: Some(viewpoint::cost_3d(points, &sg.g0)),
+        cost_2d_volumetric: plane.as_ref().map(|pl| viewpoint::cost_2d(points, &sg.g0, pl)),
+        views: view_costs,
+    };
+    let (colours, lit) = lights(sg, f.dark);
+    FrameGoals {
+        frame: f.index,
+        time: f.time,
+        positions,
+        colours,
+        lit,
+        points: points.len(),
+        start: sg.start,
+        kmeans_iterations: sg.iterations,
+        viewpoint_iterations,
+        viewpoint_blend: blend,
+        coverage,
+    }
+}
+
+/// The viewpoint's goals, pulled back toward the volumetric goals as far as
+/// needed to keep them the fleet's separation apart: `g0 + λ·(opt − g0)`
+/// with the largest λ in [0, 1] (to 1/256) that does. Moving goals in the
+/// image plane and back to their depth can bring two goals closer in 3-D
+/// than the volumetric coverage had them; a show must not fly them so.
+/// When G0 itself is too dense, λ = 1 (the check reports the shape).
+fn keep_apart(g0: &[[f64; 3]], opt: &[[f64; 3]], min_sep: f64) -> (Vec<[f64; 3]>, f64) {
+    let at = |l: f64| -> Vec<[f64; 3]> {
+        g0.iter()
+            .zip(opt)
+            .map(|(a, b)| [a[0] + l * (b[0] - a[0]), a[1] + l * (b[1] - a[1]), a[2] + l * (b[2] - a[2])])
+            .collect()
+    };
+    let apart = |g: &[[f64; 3]]| closest_pair(g).is_none_or(|(d, _, _)| d >= min_sep);
+    if apart(opt) || !apart(g0) {
+        return (opt.to_vec(), 1.0);
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..8 {
+        let mid = f64::midpoint(lo, hi);
+        if apart(&at(mid)) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (at(lo), lo)
+}
+
+/// A morph frame: each goal between its place in the earlier keyframe and
+/// its place in the later one (the later goals were warm-started from the
+/// earlier, so goal i of one becomes goal i of the other). Where the two
+/// keyframes use different numbers of vehicles, the goals only one of them
+/// has stay where that keyframe has them, unlit: those vehicles are spare
+/// in the other keyframe, and the assignment pass takes them to their place.
+fn morph(f: &ir::Frame, a: &FrameGoals, b: &FrameGoals, alpha: f64) -> FrameGoals {
+    let lerp = |p: &[f64; 3], q: &[f64; 3]| {
+        [p[0] + (q[0] - p[0]) * alpha, p[1] + (q[1] - p[1]) * alpha, p[2] + (q[2] - p[2]) * alpha]
+    };
+    let common = a.positions.len().min(b.positions.len());
+    let mut positions: Vec<[f64; 3]> = a.positions.iter().zip(&b.positions).map(|(p, q)| lerp(p, q)).collect();
+    let mut colours: Vec<Rgb> = a.colours.iter().zip(&b.colours).map(|(p, q)| lerp(p, q)).collect();
+    let mut lit: Vec<bool> =
+        a.lit.iter().zip(&b.lit).map(|(x, y)| !f.dark && if alpha < 0.5 { *x } else { *y }).collect();
+    let longer = if a.positions.len() > common { a } else { b };
+    positions.extend_from_slice(&longer.positions[common..]);
+    colours.extend_from_slice(&longer.colours[common..]);
+    lit.extend(std::iter::repeat_n(false, longer.positions.len() - common));
+    FrameGoals {
+        frame: f.index,
+        time: f.time,
+        positions,
+        colours,
+        lit,
+        points: 0,
+        start: Start::Morph,
+        kmeans_iterations: 0,
+        viewpoint_iterations: 0,
+        viewpoint_blend: None,
+        coverage: Coverage {
+            cost_3d: None,
+            cost_2d: None,
+            cost_3d_volumetric: None,
+            cost_2d_volumetric: None,
+            views: vec![],
+        },
+    }
+}
+
+/// `goals.json`: the pass's result with a schema version.
+///
+/// # Errors
+/// Serialisation failed (not expected for finite data).
+pub fn to_json(goals: &Goals) -> Result<String, String> {
+    #[derive(Serialize)]
+    struct File<'a> {
+        schema_version: u32,
+        #[serde(flatten)]
+        goals: &'a Goals,
+    }
+    serde_json::to_string_pretty(&File { schema_version: 1, goals }).map(|s| s + "\n").map_err(|e| e.to_string())
+}
+
+/// Coverage of one shape for several viewpoint weights (the paper's Table I).
+#[derive(Clone, Debug, Serialize)]
+pub struct Study {
+    /// Points sampled.
+    pub points: usize,
+    /// Goals.
+    pub goals: usize,
+    /// Per weight (`None` = ∞): the goals, the 3-D cost and the 2-D cost.
+    pub rows: Vec<StudyRow>,
+    /// The sample points (for figures).
+    #[serde(skip)]
+    pub sample: Vec<[f64; 3]>,
+    /// The viewpoint's image plane.
+    #[serde(skip)]
+    pub plane: Option<ViewPlane>,
+}
+
+/// One weight of a [`Study`].
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyRow {
+    /// ĉ, `None` for ∞.
+    pub weight: Option<f64>,
+    /// Eq. (16) in 3-D.
+    pub cost_3d: f64,
+    /// Eq. (16) in the image plane.
+    pub cost_2d: f64,
+    /// The goals.
+    #[serde(skip)]
+    pub goals: Vec<[f64; 3]>,
+}
+
+/// The first frame of `show` with its first viewpoint, optimised for each
+/// weight in turn, exactly as the paper's section III (no separation
+/// safeguard): volumetric goals G0 by k-means to convergence, then eq. 1-3.
+/// `None` when the show has no frame, no viewpoint, or cannot be sampled.
+#[must_use]
+pub fn study(show: &ir::Show, weights: &[Option<f64>]) -> Option<Study> {
+    let f = show.timeline.frames.first()?;
+    let v = show.viewpoints.first()?;
+    let Scene::Actors(actors) = &f.scene else { return None };
+    let n = f.vehicles;
+    let pitch = show.fleet.vehicle.min_separation;
+    let set = sample::sample(actors, show.sampling.points_per_vehicle * n, pitch, &mut FileCache::default()).ok()?;
+    let stop = Stop { max_iterations: 1000, tolerance: 0.0, min_drift: 0.0 };
+    let mut rng = Rng::new(show.sampling.seed, 0x6b6d_6561_6e73);
+    let g0 = lloyd(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, stop).centres;
+    let plane = ViewPlane::new(&set.points, v.position)?;
+    let rows = weights
+        .iter()
+        .map(|w| {
+            let goals = match w {
+                None => g0.clone(),
+                Some(c) => viewpoint::optimise(&set.points, &g0, None, &plane, *c, stop).goals,
+            };
+            StudyRow {
+                weight: *w,
+                cost_3d: viewpoint::cost_3d(&set.points, &goals),
+                cost_2d: viewpoint::cost_2d(&set.points, &goals, &plane),
+                goals,
+            }
+        })
+        .collect();
+    Some(Study { points: set.points.len(), goals: n, rows, sample: set.points, plane: Some(plane) })
+}

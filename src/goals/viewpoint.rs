@@ -1,0 +1,183 @@
+//! Viewpoint optimisation, section III of the paper: the points X and the
+//! volumetric goals G0 are projected on the plane through the object's
+//! centre x̄ facing the viewpoint (normal n = (x̄ − v)/|x̄ − v|); the adjusted
+//! k-means of eq. (1)-(3) moves the projected goals toward an even 2-D
+//! coverage, held to G0 with weight c = ĉ·|X|/N; each goal then goes back to
+//! its original depth n·(g0 − x̄), so the view from v is the optimised one.
+
+use super::kmeans::{Clustering, Stop, Update, lloyd};
+use crate::geom::affine::{add, cross, dot, norm, scale, sub};
+
+/// The image plane of a viewpoint for a point set.
+#[derive(Clone, Copy, Debug)]
+pub struct ViewPlane {
+    /// The object centre x̄.
+    pub centre: [f64; 3],
+    /// The normal n, from the viewpoint toward the object.
+    pub normal: [f64; 3],
+    /// Unit vectors spanning the plane: `u` horizontal (unless the view is
+    /// vertical), `w` completing a right-handed frame with n.
+    pub u: [f64; 3],
+    /// See `u`.
+    pub w: [f64; 3],
+}
+
+impl ViewPlane {
+    /// The plane for viewpoint `v` and the points' centre; `None` when the
+    /// viewpoint is at the centre (no direction to view from) or there are
+    /// no points.
+    #[must_use]
+    pub fn new(points: &[[f64; 3]], v: [f64; 3]) -> Option<ViewPlane> {
+        if points.is_empty() {
+            return None;
+        }
+        let mut c = [0.0; 3];
+        for p in points {
+            c = add(c, *p);
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let centre = scale(c, 1.0 / points.len() as f64);
+        let d = sub(centre, v);
+        let len = norm(d);
+        if len.is_nan() || len < 1e-9 {
+            return None;
+        }
+        let normal = scale(d, 1.0 / len);
+        // Horizontal axis: n × z, unless n is (nearly) vertical.
+        let mut u = cross(normal, [0.0, 0.0, 1.0]);
+        if norm(u) < 1e-6 {
+            u = cross(normal, [0.0, 1.0, 0.0]);
+        }
+        let u = scale(u, 1.0 / norm(u));
+        let w = cross(u, normal);
+        Some(ViewPlane { centre, normal, u, w })
+    }
+
+    /// A point in plane coordinates.
+    #[must_use]
+    pub fn project(&self, p: [f64; 3]) -> [f64; 2] {
+        let r = sub(p, self.centre);
+        [dot(r, self.u), dot(r, self.w)]
+    }
+
+    /// Depth along the normal, from the centre.
+    #[must_use]
+    pub fn depth(&self, p: [f64; 3]) -> f64 {
+        dot(sub(p, self.centre), self.normal)
+    }
+
+    /// Back to 3-D at `depth`.
+    #[must_use]
+    pub fn lift(&self, q: [f64; 2], depth: f64) -> [f64; 3] {
+        add(self.centre, add(scale(self.u, q[0]), add(scale(self.w, q[1]), scale(self.normal, depth))))
+    }
+}
+
+/// The result of optimising goals for a viewpoint.
+#[derive(Clone, Debug)]
+pub struct ViewOptimised {
+    /// The goals, 3-D.
+    pub goals: Vec<[f64; 3]>,
+    /// The 2-D clustering (projected goals, assignment, eq. (1) history).
+    pub clustering: Clustering<2>,
+}
+
+/// Optimises `g0` (the volumetric goals of `points`) for a viewpoint's
+/// image plane with weight `c_hat` (ĉ ≥ 0; ĉ = 0 is the optimal 2-D
+/// coverage). The iteration starts at `init` if given (the previous frame's
+/// result, moved with the shape: fewer iterations for the same fixed point
+/// of eq. 1-3), else at G0 as in the paper.
+#[must_use]
+pub fn optimise(
+    points: &[[f64; 3]],
+    g0: &[[f64; 3]],
+    init: Option<&[[f64; 3]]>,
+    plane: &ViewPlane,
+    c_hat: f64,
+    stop: Stop,
+) -> ViewOptimised {
+    let x2: Vec<[f64; 2]> = points.iter().map(|p| plane.project(*p)).collect();
+    let g2: Vec<[f64; 2]> = g0.iter().map(|g| plane.project(*g)).collect();
+    let start = match init {
+        Some(i) if i.len() == g0.len() => i.iter().map(|g| plane.project(*g)).collect(),
+        _ => g2.clone(),
+    };
+    #[allow(clippy::cast_precision_loss)]
+    let c = if g0.is_empty() { 0.0 } else { c_hat * points.len() as f64 / g0.len() as f64 };
+    let clustering = lloyd(&x2, start, Update::Anchored { anchors: &g2, c }, stop);
+    let goals = clustering.centres.iter().zip(g0).map(|(q, g)| plane.lift(*q, plane.depth(*g))).collect();
+    ViewOptimised { goals, clustering }
+}
+
+/// Eq. (16) in the image plane: Σ over projected points of the squared
+/// distance to the nearest projected goal.
+#[must_use]
+pub fn cost_2d(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane) -> f64 {
+    let x2: Vec<[f64; 2]> = points.iter().map(|p| plane.project(*p)).collect();
+    let g2: Vec<[f64; 2]> = goals.iter().map(|g| plane.project(*g)).collect();
+    // Zero iterations: the assignment to the given centres, and its cost.
+    lloyd(&x2, g2, Update::Mean, Stop { max_iterations: 0, tolerance: 0.0, min_drift: 0.0 }).inertia
+}
+
+/// Eq. (16) in 3-D.
+#[must_use]
+pub fn cost_3d(points: &[[f64; 3]], goals: &[[f64; 3]]) -> f64 {
+    lloyd(points, goals.to_vec(), Update::Mean, Stop { max_iterations: 0, tolerance: 0.0, min_drift: 0.0 }).inertia
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::goals::kmeans::kmeans_pp;
+    use crate::rng::Rng;
+
+    fn ball(n: usize) -> Vec<[f64; 3]> {
+        let mut r = Rng::new(5, 0);
+        let mut out = vec![];
+        while out.len() < n {
+            let p = [r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0];
+            if dot(p, p) <= 1.0 {
+                out.push(add(scale(p, 3.0), [0.0, 0.0, 10.0]));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn projection_round_trips_and_keeps_depth() {
+        let pts = ball(1000);
+        let plane = ViewPlane::new(&pts, [40.0, 0.0, 10.0]).unwrap();
+        assert!(dot(plane.normal, [-1.0, 0.0, 0.0]) > 0.999);
+        for p in pts.iter().take(50) {
+            let back = plane.lift(plane.project(*p), plane.depth(*p));
+            assert!(norm(sub(back, *p)) < 1e-12);
+        }
+        assert!(ViewPlane::new(&pts, plane.centre).is_none());
+        // Looking straight down still gives a frame.
+        let down = ViewPlane::new(&pts, add(plane.centre, [0.0, 0.0, 50.0])).unwrap();
+        assert!((norm(down.u) - 1.0).abs() < 1e-12 && dot(down.u, down.normal).abs() < 1e-12);
+    }
+
+    #[test]
+    fn weights_trade_2d_against_3d_coverage() {
+        let pts = ball(20_000);
+        let stop = Stop { max_iterations: 300, tolerance: 0.0, min_drift: 0.0 };
+        let init = kmeans_pp(&pts, 20, &mut Rng::new(1, 0));
+        let g0 = lloyd(&pts, init, Update::Mean, stop).centres;
+        let plane = ViewPlane::new(&pts, [40.0, 0.0, 10.0]).unwrap();
+        let mut costs = vec![];
+        for c_hat in [1e12, 0.5, 0.0] {
+            let o = optimise(&pts, &g0, None, &plane, c_hat, stop);
+            // Eq. (1) never increases.
+            assert!(o.clustering.history.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)));
+            // Depth kept.
+            for (g, h) in o.goals.iter().zip(&g0) {
+                assert!((plane.depth(*g) - plane.depth(*h)).abs() < 1e-9);
+            }
+            costs.push((cost_3d(&pts, &o.goals), cost_2d(&pts, &o.goals, &plane)));
+        }
+        // From ĉ = ∞ to 0: the 2-D cost falls, the 3-D cost rises.
+        assert!(costs[0].1 > costs[1].1 && costs[1].1 > costs[2].1, "{costs:?}");
+        assert!(costs[0].0 < costs[1].0 && costs[1].0 < costs[2].0, "{costs:?}");
+    }
+}

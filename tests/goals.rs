@@ -1,0 +1,144 @@
+//! The goals pass end to end: the paper's Table I ordering, coherence of
+//! goals across frames, determinism on any number of threads, the exit
+//! codes and goals.json.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use showc::driver;
+use showc::goals::{self, Start};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn ir_of(file: &str) -> showc::ir::Show {
+    let c = driver::compile_file(&root().join(file));
+    assert!(!c.diags.has_errors(), "{file}: {:?}", c.diags);
+    c.ir.unwrap()
+}
+
+fn show(text: &str) -> driver::Compiled {
+    let mut c = driver::compile_bytes("test.show", text.as_bytes(), None);
+    let _ = driver::run_passes(&mut c, "viewpoint");
+    c
+}
+
+#[test]
+fn table_one_shape_of_the_result() {
+    // From ĉ = ∞ to 0.5 to 0: the 2-D cost falls and the 3-D cost rises,
+    // for every object of the paper's Table I.
+    for file in [
+        "shows/paper/fig1_sphere.show",
+        "shows/paper/fig2_human.show",
+        "shows/paper/table1_cube.show",
+        "shows/paper/table1_rhino.show",
+    ] {
+        let s = goals::study(&ir_of(file), &[None, Some(0.5), Some(0.0)]).unwrap();
+        let c2: Vec<f64> = s.rows.iter().map(|r| r.cost_2d).collect();
+        let c3: Vec<f64> = s.rows.iter().map(|r| r.cost_3d).collect();
+        assert!(c2[0] > c2[1] && c2[1] > c2[2], "{file}: 2-D {c2:?}");
+        assert!(c3[0] < c3[1] && c3[1] < c3[2], "{file}: 3-D {c3:?}");
+    }
+}
+
+#[test]
+fn goals_move_with_a_rigidly_moving_shape() {
+    let ir = ir_of("shows/paper/fig5_sphere_square.show");
+    let g = goals::generate(&ir).goals.unwrap();
+    assert_eq!(g.frames.len(), ir.timeline.frames.len());
+    assert_eq!(g.frames[0].start, Start::Seeded);
+    // Every later frame moved with the sphere and needed at most one
+    // iteration: the samples moved with it exactly.
+    for f in &g.frames[1..] {
+        assert!(matches!(f.start, Start::Moved | Start::Same), "frame {}: {:?}", f.frame, f.start);
+        assert!(f.kmeans_iterations <= 1, "frame {}: {} iterations", f.frame, f.kmeans_iterations);
+    }
+    // One goal per vehicle, finite, coloured like the sphere.
+    for f in &g.frames {
+        assert_eq!(f.positions.len(), 15);
+        assert!(f.positions.iter().flatten().all(|x| x.is_finite()));
+        assert!(f.colours.iter().all(|c| (c[0] - 1.0).abs() < 1e-9 && (c[1] - 0x88 as f64 / 255.0).abs() < 1e-9));
+    }
+    // The viewpoint (ĉ = 0.5) lowers the 2-D cost and raises the 3-D one.
+    let c = &g.frames[0].coverage;
+    assert!(c.cost_2d.unwrap() < c.cost_2d_volumetric.unwrap());
+    assert!(c.cost_3d.unwrap() > c.cost_3d_volumetric.unwrap());
+}
+
+#[test]
+fn viewpoint_infinite_keeps_the_volumetric_goals() {
+    let text = std::fs::read_to_string(root().join("shows/paper/fig1_sphere.show")).unwrap();
+    let c = driver::compile_bytes("t.show", text.replace("weight 0.5", "weight inf").as_bytes(), None);
+    let g = goals::generate(c.ir.as_ref().unwrap()).goals.unwrap();
+    let cov = &g.frames[0].coverage;
+    assert_eq!(cov.cost_3d, cov.cost_3d_volumetric);
+    assert_eq!(g.frames[0].viewpoint_iterations, 0);
+}
+
+#[test]
+fn same_goals_on_any_number_of_threads() {
+    let ir = ir_of("shows/paper/fig7_walking_human.show");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| goals::to_json(&goals::generate(&ir).goals.unwrap()).unwrap())
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
+}
+
+#[test]
+fn a_shape_too_small_for_its_vehicles_says_how_much_larger() {
+    let c = show(
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"s\" {\n    fleet 30 × paper_quadrotor\n    at 0 s { sphere(radius: 1 m) at (0 m, 0 m, 5 m) }\n}\n",
+    );
+    assert_eq!(c.diags.codes(), vec!["showc::goals::too_small"]);
+    assert!(c.diags.has_flight_errors() && !c.diags.has_input_errors());
+    let text = showc::diag::render(&c.diags, &c.sources, showc::diag::Format::Human { colour: false });
+    assert!(text.contains("scale the shape by at least"), "{text}");
+}
+
+#[test]
+fn a_point_for_many_vehicles_is_too_few_points() {
+    let c = show(
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::point\nshow \"p\" {\n    fleet 3 × paper_quadrotor\n    at 0 s { point() at (0 m, 0 m, 5 m) }\n}\n",
+    );
+    assert_eq!(c.diags.codes(), vec!["showc::goals::too_few_points"]);
+}
+
+fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
+}
+
+#[test]
+fn build_emits_goals_json_and_exit_one_still_writes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let fig5 = root().join("shows/paper/fig5_sphere_square.show");
+    let out = showc(&["build", "--emit", "goals", "-o", "ok", fig5.to_str().unwrap()], dir.path());
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("ok/goals.json")).unwrap()).unwrap();
+    assert_eq!(v["schema_version"], 1);
+    assert_eq!(v["weight"], 0.5);
+    let f0 = &v["frames"][0];
+    assert_eq!(f0["positions"].as_array().unwrap().len(), 15);
+    assert!(f0["coverage"]["cost_3d"].as_f64().unwrap() > 0.0);
+    assert!(f0["coverage"]["cost_2d"].as_f64().unwrap() > 0.0);
+    // The manifest lists goals.json.
+    let m = std::fs::read_to_string(dir.path().join("ok/manifest.json")).unwrap();
+    assert!(m.contains("goals.json"), "{m}");
+
+    let small = dir.path().join("small.show");
+    std::fs::write(
+        &small,
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"s\" {\n    fleet 30 × paper_quadrotor\n    at 0 s { sphere(radius: 1 m) at (0 m, 0 m, 5 m) }\n}\n",
+    )
+    .unwrap();
+    let out = showc(&["build", "--emit", "goals", "-o", "bad", "small.show"], dir.path());
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dir.path().join("bad/goals.json").exists());
+    let out = showc(&["check", "small.show"], dir.path());
+    assert_eq!(out.status.code(), Some(1));
+}
