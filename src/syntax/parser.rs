@@ -360,8 +360,7 @@ impl<'f> Builder<'f> {
     }
 
     fn span(&self, p: &P<'_>) -> Span {
-        let s = p.as_span();
-        self.file.span(s.start(), s.end())
+        self.file.span(p.as_span().start(), trimmed_end(&self.file.text, p))
     }
 
     fn ident(&self, p: &P<'_>) -> Ident {
@@ -905,6 +904,36 @@ impl<'f> Builder<'f> {
         }
         let unit = it.next().map(|u| (u.as_str().to_string(), self.span(&u)));
         Expr { kind: ExprKind::Quantity { value, text, unit }, span }
+    }
+}
+
+/// Where a pair's text ends, without the white space and comments pest
+/// skips before an optional or repeated part that then matches nothing
+/// (`land` then a newline, `at 5 s` then a space): a node's span covers
+/// exactly its text.
+fn trimmed_end(text: &str, p: &P<'_>) -> usize {
+    let end = p.as_span().end();
+    let Some(last) = p.clone().into_inner().last() else {
+        return end;
+    };
+    let last_end = trimmed_end(text, &last);
+    if is_trivia(&text[last_end..end]) { last_end } else { end }
+}
+
+/// Whether `s` is only white space and comments.
+fn is_trivia(mut s: &str) -> bool {
+    loop {
+        s = s.trim_start_matches([' ', '\t', '\r', '\n', '\u{FEFF}']);
+        if let Some(rest) = s.strip_prefix("//") {
+            s = rest.find('\n').map_or("", |i| &rest[i..]);
+        } else if let Some(rest) = s.strip_prefix("/*") {
+            match rest.find("*/") {
+                Some(i) => s = &rest[i + 2..],
+                None => return false,
+            }
+        } else {
+            return s.is_empty();
+        }
     }
 }
 
