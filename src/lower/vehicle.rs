@@ -30,8 +30,25 @@ pub const VEHICLE_PROPS: &[&str] = &[
 /// Default margin added to the vehicles' volumes, m.
 pub const DEFAULT_MARGIN: f64 = 0.1;
 
+/// Which of the limits whose default derives from others (`max_climb`
+/// from `max_speed`, `min_separation` from `radius` and `margin`, ...) a
+/// vehicle or one it extends writes. Only those are inherited as values;
+/// the others are derived again from the extending vehicle's own numbers.
+#[derive(Clone, Copy, Default)]
+struct Written {
+    max_horizontal_speed: bool,
+    max_climb: bool,
+    max_descent: bool,
+    max_vertical_accel: bool,
+    min_separation: bool,
+}
+
 /// Lowers a vehicle definition (and the one it extends).
 pub fn lower_vehicle(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<Vehicle> {
+    lower_vehicle_written(ev, id, depth).map(|(v, _)| v)
+}
+
+fn lower_vehicle_written(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<(Vehicle, Written)> {
     let prog = ev.prog;
     let ast::Item::Vehicle(def) = &prog.modules[id.module].ast.items[id.item] else {
         return None;
@@ -46,7 +63,7 @@ pub fn lower_vehicle(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<Vehic
             let span = path.first().map_or(def.name.span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
             let expr = ast::Expr { kind: ExprKind::Path(path.clone()), span };
             match ev.in_module(id.module, |ev| ev.eval(&expr)) {
-                super::value::Value::Vehicle(b) => Some(lower_vehicle(ev, b, depth + 1)?),
+                super::value::Value::Vehicle(b) => Some(lower_vehicle_written(ev, b, depth + 1)?),
                 super::value::Value::Error => return None,
                 other => {
                     ev.errors.push(LowerError::TypeMismatch {
@@ -63,9 +80,23 @@ pub fn lower_vehicle(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<Vehic
     ev.in_module(id.module, |ev| vehicle_props(ev, def, base))
 }
 
-fn vehicle_props(ev: &mut Eval<'_>, def: &ast::VehicleDef, base: Option<Vehicle>) -> Option<Vehicle> {
+fn vehicle_props(
+    ev: &mut Eval<'_>,
+    def: &ast::VehicleDef,
+    base: Option<(Vehicle, Written)>,
+) -> Option<(Vehicle, Written)> {
     let p = Props::new(ev, &format!("vehicle {}", def.name.name), &def.props, VEHICLE_PROPS, &[]);
-    let b = base.as_ref();
+    let b = base.as_ref().map(|(v, _)| v);
+    let bw = base.as_ref().map(|(_, w)| *w).unwrap_or_default();
+    let written = Written {
+        max_horizontal_speed: bw.max_horizontal_speed || p.get("max_horizontal_speed").is_some(),
+        max_climb: bw.max_climb || p.get("max_climb").is_some(),
+        max_descent: bw.max_descent || p.get("max_descent").is_some(),
+        max_vertical_accel: bw.max_vertical_accel || p.get("max_vertical_accel").is_some(),
+        min_separation: bw.min_separation || p.get("min_separation").is_some(),
+    };
+    // The base's value of a derived limit, if the base wrote it.
+    let from_base = |w: bool, f: fn(&Vehicle) -> f64| b.filter(|_| w).map(f);
     let need = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
         match inherited {
             Some(v) => Some(p.num(ev, key, dim, Range::Positive, v)),
@@ -79,12 +110,14 @@ fn vehicle_props(ev: &mut Eval<'_>, def: &ast::VehicleDef, base: Option<Vehicle>
     let opt = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
         p.num_opt(ev, key, dim, Range::Positive).or(inherited)
     };
-    let max_horizontal_speed = opt(ev, "max_horizontal_speed", Dim::SPEED, b.map(|b| b.max_horizontal_speed));
-    let max_climb = opt(ev, "max_climb", Dim::SPEED, b.map(|b| b.max_climb));
-    let max_descent = opt(ev, "max_descent", Dim::SPEED, b.map(|b| b.max_descent));
-    let max_vertical_accel = opt(ev, "max_vertical_accel", Dim::ACCEL, b.map(|b| b.max_vertical_accel));
+    let max_horizontal_speed =
+        opt(ev, "max_horizontal_speed", Dim::SPEED, from_base(bw.max_horizontal_speed, |b| b.max_horizontal_speed));
+    let max_climb = opt(ev, "max_climb", Dim::SPEED, from_base(bw.max_climb, |b| b.max_climb));
+    let max_descent = opt(ev, "max_descent", Dim::SPEED, from_base(bw.max_descent, |b| b.max_descent));
+    let max_vertical_accel =
+        opt(ev, "max_vertical_accel", Dim::ACCEL, from_base(bw.max_vertical_accel, |b| b.max_vertical_accel));
     let margin = p.num(ev, "margin", Dim::LENGTH, Range::NonNegative, b.map_or(DEFAULT_MARGIN, |b| b.margin));
-    let min_separation = opt(ev, "min_separation", Dim::LENGTH, b.map(|b| b.min_separation));
+    let min_separation = opt(ev, "min_separation", Dim::LENGTH, from_base(bw.min_separation, |b| b.min_separation));
     let mass = p.num(ev, "mass", Dim::MASS, Range::Positive, b.map_or(1.0, |b| b.mass));
     let thrust_to_weight =
         p.num(ev, "thrust_to_weight", Dim::NONE, Range::Within(1.05, 20.0), b.map_or(2.0, |b| b.thrust_to_weight));
@@ -109,18 +142,29 @@ fn vehicle_props(ev: &mut Eval<'_>, def: &ast::VehicleDef, base: Option<Vehicle>
     let (radius, height, max_speed, max_accel) = (radius?, height?, max_speed?, max_accel?);
     let min_separation = min_separation.unwrap_or(2.0 * radius + margin);
     if min_separation < 2.0 * radius {
-        if let Some(e) = p.expr(ev, "min_separation") {
-            ev.errors.push(LowerError::OutOfRange {
-                what: "`min_separation`".into(),
-                constraint: format!("at least twice the radius ({} m)", super::types::fmt_num(2.0 * radius)),
-                value: format!("{} m", super::types::fmt_num(min_separation)),
-                span: e.span,
-                help: Some("two vehicles closer than 2 × radius touch".into()),
-            });
-        }
+        // Written here, or inherited from a base with a smaller radius.
+        let (span, help) = match p.expr(ev, "min_separation") {
+            Some(e) => (e.span, "two vehicles closer than 2 × radius touch".to_string()),
+            None if p.get("min_separation").is_some() => return None,
+            None => (
+                p.expr(ev, "radius").map_or(def.name.span, |e| e.span),
+                format!(
+                    "`min_separation` comes from the vehicle this one extends; give `{}` its own, at least {} m",
+                    def.name.name,
+                    super::types::fmt_num(2.0 * radius)
+                ),
+            ),
+        };
+        ev.errors.push(LowerError::OutOfRange {
+            what: "`min_separation`".into(),
+            constraint: format!("at least twice the radius ({} m)", super::types::fmt_num(2.0 * radius)),
+            value: format!("{} m", super::types::fmt_num(min_separation)),
+            span,
+            help: Some(help),
+        });
         return None;
     }
-    Some(Vehicle {
+    let v = Vehicle {
         name: def.name.name.clone(),
         radius,
         height,
@@ -137,7 +181,8 @@ fn vehicle_props(ev: &mut Eval<'_>, def: &ast::VehicleDef, base: Option<Vehicle>
         thrust_to_weight,
         max_tilt,
         attitude_time_constant,
-    })
+    };
+    Some((v, written))
 }
 
 fn separation(ev: &mut Eval<'_>, prop: &ast::Prop) -> Option<SeparationModel> {
