@@ -248,7 +248,8 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
         return EXIT_INPUT;
     }
     let t = Instant::now();
-    let c = driver::compile_file(file);
+    let mut c = driver::compile_file(file);
+    driver::require_show(&mut c);
     print_diags(g, &c);
     timings(g, &c);
     let Some(ir) = c.ir.as_ref() else {

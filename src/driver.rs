@@ -151,6 +151,11 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
             let (out, d) = lower::lower(&prog);
             ir = out;
             diags.extend(d);
+        } else if prog.modules[prog.main].ast.items.is_empty() {
+            // Nothing at all (an empty or truncated file, or only comments):
+            // neither a show nor a library anything could import.
+            let f = prog.sources.file(prog.modules[prog.main].file);
+            diags.push(lower::LowerError::NoShow { span: f.span(0, 0) });
         } else {
             diags.extend(lower::check_library(&prog));
         }
@@ -162,6 +167,18 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
         library: !has_show,
         diags,
         timings: vec![("parse", parse_time), ("lower", lower_time)],
+    }
+}
+
+/// For `showc build`, which needs a show: a library file (no `show`
+/// block, otherwise fine) gets the `showc::show::missing` error that
+/// `check` does not give it.
+pub fn require_show(c: &mut Compiled) {
+    if c.library && !c.diags.has_errors() {
+        if let Some((_, f)) = c.sources.files().next() {
+            let span = f.span(0, 0);
+            c.diags.push(lower::LowerError::NoShow { span });
+        }
     }
 }
 

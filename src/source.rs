@@ -63,6 +63,11 @@ pub struct SourceFile {
     pub base: u32,
     /// Byte offsets (local) of the start of every line.
     line_starts: Vec<u32>,
+    /// The text as diagnostics show it, if it differs: control characters
+    /// (a NUL of binary data, the ESC of a terminal sequence) replaced by
+    /// `?`, byte for byte, so that spans stay valid and a snippet cannot
+    /// write raw control codes to the terminal.
+    shown: Option<String>,
 }
 
 impl SourceFile {
@@ -120,7 +125,9 @@ impl SourceMap {
         }
         #[allow(clippy::cast_possible_truncation)]
         let id = FileId(self.files.len() as u32);
-        self.files.push(SourceFile { name: name.into(), text, base, line_starts });
+        let control = |c: char| c.is_ascii_control() && !matches!(c, '\t' | '\n' | '\r');
+        let shown = text.contains(control).then(|| text.replace(control, "?"));
+        self.files.push(SourceFile { name: name.into(), text, base, line_starts, shown });
         id
     }
 
@@ -200,7 +207,8 @@ impl SourceCode for Sources {
         let id = self.0.file_of(offset).ok_or(miette::MietteError::OutOfBounds)?;
         let f = self.0.file(id);
         let local = SourceSpan::new(((offset - f.base) as usize).into(), span.len());
-        let inner = f.text.as_str().read_span(&local, context_lines_before, context_lines_after)?;
+        let text = f.shown.as_deref().unwrap_or(&f.text);
+        let inner = text.read_span(&local, context_lines_before, context_lines_after)?;
         let global = SourceSpan::new((inner.span().offset() + f.base as usize).into(), inner.span().len());
         Ok(Box::new(MietteSpanContents::new_named(
             f.name.clone(),

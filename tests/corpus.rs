@@ -65,7 +65,9 @@ fn check_codes(c: &driver::Compiled, want: &[String]) -> Result<(), Failed> {
 fn ui_trial(path: PathBuf) -> Trial {
     let name = format!("ui::{}", rel(&path));
     Trial::test(name, move || {
-        let text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+        // Bytes: a UI case may hold invalid UTF-8 after its expect line.
+        let bytes = std::fs::read(&path).map_err(|e| e.to_string())?;
+        let text = String::from_utf8_lossy(&bytes);
         let want = expected(&text).ok_or("a UI test starts with `// expect: CODE, ...`")?;
         if want.is_empty() {
             return Err("a UI test expects at least one diagnostic".into());
@@ -199,8 +201,8 @@ fn main() {
     show_files(&root().join("tests/ui"), &mut ui);
     for p in ui {
         // Files that only exist to be imported by a UI test say so.
-        let head = std::fs::read_to_string(&p).unwrap_or_default();
-        if head.starts_with("// helper") {
+        let head = std::fs::read(&p).unwrap_or_default();
+        if head.starts_with(b"// helper") {
             continue;
         }
         trials.push(ui_trial(p));

@@ -26,7 +26,7 @@ pub enum LowerError {
 
     /// A name defined twice in one scope.
     #[error("`{name}` is defined twice")]
-    #[diagnostic(code(showc::names::duplicate), help("rename one of them"))]
+    #[diagnostic(code(showc::names::duplicate))]
     Duplicate {
         /// The name.
         name: String,
@@ -36,10 +36,18 @@ pub enum LowerError {
         /// The first.
         #[label("first defined here")]
         first: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
     },
 
-    /// An import of a name the module does not have.
-    #[error("module `{module}` has no `{name}`")]
+    /// An import of a name the module does not have (`name` empty: an
+    /// import of a whole module that names nothing in it).
+    #[error("{}", if .name.is_empty() {
+        format!("`import {}` does not say which names to import", .module)
+    } else {
+        format!("module `{}` has no `{}`", .module, .name)
+    })]
     #[diagnostic(code(showc::names::unknown_import))]
     UnknownImport {
         /// The module.
@@ -47,8 +55,10 @@ pub enum LowerError {
         /// The name.
         name: String,
         /// Where.
-        #[label("not in `{module}`")]
+        #[label("{label}")]
         span: Span,
+        /// What the label says.
+        label: String,
         /// What the module has.
         #[help]
         help: Option<String>,
@@ -205,7 +215,7 @@ pub enum LowerError {
     },
 
     /// More positional arguments than parameters.
-    #[error("`{callee}` takes {max} arguments, {given} given")]
+    #[error("`{callee}` takes {max} argument{}, {given} given", if *.max == 1 { "" } else { "s" })]
     #[diagnostic(code(showc::types::too_many_arguments))]
     TooManyArguments {
         /// The callee.
@@ -588,7 +598,11 @@ pub enum LowerError {
     // ------------------------------------------------------------ lints
     /// A binding that nothing uses.
     #[error("`{name}` is never used")]
-    #[diagnostic(code(showc::lint::unused), severity(Warning), help("remove it, or place it in a keyframe"))]
+    #[diagnostic(
+        code(showc::lint::unused),
+        severity(Warning),
+        help("remove it, or start its name with `_` if it is meant to be unused")
+    )]
     Unused {
         /// The name.
         name: String,
@@ -610,4 +624,54 @@ pub enum LowerError {
         #[help]
         help: Option<String>,
     },
+}
+
+impl LowerError {
+    /// The span of the primary label, to move it (see `Eval::call_shape`:
+    /// a problem found inside the standard library is shown at the call in
+    /// the user's file).
+    pub fn span_mut(&mut self) -> &mut Span {
+        match self {
+            LowerError::UnknownName { span, .. }
+            | LowerError::Duplicate { span, .. }
+            | LowerError::UnknownImport { span, .. }
+            | LowerError::UnknownModule { span, .. }
+            | LowerError::ImportCycle { span, .. }
+            | LowerError::DefinitionCycle { span, .. }
+            | LowerError::Unreadable { span, .. }
+            | LowerError::UnknownUnit { span, .. }
+            | LowerError::UnitMismatch { span, .. }
+            | LowerError::MissingUnit { span, .. }
+            | LowerError::TypeMismatch { span, .. }
+            | LowerError::UnknownArgument { span, .. }
+            | LowerError::MissingArgument { span, .. }
+            | LowerError::TooManyArguments { span, .. }
+            | LowerError::DuplicateArgument { span, .. }
+            | LowerError::UnknownType { span, .. }
+            | LowerError::NotCallable { span, .. }
+            | LowerError::OutOfRange { span, .. }
+            | LowerError::NotFinite { span, .. }
+            | LowerError::NotInteger { span, .. }
+            | LowerError::BadColour { span, .. }
+            | LowerError::NoShow { span, .. }
+            | LowerError::MultipleShows { span, .. }
+            | LowerError::MissingStatement { span, .. }
+            | LowerError::DuplicateStatement { span, .. }
+            | LowerError::UnknownProperty { span, .. }
+            | LowerError::MissingProperty { span, .. }
+            | LowerError::UnknownBlock { span, .. }
+            | LowerError::UnknownChoice { span, .. }
+            | LowerError::LayoutCount { span, .. }
+            | LowerError::BadGeofence { span, .. }
+            | LowerError::KeyframeOrder { span, .. }
+            | LowerError::SameTime { span, .. }
+            | LowerError::OffGrid { span, .. }
+            | LowerError::EmptyKeyframe { span, .. }
+            | LowerError::InvalidShapeFile { span, .. }
+            | LowerError::TooDeep { span, .. }
+            | LowerError::Budget { span, .. }
+            | LowerError::Unused { span, .. }
+            | LowerError::Unchanged { span, .. } => span,
+        }
+    }
 }

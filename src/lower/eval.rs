@@ -428,6 +428,32 @@ impl<'p> Eval<'p> {
         };
         let v = match (op, &a, &b) {
             (_, Error, _) | (_, _, Error) => return Error,
+            // `inf` is a weight (`weight inf`), not a number to compute with:
+            // `inf - inf` would be NaN.
+            (BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div | BinOp::Pow, Value::Inf, _)
+            | (BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div | BinOp::Pow, _, Value::Inf) => {
+                let num = |v: &Value| match v {
+                    Value::Inf => Some(f64::INFINITY),
+                    Num(x, _) => Some(*x),
+                    _ => None,
+                };
+                let value = match (num(&a), num(&b)) {
+                    (Some(x), Some(y)) => fmt_num(match op {
+                        BinOp::Add => x + y,
+                        BinOp::Sub => x - y,
+                        BinOp::Mul => x * y,
+                        BinOp::Div => x / y,
+                        _ => x.powf(y),
+                    }),
+                    _ => "no number".into(),
+                };
+                return self.err(LowerError::NotFinite {
+                    what: "this value".into(),
+                    span,
+                    value,
+                    help: Some("`inf` only stands for an unbounded viewpoint weight (`weight inf`); compute with finite numbers".into()),
+                });
+            }
             (BinOp::Add | BinOp::Sub, Num(x, dx), Num(y, dy)) => {
                 if dx != dy {
                     return self.err(add_mismatch(op, *dx, *dy, sb));
@@ -457,7 +483,7 @@ impl<'p> Eval<'p> {
                         what: "this division".into(),
                         span,
                         value: "a division by zero".into(),
-                        help: Some("the divisor is 0 here".into()),
+                        help: Some("the divisor is 0 here; divide by a value that is not 0".into()),
                     });
                 }
                 Num(x / y, dx.per(*dy))
@@ -468,7 +494,7 @@ impl<'p> Eval<'p> {
                         what: "this division".into(),
                         span,
                         value: "a division by zero".into(),
-                        help: Some("the divisor is 0 here".into()),
+                        help: Some("the divisor is 0 here; divide by a value that is not 0".into()),
                     });
                 }
                 Vector(v.iter().map(|c| c / k).collect(), dv.per(*dk))
@@ -611,16 +637,15 @@ impl<'p> Eval<'p> {
     }
 
     fn modify(&mut self, v: Value, m: &Modifier, target: Span, mspan: Span) -> Value {
-        if matches!(v, Value::Error) {
-            return Value::Error;
-        }
+        // The argument is evaluated even when the target failed, so that a
+        // mistake in it is reported too.
         let arg = match m {
             Modifier::At(a) | Modifier::Colour(a) | Modifier::Rotate(a) | Modifier::Scale(a) => {
                 Some((self.eval(a), a.span))
             }
             Modifier::LightsOff => None,
         };
-        if let Some((Value::Error, _)) = arg {
+        if matches!(v, Value::Error) || matches!(arg, Some((Value::Error, _))) {
             return Value::Error;
         }
         if let (Modifier::At(_), Value::Layout(l), Some((p, ps))) = (m, &v, &arg) {
@@ -715,7 +740,14 @@ impl<'p> Eval<'p> {
     /// Calls a function value with arguments.
     pub fn call(&mut self, f: Value, callee: &Expr, args: &[ast::Arg], span: Span) -> Value {
         match f {
-            Value::Error => Value::Error,
+            Value::Error => {
+                // The callee is unknown or failed; its arguments may hold
+                // mistakes of their own.
+                for a in args {
+                    let _ = self.eval(&a.value);
+                }
+                Value::Error
+            }
             Value::ShapeDef(id) => self.call_shape(id, args, span),
             Value::Builtin(b) => self.call_builtin(b, args, span),
             Value::Intrinsic(i) => self.call_intrinsic(i, args, span),
@@ -805,10 +837,28 @@ impl<'p> Eval<'p> {
         // body in the definition's module.
         let saved = std::mem::take(&mut self.locals);
         let saved_module = std::mem::replace(&mut self.module, id.module);
+        let before = self.errors.len();
         let result = self.apply_shape(id, def, given, span);
         self.module = saved_module;
         self.locals = saved;
+        // A problem found inside the standard library (a radius that is not
+        // positive, reaching `@sphere` through `sphere`) is shown at this
+        // call in the user's file: that is where it can be changed.
+        if self.is_stdlib(id.module) && !self.is_stdlib(saved_module) {
+            let std_file = self.prog.modules[id.module].file;
+            for e in &mut self.errors[before..] {
+                let at = e.span_mut();
+                if self.prog.sources.file_of(at.start) == Some(std_file) {
+                    *at = span;
+                }
+            }
+        }
         result
+    }
+
+    fn is_stdlib(&self, module: usize) -> bool {
+        let m = &self.prog.modules[module];
+        m.dir.is_none() && stdlib::source(&m.name).is_some()
     }
 
     fn apply_shape(
@@ -1018,10 +1068,12 @@ impl<'p> Eval<'p> {
         let shape = match i {
             Intrinsic::Polygon => Shape::Polygon { points },
             Intrinsic::Text => {
-                let Some((text, ts, _)) = strs.into_iter().next() else {
+                // Reported at the string where it is written, not at the
+                // intrinsic call inside std::shapes.
+                let Some((text, _, written)) = strs.into_iter().next() else {
                     return Value::Error;
                 };
-                if let Err(e) = self.files.check_text(&text, ts) {
+                if let Err(e) = self.files.check_text(&text, written) {
                     return self.err(e);
                 }
                 Shape::Text { text, size: nums.first().copied().unwrap_or(1.0) }

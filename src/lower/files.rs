@@ -106,11 +106,19 @@ impl ShapeFiles {
     /// Unknown format, unreadable file, or a mesh that is not a closed,
     /// consistently oriented solid.
     pub fn check_mesh(&mut self, path: &Path, written: &str, span: Span) -> Result<(MeshFormat, String), LowerError> {
+        if path.is_dir() {
+            let path = path.to_string_lossy().into_owned();
+            return Err(LowerError::Unreadable { path, reason: "it is a folder, not a file".into(), span });
+        }
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
         let Some(gformat) = crate::geom::mesh::MeshFormat::from_extension(ext) else {
             return Err(LowerError::InvalidShapeFile {
                 what: format!("`{written}`"),
-                reason: format!("`.{ext}` is not a mesh format the compiler reads"),
+                reason: if ext.is_empty() {
+                    "the file name has no extension, so its format is not known".into()
+                } else {
+                    format!("`.{ext}` is not a mesh format the compiler reads")
+                },
                 span,
                 help: Some("meshes are .obj, .stl or .ply files".into()),
             });
@@ -131,7 +139,7 @@ impl ShapeFiles {
                 path,
                 written,
                 span,
-                "a mesh is sampled as a solid: it must be closed (watertight) and consistently oriented",
+                "a mesh is sampled as a solid: the file must describe a closed (watertight), consistently oriented surface; fix it or export it again from the modelling tool",
             )
         })
     }

@@ -68,6 +68,9 @@ struct Loader {
     by_key: BTreeMap<String, usize>,
     stack: Vec<String>,
     diags: Diagnostics,
+    /// Modules whose text has syntax errors: their items are incomplete, so
+    /// a name missing from them is not reported again at the import.
+    broken: std::collections::BTreeSet<usize>,
 }
 
 /// Loads `text` as the main file named `name`, with relative imports from
@@ -80,8 +83,17 @@ pub fn load(name: &str, text: String, dir: Option<PathBuf>) -> (Program, Diagnos
         by_key: BTreeMap::new(),
         stack: vec![],
         diags: Diagnostics::default(),
+        broken: std::collections::BTreeSet::new(),
     };
-    let key = dir.as_ref().map_or_else(|| name.to_string(), |d| d.join(name).to_string_lossy().into_owned());
+    // The same key as an import of this file gets (its canonical path), so
+    // that a file importing itself, or a cycle through it, is found at once.
+    let key = dir.as_ref().map_or_else(
+        || name.to_string(),
+        |d| {
+            let path = Path::new(name).file_name().map_or_else(|| d.join(name), |f| d.join(f));
+            std::fs::canonicalize(&path).unwrap_or(path).to_string_lossy().into_owned()
+        },
+    );
     let main = l.add_module(key, name.to_string(), text, dir);
     let program = Program { sources: l.sources, modules: l.modules, main };
     (program, l.diags)
@@ -126,10 +138,13 @@ impl Loader {
     fn add_module(&mut self, key: String, name: String, text: String, dir: Option<PathBuf>) -> usize {
         let file = self.sources.add(name.clone(), text);
         let (ast, errors) = syntax::parse(self.sources.file(file));
+        let idx = self.modules.len();
+        if !errors.is_empty() {
+            self.broken.insert(idx);
+        }
         for e in errors {
             self.diags.push(e);
         }
-        let idx = self.modules.len();
         let mut own = BTreeMap::new();
         let mut scope = BTreeMap::new();
         for (i, item) in ast.items.iter().enumerate() {
@@ -144,7 +159,8 @@ impl Loader {
             }
             if let Some(&prev) = own.get(&name.name) {
                 let first = item_name_span(&ast.items[prev]);
-                self.diags.push(LowerError::Duplicate { name: name.name.clone(), span: name.span, first });
+                let help = Some("rename one of them".into());
+                self.diags.push(LowerError::Duplicate { name: name.name.clone(), span: name.span, first, help });
                 continue;
             }
             own.insert(name.name.clone(), i);
@@ -199,7 +215,11 @@ impl Loader {
                     return;
                 }
                 let first = prev.span;
-                l.diags.push(LowerError::Duplicate { name: local.name.clone(), span: local.span, first });
+                let help = Some(format!(
+                    "rename one of them, or import this one under another name: `{{{} as other_name}}`",
+                    local.name
+                ));
+                l.diags.push(LowerError::Duplicate { name: local.name.clone(), span: local.span, first, help });
                 return;
             }
             m.scope.insert(local.name.clone(), Global { span: local.span, ..g });
@@ -217,6 +237,7 @@ impl Loader {
                     let found = self.modules[target].scope.get(&n.name.name).copied();
                     match found {
                         Some(g) => bind(self, n.alias.as_ref().unwrap_or(&n.name), g),
+                        None if self.broken.contains(&target) => {}
                         None => {
                             let module = &self.modules[target];
                             let names: Vec<&str> = module.own.keys().map(String::as_str).collect();
@@ -229,6 +250,7 @@ impl Loader {
                                 module: module_name.clone(),
                                 name: n.name.name.clone(),
                                 span: n.name.span,
+                                label: format!("not in `{module_name}`"),
                                 help,
                             });
                         }
@@ -270,6 +292,7 @@ impl Loader {
                     module: module.clone(),
                     name: String::new(),
                     span: path_span,
+                    label: "a module, not a name in it".into(),
                     help,
                 });
                 return None;
@@ -316,8 +339,10 @@ impl Loader {
                 return None;
             }
         };
+        // Named and resolved as written (relative stays relative), so that
+        // diagnostics show the path the user knows, not this machine's.
         let name = path.to_string_lossy().into_owned();
-        let sub_dir = canon.parent().map(Path::to_path_buf);
+        let sub_dir = path.parent().map(Path::to_path_buf);
         Some(self.add_module(key, name, text, sub_dir))
     }
 }

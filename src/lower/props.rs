@@ -114,7 +114,8 @@ impl<'a> Props<'a> {
             ev.errors.push(LowerError::MissingProperty {
                 block: self.block.clone(),
                 key: key.into(),
-                span: self.span,
+                // The block's `{`: the whole block would be many lines.
+                span: Span::new(self.span.start, self.span.start + 1),
                 help: Some(format!("add `{key} {}`", dim.example())),
             });
             return None;
@@ -192,7 +193,7 @@ pub fn number(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, dim: Dim, range: Ran
     };
     if !ok {
         ev.errors.push(LowerError::OutOfRange {
-            what: format!("`{what}`"),
+            what: quote_key(what),
             constraint,
             value: fmt_quantity(x, dim),
             span: e.span,
@@ -203,15 +204,35 @@ pub fn number(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, dim: Dim, range: Ran
     Some(x)
 }
 
+/// A property's key in backquotes (`seed`); a description in words ("the
+/// fleet's size") as it is.
+fn quote_key(what: &str) -> String {
+    if what.contains(' ') { what.to_string() } else { format!("`{what}`") }
+}
+
 /// Evaluates `e` as a whole number within `lo..=hi`.
 pub fn count(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, lo: u64, hi: u64) -> Option<u64> {
     let v = ev.eval(e);
-    match check(v, &Ty::Count, e.span) {
+    // A plain number is checked here, against this count's own range and
+    // in its own words; anything else by the general check.
+    let checked = match v {
+        Value::Num(x, d) if d == Dim::NONE && x.fract() != 0.0 => {
+            ev.errors.push(LowerError::NotInteger {
+                what: quote_key(what),
+                value: super::types::fmt_num(x),
+                span: e.span,
+            });
+            return None;
+        }
+        Value::Num(x, d) if d == Dim::NONE => Ok(Value::Num(x, d)),
+        other => check(other, &Ty::Count, e.span),
+    };
+    match checked {
         #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         Ok(Value::Num(x, _)) => {
             if x < lo as f64 || x > hi as f64 {
                 ev.errors.push(LowerError::OutOfRange {
-                    what: format!("`{what}`"),
+                    what: quote_key(what),
                     constraint: format!("from {lo} to {hi}"),
                     value: super::types::fmt_num(x),
                     span: e.span,

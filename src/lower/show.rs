@@ -332,24 +332,25 @@ fn frame_period(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<f64> {
         Dim::FREQUENCY => 1.0 / x,
         Dim::TIME => x,
         _ => {
-            let err = super::types::unit_error(Dim::FREQUENCY, d, e.span);
-            let err = match err {
-                LowerError::MissingUnit { expected, span, .. } => LowerError::MissingUnit {
-                    expected,
-                    span,
-                    help: Some("give a rate or a period: `frames 2 Hz` or `frames 0.5 s`".into()),
-                },
-                other => other,
-            };
+            // A rate or a period, both are fine: say so.
+            let mut err = super::types::unit_error(Dim::FREQUENCY, d, e.span);
+            if let LowerError::MissingUnit { expected, help, .. } | LowerError::UnitMismatch { expected, help, .. } =
+                &mut err
+            {
+                *expected = "a frame rate or the time between frames".into();
+                *help = Some("give a rate or a period: `frames 2 Hz` or `frames 0.5 s`".into());
+            }
             ev.errors.push(err);
             return None;
         }
     };
     if !(0.01..=60.0).contains(&period) || !period.is_finite() {
+        // In the unit it is written in: `0 Hz`, not an infinite period.
+        let value = if d == Dim::FREQUENCY { format!("{} Hz", fmt_num(x)) } else { format!("{} s", fmt_num(x)) };
         ev.errors.push(LowerError::OutOfRange {
             what: "the time between goal frames".into(),
             constraint: "from 0.01 s to 60 s (100 Hz to 1/60 Hz)".into(),
-            value: format!("{} s", fmt_num(period)),
+            value,
             span: e.span,
             help: Some("goal frames are keyframes of the trajectories; 1 to 10 Hz suits most shows".into()),
         });

@@ -49,6 +49,8 @@ pub fn lower_timeline(
     let mut t0 = None;
     for (index, k) in keyframes.iter().enumerate() {
         let Some(raw) = number(ev, &k.time, "a keyframe's time", Dim::TIME, Range::NonNegative) else {
+            // Its shapes are still checked (and count as used).
+            let _ = placements(ev, k);
             ok = false;
             continue;
         };
@@ -124,8 +126,18 @@ pub fn lower_timeline(
         kf.ir.actors =
             kf.actors.iter().map(|(n, s, sp)| Actor { name: n.clone(), shape: s.to_ir(), span: *sp }).collect();
     }
+    // The same actors (by name and shape; where they are written differs).
+    let same = |a: &[Actor], b: &[Actor]| {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.name == y.name && x.shape == y.shape)
+    };
     for w in kfs.windows(2) {
-        if w[0].ir.actors == w[1].ir.actors && w[0].ir.hold == 0.0 && w[0].ir.vehicles == w[1].ir.vehicles {
+        // A named keyframe is a cue: its time matters even if the formation
+        // does not change.
+        if same(&w[0].ir.actors, &w[1].ir.actors)
+            && w[0].ir.hold == 0.0
+            && w[0].ir.vehicles == w[1].ir.vehicles
+            && w[1].ir.name.is_none()
+        {
             let gap = w[1].ir.time - w[0].ir.time;
             ev.errors.push(LowerError::Unchanged {
                 previous: fmt_s(w[0].ir.time),
@@ -151,7 +163,7 @@ fn snap(ev: &mut Eval<'_>, t: f64, origin: f64, period: f64, span: Span) -> f64 
             snapped: fmt_s(snapped),
             span,
             period: fmt_s(period),
-            help: Some(format!("write {} or change the frame rate", fmt_s(snapped))),
+            help: Some(format!("write `{}` or change the frame rate", fmt_s(snapped))),
         });
     }
     snapped
@@ -184,7 +196,7 @@ fn options(ev: &mut Eval<'_>, k: &ast::Keyframe, fleet: usize, out: &mut Options
         match o {
             KeyframeOption::Ease(id, _) => {
                 let e = ast::Expr { kind: ExprKind::Path(vec![id.clone()]), span: id.span };
-                if let Some(w) = word(ev, &e, "easing", &["linear", "in", "out", "in_out"]) {
+                if let Some(w) = word(ev, &e, "kind of easing", &["linear", "in", "out", "in_out"]) {
                     out.ease = match w.as_str() {
                         "in" => Ease::In,
                         "out" => Ease::Out,
@@ -200,7 +212,7 @@ fn options(ev: &mut Eval<'_>, k: &ast::Keyframe, fleet: usize, out: &mut Options
             }
             KeyframeOption::Using(e, _) => {
                 #[allow(clippy::cast_possible_truncation)]
-                if let Some(u) = count(ev, e, "the vehicles a keyframe uses", 1, fleet as u64) {
+                if let Some(u) = count(ev, e, "the number of vehicles a keyframe uses", 1, fleet as u64) {
                     out.using = Some(u as usize);
                 }
             }
@@ -222,6 +234,8 @@ fn placements(ev: &mut Eval<'_>, k: &ast::Keyframe) -> Option<Vec<(String, Shape
         return None;
     }
     let mut out: Vec<(String, ShapeVal, Span)> = Vec::new();
+    // Where each actor's name is written, for a second one of that name.
+    let mut names: Vec<Span> = Vec::new();
     let mut ok = true;
     for (i, p) in k.placements.iter().enumerate() {
         let name = p.label.as_ref().map(|l| (l.name.clone(), l.span)).or_else(|| root_name(&p.expr));
@@ -244,12 +258,16 @@ fn placements(ev: &mut Eval<'_>, k: &ast::Keyframe) -> Option<Vec<(String, Shape
             }
         };
         let (name, nspan) = name.unwrap_or_else(|| (format!("#{i}"), p.span));
-        if let Some((_, _, first)) = out.iter().find(|(n, _, _)| *n == name) {
-            ev.errors.push(LowerError::Duplicate { name: name.clone(), span: nspan, first: *first });
+        if let Some(k) = out.iter().position(|(n, _, _)| *n == name) {
+            let help = Some(format!(
+                "two actors of one keyframe need different names: label them, as in `left: {name} at (...)`"
+            ));
+            ev.errors.push(LowerError::Duplicate { name: name.clone(), span: nspan, first: names[k], help });
             ok = false;
             continue;
         }
         out.push((name, shape, p.span));
+        names.push(nspan);
     }
     ok.then_some(out)
 }
@@ -268,14 +286,17 @@ fn root_name(e: &ast::Expr) -> Option<(String, Span)> {
 fn frames(ev: &mut Eval<'_>, kfs: &[Kf], period: f64) -> Option<Vec<Frame>> {
     let t0 = kfs.first().map_or(0.0, |k| k.ir.time);
     let end = kfs.last().map_or(0.0, |k| k.ir.time + k.ir.hold);
+    // Compared as a float: the cast saturates (`1e300 s`), and the `+ 1`
+    // would then wrap to no frame at all.
+    let steps = ((end - t0) / period).round();
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let count = ((end - t0) / period).round() as usize + 1;
+    let count = if steps.is_finite() && steps < MAX_FRAMES as f64 { steps as usize + 1 } else { usize::MAX };
     if count > MAX_FRAMES {
         let last = kfs.last().map_or(Span::default(), |k| k.ir.span);
         ev.errors.push(LowerError::OutOfRange {
             what: "the number of goal frames".into(),
             constraint: format!("at most {MAX_FRAMES}"),
-            value: count.to_string(),
+            value: fmt_num(steps + 1.0),
             span: last,
             help: Some("lower the frame rate (`frames 2 Hz`) or shorten the show".into()),
         });

@@ -159,7 +159,7 @@ pub fn check(v: Value, ty: &Ty, span: Span) -> Result<Value, LowerError> {
                     expected: ty.describe(),
                     found: v.describe(),
                     span,
-                    help: Some(format!("write {}", ty.example())),
+                    help: Some(format!("write `{}`", ty.example())),
                 });
             }
             if vd == d { Ok(v) } else { Err(unit_error(*d, *vd, span)) }
@@ -182,7 +182,7 @@ pub fn check(v: Value, ty: &Ty, span: Span) -> Result<Value, LowerError> {
             expected: ty.describe(),
             found: v.describe(),
             span,
-            help: Some(format!("for example {}", ty.example())),
+            help: Some(format!("for example `{}`", ty.example())),
         }),
     }
 }

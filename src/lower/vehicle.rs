@@ -56,11 +56,12 @@ fn lower_vehicle_written(ev: &mut Eval<'_>, id: DefId, depth: usize) -> Option<(
     let base = match &def.base {
         None => None,
         Some(path) => {
+            let span = path.first().map_or(def.name.span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
             if depth > 16 {
-                ev.errors.push(LowerError::DefinitionCycle { name: def.name.name.clone(), span: def.name.span });
+                // Shown at the vehicle it extends: the use that leads back.
+                ev.errors.push(LowerError::DefinitionCycle { name: def.name.name.clone(), span });
                 return None;
             }
-            let span = path.first().map_or(def.name.span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
             let expr = ast::Expr { kind: ExprKind::Path(path.clone()), span };
             match ev.in_module(id.module, |ev| ev.eval(&expr)) {
                 super::value::Value::Vehicle(b) => Some(lower_vehicle_written(ev, b, depth + 1)?),
@@ -212,10 +213,14 @@ fn separation(ev: &mut Eval<'_>, prop: &ast::Prop) -> Option<SeparationModel> {
             match (h, v) {
                 (Some(horizontal), Some(vertical)) => Some(SeparationModel::Ellipsoid { horizontal, vertical }),
                 _ => {
-                    if args.len() < 2 {
+                    // The axes not given at all (a given one that is wrong
+                    // is reported already).
+                    let given = |axis: &str| args.iter().any(|a| a.name.as_ref().is_some_and(|n| n.name == axis));
+                    let missing: Vec<&str> = ["horizontal", "vertical"].into_iter().filter(|a| !given(a)).collect();
+                    if !missing.is_empty() {
                         ev.errors.push(LowerError::MissingArgument {
                             callee: "ellipsoid".into(),
-                            name: "horizontal and vertical".into(),
+                            name: missing.join("` and `"),
                             span: e.span,
                             help: Some("`ellipsoid(horizontal: 0.3 m, vertical: 0.8 m)`".into()),
                         });

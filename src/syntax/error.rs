@@ -37,7 +37,9 @@ pub enum ParseError {
     },
 
     /// A file over the size limit.
-    #[error("the file is {size} bytes; files over {limit} bytes are refused")]
+    // Only the first `limit + 1` bytes are read, so `size` may fall short
+    // of the file's real size: the message does not claim it.
+    #[error("the file is larger than {limit} bytes, the most the compiler reads")]
     #[diagnostic(
         code(showc::parse::too_large),
         help(

@@ -1,0 +1,142 @@
+//! Every diagnostic code the compiler defines has a UI case: a file under
+//! `tests/ui/` whose `// expect:` line names it. The codes are read from the
+//! source itself (`code(showc::stage::name)` in the diagnostic derives, and
+//! any `"showc::stage::name"` string), so a new code without a UI case fails
+//! here, by name.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+/// Codes no `.show` file can produce: they come from the command line or
+/// from the output folder, not from a show's text. `tests/cli.rs` covers
+/// them.
+const CLI_ONLY: &[&str] = &[
+    // `-o DIR` names a folder that exists and was not written by showc.
+    "showc::output::exists",
+    // `-o PATH` names a file, not a folder.
+    "showc::output::not_a_folder",
+    // An output file cannot be written (a read-only folder, a full disk).
+    "showc::output::write",
+    // `--emit` names an item that does not exist.
+    "showc::usage::emit",
+];
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn files(dir: &Path, ext: &str, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            files(&p, ext, out);
+        } else if p.extension().is_some_and(|e| e == ext) {
+            out.push(p);
+        }
+    }
+}
+
+/// Whether `s` is a code: `showc::` and two lower-case segments.
+fn is_code(s: &str) -> bool {
+    let Some(rest) = s.strip_prefix("showc::") else { return false };
+    let parts: Vec<&str> = rest.split("::").collect();
+    parts.len() == 2
+        && parts
+            .iter()
+            .all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_'))
+}
+
+/// The code that starts `text` (after `showc::`), up to the first character
+/// that cannot be part of one.
+fn take_code(text: &str) -> &str {
+    let end = text.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == ':')).unwrap_or(text.len());
+    text[..end].trim_end_matches(':')
+}
+
+/// Every code defined in `src/`, with the file that defines it.
+fn defined_codes() -> Vec<(String, String)> {
+    let mut sources = vec![];
+    files(&root().join("src"), "rs", &mut sources);
+    let mut out = BTreeSet::new();
+    for path in sources {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let rel = path.strip_prefix(root()).unwrap_or(&path).to_string_lossy().replace('\\', "/");
+        for pattern in ["code(showc::", "\"showc::"] {
+            for (at, _) in text.match_indices(pattern) {
+                let start = at + pattern.len() - "showc::".len();
+                let code = take_code(&text[start..]);
+                if is_code(code) {
+                    out.insert((code.to_string(), rel.clone()));
+                }
+            }
+        }
+    }
+    out.into_iter().collect()
+}
+
+/// Every code some UI case's expect line names.
+fn covered_codes() -> BTreeSet<String> {
+    let mut cases = vec![];
+    files(&root().join("tests/ui"), "show", &mut cases);
+    let mut out = BTreeSet::new();
+    for path in cases {
+        // Bytes: a case may hold invalid UTF-8 after its first line.
+        let bytes = std::fs::read(&path).unwrap();
+        let text = String::from_utf8_lossy(&bytes);
+        let first = text.lines().next().unwrap_or("");
+        if let Some(rest) = first.trim().strip_prefix("// expect:") {
+            out.extend(rest.split(',').map(|c| c.trim().to_string()).filter(|c| is_code(c)));
+        }
+    }
+    out
+}
+
+#[test]
+fn every_code_has_a_ui_case() {
+    let defined = defined_codes();
+    let covered = covered_codes();
+    let missing: Vec<String> = defined
+        .iter()
+        .filter(|(code, _)| !covered.contains(code) && !CLI_ONLY.contains(&code.as_str()))
+        .map(|(code, file)| format!("{code} (defined in {file})"))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "diagnostic codes without a UI case; add a tests/ui/**/*.show file whose `// expect:` line names each:\n  {}",
+        missing.join("\n  ")
+    );
+}
+
+#[test]
+fn the_allow_list_is_current() {
+    let defined: BTreeSet<String> = defined_codes().into_iter().map(|(c, _)| c).collect();
+    let covered = covered_codes();
+    for code in CLI_ONLY {
+        assert!(defined.contains(*code), "{code} is allowed as CLI-only but no longer defined in src/");
+        assert!(
+            !covered.contains(*code),
+            "{code} is allowed as CLI-only but a UI case produces it: drop it from CLI_ONLY"
+        );
+    }
+}
+
+#[test]
+fn every_expected_code_exists() {
+    // A typo in an expect line would fail its own case; this names it once.
+    let defined: BTreeSet<String> = defined_codes().into_iter().map(|(c, _)| c).collect();
+    let unknown: Vec<String> = covered_codes().into_iter().filter(|c| !defined.contains(c)).collect();
+    assert!(unknown.is_empty(), "expect lines name codes that src/ does not define: {unknown:?}");
+}
+
+#[test]
+fn the_extraction_finds_codes() {
+    // Guards the scan itself: if it found nothing, every other test would pass.
+    let defined = defined_codes();
+    assert!(defined.iter().any(|(c, _)| c == "showc::parse::syntax"), "{defined:?}");
+    assert!(defined.iter().any(|(c, _)| c == "showc::units::mismatch"), "{defined:?}");
+    assert!(defined.len() > 30, "only {} codes found", defined.len());
+}
