@@ -350,13 +350,19 @@ struct Builder<'f> {
     file: &'f SourceFile,
     pratt: PrattParser<Rule>,
     errors: RefCell<Vec<ParseError>>,
+    /// The depth of the deepest expression tree built since the innermost
+    /// enclosing primary started (see `expr`): a bracket restarts the Pratt
+    /// parser's own count, so the true depth is carried across here.
+    depth: Cell<u32>,
+    /// Whether the expression depth limit was reported (once per file).
+    too_deep: Cell<bool>,
 }
 
 type P<'i> = Pair<'i, Rule>;
 
 impl<'f> Builder<'f> {
     fn new(file: &'f SourceFile) -> Self {
-        Self { file, pratt: pratt(), errors: RefCell::new(vec![]) }
+        Self { file, pratt: pratt(), errors: RefCell::new(vec![]), depth: Cell::new(0), too_deep: Cell::new(false) }
     }
 
     fn span(&self, p: &P<'_>) -> Span {
@@ -699,34 +705,65 @@ impl<'f> Builder<'f> {
         Placement { label, expr, span }
     }
 
-    /// An `expr` or `unary` pair, through the Pratt parser.
+    /// Reports the expression depth limit (once per file) and gives the
+    /// node that replaces the too deep tree.
+    fn too_deep(&self, span: Span) -> Expr {
+        if !self.too_deep.replace(true) {
+            self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
+        }
+        Expr { kind: ExprKind::Error, span }
+    }
+
+    /// An `expr` or `unary` pair, through the Pratt parser. Every tree it
+    /// returns is at most `MAX_EXPR_DEPTH` deep, brackets included, so that
+    /// the stages after the parser may recurse over it.
     fn expr(&self, p: P<'_>) -> Expr {
         let span = self.span(&p);
-        // A run of prefix operators recurses in the Pratt parser: bound it.
+        // Prefix operators and the right-associative `^` recurse in the
+        // Pratt parser until the next operator of lower precedence (any
+        // other infix): bound such a run before parsing, not after.
         let mut run = 0usize;
         for c in p.clone().into_inner() {
-            if matches!(c.as_rule(), Rule::neg | Rule::not_op) {
-                run += 1;
-                if run > MAX_EXPR_DEPTH {
-                    self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
-                    return Expr { kind: ExprKind::Error, span };
+            match c.as_rule() {
+                Rule::neg | Rule::not_op | Rule::pow => {
+                    run += 1;
+                    if run > MAX_EXPR_DEPTH {
+                        return self.too_deep(span);
+                    }
                 }
-            } else {
-                run = 0;
+                Rule::range_op
+                | Rule::or_op
+                | Rule::and_op
+                | Rule::le
+                | Rule::ge
+                | Rule::eq
+                | Rule::ne
+                | Rule::lt
+                | Rule::gt
+                | Rule::add
+                | Rule::sub
+                | Rule::mul
+                | Rule::div => run = 0,
+                _ => {}
             }
         }
-        let too_deep = Cell::new(false);
-        let depth_error = |span: Span| {
-            if !too_deep.replace(true) {
-                self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
-            }
-            (Expr { kind: ExprKind::Error, span }, 0)
-        };
-        let (e, _) = self
+        let depth_error = |span: Span| (self.too_deep(span), 0);
+        let (e, d) = self
             .pratt
-            .map_primary(|x| (self.primary(x), 1u32))
+            .map_primary(|x| {
+                let outer = self.depth.replace(0);
+                let e = self.primary(x);
+                let d = self.depth.replace(outer) + 1;
+                if d as usize > MAX_EXPR_DEPTH {
+                    return depth_error(e.span);
+                }
+                (e, d)
+            })
             .map_prefix(|op, (rhs, d)| {
                 let span = self.span(&op).to(rhs.span);
+                if d as usize > MAX_EXPR_DEPTH {
+                    return depth_error(span);
+                }
                 let o = if op.as_rule() == Rule::neg { UnOp::Neg } else { UnOp::Not };
                 (Expr { kind: ExprKind::Unary(o, Box::new(rhs)), span }, d + 1)
             })
@@ -773,6 +810,7 @@ impl<'f> Builder<'f> {
                 (Expr { kind: ExprKind::Binary(o, Box::new(lhs), Box::new(rhs)), span }, d)
             })
             .parse(p.into_inner());
+        self.depth.set(self.depth.get().max(d));
         e
     }
 
@@ -834,7 +872,7 @@ impl<'f> Builder<'f> {
                     ExprKind::Tuple(items)
                 }
             }
-            Rule::if_expr => return self.if_expr(p),
+            Rule::if_expr => return self.if_expr(p, 0),
             Rule::for_expr => {
                 let mut var = self.missing(span);
                 let mut iter = Expr { kind: ExprKind::Error, span };
@@ -858,15 +896,19 @@ impl<'f> Builder<'f> {
         Ident { name: p.as_str()[1..].to_string(), span: self.file.span(s.start() + 1, s.end()) }
     }
 
-    fn if_expr(&self, p: P<'_>) -> Expr {
+    /// An `if`; `chain` counts the `else if`s before it, which nest.
+    fn if_expr(&self, p: P<'_>, chain: usize) -> Expr {
         let span = self.span(&p);
+        if chain > MAX_EXPR_DEPTH {
+            return self.too_deep(span);
+        }
         let mut cond = Expr { kind: ExprKind::Error, span };
         let mut bodies = vec![];
         for c in Self::operands(p) {
             match c.as_rule() {
                 Rule::body => bodies.push(self.body(c)),
                 Rule::if_expr => {
-                    let e = self.if_expr(c);
+                    let e = self.if_expr(c, chain + 1);
                     let s = e.span;
                     bodies.push(Body { lets: vec![], value: Box::new(e), span: s });
                 }
@@ -876,6 +918,8 @@ impl<'f> Builder<'f> {
         let mut it = bodies.into_iter();
         let then = it.next().unwrap_or_else(|| self.error_body(span));
         let otherwise = it.next().unwrap_or_else(|| self.error_body(span));
+        // An `else if` is not parsed through `expr`: count its level here.
+        self.depth.set(self.depth.get() + 1);
         Expr { kind: ExprKind::If { cond: Box::new(cond), then, otherwise }, span }
     }
 
@@ -912,12 +956,22 @@ impl<'f> Builder<'f> {
 /// (`land` then a newline, `at 5 s` then a space): a node's span covers
 /// exactly its text.
 fn trimmed_end(text: &str, p: &P<'_>) -> usize {
-    let end = p.as_span().end();
-    let Some(last) = p.clone().into_inner().last() else {
-        return end;
-    };
-    let last_end = trimmed_end(text, &last);
-    if is_trivia(&text[last_end..end]) { last_end } else { end }
+    // The ends of the pair, its last child, that one's last child, ...;
+    // a loop, not recursion: the chain is as deep as the tree (a long
+    // `else if` chain), and this runs on the caller's stack.
+    let mut ends = vec![p.as_span().end()];
+    let mut node = p.clone();
+    while let Some(last) = node.into_inner().last() {
+        ends.push(last.as_span().end());
+        node = last;
+    }
+    let mut trimmed = ends.pop().unwrap_or(0);
+    while let Some(end) = ends.pop() {
+        if !is_trivia(&text[trimmed..end]) {
+            trimmed = end;
+        }
+    }
+    trimmed
 }
 
 /// Whether `s` is only white space and comments.

@@ -1,0 +1,748 @@
+//! Robustness of the front end (`showc::driver::compile_bytes`): whatever
+//! the bytes, it returns, without a panic or a stack overflow, and what it
+//! says holds together (see `fuzz/src/lib.rs`, the body shared with the
+//! cargo-fuzz target): every error has a code and a primary span inside a
+//! file, and a text that compiles formats idempotently to a text that
+//! compiles to the same IR.
+//!
+//! Property tests feed it random bytes, soups of the language's tokens,
+//! random expressions in a valid show, and mutations of every show of
+//! `shows/` and `stdlib/`; fixed cases cover the limits (file size,
+//! nesting, long expressions, numbers out of range).
+//!
+//! Runs are deterministic: a fixed seed unless `PROPTEST_RNG_SEED` is set,
+//! and `PROPTEST_CASES` scales every property (e.g. 10000 for a long local
+//! run). No failure file is written.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use proptest::prelude::*;
+use proptest::sample::Index;
+use proptest::test_runner::{Config, RngSeed};
+use showc::driver;
+
+#[path = "../fuzz/src/lib.rs"]
+mod fuzz_body;
+
+/// A stack like the default test thread's: the library must not rely on the
+/// CLI's large stack to survive deep input.
+const STACK: usize = 2 * 1024 * 1024;
+
+/// The longest one case may take (debug builds are slower than release).
+const CASE_BUDGET: Duration = Duration::from_secs(20);
+
+fn config(cases: u32) -> Config {
+    let base = Config::default();
+    let scaled = std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(cases);
+    Config {
+        cases: scaled,
+        rng_seed: if base.rng_seed == RngSeed::Random { RngSeed::Fixed(0x5eed_0f_5b0c) } else { base.rng_seed },
+        failure_persistence: None,
+        max_shrink_time: 60_000,
+        ..base
+    }
+}
+
+/// Compiles `bytes` (as a file of `dir`) and checks every property.
+fn run(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Result<driver::Compiled, String> {
+    let t = Instant::now();
+    let c = driver::compile_bytes(name, bytes, dir.clone());
+    fuzz_body::check_compiled(&c)?;
+    if let Ok(text) = std::str::from_utf8(bytes) {
+        let compiled = (!c.diags.has_errors()).then_some(&c);
+        fuzz_body::check_fmt(text, compiled, dir)?;
+    }
+    if t.elapsed() > CASE_BUDGET {
+        return Err(format!("{name}: took {:?}", t.elapsed()));
+    }
+    Ok(c)
+}
+
+/// Runs `f` on a thread with a [`STACK`]-sized stack.
+fn on_small_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
+    std::thread::Builder::new().stack_size(STACK).spawn(f).unwrap().join().unwrap()
+}
+
+fn codes(c: &driver::Compiled) -> Vec<String> {
+    c.diags.codes()
+}
+
+// ---------------------------------------------------------------- the corpus
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn collect_shows(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            collect_shows(&p, out);
+        } else if p.extension().is_some_and(|e| e == "show") {
+            out.push(p);
+        }
+    }
+}
+
+/// A show of the repository: its name (relative), folder and text.
+struct Seed {
+    name: String,
+    dir: PathBuf,
+    text: String,
+}
+
+/// Every show of `shows/` and `stdlib/`, in a fixed order. Shows that take
+/// long to compile (the scale records) are left to the corpus test: a
+/// mutation case should cost milliseconds.
+fn seeds() -> &'static [Seed] {
+    static SEEDS: OnceLock<Vec<Seed>> = OnceLock::new();
+    SEEDS.get_or_init(|| {
+        let mut files = vec![];
+        collect_shows(&root().join("shows"), &mut files);
+        collect_shows(&root().join("stdlib"), &mut files);
+        files
+            .into_iter()
+            .filter_map(|p| {
+                let text = std::fs::read_to_string(&p).ok()?;
+                let name = p.strip_prefix(root()).unwrap_or(&p).to_string_lossy().replace('\\', "/");
+                let dir = p.parent()?.to_path_buf();
+                let t = Instant::now();
+                let _ = driver::compile_bytes(&name, text.as_bytes(), Some(dir.clone()));
+                (t.elapsed() < Duration::from_millis(250)).then_some(Seed { name, dir, text })
+            })
+            .collect()
+    })
+}
+
+// ---------------------------------------------------------------- tokens
+
+/// The language's tokens, and a few near misses.
+const TOKENS: &[&str] = &[
+    "import",
+    "vehicle",
+    "shape",
+    "show",
+    "let",
+    "at",
+    "after",
+    "for",
+    "in",
+    "if",
+    "else",
+    "and",
+    "or",
+    "not",
+    "true",
+    "false",
+    "inf",
+    "as",
+    "colour",
+    "color",
+    "rotate",
+    "scale",
+    "lights",
+    "off",
+    "hold",
+    "using",
+    "ease",
+    "dark",
+    "spare",
+    "weight",
+    "fleet",
+    "launch",
+    "land",
+    "frames",
+    "viewpoint",
+    "park",
+    "site",
+    "(",
+    ")",
+    "[",
+    "]",
+    "{",
+    "}",
+    ",",
+    ":",
+    "::",
+    "=",
+    "..",
+    ".",
+    "+",
+    "-",
+    "*",
+    "×",
+    "x",
+    "/",
+    "^",
+    "<",
+    "<=",
+    ">",
+    ">=",
+    "==",
+    "!=",
+    "@",
+    "#",
+    "\"",
+    "\"a\"",
+    "\"\\u{41}\"",
+    "\"\\q\"",
+    "0",
+    "1",
+    "2.5",
+    "1e3",
+    ".5",
+    "1_000",
+    "1e400",
+    "0.0",
+    "3",
+    "15",
+    "m",
+    "s",
+    "m/s",
+    "m/s²",
+    "m/s^2",
+    "deg",
+    "°",
+    "Hz",
+    "%",
+    "rad",
+    "km",
+    "kg",
+    "ms",
+    "min",
+    "µs",
+    "x",
+    "y",
+    "z",
+    "ball",
+    "sphere",
+    "human",
+    "box",
+    "torus",
+    "mesh",
+    "text",
+    "grid",
+    "line",
+    "circle",
+    "rgb",
+    "paper_quadrotor",
+    "std",
+    "std::shapes",
+    "std::vehicles",
+    "std::shapes::sphere",
+    "std::vehicles::paper_quadrotor",
+    "@sphere",
+    "@box",
+    "@point",
+    "radius",
+    "spacing",
+    "height",
+    "pose",
+    "#ff8800",
+    "#fff",
+    "#zz",
+    "// c\n",
+    "/* c */",
+    "/*",
+    "*/",
+    "\n",
+    "é",
+    "\u{FEFF}",
+    "\0",
+    "\t",
+];
+
+/// Units that a mutation may put in place of another.
+const UNITS: &[&str] = &[
+    "m", "km", "cm", "mm", "s", "ms", "min", "h", "Hz", "kHz", "kg", "g", "N", "rad", "deg", "°", "m/s", "m/s²",
+    "m/s^2", "deg/s", "km/h", "m^9", "s^-1", "furlong", "",
+];
+
+/// Splits a text into tokens, white space and comments included, so that
+/// joining them gives the text back.
+fn tokenize(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut chars = text.char_indices().peekable();
+    while let Some(&(i, c)) = chars.peek() {
+        let rest = &text[i..];
+        let len = if rest.starts_with("//") {
+            rest.find('\n').unwrap_or(rest.len())
+        } else if rest.starts_with("/*") {
+            rest.find("*/").map_or(rest.len(), |e| e + 2)
+        } else if c == '"' {
+            rest[1..].find('"').map_or(rest.len(), |e| e + 2)
+        } else if c.is_whitespace() {
+            rest.find(|x: char| !x.is_whitespace()).unwrap_or(rest.len())
+        } else if c.is_ascii_digit() {
+            rest.find(|x: char| !(x.is_ascii_alphanumeric() || x == '.' || x == '_')).unwrap_or(rest.len())
+        } else if c.is_alphanumeric() || c == '_' || c == '@' || c == '#' {
+            rest.char_indices()
+                .skip(1)
+                .find(|(_, x)| !(x.is_alphanumeric() || *x == '_'))
+                .map_or(rest.len(), |(e, _)| e)
+        } else if ["::", "..", "<=", ">=", "==", "!="].iter().any(|op| rest.starts_with(op)) {
+            2
+        } else {
+            c.len_utf8()
+        };
+        out.push(rest[..len].to_string());
+        while chars.peek().is_some_and(|&(j, _)| j < i + len) {
+            chars.next();
+        }
+    }
+    out
+}
+
+/// One change to a show's text.
+#[derive(Debug, Clone)]
+enum Mutation {
+    DeleteToken(Index),
+    DuplicateToken(Index),
+    SwapTokens(Index, Index),
+    InsertToken(Index, Index),
+    CopyToken(Index, Index),
+    FlipDigit(Index, u8),
+    ChangeUnit(Index, Index),
+    DeleteByte(Index),
+    InsertByte(Index, u8),
+    TruncateAt(Index),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        3 => any::<Index>().prop_map(Mutation::DeleteToken),
+        2 => any::<Index>().prop_map(Mutation::DuplicateToken),
+        2 => (any::<Index>(), any::<Index>()).prop_map(|(a, b)| Mutation::SwapTokens(a, b)),
+        3 => (any::<Index>(), any::<Index>()).prop_map(|(a, b)| Mutation::InsertToken(a, b)),
+        2 => (any::<Index>(), any::<Index>()).prop_map(|(a, b)| Mutation::CopyToken(a, b)),
+        3 => (any::<Index>(), 0u8..10).prop_map(|(a, d)| Mutation::FlipDigit(a, d)),
+        3 => (any::<Index>(), any::<Index>()).prop_map(|(a, b)| Mutation::ChangeUnit(a, b)),
+        1 => any::<Index>().prop_map(Mutation::DeleteByte),
+        1 => (any::<Index>(), any::<u8>()).prop_map(|(a, b)| Mutation::InsertByte(a, b)),
+        1 => any::<Index>().prop_map(Mutation::TruncateAt),
+    ]
+}
+
+/// Whether a token is a unit (a word right after a number and a space).
+fn unit_positions(tokens: &[String]) -> Vec<usize> {
+    (2..tokens.len())
+        .filter(|&i| {
+            tokens[i - 2].starts_with(|c: char| c.is_ascii_digit())
+                && tokens[i - 1].chars().all(|c| c == ' ')
+                && tokens[i].starts_with(|c: char| c.is_alphabetic() || c == '°' || c == '%')
+        })
+        .collect()
+}
+
+fn apply(text: &str, mutations: &[Mutation]) -> Vec<u8> {
+    let mut tokens = tokenize(text);
+    let mut bytes: Option<Vec<u8>> = None;
+    for m in mutations {
+        // Byte mutations may break UTF-8: after the first one, work on bytes.
+        if let Some(b) = bytes.as_mut() {
+            match m {
+                Mutation::DeleteByte(i) if !b.is_empty() => {
+                    b.remove(i.index(b.len()));
+                }
+                Mutation::InsertByte(i, x) => b.insert(i.index(b.len() + 1), *x),
+                Mutation::TruncateAt(i) => b.truncate(i.index(b.len() + 1)),
+                _ => {}
+            }
+            continue;
+        }
+        let n = tokens.len();
+        match m {
+            Mutation::DeleteToken(i) if n > 0 => {
+                tokens.remove(i.index(n));
+            }
+            Mutation::DuplicateToken(i) if n > 0 => {
+                let t = tokens[i.index(n)].clone();
+                tokens.insert(i.index(n), t);
+            }
+            Mutation::SwapTokens(a, b) if n > 0 => tokens.swap(a.index(n), b.index(n)),
+            Mutation::InsertToken(at, t) => tokens.insert(at.index(n + 1), TOKENS[t.index(TOKENS.len())].to_string()),
+            Mutation::CopyToken(from, to) if n > 0 => {
+                let t = tokens[from.index(n)].clone();
+                tokens.insert(to.index(n + 1), t);
+            }
+            Mutation::FlipDigit(i, d) => {
+                let digits: Vec<usize> =
+                    (0..n).filter(|&k| tokens[k].starts_with(|c: char| c.is_ascii_digit())).collect();
+                if !digits.is_empty() {
+                    let k = digits[i.index(digits.len())];
+                    let t = &tokens[k];
+                    let places: Vec<usize> =
+                        t.char_indices().filter(|(_, c)| c.is_ascii_digit()).map(|x| x.0).collect();
+                    let p = places[i.index(places.len())];
+                    let mut s = t.clone();
+                    s.replace_range(p..=p, &d.to_string());
+                    tokens[k] = s;
+                }
+            }
+            Mutation::ChangeUnit(i, u) => {
+                let units = unit_positions(&tokens);
+                if !units.is_empty() {
+                    let k = units[i.index(units.len())];
+                    tokens[k] = UNITS[u.index(UNITS.len())].to_string();
+                }
+            }
+            Mutation::DeleteByte(_) | Mutation::InsertByte(..) | Mutation::TruncateAt(_) => {
+                let mut b = tokens.concat().into_bytes();
+                match m {
+                    Mutation::DeleteByte(i) if !b.is_empty() => {
+                        b.remove(i.index(b.len()));
+                    }
+                    Mutation::InsertByte(i, x) => b.insert(i.index(b.len() + 1), *x),
+                    Mutation::TruncateAt(i) => b.truncate(i.index(b.len() + 1)),
+                    _ => {}
+                }
+                bytes = Some(b);
+            }
+            _ => {}
+        }
+    }
+    bytes.unwrap_or_else(|| tokens.concat().into_bytes())
+}
+
+// ---------------------------------------------------------------- random expressions
+
+/// Random expressions of the language, well formed (mostly not well typed).
+fn expr() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        (0u32..1000, prop::sample::select(UNITS)).prop_map(|(n, u)| format!("{n} {u}")),
+        prop::sample::select(
+            &["0", "1", "2.5", "1e308", "1e-308", "-0", "inf", "true", "false", "\"s\"", "#ff8800"][..]
+        )
+        .prop_map(str::to_string),
+        prop::sample::select(&["x", "y", "ball", "sphere", "human", "red", "pi", "@sphere", "a.b"][..])
+            .prop_map(str::to_string),
+    ];
+    leaf.prop_recursive(5, 48, 4, |inner| {
+        let op =
+            prop::sample::select(&["+", "-", "*", "/", "^", "..", "<", "<=", "==", "!=", ">", ">=", "and", "or"][..]);
+        let callee = prop::sample::select(
+            &["sphere", "box", "torus", "human", "grid", "rgb", "sin", "sqrt", "abs", "min", "max", "@sphere", "@box"]
+                [..],
+        );
+        let name = prop::sample::select(&["radius", "size", "spacing", "width", "pose", "stride", "height"][..]);
+        prop_oneof![
+            (inner.clone(), op, inner.clone()).prop_map(|(a, o, b)| format!("{a} {o} {b}")),
+            inner.clone().prop_map(|a| format!("-{a}")),
+            inner.clone().prop_map(|a| format!("not {a}")),
+            inner.clone().prop_map(|a| format!("({a})")),
+            prop::collection::vec(inner.clone(), 0..4).prop_map(|v| format!("({})", v.join(", "))),
+            prop::collection::vec(inner.clone(), 0..4).prop_map(|v| format!("[{}]", v.join(", "))),
+            (callee, prop::collection::vec((prop::option::of(name), inner.clone()), 0..3)).prop_map(|(f, args)| {
+                let args: Vec<String> =
+                    args.into_iter().map(|(n, a)| n.map_or_else(|| a.clone(), |n| format!("{n}: {a}"))).collect();
+                format!("{f}({})", args.join(", "))
+            }),
+            (inner.clone(), inner.clone(), inner.clone())
+                .prop_map(|(c, a, b)| format!("if {c} {{ {a} }} else {{ {b} }}")),
+            (inner.clone(), inner.clone()).prop_map(|(r, b)| format!("for x in {r} {{ {b} }}")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("{a} at {b}")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("{a} color {b}")),
+            (inner.clone(), inner).prop_map(|(a, b)| format!("{a} rotate {b}")),
+        ]
+    })
+}
+
+/// A valid show with random expressions in its holes.
+fn show_with(holes: &[String]) -> String {
+    let h = |i: usize| holes.get(i).map_or("1 m", String::as_str);
+    format!(
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::*\nimport std::colors::*\n\n\
+         shape thing(r: length = 1 m) {{\n    let k = {}\n    sphere(radius: r)\n}}\n\n\
+         let x = {}\nlet y = {}\n\n\
+         show \"random\" {{\n    fleet 4 × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n\
+         \x20   frames 2 Hz\n    let ball = {}\n\n    at 0 s {{ {} }}\n    at {} {{ {} at (0 m, 0 m, 10 m) }}\n    land\n}}\n",
+        h(0),
+        h(1),
+        h(2),
+        h(3),
+        h(4),
+        h(5),
+        h(6)
+    )
+}
+
+// ---------------------------------------------------------------- properties
+
+proptest! {
+    #![proptest_config(config(300))]
+
+    #[test]
+    fn random_bytes(bytes in prop::collection::vec(any::<u8>(), 0..600)) {
+        run("bytes.show", &bytes, None).map_err(TestCaseError::fail)?;
+    }
+
+    #[test]
+    fn random_text(text in "\\PC{0,300}") {
+        run("text.show", text.as_bytes(), None).map_err(TestCaseError::fail)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(config(600))]
+
+    #[test]
+    fn token_soup(
+        tokens in prop::collection::vec(prop::sample::select(TOKENS), 0..120),
+        seps in prop::collection::vec(prop::sample::select(&["", " ", " ", "\n"][..]), 120),
+    ) {
+        let text: String = tokens.iter().zip(&seps).map(|(t, s)| format!("{t}{s}")).collect();
+        run("soup.show", text.as_bytes(), None).map_err(TestCaseError::fail)?;
+    }
+
+    #[test]
+    fn token_soup_in_a_show(tokens in prop::collection::vec(prop::sample::select(TOKENS), 0..30)) {
+        let soup = tokens.join(" ");
+        let text = show_with(&[soup.clone(), soup.clone(), soup.clone(), soup.clone(), soup.clone(), soup.clone(), soup]);
+        run("soup.show", text.as_bytes(), None).map_err(TestCaseError::fail)?;
+    }
+
+    #[test]
+    fn random_expressions(holes in prop::collection::vec(expr(), 7)) {
+        let text = show_with(&holes);
+        run("expr.show", text.as_bytes(), None).map_err(TestCaseError::fail)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(config(1500))]
+
+    #[test]
+    fn mutated_shows(seed in any::<Index>(), mutations in prop::collection::vec(mutation(), 1..6)) {
+        let seeds = seeds();
+        prop_assume!(!seeds.is_empty());
+        let s = &seeds[seed.index(seeds.len())];
+        let bytes = apply(&s.text, &mutations);
+        run(&s.name, &bytes, Some(s.dir.clone())).map_err(TestCaseError::fail)?;
+    }
+}
+
+// ---------------------------------------------------------------- fixed cases
+
+#[test]
+fn the_corpus_is_there_and_the_tokenizer_is_lossless() {
+    let seeds = seeds();
+    assert!(seeds.len() >= 7, "expected the paper's shows and the stdlib, found {}", seeds.len());
+    for s in seeds {
+        assert_eq!(tokenize(&s.text).concat(), s.text, "{}", s.name);
+        run(&s.name, s.text.as_bytes(), Some(s.dir.clone())).unwrap();
+    }
+}
+
+#[test]
+fn the_fuzz_body_accepts_the_corpus_and_garbage() {
+    for s in seeds() {
+        fuzz_body::parse_lower_fmt(s.text.as_bytes()).unwrap();
+    }
+    for bytes in [&b""[..], b"\xff\xfe", b"show", b"((((", b"let x = 1 m +"] {
+        fuzz_body::parse_lower_fmt(bytes).unwrap();
+    }
+}
+
+#[test]
+fn empty_and_blank_files() {
+    for text in ["", " ", "\n", "\n\n\n", "\t \r\n  ", "\u{FEFF}", "// only a comment\n", "/* c */"] {
+        let c = run("blank.show", text.as_bytes(), None).unwrap();
+        // Neither a show nor a library: said so at the start of the file
+        // (or, as before that rule, an empty library).
+        let got = codes(&c);
+        assert!(got.is_empty() || got == ["showc::show::missing"], "{text:?}: {got:?}");
+    }
+}
+
+#[test]
+fn nul_bytes() {
+    for bytes in [&b"\0"[..], b"\0\0\0\0", b"let x = 1\0 m", b"show \"a\0b\" {}", b"// \0\n"] {
+        let c = run("nul.show", bytes, None).unwrap();
+        assert!(c.diags.has_errors(), "{bytes:?} is accepted");
+    }
+}
+
+#[test]
+fn invalid_utf8() {
+    for bytes in [&b"\xff"[..], b"let x = \xc3", b"\xc3\x28", b"show \"\xed\xa0\x80\" {}", b"// \xfe\n"] {
+        let c = run("bad.show", bytes, None).unwrap();
+        assert_eq!(codes(&c), ["showc::parse::encoding"], "{bytes:?}");
+    }
+}
+
+#[test]
+fn a_50_mb_file_is_refused_quickly_without_parsing() {
+    let line = "let x = 1 m + (2 m * 3) // a line of a large file\n";
+    let text = line.repeat(50 * 1024 * 1024 / line.len() + 1);
+    assert!(text.len() > 50 * 1024 * 1024);
+    let t = Instant::now();
+    let c = on_small_stack(move || driver::compile_bytes("big.show", text.as_bytes(), None));
+    let took = t.elapsed();
+    assert_eq!(codes(&c), ["showc::parse::too_large"]);
+    fuzz_body::check_compiled(&c).unwrap();
+    assert!(took < Duration::from_secs(2), "took {took:?}");
+}
+
+/// Deep and long inputs, each on a thread with a 2 MiB stack.
+fn deep(name: &'static str, text: String) -> driver::Compiled {
+    on_small_stack(move || {
+        let t = Instant::now();
+        let c = run(name, text.as_bytes(), None).unwrap();
+        assert!(t.elapsed() < Duration::from_secs(10), "{name} took {:?}", t.elapsed());
+        c
+    })
+}
+
+#[test]
+fn deep_nesting_of_brackets() {
+    let n = 10_000;
+    for (open, close) in [("(", ")"), ("[", "]"), ("{", "}")] {
+        let c = deep("deep.show", format!("let x = {}1{}\n", open.repeat(n), close.repeat(n)));
+        assert_eq!(codes(&c), ["showc::parse::too_deep"], "{open}");
+        // Unclosed, and interleaved.
+        let c = deep("deep.show", format!("let x = {}1\n", open.repeat(n)));
+        assert!(c.diags.has_errors(), "{open}");
+    }
+    let c = deep("deep.show", format!("let x = {}1{}\n", "([{".repeat(n / 3), "}])".repeat(n / 3)));
+    assert!(c.diags.has_errors());
+}
+
+#[test]
+fn deep_prefix_operators() {
+    let n = 10_000;
+    for (prefix, operand) in [("-", "1 m"), ("- ", "1 m"), ("not ", "true"), ("-not ", "1")] {
+        let c = deep("prefix.show", format!("let x = {}{operand}\n", prefix.repeat(n)));
+        assert_eq!(codes(&c), ["showc::parse::too_deep"], "{prefix:?}");
+    }
+}
+
+#[test]
+fn long_flat_expressions() {
+    let n = 100_000;
+    let c = deep("long.show", format!("let x = 1{}\n", "+1".repeat(n)));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+    // Every operator, shorter (each 100,000-term case costs about a second).
+    for op in ["+", "-", "*", "/", "^", "..", "<", "==", "and", "or"] {
+        let c = deep("long.show", format!("let x = 1{}\n", format!(" {op} 1").repeat(n / 10)));
+        assert_eq!(codes(&c), ["showc::parse::too_deep"], "{op}");
+    }
+    // Regression: a chain of `^` (right-associative) overflowed the stack of
+    // the Pratt parser before any depth check ran.
+    let c = deep("pow.show", format!("let x = 2{}\n", "^2".repeat(n)));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+    let c = deep("pow.show", format!("let x = 2{}\n", "^-2".repeat(n)));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+    let c = deep("field.show", format!("let x = a{}\n", ".b".repeat(n)));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+    let c = deep("list.show", format!("let x = [{}]\n", "1, ".repeat(n / 5)));
+    fuzz_body::check_compiled(&c).unwrap();
+}
+
+#[test]
+fn long_chains_of_else_if() {
+    // Regression: each `else if` nests, without a bracket left open, and the
+    // parser's tree builder overflowed its stack on a long chain.
+    let c =
+        deep("elseif.show", format!("let x = if true {{ 1 }}{} else {{ 2 }}\n", " else if true { 1 }".repeat(10_000)));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+    // A chain of a normal length is fine.
+    let c =
+        deep("elseif.show", format!("let _x = if false {{ 1 }}{} else {{ 2 }}\n", " else if false { 1 }".repeat(50)));
+    assert_eq!(codes(&c), Vec::<String>::new());
+}
+
+#[test]
+fn deep_trees_through_brackets() {
+    // Regression: brackets restarted the parser's depth count, so that 120
+    // nested parentheses each holding a 250-term sum built a tree 30,000
+    // deep, and the later stages overflowed their stack on it.
+    let mut s = format!("1{}", " + 1".repeat(250));
+    for _ in 0..120 {
+        s = format!("({s}){}", " + 1".repeat(250));
+    }
+    let c = deep("nested.show", format!("let x = {s}\n"));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+    let mut s = "1".to_string();
+    for _ in 0..120 {
+        s = format!("[{s}{}]", " ^ 1".repeat(200));
+    }
+    let c = deep("nested.show", format!("let x = {s}\n"));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+    let mut s = "1".to_string();
+    for _ in 0..100 {
+        s = format!("if true {{ {s} }} else {{ {} }}", "-".repeat(200) + "1");
+    }
+    let c = deep("nested.show", format!("let x = {s}\n"));
+    assert_eq!(codes(&c), ["showc::parse::too_deep"]);
+}
+
+#[test]
+fn numbers_out_of_range() {
+    let c = run("n.show", b"let _x = 1e400\n", None).unwrap();
+    assert_eq!(codes(&c), ["showc::parse::number"]);
+    let c = run("n.show", b"let _x = 1e-400\n", None).unwrap();
+    assert!(!c.diags.has_errors(), "{:?}", codes(&c));
+    let c = run("n.show", b"let _x = 0/0\n", None).unwrap();
+    assert!(c.diags.has_errors());
+    for text in [
+        "let _x = 1e308 * 10",
+        "let _x = 1e308 m + 1e308 m",
+        "let _x = -1e308 - 1e308",
+        "let _x = 1 / 0",
+        "let _x = 10 ^ 400",
+        "let _x = inf - inf",
+        "let _x = 0 * inf",
+        "let _x = 99999999999999999999999999999999999999 m",
+        "let _x = 1e400 m",
+        "let _x = 1_e3",
+        "let _x = 1e",
+    ] {
+        run("n.show", text.as_bytes(), None).unwrap();
+    }
+}
+
+#[test]
+fn numbers_in_a_show() {
+    for (value, bad) in [
+        ("1e400 s", true),
+        ("(1e-400 s + 5 s)", false),
+        ("5 s", false),
+        ("0/0 * 1 s", true),
+        ("1e300 s", true),
+        ("inf * 1 s", true),
+    ] {
+        let text = show_with(&[
+            "1 m".into(),
+            "1 m".into(),
+            "1 m".into(),
+            "sphere(radius: 1 m)".into(),
+            "ball".into(),
+            value.into(),
+            "ball".into(),
+        ]);
+        let c = run("n.show", text.as_bytes(), None).unwrap();
+        assert_eq!(c.diags.has_errors(), bad, "{value}: {:?}", codes(&c));
+    }
+}
+
+#[test]
+fn a_unit_glued_to_a_name_formats_back_to_itself() {
+    // Regression (found by `mutated_shows`): `2 show_drone` parsed as the
+    // quantity `2 show` then a property `_drone`; `showc fmt` wrote
+    // `2 show` on its own line, where `show` is the keyword, which does
+    // not parse.
+    for text in [
+        "vehicle v {\n    max_descent 2 show_drone m/s\n}\n",
+        "let _a = 2 m_x\n",
+        "let _a = 2 m2\n",
+        "let _a = 3 m/s_x\n",
+    ] {
+        run("unit.show", text.as_bytes(), None).unwrap();
+    }
+}
