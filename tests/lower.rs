@@ -819,6 +819,9 @@ fn text_and_its_glyphs() {
     // A character the font cannot draw is an error at the string.
     let c = compile(&wrap(&format!("{FLEET}at 0 s {{ text(\"café\") }}")));
     assert!(c.diags.has_errors() && c.ir.is_none(), "{:?}", c.diags);
+    let d = c.diags.iter().next().unwrap();
+    let span = showc::diag::primary_span(d.as_ref()).unwrap();
+    assert!(c.sources.text(span).contains("caf"), "{:?}", c.sources.text(span));
 }
 
 // ---------------------------------------------------------------- timeline
@@ -1030,6 +1033,16 @@ fn dark_moves() {
     assert!(!tl.keyframes[2].dark_transition);
     let dark: Vec<bool> = tl.frames.iter().map(|f| f.dark).collect();
     assert_eq!(dark, [false, true, false, false, false]);
+}
+
+#[test]
+fn unchanged_keyframes_warn() {
+    let codes = body_codes(&format!("{FLEET}at 0 s {{ sphere() }}\nat 2 s {{ sphere() }}"));
+    assert_eq!(codes, ["showc::lint::unchanged_keyframe"]);
+    // A hold, another count of vehicles or a changed shape is a change.
+    assert!(body_codes(&format!("{FLEET}at 0 s hold 1 s {{ sphere() }}\nat 2 s {{ sphere() }}")).is_empty());
+    assert!(body_codes(&format!("{FLEET}at 0 s {{ sphere() }}\nat 2 s using 2 {{ sphere() }}")).is_empty());
+    assert!(body_codes(&format!("{FLEET}at 0 s {{ sphere() }}\nat 2 s {{ sphere(radius: 2 m) }}")).is_empty());
 }
 
 #[test]
@@ -1270,5 +1283,123 @@ fn every_paper_show_lowers_without_diagnostics() {
                 assert!(d >= 2.0 * ir.fleet.vehicle.radius, "{name}: {i} {j}");
             }
         }
+    }
+}
+
+// ---------------------------------------------------------------- more lowering
+
+#[test]
+fn colours_interpolate_between_keyframes() {
+    let ir = lower(&format!(
+        "{FLEET}frames 2 Hz\nat 0 s {{ b: sphere() color #ff0000 }}\nat 1 s {{ b: sphere() color #0000ff }}"
+    ));
+    let Scene::Actors(a) = &ir.timeline.frames[1].scene else { panic!() };
+    let Shape::Colour { rgb, .. } = &a[0].shape else { panic!() };
+    approx3(*rgb, [0.5, 0.0, 0.5]);
+}
+
+#[test]
+fn recalling_a_configured_shape_keeps_its_arguments_and_modifiers() {
+    let ir = lower(&format!(
+        "{FLEET}let walker = human(height: 20 m) color #ffd8a8\nat 0 s {{ walker(stride: 30 deg) at (0 m, 0 m, 3 m) }}"
+    ));
+    let s = &ir.timeline.keyframes[0].actors[0].shape;
+    assert_eq!(ir.timeline.keyframes[0].actors[0].name, "walker");
+    let (l, inner) = layers(s);
+    assert_eq!(l, ["at[0.0, 0.0, 3.0]", "colour[255.0, 216.0, 168.0]"]);
+    let Shape::Union(parts) = inner else { panic!() };
+    // Height 20 m kept, stride 30 deg given.
+    let Shape::Capsule { to, .. } = parts[3] else { panic!() };
+    approx3(to, [10.0 * deg(30.0).sin(), 1.4, 10.4 - 10.0 * deg(30.0).cos()]);
+}
+
+#[test]
+fn expressions_in_shapes() {
+    let s = one_shape("union(for i in 0..4 { if i == 2 { cube() } else { sphere(radius: (i + 1) * 1 m) } })");
+    let Shape::Union(parts) = s else { panic!() };
+    assert_eq!(
+        parts,
+        [
+            Shape::Sphere { radius: 1.0 },
+            Shape::Sphere { radius: 2.0 },
+            Shape::Box { size: [1.0, 1.0, 1.0] },
+            Shape::Sphere { radius: 4.0 }
+        ]
+    );
+    let s = one_shape("sphere(radius: max(1 m, 2 m, 150 cm) + abs(-1 m))");
+    assert_eq!(s, Shape::Sphere { radius: 3.0 });
+    let s = one_shape("sphere() at ((1 m, 2 m, 3 m) * 2)");
+    let Shape::Translate { offset, .. } = s else { panic!("{s:?}") };
+    approx3(offset, [2.0, 4.0, 6.0]);
+    let s = one_shape("sphere(radius: (3 m, 4 m, 0 m).y)");
+    assert_eq!(s, Shape::Sphere { radius: 4.0 });
+}
+
+#[test]
+fn keyframe_times_from_names() {
+    let ir = lower(&format!("{FLEET}let t = 2 s\nat t {{ sphere() }}\nat (t + 1 s) {{ cube() }}"));
+    let times: Vec<f64> = ir.timeline.keyframes.iter().map(|k| k.time).collect();
+    assert_eq!(times, [2.0, 3.0]);
+}
+
+#[test]
+fn grid_with_room_to_spare() {
+    let ir =
+        lower("fleet 5 × paper_quadrotor\nlaunch grid(spacing: 2 m, rows: 3, cols: 3)\nat 0 s { sphere(radius: 5 m) }");
+    assert_eq!(ir.launch.kind, LayoutKind::Grid { rows: 3, cols: 3, spacing: [2.0, 2.0] });
+    assert_eq!(ir.launch.positions.len(), 5);
+    approx3(ir.launch.positions[4], [2.0, 2.0, 0.0]);
+}
+
+#[test]
+fn imports_in_every_form() {
+    let ir = lower_file(
+        "import std::vehicles::{paper_quadrotor as pq}\nimport std::shapes::sphere\nimport std::colors::*\nshow \"t\" { fleet 2 × pq\nat 0 s { sphere() color gold } }",
+    );
+    assert_eq!(ir.fleet.vehicle.name, "paper_quadrotor");
+    // A path to a stdlib item of an imported module.
+    let ir = lower_file(
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::*\nshow \"t\" { fleet 2 × paper_quadrotor\nat 0 s { std::shapes::cube(size: 2 m) } }",
+    );
+    assert_eq!(ir.timeline.keyframes[0].actors[0].shape, Shape::Box { size: [2.0, 2.0, 2.0] });
+    // A relative file, read from the show's folder.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("parts.show"),
+        "import std::shapes::sphere\nshape blob(r: length = 2 m) { sphere(radius: r) }\nlet big = 5 m\n",
+    )
+    .unwrap();
+    let src = "import std::vehicles::paper_quadrotor\nimport \"parts.show\"::{blob, big as size}\nshow \"t\" { fleet 2 × paper_quadrotor\nat 0 s { blob(r: size) } }";
+    let c = driver::compile_bytes("main.show", src.as_bytes(), Some(dir.path().to_path_buf()));
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    assert_eq!(c.ir.unwrap().timeline.keyframes[0].actors[0].shape, Shape::Sphere { radius: 5.0 });
+    // Errors.
+    let c = compile("import std::shapes::{spehre}\nshow \"t\" { }");
+    assert!(c.diags.codes().contains(&"showc::names::unknown_import".to_string()), "{:?}", c.diags);
+    let c = compile("import std::nothing::*\nshow \"t\" { }");
+    assert!(c.diags.codes().contains(&"showc::names::unknown_module".to_string()), "{:?}", c.diags);
+    let c = compile("import \"parts.show\"::*\nshow \"t\" { }");
+    assert!(c.diags.codes().contains(&"showc::io::unreadable".to_string()), "{:?}", c.diags);
+}
+
+#[test]
+fn every_problem_is_reported() {
+    let c = compile(&wrap(&format!(
+        "{FLEET}at 0 s {{ sphere(radius: 3 furlongs) }}\nat 1 s {{ cube(size: 2 s) }}\nat 2 s {{ torus(major: nothing) }}"
+    )));
+    let mut got = c.diags.codes();
+    got.sort();
+    assert_eq!(got, ["showc::names::unknown", "showc::units::mismatch", "showc::units::unknown"], "{:?}", c.diags);
+    assert!(c.ir.is_none());
+}
+
+#[test]
+fn lowering_the_stdlib_as_a_library() {
+    for name in ["vehicles", "shapes", "colors"] {
+        let path = root().join("stdlib").join(format!("{name}.show"));
+        let c = driver::compile_file(&path);
+        assert!(c.library, "{name}");
+        assert!(c.diags.is_empty(), "{name}: {:?}", c.diags);
+        assert!(c.ir.is_none());
     }
 }
