@@ -40,7 +40,7 @@ fn config(cases: u32) -> Config {
     let scaled = std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(cases);
     Config {
         cases: scaled,
-        rng_seed: if base.rng_seed == RngSeed::Random { RngSeed::Fixed(0x5eed_0f_5b0c) } else { base.rng_seed },
+        rng_seed: if base.rng_seed == RngSeed::Random { RngSeed::Fixed(0x5eed_5b0c) } else { base.rng_seed },
         failure_persistence: None,
         max_shrink_time: 60_000,
         ..base
