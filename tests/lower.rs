@@ -1403,3 +1403,18 @@ fn lowering_the_stdlib_as_a_library() {
         assert!(c.ir.is_none());
     }
 }
+
+#[test]
+fn the_ron_of_a_paper_show_is_stable() {
+    let a = showc::report::ir_ron(&paper("fig5_sphere_square.show")).unwrap();
+    let b = showc::report::ir_ron(&paper("fig5_sphere_square.show")).unwrap();
+    assert_eq!(a, b);
+    // Plain numbers are written as they are, without float noise.
+    for needle in
+        ["ir_version: 1", "count: 15", "radius: 0.35", "max_speed: 3.5", "frame_period: 0.5", "weight: Some(0.5)"]
+    {
+        assert!(a.contains(needle), "{needle} not in the RON");
+    }
+    let back: ir::Show = ron::from_str(&a).unwrap();
+    assert_eq!(showc::report::ir_ron(&back).unwrap(), a);
+}

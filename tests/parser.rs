@@ -1054,77 +1054,176 @@ fn binary_spans() {
     assert_eq!(text(src, inner.span), "a + b");
 }
 
-#[test]
-fn spans_have_no_surrounding_white_space_anywhere() {
-    // Every expression of the stdlib and the paper shows: its span's text
-    // starts and ends with a token, never with white space or a comment.
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut files = vec![];
-    for dir in ["stdlib", "shows/paper"] {
-        for entry in std::fs::read_dir(root.join(dir)).unwrap() {
-            let p = entry.unwrap().path();
-            if p.extension().is_some_and(|x| x == "show") {
-                files.push(p);
+fn show_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_dir() {
+            show_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "show") {
+            out.push(p);
+        }
+    }
+}
+
+/// The spans of every node of a file but expressions (which `walk` gives).
+fn node_spans(f: &File, exprs: &mut Vec<Expr>) -> Vec<Span> {
+    fn block(b: &PropBlock, spans: &mut Vec<Span>, exprs: &mut Vec<Expr>) {
+        spans.push(b.span);
+        for p in &b.props {
+            spans.push(p.span);
+            spans.push(p.key.span);
+            match &p.value {
+                PropValue::Expr(x) => exprs.push(x.clone()),
+                PropValue::Block(inner) => block(inner, spans, exprs),
             }
         }
     }
+    fn body(b: &Body, spans: &mut Vec<Span>, exprs: &mut Vec<Expr>) {
+        spans.push(b.span);
+        for l in &b.lets {
+            spans.extend([l.span, l.name.span]);
+            exprs.push(l.value.clone());
+        }
+        exprs.push((*b.value).clone());
+    }
+    let mut spans = vec![];
+    for it in &f.items {
+        spans.push(it.span());
+        match it {
+            Item::Import(im) => {
+                if let ImportFrom::Path(p) = &im.from {
+                    spans.extend(p.iter().map(|i| i.span));
+                }
+                if let ImportWhat::List(names) = &im.what {
+                    for n in names {
+                        spans.push(n.name.span);
+                        spans.extend(n.alias.as_ref().map(|a| a.span));
+                    }
+                }
+            }
+            Item::Vehicle(v) => {
+                spans.push(v.name.span);
+                block(&v.props, &mut spans, exprs);
+            }
+            Item::Shape(sh) => {
+                spans.push(sh.name.span);
+                for prm in &sh.params {
+                    spans.extend([prm.span, prm.name.span]);
+                    spans.extend(prm.ty.as_ref().map(|t| t.span));
+                    exprs.extend(prm.default.clone());
+                }
+                body(&sh.body, &mut spans, exprs);
+            }
+            Item::Let(l) => {
+                spans.push(l.name.span);
+                exprs.push(l.value.clone());
+            }
+            Item::Show(sh) => {
+                spans.push(sh.title.span);
+                for st in &sh.stmts {
+                    spans.push(st.span());
+                    match st {
+                        Stmt::Fleet { count, vehicle, .. } => {
+                            exprs.push(count.clone());
+                            spans.extend(vehicle.iter().map(|i| i.span));
+                        }
+                        Stmt::Launch { layout, .. } | Stmt::Park { layout, .. } => exprs.push(layout.clone()),
+                        Stmt::Land { layout, .. } => exprs.extend(layout.clone()),
+                        Stmt::Frames { rate, .. } => exprs.push(rate.clone()),
+                        Stmt::Viewpoint(v) => {
+                            spans.extend(v.name.as_ref().map(|n| n.span));
+                            exprs.push(v.position.clone());
+                            exprs.extend(v.weight.clone());
+                        }
+                        Stmt::Let(l) => {
+                            spans.push(l.name.span);
+                            exprs.push(l.value.clone());
+                        }
+                        Stmt::Keyframe(k) => {
+                            spans.push(k.head);
+                            exprs.push(k.time.clone());
+                            spans.extend(k.name.as_ref().map(|n| n.span));
+                            for o in &k.options {
+                                match o {
+                                    KeyframeOption::Ease(w, s) | KeyframeOption::Spare(w, s) => {
+                                        spans.extend([w.span, *s]);
+                                    }
+                                    KeyframeOption::Hold(x, s) | KeyframeOption::Using(x, s) => {
+                                        spans.push(*s);
+                                        exprs.push(x.clone());
+                                    }
+                                    KeyframeOption::Dark(s) => spans.push(*s),
+                                }
+                            }
+                            for pl in &k.placements {
+                                spans.push(pl.span);
+                                spans.extend(pl.label.as_ref().map(|l| l.span));
+                                exprs.push(pl.expr.clone());
+                            }
+                        }
+                        Stmt::Settings { name, props: b, .. } => {
+                            spans.push(name.span);
+                            block(b, &mut spans, exprs);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    spans
+}
+
+#[test]
+fn spans_cover_exactly_their_text_in_every_shipped_file() {
+    // Every node of the stdlib and the shipped shows: its span's text starts
+    // and ends with a token, never with white space or a comment, and an
+    // expression's text reparsed alone gives the same tree.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = vec![];
+    show_files(&root.join("stdlib"), &mut files);
+    show_files(&root.join("shows"), &mut files);
     files.sort();
     assert!(files.len() >= 7);
     for p in files {
         let src = std::fs::read_to_string(&p).unwrap();
         let f = ok(&src);
+        let mut roots = vec![];
+        let spans = node_spans(&f, &mut roots);
         let mut exprs = vec![];
-        for it in &f.items {
-            match it {
-                Item::Let(l) => walk(&l.value, &mut exprs),
-                Item::Shape(s) => {
-                    for prm in &s.params {
-                        if let Some(d) = &prm.default {
-                            walk(d, &mut exprs);
-                        }
-                    }
-                    for l in &s.body.lets {
-                        walk(&l.value, &mut exprs);
-                    }
-                    walk(&s.body.value, &mut exprs);
-                }
-                Item::Show(s) => {
-                    for st in &s.stmts {
-                        match st {
-                            Stmt::Keyframe(k) => {
-                                walk(&k.time, &mut exprs);
-                                for pl in &k.placements {
-                                    walk(&pl.expr, &mut exprs);
-                                }
-                            }
-                            Stmt::Let(l) => walk(&l.value, &mut exprs),
-                            Stmt::Launch { layout, .. } => walk(layout, &mut exprs),
-                            Stmt::Viewpoint(v) => walk(&v.position, &mut exprs),
-                            _ => {}
-                        }
-                    }
-                }
-                Item::Vehicle(v) => {
-                    for pr in &v.props.props {
-                        if let PropValue::Expr(x) = &pr.value {
-                            walk(x, &mut exprs);
-                        }
-                    }
-                }
-                Item::Import(_) => {}
-            }
+        for r in &roots {
+            walk(r, &mut exprs);
         }
         assert!(exprs.len() > 5, "{}", p.display());
+        let name = p.display();
+        for s in spans.iter().copied().chain(exprs.iter().map(|x| x.span)) {
+            let t = text(&src, s);
+            assert!(!t.is_empty(), "{name}: empty span {s:?}");
+            assert_eq!(t, t.trim(), "{name}: span {s:?} has white space at an end");
+            assert!(!t.ends_with("*/"), "{name}: {t:?}");
+            let last = t.lines().last().unwrap_or("");
+            assert!(!last.contains("//") || last.contains('"'), "{name}: {t:?} ends in a comment");
+        }
         for x in exprs {
             let t = text(&src, x.span);
-            assert!(!t.is_empty(), "{}: empty span {:?}", p.display(), x.span);
-            assert_eq!(t, t.trim(), "{}: span {:?} has white space at an end", p.display(), x.span);
-            assert!(!t.ends_with("//") && !t.starts_with("//"), "{}: {t:?}", p.display());
-            // Reparsed alone, the text gives the same tree.
             let again = expr_of(&format!("let x = {t}"));
-            assert_eq!(sexpr(&again), sexpr(x), "{}: {t:?}", p.display());
+            assert_eq!(sexpr(&again), sexpr(x), "{name}: {t:?}");
         }
     }
+}
+
+#[test]
+fn spans_stop_before_trailing_comments() {
+    let src = "show \"t\" {\n  land // the end\n  frames 2 Hz /* rate */\n  at 0 s /* c */ { b } // after\n}";
+    let f = ok(src);
+    let Item::Show(s) = &f.items[0] else { panic!() };
+    let texts: Vec<&str> = s.stmts.iter().map(|st| text(src, st.span())).collect();
+    assert_eq!(texts, ["land", "frames 2 Hz", "at 0 s /* c */ { b }"]);
+    let Stmt::Keyframe(k) = &s.stmts[2] else { panic!() };
+    assert_eq!(text(src, k.head), "at 0 s");
+    let src = "let a = 1 + 2 // three\nlet b = c at p /* here */\n";
+    let f = ok(src);
+    let texts: Vec<&str> = f.items.iter().map(|i| text(src, i.span())).collect();
+    assert_eq!(texts, ["let a = 1 + 2", "let b = c at p"]);
 }
 
 // ---------------------------------------------------------------- negative tests
