@@ -9,19 +9,23 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-/// Codes no `.show` file can produce: they come from the command line or
-/// from the output folder, not from a show's text. `tests/cli.rs` covers
-/// them.
-const CLI_ONLY: &[&str] = &[
-    // `-o DIR` names a folder that exists and was not written by showc.
-    "showc::output::exists",
-    // `-o PATH` names a file, not a folder.
-    "showc::output::not_a_folder",
-    // An output file cannot be written (a read-only folder, a full disk).
-    "showc::output::write",
-    // `--emit` names an item that does not exist.
-    "showc::usage::emit",
+/// Stages whose codes no `.show` file can produce: they come from the
+/// command line or from the output folder, not from a show's text, and
+/// `tests/cli.rs` covers them. Today: `showc::usage::emit` (an unknown
+/// `--emit` item), `showc::usage::args` (arguments clap refuses),
+/// `showc::output::exists` (`-o` names a folder showc did not write),
+/// `showc::output::not_a_folder` (`-o` names a file) and
+/// `showc::output::write` (an output file cannot be written).
+const CLI_ONLY_STAGES: &[&str] = &[
+    // Command-line usage: flags, arguments, `--emit` items.
+    "showc::usage::",
+    // The output folder and the files written into it.
+    "showc::output::",
 ];
+
+fn cli_only(code: &str) -> bool {
+    CLI_ONLY_STAGES.iter().any(|p| code.starts_with(p))
+}
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -101,7 +105,7 @@ fn every_code_has_a_ui_case() {
     let covered = covered_codes();
     let missing: Vec<String> = defined
         .iter()
-        .filter(|(code, _)| !covered.contains(code) && !CLI_ONLY.contains(&code.as_str()))
+        .filter(|(code, _)| !covered.contains(code) && !cli_only(code))
         .map(|(code, file)| format!("{code} (defined in {file})"))
         .collect();
     assert!(
@@ -114,13 +118,14 @@ fn every_code_has_a_ui_case() {
 #[test]
 fn the_allow_list_is_current() {
     let defined: BTreeSet<String> = defined_codes().into_iter().map(|(c, _)| c).collect();
-    let covered = covered_codes();
-    for code in CLI_ONLY {
-        assert!(defined.contains(*code), "{code} is allowed as CLI-only but no longer defined in src/");
+    for stage in CLI_ONLY_STAGES {
         assert!(
-            !covered.contains(*code),
-            "{code} is allowed as CLI-only but a UI case produces it: drop it from CLI_ONLY"
+            defined.iter().any(|c| c.starts_with(stage)),
+            "{stage}* is allowed as CLI-only but src/ defines no such code: drop it from CLI_ONLY_STAGES"
         );
+    }
+    for code in covered_codes() {
+        assert!(!cli_only(&code), "{code} is treated as CLI-only, yet a UI case produces it: narrow CLI_ONLY_STAGES");
     }
 }
 

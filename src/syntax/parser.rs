@@ -46,7 +46,17 @@ pub fn parse(file: &SourceFile) -> (File, Vec<ParseError>) {
             let items = top.into_inner().filter(|p| p.as_rule() != Rule::EOI).map(|p| b.item(p)).collect();
             (File { items, span: whole }, b.errors.into_inner())
         }
-        Err(e) => (File { items: vec![], span: whole }, vec![syntax_error(file, &e)]),
+        Err(e) => {
+            // Again with pest's detailed attempts, which also record the
+            // literal tokens tried (see `syntax_error`); only on failure, as
+            // they cost time on every parse.
+            pest::set_error_detail(true);
+            pest::set_call_limit(std::num::NonZeroUsize::new(2_000 + 400 * file.text.len()));
+            let detailed = ShowParser::parse(Rule::file, &file.text).err();
+            pest::set_call_limit(None);
+            pest::set_error_detail(false);
+            (File { items: vec![], span: whole }, vec![syntax_error(file, detailed.as_ref().unwrap_or(&e))])
+        }
     }
 }
 
@@ -106,11 +116,15 @@ fn prescan(file: &SourceFile) -> Vec<ParseError> {
                 match stack.pop() {
                     Some((open, _)) if open == want => {}
                     Some((open, at)) => {
+                        let (line, column) = file.line_col(at);
                         return vec![ParseError::Unbalanced {
                             found: close as char,
                             span: file.span(i, i + 1),
                             label: format!("expected `{}` to close the `{}`", closer(open), open as char),
-                            help: Some(format!("the `{}` opened at byte {} is still open here", open as char, at)),
+                            help: Some(format!(
+                                "the `{}` opened at line {line}, column {column} is still open here",
+                                open as char
+                            )),
                         }];
                     }
                     None => {
@@ -148,13 +162,49 @@ fn closer(open: u8) -> char {
 
 /// Turns pest's error into one with words a person understands.
 fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
-    let pos = match e.location {
+    let mut pos = match e.location {
         pest::error::InputLocation::Pos(p) | pest::error::InputLocation::Span((p, _)) => p,
     };
+    // pest's location is the furthest place where a *rule* failed. Where
+    // only literal tokens were expected further on (the `)` or `,` after
+    // `shape s(a: length`), that is the start of the item, with nothing to
+    // say: then the detailed attempts say where the text goes wrong, and
+    // which tokens could come there. (Not otherwise: they also count the
+    // look-ahead that ends a keyword.)
+    let mut tokens: Option<Vec<String>> = None;
+    let useless = match &e.variant {
+        pest::error::ErrorVariant::ParsingError { positives, .. } => positives.iter().all(|r| rule_name(*r).is_none()),
+        pest::error::ErrorVariant::CustomError { .. } => true,
+    };
+    if let Some(a) = e.parse_attempts().filter(|a| useless && a.max_position > pos) {
+        pos = a.max_position.min(file.text.len());
+        let trivia = ["\t", "\n", "\r", " ", "/*", "//", "\u{FEFF}"];
+        let mut words: Vec<String> = vec![];
+        for t in a.expected_tokens() {
+            // Tokens print as written; a range of characters as `a..z`.
+            let t = t.to_string();
+            let range = t.chars().count() == 4 && t.chars().skip(1).take(2).eq("..".chars());
+            let word = match t.as_str() {
+                _ if trivia.contains(&t.as_str()) || t == "BUILTIN_RULE" => continue,
+                "0..9" => "a number".to_string(),
+                _ if range => "a name".to_string(),
+                _ => format!("`{t}`"),
+            };
+            words.push(word);
+        }
+        tokens = Some(words);
+    }
     let rest = &file.text[pos.min(file.text.len())..];
     let found_len = token_len(rest);
-    let found = if rest.is_empty() { "the end of the file".to_string() } else { format!("`{}`", &rest[..found_len]) };
-    let mut names: Vec<&'static str> = match &e.variant {
+    // A control character (a NUL of binary data) is named, not printed.
+    let control = rest.chars().next().filter(|c| c.is_control() && !matches!(c, '\t' | '\n' | '\r'));
+    let found = match control {
+        _ if rest.is_empty() => "the end of the file".to_string(),
+        Some(c) => format!("the control character U+{:04X}", u32::from(c)),
+        None => format!("`{}`", &rest[..found_len]),
+    };
+    let mut names: Vec<&str> = match &e.variant {
+        _ if tokens.is_some() => tokens.iter().flatten().map(String::as_str).collect(),
         pest::error::ErrorVariant::ParsingError { positives, .. } => {
             positives.iter().filter_map(|r| rule_name(*r)).collect()
         }
@@ -171,7 +221,14 @@ fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
         }
         n => format!("{} or {}", names[..n - 1].join(", "), names[n - 1]),
     };
-    let help = hint(rest, &names);
+    let help = if control.is_some() {
+        Some(
+            "a .show file is text; control characters mean binary data or a damaged file: is this the right file?"
+                .into(),
+        )
+    } else {
+        hint(rest, &names).or_else(|| spaced_call_hint(&file.text[..pos.min(file.text.len())], rest))
+    };
     ParseError::Syntax { expected, found, span: file.span(pos, pos + found_len), help }
 }
 
@@ -186,6 +243,23 @@ fn token_len(rest: &str) -> usize {
     } else {
         c.len_utf8()
     }
+}
+
+/// The help for `sphere (radius: 1 m)`: a named argument after a name, a
+/// space and `(` means the call's parenthesis does not touch its name.
+fn spaced_call_hint(before: &str, rest: &str) -> Option<String> {
+    if !rest.starts_with(':') || rest.starts_with("::") {
+        return None;
+    }
+    let ident = |c: char| c.is_alphanumeric() || c == '_';
+    let b = before.trim_end().trim_end_matches(ident).trim_end();
+    let b = b.strip_suffix('(')?;
+    let callee = b.trim_end();
+    if callee.len() == b.len() || !callee.ends_with(ident) {
+        return None;
+    }
+    let name: String = callee.chars().rev().take_while(|c| ident(*c)).collect::<Vec<_>>().into_iter().rev().collect();
+    Some(format!("a call's `(` must touch its name: write `{name}(...)`, not `{name} (...)`"))
 }
 
 /// A help line for the common mistakes.
@@ -262,6 +336,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::prop => "a property",
         Rule::params | Rule::param => "a parameter",
         Rule::fleet_stmt => "`fleet`",
+        Rule::fleet_times => "`×` and the vehicle type",
         Rule::launch_stmt => "`launch`",
         Rule::land_stmt => "`land`",
         Rule::park_stmt => "`park`",
@@ -599,7 +674,8 @@ impl<'f> Builder<'f> {
         let error = Expr { kind: ExprKind::Error, span };
         match p.as_rule() {
             Rule::fleet_stmt => {
-                let mut it = Self::operands(p);
+                // The `×` between the count and the vehicle is only syntax.
+                let mut it = Self::operands(p).filter(|c| c.as_rule() != Rule::fleet_times);
                 let count = it.next().map_or_else(|| error.clone(), |c| self.expr(c));
                 let vehicle = it.next().map(|v| self.path(&v)).unwrap_or_default();
                 Stmt::Fleet { count, vehicle, span }
