@@ -122,13 +122,23 @@ fn stage_of(item: &str) -> &'static str {
 /// Runs the command line; returns the exit code.
 #[must_use]
 pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
+    let json = wants_json(&args);
     let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
-            let _ = e.print();
             return match e.kind() {
-                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => EXIT_OK,
-                _ => EXIT_INPUT,
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
+                    let _ = e.print();
+                    EXIT_OK
+                }
+                _ if json => {
+                    print_usage_json(&e);
+                    EXIT_INPUT
+                }
+                _ => {
+                    let _ = e.print();
+                    EXIT_INPUT
+                }
             };
         }
     };
@@ -144,11 +154,55 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
         }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Completions { shell } => {
+            // Into a buffer first: the generator panics on a failed write
+            // (a closed pipe), and a panic is never an answer.
             let mut cmd = Cli::command();
-            clap_complete::generate(shell, &mut cmd, "showc", &mut std::io::stdout());
-            EXIT_OK
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut cmd, "showc", &mut script);
+            if std::io::stdout().write_all(&script).is_ok() { EXIT_OK } else { EXIT_INPUT }
         }
     }
+}
+
+/// Whether the arguments ask for JSON diagnostics, read before they are
+/// parsed so that a usage error is reported in the format asked for.
+fn wants_json(args: &[std::ffi::OsString]) -> bool {
+    let mut json = false;
+    let mut it = args.iter().skip(1).map(|a| a.to_string_lossy());
+    while let Some(a) = it.next() {
+        if a == "--" {
+            break;
+        }
+        if a == "--format" {
+            json = it.next().is_some_and(|v| v == "json");
+        } else if let Some(v) = a.strip_prefix("--format=") {
+            json = v == "json";
+        }
+    }
+    json
+}
+
+/// A usage error (unknown flag, missing or bad argument).
+#[derive(Debug, thiserror::Error, miette::Diagnostic)]
+#[error("{message}")]
+#[diagnostic(code(showc::usage::args))]
+struct UsageError {
+    message: String,
+    #[help]
+    help: Option<String>,
+}
+
+/// Prints clap's error as one JSON diagnostic: the first line is the
+/// message, the rest (usage, tips) the help.
+fn print_usage_json(e: &clap::Error) {
+    let text = e.render().to_string();
+    let mut lines = text.lines();
+    let first = lines.next().unwrap_or_default();
+    let message = first.strip_prefix("error: ").unwrap_or(first).trim().to_string();
+    let rest: Vec<&str> = lines.map(str::trim).filter(|l| !l.is_empty()).collect();
+    let help = (!rest.is_empty()).then(|| rest.join("\n"));
+    let line = diag::render_json(&UsageError { message, help }, &crate::source::SourceMap::new());
+    let _ = writeln!(std::io::stderr(), "{line}");
 }
 
 fn format_of(g: &Global) -> Format {
@@ -191,16 +245,19 @@ fn print_plain(g: &Global, d: DriverError) {
     let _ = std::io::stderr().write_all(diag::render(&diags, &sources, format_of(g)).as_bytes());
 }
 
+/// A line for people on stderr. Not with `--format json`, where stderr
+/// holds only diagnostics, one JSON object a line; a failed write (a
+/// closed stderr) is ignored, not a panic.
 fn say(g: &Global, msg: &str) {
-    if !g.quiet {
-        eprintln!("{msg}");
+    if !g.quiet && g.format == OutFormat::Human {
+        let _ = writeln!(std::io::stderr(), "{msg}");
     }
 }
 
 fn timings(g: &Global, c: &Compiled) {
     if g.verbose {
         for (stage, t) in &c.timings {
-            eprintln!("  {stage:<10} {:>9.3} ms", t * 1000.0);
+            say(g, &format!("  {stage:<10} {:>9.3} ms", t * 1000.0));
         }
     }
 }

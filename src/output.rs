@@ -25,7 +25,8 @@ struct Manifest<'a> {
     files: BTreeMap<&'a str, String>,
 }
 
-/// Whether `dir` may be replaced: missing, or a folder with showc's manifest.
+/// Whether `dir` may be replaced: missing, or a folder with showc's manifest
+/// (DESIGN.md: any other existing folder is refused, an empty one too).
 ///
 /// # Errors
 /// The path is a file, or a folder that showc did not write.
@@ -34,8 +35,7 @@ pub fn check_target(dir: &Path) -> Result<(), DriverError> {
         Err(_) => Ok(()),
         Ok(m) if !m.is_dir() => Err(DriverError::OutputNotDir { path: dir.to_string_lossy().into_owned() }),
         Ok(_) => {
-            let empty = std::fs::read_dir(dir).map(|mut d| d.next().is_none()).unwrap_or(false);
-            if empty || is_showc_manifest(&dir.join("manifest.json")) {
+            if is_showc_manifest(&dir.join("manifest.json")) {
                 Ok(())
             } else {
                 Err(DriverError::OutputExists { path: dir.to_string_lossy().into_owned() })

@@ -210,12 +210,15 @@ impl SourceCode for Sources {
         let text = f.shown.as_deref().unwrap_or(&f.text);
         let inner = text.read_span(&local, context_lines_before, context_lines_after)?;
         let global = SourceSpan::new((inner.span().offset() + f.base as usize).into(), inner.span().len());
+        // miette counts this column (the one of `file:line:column`) in
+        // bytes; count it in characters, as the JSON form does.
+        let column = if context_lines_before == 0 { f.line_col(local.offset()).1 - 1 } else { inner.column() };
         Ok(Box::new(MietteSpanContents::new_named(
             f.name.clone(),
             inner.data(),
             global,
             inner.line(),
-            inner.column(),
+            column,
             inner.line_count(),
         )))
     }
