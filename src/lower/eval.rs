@@ -702,7 +702,8 @@ impl<'p> Eval<'p> {
                 let f = match k {
                     Value::Num(x, Dim::NONE) => [x, x, x],
                     Value::Vector(c, Dim::NONE) if c.len() == 3 => [c[0], c[1], c[2]],
-                    Value::Num(_, d) | Value::Vector(_, d) => {
+                    // (A plain vector of the wrong length is a type error below.)
+                    Value::Num(_, d) | Value::Vector(_, d) if d != Dim::NONE => {
                         return self.err(LowerError::UnitMismatch {
                             expected: "a plain factor".into(),
                             found: d.describe(),
