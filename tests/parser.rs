@@ -1303,6 +1303,12 @@ fn syntax_errors_point_at_the_right_byte() {
     let src = "let a = 1\nbogus";
     let (span, msg) = first_error(src);
     assert_eq!(text(src, span), "bogus", "{msg}");
+    // A parameter list with a missing comma: at the next parameter, not at
+    // the start of the item.
+    let src = "let a = 1\nshape s(a: length b) { a }";
+    let (span, msg) = first_error(src);
+    assert_eq!(text(src, span), "b", "{msg}");
+    assert!(msg.contains("`)`") && msg.contains("`,`"), "{msg}");
     // An operator with nothing after it.
     let src = "let a = 1 +\nlet b = 2";
     let (span, _) = first_error(src);

@@ -46,17 +46,7 @@ pub fn parse(file: &SourceFile) -> (File, Vec<ParseError>) {
             let items = top.into_inner().filter(|p| p.as_rule() != Rule::EOI).map(|p| b.item(p)).collect();
             (File { items, span: whole }, b.errors.into_inner())
         }
-        Err(e) => {
-            // Again with pest's detailed attempts, which also record the
-            // literal tokens tried (see `syntax_error`); only on failure, as
-            // they cost time on every parse.
-            pest::set_error_detail(true);
-            pest::set_call_limit(std::num::NonZeroUsize::new(2_000 + 400 * file.text.len()));
-            let detailed = ShowParser::parse(Rule::file, &file.text).err();
-            pest::set_call_limit(None);
-            pest::set_error_detail(false);
-            (File { items: vec![], span: whole }, vec![syntax_error(file, detailed.as_ref().unwrap_or(&e))])
-        }
+        Err(e) => (File { items: vec![], span: whole }, vec![syntax_error(file, &e)]),
     }
 }
 
@@ -162,38 +152,9 @@ fn closer(open: u8) -> char {
 
 /// Turns pest's error into one with words a person understands.
 fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
-    let mut pos = match e.location {
+    let pos = match e.location {
         pest::error::InputLocation::Pos(p) | pest::error::InputLocation::Span((p, _)) => p,
     };
-    // pest's location is the furthest place where a *rule* failed. Where
-    // only literal tokens were expected further on (the `)` or `,` after
-    // `shape s(a: length`), that is the start of the item, with nothing to
-    // say: then the detailed attempts say where the text goes wrong, and
-    // which tokens could come there. (Not otherwise: they also count the
-    // look-ahead that ends a keyword.)
-    let mut tokens: Option<Vec<String>> = None;
-    let useless = match &e.variant {
-        pest::error::ErrorVariant::ParsingError { positives, .. } => positives.iter().all(|r| rule_name(*r).is_none()),
-        pest::error::ErrorVariant::CustomError { .. } => true,
-    };
-    if let Some(a) = e.parse_attempts().filter(|a| useless && a.max_position > pos) {
-        pos = a.max_position.min(file.text.len());
-        let trivia = ["\t", "\n", "\r", " ", "/*", "//", "\u{FEFF}"];
-        let mut words: Vec<String> = vec![];
-        for t in a.expected_tokens() {
-            // Tokens print as written; a range of characters as `a..z`.
-            let t = t.to_string();
-            let range = t.chars().count() == 4 && t.chars().skip(1).take(2).eq("..".chars());
-            let word = match t.as_str() {
-                _ if trivia.contains(&t.as_str()) || t == "BUILTIN_RULE" => continue,
-                "0..9" => "a number".to_string(),
-                _ if range => "a name".to_string(),
-                _ => format!("`{t}`"),
-            };
-            words.push(word);
-        }
-        tokens = Some(words);
-    }
     let rest = &file.text[pos.min(file.text.len())..];
     let found_len = token_len(rest);
     // A control character (a NUL of binary data) is named, not printed.
@@ -203,8 +164,7 @@ fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
         Some(c) => format!("the control character U+{:04X}", u32::from(c)),
         None => format!("`{}`", &rest[..found_len]),
     };
-    let mut names: Vec<&str> = match &e.variant {
-        _ if tokens.is_some() => tokens.iter().flatten().map(String::as_str).collect(),
+    let mut names: Vec<&'static str> = match &e.variant {
         pest::error::ErrorVariant::ParsingError { positives, .. } => {
             positives.iter().filter_map(|r| rule_name(*r)).collect()
         }
@@ -335,6 +295,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::prop_block => "`{`",
         Rule::prop => "a property",
         Rule::params | Rule::param => "a parameter",
+        Rule::params_end => "`,` or `)`",
         Rule::fleet_stmt => "`fleet`",
         Rule::fleet_times => "`×` and the vehicle type",
         Rule::launch_stmt => "`launch`",
