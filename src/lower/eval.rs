@@ -842,10 +842,15 @@ impl<'p> Eval<'p> {
         let result = self.apply_shape(id, def, given, span);
         self.module = saved_module;
         self.locals = saved;
-        // A problem found inside the standard library (a radius that is not
-        // positive, reaching `@sphere` through `sphere`) is shown at this
-        // call in the user's file: that is where it can be changed.
-        if self.is_stdlib(id.module) && !self.is_stdlib(saved_module) {
+        self.show_at_call(id, saved_module, before, span);
+        result
+    }
+
+    /// A problem found inside the standard library (a radius that is not
+    /// positive, reaching `@sphere` through `sphere`) is shown at the call
+    /// in the user's file, `span`: that is where it can be changed.
+    fn show_at_call(&mut self, id: DefId, caller: usize, before: usize, span: Span) {
+        if self.is_stdlib(id.module) && !self.is_stdlib(caller) {
             let std_file = self.prog.modules[id.module].file;
             for e in &mut self.errors[before..] {
                 let at = e.span_mut();
@@ -854,7 +859,6 @@ impl<'p> Eval<'p> {
                 }
             }
         }
-        result
     }
 
     fn is_stdlib(&self, module: usize) -> bool {
@@ -989,9 +993,11 @@ impl<'p> Eval<'p> {
         let given = def.params.iter().zip(args).map(|(p, (v, s))| Some((v, s, p))).collect();
         let saved = std::mem::take(&mut self.locals);
         let saved_module = std::mem::replace(&mut self.module, id.module);
+        let before = self.errors.len();
         let out = self.apply_shape(id, def, given, span);
         self.module = saved_module;
         self.locals = saved;
+        self.show_at_call(id, saved_module, before, span);
         out
     }
 
