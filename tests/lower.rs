@@ -1225,9 +1225,13 @@ fn paper_fig2_human_viewed_along_y() {
     assert!((vp.position[1] - offset[1]).abs() > 10.0);
     let Shape::Union(parts) = inner else { panic!() };
     assert_eq!(parts.len(), 7);
-    // 12 m tall with a 15 degree stride.
+    // A 15 degree stride: the forward leg (half the height long) leans
+    // forward by sin(15 deg). The height is read from the head (at 0.93 h).
+    let Shape::Translate { offset: head, .. } = &parts[0] else { panic!() };
+    let h = head[2] / 0.93;
+    assert!(h >= 10.0, "a figure the audience can see: {h} m");
     let Shape::Capsule { to, .. } = parts[3] else { panic!() };
-    approx(to[0], 6.0 * deg(15.0).sin());
+    approx(to[0], 0.5 * h * deg(15.0).sin());
     approx(ir.timeline.keyframes[0].hold, 10.0);
 }
 
