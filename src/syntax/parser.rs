@@ -106,11 +106,15 @@ fn prescan(file: &SourceFile) -> Vec<ParseError> {
                 match stack.pop() {
                     Some((open, _)) if open == want => {}
                     Some((open, at)) => {
+                        let (line, column) = file.line_col(at);
                         return vec![ParseError::Unbalanced {
                             found: close as char,
                             span: file.span(i, i + 1),
                             label: format!("expected `{}` to close the `{}`", closer(open), open as char),
-                            help: Some(format!("the `{}` opened at byte {} is still open here", open as char, at)),
+                            help: Some(format!(
+                                "the `{}` opened at line {line}, column {column} is still open here",
+                                open as char
+                            )),
                         }];
                     }
                     None => {
@@ -153,7 +157,13 @@ fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
     };
     let rest = &file.text[pos.min(file.text.len())..];
     let found_len = token_len(rest);
-    let found = if rest.is_empty() { "the end of the file".to_string() } else { format!("`{}`", &rest[..found_len]) };
+    // A control character (a NUL of binary data) is named, not printed.
+    let control = rest.chars().next().filter(|c| c.is_control() && !matches!(c, '\t' | '\n' | '\r'));
+    let found = match control {
+        _ if rest.is_empty() => "the end of the file".to_string(),
+        Some(c) => format!("the control character U+{:04X}", u32::from(c)),
+        None => format!("`{}`", &rest[..found_len]),
+    };
     let mut names: Vec<&'static str> = match &e.variant {
         pest::error::ErrorVariant::ParsingError { positives, .. } => {
             positives.iter().filter_map(|r| rule_name(*r)).collect()
@@ -171,7 +181,14 @@ fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
         }
         n => format!("{} or {}", names[..n - 1].join(", "), names[n - 1]),
     };
-    let help = hint(rest, &names);
+    let help = if control.is_some() {
+        Some(
+            "a .show file is text; control characters mean binary data or a damaged file: is this the right file?"
+                .into(),
+        )
+    } else {
+        hint(rest, &names).or_else(|| spaced_call_hint(&file.text[..pos.min(file.text.len())], rest))
+    };
     ParseError::Syntax { expected, found, span: file.span(pos, pos + found_len), help }
 }
 
@@ -186,6 +203,23 @@ fn token_len(rest: &str) -> usize {
     } else {
         c.len_utf8()
     }
+}
+
+/// The help for `sphere (radius: 1 m)`: a named argument after a name, a
+/// space and `(` means the call's parenthesis does not touch its name.
+fn spaced_call_hint(before: &str, rest: &str) -> Option<String> {
+    if !rest.starts_with(':') || rest.starts_with("::") {
+        return None;
+    }
+    let ident = |c: char| c.is_alphanumeric() || c == '_';
+    let b = before.trim_end().trim_end_matches(ident).trim_end();
+    let b = b.strip_suffix('(')?;
+    let callee = b.trim_end();
+    if callee.len() == b.len() || !callee.ends_with(ident) {
+        return None;
+    }
+    let name: String = callee.chars().rev().take_while(|c| ident(*c)).collect::<Vec<_>>().into_iter().rev().collect();
+    Some(format!("a call's `(` must touch its name: write `{name}(...)`, not `{name} (...)`"))
 }
 
 /// A help line for the common mistakes.
@@ -261,7 +295,9 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::prop_block => "`{`",
         Rule::prop => "a property",
         Rule::params | Rule::param => "a parameter",
+        Rule::params_end => "`,` or `)`",
         Rule::fleet_stmt => "`fleet`",
+        Rule::fleet_times => "`×` and the vehicle type",
         Rule::launch_stmt => "`launch`",
         Rule::land_stmt => "`land`",
         Rule::park_stmt => "`park`",
@@ -350,18 +386,23 @@ struct Builder<'f> {
     file: &'f SourceFile,
     pratt: PrattParser<Rule>,
     errors: RefCell<Vec<ParseError>>,
+    /// The depth of the deepest expression tree built since the innermost
+    /// enclosing primary started (see `expr`): a bracket restarts the Pratt
+    /// parser's own count, so the true depth is carried across here.
+    depth: Cell<u32>,
+    /// Whether the expression depth limit was reported (once per file).
+    too_deep: Cell<bool>,
 }
 
 type P<'i> = Pair<'i, Rule>;
 
 impl<'f> Builder<'f> {
     fn new(file: &'f SourceFile) -> Self {
-        Self { file, pratt: pratt(), errors: RefCell::new(vec![]) }
+        Self { file, pratt: pratt(), errors: RefCell::new(vec![]), depth: Cell::new(0), too_deep: Cell::new(false) }
     }
 
     fn span(&self, p: &P<'_>) -> Span {
-        let s = p.as_span();
-        self.file.span(s.start(), s.end())
+        self.file.span(p.as_span().start(), trimmed_end(&self.file.text, p))
     }
 
     fn ident(&self, p: &P<'_>) -> Ident {
@@ -594,7 +635,8 @@ impl<'f> Builder<'f> {
         let error = Expr { kind: ExprKind::Error, span };
         match p.as_rule() {
             Rule::fleet_stmt => {
-                let mut it = Self::operands(p);
+                // The `×` between the count and the vehicle is only syntax.
+                let mut it = Self::operands(p).filter(|c| c.as_rule() != Rule::fleet_times);
                 let count = it.next().map_or_else(|| error.clone(), |c| self.expr(c));
                 let vehicle = it.next().map(|v| self.path(&v)).unwrap_or_default();
                 Stmt::Fleet { count, vehicle, span }
@@ -700,34 +742,65 @@ impl<'f> Builder<'f> {
         Placement { label, expr, span }
     }
 
-    /// An `expr` or `unary` pair, through the Pratt parser.
+    /// Reports the expression depth limit (once per file) and gives the
+    /// node that replaces the too deep tree.
+    fn too_deep(&self, span: Span) -> Expr {
+        if !self.too_deep.replace(true) {
+            self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
+        }
+        Expr { kind: ExprKind::Error, span }
+    }
+
+    /// An `expr` or `unary` pair, through the Pratt parser. Every tree it
+    /// returns is at most `MAX_EXPR_DEPTH` deep, brackets included, so that
+    /// the stages after the parser may recurse over it.
     fn expr(&self, p: P<'_>) -> Expr {
         let span = self.span(&p);
-        // A run of prefix operators recurses in the Pratt parser: bound it.
+        // Prefix operators and the right-associative `^` recurse in the
+        // Pratt parser until the next operator of lower precedence (any
+        // other infix): bound such a run before parsing, not after.
         let mut run = 0usize;
         for c in p.clone().into_inner() {
-            if matches!(c.as_rule(), Rule::neg | Rule::not_op) {
-                run += 1;
-                if run > MAX_EXPR_DEPTH {
-                    self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
-                    return Expr { kind: ExprKind::Error, span };
+            match c.as_rule() {
+                Rule::neg | Rule::not_op | Rule::pow => {
+                    run += 1;
+                    if run > MAX_EXPR_DEPTH {
+                        return self.too_deep(span);
+                    }
                 }
-            } else {
-                run = 0;
+                Rule::range_op
+                | Rule::or_op
+                | Rule::and_op
+                | Rule::le
+                | Rule::ge
+                | Rule::eq
+                | Rule::ne
+                | Rule::lt
+                | Rule::gt
+                | Rule::add
+                | Rule::sub
+                | Rule::mul
+                | Rule::div => run = 0,
+                _ => {}
             }
         }
-        let too_deep = Cell::new(false);
-        let depth_error = |span: Span| {
-            if !too_deep.replace(true) {
-                self.errors.borrow_mut().push(ParseError::ExprTooDeep { limit: MAX_EXPR_DEPTH, span });
-            }
-            (Expr { kind: ExprKind::Error, span }, 0)
-        };
-        let (e, _) = self
+        let depth_error = |span: Span| (self.too_deep(span), 0);
+        let (e, d) = self
             .pratt
-            .map_primary(|x| (self.primary(x), 1u32))
+            .map_primary(|x| {
+                let outer = self.depth.replace(0);
+                let e = self.primary(x);
+                let d = self.depth.replace(outer) + 1;
+                if d as usize > MAX_EXPR_DEPTH {
+                    return depth_error(e.span);
+                }
+                (e, d)
+            })
             .map_prefix(|op, (rhs, d)| {
                 let span = self.span(&op).to(rhs.span);
+                if d as usize > MAX_EXPR_DEPTH {
+                    return depth_error(span);
+                }
                 let o = if op.as_rule() == Rule::neg { UnOp::Neg } else { UnOp::Not };
                 (Expr { kind: ExprKind::Unary(o, Box::new(rhs)), span }, d + 1)
             })
@@ -774,6 +847,7 @@ impl<'f> Builder<'f> {
                 (Expr { kind: ExprKind::Binary(o, Box::new(lhs), Box::new(rhs)), span }, d)
             })
             .parse(p.into_inner());
+        self.depth.set(self.depth.get().max(d));
         e
     }
 
@@ -835,7 +909,7 @@ impl<'f> Builder<'f> {
                     ExprKind::Tuple(items)
                 }
             }
-            Rule::if_expr => return self.if_expr(p),
+            Rule::if_expr => return self.if_expr(p, 0),
             Rule::for_expr => {
                 let mut var = self.missing(span);
                 let mut iter = Expr { kind: ExprKind::Error, span };
@@ -859,15 +933,19 @@ impl<'f> Builder<'f> {
         Ident { name: p.as_str()[1..].to_string(), span: self.file.span(s.start() + 1, s.end()) }
     }
 
-    fn if_expr(&self, p: P<'_>) -> Expr {
+    /// An `if`; `chain` counts the `else if`s before it, which nest.
+    fn if_expr(&self, p: P<'_>, chain: usize) -> Expr {
         let span = self.span(&p);
+        if chain > MAX_EXPR_DEPTH {
+            return self.too_deep(span);
+        }
         let mut cond = Expr { kind: ExprKind::Error, span };
         let mut bodies = vec![];
         for c in Self::operands(p) {
             match c.as_rule() {
                 Rule::body => bodies.push(self.body(c)),
                 Rule::if_expr => {
-                    let e = self.if_expr(c);
+                    let e = self.if_expr(c, chain + 1);
                     let s = e.span;
                     bodies.push(Body { lets: vec![], value: Box::new(e), span: s });
                 }
@@ -877,6 +955,8 @@ impl<'f> Builder<'f> {
         let mut it = bodies.into_iter();
         let then = it.next().unwrap_or_else(|| self.error_body(span));
         let otherwise = it.next().unwrap_or_else(|| self.error_body(span));
+        // An `else if` is not parsed through `expr`: count its level here.
+        self.depth.set(self.depth.get() + 1);
         Expr { kind: ExprKind::If { cond: Box::new(cond), then, otherwise }, span }
     }
 
@@ -905,6 +985,46 @@ impl<'f> Builder<'f> {
         }
         let unit = it.next().map(|u| (u.as_str().to_string(), self.span(&u)));
         Expr { kind: ExprKind::Quantity { value, text, unit }, span }
+    }
+}
+
+/// Where a pair's text ends, without the white space and comments pest
+/// skips before an optional or repeated part that then matches nothing
+/// (`land` then a newline, `at 5 s` then a space): a node's span covers
+/// exactly its text.
+fn trimmed_end(text: &str, p: &P<'_>) -> usize {
+    // The ends of the pair, its last child, that one's last child, ...;
+    // a loop, not recursion: the chain is as deep as the tree (a long
+    // `else if` chain), and this runs on the caller's stack.
+    let mut ends = vec![p.as_span().end()];
+    let mut node = p.clone();
+    while let Some(last) = node.into_inner().last() {
+        ends.push(last.as_span().end());
+        node = last;
+    }
+    let mut trimmed = ends.pop().unwrap_or(0);
+    while let Some(end) = ends.pop() {
+        if !is_trivia(&text[trimmed..end]) {
+            trimmed = end;
+        }
+    }
+    trimmed
+}
+
+/// Whether `s` is only white space and comments.
+fn is_trivia(mut s: &str) -> bool {
+    loop {
+        s = s.trim_start_matches([' ', '\t', '\r', '\n', '\u{FEFF}']);
+        if let Some(rest) = s.strip_prefix("//") {
+            s = rest.find('\n').map_or("", |i| &rest[i..]);
+        } else if let Some(rest) = s.strip_prefix("/*") {
+            match rest.find("*/") {
+                Some(i) => s = &rest[i + 2..],
+                None => return false,
+            }
+        } else {
+            return s.is_empty();
+        }
     }
 }
 
