@@ -1309,6 +1309,18 @@ fn syntax_errors_point_at_the_right_byte() {
     let (span, msg) = first_error(src);
     assert_eq!(text(src, span), "b", "{msg}");
     assert!(msg.contains("`)`") && msg.contains("`,`"), "{msg}");
+    // A missing `=`, `{` or `(` after an item's name: at the token that is
+    // there instead, not at the start of the item.
+    for (src, at, want) in [
+        ("let q = 1\nlet a 3", "3", "`=`"),
+        ("let q = 1\nshow \"t\" x", "x", "`{`"),
+        ("let q = 1\nshape s x", "x", "`(`"),
+        ("let q = 1\nshape s(a b) { a }", "b", "`)`"),
+    ] {
+        let (span, msg) = first_error(src);
+        assert_eq!(text(src, span), at, "{src:?}: {msg}");
+        assert!(msg.contains(want), "{src:?}: {msg}");
+    }
     // An operator with nothing after it.
     let src = "let a = 1 +\nlet b = 2";
     let (span, _) = first_error(src);

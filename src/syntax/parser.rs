@@ -296,6 +296,9 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::prop => "a property",
         Rule::params | Rule::param => "a parameter",
         Rule::params_end => "`,` or `)`",
+        Rule::params_start => "`(` and the parameters",
+        Rule::let_eq => "`=`",
+        Rule::show_open => "`{`",
         Rule::fleet_stmt => "`fleet`",
         Rule::fleet_times => "`×` and the vehicle type",
         Rule::launch_stmt => "`launch`",
@@ -559,7 +562,7 @@ impl<'f> Builder<'f> {
         let mut value = Expr { kind: ExprKind::Error, span };
         for c in p.into_inner() {
             match c.as_rule() {
-                Rule::kw_let => {}
+                Rule::kw_let | Rule::let_eq => {}
                 Rule::ident => name = self.ident(&c),
                 _ => value = self.expr(c),
             }
@@ -617,7 +620,7 @@ impl<'f> Builder<'f> {
         let mut stmts = vec![];
         for c in p.into_inner() {
             match c.as_rule() {
-                Rule::kw_show => {}
+                Rule::kw_show | Rule::show_open => {}
                 Rule::string => title = self.string(c),
                 _ => stmts.push(self.stmt(c)),
             }
