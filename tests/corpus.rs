@@ -62,6 +62,22 @@ fn check_codes(c: &driver::Compiled, want: &[String]) -> Result<(), Failed> {
     Err(format!("expected diagnostics {want:?}, got {got:?}\n{rendered}").into())
 }
 
+/// The last stage the compiler has: every file is checked as `showc check`
+/// would.
+const LAST_STAGE: &str = "viewpoint";
+
+/// A file compiled through every stage, except the record-scale shows
+/// (`shows/scale/`), which are only parsed and lowered: their passes are
+/// the scale issue's benchmarks, too slow for the test budget.
+fn compiled(path: &Path) -> driver::Compiled {
+    let relative = rel(path);
+    let mut c = driver::compile_file(Path::new(&relative));
+    if !relative.starts_with("shows/scale/") {
+        let _ = driver::run_passes(&mut c, LAST_STAGE);
+    }
+    c
+}
+
 fn ui_trial(path: PathBuf) -> Trial {
     let name = format!("ui::{}", rel(&path));
     Trial::test(name, move || {
@@ -74,7 +90,7 @@ fn ui_trial(path: PathBuf) -> Trial {
         }
         // Run from the repository root so that file names in the snapshot
         // are relative and stable.
-        let c = driver::compile_file(Path::new(&rel(&path)));
+        let c = compiled(&path);
         check_codes(&c, &want)?;
         let rendered = diag::render(&c.diags, &c.sources, Format::Human { colour: false });
         let snap = path.with_extension("stderr");
@@ -110,7 +126,7 @@ fn show_trial(path: PathBuf) -> Trial {
     Trial::test(name, move || {
         let text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
         let want = expected(&text).ok_or("a show file starts with `// expect: ok` (or the codes it expects)")?;
-        let c = driver::compile_file(Path::new(&rel(&path)));
+        let c = compiled(&path);
         check_codes(&c, &want)
     })
 }
@@ -177,7 +193,8 @@ fn book_trials(out: &mut Vec<Trial>) {
                     let dir = f.parent().map(Path::to_path_buf);
                     out.push(Trial::test(name.clone(), move || {
                         let want = expected(&src).unwrap_or_default();
-                        let c = driver::compile_bytes(&name, src.as_bytes(), dir);
+                        let mut c = driver::compile_bytes(&name, src.as_bytes(), dir);
+                        let _ = driver::run_passes(&mut c, LAST_STAGE);
                         check_codes(&c, &want)
                     }));
                     block = None;

@@ -142,3 +142,32 @@ fn build_emits_goals_json_and_exit_one_still_writes_it() {
     let out = showc(&["check", "small.show"], dir.path());
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn a_mesh_that_changed_after_the_check_is_reported() {
+    let mut ir = ir_of("shows/examples/gem_site.show");
+    // As if the file had changed between lowering and the goals pass.
+    fn poison(s: &mut showc::ir::Shape) {
+        use showc::ir::Shape;
+        match s {
+            Shape::Mesh { sha256, .. } => *sha256 = "0".repeat(64),
+            Shape::Translate { shape, .. }
+            | Shape::Rotate { shape, .. }
+            | Shape::Scale { shape, .. }
+            | Shape::Colour { shape, .. }
+            | Shape::Dark(shape) => poison(shape),
+            Shape::Union(v) => v.iter_mut().for_each(poison),
+            _ => {}
+        }
+    }
+    for f in &mut ir.timeline.frames {
+        if let showc::ir::Scene::Actors(a) = &mut f.scene {
+            a.iter_mut().for_each(|a| poison(&mut a.shape));
+        }
+    }
+    let o = goals::generate(&ir);
+    assert!(o.goals.is_none());
+    let codes: Vec<String> = o.errors.iter().map(|e| miette::Diagnostic::code(e).unwrap().to_string()).collect();
+    assert_eq!(codes, vec!["showc::io::changed"]);
+    assert!(o.errors[0].to_string().contains("changed since the show was checked"));
+}

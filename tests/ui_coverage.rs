@@ -23,8 +23,13 @@ const CLI_ONLY_STAGES: &[&str] = &[
     "showc::output::",
 ];
 
+/// Single codes no `.show` file can produce, and the test that covers each:
+/// `showc::io::changed` needs a mesh or SVG file to change between the
+/// front end's check and the goals pass.
+const COVERED_ELSEWHERE: &[(&str, &str)] = &[("showc::io::changed", "tests/goals.rs")];
+
 fn cli_only(code: &str) -> bool {
-    CLI_ONLY_STAGES.iter().any(|p| code.starts_with(p))
+    CLI_ONLY_STAGES.iter().any(|p| code.starts_with(p)) || COVERED_ELSEWHERE.iter().any(|(c, _)| *c == code)
 }
 
 fn root() -> PathBuf {
@@ -126,6 +131,11 @@ fn the_allow_list_is_current() {
     }
     for code in covered_codes() {
         assert!(!cli_only(&code), "{code} is treated as CLI-only, yet a UI case produces it: narrow CLI_ONLY_STAGES");
+    }
+    for (code, test) in COVERED_ELSEWHERE {
+        assert!(defined.contains(*code), "{code} is in COVERED_ELSEWHERE but src/ does not define it");
+        let text = std::fs::read_to_string(root().join(test)).unwrap();
+        assert!(text.contains(code), "{code} is said to be covered by {test}, which does not mention it");
     }
 }
 

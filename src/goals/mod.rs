@@ -334,12 +334,12 @@ pub fn generate(show: &ir::Show) -> Outcome {
     Outcome { goals, errors, goals_seconds: (total - viewpoint_seconds).max(0.0), viewpoint_seconds }
 }
 
-/// Keeps one diagnostic per placement and kind.
+/// Keeps one diagnostic per placement and kind (per file for files).
 fn push_once(errors: &mut Vec<GoalError>, e: GoalError) {
     let key = |e: &GoalError| match e {
-        GoalError::TooFewPoints { span, .. } => (0, *span),
-        GoalError::TooSmall { span, .. } => (1, *span),
-        GoalError::File { span, .. } => (2, *span),
+        GoalError::TooFewPoints { span, .. } => (0, *span, String::new()),
+        GoalError::TooSmall { span, .. } => (1, *span, String::new()),
+        GoalError::File { path, .. } => (2, Span::default(), path.clone()),
     };
     if !errors.iter().any(|x| key(x) == key(&e)) {
         errors.push(e);
@@ -647,8 +647,7 @@ fn check_fits(
     let dim = part.map_or(3, |p| p.dim.max(1));
     let volumetric_ok = closest_pair(&sg.g0).is_some_and(|(d0, _, _)| d0 >= min_sep * 0.999);
     let k = min_sep / d.max(1e-12);
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let fit = ((n as f64) / k.powi(i32::from(dim))).floor().max(1.0) as usize;
+    let fit = how_many_fit(&sg.set.points, n, dim, k, s);
     let mut help = if d <= 0.0 {
         format!("two goals coincide: draw it with at most {fit} vehicles (`using {fit}`), or make the shape larger")
     } else {
@@ -674,6 +673,37 @@ fn check_fits(
             help: Some(help),
         },
     );
+}
+
+/// How many vehicles the point set holds at the separation: found by
+/// bisection with k-means (volumetric goals) for fleets up to 2,000, and
+/// estimated from the spacing (`n / k^dim`) above that.
+fn how_many_fit(points: &[[f64; 3]], n: usize, dim: u8, k: f64, s: &Settings) -> usize {
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let estimate = ((n as f64) / k.powi(i32::from(dim))).floor().max(1.0) as usize;
+    if n > 2000 {
+        return estimate.min(n - 1);
+    }
+    let stop = Stop { max_iterations: 100, ..s.stop };
+    let ok = |m: usize| {
+        if m <= 1 {
+            return true;
+        }
+        let mut rng = Rng::new(s.seed, 0x6669_7473);
+        let c = lloyd(points, kmeans_pp(points, m, &mut rng), Update::Mean, stop);
+        closest_pair(&c.centres).is_none_or(|(d, _, _)| d >= s.min_separation * 0.999)
+    };
+    // The largest m < n that fits.
+    let (mut lo, mut hi) = (1usize, n);
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 fn fmt(x: f64) -> String {
