@@ -300,11 +300,16 @@ fn vehicle_defaults_for_a_new_vehicle() {
     let v =
         vehicle("vehicle v { radius 0.2 m\n height 0.3 m\n max_speed 5 m/s\n max_accel 3 m/s²\n margin 0.5 m }", "v");
     approx(v.min_separation, 0.9);
-    // Partial limits are capped by the general ones.
-    let v = vehicle(
-        "vehicle v { radius 0.2 m\n height 0.3 m\n max_speed 5 m/s\n max_accel 3 m/s²\n max_climb 9 m/s }",
-        "v",
+    // A partial limit written above the general one is an error at it, not
+    // a silent cap.
+    let src = format!(
+        "{PRELUDE}vehicle v {{ radius 0.2 m\n height 0.3 m\n max_speed 5 m/s\n max_accel 3 m/s²\n max_climb 9 m/s }}\nshow \"t\" {{\nfleet 2 × v\nat 0 s {{ sphere(radius: 3 m) }}\n}}\n"
     );
+    let c = compile(&src);
+    assert_eq!(c.diags.codes(), vec!["showc::value::out_of_range"]);
+    assert!(c.ir.is_none());
+    // A derived one stays within it.
+    let v = vehicle("vehicle v { radius 0.2 m\n height 0.3 m\n max_speed 5 m/s\n max_accel 3 m/s² }", "v");
     approx(v.max_climb, 5.0);
 }
 

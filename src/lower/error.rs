@@ -484,11 +484,15 @@ pub enum LowerError {
 
     // ------------------------------------------------------------ timeline
     /// Keyframes out of order.
-    #[error("keyframe at {time} comes before the previous one at {previous}")]
+    #[error("keyframe at {time} {relation} {previous}")]
     #[diagnostic(code(showc::timeline::order))]
     KeyframeOrder {
         /// Its time.
         time: String,
+        /// How it stands to the previous one ("comes before the previous
+        /// one at", "comes before the end of the previous one's hold at",
+        /// "starts as the previous one's hold ends, at").
+        relation: &'static str,
         /// The previous keyframe's end.
         previous: String,
         /// Where.
@@ -520,9 +524,11 @@ pub enum LowerError {
     },
 
     /// A keyframe between goal frames (warning: it is moved).
-    #[error("keyframe at {time} falls between goal frames; it is shown at {snapped}")]
+    #[error("{what} {time} falls between goal frames; it is taken as {snapped}")]
     #[diagnostic(code(showc::timeline::off_grid), severity(Warning))]
     OffGrid {
+        /// What falls off the grid ("keyframe at", "a hold of").
+        what: &'static str,
         /// Its time.
         time: String,
         /// Where it is moved.

@@ -59,10 +59,10 @@ pub fn lower_timeline(
             TimeAnchor::After => prev_end + raw,
         };
         let origin = *t0.get_or_insert(written);
-        let time = snap(ev, written, origin, period, k.head);
+        let time = snap(ev, written, origin, period, k.head, "keyframe at");
         let mut opts = Options::default();
         options(ev, k, fleet, &mut opts);
-        let hold = opts.hold.map_or(0.0, |(h, s)| snap(ev, h, 0.0, period, s));
+        let hold = opts.hold.map_or(0.0, |(h, s)| snap(ev, h, 0.0, period, s, "a hold of"));
         if let Some((pt, pspan)) = prev {
             if time == pt {
                 ev.errors.push(LowerError::SameTime {
@@ -81,15 +81,29 @@ pub fn lower_timeline(
                 ok = false;
             } else if time < prev_end + 1e-9 {
                 let held = prev_end > pt;
+                let relation = if !held {
+                    "comes before the previous one at"
+                } else if (time - prev_end).abs() < 1e-9 {
+                    "starts as the previous one's hold ends, with no time to move, at"
+                } else {
+                    "comes before the end of the previous one's hold at"
+                };
                 ev.errors.push(LowerError::KeyframeOrder {
                     time: fmt_s(time),
+                    relation,
                     previous: fmt_s(if held { prev_end } else { pt }),
                     span: k.head,
                     prev_span: pspan,
                     help: Some(if held {
-                        format!("the previous keyframe holds until {}; keyframes go in time order, so move this one after it", fmt_s(prev_end))
+                        format!(
+                            "the previous keyframe holds until {}; move this one later, or shorten that hold",
+                            fmt_s(prev_end)
+                        )
                     } else {
-                        format!("keyframes go in time order: move this one after {}, or write it before the other", fmt_s(pt))
+                        format!(
+                            "keyframes go in time order: move this one after {}, or write it before the other",
+                            fmt_s(pt)
+                        )
                     }),
                 });
                 ok = false;
@@ -154,11 +168,12 @@ pub fn lower_timeline(
 }
 
 /// Moves `t` to the nearest goal frame; warns when it was not on one.
-fn snap(ev: &mut Eval<'_>, t: f64, origin: f64, period: f64, span: Span) -> f64 {
+fn snap(ev: &mut Eval<'_>, t: f64, origin: f64, period: f64, span: Span, what: &'static str) -> f64 {
     let k = ((t - origin) / period).round();
     let snapped = origin + k * period;
     if (snapped - t).abs() > 1e-9 * t.abs().max(1.0) {
         ev.errors.push(LowerError::OffGrid {
+            what,
             time: fmt_s(t),
             snapped: fmt_s(snapped),
             span,

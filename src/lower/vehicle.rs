@@ -3,6 +3,7 @@
 use super::error::LowerError;
 use super::eval::Eval;
 use super::props::{Props, Range, expr_of, number};
+use super::types::fmt_num;
 use super::value::DefId;
 use crate::ir::{SeparationModel, Vehicle};
 use crate::syntax::ast::{self, ExprKind};
@@ -117,6 +118,25 @@ fn vehicle_props(
     let max_descent = opt(ev, "max_descent", Dim::SPEED, from_base(bw.max_descent, |b| b.max_descent));
     let max_vertical_accel =
         opt(ev, "max_vertical_accel", Dim::ACCEL, from_base(bw.max_vertical_accel, |b| b.max_vertical_accel));
+    // A component limit above the overall one would be silently capped:
+    // say so where it is written.
+    if let Some(vmax) = max_speed {
+        for (key, value) in
+            [("max_horizontal_speed", max_horizontal_speed), ("max_climb", max_climb), ("max_descent", max_descent)]
+        {
+            if let (Some(v), Some(e)) = (value, p.expr(ev, key)) {
+                if v > vmax * (1.0 + 1e-12) {
+                    ev.errors.push(LowerError::OutOfRange {
+                        what: format!("`{key}`"),
+                        constraint: format!("at most `max_speed` ({} m/s)", fmt_num(vmax)),
+                        value: format!("{} m/s", fmt_num(v)),
+                        span: e.span,
+                        help: Some(format!("lower `{key}`, or raise `max_speed` to at least {} m/s", fmt_num(v))),
+                    });
+                }
+            }
+        }
+    }
     let margin = p.num(ev, "margin", Dim::LENGTH, Range::NonNegative, b.map_or(DEFAULT_MARGIN, |b| b.margin));
     let min_separation = opt(ev, "min_separation", Dim::LENGTH, from_base(bw.min_separation, |b| b.min_separation));
     let mass = p.num(ev, "mass", Dim::MASS, Range::Positive, b.map_or(1.0, |b| b.mass));
