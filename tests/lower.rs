@@ -1427,3 +1427,13 @@ fn the_ron_of_a_paper_show_is_stable() {
     let back: ir::Show = ron::from_str(&a).unwrap();
     assert_eq!(showc::report::ir_ron(&back).unwrap(), a);
 }
+
+#[test]
+fn show_lets_are_in_scope_in_every_settings_block() {
+    let ir = lower(
+        "fleet 4 × paper_quadrotor\nlet density = 150\nlet gust = 3 m/s\nlet step = 4 ms\nsampling {\n points_per_vehicle density\n}\nsimulation {\n step step\n wind {\n speed gust\n }\n}\nat 0 s { sphere(radius: 3 m) }",
+    );
+    assert_eq!(ir.sampling.points_per_vehicle, 150);
+    approx(ir.simulation.disturbances.wind_speed, 3.0);
+    approx(ir.simulation.step, 0.004);
+}

@@ -128,12 +128,13 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
 
     let vps = viewpoints.iter().enumerate().filter_map(|(i, v)| viewpoint(ev, v, i)).collect();
     let timeline = timeline::lower_timeline(ev, show, &keyframes, period, n);
-    ev.unbind_to(mark);
 
+    // The show's `let`s are in scope in every settings block.
     let sampling = sampling(ev, settings.get("sampling").map(|s| s.0));
     let spline = spline(ev, settings.get("spline").map(|s| s.0));
     let simulation = simulation(ev, settings.get("simulation").map(|s| s.0), n);
     let output = output(ev, settings.get("output").map(|s| s.0));
+    ev.unbind_to(mark);
 
     let spans = ShowSpans {
         show: show.span,
