@@ -386,6 +386,17 @@ impl<'p> Eval<'p> {
                 Value::Num(x, d) => {
                     match dim {
                         None => dim = Some(*d),
+                        Some(d0) if d0 == Dim::NONE && *d != Dim::NONE => {
+                            // `(0, 0 m, 10 m)`: the plain first part is the
+                            // one missing its unit.
+                            let first = items.first().map_or(span, |f| f.span);
+                            let help = Some(format!(
+                                "every part of a vector has the same unit, and the next is {}: give this one a unit too (like `{}`)",
+                                d.describe(),
+                                d.example()
+                            ));
+                            return self.err(LowerError::MissingUnit { expected: d.describe(), span: first, help });
+                        }
                         Some(d0) if d0 != *d => {
                             let help = Some(format!(
                                 "every part of a vector has the same unit; the first is {}",
