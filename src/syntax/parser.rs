@@ -181,11 +181,14 @@ fn syntax_error(file: &SourceFile, e: &pest::error::Error<Rule>) -> ParseError {
         }
         n => format!("{} or {}", names[..n - 1].join(", "), names[n - 1]),
     };
+    let non_ascii_letter = rest.chars().next().filter(|c| c.is_alphabetic() && !c.is_ascii());
     let help = if control.is_some() {
         Some(
             "a .show file is text; control characters mean binary data or a damaged file: is this the right file?"
                 .into(),
         )
+    } else if non_ascii_letter.is_some() {
+        Some("names are ASCII letters, digits and `_`; other characters belong in strings and comments".into())
     } else {
         hint(rest, &names).or_else(|| spaced_call_hint(&file.text[..pos.min(file.text.len())], rest))
     };
