@@ -265,6 +265,20 @@ fn hint(rest: &str, expected: &[&str]) -> Option<String> {
         "viewpoint",
         "park",
     ];
+    // A keyframe option written as a statement of its own.
+    let option = match word.as_str() {
+        "hold" => Some("hold 10 s"),
+        "ease" => Some("ease in_out"),
+        "using" => Some("using 20"),
+        "spare" => Some("using 20 spare dark"),
+        "dark" => Some("dark"),
+        _ => None,
+    };
+    if let Some(example) = option.filter(|_| expected.contains(&"`fleet`")) {
+        return Some(format!(
+            "`{word}` is a keyframe option: write it after the keyframe's time, as in `at 5 s {example} {{ ... }}`"
+        ));
+    }
     if expected.contains(&"a name") && keywords.contains(&word.as_str()) {
         return Some(format!("`{word}` is a keyword; choose another name"));
     }
