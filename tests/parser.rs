@@ -1229,44 +1229,21 @@ fn spans_stop_before_trailing_comments() {
 // ---------------------------------------------------------------- negative tests
 
 #[test]
+fn the_keyword_list_is_the_grammars() {
+    // The words of the grammar's `keyword` rule, in any order.
+    let grammar = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/grammar/show.pest")).unwrap();
+    let start = grammar.find("keyword = @{").unwrap();
+    let end = start + grammar[start..].find("~ !ident_char").unwrap();
+    let mut words: Vec<&str> = grammar[start..end].split('"').skip(1).step_by(2).collect();
+    words.sort_unstable();
+    let mut ours: Vec<&str> = showc::syntax::KEYWORDS.to_vec();
+    ours.sort_unstable();
+    assert_eq!(words, ours);
+}
+
+#[test]
 fn keywords_are_not_names() {
-    for kw in [
-        "import",
-        "vehicle",
-        "shape",
-        "show",
-        "let",
-        "at",
-        "after",
-        "for",
-        "in",
-        "if",
-        "else",
-        "and",
-        "or",
-        "not",
-        "true",
-        "false",
-        "inf",
-        "as",
-        "colour",
-        "color",
-        "rotate",
-        "scale",
-        "lights",
-        "hold",
-        "using",
-        "ease",
-        "dark",
-        "spare",
-        "weight",
-        "fleet",
-        "launch",
-        "land",
-        "frames",
-        "viewpoint",
-        "park",
-    ] {
+    for kw in showc::syntax::KEYWORDS {
         let src = format!("let {kw} = 1");
         let errs = errors(&src);
         assert_eq!(code(&errs[0]), "showc::parse::syntax", "{kw}");

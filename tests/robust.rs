@@ -123,30 +123,9 @@ fn seeds() -> &'static [Seed] {
 // ---------------------------------------------------------------- tokens
 
 /// The language's tokens, and a few near misses.
-const TOKENS: &[&str] = &[
-    "import",
-    "vehicle",
-    "shape",
-    "show",
-    "let",
-    "at",
-    "after",
-    "for",
-    "in",
-    "if",
-    "else",
-    "and",
-    "or",
-    "not",
-    "true",
-    "false",
-    "inf",
-    "as",
-    "colour",
-    "color",
-    "rotate",
-    "scale",
-    "lights",
+/// The language's tokens besides its keywords (`showc::syntax::KEYWORDS`),
+/// and a few near misses.
+const OTHER_TOKENS: &[&str] = &[
     "off",
     "hold",
     "using",
@@ -258,6 +237,11 @@ const TOKENS: &[&str] = &[
     "\t",
 ];
 
+/// Every token: the keywords and the rest.
+fn tokens() -> Vec<&'static str> {
+    showc::syntax::KEYWORDS.iter().chain(OTHER_TOKENS).copied().collect()
+}
+
 /// Units that a mutation may put in place of another.
 const UNITS: &[&str] = &[
     "m", "km", "cm", "mm", "s", "ms", "min", "h", "Hz", "kHz", "kg", "g", "N", "rad", "deg", "°", "m/s", "m/s²",
@@ -366,7 +350,10 @@ fn apply(text: &str, mutations: &[Mutation]) -> Vec<u8> {
                 tokens.insert(i.index(n), t);
             }
             Mutation::SwapTokens(a, b) if n > 0 => tokens.swap(a.index(n), b.index(n)),
-            Mutation::InsertToken(at, t) => tokens.insert(at.index(n + 1), TOKENS[t.index(TOKENS.len())].to_string()),
+            Mutation::InsertToken(at, t) => {
+                let all = self::tokens();
+                tokens.insert(at.index(n + 1), all[t.index(all.len())].to_string());
+            }
             Mutation::CopyToken(from, to) if n > 0 => {
                 let t = tokens[from.index(n)].clone();
                 tokens.insert(to.index(n + 1), t);
@@ -493,7 +480,7 @@ proptest! {
 
     #[test]
     fn token_soup(
-        tokens in prop::collection::vec(prop::sample::select(TOKENS), 0..120),
+        tokens in prop::collection::vec(prop::sample::select(tokens()), 0..120),
         seps in prop::collection::vec(prop::sample::select(&["", " ", " ", "\n"][..]), 120),
     ) {
         let text: String = tokens.iter().zip(&seps).map(|(t, s)| format!("{t}{s}")).collect();
@@ -501,7 +488,7 @@ proptest! {
     }
 
     #[test]
-    fn token_soup_in_a_show(tokens in prop::collection::vec(prop::sample::select(TOKENS), 0..30)) {
+    fn token_soup_in_a_show(tokens in prop::collection::vec(prop::sample::select(tokens()), 0..30)) {
         let soup = tokens.join(" ");
         let text = show_with(&[soup.clone(), soup.clone(), soup.clone(), soup.clone(), soup.clone(), soup.clone(), soup]);
         run("soup.show", text.as_bytes(), None).map_err(TestCaseError::fail)?;

@@ -51,8 +51,9 @@ impl Nearest2 {
     }
 }
 
+/// |a − b|² in K dimensions.
 #[inline]
-fn d2<const K: usize>(a: &[f64; K], b: &[f64; K]) -> f64 {
+pub(crate) fn d2<const K: usize>(a: &[f64; K], b: &[f64; K]) -> f64 {
     let mut s = 0.0;
     for i in 0..K {
         let d = a[i] - b[i];

@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use super::kdtree::KdTree;
+use super::kdtree::{KdTree, d2};
 use crate::rng::Rng;
 
 /// Points per parallel task.
@@ -63,16 +63,6 @@ pub struct Clustering<const K: usize> {
     pub history: Vec<f64>,
     /// Whether the assignment stopped changing.
     pub converged: bool,
-}
-
-#[inline]
-fn d2<const K: usize>(a: &[f64; K], b: &[f64; K]) -> f64 {
-    let mut s = 0.0;
-    for i in 0..K {
-        let d = a[i] - b[i];
-        s += d * d;
-    }
-    s
 }
 
 /// Per-point state of Hamerly's algorithm.

@@ -287,26 +287,22 @@ pub fn generate(show: &ir::Show) -> Outcome {
                 if ends.as_ref().is_none_or(|(k, _, _)| *k != key) {
                     let n0 = kfs[f.keyframe].vehicles;
                     let n1 = kfs[k1].vehicles;
+                    // A scene's goals, optimised for the viewpoint.
+                    let mut solve = |actors: &[Actor], n: usize, prev: Option<&SceneGoals>| {
+                        scene_goals(actors, n, prev, &s, &mut files).map(|g| {
+                            let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s));
+                            (g, fg)
+                        })
+                    };
                     let a = match at_keyframe[f.keyframe].clone() {
-                        Some((g, fg)) if g.actors == *from && g.g0.len() == n0 => (g, fg),
-                        _ => match scene_goals(from, n0, last.as_ref().map(|l| &l.scene), &s, &mut files) {
-                            Ok(g) => {
-                                let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s));
-                                (g, fg)
-                            }
-                            Err(e) => {
-                                push_once(&mut errors, *e);
-                                continue;
-                            }
-                        },
+                        Some((g, fg)) if g.actors == *from && g.g0.len() == n0 => Ok((g, fg)),
+                        _ => solve(from, n0, last.as_ref().map(|l| &l.scene)),
                     };
                     // The later keyframe's goals start from the earlier's, so
                     // that goal i of one becomes goal i of the other.
-                    let b = match scene_goals(to, n1, Some(&a.0), &s, &mut files) {
-                        Ok(g) => {
-                            let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s));
-                            (g, fg)
-                        }
+                    let ab = a.and_then(|a| solve(to, n1, Some(&a.0)).map(|b| (a, b)));
+                    let (a, b) = match ab {
+                        Ok(ab) => ab,
                         Err(e) => {
                             push_once(&mut errors, *e);
                             continue;

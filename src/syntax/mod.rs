@@ -10,6 +10,46 @@ mod parser;
 pub use error::ParseError;
 pub use parser::parse;
 
+/// The reserved words: none of them can name anything. The grammar's
+/// `keyword` rule lists the same words (a test keeps the two equal).
+pub const KEYWORDS: &[&str] = &[
+    "import",
+    "vehicle",
+    "shape",
+    "show",
+    "let",
+    "at",
+    "after",
+    "for",
+    "in",
+    "if",
+    "else",
+    "and",
+    "or",
+    "not",
+    "true",
+    "false",
+    "inf",
+    "as",
+    "colour",
+    "color",
+    "rotate",
+    "scale",
+    "lights",
+    "hold",
+    "using",
+    "ease",
+    "dark",
+    "spare",
+    "weight",
+    "fleet",
+    "launch",
+    "land",
+    "frames",
+    "viewpoint",
+    "park",
+];
+
 /// Files larger than this are refused before parsing (a show is a script;
 /// large geometry comes from mesh files).
 pub const MAX_FILE_BYTES: usize = 8 * 1024 * 1024;

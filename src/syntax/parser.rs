@@ -228,43 +228,6 @@ fn spaced_call_hint(before: &str, rest: &str) -> Option<String> {
 /// A help line for the common mistakes.
 fn hint(rest: &str, expected: &[&str]) -> Option<String> {
     let word: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
-    let keywords = [
-        "import",
-        "vehicle",
-        "shape",
-        "show",
-        "let",
-        "at",
-        "after",
-        "for",
-        "in",
-        "if",
-        "else",
-        "and",
-        "or",
-        "not",
-        "true",
-        "false",
-        "inf",
-        "as",
-        "colour",
-        "color",
-        "rotate",
-        "scale",
-        "lights",
-        "hold",
-        "using",
-        "ease",
-        "dark",
-        "spare",
-        "weight",
-        "fleet",
-        "launch",
-        "land",
-        "frames",
-        "viewpoint",
-        "park",
-    ];
     // A keyframe option written as a statement of its own.
     let option = match word.as_str() {
         "hold" => Some("hold 10 s"),
@@ -279,7 +242,7 @@ fn hint(rest: &str, expected: &[&str]) -> Option<String> {
             "`{word}` is a keyframe option: write it after the keyframe's time, as in `at 5 s {example} {{ ... }}`"
         ));
     }
-    if expected.contains(&"a name") && keywords.contains(&word.as_str()) {
+    if expected.contains(&"a name") && super::KEYWORDS.contains(&word.as_str()) {
         return Some(format!("`{word}` is a keyword; choose another name"));
     }
     if rest.starts_with('(') && expected.iter().any(|e| e.contains("property")) {
