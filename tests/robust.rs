@@ -127,18 +127,6 @@ fn seeds() -> &'static [Seed] {
 /// and a few near misses.
 const OTHER_TOKENS: &[&str] = &[
     "off",
-    "hold",
-    "using",
-    "ease",
-    "dark",
-    "spare",
-    "weight",
-    "fleet",
-    "launch",
-    "land",
-    "frames",
-    "viewpoint",
-    "park",
     "site",
     "(",
     ")",
