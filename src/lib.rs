@@ -7,6 +7,7 @@
 // Unit tests may unwrap: a panic there is a failed test.
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod assign;
 pub mod cli;
 pub mod diag;
 pub mod driver;
