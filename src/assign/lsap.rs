@@ -127,9 +127,9 @@ pub fn is_certified(rows: &[[f64; 3]], cols: &[[f64; 3]], m: &Matching, tol: f64
         seen[j] = true;
     }
     let scale = rows.iter().chain(cols).flatten().fold(1.0f64, |s, x| s.max(x.abs())).powi(2);
-    for i in 0..n {
-        for j in 0..n {
-            let slack = cost(&rows[i], &cols[j]) - m.u[i] - m.v[j];
+    for (i, a) in rows.iter().enumerate() {
+        for (j, b) in cols.iter().enumerate() {
+            let slack = cost(a, b) - m.u[i] - m.v[j];
             if slack < -tol * scale {
                 return false;
             }
