@@ -49,7 +49,95 @@ pub fn solve(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<Matching> {
     let mut remaining: Vec<usize> = Vec::with_capacity(n);
     let mut sr: Vec<usize> = Vec::with_capacity(n);
     let mut sc: Vec<usize> = Vec::with_capacity(n);
-    for cur in 0..n {
+    // Column reduction (Jonker and Volgenant): each column's dual is its
+    // smallest cost, and a column takes its nearest row if that row is
+    // still free. The duals stay feasible (u = 0, v_j = min_i c(i, j)) and
+    // matched pairs tight, so only the rows left free need a search.
+    for j in (0..n).rev() {
+        let b = &cols[j];
+        let mut best = (f64::INFINITY, usize::MAX);
+        for (i, a) in rows.iter().enumerate() {
+            let c = cost(a, b);
+            // Ties to a free row, then the lower index.
+            if c < best.0 || (c == best.0 && col4row[i] == usize::MAX && col4row[best.1] != usize::MAX) {
+                best = (c, i);
+            }
+        }
+        v[j] = best.0;
+        if col4row[best.1] == usize::MAX {
+            col4row[best.1] = j;
+            row4col[j] = best.1;
+        }
+    }
+    let mut free: Vec<usize> = (0..n).filter(|&i| col4row[i] == usize::MAX).collect();
+    // Augmenting row reduction (JV), twice over the free rows: a free row
+    // takes the column of its smallest reduced cost, lowering that column's
+    // dual to the row's second smallest; the row it displaces is free again.
+    // Chains of displacements can grow long on dense random instances; past
+    // a budget of n row steps the rest is left to the searches below.
+    let mut budget = n;
+    for _ in 0..2 {
+        let mut k = 0;
+        let mut next = Vec::with_capacity(free.len());
+        while k < free.len() {
+            if budget == 0 {
+                next.extend_from_slice(&free[k..]);
+                break;
+            }
+            budget -= 1;
+            let i = free[k];
+            k += 1;
+            let a = &rows[i];
+            let (mut umin, mut j1) = (f64::INFINITY, usize::MAX);
+            let (mut usub, mut j2) = (f64::INFINITY, usize::MAX);
+            for (j, b) in cols.iter().enumerate() {
+                let h = cost(a, b) - v[j];
+                if h < usub {
+                    if h >= umin {
+                        usub = h;
+                        j2 = j;
+                    } else {
+                        usub = umin;
+                        j2 = j1;
+                        umin = h;
+                        j1 = j;
+                    }
+                }
+            }
+            if j1 == usize::MAX {
+                return None;
+            }
+            let mut i0 = row4col[j1];
+            let lowered = umin < usub;
+            if lowered {
+                v[j1] -= usub - umin;
+            } else if i0 != usize::MAX && j2 != usize::MAX {
+                // A tie: take the second column instead, if that frees no row.
+                j1 = j2;
+                i0 = row4col[j2];
+            }
+            col4row[i] = j1;
+            row4col[j1] = i;
+            if i0 != usize::MAX {
+                col4row[i0] = usize::MAX;
+                if lowered {
+                    // Try the displaced row again at once.
+                    k -= 1;
+                    free[k] = i0;
+                } else {
+                    next.push(i0);
+                }
+            }
+        }
+        free = next;
+    }
+    // Row duals that make every matched pair tight; free rows start at 0
+    // (every reduced cost c − v is ≥ 0).
+    for (i, a) in rows.iter().enumerate() {
+        let j = col4row[i];
+        u[i] = if j == usize::MAX { 0.0 } else { cost(a, &cols[j]) - v[j] };
+    }
+    for cur in free {
         // Dijkstra from row `cur` to the nearest free column.
         shortest.fill(f64::INFINITY);
         remaining.clear();
@@ -202,6 +290,23 @@ mod tests {
         let a = points(100, 9, 20.0);
         let m = solve(&a, &a).unwrap();
         assert_eq!(m.cost, 0.0);
+    }
+
+    #[test]
+    fn certified_on_near_identity_hand_overs() {
+        // Consecutive frames: every goal near one vehicle, with crossings.
+        let a = points(400, 21, 30.0);
+        let mut r = Rng::new(22, 0);
+        let b: Vec<[f64; 3]> = a.iter().map(|p| p.map(|x| x + (r.next_f64() - 0.5) * 3.0)).collect();
+        let m = solve(&a, &b).unwrap();
+        assert!(is_certified(&a, &b, &m, 1e-9));
+        // Grid points: many equal costs.
+        let g: Vec<[f64; 3]> =
+            (0..125).map(|k| [f64::from(k % 5), f64::from((k / 5) % 5), f64::from(k / 25)]).collect();
+        let h: Vec<[f64; 3]> = g.iter().map(|p| [p[0] + 0.5, p[1], p[2]]).collect();
+        let m = solve(&g, &h).unwrap();
+        assert!(is_certified(&g, &h, &m, 1e-9));
+        assert!((m.cost - 125.0 * 0.25).abs() < 1e-9, "{}", m.cost);
     }
 
     #[test]
