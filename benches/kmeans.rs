@@ -8,7 +8,9 @@
 //! figures as JSON, for `benches/kmeans_vs_sklearn.py` to run scikit-learn
 //! on the same data in the same run.
 
-use std::io::Write as _;
+mod common;
+
+use common::{dump_dir, write_f64s};
 use std::time::Instant;
 
 use showc::goals::kmeans::{Stop, Update, lloyd};
@@ -40,19 +42,9 @@ fn init(points: &[[f64; 3]], k: usize, seed: u64) -> Vec<[f64; 3]> {
     idx[..k].iter().map(|&i| points[i]).collect()
 }
 
-fn write_f64s(path: &std::path::Path, rows: &[[f64; 3]]) -> std::io::Result<()> {
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    for r in rows {
-        for x in r {
-            f.write_all(&x.to_le_bytes())?;
-        }
-    }
-    f.flush()
-}
-
 fn main() -> std::io::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    let dump = args.iter().position(|a| a == "--dump").and_then(|i| args.get(i + 1)).map(std::path::PathBuf::from);
+    let dump = dump_dir();
     let quick = args.iter().any(|a| a == "--quick");
     let iterations = 30;
     let repeats = if quick { 1 } else { 5 };

@@ -6,7 +6,9 @@
 //! `-- --dump DIR` also writes the instances (little-endian f64, row-major)
 //! and our figures for `benches/lsap_vs_scipy.py`.
 
-use std::io::Write as _;
+mod common;
+
+use common::{dump_dir, write_f64s};
 use std::time::Instant;
 
 use showc::assign::lsap;
@@ -23,19 +25,8 @@ fn gauss(rng: &mut Rng) -> f64 {
     (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
 }
 
-fn write_f64s(path: &std::path::Path, rows: &[[f64; 3]]) -> std::io::Result<()> {
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    for r in rows {
-        for x in r {
-            f.write_all(&x.to_le_bytes())?;
-        }
-    }
-    f.flush()
-}
-
 fn main() -> std::io::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
-    let dump = args.iter().position(|a| a == "--dump").and_then(|i| args.get(i + 1)).map(std::path::PathBuf::from);
+    let dump = dump_dir();
     let mut out = vec![];
     println!("{:>12} {:>6} {:>10} {:>22}", "case", "N", "seconds", "cost");
     for kind in ["random", "consecutive"] {

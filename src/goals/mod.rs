@@ -18,6 +18,8 @@ pub mod kmeans;
 pub mod sample;
 pub mod viewpoint;
 
+use std::sync::Arc;
+
 use miette::Diagnostic;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -157,6 +159,12 @@ pub struct FrameGoals {
     /// where the full move would bring goals closer than the separation);
     /// `None` without a viewpoint optimisation.
     pub viewpoint_blend: Option<f64>,
+    /// The smallest distance between two goals, m (`None` for a morph
+    /// frame or a single goal).
+    pub min_spacing: Option<f64>,
+    /// One goal of the closest pair.
+    #[serde(skip)]
+    closest: Option<usize>,
     /// Coverage costs.
     pub coverage: Coverage,
 }
@@ -176,7 +184,8 @@ pub struct Goals {
 #[derive(Clone, Debug)]
 struct SceneGoals {
     actors: Vec<Actor>,
-    set: PointSet,
+    /// The points, shared by the frames that show the same shapes.
+    set: Arc<PointSet>,
     /// The volumetric goals G0.
     g0: Vec<[f64; 3]>,
     /// Each goal's part (majority of its cluster).
@@ -359,7 +368,7 @@ fn scene_goals(
             return Ok(SceneGoals { start: Start::Same, iterations: 0, view_init: None, view: None, ..p.clone() });
         }
     }
-    let set = sample::sample(actors, s.target * n, s.pitch, files).map_err(|e| match e {
+    let set = sample::sample(actors, s.target * n, s.pitch, files).map(Arc::new).map_err(|e| match e {
         sample::SampleError::File { path, reason, actor } => {
             Box::new(GoalError::File { path, reason, span: actors.get(actor).map(|a| a.span).unwrap_or_default() })
         }
@@ -400,11 +409,13 @@ fn scene_goals(
     };
     let mut c = lloyd(&set.points, init, Update::Mean, s.stop);
     let mut start = start;
-    if start == Start::Previous {
-        // The shapes changed, not only moved: the previous goals may be a
-        // poor start (a ball's goals for a flat logo). Seed afresh too, keep
-        // the better, and order a fresh result like the previous goals so
-        // that goal i stays the same vehicle's as far as it can.
+    let restructured = prev.is_some_and(|p| !same_structure(&p.actors, actors));
+    if start == Start::Previous && restructured {
+        // Other shapes, not the same ones with other parameters: the
+        // previous goals may be a poor start (a ball's goals for a flat
+        // logo). Seed afresh too, keep the better, and order a fresh result
+        // like the previous goals so that goal i stays the same vehicle's as
+        // far as it can.
         let fresh = lloyd(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, s.stop);
         if fresh.inertia < c.inertia * 0.98 {
             if let Some(p) = prev {
@@ -427,6 +438,31 @@ fn scene_goals(
         view_init,
         view: None,
     })
+}
+
+/// Whether two scenes show the same shapes up to their numbers (a stride,
+/// a radius, a placement): the same actors, the same tree of primitives and
+/// transforms, the same text and files.
+fn same_structure(a: &[Actor], b: &[Actor]) -> bool {
+    fn shape(x: &Shape, y: &Shape) -> bool {
+        if std::mem::discriminant(x) != std::mem::discriminant(y) {
+            return false;
+        }
+        match (x, y) {
+            (Shape::Union(p), Shape::Union(q)) => p.len() == q.len() && p.iter().zip(q).all(|(p, q)| shape(p, q)),
+            (Shape::Translate { shape: p, .. }, Shape::Translate { shape: q, .. })
+            | (Shape::Rotate { shape: p, .. }, Shape::Rotate { shape: q, .. })
+            | (Shape::Scale { shape: p, .. }, Shape::Scale { shape: q, .. })
+            | (Shape::Colour { shape: p, .. }, Shape::Colour { shape: q, .. })
+            | (Shape::Dark(p), Shape::Dark(q)) => shape(p, q),
+            (Shape::Text { text: p, .. }, Shape::Text { text: q, .. }) => p == q,
+            (Shape::Svg { path: p, .. }, Shape::Svg { path: q, .. })
+            | (Shape::Mesh { path: p, .. }, Shape::Mesh { path: q, .. }) => p == q,
+            (Shape::Polygon { points: p }, Shape::Polygon { points: q }) => p.len() == q.len(),
+            _ => true,
+        }
+    }
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.name == y.name && shape(&x.shape, &y.shape))
 }
 
 /// An order of `new` following `old`: goal i of the result is near goal
@@ -602,8 +638,11 @@ fn bbox(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
     (lo, hi)
 }
 
+/// Two goals and their distance, m.
+type Pair = (f64, usize, usize);
+
 /// The smallest distance between two goals, and the two.
-fn closest_pair(goals: &[[f64; 3]]) -> Option<(f64, usize, usize)> {
+fn closest_pair(goals: &[[f64; 3]]) -> Option<Pair> {
     if goals.len() < 2 {
         return None;
     }
@@ -632,7 +671,7 @@ fn check_fits(
     errors: &mut Vec<GoalError>,
 ) {
     let min_sep = s.min_separation;
-    let Some((d, i, _)) = closest_pair(&fg.positions) else { return };
+    let (Some(d), Some(i)) = (fg.min_spacing, fg.closest) else { return };
     // A little slack for rounding.
     if d >= min_sep * 0.999 {
         return;
@@ -746,15 +785,18 @@ fn finish(
     let mut positions = sg.g0.clone();
     let mut viewpoint_iterations = 0;
     let mut blend = None;
+    let mut closest = None;
     if let (Some(v), Some(plane)) = (primary, plane.as_ref()) {
         if let Some(c_hat) = v.weight {
             let o = viewpoint::optimise(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, s.stop);
             viewpoint_iterations = o.clustering.iterations;
-            let (safe, lambda) = keep_apart(&sg.g0, &o.goals, s.min_separation);
+            let (safe, lambda, pair) = keep_apart(&sg.g0, &o.goals, s.min_separation);
             positions = safe;
             blend = Some(lambda);
+            closest = Some(pair);
         }
     }
+    let closest = closest.unwrap_or_else(|| closest_pair(&positions));
     let view_costs: Vec<ViewCost> = views
         .iter()
         .filter_map(|v| {
@@ -781,6 +823,8 @@ fn finish(
         kmeans_iterations: sg.iterations,
         viewpoint_iterations,
         viewpoint_blend: blend,
+        min_spacing: closest.map(|(d, _, _)| d),
+        closest: closest.map(|(_, i, _)| i),
         coverage,
     }
 }
@@ -791,27 +835,37 @@ fn finish(
 /// image plane and back to their depth can bring two goals closer in 3-D
 /// than the volumetric coverage had them; a show must not fly them so.
 /// When G0 itself is too dense, λ = 1 (the check reports the shape).
-fn keep_apart(g0: &[[f64; 3]], opt: &[[f64; 3]], min_sep: f64) -> (Vec<[f64; 3]>, f64) {
+fn keep_apart(g0: &[[f64; 3]], opt: &[[f64; 3]], min_sep: f64) -> (Vec<[f64; 3]>, f64, Option<Pair>) {
     let at = |l: f64| -> Vec<[f64; 3]> {
         g0.iter()
             .zip(opt)
             .map(|(a, b)| [a[0] + l * (b[0] - a[0]), a[1] + l * (b[1] - a[1]), a[2] + l * (b[2] - a[2])])
             .collect()
     };
-    let apart = |g: &[[f64; 3]]| closest_pair(g).is_none_or(|(d, _, _)| d >= min_sep);
-    if apart(opt) || !apart(g0) {
-        return (opt.to_vec(), 1.0);
+    let apart = |pair: &Option<Pair>| pair.is_none_or(|(d, _, _)| d >= min_sep);
+    let full = closest_pair(opt);
+    if apart(&full) {
+        return (opt.to_vec(), 1.0, full);
     }
+    let start = closest_pair(g0);
+    if !apart(&start) {
+        return (opt.to_vec(), 1.0, full);
+    }
+    // Bisection on λ; `best` is the last blend found apart, with its pair.
     let (mut lo, mut hi) = (0.0, 1.0);
+    let mut best = (g0.to_vec(), start);
     for _ in 0..8 {
         let mid = f64::midpoint(lo, hi);
-        if apart(&at(mid)) {
+        let g = at(mid);
+        let pair = closest_pair(&g);
+        if apart(&pair) {
             lo = mid;
+            best = (g, pair);
         } else {
             hi = mid;
         }
     }
-    (at(lo), lo)
+    (best.0, lo, best.1)
 }
 
 /// A morph frame: each goal between its place in the earlier keyframe and
@@ -844,6 +898,8 @@ fn morph(f: &ir::Frame, a: &FrameGoals, b: &FrameGoals, alpha: f64) -> FrameGoal
         kmeans_iterations: 0,
         viewpoint_iterations: 0,
         viewpoint_blend: None,
+        min_spacing: None,
+        closest: None,
         coverage: Coverage {
             cost_3d: None,
             cost_2d: None,
