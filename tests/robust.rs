@@ -1,4 +1,4 @@
-//! Robustness of the front end (`showc::driver::compile_bytes`): whatever
+//! Robustness of the front end (and of the passes behind it) (`showc::driver::compile_bytes`): whatever
 //! the bytes, it returns, without a panic or a stack overflow, and what it
 //! says holds together (see `fuzz/src/lib.rs`, the body shared with the
 //! cargo-fuzz target): every error has a code and a primary span inside a
@@ -499,6 +499,37 @@ proptest! {
         let s = &seeds[seed.index(seeds.len())];
         let bytes = apply(&s.text, &mutations);
         run(&s.name, &bytes, Some(s.dir.clone())).map_err(TestCaseError::fail)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(config(600))]
+
+    /// The passes after lowering take user input too (shapes, sizes,
+    /// counts, weights): a mutated show that lowers goes through them, and
+    /// they report or succeed, with finite goals, never a panic. Fleets and
+    /// timelines are kept small so the cases stay fast.
+    #[test]
+    fn mutated_shows_through_the_passes(seed in any::<Index>(), mutations in prop::collection::vec(mutation(), 1..4)) {
+        let seeds = seeds();
+        prop_assume!(!seeds.is_empty());
+        let s = &seeds[seed.index(seeds.len())];
+        let bytes = apply(&s.text, &mutations);
+        let mut c = run(&s.name, &bytes, Some(s.dir.clone())).map_err(TestCaseError::fail)?;
+        let small = c.ir.as_ref().is_some_and(|ir| ir.fleet.count <= 60 && ir.timeline.frames.len() <= 120);
+        if !small {
+            // Most mutations do not lower: nothing reaches the passes.
+            return Ok(());
+        }
+        let passes = driver::run_passes(&mut c, "viewpoint");
+        for code in c.diags.codes() {
+            prop_assert!(code.starts_with("showc::"), "a diagnostic without a code: {code:?}");
+        }
+        if let Some(g) = passes.goals {
+            for f in &g.frames {
+                prop_assert!(f.positions.iter().flatten().all(|x| x.is_finite()), "frame {}", f.frame);
+            }
+        }
     }
 }
 
