@@ -1,6 +1,6 @@
-//! Robustness of the front end (and of the passes behind it) (`showc::driver::compile_bytes`): whatever
-//! the bytes, it returns, without a panic or a stack overflow, and what it
-//! says holds together (see `fuzz/src/lib.rs`, the body shared with the
+//! Robustness of the front end (`showc::driver::compile_bytes`) and of the
+//! passes behind it: whatever the bytes, it returns, without a panic or a
+//! stack overflow, and what it says holds together (see `fuzz/src/lib.rs`, the body shared with the
 //! cargo-fuzz target): every error has a code and a primary span inside a
 //! file, and a text that compiles formats idempotently to a text that
 //! compiles to the same IR.

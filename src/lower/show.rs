@@ -130,7 +130,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
     let timeline = timeline::lower_timeline(ev, show, &keyframes, period, n);
 
     // The show's `let`s are in scope in every settings block.
-    let sampling = sampling(ev, settings.get("sampling").map(|s| s.0));
+    let sampling = sampling(ev, settings.get("sampling").map(|s| s.0), n);
     let spline = spline(ev, settings.get("spline").map(|s| s.0));
     let simulation = simulation(ev, settings.get("simulation").map(|s| s.0), n);
     let output = output(ev, settings.get("output").map(|s| s.0));
@@ -508,13 +508,19 @@ fn fence(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<Fence> {
     Some(Fence { points, span: e.span })
 }
 
-fn sampling(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> Sampling {
+/// The most points one frame may be sampled into: beyond this a frame's
+/// point set alone takes more than a gigabyte.
+pub const MAX_FRAME_POINTS: u64 = 40_000_000;
+
+fn sampling(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Sampling {
     let mut s = Sampling { points_per_vehicle: 100, seed: 1, max_iterations: 100, tolerance: 1e-6 };
     let Some(b) = block else { return s };
     let p = Props::new(ev, "sampling", b, &["points_per_vehicle", "seed", "max_iterations", "tolerance"], &[]);
+    // Points per vehicle times the fleet is what one frame holds.
+    let most = (MAX_FRAME_POINTS / (n.max(1) as u64)).clamp(1, 100_000);
     #[allow(clippy::cast_possible_truncation)]
     {
-        s.points_per_vehicle = p.count(ev, "points_per_vehicle", 1, 100_000, 100) as usize;
+        s.points_per_vehicle = p.count(ev, "points_per_vehicle", 1, most, 100.min(most)) as usize;
         s.max_iterations = p.count(ev, "max_iterations", 1, 100_000, 100) as usize;
     }
     s.seed = p.count(ev, "seed", 0, u64::from(u32::MAX), 1);
