@@ -24,7 +24,7 @@ fn label(w: Option<f64>) -> String {
 }
 
 fn figure(s: &Study, other: [f64; 3], caption: &str) -> String {
-    let Some(plane) = s.plane else { return String::new() };
+    let plane = s.plane;
     // Another angle: an orthographic view along `other`.
     let side = goals::viewpoint::ViewPlane::new(&s.sample, {
         let c = plane.centre;

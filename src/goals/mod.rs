@@ -938,7 +938,7 @@ pub struct Study {
     pub sample: Vec<[f64; 3]>,
     /// The viewpoint's image plane.
     #[serde(skip)]
-    pub plane: Option<ViewPlane>,
+    pub plane: ViewPlane,
 }
 
 /// One weight of a [`Study`].
@@ -986,5 +986,5 @@ pub fn study(show: &ir::Show, weights: &[Option<f64>]) -> Option<Study> {
             }
         })
         .collect();
-    Some(Study { points: set.points.len(), goals: n, rows, sample: set.points, plane: Some(plane) })
+    Some(Study { points: set.points.len(), goals: n, rows, sample: set.points, plane })
 }
