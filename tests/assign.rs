@@ -6,6 +6,7 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use showc::assign::lsap::{is_certified, solve};
+use showc::geom::affine::dist2;
 use showc::rng::Rng;
 
 fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {
@@ -13,14 +14,10 @@ fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {
     (0..n).map(|_| [r.next_f64() * side, r.next_f64() * side, r.next_f64() * side]).collect()
 }
 
-fn sq(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
-}
-
 /// The optimal cost by the independent solver, from the dense matrix.
 fn reference(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     let n = a.len();
-    let cost: Vec<f64> = a.iter().flat_map(|p| b.iter().map(move |q| sq(p, q))).collect();
+    let cost: Vec<f64> = a.iter().flat_map(|p| b.iter().map(move |q| dist2(*p, *q))).collect();
     lsap::get_assigned_cost(n, n, &cost, false).unwrap()
 }
 
