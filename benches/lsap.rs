@@ -1,17 +1,21 @@
 //! Assignment benchmark: squared distances between random points in a 50 m
 //! cube (N = 1000, 2000, 5000), and consecutive frames (B = A + Gaussian
-//! noise of 1 m), solved exactly.
+//! noise of 1 m), solved exactly; and a re-plan: the consecutive-frame
+//! problem again with the vehicles 10 cm off, warm-started from its first
+//! solution (matching and duals), against which "resolve cold" compares.
 //!
-//! `cargo bench --bench lsap` prints the time and the optimal cost;
-//! `-- --dump DIR` also writes the instances (little-endian f64, row-major)
-//! and our figures for `benches/lsap_vs_scipy.py`.
+//! `cargo bench --bench lsap` prints the time, the optimal cost and what
+//! the solve did; `-- --dump DIR` also writes the instances (little-endian
+//! f64, row-major) and our figures for `benches/lsap_vs_scipy.py`;
+//! `-- --large` solves N = 10,000 alone and prints the process's peak
+//! memory (run it by itself: the peak is the process's).
 
 mod common;
 
 use common::{dump_dir, write_f64s};
 use std::time::Instant;
 
-use showc::assign::lsap;
+use showc::assign::lsap::{self, Warm};
 use showc::rng::Rng;
 
 fn cube(n: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
@@ -25,30 +29,67 @@ fn gauss(rng: &mut Rng) -> f64 {
     (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
 }
 
+fn noisy(a: &[[f64; 3]], rng: &mut Rng) -> Vec<[f64; 3]> {
+    a.iter().map(|p| [p[0] + gauss(rng), p[1] + gauss(rng), p[2] + gauss(rng)]).collect()
+}
+
+/// The process's peak resident memory, MB (Linux; 0 elsewhere).
+fn peak_mb() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let kb = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .unwrap_or(0.0);
+    kb / 1024.0
+}
+
 fn main() -> std::io::Result<()> {
     let dump = dump_dir();
+    let large = std::env::args().any(|a| a == "--large");
+    let sizes: &[usize] = if large { &[10_000] } else { &[1000, 2000, 5000] };
     let mut out = vec![];
-    println!("{:>12} {:>6} {:>10} {:>22}", "case", "N", "seconds", "cost");
-    for kind in ["random", "consecutive"] {
-        for n in [1000usize, 2000, 5000] {
+    println!(
+        "{:>12} {:>6} {:>10} {:>22} {:>8} {:>8} {:>14}",
+        "case", "N", "seconds", "cost", "early", "searches", "scanned"
+    );
+    for kind in ["random", "consecutive", "resolve"] {
+        for &n in sizes {
             let mut rng = Rng::new(11, n as u64);
             let a = cube(n, &mut rng);
-            let b = if kind == "random" {
-                cube(n, &mut rng)
+            let b = if kind == "random" { cube(n, &mut rng) } else { noisy(&a, &mut rng) };
+            // A re-plan: the consecutive-frame hand-over solved, then the
+            // vehicles found 10 cm off their planned positions; solved again
+            // from the first solution (its matching and duals).
+            let (rows, prev) = if kind == "resolve" {
+                let prev = lsap::solve(&a, &b).unwrap_or_else(|| std::process::exit(3));
+                let mut r = Rng::new(12, n as u64);
+                (a.iter().map(|p| p.map(|x| x + 0.1 * gauss(&mut r))).collect(), Some(prev))
             } else {
-                a.iter().map(|p| [p[0] + gauss(&mut rng), p[1] + gauss(&mut rng), p[2] + gauss(&mut rng)]).collect()
+                (a.clone(), None)
             };
+            let cols = b;
             let t = Instant::now();
-            let m = lsap::solve(&a, &b).unwrap_or_else(|| std::process::exit(3));
+            let solved = match &prev {
+                Some(p) => lsap::solve_warm(&rows, &cols, Warm { goal: &p.goal, v: Some(&p.v) }),
+                None => lsap::solve_stats(&rows, &cols, &[]),
+            };
+            let (m, st) = solved.unwrap_or_else(|| std::process::exit(3));
             let secs = t.elapsed().as_secs_f64();
-            println!("{kind:>12} {n:>6} {secs:>10.4} {:>22.12e}", m.cost);
+            println!(
+                "{kind:>12} {n:>6} {secs:>10.4} {:>22.12e} {:>8} {:>8} {:>14}",
+                m.cost, st.matched_early, st.searches, st.scanned
+            );
             out.push(format!("{{\"case\": \"{kind}\", \"n\": {n}, \"seconds\": {secs}, \"cost\": {:e}}}", m.cost));
             if let Some(dir) = &dump {
                 std::fs::create_dir_all(dir)?;
-                write_f64s(&dir.join(format!("{kind}_{n}_a.f64")), &a)?;
-                write_f64s(&dir.join(format!("{kind}_{n}_b.f64")), &b)?;
+                write_f64s(&dir.join(format!("{kind}_{n}_a.f64")), &rows)?;
+                write_f64s(&dir.join(format!("{kind}_{n}_b.f64")), &cols)?;
             }
         }
+    }
+    if large {
+        println!("peak memory: {:.1} MB", peak_mb());
     }
     if let Some(dir) = &dump {
         std::fs::write(dir.join("showc.json"), format!("[{}]\n", out.join(",\n")))?;

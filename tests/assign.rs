@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-use showc::assign::lsap::{is_certified, solve};
+use showc::assign::lsap::{Warm, is_certified, is_certified_with, solve, solve_warm, solve_with};
 use showc::geom::affine::dist2;
 use showc::rng::Rng;
 
@@ -16,9 +16,58 @@ fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {
 
 /// The optimal cost by the independent solver, from the dense matrix.
 fn reference(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    let n = a.len();
-    let cost: Vec<f64> = a.iter().flat_map(|p| b.iter().map(move |q| dist2(*p, *q))).collect();
-    lsap::get_assigned_cost(n, n, &cost, false).unwrap()
+    reference_with(a, b, &[])
+}
+
+/// The same with column offsets, and as many columns as `b` has.
+fn reference_with(a: &[[f64; 3]], b: &[[f64; 3]], off: &[f64]) -> f64 {
+    let cost: Vec<f64> = a
+        .iter()
+        .flat_map(|p| b.iter().enumerate().map(move |(j, q)| dist2(*p, *q) + off.get(j).copied().unwrap_or(0.0)))
+        .collect();
+    lsap::get_assigned_cost(a.len(), b.len(), &cost, false).unwrap()
+}
+
+/// A matching's cost with the offsets of its columns.
+fn with_offsets(m: &showc::assign::lsap::Matching, off: &[f64]) -> f64 {
+    m.cost + m.goal.iter().map(|&j| off.get(j).copied().unwrap_or(0.0)).sum::<f64>()
+}
+
+#[test]
+fn rectangular_with_offsets_same_optimum_as_an_independent_solver() {
+    // Fewer goals than vehicles, each vehicle with what it costs to stay
+    // out (the assignment pass's spares): the rows are the goals.
+    for (rows, cols, seed) in [(1, 3, 1), (10, 10, 2), (40, 57, 3), (150, 200, 4), (300, 500, 5)] {
+        let a = points(rows, seed, 50.0);
+        let b = points(cols, seed + 1000, 50.0);
+        let mut r = Rng::new(seed, 5);
+        let off: Vec<f64> = (0..cols).map(|_| -400.0 * r.next_f64()).collect();
+        for o in [&[][..], &off[..]] {
+            let m = solve_with(&a, &b, o).unwrap();
+            let want = reference_with(&a, &b, o);
+            let got = with_offsets(&m, o);
+            assert!((got - want).abs() <= 1e-9 * want.abs().max(1e-12), "{rows}×{cols}: {got} vs {want}");
+            assert!(is_certified_with(&a, &b, o, &m, 1e-9), "{rows}×{cols}");
+        }
+    }
+}
+
+#[test]
+fn warm_starts_reach_the_same_optimum() {
+    for (n, seed) in [(50, 1), (300, 2)] {
+        let a = points(n, seed, 50.0);
+        let mut r = Rng::new(seed, 7);
+        let b: Vec<[f64; 3]> = a.iter().map(|p| p.map(|x| x + (r.next_f64() - 0.5) * 4.0)).collect();
+        let first = solve(&a, &b).unwrap();
+        let moved: Vec<[f64; 3]> = a.iter().map(|p| p.map(|x| x + (r.next_f64() - 0.5) * 0.5)).collect();
+        let want = reference(&moved, &b);
+        let identity: Vec<usize> = (0..n).collect();
+        for warm in [Warm { goal: &first.goal, v: Some(&first.v) }, Warm { goal: &identity, v: None }] {
+            let (m, _) = solve_warm(&moved, &b, warm).unwrap();
+            assert!((m.cost - want).abs() <= 1e-9 * want, "n = {n}: {} vs {want}", m.cost);
+            assert!(is_certified(&moved, &b, &m, 1e-9));
+        }
+    }
 }
 
 #[test]
@@ -68,5 +117,11 @@ proptest! {
         let m = solve(&a, &b).unwrap();
         prop_assert_eq!(m.goal.len(), n);
         prop_assert!(is_certified(&a, &b, &m, 1e-9));
+        // Rectangular, with offsets: distinct columns, certified.
+        let wide: Vec<[f64; 3]> = b.iter().chain(&a).copied().collect();
+        let off: Vec<f64> = (0..wide.len()).map(|j| -side * side * ((j * 7 + seed as usize) % 5) as f64).collect();
+        let m = solve_with(&a, &wide, &off).unwrap();
+        prop_assert_eq!(m.goal.len(), n);
+        prop_assert!(is_certified_with(&a, &wide, &off, &m, 1e-9));
     }
 }

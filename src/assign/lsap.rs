@@ -1,33 +1,66 @@
 //! The linear sum assignment problem on squared Euclidean distances: given
-//! points A (the vehicles' positions) and B (the goals), the one-to-one
-//! matching of every a to a distinct b that minimises Σ |a − b|².
+//! points A (rows) and B (columns, at least as many), the one-to-one
+//! matching of every a to a distinct b that minimises
+//! Σ |a − b|² + offset(b), where a column may carry an offset (what a
+//! vehicle gives up by drawing instead of parking, for instance).
 //!
 //! Shortest augmenting paths with dual potentials (the Jonker–Volgenant
-//! family, in the form of Crouse's algorithm): each row in turn is joined to
-//! the matching by a Dijkstra search over reduced costs, then the duals are
-//! updated so that every matched pair has reduced cost 0 and every other
-//! pair ≥ 0 — which is what proves the result optimal. Costs are computed
-//! from the coordinates when needed, never stored: memory is O(N), so a
-//! 10,000-vehicle hand-over needs kilobytes, not the 800 MB of a dense
-//! matrix.
+//! family, in the form of Crouse's algorithm): each free row in turn is
+//! joined to the matching by a Dijkstra search over reduced costs, then the
+//! duals are updated so that every matched pair has reduced cost 0 and every
+//! other pair ≥ 0 — which is what proves the result optimal. Square problems
+//! start with JV's column reduction and augmenting row reduction; other
+//! problems, and warm starts, with a row reduction that keeps what the
+//! previous solution (or the nearest column) already gets right.
+//!
+//! Costs are computed from the coordinates when needed, never stored:
+//! memory is O(N), so a 10,000-vehicle hand-over needs a megabyte, not the
+//! 800 MB of a dense matrix. The columns are kept as structure-of-arrays in
+//! search order, so the inner loops run over contiguous memory and compile
+//! to vector instructions; a cost is |a|² + |b|² − 2a·b on coordinates
+//! centred on the problem, which keeps the cancellation small (relative
+//! error about 1e-15 of the problem's squared extent).
+
+use crate::goals::kdtree::KdTree;
+
+const NONE: u32 = u32::MAX;
 
 /// An optimal matching.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Matching {
-    /// `goal[i]`: the column (goal) of row (vehicle) i.
+    /// `goal[i]`: the column of row i.
     pub goal: Vec<usize>,
-    /// Σ |a_i − b_goal[i]|².
+    /// Σ |a_i − b_goal[i]|² (offsets not included).
     pub cost: f64,
     /// Row duals u and column duals v: u_i + v_j ≤ c(i, j) for every pair,
-    /// with equality on matched pairs (the certificate of optimality).
+    /// with equality on matched pairs, and v_j = 0 on columns left unmatched
+    /// (the certificate of optimality). c includes the column offsets.
     pub u: Vec<f64>,
     /// See `u`.
     pub v: Vec<f64>,
 }
 
-/// |a − b|²: `geom::affine::dist2`, by reference. The searches spend their
-/// time here, and this form measured 15–30 % faster in `benches/lsap.rs`
-/// than calling `dist2` (which takes the points by value).
+/// A previous solution to start from: a matching and its column duals.
+#[derive(Clone, Copy, Debug)]
+pub struct Warm<'a> {
+    /// The previous `goal` (one distinct column per row).
+    pub goal: &'a [usize],
+    /// The previous column duals, or `None` for all zero.
+    pub v: Option<&'a [f64]>,
+}
+
+/// What a solve did, for tests and benchmarks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Rows matched before the searches (by the reductions or the warm start).
+    pub matched_early: usize,
+    /// Dijkstra searches.
+    pub searches: usize,
+    /// Columns scanned over all searches.
+    pub scanned: usize,
+}
+
+/// |a − b|², computed directly (for reported costs and checks).
 #[inline]
 fn cost(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
@@ -38,178 +71,628 @@ fn cost(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 /// sizes differ or a coordinate is not finite.
 #[must_use]
 pub fn solve(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<Matching> {
-    let n = rows.len();
-    if cols.len() != n || rows.iter().chain(cols).flatten().any(|x| !x.is_finite()) {
+    if cols.len() != rows.len() {
         return None;
     }
-    let mut u = vec![0.0; n];
-    let mut v = vec![0.0; n];
-    // col4row[i]: the column of row i; row4col[j]: the row of column j.
-    let mut col4row = vec![usize::MAX; n];
-    let mut row4col = vec![usize::MAX; n];
-    let mut shortest = vec![f64::INFINITY; n];
-    let mut path = vec![usize::MAX; n];
-    let mut remaining: Vec<usize> = Vec::with_capacity(n);
-    let mut sr: Vec<usize> = Vec::with_capacity(n);
-    let mut sc: Vec<usize> = Vec::with_capacity(n);
-    // Column reduction (Jonker and Volgenant): each column's dual is its
-    // smallest cost, and a column takes its nearest row if that row is
-    // still free. The duals stay feasible (u = 0, v_j = min_i c(i, j)) and
-    // matched pairs tight, so only the rows left free need a search.
-    for j in (0..n).rev() {
-        let b = &cols[j];
-        let mut best = (f64::INFINITY, usize::MAX);
-        for (i, a) in rows.iter().enumerate() {
-            let c = cost(a, b);
-            // Ties to a free row, then the lower index.
-            if c < best.0 || (c == best.0 && col4row[i] == usize::MAX && col4row[best.1] != usize::MAX) {
-                best = (c, i);
+    Solver::new(rows, cols, None)?.run(None).map(|(m, _)| m)
+}
+
+/// Solves a problem with at least as many columns as rows, each column with
+/// an offset added to its costs (`offsets.len() == cols.len()`, or empty for
+/// none). `None` on bad sizes or values that are not finite.
+#[must_use]
+pub fn solve_with(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64]) -> Option<Matching> {
+    let off = if offsets.is_empty() { None } else { Some(offsets) };
+    Solver::new(rows, cols, off)?.run(None).map(|(m, _)| m)
+}
+
+/// Solves a square problem starting from a previous solution: the pairs of
+/// `warm` that are still optimal for the new costs (each row's cheapest
+/// column given the previous duals) are kept, and only the others searched.
+/// With the previous frame's matching and duals, a near-identity hand-over
+/// costs one pass over the pairs and a few short searches. A `warm` that is
+/// not a permutation of the right size is ignored.
+#[must_use]
+pub fn solve_warm(rows: &[[f64; 3]], cols: &[[f64; 3]], warm: Warm<'_>) -> Option<(Matching, Stats)> {
+    if cols.len() != rows.len() {
+        return None;
+    }
+    Solver::new(rows, cols, None)?.run(Some(warm))
+}
+
+/// [`solve`] or [`solve_with`], with what the solve did.
+#[must_use]
+pub fn solve_stats(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64]) -> Option<(Matching, Stats)> {
+    let off = if offsets.is_empty() { None } else { Some(offsets) };
+    Solver::new(rows, cols, off)?.run(None)
+}
+
+/// Lanes of the inner loops: independent minima that the compiler keeps in
+/// vector registers. Results do not depend on it (ties go to the first
+/// position whatever the lane).
+const LANES: usize = 4;
+
+/// The problem in search order.
+struct Solver<'a> {
+    rows: &'a [[f64; 3]],
+    cols: &'a [[f64; 3]],
+    offsets: Option<&'a [f64]>,
+    /// Rows, centred: x, y, z scaled by −2, and |a|².
+    rx: Vec<f64>,
+    ry: Vec<f64>,
+    rz: Vec<f64>,
+    rn: Vec<f64>,
+    /// Columns at search positions k, centred: x, y, z, and
+    /// w = |b|² + offset − v (v the column's dual).
+    cx: Vec<f64>,
+    cy: Vec<f64>,
+    cz: Vec<f64>,
+    w: Vec<f64>,
+    /// The column at position k, and the position of column j.
+    id: Vec<u32>,
+    pos: Vec<u32>,
+    /// |b|² + offset, by column (to recover v from w).
+    base: Vec<f64>,
+    u: Vec<f64>,
+    col4row: Vec<u32>,
+    row4col: Vec<u32>,
+}
+
+impl<'a> Solver<'a> {
+    fn new(rows: &'a [[f64; 3]], cols: &'a [[f64; 3]], offsets: Option<&'a [f64]>) -> Option<Self> {
+        let (m, n) = (rows.len(), cols.len());
+        if m > n || n >= NONE as usize || offsets.is_some_and(|o| o.len() != n) {
+            return None;
+        }
+        if rows.iter().chain(cols).flatten().chain(offsets.unwrap_or(&[])).any(|x| !x.is_finite()) {
+            return None;
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let count = (m + n).max(1) as f64;
+        let mut c = [0.0; 3];
+        for p in rows.iter().chain(cols) {
+            for d in 0..3 {
+                c[d] += p[d];
             }
         }
-        v[j] = best.0;
-        if col4row[best.1] == usize::MAX {
-            col4row[best.1] = j;
-            row4col[j] = best.1;
+        let c = c.map(|s| s / count);
+        let centred = |p: &[f64; 3]| [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+        let norm = |p: &[f64; 3]| p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+        let (mut rx, mut ry, mut rz, mut rn) =
+            (Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m));
+        for p in rows {
+            let q = centred(p);
+            rx.push(-2.0 * q[0]);
+            ry.push(-2.0 * q[1]);
+            rz.push(-2.0 * q[2]);
+            rn.push(norm(&q));
+        }
+        let (mut cx, mut cy, mut cz, mut base) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for (j, p) in cols.iter().enumerate() {
+            let q = centred(p);
+            cx.push(q[0]);
+            cy.push(q[1]);
+            cz.push(q[2]);
+            base.push(norm(&q) + offsets.map_or(0.0, |o| o[j]));
+        }
+        #[allow(clippy::cast_possible_truncation)]
+        let id: Vec<u32> = (0..n as u32).collect();
+        Some(Solver {
+            rows,
+            cols,
+            offsets,
+            rx,
+            ry,
+            rz,
+            rn,
+            cx,
+            cy,
+            cz,
+            w: base.clone(),
+            pos: id.clone(),
+            id,
+            base,
+            u: vec![0.0; m],
+            col4row: vec![NONE; m],
+            row4col: vec![NONE; n],
+        })
+    }
+
+    /// The reduced-cost kernel's row constants: (−2a, |a|²).
+    #[inline]
+    fn row(&self, i: usize) -> ([f64; 3], f64) {
+        ([self.rx[i], self.ry[i], self.rz[i]], self.rn[i])
+    }
+
+    fn run(mut self, warm: Option<Warm<'_>>) -> Option<(Matching, Stats)> {
+        let (m, n) = (self.rows.len(), self.cols.len());
+        let mut stats = Stats::default();
+        let mut free = match warm {
+            Some(w) if is_permutation(w.goal, n) && w.v.is_none_or(|v| v.len() == n) => self.warm_start(w),
+            _ if m == n && self.offsets.is_none() => {
+                self.column_reduction();
+                let free = (0..m).filter(|&i| self.col4row[i] == NONE).collect();
+                self.augmenting_row_reduction(free)
+            }
+            _ => self.row_reduction(),
+        };
+        stats.matched_early = m - free.len();
+        // Dijkstra from each free row to the nearest free column.
+        let mut shortest = vec![f64::INFINITY; n];
+        let mut path = vec![u64::MAX; n];
+        let mut sr: Vec<u32> = Vec::new();
+        free.sort_unstable();
+        for &cur in &free {
+            stats.searches += 1;
+            shortest.fill(f64::INFINITY);
+            sr.clear();
+            let mut rem = n;
+            let mut min_val = 0.0;
+            let mut i = cur;
+            let sink = loop {
+                sr.push(i);
+                let (a, an) = self.row(i as usize);
+                let b0 = min_val + an - self.u[i as usize];
+                let (lowest, k) = scan(
+                    b0,
+                    a,
+                    &self.cx[..rem],
+                    &self.cy[..rem],
+                    &self.cz[..rem],
+                    &self.w[..rem],
+                    &mut shortest[..rem],
+                    &mut path[..rem],
+                    u64::from(i),
+                );
+                stats.scanned += rem;
+                if k == usize::MAX || !lowest.is_finite() {
+                    return None;
+                }
+                min_val = lowest;
+                rem -= 1;
+                self.swap(k, rem, &mut shortest, &mut path);
+                let j = self.id[rem];
+                let r = self.row4col[j as usize];
+                if r == NONE {
+                    break j;
+                }
+                i = r;
+            };
+            // Duals: keep reduced costs ≥ 0, and 0 along the tree.
+            self.u[cur as usize] += min_val;
+            for &r in &sr {
+                if r != cur {
+                    let k = self.pos[self.col4row[r as usize] as usize] as usize;
+                    self.u[r as usize] += min_val - shortest[k];
+                }
+            }
+            for (w, s) in self.w[rem..].iter_mut().zip(&shortest[rem..]) {
+                *w += min_val - s;
+            }
+            // Augment along the path back to `cur`.
+            let mut j = sink;
+            loop {
+                #[allow(clippy::cast_possible_truncation)]
+                let r = path[self.pos[j as usize] as usize] as u32;
+                self.row4col[j as usize] = r;
+                let next = self.col4row[r as usize];
+                self.col4row[r as usize] = j;
+                if r == cur {
+                    break;
+                }
+                j = next;
+            }
+        }
+        let goal: Vec<usize> = self.col4row.iter().map(|&j| j as usize).collect();
+        let total = (0..m).map(|i| cost(&self.rows[i], &self.cols[goal[i]])).sum();
+        let mut v = vec![0.0; n];
+        for k in 0..n {
+            let j = self.id[k] as usize;
+            v[j] = self.base[j] - self.w[k];
+        }
+        // Centring moves no cost: u and v are the original problem's duals.
+        Some((Matching { goal, cost: total, u: self.u, v }, stats))
+    }
+
+    /// Swaps search positions `a` and `b` of every per-column array.
+    fn swap(&mut self, a: usize, b: usize, shortest: &mut [f64], path: &mut [u64]) {
+        if a == b {
+            return;
+        }
+        self.cx.swap(a, b);
+        self.cy.swap(a, b);
+        self.cz.swap(a, b);
+        self.w.swap(a, b);
+        self.id.swap(a, b);
+        shortest.swap(a, b);
+        path.swap(a, b);
+        #[allow(clippy::cast_possible_truncation)]
+        {
+            self.pos[self.id[a] as usize] = a as u32;
+            self.pos[self.id[b] as usize] = b as u32;
         }
     }
-    let mut free: Vec<usize> = (0..n).filter(|&i| col4row[i] == usize::MAX).collect();
-    // Augmenting row reduction (JV), twice over the free rows: a free row
-    // takes the column of its smallest reduced cost, lowering that column's
-    // dual to the row's second smallest; the row it displaces is free again.
-    // Chains of displacements can grow long on dense random instances; past
-    // a budget of n row steps the rest is left to the searches below.
-    let mut budget = n;
-    for _ in 0..2 {
-        let mut k = 0;
-        let mut next = Vec::with_capacity(free.len());
-        while k < free.len() {
-            if budget == 0 {
-                next.extend_from_slice(&free[k..]);
-                break;
+
+    fn assign(&mut self, i: usize, j: usize) {
+        #[allow(clippy::cast_possible_truncation)]
+        {
+            self.col4row[i] = j as u32;
+            self.row4col[j] = i as u32;
+        }
+    }
+
+    /// JV's column reduction: each column's dual is its smallest cost, and a
+    /// column takes its nearest row if that row is still free. The duals
+    /// stay feasible (u = 0, v_j = min_i c(i, j)) and matched pairs tight.
+    /// The nearest rows come from a k-d tree: O(N log N), not O(N²).
+    fn column_reduction(&mut self) {
+        let tree = KdTree::<3>::new(self.rows);
+        for j in (0..self.cols.len()).rev() {
+            let near = tree.nearest2(&self.cols[j]);
+            let i = near.first as usize;
+            let (a, an) = self.row(i);
+            // v_j = c(i, j) in the kernel's own arithmetic, so that the pair
+            // is tight to the last bit.
+            let k = self.pos[j] as usize;
+            let c = an + self.w[k] + a[0] * self.cx[k] + a[1] * self.cy[k] + a[2] * self.cz[k];
+            self.w[k] -= c;
+            if self.col4row[i] == NONE {
+                self.assign(i, j);
             }
-            budget -= 1;
-            let i = free[k];
-            k += 1;
-            let a = &rows[i];
-            let (mut umin, mut j1) = (f64::INFINITY, usize::MAX);
-            let (mut usub, mut j2) = (f64::INFINITY, usize::MAX);
-            for (j, b) in cols.iter().enumerate() {
-                let h = cost(a, b) - v[j];
-                if h < usub {
-                    if h >= umin {
-                        usub = h;
-                        j2 = j;
+        }
+    }
+
+    /// JV's augmenting row reduction, twice over the free rows: a free row
+    /// takes the column of its smallest reduced cost, lowering that
+    /// column's dual to the row's second smallest; the row it displaces is
+    /// free again. Chains of displacements can grow long on dense random
+    /// instances; past a budget of N row steps the rest is left to the
+    /// searches. Leaves u such that matched pairs are tight.
+    fn augmenting_row_reduction(&mut self, mut free: Vec<usize>) -> Vec<u32> {
+        let n = self.cols.len();
+        let mut budget = n;
+        for _ in 0..2 {
+            let mut k = 0;
+            let mut next = Vec::with_capacity(free.len());
+            while k < free.len() {
+                if budget == 0 {
+                    next.extend_from_slice(&free[k..]);
+                    break;
+                }
+                budget -= 1;
+                let i = free[k];
+                k += 1;
+                let (a, an) = self.row(i);
+                let two = two_smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w);
+                let Some((umin, k1)) = two.first else { continue };
+                let (usub, k2) = two.second.unwrap_or((f64::INFINITY, usize::MAX));
+                let mut k1 = k1;
+                let mut i0 = self.row4col[self.id[k1] as usize];
+                let lowered = umin < usub;
+                if lowered {
+                    self.w[k1] += usub - umin;
+                } else if i0 != NONE && k2 != usize::MAX {
+                    // A tie: take the second column instead, if that frees no row.
+                    k1 = k2;
+                    i0 = self.row4col[self.id[k2] as usize];
+                }
+                let j1 = self.id[k1] as usize;
+                self.assign(i, j1);
+                if i0 != NONE {
+                    self.col4row[i0 as usize] = NONE;
+                    if lowered {
+                        // Try the displaced row again at once.
+                        k -= 1;
+                        free[k] = i0 as usize;
                     } else {
-                        usub = umin;
-                        j2 = j1;
-                        umin = h;
-                        j1 = j;
+                        next.push(i0 as usize);
                     }
                 }
             }
-            if j1 == usize::MAX {
-                return None;
-            }
-            let mut i0 = row4col[j1];
-            let lowered = umin < usub;
-            if lowered {
-                v[j1] -= usub - umin;
-            } else if i0 != usize::MAX && j2 != usize::MAX {
-                // A tie: take the second column instead, if that frees no row.
-                j1 = j2;
-                i0 = row4col[j2];
-            }
-            col4row[i] = j1;
-            row4col[j1] = i;
-            if i0 != usize::MAX {
-                col4row[i0] = usize::MAX;
-                if lowered {
-                    // Try the displaced row again at once.
-                    k -= 1;
-                    free[k] = i0;
-                } else {
-                    next.push(i0);
-                }
-            }
+            free = next;
         }
-        free = next;
+        self.tighten_rows();
+        #[allow(clippy::cast_possible_truncation)]
+        free.into_iter().map(|i| i as u32).collect()
     }
-    // Row duals that make every matched pair tight; free rows start at 0
-    // (every reduced cost c − v is ≥ 0).
-    for (i, a) in rows.iter().enumerate() {
-        let j = col4row[i];
-        u[i] = if j == usize::MAX { 0.0 } else { cost(a, &cols[j]) - v[j] };
-    }
-    for cur in free {
-        // Dijkstra from row `cur` to the nearest free column.
-        shortest.fill(f64::INFINITY);
-        remaining.clear();
-        remaining.extend((0..n).rev());
-        sr.clear();
-        sc.clear();
-        let mut min_val = 0.0;
-        let mut i = cur;
-        let sink = loop {
-            sr.push(i);
-            let mut lowest = f64::INFINITY;
-            let mut index = usize::MAX;
-            let a = &rows[i];
-            let ui = u[i];
-            for (k, &j) in remaining.iter().enumerate() {
-                let r = min_val + cost(a, &cols[j]) - ui - v[j];
-                if r < shortest[j] {
-                    path[j] = i;
-                    shortest[j] = r;
-                }
-                // Prefer a free column on ties: the search ends sooner.
-                if shortest[j] < lowest || (shortest[j] == lowest && row4col[j] == usize::MAX) {
-                    lowest = shortest[j];
-                    index = k;
-                }
-            }
-            if index == usize::MAX || !lowest.is_finite() {
-                return None;
-            }
-            min_val = lowest;
-            let j = remaining.swap_remove(index);
-            sc.push(j);
-            if row4col[j] == usize::MAX {
-                break j;
-            }
-            i = row4col[j];
-        };
-        // Duals: keep reduced costs ≥ 0, and 0 along the tree.
-        u[cur] += min_val;
-        for &r in &sr {
-            if r != cur {
-                u[r] += min_val - shortest[col4row[r]];
-            }
-        }
-        for &j in &sc {
-            v[j] -= min_val - shortest[j];
-        }
-        // Augment along the path back to `cur`.
-        let mut j = sink;
-        loop {
-            let r = path[j];
-            row4col[j] = r;
-            let next = col4row[r];
-            col4row[r] = j;
-            if r == cur {
-                break;
-            }
-            j = next;
+
+    /// Row duals that make every matched pair tight; free rows keep 0 (the
+    /// column reduction made every c − v ≥ 0, and the row reduction only
+    /// lowered v).
+    fn tighten_rows(&mut self) {
+        for i in 0..self.rows.len() {
+            let (a, an) = self.row(i);
+            let j = self.col4row[i];
+            self.u[i] = if j == NONE {
+                0.0
+            } else {
+                let k = self.pos[j as usize] as usize;
+                an + self.w[k] + a[0] * self.cx[k] + a[1] * self.cy[k] + a[2] * self.cz[k]
+            };
         }
     }
-    let total = (0..n).map(|i| cost(&rows[i], &cols[col4row[i]])).sum();
-    Some(Matching { goal: col4row, cost: total, u, v })
+
+    /// Row reduction from v = 0: each row's dual is its smallest cost and it
+    /// takes that column if still free. Valid for rectangular problems (the
+    /// columns left unmatched keep v = 0). Without offsets the nearest
+    /// columns come from a k-d tree.
+    fn row_reduction(&mut self) -> Vec<u32> {
+        let m = self.rows.len();
+        let mut free = Vec::new();
+        let tree = self.offsets.is_none().then(|| KdTree::<3>::new(self.cols));
+        for i in 0..m {
+            let (a, an) = self.row(i);
+            let best = match &tree {
+                Some(t) => {
+                    let j = t.nearest2(&self.rows[i]).first as usize;
+                    let k = self.pos[j] as usize;
+                    Some((an + self.w[k] + a[0] * self.cx[k] + a[1] * self.cy[k] + a[2] * self.cz[k], k))
+                }
+                None => smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w),
+            };
+            let Some((h, k)) = best else { continue };
+            self.u[i] = h;
+            let j = self.id[k] as usize;
+            if self.row4col[j] == NONE {
+                self.assign(i, j);
+            } else {
+                #[allow(clippy::cast_possible_truncation)]
+                free.push(i as u32);
+            }
+        }
+        free
+    }
+
+    /// Starts from a previous matching and column duals: row duals from the
+    /// duals (each row's smallest reduced cost), keeping each previous pair
+    /// that attains it.
+    fn warm_start(&mut self, warm: Warm<'_>) -> Vec<u32> {
+        let m = self.rows.len();
+        if let Some(v) = warm.v {
+            for (j, vj) in v.iter().enumerate() {
+                let k = self.pos[j] as usize;
+                self.w[k] = self.base[j] - vj;
+            }
+        }
+        // With v = 0 and no offsets, a row's smallest reduced cost is its
+        // nearest column's cost: a k-d tree answers it.
+        let tree = (warm.v.is_none() && self.offsets.is_none()).then(|| KdTree::<3>::new(self.cols));
+        let mut free = Vec::new();
+        for i in 0..m {
+            let (a, an) = self.row(i);
+            let at = |s: &Self, k: usize| an + s.w[k] + a[0] * s.cx[k] + a[1] * s.cy[k] + a[2] * s.cz[k];
+            let best = match &tree {
+                Some(t) => {
+                    let near = t.nearest2(&self.rows[i]);
+                    let k = self.pos[near.first as usize] as usize;
+                    Some(at(self, k))
+                }
+                None => smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w).map(|(h, _)| h),
+            };
+            let Some(h) = best else { continue };
+            let g = warm.goal[i];
+            let kept = at(self, self.pos[g] as usize);
+            // Equal up to the rounding of the terms (v round-trips through
+            // w = |b|² − v): a pair that was tight stays kept.
+            if kept <= h + 1e-12 * (an + self.base[g].abs() + 1.0) {
+                self.u[i] = kept;
+                self.assign(i, g);
+            } else {
+                self.u[i] = h;
+                #[allow(clippy::cast_possible_truncation)]
+                free.push(i as u32);
+            }
+        }
+        free
+    }
 }
 
-/// Checks a matching's certificate: a permutation, u_i + v_j ≤ c(i, j) for
-/// every pair (to `tol` relative) and equality on matched pairs. O(N²).
+fn is_permutation(goal: &[usize], n: usize) -> bool {
+    let mut seen = vec![false; n];
+    goal.len() == n && goal.iter().all(|&j| j < n && !std::mem::replace(&mut seen[j], true))
+}
+
+/// `if m { a } else { b }` for an all-ones or all-zero mask, without a
+/// branch: the comparisons in the searches are unpredictable, and a
+/// mispredicted branch costs more than the whole step.
+#[inline(always)]
+fn pick(m: u64, a: f64, b: f64) -> f64 {
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
+/// The mask of `c`: all ones if true.
+#[inline(always)]
+fn mask(c: bool) -> u64 {
+    u64::from(c).wrapping_neg()
+}
+
+/// The reduced-cost term `an + w + a·c` at one column.
+#[inline(always)]
+fn term(an: f64, a: [f64; 3], x: f64, y: f64, z: f64, w: f64) -> f64 {
+    an + w + a[0] * x + a[1] * y + a[2] * z
+}
+
+/// Fixed-size lane views of `LANES`-long chunks (no bounds checks inside).
+#[inline(always)]
+fn lane(x: &[f64]) -> [f64; LANES] {
+    let mut out = [0.0; LANES];
+    out.copy_from_slice(x);
+    out
+}
+
+/// One Dijkstra step over the remaining columns: relaxes each column's
+/// label with `b0 + w + a·c` (the reduced cost through this row, plus the
+/// distance to it), records the row on improvement, and returns the smallest
+/// label and its first position. Branch-free, in lanes that compile to
+/// vector instructions.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn scan(
+    b0: f64,
+    a: [f64; 3],
+    cx: &[f64],
+    cy: &[f64],
+    cz: &[f64],
+    w: &[f64],
+    shortest: &mut [f64],
+    path: &mut [u64],
+    row: u64,
+) -> (f64, usize) {
+    let n = cx.len();
+    let full = n - n % LANES;
+    let mut best = [f64::INFINITY; LANES];
+    let mut at = [u64::MAX; LANES];
+    let mut index: [u64; LANES] = std::array::from_fn(|l| l as u64);
+    let cols = cx[..full]
+        .chunks_exact(LANES)
+        .zip(cy[..full].chunks_exact(LANES))
+        .zip(cz[..full].chunks_exact(LANES))
+        .zip(w[..full].chunks_exact(LANES));
+    let labels = shortest[..full].chunks_exact_mut(LANES).zip(path[..full].chunks_exact_mut(LANES));
+    for ((((x, y), z), w), (s, p)) in cols.zip(labels) {
+        let (x, y, z, w) = (lane(x), lane(y), lane(z), lane(w));
+        let mut sv = lane(s);
+        let mut pv = [0u64; LANES];
+        pv.copy_from_slice(p);
+        for l in 0..LANES {
+            let r = term(b0, a, x[l], y[l], z[l], w[l]);
+            let m = mask(r < sv[l]);
+            sv[l] = pick(m, r, sv[l]);
+            pv[l] = (row & m) | (pv[l] & !m);
+        }
+        // A new lowest label is rare after the first columns: a branch
+        // that predicts.
+        if sv.iter().zip(&best).any(|(s, b)| s < b) {
+            for l in 0..LANES {
+                if sv[l] < best[l] {
+                    best[l] = sv[l];
+                    at[l] = index[l];
+                }
+            }
+        }
+        for i in &mut index {
+            *i += LANES as u64;
+        }
+        s.copy_from_slice(&sv);
+        p.copy_from_slice(&pv);
+    }
+    for k in full..n {
+        let r = term(b0, a, cx[k], cy[k], cz[k], w[k]);
+        if r < shortest[k] {
+            shortest[k] = r;
+            path[k] = row;
+        }
+        let l = k % LANES;
+        if shortest[k] < best[l] {
+            best[l] = shortest[k];
+            at[l] = k as u64;
+        }
+    }
+    merge_lanes(&best, &at)
+}
+
+/// The smallest (value, position) over lanes: the lowest value, ties to the
+/// first position.
+#[inline]
+fn merge_lanes(best: &[f64; LANES], at: &[u64; LANES]) -> (f64, usize) {
+    let mut out = (f64::INFINITY, u64::MAX);
+    for l in 0..LANES {
+        if best[l] < out.0 || (best[l] == out.0 && at[l] < out.1) {
+            out = (best[l], at[l]);
+        }
+    }
+    #[allow(clippy::cast_possible_truncation)]
+    (out.0, if out.1 == u64::MAX { usize::MAX } else { out.1 as usize })
+}
+
+/// The smallest `an + w + a·c` over all columns and its first position.
+fn smallest(an: f64, a: [f64; 3], cx: &[f64], cy: &[f64], cz: &[f64], w: &[f64]) -> Option<(f64, usize)> {
+    two_smallest(an, a, cx, cy, cz, w).first
+}
+
+/// The two smallest (value, position) pairs of `an + w + a·c`, in order.
+struct Two {
+    first: Option<(f64, usize)>,
+    second: Option<(f64, usize)>,
+}
+
+fn two_smallest(an: f64, a: [f64; 3], cx: &[f64], cy: &[f64], cz: &[f64], w: &[f64]) -> Two {
+    let n = cx.len();
+    let full = n - n % LANES;
+    let mut b1 = [f64::INFINITY; LANES];
+    let mut k1 = [u64::MAX; LANES];
+    let mut b2 = [f64::INFINITY; LANES];
+    let mut k2 = [u64::MAX; LANES];
+    let mut index: [u64; LANES] = std::array::from_fn(|l| l as u64);
+    let cols = cx[..full]
+        .chunks_exact(LANES)
+        .zip(cy[..full].chunks_exact(LANES))
+        .zip(cz[..full].chunks_exact(LANES))
+        .zip(w[..full].chunks_exact(LANES));
+    for (((x, y), z), w) in cols {
+        let (x, y, z, w) = (lane(x), lane(y), lane(z), lane(w));
+        let h: [f64; LANES] = std::array::from_fn(|l| term(an, a, x[l], y[l], z[l], w[l]));
+        // Rarely true once a few columns are seen: a branch that predicts.
+        if h.iter().zip(&b2).any(|(h, b)| h < b) {
+            for l in 0..LANES {
+                let k = index[l];
+                if h[l] < b1[l] {
+                    b2[l] = b1[l];
+                    k2[l] = k1[l];
+                    b1[l] = h[l];
+                    k1[l] = k;
+                } else if h[l] < b2[l] {
+                    b2[l] = h[l];
+                    k2[l] = k;
+                }
+            }
+        }
+        for i in &mut index {
+            *i += LANES as u64;
+        }
+    }
+    for k in full..n {
+        let h = term(an, a, cx[k], cy[k], cz[k], w[k]);
+        let l = k % LANES;
+        if h < b1[l] {
+            b2[l] = b1[l];
+            k2[l] = k1[l];
+            b1[l] = h;
+            k1[l] = k as u64;
+        } else if h < b2[l] {
+            b2[l] = h;
+            k2[l] = k as u64;
+        }
+    }
+    // The two smallest (value, position) pairs over the lanes' candidates.
+    let mut cands = [(f64::INFINITY, u64::MAX); 2 * LANES];
+    for l in 0..LANES {
+        cands[2 * l] = (b1[l], k1[l]);
+        cands[2 * l + 1] = (b2[l], k2[l]);
+    }
+    cands.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    #[allow(clippy::cast_possible_truncation)]
+    let get = |c: (f64, u64)| (c.1 != u64::MAX).then_some((c.0, c.1 as usize));
+    Two { first: get(cands[0]), second: get(cands[1]) }
+}
+
+/// Checks a matching's certificate: distinct columns, u_i + v_j ≤ c(i, j)
+/// for every pair (to `tol` relative to the squared extent), equality on
+/// matched pairs, and v_j = 0 on unmatched columns (≤ 0 is what a
+/// rectangular problem's duals need; 0 with equality). O(M·N).
 #[must_use]
 pub fn is_certified(rows: &[[f64; 3]], cols: &[[f64; 3]], m: &Matching, tol: f64) -> bool {
-    let n = rows.len();
+    is_certified_with(rows, cols, &[], m, tol)
+}
+
+/// [`is_certified`] with column offsets.
+#[must_use]
+pub fn is_certified_with(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64], m: &Matching, tol: f64) -> bool {
+    let n = cols.len();
+    if m.goal.len() != rows.len() || m.u.len() != rows.len() || m.v.len() != n {
+        return false;
+    }
     let mut seen = vec![false; n];
     for &j in &m.goal {
         if j >= n || seen[j] {
@@ -217,10 +700,17 @@ pub fn is_certified(rows: &[[f64; 3]], cols: &[[f64; 3]], m: &Matching, tol: f64
         }
         seen[j] = true;
     }
-    let scale = rows.iter().chain(cols).flatten().fold(1.0f64, |s, x| s.max(x.abs())).powi(2);
+    let off = |j: usize| offsets.get(j).copied().unwrap_or(0.0);
+    let extent = rows.iter().chain(cols).flatten().fold(1.0f64, |s, x| s.max(x.abs()));
+    let scale = extent.powi(2) + offsets.iter().fold(0.0f64, |s, x| s.max(x.abs()));
+    for (j, &used) in seen.iter().enumerate() {
+        if !used && m.v[j].abs() > tol * scale {
+            return false;
+        }
+    }
     for (i, a) in rows.iter().enumerate() {
         for (j, b) in cols.iter().enumerate() {
-            let slack = cost(a, b) - m.u[i] - m.v[j];
+            let slack = cost(a, b) + off(j) - m.u[i] - m.v[j];
             if slack < -tol * scale {
                 return false;
             }
@@ -242,9 +732,9 @@ mod tests {
         (0..n).map(|_| [r.next_f64() * side, r.next_f64() * side, r.next_f64() * side]).collect()
     }
 
-    /// The optimum by trying every permutation.
-    fn brute(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-        fn go(i: usize, a: &[[f64; 3]], b: &[[f64; 3]], used: &mut Vec<bool>, acc: f64, best: &mut f64) {
+    /// The optimum by trying every injection of rows into columns.
+    fn brute(a: &[[f64; 3]], b: &[[f64; 3]], off: &[f64]) -> f64 {
+        fn go(i: usize, a: &[[f64; 3]], b: &[[f64; 3]], off: &[f64], used: &mut Vec<bool>, acc: f64, best: &mut f64) {
             if i == a.len() {
                 *best = best.min(acc);
                 return;
@@ -252,14 +742,19 @@ mod tests {
             for j in 0..b.len() {
                 if !used[j] {
                     used[j] = true;
-                    go(i + 1, a, b, used, acc + cost(&a[i], &b[j]), best);
+                    let o = off.get(j).copied().unwrap_or(0.0);
+                    go(i + 1, a, b, off, used, acc + cost(&a[i], &b[j]) + o, best);
                     used[j] = false;
                 }
             }
         }
         let mut best = f64::INFINITY;
-        go(0, a, b, &mut vec![false; b.len()], 0.0, &mut best);
+        go(0, a, b, off, &mut vec![false; b.len()], 0.0, &mut best);
         best
+    }
+
+    fn with_offsets(a: &[[f64; 3]], m: &Matching, off: &[f64]) -> f64 {
+        m.cost + (0..a.len()).map(|i| off.get(m.goal[i]).copied().unwrap_or(0.0)).sum::<f64>()
     }
 
     #[test]
@@ -269,11 +764,57 @@ mod tests {
                 let a = points(n, seed, 10.0);
                 let b = points(n, seed + 100, 10.0);
                 let m = solve(&a, &b).unwrap();
-                let want = brute(&a, &b);
+                let want = brute(&a, &b, &[]);
                 assert!((m.cost - want).abs() <= 1e-9 * want.max(1.0), "n {n} seed {seed}: {} vs {want}", m.cost);
                 assert!(is_certified(&a, &b, &m, 1e-9));
             }
         }
+    }
+
+    #[test]
+    fn rectangular_with_offsets_against_every_injection() {
+        for rows in 0..=5 {
+            for extra in 0..=3 {
+                for seed in 0..8 {
+                    let a = points(rows, seed, 10.0);
+                    let b = points(rows + extra, seed + 50, 10.0);
+                    let mut r = Rng::new(seed, 3);
+                    let off: Vec<f64> = b.iter().map(|_| -30.0 * r.next_f64()).collect();
+                    for o in [&[][..], &off[..]] {
+                        let m = solve_with(&a, &b, o).unwrap();
+                        let want = brute(&a, &b, o);
+                        let got = with_offsets(&a, &m, o);
+                        assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{rows}+{extra}: {got} vs {want}");
+                        assert!(is_certified_with(&a, &b, o, &m, 1e-9), "{rows}+{extra} seed {seed}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn warm_starts_keep_what_still_holds() {
+        let a = points(300, 31, 40.0);
+        let mut r = Rng::new(32, 0);
+        let b: Vec<[f64; 3]> = a.iter().map(|p| p.map(|x| x + (r.next_f64() - 0.5) * 2.0)).collect();
+        let cold = solve(&a, &b).unwrap();
+        let identity: Vec<usize> = (0..a.len()).collect();
+        // From the identity with zero duals, and from the optimum itself.
+        let (m, st) = solve_warm(&a, &b, Warm { goal: &identity, v: None }).unwrap();
+        assert!(is_certified(&a, &b, &m, 1e-9));
+        assert!((m.cost - cold.cost).abs() <= 1e-9 * cold.cost);
+        assert!(st.matched_early > a.len() / 2, "{st:?}");
+        let (m, st) = solve_warm(&a, &b, Warm { goal: &cold.goal, v: Some(&cold.v) }).unwrap();
+        assert_eq!(st.searches, 0, "the optimum needs no search");
+        assert!((m.cost - cold.cost).abs() <= 1e-9 * cold.cost);
+        // A perturbed problem from the previous optimum.
+        let c: Vec<[f64; 3]> = b.iter().map(|p| p.map(|x| x + (r.next_f64() - 0.5) * 0.2)).collect();
+        let (m, _) = solve_warm(&a, &c, Warm { goal: &cold.goal, v: Some(&cold.v) }).unwrap();
+        assert!(is_certified(&a, &c, &m, 1e-9));
+        assert!((m.cost - solve(&a, &c).unwrap().cost).abs() <= 1e-9 * m.cost);
+        // Not a permutation: ignored.
+        let (m, _) = solve_warm(&a, &b, Warm { goal: &vec![0; a.len()], v: None }).unwrap();
+        assert!((m.cost - cold.cost).abs() <= 1e-9 * cold.cost);
     }
 
     #[test]
@@ -316,5 +857,8 @@ mod tests {
     fn refuses_bad_input() {
         assert!(solve(&[[0.0; 3]], &[]).is_none());
         assert!(solve(&[[f64::NAN, 0.0, 0.0]], &[[0.0; 3]]).is_none());
+        assert!(solve_with(&[[0.0; 3]; 2], &[[0.0; 3]], &[]).is_none());
+        assert!(solve_with(&[[0.0; 3]], &[[0.0; 3]], &[1.0, 2.0]).is_none());
+        assert!(solve_with(&[[0.0; 3]], &[[0.0; 3]], &[f64::INFINITY]).is_none());
     }
 }
