@@ -344,6 +344,17 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
                 // Not computed: the diagnostics say why.
                 None => {}
             },
+            "assignment" => match passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p)) {
+                Some(Ok(text)) => outputs.add("assignment.json", text.into_bytes()),
+                Some(Err(reason)) => {
+                    print_plain(
+                        g,
+                        DriverError::Write { path: dir.join("assignment.json").to_string_lossy().into_owned(), reason },
+                    );
+                    return EXIT_INPUT;
+                }
+                None => {}
+            },
             other if !ready => not_written.push(other),
             _ => {}
         }
@@ -378,7 +389,7 @@ fn exit_code(c: &Compiled) -> u8 {
 
 fn check(g: &Global, file: &Path, report_path: Option<&Path>, junit: Option<&Path>, sarif: Option<&Path>) -> u8 {
     let mut c = driver::compile_file(file);
-    let _ = driver::run_passes(&mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
+    let passes = driver::run_passes(&mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
     print_diags(g, &c);
     timings(g, &c);
     let code = exit_code(&c);
@@ -396,7 +407,7 @@ fn check(g: &Global, file: &Path, report_path: Option<&Path>, junit: Option<&Pat
         }
     };
     if let Some(p) = report_path {
-        if !write(p, report::report_json(&c)) {
+        if !write(p, report::report_json(&c, &passes)) {
             return EXIT_INPUT;
         }
     }

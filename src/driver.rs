@@ -73,13 +73,15 @@ pub enum DriverError {
 pub const STAGES: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
 
 /// The stages this version of the compiler has.
-pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint"];
+pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign"];
 
 /// The results of the compiler passes (after lowering).
 #[derive(Debug, Default)]
 pub struct Passes {
     /// Goal positions per frame (goals and viewpoint stages).
     pub goals: Option<crate::goals::Goals>,
+    /// Every vehicle's goals and timing through the flight (assign stage).
+    pub plan: Option<crate::assign::Plan>,
 }
 
 /// Where `stage` is in [`STAGES`] (past the end if unknown).
@@ -105,6 +107,20 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
             c.diags.push(e);
         }
         out.goals = o.goals;
+    }
+    if last >= stage_index("assign") {
+        if let Some(goals) = out.goals.as_ref() {
+            let o = crate::assign::plan(ir, goals);
+            c.timings.push(("assign", o.seconds));
+            // Goals that already break the separation (an error of the
+            // goals pass) make every hand-over near them close: say it once.
+            if !c.diags.has_flight_errors() {
+                for w in o.warnings {
+                    c.diags.push(w);
+                }
+            }
+            out.plan = o.plan;
+        }
     }
     out
 }

@@ -42,7 +42,7 @@ fn diag_list(c: &Compiled) -> Vec<Value> {
 /// the diagnostics. Later stages add their sections (`verification`,
 /// `simulation`); keys are never renamed.
 #[must_use]
-pub fn report_json(c: &Compiled) -> String {
+pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
     let summary = c.ir.as_ref().map(|ir| {
         json!({
             "title": ir.title,
@@ -57,8 +57,37 @@ pub fn report_json(c: &Compiled) -> String {
     });
     let run: Vec<&str> = driver::IMPLEMENTED.to_vec();
     let missing: Vec<&str> = driver::STAGES.iter().copied().filter(|s| !run.contains(s)).collect();
+    // The flight-time axis (contract): show time 0 is `show_start_s`.
+    let assignment = passes.plan.as_ref().map(|p| {
+        let fig = |h: &crate::assign::Handover| {
+            h.clearance.map(|(cl, t)| {
+                json!({
+                    "value": cl.distance,
+                    "limit": c.ir.as_ref().map(|ir| ir.fleet.vehicle.min_separation),
+                    "vehicles": cl.vehicles,
+                    "t_s": t,
+                })
+            })
+        };
+        json!({
+            "flight_duration_s": p.duration(),
+            "takeoff_s": p.show_start(),
+            "landing_s": p.duration() - p.time(p.phases.iter().find(|s| s.phase == crate::assign::Phase::Show).map_or(0, |s| s.to)),
+            "handovers": p.handovers.iter().map(|h| json!({
+                "name": h.name,
+                "from_s": p.time(h.from),
+                "to_s": p.time(h.to),
+                "method": h.method,
+                "squared_distance_m2": h.squared_distance,
+                "spares": h.spares,
+                "clearance_m": fig(h),
+            })).collect::<Vec<_>>(),
+        })
+    });
     let v = json!({
         "schema_version": REPORT_SCHEMA_VERSION,
+        "show_start_s": passes.plan.as_ref().map(crate::assign::Plan::show_start),
+        "assignment": assignment,
         "compiler": { "name": "showc", "version": env!("CARGO_PKG_VERSION") },
         "input_sha256": input_hash(c),
         "understood": c.ir.is_some() || (c.library && !c.diags.has_errors()),

@@ -45,6 +45,7 @@ fn expected(text: &str) -> Option<Vec<String>> {
     }
     let mut codes: Vec<String> = rest.split(',').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect();
     codes.sort();
+    codes.dedup();
     Some(codes)
 }
 
@@ -53,8 +54,10 @@ fn rel(p: &Path) -> String {
 }
 
 fn check_codes(c: &driver::Compiled, want: &[String]) -> Result<(), Failed> {
+    // Each code once: a warning per hand-over, say, is listed once.
     let mut got = c.diags.codes();
     got.sort();
+    got.dedup();
     if got == want {
         return Ok(());
     }
@@ -64,7 +67,7 @@ fn check_codes(c: &driver::Compiled, want: &[String]) -> Result<(), Failed> {
 
 /// The last stage the compiler has: every file is checked as `showc check`
 /// would.
-const LAST_STAGE: &str = "viewpoint";
+const LAST_STAGE: &str = "assign";
 
 /// A file compiled through every stage, except the record-scale shows
 /// (`shows/scale/`), which are only parsed and lowered: their passes are

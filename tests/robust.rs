@@ -521,13 +521,19 @@ proptest! {
             // Most mutations do not lower: nothing reaches the passes.
             return Ok(());
         }
-        let passes = driver::run_passes(&mut c, "viewpoint");
+        let passes = driver::run_passes(&mut c, "assign");
         for code in c.diags.codes() {
             prop_assert!(code.starts_with("showc::"), "a diagnostic without a code: {code:?}");
         }
-        if let Some(g) = passes.goals {
+        if let Some(g) = &passes.goals {
             for f in &g.frames {
                 prop_assert!(f.positions.iter().flatten().all(|x| x.is_finite()), "frame {}", f.frame);
+            }
+            // Goals give a plan, every position finite.
+            let plan = passes.plan.as_ref();
+            prop_assert!(plan.is_some(), "goals but no plan");
+            for t in plan.map(|p| p.tracks.as_slice()).unwrap_or_default() {
+                prop_assert!(t.positions.iter().flatten().all(|x| x.is_finite()));
             }
         }
     }

@@ -1,6 +1,811 @@
-//! The assignment pass (in progress): which vehicle flies to which goal,
-//! hand-over after hand-over, minimising the total squared distance.
-//! Today it holds the exact solver, [`lsap`]; the pass that uses it through
-//! a show comes with the assignment issue.
+//! The assignment pass: which vehicle flies to which goal, from its launch
+//! position to its landing position, and when — the show's structure on
+//! the flight-time axis.
+//!
+//! - Takeoff: every vehicle climbs straight up from its launch position to
+//!   the safe altitude (the site's `min_nav_altitude`, or `min_altitude` if
+//!   higher), then flies straight to its place in the first formation. Which
+//!   place is an exact assignment of least total squared distance
+//!   ([`lsap`]). The durations are the shortest the limits allow
+//!   ([`motion`]), rounded up to the frame grid; show time 0 is when the
+//!   fleet arrives.
+//! - Through the show, goal i of a frame is the continuation of goal i of
+//!   the frame before (the goals pass warm-starts k-means and orders
+//!   formation changes by the same exact assignment), so each vehicle keeps
+//!   its goal index. Where a keyframe uses a different number of vehicles,
+//!   the move into it is a hand-over: the keyframe's goals are assigned to
+//!   the vehicles where they are when the move starts, each vehicle also
+//!   able to be spare at the cost of its way to its spare position; the move
+//!   is then flown straight, on the keyframe's easing.
+//! - Spares: `spare park` flies a vehicle to its own park position and
+//!   holds it there, lights off; `spare dark` keeps it where it was relative
+//!   to the formation's centre, lights off. At the first keyframe spares
+//!   park (there is no formation yet to stay with).
+//! - Landing: after the last frame, the vehicles are assigned to the landing
+//!   spots (exactly, least total squared distance), fly straight to above
+//!   them at the safe altitude and descend.
+//!
+//! Every straight-line step between two frames is checked for clearance:
+//! the closest any two vehicles come, flying straight at constant speed, is
+//! reported per hand-over, and a warning names the pair when it is below the
+//! fleet's separation.
 
+pub mod clearance;
 pub mod lsap;
+pub mod motion;
+
+use miette::Diagnostic;
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::goals::Goals;
+use crate::ir::{self, Rgb, Spare};
+use crate::source::Span;
+use clearance::Closest;
+use motion::{Profile, lerp};
+
+/// The version of `assignment.json`'s layout.
+pub const ASSIGNMENT_SCHEMA_VERSION: u32 = 1;
+
+/// No goal at this frame.
+pub const NO_GOAL: u32 = u32::MAX;
+
+/// Warnings (and errors) of the assignment pass.
+#[derive(Debug, Error, Diagnostic, Clone)]
+pub enum AssignError {
+    /// Two vehicles flying straight between matched positions come closer
+    /// than the fleet's separation.
+    #[error(
+        "vehicles {a} and {b} come {distance} m apart at {time} s (flight time) during {during}, closer than the fleet's separation of {separation} m"
+    )]
+    #[diagnostic(code(showc::assign::close_handover), severity(Warning))]
+    Close {
+        /// The first vehicle.
+        a: usize,
+        /// The second.
+        b: usize,
+        /// Their closest distance, m.
+        distance: String,
+        /// Flight time, s.
+        time: String,
+        /// The hand-over.
+        during: String,
+        /// The separation, m.
+        separation: String,
+        /// The keyframe (or statement) of the hand-over.
+        #[label("this hand-over")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+}
+
+/// What a vehicle does at a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// Climbing from its launch position.
+    Climb,
+    /// Flying to its first place.
+    Approach,
+    /// Drawing a goal.
+    Draw,
+    /// In a hand-over move between two keyframes.
+    Move,
+    /// Spare, at its park position.
+    Park,
+    /// Spare, with the formation, lights off.
+    Dark,
+    /// Flying to above its landing spot.
+    Return,
+    /// Descending onto its landing spot.
+    Descend,
+}
+
+/// A phase of the flight, as a range of frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// The vertical climb.
+    Climb,
+    /// The move to the first formation.
+    Approach,
+    /// The show itself (show time 0 to its end).
+    Show,
+    /// The move to above the landing spots.
+    Return,
+    /// The vertical descent.
+    Descend,
+}
+
+/// A phase's frames, `from..=to` (flight frames).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct PhaseSpan {
+    /// The phase.
+    pub phase: Phase,
+    /// Its first frame.
+    pub from: usize,
+    /// Its last frame.
+    pub to: usize,
+}
+
+/// One vehicle's plan, frame by frame on the flight-time grid.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Track {
+    /// Positions, m.
+    pub positions: Vec<[f64; 3]>,
+    /// The goal drawn (index into the show frame's goals), or [`NO_GOAL`].
+    pub goals: Vec<u32>,
+    /// What it does.
+    pub roles: Vec<Role>,
+    /// Its light (0–255 RGB), black when dark.
+    pub colours: Vec<[u8; 3]>,
+    /// Its launch position.
+    pub launch: [f64; 3],
+    /// Its landing spot (which one the landing assignment chose).
+    pub landing: [f64; 3],
+}
+
+/// How a hand-over's matching was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Solved exactly (least total squared distance).
+    Optimal,
+    /// Kept from the goals pass's correspondence (goal i stays goal i).
+    Kept,
+}
+
+/// A hand-over: the takeoff, the move into a keyframe (and its holds), or
+/// the landing.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Handover {
+    /// "takeoff", "landing" or the keyframe's name (`at 5 s` if unnamed).
+    pub name: String,
+    /// The keyframe it leads into (none for the landing).
+    pub keyframe: Option<usize>,
+    /// Its first and last flight frames.
+    pub from: usize,
+    /// See `from`.
+    pub to: usize,
+    /// How the matching was found.
+    pub method: Method,
+    /// Σ over vehicles of |p(to) − p(from)|², m².
+    pub squared_distance: f64,
+    /// Vehicles spare at its end.
+    pub spares: usize,
+    /// The closest two vehicles come in it, flying straight between frames
+    /// (the climb and the descent, which keep the pads' spacing, apart);
+    /// `None` if no pair comes within twice the separation.
+    pub clearance: Option<(Closest, f64)>,
+}
+
+/// The plan of the whole flight.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// Time between frames Δt̃, s.
+    pub frame_period: f64,
+    /// Flight frames (0 at the first vehicle leaving the ground).
+    pub frames: usize,
+    /// The flight frame of show frame 0 (show time 0).
+    pub show_frame0: usize,
+    /// The phases.
+    pub phases: Vec<PhaseSpan>,
+    /// Per vehicle.
+    pub tracks: Vec<Track>,
+    /// The hand-overs, in time order.
+    pub handovers: Vec<Handover>,
+    /// The smallest distance between two launch (or landing) pads, m.
+    pub pad_spacing: Option<f64>,
+}
+
+impl Plan {
+    /// Flight time of flight frame `k`, s.
+    #[must_use]
+    pub fn time(&self, k: usize) -> f64 {
+        #[allow(clippy::cast_precision_loss)]
+        let k = k as f64;
+        k * self.frame_period
+    }
+
+    /// The flight time of show time 0, s (`show_start_s` in the report).
+    #[must_use]
+    pub fn show_start(&self) -> f64 {
+        self.time(self.show_frame0)
+    }
+
+    /// The flight's duration, s.
+    #[must_use]
+    pub fn duration(&self) -> f64 {
+        self.time(self.frames.saturating_sub(1))
+    }
+}
+
+/// The pass's result.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// The plan (none when the goals are missing).
+    pub plan: Option<Plan>,
+    /// Warnings.
+    pub warnings: Vec<AssignError>,
+    /// Seconds spent.
+    pub seconds: f64,
+}
+
+/// What a vehicle is at a show frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Slot {
+    Goal(u32),
+    Park,
+    /// Spare with the formation: its offset from the formation's centre.
+    Dark([f64; 3]),
+}
+
+fn to_u8(c: &Rgb) -> [u8; 3] {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
+}
+
+fn centroid(ps: &[[f64; 3]]) -> [f64; 3] {
+    if ps.is_empty() {
+        return [0.0; 3];
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let n = ps.len() as f64;
+    let mut c = [0.0; 3];
+    for p in ps {
+        for d in 0..3 {
+            c[d] += p[d];
+        }
+    }
+    c.map(|x| x / n)
+}
+
+fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn add(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn d2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    crate::geom::affine::dist2(*a, *b)
+}
+
+/// One show frame's state: per vehicle its position, slot and light.
+#[derive(Clone)]
+struct State {
+    pos: Vec<[f64; 3]>,
+    slot: Vec<Slot>,
+    role: Vec<Role>,
+    colour: Vec<[u8; 3]>,
+}
+
+/// Assigns `goals` (one set per show frame) to the vehicles where they are
+/// (`from`): the goals are the rows, the vehicles the columns, and a vehicle
+/// left out costs the way to its spare position (`spare_cost`).
+fn hand_over(goals: &[[f64; 3]], from: &[[f64; 3]], spare_cost: &[f64]) -> Option<Vec<Option<u32>>> {
+    let n = from.len();
+    let m = goals.len().min(n);
+    let goals = &goals[..m];
+    // Drawing instead of being spare saves the spare's cost: an offset of
+    // minus that cost on the vehicle's column. Square problems need none.
+    let offsets: Vec<f64> = if m < n { spare_cost.iter().map(|c| -c).collect() } else { vec![] };
+    let matched = lsap::solve_with(goals, from, &offsets)?;
+    let mut goal_of = vec![None; n];
+    for (g, &v) in matched.goal.iter().enumerate() {
+        #[allow(clippy::cast_possible_truncation)]
+        {
+            goal_of[v] = Some(g as u32);
+        }
+    }
+    Some(goal_of)
+}
+
+/// The keyframe a hand-over's warning points at, and its name.
+fn keyframe_label(show: &ir::Show, k: usize) -> (String, Span) {
+    let kf = &show.timeline.keyframes[k];
+    let name = kf.name.as_ref().map_or_else(|| format!("the keyframe at {} s", fmt(kf.time)), |n| format!("`{n}`"));
+    (name, kf.span)
+}
+
+fn fmt(x: f64) -> String {
+    crate::lower::types::fmt_num(x)
+}
+
+/// Runs the pass.
+#[must_use]
+pub fn plan(show: &ir::Show, goals: &Goals) -> Outcome {
+    let started = std::time::Instant::now();
+    let mut out = Outcome::default();
+    if let Some(p) = build(show, goals) {
+        out.warnings = warnings(show, &p);
+        out.plan = Some(p);
+    }
+    out.seconds = started.elapsed().as_secs_f64();
+    out
+}
+
+#[allow(clippy::too_many_lines)]
+fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
+    let n = show.fleet.count;
+    let v = &show.fleet.vehicle;
+    let tl = &show.timeline;
+    let period = tl.frame_period;
+    let frames = &tl.frames;
+    if n == 0 || goals.frames.len() != frames.len() || frames.is_empty() || period.is_nan() || period <= 0.0 {
+        return None;
+    }
+    let launch = &show.launch.positions;
+    let park = &show.park.positions;
+    let landing = &show.landing.positions;
+    if launch.len() < n || park.len() < n || landing.len() < n {
+        return None;
+    }
+    let safe = show.site.min_nav_altitude.max(show.site.min_altitude);
+    let above = |p: &[f64; 3]| [p[0], p[1], p[2].max(safe)];
+    let climb_top: Vec<[f64; 3]> = launch[..n].iter().map(above).collect();
+
+    // --- Through the show: a state per show frame.
+    let mut states: Vec<State> = Vec::with_capacity(frames.len());
+    let mut handovers_show: Vec<(usize, Method, usize)> = vec![]; // (show frame where it ends, method, keyframe)
+    // The first frame: from the climb tops, spares to their park positions.
+    let first = &goals.frames[0];
+    let park_cost: Vec<f64> = (0..n).map(|i| d2(&climb_top[i], &park[i])).collect();
+    let goal_of = hand_over(&first.positions, &climb_top, &park_cost)?;
+    states.push(place(&goal_of, first, park, frames[0].dark));
+    let first_of_keyframe = |k: usize| frames.iter().position(|f| f.keyframe == k && f.toward.is_none());
+    let mut k = 1;
+    while k < frames.len() {
+        let f = &frames[k];
+        let prev = &states[k - 1];
+        let g = &goals.frames[k];
+        if let Some(b) = f.toward {
+            let a = f.keyframe;
+            let count_changes = tl.keyframes[a].vehicles != tl.keyframes[b].vehicles;
+            if count_changes {
+                // The whole move is one hand-over, solved at its end.
+                let e = first_of_keyframe(b)?;
+                let s = k - 1;
+                let ge = &goals.frames[e];
+                let from = states[s].clone();
+                let from = &from;
+                let spare_cost: Vec<f64> = (0..n)
+                    .map(|i| match tl.keyframes[b].spare {
+                        Spare::Park => d2(&from.pos[i], &park[i]),
+                        Spare::Dark => 0.0,
+                    })
+                    .collect();
+                let goal_of = hand_over(&ge.positions, &from.pos, &spare_cost)?;
+                let shift = sub(&centroid(&ge.positions), &centroid(&goals.frames[s].positions));
+                let end = place_from(&goal_of, ge, from, park, &shift, tl.keyframes[b].spare, frames[e].dark);
+                let hold_end = tl.keyframes[a].time + tl.keyframes[a].hold;
+                let span = tl.keyframes[b].time - hold_end;
+                for (j, fj) in frames.iter().enumerate().take(e).skip(k) {
+                    let raw = if span > 0.0 { (fj.time - hold_end) / span } else { 1.0 };
+                    let alpha = tl.keyframes[b].ease.apply(raw);
+                    states.push(between(from, &end, alpha, fj.dark));
+                    debug_assert_eq!(states.len(), j + 1);
+                }
+                states.push(end);
+                handovers_show.push((e, Method::Optimal, b));
+                k = e + 1;
+                continue;
+            }
+        }
+        // Goal i continues goal i.
+        let m = g.positions.len();
+        let coherent = prev.slot.iter().all(|s| !matches!(s, Slot::Goal(i) if *i as usize >= m))
+            && prev.slot.iter().filter(|s| matches!(s, Slot::Goal(_))).count() == m;
+        let state = if coherent {
+            let c = centroid(&g.positions);
+            let mut st = prev.clone();
+            // Four arrays of the state by vehicle.
+            #[allow(clippy::needless_range_loop)]
+            for i in 0..n {
+                match prev.slot[i] {
+                    Slot::Goal(gi) => {
+                        st.pos[i] = g.positions[gi as usize];
+                        st.role[i] = Role::Draw;
+                        st.colour[i] = light(g, gi as usize, f.dark);
+                    }
+                    Slot::Park => st.pos[i] = park[i],
+                    Slot::Dark(off) => st.pos[i] = add(&c, &off),
+                }
+            }
+            st
+        } else {
+            // Not expected from the goals pass, but safe: re-match here.
+            let spare_cost: Vec<f64> = (0..n)
+                .map(|i| match f.spare {
+                    Spare::Park => d2(&prev.pos[i], &park[i]),
+                    Spare::Dark => 0.0,
+                })
+                .collect();
+            let goal_of = hand_over(&g.positions, &prev.pos, &spare_cost)?;
+            let shift = sub(&centroid(&g.positions), &centroid(&goals.frames[k - 1].positions));
+            handovers_show.push((k, Method::Optimal, f.toward.unwrap_or(f.keyframe)));
+            place_from(&goal_of, g, prev, park, &shift, f.spare, f.dark)
+        };
+        states.push(state);
+        k += 1;
+    }
+
+    // --- Takeoff and landing timing.
+    let first_pos = &states[0].pos;
+    let climb_frames = motion::frames_needed(motion::limits(&launch[..n], &climb_top, v), period);
+    let approach_limits = motion::limits(&climb_top, first_pos, v);
+    let approach_frames = motion::frames_needed(approach_limits, period);
+    let last_pos = &states[states.len() - 1].pos;
+    let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
+    let land_of = lsap::solve(last_pos, &land_above)?.goal;
+    let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
+    let spots: Vec<[f64; 3]> = land_of.iter().map(|&j| landing[j]).collect();
+    let return_limits = motion::limits(last_pos, &targets, v);
+    let return_frames = motion::frames_needed(return_limits, period);
+    let descend_limits = motion::limits(&targets, &spots, v);
+    let descend_frames = motion::frames_needed(descend_limits, period);
+
+    let show0 = climb_frames + approach_frames;
+    let show_last = show0 + frames.len() - 1;
+    let total = show_last + return_frames + descend_frames + 1;
+    let mut tracks: Vec<Track> = (0..n)
+        .map(|i| Track {
+            positions: Vec::with_capacity(total),
+            goals: Vec::with_capacity(total),
+            roles: Vec::with_capacity(total),
+            colours: Vec::with_capacity(total),
+            launch: launch[i],
+            landing: spots[i],
+        })
+        .collect();
+    // Each move on its profile over `count` frames, steps `steps` of it.
+    let segment = |tracks: &mut Vec<Track>,
+                   from: &[[f64; 3]],
+                   to: &[[f64; 3]],
+                   count: usize,
+                   lim: Option<motion::Limits>,
+                   role: Role,
+                   steps: std::ops::RangeInclusive<usize>| {
+        #[allow(clippy::cast_precision_loss)]
+        let prof = lim.map(|l| Profile::new(l, count as f64 * period));
+        for step in steps {
+            #[allow(clippy::cast_precision_loss)]
+            let s = prof.map_or(1.0, |p| p.at(step as f64 * period));
+            for (i, t) in tracks.iter_mut().enumerate() {
+                t.positions.push(lerp(&from[i], &to[i], s));
+                t.goals.push(NO_GOAL);
+                t.roles.push(role);
+                t.colours.push([0, 0, 0]);
+            }
+        }
+    };
+    // Frame 0 on the pads, the climb, then the approach, whose last frame is
+    // show frame 0 (written by the show below). With nothing to approach,
+    // show frame 0 is the climb's last frame.
+    let climb_limits = motion::limits(&launch[..n], &climb_top, v);
+    let climb_steps = if approach_frames == 0 { climb_frames.checked_sub(1) } else { Some(climb_frames) };
+    if let Some(last) = climb_steps {
+        segment(&mut tracks, &launch[..n], &climb_top, climb_frames, climb_limits, Role::Climb, 0..=last);
+    }
+    if approach_frames > 1 {
+        segment(
+            &mut tracks,
+            &climb_top,
+            first_pos,
+            approach_frames,
+            approach_limits,
+            Role::Approach,
+            1..=approach_frames - 1,
+        );
+    }
+    for st in &states {
+        for (i, t) in tracks.iter_mut().enumerate() {
+            t.positions.push(st.pos[i]);
+            t.goals.push(match st.slot[i] {
+                Slot::Goal(g) if st.role[i] == Role::Draw => g,
+                _ => NO_GOAL,
+            });
+            t.roles.push(st.role[i]);
+            t.colours.push(st.colour[i]);
+        }
+    }
+    if return_frames > 0 {
+        segment(&mut tracks, last_pos, &targets, return_frames, return_limits, Role::Return, 1..=return_frames);
+    }
+    if descend_frames > 0 {
+        segment(&mut tracks, &targets, &spots, descend_frames, descend_limits, Role::Descend, 1..=descend_frames);
+    }
+    debug_assert!(tracks.iter().all(|t| t.positions.len() == total));
+    if tracks.iter().any(|t| t.positions.len() != total) {
+        return None;
+    }
+
+    let mut phases = vec![];
+    let mut push = |phase, from: usize, to: usize| {
+        if to > from || (phase == Phase::Show) {
+            phases.push(PhaseSpan { phase, from, to });
+        }
+    };
+    push(Phase::Climb, 0, climb_frames);
+    push(Phase::Approach, climb_frames, show0);
+    push(Phase::Show, show0, show_last);
+    push(Phase::Return, show_last, show_last + return_frames);
+    push(Phase::Descend, show_last + return_frames, total - 1);
+
+    // --- Hand-overs and their clearance.
+    let by_frame: Vec<Vec<[f64; 3]>> = (0..total).map(|k| tracks.iter().map(|t| t.positions[k]).collect()).collect();
+    let radius = 2.0 * v.min_separation.max(1e-3);
+    let closest = |from: usize, to: usize| {
+        clearance::over(&by_frame, from..to, radius).map(|(k, c)| {
+            #[allow(clippy::cast_precision_loss)]
+            let t = (k as f64 + c.at) * period;
+            (c, t)
+        })
+    };
+    let sq = |from: usize, to: usize| -> f64 { (0..n).map(|i| d2(&by_frame[from][i], &by_frame[to][i])).sum() };
+    let spares_at = |k: usize| tracks.iter().filter(|t| matches!(t.roles[k], Role::Park | Role::Dark)).count();
+    let mut handovers = vec![Handover {
+        name: "takeoff".into(),
+        keyframe: Some(0),
+        from: 0,
+        to: show0,
+        method: Method::Optimal,
+        squared_distance: sq(0, show0),
+        spares: spares_at(show0),
+        clearance: closest(climb_frames, show0),
+    }];
+    for kf in tl.keyframes.iter().skip(1) {
+        let Some(e) = first_of_keyframe(kf.index) else { continue };
+        let Some(s0) = first_of_keyframe(kf.index - 1) else { continue };
+        let (from, to) = (show0 + s0, show0 + e);
+        let method =
+            handovers_show.iter().find(|(end, _, b)| *b == kf.index && *end <= e).map_or(Method::Kept, |(_, m, _)| *m);
+        handovers.push(Handover {
+            name: kf.name.clone().unwrap_or_else(|| format!("at {} s", fmt(kf.time))),
+            keyframe: Some(kf.index),
+            from,
+            to,
+            method,
+            squared_distance: sq(from, to),
+            spares: spares_at(to),
+            clearance: closest(from, to),
+        });
+    }
+    let last_kf_first = first_of_keyframe(tl.keyframes.len().saturating_sub(1)).unwrap_or(0);
+    let from = show0 + last_kf_first;
+    handovers.push(Handover {
+        name: "landing".into(),
+        keyframe: None,
+        from,
+        to: total - 1,
+        method: Method::Optimal,
+        squared_distance: sq(from, total - 1),
+        spares: 0,
+        clearance: closest(from, show_last + return_frames),
+    });
+    let pads = |ps: &[[f64; 3]]| clearance::step(ps, ps, f64::INFINITY).map(|c| c.distance);
+    let pad_spacing = match (pads(&launch[..n]), pads(&landing[..n])) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
+    Some(Plan { frame_period: period, frames: total, show_frame0: show0, phases, tracks, handovers, pad_spacing })
+}
+
+/// The light of goal `g` of a frame (black when unlit or in a dark frame).
+fn light(g: &crate::goals::FrameGoals, gi: usize, dark: bool) -> [u8; 3] {
+    if dark || !g.lit.get(gi).copied().unwrap_or(false) {
+        [0, 0, 0]
+    } else {
+        g.colours.get(gi).map_or([0, 0, 0], to_u8)
+    }
+}
+
+/// The first show frame's state, from a hand-over (spares park).
+fn place(goal_of: &[Option<u32>], g: &crate::goals::FrameGoals, park: &[[f64; 3]], dark: bool) -> State {
+    let n = goal_of.len();
+    let mut st = State {
+        pos: vec![[0.0; 3]; n],
+        slot: vec![Slot::Park; n],
+        role: vec![Role::Park; n],
+        colour: vec![[0, 0, 0]; n],
+    };
+    for i in 0..n {
+        if let Some(gi) = goal_of[i] {
+            st.pos[i] = g.positions[gi as usize];
+            st.slot[i] = Slot::Goal(gi);
+            st.role[i] = Role::Draw;
+            st.colour[i] = light(g, gi as usize, dark);
+        } else {
+            st.pos[i] = park[i];
+        }
+    }
+    st
+}
+
+/// A state after a hand-over from `from`: drawing vehicles at their goals,
+/// spares parked or kept with the formation (moved by `shift`, the move of
+/// its centre).
+fn place_from(
+    goal_of: &[Option<u32>],
+    g: &crate::goals::FrameGoals,
+    from: &State,
+    park: &[[f64; 3]],
+    shift: &[f64; 3],
+    spare: Spare,
+    dark: bool,
+) -> State {
+    let n = goal_of.len();
+    let c = centroid(&g.positions);
+    let mut st = from.clone();
+    for i in 0..n {
+        if let Some(gi) = goal_of[i] {
+            st.pos[i] = g.positions[gi as usize];
+            st.slot[i] = Slot::Goal(gi);
+            st.role[i] = Role::Draw;
+            st.colour[i] = light(g, gi as usize, dark);
+            continue;
+        }
+        st.colour[i] = [0, 0, 0];
+        // A vehicle already spare stays as it is; a new spare takes the
+        // keyframe's mode.
+        let slot = match (from.slot[i], spare) {
+            (Slot::Park, _) | (Slot::Goal(_), Spare::Park) => Slot::Park,
+            (Slot::Dark(off), _) => Slot::Dark(off),
+            (Slot::Goal(_), Spare::Dark) => {
+                let p = add(&from.pos[i], shift);
+                Slot::Dark(sub(&p, &c))
+            }
+        };
+        st.slot[i] = slot;
+        match slot {
+            Slot::Park => {
+                st.pos[i] = park[i];
+                st.role[i] = Role::Park;
+            }
+            Slot::Dark(off) => {
+                st.pos[i] = add(&c, &off);
+                st.role[i] = Role::Dark;
+            }
+            Slot::Goal(_) => {}
+        }
+    }
+    st
+}
+
+/// A frame of a hand-over move: every vehicle `alpha` of the way along its
+/// straight line; lit only if it draws at both ends (its colour blended).
+fn between(a: &State, b: &State, alpha: f64, dark: bool) -> State {
+    let n = a.pos.len();
+    let mut st = b.clone();
+    for i in 0..n {
+        st.pos[i] = lerp(&a.pos[i], &b.pos[i], alpha);
+        let draws = a.role[i] == Role::Draw && b.role[i] == Role::Draw;
+        // Spare at both ends in the same way: still spare; anyone else is
+        // on the move (to a goal, or to a spare position).
+        let spare = matches!((a.slot[i], b.slot[i]), (Slot::Park, Slot::Park) | (Slot::Dark(_), Slot::Dark(_)));
+        st.role[i] = if spare { b.role[i] } else { Role::Move };
+        st.colour[i] = if draws && !dark {
+            let (p, q) = (a.colour[i], b.colour[i]);
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            std::array::from_fn(|c| (f64::from(p[c]) + (f64::from(q[c]) - f64::from(p[c])) * alpha).round() as u8)
+        } else {
+            [0, 0, 0]
+        };
+    }
+    st
+}
+
+/// A warning for each hand-over whose straight-line clearance is below the
+/// fleet's separation.
+fn warnings(show: &ir::Show, p: &Plan) -> Vec<AssignError> {
+    let sep = show.fleet.vehicle.min_separation;
+    let mut out = vec![];
+    for h in &p.handovers {
+        let Some((c, t)) = h.clearance else { continue };
+        if c.distance >= sep {
+            continue;
+        }
+        let (during, span) = match (h.name.as_str(), h.keyframe) {
+            ("takeoff", _) => ("the takeoff".to_string(), show.spans.launch.unwrap_or(show.spans.fleet)),
+            (_, Some(k)) => {
+                let (name, span) = keyframe_label(show, k);
+                (format!("the move into {name}"), span)
+            }
+            _ => ("the landing".to_string(), show.spans.land.or(show.spans.launch).unwrap_or(show.spans.fleet)),
+        };
+        out.push(AssignError::Close {
+            a: c.vehicles[0],
+            b: c.vehicles[1],
+            distance: format!("{:.2}", c.distance),
+            time: format!("{t:.2}"),
+            during,
+            separation: fmt(sep),
+            span,
+            help: Some(
+                "flying straight at constant speed between their matched positions, these two pass too close; \
+                 the trajectory passes must keep them apart. More room between the pads or the goals, or more \
+                 time for the move, makes that easier"
+                    .into(),
+            ),
+        });
+    }
+    out
+}
+
+/// `assignment.json`.
+///
+/// # Errors
+/// Serialisation failed (not expected for finite data).
+pub fn to_json(show: &ir::Show, p: &Plan) -> Result<String, String> {
+    use serde_json::{Value, json};
+    let closest = |c: &Option<(Closest, f64)>| match c {
+        Some((c, t)) => json!({
+            "value": c.distance,
+            "limit": show.fleet.vehicle.min_separation,
+            "vehicles": c.vehicles,
+            "t_s": t,
+        }),
+        None => Value::Null,
+    };
+    let handovers: Vec<Value> = p
+        .handovers
+        .iter()
+        .map(|h| {
+            json!({
+                "name": h.name,
+                "keyframe": h.keyframe,
+                "from_frame": h.from,
+                "to_frame": h.to,
+                "from_s": p.time(h.from),
+                "to_s": p.time(h.to),
+                "method": h.method,
+                "squared_distance_m2": h.squared_distance,
+                "spares": h.spares,
+                "clearance_m": closest(&h.clearance),
+            })
+        })
+        .collect();
+    let vehicles: Vec<Value> = p
+        .tracks
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            // Runs of equal roles keep the file readable.
+            let mut runs: Vec<Value> = vec![];
+            let mut start = 0;
+            for k in 1..=t.roles.len() {
+                if k == t.roles.len() || t.roles[k] != t.roles[start] {
+                    runs.push(json!({"role": t.roles[start], "from_frame": start, "to_frame": k - 1}));
+                    start = k;
+                }
+            }
+            json!({
+                "id": i,
+                "launch": t.launch,
+                "landing": t.landing,
+                "roles": runs,
+                "goals": t.goals.iter().map(|&g| if g == NO_GOAL { Value::Null } else { json!(g) }).collect::<Vec<_>>(),
+                "positions": t.positions,
+                "colours": t.colours,
+            })
+        })
+        .collect();
+    let v = json!({
+        "schema_version": ASSIGNMENT_SCHEMA_VERSION,
+        "frame_period_s": p.frame_period,
+        "frames": p.frames,
+        "show_start_s": p.show_start(),
+        "show_start_frame": p.show_frame0,
+        "flight_duration_s": p.duration(),
+        "phases": p.phases,
+        "pad_spacing_m": p.pad_spacing,
+        "handovers": handovers,
+        "vehicles": vehicles,
+    });
+    let mut s = serde_json::to_string(&v).map_err(|e| e.to_string())?;
+    s.push('\n');
+    Ok(s)
+}

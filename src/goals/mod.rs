@@ -310,13 +310,21 @@ pub fn generate(show: &ir::Show) -> Outcome {
                     // The later keyframe's goals start from the earlier's, so
                     // that goal i of one becomes goal i of the other.
                     let ab = a.and_then(|a| solve(to, n1, Some(&a.0)).map(|b| (a, b)));
-                    let (a, b) = match ab {
+                    let (a, mut b) = match ab {
                         Ok(ab) => ab,
                         Err(e) => {
                             push_once(&mut errors, *e);
                             continue;
                         }
                     };
+                    // A formation change: goal i of the later keyframe is
+                    // where goal i of the earlier goes in the matching of
+                    // least total squared distance, so that the morph's
+                    // straight lines are that matching's.
+                    if a.1.positions.len() == b.1.positions.len() {
+                        let order = follow(&a.1.positions, &b.1.positions);
+                        permute(&mut b.0, &mut b.1, &order);
+                    }
                     at_keyframe[k1] = Some(b.clone());
                     let mut sb = b.0;
                     sb.view = Some(b.1.positions.clone());
@@ -465,26 +473,50 @@ fn same_structure(a: &[Actor], b: &[Actor]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.name == y.name && shape(&x.shape, &y.shape))
 }
 
-/// An order of `new` following `old`: goal i of the result is near goal
-/// i of `old` (each old goal in turn takes the nearest new goal left).
-/// Greedy, not optimal: the assignment pass re-matches formation changes.
+/// An order of `new` following `old`: goal i of the result is the goal of
+/// `new` that goal i of `old` moves to in the assignment of least total
+/// squared distance (exact, [`crate::assign::lsap`]). Where `new` has more
+/// goals, the unmatched ones follow in index order; where fewer, the new
+/// goals keep the order of the old goals they are matched to.
 fn follow(old: &[[f64; 3]], new: &[[f64; 3]]) -> Vec<usize> {
-    let mut free: Vec<usize> = (0..new.len()).collect();
-    let mut order = Vec::with_capacity(new.len());
-    for o in old.iter().take(new.len()) {
-        let best = free
-            .par_iter()
-            .enumerate()
-            .map(|(k, &j)| (crate::geom::affine::dist2(*o, new[j]), j, k))
-            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        if let Some((_, j, k)) = best {
-            order.push(j);
-            free.swap_remove(k);
+    use crate::assign::lsap;
+    let identity = || (0..new.len()).collect::<Vec<usize>>();
+    if old.len() <= new.len() {
+        let Some(m) = lsap::solve_with(old, new, &[]) else { return identity() };
+        let mut used = vec![false; new.len()];
+        let mut order = m.goal.clone();
+        for &j in &order {
+            used[j] = true;
+        }
+        order.extend((0..new.len()).filter(|&j| !used[j]));
+        order
+    } else {
+        let Some(m) = lsap::solve_with(new, old, &[]) else { return identity() };
+        let mut order = identity();
+        order.sort_by_key(|&j| m.goal[j]);
+        order
+    }
+}
+
+/// Renumbers a scene's goals and its frame's: new goal i is old `order[i]`
+/// (a permutation).
+fn permute(sg: &mut SceneGoals, fg: &mut FrameGoals, order: &[usize]) {
+    fn apply<T: Clone>(v: &mut Vec<T>, order: &[usize]) {
+        if v.len() == order.len() {
+            *v = order.iter().map(|&j| v[j].clone()).collect();
         }
     }
-    free.sort_unstable();
-    order.extend(free);
-    order
+    apply(&mut sg.g0, order);
+    apply(&mut sg.part, order);
+    if let Some(v) = sg.view.as_mut() {
+        apply(v, order);
+    }
+    if let Some(v) = sg.view_init.as_mut() {
+        apply(v, order);
+    }
+    apply(&mut fg.positions, order);
+    apply(&mut fg.colours, order);
+    apply(&mut fg.lit, order);
 }
 
 /// The clustering with its centres renumbered: new centre i is old
