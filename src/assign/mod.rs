@@ -434,11 +434,11 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
     }
 
     // --- Takeoff and landing timing.
-    let first_pos = &states[0].pos;
+    let first_pos = &states[0].pos.clone();
     let climb_frames = motion::frames_needed(motion::limits(&launch[..n], &climb_top, v), period);
     let approach_limits = motion::limits(&climb_top, first_pos, v);
     let approach_frames = motion::frames_needed(approach_limits, period);
-    let last_pos = &states[states.len() - 1].pos;
+    let last_pos = &states[states.len() - 1].pos.clone();
     let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
     let land_of = lsap::solve(last_pos, &land_above)?.goal;
     let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
@@ -501,7 +501,8 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
             1..=approach_frames - 1,
         );
     }
-    for st in &states {
+    // Into the tracks; the states are not needed after this.
+    for st in std::mem::take(&mut states) {
         for (i, t) in tracks.iter_mut().enumerate() {
             t.positions.push(st.pos[i]);
             t.goals.push(match st.slot[i] {
