@@ -521,6 +521,23 @@ fn lane(x: &[f64]) -> [f64; LANES] {
     out
 }
 
+/// The first `full` columns (a multiple of [`LANES`]) in lanes: x, y, z, w.
+#[inline(always)]
+fn column_lanes<'a>(
+    cx: &'a [f64],
+    cy: &'a [f64],
+    cz: &'a [f64],
+    w: &'a [f64],
+    full: usize,
+) -> impl Iterator<Item = ([f64; LANES], [f64; LANES], [f64; LANES], [f64; LANES])> + 'a {
+    cx[..full]
+        .chunks_exact(LANES)
+        .zip(cy[..full].chunks_exact(LANES))
+        .zip(cz[..full].chunks_exact(LANES))
+        .zip(w[..full].chunks_exact(LANES))
+        .map(|(((x, y), z), w)| (lane(x), lane(y), lane(z), lane(w)))
+}
+
 /// One Dijkstra step over the remaining columns: relaxes each column's
 /// label with `b0 + w + a·c` (the reduced cost through this row, plus the
 /// distance to it), records the row on improvement, and returns the smallest
@@ -544,14 +561,8 @@ fn scan(
     let mut best = [f64::INFINITY; LANES];
     let mut at = [u64::MAX; LANES];
     let mut index: [u64; LANES] = std::array::from_fn(|l| l as u64);
-    let cols = cx[..full]
-        .chunks_exact(LANES)
-        .zip(cy[..full].chunks_exact(LANES))
-        .zip(cz[..full].chunks_exact(LANES))
-        .zip(w[..full].chunks_exact(LANES));
     let labels = shortest[..full].chunks_exact_mut(LANES).zip(path[..full].chunks_exact_mut(LANES));
-    for ((((x, y), z), w), (s, p)) in cols.zip(labels) {
-        let (x, y, z, w) = (lane(x), lane(y), lane(z), lane(w));
+    for ((x, y, z, w), (s, p)) in column_lanes(cx, cy, cz, w, full).zip(labels) {
         let mut sv = lane(s);
         let mut pv = [0u64; LANES];
         pv.copy_from_slice(p);
@@ -625,13 +636,7 @@ fn two_smallest(an: f64, a: [f64; 3], cx: &[f64], cy: &[f64], cz: &[f64], w: &[f
     let mut b2 = [f64::INFINITY; LANES];
     let mut k2 = [u64::MAX; LANES];
     let mut index: [u64; LANES] = std::array::from_fn(|l| l as u64);
-    let cols = cx[..full]
-        .chunks_exact(LANES)
-        .zip(cy[..full].chunks_exact(LANES))
-        .zip(cz[..full].chunks_exact(LANES))
-        .zip(w[..full].chunks_exact(LANES));
-    for (((x, y), z), w) in cols {
-        let (x, y, z, w) = (lane(x), lane(y), lane(z), lane(w));
+    for (x, y, z, w) in column_lanes(cx, cy, cz, w, full) {
         let h: [f64; LANES] = std::array::from_fn(|l| term(an, a, x[l], y[l], z[l], w[l]));
         // Rarely true once a few columns are seen: a branch that predicts.
         if h.iter().zip(&b2).any(|(h, b)| h < b) {

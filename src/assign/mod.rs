@@ -607,23 +607,13 @@ fn light(g: &crate::goals::FrameGoals, gi: usize, dark: bool) -> [u8; 3] {
 /// The first show frame's state, from a hand-over (spares park).
 fn place(goal_of: &[Option<u32>], g: &crate::goals::FrameGoals, park: &[[f64; 3]], dark: bool) -> State {
     let n = goal_of.len();
-    let mut st = State {
-        pos: vec![[0.0; 3]; n],
+    let parked = State {
+        pos: park[..n].to_vec(),
         slot: vec![Slot::Park; n],
         role: vec![Role::Park; n],
         colour: vec![[0, 0, 0]; n],
     };
-    for i in 0..n {
-        if let Some(gi) = goal_of[i] {
-            st.pos[i] = g.positions[gi as usize];
-            st.slot[i] = Slot::Goal(gi);
-            st.role[i] = Role::Draw;
-            st.colour[i] = light(g, gi as usize, dark);
-        } else {
-            st.pos[i] = park[i];
-        }
-    }
-    st
+    place_from(goal_of, g, &parked, park, &[0.0; 3], Spare::Park, dark)
 }
 
 /// A state after a hand-over from `from`: drawing vehicles at their goals,
