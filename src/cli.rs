@@ -355,6 +355,17 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
                 }
                 None => {}
             },
+            "splines" => match passes.splines.as_ref().map(crate::spline::to_json) {
+                Some(Ok(text)) => outputs.add("splines.json", text.into_bytes()),
+                Some(Err(reason)) => {
+                    print_plain(
+                        g,
+                        DriverError::Write { path: dir.join("splines.json").to_string_lossy().into_owned(), reason },
+                    );
+                    return EXIT_INPUT;
+                }
+                None => {}
+            },
             other if !ready => not_written.push(other),
             _ => {}
         }

@@ -73,7 +73,7 @@ pub enum DriverError {
 pub const STAGES: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
 
 /// The stages this version of the compiler has.
-pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign"];
+pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline"];
 
 /// The results of the compiler passes (after lowering).
 #[derive(Debug, Default)]
@@ -82,6 +82,8 @@ pub struct Passes {
     pub goals: Option<crate::goals::Goals>,
     /// Every vehicle's goals and timing through the flight (assign stage).
     pub plan: Option<crate::assign::Plan>,
+    /// Every vehicle's trajectory (spline stage).
+    pub splines: Option<crate::spline::Splines>,
 }
 
 /// Where `stage` is in [`STAGES`] (past the end if unknown).
@@ -120,6 +122,16 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
                 }
             }
             out.plan = o.plan;
+        }
+    }
+    if last >= stage_index("spline") {
+        if let Some(plan) = out.plan.as_ref() {
+            let o = crate::spline::solve(ir, plan);
+            c.timings.push(("spline", o.seconds));
+            for d in o.diagnostics {
+                c.diags.push(d);
+            }
+            out.splines = o.splines;
         }
     }
     out

@@ -20,6 +20,7 @@ pub mod plot;
 pub mod report;
 pub mod rng;
 pub mod source;
+pub mod spline;
 pub mod stdlib;
 pub mod syntax;
 pub mod units;

@@ -1,0 +1,860 @@
+//! The spline pass: each vehicle's planned positions (the assignment pass's
+//! frames, Δt̃ apart) become a uniform cubic B-spline, corrected by the
+//! convex QP of the paper's section IV ([`qp`]) so that its speed and
+//! acceleration stay within the fleet's limits, then checked between the
+//! samples and tightened where a limit is exceeded there.
+//!
+//! Knot k of a vehicle's spline falls at flight frame k (time k·Δt̃); its
+//! control points are the planned positions, padded at both ends, and the
+//! spline starts at rest on the launch pad and ends at rest on the landing
+//! spot. The curve passes near its goals, not through them (the paper's
+//! choice: no oscillation); how near is reported as the shape fidelity.
+
+pub mod basis;
+pub mod qp;
+
+use clarabel::solver::SolverStatus;
+use miette::Diagnostic;
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::assign::{Plan, Role};
+use crate::ir;
+use crate::source::Span;
+
+/// The shared tolerance of the limits: a spline passes when every speed and
+/// acceleration is at most the limit × (1 + `LIMIT_TOLERANCE`).
+pub const LIMIT_TOLERANCE: f64 = 1e-6;
+
+/// The QP is solved against the limits × (1 − `SOLVE_MARGIN`), so that the
+/// solver's own tolerance lands below the limit.
+pub const SOLVE_MARGIN: f64 = 1e-6;
+
+/// Solves per vehicle at most: the first, one with samples added where the
+/// spline exceeds a limit between samples, then with those segments bounded
+/// for every t.
+pub const MAX_ROUNDS: usize = 4;
+
+/// Diagnostics of the spline pass.
+#[derive(Debug, Error, Diagnostic, Clone)]
+pub enum SplineError {
+    /// A move is faster than the vehicles can fly.
+    #[error("{what}")]
+    #[diagnostic(code(showc::spline::infeasible))]
+    Infeasible {
+        /// The whole message.
+        what: String,
+        /// The keyframe that needs more time (or the statement).
+        #[label("{label}")]
+        span: Span,
+        /// Its label.
+        label: String,
+        /// The keyframe the move starts from.
+        #[label("from here")]
+        from: Option<Span>,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// The solver did not report `Solved`, but the result passes the dense
+    /// check of every limit: kept, with this warning.
+    #[error(
+        "the trajectory of vehicle {vehicle} was accepted after the solver stopped with {status}: every limit was re-checked and holds"
+    )]
+    #[diagnostic(code(showc::spline::inexact), severity(Warning))]
+    Inexact {
+        /// The vehicle.
+        vehicle: usize,
+        /// The solver's status.
+        status: String,
+        /// The fleet statement.
+        #[label("this fleet")]
+        span: Span,
+    },
+}
+
+/// A uniform cubic B-spline on the flight-time axis: knot k at k·period.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spline {
+    /// Time between knots, s.
+    pub period: f64,
+    /// Control points (knots + 2).
+    pub control: Vec<[f64; 3]>,
+}
+
+fn comb(w: &[f64; 4], c: &[[f64; 3]]) -> [f64; 3] {
+    std::array::from_fn(|d| w[0] * c[0][d] + w[1] * c[1][d] + w[2] * c[2][d] + w[3] * c[3][d])
+}
+
+impl Spline {
+    /// Knots.
+    #[must_use]
+    pub fn knots(&self) -> usize {
+        self.control.len().saturating_sub(2)
+    }
+
+    /// Segments (knots − 1).
+    #[must_use]
+    pub fn segments(&self) -> usize {
+        self.knots().saturating_sub(1)
+    }
+
+    /// The segment and local time of flight time `t` (clamped).
+    #[must_use]
+    pub fn locate(&self, t: f64) -> (usize, f64) {
+        let segs = self.segments().max(1);
+        let u = (t / self.period).clamp(0.0, segs as f64);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let i = (u.floor() as usize).min(segs - 1);
+        #[allow(clippy::cast_precision_loss)]
+        (i, u - i as f64)
+    }
+
+    fn points(&self, seg: usize) -> &[[f64; 3]] {
+        &self.control[seg..seg + 4]
+    }
+
+    /// Position at flight time `t`, m.
+    #[must_use]
+    pub fn position(&self, t: f64) -> [f64; 3] {
+        let (i, u) = self.locate(t);
+        comb(&basis::weights(u), self.points(i))
+    }
+
+    /// Velocity at flight time `t`, m/s.
+    #[must_use]
+    pub fn velocity(&self, t: f64) -> [f64; 3] {
+        let (i, u) = self.locate(t);
+        comb(&basis::d_weights(u), self.points(i)).map(|x| x / self.period)
+    }
+
+    /// Acceleration at flight time `t`, m/s².
+    #[must_use]
+    pub fn acceleration(&self, t: f64) -> [f64; 3] {
+        let (i, u) = self.locate(t);
+        comb(&basis::dd_weights(u), self.points(i)).map(|x| x / (self.period * self.period))
+    }
+
+    /// Velocity on segment `seg` at local time `u`, m/s.
+    fn seg_velocity(&self, seg: usize, u: f64) -> [f64; 3] {
+        comb(&basis::d_weights(u), self.points(seg)).map(|x| x / self.period)
+    }
+
+    /// The largest value of `f(velocity)` on a segment and where (local
+    /// time): a dense scan then a golden-section refinement around the best
+    /// sample. The functions used are polynomials of degree ≤ 4 in u.
+    fn seg_max(&self, seg: usize, f: &fn([f64; 3]) -> f64) -> (f64, f64) {
+        const N: usize = 64;
+        let mut best = (f64::NEG_INFINITY, 0.0);
+        for i in 0..=N {
+            #[allow(clippy::cast_precision_loss)]
+            let u = i as f64 / N as f64;
+            let v = f(self.seg_velocity(seg, u));
+            if v > best.0 {
+                best = (v, u);
+            }
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let (mut lo, mut hi) = ((best.1 - 1.0 / N as f64).max(0.0), (best.1 + 1.0 / N as f64).min(1.0));
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        for _ in 0..60 {
+            let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+            if f(self.seg_velocity(seg, a)) >= f(self.seg_velocity(seg, b)) {
+                hi = b;
+            } else {
+                lo = a;
+            }
+        }
+        let u = 0.5 * (lo + hi);
+        let v = f(self.seg_velocity(seg, u));
+        if v > best.0 { (v, u) } else { best }
+    }
+}
+
+/// A limit exceeded by a solved spline.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Excess {
+    /// Which limit: "speed", "horizontal_speed", "climb", "descent",
+    /// "acceleration", "vertical_acceleration".
+    pub check: &'static str,
+    /// The segment.
+    pub segment: usize,
+    /// Local time in it.
+    pub at: f64,
+    /// The value.
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+}
+
+/// A speed limit: its name, its value and what it limits of a velocity.
+type SpeedCheck = (&'static str, f64, fn([f64; 3]) -> f64);
+
+/// The speed limits of a vehicle.
+fn speed_checks(v: &ir::Vehicle) -> [SpeedCheck; 4] {
+    [
+        ("speed", v.max_speed, |x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()),
+        ("horizontal_speed", v.max_horizontal_speed, |x| x[0].hypot(x[1])),
+        ("climb", v.max_climb, |x| x[2]),
+        ("descent", v.max_descent, |x| -x[2]),
+    ]
+}
+
+/// Every limit a spline exceeds (beyond the tolerance), speeds between the
+/// samples included; and the largest speed and acceleration.
+#[must_use]
+pub fn check(s: &Spline, v: &ir::Vehicle) -> (Vec<Excess>, f64, f64) {
+    let mut out = vec![];
+    let over = |value: f64, limit: f64| value > limit * (1.0 + LIMIT_TOLERANCE);
+    let (mut vmax, mut amax) = (0.0f64, 0.0f64);
+    for seg in 0..s.segments() {
+        for (check, limit, f) in speed_checks(v) {
+            let (value, at) = s.seg_max(seg, &f);
+            if check == "speed" {
+                vmax = vmax.max(value);
+            }
+            if over(value, limit) {
+                out.push(Excess { check, segment: seg, at, value, limit });
+            }
+        }
+    }
+    // Acceleration is linear on a segment: its extremes are at the knots.
+    for k in 0..s.knots() {
+        #[allow(clippy::cast_precision_loss)]
+        let a = s.acceleration(k as f64 * s.period);
+        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        amax = amax.max(norm);
+        let seg = k.min(s.segments().saturating_sub(1));
+        let at = if k < s.segments() { 0.0 } else { 1.0 };
+        if over(norm, v.max_accel) {
+            out.push(Excess { check: "acceleration", segment: seg, at, value: norm, limit: v.max_accel });
+        }
+        if over(a[2].abs(), v.max_vertical_accel) {
+            out.push(Excess {
+                check: "vertical_acceleration",
+                segment: seg,
+                at,
+                value: a[2].abs(),
+                limit: v.max_vertical_accel,
+            });
+        }
+    }
+    (out, vmax, amax)
+}
+
+/// Segments whose speed (any of the speed limits) comes within `frac` of
+/// its limit somewhere.
+fn near_limit(s: &Spline, v: &ir::Vehicle, frac: f64) -> Vec<usize> {
+    (0..s.segments())
+        .filter(|&seg| speed_checks(v).iter().any(|(_, limit, f)| s.seg_max(seg, f).0 > limit * (1.0 - frac)))
+        .collect()
+}
+
+/// How a vehicle's QP ended.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Solved and every limit verified.
+    Solved,
+    /// The solver stopped short of `Solved` but every limit verified.
+    Accepted,
+    /// Too few frames for a QP: the padded goals as they are.
+    Trivial,
+    /// No flyable spline found.
+    Failed,
+}
+
+/// One vehicle's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VehicleSpline {
+    /// The spline.
+    pub spline: Spline,
+    /// How it ended.
+    pub status: Status,
+    /// The solver's last status, as clarabel names it.
+    pub solver_status: String,
+    /// Interior-point iterations, all rounds.
+    pub iterations: u32,
+    /// Solves (1 + tightening rounds).
+    pub solves: usize,
+    /// ∫ |S̃ − S|² dt over the flight, m²·s (eq. 7–8).
+    pub objective: f64,
+    /// |S(t_k) − g_k| over the frames where it draws: largest and mean, m.
+    pub fidelity_max: f64,
+    /// See `fidelity_max`.
+    pub fidelity_mean: f64,
+    /// Largest speed and acceleration of the spline.
+    pub max_speed: f64,
+    /// See `max_speed`.
+    pub max_accel: f64,
+    /// What is exceeded, if it failed.
+    pub excess: Vec<Excess>,
+}
+
+/// The pass's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Splines {
+    /// Time between knots Δt̃, s.
+    pub period: f64,
+    /// Knots per spline (the plan's frames).
+    pub knots: usize,
+    /// Speed samples per segment (the paper's k).
+    pub speed_samples: usize,
+    /// Unknowns and constraint rows of the shared QP.
+    pub variables: usize,
+    /// See `variables`.
+    pub constraints: usize,
+    /// Per vehicle.
+    pub vehicles: Vec<VehicleSpline>,
+}
+
+/// What the pass gives.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// The splines (none without a plan).
+    pub splines: Option<Splines>,
+    /// Errors and warnings.
+    pub diagnostics: Vec<SplineError>,
+    /// Seconds spent.
+    pub seconds: f64,
+}
+
+/// The limits in B-spline units for a frame period.
+#[must_use]
+pub fn limits(v: &ir::Vehicle, period: f64) -> qp::Limits {
+    let m = 1.0 - SOLVE_MARGIN;
+    let below = |x: f64| (x < v.max_speed).then_some(x * period * m);
+    qp::Limits {
+        speed: v.max_speed * period * m,
+        horizontal: below(v.max_horizontal_speed),
+        climb: below(v.max_climb),
+        descent: below(v.max_descent),
+        accel: v.max_accel * period * period * m,
+        vertical_accel: v.max_vertical_accel.min(v.max_accel) * period * period * m,
+    }
+}
+
+/// Uniform speed samples: t = j/k, j = 0..k−1, on every segment.
+#[must_use]
+pub fn uniform_samples(segments: usize, k: usize) -> Vec<Vec<f64>> {
+    #[allow(clippy::cast_precision_loss)]
+    let ts: Vec<f64> = (0..k.max(1)).map(|j| j as f64 / k.max(1) as f64).collect();
+    vec![ts; segments]
+}
+
+/// One solve's outcome.
+struct Attempt {
+    control: Vec<[f64; 3]>,
+    status: Status,
+    excess: Vec<Excess>,
+    vmax: f64,
+    amax: f64,
+}
+
+/// Solves one vehicle's spline from its planned positions (one per knot),
+/// given the shared structure and a solver for it.
+pub fn fit(
+    goals: &[[f64; 3]],
+    period: f64,
+    v: &ir::Vehicle,
+    base: &qp::Structure,
+    solver: Option<&mut clarabel::solver::DefaultSolver<f64>>,
+    draws: &[bool],
+) -> VehicleSpline {
+    let k = goals.len();
+    // Centred: the problem's numbers stay of the show's size.
+    #[allow(clippy::cast_precision_loss)]
+    let centre: [f64; 3] = std::array::from_fn(|d| goals.iter().map(|g| g[d]).sum::<f64>() / k.max(1) as f64);
+    let g: Vec<[f64; 3]> = goals.iter().map(|p| std::array::from_fn(|d| p[d] - centre[d])).collect();
+    let mut x = Vec::with_capacity(k + 2);
+    x.push(g[0]);
+    x.extend_from_slice(&g);
+    x.push(g[k - 1]);
+    let uncentre = |c: Vec<[f64; 3]>| -> Vec<[f64; 3]> {
+        c.into_iter().map(|p| std::array::from_fn(|d| p[d] + centre[d])).collect()
+    };
+    let (p, q) = (g[0], g[k - 1]);
+    let mut solves = 0;
+    let mut iterations = 0;
+    let mut solver_status = String::from("none");
+    let mut structure: Option<qp::Structure> = None;
+    let mut fresh;
+    let mut solver = solver;
+    let mut result: Option<Attempt> = None;
+    for round in 0..MAX_ROUNDS {
+        let st = structure.as_ref().unwrap_or(base);
+        let slv = match (round, solver.as_deref_mut()) {
+            (0, Some(s)) => Some(s),
+            _ => {
+                fresh = st.solver();
+                fresh.as_mut()
+            }
+        };
+        let Some(slv) = slv else { break };
+        let Some((status, its, z)) = st.solve(slv, &x, &p, &q) else { break };
+        solves += 1;
+        iterations += its;
+        solver_status = format!("{status:?}");
+        let control = uncentre(st.control(&z, &p, &q));
+        let spline = Spline { period, control };
+        let (excess, vmax, amax) = check(&spline, v);
+        let usable = matches!(
+            status,
+            SolverStatus::Solved
+                | SolverStatus::AlmostSolved
+                | SolverStatus::MaxIterations
+                | SolverStatus::MaxTime
+                | SolverStatus::InsufficientProgress
+                | SolverStatus::NumericalError
+        ) && z.iter().all(|x| x.is_finite());
+        if usable && excess.is_empty() {
+            let s = if status == SolverStatus::Solved { Status::Solved } else { Status::Accepted };
+            result = Some(Attempt { control: spline.control, status: s, excess: vec![], vmax, amax });
+            break;
+        }
+        let infeasible = matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible);
+        let between: Vec<&Excess> =
+            excess.iter().filter(|e| !e.check.contains("acceleration") && e.at > 0.0 && e.at < 1.0).collect();
+        result = Some(Attempt {
+            control: spline.control.clone(),
+            status: Status::Failed,
+            excess: excess.clone(),
+            vmax,
+            amax,
+        });
+        if infeasible || !usable || between.is_empty() || between.len() < excess.len() {
+            break;
+        }
+        // Limits exceeded between samples only. First round: sample where
+        // each offending segment peaks. After that: bound those segments for
+        // every t (their velocity's convex hull), which settles them.
+        let mut samples = st.samples.clone();
+        let mut hull = st.hull.clone();
+        if round == 0 {
+            for e in &between {
+                let ts = &mut samples[e.segment];
+                ts.push(e.at);
+                ts.sort_by(f64::total_cmp);
+                ts.dedup();
+            }
+        } else {
+            // Every segment at its limit may be next: bound them all.
+            for seg in near_limit(&spline, v, 1e-2) {
+                hull[seg] = true;
+            }
+            for e in &between {
+                hull[e.segment] = true;
+            }
+        }
+        structure = Some(qp::Structure::new(k, samples, hull, &limits(v, period)));
+    }
+    let Attempt { control, status, excess, vmax: max_speed, amax: max_accel } = result.unwrap_or_else(|| Attempt {
+        control: uncentre(x.clone()),
+        status: Status::Failed,
+        excess: vec![],
+        vmax: f64::NAN,
+        amax: f64::NAN,
+    });
+    let spline = Spline { period, control };
+    let st = structure.as_ref().unwrap_or(base);
+    let centred: Vec<[f64; 3]> = spline.control.iter().map(|c| std::array::from_fn(|d| c[d] - centre[d])).collect();
+    let objective = st.objective(&centred, &x) * period;
+    let (fidelity_max, fidelity_mean) = fidelity(&spline, goals, draws);
+    VehicleSpline {
+        spline,
+        status,
+        solver_status,
+        iterations,
+        solves,
+        objective,
+        fidelity_max,
+        fidelity_mean,
+        max_speed,
+        max_accel,
+        excess,
+    }
+}
+
+/// |S(t_k) − g_k| over the knots where the vehicle draws (all knots if it
+/// never does): largest and mean.
+fn fidelity(s: &Spline, goals: &[[f64; 3]], draws: &[bool]) -> (f64, f64) {
+    let any = draws.iter().any(|&d| d);
+    let mut worst = 0.0f64;
+    let mut sum = 0.0;
+    let mut count = 0usize;
+    for (k, g) in goals.iter().enumerate() {
+        if any && !draws.get(k).copied().unwrap_or(false) {
+            continue;
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let p = s.position(k as f64 * s.period);
+        let d = crate::geom::affine::dist2(p, *g).sqrt();
+        worst = worst.max(d);
+        sum += d;
+        count += 1;
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let mean = if count == 0 { 0.0 } else { sum / count as f64 };
+    (worst, mean)
+}
+
+/// Runs the pass on a plan.
+#[must_use]
+pub fn solve(show: &ir::Show, plan: &Plan) -> Outcome {
+    let started = std::time::Instant::now();
+    let mut out = Outcome::default();
+    let v = &show.fleet.vehicle;
+    let k = plan.frames;
+    let period = plan.frame_period;
+    let samples = show.spline.speed_samples.max(1);
+    let vehicles: Vec<VehicleSpline>;
+    let (mut variables, mut constraints) = (0, 0);
+    if k < 3 {
+        vehicles = plan
+            .tracks
+            .iter()
+            .map(|t| {
+                let mut c = vec![t.positions[0]];
+                c.extend_from_slice(&t.positions);
+                c.push(t.positions[k - 1]);
+                let spline = Spline { period, control: c };
+                let (excess, max_speed, max_accel) = check(&spline, v);
+                VehicleSpline {
+                    spline,
+                    status: if excess.is_empty() { Status::Trivial } else { Status::Failed },
+                    solver_status: "none".into(),
+                    iterations: 0,
+                    solves: 0,
+                    objective: 0.0,
+                    fidelity_max: 0.0,
+                    fidelity_mean: 0.0,
+                    max_speed,
+                    max_accel,
+                    excess,
+                }
+            })
+            .collect();
+    } else {
+        let base = qp::Structure::new(k, uniform_samples(k - 1, samples), vec![false; k - 1], &limits(v, period));
+        variables = base.variables();
+        constraints = base.constraints();
+        vehicles = plan
+            .tracks
+            .par_iter()
+            .map_init(
+                || base.solver(),
+                |slv, t| {
+                    let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
+                    fit(&t.positions, period, v, &base, slv.as_mut(), &draws)
+                },
+            )
+            .collect();
+    }
+    for (i, s) in vehicles.iter().enumerate() {
+        if s.status == Status::Accepted {
+            out.diagnostics.push(SplineError::Inexact {
+                vehicle: i,
+                status: s.solver_status.clone(),
+                span: show.spans.fleet,
+            });
+        }
+    }
+    out.diagnostics.extend(explain(show, plan, &vehicles));
+    out.splines = Some(Splines { period, knots: k, speed_samples: samples, variables, constraints, vehicles });
+    out.seconds = started.elapsed().as_secs_f64();
+    out
+}
+
+/// The move a flight frame belongs to: the keyframe it leads into and the
+/// one it leaves, by the plan's show frames.
+fn move_at(show: &ir::Show, plan: &Plan, frame: usize) -> Option<(Option<usize>, usize)> {
+    let frames = &show.timeline.frames;
+    if frame < plan.show_frame0 {
+        return Some((None, 0));
+    }
+    let s = frame - plan.show_frame0;
+    let f = frames.get(s.min(frames.len().saturating_sub(1)))?;
+    if s >= frames.len() {
+        return None;
+    }
+    Some(match f.toward {
+        Some(b) => (Some(f.keyframe), b),
+        None => (f.keyframe.checked_sub(1), f.keyframe),
+    })
+}
+
+/// What a move needs beyond a limit.
+#[derive(Clone, Copy, Debug)]
+struct Need {
+    /// needed / limit (> 1).
+    ratio: f64,
+    vehicle: usize,
+    /// The flight frames it spans.
+    from: usize,
+    to: usize,
+    /// "speed", "horizontal speed", "climb rate", "descent rate",
+    /// "acceleration", or "time" (a stop-to-stop move).
+    what: &'static str,
+    needed: f64,
+    limit: f64,
+    /// For "time": the distance, m.
+    distance: f64,
+    /// The keyframe the move leads into (none: takeoff or landing).
+    key: Option<usize>,
+}
+
+/// The closed-form checks of the planned positions, before any solve:
+/// every step of the show against the speed limits (a spline that stays
+/// near its goals cannot be faster than them on average), and every move
+/// between two stops (holds, the first and the last frame) against the
+/// shortest rest-to-rest time, d/v + v/a or 2√(d/a).
+fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
+    let v = &show.fleet.vehicle;
+    let period = plan.frame_period;
+    let over = 1.0 + LIMIT_TOLERANCE;
+    let mut out = vec![];
+    let show_frames = show.timeline.frames.len();
+    let (s0, s1) = (plan.show_frame0, plan.show_frame0 + show_frames - 1);
+    for (i, t) in plan.tracks.iter().enumerate() {
+        let g = &t.positions;
+        for k in s0..s1 {
+            let d: [f64; 3] = std::array::from_fn(|c| (g[k + 1][c] - g[k][c]) / period);
+            let checks = [
+                ("speed", (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt(), v.max_speed),
+                ("horizontal speed", d[0].hypot(d[1]), v.max_horizontal_speed),
+                ("climb rate", d[2], v.max_climb),
+                ("descent rate", -d[2], v.max_descent),
+            ];
+            for (what, needed, limit) in checks {
+                if needed > limit * over {
+                    let key = move_at(show, plan, k + 1).map(|m| m.1);
+                    out.push(Need {
+                        ratio: needed / limit,
+                        vehicle: i,
+                        from: k,
+                        to: k + 1,
+                        what,
+                        needed,
+                        limit,
+                        distance: 0.0,
+                        key,
+                    });
+                }
+            }
+        }
+    }
+    // Stops: the first show frame, each keyframe with a hold (its frame and
+    // the end of the hold), the last show frame.
+    let kfs = &show.timeline.keyframes;
+    let first_of = |kf: usize| show.timeline.frames.iter().position(|f| f.keyframe == kf && f.toward.is_none());
+    let last_of = |kf: usize| show.timeline.frames.iter().rposition(|f| f.keyframe == kf && f.toward.is_none());
+    for b in 1..kfs.len() {
+        let a = b - 1;
+        let stops_a = kfs[a].hold > 0.0 || a == 0;
+        let stops_b = kfs[b].hold > 0.0 || b + 1 == kfs.len();
+        if !(stops_a && stops_b) {
+            continue;
+        }
+        let (Some(fa), Some(fb)) = (last_of(a), first_of(b)) else { continue };
+        #[allow(clippy::cast_precision_loss)]
+        let dur = (fb - fa) as f64 * period;
+        for (i, t) in plan.tracks.iter().enumerate() {
+            let d = crate::geom::affine::dist2(t.positions[s0 + fa], t.positions[s0 + fb]).sqrt();
+            let need = if d * v.max_accel >= v.max_speed * v.max_speed {
+                d / v.max_speed + v.max_speed / v.max_accel
+            } else {
+                2.0 * (d / v.max_accel).sqrt()
+            };
+            if need > dur * over {
+                out.push(Need {
+                    ratio: need / dur,
+                    vehicle: i,
+                    from: s0 + fa,
+                    to: s0 + fb,
+                    what: "time",
+                    needed: need,
+                    limit: dur,
+                    distance: d,
+                    key: Some(b),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// One diagnostic per failing move: the vehicle that needs the most, what
+/// it needs against the limit, and the change that makes it possible.
+fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<SplineError> {
+    let mut needs = closed_form(show, plan);
+    // A spline that failed without a closed-form reason: where it exceeds.
+    for (i, s) in vehicles.iter().enumerate() {
+        if s.status == Status::Failed && !needs.iter().any(|n| n.vehicle == i) {
+            if let Some(e) = s.excess.first() {
+                let what = if e.check.contains("acceleration") { "acceleration" } else { "speed" };
+                needs.push(Need {
+                    ratio: e.value / e.limit,
+                    vehicle: i,
+                    from: e.segment,
+                    to: e.segment + 1,
+                    what,
+                    needed: e.value,
+                    limit: e.limit,
+                    distance: 0.0,
+                    key: if e.segment < plan.show_frame0 {
+                        None
+                    } else {
+                        move_at(show, plan, e.segment + 1).map(|m| m.1)
+                    },
+                });
+            }
+        }
+    }
+    // The worst need of each move (keyed by the keyframe it leads into).
+    let mut worst: Vec<(Option<usize>, Need)> = vec![];
+    for n in needs {
+        let key = n.key;
+        match worst.iter_mut().find(|w| w.0 == key) {
+            Some(w) if n.ratio > w.1.ratio => w.1 = n,
+            Some(_) => {}
+            None => worst.push((key, n)),
+        }
+    }
+    worst.into_iter().map(|(key, n)| diagnose(show, plan, key, &n)).collect()
+}
+
+fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> SplineError {
+    let fmt = |x: f64| crate::lower::types::fmt_num((x * 100.0).round() / 100.0);
+    let period = plan.frame_period;
+    let (t0, t1) = (plan.time(n.from), plan.time(n.to));
+    let show_t = |t: f64| t - plan.show_start();
+    let v = &show.fleet.vehicle;
+    let (unit, limit_name) = match n.what {
+        "speed" => ("m/s", "max_speed"),
+        "horizontal speed" => ("m/s", "max_horizontal_speed"),
+        "climb rate" => ("m/s", "max_climb"),
+        "descent rate" => ("m/s", "max_descent"),
+        "acceleration" => ("m/s²", "max_accel"),
+        _ => ("s", "max_speed"),
+    };
+    let Some(b) = key else {
+        return SplineError::Infeasible {
+            what: format!(
+                "vehicle {} cannot follow its takeoff or landing between {} s and {} s: it needs {} {unit} of {}, and the fleet's {limit_name} is {} {unit}",
+                n.vehicle,
+                fmt(t0),
+                fmt(t1),
+                fmt(n.needed),
+                n.what,
+                fmt(n.limit)
+            ),
+            span: show.spans.fleet,
+            label: "this fleet".into(),
+            from: None,
+            help: Some(
+                "the takeoff and landing are timed from the vehicle's limits: check that they are consistent".into(),
+            ),
+        };
+    };
+    let kfs = &show.timeline.keyframes;
+    let kb = &kfs[b];
+    let a = b.checked_sub(1).map(|a| &kfs[a]);
+    let start = a.map_or(0.0, |a| a.time + a.hold);
+    let dur = (kb.time - start).max(period);
+    // Speed needs scale with 1/T; a stop-to-stop move needs its time: both
+    // are the ratio, rounded up to the frame grid.
+    let need_t = start + (dur * n.ratio / period - 1e-9).ceil() * period;
+    let name = kb
+        .name
+        .as_ref()
+        .map_or_else(|| format!("the keyframe at line {}", kb.line), |x| format!("`{x}` (line {})", kb.line));
+    let what = if n.what == "time" {
+        format!(
+            "vehicle {} cannot fly the move into {name}: it stops at both ends and flies {} m in {} s (flight time {} s to {} s, show time {} s to {} s); with max_speed {} m/s and max_accel {} m/s² that takes at least {} s",
+            n.vehicle,
+            fmt(n.distance),
+            fmt(n.limit),
+            fmt(t0),
+            fmt(t1),
+            fmt(show_t(t0)),
+            fmt(show_t(t1)),
+            fmt(v.max_speed),
+            fmt(v.max_accel),
+            fmt(n.needed)
+        )
+    } else {
+        format!(
+            "vehicle {} cannot fly the move into {name}: between {} s and {} s (show time {} s to {} s) it needs {} {unit} of {}, and the fleet's {limit_name} is {} {unit}",
+            n.vehicle,
+            fmt(t0),
+            fmt(t1),
+            fmt(show_t(t0)),
+            fmt(show_t(t1)),
+            fmt(n.needed),
+            n.what,
+            fmt(n.limit)
+        )
+    };
+    let raise = if n.what == "time" {
+        String::new()
+    } else {
+        format!(
+            ", or raise {limit_name} to {} {unit}",
+            crate::lower::types::fmt_num((n.needed * 100.0 - 1e-6).ceil() / 100.0)
+        )
+    };
+    SplineError::Infeasible {
+        what,
+        span: kb.span,
+        label: "needs more time".into(),
+        from: a.map(|a| a.span),
+        help: Some(format!(
+            "move this keyframe to at least {} s (the move then has {} s instead of {} s){raise}",
+            crate::lower::types::fmt_num(need_t),
+            crate::lower::types::fmt_num(need_t - start),
+            crate::lower::types::fmt_num(dur),
+        )),
+    }
+}
+
+/// `splines.json`.
+///
+/// # Errors
+/// Serialisation failed (not expected for finite data).
+pub fn to_json(s: &Splines) -> Result<String, String> {
+    use serde_json::json;
+    let vehicles: Vec<serde_json::Value> = s
+        .vehicles
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            json!({
+                "id": i,
+                "status": v.status,
+                "solver_status": v.solver_status,
+                "iterations": v.iterations,
+                "solves": v.solves,
+                "objective_m2s": v.objective,
+                "fidelity_m": { "max": v.fidelity_max, "mean": v.fidelity_mean },
+                "max_speed_mps": v.max_speed,
+                "max_accel_mps2": v.max_accel,
+                "excess": v.excess,
+                "control_points": v.spline.control,
+            })
+        })
+        .collect();
+    let v = json!({
+        "schema_version": 1,
+        "kind": "uniform_cubic_bspline",
+        "knot_period_s": s.period,
+        "knots": s.knots,
+        "knot_times": "knot k at k * knot_period_s (flight time); segment k spans knots k and k + 1 and uses control points k to k + 3",
+        "speed_samples": s.speed_samples,
+        "qp": { "variables": s.variables, "constraints": s.constraints },
+        "vehicles": vehicles,
+    });
+    let mut out = serde_json::to_string(&v).map_err(|e| e.to_string())?;
+    out.push('\n');
+    Ok(out)
+}

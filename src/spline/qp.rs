@@ -1,0 +1,372 @@
+//! The trajectory QP of the paper's section IV for one vehicle, built for
+//! clarabel: the corrected control points x̃ minimise ∫ |S̃ − S|² (eq. 7–8)
+//! subject to the acceleration limits at every knot (eq. 9–10 per
+//! dimension, and a second-order cone on its norm) and the speed limits at
+//! samples of every segment (eq. 11, as second-order cones).
+//!
+//! Units are B-spline time (one segment per unit, eq. 6): a speed limit v
+//! becomes v·Δt̃ and an acceleration limit a·Δt̃². The boundary conditions
+//! are eliminated, not constrained: the spline starts at rest at its first
+//! goal (the launch pad) and ends at rest at its last (the landing spot),
+//! which fixes x̃₀ = x̃₂, x̃₁ = (3p − x̃₂)/2 and the same at the end, so the
+//! unknowns are x̃₂ … x̃_{K−1}. The matrices P and A then depend only on the
+//! number of knots and the samples, never on the vehicle: one structure
+//! serves the whole fleet, and only q and b change from vehicle to vehicle.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
+
+use super::basis;
+
+/// The limits in B-spline units, already tightened by the solve margin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Speed (norm).
+    pub speed: f64,
+    /// Horizontal speed, if below `speed`.
+    pub horizontal: Option<f64>,
+    /// Climb rate, if below `speed`.
+    pub climb: Option<f64>,
+    /// Descent rate, if below `speed`.
+    pub descent: Option<f64>,
+    /// Acceleration (norm, and per horizontal axis).
+    pub accel: f64,
+    /// Vertical acceleration.
+    pub vertical_accel: f64,
+}
+
+/// Where a control point comes from: `coef · z[var] + cp · p + cq · q`.
+#[derive(Clone, Copy, Debug)]
+struct Source {
+    var: usize,
+    coef: f64,
+    cp: f64,
+    cq: f64,
+}
+
+/// The control points of a K-knot spline as functions of the unknowns.
+fn sources(knots: usize) -> Vec<Source> {
+    let last = knots - 3;
+    let mut s = Vec::with_capacity(knots + 2);
+    s.push(Source { var: 0, coef: 1.0, cp: 0.0, cq: 0.0 });
+    s.push(Source { var: 0, coef: -0.5, cp: 1.5, cq: 0.0 });
+    for j in 2..knots {
+        s.push(Source { var: j - 2, coef: 1.0, cp: 0.0, cq: 0.0 });
+    }
+    s.push(Source { var: last, coef: -0.5, cp: 0.0, cq: 1.5 });
+    s.push(Source { var: last, coef: 1.0, cp: 0.0, cq: 0.0 });
+    s
+}
+
+/// How a row's b follows from the vehicle's end points.
+#[derive(Clone, Copy, Debug)]
+struct RowB {
+    limit: f64,
+    sign: f64,
+    d: usize,
+    cp: f64,
+    cq: f64,
+}
+
+/// The problem's fixed part for K knots and the given speed samples.
+pub struct Structure {
+    knots: usize,
+    src: Vec<Source>,
+    p: CscMatrix<f64>,
+    a: CscMatrix<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    rows: Vec<RowB>,
+    /// Speed samples per segment (t in [0, 1]).
+    pub samples: Vec<Vec<f64>>,
+    /// Segments whose speed is bounded for every t (by the convex hull of
+    /// their velocity's Bézier control points), not only at samples.
+    pub hull: Vec<bool>,
+}
+
+/// A linear functional of the control points of one dimension.
+struct Lin {
+    coefs: Vec<(usize, f64)>,
+    cp: f64,
+    cq: f64,
+}
+
+impl Lin {
+    fn of(src: &[Source], first: usize, w: &[f64]) -> Lin {
+        let mut coefs: Vec<(usize, f64)> = Vec::with_capacity(4);
+        let (mut cp, mut cq) = (0.0, 0.0);
+        for (a, &wa) in w.iter().enumerate() {
+            let s = src[first + a];
+            match coefs.iter_mut().find(|(v, _)| *v == s.var) {
+                Some(c) => c.1 += wa * s.coef,
+                None => coefs.push((s.var, wa * s.coef)),
+            }
+            cp += wa * s.cp;
+            cq += wa * s.cq;
+        }
+        coefs.retain(|c| c.1 != 0.0);
+        coefs.sort_by_key(|c| c.0);
+        Lin { coefs, cp, cq }
+    }
+
+    fn is_zero(&self) -> bool {
+        self.coefs.is_empty() && self.cp == 0.0 && self.cq == 0.0
+    }
+}
+
+/// Rows and cones as they are built.
+struct Rows {
+    trip: (Vec<usize>, Vec<usize>, Vec<f64>),
+    rows: Vec<RowB>,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl Rows {
+    fn push(&mut self, lin: Option<(&Lin, usize)>, limit: f64, sign: f64) {
+        let r = self.rows.len();
+        let (d, cp, cq) = match lin {
+            Some((l, d)) => {
+                for &(v, c) in &l.coefs {
+                    self.trip.0.push(r);
+                    self.trip.1.push(3 * v + d);
+                    // s = b − A z: a value row has A = −coef, a limit row +coef.
+                    self.trip.2.push(-sign * c);
+                }
+                (d, l.cp, l.cq)
+            }
+            None => (0, 0.0, 0.0),
+        };
+        self.rows.push(RowB { limit, sign, d, cp, cq });
+    }
+
+    fn nonneg(&mut self, count: usize) {
+        if let Some(SupportedConeT::NonnegativeConeT(n)) = self.cones.last_mut() {
+            *n += count;
+        } else {
+            self.cones.push(SupportedConeT::NonnegativeConeT(count));
+        }
+    }
+
+    /// |value| ≤ limit as two rows.
+    fn bound(&mut self, l: &Lin, d: usize, limit: f64) {
+        self.push(Some((l, d)), limit, -1.0);
+        let neg = Lin { coefs: l.coefs.iter().map(|&(v, c)| (v, -c)).collect(), cp: -l.cp, cq: -l.cq };
+        self.push(Some((&neg, d)), limit, -1.0);
+        self.nonneg(2);
+    }
+
+    /// value ≤ limit.
+    fn upper(&mut self, l: &Lin, d: usize, limit: f64) {
+        self.push(Some((l, d)), limit, -1.0);
+        self.nonneg(1);
+    }
+
+    /// ‖(values)‖ ≤ limit over the dimensions `dims`.
+    fn cone(&mut self, l: &Lin, dims: &[usize], limit: f64) {
+        self.push(None, limit, 0.0);
+        for &d in dims {
+            self.push(Some((l, d)), 0.0, 1.0);
+        }
+        self.cones.push(SupportedConeT::SecondOrderConeT(dims.len() + 1));
+    }
+}
+
+impl Structure {
+    /// The structure for `knots` ≥ 3 knots with speed samples per segment.
+    #[must_use]
+    pub fn new(knots: usize, samples: Vec<Vec<f64>>, hull: Vec<bool>, lim: &Limits) -> Structure {
+        let src = sources(knots);
+        let nvar = 3 * (knots - 2);
+        let segments = knots - 1;
+        // P = 2 Eᵀ H E, per dimension, upper triangle.
+        let mut p_map = std::collections::BTreeMap::<(usize, usize), f64>::new();
+        for i in 0..segments {
+            for a in 0..4 {
+                for b in 0..4 {
+                    let (sa, sb) = (src[i + a], src[i + b]);
+                    let (r, c) = (sa.var.min(sb.var), sa.var.max(sb.var));
+                    *p_map.entry((r, c)).or_insert(0.0) += 2.0 * sa.coef * sb.coef * basis::GRAM[a][b];
+                }
+            }
+        }
+        // Off the diagonal both P[r][c] and P[c][r] were summed into one
+        // key; the upper triangle holds one of them.
+        let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
+        for (&(r, c), &v) in &p_map {
+            let v = if r == c { v } else { v / 2.0 };
+            for d in 0..3 {
+                pi.push(3 * r + d);
+                pj.push(3 * c + d);
+                pv.push(v);
+            }
+        }
+        let p = CscMatrix::new_from_triplets(nvar, nvar, pi, pj, pv);
+        let mut rows = Rows { trip: (vec![], vec![], vec![]), rows: vec![], cones: vec![] };
+        // Acceleration at every knot: per axis (eq. 9–10) and its norm.
+        for k in 0..knots {
+            let (first, w) = if k + 1 < knots { (k, basis::dd_weights(0.0)) } else { (k - 1, basis::dd_weights(1.0)) };
+            let l = Lin::of(&src, first, &w);
+            if l.is_zero() {
+                continue;
+            }
+            rows.bound(&l, 0, lim.accel);
+            rows.bound(&l, 1, lim.accel);
+            rows.bound(&l, 2, lim.vertical_accel);
+            rows.cone(&l, &[0, 1, 2], lim.accel);
+        }
+        // Speed at the samples of every segment (eq. 11), and at the end.
+        let add_speed = |rows: &mut Rows, seg: usize, w: [f64; 4]| {
+            let l = Lin::of(&src, seg, &w);
+            if l.is_zero() {
+                return;
+            }
+            rows.cone(&l, &[0, 1, 2], lim.speed);
+            if let Some(h) = lim.horizontal {
+                rows.cone(&l, &[0, 1], h);
+            }
+            if let Some(c) = lim.climb {
+                rows.upper(&l, 2, c);
+            }
+            if let Some(dn) = lim.descent {
+                let neg = Lin { coefs: l.coefs.iter().map(|&(v, c)| (v, -c)).collect(), cp: -l.cp, cq: -l.cq };
+                rows.upper(&neg, 2, dn);
+            }
+        };
+        for (seg, ts) in samples.iter().enumerate() {
+            for &t in ts {
+                add_speed(&mut rows, seg, basis::d_weights(t));
+            }
+            // A hull segment also bounds the middle Bézier control point of
+            // its velocity, x̃_{i+2} − x̃_{i+1}: with the ends sampled, the
+            // whole quadratic velocity curve lies in their convex hull, so
+            // the limit holds for every t of the segment.
+            if hull.get(seg).copied().unwrap_or(false) {
+                add_speed(&mut rows, seg, [0.0, -1.0, 1.0, 0.0]);
+            }
+        }
+        add_speed(&mut rows, segments - 1, basis::d_weights(1.0));
+        let m = rows.rows.len();
+        let (ai, aj, av) = rows.trip;
+        let a = CscMatrix::new_from_triplets(m, nvar, ai, aj, av);
+        Structure { knots, src, p, a, cones: rows.cones, rows: rows.rows, samples, hull }
+    }
+
+    /// Unknowns.
+    #[must_use]
+    pub fn variables(&self) -> usize {
+        self.p.n
+    }
+
+    /// Constraint rows.
+    #[must_use]
+    pub fn constraints(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// The settings every solve uses.
+    fn settings() -> DefaultSettings<f64> {
+        // Data updates need the problem as given: no presolve.
+        DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .max_iter(200)
+            .build()
+            .unwrap_or_default()
+    }
+
+    /// [`Structure::solver`] with an iteration limit: a solve that stops
+    /// early, to exercise what the pass does with a status short of
+    /// `Solved` (tests use it).
+    #[must_use]
+    pub fn solver_limited(&self, max_iter: u32) -> Option<DefaultSolver<f64>> {
+        let mut settings = Self::settings();
+        settings.max_iter = max_iter;
+        let q = vec![0.0; self.variables()];
+        let b = self.b(&[0.0; 3], &[0.0; 3]);
+        DefaultSolver::new(&self.p, &q, &self.a, &b, &self.cones, settings).ok()
+    }
+
+    /// A solver for this structure, set up with neutral data (q = 0, ends at
+    /// the origin) so that its scaling depends on the structure only: every
+    /// vehicle then gets the same arithmetic whichever solver it lands on.
+    #[must_use]
+    pub fn solver(&self) -> Option<DefaultSolver<f64>> {
+        let q = vec![0.0; self.variables()];
+        let b = self.b(&[0.0; 3], &[0.0; 3]);
+        DefaultSolver::new(&self.p, &q, &self.a, &b, &self.cones, Self::settings()).ok()
+    }
+
+    fn b(&self, p: &[f64; 3], q: &[f64; 3]) -> Vec<f64> {
+        self.rows.iter().map(|r| r.limit + r.sign * (r.cp * p[r.d] + r.cq * q[r.d])).collect()
+    }
+
+    /// The full control points from the unknowns `z` and the end points.
+    #[must_use]
+    pub fn control(&self, z: &[f64], p: &[f64; 3], q: &[f64; 3]) -> Vec<[f64; 3]> {
+        self.src
+            .iter()
+            .map(|s| {
+                std::array::from_fn(|d| {
+                    s.coef * z.get(3 * s.var + d).copied().unwrap_or(0.0) + s.cp * p[d] + s.cq * q[d]
+                })
+            })
+            .collect()
+    }
+
+    /// q for the reference control points `x` (the goals, padded): the
+    /// gradient of Σ (x̃ − x)ᵀ H (x̃ − x) at z = 0 is 2 Eᵀ H (c − x).
+    fn q(&self, x: &[[f64; 3]], p: &[f64; 3], q: &[f64; 3]) -> Vec<f64> {
+        let c = self.control(&[], p, q);
+        let diff: Vec<[f64; 3]> = c.iter().zip(x).map(|(c, x)| [c[0] - x[0], c[1] - x[1], c[2] - x[2]]).collect();
+        let mut h = vec![[0.0; 3]; diff.len()];
+        for i in 0..self.knots - 1 {
+            for a in 0..4 {
+                for b in 0..4 {
+                    for d in 0..3 {
+                        h[i + a][d] += basis::GRAM[a][b] * diff[i + b][d];
+                    }
+                }
+            }
+        }
+        let mut out = vec![0.0; self.variables()];
+        for (j, s) in self.src.iter().enumerate() {
+            for d in 0..3 {
+                out[3 * s.var + d] += 2.0 * s.coef * h[j][d];
+            }
+        }
+        out
+    }
+
+    /// ∫ Σ_d (S̃ − S)² dt over the spline, in B-spline time.
+    #[must_use]
+    pub fn objective(&self, control: &[[f64; 3]], x: &[[f64; 3]]) -> f64 {
+        let mut f = 0.0;
+        for i in 0..self.knots - 1 {
+            for a in 0..4 {
+                for b in 0..4 {
+                    for d in 0..3 {
+                        f += basis::GRAM[a][b] * (control[i + a][d] - x[i + a][d]) * (control[i + b][d] - x[i + b][d]);
+                    }
+                }
+            }
+        }
+        f
+    }
+
+    /// Solves for one vehicle: reference control points `x`, end points `p`
+    /// and `q` (all centred). The status, iterations and the unknowns.
+    pub fn solve(
+        &self,
+        solver: &mut DefaultSolver<f64>,
+        x: &[[f64; 3]],
+        p: &[f64; 3],
+        q: &[f64; 3],
+    ) -> Option<(clarabel::solver::SolverStatus, u32, Vec<f64>)> {
+        let qv = self.q(x, p, q);
+        let bv = self.b(p, q);
+        solver.update_q(&qv).ok()?;
+        solver.update_b(&bv).ok()?;
+        solver.solve();
+        let s = &solver.solution;
+        Some((s.status, s.iterations, s.x.clone()))
+    }
+}

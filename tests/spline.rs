@@ -1,0 +1,188 @@
+//! The spline pass: the paper's Fig. 3 (instant turns smoothed within the
+//! limits), the boundary conditions, the limits checked between samples,
+//! statuses short of `Solved`, determinism, and splines.json.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use showc::driver;
+use showc::ir;
+use showc::spline::{self, Spline, Status, qp};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn vehicle(vmax: f64, amax: f64) -> ir::Vehicle {
+    let mut c = driver::compile_file(&root().join("shows/paper/fig5_sphere_square.show"));
+    let _ = driver::run_passes(&mut c, "lower");
+    let mut v = c.ir.unwrap().fleet.vehicle;
+    v.max_speed = vmax;
+    v.max_horizontal_speed = vmax;
+    v.max_climb = vmax;
+    v.max_descent = vmax;
+    v.max_accel = amax;
+    v.max_vertical_accel = amax;
+    v
+}
+
+/// Fig. 3's input: a square path given at regular intervals at constant
+/// speed along each side, turning instantly at the corners, at rest (held)
+/// at both ends.
+fn square(speed: f64, period: f64) -> Vec<[f64; 3]> {
+    let side = 10.0;
+    let corners = [[0.0, 0.0, 5.0], [side, 0.0, 5.0], [side, side, 5.0], [0.0, side, 5.0], [0.0, 0.0, 5.0]];
+    let mut out = vec![corners[0]; 4];
+    for w in corners.windows(2) {
+        let steps = (side / (speed * period)).round() as usize;
+        for s in 1..=steps {
+            let a = s as f64 / steps as f64;
+            out.push(std::array::from_fn(|d| w[0][d] + (w[1][d] - w[0][d]) * a));
+        }
+    }
+    out.extend(std::iter::repeat_n(corners[4], 4));
+    out
+}
+
+fn solve(goals: &[[f64; 3]], period: f64, v: &ir::Vehicle, k: usize) -> spline::VehicleSpline {
+    let n = goals.len();
+    let base = qp::Structure::new(n, spline::uniform_samples(n - 1, k), vec![false; n - 1], &spline::limits(v, period));
+    let mut s = base.solver().unwrap();
+    spline::fit(goals, period, v, &base, Some(&mut s), &vec![true; n])
+}
+
+#[test]
+fn figure_three_turns_are_smoothed_within_the_limits() {
+    let period = 0.5;
+    for speed in [1.0, 2.0, 3.0] {
+        let v = vehicle(speed * 1.2, 2.0);
+        let goals = square(speed, period);
+        // The unconstrained spline (the goals as control points) breaks the
+        // acceleration limit at the corners...
+        let mut c = vec![goals[0]];
+        c.extend_from_slice(&goals);
+        c.push(*goals.last().unwrap());
+        let (excess, _, amax) = spline::check(&Spline { period, control: c }, &v);
+        assert!(amax > 2.0 && excess.iter().any(|e| e.check == "acceleration"), "speed {speed}: {amax}");
+        // ...the constrained one keeps every limit, between samples too.
+        let s = solve(&goals, period, &v, 4);
+        assert_eq!(s.status, Status::Solved, "speed {speed}: {}", s.solver_status);
+        let (excess, vmax, amax) = spline::check(&s.spline, &v);
+        assert!(excess.is_empty(), "speed {speed}: {excess:?}");
+        assert!(vmax <= v.max_speed * (1.0 + spline::LIMIT_TOLERANCE));
+        assert!(amax <= 2.0 * (1.0 + spline::LIMIT_TOLERANCE) && amax > 1.9, "the limit binds: {amax}");
+        assert!(s.objective > 0.0 && s.fidelity_max > 0.0);
+    }
+}
+
+#[test]
+fn starts_and_ends_at_rest_on_its_pads() {
+    let period = 0.5;
+    let v = vehicle(3.0, 2.0);
+    let goals = square(2.0, period);
+    let s = solve(&goals, period, &v, 4);
+    let end = (goals.len() - 1) as f64 * period;
+    let close = |a: [f64; 3], b: [f64; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9);
+    assert!(close(s.spline.position(0.0), goals[0]));
+    assert!(close(s.spline.position(end), *goals.last().unwrap()));
+    assert!(close(s.spline.velocity(0.0), [0.0; 3]));
+    assert!(close(s.spline.velocity(end), [0.0; 3]));
+}
+
+#[test]
+fn loose_limits_leave_the_goals_alone() {
+    // Nothing binds: the spline is the goals' own (objective 0).
+    let period = 0.5;
+    let v = vehicle(50.0, 50.0);
+    let goals = square(1.0, period);
+    let s = solve(&goals, period, &v, 4);
+    assert_eq!(s.status, Status::Solved);
+    assert!(s.objective < 1e-9, "{}", s.objective);
+}
+
+#[test]
+fn speed_between_samples_is_tightened() {
+    // One sample per segment (at its start) leaves the rest of each segment
+    // free: a circle flown faster than the limit makes the first solve
+    // exceed it between samples; the pass samples the peaks, then bounds
+    // the segments at their limit for every t, and the result holds
+    // everywhere.
+    let period = 0.5;
+    let v = vehicle(2.2, 8.0);
+    let goals: Vec<[f64; 3]> = (0..40)
+        .map(|i| {
+            let a = f64::from(i) * 0.5;
+            [5.0 * a.cos(), 5.0 * a.sin(), 5.0]
+        })
+        .collect();
+    let s = solve(&goals, period, &v, 1);
+    assert!(s.solves > 1, "expected a tightening round, got {} solve(s)", s.solves);
+    assert!(s.solves <= spline::MAX_ROUNDS);
+    assert_eq!(s.status, Status::Solved);
+    assert!(spline::check(&s.spline, &v).0.is_empty());
+}
+
+#[test]
+fn a_solver_stopped_early_is_kept_only_if_every_limit_holds() {
+    // showc::spline::inexact: with loose limits an early stop is still
+    // within them, and is accepted (with a warning from the pass); with
+    // tight limits it is not, and fails.
+    let period = 0.5;
+    let goals = square(2.0, period);
+    let n = goals.len();
+    for (v, want) in [(vehicle(50.0, 50.0), Status::Accepted), (vehicle(2.1, 1.0), Status::Failed)] {
+        let base =
+            qp::Structure::new(n, spline::uniform_samples(n - 1, 4), vec![false; n - 1], &spline::limits(&v, period));
+        let mut s = base.solver_limited(2).unwrap();
+        let out = spline::fit(&goals, period, &v, &base, Some(&mut s), &vec![true; n]);
+        assert_eq!(out.status, want, "{}", out.solver_status);
+        assert_ne!(out.solver_status, "Solved");
+    }
+}
+
+#[test]
+fn same_splines_on_any_number_of_threads() {
+    let file = root().join("shows/examples/ring_to_torus.show");
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut c = driver::compile_file(&file);
+            let p = driver::run_passes(&mut c, "spline");
+            spline::to_json(p.splines.as_ref().unwrap()).unwrap()
+        })
+    };
+    let one = run(1);
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
+}
+
+fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
+}
+
+#[test]
+fn build_emits_splines_json_within_the_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let fig5 = root().join("shows/paper/fig5_sphere_square.show");
+    let out = showc(&["build", "--emit", "splines", "-o", "ok", fig5.to_str().unwrap()], dir.path());
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("ok/splines.json")).unwrap()).unwrap();
+    assert_eq!(v["schema_version"], 1);
+    let knots = v["knots"].as_u64().unwrap() as usize;
+    for veh in v["vehicles"].as_array().unwrap() {
+        assert_eq!(veh["status"], "solved");
+        assert_eq!(veh["control_points"].as_array().unwrap().len(), knots + 2);
+        assert!(veh["max_speed_mps"].as_f64().unwrap() <= 3.5 * (1.0 + 1e-6));
+        assert!(veh["max_accel_mps2"].as_f64().unwrap() <= 2.0 * (1.0 + 1e-6));
+        assert!(veh["fidelity_m"]["max"].as_f64().unwrap() >= veh["fidelity_m"]["mean"].as_f64().unwrap());
+    }
+    // An impossible move: exit 1, and the splines are still written.
+    let out = showc(
+        &["build", "--emit", "splines", "-o", "bad", root().join("tests/ui/spline/too_fast.show").to_str().unwrap()],
+        dir.path(),
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dir.path().join("bad/splines.json").exists());
+}
