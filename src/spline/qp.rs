@@ -201,16 +201,18 @@ impl Structure {
         }
         let p = CscMatrix::new_from_triplets(nvar, nvar, pi, pj, pv);
         let mut rows = Rows { trip: (vec![], vec![], vec![]), rows: vec![], cones: vec![] };
-        // Acceleration at every knot: per axis (eq. 9–10) and its norm.
+        // Acceleration at every knot: its norm, and the vertical axis.
         for k in 0..knots {
             let (first, w) = if k + 1 < knots { (k, basis::dd_weights(0.0)) } else { (k - 1, basis::dd_weights(1.0)) };
             let l = Lin::of(&src, first, &w);
             if l.is_zero() {
                 continue;
             }
-            rows.bound(&l, 0, lim.accel);
-            rows.bound(&l, 1, lim.accel);
-            rows.bound(&l, 2, lim.vertical_accel);
+            // Eq. 9–10 per axis are implied by the cone wherever the axis's
+            // limit is the norm's; the vertical one is written when lower.
+            if lim.vertical_accel < lim.accel {
+                rows.bound(&l, 2, lim.vertical_accel);
+            }
             rows.cone(&l, &[0, 1, 2], lim.accel);
         }
         // Speed at the samples of every segment (eq. 11), and at the end.
@@ -262,15 +264,29 @@ impl Structure {
         self.rows.len()
     }
 
-    /// The settings every solve uses.
+    /// The settings every solve uses: clarabel's defaults except for the
+    /// accuracy, which is what the limits' tolerance needs and no more
+    /// (duality gap and feasibility 1e-7, relative), and iterative
+    /// refinement stopped at 1e-10 after at most three steps. Measured on
+    /// `benches/spline.rs` (N = 200): 20.6 ms per vehicle with the defaults,
+    /// 14.4 ms with these; clarabel's faer-sparse solver instead of its
+    /// default QDLDL measured the same (22.1 vs 21.3 ms), so the default is
+    /// kept. Data updates need the problem as given: no presolve.
     fn settings() -> DefaultSettings<f64> {
-        // Data updates need the problem as given: no presolve.
-        DefaultSettingsBuilder::default()
+        let mut st: DefaultSettings<f64> = DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
             .max_iter(200)
             .build()
-            .unwrap_or_default()
+            .unwrap_or_default();
+        st.tol_gap_abs = 1e-7;
+        st.tol_gap_rel = 1e-7;
+        st.tol_feas = 1e-7;
+        st.tol_ktratio = 1e-5;
+        st.iterative_refinement_reltol = 1e-10;
+        st.iterative_refinement_abstol = 1e-10;
+        st.iterative_refinement_max_iter = 3;
+        st
     }
 
     /// [`Structure::solver`] with an iteration limit: a solve that stops

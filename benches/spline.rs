@@ -1,0 +1,121 @@
+//! Trajectory QP benchmark: one vehicle's goals a 3-D random walk (fixed
+//! seed) whose steps are uniform in a ball of radius 0.8·vmax·dt, dt 0.5 s,
+//! vmax 3 m/s, amax 2 m/s², k = 4 speed samples per segment, at rest at both
+//! ends; N = 60, 200, 600 control points, and 1000 vehicles at N = 200.
+//!
+//! Timed per vehicle: everything from its goals to its solved control points
+//! (its q and b, the solve, reading the result, the dense check of every
+//! limit). The problem's structure, shared by every vehicle of a show, is
+//! built once and timed apart.
+//!
+//! `cargo bench --bench spline` prints the figures; `-- --dump DIR` also
+//! writes the instances and our objectives for `benches/spline_vs_python.py`.
+
+mod common;
+
+use common::{dump_dir, write_f64s};
+use rayon::prelude::*;
+use std::time::Instant;
+
+use showc::ir::{SeparationModel, Vehicle};
+use showc::rng::Rng;
+use showc::spline::{self, qp};
+
+const DT: f64 = 0.5;
+const VMAX: f64 = 3.0;
+const AMAX: f64 = 2.0;
+const K: usize = 4;
+
+fn vehicle() -> Vehicle {
+    Vehicle {
+        name: "bench".into(),
+        radius: 0.2,
+        height: 0.3,
+        max_speed: VMAX,
+        max_horizontal_speed: VMAX,
+        max_climb: VMAX,
+        max_descent: VMAX,
+        max_accel: AMAX,
+        max_vertical_accel: AMAX,
+        min_separation: 1.0,
+        margin: 0.1,
+        separation: SeparationModel::Cylinder,
+        mass: 1.0,
+        thrust_to_weight: 2.0,
+        max_tilt: 0.6,
+        attitude_time_constant: 0.1,
+    }
+}
+
+/// `knots` goals of a random walk, steps uniform in a ball of radius r.
+fn walk(knots: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
+    let r = 0.8 * VMAX * DT;
+    let mut p = [0.0, 0.0, 20.0];
+    let mut out = vec![p];
+    while out.len() < knots {
+        let s = loop {
+            let s = [rng.next_f64() * 2.0 - 1.0, rng.next_f64() * 2.0 - 1.0, rng.next_f64() * 2.0 - 1.0];
+            if s[0] * s[0] + s[1] * s[1] + s[2] * s[2] <= 1.0 {
+                break s;
+            }
+        };
+        p = [p[0] + r * s[0], p[1] + r * s[1], p[2] + r * s[2]];
+        out.push(p);
+    }
+    out
+}
+
+fn main() -> std::io::Result<()> {
+    let dump = dump_dir();
+    let v = vehicle();
+    let mut json = vec![];
+    println!(
+        "{:>6} {:>9} {:>12} {:>14} {:>10} {:>8} {:>9}",
+        "N", "vehicles", "structure s", "per vehicle s", "total s", "iters", "solves"
+    );
+    for (n, vehicles) in [(60usize, 50usize), (200, 50), (600, 20), (200, 1000)] {
+        let knots = n - 2;
+        let mut rng = Rng::new(42, n as u64);
+        let goals: Vec<Vec<[f64; 3]>> = (0..vehicles).map(|_| walk(knots, &mut rng)).collect();
+        let t = Instant::now();
+        let base = qp::Structure::new(
+            knots,
+            spline::uniform_samples(knots - 1, K),
+            vec![false; knots - 1],
+            &spline::limits(&v, DT),
+        );
+        let structure = t.elapsed().as_secs_f64();
+        let draws = vec![true; knots];
+        let fleet = vehicles > 100;
+        let t = Instant::now();
+        let out: Vec<spline::VehicleSpline> = if fleet {
+            goals
+                .par_iter()
+                .map_init(|| base.solver(), |s, g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws))
+                .collect()
+        } else {
+            let mut s = base.solver();
+            goals.iter().map(|g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws)).collect()
+        };
+        let total = t.elapsed().as_secs_f64();
+        let per = total / vehicles as f64;
+        let iters = out.iter().map(|o| o.iterations).sum::<u32>() as f64 / vehicles as f64;
+        let solves = out.iter().map(|o| o.solves).sum::<usize>() as f64 / vehicles as f64;
+        assert!(out.iter().all(|o| o.status == spline::Status::Solved), "every vehicle solved");
+        println!("{n:>6} {vehicles:>9} {structure:>12.4} {per:>14.5} {total:>10.3} {iters:>8.1} {solves:>9.2}");
+        let objectives: Vec<String> = out.iter().map(|o| format!("{:e}", o.objective / DT)).collect();
+        json.push(format!(
+            "{{\"n\": {n}, \"vehicles\": {vehicles}, \"per_vehicle_s\": {per}, \"total_s\": {total}, \"objectives\": [{}]}}",
+            objectives.join(", ")
+        ));
+        if let Some(dir) = &dump {
+            std::fs::create_dir_all(dir)?;
+            let flat: Vec<[f64; 3]> = goals.iter().flatten().copied().collect();
+            write_f64s(&dir.join(format!("walk_{n}_{vehicles}.f64")), &flat)?;
+        }
+    }
+    if let Some(dir) = &dump {
+        std::fs::write(dir.join("showc.json"), format!("[{}]\n", json.join(",\n")))?;
+    }
+    Ok(())
+}
