@@ -84,8 +84,34 @@ pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
             })).collect::<Vec<_>>(),
         })
     });
+    let trajectories = passes.splines.as_ref().map(|sp| {
+        let vs = &sp.vehicles;
+        let worst = |f: &dyn Fn(&crate::spline::VehicleSpline) -> f64| {
+            vs.iter()
+                .enumerate()
+                .map(|(i, v)| (f(v), i))
+                .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a })
+        };
+        let (vmax, amax) = c.ir.as_ref().map(|ir| (ir.fleet.vehicle.max_speed, ir.fleet.vehicle.max_accel)).unzip();
+        let (speed, sv) = worst(&|v| v.max_speed);
+        let (accel, av) = worst(&|v| v.max_accel);
+        let (fid, fv) = worst(&|v| v.fidelity_max);
+        #[allow(clippy::cast_precision_loss)]
+        let mean_fid = vs.iter().map(|v| v.fidelity_mean).sum::<f64>() / vs.len().max(1) as f64;
+        let count = |s: crate::spline::Status| vs.iter().filter(|v| v.status == s).count();
+        json!({
+            "vehicles_solved": count(crate::spline::Status::Solved),
+            "vehicles_accepted": count(crate::spline::Status::Accepted),
+            "vehicles_failed": count(crate::spline::Status::Failed),
+            "max_speed_mps": { "value": speed, "limit": vmax, "vehicles": [sv] },
+            "max_accel_mps2": { "value": accel, "limit": amax, "vehicles": [av] },
+            "fidelity_max_m": { "value": fid, "limit": null, "vehicles": [fv] },
+            "fidelity_mean_m": mean_fid,
+        })
+    });
     let v = json!({
         "schema_version": REPORT_SCHEMA_VERSION,
+        "trajectories": trajectories,
         "show_start_s": passes.plan.as_ref().map(crate::assign::Plan::show_start),
         "assignment": assignment,
         "compiler": { "name": "showc", "version": env!("CARGO_PKG_VERSION") },

@@ -178,6 +178,16 @@ fn build_emits_splines_json_within_the_limits() {
         assert!(veh["max_accel_mps2"].as_f64().unwrap() <= 2.0 * (1.0 + 1e-6));
         assert!(veh["fidelity_m"]["max"].as_f64().unwrap() >= veh["fidelity_m"]["mean"].as_f64().unwrap());
     }
+    // The report's summary agrees with splines.json.
+    let out = showc(&["check", fig5.to_str().unwrap(), "--report", "r.json"], dir.path());
+    assert_eq!(out.status.code(), Some(0));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("r.json")).unwrap()).unwrap();
+    let t = &r["trajectories"];
+    assert_eq!(t["vehicles_solved"], 15);
+    let most =
+        v["vehicles"].as_array().unwrap().iter().map(|x| x["max_speed_mps"].as_f64().unwrap()).fold(0.0, f64::max);
+    assert_eq!(t["max_speed_mps"]["value"].as_f64().unwrap(), most);
+    assert_eq!(t["max_speed_mps"]["limit"].as_f64().unwrap(), 3.5);
     // An impossible move: exit 1, and the splines are still written.
     let out = showc(
         &["build", "--emit", "splines", "-o", "bad", root().join("tests/ui/spline/too_fast.show").to_str().unwrap()],
@@ -185,4 +195,19 @@ fn build_emits_splines_json_within_the_limits() {
     );
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(dir.path().join("bad/splines.json").exists());
+}
+
+#[test]
+fn the_books_figure_three_is_what_the_example_draws() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO"))
+        .args(["run", "--release", "--quiet", "--example", "paper_fig3", "--"])
+        .arg(dir.path())
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let drawn = std::fs::read_to_string(dir.path().join("fig3_splines.svg")).unwrap();
+    let shipped = std::fs::read_to_string(root().join("book/src/figures/fig3_splines.svg")).unwrap();
+    assert!(drawn == shipped, "book/src/figures/fig3_splines.svg is stale: run the example to redraw it");
 }
