@@ -19,7 +19,7 @@ use std::time::Instant;
 
 use showc::ir::{SeparationModel, Vehicle};
 use showc::rng::Rng;
-use showc::spline::{self, qp};
+use showc::spline;
 
 const DT: f64 = 0.5;
 const VMAX: f64 = 3.0;
@@ -78,12 +78,7 @@ fn main() -> std::io::Result<()> {
         let mut rng = Rng::new(42, n as u64);
         let goals: Vec<Vec<[f64; 3]>> = (0..vehicles).map(|_| walk(knots, &mut rng)).collect();
         let t = Instant::now();
-        let base = qp::Structure::new(
-            knots,
-            spline::uniform_samples(knots - 1, K),
-            vec![false; knots - 1],
-            &spline::limits(&v, DT),
-        );
+        let base = spline::lazy_structure(knots, &v, DT);
         let structure = t.elapsed().as_secs_f64();
         let draws = vec![true; knots];
         let fleet = vehicles > 100;
@@ -91,11 +86,11 @@ fn main() -> std::io::Result<()> {
         let out: Vec<spline::VehicleSpline> = if fleet {
             goals
                 .par_iter()
-                .map_init(|| base.solver(), |s, g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws))
+                .map_init(|| base.solver(), |s, g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K))
                 .collect()
         } else {
             let mut s = base.solver();
-            goals.iter().map(|g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws)).collect()
+            goals.iter().map(|g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K)).collect()
         };
         let total = t.elapsed().as_secs_f64();
         let per = total / vehicles as f64;

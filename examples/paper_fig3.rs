@@ -11,7 +11,7 @@
 
 use showc::ir::{SeparationModel, Vehicle};
 use showc::plot::{LinePanel, Series, lines};
-use showc::spline::{self, Spline, qp};
+use showc::spline::{self, Spline};
 
 const PERIOD: f64 = 0.5;
 
@@ -67,10 +67,9 @@ fn main() -> Result<(), String> {
         c.extend_from_slice(&goals);
         c.push(goals[n - 1]);
         let before = Spline { period: PERIOD, control: c };
-        let base =
-            qp::Structure::new(n, spline::uniform_samples(n - 1, 4), vec![false; n - 1], &spline::limits(&v, PERIOD));
+        let base = spline::lazy_structure(n, &v, PERIOD);
         let mut solver = base.solver().ok_or("no solver")?;
-        let after = spline::fit(&goals, PERIOD, &v, &base, Some(&mut solver), &vec![true; n]);
+        let after = spline::fit(&goals, PERIOD, &v, &base, Some(&mut solver), &vec![true; n], 4);
         if after.status != spline::Status::Solved {
             return Err(format!("speed {speed}: {}", after.solver_status));
         }

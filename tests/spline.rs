@@ -8,7 +8,7 @@ use std::process::Command;
 
 use showc::driver;
 use showc::ir;
-use showc::spline::{self, Spline, Status, qp};
+use showc::spline::{self, Spline, Status};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -47,9 +47,9 @@ fn square(speed: f64, period: f64) -> Vec<[f64; 3]> {
 
 fn solve(goals: &[[f64; 3]], period: f64, v: &ir::Vehicle, k: usize) -> spline::VehicleSpline {
     let n = goals.len();
-    let base = qp::Structure::new(n, spline::uniform_samples(n - 1, k), vec![false; n - 1], &spline::limits(v, period));
+    let base = spline::lazy_structure(n, v, period);
     let mut s = base.solver().unwrap();
-    spline::fit(goals, period, v, &base, Some(&mut s), &vec![true; n])
+    spline::fit(goals, period, v, &base, Some(&mut s), &vec![true; n], k)
 }
 
 #[test]
@@ -132,10 +132,9 @@ fn a_solver_stopped_early_is_kept_only_if_every_limit_holds() {
     let goals = square(2.0, period);
     let n = goals.len();
     for (v, want) in [(vehicle(50.0, 50.0), Status::Accepted), (vehicle(2.1, 1.0), Status::Failed)] {
-        let base =
-            qp::Structure::new(n, spline::uniform_samples(n - 1, 4), vec![false; n - 1], &spline::limits(&v, period));
+        let base = spline::lazy_structure(n, &v, period);
         let mut s = base.solver_limited(2).unwrap();
-        let out = spline::fit(&goals, period, &v, &base, Some(&mut s), &vec![true; n]);
+        let out = spline::fit(&goals, period, &v, &base, Some(&mut s), &vec![true; n], 4);
         assert_eq!(out.status, want, "{}", out.solver_status);
         assert_ne!(out.solver_status, "Solved");
     }

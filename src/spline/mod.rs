@@ -335,6 +335,21 @@ pub fn limits(v: &ir::Vehicle, period: f64) -> qp::Limits {
     }
 }
 
+/// The structure every vehicle starts from: the acceleration bounded at
+/// every knot, the speed nowhere yet. [`fit`] adds the speed samples of a
+/// segment when the solved spline exceeds a speed limit there (lazy
+/// constraints): the final spline keeps every limit, so it is optimal for
+/// the problem with every sample written, which it relaxes.
+#[must_use]
+pub fn lazy_structure(knots: usize, v: &ir::Vehicle, period: f64) -> qp::Structure {
+    qp::Structure::new(
+        knots,
+        vec![vec![]; knots.saturating_sub(1)],
+        vec![false; knots.saturating_sub(1)],
+        &limits(v, period),
+    )
+}
+
 /// Uniform speed samples: t = j/k, j = 0..k−1, on every segment.
 #[must_use]
 pub fn uniform_samples(segments: usize, k: usize) -> Vec<Vec<f64>> {
@@ -354,6 +369,7 @@ struct Attempt {
 
 /// Solves one vehicle's spline from its planned positions (one per knot),
 /// given the shared structure and a solver for it.
+#[allow(clippy::too_many_arguments)]
 pub fn fit(
     goals: &[[f64; 3]],
     period: f64,
@@ -361,6 +377,7 @@ pub fn fit(
     base: &qp::Structure,
     solver: Option<&mut clarabel::solver::DefaultSolver<f64>>,
     draws: &[bool],
+    speed_samples: usize,
 ) -> VehicleSpline {
     let k = goals.len();
     // Centred: the problem's numbers stay of the show's size.
@@ -382,6 +399,9 @@ pub fn fit(
     let mut fresh;
     let mut solver = solver;
     let mut result: Option<Attempt> = None;
+    let mut peaked = vec![false; k.saturating_sub(1)];
+    #[allow(clippy::cast_precision_loss)]
+    let uniform: Vec<f64> = (0..speed_samples.max(1)).map(|j| j as f64 / speed_samples.max(1) as f64).collect();
     for round in 0..MAX_ROUNDS {
         let st = structure.as_ref().unwrap_or(base);
         let slv = match (round, solver.as_deref_mut()) {
@@ -414,8 +434,7 @@ pub fn fit(
             break;
         }
         let infeasible = matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible);
-        let between: Vec<&Excess> =
-            excess.iter().filter(|e| !e.check.contains("acceleration") && e.at > 0.0 && e.at < 1.0).collect();
+        let speed: Vec<&Excess> = excess.iter().filter(|e| !e.check.contains("acceleration")).collect();
         result = Some(Attempt {
             control: spline.control.clone(),
             status: Status::Failed,
@@ -423,29 +442,36 @@ pub fn fit(
             vmax,
             amax,
         });
-        if infeasible || !usable || between.is_empty() || between.len() < excess.len() {
+        // Accelerations are bounded at every knot from the first solve: an
+        // excess there is not for more rows to settle.
+        if infeasible || !usable || speed.is_empty() || speed.len() < excess.len() {
             break;
         }
-        // Limits exceeded between samples only. First round: sample where
-        // each offending segment peaks. After that: bound those segments for
-        // every t (their velocity's convex hull), which settles them.
+        // Speed exceeded: the segments concerned step up, one stage a round:
+        // their k samples join the problem (with every segment near its
+        // limit), then a sample where each still peaks, then a bound for
+        // every t (the convex hull of their velocity's Bézier points).
         let mut samples = st.samples.clone();
         let mut hull = st.hull.clone();
-        if round == 0 {
-            for e in &between {
-                let ts = &mut samples[e.segment];
-                ts.push(e.at);
-                ts.sort_by(f64::total_cmp);
-                ts.dedup();
-            }
-        } else {
-            // Every segment at its limit may be next: bound them all.
-            for seg in near_limit(&spline, v, 1e-2) {
+        let mut fresh_segments = vec![];
+        for e in &speed {
+            let seg = e.segment;
+            if samples[seg].is_empty() {
+                fresh_segments.push(seg);
+            } else if !peaked[seg] {
+                samples[seg].push(e.at);
+                samples[seg].sort_by(f64::total_cmp);
+                samples[seg].dedup();
+                peaked[seg] = true;
+            } else {
                 hull[seg] = true;
             }
-            for e in &between {
-                hull[e.segment] = true;
-            }
+        }
+        if !fresh_segments.is_empty() {
+            fresh_segments.extend(near_limit(&spline, v, 0.1).into_iter().filter(|&s| samples[s].is_empty()));
+        }
+        for seg in fresh_segments {
+            samples[seg] = uniform.clone();
         }
         structure = Some(qp::Structure::new(k, samples, hull, &limits(v, period)));
     }
@@ -536,7 +562,7 @@ pub fn solve(show: &ir::Show, plan: &Plan) -> Outcome {
             })
             .collect();
     } else {
-        let base = qp::Structure::new(k, uniform_samples(k - 1, samples), vec![false; k - 1], &limits(v, period));
+        let base = lazy_structure(k, v, period);
         variables = base.variables();
         constraints = base.constraints();
         vehicles = plan
@@ -546,7 +572,7 @@ pub fn solve(show: &ir::Show, plan: &Plan) -> Outcome {
                 || base.solver(),
                 |slv, t| {
                     let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
-                    fit(&t.positions, period, v, &base, slv.as_mut(), &draws)
+                    fit(&t.positions, period, v, &base, slv.as_mut(), &draws, samples)
                 },
             )
             .collect();

@@ -266,11 +266,11 @@ impl Structure {
 
     /// The settings every solve uses: clarabel's defaults except for the
     /// accuracy, which is what the limits' tolerance needs and no more
-    /// (duality gap and feasibility 1e-7, relative), and iterative
-    /// refinement stopped at 1e-10 after at most three steps. Measured on
-    /// `benches/spline.rs` (N = 200): 20.6 ms per vehicle with the defaults,
-    /// 14.4 ms with these; clarabel's faer-sparse solver instead of its
-    /// default QDLDL measured the same (22.1 vs 21.3 ms), so the default is
+    /// (duality gap and feasibility 1e-6 relative: the cost is the
+    /// objective itself, see [`Structure::solve`]), and iterative refinement
+    /// stopped at 1e-10 after at most three steps. Clarabel's faer-sparse
+    /// solver measured the same as its default QDLDL here (22.1 vs 21.3 ms
+    /// per vehicle at N = 200 in `benches/spline.rs`), so the default is
     /// kept. Data updates need the problem as given: no presolve.
     fn settings() -> DefaultSettings<f64> {
         let mut st: DefaultSettings<f64> = DefaultSettingsBuilder::default()
@@ -279,9 +279,9 @@ impl Structure {
             .max_iter(200)
             .build()
             .unwrap_or_default();
-        st.tol_gap_abs = 1e-7;
-        st.tol_gap_rel = 1e-7;
-        st.tol_feas = 1e-7;
+        st.tol_gap_abs = 1e-6;
+        st.tol_gap_rel = 1e-6;
+        st.tol_feas = 1e-6;
         st.tol_ktratio = 1e-5;
         st.iterative_refinement_reltol = 1e-10;
         st.iterative_refinement_abstol = 1e-10;
@@ -370,6 +370,13 @@ impl Structure {
 
     /// Solves for one vehicle: reference control points `x`, end points `p`
     /// and `q` (all centred). The status, iterations and the unknowns.
+    ///
+    /// The solver's unknowns are the corrections Δ = z − z₀ of the free
+    /// control points from their reference z₀ (the goals), as in the paper
+    /// (eq. 5): clarabel's cost is then the objective itself, not the
+    /// objective minus the much larger xᵀHx, so its relative stopping test
+    /// holds the objective to the tolerance (with z, the objective of a 1e-7
+    /// stop was off by up to 4e-5).
     pub fn solve(
         &self,
         solver: &mut DefaultSolver<f64>,
@@ -377,12 +384,49 @@ impl Structure {
         p: &[f64; 3],
         q: &[f64; 3],
     ) -> Option<(clarabel::solver::SolverStatus, u32, Vec<f64>)> {
-        let qv = self.q(x, p, q);
-        let bv = self.b(p, q);
+        // z₀: free variable v is control point v + 2.
+        let z0: Vec<f64> = (0..self.variables()).map(|i| x[i / 3 + 2][i % 3]).collect();
+        let mut qv = self.q(x, p, q);
+        let pz = sym_upper_mul(&self.p, &z0);
+        for (a, b) in qv.iter_mut().zip(&pz) {
+            *a += b;
+        }
+        let mut bv = self.b(p, q);
+        let az = csc_mul(&self.a, &z0);
+        for (a, b) in bv.iter_mut().zip(&az) {
+            *a -= b;
+        }
         solver.update_q(&qv).ok()?;
         solver.update_b(&bv).ok()?;
         solver.solve();
         let s = &solver.solution;
-        Some((s.status, s.iterations, s.x.clone()))
+        let z: Vec<f64> = s.x.iter().zip(&z0).map(|(d, z)| d + z).collect();
+        Some((s.status, s.iterations, z))
     }
+}
+
+/// y = M x for a CSC matrix.
+fn csc_mul(m: &CscMatrix<f64>, x: &[f64]) -> Vec<f64> {
+    let mut y = vec![0.0; m.m];
+    for (j, xj) in x.iter().enumerate().take(m.n) {
+        for k in m.colptr[j]..m.colptr[j + 1] {
+            y[m.rowval[k]] += m.nzval[k] * xj;
+        }
+    }
+    y
+}
+
+/// y = M x for a symmetric matrix stored as its upper triangle (CSC).
+fn sym_upper_mul(m: &CscMatrix<f64>, x: &[f64]) -> Vec<f64> {
+    let mut y = vec![0.0; m.n];
+    for j in 0..m.n {
+        for k in m.colptr[j]..m.colptr[j + 1] {
+            let (i, v) = (m.rowval[k], m.nzval[k]);
+            y[i] += v * x[j];
+            if i != j {
+                y[j] += v * x[i];
+            }
+        }
+    }
+    y
 }
