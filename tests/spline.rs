@@ -210,3 +210,22 @@ fn the_books_figure_three_is_what_the_example_draws() {
     let shipped = std::fs::read_to_string(root().join("book/src/figures/fig3_splines.svg")).unwrap();
     assert!(drawn == shipped, "book/src/figures/fig3_splines.svg is stale: run the example to redraw it");
 }
+
+#[test]
+fn an_infeasible_problem_is_localised_by_its_relaxation() {
+    // 50 m from rest to rest in 2.5 s: no spline keeps the limits. The
+    // relaxed problem says which limits had to give, and where.
+    let period = 0.5;
+    let v = vehicle(3.0, 2.0);
+    let goals: Vec<[f64; 3]> = (0..6).map(|i| [10.0 * f64::from(i), 0.0, 10.0]).collect();
+    let s = solve(&goals, period, &v, 4);
+    assert_eq!(s.status, Status::Failed);
+    assert!(s.solver_status.contains("Infeasible"), "{}", s.solver_status);
+    assert!(!s.excess.is_empty());
+    for e in &s.excess {
+        assert!(e.value > e.limit, "{e:?}");
+        assert!(e.segment < goals.len() - 1);
+    }
+    // Both kinds of limit give somewhere on such a move.
+    assert!(s.excess.iter().any(|e| e.check == "acceleration"), "{:?}", s.excess);
+}

@@ -442,9 +442,20 @@ pub fn fit(
             vmax,
             amax,
         });
+        if infeasible {
+            // No spline keeps every limit: find where with the relaxed
+            // problem (a slack per knot's acceleration and per segment's
+            // speed, at a high cost), and report the limits it loosens.
+            if let Some(found) = localise(st, &x, &p, &q, v, period) {
+                result =
+                    Some(Attempt { control: uncentre(found.0), status: Status::Failed, excess: found.1, vmax, amax });
+                solves += 1;
+            }
+            break;
+        }
         // Accelerations are bounded at every knot from the first solve: an
         // excess there is not for more rows to settle.
-        if infeasible || !usable || speed.is_empty() || speed.len() < excess.len() {
+        if !usable || speed.is_empty() || speed.len() < excess.len() {
             break;
         }
         // Speed exceeded: the segments concerned step up, one stage a round:
@@ -500,6 +511,49 @@ pub fn fit(
         max_accel,
         excess,
     }
+}
+
+/// Solves the relaxed form of `st` and lists the limits it had to loosen
+/// (their value at the relaxed optimum against the limit, real units).
+fn localise(
+    st: &qp::Structure,
+    x: &[[f64; 3]],
+    p: &[f64; 3],
+    q: &[f64; 3],
+    v: &ir::Vehicle,
+    period: f64,
+) -> Option<(Vec<[f64; 3]>, Vec<Excess>)> {
+    let knots = x.len() - 2;
+    let relaxed = qp::Structure::relaxed(knots, st.samples.clone(), st.hull.clone(), &limits(v, period));
+    let mut solver = relaxed.solver()?;
+    let (status, _, z) = relaxed.solve(&mut solver, x, p, q)?;
+    if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return None;
+    }
+    let segments = knots - 1;
+    let m = 1.0 - SOLVE_MARGIN;
+    let excess = relaxed
+        .slacks(&z)
+        .into_iter()
+        .filter(|(_, s)| *s > 1e-6)
+        .map(|(g, s)| match g {
+            qp::Group::Accel(k) => Excess {
+                check: "acceleration",
+                segment: k.min(segments - 1),
+                at: if k < segments { 0.0 } else { 1.0 },
+                value: v.max_accel * m + s / (period * period),
+                limit: v.max_accel,
+            },
+            qp::Group::Speed(seg) => Excess {
+                check: "speed",
+                segment: seg,
+                at: 0.5,
+                value: v.max_speed * m + s / period,
+                limit: v.max_speed,
+            },
+        })
+        .collect();
+    Some((relaxed.control(&z, p, q), excess))
 }
 
 /// |S(t_k) − g_k| over the knots where the vehicle draws (all knots if it

@@ -81,7 +81,24 @@ pub struct Structure {
     /// Segments whose speed is bounded for every t (by the convex hull of
     /// their velocity's Bézier control points), not only at samples.
     pub hull: Vec<bool>,
+    /// Unknowns that are control points (the rest are slacks).
+    free: usize,
+    /// In a relaxed problem, what each slack loosens.
+    pub groups: Vec<Group>,
 }
+
+/// What a slack of a relaxed problem loosens.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Group {
+    /// The acceleration limits at a knot.
+    Accel(usize),
+    /// The speed limits on a segment.
+    Speed(usize),
+}
+
+/// The cost of a unit of slack in a relaxed problem: far above what any
+/// correction costs, so that slack is used only where no correction helps.
+const SLACK_WEIGHT: f64 = 1e4;
 
 /// A linear functional of the control points of one dimension.
 struct Lin {
@@ -118,11 +135,20 @@ struct Rows {
     trip: (Vec<usize>, Vec<usize>, Vec<f64>),
     rows: Vec<RowB>,
     cones: Vec<SupportedConeT<f64>>,
+    /// In a relaxed problem: the slack column that loosens the limits of
+    /// the rows being written.
+    slack: Option<usize>,
 }
 
 impl Rows {
     fn push(&mut self, lin: Option<(&Lin, usize)>, limit: f64, sign: f64) {
         let r = self.rows.len();
+        // A limit (a cone's head, or a limit row) grows by the slack.
+        if let (Some(col), true) = (self.slack, sign <= 0.0 && limit > 0.0) {
+            self.trip.0.push(r);
+            self.trip.1.push(col);
+            self.trip.2.push(-1.0);
+        }
         let (d, cp, cq) = match lin {
             Some((l, d)) => {
                 for &(v, c) in &l.coefs {
@@ -174,8 +200,27 @@ impl Structure {
     /// The structure for `knots` ≥ 3 knots with speed samples per segment.
     #[must_use]
     pub fn new(knots: usize, samples: Vec<Vec<f64>>, hull: Vec<bool>, lim: &Limits) -> Structure {
+        Self::build(knots, samples, hull, lim, false)
+    }
+
+    /// The same problem with a slack on every group of limits (each knot's
+    /// acceleration, each segment's speed), at a high cost: always feasible,
+    /// and the slacks it needs say where the limits cannot all hold.
+    #[must_use]
+    pub fn relaxed(knots: usize, samples: Vec<Vec<f64>>, hull: Vec<bool>, lim: &Limits) -> Structure {
+        Self::build(knots, samples, hull, lim, true)
+    }
+
+    #[allow(clippy::too_many_lines)]
+    fn build(knots: usize, samples: Vec<Vec<f64>>, hull: Vec<bool>, lim: &Limits, relaxed: bool) -> Structure {
         let src = sources(knots);
         let nvar = 3 * (knots - 2);
+        let mut groups: Vec<Group> = vec![];
+        if relaxed {
+            groups.extend((0..knots).map(Group::Accel));
+            groups.extend((0..knots - 1).map(Group::Speed));
+        }
+        let ntot = nvar + groups.len();
         let segments = knots - 1;
         // P = 2 Eᵀ H E, per dimension, upper triangle.
         let mut p_map = std::collections::BTreeMap::<(usize, usize), f64>::new();
@@ -199,8 +244,9 @@ impl Structure {
                 pv.push(v);
             }
         }
-        let p = CscMatrix::new_from_triplets(nvar, nvar, pi, pj, pv);
-        let mut rows = Rows { trip: (vec![], vec![], vec![]), rows: vec![], cones: vec![] };
+        let p = CscMatrix::new_from_triplets(ntot, ntot, pi, pj, pv);
+        let mut rows = Rows { trip: (vec![], vec![], vec![]), rows: vec![], cones: vec![], slack: None };
+        let slack_of = |g: Group| groups.iter().position(|x| *x == g).map(|i| nvar + i);
         // Acceleration at every knot: its norm, and the vertical axis.
         for k in 0..knots {
             let (first, w) = if k + 1 < knots { (k, basis::dd_weights(0.0)) } else { (k - 1, basis::dd_weights(1.0)) };
@@ -208,6 +254,7 @@ impl Structure {
             if l.is_zero() {
                 continue;
             }
+            rows.slack = slack_of(Group::Accel(k));
             // Eq. 9–10 per axis are implied by the cone wherever the axis's
             // limit is the norm's; the vertical one is written when lower.
             if lim.vertical_accel < lim.accel {
@@ -234,6 +281,7 @@ impl Structure {
             }
         };
         for (seg, ts) in samples.iter().enumerate() {
+            rows.slack = slack_of(Group::Speed(seg));
             for &t in ts {
                 add_speed(&mut rows, seg, basis::d_weights(t));
             }
@@ -245,17 +293,37 @@ impl Structure {
                 add_speed(&mut rows, seg, [0.0, -1.0, 1.0, 0.0]);
             }
         }
+        rows.slack = slack_of(Group::Speed(segments - 1));
         add_speed(&mut rows, segments - 1, basis::d_weights(1.0));
+        rows.slack = None;
+        // Slacks are ≥ 0.
+        for g in 0..groups.len() {
+            let r = rows.rows.len();
+            rows.trip.0.push(r);
+            rows.trip.1.push(nvar + g);
+            rows.trip.2.push(-1.0);
+            rows.rows.push(RowB { limit: 0.0, sign: 0.0, d: 0, cp: 0.0, cq: 0.0 });
+        }
+        if !groups.is_empty() {
+            rows.nonneg(groups.len());
+        }
         let m = rows.rows.len();
         let (ai, aj, av) = rows.trip;
-        let a = CscMatrix::new_from_triplets(m, nvar, ai, aj, av);
-        Structure { knots, src, p, a, cones: rows.cones, rows: rows.rows, samples, hull }
+        let a = CscMatrix::new_from_triplets(m, ntot, ai, aj, av);
+        Structure { knots, src, p, a, cones: rows.cones, rows: rows.rows, samples, hull, free: nvar, groups }
     }
 
     /// Unknowns.
     #[must_use]
     pub fn variables(&self) -> usize {
         self.p.n
+    }
+
+    /// The slacks of a relaxed problem's solution, by group (B-spline
+    /// units: how far each group's limits had to be loosened).
+    #[must_use]
+    pub fn slacks(&self, z: &[f64]) -> Vec<(Group, f64)> {
+        self.groups.iter().enumerate().map(|(i, g)| (*g, z.get(self.free + i).copied().unwrap_or(0.0))).collect()
     }
 
     /// Constraint rows.
@@ -385,8 +453,12 @@ impl Structure {
         q: &[f64; 3],
     ) -> Option<(clarabel::solver::SolverStatus, u32, Vec<f64>)> {
         // z₀: free variable v is control point v + 2.
-        let z0: Vec<f64> = (0..self.variables()).map(|i| x[i / 3 + 2][i % 3]).collect();
+        let z0: Vec<f64> =
+            (0..self.variables()).map(|i| if i < self.free { x[i / 3 + 2][i % 3] } else { 0.0 }).collect();
         let mut qv = self.q(x, p, q);
+        for w in &mut qv[self.free..] {
+            *w = SLACK_WEIGHT;
+        }
         let pz = sym_upper_mul(&self.p, &z0);
         for (a, b) in qv.iter_mut().zip(&pz) {
             *a += b;
