@@ -521,7 +521,7 @@ proptest! {
             // Most mutations do not lower: nothing reaches the passes.
             return Ok(());
         }
-        let passes = driver::run_passes(&mut c, "assign");
+        let passes = driver::run_passes(&mut c, "spline");
         for code in c.diags.codes() {
             prop_assert!(code.starts_with("showc::"), "a diagnostic without a code: {code:?}");
         }
@@ -534,6 +534,12 @@ proptest! {
             prop_assert!(plan.is_some(), "goals but no plan");
             for t in plan.map(|p| p.tracks.as_slice()).unwrap_or_default() {
                 prop_assert!(t.positions.iter().flatten().all(|x| x.is_finite()));
+            }
+            // A plan gives splines, every control point finite.
+            let splines = passes.splines.as_ref();
+            prop_assert!(splines.is_some(), "a plan but no splines");
+            for v in splines.map(|s| s.vehicles.as_slice()).unwrap_or_default() {
+                prop_assert!(v.spline.control.iter().flatten().all(|x| x.is_finite()));
             }
         }
     }

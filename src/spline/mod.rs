@@ -111,34 +111,37 @@ impl Spline {
         (i, u - i as f64)
     }
 
-    fn points(&self, seg: usize) -> &[[f64; 3]] {
-        &self.control[seg..seg + 4]
+    /// The four control points of a segment (the last repeated when the
+    /// spline has fewer than four: a flight of one frame stays put).
+    fn points(&self, seg: usize) -> [[f64; 3]; 4] {
+        let last = self.control.len().saturating_sub(1);
+        std::array::from_fn(|a| self.control.get((seg + a).min(last)).copied().unwrap_or([0.0; 3]))
     }
 
     /// Position at flight time `t`, m.
     #[must_use]
     pub fn position(&self, t: f64) -> [f64; 3] {
         let (i, u) = self.locate(t);
-        comb(&basis::weights(u), self.points(i))
+        comb(&basis::weights(u), &self.points(i))
     }
 
     /// Velocity at flight time `t`, m/s.
     #[must_use]
     pub fn velocity(&self, t: f64) -> [f64; 3] {
         let (i, u) = self.locate(t);
-        comb(&basis::d_weights(u), self.points(i)).map(|x| x / self.period)
+        comb(&basis::d_weights(u), &self.points(i)).map(|x| x / self.period)
     }
 
     /// Acceleration at flight time `t`, m/s².
     #[must_use]
     pub fn acceleration(&self, t: f64) -> [f64; 3] {
         let (i, u) = self.locate(t);
-        comb(&basis::dd_weights(u), self.points(i)).map(|x| x / (self.period * self.period))
+        comb(&basis::dd_weights(u), &self.points(i)).map(|x| x / (self.period * self.period))
     }
 
     /// Velocity on segment `seg` at local time `u`, m/s.
     fn seg_velocity(&self, seg: usize, u: f64) -> [f64; 3] {
-        comb(&basis::d_weights(u), self.points(seg)).map(|x| x / self.period)
+        comb(&basis::d_weights(u), &self.points(seg)).map(|x| x / self.period)
     }
 
     /// The largest value of `f(velocity)` on a segment and where (local
