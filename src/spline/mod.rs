@@ -144,6 +144,16 @@ impl Spline {
         comb(&basis::d_weights(u), &self.points(seg)).map(|x| x / self.period)
     }
 
+    /// An upper bound of `f(velocity)` on a segment, for `f` convex (a norm)
+    /// or linear: the velocity of a segment is a quadratic Bézier curve, in
+    /// the convex hull of its three control points, so `f` is at most its
+    /// largest value there.
+    fn seg_bound(&self, seg: usize, f: &fn([f64; 3]) -> f64) -> f64 {
+        let c = self.points(seg);
+        let mid: [f64; 3] = std::array::from_fn(|d| (c[2][d] - c[1][d]) / self.period);
+        f(self.seg_velocity(seg, 0.0)).max(f(mid)).max(f(self.seg_velocity(seg, 1.0)))
+    }
+
     /// The largest value of `f(velocity)` on a segment and where (local
     /// time): a dense scan then a golden-section refinement around the best
     /// sample. The functions used are polynomials of degree ≤ 4 in u.
@@ -213,6 +223,14 @@ pub fn check(s: &Spline, v: &ir::Vehicle) -> (Vec<Excess>, f64, f64) {
     let (mut vmax, mut amax) = (0.0f64, 0.0f64);
     for seg in 0..s.segments() {
         for (check, limit, f) in speed_checks(v) {
+            // The hull bound settles most segments without a search: one
+            // that cannot exceed the limit (nor, for the speed, the largest
+            // speed so far) needs no more.
+            let bound = s.seg_bound(seg, &f);
+            let settled = !over(bound, limit) && (check != "speed" || bound <= vmax);
+            if settled {
+                continue;
+            }
             let (value, at) = s.seg_max(seg, &f);
             if check == "speed" {
                 vmax = vmax.max(value);
@@ -250,7 +268,12 @@ pub fn check(s: &Spline, v: &ir::Vehicle) -> (Vec<Excess>, f64, f64) {
 /// its limit somewhere.
 fn near_limit(s: &Spline, v: &ir::Vehicle, frac: f64) -> Vec<usize> {
     (0..s.segments())
-        .filter(|&seg| speed_checks(v).iter().any(|(_, limit, f)| s.seg_max(seg, f).0 > limit * (1.0 - frac)))
+        .filter(|&seg| {
+            speed_checks(v).iter().any(|(_, limit, f)| {
+                let near = limit * (1.0 - frac);
+                s.seg_bound(seg, f) > near && s.seg_max(seg, f).0 > near
+            })
+        })
         .collect()
 }
 
