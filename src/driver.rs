@@ -116,8 +116,9 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
             c.timings.push(("assign", o.seconds));
             // Goals that already break the separation (an error of the
             // goals pass) make every hand-over near them close: say it once.
-            if !c.diags.has_flight_errors() {
-                for w in o.warnings {
+            let quiet = c.diags.has_flight_errors();
+            for w in o.warnings {
+                if !(quiet && matches!(w, crate::assign::AssignError::Close { .. })) {
                     c.diags.push(w);
                 }
             }

@@ -308,3 +308,22 @@ fn build_emits_assignment_json() {
     assert_eq!(r["show_start_s"].as_f64().unwrap(), start);
     assert!(r["stages"]["run"].as_array().unwrap().iter().any(|s| s == "assign"));
 }
+
+#[test]
+fn show_time_zero_is_on_the_flight_axis_when_the_first_keyframe_is_later() {
+    let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"s\" {\n    fleet 4 × paper_quadrotor\n    at 5 s hold 2 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }\n    at 12 s { sphere(radius: 3 m) at (4 m, 0 m, 10 m) }\n}\n";
+    let (_, _, p, _) = planned_text(text);
+    // The first goal frame (show time 5 s) is when the fleet arrives.
+    assert!((p.show_start() + 5.0 - p.time(p.show_frame0)).abs() < 1e-12, "{}", p.show_start());
+}
+
+#[test]
+fn spares_on_their_way_to_park_are_not_the_drawing() {
+    // Half the fleet parks 60 m away in 4 s: the spares cannot get there in
+    // time, but nobody watches them (the verification pass checks where
+    // they go); the drawing vehicles keep up, so no move is too fast.
+    let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"s\" {\n    fleet 10 × paper_quadrotor\n    park grid(spacing: 2 m) at (0 m, 60 m, 5 m)\n    at 0 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }\n    at 4 s using 5 { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }\n    at 30 s { sphere(radius: 3 m) at (0 m, 0 m, 12 m) }\n}\n";
+    let mut c = driver::compile_bytes("test.show", text.as_bytes(), None);
+    let _ = driver::run_passes(&mut c, "spline");
+    assert!(!c.diags.codes().iter().any(|x| x == "showc::spline::infeasible"), "{:?}", c.diags.codes());
+}

@@ -53,6 +53,22 @@ pub const NO_GOAL: u32 = u32::MAX;
 /// Warnings (and errors) of the assignment pass.
 #[derive(Debug, Error, Diagnostic, Clone)]
 pub enum AssignError {
+    /// The takeoff or the landing would take longer than any show: the
+    /// vehicle's limits are far too low.
+    #[error("the {phase} would take {seconds} s at the vehicles' limits")]
+    #[diagnostic(code(showc::assign::too_slow))]
+    TooSlow {
+        /// Which phase.
+        phase: String,
+        /// How long, s.
+        seconds: String,
+        /// The vehicle definition.
+        #[label("these limits")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
     /// Two vehicles flying straight between matched positions come closer
     /// than the fleet's separation.
     #[error(
@@ -81,6 +97,10 @@ pub enum AssignError {
     },
 }
 
+/// The most frames a takeoff or landing phase may take (at 2 Hz, about
+/// 14 hours): beyond it the vehicle's limits are not a drone's.
+pub const MAX_PHASE_FRAMES: usize = 100_000;
+
 /// What a vehicle does at a frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -91,8 +111,10 @@ pub enum Role {
     Approach,
     /// Drawing a goal.
     Draw,
-    /// In a hand-over move between two keyframes.
+    /// In a hand-over move between two keyframes, drawing at both ends.
     Move,
+    /// In a hand-over move, to or from its spare position, lights off.
+    Transit,
     /// Spare, at its park position.
     Park,
     /// Spare, with the formation, lights off.
@@ -157,10 +179,24 @@ pub enum Method {
     Kept,
 }
 
+/// Which hand-over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HandoverKind {
+    /// From the pads to the first formation.
+    Takeoff,
+    /// The move into a keyframe.
+    Keyframe,
+    /// From the last formation to the landing spots.
+    Landing,
+}
+
 /// A hand-over: the takeoff, the move into a keyframe (and its holds), or
 /// the landing.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Handover {
+    /// Which.
+    pub kind: HandoverKind,
     /// "takeoff", "landing" or the keyframe's name (`at 5 s` if unnamed).
     pub name: String,
     /// The keyframe it leads into (none for the landing).
@@ -188,8 +224,10 @@ pub struct Plan {
     pub frame_period: f64,
     /// Flight frames (0 at the first vehicle leaving the ground).
     pub frames: usize,
-    /// The flight frame of show frame 0 (show time 0).
+    /// The flight frame of the first goal frame.
     pub show_frame0: usize,
+    /// The show time of the first goal frame (the first keyframe's), s.
+    pub show_time0: f64,
     /// The phases.
     pub phases: Vec<PhaseSpan>,
     /// Per vehicle.
@@ -209,10 +247,12 @@ impl Plan {
         k * self.frame_period
     }
 
-    /// The flight time of show time 0, s (`show_start_s` in the report).
+    /// The flight time of show time 0, s (`show_start_s` in the report):
+    /// the first goal frame is at flight frame `show_frame0` and at show
+    /// time `show_time0` (the first keyframe's time).
     #[must_use]
     pub fn show_start(&self) -> f64 {
-        self.time(self.show_frame0)
+        self.time(self.show_frame0) - self.show_time0
     }
 
     /// The flight's duration, s.
@@ -320,29 +360,33 @@ fn fmt(x: f64) -> String {
 pub fn plan(show: &ir::Show, goals: &Goals) -> Outcome {
     let started = std::time::Instant::now();
     let mut out = Outcome::default();
-    if let Some(p) = build(show, goals) {
-        out.warnings = warnings(show, &p);
-        out.plan = Some(p);
+    match build(show, goals) {
+        Ok(p) => {
+            out.warnings = warnings(show, &p);
+            out.plan = Some(p);
+        }
+        Err(Some(e)) => out.warnings.push(*e),
+        Err(None) => {}
     }
     out.seconds = started.elapsed().as_secs_f64();
     out
 }
 
 #[allow(clippy::too_many_lines)]
-fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
+fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>>> {
     let n = show.fleet.count;
     let v = &show.fleet.vehicle;
     let tl = &show.timeline;
     let period = tl.frame_period;
     let frames = &tl.frames;
     if n == 0 || goals.frames.len() != frames.len() || frames.is_empty() || period.is_nan() || period <= 0.0 {
-        return None;
+        return Err(None);
     }
     let launch = &show.launch.positions;
     let park = &show.park.positions;
     let landing = &show.landing.positions;
     if launch.len() < n || park.len() < n || landing.len() < n {
-        return None;
+        return Err(None);
     }
     let safe = show.site.min_nav_altitude.max(show.site.min_altitude);
     let above = |p: &[f64; 3]| [p[0], p[1], p[2].max(safe)];
@@ -354,7 +398,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
     // The first frame: from the climb tops, spares to their park positions.
     let first = &goals.frames[0];
     let park_cost: Vec<f64> = (0..n).map(|i| d2(&climb_top[i], &park[i])).collect();
-    let goal_of = hand_over(&first.positions, &climb_top, &park_cost)?;
+    let goal_of = hand_over(&first.positions, &climb_top, &park_cost).ok_or(None)?;
     states.push(place(&goal_of, first, park, frames[0].dark));
     let first_of_keyframe = |k: usize| frames.iter().position(|f| f.keyframe == k && f.toward.is_none());
     let mut k = 1;
@@ -367,18 +411,13 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
             let count_changes = tl.keyframes[a].vehicles != tl.keyframes[b].vehicles;
             if count_changes {
                 // The whole move is one hand-over, solved at its end.
-                let e = first_of_keyframe(b)?;
+                let e = first_of_keyframe(b).ok_or(None)?;
                 let s = k - 1;
                 let ge = &goals.frames[e];
                 let from = states[s].clone();
                 let from = &from;
-                let spare_cost: Vec<f64> = (0..n)
-                    .map(|i| match tl.keyframes[b].spare {
-                        Spare::Park => d2(&from.pos[i], &park[i]),
-                        Spare::Dark => 0.0,
-                    })
-                    .collect();
-                let goal_of = hand_over(&ge.positions, &from.pos, &spare_cost)?;
+                let spare_cost: Vec<f64> = (0..n).map(|i| spare_cost(from, i, tl.keyframes[b].spare, park)).collect();
+                let goal_of = hand_over(&ge.positions, &from.pos, &spare_cost).ok_or(None)?;
                 let shift = sub(&centroid(&ge.positions), &centroid(&goals.frames[s].positions));
                 let end = place_from(&goal_of, ge, from, park, &shift, tl.keyframes[b].spare, frames[e].dark);
                 let hold_end = tl.keyframes[a].time + tl.keyframes[a].hold;
@@ -418,13 +457,8 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
             st
         } else {
             // Not expected from the goals pass, but safe: re-match here.
-            let spare_cost: Vec<f64> = (0..n)
-                .map(|i| match f.spare {
-                    Spare::Park => d2(&prev.pos[i], &park[i]),
-                    Spare::Dark => 0.0,
-                })
-                .collect();
-            let goal_of = hand_over(&g.positions, &prev.pos, &spare_cost)?;
+            let spare_cost: Vec<f64> = (0..n).map(|i| spare_cost(prev, i, f.spare, park)).collect();
+            let goal_of = hand_over(&g.positions, &prev.pos, &spare_cost).ok_or(None)?;
             let shift = sub(&centroid(&g.positions), &centroid(&goals.frames[k - 1].positions));
             handovers_show.push((k, Method::Optimal, f.toward.unwrap_or(f.keyframe)));
             place_from(&goal_of, g, prev, park, &shift, f.spare, f.dark)
@@ -440,7 +474,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
     let approach_frames = motion::frames_needed(approach_limits, period);
     let last_pos = &states[states.len() - 1].pos.clone();
     let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
-    let land_of = lsap::solve(last_pos, &land_above)?.goal;
+    let land_of = lsap::solve(last_pos, &land_above).ok_or(None)?.goal;
     let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
     let spots: Vec<[f64; 3]> = land_of.iter().map(|&j| landing[j]).collect();
     let return_limits = motion::limits(last_pos, &targets, v);
@@ -448,6 +482,29 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
     let descend_limits = motion::limits(&targets, &spots, v);
     let descend_frames = motion::frames_needed(descend_limits, period);
 
+    // Phases beyond any show's length: limits that are not a drone's.
+    #[allow(clippy::cast_precision_loss)]
+    let max_phase_s = MAX_PHASE_FRAMES as f64 * period;
+    for (phase, count, limits) in [
+        ("climb", climb_frames, motion::limits(&launch[..n], &climb_top, v)),
+        ("approach to the first formation", approach_frames, approach_limits),
+        ("return to the landing spots", return_frames, return_limits),
+        ("descent", descend_frames, descend_limits),
+    ] {
+        let time = limits.map_or(0.0, motion::min_time);
+        if count > MAX_PHASE_FRAMES || !time.is_finite() {
+            return Err(Some(Box::new(AssignError::TooSlow {
+                phase: phase.into(),
+                seconds: fmt(time.min(1e300)),
+                span: show.spans.vehicle,
+                help: Some(format!(
+                    "takeoff and landing are timed from max_speed, max_climb, max_descent, max_accel and max_vertical_accel: raise them (a phase may last at most {} frames, {} s at this frame rate)",
+                    MAX_PHASE_FRAMES,
+                    fmt(max_phase_s)
+                )),
+            })));
+        }
+    }
     let show0 = climb_frames + approach_frames;
     let show_last = show0 + frames.len() - 1;
     let total = show_last + return_frames + descend_frames + 1;
@@ -521,7 +578,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
     }
     debug_assert!(tracks.iter().all(|t| t.positions.len() == total));
     if tracks.iter().any(|t| t.positions.len() != total) {
-        return None;
+        return Err(None);
     }
 
     let mut phases = vec![];
@@ -549,6 +606,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
     let sq = |from: usize, to: usize| -> f64 { (0..n).map(|i| d2(&by_frame[from][i], &by_frame[to][i])).sum() };
     let spares_at = |k: usize| tracks.iter().filter(|t| matches!(t.roles[k], Role::Park | Role::Dark)).count();
     let mut handovers = vec![Handover {
+        kind: HandoverKind::Takeoff,
         name: "takeoff".into(),
         keyframe: Some(0),
         from: 0,
@@ -565,6 +623,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
         let method =
             handovers_show.iter().find(|(end, _, b)| *b == kf.index && *end <= e).map_or(Method::Kept, |(_, m, _)| *m);
         handovers.push(Handover {
+            kind: HandoverKind::Keyframe,
             name: kf.name.clone().unwrap_or_else(|| format!("at {} s", fmt(kf.time))),
             keyframe: Some(kf.index),
             from,
@@ -578,6 +637,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
     let last_kf_first = first_of_keyframe(tl.keyframes.len().saturating_sub(1)).unwrap_or(0);
     let from = show0 + last_kf_first;
     handovers.push(Handover {
+        kind: HandoverKind::Landing,
         name: "landing".into(),
         keyframe: None,
         from,
@@ -587,12 +647,31 @@ fn build(show: &ir::Show, goals: &Goals) -> Option<Plan> {
         spares: 0,
         clearance: closest(from, show_last + return_frames),
     });
-    let pads = |ps: &[[f64; 3]]| clearance::step(ps, ps, f64::INFINITY).map(|c| c.distance);
+    let pads = |ps: &[[f64; 3]]| clearance::step(ps, ps, radius).map(|c| c.distance);
     let pad_spacing = match (pads(&launch[..n]), pads(&landing[..n])) {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),
     };
-    Some(Plan { frame_period: period, frames: total, show_frame0: show0, phases, tracks, handovers, pad_spacing })
+    Ok(Plan {
+        frame_period: period,
+        frames: total,
+        show_frame0: show0,
+        show_time0: frames[0].time,
+        phases,
+        tracks,
+        handovers,
+        pad_spacing,
+    })
+}
+
+/// What being spare costs vehicle `i` of state `st` under a keyframe's
+/// spare mode: a vehicle already spare stays as it is (nothing); a drawing
+/// one flies to its park position (park) or stays with the formation (dark).
+fn spare_cost(st: &State, i: usize, mode: Spare, park: &[[f64; 3]]) -> f64 {
+    match (st.slot[i], mode) {
+        (Slot::Park | Slot::Dark(_), _) | (Slot::Goal(_), Spare::Dark) => 0.0,
+        (Slot::Goal(_), Spare::Park) => d2(&st.pos[i], &park[i]),
+    }
 }
 
 /// The light of goal `g` of a frame (black when unlit or in a dark frame).
@@ -677,7 +756,13 @@ fn between(a: &State, b: &State, alpha: f64, dark: bool) -> State {
         // Spare at both ends in the same way: still spare; anyone else is
         // on the move (to a goal, or to a spare position).
         let spare = matches!((a.slot[i], b.slot[i]), (Slot::Park, Slot::Park) | (Slot::Dark(_), Slot::Dark(_)));
-        st.role[i] = if spare { b.role[i] } else { Role::Move };
+        st.role[i] = if spare {
+            b.role[i]
+        } else if draws {
+            Role::Move
+        } else {
+            Role::Transit
+        };
         st.colour[i] = if draws && !dark {
             let (p, q) = (a.colour[i], b.colour[i]);
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -699,9 +784,9 @@ fn warnings(show: &ir::Show, p: &Plan) -> Vec<AssignError> {
         if c.distance >= sep {
             continue;
         }
-        let (during, span) = match (h.name.as_str(), h.keyframe) {
-            ("takeoff", _) => ("the takeoff".to_string(), show.spans.launch.unwrap_or(show.spans.fleet)),
-            (_, Some(k)) => {
+        let (during, span) = match (h.kind, h.keyframe) {
+            (HandoverKind::Takeoff, _) => ("the takeoff".to_string(), show.spans.launch.unwrap_or(show.spans.fleet)),
+            (HandoverKind::Keyframe, Some(k)) => {
                 let (name, span) = keyframe_label(show, k);
                 (format!("the move into {name}"), span)
             }
@@ -746,6 +831,7 @@ pub fn to_json(show: &ir::Show, p: &Plan) -> Result<String, String> {
         .iter()
         .map(|h| {
             json!({
+                "kind": h.kind,
                 "name": h.name,
                 "keyframe": h.keyframe,
                 "from_frame": h.from,

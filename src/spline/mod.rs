@@ -34,7 +34,7 @@ pub const SOLVE_MARGIN: f64 = 1e-6;
 /// Solves per vehicle at most: the first, one with samples added where the
 /// spline exceeds a limit between samples, then with those segments bounded
 /// for every t.
-pub const MAX_ROUNDS: usize = 4;
+pub const MAX_ROUNDS: usize = 6;
 
 /// Diagnostics of the spline pass.
 #[derive(Debug, Error, Diagnostic, Clone)]
@@ -505,7 +505,14 @@ pub fn fit(
             }
         }
         if !fresh_segments.is_empty() {
-            fresh_segments.extend(near_limit(&spline, v, 0.1).into_iter().filter(|&s| samples[s].is_empty()));
+            if round >= 1 {
+                // Still spreading: write every segment's samples (the
+                // paper's full problem) rather than chase it segment by
+                // segment.
+                fresh_segments = (0..samples.len()).filter(|&s| samples[s].is_empty()).collect();
+            } else {
+                fresh_segments.extend(near_limit(&spline, v, 0.1).into_iter().filter(|&s| samples[s].is_empty()));
+            }
         }
         for seg in fresh_segments {
             samples[seg] = uniform.clone();
@@ -556,6 +563,12 @@ fn localise(
     if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
         return None;
     }
+    let control = relaxed.control(&z, p, q);
+    // What the relaxed spline exceeds, each limit by its own name.
+    let (found, _, _) = check(&Spline { period, control: control.clone() }, v);
+    if !found.is_empty() {
+        return Some((control, found));
+    }
     let segments = knots - 1;
     let m = 1.0 - SOLVE_MARGIN;
     let excess = relaxed
@@ -579,7 +592,7 @@ fn localise(
             },
         })
         .collect();
-    Some((relaxed.control(&z, p, q), excess))
+    Some((control, excess))
 }
 
 /// |S(t_k) − g_k| over the knots where the vehicle draws (all knots if it
@@ -722,9 +735,16 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
     let mut out = vec![];
     let show_frames = show.timeline.frames.len();
     let (s0, s1) = (plan.show_frame0, plan.show_frame0 + show_frames - 1);
+    // What the audience sees: steps that end drawing (a vehicle flying to or
+    // from its park position has no goal to keep up with; the verification
+    // pass checks where it goes).
+    let visible = |t: &crate::assign::Track, k: usize| matches!(t.roles[k], Role::Draw | Role::Move);
     for (i, t) in plan.tracks.iter().enumerate() {
         let g = &t.positions;
         for k in s0..s1 {
+            if !visible(t, k + 1) {
+                continue;
+            }
             let d: [f64; 3] = std::array::from_fn(|c| (g[k + 1][c] - g[k][c]) / period);
             let checks = [
                 ("speed", (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt(), v.max_speed),
@@ -766,6 +786,9 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
         #[allow(clippy::cast_precision_loss)]
         let dur = (fb - fa) as f64 * period;
         for (i, t) in plan.tracks.iter().enumerate() {
+            if !(visible(t, s0 + fa) && visible(t, s0 + fb)) {
+                continue;
+            }
             let d = crate::geom::affine::dist2(t.positions[s0 + fa], t.positions[s0 + fb]).sqrt();
             let need = if d * v.max_accel >= v.max_speed * v.max_speed {
                 d / v.max_speed + v.max_speed / v.max_accel
@@ -817,6 +840,23 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
             }
         }
     }
+    let mut out = vec![];
+    for (i, s) in vehicles.iter().enumerate() {
+        if s.status == Status::Failed && s.excess.is_empty() && !needs.iter().any(|n| n.vehicle == i) {
+            out.push(SplineError::Infeasible {
+                what: format!(
+                    "no trajectory could be computed for vehicle {i} (the solver stopped with {})",
+                    s.solver_status
+                ),
+                span: show.spans.fleet,
+                label: "this fleet".into(),
+                from: None,
+                help: Some(
+                    "this is a bug of showc if the show's moves are within the limits: please report the show".into(),
+                ),
+            });
+        }
+    }
     // The worst need of each move (keyed by the keyframe it leads into).
     let mut worst: Vec<(Option<usize>, Need)> = vec![];
     for n in needs {
@@ -827,13 +867,15 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
             None => worst.push((key, n)),
         }
     }
-    worst.into_iter().map(|(key, n)| diagnose(show, plan, key, &n)).collect()
+    out.extend(worst.into_iter().map(|(key, n)| diagnose(show, plan, key, &n)));
+    out
 }
 
 fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> SplineError {
     let fmt = |x: f64| crate::lower::types::fmt_num((x * 100.0).round() / 100.0);
     let period = plan.frame_period;
     let (t0, t1) = (plan.time(n.from), plan.time(n.to));
+    // Show time: the plan knows the flight time of show time 0.
     let show_t = |t: f64| t - plan.show_start();
     let v = &show.fleet.vehicle;
     let (unit, limit_name) = match n.what {

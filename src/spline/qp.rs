@@ -291,6 +291,9 @@ impl Structure {
             // the limit holds for every t of the segment.
             if hull.get(seg).copied().unwrap_or(false) {
                 add_speed(&mut rows, seg, [0.0, -1.0, 1.0, 0.0]);
+                // Both ends too, whatever the samples of the next segment.
+                add_speed(&mut rows, seg, basis::d_weights(0.0));
+                add_speed(&mut rows, seg, basis::d_weights(1.0));
             }
         }
         rows.slack = slack_of(Group::Speed(segments - 1));
@@ -334,8 +337,9 @@ impl Structure {
 
     /// The settings every solve uses: clarabel's defaults except for the
     /// accuracy, which is what the limits' tolerance needs and no more
-    /// (duality gap and feasibility 1e-6 relative: the cost is the
-    /// objective itself, see [`Structure::solve`]), and iterative refinement
+    /// (duality gap 1e-6 relative: the cost is the objective itself, see
+    /// [`Structure::solve`]; feasibility 1e-8, well inside the 1e-6 margin of
+    /// the limits, which a 1e-6 feasibility tolerance broke), and iterative refinement
     /// stopped at 1e-10 after at most three steps. Clarabel's faer-sparse
     /// solver measured the same as its default QDLDL here (22.1 vs 21.3 ms
     /// per vehicle at N = 200 in `benches/spline.rs`), so the default is
@@ -349,7 +353,7 @@ impl Structure {
             .unwrap_or_default();
         st.tol_gap_abs = 1e-6;
         st.tol_gap_rel = 1e-6;
-        st.tol_feas = 1e-6;
+        st.tol_feas = 1e-8;
         st.tol_ktratio = 1e-5;
         st.iterative_refinement_reltol = 1e-10;
         st.iterative_refinement_abstol = 1e-10;
