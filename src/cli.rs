@@ -321,53 +321,27 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
     let mut not_written = Vec::new();
     for item in emit {
         let ready = driver::IMPLEMENTED.contains(&stage_of(item));
-        match item.as_str() {
-            "ir" => match report::ir_ron(ir) {
-                Ok(text) => outputs.add("ir.ron", text.into_bytes()),
-                Err(reason) => {
-                    print_plain(
-                        g,
-                        DriverError::Write { path: dir.join("ir.ron").to_string_lossy().into_owned(), reason },
-                    );
-                    return EXIT_INPUT;
+        // Each item's file and its text (none: not computed, and the
+        // diagnostics say why).
+        let (name, text): (&str, Option<Result<String, String>>) = match item.as_str() {
+            "ir" => ("ir.ron", Some(report::ir_ron(ir))),
+            "goals" => ("goals.json", passes.goals.as_ref().map(crate::goals::to_json)),
+            "assignment" => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
+            "splines" => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
+            other => {
+                if !ready {
+                    not_written.push(other);
                 }
-            },
-            "goals" => match passes.goals.as_ref().map(crate::goals::to_json) {
-                Some(Ok(text)) => outputs.add("goals.json", text.into_bytes()),
-                Some(Err(reason)) => {
-                    print_plain(
-                        g,
-                        DriverError::Write { path: dir.join("goals.json").to_string_lossy().into_owned(), reason },
-                    );
-                    return EXIT_INPUT;
-                }
-                // Not computed: the diagnostics say why.
-                None => {}
-            },
-            "assignment" => match passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p)) {
-                Some(Ok(text)) => outputs.add("assignment.json", text.into_bytes()),
-                Some(Err(reason)) => {
-                    print_plain(
-                        g,
-                        DriverError::Write { path: dir.join("assignment.json").to_string_lossy().into_owned(), reason },
-                    );
-                    return EXIT_INPUT;
-                }
-                None => {}
-            },
-            "splines" => match passes.splines.as_ref().map(crate::spline::to_json) {
-                Some(Ok(text)) => outputs.add("splines.json", text.into_bytes()),
-                Some(Err(reason)) => {
-                    print_plain(
-                        g,
-                        DriverError::Write { path: dir.join("splines.json").to_string_lossy().into_owned(), reason },
-                    );
-                    return EXIT_INPUT;
-                }
-                None => {}
-            },
-            other if !ready => not_written.push(other),
-            _ => {}
+                continue;
+            }
+        };
+        match text {
+            Some(Ok(text)) => outputs.add(name, text.into_bytes()),
+            Some(Err(reason)) => {
+                print_plain(g, DriverError::Write { path: dir.join(name).to_string_lossy().into_owned(), reason });
+                return EXIT_INPUT;
+            }
+            None => {}
         }
     }
     for (stage, secs) in &c.timings {
