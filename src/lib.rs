@@ -24,3 +24,4 @@ pub mod spline;
 pub mod stdlib;
 pub mod syntax;
 pub mod units;
+pub mod verify;
