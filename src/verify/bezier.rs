@@ -156,6 +156,131 @@ pub fn min_distance(a: &Piece, b: &Piece, tol: f64) -> MinDistance {
     MinDistance { lower, upper, t: a.t0 + best.1 * (a.t1 - a.t0) }
 }
 
+/// The certified maximum of a polynomial in Bernstein form on [0, 1]:
+/// `lower ≤ max ≤ upper`, `upper − lower ≤ tol`, `at` where `lower` is
+/// reached.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Max {
+    /// A value reached.
+    pub lower: f64,
+    /// An upper bound.
+    pub upper: f64,
+    /// Where `lower` is reached (0 to 1).
+    pub at: f64,
+}
+
+/// The maximum of the polynomial with Bernstein coefficients `c`, to `tol`.
+#[must_use]
+pub fn max_of<const N: usize>(c: &[f64; N], tol: f64) -> Max {
+    let (e0, e1) = (c[0], c[N - 1]);
+    let mut best = if e0 >= e1 { (e0, 0.0) } else { (e1, 1.0) };
+    let mut upper = f64::NEG_INFINITY;
+    let mut stack = vec![(*c, 0.0f64, 1.0f64)];
+    let mut steps = 0usize;
+    while let Some((c, u0, w)) = stack.pop() {
+        steps += 1;
+        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mid = eval(&c, 0.5);
+        if mid > best.0 {
+            best = (mid, u0 + 0.5 * w);
+        }
+        if hi <= best.0 + tol || w < 1e-12 || steps > 100_000 {
+            upper = upper.max(hi);
+            continue;
+        }
+        let (l, r) = split(&c);
+        stack.push((r, u0 + 0.5 * w, 0.5 * w));
+        stack.push((l, u0, 0.5 * w));
+    }
+    Max { lower: best.0, upper: upper.max(best.0), at: best.1 }
+}
+
+impl Piece {
+    /// The velocity's Bézier control points (degree 2), per unit of u.
+    fn hodograph(&self) -> [[f64; 3]; 3] {
+        std::array::from_fn(|i| std::array::from_fn(|k| 3.0 * (self.ctrl[i + 1][k] - self.ctrl[i][k])))
+    }
+
+    /// The largest speed on the piece, m/s, certified to `tol` (m/s).
+    #[must_use]
+    pub fn max_speed(&self, tol: f64) -> Max {
+        let h = self.hodograph();
+        let dt = (self.t1 - self.t0).max(f64::MIN_POSITIVE);
+        // |V|² has degree 4: Bernstein coefficients of the product.
+        let mut c = [0.0; 5];
+        for i in 0..3 {
+            for j in 0..3 {
+                let dot = h[i][0] * h[j][0] + h[i][1] * h[j][1] + h[i][2] * h[j][2];
+                c[i + j] += BINOM[2][i] * BINOM[2][j] / BINOM[4][i + j] * dot / (dt * dt);
+            }
+        }
+        // In squared units: v² to 2·v·tol + tol² is v to tol.
+        let est = c.iter().copied().fold(0.0f64, f64::max).sqrt();
+        let m = max_of(&c, 2.0 * est * tol + tol * tol);
+        Max { lower: m.lower.max(0.0).sqrt(), upper: m.upper.max(0.0).sqrt(), at: m.at }
+    }
+
+    /// The largest and smallest altitude on the piece (certified to `tol`).
+    #[must_use]
+    pub fn altitude_range(&self, tol: f64) -> (Max, Max) {
+        let z: [f64; 4] = std::array::from_fn(|i| self.ctrl[i][2]);
+        let neg: [f64; 4] = z.map(|x| -x);
+        let low = max_of(&neg, tol);
+        (max_of(&z, tol), Max { lower: -low.lower, upper: -low.upper, at: low.at })
+    }
+
+    /// Acceleration at local parameter u, m/s² (linear in u).
+    #[must_use]
+    pub fn acceleration(&self, u: f64) -> [f64; 3] {
+        let dt = (self.t1 - self.t0).max(f64::MIN_POSITIVE);
+        std::array::from_fn(|k| {
+            let a0 = 6.0 * (self.ctrl[2][k] - 2.0 * self.ctrl[1][k] + self.ctrl[0][k]);
+            let a1 = 6.0 * (self.ctrl[3][k] - 2.0 * self.ctrl[2][k] + self.ctrl[1][k]);
+            (a0 + (a1 - a0) * u) / (dt * dt)
+        })
+    }
+
+    /// The axis-aligned box holding the piece (its control points' hull).
+    #[must_use]
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for c in &self.ctrl {
+            for k in 0..3 {
+                lo[k] = lo[k].min(c[k]);
+                hi[k] = hi[k].max(c[k]);
+            }
+        }
+        (lo, hi)
+    }
+}
+
+/// Pairs of pieces (by index) whose boxes come within `gap` of each other:
+/// sweep and prune along x, so the cost follows the pairs that are close,
+/// not the square of their number. In index order, lower index first.
+#[must_use]
+pub fn close_pairs(pieces: &[Piece], gap: f64) -> Vec<(usize, usize)> {
+    let boxes: Vec<([f64; 3], [f64; 3])> = pieces.iter().map(Piece::bounds).collect();
+    let mut order: Vec<usize> = (0..pieces.len()).collect();
+    order.sort_by(|&a, &b| boxes[a].0[0].total_cmp(&boxes[b].0[0]).then(a.cmp(&b)));
+    let mut out = vec![];
+    for (n, &i) in order.iter().enumerate() {
+        let (lo_i, hi_i) = boxes[i];
+        for &j in &order[n + 1..] {
+            let (lo_j, hi_j) = boxes[j];
+            if lo_j[0] > hi_i[0] + gap {
+                break;
+            }
+            let near = (1..3).all(|k| lo_j[k] <= hi_i[k] + gap && lo_i[k] <= hi_j[k] + gap);
+            if near {
+                out.push((i.min(j), i.max(j)));
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,5 +351,53 @@ mod tests {
         let b = Piece::line([10.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0, 2.0);
         let m = min_distance(&a, &b, 1e-6);
         assert!(m.upper < 1e-5 && (m.t - 1.0).abs() < 1e-3, "{m:?}");
+    }
+
+    #[test]
+    fn speed_and_altitude_extremes_bracket_dense_sampling() {
+        let mut r = Rng::new(78, 0);
+        for _ in 0..2000 {
+            let mut a = random_piece(&mut r, 10.0);
+            a.t1 = 0.5 + r.next_f64();
+            let m = a.max_speed(1e-6);
+            let (top, bottom) = a.altitude_range(1e-9);
+            let dt = a.t1 - a.t0;
+            let mut sampled = 0.0f64;
+            let (mut zmax, mut zmin) = (f64::NEG_INFINITY, f64::INFINITY);
+            for i in 0..=1000 {
+                let u = f64::from(i) / 1000.0;
+                let h = 1e-6;
+                let (p, q) = (a.at((u - h).max(0.0)), a.at((u + h).min(1.0)));
+                let span = ((u + h).min(1.0) - (u - h).max(0.0)) * dt;
+                sampled = sampled.max(dist(p, q) / span);
+                zmax = zmax.max(a.at(u)[2]);
+                zmin = zmin.min(a.at(u)[2]);
+            }
+            assert!(m.upper + 1e-4 >= sampled, "speed bound {} below sampled {sampled}", m.upper);
+            assert!(m.upper - m.lower < 1e-5, "{m:?}");
+            assert!(top.upper >= zmax - 1e-9 && bottom.upper <= zmin + 1e-9, "altitude {top:?} {bottom:?}");
+        }
+    }
+
+    #[test]
+    fn sweep_and_prune_finds_every_close_pair() {
+        let mut r = Rng::new(79, 0);
+        let pieces: Vec<Piece> = (0..300)
+            .map(|_| {
+                let a = [r.next_f64() * 100.0, r.next_f64() * 100.0, r.next_f64() * 30.0];
+                let b = [a[0] + r.next_f64() * 3.0, a[1] + r.next_f64() * 3.0, a[2] + r.next_f64()];
+                Piece::line(a, b, 0.0, 1.0)
+            })
+            .collect();
+        let pairs = close_pairs(&pieces, 2.0);
+        // Every pair closer than 2 m is among them.
+        for i in 0..pieces.len() {
+            for j in i + 1..pieces.len() {
+                if min_distance(&pieces[i], &pieces[j], 1e-6).lower < 2.0 {
+                    assert!(pairs.binary_search(&(i, j)).is_ok(), "missed ({i}, {j})");
+                }
+            }
+        }
+        assert!(pairs.len() < pieces.len() * 10, "pruning prunes: {}", pairs.len());
     }
 }
