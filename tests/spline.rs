@@ -229,3 +229,31 @@ fn an_infeasible_problem_is_localised_by_its_relaxation() {
     // Both kinds of limit give somewhere on such a move.
     assert!(s.excess.iter().any(|e| e.check == "acceleration"), "{:?}", s.excess);
 }
+
+#[test]
+fn the_certified_separation_of_a_show_brackets_dense_sampling() {
+    // fig5's splines: the closest two vehicles come, certified over every
+    // instant, against sampling every millisecond.
+    let mut c = driver::compile_file(&root().join("shows/paper/fig5_sphere_square.show"));
+    let p = driver::run_passes(&mut c, "spline");
+    let splines: Vec<Spline> = p.splines.unwrap().vehicles.into_iter().map(|v| v.spline).collect();
+    let tol = 1e-4;
+    let got = showc::verify::min_separation(&splines, 4.0, tol).unwrap();
+    let end = splines[0].segments() as f64 * splines[0].period;
+    let mut sampled = f64::INFINITY;
+    let steps = (end * 1000.0) as usize;
+    for k in 0..=steps {
+        let t = k as f64 / 1000.0;
+        let ps: Vec<[f64; 3]> = splines.iter().map(|s| s.position(t)).collect();
+        for i in 0..ps.len() {
+            for j in i + 1..ps.len() {
+                let d = ((ps[i][0] - ps[j][0]).powi(2) + (ps[i][1] - ps[j][1]).powi(2) + (ps[i][2] - ps[j][2]).powi(2))
+                    .sqrt();
+                sampled = sampled.min(d);
+            }
+        }
+    }
+    assert!(got.distance.lower <= sampled + 1e-12, "{got:?} vs sampled {sampled}");
+    assert!(got.distance.upper <= sampled + tol, "{got:?} vs sampled {sampled}");
+    assert!(got.distance.lower >= sampled - 2.0 * tol, "{got:?} vs sampled {sampled}");
+}

@@ -139,6 +139,14 @@ impl Spline {
         comb(&basis::dd_weights(u), &self.points(i)).map(|x| x / (self.period * self.period))
     }
 
+    /// Segment `seg` as a cubic Bézier piece on its flight-time interval.
+    #[must_use]
+    pub fn piece(&self, seg: usize) -> crate::verify::bezier::Piece {
+        #[allow(clippy::cast_precision_loss)]
+        let t0 = seg as f64 * self.period;
+        crate::verify::bezier::Piece::from_bspline(&self.points(seg), t0, t0 + self.period)
+    }
+
     /// Velocity on segment `seg` at local time `u`, m/s.
     fn seg_velocity(&self, seg: usize, u: f64) -> [f64; 3] {
         comb(&basis::d_weights(u), &self.points(seg)).map(|x| x / self.period)
