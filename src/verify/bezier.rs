@@ -156,6 +156,52 @@ pub fn min_distance(a: &Piece, b: &Piece, tol: f64) -> MinDistance {
     MinDistance { lower, upper, t: a.t0 + best.1 * (a.t1 - a.t0) }
 }
 
+/// The certified smallest clearance ratio of two vehicles modelled as
+/// vertical cylinders (the contract's `min_clearance_ratio`): the minimum
+/// over t of max(d_xy / (2r + m), |d_z| / (h + m)), ≥ 1 when the cylinders
+/// plus the margin never touch. `xy` = 2r + m and `z` = h + m; the result
+/// is bracketed to `tol` (in ratio units) like [`min_distance`].
+#[must_use]
+pub fn min_clearance_ratio(a: &Piece, b: &Piece, xy: f64, z: f64, tol: f64) -> MinDistance {
+    let d: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|k| a.ctrl[i][k] - b.ctrl[i][k]));
+    // Squared horizontal and vertical offsets, scaled by their sizes, as
+    // degree-6 Bernstein polynomials.
+    let mut fh = [0.0; 7];
+    let mut fv = [0.0; 7];
+    for i in 0..4 {
+        for j in 0..4 {
+            let w = BINOM[3][i] * BINOM[3][j] / BINOM[6][i + j];
+            fh[i + j] += w * (d[i][0] * d[j][0] + d[i][1] * d[j][1]) / (xy * xy);
+            fv[i + j] += w * d[i][2] * d[j][2] / (z * z);
+        }
+    }
+    let value = |u: f64| eval(&fh, u).max(eval(&fv, u));
+    let mut best = if value(0.0) <= value(1.0) { (value(0.0), 0.0) } else { (value(1.0), 1.0) };
+    let mut stack = vec![(fh, fv, 0.0f64, 1.0f64)];
+    let mut lower = f64::INFINITY;
+    let mut steps = 0usize;
+    while let Some((h, v, u0, w)) = stack.pop() {
+        steps += 1;
+        let min = |c: &[f64; 7]| c.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+        // max(f, g) ≥ max(min f, min g) on the box.
+        let lo = min(&h).max(min(&v));
+        let mid = eval(&h, 0.5).max(eval(&v, 0.5));
+        if mid < best.0 {
+            best = (mid, u0 + 0.5 * w);
+        }
+        if lo.sqrt() >= best.0.max(0.0).sqrt() - tol || w < 1e-12 || steps > 100_000 {
+            lower = lower.min(lo);
+            continue;
+        }
+        let (hl, hr) = split(&h);
+        let (vl, vr) = split(&v);
+        stack.push((hr, vr, u0 + 0.5 * w, 0.5 * w));
+        stack.push((hl, vl, u0, 0.5 * w));
+    }
+    let upper = best.0.max(0.0).sqrt();
+    MinDistance { lower: lower.min(best.0).max(0.0).sqrt().min(upper), upper, t: a.t0 + best.1 * (a.t1 - a.t0) }
+}
+
 /// The certified maximum of a polynomial in Bernstein form on [0, 1]:
 /// `lower ≤ max ≤ upper`, `upper − lower ≤ tol`, `at` where `lower` is
 /// reached.
@@ -399,5 +445,27 @@ mod tests {
             }
         }
         assert!(pairs.len() < pieces.len() * 10, "pruning prunes: {}", pairs.len());
+    }
+
+    #[test]
+    fn the_cylinder_clearance_brackets_dense_sampling() {
+        let mut r = Rng::new(80, 0);
+        let (xy, z) = (0.9, 0.9);
+        for _ in 0..2000 {
+            let a = random_piece(&mut r, 6.0);
+            let b = random_piece(&mut r, 6.0);
+            let m = min_clearance_ratio(&a, &b, xy, z, 1e-5);
+            let ratio = |u: f64| {
+                let (p, q) = (a.at(u), b.at(u));
+                ((p[0] - q[0]).hypot(p[1] - q[1]) / xy).max((p[2] - q[2]).abs() / z)
+            };
+            let mut sampled = f64::INFINITY;
+            for i in 0..=1000 {
+                sampled = sampled.min(ratio(f64::from(i) / 1000.0));
+            }
+            assert!(m.lower <= sampled + 1e-12, "{m:?} vs {sampled}");
+            assert!(m.upper <= sampled + 1e-5 + 1e-9, "{m:?} vs {sampled}");
+            assert!((ratio((m.t - a.t0) / (a.t1 - a.t0)) - m.upper).abs() < 1e-9);
+        }
     }
 }
