@@ -447,6 +447,17 @@ pub struct Keyframe {
     pub line: usize,
 }
 
+impl Keyframe {
+    /// How diagnostics name it: `` `name` (line 14) ``, or `the keyframe at
+    /// line 14` when unnamed.
+    #[must_use]
+    pub fn label(&self) -> String {
+        self.name
+            .as_ref()
+            .map_or_else(|| format!("the keyframe at line {}", self.line), |n| format!("`{n}` (line {})", self.line))
+    }
+}
+
 /// A goal frame: one instant of the show on the regular frame grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Frame {

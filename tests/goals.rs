@@ -3,15 +3,12 @@
 //! codes and goals.json.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use common::{root, showc};
 
 use showc::driver;
 use showc::goals::{self, Start};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn ir_of(file: &str) -> showc::ir::Show {
     let c = driver::compile_file(&root().join(file));
@@ -106,10 +103,6 @@ fn a_point_for_many_vehicles_is_too_few_points() {
         "import std::vehicles::paper_quadrotor\nimport std::shapes::point\nshow \"p\" {\n    fleet 3 × paper_quadrotor\n    at 0 s { point() at (0 m, 0 m, 5 m) }\n}\n",
     );
     assert_eq!(c.diags.codes(), vec!["showc::goals::too_few_points"]);
-}
-
-fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
 }
 
 #[test]

@@ -5,18 +5,15 @@
 //! assignment.json.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use common::{root, showc};
 
 use showc::assign::{self, Method, Phase, Plan, Role, motion};
 use showc::driver;
 use showc::geom::affine::dist2;
 use showc::goals::Goals;
 use showc::ir;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn planned(file: &str) -> (ir::Show, Goals, Plan) {
     let mut c = driver::compile_file(&root().join(file));
@@ -266,10 +263,6 @@ fn same_plan_on_any_number_of_threads() {
     assert_eq!(one, run(3));
 }
 
-fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
-}
-
 #[test]
 fn build_emits_assignment_json() {
     let dir = tempfile::tempdir().unwrap();
@@ -280,6 +273,9 @@ fn build_emits_assignment_json() {
         serde_json::from_slice(&std::fs::read(dir.path().join("ok/assignment.json")).unwrap()).unwrap();
     assert_eq!(v["schema_version"], 1);
     let frames = v["frames"].as_u64().unwrap() as usize;
+    let times = v["times_s"].as_array().unwrap();
+    assert_eq!(times.len(), frames);
+    assert_eq!(times[1].as_f64().unwrap(), v["frame_period_s"].as_f64().unwrap());
     let vehicles = v["vehicles"].as_array().unwrap();
     assert_eq!(vehicles.len(), 15);
     for (i, veh) in vehicles.iter().enumerate() {

@@ -3,16 +3,13 @@
 //! statuses short of `Solved`, determinism, and splines.json.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use common::{root, showc};
 
 use showc::driver;
 use showc::ir;
 use showc::spline::{self, Spline, Status};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn vehicle(vmax: f64, amax: f64) -> ir::Vehicle {
     let mut c = driver::compile_file(&root().join("shows/paper/fig5_sphere_square.show"));
@@ -156,10 +153,6 @@ fn same_splines_on_any_number_of_threads() {
     assert_eq!(one, run(3));
 }
 
-fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
-}
-
 #[test]
 fn build_emits_splines_json_within_the_limits() {
     let dir = tempfile::tempdir().unwrap();
@@ -199,7 +192,7 @@ fn build_emits_splines_json_within_the_limits() {
 #[test]
 fn the_books_figure_three_is_what_the_example_draws() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO"))
+    let out = std::process::Command::new(env!("CARGO"))
         .args(["run", "--release", "--quiet", "--example", "paper_fig3", "--"])
         .arg(dir.path())
         .current_dir(root())

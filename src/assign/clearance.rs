@@ -99,16 +99,17 @@ pub fn step(from: &[[f64; 3]], to: &[[f64; 3]], radius: f64) -> Option<Closest> 
     best
 }
 
-/// The closest approach over consecutive frames `frames[k] → frames[k+1]`
-/// for k in `range` (positions by frame, then vehicle), each step exact
-/// below `radius`: the step index with it.
+/// The closest approach over consecutive frames `k → k + 1` for k in
+/// `range`, the positions of frame k given by `frame(k)` (one per
+/// vehicle), each step exact below `radius`: the step index with it.
 #[must_use]
-pub fn over(frames: &[Vec<[f64; 3]>], range: std::ops::Range<usize>, radius: f64) -> Option<(usize, Closest)> {
-    let found: Vec<(usize, Closest)> = range
-        .into_par_iter()
-        .filter(|&k| k + 1 < frames.len())
-        .filter_map(|k| step(&frames[k], &frames[k + 1], radius).map(|c| (k, c)))
-        .collect();
+pub fn over(
+    frame: impl Fn(usize) -> Vec<[f64; 3]> + Sync,
+    range: std::ops::Range<usize>,
+    radius: f64,
+) -> Option<(usize, Closest)> {
+    let found: Vec<(usize, Closest)> =
+        range.into_par_iter().filter_map(|k| step(&frame(k), &frame(k + 1), radius).map(|c| (k, c))).collect();
     found.into_iter().fold(None, |acc: Option<(usize, Closest)>, (k, c)| match acc {
         Some((ak, a)) if (a.distance, ak, a.vehicles) <= (c.distance, k, c.vehicles) => Some((ak, a)),
         _ => Some((k, c)),

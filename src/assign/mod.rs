@@ -344,13 +344,6 @@ fn hand_over(goals: &[[f64; 3]], from: &[[f64; 3]], spare_cost: &[f64]) -> Optio
     Some(goal_of)
 }
 
-/// The keyframe a hand-over's warning points at, and its name.
-fn keyframe_label(show: &ir::Show, k: usize) -> (String, Span) {
-    let kf = &show.timeline.keyframes[k];
-    let name = kf.name.as_ref().map_or_else(|| format!("the keyframe at {} s", fmt(kf.time)), |n| format!("`{n}`"));
-    (name, kf.span)
-}
-
 fn fmt(x: f64) -> String {
     crate::lower::types::fmt_num(x)
 }
@@ -594,16 +587,18 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
     push(Phase::Descend, show_last + return_frames, total - 1);
 
     // --- Hand-overs and their clearance.
-    let by_frame: Vec<Vec<[f64; 3]>> = (0..total).map(|k| tracks.iter().map(|t| t.positions[k]).collect()).collect();
+    // Positions of one frame, gathered from the tracks when a step needs
+    // them (no frame-major copy of the whole flight).
+    let at = |k: usize| -> Vec<[f64; 3]> { tracks.iter().map(|t| t.positions[k]).collect() };
     let radius = 2.0 * v.min_separation.max(1e-3);
     let closest = |from: usize, to: usize| {
-        clearance::over(&by_frame, from..to, radius).map(|(k, c)| {
+        clearance::over(at, from..to.min(total - 1), radius).map(|(k, c)| {
             #[allow(clippy::cast_precision_loss)]
             let t = (k as f64 + c.at) * period;
             (c, t)
         })
     };
-    let sq = |from: usize, to: usize| -> f64 { (0..n).map(|i| d2(&by_frame[from][i], &by_frame[to][i])).sum() };
+    let sq = |from: usize, to: usize| -> f64 { tracks.iter().map(|t| d2(&t.positions[from], &t.positions[to])).sum() };
     let spares_at = |k: usize| tracks.iter().filter(|t| matches!(t.roles[k], Role::Park | Role::Dark)).count();
     let mut handovers = vec![Handover {
         kind: HandoverKind::Takeoff,
@@ -787,8 +782,8 @@ fn warnings(show: &ir::Show, p: &Plan) -> Vec<AssignError> {
         let (during, span) = match (h.kind, h.keyframe) {
             (HandoverKind::Takeoff, _) => ("the takeoff".to_string(), show.spans.launch.unwrap_or(show.spans.fleet)),
             (HandoverKind::Keyframe, Some(k)) => {
-                let (name, span) = keyframe_label(show, k);
-                (format!("the move into {name}"), span)
+                let kf = &show.timeline.keyframes[k];
+                (format!("the move into {}", kf.label()), kf.span)
             }
             _ => ("the landing".to_string(), show.spans.land.or(show.spans.launch).unwrap_or(show.spans.fleet)),
         };
@@ -874,6 +869,7 @@ pub fn to_json(show: &ir::Show, p: &Plan) -> Result<String, String> {
         "schema_version": ASSIGNMENT_SCHEMA_VERSION,
         "frame_period_s": p.frame_period,
         "frames": p.frames,
+        "times_s": (0..p.frames).map(|k| p.time(k)).collect::<Vec<_>>(),
         "show_start_s": p.show_start(),
         "show_start_frame": p.show_frame0,
         "flight_duration_s": p.duration(),

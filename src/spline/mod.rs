@@ -384,12 +384,11 @@ pub fn lazy_structure(knots: usize, v: &ir::Vehicle, period: f64) -> qp::Structu
     )
 }
 
-/// Uniform speed samples: t = j/k, j = 0..k−1, on every segment.
+/// The k speed samples of a segment: t = j/k, j = 0..k−1 (the paper's).
 #[must_use]
-pub fn uniform_samples(segments: usize, k: usize) -> Vec<Vec<f64>> {
+pub fn sample_times(k: usize) -> Vec<f64> {
     #[allow(clippy::cast_precision_loss)]
-    let ts: Vec<f64> = (0..k.max(1)).map(|j| j as f64 / k.max(1) as f64).collect();
-    vec![ts; segments]
+    (0..k.max(1)).map(|j| j as f64 / k.max(1) as f64).collect()
 }
 
 /// One solve's outcome.
@@ -434,8 +433,7 @@ pub fn fit(
     let mut solver = solver;
     let mut result: Option<Attempt> = None;
     let mut peaked = vec![false; k.saturating_sub(1)];
-    #[allow(clippy::cast_precision_loss)]
-    let uniform: Vec<f64> = (0..speed_samples.max(1)).map(|j| j as f64 / speed_samples.max(1) as f64).collect();
+    let uniform = sample_times(speed_samples);
     for round in 0..MAX_ROUNDS {
         let st = structure.as_ref().unwrap_or(base);
         let slv = match (round, solver.as_deref_mut()) {
@@ -921,10 +919,7 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> Splin
     // Speed needs scale with 1/T; a stop-to-stop move needs its time: both
     // are the ratio, rounded up to the frame grid.
     let need_t = start + (dur * n.ratio / period - 1e-9).ceil() * period;
-    let name = kb
-        .name
-        .as_ref()
-        .map_or_else(|| format!("the keyframe at line {}", kb.line), |x| format!("`{x}` (line {})", kb.line));
+    let name = kb.label();
     let what = if n.what == "time" {
         format!(
             "vehicle {} cannot fly the move into {name}: it stops at both ends and flies {} m in {} s (flight time {} s to {} s, show time {} s to {} s); with max_speed {} m/s and max_accel {} m/s² that takes at least {} s",
