@@ -86,11 +86,11 @@ fn main() -> std::io::Result<()> {
         let out: Vec<spline::VehicleSpline> = if fleet {
             goals
                 .par_iter()
-                .map_init(|| base.solver(), |s, g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K))
+                .map_init(|| base.solver(), |s, g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K, &[]))
                 .collect()
         } else {
             let mut s = base.solver();
-            goals.iter().map(|g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K)).collect()
+            goals.iter().map(|g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K, &[])).collect()
         };
         let total = t.elapsed().as_secs_f64();
         let per = total / vehicles as f64;

@@ -69,7 +69,7 @@ fn main() -> Result<(), String> {
         let before = Spline { period: PERIOD, control: c };
         let base = spline::lazy_structure(n, &v, PERIOD);
         let mut solver = base.solver().ok_or("no solver")?;
-        let after = spline::fit(&goals, PERIOD, &v, &base, Some(&mut solver), &vec![true; n], 4);
+        let after = spline::fit(&goals, PERIOD, &v, &base, Some(&mut solver), &vec![true; n], 4, &[]);
         if after.status != spline::Status::Solved {
             return Err(format!("speed {speed}: {}", after.solver_status));
         }

@@ -73,7 +73,7 @@ pub enum DriverError {
 pub const STAGES: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
 
 /// The stages this version of the compiler has.
-pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline"];
+pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify"];
 
 /// The results of the compiler passes (after lowering).
 #[derive(Debug, Default)]
@@ -82,8 +82,11 @@ pub struct Passes {
     pub goals: Option<crate::goals::Goals>,
     /// Every vehicle's goals and timing through the flight (assign stage).
     pub plan: Option<crate::assign::Plan>,
-    /// Every vehicle's trajectory (spline stage).
+    /// Every vehicle's trajectory (spline stage; repaired by the verify
+    /// stage where two vehicles came too close).
     pub splines: Option<crate::spline::Splines>,
+    /// What verification found (verify stage).
+    pub verified: Option<crate::verify::Verified>,
 }
 
 /// Where `stage` is in [`STAGES`] (past the end if unknown).
@@ -133,6 +136,27 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
                 c.diags.push(d);
             }
             out.splines = o.splines;
+        }
+    }
+    if last >= stage_index("verify")
+        && let (Some(plan), Some(splines)) = (out.plan.as_ref(), out.splines.as_ref())
+    {
+        // Verification proves what the trajectories do; a spline that
+        // failed its limits is already reported, and its moves are not
+        // verified again.
+        // Goals that break the separation (an error of the goals pass) are
+        // reported where they are made, not again at every instant.
+        let failed = splines.vehicles.iter().any(|v| v.status == crate::spline::Status::Failed);
+        if !failed && !c.diags.has_flight_errors() {
+            let o = crate::verify::run(ir, plan, splines);
+            c.timings.push(("verify", o.seconds));
+            for d in o.diagnostics {
+                c.diags.push(d);
+            }
+            if let Some(r) = o.repaired {
+                out.splines = Some(r);
+            }
+            out.verified = o.verified;
         }
     }
     out

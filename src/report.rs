@@ -109,9 +109,14 @@ pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
             "fidelity_mean_m": mean_fid,
         })
     });
+    let verification = match (c.ir.as_ref(), passes.verified.as_ref()) {
+        (Some(ir), Some(v)) => crate::verify::report(ir, v),
+        _ => Value::Null,
+    };
     let v = json!({
         "schema_version": REPORT_SCHEMA_VERSION,
         "trajectories": trajectories,
+        "verification": verification,
         "show_start_s": passes.plan.as_ref().map(crate::assign::Plan::show_start),
         "assignment": assignment,
         "compiler": { "name": "showc", "version": env!("CARGO_PKG_VERSION") },

@@ -222,14 +222,19 @@ fn names(dir: &Path) -> Vec<String> {
 fn the_papers_shows_check_and_build() {
     let sb = Sandbox::new();
     for p in paper_shows() {
-        showc().arg("check").arg(&p).run().code(0);
+        // A show that expects a diagnostic is not flyable: exit 1, with
+        // its stage files and report still written.
+        let flyable = std::fs::read_to_string(&p).unwrap().starts_with("// expect: ok");
+        let want = if flyable { 0 } else { 1 };
+        showc().arg("check").arg(&p).run().code(want);
         let stem = p.file_stem().unwrap().to_string_lossy().into_owned();
         let out = sb.join(&stem);
+        // The IR alone needs no flight: nothing to fail.
         showc().arg("build").arg(&p).arg("-o").arg(&out).args(["--emit", "ir"]).run().code(0);
         assert!(out.join("ir.ron").is_file(), "{stem}");
         // The default items.
         let out2 = sb.join(&format!("{stem}-default"));
-        showc().arg("build").arg(&p).arg("-o").arg(&out2).run().code(0);
+        showc().arg("build").arg(&p).arg("-o").arg(&out2).run().code(want);
         assert!(out2.join("manifest.json").is_file(), "{stem}");
     }
 }

@@ -144,10 +144,12 @@ fn takeoff_takes_the_shortest_time_the_limits_allow() {
     let v = &show.fleet.vehicle;
     let (c0, c1) = phase(&p, Phase::Climb).unwrap();
     let (a0, a1) = phase(&p, Phase::Approach).unwrap();
-    let climb = motion::limits(&at(&p, c0), &at(&p, c1), v).unwrap();
     let approach = motion::limits(&at(&p, a0), &at(&p, a1), v).unwrap();
     // The climb and the approach are each the rest-to-rest minimum rounded
     // up to the frame grid: not a frame more.
+    // The climb phase ends with its wait at the top.
+    let c1 = c1 - showc::assign::DWELL_FRAMES;
+    let climb = motion::limits(&at(&p, c0), &at(&p, c1), v).unwrap();
     for (l, (from, to)) in [(climb, (c0, c1)), (approach, (a0, a1))] {
         let t = p.time(to) - p.time(from);
         assert!(t >= motion::min_time(l) - 1e-9, "{t} < {}", motion::min_time(l));

@@ -46,7 +46,7 @@ fn solve(goals: &[[f64; 3]], period: f64, v: &ir::Vehicle, k: usize) -> spline::
     let n = goals.len();
     let base = spline::lazy_structure(n, v, period);
     let mut s = base.solver().unwrap();
-    spline::fit(goals, period, v, &base, Some(&mut s), &vec![true; n], k)
+    spline::fit(goals, period, v, &base, Some(&mut s), &vec![true; n], k, &[])
 }
 
 #[test]
@@ -131,7 +131,7 @@ fn a_solver_stopped_early_is_kept_only_if_every_limit_holds() {
     for (v, want) in [(vehicle(50.0, 50.0), Status::Accepted), (vehicle(2.1, 1.0), Status::Failed)] {
         let base = spline::lazy_structure(n, &v, period);
         let mut s = base.solver_limited(2).unwrap();
-        let out = spline::fit(&goals, period, &v, &base, Some(&mut s), &vec![true; n], 4);
+        let out = spline::fit(&goals, period, &v, &base, Some(&mut s), &vec![true; n], 4, &[]);
         assert_eq!(out.status, want, "{}", out.solver_status);
         assert_ne!(out.solver_status, "Solved");
     }

@@ -26,8 +26,12 @@ const CLI_ONLY_STAGES: &[&str] = &[
 /// Single codes no `.show` file can produce, and the test that covers each:
 /// `showc::io::changed` needs a mesh or SVG file to change between the
 /// front end's check and the goals pass.
-const COVERED_ELSEWHERE: &[(&str, &str)] =
-    &[("showc::io::changed", "tests/goals.rs"), ("showc::spline::inexact", "tests/spline.rs")];
+const COVERED_ELSEWHERE: &[(&str, &str)] = &[
+    ("showc::io::changed", "tests/goals.rs"),
+    ("showc::spline::inexact", "tests/spline.rs"),
+    ("showc::verify::speed", "tests/verify.rs"),
+    ("showc::verify::acceleration", "tests/verify.rs"),
+];
 
 fn cli_only(code: &str) -> bool {
     CLI_ONLY_STAGES.iter().any(|p| code.starts_with(p)) || COVERED_ELSEWHERE.iter().any(|(c, _)| *c == code)

@@ -101,6 +101,13 @@ pub enum AssignError {
 /// 14 hours): beyond it the vehicle's limits are not a drone's.
 pub const MAX_PHASE_FRAMES: usize = 100_000;
 
+/// Frames a vehicle waits at the top of its climb, and above its landing
+/// spot before descending: with three equal control points there, its
+/// B-spline turns from vertical to horizontal flight only above the safe
+/// altitude (a cubic B-spline segment depends on four control points; two
+/// waiting frames keep every segment either purely vertical or at the top).
+pub const DWELL_FRAMES: usize = 2;
+
 /// What a vehicle does at a frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -498,9 +505,12 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
             })));
         }
     }
-    let show0 = climb_frames + approach_frames;
+    // Waits only where there is a climb or a descent.
+    let dwell_up = if climb_frames > 0 { DWELL_FRAMES } else { 0 };
+    let dwell_down = if descend_frames > 0 { DWELL_FRAMES } else { 0 };
+    let show0 = climb_frames + dwell_up + approach_frames;
     let show_last = show0 + frames.len() - 1;
-    let total = show_last + return_frames + descend_frames + 1;
+    let total = show_last + return_frames + dwell_down + descend_frames + 1;
     let mut tracks: Vec<Track> = (0..n)
         .map(|i| Track {
             positions: Vec::with_capacity(total),
@@ -532,14 +542,33 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
             }
         }
     };
-    // Frame 0 on the pads, the climb, then the approach, whose last frame is
-    // show frame 0 (written by the show below). With nothing to approach,
-    // show frame 0 is the climb's last frame.
+    // Waiting `count` frames at `at`.
+    let wait = |tracks: &mut Vec<Track>, at: &[[f64; 3]], count: usize, role: Role| {
+        for _ in 0..count {
+            for (i, t) in tracks.iter_mut().enumerate() {
+                t.positions.push(at[i]);
+                t.goals.push(NO_GOAL);
+                t.roles.push(role);
+                t.colours.push([0, 0, 0]);
+            }
+        }
+    };
+    // Frame 0 on the pads, the climb, the wait at its top, then the
+    // approach, whose last frame is show frame 0 (written by the show
+    // below). With nothing to approach, show frame 0 is the wait's last
+    // frame.
     let climb_limits = motion::limits(&launch[..n], &climb_top, v);
-    let climb_steps = if approach_frames == 0 { climb_frames.checked_sub(1) } else { Some(climb_frames) };
-    if let Some(last) = climb_steps {
+    let climb_last =
+        if approach_frames == 0 && dwell_up == 0 { climb_frames.checked_sub(1) } else { Some(climb_frames) };
+    if let Some(last) = climb_last {
         segment(&mut tracks, &launch[..n], &climb_top, climb_frames, climb_limits, Role::Climb, 0..=last);
     }
+    wait(
+        &mut tracks,
+        &climb_top,
+        if approach_frames == 0 { dwell_up.saturating_sub(1) } else { dwell_up },
+        Role::Climb,
+    );
     if approach_frames > 1 {
         segment(
             &mut tracks,
@@ -566,6 +595,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
     if return_frames > 0 {
         segment(&mut tracks, last_pos, &targets, return_frames, return_limits, Role::Return, 1..=return_frames);
     }
+    wait(&mut tracks, &targets, dwell_down, Role::Descend);
     if descend_frames > 0 {
         segment(&mut tracks, &targets, &spots, descend_frames, descend_limits, Role::Descend, 1..=descend_frames);
     }
@@ -580,11 +610,13 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
             phases.push(PhaseSpan { phase, from, to });
         }
     };
-    push(Phase::Climb, 0, climb_frames);
-    push(Phase::Approach, climb_frames, show0);
+    let climbed = climb_frames + dwell_up;
+    let returned = show_last + return_frames;
+    push(Phase::Climb, 0, climbed);
+    push(Phase::Approach, climbed, show0);
     push(Phase::Show, show0, show_last);
-    push(Phase::Return, show_last, show_last + return_frames);
-    push(Phase::Descend, show_last + return_frames, total - 1);
+    push(Phase::Return, show_last, returned);
+    push(Phase::Descend, returned, total - 1);
 
     // --- Hand-overs and their clearance.
     // Positions of one frame, gathered from the tracks when a step needs
@@ -640,7 +672,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
         method: Method::Optimal,
         squared_distance: sq(from, total - 1),
         spares: 0,
-        clearance: closest(from, show_last + return_frames),
+        clearance: closest(from, returned),
     });
     let pads = |ps: &[[f64; 3]]| clearance::step(ps, ps, radius).map(|c| c.distance);
     let pad_spacing = match (pads(&launch[..n]), pads(&landing[..n])) {

@@ -189,10 +189,12 @@ fn fleet_vehicle(ev: &mut Eval<'_>, path: &[ast::Ident], span: Span) -> Option<(
     }
 }
 
-/// The spacing of the default launch grid: room for the vehicles to take
-/// off side by side at their minimum separation.
+/// The spacing of the default launch grid: twice the minimum separation,
+/// room for the vehicles to take off side by side and to fan out from the
+/// pads into the first formation without closing in on their neighbours
+/// (the repair does not bend climbs, so the pads set the room there).
 fn default_spacing(v: &ir::Vehicle) -> f64 {
-    (v.min_separation * 1.25).max(2.0 * v.radius + 0.5)
+    (v.min_separation * 2.0).max(2.0 * v.radius + 0.5)
 }
 
 /// Positions of a grid of `n` vehicles, row by row along X.

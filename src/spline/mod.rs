@@ -411,6 +411,7 @@ pub fn fit(
     solver: Option<&mut clarabel::solver::DefaultSolver<f64>>,
     draws: &[bool],
     speed_samples: usize,
+    extra: &[qp::HalfSpace],
 ) -> VehicleSpline {
     let k = goals.len();
     // Centred: the problem's numbers stay of the show's size.
@@ -428,7 +429,14 @@ pub fn fit(
     let mut solves = 0;
     let mut iterations = 0;
     let mut solver_status = String::from("none");
-    let mut structure: Option<qp::Structure> = None;
+    // Half-spaces, in the centred frame.
+    let extra: Vec<qp::HalfSpace> = extra
+        .iter()
+        .map(|h| qp::HalfSpace { offset: h.offset - (0..3).map(|d| h.normal[d] * centre[d]).sum::<f64>(), ..*h })
+        .collect();
+    let mut structure: Option<qp::Structure> = (!extra.is_empty()).then(|| {
+        qp::Structure::with_halfspaces(k, base.samples.clone(), base.hull.clone(), &limits(v, period), &extra)
+    });
     let mut fresh;
     let mut solver = solver;
     let mut result: Option<Attempt> = None;
@@ -437,7 +445,7 @@ pub fn fit(
     for round in 0..MAX_ROUNDS {
         let st = structure.as_ref().unwrap_or(base);
         let slv = match (round, solver.as_deref_mut()) {
-            (0, Some(s)) => Some(s),
+            (0, Some(s)) if extra.is_empty() => Some(s),
             _ => {
                 fresh = st.solver();
                 fresh.as_mut()
@@ -474,6 +482,11 @@ pub fn fit(
             vmax,
             amax,
         });
+        if infeasible && !extra.is_empty() {
+            // The half-spaces cannot all be kept within the limits: the
+            // repair says so; the limits themselves are not in question.
+            break;
+        }
         if infeasible {
             // No spline keeps every limit: find where with the relaxed
             // problem (a slack per knot's acceleration and per segment's
@@ -523,7 +536,7 @@ pub fn fit(
         for seg in fresh_segments {
             samples[seg] = uniform.clone();
         }
-        structure = Some(qp::Structure::new(k, samples, hull, &limits(v, period)));
+        structure = Some(qp::Structure::with_halfspaces(k, samples, hull, &limits(v, period), &extra));
     }
     let Attempt { control, status, excess, vmax: max_speed, amax: max_accel } = result.unwrap_or_else(|| Attempt {
         control: uncentre(x.clone()),
@@ -581,21 +594,22 @@ fn localise(
         .slacks(&z)
         .into_iter()
         .filter(|(_, s)| *s > 1e-6)
-        .map(|(g, s)| match g {
-            qp::Group::Accel(k) => Excess {
+        .filter_map(|(g, s)| match g {
+            qp::Group::Accel(k) => Some(Excess {
                 check: "acceleration",
                 segment: k.min(segments - 1),
                 at: if k < segments { 0.0 } else { 1.0 },
                 value: v.max_accel * m + s / (period * period),
                 limit: v.max_accel,
-            },
-            qp::Group::Speed(seg) => Excess {
+            }),
+            qp::Group::Speed(seg) => Some(Excess {
                 check: "speed",
                 segment: seg,
                 at: 0.5,
                 value: v.max_speed * m + s / period,
                 limit: v.max_speed,
-            },
+            }),
+            qp::Group::Separation => None,
         })
         .collect();
     Some((control, excess))
@@ -671,7 +685,7 @@ pub fn solve(show: &ir::Show, plan: &Plan) -> Outcome {
                 || base.solver(),
                 |slv, t| {
                     let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
-                    fit(&t.positions, period, v, &base, slv.as_mut(), &draws, samples)
+                    fit(&t.positions, period, v, &base, slv.as_mut(), &draws, samples, &[])
                 },
             )
             .collect();

@@ -66,6 +66,23 @@ struct RowB {
     d: usize,
     cp: f64,
     cq: f64,
+    /// A row over all three axes (a half-space): the axes' weights.
+    normal: Option<[f64; 3]>,
+}
+
+/// A half-space a vehicle's trajectory must keep to at one instant:
+/// `normal · S(t) ≥ offset`, S at local time `u` of segment `seg`. The
+/// verification pass's repair writes these to keep two vehicles apart.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HalfSpace {
+    /// The segment.
+    pub seg: usize,
+    /// Local time in the segment, 0 to 1.
+    pub u: f64,
+    /// The normal (any length).
+    pub normal: [f64; 3],
+    /// The offset, m·|normal|.
+    pub offset: f64,
 }
 
 /// The problem's fixed part for K knots and the given speed samples.
@@ -85,6 +102,8 @@ pub struct Structure {
     free: usize,
     /// In a relaxed problem, what each slack loosens.
     pub groups: Vec<Group>,
+    /// Half-spaces written (the repair's separation constraints).
+    extra: Vec<HalfSpace>,
 }
 
 /// What a slack of a relaxed problem loosens.
@@ -94,6 +113,9 @@ pub enum Group {
     Accel(usize),
     /// The speed limits on a segment.
     Speed(usize),
+    /// The half-spaces (the repair's separation constraints), all at once:
+    /// where they cannot all hold, the smallest shortfall.
+    Separation,
 }
 
 /// The cost of a unit of slack in a relaxed problem: far above what any
@@ -161,7 +183,7 @@ impl Rows {
             }
             None => (0, 0.0, 0.0),
         };
-        self.rows.push(RowB { limit, sign, d, cp, cq });
+        self.rows.push(RowB { limit, sign, d, cp, cq, normal: None });
     }
 
     fn nonneg(&mut self, count: usize) {
@@ -186,6 +208,27 @@ impl Rows {
         self.nonneg(1);
     }
 
+    /// n · value ≥ offset (− the slack, if any).
+    fn halfspace(&mut self, l: &Lin, n: [f64; 3], offset: f64) {
+        let r = self.rows.len();
+        if let Some(col) = self.slack {
+            self.trip.0.push(r);
+            self.trip.1.push(col);
+            self.trip.2.push(-1.0);
+        }
+        for &(v, c) in &l.coefs {
+            for (d, nd) in n.iter().enumerate() {
+                if *nd != 0.0 {
+                    self.trip.0.push(r);
+                    self.trip.1.push(3 * v + d);
+                    self.trip.2.push(-c * nd);
+                }
+            }
+        }
+        self.rows.push(RowB { limit: -offset, sign: 1.0, d: 0, cp: l.cp, cq: l.cq, normal: Some(n) });
+        self.nonneg(1);
+    }
+
     /// ‖(values)‖ ≤ limit over the dimensions `dims`.
     fn cone(&mut self, l: &Lin, dims: &[usize], limit: f64) {
         self.push(None, limit, 0.0);
@@ -200,7 +243,25 @@ impl Structure {
     /// The structure for `knots` ≥ 3 knots with speed samples per segment.
     #[must_use]
     pub fn new(knots: usize, samples: Vec<Vec<f64>>, hull: Vec<bool>, lim: &Limits) -> Structure {
-        Self::build(knots, samples, hull, lim, false)
+        Self::build(knots, samples, hull, lim, false, &[])
+    }
+
+    /// The same problem with half-spaces the trajectory must keep to.
+    #[must_use]
+    pub fn with_halfspaces(
+        knots: usize,
+        samples: Vec<Vec<f64>>,
+        hull: Vec<bool>,
+        lim: &Limits,
+        extra: &[HalfSpace],
+    ) -> Structure {
+        Self::build(knots, samples, hull, lim, false, extra)
+    }
+
+    /// Half-space rows.
+    #[must_use]
+    pub fn halfspaces(&self) -> Vec<HalfSpace> {
+        self.extra.clone()
     }
 
     /// The same problem with a slack on every group of limits (each knot's
@@ -208,17 +269,27 @@ impl Structure {
     /// and the slacks it needs say where the limits cannot all hold.
     #[must_use]
     pub fn relaxed(knots: usize, samples: Vec<Vec<f64>>, hull: Vec<bool>, lim: &Limits) -> Structure {
-        Self::build(knots, samples, hull, lim, true)
+        Self::build(knots, samples, hull, lim, true, &[])
     }
 
     #[allow(clippy::too_many_lines)]
-    fn build(knots: usize, samples: Vec<Vec<f64>>, hull: Vec<bool>, lim: &Limits, relaxed: bool) -> Structure {
+    fn build(
+        knots: usize,
+        samples: Vec<Vec<f64>>,
+        hull: Vec<bool>,
+        lim: &Limits,
+        relaxed: bool,
+        extra: &[HalfSpace],
+    ) -> Structure {
         let src = sources(knots);
         let nvar = 3 * (knots - 2);
         let mut groups: Vec<Group> = vec![];
         if relaxed {
             groups.extend((0..knots).map(Group::Accel));
             groups.extend((0..knots - 1).map(Group::Speed));
+        }
+        if !extra.is_empty() {
+            groups.push(Group::Separation);
         }
         let ntot = nvar + groups.len();
         let segments = knots - 1;
@@ -298,6 +369,14 @@ impl Structure {
         }
         rows.slack = slack_of(Group::Speed(segments - 1));
         add_speed(&mut rows, segments - 1, basis::d_weights(1.0));
+        rows.slack = slack_of(Group::Separation);
+        for h in extra {
+            if h.seg + 1 >= knots {
+                continue;
+            }
+            let l = Lin::of(&src, h.seg, &basis::weights(h.u));
+            rows.halfspace(&l, h.normal, h.offset);
+        }
         rows.slack = None;
         // Slacks are ≥ 0.
         for g in 0..groups.len() {
@@ -305,7 +384,7 @@ impl Structure {
             rows.trip.0.push(r);
             rows.trip.1.push(nvar + g);
             rows.trip.2.push(-1.0);
-            rows.rows.push(RowB { limit: 0.0, sign: 0.0, d: 0, cp: 0.0, cq: 0.0 });
+            rows.rows.push(RowB { limit: 0.0, sign: 0.0, d: 0, cp: 0.0, cq: 0.0, normal: None });
         }
         if !groups.is_empty() {
             rows.nonneg(groups.len());
@@ -313,7 +392,19 @@ impl Structure {
         let m = rows.rows.len();
         let (ai, aj, av) = rows.trip;
         let a = CscMatrix::new_from_triplets(m, ntot, ai, aj, av);
-        Structure { knots, src, p, a, cones: rows.cones, rows: rows.rows, samples, hull, free: nvar, groups }
+        Structure {
+            knots,
+            src,
+            p,
+            a,
+            cones: rows.cones,
+            rows: rows.rows,
+            samples,
+            hull,
+            free: nvar,
+            groups,
+            extra: extra.to_vec(),
+        }
     }
 
     /// Unknowns.
@@ -384,7 +475,13 @@ impl Structure {
     }
 
     fn b(&self, p: &[f64; 3], q: &[f64; 3]) -> Vec<f64> {
-        self.rows.iter().map(|r| r.limit + r.sign * (r.cp * p[r.d] + r.cq * q[r.d])).collect()
+        self.rows
+            .iter()
+            .map(|r| match r.normal {
+                None => r.limit + r.sign * (r.cp * p[r.d] + r.cq * q[r.d]),
+                Some(n) => r.limit + r.sign * (0..3).map(|d| n[d] * (r.cp * p[d] + r.cq * q[d])).sum::<f64>(),
+            })
+            .collect()
     }
 
     /// The full control points from the unknowns `z` and the end points.

@@ -53,6 +53,96 @@ impl Piece {
     }
 }
 
+impl Piece {
+    /// A cubic Bézier piece from its control points.
+    #[must_use]
+    pub fn cubic(ctrl: [[f64; 3]; 4], t0: f64, t1: f64) -> Piece {
+        Piece { t0, t1, ctrl }
+    }
+
+    /// A quadratic Bézier piece, raised to degree 3 (the same curve).
+    #[must_use]
+    pub fn quadratic(p: [[f64; 3]; 3], t0: f64, t1: f64) -> Piece {
+        let mix = |a: [f64; 3], b: [f64; 3]| -> [f64; 3] { std::array::from_fn(|k| (a[k] + 2.0 * b[k]) / 3.0) };
+        Piece { t0, t1, ctrl: [p[0], mix(p[0], p[1]), mix(p[2], p[1]), p[2]] }
+    }
+
+    /// The same curve on the sub-interval [s0, s1] of [t0, t1] (flight
+    /// time), by two de Casteljau splits. The whole interval is returned
+    /// unchanged, bit for bit.
+    #[must_use]
+    pub fn restrict(&self, s0: f64, s1: f64) -> Piece {
+        if s0 <= self.t0 && s1 >= self.t1 {
+            return *self;
+        }
+        let dt = self.t1 - self.t0;
+        if dt <= 0.0 {
+            return Piece { t0: s0, t1: s1, ..*self };
+        }
+        let u0 = ((s0 - self.t0) / dt).clamp(0.0, 1.0);
+        let u1 = ((s1 - self.t0) / dt).clamp(0.0, 1.0);
+        let parts: [[f64; 4]; 3] = std::array::from_fn(|k| {
+            let c: [f64; 4] = std::array::from_fn(|i| self.ctrl[i][k]);
+            // [0, u1], then its part from u0 / u1.
+            let (left, _) = split_at(&c, u1);
+            if u1 > 0.0 { split_at(&left, u0 / u1).1 } else { left }
+        });
+        let ctrl: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|k| parts[k][i]));
+        Piece { t0: s0.max(self.t0), t1: s1.min(self.t1), ctrl }
+    }
+
+    /// The first time the altitude reaches `h` (to 1e-9 of the interval),
+    /// or `None` when it stays below.
+    #[must_use]
+    pub fn first_reaching(&self, h: f64) -> Option<f64> {
+        let z: [f64; 4] = std::array::from_fn(|i| self.ctrl[i][2] - h);
+        crossing(&z).map(|u| self.t0 + u * (self.t1 - self.t0))
+    }
+
+    /// The last time the altitude is at or above `h`, or `None`.
+    #[must_use]
+    pub fn last_reaching(&self, h: f64) -> Option<f64> {
+        let z: [f64; 4] = std::array::from_fn(|i| self.ctrl[3 - i][2] - h);
+        crossing(&z).map(|u| self.t1 - u * (self.t1 - self.t0))
+    }
+}
+
+/// The smallest u in [0, 1] where the cubic with Bernstein coefficients
+/// `c` is ≥ 0 (within 1e-9), by subdivision; `None` when it stays below.
+fn crossing(c: &[f64; 4]) -> Option<f64> {
+    let mut stack = vec![(*c, 0.0f64, 1.0f64)];
+    while let Some((c, u0, w)) = stack.pop() {
+        if c.iter().all(|&x| x < 0.0) {
+            continue;
+        }
+        if c[0] >= 0.0 {
+            return Some(u0);
+        }
+        if w < 1e-9 {
+            return Some(u0 + w);
+        }
+        let (l, r) = split(&c);
+        stack.push((r, u0 + 0.5 * w, 0.5 * w));
+        stack.push((l, u0, 0.5 * w));
+    }
+    None
+}
+
+/// Splits Bézier coefficients at u: (left on [0, u], right on [u, 1]).
+fn split_at<const N: usize>(c: &[f64; N], u: f64) -> ([f64; N], [f64; N]) {
+    let mut work = *c;
+    let mut left = [0.0; N];
+    let mut right = [0.0; N];
+    for r in 0..N {
+        left[r] = work[0];
+        right[N - 1 - r] = work[N - 1 - r];
+        for i in 0..N - 1 - r {
+            work[i] = work[i] * (1.0 - u) + work[i + 1] * u;
+        }
+    }
+    (left, right)
+}
+
 /// Binomial coefficients up to 6.
 const BINOM: [[f64; 7]; 7] = {
     let mut b = [[0.0; 7]; 7];
@@ -247,23 +337,115 @@ impl Piece {
         std::array::from_fn(|i| std::array::from_fn(|k| 3.0 * (self.ctrl[i + 1][k] - self.ctrl[i][k])))
     }
 
-    /// The largest speed on the piece, m/s, certified to `tol` (m/s).
-    #[must_use]
-    pub fn max_speed(&self, tol: f64) -> Max {
+    /// Bernstein coefficients (degree 4) of the squared speed over the axes
+    /// `axes`, m²/s².
+    fn squared_speed(&self, axes: &[usize]) -> [f64; 5] {
         let h = self.hodograph();
         let dt = (self.t1 - self.t0).max(f64::MIN_POSITIVE);
-        // |V|² has degree 4: Bernstein coefficients of the product.
         let mut c = [0.0; 5];
         for i in 0..3 {
             for j in 0..3 {
-                let dot = h[i][0] * h[j][0] + h[i][1] * h[j][1] + h[i][2] * h[j][2];
+                let dot: f64 = axes.iter().map(|&k| h[i][k] * h[j][k]).sum();
                 c[i + j] += BINOM[2][i] * BINOM[2][j] / BINOM[4][i + j] * dot / (dt * dt);
             }
         }
+        c
+    }
+
+    fn max_norm(&self, axes: &[usize], tol: f64) -> Max {
+        let c = self.squared_speed(axes);
         // In squared units: v² to 2·v·tol + tol² is v to tol.
         let est = c.iter().copied().fold(0.0f64, f64::max).sqrt();
         let m = max_of(&c, 2.0 * est * tol + tol * tol);
         Max { lower: m.lower.max(0.0).sqrt(), upper: m.upper.max(0.0).sqrt(), at: m.at }
+    }
+
+    /// The largest speed on the piece, m/s, certified to `tol` (m/s).
+    #[must_use]
+    pub fn max_speed(&self, tol: f64) -> Max {
+        self.max_norm(&[0, 1, 2], tol)
+    }
+
+    /// The largest horizontal speed, m/s, certified to `tol`.
+    #[must_use]
+    pub fn max_horizontal_speed(&self, tol: f64) -> Max {
+        self.max_norm(&[0, 1], tol)
+    }
+
+    /// The largest vertical velocity upwards (`sign` = 1) or downwards
+    /// (`sign` = −1), m/s, certified to `tol`.
+    #[must_use]
+    pub fn max_vertical_speed(&self, sign: f64, tol: f64) -> Max {
+        let h = self.hodograph();
+        let dt = (self.t1 - self.t0).max(f64::MIN_POSITIVE);
+        let c: [f64; 3] = std::array::from_fn(|i| sign * h[i][2] / dt);
+        max_of(&c, tol)
+    }
+
+    /// The largest acceleration norm and vertical acceleration magnitude,
+    /// with where (local parameter): the acceleration is linear in u, so
+    /// both are convex and largest at an end — exact, no tolerance.
+    #[must_use]
+    pub fn max_acceleration(&self) -> ((f64, f64), (f64, f64)) {
+        let (a0, a1) = (self.acceleration(0.0), self.acceleration(1.0));
+        let n = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        let norm = if n(a1) > n(a0) { (n(a1), 1.0) } else { (n(a0), 0.0) };
+        let vert = if a1[2].abs() > a0[2].abs() { (a1[2].abs(), 1.0) } else { (a0[2].abs(), 0.0) };
+        (norm, vert)
+    }
+
+    /// The largest value of the linear function n·(x, y) − c over the piece
+    /// (n a unit normal of a geofence edge pointing outwards: > 0 is
+    /// outside), certified to `tol`.
+    #[must_use]
+    pub fn max_outside(&self, n: [f64; 2], c: f64, tol: f64) -> Max {
+        let f: [f64; 4] = std::array::from_fn(|i| n[0] * self.ctrl[i][0] + n[1] * self.ctrl[i][1] - c);
+        max_of(&f, tol)
+    }
+
+    /// The largest horizontal speed while below altitude `h`: a vehicle
+    /// below its navigation altitude moves only vertically. Certified to
+    /// `tol`: `upper` bounds the horizontal speed at every instant the
+    /// altitude is below `h − tol_z`; `lower` is reached at an instant below
+    /// `h`. `None` when the piece never goes below `h − tol_z`.
+    #[must_use]
+    pub fn max_horizontal_speed_below(&self, h: f64, tol_z: f64, tol: f64) -> Option<Max> {
+        let z: [f64; 4] = std::array::from_fn(|i| self.ctrl[i][2]);
+        let v = self.squared_speed(&[0, 1]);
+        let est = v.iter().copied().fold(0.0f64, f64::max).sqrt();
+        let tol2 = 2.0 * est * tol + tol * tol;
+        let mut best: Option<(f64, f64)> = None;
+        let mut upper = f64::NEG_INFINITY;
+        let mut stack = vec![(z, v, 0.0f64, 1.0f64)];
+        let mut steps = 0usize;
+        while let Some((z, v, u0, w)) = stack.pop() {
+            steps += 1;
+            let zmin = z.iter().copied().fold(f64::INFINITY, f64::min);
+            if zmin >= h - tol_z {
+                continue;
+            }
+            let vmax = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            // Values reached inside the box, where it is below h.
+            for (x, zc, vc) in [(0.0, z[0], v[0]), (1.0, z[3], v[4]), (0.5, eval(&z, 0.5), eval(&v, 0.5))] {
+                if zc < h && best.is_none_or(|b| vc > b.0) {
+                    best = Some((vc, u0 + x * w));
+                }
+            }
+            let reached = best.map_or(f64::NEG_INFINITY, |b| b.0);
+            if vmax <= reached + tol2 || w < 1e-9 || steps > 100_000 {
+                upper = upper.max(vmax);
+                continue;
+            }
+            let (zl, zr) = split(&z);
+            let (vl, vr) = split(&v);
+            stack.push((zr, vr, u0 + 0.5 * w, 0.5 * w));
+            stack.push((zl, vl, u0, 0.5 * w));
+        }
+        if upper == f64::NEG_INFINITY {
+            return None;
+        }
+        let (lo, at) = best.unwrap_or((0.0, 0.0));
+        Some(Max { lower: lo.max(0.0).sqrt(), upper: upper.max(lo).max(0.0).sqrt(), at })
     }
 
     /// The largest and smallest altitude on the piece (certified to `tol`).

@@ -1,16 +1,554 @@
-//! The verification pass (in progress): proves the compiled trajectories
-//! keep their limits for every t, not at samples. Today it holds the
-//! foundation, [`bezier`]: trajectories as piecewise cubic Bézier curves,
-//! the certified minimum distance between two of them, certified speed and
-//! altitude extremes of a piece, and the sweep-and-prune that finds the
-//! pairs worth checking; the pass that uses them over a whole fleet comes
-//! with the verification issue.
+//! The verification pass: proves the compiled trajectories keep their
+//! limits for every t, not at samples, and repairs the plan where two
+//! vehicles would come too close.
+//!
+//! - [`bezier`]: trajectories as cubic Bézier pieces; certified extremes of
+//!   one piece (speed, altitude, geofence excursion) and of a pair (the
+//!   smallest distance, the smallest clearance ratio) by Bernstein bounds
+//!   and subdivision.
+//! - [`fleet`]: the checks over a whole fleet of piecewise trajectories of
+//!   any knot times, pairs pruned by sweep and prune window by window.
+//! - [`repair`]: separation constraints added to the trajectory QPs of the
+//!   vehicles concerned, re-solved until the show is certified.
+//! - This module: the pass on a compiled show — its limits and ground
+//!   phases, the diagnostics that point at keyframes, and the report.
 
 pub mod bezier;
+pub mod fleet;
+pub mod repair;
 
-use crate::spline::Spline;
+use miette::Diagnostic;
+use serde_json::{Value, json};
+use thiserror::Error;
+
+use crate::assign::Plan;
+use crate::ir;
+use crate::source::Span;
+use crate::spline::{Spline, Splines};
 use bezier::{MinDistance, Piece, close_pairs, min_distance};
+pub use fleet::{Check, Figure, Limits, Model, Trajectory, Verification, Violation};
 use rayon::prelude::*;
+
+/// The horizontal speed tolerated below the navigation altitude, m/s: what
+/// "moves only vertically" allows (a drift of 5 cm per second).
+pub const NAV_SPEED: f64 = 0.05;
+
+/// A limit broken by the compiled show, for every t.
+#[derive(Debug, Error, Diagnostic)]
+pub enum VerifyError {
+    /// Two vehicles too close.
+    #[error("{what}")]
+    #[diagnostic(code(showc::verify::separation))]
+    Separation {
+        /// The whole message.
+        what: String,
+        /// The keyframe the move leads into (or the fleet).
+        #[label("{label}")]
+        span: Span,
+        /// Its label.
+        label: String,
+        /// The keyframe it starts from.
+        #[label("from here")]
+        from: Option<Span>,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// A speed limit (speed, horizontal, climb, descent).
+    #[error("{what}")]
+    #[diagnostic(code(showc::verify::speed))]
+    Speed {
+        /// The whole message.
+        what: String,
+        /// The keyframe.
+        #[label("{label}")]
+        span: Span,
+        /// Its label.
+        label: String,
+        /// The keyframe it starts from.
+        #[label("from here")]
+        from: Option<Span>,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// An acceleration limit.
+    #[error("{what}")]
+    #[diagnostic(code(showc::verify::acceleration))]
+    Acceleration {
+        /// The whole message.
+        what: String,
+        /// The keyframe.
+        #[label("{label}")]
+        span: Span,
+        /// Its label.
+        label: String,
+        /// The keyframe it starts from.
+        #[label("from here")]
+        from: Option<Span>,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// Below the lowest or above the highest altitude.
+    #[error("{what}")]
+    #[diagnostic(code(showc::verify::altitude))]
+    Altitude {
+        /// The whole message.
+        what: String,
+        /// The keyframe.
+        #[label("{label}")]
+        span: Span,
+        /// Its label.
+        label: String,
+        /// The keyframe it starts from.
+        #[label("from here")]
+        from: Option<Span>,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// A horizontal move below the navigation altitude.
+    #[error("{what}")]
+    #[diagnostic(code(showc::verify::nav_altitude))]
+    NavAltitude {
+        /// The whole message.
+        what: String,
+        /// The keyframe.
+        #[label("{label}")]
+        span: Span,
+        /// Its label.
+        label: String,
+        /// The keyframe it starts from.
+        #[label("from here")]
+        from: Option<Span>,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// Outside a geofence.
+    #[error("{what}")]
+    #[diagnostic(code(showc::verify::geofence))]
+    Geofence {
+        /// The whole message.
+        what: String,
+        /// The keyframe.
+        #[label("{label}")]
+        span: Span,
+        /// Its label.
+        label: String,
+        /// The geofence.
+        #[label("this geofence")]
+        from: Option<Span>,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+}
+
+/// The ground phases the checks leave out, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Exemptions {
+    /// Below this altitude, at the start and the end of its flight, a
+    /// vehicle is in a ground phase, m.
+    pub height: f64,
+    /// Vehicles with ground phases.
+    pub vehicles: usize,
+    /// The last instant any vehicle's takeoff ground phase ends, s.
+    pub takeoff_until_s: f64,
+    /// The first instant any vehicle's landing ground phase begins, s.
+    pub landing_from_s: f64,
+}
+
+/// What the pass found, for the report.
+#[derive(Clone, Debug)]
+pub struct Verified {
+    /// The checks' results on the final trajectories.
+    pub verification: Verification,
+    /// The ground phases left out.
+    pub exemptions: Exemptions,
+    /// What was repaired.
+    pub repair: repair::Report,
+    /// The show time of flight time 0 is −`show_start`.
+    pub show_start: f64,
+    /// Keyframes around each violation (indices), in the violations' order.
+    pub keyframes: Vec<Vec<usize>>,
+    /// Time taken, s.
+    pub seconds: f64,
+}
+
+/// The pass's results.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// The verification (none when there were no trajectories).
+    pub verified: Option<Verified>,
+    /// The trajectories after repair (none when nothing was repaired).
+    pub repaired: Option<Splines>,
+    /// The limits broken.
+    pub diagnostics: Vec<VerifyError>,
+    /// Time taken, s.
+    pub seconds: f64,
+}
+
+/// The show's limits, as the verifier reads them.
+#[must_use]
+pub fn limits(show: &ir::Show) -> Limits {
+    let v = &show.fleet.vehicle;
+    let model = match v.separation {
+        ir::SeparationModel::Cylinder => Model::Cylinder { xy: 2.0 * v.radius + v.margin, z: v.height + v.margin },
+        ir::SeparationModel::Ellipsoid { horizontal, vertical } => {
+            Model::Ellipsoid { xy: 2.0 * horizontal + v.margin, z: 2.0 * vertical + v.margin }
+        }
+    };
+    let fences = show
+        .site
+        .geofence
+        .iter()
+        .map(|f| {
+            // Counter-clockwise, whichever way it was written.
+            let n = f.points.len();
+            let area: f64 = (0..n)
+                .map(|i| {
+                    let (a, b) = (f.points[i], f.points[(i + 1) % n]);
+                    a[0] * b[1] - b[0] * a[1]
+                })
+                .sum();
+            let mut p = f.points.clone();
+            if area < 0.0 {
+                p.reverse();
+            }
+            p
+        })
+        .collect();
+    Limits {
+        speed: v.max_speed,
+        horizontal_speed: v.max_horizontal_speed,
+        climb: v.max_climb,
+        descent: v.max_descent,
+        accel: v.max_accel,
+        vertical_accel: v.max_vertical_accel,
+        min_altitude: show.site.min_altitude,
+        max_altitude: show.site.max_altitude,
+        min_nav_altitude: show.site.min_nav_altitude,
+        nav_speed: NAV_SPEED,
+        fences,
+        separation: v.min_separation,
+        model,
+    }
+}
+
+/// The height below which a vehicle rising from its pad, or settling onto
+/// it, is in a ground phase: the site's `min_altitude`, or the vehicle's
+/// height plus its margin if higher (a vehicle that low is still in its
+/// pad's ground effect).
+#[must_use]
+pub fn ground_height(show: &ir::Show) -> f64 {
+    let v = &show.fleet.vehicle;
+    show.site.min_altitude.max(v.height + v.margin)
+}
+
+/// A spline as a trajectory of Bézier pieces.
+#[must_use]
+pub fn trajectory(s: &Spline) -> Trajectory {
+    Trajectory::new((0..s.segments()).map(|k| s.piece(k)).collect())
+}
+
+/// The fleet's trajectories with their ground phases marked.
+#[must_use]
+pub fn fleet_of(splines: &Splines, height: f64) -> (Vec<Trajectory>, Exemptions) {
+    let mut ex = Exemptions { height, vehicles: 0, takeoff_until_s: 0.0, landing_from_s: f64::INFINITY };
+    let fleet: Vec<(Trajectory, Option<fleet::Ground>)> = splines
+        .vehicles
+        .par_iter()
+        .map(|v| {
+            let mut t = trajectory(&v.spline);
+            let g = t.mark_ground(height);
+            (t, g)
+        })
+        .collect();
+    let mut out = Vec::with_capacity(fleet.len());
+    for (t, g) in fleet {
+        if let Some(g) = g {
+            ex.vehicles += 1;
+            ex.takeoff_until_s = ex.takeoff_until_s.max(g.airborne);
+            ex.landing_from_s = ex.landing_from_s.min(g.settling);
+        }
+        out.push(t);
+    }
+    if ex.vehicles == 0 {
+        ex.landing_from_s = 0.0;
+    }
+    (out, ex)
+}
+
+/// The keyframes around flight time `t`: the one before and the one after
+/// (a hold's keyframe alone; the first before the show, the last after).
+#[must_use]
+pub fn keyframes_around(show: &ir::Show, plan: &Plan, t: f64) -> Vec<usize> {
+    let kfs = &show.timeline.keyframes;
+    if kfs.is_empty() {
+        return vec![];
+    }
+    let s = t - plan.show_start();
+    let eps = 1e-9;
+    let Some(a) = kfs.iter().rposition(|k| k.time <= s + eps) else { return vec![0] };
+    if s <= kfs[a].time + kfs[a].hold + eps || a + 1 == kfs.len() {
+        return vec![a];
+    }
+    vec![a, a + 1]
+}
+
+/// The limit's name in the fleet's or site's terms, its unit, and the
+/// diagnostic family.
+fn describe(c: Check) -> (&'static str, &'static str, &'static str) {
+    match c {
+        Check::Separation => ("min_separation", "m", "distance"),
+        Check::Clearance => ("the vehicles' volumes plus margin", "", "clearance ratio"),
+        Check::Speed => ("max_speed", "m/s", "speed"),
+        Check::HorizontalSpeed => ("max_horizontal_speed", "m/s", "horizontal speed"),
+        Check::Climb => ("max_climb", "m/s", "climb rate"),
+        Check::Descent => ("max_descent", "m/s", "descent rate"),
+        Check::Acceleration => ("max_accel", "m/s²", "acceleration"),
+        Check::VerticalAcceleration => ("max_vertical_accel", "m/s²", "vertical acceleration"),
+        Check::MinAltitude => ("min_altitude", "m", "altitude"),
+        Check::MaxAltitude => ("max_altitude", "m", "altitude"),
+        Check::NavAltitude => ("min_nav_altitude", "m/s", "horizontal speed below the navigation altitude"),
+        Check::Geofence => ("the geofence", "m", "distance outside"),
+    }
+}
+
+fn fmt(x: f64) -> String {
+    crate::lower::types::fmt_num((x * 1000.0).round() / 1000.0)
+}
+
+/// One diagnostic per check and move: the worst violation, with how many
+/// others the move has.
+#[must_use]
+pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usize>]) -> Vec<VerifyError> {
+    // Worst per (family, keyframes).
+    let family = |c: Check| match c {
+        Check::Separation | Check::Clearance => 0,
+        Check::Speed | Check::HorizontalSpeed | Check::Climb | Check::Descent => 1,
+        Check::Acceleration | Check::VerticalAcceleration => 2,
+        Check::MinAltitude | Check::MaxAltitude => 3,
+        Check::NavAltitude => 4,
+        Check::Geofence => 5,
+    };
+    let severity = |x: &Violation| match x.check {
+        Check::Separation | Check::Clearance | Check::MinAltitude => (x.limit - x.value) / x.limit.abs().max(1e-9),
+        Check::Geofence => x.value,
+        _ => (x.value - x.limit) / x.limit.abs().max(1e-9),
+    };
+    let mut groups: Vec<(usize, Vec<usize>, usize, usize)> = vec![]; // family, keys, worst index, count
+    for (n, x) in v.violations.iter().enumerate() {
+        let k = keys.get(n).cloned().unwrap_or_default();
+        let f = family(x.check);
+        match groups.iter_mut().find(|g| g.0 == f && g.1 == k) {
+            Some(g) => {
+                g.3 += 1;
+                if severity(x) > severity(&v.violations[g.2]) {
+                    g.2 = n;
+                }
+            }
+            None => groups.push((f, k, n, 1)),
+        }
+    }
+    let kfs = &show.timeline.keyframes;
+    groups
+        .into_iter()
+        .map(|(f, k, n, count)| {
+            let x = &v.violations[n];
+            let (limit_name, unit, what) = describe(x.check);
+            let show_t = x.t_s - plan.show_start();
+            let place = match k.as_slice() {
+                [a, b] => format!("in the move from {} into {}", kfs[*a].label(), kfs[*b].label()),
+                [a] if show_t < kfs[*a].time => format!("during the takeoff, before {}", kfs[*a].label()),
+                [a] if show_t > kfs[*a].time + kfs[*a].hold + 1e-9 => {
+                    format!("during the landing, after {}", kfs[*a].label())
+                }
+                [a] => format!("at {}", kfs[*a].label()),
+                _ => String::new(),
+            };
+            let who = match x.vehicles.as_slice() {
+                [i, j] => format!("vehicles {i} and {j}"),
+                [i] => format!("vehicle {i}"),
+                _ => "the fleet".into(),
+            };
+            let value = match x.check {
+                Check::Separation => format!("come {} m apart (centre to centre)", fmt(x.value)),
+                Check::Clearance => format!(
+                    "come within {} of the clearance their volumes and margin need (ratio {}; 1 is touching)",
+                    fmt(x.value),
+                    fmt(x.value)
+                ),
+                Check::MinAltitude => format!("is at {} m", fmt(x.value)),
+                Check::MaxAltitude => format!("is at {} m", fmt(x.value)),
+                Check::NavAltitude => format!("moves horizontally at {} m/s", fmt(x.value)),
+                Check::Geofence => format!("is {} m outside geofence {}", fmt(x.value), x.fence.unwrap_or(0) + 1),
+                _ => format!("reaches {} {unit} of {what}", fmt(x.value)),
+            };
+            let against = match x.check {
+                Check::Clearance => String::new(),
+                Check::Geofence => String::new(),
+                Check::NavAltitude => format!(
+                    " below the site's min_nav_altitude of {} m (only vertical moves, up to {} m/s across, are allowed there)",
+                    fmt(show.site.min_nav_altitude),
+                    fmt(x.limit)
+                ),
+                Check::MinAltitude | Check::MaxAltitude => format!(", beyond the site's {limit_name} of {} m", fmt(x.limit)),
+                _ => format!(", beyond the fleet's {limit_name} of {} {unit}", fmt(x.limit)),
+            };
+            let others = if count > 1 { format!(" ({} more in this move)", count - 1) } else { String::new() };
+            let message = format!(
+                "{who} {value} at {} s (show time {} s, between {} s and {} s){against}, {place}{others}",
+                fmt(x.t_s),
+                fmt(show_t),
+                fmt(x.from_s),
+                fmt(x.to_s)
+            );
+            let (span, label, from) = match k.as_slice() {
+                [a, b] => (kfs[*b].span, "here".to_string(), Some(kfs[*a].span)),
+                [a] => (kfs[*a].span, "here".to_string(), None),
+                _ => (show.spans.fleet, "this fleet".to_string(), None),
+            };
+            let help = Some(match f {
+                0 => "showc could not move the two apart within the vehicles' limits: give this move more time (move the keyframe later), use fewer vehicles, or make the shapes larger".to_string(),
+                1 | 2 => "give this move more time (move the keyframe later), or raise the limit if the vehicles can fly it".to_string(),
+                3 => "move or scale the shape so that it stays within the site's altitudes".to_string(),
+                4 => "below min_nav_altitude vehicles may only climb or descend, and showc flies its own takeoff and landing vertically: keep the shapes above min_nav_altitude (raise this one, or lower min_nav_altitude)".to_string(),
+                _ => "move or scale the shape so that it stays inside the geofence".to_string(),
+            });
+            match f {
+                0 => VerifyError::Separation { what: message, span, label, from, help },
+                1 => VerifyError::Speed { what: message, span, label, from, help },
+                2 => VerifyError::Acceleration { what: message, span, label, from, help },
+                3 => VerifyError::Altitude { what: message, span, label, from, help },
+                4 => VerifyError::NavAltitude { what: message, span, label, from, help },
+                _ => VerifyError::Geofence {
+                    what: message,
+                    span,
+                    label,
+                    from: x.fence.and_then(|i| show.site.geofence.get(i)).map(|g| g.span),
+                    help,
+                },
+            }
+        })
+        .collect()
+}
+
+/// Runs the pass: verifies, repairs what is too close, verifies again.
+#[must_use]
+pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines) -> Outcome {
+    let started = std::time::Instant::now();
+    let lim = limits(show);
+    let height = ground_height(show);
+    let (fleet, exemptions) = fleet_of(splines, height);
+    let first = fleet::verify(&fleet, &lim);
+    let (verification, exemptions, report, repaired) =
+        if first.violations.iter().any(|v| matches!(v.check, Check::Separation | Check::Clearance)) {
+            let r = repair::repair(show, plan, splines, first, &lim, height);
+            let (_, ex) = fleet_of(r.splines.as_ref().unwrap_or(splines), height);
+            (r.verification, ex, r.report, r.splines)
+        } else {
+            (first, exemptions, repair::Report::default(), None)
+        };
+    let keyframes: Vec<Vec<usize>> =
+        verification.violations.iter().map(|v| keyframes_around(show, plan, v.t_s)).collect();
+    let diagnostics = diagnose(show, plan, &verification, &keyframes);
+    let seconds = started.elapsed().as_secs_f64();
+    Outcome {
+        verified: Some(Verified {
+            verification,
+            exemptions,
+            repair: report,
+            show_start: plan.show_start(),
+            keyframes,
+            seconds,
+        }),
+        repaired,
+        diagnostics,
+        seconds,
+    }
+}
+
+/// The most violations listed in `report.json` (all are counted).
+pub const REPORT_VIOLATIONS: usize = 1000;
+
+/// The report's `verification` section.
+#[must_use]
+pub fn report(show: &ir::Show, v: &Verified) -> Value {
+    let r = &v.verification;
+    let fig = |f: &Option<Figure>| serde_json::to_value(f).unwrap_or(Value::Null);
+    let kfs = &show.timeline.keyframes;
+    let violations: Vec<Value> = r
+        .violations
+        .iter()
+        .zip(&v.keyframes)
+        .take(REPORT_VIOLATIONS)
+        .map(|(x, k)| {
+            json!({
+                "check": x.check,
+                "vehicles": x.vehicles,
+                "t_s": x.t_s,
+                "from_s": x.from_s,
+                "to_s": x.to_s,
+                "value": x.value,
+                "limit": x.limit,
+                "fence": x.fence,
+                "keyframes": k.iter().map(|&i| json!({
+                    "name": kfs[i].name,
+                    "line": kfs[i].line,
+                    "show_time_s": kfs[i].time,
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let e = &v.exemptions;
+    let exemptions = if e.vehicles == 0 {
+        vec![]
+    } else {
+        vec![
+            json!({
+                "phase": "takeoff",
+                "checks": ["min_altitude", "separation", "clearance"],
+                "below_m": e.height,
+                "vehicles": e.vehicles,
+                "until_s": e.takeoff_until_s,
+                "why": "a vehicle rising from its pad is below the lowest altitude, and beside its neighbours' pads (laid out by the launch layout); pairs are left out only while both are in a ground phase",
+            }),
+            json!({
+                "phase": "landing",
+                "checks": ["min_altitude", "separation", "clearance"],
+                "below_m": e.height,
+                "vehicles": e.vehicles,
+                "from_s": e.landing_from_s,
+                "why": "a vehicle settling onto its landing spot, as at takeoff",
+            }),
+        ]
+    };
+    json!({
+        "passed": r.passed(),
+        "tolerance_rel": fleet::REL_TOL,
+        "min_separation_m": fig(&r.min_separation),
+        "min_clearance_ratio": fig(&r.min_clearance_ratio),
+        "max_speed_mps": fig(&r.max_speed),
+        "max_horizontal_speed_mps": fig(&r.max_horizontal_speed),
+        "max_climb_mps": fig(&r.max_climb),
+        "max_descent_mps": fig(&r.max_descent),
+        "max_accel_mps2": fig(&r.max_accel),
+        "max_vertical_accel_mps2": fig(&r.max_vertical_accel),
+        "min_altitude_m": fig(&r.min_altitude),
+        "max_altitude_m": fig(&r.max_altitude),
+        "min_geofence_margin_m": fig(&r.min_geofence_margin),
+        "violations": violations,
+        "violations_total": r.violations.len(),
+        "exemptions": exemptions,
+        "pairs_checked": r.pairs_checked,
+        "pairs_exempt": r.pairs_exempt,
+        "repair": v.repair.to_json(),
+        "seconds": v.seconds,
+    })
+}
 
 /// The closest two vehicles come, certified.
 #[derive(Clone, Copy, Debug, PartialEq)]

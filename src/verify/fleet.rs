@@ -1,0 +1,755 @@
+//! The fleet's verification for every t: each vehicle's limits piece by
+//! piece, and every pair's separation window by window, over piecewise
+//! cubic trajectories of any knot times (this compiler's B-splines, or the
+//! lines and Béziers of an imported show).
+//!
+//! Every check is certified against its limit plus a tolerance
+//! ([`REL_TOL`] of the limit): a check that passes is proven for every
+//! instant to within it, and a violation names an instant that is beyond
+//! the limit (not only a bound that is).
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::bezier::{Piece, min_clearance_ratio, min_distance};
+
+/// The tolerance of every check, relative to its limit: 0.01 %.
+pub const REL_TOL: f64 = 1e-4;
+
+/// The smallest tolerance of a check (for limits of 0).
+pub const ABS_TOL: f64 = 1e-6;
+
+/// How far below the navigation altitude a vehicle may move sideways, m:
+/// the trajectory QP may shave a millimetre off the corner where a vehicle
+/// turns from its level return to its vertical descent.
+pub const NAV_ALTITUDE_TOL: f64 = 0.01;
+
+/// The tolerance of the geofence check, m.
+pub const FENCE_TOL: f64 = 1e-4;
+
+/// The tolerance of a check against `limit`.
+#[must_use]
+pub fn tolerance(limit: f64) -> f64 {
+    (REL_TOL * limit.abs()).max(ABS_TOL)
+}
+
+/// One vehicle's trajectory: contiguous cubic pieces, in time order, each
+/// marked when it belongs to a ground phase.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trajectory {
+    /// The pieces.
+    pub pieces: Vec<Piece>,
+    /// Per piece: a ground phase (rising from the pad or settling onto it).
+    pub ground: Vec<bool>,
+}
+
+/// Where a ground phase ends and the last one begins.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ground {
+    /// The takeoff's ground phase ends, s (flight time).
+    pub airborne: f64,
+    /// The landing's ground phase begins, s.
+    pub settling: f64,
+}
+
+impl Trajectory {
+    /// A trajectory of pieces, none of them a ground phase.
+    #[must_use]
+    pub fn new(pieces: Vec<Piece>) -> Trajectory {
+        let ground = vec![false; pieces.len()];
+        Trajectory { pieces, ground }
+    }
+
+    /// When it starts, s.
+    #[must_use]
+    pub fn start(&self) -> f64 {
+        self.pieces.first().map_or(0.0, |p| p.t0)
+    }
+
+    /// When it ends, s.
+    #[must_use]
+    pub fn end(&self) -> f64 {
+        self.pieces.last().map_or(0.0, |p| p.t1)
+    }
+
+    /// Position at flight time `t` (held before the start and after the
+    /// end).
+    #[must_use]
+    pub fn position(&self, t: f64) -> [f64; 3] {
+        let Some(first) = self.pieces.first() else { return [0.0; 3] };
+        let i = self.pieces.partition_point(|p| p.t1 < t).min(self.pieces.len() - 1);
+        let p = if t < first.t0 { first } else { &self.pieces[i] };
+        let dt = p.t1 - p.t0;
+        let u = if dt > 0.0 { ((t - p.t0) / dt).clamp(0.0, 1.0) } else { 0.0 };
+        p.at(u)
+    }
+
+    /// Marks the ground phases: from the start until the altitude first
+    /// reaches `h`, and from the last instant it is at `h` to the end; the
+    /// pieces are split there. `None` (nothing marked) when the vehicle
+    /// never reaches `h`.
+    pub fn mark_ground(&mut self, h: f64) -> Option<Ground> {
+        let first = self.pieces.iter().find_map(|p| p.first_reaching(h))?;
+        let last = self.pieces.iter().rev().find_map(|p| p.last_reaching(h))?;
+        let mut pieces = Vec::with_capacity(self.pieces.len() + 2);
+        let mut ground = Vec::with_capacity(self.pieces.len() + 2);
+        for p in &self.pieces {
+            let mut cuts = vec![p.t0];
+            for c in [first, last] {
+                if c > p.t0 && c < p.t1 && !cuts.contains(&c) {
+                    cuts.push(c);
+                }
+            }
+            cuts.push(p.t1);
+            cuts.sort_by(f64::total_cmp);
+            for w in cuts.windows(2) {
+                let q = if cuts.len() == 2 { *p } else { p.restrict(w[0], w[1]) };
+                let mid = 0.5 * (w[0] + w[1]);
+                pieces.push(q);
+                ground.push(mid < first || mid > last);
+            }
+        }
+        self.pieces = pieces;
+        self.ground = ground;
+        Some(Ground { airborne: first, settling: last })
+    }
+}
+
+/// How the vehicles' volumes are modelled for the clearance check.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Model {
+    /// Vertical cylinders: clear when the horizontal distance is at least
+    /// `xy` (2r + m) or the vertical one at least `z` (h + m).
+    Cylinder {
+        /// 2r + m, m.
+        xy: f64,
+        /// h + m, m.
+        z: f64,
+    },
+    /// Ellipsoids: clear when (d_xy / xy)² + (d_z / z)² ≥ 1.
+    Ellipsoid {
+        /// Twice the horizontal semi-axis plus the margin, m.
+        xy: f64,
+        /// Twice the vertical semi-axis plus the margin, m.
+        z: f64,
+    },
+}
+
+impl Model {
+    fn sizes(self) -> (f64, f64) {
+        match self {
+            Model::Cylinder { xy, z } | Model::Ellipsoid { xy, z } => (xy, z),
+        }
+    }
+}
+
+/// The limits a fleet is verified against. All SI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Limits {
+    /// Speed (norm), m/s.
+    pub speed: f64,
+    /// Horizontal speed, m/s.
+    pub horizontal_speed: f64,
+    /// Climb rate, m/s.
+    pub climb: f64,
+    /// Descent rate, m/s.
+    pub descent: f64,
+    /// Acceleration (norm), m/s².
+    pub accel: f64,
+    /// Vertical acceleration, m/s².
+    pub vertical_accel: f64,
+    /// Lowest altitude outside the ground phases, m.
+    pub min_altitude: f64,
+    /// Highest altitude, m.
+    pub max_altitude: f64,
+    /// Below it, vehicles move only vertically, m.
+    pub min_nav_altitude: f64,
+    /// The horizontal speed allowed below `min_nav_altitude`, m/s (what
+    /// "only vertically" tolerates).
+    pub nav_speed: f64,
+    /// Geofences: convex polygons (x, y), counter-clockwise; a vehicle
+    /// must be inside every one.
+    pub fences: Vec<Vec<[f64; 2]>>,
+    /// Minimum centre-to-centre distance, m.
+    pub separation: f64,
+    /// The clearance model.
+    pub model: Model,
+}
+
+/// What a check is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Check {
+    /// Centre-to-centre distance.
+    Separation,
+    /// The vehicles' volumes plus margin.
+    Clearance,
+    /// Speed (norm).
+    Speed,
+    /// Horizontal speed.
+    HorizontalSpeed,
+    /// Climb rate.
+    Climb,
+    /// Descent rate.
+    Descent,
+    /// Acceleration (norm).
+    Acceleration,
+    /// Vertical acceleration.
+    VerticalAcceleration,
+    /// Below the lowest altitude.
+    MinAltitude,
+    /// Above the highest altitude.
+    MaxAltitude,
+    /// A horizontal move below the navigation altitude.
+    NavAltitude,
+    /// Outside a geofence.
+    Geofence,
+}
+
+impl Check {
+    /// Its name in reports and messages.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Check::Separation => "separation",
+            Check::Clearance => "clearance",
+            Check::Speed => "speed",
+            Check::HorizontalSpeed => "horizontal_speed",
+            Check::Climb => "climb",
+            Check::Descent => "descent",
+            Check::Acceleration => "acceleration",
+            Check::VerticalAcceleration => "vertical_acceleration",
+            Check::MinAltitude => "min_altitude",
+            Check::MaxAltitude => "max_altitude",
+            Check::NavAltitude => "nav_altitude",
+            Check::Geofence => "geofence",
+        }
+    }
+}
+
+/// A measured figure: its worst value over the fleet and flight, where
+/// (vehicles) and when.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Figure {
+    /// The value reached.
+    pub value: f64,
+    /// The limit (none for figures without one).
+    pub limit: Option<f64>,
+    /// The vehicle, or the pair.
+    pub vehicles: Vec<usize>,
+    /// When, s (flight time).
+    pub t_s: f64,
+}
+
+/// A limit broken: the worst instant of one vehicle's (or pair's)
+/// contiguous stretch beyond it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Violation {
+    /// What.
+    pub check: Check,
+    /// The vehicle, or the pair (lower index first).
+    pub vehicles: Vec<usize>,
+    /// The worst instant, s.
+    pub t_s: f64,
+    /// The stretch beyond the limit, s: the pieces (or windows) in which
+    /// the limit is broken.
+    pub from_s: f64,
+    /// Its end, s.
+    pub to_s: f64,
+    /// The value at the worst instant.
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+    /// For geofences: which (0-based, in the order written).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fence: Option<usize>,
+}
+
+/// What verification found.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Verification {
+    /// Smallest centre-to-centre distance (outside exempt ground phases).
+    pub min_separation: Option<Figure>,
+    /// Smallest clearance ratio of the model (≥ 1 is clear).
+    pub min_clearance_ratio: Option<Figure>,
+    /// Largest speed.
+    pub max_speed: Option<Figure>,
+    /// Largest horizontal speed.
+    pub max_horizontal_speed: Option<Figure>,
+    /// Largest climb rate.
+    pub max_climb: Option<Figure>,
+    /// Largest descent rate.
+    pub max_descent: Option<Figure>,
+    /// Largest acceleration.
+    pub max_accel: Option<Figure>,
+    /// Largest vertical acceleration.
+    pub max_vertical_accel: Option<Figure>,
+    /// Lowest altitude outside the ground phases.
+    pub min_altitude: Option<Figure>,
+    /// Highest altitude.
+    pub max_altitude: Option<Figure>,
+    /// Smallest distance inside the geofences (negative: outside).
+    pub min_geofence_margin: Option<Figure>,
+    /// Every limit broken, in time order.
+    pub violations: Vec<Violation>,
+    /// Pairs of pieces whose distance was bounded.
+    pub pairs_checked: usize,
+    /// Pairs skipped because both vehicles were in a ground phase.
+    pub pairs_exempt: usize,
+}
+
+impl Verification {
+    /// True when no limit is broken.
+    #[must_use]
+    pub fn passed(&self) -> bool {
+        self.violations.is_empty()
+    }
+}
+
+/// A running extreme: the larger (or smaller) value wins, ties to the
+/// earlier vehicle and time, so the result is the same however the work is
+/// split.
+fn better(a: &Option<Figure>, b: &Figure, max: bool) -> bool {
+    match a {
+        None => true,
+        Some(a) => {
+            let (x, y) = if max { (b.value, a.value) } else { (a.value, b.value) };
+            x > y || (x == y && (b.vehicles.clone(), b.t_s) < (a.vehicles.clone(), a.t_s))
+        }
+    }
+}
+
+fn keep(slot: &mut Option<Figure>, f: Figure, max: bool) {
+    if better(slot, &f, max) {
+        *slot = Some(f);
+    }
+}
+
+/// Violations of one subject and check, merged over contiguous stretches.
+struct Stretches {
+    open: Option<Violation>,
+    done: Vec<Violation>,
+}
+
+impl Stretches {
+    fn new() -> Stretches {
+        Stretches { open: None, done: vec![] }
+    }
+
+    /// A piece [t0, t1] whose worst instant `t` is `value` beyond `limit`
+    /// (`worse` says which of two values is worse).
+    fn add(&mut self, v: Violation, worse: fn(f64, f64) -> bool) {
+        if let Some(o) = self.open.as_mut()
+            && o.check == v.check
+            && o.vehicles == v.vehicles
+            && o.fence == v.fence
+            && (v.from_s - o.to_s).abs() <= 1e-9 * (1.0 + o.to_s.abs())
+        {
+            o.to_s = v.to_s;
+            if worse(v.value, o.value) {
+                o.value = v.value;
+                o.t_s = v.t_s;
+            }
+            return;
+        }
+        if let Some(o) = self.open.take() {
+            self.done.push(o);
+        }
+        self.open = Some(v);
+    }
+
+    fn finish(mut self) -> Vec<Violation> {
+        if let Some(o) = self.open.take() {
+            self.done.push(o);
+        }
+        self.done
+    }
+}
+
+fn greater(a: f64, b: f64) -> bool {
+    a > b
+}
+
+fn less(a: f64, b: f64) -> bool {
+    a < b
+}
+
+/// The figures and violations of one vehicle.
+#[derive(Default)]
+struct Own {
+    figs: [Option<Figure>; 9],
+    violations: Vec<Violation>,
+}
+
+const F_SPEED: usize = 0;
+const F_HSPEED: usize = 1;
+const F_CLIMB: usize = 2;
+const F_DESCENT: usize = 3;
+const F_ACCEL: usize = 4;
+const F_VACCEL: usize = 5;
+const F_ZMIN: usize = 6;
+const F_ZMAX: usize = 7;
+const F_FENCE: usize = 8;
+
+/// Outward unit normals and offsets of a counter-clockwise convex polygon's
+/// edges: n·p − c > 0 is outside.
+fn edges(poly: &[[f64; 2]]) -> Vec<([f64; 2], f64)> {
+    let n = poly.len();
+    (0..n)
+        .filter_map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len = dx.hypot(dy);
+            (len > 0.0).then(|| {
+                let nrm = [dy / len, -dx / len];
+                (nrm, nrm[0] * a[0] + nrm[1] * a[1])
+            })
+        })
+        .collect()
+}
+
+#[allow(clippy::too_many_lines)]
+fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>]) -> Own {
+    let mut o = Own::default();
+    let mut st = Stretches::new();
+    let subject = vec![i];
+    let fig = |value: f64, limit: Option<f64>, t: f64| Figure { value, limit, vehicles: vec![i], t_s: t };
+    let viol = |check: Check, p: &Piece, t: f64, value: f64, limit: f64, fence: Option<usize>| Violation {
+        check,
+        vehicles: subject.clone(),
+        t_s: t,
+        from_s: p.t0,
+        to_s: p.t1,
+        value,
+        limit,
+        fence,
+    };
+    for (n, p) in tr.pieces.iter().enumerate() {
+        let ground = tr.ground.get(n).copied().unwrap_or(false);
+        let time = |u: f64| p.t0 + u * (p.t1 - p.t0);
+        // Maxima of the velocity: speed, horizontal, climb, descent.
+        let maxima = [
+            (Check::Speed, F_SPEED, lim.speed, p.max_speed(tolerance(lim.speed) / 4.0)),
+            (
+                Check::HorizontalSpeed,
+                F_HSPEED,
+                lim.horizontal_speed,
+                p.max_horizontal_speed(tolerance(lim.horizontal_speed) / 4.0),
+            ),
+            (Check::Climb, F_CLIMB, lim.climb, p.max_vertical_speed(1.0, tolerance(lim.climb) / 4.0)),
+            (Check::Descent, F_DESCENT, lim.descent, p.max_vertical_speed(-1.0, tolerance(lim.descent) / 4.0)),
+        ];
+        for (check, f, limit, m) in maxima {
+            keep(&mut o.figs[f], fig(m.lower.max(0.0), Some(limit), time(m.at)), true);
+            if m.upper > limit + tolerance(limit) {
+                st.add(viol(check, p, time(m.at), m.lower, limit, None), greater);
+            }
+        }
+        let ((a, ua), (az, uz)) = p.max_acceleration();
+        for (check, f, limit, value, u) in [
+            (Check::Acceleration, F_ACCEL, lim.accel, a, ua),
+            (Check::VerticalAcceleration, F_VACCEL, lim.vertical_accel, az, uz),
+        ] {
+            keep(&mut o.figs[f], fig(value, Some(limit), time(u)), true);
+            if value > limit + tolerance(limit) {
+                st.add(viol(check, p, time(u), value, limit, None), greater);
+            }
+        }
+        // Altitude: the highest always, the lowest outside ground phases.
+        let (top, bottom) = p.altitude_range(tolerance(lim.max_altitude) / 4.0);
+        keep(&mut o.figs[F_ZMAX], fig(top.lower, Some(lim.max_altitude), time(top.at)), true);
+        if top.upper > lim.max_altitude + tolerance(lim.max_altitude) {
+            st.add(viol(Check::MaxAltitude, p, time(top.at), top.lower, lim.max_altitude, None), greater);
+        }
+        if !ground {
+            // `bottom` is a maximum of −z: lower is reached, upper bounds.
+            keep(&mut o.figs[F_ZMIN], fig(bottom.lower, Some(lim.min_altitude), time(bottom.at)), false);
+            if bottom.upper < lim.min_altitude - tolerance(lim.min_altitude) {
+                st.add(viol(Check::MinAltitude, p, time(bottom.at), bottom.lower, lim.min_altitude, None), less);
+            }
+        }
+        // Only vertical moves below the navigation altitude.
+        let tz = NAV_ALTITUDE_TOL;
+        if let Some(m) = p.max_horizontal_speed_below(lim.min_nav_altitude, tz, tolerance(lim.nav_speed) / 4.0)
+            && m.upper > lim.nav_speed + tolerance(lim.nav_speed)
+        {
+            st.add(viol(Check::NavAltitude, p, time(m.at), m.lower, lim.nav_speed, None), greater);
+        }
+        // Geofences: the largest excursion over every edge.
+        for (k, fence) in fences.iter().enumerate() {
+            let mut worst = (f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0);
+            for &(nrm, c) in fence {
+                let m = p.max_outside(nrm, c, FENCE_TOL / 4.0);
+                if m.upper > worst.1 {
+                    worst = (m.lower, m.upper, m.at);
+                }
+            }
+            if worst.1 == f64::NEG_INFINITY {
+                continue;
+            }
+            keep(&mut o.figs[F_FENCE], fig(-worst.0, Some(0.0), time(worst.2)), false);
+            if worst.1 > FENCE_TOL {
+                st.add(viol(Check::Geofence, p, time(worst.2), worst.0, 0.0, Some(k)), greater);
+            }
+        }
+    }
+    o.violations = st.finish();
+    o
+}
+
+/// The closest approach of a pair over a window, both metrics.
+struct PairResult {
+    /// (lower, upper, t, interval start, interval end).
+    sep: Option<(f64, f64, f64, f64, f64)>,
+    ratio: Option<(f64, f64, f64, f64, f64)>,
+}
+
+/// One vehicle's pieces clipped to a window, and their box.
+struct Clip {
+    pieces: Vec<(Piece, bool)>,
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+fn clip(tr: &Trajectory, a: f64, b: f64) -> Option<Clip> {
+    let start = tr.pieces.partition_point(|p| p.t1 <= a);
+    let mut pieces = vec![];
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for (n, p) in tr.pieces.iter().enumerate().skip(start) {
+        if p.t0 >= b {
+            break;
+        }
+        let q = p.restrict(a, b);
+        if q.t1 - q.t0 <= 0.0 {
+            continue;
+        }
+        let (l, h) = q.bounds();
+        for k in 0..3 {
+            lo[k] = lo[k].min(l[k]);
+            hi[k] = hi[k].max(h[k]);
+        }
+        pieces.push((q, tr.ground.get(n).copied().unwrap_or(false)));
+    }
+    (!pieces.is_empty()).then_some(Clip { pieces, lo, hi })
+}
+
+/// Scales a piece's axes (for the ellipsoid's metric).
+fn scaled(p: &Piece, s: [f64; 3]) -> Piece {
+    Piece { ctrl: p.ctrl.map(|c| [c[0] * s[0], c[1] * s[1], c[2] * s[2]]), ..*p }
+}
+
+fn pair(a: &Clip, b: &Clip, lim: &Limits, exempt: &mut usize, checked: &mut usize) -> PairResult {
+    let mut out = PairResult { sep: None, ratio: None };
+    let (xy, z) = lim.model.sizes();
+    let tol_sep = tolerance(lim.separation) / 4.0;
+    let (mut i, mut j) = (0, 0);
+    while i < a.pieces.len() && j < b.pieces.len() {
+        let (pa, ga) = &a.pieces[i];
+        let (pb, gb) = &b.pieces[j];
+        let (s0, s1) = (pa.t0.max(pb.t0), pa.t1.min(pb.t1));
+        if s1 > s0 {
+            if *ga && *gb {
+                *exempt += 1;
+            } else {
+                *checked += 1;
+                let (qa, qb) = (pa.restrict(s0, s1), pb.restrict(s0, s1));
+                let d = min_distance(&qa, &qb, tol_sep);
+                if out.sep.is_none_or(|s| d.upper < s.1) {
+                    out.sep = Some((d.lower, d.upper, d.t, s0, s1));
+                }
+                let r = match lim.model {
+                    Model::Cylinder { .. } => min_clearance_ratio(&qa, &qb, xy, z, REL_TOL / 4.0),
+                    Model::Ellipsoid { .. } => {
+                        let s = [1.0 / xy, 1.0 / xy, 1.0 / z];
+                        min_distance(&scaled(&qa, s), &scaled(&qb, s), REL_TOL / 4.0)
+                    }
+                };
+                if out.ratio.is_none_or(|s| r.upper < s.1) {
+                    out.ratio = Some((r.lower, r.upper, r.t, s0, s1));
+                }
+            }
+        }
+        if pa.t1 <= pb.t1 {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    out
+}
+
+/// Pairs of boxes within `gap` (per axis) of each other, by sweep and
+/// prune along x; lower index first, sorted.
+fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(usize, usize)> {
+    let mut order: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].is_some()).collect();
+    let lo = |i: usize| boxes[i].map_or([0.0; 3], |b| b.0);
+    let hi = |i: usize| boxes[i].map_or([0.0; 3], |b| b.1);
+    order.sort_by(|&a, &b| lo(a)[0].total_cmp(&lo(b)[0]).then(a.cmp(&b)));
+    let mut out = vec![];
+    for (n, &i) in order.iter().enumerate() {
+        let (li, hi_i) = (lo(i), hi(i));
+        for &j in &order[n + 1..] {
+            let lj = lo(j);
+            if lj[0] > hi_i[0] + gap[0] {
+                break;
+            }
+            let hj = hi(j);
+            if (1..3).all(|k| lj[k] <= hi_i[k] + gap[k] && li[k] <= hj[k] + gap[k]) {
+                out.push((i.min(j), i.max(j)));
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// The window length for pair checks: the trajectories' typical piece
+/// (their median duration), so that a vehicle has one or a few pieces in a
+/// window and its box stays tight.
+fn window(fleet: &[Trajectory]) -> f64 {
+    let mut d: Vec<f64> =
+        fleet.iter().flat_map(|t| t.pieces.iter().map(|p| p.t1 - p.t0)).filter(|d| *d > 0.0).collect();
+    if d.is_empty() {
+        return 1.0;
+    }
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
+    m.clamp(1e-3, 60.0)
+}
+
+/// Verifies a fleet against its limits, for every t.
+#[must_use]
+#[allow(clippy::too_many_lines)]
+pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
+    let fences: Vec<Vec<([f64; 2], f64)>> = lim.fences.iter().map(|f| edges(f)).collect();
+    let owns: Vec<Own> = fleet.par_iter().enumerate().map(|(i, t)| own(i, t, lim, &fences)).collect();
+    let mut out = Verification::default();
+    let mut violations = vec![];
+    for o in owns {
+        let [speed, hspeed, climb, descent, accel, vaccel, zmin, zmax, fence] = o.figs;
+        for (slot, f, max) in [
+            (&mut out.max_speed, speed, true),
+            (&mut out.max_horizontal_speed, hspeed, true),
+            (&mut out.max_climb, climb, true),
+            (&mut out.max_descent, descent, true),
+            (&mut out.max_accel, accel, true),
+            (&mut out.max_vertical_accel, vaccel, true),
+            (&mut out.min_altitude, zmin, false),
+            (&mut out.max_altitude, zmax, true),
+            (&mut out.min_geofence_margin, fence, false),
+        ] {
+            if let Some(f) = f {
+                keep(slot, f, max);
+            }
+        }
+        violations.extend(o.violations);
+    }
+    // Pairs, window by window. The gap prunes pairs that cannot come
+    // within the separation or touch; a pair beyond it is clear by at
+    // least the gap, so the figures below it are exact.
+    let (xy, z) = lim.model.sizes();
+    let start = fleet.iter().map(Trajectory::start).fold(f64::INFINITY, f64::min);
+    let end = fleet.iter().map(Trajectory::end).fold(f64::NEG_INFINITY, f64::max);
+    if fleet.len() >= 2 && end > start {
+        let w = window(fleet);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let windows = (((end - start) / w).ceil() as usize).max(1);
+        let mut scale = 1.5;
+        loop {
+            let gap = [scale * lim.separation.max(xy), scale * lim.separation.max(xy), scale * lim.separation.max(z)];
+            type Found = (Vec<Violation>, Vec<Violation>, Option<Figure>, Option<Figure>, usize, usize);
+            let per: Vec<Found> = (0..windows)
+                .into_par_iter()
+                .map(|k| {
+                    #[allow(clippy::cast_precision_loss)]
+                    let (a, b) =
+                        (start + k as f64 * w, if k + 1 == windows { end } else { start + (k + 1) as f64 * w });
+                    let clips: Vec<Option<Clip>> = fleet.iter().map(|t| clip(t, a, b)).collect();
+                    let boxes: Vec<Option<([f64; 3], [f64; 3])>> =
+                        clips.iter().map(|c| c.as_ref().map(|c| (c.lo, c.hi))).collect();
+                    let (mut sep_v, mut clr_v) = (vec![], vec![]);
+                    let (mut sep_f, mut clr_f) = (None, None);
+                    let (mut exempt, mut checked) = (0, 0);
+                    for (i, j) in close_boxes(&boxes, gap) {
+                        let (Some(ci), Some(cj)) = (&clips[i], &clips[j]) else { continue };
+                        let r = pair(ci, cj, lim, &mut exempt, &mut checked);
+                        let mk = |check, (_, upper, t, s0, s1): (f64, f64, f64, f64, f64), limit| Violation {
+                            check,
+                            vehicles: vec![i, j],
+                            t_s: t,
+                            from_s: s0,
+                            to_s: s1,
+                            value: upper,
+                            limit,
+                            fence: None,
+                        };
+                        if let Some(s) = r.sep {
+                            keep(
+                                &mut sep_f,
+                                Figure { value: s.1, limit: Some(lim.separation), vehicles: vec![i, j], t_s: s.2 },
+                                false,
+                            );
+                            if s.0 < lim.separation - tolerance(lim.separation) {
+                                sep_v.push(mk(Check::Separation, s, lim.separation));
+                            }
+                        }
+                        if let Some(s) = r.ratio {
+                            keep(
+                                &mut clr_f,
+                                Figure { value: s.1, limit: Some(1.0), vehicles: vec![i, j], t_s: s.2 },
+                                false,
+                            );
+                            if s.0 < 1.0 - REL_TOL {
+                                clr_v.push(mk(Check::Clearance, s, 1.0));
+                            }
+                        }
+                    }
+                    (sep_v, clr_v, sep_f, clr_f, exempt, checked)
+                })
+                .collect();
+            let mut sep = vec![];
+            let mut clr = vec![];
+            let (mut sep_f, mut clr_f) = (None, None);
+            let (mut exempt, mut checked) = (0, 0);
+            for (sv, cv, sf, cf, e, c) in per {
+                sep.extend(sv);
+                clr.extend(cv);
+                if let Some(f) = sf {
+                    keep(&mut sep_f, f, false);
+                }
+                if let Some(f) = cf {
+                    keep(&mut clr_f, f, false);
+                }
+                exempt += e;
+                checked += c;
+            }
+            let exact = sep_f.as_ref().is_some_and(|f| f.value < gap[0].min(gap[2]))
+                && clr_f.as_ref().is_some_and(|f| f.value < scale);
+            // Widening the gap finds the closest pair of a sparse fleet; it
+            // stops before the pairs grow with the square of the fleet.
+            #[allow(clippy::cast_precision_loss)]
+            let crowded = checked as f64 > 16.0 * fleet.len() as f64 * windows as f64;
+            if exact || crowded || scale > 100.0 {
+                out.min_separation = sep_f;
+                out.min_clearance_ratio = clr_f;
+                out.pairs_checked = checked;
+                out.pairs_exempt = exempt;
+                // Window by window, merged per pair over contiguous windows.
+                for mut list in [sep, clr] {
+                    list.sort_by(|a, b| a.vehicles.cmp(&b.vehicles).then(a.from_s.total_cmp(&b.from_s)));
+                    let mut st = Stretches::new();
+                    for v in list {
+                        st.add(v, less);
+                    }
+                    violations.extend(st.finish());
+                }
+                break;
+            }
+            scale *= 4.0;
+        }
+    }
+    violations.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));
+    out.violations = violations;
+    out
+}

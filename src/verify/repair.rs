@@ -1,0 +1,397 @@
+//! Repair: where verification finds two vehicles too close, their
+//! trajectory QPs get separation constraints and are solved again, as
+//! sequential convex programming does.
+//!
+//! For a pair too close on a stretch of the flight, at sample instants over
+//! the stretch (and a segment either side), the two positions of the
+//! current solution define a separating plane: its normal n points from one
+//! to the other (horizontally when the cylinders are apart sideways rather
+//! than vertically), through the middle m. Vehicle i must then keep
+//! n·p_i(t) ≥ n·m + D/2 and vehicle j n·p_j(t) ≤ n·m − D/2, D the distance
+//! needed (with a small allowance for the curve between samples). The
+//! constraints are linear (the half-spaces of [`HalfSpace`]) and each
+//! vehicle's problem stays convex and its own: the vehicles concerned are
+//! solved again in parallel, with every other limit as before. Each round
+//! re-linearises every pair found so far about the new solution and
+//! verifies the whole fleet again; pairs still too close after
+//! [`MAX_REPAIR_ROUNDS`] are what the pass reports.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+use super::fleet::{self, Check, Limits, Model, Verification};
+use crate::assign::{Plan, Role};
+use crate::ir;
+use crate::spline::qp::HalfSpace;
+use crate::spline::{self, Spline, Splines, Status};
+
+/// The most rounds of constraints and re-solves.
+pub const MAX_REPAIR_ROUNDS: usize = 16;
+
+/// Sample instants per segment of a stretch.
+const SAMPLES_PER_SEGMENT: usize = 8;
+
+/// The allowance for the curve between samples: the distance needed is
+/// raised by this fraction (2 %).
+const ALLOWANCE: f64 = 0.02;
+
+/// A pair the repair worked on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pair {
+    /// The two vehicles.
+    pub vehicles: [usize; 2],
+    /// The stretch first found too close, s.
+    pub from_s: f64,
+    /// Its end, s.
+    pub to_s: f64,
+    /// The closest they came before the repair, m (centre to centre).
+    pub before_m: f64,
+    /// ... and after, m.
+    pub after_m: f64,
+    /// Whether they are now clear.
+    pub repaired: bool,
+}
+
+/// What the repair did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Report {
+    /// Rounds of re-solves.
+    pub rounds: usize,
+    /// The pairs found too close.
+    pub pairs: Vec<Pair>,
+    /// Vehicles whose trajectories changed.
+    pub vehicles: Vec<usize>,
+    /// The largest move of a control point of those, m: a bound of how far
+    /// any of their trajectories moved, at any instant.
+    pub max_shift_m: f64,
+    /// The largest distance from a goal at a drawing knot, before and
+    /// after, over the vehicles changed, m.
+    pub fidelity_before_m: f64,
+    /// After.
+    pub fidelity_after_m: f64,
+    /// Half-space constraints written in the last round.
+    pub constraints: usize,
+    /// Re-solves that failed (the constraints and the limits could not all
+    /// hold); those vehicles kept their previous trajectory.
+    pub failed_solves: usize,
+}
+
+impl Report {
+    /// The report's `repair` object.
+    #[must_use]
+    pub fn to_json(&self) -> Value {
+        json!({
+            "rounds": self.rounds,
+            "pairs": self.pairs.iter().map(|p| json!({
+                "vehicles": p.vehicles,
+                "from_s": p.from_s,
+                "to_s": p.to_s,
+                "before_m": p.before_m,
+                "after_m": p.after_m,
+                "repaired": p.repaired,
+            })).collect::<Vec<_>>(),
+            "vehicles": self.vehicles,
+            "max_shift_m": self.max_shift_m,
+            "fidelity_before_m": self.fidelity_before_m,
+            "fidelity_after_m": self.fidelity_after_m,
+            "constraints": self.constraints,
+            "failed_solves": self.failed_solves,
+        })
+    }
+}
+
+/// The repair's result.
+#[derive(Debug)]
+pub struct Repaired {
+    /// The verification of the final trajectories.
+    pub verification: Verification,
+    /// What was done.
+    pub report: Report,
+    /// The repaired trajectories (none if nothing changed).
+    pub splines: Option<Splines>,
+}
+
+/// The separating constraints of one pair on the segments `segs` and at
+/// the instants `times`, from the current splines: (vehicle, half-space)
+/// for both.
+fn constraints(
+    a: &Spline,
+    b: &Spline,
+    ids: [usize; 2],
+    segs: &[usize],
+    times: &[f64],
+    lim: &Limits,
+    both: bool,
+) -> Vec<(usize, HalfSpace)> {
+    let (xy, z) = match lim.model {
+        Model::Cylinder { xy, z } | Model::Ellipsoid { xy, z } => (xy, z),
+    };
+    let segments = a.segments();
+    let mut at: Vec<(usize, f64)> = vec![];
+    for &seg in segs {
+        for s in 0..=SAMPLES_PER_SEGMENT {
+            #[allow(clippy::cast_precision_loss)]
+            at.push((seg, s as f64 / SAMPLES_PER_SEGMENT as f64));
+        }
+    }
+    for &t in times {
+        let (seg, u) = a.locate(t);
+        if seg < segments {
+            at.push((seg, u));
+        }
+    }
+    let mut out = vec![];
+    for (seg, u) in at {
+        #[allow(clippy::cast_precision_loss)]
+        let t = (seg as f64 + u) * a.period;
+        let (pa, pb) = (a.position(t), b.position(t));
+        let d: [f64; 3] = std::array::from_fn(|k| pa[k] - pb[k]);
+        let dxy = d[0].hypot(d[1]);
+        // Apart sideways or vertically, whichever is further along in the
+        // clearance model's terms; the distance needed along it.
+        let sideways = dxy / xy >= d[2].abs() / z || matches!(lim.model, Model::Ellipsoid { .. });
+        let (n, need) = if sideways {
+            // Coincident: split them along x.
+            let n = if dxy > 1e-9 { [d[0] / dxy, d[1] / dxy, 0.0] } else { [1.0, 0.0, 0.0] };
+            (n, xy.max(lim.separation))
+        } else {
+            ([0.0, 0.0, d[2].signum()], z.max(lim.separation))
+        };
+        // With the allowance for the curve between samples (the slack
+        // gives way where the allowance cannot be had).
+        let need = need * (1.0 + ALLOWANCE);
+        if both {
+            // Each moves its half: the plane through the middle.
+            let mid: f64 = (0..3).map(|k| n[k] * 0.5 * (pa[k] + pb[k])).sum();
+            out.push((ids[0], HalfSpace { seg, u, normal: n, offset: mid + need / 2.0 }));
+            out.push((ids[1], HalfSpace { seg, u, normal: n.map(|x| -x), offset: -mid + need / 2.0 }));
+        } else {
+            // The other stays: the whole distance from where it is.
+            let other: f64 = (0..3).map(|k| n[k] * pb[k]).sum();
+            out.push((ids[0], HalfSpace { seg, u, normal: n, offset: other + need }));
+        }
+    }
+    out
+}
+
+/// The half-spaces of every vehicle re-solved this round: each pair found
+/// too close (both vehicles move, at the pair's instants too), and every
+/// neighbour near a re-solved vehicle on the segments it is kept apart on
+/// (so that moving apart does not make new conflicts: a neighbour that is
+/// not re-solved stays, and the whole distance is kept from it).
+fn round_constraints(
+    current: &Splines,
+    active: &BTreeMap<[usize; 2], (BTreeSet<usize>, Vec<f64>)>,
+    lim: &Limits,
+    free: &(dyn Fn(usize, usize) -> bool + Sync),
+) -> BTreeMap<usize, Vec<HalfSpace>> {
+    let mut segs_of: BTreeMap<usize, BTreeSet<usize>> = BTreeMap::new();
+    for (ids, (segs, _)) in active {
+        for &v in ids {
+            segs_of.entry(v).or_default().extend(segs.iter().copied());
+        }
+    }
+    let all: BTreeSet<usize> = segs_of.values().flatten().copied().collect();
+    let mut per: BTreeMap<usize, Vec<HalfSpace>> = BTreeMap::new();
+    let mut add = |list: Vec<(usize, HalfSpace)>| {
+        for (veh, h) in list {
+            per.entry(veh).or_default().push(h);
+        }
+    };
+    let spline_of = |i: usize| &current.vehicles[i].spline;
+    for (ids, (segs, times)) in active {
+        let segs: Vec<usize> = segs.iter().copied().collect();
+        add(constraints(spline_of(ids[0]), spline_of(ids[1]), *ids, &segs, times, lim, true));
+    }
+    let (xy, z) = match lim.model {
+        Model::Cylinder { xy, z } | Model::Ellipsoid { xy, z } => (xy, z),
+    };
+    let radius = NEIGHBOURHOOD * lim.separation.max(xy).max(z);
+    let found: Vec<Vec<(usize, HalfSpace)>> = all
+        .par_iter()
+        .map(|&seg| {
+            let pieces: Vec<super::bezier::Piece> = current.vehicles.iter().map(|v| v.spline.piece(seg)).collect();
+            let mut out = vec![];
+            for (i, j) in super::bezier::close_pairs(&pieces, radius) {
+                if active.get(&[i, j]).is_some_and(|(s, _)| s.contains(&seg)) {
+                    continue;
+                }
+                let on = |v: usize| segs_of.get(&v).is_some_and(|s| s.contains(&seg));
+                if !(on(i) || on(j)) || !(free(i, seg) && free(j, seg)) {
+                    continue;
+                }
+                let (ri, rj) = (segs_of.contains_key(&i), segs_of.contains_key(&j));
+                out.extend(match (ri, rj) {
+                    (true, true) => constraints(spline_of(i), spline_of(j), [i, j], &[seg], &[], lim, true),
+                    (true, false) => constraints(spline_of(i), spline_of(j), [i, j], &[seg], &[], lim, false),
+                    _ => constraints(spline_of(j), spline_of(i), [j, i], &[seg], &[], lim, false),
+                });
+            }
+            out
+        })
+        .collect();
+    for list in found {
+        add(list);
+    }
+    per
+}
+
+/// How far a pinned vertical flight may stray sideways, m.
+const PIN: f64 = 1e-3;
+
+/// Neighbours within this many times the distance needed are kept apart
+/// too.
+const NEIGHBOURHOOD: f64 = 1.5;
+
+/// Repairs the pairs `first` found too close.
+#[must_use]
+#[allow(clippy::too_many_lines)]
+pub fn repair(
+    show: &ir::Show,
+    plan: &Plan,
+    splines: &Splines,
+    first: Verification,
+    lim: &Limits,
+    height: f64,
+) -> Repaired {
+    let v = &show.fleet.vehicle;
+    let period = splines.period;
+    let k = splines.knots;
+    let mut report = Report::default();
+    let mut current = splines.clone();
+    let mut verification = first;
+    if k < 3 {
+        return Repaired { verification, report, splines: None };
+    }
+    let base = spline::lazy_structure(k, v, period);
+    let samples = show.spline.speed_samples.max(1);
+    let segments = k - 1;
+    // Pairs and the segments where they are kept apart, growing.
+    let mut active: BTreeMap<[usize; 2], (BTreeSet<usize>, Vec<f64>)> = BTreeMap::new();
+    let mut pairs: BTreeMap<[usize; 2], Pair> = BTreeMap::new();
+    let mut changed: BTreeSet<usize> = BTreeSet::new();
+    let close = |v: &Verification| -> Vec<(usize, usize, f64, f64, f64)> {
+        v.violations
+            .iter()
+            .filter(|x| matches!(x.check, Check::Separation | Check::Clearance))
+            .filter_map(|x| match x.vehicles.as_slice() {
+                [i, j] => Some((*i, *j, x.from_s, x.to_s, x.t_s)),
+                _ => None,
+            })
+            .collect()
+    };
+    let distance = |s: &Splines, [i, j]: [usize; 2], from: f64, to: f64| -> f64 {
+        let (a, b) = (super::trajectory(&s.vehicles[i].spline), super::trajectory(&s.vehicles[j].spline));
+        let mut best = f64::INFINITY;
+        for (pa, pb) in a.pieces.iter().zip(&b.pieces) {
+            if pa.t1 < from - period || pa.t0 > to + period {
+                continue;
+            }
+            best = best.min(super::bezier::min_distance(pa, pb, 1e-6).upper);
+        }
+        best
+    };
+    // A segment moves the control points of frames seg − 1 to seg + 2;
+    // none may be of a climb or descent, nor the frame before a descent
+    // (the first of the three equal points above the landing spot).
+    let free = |veh: usize, seg: usize| -> bool {
+        let roles = &plan.tracks[veh].roles;
+        let vertical = |k: usize| matches!(roles.get(k), Some(Role::Climb | Role::Descend));
+        (seg.saturating_sub(1)..seg + 3).all(|k| !vertical(k) && roles.get(k + 1) != Some(&Role::Descend))
+    };
+    for round in 0..MAX_REPAIR_ROUNDS {
+        let found = close(&verification);
+        if found.is_empty() {
+            break;
+        }
+        report.rounds = round + 1;
+        for &(i, j, from, to, worst) in &found {
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let (s0, s1) = (
+                ((from / period).floor() as usize).saturating_sub(1),
+                ((to / period).ceil() as usize + 1).min(segments),
+            );
+            let (set, times) = active.entry([i, j]).or_default();
+            // Not where either climbs or descends: below the navigation
+            // altitude a vehicle moves only vertically, and the pads are
+            // the launch layout's.
+            set.extend((s0..s1.max(s0 + 1).min(segments)).filter(|&seg| free(i, seg) && free(j, seg)));
+            let (seg, _) = splines.vehicles[i].spline.locate(worst);
+            if free(i, seg) && free(j, seg) {
+                times.push(worst);
+            }
+            pairs.entry([i, j]).or_insert_with(|| Pair {
+                vehicles: [i, j],
+                from_s: from,
+                to_s: to,
+                before_m: distance(splines, [i, j], from, to),
+                after_m: f64::NAN,
+                repaired: false,
+            });
+        }
+        // Every active pair's constraints about the current solution.
+        let per = round_constraints(&current, &active, lim, &free);
+        report.constraints = per.values().map(Vec::len).sum();
+        // The vertical parts of their flights stay vertical: the position
+        // of each segment whose planned goals share one (x, y) is pinned
+        // there, to a millimetre, at its ends and middle.
+        let mut per = per;
+        for (veh, hs) in &mut per {
+            let g = &plan.tracks[*veh].positions;
+            for seg in 0..segments {
+                let goals: Vec<&[f64; 3]> = (seg.saturating_sub(1)..(seg + 3).min(g.len())).map(|k| &g[k]).collect();
+                let (x, y) = (goals[0][0], goals[0][1]);
+                if free(*veh, seg) || goals.iter().any(|p| (p[0] - x).abs() > 1e-9 || (p[1] - y).abs() > 1e-9) {
+                    continue;
+                }
+                for u in [0.0, 0.5, 1.0] {
+                    for (n, c) in [([1.0, 0.0, 0.0], x), ([0.0, 1.0, 0.0], y)] {
+                        hs.push(HalfSpace { seg, u, normal: n, offset: c - PIN });
+                        hs.push(HalfSpace { seg, u, normal: n.map(|v: f64| -v), offset: -c - PIN });
+                    }
+                }
+            }
+        }
+        let jobs: Vec<(usize, Vec<HalfSpace>)> = per.into_iter().collect();
+        let solved: Vec<(usize, spline::VehicleSpline)> = jobs
+            .par_iter()
+            .map(|(veh, hs)| {
+                let t = &plan.tracks[*veh];
+                let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
+                (*veh, spline::fit(&t.positions, period, v, &base, None, &draws, samples, hs))
+            })
+            .collect();
+        for (veh, s) in solved {
+            if s.status == Status::Failed {
+                report.failed_solves += 1;
+                continue;
+            }
+            current.vehicles[veh] = s;
+            changed.insert(veh);
+        }
+        let (fleet, _) = super::fleet_of(&current, height);
+        verification = fleet::verify(&fleet, lim);
+    }
+    if changed.is_empty() {
+        report.pairs = pairs.into_values().collect();
+        return Repaired { verification, report, splines: None };
+    }
+    let still: BTreeSet<[usize; 2]> = close(&verification).into_iter().map(|(i, j, ..)| [i, j]).collect();
+    for p in pairs.values_mut() {
+        p.after_m = distance(&current, p.vehicles, p.from_s, p.to_s);
+        p.repaired = !still.contains(&p.vehicles);
+    }
+    report.pairs = pairs.into_values().collect();
+    report.vehicles = changed.iter().copied().collect();
+    for &veh in &changed {
+        let (old, new) = (&splines.vehicles[veh], &current.vehicles[veh]);
+        for (a, b) in old.spline.control.iter().zip(&new.spline.control) {
+            report.max_shift_m = report.max_shift_m.max(crate::geom::affine::dist2(*a, *b).sqrt());
+        }
+        report.fidelity_before_m = report.fidelity_before_m.max(old.fidelity_max);
+        report.fidelity_after_m = report.fidelity_after_m.max(new.fidelity_max);
+    }
+    Repaired { verification, report, splines: Some(current) }
+}

@@ -1,0 +1,294 @@
+//! The verification pass end to end: figures certified against dense
+//! sampling on compiled shows, every check caught on trajectories built to
+//! break it (pieces of uneven durations, as an imported show has), the
+//! repair of a show whose straight moves come too close, and the report's
+//! contract.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::{root, showc};
+use miette::Diagnostic;
+use showc::driver;
+use showc::verify::bezier::Piece;
+use showc::verify::fleet::{self, Check, Limits, Model, Trajectory};
+
+fn compiled(show: &str) -> (driver::Compiled, driver::Passes) {
+    let mut c = driver::compile_file(&root().join(show));
+    let p = driver::run_passes(&mut c, "verify");
+    (c, p)
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+fn loose() -> Limits {
+    Limits {
+        speed: 10.0,
+        horizontal_speed: 10.0,
+        climb: 5.0,
+        descent: 5.0,
+        accel: 5.0,
+        vertical_accel: 5.0,
+        min_altitude: 1.0,
+        max_altitude: 100.0,
+        min_nav_altitude: 2.0,
+        nav_speed: 0.05,
+        fences: vec![vec![[-50.0, -50.0], [50.0, -50.0], [50.0, 50.0], [-50.0, 50.0]]],
+        separation: 1.0,
+        model: Model::Cylinder { xy: 0.8, z: 0.5 },
+    }
+}
+
+#[test]
+fn figures_of_a_compiled_show_bracket_sampling_every_millisecond() {
+    let (c, p) = compiled("shows/paper/fig5_sphere_square.show");
+    assert!(!c.diags.has_errors());
+    let v = &p.verified.as_ref().unwrap().verification;
+    assert!(v.passed());
+    let splines = &p.splines.as_ref().unwrap().vehicles;
+    let end = splines[0].spline.period * splines[0].spline.segments() as f64;
+    let (mut vmax, mut amax, mut zmax) = (0.0f64, 0.0f64, f64::NEG_INFINITY);
+    let mut closest = f64::INFINITY;
+    let steps = (end * 1000.0) as usize;
+    for k in 0..=steps {
+        let t = k as f64 / 1000.0;
+        let pos: Vec<[f64; 3]> = splines.iter().map(|s| s.spline.position(t)).collect();
+        for s in splines {
+            let vel = s.spline.velocity(t);
+            vmax = vmax.max(dist(vel, [0.0; 3]));
+            amax = amax.max(dist(s.spline.acceleration(t), [0.0; 3]));
+        }
+        zmax = zmax.max(pos.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max));
+        // Pairs, after takeoff's ground phase and before landing's.
+        if t > 12.0 && t < end - 12.0 {
+            for i in 0..pos.len() {
+                for j in i + 1..pos.len() {
+                    closest = closest.min(dist(pos[i], pos[j]));
+                }
+            }
+        }
+    }
+    let tol = |x: f64| 1e-4 * x + 1e-9;
+    let speed = v.max_speed.as_ref().unwrap().value;
+    assert!(speed + tol(speed) >= vmax && speed <= vmax + 1e-3, "speed {speed} vs sampled {vmax}");
+    let accel = v.max_accel.as_ref().unwrap().value;
+    assert!(accel + 1e-9 >= amax && accel <= amax + 1e-2, "accel {accel} vs sampled {amax}");
+    let top = v.max_altitude.as_ref().unwrap().value;
+    assert!(top + tol(top) >= zmax && top <= zmax + 1e-3);
+    let sep = v.min_separation.as_ref().unwrap();
+    assert!(sep.value <= closest + 1e-4 * sep.value, "certified {} above sampled {closest}", sep.value);
+    assert!(sep.value >= sep.limit.unwrap());
+}
+
+/// Vehicle 0 on a line at constant altitude; vehicle 1 in uneven pieces
+/// (a line, a quadratic, a cubic), the way an imported show is written.
+fn uneven_pair() -> Vec<Trajectory> {
+    let a = Trajectory::new(vec![
+        Piece::line([0.0, 0.0, 10.0], [10.0, 0.0, 10.0], 0.0, 4.0),
+        Piece::line([10.0, 0.0, 10.0], [10.0, 10.0, 10.0], 4.0, 8.0),
+    ]);
+    let b = Trajectory::new(vec![
+        Piece::line([10.0, -5.0, 10.0], [8.0, -1.0, 10.5], 0.0, 1.5),
+        Piece::quadratic([[8.0, -1.0, 10.5], [6.0, 3.0, 11.0], [5.0, 2.0, 10.0]], 1.5, 3.7),
+        Piece::cubic([[5.0, 2.0, 10.0], [4.0, 1.0, 9.0], [9.0, 8.0, 10.0], [8.0, 9.0, 10.0]], 3.7, 8.0),
+    ]);
+    vec![a, b]
+}
+
+#[test]
+fn uneven_pieces_are_paired_on_their_common_intervals() {
+    let fleet = uneven_pair();
+    let v = fleet::verify(&fleet, &loose());
+    let sep = v.min_separation.unwrap();
+    let mut sampled = f64::INFINITY;
+    for k in 0..=8000 {
+        let t = f64::from(k) / 1000.0;
+        sampled = sampled.min(dist(fleet[0].position(t), fleet[1].position(t)));
+    }
+    // The value is reached (within the tolerance of the true minimum), so
+    // never more than that above what sampling finds.
+    assert!(sep.value <= sampled + 1e-4 && sep.value >= sampled - 1e-3, "{} vs {sampled}", sep.value);
+    assert!((dist(fleet[0].position(sep.t_s), fleet[1].position(sep.t_s)) - sep.value).abs() < 1e-9);
+}
+
+#[test]
+fn every_check_is_caught_at_its_instant() {
+    let lim = loose();
+    // 0: too fast (15 m/s); 1: accelerates hard; 2: sideways below the
+    // navigation altitude; 3: above the ceiling; 4: out of the fence;
+    // 5 and 6: cross each other.
+    let fast = Trajectory::new(vec![Piece::line([0.0, 0.0, 10.0], [30.0, 0.0, 10.0], 0.0, 2.0)]);
+    let jerky = Trajectory::new(vec![Piece::cubic(
+        [[0.0, 20.0, 10.0], [0.0, 20.0, 10.0], [3.0, 20.0, 10.0], [3.0, 20.0, 10.0]],
+        0.0,
+        1.0,
+    )]);
+    let low = Trajectory::new(vec![Piece::line([0.0, -20.0, 1.5], [2.0, -20.0, 1.5], 0.0, 2.0)]);
+    let high = Trajectory::new(vec![Piece::quadratic(
+        [[20.0, 20.0, 90.0], [20.0, 20.0, 115.0], [20.0, 20.0, 90.0]],
+        0.0,
+        20.0,
+    )]);
+    let out = Trajectory::new(vec![Piece::line([45.0, 0.0, 10.0], [55.0, 0.0, 10.0], 0.0, 2.0)]);
+    let cross_a = Trajectory::new(vec![Piece::line([-30.0, -30.0, 20.0], [-20.0, -30.0, 20.0], 0.0, 2.0)]);
+    let cross_b = Trajectory::new(vec![Piece::line([-20.0, -30.0, 20.0], [-30.0, -30.0, 20.0], 0.0, 2.0)]);
+    let fleet = vec![fast, jerky, low, high, out, cross_a, cross_b];
+    let v = fleet::verify(&fleet, &lim);
+    let find = |c: Check| v.violations.iter().find(|x| x.check == c).unwrap_or_else(|| panic!("{c:?} not found"));
+    let speed = find(Check::Speed);
+    assert_eq!(speed.vehicles, vec![0]);
+    assert!((speed.value - 15.0).abs() < 1e-3);
+    let accel = find(Check::Acceleration);
+    assert_eq!(accel.vehicles, vec![1]);
+    assert!((accel.value - 18.0).abs() < 1e-9, "{}", accel.value); // 6·3 m / 1 s²
+    assert!(accel.t_s == 0.0 || accel.t_s == 1.0);
+    let nav = find(Check::NavAltitude);
+    assert_eq!(nav.vehicles, vec![2]);
+    assert!((nav.value - 1.0).abs() < 1e-3);
+    let top = find(Check::MaxAltitude);
+    assert_eq!(top.vehicles, vec![3]);
+    assert!((top.value - 102.5).abs() < 1e-3 && (top.t_s - 10.0).abs() < 1e-2, "{top:?}");
+    let fence = find(Check::Geofence);
+    assert_eq!(fence.vehicles, vec![4]);
+    assert!((fence.value - 5.0).abs() < 1e-3 && (fence.t_s - 2.0).abs() < 1e-6);
+    let sep = find(Check::Separation);
+    assert_eq!(sep.vehicles, vec![5, 6]);
+    assert!(sep.value < 1e-3 && (sep.t_s - 1.0).abs() < 1e-3);
+    assert!(v.violations.iter().any(|x| x.check == Check::Clearance && x.vehicles == vec![5, 6]));
+    // Nothing else: the other vehicles keep every other limit.
+    assert!(v.violations.iter().all(|x| match x.check {
+        Check::Speed | Check::HorizontalSpeed => x.vehicles == vec![0],
+        Check::Acceleration => x.vehicles == vec![1],
+        _ => true,
+    }));
+}
+
+#[test]
+fn ground_phases_are_exempt_only_from_what_they_say() {
+    // Two vehicles rising from pads 0.5 m apart (closer than the 1 m
+    // separation): below the ground height, exempt; above it, not.
+    let rise = |x: f64| {
+        let mut t = Trajectory::new(vec![Piece::line([x, 0.0, 0.0], [x, 0.0, 5.0], 0.0, 5.0)]);
+        t.mark_ground(1.0).unwrap();
+        t
+    };
+    let fleet = vec![rise(0.0), rise(0.5)];
+    assert_eq!(fleet[0].pieces.len(), 2);
+    assert!(fleet[0].ground[0] && !fleet[0].ground[1]);
+    assert!((fleet[0].pieces[0].t1 - 1.0).abs() < 1e-8);
+    let v = fleet::verify(&fleet, &loose());
+    assert!(v.pairs_exempt > 0);
+    let sep: Vec<_> = v.violations.iter().filter(|x| x.check == Check::Separation).collect();
+    assert_eq!(sep.len(), 1);
+    assert!(sep[0].from_s >= 1.0 - 1e-8, "the ground phase is exempt: {:?}", sep[0]);
+    // The lowest altitude is not checked in the ground phase.
+    assert!(!v.violations.iter().any(|x| x.check == Check::MinAltitude));
+}
+
+#[test]
+fn speed_and_acceleration_diagnostics_name_the_vehicle_and_the_keyframes() {
+    let (c, p) = compiled("shows/paper/fig5_sphere_square.show");
+    let ir = c.ir.as_ref().unwrap();
+    let plan = p.plan.as_ref().unwrap();
+    let t = plan.show_start() + 2.5;
+    let fast = Trajectory::new(vec![
+        Piece::line([0.0, 0.0, 10.0], [0.0, 0.0, 10.0], 0.0, t - 1.0),
+        Piece::line([0.0, 0.0, 10.0], [40.0, 0.0, 10.0], t - 1.0, t + 1.0),
+        Piece::cubic([[40.0, 0.0, 10.0], [40.0, 0.0, 10.0], [50.0, 0.0, 10.0], [50.0, 0.0, 10.0]], t + 1.0, t + 2.0),
+    ]);
+    let lim = showc::verify::limits(ir);
+    let v = fleet::verify(&[fast], &lim);
+    let keys: Vec<Vec<usize>> = v.violations.iter().map(|x| showc::verify::keyframes_around(ir, plan, x.t_s)).collect();
+    let diags = showc::verify::diagnose(ir, plan, &v, &keys);
+    let codes: Vec<String> = diags.iter().map(|d| d.code().unwrap().to_string()).collect();
+    assert!(codes.contains(&"showc::verify::speed".to_string()), "{codes:?}");
+    assert!(codes.contains(&"showc::verify::acceleration".to_string()), "{codes:?}");
+    let text = diags[0].to_string();
+    assert!(text.contains("vehicle 0") && text.contains("show time"), "{text}");
+    // 2.5 s into the show is in the move between its first two keyframes.
+    assert_eq!(keys[0], vec![0, 1]);
+}
+
+#[test]
+fn the_repair_parts_vehicles_that_straight_moves_bring_too_close() {
+    let (c, p) = compiled("shows/examples/ring_to_torus.show");
+    assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
+    let done = p.verified.as_ref().unwrap();
+    assert!(done.verification.passed());
+    let r = &done.repair;
+    assert!(r.rounds >= 1 && !r.pairs.is_empty(), "the show needs repairs: {r:?}");
+    assert!(r.pairs.iter().all(|x| x.repaired), "{r:?}");
+    // Repaired trajectories keep the vehicles' limits (checked for every t
+    // by the final verification) and each moved vehicle is listed.
+    let sp = p.splines.as_ref().unwrap();
+    for &i in &r.vehicles {
+        assert!(sp.vehicles[i].excess.is_empty());
+    }
+    assert!(r.max_shift_m > 0.0 && r.max_shift_m < 5.0);
+}
+
+#[test]
+fn the_report_holds_the_verification_contract() {
+    let dir = std::env::temp_dir().join(format!("showc-verify-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let report = dir.join("report.json");
+    let out = showc(
+        &[
+            "check",
+            root().join("shows/paper/fig5_sphere_square.show").to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let v = &r["verification"];
+    assert_eq!(v["passed"], true);
+    for key in [
+        "min_separation_m",
+        "min_clearance_ratio",
+        "max_speed_mps",
+        "max_horizontal_speed_mps",
+        "max_climb_mps",
+        "max_descent_mps",
+        "max_accel_mps2",
+        "min_altitude_m",
+        "max_altitude_m",
+    ] {
+        let f = &v[key];
+        assert!(
+            f["value"].is_f64() && f["limit"].is_f64() && f["vehicles"].is_array() && f["t_s"].is_f64(),
+            "{key}: {f}"
+        );
+    }
+    assert_eq!(v["min_separation_m"]["vehicles"].as_array().unwrap().len(), 2);
+    assert!(v["violations"].as_array().unwrap().is_empty());
+    let ex = v["exemptions"].as_array().unwrap();
+    assert_eq!(ex.len(), 2);
+    assert!(ex.iter().all(|e| e["why"].is_string() && e["checks"].is_array()));
+    assert!(r["stages"]["run"].as_array().unwrap().iter().any(|s| s == "verify"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn violations_in_the_report_name_their_keyframes() {
+    let dir = std::env::temp_dir().join(format!("showc-verify-viol-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let report = dir.join("report.json");
+    let show = root().join("tests/ui/verify/too_high.show");
+    let out = showc(&["check", show.to_str().unwrap(), "--report", report.to_str().unwrap()], &dir);
+    assert_eq!(out.status.code(), Some(1));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let v = &r["verification"];
+    assert_eq!(v["passed"], false);
+    let first = &v["violations"][0];
+    assert_eq!(first["check"], "max_altitude");
+    assert!(first["value"].as_f64().unwrap() > first["limit"].as_f64().unwrap());
+    assert!(first["keyframes"][0]["line"].is_u64());
+    let _ = std::fs::remove_dir_all(&dir);
+}
