@@ -354,9 +354,11 @@ impl Piece {
 
     fn max_norm(&self, axes: &[usize], tol: f64) -> Max {
         let c = self.squared_speed(axes);
-        // In squared units: v² to 2·v·tol + tol² is v to tol.
-        let est = c.iter().copied().fold(0.0f64, f64::max).sqrt();
-        let m = max_of(&c, 2.0 * est * tol + tol * tol);
+        // In squared units: with v₀ the larger speed at the ends (the
+        // maximum is at least that), a bracket of 2·v₀·tol + tol² in v² is
+        // one of at most tol + tol² / 2v₀ in v.
+        let v0 = c[0].max(c[4]).max(0.0).sqrt();
+        let m = max_of(&c, 2.0 * v0 * tol + tol * tol);
         Max { lower: m.lower.max(0.0).sqrt(), upper: m.upper.max(0.0).sqrt(), at: m.at }
     }
 
@@ -604,6 +606,142 @@ mod tests {
             assert!(m.upper + 1e-4 >= sampled, "speed bound {} below sampled {sampled}", m.upper);
             assert!(m.upper - m.lower < 1e-5, "{m:?}");
             assert!(top.upper >= zmax - 1e-9 && bottom.upper <= zmin + 1e-9, "altitude {top:?} {bottom:?}");
+        }
+    }
+
+    /// The velocity from the derivative of the Bernstein form.
+    fn velocity(a: &Piece, u: f64) -> [f64; 3] {
+        let dt = a.t1 - a.t0;
+        let c = &a.ctrl;
+        std::array::from_fn(|k| {
+            3.0 * ((1.0 - u).powi(2) * (c[1][k] - c[0][k])
+                + 2.0 * (1.0 - u) * u * (c[2][k] - c[1][k])
+                + u * u * (c[3][k] - c[2][k]))
+                / dt
+        })
+    }
+
+    /// Velocity and acceleration by central differences of the curve.
+    fn sampled_derivatives(a: &Piece, u: f64) -> ([f64; 3], [f64; 3]) {
+        let dt = a.t1 - a.t0;
+        let h = 1e-5;
+        let (u0, u1) = ((u - h).max(0.0), (u + h).min(1.0));
+        let (p, q) = (a.at(u0), a.at(u1));
+        let v = std::array::from_fn(|k| (q[k] - p[k]) / ((u1 - u0) * dt));
+        let (um, up) = ((u - 1e-3).max(0.0), (u + 1e-3).min(1.0));
+        let mid = 0.5 * (um + up);
+        let (pm, pc, pp) = (a.at(um), a.at(mid), a.at(up));
+        let hh = 0.5 * (up - um) * dt;
+        let acc = std::array::from_fn(|k| (pp[k] - 2.0 * pc[k] + pm[k]) / (hh * hh));
+        (v, acc)
+    }
+
+    #[test]
+    fn velocity_and_acceleration_maxima_bracket_dense_sampling() {
+        // Thousands of random pieces: every certified maximum is at least
+        // what sampling at 1 kHz finds (less the differencing error), and
+        // within its tolerance of the largest value a fine search finds.
+        let mut r = Rng::new(81, 0);
+        for _ in 0..2000 {
+            let mut a = random_piece(&mut r, 10.0);
+            a.t1 = 0.5 + r.next_f64() * 2.0;
+            let tol = 1e-6;
+            let h = a.max_horizontal_speed(tol);
+            let up = a.max_vertical_speed(1.0, tol);
+            let down = a.max_vertical_speed(-1.0, tol);
+            let ((acc, _), (vacc, _)) = a.max_acceleration();
+            let (mut sh, mut su, mut sd, mut sa, mut sv) =
+                (0.0f64, f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0f64, 0.0f64);
+            for i in 0..=1000 {
+                let u = f64::from(i) / 1000.0;
+                let v = velocity(&a, u);
+                sh = sh.max(v[0].hypot(v[1]));
+                su = su.max(v[2]);
+                sd = sd.max(-v[2]);
+                let acc_u = a.acceleration(u);
+                sa = sa.max((acc_u[0].powi(2) + acc_u[1].powi(2) + acc_u[2].powi(2)).sqrt());
+                sv = sv.max(acc_u[2].abs());
+            }
+            for (name, m, sampled) in [("horizontal", h, sh), ("climb", up, su), ("descent", down, sd)] {
+                assert!(m.upper + 1e-4 >= sampled, "{name}: bound {} below sampled {sampled}", m.upper);
+                assert!(
+                    m.lower <= sampled + 1e-3 && m.upper - m.lower <= 2.0 * tol + 1e-9,
+                    "{name}: {m:?} vs {sampled}"
+                );
+            }
+            // The acceleration's maximum is exact (an end of the piece).
+            assert!(acc + 1e-9 >= sa && acc <= sa + 1e-9, "accel {acc} vs {sa}");
+            assert!(vacc + 1e-9 >= sv && vacc <= sv + 1e-9);
+            // And central differences of the curve agree with it.
+            let (_, fd) = sampled_derivatives(&a, 0.5);
+            let exact = a.acceleration(0.5);
+            assert!((0..3).all(|k| (fd[k] - exact[k]).abs() < 1e-3 * (1.0 + exact[k].abs())));
+        }
+    }
+
+    #[test]
+    fn restricted_pieces_are_the_same_curve() {
+        let mut r = Rng::new(82, 0);
+        for _ in 0..500 {
+            let mut a = random_piece(&mut r, 10.0);
+            a.t1 = 1.0 + r.next_f64();
+            let s0 = a.t0 + r.next_f64() * 0.5;
+            let s1 = s0 + r.next_f64() * (a.t1 - s0);
+            let b = a.restrict(s0, s1);
+            for i in 0..=20 {
+                let t = s0 + (s1 - s0) * f64::from(i) / 20.0;
+                let ua = (t - a.t0) / (a.t1 - a.t0);
+                let ub = if s1 > s0 { (t - s0) / (s1 - s0) } else { 0.0 };
+                assert!(dist(a.at(ua), b.at(ub)) < 1e-9);
+            }
+        }
+        // Quadratics and lines raised to cubics are the same curves.
+        let q = Piece::quadratic([[0.0, 0.0, 0.0], [1.0, 2.0, 0.0], [2.0, 0.0, 1.0]], 0.0, 1.0);
+        let mid = q.at(0.5);
+        assert!(dist(mid, [1.0, 1.0, 0.25]) < 1e-12);
+    }
+
+    #[test]
+    fn crossings_of_an_altitude_are_found_from_both_ends() {
+        let a = Piece::line([0.0, 0.0, 0.0], [0.0, 0.0, 4.0], 0.0, 4.0);
+        assert!((a.first_reaching(1.0).unwrap() - 1.0).abs() < 1e-8);
+        assert!((a.last_reaching(1.0).unwrap() - 4.0).abs() < 1e-8, "always above after");
+        let down = Piece::line([0.0, 0.0, 4.0], [0.0, 0.0, 0.0], 0.0, 4.0);
+        assert!((down.last_reaching(1.0).unwrap() - 3.0).abs() < 1e-8);
+        assert!(down.first_reaching(5.0).is_none());
+    }
+
+    #[test]
+    fn sideways_speed_below_an_altitude_is_bounded_only_there() {
+        // Climbing from 0 to 4 m over 4 s while drifting at 1 m/s: below 2 m
+        // (the first 2 s) the sideways speed is 1 m/s.
+        let a = Piece::line([0.0, 0.0, 0.0], [4.0, 0.0, 4.0], 0.0, 4.0);
+        let m = a.max_horizontal_speed_below(2.0, 0.0, 1e-6).unwrap();
+        assert!((m.lower - 1.0).abs() < 1e-6 && (m.upper - 1.0).abs() < 1e-5);
+        assert!(a.at(m.at)[2] < 2.0);
+        // Entirely above: nothing to bound.
+        let b = Piece::line([0.0, 0.0, 3.0], [4.0, 0.0, 4.0], 0.0, 4.0);
+        assert!(b.max_horizontal_speed_below(2.0, 0.0, 1e-6).is_none());
+        // Vertical below it: zero.
+        let c = Piece::line([1.0, 1.0, 0.0], [1.0, 1.0, 4.0], 0.0, 4.0);
+        assert!(c.max_horizontal_speed_below(2.0, 0.0, 1e-6).unwrap().upper < 1e-9);
+    }
+
+    #[test]
+    fn geofence_excursions_are_certified() {
+        let mut r = Rng::new(83, 0);
+        for _ in 0..1000 {
+            let a = random_piece(&mut r, 10.0);
+            let th = r.next_f64() * std::f64::consts::TAU;
+            let n = [th.cos(), th.sin()];
+            let c = r.next_f64() - 0.5;
+            let m = a.max_outside(n, c, 1e-6);
+            let mut sampled = f64::NEG_INFINITY;
+            for i in 0..=1000 {
+                let p = a.at(f64::from(i) / 1000.0);
+                sampled = sampled.max(n[0] * p[0] + n[1] * p[1] - c);
+            }
+            assert!(m.upper + 1e-12 >= sampled && m.lower <= sampled + 1e-4 && m.upper - m.lower <= 1e-6 + 1e-12);
         }
     }
 

@@ -377,8 +377,7 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
             let value = match x.check {
                 Check::Separation => format!("come {} m apart (centre to centre)", fmt(x.value)),
                 Check::Clearance => format!(
-                    "come within {} of the clearance their volumes and margin need (ratio {}; 1 is touching)",
-                    fmt(x.value),
+                    "come closer than their volumes and margin allow (clearance ratio {}, below 1)",
                     fmt(x.value)
                 ),
                 Check::MinAltitude => format!("is at {} m", fmt(x.value)),

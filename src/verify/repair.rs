@@ -35,7 +35,7 @@ const SAMPLES_PER_SEGMENT: usize = 8;
 
 /// The allowance for the curve between samples: the distance needed is
 /// raised by this fraction (2 %).
-const ALLOWANCE: f64 = 0.02;
+const ALLOWANCE: f64 = 0.05;
 
 /// A pair the repair worked on.
 #[derive(Clone, Debug, PartialEq)]
