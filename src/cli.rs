@@ -115,6 +115,9 @@ fn stage_of(item: &str) -> &'static str {
         "goals" => "viewpoint",
         "assignment" => "assign",
         "splines" => "spline",
+        // The report has what has run (its `stages` say which); the
+        // simulation adds its section when the stage exists.
+        "report" => "verify",
         _ => "simulate",
     }
 }
@@ -328,6 +331,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
             "goals" => ("goals.json", passes.goals.as_ref().map(crate::goals::to_json)),
             "assignment" => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
             "splines" => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
+            "report" => ("report.json", Some(Ok(report::report_json(&c, &passes)))),
             other => {
                 if !ready {
                     not_written.push(other);

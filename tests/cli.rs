@@ -734,7 +734,7 @@ fn emit_ir_writes_the_ir_the_manifest_and_the_timings() {
         assert!(t.contains_key(stage), "{stage} in {t:?}");
     }
     // Items of stages that do not exist yet are accepted, and said.
-    let out = sb.showc().args(["build", "good.show", "-o", "out", "--emit", "ir,goals,splines,report"]).run();
+    let out = sb.showc().args(["build", "good.show", "-o", "out", "--emit", "ir,goals,splines,tables"]).run();
     out.code(0);
     assert!(out.stderr.contains("not written"), "{}", out.stderr);
     let m: Value = serde_json::from_slice(&std::fs::read(sb.join("out/manifest.json")).unwrap()).unwrap();

@@ -292,3 +292,95 @@ fn violations_in_the_report_name_their_keyframes() {
     assert!(first["keyframes"][0]["line"].is_u64());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_ellipsoid_model_scales_the_axes() {
+    // Two vehicles passing one above the other, 1 m apart vertically and
+    // 3 m apart sideways at their closest: clear of cylinders 0.8 m wide
+    // and 0.5 m tall, not of ellipsoids whose vertical reach is 2 m.
+    let a = Trajectory::new(vec![Piece::line([-10.0, 0.0, 20.0], [10.0, 0.0, 20.0], 0.0, 4.0)]);
+    let b = Trajectory::new(vec![Piece::line([10.0, 3.0, 21.0], [-10.0, 3.0, 21.0], 0.0, 4.0)]);
+    let fleet = vec![a, b];
+    let mut lim = loose();
+    let cyl = fleet::verify(&fleet, &lim);
+    // 3 m apart is beyond the pruning gap (1.5 × the 1 m separation): the
+    // pair is clear without a closer look, and no figure is below the gap.
+    assert!(cyl.min_clearance_ratio.is_none() && cyl.min_separation.is_none(), "{cyl:?}");
+    lim.model = Model::Ellipsoid { xy: 4.0, z: 2.0 };
+    let ell = fleet::verify(&fleet, &lim);
+    let r = ell.min_clearance_ratio.unwrap();
+    // √((3/4)² + (1/2)²) at the crossing, t = 2 s.
+    assert!((r.value - (0.75f64.powi(2) + 0.25).sqrt()).abs() < 1e-3 && (r.t_s - 2.0).abs() < 1e-2, "{r:?}");
+    assert!(ell.violations.iter().any(|x| x.check == Check::Clearance));
+    assert!(!cyl.violations.iter().any(|x| x.check == Check::Clearance));
+}
+
+#[test]
+fn a_build_that_fails_verification_exits_1_and_still_reports() {
+    let dir = std::env::temp_dir().join(format!("showc-verify-build-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let show = root().join("tests/ui/verify/outside_fence.show");
+    let out = showc(&["build", show.to_str().unwrap(), "-o", "out"], &dir);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("showc::verify::geofence") && stderr.contains("this geofence"), "{stderr}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/report.json")).unwrap()).unwrap();
+    assert_eq!(r["verification"]["passed"], false);
+    assert!(r["verification"]["min_geofence_margin_m"]["value"].as_f64().unwrap() < 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_check_broken_on_consecutive_pieces_is_one_violation() {
+    // Ten pieces, each too fast sideways and climbing too fast: one
+    // violation per check, not one per piece.
+    let pieces: Vec<Piece> = (0..10)
+        .map(|k| {
+            let t = f64::from(k);
+            Piece::line([12.0 * t, 0.0, 10.0 + 6.0 * t], [12.0 * (t + 1.0), 0.0, 16.0 + 6.0 * t], t, t + 1.0)
+        })
+        .collect();
+    let mut lim = loose();
+    lim.max_altitude = 1000.0;
+    lim.speed = 100.0;
+    lim.fences.clear();
+    let v = fleet::verify(&[Trajectory::new(pieces)], &lim);
+    let checks: Vec<Check> = v.violations.iter().map(|x| x.check).collect();
+    assert_eq!(checks.iter().filter(|c| **c == Check::HorizontalSpeed).count(), 1, "{checks:?}");
+    assert_eq!(checks.iter().filter(|c| **c == Check::Climb).count(), 1, "{checks:?}");
+    let h = v.violations.iter().find(|x| x.check == Check::HorizontalSpeed).unwrap();
+    assert!(h.from_s == 0.0 && h.to_s == 10.0, "{h:?}");
+}
+
+#[test]
+fn a_vehicle_whose_trajectory_ends_early_is_checked_where_it_waits() {
+    let a = Trajectory::new(vec![Piece::line([0.0, 0.0, 10.0], [5.0, 0.0, 10.0], 0.0, 4.0)]);
+    let b = Trajectory::new(vec![Piece::line([5.0, -8.0, 10.0], [5.0, 8.0, 10.0], 0.0, 12.0)]);
+    let v = fleet::verify(&[a, b], &loose());
+    let sep = v.violations.iter().find(|x| x.check == Check::Separation).expect("b flies through where a waits");
+    assert!((sep.t_s - 6.0).abs() < 1e-2 && sep.value < 1e-3, "{sep:?}");
+}
+
+#[test]
+fn the_report_is_the_same_bytes_on_any_number_of_threads() {
+    let dir = std::env::temp_dir().join(format!("showc-verify-threads-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let show = root().join("shows/examples/ring_to_torus.show");
+    let mut reports = vec![];
+    for threads in ["1", "2", "2"] {
+        let out = showc(
+            &["--threads", threads, "build", show.to_str().unwrap(), "-o", "out", "--emit", "report,splines"],
+            &dir,
+        );
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        reports.push((
+            std::fs::read(dir.join("out/report.json")).unwrap(),
+            std::fs::read(dir.join("out/splines.json")).unwrap(),
+        ));
+    }
+    assert!(reports.windows(2).all(|w| w[0] == w[1]), "report.json or splines.json differ between runs");
+    let _ = std::fs::remove_dir_all(&dir);
+}

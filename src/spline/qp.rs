@@ -83,6 +83,8 @@ pub struct HalfSpace {
     pub normal: [f64; 3],
     /// The offset, m·|normal|.
     pub offset: f64,
+    /// Kept exactly (no slack): a pin, not a wish.
+    pub hard: bool,
 }
 
 /// The problem's fixed part for K knots and the given speed samples.
@@ -369,11 +371,11 @@ impl Structure {
         }
         rows.slack = slack_of(Group::Speed(segments - 1));
         add_speed(&mut rows, segments - 1, basis::d_weights(1.0));
-        rows.slack = slack_of(Group::Separation);
         for h in extra {
             if h.seg + 1 >= knots {
                 continue;
             }
+            rows.slack = if h.hard { None } else { slack_of(Group::Separation) };
             let l = Lin::of(&src, h.seg, &basis::weights(h.u));
             rows.halfspace(&l, h.normal, h.offset);
         }

@@ -198,6 +198,34 @@ fn eval<const N: usize>(c: &[f64; N], u: f64) -> f64 {
     w[0]
 }
 
+/// A lower bound of the squared distance between two pieces on the same
+/// interval, from their Bernstein coefficients alone (no subdivision): a
+/// pair whose bound is already clear needs no closer look.
+#[must_use]
+pub fn coarse_distance2(a: &Piece, b: &Piece, scale: [f64; 3]) -> f64 {
+    let d: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|k| (a.ctrl[i][k] - b.ctrl[i][k]) * scale[k]));
+    squared_norm(&d).iter().copied().fold(f64::INFINITY, f64::min).max(0.0)
+}
+
+/// A lower bound of the squared clearance ratio of two pieces (the
+/// cylinder model of [`min_clearance_ratio`]), from the Bernstein
+/// coefficients alone.
+#[must_use]
+pub fn coarse_ratio2(a: &Piece, b: &Piece, xy: f64, z: f64) -> f64 {
+    let d: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|k| a.ctrl[i][k] - b.ctrl[i][k]));
+    let mut fh = [0.0; 7];
+    let mut fv = [0.0; 7];
+    for i in 0..4 {
+        for j in 0..4 {
+            let w = BINOM[3][i] * BINOM[3][j] / BINOM[6][i + j];
+            fh[i + j] += w * (d[i][0] * d[j][0] + d[i][1] * d[j][1]) / (xy * xy);
+            fv[i + j] += w * d[i][2] * d[j][2] / (z * z);
+        }
+    }
+    let min = |c: &[f64; 7]| c.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+    min(&fh).max(min(&fv))
+}
+
 /// The certified minimum of the distance between two pieces on the same
 /// interval: `lower ≤ min_t |a(t) − b(t)| ≤ upper`, `upper − lower ≤ tol`
 /// (m), with the time of `upper`.
@@ -360,6 +388,19 @@ impl Piece {
         let v0 = c[0].max(c[4]).max(0.0).sqrt();
         let m = max_of(&c, 2.0 * v0 * tol + tol * tol);
         Max { lower: m.lower.max(0.0).sqrt(), upper: m.upper.max(0.0).sqrt(), at: m.at }
+    }
+
+    /// Upper bounds of the speed, horizontal speed, climb and descent rates
+    /// on the piece, from the Bernstein coefficients alone (m/s): a piece
+    /// whose bounds are below what is known needs no closer look.
+    #[must_use]
+    pub fn coarse_speeds(&self) -> [f64; 4] {
+        let top = |c: [f64; 5]| c.iter().copied().fold(0.0f64, f64::max).sqrt();
+        let h = self.hodograph();
+        let dt = (self.t1 - self.t0).max(f64::MIN_POSITIVE);
+        let up = h.iter().map(|v| v[2] / dt).fold(f64::NEG_INFINITY, f64::max);
+        let down = h.iter().map(|v| -v[2] / dt).fold(f64::NEG_INFINITY, f64::max);
+        [top(self.squared_speed(&[0, 1, 2])), top(self.squared_speed(&[0, 1])), up, down]
     }
 
     /// The largest speed on the piece, m/s, certified to `tol` (m/s).

@@ -411,7 +411,9 @@ fn edges(poly: &[[f64; 2]]) -> Vec<([f64; 2], f64)> {
 #[allow(clippy::too_many_lines)]
 fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>]) -> Own {
     let mut o = Own::default();
-    let mut st = Stretches::new();
+    // One open stretch per check (and fence): a check broken on consecutive
+    // pieces is one violation, whatever other checks do meanwhile.
+    let mut st = Stretched::default();
     let subject = vec![i];
     let fig = |value: f64, limit: Option<f64>, t: f64| Figure { value, limit, vehicles: vec![i], t_s: t };
     let viol = |check: Check, p: &Piece, t: f64, value: f64, limit: f64, fence: Option<usize>| Violation {
@@ -425,21 +427,30 @@ fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>])
         fence,
     };
     for (n, p) in tr.pieces.iter().enumerate() {
+        // A piece of no duration is a point the pieces around it reach.
+        if (p.t1 - p.t0).partial_cmp(&1e-12) != Some(std::cmp::Ordering::Greater) {
+            continue;
+        }
         let ground = tr.ground.get(n).copied().unwrap_or(false);
         let time = |u: f64| p.t0 + u * (p.t1 - p.t0);
-        // Maxima of the velocity: speed, horizontal, climb, descent.
-        let maxima = [
-            (Check::Speed, F_SPEED, lim.speed, p.max_speed(tolerance(lim.speed) / 4.0)),
-            (
-                Check::HorizontalSpeed,
-                F_HSPEED,
-                lim.horizontal_speed,
-                p.max_horizontal_speed(tolerance(lim.horizontal_speed) / 4.0),
-            ),
-            (Check::Climb, F_CLIMB, lim.climb, p.max_vertical_speed(1.0, tolerance(lim.climb) / 4.0)),
-            (Check::Descent, F_DESCENT, lim.descent, p.max_vertical_speed(-1.0, tolerance(lim.descent) / 4.0)),
+        // Maxima of the velocity: speed, horizontal, climb, descent. A piece
+        // whose coarse bound is within the limit and below the vehicle's
+        // largest value so far can change neither: it is not subdivided.
+        let coarse = p.coarse_speeds();
+        let maxima: [(Check, usize, f64, &dyn Fn() -> super::bezier::Max); 4] = [
+            (Check::Speed, F_SPEED, lim.speed, &|| p.max_speed(tolerance(lim.speed) / 4.0)),
+            (Check::HorizontalSpeed, F_HSPEED, lim.horizontal_speed, &|| {
+                p.max_horizontal_speed(tolerance(lim.horizontal_speed) / 4.0)
+            }),
+            (Check::Climb, F_CLIMB, lim.climb, &|| p.max_vertical_speed(1.0, tolerance(lim.climb) / 4.0)),
+            (Check::Descent, F_DESCENT, lim.descent, &|| p.max_vertical_speed(-1.0, tolerance(lim.descent) / 4.0)),
         ];
-        for (check, f, limit, m) in maxima {
+        for (n, (check, f, limit, exact)) in maxima.into_iter().enumerate() {
+            let known = o.figs[f].as_ref().map_or(f64::NEG_INFINITY, |x| x.value);
+            if coarse[n] <= known && coarse[n] <= limit + tolerance(limit) {
+                continue;
+            }
+            let m = exact();
             keep(&mut o.figs[f], fig(m.lower.max(0.0), Some(limit), time(m.at)), true);
             if m.upper > limit + tolerance(limit) {
                 st.add(viol(check, p, time(m.at), m.lower, limit, None), greater);
@@ -497,6 +508,22 @@ fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>])
     o
 }
 
+/// Stretches by check and fence.
+#[derive(Default)]
+struct Stretched {
+    open: std::collections::BTreeMap<(Check, Option<usize>), Stretches>,
+}
+
+impl Stretched {
+    fn add(&mut self, v: Violation, worse: fn(f64, f64) -> bool) {
+        self.open.entry((v.check, v.fence)).or_insert_with(Stretches::new).add(v, worse);
+    }
+
+    fn finish(self) -> Vec<Violation> {
+        self.open.into_values().flat_map(Stretches::finish).collect()
+    }
+}
+
 /// The closest approach of a pair over a window, both metrics.
 struct PairResult {
     /// (lower, upper, t, interval start, interval end).
@@ -539,7 +566,11 @@ fn scaled(p: &Piece, s: [f64; 3]) -> Piece {
     Piece { ctrl: p.ctrl.map(|c| [c[0] * s[0], c[1] * s[1], c[2] * s[2]]), ..*p }
 }
 
-fn pair(a: &Clip, b: &Clip, lim: &Limits, exempt: &mut usize, checked: &mut usize) -> PairResult {
+/// The closest approach of two clipped vehicles over a window. A piece
+/// pair whose coarse bound (Bernstein coefficients, no subdivision) is
+/// already clear of the limit and of the window's best so far (`floor`:
+/// distance and ratio) is certified by that bound alone.
+fn pair(a: &Clip, b: &Clip, lim: &Limits, floor: (f64, f64), exempt: &mut usize, checked: &mut usize) -> PairResult {
     let mut out = PairResult { sep: None, ratio: None };
     let (xy, z) = lim.model.sizes();
     let tol_sep = tolerance(lim.separation) / 4.0;
@@ -554,19 +585,39 @@ fn pair(a: &Clip, b: &Clip, lim: &Limits, exempt: &mut usize, checked: &mut usiz
             } else {
                 *checked += 1;
                 let (qa, qb) = (pa.restrict(s0, s1), pb.restrict(s0, s1));
-                let d = min_distance(&qa, &qb, tol_sep);
-                if out.sep.is_none_or(|s| d.upper < s.1) {
-                    out.sep = Some((d.lower, d.upper, d.t, s0, s1));
+                let best_sep = out.sep.map_or(floor.0, |s| s.1.min(floor.0));
+                let clear_sep = (lim.separation - 4.0 * tol_sep).max(best_sep);
+                if super::bezier::coarse_distance2(&qa, &qb, [1.0; 3]).sqrt() < clear_sep {
+                    let d = min_distance(&qa, &qb, tol_sep);
+                    // The smallest lower bound decides; the smallest value
+                    // reached (and where) is the figure.
+                    let lower = out.sep.map_or(d.lower, |s| s.0.min(d.lower));
+                    if out.sep.is_none_or(|s| d.upper < s.1) {
+                        out.sep = Some((lower, d.upper, d.t, s0, s1));
+                    } else if let Some(s) = out.sep.as_mut() {
+                        s.0 = lower;
+                    }
                 }
-                let r = match lim.model {
-                    Model::Cylinder { .. } => min_clearance_ratio(&qa, &qb, xy, z, REL_TOL / 4.0),
+                let best_ratio = out.ratio.map_or(floor.1, |s| s.1.min(floor.1));
+                let clear_ratio = (1.0 - REL_TOL).max(best_ratio);
+                let (coarse, exact) = match lim.model {
+                    Model::Cylinder { .. } => (super::bezier::coarse_ratio2(&qa, &qb, xy, z), None),
                     Model::Ellipsoid { .. } => {
                         let s = [1.0 / xy, 1.0 / xy, 1.0 / z];
-                        min_distance(&scaled(&qa, s), &scaled(&qb, s), REL_TOL / 4.0)
+                        (super::bezier::coarse_distance2(&qa, &qb, s), Some(s))
                     }
                 };
-                if out.ratio.is_none_or(|s| r.upper < s.1) {
-                    out.ratio = Some((r.lower, r.upper, r.t, s0, s1));
+                if coarse.sqrt() < clear_ratio {
+                    let r = match exact {
+                        None => min_clearance_ratio(&qa, &qb, xy, z, REL_TOL / 4.0),
+                        Some(s) => min_distance(&scaled(&qa, s), &scaled(&qb, s), REL_TOL / 4.0),
+                    };
+                    let lower = out.ratio.map_or(r.lower, |s| s.0.min(r.lower));
+                    if out.ratio.is_none_or(|s| r.upper < s.1) {
+                        out.ratio = Some((lower, r.upper, r.t, s0, s1));
+                    } else if let Some(s) = out.ratio.as_mut() {
+                        s.0 = lower;
+                    }
                 }
             }
         }
@@ -580,22 +631,33 @@ fn pair(a: &Clip, b: &Clip, lim: &Limits, exempt: &mut usize, checked: &mut usiz
 }
 
 /// Pairs of boxes within `gap` (per axis) of each other, by sweep and
-/// prune along x; lower index first, sorted.
+/// prune along the axis on which the boxes are spread widest (a formation
+/// in a vertical plane is swept along its width, not across it); lower
+/// index first, sorted.
 fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(usize, usize)> {
     let mut order: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].is_some()).collect();
     let lo = |i: usize| boxes[i].map_or([0.0; 3], |b| b.0);
     let hi = |i: usize| boxes[i].map_or([0.0; 3], |b| b.1);
-    order.sort_by(|&a, &b| lo(a)[0].total_cmp(&lo(b)[0]).then(a.cmp(&b)));
+    let spread = |k: usize| {
+        let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &i in &order {
+            a = a.min(lo(i)[k]);
+            b = b.max(hi(i)[k]);
+        }
+        (b - a) / gap[k].max(f64::MIN_POSITIVE)
+    };
+    let axis = (0..3).fold(0, |best, k| if spread(k) > spread(best) { k } else { best });
+    order.sort_by(|&a, &b| lo(a)[axis].total_cmp(&lo(b)[axis]).then(a.cmp(&b)));
     let mut out = vec![];
     for (n, &i) in order.iter().enumerate() {
         let (li, hi_i) = (lo(i), hi(i));
         for &j in &order[n + 1..] {
             let lj = lo(j);
-            if lj[0] > hi_i[0] + gap[0] {
+            if lj[axis] > hi_i[axis] + gap[axis] {
                 break;
             }
             let hj = hi(j);
-            if (1..3).all(|k| lj[k] <= hi_i[k] + gap[k] && li[k] <= hj[k] + gap[k]) {
+            if (0..3).all(|k| lj[k] <= hi_i[k] + gap[k] && li[k] <= hj[k] + gap[k]) {
                 out.push((i.min(j), i.max(j)));
             }
         }
@@ -604,10 +666,36 @@ fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(us
     out
 }
 
+/// The trajectory held at its first and last positions over [start, end].
+fn pad(t: &Trajectory, start: f64, end: f64) -> std::borrow::Cow<'_, Trajectory> {
+    let (Some(first), Some(last)) = (t.pieces.first(), t.pieces.last()) else {
+        return std::borrow::Cow::Borrowed(t);
+    };
+    if first.t0 <= start && last.t1 >= end {
+        return std::borrow::Cow::Borrowed(t);
+    }
+    let mut out = t.clone();
+    if first.t0 > start {
+        let p = first.ctrl[0];
+        out.pieces.insert(0, Piece::line(p, p, start, first.t0));
+        out.ground.insert(0, t.ground.first().copied().unwrap_or(false));
+    }
+    if last.t1 < end {
+        let p = last.ctrl[3];
+        out.pieces.push(Piece::line(p, p, last.t1, end));
+        out.ground.push(t.ground.last().copied().unwrap_or(false));
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// The pair gap, in units of the larger of the separation and the
+/// clearance sizes.
+const GAP: f64 = 1.5;
+
 /// The window length for pair checks: the trajectories' typical piece
 /// (their median duration), so that a vehicle has one or a few pieces in a
 /// window and its box stays tight.
-fn window(fleet: &[Trajectory]) -> f64 {
+fn window_of(fleet: &[&Trajectory]) -> f64 {
     let mut d: Vec<f64> =
         fleet.iter().flat_map(|t| t.pieces.iter().map(|p| p.t1 - p.t0)).filter(|d| *d > 0.0).collect();
     if d.is_empty() {
@@ -647,16 +735,21 @@ pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
     }
     // Pairs, window by window. The gap prunes pairs that cannot come
     // within the separation or touch; a pair beyond it is clear by at
-    // least the gap, so the figures below it are exact.
+    // least the gap, so the figures are exact below it (above it, they
+    // are the closest of the pairs within the gap, or none).
     let (xy, z) = lim.model.sizes();
     let start = fleet.iter().map(Trajectory::start).fold(f64::INFINITY, f64::min);
     let end = fleet.iter().map(Trajectory::end).fold(f64::NEG_INFINITY, f64::max);
-    if fleet.len() >= 2 && end > start {
-        let w = window(fleet);
+    if fleet.len() >= 2 && end > start && end.is_finite() && start.is_finite() {
+        // A vehicle whose trajectory starts later or ends earlier holds its
+        // place meanwhile, and is checked there.
+        let padded: Vec<std::borrow::Cow<'_, Trajectory>> = fleet.iter().map(|t| pad(t, start, end)).collect();
+        let fleet: Vec<&Trajectory> = padded.iter().map(AsRef::as_ref).collect();
+        let w = window_of(&fleet);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let windows = (((end - start) / w).ceil() as usize).max(1);
-        let mut scale = 1.5;
-        loop {
+        let scale = GAP;
+        {
             let gap = [scale * lim.separation.max(xy), scale * lim.separation.max(xy), scale * lim.separation.max(z)];
             type Found = (Vec<Violation>, Vec<Violation>, Option<Figure>, Option<Figure>, usize, usize);
             let per: Vec<Found> = (0..windows)
@@ -673,7 +766,11 @@ pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
                     let (mut exempt, mut checked) = (0, 0);
                     for (i, j) in close_boxes(&boxes, gap) {
                         let (Some(ci), Some(cj)) = (&clips[i], &clips[j]) else { continue };
-                        let r = pair(ci, cj, lim, &mut exempt, &mut checked);
+                        let floor = (
+                            sep_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
+                            clr_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
+                        );
+                        let r = pair(ci, cj, lim, floor, &mut exempt, &mut checked);
                         let mk = |check, (_, upper, t, s0, s1): (f64, f64, f64, f64, f64), limit| Violation {
                             check,
                             vehicles: vec![i, j],
@@ -724,13 +821,7 @@ pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
                 exempt += e;
                 checked += c;
             }
-            let exact = sep_f.as_ref().is_some_and(|f| f.value < gap[0].min(gap[2]))
-                && clr_f.as_ref().is_some_and(|f| f.value < scale);
-            // Widening the gap finds the closest pair of a sparse fleet; it
-            // stops before the pairs grow with the square of the fleet.
-            #[allow(clippy::cast_precision_loss)]
-            let crowded = checked as f64 > 16.0 * fleet.len() as f64 * windows as f64;
-            if exact || crowded || scale > 100.0 {
+            {
                 out.min_separation = sep_f;
                 out.min_clearance_ratio = clr_f;
                 out.pairs_checked = checked;
@@ -744,9 +835,7 @@ pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
                     }
                     violations.extend(st.finish());
                 }
-                break;
             }
-            scale *= 4.0;
         }
     }
     violations.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));

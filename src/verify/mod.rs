@@ -240,11 +240,14 @@ pub fn limits(show: &ir::Show) -> Limits {
 /// The height below which a vehicle rising from its pad, or settling onto
 /// it, is in a ground phase: the site's `min_altitude`, or the vehicle's
 /// height plus its margin if higher (a vehicle that low is still in its
-/// pad's ground effect).
+/// pad's ground effect) — but never above the altitude at which the
+/// compiler's takeoff turns level (the larger of `min_nav_altitude` and
+/// `min_altitude`): level flight is never exempt.
 #[must_use]
 pub fn ground_height(show: &ir::Show) -> f64 {
     let v = &show.fleet.vehicle;
-    show.site.min_altitude.max(v.height + v.margin)
+    let level = show.site.min_nav_altitude.max(show.site.min_altitude);
+    show.site.min_altitude.max(v.height + v.margin).min(level)
 }
 
 /// A spline as a trajectory of Bézier pieces.
@@ -545,7 +548,6 @@ pub fn report(show: &ir::Show, v: &Verified) -> Value {
         "pairs_checked": r.pairs_checked,
         "pairs_exempt": r.pairs_exempt,
         "repair": v.repair.to_json(),
-        "seconds": v.seconds,
     })
 }
 

@@ -34,7 +34,8 @@ pub const MAX_REPAIR_ROUNDS: usize = 16;
 const SAMPLES_PER_SEGMENT: usize = 8;
 
 /// The allowance for the curve between samples: the distance needed is
-/// raised by this fraction (2 %).
+/// raised by this fraction (5 %; 2 % left figure 2's human short of
+/// converging in 16 rounds).
 const ALLOWANCE: f64 = 0.05;
 
 /// A pair the repair worked on.
@@ -149,28 +150,33 @@ fn constraints(
         let (pa, pb) = (a.position(t), b.position(t));
         let d: [f64; 3] = std::array::from_fn(|k| pa[k] - pb[k]);
         let dxy = d[0].hypot(d[1]);
-        // Apart sideways or vertically, whichever is further along in the
-        // clearance model's terms; the distance needed along it.
+        // Two planes: one along the clearance model's axis on which they
+        // are further apart (sideways, or vertically), the distance its
+        // volumes need; one along the line between their centres, the
+        // separation. Each with the allowance for the curve between
+        // samples (the slack gives way where it cannot be had).
         let sideways = dxy / xy >= d[2].abs() / z || matches!(lim.model, Model::Ellipsoid { .. });
-        let (n, need) = if sideways {
+        let model = if sideways {
             // Coincident: split them along x.
             let n = if dxy > 1e-9 { [d[0] / dxy, d[1] / dxy, 0.0] } else { [1.0, 0.0, 0.0] };
-            (n, xy.max(lim.separation))
+            (n, xy)
         } else {
-            ([0.0, 0.0, d[2].signum()], z.max(lim.separation))
+            ([0.0, 0.0, d[2].signum()], z)
         };
-        // With the allowance for the curve between samples (the slack
-        // gives way where the allowance cannot be had).
-        let need = need * (1.0 + ALLOWANCE);
-        if both {
-            // Each moves its half: the plane through the middle.
-            let mid: f64 = (0..3).map(|k| n[k] * 0.5 * (pa[k] + pb[k])).sum();
-            out.push((ids[0], HalfSpace { seg, u, normal: n, offset: mid + need / 2.0 }));
-            out.push((ids[1], HalfSpace { seg, u, normal: n.map(|x| -x), offset: -mid + need / 2.0 }));
-        } else {
-            // The other stays: the whole distance from where it is.
-            let other: f64 = (0..3).map(|k| n[k] * pb[k]).sum();
-            out.push((ids[0], HalfSpace { seg, u, normal: n, offset: other + need }));
+        let norm = (dxy * dxy + d[2] * d[2]).sqrt();
+        let centres = (if norm > 1e-9 { d.map(|x| x / norm) } else { model.0 }, lim.separation);
+        for (n, need) in [model, centres] {
+            let need = need * (1.0 + ALLOWANCE);
+            if both {
+                // Each moves its half: the plane through the middle.
+                let mid: f64 = (0..3).map(|k| n[k] * 0.5 * (pa[k] + pb[k])).sum();
+                out.push((ids[0], HalfSpace { seg, u, normal: n, offset: mid + need / 2.0, hard: false }));
+                out.push((ids[1], HalfSpace { seg, u, normal: n.map(|x| -x), offset: -mid + need / 2.0, hard: false }));
+            } else {
+                // The other stays: the whole distance from where it is.
+                let other: f64 = (0..3).map(|k| n[k] * pb[k]).sum();
+                out.push((ids[0], HalfSpace { seg, u, normal: n, offset: other + need, hard: false }));
+            }
         }
     }
     out
@@ -202,8 +208,16 @@ fn round_constraints(
     };
     let spline_of = |i: usize| &current.vehicles[i].spline;
     for (ids, (segs, times)) in active {
-        let segs: Vec<usize> = segs.iter().copied().collect();
-        add(constraints(spline_of(ids[0]), spline_of(ids[1]), *ids, &segs, times, lim, true));
+        let [i, j] = *ids;
+        // Both move where both may; where one climbs or descends, the
+        // other keeps the whole distance from it.
+        let pick = |f: &dyn Fn(usize) -> bool| -> Vec<usize> { segs.iter().copied().filter(|&s| f(s)).collect() };
+        let both = pick(&|s| free(i, s) && free(j, s));
+        let only_i = pick(&|s| free(i, s) && !free(j, s));
+        let only_j = pick(&|s| !free(i, s) && free(j, s));
+        add(constraints(spline_of(i), spline_of(j), [i, j], &both, times, lim, true));
+        add(constraints(spline_of(i), spline_of(j), [i, j], &only_i, &[], lim, false));
+        add(constraints(spline_of(j), spline_of(i), [j, i], &only_j, &[], lim, false));
     }
     let (xy, z) = match lim.model {
         Model::Cylinder { xy, z } | Model::Ellipsoid { xy, z } => (xy, z),
@@ -272,6 +286,11 @@ pub fn repair(
     let mut active: BTreeMap<[usize; 2], (BTreeSet<usize>, Vec<f64>)> = BTreeMap::new();
     let mut pairs: BTreeMap<[usize; 2], Pair> = BTreeMap::new();
     let mut changed: BTreeSet<usize> = BTreeSet::new();
+    let score_of = |v: &Verification| {
+        let close = v.violations.iter().filter(|x| matches!(x.check, Check::Separation | Check::Clearance)).count();
+        (close, v.violations.len())
+    };
+    let mut best = (score_of(&verification), current.clone(), verification.clone(), changed.clone());
     let close = |v: &Verification| -> Vec<(usize, usize, f64, f64, f64)> {
         v.violations
             .iter()
@@ -317,7 +336,7 @@ pub fn repair(
             // Not where either climbs or descends: below the navigation
             // altitude a vehicle moves only vertically, and the pads are
             // the launch layout's.
-            set.extend((s0..s1.max(s0 + 1).min(segments)).filter(|&seg| free(i, seg) && free(j, seg)));
+            set.extend((s0..s1.max(s0 + 1).min(segments)).filter(|&seg| free(i, seg) || free(j, seg)));
             let (seg, _) = splines.vehicles[i].spline.locate(worst);
             if free(i, seg) && free(j, seg) {
                 times.push(worst);
@@ -348,8 +367,8 @@ pub fn repair(
                 }
                 for u in [0.0, 0.5, 1.0] {
                     for (n, c) in [([1.0, 0.0, 0.0], x), ([0.0, 1.0, 0.0], y)] {
-                        hs.push(HalfSpace { seg, u, normal: n, offset: c - PIN });
-                        hs.push(HalfSpace { seg, u, normal: n.map(|v: f64| -v), offset: -c - PIN });
+                        hs.push(HalfSpace { seg, u, normal: n, offset: c - PIN, hard: true });
+                        hs.push(HalfSpace { seg, u, normal: n.map(|v: f64| -v), offset: -c - PIN, hard: true });
                     }
                 }
             }
@@ -373,7 +392,18 @@ pub fn repair(
         }
         let (fleet, _) = super::fleet_of(&current, height);
         verification = fleet::verify(&fleet, lim);
+        // The best round so far is kept: fewest violations of any kind
+        // (a re-solve keeps speed and acceleration, not necessarily the
+        // altitudes or the geofence), pairs too close first.
+        let score = score_of(&verification);
+        if score < best.0 {
+            best = (score, current.clone(), verification.clone(), changed.clone());
+        }
     }
+    let (_, kept, kept_verification, kept_changed) = best;
+    current = kept;
+    verification = kept_verification;
+    changed = kept_changed;
     if changed.is_empty() {
         report.pairs = pairs.into_values().collect();
         return Repaired { verification, report, splines: None };
