@@ -52,17 +52,25 @@ fn code_at(text: &str) -> Option<String> {
 }
 
 /// Every diagnostic code defined in `src/`: the `code(showc::...)` of each
-/// `#[diagnostic(...)]`, with the files that define it.
+/// `#[diagnostic(...)]` and the `"showc::..."` literals of hand-written
+/// `Diagnostic::code`s, with the files that define them.
 fn source_codes() -> BTreeMap<String, Vec<String>> {
     let mut files = vec![];
     files_with_ext(&root().join("src"), "rs", &mut files);
     let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for f in files {
         let text = std::fs::read_to_string(&f).unwrap();
-        for (i, _) in text.match_indices("code(showc::") {
-            if let Some(code) = code_at(&text[i + "code(".len()..]) {
-                let rel = f.strip_prefix(root()).unwrap_or(&f).to_string_lossy().replace('\\', "/");
-                out.entry(code).or_default().push(rel);
+        // Codes of derived diagnostics, and of hand-written ones (their
+        // `code()` returns a string literal).
+        for pattern in ["code(showc::", "\"showc::"] {
+            for (i, _) in text.match_indices(pattern) {
+                if let Some(code) = code_at(&text[i + pattern.len() - "showc::".len()..]) {
+                    let rel = f.strip_prefix(root()).unwrap_or(&f).to_string_lossy().replace('\\', "/");
+                    let files = out.entry(code).or_default();
+                    if !files.contains(&rel) {
+                        files.push(rel);
+                    }
+                }
             }
         }
     }

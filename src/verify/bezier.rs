@@ -212,6 +212,14 @@ pub fn coarse_distance2(a: &Piece, b: &Piece, scale: [f64; 3]) -> f64 {
 /// coefficients alone.
 #[must_use]
 pub fn coarse_ratio2(a: &Piece, b: &Piece, xy: f64, z: f64) -> f64 {
+    let (fh, fv) = clearance_polys(a, b, xy, z);
+    let min = |c: &[f64; 7]| c.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
+    min(&fh).max(min(&fv))
+}
+
+/// The squared horizontal and vertical offsets of two pieces, scaled by the
+/// clearance sizes `xy` and `z`, as degree-6 Bernstein polynomials.
+fn clearance_polys(a: &Piece, b: &Piece, xy: f64, z: f64) -> ([f64; 7], [f64; 7]) {
     let d: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|k| a.ctrl[i][k] - b.ctrl[i][k]));
     let mut fh = [0.0; 7];
     let mut fv = [0.0; 7];
@@ -222,8 +230,7 @@ pub fn coarse_ratio2(a: &Piece, b: &Piece, xy: f64, z: f64) -> f64 {
             fv[i + j] += w * d[i][2] * d[j][2] / (z * z);
         }
     }
-    let min = |c: &[f64; 7]| c.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
-    min(&fh).max(min(&fv))
+    (fh, fv)
 }
 
 /// The certified minimum of the distance between two pieces on the same
@@ -281,18 +288,7 @@ pub fn min_distance(a: &Piece, b: &Piece, tol: f64) -> MinDistance {
 /// is bracketed to `tol` (in ratio units) like [`min_distance`].
 #[must_use]
 pub fn min_clearance_ratio(a: &Piece, b: &Piece, xy: f64, z: f64, tol: f64) -> MinDistance {
-    let d: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|k| a.ctrl[i][k] - b.ctrl[i][k]));
-    // Squared horizontal and vertical offsets, scaled by their sizes, as
-    // degree-6 Bernstein polynomials.
-    let mut fh = [0.0; 7];
-    let mut fv = [0.0; 7];
-    for i in 0..4 {
-        for j in 0..4 {
-            let w = BINOM[3][i] * BINOM[3][j] / BINOM[6][i + j];
-            fh[i + j] += w * (d[i][0] * d[j][0] + d[i][1] * d[j][1]) / (xy * xy);
-            fv[i + j] += w * d[i][2] * d[j][2] / (z * z);
-        }
-    }
+    let (fh, fv) = clearance_polys(a, b, xy, z);
     let value = |u: f64| eval(&fh, u).max(eval(&fv, u));
     let mut best = if value(0.0) <= value(1.0) { (value(0.0), 0.0) } else { (value(1.0), 1.0) };
     let mut stack = vec![(fh, fv, 0.0f64, 1.0f64)];

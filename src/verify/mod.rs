@@ -33,117 +33,83 @@ use rayon::prelude::*;
 /// "moves only vertically" allows (a drift of 5 cm per second).
 pub const NAV_SPEED: f64 = 0.05;
 
-/// A limit broken by the compiled show, for every t.
-#[derive(Debug, Error, Diagnostic)]
-pub enum VerifyError {
-    /// Two vehicles too close.
-    #[error("{what}")]
-    #[diagnostic(code(showc::verify::separation))]
-    Separation {
-        /// The whole message.
-        what: String,
-        /// The keyframe the move leads into (or the fleet).
-        #[label("{label}")]
-        span: Span,
-        /// Its label.
-        label: String,
-        /// The keyframe it starts from.
-        #[label("from here")]
-        from: Option<Span>,
-        /// What to change.
-        #[help]
-        help: Option<String>,
-    },
-    /// A speed limit (speed, horizontal, climb, descent).
-    #[error("{what}")]
-    #[diagnostic(code(showc::verify::speed))]
-    Speed {
-        /// The whole message.
-        what: String,
-        /// The keyframe.
-        #[label("{label}")]
-        span: Span,
-        /// Its label.
-        label: String,
-        /// The keyframe it starts from.
-        #[label("from here")]
-        from: Option<Span>,
-        /// What to change.
-        #[help]
-        help: Option<String>,
-    },
-    /// An acceleration limit.
-    #[error("{what}")]
-    #[diagnostic(code(showc::verify::acceleration))]
-    Acceleration {
-        /// The whole message.
-        what: String,
-        /// The keyframe.
-        #[label("{label}")]
-        span: Span,
-        /// Its label.
-        label: String,
-        /// The keyframe it starts from.
-        #[label("from here")]
-        from: Option<Span>,
-        /// What to change.
-        #[help]
-        help: Option<String>,
-    },
-    /// Below the lowest or above the highest altitude.
-    #[error("{what}")]
-    #[diagnostic(code(showc::verify::altitude))]
-    Altitude {
-        /// The whole message.
-        what: String,
-        /// The keyframe.
-        #[label("{label}")]
-        span: Span,
-        /// Its label.
-        label: String,
-        /// The keyframe it starts from.
-        #[label("from here")]
-        from: Option<Span>,
-        /// What to change.
-        #[help]
-        help: Option<String>,
-    },
-    /// A horizontal move below the navigation altitude.
-    #[error("{what}")]
-    #[diagnostic(code(showc::verify::nav_altitude))]
-    NavAltitude {
-        /// The whole message.
-        what: String,
-        /// The keyframe.
-        #[label("{label}")]
-        span: Span,
-        /// Its label.
-        label: String,
-        /// The keyframe it starts from.
-        #[label("from here")]
-        from: Option<Span>,
-        /// What to change.
-        #[help]
-        help: Option<String>,
-    },
-    /// Outside a geofence.
-    #[error("{what}")]
-    #[diagnostic(code(showc::verify::geofence))]
-    Geofence {
-        /// The whole message.
-        what: String,
-        /// The keyframe.
-        #[label("{label}")]
-        span: Span,
-        /// Its label.
-        label: String,
-        /// The geofence.
-        #[label("this geofence")]
-        from: Option<Span>,
-        /// What to change.
-        #[help]
-        help: Option<String>,
-    },
+/// Which family of limits a diagnostic is about: its code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Family {
+    /// Two vehicles too close (`showc::verify::separation`).
+    Separation,
+    /// A speed limit: speed, horizontal, climb, descent (`showc::verify::speed`).
+    Speed,
+    /// An acceleration limit (`showc::verify::acceleration`).
+    Acceleration,
+    /// Below the lowest or above the highest altitude (`showc::verify::altitude`).
+    Altitude,
+    /// A sideways move below the navigation altitude (`showc::verify::nav_altitude`).
+    NavAltitude,
+    /// Outside a geofence (`showc::verify::geofence`).
+    Geofence,
+}
+
+impl Family {
+    /// The diagnostic code.
+    #[must_use]
+    pub fn code(self) -> &'static str {
+        match self {
+            Family::Separation => "showc::verify::separation",
+            Family::Speed => "showc::verify::speed",
+            Family::Acceleration => "showc::verify::acceleration",
+            Family::Altitude => "showc::verify::altitude",
+            Family::NavAltitude => "showc::verify::nav_altitude",
+            Family::Geofence => "showc::verify::geofence",
+        }
+    }
+
+    fn of(c: Check) -> Family {
+        match c {
+            Check::Separation | Check::Clearance => Family::Separation,
+            Check::Speed | Check::HorizontalSpeed | Check::Climb | Check::Descent => Family::Speed,
+            Check::Acceleration | Check::VerticalAcceleration => Family::Acceleration,
+            Check::MinAltitude | Check::MaxAltitude => Family::Altitude,
+            Check::NavAltitude => Family::NavAltitude,
+            Check::Geofence => Family::Geofence,
+        }
+    }
+}
+
+/// A limit broken by the compiled show, for every t: one per family and
+/// move, the worst instant.
+#[derive(Debug, Error)]
+#[error("{what}")]
+pub struct VerifyError {
+    /// What is broken (the code).
+    pub family: Family,
+    /// The whole message.
+    pub what: String,
+    /// The keyframe the move leads into, the one held, or the fleet.
+    pub span: Span,
+    /// Its label.
+    pub label: String,
+    /// The keyframe the move starts from, or the geofence broken.
+    pub from: Option<Span>,
+    /// What to change.
+    pub help: String,
+}
+
+impl Diagnostic for VerifyError {
+    fn code<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        Some(Box::new(self.family.code()))
+    }
+
+    fn help<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        Some(Box::new(&self.help))
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
+        let from = if self.family == Family::Geofence { "this geofence" } else { "from here" };
+        let mut labels = vec![miette::LabeledSpan::new_with_span(Some(self.label.clone()), self.span)];
+        labels.extend(self.from.map(|f| miette::LabeledSpan::new_with_span(Some(from.to_string()), f)));
+        Some(Box::new(labels.into_iter()))
+    }
 }
 
 /// The ground phases the checks leave out, and why.
@@ -329,20 +295,13 @@ fn fmt(x: f64) -> String {
 #[must_use]
 pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usize>]) -> Vec<VerifyError> {
     // Worst per (family, keyframes).
-    let family = |c: Check| match c {
-        Check::Separation | Check::Clearance => 0,
-        Check::Speed | Check::HorizontalSpeed | Check::Climb | Check::Descent => 1,
-        Check::Acceleration | Check::VerticalAcceleration => 2,
-        Check::MinAltitude | Check::MaxAltitude => 3,
-        Check::NavAltitude => 4,
-        Check::Geofence => 5,
-    };
+    let family = Family::of;
     let severity = |x: &Violation| match x.check {
         Check::Separation | Check::Clearance | Check::MinAltitude => (x.limit - x.value) / x.limit.abs().max(1e-9),
         Check::Geofence => x.value,
         _ => (x.value - x.limit) / x.limit.abs().max(1e-9),
     };
-    let mut groups: Vec<(usize, Vec<usize>, usize, usize)> = vec![]; // family, keys, worst index, count
+    let mut groups: Vec<(Family, Vec<usize>, usize, usize)> = vec![]; // family, keys, worst index, count
     for (n, x) in v.violations.iter().enumerate() {
         let k = keys.get(n).cloned().unwrap_or_default();
         let f = family(x.check);
@@ -413,27 +372,20 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
                 [a] => (kfs[*a].span, "here".to_string(), None),
                 _ => (show.spans.fleet, "this fleet".to_string(), None),
             };
-            let help = Some(match f {
-                0 => "showc could not move the two apart within the vehicles' limits: give this move more time (move the keyframe later), use fewer vehicles, or make the shapes larger".to_string(),
-                1 | 2 => "give this move more time (move the keyframe later), or raise the limit if the vehicles can fly it".to_string(),
-                3 => "move or scale the shape so that it stays within the site's altitudes".to_string(),
-                4 => "below min_nav_altitude vehicles may only climb or descend, and showc flies its own takeoff and landing vertically: keep the shapes above min_nav_altitude (raise this one, or lower min_nav_altitude)".to_string(),
-                _ => "move or scale the shape so that it stays inside the geofence".to_string(),
-            });
-            match f {
-                0 => VerifyError::Separation { what: message, span, label, from, help },
-                1 => VerifyError::Speed { what: message, span, label, from, help },
-                2 => VerifyError::Acceleration { what: message, span, label, from, help },
-                3 => VerifyError::Altitude { what: message, span, label, from, help },
-                4 => VerifyError::NavAltitude { what: message, span, label, from, help },
-                _ => VerifyError::Geofence {
-                    what: message,
-                    span,
-                    label,
-                    from: x.fence.and_then(|i| show.site.geofence.get(i)).map(|g| g.span),
-                    help,
-                },
+            let help = match f {
+                Family::Separation => "showc could not move the two apart within the vehicles' limits: give this move more time (move the keyframe later), use fewer vehicles, or make the shapes larger",
+                Family::Speed | Family::Acceleration => "give this move more time (move the keyframe later), or raise the limit if the vehicles can fly it",
+                Family::Altitude => "move or scale the shape so that it stays within the site's altitudes",
+                Family::NavAltitude => "below min_nav_altitude vehicles may only climb or descend, and showc flies its own takeoff and landing vertically: keep the shapes above min_nav_altitude (raise this one, or lower min_nav_altitude)",
+                Family::Geofence => "move or scale the shape so that it stays inside the geofence",
             }
+            .to_string();
+            let from = if f == Family::Geofence {
+                x.fence.and_then(|i| show.site.geofence.get(i)).map(|g| g.span)
+            } else {
+                from
+            };
+            VerifyError { family: f, what: message, span, label, from, help }
         })
         .collect()
 }
