@@ -157,6 +157,12 @@ fn every_check_is_caught_at_its_instant() {
     assert_eq!(sep.vehicles, vec![5, 6]);
     assert!(sep.value < 1e-3 && (sep.t_s - 1.0).abs() < 1e-3);
     assert!(v.violations.iter().any(|x| x.check == Check::Clearance && x.vehicles == vec![5, 6]));
+    // Verifying only vehicle 6 again finds exactly what involves it.
+    let mut only = vec![false; fleet.len()];
+    only[6] = true;
+    let part = fleet::verify_only(&fleet, &lim, &only);
+    let involving: Vec<_> = v.violations.iter().filter(|x| x.vehicles.contains(&6)).cloned().collect();
+    assert_eq!(part.violations, involving);
     // Nothing else: the other vehicles keep every other limit.
     assert!(v.violations.iter().all(|x| match x.check {
         Check::Speed | Check::HorizontalSpeed => x.vehicles == vec![0],

@@ -708,10 +708,27 @@ fn window_of(fleet: &[&Trajectory]) -> f64 {
 
 /// Verifies a fleet against its limits, for every t.
 #[must_use]
-#[allow(clippy::too_many_lines)]
 pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
+    verify_with(fleet, lim, None)
+}
+
+/// The checks of the vehicles marked in `only` (their own limits, and every
+/// pair with one of them), against the whole fleet: what changes when only
+/// they have moved. The figures are over those checks alone.
+#[must_use]
+pub fn verify_only(fleet: &[Trajectory], lim: &Limits, only: &[bool]) -> Verification {
+    verify_with(fleet, lim, Some(only))
+}
+
+#[allow(clippy::too_many_lines)]
+fn verify_with(fleet: &[Trajectory], lim: &Limits, only: Option<&[bool]>) -> Verification {
+    let marked = |i: usize| only.is_none_or(|m| m.get(i).copied().unwrap_or(false));
     let fences: Vec<Vec<([f64; 2], f64)>> = lim.fences.iter().map(|f| edges(f)).collect();
-    let owns: Vec<Own> = fleet.par_iter().enumerate().map(|(i, t)| own(i, t, lim, &fences)).collect();
+    let owns: Vec<Own> = fleet
+        .par_iter()
+        .enumerate()
+        .map(|(i, t)| if marked(i) { own(i, t, lim, &fences) } else { Own::default() })
+        .collect();
     let mut out = Verification::default();
     let mut violations = vec![];
     for o in owns {
@@ -765,6 +782,9 @@ pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
                     let (mut sep_f, mut clr_f) = (None, None);
                     let (mut exempt, mut checked) = (0, 0);
                     for (i, j) in close_boxes(&boxes, gap) {
+                        if !(marked(i) || marked(j)) {
+                            continue;
+                        }
                         let (Some(ci), Some(cj)) = (&clips[i], &clips[j]) else { continue };
                         let floor = (
                             sep_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),

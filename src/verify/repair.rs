@@ -382,6 +382,7 @@ pub fn repair(
                 (*veh, spline::fit(&t.positions, period, v, &base, None, &draws, samples, hs))
             })
             .collect();
+        let mut moved = vec![false; current.vehicles.len()];
         for (veh, s) in solved {
             if s.status == Status::Failed {
                 report.failed_solves += 1;
@@ -389,9 +390,17 @@ pub fn repair(
             }
             current.vehicles[veh] = s;
             changed.insert(veh);
+            moved[veh] = true;
         }
+        // Only what the moved vehicles take part in can have changed: their
+        // own checks and their pairs are verified again, the rest kept.
         let (fleet, _) = super::fleet_of(&current, height);
-        verification = fleet::verify(&fleet, lim);
+        let fresh = fleet::verify_only(&fleet, lim, &moved);
+        verification.violations.retain(|x| !x.vehicles.iter().any(|&v| moved.get(v).copied().unwrap_or(false)));
+        verification.violations.extend(fresh.violations);
+        verification
+            .violations
+            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));
         // The best round so far is kept: fewest violations of any kind
         // (a re-solve keeps speed and acceleration, not necessarily the
         // altitudes or the geofence), pairs too close first.
@@ -404,6 +413,11 @@ pub fn repair(
     current = kept;
     verification = kept_verification;
     changed = kept_changed;
+    if !changed.is_empty() {
+        // The figures of the whole fleet, once, on what is kept.
+        let (fleet, _) = super::fleet_of(&current, height);
+        verification = fleet::verify(&fleet, lim);
+    }
     if changed.is_empty() {
         report.pairs = pairs.into_values().collect();
         return Repaired { verification, report, splines: None };
