@@ -174,17 +174,7 @@ fn squared_norm(d: &[[f64; 3]; 4]) -> [f64; 7] {
 
 /// Splits Bézier coefficients at the middle: (left, right).
 fn split<const N: usize>(c: &[f64; N]) -> ([f64; N], [f64; N]) {
-    let mut work = *c;
-    let mut left = [0.0; N];
-    let mut right = [0.0; N];
-    for r in 0..N {
-        left[r] = work[0];
-        right[N - 1 - r] = work[N - 1 - r];
-        for i in 0..N - 1 - r {
-            work[i] = 0.5 * (work[i] + work[i + 1]);
-        }
-    }
-    (left, right)
+    split_at(c, 0.5)
 }
 
 fn eval<const N: usize>(c: &[f64; N], u: f64) -> f64 {
