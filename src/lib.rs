@@ -19,6 +19,7 @@ pub mod output;
 pub mod plot;
 pub mod report;
 pub mod rng;
+pub mod sim;
 pub mod source;
 pub mod spline;
 pub mod stdlib;
