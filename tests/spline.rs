@@ -10,6 +10,7 @@ use common::{root, showc};
 use showc::driver;
 use showc::ir;
 use showc::spline::{self, Spline, Status};
+use showc::verify::bezier::{MinDistance, close_pairs, min_distance};
 
 fn vehicle(vmax: f64, amax: f64) -> ir::Vehicle {
     let mut c = driver::compile_file(&root().join("shows/paper/fig5_sphere_square.show"));
@@ -223,6 +224,36 @@ fn an_infeasible_problem_is_localised_by_its_relaxation() {
     assert!(s.excess.iter().any(|e| e.check == "acceleration"), "{:?}", s.excess);
 }
 
+/// The closest two vehicles come, certified.
+#[derive(Debug)]
+struct Closest {
+    distance: MinDistance,
+}
+
+/// The certified smallest centre-to-centre distance of splines on the same
+/// knots over the whole flight, ground phases included (the verify pass
+/// leaves those out): segment by segment, the pairs whose boxes come within
+/// `radius`, each bracketed by `min_distance`; the lower bound is the
+/// smallest of every pair's.
+fn certified_min_separation(splines: &[Spline], radius: f64, tol: f64) -> Option<Closest> {
+    let segments = splines.iter().map(Spline::segments).min().unwrap_or(0);
+    let mut best: Option<Closest> = None;
+    for seg in 0..segments {
+        let pieces: Vec<_> = splines.iter().map(|s| s.piece(seg)).collect();
+        for (i, j) in close_pairs(&pieces, radius) {
+            let d = min_distance(&pieces[i], &pieces[j], tol);
+            let lower = best.as_ref().map_or(d.lower, |b| b.distance.lower.min(d.lower));
+            if best.as_ref().is_none_or(|b| d.upper < b.distance.upper) {
+                best = Some(Closest { distance: d });
+            }
+            if let Some(b) = best.as_mut() {
+                b.distance.lower = lower;
+            }
+        }
+    }
+    best
+}
+
 #[test]
 fn the_certified_separation_of_a_show_brackets_dense_sampling() {
     // fig5's splines: the closest two vehicles come, certified over every
@@ -231,7 +262,7 @@ fn the_certified_separation_of_a_show_brackets_dense_sampling() {
     let p = driver::run_passes(&mut c, "spline");
     let splines: Vec<Spline> = p.splines.unwrap().vehicles.into_iter().map(|v| v.spline).collect();
     let tol = 1e-4;
-    let got = showc::verify::min_separation(&splines, 4.0, tol).unwrap();
+    let got = certified_min_separation(&splines, 4.0, tol).unwrap();
     let end = splines[0].segments() as f64 * splines[0].period;
     let mut sampled = f64::INFINITY;
     let steps = (end * 1000.0) as usize;

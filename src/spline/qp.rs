@@ -104,8 +104,6 @@ pub struct Structure {
     free: usize,
     /// In a relaxed problem, what each slack loosens.
     pub groups: Vec<Group>,
-    /// Half-spaces written (the repair's separation constraints).
-    extra: Vec<HalfSpace>,
 }
 
 /// What a slack of a relaxed problem loosens.
@@ -260,12 +258,6 @@ impl Structure {
         Self::build(knots, samples, hull, lim, false, extra)
     }
 
-    /// Half-space rows.
-    #[must_use]
-    pub fn halfspaces(&self) -> Vec<HalfSpace> {
-        self.extra.clone()
-    }
-
     /// The same problem with a slack on every group of limits (each knot's
     /// acceleration, each segment's speed), at a high cost: always feasible,
     /// and the slacks it needs say where the limits cannot all hold.
@@ -394,19 +386,7 @@ impl Structure {
         let m = rows.rows.len();
         let (ai, aj, av) = rows.trip;
         let a = CscMatrix::new_from_triplets(m, ntot, ai, aj, av);
-        Structure {
-            knots,
-            src,
-            p,
-            a,
-            cones: rows.cones,
-            rows: rows.rows,
-            samples,
-            hull,
-            free: nvar,
-            groups,
-            extra: extra.to_vec(),
-        }
+        Structure { knots, src, p, a, cones: rows.cones, rows: rows.rows, samples, hull, free: nvar, groups }
     }
 
     /// Unknowns.

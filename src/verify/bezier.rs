@@ -241,30 +241,39 @@ pub struct MinDistance {
 #[must_use]
 pub fn min_distance(a: &Piece, b: &Piece, tol: f64) -> MinDistance {
     let d: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|k| a.ctrl[i][k] - b.ctrl[i][k]));
-    let h = squared_norm(&d);
+    min_of_max([squared_norm(&d)], a, tol)
+}
+
+/// The smallest value over the piece's interval of √max_k f_k(u), the f_k
+/// squared quantities in Bernstein form (degree 6), bracketed to `tol`:
+/// boxes are subdivided (de Casteljau) while the largest of their lower
+/// bounds (each f_k's smallest coefficient) is below the best value reached
+/// by more than `tol`, compared as square roots.
+fn min_of_max<const K: usize>(fs: [[f64; 7]; K], a: &Piece, tol: f64) -> MinDistance {
+    let value = |c: &[[f64; 7]; K], u: f64| c.iter().map(|f| eval(f, u)).fold(f64::NEG_INFINITY, f64::max);
     // Best value reached so far: the ends.
-    let (e0, e1) = (h[0], h[6]);
+    let (e0, e1) = (value(&fs, 0.0), value(&fs, 1.0));
     let mut best = if e0 <= e1 { (e0, 0.0) } else { (e1, 1.0) };
-    // Boxes (coefficients, u0, width) whose lower bound is below best.
-    let mut stack = vec![(h, 0.0f64, 1.0f64)];
+    let mut stack = vec![(fs, 0.0f64, 1.0f64)];
     let mut lower = f64::INFINITY;
     let mut steps = 0usize;
     while let Some((c, u0, w)) = stack.pop() {
         steps += 1;
-        let lo = c.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
-        let mid = eval(&c, 0.5);
+        // max_k f_k ≥ max_k min f_k on the box.
+        let lo = c.iter().map(|f| f.iter().copied().fold(f64::INFINITY, f64::min).max(0.0)).fold(0.0, f64::max);
+        let mid = value(&c, 0.5);
         if mid < best.0 {
             best = (mid, u0 + 0.5 * w);
         }
-        // Settled: nothing here below the best by more than the tolerance
-        // (compared as distances), or the box is tiny.
+        // Settled: nothing here below the best by more than the tolerance,
+        // or the box is tiny.
         if lo.sqrt() >= best.0.max(0.0).sqrt() - tol || w < 1e-12 || steps > 100_000 {
             lower = lower.min(lo);
             continue;
         }
-        let (l, r) = split(&c);
-        stack.push((r, u0 + 0.5 * w, 0.5 * w));
-        stack.push((l, u0, 0.5 * w));
+        let halves = c.map(|f| split(&f));
+        stack.push((halves.map(|h| h.1), u0 + 0.5 * w, 0.5 * w));
+        stack.push((halves.map(|h| h.0), u0, 0.5 * w));
     }
     let upper = best.0.max(0.0).sqrt();
     let lower = lower.min(best.0).max(0.0).sqrt().min(upper);
@@ -279,31 +288,7 @@ pub fn min_distance(a: &Piece, b: &Piece, tol: f64) -> MinDistance {
 #[must_use]
 pub fn min_clearance_ratio(a: &Piece, b: &Piece, xy: f64, z: f64, tol: f64) -> MinDistance {
     let (fh, fv) = clearance_polys(a, b, xy, z);
-    let value = |u: f64| eval(&fh, u).max(eval(&fv, u));
-    let mut best = if value(0.0) <= value(1.0) { (value(0.0), 0.0) } else { (value(1.0), 1.0) };
-    let mut stack = vec![(fh, fv, 0.0f64, 1.0f64)];
-    let mut lower = f64::INFINITY;
-    let mut steps = 0usize;
-    while let Some((h, v, u0, w)) = stack.pop() {
-        steps += 1;
-        let min = |c: &[f64; 7]| c.iter().copied().fold(f64::INFINITY, f64::min).max(0.0);
-        // max(f, g) ≥ max(min f, min g) on the box.
-        let lo = min(&h).max(min(&v));
-        let mid = eval(&h, 0.5).max(eval(&v, 0.5));
-        if mid < best.0 {
-            best = (mid, u0 + 0.5 * w);
-        }
-        if lo.sqrt() >= best.0.max(0.0).sqrt() - tol || w < 1e-12 || steps > 100_000 {
-            lower = lower.min(lo);
-            continue;
-        }
-        let (hl, hr) = split(&h);
-        let (vl, vr) = split(&v);
-        stack.push((hr, vr, u0 + 0.5 * w, 0.5 * w));
-        stack.push((hl, vl, u0, 0.5 * w));
-    }
-    let upper = best.0.max(0.0).sqrt();
-    MinDistance { lower: lower.min(best.0).max(0.0).sqrt().min(upper), upper, t: a.t0 + best.1 * (a.t1 - a.t0) }
+    min_of_max([fh, fv], a, tol)
 }
 
 /// The certified maximum of a polynomial in Bernstein form on [0, 1]:
@@ -512,24 +497,43 @@ impl Piece {
     }
 }
 
-/// Pairs of pieces (by index) whose boxes come within `gap` of each other:
-/// sweep and prune along x, so the cost follows the pairs that are close,
-/// not the square of their number. In index order, lower index first.
+/// Pairs of pieces (by index) whose boxes come within `gap` of each other
+/// ([`close_boxes`] on their control points' boxes).
 #[must_use]
 pub fn close_pairs(pieces: &[Piece], gap: f64) -> Vec<(usize, usize)> {
-    let boxes: Vec<([f64; 3], [f64; 3])> = pieces.iter().map(Piece::bounds).collect();
-    let mut order: Vec<usize> = (0..pieces.len()).collect();
-    order.sort_by(|&a, &b| boxes[a].0[0].total_cmp(&boxes[b].0[0]).then(a.cmp(&b)));
+    let boxes: Vec<Option<([f64; 3], [f64; 3])>> = pieces.iter().map(|p| Some(p.bounds())).collect();
+    close_boxes(&boxes, [gap; 3])
+}
+
+/// Pairs of boxes within `gap` (per axis) of each other, by sweep and
+/// prune along the axis on which the boxes are spread widest (a formation
+/// in a vertical plane is swept along its width, not across it); lower
+/// index first, sorted. `None` boxes take no part.
+#[must_use]
+pub fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(usize, usize)> {
+    let mut order: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].is_some()).collect();
+    let lo = |i: usize| boxes[i].map_or([0.0; 3], |b| b.0);
+    let hi = |i: usize| boxes[i].map_or([0.0; 3], |b| b.1);
+    let spread = |k: usize| {
+        let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &i in &order {
+            a = a.min(lo(i)[k]);
+            b = b.max(hi(i)[k]);
+        }
+        (b - a) / gap[k].max(f64::MIN_POSITIVE)
+    };
+    let axis = (0..3).fold(0, |best, k| if spread(k) > spread(best) { k } else { best });
+    order.sort_by(|&a, &b| lo(a)[axis].total_cmp(&lo(b)[axis]).then(a.cmp(&b)));
     let mut out = vec![];
     for (n, &i) in order.iter().enumerate() {
-        let (lo_i, hi_i) = boxes[i];
+        let (li, hi_i) = (lo(i), hi(i));
         for &j in &order[n + 1..] {
-            let (lo_j, hi_j) = boxes[j];
-            if lo_j[0] > hi_i[0] + gap {
+            let lj = lo(j);
+            if lj[axis] > hi_i[axis] + gap[axis] {
                 break;
             }
-            let near = (1..3).all(|k| lo_j[k] <= hi_i[k] + gap && lo_i[k] <= hi_j[k] + gap);
-            if near {
+            let hj = hi(j);
+            if (0..3).all(|k| lj[k] <= hi_i[k] + gap[k] && li[k] <= hj[k] + gap[k]) {
                 out.push((i.min(j), i.max(j)));
             }
         }

@@ -11,7 +11,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::bezier::{Piece, min_clearance_ratio, min_distance};
+use super::bezier::{Piece, close_boxes, min_clearance_ratio, min_distance};
 
 /// The tolerance of every check, relative to its limit: 0.01 %.
 pub const REL_TOL: f64 = 1e-4;
@@ -136,7 +136,9 @@ pub enum Model {
 }
 
 impl Model {
-    fn sizes(self) -> (f64, f64) {
+    /// Its horizontal and vertical clearance sizes, m.
+    #[must_use]
+    pub fn sizes(self) -> (f64, f64) {
         match self {
             Model::Cylinder { xy, z } | Model::Ellipsoid { xy, z } => (xy, z),
         }
@@ -630,42 +632,6 @@ fn pair(a: &Clip, b: &Clip, lim: &Limits, floor: (f64, f64), exempt: &mut usize,
     out
 }
 
-/// Pairs of boxes within `gap` (per axis) of each other, by sweep and
-/// prune along the axis on which the boxes are spread widest (a formation
-/// in a vertical plane is swept along its width, not across it); lower
-/// index first, sorted.
-fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(usize, usize)> {
-    let mut order: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].is_some()).collect();
-    let lo = |i: usize| boxes[i].map_or([0.0; 3], |b| b.0);
-    let hi = |i: usize| boxes[i].map_or([0.0; 3], |b| b.1);
-    let spread = |k: usize| {
-        let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
-        for &i in &order {
-            a = a.min(lo(i)[k]);
-            b = b.max(hi(i)[k]);
-        }
-        (b - a) / gap[k].max(f64::MIN_POSITIVE)
-    };
-    let axis = (0..3).fold(0, |best, k| if spread(k) > spread(best) { k } else { best });
-    order.sort_by(|&a, &b| lo(a)[axis].total_cmp(&lo(b)[axis]).then(a.cmp(&b)));
-    let mut out = vec![];
-    for (n, &i) in order.iter().enumerate() {
-        let (li, hi_i) = (lo(i), hi(i));
-        for &j in &order[n + 1..] {
-            let lj = lo(j);
-            if lj[axis] > hi_i[axis] + gap[axis] {
-                break;
-            }
-            let hj = hi(j);
-            if (0..3).all(|k| lj[k] <= hi_i[k] + gap[k] && li[k] <= hj[k] + gap[k]) {
-                out.push((i.min(j), i.max(j)));
-            }
-        }
-    }
-    out.sort_unstable();
-    out
-}
-
 /// The trajectory held at its first and last positions over [start, end].
 fn pad(t: &Trajectory, start: f64, end: f64) -> std::borrow::Cow<'_, Trajectory> {
     let (Some(first), Some(last)) = (t.pieces.first(), t.pieces.last()) else {
@@ -765,97 +731,91 @@ fn verify_with(fleet: &[Trajectory], lim: &Limits, only: Option<&[bool]>) -> Ver
         let w = window_of(&fleet);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let windows = (((end - start) / w).ceil() as usize).max(1);
-        let scale = GAP;
-        {
-            let gap = [scale * lim.separation.max(xy), scale * lim.separation.max(xy), scale * lim.separation.max(z)];
-            type Found = (Vec<Violation>, Vec<Violation>, Option<Figure>, Option<Figure>, usize, usize);
-            let per: Vec<Found> = (0..windows)
-                .into_par_iter()
-                .map(|k| {
-                    #[allow(clippy::cast_precision_loss)]
-                    let (a, b) =
-                        (start + k as f64 * w, if k + 1 == windows { end } else { start + (k + 1) as f64 * w });
-                    let clips: Vec<Option<Clip>> = fleet.iter().map(|t| clip(t, a, b)).collect();
-                    let boxes: Vec<Option<([f64; 3], [f64; 3])>> =
-                        clips.iter().map(|c| c.as_ref().map(|c| (c.lo, c.hi))).collect();
-                    let (mut sep_v, mut clr_v) = (vec![], vec![]);
-                    let (mut sep_f, mut clr_f) = (None, None);
-                    let (mut exempt, mut checked) = (0, 0);
-                    for (i, j) in close_boxes(&boxes, gap) {
-                        if !(marked(i) || marked(j)) {
-                            continue;
-                        }
-                        let (Some(ci), Some(cj)) = (&clips[i], &clips[j]) else { continue };
-                        let floor = (
-                            sep_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
-                            clr_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
+        let gap = [GAP * lim.separation.max(xy), GAP * lim.separation.max(xy), GAP * lim.separation.max(z)];
+        type Found = (Vec<Violation>, Vec<Violation>, Option<Figure>, Option<Figure>, usize, usize);
+        let per: Vec<Found> = (0..windows)
+            .into_par_iter()
+            .map(|k| {
+                #[allow(clippy::cast_precision_loss)]
+                let (a, b) = (start + k as f64 * w, if k + 1 == windows { end } else { start + (k + 1) as f64 * w });
+                let clips: Vec<Option<Clip>> = fleet.iter().map(|t| clip(t, a, b)).collect();
+                let boxes: Vec<Option<([f64; 3], [f64; 3])>> =
+                    clips.iter().map(|c| c.as_ref().map(|c| (c.lo, c.hi))).collect();
+                let (mut sep_v, mut clr_v) = (vec![], vec![]);
+                let (mut sep_f, mut clr_f) = (None, None);
+                let (mut exempt, mut checked) = (0, 0);
+                for (i, j) in close_boxes(&boxes, gap) {
+                    if !(marked(i) || marked(j)) {
+                        continue;
+                    }
+                    let (Some(ci), Some(cj)) = (&clips[i], &clips[j]) else { continue };
+                    let floor = (
+                        sep_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
+                        clr_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
+                    );
+                    let r = pair(ci, cj, lim, floor, &mut exempt, &mut checked);
+                    let mk = |check, (_, upper, t, s0, s1): (f64, f64, f64, f64, f64), limit| Violation {
+                        check,
+                        vehicles: vec![i, j],
+                        t_s: t,
+                        from_s: s0,
+                        to_s: s1,
+                        value: upper,
+                        limit,
+                        fence: None,
+                    };
+                    if let Some(s) = r.sep {
+                        keep(
+                            &mut sep_f,
+                            Figure { value: s.1, limit: Some(lim.separation), vehicles: vec![i, j], t_s: s.2 },
+                            false,
                         );
-                        let r = pair(ci, cj, lim, floor, &mut exempt, &mut checked);
-                        let mk = |check, (_, upper, t, s0, s1): (f64, f64, f64, f64, f64), limit| Violation {
-                            check,
-                            vehicles: vec![i, j],
-                            t_s: t,
-                            from_s: s0,
-                            to_s: s1,
-                            value: upper,
-                            limit,
-                            fence: None,
-                        };
-                        if let Some(s) = r.sep {
-                            keep(
-                                &mut sep_f,
-                                Figure { value: s.1, limit: Some(lim.separation), vehicles: vec![i, j], t_s: s.2 },
-                                false,
-                            );
-                            if s.0 < lim.separation - tolerance(lim.separation) {
-                                sep_v.push(mk(Check::Separation, s, lim.separation));
-                            }
-                        }
-                        if let Some(s) = r.ratio {
-                            keep(
-                                &mut clr_f,
-                                Figure { value: s.1, limit: Some(1.0), vehicles: vec![i, j], t_s: s.2 },
-                                false,
-                            );
-                            if s.0 < 1.0 - REL_TOL {
-                                clr_v.push(mk(Check::Clearance, s, 1.0));
-                            }
+                        if s.0 < lim.separation - tolerance(lim.separation) {
+                            sep_v.push(mk(Check::Separation, s, lim.separation));
                         }
                     }
-                    (sep_v, clr_v, sep_f, clr_f, exempt, checked)
-                })
-                .collect();
-            let mut sep = vec![];
-            let mut clr = vec![];
-            let (mut sep_f, mut clr_f) = (None, None);
-            let (mut exempt, mut checked) = (0, 0);
-            for (sv, cv, sf, cf, e, c) in per {
-                sep.extend(sv);
-                clr.extend(cv);
-                if let Some(f) = sf {
-                    keep(&mut sep_f, f, false);
-                }
-                if let Some(f) = cf {
-                    keep(&mut clr_f, f, false);
-                }
-                exempt += e;
-                checked += c;
-            }
-            {
-                out.min_separation = sep_f;
-                out.min_clearance_ratio = clr_f;
-                out.pairs_checked = checked;
-                out.pairs_exempt = exempt;
-                // Window by window, merged per pair over contiguous windows.
-                for mut list in [sep, clr] {
-                    list.sort_by(|a, b| a.vehicles.cmp(&b.vehicles).then(a.from_s.total_cmp(&b.from_s)));
-                    let mut st = Stretches::new();
-                    for v in list {
-                        st.add(v, less);
+                    if let Some(s) = r.ratio {
+                        keep(
+                            &mut clr_f,
+                            Figure { value: s.1, limit: Some(1.0), vehicles: vec![i, j], t_s: s.2 },
+                            false,
+                        );
+                        if s.0 < 1.0 - REL_TOL {
+                            clr_v.push(mk(Check::Clearance, s, 1.0));
+                        }
                     }
-                    violations.extend(st.finish());
                 }
+                (sep_v, clr_v, sep_f, clr_f, exempt, checked)
+            })
+            .collect();
+        let mut sep = vec![];
+        let mut clr = vec![];
+        let (mut sep_f, mut clr_f) = (None, None);
+        let (mut exempt, mut checked) = (0, 0);
+        for (sv, cv, sf, cf, e, c) in per {
+            sep.extend(sv);
+            clr.extend(cv);
+            if let Some(f) = sf {
+                keep(&mut sep_f, f, false);
             }
+            if let Some(f) = cf {
+                keep(&mut clr_f, f, false);
+            }
+            exempt += e;
+            checked += c;
+        }
+        out.min_separation = sep_f;
+        out.min_clearance_ratio = clr_f;
+        out.pairs_checked = checked;
+        out.pairs_exempt = exempt;
+        // Window by window, merged per pair over contiguous windows.
+        for mut list in [sep, clr] {
+            list.sort_by(|a, b| a.vehicles.cmp(&b.vehicles).then(a.from_s.total_cmp(&b.from_s)));
+            let mut st = Stretches::new();
+            for v in list {
+                st.add(v, less);
+            }
+            violations.extend(st.finish());
         }
     }
     violations.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));

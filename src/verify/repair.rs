@@ -112,6 +112,8 @@ pub struct Repaired {
     pub report: Report,
     /// The repaired trajectories (none if nothing changed).
     pub splines: Option<Splines>,
+    /// Their ground phases (none if nothing changed).
+    pub exemptions: Option<super::Exemptions>,
 }
 
 /// The separating constraints of one pair on the segments `segs` and at
@@ -126,9 +128,7 @@ fn constraints(
     lim: &Limits,
     both: bool,
 ) -> Vec<(usize, HalfSpace)> {
-    let (xy, z) = match lim.model {
-        Model::Cylinder { xy, z } | Model::Ellipsoid { xy, z } => (xy, z),
-    };
+    let (xy, z) = lim.model.sizes();
     let segments = a.segments();
     let mut at: Vec<(usize, f64)> = vec![];
     for &seg in segs {
@@ -219,9 +219,7 @@ fn round_constraints(
         add(constraints(spline_of(i), spline_of(j), [i, j], &only_i, &[], lim, false));
         add(constraints(spline_of(j), spline_of(i), [j, i], &only_j, &[], lim, false));
     }
-    let (xy, z) = match lim.model {
-        Model::Cylinder { xy, z } | Model::Ellipsoid { xy, z } => (xy, z),
-    };
+    let (xy, z) = lim.model.sizes();
     let radius = NEIGHBOURHOOD * lim.separation.max(xy).max(z);
     let found: Vec<Vec<(usize, HalfSpace)>> = all
         .par_iter()
@@ -277,7 +275,7 @@ pub fn repair(
     let mut current = splines.clone();
     let mut verification = first;
     if k < 3 {
-        return Repaired { verification, report, splines: None };
+        return Repaired { verification, report, splines: None, exemptions: None };
     }
     let base = spline::lazy_structure(k, v, period);
     let samples = show.spline.speed_samples.max(1);
@@ -413,15 +411,13 @@ pub fn repair(
     current = kept;
     verification = kept_verification;
     changed = kept_changed;
-    if !changed.is_empty() {
-        // The figures of the whole fleet, once, on what is kept.
-        let (fleet, _) = super::fleet_of(&current, height);
-        verification = fleet::verify(&fleet, lim);
-    }
     if changed.is_empty() {
         report.pairs = pairs.into_values().collect();
-        return Repaired { verification, report, splines: None };
+        return Repaired { verification, report, splines: None, exemptions: None };
     }
+    // The figures of the whole fleet, once, on what is kept.
+    let (fleet, exemptions) = super::fleet_of(&current, height);
+    verification = fleet::verify(&fleet, lim);
     let still: BTreeSet<[usize; 2]> = close(&verification).into_iter().map(|(i, j, ..)| [i, j]).collect();
     for p in pairs.values_mut() {
         p.after_m = distance(&current, p.vehicles, p.from_s, p.to_s);
@@ -437,5 +433,5 @@ pub fn repair(
         report.fidelity_before_m = report.fidelity_before_m.max(old.fidelity_max);
         report.fidelity_after_m = report.fidelity_after_m.max(new.fidelity_max);
     }
-    Repaired { verification, report, splines: Some(current) }
+    Repaired { verification, report, splines: Some(current), exemptions: Some(exemptions) }
 }
