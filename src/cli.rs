@@ -67,6 +67,8 @@ enum Command {
         /// Write show.skyc even when the show fails a check.
         #[arg(long)]
         allow_unsafe: bool,
+        #[command(flatten)]
+        sim: SimArgs,
     },
     /// Compile and check a show without writing its outputs (what a show's CI runs).
     Check {
@@ -81,6 +83,8 @@ enum Command {
         /// Write the diagnostics as SARIF 2.1.0.
         #[arg(long)]
         sarif: Option<PathBuf>,
+        #[command(flatten)]
+        sim: SimArgs,
     },
     /// Format a show file canonically, keeping every comment.
     Fmt {
@@ -95,6 +99,124 @@ enum Command {
         /// The shell.
         shell: clap_complete::Shell,
     },
+}
+
+/// The disturbances of the disturbed simulation run, from the command line
+/// (each replaces the show's own setting).
+#[derive(Args, Debug, Clone, Default)]
+struct SimArgs {
+    /// Steady wind, e.g. `5m/s` or `10kn`.
+    #[arg(long, value_parser = speed_arg, help_heading = "Simulation")]
+    wind: Option<f64>,
+    /// Where the wind blows from, e.g. `90deg` (counter-clockwise from +X).
+    #[arg(long, value_parser = angle_arg, help_heading = "Simulation")]
+    wind_from: Option<f64>,
+    /// Turbulence (Dryden, MIL-F-8785C).
+    #[arg(long, value_enum, help_heading = "Simulation")]
+    turbulence: Option<TurbulenceArg>,
+    /// Position-sensing noise (standard deviation per axis), e.g. `5cm`.
+    #[arg(long, value_parser = length_arg, help_heading = "Simulation")]
+    noise: Option<f64>,
+    /// A vehicle that fails: VEHICLE@TIME[:hover|drop] in flight time, e.g. `3@20s:drop`; repeatable.
+    #[arg(long, value_parser = failure_arg, help_heading = "Simulation")]
+    fail: Vec<crate::ir::Failure>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum TurbulenceArg {
+    None,
+    Light,
+    Moderate,
+    Severe,
+}
+
+/// A number with a unit of dimension `dim`, in SI.
+fn quantity(text: &str, dim: crate::units::Dim, example: &str) -> Result<f64, String> {
+    let t = text.trim();
+    let split =
+        t.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == '+' || c == 'e')).unwrap_or(t.len());
+    // `e` only inside a number (5e-1m), not as a unit's first letter.
+    let (num, unit) = t.split_at(split);
+    let value: f64 = num.parse().map_err(|_| format!("`{text}` is not a number with a unit, such as `{example}`"))?;
+    let (scale, d) = crate::units::parse_unit(unit.trim()).map_err(|e| match e {
+        crate::units::UnitError::Unknown { name, suggestion: Some(s), .. } => {
+            format!("`{text}`: unknown unit `{name}` (did you mean `{s}`?)")
+        }
+        crate::units::UnitError::Unknown { name, .. } => format!("`{text}`: unknown unit `{name}`"),
+        crate::units::UnitError::BadPower { term } => format!("`{text}`: bad exponent in `{term}`"),
+    })?;
+    if d != dim {
+        return Err(format!("`{text}` is {}, not {} (for example `{example}`)", d.describe(), dim.describe()));
+    }
+    let v = value * scale;
+    if !v.is_finite() || v < 0.0 && dim != crate::units::Dim::ANGLE {
+        return Err(format!("`{text}` must be a non-negative finite value"));
+    }
+    Ok(v)
+}
+
+fn speed_arg(text: &str) -> Result<f64, String> {
+    quantity(text, crate::units::Dim::SPEED, "5m/s").and_then(|v| {
+        if v <= 40.0 { Ok(v) } else { Err(format!("`{text}`: at most 40 m/s (a storm; no show flies in it)")) }
+    })
+}
+
+fn angle_arg(text: &str) -> Result<f64, String> {
+    quantity(text, crate::units::Dim::ANGLE, "90deg")
+}
+
+fn length_arg(text: &str) -> Result<f64, String> {
+    quantity(text, crate::units::Dim::LENGTH, "5cm")
+        .and_then(|v| if v <= 10.0 { Ok(v) } else { Err(format!("`{text}`: at most 10 m")) })
+}
+
+fn failure_arg(text: &str) -> Result<crate::ir::Failure, String> {
+    let bad = || format!("`{text}` is not VEHICLE@TIME[:hover|drop], such as `3@20s:drop`");
+    let (vehicle, rest) = text.split_once('@').ok_or_else(bad)?;
+    let (time, mode) = match rest.split_once(':') {
+        Some((t, m)) => (t, m),
+        None => (rest, "hover"),
+    };
+    let vehicle: usize = vehicle.trim().parse().map_err(|_| bad())?;
+    let at = quantity(time, crate::units::Dim::TIME, "20s")?;
+    let mode = match mode.trim() {
+        "hover" => crate::ir::FailureMode::Hover,
+        "drop" => crate::ir::FailureMode::Drop,
+        _ => return Err(bad()),
+    };
+    Ok(crate::ir::Failure { vehicle, at, mode })
+}
+
+/// Puts the command line's disturbances into the show; a failing vehicle
+/// the fleet does not have is a usage error.
+fn apply_sim_args(c: &mut Compiled, a: &SimArgs) -> Result<(), DriverError> {
+    let Some(ir) = c.ir.as_mut() else { return Ok(()) };
+    let d = &mut ir.simulation.disturbances;
+    if let Some(w) = a.wind {
+        d.wind_speed = w;
+    }
+    if let Some(f) = a.wind_from {
+        d.wind_from = f;
+    }
+    if let Some(t) = a.turbulence {
+        d.turbulence = match t {
+            TurbulenceArg::None => crate::ir::Turbulence::None,
+            TurbulenceArg::Light => crate::ir::Turbulence::Light,
+            TurbulenceArg::Moderate => crate::ir::Turbulence::Moderate,
+            TurbulenceArg::Severe => crate::ir::Turbulence::Severe,
+        };
+    }
+    if let Some(n) = a.noise {
+        d.position_noise = n;
+    }
+    if !a.fail.is_empty() {
+        let count = ir.fleet.count;
+        if let Some(f) = a.fail.iter().find(|f| f.vehicle >= count) {
+            return Err(DriverError::NoSuchVehicle { vehicle: f.vehicle, count });
+        }
+        d.failures.clone_from(&a.fail);
+    }
+    Ok(())
 }
 
 /// The `--emit` items and the files they write.
@@ -117,7 +239,7 @@ fn stage_of(item: &str) -> &'static str {
         "splines" => "spline",
         // The report has what has run (its `stages` say which); the
         // simulation adds its section when the stage exists.
-        "report" => "verify",
+        "report" => "simulate",
         _ => "simulate",
     }
 }
@@ -151,9 +273,9 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
     }
     let g = cli.global.clone();
     match cli.command {
-        Command::Build { file, out, emit, allow_unsafe } => build(&g, &file, out, &emit, allow_unsafe),
-        Command::Check { file, report, junit, sarif } => {
-            check(&g, &file, report.as_deref(), junit.as_deref(), sarif.as_deref())
+        Command::Build { file, out, emit, allow_unsafe, sim } => build(&g, &file, out, &emit, allow_unsafe, &sim),
+        Command::Check { file, report, junit, sarif, sim } => {
+            check(&g, &file, report.as_deref(), junit.as_deref(), sarif.as_deref(), &sim)
         }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Completions { shell } => {
@@ -267,17 +389,9 @@ fn timings(g: &Global, c: &Compiled) {
 
 /// Says which stages ran and which the requested outputs would need.
 fn stages_note(g: &Global, wanted: &[&str]) {
-    let missing: Vec<&str> = driver::STAGES.iter().copied().filter(|s| !driver::IMPLEMENTED.contains(s)).collect();
     say(g, &format!("stages run: {}", driver::IMPLEMENTED.join(", ")));
     if !wanted.is_empty() {
-        say(
-            g,
-            &format!(
-                "not written: {} (they need the {} stages, which this version of showc does not have yet)",
-                wanted.join(", "),
-                missing.join(", ")
-            ),
-        );
+        say(g, &format!("not written: {} (this version of showc does not write them yet)", wanted.join(", ")));
     }
 }
 
@@ -286,7 +400,7 @@ fn default_out(file: &Path) -> PathBuf {
     PathBuf::from("build").join(stem)
 }
 
-fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_unsafe: bool) -> u8 {
+fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_unsafe: bool, sim: &SimArgs) -> u8 {
     let known: Vec<&str> = EMIT_ITEMS.iter().map(|(n, _)| *n).collect();
     for item in emit {
         if !known.contains(&item.as_str()) {
@@ -308,6 +422,10 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
     let t = Instant::now();
     let mut c = driver::compile_file(file);
     driver::require_show(&mut c);
+    if let Err(e) = apply_sim_args(&mut c, sim) {
+        print_plain(g, e);
+        return EXIT_INPUT;
+    }
     // As far as the last item needs (and no further).
     let through =
         emit.iter().map(|i| stage_of(i)).max_by_key(|s| driver::STAGES.iter().position(|x| x == s)).unwrap_or("lower");
@@ -323,7 +441,6 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
     let mut outputs = Outputs::default();
     let mut not_written = Vec::new();
     for item in emit {
-        let ready = driver::IMPLEMENTED.contains(&stage_of(item));
         // Each item's file and its text (none: not computed, and the
         // diagnostics say why).
         let (name, text): (&str, Option<Result<String, String>>) = match item.as_str() {
@@ -332,10 +449,9 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
             "assignment" => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
             "splines" => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
             "report" => ("report.json", Some(Ok(report::report_json(&c, &passes)))),
+            // Trajectory tables and .skyc: the outputs issue.
             other => {
-                if !ready {
-                    not_written.push(other);
-                }
+                not_written.push(other);
                 continue;
             }
         };
@@ -376,8 +492,19 @@ fn exit_code(c: &Compiled) -> u8 {
     }
 }
 
-fn check(g: &Global, file: &Path, report_path: Option<&Path>, junit: Option<&Path>, sarif: Option<&Path>) -> u8 {
+fn check(
+    g: &Global,
+    file: &Path,
+    report_path: Option<&Path>,
+    junit: Option<&Path>,
+    sarif: Option<&Path>,
+    sim: &SimArgs,
+) -> u8 {
     let mut c = driver::compile_file(file);
+    if let Err(e) = apply_sim_args(&mut c, sim) {
+        print_plain(g, e);
+        return EXIT_INPUT;
+    }
     let passes = driver::run_passes(&mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
     print_diags(g, &c);
     timings(g, &c);

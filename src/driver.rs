@@ -57,6 +57,15 @@ pub enum DriverError {
         /// Why.
         reason: String,
     },
+    /// A `--fail` vehicle the fleet does not have.
+    #[error("--fail names vehicle {vehicle}, but the fleet has {count} (numbered from 0)")]
+    #[diagnostic(code(showc::usage::fail), help("vehicles are numbered 0 to count − 1, as in every output file"))]
+    NoSuchVehicle {
+        /// The vehicle named.
+        vehicle: usize,
+        /// The fleet's size.
+        count: usize,
+    },
     /// An `--emit` item that does not exist.
     #[error("unknown --emit item `{item}`")]
     #[diagnostic(code(showc::usage::emit))]
@@ -73,7 +82,7 @@ pub enum DriverError {
 pub const STAGES: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
 
 /// The stages this version of the compiler has.
-pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify"];
+pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
 
 /// The results of the compiler passes (after lowering).
 #[derive(Debug, Default)]
@@ -87,6 +96,8 @@ pub struct Passes {
     pub splines: Option<crate::spline::Splines>,
     /// What verification found (verify stage).
     pub verified: Option<crate::verify::Verified>,
+    /// The nominal and disturbed simulations (simulate stage).
+    pub simulated: Option<crate::sim::Outcome>,
 }
 
 /// Where `stage` is in [`STAGES`] (past the end if unknown).
@@ -158,6 +169,19 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
             }
             out.verified = o.verified;
         }
+    }
+    // The simulation flies only trajectories the verification passed.
+    if last >= stage_index("simulate")
+        && !c.diags.has_flight_errors()
+        && out.verified.is_some()
+        && let (Some(plan), Some(splines)) = (out.plan.as_ref(), out.splines.as_ref())
+    {
+        let o = crate::sim::run(ir, plan, splines);
+        c.timings.push(("simulate", o.seconds));
+        for d in &o.diagnostics {
+            c.diags.push(d.clone());
+        }
+        out.simulated = Some(o);
     }
     out
 }

@@ -538,6 +538,14 @@ pub struct Gains {
     pub lookahead: f64,
 }
 
+impl Default for Gains {
+    /// The defaults (the book's simulation chapter says how they were
+    /// chosen).
+    fn default() -> Gains {
+        Gains { along_p: 3.0, along_d: 0.5, cross_p: 3.0, cross_d: 0.2, feed_forward: 0.1, lookahead: 0.0 }
+    }
+}
+
 /// How strong the turbulence is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Turbulence {
@@ -586,6 +594,20 @@ pub struct Disturbances {
     pub failures: Vec<Failure>,
 }
 
+impl Disturbances {
+    /// No disturbance at all (the nominal run).
+    #[must_use]
+    pub fn none() -> Disturbances {
+        Disturbances {
+            wind_speed: 0.0,
+            wind_from: 0.0,
+            turbulence: Turbulence::None,
+            position_noise: 0.0,
+            failures: vec![],
+        }
+    }
+}
+
 /// Pass/fail thresholds of the simulation; `None` leaves the default to
 /// the simulation pass (which derives it from the fleet's margins).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -599,8 +621,12 @@ pub struct SimThresholds {
 /// Simulation settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Simulation {
-    /// Integration step, s.
+    /// Integration step of the vehicles' dynamics and own loops, s.
     pub step: f64,
+    /// Rate of the trajectory-following controller and the avoidance, Hz.
+    pub control_rate: f64,
+    /// Time horizon of the avoidance, s.
+    pub horizon: f64,
     /// Controller gains.
     pub gains: Gains,
     /// Seed of the disturbances.

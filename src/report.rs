@@ -113,8 +113,13 @@ pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
         (Some(ir), Some(v)) => crate::verify::report(ir, v),
         _ => Value::Null,
     };
+    let simulation = match (c.ir.as_ref(), passes.simulated.as_ref()) {
+        (Some(ir), Some(o)) => crate::sim::report(ir, o),
+        _ => Value::Null,
+    };
     let v = json!({
         "schema_version": REPORT_SCHEMA_VERSION,
+        "simulation": simulation,
         "trajectories": trajectories,
         "verification": verification,
         "show_start_s": passes.plan.as_ref().map(crate::assign::Plan::show_start),

@@ -32,6 +32,24 @@ impl Rng {
         let x = (self.next_u64() >> 11) as f64;
         x * (1.0 / 9_007_199_254_740_992.0)
     }
+
+    /// A standard normal number (mean 0, variance 1), by Marsaglia's polar
+    /// method: a uniform point (x, y) of the unit disc (by rejection from
+    /// the square, π/4 of the draws accepted), s = x² + y², gives
+    /// x √(−2 ln s / s). The method's second normal, y √(−2 ln s / s), is
+    /// dropped, so the generator keeps no spare: each call takes a whole
+    /// number of pairs of [`Rng::next_u64`]s (2.55 on average).
+    pub fn next_normal(&mut self) -> f64 {
+        loop {
+            let x = 2.0 * self.next_f64() - 1.0;
+            let y = 2.0 * self.next_f64() - 1.0;
+            let s = x * x + y * y;
+            // s = 0 has no logarithm; s ≥ 1 lies outside the disc.
+            if s > 0.0 && s < 1.0 {
+                return x * (-2.0 * s.ln() / s).sqrt();
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -52,5 +70,23 @@ mod tests {
         let n = 100_000;
         let mean = (0..n).map(|_| r.next_f64()).sum::<f64>() / f64::from(n);
         assert!((mean - 0.5).abs() < 0.01, "{mean}");
+    }
+
+    #[test]
+    fn normal_has_unit_variance() {
+        let mut r = Rng::new(11, 4);
+        let n = 200_000;
+        let xs: Vec<f64> = (0..n).map(|_| r.next_normal()).collect();
+        let mean = xs.iter().sum::<f64>() / f64::from(n);
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / f64::from(n - 1);
+        // Standard errors: 0.0022 for the mean, 0.0032 for the variance.
+        assert!(mean.abs() < 0.01, "{mean}");
+        assert!((var - 1.0).abs() < 0.015, "{var}");
+        // The shape too: P(|X| < 1) = 0.6827, P(|X| < 2) = 0.9545.
+        let within = |k: f64| xs.iter().filter(|x| x.abs() < k).map(|_| 1.0).sum::<f64>() / f64::from(n);
+        assert!((within(1.0) - 0.6827).abs() < 0.005, "{}", within(1.0));
+        assert!((within(2.0) - 0.9545).abs() < 0.003, "{}", within(2.0));
+        let mut again = Rng::new(11, 4);
+        assert!(xs[..8].iter().all(|&x| x.to_bits() == again.next_normal().to_bits()));
     }
 }

@@ -1076,8 +1076,10 @@ fn settings_defaults() {
     let g = &ir.simulation.gains;
     assert_eq!(
         (g.along_p, g.along_d, g.cross_p, g.cross_d, g.feed_forward, g.lookahead),
-        (1.0, 0.2, 1.5, 0.2, 0.3, 0.5)
+        (3.0, 0.5, 3.0, 0.2, 0.1, 0.0)
     );
+    approx(ir.simulation.control_rate, 20.0);
+    approx(ir.simulation.horizon, 2.0);
     let d = &ir.simulation.disturbances;
     assert_eq!((d.wind_speed, d.wind_from, d.position_noise), (0.0, 0.0, 0.0));
     assert_eq!(d.turbulence, ir::Turbulence::None);
@@ -1091,7 +1093,7 @@ fn settings_defaults() {
 #[test]
 fn settings_blocks() {
     let ir = lower(&format!(
-        "{FLEET}sampling {{ points_per_vehicle 50, seed 7, max_iterations 20, tolerance 0.001 }}\nspline {{ speed_samples 8 }}\nsimulation {{ step 5 ms\n seed 3\n noise 2 cm\n gains {{ along_p 2, lookahead 1 s }}\n wind {{ speed 18 km/h, from 90 deg, turbulence moderate }}\n thresholds {{ tracking_p99 0.5 m }} }}\noutput {{ table_rate 25 Hz }}\nat 0 s {{ sphere(radius: 5 m) }}"
+        "{FLEET}sampling {{ points_per_vehicle 50, seed 7, max_iterations 20, tolerance 0.001 }}\nspline {{ speed_samples 8 }}\nsimulation {{ step 5 ms\n control_rate 50 Hz\n horizon 3 s\n seed 3\n noise 2 cm\n gains {{ along_p 2, lookahead 1 s }}\n wind {{ speed 18 km/h, from 90 deg, turbulence moderate }}\n thresholds {{ tracking_p99 0.5 m }} }}\noutput {{ table_rate 25 Hz }}\nat 0 s {{ sphere(radius: 5 m) }}"
     ));
     assert_eq!(ir.sampling, ir::Sampling { points_per_vehicle: 50, seed: 7, max_iterations: 20, tolerance: 0.001 });
     assert_eq!(ir.spline.speed_samples, 8);
@@ -1100,8 +1102,10 @@ fn settings_blocks() {
     assert_eq!(s.seed, 3);
     approx(s.disturbances.position_noise, 0.02);
     approx(s.gains.along_p, 2.0);
-    approx(s.gains.along_d, 0.2);
+    approx(s.gains.along_d, 0.5);
     approx(s.gains.lookahead, 1.0);
+    approx(s.control_rate, 50.0);
+    approx(s.horizon, 3.0);
     approx(s.disturbances.wind_speed, 5.0);
     approx(s.disturbances.wind_from, PI / 2.0);
     assert_eq!(s.disturbances.turbulence, ir::Turbulence::Moderate);

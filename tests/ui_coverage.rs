@@ -31,6 +31,7 @@ const COVERED_ELSEWHERE: &[(&str, &str)] = &[
     ("showc::spline::inexact", "tests/spline.rs"),
     ("showc::verify::speed", "tests/verify.rs"),
     ("showc::verify::acceleration", "tests/verify.rs"),
+    ("showc::sim::separation", "tests/sim.rs"),
 ];
 
 fn cli_only(code: &str) -> bool {

@@ -547,29 +547,27 @@ fn output(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> OutputSettings {
     OutputSettings { table_rate: p.num(ev, "table_rate", Dim::FREQUENCY, Range::Within(0.1, 1000.0), 10.0) }
 }
 
-/// Default gains of the trajectory-following controller (eq. 13-14).
-#[must_use]
-pub fn default_gains() -> Gains {
-    Gains { along_p: 1.0, along_d: 0.2, cross_p: 1.5, cross_d: 0.2, feed_forward: 0.3, lookahead: 0.5 }
-}
-
 fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Simulation {
     let mut s = Simulation {
         step: 0.01,
-        gains: default_gains(),
+        control_rate: 20.0,
+        horizon: 2.0,
+        gains: Gains::default(),
         seed: 1,
-        disturbances: Disturbances {
-            wind_speed: 0.0,
-            wind_from: 0.0,
-            turbulence: Turbulence::None,
-            position_noise: 0.0,
-            failures: vec![],
-        },
+        disturbances: Disturbances::none(),
         thresholds: SimThresholds { max_tracking_p99: None, max_synchrony_p99: None },
     };
     let Some(b) = block else { return s };
-    let p = Props::new(ev, "simulation", b, &["step", "seed", "gains", "wind", "noise", "thresholds"], &["failure"]);
+    let p = Props::new(
+        ev,
+        "simulation",
+        b,
+        &["step", "control_rate", "horizon", "seed", "gains", "wind", "noise", "thresholds"],
+        &["failure"],
+    );
     s.step = p.num(ev, "step", Dim::TIME, Range::Within(1e-4, 0.1), s.step);
+    s.control_rate = p.num(ev, "control_rate", Dim::FREQUENCY, Range::Within(1.0, 1000.0), s.control_rate);
+    s.horizon = p.num(ev, "horizon", Dim::TIME, Range::Within(0.1, 60.0), s.horizon);
     s.seed = p.count(ev, "seed", 0, u64::from(u32::MAX), 1);
     s.disturbances.position_noise = p.num(ev, "noise", Dim::LENGTH, Range::Within(0.0, 10.0), 0.0);
     if let Some(g) = p.block(ev, "gains") {

@@ -1,8 +1,810 @@
-//! The simulation pass (in progress): the fleet flown through its plan by
-//! quadrotor models with their controllers, avoiding each other in real
-//! time and meeting disturbances. Today it holds [`orca`], the 3-D
-//! reciprocal collision avoidance step; the dynamics, the controller of the
-//! paper's eq. 12–15, the disturbances and the report's `simulation`
-//! section come with the simulation issue.
+//! The simulation pass: the fleet flown through its verified trajectories
+//! by quadrotor models ([`quad`]), each steered by the trajectory-following
+//! controller of the paper's eq. (12)-(15) ([`follow`]), the preferred
+//! velocities made collision-free by 3-D reciprocal avoidance with the
+//! acceleration limit inside its linear program ([`orca`]), under wind,
+//! turbulence ([`wind`]), sensing noise and vehicle failures.
+//!
+//! Two runs: `nominal` (no disturbance) and `disturbed` (the show's
+//! disturbances and the command line's, or light default ones when none is
+//! set). Each measures how far the vehicles stray from their plan (tracking
+//! error), how much the formation deforms (synchrony error: the same after
+//! removing the fleet's mean offset at that instant), how close they come,
+//! and how often the avoidance changes a velocity.
+//!
+//! Two rates: the controller and the avoidance run at the control rate
+//! (the rate a ground station or an onboard planner sends set-points); the
+//! vehicles' own loops and dynamics run at the integration step.
 
+pub mod figures;
+pub mod follow;
 pub mod orca;
+pub mod quad;
+pub mod v3;
+pub mod wind;
+
+use std::time::Instant;
+
+use miette::{Diagnostic, LabeledSpan};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+use crate::assign::Plan;
+use crate::ir::{self, Disturbances, FailureMode, Turbulence};
+use crate::rng::Rng;
+use crate::source::Span;
+use crate::spline::Splines;
+
+use v3::{V3, add, norm, scale, sub};
+
+/// A step where |v − v_pref| exceeds this is an avoidance activation, m/s.
+pub const ACTIVATION: f64 = 0.05;
+
+/// The controller searches its closest waypoints within this much time of
+/// where the vehicle should be, s.
+pub const WINDOW_S: f64 = 2.0;
+
+/// The most neighbours each vehicle's avoidance considers.
+pub const MAX_NEIGHBOURS: usize = 10;
+
+/// The trajectories are flown this long past their end, s, so that the
+/// last descent settles on the ground.
+const SETTLE_S: f64 = 1.0;
+
+/// Histogram resolution of the error percentiles, m.
+const BIN_M: f64 = 1e-4;
+
+/// The steady wind of the default disturbed run, m/s.
+pub const DEFAULT_WIND: f64 = 3.0;
+
+/// The sensing noise of the default disturbed run, m.
+pub const DEFAULT_NOISE: f64 = 0.02;
+
+/// The disturbed run's disturbances: those set (in the show or on the
+/// command line), or the defaults — a 3 m/s wind from +X with light
+/// turbulence and 2 cm of sensing noise — when none is.
+#[must_use]
+pub fn disturbed_conditions(d: &Disturbances) -> (Disturbances, bool) {
+    let none =
+        d.wind_speed == 0.0 && d.turbulence == Turbulence::None && d.position_noise == 0.0 && d.failures.is_empty();
+    if none {
+        (
+            Disturbances {
+                wind_speed: DEFAULT_WIND,
+                wind_from: 0.0,
+                turbulence: Turbulence::Light,
+                position_noise: DEFAULT_NOISE,
+                failures: vec![],
+            },
+            true,
+        )
+    } else {
+        (d.clone(), false)
+    }
+}
+
+/// The avoidance's volume: an ellipsoid (semi-axes `xy`, `z`, m, for the
+/// distance between two centres) inscribed in the clearance the
+/// verification checks — as wide as the required separation or the two
+/// bodies plus margin side by side, whichever is more, and as tall as the
+/// separation or the two stacked. It touches the clearance cylinder's
+/// sides and caps, so it never pushes apart two vehicles whose verified
+/// plan is clear, and it holds every pair off the faces of the cylinder.
+#[must_use]
+pub fn avoidance_volume(v: &ir::Vehicle) -> (f64, f64) {
+    let s = v.min_separation;
+    let (c, d) = match v.separation {
+        ir::SeparationModel::Cylinder => (2.0 * v.radius + v.margin, v.height + v.margin),
+        ir::SeparationModel::Ellipsoid { horizontal, vertical } => {
+            (2.0 * horizontal + v.margin, 2.0 * vertical + v.margin)
+        }
+    };
+    (c.max(s), d.max(s))
+}
+
+/// Statistics of an error over every (vehicle, sample).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// Mean, m.
+    pub mean: f64,
+    /// 99th percentile, m (to the histogram's 0.1 mm).
+    pub p99: f64,
+    /// Largest, m.
+    pub max: f64,
+    /// The vehicle of the largest.
+    pub vehicle: usize,
+    /// Flight time of the largest, s.
+    pub t_s: f64,
+}
+
+/// Collects an error's samples: exact mean and maximum, percentiles from
+/// a fine histogram (deterministic, and small at any fleet size).
+struct Collector {
+    bins: Vec<u64>,
+    over: Vec<f64>,
+    sum: f64,
+    count: u64,
+    max: (f64, usize, f64),
+}
+
+impl Collector {
+    fn new() -> Collector {
+        Collector { bins: vec![0; 200_000], over: vec![], sum: 0.0, count: 0, max: (f64::NEG_INFINITY, 0, 0.0) }
+    }
+
+    fn add(&mut self, e: f64, vehicle: usize, t: f64) {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let b = (e / BIN_M) as usize;
+        match self.bins.get_mut(b) {
+            Some(c) => *c += 1,
+            None => self.over.push(e),
+        }
+        self.sum += e;
+        self.count += 1;
+        if e > self.max.0 {
+            self.max = (e, vehicle, t);
+        }
+    }
+
+    fn stats(&self) -> Stats {
+        if self.count == 0 {
+            return Stats::default();
+        }
+        #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let rank = ((self.count as f64) * 0.99).ceil() as u64;
+        let mut seen = 0;
+        let mut p99 = None;
+        for (b, c) in self.bins.iter().enumerate() {
+            seen += c;
+            if seen >= rank {
+                #[allow(clippy::cast_precision_loss)]
+                let top = (b + 1) as f64 * BIN_M;
+                p99 = Some(top.min(self.max.0));
+                break;
+            }
+        }
+        let p99 = p99.unwrap_or_else(|| {
+            let mut o = self.over.clone();
+            o.sort_by(f64::total_cmp);
+            #[allow(clippy::cast_possible_truncation)]
+            let k = (rank - seen) as usize;
+            o.get(k.saturating_sub(1)).copied().unwrap_or(self.max.0)
+        });
+        #[allow(clippy::cast_precision_loss)]
+        let mean = self.sum / self.count as f64;
+        Stats { mean, p99, max: self.max.0, vehicle: self.max.1, t_s: self.max.2 }
+    }
+}
+
+/// One vehicle's figures in a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VehicleFigures {
+    /// Mean tracking error, m.
+    pub tracking_mean: f64,
+    /// Largest tracking error, m.
+    pub tracking_max: f64,
+    /// When, s.
+    pub tracking_max_t: f64,
+    /// Control steps where its avoidance changed its velocity.
+    pub activations: u64,
+    /// Whether it failed in the run (and from when it is left out).
+    pub failed_at: Option<f64>,
+}
+
+/// The closest two vehicles came.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Closest {
+    /// Centre distance, m.
+    pub distance: f64,
+    /// The pair.
+    pub vehicles: [usize; 2],
+    /// Flight time, s.
+    pub t_s: f64,
+}
+
+/// One vehicle's speeds over a run (figure 6).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trace {
+    /// The vehicle.
+    pub vehicle: usize,
+    /// Flight times, s.
+    pub t: Vec<f64>,
+    /// |v_sim|, m/s.
+    pub sim: Vec<f64>,
+    /// |v_pref|, m/s.
+    pub pref: Vec<f64>,
+    /// |v_traj| (the trajectory's own), m/s.
+    pub traj: Vec<f64>,
+}
+
+/// The fleet's positions at an instant (figure 5).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    /// Flight time, s.
+    pub t_s: f64,
+    /// Show time, s.
+    pub show_t_s: f64,
+    /// Every vehicle's simulated position, m.
+    pub positions: Vec<V3>,
+}
+
+/// The result of one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    /// The disturbances flown.
+    pub disturbances: Disturbances,
+    /// Whether they are the defaults (none was set).
+    pub default_disturbances: bool,
+    /// |p_sim − p_plan| over every vehicle and sample.
+    pub tracking: Stats,
+    /// The same after removing the fleet's mean offset at each instant.
+    pub synchrony: Stats,
+    /// The closest two vehicles came (pairs on the ground left out).
+    pub closest: Option<Closest>,
+    /// Control steps × vehicles where |v − v_pref| > 0.05 m/s.
+    pub activations: u64,
+    /// Per vehicle.
+    pub vehicles: Vec<VehicleFigures>,
+    /// Control steps flown.
+    pub steps: usize,
+    /// The first vehicle's speeds.
+    pub trace: Trace,
+    /// The fleet at each keyframe, with the mean path.
+    pub snapshots: Vec<Snapshot>,
+    /// The fleet's mean simulated position at each control step.
+    pub mean_path: Vec<V3>,
+    /// Wall-clock time of the run, s.
+    pub seconds: f64,
+}
+
+/// The thresholds a run must keep, m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Thresholds {
+    /// Largest p99 tracking error.
+    pub tracking_p99: f64,
+    /// Largest p99 synchrony error.
+    pub synchrony_p99: f64,
+    /// Smallest centre distance.
+    pub min_separation: f64,
+    /// Whether the tracking threshold was set by the show.
+    pub tracking_set: bool,
+    /// Whether the synchrony threshold was set by the show.
+    pub synchrony_set: bool,
+}
+
+/// The thresholds of a show: as set, or by default half the required
+/// separation for the p99 tracking and synchrony errors — the shape's
+/// points are at least that far apart, so a vehicle further than half of
+/// it from its place is nearer another's: the picture breaks — and, for
+/// the closest approach in flight, the bodies themselves (2r): below it
+/// they touch.
+#[must_use]
+pub fn thresholds(show: &ir::Show) -> Thresholds {
+    let v = &show.fleet.vehicle;
+    let body = match v.separation {
+        ir::SeparationModel::Cylinder => 2.0 * v.radius,
+        ir::SeparationModel::Ellipsoid { horizontal, .. } => 2.0 * horizontal,
+    };
+    let half = v.min_separation / 2.0;
+    let t = &show.simulation.thresholds;
+    Thresholds {
+        tracking_p99: t.max_tracking_p99.unwrap_or(half),
+        synchrony_p99: t.max_synchrony_p99.unwrap_or(half),
+        min_separation: body,
+        tracking_set: t.max_tracking_p99.is_some(),
+        synchrony_set: t.max_synchrony_p99.is_some(),
+    }
+}
+
+/// What the simulation pass returns.
+#[derive(Debug)]
+pub struct Outcome {
+    /// The two runs.
+    pub nominal: Run,
+    /// With disturbances.
+    pub disturbed: Run,
+    /// Thresholds broken.
+    pub diagnostics: Vec<SimError>,
+    /// The thresholds they were held to.
+    pub thresholds: Thresholds,
+    /// Wall-clock time, s.
+    pub seconds: f64,
+}
+
+/// A vehicle and what it does in a run.
+struct Vehicle {
+    path: follow::Path,
+    state: quad::State,
+    wind: wind::Wind,
+    noise: Rng,
+    failure: Option<(f64, FailureMode)>,
+    figures: VehicleFigures,
+    /// The velocity last commanded: the avoidance's next one is within
+    /// reach of it at the acceleration limit.
+    command: V3,
+    /// Its rate of change over the last control step, m/s².
+    feed: V3,
+    sum: f64,
+    samples: u64,
+}
+
+/// Flies the fleet once under `dist`.
+#[must_use]
+#[allow(clippy::too_many_lines)]
+pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances, default: bool) -> Run {
+    let clock = Instant::now();
+    let sim = &show.simulation;
+    let veh = &show.fleet.vehicle;
+    let params = quad::Params::of(veh);
+    let n = splines.vehicles.len();
+    let end = splines.vehicles.iter().map(|v| v.spline.period * v.spline.segments() as f64).fold(0.0, f64::max);
+    let ctrl = 1.0 / sim.control_rate;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let sub_steps = ((ctrl / sim.step).round() as usize).max(1);
+    #[allow(clippy::cast_precision_loss)]
+    let h = ctrl / sub_steps as f64;
+    let (axy, az) = avoidance_volume(veh);
+    let kz = axy / az;
+    let ground = crate::verify::ground_height(show);
+    let tau = sim.horizon;
+    let neighbour_distance = axy + 2.0 * veh.max_speed * tau;
+    // The avoidance works in a space squashed along z, where its volume is
+    // a sphere; speed and reach are bounded there by the smaller of their
+    // real-space bounds (the ellipsoid's inner ball).
+    let shrink = kz.min(1.0);
+    let max_dv = veh.max_accel * ctrl * shrink;
+    let max_speed = veh.max_speed * shrink;
+    let mut fleet: Vec<Vehicle> = splines
+        .vehicles
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let path = follow::Path::of(&v.spline, ctrl, end);
+            let start = path.x[0];
+            let last = *path.x.last().unwrap_or(&start);
+            let floor = start[2].min(last[2]);
+            let failure = dist.failures.iter().find(|f| f.vehicle == i).map(|f| (f.at, f.mode));
+            Vehicle {
+                path,
+                state: quad::State::at_rest(start, floor),
+                wind: wind::Wind::new(dist.wind_speed, dist.wind_from, dist.turbulence, sim.seed, i),
+                noise: Rng::new(sim.seed, 0x5EED_0000 + i as u64),
+                failure,
+                figures: VehicleFigures { failed_at: failure.map(|f| f.0), ..VehicleFigures::default() },
+                command: [0.0; 3],
+                feed: [0.0; 3],
+                sum: 0.0,
+                samples: 0,
+            }
+        })
+        .collect();
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let steps = ((end + SETTLE_S) / ctrl).ceil() as usize;
+    let mut tracking = Collector::new();
+    let mut synchrony = Collector::new();
+    let mut closest: Option<Closest> = None;
+    let mut activations = 0u64;
+    let traced = 0usize;
+    let mut trace = Trace { vehicle: traced, ..Trace::default() };
+    let mut mean_path = Vec::with_capacity(steps + 1);
+    let shows: Vec<(f64, f64)> = snapshot_times(show, plan);
+    let mut snapshots: Vec<Snapshot> = vec![];
+    let noise = dist.position_noise;
+    for k in 0..=steps {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * ctrl;
+        // Who is flying: a dropped vehicle leaves the show.
+        let active: Vec<usize> =
+            (0..n).filter(|&i| !matches!(fleet[i].failure, Some((at, FailureMode::Drop)) if t >= at)).collect();
+        let hovering = |v: &Vehicle| matches!(v.failure, Some((at, FailureMode::Hover)) if t >= at);
+        // Measure.
+        if t <= end + 1e-9 {
+            let offs: Vec<V3> =
+                active.iter().map(|&i| sub(fleet[i].state.position, fleet[i].path.position(t))).collect();
+            let failed = |i: usize| fleet[i].figures.failed_at.is_some_and(|at| t >= at);
+            let ok: Vec<usize> = (0..active.len()).filter(|&a| !failed(active[a])).collect();
+            #[allow(clippy::cast_precision_loss)]
+            let mean = if ok.is_empty() {
+                [0.0; 3]
+            } else {
+                scale(ok.iter().fold([0.0; 3], |s, &a| add(s, offs[a])), 1.0 / ok.len() as f64)
+            };
+            for &a in &ok {
+                let i = active[a];
+                let e = norm(offs[a]);
+                tracking.add(e, i, t);
+                synchrony.add(norm(sub(offs[a], mean)), i, t);
+                let f = &mut fleet[i];
+                f.sum += e;
+                f.samples += 1;
+                if e > f.figures.tracking_max {
+                    f.figures.tracking_max = e;
+                    f.figures.tracking_max_t = t;
+                }
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let centre = if active.is_empty() {
+                [0.0; 3]
+            } else {
+                scale(active.iter().fold([0.0; 3], |s, &i| add(s, fleet[i].state.position)), 1.0 / active.len() as f64)
+            };
+            mean_path.push(centre);
+            for &(ft, st) in &shows {
+                if (t - ft).abs() < ctrl / 2.0 {
+                    snapshots.push(Snapshot {
+                        t_s: t,
+                        show_t_s: st,
+                        positions: fleet.iter().map(|v| v.state.position).collect(),
+                    });
+                }
+            }
+        }
+        if k == steps {
+            break;
+        }
+        // Sense (with noise), in the avoidance's squashed space.
+        let sensed: Vec<V3> = active
+            .iter()
+            .map(|&i| {
+                let f = &mut fleet[i];
+                let p = f.state.position;
+                if noise > 0.0 {
+                    let r = &mut f.noise;
+                    [p[0] + noise * r.next_normal(), p[1] + noise * r.next_normal(), p[2] + noise * r.next_normal()]
+                } else {
+                    p
+                }
+            })
+            .collect();
+        let squashed: Vec<V3> = sensed.iter().map(|p| [p[0], p[1], p[2] * kz]).collect();
+        let neighbours = orca::neighbours(&squashed, neighbour_distance, MAX_NEIGHBOURS);
+        // Closest pair at this instant (real distances among the neighbours).
+        if t <= end + 1e-9 {
+            for (a, list) in neighbours.iter().enumerate() {
+                for &b in list {
+                    let (i, j) = (active[a], active[b]);
+                    if i > j {
+                        continue;
+                    }
+                    let (p, q) = (fleet[i].state.position, fleet[j].state.position);
+                    if p[2] < ground && q[2] < ground {
+                        continue;
+                    }
+                    let d = norm(sub(p, q));
+                    if closest.as_ref().is_none_or(|c| d < c.distance) {
+                        closest = Some(Closest { distance: d, vehicles: [i, j], t_s: t });
+                    }
+                }
+            }
+        }
+        let agents: Vec<orca::Agent> = active
+            .iter()
+            .enumerate()
+            .map(|(a, &i)| {
+                let v = fleet[i].state.velocity;
+                orca::Agent { position: squashed[a], velocity: [v[0], v[1], v[2] * kz], radius: axy / 2.0 }
+            })
+            .collect();
+        let responsive: Vec<bool> = active.iter().map(|&i| !hovering(&fleet[i])).collect();
+        let gains = &sim.gains;
+        // Each: (v_pref, the velocity without neighbours — v_pref within
+        // reach —, the avoidance's velocity).
+        let commands: Vec<(V3, V3, V3)> = active
+            .par_iter()
+            .enumerate()
+            .map(|(a, &i)| {
+                let f = &fleet[i];
+                if !responsive[a] {
+                    return ([0.0; 3], [0.0; 3], [0.0; 3]);
+                }
+                let c = follow::preferred(&f.path, gains, t, WINDOW_S, sensed[a], f.state.velocity);
+                let pref = v3::clamp_norm(c.preferred, veh.max_speed);
+                let me = agents[a];
+                let planes: Vec<orca::Plane> = neighbours[a]
+                    .iter()
+                    .map(|&b| {
+                        let pl = orca::plane(&me, &agents[b], tau, ctrl);
+                        if responsive[b] {
+                            pl
+                        } else {
+                            // It will not avoid: all the avoidance is ours.
+                            orca::Plane { point: add(me.velocity, scale(sub(pl.point, me.velocity), 2.0)), ..pl }
+                        }
+                    })
+                    .collect();
+                let sq = [pref[0], pref[1], pref[2] * kz];
+                let last = [f.command[0], f.command[1], f.command[2] * kz];
+                let free = reachable_shim(&[], sq, max_speed, last, max_dv);
+                let v = if planes.is_empty() { free } else { reachable_shim(&planes, sq, max_speed, last, max_dv) };
+                (pref, [free[0], free[1], free[2] / kz], [v[0], v[1], v[2] / kz])
+            })
+            .collect();
+        for (a, &i) in active.iter().enumerate() {
+            if responsive[a] && norm(sub(commands[a].2, commands[a].1)) > ACTIVATION {
+                activations += 1;
+                fleet[i].figures.activations += 1;
+            }
+            fleet[i].feed = scale(sub(commands[a].2, fleet[i].command), 1.0 / ctrl);
+            fleet[i].command = commands[a].2;
+            if i == traced {
+                trace.t.push(t);
+                trace.sim.push(norm(fleet[i].state.velocity));
+                trace.pref.push(norm(commands[a].0));
+                let pk = fleet[i].path.index(t);
+                trace.traj.push(norm(fleet[i].path.v[pk]));
+            }
+        }
+        // Fly.
+        let mut flying: Vec<(&mut Vehicle, V3, V3)> = vec![];
+        let mut it = fleet.iter_mut().enumerate();
+        for (a, &i) in active.iter().enumerate() {
+            for (j, v) in it.by_ref() {
+                if j == i {
+                    let feed = v.feed;
+                    flying.push((v, commands[a].2, feed));
+                    break;
+                }
+            }
+        }
+        flying.par_iter_mut().for_each(|(v, cmd, feed)| {
+            for _ in 0..sub_steps {
+                let air = norm(v.state.velocity);
+                let w = v.wind.step(h, v.state.position[2], air);
+                quad::step(&params, &mut v.state, *cmd, *feed, w, h);
+            }
+        });
+    }
+    for f in &mut fleet {
+        #[allow(clippy::cast_precision_loss)]
+        let m = if f.samples > 0 { f.sum / f.samples as f64 } else { 0.0 };
+        f.figures.tracking_mean = m;
+    }
+    Run {
+        disturbances: dist.clone(),
+        default_disturbances: default,
+        tracking: tracking.stats(),
+        synchrony: synchrony.stats(),
+        closest,
+        activations,
+        vehicles: fleet.into_iter().map(|f| f.figures).collect(),
+        steps,
+        trace,
+        snapshots,
+        mean_path,
+        seconds: clock.elapsed().as_secs_f64(),
+    }
+}
+
+// TEMPORARY until orca::solve_reachable lands.
+fn reachable_shim(planes: &[orca::Plane], pref: V3, max_speed: f64, cur: V3, dv: f64) -> V3 {
+    let mut ps: Vec<orca::Plane> =
+        planes.iter().map(|p| orca::Plane { point: sub(p.point, cur), normal: p.normal }).collect();
+    if norm(cur) + dv > max_speed {
+        let n = v3::unit(cur).unwrap_or([1.0, 0.0, 0.0]);
+        ps.push(orca::Plane { point: sub(scale(n, max_speed), cur), normal: scale(n, -1.0) });
+    }
+    add(orca::solve(&ps, sub(pref, cur), dv), cur)
+}
+
+/// The instants of figure 5: each keyframe's show time (at most eight),
+/// as (flight time, show time).
+fn snapshot_times(show: &ir::Show, plan: &Plan) -> Vec<(f64, f64)> {
+    let kfs = &show.timeline.keyframes;
+    let pick: Vec<usize> =
+        if kfs.len() <= 8 { (0..kfs.len()).collect() } else { (0..8).map(|k| k * (kfs.len() - 1) / 7).collect() };
+    pick.into_iter().map(|k| (plan.show_start() + kfs[k].time, kfs[k].time)).collect()
+}
+
+/// Runs both flights and checks them against the thresholds.
+#[must_use]
+pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines) -> Outcome {
+    let clock = Instant::now();
+    let nominal = fly(show, plan, splines, &Disturbances::none(), false);
+    let (d, default) = disturbed_conditions(&show.simulation.disturbances);
+    let disturbed = fly(show, plan, splines, &d, default);
+    let th = thresholds(show);
+    let mut diagnostics = vec![];
+    diagnostics.extend(judge(show, plan, "nominal", &nominal, &th));
+    // The default disturbances are for information: a show is held to
+    // the disturbances it (or the command line) asks to stand.
+    if !default {
+        diagnostics.extend(judge(show, plan, "disturbed", &disturbed, &th));
+    }
+    Outcome { nominal, disturbed, diagnostics, thresholds: th, seconds: clock.elapsed().as_secs_f64() }
+}
+
+/// A simulation threshold broken.
+#[derive(Clone, Debug, thiserror::Error)]
+#[error("{what}")]
+pub struct SimError {
+    /// Its code.
+    pub code: &'static str,
+    /// The message.
+    pub what: String,
+    /// The keyframe around the worst instant (or the fleet).
+    pub span: Span,
+    /// The label there.
+    pub label: String,
+    /// What to change.
+    pub help: String,
+}
+
+impl Diagnostic for SimError {
+    fn code<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        Some(Box::new(self.code))
+    }
+
+    fn help<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        Some(Box::new(&self.help))
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
+        Some(Box::new(std::iter::once(LabeledSpan::new_with_span(Some(self.label.clone()), self.span))))
+    }
+}
+
+/// The keyframe span around flight time `t`, and its label.
+fn place(show: &ir::Show, plan: &Plan, t: f64) -> (Span, String) {
+    let keys = crate::verify::keyframes_around(show, plan, t);
+    let show_t = t - plan.show_start();
+    match keys.last().and_then(|&k| show.timeline.keyframes.get(k)) {
+        Some(kf) => (kf.span, format!("at show time {show_t:.1} s, in this part of the show")),
+        None => (show.spans.fleet, format!("at flight time {t:.1} s")),
+    }
+}
+
+fn judge(show: &ir::Show, plan: &Plan, run: &str, r: &Run, th: &Thresholds) -> Vec<SimError> {
+    let mut out = vec![];
+    let set = |s: bool| {
+        if s {
+            "set in the show's `simulation { thresholds { … } }`"
+        } else {
+            "half the room the plan leaves between the bodies of its closest two vehicles"
+        }
+    };
+    if r.tracking.p99 > th.tracking_p99 {
+        let (span, label) = place(show, plan, r.tracking.t_s);
+        out.push(SimError {
+            code: "showc::sim::tracking",
+            what: format!(
+                "in the {run} simulation the vehicles stray {:.3} m from their trajectories (p99; worst {:.3} m, vehicle {} at {:.1} s), more than the {:.3} m allowed ({})",
+                r.tracking.p99,
+                r.tracking.max,
+                r.tracking.vehicle,
+                r.tracking.t_s,
+                th.tracking_p99,
+                set(th.tracking_set)
+            ),
+            span,
+            label,
+            help: "slow the moves here (longer between keyframes), lower the vehicle's max_accel for planning, or raise min_separation; the report's simulation section lists each vehicle's error".into(),
+        });
+    }
+    if r.synchrony.p99 > th.synchrony_p99 {
+        let (span, label) = place(show, plan, r.synchrony.t_s);
+        out.push(SimError {
+            code: "showc::sim::synchrony",
+            what: format!(
+                "in the {run} simulation the formation deforms by {:.3} m (p99 synchrony error; worst {:.3} m, vehicle {} at {:.1} s), more than the {:.3} m allowed ({})",
+                r.synchrony.p99,
+                r.synchrony.max,
+                r.synchrony.vehicle,
+                r.synchrony.t_s,
+                th.synchrony_p99,
+                set(th.synchrony_set)
+            ),
+            span,
+            label,
+            help: "slow the moves here, or space the goals further apart so that avoidance is not needed".into(),
+        });
+    }
+    if let Some(c) = &r.closest
+        && c.distance < th.min_separation
+    {
+        let (span, label) = place(show, plan, c.t_s);
+        out.push(SimError {
+            code: "showc::sim::separation",
+            what: format!(
+                "in the {run} simulation vehicles {} and {} come {:.3} m apart at {:.1} s: their bodies ({:.3} m) touch",
+                c.vehicles[0], c.vehicles[1], c.distance, c.t_s, th.min_separation
+            ),
+            span,
+            label,
+            help: "raise min_separation (room for the vehicles to stray), or lower the disturbances the show must stand".into(),
+        });
+    }
+    out
+}
+
+fn stats_json(s: &Stats, limit: Option<f64>) -> Value {
+    json!({
+        "mean": s.mean,
+        "p99": { "value": s.p99, "limit": limit },
+        "max": { "value": s.max, "limit": null, "vehicles": [s.vehicle], "t_s": s.t_s },
+    })
+}
+
+fn run_json(r: &Run, th: &Thresholds) -> Value {
+    let d = &r.disturbances;
+    let turb = match d.turbulence {
+        Turbulence::None => "none",
+        Turbulence::Light => "light",
+        Turbulence::Moderate => "moderate",
+        Turbulence::Severe => "severe",
+    };
+    let passed = r.default_disturbances
+        || r.tracking.p99 <= th.tracking_p99
+            && r.synchrony.p99 <= th.synchrony_p99
+            && r.closest.as_ref().is_none_or(|c| c.distance >= th.min_separation);
+    json!({
+        "passed": passed,
+        "tracking_error_m": stats_json(&r.tracking, Some(th.tracking_p99)),
+        "synchrony_error_m": stats_json(&r.synchrony, Some(th.synchrony_p99)),
+        "min_separation_m": r.closest.as_ref().map(|c| json!({
+            "value": c.distance, "limit": th.min_separation, "vehicles": c.vehicles, "t_s": c.t_s,
+        })),
+        "avoidance_activations": r.activations,
+        "disturbances": {
+            "default": r.default_disturbances,
+            "wind_mps": d.wind_speed,
+            "wind_from_deg": d.wind_from.to_degrees(),
+            "turbulence": turb,
+            "position_noise_m": d.position_noise,
+            "failures": d.failures.iter().map(|f| json!({
+                "vehicle": f.vehicle,
+                "t_s": f.at,
+                "mode": match f.mode { FailureMode::Hover => "hover", FailureMode::Drop => "drop" },
+            })).collect::<Vec<_>>(),
+        },
+        "control_steps": r.steps,
+        "vehicles": r.vehicles.iter().enumerate().map(|(i, v)| json!({
+            "vehicle": i,
+            "tracking_mean_m": v.tracking_mean,
+            "tracking_max_m": { "value": v.tracking_max, "limit": null, "vehicles": [i], "t_s": v.tracking_max_t },
+            "avoidance_activations": v.activations,
+            "failed_at_s": v.failed_at,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// The report's `simulation` section.
+#[must_use]
+pub fn report(show: &ir::Show, o: &Outcome) -> Value {
+    let th = o.thresholds;
+    let s = &show.simulation;
+    let (axy, az) = avoidance_volume(&show.fleet.vehicle);
+    json!({
+        "passed": o.diagnostics.is_empty(),
+        "nominal": run_json(&o.nominal, &th),
+        "disturbed": run_json(&o.disturbed, &th),
+        "thresholds": {
+            "tracking_p99_m": th.tracking_p99,
+            "synchrony_p99_m": th.synchrony_p99,
+            "min_separation_m": th.min_separation,
+        },
+        "settings": {
+            "step_s": s.step,
+            "control_rate_hz": s.control_rate,
+            "horizon_s": s.horizon,
+            "seed": s.seed,
+            "avoidance_volume_m": { "xy": axy, "z": az },
+            "gains": s.gains,
+        },
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use crate::ir;
+
+    /// A small show with the paper's quadrotor, lowered; `body` goes in
+    /// the show block after the fleet.
+    pub(crate) fn show(body: &str) -> ir::Show {
+        let text = format!(
+            "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"t\" {{\n    fleet 4 × paper_quadrotor\n    {body}\n    at 0 s {{\n        sphere(radius: 2 m) at (0 m, 0 m, 10 m)\n    }}\n    at 6 s {{\n        sphere(radius: 2 m) at (6 m, 0 m, 10 m)\n    }}\n    land\n}}\n"
+        );
+        let c = crate::driver::compile_bytes("t.show", text.as_bytes(), None);
+        assert!(!c.diags.has_errors(), "{:?}", c.diags);
+        c.ir.unwrap_or_else(|| panic!("no show"))
+    }
+}

@@ -1,0 +1,116 @@
+//! Simulation benchmark: the whole simulation of the 1000-vehicle,
+//! five-minute record show (`shows/scale/record_1000.show`), and how its
+//! time grows with the fleet (the first 250, 500 and 1000 vehicles of the
+//! same show flown alone).
+//!
+//! `cargo bench --bench sim` compiles the show as far as its trajectories
+//! (not timed), then flies it: per fleet size, the nominal run's time, its
+//! control steps, the time per vehicle-step, and the ratio of the show's
+//! flight time to the simulation's (how much faster than real time); and
+//! for the whole fleet, the disturbed run (wind, turbulence, noise) too.
+//! `-- --quick` flies 250 vehicles only.
+//!
+//! `-- --gains` instead sweeps the controller's gains on the paper's
+//! figure 5 show (15 vehicles, nominal run) and prints the tracking and
+//! synchrony errors of each combination, best first: how the defaults
+//! were chosen.
+
+use std::time::Instant;
+
+use showc::driver;
+use showc::ir::{Disturbances, Turbulence};
+
+fn sweep() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/paper/fig5_sphere_square.show");
+    let mut c = driver::compile_file(&path);
+    let passes = driver::run_passes(&mut c, "verify");
+    let (Some(show), Some(plan), Some(splines)) = (c.ir.as_ref(), passes.plan.as_ref(), passes.splines.as_ref()) else {
+        eprintln!("the show did not compile");
+        std::process::exit(1);
+    };
+    let mut show = show.clone();
+    let mut rows = vec![];
+    for lookahead in [0.0, 0.05, 0.1, 0.2] {
+        for along_p in [1.0, 2.0, 3.0] {
+            for along_d in [0.0, 0.2, 0.5] {
+                for cross_p in [1.0, 1.5, 3.0] {
+                    for feed_forward in [0.0, 0.1, 0.3] {
+                        let g = showc::ir::Gains { along_p, along_d, cross_p, cross_d: 0.2, feed_forward, lookahead };
+                        show.simulation.gains = g.clone();
+                        let r = showc::sim::fly(&show, plan, splines, &Disturbances::none(), false);
+                        rows.push((r.tracking.p99, r.tracking.mean, r.synchrony.p99, r.activations, g));
+                    }
+                }
+            }
+        }
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    println!("fig5_sphere_square, nominal run, {} combinations (cross_d 0.2), best first:", rows.len());
+    println!("tracking p99  mean   synchrony p99  activations  along_p along_d cross_p feed_forward lookahead");
+    for (p99, mean, sync, act, g) in rows.iter().take(15) {
+        println!(
+            "{p99:12.3} {mean:6.3} {sync:14.3} {act:12}  {:7} {:7} {:7} {:12} {:9}",
+            g.along_p, g.along_d, g.cross_p, g.feed_forward, g.lookahead
+        );
+    }
+    let d = showc::ir::Gains::default();
+    if let Some((p99, mean, sync, act, _)) = rows.iter().find(|r| r.4 == d) {
+        println!("defaults: tracking p99 {p99:.3} m, mean {mean:.3} m, synchrony p99 {sync:.3} m, {act} activations");
+    }
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--gains") {
+        sweep();
+        return;
+    }
+    let quick = std::env::args().any(|a| a == "--quick");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/scale/record_1000.show");
+    let t = Instant::now();
+    let mut c = driver::compile_file(&path);
+    let passes = driver::run_passes(&mut c, "spline");
+    let (Some(show), Some(plan), Some(splines)) = (c.ir.as_ref(), passes.plan.as_ref(), passes.splines.as_ref()) else {
+        eprintln!("the show did not compile");
+        std::process::exit(1);
+    };
+    println!(
+        "record_1000: {} vehicles, {:.0} s of flight, compiled in {:.1} s (not timed below); {} threads",
+        splines.vehicles.len(),
+        plan.duration(),
+        t.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
+    let sizes: &[usize] = if quick { &[250] } else { &[250, 500, 1000] };
+    for &n in sizes {
+        let mut sub = splines.clone();
+        sub.vehicles.truncate(n);
+        let r = showc::sim::fly(show, plan, &sub, &Disturbances::none(), false);
+        let vs = (n * r.steps) as f64;
+        println!(
+            "nominal   N {n:5}: {:7.2} s, {} control steps, {:.2} µs per vehicle-step, {:.1}× real time; tracking p99 {:.3} m, activations {}",
+            r.seconds,
+            r.steps,
+            r.seconds / vs * 1e6,
+            plan.duration() / r.seconds,
+            r.tracking.p99,
+            r.activations
+        );
+    }
+    if !quick {
+        let d = Disturbances {
+            wind_speed: 5.0,
+            wind_from: 0.0,
+            turbulence: Turbulence::Light,
+            position_noise: 0.02,
+            failures: vec![],
+        };
+        let r = showc::sim::fly(show, plan, splines, &d, false);
+        println!(
+            "disturbed N {:5}: {:7.2} s ({:.1}× real time), 5 m/s wind, light turbulence, 2 cm noise; tracking p99 {:.3} m",
+            splines.vehicles.len(),
+            r.seconds,
+            plan.duration() / r.seconds,
+            r.tracking.p99
+        );
+    }
+}

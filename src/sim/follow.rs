@@ -1,0 +1,208 @@
+//! The trajectory-following controller of the paper's section V: from a
+//! vehicle's position and velocity and its discretised trajectory, the
+//! preferred velocity of eq. (15), built from the along-track and
+//! cross-track errors of eq. (12), their PD terms (13) and the
+//! acceleration feed-forward (14).
+//!
+//! The closest waypoints x_i, x_i+1 are searched only within a window of
+//! time around where the vehicle should be, so that a path that crosses or
+//! returns to itself does not send the vehicle to another part of it. The
+//! point ahead, x_j, is taken at the same time for every vehicle — the show
+//! clock plus the look-ahead — which is what keeps the fleet in step. On a
+//! hold (x_i = x_i+1, no tangent), the along-track error is the whole
+//! vector to x_j and there is no cross-track term.
+
+use crate::ir::Gains;
+use crate::spline::Spline;
+
+use super::v3::{V3, add, axpy, dot, norm, scale, sub, unit};
+
+/// How much a second between a waypoint and the clock weighs against its
+/// distance in the closest-waypoint search, m/s.
+pub const TIME_WEIGHT: f64 = 1.0;
+
+/// Below this speed along a segment, m/s, the trajectory holds.
+pub const HOLD_SPEED: f64 = 0.05;
+
+/// A vehicle's trajectory sampled at a fixed step from flight time 0.
+#[derive(Clone, Debug)]
+pub struct Path {
+    /// Step between waypoints, s.
+    pub dt: f64,
+    /// Waypoints x_k (at k·dt), m.
+    pub x: Vec<V3>,
+    /// The trajectory's velocity at each, m/s.
+    pub v: Vec<V3>,
+    /// Its acceleration at each, m/s².
+    pub a: Vec<V3>,
+}
+
+impl Path {
+    /// The spline sampled every `dt` up to `end` (s) inclusive.
+    #[must_use]
+    pub fn of(s: &Spline, dt: f64, end: f64) -> Path {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = (end / dt).ceil() as usize + 1;
+        #[allow(clippy::cast_precision_loss)]
+        let t = |k: usize| (k as f64 * dt).min(end);
+        Path {
+            dt,
+            x: (0..n).map(|k| s.position(t(k))).collect(),
+            v: (0..n).map(|k| s.velocity(t(k))).collect(),
+            a: (0..n).map(|k| s.acceleration(t(k))).collect(),
+        }
+    }
+
+    /// The waypoint index at time `t` (clamped).
+    #[must_use]
+    pub fn index(&self, t: f64) -> usize {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let k = (t / self.dt).round().max(0.0) as usize;
+        k.min(self.x.len().saturating_sub(1))
+    }
+
+    /// The position at time `t`, linear between waypoints.
+    #[must_use]
+    pub fn position(&self, t: f64) -> V3 {
+        let last = self.x.len().saturating_sub(1);
+        let u = (t / self.dt).clamp(0.0, last as f64);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let k = (u.floor() as usize).min(last.saturating_sub(1));
+        #[allow(clippy::cast_precision_loss)]
+        let f = u - k as f64;
+        let b = self.x[(k + 1).min(last)];
+        axpy(self.x[k], f, sub(b, self.x[k]))
+    }
+}
+
+/// The controller's view of one step, for the figures.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Command {
+    /// The preferred velocity v_pref of eq. (15), m/s.
+    pub preferred: V3,
+    /// The closest waypoint's index i.
+    pub closest: usize,
+    /// Along-track error e_at, m.
+    pub along: f64,
+    /// Cross-track error e_ct, m.
+    pub cross: f64,
+}
+
+/// The preferred velocity of a vehicle at `position` with `velocity` at
+/// show clock `t` (flight time, s), the closest waypoints searched within
+/// `window` s of `t`.
+#[must_use]
+pub fn preferred(path: &Path, g: &Gains, t: f64, window: f64, position: V3, velocity: V3) -> Command {
+    let last = path.x.len().saturating_sub(1);
+    let k = path.index(t);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let w = (window / path.dt).ceil() as usize;
+    let (lo, hi) = (k.saturating_sub(w), (k + w).min(last));
+    // The closest segment [x_i, x_i+1] within the window, each second
+    // away from the clock counting as TIME_WEIGHT metres: where the path
+    // passes the same place twice (a move that reverses, a crossing), the
+    // pass nearer in time wins.
+    let mut best = (f64::INFINITY, k.min(last.saturating_sub(1)));
+    for i in lo.min(last.saturating_sub(1))..hi.min(last) {
+        let (a, b) = (path.x[i], path.x[i + 1]);
+        let ab = sub(b, a);
+        let l2 = dot(ab, ab);
+        let s = if l2 > 0.0 { (dot(sub(position, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let d = sub(position, axpy(a, s, ab));
+        #[allow(clippy::cast_precision_loss)]
+        let lag = (i.abs_diff(k) as f64) * path.dt * TIME_WEIGHT;
+        let cost = dot(d, d) + lag * lag;
+        if cost < best.0 {
+            best = (cost, i);
+        }
+    }
+    let i = best.1;
+    let xi = path.x[i];
+    let xj = path.position(t + g.lookahead);
+    let ai = path.a[i];
+    let ff = scale(ai, g.feed_forward);
+    let step = sub(path.x[(i + 1).min(last)], xi);
+    // Slower than this along the segment is a hold: its direction is
+    // numerical noise, not a tangent.
+    let moving = norm(step) > HOLD_SPEED * path.dt;
+    let Some(ti) = unit(step).filter(|_| moving) else {
+        // A hold: PD towards x_j.
+        let e = sub(xj, position);
+        let v = add(add(scale(e, g.along_p), scale(velocity, -g.along_d)), ff);
+        return Command { preferred: v, closest: i, along: norm(e), cross: 0.0 };
+    };
+    let vi = dot(path.v[i], ti).max(0.0);
+    // n_i: perpendicular to t_i, in the plane of t_i and the vehicle.
+    let off = sub(xi, position);
+    let perp = axpy(off, -dot(off, ti), ti);
+    let ni = unit(perp).unwrap_or([0.0; 3]);
+    let e_at = dot(sub(xj, position), ti);
+    let de_at = vi - dot(velocity, ti);
+    let e_ct = dot(off, ni);
+    let de_ct = -dot(velocity, ni);
+    let u_at = g.along_p * e_at + g.along_d * de_at;
+    let u_ct = g.cross_p * e_ct + g.cross_d * de_ct;
+    let v = add(add(scale(ti, vi + u_at), scale(ni, u_ct)), ff);
+    Command { preferred: v, closest: i, along: e_at, cross: e_ct }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line_path() -> Path {
+        // Along +X at 2 m/s for 10 s.
+        let n = 101;
+        Path {
+            dt: 0.1,
+            x: (0..n).map(|k| [0.2 * f64::from(k), 0.0, 10.0]).collect(),
+            v: vec![[2.0, 0.0, 0.0]; n as usize],
+            a: vec![[0.0; 3]; n as usize],
+        }
+    }
+
+    fn gains() -> Gains {
+        Gains::default()
+    }
+
+    #[test]
+    fn on_the_trajectory_and_in_step_it_asks_for_the_trajectory_velocity() {
+        let p = line_path();
+        let g = Gains { lookahead: 0.0, ..gains() };
+        let c = preferred(&p, &g, 3.0, 1.0, [6.0, 0.0, 10.0], [2.0, 0.0, 0.0]);
+        assert!(norm(sub(c.preferred, [2.0, 0.0, 0.0])) < 1e-9, "{c:?}");
+    }
+
+    #[test]
+    fn behind_it_speeds_up_and_off_to_the_side_it_steers_back() {
+        let p = line_path();
+        let g = Gains { lookahead: 0.0, ..gains() };
+        let c = preferred(&p, &g, 3.0, 1.0, [5.0, 1.0, 10.0], [2.0, 0.0, 0.0]);
+        assert!(c.preferred[0] > 2.0, "not catching up: {c:?}");
+        assert!(c.preferred[1] < 0.0, "not steering back: {c:?}");
+        assert!((c.along - 1.0).abs() < 1e-9 && (c.cross - 1.0).abs() < 1e-9, "{c:?}");
+    }
+
+    #[test]
+    fn the_window_keeps_it_on_its_own_part_of_a_path_that_returns() {
+        // Out along +X for 5 s and back: at t = 1 s the vehicle near x = 2
+        // follows the outbound leg, not the return one that passes there
+        // at t = 9 s.
+        let mut p = line_path();
+        for k in 50..p.x.len() {
+            p.x[k] = [0.2 * (100 - k) as f64, 0.0, 10.0];
+            p.v[k] = [-2.0, 0.0, 0.0];
+        }
+        let c = preferred(&p, &gains(), 1.0, 1.0, [2.0, 0.0, 10.0], [2.0, 0.0, 0.0]);
+        assert!(c.closest < 20 && c.preferred[0] > 0.0, "{c:?}");
+        let c = preferred(&p, &gains(), 9.0, 1.0, [2.0, 0.0, 10.0], [-2.0, 0.0, 0.0]);
+        assert!(c.closest > 80 && c.preferred[0] < 0.0, "{c:?}");
+    }
+
+    #[test]
+    fn on_a_hold_it_returns_to_the_point() {
+        let p = Path { dt: 0.1, x: vec![[1.0, 2.0, 3.0]; 50], v: vec![[0.0; 3]; 50], a: vec![[0.0; 3]; 50] };
+        let c = preferred(&p, &gains(), 2.0, 1.0, [1.0, 2.0, 2.0], [0.0; 3]);
+        assert!(c.preferred[2] > 0.0 && c.preferred[0].abs() < 1e-12, "{c:?}");
+    }
+}
