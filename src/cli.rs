@@ -105,7 +105,7 @@ enum Command {
 /// (each replaces the show's own setting).
 #[derive(Args, Debug, Clone, Default)]
 struct SimArgs {
-    /// Steady wind, e.g. `5m/s` or `10kn`.
+    /// Steady wind, e.g. `5m/s` or `18km/h`.
     #[arg(long, value_parser = speed_arg, help_heading = "Simulation")]
     wind: Option<f64>,
     /// Where the wind blows from, e.g. `90deg` (counter-clockwise from +X).
@@ -449,7 +449,15 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
             "assignment" => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
             "splines" => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
             "report" => ("report.json", Some(Ok(report::report_json(&c, &passes)))),
-            // Trajectory tables and .skyc: the outputs issue.
+            "tables" => {
+                if let (Some(plan), Some(sp)) = (passes.plan.as_ref(), passes.splines.as_ref()) {
+                    let rate = ir.output.table_rate;
+                    outputs.add("trajectories.csv", crate::tables::csv(plan, sp, rate).into_bytes());
+                    outputs.add("trajectories.json", crate::tables::json(plan, sp, rate).into_bytes());
+                }
+                continue;
+            }
+            // .skyc: the outputs issue.
             other => {
                 not_written.push(other);
                 continue;

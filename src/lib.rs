@@ -24,5 +24,6 @@ pub mod source;
 pub mod spline;
 pub mod stdlib;
 pub mod syntax;
+pub mod tables;
 pub mod units;
 pub mod verify;

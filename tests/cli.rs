@@ -733,8 +733,8 @@ fn emit_ir_writes_the_ir_the_manifest_and_the_timings() {
     for stage in ["parse", "lower"] {
         assert!(t.contains_key(stage), "{stage} in {t:?}");
     }
-    // Items of stages that do not exist yet are accepted, and said.
-    let out = sb.showc().args(["build", "good.show", "-o", "out", "--emit", "ir,goals,splines,tables"]).run();
+    // Items not written yet are accepted, and said.
+    let out = sb.showc().args(["build", "good.show", "-o", "out", "--emit", "ir,goals,splines,tables,skyc"]).run();
     out.code(0);
     assert!(out.stderr.contains("not written"), "{}", out.stderr);
     let m: Value = serde_json::from_slice(&std::fs::read(sb.join("out/manifest.json")).unwrap()).unwrap();
@@ -757,7 +757,10 @@ fn builds_are_byte_identical_across_runs_and_thread_counts() {
         let mut results = vec![];
         for (i, threads) in ["1", "2", "1", "8"].iter().enumerate() {
             let out = format!("out-{name}-{i}");
-            sb.showc().args(["--threads", threads, "build", name, "--emit", "ir", "-o", &out]).run().code(0);
+            sb.showc()
+                .args(["--threads", threads, "build", name, "--emit", "ir,tables,report", "-o", &out])
+                .run()
+                .code(0);
             let mut t = tree(&sb.join(&out));
             t.remove("timings.json");
             results.push(t);
