@@ -363,7 +363,7 @@ fn print_diags(g: &Global, c: &Compiled) {
 }
 
 /// Prints diagnostics that have no compiled sources (usage, output folder).
-fn print_plain(g: &Global, d: DriverError) {
+fn print_plain(g: &Global, d: impl miette::Diagnostic + Send + Sync + 'static) {
     let mut diags = Diagnostics::default();
     diags.push(d);
     let sources = std::sync::Arc::new(crate::source::SourceMap::new());
@@ -400,7 +400,7 @@ fn default_out(file: &Path) -> PathBuf {
     PathBuf::from("build").join(stem)
 }
 
-fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_unsafe: bool, sim: &SimArgs) -> u8 {
+fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_unsafe: bool, sim: &SimArgs) -> u8 {
     let known: Vec<&str> = EMIT_ITEMS.iter().map(|(n, _)| *n).collect();
     for item in emit {
         if !known.contains(&item.as_str()) {
@@ -440,6 +440,8 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
     }
     let mut outputs = Outputs::default();
     let mut not_written = Vec::new();
+    // show.skyc withheld: the show fails a check and --allow-unsafe is not given.
+    let mut withheld = false;
     for item in emit {
         // Each item's file and its text (none: not computed, and the
         // diagnostics say why).
@@ -457,7 +459,41 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
                 }
                 continue;
             }
-            // .skyc: the outputs issue.
+            "skyc" => {
+                let unsafe_show = c.diags.has_flight_errors();
+                match (passes.plan.as_ref(), passes.splines.as_ref()) {
+                    (Some(plan), Some(sp)) if !unsafe_show || allow_unsafe => match crate::skyc::export(ir, plan, sp) {
+                        Ok(files) => {
+                            if files.len() > 1 {
+                                print_plain(
+                                    g,
+                                    crate::skyc::Split {
+                                        count: sp.vehicles.len(),
+                                        parts: files.len(),
+                                        max: crate::skyc::MAX_DRONES,
+                                    },
+                                );
+                            }
+                            for (name, bytes) in files {
+                                outputs.add(&name, bytes);
+                            }
+                        }
+                        Err(reason) => {
+                            print_plain(
+                                g,
+                                DriverError::Write {
+                                    path: dir.join("show.skyc").to_string_lossy().into_owned(),
+                                    reason,
+                                },
+                            );
+                            return EXIT_INPUT;
+                        }
+                    },
+                    (Some(_), Some(_)) => withheld = true,
+                    _ => {}
+                }
+                continue;
+            }
             other => {
                 not_written.push(other);
                 continue;
@@ -482,6 +518,9 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], _allow_
         return EXIT_INPUT;
     }
     stages_note(g, &not_written);
+    if withheld {
+        say(g, "show.skyc not written: the show fails a check (write it anyway with --allow-unsafe)");
+    }
     let mut written = names;
     written.push("manifest.json".into());
     written.push("timings.json".into());

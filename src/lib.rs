@@ -20,6 +20,7 @@ pub mod plot;
 pub mod report;
 pub mod rng;
 pub mod sim;
+pub mod skyc;
 pub mod source;
 pub mod spline;
 pub mod stdlib;

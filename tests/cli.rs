@@ -733,10 +733,10 @@ fn emit_ir_writes_the_ir_the_manifest_and_the_timings() {
     for stage in ["parse", "lower"] {
         assert!(t.contains_key(stage), "{stage} in {t:?}");
     }
-    // Items not written yet are accepted, and said.
+    // Every item's files are listed with their hashes.
     let out = sb.showc().args(["build", "good.show", "-o", "out", "--emit", "ir,goals,splines,tables,skyc"]).run();
     out.code(0);
-    assert!(out.stderr.contains("not written"), "{}", out.stderr);
+    assert!(!out.stderr.contains("not written"), "{}", out.stderr);
     let m: Value = serde_json::from_slice(&std::fs::read(sb.join("out/manifest.json")).unwrap()).unwrap();
     let listed: Vec<&String> = m["files"].as_object().unwrap().keys().collect();
     for name in listed {

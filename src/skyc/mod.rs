@@ -1,0 +1,237 @@
+//! Skybrush's compiled show (`.skyc`): a zip with `show.json` at its root
+//! and, per drone, its trajectory and its light program. [`export`] writes
+//! a compiled show exactly — each uniform cubic B-spline span is one cubic
+//! Bézier segment, so nothing is resampled — with the fleet's limits, its
+//! cues, its geofences and its geographic origin. The archive is
+//! byte-identical from run to run: fixed entry order, fixed timestamps,
+//! fixed number formatting.
+
+pub mod lights;
+
+use std::io::Write as _;
+
+use base64::Engine as _;
+use serde_json::{Value, json};
+
+use crate::assign::Plan;
+use crate::ir;
+use crate::spline::Splines;
+
+/// The most drones Skybrush loads from one file.
+pub const MAX_DRONES: usize = 5000;
+
+/// The longest segment Skybrush's server accepts is about 65 s; held
+/// stretches are merged into segments no longer than this, s.
+pub const MAX_SEGMENT_S: f64 = 60.0;
+
+/// A drone's name in every output: `drone_0000` and up.
+#[must_use]
+pub fn drone_name(i: usize) -> String {
+    format!("drone_{i:04}")
+}
+
+/// Rounds to the nanometre (or nanosecond) so that the JSON is short and
+/// stable; the trajectory's exactness is kept to far below any use.
+fn r9(x: f64) -> Value {
+    let v = (x * 1e9).round() / 1e9;
+    json!(if v == 0.0 { 0.0 } else { v })
+}
+
+fn p3(p: [f64; 3]) -> Value {
+    Value::Array(p.iter().map(|&x| r9(x)).collect())
+}
+
+/// A vehicle's trajectory: its spline's spans as cubic Bézier segments
+/// (`[t, end, [c1, c2]]`), each held stretch (every control point of the
+/// span the same) merged into one straight segment of at most
+/// [`MAX_SEGMENT_S`].
+fn trajectory(s: &crate::spline::Spline, end: f64) -> Value {
+    let mut points: Vec<Value> = vec![];
+    let segs = s.segments();
+    if segs == 0 {
+        let p = s.position(0.0);
+        return json!({ "version": 1, "takeoffTime": 0.0, "landingTime": r9(end), "points": [[0.0, p3(p), []], [r9(end.max(1e-3)), p3(p), []]] });
+    }
+    let first = s.piece(0);
+    points.push(json!([r9(first.t0), p3(first.ctrl[0]), []]));
+    // An open hold: (its start time, its position).
+    let mut hold: Option<(f64, [f64; 3])> = None;
+    let close = |points: &mut Vec<Value>, hold: &mut Option<(f64, [f64; 3])>, upto: f64| {
+        if let Some((t0, p)) = hold.take() {
+            // Split a long hold into pieces of at most MAX_SEGMENT_S.
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let parts = ((upto - t0) / MAX_SEGMENT_S).ceil().max(1.0) as usize;
+            for k in 1..=parts {
+                #[allow(clippy::cast_precision_loss)]
+                let t = t0 + (upto - t0) * k as f64 / parts as f64;
+                points.push(json!([r9(t), p3(p), []]));
+            }
+        }
+    };
+    for k in 0..segs {
+        let pc = s.piece(k);
+        let still = pc.ctrl.iter().all(|c| *c == pc.ctrl[0]);
+        if still {
+            if hold.is_none() {
+                hold = Some((pc.t0, pc.ctrl[0]));
+            }
+            continue;
+        }
+        close(&mut points, &mut hold, pc.t0);
+        points.push(json!([r9(pc.t1), p3(pc.ctrl[3]), [p3(pc.ctrl[1]), p3(pc.ctrl[2])]]));
+    }
+    let last = s.piece(segs - 1).t1;
+    close(&mut points, &mut hold, last);
+    json!({ "version": 1, "takeoffTime": 0.0, "landingTime": r9(last), "points": points })
+}
+
+/// A vehicle's light program from its plan track: the colour of each frame,
+/// faded linearly to the next (as in the trajectory tables).
+fn lights_of(plan: &Plan, i: usize) -> Value {
+    let Some(track) = plan.tracks.get(i) else {
+        return json!({ "version": 1, "data": "" });
+    };
+    let times: Vec<f64> = (0..track.colours.len()).map(|k| plan.time(k)).collect();
+    let code = lights::encode(&times, &track.colours);
+    json!({ "version": 1, "data": base64::engine::general_purpose::STANDARD.encode(code) })
+}
+
+/// The fleet's limits as Skybrush validates them.
+fn validation(show: &ir::Show) -> Value {
+    let v = &show.fleet.vehicle;
+    json!({
+        "maxAltitude": r9(show.site.max_altitude),
+        "maxVelocityXY": r9(v.max_horizontal_speed),
+        "maxVelocityZ": r9(v.max_descent),
+        "maxVelocityZUp": r9(v.max_climb),
+        "minDistance": r9(v.min_separation),
+        "maxAccelerationXY": r9(v.max_accel),
+        "maxAccelerationZ": r9(v.max_vertical_accel),
+        "minNavAltitude": r9(show.site.min_nav_altitude),
+    })
+}
+
+/// `show.json` and the per-drone files of vehicles `range`, as (path,
+/// JSON) in archive order.
+fn files(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range<usize>) -> Vec<(String, Value)> {
+    let end = plan.duration();
+    let mut out = vec![];
+    let mut drones = vec![];
+    for i in range {
+        let Some(v) = splines.vehicles.get(i) else { continue };
+        let name = drone_name(i);
+        let traj = format!("drones/{name}/trajectory.json");
+        let light = format!("drones/{name}/lights.json");
+        let (home, land) =
+            plan.tracks.get(i).map_or((v.spline.position(0.0), v.spline.position(end)), |t| (t.launch, t.landing));
+        drones.push(json!({
+            "type": "generic",
+            "settings": {
+                "name": name,
+                "home": p3(home),
+                "landAt": p3(land),
+                "trajectory": { "$ref": format!("./{traj}#") },
+                "lights": { "$ref": format!("./{light}#") },
+            }
+        }));
+        out.push((traj, trajectory(&v.spline, end)));
+        out.push((light, lights_of(plan, i)));
+    }
+    let cues: Vec<Value> = show
+        .timeline
+        .keyframes
+        .iter()
+        .filter_map(|k| k.name.as_ref().map(|n| json!({ "time": r9(plan.show_start() + k.time), "name": n })))
+        .collect();
+    let mut environment = json!({ "type": "outdoor" });
+    if let Some(o) = &show.site.origin {
+        environment["location"] = json!({
+            "origin": [r9(o.longitude_deg), r9(o.latitude_deg), r9(o.altitude_m)],
+            "orientation": r9(o.heading_deg),
+        });
+    }
+    let mut settings = json!({
+        "cues": { "version": 1, "items": cues },
+        "validation": validation(show),
+    });
+    if !show.site.geofence.is_empty() {
+        settings["geofence"] = json!({
+            "version": 1,
+            "polygons": show.site.geofence.iter().map(|f| json!({
+                "isInclusion": true,
+                "points": f.points.iter().map(|p| json!([r9(p[0]), r9(p[1]), 0.0])).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+        });
+    }
+    let main = json!({
+        "version": 1,
+        "meta": { "title": show.title },
+        "environment": environment,
+        "settings": settings,
+        "swarm": { "drones": drones },
+    });
+    let mut all = vec![("show.json".to_string(), main)];
+    all.extend(out);
+    all
+}
+
+/// Zips `files` deterministically: entries in the given order, each
+/// deflated, with the zip epoch (1980-01-01 00:00) as its time.
+///
+/// # Errors
+/// A failure of the zip writer (in memory: not expected).
+fn zip(files: &[(String, Value)]) -> Result<Vec<u8>, String> {
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default())
+        .unix_permissions(0o644);
+    for (name, v) in files {
+        let text = serde_json::to_string(v).map_err(|e| e.to_string())?;
+        w.start_file(name.as_str(), opts).map_err(|e| e.to_string())?;
+        w.write_all(text.as_bytes()).map_err(|e| e.to_string())?;
+    }
+    w.finish().map(std::io::Cursor::into_inner).map_err(|e| e.to_string())
+}
+
+/// Skybrush loads at most 5000 drones from a file: a larger fleet is
+/// written as several files.
+#[derive(Debug, thiserror::Error, miette::Diagnostic)]
+#[error(
+    "Skybrush loads at most {max} drones from one file: the {count} vehicles are written as {parts} files, show.part1of{parts}.skyc and on, each of at most {max} (vehicles keep their numbers)"
+)]
+#[diagnostic(
+    code(showc::skyc::split),
+    severity(Warning),
+    help(
+        "load each part into its own Skybrush Live instance (or server), which together fly the show on one clock; the trajectories and lights are unchanged"
+    )
+)]
+pub struct Split {
+    /// The fleet.
+    pub count: usize,
+    /// The files.
+    pub parts: usize,
+    /// The limit.
+    pub max: usize,
+}
+
+/// The show as `.skyc` files: one, or, above [`MAX_DRONES`] vehicles,
+/// one per block of at most that many (vehicles keep their numbers), as
+/// (file name, bytes).
+///
+/// # Errors
+/// A failure of the zip writer.
+pub fn export(show: &ir::Show, plan: &Plan, splines: &Splines) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let n = splines.vehicles.len();
+    if n <= MAX_DRONES {
+        return Ok(vec![("show.skyc".into(), zip(&files(show, plan, splines, 0..n))?)]);
+    }
+    let parts = n.div_ceil(MAX_DRONES);
+    (0..parts)
+        .map(|k| {
+            let range = k * MAX_DRONES..((k + 1) * MAX_DRONES).min(n);
+            Ok((format!("show.part{}of{parts}.skyc", k + 1), zip(&files(show, plan, splines, range))?))
+        })
+        .collect()
+}

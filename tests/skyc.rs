@@ -1,0 +1,181 @@
+//! The `.skyc` export: the archive's layout as Skybrush's loader reads it,
+//! trajectories exact against the compiled splines, light programs
+//! against the plan's lights, limits and cues, determinism, and the
+//! light byte code against Skybrush's own fixture.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::io::Read as _;
+
+use base64::Engine as _;
+use common::{root, showc};
+use serde_json::Value;
+use showc::driver;
+use showc::skyc::lights;
+use showc::verify::bezier::Piece;
+
+const FIG5: &str = "shows/paper/fig5_sphere_square.show";
+
+fn entries(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
+    let mut z = zip::ZipArchive::new(std::io::Cursor::new(bytes)).unwrap();
+    (0..z.len())
+        .map(|i| {
+            let mut f = z.by_index(i).unwrap();
+            let mut b = vec![];
+            f.read_to_end(&mut b).unwrap();
+            (f.name().to_string(), b)
+        })
+        .collect()
+}
+
+fn json_of(es: &[(String, Vec<u8>)], name: &str) -> Value {
+    let b = &es.iter().find(|e| e.0 == name).unwrap_or_else(|| panic!("no {name}")).1;
+    serde_json::from_slice(b).unwrap()
+}
+
+fn built(show: &str, args: &[&str]) -> (Option<i32>, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = root().join(show);
+    let mut all = vec!["build", file.to_str().unwrap(), "-o", "out"];
+    all.extend_from_slice(args);
+    let o = showc(&all, dir.path());
+    (o.status.code(), dir)
+}
+
+#[test]
+fn the_archive_is_what_skybrush_loads_and_its_trajectories_are_the_splines() {
+    let (code, dir) = built(FIG5, &["--emit", "skyc"]);
+    assert_eq!(code, Some(0));
+    let bytes = std::fs::read(dir.path().join("out/show.skyc")).unwrap();
+    let es = entries(&bytes);
+    assert_eq!(es[0].0, "show.json", "the entry point comes first");
+    let show = json_of(&es, "show.json");
+    assert_eq!(show["version"], 1);
+    assert_eq!(show["meta"]["title"], "Sphere on a square");
+    let val = &show["settings"]["validation"];
+    assert_eq!(val["maxVelocityXY"], 3.5);
+    assert_eq!(val["minDistance"], 0.8);
+    assert_eq!(val["maxAccelerationXY"], 2.0);
+    let drones = show["swarm"]["drones"].as_array().unwrap();
+    assert_eq!(drones.len(), 15);
+    let mut c = driver::compile_file(&root().join(FIG5));
+    let passes = driver::run_passes(&mut c, "verify");
+    let (plan, splines) = (passes.plan.unwrap(), passes.splines.unwrap());
+    for (i, d) in drones.iter().enumerate() {
+        let s = &d["settings"];
+        assert_eq!(s["name"], format!("drone_{i:04}"));
+        let r = s["trajectory"]["$ref"].as_str().unwrap();
+        let path = r.trim_start_matches("./").trim_end_matches('#');
+        let t = json_of(&es, path);
+        assert_eq!(t["version"], 1);
+        let home: Vec<f64> = s["home"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        for (h, l) in home.iter().zip(plan.tracks[i].launch) {
+            assert!((h - l).abs() < 1e-9);
+        }
+        // Every segment cubic or straight, none empty or over 65 s, time
+        // never going back; each cubic is the spline's span.
+        let pts = t["points"].as_array().unwrap();
+        let num = |v: &Value| -> [f64; 3] {
+            let a = v.as_array().unwrap();
+            [a[0].as_f64().unwrap(), a[1].as_f64().unwrap(), a[2].as_f64().unwrap()]
+        };
+        assert!(pts[0][2].as_array().unwrap().is_empty());
+        let spline = &splines.vehicles[i].spline;
+        for w in pts.windows(2) {
+            let (t0, t1) = (w[0][0].as_f64().unwrap(), w[1][0].as_f64().unwrap());
+            assert!(t1 > t0 && t1 - t0 <= 65.0, "segment {t0}..{t1}");
+            let (p0, p1) = (num(&w[0][1]), num(&w[1][1]));
+            let inner = w[1][2].as_array().unwrap();
+            let ctrl = match inner.len() {
+                0 => [p0, p0, p1, p1],
+                2 => [p0, num(&inner[0]), num(&inner[1]), p1],
+                n => panic!("a segment with {n} inner points"),
+            };
+            let piece = Piece { t0, t1, ctrl };
+            for u in [0.0, 0.25, 0.5, 0.9, 1.0] {
+                let (a, b) = (piece.at(u), spline.position(t0 + u * (t1 - t0)));
+                for k in 0..3 {
+                    assert!((a[k] - b[k]).abs() < 1e-8, "vehicle {i} at {}: {a:?} vs {b:?}", t0 + u * (t1 - t0));
+                }
+            }
+        }
+        // The light program plays the plan's colours at every frame.
+        let l = json_of(&es, &format!("drones/drone_{i:04}/lights.json"));
+        let code = base64::engine::general_purpose::STANDARD.decode(l["data"].as_str().unwrap()).unwrap();
+        let played = lights::decode(&code).unwrap();
+        for (k, &c) in plan.tracks[i].colours.iter().enumerate() {
+            assert_eq!(played.at(plan.time(k) + 1e-4), c, "vehicle {i} frame {k}");
+        }
+    }
+}
+
+#[test]
+fn the_archive_is_the_same_bytes_every_time_and_on_any_threads() {
+    let mut seen = vec![];
+    for threads in ["1", "2"] {
+        for _ in 0..2 {
+            let dir = tempfile::tempdir().unwrap();
+            let file = root().join(FIG5);
+            let o = showc(
+                &["--threads", threads, "build", file.to_str().unwrap(), "--emit", "skyc", "-o", "o"],
+                dir.path(),
+            );
+            assert_eq!(o.status.code(), Some(0));
+            seen.push(std::fs::read(dir.path().join("o/show.skyc")).unwrap());
+        }
+    }
+    assert!(seen.windows(2).all(|w| w[0] == w[1]));
+}
+
+#[test]
+fn named_keyframes_become_cues_and_a_geographic_origin_the_location() {
+    let (code, dir) = built("shows/examples/gem_site.show", &["--emit", "skyc"]);
+    assert_eq!(code, Some(0));
+    let es = entries(&std::fs::read(dir.path().join("out/show.skyc")).unwrap());
+    let show = json_of(&es, "show.json");
+    let text = std::fs::read_to_string(root().join("shows/examples/gem_site.show")).unwrap();
+    let cues = show["settings"]["cues"]["items"].as_array().unwrap();
+    assert!(!cues.is_empty());
+    for c in cues {
+        assert!(text.contains(&format!("\"{}\"", c["name"].as_str().unwrap())), "{c}");
+    }
+    if text.contains("origin") {
+        assert!(show["environment"]["location"]["origin"].is_array(), "{}", show["environment"]);
+    }
+    if text.contains("geofence") {
+        assert_eq!(show["settings"]["geofence"]["version"], 1);
+    }
+}
+
+#[test]
+fn a_show_that_fails_a_check_gets_no_skyc_unless_asked() {
+    let bad = "tests/ui/verify/too_high.show";
+    let (code, dir) = built(bad, &[]);
+    assert_eq!(code, Some(1));
+    assert!(!dir.path().join("out/show.skyc").exists());
+    assert!(dir.path().join("out/report.json").exists());
+    let (code, dir) = built(bad, &["--allow-unsafe"]);
+    assert_eq!(code, Some(1));
+    assert!(dir.path().join("out/show.skyc").exists());
+}
+
+#[test]
+fn skybrushs_own_light_programs_decode() {
+    let bytes = std::fs::read(root().join("../shared/fixtures/skybrush/test-show.skyc")).unwrap();
+    let es = entries(&bytes);
+    // Each starts as its first commands say: drone_01 sets dark red at
+    // once; the others hold gray 26 for 6 and 11 frames first.
+    for (d, red_from) in [("drone_01", 0.0), ("drone_02", 0.12), ("drone_03", 0.22)] {
+        let l = json_of(&es, &format!("drones/{d}/lights.json"));
+        let code = base64::engine::general_purpose::STANDARD.decode(l["data"].as_str().unwrap()).unwrap();
+        let played = lights::decode(&code).unwrap();
+        assert!(played.keys.len() > 10, "{d}: {:?}", played.keys);
+        if red_from > 0.0 {
+            assert_eq!(played.at(0.0), [26, 26, 26]);
+        }
+        assert_eq!(played.at(red_from + 1e-6), [128, 0, 0]);
+        // And its times never go back.
+        assert!(played.keys.windows(2).all(|w| w[1].0 >= w[0].0));
+    }
+}
