@@ -86,6 +86,35 @@ enum Command {
         #[command(flatten)]
         sim: SimArgs,
     },
+    /// Verify a Skybrush show (.skyc) designed anywhere: every limit for every instant.
+    Verify {
+        /// The .skyc file.
+        file: PathBuf,
+        /// Write the report (JSON) here; `-` for stdout.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// The vehicle model (from std::vehicles) for its volume and any limit the file does not give.
+        #[arg(long, default_value = "show_drone")]
+        vehicle: String,
+        /// Smallest centre distance, e.g. `2m` (replaces the file's minDistance).
+        #[arg(long, value_parser = length_arg, help_heading = "Limits")]
+        min_distance: Option<f64>,
+        /// Largest horizontal speed, e.g. `8m/s` (replaces maxVelocityXY).
+        #[arg(long, value_parser = speed_arg, help_heading = "Limits")]
+        max_speed: Option<f64>,
+        /// Largest climb rate (replaces maxVelocityZUp).
+        #[arg(long, value_parser = speed_arg, help_heading = "Limits")]
+        max_climb: Option<f64>,
+        /// Largest descent rate (replaces maxVelocityZ).
+        #[arg(long, value_parser = speed_arg, help_heading = "Limits")]
+        max_descent: Option<f64>,
+        /// Largest acceleration, e.g. `4m/s²` (replaces maxAccelerationXY and Z).
+        #[arg(long, value_parser = accel_arg, help_heading = "Limits")]
+        max_accel: Option<f64>,
+        /// Highest altitude, e.g. `120m` (replaces maxAltitude).
+        #[arg(long, value_parser = altitude_arg, help_heading = "Limits")]
+        max_altitude: Option<f64>,
+    },
     /// Format a show file canonically, keeping every comment.
     Fmt {
         /// The file.
@@ -159,6 +188,16 @@ fn speed_arg(text: &str) -> Result<f64, String> {
     quantity(text, crate::units::Dim::SPEED, "5m/s").and_then(|v| {
         if v <= 40.0 { Ok(v) } else { Err(format!("`{text}`: at most 40 m/s (a storm; no show flies in it)")) }
     })
+}
+
+fn accel_arg(text: &str) -> Result<f64, String> {
+    quantity(text, crate::units::Dim::SPEED.per(crate::units::Dim::TIME), "4m/s²")
+        .and_then(|v| if v > 0.0 && v <= 100.0 { Ok(v) } else { Err(format!("`{text}`: between 0 and 100 m/s²")) })
+}
+
+fn altitude_arg(text: &str) -> Result<f64, String> {
+    quantity(text, crate::units::Dim::LENGTH, "120m")
+        .and_then(|v| if v > 0.0 && v <= 10_000.0 { Ok(v) } else { Err(format!("`{text}`: between 0 and 10 km")) })
 }
 
 fn angle_arg(text: &str) -> Result<f64, String> {
@@ -276,6 +315,27 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
         Command::Build { file, out, emit, allow_unsafe, sim } => build(&g, &file, out, &emit, allow_unsafe, &sim),
         Command::Check { file, report, junit, sarif, sim } => {
             check(&g, &file, report.as_deref(), junit.as_deref(), sarif.as_deref(), &sim)
+        }
+        Command::Verify {
+            file,
+            report,
+            vehicle,
+            min_distance,
+            max_speed,
+            max_climb,
+            max_descent,
+            max_accel,
+            max_altitude,
+        } => {
+            let o = crate::skyc::check::Overrides {
+                min_distance,
+                max_speed,
+                max_climb,
+                max_descent,
+                max_accel,
+                max_altitude,
+            };
+            verify_skyc(&g, &file, report.as_deref(), &vehicle, &o)
         }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Completions { shell } => {
@@ -537,6 +597,85 @@ fn exit_code(c: &Compiled) -> u8 {
     } else {
         EXIT_OK
     }
+}
+
+/// The vehicle model `name` of the standard library.
+fn stdlib_vehicle(name: &str) -> Option<crate::ir::Vehicle> {
+    if !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') || name.is_empty() {
+        return None;
+    }
+    let text = format!(
+        "import std::vehicles::{name}\nimport std::shapes::sphere\nshow \"model\" {{\n    fleet 1 × {name}\n    at 0 s {{\n        sphere(radius: 1 m) at (0 m, 0 m, 10 m)\n    }}\n}}\n"
+    );
+    let c = driver::compile_bytes("model.show", text.as_bytes(), None);
+    c.ir.map(|ir| ir.fleet.vehicle)
+}
+
+fn verify_skyc(
+    g: &Global,
+    file: &Path,
+    report_path: Option<&Path>,
+    vehicle: &str,
+    o: &crate::skyc::check::Overrides,
+) -> u8 {
+    let name = file.to_string_lossy().into_owned();
+    let bytes = match std::fs::read(file) {
+        Ok(b) => b,
+        Err(e) => {
+            print_plain(g, DriverError::Unreadable { path: name, reason: e.to_string() });
+            return EXIT_INPUT;
+        }
+    };
+    let Some(model) = stdlib_vehicle(vehicle) else {
+        print_plain(g, DriverError::UnknownVehicle { name: vehicle.to_string() });
+        return EXIT_INPUT;
+    };
+    let show = match crate::skyc::import::read(&name, &bytes) {
+        Ok(s) => s,
+        Err(e) => {
+            print_plain(g, e);
+            return EXIT_INPUT;
+        }
+    };
+    let t = Instant::now();
+    let checked = crate::skyc::check::check(&show, &model, o);
+    let faults = crate::skyc::check::faults(&show, &checked);
+    let failed = !faults.is_empty();
+    for f in faults {
+        print_plain(g, f);
+    }
+    if let Some(p) = report_path {
+        let mut text = serde_json::to_string_pretty(&crate::skyc::check::report(&name, &show, vehicle, &checked))
+            .unwrap_or_default();
+        text.push('\n');
+        let ok = if p == Path::new("-") {
+            std::io::stdout().write_all(text.as_bytes()).is_ok()
+        } else {
+            std::fs::write(p, text).is_ok()
+        };
+        if !ok {
+            print_plain(
+                g,
+                DriverError::Write { path: p.to_string_lossy().into_owned(), reason: "cannot write".into() },
+            );
+            return EXIT_INPUT;
+        }
+    }
+    let closest = checked.closest.as_ref().map_or_else(|| "—".to_string(), |f| format!("{:.3} m", f.value));
+    say(
+        g,
+        &format!(
+            "{}: {} drones, {} violations, closest approach {closest} (limit {} m)",
+            name,
+            show.drones.len(),
+            checked.verification.violations.len(),
+            checked.limits.separation
+        ),
+    );
+    if g.verbose {
+        say(g, &format!("  verify     {:>9.3} ms", t.elapsed().as_secs_f64() * 1000.0));
+    }
+    if failed { EXIT_FAIL } else { EXIT_OK }
 }
 
 fn check(

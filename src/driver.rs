@@ -66,6 +66,18 @@ pub enum DriverError {
         /// The fleet's size.
         count: usize,
     },
+    /// A `--vehicle` the standard library does not have.
+    #[error("no vehicle `{name}` in std::vehicles")]
+    #[diagnostic(
+        code(showc::usage::vehicle),
+        help(
+            "the vehicles are paper_quadrotor, show_drone, heavy_show_drone and indoor_micro (see the book's standard library chapter)"
+        )
+    )]
+    UnknownVehicle {
+        /// The name given.
+        name: String,
+    },
     /// An `--emit` item that does not exist.
     #[error("unknown --emit item `{item}`")]
     #[diagnostic(code(showc::usage::emit))]

@@ -21,6 +21,9 @@ const CLI_ONLY_STAGES: &[&str] = &[
     "showc::usage::",
     // The output folder and the files written into it.
     "showc::output::",
+    // .skyc files read by `showc verify` (tests/skyc_import.rs) and written
+    // by `showc build` (tests/skyc.rs): not .show input.
+    "showc::skyc::",
 ];
 
 /// Single codes no `.show` file can produce, and the test that covers each:

@@ -6,6 +6,8 @@
 //! byte-identical from run to run: fixed entry order, fixed timestamps,
 //! fixed number formatting.
 
+pub mod check;
+pub mod import;
 pub mod lights;
 
 use std::io::Write as _;

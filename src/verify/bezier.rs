@@ -471,6 +471,21 @@ impl Piece {
         (max_of(&z, tol), Max { lower: -low.lower, upper: -low.upper, at: low.at })
     }
 
+    /// Velocity at local parameter u, m/s.
+    #[must_use]
+    pub fn velocity(&self, u: f64) -> [f64; 3] {
+        let dt = (self.t1 - self.t0).max(f64::MIN_POSITIVE);
+        let w = 1.0 - u;
+        std::array::from_fn(|k| {
+            let d = [
+                self.ctrl[1][k] - self.ctrl[0][k],
+                self.ctrl[2][k] - self.ctrl[1][k],
+                self.ctrl[3][k] - self.ctrl[2][k],
+            ];
+            3.0 * (w * w * d[0] + 2.0 * w * u * d[1] + u * u * d[2]) / dt
+        })
+    }
+
     /// Acceleration at local parameter u, m/s² (linear in u).
     #[must_use]
     pub fn acceleration(&self, u: f64) -> [f64; 3] {

@@ -27,6 +27,11 @@ pub const NAV_ALTITUDE_TOL: f64 = 0.01;
 /// The tolerance of the geofence check, m.
 pub const FENCE_TOL: f64 = 1e-4;
 
+/// Where two pieces join, a velocity change above this fraction of the
+/// speed (or of 1 m/s, whichever is more) is a jump: the trajectory is not
+/// differentiable there and its acceleration unbounded.
+pub const JOIN_TOL: f64 = 1e-6;
+
 /// The tolerance of a check against `limit`.
 #[must_use]
 pub fn tolerance(limit: f64) -> f64 {
@@ -428,11 +433,34 @@ fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>])
         limit,
         fence,
     };
+    // The velocity where the last piece of some duration ended.
+    let mut last_end: Option<[f64; 3]> = None;
     for (n, p) in tr.pieces.iter().enumerate() {
         // A piece of no duration is a point the pieces around it reach.
         if (p.t1 - p.t0).partial_cmp(&1e-12) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
+        // A velocity that jumps where two pieces join (straight segments
+        // meeting at an angle, say) needs an unbounded acceleration.
+        let (v0, v1) = (p.velocity(0.0), p.velocity(1.0));
+        if let Some(e) = last_end {
+            let jump = ((v0[0] - e[0]).powi(2) + (v0[1] - e[1]).powi(2) + (v0[2] - e[2]).powi(2)).sqrt();
+            let scale = (v0[0].powi(2) + v0[1].powi(2) + v0[2].powi(2)).sqrt().max(1.0);
+            if jump > JOIN_TOL * scale {
+                let v = Violation {
+                    check: Check::Acceleration,
+                    vehicles: subject.clone(),
+                    t_s: p.t0,
+                    from_s: p.t0,
+                    to_s: p.t0,
+                    value: f64::INFINITY,
+                    limit: lim.accel,
+                    fence: None,
+                };
+                st.add(v, greater);
+            }
+        }
+        last_end = Some(v1);
         let ground = tr.ground.get(n).copied().unwrap_or(false);
         let time = |u: f64| p.t0 + u * (p.t1 - p.t0);
         // Maxima of the velocity: speed, horizontal, climb, descent. A piece
@@ -821,4 +849,45 @@ fn verify_with(fleet: &[Trajectory], lim: &Limits, only: Option<&[bool]>) -> Ver
     violations.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));
     out.violations = violations;
     out
+}
+
+/// The smallest centre distance over every pair and every instant, exactly
+/// (to `tol` m), with no pruning: each pair's pieces are cut at both
+/// trajectories' joins and each common interval bounded. Quadratic in the
+/// fleet; for files checked on their own, where [`verify`]'s figure is
+/// left empty when no pair comes within its gap. A trajectory that starts
+/// late or ends early holds its place meanwhile.
+#[must_use]
+pub fn closest_pair(fleet: &[Trajectory], tol: f64) -> Option<Figure> {
+    let start = fleet.iter().map(Trajectory::start).fold(f64::INFINITY, f64::min);
+    let end = fleet.iter().map(Trajectory::end).fold(f64::NEG_INFINITY, f64::max);
+    if fleet.len() < 2 || end <= start || !end.is_finite() {
+        return None;
+    }
+    let padded: Vec<std::borrow::Cow<'_, Trajectory>> = fleet.iter().map(|t| pad(t, start, end)).collect();
+    let pairs: Vec<(usize, usize)> = (0..fleet.len()).flat_map(|i| (i + 1..fleet.len()).map(move |j| (i, j))).collect();
+    let best = pairs
+        .par_iter()
+        .filter_map(|&(i, j)| {
+            let (a, b) = (&padded[i].pieces, &padded[j].pieces);
+            let (mut x, mut y) = (0, 0);
+            let mut best: Option<(f64, f64)> = None;
+            while x < a.len() && y < b.len() {
+                let (t0, t1) = (a[x].t0.max(b[y].t0), a[x].t1.min(b[y].t1));
+                if t1 > t0 {
+                    let m = super::bezier::min_distance(&a[x].restrict(t0, t1), &b[y].restrict(t0, t1), tol);
+                    if best.is_none_or(|(d, _)| m.upper < d) {
+                        best = Some((m.upper, m.t));
+                    }
+                }
+                if a[x].t1 <= b[y].t1 {
+                    x += 1;
+                } else {
+                    y += 1;
+                }
+            }
+            best.map(|(d, t)| (d, t, i, j))
+        })
+        .min_by(|p, q| p.0.total_cmp(&q.0).then(p.2.cmp(&q.2)).then(p.3.cmp(&q.3)))?;
+    Some(Figure { value: best.0, limit: None, vehicles: vec![best.2, best.3], t_s: best.1 })
 }

@@ -64,7 +64,9 @@ impl Family {
         }
     }
 
-    fn of(c: Check) -> Family {
+    /// The family of a check.
+    #[must_use]
+    pub fn of(c: Check) -> Family {
         match c {
             Check::Separation | Check::Clearance => Family::Separation,
             Check::Speed | Check::HorizontalSpeed | Check::Climb | Check::Descent => Family::Speed,

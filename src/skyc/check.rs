@@ -1,0 +1,255 @@
+//! `showc verify FILE.skyc`: the continuous-time verification of a show
+//! read from Skybrush's format, against the limits it states for itself
+//! (`settings.validation`), those given on the command line, and otherwise
+//! a vehicle model's.
+
+use miette::Diagnostic;
+use serde_json::{Value, json};
+use thiserror::Error;
+
+use super::import::Show;
+use crate::ir;
+use crate::verify::fleet::{self, Check, Figure, Limits, Model, Trajectory, Verification};
+
+/// Limits given on the command line (each replaces the file's).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// Smallest centre distance, m.
+    pub min_distance: Option<f64>,
+    /// Largest horizontal speed, m/s.
+    pub max_speed: Option<f64>,
+    /// Largest climb rate, m/s.
+    pub max_climb: Option<f64>,
+    /// Largest descent rate, m/s.
+    pub max_descent: Option<f64>,
+    /// Largest acceleration, m/s².
+    pub max_accel: Option<f64>,
+    /// Highest altitude, m.
+    pub max_altitude: Option<f64>,
+}
+
+/// The fleets checked exactly pair by pair for the closest approach even
+/// when no pair comes within the verifier's gap.
+const EXACT_CLOSEST_UP_TO: usize = 500;
+
+/// What the check found.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    /// The limits used.
+    pub limits: Limits,
+    /// Where each came from: "flag", "file" or "vehicle".
+    pub sources: Vec<(&'static str, &'static str)>,
+    /// The verification.
+    pub verification: Verification,
+    /// The closest two drones came, exactly.
+    pub closest: Option<Figure>,
+    /// Drones with ground phases (below the vehicle's height plus margin
+    /// at the start or end): exempt from the lowest altitude.
+    pub grounded: usize,
+}
+
+/// Checks `show` with the vehicle model `v` (its volume, and any limit
+/// neither the file nor a flag gives).
+#[must_use]
+pub fn check(show: &Show, v: &ir::Vehicle, o: &Overrides) -> Checked {
+    let val = &show.validation;
+    let mut sources = vec![];
+    let mut pick = |name: &'static str, flag: Option<f64>, file: Option<f64>, model: f64| -> f64 {
+        let (x, from) = match (flag, file) {
+            (Some(x), _) => (x, "flag"),
+            (None, Some(x)) => (x, "file"),
+            _ => (model, "vehicle"),
+        };
+        sources.push((name, from));
+        x
+    };
+    let separation = pick("min_distance", o.min_distance, val.min_distance, v.min_separation);
+    let horizontal = pick("max_speed_xy", o.max_speed, val.max_velocity_xy, v.max_horizontal_speed);
+    let climb = pick("max_climb", o.max_climb, val.max_velocity_z_up.or(val.max_velocity_z), v.max_climb);
+    let descent = pick("max_descent", o.max_descent, val.max_velocity_z, v.max_descent);
+    let accel = pick("max_accel", o.max_accel, val.max_acceleration_xy, v.max_accel);
+    let vertical_accel = pick("max_accel_z", o.max_accel, val.max_acceleration_z, v.max_vertical_accel);
+    let max_altitude = pick("max_altitude", o.max_altitude, val.max_altitude, 120.0);
+    let min_nav_altitude = pick("min_nav_altitude", None, val.min_nav_altitude, 0.0);
+    let model = match v.separation {
+        ir::SeparationModel::Cylinder => Model::Cylinder { xy: 2.0 * v.radius + v.margin, z: v.height + v.margin },
+        ir::SeparationModel::Ellipsoid { horizontal, vertical } => {
+            Model::Ellipsoid { xy: 2.0 * horizontal + v.margin, z: 2.0 * vertical + v.margin }
+        }
+    };
+    let fences = show
+        .fences
+        .iter()
+        .map(|f| {
+            let n = f.len();
+            let area: f64 = (0..n).map(|i| f[i][0] * f[(i + 1) % n][1] - f[(i + 1) % n][0] * f[i][1]).sum();
+            let mut p = f.clone();
+            if area < 0.0 {
+                p.reverse();
+            }
+            p
+        })
+        .collect();
+    let limits = Limits {
+        // The fastest a drone may go within its axis limits.
+        speed: horizontal.hypot(climb.max(descent)),
+        horizontal_speed: horizontal,
+        climb,
+        descent,
+        accel,
+        vertical_accel,
+        min_altitude: 0.0,
+        max_altitude,
+        min_nav_altitude,
+        nav_speed: crate::verify::NAV_SPEED,
+        fences,
+        separation,
+        model,
+    };
+    let ground = v.height + v.margin;
+    let mut grounded = 0;
+    let fleet: Vec<Trajectory> = show
+        .drones
+        .iter()
+        .map(|d| {
+            let mut t = Trajectory::new(d.pieces.clone());
+            if t.mark_ground(ground).is_some() {
+                grounded += 1;
+            }
+            t
+        })
+        .collect();
+    let verification = fleet::verify(&fleet, &limits);
+    let closest = if fleet.len() <= EXACT_CLOSEST_UP_TO {
+        fleet::closest_pair(&fleet, 1e-6)
+    } else {
+        verification.min_separation.clone()
+    }
+    .map(|f| Figure { limit: Some(separation), ..f });
+    Checked { limits, sources, verification, closest, grounded }
+}
+
+/// One kind of fault of one drone (or pair): all its instants.
+#[derive(Debug, Error)]
+#[error("{message}")]
+pub struct Fault {
+    /// The code (`showc::verify::…`).
+    pub code: &'static str,
+    /// The message.
+    pub message: String,
+    /// What to change.
+    pub help: String,
+}
+
+impl Diagnostic for Fault {
+    fn code<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        Some(Box::new(self.code))
+    }
+
+    fn help<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        Some(Box::new(&self.help))
+    }
+}
+
+fn code_of(c: Check) -> &'static str {
+    crate::verify::Family::of(c).code()
+}
+
+/// The faults, one per check and drone (or pair), naming the drones and
+/// the instants.
+#[must_use]
+pub fn faults(show: &Show, c: &Checked) -> Vec<Fault> {
+    let name = |i: usize| show.drones.get(i).map_or_else(|| format!("drone {i}"), |d| d.name.clone());
+    let mut groups: Vec<(Check, Vec<usize>, Vec<&fleet::Violation>)> = vec![];
+    for v in &c.verification.violations {
+        match groups.iter_mut().find(|g| g.0 == v.check && g.1 == v.vehicles) {
+            Some(g) => g.2.push(v),
+            None => groups.push((v.check, v.vehicles.clone(), vec![v])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(check, vehicles, vs)| {
+            let who = vehicles.iter().map(|&i| name(i)).collect::<Vec<_>>().join(" and ");
+            let times: Vec<String> = vs.iter().take(6).map(|v| format!("{:.2} s", v.t_s)).collect();
+            let more = if vs.len() > 6 { format!(" and {} more", vs.len() - 6) } else { String::new() };
+            let jumps = vs.iter().all(|v| v.value.is_infinite());
+            let (message, help) = if check == Check::Acceleration && jumps {
+                (
+                    format!(
+                        "{who}'s velocity jumps at {} join{} of its trajectory (at {}{more}): its acceleration is unbounded there, beyond {} m/s²",
+                        vs.len(),
+                        if vs.len() == 1 { "" } else { "s" },
+                        times.join(", "),
+                        c.limits.accel
+                    ),
+                    "a vehicle cannot change its velocity at once: export the show with smooth (Bézier) segments, or round the corners".into(),
+                )
+            } else {
+                let worst = vs.iter().map(|v| v.value).fold(f64::NAN, |a, b| if a.is_nan() || b > a { b } else { a });
+                (
+                    format!(
+                        "{who}: {} {} limit {} (worst {:.3}) at {}{more}",
+                        check.name(),
+                        if matches!(check, Check::Separation | Check::Clearance | Check::MinAltitude) { "below" } else { "beyond" },
+                        vs[0].limit,
+                        worst,
+                        times.join(", ")
+                    ),
+                    "change the show where it breaks the limit, or check it against the limits it was designed for (--min-distance, --max-speed, …)".into(),
+                )
+            };
+            Fault { code: code_of(check), message, help }
+        })
+        .collect()
+}
+
+fn figure(f: Option<&Figure>) -> Value {
+    f.map_or(Value::Null, |f| json!({ "value": f.value, "limit": f.limit, "vehicles": f.vehicles, "t_s": f.t_s }))
+}
+
+/// The report of `showc verify --report`.
+#[must_use]
+pub fn report(file: &str, show: &Show, vehicle: &str, c: &Checked) -> Value {
+    let v = &c.verification;
+    let l = &c.limits;
+    json!({
+        "schema_version": crate::report::REPORT_SCHEMA_VERSION,
+        "source": { "format": "skyc", "file": file, "title": show.title, "drones": show.drones.len() },
+        "vehicle_model": vehicle,
+        "limits": {
+            "min_distance_m": l.separation,
+            "max_speed_xy_mps": l.horizontal_speed,
+            "max_climb_mps": l.climb,
+            "max_descent_mps": l.descent,
+            "max_accel_mps2": l.accel,
+            "max_accel_z_mps2": l.vertical_accel,
+            "max_altitude_m": l.max_altitude,
+            "min_nav_altitude_m": l.min_nav_altitude,
+            "from": c.sources.iter().map(|(k, s)| (k.to_string(), json!(s))).collect::<serde_json::Map<_, _>>(),
+        },
+        "verification": {
+            "passed": v.passed(),
+            "min_separation_m": figure(c.closest.as_ref()),
+            "min_clearance_ratio": figure(v.min_clearance_ratio.as_ref()),
+            "max_speed_mps": figure(v.max_speed.as_ref()),
+            "max_horizontal_speed_mps": figure(v.max_horizontal_speed.as_ref()),
+            "max_climb_mps": figure(v.max_climb.as_ref()),
+            "max_descent_mps": figure(v.max_descent.as_ref()),
+            "max_accel_mps2": figure(v.max_accel.as_ref()),
+            "min_altitude_m": figure(v.min_altitude.as_ref()),
+            "max_altitude_m": figure(v.max_altitude.as_ref()),
+            "violations": v.violations.iter().map(|x| json!({
+                "check": x.check.name(),
+                "vehicles": x.vehicles,
+                "names": x.vehicles.iter().map(|&i| show.drones.get(i).map(|d| d.name.clone())).collect::<Vec<_>>(),
+                "t_s": x.t_s,
+                // An unbounded value (a velocity jump) is null.
+                "value": if x.value.is_finite() { json!(x.value) } else { Value::Null },
+                "unbounded": !x.value.is_finite(),
+                "limit": x.limit,
+            })).collect::<Vec<_>>(),
+            "exemptions": { "ground_phase_below_m": "the vehicle model's height plus margin", "drones": c.grounded },
+        },
+    })
+}
