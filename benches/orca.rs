@@ -9,14 +9,25 @@
 //!
 //! `cargo bench --bench orca` prints the steps, the time per step, agent-
 //! steps per second, the time until all arrive and the smallest separation
-//! after the first 5 s (pairs that start closer than two radii — a ring's
-//! last agent lands next to its first — left out).
+//! after the first 5 s: each step, over the pairs of each agent with the
+//! neighbours it avoided in that step, at the positions the step ends at
+//! (pairs that start closer than two radii — a ring's last agent lands next
+//! to its first — left out). Only the steps are timed (preferred
+//! velocities, avoidance, moves), not the separation figure.
+//!
+//! `-- --json` prints those figures and the start positions as one JSON
+//! line as well, for `benches/orca_vs_rvo.py`.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use showc::sim::orca::{self, Agent, V3};
+use showc::sim::orca::{Agent, FleetStep, Params, V3};
+
+fn distance(a: V3, b: V3) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
 
 fn main() {
+    let json = std::env::args().any(|a| a == "--json");
     let mut start: Vec<V3> = vec![];
     let two_pi = std::f64::consts::TAU;
     let mut i = 0.0f64;
@@ -33,65 +44,77 @@ fn main() {
     }
     let n = start.len();
     let goals: Vec<V3> = start.iter().map(|p| [-p[0], -p[1], -p[2]]).collect();
-    let (radius, max_speed, dt, dist, max_n, tau) = (1.5, 2.0, 0.125, 15.0, 10, 10.0);
+    let radius = 1.5;
+    let params =
+        Params { neighbour_distance: 15.0, max_neighbours: 10, tau: 10.0, dt: 0.125, max_speed: 2.0, max_dv: None };
     // Pairs that start overlapping are left out of the separation figure.
-    let d = |a: V3, b: V3| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
     let mut overlapping = std::collections::BTreeSet::new();
     for a in 0..n {
         for b in a + 1..n {
-            if d(start[a], start[b]) < 2.0 * radius {
+            if distance(start[a], start[b]) < 2.0 * radius {
                 overlapping.insert((a, b));
             }
         }
     }
-    let mut pos = start.clone();
-    let mut vel = vec![[0.0; 3]; n];
+    let mut agents: Vec<Agent> = start.iter().map(|&position| Agent { position, velocity: [0.0; 3], radius }).collect();
+    let mut preferred = vec![[0.0; 3]; n];
+    let mut next = vec![[0.0; 3]; n];
+    let mut step = FleetStep::default();
     let mut steps = 0usize;
     let mut closest = f64::INFINITY;
-    let t0 = Instant::now();
-    use rayon::prelude::*;
-    loop {
-        if pos.iter().zip(&goals).all(|(p, g)| d(*p, *g) < 2.0 * radius) || steps > 100_000 {
-            break;
+    let mut timed = Duration::ZERO;
+    while !agents.iter().zip(&goals).all(|(a, g)| distance(a.position, *g) < 2.0 * radius) && steps <= 100_000 {
+        let t0 = Instant::now();
+        for ((pref, a), g) in preferred.iter_mut().zip(&agents).zip(&goals) {
+            let to = [g[0] - a.position[0], g[1] - a.position[1], g[2] - a.position[2]];
+            let l = distance(*g, a.position);
+            *pref = if l > 1.0 { to.map(|x| x / l) } else { to };
         }
-        let nb = orca::neighbours(&pos, dist, max_n);
-        let agents: Vec<Agent> = (0..n).map(|k| Agent { position: pos[k], velocity: vel[k], radius }).collect();
-        let next: Vec<V3> = (0..n)
-            .into_par_iter()
-            .map(|k| {
-                let to = [goals[k][0] - pos[k][0], goals[k][1] - pos[k][1], goals[k][2] - pos[k][2]];
-                let l = d(goals[k], pos[k]);
-                let pref = if l > 1.0 { to.map(|x| x / l) } else { to };
-                let others: Vec<Agent> = nb[k].iter().map(|&j| agents[j]).collect();
-                orca::new_velocity(&agents[k], &others, pref, max_speed, tau, dt)
-            })
-            .collect();
-        for k in 0..n {
-            vel[k] = next[k];
-            for c in 0..3 {
-                pos[k][c] += vel[k][c] * dt;
+        step.new_velocities(&agents, &preferred, &params, &mut next);
+        for (a, v) in agents.iter_mut().zip(&next) {
+            a.velocity = *v;
+            for (x, dx) in a.position.iter_mut().zip(v) {
+                *x += dx * params.dt;
             }
         }
+        timed += t0.elapsed();
         steps += 1;
-        if steps as f64 * dt > 5.0 {
-            for (k, list) in nb.iter().enumerate() {
-                for &j in list {
-                    let key = (k.min(j), k.max(j));
-                    if !overlapping.contains(&key) {
-                        closest = closest.min(d(pos[k], pos[j]));
+        if steps as f64 * params.dt > 5.0 {
+            for k in 0..n {
+                for &j in step.neighbours(k) {
+                    if !overlapping.contains(&(k.min(j), k.max(j))) {
+                        closest = closest.min(distance(agents[k].position, agents[j].position));
                     }
                 }
             }
         }
     }
-    let secs = t0.elapsed().as_secs_f64();
-    println!("standard 3-D ORCA scenario, {n} agents, {} threads", rayon::current_num_threads());
+    let secs = timed.as_secs_f64();
+    let threads = rayon::current_num_threads();
+    println!("standard 3-D ORCA scenario, {n} agents, {threads} threads");
     println!(
         "steps {steps}, {:.3} s ({:.3} ms/step, {:.2} M agent-steps/s), all arrived at {:.1} s, min separation after 5 s {:.3} m",
         secs,
         secs * 1e3 / steps as f64,
         (n * steps) as f64 / secs / 1e6,
-        steps as f64 * dt,
+        steps as f64 * params.dt,
         closest
     );
+    if json {
+        let line = serde_json::json!({
+            "agents": n,
+            "threads": threads,
+            "steps": steps,
+            "seconds": secs,
+            "dt": params.dt,
+            "radius": radius,
+            "neighbour_distance": params.neighbour_distance,
+            "max_neighbours": params.max_neighbours,
+            "tau": params.tau,
+            "max_speed": params.max_speed,
+            "min_separation": closest,
+            "start": start,
+        });
+        println!("{line}");
+    }
 }

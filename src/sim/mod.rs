@@ -332,12 +332,47 @@ struct Vehicle {
 #[must_use]
 #[allow(clippy::too_many_lines)]
 pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances, default: bool) -> Run {
-    let clock = Instant::now();
-    let sim = &show.simulation;
-    let veh = &show.fleet.vehicle;
-    let params = quad::Params::of(veh);
-    let n = splines.vehicles.len();
+    #[allow(clippy::cast_precision_loss)]
     let end = splines.vehicles.iter().map(|v| v.spline.period * v.spline.segments() as f64).fold(0.0, f64::max);
+    let ctrl = 1.0 / show.simulation.control_rate;
+    let paths = splines.vehicles.iter().map(|v| follow::Path::of(&v.spline, ctrl, end)).collect();
+    let setup = Setup {
+        sim: &show.simulation,
+        vehicle: &show.fleet.vehicle,
+        ground: crate::verify::ground_height(show),
+        end,
+        snapshots: snapshot_times(show, plan),
+    };
+    fly_paths(&setup, paths, dist, default)
+}
+
+/// What a run needs besides the trajectories.
+#[derive(Clone, Debug)]
+pub struct Setup<'a> {
+    /// The simulation settings (rates, gains, seed).
+    pub sim: &'a ir::Simulation,
+    /// The vehicle type.
+    pub vehicle: &'a ir::Vehicle,
+    /// Below this altitude a pair both low is on its pads: left out of the
+    /// closest approach, m.
+    pub ground: f64,
+    /// The end of the trajectories, s.
+    pub end: f64,
+    /// The instants of figure 5, (flight time, show time).
+    pub snapshots: Vec<(f64, f64)>,
+}
+
+/// Flies trajectories already sampled at the control step (each a
+/// [`follow::Path`] from flight time 0 to `setup.end`).
+#[must_use]
+#[allow(clippy::too_many_lines)]
+pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbances, default: bool) -> Run {
+    let clock = Instant::now();
+    let sim = setup.sim;
+    let veh = setup.vehicle;
+    let params = quad::Params::of(veh);
+    let n = paths.len();
+    let end = setup.end;
     let ctrl = 1.0 / sim.control_rate;
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let sub_steps = ((ctrl / sim.step).round() as usize).max(1);
@@ -345,7 +380,7 @@ pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances,
     let h = ctrl / sub_steps as f64;
     let (axy, az) = avoidance_volume(veh);
     let kz = axy / az;
-    let ground = crate::verify::ground_height(show);
+    let ground = setup.ground;
     let tau = sim.horizon;
     let neighbour_distance = axy + 2.0 * veh.max_speed * tau;
     // The avoidance works in a space squashed along z, where its volume is
@@ -354,12 +389,10 @@ pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances,
     let shrink = kz.min(1.0);
     let max_dv = veh.max_accel * ctrl * shrink;
     let max_speed = veh.max_speed * shrink;
-    let mut fleet: Vec<Vehicle> = splines
-        .vehicles
-        .iter()
+    let mut fleet: Vec<Vehicle> = paths
+        .into_iter()
         .enumerate()
-        .map(|(i, v)| {
-            let path = follow::Path::of(&v.spline, ctrl, end);
+        .map(|(i, path)| {
             let start = path.x[0];
             let last = *path.x.last().unwrap_or(&start);
             let floor = start[2].min(last[2]);
@@ -387,7 +420,7 @@ pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances,
     let traced = 0usize;
     let mut trace = Trace { vehicle: traced, ..Trace::default() };
     let mut mean_path = Vec::with_capacity(steps + 1);
-    let shows: Vec<(f64, f64)> = snapshot_times(show, plan);
+    let shows: &[(f64, f64)] = &setup.snapshots;
     let mut snapshots: Vec<Snapshot> = vec![];
     let noise = dist.position_noise;
     for k in 0..=steps {
@@ -429,7 +462,7 @@ pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances,
                 scale(active.iter().fold([0.0; 3], |s, &i| add(s, fleet[i].state.position)), 1.0 / active.len() as f64)
             };
             mean_path.push(centre);
-            for &(ft, st) in &shows {
+            for &(ft, st) in shows {
                 if (t - ft).abs() < ctrl / 2.0 {
                     snapshots.push(Snapshot {
                         t_s: t,
@@ -514,8 +547,9 @@ pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances,
                     .collect();
                 let sq = [pref[0], pref[1], pref[2] * kz];
                 let last = [f.command[0], f.command[1], f.command[2] * kz];
-                let free = reachable_shim(&[], sq, max_speed, last, max_dv);
-                let v = if planes.is_empty() { free } else { reachable_shim(&planes, sq, max_speed, last, max_dv) };
+                let free = orca::solve_reachable(&[], sq, max_speed, last, max_dv);
+                let v =
+                    if planes.is_empty() { free } else { orca::solve_reachable(&planes, sq, max_speed, last, max_dv) };
                 (pref, [free[0], free[1], free[2] / kz], [v[0], v[1], v[2] / kz])
             })
             .collect();
@@ -573,17 +607,6 @@ pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances,
         mean_path,
         seconds: clock.elapsed().as_secs_f64(),
     }
-}
-
-// TEMPORARY until orca::solve_reachable lands.
-fn reachable_shim(planes: &[orca::Plane], pref: V3, max_speed: f64, cur: V3, dv: f64) -> V3 {
-    let mut ps: Vec<orca::Plane> =
-        planes.iter().map(|p| orca::Plane { point: sub(p.point, cur), normal: p.normal }).collect();
-    if norm(cur) + dv > max_speed {
-        let n = v3::unit(cur).unwrap_or([1.0, 0.0, 0.0]);
-        ps.push(orca::Plane { point: sub(scale(n, max_speed), cur), normal: scale(n, -1.0) });
-    }
-    add(orca::solve(&ps, sub(pref, cur), dv), cur)
 }
 
 /// The instants of figure 5: each keyframe's show time (at most eight),

@@ -11,6 +11,13 @@
 //! order). When the planes leave nothing, the velocity that least violates
 //! the worst of them is taken instead (the 3-D fallback, a linear program
 //! one dimension up, on the planes projected onto the violated one).
+//!
+//! [`solve_reachable`] adds the vehicle's dynamics: the new velocity must
+//! also be reachable within the step (a ball of radius a_max·dt around the
+//! current one), the speed limit then kept by planes tangent to the speed
+//! sphere. Neighbours come from a [`KdTree`] rebuilt every step, and
+//! [`FleetStep`] runs a whole fleet's step in parallel, its results the same
+//! whatever the number of threads.
 
 /// A 3-vector.
 pub type V3 = [f64; 3];
@@ -206,16 +213,21 @@ fn lp3(planes: &[Plane], radius: f64, opt: V3, direction: bool) -> (V3, usize) {
 }
 
 /// When the planes from `begin` on cannot all be kept: the velocity whose
-/// largest violation is smallest.
-fn lp4(planes: &[Plane], begin: usize, radius: f64, mut result: V3) -> V3 {
+/// largest violation of the planes from `hard` on is smallest, keeping to
+/// the first `hard` planes (`begin >= hard`: those can be kept). `projected`
+/// is scratch.
+fn lp4(planes: &[Plane], hard: usize, begin: usize, radius: f64, mut result: V3, projected: &mut Vec<Plane>) -> V3 {
     let mut distance = 0.0;
     for i in begin..planes.len() {
         let pi = planes[i];
         if dot(pi.normal, sub(pi.point, result)) <= distance {
             continue;
         }
-        let mut projected = Vec::with_capacity(i);
-        for pj in &planes[..i] {
+        // The first planes as they are; each later one replaced by where
+        // its violation equals plane i's.
+        projected.clear();
+        projected.extend_from_slice(&planes[..hard]);
+        for pj in &planes[hard..i] {
             let c = cross(pj.normal, pi.normal);
             let point = if norm2(c) <= EPS {
                 if dot(pi.normal, pj.normal) > 0.0 {
@@ -228,7 +240,7 @@ fn lp4(planes: &[Plane], begin: usize, radius: f64, mut result: V3) -> V3 {
             };
             projected.push(Plane { point, normal: unit(sub(pj.normal, pi.normal)) });
         }
-        let (r, failed) = lp3(&projected, radius, pi.normal, true);
+        let (r, failed) = lp3(projected, radius, pi.normal, true);
         // A failure here is numerical: keep what we had.
         if failed == projected.len() {
             result = r;
@@ -238,12 +250,94 @@ fn lp4(planes: &[Plane], begin: usize, radius: f64, mut result: V3) -> V3 {
     result
 }
 
+/// [`solve`] within the ball of `radius` around the origin, the first `hard`
+/// planes kept whenever they can be (when they cannot, every plane is
+/// weighed alike).
+fn solve_in(planes: &[Plane], hard: usize, preferred: V3, radius: f64, projected: &mut Vec<Plane>) -> V3 {
+    let (result, failed) = lp3(planes, radius, preferred, false);
+    if failed == planes.len() {
+        result
+    } else {
+        lp4(planes, if failed < hard { 0 } else { hard }, failed, radius, result, projected)
+    }
+}
+
 /// The velocity nearest `preferred` within `max_speed` that keeps to every
 /// plane, or, when none does, the one that least violates them.
 #[must_use]
 pub fn solve(planes: &[Plane], preferred: V3, max_speed: f64) -> V3 {
-    let (result, failed) = lp3(planes, max_speed, preferred, false);
-    if failed < planes.len() { lp4(planes, failed, max_speed, result) } else { result }
+    solve_in(planes, 0, preferred, max_speed, &mut vec![])
+}
+
+/// How far above `max_speed` (relatively) [`solve_reachable`] may leave the
+/// speed before it stops adding tangent planes.
+const SPEED_TOLERANCE: f64 = 1e-4;
+
+/// At most this many tangent planes approximate the speed sphere.
+const MAX_CUTS: usize = 16;
+
+/// [`solve`] for a vehicle whose velocity can change by at most `max_dv`
+/// (a_max·dt) within the step: the velocity nearest `preferred` within the
+/// ball of radius `max_dv` around `current` and within `max_speed` that
+/// keeps to every plane, or, when none does, the one of that set that least
+/// violates them.
+///
+/// The reachable ball is the linear program's own (shifted to be centred at
+/// the origin); the speed ball, where it matters (|current| + max_dv >
+/// max_speed), is approximated by planes tangent to it: first at the
+/// direction of the reachable ball's fastest point, then, while the result
+/// is faster than `max_speed` by more than a relative 1e-4, at the
+/// direction of the result (at most 16). Those planes are kept whenever the
+/// reachable ball leaves room within `max_speed`: only the neighbours'
+/// planes are weighed in the fallback. A current velocity so far above
+/// `max_speed` that the whole ball is beyond it gives the slowest reachable
+/// velocity.
+#[must_use]
+pub fn solve_reachable(planes: &[Plane], preferred: V3, max_speed: f64, current: V3, max_dv: f64) -> V3 {
+    solve_reachable_in(planes, preferred, max_speed, current, max_dv, &mut vec![], &mut vec![])
+}
+
+/// [`solve_reachable`] with its scratch: `shifted` for the shifted planes,
+/// `projected` for the fallback.
+fn solve_reachable_in(
+    planes: &[Plane],
+    preferred: V3,
+    max_speed: f64,
+    current: V3,
+    max_dv: f64,
+    shifted: &mut Vec<Plane>,
+    projected: &mut Vec<Plane>,
+) -> V3 {
+    let speed = norm2(current).sqrt();
+    if max_dv >= speed + max_speed {
+        // The speed ball lies within the reachable one.
+        return solve_in(planes, 0, preferred, max_speed, projected);
+    }
+    if speed - max_dv >= max_speed {
+        return scale(current, (speed - max_dv) / speed);
+    }
+    // Relative to `current`, the reachable ball is centred at the origin.
+    shifted.clear();
+    shifted.extend(planes.iter().map(|p| Plane { point: sub(p.point, current), normal: p.normal }));
+    let preferred = sub(preferred, current);
+    if speed + max_dv <= max_speed {
+        // The reachable ball lies within the speed ball.
+        return add(solve_in(shifted, 0, preferred, max_dv, projected), current);
+    }
+    // The speed sphere's tangent plane at the unit u, v·u <= max_speed; these
+    // come first, the hard planes.
+    let tangent = |u: V3| Plane { point: sub(scale(u, max_speed), current), normal: scale(u, -1.0) };
+    shifted.insert(0, tangent(scale(current, 1.0 / speed)));
+    let mut hard = 1;
+    loop {
+        let v = add(solve_in(shifted, hard, preferred, max_dv, projected), current);
+        let s = norm2(v).sqrt();
+        if hard == MAX_CUTS || s <= max_speed * (1.0 + SPEED_TOLERANCE) {
+            return v;
+        }
+        shifted.insert(hard, tangent(scale(v, 1.0 / s)));
+        hard += 1;
+    }
 }
 
 /// One vehicle's new velocity among its neighbours.
@@ -253,35 +347,351 @@ pub fn new_velocity(a: &Agent, neighbours: &[Agent], preferred: V3, max_speed: f
     solve(&planes, preferred, max_speed)
 }
 
+/// [`new_velocity`] for a vehicle whose velocity can change by at most
+/// `max_dv` (a_max·dt) within the step (see [`solve_reachable`]).
+#[must_use]
+pub fn new_velocity_reachable(
+    a: &Agent,
+    neighbours: &[Agent],
+    preferred: V3,
+    max_speed: f64,
+    tau: f64,
+    dt: f64,
+    max_dv: f64,
+) -> V3 {
+    let planes: Vec<Plane> = neighbours.iter().map(|b| plane(a, b, tau, dt)).collect();
+    solve_reachable(&planes, preferred, max_speed, a.velocity, max_dv)
+}
+
+/// Leaves of the k-d tree hold at most this many points.
+const LEAF: usize = 16;
+
+/// A node of the k-d tree: the points `begin..end` (in tree order) and
+/// their bounding box; its children, when it has more than [`LEAF`] points,
+/// are the next node and `right`.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    lo: V3,
+    hi: V3,
+    begin: usize,
+    end: usize,
+    right: usize,
+}
+
+/// A k-d tree over points for the nearest neighbours within a distance
+/// (the reference implementation's: built again for every step, each node
+/// split along the widest side of its box — here at the median, so the
+/// tree stays balanced however the points crowd). Its buffers are kept
+/// from one build to the next.
+#[derive(Clone, Debug, Default)]
+pub struct KdTree {
+    /// The points in tree order, each with its index.
+    points: Vec<(V3, usize)>,
+    nodes: Vec<Node>,
+}
+
+impl KdTree {
+    /// The tree over `points`.
+    #[must_use]
+    pub fn new(points: &[V3]) -> Self {
+        let mut t = Self::default();
+        t.build(points);
+        t
+    }
+
+    /// Rebuilds the tree over `points`.
+    pub fn build(&mut self, points: &[V3]) {
+        self.build_from(points.iter().copied());
+    }
+
+    fn build_from(&mut self, points: impl Iterator<Item = V3>) {
+        self.points.clear();
+        self.points.extend(points.zip(0..));
+        self.nodes.clear();
+        if !self.points.is_empty() {
+            self.split(0, self.points.len());
+        }
+    }
+
+    /// Adds the node of `begin..end` and its subtree; returns its index.
+    fn split(&mut self, begin: usize, end: usize) -> usize {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for (p, _) in &self.points[begin..end] {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let id = self.nodes.len();
+        self.nodes.push(Node { lo, hi, begin, end, right: 0 });
+        if end - begin > LEAF {
+            let side = |k: usize| hi[k] - lo[k];
+            let axis = if side(0) >= side(1) && side(0) >= side(2) {
+                0
+            } else if side(1) >= side(2) {
+                1
+            } else {
+                2
+            };
+            let mid = (begin + end) / 2;
+            self.points[begin..end].select_nth_unstable_by(mid - begin, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+            self.split(begin, mid);
+            self.nodes[id].right = self.split(mid, end);
+        }
+        id
+    }
+
+    /// The closest `max` points strictly within `distance` of `point`, point
+    /// `exclude` left out, nearest first (ties by index), as (squared
+    /// distance, index) into `found`.
+    pub fn nearest(&self, point: V3, exclude: usize, distance: f64, max: usize, found: &mut Vec<(f64, usize)>) {
+        self.nearest_below(point, exclude, (distance * distance, 0), max, found);
+    }
+
+    /// [`KdTree::nearest`] among the points whose (squared distance, index)
+    /// is below `limit`, which the search starts from: the tighter, the
+    /// less of the tree it visits.
+    fn nearest_below(&self, point: V3, exclude: usize, limit: (f64, usize), max: usize, found: &mut Vec<(f64, usize)>) {
+        found.clear();
+        if max > 0 && !self.nodes.is_empty() {
+            let mut limit = limit;
+            self.search(0, point, exclude, &mut limit, max, found);
+        }
+    }
+
+    /// Adds what node `id` holds below `limit` to `found`; once `found`
+    /// holds `max`, the limit is its last.
+    fn search(
+        &self,
+        id: usize,
+        p: V3,
+        exclude: usize,
+        limit: &mut (f64, usize),
+        max: usize,
+        found: &mut Vec<(f64, usize)>,
+    ) {
+        let node = &self.nodes[id];
+        if node.end - node.begin <= LEAF {
+            for &(q, j) in &self.points[node.begin..node.end] {
+                let e = norm2(sub(q, p));
+                if !below((e, j), *limit) || j == exclude {
+                    continue;
+                }
+                // Insertion into the sorted list, its last falling off when full.
+                if found.len() < max {
+                    found.push((e, j));
+                }
+                let mut at = found.len() - 1;
+                while at > 0 && below((e, j), found[at - 1]) {
+                    found[at] = found[at - 1];
+                    at -= 1;
+                }
+                found[at] = (e, j);
+                if found.len() == max {
+                    *limit = found[max - 1];
+                }
+            }
+            return;
+        }
+        let (l, r) = (id + 1, node.right);
+        let (dl, dr) = (box_distance2(&self.nodes[l], p), box_distance2(&self.nodes[r], p));
+        let ((first, d_first), (second, d_second)) = if dl <= dr { ((l, dl), (r, dr)) } else { ((r, dr), (l, dl)) };
+        // A box at exactly the limit's distance may hold a point below it.
+        if d_first <= limit.0 {
+            self.search(first, p, exclude, limit, max, found);
+            if d_second <= limit.0 {
+                self.search(second, p, exclude, limit, max, found);
+            }
+        }
+    }
+}
+
+/// (squared distance, index) pairs in order: by distance, then index.
+fn below(a: (f64, usize), b: (f64, usize)) -> bool {
+    a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
+}
+
+/// The squared distance from `p` to the node's box.
+fn box_distance2(n: &Node, p: V3) -> f64 {
+    let gap = |k: usize| (n.lo[k] - p[k]).max(p[k] - n.hi[k]).max(0.0);
+    let (x, y, z) = (gap(0), gap(1), gap(2));
+    x * x + y * y + z * z
+}
+
+/// Each point's closest `max` others strictly within `distance`, nearest
+/// first (ties by index), itself excluded.
+#[must_use]
+pub fn neighbours(positions: &[V3], distance: f64, max: usize) -> Vec<Vec<usize>> {
+    use rayon::prelude::*;
+    let tree = KdTree::new(positions);
+    positions
+        .par_iter()
+        .enumerate()
+        .map_init(Vec::new, |found, (i, &p)| {
+            tree.nearest(p, i, distance, max, found);
+            found.iter().map(|e| e.1).collect()
+        })
+        .collect()
+}
+
+/// What a fleet's avoidance step shares (the reference implementation's
+/// agent defaults and time step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    /// Only neighbours closer than this are avoided, m.
+    pub neighbour_distance: f64,
+    /// At most this many neighbours, the nearest, are avoided.
+    pub max_neighbours: usize,
+    /// Time horizon of the avoidance, s.
+    pub tau: f64,
+    /// Time step, s.
+    pub dt: f64,
+    /// Speed limit, m/s.
+    pub max_speed: f64,
+    /// The largest change of velocity within a step (a_max·dt), m/s, when
+    /// the velocity cannot jump (see [`solve_reachable`]).
+    pub max_dv: Option<f64>,
+}
+
+/// One avoidance step of a whole fleet: every agent's neighbours (a
+/// [`KdTree`] over the positions) and new velocity, in parallel. The tree,
+/// the neighbour lists and the solvers' scratch are kept from step to step.
+#[derive(Clone, Debug, Default)]
+pub struct FleetStep {
+    tree: KdTree,
+    neighbours: Vec<Vec<usize>>,
+}
+
+/// One thread's buffers for [`FleetStep::new_velocities`].
+#[derive(Default)]
+struct Scratch {
+    found: Vec<(f64, usize)>,
+    planes: Vec<Plane>,
+    shifted: Vec<Plane>,
+    projected: Vec<Plane>,
+}
+
+/// Where agent `i`'s neighbour search can start from: below the
+/// (squared distance, index) of the `max_neighbours`-th nearest of its
+/// last step's neighbours `last` (agents move little in a step, so that is
+/// close to the new one), or else strictly within the neighbour distance.
+/// `seeds` is scratch.
+fn warm_limit(
+    agents: &[Agent],
+    i: usize,
+    last: &[usize],
+    params: &Params,
+    seeds: &mut Vec<(f64, usize)>,
+) -> (f64, usize) {
+    let p = agents[i].position;
+    let range = (params.neighbour_distance * params.neighbour_distance, 0);
+    seeds.clear();
+    seeds.extend(
+        last.iter()
+            .filter(|&&j| j < agents.len() && j != i)
+            .map(|&j| (norm2(sub(agents[j].position, p)), j))
+            .filter(|&c| below(c, range)),
+    );
+    let max = params.max_neighbours;
+    if max == 0 || seeds.len() < max {
+        return range;
+    }
+    // Every one of the `max` nearest is at most the `max`-th seed.
+    let (_, &mut (e, j), _) = seeds.select_nth_unstable_by(max - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    (e, j + 1)
+}
+
+impl FleetStep {
+    /// Every agent's new velocity into `out`, given its `preferred` one: it
+    /// avoids its [`Params::max_neighbours`] nearest within
+    /// [`Params::neighbour_distance`] (ties by index), all from the current
+    /// positions and velocities, so the order the agents are taken in (and
+    /// the number of threads) does not matter.
+    ///
+    /// # Panics
+    /// When `preferred` or `out` is not as long as `agents`.
+    pub fn new_velocities(&mut self, agents: &[Agent], preferred: &[V3], params: &Params, out: &mut [V3]) {
+        use rayon::prelude::*;
+        assert!(preferred.len() == agents.len() && out.len() == agents.len(), "one velocity per agent");
+        self.tree.build_from(agents.iter().map(|a| a.position));
+        self.neighbours.resize_with(agents.len(), Vec::new);
+        let tree = &self.tree;
+        out.par_iter_mut().zip(&mut self.neighbours).enumerate().for_each_init(
+            Scratch::default,
+            |s, (i, (v, list))| {
+                let a = &agents[i];
+                let limit = warm_limit(agents, i, list, params, &mut s.found);
+                tree.nearest_below(a.position, i, limit, params.max_neighbours, &mut s.found);
+                list.clear();
+                list.extend(s.found.iter().map(|e| e.1));
+                s.planes.clear();
+                s.planes.extend(list.iter().map(|&j| plane(a, &agents[j], params.tau, params.dt)));
+                *v = match params.max_dv {
+                    None => solve_in(&s.planes, 0, preferred[i], params.max_speed, &mut s.projected),
+                    Some(dv) => solve_reachable_in(
+                        &s.planes,
+                        preferred[i],
+                        params.max_speed,
+                        a.velocity,
+                        dv,
+                        &mut s.shifted,
+                        &mut s.projected,
+                    ),
+                };
+            },
+        );
+    }
+
+    /// The neighbours agent `i` avoided in the last step, nearest first.
+    #[must_use]
+    pub fn neighbours(&self, i: usize) -> &[usize] {
+        &self.neighbours[i]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rng::Rng;
 
+    fn random_in_cube(r: &mut Rng, half: f64) -> V3 {
+        [(r.next_f64() - 0.5) * 2.0 * half, (r.next_f64() - 0.5) * 2.0 * half, (r.next_f64() - 0.5) * 2.0 * half]
+    }
+
+    /// Up to eight random planes, each allowing `inside` with a margin in
+    /// [0, 1) (so that the planes leave room) when `feasible`, or passing
+    /// anywhere near it otherwise.
+    fn random_planes(r: &mut Rng, inside: V3, feasible: bool) -> Vec<Plane> {
+        let n = 1 + (r.next_f64() * 8.0) as usize;
+        (0..n)
+            .map(|_| {
+                let normal = unit(random_in_cube(r, 0.5));
+                let margin = if feasible { r.next_f64() } else { (r.next_f64() - 0.5) * 2.0 };
+                Plane { point: sub(inside, scale(normal, margin)), normal }
+            })
+            .collect()
+    }
+
+    fn worst_violation(planes: &[Plane], v: V3) -> f64 {
+        planes.iter().map(|p| dot(sub(p.point, v), p.normal)).fold(f64::NEG_INFINITY, f64::max)
+    }
+
     #[test]
     fn the_result_keeps_every_plane_it_can_and_is_nearest() {
-        // Random feasible sets (each plane passes near the origin, which is
-        // allowed): the result keeps every plane and the ball, and no
-        // sampled allowed velocity is nearer the preferred one.
+        // Random feasible sets (the origin is allowed): the result keeps
+        // every plane and the ball, and no sampled allowed velocity is
+        // nearer the preferred one.
         let mut r = Rng::new(90, 0);
         for _ in 0..500 {
-            let n = 1 + (r.next_f64() * 8.0) as usize;
-            let planes: Vec<Plane> = (0..n)
-                .map(|_| {
-                    let normal = unit([r.next_f64() - 0.5, r.next_f64() - 0.5, r.next_f64() - 0.5]);
-                    Plane { point: scale(normal, -r.next_f64()), normal }
-                })
-                .collect();
-            let pref = [(r.next_f64() - 0.5) * 6.0, (r.next_f64() - 0.5) * 6.0, (r.next_f64() - 0.5) * 6.0];
+            let planes = random_planes(&mut r, [0.0; 3], true);
+            let pref = random_in_cube(&mut r, 3.0);
             let v = solve(&planes, pref, 2.0);
             assert!(norm2(v) <= 4.0 + 1e-9);
-            for p in &planes {
-                assert!(dot(sub(v, p.point), p.normal) >= -1e-9, "plane broken");
-            }
+            assert!(worst_violation(&planes, v) <= 1e-9, "plane broken");
             let best = norm2(sub(v, pref));
             for _ in 0..200 {
-                let c = [(r.next_f64() - 0.5) * 4.0, (r.next_f64() - 0.5) * 4.0, (r.next_f64() - 0.5) * 4.0];
-                if norm2(c) <= 4.0 && planes.iter().all(|p| dot(sub(c, p.point), p.normal) >= 0.0) {
+                let c = random_in_cube(&mut r, 2.0);
+                if norm2(c) <= 4.0 && worst_violation(&planes, c) <= 0.0 {
                     assert!(norm2(sub(c, pref)) >= best - 1e-9, "a nearer allowed velocity exists");
                 }
             }
@@ -289,29 +699,26 @@ mod tests {
     }
 
     #[test]
-    fn two_vehicles_head_on_pass_each_other_clear() {
-        let radius = 0.5;
-        let mut p = [[-10.0, 0.0, 0.0], [10.0, 0.0, 0.01]];
-        let mut v = [[0.0; 3]; 2];
-        let goal = [[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]];
-        let dt = 0.1;
-        let mut closest = f64::INFINITY;
-        for _ in 0..400 {
-            let agents: Vec<Agent> = (0..2).map(|i| Agent { position: p[i], velocity: v[i], radius }).collect();
-            let mut next = [[0.0; 3]; 2];
-            for i in 0..2 {
-                let to = sub(goal[i], p[i]);
-                let pref = if norm2(to) > 1.0 { unit(to) } else { to };
-                next[i] = new_velocity(&agents[i], &agents[1 - i..2 - i], pref, 1.5, 5.0, dt);
+    fn when_nothing_keeps_every_plane_the_violation_is_least() {
+        let mut r = Rng::new(92, 0);
+        let mut infeasible = 0;
+        for _ in 0..500 {
+            let planes = random_planes(&mut r, [0.0; 3], false);
+            let v = solve(&planes, random_in_cube(&mut r, 3.0), 2.0);
+            assert!(norm2(v) <= 4.0 + 1e-9);
+            let worst = worst_violation(&planes, v);
+            if worst <= 1e-9 {
+                continue;
             }
-            for i in 0..2 {
-                v[i] = next[i];
-                p[i] = add(p[i], scale(v[i], dt));
+            infeasible += 1;
+            for _ in 0..200 {
+                let c = random_in_cube(&mut r, 2.0);
+                if norm2(c) <= 4.0 {
+                    assert!(worst_violation(&planes, c) >= worst - 1e-9, "a less violating velocity exists");
+                }
             }
-            closest = closest.min(norm2(sub(p[0], p[1])).sqrt());
         }
-        assert!(closest >= 2.0 * radius - 1e-6, "they touched: {closest}");
-        assert!(norm2(sub(p[0], goal[0])).sqrt() < 0.5 && norm2(sub(p[1], goal[1])).sqrt() < 0.5, "{p:?}");
+        assert!(infeasible > 50, "{infeasible}");
     }
 
     #[test]
@@ -323,70 +730,214 @@ mod tests {
         ];
         let v = solve(&planes, [0.3, 0.0, 0.0], 5.0);
         assert!(v[0].abs() < 1e-9, "{v:?}");
+        // And within reach of a current velocity that allows it.
+        let v = solve_reachable(&planes, [0.3, 0.0, 0.0], 5.0, [0.5, 0.2, 0.0], 1.0);
+        assert!(v[0].abs() < 1e-9 && norm2(sub(v, [0.5, 0.2, 0.0])) <= 1.0 + 1e-9, "{v:?}");
     }
-}
 
-/// Neighbours by a uniform grid of cells the size of the neighbour
-/// distance: each vehicle's closest `max` within `distance`, nearest first
-/// (ties by index), itself excluded.
-#[must_use]
-pub fn neighbours(positions: &[V3], distance: f64, max: usize) -> Vec<Vec<usize>> {
-    use rayon::prelude::*;
-    use std::collections::HashMap;
-    let cell = distance.max(1e-9);
-    #[allow(clippy::cast_possible_truncation)]
-    let key = |p: &V3| -> [i64; 3] { std::array::from_fn(|k| (p[k] / cell).floor() as i64) };
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for (i, p) in positions.iter().enumerate() {
-        grid.entry(key(p)).or_default().push(i);
+    /// A random case for [`solve_reachable`]: (current, max_dv, max_speed).
+    fn random_dynamics(r: &mut Rng) -> (V3, f64, f64) {
+        let max_speed = 1.0 + 2.0 * r.next_f64();
+        let current = scale(unit(random_in_cube(r, 0.5)), max_speed * r.next_f64().sqrt());
+        (current, 0.05 + r.next_f64() * max_speed, max_speed)
     }
-    let d2 = distance * distance;
-    positions
-        .par_iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let c = key(p);
-            let mut found: Vec<(f64, usize)> = vec![];
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
-                            for &j in list {
-                                let e = norm2(sub(positions[j], *p));
-                                if j != i && e < d2 {
-                                    found.push((e, j));
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            found.truncate(max);
-            found.into_iter().map(|(_, j)| j).collect()
-        })
-        .collect()
-}
-
-#[cfg(test)]
-mod neighbour_tests {
-    use super::*;
-    use crate::rng::Rng;
 
     #[test]
-    fn the_grid_finds_the_closest_neighbours_as_brute_force_does() {
+    fn the_reachable_result_keeps_the_planes_the_ball_and_the_speed_and_is_nearest() {
+        let mut r = Rng::new(93, 0);
+        for _ in 0..500 {
+            let (current, max_dv, max_speed) = random_dynamics(&mut r);
+            // The planes allow the current velocity, so the set is not empty.
+            let planes = random_planes(&mut r, current, true);
+            let pref = random_in_cube(&mut r, 2.0 * max_speed);
+            let v = solve_reachable(&planes, pref, max_speed, current, max_dv);
+            assert!(norm2(sub(v, current)) <= max_dv * max_dv * (1.0 + 1e-9) + 1e-12, "out of reach");
+            assert!(norm2(v).sqrt() <= max_speed * (1.0 + 1e-3), "too fast: {} > {max_speed}", norm2(v).sqrt());
+            assert!(worst_violation(&planes, v) <= 1e-9, "plane broken");
+            let best = norm2(sub(v, pref));
+            for _ in 0..300 {
+                let c = add(current, random_in_cube(&mut r, max_dv));
+                if norm2(sub(c, current)) <= max_dv * max_dv
+                    && norm2(c) <= max_speed * max_speed
+                    && worst_violation(&planes, c) <= 0.0
+                {
+                    assert!(norm2(sub(c, pref)) >= best - 1e-9, "a nearer allowed velocity exists");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_reachable_fallback_keeps_the_ball_and_the_speed_and_violates_least() {
+        let mut r = Rng::new(94, 0);
+        let mut infeasible = 0;
+        for _ in 0..500 {
+            let (current, max_dv, max_speed) = random_dynamics(&mut r);
+            let planes = random_planes(&mut r, current, false);
+            let v = solve_reachable(&planes, random_in_cube(&mut r, 2.0 * max_speed), max_speed, current, max_dv);
+            assert!(norm2(sub(v, current)) <= max_dv * max_dv * (1.0 + 1e-9) + 1e-12, "out of reach");
+            assert!(norm2(v).sqrt() <= max_speed * (1.0 + 1e-3), "too fast: {} > {max_speed}", norm2(v).sqrt());
+            let worst = worst_violation(&planes, v);
+            if worst <= 1e-9 {
+                continue;
+            }
+            infeasible += 1;
+            for _ in 0..300 {
+                let c = add(current, random_in_cube(&mut r, max_dv));
+                if norm2(sub(c, current)) <= max_dv * max_dv && norm2(c) <= max_speed * max_speed {
+                    assert!(worst_violation(&planes, c) >= worst - 1e-9, "a less violating velocity exists");
+                }
+            }
+        }
+        assert!(infeasible > 50, "{infeasible}");
+    }
+
+    #[test]
+    fn the_reachable_set_is_the_reference_one_when_it_does_not_bind() {
+        let mut r = Rng::new(95, 0);
+        for _ in 0..200 {
+            let planes = random_planes(&mut r, [0.0; 3], true);
+            let pref = random_in_cube(&mut r, 3.0);
+            let current = random_in_cube(&mut r, 1.0);
+            // A ball around the current velocity that holds the speed ball.
+            let v = solve_reachable(&planes, pref, 2.0, current, 2.0 + norm2(current).sqrt());
+            assert_eq!(v, solve(&planes, pref, 2.0));
+        }
+        // Beyond the speed limit by more than the reach: the slowest reachable.
+        let v = solve_reachable(&[], [3.0, 0.0, 0.0], 1.0, [2.0, 0.0, 0.0], 0.5);
+        assert!((v[0] - 1.5).abs() < 1e-12 && v[1] == 0.0 && v[2] == 0.0, "{v:?}");
+    }
+
+    /// Two vehicles fly head on to each other's start; the closest they come
+    /// and where they end.
+    fn head_on(max_dv: Option<f64>) -> (f64, [V3; 2], f64) {
+        let radius = 0.5;
+        let mut p = [[-10.0, 0.0, 0.0], [10.0, 0.0, 0.01]];
+        let mut v = [[0.0; 3]; 2];
+        let goal = [[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]];
+        let dt = 0.1;
+        let (mut closest, mut largest_dv) = (f64::INFINITY, 0.0f64);
+        for _ in 0..400 {
+            let agents: Vec<Agent> = (0..2).map(|i| Agent { position: p[i], velocity: v[i], radius }).collect();
+            let mut next = [[0.0; 3]; 2];
+            for i in 0..2 {
+                let to = sub(goal[i], p[i]);
+                let pref = if norm2(to) > 1.0 { unit(to) } else { to };
+                let other = &agents[1 - i..2 - i];
+                next[i] = match max_dv {
+                    None => new_velocity(&agents[i], other, pref, 1.5, 5.0, dt),
+                    Some(dv) => new_velocity_reachable(&agents[i], other, pref, 1.5, 5.0, dt, dv),
+                };
+            }
+            for i in 0..2 {
+                largest_dv = largest_dv.max(norm2(sub(next[i], v[i])).sqrt());
+                v[i] = next[i];
+                p[i] = add(p[i], scale(v[i], dt));
+            }
+            closest = closest.min(norm2(sub(p[0], p[1])).sqrt());
+        }
+        let off = [norm2(sub(p[0], goal[0])).sqrt(), norm2(sub(p[1], goal[1])).sqrt()];
+        assert!(off[0] < 0.5 && off[1] < 0.5, "{p:?}");
+        assert!(closest >= 2.0 * radius - 1e-6, "they touched: {closest}");
+        (closest, p, largest_dv)
+    }
+
+    #[test]
+    fn two_vehicles_head_on_pass_each_other_clear() {
+        head_on(None);
+    }
+
+    #[test]
+    fn two_vehicles_head_on_pass_each_other_clear_with_an_acceleration_limit() {
+        // 1 m/s² at 0.1 s steps.
+        let (_, _, largest_dv) = head_on(Some(0.1));
+        assert!(largest_dv <= 0.1 + 1e-9, "{largest_dv}");
+    }
+
+    fn brute_force(pts: &[V3], i: usize, distance: f64, max: usize) -> Vec<usize> {
+        let mut all: Vec<(f64, usize)> = (0..pts.len())
+            .filter(|&j| j != i)
+            .map(|j| (norm2(sub(pts[j], pts[i])), j))
+            .filter(|e| e.0 < distance * distance)
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        all.truncate(max);
+        all.into_iter().map(|e| e.1).collect()
+    }
+
+    #[test]
+    fn the_tree_finds_the_closest_neighbours_as_brute_force_does() {
         let mut r = Rng::new(91, 0);
         let pts: Vec<V3> = (0..400).map(|_| [r.next_f64() * 50.0, r.next_f64() * 50.0, r.next_f64() * 10.0]).collect();
-        let got = neighbours(&pts, 6.0, 10);
-        for (i, p) in pts.iter().enumerate() {
-            let mut all: Vec<(f64, usize)> = (0..pts.len())
-                .filter(|&j| j != i)
-                .map(|j| (norm2(sub(pts[j], *p)), j))
-                .filter(|e| e.0 < 36.0)
-                .collect();
-            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            all.truncate(10);
-            assert_eq!(got[i], all.into_iter().map(|e| e.1).collect::<Vec<_>>());
+        for (i, got) in neighbours(&pts, 6.0, 10).iter().enumerate() {
+            assert_eq!(got, &brute_force(&pts, i, 6.0, 10));
+        }
+        // A crowd: every point within range of most others.
+        let crowd: Vec<V3> = (0..300).map(|_| random_in_cube(&mut r, 3.0)).collect();
+        for (i, got) in neighbours(&crowd, 15.0, 10).iter().enumerate() {
+            assert_eq!(got, &brute_force(&crowd, i, 15.0, 10));
+        }
+    }
+
+    #[test]
+    fn ties_go_by_index() {
+        // A lattice with repeated points: many equal distances.
+        let pts: Vec<V3> = (0..500).map(|k| [(k % 7) as f64, ((k / 7) % 5) as f64, ((k / 35) % 3) as f64]).collect();
+        for (distance, max) in [(1.0, 10), (1.5, 30), (4.0, 7), (10.0, 0)] {
+            for (i, got) in neighbours(&pts, distance, max).iter().enumerate() {
+                assert_eq!(got, &brute_force(&pts, i, distance, max), "{i} {distance} {max}");
+            }
+        }
+        assert!(neighbours(&[], 1.0, 3).is_empty());
+    }
+
+    #[test]
+    fn the_fleet_step_is_that_of_one_agent_at_a_time_on_any_number_of_threads() {
+        let mut r = Rng::new(96, 0);
+        let start: Vec<Agent> = (0..600)
+            .map(|_| Agent {
+                position: random_in_cube(&mut r, 20.0),
+                velocity: random_in_cube(&mut r, 1.0),
+                radius: 0.5,
+            })
+            .collect();
+        for max_dv in [None, Some(0.2)] {
+            let params =
+                Params { neighbour_distance: 6.0, max_neighbours: 10, tau: 5.0, dt: 0.1, max_speed: 1.5, max_dv };
+            // A few steps (the later ones start their searches from the
+            // earlier ones' neighbours): each step's agents, lists and velocities.
+            let fly = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let mut step = FleetStep::default();
+                let mut agents = start.clone();
+                let mut out = vec![[0.0; 3]; agents.len()];
+                let mut record = vec![];
+                for _ in 0..5 {
+                    let preferred: Vec<V3> = agents.iter().map(|a| unit(scale(a.position, -1.0))).collect();
+                    pool.install(|| step.new_velocities(&agents, &preferred, &params, &mut out));
+                    let lists: Vec<Vec<usize>> = (0..agents.len()).map(|i| step.neighbours(i).to_vec()).collect();
+                    record.push((agents.clone(), preferred, lists, out.clone()));
+                    for (a, v) in agents.iter_mut().zip(&out) {
+                        a.velocity = *v;
+                        a.position = add(a.position, scale(*v, params.dt));
+                    }
+                }
+                record
+            };
+            let one = fly(1);
+            assert_eq!(one, fly(3));
+            for (agents, preferred, lists, out) in &one {
+                let positions: Vec<V3> = agents.iter().map(|a| a.position).collect();
+                assert_eq!(lists, &neighbours(&positions, 6.0, 10));
+                for (i, a) in agents.iter().enumerate() {
+                    let others: Vec<Agent> = lists[i].iter().map(|&j| agents[j]).collect();
+                    let v = match max_dv {
+                        None => new_velocity(a, &others, preferred[i], 1.5, 5.0, 0.1),
+                        Some(dv) => new_velocity_reachable(a, &others, preferred[i], 1.5, 5.0, 0.1, dv),
+                    };
+                    assert_eq!(out[i], v);
+                }
+            }
         }
     }
 }
