@@ -639,14 +639,27 @@ fn verify_skyc(
     };
     let t = Instant::now();
     let checked = crate::skyc::check::check(&show, &model, o);
-    let faults = crate::skyc::check::faults(&show, &checked);
+    let simulated = crate::skyc::check::simulate(&show, &model, &checked);
+    let mut faults = crate::skyc::check::faults(&show, &checked);
+    faults.extend(crate::skyc::check::sim_faults(&show, &simulated));
     let failed = !faults.is_empty();
     for f in faults {
         print_plain(g, f);
     }
     if let Some(p) = report_path {
-        let mut text = serde_json::to_string_pretty(&crate::skyc::check::report(&name, &show, vehicle, &checked))
-            .unwrap_or_default();
+        let mut r = crate::skyc::check::report(&name, &show, vehicle, &checked);
+        let th = &simulated.thresholds;
+        r["simulation"] = serde_json::json!({
+            "passed": crate::sim::passes(&simulated.nominal, th),
+            "nominal": crate::sim::run_json(&simulated.nominal, th),
+            "disturbed": crate::sim::run_json(&simulated.disturbed, th),
+            "thresholds": {
+                "tracking_p99_m": th.tracking_p99,
+                "synchrony_p99_m": th.synchrony_p99,
+                "min_separation_m": th.min_separation,
+            },
+        });
+        let mut text = serde_json::to_string_pretty(&r).unwrap_or_default();
         text.push('\n');
         let ok = if p == Path::new("-") {
             std::io::stdout().write_all(text.as_bytes()).is_ok()
@@ -665,11 +678,12 @@ fn verify_skyc(
     say(
         g,
         &format!(
-            "{}: {} drones, {} violations, closest approach {closest} (limit {} m)",
+            "{}: {} drones, {} violations, closest approach {closest} (limit {} m); simulated, tracking error p99 {:.3} m",
             name,
             show.drones.len(),
             checked.verification.violations.len(),
-            checked.limits.separation
+            checked.limits.separation,
+            simulated.nominal.tracking.p99
         ),
     );
     if g.verbose {

@@ -637,6 +637,21 @@ pub struct Simulation {
     pub thresholds: SimThresholds,
 }
 
+impl Default for Simulation {
+    /// The defaults of a show that sets none.
+    fn default() -> Simulation {
+        Simulation {
+            step: 0.01,
+            control_rate: 20.0,
+            horizon: 2.0,
+            gains: Gains::default(),
+            seed: 1,
+            disturbances: Disturbances::none(),
+            thresholds: SimThresholds { max_tracking_p99: None, max_synchrony_p99: None },
+        }
+    }
+}
+
 /// Output settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OutputSettings {

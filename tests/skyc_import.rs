@@ -116,6 +116,11 @@ fn skybrushs_fixture_fails_on_its_velocity_jumps() {
     }
     let got = v["min_separation_m"]["value"].as_f64().unwrap();
     assert!(got <= dense + 1e-9 && got >= dense - 1e-3, "{got} vs dense {dense}");
+    // It is flown too: nominal and default disturbances.
+    let sim = &r["simulation"];
+    assert!(sim["nominal"]["tracking_error_m"]["p99"]["value"].as_f64().unwrap() > 0.0);
+    assert_eq!(sim["disturbed"]["disturbances"]["default"], true);
+    assert_eq!(sim["nominal"]["vehicles"].as_array().unwrap().len(), 3);
     // No validation settings: the limits are the vehicle model's.
     assert_eq!(r["limits"]["from"]["max_speed_xy"], "vehicle");
     assert_eq!(r["vehicle_model"], "show_drone");
@@ -165,6 +170,9 @@ fn a_compiled_show_round_trips_through_skyc() {
     assert_eq!(code, Some(0), "{err}");
     assert_eq!(r["limits"]["from"]["min_distance"], "file");
     assert_eq!(r["verification"]["passed"], true);
+    // Flown from the file, it tracks as the build's own simulation does.
+    let p99 = r["simulation"]["nominal"]["tracking_error_m"]["p99"]["value"].as_f64().unwrap();
+    assert!(p99 < 0.1, "{p99}");
 }
 
 fn skyc_with(entries: &[(&str, &str)]) -> tempfile::NamedTempFile {

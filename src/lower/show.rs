@@ -9,8 +9,8 @@ use super::types::{Ty, check, fmt_num};
 use super::value::{LayoutVal, Value};
 use super::vehicle::lower_vehicle;
 use crate::ir::{
-    self, Disturbances, Failure, FailureMode, Fence, Gains, GeoOrigin, Layout, LayoutKind, OutputSettings, Sampling,
-    ShowSpans, SimThresholds, Simulation, Site, SplineSettings, Turbulence, Viewpoint,
+    self, Failure, FailureMode, Fence, Gains, GeoOrigin, Layout, LayoutKind, OutputSettings, Sampling, ShowSpans,
+    Simulation, Site, SplineSettings, Turbulence, Viewpoint,
 };
 use crate::source::Span;
 use crate::syntax::ast::{self, Stmt};
@@ -548,15 +548,7 @@ fn output(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> OutputSettings {
 }
 
 fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Simulation {
-    let mut s = Simulation {
-        step: 0.01,
-        control_rate: 20.0,
-        horizon: 2.0,
-        gains: Gains::default(),
-        seed: 1,
-        disturbances: Disturbances::none(),
-        thresholds: SimThresholds { max_tracking_p99: None, max_synchrony_p99: None },
-    };
+    let mut s = Simulation::default();
     let Some(b) = block else { return s };
     let p = Props::new(
         ev,

@@ -53,6 +53,40 @@ impl Path {
         }
     }
 
+    /// Pieces (on one time axis, in order) sampled every `dt` from 0 to
+    /// `end`: before the first piece the trajectory waits at its start,
+    /// after the last at its end.
+    #[must_use]
+    pub fn of_pieces(pieces: &[crate::verify::bezier::Piece], dt: f64, end: f64) -> Path {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = (end / dt).ceil() as usize + 1;
+        let mut p = Path { dt, x: Vec::with_capacity(n), v: Vec::with_capacity(n), a: Vec::with_capacity(n) };
+        let (Some(first), Some(last)) = (pieces.first(), pieces.last()) else {
+            return Path { dt, x: vec![[0.0; 3]], v: vec![[0.0; 3]], a: vec![[0.0; 3]] };
+        };
+        for k in 0..n {
+            #[allow(clippy::cast_precision_loss)]
+            let t = (k as f64 * dt).min(end);
+            if t <= first.t0 {
+                p.x.push(first.ctrl[0]);
+                p.v.push([0.0; 3]);
+                p.a.push([0.0; 3]);
+            } else if t >= last.t1 {
+                p.x.push(last.ctrl[3]);
+                p.v.push([0.0; 3]);
+                p.a.push([0.0; 3]);
+            } else {
+                let i = pieces.partition_point(|q| q.t1 < t).min(pieces.len() - 1);
+                let q = &pieces[i];
+                let u = ((t - q.t0) / (q.t1 - q.t0).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                p.x.push(q.at(u));
+                p.v.push(q.velocity(u));
+                p.a.push(q.acceleration(u));
+            }
+        }
+        p
+    }
+
     /// The waypoint index at time `t` (clamped).
     #[must_use]
     pub fn index(&self, t: f64) -> usize {

@@ -280,13 +280,17 @@ pub struct Thresholds {
 /// they touch.
 #[must_use]
 pub fn thresholds(show: &ir::Show) -> Thresholds {
-    let v = &show.fleet.vehicle;
+    thresholds_of(&show.fleet.vehicle, &show.simulation.thresholds)
+}
+
+/// The thresholds for vehicle type `v` with the settings `t`.
+#[must_use]
+pub fn thresholds_of(v: &ir::Vehicle, t: &ir::SimThresholds) -> Thresholds {
     let body = match v.separation {
         ir::SeparationModel::Cylinder => 2.0 * v.radius,
         ir::SeparationModel::Ellipsoid { horizontal, .. } => 2.0 * horizontal,
     };
     let half = v.min_separation / 2.0;
-    let t = &show.simulation.thresholds;
     Thresholds {
         tracking_p99: t.max_tracking_p99.unwrap_or(half),
         synchrony_p99: t.max_synchrony_p99.unwrap_or(half),
@@ -618,6 +622,16 @@ fn snapshot_times(show: &ir::Show, plan: &Plan) -> Vec<(f64, f64)> {
     pick.into_iter().map(|k| (plan.show_start() + kfs[k].time, kfs[k].time)).collect()
 }
 
+/// Whether a run keeps its thresholds (a run under the default
+/// disturbances always does: it is for information).
+#[must_use]
+pub fn passes(r: &Run, th: &Thresholds) -> bool {
+    r.default_disturbances
+        || r.tracking.p99 <= th.tracking_p99
+            && r.synchrony.p99 <= th.synchrony_p99
+            && r.closest.as_ref().is_none_or(|c| c.distance >= th.min_separation)
+}
+
 /// Runs both flights and checks them against the thresholds.
 #[must_use]
 pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines) -> Outcome {
@@ -747,7 +761,9 @@ fn stats_json(s: &Stats, limit: Option<f64>) -> Value {
     })
 }
 
-fn run_json(r: &Run, th: &Thresholds) -> Value {
+/// One run's part of the report (`simulation.nominal`, `.disturbed`).
+#[must_use]
+pub fn run_json(r: &Run, th: &Thresholds) -> Value {
     let d = &r.disturbances;
     let turb = match d.turbulence {
         Turbulence::None => "none",

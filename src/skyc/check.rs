@@ -253,3 +253,76 @@ pub fn report(file: &str, show: &Show, vehicle: &str, c: &Checked) -> Value {
         },
     })
 }
+
+/// The simulation of an imported show: both runs (nominal, and the default
+/// disturbances), with the vehicle model given the limits the check used.
+#[derive(Clone, Debug)]
+pub struct Simulated {
+    /// No disturbance.
+    pub nominal: crate::sim::Run,
+    /// The default disturbances (for information).
+    pub disturbed: crate::sim::Run,
+    /// The thresholds.
+    pub thresholds: crate::sim::Thresholds,
+}
+
+/// Flies the imported show: the vehicle model `v` with the check's limits,
+/// the default simulation settings.
+#[must_use]
+pub fn simulate(show: &Show, v: &ir::Vehicle, c: &Checked) -> Simulated {
+    let mut veh = v.clone();
+    veh.max_speed = c.limits.speed;
+    veh.max_horizontal_speed = c.limits.horizontal_speed;
+    veh.max_accel = c.limits.accel;
+    veh.max_vertical_accel = c.limits.vertical_accel;
+    veh.min_separation = c.limits.separation;
+    let sim = ir::Simulation::default();
+    let end = show.drones.iter().filter_map(|d| d.pieces.last().map(|p| p.t1)).fold(0.0, f64::max);
+    let ctrl = 1.0 / sim.control_rate;
+    let setup = crate::sim::Setup { sim: &sim, vehicle: &veh, ground: v.height + v.margin, end, snapshots: vec![] };
+    let paths = |_: ()| -> Vec<crate::sim::follow::Path> {
+        show.drones.iter().map(|d| crate::sim::follow::Path::of_pieces(&d.pieces, ctrl, end)).collect()
+    };
+    let nominal = crate::sim::fly_paths(&setup, paths(()), &ir::Disturbances::none(), false);
+    let (d, default) = crate::sim::disturbed_conditions(&sim.disturbances);
+    let disturbed = crate::sim::fly_paths(&setup, paths(()), &d, default);
+    Simulated { nominal, disturbed, thresholds: crate::sim::thresholds_of(&veh, &sim.thresholds) }
+}
+
+/// The simulation's faults: the nominal run's thresholds broken.
+#[must_use]
+pub fn sim_faults(show: &Show, s: &Simulated) -> Vec<Fault> {
+    let name = |i: usize| show.drones.get(i).map_or_else(|| format!("drone {i}"), |d| d.name.clone());
+    let (r, th) = (&s.nominal, &s.thresholds);
+    let mut out = vec![];
+    if r.tracking.p99 > th.tracking_p99 {
+        out.push(Fault {
+            code: "showc::sim::tracking",
+            message: format!(
+                "in simulation the drones stray {:.3} m from their trajectories (p99; worst {:.3} m, {} at {:.1} s), more than half the separation ({:.3} m)",
+                r.tracking.p99,
+                r.tracking.max,
+                name(r.tracking.vehicle),
+                r.tracking.t_s,
+                th.tracking_p99
+            ),
+            help: "the trajectories ask more than the vehicle model can follow: smooth them, or slow them down".into(),
+        });
+    }
+    if let Some(c) = &r.closest
+        && c.distance < th.min_separation
+    {
+        out.push(Fault {
+            code: "showc::sim::separation",
+            message: format!(
+                "in simulation {} and {} come {:.3} m apart at {:.1} s: their bodies touch",
+                name(c.vehicles[0]),
+                name(c.vehicles[1]),
+                c.distance,
+                c.t_s
+            ),
+            help: "give the drones more room where they pass".into(),
+        });
+    }
+    out
+}
