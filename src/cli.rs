@@ -510,7 +510,10 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
             "goals" => ("goals.json", passes.goals.as_ref().map(crate::goals::to_json)),
             "assignment" => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
             "splines" => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
-            "report" => ("report.json", Some(Ok(report::report_json(&c, &passes)))),
+            "report" => {
+                outputs.add("report.html", crate::html::report_html(&c, &passes).into_bytes());
+                ("report.json", Some(Ok(report::report_json(&c, &passes))))
+            }
             "tables" => {
                 if let (Some(plan), Some(sp)) = (passes.plan.as_ref(), passes.splines.as_ref()) {
                     let rate = ir.output.table_rate;

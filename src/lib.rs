@@ -13,6 +13,7 @@ pub mod diag;
 pub mod driver;
 pub mod geom;
 pub mod goals;
+pub mod html;
 pub mod ir;
 pub mod lower;
 pub mod output;
