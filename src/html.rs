@@ -102,19 +102,7 @@ pub fn report_html(c: &Compiled, passes: &Passes) -> String {
 
 /// Text escaped for HTML (element content and quoted attributes).
 fn esc(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for ch in s.chars() {
-        match ch {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&#39;"),
-            c if (c as u32) < 0x20 && c != '\n' && c != '\t' => {}
-            c => o.push(c),
-        }
-    }
-    o
+    crate::report::xml_escape(s)
 }
 
 /// `x` with `d` decimals ("—" when not finite; no "-0").
@@ -1220,7 +1208,7 @@ mod tests {
 
     #[test]
     fn escapes_and_numbers() {
-        assert_eq!(esc("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&#39;");
+        assert_eq!(esc("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&apos;");
         assert_eq!(num(-0.0001, 2), "0.00");
         assert_eq!(num(1.23456, 3), "1.235");
         assert_eq!(num(f64::NAN, 3), "—");

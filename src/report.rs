@@ -136,7 +136,9 @@ pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
     s
 }
 
-fn xml_escape(s: &str) -> String {
+/// Text escaped for XML and HTML (element content and quoted attributes).
+#[must_use]
+pub fn xml_escape(s: &str) -> String {
     let mut o = String::with_capacity(s.len());
     for ch in s.chars() {
         match ch {

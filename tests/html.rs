@@ -148,7 +148,7 @@ fn text_from_the_show_is_escaped() {
     let passes = showc::driver::run_passes(&mut c, "assign");
     let h = showc::html::report_html(&c, &passes);
     assert!(!h.contains("<b>Tom"), "unescaped title");
-    assert!(h.contains("&lt;b&gt;Tom &amp; &#39;Jerry&#39;&lt;/b&gt;"));
+    assert!(h.contains("&lt;b&gt;Tom &amp; &apos;Jerry&apos;&lt;/b&gt;"));
     assert!(h.contains("No trajectories"));
     assert!(h.contains("Not verified"));
     // The audience's view falls back to the plan's frames.

@@ -93,12 +93,7 @@ pub fn disturbed_conditions(d: &Disturbances) -> (Disturbances, bool) {
 #[must_use]
 pub fn avoidance_volume(v: &ir::Vehicle) -> (f64, f64) {
     let s = v.min_separation;
-    let (c, d) = match v.separation {
-        ir::SeparationModel::Cylinder => (2.0 * v.radius + v.margin, v.height + v.margin),
-        ir::SeparationModel::Ellipsoid { horizontal, vertical } => {
-            (2.0 * horizontal + v.margin, 2.0 * vertical + v.margin)
-        }
-    };
+    let (c, d) = crate::verify::model_of(v).sizes();
     (c.max(s), d.max(s))
 }
 

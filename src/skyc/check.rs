@@ -9,7 +9,7 @@ use thiserror::Error;
 
 use super::import::Show;
 use crate::ir;
-use crate::verify::fleet::{self, Check, Figure, Limits, Model, Trajectory, Verification};
+use crate::verify::fleet::{self, Check, Figure, Limits, Trajectory, Verification};
 
 /// Limits given on the command line (each replaces the file's).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -71,25 +71,8 @@ pub fn check(show: &Show, v: &ir::Vehicle, o: &Overrides) -> Checked {
     let vertical_accel = pick("max_accel_z", o.max_accel, val.max_acceleration_z, v.max_vertical_accel);
     let max_altitude = pick("max_altitude", o.max_altitude, val.max_altitude, 120.0);
     let min_nav_altitude = pick("min_nav_altitude", None, val.min_nav_altitude, 0.0);
-    let model = match v.separation {
-        ir::SeparationModel::Cylinder => Model::Cylinder { xy: 2.0 * v.radius + v.margin, z: v.height + v.margin },
-        ir::SeparationModel::Ellipsoid { horizontal, vertical } => {
-            Model::Ellipsoid { xy: 2.0 * horizontal + v.margin, z: 2.0 * vertical + v.margin }
-        }
-    };
-    let fences = show
-        .fences
-        .iter()
-        .map(|f| {
-            let n = f.len();
-            let area: f64 = (0..n).map(|i| f[i][0] * f[(i + 1) % n][1] - f[(i + 1) % n][0] * f[i][1]).sum();
-            let mut p = f.clone();
-            if area < 0.0 {
-                p.reverse();
-            }
-            p
-        })
-        .collect();
+    let model = crate::verify::model_of(v);
+    let fences = show.fences.iter().map(|f| crate::verify::counter_clockwise(f)).collect();
     let limits = Limits {
         // The fastest a drone may go within its axis limits.
         speed: horizontal.hypot(climb.max(descent)),

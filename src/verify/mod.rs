@@ -158,36 +158,40 @@ pub struct Outcome {
     pub seconds: f64,
 }
 
-/// The show's limits, as the verifier reads them.
+/// The clearance model of a vehicle type: its volume plus margin.
 #[must_use]
-pub fn limits(show: &ir::Show) -> Limits {
-    let v = &show.fleet.vehicle;
-    let model = match v.separation {
+pub fn model_of(v: &ir::Vehicle) -> Model {
+    match v.separation {
         ir::SeparationModel::Cylinder => Model::Cylinder { xy: 2.0 * v.radius + v.margin, z: v.height + v.margin },
         ir::SeparationModel::Ellipsoid { horizontal, vertical } => {
             Model::Ellipsoid { xy: 2.0 * horizontal + v.margin, z: 2.0 * vertical + v.margin }
         }
-    };
-    let fences = show
-        .site
-        .geofence
-        .iter()
-        .map(|f| {
-            // Counter-clockwise, whichever way it was written.
-            let n = f.points.len();
-            let area: f64 = (0..n)
-                .map(|i| {
-                    let (a, b) = (f.points[i], f.points[(i + 1) % n]);
-                    a[0] * b[1] - b[0] * a[1]
-                })
-                .sum();
-            let mut p = f.points.clone();
-            if area < 0.0 {
-                p.reverse();
-            }
-            p
+    }
+}
+
+/// A polygon's corners counter-clockwise, whichever way they were written.
+#[must_use]
+pub fn counter_clockwise(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let n = points.len();
+    let area: f64 = (0..n)
+        .map(|i| {
+            let (a, b) = (points[i], points[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
         })
-        .collect();
+        .sum();
+    let mut p = points.to_vec();
+    if area < 0.0 {
+        p.reverse();
+    }
+    p
+}
+
+/// The show's limits, as the verifier reads them.
+#[must_use]
+pub fn limits(show: &ir::Show) -> Limits {
+    let v = &show.fleet.vehicle;
+    let model = model_of(v);
+    let fences = show.site.geofence.iter().map(|f| counter_clockwise(&f.points)).collect();
     Limits {
         speed: v.max_speed,
         horizontal_speed: v.max_horizontal_speed,
