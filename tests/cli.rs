@@ -1021,3 +1021,42 @@ fn quiet_prints_nothing_on_success() {
     let out = sb.showc().args(["build", "good.show", "--emit", "ir", "-o", "o2"]).run();
     assert!(out.stderr.contains("wrote"), "{}", out.stderr);
 }
+
+#[test]
+fn a_build_killed_part_way_leaves_the_previous_outputs_whole() {
+    // A complete build of one show, then builds of another into the same
+    // folder killed after various delays: whenever the kill lands, the
+    // folder is either the first build, untouched, or the second, complete
+    // — every file its manifest lists, with its hash, and nothing else.
+    let sb = Sandbox::new();
+    sb.file("good.show", GOOD);
+    let other = root().join("shows/examples/logo_text.show");
+    sb.showc().args(["build", "good.show", "-o", "out"]).run().code(0);
+    let consistent = |t: &BTreeMap<String, Vec<u8>>| -> Option<String> {
+        let m: Value = serde_json::from_slice(t.get("manifest.json")?).ok()?;
+        let listed = m["files"].as_object()?;
+        let mut names: Vec<&str> =
+            t.keys().map(String::as_str).filter(|n| *n != "manifest.json" && *n != "timings.json").collect();
+        names.sort_unstable();
+        let mut want: Vec<&str> = listed.keys().map(String::as_str).collect();
+        want.sort_unstable();
+        (names == want && listed.iter().all(|(n, h)| h.as_str() == Some(sha256_hex(&t[n.as_str()]).as_str())))
+            .then(|| m["files"].to_string())
+    };
+    let first = consistent(&tree(&sb.join("out"))).expect("the first build is whole");
+    for delay_ms in [5, 40, 150, 400, 900, 1600] {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+            .args(["build", other.to_str().unwrap(), "-o", "out", "-q"])
+            .current_dir(sb.path())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        assert!(consistent(&tree(&sb.join("out"))).is_some(), "half-written after {delay_ms} ms");
+    }
+    // Left to finish, the second build replaces the first whole.
+    sb.showc().args(["build", other.to_str().unwrap(), "-o", "out", "-q"]).run().code(0);
+    let last = consistent(&tree(&sb.join("out"))).expect("the second build is whole");
+    assert_ne!(last, first);
+}
