@@ -489,7 +489,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     // As far as the last item needs (and no further).
     let through =
         emit.iter().map(|i| stage_of(i)).max_by_key(|s| driver::STAGES.iter().position(|x| x == s)).unwrap_or("lower");
-    let passes = driver::run_passes(&mut c, through);
+    let passes = run_with_progress(g, &mut c, through);
     print_diags(g, &c);
     timings(g, &c);
     let Some(ir) = c.ir.as_ref() else {
@@ -589,6 +589,25 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     written.push("timings.json".into());
     say(g, &format!("wrote {} to {}", written.join(", "), dir.display()));
     exit_code(&c)
+}
+
+/// Runs the passes with a spinner naming the stage on stderr — only on a
+/// terminal, in the human format and without `--quiet` (so CI logs and
+/// JSON output stay clean).
+fn run_with_progress(g: &Global, c: &mut Compiled, through: &str) -> driver::Passes {
+    let show = !g.quiet && g.format == OutFormat::Human && std::io::stderr().is_terminal();
+    if !show {
+        return driver::run_passes(c, through);
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    let passes = driver::run_passes_observed(c, through, &mut |stage| bar.set_message(stage));
+    bar.finish_and_clear();
+    passes
 }
 
 /// 2 when the input is not understood, 1 when the show cannot be flown.
@@ -708,7 +727,7 @@ fn check(
         print_plain(g, e);
         return EXIT_INPUT;
     }
-    let passes = driver::run_passes(&mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
+    let passes = run_with_progress(g, &mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
     print_diags(g, &c);
     timings(g, &c);
     let code = exit_code(&c);

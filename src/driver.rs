@@ -121,6 +121,12 @@ fn stage_index(stage: &str) -> usize {
 /// stage of [`STAGES`]); their diagnostics and timings go into `c`. Nothing
 /// runs when the front end reported errors.
 pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
+    run_passes_observed(c, through, &mut |_| {})
+}
+
+/// [`run_passes`], telling `observe` each stage as it starts (for a
+/// progress display).
+pub fn run_passes_observed(c: &mut Compiled, through: &str, observe: &mut dyn FnMut(&'static str)) -> Passes {
     let mut out = Passes::default();
     let Some(ir) = c.ir.as_ref() else { return out };
     if c.diags.has_errors() {
@@ -128,6 +134,7 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
     }
     let last = stage_index(through);
     if last >= stage_index("goals") {
+        observe("goals and viewpoint");
         let o = crate::goals::generate(ir);
         c.timings.push(("goals", o.goals_seconds));
         c.timings.push(("viewpoint", o.viewpoint_seconds));
@@ -138,6 +145,7 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
     }
     if last >= stage_index("assign") {
         if let Some(goals) = out.goals.as_ref() {
+            observe("assign");
             let o = crate::assign::plan(ir, goals);
             c.timings.push(("assign", o.seconds));
             // Goals that already break the separation (an error of the
@@ -153,6 +161,7 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
     }
     if last >= stage_index("spline") {
         if let Some(plan) = out.plan.as_ref() {
+            observe("spline");
             let o = crate::spline::solve(ir, plan);
             c.timings.push(("spline", o.seconds));
             for d in o.diagnostics {
@@ -171,6 +180,7 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
         // reported where they are made, not again at every instant.
         let failed = splines.vehicles.iter().any(|v| v.status == crate::spline::Status::Failed);
         if !failed && !c.diags.has_flight_errors() {
+            observe("verify");
             let o = crate::verify::run(ir, plan, splines);
             c.timings.push(("verify", o.seconds));
             for d in o.diagnostics {
@@ -188,6 +198,7 @@ pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
         && out.verified.is_some()
         && let (Some(plan), Some(splines)) = (out.plan.as_ref(), out.splines.as_ref())
     {
+        observe("simulate");
         let o = crate::sim::run(ir, plan, splines);
         c.timings.push(("simulate", o.seconds));
         for d in &o.diagnostics {

@@ -1060,3 +1060,24 @@ fn a_build_killed_part_way_leaves_the_previous_outputs_whole() {
     let last = consistent(&tree(&sb.join("out"))).expect("the second build is whole");
     assert_ne!(last, first);
 }
+
+#[test]
+fn a_spinner_names_the_stage_on_a_terminal_only() {
+    let show = root().join("shows/paper/fig5_sphere_square.show");
+    // Not a terminal (a CI log): no spinner, no escape codes.
+    let out = Command::new(env!("CARGO_BIN_EXE_showc")).args(["check", show.to_str().unwrap()]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains('\u{1b}') && !err.contains("simulate 0s"), "{err}");
+    // On a pseudo-terminal (util-linux `script`, where there is one), the
+    // stages are named as they run, and --quiet silences them.
+    if Path::new("/usr/bin/script").exists() {
+        let run = |extra: &str| {
+            let cmd = format!("{} check {} {extra}", env!("CARGO_BIN_EXE_showc"), show.to_str().unwrap());
+            let o = Command::new("/usr/bin/script").args(["-qec", &cmd, "/dev/null"]).output().unwrap();
+            String::from_utf8_lossy(&o.stdout).into_owned()
+        };
+        let shown = run("");
+        assert!(shown.contains("spline") && shown.contains("simulate"), "{shown}");
+        assert!(!run("--quiet").contains("simulate"));
+    }
+}
