@@ -750,7 +750,7 @@ fn check(
         }
     }
     if let Some(p) = junit {
-        if !write(p, report::junit(&c, file)) {
+        if !write(p, report::junit(&c, &passes, file)) {
             return EXIT_INPUT;
         }
     }

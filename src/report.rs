@@ -154,38 +154,74 @@ pub fn xml_escape(s: &str) -> String {
     o
 }
 
-/// JUnit XML: one test case per check that ran, failures with the
-/// diagnostics' messages.
+/// The checks of a show as JUnit test cases: a name, the code prefix of
+/// the errors that fail it, and the stage whose running makes it a test
+/// (before then it is skipped). The first, the front end, takes every
+/// error no later check claims.
+const JUNIT_CHECKS: &[(&str, &str, &str)] = &[
+    ("the show is understood (syntax, names, units, types, timeline)", "", "lower"),
+    ("the shapes fit their vehicles (goals)", "showc::goals::", "goals"),
+    ("the assignment of vehicles to goals", "showc::assign::", "assign"),
+    ("the trajectories keep the speed and acceleration limits (spline QP)", "showc::spline::", "spline"),
+    ("separation and clearance at every instant", "showc::verify::separation", "verify"),
+    ("speed limits at every instant", "showc::verify::speed", "verify"),
+    ("acceleration limits at every instant", "showc::verify::acceleration", "verify"),
+    ("altitude limits at every instant", "showc::verify::altitude", "verify"),
+    ("vertical moves below the navigation altitude", "showc::verify::nav_altitude", "verify"),
+    ("inside the geofences at every instant", "showc::verify::geofence", "verify"),
+    ("simulation: tracking error", "showc::sim::tracking", "simulate"),
+    ("simulation: synchrony error", "showc::sim::synchrony", "simulate"),
+    ("simulation: no two vehicles touch", "showc::sim::separation", "simulate"),
+];
+
+/// JUnit XML: one test case per check, failed by the errors of its code
+/// (with their messages and places), skipped when its stage did not run.
 #[must_use]
-pub fn junit(c: &Compiled, file: &Path) -> String {
-    let errors: Vec<String> = c
-        .diags
-        .iter()
-        .filter(|d| matches!(d.severity(), None | Some(Severity::Error)))
-        .map(|d| {
-            let loc = primary_span(d.as_ref()).and_then(|s| c.sources.locate(s));
-            let at = loc.map(|l| format!("{}:{}:{}: ", l.file, l.line, l.column)).unwrap_or_default();
-            format!("{at}{} [{}]", d, d.code().map(|x| x.to_string()).unwrap_or_default())
-        })
-        .collect();
-    // The front end is one check: the show is understood.
-    let cases = [("the show is understood (syntax, names, units, types, timeline)", errors)];
-    let failures = cases.iter().filter(|(_, e)| !e.is_empty()).count();
+pub fn junit(c: &Compiled, passes: &driver::Passes, file: &Path) -> String {
+    let ran = |stage: &str| match stage {
+        "lower" => true,
+        "goals" => passes.goals.is_some(),
+        "assign" => passes.plan.is_some(),
+        "spline" => passes.splines.is_some(),
+        "verify" => passes.verified.is_some(),
+        _ => passes.simulated.is_some(),
+    };
+    let mut cases: Vec<(&str, Vec<String>, bool)> =
+        JUNIT_CHECKS.iter().map(|(n, _, st)| (*n, vec![], ran(st))).collect();
+    for d in c.diags.iter().filter(|d| matches!(d.severity(), None | Some(Severity::Error))) {
+        let code = d.code().map(|x| x.to_string()).unwrap_or_default();
+        let loc = primary_span(d.as_ref()).and_then(|s| c.sources.locate(s));
+        let at = loc.map(|l| format!("{}:{}:{}: ", l.file, l.line, l.column)).unwrap_or_default();
+        let k = JUNIT_CHECKS.iter().skip(1).position(|(_, p, _)| code.starts_with(p)).map_or(0, |k| k + 1);
+        cases[k].1.push(format!("{at}{d} [{code}]"));
+        // A check with an error ran, whatever the passes kept.
+        cases[k].2 = true;
+    }
+    let failures = cases.iter().filter(|(_, e, _)| !e.is_empty()).count();
+    let skipped = cases.iter().filter(|(_, _, r)| !r).count();
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let suite = xml_escape(&file.to_string_lossy());
-    let _ = writeln!(s, "<testsuites tests=\"{}\" failures=\"{failures}\">", cases.len());
-    let _ = writeln!(s, "  <testsuite name=\"{suite}\" tests=\"{}\" failures=\"{failures}\">", cases.len());
-    for (name, errs) in &cases {
+    let _ = writeln!(s, "<testsuites tests=\"{}\" failures=\"{failures}\" skipped=\"{skipped}\">", cases.len());
+    let _ = writeln!(
+        s,
+        "  <testsuite name=\"{suite}\" tests=\"{}\" failures=\"{failures}\" skipped=\"{skipped}\">",
+        cases.len()
+    );
+    for (name, errs, ran) in &cases {
         let _ = write!(s, "    <testcase classname=\"showc.check\" name=\"{}\"", xml_escape(name));
-        if errs.is_empty() {
-            s.push_str("/>\n");
-        } else {
+        if !errs.is_empty() {
             let _ = writeln!(
                 s,
                 ">\n      <failure message=\"{} error(s)\">{}</failure>\n    </testcase>",
                 errs.len(),
                 xml_escape(&errs.join("\n"))
             );
+        } else if !ran {
+            s.push_str(
+                ">\n      <skipped message=\"an earlier check failed, or the stage was not run\"/>\n    </testcase>\n",
+            );
+        } else {
+            s.push_str("/>\n");
         }
     }
     s.push_str("  </testsuite>\n</testsuites>\n");

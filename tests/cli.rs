@@ -897,8 +897,13 @@ fn check_writes_the_report_junit_and_sarif() {
         assert_eq!(els[0].0, "testsuites");
         let cases: Vec<_> = els.iter().filter(|e| e.0 == "testcase").collect();
         let failures: Vec<_> = els.iter().filter(|e| e.0 == "failure").collect();
-        assert!(!cases.is_empty());
+        // One case per check, whether or not its stage ran.
+        assert_eq!(cases.len(), 13, "{x}");
         assert_eq!(els[0].1["tests"], cases.len().to_string());
+        let skipped = els.iter().filter(|e| e.0 == "skipped").count();
+        assert_eq!(els[0].1["skipped"], skipped.to_string());
+        // A show not understood skips every later check; a good one runs them all.
+        assert_eq!(skipped, if ok { 0 } else { 12 }, "{x}");
         assert_eq!(els[0].1["failures"], failures.len().to_string());
         assert_eq!(failures.is_empty(), ok, "{x}");
         if !ok {
