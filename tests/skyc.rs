@@ -179,3 +179,67 @@ fn skybrushs_own_light_programs_decode() {
         assert!(played.keys.windows(2).all(|w| w[1].0 >= w[0].0));
     }
 }
+
+#[test]
+fn a_fleet_above_skybrushs_limit_is_split_into_files_of_at_most_5000() {
+    use showc::assign::{Plan, Track};
+    use showc::spline::{Spline, Splines, Status, VehicleSpline};
+    // 5001 vehicles, each holding still at its own place for 10 s: the
+    // export gives two files, of 5000 and 1 drones, numbers kept.
+    let mut c = driver::compile_file(&root().join(FIG5));
+    let _ = driver::run_passes(&mut c, "lower");
+    let show = c.ir.unwrap();
+    let n = showc::skyc::MAX_DRONES + 1;
+    let at = |i: usize| [(i % 100) as f64 * 2.0, (i / 100) as f64 * 2.0, 0.0];
+    let splines = Splines {
+        period: 0.5,
+        knots: 21,
+        speed_samples: 4,
+        variables: 0,
+        constraints: 0,
+        vehicles: (0..n)
+            .map(|i| VehicleSpline {
+                spline: Spline { period: 0.5, control: vec![at(i); 23] },
+                status: Status::Solved,
+                solver_status: "Solved".into(),
+                iterations: 0,
+                solves: 1,
+                objective: 0.0,
+                fidelity_max: 0.0,
+                fidelity_mean: 0.0,
+                max_speed: 0.0,
+                max_accel: 0.0,
+                excess: vec![],
+            })
+            .collect(),
+    };
+    let plan = Plan {
+        frame_period: 0.5,
+        frames: 21,
+        show_frame0: 0,
+        show_time0: 0.0,
+        phases: vec![],
+        tracks: (0..n)
+            .map(|i| Track {
+                positions: vec![at(i); 21],
+                goals: vec![0; 21],
+                roles: vec![],
+                colours: vec![[255, 255, 255]; 21],
+                launch: at(i),
+                landing: at(i),
+            })
+            .collect(),
+        handovers: vec![],
+        pad_spacing: Some(2.0),
+    };
+    let files = showc::skyc::export(&show, &plan, &splines).unwrap();
+    let names: Vec<&str> = files.iter().map(|f| f.0.as_str()).collect();
+    assert_eq!(names, ["show.part1of2.skyc", "show.part2of2.skyc"]);
+    let counts: Vec<usize> = files
+        .iter()
+        .map(|f| json_of(&entries(&f.1), "show.json")["swarm"]["drones"].as_array().unwrap().len())
+        .collect();
+    assert_eq!(counts, [5000, 1]);
+    let second = json_of(&entries(&files[1].1), "show.json");
+    assert_eq!(second["swarm"]["drones"][0]["settings"]["name"], "drone_5000");
+}
