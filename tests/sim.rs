@@ -155,6 +155,8 @@ show "Gusty" {
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("\"code\":\"showc::sim::separation\""), "{err}");
     assert!(err.contains("\"code\":\"showc::sim::tracking\""), "{err}");
+    // The threshold is the default one, and the message says so.
+    assert!(err.contains("by default half of min_separation"), "{err}");
     let s = &r["simulation"];
     assert_eq!(s["passed"], false);
     assert_eq!(s["nominal"]["passed"], true);

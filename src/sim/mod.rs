@@ -687,47 +687,46 @@ fn place(show: &ir::Show, plan: &Plan, t: f64) -> (Span, String) {
 
 fn judge(show: &ir::Show, plan: &Plan, run: &str, r: &Run, th: &Thresholds) -> Vec<SimError> {
     let mut out = vec![];
-    let set = |s: bool| {
-        if s {
+    let errors = [
+        (
+            "showc::sim::tracking",
+            &r.tracking,
+            th.tracking_p99,
+            th.tracking_set,
+            "the vehicles stray {p99} m from their trajectories (p99",
+            "slow the moves here (longer between keyframes), lower the vehicle's max_accel for planning, or raise min_separation; the report's simulation section lists each vehicle's error",
+        ),
+        (
+            "showc::sim::synchrony",
+            &r.synchrony,
+            th.synchrony_p99,
+            th.synchrony_set,
+            "the formation deforms by {p99} m (p99 synchrony error",
+            "slow the moves here, or space the goals further apart so that avoidance is not needed",
+        ),
+    ];
+    for (code, st, limit, set, what, help) in errors {
+        if st.p99 <= limit {
+            continue;
+        }
+        let (span, label) = place(show, plan, st.t_s);
+        let from = if set {
             "set in the show's `simulation { thresholds { … } }`"
         } else {
-            "half the room the plan leaves between the bodies of its closest two vehicles"
-        }
-    };
-    if r.tracking.p99 > th.tracking_p99 {
-        let (span, label) = place(show, plan, r.tracking.t_s);
+            "by default half of min_separation"
+        };
         out.push(SimError {
-            code: "showc::sim::tracking",
+            code,
             what: format!(
-                "in the {run} simulation the vehicles stray {:.3} m from their trajectories (p99; worst {:.3} m, vehicle {} at {:.1} s), more than the {:.3} m allowed ({})",
-                r.tracking.p99,
-                r.tracking.max,
-                r.tracking.vehicle,
-                r.tracking.t_s,
-                th.tracking_p99,
-                set(th.tracking_set)
+                "in the {run} simulation {}; worst {:.3} m, vehicle {} at {:.1} s), more than the {limit:.3} m allowed ({from})",
+                what.replace("{p99}", &format!("{:.3}", st.p99)),
+                st.max,
+                st.vehicle,
+                st.t_s,
             ),
             span,
             label,
-            help: "slow the moves here (longer between keyframes), lower the vehicle's max_accel for planning, or raise min_separation; the report's simulation section lists each vehicle's error".into(),
-        });
-    }
-    if r.synchrony.p99 > th.synchrony_p99 {
-        let (span, label) = place(show, plan, r.synchrony.t_s);
-        out.push(SimError {
-            code: "showc::sim::synchrony",
-            what: format!(
-                "in the {run} simulation the formation deforms by {:.3} m (p99 synchrony error; worst {:.3} m, vehicle {} at {:.1} s), more than the {:.3} m allowed ({})",
-                r.synchrony.p99,
-                r.synchrony.max,
-                r.synchrony.vehicle,
-                r.synchrony.t_s,
-                th.synchrony_p99,
-                set(th.synchrony_set)
-            ),
-            span,
-            label,
-            help: "slow the moves here, or space the goals further apart so that avoidance is not needed".into(),
+            help: help.into(),
         });
     }
     if let Some(c) = &r.closest

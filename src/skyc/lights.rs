@@ -158,6 +158,19 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
             Ok([self.byte()?, self.byte()?, self.byte()?])
         }
     }
+    // The colour argument of a set or fade command, by its offset from
+    // the colour variant: colour, gray, black, white.
+    fn colour_of(kind: u8, r: &mut R<'_>) -> Result<[u8; 3], DecodeError> {
+        Ok(match kind {
+            0 => r.rgb()?,
+            1 => {
+                let g = r.byte()?;
+                [g, g, g]
+            }
+            2 => [0, 0, 0],
+            _ => [255, 255, 255],
+        })
+    }
     let mut r = R { b: bytes, i: 0 };
     let mut out = Decoded::default();
     let mut t: u64 = 0;
@@ -179,29 +192,13 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
             op::SLEEP => t += r.varint()?,
             op::WAIT_UNTIL => t = t.max(r.varint()?),
             op::SET_COLOR | op::SET_GRAY | op::SET_BLACK | op::SET_WHITE => {
-                let col = match c {
-                    op::SET_COLOR => r.rgb()?,
-                    op::SET_GRAY => {
-                        let g = r.byte()?;
-                        [g, g, g]
-                    }
-                    op::SET_BLACK => [0, 0, 0],
-                    _ => [255, 255, 255],
-                };
+                let col = colour_of(c - op::SET_COLOR, &mut r)?;
                 let d = r.varint()?;
                 out.keys.push((secs(t), col, false));
                 t += d;
             }
             op::FADE_TO_COLOR | op::FADE_TO_GRAY | op::FADE_TO_BLACK | op::FADE_TO_WHITE => {
-                let col = match c {
-                    op::FADE_TO_COLOR => r.rgb()?,
-                    op::FADE_TO_GRAY => {
-                        let g = r.byte()?;
-                        [g, g, g]
-                    }
-                    op::FADE_TO_BLACK => [0, 0, 0],
-                    _ => [255, 255, 255],
-                };
+                let col = colour_of(c - op::FADE_TO_COLOR, &mut r)?;
                 let d = r.varint()?;
                 // The colour in force holds until the fade starts.
                 if let Some(&(_, prev, _)) = out.keys.last() {
