@@ -37,7 +37,14 @@ fn sweep() {
                     for feed_forward in [0.0, 0.1, 0.3] {
                         let g = showc::ir::Gains { along_p, along_d, cross_p, cross_d: 0.2, feed_forward, lookahead };
                         show.simulation.gains = g.clone();
-                        let r = showc::sim::fly(&show, plan, splines, &Disturbances::none(), false);
+                        let r = showc::sim::fly(
+                            &show,
+                            plan,
+                            splines,
+                            &Disturbances::none(),
+                            false,
+                            &showc::progress::Progress::default(),
+                        );
                         rows.push((r.tracking.p99, r.tracking.mean, r.synchrony.p99, r.activations, g));
                     }
                 }
@@ -84,7 +91,7 @@ fn main() {
     for &n in sizes {
         let mut sub = splines.clone();
         sub.vehicles.truncate(n);
-        let r = showc::sim::fly(show, plan, &sub, &Disturbances::none(), false);
+        let r = showc::sim::fly(show, plan, &sub, &Disturbances::none(), false, &showc::progress::Progress::default());
         let vs = (n * r.steps) as f64;
         println!(
             "nominal   N {n:5}: {:7.2} s, {} control steps, {:.2} µs per vehicle-step, {:.1}× real time; tracking p99 {:.3} m, activations {}",
@@ -104,7 +111,7 @@ fn main() {
             position_noise: 0.02,
             failures: vec![],
         };
-        let r = showc::sim::fly(show, plan, splines, &d, false);
+        let r = showc::sim::fly(show, plan, splines, &d, false, &showc::progress::Progress::default());
         println!(
             "disturbed N {:5}: {:7.2} s ({:.1}× real time), 5 m/s wind, light turbulence, 2 cm noise; tracking p99 {:.3} m",
             splines.vehicles.len(),

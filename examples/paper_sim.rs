@@ -42,7 +42,7 @@ fn main() -> Result<(), String> {
     let (Some(plan), Some(splines), Some(_)) = (&passes.plan, &passes.splines, &passes.verified) else {
         return Err(format!("{SHOW} does not verify"));
     };
-    let run = sim::fly(show, plan, splines, &Disturbances::none(), false);
+    let run = sim::fly(show, plan, splines, &Disturbances::none(), false, &showc::progress::Progress::default());
     let start = plan.show_start();
     let tr = &run.trace;
     let t: Vec<f64> = tr.t.iter().map(|t| t - start).collect();

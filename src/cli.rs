@@ -591,21 +591,54 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     exit_code(&c)
 }
 
-/// Runs the passes with a spinner naming the stage on stderr — only on a
-/// terminal, in the human format and without `--quiet` (so CI logs and
-/// JSON output stay clean).
+/// Runs the passes with a progress bar on stderr: the stage, and for the
+/// stages that count (frames, vehicles, control steps) how far it is —
+/// only on a terminal, in the human format and without `--quiet` (so CI
+/// logs and JSON output stay clean).
 fn run_with_progress(g: &Global, c: &mut Compiled, through: &str) -> driver::Passes {
     let show = !g.quiet && g.format == OutFormat::Human && std::io::stderr().is_terminal();
     if !show {
         return driver::run_passes(c, through);
     }
+    let progress = crate::progress::Progress::default();
+    let done = std::sync::atomic::AtomicBool::new(false);
     let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-    );
+    let counted =
+        indicatif::ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> ");
+    let uncounted = indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner());
+    bar.set_style(uncounted.clone());
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
-    let passes = driver::run_passes_observed(c, through, &mut |stage| bar.set_message(stage));
+    let passes = std::thread::scope(|s| {
+        s.spawn(|| {
+            let mut was_counted = false;
+            let mut last = (String::new(), 0);
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                let (stage, n, total) = progress.snapshot();
+                let counts = total > 0;
+                // A new count (a stage, or a run of one): its own clock.
+                if (stage.as_str(), total) != (last.0.as_str(), last.1) {
+                    bar.reset();
+                    last = (stage.clone(), total);
+                }
+                if counts != was_counted {
+                    bar.set_style(if counts { counted.clone() } else { uncounted.clone() });
+                    was_counted = counts;
+                }
+                if counts {
+                    bar.set_length(total);
+                    bar.set_position(n.min(total));
+                }
+                bar.set_message(stage);
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+        });
+        let passes = driver::run_passes_observed(c, through, &progress);
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        passes
+    });
     bar.finish_and_clear();
     passes
 }

@@ -121,12 +121,12 @@ fn stage_index(stage: &str) -> usize {
 /// stage of [`STAGES`]); their diagnostics and timings go into `c`. Nothing
 /// runs when the front end reported errors.
 pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
-    run_passes_observed(c, through, &mut |_| {})
+    run_passes_observed(c, through, &crate::progress::Progress::default())
 }
 
-/// [`run_passes`], telling `observe` each stage as it starts (for a
-/// progress display).
-pub fn run_passes_observed(c: &mut Compiled, through: &str, observe: &mut dyn FnMut(&'static str)) -> Passes {
+/// [`run_passes`], telling `progress` each stage as it starts and how far
+/// it is (for a progress bar).
+pub fn run_passes_observed(c: &mut Compiled, through: &str, progress: &crate::progress::Progress) -> Passes {
     let mut out = Passes::default();
     let Some(ir) = c.ir.as_ref() else { return out };
     if c.diags.has_errors() {
@@ -134,8 +134,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: &str, observe: &mut dyn Fn
     }
     let last = stage_index(through);
     if last >= stage_index("goals") {
-        observe("goals and viewpoint");
-        let o = crate::goals::generate(ir);
+        progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
+        let o = crate::goals::generate(ir, progress);
         c.timings.push(("goals", o.goals_seconds));
         c.timings.push(("viewpoint", o.viewpoint_seconds));
         for e in o.errors {
@@ -145,7 +145,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: &str, observe: &mut dyn Fn
     }
     if last >= stage_index("assign") {
         if let Some(goals) = out.goals.as_ref() {
-            observe("assign");
+            progress.stage("assign", 0);
             let o = crate::assign::plan(ir, goals);
             c.timings.push(("assign", o.seconds));
             // Goals that already break the separation (an error of the
@@ -161,8 +161,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: &str, observe: &mut dyn Fn
     }
     if last >= stage_index("spline") {
         if let Some(plan) = out.plan.as_ref() {
-            observe("spline");
-            let o = crate::spline::solve(ir, plan);
+            progress.stage("spline (vehicles)", plan.tracks.len() as u64);
+            let o = crate::spline::solve(ir, plan, progress);
             c.timings.push(("spline", o.seconds));
             for d in o.diagnostics {
                 c.diags.push(d);
@@ -180,8 +180,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: &str, observe: &mut dyn Fn
         // reported where they are made, not again at every instant.
         let failed = splines.vehicles.iter().any(|v| v.status == crate::spline::Status::Failed);
         if !failed && !c.diags.has_flight_errors() {
-            observe("verify");
-            let o = crate::verify::run(ir, plan, splines);
+            progress.stage("verify", 0);
+            let o = crate::verify::run(ir, plan, splines, progress);
             c.timings.push(("verify", o.seconds));
             for d in o.diagnostics {
                 c.diags.push(d);
@@ -198,8 +198,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: &str, observe: &mut dyn Fn
         && out.verified.is_some()
         && let (Some(plan), Some(splines)) = (out.plan.as_ref(), out.splines.as_ref())
     {
-        observe("simulate");
-        let o = crate::sim::run(ir, plan, splines);
+        progress.stage("simulate (control steps)", 0);
+        let o = crate::sim::run(ir, plan, splines, progress);
         c.timings.push(("simulate", o.seconds));
         for d in &o.diagnostics {
             c.diags.push(d.clone());

@@ -18,6 +18,7 @@ pub mod ir;
 pub mod lower;
 pub mod output;
 pub mod plot;
+pub mod progress;
 pub mod report;
 pub mod rng;
 pub mod sim;

@@ -1067,7 +1067,7 @@ fn a_build_killed_part_way_leaves_the_previous_outputs_whole() {
 }
 
 #[test]
-fn a_spinner_names_the_stage_on_a_terminal_only() {
+fn a_progress_bar_names_the_stage_and_counts_on_a_terminal_only() {
     let show = root().join("shows/paper/fig5_sphere_square.show");
     // Not a terminal (a CI log): no spinner, no escape codes.
     let out = Command::new(env!("CARGO_BIN_EXE_showc")).args(["check", show.to_str().unwrap()]).output().unwrap();
@@ -1083,6 +1083,9 @@ fn a_spinner_names_the_stage_on_a_terminal_only() {
         };
         let shown = run("");
         assert!(shown.contains("spline") && shown.contains("simulate"), "{shown}");
+        // The simulation (a second or more) counts its control steps: a
+        // bar, and so many of the run's 801 done.
+        assert!(shown.contains("(control steps) [") && shown.contains("/801 "), "{shown}");
         assert!(!run("--quiet").contains("simulate"));
     }
 }

@@ -43,7 +43,7 @@ fn table_one_shape_of_the_result() {
 #[test]
 fn goals_move_with_a_rigidly_moving_shape() {
     let ir = ir_of("shows/paper/fig5_sphere_square.show");
-    let g = goals::generate(&ir).goals.unwrap();
+    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
     assert_eq!(g.frames.len(), ir.timeline.frames.len());
     assert_eq!(g.frames[0].start, Start::Seeded);
     // Every later frame moved with the sphere and needed at most one
@@ -68,7 +68,7 @@ fn goals_move_with_a_rigidly_moving_shape() {
 fn viewpoint_infinite_keeps_the_volumetric_goals() {
     let text = std::fs::read_to_string(root().join("shows/paper/fig1_sphere.show")).unwrap();
     let c = driver::compile_bytes("t.show", text.replace("weight 0.5", "weight inf").as_bytes(), None);
-    let g = goals::generate(c.ir.as_ref().unwrap()).goals.unwrap();
+    let g = goals::generate(c.ir.as_ref().unwrap(), &showc::progress::Progress::default()).goals.unwrap();
     let cov = &g.frames[0].coverage;
     assert_eq!(cov.cost_3d, cov.cost_3d_volumetric);
     assert_eq!(g.frames[0].viewpoint_iterations, 0);
@@ -79,7 +79,9 @@ fn same_goals_on_any_number_of_threads() {
     let ir = ir_of("shows/paper/fig7_walking_human.show");
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| goals::to_json(&goals::generate(&ir).goals.unwrap()).unwrap())
+        pool.install(|| {
+            goals::to_json(&goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap()).unwrap()
+        })
     };
     let one = run(1);
     assert_eq!(one, run(2));
@@ -158,7 +160,7 @@ fn a_mesh_that_changed_after_the_check_is_reported() {
             a.iter_mut().for_each(|a| poison(&mut a.shape));
         }
     }
-    let o = goals::generate(&ir);
+    let o = goals::generate(&ir, &showc::progress::Progress::default());
     assert!(o.goals.is_none());
     let codes: Vec<String> = o.errors.iter().map(|e| miette::Diagnostic::code(e).unwrap().to_string()).collect();
     assert_eq!(codes, vec!["showc::io::changed"]);

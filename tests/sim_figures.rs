@@ -20,7 +20,7 @@ fn flown() -> (Show, Run, f64) {
     let (plan, splines) = (passes.plan.unwrap(), passes.splines.unwrap());
     assert!(passes.verified.is_some());
     let show = c.ir.unwrap();
-    let run = sim::fly(&show, &plan, &splines, &Disturbances::none(), false);
+    let run = sim::fly(&show, &plan, &splines, &Disturbances::none(), false, &showc::progress::Progress::default());
     (show, run, plan.show_start())
 }
 

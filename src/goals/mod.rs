@@ -231,7 +231,7 @@ struct Finished {
 
 /// Runs the goals pass on a show.
 #[must_use]
-pub fn generate(show: &ir::Show) -> Outcome {
+pub fn generate(show: &ir::Show, progress: &crate::progress::Progress) -> Outcome {
     let started = std::time::Instant::now();
     let mut viewpoint_seconds = 0.0;
     let vehicle = &show.fleet.vehicle;
@@ -264,6 +264,7 @@ pub fn generate(show: &ir::Show) -> Outcome {
         out
     };
     for f in &show.timeline.frames {
+        progress.tick();
         match &f.scene {
             Scene::Actors(actors) => {
                 let n = f.vehicles;

@@ -31,6 +31,7 @@ use serde_json::{Value, json};
 
 use crate::assign::Plan;
 use crate::ir::{self, Disturbances, FailureMode, Turbulence};
+use crate::progress::Progress;
 use crate::rng::Rng;
 use crate::source::Span;
 use crate::spline::Splines;
@@ -330,7 +331,14 @@ struct Vehicle {
 /// Flies the fleet once under `dist`.
 #[must_use]
 #[allow(clippy::too_many_lines)]
-pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances, default: bool) -> Run {
+pub fn fly(
+    show: &ir::Show,
+    plan: &Plan,
+    splines: &Splines,
+    dist: &Disturbances,
+    default: bool,
+    progress: &Progress,
+) -> Run {
     #[allow(clippy::cast_precision_loss)]
     let end = splines.vehicles.iter().map(|v| v.spline.period * v.spline.segments() as f64).fold(0.0, f64::max);
     let ctrl = 1.0 / show.simulation.control_rate;
@@ -341,6 +349,7 @@ pub fn fly(show: &ir::Show, plan: &Plan, splines: &Splines, dist: &Disturbances,
         ground: crate::verify::ground_height(show),
         end,
         snapshots: snapshot_times(show, plan),
+        progress: Some(progress),
     };
     fly_paths(&setup, paths, dist, default)
 }
@@ -359,6 +368,8 @@ pub struct Setup<'a> {
     pub end: f64,
     /// The instants of figure 5, (flight time, show time).
     pub snapshots: Vec<(f64, f64)>,
+    /// Told the control steps to fly and each one flown.
+    pub progress: Option<&'a Progress>,
 }
 
 /// Flies trajectories already sampled at the control step (each a
@@ -422,7 +433,13 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
     let shows: &[(f64, f64)] = &setup.snapshots;
     let mut snapshots: Vec<Snapshot> = vec![];
     let noise = dist.position_noise;
+    if let Some(p) = setup.progress {
+        p.stage(&p.snapshot().0, steps as u64 + 1);
+    }
     for k in 0..=steps {
+        if let Some(p) = setup.progress {
+            p.tick();
+        }
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * ctrl;
         // Who is flying: a dropped vehicle leaves the show.
@@ -629,11 +646,13 @@ pub fn passes(r: &Run, th: &Thresholds) -> bool {
 
 /// Runs both flights and checks them against the thresholds.
 #[must_use]
-pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines) -> Outcome {
+pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &Progress) -> Outcome {
     let clock = Instant::now();
-    let nominal = fly(show, plan, splines, &Disturbances::none(), false);
+    progress.phase("simulate: nominal (control steps)");
+    let nominal = fly(show, plan, splines, &Disturbances::none(), false, progress);
     let (d, default) = disturbed_conditions(&show.simulation.disturbances);
-    let disturbed = fly(show, plan, splines, &d, default);
+    progress.phase("simulate: disturbed (control steps)");
+    let disturbed = fly(show, plan, splines, &d, default, progress);
     let th = thresholds(show);
     let mut diagnostics = vec![];
     diagnostics.extend(judge(show, plan, "nominal", &nominal, &th));

@@ -262,7 +262,14 @@ pub fn simulate(show: &Show, v: &ir::Vehicle, c: &Checked) -> Simulated {
     let sim = ir::Simulation::default();
     let end = show.drones.iter().filter_map(|d| d.pieces.last().map(|p| p.t1)).fold(0.0, f64::max);
     let ctrl = 1.0 / sim.control_rate;
-    let setup = crate::sim::Setup { sim: &sim, vehicle: &veh, ground: v.height + v.margin, end, snapshots: vec![] };
+    let setup = crate::sim::Setup {
+        sim: &sim,
+        vehicle: &veh,
+        ground: v.height + v.margin,
+        end,
+        snapshots: vec![],
+        progress: None,
+    };
     let paths = |_: ()| -> Vec<crate::sim::follow::Path> {
         show.drones.iter().map(|d| crate::sim::follow::Path::of_pieces(&d.pieces, ctrl, end)).collect()
     };

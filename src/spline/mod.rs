@@ -640,7 +640,7 @@ fn fidelity(s: &Spline, goals: &[[f64; 3]], draws: &[bool]) -> (f64, f64) {
 
 /// Runs the pass on a plan.
 #[must_use]
-pub fn solve(show: &ir::Show, plan: &Plan) -> Outcome {
+pub fn solve(show: &ir::Show, plan: &Plan, progress: &crate::progress::Progress) -> Outcome {
     let started = std::time::Instant::now();
     let mut out = Outcome::default();
     let v = &show.fleet.vehicle;
@@ -685,7 +685,9 @@ pub fn solve(show: &ir::Show, plan: &Plan) -> Outcome {
                 || base.solver(),
                 |slv, t| {
                     let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
-                    fit(&t.positions, period, v, &base, slv.as_mut(), &draws, samples, &[])
+                    let fitted = fit(&t.positions, period, v, &base, slv.as_mut(), &draws, samples, &[]);
+                    progress.tick();
+                    fitted
                 },
             )
             .collect();

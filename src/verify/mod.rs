@@ -398,7 +398,7 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
 
 /// Runs the pass: verifies, repairs what is too close, verifies again.
 #[must_use]
-pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines) -> Outcome {
+pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &crate::progress::Progress) -> Outcome {
     let started = std::time::Instant::now();
     let lim = limits(show);
     let height = ground_height(show);
@@ -406,7 +406,7 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines) -> Outcome {
     let first = fleet::verify(&fleet, &lim);
     let (verification, exemptions, report, repaired) =
         if first.violations.iter().any(|v| matches!(v.check, Check::Separation | Check::Clearance)) {
-            let r = repair::repair(show, plan, splines, first, &lim, height);
+            let r = repair::repair(show, plan, splines, first, &lim, height, progress);
             let (_, ex) = fleet_of(r.splines.as_ref().unwrap_or(splines), height);
             (r.verification, ex, r.report, r.splines)
         } else {

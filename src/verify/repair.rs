@@ -267,6 +267,7 @@ pub fn repair(
     first: Verification,
     lim: &Limits,
     height: f64,
+    progress: &crate::progress::Progress,
 ) -> Repaired {
     let v = &show.fleet.vehicle;
     let period = splines.period;
@@ -324,6 +325,7 @@ pub fn repair(
             break;
         }
         report.rounds = round + 1;
+        progress.phase(&format!("verify: repair round {} ({} pairs too close)", round + 1, found.len()));
         for &(i, j, from, to, worst) in &found {
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let (s0, s1) = (
