@@ -36,6 +36,10 @@ pub const SOLVE_MARGIN: f64 = 1e-6;
 /// for every t.
 pub const MAX_ROUNDS: usize = 6;
 
+/// Segments whose goals come within this fraction of a speed limit have
+/// speed rows from the first solve.
+const PREDICT: f64 = 0.1;
+
 /// Diagnostics of the spline pass.
 #[derive(Debug, Error, Diagnostic, Clone)]
 pub enum SplineError {
@@ -438,16 +442,35 @@ pub fn fit(
         qp::Structure::with_halfspaces(k, base.samples.clone(), base.hull.clone(), &limits(v, period), &extra)
     });
     let mut fresh;
+    // Solvers made for later rounds keep the given one's iteration limit.
+    let max_iter = solver.as_ref().map(|s| s.settings().max_iter);
     let mut solver = solver;
     let mut result: Option<Attempt> = None;
     let mut peaked = vec![false; k.saturating_sub(1)];
     let uniform = sample_times(speed_samples);
+    // The segments where the goals themselves come near a speed limit get
+    // their speed rows from the first solve: the correction rarely makes
+    // a move faster, and a round saved is a whole solve.
+    if structure.is_none() && k >= 3 {
+        let raw = Spline { period, control: uncentre(x.clone()) };
+        let near = near_limit(&raw, v, PREDICT);
+        if !near.is_empty() {
+            let mut samples = base.samples.clone();
+            for seg in near {
+                samples[seg] = uniform.clone();
+            }
+            structure = Some(qp::Structure::with_halfspaces(k, samples, base.hull.clone(), &limits(v, period), &[]));
+        }
+    }
     for round in 0..MAX_ROUNDS {
         let st = structure.as_ref().unwrap_or(base);
         let slv = match (round, solver.as_deref_mut()) {
-            (0, Some(s)) if extra.is_empty() => Some(s),
+            (0, Some(s)) if structure.is_none() => Some(s),
             _ => {
-                fresh = st.solver();
+                fresh = match max_iter {
+                    Some(m) => st.solver_limited(m),
+                    None => st.solver(),
+                };
                 fresh.as_mut()
             }
         };

@@ -436,7 +436,8 @@ impl Structure {
 
     /// [`Structure::solver`] with an iteration limit: a solve that stops
     /// early, to exercise what the pass does with a status short of
-    /// `Solved` (tests use it).
+    /// `Solved` (tests use it; a fit's later rounds keep the limit of the
+    /// solver it was given).
     #[must_use]
     pub fn solver_limited(&self, max_iter: u32) -> Option<DefaultSolver<f64>> {
         let mut settings = Self::settings();
