@@ -7,6 +7,11 @@
 //! points and initial centres (little-endian f64, row-major) and our
 //! figures as JSON, for `benches/kmeans_vs_sklearn.py` to run scikit-learn
 //! on the same data in the same run.
+//!
+//! `cargo bench --bench kmeans -- --show FILE [--goals OUT]` instead runs
+//! only the goals pass (sampling, k-means, viewpoint) on a show, prints the
+//! time of its two stages, and writes `goals.json` to OUT if given: the
+//! pass alone, without the stages after it that `showc build` runs.
 
 mod common;
 
@@ -42,8 +47,34 @@ fn init(points: &[[f64; 3]], k: usize, seed: u64) -> Vec<[f64; 3]> {
     idx[..k].iter().map(|&i| points[i]).collect()
 }
 
+/// The goals pass alone on a show file.
+fn goals_of(file: &str, out: Option<&String>) -> std::io::Result<()> {
+    let c = showc::driver::compile_file(std::path::Path::new(file));
+    let Some(ir) = c.ir.as_ref().filter(|_| !c.diags.has_errors()) else {
+        return Err(std::io::Error::other(format!("{file} does not compile")));
+    };
+    let t = Instant::now();
+    let o = showc::goals::generate(ir, &showc::progress::Progress::default());
+    let total = t.elapsed().as_secs_f64();
+    println!(
+        "{file}: goals {:.0} ms, viewpoint {:.0} ms, total {:.0} ms, {} errors",
+        o.goals_seconds * 1e3,
+        o.viewpoint_seconds * 1e3,
+        total * 1e3,
+        o.errors.len()
+    );
+    if let (Some(path), Some(g)) = (out, o.goals.as_ref()) {
+        std::fs::write(path, showc::goals::to_json(g).map_err(std::io::Error::other)?)?;
+    }
+    Ok(())
+}
+
 fn main() -> std::io::Result<()> {
     let args: Vec<String> = std::env::args().collect();
+    let after = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1));
+    if let Some(file) = after("--show") {
+        return goals_of(file, after("--goals"));
+    }
     let dump = dump_dir();
     let quick = args.iter().any(|a| a == "--quick");
     let iterations = 30;

@@ -35,10 +35,15 @@ pub struct Nearest2 {
 }
 
 impl Nearest2 {
-    const NONE: Nearest2 = Nearest2 { first: u32::MAX, d1: f64::INFINITY, second: u32::MAX, d2: f64::INFINITY };
+    /// No centre yet.
+    pub(crate) const NONE: Nearest2 =
+        Nearest2 { first: u32::MAX, d1: f64::INFINITY, second: u32::MAX, d2: f64::INFINITY };
 
+    /// Offers centre `id` at squared distance `d`: the result keeps the two
+    /// smallest (distance, index) pairs, whatever the order of the offers
+    /// (each centre is to be offered once).
     #[inline]
-    fn offer(&mut self, id: u32, d: f64) {
+    pub(crate) fn offer(&mut self, id: u32, d: f64) {
         if d < self.d1 || (d == self.d1 && id < self.first) {
             self.second = self.first;
             self.d2 = self.d1;
@@ -82,6 +87,75 @@ impl<const K: usize> KdTree<K> {
             self.search(0, q, &mut best);
         }
         best
+    }
+
+    /// The nearest centre of `q` and its squared distance (ties to the lower
+    /// index; `(u32::MAX, ∞)` without centres). `hint`, a centre and its
+    /// squared distance `d2(centre, q)`, is where the search starts: a good
+    /// one (the centre of the last assignment) prunes most of the tree; the
+    /// answer is exact whatever it is.
+    #[must_use]
+    pub fn nearest_from(&self, q: &[f64; K], hint: Option<(u32, f64)>) -> (u32, f64) {
+        let mut best = hint.unwrap_or((u32::MAX, f64::INFINITY));
+        if !self.points.is_empty() {
+            self.search1(0, q, &mut best);
+        }
+        best
+    }
+
+    /// The `m` nearest centres of `q`, ascending by (distance², index), into
+    /// `out` (cleared first).
+    pub fn nearest_k(&self, q: &[f64; K], m: usize, out: &mut Vec<(f64, u32)>) {
+        out.clear();
+        if m > 0 && !self.points.is_empty() {
+            self.search_k(0, q, m, out);
+        }
+    }
+
+    fn search1(&self, node: usize, q: &[f64; K], best: &mut (u32, f64)) {
+        match self.nodes[node] {
+            Node::Leaf { start, end } => {
+                for i in start as usize..end as usize {
+                    let d = d2(&self.points[i], q);
+                    let id = self.ids[i];
+                    if d < best.1 || (d == best.1 && id < best.0) {
+                        *best = (id, d);
+                    }
+                }
+            }
+            Node::Split { dim, at, left, right } => {
+                let diff = q[dim as usize] - at;
+                let (near, far) = if diff < 0.0 { (left, right) } else { (right, left) };
+                self.search1(near as usize, q, best);
+                if diff * diff <= best.1 {
+                    self.search1(far as usize, q, best);
+                }
+            }
+        }
+    }
+
+    fn search_k(&self, node: usize, q: &[f64; K], m: usize, out: &mut Vec<(f64, u32)>) {
+        match self.nodes[node] {
+            Node::Leaf { start, end } => {
+                for i in start as usize..end as usize {
+                    let e = (d2(&self.points[i], q), self.ids[i]);
+                    let worse = |x: &(f64, u32)| x.0 > e.0 || (x.0 == e.0 && x.1 > e.1);
+                    if out.len() < m || out.last().is_some_and(worse) {
+                        let at = out.iter().position(worse).unwrap_or(out.len());
+                        out.insert(at, e);
+                        out.truncate(m);
+                    }
+                }
+            }
+            Node::Split { dim, at, left, right } => {
+                let diff = q[dim as usize] - at;
+                let (near, far) = if diff < 0.0 { (left, right) } else { (right, left) };
+                self.search_k(near as usize, q, m, out);
+                if out.len() < m || out.last().is_some_and(|w| diff * diff <= w.0) {
+                    self.search_k(far as usize, q, m, out);
+                }
+            }
+        }
     }
 
     fn search(&self, node: usize, q: &[f64; K], best: &mut Nearest2) {
@@ -162,6 +236,32 @@ mod tests {
             for _ in 0..300 {
                 let q = [rng.next_f64() * 1.2 - 0.1, rng.next_f64(), rng.next_f64()];
                 assert_eq!(t.nearest2(&q), brute(&c, &q), "n = {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn nearest_from_and_nearest_k_agree_with_brute_force() {
+        let mut rng = Rng::new(4, 0);
+        for n in [1usize, 2, 9, 300] {
+            let c: Vec<[f64; 2]> = (0..n).map(|_| [rng.next_f64(), (rng.next_f64() * 8.0).floor()]).collect();
+            let t = KdTree::new(&c);
+            let mut all: Vec<(f64, u32)> = vec![];
+            let mut got = vec![];
+            for h in 0..200u32 {
+                let q = [rng.next_f64(), (rng.next_f64() * 8.0).floor() + 0.5];
+                let b = brute(&c, &q);
+                let hint = (h as usize % n) as u32;
+                assert_eq!(t.nearest_from(&q, Some((hint, d2(&c[hint as usize], &q)))), (b.first, b.d1));
+                assert_eq!(t.nearest_from(&q, None), (b.first, b.d1));
+                all.clear();
+                #[allow(clippy::cast_possible_truncation)]
+                all.extend(c.iter().enumerate().map(|(i, p)| (d2(p, &q), i as u32)));
+                all.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                for m in [1usize, 5, 17] {
+                    t.nearest_k(&q, m, &mut got);
+                    assert_eq!(got[..], all[..m.min(n)], "n = {n}, m = {m}");
+                }
             }
         }
     }

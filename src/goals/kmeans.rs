@@ -10,11 +10,14 @@
 
 use rayon::prelude::*;
 
-use super::kdtree::{KdTree, d2};
+use super::kdtree::{KdTree, Nearest2, d2};
 use crate::rng::Rng;
 
 /// Points per parallel task.
 const CHUNK: usize = 2048;
+
+/// Neighbours listed per centre for the local re-assignment (see [`local2`]).
+const NEIGHBOURS: usize = 16;
 
 /// How the update step moves a centre.
 #[derive(Clone, Copy, Debug)]
@@ -72,6 +75,73 @@ struct Bound {
     upper: f64,
     /// Lower bound on the distance to every other centre.
     lower: f64,
+    /// The second-nearest centre at the last exact search (`u32::MAX`:
+    /// none known).
+    second: u32,
+}
+
+/// Each centre's nearest other centres, for [`local2`]: row `i` of `list`
+/// holds (distance, index) of up to `m` others, ascending; every centre not
+/// in a row is at least as far as its last entry. The distances are those
+/// when the rows were made; centres moved since by at most `slack / 2`
+/// each, so any distance now is within `slack` of the listed one.
+struct Neighbours {
+    m: usize,
+    list: Vec<(f64, u32)>,
+    /// Whether a row holds every other centre.
+    complete: bool,
+    /// Twice the largest distance a centre can have moved since.
+    slack: f64,
+}
+
+impl Neighbours {
+    fn new<const K: usize>(tree: &KdTree<K>, centres: &[[f64; K]]) -> Neighbours {
+        let k = centres.len();
+        let m = NEIGHBOURS.min(k.saturating_sub(1));
+        let rows: Vec<Vec<(f64, u32)>> = centres
+            .par_iter()
+            .enumerate()
+            .map_init(Vec::new, |found, (i, c)| {
+                tree.nearest_k(c, m + 1, found);
+                #[allow(clippy::cast_possible_truncation)]
+                let me = i as u32;
+                found.iter().filter(|e| e.1 != me).take(m).map(|&(d, j)| (d.sqrt(), j)).collect()
+            })
+            .collect();
+        Neighbours { m, list: rows.concat(), complete: m + 1 == k, slack: 0.0 }
+    }
+}
+
+/// The two nearest centres of `p` found among the neighbours of its own
+/// centre `a`, exactly what [`KdTree::nearest2`] gives, or `None` where the
+/// neighbour list does not reach far enough (the tree then answers).
+///
+/// With `s` another centre, the second-nearest distance is at most
+/// `t = max(|p − a|, |p − s|)`, so both nearest centres lie within `|p − a| + t`
+/// of `a` (triangle inequality); a row that reaches beyond that (allowing
+/// for the centres' moves since it was made) holds them.
+#[inline]
+fn local2<const K: usize>(p: &[f64; K], a: u32, s: u32, centres: &[[f64; K]], nb: &Neighbours) -> Option<Nearest2> {
+    if s == u32::MAX || s == a || nb.m == 0 {
+        return None;
+    }
+    let da = d2(&centres[a as usize], p);
+    let ds = d2(&centres[s as usize], p);
+    // A little slack for rounding: a candidate too many costs nothing.
+    let reach = (da.sqrt() + da.max(ds).sqrt()) * (1.0 + 1e-9) + 1e-12;
+    let mut best = Nearest2::NONE;
+    best.offer(a, da);
+    best.offer(s, ds);
+    let row = &nb.list[a as usize * nb.m..(a as usize + 1) * nb.m];
+    for &(dist, j) in row {
+        if dist - nb.slack > reach {
+            return Some(best);
+        }
+        if j != s {
+            best.offer(j, d2(&centres[j as usize], p));
+        }
+    }
+    nb.complete.then_some(best)
 }
 
 /// The sum of `f(i)` over `0..n`, in a fixed order whatever the threads.
@@ -151,7 +221,7 @@ pub fn lloyd<const K: usize>(
     let n = points.len();
     let mut centres = init;
     let mut assign = vec![0u32; n];
-    let mut bounds = vec![Bound { upper: 0.0, lower: 0.0 }; n];
+    let mut bounds = vec![Bound { upper: 0.0, lower: 0.0, second: u32::MAX }; n];
     let mut history = Vec::new();
     let mut converged = false;
     if k == 0 || n == 0 {
@@ -164,13 +234,16 @@ pub fn lloyd<const K: usize>(
             for (j, (ai, bi)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
                 let nn = tree.nearest2(&points[c * CHUNK + j]);
                 *ai = nn.first;
-                *bi = Bound { upper: nn.d1.sqrt(), lower: nn.d2.sqrt() };
+                *bi = Bound { upper: nn.d1.sqrt(), lower: nn.d2.sqrt(), second: nn.second };
             }
         });
     }
     let mut iterations = 0;
     let mut previous = f64::INFINITY;
     let mut half_gap = vec![0.0; k];
+    // The neighbour rows, kept while the centres move little: made again
+    // once they may have moved a quarter of the mean half gap.
+    let mut nb: Option<Neighbours> = None;
     loop {
         if iterations >= stop.max_iterations {
             break;
@@ -234,7 +307,7 @@ pub fn lloyd<const K: usize>(
                             {
                                 assign[j] = e as u32;
                             }
-                            bounds[j] = Bound { upper: 0.0, lower: 0.0 };
+                            bounds[j] = Bound { upper: 0.0, lower: 0.0, second: u32::MAX };
                             reseeded = true;
                             break;
                         }
@@ -285,6 +358,13 @@ pub fn lloyd<const K: usize>(
         for (i, c) in centres.iter().enumerate() {
             half_gap[i] = tree.nearest2(c).d2.sqrt() / 2.0;
         }
+        #[allow(clippy::cast_precision_loss)]
+        let keep = half_gap.iter().sum::<f64>() / k as f64 / 4.0;
+        match nb.as_mut() {
+            Some(old) if !reseeded && old.slack + 2.0 * m1 <= 2.0 * keep => old.slack += 2.0 * m1,
+            _ => nb = Some(Neighbours::new(&tree, &centres)),
+        }
+        let Some(rows) = nb.as_ref() else { break };
         let changed: usize = assign
             .par_chunks_mut(CHUNK)
             .zip(bounds.par_chunks_mut(CHUNK))
@@ -304,12 +384,12 @@ pub fn lloyd<const K: usize>(
                     if bi.upper <= limit {
                         continue;
                     }
-                    let nn = tree.nearest2(p);
+                    let nn = local2(p, *ai, bi.second, &centres, rows).unwrap_or_else(|| tree.nearest2(p));
                     if nn.first != *ai {
                         changed += 1;
                     }
                     *ai = nn.first;
-                    *bi = Bound { upper: nn.d1.sqrt(), lower: nn.d2.sqrt() };
+                    *bi = Bound { upper: nn.d1.sqrt(), lower: nn.d2.sqrt(), second: nn.second };
                 }
                 changed
             })
@@ -333,6 +413,28 @@ pub fn lloyd<const K: usize>(
     let inertia = ordered_sum(n, |j| d2(&points[j], &centres[assign[j] as usize]));
     let objective = objective_of(points, &assign, &centres, update);
     Clustering { centres, assign, iterations, inertia, objective, history, converged }
+}
+
+/// Σ over points of the squared distance to the nearest centre (eq. 16):
+/// what [`lloyd`] with no iteration gives as its inertia, bit for bit, with
+/// a one-nearest search. `hint` (per point, a centre it is likely nearest
+/// to, such as an earlier assignment) makes the search shorter; it never
+/// changes the result.
+#[must_use]
+pub fn inertia<const K: usize>(points: &[[f64; K]], centres: &[[f64; K]], hint: Option<&[u32]>) -> f64 {
+    if centres.is_empty() || points.is_empty() {
+        return 0.0;
+    }
+    let tree = KdTree::new(centres);
+    ordered_sum(points.len(), |j| {
+        let p = &points[j];
+        let h = hint
+            .and_then(|h| h.get(j))
+            .filter(|&&c| (c as usize) < centres.len())
+            .map(|&c| (c, d2(&centres[c as usize], p)));
+        let (c, _) = tree.nearest_from(p, h);
+        d2(p, &centres[c as usize])
+    })
 }
 
 fn objective_of<const K: usize>(
@@ -406,6 +508,19 @@ mod tests {
         for (x, y) in fast.centres.iter().zip(&c) {
             assert!(d2(x, y) < 1e-20);
         }
+    }
+
+    #[test]
+    fn inertia_is_the_zero_iteration_inertia() {
+        let pts = blob(20_000, 6);
+        let c = kmeans_pp(&pts, 300, &mut Rng::new(3, 0));
+        let stop = Stop { max_iterations: 0, tolerance: 0.0, min_drift: 0.0 };
+        let want = lloyd(&pts, c.clone(), Update::Mean, stop).inertia;
+        let hint: Vec<u32> = (0..pts.len()).map(|i| (i * 7 % 300) as u32).collect();
+        assert_eq!(inertia(&pts, &c, None).to_bits(), want.to_bits());
+        assert_eq!(inertia(&pts, &c, Some(&hint)).to_bits(), want.to_bits());
+        assert_eq!(inertia(&pts, &c, Some(&[9999])).to_bits(), want.to_bits());
+        assert_eq!(inertia(&pts, &[], None), 0.0);
     }
 
     #[test]

@@ -190,6 +190,8 @@ struct SceneGoals {
     g0: Vec<[f64; 3]>,
     /// Each goal's part (majority of its cluster).
     part: Vec<u32>,
+    /// Each point's goal in G0 (where the cost searches start).
+    assign: Arc<Vec<u32>>,
     iterations: usize,
     start: Start,
     /// Where the viewpoint optimisation starts: the previous scene's
@@ -442,6 +444,7 @@ fn scene_goals(
         set,
         g0: c.centres,
         part,
+        assign: Arc::new(c.assign),
         iterations: c.iterations,
         start,
         view_init,
@@ -509,6 +512,16 @@ fn permute(sg: &mut SceneGoals, fg: &mut FrameGoals, order: &[usize]) {
     }
     apply(&mut sg.g0, order);
     apply(&mut sg.part, order);
+    if order.len() == sg.g0.len() {
+        let mut rank = vec![u32::MAX; order.len()];
+        for (i, &j) in order.iter().enumerate() {
+            #[allow(clippy::cast_possible_truncation)]
+            {
+                rank[j] = i as u32;
+            }
+        }
+        sg.assign = Arc::new(sg.assign.iter().map(|&a| rank.get(a as usize).copied().unwrap_or(a)).collect());
+    }
     if let Some(v) = sg.view.as_mut() {
         apply(v, order);
     }
@@ -819,10 +832,12 @@ fn finish(
     let mut viewpoint_iterations = 0;
     let mut blend = None;
     let mut closest = None;
+    let mut view_assign = None;
     if let (Some(v), Some(plane)) = (primary, plane.as_ref()) {
         if let Some(c_hat) = v.weight {
             let o = viewpoint::optimise(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, s.stop);
             viewpoint_iterations = o.clustering.iterations;
+            view_assign = Some(o.clustering.assign);
             let (safe, lambda, pair) = keep_apart(&sg.g0, &o.goals, s.min_separation);
             positions = safe;
             blend = Some(lambda);
@@ -830,18 +845,25 @@ fn finish(
         }
     }
     let closest = closest.unwrap_or_else(|| closest_pair(&positions));
+    // The costs' nearest-goal searches start from the assignments known:
+    // the volumetric one, and the primary viewpoint's in its plane.
+    let hint3 = Some(sg.assign.as_slice());
     let view_costs: Vec<ViewCost> = views
         .iter()
-        .filter_map(|v| {
-            ViewPlane::new(points, v.position)
-                .map(|pl| ViewCost { viewpoint: v.name.clone(), cost_2d: viewpoint::cost_2d(points, &positions, &pl) })
+        .enumerate()
+        .filter_map(|(i, v)| {
+            let hint = if i == 0 { view_assign.as_deref().or(hint3) } else { hint3 };
+            ViewPlane::new(points, v.position).map(|pl| ViewCost {
+                viewpoint: v.name.clone(),
+                cost_2d: viewpoint::cost_2d_from(points, &positions, &pl, hint),
+            })
         })
         .collect();
     let coverage = Coverage {
-        cost_3d: Some(viewpoint::cost_3d(points, &positions)),
+        cost_3d: Some(viewpoint::cost_3d_from(points, &positions, hint3)),
         cost_2d: view_costs.first().map(|v| v.cost_2d),
-        cost_3d_volumetric: Some(viewpoint::cost_3d(points, &sg.g0)),
-        cost_2d_volumetric: plane.as_ref().map(|pl| viewpoint::cost_2d(points, &sg.g0, pl)),
+        cost_3d_volumetric: Some(viewpoint::cost_3d_from(points, &sg.g0, hint3)),
+        cost_2d_volumetric: plane.as_ref().map(|pl| viewpoint::cost_2d_from(points, &sg.g0, pl, hint3)),
         views: view_costs,
     };
     let (colours, lit) = lights(sg, f.dark);

@@ -5,7 +5,7 @@
 //! coverage, held to G0 with weight c = ĉ·|X|/N; each goal then goes back to
 //! its original depth n·(g0 − x̄), so the view from v is the optimised one.
 
-use super::kmeans::{Clustering, Stop, Update, lloyd};
+use super::kmeans::{Clustering, Stop, Update, inertia, lloyd};
 use crate::geom::affine::{add, cross, dot, norm, scale, sub};
 
 /// The image plane of a viewpoint for a point set.
@@ -113,16 +113,29 @@ pub fn optimise(
 /// distance to the nearest projected goal.
 #[must_use]
 pub fn cost_2d(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane) -> f64 {
+    cost_2d_from(points, goals, plane, None)
+}
+
+/// [`cost_2d`], the search for each point's nearest goal starting at
+/// `hint` (a goal per point, e.g. an earlier assignment): faster, the same
+/// result.
+#[must_use]
+pub fn cost_2d_from(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane, hint: Option<&[u32]>) -> f64 {
     let x2: Vec<[f64; 2]> = points.iter().map(|p| plane.project(*p)).collect();
     let g2: Vec<[f64; 2]> = goals.iter().map(|g| plane.project(*g)).collect();
-    // Zero iterations: the assignment to the given centres, and its cost.
-    lloyd(&x2, g2, Update::Mean, Stop { max_iterations: 0, tolerance: 0.0, min_drift: 0.0 }).inertia
+    inertia(&x2, &g2, hint)
 }
 
 /// Eq. (16) in 3-D.
 #[must_use]
 pub fn cost_3d(points: &[[f64; 3]], goals: &[[f64; 3]]) -> f64 {
-    lloyd(points, goals.to_vec(), Update::Mean, Stop { max_iterations: 0, tolerance: 0.0, min_drift: 0.0 }).inertia
+    inertia(points, goals, None)
+}
+
+/// [`cost_3d`] with a starting goal per point (see [`cost_2d_from`]).
+#[must_use]
+pub fn cost_3d_from(points: &[[f64; 3]], goals: &[[f64; 3]], hint: Option<&[u32]>) -> f64 {
+    inertia(points, goals, hint)
 }
 
 #[cfg(test)]
