@@ -444,7 +444,24 @@ fn timings(g: &Global, c: &Compiled) {
         for (stage, t) in &c.timings {
             say(g, &format!("  {stage:<10} {:>9.3} ms", t * 1000.0));
         }
+        say_peak(g);
     }
+}
+
+/// Says the peak memory so far (`--verbose`).
+fn say_peak(g: &Global) {
+    if let Some(b) = peak_memory_bytes() {
+        #[allow(clippy::cast_precision_loss)]
+        say(g, &format!("  {:<10} {:>9.1} MB", "peak mem", b as f64 / 1e6));
+    }
+}
+
+/// The process's peak resident memory so far (`VmHWM`, Linux only).
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// Says which stages ran and which the requested outputs would need.
@@ -498,7 +515,23 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     if c.diags.has_input_errors() {
         return EXIT_INPUT;
     }
-    let mut outputs = Outputs::default();
+    let emitting = std::time::Instant::now();
+    let mut outputs = match Outputs::new(&dir) {
+        Ok(o) => o,
+        Err(e) => {
+            print_plain(g, e);
+            return EXIT_INPUT;
+        }
+    };
+    // A write that fails: said, and the build stops with nothing replaced.
+    macro_rules! written {
+        ($e:expr) => {
+            if let Err(e) = $e {
+                print_plain(g, e);
+                return EXIT_INPUT;
+            }
+        };
+    }
     let mut not_written = Vec::new();
     // show.skyc withheld: the show fails a check and --allow-unsafe is not given.
     let mut withheld = false;
@@ -511,14 +544,14 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
             "assignment" => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
             "splines" => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
             "report" => {
-                outputs.add("report.html", crate::html::report_html(&c, &passes).into_bytes());
+                written!(outputs.add("report.html", crate::html::report_html(&c, &passes).as_bytes()));
                 ("report.json", Some(Ok(report::report_json(&c, &passes))))
             }
             "tables" => {
                 if let (Some(plan), Some(sp)) = (passes.plan.as_ref(), passes.splines.as_ref()) {
                     let rate = ir.output.table_rate;
-                    outputs.add("trajectories.csv", crate::tables::csv(plan, sp, rate).into_bytes());
-                    outputs.add("trajectories.json", crate::tables::json(plan, sp, rate).into_bytes());
+                    written!(outputs.add_with("trajectories.csv", |w| crate::tables::write_csv(w, plan, sp, rate)));
+                    written!(outputs.add_with("trajectories.json", |w| crate::tables::write_json(w, plan, sp, rate)));
                 }
                 continue;
             }
@@ -538,7 +571,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
                                 );
                             }
                             for (name, bytes) in files {
-                                outputs.add(&name, bytes);
+                                written!(outputs.add(&name, &bytes));
                             }
                         }
                         Err(reason) => {
@@ -563,7 +596,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
             }
         };
         match text {
-            Some(Ok(text)) => outputs.add(name, text.into_bytes()),
+            Some(Ok(text)) => written!(outputs.add(name, text.as_bytes())),
             Some(Err(reason)) => {
                 print_plain(g, DriverError::Write { path: dir.join(name).to_string_lossy().into_owned(), reason });
                 return EXIT_INPUT;
@@ -574,9 +607,20 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     for (stage, secs) in &c.timings {
         outputs.timing(stage, *secs);
     }
+    // Serialising every output; the writes that follow are not in it.
+    let emit_seconds = emitting.elapsed().as_secs_f64();
+    outputs.timing("emit", emit_seconds);
     outputs.timing("total", t.elapsed().as_secs_f64());
+    if let Some(bytes) = peak_memory_bytes() {
+        #[allow(clippy::cast_precision_loss)]
+        outputs.timing("peak_memory_bytes", bytes as f64);
+    }
+    if g.verbose {
+        say(g, &format!("  {:<10} {:>9.3} ms", "emit", emit_seconds * 1000.0));
+        say_peak(g);
+    }
     let names: Vec<String> = outputs.names().map(str::to_string).collect();
-    if let Err(e) = outputs.commit(&dir) {
+    if let Err(e) = outputs.commit() {
         print_plain(g, e);
         return EXIT_INPUT;
     }

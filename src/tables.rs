@@ -88,31 +88,47 @@ fn fixed(x: f64) -> String {
 /// `trajectories.csv`.
 #[must_use]
 pub fn csv(plan: &Plan, splines: &Splines, rate: f64) -> String {
+    let mut out = Vec::new();
+    let _ = write_csv(&mut out, plan, splines, rate);
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// Vehicles formatted at once (in parallel) before their text is written:
+/// the memory a table needs is this many vehicles' rows, whatever the
+/// fleet's size.
+const CHUNK: usize = 256;
+
+/// [`csv`], streamed into `w`.
+///
+/// # Errors
+/// A write fails.
+pub fn write_csv(w: &mut dyn std::io::Write, plan: &Plan, splines: &Splines, rate: f64) -> std::io::Result<()> {
     let times = sample_times(splines, rate);
-    let blocks: Vec<String> = splines
-        .vehicles
-        .par_iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let mut out = String::with_capacity(times.len() * 120);
-            for &t in &times {
-                let s = sample(&v.spline, plan.tracks.get(i), plan.frame_period, t);
-                let _ = write!(out, "{i},{}", fixed(t));
-                for x in s.p.iter().chain(&s.v).chain(&s.a) {
-                    let _ = write!(out, ",{}", fixed(*x));
+    w.write_all(CSV_HEADER.as_bytes())?;
+    w.write_all(b"\n")?;
+    let n = splines.vehicles.len();
+    for from in (0..n).step_by(CHUNK) {
+        let blocks: Vec<String> = (from..(from + CHUNK).min(n))
+            .into_par_iter()
+            .map(|i| {
+                let v = &splines.vehicles[i];
+                let mut out = String::with_capacity(times.len() * 120);
+                for &t in &times {
+                    let s = sample(&v.spline, plan.tracks.get(i), plan.frame_period, t);
+                    let _ = write!(out, "{i},{}", fixed(t));
+                    for x in s.p.iter().chain(&s.v).chain(&s.a) {
+                        let _ = write!(out, ",{}", fixed(*x));
+                    }
+                    let _ = writeln!(out, ",{},{},{}", s.rgb[0], s.rgb[1], s.rgb[2]);
                 }
-                let _ = writeln!(out, ",{},{},{}", s.rgb[0], s.rgb[1], s.rgb[2]);
-            }
-            out
-        })
-        .collect();
-    let mut out = String::with_capacity(blocks.iter().map(String::len).sum::<usize>() + 100);
-    out.push_str(CSV_HEADER);
-    out.push('\n');
-    for b in blocks {
-        out.push_str(&b);
+                out
+            })
+            .collect();
+        for b in blocks {
+            w.write_all(b.as_bytes())?;
+        }
     }
-    out
+    Ok(())
 }
 
 /// A number exactly (the shortest decimal that reads back to the same f64).
@@ -128,61 +144,67 @@ fn point(p: [f64; 3]) -> String {
 /// samples, with the sample times once for all.
 #[must_use]
 pub fn json(plan: &Plan, splines: &Splines, rate: f64) -> String {
+    let mut out = Vec::new();
+    let _ = write_json(&mut out, plan, splines, rate);
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// One vehicle's object of `trajectories.json`.
+fn vehicle_json(plan: &Plan, i: usize, v: &crate::spline::VehicleSpline, times: &[f64]) -> String {
+    let s = &v.spline;
+    let mut o = String::new();
+    let _ = write!(o, "{{\"id\":{i},\"name\":\"drone_{i:04}\",\"segments\":[");
+    for k in 0..s.segments() {
+        let p = s.piece(k);
+        if k > 0 {
+            o.push(',');
+        }
+        let _ = write!(
+            o,
+            "{{\"t0_s\":{},\"t1_s\":{},\"bezier\":[{},{},{},{}]}}",
+            exact(p.t0),
+            exact(p.t1),
+            point(p.ctrl[0]),
+            point(p.ctrl[1]),
+            point(p.ctrl[2]),
+            point(p.ctrl[3])
+        );
+    }
+    o.push_str("],\"samples\":{");
+    let samples: Vec<Sample> = times.iter().map(|&t| sample(s, plan.tracks.get(i), plan.frame_period, t)).collect();
+    let names = ["x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "ax_mps2", "ay_mps2", "az_mps2"];
+    for (c, name) in names.iter().enumerate() {
+        let _ = write!(o, "\"{name}\":[");
+        for (n, x) in samples.iter().enumerate() {
+            let val = match c / 3 {
+                0 => x.p[c % 3],
+                1 => x.v[c % 3],
+                _ => x.a[c % 3],
+            };
+            if n > 0 {
+                o.push(',');
+            }
+            o.push_str(&fixed(val));
+        }
+        o.push_str("],");
+    }
+    o.push_str("\"rgb\":[");
+    for (n, x) in samples.iter().enumerate() {
+        if n > 0 {
+            o.push(',');
+        }
+        let _ = write!(o, "[{},{},{}]", x.rgb[0], x.rgb[1], x.rgb[2]);
+    }
+    o.push_str("]}}");
+    o
+}
+
+/// [`json`], streamed into `w`.
+///
+/// # Errors
+/// A write fails.
+pub fn write_json(w: &mut dyn std::io::Write, plan: &Plan, splines: &Splines, rate: f64) -> std::io::Result<()> {
     let times = sample_times(splines, rate);
-    let vehicles: Vec<String> = splines
-        .vehicles
-        .par_iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let s = &v.spline;
-            let mut o = String::new();
-            let _ = write!(o, "{{\"id\":{i},\"name\":\"drone_{i:04}\",\"segments\":[");
-            for k in 0..s.segments() {
-                let p = s.piece(k);
-                if k > 0 {
-                    o.push(',');
-                }
-                let _ = write!(
-                    o,
-                    "{{\"t0_s\":{},\"t1_s\":{},\"bezier\":[{},{},{},{}]}}",
-                    exact(p.t0),
-                    exact(p.t1),
-                    point(p.ctrl[0]),
-                    point(p.ctrl[1]),
-                    point(p.ctrl[2]),
-                    point(p.ctrl[3])
-                );
-            }
-            o.push_str("],\"samples\":{");
-            let samples: Vec<Sample> =
-                times.iter().map(|&t| sample(s, plan.tracks.get(i), plan.frame_period, t)).collect();
-            let names = ["x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "ax_mps2", "ay_mps2", "az_mps2"];
-            for (c, name) in names.iter().enumerate() {
-                let _ = write!(o, "\"{name}\":[");
-                for (n, x) in samples.iter().enumerate() {
-                    let val = match c / 3 {
-                        0 => x.p[c % 3],
-                        1 => x.v[c % 3],
-                        _ => x.a[c % 3],
-                    };
-                    if n > 0 {
-                        o.push(',');
-                    }
-                    o.push_str(&fixed(val));
-                }
-                o.push_str("],");
-            }
-            o.push_str("\"rgb\":[");
-            for (n, x) in samples.iter().enumerate() {
-                if n > 0 {
-                    o.push(',');
-                }
-                let _ = write!(o, "[{},{},{}]", x.rgb[0], x.rgb[1], x.rgb[2]);
-            }
-            o.push_str("]}}");
-            o
-        })
-        .collect();
     let mut out = String::new();
     let _ = write!(
         out,
@@ -198,12 +220,19 @@ pub fn json(plan: &Plan, splines: &Splines, rate: f64) -> String {
         out.push_str(&fixed(*t));
     }
     out.push_str("],\"vehicles\":[\n");
-    for (n, v) in vehicles.iter().enumerate() {
-        if n > 0 {
-            out.push_str(",\n");
+    w.write_all(out.as_bytes())?;
+    let n = splines.vehicles.len();
+    for from in (0..n).step_by(CHUNK) {
+        let blocks: Vec<String> = (from..(from + CHUNK).min(n))
+            .into_par_iter()
+            .map(|i| vehicle_json(plan, i, &splines.vehicles[i], &times))
+            .collect();
+        for (k, b) in blocks.iter().enumerate() {
+            if from + k > 0 {
+                w.write_all(b",\n")?;
+            }
+            w.write_all(b.as_bytes())?;
         }
-        out.push_str(v);
     }
-    out.push_str("\n]}\n");
-    out
+    w.write_all(b"\n]}\n")
 }

@@ -1,0 +1,205 @@
+//! End-to-end benchmark of the record-scale shows (`shows/scale/`): each
+//! show is built whole (`showc build`, every pass and every output) on 1
+//! and 2 threads, and the time of every pass, the total, the wall-clock
+//! time of the process and its peak memory are read back from the
+//! build's `timings.json`.
+//!
+//! ```text
+//! cargo bench --bench scale                                   # record_1000, 1 and 2 threads
+//! cargo bench --bench scale -- --shows record_1000,record_5000,record_16000 --threads 1,2
+//! cargo bench --bench scale -- --shows record_1000_short,record_1000,record_1000_long --threads 2
+//! cargo bench --bench scale -- --results scale.jsonl --plot book/src/figures
+//! ```
+//!
+//! Each run's row is printed as a Markdown table row and, with
+//! `--results FILE`, appended to FILE as one JSON object per line, so that
+//! long runs (the 16,000-vehicle show takes minutes) can be made one at a
+//! time and plotted together: `--plot DIR` (with no `--shows`, only the
+//! rows already in FILE) writes `scale_vehicles.svg` (each pass's time
+//! against the number of vehicles) and `scale_duration.svg` (against the
+//! show's duration, at a fixed fleet) into DIR.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use plotters::prelude::*;
+use serde_json::{Value, json};
+
+/// The passes, in pipeline order, as `timings.json` names them.
+const PASSES: [&str; 8] = ["goals", "viewpoint", "assign", "spline", "verify", "simulate", "emit", "total"];
+
+fn arg(name: &str) -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned()
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Builds `show` on `threads` threads; its row.
+fn run(show: &str, threads: usize) -> Result<Value, String> {
+    let file = root().join("shows/scale").join(format!("{show}.show"));
+    let out = std::env::temp_dir().join(format!("showc-scale-{show}-{threads}-{}", std::process::id()));
+    let clock = Instant::now();
+    let status = Command::new(env!("CARGO_BIN_EXE_showc"))
+        .args(["build", "-q", "--threads", &threads.to_string(), "-o"])
+        .arg(&out)
+        .arg(&file)
+        .status()
+        .map_err(|e| e.to_string())?;
+    let wall = clock.elapsed().as_secs_f64();
+    let read = |name: &str| -> Result<Value, String> {
+        let text = std::fs::read_to_string(out.join(name)).map_err(|e| format!("{name}: {e}"))?;
+        serde_json::from_str(&text).map_err(|e| format!("{name}: {e}"))
+    };
+    let timings = read("timings.json")?;
+    let report = read("report.json")?;
+    let _ = std::fs::remove_dir_all(&out);
+    let s = &report["show"];
+    Ok(json!({
+        "show": show,
+        "threads": threads,
+        "vehicles": s["vehicles"],
+        "show_duration_s": s["show_duration_s"],
+        "frames": s["frames"],
+        "exit": status.code(),
+        "wall_s": wall,
+        "peak_memory_bytes": timings["peak_memory_bytes"],
+        "timings": timings,
+    }))
+}
+
+fn header() {
+    println!(
+        "| show | vehicles | duration | threads | {} | wall | peak memory | exit |",
+        PASSES.iter().map(|p| (*p).to_string()).collect::<Vec<_>>().join(" | ")
+    );
+    println!("|{}", " --- |".repeat(8 + PASSES.len()));
+}
+
+fn row(r: &Value) {
+    let t = &r["timings"];
+    let secs: Vec<String> = PASSES.iter().map(|p| t[*p].as_f64().map_or("–".into(), |s| format!("{s:.1} s"))).collect();
+    println!(
+        "| {} | {} | {} s | {} | {} | {:.1} s | {:.2} GB | {} |",
+        r["show"].as_str().unwrap_or("?"),
+        r["vehicles"],
+        r["show_duration_s"],
+        r["threads"],
+        secs.join(" | "),
+        r["wall_s"].as_f64().unwrap_or(f64::NAN),
+        r["peak_memory_bytes"].as_f64().unwrap_or(f64::NAN) / 1e9,
+        r["exit"],
+    );
+}
+
+/// One log-log plot of each pass's time against `x` over `rows`.
+fn plot(rows: &[&Value], x: &str, xlabel: &str, path: &Path, title: &str) -> Result<(), Box<dyn std::error::Error>> {
+    let xs: Vec<f64> = rows.iter().filter_map(|r| r[x].as_f64()).collect();
+    let all: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| PASSES.iter().filter_map(|p| r["timings"][*p].as_f64()))
+        .filter(|s| *s > 0.0)
+        .collect();
+    if xs.len() < 2 || all.is_empty() {
+        return Ok(());
+    }
+    let (x0, x1) = xs.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+    let (y0, y1) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+    let area = SVGBackend::new(path, (720, 480)).into_drawing_area();
+    area.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&area)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d((x0 * 0.8..x1 * 1.25).log_scale(), (y0.max(1e-3) * 0.5..y1 * 2.0).log_scale())?;
+    chart.configure_mesh().x_desc(xlabel).y_desc("seconds").draw()?;
+    for (i, pass) in PASSES.iter().enumerate() {
+        let mut pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter_map(|r| Some((r[x].as_f64()?, r["timings"][*pass].as_f64().filter(|s| *s > 0.0)?)))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if pts.is_empty() {
+            continue;
+        }
+        let colour = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))?
+            .label(*pass)
+            .legend(move |(a, b)| PathElement::new(vec![(a, b), (a + 16, b)], colour.stroke_width(2)));
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
+    }
+    chart.configure_series_labels().position(SeriesLabelPosition::UpperLeft).background_style(WHITE).draw()?;
+    area.present()?;
+    Ok(())
+}
+
+fn main() {
+    let results = arg("--results").map(PathBuf::from);
+    let shows: Vec<String> = match arg("--shows") {
+        Some(s) => s.split(',').map(str::to_string).collect(),
+        None if arg("--plot").is_some() => vec![],
+        None => vec!["record_1000".into()],
+    };
+    let threads: Vec<usize> =
+        arg("--threads").unwrap_or_else(|| "1,2".into()).split(',').filter_map(|t| t.parse().ok()).collect();
+    let mut rows: Vec<Value> = results
+        .as_ref()
+        .and_then(|p| std::fs::read_to_string(p).ok())
+        .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+        .unwrap_or_default();
+    if !shows.is_empty() {
+        header();
+    }
+    for show in &shows {
+        for &t in &threads {
+            match run(show, t) {
+                Ok(r) => {
+                    row(&r);
+                    if let Some(p) = &results {
+                        use std::io::Write as _;
+                        let line = format!("{r}\n");
+                        let written = std::fs::OpenOptions::new()
+                            .create(true)
+                            .append(true)
+                            .open(p)
+                            .and_then(|mut f| f.write_all(line.as_bytes()));
+                        if let Err(e) = written {
+                            eprintln!("{}: {e}", p.display());
+                        }
+                    }
+                    rows.push(r);
+                }
+                Err(e) => eprintln!("{show} on {t} threads: {e}"),
+            }
+        }
+    }
+    if let Some(dir) = arg("--plot") {
+        let dir = PathBuf::from(dir);
+        // By fleet size: the five-minute shows, on the most threads measured.
+        let most = rows.iter().filter_map(|r| r["threads"].as_u64()).max().unwrap_or(1);
+        let five: Vec<&Value> = rows
+            .iter()
+            .filter(|r| r["threads"].as_u64() == Some(most))
+            .filter(|r| r["show"].as_str().is_some_and(|s| !s.ends_with("_short") && !s.ends_with("_long")))
+            .collect();
+        let by_duration: Vec<&Value> = rows
+            .iter()
+            .filter(|r| r["threads"].as_u64() == Some(most) && r["vehicles"].as_u64() == Some(1000))
+            .collect();
+        let title = format!("each pass against the fleet's size ({most} threads)");
+        if let Err(e) = plot(&five, "vehicles", "vehicles", &dir.join("scale_vehicles.svg"), &title) {
+            eprintln!("plot: {e}");
+        }
+        let title = format!("each pass against the show's duration, 1,000 vehicles ({most} threads)");
+        if let Err(e) =
+            plot(&by_duration, "show_duration_s", "show duration, s", &dir.join("scale_duration.svg"), &title)
+        {
+            eprintln!("plot: {e}");
+        }
+    }
+}
