@@ -122,6 +122,57 @@ pub struct Command {
     pub cross: f64,
 }
 
+/// The segment i in `lo..hi` of least cost |position − segment|² + lag²
+/// (lag: |i − k|·dt·TIME_WEIGHT), the lowest i among equal costs; `k`
+/// clamped to the last segment when no cost is finite.
+///
+/// The same as scanning `lo..hi` in order and keeping the first strictly
+/// smaller cost, but searched outwards from `k`: a segment's cost is at
+/// least its lag², which grows with |i − k|, so the search stops once the
+/// lag² alone exceeds the best cost found (usually after a few segments
+/// rather than the window's eighty).
+fn closest_segment(path: &Path, k: usize, lo: usize, hi: usize, position: V3) -> usize {
+    let last = path.x.len().saturating_sub(1);
+    let cost = |i: usize, lag2: f64| {
+        let (a, b) = (path.x[i], path.x[i + 1]);
+        let ab = sub(b, a);
+        let l2 = dot(ab, ab);
+        let s = if l2 > 0.0 { (dot(sub(position, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let d = sub(position, axpy(a, s, ab));
+        dot(d, d) + lag2
+    };
+    // (cost, i); only a finite cost replaces the default, as in the scan.
+    let mut best = (f64::INFINITY, k.min(last.saturating_sub(1)));
+    let mut found = false;
+    let consider = |best: &mut (f64, usize), found: &mut bool, c: f64, i: usize| {
+        if c < best.0 || (*found && c == best.0 && i < best.1) {
+            *best = (c, i);
+            *found = true;
+        }
+    };
+    for delta in 0.. {
+        #[allow(clippy::cast_precision_loss)]
+        let lag = (delta as f64) * path.dt * TIME_WEIGHT;
+        let lag2 = lag * lag;
+        if lag2 > best.0 {
+            break;
+        }
+        // The two segments `delta` from k (below first: the lower index).
+        let below = k.checked_sub(delta).filter(|&i| i >= lo && i < hi);
+        let above = k.checked_add(delta).filter(|&i| delta > 0 && i >= lo && i < hi);
+        if (k < delta || k - delta < lo) && k + delta >= hi {
+            break;
+        }
+        if let Some(i) = below {
+            consider(&mut best, &mut found, cost(i, lag2), i);
+        }
+        if let Some(i) = above {
+            consider(&mut best, &mut found, cost(i, lag2), i);
+        }
+    }
+    best.1
+}
+
 /// The preferred velocity of a vehicle at `position` with `velocity` at
 /// show clock `t` (flight time, s), the closest waypoints searched within
 /// `window` s of `t`.
@@ -136,21 +187,7 @@ pub fn preferred(path: &Path, g: &Gains, t: f64, window: f64, position: V3, velo
     // away from the clock counting as TIME_WEIGHT metres: where the path
     // passes the same place twice (a move that reverses, a crossing), the
     // pass nearer in time wins.
-    let mut best = (f64::INFINITY, k.min(last.saturating_sub(1)));
-    for i in lo.min(last.saturating_sub(1))..hi.min(last) {
-        let (a, b) = (path.x[i], path.x[i + 1]);
-        let ab = sub(b, a);
-        let l2 = dot(ab, ab);
-        let s = if l2 > 0.0 { (dot(sub(position, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
-        let d = sub(position, axpy(a, s, ab));
-        #[allow(clippy::cast_precision_loss)]
-        let lag = (i.abs_diff(k) as f64) * path.dt * TIME_WEIGHT;
-        let cost = dot(d, d) + lag * lag;
-        if cost < best.0 {
-            best = (cost, i);
-        }
-    }
-    let i = best.1;
+    let i = closest_segment(path, k, lo.min(last.saturating_sub(1)), hi.min(last), position);
     let xi = path.x[i];
     let xj = path.position(t + g.lookahead);
     let ai = path.a[i];

@@ -328,6 +328,98 @@ struct Vehicle {
     samples: u64,
 }
 
+/// A vehicle's working values in a control step.
+#[derive(Clone, Copy, Debug)]
+struct Work {
+    /// Its offset from its plan, m.
+    offset: V3,
+    /// Whether it counts in the errors (not failed).
+    counted: bool,
+    /// |offset|, m.
+    error: f64,
+    /// Where it senses it is, m.
+    sensed: V3,
+    /// What the avoidance sees of it (squashed space).
+    agent: orca::Agent,
+    /// Whether it avoids (not hovering after a failure).
+    responsive: bool,
+}
+
+impl Default for Work {
+    fn default() -> Work {
+        Work {
+            offset: [0.0; 3],
+            counted: false,
+            error: 0.0,
+            sensed: [0.0; 3],
+            agent: orca::Agent { position: [0.0; 3], velocity: [0.0; 3], radius: 0.0 },
+            responsive: false,
+        }
+    }
+}
+
+/// One thread's buffers for the avoidance step.
+#[derive(Default)]
+struct Scratch {
+    seeds: Vec<(f64, usize)>,
+    found: Vec<(f64, usize)>,
+    planes: Vec<orca::Plane>,
+    solver: orca::Solver,
+}
+
+/// A vehicle's neighbours, nearest first: up to [`MAX_NEIGHBOURS`]
+/// vehicles, the first `len` of `ids`.
+#[derive(Clone, Copy, Debug)]
+struct Near {
+    len: usize,
+    ids: [usize; MAX_NEIGHBOURS],
+}
+
+/// What a vehicle's avoidance step gives.
+#[derive(Clone, Debug, Default)]
+struct Out {
+    /// v_pref, m/s.
+    pref: V3,
+    /// The velocity without neighbours (v_pref within reach), m/s.
+    free: V3,
+    /// The avoidance's velocity, m/s.
+    v: V3,
+    /// Its pairs' candidates for the closest approach: the first, and the
+    /// first smallest (NaN distances aside).
+    closest: Option<(Closest, Closest)>,
+}
+
+/// The candidates for the closest approach among vehicle `i`'s pairs with
+/// its neighbours `near` (the later vehicle of each pair counting it; pairs
+/// both below `ground` left out): the first, and the first of the smallest
+/// distance (NaN distances aside; the first when all are NaN).
+fn closest_of(fleet: &[Vehicle], i: usize, near: &[usize], ground: f64, t: f64) -> Option<(Closest, Closest)> {
+    let p = fleet[i].state.position;
+    let mut first: Option<Closest> = None;
+    let mut best: Option<Closest> = None;
+    for &j in near {
+        if i > j {
+            continue;
+        }
+        let q = fleet[j].state.position;
+        if p[2] < ground && q[2] < ground {
+            continue;
+        }
+        let d = norm(sub(p, q));
+        let c = Closest { distance: d, vehicles: [i, j], t_s: t };
+        if first.is_none() {
+            first = Some(c.clone());
+        }
+        if !d.is_nan() && best.as_ref().is_none_or(|b| d < b.distance) {
+            best = Some(c);
+        }
+    }
+    first.map(|f| {
+        let b = best.unwrap_or_else(|| f.clone());
+        (f, b)
+    })
+}
+
 /// Flies the fleet once under `dist`.
 #[must_use]
 #[allow(clippy::too_many_lines)]
@@ -433,6 +525,20 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
     let shows: &[(f64, f64)] = &setup.snapshots;
     let mut snapshots: Vec<Snapshot> = vec![];
     let noise = dist.position_noise;
+    let drops = fleet.iter().any(|f| matches!(f.failure, Some((_, FailureMode::Drop))));
+    let stepper = quad::Stepper::new(&params, h);
+    // Each step's working arrays, kept from step to step: by vehicle, what
+    // it sensed and what the avoidance sees of it, its neighbours, its
+    // commands; by index among the flying vehicles, where it is in the
+    // squashed space (the k-d tree's points).
+    let mut active: Vec<usize> = (0..n).collect();
+    let mut slot: Vec<usize> = (0..n).collect();
+    let mut flying = vec![true; n];
+    let mut work: Vec<Work> = vec![Work::default(); n];
+    let mut near: Vec<Near> = vec![Near { len: 0, ids: [0; MAX_NEIGHBOURS] }; n];
+    let mut points: Vec<V3> = vec![];
+    let mut tree = orca::KdTree::default();
+    let mut out: Vec<Out> = vec![];
     if let Some(p) = setup.progress {
         p.stage(&p.snapshot().0, steps as u64 + 1);
     }
@@ -443,32 +549,75 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * ctrl;
         // Who is flying: a dropped vehicle leaves the show.
-        let active: Vec<usize> =
-            (0..n).filter(|&i| !matches!(fleet[i].failure, Some((at, FailureMode::Drop)) if t >= at)).collect();
-        let hovering = |v: &Vehicle| matches!(v.failure, Some((at, FailureMode::Hover)) if t >= at);
-        // Measure.
-        if t <= end + 1e-9 {
-            let offs: Vec<V3> =
-                active.iter().map(|&i| sub(fleet[i].state.position, fleet[i].path.position(t))).collect();
-            let failed = |i: usize| fleet[i].figures.failed_at.is_some_and(|at| t >= at);
-            let ok: Vec<usize> = (0..active.len()).filter(|&a| !failed(active[a])).collect();
-            #[allow(clippy::cast_precision_loss)]
-            let mean = if ok.is_empty() {
-                [0.0; 3]
+        if drops {
+            let dropped = |f: &Vehicle| matches!(f.failure, Some((at, FailureMode::Drop)) if t >= at);
+            active.clear();
+            active.extend((0..n).filter(|&i| !dropped(&fleet[i])));
+            for (i, f) in fleet.iter().enumerate() {
+                flying[i] = !dropped(f);
+                slot[i] = usize::MAX;
+            }
+            for (a, &i) in active.iter().enumerate() {
+                slot[i] = a;
+            }
+        }
+        let measure = t <= end + 1e-9;
+        // Each vehicle's offset from its plan and its own figures; what it
+        // senses (with noise) and what the avoidance sees of it, in its
+        // squashed space. In parallel: each touches its own state only.
+        fleet.par_iter_mut().zip(&mut work).zip(&flying).for_each(|((f, w), &on)| {
+            if !on {
+                return;
+            }
+            if measure {
+                w.offset = sub(f.state.position, f.path.position(t));
+                w.counted = !f.figures.failed_at.is_some_and(|at| t >= at);
+                if w.counted {
+                    let e = norm(w.offset);
+                    w.error = e;
+                    f.sum += e;
+                    f.samples += 1;
+                    if e > f.figures.tracking_max {
+                        f.figures.tracking_max = e;
+                        f.figures.tracking_max_t = t;
+                    }
+                }
+            }
+            if k == steps {
+                return;
+            }
+            let p = f.state.position;
+            w.sensed = if noise > 0.0 {
+                let r = &mut f.noise;
+                [p[0] + noise * r.next_normal(), p[1] + noise * r.next_normal(), p[2] + noise * r.next_normal()]
             } else {
-                scale(ok.iter().fold([0.0; 3], |s, &a| add(s, offs[a])), 1.0 / ok.len() as f64)
+                p
             };
-            for &a in &ok {
-                let i = active[a];
-                let e = norm(offs[a]);
-                tracking.add(e, i, t);
-                synchrony.add(norm(sub(offs[a], mean)), i, t);
-                let f = &mut fleet[i];
-                f.sum += e;
-                f.samples += 1;
-                if e > f.figures.tracking_max {
-                    f.figures.tracking_max = e;
-                    f.figures.tracking_max_t = t;
+            let v = f.state.velocity;
+            w.agent = orca::Agent {
+                position: [w.sensed[0], w.sensed[1], w.sensed[2] * kz],
+                velocity: [v[0], v[1], v[2] * kz],
+                radius: axy / 2.0,
+            };
+            w.responsive = !matches!(f.failure, Some((at, FailureMode::Hover)) if t >= at);
+        });
+        // The fleet's errors and mean position, in vehicle order.
+        if measure {
+            let mut sum = [0.0; 3];
+            let mut ok = 0usize;
+            for &i in &active {
+                if work[i].counted {
+                    sum = add(sum, work[i].offset);
+                    ok += 1;
+                }
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let mean = if ok == 0 { [0.0; 3] } else { scale(sum, 1.0 / ok as f64) };
+            for &i in &active {
+                let w = &work[i];
+                if w.counted {
+                    tracking.add(w.error, i, t);
+                    synchrony.add(norm(sub(w.offset, mean)), i, t);
                 }
             }
             #[allow(clippy::cast_precision_loss)]
@@ -491,118 +640,127 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
         if k == steps {
             break;
         }
-        // Sense (with noise), in the avoidance's squashed space.
-        let sensed: Vec<V3> = active
-            .iter()
-            .map(|&i| {
-                let f = &mut fleet[i];
-                let p = f.state.position;
-                if noise > 0.0 {
-                    let r = &mut f.noise;
-                    [p[0] + noise * r.next_normal(), p[1] + noise * r.next_normal(), p[2] + noise * r.next_normal()]
-                } else {
-                    p
-                }
-            })
-            .collect();
-        let squashed: Vec<V3> = sensed.iter().map(|p| [p[0], p[1], p[2] * kz]).collect();
-        let neighbours = orca::neighbours(&squashed, neighbour_distance, MAX_NEIGHBOURS);
-        // Closest pair at this instant (real distances among the neighbours).
-        if t <= end + 1e-9 {
-            for (a, list) in neighbours.iter().enumerate() {
-                for &b in list {
-                    let (i, j) = (active[a], active[b]);
-                    if i > j {
-                        continue;
-                    }
-                    let (p, q) = (fleet[i].state.position, fleet[j].state.position);
-                    if p[2] < ground && q[2] < ground {
-                        continue;
-                    }
-                    let d = norm(sub(p, q));
-                    if closest.as_ref().is_none_or(|c| d < c.distance) {
-                        closest = Some(Closest { distance: d, vehicles: [i, j], t_s: t });
-                    }
-                }
-            }
-        }
-        let agents: Vec<orca::Agent> = active
-            .iter()
-            .enumerate()
-            .map(|(a, &i)| {
-                let v = fleet[i].state.velocity;
-                orca::Agent { position: squashed[a], velocity: [v[0], v[1], v[2] * kz], radius: axy / 2.0 }
-            })
-            .collect();
-        let responsive: Vec<bool> = active.iter().map(|&i| !hovering(&fleet[i])).collect();
+        points.clear();
+        points.extend(active.iter().map(|&i| work[i].agent.position));
+        tree.build(&points);
         let gains = &sim.gains;
-        // Each: (v_pref, the velocity without neighbours — v_pref within
-        // reach —, the avoidance's velocity).
-        let commands: Vec<(V3, V3, V3)> = active
+        // Each vehicle's neighbours — its ten nearest, the search started
+        // from its last ones (the same result, found sooner) —, then v_pref,
+        // the velocity without neighbours (v_pref within reach), the
+        // avoidance's velocity, and the closest of its pairs.
+        let fleet_ref = &fleet;
+        let work_ref = &work;
+        fleet
             .par_iter()
+            .zip(&mut near)
+            .zip(&flying)
             .enumerate()
-            .map(|(a, &i)| {
-                let f = &fleet[i];
-                if !responsive[a] {
-                    return ([0.0; 3], [0.0; 3], [0.0; 3]);
-                }
-                let c = follow::preferred(&f.path, gains, t, WINDOW_S, sensed[a], f.state.velocity);
-                let pref = v3::clamp_norm(c.preferred, veh.max_speed);
-                let me = agents[a];
-                let planes: Vec<orca::Plane> = neighbours[a]
-                    .iter()
-                    .map(|&b| {
-                        let pl = orca::plane(&me, &agents[b], tau, ctrl);
-                        if responsive[b] {
+            .map_init(
+                || Scratch { planes: Vec::with_capacity(MAX_NEIGHBOURS), ..Scratch::default() },
+                |s, (i, ((f, nb), &on))| {
+                    let mut o = Out::default();
+                    if !on {
+                        return o;
+                    }
+                    let last = nb.ids[..nb.len].iter().map(|&j| slot[j]);
+                    tree.nearest_warm(
+                        &points,
+                        slot[i],
+                        neighbour_distance,
+                        MAX_NEIGHBOURS,
+                        last,
+                        &mut s.seeds,
+                        &mut s.found,
+                    );
+                    nb.len = s.found.len();
+                    for (d, &(_, b)) in nb.ids.iter_mut().zip(s.found.iter()) {
+                        *d = active[b];
+                    }
+                    let near = &nb.ids[..nb.len];
+                    if measure {
+                        o.closest = closest_of(fleet_ref, i, near, ground, t);
+                    }
+                    let w = &work_ref[i];
+                    if !w.responsive {
+                        return o;
+                    }
+                    let c = follow::preferred(&f.path, gains, t, WINDOW_S, w.sensed, f.state.velocity);
+                    let pref = v3::clamp_norm(c.preferred, veh.max_speed);
+                    let me = w.agent;
+                    s.planes.clear();
+                    s.planes.extend(near.iter().map(|&j| {
+                        let b = &work_ref[j];
+                        let pl = orca::plane(&me, &b.agent, tau, ctrl);
+                        if b.responsive {
                             pl
                         } else {
                             // It will not avoid: all the avoidance is ours.
                             orca::Plane { point: add(me.velocity, scale(sub(pl.point, me.velocity), 2.0)), ..pl }
                         }
-                    })
-                    .collect();
-                let sq = [pref[0], pref[1], pref[2] * kz];
-                let last = [f.command[0], f.command[1], f.command[2] * kz];
-                let free = orca::solve_reachable(&[], sq, max_speed, last, max_dv);
-                let v =
-                    if planes.is_empty() { free } else { orca::solve_reachable(&planes, sq, max_speed, last, max_dv) };
-                (pref, [free[0], free[1], free[2] / kz], [v[0], v[1], v[2] / kz])
-            })
-            .collect();
-        for (a, &i) in active.iter().enumerate() {
-            if responsive[a] && norm(sub(commands[a].2, commands[a].1)) > ACTIVATION {
-                activations += 1;
-                fleet[i].figures.activations += 1;
-            }
-            fleet[i].feed = scale(sub(commands[a].2, fleet[i].command), 1.0 / ctrl);
-            fleet[i].command = commands[a].2;
-            if i == traced {
-                trace.t.push(t);
-                trace.sim.push(norm(fleet[i].state.velocity));
-                trace.pref.push(norm(commands[a].0));
-                let pk = fleet[i].path.index(t);
-                trace.traj.push(norm(fleet[i].path.v[pk]));
-            }
-        }
-        // Fly.
-        let mut flying: Vec<(&mut Vehicle, V3, V3)> = vec![];
-        let mut it = fleet.iter_mut().enumerate();
-        for (a, &i) in active.iter().enumerate() {
-            for (j, v) in it.by_ref() {
-                if j == i {
-                    let feed = v.feed;
-                    flying.push((v, commands[a].2, feed));
-                    break;
+                    }));
+                    let sq = [pref[0], pref[1], pref[2] * kz];
+                    let last = [f.command[0], f.command[1], f.command[2] * kz];
+                    let free = s.solver.solve_reachable(&[], sq, max_speed, last, max_dv);
+                    let v = if s.planes.is_empty() {
+                        free
+                    } else {
+                        s.solver.solve_reachable(&s.planes, sq, max_speed, last, max_dv)
+                    };
+                    o.pref = pref;
+                    o.free = [free[0], free[1], free[2] / kz];
+                    o.v = [v[0], v[1], v[2] / kz];
+                    o
+                },
+            )
+            .collect_into_vec(&mut out);
+        // The closest pair: the first smallest in vehicle order, then
+        // neighbour order (a vehicle's own candidates already reduced so).
+        if measure {
+            for &i in &active {
+                if let Some((first, best)) = out[i].closest.take() {
+                    let now = closest.as_ref().map_or(first.distance, |c| c.distance);
+                    if closest.is_none() {
+                        closest = Some(first);
+                    }
+                    if best.distance < now {
+                        closest = Some(best);
+                    }
                 }
             }
         }
-        flying.par_iter_mut().for_each(|(v, cmd, feed)| {
-            for _ in 0..sub_steps {
-                let air = norm(v.state.velocity);
-                let w = v.wind.step(h, v.state.position[2], air);
-                quad::step(&params, &mut v.state, *cmd, *feed, w, h);
-            }
-        });
+        if flying.get(traced).copied().unwrap_or(false) {
+            let f = &fleet[traced];
+            trace.t.push(t);
+            trace.sim.push(norm(f.state.velocity));
+            trace.pref.push(norm(out[traced].pref));
+            let pk = f.path.index(t);
+            trace.traj.push(norm(f.path.v[pk]));
+        }
+        // Take the commands, and fly.
+        activations += fleet
+            .par_iter_mut()
+            .zip(&out)
+            .zip(&work)
+            .zip(&flying)
+            .map(|(((v, o), w), &on)| {
+                if !on {
+                    return 0;
+                }
+                let act = w.responsive && norm(sub(o.v, o.free)) > ACTIVATION;
+                if act {
+                    v.figures.activations += 1;
+                }
+                v.feed = scale(sub(o.v, v.command), 1.0 / ctrl);
+                v.command = o.v;
+                let (cmd, feed) = (v.command, v.feed);
+                for _ in 0..sub_steps {
+                    let air = norm(v.state.velocity);
+                    let wnd = v.wind.step(h, v.state.position[2], air);
+                    stepper.step(&mut v.state, cmd, feed, wnd);
+                }
+                u64::from(act)
+            })
+            .sum::<u64>();
     }
     for f in &mut fleet {
         #[allow(clippy::cast_precision_loss)]

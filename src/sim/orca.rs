@@ -340,6 +340,21 @@ fn solve_reachable_in(
     }
 }
 
+/// The linear programs' scratch, kept from one call to the next so that a
+/// fleet's step allocates nothing per vehicle.
+#[derive(Clone, Debug, Default)]
+pub struct Solver {
+    shifted: Vec<Plane>,
+    projected: Vec<Plane>,
+}
+
+impl Solver {
+    /// [`solve_reachable`], with this scratch: the same result.
+    pub fn solve_reachable(&mut self, planes: &[Plane], preferred: V3, max_speed: f64, current: V3, max_dv: f64) -> V3 {
+        solve_reachable_in(planes, preferred, max_speed, current, max_dv, &mut self.shifted, &mut self.projected)
+    }
+}
+
 /// One vehicle's new velocity among its neighbours.
 #[must_use]
 pub fn new_velocity(a: &Agent, neighbours: &[Agent], preferred: V3, max_speed: f64, tau: f64, dt: f64) -> V3 {
@@ -409,36 +424,12 @@ impl KdTree {
         self.points.extend(points.zip(0..));
         self.nodes.clear();
         if !self.points.is_empty() {
-            self.split(0, self.points.len());
-        }
-    }
-
-    /// Adds the node of `begin..end` and its subtree; returns its index.
-    fn split(&mut self, begin: usize, end: usize) -> usize {
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for (p, _) in &self.points[begin..end] {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
+            if self.points.len() >= PARALLEL_BUILD {
+                self.nodes = split_parallel(&mut self.points, 0);
+            } else {
+                split(&mut self.points, 0, &mut self.nodes);
             }
         }
-        let id = self.nodes.len();
-        self.nodes.push(Node { lo, hi, begin, end, right: 0 });
-        if end - begin > LEAF {
-            let side = |k: usize| hi[k] - lo[k];
-            let axis = if side(0) >= side(1) && side(0) >= side(2) {
-                0
-            } else if side(1) >= side(2) {
-                1
-            } else {
-                2
-            };
-            let mid = (begin + end) / 2;
-            self.points[begin..end].select_nth_unstable_by(mid - begin, |a, b| a.0[axis].total_cmp(&b.0[axis]));
-            self.split(begin, mid);
-            self.nodes[id].right = self.split(mid, end);
-        }
-        id
     }
 
     /// The closest `max` points strictly within `distance` of `point`, point
@@ -446,6 +437,29 @@ impl KdTree {
     /// distance, index) into `found`.
     pub fn nearest(&self, point: V3, exclude: usize, distance: f64, max: usize, found: &mut Vec<(f64, usize)>) {
         self.nearest_below(point, exclude, (distance * distance, 0), max, found);
+    }
+
+    /// [`KdTree::nearest`] of point `exclude` itself among `points` (those
+    /// the tree was built over), started from a guess: `last`, distinct
+    /// indices of points likely among the nearest — a vehicle's neighbours
+    /// at the last step. The result is the same whatever `last` holds
+    /// (indices out of range, or `exclude`, are ignored); the nearer its
+    /// points, the less of the tree the search visits. `seeds` is scratch.
+    #[allow(clippy::too_many_arguments)]
+    pub fn nearest_warm(
+        &self,
+        points: &[V3],
+        exclude: usize,
+        distance: f64,
+        max: usize,
+        last: impl Iterator<Item = usize>,
+        seeds: &mut Vec<(f64, usize)>,
+        found: &mut Vec<(f64, usize)>,
+    ) {
+        let range = (distance * distance, 0);
+        let point = points[exclude];
+        let limit = limit_of(|j| points[j], points.len(), point, exclude, last, range, max, seeds);
+        self.nearest_below(point, exclude, limit, max, found);
     }
 
     /// [`KdTree::nearest`] among the points whose (squared distance, index)
@@ -504,6 +518,75 @@ impl KdTree {
             }
         }
     }
+}
+
+/// Subtrees of at least this many points are built on two threads (the
+/// same tree).
+const PARALLEL_BUILD: usize = 4096;
+
+/// The box of `points` and, when it holds more than [`LEAF`], the axis to
+/// split it along (its widest side) with `points` partitioned at the median
+/// along it.
+fn partition(points: &mut [(V3, usize)]) -> (V3, V3, Option<usize>) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for (p, _) in points.iter() {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if points.len() <= LEAF {
+        return (lo, hi, None);
+    }
+    let side = |k: usize| hi[k] - lo[k];
+    let axis = if side(0) >= side(1) && side(0) >= side(2) {
+        0
+    } else if side(1) >= side(2) {
+        1
+    } else {
+        2
+    };
+    let mid = points.len() / 2;
+    points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    (lo, hi, Some(mid))
+}
+
+/// Adds the node of `points` (which start at `begin` in tree order) and its
+/// subtree to `nodes`; returns its index.
+fn split(points: &mut [(V3, usize)], begin: usize, nodes: &mut Vec<Node>) -> usize {
+    let end = begin + points.len();
+    let (lo, hi, mid) = partition(points);
+    let id = nodes.len();
+    nodes.push(Node { lo, hi, begin, end, right: 0 });
+    if let Some(mid) = mid {
+        let (left, right) = points.split_at_mut(mid);
+        split(left, begin, nodes);
+        nodes[id].right = split(right, begin + mid, nodes);
+    }
+    id
+}
+
+/// [`split`] into a new list of nodes, its halves built in parallel while
+/// large: the same nodes in the same order.
+fn split_parallel(points: &mut [(V3, usize)], begin: usize) -> Vec<Node> {
+    if points.len() < PARALLEL_BUILD {
+        let mut nodes = vec![];
+        split(points, begin, &mut nodes);
+        return nodes;
+    }
+    let end = begin + points.len();
+    let (lo, hi, mid) = partition(points);
+    let Some(mid) = mid else {
+        return vec![Node { lo, hi, begin, end, right: 0 }];
+    };
+    let (left, right) = points.split_at_mut(mid);
+    let (l, r) = rayon::join(|| split_parallel(left, begin), || split_parallel(right, begin + mid));
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    nodes.push(Node { lo, hi, begin, end, right: 1 + l.len() });
+    let shift = |n: &Node, by: usize| Node { right: if n.right == 0 { 0 } else { n.right + by }, ..*n };
+    nodes.extend(l.iter().map(|n| shift(n, 1)));
+    nodes.extend(r.iter().map(|n| shift(n, 1 + l.len())));
+    nodes
 }
 
 /// (squared distance, index) pairs in order: by distance, then index.
@@ -583,16 +666,33 @@ fn warm_limit(
     params: &Params,
     seeds: &mut Vec<(f64, usize)>,
 ) -> (f64, usize) {
-    let p = agents[i].position;
     let range = (params.neighbour_distance * params.neighbour_distance, 0);
+    let p = agents[i].position;
+    limit_of(|j| agents[j].position, agents.len(), p, i, last.iter().copied(), range, params.max_neighbours, seeds)
+}
+
+/// The search limit for the `max` nearest of `count` points (`position`
+/// of each) to `p`, `exclude` left out, within `range`: the `max`-th
+/// (squared distance, index) among the candidates `last` when they hold
+/// `max` within range (every one of the `max` nearest is at most that), or
+/// else `range`.
+#[allow(clippy::too_many_arguments)]
+fn limit_of(
+    position: impl Fn(usize) -> V3,
+    count: usize,
+    p: V3,
+    exclude: usize,
+    last: impl Iterator<Item = usize>,
+    range: (f64, usize),
+    max: usize,
+    seeds: &mut Vec<(f64, usize)>,
+) -> (f64, usize) {
     seeds.clear();
     seeds.extend(
-        last.iter()
-            .filter(|&&j| j < agents.len() && j != i)
-            .map(|&j| (norm2(sub(agents[j].position, p)), j))
+        last.filter(|&j| j < count && j != exclude)
+            .map(|j| (norm2(sub(position(j), p)), j))
             .filter(|&c| below(c, range)),
     );
-    let max = params.max_neighbours;
     if max == 0 || seeds.len() < max {
         return range;
     }

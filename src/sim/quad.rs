@@ -156,15 +156,15 @@ fn orthonormalise(m: &M3) -> M3 {
 /// The thrust vector (world, N) the velocity loop asks for, with the
 /// integral's rate of change; the vertical takes priority over the
 /// horizontal within the thrust and tilt limits.
-fn thrust_vector(p: &Params, s: &State, command: V3, feed: V3) -> (V3, V3) {
+fn thrust_vector(p: &Params, c: &Constants, s: &State, command: V3, feed: V3) -> (V3, V3) {
     let e = sub(command, s.velocity);
     // The command's own acceleration and the known drag at the commanded
     // speed (no wind assumed) are fed forward.
     let acc =
-        add(add(add(scale(e, p.velocity_p), scale(s.integral, p.velocity_i)), scale(command, p.drag / p.mass)), feed);
+        add(add(add(scale(e, p.velocity_p), scale(s.integral, p.velocity_i)), scale(command, c.drag_per_mass)), feed);
     let fz = (p.mass * (acc[2] + G)).clamp(0.0, p.max_thrust);
-    let room = (p.max_thrust * p.max_thrust - fz * fz).max(0.0).sqrt();
-    let max_xy = (fz * p.max_tilt.tan()).min(room);
+    let room = (c.max_thrust2 - fz * fz).max(0.0).sqrt();
+    let max_xy = (fz * c.tan_tilt).min(room);
     let fxy = [p.mass * acc[0], p.mass * acc[1]];
     let nxy = fxy[0].hypot(fxy[1]);
     let k = if nxy > max_xy && nxy > 0.0 { max_xy / nxy } else { 1.0 };
@@ -178,17 +178,70 @@ fn thrust_vector(p: &Params, s: &State, command: V3, feed: V3) -> (V3, V3) {
 /// change `feed` (m/s², fed forward, as a flight stack does with its
 /// set-point generator's acceleration) and the `wind` (air velocity, m/s).
 pub fn step(p: &Params, s: &mut State, command: V3, feed: V3, wind: V3, dt: f64) {
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let n = ((p.attitude_wn * dt / 0.2).ceil() as usize).max(1);
-    #[allow(clippy::cast_precision_loss)]
-    let h = dt / n as f64;
-    for _ in 0..n {
-        substep(p, s, command, feed, wind, h);
+    Stepper::new(p, dt).step(s, command, feed, wind);
+}
+
+/// [`step`] for a fixed `dt`, what it works out once (the sub-steps, the
+/// tilt limit's tangent) worked out beforehand: the same result.
+#[derive(Clone, Copy, Debug)]
+pub struct Stepper<'a> {
+    p: &'a Params,
+    n: usize,
+    h: f64,
+    k: Constants,
+}
+
+/// What every sub-step works out from the parameters alone (each the same
+/// operations in the same order as written out in place).
+#[derive(Clone, Copy, Debug)]
+struct Constants {
+    /// tan(max_tilt).
+    tan_tilt: f64,
+    /// drag / mass.
+    drag_per_mass: f64,
+    /// max_thrust².
+    max_thrust2: f64,
+    /// −J ω_n², per axis.
+    stiffness: V3,
+    /// J 2 ζ ω_n, per axis.
+    damping: V3,
+}
+
+impl Constants {
+    fn of(p: &Params) -> Constants {
+        let j = p.inertia;
+        let (wn, z) = (p.attitude_wn, p.attitude_zeta);
+        Constants {
+            tan_tilt: p.max_tilt.tan(),
+            drag_per_mass: p.drag / p.mass,
+            max_thrust2: p.max_thrust * p.max_thrust,
+            stiffness: std::array::from_fn(|k| -j[k] * wn * wn),
+            damping: std::array::from_fn(|k| j[k] * 2.0 * z * wn),
+        }
     }
 }
 
-fn substep(p: &Params, s: &mut State, command: V3, feed: V3, wind: V3, h: f64) {
-    let (f, di) = thrust_vector(p, s, command, feed);
+impl<'a> Stepper<'a> {
+    /// Steps of `dt` for a vehicle of parameters `p`.
+    #[must_use]
+    pub fn new(p: &'a Params, dt: f64) -> Stepper<'a> {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = ((p.attitude_wn * dt / 0.2).ceil() as usize).max(1);
+        #[allow(clippy::cast_precision_loss)]
+        let h = dt / n as f64;
+        Stepper { p, n, h, k: Constants::of(p) }
+    }
+
+    /// [`step`]: advances `s` by the step.
+    pub fn step(&self, s: &mut State, command: V3, feed: V3, wind: V3) {
+        for _ in 0..self.n {
+            substep(self.p, &self.k, s, command, feed, wind, self.h);
+        }
+    }
+}
+
+fn substep(p: &Params, c: &Constants, s: &mut State, command: V3, feed: V3, wind: V3, h: f64) {
+    let (f, di) = thrust_vector(p, c, s, command, feed);
     s.integral = axpy(s.integral, h, di);
     // Attitude: the body z axis towards the thrust vector, heading held.
     let b3 = unit(f).unwrap_or([0.0, 0.0, 1.0]);
@@ -200,12 +253,12 @@ fn substep(p: &Params, s: &mut State, command: V3, feed: V3, wind: V3, h: f64) {
     let rdt_r: M3 = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|l| rd[l][i] * r[l][j]).sum()));
     let er = [0.5 * (rdt_r[2][1] - rdt_r[1][2]), 0.5 * (rdt_r[0][2] - rdt_r[2][0]), 0.5 * (rdt_r[1][0] - rdt_r[0][1])];
     let j = p.inertia;
-    let (wn, z) = (p.attitude_wn, p.attitude_zeta);
     let w = s.rates;
     let jw = [j[0] * w[0], j[1] * w[1], j[2] * w[2]];
     let gyro = cross(w, jw);
+    // −J ω_n² e_R − J 2 ζ ω_n ω + ω × Jω, clamped.
     let torque: V3 = std::array::from_fn(|k| {
-        (-j[k] * wn * wn * er[k] - j[k] * 2.0 * z * wn * w[k] + gyro[k]).clamp(-p.max_torque[k], p.max_torque[k])
+        (c.stiffness[k] * er[k] - c.damping[k] * w[k] + gyro[k]).clamp(-p.max_torque[k], p.max_torque[k])
     });
     // Collective thrust: the thrust vector along the body axis.
     let thrust = dot(f, column(r, 2)).clamp(0.0, p.max_thrust);

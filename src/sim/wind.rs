@@ -151,9 +151,8 @@ fn decay(r: f64) -> (f64, f64) {
 }
 
 /// One exact step of the unit-variance first-order Gauss–Markov process,
-/// r = V dt / L.
-fn first_order(x: f64, r: f64, rng: &mut Rng) -> f64 {
-    let (a, a_minus_1) = decay(r);
+/// given [`decay`] of r = V dt / L.
+fn first_order_at(x: f64, (a, a_minus_1): (f64, f64), rng: &mut Rng) -> f64 {
     // 1 − a², the noise variance.
     let q = -a_minus_1 * (1.0 + a);
     a * x + q.sqrt() * rng.next_normal()
@@ -162,7 +161,11 @@ fn first_order(x: f64, r: f64, rng: &mut Rng) -> f64 {
 /// One exact step of the normalised second-order (Dryden v, w) state,
 /// r = V dt / L.
 fn second_order(x: [f64; 2], r: f64, rng: &mut Rng) -> [f64; 2] {
-    let (a, a_minus_1) = decay(r);
+    second_order_at(x, r, decay(r), rng)
+}
+
+/// [`second_order`] given [`decay`] of r.
+fn second_order_at(x: [f64; 2], r: f64, (a, a_minus_1): (f64, f64), rng: &mut Rng) -> [f64; 2] {
     let [g0, g1, g2] = gamma_tails(r, a, a_minus_1);
     // Cholesky of Q = [[g₀, g₁/2], [g₁/2, g₂/2]] (g₀ = 0 only when r = 0).
     let l11 = g0.sqrt();
@@ -252,8 +255,12 @@ impl Wind {
         let distance = if dt > 0.0 { passing * dt } else { 0.0 };
         let (sigma, [l_u, l_v, l_w]) = parameters(self.turbulence, altitude_m);
         let r = |l: f64| (distance / l).min(R_MAX);
-        self.u = first_order(self.u, r(l_u), &mut self.rng);
-        self.v = second_order(self.v, r(l_v), &mut self.rng);
+        // L_u = L_v: one decay for both (the same as two).
+        let (r_u, r_v) = (r(l_u), r(l_v));
+        let d_u = decay(r_u);
+        let d_v = if r_v.to_bits() == r_u.to_bits() { d_u } else { decay(r_v) };
+        self.u = first_order_at(self.u, d_u, &mut self.rng);
+        self.v = second_order_at(self.v, r_v, d_v, &mut self.rng);
         self.w = second_order(self.w, r(l_w), &mut self.rng);
         let gust = self.gust(sigma);
         [self.steady[0] + gust[0], self.steady[1] + gust[1], self.steady[2] + gust[2]]
