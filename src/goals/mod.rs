@@ -378,6 +378,9 @@ fn scene_goals(
         if p.actors == actors && p.g0.len() == n {
             return Ok(SceneGoals { start: Start::Same, iterations: 0, view_init: None, view: None, ..p.clone() });
         }
+        if let Some(moved) = moved_scene(p, actors, n) {
+            return Ok(moved);
+        }
     }
     let set = sample::sample(actors, s.target * n, s.pitch, files).map(Arc::new).map_err(|e| match e {
         sample::SampleError::File { path, reason, actor } => {
@@ -606,6 +609,78 @@ fn placement(s: &Shape) -> (Affine, &Shape) {
     }
 }
 
+/// The map taking shape `a` onto shape `b` when `b` is `a` placed
+/// otherwise (the same shape, colours and lights under other outer
+/// transforms).
+fn placed_map(a: &Shape, b: &Shape) -> Option<Affine> {
+    match (a, b) {
+        (Shape::Colour { rgb: ca, shape: sa }, Shape::Colour { rgb: cb, shape: sb }) if ca == cb => placed_map(sa, sb),
+        (Shape::Dark(sa), Shape::Dark(sb)) => placed_map(sa, sb),
+        _ => {
+            let (pa, ia) = placement(a);
+            let (pb, ib) = placement(b);
+            (ia == ib).then(|| pa.inverse().map(|inv| pb.then_after(&inv))).flatten()
+        }
+    }
+}
+
+/// Per actor, the map from the previous scene's shape to this one's, when
+/// every actor only changed its placement.
+fn rigid_maps(prev: &SceneGoals, actors: &[Actor]) -> Option<Vec<Affine>> {
+    (prev.actors.len() == actors.len())
+        .then(|| {
+            prev.actors
+                .iter()
+                .zip(actors)
+                .map(|(a, b)| (a.name == b.name).then(|| placed_map(&a.shape, &b.shape)).flatten())
+                .collect()
+        })
+        .flatten()
+}
+
+/// Whether `m` keeps distances (a rotation and a translation), to 1e-9.
+fn is_isometry(m: &Affine) -> bool {
+    (0..3).all(|i| {
+        (0..3).all(|j| {
+            let d: f64 = (0..3).map(|k| m.m[i][k] * m.m[j][k]).sum();
+            (d - if i == j { 1.0 } else { 0.0 }).abs() < 1e-9
+        })
+    })
+}
+
+/// The previous scene moved rigidly onto `actors`: its points and goals
+/// carried by each actor's map. A centroidal Voronoi tessellation of a
+/// shape, moved with the shape, is one of the moved shape (k-means' cost
+/// is invariant under isometries), so no sampling and no iteration is
+/// needed: the shape's goals move with it.
+fn moved_scene(prev: &SceneGoals, actors: &[Actor], n: usize) -> Option<SceneGoals> {
+    if prev.g0.len() != n {
+        return None;
+    }
+    let maps = rigid_maps(prev, actors)?;
+    if !maps.iter().all(is_isometry) {
+        return None;
+    }
+    let set = &prev.set;
+    let map_of = |part: u32| set.parts.get(part as usize).and_then(|q| maps.get(q.actor));
+    let points: Vec<[f64; 3]> =
+        set.points.par_iter().zip(&set.part).map(|(x, &q)| map_of(q).map_or(*x, |m| m.apply(*x))).collect();
+    let carry = |goals: &[[f64; 3]]| -> Vec<[f64; 3]> {
+        goals.iter().zip(&prev.part).map(|(g, &q)| map_of(q).map_or(*g, |m| m.apply(*g))).collect()
+    };
+    Some(SceneGoals {
+        actors: actors.to_vec(),
+        set: Arc::new(PointSet { points, part: set.part.clone(), parts: set.parts.clone() }),
+        g0: carry(&prev.g0),
+        part: prev.part.clone(),
+        assign: prev.assign.clone(),
+        iterations: 0,
+        start: Start::Moved,
+        view_init: prev.view.as_ref().map(|v| carry(v)),
+        view: None,
+    })
+}
+
 /// A warm start: the previous goals (at most `n` of them), moved.
 struct Warm {
     goals: Vec<[f64; 3]>,
@@ -622,20 +697,7 @@ struct Warm {
 /// bounding box onto the new one.
 fn warm_start(prev: &SceneGoals, actors: &[Actor], set: &PointSet, n: usize) -> Warm {
     let keep = prev.g0.len().min(n);
-    let rigid: Option<Vec<Affine>> = (prev.actors.len() == actors.len())
-        .then(|| {
-            prev.actors
-                .iter()
-                .zip(actors)
-                .map(|(a, b)| {
-                    let (pa, ia) = placement(&a.shape);
-                    let (pb, ib) = placement(&b.shape);
-                    (a.name == b.name && ia == ib).then(|| pa.inverse().map(|inv| pb.then_after(&inv))).flatten()
-                })
-                .collect()
-        })
-        .flatten();
-    if let Some(maps) = rigid {
+    if let Some(maps) = rigid_maps(prev, actors) {
         let move_all = |goals: &[[f64; 3]]| -> Vec<[f64; 3]> {
             goals
                 .iter()
