@@ -44,7 +44,43 @@ fn peak_mb() -> f64 {
     kb / 1024.0
 }
 
+/// Points read from a little-endian f64 file, row-major (as `--dump` writes).
+fn read_f64s(path: &str) -> std::io::Result<Vec<[f64; 3]>> {
+    let bytes = std::fs::read(path)?;
+    let xs: Vec<f64> = bytes.chunks_exact(8).map(|c| f64::from_le_bytes(std::array::from_fn(|k| c[k]))).collect();
+    Ok(xs.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+/// `-- --pair A B`: one instance from files (rows A, columns B), solved
+/// and timed, with what the solve did.
+fn pair(a: &str, b: &str) -> std::io::Result<()> {
+    let (rows, cols) = (read_f64s(a)?, read_f64s(b)?);
+    for (name, large) in [("dense", false), ("tree", true)] {
+        let t = Instant::now();
+        let solved = if large { lsap::solve_large(&rows, &cols) } else { lsap::solve_stats(&rows, &cols, &[]) };
+        let (m, st) = solved.unwrap_or_else(|| std::process::exit(3));
+        let secs = t.elapsed().as_secs_f64();
+        println!(
+            "{name:>6} {:>6} {secs:>10.4} {:>22.12e} early {} searches {} scanned {}",
+            rows.len(),
+            m.cost,
+            st.matched_early,
+            st.searches,
+            st.scanned
+        );
+        if std::env::args().any(|a| a == "--tree-only") {
+            continue;
+        }
+    }
+    Ok(())
+}
+
 fn main() -> std::io::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--pair") {
+        let (Some(a), Some(b)) = (args.get(i + 1), args.get(i + 2)) else { std::process::exit(2) };
+        return pair(a, b);
+    }
     let dump = dump_dir();
     let large = std::env::args().any(|a| a == "--large");
     let sizes: &[usize] = if large { &[10_000] } else { &[1000, 2000, 5000] };

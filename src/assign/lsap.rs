@@ -107,6 +107,69 @@ pub fn solve_stats(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64]) -> Opt
     Solver::new(rows, cols, off)?.run(None)
 }
 
+/// Problems at least this large are solved by [`solve_large`] from
+/// [`solve`] and in the assignment pass: below it the dense searches alone
+/// are as fast.
+pub const LARGE: usize = 1024;
+
+/// Solves a square problem like [`solve`], starting from duals estimated on
+/// a sub-problem: a deterministic sample of N/8 rows and N/8 columns is
+/// solved first (by this same function, down to [`LARGE`]), and each
+/// column's dual is extended from its nearest sampled column to first order
+/// (for squared distances, ψ = |b|² − v has gradient 2a at a column matched
+/// to row a). Every row then takes its smallest reduced cost under these
+/// duals (u_i = min_j c(i, j) − v_j: feasible, whatever the estimate), keeps
+/// that column if it is free, and the searches join the rest as usual. The
+/// result is as exact as [`solve`]'s (the same searches, from other feasible
+/// duals), but far-travelling hand-overs — a launch grid to a ball, whose
+/// cold searches each reach hundreds of rows — need short searches only.
+/// Ties may resolve differently from [`solve`] (at the same cost).
+#[must_use]
+pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, Stats)> {
+    let n = rows.len();
+    if cols.len() != n {
+        return None;
+    }
+    let mut solver = Solver::new(rows, cols, None)?;
+    if n < LARGE {
+        return solver.run(None);
+    }
+    let m = n / 8;
+    let mut rng = crate::rng::Rng::new(0x1a55_0001, n as u64);
+    let sample = |rng: &mut crate::rng::Rng| -> Vec<usize> {
+        let mut idx: Vec<usize> = (0..n).collect();
+        for k in 0..m {
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+            let r = k + ((rng.next_f64() * (n - k) as f64) as usize).min(n - k - 1);
+            idx.swap(k, r);
+        }
+        idx.truncate(m);
+        idx
+    };
+    let (ri, ci) = (sample(&mut rng), sample(&mut rng));
+    let sub_rows: Vec<[f64; 3]> = ri.iter().map(|&i| rows[i]).collect();
+    let sub_cols: Vec<[f64; 3]> = ci.iter().map(|&j| cols[j]).collect();
+    let (coarse, _) = solve_large(&sub_rows, &sub_cols)?;
+    let mut row_of = vec![0usize; m];
+    for (i, &k) in coarse.goal.iter().enumerate() {
+        row_of[k] = i;
+    }
+    let norm = |p: &[f64; 3]| p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+    let tree = KdTree::<3>::new(&sub_cols);
+    let v: Vec<f64> = cols
+        .iter()
+        .map(|b| {
+            let k = tree.nearest2(b).first as usize;
+            let (bk, a) = (&sub_cols[k], &sub_rows[row_of[k]]);
+            let psi =
+                norm(bk) - coarse.v[k] + 2.0 * (a[0] * (b[0] - bk[0]) + a[1] * (b[1] - bk[1]) + a[2] * (b[2] - bk[2]));
+            norm(b) - psi
+        })
+        .collect();
+    solver.start_v = Some(v);
+    solver.run(None)
+}
+
 /// Lanes of the inner loops: independent minima that the compiler keeps in
 /// vector registers. Results do not depend on it (ties go to the first
 /// position whatever the lane).
@@ -136,6 +199,8 @@ struct Solver<'a> {
     u: Vec<f64>,
     col4row: Vec<u32>,
     row4col: Vec<u32>,
+    /// Column duals to start from (see [`solve_large`]).
+    start_v: Option<Vec<f64>>,
 }
 
 impl<'a> Solver<'a> {
@@ -196,6 +261,7 @@ impl<'a> Solver<'a> {
             u: vec![0.0; m],
             col4row: vec![NONE; m],
             row4col: vec![NONE; n],
+            start_v: None,
         })
     }
 
@@ -208,7 +274,12 @@ impl<'a> Solver<'a> {
     fn run(mut self, warm: Option<Warm<'_>>) -> Option<(Matching, Stats)> {
         let (m, n) = (self.rows.len(), self.cols.len());
         let mut stats = Stats::default();
+        let start_v = self.start_v.take();
         let mut free = match warm {
+            _ if start_v.is_some() => {
+                let free = self.dual_start(start_v.as_deref().unwrap_or(&[]));
+                self.augmenting_row_reduction(free.into_iter().map(|i| i as usize).collect())
+            }
             Some(w) if is_permutation(w.goal, n) && w.v.is_none_or(|v| v.len() == n) => self.warm_start(w),
             _ if m == n && self.offsets.is_none() => {
                 self.column_reduction();
@@ -432,6 +503,29 @@ impl<'a> Solver<'a> {
                 None => smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w),
             };
             let Some((h, k)) = best else { continue };
+            self.u[i] = h;
+            let j = self.id[k] as usize;
+            if self.row4col[j] == NONE {
+                self.assign(i, j);
+            } else {
+                #[allow(clippy::cast_possible_truncation)]
+                free.push(i as u32);
+            }
+        }
+        free
+    }
+
+    /// Starts from column duals alone: each row's dual is its smallest
+    /// reduced cost, and it takes that column if still free.
+    fn dual_start(&mut self, v: &[f64]) -> Vec<u32> {
+        for (j, vj) in v.iter().enumerate() {
+            let k = self.pos[j] as usize;
+            self.w[k] = self.base[j] - vj;
+        }
+        let mut free = Vec::new();
+        for i in 0..self.rows.len() {
+            let (a, an) = self.row(i);
+            let Some((h, k)) = smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w) else { continue };
             self.u[i] = h;
             let j = self.id[k] as usize;
             if self.row4col[j] == NONE {
@@ -856,6 +950,29 @@ mod tests {
         let m = solve(&g, &h).unwrap();
         assert!(is_certified(&g, &h, &m, 1e-9));
         assert!((m.cost - 125.0 * 0.25).abs() < 1e-9, "{}", m.cost);
+    }
+
+    #[test]
+    fn large_solves_are_certified_on_a_launch_grid_to_a_ball() {
+        // The record shows' takeoff: a grid of pads at one altitude to a
+        // ball of goals above it, each vehicle travelling far (long cold
+        // searches). The estimated duals must not cost optimality.
+        let n = 1600;
+        let grid: Vec<[f64; 3]> = (0..n).map(|k| [2.0 * f64::from(k % 40), 2.0 * f64::from(k / 40), 5.0]).collect();
+        let mut r = Rng::new(41, 0);
+        let mut ball = Vec::with_capacity(n as usize);
+        while ball.len() < n as usize {
+            let p = [r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0];
+            if p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= 1.0 {
+                ball.push([40.0 + 18.0 * p[0], 40.0 + 18.0 * p[1], 60.0 + 18.0 * p[2]]);
+            }
+        }
+        for (a, b) in [(&ball, &grid), (&grid, &ball)] {
+            let (m, st) = solve_large(a, b).unwrap();
+            assert!(is_certified(a, b, &m, 1e-9), "{st:?}");
+            let dense = solve(a, b).unwrap();
+            assert!((m.cost - dense.cost).abs() <= 1e-9 * dense.cost, "{} vs {}", m.cost, dense.cost);
+        }
     }
 
     #[test]

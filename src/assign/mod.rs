@@ -340,7 +340,7 @@ fn hand_over(goals: &[[f64; 3]], from: &[[f64; 3]], spare_cost: &[f64]) -> Optio
     // Drawing instead of being spare saves the spare's cost: an offset of
     // minus that cost on the vehicle's column. Square problems need none.
     let offsets: Vec<f64> = if m < n { spare_cost.iter().map(|c| -c).collect() } else { vec![] };
-    let matched = lsap::solve_with(goals, from, &offsets)?;
+    let matched = if m == n { square(goals, from)? } else { lsap::solve_with(goals, from, &offsets)? };
     let mut goal_of = vec![None; n];
     for (g, &v) in matched.goal.iter().enumerate() {
         #[allow(clippy::cast_possible_truncation)]
@@ -349,6 +349,12 @@ fn hand_over(goals: &[[f64; 3]], from: &[[f64; 3]], spare_cost: &[f64]) -> Optio
         }
     }
     Some(goal_of)
+}
+
+/// A square hand-over (every vehicle draws, or lands): large ones start
+/// from duals estimated on a sample ([`lsap::solve_large`]), same optimum.
+fn square(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<lsap::Matching> {
+    if rows.len() >= lsap::LARGE { lsap::solve_large(rows, cols).map(|(m, _)| m) } else { lsap::solve(rows, cols) }
 }
 
 fn fmt(x: f64) -> String {
@@ -474,7 +480,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
     let approach_frames = motion::frames_needed(approach_limits, period);
     let last_pos = &states[states.len() - 1].pos.clone();
     let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
-    let land_of = lsap::solve(last_pos, &land_above).ok_or(None)?.goal;
+    let land_of = square(last_pos, &land_above).ok_or(None)?.goal;
     let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
     let spots: Vec<[f64; 3]> = land_of.iter().map(|&j| landing[j]).collect();
     let return_limits = motion::limits(last_pos, &targets, v);
