@@ -13,6 +13,11 @@
 //! B-splines as Bézier pieces, the verification's time, the pairs of
 //! pieces bounded, and the time per vehicle (near-linear growth keeps it
 //! flat). `-- --quick` runs N = 250 and 1000 only.
+//!
+//! `-- --show FILE [RUNS]` compiles a show through its trajectories once,
+//! then times the verification pass on it (with its repair) RUNS times
+//! (default 1): the first full verification, the pass, its rounds and what
+//! is left too close.
 
 use std::time::Instant;
 
@@ -61,7 +66,61 @@ fn limits() -> Limits {
     }
 }
 
+fn show(path: &str, runs: usize) {
+    let started = Instant::now();
+    let mut c = showc::driver::compile_file(std::path::Path::new(path));
+    let passes = showc::driver::run_passes(&mut c, "spline");
+    let (Some(ir), Some(plan), Some(splines)) = (c.ir.as_ref(), passes.plan.as_ref(), passes.splines.as_ref()) else {
+        println!("{path}: did not compile through its trajectories");
+        return;
+    };
+    println!(
+        "{path}: {} vehicles, compiled through the trajectories in {:.1} s",
+        splines.vehicles.len(),
+        started.elapsed().as_secs_f64()
+    );
+    let lim = showc::verify::limits(ir);
+    let (fleet, _) = showc::verify::fleet_of(splines, showc::verify::ground_height(ir));
+    let started = Instant::now();
+    let first = fleet::verify(&fleet, &lim);
+    println!(
+        "first verification {:.3} s: {} pairs of pieces, {} violations",
+        started.elapsed().as_secs_f64(),
+        first.pairs_checked,
+        first.violations.len()
+    );
+    for _ in 0..runs {
+        let o = showc::verify::run(ir, plan, splines, &showc::progress::Progress::default());
+        let Some(v) = o.verified.as_ref() else { continue };
+        let close: Vec<String> = v
+            .repair
+            .pairs
+            .iter()
+            .filter(|p| !p.repaired)
+            .map(|p| format!("{:?} {:.4} m", p.vehicles, p.after_m))
+            .collect();
+        println!(
+            "pass {:.3} s: {} rounds, {} pairs, {} vehicles re-solved, {} violations, min separation {:.4} m; left: {}",
+            o.seconds,
+            v.repair.rounds,
+            v.repair.pairs.len(),
+            v.repair.vehicles.len(),
+            v.verification.violations.len(),
+            v.verification.min_separation.as_ref().map_or(f64::NAN, |f| f.value),
+            if close.is_empty() { "none".to_string() } else { close.join(", ") }
+        );
+    }
+}
+
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(n) = args.iter().position(|a| a == "--show") {
+        let runs = args.get(n + 2).and_then(|r| r.parse().ok()).unwrap_or(1);
+        if let Some(path) = args.get(n + 1) {
+            show(path, runs);
+        }
+        return;
+    }
     let quick = std::env::args().any(|a| a == "--quick");
     let sizes: &[usize] = if quick { &[250, 1000] } else { &[250, 500, 1000, 2000, 5000] };
     println!("verification of a 5-minute show (600 segments per vehicle), {} threads", rayon::current_num_threads());

@@ -416,7 +416,7 @@ fn edges(poly: &[[f64; 2]]) -> Vec<([f64; 2], f64)> {
 }
 
 #[allow(clippy::too_many_lines)]
-fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>]) -> Own {
+fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<([f64; 2], f64)>]) -> Own {
     let mut o = Own::default();
     // One open stretch per check (and fence): a check broken on consecutive
     // pieces is one violation, whatever other checks do meanwhile.
@@ -435,7 +435,7 @@ fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>])
     };
     // The velocity where the last piece of some duration ended.
     let mut last_end: Option<[f64; 3]> = None;
-    for (n, p) in tr.pieces.iter().enumerate() {
+    for (n, p) in pieces.iter().enumerate() {
         // A piece of no duration is a point the pieces around it reach.
         if (p.t1 - p.t0).partial_cmp(&1e-12) != Some(std::cmp::Ordering::Greater) {
             continue;
@@ -461,7 +461,7 @@ fn own(i: usize, tr: &Trajectory, lim: &Limits, fences: &[Vec<([f64; 2], f64)>])
             }
         }
         last_end = Some(v1);
-        let ground = tr.ground.get(n).copied().unwrap_or(false);
+        let ground = ground.get(n).copied().unwrap_or(false);
         let time = |u: f64| p.t0 + u * (p.t1 - p.t0);
         // Maxima of the velocity: speed, horizontal, climb, descent. A piece
         // whose coarse bound is within the limit and below the vehicle's
@@ -660,26 +660,28 @@ fn pair(a: &Clip, b: &Clip, lim: &Limits, floor: (f64, f64), exempt: &mut usize,
     out
 }
 
-/// The trajectory held at its first and last positions over [start, end].
-fn pad(t: &Trajectory, start: f64, end: f64) -> std::borrow::Cow<'_, Trajectory> {
-    let (Some(first), Some(last)) = (t.pieces.first(), t.pieces.last()) else {
-        return std::borrow::Cow::Borrowed(t);
+/// The trajectory held at its first and last positions over [start, end],
+/// and how many hold pieces that put before and after it.
+fn padded(mut t: Trajectory, start: f64, end: f64) -> (Trajectory, usize, usize) {
+    let (Some(first), Some(last)) = (t.pieces.first().copied(), t.pieces.last().copied()) else {
+        return (t, 0, 0);
     };
-    if first.t0 <= start && last.t1 >= end {
-        return std::borrow::Cow::Borrowed(t);
-    }
-    let mut out = t.clone();
+    let (mut lead, mut trail) = (0, 0);
     if first.t0 > start {
         let p = first.ctrl[0];
-        out.pieces.insert(0, Piece::line(p, p, start, first.t0));
-        out.ground.insert(0, t.ground.first().copied().unwrap_or(false));
+        let g = t.ground.first().copied().unwrap_or(false);
+        t.pieces.insert(0, Piece::line(p, p, start, first.t0));
+        t.ground.insert(0, g);
+        lead = 1;
     }
     if last.t1 < end {
         let p = last.ctrl[3];
-        out.pieces.push(Piece::line(p, p, last.t1, end));
-        out.ground.push(t.ground.last().copied().unwrap_or(false));
+        let g = t.ground.last().copied().unwrap_or(false);
+        t.pieces.push(Piece::line(p, p, last.t1, end));
+        t.ground.push(g);
+        trail = 1;
     }
-    std::borrow::Cow::Owned(out)
+    (t, lead, trail)
 }
 
 /// The pair gap, in units of the larger of the separation and the
@@ -703,7 +705,7 @@ fn window_of(fleet: &[&Trajectory]) -> f64 {
 /// Verifies a fleet against its limits, for every t.
 #[must_use]
 pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
-    verify_with(fleet, lim, None)
+    Session::new(fleet.to_vec(), lim).verify_all()
 }
 
 /// The checks of the vehicles marked in `only` (their own limits, and every
@@ -711,144 +713,450 @@ pub fn verify(fleet: &[Trajectory], lim: &Limits) -> Verification {
 /// they have moved. The figures are over those checks alone.
 #[must_use]
 pub fn verify_only(fleet: &[Trajectory], lim: &Limits, only: &[bool]) -> Verification {
-    verify_with(fleet, lim, Some(only))
+    Session::new(fleet.to_vec(), lim).verify_moved(only)
 }
 
-#[allow(clippy::too_many_lines)]
-fn verify_with(fleet: &[Trajectory], lim: &Limits, only: Option<&[bool]>) -> Verification {
-    let marked = |i: usize| only.is_none_or(|m| m.get(i).copied().unwrap_or(false));
-    let fences: Vec<Vec<([f64; 2], f64)>> = lim.fences.iter().map(|f| edges(f)).collect();
-    let owns: Vec<Own> = fleet
-        .par_iter()
-        .enumerate()
-        .map(|(i, t)| if marked(i) { own(i, t, lim, &fences) } else { Own::default() })
-        .collect();
-    let mut out = Verification::default();
-    let mut violations = vec![];
-    for o in owns {
-        let [speed, hspeed, climb, descent, accel, vaccel, zmin, zmax, fence] = o.figs;
-        for (slot, f, max) in [
-            (&mut out.max_speed, speed, true),
-            (&mut out.max_horizontal_speed, hspeed, true),
-            (&mut out.max_climb, climb, true),
-            (&mut out.max_descent, descent, true),
-            (&mut out.max_accel, accel, true),
-            (&mut out.max_vertical_accel, vaccel, true),
-            (&mut out.min_altitude, zmin, false),
-            (&mut out.max_altitude, zmax, true),
-            (&mut out.min_geofence_margin, fence, false),
-        ] {
-            if let Some(f) = f {
-                keep(slot, f, max);
-            }
-        }
-        violations.extend(o.violations);
+/// The windows the flight is cut into for the pair checks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Grid {
+    start: f64,
+    end: f64,
+    width: f64,
+    windows: usize,
+}
+
+impl Grid {
+    /// Window `k`'s interval.
+    #[allow(clippy::cast_precision_loss)]
+    fn window(&self, k: usize) -> (f64, f64) {
+        let a = self.start + k as f64 * self.width;
+        (a, if k + 1 == self.windows { self.end } else { self.start + (k + 1) as f64 * self.width })
     }
-    // Pairs, window by window. The gap prunes pairs that cannot come
-    // within the separation or touch; a pair beyond it is clear by at
-    // least the gap, so the figures are exact below it (above it, they
-    // are the closest of the pairs within the gap, or none).
-    let (xy, z) = lim.model.sizes();
-    let start = fleet.iter().map(Trajectory::start).fold(f64::INFINITY, f64::min);
-    let end = fleet.iter().map(Trajectory::end).fold(f64::NEG_INFINITY, f64::max);
-    if fleet.len() >= 2 && end > start && end.is_finite() && start.is_finite() {
-        // A vehicle whose trajectory starts later or ends earlier holds its
-        // place meanwhile, and is checked there.
-        let padded: Vec<std::borrow::Cow<'_, Trajectory>> = fleet.iter().map(|t| pad(t, start, end)).collect();
-        let fleet: Vec<&Trajectory> = padded.iter().map(AsRef::as_ref).collect();
-        let w = window_of(&fleet);
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let windows = (((end - start) / w).ceil() as usize).max(1);
-        let gap = [GAP * lim.separation.max(xy), GAP * lim.separation.max(xy), GAP * lim.separation.max(z)];
-        type Found = (Vec<Violation>, Vec<Violation>, Option<Figure>, Option<Figure>, usize, usize);
-        let per: Vec<Found> = (0..windows)
+
+    /// Block `b`'s windows.
+    fn block(&self, b: usize) -> std::ops::Range<usize> {
+        b * BLOCK..((b + 1) * BLOCK).min(self.windows)
+    }
+
+    fn blocks(&self) -> usize {
+        self.windows.div_ceil(BLOCK)
+    }
+
+    /// Block `b`'s interval.
+    fn span(&self, b: usize) -> (f64, f64) {
+        let r = self.block(b);
+        (self.window(r.start).0, self.window(r.end - 1).1)
+    }
+}
+
+/// Windows per block of the neighbour index.
+const BLOCK: usize = 8;
+
+/// An axis-aligned box.
+pub(crate) type Aabb = ([f64; 3], [f64; 3]);
+
+/// Whether two boxes come within `gap` of each other on every axis (what
+/// [`close_boxes`] pairs).
+pub(crate) fn within(a: &Aabb, b: &Aabb, gap: [f64; 3]) -> bool {
+    (0..3).all(|k| b.0[k] <= a.1[k] + gap[k] && a.0[k] <= b.1[k] + gap[k])
+}
+
+/// The box of the pieces of `tr` that overlap [a, b) (whole pieces: it holds
+/// every piece [`clip`] makes of them).
+fn span_box(tr: &Trajectory, a: f64, b: f64) -> Option<Aabb> {
+    let start = tr.pieces.partition_point(|p| p.t1 <= a);
+    let mut out: Option<Aabb> = None;
+    for p in tr.pieces.iter().skip(start) {
+        if p.t0 >= b {
+            break;
+        }
+        let (l, h) = p.bounds();
+        let o = out.get_or_insert((l, h));
+        for k in 0..3 {
+            o.0[k] = o.0[k].min(l[k]);
+            o.1[k] = o.1[k].max(h[k]);
+        }
+    }
+    out
+}
+
+/// Every vehicle's box per block of time, each block's sorted along its
+/// widest axis: a vehicle's possible neighbours in a block are found by two
+/// binary searches and a scan of the vehicles whose boxes overlap its own
+/// along that axis, not by a look at the whole fleet.
+#[derive(Clone, Debug)]
+pub(crate) struct BoxIndex {
+    n: usize,
+    /// Block-major: `boxes[b * n + i]`.
+    boxes: Vec<Option<Aabb>>,
+    /// Per block: the vehicles with a box, by their boxes' low ends.
+    order: Vec<Vec<u32>>,
+    /// Per block: the axis sorted on, and the widest box along it.
+    axis: Vec<(usize, f64)>,
+}
+
+impl BoxIndex {
+    /// The index of `n` boxes in each of `blocks` blocks, `f(i, b)`.
+    pub(crate) fn build(n: usize, blocks: usize, f: &(dyn Fn(usize, usize) -> Option<Aabb> + Sync)) -> BoxIndex {
+        type Block = (Vec<Option<Aabb>>, Vec<u32>, (usize, f64));
+        let per: Vec<Block> = (0..blocks)
             .into_par_iter()
-            .map(|k| {
-                #[allow(clippy::cast_precision_loss)]
-                let (a, b) = (start + k as f64 * w, if k + 1 == windows { end } else { start + (k + 1) as f64 * w });
-                let clips: Vec<Option<Clip>> = fleet.iter().map(|t| clip(t, a, b)).collect();
-                let boxes: Vec<Option<([f64; 3], [f64; 3])>> =
-                    clips.iter().map(|c| c.as_ref().map(|c| (c.lo, c.hi))).collect();
-                let (mut sep_v, mut clr_v) = (vec![], vec![]);
-                let (mut sep_f, mut clr_f) = (None, None);
-                let (mut exempt, mut checked) = (0, 0);
-                for (i, j) in close_boxes(&boxes, gap) {
-                    if !(marked(i) || marked(j)) {
-                        continue;
-                    }
-                    let (Some(ci), Some(cj)) = (&clips[i], &clips[j]) else { continue };
-                    let floor = (
-                        sep_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
-                        clr_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
-                    );
-                    let r = pair(ci, cj, lim, floor, &mut exempt, &mut checked);
-                    let mk = |check, (_, upper, t, s0, s1): (f64, f64, f64, f64, f64), limit| Violation {
-                        check,
-                        vehicles: vec![i, j],
-                        t_s: t,
-                        from_s: s0,
-                        to_s: s1,
-                        value: upper,
-                        limit,
-                        fence: None,
-                    };
-                    if let Some(s) = r.sep {
-                        keep(
-                            &mut sep_f,
-                            Figure { value: s.1, limit: Some(lim.separation), vehicles: vec![i, j], t_s: s.2 },
-                            false,
-                        );
-                        if s.0 < lim.separation - tolerance(lim.separation) {
-                            sep_v.push(mk(Check::Separation, s, lim.separation));
-                        }
-                    }
-                    if let Some(s) = r.ratio {
-                        keep(
-                            &mut clr_f,
-                            Figure { value: s.1, limit: Some(1.0), vehicles: vec![i, j], t_s: s.2 },
-                            false,
-                        );
-                        if s.0 < 1.0 - REL_TOL {
-                            clr_v.push(mk(Check::Clearance, s, 1.0));
-                        }
+            .map(|b| {
+                let boxes: Vec<Option<Aabb>> = (0..n).map(|i| f(i, b)).collect();
+                let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+                for bx in boxes.iter().flatten() {
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(bx.0[k]);
+                        hi[k] = hi[k].max(bx.1[k]);
                     }
                 }
-                (sep_v, clr_v, sep_f, clr_f, exempt, checked)
+                let axis = (0..3).fold(0, |best, k| if hi[k] - lo[k] > hi[best] - lo[best] { k } else { best });
+                let width = boxes.iter().flatten().map(|bx| bx.1[axis] - bx.0[axis]).fold(0.0, f64::max);
+                #[allow(clippy::cast_possible_truncation)]
+                let mut order: Vec<u32> = (0..n).filter(|&i| boxes[i].is_some()).map(|i| i as u32).collect();
+                let low = |i: u32| boxes[i as usize].map_or(0.0, |bx| bx.0[axis]);
+                order.sort_by(|&a, &b| low(a).total_cmp(&low(b)).then(a.cmp(&b)));
+                (boxes, order, (axis, width))
             })
             .collect();
-        let mut sep = vec![];
-        let mut clr = vec![];
-        let (mut sep_f, mut clr_f) = (None, None);
-        let (mut exempt, mut checked) = (0, 0);
-        for (sv, cv, sf, cf, e, c) in per {
-            sep.extend(sv);
-            clr.extend(cv);
-            if let Some(f) = sf {
-                keep(&mut sep_f, f, false);
-            }
-            if let Some(f) = cf {
-                keep(&mut clr_f, f, false);
-            }
-            exempt += e;
-            checked += c;
+        let mut out = BoxIndex { n, boxes: Vec::with_capacity(n * blocks), order: vec![], axis: vec![] };
+        for (boxes, order, axis) in per {
+            out.boxes.extend(boxes);
+            out.order.push(order);
+            out.axis.push(axis);
         }
-        out.min_separation = sep_f;
-        out.min_clearance_ratio = clr_f;
-        out.pairs_checked = checked;
-        out.pairs_exempt = exempt;
-        // Window by window, merged per pair over contiguous windows.
-        for mut list in [sep, clr] {
-            list.sort_by(|a, b| a.vehicles.cmp(&b.vehicles).then(a.from_s.total_cmp(&b.from_s)));
-            let mut st = Stretches::new();
-            for v in list {
-                st.add(v, less);
+        out
+    }
+
+    /// The box of vehicle `i` in block `b`, as indexed.
+    pub(crate) fn get(&self, i: usize, b: usize) -> Option<Aabb> {
+        self.boxes.get(b * self.n + i).copied().flatten()
+    }
+
+    /// The vehicles whose indexed boxes in block `b` come within `gap` of
+    /// `q` (and a hair more, for rounding), in no particular order.
+    pub(crate) fn near(&self, b: usize, q: &Aabb, gap: [f64; 3], out: &mut Vec<usize>) {
+        let (Some(order), Some(&(axis, width))) = (self.order.get(b), self.axis.get(b)) else { return };
+        let gap = gap.map(|g| g + 1e-9 * (1.0 + g));
+        let boxes = &self.boxes[b * self.n..(b + 1) * self.n];
+        let low = |i: u32| boxes[i as usize].map_or(0.0, |bx| bx.0[axis]);
+        let top = q.1[axis] + gap[axis];
+        let bottom = q.0[axis] - gap[axis] - width;
+        let last = order.partition_point(|&j| low(j) <= top);
+        let first = order.partition_point(|&j| low(j) < bottom);
+        for &j in &order[first..last.max(first)] {
+            if let Some(bx) = &boxes[j as usize]
+                && within(bx, q, gap)
+            {
+                out.push(j as usize);
             }
-            violations.extend(st.finish());
         }
     }
-    violations.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));
-    out.violations = violations;
-    out
+}
+
+/// A fleet kept for verification: its trajectories (held at their first and
+/// last positions over the whole flight), the windows of the pair checks,
+/// and an index of where every vehicle is per block of windows. The first
+/// [`Session::verify_all`] checks everything; after [`Session::update`]s
+/// of a few vehicles, [`Session::verify_moved`] checks what involves them,
+/// at a cost that follows them and their neighbours, not the fleet.
+#[derive(Clone, Debug)]
+pub struct Session<'l> {
+    lim: &'l Limits,
+    fences: Vec<Vec<([f64; 2], f64)>>,
+    /// Padded trajectories, and how many hold pieces were put before and
+    /// after each (the vehicle's own checks are of the rest).
+    fleet: Vec<(Trajectory, usize, usize)>,
+    grid: Option<Grid>,
+    gap: [f64; 3],
+    index: Option<BoxIndex>,
+    /// Per vehicle: its boxes per block since it was last updated (the
+    /// index holds the boxes it had when the session began).
+    current: std::collections::BTreeMap<usize, Vec<Option<Aabb>>>,
+    /// An update no longer fits the windows: everything is checked again.
+    stale: bool,
+}
+
+impl<'l> Session<'l> {
+    /// A session on `fleet` against `lim`.
+    #[must_use]
+    pub fn new(fleet: Vec<Trajectory>, lim: &'l Limits) -> Session<'l> {
+        let fences = lim.fences.iter().map(|f| edges(f)).collect();
+        let (xy, z) = lim.model.sizes();
+        let gap = [GAP * lim.separation.max(xy), GAP * lim.separation.max(xy), GAP * lim.separation.max(z)];
+        let start = fleet.iter().map(Trajectory::start).fold(f64::INFINITY, f64::min);
+        let end = fleet.iter().map(Trajectory::end).fold(f64::NEG_INFINITY, f64::max);
+        let timed = fleet.len() >= 2 && end > start && end.is_finite() && start.is_finite();
+        let fleet: Vec<(Trajectory, usize, usize)> =
+            fleet.into_par_iter().map(|t| if timed { padded(t, start, end) } else { (t, 0, 0) }).collect();
+        let grid = timed.then(|| {
+            let refs: Vec<&Trajectory> = fleet.iter().map(|t| &t.0).collect();
+            let width = window_of(&refs);
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let windows = (((end - start) / width).ceil() as usize).max(1);
+            Grid { start, end, width, windows }
+        });
+        Session { lim, fences, fleet, grid, gap, index: None, current: std::collections::BTreeMap::new(), stale: false }
+    }
+
+    /// The limits checked.
+    #[must_use]
+    pub fn limits(&self) -> &'l Limits {
+        self.lim
+    }
+
+    /// The trajectories (held over the whole flight).
+    #[must_use]
+    pub fn trajectory(&self, i: usize) -> Option<&Trajectory> {
+        self.fleet.get(i).map(|t| &t.0)
+    }
+
+    /// Vehicle `i` now flies `t`.
+    pub fn update(&mut self, i: usize, t: Trajectory) {
+        let Some(slot) = self.fleet.get_mut(i) else { return };
+        let Some(grid) = self.grid else {
+            *slot = (t, 0, 0);
+            return;
+        };
+        if t.start() < grid.start || t.end() > grid.end {
+            self.stale = true;
+        }
+        *slot = padded(t, grid.start, grid.end);
+        let tr = &slot.0;
+        let boxes = (0..grid.blocks())
+            .map(|b| {
+                let (a, z) = grid.span(b);
+                span_box(tr, a, z)
+            })
+            .collect();
+        self.current.insert(i, boxes);
+    }
+
+    /// Checks the whole fleet (and indexes it for later partial checks).
+    pub fn verify_all(&mut self) -> Verification {
+        if let Some(grid) = self.grid.filter(|_| self.index.is_none() || self.stale) {
+            let fleet = &self.fleet;
+            self.index = Some(BoxIndex::build(fleet.len(), grid.blocks(), &|i, b| {
+                let (a, z) = grid.span(b);
+                span_box(&fleet[i].0, a, z)
+            }));
+            self.current.clear();
+            self.stale = false;
+        }
+        self.check(None)
+    }
+
+    /// The checks of the vehicles marked in `moved` (their own limits, and
+    /// every pair with one of them), against the whole fleet as it flies
+    /// now: exactly the violations a whole check finds that involve them.
+    /// The figures are over those checks alone.
+    #[must_use]
+    pub fn verify_moved(&self, moved: &[bool]) -> Verification {
+        self.check(Some(moved))
+    }
+
+    #[allow(clippy::too_many_lines)]
+    fn check(&self, only: Option<&[bool]>) -> Verification {
+        let marked = |i: usize| only.is_none_or(|m| m.get(i).copied().unwrap_or(false));
+        let lim = self.lim;
+        let owns: Vec<Own> = self
+            .fleet
+            .par_iter()
+            .enumerate()
+            .map(|(i, (t, lead, trail))| {
+                if marked(i) {
+                    let n = t.pieces.len() - trail;
+                    let ground = t.ground.get(*lead..n.min(t.ground.len())).unwrap_or(&[]);
+                    own(i, &t.pieces[*lead..n], ground, lim, &self.fences)
+                } else {
+                    Own::default()
+                }
+            })
+            .collect();
+        let mut out = Verification::default();
+        let mut violations = vec![];
+        for o in owns {
+            let [speed, hspeed, climb, descent, accel, vaccel, zmin, zmax, fence] = o.figs;
+            for (slot, f, max) in [
+                (&mut out.max_speed, speed, true),
+                (&mut out.max_horizontal_speed, hspeed, true),
+                (&mut out.max_climb, climb, true),
+                (&mut out.max_descent, descent, true),
+                (&mut out.max_accel, accel, true),
+                (&mut out.max_vertical_accel, vaccel, true),
+                (&mut out.min_altitude, zmin, false),
+                (&mut out.max_altitude, zmax, true),
+                (&mut out.min_geofence_margin, fence, false),
+            ] {
+                if let Some(f) = f {
+                    keep(slot, f, max);
+                }
+            }
+            violations.extend(o.violations);
+        }
+        // Pairs, window by window. The gap prunes pairs that cannot come
+        // within the separation or touch; a pair beyond it is clear by at
+        // least the gap, so the figures are exact below it (above it, they
+        // are the closest of the pairs within the gap, or none).
+        if let Some(grid) = self.grid {
+            let partial = match (only, &self.index) {
+                (Some(m), Some(index)) if !self.stale => Some((m, index)),
+                _ => None,
+            };
+            let per: Vec<Found> = match partial {
+                // Block by block: the pairs of a moved vehicle are among the
+                // vehicles whose boxes come near its box over the block;
+                // each window then pairs those whose clips come within the
+                // gap, as the whole check would.
+                Some((moved, index)) => (0..grid.blocks())
+                    .into_par_iter()
+                    .flat_map_iter(|b| {
+                        let pairs = self.candidates(index, b, moved);
+                        let mut involved: Vec<usize> = pairs.iter().flat_map(|&(i, j)| [i, j]).collect();
+                        involved.sort_unstable();
+                        involved.dedup();
+                        grid.block(b)
+                            .map(|k| {
+                                let (a, z) = grid.window(k);
+                                let clips: Vec<Option<Clip>> =
+                                    involved.iter().map(|&i| clip(&self.fleet[i].0, a, z)).collect();
+                                let at = |i: usize| involved.binary_search(&i).ok().and_then(|n| clips[n].as_ref());
+                                let close = pairs.iter().copied().filter(|&(i, j)| match (at(i), at(j)) {
+                                    (Some(ci), Some(cj)) => within(&(ci.lo, ci.hi), &(cj.lo, cj.hi), self.gap),
+                                    _ => false,
+                                });
+                                window_pairs(close, &at, lim)
+                            })
+                            .collect::<Vec<Found>>()
+                    })
+                    .collect(),
+                None => (0..grid.windows)
+                    .into_par_iter()
+                    .map(|k| {
+                        let (a, b) = grid.window(k);
+                        let clips: Vec<Option<Clip>> = self.fleet.iter().map(|t| clip(&t.0, a, b)).collect();
+                        let boxes: Vec<Option<Aabb>> = clips.iter().map(|c| c.as_ref().map(|c| (c.lo, c.hi))).collect();
+                        let close = close_boxes(&boxes, self.gap).into_iter().filter(|&(i, j)| marked(i) || marked(j));
+                        window_pairs(close, &|i: usize| clips[i].as_ref(), lim)
+                    })
+                    .collect(),
+            };
+            let mut sep = vec![];
+            let mut clr = vec![];
+            let (mut sep_f, mut clr_f) = (None, None);
+            let (mut exempt, mut checked) = (0, 0);
+            for (sv, cv, sf, cf, e, c) in per {
+                sep.extend(sv);
+                clr.extend(cv);
+                if let Some(f) = sf {
+                    keep(&mut sep_f, f, false);
+                }
+                if let Some(f) = cf {
+                    keep(&mut clr_f, f, false);
+                }
+                exempt += e;
+                checked += c;
+            }
+            out.min_separation = sep_f;
+            out.min_clearance_ratio = clr_f;
+            out.pairs_checked = checked;
+            out.pairs_exempt = exempt;
+            // Window by window, merged per pair over contiguous windows.
+            for mut list in [sep, clr] {
+                list.sort_by(|a, b| a.vehicles.cmp(&b.vehicles).then(a.from_s.total_cmp(&b.from_s)));
+                let mut st = Stretches::new();
+                for v in list {
+                    st.add(v, less);
+                }
+                violations.extend(st.finish());
+            }
+        }
+        violations
+            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));
+        out.violations = violations;
+        out
+    }
+
+    /// The box of vehicle `i` in block `b` as it flies now.
+    fn box_of(&self, index: &BoxIndex, i: usize, b: usize) -> Option<Aabb> {
+        match self.current.get(&i) {
+            Some(boxes) => boxes.get(b).copied().flatten(),
+            None => index.get(i, b),
+        }
+    }
+
+    /// The pairs with a moved vehicle whose boxes come within the gap over
+    /// block `b` (lower index first, sorted): a superset of those whose
+    /// clips do in any of its windows, since a box holds every clip of it.
+    fn candidates(&self, index: &BoxIndex, b: usize, moved: &[bool]) -> Vec<(usize, usize)> {
+        let mut out = vec![];
+        let mut near = vec![];
+        for (m, _) in moved.iter().enumerate().filter(|(_, m)| **m) {
+            let Some(q) = self.box_of(index, m, b) else { continue };
+            near.clear();
+            index.near(b, &q, self.gap, &mut near);
+            // The index's boxes of updated vehicles are old: theirs are
+            // looked at one by one.
+            near.retain(|j| !self.current.contains_key(j));
+            let gap = self.gap.map(|g| g + 1e-9 * (1.0 + g));
+            near.extend(
+                self.current
+                    .keys()
+                    .copied()
+                    .filter(|&j| self.box_of(index, j, b).is_some_and(|bx| within(&bx, &q, gap))),
+            );
+            out.extend(near.iter().filter(|&&j| j != m).map(|&j| (m.min(j), m.max(j))));
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}
+
+/// A window's pair results: separation and clearance violations, their
+/// figures, piece pairs exempt and checked.
+type Found = (Vec<Violation>, Vec<Violation>, Option<Figure>, Option<Figure>, usize, usize);
+
+/// The pairs `close` of one window (sorted), their clips by `clip_of`.
+fn window_pairs<'c>(
+    close: impl Iterator<Item = (usize, usize)>,
+    clip_of: &dyn Fn(usize) -> Option<&'c Clip>,
+    lim: &Limits,
+) -> Found {
+    let (mut sep_v, mut clr_v) = (vec![], vec![]);
+    let (mut sep_f, mut clr_f) = (None, None);
+    let (mut exempt, mut checked) = (0, 0);
+    for (i, j) in close {
+        let (Some(ci), Some(cj)) = (clip_of(i), clip_of(j)) else { continue };
+        let floor = (
+            sep_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
+            clr_f.as_ref().map_or(f64::INFINITY, |f: &Figure| f.value),
+        );
+        let r = pair(ci, cj, lim, floor, &mut exempt, &mut checked);
+        let mk = |check, (_, upper, t, s0, s1): (f64, f64, f64, f64, f64), limit| Violation {
+            check,
+            vehicles: vec![i, j],
+            t_s: t,
+            from_s: s0,
+            to_s: s1,
+            value: upper,
+            limit,
+            fence: None,
+        };
+        if let Some(s) = r.sep {
+            keep(&mut sep_f, Figure { value: s.1, limit: Some(lim.separation), vehicles: vec![i, j], t_s: s.2 }, false);
+            if s.0 < lim.separation - tolerance(lim.separation) {
+                sep_v.push(mk(Check::Separation, s, lim.separation));
+            }
+        }
+        if let Some(s) = r.ratio {
+            keep(&mut clr_f, Figure { value: s.1, limit: Some(1.0), vehicles: vec![i, j], t_s: s.2 }, false);
+            if s.0 < 1.0 - REL_TOL {
+                clr_v.push(mk(Check::Clearance, s, 1.0));
+            }
+        }
+    }
+    (sep_v, clr_v, sep_f, clr_f, exempt, checked)
 }
 
 /// The smallest centre distance over every pair and every instant, exactly
@@ -864,7 +1172,7 @@ pub fn closest_pair(fleet: &[Trajectory], tol: f64) -> Option<Figure> {
     if fleet.len() < 2 || end <= start || !end.is_finite() {
         return None;
     }
-    let padded: Vec<std::borrow::Cow<'_, Trajectory>> = fleet.iter().map(|t| pad(t, start, end)).collect();
+    let padded: Vec<Trajectory> = fleet.iter().map(|t| padded(t.clone(), start, end).0).collect();
     let pairs: Vec<(usize, usize)> = (0..fleet.len()).flat_map(|i| (i + 1..fleet.len()).map(move |j| (i, j))).collect();
     let best = pairs
         .par_iter()
@@ -890,4 +1198,114 @@ pub fn closest_pair(fleet: &[Trajectory], tol: f64) -> Option<Figure> {
         })
         .min_by(|p, q| p.0.total_cmp(&q.0).then(p.2.cmp(&q.2)).then(p.3.cmp(&q.3)))?;
     Some(Figure { value: best.0, limit: None, vehicles: vec![best.2, best.3], t_s: best.1 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn limits() -> Limits {
+        Limits {
+            speed: 10.0,
+            horizontal_speed: 10.0,
+            climb: 5.0,
+            descent: 5.0,
+            accel: 5.0,
+            vertical_accel: 5.0,
+            min_altitude: 1.0,
+            max_altitude: 100.0,
+            min_nav_altitude: 2.0,
+            nav_speed: 0.05,
+            fences: vec![vec![[-80.0, -80.0], [80.0, -80.0], [80.0, 80.0], [-80.0, 80.0]]],
+            separation: 1.0,
+            model: Model::Cylinder { xy: 0.8, z: 0.5 },
+        }
+    }
+
+    /// A vehicle through `points`, one every 0.5 s from `t0`, each a line
+    /// (so that speed jumps at the joins are caught too).
+    fn through(points: &[[f64; 3]], t0: f64) -> Trajectory {
+        #[allow(clippy::cast_precision_loss)]
+        let pieces = points
+            .windows(2)
+            .enumerate()
+            .map(|(k, w)| Piece::line(w[0], w[1], t0 + 0.5 * k as f64, t0 + 0.5 * (k + 1) as f64))
+            .collect();
+        Trajectory::new(pieces)
+    }
+
+    /// A grid of 12 × 12 vehicles 2 m apart at 10 m, wandering a little, over
+    /// 60 s.
+    fn grid(r: &mut Rng) -> Vec<Vec<[f64; 3]>> {
+        (0..144)
+            .map(|i| {
+                #[allow(clippy::cast_precision_loss)]
+                let (x, y) = ((i % 12) as f64 * 2.0, (i / 12) as f64 * 2.0);
+                (0..=120).map(|_| [x + 0.3 * (r.next_f64() - 0.5), y + 0.3 * (r.next_f64() - 0.5), 10.0]).collect()
+            })
+            .collect()
+    }
+
+    fn involving(v: &Verification, moved: &[bool]) -> Vec<Violation> {
+        v.violations.iter().filter(|x| x.vehicles.iter().any(|&i| moved[i])).cloned().collect()
+    }
+
+    #[test]
+    fn partial_checks_after_updates_find_what_a_whole_check_finds() {
+        let lim = limits();
+        let mut r = Rng::new(7, 0);
+        let mut paths = grid(&mut r);
+        let fleet: Vec<Trajectory> = paths.iter().map(|p| through(p, 0.0)).collect();
+        let mut session = Session::new(fleet, &lim);
+        let first = session.verify_all();
+        assert!(first.violations.iter().all(|x| !matches!(x.check, Check::Separation | Check::Clearance)));
+        let mut found = 0;
+        for round in 0..6 {
+            let mut moved = vec![false; paths.len()];
+            // A few vehicles fly somewhere else for a while: onto a far
+            // vehicle late in the flight (a neighbour they never had), onto
+            // each other, or back.
+            for _ in 0..4 {
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let (a, b) = ((r.next_f64() * 144.0) as usize % 144, (r.next_f64() * 144.0) as usize % 144);
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let at = 10 + (r.next_f64() * 100.0) as usize;
+                let target = paths[b][at];
+                for k in at.saturating_sub(3)..(at + 3).min(120) {
+                    paths[a][k] = [target[0] + 0.2, target[1], target[2] + 0.1 * f64::from(round)];
+                }
+                moved[a] = true;
+                session.update(a, through(&paths[a], 0.0));
+            }
+            let part = session.verify_moved(&moved);
+            let whole = Session::new(paths.iter().map(|p| through(p, 0.0)).collect(), &lim).verify_all();
+            assert_eq!(part.violations, involving(&whole, &moved), "round {round}");
+            found += part.violations.iter().filter(|x| x.check == Check::Separation).count();
+            // The session's whole check is the fresh one's.
+            assert_eq!(session.verify_all(), whole, "round {round}");
+        }
+        assert!(found > 0);
+    }
+
+    #[test]
+    fn a_vehicle_moved_next_to_a_far_one_late_in_the_flight_is_caught() {
+        let lim = limits();
+        let a: Vec<[f64; 3]> = (0..=120).map(|_| [0.0, 0.0, 10.0]).collect();
+        let b: Vec<[f64; 3]> = (0..=120).map(|_| [50.0, 0.0, 10.0]).collect();
+        let mut session = Session::new(vec![through(&a, 0.0), through(&b, 0.0)], &lim);
+        assert!(session.verify_all().passed());
+        // Vehicle 0 flies to within 0.5 m of vehicle 1 at the very end.
+        #[allow(clippy::cast_precision_loss)]
+        let moved_a: Vec<[f64; 3]> = (0..=120).map(|k| [(k as f64 / 120.0) * 49.5, 0.0, 10.0]).collect();
+        session.update(0, through(&moved_a, 0.0));
+        let part = session.verify_moved(&[true, false]);
+        assert!(part.violations.iter().any(|x| x.check == Check::Separation && x.vehicles == vec![0, 1]));
+        // And only vehicle 1 moved is the same pair seen from the other side.
+        let other = session.verify_moved(&[false, true]);
+        assert_eq!(
+            other.violations.iter().filter(|x| x.check == Check::Separation).collect::<Vec<_>>(),
+            part.violations.iter().filter(|x| x.check == Check::Separation).collect::<Vec<_>>()
+        );
+    }
 }

@@ -231,8 +231,15 @@ pub fn trajectory(s: &Spline) -> Trajectory {
 /// The fleet's trajectories with their ground phases marked.
 #[must_use]
 pub fn fleet_of(splines: &Splines, height: f64) -> (Vec<Trajectory>, Exemptions) {
-    let mut ex = Exemptions { height, vehicles: 0, takeoff_until_s: 0.0, landing_from_s: f64::INFINITY };
-    let fleet: Vec<(Trajectory, Option<fleet::Ground>)> = splines
+    let (fleet, grounds) = grounded_fleet(splines, height);
+    (fleet, exemptions(&grounds, height))
+}
+
+/// The fleet's trajectories with their ground phases marked, and each
+/// vehicle's ground phases.
+#[must_use]
+pub fn grounded_fleet(splines: &Splines, height: f64) -> (Vec<Trajectory>, Vec<Option<fleet::Ground>>) {
+    splines
         .vehicles
         .par_iter()
         .map(|v| {
@@ -240,20 +247,22 @@ pub fn fleet_of(splines: &Splines, height: f64) -> (Vec<Trajectory>, Exemptions)
             let g = t.mark_ground(height);
             (t, g)
         })
-        .collect();
-    let mut out = Vec::with_capacity(fleet.len());
-    for (t, g) in fleet {
-        if let Some(g) = g {
-            ex.vehicles += 1;
-            ex.takeoff_until_s = ex.takeoff_until_s.max(g.airborne);
-            ex.landing_from_s = ex.landing_from_s.min(g.settling);
-        }
-        out.push(t);
+        .unzip()
+}
+
+/// The exemptions of vehicles with these ground phases (below `height`).
+#[must_use]
+pub fn exemptions(grounds: &[Option<fleet::Ground>], height: f64) -> Exemptions {
+    let mut ex = Exemptions { height, vehicles: 0, takeoff_until_s: 0.0, landing_from_s: f64::INFINITY };
+    for g in grounds.iter().flatten() {
+        ex.vehicles += 1;
+        ex.takeoff_until_s = ex.takeoff_until_s.max(g.airborne);
+        ex.landing_from_s = ex.landing_from_s.min(g.settling);
     }
     if ex.vehicles == 0 {
         ex.landing_from_s = 0.0;
     }
-    (out, ex)
+    ex
 }
 
 /// The keyframes around flight time `t`: the one before and the one after
@@ -402,13 +411,14 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &crate::pr
     let started = std::time::Instant::now();
     let lim = limits(show);
     let height = ground_height(show);
-    let (fleet, exemptions) = fleet_of(splines, height);
-    let first = fleet::verify(&fleet, &lim);
+    let (fleet, mut grounds) = grounded_fleet(splines, height);
+    let exemptions = exemptions(&grounds, height);
+    let mut session = fleet::Session::new(fleet, &lim);
+    let first = session.verify_all();
     let (verification, exemptions, report, repaired) =
         if first.violations.iter().any(|v| matches!(v.check, Check::Separation | Check::Clearance)) {
-            let r = repair::repair(show, plan, splines, first, &lim, height, progress);
-            let (_, ex) = fleet_of(r.splines.as_ref().unwrap_or(splines), height);
-            (r.verification, ex, r.report, r.splines)
+            let r = repair::repair(show, plan, splines, first, &mut session, &mut grounds, height, progress);
+            (r.verification, r.exemptions.unwrap_or(exemptions), r.report, r.splines)
         } else {
             (first, exemptions, repair::Report::default(), None)
         };

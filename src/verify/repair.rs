@@ -192,6 +192,7 @@ fn round_constraints(
     active: &BTreeMap<[usize; 2], (BTreeSet<usize>, Vec<f64>)>,
     lim: &Limits,
     free: &(dyn Fn(usize, usize) -> bool + Sync),
+    near: &Neighbours,
 ) -> BTreeMap<usize, Vec<HalfSpace>> {
     let mut segs_of: BTreeMap<usize, BTreeSet<usize>> = BTreeMap::new();
     for (ids, (segs, _)) in active {
@@ -224,9 +225,8 @@ fn round_constraints(
     let found: Vec<Vec<(usize, HalfSpace)>> = all
         .par_iter()
         .map(|&seg| {
-            let pieces: Vec<super::bezier::Piece> = current.vehicles.iter().map(|v| v.spline.piece(seg)).collect();
             let mut out = vec![];
-            for (i, j) in super::bezier::close_pairs(&pieces, radius) {
+            for (i, j) in near.pairs(current, seg, radius, &segs_of) {
                 if active.get(&[i, j]).is_some_and(|(s, _)| s.contains(&seg)) {
                     continue;
                 }
@@ -250,6 +250,70 @@ fn round_constraints(
     per
 }
 
+/// Segments per block of the neighbour index.
+const SEG_BLOCK: usize = 8;
+
+/// Where every vehicle flies per block of segments, as first solved, and
+/// which vehicles have been solved again since: the neighbours of a
+/// re-solved vehicle on a segment are found without looking at the whole
+/// fleet.
+struct Neighbours {
+    index: fleet::BoxIndex,
+    /// Vehicles whose splines are no longer the indexed ones.
+    changed: BTreeSet<usize>,
+}
+
+impl Neighbours {
+    fn new(splines: &Splines) -> Neighbours {
+        let segments = splines.vehicles.iter().map(|v| v.spline.segments()).min().unwrap_or(0);
+        let blocks = segments.div_ceil(SEG_BLOCK);
+        let index = fleet::BoxIndex::build(splines.vehicles.len(), blocks, &|i, b| {
+            let mut out: Option<([f64; 3], [f64; 3])> = None;
+            for seg in b * SEG_BLOCK..((b + 1) * SEG_BLOCK).min(segments) {
+                let (l, h) = splines.vehicles[i].spline.piece(seg).bounds();
+                let o = out.get_or_insert((l, h));
+                for k in 0..3 {
+                    o.0[k] = o.0[k].min(l[k]);
+                    o.1[k] = o.1[k].max(h[k]);
+                }
+            }
+            out
+        });
+        Neighbours { index, changed: BTreeSet::new() }
+    }
+
+    /// The pairs, one of them a vehicle of `of` on segment `seg`, whose
+    /// pieces' boxes come within `radius` there (what
+    /// [`super::bezier::close_pairs`] finds of those pairs, in its order).
+    fn pairs(
+        &self,
+        current: &Splines,
+        seg: usize,
+        radius: f64,
+        of: &BTreeMap<usize, BTreeSet<usize>>,
+    ) -> Vec<(usize, usize)> {
+        let b = seg / SEG_BLOCK;
+        let bounds = |v: usize| current.vehicles[v].spline.piece(seg).bounds();
+        let mut out = vec![];
+        let mut near = vec![];
+        for (&r, _) in of.iter().filter(|(_, segs)| segs.contains(&seg)) {
+            let q = bounds(r);
+            near.clear();
+            self.index.near(b, &q, [radius; 3], &mut near);
+            near.retain(|j| !self.changed.contains(j));
+            near.extend(self.changed.iter().copied());
+            for &j in &near {
+                if j != r && fleet::within(&bounds(j), &q, [radius; 3]) {
+                    out.push((r.min(j), r.max(j)));
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}
+
 /// How far a pinned vertical flight may stray sideways, m.
 const PIN: f64 = 1e-3;
 
@@ -257,18 +321,48 @@ const PIN: f64 = 1e-3;
 /// too.
 const NEIGHBOURHOOD: f64 = 1.5;
 
-/// Repairs the pairs `first` found too close.
+/// The marked vehicles fly their splines of `current` in the session (and
+/// their ground phases are marked again).
+fn refly(
+    session: &mut fleet::Session<'_>,
+    grounds: &mut [Option<fleet::Ground>],
+    current: &Splines,
+    marked: &[bool],
+    height: f64,
+) {
+    let list: Vec<usize> = marked.iter().enumerate().filter(|(_, m)| **m).map(|(v, _)| v).collect();
+    let flown: Vec<(usize, fleet::Trajectory, Option<fleet::Ground>)> = list
+        .par_iter()
+        .map(|&v| {
+            let mut t = super::trajectory(&current.vehicles[v].spline);
+            let g = t.mark_ground(height);
+            (v, t, g)
+        })
+        .collect();
+    for (v, t, g) in flown {
+        if let Some(slot) = grounds.get_mut(v) {
+            *slot = g;
+        }
+        session.update(v, t);
+    }
+}
+
+/// Repairs the pairs `first` found too close: `session` holds the fleet
+/// `splines` flies (with its ground phases, `grounds`), and flies the
+/// repaired one after.
 #[must_use]
-#[allow(clippy::too_many_lines)]
+#[allow(clippy::too_many_lines, clippy::too_many_arguments)]
 pub fn repair(
     show: &ir::Show,
     plan: &Plan,
     splines: &Splines,
     first: Verification,
-    lim: &Limits,
+    session: &mut fleet::Session<'_>,
+    grounds: &mut [Option<fleet::Ground>],
     height: f64,
     progress: &crate::progress::Progress,
 ) -> Repaired {
+    let lim = session.limits();
     let v = &show.fleet.vehicle;
     let period = splines.period;
     let k = splines.knots;
@@ -289,7 +383,10 @@ pub fn repair(
         let close = v.violations.iter().filter(|x| matches!(x.check, Check::Separation | Check::Clearance)).count();
         (close, v.violations.len())
     };
-    let mut best = (score_of(&verification), current.clone(), verification.clone(), changed.clone());
+    // The best round: its score, the splines of the vehicles it changed,
+    // its verification.
+    let mut best = (score_of(&verification), BTreeMap::new(), verification.clone(), changed.clone());
+    let mut near: Option<Neighbours> = None;
     let close = |v: &Verification| -> Vec<(usize, usize, f64, f64, f64)> {
         v.violations
             .iter()
@@ -351,7 +448,8 @@ pub fn repair(
             });
         }
         // Every active pair's constraints about the current solution.
-        let per = round_constraints(&current, &active, lim, &free);
+        let near = near.get_or_insert_with(|| Neighbours::new(splines));
+        let per = round_constraints(&current, &active, lim, &free, near);
         report.constraints = per.values().map(Vec::len).sum();
         // The vertical parts of their flights stay vertical: the position
         // of each segment whose planned goals share one (x, y) is pinned
@@ -394,8 +492,9 @@ pub fn repair(
         }
         // Only what the moved vehicles take part in can have changed: their
         // own checks and their pairs are verified again, the rest kept.
-        let (fleet, _) = super::fleet_of(&current, height);
-        let fresh = fleet::verify_only(&fleet, lim, &moved);
+        near.changed.extend(moved.iter().enumerate().filter(|(_, m)| **m).map(|(v, _)| v));
+        refly(session, grounds, &current, &moved, height);
+        let fresh = session.verify_moved(&moved);
         verification.violations.retain(|x| !x.vehicles.iter().any(|&v| moved.get(v).copied().unwrap_or(false)));
         verification.violations.extend(fresh.violations);
         verification
@@ -406,11 +505,22 @@ pub fn repair(
         // altitudes or the geofence), pairs too close first.
         let score = score_of(&verification);
         if score < best.0 {
-            best = (score, current.clone(), verification.clone(), changed.clone());
+            let kept = changed.iter().map(|&v| (v, current.vehicles[v].clone())).collect();
+            best = (score, kept, verification.clone(), changed.clone());
         }
     }
     let (_, kept, kept_verification, kept_changed) = best;
-    current = kept;
+    // Back to the best round: the vehicles changed since fly as they did
+    // then (or as first solved).
+    let mut back = vec![false; current.vehicles.len()];
+    for &veh in &changed {
+        let then = kept.get(&veh).unwrap_or(&splines.vehicles[veh]);
+        if *then != current.vehicles[veh] {
+            current.vehicles[veh] = then.clone();
+            back[veh] = true;
+        }
+    }
+    refly(session, grounds, &current, &back, height);
     verification = kept_verification;
     changed = kept_changed;
     if changed.is_empty() {
@@ -418,8 +528,8 @@ pub fn repair(
         return Repaired { verification, report, splines: None, exemptions: None };
     }
     // The figures of the whole fleet, once, on what is kept.
-    let (fleet, exemptions) = super::fleet_of(&current, height);
-    verification = fleet::verify(&fleet, lim);
+    verification = session.verify_all();
+    let exemptions = super::exemptions(grounds, height);
     let still: BTreeSet<[usize; 2]> = close(&verification).into_iter().map(|(i, j, ..)| [i, j]).collect();
     for p in pairs.values_mut() {
         p.after_m = distance(&current, p.vehicles, p.from_s, p.to_s);
