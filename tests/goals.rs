@@ -50,7 +50,7 @@ fn goals_move_with_a_rigidly_moving_shape() {
     // iteration: the samples moved with it exactly.
     for f in &g.frames[1..] {
         assert!(matches!(f.start, Start::Moved | Start::Same), "frame {}: {:?}", f.frame, f.start);
-        assert!(f.kmeans_iterations <= 1, "frame {}: {} iterations", f.frame, f.kmeans_iterations);
+        assert_eq!(f.kmeans_iterations, 0, "frame {}: {} iterations", f.frame, f.kmeans_iterations);
     }
     // One goal per vehicle, finite, coloured like the sphere.
     for f in &g.frames {
@@ -62,6 +62,54 @@ fn goals_move_with_a_rigidly_moving_shape() {
     let c = &g.frames[0].coverage;
     assert!(c.cost_2d.unwrap() < c.cost_2d_volumetric.unwrap());
     assert!(c.cost_3d.unwrap() > c.cost_3d_volumetric.unwrap());
+}
+
+#[test]
+fn a_coloured_shape_turning_and_moving_carries_its_goals_exactly() {
+    // A torus in a colour, turned and moved between two keyframes (the
+    // record shows' halo): every frame of the move is the first frame's
+    // goals under the frame's rotation and translation, with no sampling
+    // and no iteration.
+    let text = r#"
+import std::vehicles::paper_quadrotor
+import std::shapes::torus
+show "turn" {
+    fleet 40 × paper_quadrotor
+    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)
+    frames 2 Hz
+    at 0 s { ring: torus(major: 8 m, minor: 2 m) rotate (90°, 0°, 0°) at (0 m, 0 m, 15 m) color #ff00ff }
+    at 10 s { ring: torus(major: 8 m, minor: 2 m) rotate (90°, 0°, 90°) at (5 m, 0 m, 15 m) color #ff00ff }
+    land
+}
+"#;
+    let c = driver::compile_bytes("turn.show", text.as_bytes(), None);
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    let ir = c.ir.unwrap();
+    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
+    let first = &g.frames[0];
+    let moved: Vec<_> = g.frames.iter().filter(|f| f.start == Start::Moved).collect();
+    assert!(moved.len() >= 18, "{} moved frames", moved.len());
+    for f in moved {
+        assert_eq!(f.kmeans_iterations, 0);
+        // Fit the frame's rotation about Z and translation from two goals,
+        // then check every goal (the turn is about the vertical through
+        // the ring's centre, which moves along X).
+        let yaw_of = |p: [f64; 3], c: [f64; 3]| (p[1] - c[1]).atan2(p[0] - c[0]);
+        let alpha = f.time / 10.0; // linear ease
+        let (c0, c1) = ([0.0, 0.0, 15.0], [5.0 * alpha, 0.0, 15.0]);
+        let turn = 90f64.to_radians() * alpha;
+        for (a, b) in first.positions.iter().zip(&f.positions) {
+            let r = ((a[0] - c0[0]).powi(2) + (a[1] - c0[1]).powi(2)).sqrt();
+            let want = [
+                c1[0] + r * (yaw_of(*a, c0) + turn).cos(),
+                c1[1] + r * (yaw_of(*a, c0) + turn).sin(),
+                a[2],
+            ];
+            for d in 0..3 {
+                assert!((b[d] - want[d]).abs() < 1e-9, "frame {}: {b:?} against {want:?}", f.frame);
+            }
+        }
+    }
 }
 
 #[test]

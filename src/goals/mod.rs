@@ -480,6 +480,10 @@ fn same_structure(a: &[Actor], b: &[Actor]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.name == y.name && shape(&x.shape, &y.shape))
 }
 
+/// From this many goals a square matching is solved with
+/// [`crate::assign::lsap::solve_large`].
+const LARGE_MATCHING: usize = 1024;
+
 /// An order of `new` following `old`: goal i of the result is the goal of
 /// `new` that goal i of `old` moves to in the assignment of least total
 /// squared distance (exact, [`crate::assign::lsap`]). Where `new` has more
@@ -488,6 +492,12 @@ fn same_structure(a: &[Actor], b: &[Actor]) -> bool {
 fn follow(old: &[[f64; 3]], new: &[[f64; 3]]) -> Vec<usize> {
     use crate::assign::lsap;
     let identity = || (0..new.len()).collect::<Vec<usize>>();
+    if old.len() == new.len() && old.len() >= LARGE_MATCHING {
+        // A large formation change: the exact solver started from the duals
+        // of a sampled sub-problem (the same optimum, far shorter searches).
+        let Some((m, _)) = lsap::solve_large(old, new) else { return identity() };
+        return m.goal;
+    }
     if old.len() <= new.len() {
         let Some(m) = lsap::solve_with(old, new, &[]) else { return identity() };
         let mut used = vec![false; new.len()];
