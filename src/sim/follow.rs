@@ -14,6 +14,7 @@
 
 use crate::ir::Gains;
 use crate::spline::Spline;
+use crate::verify::bezier::Piece;
 
 use super::v3::{V3, add, axpy, dot, norm, scale, sub, unit};
 
@@ -24,67 +25,193 @@ pub const TIME_WEIGHT: f64 = 1.0;
 /// Below this speed along a segment, m/s, the trajectory holds.
 pub const HOLD_SPEED: f64 = 0.05;
 
-/// A vehicle's trajectory sampled at a fixed step from flight time 0.
+/// Where a [`Path`]'s waypoints come from.
 #[derive(Clone, Debug)]
-pub struct Path {
-    /// Step between waypoints, s.
-    pub dt: f64,
-    /// Waypoints x_k (at k·dt), m.
-    pub x: Vec<V3>,
-    /// The trajectory's velocity at each, m/s.
-    pub v: Vec<V3>,
-    /// Its acceleration at each, m/s².
-    pub a: Vec<V3>,
+enum Source<'a> {
+    /// A compiled show's spline.
+    Spline(&'a Spline),
+    /// An imported show's Bézier pieces, on one time axis, in order (at
+    /// least one).
+    Pieces(&'a [Piece]),
+    /// Waypoints given whole: (x, v, a) at each.
+    Samples(Vec<[V3; 3]>),
 }
 
-impl Path {
+/// A vehicle's trajectory sampled at a fixed step from flight time 0.
+///
+/// The waypoints are not stored whole: each is evaluated from the
+/// trajectory when first needed, and the latest few (those of a sliding
+/// window, see [`Path::slide`]) are kept in a ring, so that a fleet's
+/// paths take memory in proportion to the controller's window, not to the
+/// flight. A waypoint outside the ring is evaluated again, by the same
+/// arithmetic: its value never depends on what is kept.
+#[derive(Clone, Debug)]
+pub struct Path<'a> {
+    /// Step between waypoints, s.
+    pub dt: f64,
+    /// The end of the trajectory, s (the last waypoint's time).
+    end: f64,
+    /// Waypoints: k·dt for k in 0..len, the last at `end`.
+    len: usize,
+    source: Source<'a>,
+    /// The kept waypoints, (x, v, a); waypoint k at `k & mask`.
+    ring: Vec<[V3; 3]>,
+    mask: usize,
+    /// The kept waypoints are `lo..hi`.
+    lo: usize,
+    hi: usize,
+}
+
+/// The waypoints of a trajectory of `end` s sampled every `dt`.
+fn waypoints(dt: f64, end: f64) -> usize {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (end / dt).ceil() as usize + 1;
+    n
+}
+
+impl<'a> Path<'a> {
+    fn new(source: Source<'a>, dt: f64, end: f64, len: usize) -> Path<'a> {
+        Path { dt, end, len, source, ring: vec![], mask: 0, lo: 0, hi: 0 }
+    }
+
     /// The spline sampled every `dt` up to `end` (s) inclusive.
     #[must_use]
-    pub fn of(s: &Spline, dt: f64, end: f64) -> Path {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let n = (end / dt).ceil() as usize + 1;
-        #[allow(clippy::cast_precision_loss)]
-        let t = |k: usize| (k as f64 * dt).min(end);
-        Path {
-            dt,
-            x: (0..n).map(|k| s.position(t(k))).collect(),
-            v: (0..n).map(|k| s.velocity(t(k))).collect(),
-            a: (0..n).map(|k| s.acceleration(t(k))).collect(),
-        }
+    pub fn of(s: &'a Spline, dt: f64, end: f64) -> Path<'a> {
+        Path::new(Source::Spline(s), dt, end, waypoints(dt, end))
     }
 
     /// Pieces (on one time axis, in order) sampled every `dt` from 0 to
     /// `end`: before the first piece the trajectory waits at its start,
     /// after the last at its end.
     #[must_use]
-    pub fn of_pieces(pieces: &[crate::verify::bezier::Piece], dt: f64, end: f64) -> Path {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let n = (end / dt).ceil() as usize + 1;
-        let mut p = Path { dt, x: Vec::with_capacity(n), v: Vec::with_capacity(n), a: Vec::with_capacity(n) };
-        let (Some(first), Some(last)) = (pieces.first(), pieces.last()) else {
-            return Path { dt, x: vec![[0.0; 3]], v: vec![[0.0; 3]], a: vec![[0.0; 3]] };
-        };
-        for k in 0..n {
-            #[allow(clippy::cast_precision_loss)]
-            let t = (k as f64 * dt).min(end);
-            if t <= first.t0 {
-                p.x.push(first.ctrl[0]);
-                p.v.push([0.0; 3]);
-                p.a.push([0.0; 3]);
-            } else if t >= last.t1 {
-                p.x.push(last.ctrl[3]);
-                p.v.push([0.0; 3]);
-                p.a.push([0.0; 3]);
-            } else {
-                let i = pieces.partition_point(|q| q.t1 < t).min(pieces.len() - 1);
-                let q = &pieces[i];
-                let u = ((t - q.t0) / (q.t1 - q.t0).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-                p.x.push(q.at(u));
-                p.v.push(q.velocity(u));
-                p.a.push(q.acceleration(u));
-            }
+    pub fn of_pieces(pieces: &'a [Piece], dt: f64, end: f64) -> Path<'a> {
+        if pieces.is_empty() {
+            return Path::sampled(dt, vec![[0.0; 3]], vec![[0.0; 3]], vec![[0.0; 3]]);
         }
-        p
+        Path::new(Source::Pieces(pieces), dt, end, waypoints(dt, end))
+    }
+
+    /// Waypoints given whole: x_k, and the trajectory's velocity and
+    /// acceleration there, every `dt` from 0 (the shortest of the three
+    /// sets the length).
+    #[must_use]
+    pub fn sampled(dt: f64, x: Vec<V3>, v: Vec<V3>, a: Vec<V3>) -> Path<'a> {
+        let w: Vec<[V3; 3]> = x.into_iter().zip(v).zip(a).map(|((x, v), a)| [x, v, a]).collect();
+        let len = w.len();
+        #[allow(clippy::cast_precision_loss)]
+        let end = len.saturating_sub(1) as f64 * dt;
+        Path::new(Source::Samples(w), dt, end, len)
+    }
+
+    /// Waypoints: k·dt for k in `0..len()`.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there is no waypoint (only of waypoints given whole, none).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Waypoint `k` evaluated: (x, v, a).
+    fn eval(&self, k: usize) -> [V3; 3] {
+        #[allow(clippy::cast_precision_loss)]
+        let t = (k as f64 * self.dt).min(self.end);
+        match &self.source {
+            Source::Spline(s) => [s.position(t), s.velocity(t), s.acceleration(t)],
+            Source::Pieces(pieces) => {
+                let (Some(first), Some(last)) = (pieces.first(), pieces.last()) else {
+                    return [[0.0; 3]; 3];
+                };
+                if t <= first.t0 {
+                    [first.ctrl[0], [0.0; 3], [0.0; 3]]
+                } else if t >= last.t1 {
+                    [last.ctrl[3], [0.0; 3], [0.0; 3]]
+                } else {
+                    let i = pieces.partition_point(|q| q.t1 < t).min(pieces.len() - 1);
+                    let q = &pieces[i];
+                    let u = ((t - q.t0) / (q.t1 - q.t0).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                    [q.at(u), q.velocity(u), q.acceleration(u)]
+                }
+            }
+            Source::Samples(w) => w.get(k).copied().unwrap_or([[0.0; 3]; 3]),
+        }
+    }
+
+    /// Waypoint `k` (< `len()`): from the ring when kept there.
+    #[inline]
+    fn get(&self, k: usize) -> [V3; 3] {
+        if k >= self.lo && k < self.hi { self.ring[k & self.mask] } else { self.eval(k) }
+    }
+
+    /// Keeps the waypoints of times `from` to `to` (s, clamped to the
+    /// trajectory) in the ring, evaluating those not yet kept; earlier
+    /// ones may be let go. Called with a window moving forward, each
+    /// waypoint is evaluated once.
+    pub fn slide(&mut self, from: f64, to: f64) {
+        if matches!(self.source, Source::Samples(_)) || self.len == 0 {
+            return;
+        }
+        let last = self.len - 1;
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let lo = ((from / self.dt).floor().max(0.0) as usize).min(last);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let hi = ((to / self.dt).ceil().max(0.0) as usize).min(last) + 1;
+        if hi <= lo {
+            return;
+        }
+        if hi - lo > self.ring.len() {
+            let cap = (hi - lo).next_power_of_two();
+            self.ring = vec![[[0.0; 3]; 3]; cap];
+            self.mask = cap - 1;
+            (self.lo, self.hi) = (lo, lo);
+        }
+        if lo < self.lo || lo > self.hi {
+            // Back in time, or past what is kept: start again from `lo`.
+            (self.lo, self.hi) = (lo, lo);
+        }
+        let cap = self.ring.len();
+        while self.hi < hi {
+            let k = self.hi;
+            self.ring[k & self.mask] = self.eval(k);
+            self.hi += 1;
+            self.lo = self.lo.max(self.hi.saturating_sub(cap));
+        }
+    }
+
+    /// Waypoint x_k (at k·dt), m.
+    #[must_use]
+    #[inline]
+    pub fn x(&self, k: usize) -> V3 {
+        self.get(k)[0]
+    }
+
+    /// The trajectory's velocity at waypoint k, m/s.
+    #[must_use]
+    #[inline]
+    pub fn v(&self, k: usize) -> V3 {
+        self.get(k)[1]
+    }
+
+    /// The trajectory's acceleration at waypoint k, m/s².
+    #[must_use]
+    #[inline]
+    pub fn a(&self, k: usize) -> V3 {
+        self.get(k)[2]
+    }
+
+    /// The first waypoint, m.
+    #[must_use]
+    pub fn first(&self) -> V3 {
+        self.x(0)
+    }
+
+    /// The last waypoint, m.
+    #[must_use]
+    pub fn last(&self) -> V3 {
+        self.x(self.len.saturating_sub(1))
     }
 
     /// The waypoint index at time `t` (clamped).
@@ -92,20 +219,20 @@ impl Path {
     pub fn index(&self, t: f64) -> usize {
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let k = (t / self.dt).round().max(0.0) as usize;
-        k.min(self.x.len().saturating_sub(1))
+        k.min(self.len.saturating_sub(1))
     }
 
     /// The position at time `t`, linear between waypoints.
     #[must_use]
     pub fn position(&self, t: f64) -> V3 {
-        let last = self.x.len().saturating_sub(1);
+        let last = self.len.saturating_sub(1);
         let u = (t / self.dt).clamp(0.0, last as f64);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let k = (u.floor() as usize).min(last.saturating_sub(1));
         #[allow(clippy::cast_precision_loss)]
         let f = u - k as f64;
-        let b = self.x[(k + 1).min(last)];
-        axpy(self.x[k], f, sub(b, self.x[k]))
+        let (a, b) = (self.x(k), self.x((k + 1).min(last)));
+        axpy(a, f, sub(b, a))
     }
 }
 
@@ -131,10 +258,10 @@ pub struct Command {
 /// least its lag², which grows with |i − k|, so the search stops once the
 /// lag² alone exceeds the best cost found (usually after a few segments
 /// rather than the window's eighty).
-fn closest_segment(path: &Path, k: usize, lo: usize, hi: usize, position: V3) -> usize {
-    let last = path.x.len().saturating_sub(1);
+fn closest_segment(path: &Path<'_>, k: usize, lo: usize, hi: usize, position: V3) -> usize {
+    let last = path.len().saturating_sub(1);
     let cost = |i: usize, lag2: f64| {
-        let (a, b) = (path.x[i], path.x[i + 1]);
+        let (a, b) = (path.x(i), path.x(i + 1));
         let ab = sub(b, a);
         let l2 = dot(ab, ab);
         let s = if l2 > 0.0 { (dot(sub(position, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
@@ -177,8 +304,8 @@ fn closest_segment(path: &Path, k: usize, lo: usize, hi: usize, position: V3) ->
 /// show clock `t` (flight time, s), the closest waypoints searched within
 /// `window` s of `t`.
 #[must_use]
-pub fn preferred(path: &Path, g: &Gains, t: f64, window: f64, position: V3, velocity: V3) -> Command {
-    let last = path.x.len().saturating_sub(1);
+pub fn preferred(path: &Path<'_>, g: &Gains, t: f64, window: f64, position: V3, velocity: V3) -> Command {
+    let last = path.len().saturating_sub(1);
     let k = path.index(t);
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let w = (window / path.dt).ceil() as usize;
@@ -188,11 +315,11 @@ pub fn preferred(path: &Path, g: &Gains, t: f64, window: f64, position: V3, velo
     // passes the same place twice (a move that reverses, a crossing), the
     // pass nearer in time wins.
     let i = closest_segment(path, k, lo.min(last.saturating_sub(1)), hi.min(last), position);
-    let xi = path.x[i];
+    let xi = path.x(i);
     let xj = path.position(t + g.lookahead);
-    let ai = path.a[i];
+    let ai = path.a(i);
     let ff = scale(ai, g.feed_forward);
-    let step = sub(path.x[(i + 1).min(last)], xi);
+    let step = sub(path.x((i + 1).min(last)), xi);
     // Slower than this along the segment is a hold: its direction is
     // numerical noise, not a tangent.
     let moving = norm(step) > HOLD_SPEED * path.dt;
@@ -202,7 +329,7 @@ pub fn preferred(path: &Path, g: &Gains, t: f64, window: f64, position: V3, velo
         let v = add(add(scale(e, g.along_p), scale(velocity, -g.along_d)), ff);
         return Command { preferred: v, closest: i, along: norm(e), cross: 0.0 };
     };
-    let vi = dot(path.v[i], ti).max(0.0);
+    let vi = dot(path.v(i), ti).max(0.0);
     // n_i: perpendicular to t_i, in the plane of t_i and the vehicle.
     let off = sub(xi, position);
     let perp = axpy(off, -dot(off, ti), ti);
@@ -221,15 +348,19 @@ pub fn preferred(path: &Path, g: &Gains, t: f64, window: f64, position: V3, velo
 mod tests {
     use super::*;
 
-    fn line_path() -> Path {
-        // Along +X at 2 m/s for 10 s.
+    /// Along +X at 2 m/s for 10 s, as waypoints.
+    fn line() -> (Vec<V3>, Vec<V3>, Vec<V3>) {
         let n = 101;
-        Path {
-            dt: 0.1,
-            x: (0..n).map(|k| [0.2 * f64::from(k), 0.0, 10.0]).collect(),
-            v: vec![[2.0, 0.0, 0.0]; n as usize],
-            a: vec![[0.0; 3]; n as usize],
-        }
+        (
+            (0..n).map(|k| [0.2 * f64::from(k), 0.0, 10.0]).collect(),
+            vec![[2.0, 0.0, 0.0]; n as usize],
+            vec![[0.0; 3]; n as usize],
+        )
+    }
+
+    fn line_path() -> Path<'static> {
+        let (x, v, a) = line();
+        Path::sampled(0.1, x, v, a)
     }
 
     fn gains() -> Gains {
@@ -259,11 +390,12 @@ mod tests {
         // Out along +X for 5 s and back: at t = 1 s the vehicle near x = 2
         // follows the outbound leg, not the return one that passes there
         // at t = 9 s.
-        let mut p = line_path();
-        for k in 50..p.x.len() {
-            p.x[k] = [0.2 * (100 - k) as f64, 0.0, 10.0];
-            p.v[k] = [-2.0, 0.0, 0.0];
+        let (mut x, mut v, a) = line();
+        for k in 50..x.len() {
+            x[k] = [0.2 * (100 - k) as f64, 0.0, 10.0];
+            v[k] = [-2.0, 0.0, 0.0];
         }
+        let p = Path::sampled(0.1, x, v, a);
         let c = preferred(&p, &gains(), 1.0, 1.0, [2.0, 0.0, 10.0], [2.0, 0.0, 0.0]);
         assert!(c.closest < 20 && c.preferred[0] > 0.0, "{c:?}");
         let c = preferred(&p, &gains(), 9.0, 1.0, [2.0, 0.0, 10.0], [-2.0, 0.0, 0.0]);
@@ -272,8 +404,49 @@ mod tests {
 
     #[test]
     fn on_a_hold_it_returns_to_the_point() {
-        let p = Path { dt: 0.1, x: vec![[1.0, 2.0, 3.0]; 50], v: vec![[0.0; 3]; 50], a: vec![[0.0; 3]; 50] };
+        let p = Path::sampled(0.1, vec![[1.0, 2.0, 3.0]; 50], vec![[0.0; 3]; 50], vec![[0.0; 3]; 50]);
         let c = preferred(&p, &gains(), 2.0, 1.0, [1.0, 2.0, 2.0], [0.0; 3]);
         assert!(c.preferred[2] > 0.0 && c.preferred[0].abs() < 1e-12, "{c:?}");
+    }
+
+    #[test]
+    fn the_ring_gives_the_waypoints_as_evaluated() {
+        let s = Spline {
+            period: 0.5,
+            control: (0..12).map(|k| [f64::from(k).sin(), f64::from(k * k) * 0.1, 10.0 + f64::from(k)]).collect(),
+        };
+        let end = 0.5 * 9.0;
+        let whole = Path::of(&s, 0.05, end);
+        let mut p = Path::of(&s, 0.05, end);
+        assert_eq!(p.len(), whole.len());
+        let mut t = 0.0;
+        while t < end + 1.0 {
+            p.slide(t - 0.6, t + 0.7);
+            for k in 0..p.len() {
+                assert_eq!(p.get(k), whole.eval(k), "k = {k} at t = {t}");
+            }
+            assert_eq!(p.position(t + 0.01), whole.position(t + 0.01));
+            t += 0.05;
+        }
+        // Back in time, and a jump ahead.
+        p.slide(0.0, 3.0);
+        p.slide(4.0, 4.2);
+        for k in 0..p.len() {
+            assert_eq!(p.get(k), whole.eval(k), "k = {k}");
+        }
+    }
+
+    #[test]
+    fn pieces_before_and_after_wait_at_their_ends() {
+        let q = Piece { t0: 1.0, t1: 2.0, ctrl: [[0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]] };
+        let pieces = [q];
+        let mut p = Path::of_pieces(&pieces, 0.1, 3.0);
+        p.slide(0.0, 3.0);
+        assert_eq!(p.len(), 31);
+        assert_eq!((p.first(), p.v(0)), ([0.0; 3], [0.0; 3]));
+        assert_eq!((p.last(), p.v(30)), ([3.0, 0.0, 0.0], [0.0; 3]));
+        assert!((p.x(15)[0] - 1.5).abs() < 1e-9 && p.v(15)[0] > 0.0);
+        let none = Path::of_pieces(&[], 0.1, 3.0);
+        assert_eq!((none.len(), none.first()), (1, [0.0; 3]));
     }
 }

@@ -312,8 +312,8 @@ pub struct Outcome {
 }
 
 /// A vehicle and what it does in a run.
-struct Vehicle {
-    path: follow::Path,
+struct Vehicle<'a> {
+    path: follow::Path<'a>,
     state: quad::State,
     wind: wind::Wind,
     noise: Rng,
@@ -393,7 +393,7 @@ struct Out {
 /// its neighbours `near` (the later vehicle of each pair counting it; pairs
 /// both below `ground` left out): the first, and the first of the smallest
 /// distance (NaN distances aside; the first when all are NaN).
-fn closest_of(fleet: &[Vehicle], i: usize, near: &[usize], ground: f64, t: f64) -> Option<(Closest, Closest)> {
+fn closest_of(fleet: &[Vehicle<'_>], i: usize, near: &[usize], ground: f64, t: f64) -> Option<(Closest, Closest)> {
     let p = fleet[i].state.position;
     let mut first: Option<Closest> = None;
     let mut best: Option<Closest> = None;
@@ -464,11 +464,13 @@ pub struct Setup<'a> {
     pub progress: Option<&'a Progress>,
 }
 
-/// Flies trajectories already sampled at the control step (each a
-/// [`follow::Path`] from flight time 0 to `setup.end`).
+/// Flies trajectories sampled at the control step (each a [`follow::Path`]
+/// from flight time 0 to `setup.end`). Each path keeps only the waypoints
+/// the controller reads around the clock ([`follow::Path::slide`]): the
+/// run's memory grows with the fleet, not with the fleet times the flight.
 #[must_use]
 #[allow(clippy::too_many_lines)]
-pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbances, default: bool) -> Run {
+pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturbances, default: bool) -> Run {
     let clock = Instant::now();
     let sim = setup.sim;
     let veh = setup.vehicle;
@@ -491,12 +493,11 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
     let shrink = kz.min(1.0);
     let max_dv = veh.max_accel * ctrl * shrink;
     let max_speed = veh.max_speed * shrink;
-    let mut fleet: Vec<Vehicle> = paths
+    let mut fleet: Vec<Vehicle<'_>> = paths
         .into_iter()
         .enumerate()
         .map(|(i, path)| {
-            let start = path.x[0];
-            let last = *path.x.last().unwrap_or(&start);
+            let (start, last) = (path.first(), path.last());
             let floor = start[2].min(last[2]);
             let failure = dist.failures.iter().find(|f| f.vehicle == i).map(|f| (f.at, f.mode));
             Vehicle {
@@ -527,6 +528,10 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
     let noise = dist.position_noise;
     let drops = fleet.iter().any(|f| matches!(f.failure, Some((_, FailureMode::Drop))));
     let stepper = quad::Stepper::new(&params, h);
+    // How far behind and ahead of the clock each step reads waypoints, s
+    // (a step's margin either side for the rounding to waypoints).
+    let behind = WINDOW_S + ctrl;
+    let ahead = WINDOW_S.max(sim.gains.lookahead) + 2.0 * ctrl;
     // Each step's working arrays, kept from step to step: by vehicle, what
     // it sensed and what the avoidance sees of it, its neighbours, its
     // commands; by index among the flying vehicles, where it is in the
@@ -550,7 +555,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
         let t = k as f64 * ctrl;
         // Who is flying: a dropped vehicle leaves the show.
         if drops {
-            let dropped = |f: &Vehicle| matches!(f.failure, Some((at, FailureMode::Drop)) if t >= at);
+            let dropped = |f: &Vehicle<'_>| matches!(f.failure, Some((at, FailureMode::Drop)) if t >= at);
             active.clear();
             active.extend((0..n).filter(|&i| !dropped(&fleet[i])));
             for (i, f) in fleet.iter().enumerate() {
@@ -569,6 +574,9 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
             if !on {
                 return;
             }
+            // The waypoints this step reads: the controller's window around
+            // the clock, the look-ahead point, the plan at the clock.
+            f.path.slide(t - behind, t + ahead);
             if measure {
                 w.offset = sub(f.state.position, f.path.position(t));
                 w.counted = !f.figures.failed_at.is_some_and(|at| t >= at);
@@ -734,7 +742,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path>, dist: &Disturbance
             trace.sim.push(norm(f.state.velocity));
             trace.pref.push(norm(out[traced].pref));
             let pk = f.path.index(t);
-            trace.traj.push(norm(f.path.v[pk]));
+            trace.traj.push(norm(f.path.v(pk)));
         }
         // Take the commands, and fly.
         activations += fleet

@@ -270,7 +270,7 @@ pub fn simulate(show: &Show, v: &ir::Vehicle, c: &Checked) -> Simulated {
         snapshots: vec![],
         progress: None,
     };
-    let paths = |_: ()| -> Vec<crate::sim::follow::Path> {
+    let paths = |_: ()| -> Vec<crate::sim::follow::Path<'_>> {
         show.drones.iter().map(|d| crate::sim::follow::Path::of_pieces(&d.pieces, ctrl, end)).collect()
     };
     let nominal = crate::sim::fly_paths(&setup, paths(()), &ir::Disturbances::none(), false);
