@@ -385,6 +385,19 @@ impl<'a> Solver<'a> {
         }
     }
 
+    /// Row i's dual is `h`, its smallest reduced cost, at search position
+    /// `k`: it takes that column if still free, else waits in `free`.
+    fn seat(&mut self, i: usize, h: f64, k: usize, free: &mut Vec<u32>) {
+        self.u[i] = h;
+        let j = self.id[k] as usize;
+        if self.row4col[j] == NONE {
+            self.assign(i, j);
+        } else {
+            #[allow(clippy::cast_possible_truncation)]
+            free.push(i as u32);
+        }
+    }
+
     fn assign(&mut self, i: usize, j: usize) {
         #[allow(clippy::cast_possible_truncation)]
         {
@@ -503,14 +516,7 @@ impl<'a> Solver<'a> {
                 None => smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w),
             };
             let Some((h, k)) = best else { continue };
-            self.u[i] = h;
-            let j = self.id[k] as usize;
-            if self.row4col[j] == NONE {
-                self.assign(i, j);
-            } else {
-                #[allow(clippy::cast_possible_truncation)]
-                free.push(i as u32);
-            }
+            self.seat(i, h, k, &mut free);
         }
         free
     }
@@ -526,14 +532,7 @@ impl<'a> Solver<'a> {
         for i in 0..self.rows.len() {
             let (a, an) = self.row(i);
             let Some((h, k)) = smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w) else { continue };
-            self.u[i] = h;
-            let j = self.id[k] as usize;
-            if self.row4col[j] == NONE {
-                self.assign(i, j);
-            } else {
-                #[allow(clippy::cast_possible_truncation)]
-                free.push(i as u32);
-            }
+            self.seat(i, h, k, &mut free);
         }
         free
     }
