@@ -100,11 +100,7 @@ show "turn" {
         let turn = 90f64.to_radians() * alpha;
         for (a, b) in first.positions.iter().zip(&f.positions) {
             let r = ((a[0] - c0[0]).powi(2) + (a[1] - c0[1]).powi(2)).sqrt();
-            let want = [
-                c1[0] + r * (yaw_of(*a, c0) + turn).cos(),
-                c1[1] + r * (yaw_of(*a, c0) + turn).sin(),
-                a[2],
-            ];
+            let want = [c1[0] + r * (yaw_of(*a, c0) + turn).cos(), c1[1] + r * (yaw_of(*a, c0) + turn).sin(), a[2]];
             for d in 0..3 {
                 assert!((b[d] - want[d]).abs() < 1e-9, "frame {}: {b:?} against {want:?}", f.frame);
             }
