@@ -1272,9 +1272,8 @@ mod tests {
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let at = 10 + (r.next_f64() * 100.0) as usize;
                 let target = paths[b][at];
-                for k in at.saturating_sub(3)..(at + 3).min(120) {
-                    paths[a][k] = [target[0] + 0.2, target[1], target[2] + 0.1 * f64::from(round)];
-                }
+                let near = [target[0] + 0.2, target[1], target[2] + 0.1 * f64::from(round)];
+                paths[a][at.saturating_sub(3)..(at + 3).min(120)].fill(near);
                 moved[a] = true;
                 session.update(a, through(&paths[a], 0.0));
             }
