@@ -21,6 +21,7 @@ use crate::driver::DriverError;
 pub struct Outputs {
     dir: PathBuf,
     tmp: PathBuf,
+    old: PathBuf,
     /// SHA-256 of each file written, by name.
     hashes: BTreeMap<String, String>,
     timings: Vec<(String, f64)>,
@@ -103,7 +104,10 @@ impl Outputs {
             let _ = std::fs::remove_dir_all(&tmp);
         }
         std::fs::create_dir(&tmp).map_err(|e| werr(&tmp, &e))?;
-        Ok(Outputs { dir: dir.to_path_buf(), tmp, hashes: BTreeMap::new(), timings: vec![], committed: false })
+        // Where the previous build is moved aside while the new one is
+        // renamed into place.
+        let old = parent.join(format!(".{name}.showc-old-{}", std::process::id()));
+        Ok(Outputs { dir: dir.to_path_buf(), tmp, old, hashes: BTreeMap::new(), timings: vec![], committed: false })
     }
 
     /// Writes a file (listed in the manifest).
@@ -149,16 +153,11 @@ impl Outputs {
     /// The target is refused (see [`check_target`]: it changed since) or a
     /// write fails; the previous contents are then untouched.
     pub fn commit(mut self) -> Result<(), DriverError> {
-        let dir = self.dir.clone();
-        let tmp = self.tmp.clone();
+        let (dir, tmp, old) = (self.dir.clone(), self.tmp.clone(), self.old.clone());
         check_target(&dir)?;
         self.write_manifest()?;
-        let parent =
-            dir.parent().filter(|p| !p.as_os_str().is_empty()).map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-        let name = dir.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
         // Swap: the old folder is moved aside first so that the new one
         // appears in one rename.
-        let old = parent.join(format!(".{name}.showc-old-{}", std::process::id()));
         let had_old = dir.exists();
         if had_old {
             std::fs::rename(&dir, &old).map_err(|e| werr(&dir, &e))?;

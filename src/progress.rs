@@ -17,12 +17,8 @@ pub struct Progress {
 impl Progress {
     /// A stage starts, with `total` units to do (0 when it has no count).
     pub fn stage(&self, name: &str, total: u64) {
-        if let Ok(mut s) = self.stage.lock() {
-            s.clear();
-            s.push_str(name);
-        }
-        self.done.store(0, Ordering::Relaxed);
-        self.total.store(total, Ordering::Relaxed);
+        self.phase(name);
+        self.recount(total);
     }
 
     /// Renames the running stage, keeping its count (a stage's phase).
@@ -31,6 +27,12 @@ impl Progress {
             s.clear();
             s.push_str(name);
         }
+    }
+
+    /// The running stage (or phase) starts a new count of `total` units.
+    pub fn recount(&self, total: u64) {
+        self.done.store(0, Ordering::Relaxed);
+        self.total.store(total, Ordering::Relaxed);
     }
 
     /// One unit done.

@@ -545,7 +545,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
     let mut tree = orca::KdTree::default();
     let mut out: Vec<Out> = vec![];
     if let Some(p) = setup.progress {
-        p.stage(&p.snapshot().0, steps as u64 + 1);
+        p.recount(steps as u64 + 1);
     }
     for k in 0..=steps {
         if let Some(p) = setup.progress {
