@@ -314,6 +314,21 @@ impl Neighbours {
     }
 }
 
+/// The stretch of segments `found` grown on both sides over every segment on
+/// which `a` and `b` come nearer than `reach`.
+fn near_run(a: &Spline, b: &Spline, found: std::ops::Range<usize>, reach: f64) -> (usize, usize) {
+    let segments = a.segments().min(b.segments());
+    let near_at = |seg: usize| super::bezier::min_distance(&a.piece(seg), &b.piece(seg), 1e-4).lower < reach;
+    let (mut s0, mut s1) = (found.start.min(segments), found.end.min(segments));
+    while s0 > 0 && near_at(s0 - 1) {
+        s0 -= 1;
+    }
+    while s1 < segments && near_at(s1) {
+        s1 += 1;
+    }
+    (s0, s1)
+}
+
 /// How far a pinned vertical flight may stray sideways, m.
 const PIN: f64 = 1e-3;
 
@@ -379,9 +394,16 @@ pub fn repair(
     let mut active: BTreeMap<[usize; 2], (BTreeSet<usize>, Vec<f64>)> = BTreeMap::new();
     let mut pairs: BTreeMap<[usize; 2], Pair> = BTreeMap::new();
     let mut changed: BTreeSet<usize> = BTreeSet::new();
+    // A round's score: the pairs too close, then all violations, then how
+    // far short the pairs are in all (m); lower is better.
     let score_of = |v: &Verification| {
-        let close = v.violations.iter().filter(|x| matches!(x.check, Check::Separation | Check::Clearance)).count();
-        (close, v.violations.len())
+        let close: Vec<_> =
+            v.violations.iter().filter(|x| matches!(x.check, Check::Separation | Check::Clearance)).collect();
+        let short: f64 = close.iter().map(|x| (x.limit - x.value).max(0.0)).sum();
+        (close.len(), v.violations.len(), short)
+    };
+    let better = |a: &(usize, usize, f64), b: &(usize, usize, f64)| {
+        a.0.cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.total_cmp(&b.2)) == std::cmp::Ordering::Less
     };
     // The best round: its score, the splines of the vehicles it changed,
     // its verification.
@@ -416,6 +438,9 @@ pub fn repair(
         let vertical = |k: usize| matches!(roles.get(k), Some(Role::Climb | Role::Descend));
         (seg.saturating_sub(1)..seg + 3).all(|k| !vertical(k) && roles.get(k + 1) != Some(&Role::Descend))
     };
+    // Nearer than this, a pair's segments next to a stretch found too close
+    // are kept apart with it.
+    let reach = lim.separation * (1.0 + 2.0 * ALLOWANCE);
     for round in 0..MAX_REPAIR_ROUNDS {
         let found = close(&verification);
         if found.is_empty() {
@@ -425,10 +450,16 @@ pub fn repair(
         progress.phase(&format!("verify: repair round {} ({} pairs too close)", round + 1, found.len()));
         for &(i, j, from, to, worst) in &found {
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let (s0, s1) = (
+            let (mut s0, mut s1) = (
                 ((from / period).floor() as usize).saturating_sub(1),
                 ((to / period).ceil() as usize + 1).min(segments),
             );
+            // The whole run of segments on which the two fly near the
+            // distance needed: two vehicles side by side for long are kept
+            // apart over all of it at once. Kept apart only where found,
+            // the curve gives way just outside, and the pair is found again
+            // a segment or two further each round.
+            (s0, s1) = near_run(&current.vehicles[i].spline, &current.vehicles[j].spline, s0..s1, reach);
             let (set, times) = active.entry([i, j]).or_default();
             // Not where either climbs or descends: below the navigation
             // altitude a vehicle moves only vertically, and the pads are
@@ -504,7 +535,7 @@ pub fn repair(
         // (a re-solve keeps speed and acceleration, not necessarily the
         // altitudes or the geofence), pairs too close first.
         let score = score_of(&verification);
-        if score < best.0 {
+        if better(&score, &best.0) {
             let kept = changed.iter().map(|&v| (v, current.vehicles[v].clone())).collect();
             best = (score, kept, verification.clone(), changed.clone());
         }
@@ -546,4 +577,35 @@ pub fn repair(
         report.fidelity_after_m = report.fidelity_after_m.max(new.fidelity_max);
     }
     Repaired { verification, report, splines: Some(current), exemptions: Some(exemptions) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::near_run;
+    use crate::spline::Spline;
+
+    #[test]
+    fn a_stretch_grows_over_every_segment_the_pair_flies_near() {
+        // Side by side 1.45 m apart from 10 s to 30 s (segments 20 to 60 at
+        // 2 Hz), far apart before and after.
+        let path = |y: f64| -> Spline {
+            let control = (0..83)
+                .map(|k| {
+                    let x = f64::from(k) * 0.5;
+                    let gap = if (20..=62).contains(&k) { 0.0 } else { 20.0 };
+                    [x, y + gap * y.signum(), 30.0]
+                })
+                .collect();
+            Spline { period: 0.5, control }
+        };
+        let (a, b) = (path(0.725), path(-0.725));
+        // Found too close on a few segments only: grown over the whole run.
+        let (s0, s1) = near_run(&a, &b, 30..33, 1.5 * 1.1);
+        assert!((17..=21).contains(&s0), "{s0}");
+        assert!((60..=64).contains(&s1), "{s1}");
+        // Nothing near beyond the run: nothing added.
+        assert_eq!(near_run(&a, &b, 5..7, 1.5 * 1.1), (5, 7));
+        // Clamped to the splines' segments.
+        assert_eq!(near_run(&a, &b, 90..95, 1.5 * 1.1), (80, 80));
+    }
 }
