@@ -161,7 +161,117 @@ pub fn kmeans_pp<const K: usize>(points: &[[f64; K]], k: usize, rng: &mut Rng) -
     kmeans_pp_from(points, vec![], k, rng)
 }
 
+/// Points per block of the k-means++ seeding: blocks of points close in
+/// space, each with the sum and the largest of its points' squared
+/// distances, so that a new centre updates only the blocks it can reach and
+/// a draw walks blocks before points.
+const PP_BLOCK: usize = 256;
+
+/// The points' indices in space-filling-curve (Morton) order, ties by index:
+/// consecutive runs of it are compact in space.
+fn spatial_order<const K: usize>(points: &[[f64; K]]) -> Vec<u32> {
+    let mut lo = [f64::INFINITY; K];
+    let mut hi = [f64::NEG_INFINITY; K];
+    for p in points {
+        for d in 0..K {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let bits = (63 / K.max(1)).min(21);
+    #[allow(clippy::cast_precision_loss)]
+    let cells = ((1u64 << bits) - 1) as f64;
+    let code = |p: &[f64; K]| -> u64 {
+        let mut q = [0u64; K];
+        for d in 0..K {
+            let span = hi[d] - lo[d];
+            let u = if span > 0.0 { ((p[d] - lo[d]) / span).clamp(0.0, 1.0) } else { 0.0 };
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let c = (u * cells) as u64;
+            q[d] = c;
+        }
+        let mut m = 0u64;
+        for bit in (0..bits).rev() {
+            for c in &q {
+                m = (m << 1) | ((c >> bit) & 1);
+            }
+        }
+        m
+    };
+    #[allow(clippy::cast_possible_truncation)]
+    let mut keyed: Vec<(u64, u32)> = points.par_iter().enumerate().map(|(i, p)| (code(p), i as u32)).collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+/// Prefix sums of non-negative values with point updates (a Fenwick tree):
+/// the k-means++ draw in O(log n).
+struct Fenwick {
+    tree: Vec<f64>,
+}
+
+impl Fenwick {
+    fn new(values: &[f64]) -> Fenwick {
+        let n = values.len();
+        let mut tree = vec![0.0; n + 1];
+        for (i, v) in values.iter().enumerate() {
+            tree[i + 1] += v;
+            let j = (i + 1) + ((i + 1) & (i + 1).wrapping_neg());
+            if j <= n {
+                let t = tree[i + 1];
+                tree[j] += t;
+            }
+        }
+        Fenwick { tree }
+    }
+
+    fn add(&mut self, i: usize, delta: f64) {
+        let mut j = i + 1;
+        while j < self.tree.len() {
+            self.tree[j] += delta;
+            j += j & j.wrapping_neg();
+        }
+    }
+
+    fn total(&self) -> f64 {
+        let mut j = self.tree.len() - 1;
+        let mut s = 0.0;
+        while j > 0 {
+            s += self.tree[j];
+            j &= j - 1;
+        }
+        s
+    }
+
+    /// The first index whose running sum exceeds `target` (the last one if
+    /// none does).
+    fn find(&self, target: f64) -> usize {
+        let n = self.tree.len() - 1;
+        let mut pos = 0;
+        let mut rest = target;
+        let mut step = n.next_power_of_two();
+        while step > 0 {
+            let next = pos + step;
+            if next <= n && self.tree[next] <= rest {
+                pos = next;
+                rest -= self.tree[next];
+            }
+            step >>= 1;
+        }
+        pos.min(n - 1)
+    }
+}
+
 /// k-means++ continued from centres already placed, up to `k` in all.
+///
+/// Exact k-means++ (each centre drawn among the points with probability
+/// proportional to its squared distance to the nearest centre so far, the
+/// points taken in their order), in about O(n log n) per pass over the
+/// space rather than O(n·k): the draw descends prefix sums, and a new
+/// centre updates only the points of blocks (compact in space) whose box
+/// comes nearer to it than their farthest point's distance. Every step is
+/// sequential in a fixed order, so the result does not depend on the
+/// number of threads.
 #[must_use]
 pub fn kmeans_pp_from<const K: usize>(
     points: &[[f64; K]],
@@ -179,22 +289,37 @@ pub fn kmeans_pp_from<const K: usize>(
         let first = ((rng.next_f64() * n as f64) as usize).min(n - 1);
         centres.push(points[first]);
     }
-    let mut dist: Vec<f64> =
-        points.par_iter().map(|p| centres.iter().map(|c| d2(p, c)).fold(f64::INFINITY, f64::min)).collect();
-    while centres.len() < k {
-        let total = ordered_sum(n, |i| dist[i]);
-        let pick = if total > 0.0 && total.is_finite() {
-            let target = rng.next_f64() * total;
-            let mut acc = 0.0;
-            let mut chosen = n - 1;
-            for (i, d) in dist.iter().enumerate() {
-                acc += d;
-                if acc > target {
-                    chosen = i;
-                    break;
+    let tree = KdTree::new(&centres);
+    let mut dist: Vec<f64> = points.par_iter().map(|p| tree.nearest_from(p, None).1).collect();
+    // Blocks of points close in space, with their boxes and the largest
+    // distance in each.
+    let order = spatial_order(points);
+    let blocks: Vec<&[u32]> = order.chunks(PP_BLOCK).collect();
+    let boxes: Vec<([f64; K], [f64; K])> = blocks
+        .iter()
+        .map(|b| {
+            let mut lo = [f64::INFINITY; K];
+            let mut hi = [f64::NEG_INFINITY; K];
+            for &i in *b {
+                let p = &points[i as usize];
+                for d in 0..K {
+                    lo[d] = lo[d].min(p[d]);
+                    hi[d] = hi[d].max(p[d]);
                 }
             }
-            chosen
+            (lo, hi)
+        })
+        .collect();
+    let farthest = |dist: &[f64], b: &[u32]| b.iter().map(|&i| dist[i as usize]).fold(0.0, f64::max);
+    let mut far: Vec<f64> = blocks.iter().map(|b| farthest(&dist, b)).collect();
+    let mut sums = Fenwick::new(&dist);
+    while centres.len() < k {
+        let total = sums.total();
+        let pick = if total > 0.0 && total.is_finite() {
+            let i = sums.find(rng.next_f64() * total);
+            // Rounding in the sums may land on a point that is a centre:
+            // the nearest one after it (or before) that is not.
+            if dist[i] > 0.0 { i } else { (i..n).chain((0..i).rev()).find(|&j| dist[j] > 0.0).unwrap_or(i) }
         } else {
             // Every point is already a centre: repeat.
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
@@ -203,7 +328,27 @@ pub fn kmeans_pp_from<const K: usize>(
         };
         let c = points[pick];
         centres.push(c);
-        dist.par_iter_mut().zip(points.par_iter()).for_each(|(d, p)| *d = d.min(d2(p, &c)));
+        for (b, (lo, hi)) in boxes.iter().enumerate() {
+            let mut gap = 0.0;
+            for d in 0..K {
+                let e = (lo[d] - c[d]).max(c[d] - hi[d]).max(0.0);
+                gap += e * e;
+            }
+            // No point of the block comes nearer than `gap`: none of them
+            // is nearer to `c` than to its centre.
+            if gap >= far[b] {
+                continue;
+            }
+            for &i in blocks[b] {
+                let i = i as usize;
+                let nd = d2(&points[i], &c);
+                if nd < dist[i] {
+                    sums.add(i, nd - dist[i]);
+                    dist[i] = nd;
+                }
+            }
+            far[b] = farthest(&dist, blocks[b]);
+        }
     }
     centres
 }
@@ -459,6 +604,54 @@ mod tests {
     fn blob(n: usize, seed: u64) -> Vec<[f64; 3]> {
         let mut r = Rng::new(seed, 0);
         (0..n).map(|_| [r.next_f64() * 10.0, r.next_f64() * 10.0, r.next_f64() * 4.0]).collect()
+    }
+
+    /// k-means++ as written by Arthur and Vassilvitskii: every point's
+    /// distance updated for every centre, the draw a scan of all points.
+    fn naive_pp(points: &[[f64; 3]], mut centres: Vec<[f64; 3]>, k: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
+        let n = points.len();
+        if centres.is_empty() {
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+            let first = ((rng.next_f64() * n as f64) as usize).min(n - 1);
+            centres.push(points[first]);
+        }
+        let pts = points;
+        let mut dist: Vec<f64> =
+            pts.iter().map(|p| centres.iter().map(|c| d2(p, c)).fold(f64::INFINITY, f64::min)).collect();
+        while centres.len() < k {
+            let total: f64 = dist.iter().sum();
+            let target = rng.next_f64() * total;
+            let mut acc = 0.0;
+            let mut chosen = n - 1;
+            for (i, d) in dist.iter().enumerate() {
+                acc += d;
+                if acc > target {
+                    chosen = i;
+                    break;
+                }
+            }
+            let c = pts[chosen];
+            centres.push(c);
+            for (d, p) in dist.iter_mut().zip(pts) {
+                *d = d.min(d2(p, &c));
+            }
+        }
+        centres
+    }
+
+    #[test]
+    fn blocked_seeding_draws_what_plain_k_means_pp_draws() {
+        for (n, k, warm, seed) in [(3000, 120, 0, 1), (5000, 400, 0, 2), (700, 699, 0, 3), (4000, 300, 150, 4)] {
+            let pts = blob(n, seed);
+            let start: Vec<[f64; 3]> = pts.iter().step_by(n / warm.max(1)).take(warm).copied().collect();
+            let ours = kmeans_pp_from(&pts, start.clone(), k, &mut Rng::new(seed, 7));
+            let theirs = naive_pp(&pts, start, k, &mut Rng::new(seed, 7));
+            assert_eq!(ours.len(), k);
+            // The same draws, centre for centre: blocks only skip updates
+            // that change nothing (the sums differ only in rounding).
+            let same = ours.iter().zip(&theirs).take_while(|(a, b)| a == b).count();
+            assert!(same == k, "n {n} k {k}: the first {same} centres agree");
+        }
     }
 
     /// Plain Lloyd, no bounds, no tree: the reference.
