@@ -74,15 +74,77 @@ fn sample(s: &Spline, track: Option<&Track>, period: f64, t: f64) -> Sample {
     }
 }
 
-/// Zero printed without a sign: `-0.000000` would differ from `0.000000`
-/// for the same value.
-fn fixed(x: f64) -> String {
-    let s = format!("{x:.6}");
-    if s.trim_start_matches('-').bytes().all(|b| b == b'0' || b == b'.') {
-        s.trim_start_matches('-').to_string()
-    } else {
-        s
+/// `x` with six decimals, appended to `out`. Zero is printed without a
+/// sign (`-0.000000` would differ from `0.000000` for the same value).
+/// Written digit by digit: the tables hold hundreds of millions of numbers
+/// at record scale, and `format!` was most of their cost.
+fn push_fixed(out: &mut String, x: f64) {
+    // Micro-units, rounded; beyond 2^53 (or not finite) the general path.
+    let m = (x.abs() * 1e6).round();
+    if !m.is_finite() || m >= 9.007_199_254_740_992e15 {
+        let _ = write!(out, "{x:.6}");
+        return;
     }
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let m = m as u64;
+    if x < 0.0 && m > 0 {
+        out.push('-');
+    }
+    let (int, frac) = (m / 1_000_000, m % 1_000_000);
+    let mut digits = [0u8; 27];
+    let mut at = digits.len();
+    let mut f = frac;
+    for _ in 0..6 {
+        at -= 1;
+        #[allow(clippy::cast_possible_truncation)]
+        let d = (f % 10) as u8;
+        digits[at] = b'0' + d;
+        f /= 10;
+    }
+    at -= 1;
+    digits[at] = b'.';
+    let mut i = int;
+    loop {
+        at -= 1;
+        #[allow(clippy::cast_possible_truncation)]
+        let d = (i % 10) as u8;
+        digits[at] = b'0' + d;
+        i /= 10;
+        if i == 0 {
+            break;
+        }
+    }
+    // Only ASCII digits and a dot were written.
+    out.push_str(std::str::from_utf8(&digits[at..]).unwrap_or_default());
+}
+
+/// Formats the vehicles `0..n` in chunks of [`CHUNK`] (each chunk in
+/// parallel) while the chunk before is written: `write` gets each
+/// vehicle's text, in order, on this thread.
+fn pipelined(
+    n: usize,
+    format: &(dyn Fn(usize) -> String + Sync),
+    write: &mut dyn FnMut(usize, &str) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    std::thread::scope(|scope| {
+        // Two chunks in flight at most: the memory stays bounded.
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<String>)>(1);
+        scope.spawn(move || {
+            for from in (0..n).step_by(CHUNK) {
+                let blocks: Vec<String> = (from..(from + CHUNK).min(n)).into_par_iter().map(format).collect();
+                if tx.send((from, blocks)).is_err() {
+                    // The writer stopped (a write failed).
+                    return;
+                }
+            }
+        });
+        for (from, blocks) in rx {
+            for (k, b) in blocks.iter().enumerate() {
+                write(from + k, b)?;
+            }
+        }
+        Ok(())
+    })
 }
 
 /// `trajectories.csv`.
@@ -106,29 +168,24 @@ pub fn write_csv(w: &mut dyn std::io::Write, plan: &Plan, splines: &Splines, rat
     let times = sample_times(splines, rate);
     w.write_all(CSV_HEADER.as_bytes())?;
     w.write_all(b"\n")?;
-    let n = splines.vehicles.len();
-    for from in (0..n).step_by(CHUNK) {
-        let blocks: Vec<String> = (from..(from + CHUNK).min(n))
-            .into_par_iter()
-            .map(|i| {
-                let v = &splines.vehicles[i];
-                let mut out = String::with_capacity(times.len() * 120);
-                for &t in &times {
-                    let s = sample(&v.spline, plan.tracks.get(i), plan.frame_period, t);
-                    let _ = write!(out, "{i},{}", fixed(t));
-                    for x in s.p.iter().chain(&s.v).chain(&s.a) {
-                        let _ = write!(out, ",{}", fixed(*x));
-                    }
-                    let _ = writeln!(out, ",{},{},{}", s.rgb[0], s.rgb[1], s.rgb[2]);
-                }
-                out
-            })
-            .collect();
-        for b in blocks {
-            w.write_all(b.as_bytes())?;
+    let format = |i: usize| {
+        let v = &splines.vehicles[i];
+        let mut out = String::with_capacity(times.len() * 120);
+        let id = i.to_string();
+        for &t in &times {
+            let s = sample(&v.spline, plan.tracks.get(i), plan.frame_period, t);
+            out.push_str(&id);
+            out.push(',');
+            push_fixed(&mut out, t);
+            for x in s.p.iter().chain(&s.v).chain(&s.a) {
+                out.push(',');
+                push_fixed(&mut out, *x);
+            }
+            let _ = writeln!(out, ",{},{},{}", s.rgb[0], s.rgb[1], s.rgb[2]);
         }
-    }
-    Ok(())
+        out
+    };
+    pipelined(splines.vehicles.len(), &format, &mut |_, b| w.write_all(b.as_bytes()))
 }
 
 /// A number exactly (the shortest decimal that reads back to the same f64).
@@ -184,7 +241,7 @@ fn vehicle_json(plan: &Plan, i: usize, v: &crate::spline::VehicleSpline, times: 
             if n > 0 {
                 o.push(',');
             }
-            o.push_str(&fixed(val));
+            push_fixed(&mut o, val);
         }
         o.push_str("],");
     }
@@ -217,22 +274,60 @@ pub fn write_json(w: &mut dyn std::io::Write, plan: &Plan, splines: &Splines, ra
         if n > 0 {
             out.push(',');
         }
-        out.push_str(&fixed(*t));
+        push_fixed(&mut out, *t);
     }
     out.push_str("],\"vehicles\":[\n");
     w.write_all(out.as_bytes())?;
-    let n = splines.vehicles.len();
-    for from in (0..n).step_by(CHUNK) {
-        let blocks: Vec<String> = (from..(from + CHUNK).min(n))
-            .into_par_iter()
-            .map(|i| vehicle_json(plan, i, &splines.vehicles[i], &times))
-            .collect();
-        for (k, b) in blocks.iter().enumerate() {
-            if from + k > 0 {
-                w.write_all(b",\n")?;
-            }
-            w.write_all(b.as_bytes())?;
+    let format = |i: usize| vehicle_json(plan, i, &splines.vehicles[i], &times);
+    pipelined(splines.vehicles.len(), &format, &mut |i, b| {
+        if i > 0 {
+            w.write_all(b",\n")?;
         }
-    }
+        w.write_all(b.as_bytes())
+    })?;
     w.write_all(b"\n]}\n")
+}
+
+#[cfg(test)]
+#[cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
+mod tests {
+    use super::push_fixed;
+
+    fn fixed(x: f64) -> String {
+        let mut s = String::new();
+        push_fixed(&mut s, x);
+        s
+    }
+
+    #[test]
+    fn six_decimals_as_format_prints_them() {
+        assert_eq!(fixed(0.0), "0.000000");
+        assert_eq!(fixed(-0.0), "0.000000");
+        assert_eq!(fixed(-1e-9), "0.000000");
+        assert_eq!(fixed(-1.5), "-1.500000");
+        assert_eq!(fixed(12.345_678_9), "12.345679");
+        assert_eq!(fixed(1e300), format!("{:.6}", 1e300));
+        assert_eq!(fixed(f64::NAN), "NaN");
+        // A spread of magnitudes and signs: the same text as `format!`, or
+        // (at a tie of the seventh decimal) the other of the two nearest.
+        let mut x = 0.123_456_789_f64;
+        let mut differ = 0;
+        for k in 0..200_000 {
+            x = (x * 7.31 + 0.37).fract();
+            let v = (x - 0.5) * 10f64.powi(k % 9 - 2);
+            let (ours, theirs) = (fixed(v), format!("{v:.6}"));
+            let theirs = if theirs.trim_start_matches('-').bytes().all(|b| b == b'0' || b == b'.') {
+                theirs.trim_start_matches('-').to_string()
+            } else {
+                theirs
+            };
+            if ours != theirs {
+                differ += 1;
+                let (a, b): (f64, f64) = (ours.parse().unwrap(), theirs.parse().unwrap());
+                assert!((a - b).abs() <= 1.000_001e-6 * (1.0 + v.abs() * 1e-9), "{v}: {ours} vs {theirs}");
+                assert!((a - v).abs() <= 0.500_001e-6 + v.abs() * 1e-15, "{v}: {ours}");
+            }
+        }
+        assert!(differ < 100, "{differ} differ from format!");
+    }
 }
