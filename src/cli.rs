@@ -558,23 +558,27 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
             "skyc" => {
                 let unsafe_show = c.diags.has_flight_errors();
                 match (passes.plan.as_ref(), passes.splines.as_ref()) {
-                    (Some(plan), Some(sp)) if !unsafe_show || allow_unsafe => match crate::skyc::export(ir, plan, sp) {
-                        Ok(files) => {
-                            if files.len() > 1 {
-                                print_plain(
-                                    g,
-                                    crate::skyc::Split {
-                                        count: sp.vehicles.len(),
-                                        parts: files.len(),
-                                        max: crate::skyc::MAX_DRONES,
-                                    },
-                                );
-                            }
-                            for (name, bytes) in files {
-                                written!(outputs.add(&name, &bytes));
-                            }
+                    (Some(plan), Some(sp)) if !unsafe_show || allow_unsafe => {
+                        let count = sp.vehicles.len();
+                        if count > crate::skyc::MAX_DRONES {
+                            let parts = count.div_ceil(crate::skyc::MAX_DRONES);
+                            print_plain(g, crate::skyc::Split { count, parts, max: crate::skyc::MAX_DRONES });
                         }
-                        Err(reason) => {
+                        // Each part written as soon as it is made; a write
+                        // that fails stops the build as any other.
+                        let mut failed = None;
+                        let made = crate::skyc::export_each(ir, plan, sp, &mut |name, bytes| {
+                            outputs.add(name, &bytes).map_err(|e| {
+                                let reason = e.to_string();
+                                failed = Some(e);
+                                reason
+                            })
+                        });
+                        if let Some(e) = failed {
+                            print_plain(g, e);
+                            return EXIT_INPUT;
+                        }
+                        if let Err(reason) = made {
                             print_plain(
                                 g,
                                 DriverError::Write {
@@ -584,7 +588,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
                             );
                             return EXIT_INPUT;
                         }
-                    },
+                    }
                     (Some(_), Some(_)) => withheld = true,
                     _ => {}
                 }

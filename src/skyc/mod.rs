@@ -13,6 +13,7 @@ pub mod lights;
 use std::io::Write as _;
 
 use base64::Engine as _;
+use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::assign::Plan;
@@ -115,15 +116,29 @@ fn validation(show: &ir::Show) -> Value {
 
 /// `show.json` and the per-drone files of vehicles `range`, as (path,
 /// JSON) in archive order.
-fn files(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range<usize>) -> Vec<(String, Value)> {
+/// Drones whose files are made at once (in parallel) before they are
+/// compressed: the memory a part needs is theirs, not the whole fleet's.
+const CHUNK: usize = 64;
+
+/// One `.skyc` file for the vehicles `range`: `show.json`, then each
+/// drone's trajectory and lights, zipped deterministically (entries in
+/// that order, each deflated, with the zip epoch, 1980-01-01 00:00, as
+/// its time). A drone's files are made, serialised and compressed in
+/// turn, never the whole fleet's at once.
+///
+/// # Errors
+/// A failure of the zip writer (in memory: not expected).
+fn part(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range<usize>) -> Result<Vec<u8>, String> {
     let end = plan.duration();
-    let mut out = vec![];
-    let mut drones = vec![];
-    for i in range {
-        let Some(v) = splines.vehicles.get(i) else { continue };
+    let ids: Vec<usize> = range.filter(|&i| i < splines.vehicles.len()).collect();
+    let paths = |i: usize| {
         let name = drone_name(i);
-        let traj = format!("drones/{name}/trajectory.json");
-        let light = format!("drones/{name}/lights.json");
+        (format!("drones/{name}/trajectory.json"), format!("drones/{name}/lights.json"), name)
+    };
+    let mut drones = vec![];
+    for &i in &ids {
+        let v = &splines.vehicles[i];
+        let (traj, light, name) = paths(i);
         let (home, land) =
             plan.tracks.get(i).map_or((v.spline.position(0.0), v.spline.position(end)), |t| (t.launch, t.landing));
         drones.push(json!({
@@ -136,8 +151,6 @@ fn files(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range
                 "lights": { "$ref": format!("./{light}#") },
             }
         }));
-        out.push((traj, trajectory(&v.spline, end)));
-        out.push((light, lights_of(plan, i)));
     }
     let cues: Vec<Value> = show
         .timeline
@@ -172,26 +185,32 @@ fn files(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range
         "settings": settings,
         "swarm": { "drones": drones },
     });
-    let mut all = vec![("show.json".to_string(), main)];
-    all.extend(out);
-    all
-}
-
-/// Zips `files` deterministically: entries in the given order, each
-/// deflated, with the zip epoch (1980-01-01 00:00) as its time.
-///
-/// # Errors
-/// A failure of the zip writer (in memory: not expected).
-fn zip(files: &[(String, Value)]) -> Result<Vec<u8>, String> {
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .last_modified_time(zip::DateTime::default())
         .unix_permissions(0o644);
-    for (name, v) in files {
-        let text = serde_json::to_string(v).map_err(|e| e.to_string())?;
-        w.start_file(name.as_str(), opts).map_err(|e| e.to_string())?;
-        w.write_all(text.as_bytes()).map_err(|e| e.to_string())?;
+    let mut put = |name: &str, text: &str| -> Result<(), String> {
+        w.start_file(name, opts).map_err(|e| e.to_string())?;
+        w.write_all(text.as_bytes()).map_err(|e| e.to_string())
+    };
+    put("show.json", &serde_json::to_string(&main).map_err(|e| e.to_string())?)?;
+    drop(main);
+    for chunk in ids.chunks(CHUNK) {
+        let made: Vec<Result<[(String, String); 2], String>> = chunk
+            .par_iter()
+            .map(|&i| {
+                let (traj, light, _) = paths(i);
+                let t = serde_json::to_string(&trajectory(&splines.vehicles[i].spline, end));
+                let l = serde_json::to_string(&lights_of(plan, i));
+                Ok([(traj, t.map_err(|e| e.to_string())?), (light, l.map_err(|e| e.to_string())?)])
+            })
+            .collect();
+        for files in made {
+            for (name, text) in files? {
+                put(&name, &text)?;
+            }
+        }
     }
     w.finish().map(std::io::Cursor::into_inner).map_err(|e| e.to_string())
 }
@@ -225,15 +244,37 @@ pub struct Split {
 /// # Errors
 /// A failure of the zip writer.
 pub fn export(show: &ir::Show, plan: &Plan, splines: &Splines) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let mut out = vec![];
+    export_each(show, plan, splines, &mut |name, bytes| {
+        out.push((name.to_string(), bytes));
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// What takes each file of [`export_each`]: its name and bytes.
+pub type Put<'a> = dyn FnMut(&str, Vec<u8>) -> Result<(), String> + 'a;
+
+/// [`export`], one file at a time: `put` gets each file's name and bytes
+/// as soon as it is made (a 16,000-vehicle show's parts are not all held
+/// at once), and how many files there are is known before the first.
+///
+/// # Errors
+/// A failure of the zip writer, or what `put` returns.
+pub fn export_each(
+    show: &ir::Show,
+    plan: &Plan,
+    splines: &Splines,
+    put: &mut Put<'_>,
+) -> Result<(), String> {
     let n = splines.vehicles.len();
     if n <= MAX_DRONES {
-        return Ok(vec![("show.skyc".into(), zip(&files(show, plan, splines, 0..n))?)]);
+        return put("show.skyc", part(show, plan, splines, 0..n)?);
     }
     let parts = n.div_ceil(MAX_DRONES);
-    (0..parts)
-        .map(|k| {
-            let range = k * MAX_DRONES..((k + 1) * MAX_DRONES).min(n);
-            Ok((format!("show.part{}of{parts}.skyc", k + 1), zip(&files(show, plan, splines, range))?))
-        })
-        .collect()
+    for k in 0..parts {
+        let range = k * MAX_DRONES..((k + 1) * MAX_DRONES).min(n);
+        put(&format!("show.part{}of{parts}.skyc", k + 1), part(show, plan, splines, range)?)?;
+    }
+    Ok(())
 }
