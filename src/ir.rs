@@ -218,6 +218,14 @@ pub enum Shape {
         /// Radius, m.
         radius: f64,
     },
+    /// A thick spherical shell centred at the origin: solid between the
+    /// two radii, hollow inside the inner one.
+    Shell {
+        /// Outer radius, m.
+        outer: f64,
+        /// Inner radius (of the hollow), m; 0 is a ball, less than `outer`.
+        inner: f64,
+    },
     /// A box centred at the origin.
     Box {
         /// Sizes along X, Y, Z, m.

@@ -636,6 +636,9 @@ fn primitives_and_their_parameters() {
     );
     assert_eq!(one_shape("torus(major: 5 m, minor: 1 m)"), Shape::Torus { major: 5.0, minor: 1.0 });
     assert_eq!(one_shape("torus()"), Shape::Torus { major: 3.0, minor: 1.0 });
+    assert_eq!(one_shape("shell(outer: 12 m, inner: 9 m)"), Shape::Shell { outer: 12.0, inner: 9.0 });
+    assert_eq!(one_shape("shell()"), Shape::Shell { outer: 2.0, inner: 1.0 });
+    assert_eq!(one_shape("shell(outer: 3 m, inner: 0 m)"), Shape::Shell { outer: 3.0, inner: 0.0 });
     assert_eq!(one_shape("cone(radius: 2 m, height: 6 m)"), Shape::Cone { radius: 2.0, height: 6.0 });
     assert_eq!(one_shape("point()"), Shape::Point);
     assert_eq!(
@@ -678,6 +681,9 @@ fn primitive_errors() {
     fails_with(&format!("{FLEET}at 0 s {{ sphere(1 m, 2 m) }}"), "showc::types::too_many_arguments");
     fails_with(&format!("{FLEET}at 0 s {{ line(from: (0 m, 0 m, 0 m)) }}"), "showc::types::missing_argument");
     fails_with(&format!("{FLEET}at 0 s {{ polygon(points: [(0 m, 0 m), (1 m, 0 m)]) }}"), "showc::value::out_of_range");
+    fails_with(&format!("{FLEET}at 0 s {{ shell(outer: 2 m, inner: 2 m) }}"), "showc::value::out_of_range");
+    fails_with(&format!("{FLEET}at 0 s {{ shell(outer: 2 m, inner: -0.5 m) }}"), "showc::value::out_of_range");
+    fails_with(&format!("{FLEET}at 0 s {{ shell(outer: 0 m, inner: 0 m) }}"), "showc::value::out_of_range");
     fails_with(&format!("{FLEET}at 0 s {{ @nothing(1 m) }}"), "showc::names::unknown");
     fails_with(&format!("{FLEET}at 0 s {{ 3 m }}"), "showc::types::mismatch");
     fails_with(&format!("{FLEET}at 0 s {{ sphere }}"), "showc::types::mismatch");

@@ -5,8 +5,8 @@
 //! that places it, its colour). Each leaf is sampled in its own local frame
 //! with a low-discrepancy sequence (Roberts' R_d) and the points are mapped
 //! to the world, so a shape that only moves gives exactly the moved points,
-//! and the same show always gives the same points. Solids are sampled as
-//! volumes, flat shapes (rectangles, discs, polygons, text, SVG drawings) as
+//! and the same show always gives the same points. Solids (a shell too,
+//! between its radii) are sampled as volumes, flat shapes (rectangles, discs, polygons, text, SVG drawings) as
 //! areas in their plane, lines as lines and a point as itself.
 //!
 //! The points are shared out between leaves by measure, flat and thin parts
@@ -124,6 +124,11 @@ enum Prim {
     Ball {
         r: f64,
     },
+    /// Solid between radius `inner` and radius `outer`.
+    Shell {
+        outer: f64,
+        inner: f64,
+    },
     Cuboid {
         half: [f64; 3],
     },
@@ -189,7 +194,7 @@ impl Prim {
     /// The local bounding box.
     fn bbox(&self) -> ([f64; 3], [f64; 3]) {
         match self {
-            Prim::Ball { r } => ([-r, -r, -r], [*r, *r, *r]),
+            Prim::Ball { r } | Prim::Shell { outer: r, .. } => ([-r, -r, -r], [*r, *r, *r]),
             Prim::Cuboid { half: h } => ([-h[0], -h[1], -h[2]], *h),
             Prim::Cylinder { r, half_h } | Prim::Cone { r, half_h } => ([-r, -r, -half_h], [*r, *r, *half_h]),
             Prim::Capsule { a, b, r } => {
@@ -226,6 +231,10 @@ impl Prim {
     fn contains(&self, p: [f64; 3], eps: f64) -> bool {
         match self {
             Prim::Ball { r } => p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= r * r,
+            Prim::Shell { outer, inner } => {
+                let d2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+                d2 <= outer * outer && d2 >= inner * inner
+            }
             Prim::Cuboid { half } => (0..3).all(|i| p[i].abs() <= half[i]),
             Prim::Cylinder { r, half_h } => p[2].abs() <= *half_h && p[0] * p[0] + p[1] * p[1] <= r * r,
             Prim::Capsule { a, b, r } => seg_dist2(p, *a, *b) <= r * r,
@@ -325,6 +334,7 @@ impl Walk<'_> {
             Shape::Colour { rgb: c, shape } => return self.shape(shape, map, Some(*c), lit),
             Shape::Dark(shape) => return self.shape(shape, map, rgb, false),
             Shape::Sphere { radius } => Prim::Ball { r: *radius },
+            Shape::Shell { outer, inner } => Prim::Shell { outer: *outer, inner: *inner },
             Shape::Box { size } => Prim::Cuboid { half: size.map(|x| x / 2.0) },
             Shape::Cylinder { radius, height } => Prim::Cylinder { r: *radius, half_h: height / 2.0 },
             Shape::Capsule { from, to, radius } => Prim::Capsule { a: *from, b: *to, r: *radius },
@@ -644,6 +654,36 @@ mod tests {
         let measure = s.parts[0].measure;
         assert!((measure / (4.0 / 3.0 * std::f64::consts::PI * 8.0) - 1.0).abs() < 0.03, "{measure}");
         assert_eq!(run(vec![Shape::Sphere { radius: 2.0 }], 5000).points, s.points);
+    }
+
+    #[test]
+    fn a_shell_is_filled_between_its_radii() {
+        let (outer, inner) = (3.0f64, 2.0f64);
+        let s = run(vec![Shape::Shell { outer, inner }], 8000);
+        assert!((7800..=8200).contains(&s.points.len()), "{}", s.points.len());
+        assert!(s.points.iter().all(|p| (inner - 1e-12..=outer + 1e-12).contains(&norm(*p))));
+        // Solid, not a surface: the fraction within a middle radius is
+        // that of the volume, (r³ − inner³) / (outer³ − inner³).
+        let mid = 2.5f64;
+        let within = s.points.iter().filter(|p| norm(**p) <= mid).count();
+        #[allow(clippy::cast_precision_loss)]
+        let frac = within as f64 / s.points.len() as f64;
+        let want = (mid.powi(3) - inner.powi(3)) / (outer.powi(3) - inner.powi(3));
+        assert!((frac - want).abs() < 0.02, "{frac} against {want}");
+        // Evenly around: each octant holds an eighth.
+        for o in 0..8 {
+            let side = |p: &[f64; 3], d: usize| (p[d] >= 0.0) == (o >> d & 1 == 1);
+            let n = s.points.iter().filter(|p| (0..3).all(|d| side(p, d))).count();
+            #[allow(clippy::cast_precision_loss)]
+            let f = n as f64 / s.points.len() as f64;
+            assert!((f - 0.125).abs() < 0.01, "octant {o}: {f}");
+        }
+        let measure = s.parts[0].measure;
+        let volume = 4.0 / 3.0 * std::f64::consts::PI * (outer.powi(3) - inner.powi(3));
+        assert!((measure / volume - 1.0).abs() < 0.03, "{measure} against {volume}");
+        // A shell with no hollow is the ball.
+        let ball = run(vec![Shape::Sphere { radius: outer }], 2000);
+        assert_eq!(run(vec![Shape::Shell { outer, inner: 0.0 }], 2000).points, ball.points);
     }
 
     #[test]

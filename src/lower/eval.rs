@@ -1023,6 +1023,8 @@ impl<'p> Eval<'p> {
         let mut strs = Vec::new();
         let mut points = Vec::new();
         let mut flag = true;
+        // Where each number of `nums` is written (for checks across them).
+        let mut num_spans = Vec::new();
         for ((pname, ty, positive), slot) in params.iter().zip(slots) {
             let Some((v, vs)) = slot else {
                 if *ty == Ty::Bool {
@@ -1047,6 +1049,7 @@ impl<'p> Eval<'p> {
                         });
                     }
                     nums.push(x);
+                    num_spans.push(vs);
                 }
                 Ok(Value::Vector(c, _)) => {
                     if *positive && c.iter().any(|x| *x <= 0.0) {
@@ -1058,6 +1061,7 @@ impl<'p> Eval<'p> {
                             help: None,
                         });
                     }
+                    num_spans.extend(std::iter::repeat_n(vs, c.len()));
                     nums.extend(c);
                 }
                 Ok(Value::Str(s, Origin(at))) => strs.push((s, vs, at)),
@@ -1080,6 +1084,29 @@ impl<'p> Eval<'p> {
                 }
                 Ok(_) => return Value::Error,
                 Err(e) => return self.err(e),
+            }
+        }
+        if i == Intrinsic::Shell
+            && let (Some(&outer), Some(&inner), Some(&at)) = (nums.first(), nums.get(1), num_spans.get(1))
+        {
+            let bad = if inner < 0.0 {
+                Some(("at least 0".to_string(), "the hollow's radius is 0 (a ball) or more"))
+            } else if inner >= outer {
+                Some((
+                    format!("less than `outer` ({})", super::types::fmt_quantity(outer, Dim::LENGTH)),
+                    "a shell is solid between `inner` and `outer`: make `inner` the smaller radius",
+                ))
+            } else {
+                None
+            };
+            if let Some((constraint, help)) = bad {
+                return self.err(LowerError::OutOfRange {
+                    what: "`inner`".into(),
+                    constraint,
+                    value: super::types::fmt_quantity(inner, Dim::LENGTH),
+                    span: at,
+                    help: Some(help.into()),
+                });
             }
         }
         let dir = self.prog.modules[self.module].dir.clone();

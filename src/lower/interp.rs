@@ -42,6 +42,9 @@ fn lerp_prim(a: &Shape, b: &Shape, t: f64) -> Option<Shape> {
     use Shape as S;
     Some(match (a, b) {
         (S::Sphere { radius: r1 }, S::Sphere { radius: r2 }) => S::Sphere { radius: lerp(*r1, *r2, t) },
+        (S::Shell { outer: o1, inner: i1 }, S::Shell { outer: o2, inner: i2 }) => {
+            S::Shell { outer: lerp(*o1, *o2, t), inner: lerp(*i1, *i2, t) }
+        }
         (S::Box { size: s1 }, S::Box { size: s2 }) => S::Box { size: lerp3(*s1, *s2, t) },
         (S::Cylinder { radius: r1, height: h1 }, S::Cylinder { radius: r2, height: h2 }) => {
             S::Cylinder { radius: lerp(*r1, *r2, t), height: lerp(*h1, *h2, t) }

@@ -11,6 +11,8 @@ use crate::units::Dim;
 pub enum Intrinsic {
     /// `@sphere(radius)`
     Sphere,
+    /// `@shell(outer, inner)`
+    Shell,
     /// `@box(size)`
     Box,
     /// `@cylinder(radius, height)`
@@ -46,6 +48,7 @@ impl Intrinsic {
     /// Every intrinsic, by name.
     pub const ALL: &'static [(&'static str, Intrinsic)] = &[
         ("sphere", Intrinsic::Sphere),
+        ("shell", Intrinsic::Shell),
         ("box", Intrinsic::Box),
         ("cylinder", Intrinsic::Cylinder),
         ("capsule", Intrinsic::Capsule),
@@ -79,6 +82,9 @@ impl Intrinsic {
     pub fn params(self) -> Vec<(&'static str, Ty, bool)> {
         match self {
             Intrinsic::Sphere | Intrinsic::Disc => vec![("radius", L, true)],
+            // The inner radius may be 0 (a ball); the call checks it lies
+            // below the outer one.
+            Intrinsic::Shell => vec![("outer", L, true), ("inner", L, false)],
             Intrinsic::Box => vec![("size", P, true)],
             Intrinsic::Cylinder | Intrinsic::Cone => vec![("radius", L, true), ("height", L, true)],
             Intrinsic::Capsule => vec![("from", P, false), ("to", P, false), ("radius", L, true)],
@@ -102,6 +108,7 @@ impl Intrinsic {
         let v3 = |i: usize| -> Option<[f64; 3]> { Some([*nums.get(i)?, *nums.get(i + 1)?, *nums.get(i + 2)?]) };
         Some(match self {
             Intrinsic::Sphere => Shape::Sphere { radius: *nums.first()? },
+            Intrinsic::Shell => Shape::Shell { outer: *nums.first()?, inner: *nums.get(1)? },
             Intrinsic::Box => Shape::Box { size: v3(0)? },
             Intrinsic::Cylinder => Shape::Cylinder { radius: *nums.first()?, height: *nums.get(1)? },
             Intrinsic::Capsule => Shape::Capsule { from: v3(0)?, to: v3(3)?, radius: *nums.get(6)? },
