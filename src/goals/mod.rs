@@ -234,6 +234,18 @@ struct Finished {
 /// Runs the goals pass on a show.
 #[must_use]
 pub fn generate(show: &ir::Show, progress: &crate::progress::Progress) -> Outcome {
+    generate_visited(show, progress, &mut |_, _| {})
+}
+
+/// [`generate`], handing `visit` every frame drawn from shapes (not a
+/// morph) with the point set its goals and costs were computed from: for
+/// benchmarks and tools that compare the goals with another k-means on the
+/// same points.
+pub fn generate_visited(
+    show: &ir::Show,
+    progress: &crate::progress::Progress,
+    visit: &mut dyn FnMut(&FrameGoals, &PointSet),
+) -> Outcome {
     let started = std::time::Instant::now();
     let mut viewpoint_seconds = 0.0;
     let vehicle = &show.fleet.vehicle;
@@ -285,6 +297,7 @@ pub fn generate(show: &ir::Show, progress: &crate::progress::Progress) -> Outcom
                     _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s)),
                 };
                 check_fits(&sg, &fg, f, primary, &s, &mut errors);
+                visit(&fg, &sg.set);
                 if f.toward.is_none() {
                     at_keyframe[f.keyframe] = Some((sg.clone(), fg.clone()));
                 }
