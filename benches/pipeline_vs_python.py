@@ -137,7 +137,15 @@ def main() -> int:
     f_py = svp.solve_clarabel(problem(), walks)[0]
     t_qp = time.perf_counter() - t
     cpu["QPs"] = time.process_time() - c0
-    # The same QPs on showc's goals (goal i of every frame), untimed.
+    # The same assignment and QPs on showc's goals (goal i of every frame), untimed.
+    built_cost, kept = 0.0, True
+    prev = built[0]
+    for c in built[1:]:
+        cost = cdist(prev, c, "sqeuclidean")
+        r, col = linear_sum_assignment(cost)
+        built_cost += float(cost[r, col].sum())
+        kept &= bool((col == np.arange(len(col))).all())
+        prev = c[col]
     f_check = svp.solve_clarabel(problem(), np.stack(built, axis=1))[0]
     load1 = os.getloadavg()
 
@@ -193,7 +201,8 @@ def main() -> int:
           f"{sum(l['iterations'])} ({l['iterations'][0]}); showc's goals pass: frame starts "
           f"{', '.join(sorted(set(ours['starts'])))}; its own energies agree with these to {e_rep:.1e}")
     print(f"assignment: showc's exact assignment between its as-built frames costs {ours['lsap']['cost']:.6e} "
-          f"({rel(ours['lsap']['cost'], ours['keep_cost']):+.1e} from keeping the indices)")
+          f"({rel(ours['lsap']['cost'], ours['keep_cost']):+.1e} from keeping the indices); SciPy's on them "
+          f"{built_cost:.6e} ({'the identity' if kept else 'not the identity'})")
     print(f"QPs: clarabel-python on showc's as-built goals: per-vehicle objectives within {worst:.1e} of showc's; "
           f"limits {ours['qp_vmax']} m/s, {ours['qp_amax']} m/s², dt {ours['frame_period']} s; the as-built spline pass "
           f"solved {ours['built_spline']['solved']} of {ours['built_spline']['vehicles']} vehicles over "
