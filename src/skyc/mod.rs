@@ -261,12 +261,7 @@ pub type Put<'a> = dyn FnMut(&str, Vec<u8>) -> Result<(), String> + 'a;
 ///
 /// # Errors
 /// A failure of the zip writer, or what `put` returns.
-pub fn export_each(
-    show: &ir::Show,
-    plan: &Plan,
-    splines: &Splines,
-    put: &mut Put<'_>,
-) -> Result<(), String> {
+pub fn export_each(show: &ir::Show, plan: &Plan, splines: &Splines, put: &mut Put<'_>) -> Result<(), String> {
     let n = splines.vehicles.len();
     if n <= MAX_DRONES {
         return put("show.skyc", part(show, plan, splines, 0..n)?);
