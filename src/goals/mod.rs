@@ -944,11 +944,19 @@ fn finish(
             })
         })
         .collect();
+    // Without a viewpoint optimisation the goals are the volumetric ones,
+    // and so are their costs: computed once.
+    let optimised = positions != sg.g0;
+    let volumetric_3d = viewpoint::cost_3d_from(points, &sg.g0, hint3);
+    let volumetric_2d = match (optimised, view_costs.first()) {
+        (false, Some(primary)) => plane.as_ref().map(|_| primary.cost_2d),
+        _ => plane.as_ref().map(|pl| viewpoint::cost_2d_from(points, &sg.g0, pl, hint3)),
+    };
     let coverage = Coverage {
-        cost_3d: Some(viewpoint::cost_3d_from(points, &positions, hint3)),
+        cost_3d: Some(if optimised { viewpoint::cost_3d_from(points, &positions, hint3) } else { volumetric_3d }),
         cost_2d: view_costs.first().map(|v| v.cost_2d),
-        cost_3d_volumetric: Some(viewpoint::cost_3d_from(points, &sg.g0, hint3)),
-        cost_2d_volumetric: plane.as_ref().map(|pl| viewpoint::cost_2d_from(points, &sg.g0, pl, hint3)),
+        cost_3d_volumetric: Some(volumetric_3d),
+        cost_2d_volumetric: volumetric_2d,
         views: view_costs,
     };
     let (colours, lit) = lights(sg, f.dark);
