@@ -9,6 +9,16 @@
 //! f64, row-major) and our figures for `benches/lsap_vs_scipy.py`;
 //! `-- --large` solves N = 10,000 alone and prints the process's peak
 //! memory (run it by itself: the peak is the process's).
+//!
+//! `-- --show FILE` runs a show's goals (the goals and viewpoint passes),
+//! then solves its large hand-overs twice — the takeoff (pads at the safe
+//! altitude to the first frame), each keyframe change (the last goals of
+//! one keyframe to the fresh goals of the next, in a shuffled order, as the
+//! goals pass meets them) and the landing — with the dense searches and
+//! with [`lsap::solve_large`] (candidate pairs, priced against all): times,
+//! costs, the gap between them, and whether each result's optimality
+//! certificate holds over every pair. With `--dump DIR` the instances are
+//! written too, for `--pair`; `--priced-only` skips the dense solves.
 
 mod common;
 
@@ -55,28 +65,132 @@ fn read_f64s(path: &str) -> std::io::Result<Vec<[f64; 3]>> {
 /// and timed, with what the solve did.
 fn pair(a: &str, b: &str) -> std::io::Result<()> {
     let (rows, cols) = (read_f64s(a)?, read_f64s(b)?);
+    let tree_only = std::env::args().any(|a| a == "--tree-only");
     for (name, large) in [("dense", false), ("tree", true)] {
+        if tree_only && !large {
+            continue;
+        }
         let t = Instant::now();
         let solved = if large { lsap::solve_large(&rows, &cols) } else { lsap::solve_stats(&rows, &cols, &[]) };
         let (m, st) = solved.unwrap_or_else(|| std::process::exit(3));
         let secs = t.elapsed().as_secs_f64();
         println!(
-            "{name:>6} {:>6} {secs:>10.4} {:>22.12e} early {} searches {} scanned {}",
+            "{name:>6} {:>6} {secs:>10.4} {:>22.12e} early {} searches {} scanned {} rounds {}",
             rows.len(),
             m.cost,
             st.matched_early,
             st.searches,
-            st.scanned
+            st.scanned,
+            st.rounds
         );
-        if std::env::args().any(|a| a == "--tree-only") {
-            continue;
-        }
     }
     Ok(())
 }
 
+/// A named hand-over: its rows and columns.
+type Problem = (String, Vec<[f64; 3]>, Vec<[f64; 3]>);
+
+/// The large hand-overs of a show.
+fn show_problems(file: &str) -> Vec<Problem> {
+    let mut c = showc::driver::compile_file(std::path::Path::new(file));
+    let passes = showc::driver::run_passes(&mut c, "viewpoint");
+    let (Some(ir), Some(goals)) = (c.ir.as_ref(), passes.goals.as_ref()) else {
+        eprintln!("{file}: no goals");
+        std::process::exit(2)
+    };
+    let n = ir.fleet.count;
+    let safe = ir.site.min_nav_altitude.max(ir.site.min_altitude);
+    let lift = |ps: &[[f64; 3]]| -> Vec<[f64; 3]> { ps[..n].iter().map(|p| [p[0], p[1], p[2].max(safe)]).collect() };
+    let frames = &goals.frames;
+    let tl = &ir.timeline.frames;
+    let mut out = vec![("takeoff".to_string(), frames[0].positions.clone(), lift(&ir.launch.positions))];
+    for k in 1..frames.len() {
+        // A keyframe's first frame, and the last held frame of the one
+        // before (the frames of the move between already lead to it).
+        let fresh = tl[k].keyframe != tl[k - 1].keyframe && tl[k].toward.is_none();
+        let held = (0..k).rev().find(|&j| tl[j].toward.is_none() && tl[j].keyframe != tl[k].keyframe);
+        let Some(j) = held.filter(|_| fresh) else { continue };
+        let (a, b) = (&frames[j].positions, &frames[k].positions);
+        if a.len() == b.len() {
+            let mut b = b.clone();
+            let mut r = Rng::new(7, k as u64);
+            for i in (1..b.len()).rev() {
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+                let j = ((r.next_f64() * (i + 1) as f64) as usize).min(i);
+                b.swap(i, j);
+            }
+            out.push((format!("keyframe {}", tl[k].keyframe), a.clone(), b));
+        }
+    }
+    if let Some(last) = frames.last() {
+        out.push(("landing".to_string(), last.positions.clone(), lift(&ir.landing.positions)));
+    }
+    out
+}
+
+/// `-- --show FILE`: see the module's documentation.
+fn show(file: &str) {
+    println!(
+        "{:>12} {:>6} {:>10} {:>10} {:>22} {:>10} {:>6} {:>6} {:>7} {:>7} {:>8} {:>11}",
+        "hand-over",
+        "N",
+        "dense s",
+        "priced s",
+        "cost",
+        "gap",
+        "dense",
+        "priced",
+        "rounds",
+        "early",
+        "searches",
+        "relaxed"
+    );
+    let priced_only = std::env::args().any(|a| a == "--priced-only");
+    let dump = dump_dir();
+    for (name, rows, cols) in show_problems(file) {
+        if let Some(dir) = &dump {
+            let stem = name.replace(' ', "_");
+            let wrote = std::fs::create_dir_all(dir)
+                .and_then(|()| write_f64s(&dir.join(format!("{stem}_a.f64")), &rows))
+                .and_then(|()| write_f64s(&dir.join(format!("{stem}_b.f64")), &cols));
+            if let Err(e) = wrote {
+                eprintln!("{}: {e}", dir.display());
+                std::process::exit(2);
+            }
+        }
+        let t = Instant::now();
+        let (priced, st) = lsap::solve_large(&rows, &cols).unwrap_or_else(|| std::process::exit(3));
+        let priced_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let dense = if priced_only {
+            priced.clone()
+        } else {
+            lsap::solve_stats(&rows, &cols, &[]).unwrap_or_else(|| std::process::exit(3)).0
+        };
+        let dense_s = t.elapsed().as_secs_f64();
+        let gap = (priced.cost - dense.cost) / dense.cost.max(f64::MIN_POSITIVE);
+        let ok = |m: &lsap::Matching| if lsap::is_certified(&rows, &cols, m, 1e-9) { "yes" } else { "NO" };
+        println!(
+            "{name:>12} {:>6} {dense_s:>10.3} {priced_s:>10.3} {:>22.12e} {gap:>10.1e} {:>6} {:>6} {:>7} {:>7} {:>8} {:>11}",
+            rows.len(),
+            dense.cost,
+            ok(&dense),
+            ok(&priced),
+            st.rounds,
+            st.matched_early,
+            st.searches,
+            st.scanned
+        );
+    }
+}
+
 fn main() -> std::io::Result<()> {
     let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--show") {
+        let Some(file) = args.get(i + 1) else { std::process::exit(2) };
+        show(file);
+        return Ok(());
+    }
     if let Some(i) = args.iter().position(|a| a == "--pair") {
         let (Some(a), Some(b)) = (args.get(i + 1), args.get(i + 2)) else { std::process::exit(2) };
         return pair(a, b);

@@ -56,8 +56,11 @@ pub struct Stats {
     pub matched_early: usize,
     /// Dijkstra searches.
     pub searches: usize,
-    /// Columns scanned over all searches.
+    /// Columns scanned over all searches (candidate pairs relaxed, for
+    /// [`super::priced`]).
     pub scanned: usize,
+    /// Pricing rounds ([`super::priced`]; 0 for the dense searches).
+    pub rounds: usize,
 }
 
 /// |a − b|², computed directly (for reported costs and checks).
@@ -112,18 +115,19 @@ pub fn solve_stats(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64]) -> Opt
 /// are as fast.
 pub const LARGE: usize = 1024;
 
-/// Solves a square problem like [`solve`], starting from duals estimated on
-/// a sub-problem: a deterministic sample of N/8 rows and N/8 columns is
-/// solved first (by this same function, down to [`LARGE`]), and each
-/// column's dual is extended from its nearest sampled column to first order
-/// (for squared distances, ψ = |b|² − v has gradient 2a at a column matched
-/// to row a). Every row then takes its smallest reduced cost under these
-/// duals (u_i = min_j c(i, j) − v_j: feasible, whatever the estimate), keeps
-/// that column if it is free, and the searches join the rest as usual. The
-/// result is as exact as [`solve`]'s (the same searches, from other feasible
-/// duals), but far-travelling hand-overs — a launch grid to a ball, whose
-/// cold searches each reach hundreds of rows — need short searches only.
-/// Ties may resolve differently from [`solve`] (at the same cost).
+/// Solves a square problem like [`solve`], for large N: duals are first
+/// estimated on a coarse problem — the points of each side in runs of
+/// [`GROUP`] along a space-filling curve, each run by its centroid, solved
+/// by this same function down to [`LARGE`] — and each column's dual is
+/// extended from its nearest coarse column to first order (for squared
+/// distances, ψ = |b|² − v has gradient 2a at a column matched to row a).
+/// From these duals [`super::priced`] solves the problem on candidate pairs
+/// (each row's few cheapest columns), priced against every pair until the
+/// optimality certificate holds over all of them: as exact as [`solve`],
+/// with searches whose steps cost a row's candidates instead of N. Should
+/// the pricing not certify within its rounds, the dense searches finish
+/// from the same duals. Ties may resolve differently from [`solve`] (at
+/// the same cost).
 #[must_use]
 pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, Stats)> {
     let n = rows.len();
@@ -134,21 +138,27 @@ pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, St
     if n < LARGE {
         return solver.run(None);
     }
-    let m = n / 8;
-    let mut rng = crate::rng::Rng::new(0x1a55_0001, n as u64);
-    let sample = |rng: &mut crate::rng::Rng| -> Vec<usize> {
-        let mut idx: Vec<usize> = (0..n).collect();
-        for k in 0..m {
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
-            let r = k + ((rng.next_f64() * (n - k) as f64) as usize).min(n - k - 1);
-            idx.swap(k, r);
-        }
-        idx.truncate(m);
-        idx
+    // The coarse problem: runs of GROUP consecutive points in space-filling
+    // order, each by its centroid, on both sides.
+    let coarse_of = |ps: &[[f64; 3]]| -> Vec<[f64; 3]> {
+        let order = crate::goals::kmeans::spatial_order(ps);
+        order
+            .chunks(GROUP)
+            .map(|run| {
+                let mut c = [0.0; 3];
+                for &i in run {
+                    for d in 0..3 {
+                        c[d] += ps[i as usize][d];
+                    }
+                }
+                #[allow(clippy::cast_precision_loss)]
+                let len = run.len() as f64;
+                c.map(|x| x / len)
+            })
+            .collect()
     };
-    let (ri, ci) = (sample(&mut rng), sample(&mut rng));
-    let sub_rows: Vec<[f64; 3]> = ri.iter().map(|&i| rows[i]).collect();
-    let sub_cols: Vec<[f64; 3]> = ci.iter().map(|&j| cols[j]).collect();
+    let (sub_rows, sub_cols) = (coarse_of(rows), coarse_of(cols));
+    let m = sub_rows.len();
     let (coarse, _) = solve_large(&sub_rows, &sub_cols)?;
     let mut row_of = vec![0usize; m];
     for (i, &k) in coarse.goal.iter().enumerate() {
@@ -166,9 +176,16 @@ pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, St
             norm(b) - psi
         })
         .collect();
-    solver.start_v = Some(v);
-    solver.run(None)
+    // The searches over candidate pairs, priced against all; should they
+    // not certify, the dense searches from the same duals.
+    super::priced::solve(rows, cols, v.clone()).or_else(|| {
+        solver.start_v = Some(v);
+        solver.run(None)
+    })
 }
+
+/// Points per coarse point in [`solve_large`]'s coarse problem.
+const GROUP: usize = 8;
 
 /// Lanes of the inner loops: independent minima that the compiler keeps in
 /// vector registers. Results do not depend on it (ties go to the first

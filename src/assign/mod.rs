@@ -33,6 +33,7 @@
 pub mod clearance;
 pub mod lsap;
 pub mod motion;
+pub mod priced;
 
 use miette::Diagnostic;
 use serde::Serialize;

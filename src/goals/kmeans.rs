@@ -169,7 +169,7 @@ const PP_BLOCK: usize = 256;
 
 /// The points' indices in space-filling-curve (Morton) order, ties by index:
 /// consecutive runs of it are compact in space.
-fn spatial_order<const K: usize>(points: &[[f64; K]]) -> Vec<u32> {
+pub(crate) fn spatial_order<const K: usize>(points: &[[f64; K]]) -> Vec<u32> {
     let mut lo = [f64::INFINITY; K];
     let mut hi = [f64::NEG_INFINITY; K];
     for p in points {
