@@ -19,6 +19,10 @@
 //! costs, the gap between them, and whether each result's optimality
 //! certificate holds over every pair. With `--dump DIR` the instances are
 //! written too, for `--pair`; `--priced-only` skips the dense solves.
+//!
+//! `-- --takeoff N` solves a record-sized takeoff alone with
+//! [`lsap::solve_large`]: N pads on a 2 m grid at 5 m to N random points in
+//! a ball sized like `shows/scale/record.show`'s globe.
 
 mod common;
 
@@ -184,8 +188,44 @@ fn show(file: &str) {
     }
 }
 
+/// `-- --takeoff N`: see the module's documentation.
+fn takeoff(n: usize) {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss, clippy::cast_precision_loss)]
+    let side = (n as f64).sqrt().ceil() as usize;
+    #[allow(clippy::cast_precision_loss)]
+    let grid: Vec<[f64; 3]> = (0..n).map(|k| [2.0 * (k % side) as f64, 2.0 * (k / side) as f64, 5.0]).collect();
+    #[allow(clippy::cast_precision_loss)]
+    let (nf, sf) = (n as f64, side as f64);
+    let radius = 2.5 * (3.0 * nf / (4.0 * std::f64::consts::PI)).cbrt();
+    let height = 25.0 + 15.0 * (nf / (10.0 * std::f64::consts::PI.powi(2))).cbrt();
+    let mut r = Rng::new(13, n as u64);
+    let mut ball = Vec::with_capacity(n);
+    while ball.len() < n {
+        let p = [r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0];
+        if p[0] * p[0] + p[1] * p[1] + p[2] * p[2] <= 1.0 {
+            ball.push([sf + radius * p[0], sf + radius * p[1], height + radius * p[2]]);
+        }
+    }
+    let t = Instant::now();
+    let (m, st) = lsap::solve_large(&ball, &grid).unwrap_or_else(|| std::process::exit(3));
+    println!(
+        "takeoff {n}: {:.3} s, cost {:.12e}, early {} searches {} relaxed {} rounds {}",
+        t.elapsed().as_secs_f64(),
+        m.cost,
+        st.matched_early,
+        st.searches,
+        st.scanned,
+        st.rounds
+    );
+}
+
 fn main() -> std::io::Result<()> {
     let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--takeoff") {
+        let Some(n) = args.get(i + 1).and_then(|s| s.parse().ok()) else { std::process::exit(2) };
+        takeoff(n);
+        return Ok(());
+    }
     if let Some(i) = args.iter().position(|a| a == "--show") {
         let Some(file) = args.get(i + 1) else { std::process::exit(2) };
         show(file);

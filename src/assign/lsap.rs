@@ -138,6 +138,18 @@ pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, St
     if n < LARGE {
         return solver.run(None);
     }
+    let v = estimate(rows, cols)?;
+    // The searches over candidate pairs, priced against all; should they
+    // not certify, the dense searches from the same duals.
+    super::priced::solve(rows, cols, v.clone()).or_else(|| {
+        solver.start_v = Some(v);
+        solver.run(None)
+    })
+}
+
+/// Column duals for a square problem estimated from a coarse one (see
+/// [`solve_large`]); `None` on bad input.
+fn estimate(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<Vec<f64>> {
     // The coarse problem: runs of GROUP consecutive points in space-filling
     // order, each by its centroid, on both sides.
     let coarse_of = |ps: &[[f64; 3]]| -> Vec<[f64; 3]> {
@@ -158,16 +170,20 @@ pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, St
             .collect()
     };
     let (sub_rows, sub_cols) = (coarse_of(rows), coarse_of(cols));
-    let m = sub_rows.len();
     let (coarse, _) = solve_large(&sub_rows, &sub_cols)?;
+    Some(estimate_from(cols, &sub_rows, &sub_cols, &coarse))
+}
+
+/// Column duals extended from a coarse solution (see [`solve_large`]).
+fn estimate_from(cols: &[[f64; 3]], sub_rows: &[[f64; 3]], sub_cols: &[[f64; 3]], coarse: &Matching) -> Vec<f64> {
+    let m = sub_rows.len();
     let mut row_of = vec![0usize; m];
     for (i, &k) in coarse.goal.iter().enumerate() {
         row_of[k] = i;
     }
     let norm = |p: &[f64; 3]| p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
-    let tree = KdTree::<3>::new(&sub_cols);
-    let v: Vec<f64> = cols
-        .iter()
+    let tree = KdTree::<3>::new(sub_cols);
+    cols.iter()
         .map(|b| {
             let k = tree.nearest2(b).first as usize;
             let (bk, a) = (&sub_cols[k], &sub_rows[row_of[k]]);
@@ -175,13 +191,7 @@ pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, St
                 norm(bk) - coarse.v[k] + 2.0 * (a[0] * (b[0] - bk[0]) + a[1] * (b[1] - bk[1]) + a[2] * (b[2] - bk[2]));
             norm(b) - psi
         })
-        .collect();
-    // The searches over candidate pairs, priced against all; should they
-    // not certify, the dense searches from the same duals.
-    super::priced::solve(rows, cols, v.clone()).or_else(|| {
-        solver.start_v = Some(v);
-        solver.run(None)
-    })
+        .collect()
 }
 
 /// Points per coarse point in [`solve_large`]'s coarse problem.

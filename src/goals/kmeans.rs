@@ -500,9 +500,7 @@ pub fn lloyd<const K: usize>(
         let settled = m1 < stop.min_drift && !reseeded;
         // Assignment step with bounds.
         let tree = KdTree::new(&centres);
-        for (i, c) in centres.iter().enumerate() {
-            half_gap[i] = tree.nearest2(c).d2.sqrt() / 2.0;
-        }
+        half_gap.par_iter_mut().zip(&centres).for_each(|(h, c)| *h = tree.nearest2(c).d2.sqrt() / 2.0);
         #[allow(clippy::cast_precision_loss)]
         let keep = half_gap.iter().sum::<f64>() / k as f64 / 4.0;
         match nb.as_mut() {
