@@ -569,12 +569,24 @@ pub fn inertia<const K: usize>(points: &[[f64; K]], centres: &[[f64; K]], hint: 
         return 0.0;
     }
     let tree = KdTree::new(centres);
+    // A point nearer its hint than half the way to the hint's nearest other
+    // centre has the hint as its nearest centre, strictly (Elkan's lemma):
+    // no search. The margin keeps rounding from making a tie of it.
+    let reach: Vec<f64> = match hint {
+        Some(_) if centres.len() > 1 => centres.par_iter().map(|c| tree.nearest2(c).d2 * (0.25 - 1e-9)).collect(),
+        _ => vec![],
+    };
     ordered_sum(points.len(), |j| {
         let p = &points[j];
         let h = hint
             .and_then(|h| h.get(j))
             .filter(|&&c| (c as usize) < centres.len())
             .map(|&c| (c, d2(&centres[c as usize], p)));
+        if let Some((c, d)) = h
+            && reach.get(c as usize).is_some_and(|&r| d < r)
+        {
+            return d;
+        }
         let (c, _) = tree.nearest_from(p, h);
         d2(p, &centres[c as usize])
     })
@@ -712,6 +724,18 @@ mod tests {
         assert_eq!(inertia(&pts, &c, Some(&hint)).to_bits(), want.to_bits());
         assert_eq!(inertia(&pts, &c, Some(&[9999])).to_bits(), want.to_bits());
         assert_eq!(inertia(&pts, &[], None), 0.0);
+        // Right hints take the no-search path; second-nearest hints are
+        // close enough to tempt a loose one, and must not.
+        let tree = KdTree::new(&c);
+        let (first, second): (Vec<u32>, Vec<u32>) = pts
+            .iter()
+            .map(|p| {
+                let nn = tree.nearest2(p);
+                (nn.first, nn.second)
+            })
+            .unzip();
+        assert_eq!(inertia(&pts, &c, Some(&first)).to_bits(), want.to_bits());
+        assert_eq!(inertia(&pts, &c, Some(&second)).to_bits(), want.to_bits());
     }
 
     #[test]
