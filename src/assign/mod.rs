@@ -352,8 +352,8 @@ fn hand_over(goals: &[[f64; 3]], from: &[[f64; 3]], spare_cost: &[f64]) -> Optio
     Some(goal_of)
 }
 
-/// A square hand-over (every vehicle draws, or lands): large ones start
-/// from duals estimated on a sample ([`lsap::solve_large`]), same optimum.
+/// A square hand-over (every vehicle draws, or lands): large ones are solved
+/// on candidate pairs priced against all ([`lsap::solve_large`]), same optimum.
 fn square(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<lsap::Matching> {
     if rows.len() >= lsap::LARGE { lsap::solve_large(rows, cols).map(|(m, _)| m) } else { lsap::solve(rows, cols) }
 }

@@ -506,8 +506,8 @@ fn follow(old: &[[f64; 3]], new: &[[f64; 3]]) -> Vec<usize> {
     use crate::assign::lsap;
     let identity = || (0..new.len()).collect::<Vec<usize>>();
     if old.len() == new.len() && old.len() >= LARGE_MATCHING {
-        // A large formation change: the exact solver started from the duals
-        // of a sampled sub-problem (the same optimum, far shorter searches).
+        // A large formation change: the exact solver on candidate pairs,
+        // from duals estimated on a coarse problem (the same optimum).
         let Some((m, _)) = lsap::solve_large(old, new) else { return identity() };
         return m.goal;
     }
