@@ -368,19 +368,10 @@ impl<'a> Solver<'a> {
             for (w, s) in self.w[rem..].iter_mut().zip(&shortest[rem..]) {
                 *w += min_val - s;
             }
-            // Augment along the path back to `cur`.
-            let mut j = sink;
-            loop {
-                #[allow(clippy::cast_possible_truncation)]
-                let r = path[self.pos[j as usize] as usize] as u32;
-                self.row4col[j as usize] = r;
-                let next = self.col4row[r as usize];
-                self.col4row[r as usize] = j;
-                if r == cur {
-                    break;
-                }
-                j = next;
-            }
+            // Augment along the path back to `cur` (`path` holds rows).
+            let pos = &self.pos;
+            #[allow(clippy::cast_possible_truncation)]
+            augment(&mut self.row4col, &mut self.col4row, sink, cur, |j| path[pos[j as usize] as usize] as u32);
         }
         let goal: Vec<usize> = self.col4row.iter().map(|&j| j as usize).collect();
         let total = (0..m).map(|i| cost(&self.rows[i], &self.cols[goal[i]])).sum();
@@ -460,52 +451,38 @@ impl<'a> Solver<'a> {
     /// free again. Chains of displacements can grow long on dense random
     /// instances; past a budget of N row steps the rest is left to the
     /// searches. Leaves u such that matched pairs are tight.
-    fn augmenting_row_reduction(&mut self, mut free: Vec<usize>) -> Vec<u32> {
-        let n = self.cols.len();
-        let mut budget = n;
-        for _ in 0..2 {
-            let mut k = 0;
-            let mut next = Vec::with_capacity(free.len());
-            while k < free.len() {
-                if budget == 0 {
-                    next.extend_from_slice(&free[k..]);
-                    break;
-                }
-                budget -= 1;
-                let i = free[k];
-                k += 1;
-                let (a, an) = self.row(i);
-                let two = two_smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w);
-                let Some((umin, k1)) = two.first else { continue };
-                let (usub, k2) = two.second.unwrap_or((f64::INFINITY, usize::MAX));
-                let mut k1 = k1;
-                let mut i0 = self.row4col[self.id[k1] as usize];
-                let lowered = umin < usub;
-                if lowered {
-                    self.w[k1] += usub - umin;
-                } else if i0 != NONE && k2 != usize::MAX {
-                    // A tie: take the second column instead, if that frees no row.
-                    k1 = k2;
-                    i0 = self.row4col[self.id[k2] as usize];
-                }
-                let j1 = self.id[k1] as usize;
-                self.assign(i, j1);
-                if i0 != NONE {
-                    self.col4row[i0 as usize] = NONE;
-                    if lowered {
-                        // Try the displaced row again at once.
-                        k -= 1;
-                        free[k] = i0 as usize;
-                    } else {
-                        next.push(i0 as usize);
-                    }
-                }
-            }
-            free = next;
-        }
-        self.tighten_rows();
+    fn augmenting_row_reduction(&mut self, free: Vec<usize>) -> Vec<u32> {
         #[allow(clippy::cast_possible_truncation)]
-        free.into_iter().map(|i| i as u32).collect()
+        let free = free.into_iter().map(|i| i as u32).collect();
+        let free = row_reduction_passes(free, self.cols.len(), |i| self.reduction_step(i as usize));
+        self.tighten_rows();
+        free
+    }
+
+    /// One step of the augmenting row reduction: free row i takes the
+    /// column of its smallest reduced cost.
+    fn reduction_step(&mut self, i: usize) -> Placed {
+        let (a, an) = self.row(i);
+        let two = two_smallest(an, a, &self.cx, &self.cy, &self.cz, &self.w);
+        let Some((umin, k1)) = two.first else { return Placed::Alone };
+        let (usub, k2) = two.second.unwrap_or((f64::INFINITY, usize::MAX));
+        let mut k1 = k1;
+        let mut i0 = self.row4col[self.id[k1] as usize];
+        let lowered = umin < usub;
+        if lowered {
+            self.w[k1] += usub - umin;
+        } else if i0 != NONE && k2 != usize::MAX {
+            // A tie: take the second column instead, if that frees no row.
+            k1 = k2;
+            i0 = self.row4col[self.id[k2] as usize];
+        }
+        let j1 = self.id[k1] as usize;
+        self.assign(i, j1);
+        if i0 == NONE {
+            return Placed::Alone;
+        }
+        self.col4row[i0 as usize] = NONE;
+        if lowered { Placed::Again(i0) } else { Placed::Later(i0) }
     }
 
     /// Row duals that make every matched pair tight; free rows keep 0 (the
@@ -606,6 +583,68 @@ impl<'a> Solver<'a> {
         }
         free
     }
+}
+
+/// Augments along a search's path, from its free column `sink` back to its
+/// free row `cur`: each column on it goes to the row that reached it
+/// (`pred`), each of those rows leaving the column it had.
+pub(crate) fn augment(row4col: &mut [u32], col4row: &mut [u32], sink: u32, cur: u32, pred: impl Fn(u32) -> u32) {
+    let mut j = sink;
+    loop {
+        let r = pred(j);
+        row4col[j as usize] = r;
+        let next = col4row[r as usize];
+        col4row[r as usize] = j;
+        if r == cur {
+            break;
+        }
+        j = next;
+    }
+}
+
+/// What a step of the augmenting row reduction did with the row it placed.
+pub(crate) enum Placed {
+    /// It displaced no row (or found no column).
+    Alone,
+    /// It displaced this row, which bids again at once (the column's dual
+    /// fell, so the two rows cannot trade it back and forth).
+    Again(u32),
+    /// It displaced this row at a tie, which waits for the next pass.
+    Later(u32),
+}
+
+/// Jonker and Volgenant's augmenting row reduction, as a driver: two
+/// passes over the free rows, `step` placing one row at a time, at most
+/// `budget` steps in all (chains of displacements can grow long; past the
+/// budget the rest is left to the searches). Returns the rows still free.
+pub(crate) fn row_reduction_passes(
+    mut free: Vec<u32>,
+    mut budget: usize,
+    mut step: impl FnMut(u32) -> Placed,
+) -> Vec<u32> {
+    for _ in 0..2 {
+        let mut k = 0;
+        let mut next = Vec::with_capacity(free.len());
+        while k < free.len() {
+            if budget == 0 {
+                next.extend_from_slice(&free[k..]);
+                break;
+            }
+            budget -= 1;
+            let i = free[k];
+            k += 1;
+            match step(i) {
+                Placed::Alone => {}
+                Placed::Again(i0) => {
+                    k -= 1;
+                    free[k] = i0;
+                }
+                Placed::Later(i0) => next.push(i0),
+            }
+        }
+        free = next;
+    }
+    free
 }
 
 fn is_permutation(goal: &[usize], n: usize) -> bool {
@@ -848,11 +887,12 @@ pub fn is_certified_with(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64], 
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::rng::Rng;
 
-    fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {
+    /// `n` random points in a cube of `side`.
+    pub(crate) fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {
         let mut r = Rng::new(seed, 0);
         (0..n).map(|_| [r.next_f64() * side, r.next_f64() * side, r.next_f64() * side]).collect()
     }

@@ -22,7 +22,7 @@
 //! perfect matching) doubles the lists of the rows it reached and starts
 //! again; with every column listed it always succeeds.
 
-use super::lsap::{Matching, Stats};
+use super::lsap::{Matching, Placed, Stats, augment, row_reduction_passes};
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -272,66 +272,51 @@ impl Priced<'_> {
     /// fall, so every pair stays feasible, and a row's dual is its smallest
     /// reduced cost over its list. Past a budget of N steps the rest is
     /// left to the searches. Returns the rows still free.
-    fn reduce(&mut self, mut free: Vec<u32>) -> Vec<u32> {
-        let mut budget = self.rows.len();
-        for _ in 0..2 {
-            let mut k = 0;
-            let mut next = Vec::with_capacity(free.len());
-            while k < free.len() {
-                if budget == 0 {
-                    next.extend_from_slice(&free[k..]);
-                    break;
-                }
-                budget -= 1;
-                let i = free[k] as usize;
-                k += 1;
-                let a = &self.rows[i];
-                let (mut b1, mut b2) = ((f64::INFINITY, NONE), (f64::INFINITY, NONE));
-                for &j in &self.adj[i] {
-                    let h = cost(a, &self.cols[j as usize]) - self.v[j as usize];
-                    if h < b1.0 || (h == b1.0 && j < b1.1) {
-                        b2 = b1;
-                        b1 = (h, j);
-                    } else if h < b2.0 || (h == b2.0 && j < b2.1) {
-                        b2 = (h, j);
-                    }
-                }
-                let (h1, mut j1) = b1;
-                if j1 == NONE {
-                    continue;
-                }
-                let mut i0 = self.row4col[j1 as usize];
-                // With one candidate there is no second to lower to: the
-                // column is taken at its own cost, the row it displaces
-                // waits for the next pass.
-                let lowered = b2.0.is_finite() && h1 < b2.0;
-                if lowered {
-                    self.v[j1 as usize] -= b2.0 - h1;
-                } else if i0 != NONE && b2.1 != NONE {
-                    // A tie: the second column instead, if that frees no row.
-                    j1 = b2.1;
-                    i0 = self.row4col[j1 as usize];
-                }
-                self.u[i] = if lowered { b2.0 } else { h1 };
-                #[allow(clippy::cast_possible_truncation)]
-                {
-                    self.col4row[i] = j1;
-                    self.row4col[j1 as usize] = i as u32;
-                }
-                if i0 != NONE {
-                    self.col4row[i0 as usize] = NONE;
-                    if lowered {
-                        // Try the displaced row again at once.
-                        k -= 1;
-                        free[k] = i0;
-                    } else {
-                        next.push(i0);
-                    }
-                }
+    fn reduce(&mut self, free: Vec<u32>) -> Vec<u32> {
+        row_reduction_passes(free, self.rows.len(), |i| self.reduction_step(i as usize))
+    }
+
+    /// One step of [`Self::reduce`]: free row i takes its cheapest listed
+    /// column.
+    fn reduction_step(&mut self, i: usize) -> Placed {
+        let a = &self.rows[i];
+        let (mut b1, mut b2) = ((f64::INFINITY, NONE), (f64::INFINITY, NONE));
+        for &j in &self.adj[i] {
+            let h = cost(a, &self.cols[j as usize]) - self.v[j as usize];
+            if h < b1.0 || (h == b1.0 && j < b1.1) {
+                b2 = b1;
+                b1 = (h, j);
+            } else if h < b2.0 || (h == b2.0 && j < b2.1) {
+                b2 = (h, j);
             }
-            free = next;
         }
-        free
+        let (h1, mut j1) = b1;
+        if j1 == NONE {
+            return Placed::Alone;
+        }
+        let mut i0 = self.row4col[j1 as usize];
+        // With one candidate there is no second to lower to: the column is
+        // taken at its own cost, the row it displaces waits for the next
+        // pass.
+        let lowered = b2.0.is_finite() && h1 < b2.0;
+        if lowered {
+            self.v[j1 as usize] -= b2.0 - h1;
+        } else if i0 != NONE && b2.1 != NONE {
+            // A tie: the second column instead, if that frees no row.
+            j1 = b2.1;
+            i0 = self.row4col[j1 as usize];
+        }
+        self.u[i] = if lowered { b2.0 } else { h1 };
+        #[allow(clippy::cast_possible_truncation)]
+        {
+            self.col4row[i] = j1;
+            self.row4col[j1 as usize] = i as u32;
+        }
+        if i0 == NONE {
+            return Placed::Alone;
+        }
+        self.col4row[i0 as usize] = NONE;
+        if lowered { Placed::Again(i0) } else { Placed::Later(i0) }
     }
 
     /// Row i's pricing found columns cheaper than its dual allows: they
@@ -454,18 +439,8 @@ impl Priced<'_> {
             }
             self.v[ju] -= delta;
         }
-        // Augment along the path back to `cur`.
-        let mut j = sink;
-        loop {
-            let r = self.pred[j as usize];
-            self.row4col[j as usize] = r;
-            let next = self.col4row[r as usize];
-            self.col4row[r as usize] = j;
-            if r == cur {
-                break;
-            }
-            j = next;
-        }
+        let pred = &self.pred;
+        augment(&mut self.row4col, &mut self.col4row, sink, cur, |j| pred[j as usize]);
         self.reset();
         true
     }
@@ -475,12 +450,8 @@ impl Priced<'_> {
 mod tests {
     use super::*;
     use crate::assign::lsap;
+    use crate::assign::lsap::tests::points;
     use crate::rng::Rng;
-
-    fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {
-        let mut r = Rng::new(seed, 0);
-        (0..n).map(|_| [r.next_f64() * side, r.next_f64() * side, r.next_f64() * side]).collect()
-    }
 
     fn check(a: &[[f64; 3]], b: &[[f64; 3]], k: usize) -> Stats {
         let (m, st) = solve_with_candidates(a, b, vec![0.0; b.len()], k).unwrap();
