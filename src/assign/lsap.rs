@@ -118,9 +118,8 @@ pub const LARGE: usize = 1024;
 /// Solves a square problem like [`solve`], for large N: duals are first
 /// estimated on a coarse problem — the points of each side in runs of
 /// [`GROUP`] along a space-filling curve, each run by its centroid, solved
-/// by this same function down to [`LARGE`] — and each column's dual is
-/// extended from its nearest coarse column to first order (for squared
-/// distances, ψ = |b|² − v has gradient 2a at a column matched to row a).
+/// by this same function down to [`LARGE`] — and each column's dual is the
+/// coarse row duals' c-transform, min over coarse rows a of c(a, b) − u_a.
 /// From these duals [`super::priced`] solves the problem on candidate pairs
 /// (each row's few cheapest columns), priced against every pair until the
 /// optimality certificate holds over all of them: as exact as [`solve`],
@@ -171,26 +170,20 @@ fn estimate(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<Vec<f64>> {
     };
     let (sub_rows, sub_cols) = (coarse_of(rows), coarse_of(cols));
     let (coarse, _) = solve_large(&sub_rows, &sub_cols)?;
-    Some(estimate_from(cols, &sub_rows, &sub_cols, &coarse))
+    Some(estimate_from(cols, &sub_rows, &coarse))
 }
 
-/// Column duals extended from a coarse solution (see [`solve_large`]).
-fn estimate_from(cols: &[[f64; 3]], sub_rows: &[[f64; 3]], sub_cols: &[[f64; 3]], coarse: &Matching) -> Vec<f64> {
-    let m = sub_rows.len();
-    let mut row_of = vec![0usize; m];
-    for (i, &k) in coarse.goal.iter().enumerate() {
-        row_of[k] = i;
-    }
-    let norm = |p: &[f64; 3]| p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
-    let tree = KdTree::<3>::new(sub_cols);
-    cols.iter()
-        .map(|b| {
-            let k = tree.nearest2(b).first as usize;
-            let (bk, a) = (&sub_cols[k], &sub_rows[row_of[k]]);
-            let psi =
-                norm(bk) - coarse.v[k] + 2.0 * (a[0] * (b[0] - bk[0]) + a[1] * (b[1] - bk[1]) + a[2] * (b[2] - bk[2]));
-            norm(b) - psi
-        })
+/// Column duals extended from a coarse solution (see [`solve_large`]): the
+/// c-transform of the coarse row duals, v(b) = min over coarse rows a of
+/// c(a, b) − u_a. At a coarse column it is that column's dual (its matched
+/// pair is tight, and no pair is below); between them it interpolates
+/// without the jumps of extending each column from its nearest coarse one,
+/// which left twice as many rows to search. N·N/8 cost evaluations, in
+/// parallel.
+fn estimate_from(cols: &[[f64; 3]], sub_rows: &[[f64; 3]], coarse: &Matching) -> Vec<f64> {
+    use rayon::prelude::*;
+    cols.par_iter()
+        .map(|b| sub_rows.iter().zip(&coarse.u).map(|(a, u)| cost(a, b) - u).fold(f64::INFINITY, f64::min))
         .collect()
 }
 
