@@ -133,14 +133,15 @@ pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, St
     if cols.len() != n {
         return None;
     }
-    let mut solver = Solver::new(rows, cols, None)?;
     if n < LARGE {
-        return solver.run(None);
+        return Solver::new(rows, cols, None)?.run(None);
     }
     let v = estimate(rows, cols)?;
     // The searches over candidate pairs, priced against all; should they
-    // not certify, the dense searches from the same duals.
+    // not certify, the dense searches from the same duals (the dense
+    // solver's arrays are made only then).
     super::priced::solve(rows, cols, v.clone()).or_else(|| {
+        let mut solver = Solver::new(rows, cols, None)?;
         solver.start_v = Some(v);
         solver.run(None)
     })

@@ -323,11 +323,7 @@ impl Priced<'_> {
     /// join its list, its dual drops to the new minimum `h`, and its column
     /// (no longer tight) is freed.
     fn widen(&mut self, i: usize, list: &[(f64, u32)], h: f64, free: &mut Vec<u32>) {
-        for &(_, j) in list {
-            if !self.adj[i].contains(&j) {
-                self.adj[i].push(j);
-            }
-        }
+        self.add_candidates(i, list);
         self.u[i] = h;
         let j = self.col4row[i];
         if j != NONE {
@@ -360,11 +356,16 @@ impl Priced<'_> {
                 self.widen(r, &list, h, free);
             } else {
                 self.u[r] = self.u[r].min(h);
-                for &(_, j) in &list {
-                    if !self.adj[r].contains(&j) {
-                        self.adj[r].push(j);
-                    }
-                }
+                self.add_candidates(r, &list);
+            }
+        }
+    }
+
+    /// Adds the columns of `list` that row i does not list yet.
+    fn add_candidates(&mut self, i: usize, list: &[(f64, u32)]) {
+        for &(_, j) in list {
+            if !self.adj[i].contains(&j) {
+                self.adj[i].push(j);
             }
         }
     }
