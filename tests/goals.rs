@@ -109,6 +109,87 @@ show "turn" {
 }
 
 #[test]
+fn frames_inside_a_move_cap_the_viewpoint_iterations_and_keyframes_do_not() {
+    // A ring turning for the audience: each frame of the move starts its
+    // viewpoint optimisation from the last and stops at the cap; the
+    // keyframes run to convergence.
+    let text = r#"
+import std::vehicles::paper_quadrotor
+import std::shapes::torus
+show "turn" {
+    fleet 200 × paper_quadrotor
+    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)
+    frames 2 Hz
+    viewpoint crowd at (0 m, -200 m, 2 m) weight 0.5
+    at 0 s { ring: torus(major: 20 m, minor: 4 m) rotate (90°, 0°, 0°) at (0 m, 0 m, 30 m) }
+    at 10 s { ring: torus(major: 20 m, minor: 4 m) rotate (90°, 0°, 80°) at (0 m, 0 m, 30 m) }
+    land
+}
+"#;
+    let c = driver::compile_bytes("turn.show", text.as_bytes(), None);
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    let ir = c.ir.unwrap();
+    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
+    let cap = goals::MOVE_VIEW_ITERATIONS;
+    let inside: Vec<_> = g.frames.iter().zip(&ir.timeline.frames).filter(|(_, f)| f.toward.is_some()).collect();
+    assert!(inside.len() >= 18, "{} frames inside the move", inside.len());
+    for (fg, _) in &inside {
+        assert!(
+            fg.viewpoint_iterations >= 1 && fg.viewpoint_iterations <= cap,
+            "frame {}: {}",
+            fg.frame,
+            fg.viewpoint_iterations
+        );
+    }
+    assert!(inside.iter().any(|(fg, _)| fg.viewpoint_iterations == cap), "no frame reached the cap");
+    let keys: Vec<usize> = g
+        .frames
+        .iter()
+        .zip(&ir.timeline.frames)
+        .filter(|(_, f)| f.toward.is_none())
+        .map(|(fg, _)| fg.viewpoint_iterations)
+        .collect();
+    assert!(keys.iter().any(|&k| k > cap), "keyframes {keys:?}");
+}
+
+#[test]
+fn a_shape_drawn_again_in_another_colour_takes_its_first_goals() {
+    // A ball, a box, the ball again in white: the same points as the
+    // first keyframe, so the same goals and the same picture, lit white.
+    let text = r#"
+import std::vehicles::paper_quadrotor
+import std::shapes::{sphere, cube}
+show "again" {
+    fleet 60 × paper_quadrotor
+    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)
+    frames 2 Hz
+    viewpoint crowd at (0 m, -100 m, 2 m) weight 0.5
+    at 0 s hold 2 s { sphere(radius: 6 m) at (0 m, 0 m, 20 m) color #ff0000 }
+    at 10 s hold 2 s { cube(size: 9 m) at (0 m, 0 m, 20 m) }
+    at 20 s hold 2 s { sphere(radius: 6 m) at (0 m, 0 m, 20 m) color #ffffff }
+    land
+}
+"#;
+    let c = driver::compile_bytes("again.show", text.as_bytes(), None);
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    let ir = c.ir.unwrap();
+    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
+    let at = |t: f64| g.frames.iter().find(|f| (f.time - t).abs() < 1e-9).unwrap();
+    let (first, box_, again) = (at(0.0), at(10.0), at(20.0));
+    let sorted = |f: &goals::FrameGoals| {
+        let mut p = f.positions.clone();
+        p.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        p
+    };
+    // The same goals (in the order the morph from the box gives them).
+    assert_eq!(sorted(first), sorted(again));
+    assert_ne!(sorted(first), sorted(box_));
+    assert_eq!(first.coverage.cost_2d, again.coverage.cost_2d);
+    assert!(first.colours.iter().all(|c| *c == [1.0, 0.0, 0.0]), "{:?}", first.colours[0]);
+    assert!(again.colours.iter().all(|c| *c == [1.0, 1.0, 1.0]), "{:?}", again.colours[0]);
+}
+
+#[test]
 fn viewpoint_infinite_keeps_the_volumetric_goals() {
     let text = std::fs::read_to_string(root().join("shows/paper/fig1_sphere.show")).unwrap();
     let c = driver::compile_bytes("t.show", text.replace("weight 0.5", "weight inf").as_bytes(), None);

@@ -130,6 +130,9 @@ pub enum Start {
     Moved,
     /// The same shapes as the previous frame: its goals, unchanged.
     Same,
+    /// The same points as an earlier keyframe (its shapes again, in other
+    /// colours or lights): that keyframe's goals.
+    Repeat,
     /// Between two keyframes' goals (a morph).
     Morph,
 }
@@ -199,6 +202,8 @@ struct SceneGoals {
     view_init: Option<Vec<[f64; 3]>>,
     /// The goals after the viewpoint, once known.
     view: Option<Vec<[f64; 3]>>,
+    /// The earlier keyframe whose goals these are ([`Start::Repeat`]).
+    repeats: Option<usize>,
 }
 
 /// Options of the pass (from the IR's sampling settings).
@@ -224,6 +229,14 @@ pub struct Outcome {
     /// Seconds in the viewpoint optimisation.
     pub viewpoint_seconds: f64,
 }
+
+/// The most iterations of the viewpoint optimisation in a frame inside a
+/// move (a turning or travelling shape between two keyframes). Each such
+/// frame starts from the one before, moved with the shape, and is seen for
+/// one frame period: run to convergence, a turning halo's frames took
+/// about 50 iterations each for the same picture (the 2-D cost summed over
+/// the move within 0.05 %). Keyframes and holds still run to convergence.
+pub const MOVE_VIEW_ITERATIONS: usize = 15;
 
 /// A scene's goals after the viewpoint, kept for the frames that follow.
 struct Finished {
@@ -283,7 +296,7 @@ pub fn generate_visited(
             Scene::Actors(actors) => {
                 let n = f.vehicles;
                 let prev = last.as_ref().map(|l| &l.scene);
-                let sg = match scene_goals(actors, n, prev, &s, &mut files) {
+                let sg = match scene_goals(actors, n, prev, &at_keyframe, &s, &mut files) {
                     Ok(sg) => sg,
                     Err(e) => {
                         push_once(&mut errors, *e);
@@ -294,7 +307,8 @@ pub fn generate_visited(
                 let fg = match &last {
                     // The same shapes: the same goals (lights per frame).
                     Some(l) if sg.start == Start::Same => relabel(&l.goals, f, &sg),
-                    _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s)),
+                    _ if let Some((_, kg)) = sg.repeats.and_then(|k| at_keyframe[k].as_ref()) => relabel(kg, f, &sg),
+                    _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s, f.toward.is_some())),
                 };
                 check_fits(&sg, &fg, f, primary, &s, &mut errors);
                 visit(&fg, &sg.set);
@@ -313,9 +327,14 @@ pub fn generate_visited(
                     let n0 = kfs[f.keyframe].vehicles;
                     let n1 = kfs[k1].vehicles;
                     // A scene's goals, optimised for the viewpoint.
+                    let known = &at_keyframe;
                     let mut solve = |actors: &[Actor], n: usize, prev: Option<&SceneGoals>| {
-                        scene_goals(actors, n, prev, &s, &mut files).map(|g| {
-                            let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s));
+                        scene_goals(actors, n, prev, known, &s, &mut files).map(|g| {
+                            if let Some((_, kg)) = g.repeats.and_then(|k| known[k].as_ref()) {
+                                let fg = relabel(kg, f, &g);
+                                return (g, fg);
+                            }
+                            let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s, false));
                             (g, fg)
                         })
                     };
@@ -379,17 +398,27 @@ fn what(actor: &Actor) -> String {
     if actor.name.starts_with('#') { "the shape".to_string() } else { format!("`{}`", actor.name) }
 }
 
-/// Samples a scene and runs k-means, warm-started from `prev`.
+/// Samples a scene and runs k-means, warm-started from `prev`; a scene
+/// that samples the same points as an earlier keyframe of `known` takes
+/// that keyframe's goals.
 fn scene_goals(
     actors: &[Actor],
     n: usize,
     prev: Option<&SceneGoals>,
+    known: &[Option<(SceneGoals, FrameGoals)>],
     s: &Settings,
     files: &mut FileCache,
 ) -> Result<SceneGoals, Box<GoalError>> {
     if let Some(p) = prev {
         if p.actors == actors && p.g0.len() == n {
-            return Ok(SceneGoals { start: Start::Same, iterations: 0, view_init: None, view: None, ..p.clone() });
+            return Ok(SceneGoals {
+                start: Start::Same,
+                iterations: 0,
+                view_init: None,
+                view: None,
+                repeats: None,
+                ..p.clone()
+            });
         }
         if let Some(moved) = moved_scene(p, actors, n) {
             return Ok(moved);
@@ -418,6 +447,27 @@ fn scene_goals(
                 )
             }),
         }));
+    }
+    // The same points as an earlier keyframe (its shapes again, perhaps in
+    // other colours): the same k-means problem, so that keyframe's goals,
+    // and the same picture. Each goal's part comes from this scene's points.
+    let earlier = known.iter().enumerate().find_map(|(k, e)| {
+        e.as_ref().filter(|(g, _)| g.g0.len() == n && g.set.points == set.points).map(|(g, _)| (k, g))
+    });
+    if let Some((k, g)) = earlier {
+        let part = majority(&set, &g.assign, n);
+        return Ok(SceneGoals {
+            actors: actors.to_vec(),
+            set,
+            g0: g.g0.clone(),
+            part,
+            assign: g.assign.clone(),
+            iterations: 0,
+            start: Start::Repeat,
+            view_init: None,
+            view: None,
+            repeats: Some(k),
+        });
     }
     let mut rng = Rng::new(s.seed, 0x6b6d_6561_6e73);
     let (init, start, view_init) = match prev {
@@ -465,6 +515,7 @@ fn scene_goals(
         start,
         view_init,
         view: None,
+        repeats: None,
     })
 }
 
@@ -701,6 +752,7 @@ fn moved_scene(prev: &SceneGoals, actors: &[Actor], n: usize) -> Option<SceneGoa
         start: Start::Moved,
         view_init: prev.view.as_ref().map(|v| carry(v)),
         view: None,
+        repeats: None,
     })
 }
 
@@ -889,7 +941,9 @@ fn lights(sg: &SceneGoals, dark: bool) -> (Vec<Rgb>, Vec<bool>) {
         .unzip()
 }
 
-/// The previous frame's goals for a frame that shows the same shapes.
+/// The goals of `prev` — the previous frame's for a frame that shows the
+/// same shapes, an earlier keyframe's for one that repeats its points —
+/// in this frame's colours and lights.
 fn relabel(prev: &FrameGoals, f: &ir::Frame, sg: &SceneGoals) -> FrameGoals {
     let (colours, lit) = lights(sg, f.dark);
     FrameGoals {
@@ -897,19 +951,24 @@ fn relabel(prev: &FrameGoals, f: &ir::Frame, sg: &SceneGoals) -> FrameGoals {
         time: f.time,
         colours,
         lit,
-        start: Start::Same,
+        start: sg.start,
         kmeans_iterations: 0,
         viewpoint_iterations: 0,
         ..prev.clone()
     }
 }
 
+/// A frame's goals from its scene's: optimised for the primary viewpoint,
+/// with their coverage costs. `in_move` is a frame inside a move (between
+/// two keyframes), whose viewpoint optimisation runs at most
+/// [`MOVE_VIEW_ITERATIONS`] iterations.
 fn finish(
     f: &ir::Frame,
     sg: &SceneGoals,
     primary: Option<&ir::Viewpoint>,
     views: &[ir::Viewpoint],
     s: &Settings,
+    in_move: bool,
 ) -> FrameGoals {
     let points = &sg.set.points;
     let plane = primary.and_then(|v| ViewPlane::new(points, v.position));
@@ -920,7 +979,12 @@ fn finish(
     let mut view_assign = None;
     if let (Some(v), Some(plane)) = (primary, plane.as_ref()) {
         if let Some(c_hat) = v.weight {
-            let o = viewpoint::optimise(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, s.stop);
+            let stop = if in_move {
+                Stop { max_iterations: s.stop.max_iterations.min(MOVE_VIEW_ITERATIONS), ..s.stop }
+            } else {
+                s.stop
+            };
+            let o = viewpoint::optimise(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, stop);
             viewpoint_iterations = o.clustering.iterations;
             view_assign = Some(o.clustering.assign);
             let (safe, lambda, pair) = keep_apart(&sg.g0, &o.goals, s.min_separation);

@@ -520,10 +520,22 @@ pub fn close_pairs(pieces: &[Piece], gap: f64) -> Vec<(usize, usize)> {
     close_boxes(&boxes, [gap; 3])
 }
 
-/// Pairs of boxes within `gap` (per axis) of each other, by sweep and
-/// prune along the axis on which the boxes are spread widest (a formation
-/// in a vertical plane is swept along its width, not across it); lower
-/// index first, sorted. `None` boxes take no part.
+/// Pairs of boxes within `gap` (per axis) of each other: lower index
+/// first, sorted. `None` boxes take no part.
+///
+/// Sweep and prune along the axis on which the boxes are spread widest (a
+/// formation in a vertical plane is swept along its width, not across
+/// it) tests each box against those level with it along that axis. That
+/// is cheap for a flat or thin formation, and grows with the boxes in a
+/// slab across a solid one (at 16,000 vehicles, most of the
+/// verification's time): where the slabs would hold more than
+/// [`SWEEP_TESTS`] boxes per box on average (counted on the sorted boxes
+/// before testing any), a uniform grid finds the same pairs instead. Each
+/// box, grown by `gap` on its upper side, is listed in the cells it
+/// overlaps (cells as large as a grown box on average), the boxes sharing
+/// a cell are tested, and a pair is kept in the one cell that holds the
+/// lower corner of the two grown boxes' intersection. A box that spans
+/// more than [`MAX_CELLS`] cells is tested against every other box.
 #[must_use]
 pub fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(usize, usize)> {
     let mut order: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].is_some()).collect();
@@ -539,6 +551,17 @@ pub fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec
     };
     let axis = (0..3).fold(0, |best, k| if spread(k) > spread(best) { k } else { best });
     order.sort_by(|&a, &b| lo(a)[axis].total_cmp(&lo(b)[axis]).then(a.cmp(&b)));
+    // How many tests the sweep would make: per box, the later boxes level
+    // with it along the axis.
+    let starts: Vec<f64> = order.iter().map(|&i| lo(i)[axis]).collect();
+    let tests: usize = order
+        .iter()
+        .enumerate()
+        .map(|(n, &i)| starts[n + 1..].partition_point(|&x| x <= hi(i)[axis] + gap[axis]))
+        .sum();
+    if tests > SWEEP_TESTS * order.len() {
+        return grid_pairs(boxes, gap);
+    }
     let mut out = vec![];
     for (n, &i) in order.iter().enumerate() {
         let (li, hi_i) = (lo(i), hi(i));
@@ -556,6 +579,108 @@ pub fn close_boxes(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec
     out.sort_unstable();
     out
 }
+
+/// The sweep's tests per box above which [`close_boxes`] uses the grid.
+pub const SWEEP_TESTS: usize = 64;
+
+/// [`close_boxes`] on a uniform grid.
+fn grid_pairs(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(usize, usize)> {
+    let grown: Vec<(usize, [f64; 3], [f64; 3])> = boxes
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| b.map(|(lo, hi)| (i, lo, std::array::from_fn(|k| hi[k] + gap[k]))))
+        .collect();
+    let mut out = vec![];
+    if grown.len() < 2 {
+        return out;
+    }
+    let overlap =
+        |a: &([f64; 3], [f64; 3]), b: &([f64; 3], [f64; 3])| (0..3).all(|k| b.0[k] <= a.1[k] && a.0[k] <= b.1[k]);
+    // Cells: per axis, the grown boxes' mean size (at least the gap), from
+    // the lowest corner.
+    let mut origin = [f64::INFINITY; 3];
+    let mut mean = [0.0; 3];
+    for (_, lo, hi) in &grown {
+        for k in 0..3 {
+            origin[k] = origin[k].min(lo[k]);
+            mean[k] += hi[k] - lo[k];
+        }
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let cell: [f64; 3] = std::array::from_fn(|k| (mean[k] / grown.len() as f64).max(gap[k]).max(f64::MIN_POSITIVE));
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let at =
+        |x: f64, k: usize| -> u32 { ((x - origin[k]) / cell[k]).floor().clamp(0.0, f64::from(u32::MAX - 1)) as u32 };
+    let mut listed: Vec<([u32; 3], u32)> = Vec::with_capacity(grown.len() * 8);
+    let mut large: Vec<u32> = vec![];
+    for (g, (_, lo, hi)) in grown.iter().enumerate() {
+        let a: [u32; 3] = std::array::from_fn(|k| at(lo[k], k));
+        let b: [u32; 3] = std::array::from_fn(|k| at(hi[k], k));
+        let span: u64 = (0..3).map(|k| u64::from(b[k] - a[k]) + 1).product();
+        #[allow(clippy::cast_possible_truncation)]
+        let g = g as u32;
+        if span > MAX_CELLS {
+            large.push(g);
+            continue;
+        }
+        for x in a[0]..=b[0] {
+            for y in a[1]..=b[1] {
+                for z in a[2]..=b[2] {
+                    listed.push(([x, y, z], g));
+                }
+            }
+        }
+    }
+    listed.sort_unstable();
+    let mut run = 0;
+    while run < listed.len() {
+        let key = listed[run].0;
+        let end = run + listed[run..].iter().take_while(|e| e.0 == key).count();
+        for (n, &(_, gi)) in listed[run..end].iter().enumerate() {
+            let (i, li, hi_i) = grown[gi as usize];
+            for &(_, gj) in &listed[run + n + 1..end] {
+                let (j, lj, hj) = grown[gj as usize];
+                if !overlap(&(li, hi_i), &(lj, hj)) {
+                    continue;
+                }
+                // The intersection's lower corner is in this cell: the one
+                // cell that keeps the pair.
+                let corner: [u32; 3] = std::array::from_fn(|k| at(li[k].max(lj[k]), k));
+                if corner == key {
+                    out.push((i.min(j), i.max(j)));
+                }
+            }
+        }
+        run = end;
+    }
+    // The boxes too large for the grid, against every other box (each pair
+    // once: with a listed box, or with a later large one).
+    let is_large = {
+        let mut m = vec![false; grown.len()];
+        for &g in &large {
+            m[g as usize] = true;
+        }
+        m
+    };
+    for &g in &large {
+        let (i, li, hi_i) = grown[g as usize];
+        for (h, &(j, lj, hj)) in grown.iter().enumerate() {
+            #[allow(clippy::cast_possible_truncation)]
+            let later_large = is_large[h] && h as u32 <= g;
+            if h as u32 == g || later_large {
+                continue;
+            }
+            if overlap(&(li, hi_i), &(lj, hj)) {
+                out.push((i.min(j), i.max(j)));
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// The most grid cells a box of [`close_boxes`] is listed in.
+pub const MAX_CELLS: u64 = 64;
 
 #[cfg(test)]
 mod tests {
@@ -792,7 +917,85 @@ mod tests {
     }
 
     #[test]
-    fn sweep_and_prune_finds_every_close_pair() {
+    fn the_grid_finds_exactly_the_pairs_of_boxes_within_the_gap() {
+        // Against testing every pair: small and large boxes, boxes exactly
+        // the gap apart (a pair), flat boxes, missing ones.
+        let mut r = Rng::new(81, 0);
+        for round in 0..40 {
+            let n = 50 + round * 10;
+            let boxes: Vec<Option<([f64; 3], [f64; 3])>> = (0..n)
+                .map(|i| {
+                    if i % 17 == 5 {
+                        return None;
+                    }
+                    let a = [r.next_f64() * 60.0, r.next_f64() * 60.0, r.next_f64() * 20.0];
+                    let size = if i % 23 == 0 {
+                        40.0
+                    } else if i % 7 == 0 {
+                        0.0
+                    } else {
+                        3.0
+                    };
+                    let b = [a[0] + r.next_f64() * size, a[1] + r.next_f64() * size, a[2] + r.next_f64() * size];
+                    Some((a, b))
+                })
+                .collect();
+            let mut boxes = boxes;
+            // Two boxes exactly the gap apart along x, and level.
+            boxes.push(Some(([100.0, 0.0, 0.0], [101.0, 1.0, 1.0])));
+            boxes.push(Some(([103.0, 0.0, 0.0], [104.0, 1.0, 1.0])));
+            let gap = [2.0, 2.0, 1.5];
+            let mut want = vec![];
+            for i in 0..boxes.len() {
+                for j in i + 1..boxes.len() {
+                    if let (Some(a), Some(b)) = (boxes[i], boxes[j])
+                        && (0..3).all(|k| b.0[k] <= a.1[k] + gap[k] && a.0[k] <= b.1[k] + gap[k])
+                    {
+                        want.push((i, j));
+                    }
+                }
+            }
+            assert_eq!(close_boxes(&boxes, gap), want, "round {round}");
+            assert_eq!(grid_pairs(&boxes, gap), want, "round {round}");
+            assert!(want.contains(&(boxes.len() - 2, boxes.len() - 1)));
+        }
+    }
+
+    #[test]
+    fn a_solid_formation_takes_the_grid_and_the_same_pairs() {
+        // 2,000 boxes in a ball 1.5 apart: a slab across it holds hundreds,
+        // so the grid answers, with the sweep's pairs.
+        let mut r = Rng::new(82, 0);
+        let mut boxes = vec![];
+        while boxes.len() < 2000 {
+            let p = [r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0];
+            if p.iter().map(|x| x * x).sum::<f64>() <= 1.0 {
+                let a = p.map(|x| x * 12.0);
+                boxes.push(Some((a, a.map(|x| x + 0.8 * r.next_f64()))));
+            }
+        }
+        let gap = [1.5; 3];
+        let starts = {
+            let mut v: Vec<f64> = boxes.iter().map(|b| b.map_or(0.0, |b| b.0[0])).collect();
+            v.sort_by(f64::total_cmp);
+            v
+        };
+        let level: usize = (0..starts.len()).map(|n| starts[n + 1..].partition_point(|&x| x <= starts[n] + 2.3)).sum();
+        assert!(level > SWEEP_TESTS * boxes.len(), "{level}");
+        let mut want = vec![];
+        for i in 0..boxes.len() {
+            for j in i + 1..boxes.len() {
+                let (a, b) = (boxes[i].unwrap(), boxes[j].unwrap());
+                if (0..3).all(|k| b.0[k] <= a.1[k] + gap[k] && a.0[k] <= b.1[k] + gap[k]) {
+                    want.push((i, j));
+                }
+            }
+        }
+        assert_eq!(close_boxes(&boxes, gap), want);
+    }
+
+    #[test]
+    fn the_pruning_finds_every_close_pair() {
         let mut r = Rng::new(79, 0);
         let pieces: Vec<Piece> = (0..300)
             .map(|_| {
