@@ -8,7 +8,8 @@
 //! control steps, the time per vehicle-step, and the ratio of the show's
 //! flight time to the simulation's (how much faster than real time); and
 //! for the whole fleet, the disturbed run (wind, turbulence, noise) too.
-//! `-- --quick` flies 250 vehicles only.
+//! `-- --quick` flies 250 vehicles only. `-- --show FILE` flies that
+//! show's whole fleet instead (with `--quick`, the nominal run only).
 //!
 //! `-- --gains` instead sweeps the controller's gains on the paper's
 //! figure 5 show (15 vehicles, nominal run) and prints the tracking and
@@ -72,7 +73,12 @@ fn main() {
         return;
     }
     let quick = std::env::args().any(|a| a == "--quick");
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/scale/record_1000.show");
+    let args: Vec<String> = std::env::args().collect();
+    let file = args.iter().position(|a| a == "--show").and_then(|i| args.get(i + 1));
+    let path = match file {
+        Some(f) => std::path::PathBuf::from(f),
+        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/scale/record_1000.show"),
+    };
     let t = Instant::now();
     let mut c = driver::compile_file(&path);
     let passes = driver::run_passes(&mut c, "spline");
@@ -81,14 +87,20 @@ fn main() {
         std::process::exit(1);
     };
     println!(
-        "record_1000: {} vehicles, {:.0} s of flight, compiled in {:.1} s (not timed below); {} threads",
+        "{}: {} vehicles, {:.0} s of flight, compiled in {:.1} s (not timed below); {} threads",
+        path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
         splines.vehicles.len(),
         plan.duration(),
         t.elapsed().as_secs_f64(),
         rayon::current_num_threads()
     );
-    let sizes: &[usize] = if quick { &[250] } else { &[250, 500, 1000] };
-    for &n in sizes {
+    let all = splines.vehicles.len();
+    let sizes: Vec<usize> = match (file, quick) {
+        (Some(_), _) => vec![all],
+        (None, true) => vec![250],
+        (None, false) => vec![250, 500, 1000],
+    };
+    for &n in &sizes {
         let mut sub = splines.clone();
         sub.vehicles.truncate(n);
         let r = showc::sim::fly(show, plan, &sub, &Disturbances::none(), false, &showc::progress::Progress::default());

@@ -98,17 +98,23 @@ impl Neighbours {
     fn new<const K: usize>(tree: &KdTree<K>, centres: &[[f64; K]]) -> Neighbours {
         let k = centres.len();
         let m = NEIGHBOURS.min(k.saturating_sub(1));
-        let rows: Vec<Vec<(f64, u32)>> = centres
-            .par_iter()
-            .enumerate()
-            .map_init(Vec::new, |found, (i, c)| {
-                tree.nearest_k(c, m + 1, found);
-                #[allow(clippy::cast_possible_truncation)]
-                let me = i as u32;
-                found.iter().filter(|e| e.1 != me).take(m).map(|&(d, j)| (d.sqrt(), j)).collect()
-            })
-            .collect();
-        Neighbours { m, list: rows.concat(), complete: m + 1 == k, slack: 0.0 }
+        // Every row holds exactly m: the m + 1 nearest less the centre
+        // itself (or, where centres coincide, the first m of them).
+        let mut list = vec![(0.0, 0u32); k * m];
+        if m > 0 {
+            list.par_chunks_mut(m).zip(centres.par_iter()).enumerate().for_each_init(
+                Vec::new,
+                |found, (i, (row, c))| {
+                    tree.nearest_k(c, m + 1, found);
+                    #[allow(clippy::cast_possible_truncation)]
+                    let me = i as u32;
+                    for (r, &(d, j)) in row.iter_mut().zip(found.iter().filter(|e| e.1 != me)) {
+                        *r = (d.sqrt(), j);
+                    }
+                },
+            );
+        }
+        Neighbours { m, list, complete: m + 1 == k, slack: 0.0 }
     }
 }
 

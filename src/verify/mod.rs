@@ -7,7 +7,8 @@
 //!   smallest distance, the smallest clearance ratio) by Bernstein bounds
 //!   and subdivision.
 //! - [`fleet`]: the checks over a whole fleet of piecewise trajectories of
-//!   any knot times, pairs pruned by sweep and prune window by window.
+//!   any knot times, pairs pruned window by window (sweep and prune, or a
+//!   uniform grid for a solid formation).
 //! - [`repair`]: separation constraints added to the trajectory QPs of the
 //!   vehicles concerned, re-solved until the show is certified.
 //! - This module: the pass on a compiled show — its limits and ground
