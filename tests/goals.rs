@@ -16,6 +16,24 @@ fn ir_of(file: &str) -> showc::ir::Show {
     c.ir.unwrap()
 }
 
+/// A show of `fleet` paper quadrotors at 2 frames a second, seen from 200 m
+/// with ĉ = 0.5, drawing `keyframes` with the `shapes` imported from the
+/// standard library.
+fn viewed(shapes: &str, fleet: usize, keyframes: &str) -> String {
+    format!(
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::{shapes}\nshow \"t\" {{\n    fleet {fleet} × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n    frames 2 Hz\n    viewpoint crowd at (0 m, -200 m, 2 m) weight 0.5\n    {keyframes}\n    land\n}}\n"
+    )
+}
+
+/// A show's IR and its goals (the show must compile).
+fn goals_of(text: &str) -> (showc::ir::Show, goals::Goals) {
+    let c = driver::compile_bytes("test.show", text.as_bytes(), None);
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    let ir = c.ir.unwrap();
+    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
+    (ir, g)
+}
+
 fn show(text: &str) -> driver::Compiled {
     let mut c = driver::compile_bytes("test.show", text.as_bytes(), None);
     let _ = driver::run_passes(&mut c, "viewpoint");
@@ -82,10 +100,7 @@ show "turn" {
     land
 }
 "#;
-    let c = driver::compile_bytes("turn.show", text.as_bytes(), None);
-    assert!(!c.diags.has_errors(), "{:?}", c.diags);
-    let ir = c.ir.unwrap();
-    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
+    let (_, g) = goals_of(text);
     let first = &g.frames[0];
     let moved: Vec<_> = g.frames.iter().filter(|f| f.start == Start::Moved).collect();
     assert!(moved.len() >= 18, "{} moved frames", moved.len());
@@ -113,23 +128,13 @@ fn frames_inside_a_move_cap_the_viewpoint_iterations_and_keyframes_do_not() {
     // A ring turning for the audience: each frame of the move starts its
     // viewpoint optimisation from the last and stops at the cap; the
     // keyframes run to convergence.
-    let text = r#"
-import std::vehicles::paper_quadrotor
-import std::shapes::torus
-show "turn" {
-    fleet 200 × paper_quadrotor
-    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)
-    frames 2 Hz
-    viewpoint crowd at (0 m, -200 m, 2 m) weight 0.5
-    at 0 s { ring: torus(major: 20 m, minor: 4 m) rotate (90°, 0°, 0°) at (0 m, 0 m, 30 m) }
-    at 10 s { ring: torus(major: 20 m, minor: 4 m) rotate (90°, 0°, 80°) at (0 m, 0 m, 30 m) }
-    land
-}
-"#;
-    let c = driver::compile_bytes("turn.show", text.as_bytes(), None);
-    assert!(!c.diags.has_errors(), "{:?}", c.diags);
-    let ir = c.ir.unwrap();
-    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
+    let text = viewed(
+        "torus",
+        200,
+        "at 0 s { ring: torus(major: 20 m, minor: 4 m) rotate (90°, 0°, 0°) at (0 m, 0 m, 30 m) }
+    at 10 s { ring: torus(major: 20 m, minor: 4 m) rotate (90°, 0°, 80°) at (0 m, 0 m, 30 m) }",
+    );
+    let (ir, g) = goals_of(&text);
     let cap = goals::MOVE_VIEW_ITERATIONS;
     let inside: Vec<_> = g.frames.iter().zip(&ir.timeline.frames).filter(|(_, f)| f.toward.is_some()).collect();
     assert!(inside.len() >= 18, "{} frames inside the move", inside.len());
@@ -156,24 +161,14 @@ show "turn" {
 fn a_shape_drawn_again_in_another_colour_takes_its_first_goals() {
     // A ball, a box, the ball again in white: the same points as the
     // first keyframe, so the same goals and the same picture, lit white.
-    let text = r#"
-import std::vehicles::paper_quadrotor
-import std::shapes::{sphere, cube}
-show "again" {
-    fleet 60 × paper_quadrotor
-    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)
-    frames 2 Hz
-    viewpoint crowd at (0 m, -100 m, 2 m) weight 0.5
-    at 0 s hold 2 s { sphere(radius: 6 m) at (0 m, 0 m, 20 m) color #ff0000 }
+    let text = viewed(
+        "{sphere, cube}",
+        60,
+        "at 0 s hold 2 s { sphere(radius: 6 m) at (0 m, 0 m, 20 m) color #ff0000 }
     at 10 s hold 2 s { cube(size: 9 m) at (0 m, 0 m, 20 m) }
-    at 20 s hold 2 s { sphere(radius: 6 m) at (0 m, 0 m, 20 m) color #ffffff }
-    land
-}
-"#;
-    let c = driver::compile_bytes("again.show", text.as_bytes(), None);
-    assert!(!c.diags.has_errors(), "{:?}", c.diags);
-    let ir = c.ir.unwrap();
-    let g = goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap();
+    at 20 s hold 2 s { sphere(radius: 6 m) at (0 m, 0 m, 20 m) color #ffffff }",
+    );
+    let (_, g) = goals_of(&text);
     let at = |t: f64| g.frames.iter().find(|f| (f.time - t).abs() < 1e-9).unwrap();
     let (first, box_, again) = (at(0.0), at(10.0), at(20.0));
     let sorted = |f: &goals::FrameGoals| {
