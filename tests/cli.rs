@@ -1081,12 +1081,15 @@ fn a_progress_bar_names_the_stage_and_counts_on_a_terminal_only() {
             let o = Command::new("/usr/bin/script").args(["-qec", &cmd, "/dev/null"]).output().unwrap();
             String::from_utf8_lossy(&o.stdout).into_owned()
         };
-        let shown = run("");
-        assert!(shown.contains("spline") && shown.contains("simulate"), "{shown}");
-        // The simulation (half a second or more) counts its control steps
-        // (the bar itself is drawn when the terminal's refresh falls within
-        // the stage, which a loaded machine may not give).
-        assert!(shown.contains("(control steps)"), "{shown}");
+        // The bar is drawn when the terminal's refresh (every 100 ms) falls
+        // within a stage, which a machine loaded by the other tests may not
+        // give for the short ones: up to three runs on one thread (slower
+        // stages), one of which must name the spline stage and the
+        // simulation's control steps. A bar that never names them fails
+        // all three.
+        let named = |s: &str| s.contains("spline") && s.contains("simulate") && s.contains("(control steps)");
+        let tries: Vec<String> = (0..3).map(|_| run("--threads 1")).take_while(|s| !named(s)).collect();
+        assert!(tries.len() < 3, "{tries:?}");
         assert!(!run("--quiet").contains("simulate"));
     }
 }
