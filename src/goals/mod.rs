@@ -307,7 +307,7 @@ pub fn generate_visited(
                 let fg = match &last {
                     // The same shapes: the same goals (lights per frame).
                     Some(l) if sg.start == Start::Same => relabel(&l.goals, f, &sg),
-                    _ if let Some((_, kg)) = sg.repeats.and_then(|k| at_keyframe[k].as_ref()) => relabel(kg, f, &sg),
+                    _ if let Some(fg) = repeated(&sg, f, &at_keyframe) => fg,
                     _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s, f.toward.is_some())),
                 };
                 check_fits(&sg, &fg, f, primary, &s, &mut errors);
@@ -330,8 +330,7 @@ pub fn generate_visited(
                     let known = &at_keyframe;
                     let mut solve = |actors: &[Actor], n: usize, prev: Option<&SceneGoals>| {
                         scene_goals(actors, n, prev, known, &s, &mut files).map(|g| {
-                            if let Some((_, kg)) = g.repeats.and_then(|k| known[k].as_ref()) {
-                                let fg = relabel(kg, f, &g);
+                            if let Some(fg) = repeated(&g, f, known) {
                                 return (g, fg);
                             }
                             let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s, false));
@@ -939,6 +938,12 @@ fn lights(sg: &SceneGoals, dark: bool) -> (Vec<Rgb>, Vec<bool>) {
             (part.map_or(sample::DEFAULT_RGB, |q| q.rgb), !dark && part.is_none_or(|q| q.lit))
         })
         .unzip()
+}
+
+/// The frame goals of a scene that repeats an earlier keyframe of `known`
+/// (its goals, in this frame's lights); `None` for any other scene.
+fn repeated(sg: &SceneGoals, f: &ir::Frame, known: &[Option<(SceneGoals, FrameGoals)>]) -> Option<FrameGoals> {
+    sg.repeats.and_then(|k| known.get(k)?.as_ref()).map(|(_, kg)| relabel(kg, f, sg))
 }
 
 /// The goals of `prev` — the previous frame's for a frame that shows the

@@ -665,9 +665,9 @@ fn grid_pairs(boxes: &[Option<([f64; 3], [f64; 3])>], gap: [f64; 3]) -> Vec<(usi
     for &g in &large {
         let (i, li, hi_i) = grown[g as usize];
         for (h, &(j, lj, hj)) in grown.iter().enumerate() {
+            // A large box before this one (or this one) has had its pair.
             #[allow(clippy::cast_possible_truncation)]
-            let later_large = is_large[h] && h as u32 <= g;
-            if h as u32 == g || later_large {
+            if is_large[h] && h as u32 <= g {
                 continue;
             }
             if overlap(&(li, hi_i), &(lj, hj)) {
