@@ -27,7 +27,7 @@ use plotters::prelude::*;
 use serde_json::{Value, json};
 
 /// The passes, in pipeline order, as `timings.json` names them.
-const PASSES: [&str; 8] = ["goals", "viewpoint", "assign", "spline", "verify", "simulate", "emit", "total"];
+const PASSES: [&str; 9] = ["sample", "goals", "viewpoint", "assign", "spline", "verify", "simulate", "emit", "total"];
 
 fn arg(name: &str) -> Option<String> {
     let args: Vec<String> = std::env::args().collect();

@@ -136,6 +136,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: &str, progress: &crate::pr
     if last >= stage_index("goals") {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
         let o = crate::goals::generate(ir, progress);
+        c.timings.push(("sample", o.sample_seconds));
         c.timings.push(("goals", o.goals_seconds));
         c.timings.push(("viewpoint", o.viewpoint_seconds));
         for e in o.errors {

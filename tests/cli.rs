@@ -743,6 +743,12 @@ fn emit_ir_writes_the_ir_the_manifest_and_the_timings() {
         let bytes = std::fs::read(sb.join("out").join(name)).unwrap();
         assert_eq!(m["files"][name].as_str(), Some(sha256_hex(&bytes).as_str()));
     }
+    // Each pass that ran has its time, the sampling apart from k-means.
+    let t: Value = serde_json::from_slice(&std::fs::read(sb.join("out/timings.json")).unwrap()).unwrap();
+    for pass in ["parse", "lower", "sample", "goals", "viewpoint", "assign", "spline", "emit"] {
+        assert!(t[pass].as_f64().is_some_and(|s| s >= 0.0), "{pass} in {t}");
+    }
+    assert!(t["sample"].as_f64().unwrap() > 0.0, "the shapes were sampled: {t}");
 }
 
 #[test]

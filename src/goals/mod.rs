@@ -213,6 +213,8 @@ struct Settings {
     stop: Stop,
     seed: u64,
     min_separation: f64,
+    /// Seconds spent drawing the shapes' points so far (the sample pass).
+    sample_seconds: std::cell::Cell<f64>,
 }
 
 /// What the pass gave: the goals (unless a frame could not be computed at
@@ -224,7 +226,10 @@ pub struct Outcome {
     pub goals: Option<Goals>,
     /// The problems, one per placement and kind.
     pub errors: Vec<GoalError>,
-    /// Seconds in sampling and k-means.
+    /// Seconds drawing the shapes' points (the sample pass).
+    pub sample_seconds: f64,
+    /// Seconds in k-means (and the rest of the pass but the sampling and
+    /// the viewpoint).
     pub goals_seconds: f64,
     /// Seconds in the viewpoint optimisation.
     pub viewpoint_seconds: f64,
@@ -274,6 +279,7 @@ pub fn generate_visited(
         },
         seed: show.sampling.seed,
         min_separation: vehicle.min_separation,
+        sample_seconds: std::cell::Cell::new(0.0),
     };
     let primary = show.viewpoints.first();
     let kfs = &show.timeline.keyframes;
@@ -378,7 +384,14 @@ pub fn generate_visited(
         frames,
     });
     let total = started.elapsed().as_secs_f64();
-    Outcome { goals, errors, goals_seconds: (total - viewpoint_seconds).max(0.0), viewpoint_seconds }
+    let sample_seconds = s.sample_seconds.get();
+    Outcome {
+        goals,
+        errors,
+        sample_seconds,
+        goals_seconds: (total - viewpoint_seconds - sample_seconds).max(0.0),
+        viewpoint_seconds,
+    }
 }
 
 /// Keeps one diagnostic per placement and kind (per file for files).
@@ -423,7 +436,10 @@ fn scene_goals(
             return Ok(moved);
         }
     }
-    let set = sample::sample(actors, s.target * n, s.pitch, files).map(Arc::new).map_err(|e| match e {
+    let clock = std::time::Instant::now();
+    let sampled = sample::sample(actors, s.target * n, s.pitch, files);
+    s.sample_seconds.set(s.sample_seconds.get() + clock.elapsed().as_secs_f64());
+    let set = sampled.map(Arc::new).map_err(|e| match e {
         sample::SampleError::File { path, reason, actor } => {
             Box::new(GoalError::File { path, reason, span: actors.get(actor).map(|a| a.span).unwrap_or_default() })
         }

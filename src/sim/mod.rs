@@ -45,8 +45,29 @@ pub const ACTIVATION: f64 = 0.05;
 /// where the vehicle should be, s.
 pub const WINDOW_S: f64 = 2.0;
 
+/// Each path keeps the waypoints of this long either side of the clock
+/// (and of the look-ahead point), s: those a step usually reads.
+const RING_S: f64 = 0.25;
+
 /// The most neighbours each vehicle's avoidance considers.
 pub const MAX_NEIGHBOURS: usize = 10;
+
+/// The candidates each vehicle keeps for its neighbour search between two
+/// renewals (see [`Candidates`]).
+const CANDIDATES: usize = 2 * MAX_NEIGHBOURS;
+
+/// How far beyond the neighbour distance the candidates are searched at a
+/// renewal, as a share of it: a vehicle with fewer neighbours than it may
+/// have can then tell for a while that nobody has come within reach.
+const CANDIDATE_REACH: f64 = 0.25;
+
+/// The candidates are renewed, for every vehicle, after a step in which
+/// more than this share of the fleet had to search the whole tree.
+const RENEW_SHARE: f64 = 1.0 / 8.0;
+
+/// Rounding allowance of the candidates' guarantee, m: a bound has to
+/// hold by this much to be trusted.
+const GUARD_SLACK: f64 = 1e-6;
 
 /// The trajectories are flown this long past their end, s, so that the
 /// last descent settles on the ground.
@@ -343,6 +364,9 @@ struct Work {
     agent: orca::Agent,
     /// Whether it avoids (not hovering after a failure).
     responsive: bool,
+    /// How far it has moved in the squashed space since its candidates
+    /// were renewed, m.
+    moved: f64,
 }
 
 impl Default for Work {
@@ -354,6 +378,7 @@ impl Default for Work {
             sensed: [0.0; 3],
             agent: orca::Agent { position: [0.0; 3], velocity: [0.0; 3], radius: 0.0 },
             responsive: false,
+            moved: 0.0,
         }
     }
 }
@@ -375,6 +400,87 @@ struct Near {
     ids: [usize; MAX_NEIGHBOURS],
 }
 
+/// The vehicles among which one's neighbours are looked for between two
+/// renewals, so that most steps need no search of the k-d tree (a Verlet
+/// list, as molecular dynamics keeps them).
+///
+/// At a renewal, each vehicle keeps its [`CANDIDATES`] nearest within
+/// the neighbour distance and [`CANDIDATE_REACH`] beyond it, and `guard`:
+/// how far the nearest of the others was (the next one, or the search's
+/// reach). Since then, vehicle i has moved `d_i` and none has moved more
+/// than `d_max`, so every other vehicle is still at least
+/// `guard − d_i − d_max` away. When that is beyond the farthest neighbour
+/// the candidates give (beyond the neighbour distance when they give
+/// fewer than [`MAX_NEIGHBOURS`]), the candidates' nearest are exactly
+/// the tree's; otherwise the vehicle searches the tree. Either way its
+/// neighbours are the same, bit for bit.
+#[derive(Clone, Copy, Debug)]
+struct Candidates {
+    len: usize,
+    /// Vehicle indices, the first `len`.
+    ids: [u32; CANDIDATES],
+    /// Where it was in the squashed space at the renewal.
+    origin: V3,
+    /// Every vehicle not a candidate was at least this far then, m.
+    guard: f64,
+}
+
+impl Candidates {
+    /// The candidates of a vehicle at `me` from `found`: its nearest
+    /// (squared distance, vehicle index) within `reach`, nearest first (ties
+    /// by index), at most [`CANDIDATES`] + 1 of them.
+    fn renewed(me: V3, found: &[(f64, usize)], reach: f64) -> Candidates {
+        let mut c = Candidates { len: found.len().min(CANDIDATES), ids: [0; CANDIDATES], origin: me, guard: reach };
+        for (d, &(_, j)) in c.ids.iter_mut().zip(found) {
+            #[allow(clippy::cast_possible_truncation)]
+            let j = j as u32;
+            *d = j;
+        }
+        if let Some(&(e, _)) = found.get(CANDIDATES) {
+            c.guard = e.sqrt();
+        }
+        c
+    }
+}
+
+/// A vehicle's neighbours within `distance` (at most [`MAX_NEIGHBOURS`],
+/// as (squared distance, vehicle index), nearest first, ties by index)
+/// among its candidates `c` into `found`, from its squashed position `me`
+/// and the flying vehicles' (`position`, `flying`): `true` when they are
+/// certainly its nearest among the whole fleet (see [`Candidates`]), it
+/// having moved `moved` since the renewal and none more than `d_max`.
+#[allow(clippy::too_many_arguments)]
+fn nearest_candidates(
+    c: &Candidates,
+    me: V3,
+    moved: f64,
+    d_max: f64,
+    position: impl Fn(usize) -> V3,
+    flying: &[bool],
+    distance: f64,
+    found: &mut Vec<(f64, usize)>,
+) -> bool {
+    found.clear();
+    let range = distance * distance;
+    for &j in &c.ids[..c.len] {
+        let j = j as usize;
+        if !flying[j] {
+            continue;
+        }
+        // As the tree computes it: the same bits.
+        let p = position(j);
+        let d = [p[0] - me[0], p[1] - me[1], p[2] - me[2]];
+        let e = v3::dot(d, d);
+        if e < range {
+            found.push((e, j));
+        }
+    }
+    found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    found.truncate(MAX_NEIGHBOURS);
+    let farthest = if found.len() == MAX_NEIGHBOURS { found[MAX_NEIGHBOURS - 1].0.sqrt() } else { distance };
+    c.guard - moved - d_max > farthest + GUARD_SLACK
+}
+
 /// What a vehicle's avoidance step gives.
 #[derive(Clone, Debug, Default)]
 struct Out {
@@ -387,6 +493,9 @@ struct Out {
     /// Its pairs' candidates for the closest approach: the first, and the
     /// first smallest (NaN distances aside).
     closest: Option<(Closest, Closest)>,
+    /// Whether it searched the k-d tree for its neighbours (its candidates
+    /// could not tell them for certain).
+    searched: bool,
 }
 
 /// The candidates for the closest approach among vehicle `i`'s pairs with
@@ -528,10 +637,14 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
     let noise = dist.position_noise;
     let drops = fleet.iter().any(|f| matches!(f.failure, Some((_, FailureMode::Drop))));
     let stepper = quad::Stepper::new(&params, h);
-    // How far behind and ahead of the clock each step reads waypoints, s
-    // (a step's margin either side for the rounding to waypoints).
-    let behind = WINDOW_S + ctrl;
-    let ahead = WINDOW_S.max(sim.gains.lookahead) + 2.0 * ctrl;
+    // The waypoints each path keeps, s behind and ahead of the clock: those
+    // a step usually reads (the clock's, the closest ones a few steps
+    // either side, the look-ahead point), a step's margin either side for
+    // the rounding to waypoints. The controller may search further, within
+    // WINDOW_S, and evaluates what it reads there again (the same values);
+    // keeping only these keeps a large fleet's paths in the cache.
+    let behind = RING_S + ctrl;
+    let ahead = RING_S + sim.gains.lookahead.max(0.0) + 2.0 * ctrl;
     // Each step's working arrays, kept from step to step: by vehicle, what
     // it sensed and what the avoidance sees of it, its neighbours, its
     // commands; by index among the flying vehicles, where it is in the
@@ -541,6 +654,10 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
     let mut flying = vec![true; n];
     let mut work: Vec<Work> = vec![Work::default(); n];
     let mut near: Vec<Near> = vec![Near { len: 0, ids: [0; MAX_NEIGHBOURS] }; n];
+    let mut candidates: Vec<Candidates> =
+        vec![Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0 }; n];
+    let reach = neighbour_distance * (1.0 + CANDIDATE_REACH);
+    let mut renew = true;
     let mut points: Vec<V3> = vec![];
     let mut tree = orca::KdTree::default();
     let mut out: Vec<Out> = vec![];
@@ -570,7 +687,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
         // Each vehicle's offset from its plan and its own figures; what it
         // senses (with noise) and what the avoidance sees of it, in its
         // squashed space. In parallel: each touches its own state only.
-        fleet.par_iter_mut().zip(&mut work).zip(&flying).for_each(|((f, w), &on)| {
+        fleet.par_iter_mut().zip(&mut work).zip(&flying).zip(&candidates).for_each(|(((f, w), &on), c)| {
             if !on {
                 return;
             }
@@ -607,6 +724,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                 velocity: [v[0], v[1], v[2] * kz],
                 radius: axy / 2.0,
             };
+            w.moved = norm(sub(w.agent.position, c.origin));
             w.responsive = !matches!(f.failure, Some((at, FailureMode::Hover)) if t >= at);
         });
         // The fleet's errors and mean position, in vehicle order.
@@ -651,38 +769,74 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
         points.clear();
         points.extend(active.iter().map(|&i| work[i].agent.position));
         tree.build(&points);
+        // The most any vehicle has moved since the candidates' renewal.
+        let d_max = active.iter().fold(0.0f64, |m, &i| m.max(work[i].moved));
         let gains = &sim.gains;
-        // Each vehicle's neighbours — its ten nearest, the search started
-        // from its last ones (the same result, found sooner) —, then v_pref,
+        // Each vehicle's neighbours — its ten nearest: from its candidates
+        // when they tell them for certain, else from the tree, the search
+        // started from its candidates (the same result, found sooner) —,
+        // then v_pref,
         // the velocity without neighbours (v_pref within reach), the
         // avoidance's velocity, and the closest of its pairs.
         let fleet_ref = &fleet;
         let work_ref = &work;
+        let flying_ref = &flying;
         fleet
             .par_iter()
             .zip(&mut near)
+            .zip(&mut candidates)
             .zip(&flying)
             .enumerate()
             .map_init(
                 || Scratch { planes: Vec::with_capacity(MAX_NEIGHBOURS), ..Scratch::default() },
-                |s, (i, ((f, nb), &on))| {
+                |s, (i, (((f, nb), c), &on))| {
                     let mut o = Out::default();
                     if !on {
                         return o;
                     }
-                    let last = nb.ids[..nb.len].iter().map(|&j| slot[j]);
-                    tree.nearest_warm(
-                        &points,
-                        slot[i],
-                        neighbour_distance,
-                        MAX_NEIGHBOURS,
-                        last,
-                        &mut s.seeds,
-                        &mut s.found,
-                    );
+                    let me = work_ref[i].agent.position;
+                    let last = c.ids[..c.len].iter().map(|&j| slot[j as usize]);
+                    if renew {
+                        tree.nearest_warm(&points, slot[i], reach, CANDIDATES + 1, last, &mut s.seeds, &mut s.found);
+                        for x in &mut s.found {
+                            x.1 = active[x.1];
+                        }
+                        *c = Candidates::renewed(me, &s.found, reach);
+                        // Its neighbours: the nearest of them within reach.
+                        let range = neighbour_distance * neighbour_distance;
+                        let within = s.found.iter().take(MAX_NEIGHBOURS).take_while(|&&(e, _)| e < range).count();
+                        s.found.truncate(within);
+                    } else {
+                        let moved = work_ref[i].moved;
+                        let sure = nearest_candidates(
+                            c,
+                            me,
+                            moved,
+                            d_max,
+                            |j| work_ref[j].agent.position,
+                            flying_ref,
+                            neighbour_distance,
+                            &mut s.found,
+                        );
+                        if !sure {
+                            o.searched = true;
+                            tree.nearest_warm(
+                                &points,
+                                slot[i],
+                                neighbour_distance,
+                                MAX_NEIGHBOURS,
+                                last,
+                                &mut s.seeds,
+                                &mut s.found,
+                            );
+                            for x in &mut s.found {
+                                x.1 = active[x.1];
+                            }
+                        }
+                    }
                     nb.len = s.found.len();
-                    for (d, &(_, b)) in nb.ids.iter_mut().zip(s.found.iter()) {
-                        *d = active[b];
+                    for (d, &(_, j)) in nb.ids.iter_mut().zip(s.found.iter()) {
+                        *d = j;
                     }
                     let near = &nb.ids[..nb.len];
                     if measure {
@@ -721,6 +875,10 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                 },
             )
             .collect_into_vec(&mut out);
+        let searched = out.iter().filter(|o| o.searched).count();
+        #[allow(clippy::cast_precision_loss)]
+        let share = searched as f64 / active.len().max(1) as f64;
+        renew = share > RENEW_SHARE;
         // The closest pair: the first smallest in vehicle order, then
         // neighbour order (a vehicle's own candidates already reduced so).
         if measure {
@@ -1014,6 +1172,64 @@ pub fn report(show: &ir::Show, o: &Outcome) -> Value {
 #[cfg(test)]
 pub(crate) mod tests {
     use crate::ir;
+
+    use super::*;
+
+    /// Points that drift, some in groups, some alone, some not at all: each
+    /// step, the neighbours the candidates are sure of are the tree's, bit
+    /// for bit; most steps they are sure; and often enough a vehicle's
+    /// neighbours include one that was not among its candidates, so the
+    /// guarantee is what keeps it right.
+    #[test]
+    fn candidates_give_the_trees_neighbours_when_they_are_sure() {
+        let n = 400;
+        let mut rng = Rng::new(7, 1);
+        let mut u = || rng.next_f64();
+        let mut p: Vec<V3> = (0..n).map(|_| [40.0 * u(), 40.0 * u(), 12.0 * u()]).collect();
+        let v: Vec<V3> = (0..n)
+            .map(|i| match i % 4 {
+                0 => [0.0; 3],
+                1 => [0.25, 0.0, 0.05],
+                _ => [0.3 * (u() - 0.5), 0.3 * (u() - 0.5), 0.1 * (u() - 0.5)],
+            })
+            .collect();
+        let (distance, reach) = (6.0, 6.0 * (1.0 + CANDIDATE_REACH));
+        let flying = vec![true; n];
+        let mut cands = vec![Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0 }; n];
+        let (mut renew, mut sure_count, mut unsure, mut stale) = (true, 0, 0, 0);
+        let (mut found, mut exact) = (vec![], vec![]);
+        for _step in 0..60 {
+            let tree = orca::KdTree::new(&p);
+            let moved: Vec<f64> = (0..n).map(|i| norm(sub(p[i], cands[i].origin))).collect();
+            let d_max = moved.iter().fold(0.0f64, |m, &d| m.max(d));
+            let mut searched = 0;
+            for i in 0..n {
+                tree.nearest(p[i], i, distance, MAX_NEIGHBOURS, &mut exact);
+                if renew {
+                    tree.nearest(p[i], i, reach, CANDIDATES + 1, &mut found);
+                    cands[i] = Candidates::renewed(p[i], &found, reach);
+                    continue;
+                }
+                let c = &cands[i];
+                if exact.iter().any(|&(_, j)| !c.ids[..c.len].contains(&(j as u32))) {
+                    stale += 1;
+                }
+                if nearest_candidates(c, p[i], moved[i], d_max, |j| p[j], &flying, distance, &mut found) {
+                    assert_eq!(found, exact, "vehicle {i}");
+                    sure_count += 1;
+                } else {
+                    unsure += 1;
+                    searched += 1;
+                }
+            }
+            renew = f64::from(searched) / n as f64 > RENEW_SHARE;
+            for (x, d) in p.iter_mut().zip(&v) {
+                *x = add(*x, *d);
+            }
+        }
+        assert!(sure_count > 4 * unsure && unsure > 0, "{sure_count} sure, {unsure} searched");
+        assert!(stale > 0, "no vehicle ever had a neighbour outside its candidates");
+    }
 
     /// A small show with the paper's quadrotor, lowered; `body` goes in
     /// the show block after the fleet.
