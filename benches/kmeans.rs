@@ -57,7 +57,8 @@ fn goals_of(file: &str, out: Option<&String>) -> std::io::Result<()> {
     let o = showc::goals::generate(ir, &showc::progress::Progress::default());
     let total = t.elapsed().as_secs_f64();
     println!(
-        "{file}: goals {:.0} ms, viewpoint {:.0} ms, total {:.0} ms, {} errors",
+        "{file}: sample {:.0} ms, goals {:.0} ms, viewpoint {:.0} ms, total {:.0} ms, {} errors",
+        o.sample_seconds * 1e3,
         o.goals_seconds * 1e3,
         o.viewpoint_seconds * 1e3,
         total * 1e3,

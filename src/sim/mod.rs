@@ -423,6 +423,9 @@ struct Candidates {
     origin: V3,
     /// Every vehicle not a candidate was at least this far then, m.
     guard: f64,
+    /// The nearest of those (its index), when the renewal found one: with
+    /// the candidates, the next renewal's search starts from it.
+    next: Option<u32>,
 }
 
 impl Candidates {
@@ -430,17 +433,34 @@ impl Candidates {
     /// (squared distance, vehicle index) within `reach`, nearest first (ties
     /// by index), at most [`CANDIDATES`] + 1 of them.
     fn renewed(me: V3, found: &[(f64, usize)], reach: f64) -> Candidates {
-        let mut c = Candidates { len: found.len().min(CANDIDATES), ids: [0; CANDIDATES], origin: me, guard: reach };
+        // Vehicle indices fit 32 bits: a fleet's states alone would take
+        // hundreds of gigabytes long before they did not.
+        #[allow(clippy::cast_possible_truncation)]
+        let id = |j: usize| j as u32;
+        let mut c =
+            Candidates { len: found.len().min(CANDIDATES), ids: [0; CANDIDATES], origin: me, guard: reach, next: None };
         for (d, &(_, j)) in c.ids.iter_mut().zip(found) {
-            #[allow(clippy::cast_possible_truncation)]
-            let j = j as u32;
-            *d = j;
+            *d = id(j);
         }
-        if let Some(&(e, _)) = found.get(CANDIDATES) {
+        if let Some(&(e, j)) = found.get(CANDIDATES) {
             c.guard = e.sqrt();
+            c.next = Some(id(j));
         }
         c
     }
+
+    /// The vehicles it kept (the candidates, then the next nearest).
+    fn kept(&self) -> impl Iterator<Item = usize> + '_ {
+        self.ids[..self.len].iter().chain(&self.next).map(|&j| j as usize)
+    }
+}
+
+/// Keeps of `found` (nearest first) its neighbours: the first, at most
+/// [`MAX_NEIGHBOURS`], strictly within `distance`.
+fn keep_nearest(found: &mut Vec<(f64, usize)>, distance: f64) {
+    let range = distance * distance;
+    let within = found.iter().take(MAX_NEIGHBOURS).take_while(|&&(e, _)| e < range).count();
+    found.truncate(within);
 }
 
 /// A vehicle's neighbours within `distance` (at most [`MAX_NEIGHBOURS`],
@@ -655,7 +675,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
     let mut work: Vec<Work> = vec![Work::default(); n];
     let mut near: Vec<Near> = vec![Near { len: 0, ids: [0; MAX_NEIGHBOURS] }; n];
     let mut candidates: Vec<Candidates> =
-        vec![Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0 }; n];
+        vec![Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0, next: None }; n];
     let reach = neighbour_distance * (1.0 + CANDIDATE_REACH);
     let mut renew = true;
     let mut points: Vec<V3> = vec![];
@@ -691,8 +711,8 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
             if !on {
                 return;
             }
-            // The waypoints this step reads: the controller's window around
-            // the clock, the look-ahead point, the plan at the clock.
+            // The waypoints this step usually reads (see RING_S): around the
+            // clock and the look-ahead point.
             f.path.slide(t - behind, t + ahead);
             if measure {
                 w.offset = sub(f.state.position, f.path.position(t));
@@ -769,8 +789,12 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
         points.clear();
         points.extend(active.iter().map(|&i| work[i].agent.position));
         tree.build(&points);
-        // The most any vehicle has moved since the candidates' renewal.
-        let d_max = active.iter().fold(0.0f64, |m, &i| m.max(work[i].moved));
+        // The most any vehicle has moved since the candidates' renewal; a
+        // vehicle lost to NaN counts as having gone anywhere (no tree search
+        // finds it, but nothing else is assumed of it).
+        let d_max = active
+            .iter()
+            .fold(0.0f64, |m, &i| m.max(if work[i].moved.is_nan() { f64::INFINITY } else { work[i].moved }));
         let gains = &sim.gains;
         // Each vehicle's neighbours — its ten nearest: from its candidates
         // when they tell them for certain, else from the tree, the search
@@ -795,17 +819,14 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                         return o;
                     }
                     let me = work_ref[i].agent.position;
-                    let last = c.ids[..c.len].iter().map(|&j| slot[j as usize]);
+                    let last = c.kept().map(|j| slot[j]);
                     if renew {
                         tree.nearest_warm(&points, slot[i], reach, CANDIDATES + 1, last, &mut s.seeds, &mut s.found);
                         for x in &mut s.found {
                             x.1 = active[x.1];
                         }
                         *c = Candidates::renewed(me, &s.found, reach);
-                        // Its neighbours: the nearest of them within reach.
-                        let range = neighbour_distance * neighbour_distance;
-                        let within = s.found.iter().take(MAX_NEIGHBOURS).take_while(|&&(e, _)| e < range).count();
-                        s.found.truncate(within);
+                        keep_nearest(&mut s.found, neighbour_distance);
                     } else {
                         let moved = work_ref[i].moved;
                         let sure = nearest_candidates(
@@ -1175,60 +1196,93 @@ pub(crate) mod tests {
 
     use super::*;
 
-    /// Points that drift, some in groups, some alone, some not at all: each
-    /// step, the neighbours the candidates are sure of are the tree's, bit
-    /// for bit; most steps they are sure; and often enough a vehicle's
-    /// neighbours include one that was not among its candidates, so the
-    /// guarantee is what keeps it right.
+    /// Points that drift, some in groups, some alone, some not at all, half
+    /// of them from a grid (ties of distance), some dropping out on the
+    /// way: each step, the neighbours the candidates are sure of are the
+    /// tree's, bit for bit, and so are those of a renewal; most steps they
+    /// are sure; and often enough a vehicle's neighbours include one that
+    /// was not among its candidates, so the guarantee is what keeps it right.
     #[test]
     fn candidates_give_the_trees_neighbours_when_they_are_sure() {
         let n = 400;
         let mut rng = Rng::new(7, 1);
         let mut u = || rng.next_f64();
-        let mut p: Vec<V3> = (0..n).map(|_| [40.0 * u(), 40.0 * u(), 12.0 * u()]).collect();
+        #[allow(clippy::cast_precision_loss)]
+        let mut p: Vec<V3> = (0..n)
+            .map(|i| {
+                if i < n / 2 {
+                    [2.0 * (i % 10) as f64, 2.0 * (i / 10 % 10) as f64, 2.0 * (i / 100) as f64]
+                } else {
+                    [40.0 * u(), 40.0 * u(), 12.0 * u()]
+                }
+            })
+            .collect();
         let v: Vec<V3> = (0..n)
             .map(|i| match i % 4 {
                 0 => [0.0; 3],
                 1 => [0.25, 0.0, 0.05],
+                _ if i < n / 2 => [0.0; 3],
                 _ => [0.3 * (u() - 0.5), 0.3 * (u() - 0.5), 0.1 * (u() - 0.5)],
             })
             .collect();
         let (distance, reach) = (6.0, 6.0 * (1.0 + CANDIDATE_REACH));
-        let flying = vec![true; n];
-        let mut cands = vec![Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0 }; n];
-        let (mut renew, mut sure_count, mut unsure, mut stale) = (true, 0, 0, 0);
+        let mut flying = vec![true; n];
+        let mut cands = vec![Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0, next: None }; n];
+        let (mut renew, mut renewals, mut sure_count, mut unsure, mut stale) = (true, 0, 0, 0, 0);
         let (mut found, mut exact) = (vec![], vec![]);
-        for _step in 0..60 {
-            let tree = orca::KdTree::new(&p);
+        for step in 0..60 {
+            // Some drop out between two renewals (their candidates' lists
+            // still hold them).
+            if step >= 10 && !renew && flying[0] {
+                for i in (0..n).step_by(7) {
+                    flying[i] = false;
+                }
+            }
+            // The tree over the flying vehicles, as the simulation has it.
+            let active: Vec<usize> = (0..n).filter(|&i| flying[i]).collect();
+            let points: Vec<V3> = active.iter().map(|&i| p[i]).collect();
+            let tree = orca::KdTree::new(&points);
             let moved: Vec<f64> = (0..n).map(|i| norm(sub(p[i], cands[i].origin))).collect();
-            let d_max = moved.iter().fold(0.0f64, |m, &d| m.max(d));
+            let d_max = active.iter().fold(0.0f64, |m, &i| m.max(moved[i]));
             let mut searched = 0;
-            for i in 0..n {
-                tree.nearest(p[i], i, distance, MAX_NEIGHBOURS, &mut exact);
+            for (a, &i) in active.iter().enumerate() {
+                tree.nearest(p[i], a, distance, MAX_NEIGHBOURS, &mut exact);
+                for x in &mut exact {
+                    x.1 = active[x.1];
+                }
                 if renew {
-                    tree.nearest(p[i], i, reach, CANDIDATES + 1, &mut found);
+                    tree.nearest(p[i], a, reach, CANDIDATES + 1, &mut found);
+                    for x in &mut found {
+                        x.1 = active[x.1];
+                    }
                     cands[i] = Candidates::renewed(p[i], &found, reach);
+                    keep_nearest(&mut found, distance);
+                    assert_eq!(found, exact, "renewal, vehicle {i}");
                     continue;
                 }
                 let c = &cands[i];
-                if exact.iter().any(|&(_, j)| !c.ids[..c.len].contains(&(j as u32))) {
+                if exact.iter().any(|&(_, j)| !c.kept().any(|k| k == j)) {
                     stale += 1;
                 }
                 if nearest_candidates(c, p[i], moved[i], d_max, |j| p[j], &flying, distance, &mut found) {
-                    assert_eq!(found, exact, "vehicle {i}");
+                    assert_eq!(found, exact, "vehicle {i} at step {step}");
                     sure_count += 1;
                 } else {
                     unsure += 1;
                     searched += 1;
                 }
             }
-            renew = f64::from(searched) / n as f64 > RENEW_SHARE;
+            renewals += usize::from(renew);
+            #[allow(clippy::cast_precision_loss)]
+            let share = f64::from(searched) / active.len() as f64;
+            renew = share > RENEW_SHARE;
             for (x, d) in p.iter_mut().zip(&v) {
                 *x = add(*x, *d);
             }
         }
         assert!(sure_count > 4 * unsure && unsure > 0, "{sure_count} sure, {unsure} searched");
         assert!(stale > 0, "no vehicle ever had a neighbour outside its candidates");
+        assert!(renewals > 1, "renewed only at the start");
     }
 
     /// A small show with the paper's quadrotor, lowered; `body` goes in
