@@ -59,6 +59,11 @@ def rel(a, b):
     return abs(a - b) / abs(b) if b else float("nan")
 
 
+def signed(a, b):
+    """(a − b) / |b|: the cost table's rel. diff, its sign kept."""
+    return (a - b) / abs(b) if b else float("nan")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=2, help="threads for both sides (default 2)")
@@ -179,11 +184,11 @@ def main() -> int:
     print("| cost | Python | showc as built | rel. diff | showc, Lloyd every frame | rel. diff |")
     print("| --- | ---: | ---: | ---: | ---: | ---: |")
     print(f"| k-means energy, Σ {frames} frames (m²) | {sum(e_py):.6e} | {sum(e_built):.6e} | "
-          f"{rel(sum(e_built), sum(e_py)):+.2e} | {sum(e_lloyd):.6e} | {rel(sum(e_lloyd), sum(e_py)):+.2e} |")
+          f"{signed(sum(e_built), sum(e_py)):+.2e} | {sum(e_lloyd):.6e} | {signed(sum(e_lloyd), sum(e_py)):+.2e} |")
     print(f"| assignment, Σ {frames - 1} frame pairs (m²) | {lsap_cost:.6e} | {ours['keep_cost']:.6e} | "
-          f"{rel(ours['keep_cost'], lsap_cost):+.2e} | {l['lsap_cost']:.6e} | {rel(l['lsap_cost'], lsap_cost):+.2e} |")
-    print(f"| QP objective f, Σ {n} vehicles | {sum(f_py):.6e} | {qp_built:.6e} | {rel(qp_built, sum(f_py)):+.2e} | "
-          f"{qp_lloyd:.6e} | {rel(qp_lloyd, sum(f_py)):+.2e} |")
+          f"{signed(ours['keep_cost'], lsap_cost):+.2e} | {l['lsap_cost']:.6e} | {signed(l['lsap_cost'], lsap_cost):+.2e} |")
+    print(f"| QP objective f, Σ {n} vehicles | {sum(f_py):.6e} | {qp_built:.6e} | {signed(qp_built, sum(f_py)):+.2e} | "
+          f"{qp_lloyd:.6e} | {signed(qp_lloyd, sum(f_py)):+.2e} |")
     print()
     print("rel. diff: (showc − Python) / Python. As built: the passes as showc build runs them (timings.json's goals +")
     print("viewpoint, assign, spline): goals carried with the rigidly moved shape after the first frame, goal i kept from")

@@ -42,8 +42,9 @@ enum Source<'a> {
 /// The waypoints are not stored whole: each is evaluated from the
 /// trajectory when first needed, and the latest few (those of a sliding
 /// window, see [`Path::slide`]) are kept in a ring, so that a fleet's
-/// paths take memory in proportion to that window, not to the flight. A waypoint outside the ring is evaluated again, by the same
-/// arithmetic: its value never depends on what is kept.
+/// paths take memory in proportion to that window, not to the flight. A
+/// waypoint outside the ring is evaluated again, by the same arithmetic:
+/// its value never depends on what is kept.
 #[derive(Clone, Debug)]
 pub struct Path<'a> {
     /// Step between waypoints, s.

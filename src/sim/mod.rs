@@ -463,42 +463,78 @@ fn keep_nearest(found: &mut Vec<(f64, usize)>, distance: f64) {
     found.truncate(within);
 }
 
-/// A vehicle's neighbours within `distance` (at most [`MAX_NEIGHBOURS`],
-/// as (squared distance, vehicle index), nearest first, ties by index)
-/// among its candidates `c` into `found`, from its squashed position `me`
-/// and the flying vehicles' (`position`, `flying`): `true` when they are
-/// certainly its nearest among the whole fleet (see [`Candidates`]), it
-/// having moved `moved` since the renewal and none more than `d_max`.
-#[allow(clippy::too_many_arguments)]
-fn nearest_candidates(
-    c: &Candidates,
-    me: V3,
-    moved: f64,
-    d_max: f64,
-    position: impl Fn(usize) -> V3,
-    flying: &[bool],
+/// One control step's neighbour search over the flying vehicles: their
+/// squashed positions `points` (the tree's, by index among the flying),
+/// each vehicle's index there (`slot`, `usize::MAX` once it has dropped)
+/// and back (`active`).
+struct Neighbours<'a> {
+    tree: &'a orca::KdTree,
+    points: &'a [V3],
+    slot: &'a [usize],
+    active: &'a [usize],
+    /// The neighbour distance, and the candidates' search reach, m.
     distance: f64,
-    found: &mut Vec<(f64, usize)>,
-) -> bool {
-    found.clear();
-    let range = distance * distance;
-    for &j in &c.ids[..c.len] {
-        let j = j as usize;
-        if !flying[j] {
-            continue;
+    reach: f64,
+    /// Whether every vehicle renews its candidates this step.
+    renew: bool,
+    /// The most any vehicle has moved since the last renewal, m.
+    d_max: f64,
+}
+
+impl Neighbours<'_> {
+    /// Vehicle `i`'s neighbours into `found` as (squared distance, vehicle
+    /// index), nearest first, ties by index: at most [`MAX_NEIGHBOURS`]
+    /// strictly within the distance, bit for bit the tree's. From its
+    /// candidates `c` when they are certain of them (it having moved
+    /// `moved` since the renewal), else from the tree, the search started
+    /// from the candidates; renewing them first when the step does. `true`
+    /// when it searched the tree for want of certainty.
+    fn find(
+        &self,
+        i: usize,
+        c: &mut Candidates,
+        moved: f64,
+        seeds: &mut Vec<(f64, usize)>,
+        found: &mut Vec<(f64, usize)>,
+    ) -> bool {
+        let me = self.points[self.slot[i]];
+        let unsure = !self.renew && !self.among_candidates(c, me, moved, found);
+        if self.renew || unsure {
+            let (range, max) = if self.renew { (self.reach, CANDIDATES + 1) } else { (self.distance, MAX_NEIGHBOURS) };
+            let last = c.kept().map(|j| self.slot[j]);
+            self.tree.nearest_warm(self.points, self.slot[i], range, max, last, seeds, found);
+            for x in found.iter_mut() {
+                x.1 = self.active[x.1];
+            }
         }
-        // As the tree computes it: the same bits.
-        let p = position(j);
-        let d = [p[0] - me[0], p[1] - me[1], p[2] - me[2]];
-        let e = v3::dot(d, d);
-        if e < range {
-            found.push((e, j));
+        if self.renew {
+            *c = Candidates::renewed(me, found, self.reach);
+            keep_nearest(found, self.distance);
         }
+        unsure
     }
-    found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    found.truncate(MAX_NEIGHBOURS);
-    let farthest = if found.len() == MAX_NEIGHBOURS { found[MAX_NEIGHBOURS - 1].0.sqrt() } else { distance };
-    c.guard - moved - d_max > farthest + GUARD_SLACK
+
+    /// The neighbours among the candidates into `found`: `true` when they
+    /// are certainly the fleet's (see [`Candidates`]).
+    fn among_candidates(&self, c: &Candidates, me: V3, moved: f64, found: &mut Vec<(f64, usize)>) -> bool {
+        found.clear();
+        let range = self.distance * self.distance;
+        for &j in &c.ids[..c.len] {
+            let j = j as usize;
+            // A dropped vehicle is not among the flying.
+            let Some(&p) = self.points.get(self.slot[j]) else { continue };
+            // As the tree computes it: the same bits.
+            let d = sub(p, me);
+            let e = v3::dot(d, d);
+            if e < range {
+                found.push((e, j));
+            }
+        }
+        found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        found.truncate(MAX_NEIGHBOURS);
+        let farthest = if found.len() == MAX_NEIGHBOURS { found[MAX_NEIGHBOURS - 1].0.sqrt() } else { self.distance };
+        c.guard - moved - self.d_max > farthest + GUARD_SLACK
+    }
 }
 
 /// What a vehicle's avoidance step gives.
@@ -804,7 +840,16 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
         // avoidance's velocity, and the closest of its pairs.
         let fleet_ref = &fleet;
         let work_ref = &work;
-        let flying_ref = &flying;
+        let search = Neighbours {
+            tree: &tree,
+            points: &points,
+            slot: &slot,
+            active: &active,
+            distance: neighbour_distance,
+            reach,
+            renew,
+            d_max,
+        };
         fleet
             .par_iter()
             .zip(&mut near)
@@ -818,43 +863,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                     if !on {
                         return o;
                     }
-                    let me = work_ref[i].agent.position;
-                    let last = c.kept().map(|j| slot[j]);
-                    if renew {
-                        tree.nearest_warm(&points, slot[i], reach, CANDIDATES + 1, last, &mut s.seeds, &mut s.found);
-                        for x in &mut s.found {
-                            x.1 = active[x.1];
-                        }
-                        *c = Candidates::renewed(me, &s.found, reach);
-                        keep_nearest(&mut s.found, neighbour_distance);
-                    } else {
-                        let moved = work_ref[i].moved;
-                        let sure = nearest_candidates(
-                            c,
-                            me,
-                            moved,
-                            d_max,
-                            |j| work_ref[j].agent.position,
-                            flying_ref,
-                            neighbour_distance,
-                            &mut s.found,
-                        );
-                        if !sure {
-                            o.searched = true;
-                            tree.nearest_warm(
-                                &points,
-                                slot[i],
-                                neighbour_distance,
-                                MAX_NEIGHBOURS,
-                                last,
-                                &mut s.seeds,
-                                &mut s.found,
-                            );
-                            for x in &mut s.found {
-                                x.1 = active[x.1];
-                            }
-                        }
-                    }
+                    o.searched = search.find(i, c, work_ref[i].moved, &mut s.seeds, &mut s.found);
                     nb.len = s.found.len();
                     for (d, &(_, j)) in nb.ids.iter_mut().zip(s.found.iter()) {
                         *d = j;
@@ -1198,10 +1207,11 @@ pub(crate) mod tests {
 
     /// Points that drift, some in groups, some alone, some not at all, half
     /// of them from a grid (ties of distance), some dropping out on the
-    /// way: each step, the neighbours the candidates are sure of are the
-    /// tree's, bit for bit, and so are those of a renewal; most steps they
-    /// are sure; and often enough a vehicle's neighbours include one that
-    /// was not among its candidates, so the guarantee is what keeps it right.
+    /// way: each step, every vehicle's neighbours are the tree's, bit for
+    /// bit, whether the candidates were sure of them, the tree was searched
+    /// or the candidates renewed; most steps they are sure; and often
+    /// enough a vehicle's neighbours include one that was not among its
+    /// candidates, so the guarantee is what keeps it right.
     #[test]
     fn candidates_give_the_trees_neighbours_when_they_are_sure() {
         let n = 400;
@@ -1228,8 +1238,8 @@ pub(crate) mod tests {
         let (distance, reach) = (6.0, 6.0 * (1.0 + CANDIDATE_REACH));
         let mut flying = vec![true; n];
         let mut cands = vec![Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0, next: None }; n];
-        let (mut renew, mut renewals, mut sure_count, mut unsure, mut stale) = (true, 0, 0, 0, 0);
-        let (mut found, mut exact) = (vec![], vec![]);
+        let (mut renew, mut renewals, mut sure_count, mut unsure_count, mut stale) = (true, 0, 0, 0, 0);
+        let (mut found, mut exact, mut seeds) = (vec![], vec![], vec![]);
         for step in 0..60 {
             // Some drop out between two renewals (their candidates' lists
             // still hold them).
@@ -1240,36 +1250,43 @@ pub(crate) mod tests {
             }
             // The tree over the flying vehicles, as the simulation has it.
             let active: Vec<usize> = (0..n).filter(|&i| flying[i]).collect();
+            let mut slot = vec![usize::MAX; n];
+            for (a, &i) in active.iter().enumerate() {
+                slot[i] = a;
+            }
             let points: Vec<V3> = active.iter().map(|&i| p[i]).collect();
             let tree = orca::KdTree::new(&points);
             let moved: Vec<f64> = (0..n).map(|i| norm(sub(p[i], cands[i].origin))).collect();
             let d_max = active.iter().fold(0.0f64, |m, &i| m.max(moved[i]));
+            let search = Neighbours {
+                tree: &tree,
+                points: &points,
+                slot: &slot,
+                active: &active,
+                distance,
+                reach,
+                renew,
+                d_max,
+            };
             let mut searched = 0;
             for (a, &i) in active.iter().enumerate() {
                 tree.nearest(p[i], a, distance, MAX_NEIGHBOURS, &mut exact);
                 for x in &mut exact {
                     x.1 = active[x.1];
                 }
-                if renew {
-                    tree.nearest(p[i], a, reach, CANDIDATES + 1, &mut found);
-                    for x in &mut found {
-                        x.1 = active[x.1];
-                    }
-                    cands[i] = Candidates::renewed(p[i], &found, reach);
-                    keep_nearest(&mut found, distance);
-                    assert_eq!(found, exact, "renewal, vehicle {i}");
-                    continue;
-                }
-                let c = &cands[i];
-                if exact.iter().any(|&(_, j)| !c.kept().any(|k| k == j)) {
+                if !renew && exact.iter().any(|&(_, j)| !cands[i].kept().any(|k| k == j)) {
                     stale += 1;
                 }
-                if nearest_candidates(c, p[i], moved[i], d_max, |j| p[j], &flying, distance, &mut found) {
-                    assert_eq!(found, exact, "vehicle {i} at step {step}");
-                    sure_count += 1;
-                } else {
-                    unsure += 1;
+                let unsure = search.find(i, &mut cands[i], moved[i], &mut seeds, &mut found);
+                assert_eq!(found, exact, "vehicle {i} at step {step} (renewal: {renew})");
+                if renew {
+                    continue;
+                }
+                if unsure {
+                    unsure_count += 1;
                     searched += 1;
+                } else {
+                    sure_count += 1;
                 }
             }
             renewals += usize::from(renew);
@@ -1280,7 +1297,7 @@ pub(crate) mod tests {
                 *x = add(*x, *d);
             }
         }
-        assert!(sure_count > 4 * unsure && unsure > 0, "{sure_count} sure, {unsure} searched");
+        assert!(sure_count > 4 * unsure_count && unsure_count > 0, "{sure_count} sure, {unsure_count} searched");
         assert!(stale > 0, "no vehicle ever had a neighbour outside its candidates");
         assert!(renewals > 1, "renewed only at the start");
     }
