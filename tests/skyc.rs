@@ -160,12 +160,12 @@ fn a_show_that_fails_a_check_gets_no_skyc_unless_asked() {
     assert!(dir.path().join("out/show.skyc").exists());
 }
 
-#[test]
-fn skybrushs_own_light_programs_decode() {
-    let bytes = std::fs::read(root().join("../shared/fixtures/skybrush/test-show.skyc")).unwrap();
-    let es = entries(&bytes);
-    // Each starts as its first commands say: drone_01 sets dark red at
-    // once; the others hold gray 26 for 6 and 11 frames first.
+/// The light programs of a Skybrush show decode as its commands say:
+/// drone_01 sets dark red at once; the others hold gray 26 for 6 and 11
+/// frames first. Both the project's own fixture and Skybrush's example
+/// show (where it is beside the checkout) are made that way.
+fn light_programs_decode(bytes: &[u8]) {
+    let es = entries(bytes);
     for (d, red_from) in [("drone_01", 0.0), ("drone_02", 0.12), ("drone_03", 0.22)] {
         let l = json_of(&es, &format!("drones/{d}/lights.json"));
         let code = base64::engine::general_purpose::STANDARD.decode(l["data"].as_str().unwrap()).unwrap();
@@ -178,6 +178,32 @@ fn skybrushs_own_light_programs_decode() {
         // And its times never go back.
         assert!(played.keys.windows(2).all(|w| w[1].0 >= w[0].0));
     }
+}
+
+#[test]
+fn skybrush_light_programs_decode() {
+    light_programs_decode(&common::skybrush::skyc());
+    if let Some(p) = common::skybrush::skybrush_example() {
+        light_programs_decode(&std::fs::read(p).unwrap());
+    }
+}
+
+#[test]
+fn the_fixtures_light_program_plays_its_fades_and_loop() {
+    // Written byte by byte from the format's table: after 10 s of dark
+    // red, one second of white, then five pulses of red fading to black
+    // over half a second each.
+    let played = lights::decode(&common::skybrush::lights(0)).unwrap();
+    assert_eq!(played.at(5.0), [128, 0, 0]);
+    assert_eq!(played.at(10.5), [255, 255, 255]);
+    for k in 0..5 {
+        let start = 11.0 + f64::from(k);
+        assert_eq!(played.at(start + 0.1), [255, 0, 0], "pulse {k}");
+        let mid = played.at(start + 0.75);
+        assert!(mid[0] > 100 && mid[0] < 155 && mid[1] == 0, "pulse {k} half faded: {mid:?}");
+    }
+    assert_eq!(played.at(29.0), [0, 0, 0], "dark until the wait ends at 30 s");
+    assert_eq!(played.at(32.0 + 1e-6), [0, 255, 0]);
 }
 
 #[test]

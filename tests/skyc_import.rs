@@ -11,8 +11,15 @@ use common::{root, showc};
 use serde_json::Value;
 use showc::driver;
 
-fn fixture() -> std::path::PathBuf {
-    root().join("../shared/fixtures/skybrush/test-show.skyc")
+/// The Skybrush shows the import tests read: the project's own fixture
+/// (always) and Skybrush's example show where it is beside the checkout.
+fn fixtures() -> Vec<(std::path::PathBuf, Option<tempfile::NamedTempFile>)> {
+    let own = common::skybrush::skyc_file();
+    let mut all = vec![(own.path().to_path_buf(), Some(own))];
+    if let Some(p) = common::skybrush::skybrush_example() {
+        all.push((p, None));
+    }
+    all
 }
 
 fn verify(args: &[&str]) -> (Option<i32>, Value, String) {
@@ -29,8 +36,8 @@ fn verify(args: &[&str]) -> (Option<i32>, Value, String) {
 
 /// The fixture's trajectories read independently: per drone, (t, position)
 /// of each point on the show clock (takeoffTime added).
-fn fixture_points() -> Vec<Vec<(f64, [f64; 3])>> {
-    let bytes = std::fs::read(fixture()).unwrap();
+fn fixture_points(file: &std::path::Path) -> Vec<Vec<(f64, [f64; 3])>> {
+    let bytes = std::fs::read(file).unwrap();
     let mut z = zip::ZipArchive::new(std::io::Cursor::new(bytes)).unwrap();
     (1..=3)
         .map(|d| {
@@ -65,8 +72,13 @@ fn at(pts: &[(f64, [f64; 3])], t: f64) -> [f64; 3] {
 }
 
 #[test]
-fn skybrushs_fixture_fails_on_its_velocity_jumps() {
-    let f = fixture();
+fn skybrush_shows_fail_on_their_velocity_jumps() {
+    for (f, _keep) in fixtures() {
+        fails_on_its_velocity_jumps(&f);
+    }
+}
+
+fn fails_on_its_velocity_jumps(f: &std::path::Path) {
     let (code, r, err) = verify(&[f.to_str().unwrap()]);
     assert_eq!(code, Some(1), "{err}");
     let v = &r["verification"];
@@ -74,7 +86,7 @@ fn skybrushs_fixture_fails_on_its_velocity_jumps() {
     // Every violation is an unbounded acceleration at a join, with its
     // drone and time; each is a point where the file's straight segments
     // change velocity.
-    let pts = fixture_points();
+    let pts = fixture_points(f);
     let viol = v["violations"].as_array().unwrap();
     assert!(!viol.is_empty());
     for x in viol {
@@ -128,7 +140,12 @@ fn skybrushs_fixture_fails_on_its_velocity_jumps() {
 
 #[test]
 fn flags_replace_the_files_limits() {
-    let f = fixture();
+    for (f, _keep) in fixtures() {
+        flags_replace_limits(&f);
+    }
+}
+
+fn flags_replace_limits(f: &std::path::Path) {
     let (_, r, _) =
         verify(&[f.to_str().unwrap(), "--min-distance", "6m", "--max-climb", "1m/s", "--vehicle", "heavy_show_drone"]);
     assert_eq!(r["limits"]["min_distance_m"], 6.0);
@@ -137,7 +154,7 @@ fn flags_replace_the_files_limits() {
     let checks: Vec<&str> =
         r["verification"]["violations"].as_array().unwrap().iter().map(|x| x["check"].as_str().unwrap()).collect();
     assert!(checks.contains(&"separation"), "{checks:?}");
-    // The fixture climbs at 1.44 m/s.
+    // Both fixtures climb at 1.44 m/s.
     assert!(checks.contains(&"climb"), "{checks:?}");
     assert_eq!(r["limits"]["max_climb_mps"], 1.0);
 }
@@ -227,13 +244,14 @@ fn bad_files_are_input_errors() {
     let (got, _, err) = verify(&[f.path().to_str().unwrap()]);
     assert_eq!(got, Some(2));
     assert!(err.contains("showc::skyc::unreadable"), "{err}");
-    let whole = std::fs::read(fixture()).unwrap();
+    let whole = common::skybrush::skyc();
     let mut f = tempfile::Builder::new().suffix(".skyc").tempfile().unwrap();
     f.write_all(&whole[..whole.len() / 2]).unwrap();
     let (got, _, err) = verify(&[f.path().to_str().unwrap()]);
     assert_eq!(got, Some(2), "{err}");
     // A vehicle model that does not exist.
-    let (got, _, err) = verify(&[fixture().to_str().unwrap(), "--vehicle", "jumbo_jet"]);
+    let own = common::skybrush::skyc_file();
+    let (got, _, err) = verify(&[own.path().to_str().unwrap(), "--vehicle", "jumbo_jet"]);
     assert_eq!(got, Some(2));
     assert!(err.contains("showc::usage::vehicle"), "{err}");
 }

@@ -164,3 +164,38 @@ fn the_extraction_finds_codes() {
     assert!(defined.iter().any(|(c, _)| c == "showc::units::mismatch"), "{defined:?}");
     assert!(defined.len() > 30, "only {} codes found", defined.len());
 }
+
+/// The suite passes on a bare clone: a test reads a file outside the
+/// repository (beside its checkout, as CI has them) only through
+/// `common::skybrush::external`, which skips that extra case with a message
+/// when the file is absent, never with a failed read.
+#[test]
+fn files_outside_the_repository_are_read_only_where_present() {
+    let dir = root().join("tests");
+    let mut offenders = Vec::new();
+    let mut files = Vec::new();
+    let mut stack = vec![dir];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                files.push(p);
+            }
+        }
+    }
+    for p in files {
+        let text = std::fs::read_to_string(&p).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            let code = line.split("//").next().unwrap_or_default();
+            // A path joined onto the root that climbs out of it (the
+            // needles are built so that this line does not match itself).
+            let climbs = [concat!("join(", "\"../"), concat!("join(", "\"..\")")];
+            if climbs.iter().any(|c| code.contains(c)) && !p.ends_with("common/skybrush.rs") {
+                offenders.push(format!("{}:{}: {}", p.display(), n + 1, line.trim()));
+            }
+        }
+    }
+    assert!(offenders.is_empty(), "read a file outside the repository directly:\n{}", offenders.join("\n"));
+}

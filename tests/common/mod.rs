@@ -14,3 +14,5 @@ pub fn root() -> PathBuf {
 pub fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
 }
+
+pub mod skybrush;
