@@ -97,7 +97,7 @@ type Problem = (String, Vec<[f64; 3]>, Vec<[f64; 3]>);
 /// The large hand-overs of a show.
 fn show_problems(file: &str) -> Vec<Problem> {
     let mut c = showc::driver::compile_file(std::path::Path::new(file));
-    let passes = showc::driver::run_passes(&mut c, "viewpoint");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Viewpoint);
     let (Some(ir), Some(goals)) = (c.ir.as_ref(), passes.goals.as_ref()) else {
         eprintln!("{file}: no goals");
         std::process::exit(2)

@@ -101,7 +101,7 @@ fn run(file: &str, dump: Option<&std::path::Path>) -> Result<(), String> {
     }
     // 1. As built.
     let t = Instant::now();
-    let passes = showc::driver::run_passes(&mut c, "spline");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Spline);
     let built_total = t.elapsed().as_secs_f64();
     let timing = |k: &str| c.timings.iter().find(|(n, _)| *n == k).map_or(f64::NAN, |(_, s)| *s);
     let built = json!({

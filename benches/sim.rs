@@ -24,7 +24,7 @@ use showc::ir::{Disturbances, Turbulence};
 fn sweep() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/paper/fig5_sphere_square.show");
     let mut c = driver::compile_file(&path);
-    let passes = driver::run_passes(&mut c, "verify");
+    let passes = driver::run_passes(&mut c, showc::stage::Stage::Verify);
     let (Some(show), Some(plan), Some(splines)) = (c.ir.as_ref(), passes.plan.as_ref(), passes.splines.as_ref()) else {
         eprintln!("the show did not compile");
         std::process::exit(1);
@@ -81,7 +81,7 @@ fn main() {
     };
     let t = Instant::now();
     let mut c = driver::compile_file(&path);
-    let passes = driver::run_passes(&mut c, "spline");
+    let passes = driver::run_passes(&mut c, showc::stage::Stage::Spline);
     let (Some(show), Some(plan), Some(splines)) = (c.ir.as_ref(), passes.plan.as_ref(), passes.splines.as_ref()) else {
         eprintln!("the show did not compile");
         std::process::exit(1);

@@ -69,7 +69,7 @@ fn limits() -> Limits {
 fn show(path: &str, runs: usize) {
     let started = Instant::now();
     let mut c = showc::driver::compile_file(std::path::Path::new(path));
-    let passes = showc::driver::run_passes(&mut c, "spline");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Spline);
     let (Some(ir), Some(plan), Some(splines)) = (c.ir.as_ref(), passes.plan.as_ref(), passes.splines.as_ref()) else {
         println!("{path}: did not compile through its trajectories");
         return;

@@ -34,7 +34,7 @@ fn falls_through(t: &[f64], v: &[f64], level: f64, until: f64) -> Option<f64> {
 fn main() -> Result<(), String> {
     let dir = std::env::args().nth(1).map_or_else(|| PathBuf::from("book/src/figures"), PathBuf::from);
     let mut c = showc::driver::compile_file(Path::new(SHOW));
-    let passes = showc::driver::run_passes(&mut c, "verify");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Verify);
     let show = c.ir.as_ref().ok_or_else(|| format!("{SHOW} does not compile"))?;
     if c.diags.has_errors() {
         return Err(format!("{SHOW} has errors"));

@@ -15,7 +15,7 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     };
     let mut c = showc::driver::compile_file(Path::new(show));
-    let passes = showc::driver::run_passes(&mut c, "simulate");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Simulate);
     let start = std::time::Instant::now();
     let html = showc::html::report_html(&c, &passes);
     let took = start.elapsed().as_secs_f64();

@@ -12,6 +12,7 @@ use crate::diag::{self, Diagnostics, Format};
 use crate::driver::{self, Compiled, DriverError};
 use crate::output::{self, Outputs};
 use crate::report;
+use crate::stage::{Skip, Stage};
 
 /// Exit code: the show is flyable and passes every check.
 pub const EXIT_OK: u8 = 0;
@@ -270,16 +271,15 @@ pub const EMIT_ITEMS: &[(&str, &[&str])] = &[
 ];
 
 /// The stage an `--emit` item needs.
-fn stage_of(item: &str) -> &'static str {
+fn stage_of(item: &str) -> Stage {
     match item {
-        "ir" => "lower",
-        "goals" => "viewpoint",
-        "assignment" => "assign",
-        "splines" => "spline",
-        // The report has what has run (its `stages` say which); the
-        // simulation adds its section when the stage exists.
-        "report" => "simulate",
-        _ => "simulate",
+        "ir" => Stage::Lower,
+        "goals" => Stage::Viewpoint,
+        "assignment" => Stage::Assign,
+        "splines" => Stage::Spline,
+        // The tables, the .skyc file and the report are of a checked show:
+        // they need every stage.
+        _ => Stage::LAST,
     }
 }
 
@@ -464,11 +464,29 @@ fn peak_memory_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// Says which stages ran and which the requested outputs would need.
-fn stages_note(g: &Global, wanted: &[&str]) {
-    say(g, &format!("stages run: {}", driver::IMPLEMENTED.join(", ")));
-    if !wanted.is_empty() {
-        say(g, &format!("not written: {} (this version of showc does not write them yet)", wanted.join(", ")));
+/// Says which stages ran; when the command stopped early on request, that
+/// the show is not verified; and which stages did not run for another
+/// reason, with the reason.
+fn stages_note(g: &Global, c: &Compiled) {
+    let run: Vec<&str> = c.stages.run().iter().map(|s| s.name()).collect();
+    say(g, &format!("stages run: {}", run.join(", ")));
+    let skipped = c.stages.skipped_list();
+    let not_requested: Vec<&str> =
+        skipped.iter().filter(|(_, why)| *why == Skip::NotRequested).map(|(s, _)| s.name()).collect();
+    if !not_requested.is_empty() {
+        say(g, &format!("not verified: {} not requested", not_requested.join(", ")));
+    }
+    // The other reasons, each with the stages it stopped, in order.
+    let mut groups: Vec<(String, Vec<&str>)> = Vec::new();
+    for (s, why) in skipped.iter().filter(|(_, why)| *why != Skip::NotRequested && *why != Skip::Library) {
+        let reason = why.reason();
+        match groups.iter_mut().find(|g| g.0 == reason) {
+            Some(g) => g.1.push(s.name()),
+            None => groups.push((reason, vec![s.name()])),
+        }
+    }
+    for (reason, stages) in groups {
+        say(g, &format!("not run: {} ({reason})", stages.join(", ")));
     }
 }
 
@@ -504,11 +522,14 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         return EXIT_INPUT;
     }
     // As far as the last item needs (and no further).
-    let through =
-        emit.iter().map(|i| stage_of(i)).max_by_key(|s| driver::STAGES.iter().position(|x| x == s)).unwrap_or("lower");
-    let passes = run_with_progress(g, &mut c, through);
-    print_diags(g, &c);
-    timings(g, &c);
+    let through = emit.iter().map(|i| stage_of(i)).max().unwrap_or(Stage::Lower);
+    // The reporter runs through the passes and the writes, to the commit.
+    let mut reporter = Reporter::start(g);
+    let passes = driver::run_passes_observed(&mut c, through, reporter.progress());
+    reporter.suspend(|| {
+        print_diags(g, &c);
+        timings(g, &c);
+    });
     let Some(ir) = c.ir.as_ref() else {
         return EXIT_INPUT;
     };
@@ -516,9 +537,11 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         return EXIT_INPUT;
     }
     let emitting = std::time::Instant::now();
+    reporter.progress().stage("emit (files)", emit.len() as u64);
     let mut outputs = match Outputs::new(&dir) {
         Ok(o) => o,
         Err(e) => {
+            reporter.stop();
             print_plain(g, e);
             return EXIT_INPUT;
         }
@@ -527,15 +550,16 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     macro_rules! written {
         ($e:expr) => {
             if let Err(e) = $e {
+                reporter.stop();
                 print_plain(g, e);
                 return EXIT_INPUT;
             }
         };
     }
-    let mut not_written = Vec::new();
     // show.skyc withheld: the show fails a check and --allow-unsafe is not given.
     let mut withheld = false;
     for item in emit {
+        reporter.progress().tick();
         // Each item's file and its text (none: not computed, and the
         // diagnostics say why).
         let (name, text): (&str, Option<Result<String, String>>) = match item.as_str() {
@@ -562,7 +586,9 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
                         let count = sp.vehicles.len();
                         if count > crate::skyc::MAX_DRONES {
                             let parts = count.div_ceil(crate::skyc::MAX_DRONES);
-                            print_plain(g, crate::skyc::Split { count, parts, max: crate::skyc::MAX_DRONES });
+                            reporter.suspend(|| {
+                                print_plain(g, crate::skyc::Split { count, parts, max: crate::skyc::MAX_DRONES });
+                            });
                         }
                         // Each part written as soon as it is made; a write
                         // that fails stops the build as any other.
@@ -575,10 +601,12 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
                             })
                         });
                         if let Some(e) = failed {
+                            reporter.stop();
                             print_plain(g, e);
                             return EXIT_INPUT;
                         }
                         if let Err(reason) = made {
+                            reporter.stop();
                             print_plain(
                                 g,
                                 DriverError::Write {
@@ -594,14 +622,13 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
                 }
                 continue;
             }
-            other => {
-                not_written.push(other);
-                continue;
-            }
+            // Every item was checked against EMIT_ITEMS above.
+            _ => continue,
         };
         match text {
             Some(Ok(text)) => written!(outputs.add(name, text.as_bytes())),
             Some(Err(reason)) => {
+                reporter.stop();
                 print_plain(g, DriverError::Write { path: dir.join(name).to_string_lossy().into_owned(), reason });
                 return EXIT_INPUT;
             }
@@ -619,16 +646,19 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         #[allow(clippy::cast_precision_loss)]
         outputs.timing("peak_memory_bytes", bytes as f64);
     }
+    let names: Vec<String> = outputs.names().map(str::to_string).collect();
+    reporter.progress().phase("emit: moving the folder into place");
+    let committed = outputs.commit();
+    reporter.stop();
     if g.verbose {
         say(g, &format!("  {:<10} {:>9.3} ms", "emit", emit_seconds * 1000.0));
         say_peak(g);
     }
-    let names: Vec<String> = outputs.names().map(str::to_string).collect();
-    if let Err(e) = outputs.commit() {
+    if let Err(e) = committed {
         print_plain(g, e);
         return EXIT_INPUT;
     }
-    stages_note(g, &not_written);
+    stages_note(g, &c);
     if withheld {
         say(g, "show.skyc not written: the show fails a check (write it anyway with --allow-unsafe)");
     }
@@ -639,17 +669,100 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     exit_code(&c)
 }
 
-/// Runs the passes with a progress bar on stderr: the stage, and for the
-/// stages that count (frames, vehicles, control steps) how far it is —
-/// only on a terminal, in the human format and without `--quiet` (so CI
-/// logs and JSON output stay clean).
-fn run_with_progress(g: &Global, c: &mut Compiled, through: &str) -> driver::Passes {
-    let show = !g.quiet && g.format == OutFormat::Human && std::io::stderr().is_terminal();
-    if !show {
-        return driver::run_passes(c, through);
+/// Says how far a run is, on stderr, from a thread of its own, until it is
+/// dropped: on a terminal (human format, no `--quiet`) a progress bar
+/// redrawn every 100 ms — the stage, and for the stages that count (frames,
+/// vehicles, control steps, files) how far it is; off a terminal (a CI
+/// log) a [`crate::progress::Heartbeat`] line every 30 s
+/// (`SHOWC_HEARTBEAT_SECONDS` sets another period), so that no run is
+/// silent for long. Nothing with `--quiet` or `--format json`.
+struct Reporter {
+    progress: std::sync::Arc<crate::progress::Progress>,
+    done: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    /// How it reports: `None` prints nothing.
+    mode: Option<Mode>,
+    /// When the run started, and the heartbeat's state: kept across a
+    /// [`Reporter::suspend`], so that a pause does not restart the period.
+    start: Instant,
+    beat: std::sync::Arc<std::sync::Mutex<crate::progress::Heartbeat>>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Bar,
+    Heartbeat,
+}
+
+impl Reporter {
+    fn start(g: &Global) -> Reporter {
+        let mode = if g.quiet || g.format != OutFormat::Human {
+            None
+        } else if std::io::stderr().is_terminal() {
+            Some(Mode::Bar)
+        } else {
+            Some(Mode::Heartbeat)
+        };
+        let every = std::env::var("SHOWC_HEARTBEAT_SECONDS")
+            .ok()
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .filter(|s| s.is_finite() && *s > 0.0 && *s < 1e6)
+            .map_or(crate::progress::HEARTBEAT, std::time::Duration::from_secs_f64);
+        let mut r = Reporter {
+            progress: std::sync::Arc::new(crate::progress::Progress::default()),
+            done: std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+            thread: None,
+            mode,
+            start: Instant::now(),
+            beat: std::sync::Arc::new(std::sync::Mutex::new(crate::progress::Heartbeat::new(every))),
+        };
+        r.resume();
+        r
     }
-    let progress = crate::progress::Progress::default();
-    let done = std::sync::atomic::AtomicBool::new(false);
+
+    fn resume(&mut self) {
+        self.done.store(false, std::sync::atomic::Ordering::Relaxed);
+        let (progress, done, beat, start) = (self.progress.clone(), self.done.clone(), self.beat.clone(), self.start);
+        self.thread = match self.mode {
+            None => None,
+            Some(Mode::Bar) => {
+                std::thread::Builder::new().name("progress".into()).spawn(move || bar(&progress, &done)).ok()
+            }
+            Some(Mode::Heartbeat) => std::thread::Builder::new()
+                .name("heartbeat".into())
+                .spawn(move || heartbeat(&progress, &done, &beat, start))
+                .ok(),
+        };
+    }
+
+    fn stop(&mut self) {
+        self.done.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+
+    /// Runs `f` (which prints) with the bar cleared, then goes on.
+    fn suspend<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        self.stop();
+        let out = f();
+        self.resume();
+        out
+    }
+
+    fn progress(&self) -> &crate::progress::Progress {
+        &self.progress
+    }
+}
+
+impl Drop for Reporter {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// The terminal's progress bar, until `done`.
+fn bar(progress: &crate::progress::Progress, done: &std::sync::atomic::AtomicBool) {
     let bar = indicatif::ProgressBar::new_spinner();
     let counted =
         indicatif::ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} {elapsed} (eta {eta})")
@@ -659,36 +772,44 @@ fn run_with_progress(g: &Global, c: &mut Compiled, through: &str) -> driver::Pas
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner());
     bar.set_style(uncounted.clone());
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
-    let passes = std::thread::scope(|s| {
-        s.spawn(|| {
-            let mut was_counted = false;
-            let mut last = (String::new(), 0);
-            while !done.load(std::sync::atomic::Ordering::Relaxed) {
-                let (stage, n, total) = progress.snapshot();
-                let counts = total > 0;
-                // A new count (a stage, or a run of one): its own clock.
-                if (stage.as_str(), total) != (last.0.as_str(), last.1) {
-                    bar.reset();
-                    last = (stage.clone(), total);
-                }
-                if counts != was_counted {
-                    bar.set_style(if counts { counted.clone() } else { uncounted.clone() });
-                    was_counted = counts;
-                }
-                if counts {
-                    bar.set_length(total);
-                    bar.set_position(n.min(total));
-                }
-                bar.set_message(stage);
-                std::thread::sleep(std::time::Duration::from_millis(100));
-            }
-        });
-        let passes = driver::run_passes_observed(c, through, &progress);
-        done.store(true, std::sync::atomic::Ordering::Relaxed);
-        passes
-    });
+    let mut was_counted = false;
+    let mut last = (String::new(), 0);
+    while !done.load(std::sync::atomic::Ordering::Relaxed) {
+        let (stage, n, total) = progress.snapshot();
+        let counts = total > 0;
+        // A new count (a stage, or a run of one): its own clock.
+        if (stage.as_str(), total) != (last.0.as_str(), last.1) {
+            bar.reset();
+            last = (stage.clone(), total);
+        }
+        if counts != was_counted {
+            bar.set_style(if counts { counted.clone() } else { uncounted.clone() });
+            was_counted = counts;
+        }
+        if counts {
+            bar.set_length(total);
+            bar.set_position(n.min(total));
+        }
+        bar.set_message(stage);
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
     bar.finish_and_clear();
-    passes
+}
+
+/// The heartbeat lines off a terminal, until `done`.
+fn heartbeat(
+    progress: &crate::progress::Progress,
+    done: &std::sync::atomic::AtomicBool,
+    beat: &std::sync::Mutex<crate::progress::Heartbeat>,
+    start: Instant,
+) {
+    while !done.load(std::sync::atomic::Ordering::Relaxed) {
+        let line = beat.lock().ok().and_then(|mut b| b.poll(start.elapsed(), progress));
+        if let Some(line) = line {
+            let _ = writeln!(std::io::stderr(), "{line}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
 }
 
 /// 2 when the input is not understood, 1 when the show cannot be flown.
@@ -808,7 +929,9 @@ fn check(
         print_plain(g, e);
         return EXIT_INPUT;
     }
-    let passes = run_with_progress(g, &mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
+    let reporter = Reporter::start(g);
+    let passes = driver::run_passes_observed(&mut c, Stage::LAST, reporter.progress());
+    drop(reporter);
     print_diags(g, &c);
     timings(g, &c);
     let code = exit_code(&c);
@@ -840,7 +963,9 @@ fn check(
             return EXIT_INPUT;
         }
     }
-    if code == EXIT_OK {
+    if code != EXIT_OK && c.ir.is_some() {
+        stages_note(g, &c);
+    } else if code == EXIT_OK {
         if c.library {
             say(g, &format!("{}: library checked", file.display()));
         } else if let Some(ir) = &c.ir {
@@ -855,7 +980,7 @@ fn check(
                     ir.timeline.frames.len()
                 ),
             );
-            stages_note(g, &[]);
+            stages_note(g, &c);
         }
     }
     code

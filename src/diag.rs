@@ -107,7 +107,7 @@ impl Diagnostics {
 /// Code prefixes of the flight checks: a show with such an error is
 /// understood, but not flyable.
 pub const FLIGHT_CODES: &[&str] =
-    &["showc::goals::", "showc::assign::", "showc::spline::", "showc::verify::", "showc::sim::"];
+    &["showc::goals::", "showc::assign::", "showc::spline::", "showc::verify::", "showc::sim::", "showc::stage::"];
 
 fn is_flight(d: &(dyn Diagnostic + Send + Sync)) -> bool {
     d.code().is_some_and(|c| {

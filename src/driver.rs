@@ -17,6 +17,7 @@ use crate::diag::Diagnostics;
 use crate::ir;
 use crate::lower::{self, program};
 use crate::source::SourceMap;
+use crate::stage::{Record, Skip, Stage, StageOutput};
 use crate::syntax::{self, ParseError};
 
 /// Errors of the driver itself (files and folders, not the show's text).
@@ -90,11 +91,35 @@ pub enum DriverError {
     },
 }
 
-/// The pipeline's stages, in order.
-pub const STAGES: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
-
-/// The stages this version of the compiler has.
-pub const IMPLEMENTED: &[&str] = &["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
+/// A stage that should have run and did not, or ran and did not pass,
+/// without any other diagnostic saying why: never a silent exit 0.
+#[derive(Debug, Error, Diagnostic)]
+pub enum StageError {
+    /// A stage the command runs did not run.
+    #[error("the {stage} stage did not run: {reason}; the show is not verified")]
+    #[diagnostic(
+        code(showc::stage::not_run),
+        help(
+            "this is a fault of the compiler, not of the show: please report it with the show; nothing this run wrote is a proof that the show flies"
+        )
+    )]
+    NotRun {
+        /// The stage.
+        stage: Stage,
+        /// Why it did not run.
+        reason: String,
+    },
+    /// A check ran, found the show failing, and reported nothing.
+    #[error("the {stage} stage did not pass, yet reported no finding; the show is not verified")]
+    #[diagnostic(
+        code(showc::stage::not_passed),
+        help("this is a fault of the compiler, not of the show: please report it with the show")
+    )]
+    NotPassed {
+        /// The stage.
+        stage: Stage,
+    },
+}
 
 /// The results of the compiler passes (after lowering).
 #[derive(Debug, Default)]
@@ -112,102 +137,184 @@ pub struct Passes {
     pub simulated: Option<crate::sim::Outcome>,
 }
 
-/// Where `stage` is in [`STAGES`] (past the end if unknown).
-fn stage_index(stage: &str) -> usize {
-    STAGES.iter().position(|s| *s == stage).unwrap_or(STAGES.len())
+/// The stage whose diagnostic codes start with `code`'s prefix, for the
+/// flight checks' codes (`showc::goals::…` → goals).
+fn flight_stage(code: &str) -> Option<Stage> {
+    let area = code.strip_prefix("showc::")?.split("::").next()?;
+    match area {
+        "goals" => Some(Stage::Goals),
+        "assign" => Some(Stage::Assign),
+        "spline" => Some(Stage::Spline),
+        "verify" => Some(Stage::Verify),
+        "sim" => Some(Stage::Simulate),
+        _ => None,
+    }
 }
 
-/// Runs the implemented passes on a lowered show, as far as `through` (a
-/// stage of [`STAGES`]); their diagnostics and timings go into `c`. Nothing
-/// runs when the front end reported errors.
-pub fn run_passes(c: &mut Compiled, through: &str) -> Passes {
+/// The first stage that reported a flight error, if any.
+fn failed_stage(c: &Compiled) -> Option<Stage> {
+    c.diags
+        .iter()
+        .filter(|d| matches!(d.severity(), None | Some(miette::Severity::Error)))
+        .filter_map(|d| d.code().and_then(|code| flight_stage(&code.to_string())))
+        .min()
+}
+
+/// Runs the passes on a lowered show, as far as `through`; their
+/// diagnostics, timings and whether each ran go into `c`. Nothing runs when
+/// the front end reported errors.
+pub fn run_passes(c: &mut Compiled, through: Stage) -> Passes {
     run_passes_observed(c, through, &crate::progress::Progress::default())
+}
+
+/// Takes a pass's output into `c`: its diagnostics and timings, and the
+/// stage as run.
+fn absorb<T>(c: &mut Compiled, stage: Stage, o: StageOutput<T>) -> Option<T> {
+    c.stages.ran(stage);
+    for (name, secs) in o.timings {
+        c.timings.push((name, secs));
+    }
+    for d in o.diagnostics {
+        c.diags.push_boxed(d);
+    }
+    o.value
+}
+
+/// Why the stage after one that gave `value` cannot run, if it cannot:
+/// the stage failed the show (its errors say so) or gave nothing without a
+/// word (then `showc::stage::not_run` says so).
+fn gate<T>(c: &mut Compiled, stage: Stage, value: Option<&T>) -> Option<Skip> {
+    if value.is_some() {
+        return None;
+    }
+    if failed_stage(c).is_some() {
+        return Some(Skip::Failed { stage: failed_stage(c).unwrap_or(stage) });
+    }
+    Some(Skip::NoResult { stage })
 }
 
 /// [`run_passes`], telling `progress` each stage as it starts and how far
 /// it is (for a progress bar).
-pub fn run_passes_observed(c: &mut Compiled, through: &str, progress: &crate::progress::Progress) -> Passes {
+pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::progress::Progress) -> Passes {
     let mut out = Passes::default();
-    let Some(ir) = c.ir.as_ref() else { return out };
-    if c.diags.has_errors() {
+    // The first reason a stage cannot run: every stage after it shares it.
+    let mut stop: Option<Skip> = if c.diags.has_errors() || c.ir.is_none() && !c.library {
+        Some(Skip::InputErrors)
+    } else if c.ir.is_none() {
+        Some(Skip::Library)
+    } else {
+        None
+    };
+    let Some(ir) = c.ir.take() else {
+        settle_skipped(c, through, stop.as_ref());
         return out;
-    }
-    let last = stage_index(through);
-    if last >= stage_index("goals") {
+    };
+    let wanted = |s: Stage| s <= through;
+    if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
-        let o = crate::goals::generate(ir, progress);
-        c.timings.push(("sample", o.sample_seconds));
-        c.timings.push(("goals", o.goals_seconds));
-        c.timings.push(("viewpoint", o.viewpoint_seconds));
-        for e in o.errors {
-            c.diags.push(e);
-        }
-        out.goals = o.goals;
+        let o: StageOutput<crate::goals::Goals> = crate::goals::generate(&ir, progress).into();
+        out.goals = absorb(c, Stage::Goals, o);
+        c.stages.ran(Stage::Viewpoint);
+        stop = gate(c, Stage::Goals, out.goals.as_ref());
     }
-    if last >= stage_index("assign") {
-        if let Some(goals) = out.goals.as_ref() {
-            progress.stage("assign", 0);
-            let o = crate::assign::plan(ir, goals);
-            c.timings.push(("assign", o.seconds));
-            // Goals that already break the separation (an error of the
-            // goals pass) make every hand-over near them close: say it once.
-            let quiet = c.diags.has_flight_errors();
-            for w in o.warnings {
-                if !(quiet && matches!(w, crate::assign::AssignError::Close { .. })) {
-                    c.diags.push(w);
-                }
-            }
-            out.plan = o.plan;
+    if let (None, true, Some(goals)) = (&stop, wanted(Stage::Assign), out.goals.as_ref()) {
+        progress.stage("assign", 0);
+        let mut o: StageOutput<crate::assign::Plan> = crate::assign::plan(&ir, goals).into();
+        // Goals that already break the separation (an error of the
+        // goals pass) make every hand-over near them close: say it once.
+        if c.diags.has_flight_errors() {
+            o.diagnostics.retain(|d| d.code().is_none_or(|code| code.to_string() != "showc::assign::close_handover"));
+        }
+        out.plan = absorb(c, Stage::Assign, o);
+        stop = gate(c, Stage::Assign, out.plan.as_ref());
+    }
+    if let (None, true, Some(plan)) = (&stop, wanted(Stage::Spline), out.plan.as_ref()) {
+        progress.stage("spline (vehicles)", plan.tracks.len() as u64);
+        let o: StageOutput<crate::spline::Splines> = crate::spline::solve(&ir, plan, progress).into();
+        out.splines = absorb(c, Stage::Spline, o);
+        stop = gate(c, Stage::Spline, out.splines.as_ref());
+    }
+    // Verification proves what the trajectories do; a spline that failed
+    // its limits is already reported, and its moves are not verified again.
+    // Goals that break the separation (an error of the goals pass) are
+    // reported where they are made, not again at every instant.
+    if stop.is_none() && wanted(Stage::Verify) {
+        if let Some(failed) = failed_stage(c) {
+            stop = Some(Skip::Failed { stage: failed });
+        } else if out
+            .splines
+            .as_ref()
+            .is_some_and(|sp| sp.vehicles.iter().any(|v| v.status == crate::spline::Status::Failed))
+        {
+            stop = Some(Skip::Failed { stage: Stage::Spline });
         }
     }
-    if last >= stage_index("spline") {
-        if let Some(plan) = out.plan.as_ref() {
-            progress.stage("spline (vehicles)", plan.tracks.len() as u64);
-            let o = crate::spline::solve(ir, plan, progress);
-            c.timings.push(("spline", o.seconds));
-            for d in o.diagnostics {
-                c.diags.push(d);
-            }
-            out.splines = o.splines;
-        }
-    }
-    if last >= stage_index("verify")
-        && let (Some(plan), Some(splines)) = (out.plan.as_ref(), out.splines.as_ref())
+    if let (None, true, Some(plan), Some(splines)) =
+        (&stop, wanted(Stage::Verify), out.plan.as_ref(), out.splines.as_ref())
     {
-        // Verification proves what the trajectories do; a spline that
-        // failed its limits is already reported, and its moves are not
-        // verified again.
-        // Goals that break the separation (an error of the goals pass) are
-        // reported where they are made, not again at every instant.
-        let failed = splines.vehicles.iter().any(|v| v.status == crate::spline::Status::Failed);
-        if !failed && !c.diags.has_flight_errors() {
-            progress.stage("verify", 0);
-            let o = crate::verify::run(ir, plan, splines, progress);
-            c.timings.push(("verify", o.seconds));
-            for d in o.diagnostics {
-                c.diags.push(d);
-            }
-            if let Some(r) = o.repaired {
+        progress.stage("verify", 0);
+        let o: StageOutput<crate::stage::Verification> = crate::verify::run(&ir, plan, splines, progress).into();
+        let v = absorb(c, Stage::Verify, o);
+        stop = gate(c, Stage::Verify, v.as_ref());
+        if let Some(v) = v {
+            if let Some(r) = v.repaired {
                 out.splines = Some(r);
             }
-            out.verified = o.verified;
+            out.verified = Some(v.verified);
         }
     }
     // The simulation flies only trajectories the verification passed.
-    if last >= stage_index("simulate")
-        && !c.diags.has_flight_errors()
-        && out.verified.is_some()
-        && let (Some(plan), Some(splines)) = (out.plan.as_ref(), out.splines.as_ref())
+    if stop.is_none() && wanted(Stage::Simulate) {
+        if let Some(failed) = failed_stage(c) {
+            stop = Some(Skip::Failed { stage: failed });
+        }
+    }
+    if let (None, true, Some(plan), Some(splines)) =
+        (&stop, wanted(Stage::Simulate), out.plan.as_ref(), out.splines.as_ref())
     {
         progress.stage("simulate (control steps)", 0);
-        let o = crate::sim::run(ir, plan, splines, progress);
-        c.timings.push(("simulate", o.seconds));
-        for d in &o.diagnostics {
-            c.diags.push(d.clone());
-        }
-        out.simulated = Some(o);
+        let o: StageOutput<crate::sim::Outcome> = crate::sim::run(&ir, plan, splines, progress).into();
+        out.simulated = absorb(c, Stage::Simulate, o);
     }
+    c.ir = Some(ir);
+    settle_skipped(c, through, stop.as_ref());
+    settle_passed(c, &out);
     out
+}
+
+/// Records every stage not run, with why; a stage that gave no result
+/// without a word is `showc::stage::not_run`.
+fn settle_skipped(c: &mut Compiled, through: Stage, stop: Option<&Skip>) {
+    let mut said = false;
+    for s in Stage::passes() {
+        if c.stages.has_run(s) {
+            continue;
+        }
+        let why = if s > through { Skip::NotRequested } else { stop.cloned().unwrap_or(Skip::NoResult { stage: s }) };
+        if let Skip::NoResult { .. } = why {
+            if !said {
+                c.diags.push(StageError::NotRun { stage: s, reason: why.reason() });
+                said = true;
+            }
+        }
+        c.stages.skipped(s, why);
+    }
+}
+
+/// A check that ran and found the show failing has said so in an error;
+/// where it did not (a fault), `showc::stage::not_passed` says it.
+fn settle_passed(c: &mut Compiled, out: &Passes) {
+    if c.diags.has_errors() {
+        return;
+    }
+    if out.verified.as_ref().is_some_and(|v| !v.verification.passed()) {
+        c.diags.push(StageError::NotPassed { stage: Stage::Verify });
+    }
+    if let Some(o) = out.simulated.as_ref() {
+        if !crate::sim::passes(&o.nominal, &o.thresholds) || !crate::sim::passes(&o.disturbed, &o.thresholds) {
+            c.diags.push(StageError::NotPassed { stage: Stage::Simulate });
+        }
+    }
 }
 
 /// What running the front end gave.
@@ -222,6 +329,8 @@ pub struct Compiled {
     pub diags: Diagnostics,
     /// Seconds per stage, in order.
     pub timings: Vec<(&'static str, f64)>,
+    /// Which stages ran, and why the others did not.
+    pub stages: Record,
 }
 
 /// Reads and lowers the show at `path`.
@@ -233,7 +342,17 @@ pub fn compile_file(path: &Path) -> Compiled {
         Err(e) => {
             let mut diags = Diagnostics::default();
             diags.push(e);
-            return Compiled { sources: Arc::new(SourceMap::new()), ir: None, library: false, diags, timings: vec![] };
+            let mut stages = Record::default();
+            stages.skipped(Stage::Parse, Skip::InputErrors);
+            stages.skipped(Stage::Lower, Skip::InputErrors);
+            return Compiled {
+                sources: Arc::new(SourceMap::new()),
+                ir: None,
+                library: false,
+                diags,
+                timings: vec![],
+                stages,
+            };
         }
     };
     let dir = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
@@ -273,7 +392,10 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
             let span = map.file(id).span(bad, bad + 1);
             let mut diags = Diagnostics::default();
             diags.push(ParseError::Encoding { span });
-            return Compiled { sources: Arc::new(map), ir: None, library: false, diags, timings: vec![] };
+            let mut stages = Record::default();
+            stages.ran(Stage::Parse);
+            stages.skipped(Stage::Lower, Skip::InputErrors);
+            return Compiled { sources: Arc::new(map), ir: None, library: false, diags, timings: vec![], stages };
         }
     };
     let (prog, mut diags) = lower::load(name, text, dir);
@@ -281,7 +403,11 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
     let t = Instant::now();
     let has_show = prog.modules[prog.main].ast.items.iter().any(|i| matches!(i, syntax::ast::Item::Show(_)));
     let mut ir = None;
+    let mut stages = Record::default();
+    stages.ran(Stage::Parse);
+    stages.skipped(Stage::Lower, Skip::InputErrors);
     if !diags.has_errors() {
+        stages.ran(Stage::Lower);
         if has_show {
             let (out, d) = lower::lower(&prog);
             ir = out;
@@ -302,6 +428,7 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
         library: !has_show,
         diags,
         timings: vec![("parse", parse_time), ("lower", lower_time)],
+        stages,
     }
 }
 
@@ -325,7 +452,14 @@ pub fn require_show(c: &mut Compiled) {
 pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Box<Compiled>> {
     let name = path.to_string_lossy().into_owned();
     let fail = |diags: Diagnostics, sources: SourceMap| {
-        Box::new(Compiled { sources: Arc::new(sources), ir: None, library: false, diags, timings: vec![] })
+        Box::new(Compiled {
+            sources: Arc::new(sources),
+            ir: None,
+            library: false,
+            diags,
+            timings: vec![],
+            stages: Record::default(),
+        })
     };
     let bytes = match read_input(path) {
         Ok(b) => b,
@@ -356,4 +490,51 @@ pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Box<Compiled
         return Err(fail(d, map));
     }
     Ok((syntax::fmt::format(map.file(id), &ast), text))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Compiled, Passes, settle_passed, settle_skipped};
+    use crate::stage::{Skip, Stage};
+
+    fn lowered() -> Compiled {
+        let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"s\" {\n    fleet 2 × paper_quadrotor\n    at 0 s {\n        sphere(radius: 2 m) at (0 m, 0 m, 10 m)\n    }\n}\n";
+        let c = super::compile_bytes("s.show", text.as_bytes(), None);
+        assert!(c.ir.is_some() && !c.diags.has_errors(), "{:?}", c.diags);
+        c
+    }
+
+    #[test]
+    fn a_pass_that_gives_nothing_without_a_word_is_an_error_never_a_pass() {
+        // The goals ran and gave nothing, and nothing said why: every stage
+        // after it is skipped and the run fails with showc::stage::not_run.
+        let mut c = lowered();
+        c.stages.ran(Stage::Goals);
+        c.stages.ran(Stage::Viewpoint);
+        settle_skipped(&mut c, Stage::LAST, Some(&Skip::NoResult { stage: Stage::Goals }));
+        assert_eq!(c.diags.codes(), ["showc::stage::not_run"]);
+        assert!(c.diags.has_flight_errors());
+        assert_eq!(c.stages.skipped_list().len(), 4);
+        assert!(!c.stages.complete());
+    }
+
+    #[test]
+    fn stages_after_the_requested_one_are_not_requested_and_not_an_error() {
+        let mut c = lowered();
+        settle_skipped(&mut c, Stage::Lower, None);
+        assert!(c.diags.is_empty());
+        assert!(c.stages.skipped_list().iter().all(|(_, why)| *why == Skip::NotRequested));
+        assert_eq!(c.stages.run(), [Stage::Parse, Stage::Lower]);
+    }
+
+    #[test]
+    fn a_complete_run_that_passed_adds_nothing() {
+        let mut c = lowered();
+        let passes = super::run_passes(&mut c, Stage::LAST);
+        assert!(c.stages.complete(), "{:?}", c.stages);
+        assert!(!c.diags.has_errors(), "{:?}", c.diags);
+        settle_passed(&mut c, &passes);
+        assert!(!c.diags.has_errors());
+        let _ = Passes::default();
+    }
 }

@@ -25,6 +25,7 @@ pub mod sim;
 pub mod skyc;
 pub mod source;
 pub mod spline;
+pub mod stage;
 pub mod stdlib;
 pub mod syntax;
 pub mod tables;

@@ -2,9 +2,14 @@
 //! many of its units (frames, vehicles, control steps) are done. Stages
 //! tick it from any thread; the command line polls it. Nothing an output
 //! holds depends on it.
+//!
+//! Off a terminal (a CI log), the command line prints a [`Heartbeat`] line
+//! instead of a bar; when it is due is decided from the clock it is given,
+//! so that the tests can drive it with a clock of their own.
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
 
 /// The running stage and its count of units done, shared across threads.
 #[derive(Debug, Default)]
@@ -12,6 +17,7 @@ pub struct Progress {
     stage: Mutex<String>,
     done: AtomicU64,
     total: AtomicU64,
+    cancelled: AtomicBool,
 }
 
 impl Progress {
@@ -40,6 +46,18 @@ impl Progress {
         self.done.fetch_add(1, Ordering::Relaxed);
     }
 
+    /// Asks the running stage to stop (an interrupt, a newer edit): passes
+    /// that look at [`Progress::is_cancelled`] stop at their next unit.
+    pub fn cancel(&self) {
+        self.cancelled.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether [`Progress::cancel`] was called.
+    #[must_use]
+    pub fn is_cancelled(&self) -> bool {
+        self.cancelled.load(Ordering::Relaxed)
+    }
+
     /// The stage's name, units done and its total (0: no count).
     #[must_use]
     pub fn snapshot(&self) -> (String, u64, u64) {
@@ -48,9 +66,105 @@ impl Progress {
     }
 }
 
+/// The heartbeat's period off a terminal, unless `SHOWC_HEARTBEAT_SECONDS`
+/// says otherwise.
+pub const HEARTBEAT: Duration = Duration::from_secs(30);
+
+/// When to print a line off a terminal: the first after one period, then
+/// one every period, from the times it is polled at (time since the run
+/// started, from whatever clock the caller keeps).
+#[derive(Debug, Clone)]
+pub struct Heartbeat {
+    every: Duration,
+    next: Duration,
+}
+
+impl Heartbeat {
+    /// Lines every `every` (at least 10 ms).
+    #[must_use]
+    pub fn new(every: Duration) -> Heartbeat {
+        let every = every.max(Duration::from_millis(10));
+        Heartbeat { every, next: every }
+    }
+
+    /// The line to print at `now`, if one is due: the time so far, the
+    /// stage and how far it is.
+    pub fn poll(&mut self, now: Duration, progress: &Progress) -> Option<String> {
+        if now < self.next {
+            return None;
+        }
+        // A late poll (a starved thread) does not make a burst of lines.
+        while self.next <= now {
+            self.next += self.every;
+        }
+        let (stage, done, total) = progress.snapshot();
+        Some(line(now, &stage, done, total))
+    }
+}
+
+/// `showc: 1 min 30 s, spline (vehicles) 412/1000`.
+#[must_use]
+pub fn line(elapsed: Duration, stage: &str, done: u64, total: u64) -> String {
+    let secs = elapsed.as_secs();
+    let time = if secs >= 60 { format!("{} min {} s", secs / 60, secs % 60) } else { format!("{secs} s") };
+    let stage = if stage.is_empty() { "starting" } else { stage };
+    if total > 0 {
+        format!("showc: {time}, {stage} {}/{total}", done.min(total))
+    } else {
+        format!("showc: {time}, {stage}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::Progress;
+    use super::{Heartbeat, Progress};
+    use std::time::Duration;
+
+    #[test]
+    fn the_heartbeat_is_never_silent_longer_than_its_period() {
+        // Ten minutes of a run on a clock of the test's own, polled every
+        // 100 ms as the command line does: a line at least every 30 s, and
+        // each names the stage running then.
+        let p = Progress::default();
+        let mut beat = Heartbeat::new(Duration::from_secs(30));
+        let mut printed = vec![];
+        for tick in 0..6000u64 {
+            let now = Duration::from_millis(tick * 100);
+            match tick {
+                0 => p.stage("goals and viewpoint (frames)", 40),
+                1200 => p.stage("spline (vehicles)", 1000),
+                3000 => p.phase("verify: repair round 3 (12 pairs too close)"),
+                5000 => p.stage("emit (files)", 3),
+                _ => {}
+            }
+            if tick % 7 == 0 {
+                p.tick();
+            }
+            if let Some(l) = beat.poll(now, &p) {
+                printed.push((now, l));
+            }
+        }
+        assert_eq!(printed.len(), 19, "{printed:?}");
+        let mut last = Duration::ZERO;
+        for (t, _) in &printed {
+            assert!(*t - last <= Duration::from_secs(30));
+            last = *t;
+        }
+        assert_eq!(printed[0].1, "showc: 30 s, goals and viewpoint (frames) 40/40");
+        assert!(printed[4].1.starts_with("showc: 2 min 30 s, spline (vehicles) "), "{}", printed[4].1);
+        assert!(printed[10].1.starts_with("showc: 5 min 30 s, verify: repair round 3 (12 pairs too close) "));
+        assert!(printed[17].1.starts_with("showc: 9 min 0 s, emit (files)"), "{}", printed[17].1);
+    }
+
+    #[test]
+    fn a_late_poll_gives_one_line_not_a_burst() {
+        let p = Progress::default();
+        let mut beat = Heartbeat::new(Duration::from_secs(30));
+        assert!(beat.poll(Duration::from_secs(29), &p).is_none());
+        assert!(beat.poll(Duration::from_secs(200), &p).is_some());
+        assert!(beat.poll(Duration::from_secs(201), &p).is_none());
+        assert!(beat.poll(Duration::from_secs(210), &p).is_some());
+    }
 
     #[test]
     fn counts_ticks_from_threads_and_resets_per_stage() {

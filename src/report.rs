@@ -6,12 +6,14 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use miette::Severity;
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::diag::primary_span;
 use crate::driver::{self, Compiled};
 use crate::ir;
 use crate::lower::sha256_hex;
+use crate::stage::{Skip, Stage};
 
 /// The version of `report.json`'s layout.
 pub const REPORT_SCHEMA_VERSION: u32 = 1;
@@ -38,25 +40,140 @@ fn diag_list(c: &Compiled) -> Vec<Value> {
         .collect()
 }
 
+/// `report.json`, typed: what every reader of the report (report.html,
+/// the tests, tools outside showc) relies on. Fields are in the order of
+/// their keys, so the file's bytes are those of a sorted map. The pass
+/// sections that are still built as JSON trees are [`Value`]s (`null`
+/// when their stage did not run).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Report {
+    /// The assignment section (`null`: the assign stage did not run).
+    pub assignment: Value,
+    /// The compiler that wrote it.
+    pub compiler: Compiler,
+    /// Every diagnostic, as `--format json` prints it.
+    pub diagnostics: Vec<Value>,
+    /// SHA-256 of the main file.
+    pub input_sha256: Option<String>,
+    /// The layout's version ([`REPORT_SCHEMA_VERSION`]).
+    pub schema_version: u32,
+    /// The show's summary (none when it was not understood).
+    pub show: Option<Summary>,
+    /// The flight time of show time 0.
+    pub show_start_s: Option<f64>,
+    /// The simulation section.
+    pub simulation: Value,
+    /// Which stages ran, and why the others did not.
+    pub stages: Stages,
+    /// The trajectories section.
+    pub trajectories: Value,
+    /// Whether the input was understood (a show lowered, or a library
+    /// without errors).
+    pub understood: bool,
+    /// The verification section.
+    pub verification: Value,
+}
+
+/// The compiler's name and version.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Compiler {
+    /// Always `showc`.
+    pub name: String,
+    /// Its version.
+    pub version: String,
+}
+
+/// The show at a glance.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Summary {
+    /// Named keyframes.
+    pub cues: Vec<Cue>,
+    /// Seconds between goal frames.
+    pub frame_period_s: f64,
+    /// Goal frames.
+    pub frames: usize,
+    /// Keyframes.
+    pub keyframes: usize,
+    /// From the first keyframe to the end of the last.
+    pub show_duration_s: f64,
+    /// The show's title.
+    pub title: String,
+    /// The vehicle type's name.
+    pub vehicle_type: String,
+    /// The fleet's size.
+    pub vehicles: usize,
+}
+
+/// A named keyframe.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Cue {
+    /// Its name.
+    pub name: String,
+    /// Its show time.
+    pub show_time_s: f64,
+}
+
+/// `stages`: what ran, and what did not with why.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Stages {
+    /// Whether every stage ran: `false` for a build that stopped early on
+    /// request and for any run that stopped on an error.
+    pub complete: bool,
+    /// The stages that ran, in order.
+    pub run: Vec<Stage>,
+    /// The stages that did not run, in order.
+    pub skipped: Vec<Skipped>,
+}
+
+/// A stage that did not run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Skipped {
+    /// Why, for people (`not requested`, `spline found the show not
+    /// flyable`, …).
+    pub reason: String,
+    /// The stage.
+    pub stage: Stage,
+    /// Why, for tools: `kind` (`not_requested`, `input_errors`, `library`,
+    /// `failed`, `no_result`) and the stage responsible where there is one.
+    pub why: Skip,
+}
+
+impl Stages {
+    /// The record of a run, as the report gives it.
+    #[must_use]
+    pub fn of(r: &crate::stage::Record) -> Stages {
+        Stages {
+            complete: r.complete(),
+            run: r.run(),
+            skipped: r
+                .skipped_list()
+                .into_iter()
+                .map(|(stage, why)| Skipped { reason: why.reason(), stage, why })
+                .collect(),
+        }
+    }
+}
+
 /// `report.json` for what has run: the show's summary, the stages run and
 /// the diagnostics. Later stages add their sections (`verification`,
 /// `simulation`); keys are never renamed.
 #[must_use]
 pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
-    let summary = c.ir.as_ref().map(|ir| {
-        json!({
-            "title": ir.title,
-            "vehicles": ir.fleet.count,
-            "vehicle_type": ir.fleet.vehicle.name,
-            "keyframes": ir.timeline.keyframes.len(),
-            "frames": ir.timeline.frames.len(),
-            "frame_period_s": ir.timeline.frame_period,
-            "show_duration_s": ir.timeline.end() - ir.timeline.keyframes.first().map_or(0.0, |k| k.time),
-            "cues": ir.timeline.keyframes.iter().filter_map(|k| k.name.as_ref().map(|n| json!({"name": n, "show_time_s": k.time}))).collect::<Vec<_>>(),
-        })
+    let summary = c.ir.as_ref().map(|ir| Summary {
+        title: ir.title.clone(),
+        vehicles: ir.fleet.count,
+        vehicle_type: ir.fleet.vehicle.name.clone(),
+        keyframes: ir.timeline.keyframes.len(),
+        frames: ir.timeline.frames.len(),
+        frame_period_s: ir.timeline.frame_period,
+        show_duration_s: ir.timeline.end() - ir.timeline.keyframes.first().map_or(0.0, |k| k.time),
+        cues: ir
+            .timeline
+            .keyframes
+            .iter()
+            .filter_map(|k| k.name.as_ref().map(|n| Cue { name: n.clone(), show_time_s: k.time }))
+            .collect(),
     });
-    let run: Vec<&str> = driver::IMPLEMENTED.to_vec();
-    let missing: Vec<&str> = driver::STAGES.iter().copied().filter(|s| !run.contains(s)).collect();
     // The flight-time axis (contract): show time 0 is `show_start_s`.
     let assignment = passes.plan.as_ref().map(|p| {
         let fig = |h: &crate::assign::Handover| {
@@ -117,20 +234,20 @@ pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
         (Some(ir), Some(o)) => crate::sim::report(ir, o),
         _ => Value::Null,
     };
-    let v = json!({
-        "schema_version": REPORT_SCHEMA_VERSION,
-        "simulation": simulation,
-        "trajectories": trajectories,
-        "verification": verification,
-        "show_start_s": passes.plan.as_ref().map(crate::assign::Plan::show_start),
-        "assignment": assignment,
-        "compiler": { "name": "showc", "version": env!("CARGO_PKG_VERSION") },
-        "input_sha256": input_hash(c),
-        "understood": c.ir.is_some() || (c.library && !c.diags.has_errors()),
-        "show": summary,
-        "stages": { "run": run, "not_available": missing },
-        "diagnostics": diag_list(c),
-    });
+    let v = Report {
+        schema_version: REPORT_SCHEMA_VERSION,
+        simulation,
+        trajectories: trajectories.unwrap_or(Value::Null),
+        verification,
+        show_start_s: passes.plan.as_ref().map(crate::assign::Plan::show_start),
+        assignment: assignment.unwrap_or(Value::Null),
+        compiler: Compiler { name: "showc".into(), version: env!("CARGO_PKG_VERSION").into() },
+        input_sha256: input_hash(c),
+        understood: c.ir.is_some() || (c.library && !c.diags.has_errors()),
+        show: summary,
+        stages: Stages::of(&c.stages),
+        diagnostics: diag_list(c),
+    };
     let mut s = serde_json::to_string_pretty(&v).unwrap_or_default();
     s.push('\n');
     s

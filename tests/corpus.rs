@@ -67,7 +67,7 @@ fn check_codes(c: &driver::Compiled, want: &[String]) -> Result<(), Failed> {
 
 /// The last stage the compiler has: every file is checked as `showc check`
 /// would.
-const LAST_STAGE: &str = "simulate";
+const LAST_STAGE: showc::stage::Stage = showc::stage::Stage::LAST;
 
 /// A file compiled through every stage, except the record-scale shows
 /// (`shows/scale/`), which are only parsed and lowered: their passes are

@@ -36,7 +36,7 @@ fn goals_of(text: &str) -> (showc::ir::Show, goals::Goals) {
 
 fn show(text: &str) -> driver::Compiled {
     let mut c = driver::compile_bytes("test.show", text.as_bytes(), None);
-    let _ = driver::run_passes(&mut c, "viewpoint");
+    let _ = driver::run_passes(&mut c, showc::stage::Stage::Viewpoint);
     c
 }
 

@@ -14,7 +14,7 @@ fn root() -> PathBuf {
 /// A show compiled and run through the simulation.
 fn build(rel: &str) -> (Compiled, Passes) {
     let mut c = showc::driver::compile_file(&root().join(rel));
-    let passes = showc::driver::run_passes(&mut c, "simulate");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Simulate);
     (c, passes)
 }
 
@@ -145,7 +145,7 @@ fn text_from_the_show_is_escaped() {
     let mut c = showc::driver::compile_bytes("escape.show", text.as_bytes(), None);
     assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
     // Only as far as the plan: the page says what is missing.
-    let passes = showc::driver::run_passes(&mut c, "assign");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Assign);
     let h = showc::html::report_html(&c, &passes);
     assert!(!h.contains("<b>Tom"), "unescaped title");
     assert!(h.contains("&lt;b&gt;Tom &amp; &apos;Jerry&apos;&lt;/b&gt;"));

@@ -17,14 +17,14 @@ use showc::ir;
 
 fn planned(file: &str) -> (ir::Show, Goals, Plan) {
     let mut c = driver::compile_file(&root().join(file));
-    let p = driver::run_passes(&mut c, "assign");
+    let p = driver::run_passes(&mut c, showc::stage::Stage::Assign);
     assert!(!c.diags.has_errors(), "{file}: {:?}", c.diags.codes());
     (c.ir.unwrap(), p.goals.unwrap(), p.plan.unwrap())
 }
 
 fn planned_text(text: &str) -> (ir::Show, Goals, Plan, Vec<String>) {
     let mut c = driver::compile_bytes("test.show", text.as_bytes(), None);
-    let p = driver::run_passes(&mut c, "assign");
+    let p = driver::run_passes(&mut c, showc::stage::Stage::Assign);
     assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
     (c.ir.unwrap(), p.goals.unwrap(), p.plan.unwrap(), c.diags.codes())
 }
@@ -256,7 +256,7 @@ fn same_plan_on_any_number_of_threads() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut c = driver::compile_file(&file);
-            let p = driver::run_passes(&mut c, "assign");
+            let p = driver::run_passes(&mut c, showc::stage::Stage::Assign);
             assign::to_json(c.ir.as_ref().unwrap(), p.plan.as_ref().unwrap()).unwrap()
         })
     };
@@ -322,6 +322,6 @@ fn spares_on_their_way_to_park_are_not_the_drawing() {
     // they go); the drawing vehicles keep up, so no move is too fast.
     let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"s\" {\n    fleet 10 × paper_quadrotor\n    park grid(spacing: 2 m) at (0 m, 60 m, 5 m)\n    at 0 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }\n    at 4 s using 5 { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }\n    at 30 s { sphere(radius: 3 m) at (0 m, 0 m, 12 m) }\n}\n";
     let mut c = driver::compile_bytes("test.show", text.as_bytes(), None);
-    let _ = driver::run_passes(&mut c, "spline");
+    let _ = driver::run_passes(&mut c, showc::stage::Stage::Spline);
     assert!(!c.diags.codes().iter().any(|x| x == "showc::spline::infeasible"), "{:?}", c.diags.codes());
 }

@@ -521,7 +521,7 @@ proptest! {
             // Most mutations do not lower: nothing reaches the passes.
             return Ok(());
         }
-        let passes = driver::run_passes(&mut c, "spline");
+        let passes = driver::run_passes(&mut c, showc::stage::Stage::Spline);
         for code in c.diags.codes() {
             prop_assert!(code.starts_with("showc::"), "a diagnostic without a code: {code:?}");
         }

@@ -15,7 +15,7 @@ fn root() -> PathBuf {
 /// time of show time 0.
 fn flown() -> (Show, Run, f64) {
     let mut c = showc::driver::compile_file(&root().join("shows/paper/fig5_sphere_square.show"));
-    let passes = showc::driver::run_passes(&mut c, "verify");
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Verify);
     assert!(!c.diags.has_errors());
     let (plan, splines) = (passes.plan.unwrap(), passes.splines.unwrap());
     assert!(passes.verified.is_some());

@@ -60,7 +60,7 @@ fn the_archive_is_what_skybrush_loads_and_its_trajectories_are_the_splines() {
     let drones = show["swarm"]["drones"].as_array().unwrap();
     assert_eq!(drones.len(), 15);
     let mut c = driver::compile_file(&root().join(FIG5));
-    let passes = driver::run_passes(&mut c, "verify");
+    let passes = driver::run_passes(&mut c, showc::stage::Stage::Verify);
     let (plan, splines) = (passes.plan.unwrap(), passes.splines.unwrap());
     for (i, d) in drones.iter().enumerate() {
         let s = &d["settings"];
@@ -213,7 +213,7 @@ fn a_fleet_above_skybrushs_limit_is_split_into_files_of_at_most_5000() {
     // 5001 vehicles, each holding still at its own place for 10 s: the
     // export gives two files, of 5000 and 1 drones, numbers kept.
     let mut c = driver::compile_file(&root().join(FIG5));
-    let _ = driver::run_passes(&mut c, "lower");
+    let _ = driver::run_passes(&mut c, showc::stage::Stage::Lower);
     let show = c.ir.unwrap();
     let n = showc::skyc::MAX_DRONES + 1;
     let at = |i: usize| [(i % 100) as f64 * 2.0, (i / 100) as f64 * 2.0, 0.0];

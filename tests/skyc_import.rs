@@ -168,7 +168,7 @@ fn a_compiled_show_round_trips_through_skyc() {
     let file = dir.path().join("out/show.skyc");
     let imported = showc::skyc::import::read("show.skyc", &std::fs::read(&file).unwrap()).unwrap();
     let mut c = driver::compile_file(&show);
-    let passes = driver::run_passes(&mut c, "verify");
+    let passes = driver::run_passes(&mut c, showc::stage::Stage::Verify);
     let splines = passes.splines.unwrap();
     assert_eq!(imported.drones.len(), splines.vehicles.len());
     for (d, v) in imported.drones.iter().zip(&splines.vehicles) {

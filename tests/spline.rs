@@ -14,7 +14,7 @@ use showc::verify::bezier::{MinDistance, close_pairs, min_distance};
 
 fn vehicle(vmax: f64, amax: f64) -> ir::Vehicle {
     let mut c = driver::compile_file(&root().join("shows/paper/fig5_sphere_square.show"));
-    let _ = driver::run_passes(&mut c, "lower");
+    let _ = driver::run_passes(&mut c, showc::stage::Stage::Lower);
     let mut v = c.ir.unwrap().fleet.vehicle;
     v.max_speed = vmax;
     v.max_horizontal_speed = vmax;
@@ -145,7 +145,7 @@ fn same_splines_on_any_number_of_threads() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut c = driver::compile_file(&file);
-            let p = driver::run_passes(&mut c, "spline");
+            let p = driver::run_passes(&mut c, showc::stage::Stage::Spline);
             spline::to_json(p.splines.as_ref().unwrap()).unwrap()
         })
     };
@@ -259,7 +259,7 @@ fn the_certified_separation_of_a_show_brackets_dense_sampling() {
     // fig5's splines: the closest two vehicles come, certified over every
     // instant, against sampling every millisecond.
     let mut c = driver::compile_file(&root().join("shows/paper/fig5_sphere_square.show"));
-    let p = driver::run_passes(&mut c, "spline");
+    let p = driver::run_passes(&mut c, showc::stage::Stage::Spline);
     let splines: Vec<Spline> = p.splines.unwrap().vehicles.into_iter().map(|v| v.spline).collect();
     let tol = 1e-4;
     let got = certified_min_separation(&splines, 4.0, tol).unwrap();

@@ -46,7 +46,7 @@ fn the_json_segments_are_the_compiled_splines_exactly() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/trajectories.json")).unwrap()).unwrap();
     assert_eq!(v["schema_version"], 1);
     let mut c = driver::compile_file(&root().join(FIG5));
-    let passes = driver::run_passes(&mut c, "verify");
+    let passes = driver::run_passes(&mut c, showc::stage::Stage::Verify);
     let splines = passes.splines.unwrap();
     let times = v["t_s"].as_array().unwrap();
     assert_eq!(times.len(), 391);

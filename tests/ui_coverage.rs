@@ -35,6 +35,9 @@ const COVERED_ELSEWHERE: &[(&str, &str)] = &[
     ("showc::verify::speed", "tests/verify.rs"),
     ("showc::verify::acceleration", "tests/verify.rs"),
     ("showc::sim::separation", "tests/sim.rs"),
+    // A compiler fault, never a show's: the driver's unit tests make it.
+    ("showc::stage::not_run", "src/driver.rs"),
+    ("showc::stage::not_passed", "src/driver.rs"),
 ];
 
 fn cli_only(code: &str) -> bool {

@@ -15,7 +15,7 @@ use showc::verify::fleet::{self, Check, Limits, Model, Trajectory};
 
 fn compiled(show: &str) -> (driver::Compiled, driver::Passes) {
     let mut c = driver::compile_file(&root().join(show));
-    let p = driver::run_passes(&mut c, "verify");
+    let p = driver::run_passes(&mut c, showc::stage::Stage::Verify);
     (c, p)
 }
 

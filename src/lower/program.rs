@@ -109,7 +109,11 @@ pub fn read_text(path: &Path) -> Result<String, String> {
         .map_err(|e| format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
 }
 
-/// Reads a file's bytes, refusing folders and files over the size limit.
+/// Reads a file's bytes, refusing folders, anything but a regular file (a
+/// device such as `/dev/zero`, a pipe, a socket: none has a size to check,
+/// and a device may never end) and files over the size limit. The read
+/// itself stops one byte past the limit, so a file that grows while it is
+/// read is refused too, never loaded whole.
 ///
 /// # Errors
 /// A message saying why it cannot be read.
@@ -118,10 +122,21 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>, String> {
     if meta.is_dir() {
         return Err("it is a folder, not a file".into());
     }
-    if meta.len() > MAX_IMPORT_BYTES {
-        return Err(format!("it is {} bytes; the limit is {MAX_IMPORT_BYTES}", meta.len()));
+    if !meta.is_file() {
+        return Err("it is not a regular file (a device, a pipe or a socket); only files are read".into());
     }
-    std::fs::read(path).map_err(|e| io_reason(&e))
+    let too_large = |len: u64| format!("it is {len} bytes; the limit is {MAX_IMPORT_BYTES}");
+    if meta.len() > MAX_IMPORT_BYTES {
+        return Err(too_large(meta.len()));
+    }
+    let f = std::fs::File::open(path).map_err(|e| io_reason(&e))?;
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_IMPORT_BYTES + 1), &mut bytes)
+        .map_err(|e| io_reason(&e))?;
+    if bytes.len() as u64 > MAX_IMPORT_BYTES {
+        return Err(format!("it grew past the limit of {MAX_IMPORT_BYTES} bytes while it was read"));
+    }
+    Ok(bytes)
 }
 
 /// A short reason for an I/O error.
