@@ -174,9 +174,7 @@ fn absorb<T>(c: &mut Compiled, stage: Stage, o: StageOutput<T>) -> Option<T> {
     for (name, secs) in o.timings {
         c.timings.push((name, secs));
     }
-    for d in o.diagnostics {
-        c.diags.push_boxed(d);
-    }
+    c.diags.extend(o.diagnostics);
     o.value
 }
 
@@ -219,12 +217,13 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     }
     if let (None, true, Some(goals)) = (&stop, wanted(Stage::Assign), out.goals.as_ref()) {
         progress.stage("assign", 0);
-        let mut o: StageOutput<crate::assign::Plan> = crate::assign::plan(&ir, goals).into();
+        let mut plan = crate::assign::plan(&ir, goals);
         // Goals that already break the separation (an error of the
         // goals pass) make every hand-over near them close: say it once.
         if c.diags.has_flight_errors() {
-            o.diagnostics.retain(|d| d.code().is_none_or(|code| code.to_string() != "showc::assign::close_handover"));
+            plan.warnings.retain(|w| !matches!(w, crate::assign::AssignError::Close { .. }));
         }
+        let o: StageOutput<crate::assign::Plan> = plan.into();
         out.plan = absorb(c, Stage::Assign, o);
         stop = gate(c, Stage::Assign, out.plan.as_ref());
     }

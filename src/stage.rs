@@ -9,7 +9,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
-use crate::diag::Diag;
+use crate::diag::Diagnostics;
 
 /// A stage of the pipeline, in the order they run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -200,8 +200,9 @@ impl Record {
 pub struct StageOutput<T> {
     /// The result.
     pub value: Option<T>,
-    /// Errors and warnings, in the order found.
-    pub diagnostics: Vec<Diag>,
+    /// Errors and warnings, in the order found (each with what its type
+    /// carries besides, as [`Diagnostics::push`] takes it).
+    pub diagnostics: Diagnostics,
     /// Seconds per part.
     pub timings: Vec<(&'static str, f64)>,
 }
@@ -209,13 +210,17 @@ pub struct StageOutput<T> {
 impl<T> StageOutput<T> {
     /// A result with its diagnostics and one timing under `stage`'s name.
     #[must_use]
-    pub fn new(stage: Stage, value: Option<T>, diagnostics: Vec<Diag>, seconds: f64) -> StageOutput<T> {
+    pub fn new(stage: Stage, value: Option<T>, diagnostics: Diagnostics, seconds: f64) -> StageOutput<T> {
         StageOutput { value, diagnostics, timings: vec![(stage.name(), seconds)] }
     }
 }
 
-fn boxed<E: miette::Diagnostic + Send + Sync + 'static>(v: Vec<E>) -> Vec<Diag> {
-    v.into_iter().map(|d| Box::new(d) as Diag).collect()
+fn boxed<E: miette::Diagnostic + Send + Sync + 'static>(v: Vec<E>) -> Diagnostics {
+    let mut d = Diagnostics::default();
+    for e in v {
+        d.push(e);
+    }
+    d
 }
 
 impl From<crate::goals::Outcome> for StageOutput<crate::goals::Goals> {
@@ -259,7 +264,7 @@ impl From<crate::verify::Outcome> for StageOutput<Verification> {
 
 impl From<crate::sim::Outcome> for StageOutput<crate::sim::Outcome> {
     fn from(o: crate::sim::Outcome) -> Self {
-        let diagnostics = o.diagnostics.iter().cloned().map(|d| Box::new(d) as Diag).collect();
+        let diagnostics = boxed(o.diagnostics.clone());
         let seconds = o.seconds;
         StageOutput::new(Stage::Simulate, Some(o), diagnostics, seconds)
     }
