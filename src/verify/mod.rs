@@ -406,6 +406,35 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
         .collect()
 }
 
+/// Where the repair stopped at its budget with pairs still too close, the
+/// separation diagnostics say so, and name every pair left (the first
+/// dozen, and how many more).
+fn stopped_short(diagnostics: &mut [VerifyError], report: &repair::Report, v: &Verification) {
+    let Some(because) = report.stopped_because() else { return };
+    let mut left: Vec<[usize; 2]> = v
+        .violations
+        .iter()
+        .filter(|x| matches!(x.check, Check::Separation | Check::Clearance))
+        .filter_map(|x| match x.vehicles.as_slice() {
+            [i, j] => Some([*i, *j]),
+            _ => None,
+        })
+        .collect();
+    left.sort_unstable();
+    left.dedup();
+    let shown: Vec<String> = left.iter().take(12).map(|[i, j]| format!("{i}–{j}")).collect();
+    let more = if left.len() > 12 { format!(" and {} more", left.len() - 12) } else { String::new() };
+    let note = format!(
+        "; {because}, leaving {} pair{} too close: {}{more}",
+        left.len(),
+        if left.len() == 1 { "" } else { "s" },
+        shown.join(", ")
+    );
+    for d in diagnostics.iter_mut().filter(|d| d.family == Family::Separation) {
+        d.what.push_str(&note);
+    }
+}
+
 /// Runs the pass: verifies, repairs what is too close, verifies again.
 #[must_use]
 pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &crate::progress::Progress) -> Outcome {
@@ -425,7 +454,8 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &crate::pr
         };
     let keyframes: Vec<Vec<usize>> =
         verification.violations.iter().map(|v| keyframes_around(show, plan, v.t_s)).collect();
-    let diagnostics = diagnose(show, plan, &verification, &keyframes);
+    let mut diagnostics = diagnose(show, plan, &verification, &keyframes);
+    stopped_short(&mut diagnostics, &report, &verification);
     let seconds = started.elapsed().as_secs_f64();
     Outcome {
         verified: Some(Verified {

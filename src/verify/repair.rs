@@ -30,6 +30,25 @@ use crate::spline::{self, Spline, Splines, Status};
 /// The most rounds of constraints and re-solves.
 pub const MAX_REPAIR_ROUNDS: usize = 16;
 
+/// The repair's work budget: half-space constraints summed over every
+/// vehicle re-solved in every round. A round's time follows it (each
+/// re-solve is a QP with those rows), so the budget bounds the repair's
+/// time, deterministically: the same show stops at the same round on any
+/// machine and any number of threads. At this budget the repair of a
+/// crowded 400-vehicle show stops after about two minutes on one core of
+/// the machine the figures in the book come from; the paper's and the
+/// example shows use under 1 % of it.
+pub const MAX_REPAIR_WORK: usize = 2_000_000;
+
+/// Why the repair stopped with pairs still too close.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stop {
+    /// After [`MAX_REPAIR_ROUNDS`] rounds.
+    Rounds,
+    /// Its work budget ([`MAX_REPAIR_WORK`]) would be spent by the next round.
+    Work,
+}
+
 /// Sample instants per segment of a stretch.
 const SAMPLES_PER_SEGMENT: usize = 8;
 
@@ -77,6 +96,29 @@ pub struct Report {
     /// Re-solves that failed (the constraints and the limits could not all
     /// hold); those vehicles kept their previous trajectory.
     pub failed_solves: usize,
+    /// Half-space constraints summed over the re-solves of every round
+    /// (what [`MAX_REPAIR_WORK`] bounds).
+    pub work: usize,
+    /// Why it stopped while pairs were still too close (none: it cleared
+    /// them, or found none).
+    pub stopped: Option<Stop>,
+}
+
+impl Report {
+    /// Says why the repair stopped, for a diagnostic: `None` when it did
+    /// not stop short.
+    #[must_use]
+    pub fn stopped_because(&self) -> Option<String> {
+        Some(match self.stopped? {
+            Stop::Rounds => format!("the repair stopped after its {MAX_REPAIR_ROUNDS} rounds"),
+            Stop::Work => format!(
+                "the repair stopped after {} round{}, at its budget of {MAX_REPAIR_WORK} constraint rows ({} used)",
+                self.rounds,
+                if self.rounds == 1 { "" } else { "s" },
+                self.work
+            ),
+        })
+    }
 }
 
 impl Report {
@@ -99,6 +141,11 @@ impl Report {
             "fidelity_after_m": self.fidelity_after_m,
             "constraints": self.constraints,
             "failed_solves": self.failed_solves,
+            "work": self.work,
+            "stopped": self.stopped.map(|s| match s {
+                Stop::Rounds => "rounds",
+                Stop::Work => "work",
+            }),
         })
     }
 }
@@ -503,6 +550,20 @@ pub fn repair(
             }
         }
         let jobs: Vec<(usize, Vec<HalfSpace>)> = per.into_iter().collect();
+        let work: usize = jobs.iter().map(|(_, hs)| hs.len()).sum();
+        if report.work + work > MAX_REPAIR_WORK && round > 0 {
+            // The best round so far stands; the pairs it leaves are what
+            // the pass reports, and the diagnostics say why.
+            report.stopped = Some(Stop::Work);
+            break;
+        }
+        report.work += work;
+        progress.phase(&format!(
+            "verify: repair round {} ({} pairs too close, {} constraint rows)",
+            round + 1,
+            found.len(),
+            work
+        ));
         let solved: Vec<(usize, spline::VehicleSpline)> = jobs
             .par_iter()
             .map(|(veh, hs)| {
@@ -539,6 +600,9 @@ pub fn repair(
             let kept = changed.iter().map(|&v| (v, current.vehicles[v].clone())).collect();
             best = (score, kept, verification.clone(), changed.clone());
         }
+    }
+    if report.stopped.is_none() && report.rounds == MAX_REPAIR_ROUNDS && !close(&verification).is_empty() {
+        report.stopped = Some(Stop::Rounds);
     }
     let (_, kept, kept_verification, kept_changed) = best;
     // Back to the best round: the vehicles changed since fly as they did
