@@ -1,6 +1,7 @@
 //! The command line: `showc build | check | fmt | completions`, with the
 //! global flags of the contract. Maps results to exit codes: 0 ok, 1 the
-//! show fails a check, 2 the input is not understood or the usage is wrong.
+//! show fails a check, 2 the input is not understood or the usage is wrong,
+//! 130 / 143 interrupted by SIGINT / SIGTERM.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -19,6 +20,10 @@ pub const EXIT_OK: u8 = 0;
 pub const EXIT_FAIL: u8 = 1;
 /// Exit code: the input is not understood, or the usage is wrong.
 pub const EXIT_INPUT: u8 = 2;
+/// Exit code: interrupted by SIGINT (Ctrl-C); the previous build is intact.
+pub const EXIT_SIGINT: u8 = 130;
+/// Exit code: interrupted by SIGTERM; the previous build is intact.
+pub const EXIT_SIGTERM: u8 = 143;
 
 /// showc: a compiler for drone light shows.
 #[derive(Parser, Debug)]
@@ -492,7 +497,8 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         }
     }
     let dir = out.unwrap_or_else(|| default_out(file));
-    if let Err(e) = output::check_target(&dir) {
+    crate::interrupt::install(Some(&dir));
+    if let Err(e) = output::prepare(&dir, &[file.to_path_buf()]) {
         print_plain(g, e);
         return EXIT_INPUT;
     }
@@ -516,7 +522,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         return EXIT_INPUT;
     }
     let emitting = std::time::Instant::now();
-    let mut outputs = match Outputs::new(&dir) {
+    let mut outputs = match Outputs::new(&dir, &output::inputs_of(&c)) {
         Ok(o) => o,
         Err(e) => {
             print_plain(g, e);
@@ -803,6 +809,7 @@ fn check(
     sarif: Option<&Path>,
     sim: &SimArgs,
 ) -> u8 {
+    crate::interrupt::install(None);
     let mut c = driver::compile_file(file);
     if let Err(e) = apply_sim_args(&mut c, sim) {
         print_plain(g, e);

@@ -31,23 +31,6 @@ pub enum DriverError {
         /// Why.
         reason: String,
     },
-    /// The output folder exists and is not showc's.
-    #[error("`{path}` exists and was not written by showc; refusing to replace it")]
-    #[diagnostic(
-        code(showc::output::exists),
-        help("choose another folder with -o, or remove it; showc replaces only folders holding its own manifest.json")
-    )]
-    OutputExists {
-        /// The folder.
-        path: String,
-    },
-    /// The output path is a file.
-    #[error("`{path}` exists and is not a folder")]
-    #[diagnostic(code(showc::output::not_a_folder), help("choose a folder with -o"))]
-    OutputNotDir {
-        /// The path.
-        path: String,
-    },
     /// Writing an output failed.
     #[error("cannot write `{path}`: {reason}")]
     #[diagnostic(code(showc::output::write), help("check that the folder is writable and the disk not full"))]

@@ -14,6 +14,7 @@ pub mod driver;
 pub mod geom;
 pub mod goals;
 pub mod html;
+pub mod interrupt;
 pub mod ir;
 pub mod lower;
 pub mod output;

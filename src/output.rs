@@ -2,15 +2,80 @@
 //! beside the target and is renamed into place only when complete, so an
 //! input error, a crash or an interruption leaves the previous outputs as
 //! they were. `manifest.json` lists every file with its SHA-256.
+//!
+//! The folder rule ([`check_target`]): a missing folder is created, an
+//! empty one is used, and a folder holding showc's `manifest.json` is
+//! replaced only if it holds nothing but the files that manifest lists
+//! (each with the SHA-256 it lists), `manifest.json` and `timings.json`.
+//! Anything else is refused, naming what is in the way, and so is a folder
+//! that holds the show's input or a file it reads. A user's file is never
+//! deleted.
+//!
+//! Temporary folders carry a marker file ([`MARKER`]); those of processes
+//! that no longer run are removed when a build starts, and only those.
 
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use miette::Diagnostic;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
+use thiserror::Error;
 
 use crate::driver::DriverError;
+
+/// The marker file in each temporary folder showc makes: only a folder
+/// carrying it is ever removed as a leftover.
+pub const MARKER: &str = ".showc-temporary";
+
+/// How many of the names in the way a refusal lists.
+const LISTED: usize = 5;
+
+/// Why the output folder cannot be used.
+#[derive(Debug, Error, Diagnostic)]
+pub enum OutputError {
+    /// The folder holds files showc did not write (or changed since).
+    #[error("`{path}` holds what showc did not write: {what}; refusing to replace it")]
+    #[diagnostic(code(showc::output::exists))]
+    Exists {
+        /// The folder.
+        path: String,
+        /// What is in the way, the first few by name.
+        what: String,
+        /// What to do.
+        #[help]
+        help: String,
+    },
+    /// The folder holds the show's input or a file it reads.
+    #[error("`{path}` holds `{input}`, which this build reads; refusing to write the outputs there")]
+    #[diagnostic(code(showc::output::holds_input))]
+    HoldsInput {
+        /// The folder.
+        path: String,
+        /// The input inside it.
+        input: String,
+        /// What to do.
+        #[help]
+        help: String,
+    },
+    /// The output path is a file or a symbolic link.
+    #[error("`{path}` exists and is {what}, not a folder")]
+    #[diagnostic(
+        code(showc::output::not_a_folder),
+        help("choose a folder with -o (a missing or an empty one, or an earlier build's); showc does not follow a symbolic link")
+    )]
+    NotDir {
+        /// The path.
+        path: String,
+        /// What it is.
+        what: &'static str,
+    },
+    /// Writing failed.
+    #[error(transparent)]
+    #[diagnostic(transparent)]
+    Write(#[from] DriverError),
+}
 
 /// The files of one build. Each is written, as it is made, into a
 /// temporary folder beside the target (streamed, so that a large table
@@ -22,6 +87,11 @@ pub struct Outputs {
     dir: PathBuf,
     tmp: PathBuf,
     old: PathBuf,
+    /// What the build reads (a folder holding one is refused).
+    inputs: Vec<PathBuf>,
+    /// The target's entries as found when the build started, for the
+    /// commit's check (an unchanged file is not hashed again).
+    seen: BTreeMap<String, Stamp>,
     /// SHA-256 of each file written, by name.
     hashes: BTreeMap<String, String>,
     timings: Vec<(String, f64)>,
@@ -46,8 +116,12 @@ impl<W: Write> Write for Hashing<W> {
     }
 }
 
-fn werr(p: &Path, e: &std::io::Error) -> DriverError {
-    DriverError::Write { path: p.to_string_lossy().into_owned(), reason: e.to_string() }
+fn werr(p: &Path, e: &std::io::Error) -> OutputError {
+    OutputError::Write(DriverError::Write { path: p.to_string_lossy().into_owned(), reason: e.to_string() })
+}
+
+fn shown(p: &Path) -> String {
+    p.to_string_lossy().into_owned()
 }
 
 #[derive(Serialize)]
@@ -57,64 +131,356 @@ struct Manifest<'a> {
     files: BTreeMap<&'a str, String>,
 }
 
-/// Whether `dir` may be replaced: missing, or a folder with showc's manifest
-/// (DESIGN.md: any other existing folder is refused, an empty one too).
+/// A file as last seen: its size, modification time and (on Unix) inode.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Stamp {
+    len: u64,
+    modified: Option<std::time::SystemTime>,
+    inode: u64,
+}
+
+impl Stamp {
+    fn of(m: &std::fs::Metadata) -> Stamp {
+        #[cfg(unix)]
+        let inode = std::os::unix::fs::MetadataExt::ino(m);
+        #[cfg(not(unix))]
+        let inode = 0;
+        Stamp { len: m.len(), modified: m.modified().ok(), inode }
+    }
+}
+
+/// The files showc's `manifest.json` in `dir` lists, with their SHA-256;
+/// `None` when there is none (no file, a symbolic link, not showc's).
+fn read_manifest(dir: &Path) -> Option<BTreeMap<String, String>> {
+    let path = dir.join("manifest.json");
+    if !std::fs::symlink_metadata(&path).ok()?.file_type().is_file() {
+        return None;
+    }
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).ok()?).ok()?;
+    if v.get("generator")?.as_str()? != "showc" {
+        return None;
+    }
+    v.get("files")?.as_object()?.iter().map(|(k, h)| Some((k.clone(), h.as_str()?.to_string()))).collect()
+}
+
+/// SHA-256 of a file, streamed.
+fn hash_file(path: &Path) -> std::io::Result<String> {
+    let mut f = std::fs::File::open(path)?;
+    let mut h = Sha256::new();
+    std::io::copy(&mut f, &mut h)?;
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// Whether `dir` may be used for a build's outputs that reads `inputs`:
+/// missing (it is created), empty, or holding nothing but showc's last
+/// build — the files its `manifest.json` lists, unchanged (their SHA-256
+/// as listed), `manifest.json` and `timings.json`. A folder holding one of
+/// `inputs` (the show, its imports, the meshes and drawings it reads) is
+/// refused even so. Symbolic links are never followed: `dir` being one is
+/// refused, and one inside it is something showc did not write.
 ///
 /// # Errors
-/// The path is a file, or a folder that showc did not write.
-pub fn check_target(dir: &Path) -> Result<(), DriverError> {
-    match std::fs::metadata(dir) {
-        Err(_) => Ok(()),
-        Ok(m) if !m.is_dir() => Err(DriverError::OutputNotDir { path: dir.to_string_lossy().into_owned() }),
-        Ok(_) => {
-            if is_showc_manifest(&dir.join("manifest.json")) {
-                Ok(())
-            } else {
-                Err(DriverError::OutputExists { path: dir.to_string_lossy().into_owned() })
+/// The path is a file or a symbolic link ([`OutputError::NotDir`]), the
+/// folder holds an input ([`OutputError::HoldsInput`]) or something else
+/// ([`OutputError::Exists`]).
+pub fn check_target(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    examine(dir, inputs, &BTreeMap::new()).map(|_| ())
+}
+
+/// [`check_target`], trusting the hash of a file whose [`Stamp`] is as in
+/// `seen`; returns the stamps of the files it accepted.
+fn examine(
+    dir: &Path,
+    inputs: &[PathBuf],
+    seen: &BTreeMap<String, Stamp>,
+) -> Result<BTreeMap<String, Stamp>, OutputError> {
+    let path = shown(dir);
+    let meta = match std::fs::symlink_metadata(dir) {
+        Ok(m) => m,
+        // Missing (or unreachable: creating it then says why).
+        Err(_) => return Ok(BTreeMap::new()),
+    };
+    if meta.file_type().is_symlink() {
+        return Err(OutputError::NotDir { path, what: "a symbolic link" });
+    }
+    if !meta.is_dir() {
+        return Err(OutputError::NotDir { path, what: "a file" });
+    }
+    if let Ok(canon) = std::fs::canonicalize(dir) {
+        for input in inputs {
+            if std::fs::canonicalize(input).is_ok_and(|i| i.starts_with(&canon)) {
+                return Err(OutputError::HoldsInput {
+                    path,
+                    input: shown(input),
+                    help: format!(
+                        "write the outputs to a folder of their own, e.g. -o {}; showc never replaces a folder holding what it reads",
+                        shown(&Path::new("build").join(input.file_stem().unwrap_or_default()))
+                    ),
+                });
             }
+        }
+    }
+    let mut entries: Vec<std::fs::DirEntry> = std::fs::read_dir(dir)
+        .map_err(|e| werr(dir, &e))?
+        .collect::<Result<_, _>>()
+        .map_err(|e| werr(dir, &e))?;
+    entries.sort_by_key(std::fs::DirEntry::file_name);
+    let manifest = read_manifest(dir);
+    let mut stamps = BTreeMap::new();
+    let mut in_the_way = vec![];
+    for e in &entries {
+        let os = e.file_name();
+        let name = os.to_string_lossy().into_owned();
+        let meta = std::fs::symlink_metadata(e.path()).map_err(|err| werr(&e.path(), &err))?;
+        let ft = meta.file_type();
+        let note = if ft.is_symlink() {
+            Some(format!("{name} (a symbolic link)"))
+        } else if ft.is_dir() {
+            Some(format!("{name}/ (a folder)"))
+        } else if !ft.is_file() {
+            Some(format!("{name} (not a regular file)"))
+        } else if let Some(listed) = &manifest {
+            let stamp = Stamp::of(&meta);
+            if (name == "manifest.json" || name == "timings.json") && os.to_str().is_some() {
+                None
+            } else if let Some(want) = listed.get(&name).filter(|_| os.to_str().is_some()) {
+                if seen.get(&name) == Some(&stamp) {
+                    stamps.insert(name.clone(), stamp);
+                    None
+                } else {
+                    match hash_file(&e.path()) {
+                        Ok(h) if &h == want => {
+                            stamps.insert(name.clone(), stamp);
+                            None
+                        }
+                        Ok(_) => Some(format!("{name} (changed since showc wrote it)")),
+                        Err(_) => Some(format!("{name} (unreadable)")),
+                    }
+                }
+            } else {
+                Some(name)
+            }
+        } else if name == "manifest.json" {
+            Some(format!("{name} (not showc's)"))
+        } else {
+            Some(name)
+        };
+        in_the_way.extend(note);
+    }
+    if in_the_way.is_empty() {
+        return Ok(stamps);
+    }
+    let n = in_the_way.len();
+    let mut what = in_the_way[..n.min(LISTED)].join(", ");
+    if n > LISTED {
+        what.push_str(&format!(" and {} more", n - LISTED));
+    }
+    let them = if n == 1 { "it" } else { "them" };
+    Err(OutputError::Exists {
+        path: path.clone(),
+        what,
+        help: format!(
+            "move {them} out of `{path}`, or choose another folder with -o (a missing or an empty one); showc replaces a folder only when it holds nothing but its own last build, unchanged"
+        ),
+    })
+}
+
+/// The files a compiled show reads: its source files (the standard
+/// library's are in the binary) and the meshes and drawings its shapes
+/// name. A folder holding one of them is never used for outputs.
+#[must_use]
+pub fn inputs_of(c: &crate::driver::Compiled) -> Vec<PathBuf> {
+    fn assets(shape: &crate::ir::Shape, out: &mut Vec<PathBuf>) {
+        use crate::ir::Shape as S;
+        match shape {
+            S::Svg { path, .. } | S::Mesh { path, .. } => out.push(PathBuf::from(path)),
+            S::Union(v) => v.iter().for_each(|s| assets(s, out)),
+            S::Translate { shape, .. } | S::Rotate { shape, .. } | S::Scale { shape, .. } | S::Colour { shape, .. } => {
+                assets(shape, out);
+            }
+            S::Dark(shape) => assets(shape, out),
+            _ => {}
+        }
+    }
+    let mut out: Vec<PathBuf> =
+        c.sources.files().map(|(_, f)| PathBuf::from(&f.name)).filter(|p| p.is_file()).collect();
+    if let Some(ir) = &c.ir {
+        for k in &ir.timeline.keyframes {
+            k.actors.iter().for_each(|a| assets(&a.shape, &mut out));
+        }
+    }
+    out.sort();
+    out.dedup();
+    out
+}
+
+/// Removes a temporary folder of ours, its marker last (so that a removal
+/// cut short leaves a folder still recognised as ours).
+pub fn remove_ours(path: &Path) {
+    if let Ok(rd) = std::fs::read_dir(path) {
+        for e in rd.flatten() {
+            if e.file_name() == MARKER {
+                continue;
+            }
+            let p = e.path();
+            let _ = if e.file_type().is_ok_and(|t| t.is_dir()) {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+        }
+    }
+    // A file made meanwhile (by a write racing an interruption): again.
+    for _ in 0..5 {
+        match std::fs::remove_dir_all(path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => std::thread::sleep(std::time::Duration::from_millis(10)),
+            _ => return,
         }
     }
 }
 
-fn is_showc_manifest(path: &Path) -> bool {
-    let Ok(bytes) = std::fs::read(path) else {
-        return false;
+/// Whether process `pid` may still run (Linux: `/proc/PID` exists;
+/// elsewhere, or without `/proc`, every process may).
+fn may_run(pid: u32) -> bool {
+    if cfg!(target_os = "linux") && Path::new("/proc/self").exists() {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
+}
+
+/// Whether `path` is a real folder (not a symbolic link) carrying our marker.
+fn is_ours(path: &Path) -> bool {
+    std::fs::symlink_metadata(path).is_ok_and(|m| m.is_dir())
+        && std::fs::symlink_metadata(path.join(MARKER)).is_ok_and(|m| m.is_file())
+}
+
+/// Removes the leftovers of builds into `dir` that were killed:
+/// `.NAME.showc-tmp-PID` and `.NAME.showc-old-PID` beside it whose process
+/// no longer runs and that carry the marker. An old folder (the previous
+/// build, moved aside by a commit that did not finish) is renamed back if
+/// `dir` is missing. Returns the folders removed or restored.
+pub fn remove_stale(dir: &Path) -> Vec<PathBuf> {
+    let parent = parent_of(dir);
+    let Some(name) = dir.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return vec![];
     };
-    serde_json::from_slice::<serde_json::Value>(&bytes)
-        .ok()
-        .and_then(|v| v.get("generator").and_then(|g| g.as_str()).map(|g| g == "showc"))
-        .unwrap_or(false)
+    let (tmp_prefix, old_prefix) = (format!(".{name}.showc-tmp-"), format!(".{name}.showc-old-"));
+    let Ok(rd) = std::fs::read_dir(&parent) else {
+        return vec![];
+    };
+    let mut done = vec![];
+    for e in rd.flatten() {
+        let file_name = e.file_name();
+        let Some(entry) = file_name.to_str() else { continue };
+        let (old, pid) = if let Some(p) = entry.strip_prefix(&tmp_prefix) {
+            (false, p)
+        } else if let Some(p) = entry.strip_prefix(&old_prefix) {
+            (true, p)
+        } else {
+            continue;
+        };
+        if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+            continue;
+        }
+        let Ok(pid) = pid.parse::<u32>() else { continue };
+        if pid == std::process::id() || may_run(pid) {
+            continue;
+        }
+        let path = e.path();
+        if !is_ours(&path) {
+            continue;
+        }
+        if old && std::fs::symlink_metadata(dir).is_err() {
+            let _ = std::fs::remove_file(path.join(MARKER));
+            if std::fs::rename(&path, dir).is_ok() {
+                done.push(path);
+                continue;
+            }
+            let _ = std::fs::write(path.join(MARKER), marker_text());
+        }
+        remove_ours(&path);
+        done.push(path);
+    }
+    done
+}
+
+fn parent_of(dir: &Path) -> PathBuf {
+    dir.parent().filter(|p| !p.as_os_str().is_empty()).map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+}
+
+fn marker_text() -> String {
+    format!("a temporary folder of showc (process {}); removed by the next build once that process has ended\n", std::process::id())
+}
+
+/// Checks the target (see [`check_target`]) and, if it may be used, removes
+/// the leftovers of killed builds beside it (see [`remove_stale`]): what a
+/// build does as it starts.
+///
+/// # Errors
+/// As [`check_target`].
+pub fn prepare(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    check_target(dir, inputs)?;
+    remove_stale(dir);
+    Ok(())
 }
 
 impl Outputs {
-    /// Starts the outputs of a build into `dir`: checks the target and
-    /// makes the temporary folder beside it.
+    /// Starts the outputs of a build into `dir` that reads `inputs` (see
+    /// [`inputs_of`]): checks the target, removes leftovers of killed builds
+    /// and makes the temporary folder beside it.
     ///
     /// # Errors
     /// The target is refused (see [`check_target`]) or the temporary
     /// folder cannot be made.
-    pub fn new(dir: &Path) -> Result<Outputs, DriverError> {
-        check_target(dir)?;
-        let parent =
-            dir.parent().filter(|p| !p.as_os_str().is_empty()).map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    pub fn new(dir: &Path, inputs: &[PathBuf]) -> Result<Outputs, OutputError> {
+        let seen = examine(dir, inputs, &BTreeMap::new())?;
+        let parent = parent_of(dir);
         std::fs::create_dir_all(&parent).map_err(|e| werr(&parent, &e))?;
+        remove_stale(dir);
         let name = dir.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-        let tmp = parent.join(format!(".{name}.showc-tmp-{}", std::process::id()));
-        if tmp.exists() {
-            let _ = std::fs::remove_dir_all(&tmp);
-        }
-        std::fs::create_dir(&tmp).map_err(|e| werr(&tmp, &e))?;
+        let pid = std::process::id();
+        let tmp = parent.join(format!(".{name}.showc-tmp-{pid}"));
         // Where the previous build is moved aside while the new one is
         // renamed into place.
-        let old = parent.join(format!(".{name}.showc-old-{}", std::process::id()));
-        Ok(Outputs { dir: dir.to_path_buf(), tmp, old, hashes: BTreeMap::new(), timings: vec![], committed: false })
+        let old = parent.join(format!(".{name}.showc-old-{pid}"));
+        let mut held = crate::interrupt::lock();
+        for p in [&tmp, &old] {
+            // Ours, of an earlier process with this PID; anything else
+            // there is not removed.
+            if std::fs::symlink_metadata(p).is_ok() {
+                if !is_ours(p) {
+                    let reason = "it is in the way of showc's temporary folder, and showc did not make it".to_string();
+                    return Err(OutputError::Write(DriverError::Write { path: shown(p), reason }));
+                }
+                remove_ours(p);
+            }
+        }
+        std::fs::create_dir(&tmp).map_err(|e| werr(&tmp, &e))?;
+        held.track(&tmp);
+        if let Err(e) = std::fs::write(tmp.join(MARKER), marker_text()) {
+            let _ = std::fs::remove_dir_all(&tmp);
+            held.untrack(&tmp);
+            return Err(werr(&tmp, &e));
+        }
+        drop(held);
+        Ok(Outputs {
+            dir: dir.to_path_buf(),
+            tmp,
+            old,
+            inputs: inputs.to_vec(),
+            seen,
+            hashes: BTreeMap::new(),
+            timings: vec![],
+            committed: false,
+        })
     }
 
     /// Writes a file (listed in the manifest).
     ///
     /// # Errors
     /// The write fails.
-    pub fn add(&mut self, name: &str, bytes: &[u8]) -> Result<(), DriverError> {
+    pub fn add(&mut self, name: &str, bytes: &[u8]) -> Result<(), OutputError> {
         self.add_with(name, |w| w.write_all(bytes))
     }
 
@@ -126,7 +492,7 @@ impl Outputs {
         &mut self,
         name: &str,
         write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-    ) -> Result<(), DriverError> {
+    ) -> Result<(), OutputError> {
         let p = self.tmp.join(name);
         let file = std::fs::File::create(&p).map_err(|e| werr(&p, &e))?;
         let mut w = Hashing { inner: std::io::BufWriter::with_capacity(1 << 20, file), hash: Sha256::new() };
@@ -147,35 +513,57 @@ impl Outputs {
     }
 
     /// Adds the manifest and `timings.json`, and renames the folder into
-    /// place, replacing what was there.
+    /// place, replacing what was there. The target is checked again first
+    /// (it may have changed during the build); the renames hold the
+    /// interruption's lock, so a signal cannot cut them in half.
     ///
     /// # Errors
     /// The target is refused (see [`check_target`]: it changed since) or a
     /// write fails; the previous contents are then untouched.
-    pub fn commit(mut self) -> Result<(), DriverError> {
+    pub fn commit(mut self) -> Result<(), OutputError> {
         let (dir, tmp, old) = (self.dir.clone(), self.tmp.clone(), self.old.clone());
-        check_target(&dir)?;
         self.write_manifest()?;
+        examine(&dir, &self.inputs, &self.seen)?;
+        let previous = std::fs::symlink_metadata(&dir).ok();
+        let mut held = crate::interrupt::lock();
+        std::fs::remove_file(tmp.join(MARKER)).map_err(|e| werr(&tmp, &e))?;
         // Swap: the old folder is moved aside first so that the new one
         // appears in one rename.
-        let had_old = dir.exists();
-        if had_old {
-            std::fs::rename(&dir, &old).map_err(|e| werr(&dir, &e))?;
+        if previous.is_some() {
+            if let Err(e) = std::fs::rename(&dir, &old) {
+                let _ = std::fs::write(tmp.join(MARKER), marker_text());
+                return Err(werr(&dir, &e));
+            }
+            held.track(&old);
+            // So that a next build recognises it if this one is killed now.
+            let _ = std::fs::write(old.join(MARKER), marker_text());
         }
         if let Err(e) = std::fs::rename(&tmp, &dir) {
-            if had_old {
-                let _ = std::fs::rename(&old, &dir);
+            if previous.is_some() {
+                let _ = std::fs::remove_file(old.join(MARKER));
+                if std::fs::rename(&old, &dir).is_ok() {
+                    held.untrack(&old);
+                }
             }
+            let _ = std::fs::write(tmp.join(MARKER), marker_text());
             return Err(werr(&dir, &e));
         }
+        held.untrack(&tmp);
+        held.written();
         self.committed = true;
-        if had_old {
-            let _ = std::fs::remove_dir_all(&old);
+        if let Some(m) = &previous {
+            // The folder keeps the permissions it had.
+            let _ = std::fs::set_permissions(&dir, m.permissions());
+        }
+        drop(held);
+        if previous.is_some() {
+            remove_ours(&old);
+            crate::interrupt::lock().untrack(&old);
         }
         Ok(())
     }
 
-    fn write_manifest(&self) -> Result<(), DriverError> {
+    fn write_manifest(&self) -> Result<(), OutputError> {
         let manifest = Manifest {
             generator: "showc",
             version: env!("CARGO_PKG_VERSION"),
@@ -198,7 +586,9 @@ impl Outputs {
 impl Drop for Outputs {
     fn drop(&mut self) {
         if !self.committed {
-            let _ = std::fs::remove_dir_all(&self.tmp);
+            let mut held = crate::interrupt::lock();
+            remove_ours(&self.tmp);
+            held.untrack(&self.tmp);
         }
     }
 }
@@ -218,7 +608,7 @@ mod tests {
     fn streamed_files_are_hashed_as_written_and_appear_on_commit() {
         let root = scratch("commit");
         let dir = root.join("out");
-        let mut o = Outputs::new(&dir).unwrap();
+        let mut o = Outputs::new(&dir, &[]).unwrap();
         o.add("a.txt", b"hello").unwrap();
         o.add_with("b.csv", |w| (0..1000).try_for_each(|i| writeln!(w, "{i}"))).unwrap();
         assert!(!dir.exists(), "nothing in place before the commit");
@@ -238,10 +628,10 @@ mod tests {
     fn outputs_dropped_without_a_commit_leave_the_previous_build() {
         let root = scratch("drop");
         let dir = root.join("out");
-        let mut first = Outputs::new(&dir).unwrap();
+        let mut first = Outputs::new(&dir, &[]).unwrap();
         first.add("a.txt", b"first").unwrap();
         first.commit().unwrap();
-        let mut second = Outputs::new(&dir).unwrap();
+        let mut second = Outputs::new(&dir, &[]).unwrap();
         second.add("a.txt", b"second").unwrap();
         drop(second);
         assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"first");

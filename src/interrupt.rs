@@ -1,0 +1,149 @@
+//! SIGINT and SIGTERM: a build or a check that is interrupted removes the
+//! temporary folders it made, leaves the previous build as it was, prints
+//! one line on stderr and exits 130 (SIGINT) or 143 (SIGTERM).
+//!
+//! The signals are read by a thread of their own (signal-hook's iterator),
+//! not in a signal handler, so the clean-up may take locks, remove folders
+//! and print. It takes the same lock as the output folder's swap
+//! ([`lock`]), so a signal that arrives during the commit's renames waits
+//! for them to end: the folder is never left half-swapped. A second signal
+//! exits at once, except while that lock is held.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, MutexGuard, PoisonError};
+
+/// What an interruption has to undo and say.
+struct State {
+    /// Our temporary folders, removed on interruption.
+    remove: Vec<PathBuf>,
+    /// The output folder of a build (for the message), if any.
+    dir: Option<PathBuf>,
+    /// Whether the new build is in place already.
+    written: bool,
+}
+
+static STATE: Mutex<State> = Mutex::new(State { remove: Vec::new(), dir: None, written: false });
+
+/// Whether a [`Held`] lock is taken (a second signal then waits).
+static BUSY: AtomicBool = AtomicBool::new(false);
+
+/// Whether the listening thread runs.
+static INSTALLED: AtomicBool = AtomicBool::new(false);
+
+fn state() -> MutexGuard<'static, State> {
+    STATE.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Starts listening for SIGINT and SIGTERM (once per process; later calls
+/// only set the folder). `dir` is the output folder of a build, named in
+/// the line printed; `None` for a command that writes no folder.
+pub fn install(dir: Option<&Path>) {
+    state().dir = dir.map(Path::to_path_buf);
+    if INSTALLED.swap(true, Ordering::SeqCst) {
+        return;
+    }
+    listen();
+}
+
+#[cfg(unix)]
+fn listen() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        // Without the handler the signals keep their default action.
+        INSTALLED.store(false, Ordering::SeqCst);
+        return;
+    };
+    let spawned = std::thread::Builder::new().name("showc-signals".into()).spawn(move || {
+        let mut first = true;
+        for sig in signals.forever() {
+            let (code, name) = if sig == SIGTERM {
+                (crate::cli::EXIT_SIGTERM, "SIGTERM")
+            } else {
+                (crate::cli::EXIT_SIGINT, "SIGINT")
+            };
+            if first {
+                first = false;
+                // Apart, so that this thread still sees a second signal.
+                let cleanup = std::thread::Builder::new().name("showc-cleanup".into()).spawn(move || interrupted(code, name));
+                if cleanup.is_err() {
+                    interrupted(code, name);
+                }
+            } else if !BUSY.load(Ordering::SeqCst) {
+                std::process::exit(i32::from(code));
+            }
+        }
+    });
+    if spawned.is_err() {
+        INSTALLED.store(false, Ordering::SeqCst);
+    }
+}
+
+#[cfg(not(unix))]
+fn listen() {
+    INSTALLED.store(false, Ordering::SeqCst);
+}
+
+/// The clean-up: waits for a commit in progress, removes our temporary
+/// folders, says so in one line and exits.
+fn interrupted(code: u8, name: &str) -> ! {
+    let st = state();
+    // Holding stderr, so that nothing the interrupted work prints (a write
+    // that fails as its folder goes) comes between.
+    let mut err = std::io::stderr().lock();
+    for p in &st.remove {
+        crate::output::remove_ours(p);
+    }
+    let line = match (&st.dir, st.written) {
+        (Some(d), true) => format!("interrupted ({name}) after the build was written to {}", d.display()),
+        (Some(d), false) if std::fs::symlink_metadata(d).is_ok() => {
+            format!("interrupted ({name}): nothing was written; {} is as it was", d.display())
+        }
+        _ => format!("interrupted ({name}): nothing was written"),
+    };
+    // On a terminal, over the progress line.
+    let clear = if std::io::IsTerminal::is_terminal(&err) { "\r\x1b[2K" } else { "" };
+    let _ = writeln!(err, "{clear}{line}");
+    let _ = err.flush();
+    std::process::exit(i32::from(code));
+}
+
+/// The interruption's lock, held while the output folder changes in a way
+/// an interruption must not cut in half (a temporary folder made and
+/// registered; the commit's renames).
+pub struct Held {
+    state: MutexGuard<'static, State>,
+}
+
+/// Takes the interruption's lock: a signal's clean-up waits until it is
+/// dropped.
+#[must_use]
+pub fn lock() -> Held {
+    let state = state();
+    BUSY.store(true, Ordering::SeqCst);
+    Held { state }
+}
+
+impl Held {
+    /// `path` is ours: removed on interruption.
+    pub fn track(&mut self, path: &Path) {
+        self.state.remove.push(path.to_path_buf());
+    }
+
+    /// `path` is no longer ours to remove (renamed into place, or removed).
+    pub fn untrack(&mut self, path: &Path) {
+        self.state.remove.retain(|p| p != path);
+    }
+
+    /// The new build is in place.
+    pub fn written(&mut self) {
+        self.state.written = true;
+    }
+}
+
+impl Drop for Held {
+    fn drop(&mut self) {
+        BUSY.store(false, Ordering::SeqCst);
+    }
+}
