@@ -498,13 +498,14 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
     }
     let dir = out.unwrap_or_else(|| default_out(file));
     crate::interrupt::install(Some(&dir));
-    if let Err(e) = output::prepare(&dir, &[file.to_path_buf()]) {
-        print_plain(g, e);
-        return EXIT_INPUT;
-    }
     let t = Instant::now();
     let mut c = driver::compile_file(file);
     driver::require_show(&mut c);
+    // Before the passes: a folder that cannot be used fails at once.
+    if let Err(e) = output::prepare(&dir, &output::inputs_of(&c)) {
+        print_plain(g, e);
+        return EXIT_INPUT;
+    }
     if let Err(e) = apply_sim_args(&mut c, sim) {
         print_plain(g, e);
         return EXIT_INPUT;

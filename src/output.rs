@@ -595,7 +595,9 @@ impl Drop for Outputs {
 
 #[cfg(test)]
 mod tests {
-    use super::Outputs;
+    use std::path::{Path, PathBuf};
+
+    use super::{MARKER, OutputError, Outputs, check_target, remove_stale};
 
     fn scratch(name: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("showc-output-{name}-{}", std::process::id()));
@@ -637,6 +639,204 @@ mod tests {
         assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"first");
         let left = std::fs::read_dir(&root).unwrap().count();
         assert_eq!(left, 1, "the temporary folder is removed");
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    /// A build of `a.txt` and `b.txt` into `dir`.
+    fn build(dir: &Path) {
+        let mut o = Outputs::new(dir, &[]).unwrap();
+        o.add("a.txt", b"alpha").unwrap();
+        o.add("b.txt", b"beta").unwrap();
+        o.commit().unwrap();
+    }
+
+    fn files(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    }
+
+    fn refusal(dir: &Path, inputs: &[PathBuf]) -> (String, String) {
+        let e = check_target(dir, inputs).expect_err("refused");
+        let code = miette::Diagnostic::code(&e).map(|c| c.to_string()).unwrap_or_default();
+        (code, e.to_string())
+    }
+
+    #[test]
+    fn a_missing_or_empty_folder_is_used_and_the_new_build_carries_no_marker() {
+        let root = scratch("empty");
+        assert!(check_target(&root.join("missing"), &[]).is_ok());
+        let dir = root.join("out");
+        std::fs::create_dir(&dir).unwrap();
+        assert!(check_target(&dir, &[]).is_ok(), "an empty folder is used");
+        build(&dir);
+        assert_eq!(files(&dir), ["a.txt", "b.txt", "manifest.json", "timings.json"], "no {MARKER} in the build");
+        assert_eq!(files(&root), ["out"]);
+        // A build with only its manifest's files is replaced.
+        build(&dir);
+        assert_eq!(files(&root), ["out"]);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn anything_beside_the_manifests_files_is_in_the_way_and_named() {
+        let root = scratch("way");
+        let dir = root.join("out");
+        build(&dir);
+        std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+        let (code, msg) = refusal(&dir, &[]);
+        assert_eq!(code, "showc::output::exists");
+        assert!(msg.contains("notes.txt"), "{msg}");
+        std::fs::remove_file(dir.join("notes.txt")).unwrap();
+        // A sub-folder counts, even an empty one.
+        std::fs::create_dir(dir.join("sub")).unwrap();
+        assert!(refusal(&dir, &[]).1.contains("sub/ (a folder)"));
+        std::fs::remove_dir(dir.join("sub")).unwrap();
+        // A symbolic link, even to a file the manifest lists.
+        #[cfg(unix)]
+        {
+            std::fs::rename(dir.join("a.txt"), root.join("a.txt")).unwrap();
+            std::os::unix::fs::symlink(root.join("a.txt"), dir.join("a.txt")).unwrap();
+            assert!(refusal(&dir, &[]).1.contains("a.txt (a symbolic link)"));
+            std::fs::remove_file(dir.join("a.txt")).unwrap();
+            std::fs::rename(root.join("a.txt"), dir.join("a.txt")).unwrap();
+        }
+        assert!(check_target(&dir, &[]).is_ok(), "as built again");
+        // An output the user edited is the user's now.
+        std::fs::write(dir.join("b.txt"), "edited").unwrap();
+        assert!(refusal(&dir, &[]).1.contains("b.txt (changed since showc wrote it)"));
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_forged_or_foreign_manifest_protects_nothing() {
+        let root = scratch("forged");
+        let dir = root.join("out");
+        std::fs::create_dir(&dir).unwrap();
+        for (i, name) in ["a", "b", "c", "d", "e", "f", "g"].iter().enumerate() {
+            std::fs::write(dir.join(name), format!("user file {i}")).unwrap();
+        }
+        std::fs::write(dir.join("manifest.json"), r#"{"generator":"showc","version":"0.1.0","files":{}}"#).unwrap();
+        let (code, msg) = refusal(&dir, &[]);
+        assert_eq!(code, "showc::output::exists");
+        assert!(msg.contains("a, b, c, d, e and 2 more"), "the first few and how many more: {msg}");
+        assert_eq!(files(&dir).len(), 8, "nothing removed");
+        let theirs = root.join("theirs");
+        std::fs::create_dir(&theirs).unwrap();
+        std::fs::write(theirs.join("manifest.json"), r#"{"generator":"other","files":{"a":"x"}}"#).unwrap();
+        assert!(refusal(&theirs, &[]).1.contains("manifest.json (not showc's)"));
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_folder_holding_an_input_is_refused_even_if_nothing_else_is_there() {
+        let root = scratch("input");
+        let dir = root.join("out");
+        std::fs::create_dir_all(dir.join("assets")).unwrap();
+        std::fs::write(dir.join("assets/logo.svg"), "<svg/>").unwrap();
+        let (code, msg) = refusal(&dir, &[dir.join("assets/logo.svg")]);
+        assert_eq!(code, "showc::output::holds_input");
+        assert!(msg.contains("logo.svg"), "{msg}");
+        // Named another way (through `..`), it is the same file.
+        let show = root.join("good.show");
+        std::fs::write(&show, "x").unwrap();
+        let (code, _) = refusal(&root, &[dir.join("../good.show")]);
+        assert_eq!(code, "showc::output::holds_input");
+        // An input beside the folder is not in it.
+        std::fs::remove_dir_all(dir.join("assets")).unwrap();
+        assert!(check_target(&dir, &[show]).is_ok());
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_file_or_a_symbolic_link_is_not_a_folder() {
+        let root = scratch("notdir");
+        std::fs::write(root.join("file"), "x").unwrap();
+        assert!(matches!(check_target(&root.join("file"), &[]), Err(OutputError::NotDir { what: "a file", .. })));
+        #[cfg(unix)]
+        {
+            std::fs::create_dir(root.join("real")).unwrap();
+            std::os::unix::fs::symlink(root.join("real"), root.join("link")).unwrap();
+            assert!(matches!(
+                check_target(&root.join("link"), &[]),
+                Err(OutputError::NotDir { what: "a symbolic link", .. })
+            ));
+        }
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn the_commit_checks_again_and_keeps_the_previous_build() {
+        let root = scratch("recheck");
+        let dir = root.join("out");
+        build(&dir);
+        let mut o = Outputs::new(&dir, &[]).unwrap();
+        o.add("a.txt", b"new").unwrap();
+        // The user adds a file while the build runs.
+        std::fs::write(dir.join("mine.txt"), "mine").unwrap();
+        let e = o.commit().expect_err("refused at commit");
+        assert!(e.to_string().contains("mine.txt"), "{e}");
+        assert_eq!(files(&dir), ["a.txt", "b.txt", "manifest.json", "mine.txt", "timings.json"]);
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"alpha");
+        assert_eq!(files(&root), ["out"], "the temporary folder is removed");
+        // An edit made during the build is seen too, though the file was
+        // checked (and its stamp kept) when the build started.
+        std::fs::remove_file(dir.join("mine.txt")).unwrap();
+        let o = Outputs::new(&dir, &[]).unwrap();
+        std::fs::write(dir.join("b.txt"), "BETA").unwrap();
+        assert!(o.commit().is_err());
+        assert_eq!(std::fs::read(dir.join("b.txt")).unwrap(), b"BETA");
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    /// A PID above any kernel's `pid_max`: never a live process.
+    const DEAD: u32 = 99_999_999;
+
+    #[test]
+    fn stale_temporary_folders_of_dead_processes_are_removed_if_marked() {
+        let root = scratch("stale");
+        let dir = root.join("out");
+        build(&dir);
+        let marked = root.join(format!(".out.showc-tmp-{DEAD}"));
+        std::fs::create_dir_all(marked.join("deep")).unwrap();
+        std::fs::write(marked.join(MARKER), "").unwrap();
+        std::fs::write(marked.join("deep/trajectories.csv"), "t,x").unwrap();
+        let unmarked = root.join(format!(".out.showc-tmp-{}", DEAD - 1));
+        std::fs::create_dir(&unmarked).unwrap();
+        std::fs::write(unmarked.join("mine.txt"), "mine").unwrap();
+        let live = root.join(format!(".out.showc-tmp-{}", std::process::id()));
+        let other = root.join(format!(".other.showc-tmp-{DEAD}"));
+        for d in [&live, &other] {
+            std::fs::create_dir(d).unwrap();
+            std::fs::write(d.join(MARKER), "").unwrap();
+        }
+        let removed = remove_stale(&dir);
+        assert_eq!(removed, [marked.clone()]);
+        assert!(!marked.exists() && unmarked.exists() && other.exists());
+        // Not our own process's either, nor a live one's (PID 1).
+        assert!(live.exists());
+        let init = root.join(".out.showc-tmp-1");
+        std::fs::create_dir(&init).unwrap();
+        std::fs::write(init.join(MARKER), "").unwrap();
+        if cfg!(target_os = "linux") && Path::new("/proc/1").exists() {
+            assert!(remove_stale(&dir).is_empty() && init.exists());
+        }
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_previous_build_moved_aside_by_a_killed_commit_is_restored() {
+        let root = scratch("restore");
+        let dir = root.join("out");
+        build(&dir);
+        let old = root.join(format!(".out.showc-old-{DEAD}"));
+        std::fs::rename(&dir, &old).unwrap();
+        std::fs::write(old.join(MARKER), "").unwrap();
+        let o = Outputs::new(&dir, &[]).unwrap();
+        assert_eq!(files(&dir), ["a.txt", "b.txt", "manifest.json", "timings.json"]);
+        drop(o);
+        assert_eq!(files(&root), ["out"]);
         let _ = std::fs::remove_dir_all(&root);
     }
 }
