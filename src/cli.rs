@@ -497,7 +497,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         }
     }
     let dir = out.unwrap_or_else(|| default_out(file));
-    crate::interrupt::install(Some(&dir));
+    crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
     let t = Instant::now();
     let mut c = driver::compile_file(file);
     driver::require_show(&mut c);
@@ -810,7 +810,7 @@ fn check(
     sarif: Option<&Path>,
     sim: &SimArgs,
 ) -> u8 {
-    crate::interrupt::install(None);
+    crate::interrupt::install(None, g.format == OutFormat::Json);
     let mut c = driver::compile_file(file);
     if let Err(e) = apply_sim_args(&mut c, sim) {
         print_plain(g, e);

@@ -14,6 +14,18 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
+use miette::Diagnostic;
+use thiserror::Error;
+
+/// The line an interruption prints; with `--format json`, as a diagnostic.
+#[derive(Debug, Error, Diagnostic)]
+#[error("{line}")]
+#[diagnostic(code(showc::interrupt::signal), help("run the command again; the previous build is intact"))]
+pub struct Interrupted {
+    /// What happened (`interrupted (SIGINT): nothing was written; …`).
+    pub line: String,
+}
+
 /// What an interruption has to undo and say.
 struct State {
     /// Our temporary folders, removed on interruption.
@@ -22,9 +34,11 @@ struct State {
     dir: Option<PathBuf>,
     /// Whether the new build is in place already.
     written: bool,
+    /// Whether diagnostics are JSON lines (`--format json`).
+    json: bool,
 }
 
-static STATE: Mutex<State> = Mutex::new(State { remove: Vec::new(), dir: None, written: false });
+static STATE: Mutex<State> = Mutex::new(State { remove: Vec::new(), dir: None, written: false, json: false });
 
 /// Whether a [`Held`] lock is taken (a second signal then waits).
 static BUSY: AtomicBool = AtomicBool::new(false);
@@ -38,9 +52,15 @@ fn state() -> MutexGuard<'static, State> {
 
 /// Starts listening for SIGINT and SIGTERM (once per process; later calls
 /// only set the folder). `dir` is the output folder of a build, named in
-/// the line printed; `None` for a command that writes no folder.
-pub fn install(dir: Option<&Path>) {
-    state().dir = dir.map(Path::to_path_buf);
+/// the line printed; `None` for a command that writes no folder. With
+/// `json` the line is a JSON diagnostic ([`Interrupted`]), as every line
+/// of stderr is then.
+pub fn install(dir: Option<&Path>, json: bool) {
+    {
+        let mut st = state();
+        st.dir = dir.map(Path::to_path_buf);
+        st.json = json;
+    }
     if INSTALLED.swap(true, Ordering::SeqCst) {
         return;
     }
@@ -66,7 +86,8 @@ fn listen() {
             if first {
                 first = false;
                 // Apart, so that this thread still sees a second signal.
-                let cleanup = std::thread::Builder::new().name("showc-cleanup".into()).spawn(move || interrupted(code, name));
+                let cleanup =
+                    std::thread::Builder::new().name("showc-cleanup".into()).spawn(move || interrupted(code, name));
                 if cleanup.is_err() {
                     interrupted(code, name);
                 }
@@ -102,9 +123,14 @@ fn interrupted(code: u8, name: &str) -> ! {
         }
         _ => format!("interrupted ({name}): nothing was written"),
     };
-    // On a terminal, over the progress line.
-    let clear = if std::io::IsTerminal::is_terminal(&err) { "\r\x1b[2K" } else { "" };
-    let _ = writeln!(err, "{clear}{line}");
+    if st.json {
+        let sources = crate::source::SourceMap::new();
+        let _ = writeln!(err, "{}", crate::diag::render_json(&Interrupted { line }, &sources).trim_end());
+    } else {
+        // On a terminal, over the progress line.
+        let clear = if std::io::IsTerminal::is_terminal(&err) { "\r\x1b[2K" } else { "" };
+        let _ = writeln!(err, "{clear}{line}");
+    }
     let _ = err.flush();
     std::process::exit(i32::from(code));
 }

@@ -63,7 +63,9 @@ pub enum OutputError {
     #[error("`{path}` exists and is {what}, not a folder")]
     #[diagnostic(
         code(showc::output::not_a_folder),
-        help("choose a folder with -o (a missing or an empty one, or an earlier build's); showc does not follow a symbolic link")
+        help(
+            "choose a folder with -o (a missing or an empty one, or an earlier build's); showc does not follow a symbolic link"
+        )
     )]
     NotDir {
         /// The path.
@@ -220,10 +222,8 @@ fn examine(
             }
         }
     }
-    let mut entries: Vec<std::fs::DirEntry> = std::fs::read_dir(dir)
-        .map_err(|e| werr(dir, &e))?
-        .collect::<Result<_, _>>()
-        .map_err(|e| werr(dir, &e))?;
+    let mut entries: Vec<std::fs::DirEntry> =
+        std::fs::read_dir(dir).map_err(|e| werr(dir, &e))?.collect::<Result<_, _>>().map_err(|e| werr(dir, &e))?;
     entries.sort_by_key(std::fs::DirEntry::file_name);
     let manifest = read_manifest(dir);
     let mut stamps = BTreeMap::new();
@@ -333,7 +333,9 @@ pub fn remove_ours(path: &Path) {
     // A file made meanwhile (by a write racing an interruption): again.
     for _ in 0..5 {
         match std::fs::remove_dir_all(path) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => std::thread::sleep(std::time::Duration::from_millis(10)),
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                std::thread::sleep(std::time::Duration::from_millis(10))
+            }
             _ => return,
         }
     }
@@ -410,7 +412,10 @@ fn parent_of(dir: &Path) -> PathBuf {
 }
 
 fn marker_text() -> String {
-    format!("a temporary folder of showc (process {}); removed by the next build once that process has ended\n", std::process::id())
+    format!(
+        "a temporary folder of showc (process {}); removed by the next build once that process has ended\n",
+        std::process::id()
+    )
 }
 
 /// Checks the target (see [`check_target`]) and, if it may be used, removes

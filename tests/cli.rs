@@ -656,9 +656,7 @@ fn the_output_folder_is_created_with_its_parents() {
 fn a_showc_folder_is_replaced_whole() {
     let sb = Sandbox::new();
     sb.file("good.show", GOOD);
-    sb.showc().args(["build", "good.show", "-o", "out/show", "--emit", "ir"]).run().code(0);
-    sb.file("out/show/stale.txt", "from an older build");
-    sb.file("out/show/sub/old.json", "{}");
+    sb.showc().args(["build", "good.show", "-o", "out/show", "--emit", "ir,goals"]).run().code(0);
     sb.showc().args(["build", "good.show", "-o", "out/show", "--emit", "ir"]).run().code(0);
     assert_eq!(names(&sb.join("out/show")), ["ir.ron", "manifest.json", "timings.json"]);
     // No temporary folder left beside it.
@@ -673,13 +671,14 @@ fn any_other_folder_or_a_file_is_refused_and_left_untouched() {
     sb.file("theirs/manifest.json", "{\"generator\": \"other-tool\", \"files\": {}}");
     sb.file("broken/manifest.json", "{ not json");
     sb.file("notes.txt", "my notes");
-    std::fs::create_dir(sb.join("empty")).unwrap();
+    sb.file("showc_and_more/manifest.json", "{\"generator\": \"showc\", \"files\": {}}");
+    sb.file("showc_and_more/stale.txt", "a file showc did not write");
     let before = tree(sb.path());
     for (out, code) in [
         ("photos", "showc::output::exists"),
         ("theirs", "showc::output::exists"),
         ("broken", "showc::output::exists"),
-        ("empty", "showc::output::exists"),
+        ("showc_and_more", "showc::output::exists"),
         ("notes.txt", "showc::output::not_a_folder"),
     ] {
         for emit in ["ir", "tables,skyc,report"] {

@@ -156,7 +156,10 @@ fn a_folder_holding_the_input_is_refused_even_with_a_build_in_it() {
     sb.file("solo/good.show", GOOD);
     sb.refused(&args(&["build", "solo/good.show", "-o", "solo"], IR), "showc::output::holds_input");
     let hash = sha256_hex(GOOD.as_bytes());
-    sb.file("solo/manifest.json", &format!(r#"{{"generator":"showc","version":"0.1.0","files":{{"good.show":"{hash}"}}}}"#));
+    sb.file(
+        "solo/manifest.json",
+        &format!(r#"{{"generator":"showc","version":"0.1.0","files":{{"good.show":"{hash}"}}}}"#),
+    );
     sb.refused(&args(&["build", "solo/good.show", "-o", "solo"], IR), "showc::output::holds_input");
     // The current folder, and an ancestor of the show.
     sb.refused(&args(&["build", "good.show", "-o", "."], IR), "showc::output::holds_input");
@@ -167,7 +170,10 @@ fn a_folder_holding_the_input_is_refused_even_with_a_build_in_it() {
     sb.file(
         "main.show",
         &GOOD
-            .replace("import std::shapes::sphere\n", "import std::shapes::sphere\nimport \"lib/shapes.show\"::{radius}\n")
+            .replace(
+                "import std::shapes::sphere\n",
+                "import std::shapes::sphere\nimport \"lib/shapes.show\"::{radius}\n",
+            )
             .replace("sphere(radius: 2 m)", "sphere(radius: radius)"),
     );
     assert_eq!(sb.run(&["check", "main.show"]).0, 0, "the show with an import is good");
@@ -322,6 +328,20 @@ fn sigint_and_sigterm_during_the_passes_keep_the_previous_build() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert_eq!(stderr.trim(), "interrupted (SIGINT): nothing was written");
+    // With --format json, the line is a JSON diagnostic like every other.
+    let out = interrupt(
+        &sb,
+        &["--format", "json", "--threads", "1", "build", show, "-o", "out"],
+        "-TERM",
+        Duration::from_millis(1500),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(143), "{stderr}");
+    let lines: Vec<serde_json::Value> = stderr.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 1, "{stderr}");
+    assert_eq!(lines[0]["code"], "showc::interrupt::signal");
+    assert_eq!(lines[0]["message"], "interrupted (SIGTERM): nothing was written; out is as it was");
+    assert_eq!(&built(&sb.join("out")), &before);
 }
 
 /// Signals at every moment of a build (the passes, the writes, the

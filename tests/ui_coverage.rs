@@ -13,14 +13,19 @@ use std::path::{Path, PathBuf};
 /// command line or from the output folder, not from a show's text, and
 /// `tests/cli.rs` covers them. Today: `showc::usage::emit` (an unknown
 /// `--emit` item), `showc::usage::args` (arguments clap refuses),
-/// `showc::output::exists` (`-o` names a folder showc did not write),
-/// `showc::output::not_a_folder` (`-o` names a file) and
-/// `showc::output::write` (an output file cannot be written).
+/// `showc::output::exists` (`-o` names a folder holding what showc did not
+/// write), `showc::output::holds_input` (`-o` names a folder holding a
+/// file the build reads), `showc::output::not_a_folder` (`-o` names a file
+/// or a symbolic link) and
+/// `showc::output::write` (an output file cannot be written), and
+/// `showc::interrupt::signal` (SIGINT or SIGTERM).
 const CLI_ONLY_STAGES: &[&str] = &[
     // Command-line usage: flags, arguments, `--emit` items.
     "showc::usage::",
     // The output folder and the files written into it.
     "showc::output::",
+    // SIGINT / SIGTERM (tests/output.rs).
+    "showc::interrupt::",
     // .skyc files read by `showc verify` (tests/skyc_import.rs) and written
     // by `showc build` (tests/skyc.rs): not .show input.
     "showc::skyc::",
