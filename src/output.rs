@@ -817,7 +817,7 @@ mod tests {
             std::fs::write(d.join(MARKER), "").unwrap();
         }
         let removed = remove_stale(&dir);
-        assert_eq!(removed, [marked.clone()]);
+        assert_eq!(removed, std::slice::from_ref(&marked));
         assert!(!marked.exists() && unmarked.exists() && other.exists());
         // Not our own process's either, nor a live one's (PID 1).
         assert!(live.exists());
