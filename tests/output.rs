@@ -288,6 +288,18 @@ fn long_show(sb: &Sandbox) -> &'static str {
     "long.show"
 }
 
+/// A build that writes long: the paper's sphere with its tables at 1 kHz
+/// (half a second of passes, then seconds of writing, on one thread).
+#[cfg(unix)]
+fn long_writes(sb: &Sandbox) -> &'static str {
+    let sphere = Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/paper/fig1_sphere.show");
+    let text = std::fs::read_to_string(sphere).unwrap();
+    let text = text.replace("    land\n}", "    land\n    output { table_rate 1000 Hz }\n}");
+    assert!(text.contains("1000 Hz"));
+    sb.file("long.show", &text);
+    "long.show"
+}
+
 /// Starts `args`, sends `signal` after `after`, returns how it ended.
 #[cfg(unix)]
 fn interrupt(sb: &Sandbox, args: &[&str], signal: &str, after: Duration) -> Output {
@@ -344,6 +356,34 @@ fn sigint_and_sigterm_during_the_passes_keep_the_previous_build() {
     assert_eq!(&built(&sb.join("out")), &before);
 }
 
+/// A signal while the files are written (the temporary folder seen
+/// holding a table): the folder is removed, the previous build kept.
+#[cfg(unix)]
+#[test]
+fn sigint_during_the_writes_removes_the_temporary_folder() {
+    let sb = Sandbox::new();
+    long_writes(&sb);
+    assert_eq!(sb.run(&args(&["build", "long.show", "-o", "out"], IR)).0, 0);
+    let before = built(&sb.join("out"));
+    let mut child = sb
+        .command(&["--threads", "1", "build", "long.show", "-o", "out", "--emit", "tables,report"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let tmp = sb.join(&format!(".out.showc-tmp-{}", child.id()));
+    let t = Instant::now();
+    while !tmp.join("trajectories.csv").exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the build ended before its writes were seen");
+        assert!(t.elapsed() < Duration::from_secs(120), "no writes after 120 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(tmp.join(MARKER).is_file(), "the temporary folder carries the marker");
+    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_interrupted(&out, 130, "SIGINT", &sb, &before);
+}
+
 /// Signals at every moment of a build (the passes, the writes, the
 /// commit, after it): each run either is interrupted with the previous
 /// build intact, or completes with the new one; never a half-swapped
@@ -352,8 +392,8 @@ fn sigint_and_sigterm_during_the_passes_keep_the_previous_build() {
 #[test]
 fn a_signal_at_any_moment_leaves_either_build_whole() {
     let sb = Sandbox::new();
-    let show = long_show(&sb);
-    let full = ["--threads", "1", "build", show, "-o", "out"];
+    let show = long_writes(&sb);
+    let full = ["--threads", "1", "build", show, "-o", "out", "--emit", "tables,report"];
     let t = Instant::now();
     assert_eq!(sb.run(&full).0, 0);
     let whole = t.elapsed();
@@ -361,10 +401,10 @@ fn a_signal_at_any_moment_leaves_either_build_whole() {
     assert_eq!(sb.run(&args(&["build", show, "-o", "out"], IR)).0, 0);
     let previous = built(&sb.join("out"));
     let (mut interrupted, mut completed) = (0, 0);
-    // From the end of the passes on, in small steps.
-    let steps = 8;
+    // From the passes to past the end, in small steps.
+    let steps = 10;
     for i in 0..steps {
-        let after = whole.mul_f64(0.85 + 0.25 * f64::from(i) / f64::from(steps));
+        let after = whole.mul_f64(0.1 + f64::from(i) / f64::from(steps));
         let out = interrupt(&sb, &full, "-INT", after);
         let stderr = String::from_utf8_lossy(&out.stderr);
         match out.status.code() {
