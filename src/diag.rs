@@ -1,6 +1,14 @@
 //! Diagnostics: every stage's errors and warnings gathered in one list, and
 //! printed for people (miette, with source snippets) or for tools (one JSON
-//! object a line, the fields of the contract in DESIGN.md).
+//! object a line, the fields of the contract).
+//!
+//! A diagnostic may carry [`Suggestion`]s: edits of the source that fix it
+//! (a later keyframe time, `using N`, a `scale` modifier, a limit override).
+//! A pass attaches them by implementing [`Suggest`] on its error type (the
+//! flight passes' types are recognised by [`Diagnostics::push`]), or any
+//! stage gives them explicitly with [`Diagnostics::push_with_suggestions`].
+//! JSON prints them as `suggestions`; the human form lists them after the
+//! help.
 
 use std::fmt::Write as _;
 use std::sync::Arc;
@@ -13,10 +21,212 @@ use crate::source::{SourceMap, Sources, Span};
 /// One diagnostic, of any stage.
 pub type Diag = Box<dyn Diagnostic + Send + Sync + 'static>;
 
+/// How sure a suggestion is to be right, as rustc says it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Applicability {
+    /// Applying it as is fixes the diagnostic: tools may apply it unasked.
+    MachineApplicable,
+    /// It may fix the diagnostic, or change what the show means: a person
+    /// should look first.
+    MaybeIncorrect,
+}
+
+/// Where a suggestion's text goes, relative to its span. Passes know spans,
+/// not the text; the anchors that need the text are resolved against the
+/// source map when the suggestion is printed or applied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Anchor {
+    /// The replacement takes the span's place.
+    Replace,
+    /// Inserted before the placement's last top-level `at` modifier (a
+    /// `scale` there scales the shape about its own origin, not the
+    /// world's); no suggestion when the placement has none.
+    BeforeLastAt,
+    /// Inserted after a keyframe's head and its name, where its options go.
+    AfterKeyframeName,
+}
+
+/// An edit of the source that fixes a diagnostic.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Suggestion {
+    /// The span it concerns (a point span inserts).
+    pub span: Span,
+    /// The text to put there.
+    pub replacement: String,
+    /// How it relates to the span.
+    pub anchor: Anchor,
+    /// How sure it is.
+    pub applicability: Applicability,
+}
+
+impl Suggestion {
+    /// Replaces `span` by `replacement`; machine-applicable.
+    #[must_use]
+    pub fn replace(span: Span, replacement: impl Into<String>) -> Self {
+        Suggestion {
+            span,
+            replacement: replacement.into(),
+            anchor: Anchor::Replace,
+            applicability: Applicability::MachineApplicable,
+        }
+    }
+
+    /// Inserts `text` at `anchor` of `span`; machine-applicable.
+    #[must_use]
+    pub fn insert(span: Span, anchor: Anchor, text: impl Into<String>) -> Self {
+        Suggestion { span, replacement: text.into(), anchor, applicability: Applicability::MachineApplicable }
+    }
+
+    /// The edit in its file: the file's name, the local byte range replaced
+    /// and the text; `None` when the anchor is not found.
+    #[must_use]
+    pub fn resolve(&self, sources: &SourceMap) -> Option<Resolved> {
+        let loc = sources.locate(self.span)?;
+        let text = sources.text(self.span);
+        let (start, end) = match self.anchor {
+            Anchor::Replace => (loc.start, loc.end),
+            Anchor::BeforeLastAt => {
+                let at = last_top_level_at(text)?;
+                (loc.start + at, loc.start + at)
+            }
+            Anchor::AfterKeyframeName => {
+                let rest = tail_of(sources, self.span.end);
+                let skip = name_after_head(&rest);
+                (loc.end + skip, loc.end + skip)
+            }
+        };
+        Some(Resolved {
+            file: loc.file.to_string(),
+            start,
+            end,
+            replacement: self.replacement.clone(),
+            applicability: self.applicability,
+        })
+    }
+}
+
+/// The rest of the file from a global offset.
+fn tail_of(sources: &SourceMap, from: u32) -> String {
+    let Some(id) = sources.file_of(from) else { return String::new() };
+    let f = sources.file(id);
+    let s = (from - f.base) as usize;
+    f.text.get(s..).unwrap_or("").to_string()
+}
+
+/// The byte offset of the last `at` modifier outside brackets and strings.
+fn last_top_level_at(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let (mut depth, mut in_str, mut found) = (0i32, false, None);
+    for i in 0..b.len() {
+        match b[i] {
+            b'"' => in_str = !in_str,
+            _ if in_str => {}
+            b'(' | b'[' | b'{' => depth += 1,
+            b')' | b']' | b'}' => depth -= 1,
+            b'a' if depth == 0
+                && b.get(i + 1) == Some(&b't')
+                && i > 0
+                && b[i - 1].is_ascii_whitespace()
+                && b.get(i + 2).is_some_and(u8::is_ascii_whitespace) =>
+            {
+                found = Some(i);
+            }
+            _ => {}
+        }
+    }
+    found
+}
+
+/// How many bytes after a keyframe's head its name takes (` "name"`), 0
+/// when it has none.
+fn name_after_head(rest: &str) -> usize {
+    let trimmed = rest.trim_start();
+    let ws = rest.len() - trimmed.len();
+    if !trimmed.starts_with('"') {
+        return 0;
+    }
+    let mut escaped = false;
+    for (i, c) in trimmed.char_indices().skip(1) {
+        match c {
+            '\\' if !escaped => escaped = true,
+            '"' if !escaped => return ws + i + 1,
+            _ => escaped = false,
+        }
+    }
+    0
+}
+
+/// A suggestion placed in its file.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Resolved {
+    /// The file's name.
+    pub file: String,
+    /// Local byte range replaced (equal ends insert).
+    pub start: usize,
+    /// End of the range.
+    pub end: usize,
+    /// The new text.
+    pub replacement: String,
+    /// How sure it is.
+    pub applicability: Applicability,
+}
+
+/// Applies the edits of `fixes` that concern `file` to its `text`: the
+/// edits sorted by position, repeats dropped, overlapping ones skipped.
+#[must_use]
+pub fn apply(text: &str, file: &str, fixes: &[Resolved]) -> String {
+    let mut edits: Vec<&Resolved> = fixes.iter().filter(|r| r.file == file).collect();
+    edits.sort_by_key(|r| (r.start, r.end));
+    edits.dedup_by(|a, b| a.start == b.start && a.end == b.end && a.replacement == b.replacement);
+    let mut out = String::with_capacity(text.len());
+    let mut at = 0;
+    for e in edits {
+        if e.start < at || e.end > text.len() || !text.is_char_boundary(e.start) || !text.is_char_boundary(e.end) {
+            continue;
+        }
+        out.push_str(&text[at..e.start]);
+        out.push_str(&e.replacement);
+        at = e.end;
+    }
+    out.push_str(&text[at..]);
+    out
+}
+
+/// What a diagnostic type implements to carry suggestions.
+pub trait Suggest {
+    /// Its suggestions (often none).
+    fn suggestions(&self) -> Vec<Suggestion>;
+}
+
+/// The suggestions of a diagnostic of a type that implements [`Suggest`]
+/// (the flight passes' error types).
+fn suggestions_of<D: 'static>(d: &D) -> Vec<Suggestion> {
+    let any = d as &dyn std::any::Any;
+    if let Some(e) = any.downcast_ref::<crate::goals::GoalError>() {
+        return e.suggestions();
+    }
+    if let Some(e) = any.downcast_ref::<crate::assign::AssignError>() {
+        return e.suggestions();
+    }
+    if let Some(e) = any.downcast_ref::<crate::spline::SplineError>() {
+        return e.suggestions();
+    }
+    if let Some(e) = any.downcast_ref::<crate::verify::VerifyError>() {
+        return e.suggestions();
+    }
+    if let Some(e) = any.downcast_ref::<crate::sim::SimError>() {
+        return e.suggestions();
+    }
+    vec![]
+}
+
 /// All diagnostics of a run, in the order they were found.
 #[derive(Default)]
 pub struct Diagnostics {
     items: Vec<Diag>,
+    /// Each item's suggestions.
+    fixes: Vec<Vec<Suggestion>>,
 }
 
 impl std::fmt::Debug for Diagnostics {
@@ -26,19 +236,34 @@ impl std::fmt::Debug for Diagnostics {
 }
 
 impl Diagnostics {
-    /// Adds one.
-    pub fn push(&mut self, d: impl Diagnostic + Send + Sync + 'static) {
+    /// Adds one, with its suggestions if its type has them ([`Suggest`]).
+    pub fn push<D: Diagnostic + Send + Sync + 'static>(&mut self, d: D) {
+        let fixes = suggestions_of(&d);
         self.items.push(Box::new(d));
+        self.fixes.push(fixes);
+    }
+
+    /// Adds one with these suggestions.
+    pub fn push_with_suggestions(&mut self, d: impl Diagnostic + Send + Sync + 'static, fixes: Vec<Suggestion>) {
+        self.items.push(Box::new(d));
+        self.fixes.push(fixes);
     }
 
     /// Adds one already boxed.
     pub fn push_boxed(&mut self, d: Diag) {
         self.items.push(d);
+        self.fixes.push(vec![]);
     }
 
     /// Moves all of `other` in.
     pub fn extend(&mut self, other: Diagnostics) {
         self.items.extend(other.items);
+        self.fixes.extend(other.fixes);
+    }
+
+    /// The diagnostics with their suggestions.
+    pub fn iter_with_suggestions(&self) -> impl Iterator<Item = (&Diag, &[Suggestion])> {
+        self.items.iter().zip(self.fixes.iter().map(Vec::as_slice))
     }
 
     /// Whether any is an error (not a warning or advice).
@@ -94,13 +319,16 @@ impl Diagnostics {
     /// Sorts by position (file order, then offset), keeping the order of
     /// diagnostics at the same place, and drops exact repeats.
     pub fn sort(&mut self) {
-        self.items.sort_by_key(|d| primary_span(d.as_ref()).map_or(u32::MAX, |s| s.start));
+        let mut both: Vec<(Diag, Vec<Suggestion>)> =
+            std::mem::take(&mut self.items).into_iter().zip(std::mem::take(&mut self.fixes)).collect();
+        both.sort_by_key(|(d, _)| primary_span(d.as_ref()).map_or(u32::MAX, |s| s.start));
         let mut seen = std::collections::BTreeSet::new();
-        self.items.retain(|d| {
+        both.retain(|(d, _)| {
             let key =
                 (d.code().map(|c| c.to_string()), d.to_string(), primary_span(d.as_ref()).map(|s| (s.start, s.end)));
             seen.insert(key)
         });
+        (self.items, self.fixes) = both.into_iter().unzip();
     }
 }
 
@@ -146,11 +374,11 @@ pub enum Format {
 #[must_use]
 pub fn render(diags: &Diagnostics, sources: &Arc<SourceMap>, format: Format) -> String {
     let mut out = String::new();
-    for d in diags.iter() {
+    for (d, fixes) in diags.iter_with_suggestions() {
         match format {
-            Format::Human { colour } => out.push_str(&render_human(d.as_ref(), sources, colour)),
+            Format::Human { colour } => out.push_str(&render_human_with(d.as_ref(), fixes, sources, colour)),
             Format::Json => {
-                out.push_str(&render_json(d.as_ref(), sources));
+                out.push_str(&render_json_with(d.as_ref(), fixes, sources));
                 out.push('\n');
             }
         }
@@ -161,9 +389,27 @@ pub fn render(diags: &Diagnostics, sources: &Arc<SourceMap>, format: Format) -> 
 /// A diagnostic for people.
 #[must_use]
 pub fn render_human(d: &(dyn Diagnostic + Send + Sync), sources: &Arc<SourceMap>, colour: bool) -> String {
+    render_human_with(d, &[], sources, colour)
+}
+
+/// A diagnostic for people, its suggestions listed after the help.
+#[must_use]
+pub fn render_human_with(
+    d: &(dyn Diagnostic + Send + Sync),
+    fixes: &[Suggestion],
+    sources: &Arc<SourceMap>,
+    colour: bool,
+) -> String {
     let theme = if colour { GraphicalTheme::unicode() } else { GraphicalTheme::unicode_nocolor() };
     let handler = GraphicalReportHandler::new_themed(theme).with_width(100).with_links(false);
-    let wrapped = WithSource { inner: d, sources: Sources(Arc::clone(sources)) };
+    let help = d.help().map(|h| h.to_string());
+    let edits = describe(fixes, sources);
+    let help = match (help, edits) {
+        (h, None) => h,
+        (None, Some(e)) => Some(e),
+        (Some(h), Some(e)) => Some(format!("{h}\n{e}")),
+    };
+    let wrapped = WithSource { inner: d, help, sources: Sources(Arc::clone(sources)) };
     let mut s = String::new();
     if handler.render_report(&mut s, &wrapped).is_err() {
         let _ = writeln!(s, "error: {d}");
@@ -174,7 +420,30 @@ pub fn render_human(d: &(dyn Diagnostic + Send + Sync), sources: &Arc<SourceMap>
 /// Lends a source map to a diagnostic that carries only spans.
 struct WithSource<'a> {
     inner: &'a (dyn Diagnostic + Send + Sync),
+    /// The help, with the suggestions appended.
+    help: Option<String>,
     sources: Sources,
+}
+
+/// The suggestions in words: `suggested edit (line 12): `at 4 s` → `at 9.5 s``.
+fn describe(fixes: &[Suggestion], sources: &SourceMap) -> Option<String> {
+    let lines: Vec<String> = fixes
+        .iter()
+        .filter_map(|f| {
+            let r = f.resolve(sources)?;
+            let loc = sources.locate(f.span)?;
+            let file = sources.files().map(|(_, x)| x).find(|x| x.name == r.file);
+            let line = file.map_or(loc.line, |x| x.line_col(r.start).0);
+            let old = file.and_then(|x| x.text.get(r.start..r.end)).unwrap_or("");
+            let new = r.replacement.trim();
+            Some(if old.is_empty() {
+                format!("suggested edit (line {line}): insert `{new}`")
+            } else {
+                format!("suggested edit (line {line}): `{}` → `{new}`", old.trim())
+            })
+        })
+        .collect();
+    (!lines.is_empty()).then(|| lines.join("\n"))
 }
 
 impl std::fmt::Debug for WithSource<'_> {
@@ -199,7 +468,7 @@ impl Diagnostic for WithSource<'_> {
         self.inner.severity()
     }
     fn help<'b>(&'b self) -> Option<Box<dyn std::fmt::Display + 'b>> {
-        self.inner.help()
+        self.help.as_ref().map(|h| Box::new(h) as Box<dyn std::fmt::Display + 'b>)
     }
     fn url<'b>(&'b self) -> Option<Box<dyn std::fmt::Display + 'b>> {
         self.inner.url()
@@ -253,13 +522,31 @@ struct JsonDiag {
     span: Option<JsonSpan>,
     help: Option<String>,
     labels: Vec<JsonLabel>,
+    suggestions: Vec<JsonSuggestion>,
+}
+
+#[derive(Serialize)]
+struct JsonSuggestion {
+    file: String,
+    span: JsonSpan,
+    replacement: String,
+    applicability: Applicability,
 }
 
 /// A diagnostic as one line of JSON: `code`, `severity`, `message`, `file`,
 /// `line`, `column` (1-based, characters), `span` (`start`, `end`: byte
-/// offsets in the file), `help`, `labels`.
+/// offsets in the file), `help`, `labels`, `suggestions` (none).
 #[must_use]
 pub fn render_json(d: &(dyn Diagnostic + Send + Sync), sources: &SourceMap) -> String {
+    render_json_with(d, &[], sources)
+}
+
+/// [`render_json`] with the diagnostic's suggestions: each `file`, `span`
+/// (`start`, `end`, byte offsets in that file; equal ends insert),
+/// `replacement` and `applicability` (`machine-applicable` or
+/// `maybe-incorrect`).
+#[must_use]
+pub fn render_json_with(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion], sources: &SourceMap) -> String {
     let severity = match d.severity() {
         Some(Severity::Warning) => "warning",
         Some(Severity::Advice) => "advice",
@@ -295,6 +582,16 @@ pub fn render_json(d: &(dyn Diagnostic + Send + Sync), sources: &SourceMap) -> S
                     line: loc.map(|p| p.line),
                     column: loc.map(|p| p.column),
                 }
+            })
+            .collect(),
+        suggestions: fixes
+            .iter()
+            .filter_map(|f| f.resolve(sources))
+            .map(|r| JsonSuggestion {
+                file: r.file,
+                span: JsonSpan { start: r.start, end: r.end },
+                replacement: r.replacement,
+                applicability: r.applicability,
             })
             .collect(),
     };

@@ -51,6 +51,15 @@ pub const ASSIGNMENT_SCHEMA_VERSION: u32 = 1;
 /// No goal at this frame.
 pub const NO_GOAL: u32 = u32::MAX;
 
+impl crate::diag::Suggest for AssignError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        match self {
+            AssignError::TooSlow { suggestions, .. } => suggestions.clone(),
+            AssignError::Close { .. } => vec![],
+        }
+    }
+}
+
 /// Warnings (and errors) of the assignment pass.
 #[derive(Debug, Error, Diagnostic, Clone)]
 pub enum AssignError {
@@ -69,6 +78,8 @@ pub enum AssignError {
         /// What to change.
         #[help]
         help: Option<String>,
+        /// The edits that fix it.
+        suggestions: Vec<crate::diag::Suggestion>,
     },
     /// Two vehicles flying straight between matched positions come closer
     /// than the fleet's separation.
@@ -509,6 +520,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
                     MAX_PHASE_FRAMES,
                     fmt(max_phase_s)
                 )),
+                suggestions: vec![],
             })));
         }
     }

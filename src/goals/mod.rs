@@ -33,6 +33,15 @@ use kmeans::{Stop, Update, kmeans_pp, lloyd};
 use sample::{FileCache, PointSet};
 use viewpoint::ViewPlane;
 
+impl crate::diag::Suggest for GoalError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        match self {
+            GoalError::TooSmall { suggestions, .. } => suggestions.clone(),
+            _ => vec![],
+        }
+    }
+}
+
 /// Errors of the goals pass.
 #[derive(Debug, Error, Diagnostic, Clone)]
 pub enum GoalError {
@@ -76,6 +85,8 @@ pub enum GoalError {
         /// What to change.
         #[help]
         help: Option<String>,
+        /// The edits that fix it.
+        suggestions: Vec<crate::diag::Suggestion>,
     },
     /// A mesh or SVG file changed or vanished since the show was checked.
     #[error("`{path}`: {reason}")]
@@ -894,6 +905,19 @@ fn check_fits(
             ));
         }
     }
+    let suggestions = if d > 0.0 {
+        actor
+            .map(|a| {
+                vec![crate::diag::Suggestion::insert(
+                    a.span,
+                    crate::diag::Anchor::BeforeLastAt,
+                    format!("scale {k:.2} "),
+                )]
+            })
+            .unwrap_or_default()
+    } else {
+        vec![]
+    };
     push_once(
         errors,
         GoalError::TooSmall {
@@ -904,6 +928,7 @@ fn check_fits(
             needed: fmt(min_sep),
             span: actor.map(|a| a.span).unwrap_or_default(),
             help: Some(help),
+            suggestions,
         },
     );
 }

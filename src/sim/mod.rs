@@ -1032,6 +1032,14 @@ pub struct SimError {
     pub label: String,
     /// What to change.
     pub help: String,
+    /// The edits that fix it.
+    pub suggestions: Vec<crate::diag::Suggestion>,
+}
+
+impl crate::diag::Suggest for SimError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        self.suggestions.clone()
+    }
 }
 
 impl Diagnostic for SimError {
@@ -1100,6 +1108,7 @@ fn judge(show: &ir::Show, plan: &Plan, run: &str, r: &Run, th: &Thresholds) -> V
             span,
             label,
             help: help.into(),
+            suggestions: vec![],
         });
     }
     if let Some(c) = &r.closest
@@ -1115,6 +1124,7 @@ fn judge(show: &ir::Show, plan: &Plan, run: &str, r: &Run, th: &Thresholds) -> V
             span,
             label,
             help: "raise min_separation (room for the vehicles to stray), or lower the disturbances the show must stand".into(),
+            suggestions: vec![],
         });
     }
     out

@@ -40,6 +40,15 @@ pub const MAX_ROUNDS: usize = 6;
 /// speed rows from the first solve.
 const PREDICT: f64 = 0.1;
 
+impl crate::diag::Suggest for SplineError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        match self {
+            SplineError::Infeasible { suggestions, .. } => suggestions.clone(),
+            SplineError::Inexact { .. } => vec![],
+        }
+    }
+}
+
 /// Diagnostics of the spline pass.
 #[derive(Debug, Error, Diagnostic, Clone)]
 pub enum SplineError {
@@ -60,6 +69,8 @@ pub enum SplineError {
         /// What to change.
         #[help]
         help: Option<String>,
+        /// The edits that fix it.
+        suggestions: Vec<crate::diag::Suggestion>,
     },
     /// The solver did not report `Solved`, but the result passes the dense
     /// check of every limit: kept, with this warning.
@@ -899,6 +910,7 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
                 help: Some(
                     "this is a bug of showc if the show's moves are within the limits: please report the show".into(),
                 ),
+                suggestions: vec![],
             });
         }
     }
@@ -948,6 +960,7 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> Splin
             help: Some(
                 "the takeoff and landing are timed from the vehicle's limits: check that they are consistent".into(),
             ),
+            suggestions: vec![],
         };
     };
     let kfs = &show.timeline.keyframes;
@@ -1005,6 +1018,10 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> Splin
             crate::lower::types::fmt_num(need_t - start),
             crate::lower::types::fmt_num(dur),
         )),
+        suggestions: vec![crate::diag::Suggestion::replace(
+            kb.span,
+            format!("at {} s", crate::lower::types::fmt_num(need_t)),
+        )],
     }
 }
 

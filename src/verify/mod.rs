@@ -96,6 +96,14 @@ pub struct VerifyError {
     pub from: Option<Span>,
     /// What to change.
     pub help: String,
+    /// The edits that fix it.
+    pub suggestions: Vec<crate::diag::Suggestion>,
+}
+
+impl crate::diag::Suggest for VerifyError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        self.suggestions.clone()
+    }
 }
 
 impl Diagnostic for VerifyError {
@@ -401,7 +409,7 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
             } else {
                 from
             };
-            VerifyError { family: f, what: message, span, label, from, help }
+            VerifyError { family: f, what: message, span, label, from, help, suggestions: vec![] }
         })
         .collect()
 }
