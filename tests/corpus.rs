@@ -114,7 +114,9 @@ fn ui_trial(path: PathBuf) -> Trial {
         let json = diag::render(&c.diags, &c.sources, Format::Json);
         for line in json.lines() {
             let v: serde_json::Value = serde_json::from_str(line).map_err(|e| e.to_string())?;
-            for key in ["code", "severity", "message", "file", "line", "column", "span", "help", "labels"] {
+            for key in
+                ["code", "severity", "message", "file", "line", "column", "span", "help", "labels", "suggestions"]
+            {
                 if v.get(key).is_none() {
                     return Err(format!("JSON diagnostic without `{key}`: {line}").into());
                 }

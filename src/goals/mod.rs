@@ -892,10 +892,16 @@ fn check_fits(
     let volumetric_ok = closest_pair(&sg.g0).is_some_and(|(d0, _, _)| d0 >= min_sep * 0.999);
     let k = min_sep / d.max(1e-12);
     let fit = how_many_fit(&sg.set.points, n, dim, k, s);
+    // Rounded up: a factor rounded to the nearest could fall short.
+    let k = (k * 100.0 - 1e-9).ceil() / 100.0;
+    let vehicles = |m: usize| if m == 1 { "1 vehicle".to_string() } else { format!("{m} vehicles") };
     let mut help = if d <= 0.0 {
-        format!("two goals coincide: draw it with at most {fit} vehicles (`using {fit}`), or make the shape larger")
+        format!("two goals coincide: draw it with at most {} (`using {fit}`), or make the shape larger", vehicles(fit))
     } else {
-        format!("scale the shape by at least {k:.2}, or draw it with at most {fit} vehicles (`using {fit}`)")
+        format!(
+            "scale the shape by at least {k:.2} (the suggested edit; a larger shape may need more time for its moves), or draw it with at most {} (`using {fit}`)",
+            vehicles(fit)
+        )
     };
     if volumetric_ok {
         if let Some(w) = primary.and_then(|v| v.weight) {
@@ -949,7 +955,9 @@ fn how_many_fit(points: &[[f64; 3]], n: usize, dim: u8, k: f64, s: &Settings) ->
         }
         let mut rng = Rng::new(s.seed, 0x6669_7473);
         let c = lloyd(points, kmeans_pp(points, m, &mut rng), Update::Mean, stop);
-        closest_pair(&c.centres).is_none_or(|(d, _, _)| d >= s.min_separation * 0.999)
+        // With room to spare: the pass's own goals (warm-started, then
+        // optimised for the viewpoint) land near these, not on them.
+        closest_pair(&c.centres).is_none_or(|(d, _, _)| d >= s.min_separation * 1.05)
     };
     // The largest m < n that fits.
     let (mut lo, mut hi) = (1usize, n);

@@ -760,7 +760,7 @@ fn move_at(show: &ir::Show, plan: &Plan, frame: usize) -> Option<(Option<usize>,
 }
 
 /// What a move needs beyond a limit.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct Need {
     /// needed / limit (> 1).
     ratio: f64,
@@ -775,6 +775,12 @@ struct Need {
     limit: f64,
     /// For "time": the distance, m.
     distance: f64,
+    /// For "time": the shortest time within the share of the limits the
+    /// planned moves use (`motion::PLAN_MARGIN`), room for the spline to
+    /// smooth the move, s; 0 otherwise.
+    plan_time: f64,
+    /// For "time": the limits that bind, as the message quotes them.
+    limits: String,
     /// The keyframe the move leads into (none: takeoff or landing).
     key: Option<usize>,
 }
@@ -820,6 +826,8 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
                         needed,
                         limit,
                         distance: 0.0,
+                        plan_time: 0.0,
+                        limits: String::new(),
                         key,
                     });
                 }
@@ -845,12 +853,14 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
             if !(visible(t, s0 + fa) && visible(t, s0 + fb)) {
                 continue;
             }
-            let d = crate::geom::affine::dist2(t.positions[s0 + fa], t.positions[s0 + fb]).sqrt();
-            let need = if d * v.max_accel >= v.max_speed * v.max_speed {
-                d / v.max_speed + v.max_speed / v.max_accel
-            } else {
-                2.0 * (d / v.max_accel).sqrt()
-            };
+            let (p, q) = (t.positions[s0 + fa], t.positions[s0 + fb]);
+            let d = crate::geom::affine::dist2(p, q).sqrt();
+            // The straight line's own limits: a vertical move is bound by
+            // the climb or descent rate and the vertical acceleration.
+            let Some(lp) = crate::assign::motion::limits(&[p], &[q], v) else { continue };
+            let m = crate::assign::motion::PLAN_MARGIN;
+            let full = crate::assign::motion::Limits { rate: lp.rate / m, accel: lp.accel / m };
+            let need = crate::assign::motion::min_time(full);
             if need > dur * over {
                 out.push(Need {
                     ratio: need / dur,
@@ -861,6 +871,8 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
                     needed: need,
                     limit: dur,
                     distance: d,
+                    plan_time: crate::assign::motion::min_time(lp),
+                    limits: binding_limits(v, p, q),
                     key: Some(b),
                 });
             }
@@ -887,6 +899,8 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
                     needed: e.value,
                     limit: e.limit,
                     distance: 0.0,
+                    plan_time: 0.0,
+                    limits: String::new(),
                     key: if e.segment < plan.show_frame0 {
                         None
                     } else {
@@ -924,11 +938,109 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
             None => worst.push((key, n)),
         }
     }
-    out.extend(worst.into_iter().map(|(key, n)| diagnose(show, plan, key, &n)));
+    let retimed = retime(show, plan, &worst);
+    out.extend(worst.into_iter().map(|(key, n)| diagnose(show, plan, key, &n, &retimed)));
     out
 }
 
-fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> SplineError {
+/// The limits a straight rest-to-rest move from `p` to `q` is bound by, in
+/// words: its speed limit (max_speed, max_horizontal_speed, max_climb or
+/// max_descent, whichever is smallest along the line) and its acceleration
+/// limit (max_accel or max_vertical_accel).
+fn binding_limits(v: &ir::Vehicle, p: [f64; 3], q: [f64; 3]) -> String {
+    let fmt = |x: f64| crate::lower::types::fmt_num((x * 100.0).round() / 100.0);
+    let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
+    let horiz = d[0].hypot(d[1]);
+    let mut speed = ("max_speed", v.max_speed, v.max_speed);
+    let mut candidates = vec![];
+    if horiz > 1e-9 {
+        candidates.push(("max_horizontal_speed", v.max_horizontal_speed, v.max_horizontal_speed * len / horiz));
+    }
+    if d[2] > 1e-9 {
+        candidates.push(("max_climb", v.max_climb, v.max_climb * len / d[2]));
+    } else if d[2] < -1e-9 {
+        candidates.push(("max_descent", v.max_descent, v.max_descent * len / -d[2]));
+    }
+    for c in candidates {
+        if c.2 < speed.2 {
+            speed = c;
+        }
+    }
+    let mut accel = ("max_accel", v.max_accel, v.max_accel);
+    if d[2].abs() > 1e-9 {
+        let along = v.max_vertical_accel * len / d[2].abs();
+        if along < accel.2 {
+            accel = ("max_vertical_accel", v.max_vertical_accel, along);
+        }
+    }
+    format!("{} {} m/s and {} {} m/s²", speed.0, fmt(speed.1), accel.0, fmt(accel.1))
+}
+
+/// The show retimed so that every failing move gets the time it needs:
+/// each keyframe's new show time (`None`: unchanged). A move needs its
+/// duration × the worst ratio of its speeds (speeds scale with 1/T) or,
+/// between two stops, the shortest rest-to-rest time within the planned
+/// share of the limits; rounded up to the frame grid. Every later keyframe
+/// moves by as much, so that the moves after a lengthened one keep their
+/// time (a fix here never shortens the next move).
+fn retime(show: &ir::Show, plan: &Plan, worst: &[(Option<usize>, Need)]) -> Vec<Option<f64>> {
+    let period = plan.frame_period;
+    let kfs = &show.timeline.keyframes;
+    let mut extra = vec![0.0; kfs.len()];
+    for (key, n) in worst {
+        let Some(b) = *key else { continue };
+        let (_, dur, need_dur) = move_times(show, period, b, n);
+        extra[b] = f64::max(extra[b], need_dur - dur);
+    }
+    let mut shift = 0.0;
+    let mut out = vec![None; kfs.len()];
+    for (k, kf) in kfs.iter().enumerate() {
+        shift += extra[k];
+        if shift > 0.0 {
+            out[k] = Some(kf.time + shift);
+        }
+    }
+    out
+}
+
+/// A move into keyframe `b`: its start (the end of the previous
+/// keyframe's hold), its duration and the duration it needs, on the frame
+/// grid.
+fn move_times(show: &ir::Show, period: f64, b: usize, n: &Need) -> (f64, f64, f64) {
+    let kfs = &show.timeline.keyframes;
+    let a = b.checked_sub(1).map(|a| &kfs[a]);
+    let start = a.map_or(0.0, |a| a.time + a.hold);
+    let dur = (kfs[b].time - start).max(period);
+    let want = (dur * n.ratio).max(n.plan_time);
+    let mut need_dur = ((want / period - 1e-9).ceil() * period).max(dur + period);
+    if n.what != "time" && n.limit > 0.0 {
+        // The steps sample the move's ease on the frame grid: the fastest
+        // step of N frames is the largest rise of the eased progress
+        // between two frames, which does not scale exactly with 1/N. Grow
+        // N until that step is within the limit.
+        let ease = kfs[b].ease;
+        #[allow(clippy::cast_precision_loss)]
+        let peak = |frames: usize| {
+            let f = frames.max(1) as f64;
+            (0..frames.max(1)).map(|j| ease.apply((j as f64 + 1.0) / f) - ease.apply(j as f64 / f)).fold(0.0, f64::max)
+        };
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n0 = (dur / period).round().max(1.0) as usize;
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let mut frames = (need_dur / period).round().max(1.0) as usize;
+        let p0 = peak(n0);
+        while p0 > 0.0 && n.needed * peak(frames) / p0 > n.limit * (1.0 - SOLVE_MARGIN) && frames < n0 * 1000 {
+            frames += 1;
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let grown = frames as f64 * period;
+        need_dur = need_dur.max(grown);
+    }
+    (start, dur, need_dur)
+}
+
+fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need, retimed: &[Option<f64>]) -> SplineError {
     let fmt = |x: f64| crate::lower::types::fmt_num((x * 100.0).round() / 100.0);
     let period = plan.frame_period;
     let (t0, t1) = (plan.time(n.from), plan.time(n.to));
@@ -966,15 +1078,14 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> Splin
     let kfs = &show.timeline.keyframes;
     let kb = &kfs[b];
     let a = b.checked_sub(1).map(|a| &kfs[a]);
-    let start = a.map_or(0.0, |a| a.time + a.hold);
-    let dur = (kb.time - start).max(period);
-    // Speed needs scale with 1/T; a stop-to-stop move needs its time: both
-    // are the ratio, rounded up to the frame grid.
-    let need_t = start + (dur * n.ratio / period - 1e-9).ceil() * period;
+    let (start, dur, need_dur) = move_times(show, period, b, n);
+    // The move's start may itself move (an earlier move retimed).
+    let new_start = a.and_then(|a| retimed.get(a.index).copied().flatten().map(|t| t + a.hold)).unwrap_or(start);
+    let need_t = retimed.get(b).copied().flatten().unwrap_or(new_start + need_dur);
     let name = kb.label();
     let what = if n.what == "time" {
         format!(
-            "vehicle {} cannot fly the move into {name}: it stops at both ends and flies {} m in {} s (flight time {} s to {} s, show time {} s to {} s); with max_speed {} m/s and max_accel {} m/s² that takes at least {} s",
+            "vehicle {} cannot fly the move into {name}: it stops at both ends and flies {} m in {} s (flight time {} s to {} s, show time {} s to {} s); with {} that takes at least {} s",
             n.vehicle,
             fmt(n.distance),
             fmt(n.limit),
@@ -982,8 +1093,7 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> Splin
             fmt(t1),
             fmt(show_t(t0)),
             fmt(show_t(t1)),
-            fmt(v.max_speed),
-            fmt(v.max_accel),
+            n.limits,
             fmt(n.needed)
         )
     } else {
@@ -999,29 +1109,48 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need) -> Splin
             fmt(n.limit)
         )
     };
+    // A limit raised to the step's need keeps the step's average within
+    // it, not the smoothed spline: an "at least", never a suggestion.
     let raise = if n.what == "time" {
         String::new()
     } else {
         format!(
-            ", or raise {limit_name} to {} {unit}",
-            crate::lower::types::fmt_num((n.needed * 100.0 - 1e-6).ceil() / 100.0)
+            "; raising {limit_name} to at least {} {unit} (a `vehicle` that extends `{}` in the show) may also do, if the vehicles can fly it and the acceleration allows",
+            crate::lower::types::fmt_num((n.needed * 100.0 - 1e-6).ceil() / 100.0),
+            v.name
         )
     };
+    let later = retimed.iter().skip(b + 1).filter(|t| t.is_some()).count();
+    let also = if later > 0 {
+        format!(
+            "; the {later} later keyframe{} move{} with it, so that their moves keep their time",
+            if later == 1 { "" } else { "s" },
+            if later == 1 { "s" } else { "" }
+        )
+    } else {
+        String::new()
+    };
+    let suggestions = retimed
+        .iter()
+        .enumerate()
+        .filter_map(|(k, t)| {
+            t.map(|t| {
+                crate::diag::Suggestion::replace(kfs[k].span, format!("at {} s", crate::lower::types::fmt_num(t)))
+            })
+        })
+        .collect();
     SplineError::Infeasible {
         what,
         span: kb.span,
         label: "needs more time".into(),
         from: a.map(|a| a.span),
         help: Some(format!(
-            "move this keyframe to at least {} s (the move then has {} s instead of {} s){raise}",
+            "move this keyframe to {} s (the move then has {} s instead of {} s){also}{raise}",
             crate::lower::types::fmt_num(need_t),
-            crate::lower::types::fmt_num(need_t - start),
+            crate::lower::types::fmt_num(need_t - new_start),
             crate::lower::types::fmt_num(dur),
         )),
-        suggestions: vec![crate::diag::Suggestion::replace(
-            kb.span,
-            format!("at {} s", crate::lower::types::fmt_num(need_t)),
-        )],
+        suggestions,
     }
 }
 

@@ -409,9 +409,139 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
             } else {
                 from
             };
-            VerifyError { family: f, what: message, span, label, from, help, suggestions: vec![] }
+            let held = matches!(k.as_slice(), [a] if show_t >= kfs[*a].time - 1e-9 && show_t <= kfs[*a].time + kfs[*a].hold + 1e-9);
+            let mut e = VerifyError { family: f, what: message, span, label, from, help, suggestions: vec![] };
+            if let Some(&i) = x.vehicles.first() {
+                // A vehicle outside the fence on its pad: the pads are to blame.
+                if x.check == Check::Geofence
+                    && let Some(fence) = x.fence.and_then(|n| show.site.geofence.get(n))
+                    && let Some(pad) = plan.tracks.get(i).and_then(|t| t.positions.first())
+                    && outside(fence, [pad[0], pad[1]]).0 > 1e-6
+                {
+                    let (d, _) = outside(fence, [pad[0], pad[1]]);
+                    e.what = format!(
+                        "the launch pad of vehicle {i}, at ({} m, {} m), is {} m outside geofence {}: its takeoff starts outside the fence",
+                        fmt(pad[0]),
+                        fmt(pad[1]),
+                        fmt(d),
+                        x.fence.unwrap_or(0) + 1
+                    );
+                    e.span = show.spans.launch.unwrap_or(show.spans.fleet);
+                    e.label = "these pads".into();
+                    e.help = "move the launch layout (its `at`) or make it smaller so that every pad is inside the geofence, or widen the geofence".into();
+                } else if x.check == Check::NavAltitude
+                    && let [a] = k.as_slice()
+                    && let Some((text, dz)) = raise_fix(show, plan, *a)
+                {
+                    e.help = format!(
+                        "below min_nav_altitude vehicles may only climb or descend, and showc flies its own takeoff and landing vertically: raise this shape by {} m so that all of it is above min_nav_altitude (the suggested edit), or lower min_nav_altitude",
+                        fmt(dz)
+                    );
+                    e.suggestions = text;
+                } else if held && let [a] = k.as_slice() {
+                    let fix = shift_fix(show, plan, x, i, *a);
+                    if let Some((text, shift)) = fix {
+                        e.help = format!(
+                            "move the shape by ({} m, {} m, {} m) so that it stays {} (the suggested edit appends the move to its placement; a shape moved elsewhere may meet another check), or scale it",
+                            fmt(shift[0]),
+                            fmt(shift[1]),
+                            fmt(shift[2]),
+                            if f == Family::Geofence { "inside the geofence" } else { "within the site's altitudes" }
+                        );
+                        e.suggestions = text;
+                    }
+                }
+            }
+            e
         })
         .collect()
+}
+
+/// How far `p` is outside the convex `fence` (≤ 0 inside) and the outward
+/// unit normal of the edge it is furthest beyond.
+fn outside(fence: &ir::Fence, p: [f64; 2]) -> (f64, [f64; 2]) {
+    let n = fence.points.len();
+    let mut worst = (f64::NEG_INFINITY, [0.0, 0.0]);
+    for k in 0..n {
+        let (a, b) = (fence.points[k], fence.points[(k + 1) % n]);
+        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+        let len = ex.hypot(ey);
+        if len <= 1e-12 {
+            continue;
+        }
+        // Counter-clockwise corners: the outside is to the right of each edge.
+        let normal = [ey / len, -ex / len];
+        let d = (p[0] - a[0]) * normal[0] + (p[1] - a[1]) * normal[1];
+        if d > worst.0 {
+            worst = (d, normal);
+        }
+    }
+    worst
+}
+
+/// The move of the keyframe's only shape that clears an altitude or
+/// geofence violation at a hold: the amount beyond the limit plus 0.1 m,
+/// rounded up to 0.1 m, as a suggestion that appends `at (…)` to the
+/// placement (a world translation, whatever the modifiers before it).
+/// `None` for a keyframe of several shapes (which one to move is the
+/// designer's choice) or another check.
+fn shift_fix(
+    show: &ir::Show,
+    plan: &Plan,
+    x: &Violation,
+    vehicle: usize,
+    key: usize,
+) -> Option<(Vec<crate::diag::Suggestion>, [f64; 3])> {
+    let kf = show.timeline.keyframes.get(key)?;
+    let [actor] = kf.actors.as_slice() else { return None };
+    let up = |d: f64| ((d + 0.1) * 10.0 - 1e-9).ceil() / 10.0;
+    let shift = match x.check {
+        Check::MaxAltitude => [0.0, 0.0, -up(x.value - x.limit)],
+        Check::MinAltitude => [0.0, 0.0, up(x.limit - x.value)],
+        Check::Geofence => {
+            let fence = show.site.geofence.get(x.fence?)?;
+            let track = plan.tracks.get(vehicle)?;
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let k = ((x.t_s / plan.frame_period).round().max(0.0) as usize).min(track.positions.len().checked_sub(1)?);
+            let p = track.positions[k];
+            let (_, normal) = outside(fence, [p[0], p[1]]);
+            let d = up(x.value);
+            [-normal[0] * d, -normal[1] * d, 0.0]
+        }
+        _ => return None,
+    };
+    let r = |v: f64| {
+        let v = (v * 10.0).round() / 10.0;
+        crate::lower::types::fmt_num(if v == 0.0 { 0.0 } else { v })
+    };
+    let text = format!(" at ({} m, {} m, {} m)", r(shift[0]), r(shift[1]), r(shift[2]));
+    let end = crate::source::Span::new(actor.span.end, actor.span.end);
+    Some((vec![crate::diag::Suggestion::insert(end, crate::diag::Anchor::Replace, text)], shift))
+}
+
+/// Raises the keyframe's only shape so that its lowest goal is 0.5 m above
+/// min_nav_altitude (rounded up to 0.1 m).
+fn raise_fix(show: &ir::Show, plan: &Plan, key: usize) -> Option<(Vec<crate::diag::Suggestion>, f64)> {
+    let kf = show.timeline.keyframes.get(key)?;
+    let [actor] = kf.actors.as_slice() else { return None };
+    let f = show.timeline.frames.iter().position(|f| f.keyframe == key && f.toward.is_none())?;
+    let k = plan.show_frame0 + f;
+    let low = plan
+        .tracks
+        .iter()
+        .filter(|t| matches!(t.roles.get(k), Some(crate::assign::Role::Draw)))
+        .filter_map(|t| t.positions.get(k).map(|p| p[2]))
+        .fold(f64::INFINITY, f64::min);
+    if !low.is_finite() {
+        return None;
+    }
+    let dz = ((show.site.min_nav_altitude + 0.5 - low) * 10.0 - 1e-9).ceil() / 10.0;
+    if dz <= 0.0 {
+        return None;
+    }
+    let text = format!(" at (0 m, 0 m, {} m)", crate::lower::types::fmt_num(dz));
+    let end = crate::source::Span::new(actor.span.end, actor.span.end);
+    Some((vec![crate::diag::Suggestion::insert(end, crate::diag::Anchor::Replace, text)], dz))
 }
 
 /// Runs the pass: verifies, repairs what is too close, verifies again.
