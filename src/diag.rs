@@ -597,3 +597,32 @@ pub fn render_json_with(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion]
     };
     serde_json::to_string(&json).unwrap_or_else(|_| "{}".into())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn anchors_find_their_place() {
+        assert_eq!(last_top_level_at("sphere(radius: 1 m) at (0 m, 0 m, 5 m)"), Some(20));
+        assert_eq!(last_top_level_at("union(a at p, b)"), None);
+        assert_eq!(last_top_level_at("ball rotate 3 deg at p at q"), Some(23));
+        assert_eq!(name_after_head(r#" "far" hold 2 s {"#), 6);
+        assert_eq!(name_after_head(" hold 2 s {"), 0);
+    }
+
+    #[test]
+    fn edits_apply_in_order_once() {
+        let r = |start, end, text: &str| Resolved {
+            file: "a".into(),
+            start,
+            end,
+            replacement: text.into(),
+            applicability: Applicability::MachineApplicable,
+        };
+        let text = "at 4 s x at 9 s";
+        let fixes = [r(9, 15, "at 12 s"), r(0, 6, "at 7 s"), r(0, 6, "at 7 s"), r(2, 4, "zz")];
+        assert_eq!(apply(text, "a", &fixes), "at 7 s x at 12 s");
+        assert_eq!(apply(text, "b", &fixes), text);
+    }
+}
