@@ -33,6 +33,15 @@ use kmeans::{Stop, Update, kmeans_pp, lloyd};
 use sample::{FileCache, PointSet};
 use viewpoint::ViewPlane;
 
+impl crate::diag::Suggest for GoalError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        match self {
+            GoalError::TooSmall { suggestions, .. } => suggestions.clone(),
+            _ => vec![],
+        }
+    }
+}
+
 /// Errors of the goals pass.
 #[derive(Debug, Error, Diagnostic, Clone)]
 pub enum GoalError {
@@ -76,6 +85,8 @@ pub enum GoalError {
         /// What to change.
         #[help]
         help: Option<String>,
+        /// The edits that fix it.
+        suggestions: Vec<crate::diag::Suggestion>,
     },
     /// A mesh or SVG file changed or vanished since the show was checked.
     #[error("`{path}`: {reason}")]
@@ -881,10 +892,16 @@ fn check_fits(
     let volumetric_ok = closest_pair(&sg.g0).is_some_and(|(d0, _, _)| d0 >= min_sep * 0.999);
     let k = min_sep / d.max(1e-12);
     let fit = how_many_fit(&sg.set.points, n, dim, k, s);
+    // Rounded up: a factor rounded to the nearest could fall short.
+    let k = (k * 100.0 - 1e-9).ceil() / 100.0;
+    let vehicles = |m: usize| if m == 1 { "1 vehicle".to_string() } else { format!("{m} vehicles") };
     let mut help = if d <= 0.0 {
-        format!("two goals coincide: draw it with at most {fit} vehicles (`using {fit}`), or make the shape larger")
+        format!("two goals coincide: draw it with at most {} (`using {fit}`), or make the shape larger", vehicles(fit))
     } else {
-        format!("scale the shape by at least {k:.2}, or draw it with at most {fit} vehicles (`using {fit}`)")
+        format!(
+            "scale the shape by at least {k:.2} (the suggested edit; a larger shape may need more time for its moves), or draw it with at most {} (`using {fit}`)",
+            vehicles(fit)
+        )
     };
     if volumetric_ok {
         if let Some(w) = primary.and_then(|v| v.weight) {
@@ -894,6 +911,19 @@ fn check_fits(
             ));
         }
     }
+    let suggestions = if d > 0.0 {
+        actor
+            .map(|a| {
+                vec![crate::diag::Suggestion::insert(
+                    a.span,
+                    crate::diag::Anchor::BeforeLastAt,
+                    format!("scale {k:.2} "),
+                )]
+            })
+            .unwrap_or_default()
+    } else {
+        vec![]
+    };
     push_once(
         errors,
         GoalError::TooSmall {
@@ -904,6 +934,7 @@ fn check_fits(
             needed: fmt(min_sep),
             span: actor.map(|a| a.span).unwrap_or_default(),
             help: Some(help),
+            suggestions,
         },
     );
 }
@@ -924,7 +955,9 @@ fn how_many_fit(points: &[[f64; 3]], n: usize, dim: u8, k: f64, s: &Settings) ->
         }
         let mut rng = Rng::new(s.seed, 0x6669_7473);
         let c = lloyd(points, kmeans_pp(points, m, &mut rng), Update::Mean, stop);
-        closest_pair(&c.centres).is_none_or(|(d, _, _)| d >= s.min_separation * 0.999)
+        // With room to spare: the pass's own goals (warm-started, then
+        // optimised for the viewpoint) land near these, not on them.
+        closest_pair(&c.centres).is_none_or(|(d, _, _)| d >= s.min_separation * 1.05)
     };
     // The largest m < n that fits.
     let (mut lo, mut hi) = (1usize, n);
