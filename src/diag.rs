@@ -221,6 +221,61 @@ fn suggestions_of<D: 'static>(d: &D) -> Vec<Suggestion> {
     vec![]
 }
 
+/// A diagnostic a later pass resolved (a hand-over found close, then
+/// repaired and verified): advice now, with the resolution after its help.
+struct Settled {
+    inner: Diag,
+    note: String,
+}
+
+impl std::fmt::Debug for Settled {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({})", self.inner, self.note)
+    }
+}
+
+impl std::fmt::Display for Settled {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::Display::fmt(&self.inner, f)
+    }
+}
+
+impl std::error::Error for Settled {}
+
+impl Diagnostic for Settled {
+    fn code<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        self.inner.code()
+    }
+
+    fn severity(&self) -> Option<Severity> {
+        Some(Severity::Advice)
+    }
+
+    fn help<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
+        Some(Box::new(match self.inner.help() {
+            Some(h) => format!("{h}\n{}", self.note),
+            None => self.note.clone(),
+        }))
+    }
+
+    fn source_code(&self) -> Option<&dyn miette::SourceCode> {
+        self.inner.source_code()
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
+        self.inner.labels()
+    }
+
+    fn related<'a>(&'a self) -> Option<Box<dyn Iterator<Item = &'a dyn Diagnostic> + 'a>> {
+        self.inner.related()
+    }
+}
+
+/// What stands in a slot for the instant a diagnostic is rewrapped.
+#[derive(Debug, thiserror::Error, Diagnostic)]
+#[error("")]
+struct Placeholder;
+
 /// All diagnostics of a run, in the order they were found.
 #[derive(Default)]
 pub struct Diagnostics {
@@ -259,6 +314,18 @@ impl Diagnostics {
     pub fn extend(&mut self, other: Diagnostics) {
         self.items.extend(other.items);
         self.fixes.extend(other.fixes);
+    }
+
+    /// Marks the diagnostic at `index` (in the order pushed) as resolved by a
+    /// later pass: it becomes advice, its help ends with `note`, and its
+    /// code, message, span and suggestions stay. Nothing when out of range.
+    pub fn resolve(&mut self, index: usize, note: String) {
+        if index >= self.items.len() {
+            return;
+        }
+        let placeholder: Diag = Box::new(Placeholder);
+        let inner = std::mem::replace(&mut self.items[index], placeholder);
+        self.items[index] = Box::new(Settled { inner, note });
     }
 
     /// The diagnostics with their suggestions.

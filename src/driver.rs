@@ -191,6 +191,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         return out;
     };
     let wanted = |s: Stage| s <= through;
+    // The close hand-overs' warnings: their place in `c.diags` and pair.
+    let mut close: Vec<(usize, [usize; 2])> = vec![];
     if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
         let o: StageOutput<crate::goals::Goals> = crate::goals::generate(&ir, progress).into();
@@ -206,6 +208,18 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         if c.diags.has_flight_errors() {
             plan.warnings.retain(|w| !matches!(w, crate::assign::AssignError::Close { .. }));
         }
+        // Where each close hand-over's warning will sit, to say later
+        // whether the verification resolved it.
+        let first = c.diags.len();
+        close = plan
+            .warnings
+            .iter()
+            .enumerate()
+            .filter_map(|(k, w)| match w {
+                crate::assign::AssignError::Close { a, b, .. } => Some((first + k, [*a, *b])),
+                _ => None,
+            })
+            .collect();
         let o: StageOutput<crate::assign::Plan> = plan.into();
         out.plan = absorb(c, Stage::Assign, o);
         stop = gate(c, Stage::Assign, out.plan.as_ref());
@@ -242,6 +256,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
             if let Some(r) = v.repaired {
                 out.splines = Some(r);
             }
+            resolve_close(c, &close, &v.verified);
             out.verified = Some(v.verified);
         }
     }
@@ -262,6 +277,37 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     settle_skipped(c, through, stop.as_ref());
     settle_passed(c, &out);
     out
+}
+
+/// A close hand-over is resolved when the verification, after the repair,
+/// finds no pair too close at any instant: its warning says so, with the
+/// pair's distance after the repair where the repair worked on it, else
+/// the fleet's closest approach (a bound for every pair).
+fn resolve_close(c: &mut Compiled, close: &[(usize, [usize; 2])], v: &crate::verify::Verified) {
+    let separated =
+        !v.verification.violations.iter().any(|x| {
+            matches!(x.check, crate::verify::fleet::Check::Separation | crate::verify::fleet::Check::Clearance)
+        });
+    let Some(closest) = v.verification.min_separation.as_ref() else { return };
+    if !separated {
+        return;
+    }
+    let num = |x: f64| crate::lower::types::fmt_num((x * 1000.0).round() / 1000.0);
+    for &(index, [a, b]) in close {
+        let pair = v.repair.pairs.iter().find(|p| p.vehicles == [a.min(b), a.max(b)] && p.repaired);
+        let note = match pair {
+            Some(p) => format!(
+                "resolved: repaired and verified: vehicles {a} and {b} now keep at least {} m apart (the fleet at least {} m, at every instant)",
+                num(p.after_m),
+                num(closest.value)
+            ),
+            None => format!(
+                "resolved: verified: every pair keeps at least {} m apart at every instant, these two included",
+                num(closest.value)
+            ),
+        };
+        c.diags.resolve(index, note);
+    }
 }
 
 /// Records every stage not run, with why; a stage that gave no result

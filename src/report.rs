@@ -35,8 +35,10 @@ fn input_hash(c: &Compiled) -> Option<String> {
 
 fn diag_list(c: &Compiled) -> Vec<Value> {
     c.diags
-        .iter()
-        .map(|d| serde_json::from_str(&crate::diag::render_json(d.as_ref(), &c.sources)).unwrap_or(Value::Null))
+        .iter_with_suggestions()
+        .map(|(d, fixes)| {
+            serde_json::from_str(&crate::diag::render_json_with(d.as_ref(), fixes, &c.sources)).unwrap_or(Value::Null)
+        })
         .collect()
 }
 

@@ -142,3 +142,31 @@ fn off_a_terminal_a_heartbeat_line_names_each_stage_as_it_runs_emit_included() {
     let plain = showc(&["build", show.to_str().unwrap(), "-o", "out3"], dir.path());
     assert!(!String::from_utf8_lossy(&plain.stderr).lines().any(|l| l.starts_with("showc: ")));
 }
+
+#[test]
+fn a_close_hand_over_the_repair_resolved_says_so_everywhere() {
+    // Seen: `close_handover` "… apart" stayed a bare warning in a report
+    // whose verification, after the repair, passed with more than the
+    // separation; nothing linked the two.
+    let dir = tempfile::tempdir().unwrap();
+    let show = root().join("shows/examples/ring_to_torus.show");
+    let o = showc(&["build", show.to_str().unwrap(), "-o", "out"], dir.path());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("resolved: repaired and verified: vehicles"), "{err}");
+    let r: Value = serde_json::from_slice(&std::fs::read(dir.path().join("out/report.json")).unwrap()).unwrap();
+    let close: Vec<&Value> =
+        r["diagnostics"].as_array().unwrap().iter().filter(|d| d["code"] == "showc::assign::close_handover").collect();
+    assert!(!close.is_empty());
+    let floor = r["verification"]["min_separation_m"]["value"].as_f64().unwrap();
+    for d in close {
+        assert_eq!(d["severity"], "advice", "{d}");
+        let help = d["help"].as_str().unwrap();
+        let note = help.lines().last().unwrap();
+        assert!(note.starts_with("resolved: "), "{help}");
+        // The figure it quotes for the fleet is the verification's own.
+        assert!(note.contains(&format!("{:.3}", floor).trim_end_matches('0').to_string()), "{note} vs {floor}");
+    }
+    let html = std::fs::read_to_string(dir.path().join("out/report.html")).unwrap();
+    assert!(html.contains("resolved: repaired and verified"), "report.html says nothing of the resolution");
+}
