@@ -350,6 +350,40 @@ pub enum Shape {
     Dark(Box<Shape>),
 }
 
+impl Shape {
+    /// An upper bound of the distance from the origin of any point of the
+    /// shape, m (NaN when a number in it is not finite). Flat shapes and
+    /// files are bounded by their size (text by its length in capitals, a
+    /// mesh that keeps its own coordinates is taken at its size).
+    #[must_use]
+    pub fn reach(&self) -> f64 {
+        let n3 = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        match self {
+            Shape::Sphere { radius } | Shape::Disc { radius } => *radius,
+            Shape::Shell { outer, .. } => *outer,
+            Shape::Box { size } => n3(size) / 2.0,
+            Shape::Cylinder { radius, height } | Shape::Cone { radius, height } => radius.hypot(height / 2.0),
+            Shape::Capsule { from, to, radius } => n3(from).max(n3(to)) + radius,
+            Shape::Torus { major, minor } => major + minor,
+            Shape::Point => 0.0,
+            Shape::Line { from, to } => n3(from).max(n3(to)),
+            Shape::Rect { size } => size[0].hypot(size[1]) / 2.0,
+            Shape::Polygon { points } => points.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max),
+            #[allow(clippy::cast_precision_loss)]
+            Shape::Text { text, size } => size * (text.chars().count() as f64 + 1.0),
+            Shape::Svg { height, .. } => height * 10.0,
+            Shape::Mesh { size, .. } => size.unwrap_or(0.0),
+            Shape::Union(parts) => {
+                parts.iter().map(Shape::reach).fold(0.0, |a, b| if b.is_nan() { b } else { a.max(b) })
+            }
+            Shape::Translate { offset, shape } => n3(offset) + shape.reach(),
+            Shape::Rotate { shape, .. } | Shape::Colour { shape, .. } => shape.reach(),
+            Shape::Scale { factors, shape } => factors.iter().fold(0.0_f64, |a, f| a.max(f.abs())) * shape.reach(),
+            Shape::Dark(shape) => shape.reach(),
+        }
+    }
+}
+
 /// A mesh file's format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum MeshFormat {

@@ -15,6 +15,7 @@ pub mod geom;
 pub mod goals;
 pub mod html;
 pub mod ir;
+pub mod limits;
 pub mod lower;
 pub mod output;
 pub mod plot;

@@ -244,6 +244,12 @@ impl<'a> Solver<'a> {
         let c = c.map(|s| s / count);
         let centred = |p: &[f64; 3]| [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
         let norm = |p: &[f64; 3]| p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+        // Finite coordinates can still overflow a squared distance (1e200
+        // m): the searches need finite costs, so such a problem is refused.
+        let biggest = rows.iter().chain(cols).map(|p| norm(&centred(p))).fold(0.0_f64, f64::max);
+        if !(biggest < f64::MAX / 16.0) || !c.iter().all(|x| x.is_finite()) {
+            return None;
+        }
         let (mut rx, mut ry, mut rz, mut rn) =
             (Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m));
         for p in rows {
@@ -366,6 +372,11 @@ impl<'a> Solver<'a> {
             let pos = &self.pos;
             #[allow(clippy::cast_possible_truncation)]
             augment(&mut self.row4col, &mut self.col4row, sink, cur, |j| path[pos[j as usize] as usize] as u32);
+        }
+        // Every row is matched unless a cost was not a number; then there
+        // is no matching to give (and no index to follow).
+        if self.col4row.iter().any(|&j| j == NONE || j as usize >= n) {
+            return None;
         }
         let goal: Vec<usize> = self.col4row.iter().map(|&j| j as usize).collect();
         let total = (0..m).map(|i| cost(&self.rows[i], &self.cols[goal[i]])).sum();

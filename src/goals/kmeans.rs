@@ -19,6 +19,10 @@ const CHUNK: usize = 2048;
 /// Neighbours listed per centre for the local re-assignment (see [`local2`]).
 const NEIGHBOURS: usize = 16;
 
+/// The largest coordinate clustered, m: squared distances of points this
+/// far apart stay finite (and far beyond any show's 100 km).
+pub const MAX_COORDINATE: f64 = 1e150;
+
 /// How the update step moves a centre.
 #[derive(Clone, Copy, Debug)]
 pub enum Update<'a, const K: usize> {
@@ -377,6 +381,21 @@ pub fn lloyd<const K: usize>(
     let mut converged = false;
     if k == 0 || n == 0 {
         return Clustering { centres, assign, iterations: 0, inertia: 0.0, objective: 0.0, history, converged: true };
+    }
+    // A squared distance must be a finite number for the nearest centre to
+    // exist (a point at 1e200 m has none): such input is not clustered, and
+    // the result says so (not converged, infinite inertia) instead of
+    // indexing with "no centre".
+    if !points.iter().chain(&centres).flatten().all(|x| x.abs() < MAX_COORDINATE) {
+        return Clustering {
+            centres,
+            assign,
+            iterations: 0,
+            inertia: f64::INFINITY,
+            objective: f64::INFINITY,
+            history,
+            converged: false,
+        };
     }
     // Initial assignment: exact two nearest centres.
     {

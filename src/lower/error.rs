@@ -482,6 +482,47 @@ pub enum LowerError {
         help: Option<String>,
     },
 
+    /// A launch pad or landing spot below the ground.
+    #[error("position {index} of {what} is {depth} below the ground (z = {z})")]
+    #[diagnostic(code(showc::site::below_ground))]
+    BelowGround {
+        /// Which layout.
+        what: String,
+        /// The position's index (vehicle order).
+        index: usize,
+        /// Its height, formatted.
+        z: String,
+        /// How far below, formatted.
+        depth: String,
+        /// The position (or the layout).
+        #[label("below the ground")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
+    /// A launch pad or landing spot outside the site's geofence.
+    #[error("position {index} of {what}, ({position}), is outside the geofence")]
+    #[diagnostic(code(showc::site::outside_geofence))]
+    OutsideGeofence {
+        /// Which layout.
+        what: String,
+        /// The position's index (vehicle order).
+        index: usize,
+        /// The position, formatted.
+        position: String,
+        /// The position (or the layout).
+        #[label("outside the geofence")]
+        span: Span,
+        /// The fence.
+        #[label("the geofence")]
+        fence: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
     // ------------------------------------------------------------ timeline
     /// Keyframes out of order.
     #[error("keyframe at {time} {relation} {previous}")]
@@ -669,6 +710,8 @@ impl LowerError {
             | LowerError::UnknownChoice { span, .. }
             | LowerError::LayoutCount { span, .. }
             | LowerError::BadGeofence { span, .. }
+            | LowerError::BelowGround { span, .. }
+            | LowerError::OutsideGeofence { span, .. }
             | LowerError::KeyframeOrder { span, .. }
             | LowerError::SameTime { span, .. }
             | LowerError::OffGrid { span, .. }

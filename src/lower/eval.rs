@@ -661,6 +661,7 @@ impl<'p> Eval<'p> {
         }
         if let (Modifier::At(_), Value::Layout(l), Some((p, ps))) = (m, &v, &arg) {
             return match check(p.clone(), &Ty::Vec3(Dim::LENGTH), *ps) {
+                Ok(Value::Vector(c, _)) if !within_reach(&c) => self.err(far_away("a position", &c, *ps)),
                 Ok(Value::Vector(c, _)) => Value::Layout(l.clone().translated([c[0], c[1], c[2]])),
                 Ok(_) => Value::Error,
                 Err(e) => self.err(e),
@@ -681,6 +682,7 @@ impl<'p> Eval<'p> {
         let inner = Box::new(shape);
         let out = match (m, arg) {
             (Modifier::At(_), Some((p, ps))) => match check(p, &Ty::Vec3(Dim::LENGTH), ps) {
+                Ok(Value::Vector(c, _)) if !within_reach(&c) => return self.err(far_away("a position", &c, ps)),
                 Ok(Value::Vector(c, _)) => ShapeVal::Translate([c[0], c[1], c[2]], inner),
                 Ok(_) => return Value::Error,
                 Err(e) => return self.err(e),
@@ -691,6 +693,19 @@ impl<'p> Eval<'p> {
                 Err(e) => return self.err(e),
             },
             (Modifier::Rotate(_), Some((a, s))) => match a {
+                Value::Num(_, Dim::ANGLE) | Value::Vector(_, Dim::ANGLE)
+                    if angles_of(&a).iter().any(|x| !crate::limits::ANGLE.contains(*x)) =>
+                {
+                    let bad =
+                        angles_of(&a).into_iter().find(|x| !crate::limits::ANGLE.contains(*x)).unwrap_or(f64::NAN);
+                    return self.err(LowerError::OutOfRange {
+                        what: "a rotation".into(),
+                        constraint: super::props::limit_text(&crate::limits::ANGLE, Dim::ANGLE),
+                        value: super::types::fmt_quantity(bad, Dim::ANGLE),
+                        span: s,
+                        help: Some("an angle is a turn: write it between -360 deg and 360 deg".into()),
+                    });
+                }
                 Value::Num(x, Dim::ANGLE) => ShapeVal::Rotate([0.0, 0.0, x], inner),
                 Value::Vector(c, Dim::ANGLE) if c.len() == 3 => ShapeVal::Rotate([c[0], c[1], c[2]], inner),
                 Value::Num(_, d) | Value::Vector(_, d) if d != Dim::ANGLE => {
@@ -735,6 +750,15 @@ impl<'p> Eval<'p> {
                     return self.err(LowerError::OutOfRange {
                         what: "a scale factor".into(),
                         constraint: "greater than 0".into(),
+                        value: fmt_num(*bad),
+                        span: s,
+                        help: Some("to mirror a shape, rotate it by 180 deg instead".into()),
+                    });
+                }
+                if let Some(bad) = f.iter().find(|x| !crate::limits::SCALE.contains(**x)) {
+                    return self.err(LowerError::OutOfRange {
+                        what: "a scale factor".into(),
+                        constraint: crate::limits::SCALE.range_text(),
                         value: fmt_num(*bad),
                         span: s,
                         help: Some("to mirror a shape, rotate it by 180 deg instead".into()),
@@ -1038,7 +1062,7 @@ impl<'p> Eval<'p> {
                 });
             };
             match check(v, ty, vs) {
-                Ok(Value::Num(x, _)) => {
+                Ok(Value::Num(x, d)) => {
                     if *positive && x <= 0.0 {
                         return self.err(LowerError::OutOfRange {
                             what: format!("`{pname}`"),
@@ -1048,10 +1072,22 @@ impl<'p> Eval<'p> {
                             help: Some(format!("a shape's {pname} is a positive length")),
                         });
                     }
+                    if d == Dim::LENGTH && x.abs() > crate::limits::MAX_DISTANCE_M {
+                        return self.err(LowerError::OutOfRange {
+                            what: format!("`{pname}`"),
+                            constraint: format!("at most {} m", fmt_num(crate::limits::MAX_DISTANCE_M)),
+                            value: super::types::fmt_quantity(x, Dim::LENGTH),
+                            span: vs,
+                            help: Some("a shape is drawn within 100 km of the origin: make it smaller".into()),
+                        });
+                    }
                     nums.push(x);
                     num_spans.push(vs);
                 }
-                Ok(Value::Vector(c, _)) => {
+                Ok(Value::Vector(c, d)) => {
+                    if d == Dim::LENGTH && !within_reach(&c) {
+                        return self.err(far_away(&format!("`{pname}`"), &c, vs));
+                    }
                     if *positive && c.iter().any(|x| *x <= 0.0) {
                         return self.err(LowerError::OutOfRange {
                             what: format!("every part of `{pname}`"),
@@ -1521,6 +1557,15 @@ impl<'p> Eval<'p> {
         };
         let spacing_span =
             args.iter().find(|a| a.name.as_ref().is_some_and(|n| n.name == "spacing")).map_or(span, |a| a.span);
+        if let Some(far) = spacing.iter().find(|x| **x > crate::limits::SPACING.max) {
+            return self.err(LowerError::OutOfRange {
+                what: "a grid's spacing".into(),
+                constraint: crate::limits::SPACING.range_text(),
+                value: format!("{} m", fmt_num(*far)),
+                span: spacing_span,
+                help: Some("pads are metres apart: a spacing of 1 to 10 m suits most fleets".into()),
+            });
+        }
         if spacing.iter().any(|x| *x <= 0.0) {
             return self.err(LowerError::OutOfRange {
                 what: "a grid's spacing".into(),
@@ -1551,6 +1596,35 @@ impl<'p> Eval<'p> {
             }
         }
         Value::Layout(LayoutVal::Grid { rows: dims[0], cols: dims[1], spacing, origin: [0.0; 3], span })
+    }
+}
+
+/// Whether a position is within the domain's reach of the origin.
+fn within_reach(c: &[f64]) -> bool {
+    crate::limits::norm(c) <= crate::limits::MAX_DISTANCE_M
+}
+
+/// The error for a position (or a vector of lengths) beyond the domain.
+fn far_away(what: &str, c: &[f64], span: Span) -> LowerError {
+    LowerError::OutOfRange {
+        what: what.into(),
+        constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
+        value: format!(
+            "({}), {} m away",
+            c.iter().map(|x| format!("{} m", fmt_num(*x))).collect::<Vec<_>>().join(", "),
+            fmt_num(crate::limits::norm(c))
+        ),
+        span,
+        help: Some("a show is flown within 100 km of its origin: check the units and the exponent".into()),
+    }
+}
+
+/// The angles of a rotation value (one about Z, or three).
+fn angles_of(v: &Value) -> Vec<f64> {
+    match v {
+        Value::Num(x, _) => vec![*x],
+        Value::Vector(c, _) => c.clone(),
+        _ => vec![],
     }
 }
 

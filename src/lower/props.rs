@@ -33,6 +33,8 @@ pub enum Range {
     NonNegative,
     /// Within [lo, hi].
     Within(f64, f64),
+    /// A row of the domain table.
+    Limit(&'static crate::limits::Limit),
 }
 
 impl<'a> Props<'a> {
@@ -190,6 +192,7 @@ pub fn number(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, dim: Dim, range: Ran
         Range::Within(lo, hi) => {
             ((lo..=hi).contains(&x), format!("from {} to {}", fmt_quantity(lo, dim), fmt_quantity(hi, dim)))
         }
+        Range::Limit(l) => (l.contains(x), limit_text(l, dim)),
     };
     if !ok {
         ev.errors.push(LowerError::OutOfRange {
@@ -202,6 +205,15 @@ pub fn number(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, dim: Dim, range: Ran
         return None;
     }
     Some(x)
+}
+
+/// A limit's range in words, in the show's units (degrees for angles).
+pub fn limit_text(l: &crate::limits::Limit, dim: Dim) -> String {
+    if l.min_inclusive {
+        format!("from {} to {}", fmt_quantity(l.min, dim), fmt_quantity(l.max, dim))
+    } else {
+        format!("greater than {} and at most {}", fmt_quantity(l.min, dim), fmt_quantity(l.max, dim))
+    }
 }
 
 /// A property's key in backquotes (`seed`); a description in words ("the

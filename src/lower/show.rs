@@ -106,15 +106,20 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
     let n = n as usize;
 
     let launch_layout = match launch {
-        Some((e, _)) => layout(ev, e, "the launch layout", n, &vehicle),
-        None => Some(grid_positions(n, None, None, [default_spacing(&vehicle); 2], [0.0; 3])),
+        Some((e, _)) => layout(ev, e, "the launch layout", n, &vehicle, Some(&site)),
+        None => {
+            let grid = grid_positions(n, None, None, [default_spacing(&vehicle); 2], [0.0; 3]);
+            // The default pads too must be on the site: blamed on the fleet,
+            // which they are laid out for.
+            on_ground(ev, &grid.positions, "the default launch grid", &site, |_| fleet_span).then_some(grid)
+        }
     };
     let landing = match land {
-        Some((Some(e), _)) => layout(ev, e, "the landing layout", n, &vehicle),
+        Some((Some(e), _)) => layout(ev, e, "the landing layout", n, &vehicle, Some(&site)),
         _ => launch_layout.clone().map(|l| Layout { kind: LayoutKind::Launch, positions: l.positions }),
     };
     let park_layout = match park {
-        Some((e, _)) => layout(ev, e, "the park layout", n, &vehicle),
+        Some((e, _)) => layout(ev, e, "the park layout", n, &vehicle, None),
         None => launch_layout.as_ref().map(|l| Layout {
             kind: l.kind.clone(),
             positions: l.positions.iter().map(|p| [p[0], p[1], p[2] + site.min_nav_altitude.max(2.0)]).collect(),
@@ -226,7 +231,18 @@ pub fn grid_positions(
     Layout { kind: LayoutKind::Grid { rows, cols, spacing }, positions }
 }
 
-fn layout(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, n: usize, vehicle: &ir::Vehicle) -> Option<Layout> {
+/// A layout: a grid or a list of positions, one per vehicle, each within
+/// the domain's reach, none two closer than the vehicles touch. With a
+/// `ground` site (launch pads and landing spots), each position is on or
+/// above the ground and inside every geofence.
+fn layout(
+    ev: &mut Eval<'_>,
+    e: &ast::Expr,
+    what: &str,
+    n: usize,
+    vehicle: &ir::Vehicle,
+    ground: Option<&Site>,
+) -> Option<Layout> {
     let v = ev.eval(e);
     let (layout, span) = match v {
         Value::Layout(LayoutVal::Grid { rows, cols, spacing, origin, span }) => {
@@ -279,13 +295,48 @@ fn layout(ev: &mut Eval<'_>, e: &ast::Expr, what: &str, n: usize, vehicle: &ir::
             return None;
         }
     };
-    if let Some((i, j, d)) = closest_pair(&layout.positions, 2.0 * vehicle.radius) {
+    // Where position i is written: its element of a list literal, else the
+    // whole layout.
+    let at = |i: usize| match &e.kind {
+        ast::ExprKind::List(items) if items.len() == layout.positions.len() => items[i].span,
+        _ => span,
+    };
+    if let Some((i, p)) = layout.positions.iter().enumerate().find(|(_, p)| !within_reach(&p[..])) {
+        ev.errors.push(LowerError::OutOfRange {
+            what: format!("position {i} of {what}"),
+            constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
+            value: format!("{} m away", fmt_num(crate::limits::norm(&p[..]))),
+            span: at(i),
+            help: Some(
+                "a show is flown within 100 km of its origin: check the spacing, the units and the exponent".into(),
+            ),
+        });
+        return None;
+    }
+    if let Some(site) = ground {
+        if !on_ground(ev, &layout.positions, what, site, at) {
+            return None;
+        }
+    }
+    // Two vehicles closer than twice their radius touch on the ground;
+    // closer than their separation is the verification's to report (the
+    // climbs side by side), as it says where and when.
+    let sep = 2.0 * vehicle.radius;
+    if let Some((i, j, d)) = closest_pair(&layout.positions, sep) {
         ev.errors.push(LowerError::OutOfRange {
             what: format!("the distance between positions {i} and {j} of {what}"),
-            constraint: format!("at least twice the vehicles' radius ({} m)", fmt_num(2.0 * vehicle.radius)),
+            constraint: format!("at least twice the vehicles' radius ({} m)", fmt_num(sep)),
             value: format!("{} m", fmt_num(d)),
-            span,
-            help: Some("the vehicles would touch on the ground: spread the positions".into()),
+            span: at(j),
+            help: Some(format!(
+                "the vehicles would touch on the ground: spread the positions to at least {} m apart{}",
+                fmt_num(sep),
+                if matches!(layout.kind, LayoutKind::Grid { .. }) {
+                    format!(" (`grid(spacing: {} m)`)", fmt_num(sep))
+                } else {
+                    String::new()
+                }
+            )),
         });
         return None;
     }
@@ -310,6 +361,57 @@ fn closest_pair(points: &[[f64; 3]], limit: f64) -> Option<(usize, usize, f64)> 
         }
     }
     best
+}
+
+/// Checks pads or landing spots against the ground (z ≥ 0) and every
+/// geofence of the site, reporting the first position that is not on the
+/// site at `at(i)`, where it is written.
+fn on_ground(ev: &mut Eval<'_>, positions: &[[f64; 3]], what: &str, site: &Site, at: impl Fn(usize) -> Span) -> bool {
+    if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| p[2] < 0.0) {
+        ev.errors.push(LowerError::BelowGround {
+            what: what.into(),
+            index: i,
+            z: format!("{} m", fmt_num(p[2])),
+            depth: format!("{} m", fmt_num(-p[2])),
+            span: at(i),
+            help: Some(format!(
+                "vehicles {} on the ground, z = 0 m: give every position z ≥ 0 m (`at (x, y, 0 m)`)",
+                if what.contains("landing") { "land" } else { "take off" }
+            )),
+        });
+        return false;
+    }
+    for f in &site.geofence {
+        if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| !inside(&f.points, [p[0], p[1]])) {
+            ev.errors.push(LowerError::OutsideGeofence {
+                what: what.into(),
+                index: i,
+                position: format!("{} m, {} m", fmt_num(p[0]), fmt_num(p[1])),
+                span: at(i),
+                fence: f.span,
+                help: Some(format!(
+                    "every pad and landing spot is inside the geofence: move {what} into it, or widen the fence"
+                )),
+            });
+            return false;
+        }
+    }
+    true
+}
+
+/// Whether a point is inside (or on) a convex polygon given counter-clockwise.
+fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let n = poly.len();
+    (0..n).all(|i| {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        // A pad on the fence line is inside (to a micrometre per metre).
+        cross >= -1e-6 * ((b[0] - a[0]).hypot(b[1] - a[1])).max(1.0)
+    })
+}
+
+fn within_reach(p: &[f64]) -> bool {
+    crate::limits::norm(p) <= crate::limits::MAX_DISTANCE_M
 }
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -365,6 +467,16 @@ fn frame_period(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<f64> {
 fn viewpoint(ev: &mut Eval<'_>, v: &ast::Viewpoint, i: usize) -> Option<Viewpoint> {
     let pos = ev.eval(&v.position);
     let position = match check(pos, &Ty::Vec3(Dim::LENGTH), v.position.span) {
+        Ok(Value::Vector(c, _)) if !within_reach(&c) => {
+            ev.errors.push(LowerError::OutOfRange {
+                what: "a viewpoint".into(),
+                constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
+                value: format!("{} m away", fmt_num(crate::limits::norm(&c))),
+                span: v.position.span,
+                help: Some("a viewpoint is where the audience stands, within sight of the show".into()),
+            });
+            return None;
+        }
         Ok(Value::Vector(c, _)) => [c[0], c[1], c[2]],
         Ok(_) => return None,
         Err(e) => {
@@ -475,6 +587,16 @@ fn fence(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<Fence> {
     };
     if pts.len() < 3 {
         return bad(ev, format!("{} corners; a polygon has at least 3", pts.len()));
+    }
+    if let Some(p) = pts.iter().find(|p| !within_reach(&p[..])) {
+        ev.errors.push(LowerError::OutOfRange {
+            what: "a geofence corner".into(),
+            constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
+            value: format!("({} m, {} m)", fmt_num(p[0]), fmt_num(p[1])),
+            span: e.span,
+            help: Some("a geofence bounds a show site: its corners are metres to kilometres from the origin".into()),
+        });
+        return None;
     }
     let n = pts.len();
     let cross = |i: usize| {

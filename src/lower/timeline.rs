@@ -48,7 +48,8 @@ pub fn lower_timeline(
     let mut prev: Option<(f64, Span)> = None;
     let mut t0 = None;
     for (index, k) in keyframes.iter().enumerate() {
-        let Some(raw) = number(ev, &k.time, "a keyframe's time", Dim::TIME, Range::NonNegative) else {
+        let Some(raw) = number(ev, &k.time, "a keyframe's time", Dim::TIME, Range::Limit(&crate::limits::DURATION))
+        else {
             // Its shapes are still checked (and count as used).
             let _ = placements(ev, k);
             ok = false;
@@ -108,6 +109,18 @@ pub fn lower_timeline(
                 });
                 ok = false;
             }
+        }
+        // The show's length (the keyframe's time from the first, its hold
+        // included) within the domain: a day at most.
+        if time + hold - origin > crate::limits::MAX_DURATION_S {
+            ev.errors.push(LowerError::OutOfRange {
+                what: "the show's length".into(),
+                constraint: format!("at most {} s (24 h)", fmt_num(crate::limits::MAX_DURATION_S)),
+                value: fmt_s(time + hold - origin),
+                span: opts.hold.map_or(k.head, |(_, s)| s),
+                help: Some("a show lasts minutes; shorten the hold or bring the keyframe earlier".into()),
+            });
+            ok = false;
         }
         prev = Some((time, k.head));
         prev_end = time + hold;
@@ -221,7 +234,7 @@ fn options(ev: &mut Eval<'_>, k: &ast::Keyframe, fleet: usize, out: &mut Options
                 }
             }
             KeyframeOption::Hold(e, _) => {
-                if let Some(h) = number(ev, e, "a hold", Dim::TIME, Range::Positive) {
+                if let Some(h) = number(ev, e, "a hold", Dim::TIME, Range::Limit(&crate::limits::HOLD)) {
                     out.hold = Some((h, e.span));
                 }
             }
@@ -272,6 +285,20 @@ fn placements(ev: &mut Eval<'_>, k: &ast::Keyframe) -> Option<Vec<(String, Shape
                 continue;
             }
         };
+        // Composed placements can reach beyond the domain where each offset
+        // alone does not: the shape as placed is checked too.
+        let reach = shape.to_ir().reach();
+        if !(reach <= crate::limits::MAX_DISTANCE_M) {
+            ev.errors.push(LowerError::OutOfRange {
+                what: "the shape placed here".into(),
+                constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
+                value: format!("a shape reaching {} m from it", fmt_num(reach)),
+                span: p.expr.span,
+                help: Some("a show is flown within 100 km of its origin: check the offsets, scales and units".into()),
+            });
+            ok = false;
+            continue;
+        }
         let (name, nspan) = name.unwrap_or_else(|| (format!("#{i}"), p.span));
         if let Some(k) = out.iter().position(|(n, _, _)| *n == name) {
             let help = Some(format!(

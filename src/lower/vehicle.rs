@@ -99,10 +99,12 @@ fn vehicle_props(
     };
     // The base's value of a derived limit, if the base wrote it.
     let from_base = |w: bool, f: fn(&Vehicle) -> f64| b.filter(|_| w).map(f);
+    // Each limit's range is its row of the domain table.
+    let range = |key: &str| crate::limits::Limit::named(key).map_or(Range::Positive, Range::Limit);
     let need = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
         match inherited {
-            Some(v) => Some(p.num(ev, key, dim, Range::Positive, v)),
-            None => p.required(ev, key, dim, Range::Positive),
+            Some(v) => Some(p.num(ev, key, dim, range(key), v)),
+            None => p.required(ev, key, dim, range(key)),
         }
     };
     let radius = need(ev, "radius", Dim::LENGTH, b.map(|b| b.radius));
@@ -110,7 +112,7 @@ fn vehicle_props(
     let max_speed = need(ev, "max_speed", Dim::SPEED, b.map(|b| b.max_speed));
     let max_accel = need(ev, "max_accel", Dim::ACCEL, b.map(|b| b.max_accel));
     let opt = |ev: &mut Eval<'_>, key: &str, dim: Dim, inherited: Option<f64>| -> Option<f64> {
-        p.num_opt(ev, key, dim, Range::Positive).or(inherited)
+        p.num_opt(ev, key, dim, range(key)).or(inherited)
     };
     let max_horizontal_speed =
         opt(ev, "max_horizontal_speed", Dim::SPEED, from_base(bw.max_horizontal_speed, |b| b.max_horizontal_speed));
@@ -137,23 +139,17 @@ fn vehicle_props(
             }
         }
     }
-    let margin = p.num(ev, "margin", Dim::LENGTH, Range::NonNegative, b.map_or(DEFAULT_MARGIN, |b| b.margin));
+    let margin = p.num(ev, "margin", Dim::LENGTH, range("margin"), b.map_or(DEFAULT_MARGIN, |b| b.margin));
     let min_separation = opt(ev, "min_separation", Dim::LENGTH, from_base(bw.min_separation, |b| b.min_separation));
-    let mass = p.num(ev, "mass", Dim::MASS, Range::Positive, b.map_or(1.0, |b| b.mass));
+    let mass = p.num(ev, "mass", Dim::MASS, range("mass"), b.map_or(1.0, |b| b.mass));
     let thrust_to_weight =
-        p.num(ev, "thrust_to_weight", Dim::NONE, Range::Within(1.05, 20.0), b.map_or(2.0, |b| b.thrust_to_weight));
-    let max_tilt = p.num(
-        ev,
-        "max_tilt",
-        Dim::ANGLE,
-        Range::Within(1f64.to_radians(), 80f64.to_radians()),
-        b.map_or(35f64.to_radians(), |b| b.max_tilt),
-    );
+        p.num(ev, "thrust_to_weight", Dim::NONE, range("thrust_to_weight"), b.map_or(2.0, |b| b.thrust_to_weight));
+    let max_tilt = p.num(ev, "max_tilt", Dim::ANGLE, range("max_tilt"), b.map_or(35f64.to_radians(), |b| b.max_tilt));
     let attitude_time_constant = p.num(
         ev,
         "attitude_time_constant",
         Dim::TIME,
-        Range::Within(0.005, 2.0),
+        range("attitude_time_constant"),
         b.map_or(0.1, |b| b.attitude_time_constant),
     );
     let separation = match p.get("separation") {

@@ -1,0 +1,284 @@
+//! The domain of every quantity a show gives: one [`Limit`] per vehicle
+//! limit and per kind of bounded quantity (coordinates, durations, sizes,
+//! counts, ...), with the name the show spells, the unit, the valid range,
+//! the key the report gives its measured figure under, and why the range
+//! is what it is. Lowering checks values against this table
+//! (`showc::value::out_of_range` at the value's span); the book's table
+//! of ranges is this table.
+
+use crate::units::Dim;
+
+/// One bounded quantity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limit {
+    /// The name as the show spells it (`max_speed`), or the kind of
+    /// quantity in words (`a coordinate`).
+    pub name: &'static str,
+    /// Its dimension (SI).
+    pub dim: Dim,
+    /// The unit it is given in, SI (`m/s`); empty for a plain number.
+    pub unit: &'static str,
+    /// The smallest valid value.
+    pub min: f64,
+    /// Whether `min` itself is valid (`false`: the value must be greater).
+    pub min_inclusive: bool,
+    /// The largest valid value (inclusive).
+    pub max: f64,
+    /// The key of the measured figure in `report.json`'s verification,
+    /// where there is one (`max_speed_mps`).
+    pub report_key: Option<&'static str>,
+    /// Why the range is what it is, in a few words.
+    pub why: &'static str,
+}
+
+impl Limit {
+    /// Whether `x` is within the range (NaN never is).
+    #[must_use]
+    pub fn contains(&self, x: f64) -> bool {
+        let above = if self.min_inclusive { x >= self.min } else { x > self.min };
+        above && x <= self.max
+    }
+
+    /// The range in words, in the unit: `greater than 0 m/s and at most
+    /// 100 m/s`, `from 0 s to 86400 s (24 h)`.
+    #[must_use]
+    pub fn range_text(&self) -> String {
+        let q = |x: f64| if self.unit.is_empty() { num(x) } else { format!("{} {}", num(x), self.unit) };
+        if self.min_inclusive {
+            format!("from {} to {}", q(self.min), q(self.max))
+        } else {
+            format!("greater than {} and at most {}", q(self.min), q(self.max))
+        }
+    }
+
+    /// `value` in this limit's unit, for a message.
+    #[must_use]
+    pub fn value_text(&self, x: f64) -> String {
+        if self.unit.is_empty() { num(x) } else { format!("{} {}", num(x), self.unit) }
+    }
+
+    /// The row of a vehicle property (`max_speed`) or a quantity kind, by
+    /// name.
+    #[must_use]
+    pub fn named(name: &str) -> Option<&'static Limit> {
+        LIMITS.iter().find(|l| l.name == name)
+    }
+}
+
+/// A number for a message: up to three decimals, exponent form beyond 1e9.
+fn num(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x != 0.0 && (x.abs() >= 1e9 || x.abs() < 1e-3) {
+        return format!("{x:e}");
+    }
+    let s = format!("{:.3}", (x * 1000.0).round() / 1000.0);
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+const fn lim(
+    name: &'static str,
+    dim: Dim,
+    unit: &'static str,
+    min: f64,
+    min_inclusive: bool,
+    max: f64,
+    report_key: Option<&'static str>,
+    why: &'static str,
+) -> Limit {
+    Limit { name, dim, unit, min, min_inclusive, max, report_key, why }
+}
+
+/// The farthest a position may be from the origin, m: 100 km, beyond any
+/// show site and far within what the passes' arithmetic squares safely.
+pub const MAX_DISTANCE_M: f64 = 100_000.0;
+
+/// The longest duration (a keyframe's time, a hold, the show), s: 24 h.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
+// ---------------------------------------------------------------- vehicle limits
+
+/// A vehicle's radius (the paper's r).
+pub const RADIUS: Limit = lim("radius", Dim::LENGTH, "m", 0.0, false, 10.0, None, "a multicopter, not an airship");
+/// A vehicle's height (the paper's h).
+pub const HEIGHT: Limit = lim("height", Dim::LENGTH, "m", 0.0, false, 10.0, None, "a multicopter, not an airship");
+/// The top speed.
+pub const MAX_SPEED: Limit =
+    lim("max_speed", Dim::SPEED, "m/s", 0.0, false, 100.0, Some("max_speed_mps"), "faster than any multicopter");
+/// The top horizontal speed.
+pub const MAX_HORIZONTAL_SPEED: Limit = lim(
+    "max_horizontal_speed",
+    Dim::SPEED,
+    "m/s",
+    0.0,
+    false,
+    100.0,
+    Some("max_horizontal_speed_mps"),
+    "at most `max_speed`",
+);
+/// The top climb rate.
+pub const MAX_CLIMB: Limit =
+    lim("max_climb", Dim::SPEED, "m/s", 0.0, false, 100.0, Some("max_climb_mps"), "at most `max_speed`");
+/// The top descent rate.
+pub const MAX_DESCENT: Limit =
+    lim("max_descent", Dim::SPEED, "m/s", 0.0, false, 100.0, Some("max_descent_mps"), "at most `max_speed`");
+/// The largest acceleration (the norm).
+pub const MAX_ACCEL: Limit =
+    lim("max_accel", Dim::ACCEL, "m/s²", 0.0, false, 100.0, Some("max_accel_mps2"), "about 10 g");
+/// The largest vertical acceleration.
+pub const MAX_VERTICAL_ACCEL: Limit = lim(
+    "max_vertical_accel",
+    Dim::ACCEL,
+    "m/s²",
+    0.0,
+    false,
+    100.0,
+    Some("max_vertical_accel_mps2"),
+    "at most `max_accel`",
+);
+/// The smallest distance between two vehicles' centres.
+pub const MIN_SEPARATION: Limit = lim(
+    "min_separation",
+    Dim::LENGTH,
+    "m",
+    0.0,
+    false,
+    100.0,
+    Some("min_separation_m"),
+    "at least twice the radius; 100 m apart is no formation",
+);
+/// The margin added to the vehicles' volumes.
+pub const MARGIN: Limit = lim("margin", Dim::LENGTH, "m", 0.0, true, 10.0, None, "a safety margin, not a distance");
+/// The vehicle's mass.
+pub const MASS: Limit = lim("mass", Dim::MASS, "kg", 0.0, false, 1000.0, None, "a show drone, not a helicopter");
+/// Thrust over weight.
+pub const THRUST_TO_WEIGHT: Limit =
+    lim("thrust_to_weight", Dim::NONE, "", 1.05, true, 20.0, None, "enough to hover and manoeuvre");
+/// The largest tilt.
+pub const MAX_TILT: Limit =
+    lim("max_tilt", Dim::ANGLE, "rad", 1f64.to_radians(), true, 80f64.to_radians(), None, "1° to 80°");
+/// The attitude loop's time constant.
+pub const ATTITUDE_TIME_CONSTANT: Limit =
+    lim("attitude_time_constant", Dim::TIME, "s", 0.005, true, 2.0, None, "5 ms to 2 s");
+
+// ---------------------------------------------------------------- quantity kinds
+
+/// Any position's distance from the origin: a shape's placement and extent,
+/// a pad, a landing spot, a viewpoint, a geofence corner.
+pub const COORDINATE: Limit = lim(
+    "a coordinate",
+    Dim::LENGTH,
+    "m",
+    -MAX_DISTANCE_M,
+    true,
+    MAX_DISTANCE_M,
+    None,
+    "within 100 km of the origin: a show site; squares of these stay exact",
+);
+/// A duration: a keyframe's time, a hold, the show's length.
+pub const DURATION: Limit =
+    lim("a duration", Dim::TIME, "s", 0.0, true, MAX_DURATION_S, None, "up to 24 h (86400 s): a show, not a mission");
+/// A hold: how long a formation stays still.
+pub const HOLD: Limit =
+    lim("a hold", Dim::TIME, "s", 0.0, false, MAX_DURATION_S, None, "positive, up to 24 h (86400 s)");
+/// The number of vehicles.
+pub const FLEET: Limit = lim("the fleet's size", Dim::NONE, "", 1.0, true, 100_000.0, None, "six times the record");
+/// A size of a shape: a radius, a side, a height, a text's size.
+pub const SIZE: Limit =
+    lim("a size", Dim::LENGTH, "m", 0.0, false, MAX_DISTANCE_M, None, "positive, and no larger than the site");
+/// The spacing of a grid layout.
+pub const SPACING: Limit =
+    lim("a spacing", Dim::LENGTH, "m", 0.0, false, 1000.0, None, "positive; pads 1 km apart are separate sites");
+/// A scale factor.
+pub const SCALE: Limit =
+    lim("a scale factor", Dim::NONE, "", 0.0, false, 1e6, None, "positive; mirror by rotating instead");
+/// An angle (a rotation, a heading).
+pub const ANGLE: Limit =
+    lim("an angle", Dim::ANGLE, "rad", -1e6, true, 1e6, None, "finite; beyond a million radians is a mistake");
+/// A count given in a show (rows, columns, a range's length, ...).
+pub const COUNT: Limit = lim("a count", Dim::NONE, "", 0.0, true, 1e6, None, "bounded, as the work follows it");
+
+/// Every row, vehicle limits first (in the order a vehicle lists them),
+/// then the quantity kinds.
+pub const LIMITS: &[Limit] = &[
+    RADIUS,
+    HEIGHT,
+    MAX_SPEED,
+    MAX_HORIZONTAL_SPEED,
+    MAX_CLIMB,
+    MAX_DESCENT,
+    MAX_ACCEL,
+    MAX_VERTICAL_ACCEL,
+    MIN_SEPARATION,
+    MARGIN,
+    MASS,
+    THRUST_TO_WEIGHT,
+    MAX_TILT,
+    ATTITUDE_TIME_CONSTANT,
+    COORDINATE,
+    DURATION,
+    HOLD,
+    FLEET,
+    SIZE,
+    SPACING,
+    SCALE,
+    ANGLE,
+    COUNT,
+];
+
+/// The vehicle limits (the rows a `vehicle` block writes).
+#[must_use]
+pub fn vehicle_limits() -> &'static [Limit] {
+    &LIMITS[..14]
+}
+
+/// The distance of a point from the origin, m (NaN stays NaN).
+#[must_use]
+pub fn norm(p: &[f64]) -> f64 {
+    // `hypot` does not overflow where the squares would (1e200 m).
+    p.iter().fold(0.0, |a, x| a.hypot(*x))
+}
+
+/// A count computed from floats (a duration over a step, ...) as a
+/// `usize`, or `None` when it is not a finite number of at most `max`: a
+/// pass's guard before it indexes or allocates with it.
+#[must_use]
+pub fn checked_count(x: f64, max: usize) -> Option<usize> {
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    if x.is_finite() && x >= 0.0 && x <= max as f64 { Some(x as usize) } else { None }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_hold_their_ends() {
+        assert!(MAX_SPEED.contains(100.0) && !MAX_SPEED.contains(0.0) && !MAX_SPEED.contains(f64::NAN));
+        assert!(DURATION.contains(0.0) && DURATION.contains(86_400.0) && !DURATION.contains(86_400.1));
+        assert!(COORDINATE.contains(-1e5) && !COORDINATE.contains(1e200));
+        assert_eq!(MAX_SPEED.range_text(), "greater than 0 m/s and at most 100 m/s");
+        assert_eq!(DURATION.range_text(), "from 0 s to 86400 s");
+    }
+
+    #[test]
+    fn every_vehicle_property_has_a_row_and_names_are_unique() {
+        for p in crate::lower::VEHICLE_PROPS.iter().filter(|p| **p != "separation") {
+            assert!(vehicle_limits().iter().any(|l| l.name == *p), "no row for `{p}`");
+        }
+        for (i, a) in LIMITS.iter().enumerate() {
+            assert!(LIMITS[i + 1..].iter().all(|b| b.name != a.name), "`{}` twice", a.name);
+            assert!(a.min < a.max, "`{}`", a.name);
+        }
+    }
+
+    #[test]
+    fn counts_from_floats_are_guarded() {
+        assert_eq!(checked_count(3.0, 10), Some(3));
+        assert_eq!(checked_count(f64::NAN, 10), None);
+        assert_eq!(checked_count(1e308, 1 << 40), None);
+        assert_eq!(checked_count(11.0, 10), None);
+        assert_eq!(checked_count(-1.0, 10), None);
+    }
+}
