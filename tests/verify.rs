@@ -194,6 +194,37 @@ fn ground_phases_are_exempt_only_from_what_they_say() {
 }
 
 #[test]
+fn the_ground_exemption_stops_at_the_ground() {
+    // A vehicle that lands 100 m underground: its whole descent below the
+    // ground height is a ground phase, yet below z = 0 it is not on its spot.
+    let mut t = Trajectory::new(vec![
+        Piece::line([0.0, 0.0, 0.0], [0.0, 0.0, 10.0], 0.0, 5.0),
+        Piece::line([0.0, 0.0, 10.0], [0.0, 0.0, -100.0], 5.0, 60.0),
+    ]);
+    t.mark_ground(1.0).unwrap();
+    let v = fleet::verify(&[t], &loose());
+    let low: Vec<_> = v.violations.iter().filter(|x| x.check == Check::MinAltitude).collect();
+    assert_eq!(low.len(), 1, "{:?}", v.violations);
+    assert!(low[0].value < -99.0 && low[0].limit == 0.0, "{:?}", low[0]);
+}
+
+#[test]
+fn a_landing_below_the_ground_fails_verification_even_past_lowering() {
+    // The spots are refused at lowering (showc::site::below_ground); an IR
+    // that escaped it (made by another tool) still fails the altitude check.
+    let show = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"Under\" {\n    fleet 4 × paper_quadrotor\n    at 0 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }\n}\n";
+    let mut c = driver::compile_bytes("under.show", show.as_bytes(), None);
+    let ir = c.ir.as_mut().expect("lowered");
+    for p in &mut ir.landing.positions {
+        p[2] = -100.0;
+    }
+    let p = driver::run_passes(&mut c, "verify");
+    let v = p.verified.expect("verified");
+    assert!(!v.verification.passed(), "a landing at z = -100 m passed");
+    assert!(v.verification.violations.iter().any(|x| x.check == Check::MinAltitude && x.value < -99.0));
+}
+
+#[test]
 fn speed_and_acceleration_diagnostics_name_the_vehicle_and_the_keyframes() {
     let (c, p) = compiled("shows/paper/fig5_sphere_square.show");
     let ir = c.ir.as_ref().unwrap();

@@ -761,7 +761,10 @@ impl<'p> Eval<'p> {
                         constraint: crate::limits::SCALE.range_text(),
                         value: fmt_num(*bad),
                         span: s,
-                        help: Some("to mirror a shape, rotate it by 180 deg instead".into()),
+                        help: Some(
+                            "a show is flown within 100 km: scale by at most a million, or size the shape itself"
+                                .into(),
+                        ),
                     });
                 }
                 ShapeVal::Scale(f, inner)

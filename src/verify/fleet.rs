@@ -120,6 +120,10 @@ impl Trajectory {
     }
 }
 
+/// How far below the ground (z = 0) a vehicle in a ground phase may dip,
+/// m: the ground exemption covers vehicles on their pads, not below them.
+pub const GROUND_TOLERANCE: f64 = 0.01;
+
 /// How the vehicles' volumes are modelled for the clearance check.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Model {
@@ -508,6 +512,12 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
             if bottom.upper < lim.min_altitude - tolerance(lim.min_altitude) {
                 st.add(viol(Check::MinAltitude, p, time(bottom.at), bottom.lower, lim.min_altitude, None), less);
             }
+        } else if bottom.upper < -GROUND_TOLERANCE {
+            // A ground phase is exempt from `min_altitude` because the
+            // vehicle is on (or just above) its pad or spot: never below the
+            // ground itself.
+            keep(&mut o.figs[F_ZMIN], fig(bottom.lower, Some(0.0), time(bottom.at)), false);
+            st.add(viol(Check::MinAltitude, p, time(bottom.at), bottom.lower, 0.0, None), less);
         }
         // Only vertical moves below the navigation altitude.
         let tz = NAV_ALTITUDE_TOL;
