@@ -44,6 +44,10 @@ struct Global {
     /// Print per-stage timings.
     #[arg(long, short, global = true, conflicts_with = "quiet")]
     verbose: bool,
+    /// Refuse a show whose estimated memory is more than SIZE (e.g. 4GB;
+    /// default: the machine's memory).
+    #[arg(long, global = true, value_name = "SIZE", value_parser = crate::budget::parse_size)]
+    max_memory: Option<u64>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -448,6 +452,23 @@ fn timings(g: &Global, c: &Compiled) {
     }
 }
 
+/// Says the work estimate (`--verbose`).
+fn say_estimate(g: &Global, e: Option<&crate::budget::Estimate>) {
+    if let (true, Some(e)) = (g.verbose, e) {
+        say(
+            g,
+            &format!(
+                "  estimate   {} for {} vehicles × {:.0} flight frames; {:.3e} points sampled, {:.3e} control steps",
+                crate::budget::fmt_bytes(e.memory_bytes),
+                e.vehicles,
+                e.flight_frames,
+                e.points_sampled,
+                e.sim_steps
+            ),
+        );
+    }
+}
+
 /// Says the peak memory so far (`--verbose`).
 fn say_peak(g: &Global) {
     if let Some(b) = peak_memory_bytes() {
@@ -503,6 +524,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         print_plain(g, e);
         return EXIT_INPUT;
     }
+    say_estimate(g, crate::budget::apply(&mut c, g.max_memory).as_ref());
     // As far as the last item needs (and no further).
     let through =
         emit.iter().map(|i| stage_of(i)).max_by_key(|s| driver::STAGES.iter().position(|x| x == s)).unwrap_or("lower");
@@ -808,6 +830,7 @@ fn check(
         print_plain(g, e);
         return EXIT_INPUT;
     }
+    say_estimate(g, crate::budget::apply(&mut c, g.max_memory).as_ref());
     let passes = run_with_progress(g, &mut c, driver::IMPLEMENTED.last().copied().unwrap_or("lower"));
     print_diags(g, &c);
     timings(g, &c);

@@ -8,6 +8,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod assign;
+pub mod budget;
 pub mod cli;
 pub mod diag;
 pub mod driver;

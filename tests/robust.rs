@@ -764,3 +764,182 @@ fn a_unit_glued_to_a_name_formats_back_to_itself() {
         run("unit.show", text.as_bytes(), None).unwrap();
     }
 }
+
+// ---------------------------------------------------------------- semantic mutations
+
+/// Numbers a semantic mutation puts in place of a show's number: the
+/// extremes of every range, and text that is no number.
+const EXTREMES: &[&str] = &["0", "-1", "1e308", "4294967296", "nan", "1e-308", "-1e308", "65536"];
+
+/// Units of different dimensions, for swapping one for another.
+const SWAPPED_UNITS: &[&str] = &["m", "s", "Hz", "kg", "deg", "m/s", "m/s²", "N", "km"];
+
+/// The shows semantic mutations start from: every show of `shows/` (not
+/// the record-scale ones), with its folder.
+fn show_seeds() -> Vec<&'static Seed> {
+    seeds().iter().filter(|s| s.name.starts_with("shows/") && !s.name.starts_with("shows/scale/")).collect()
+}
+
+/// Mutant `i` of `text`: one or two semantic changes — a number set to an
+/// extreme, a unit swapped for one of another dimension, a line (a
+/// statement) duplicated or deleted — chosen by a generator seeded with
+/// `i`, so that mutant `i` is the same on every run. A longer run reuses it
+/// with more indices (`SHOWC_MUTANTS`).
+pub fn semantic_mutant(text: &str, i: u64) -> String {
+    let mut rng = showc::rng::Rng::new(i, 0x6d75_7461_6e74);
+    let mut pick = |n: usize| -> usize {
+        #[allow(clippy::cast_possible_truncation)]
+        let k = (rng.next_u64() % (n.max(1) as u64)) as usize;
+        k
+    };
+    let mut text = text.to_string();
+    let changes = 1 + pick(2);
+    for _ in 0..changes {
+        let kind = pick(4);
+        let mut tokens = tokenize(&text);
+        match kind {
+            0 | 1 if kind == 0 || unit_positions(&tokens).is_empty() => {
+                let numbers: Vec<usize> =
+                    (0..tokens.len()).filter(|&k| tokens[k].starts_with(|c: char| c.is_ascii_digit())).collect();
+                if !numbers.is_empty() {
+                    let k = numbers[pick(numbers.len())];
+                    tokens[k] = EXTREMES[pick(EXTREMES.len())].to_string();
+                }
+                text = tokens.concat();
+            }
+            1 => {
+                let units = unit_positions(&tokens);
+                let k = units[pick(units.len())];
+                let now = tokens[k].clone();
+                let others: Vec<&str> = SWAPPED_UNITS.iter().copied().filter(|u| *u != now).collect();
+                tokens[k] = others[pick(others.len())].to_string();
+                text = tokens.concat();
+            }
+            _ => {
+                // A statement: a line of the show's body with something on
+                // it besides brackets and comments.
+                let lines: Vec<&str> = text.lines().collect();
+                let candidates: Vec<usize> = (0..lines.len())
+                    .filter(|&k| {
+                        let t = lines[k].trim();
+                        !t.is_empty() && !t.starts_with("//") && t != "}" && t != "{"
+                    })
+                    .collect();
+                if candidates.is_empty() {
+                    continue;
+                }
+                let k = candidates[pick(candidates.len())];
+                let mut out: Vec<&str> = lines.clone();
+                if kind == 2 {
+                    out.insert(k, lines[k]);
+                } else {
+                    out.remove(k);
+                }
+                text = out.join("\n");
+                text.push('\n');
+            }
+        }
+    }
+    text
+}
+
+/// How far mutants got.
+#[derive(Debug, Default)]
+struct Reached {
+    mutants: usize,
+    lowered: usize,
+    estimated: usize,
+    sampled: usize,
+    goals: usize,
+    assign: usize,
+    spline: usize,
+    verify: usize,
+    simulate: usize,
+    panics: Vec<String>,
+    slowest: Duration,
+}
+
+/// Runs mutants `from..to` through lowering, the work estimate and, for
+/// every `every`-th small one (≤ 50 vehicles, estimated under 1 GB and
+/// 4,000 flight frames), all the passes; catches panics.
+fn semantic_run(from: u64, to: u64, every: usize) -> Reached {
+    let seeds = show_seeds();
+    assert!(!seeds.is_empty(), "no shows to mutate");
+    let mut r = Reached::default();
+    let mut small = 0usize;
+    for i in from..to {
+        #[allow(clippy::cast_possible_truncation)]
+        let s = seeds[(i as usize) % seeds.len()];
+        let text = semantic_mutant(&s.text, i);
+        r.mutants += 1;
+        let name = s.name.clone();
+        let dir = s.dir.clone();
+        let lowered = std::panic::catch_unwind(|| driver::compile_bytes(&name, text.as_bytes(), Some(dir)));
+        let mut c = match lowered {
+            Ok(c) => c,
+            Err(_) => {
+                r.panics.push(format!("mutant {i} of {name} (lowering):\n{text}"));
+                continue;
+            }
+        };
+        let Some(ir) = c.ir.as_ref().filter(|_| !c.diags.has_errors()) else { continue };
+        r.lowered += 1;
+        let est = match std::panic::catch_unwind(|| showc::budget::estimate(ir)) {
+            Ok(e) => e,
+            Err(_) => {
+                r.panics.push(format!("mutant {i} of {name} (estimate):\n{text}"));
+                continue;
+            }
+        };
+        r.estimated += 1;
+        if !(est.vehicles <= 50 && est.memory_bytes < 1e9 && est.flight_frames < 4000.0) {
+            continue;
+        }
+        small += 1;
+        if small % every != 0 {
+            continue;
+        }
+        r.sampled += 1;
+        let t = Instant::now();
+        let passes = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| driver::run_passes(&mut c, "simulate")));
+        r.slowest = r.slowest.max(t.elapsed());
+        match passes {
+            Ok(p) => {
+                r.goals += usize::from(p.goals.is_some());
+                r.assign += usize::from(p.plan.is_some());
+                r.spline += usize::from(p.splines.is_some());
+                r.verify += usize::from(p.verified.is_some());
+                r.simulate += usize::from(p.simulated.is_some());
+            }
+            Err(_) => r.panics.push(format!("mutant {i} of {name} (passes):\n{text}")),
+        }
+    }
+    r
+}
+
+/// Semantic mutants of every shipped show through lowering, the work
+/// estimate and (a deterministic sample of the small ones) every pass: no
+/// panic, and enough of them reach each stage that the property cannot
+/// silently stop testing the passes. `SHOWC_MUTANTS` sets the count (and
+/// `SHOWC_MUTANTS_FROM` the first index, to resume a long run).
+#[test]
+fn semantic_mutants_reach_the_passes_without_a_panic() {
+    let count: u64 = std::env::var("SHOWC_MUTANTS").ok().and_then(|s| s.parse().ok()).unwrap_or(1200);
+    let from: u64 = std::env::var("SHOWC_MUTANTS_FROM").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+    let every: usize = std::env::var("SHOWC_MUTANTS_EVERY").ok().and_then(|s| s.parse().ok()).unwrap_or(4);
+    let t = Instant::now();
+    let r = semantic_run(from, from + count, every);
+    eprintln!("semantic mutants {from}..{}: {r:?} in {:?}", from + count, t.elapsed());
+    assert!(r.panics.is_empty(), "{} panics; the first:\n{}", r.panics.len(), r.panics[0]);
+    assert_eq!(r.mutants as u64, count);
+    assert_eq!(r.estimated, r.lowered, "every lowered mutant is estimated: {r:?}");
+    // Lower bounds, about two thirds of what the default run reaches (224
+    // lowered; 50 through the passes: 50 goals, assign and spline, 48
+    // verified, 47 simulated).
+    if count == 1200 && from == 0 && every == 4 {
+        assert!(r.lowered >= 150, "{r:?}");
+        assert!(r.sampled >= 33, "{r:?}");
+        assert!(r.goals >= 33 && r.assign >= 33 && r.spline >= 33, "{r:?}");
+        assert!(r.verify >= 30 && r.simulate >= 30, "{r:?}");
+    }
+}
