@@ -8,6 +8,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod assign;
+pub mod budget;
 pub mod cli;
 pub mod diag;
 pub mod driver;
@@ -16,6 +17,7 @@ pub mod goals;
 pub mod html;
 pub mod interrupt;
 pub mod ir;
+pub mod limits;
 pub mod lower;
 pub mod output;
 pub mod plot;

@@ -57,7 +57,7 @@ fn run(path: &Path) -> Option<Case> {
     let name = rel(path);
     let text = std::fs::read_to_string(path).ok()?;
     let mut c = driver::compile_file(Path::new(&name));
-    let _ = driver::run_passes(&mut c, "simulate");
+    let _ = driver::run_passes(&mut c, showc::stage::Stage::Simulate);
     let mut fixes: Vec<Resolved> = vec![];
     let mut codes: Vec<String> = vec![];
     for (d, s) in c.diags.iter_with_suggestions() {
@@ -101,7 +101,7 @@ fn run(path: &Path) -> Option<Case> {
     }
     let dir = path.parent().map(Path::to_path_buf);
     let mut f = driver::compile_bytes(&name, fixed.as_bytes(), dir);
-    let _ = driver::run_passes(&mut f, "simulate");
+    let _ = driver::run_passes(&mut f, showc::stage::Stage::Simulate);
     let after = f.diags.codes();
     if f.diags.has_input_errors() {
         let rendered = diag::render(&f.diags, &f.sources, Format::Human { colour: false });
