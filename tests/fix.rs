@@ -17,6 +17,9 @@ use rayon::prelude::*;
 use showc::diag::{self, Format, Resolved};
 use showc::driver;
 
+/// The work budget the cases are held to, as the corpus holds its files.
+const MEMORY: u64 = 16 << 30;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -57,6 +60,9 @@ fn run(path: &Path) -> Option<Case> {
     let name = rel(path);
     let text = std::fs::read_to_string(path).ok()?;
     let mut c = driver::compile_file(Path::new(&name));
+    // As `showc check` does: a show beyond the work budget is refused
+    // before the passes (tests/ui/budget holds such a case).
+    let _ = showc::budget::apply(&mut c, Some(MEMORY));
     let _ = driver::run_passes(&mut c, showc::stage::Stage::Simulate);
     let mut fixes: Vec<Resolved> = vec![];
     let mut codes: Vec<String> = vec![];
@@ -101,6 +107,7 @@ fn run(path: &Path) -> Option<Case> {
     }
     let dir = path.parent().map(Path::to_path_buf);
     let mut f = driver::compile_bytes(&name, fixed.as_bytes(), dir);
+    let _ = showc::budget::apply(&mut f, Some(MEMORY));
     let _ = driver::run_passes(&mut f, showc::stage::Stage::Simulate);
     let after = f.diags.codes();
     if f.diags.has_input_errors() {

@@ -856,6 +856,11 @@ struct Reached {
     verify: usize,
     simulate: usize,
     panics: Vec<String>,
+    /// Mutants whose passes ended without an error (what `showc check`
+    /// exits 0 on) and every section present and passed: all of them.
+    proven: usize,
+    /// Those that ended without an error yet were not proven: none may.
+    unchecked: Vec<String>,
     slowest: Duration,
 }
 
@@ -910,6 +915,23 @@ fn semantic_run(from: u64, to: u64, every: usize) -> Reached {
                 r.spline += usize::from(p.splines.is_some());
                 r.verify += usize::from(p.verified.is_some());
                 r.simulate += usize::from(p.simulated.is_some());
+                // Exit 0 is a proof: no error means every stage ran, every
+                // section is there, and each passed.
+                if !c.diags.has_errors() {
+                    let verified = p.verified.as_ref().is_some_and(|v| v.verification.passed());
+                    let flown = p.simulated.as_ref().is_some_and(|o| {
+                        showc::sim::passes(&o.nominal, &o.thresholds) && showc::sim::passes(&o.disturbed, &o.thresholds)
+                    });
+                    let sections = p.goals.is_some() && p.plan.is_some() && p.splines.is_some();
+                    if c.stages.complete() && sections && verified && flown {
+                        r.proven += 1;
+                    } else {
+                        r.unchecked.push(format!(
+                            "mutant {i} of {name}: no error, yet stages {:?}, verified {verified}, flown {flown}:\n{text}",
+                            c.stages
+                        ));
+                    }
+                }
             }
             Err(_) => r.panics.push(format!("mutant {i} of {name} (passes):\n{text}")),
         }
@@ -931,6 +953,7 @@ fn semantic_mutants_reach_the_passes_without_a_panic() {
     let r = semantic_run(from, from + count, every);
     eprintln!("semantic mutants {from}..{}: {r:?} in {:?}", from + count, t.elapsed());
     assert!(r.panics.is_empty(), "{} panics; the first:\n{}", r.panics.len(), r.panics[0]);
+    assert!(r.unchecked.is_empty(), "{} unchecked passes; the first:\n{}", r.unchecked.len(), r.unchecked[0]);
     assert_eq!(r.mutants as u64, count);
     assert_eq!(r.estimated, r.lowered, "every lowered mutant is estimated: {r:?}");
     // Lower bounds, about two thirds of what the default run reaches (224
@@ -941,5 +964,6 @@ fn semantic_mutants_reach_the_passes_without_a_panic() {
         assert!(r.sampled >= 33, "{r:?}");
         assert!(r.goals >= 33 && r.assign >= 33 && r.spline >= 33, "{r:?}");
         assert!(r.verify >= 30 && r.simulate >= 30, "{r:?}");
+        assert!(r.proven >= 20, "{r:?}");
     }
 }
