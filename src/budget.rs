@@ -262,7 +262,7 @@ pub fn parse_size(text: &str) -> Result<u64, String> {
         _ => return Err(format!("`{unit}` is not a unit of size: use B, kB, MB, GB, TB (or KiB, MiB, GiB, TiB)")),
     };
     let bytes = x * k;
-    if !(bytes >= 1.0 && bytes < 1.8e19) {
+    if !(1.0..1.8e19).contains(&bytes) {
         return Err(format!("`{text}` is not a size a machine has"));
     }
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]

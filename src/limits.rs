@@ -77,6 +77,7 @@ fn num(x: f64) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
+#[allow(clippy::too_many_arguments)]
 const fn lim(
     name: &'static str,
     dim: Dim,

@@ -247,7 +247,7 @@ impl<'a> Solver<'a> {
         // Finite coordinates can still overflow a squared distance (1e200
         // m): the searches need finite costs, so such a problem is refused.
         let biggest = rows.iter().chain(cols).map(|p| norm(&centred(p))).fold(0.0_f64, f64::max);
-        if !(biggest < f64::MAX / 16.0) || !c.iter().all(|x| x.is_finite()) {
+        if biggest.is_nan() || biggest >= f64::MAX / 16.0 || !c.iter().all(|x| x.is_finite()) {
             return None;
         }
         let (mut rx, mut ry, mut rz, mut rn) =
@@ -895,6 +895,18 @@ pub fn is_certified_with(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64], 
 pub(crate) mod tests {
     use super::*;
     use crate::rng::Rng;
+
+    #[test]
+    fn coordinates_whose_squares_overflow_are_refused_not_indexed() {
+        // Regression: a goal at 1e200 m made every cost infinite and the
+        // matching indexed column u32::MAX (a panic).
+        let rows = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1e200, 10.0]];
+        let cols = [[0.0, 0.0, 0.0], [0.0, 1e200, 10.0], [2.0, 0.0, 0.0]];
+        assert!(solve(&rows, &cols).is_none());
+        assert!(solve_with(&rows, &cols, &[]).is_none());
+        assert!(solve_large(&rows, &cols).is_none());
+        assert!(solve(&[[1e308, 0.0, 0.0]], &[[-1e308, 0.0, 0.0]]).is_none());
+    }
 
     /// `n` random points in a cube of `side`.
     pub(crate) fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {

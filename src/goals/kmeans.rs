@@ -636,6 +636,18 @@ fn objective_of<const K: usize>(
 mod tests {
     use super::*;
 
+    #[test]
+    fn points_beyond_the_arithmetic_are_not_clustered_and_do_not_panic() {
+        // Regression: points at 1e200 m have no finite distance to any
+        // centre; the assignment indexed "no centre" (u32::MAX).
+        let pts: Vec<[f64; 3]> = (0..40).map(|i| [f64::from(i), 1e200, 10.0]).collect();
+        let init = vec![pts[0], pts[7], pts[20]];
+        let stop = Stop { max_iterations: 10, tolerance: 0.0, min_drift: 0.0 };
+        let c = lloyd(&pts, init, Update::Mean, stop);
+        assert!(!c.converged && c.inertia.is_infinite());
+        assert_eq!(c.centres.len(), 3);
+    }
+
     fn blob(n: usize, seed: u64) -> Vec<[f64; 3]> {
         let mut r = Rng::new(seed, 0);
         (0..n).map(|_| [r.next_f64() * 10.0, r.next_f64() * 10.0, r.next_f64() * 4.0]).collect()

@@ -288,7 +288,7 @@ fn placements(ev: &mut Eval<'_>, k: &ast::Keyframe) -> Option<Vec<(String, Shape
         // Composed placements can reach beyond the domain where each offset
         // alone does not: the shape as placed is checked too.
         let reach = shape.to_ir().reach();
-        if !(reach <= crate::limits::MAX_DISTANCE_M) {
+        if reach.is_nan() || reach > crate::limits::MAX_DISTANCE_M {
             ev.errors.push(LowerError::OutOfRange {
                 what: "the shape placed here".into(),
                 constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
