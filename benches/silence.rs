@@ -10,6 +10,8 @@
 //! cargo bench --bench silence -- --show shows/paper/fig7_walking_human.show --threads 1
 //! ```
 
+#![allow(clippy::expect_used)]
+
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};

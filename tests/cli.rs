@@ -467,7 +467,8 @@ fn unwritable_stdout_and_stderr_are_not_a_panic() {
 // ---------------------------------------------------------------- diagnostics
 
 /// The contract's fields of a JSON diagnostic, exactly.
-const JSON_FIELDS: &[&str] = &["code", "severity", "message", "file", "line", "column", "span", "help", "labels", "suggestions"];
+const JSON_FIELDS: &[&str] =
+    &["code", "severity", "message", "file", "line", "column", "span", "help", "labels", "suggestions"];
 
 /// Checks one JSON diagnostic against the contract and against the file it
 /// points into (`files`: name → text): the span is byte offsets in that

@@ -906,7 +906,9 @@ fn semantic_run(from: u64, to: u64, every: usize) -> Reached {
         }
         r.sampled += 1;
         let t = Instant::now();
-        let passes = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| driver::run_passes(&mut c, showc::stage::Stage::Simulate)));
+        let passes = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            driver::run_passes(&mut c, showc::stage::Stage::Simulate)
+        }));
         r.slowest = r.slowest.max(t.elapsed());
         match passes {
             Ok(p) => {
