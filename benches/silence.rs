@@ -10,8 +10,6 @@
 //! cargo bench --bench silence -- --show shows/paper/fig7_walking_human.show --threads 1
 //! ```
 
-#![allow(clippy::expect_used)]
-
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -41,6 +39,30 @@ fn gaps(mut r: impl Read, start: Instant) -> (Duration, Duration, usize) {
     (worst, start.elapsed(), bytes)
 }
 
+/// Runs `cmd`, reads what `stream` takes of it to its end, and prints the
+/// largest gap.
+fn measure(what: &str, cmd: &mut Command, stream: impl Fn(&mut std::process::Child) -> Option<Box<dyn Read>>) {
+    let start = Instant::now();
+    let mut child = match cmd.spawn() {
+        Ok(c) => c,
+        Err(e) => {
+            println!("{what}: cannot run it: {e}");
+            return;
+        }
+    };
+    let Some(r) = stream(&mut child) else {
+        println!("{what}: no pipe");
+        return;
+    };
+    let (worst, all, bytes) = gaps(r, start);
+    let _ = child.wait();
+    println!(
+        "{what}: largest gap {:.3} s over {:.1} s ({bytes} bytes written)",
+        worst.as_secs_f64(),
+        all.as_secs_f64()
+    );
+}
+
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let show = root.join(arg("--show").unwrap_or_else(|| "shows/scale/record_1000.show".into()));
@@ -56,46 +78,15 @@ fn main() {
     // copies what it writes to our pipe as it comes.
     if std::path::Path::new("/usr/bin/script").exists() {
         let cmd = format!("{} build {show_s} -o {} --threads {threads}", bin.display(), out("tty"));
-        let start = Instant::now();
-        let child = Command::new("/usr/bin/script")
-            .args(["-qfec", &cmd, "/dev/null"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn();
-        match child {
-            Ok(mut c) => {
-                let (worst, all, bytes) = gaps(c.stdout.take().expect("piped"), start);
-                let _ = c.wait();
-                println!(
-                    "terminal: largest gap {:.3} s over {:.1} s ({bytes} bytes written)",
-                    worst.as_secs_f64(),
-                    all.as_secs_f64()
-                );
-            }
-            Err(e) => println!("terminal: cannot run script(1): {e}"),
-        }
+        let mut c = Command::new("/usr/bin/script");
+        c.args(["-qfec", &cmd, "/dev/null"]).stdout(Stdio::piped()).stderr(Stdio::null());
+        measure("terminal", &mut c, |child| child.stdout.take().map(|r| Box::new(r) as Box<dyn Read>));
     } else {
         println!("terminal: skipped (no /usr/bin/script)");
     }
-
     // Off a terminal: stderr is a pipe; the heartbeat's lines.
-    let start = Instant::now();
-    let child = Command::new(&bin)
-        .args(["build", &show_s, "-o", &out("pipe"), "--threads", &threads])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn();
-    match child {
-        Ok(mut c) => {
-            let (worst, all, bytes) = gaps(c.stderr.take().expect("piped"), start);
-            let _ = c.wait();
-            println!(
-                "off a terminal: largest gap {:.3} s over {:.1} s ({bytes} bytes written)",
-                worst.as_secs_f64(),
-                all.as_secs_f64()
-            );
-        }
-        Err(e) => println!("off a terminal: cannot run showc: {e}"),
-    }
+    let mut c = Command::new(&bin);
+    c.args(["build", &show_s, "-o", &out("pipe"), "--threads", &threads]).stdout(Stdio::null()).stderr(Stdio::piped());
+    measure("off a terminal", &mut c, |child| child.stderr.take().map(|r| Box::new(r) as Box<dyn Read>));
     let _ = std::fs::remove_dir_all(&dir);
 }
