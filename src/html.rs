@@ -176,7 +176,7 @@ fn verdict(s: &mut String, c: &Compiled, v: &Value) {
         )
     } else if c.ir.is_none() {
         ("warn", "No show".to_string(), "The file defines no show (a library module).".to_string())
-    } else if ver.is_null() {
+    } else if ver.is_null() || !c.stages.complete() {
         (
             "warn",
             "Not verified".to_string(),
@@ -200,11 +200,31 @@ fn verdict(s: &mut String, c: &Compiled, v: &Value) {
     };
     let _ = writeln!(
         s,
-        "<header class=\"verdict {class}\" id=\"verdict\"><h1>{}</h1><p>{}{}</p></header>",
+        "<header class=\"verdict {class}\" id=\"verdict\"><h1>{}</h1><p>{}{}</p>{}</header>",
         esc(&head),
         esc(&line),
-        esc(&warn_note)
+        esc(&warn_note),
+        stages_line(c)
     );
+}
+
+/// What ran, and why the rest did not, as the terminal says it.
+fn stages_line(c: &Compiled) -> String {
+    let run: Vec<&str> = c.stages.run().iter().map(|s| s.name()).collect();
+    let mut text = format!("Stages run: {}.", if run.is_empty() { "none".to_string() } else { run.join(", ") });
+    let skipped = c.stages.skipped_list();
+    let mut groups: Vec<(String, Vec<&str>)> = Vec::new();
+    for (stage, why) in &skipped {
+        let reason = why.reason();
+        match groups.iter_mut().find(|g| g.0 == reason) {
+            Some(g) => g.1.push(stage.name()),
+            None => groups.push((reason, vec![stage.name()])),
+        }
+    }
+    for (reason, stages) in groups {
+        let _ = write!(text, " Not run: {} ({reason}).", stages.join(", "));
+    }
+    format!("<p class=\"stages\">{}</p>", esc(&text))
 }
 
 fn diagnostics(s: &mut String, v: &Value) {

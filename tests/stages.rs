@@ -170,3 +170,20 @@ fn a_close_hand_over_the_repair_resolved_says_so_everywhere() {
     let html = std::fs::read_to_string(dir.path().join("out/report.html")).unwrap();
     assert!(html.contains("resolved: repaired and verified"), "report.html says nothing of the resolution");
 }
+
+#[test]
+fn report_html_says_what_ran_and_why_the_rest_did_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = root().join("tests/ui/spline/too_fast.show");
+    let o = showc(&["build", bad.to_str().unwrap(), "-o", "bad"], dir.path());
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(dir.path().join("bad/report.html")).unwrap();
+    assert!(html.contains("Stages run: parse, lower, goals, viewpoint, assign, spline."), "stages line missing");
+    assert!(html.contains("Not run: verify, simulate (spline found the show not flyable)."), "reason missing");
+    let good = root().join("shows/paper/fig1_sphere.show");
+    let o = showc(&["build", good.to_str().unwrap(), "-o", "good"], dir.path());
+    assert_eq!(o.status.code(), Some(0));
+    let html = std::fs::read_to_string(dir.path().join("good/report.html")).unwrap();
+    assert!(html.contains(&format!("Stages run: {}.</p>", ALL.join(", "))));
+    assert!(html.contains("Ready to fly"));
+}
