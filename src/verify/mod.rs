@@ -117,7 +117,11 @@ impl Diagnostic for VerifyError {
 
     fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
         let from = if self.family == Family::Geofence { "this geofence" } else { "from here" };
-        let mut labels = vec![miette::LabeledSpan::new_with_span(Some(self.label.clone()), self.span)];
+        // The keyframe the move leads into (or the one held) is the primary
+        // label: the snippet's `file:line:col` names it, as the message's
+        // "in the move from A into B" does, not the earlier keyframe the
+        // move starts from.
+        let mut labels = vec![miette::LabeledSpan::new_primary_with_span(Some(self.label.clone()), self.span)];
         labels.extend(self.from.map(|f| miette::LabeledSpan::new_with_span(Some(from.to_string()), f)));
         Some(Box::new(labels.into_iter()))
     }
