@@ -862,6 +862,8 @@ struct Reached {
     /// Those that ended without an error yet were not proven: none may.
     unchecked: Vec<String>,
     slowest: Duration,
+    /// Which mutant took `slowest` (to replay it with `SHOWC_MUTANTS_FROM`).
+    slowest_mutant: String,
 }
 
 /// Runs mutants `from..to` through lowering, the work estimate and, for
@@ -909,7 +911,11 @@ fn semantic_run(from: u64, to: u64, every: usize) -> Reached {
         let passes = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             driver::run_passes(&mut c, showc::stage::Stage::Simulate)
         }));
-        r.slowest = r.slowest.max(t.elapsed());
+        let took = t.elapsed();
+        if took > r.slowest {
+            r.slowest = took;
+            r.slowest_mutant = format!("mutant {i} of {name}");
+        }
         match passes {
             Ok(p) => {
                 r.goals += usize::from(p.goals.is_some());
