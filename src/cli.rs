@@ -496,23 +496,13 @@ fn peak_memory_bytes() -> Option<u64> {
 fn stages_note(g: &Global, c: &Compiled) {
     let run: Vec<&str> = c.stages.run().iter().map(|s| s.name()).collect();
     say(g, &format!("stages run: {}", run.join(", ")));
-    let skipped = c.stages.skipped_list();
-    let not_requested: Vec<&str> =
-        skipped.iter().filter(|(_, why)| *why == Skip::NotRequested).map(|(s, _)| s.name()).collect();
-    if !not_requested.is_empty() {
-        say(g, &format!("not verified: {} not requested", not_requested.join(", ")));
-    }
-    // The other reasons, each with the stages it stopped, in order.
-    let mut groups: Vec<(String, Vec<&str>)> = Vec::new();
-    for (s, why) in skipped.iter().filter(|(_, why)| *why != Skip::NotRequested && *why != Skip::Library) {
-        let reason = why.reason();
-        match groups.iter_mut().find(|g| g.0 == reason) {
-            Some(g) => g.1.push(s.name()),
-            None => groups.push((reason, vec![s.name()])),
+    for (why, stages) in c.stages.skipped_by_reason() {
+        let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
+        match why {
+            Skip::Library => {}
+            Skip::NotRequested => say(g, &format!("not verified: {} not requested", names.join(", "))),
+            _ => say(g, &format!("not run: {} ({})", names.join(", "), why.reason())),
         }
-    }
-    for (reason, stages) in groups {
-        say(g, &format!("not run: {} ({reason})", stages.join(", ")));
     }
 }
 

@@ -168,10 +168,7 @@ fn gate<T>(c: &mut Compiled, stage: Stage, value: Option<&T>) -> Option<Skip> {
     if value.is_some() {
         return None;
     }
-    if failed_stage(c).is_some() {
-        return Some(Skip::Failed { stage: failed_stage(c).unwrap_or(stage) });
-    }
-    Some(Skip::NoResult { stage })
+    Some(failed_stage(c).map_or(Skip::NoResult { stage }, |failed| Skip::Failed { stage: failed }))
 }
 
 /// [`run_passes`], telling `progress` each stage as it starts and how far
@@ -522,7 +519,7 @@ pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Box<Compiled
 
 #[cfg(test)]
 mod tests {
-    use super::{Compiled, Passes, settle_passed, settle_skipped};
+    use super::{Compiled, settle_passed, settle_skipped};
     use crate::stage::{Skip, Stage};
 
     fn lowered() -> Compiled {
@@ -563,6 +560,5 @@ mod tests {
         assert!(!c.diags.has_errors(), "{:?}", c.diags);
         settle_passed(&mut c, &passes);
         assert!(!c.diags.has_errors());
-        let _ = Passes::default();
     }
 }

@@ -212,17 +212,9 @@ fn verdict(s: &mut String, c: &Compiled, v: &Value) {
 fn stages_line(c: &Compiled) -> String {
     let run: Vec<&str> = c.stages.run().iter().map(|s| s.name()).collect();
     let mut text = format!("Stages run: {}.", if run.is_empty() { "none".to_string() } else { run.join(", ") });
-    let skipped = c.stages.skipped_list();
-    let mut groups: Vec<(String, Vec<&str>)> = Vec::new();
-    for (stage, why) in &skipped {
-        let reason = why.reason();
-        match groups.iter_mut().find(|g| g.0 == reason) {
-            Some(g) => g.1.push(stage.name()),
-            None => groups.push((reason, vec![stage.name()])),
-        }
-    }
-    for (reason, stages) in groups {
-        let _ = write!(text, " Not run: {} ({reason}).", stages.join(", "));
+    for (why, stages) in c.stages.skipped_by_reason() {
+        let names: Vec<&str> = stages.iter().map(|s| s.name()).collect();
+        let _ = write!(text, " Not run: {} ({}).", names.join(", "), why.reason());
     }
     format!("<p class=\"stages\">{}</p>", esc(&text))
 }

@@ -186,6 +186,21 @@ impl Record {
             .collect()
     }
 
+    /// The stages that did not run, grouped by their reason in the order
+    /// first met: what the terminal's `not run:` lines and the report page
+    /// say.
+    #[must_use]
+    pub fn skipped_by_reason(&self) -> Vec<(Skip, Vec<Stage>)> {
+        let mut groups: Vec<(Skip, Vec<Stage>)> = Vec::new();
+        for (s, why) in self.skipped_list() {
+            match groups.iter_mut().find(|g| g.0 == why) {
+                Some(g) => g.1.push(s),
+                None => groups.push((why, vec![s])),
+            }
+        }
+        groups
+    }
+
     /// Whether every stage ran.
     #[must_use]
     pub fn complete(&self) -> bool {

@@ -36,8 +36,9 @@ pub const MAX_REPAIR_ROUNDS: usize = 16;
 /// time, deterministically: the same show stops at the same round on any
 /// machine and any number of threads. Measured: a crowded 400-vehicle show
 /// in a 20 m geofence repaired 91 pairs in 7 rounds with 1.6 million rows in
-/// 34 s on 2 threads; the paper's and the example shows use well under 1 %
-/// of it.
+/// 34 s on 2 threads. The shipped shows use far less: figure 7's human
+/// 4,726 rows (1 round), ring_to_torus 54,938 (2), figure 2's human 199,264
+/// (14), about a tenth of the budget.
 pub const MAX_REPAIR_WORK: usize = 2_000_000;
 
 /// Why the repair stopped with pairs still too close.
