@@ -880,6 +880,9 @@ fn verify_skyc(
             return EXIT_INPUT;
         }
     };
+    for w in crate::skyc::import::warnings(&name, &show) {
+        print_plain(g, w);
+    }
     let t = Instant::now();
     let checked = crate::skyc::check::check(&show, &model, o);
     let simulated = crate::skyc::check::simulate(&show, &model, &checked);

@@ -46,6 +46,95 @@ pub struct Checked {
     /// Drones with ground phases (below the vehicle's height plus margin
     /// at the start or end): exempt from the lowest altitude.
     pub grounded: usize,
+    /// Every velocity jump: at a join, or where an airborne trajectory
+    /// starts or ends moving (each also an acceleration violation).
+    pub jumps: Vec<Jump>,
+}
+
+/// Where a jump of velocity is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JumpKind {
+    /// Where two segments meet.
+    Join,
+    /// An airborne trajectory's first instant: it starts moving.
+    Start,
+    /// An airborne trajectory's last instant: it ends moving.
+    End,
+}
+
+/// A velocity that changes at once: an unbounded acceleration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Jump {
+    /// The drone.
+    pub drone: usize,
+    /// Where.
+    pub kind: JumpKind,
+    /// When, s.
+    pub t_s: f64,
+    /// By how much the velocity changes, m/s.
+    pub dv: f64,
+    /// The altitude there, m.
+    pub z: f64,
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// One drone's accelerations, each violation once: every velocity jump
+/// (at each join, and at an airborne start or end), and, apart from them,
+/// every stretch of pieces whose own acceleration breaks `limit`.
+fn accelerations(i: usize, pieces: &[crate::verify::bezier::Piece], limit: f64, ground: f64) -> (Vec<Jump>, Vec<fleet::Violation>) {
+    let mut jumps = vec![];
+    let mut stretches: Vec<fleet::Violation> = vec![];
+    let timed: Vec<&crate::verify::bezier::Piece> = pieces.iter().filter(|p| p.t1 - p.t0 > 1e-12).collect();
+    let tol = fleet::tolerance(limit);
+    let mut last: Option<[f64; 3]> = None;
+    for p in &timed {
+        let v0 = p.velocity(0.0);
+        if let Some(e) = last {
+            let dv = norm([v0[0] - e[0], v0[1] - e[1], v0[2] - e[2]]);
+            if dv > fleet::JOIN_TOL * norm(v0).max(1.0) {
+                jumps.push(Jump { drone: i, kind: JumpKind::Join, t_s: p.t0, dv, z: p.at(0.0)[2] });
+            }
+        }
+        last = Some(p.velocity(1.0));
+        let ((a, u), _) = p.max_acceleration();
+        if a > limit + tol {
+            let t = p.t0 + u * (p.t1 - p.t0);
+            match stretches.last_mut() {
+                Some(s) if (p.t0 - s.to_s).abs() <= 1e-9 * (1.0 + s.to_s.abs()) => {
+                    s.to_s = p.t1;
+                    if a > s.value {
+                        s.value = a;
+                        s.t_s = t;
+                    }
+                }
+                _ => stretches.push(fleet::Violation {
+                    check: Check::Acceleration,
+                    vehicles: vec![i],
+                    t_s: t,
+                    from_s: p.t0,
+                    to_s: p.t1,
+                    value: a,
+                    limit,
+                    fence: None,
+                }),
+            }
+        }
+    }
+    let moving = |v: [f64; 3]| norm(v) > fleet::JOIN_TOL * norm(v).max(1.0);
+    if let (Some(first), Some(end)) = (timed.first(), timed.last()) {
+        let (v, z) = (first.velocity(0.0), first.at(0.0)[2]);
+        if moving(v) && z > ground {
+            jumps.insert(0, Jump { drone: i, kind: JumpKind::Start, t_s: first.t0, dv: norm(v), z });
+        }
+        let (v, z) = (end.velocity(1.0), end.at(1.0)[2]);
+        if moving(v) && z > ground {
+            jumps.push(Jump { drone: i, kind: JumpKind::End, t_s: end.t1, dv: norm(v), z });
+        }
+    }
+    (jumps, stretches)
 }
 
 /// Checks `show` with the vehicle model `v` (its volume, and any limit
@@ -102,14 +191,34 @@ pub fn check(show: &Show, v: &ir::Vehicle, o: &Overrides) -> Checked {
             t
         })
         .collect();
-    let verification = fleet::verify(&fleet, &limits);
+    let mut verification = fleet::verify(&fleet, &limits);
+    // The accelerations, each violation once: the verifier merges a jump at
+    // a join with the pieces beside it that break the limit themselves.
+    let mut jumps = vec![];
+    verification.violations.retain(|v| v.check != Check::Acceleration);
+    for (i, d) in show.drones.iter().enumerate() {
+        let (j, stretches) = accelerations(i, &d.pieces, accel, ground);
+        verification.violations.extend(j.iter().map(|j| fleet::Violation {
+            check: Check::Acceleration,
+            vehicles: vec![i],
+            t_s: j.t_s,
+            from_s: j.t_s,
+            to_s: j.t_s,
+            value: f64::INFINITY,
+            limit: accel,
+            fence: None,
+        }));
+        verification.violations.extend(stretches);
+        jumps.extend(j);
+    }
+    verification.violations.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let closest = if fleet.len() <= EXACT_CLOSEST_UP_TO {
         fleet::closest_pair(&fleet, 1e-6)
     } else {
         verification.min_separation.clone()
     }
     .map(|f| Figure { limit: Some(separation), ..f });
-    Checked { limits, sources, verification, closest, grounded }
+    Checked { limits, sources, verification, closest, grounded, jumps }
 }
 
 /// One kind of fault of one drone (or pair): all its instants.
@@ -138,53 +247,142 @@ fn code_of(c: Check) -> &'static str {
     crate::verify::Family::of(c).code()
 }
 
+/// How a check's figure is spoken of: its words, its unit, and whether a
+/// smaller value is the worse.
+fn spoken(check: Check) -> (&'static str, &'static str, bool) {
+    match check {
+        Check::Separation => ("distance", "m", true),
+        Check::Clearance => ("clearance ratio (the vehicles' volumes plus margin; 1 is touching)", "", true),
+        Check::Speed => ("speed", "m/s", false),
+        Check::HorizontalSpeed => ("horizontal speed", "m/s", false),
+        Check::Climb => ("climb rate", "m/s", false),
+        Check::Descent => ("descent rate", "m/s", false),
+        Check::Acceleration => ("acceleration", "m/s²", false),
+        Check::VerticalAcceleration => ("vertical acceleration", "m/s²", false),
+        Check::MinAltitude => ("altitude", "m", true),
+        Check::MaxAltitude => ("altitude", "m", false),
+        Check::NavAltitude => ("horizontal speed below the navigation altitude", "m/s", false),
+        Check::Geofence => ("distance outside the geofence", "m", false),
+    }
+}
+
+/// `x` with its unit: `3.776 m`, `0.850`.
+fn with_unit(x: f64, unit: &str) -> String {
+    if unit.is_empty() { format!("{x:.3}") } else { format!("{x:.3} {unit}") }
+}
+
+/// A limit with its unit, as given: `5 m`, `4 m/s²`.
+fn limit_text(x: f64, unit: &str) -> String {
+    if unit.is_empty() { format!("{x}") } else { format!("{x} {unit}") }
+}
+
+/// The instants of `ts` for a message: the first six, and how many more.
+fn instants(ts: &[f64]) -> String {
+    let shown: Vec<String> = ts.iter().take(6).map(|t| format!("{t:.2} s")).collect();
+    let more = if ts.len() > 6 { format!(" and {} more", ts.len() - 6) } else { String::new() };
+    format!("{}{more}", shown.join(", "))
+}
+
 /// The faults, one per check and drone (or pair), naming the drones and
-/// the instants.
+/// the instants; every figure is the worst of what it describes, with its
+/// unit, and each violation is in exactly one fault.
 #[must_use]
+#[allow(clippy::too_many_lines)]
 pub fn faults(show: &Show, c: &Checked) -> Vec<Fault> {
     let name = |i: usize| show.drones.get(i).map_or_else(|| format!("drone {i}"), |d| d.name.clone());
-    let mut groups: Vec<(Check, Vec<usize>, Vec<&fleet::Violation>)> = vec![];
-    for v in &c.verification.violations {
-        match groups.iter_mut().find(|g| g.0 == v.check && g.1 == v.vehicles) {
-            Some(g) => g.2.push(v),
-            None => groups.push((v.check, v.vehicles.clone(), vec![v])),
+    let accel = c.limits.accel;
+    let mut out = vec![];
+    // Velocity jumps, per drone: the joins together, a start and an end
+    // each on its own.
+    let mut drones: Vec<usize> = c.jumps.iter().map(|j| j.drone).collect();
+    drones.dedup();
+    for d in drones {
+        let who = name(d);
+        let joins: Vec<&Jump> = c.jumps.iter().filter(|j| j.drone == d && j.kind == JumpKind::Join).collect();
+        if !joins.is_empty() {
+            let worst = joins.iter().fold(joins[0], |w, j| if j.dv > w.dv { j } else { w });
+            let ts: Vec<f64> = joins.iter().map(|j| j.t_s).collect();
+            out.push(Fault {
+                code: code_of(Check::Acceleration),
+                message: format!(
+                    "{who}'s velocity jumps at {} join{} of its trajectory (at {}), by up to {} (at {:.2} s): its acceleration is unbounded there, beyond the limit {}",
+                    joins.len(),
+                    if joins.len() == 1 { "" } else { "s" },
+                    instants(&ts),
+                    with_unit(worst.dv, "m/s"),
+                    worst.t_s,
+                    limit_text(accel, "m/s²"),
+                ),
+                help: "a vehicle cannot change its velocity at once: export the show with smooth (Bézier) segments, or round the corners".into(),
+            });
+        }
+        for j in c.jumps.iter().filter(|j| j.drone == d && j.kind != JumpKind::Join) {
+            let (what, help) = match j.kind {
+                JumpKind::Start => (
+                    "starts moving",
+                    "a trajectory starts at rest: begin it with the drone still, or on the ground",
+                ),
+                _ => ("ends moving", "a trajectory ends at rest: add a segment that brings the drone to a stop (or lands it)"),
+            };
+            out.push(Fault {
+                code: code_of(Check::Acceleration),
+                message: format!(
+                    "{who}'s trajectory {what}, at {} and {} up at {:.2} s: its velocity changes at once there, an unbounded acceleration beyond the limit {}",
+                    with_unit(j.dv, "m/s"),
+                    with_unit(j.z, "m"),
+                    j.t_s,
+                    limit_text(accel, "m/s²"),
+                ),
+                help: help.into(),
+            });
         }
     }
-    groups
-        .into_iter()
-        .map(|(check, vehicles, vs)| {
-            let who = vehicles.iter().map(|&i| name(i)).collect::<Vec<_>>().join(" and ");
-            let times: Vec<String> = vs.iter().take(6).map(|v| format!("{:.2} s", v.t_s)).collect();
-            let more = if vs.len() > 6 { format!(" and {} more", vs.len() - 6) } else { String::new() };
-            let jumps = vs.iter().all(|v| v.value.is_infinite());
-            let (message, help) = if check == Check::Acceleration && jumps {
-                (
-                    format!(
-                        "{who}'s velocity jumps at {} join{} of its trajectory (at {}{more}): its acceleration is unbounded there, beyond {} m/s²",
-                        vs.len(),
-                        if vs.len() == 1 { "" } else { "s" },
-                        times.join(", "),
-                        c.limits.accel
-                    ),
-                    "a vehicle cannot change its velocity at once: export the show with smooth (Bézier) segments, or round the corners".into(),
-                )
-            } else {
-                let worst = vs.iter().map(|v| v.value).fold(f64::NAN, |a, b| if a.is_nan() || b > a { b } else { a });
-                (
-                    format!(
-                        "{who}: {} {} limit {} (worst {:.3}) at {}{more}",
-                        check.name(),
-                        if matches!(check, Check::Separation | Check::Clearance | Check::MinAltitude) { "below" } else { "beyond" },
-                        vs[0].limit,
-                        worst,
-                        times.join(", ")
-                    ),
-                    "change the show where it breaks the limit, or check it against the limits it was designed for (--min-distance, --max-speed, …)".into(),
-                )
-            };
-            Fault { code: code_of(check), message, help }
-        })
-        .collect()
+    // Everything else: one fault per check and drone (or pair, or fence).
+    let mut groups: Vec<(Check, Vec<usize>, Option<usize>, Vec<&fleet::Violation>)> = vec![];
+    for v in &c.verification.violations {
+        if v.check == Check::Acceleration && v.value.is_infinite() {
+            continue;
+        }
+        match groups.iter_mut().find(|g| g.0 == v.check && g.1 == v.vehicles && g.2 == v.fence) {
+            Some(g) => g.3.push(v),
+            None => groups.push((v.check, v.vehicles.clone(), v.fence, vec![v])),
+        }
+    }
+    for (check, vehicles, fence, vs) in groups {
+        let who = vehicles.iter().map(|&i| name(i)).collect::<Vec<_>>().join(" and ");
+        let (words, unit, smaller_worse) = spoken(check);
+        let worst = vs.iter().copied().fold(vs[0], |w, v| {
+            let worse = if smaller_worse { v.value < w.value } else { v.value > w.value };
+            if worse { v } else { w }
+        });
+        let ts: Vec<f64> = vs.iter().map(|v| v.t_s).collect();
+        let times = if vs.len() == 1 {
+            String::new()
+        } else {
+            format!("; {} times, at {}", vs.len(), instants(&ts))
+        };
+        let message = match check {
+            Check::Geofence => format!(
+                "{who} leaves geofence {} by up to {} (at {:.2} s){times}",
+                fence.map_or(0, |k| k + 1),
+                with_unit(worst.value, unit),
+                worst.t_s,
+            ),
+            _ => format!(
+                "{who}: {words} {} the limit {}, the worst {} at {:.2} s{times}",
+                if smaller_worse { "below" } else { "beyond" },
+                limit_text(worst.limit, unit),
+                with_unit(worst.value, unit),
+                worst.t_s,
+            ),
+        };
+        out.push(Fault {
+            code: code_of(check),
+            message,
+            help: "change the show where it breaks the limit, or check it against the limits it was designed for (--min-distance, --max-speed, …)".into(),
+        });
+    }
+    out
 }
 
 fn figure(f: Option<&Figure>) -> Value {
@@ -198,7 +396,18 @@ pub fn report(file: &str, show: &Show, vehicle: &str, c: &Checked) -> Value {
     let l = &c.limits;
     json!({
         "schema_version": crate::report::REPORT_SCHEMA_VERSION,
-        "source": { "format": "skyc", "file": file, "title": show.title, "drones": show.drones.len() },
+        "source": {
+            "format": "skyc",
+            "file": file,
+            "title": show.title,
+            "drones": show.drones.len(),
+            "location": show.location.as_ref().map(|l| json!({
+                "latitude_deg": l.latitude_deg,
+                "longitude_deg": l.longitude_deg,
+                "altitude_m": l.altitude_m,
+                "orientation_deg": l.orientation_deg,
+            })),
+        },
         "vehicle_model": vehicle,
         "limits": {
             "min_distance_m": l.separation,

@@ -114,6 +114,21 @@ fn validation(show: &ir::Show) -> Value {
     })
 }
 
+/// The site's origin as `environment.location`, in the layout Skybrush
+/// Studio writes and Skybrush Live reads: `origin` the integers
+/// `[latitude·1e7, longitude·1e7, altitude above sea level·1e3]` (degrees
+/// and millimetres, rounded), `orientation` the heading of +X in degrees
+/// clockwise from north, to the thousandth.
+#[must_use]
+pub fn location(o: &ir::GeoOrigin) -> Value {
+    #[allow(clippy::cast_possible_truncation)]
+    let i = |x: f64| x.round() as i64;
+    json!({
+        "origin": [i(o.latitude_deg * 1e7), i(o.longitude_deg * 1e7), i(o.altitude_m * 1e3)],
+        "orientation": (o.heading_deg * 1e3).round() / 1e3,
+    })
+}
+
 /// `show.json` and the per-drone files of vehicles `range`, as (path,
 /// JSON) in archive order.
 /// Drones whose files are made at once (in parallel) before they are
@@ -160,10 +175,7 @@ fn part(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range<
         .collect();
     let mut environment = json!({ "type": "outdoor" });
     if let Some(o) = &show.site.origin {
-        environment["location"] = json!({
-            "origin": [r9(o.longitude_deg), r9(o.latitude_deg), r9(o.altitude_m)],
-            "orientation": r9(o.heading_deg),
-        });
+        environment["location"] = location(o);
     }
     let mut settings = json!({
         "cues": { "version": 1, "items": cues },
