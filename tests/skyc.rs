@@ -140,9 +140,18 @@ fn named_keyframes_become_cues_and_a_geographic_origin_the_location() {
     for c in cues {
         assert!(text.contains(&format!("\"{}\"", c["name"].as_str().unwrap())), "{c}");
     }
-    if text.contains("origin") {
-        assert!(show["environment"]["location"]["origin"].is_array(), "{}", show["environment"]);
-    }
+    // The origin in Skybrush Studio's layout: 47.3977° N, 8.5456° E, 408 m
+    // as [lat·1e7, lon·1e7, mm], integers; the heading of +X as orientation.
+    assert!(text.contains("latitude 47.3977 deg") && text.contains("heading 30 deg"));
+    let loc = &show["environment"]["location"];
+    assert_eq!(loc["origin"], serde_json::json!([473_977_000, 85_456_000, 408_000]), "{loc}");
+    assert!(loc["origin"].as_array().unwrap().iter().all(Value::is_i64), "{loc}");
+    assert_eq!(loc["orientation"], 30.0);
+    // And read back as Skybrush Live reads it.
+    let back = showc::skyc::import::read("show.skyc", &std::fs::read(dir.path().join("out/show.skyc")).unwrap()).unwrap();
+    let l = back.location.unwrap();
+    assert!((l.latitude_deg - 47.3977).abs() < 1e-9 && (l.longitude_deg - 8.5456).abs() < 1e-9, "{l:?}");
+    assert_eq!((l.altitude_m, l.orientation_deg), (Some(408.0), 30.0));
     if text.contains("geofence") {
         assert_eq!(show["settings"]["geofence"]["version"], 1);
     }

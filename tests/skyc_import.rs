@@ -89,6 +89,9 @@ fn fails_on_its_velocity_jumps(f: &std::path::Path) {
     let pts = fixture_points(f);
     let viol = v["violations"].as_array().unwrap();
     assert!(!viol.is_empty());
+    // Airborne starts and ends in motion (Skybrush's example starts at
+    // 1 m climbing and ends at 15 m): a jump from or to rest.
+    let mut ends = 0;
     for x in viol {
         assert_eq!(x["check"], "acceleration");
         assert_eq!(x["unbounded"], true);
@@ -96,6 +99,13 @@ fn fails_on_its_velocity_jumps(f: &std::path::Path) {
         let t = x["t_s"].as_f64().unwrap();
         let k = pts[d].iter().position(|p| (p.0 - t).abs() < 1e-9).expect("a join of the file");
         let vel = |a: (f64, [f64; 3]), b: (f64, [f64; 3])| [0, 1, 2].map(|c| (b.1[c] - a.1[c]) / (b.0 - a.0));
+        let n = pts[d].len();
+        if k == 0 || k == n - 1 {
+            let v = if k == 0 { vel(pts[d][0], pts[d][1]) } else { vel(pts[d][n - 2], pts[d][n - 1]) };
+            assert!(v.iter().any(|c| c.abs() > 1e-6) && pts[d][k].1[2] > 0.5, "not moving in the air at {t} s");
+            ends += 1;
+            continue;
+        }
         let (v0, v1) = (vel(pts[d][k - 1], pts[d][k]), vel(pts[d][k], pts[d][k + 1]));
         assert!((0..3).any(|c| (v0[c] - v1[c]).abs() > 1e-6), "no jump at {t} s");
     }
@@ -111,7 +121,7 @@ fn fails_on_its_velocity_jumps(f: &std::path::Path) {
             vs.windows(2).filter(|w| (0..3).any(|c| (w[0][c] - w[1][c]).abs() > 1e-6)).count()
         })
         .sum();
-    assert_eq!(viol.len(), jumps);
+    assert_eq!(viol.len(), jumps + ends);
     assert!(err.contains("showc::verify::acceleration") && err.contains("drone_01"), "{err}");
     // The closest approach is what dense sampling of the file finds.
     let mut dense = f64::INFINITY;
@@ -213,7 +223,7 @@ fn bad_files_are_input_errors() {
         ("showc::skyc::version", vec![("show.json", r#"{"version": 2, "swarm": {"drones": []}}"#)]),
         ("showc::skyc::invalid", vec![("show.json", r#"{"version": 1, "swarm": {"drones": []}}"#)]),
         ("showc::skyc::invalid", vec![("show.json", r#"{"version": 1, "swarm": {"drones": [{"settings": {}}]}}"#)]),
-        ("showc::skyc::invalid", vec![("show.json", ONE)]),
+        ("showc::skyc::reference", vec![("show.json", ONE)]),
         ("showc::skyc::invalid", vec![("show.json", "{not json")]),
         (
             "showc::skyc::invalid",
@@ -254,4 +264,263 @@ fn bad_files_are_input_errors() {
     let (got, _, err) = verify(&[own.path().to_str().unwrap(), "--vehicle", "jumbo_jet"]);
     assert_eq!(got, Some(2));
     assert!(err.contains("showc::usage::vehicle"), "{err}");
+}
+
+/// Reads an archive through the library, as `showc verify` does.
+fn read(bytes: &[u8]) -> Result<showc::skyc::import::Show, showc::skyc::import::ImportError> {
+    showc::skyc::import::read("t.skyc", bytes)
+}
+
+fn code_of(e: &showc::skyc::import::ImportError) -> String {
+    miette::Diagnostic::code(e).map(|c| c.to_string()).unwrap_or_default()
+}
+
+const LINE: &str = r#"{"version": 1, "points": [[0, [0,0,10], []], [4, [4,0,10], []]]}"#;
+
+fn drone_ref(r: &str) -> String {
+    format!(r#"{{"version": 1, "swarm": {{"drones": [{{"settings": {{"name": "d", "trajectory": {{"$ref": "{r}"}}}}}}]}}}}"#)
+}
+
+fn zip_of(entries: &[(&str, &str)]) -> Vec<u8> {
+    let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    for (name, text) in entries {
+        z.start_file(*name, zip::write::SimpleFileOptions::default()).unwrap();
+        z.write_all(text.as_bytes()).unwrap();
+    }
+    z.finish().unwrap().into_inner()
+}
+
+#[test]
+fn references_are_followed_as_json_references() {
+    // A chain through two entries, the last with a pointer; relative to
+    // the entry that holds each reference.
+    let chain = zip_of(&[
+        ("show.json", &drone_ref("./drones/d/trajectory.json#")),
+        ("drones/d/trajectory.json", r#"{"$ref": "../../shared/all.json#/trajectories/0"}"#),
+        ("shared/all.json", &format!(r#"{{"trajectories": [{LINE}]}}"#)),
+    ]);
+    let s = read(&chain).unwrap();
+    assert_eq!(s.drones[0].pieces.len(), 1);
+    assert_eq!(s.drones[0].pieces[0].at(1.0), [4.0, 0.0, 10.0]);
+    // A pointer into show.json itself, with an escaped key; and a
+    // reference with a sibling key (the target extended by it).
+    let inline = format!(
+        r##"{{"version": 1, "defs": {{"a/b": {LINE}}}, "swarm": {{"drones": [{{"settings": {{"name": "d", "trajectory": {{"$ref": "#/defs/a~1b", "takeoffTime": 5}}}}}}]}}}}"##
+    );
+    let s = read(&zip_of(&[("show.json", &inline)])).unwrap();
+    assert_eq!(s.drones[0].takeoff_time, 5.0);
+    assert_eq!(s.drones[0].pieces[0].t0, 5.0);
+    // The drone list and the points behind references too.
+    let deep = zip_of(&[
+        ("show.json", r#"{"version": 1, "swarm": {"drones": {"$ref": "d.json#/list"}}}"#),
+        ("d.json", r#"{"list": [{"settings": {"trajectory": {"version": 1, "points": {"$ref": "p.json"}}}}]}"#),
+        ("p.json", r#"[[0, [0,0,10], []], [4, [4,0,10], []]]"#),
+    ]);
+    assert_eq!(read(&deep).unwrap().drones[0].pieces.len(), 1);
+}
+
+#[test]
+fn reference_loops_depths_and_dead_ends_are_refused_by_name() {
+    let err = |entries: &[(&str, &str)]| {
+        let e = read(&zip_of(entries)).unwrap_err();
+        (code_of(&e), e.to_string())
+    };
+    // A loop through two entries.
+    let (code, msg) = err(&[
+        ("show.json", &drone_ref("a.json")),
+        ("a.json", r#"{"$ref": "b.json#"}"#),
+        ("b.json", r#"{"$ref": "a.json"}"#),
+    ]);
+    assert_eq!(code, "showc::skyc::reference");
+    assert!(msg.contains("loop") && msg.contains("a.json → b.json → a.json"), "{msg}");
+    assert!(!msg.contains("no points"), "{msg}");
+    // A self-reference names its entry.
+    let (code, msg) = err(&[("show.json", &drone_ref("./drones/d1/trajectory.json#")), ("drones/d1/trajectory.json", r##"{"$ref": "#"}"##)]);
+    assert_eq!(code, "showc::skyc::reference");
+    assert!(msg.contains("drones/d1/trajectory.json") && msg.contains("refers to itself"), "{msg}");
+    // A chain of 40 entries: beyond the depth followed.
+    let names: Vec<String> = (0..40).map(|i| format!("r{i}.json")).collect();
+    let texts: Vec<String> = (0..40).map(|i| format!(r#"{{"$ref": "r{}.json"}}"#, i + 1)).collect();
+    let mut entries: Vec<(&str, &str)> = vec![];
+    let first = drone_ref("r0.json");
+    entries.push(("show.json", &first));
+    for (n, t) in names.iter().zip(&texts) {
+        entries.push((n, t));
+    }
+    let (code, msg) = err(&entries);
+    assert_eq!(code, "showc::skyc::reference");
+    assert!(msg.contains("at most 32"), "{msg}");
+    // A pointer to nothing, an entry that is not there, a way out.
+    for (r, says) in [("a.json#/nope", "/nope"), ("b.json", "b.json"), ("../../x.json", "out of the archive")] {
+        let (code, msg) = err(&[("show.json", &drone_ref(r)), ("a.json", LINE)]);
+        assert_eq!(code, "showc::skyc::reference", "{r}");
+        assert!(msg.contains(says), "{r}: {msg}");
+    }
+}
+
+#[test]
+fn a_number_that_is_not_one_is_refused_as_skybrush_refuses_it() {
+    for (key, v) in [("takeoffTime", r#""soon""#), ("landingTime", "[]"), ("takeoffTime", "true")] {
+        let t = format!(r#"{{"version": 1, "{key}": {v}, "points": [[0, [0,0,10], []], [4, [4,0,10], []]]}}"#);
+        let e = read(&zip_of(&[("show.json", &drone_ref("t.json")), ("t.json", &t)])).unwrap_err();
+        assert_eq!(code_of(&e), "showc::skyc::invalid");
+        let msg = e.to_string();
+        assert!(msg.contains(key) && msg.contains(v) && msg.contains("not a number"), "{msg}");
+    }
+    let show = r#"{"version": 1, "settings": {"validation": {"minDistance": "3 m"}}, "swarm": {"drones": [{"settings": {"trajectory": {"$ref": "t.json"}}}]}}"#;
+    let e = read(&zip_of(&[("show.json", show), ("t.json", LINE)])).unwrap_err();
+    assert!(e.to_string().contains("minDistance"), "{e}");
+    // A trajectory without a version, or with no points: Skybrush refuses both.
+    for t in [r#"{"points": [[0, [0,0,0], []]]}"#, r#"{"version": 1, "points": []}"#] {
+        let e = read(&zip_of(&[("show.json", &drone_ref("t.json")), ("t.json", t)])).unwrap_err();
+        assert_eq!(code_of(&e), "showc::skyc::invalid", "{t}: {e}");
+    }
+}
+
+#[test]
+fn times_and_coordinates_beyond_a_shows_domain_are_refused_naming_drone_and_piece() {
+    // One piece of 1e9 s: refused before anything is simulated (it once
+    // asked for 480 GB and aborted).
+    let t = r#"{"version": 1, "points": [[0, [0,0,10], []], [4, [4,0,10], []], [1e9, [4,0,10], []]]}"#;
+    let f = common::skybrush::file_of(&zip_of(&[("show.json", &drone_ref("t.json")), ("t.json", t)]));
+    let (code, _, err) = verify(&[f.path().to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("showc::skyc::out_of_range"), "{err}");
+    let e = read(&zip_of(&[("show.json", &drone_ref("t.json")), ("t.json", t)])).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("d's piece 2") && msg.contains("/points/2") && msg.contains("86400 s"), "{msg}");
+    // A coordinate 1,000 km out, in a control point; a takeoff time of a year.
+    for (t, says) in [
+        (r#"{"version": 1, "points": [[0, [0,0,10], []], [4, [4,0,10], [[1e6,0,0]]]]}"#, "100000 m"),
+        (r#"{"version": 1, "takeoffTime": 31536000, "points": [[0, [0,0,10], []]]}"#, "takeoffTime"),
+    ] {
+        let e = read(&zip_of(&[("show.json", &drone_ref("t.json")), ("t.json", t)])).unwrap_err();
+        assert_eq!(code_of(&e), "showc::skyc::out_of_range");
+        assert!(e.to_string().contains(says), "{e}");
+    }
+}
+
+#[test]
+fn a_zip_bomb_is_refused_at_the_cap_without_inflating_it() {
+    // 300 MiB of spaces deflate to a few hundred kB: over the 256 MiB an
+    // entry may decompress to.
+    let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    z.start_file("show.json", opts).unwrap();
+    let block = vec![b' '; 1 << 20];
+    for _ in 0..300 {
+        z.write_all(&block).unwrap();
+    }
+    let bytes = z.finish().unwrap().into_inner();
+    assert!(bytes.len() < 2 << 20, "{}", bytes.len());
+    let e = read(&bytes).unwrap_err();
+    assert_eq!(code_of(&e), "showc::skyc::too_large");
+    assert!(e.to_string().contains("256 MiB"), "{e}");
+}
+
+#[test]
+fn more_drones_than_skybrush_loads_is_a_warning_naming_its_rule() {
+    let one = showc::skyc::import::Drone { name: "d".into(), home: None, takeoff_time: 0.0, pieces: vec![] };
+    let mut show = showc::skyc::import::Show {
+        title: None,
+        drones: vec![one; 5000],
+        validation: showc::skyc::import::Validation::default(),
+        fences: vec![],
+        location: None,
+    };
+    assert!(showc::skyc::import::warnings("f.skyc", &show).is_empty());
+    show.drones.push(show.drones[0].clone());
+    let w = showc::skyc::import::warnings("f.skyc", &show);
+    assert_eq!(w.len(), 1);
+    let msg = w[0].to_string();
+    assert!(msg.contains("5001 drones") && msg.contains("more than 5000") && msg.contains("MAX_DRONE_COUNT"), "{msg}");
+    assert_eq!(miette::Diagnostic::code(&w[0]).unwrap().to_string(), "showc::skyc::too_many_drones");
+    assert_eq!(miette::Diagnostic::severity(&w[0]), Some(miette::Severity::Warning));
+}
+
+/// The messages of `showc --format json verify FILE`.
+fn messages(f: &std::path::Path) -> (Option<i32>, Vec<(String, String)>, Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let rp = dir.path().join("r.json");
+    let o = showc(&["--format", "json", "verify", f.to_str().unwrap(), "--report", rp.to_str().unwrap()], &root());
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let all = err
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .map(|d| (d["code"].as_str().unwrap_or("").to_string(), d["message"].as_str().unwrap_or("").to_string()))
+        .collect();
+    let r = std::fs::read_to_string(&rp).ok().map_or(Value::Null, |t| serde_json::from_str(&t).unwrap());
+    (o.status.code(), all, r)
+}
+
+#[test]
+fn verification_messages_give_each_violation_once_with_its_worst_figure_and_unit() {
+    use common::skybrush::trajectory;
+    let at = |x: f64, y: f64, z: f64| [x, y, z];
+    // drone_01 hovers; drone_02 comes within 3 m of it, then within 4 m.
+    let a = trajectory(&[(0.0, at(0.0, 0.0, 10.0), vec![]), (50.0, at(0.0, 0.0, 10.0), vec![])]);
+    let b = trajectory(&[
+        (0.0, at(10.0, 0.0, 10.0), vec![]),
+        (5.0, at(3.0, 0.0, 10.0), vec![]),
+        (10.0, at(30.0, 0.0, 10.0), vec![]),
+        (40.0, at(30.0, 0.0, 10.0), vec![]),
+        (45.0, at(4.0, 0.0, 10.0), vec![]),
+        (50.0, at(30.0, 0.0, 10.0), vec![]),
+    ]);
+    // drone_03: a cubic whose own acceleration is 6.4 m/s² at its start,
+    // ending at 2.6 m/s into a hold (a jump beside it), then a move with a
+    // jump at each end.
+    let d = 6.4 / 1.5;
+    let c = trajectory(&[
+        (0.0, at(40.0, 0.0, 10.0), vec![]),
+        (2.0, at(40.0, 0.0, 10.0), vec![]),
+        (4.0, at(46.0, 0.0, 10.0), vec![at(40.0, 0.0, 10.0), at(40.0 + d, 0.0, 10.0)]),
+        (10.0, at(46.0, 0.0, 10.0), vec![]),
+        (15.0, at(46.0, 5.0, 10.0), vec![]),
+        (20.0, at(46.0, 5.0, 10.0), vec![]),
+    ]);
+    // drone_04 ends moving: 0.6 m/s, 5 m up.
+    let e = trajectory(&[
+        (0.0, at(-40.0, 0.0, 5.0), vec![]),
+        (10.0, at(-40.0, 0.0, 5.0), vec![]),
+        (20.0, at(-40.0, 6.0, 5.0), vec![]),
+    ]);
+    let validation = serde_json::json!({ "minDistance": 5, "maxAccelerationXY": 4, "maxAccelerationZ": 4,
+        "maxVelocityXY": 8, "maxVelocityZ": 3, "maxAltitude": 150 });
+    let f = common::skybrush::file_of(&common::skybrush::show_of(&[a, b, c, e], &validation));
+    let (code, msgs, r) = messages(f.path());
+    assert_eq!(code, Some(1), "{msgs:?}");
+    let find = |who: &str, has: &str| {
+        msgs.iter().find(|m| m.1.starts_with(who) && m.1.contains(has)).unwrap_or_else(|| panic!("no `{who}…{has}` in {msgs:#?}"))
+    };
+    // The pair's worst is its smallest distance, in metres.
+    let sep = find("drone_01 and drone_02", "distance below the limit 5 m");
+    assert!(sep.1.contains("the worst 3.000 m at 5.00 s") && sep.1.contains("2 times, at "), "{}", sep.1);
+    assert_eq!(sep.0, "showc::verify::separation");
+    // The jumps beside the in-piece acceleration are counted, and the
+    // in-piece acceleration is listed, each once.
+    let jumps = find("drone_03's velocity jumps", "3 joins");
+    assert!(jumps.1.contains("4.00 s, 10.00 s, 15.00 s") && jumps.1.contains("by up to 2.600 m/s (at 4.00 s)"), "{}", jumps.1);
+    assert!(jumps.1.contains("beyond the limit 4 m/s²"), "{}", jumps.1);
+    let acc = find("drone_03: acceleration", "beyond the limit 4 m/s²");
+    assert!(acc.1.contains("the worst 6.400 m/s² at 2.00 s"), "{}", acc.1);
+    // The end in motion.
+    let end = find("drone_04's trajectory ends moving", "0.600 m/s");
+    assert!(end.1.contains("5.000 m up at 20.00 s"), "{}", end.1);
+    assert_eq!(end.0, "showc::verify::acceleration");
+    // drone_04's join at 10 s is its own message; drone_01 has none.
+    find("drone_04's velocity jumps", "1 join of");
+    assert!(!msgs.iter().any(|m| m.1.starts_with("drone_01:") || m.1.starts_with("drone_01's")), "{msgs:#?}");
+    // Every violation once in the report: drone_03's three jumps and one
+    // stretch of in-piece acceleration.
+    let viol = r["verification"]["violations"].as_array().unwrap();
+    let of = |d: u64, check: &str| viol.iter().filter(|v| v["vehicles"][0] == d && v["check"] == check).collect::<Vec<_>>();
+    let c3 = of(2, "acceleration");
+    assert_eq!(c3.len(), 4, "{c3:#?}");
+    assert_eq!(c3.iter().filter(|v| v["unbounded"] == true).count(), 3);
+    assert_eq!(of(3, "acceleration").len(), 2);
+    // No message without a unit where its figure has one.
+    for (_, m) in &msgs {
+        assert!(!m.contains("(worst"), "{m}");
+    }
 }

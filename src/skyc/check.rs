@@ -300,7 +300,7 @@ pub fn faults(show: &Show, c: &Checked) -> Vec<Fault> {
         let who = name(d);
         let joins: Vec<&Jump> = c.jumps.iter().filter(|j| j.drone == d && j.kind == JumpKind::Join).collect();
         if !joins.is_empty() {
-            let worst = joins.iter().fold(joins[0], |w, j| if j.dv > w.dv { j } else { w });
+            let worst = joins.iter().copied().fold(joins[0], |w, j| if j.dv > w.dv { j } else { w });
             let ts: Vec<f64> = joins.iter().map(|j| j.t_s).collect();
             out.push(Fault {
                 code: code_of(Check::Acceleration),

@@ -16,6 +16,7 @@
 //! [`MAX_ARCHIVE_BYTES`] in all, and times and coordinates are held to the
 //! domains of a show's (`crate::limits`).
 
+use std::borrow::Cow;
 use std::rc::Rc;
 
 use miette::Diagnostic;
@@ -111,7 +112,7 @@ pub enum ImportError {
     #[diagnostic(
         code(showc::skyc::too_large),
         help(
-            "showc reads at most 256 MiB of JSON from one entry, 1 GiB from the whole archive and 50 million values expanded by $refs; a real show is far smaller (a 5,000-drone show is tens of MB), so the file is damaged or built to exhaust memory (a zip bomb)"
+            "showc reads at most 256 MiB of JSON from one entry, 1 GiB from the whole archive and 50 million values expanded by $refs; a file beyond them is damaged or built to exhaust memory (a zip bomb)"
         )
     )]
     TooLarge {
@@ -390,14 +391,15 @@ impl Archive<'_> {
     /// the value reached, the entry it lies in and its path there. Each
     /// target followed is pushed onto `stack` (the references being
     /// expanded), which a loop would meet again.
-    fn resolve(
+    fn resolve<'v>(
         &mut self,
-        v: &Value,
+        v: &'v Value,
         base: &Doc,
         at: &str,
         stack: &mut Vec<Target>,
-    ) -> Result<(Value, Doc, String), ImportError> {
-        let mut v = v.clone();
+    ) -> Result<(Cow<'v, Value>, Doc, String), ImportError> {
+        // Borrowed until a reference is followed: nothing is copied.
+        let mut v = Cow::Borrowed(v);
         let mut doc = base.clone();
         let mut at = at.to_string();
         while let Some(r) = v.get("$ref") {
@@ -470,7 +472,7 @@ impl Archive<'_> {
             };
             let mut found = found.clone();
             // A reference with sibling keys: the target, extended by them.
-            if let (Value::Object(m), Value::Object(f)) = (&v, &mut found) {
+            if let (Value::Object(m), Value::Object(f)) = (v.as_ref(), &mut found) {
                 for (k, x) in m {
                     if k != "$ref" {
                         f.insert(k.clone(), x.clone());
@@ -478,7 +480,7 @@ impl Archive<'_> {
                 }
             }
             stack.push(target);
-            v = found;
+            v = Cow::Owned(found);
             doc = Doc { name: entry, root };
             at = pointer;
         }
@@ -490,7 +492,7 @@ impl Archive<'_> {
     fn deref(&mut self, v: &Value, base: &Doc, at: &str) -> Result<(Value, Doc, String), ImportError> {
         let mut stack = vec![];
         let (v, doc, at) = self.resolve(v, base, at, &mut stack)?;
-        let out = self.deref_in(v, &doc, &at, &mut stack, 0)?;
+        let out = self.deref_in(v.into_owned(), &doc, &at, &mut stack, 0)?;
         Ok((out, doc, at))
     }
 
@@ -550,6 +552,7 @@ impl Archive<'_> {
         if x.get("$ref").is_some() {
             let n = stack.len();
             let (y, d, a) = self.resolve(&x, doc, at, stack)?;
+            let y = y.into_owned();
             let y = self.deref_in(y, &d, &a, stack, depth + 1)?;
             stack.truncate(n);
             Ok(y)
@@ -715,7 +718,6 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
     let (swarm, sdoc, sat) = ar.resolve(swarm, &main, &format!("{top_at}/swarm"), &mut vec![])?;
     let Some(drones) = swarm.get("drones") else { return Err(no_drones()) };
     let (drones, ddoc, dat) = ar.resolve(drones, &sdoc, &format!("{sat}/drones"), &mut vec![])?;
-    drop(swarm);
     let Some(drones) = drones.as_array().filter(|d| !d.is_empty()) else { return Err(no_drones()) };
     let mut out = vec![];
     for (i, d) in drones.iter().enumerate() {
@@ -725,7 +727,6 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
             return Err(top.invalid(at("/settings"), "a drone without settings", "give every drone its settings and trajectory"));
         };
         let (s, s_doc, s_at) = ar.resolve(s, &d_doc, &format!("{d_at}/settings"), &mut vec![])?;
-        drop(d);
         let get = |ar: &mut Archive<'_>, key: &str| -> Result<Option<(Value, Doc, String)>, ImportError> {
             match s.get(key) {
                 None | Some(Value::Null) => Ok(None),
@@ -799,6 +800,9 @@ fn location(top: &Place<'_>, l: &Value) -> Result<Location, ImportError> {
     Ok(Location { latitude_deg: lat, longitude_deg: lon, altitude_m: amsl, orientation_deg: orientation })
 }
 
+/// The coordinates' names.
+const AXES: [&str; 3] = ["x", "y", "z"];
+
 /// A drone's trajectory, `$ref`s followed: its takeoff time and pieces on
 /// the show's clock (`at` is its path in `place`'s entry).
 fn drone_pieces(place: &Place<'_>, at: &str, name: &str, traj: &Value) -> Result<(f64, Vec<Piece>), ImportError> {
@@ -850,14 +854,15 @@ fn drone_pieces(place: &Place<'_>, at: &str, name: &str, traj: &Value) -> Result
             Some(c) => c.as_array().ok_or_else(bad)?.iter().map(point).collect::<Option<_>>().ok_or_else(bad)?,
         };
         let t = takeoff + t;
-        let what = if k == 0 { format!("{name}'s first point") } else { format!("{name}'s piece {k}") };
-        place.within(&format!("{pat}/0"), &format!("{what} ends at the time"), t, &DURATION)?;
+        let what = if k == 0 { format!("{name}'s first point") } else { format!("the end of {name}'s piece {k}") };
+        place.within(&format!("{pat}/0"), &format!("the time of {what}"), t, &DURATION)?;
         for (c, x) in pos.iter().enumerate() {
-            place.within(&format!("{pat}/1/{c}"), &format!("{what} ends at the coordinate"), *x, &COORDINATE)?;
+            place.within(&format!("{pat}/1/{c}"), &format!("{} of {what}", AXES[c]), *x, &COORDINATE)?;
         }
         for (j, q) in ctrl.iter().enumerate() {
             for (c, x) in q.iter().enumerate() {
-                place.within(&format!("{pat}/2/{j}/{c}"), &format!("{what} has the control coordinate"), *x, &COORDINATE)?;
+                let of = format!("{} of control point {} of {name}'s piece {k}", AXES[c], j + 1);
+                place.within(&format!("{pat}/2/{j}/{c}"), &of, *x, &COORDINATE)?;
             }
         }
         if let Some((t0, p0)) = prev {

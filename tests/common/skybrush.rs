@@ -157,3 +157,57 @@ pub fn external(rel: &str) -> Option<PathBuf> {
 pub fn skybrush_example() -> Option<PathBuf> {
     external("shared/fixtures/skybrush/test-show.skyc")
 }
+
+/// Any show as a `.skyc` archive: `show.json`, then the entries given
+/// (name, JSON), in that order.
+pub fn archive(show: &serde_json::Value, entries: &[(&str, serde_json::Value)]) -> Vec<u8> {
+    let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let opts = zip::write::SimpleFileOptions::default();
+    z.start_file("show.json", opts).unwrap();
+    z.write_all(show.to_string().as_bytes()).unwrap();
+    for (name, v) in entries {
+        z.start_file(*name, opts).unwrap();
+        z.write_all(v.to_string().as_bytes()).unwrap();
+    }
+    z.finish().unwrap().into_inner()
+}
+
+/// A trajectory entry from its points: (time, end, inner control points).
+pub fn trajectory(points: &[(f64, [f64; 3], Vec<[f64; 3]>)]) -> serde_json::Value {
+    serde_json::json!({
+        "version": 1,
+        "takeoffTime": 0.0,
+        "points": points.iter().map(|(t, p, c)| serde_json::json!([t, p, c])).collect::<Vec<_>>(),
+    })
+}
+
+/// A show of drones `drone_NN` with the trajectories given (each in its
+/// own entry, `drones/<name>/trajectory.json`, by `$ref`) and the
+/// validation settings given.
+pub fn show_of(trajectories: &[serde_json::Value], validation: &serde_json::Value) -> Vec<u8> {
+    let names: Vec<String> = (1..=trajectories.len()).map(|i| format!("drone_{i:02}")).collect();
+    let drones: Vec<serde_json::Value> = names
+        .iter()
+        .map(|n| {
+            serde_json::json!({ "type": "generic", "settings": {
+                "name": n, "trajectory": { "$ref": format!("./drones/{n}/trajectory.json#") } } })
+        })
+        .collect();
+    let show = serde_json::json!({
+        "version": 1,
+        "settings": { "validation": validation },
+        "swarm": { "drones": drones },
+    });
+    let paths: Vec<String> = names.iter().map(|n| format!("drones/{n}/trajectory.json")).collect();
+    let entries: Vec<(&str, serde_json::Value)> =
+        paths.iter().zip(trajectories).map(|(p, t)| (p.as_str(), t.clone())).collect();
+    archive(&show, &entries)
+}
+
+/// Bytes written to a `.skyc` file of their own (kept while the handle
+/// lives).
+pub fn file_of(bytes: &[u8]) -> tempfile::NamedTempFile {
+    let mut f = tempfile::Builder::new().suffix(".skyc").tempfile().unwrap();
+    f.write_all(bytes).unwrap();
+    f
+}
