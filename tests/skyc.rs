@@ -148,7 +148,8 @@ fn named_keyframes_become_cues_and_a_geographic_origin_the_location() {
     assert!(loc["origin"].as_array().unwrap().iter().all(Value::is_i64), "{loc}");
     assert_eq!(loc["orientation"], 30.0);
     // And read back as Skybrush Live reads it.
-    let back = showc::skyc::import::read("show.skyc", &std::fs::read(dir.path().join("out/show.skyc")).unwrap()).unwrap();
+    let back =
+        showc::skyc::import::read("show.skyc", &std::fs::read(dir.path().join("out/show.skyc")).unwrap()).unwrap();
     let l = back.location.unwrap();
     assert!((l.latitude_deg - 47.3977).abs() < 1e-9 && (l.longitude_deg - 8.5456).abs() < 1e-9, "{l:?}");
     assert_eq!((l.altitude_m, l.orientation_deg), (Some(408.0), 30.0));

@@ -278,7 +278,9 @@ fn code_of(e: &showc::skyc::import::ImportError) -> String {
 const LINE: &str = r#"{"version": 1, "points": [[0, [0,0,10], []], [4, [4,0,10], []]]}"#;
 
 fn drone_ref(r: &str) -> String {
-    format!(r#"{{"version": 1, "swarm": {{"drones": [{{"settings": {{"name": "d", "trajectory": {{"$ref": "{r}"}}}}}}]}}}}"#)
+    format!(
+        r#"{{"version": 1, "swarm": {{"drones": [{{"settings": {{"name": "d", "trajectory": {{"$ref": "{r}"}}}}}}]}}}}"#
+    )
 }
 
 fn zip_of(entries: &[(&str, &str)]) -> Vec<u8> {
@@ -335,7 +337,10 @@ fn reference_loops_depths_and_dead_ends_are_refused_by_name() {
     assert!(msg.contains("loop") && msg.contains("a.json → b.json → a.json"), "{msg}");
     assert!(!msg.contains("no points"), "{msg}");
     // A self-reference names its entry.
-    let (code, msg) = err(&[("show.json", &drone_ref("./drones/d1/trajectory.json#")), ("drones/d1/trajectory.json", r##"{"$ref": "#"}"##)]);
+    let (code, msg) = err(&[
+        ("show.json", &drone_ref("./drones/d1/trajectory.json#")),
+        ("drones/d1/trajectory.json", r##"{"$ref": "#"}"##),
+    ]);
     assert_eq!(code, "showc::skyc::reference");
     assert!(msg.contains("drones/d1/trajectory.json") && msg.contains("refers to itself"), "{msg}");
     // A chain of 40 entries: beyond the depth followed.
@@ -491,7 +496,9 @@ fn verification_messages_give_each_violation_once_with_its_worst_figure_and_unit
     let (code, msgs, r) = messages(f.path());
     assert_eq!(code, Some(1), "{msgs:?}");
     let find = |who: &str, has: &str| {
-        msgs.iter().find(|m| m.1.starts_with(who) && m.1.contains(has)).unwrap_or_else(|| panic!("no `{who}…{has}` in {msgs:#?}"))
+        msgs.iter()
+            .find(|m| m.1.starts_with(who) && m.1.contains(has))
+            .unwrap_or_else(|| panic!("no `{who}…{has}` in {msgs:#?}"))
     };
     // The pair's worst is its smallest distance, in metres.
     let sep = find("drone_01 and drone_02", "distance below the limit 5 m");
@@ -500,7 +507,11 @@ fn verification_messages_give_each_violation_once_with_its_worst_figure_and_unit
     // The jumps beside the in-piece acceleration are counted, and the
     // in-piece acceleration is listed, each once.
     let jumps = find("drone_03's velocity jumps", "3 joins");
-    assert!(jumps.1.contains("4.00 s, 10.00 s, 15.00 s") && jumps.1.contains("by up to 2.600 m/s (at 4.00 s)"), "{}", jumps.1);
+    assert!(
+        jumps.1.contains("4.00 s, 10.00 s, 15.00 s") && jumps.1.contains("by up to 2.600 m/s (at 4.00 s)"),
+        "{}",
+        jumps.1
+    );
     assert!(jumps.1.contains("beyond the limit 4 m/s²"), "{}", jumps.1);
     let acc = find("drone_03: acceleration", "beyond the limit 4 m/s²");
     assert!(acc.1.contains("the worst 6.400 m/s² at 2.00 s"), "{}", acc.1);
@@ -514,7 +525,8 @@ fn verification_messages_give_each_violation_once_with_its_worst_figure_and_unit
     // Every violation once in the report: drone_03's three jumps and one
     // stretch of in-piece acceleration.
     let viol = r["verification"]["violations"].as_array().unwrap();
-    let of = |d: u64, check: &str| viol.iter().filter(|v| v["vehicles"][0] == d && v["check"] == check).collect::<Vec<_>>();
+    let of =
+        |d: u64, check: &str| viol.iter().filter(|v| v["vehicles"][0] == d && v["check"] == check).collect::<Vec<_>>();
     let c3 = of(2, "acceleration");
     assert_eq!(c3.len(), 4, "{c3:#?}");
     assert_eq!(c3.iter().filter(|v| v["unbounded"] == true).count(), 3);

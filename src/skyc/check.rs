@@ -84,7 +84,12 @@ fn norm(v: [f64; 3]) -> f64 {
 /// One drone's accelerations, each violation once: every velocity jump
 /// (at each join, and at an airborne start or end), and, apart from them,
 /// every stretch of pieces whose own acceleration breaks `limit`.
-fn accelerations(i: usize, pieces: &[crate::verify::bezier::Piece], limit: f64, ground: f64) -> (Vec<Jump>, Vec<fleet::Violation>) {
+fn accelerations(
+    i: usize,
+    pieces: &[crate::verify::bezier::Piece],
+    limit: f64,
+    ground: f64,
+) -> (Vec<Jump>, Vec<fleet::Violation>) {
     let mut jumps = vec![];
     let mut stretches: Vec<fleet::Violation> = vec![];
     let timed: Vec<&crate::verify::bezier::Piece> = pieces.iter().filter(|p| p.t1 - p.t0 > 1e-12).collect();
@@ -318,11 +323,13 @@ pub fn faults(show: &Show, c: &Checked) -> Vec<Fault> {
         }
         for j in c.jumps.iter().filter(|j| j.drone == d && j.kind != JumpKind::Join) {
             let (what, help) = match j.kind {
-                JumpKind::Start => (
-                    "starts moving",
-                    "a trajectory starts at rest: begin it with the drone still, or on the ground",
+                JumpKind::Start => {
+                    ("starts moving", "a trajectory starts at rest: begin it with the drone still, or on the ground")
+                }
+                _ => (
+                    "ends moving",
+                    "a trajectory ends at rest: add a segment that brings the drone to a stop (or lands it)",
                 ),
-                _ => ("ends moving", "a trajectory ends at rest: add a segment that brings the drone to a stop (or lands it)"),
             };
             out.push(Fault {
                 code: code_of(Check::Acceleration),
@@ -356,11 +363,7 @@ pub fn faults(show: &Show, c: &Checked) -> Vec<Fault> {
             if worse { v } else { w }
         });
         let ts: Vec<f64> = vs.iter().map(|v| v.t_s).collect();
-        let times = if vs.len() == 1 {
-            String::new()
-        } else {
-            format!("; {} times, at {}", vs.len(), instants(&ts))
-        };
+        let times = if vs.len() == 1 { String::new() } else { format!("; {} times, at {}", vs.len(), instants(&ts)) };
         let message = match check {
             Check::Geofence => format!(
                 "{who} leaves geofence {} by up to {} (at {:.2} s){times}",

@@ -413,7 +413,10 @@ impl Archive<'_> {
                 help: help.into(),
             };
             let Some(r) = r.as_str() else {
-                return Err(refuse("is not a string".into(), "a $ref is a string: an entry's path and a #/json/pointer"));
+                return Err(refuse(
+                    "is not a string".into(),
+                    "a $ref is a string: an entry's path and a #/json/pointer",
+                ));
             };
             let (path, fragment) = r.split_once('#').unwrap_or((r, ""));
             let entry = if path.is_empty() {
@@ -671,9 +674,7 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
     }
     let settings = field(&mut ar, "settings")?;
     let val = settings.get("validation").cloned().unwrap_or(Value::Null);
-    let g = |k: &str| {
-        top.number(&val, "/settings/validation", k, "a validation limit is a number (m, m/s or m/s²)")
-    };
+    let g = |k: &str| top.number(&val, "/settings/validation", k, "a validation limit is a number (m, m/s or m/s²)");
     let validation = Validation {
         max_altitude: g("maxAltitude")?,
         max_velocity_xy: g("maxVelocityXY")?,
@@ -724,7 +725,11 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
         let at = |rest: &str| format!("/swarm/drones/{i}{rest}");
         let (d, d_doc, d_at) = ar.resolve(d, &ddoc, &format!("{dat}/{i}"), &mut vec![])?;
         let Some(s) = d.get("settings").filter(|s| !s.is_null()) else {
-            return Err(top.invalid(at("/settings"), "a drone without settings", "give every drone its settings and trajectory"));
+            return Err(top.invalid(
+                at("/settings"),
+                "a drone without settings",
+                "give every drone its settings and trajectory",
+            ));
         };
         let (s, s_doc, s_at) = ar.resolve(s, &d_doc, &format!("{d_at}/settings"), &mut vec![])?;
         let get = |ar: &mut Archive<'_>, key: &str| -> Result<Option<(Value, Doc, String)>, ImportError> {
@@ -756,7 +761,11 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
             None => None,
             Some(h) => {
                 let p = point(h).ok_or_else(|| {
-                    top.invalid(at("/settings/home"), &format!("home is {}, not [x, y, z]", shown(h)), "a drone's home is its takeoff position, [x, y, z] in metres")
+                    top.invalid(
+                        at("/settings/home"),
+                        &format!("home is {}, not [x, y, z]", shown(h)),
+                        "a drone's home is its takeoff position, [x, y, z] in metres",
+                    )
                 })?;
                 for (k, x) in p.iter().enumerate() {
                     top.within(&at(&format!("/settings/home/{k}")), &format!("{name}'s home"), *x, &COORDINATE)?;
@@ -780,7 +789,10 @@ fn location(top: &Place<'_>, l: &Value) -> Result<Location, ImportError> {
     let bad = || {
         top.invalid(
             format!("{at}/origin"),
-            &format!("origin is {}, not [lat·1e7, lon·1e7] or [lat·1e7, lon·1e7, amsl·1e3]", shown(&Value::Array(origin.clone()))),
+            &format!(
+                "origin is {}, not [lat·1e7, lon·1e7] or [lat·1e7, lon·1e7, amsl·1e3]",
+                shown(&Value::Array(origin.clone()))
+            ),
             help,
         )
     };
@@ -813,7 +825,11 @@ fn drone_pieces(place: &Place<'_>, at: &str, name: &str, traj: &Value) -> Result
     match traj.get("version") {
         Some(v) if v.as_u64() == Some(1) => {}
         Some(v) => {
-            return Err(ImportError::Version { file: place.file.into(), entry: place.entry.into(), version: v.to_string() });
+            return Err(ImportError::Version {
+                file: place.file.into(),
+                entry: place.entry.into(),
+                version: v.to_string(),
+            });
         }
         None => {
             return Err(place.invalid(
@@ -823,7 +839,8 @@ fn drone_pieces(place: &Place<'_>, at: &str, name: &str, traj: &Value) -> Result
             ));
         }
     }
-    let takeoff = place.number(traj, at, "takeoffTime", "takeoffTime is the trajectory's start, s: a number")?.unwrap_or(0.0);
+    let takeoff =
+        place.number(traj, at, "takeoffTime", "takeoffTime is the trajectory's start, s: a number")?.unwrap_or(0.0);
     place.within(&format!("{at}/takeoffTime"), &format!("{name}'s takeoffTime"), takeoff, &DURATION)?;
     if let Some(l) = place.number(traj, at, "landingTime", "landingTime is the trajectory's end, s: a number")? {
         place.within(&format!("{at}/landingTime"), &format!("{name}'s landingTime"), l, &DURATION)?;
