@@ -267,8 +267,8 @@ fn bad_files_are_input_errors() {
 }
 
 /// Reads an archive through the library, as `showc verify` does.
-fn read(bytes: &[u8]) -> Result<showc::skyc::import::Show, showc::skyc::import::ImportError> {
-    showc::skyc::import::read("t.skyc", bytes)
+fn read(bytes: &[u8]) -> Result<showc::skyc::import::Show, Box<showc::skyc::import::ImportError>> {
+    showc::skyc::import::read("t.skyc", bytes).map_err(Box::new)
 }
 
 fn code_of(e: &showc::skyc::import::ImportError) -> String {

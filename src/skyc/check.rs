@@ -345,7 +345,9 @@ pub fn faults(show: &Show, c: &Checked) -> Vec<Fault> {
         }
     }
     // Everything else: one fault per check and drone (or pair, or fence).
-    let mut groups: Vec<(Check, Vec<usize>, Option<usize>, Vec<&fleet::Violation>)> = vec![];
+    // (check, drones, fence, its violations)
+    type Group<'v> = (Check, Vec<usize>, Option<usize>, Vec<&'v fleet::Violation>);
+    let mut groups: Vec<Group<'_>> = vec![];
     for v in &c.verification.violations {
         if v.check == Check::Acceleration && v.value.is_infinite() {
             continue;

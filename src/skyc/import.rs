@@ -91,15 +91,14 @@ pub enum ImportError {
     },
     /// A `$ref` that cannot be followed: a loop, a chain too deep, a
     /// target that does not exist.
-    #[error("`{file}`: {entry} at {at}: $ref \"{reference}\" {reason}")]
+    #[error("`{file}`: {place}: $ref \"{reference}\" {reason}")]
     #[diagnostic(code(showc::skyc::reference), help("{help}"))]
     Reference {
         /// The file.
         file: String,
-        /// The entry holding the `$ref`.
-        entry: String,
-        /// Its JSON path there.
-        at: String,
+        /// The entry holding the `$ref` and its JSON path there
+        /// (`show.json at /swarm/drones/0/settings/trajectory`).
+        place: String,
         /// The `$ref` as written.
         reference: String,
         /// What is wrong.
@@ -122,23 +121,19 @@ pub enum ImportError {
         what: String,
     },
     /// A time or a coordinate outside the domain of a show's.
-    #[error("`{file}`: {entry} at {at}: {what} is {value}, outside the domain of {kind}: {range}")]
+    #[error("`{file}`: {place}: {found}, outside the domain of {domain}")]
     #[diagnostic(code(showc::skyc::out_of_range), help("{help}"))]
     OutOfRange {
         /// The file.
         file: String,
-        /// The entry.
-        entry: String,
-        /// The JSON path.
-        at: String,
-        /// What it is (`drone_01's piece 3 ends`).
-        what: String,
-        /// The value with its unit.
-        value: String,
-        /// The kind of quantity (`a duration`).
-        kind: String,
-        /// The valid range.
-        range: String,
+        /// The entry and the JSON path (`t.json at /points/2/0`).
+        place: String,
+        /// What it is and its value with its unit (`the time of the end
+        /// of drone_01's piece 3 is 1e9 s`).
+        found: String,
+        /// The kind of quantity and its valid range (`a duration: from 0 s
+        /// to 86400 s (24 h)`).
+        domain: String,
         /// Why the domain is what it is.
         help: String,
     },
@@ -406,8 +401,7 @@ impl Archive<'_> {
             let reference = r.as_str().map_or_else(|| r.to_string(), str::to_string);
             let refuse = |reason: String, help: &str| ImportError::Reference {
                 file: self.file.into(),
-                entry: doc.name.clone(),
-                at: if at.is_empty() { "/".into() } else { at.clone() },
+                place: format!("{} at {}", doc.name, if at.is_empty() { "/" } else { at.as_str() }),
                 reference: reference.clone(),
                 reason,
                 help: help.into(),
@@ -607,12 +601,9 @@ impl Place<'_> {
         }
         Err(ImportError::OutOfRange {
             file: self.file.into(),
-            entry: self.entry.into(),
-            at: at.into(),
-            what: what.into(),
-            value: limit.value_text(x),
-            kind: limit.name.into(),
-            range: limit.range_text(),
+            place: format!("{} at {at}", self.entry),
+            found: format!("{what} is {}", limit.value_text(x)),
+            domain: format!("{}: {}", limit.name, limit.range_text()),
             help: format!(
                 "showc checks a show of up to 24 h within 100 km of its origin, the domain of a .show file's ({}); a value beyond is a damaged file or a unit mistake",
                 limit.why

@@ -172,8 +172,12 @@ pub fn archive(show: &serde_json::Value, entries: &[(&str, serde_json::Value)]) 
     z.finish().unwrap().into_inner()
 }
 
-/// A trajectory entry from its points: (time, end, inner control points).
-pub fn trajectory(points: &[(f64, [f64; 3], Vec<[f64; 3]>)]) -> serde_json::Value {
+/// A point of a trajectory: its time, its end and its segment's inner
+/// control points.
+pub type Point = (f64, [f64; 3], Vec<[f64; 3]>);
+
+/// A trajectory entry from its points.
+pub fn trajectory(points: &[Point]) -> serde_json::Value {
     serde_json::json!({
         "version": 1,
         "takeoffTime": 0.0,
