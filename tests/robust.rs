@@ -975,3 +975,310 @@ fn semantic_mutants_reach_the_passes_without_a_panic() {
         assert!(r.proven >= 20, "{r:?}");
     }
 }
+
+// ---------------------------------------------------------------- mutants through `showc check`
+
+/// The stages `report.json` lists, in order.
+const STAGE_NAMES: [&str; 8] = ["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
+
+/// How one mutant's `showc check` ended.
+#[derive(Debug, Clone, PartialEq)]
+enum Ending {
+    /// Exit 0, and the report shows every stage run, every section present
+    /// and passed.
+    Proven,
+    /// Exit 0 without that proof (none may be): what was missing.
+    Unchecked(String),
+    /// Exit 1: a show that cannot be flown.
+    Fail,
+    /// Exit 2: an input error.
+    Input,
+    /// Exit 101 (a panic) or a signal: none may be.
+    Crash(String),
+    /// Killed after the time limit; not a pass.
+    TimedOut,
+    /// Any other exit code (none may be).
+    Other(i32),
+}
+
+/// One mutant through `showc check`.
+#[derive(Debug, Clone)]
+struct CheckedMutant {
+    index: u64,
+    seed: String,
+    /// Whether the front end accepted it (lowered without errors).
+    lowered: bool,
+    ending: Ending,
+    /// `report.json`'s `stages.run` (empty when there is no report).
+    ran: Vec<String>,
+    /// An exit 1 or 2 whose report holds no error diagnostic.
+    unexplained: bool,
+    took: Duration,
+}
+
+impl std::fmt::Display for CheckedMutant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ending = match &self.ending {
+            Ending::Proven => "exit 0, proven".to_string(),
+            Ending::Unchecked(why) => format!("exit 0, UNCHECKED ({why})"),
+            Ending::Fail => "exit 1".to_string(),
+            Ending::Input => "exit 2".to_string(),
+            Ending::Crash(what) => format!("CRASH ({what})"),
+            Ending::TimedOut => "TIMED OUT".to_string(),
+            Ending::Other(code) => format!("exit {code} (outside the contract)"),
+        };
+        write!(
+            f,
+            "mutant {} of {}: {}, {ending}{}, stages run {}, {:.2} s",
+            self.index,
+            self.seed,
+            if self.lowered { "lowered" } else { "not lowered" },
+            if self.unexplained { ", WITHOUT an error diagnostic" } else { "" },
+            self.ran.len(),
+            self.took.as_secs_f64()
+        )
+    }
+}
+
+/// What exit 0 lacks in `report` (`None`: it is a proof — every stage ran,
+/// nothing skipped, every section present, verification and both simulated
+/// flights passed, no error diagnostic).
+fn unproven(report: &serde_json::Value) -> Option<String> {
+    let s = &report["stages"];
+    let ran: Vec<&str> = s["run"].as_array().map(|a| a.iter().filter_map(|x| x.as_str()).collect()).unwrap_or_default();
+    if ran != STAGE_NAMES {
+        return Some(format!("stages run {ran:?}"));
+    }
+    if s["complete"] != true || s["skipped"].as_array().is_none_or(|a| !a.is_empty()) {
+        return Some(format!("stages {s}"));
+    }
+    if report["understood"] != true || !report["show"].is_object() {
+        return Some("the show is not understood".into());
+    }
+    for section in ["assignment", "trajectories", "verification", "simulation"] {
+        if !report[section].is_object() {
+            return Some(format!("no {section} section"));
+        }
+    }
+    if report["verification"]["passed"] != true {
+        return Some("verification not passed".into());
+    }
+    let sim = &report["simulation"];
+    if sim["passed"] != true || sim["nominal"]["passed"] != true || sim["disturbed"]["passed"] != true {
+        return Some("simulation not passed".into());
+    }
+    if errors_in(report) {
+        return Some("an error diagnostic".into());
+    }
+    None
+}
+
+/// Whether `report` holds an error diagnostic.
+fn errors_in(report: &serde_json::Value) -> bool {
+    report["diagnostics"].as_array().is_some_and(|a| a.iter().any(|d| d["severity"] == "error"))
+}
+
+/// Copies the files of `from` into `to`, folders included.
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let p = e.path();
+        if p.is_dir() {
+            copy_tree(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+/// Runs mutant `i` through the release binary's `showc check --report`
+/// in `work` (a copy of `shows/`, so that the mutant, written beside its
+/// seed's copy, resolves its files as the seed does), killing it after
+/// `limit`.
+fn check_mutant(i: u64, work: &Path, limit: Duration) -> CheckedMutant {
+    let seeds = show_seeds();
+    #[allow(clippy::cast_possible_truncation)]
+    let s = seeds[(i as usize) % seeds.len()];
+    let text = semantic_mutant(&s.text, i);
+    let c = driver::compile_bytes(&s.name, text.as_bytes(), Some(s.dir.clone()));
+    let lowered = c.ir.is_some() && !c.diags.has_errors();
+    let folder = s.dir.strip_prefix(root()).unwrap();
+    let file = folder.join(format!("mutant{i}.show"));
+    std::fs::write(work.join(&file), &text).unwrap();
+    let report = work.join("report.json");
+    let _ = std::fs::remove_file(&report);
+    let stderr = std::fs::File::create(work.join("stderr.txt")).unwrap();
+    let t = Instant::now();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+        .arg("check")
+        .arg(&file)
+        .arg("--report")
+        .arg("report.json")
+        .current_dir(work)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break Some(status);
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let took = t.elapsed();
+    let _ = std::fs::remove_file(work.join(&file));
+    let json: serde_json::Value = std::fs::read_to_string(&report)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let ran: Vec<String> = json["stages"]["run"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+        .unwrap_or_default();
+    let ending = match status {
+        None => Ending::TimedOut,
+        Some(status) => match status.code() {
+            Some(0) => unproven(&json).map_or(Ending::Proven, Ending::Unchecked),
+            Some(1) => Ending::Fail,
+            Some(2) => Ending::Input,
+            Some(101) => {
+                let err = std::fs::read_to_string(work.join("stderr.txt")).unwrap_or_default();
+                Ending::Crash(format!("exit 101: {}", err.lines().find(|l| l.contains("panicked")).unwrap_or("")))
+            }
+            Some(code) => Ending::Other(code),
+            None => Ending::Crash(format!("{status}")),
+        },
+    };
+    let unexplained = matches!(ending, Ending::Fail | Ending::Input) && !errors_in(&json);
+    CheckedMutant { index: i, seed: s.name.clone(), lowered, ending, ran, unexplained, took }
+}
+
+/// Mutants `from..to` through `showc check`, on `workers` threads, each
+/// killed after `limit`; each mutant's line goes to stderr as it ends.
+fn check_run(from: u64, to: u64, workers: usize, limit: Duration) -> Vec<CheckedMutant> {
+    let next = std::sync::atomic::AtomicU64::new(from);
+    let done = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|| {
+                let work = tempfile::tempdir().unwrap();
+                copy_tree(&root().join("shows"), &work.path().join("shows"));
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if i >= to {
+                        break;
+                    }
+                    let m = check_mutant(i, work.path(), limit);
+                    eprintln!("{m}");
+                    done.lock().unwrap().push(m);
+                }
+            });
+        }
+    });
+    let mut done = done.into_inner().unwrap();
+    done.sort_by_key(|m| m.index);
+    done
+}
+
+/// The figures of a check run: over every mutant, and over those that
+/// lowered.
+#[derive(Debug, Default)]
+#[allow(dead_code)] // read through Debug
+struct CheckFigures {
+    mutants: usize,
+    lowered: usize,
+    /// Of the lowered: exit 0 proven, exit 1, exit 2, timed out.
+    proven: usize,
+    exit_1: usize,
+    exit_2: usize,
+    timed_out: usize,
+    /// Of those that did not lower: exit 2 (all of them should be).
+    not_lowered_exit_2: usize,
+    /// Of the lowered, how many had each stage run (report.json's `stages.run`).
+    reached: Vec<(&'static str, usize)>,
+    /// None may be: exit 0 unchecked, crashes, exits outside the
+    /// contract, exits 1 or 2 without an error diagnostic.
+    unchecked: usize,
+    crashes: usize,
+    other_exits: usize,
+    unexplained: usize,
+    slowest: Duration,
+    slowest_mutant: String,
+    total: Duration,
+}
+
+fn check_figures(run: &[CheckedMutant]) -> CheckFigures {
+    let lowered: Vec<&CheckedMutant> = run.iter().filter(|m| m.lowered).collect();
+    let count = |f: &dyn Fn(&CheckedMutant) -> bool| run.iter().filter(|m| f(m)).count();
+    let slowest = run.iter().max_by_key(|m| m.took);
+    CheckFigures {
+        mutants: run.len(),
+        lowered: lowered.len(),
+        proven: lowered.iter().filter(|m| m.ending == Ending::Proven).count(),
+        exit_1: lowered.iter().filter(|m| m.ending == Ending::Fail).count(),
+        exit_2: lowered.iter().filter(|m| m.ending == Ending::Input).count(),
+        timed_out: count(&|m| m.ending == Ending::TimedOut),
+        not_lowered_exit_2: count(&|m| !m.lowered && m.ending == Ending::Input),
+        reached: STAGE_NAMES
+            .iter()
+            .map(|s| (*s, lowered.iter().filter(|m| m.ran.iter().any(|r| r == s)).count()))
+            .collect(),
+        unchecked: count(&|m| matches!(m.ending, Ending::Unchecked(_))),
+        crashes: count(&|m| matches!(m.ending, Ending::Crash(_))),
+        other_exits: count(&|m| matches!(m.ending, Ending::Other(_))),
+        unexplained: count(&|m| m.unexplained),
+        slowest: slowest.map_or(Duration::ZERO, |m| m.took),
+        slowest_mutant: slowest.map(|m| format!("mutant {} of {}", m.index, m.seed)).unwrap_or_default(),
+        total: run.iter().map(|m| m.took).sum(),
+    }
+}
+
+/// Asserts what no mutant may do: exit 0 unchecked, crash, exit outside
+/// the contract, or exit 1 or 2 without saying why.
+fn assert_no_broken_promise(run: &[CheckedMutant]) {
+    let bad: Vec<String> = run
+        .iter()
+        .filter(|m| {
+            matches!(m.ending, Ending::Unchecked(_) | Ending::Crash(_) | Ending::Other(_)) || m.unexplained
+        })
+        .map(ToString::to_string)
+        .collect();
+    assert!(bad.is_empty(), "{} broken promises:\n{}", bad.len(), bad.join("\n"));
+}
+
+/// Semantic mutants through the release binary's `showc check --report`
+/// (see the book's "Robustness" chapter): every exit 0 is proven by its
+/// report, none crashes, each is killed after 20 s and counted as timed
+/// out. The long run (`SHOWC_CHECK_MUTANTS`, from `SHOWC_CHECK_FROM`, on
+/// `SHOWC_CHECK_WORKERS` threads, `fuzz/long_run.sh check`) also fails on a
+/// timeout; without the variable, a smoke run of a few mutants keeps the
+/// harness itself working in CI.
+#[test]
+fn semantic_mutants_through_check() {
+    let env = |k: &str| std::env::var(k).ok().and_then(|s| s.parse::<u64>().ok());
+    let limit = Duration::from_secs(env("SHOWC_CHECK_TIMEOUT").unwrap_or(20));
+    let Some(count) = env("SHOWC_CHECK_MUTANTS") else {
+        let run = check_run(0, 8, 2, limit);
+        let f = check_figures(&run);
+        eprintln!("check mutants 0..8: {f:?}");
+        assert_no_broken_promise(&run);
+        assert_eq!(f.mutants, 8);
+        return;
+    };
+    let from = env("SHOWC_CHECK_FROM").unwrap_or(0);
+    #[allow(clippy::cast_possible_truncation)]
+    let workers = env("SHOWC_CHECK_WORKERS").unwrap_or(2) as usize;
+    let run = check_run(from, from + count, workers, limit);
+    let f = check_figures(&run);
+    eprintln!("check mutants {from}..{}: {f:?}", from + count);
+    assert_no_broken_promise(&run);
+    let timed_out: Vec<String> = run.iter().filter(|m| m.ending == Ending::TimedOut).map(ToString::to_string).collect();
+    assert!(timed_out.is_empty(), "{} timed out:\n{}", timed_out.len(), timed_out.join("\n"));
+}
