@@ -1013,7 +1013,10 @@ struct CheckedMutant {
     ran: Vec<String>,
     /// An exit 1 or 2 whose report holds no error diagnostic.
     unexplained: bool,
+    /// The clock's time it took.
     took: Duration,
+    /// The processor time it used (last seen while it ran, Linux only).
+    cpu: Duration,
 }
 
 impl std::fmt::Display for CheckedMutant {
@@ -1029,13 +1032,14 @@ impl std::fmt::Display for CheckedMutant {
         };
         write!(
             f,
-            "mutant {} of {}: {}, {ending}{}, stages run {}, {:.2} s",
+            "mutant {} of {}: {}, {ending}{}, stages run {}, {:.2} s, {:.2} s of processor time",
             self.index,
             self.seed,
             if self.lowered { "lowered" } else { "not lowered" },
             if self.unexplained { ", WITHOUT an error diagnostic" } else { "" },
             self.ran.len(),
-            self.took.as_secs_f64()
+            self.took.as_secs_f64(),
+            self.cpu.as_secs_f64()
         )
     }
 }
@@ -1121,11 +1125,18 @@ fn check_mutant(i: u64, work: &Path, limit: Duration) -> CheckedMutant {
         .stderr(stderr)
         .spawn()
         .unwrap();
+    let mut cpu = Duration::ZERO;
     let status = loop {
         if let Some(status) = child.try_wait().unwrap() {
             break Some(status);
         }
-        if t.elapsed() > limit {
+        cpu = cpu_time(child.id()).unwrap_or(cpu);
+        // The limit is on the processor time the check used where the
+        // system says it (Linux), so that a loaded machine's waiting is not
+        // counted against the show; the clock's time, ten times the limit,
+        // bounds the wait.
+        let over = if cfg!(target_os = "linux") { cpu > limit || t.elapsed() > 10 * limit } else { t.elapsed() > limit };
+        if over {
             let _ = child.kill();
             let _ = child.wait();
             break None;
@@ -1157,13 +1168,27 @@ fn check_mutant(i: u64, work: &Path, limit: Duration) -> CheckedMutant {
         },
     };
     let unexplained = matches!(ending, Ending::Fail | Ending::Input) && !errors_in(&json);
-    CheckedMutant { index: i, seed: s.name.clone(), lowered, ending, ran, unexplained, took }
+    CheckedMutant { index: i, seed: s.name.clone(), lowered, ending, ran, unexplained, took, cpu }
 }
 
-/// Mutants `from..to` through `showc check`, on `workers` threads, each
+/// The processor time (user and system, every thread) process `pid` has
+/// used so far, from `/proc/PID/stat` (Linux; `None` elsewhere or once it
+/// has ended).
+fn cpu_time(pid: u32) -> Option<Duration> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // After the command's name (in brackets, which may hold spaces), the
+    // 12th and 13th fields are utime and stime, in clock ticks (100 a
+    // second on Linux).
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    Some(Duration::from_millis(ticks * 10))
+}
+
+/// Mutants `indices` through `showc check`, on `workers` threads, each
 /// killed after `limit`; each mutant's line goes to stderr as it ends.
-fn check_run(from: u64, to: u64, workers: usize, limit: Duration) -> Vec<CheckedMutant> {
-    let next = std::sync::atomic::AtomicU64::new(from);
+fn check_run(indices: &[u64], workers: usize, limit: Duration) -> Vec<CheckedMutant> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
     let done = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|scope| {
         for _ in 0..workers.max(1) {
@@ -1171,10 +1196,8 @@ fn check_run(from: u64, to: u64, workers: usize, limit: Duration) -> Vec<Checked
                 let work = tempfile::tempdir().unwrap();
                 copy_tree(&root().join("shows"), &work.path().join("shows"));
                 loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    if i >= to {
-                        break;
-                    }
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(&i) = indices.get(k) else { break };
                     let m = check_mutant(i, work.path(), limit);
                     eprintln!("{m}");
                     done.lock().unwrap().push(m);
@@ -1209,8 +1232,12 @@ struct CheckFigures {
     crashes: usize,
     other_exits: usize,
     unexplained: usize,
+    /// The longest by the clock, and by processor time.
     slowest: Duration,
     slowest_mutant: String,
+    most_cpu: Duration,
+    most_cpu_mutant: String,
+    /// The clock's time of them all (over the workers).
     total: Duration,
 }
 
@@ -1218,6 +1245,7 @@ fn check_figures(run: &[CheckedMutant]) -> CheckFigures {
     let lowered: Vec<&CheckedMutant> = run.iter().filter(|m| m.lowered).collect();
     let count = |f: &dyn Fn(&CheckedMutant) -> bool| run.iter().filter(|m| f(m)).count();
     let slowest = run.iter().max_by_key(|m| m.took);
+    let most_cpu = run.iter().max_by_key(|m| m.cpu);
     CheckFigures {
         mutants: run.len(),
         lowered: lowered.len(),
@@ -1236,6 +1264,8 @@ fn check_figures(run: &[CheckedMutant]) -> CheckFigures {
         unexplained: count(&|m| m.unexplained),
         slowest: slowest.map_or(Duration::ZERO, |m| m.took),
         slowest_mutant: slowest.map(|m| format!("mutant {} of {}", m.index, m.seed)).unwrap_or_default(),
+        most_cpu: most_cpu.map_or(Duration::ZERO, |m| m.cpu),
+        most_cpu_mutant: most_cpu.map(|m| format!("mutant {} of {}", m.index, m.seed)).unwrap_or_default(),
         total: run.iter().map(|m| m.took).sum(),
     }
 }
@@ -1253,6 +1283,14 @@ fn assert_no_broken_promise(run: &[CheckedMutant]) {
     assert!(bad.is_empty(), "{} broken promises:\n{}", bad.len(), bad.join("\n"));
 }
 
+/// A mutant `showc check` finds not flyable (exit 1).
+const EXIT_1_MUTANT: u64 = 100;
+/// A mutant that lowers and `showc check` then refuses as input (exit 2).
+const EXIT_2_MUTANT: u64 = 8;
+
+/// The smoke run's mutants.
+const SMOKE: [u64; 9] = [0, 1, 2, 3, 16, 23, 26, EXIT_1_MUTANT, EXIT_2_MUTANT];
+
 /// Semantic mutants through the release binary's `showc check --report`
 /// (see the book's "Robustness" chapter): every exit 0 is proven by its
 /// report, none crashes, each is killed after 20 s and counted as timed
@@ -1265,20 +1303,64 @@ fn semantic_mutants_through_check() {
     let env = |k: &str| std::env::var(k).ok().and_then(|s| s.parse::<u64>().ok());
     let limit = Duration::from_secs(env("SHOWC_CHECK_TIMEOUT").unwrap_or(20));
     let Some(count) = env("SHOWC_CHECK_MUTANTS") else {
-        let run = check_run(0, 8, 2, limit);
+        // The smoke run: mutants whose outcome the long run measured (four
+        // not lowered, three proven in about a second each, one refused
+        // after lowering, one not flyable).
+        let run = check_run(&SMOKE, 2, limit);
         let f = check_figures(&run);
-        eprintln!("check mutants 0..8: {f:?}");
+        eprintln!("check mutants {SMOKE:?}: {f:?}");
         assert_no_broken_promise(&run);
-        assert_eq!(f.mutants, 8);
+        assert_eq!(f.mutants, SMOKE.len());
+        assert_eq!((f.lowered, f.not_lowered_exit_2), (5, 4), "{f:?}");
+        assert_eq!((f.proven, f.exit_1, f.exit_2, f.timed_out), (3, 1, 1, 0), "{f:?}");
+        assert_eq!(f.reached[7], ("simulate", 3), "{f:?}");
         return;
     };
     let from = env("SHOWC_CHECK_FROM").unwrap_or(0);
     #[allow(clippy::cast_possible_truncation)]
     let workers = env("SHOWC_CHECK_WORKERS").unwrap_or(2) as usize;
-    let run = check_run(from, from + count, workers, limit);
+    let indices: Vec<u64> = (from..from + count).collect();
+    let run = check_run(&indices, workers, limit);
     let f = check_figures(&run);
     eprintln!("check mutants {from}..{}: {f:?}", from + count);
     assert_no_broken_promise(&run);
     let timed_out: Vec<String> = run.iter().filter(|m| m.ending == Ending::TimedOut).map(ToString::to_string).collect();
     assert!(timed_out.is_empty(), "{} timed out:\n{}", timed_out.len(), timed_out.join("\n"));
+}
+
+#[test]
+fn a_mutant_killed_at_its_time_limit_is_timed_out_not_a_pass() {
+    // Mutant 16 is proven in about a second; given 50 ms, it is killed.
+    let run = check_run(&[16], 1, Duration::from_millis(50));
+    assert_eq!(run[0].ending, Ending::TimedOut, "{}", run[0]);
+    assert!(run[0].to_string().contains("TIMED OUT"), "{}", run[0]);
+    assert_eq!(check_figures(&run).timed_out, 1);
+}
+
+#[test]
+fn an_exit_0_without_every_section_passed_is_unchecked() {
+    let proven = serde_json::json!({
+        "stages": { "run": STAGE_NAMES, "skipped": [], "complete": true },
+        "understood": true,
+        "show": {},
+        "assignment": {},
+        "trajectories": {},
+        "verification": { "passed": true },
+        "simulation": { "passed": true, "nominal": { "passed": true }, "disturbed": { "passed": true } },
+        "diagnostics": [{ "severity": "warning" }],
+    });
+    assert_eq!(unproven(&proven), None);
+    // Seen on 7747d56: exit 0 with every pass section null.
+    for (key, value) in [
+        ("assignment", serde_json::Value::Null),
+        ("trajectories", serde_json::Value::Null),
+        ("verification", serde_json::json!({ "passed": false })),
+        ("simulation", serde_json::json!({ "passed": true, "nominal": { "passed": true }, "disturbed": { "passed": false } })),
+        ("stages", serde_json::json!({ "run": &STAGE_NAMES[..6], "skipped": [], "complete": false })),
+        ("diagnostics", serde_json::json!([{ "severity": "error" }])),
+    ] {
+        let mut r = proven.clone();
+        r[key] = value;
+        assert!(unproven(&r).is_some(), "{key}");
+    }
 }
