@@ -1284,9 +1284,9 @@ fn assert_no_broken_promise(run: &[CheckedMutant]) {
 }
 
 /// A mutant `showc check` finds not flyable (exit 1).
-const EXIT_1_MUTANT: u64 = 100;
+const EXIT_1_MUTANT: u64 = 444;
 /// A mutant that lowers and `showc check` then refuses as input (exit 2).
-const EXIT_2_MUTANT: u64 = 8;
+const EXIT_2_MUTANT: u64 = 553;
 
 /// The smoke run's mutants.
 const SMOKE: [u64; 9] = [0, 1, 2, 3, 16, 23, 26, EXIT_1_MUTANT, EXIT_2_MUTANT];
