@@ -1364,3 +1364,18 @@ fn an_exit_0_without_every_section_passed_is_unchecked() {
         assert!(unproven(&r).is_some(), "{key}");
     }
 }
+
+/// Writes mutant `SHOWC_MUTANT` (its seed's name on the first line) to
+/// `SHOWC_MUTANT_OUT`, to replay it by hand: `SHOWC_MUTANT=121
+/// SHOWC_MUTANT_OUT=m.show cargo test --release --test robust write_mutant
+/// -- --ignored`, then `showc check` it from the seed's folder.
+#[test]
+#[ignore = "a tool for replaying one mutant"]
+fn write_mutant() {
+    let i: u64 = std::env::var("SHOWC_MUTANT").unwrap().parse().unwrap();
+    let seeds = show_seeds();
+    #[allow(clippy::cast_possible_truncation)]
+    let s = seeds[(i as usize) % seeds.len()];
+    let out = std::env::var("SHOWC_MUTANT_OUT").unwrap();
+    std::fs::write(&out, format!("// mutant {i} of {}\n{}", s.name, semantic_mutant(&s.text, i))).unwrap();
+}

@@ -502,6 +502,26 @@ pub enum LowerError {
         help: Option<String>,
     },
 
+    /// A launch pad or landing spot above the site's highest altitude.
+    #[error("position {index} of {what} is at z = {z}, above the site's max_altitude ({ceiling})")]
+    #[diagnostic(code(showc::site::above_ceiling))]
+    AboveCeiling {
+        /// Which layout.
+        what: String,
+        /// The position's index (vehicle order).
+        index: usize,
+        /// Its height, formatted.
+        z: String,
+        /// The site's `max_altitude`, formatted.
+        ceiling: String,
+        /// The position (or the layout).
+        #[label("above the site's ceiling")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+
     /// A launch pad or landing spot outside the site's geofence.
     #[error("position {index} of {what}, ({position}), is outside the geofence")]
     #[diagnostic(code(showc::site::outside_geofence))]
@@ -711,6 +731,7 @@ impl LowerError {
             | LowerError::LayoutCount { span, .. }
             | LowerError::BadGeofence { span, .. }
             | LowerError::BelowGround { span, .. }
+            | LowerError::AboveCeiling { span, .. }
             | LowerError::OutsideGeofence { span, .. }
             | LowerError::KeyframeOrder { span, .. }
             | LowerError::SameTime { span, .. }

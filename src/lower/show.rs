@@ -381,6 +381,23 @@ fn on_ground(ev: &mut Eval<'_>, positions: &[[f64; 3]], what: &str, site: &Site,
         });
         return false;
     }
+    // A vehicle on its pad is on the ground, so the pad is under the
+    // ceiling: one above it would start the flight out of bounds (and
+    // make the passes plan a descent of kilometres).
+    if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| p[2] > site.max_altitude) {
+        ev.errors.push(LowerError::AboveCeiling {
+            what: what.into(),
+            index: i,
+            z: format!("{} m", fmt_num(p[2])),
+            ceiling: format!("{} m", fmt_num(site.max_altitude)),
+            span: at(i),
+            help: Some(format!(
+                "pads and landing spots are on the ground: give every position z between 0 m and {} m (`at (x, y, 0 m)`)",
+                fmt_num(site.max_altitude)
+            )),
+        });
+        return false;
+    }
     for f in &site.geofence {
         if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| !inside(&f.points, [p[0], p[1]])) {
             ev.errors.push(LowerError::OutsideGeofence {
