@@ -22,6 +22,11 @@
 #                                     per mutant) and figures go to
 #                                     fuzz/logs/checkK.log; a chunk whose log
 #                                     has its figures is not run again
+#   fuzz/long_run.sh check-figures
+#                                     the check run's figures so far, summed
+#                                     over every mutant line of the
+#                                     fuzz/logs/check*.log (a chunk still
+#                                     running included)
 #
 # Needs no nightly: RUSTC_BOOTSTRAP=1 lets stable take cargo-fuzz's -Z flags,
 # and the sanitizer is off (-s none).
@@ -78,8 +83,35 @@ check)
         k=$((k + 1))
     done
     ;;
+check-figures)
+    cat fuzz/logs/check*.log | awk '
+        /^mutant [0-9]+ of / {
+            # A failed chunk repeats its bad lines in the failure message.
+            if (seen[$2]++) next
+            n++
+            low = ($0 ~ /: lowered,/)
+            if (!low) { if ($0 ~ /exit 2,/) nl2++; else nlother++; next }
+            l++
+            if ($0 ~ /exit 0, proven/) p++
+            else if ($0 ~ /UNCHECKED/) u++
+            else if ($0 ~ /, exit 1,/) e1++
+            else if ($0 ~ /, exit 2,/) e2++
+            else if ($0 ~ /TIMED OUT/) to++
+            else if ($0 ~ /CRASH/) c++
+            else o++
+            if ($0 ~ /WITHOUT an error/) w++
+            match($0, /stages run [0-9]+/); k = substr($0, RSTART + 11, RLENGTH - 11) + 0
+            for (j = 1; j <= k; j++) reached[j]++
+        }
+        END {
+            printf "mutants %d; not lowered %d (exit 2: %d, other: %d); lowered %d: proven %d, exit 1 %d, exit 2 %d, timed out %d; unchecked %d, crashes %d, other exits %d, exits without an error %d\n", n, n - l, nl2, nlother, l, p, e1, e2, to, u, c, o, w
+            printf "lowered mutants by stages run (parse .. simulate):"
+            for (j = 1; j <= 8; j++) printf " %d", reached[j]
+            printf "\n"
+        }'
+    ;;
 *)
-    echo "usage: fuzz/long_run.sh fuzz [RUNS] | mutants [FIRST] [LAST] | check [FIRST] [LAST]" >&2
+    echo "usage: fuzz/long_run.sh fuzz [RUNS] | mutants [FIRST] [LAST] | check [FIRST] [LAST] | check-figures" >&2
     exit 2
     ;;
 esac
