@@ -10,6 +10,11 @@
 //! `shows/` and `stdlib/`; fixed cases cover the limits (file size,
 //! nesting, long expressions, numbers out of range).
 //!
+//! Semantic mutants of the shipped shows go through lowering, the work
+//! estimate and the passes in-process, and through the release binary's
+//! `showc check --report`, each killed at a time limit, where exit 0 must
+//! be proven by the report (see the book's "Robustness" chapter).
+//!
 //! Runs are deterministic: a fixed seed unless `PROPTEST_RNG_SEED` is set,
 //! and `PROPTEST_CASES` scales every property (e.g. 10000 for a long local
 //! run). No failure file is written.
@@ -1135,7 +1140,8 @@ fn check_mutant(i: u64, work: &Path, limit: Duration) -> CheckedMutant {
         // system says it (Linux), so that a loaded machine's waiting is not
         // counted against the show; the clock's time, ten times the limit,
         // bounds the wait.
-        let over = if cfg!(target_os = "linux") { cpu > limit || t.elapsed() > 10 * limit } else { t.elapsed() > limit };
+        let over =
+            if cfg!(target_os = "linux") { cpu > limit || t.elapsed() > 10 * limit } else { t.elapsed() > limit };
         if over {
             let _ = child.kill();
             let _ = child.wait();
@@ -1275,9 +1281,7 @@ fn check_figures(run: &[CheckedMutant]) -> CheckFigures {
 fn assert_no_broken_promise(run: &[CheckedMutant]) {
     let bad: Vec<String> = run
         .iter()
-        .filter(|m| {
-            matches!(m.ending, Ending::Unchecked(_) | Ending::Crash(_) | Ending::Other(_)) || m.unexplained
-        })
+        .filter(|m| matches!(m.ending, Ending::Unchecked(_) | Ending::Crash(_) | Ending::Other(_)) || m.unexplained)
         .map(ToString::to_string)
         .collect();
     assert!(bad.is_empty(), "{} broken promises:\n{}", bad.len(), bad.join("\n"));
@@ -1285,11 +1289,12 @@ fn assert_no_broken_promise(run: &[CheckedMutant]) {
 
 /// A mutant `showc check` finds not flyable (exit 1).
 const EXIT_1_MUTANT: u64 = 444;
-/// A mutant that lowers and `showc check` then refuses as input (exit 2).
-const EXIT_2_MUTANT: u64 = 553;
 
 /// The smoke run's mutants.
-const SMOKE: [u64; 9] = [0, 1, 2, 3, 16, 23, 26, EXIT_1_MUTANT, EXIT_2_MUTANT];
+/// (The mutants that lower and are then refused, exit 2, are refused by
+/// the memory estimate against the machine's memory, so they are not of
+/// known outcome on every machine.)
+const SMOKE: [u64; 8] = [0, 1, 2, 3, 16, 23, 26, EXIT_1_MUTANT];
 
 /// Semantic mutants through the release binary's `showc check --report`
 /// (see the book's "Robustness" chapter): every exit 0 is proven by its
@@ -1304,15 +1309,15 @@ fn semantic_mutants_through_check() {
     let limit = Duration::from_secs(env("SHOWC_CHECK_TIMEOUT").unwrap_or(20));
     let Some(count) = env("SHOWC_CHECK_MUTANTS") else {
         // The smoke run: mutants whose outcome the long run measured (four
-        // not lowered, three proven in about a second each, one refused
-        // after lowering, one not flyable).
+        // not lowered, three proven in about a second each, one not
+        // flyable).
         let run = check_run(&SMOKE, 2, limit);
         let f = check_figures(&run);
         eprintln!("check mutants {SMOKE:?}: {f:?}");
         assert_no_broken_promise(&run);
         assert_eq!(f.mutants, SMOKE.len());
-        assert_eq!((f.lowered, f.not_lowered_exit_2), (5, 4), "{f:?}");
-        assert_eq!((f.proven, f.exit_1, f.exit_2, f.timed_out), (3, 1, 1, 0), "{f:?}");
+        assert_eq!((f.lowered, f.not_lowered_exit_2), (4, 4), "{f:?}");
+        assert_eq!((f.proven, f.exit_1, f.exit_2, f.timed_out), (3, 1, 0, 0), "{f:?}");
         assert_eq!(f.reached[7], ("simulate", 3), "{f:?}");
         return;
     };
@@ -1330,8 +1335,9 @@ fn semantic_mutants_through_check() {
 
 #[test]
 fn a_mutant_killed_at_its_time_limit_is_timed_out_not_a_pass() {
-    // Mutant 16 is proven in about a second; given 50 ms, it is killed.
-    let run = check_run(&[16], 1, Duration::from_millis(50));
+    // Mutant 16 is proven in about a second (some 0.2 s of processor
+    // time); given a millisecond, it is killed.
+    let run = check_run(&[16], 1, Duration::from_millis(1));
     assert_eq!(run[0].ending, Ending::TimedOut, "{}", run[0]);
     assert!(run[0].to_string().contains("TIMED OUT"), "{}", run[0]);
     assert_eq!(check_figures(&run).timed_out, 1);
@@ -1355,7 +1361,10 @@ fn an_exit_0_without_every_section_passed_is_unchecked() {
         ("assignment", serde_json::Value::Null),
         ("trajectories", serde_json::Value::Null),
         ("verification", serde_json::json!({ "passed": false })),
-        ("simulation", serde_json::json!({ "passed": true, "nominal": { "passed": true }, "disturbed": { "passed": false } })),
+        (
+            "simulation",
+            serde_json::json!({ "passed": true, "nominal": { "passed": true }, "disturbed": { "passed": false } }),
+        ),
         ("stages", serde_json::json!({ "run": &STAGE_NAMES[..6], "skipped": [], "complete": false })),
         ("diagnostics", serde_json::json!([{ "severity": "error" }])),
     ] {
