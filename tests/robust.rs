@@ -10,6 +10,11 @@
 //! `shows/` and `stdlib/`; fixed cases cover the limits (file size,
 //! nesting, long expressions, numbers out of range).
 //!
+//! Semantic mutants of the shipped shows go through lowering, the work
+//! estimate and the passes in-process, and through the release binary's
+//! `showc check --report`, each killed at a time limit, where exit 0 must
+//! be proven by the report (see the book's "Robustness" chapter).
+//!
 //! Runs are deterministic: a fixed seed unless `PROPTEST_RNG_SEED` is set,
 //! and `PROPTEST_CASES` scales every property (e.g. 10000 for a long local
 //! run). No failure file is written.
@@ -974,4 +979,412 @@ fn semantic_mutants_reach_the_passes_without_a_panic() {
         assert!(r.verify >= 30 && r.simulate >= 30, "{r:?}");
         assert!(r.proven >= 20, "{r:?}");
     }
+}
+
+// ---------------------------------------------------------------- mutants through `showc check`
+
+/// The stages `report.json` lists, in order.
+const STAGE_NAMES: [&str; 8] = ["parse", "lower", "goals", "viewpoint", "assign", "spline", "verify", "simulate"];
+
+/// How one mutant's `showc check` ended.
+#[derive(Debug, Clone, PartialEq)]
+enum Ending {
+    /// Exit 0, and the report shows every stage run, every section present
+    /// and passed.
+    Proven,
+    /// Exit 0 without that proof (none may be): what was missing.
+    Unchecked(String),
+    /// Exit 1: a show that cannot be flown.
+    Fail,
+    /// Exit 2: an input error.
+    Input,
+    /// Exit 101 (a panic) or a signal: none may be.
+    Crash(String),
+    /// Killed after the time limit; not a pass.
+    TimedOut,
+    /// Any other exit code (none may be).
+    Other(i32),
+}
+
+/// One mutant through `showc check`.
+#[derive(Debug, Clone)]
+struct CheckedMutant {
+    index: u64,
+    seed: String,
+    /// Whether the front end accepted it (lowered without errors).
+    lowered: bool,
+    ending: Ending,
+    /// `report.json`'s `stages.run` (empty when there is no report).
+    ran: Vec<String>,
+    /// An exit 1 or 2 whose report holds no error diagnostic.
+    unexplained: bool,
+    /// The clock's time it took.
+    took: Duration,
+    /// The processor time it used (last seen while it ran, Linux only).
+    cpu: Duration,
+}
+
+impl std::fmt::Display for CheckedMutant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ending = match &self.ending {
+            Ending::Proven => "exit 0, proven".to_string(),
+            Ending::Unchecked(why) => format!("exit 0, UNCHECKED ({why})"),
+            Ending::Fail => "exit 1".to_string(),
+            Ending::Input => "exit 2".to_string(),
+            Ending::Crash(what) => format!("CRASH ({what})"),
+            Ending::TimedOut => "TIMED OUT".to_string(),
+            Ending::Other(code) => format!("exit {code} (outside the contract)"),
+        };
+        write!(
+            f,
+            "mutant {} of {}: {}, {ending}{}, stages run {}, {:.2} s, {:.2} s of processor time",
+            self.index,
+            self.seed,
+            if self.lowered { "lowered" } else { "not lowered" },
+            if self.unexplained { ", WITHOUT an error diagnostic" } else { "" },
+            self.ran.len(),
+            self.took.as_secs_f64(),
+            self.cpu.as_secs_f64()
+        )
+    }
+}
+
+/// What exit 0 lacks in `report` (`None`: it is a proof — every stage ran,
+/// nothing skipped, every section present, verification and both simulated
+/// flights passed, no error diagnostic).
+fn unproven(report: &serde_json::Value) -> Option<String> {
+    let s = &report["stages"];
+    let ran: Vec<&str> = s["run"].as_array().map(|a| a.iter().filter_map(|x| x.as_str()).collect()).unwrap_or_default();
+    if ran != STAGE_NAMES {
+        return Some(format!("stages run {ran:?}"));
+    }
+    if s["complete"] != true || s["skipped"].as_array().is_none_or(|a| !a.is_empty()) {
+        return Some(format!("stages {s}"));
+    }
+    if report["understood"] != true || !report["show"].is_object() {
+        return Some("the show is not understood".into());
+    }
+    for section in ["assignment", "trajectories", "verification", "simulation"] {
+        if !report[section].is_object() {
+            return Some(format!("no {section} section"));
+        }
+    }
+    if report["verification"]["passed"] != true {
+        return Some("verification not passed".into());
+    }
+    let sim = &report["simulation"];
+    if sim["passed"] != true || sim["nominal"]["passed"] != true || sim["disturbed"]["passed"] != true {
+        return Some("simulation not passed".into());
+    }
+    if errors_in(report) {
+        return Some("an error diagnostic".into());
+    }
+    None
+}
+
+/// Whether `report` holds an error diagnostic.
+fn errors_in(report: &serde_json::Value) -> bool {
+    report["diagnostics"].as_array().is_some_and(|a| a.iter().any(|d| d["severity"] == "error"))
+}
+
+/// Copies the files of `from` into `to`, folders included.
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let p = e.path();
+        if p.is_dir() {
+            copy_tree(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+/// Runs mutant `i` through the release binary's `showc check --report`
+/// in `work` (a copy of `shows/`, so that the mutant, written beside its
+/// seed's copy, resolves its files as the seed does), killing it after
+/// `limit`.
+fn check_mutant(i: u64, work: &Path, limit: Duration) -> CheckedMutant {
+    let seeds = show_seeds();
+    #[allow(clippy::cast_possible_truncation)]
+    let s = seeds[(i as usize) % seeds.len()];
+    let text = semantic_mutant(&s.text, i);
+    let c = driver::compile_bytes(&s.name, text.as_bytes(), Some(s.dir.clone()));
+    let lowered = c.ir.is_some() && !c.diags.has_errors();
+    let folder = s.dir.strip_prefix(root()).unwrap();
+    let file = folder.join(format!("mutant{i}.show"));
+    std::fs::write(work.join(&file), &text).unwrap();
+    let report = work.join("report.json");
+    let _ = std::fs::remove_file(&report);
+    let stderr = std::fs::File::create(work.join("stderr.txt")).unwrap();
+    let t = Instant::now();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+        .arg("check")
+        .arg(&file)
+        .arg("--report")
+        .arg("report.json")
+        .current_dir(work)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap();
+    let mut cpu = Duration::ZERO;
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break Some(status);
+        }
+        cpu = cpu_time(child.id()).unwrap_or(cpu);
+        // The limit is on the processor time the check used where the
+        // system says it (Linux), so that a loaded machine's waiting is not
+        // counted against the show; the clock's time, ten times the limit,
+        // bounds the wait.
+        let over =
+            if cfg!(target_os = "linux") { cpu > limit || t.elapsed() > 10 * limit } else { t.elapsed() > limit };
+        if over {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let took = t.elapsed();
+    let _ = std::fs::remove_file(work.join(&file));
+    let json: serde_json::Value = std::fs::read_to_string(&report)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let ran: Vec<String> = json["stages"]["run"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+        .unwrap_or_default();
+    let ending = match status {
+        None => Ending::TimedOut,
+        Some(status) => match status.code() {
+            Some(0) => unproven(&json).map_or(Ending::Proven, Ending::Unchecked),
+            Some(1) => Ending::Fail,
+            Some(2) => Ending::Input,
+            Some(101) => {
+                let err = std::fs::read_to_string(work.join("stderr.txt")).unwrap_or_default();
+                Ending::Crash(format!("exit 101: {}", err.lines().find(|l| l.contains("panicked")).unwrap_or("")))
+            }
+            Some(code) => Ending::Other(code),
+            None => Ending::Crash(format!("{status}")),
+        },
+    };
+    let unexplained = matches!(ending, Ending::Fail | Ending::Input) && !errors_in(&json);
+    CheckedMutant { index: i, seed: s.name.clone(), lowered, ending, ran, unexplained, took, cpu }
+}
+
+/// The processor time (user and system, every thread) process `pid` has
+/// used so far, from `/proc/PID/stat` (Linux; `None` elsewhere or once it
+/// has ended).
+fn cpu_time(pid: u32) -> Option<Duration> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // After the command's name (in brackets, which may hold spaces), the
+    // 12th and 13th fields are utime and stime, in clock ticks (100 a
+    // second on Linux).
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    Some(Duration::from_millis(ticks * 10))
+}
+
+/// Mutants `indices` through `showc check`, on `workers` threads, each
+/// killed after `limit`; each mutant's line goes to stderr as it ends.
+fn check_run(indices: &[u64], workers: usize, limit: Duration) -> Vec<CheckedMutant> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|| {
+                let work = tempfile::tempdir().unwrap();
+                copy_tree(&root().join("shows"), &work.path().join("shows"));
+                loop {
+                    let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(&i) = indices.get(k) else { break };
+                    let m = check_mutant(i, work.path(), limit);
+                    eprintln!("{m}");
+                    done.lock().unwrap().push(m);
+                }
+            });
+        }
+    });
+    let mut done = done.into_inner().unwrap();
+    done.sort_by_key(|m| m.index);
+    done
+}
+
+/// The figures of a check run: over every mutant, and over those that
+/// lowered.
+#[derive(Debug, Default)]
+#[allow(dead_code)] // read through Debug
+struct CheckFigures {
+    mutants: usize,
+    lowered: usize,
+    /// Of the lowered: exit 0 proven, exit 1, exit 2, timed out.
+    proven: usize,
+    exit_1: usize,
+    exit_2: usize,
+    timed_out: usize,
+    /// Of those that did not lower: exit 2 (all of them should be).
+    not_lowered_exit_2: usize,
+    /// Of the lowered, how many had each stage run (report.json's `stages.run`).
+    reached: Vec<(&'static str, usize)>,
+    /// None may be: exit 0 unchecked, crashes, exits outside the
+    /// contract, exits 1 or 2 without an error diagnostic.
+    unchecked: usize,
+    crashes: usize,
+    other_exits: usize,
+    unexplained: usize,
+    /// The longest by the clock, and by processor time.
+    slowest: Duration,
+    slowest_mutant: String,
+    most_cpu: Duration,
+    most_cpu_mutant: String,
+    /// The clock's time of them all (over the workers).
+    total: Duration,
+}
+
+fn check_figures(run: &[CheckedMutant]) -> CheckFigures {
+    let lowered: Vec<&CheckedMutant> = run.iter().filter(|m| m.lowered).collect();
+    let count = |f: &dyn Fn(&CheckedMutant) -> bool| run.iter().filter(|m| f(m)).count();
+    let slowest = run.iter().max_by_key(|m| m.took);
+    let most_cpu = run.iter().max_by_key(|m| m.cpu);
+    CheckFigures {
+        mutants: run.len(),
+        lowered: lowered.len(),
+        proven: lowered.iter().filter(|m| m.ending == Ending::Proven).count(),
+        exit_1: lowered.iter().filter(|m| m.ending == Ending::Fail).count(),
+        exit_2: lowered.iter().filter(|m| m.ending == Ending::Input).count(),
+        timed_out: count(&|m| m.ending == Ending::TimedOut),
+        not_lowered_exit_2: count(&|m| !m.lowered && m.ending == Ending::Input),
+        reached: STAGE_NAMES
+            .iter()
+            .map(|s| (*s, lowered.iter().filter(|m| m.ran.iter().any(|r| r == s)).count()))
+            .collect(),
+        unchecked: count(&|m| matches!(m.ending, Ending::Unchecked(_))),
+        crashes: count(&|m| matches!(m.ending, Ending::Crash(_))),
+        other_exits: count(&|m| matches!(m.ending, Ending::Other(_))),
+        unexplained: count(&|m| m.unexplained),
+        slowest: slowest.map_or(Duration::ZERO, |m| m.took),
+        slowest_mutant: slowest.map(|m| format!("mutant {} of {}", m.index, m.seed)).unwrap_or_default(),
+        most_cpu: most_cpu.map_or(Duration::ZERO, |m| m.cpu),
+        most_cpu_mutant: most_cpu.map(|m| format!("mutant {} of {}", m.index, m.seed)).unwrap_or_default(),
+        total: run.iter().map(|m| m.took).sum(),
+    }
+}
+
+/// Asserts what no mutant may do: exit 0 unchecked, crash, exit outside
+/// the contract, or exit 1 or 2 without saying why.
+fn assert_no_broken_promise(run: &[CheckedMutant]) {
+    let bad: Vec<String> = run
+        .iter()
+        .filter(|m| matches!(m.ending, Ending::Unchecked(_) | Ending::Crash(_) | Ending::Other(_)) || m.unexplained)
+        .map(ToString::to_string)
+        .collect();
+    assert!(bad.is_empty(), "{} broken promises:\n{}", bad.len(), bad.join("\n"));
+}
+
+/// A mutant `showc check` finds not flyable (exit 1).
+const EXIT_1_MUTANT: u64 = 444;
+
+/// The smoke run's mutants.
+/// (The mutants that lower and are then refused, exit 2, are refused by
+/// the memory estimate against the machine's memory, so they are not of
+/// known outcome on every machine.)
+const SMOKE: [u64; 8] = [0, 1, 2, 3, 16, 23, 26, EXIT_1_MUTANT];
+
+/// Semantic mutants through the release binary's `showc check --report`
+/// (see the book's "Robustness" chapter): every exit 0 is proven by its
+/// report, none crashes, each is killed after 20 s and counted as timed
+/// out. The long run (`SHOWC_CHECK_MUTANTS`, from `SHOWC_CHECK_FROM`, on
+/// `SHOWC_CHECK_WORKERS` threads, `fuzz/long_run.sh check`) also fails on a
+/// timeout; without the variable, a smoke run of a few mutants keeps the
+/// harness itself working in CI.
+#[test]
+fn semantic_mutants_through_check() {
+    let env = |k: &str| std::env::var(k).ok().and_then(|s| s.parse::<u64>().ok());
+    let limit = Duration::from_secs(env("SHOWC_CHECK_TIMEOUT").unwrap_or(20));
+    let Some(count) = env("SHOWC_CHECK_MUTANTS") else {
+        // The smoke run: mutants whose outcome the long run measured (four
+        // not lowered, three proven in about a second each, one not
+        // flyable).
+        let run = check_run(&SMOKE, 2, limit);
+        let f = check_figures(&run);
+        eprintln!("check mutants {SMOKE:?}: {f:?}");
+        assert_no_broken_promise(&run);
+        assert_eq!(f.mutants, SMOKE.len());
+        assert_eq!((f.lowered, f.not_lowered_exit_2), (4, 4), "{f:?}");
+        assert_eq!((f.proven, f.exit_1, f.exit_2, f.timed_out), (3, 1, 0, 0), "{f:?}");
+        assert_eq!(f.reached[7], ("simulate", 3), "{f:?}");
+        return;
+    };
+    let from = env("SHOWC_CHECK_FROM").unwrap_or(0);
+    #[allow(clippy::cast_possible_truncation)]
+    let workers = env("SHOWC_CHECK_WORKERS").unwrap_or(2) as usize;
+    let indices: Vec<u64> = (from..from + count).collect();
+    let run = check_run(&indices, workers, limit);
+    let f = check_figures(&run);
+    eprintln!("check mutants {from}..{}: {f:?}", from + count);
+    assert_no_broken_promise(&run);
+    let timed_out: Vec<String> = run.iter().filter(|m| m.ending == Ending::TimedOut).map(ToString::to_string).collect();
+    assert!(timed_out.is_empty(), "{} timed out:\n{}", timed_out.len(), timed_out.join("\n"));
+}
+
+#[test]
+fn a_mutant_killed_at_its_time_limit_is_timed_out_not_a_pass() {
+    // Mutant 16 is proven in about a second (some 0.2 s of processor
+    // time); given a millisecond, it is killed.
+    let run = check_run(&[16], 1, Duration::from_millis(1));
+    assert_eq!(run[0].ending, Ending::TimedOut, "{}", run[0]);
+    assert!(run[0].to_string().contains("TIMED OUT"), "{}", run[0]);
+    assert_eq!(check_figures(&run).timed_out, 1);
+}
+
+#[test]
+fn an_exit_0_without_every_section_passed_is_unchecked() {
+    let proven = serde_json::json!({
+        "stages": { "run": STAGE_NAMES, "skipped": [], "complete": true },
+        "understood": true,
+        "show": {},
+        "assignment": {},
+        "trajectories": {},
+        "verification": { "passed": true },
+        "simulation": { "passed": true, "nominal": { "passed": true }, "disturbed": { "passed": true } },
+        "diagnostics": [{ "severity": "warning" }],
+    });
+    assert_eq!(unproven(&proven), None);
+    // Seen on 7747d56: exit 0 with every pass section null.
+    for (key, value) in [
+        ("assignment", serde_json::Value::Null),
+        ("trajectories", serde_json::Value::Null),
+        ("verification", serde_json::json!({ "passed": false })),
+        (
+            "simulation",
+            serde_json::json!({ "passed": true, "nominal": { "passed": true }, "disturbed": { "passed": false } }),
+        ),
+        ("stages", serde_json::json!({ "run": &STAGE_NAMES[..6], "skipped": [], "complete": false })),
+        ("diagnostics", serde_json::json!([{ "severity": "error" }])),
+    ] {
+        let mut r = proven.clone();
+        r[key] = value;
+        assert!(unproven(&r).is_some(), "{key}");
+    }
+}
+
+/// Writes mutant `SHOWC_MUTANT` (its seed's name on the first line) to
+/// `SHOWC_MUTANT_OUT`, to replay it by hand: `SHOWC_MUTANT=121
+/// SHOWC_MUTANT_OUT=m.show cargo test --release --test robust write_mutant
+/// -- --ignored`, then `showc check` it from the seed's folder.
+#[test]
+#[ignore = "a tool for replaying one mutant"]
+fn write_mutant() {
+    let i: u64 = std::env::var("SHOWC_MUTANT").unwrap().parse().unwrap();
+    let seeds = show_seeds();
+    #[allow(clippy::cast_possible_truncation)]
+    let s = seeds[(i as usize) % seeds.len()];
+    let out = std::env::var("SHOWC_MUTANT_OUT").unwrap();
+    std::fs::write(&out, format!("// mutant {i} of {}\n{}", s.name, semantic_mutant(&s.text, i))).unwrap();
 }
