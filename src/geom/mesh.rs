@@ -1185,10 +1185,19 @@ const MAX_GRID: usize = 2048;
 
 /// A closed mesh prepared for fast inside tests.
 ///
-/// The test casts a ray from the query point along +x and counts the
-/// triangles it crosses (parity). Triangles are projected onto the y-z plane
-/// and bucketed in a uniform 2-D grid, so a query only looks at the
-/// triangles whose projection overlaps the point's grid cell.
+/// The test casts a ray from the query point along +x and sums the signs of
+/// the triangles it crosses: +1 where the ray leaves through a triangle
+/// (its normal has a positive x component), -1 where it enters. The sum is
+/// the winding number of the surface around the point, and the point is
+/// inside when it is not zero (the nonzero rule). So a mesh made of closed
+/// parts that overlap, as modelling tools export a figure built of parts,
+/// is the union of its parts: the overlap is inside, not a hole as a
+/// parity count would make it. A cavity modelled as an inward-facing inner
+/// surface still winds to zero and stays empty.
+///
+/// Triangles are projected onto the y-z plane and bucketed in a uniform 2-D
+/// grid, so a query only looks at the triangles whose projection overlaps
+/// the point's grid cell.
 ///
 /// Ties are broken consistently: a point whose projection lies exactly on a
 /// projected edge or vertex counts for the triangles on one fixed side, as if
@@ -1204,6 +1213,9 @@ pub struct MeshIndex {
     /// Triangles whose y-z projection has positive area, reordered so the
     /// projection winds counter-clockwise.
     tris: Vec<[[f64; 3]; 3]>,
+    /// For each of `tris`, +1 when the triangle faces +x (a ray along +x
+    /// leaves the solid through it), -1 when it faces -x.
+    signs: Vec<i8>,
     /// Grid origin (y, z).
     origin: [f64; 2],
     /// Grid extent maximum (y, z).
@@ -1255,13 +1267,16 @@ impl MeshIndex {
     pub fn new(mesh: &Mesh) -> Result<Self, MeshError> {
         let stats = validate_solid(mesh)?;
         let mut tris = Vec::with_capacity(mesh.triangles.len());
+        let mut signs = Vec::with_capacity(mesh.triangles.len());
         for t in &mesh.triangles {
             let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
             let o = edge(yz(a), yz(b), yz(c));
             if o > 0.0 {
                 tris.push([a, b, c]);
+                signs.push(1);
             } else if o < 0.0 {
                 tris.push([a, c, b]);
+                signs.push(-1);
             }
             // Edge-on triangles (o == 0) are never crossed by a +x ray.
         }
@@ -1331,7 +1346,7 @@ impl MeshIndex {
             }
             break (starts, items, scale);
         };
-        Ok(Self { stats, tris, origin, end, scale, cells, starts, items })
+        Ok(Self { stats, tris, signs, origin, end, scale, cells, starts, items })
     }
 
     /// The solid's statistics, from validation.
@@ -1339,36 +1354,45 @@ impl MeshIndex {
         &self.stats
     }
 
-    /// Whether `p` is inside the solid. Points outside the bounding box and
-    /// non-finite points are outside; points on the surface may go either way.
+    /// Whether `p` is inside the solid: its [winding number](Self::winding)
+    /// is not zero. Points outside the bounding box and non-finite points
+    /// are outside; points on the surface may go either way.
     pub fn contains(&self, p: [f64; 3]) -> bool {
+        self.winding(p) != 0
+    }
+
+    /// The winding number of the surface around `p`: how many times the
+    /// surface wraps it, counted with orientation (1 inside one part, 2
+    /// where two parts overlap, 0 outside or in a cavity). 0 for points
+    /// outside the bounding box and non-finite points.
+    pub fn winding(&self, p: [f64; 3]) -> i64 {
         let (lo, hi) = (self.stats.bbox_min, self.stats.bbox_max);
         if !(0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]) {
-            return false;
+            return 0;
         }
         let q = yz(p);
         if q[0] > self.end[0] || q[1] > self.end[1] {
-            return false;
+            return 0;
         }
         let iy = cell_of(q[0], self.origin[0], self.scale[0], self.cells[0]);
         let iz = cell_of(q[1], self.origin[1], self.scale[1], self.cells[1]);
         let c = iz * self.cells[0] + iy;
         let (Some(&s), Some(&e)) = (self.starts.get(c), self.starts.get(c + 1)) else {
-            return false;
+            return 0;
         };
-        let mut inside = false;
+        let mut winding = 0i64;
         for &ti in self.items.get(s..e).unwrap_or_default() {
-            let Some(t) = self.tris.get(ti as usize) else {
+            let (Some(t), Some(&sign)) = (self.tris.get(ti as usize), self.signs.get(ti as usize)) else {
                 continue;
             };
             if t[0][0].max(t[1][0]).max(t[2][0]) <= p[0] {
                 continue;
             }
             if crosses(t, p) {
-                inside = !inside;
+                winding += i64::from(sign);
             }
         }
-        inside
+        winding
     }
 }
 
@@ -2031,5 +2055,50 @@ mod tests {
             let ok = load_mesh(cut_bytes, *format).ok().and_then(|m| validate_solid(&m).ok());
             prop_assert!(ok.is_none(), "{} cut at {} still loads as a solid", name, n);
         }
+    }
+
+    /// Two closed parts in one mesh: `b` moved by `offset` and appended.
+    fn two_parts(a: &Mesh, b: &Mesh, offset: [f64; 3], flip_b: bool) -> Mesh {
+        let mut m = a.clone();
+        let base = m.vertices.len() as u32;
+        m.vertices.extend(b.vertices.iter().map(|p| [p[0] + offset[0], p[1] + offset[1], p[2] + offset[2]]));
+        m.triangles.extend(b.triangles.iter().map(|t| {
+            let t = t.map(|i| i + base);
+            if flip_b { [t[0], t[2], t[1]] } else { t }
+        }));
+        m
+    }
+
+    #[test]
+    fn overlapping_parts_are_their_union() {
+        let s = sphere(24);
+        let m = two_parts(&s, &s, [1.0, 0.3, 0.2], false);
+        let idx = MeshIndex::new(&m).unwrap();
+        // In the overlap (inside both): winding 2, inside. Parity would
+        // call it outside.
+        for p in [[0.5, 0.15, 0.1], [0.6, 0.2, 0.0], [0.4, 0.1, 0.2]] {
+            assert_eq!(idx.winding(p), 2, "{p:?}");
+            assert!(idx.contains(p), "{p:?}");
+        }
+        // In one part only.
+        assert_eq!(idx.winding([-0.5, 0.0, 0.0]), 1);
+        assert_eq!(idx.winding([1.6, 0.3, 0.2]), 1);
+        // Outside both.
+        assert_eq!(idx.winding([0.5, 1.2, -0.9]), 0);
+        assert!(!idx.contains([0.5, 1.2, -0.9]));
+    }
+
+    #[test]
+    fn inward_inner_surface_is_a_cavity() {
+        let outer = sphere(24);
+        let mut inner = sphere(12);
+        for p in &mut inner.vertices {
+            *p = p.map(|c| c * 0.5);
+        }
+        let m = two_parts(&outer, &inner, [0.0; 3], true);
+        let idx = MeshIndex::new(&m).unwrap();
+        assert_eq!(idx.winding([0.1, 0.05, 0.0]), 0);
+        assert!(!idx.contains([0.1, 0.05, 0.0]));
+        assert_eq!(idx.winding([0.75, 0.0, 0.05]), 1);
     }
 }
