@@ -45,6 +45,12 @@ pub struct Show {
     pub output: OutputSettings,
     /// Source positions that later diagnostics refer to.
     pub spans: ShowSpans,
+    /// The mesh and SVG files the show uses, read and prepared by
+    /// lowering, by the SHA-256 their shapes name (not serialised: an IR
+    /// read back has none, and the passes then read the files, checking
+    /// the hash).
+    #[serde(skip)]
+    pub assets: crate::geom::assets::Assets,
 }
 
 /// Spans of the statements later passes point their diagnostics at.

@@ -1,11 +1,13 @@
-//! Meshes end to end: a mesh made of closed parts that overlap is the union
-//! of its parts, the goals pass reads the asset lowering read (never the
-//! file again), and large files load.
+//! Meshes and SVG end to end: a mesh made of closed parts that overlap is
+//! the union of its parts, an SVG's `fill-rule` decides a pentagram's
+//! centre, the goals pass reads the assets lowering read (never the files
+//! again), and a mesh file over the limit says what to do.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::fmt::Write as _;
 use std::path::Path;
 
+use miette::Diagnostic;
 use showc::driver;
 use showc::goals;
 
@@ -55,7 +57,7 @@ const FLEET: usize = 400;
 
 fn show_with(body: &str) -> String {
     format!(
-        "import std::vehicles::paper_quadrotor\nimport std::shapes::{{mesh, sphere}}\nshow \"t\" {{\n    fleet {FLEET} × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n    frames 2 Hz\n    at 0 s {{ {body} at (0 m, 0 m, 30 m) }}\n}}\n"
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::{{mesh, sphere, svg}}\nshow \"t\" {{\n    fleet {FLEET} × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n    frames 2 Hz\n    at 0 s {{ {body} at (0 m, 0 m, 30 m) }}\n}}\n"
     )
 }
 
@@ -93,4 +95,95 @@ fn overlapping_parts_of_a_mesh_are_filled_like_their_union() {
     // The lens is about 11.6 % of the union's volume.
     assert!(u >= 30, "the union has {u} goals in the overlap");
     assert!(m as f64 >= 0.8 * u as f64, "the mesh has {m} goals in the overlap, the union {u}");
+}
+
+/// A show drawing `two.obj` and then `logo.svg`, in `dir`.
+fn assets_show(dir: &Path) -> std::path::PathBuf {
+    std::fs::write(dir.join("two.obj"), two_spheres()).unwrap();
+    std::fs::write(
+        dir.join("logo.svg"),
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 20 10"><rect width="20" height="10"/></svg>"#,
+    )
+    .unwrap();
+    let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::{mesh, svg}\nshow \"t\" {\n    fleet 60 × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n    frames 2 Hz\n    at 0 s { mesh(file: \"two.obj\", size: 16 m) at (0 m, 0 m, 30 m) }\n    at 10 s { svg(file: \"logo.svg\", height: 10 m) at (0 m, 0 m, 30 m) }\n}\n";
+    let path = dir.join("test.show");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn positions(g: &goals::Goals) -> Vec<Vec<[f64; 3]>> {
+    g.frames.iter().map(|f| f.positions.clone()).collect()
+}
+
+#[test]
+fn the_goals_pass_reads_what_lowering_read_not_the_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = assets_show(dir.path());
+    let c = driver::compile_file(&path);
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    let ir = c.ir.unwrap();
+    let expected = positions(&goals::generate(&ir, &showc::progress::Progress::default()).goals.unwrap());
+    // Between lowering and the passes, one file is removed and the other
+    // replaced: the passes use the assets lowering stored under the hashes
+    // the IR names, so nothing changes.
+    std::fs::remove_file(dir.path().join("two.obj")).unwrap();
+    std::fs::write(dir.path().join("logo.svg"), r#"<svg xmlns="http://www.w3.org/2000/svg"><circle r="3"/></svg>"#)
+        .unwrap();
+    let o = goals::generate(&ir, &showc::progress::Progress::default());
+    assert!(o.errors.is_empty(), "{:?}", o.errors);
+    assert_eq!(positions(&o.goals.unwrap()), expected);
+    // An IR without the store (as read back from a file) reads the files
+    // and finds them changed.
+    let mut bare = ir.clone();
+    bare.assets = Default::default();
+    let o = goals::generate(&bare, &showc::progress::Progress::default());
+    assert!(o.goals.is_none());
+    let codes: Vec<String> = o.errors.iter().map(|e| miette::Diagnostic::code(e).unwrap().to_string()).collect();
+    assert!(codes.iter().all(|c| c == "showc::io::changed"), "{codes:?}");
+}
+
+#[test]
+fn a_mesh_file_over_the_limit_says_what_to_do() {
+    let dir = tempfile::tempdir().unwrap();
+    // A sparse file just over 1 GiB: no disk space used, never read.
+    let f = std::fs::File::create(dir.path().join("huge.obj")).unwrap();
+    f.set_len((1 << 30) + 1).unwrap();
+    drop(f);
+    std::fs::write(
+        dir.path().join("test.show"),
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::mesh\nshow \"t\" {\n    fleet 4 × paper_quadrotor\n    at 0 s { mesh(file: \"huge.obj\") at (0 m, 0 m, 30 m) }\n}\n",
+    )
+    .unwrap();
+    let c = driver::compile_file(&dir.path().join("test.show"));
+    assert_eq!(c.diags.codes(), vec!["showc::shape::invalid"]);
+    let e: &dyn Diagnostic = c.diags.iter().next().unwrap().as_ref();
+    assert!(e.to_string().contains("1073741825 bytes; the limit is 1073741824"), "{e}");
+    let help = e.help().unwrap().to_string();
+    assert!(help.contains("1 GiB") && help.contains("decimate"), "{help}");
+}
+
+#[test]
+fn an_svg_pentagram_is_filled_by_its_fill_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let star: Vec<String> = (0..5)
+        .map(|k| {
+            let a = std::f64::consts::FRAC_PI_2 + f64::from(k * 2) * 2.0 * std::f64::consts::PI / 5.0;
+            format!("{:.4},{:.4}", 50.0 + 45.0 * a.cos(), 50.0 - 45.0 * a.sin())
+        })
+        .collect();
+    // Goals within 2.5 m of the middle, inside the centre pentagon (its
+    // inradius is 0.31 of the star's outer radius: about 3.4 m here).
+    let centre = |rule: &str| {
+        let svg = format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><path fill-rule="{rule}" d="M{} Z"/></svg>"#,
+            star.join(" L")
+        );
+        std::fs::write(dir.path().join("star.svg"), svg).unwrap();
+        let g = first_goals(dir.path(), &show_with("svg(file: \"star.svg\", height: 20 m)"));
+        let mid = g.iter().fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]).map(|c| c / g.len() as f64);
+        g.iter().filter(|p| (p[0] - mid[0]).hypot(p[2] - mid[2]) < 2.5).count()
+    };
+    let (nonzero, evenodd) = (centre("nonzero"), centre("evenodd"));
+    assert!(nonzero >= 10, "nonzero: {nonzero} goals in the centre");
+    assert_eq!(evenodd, 0, "evenodd: {evenodd} goals in the centre");
 }

@@ -7,6 +7,7 @@
 //! caller attaches the span of the reference in the `.show` script.
 
 pub mod affine;
+pub mod assets;
 pub mod font;
 pub mod mesh;
 pub mod svg;

@@ -7,9 +7,13 @@
 //! attributes (all six SVG transform functions, nested through `<g>` and
 //! `<a>`), flattens curves to polylines within a chord tolerance, flips Y
 //! (SVG's y axis points down; the result's points up) and returns closed
-//! [`Polygon`]s in SVG user units. [`contains`] tests points with the
-//! even-odd rule, [`contains_with`] with either rule, and [`PolygonIndex`]
-//! answers the same faster for many queries.
+//! [`Polygon`]s in the root's viewport units (see `viewBox` below).
+//! [`load_svg_fills`] keeps each shape's polygons together with its
+//! `fill-rule`, as SVG fills them: each shape under its own rule, the
+//! drawing the union of its shapes. [`contains`] tests points with the
+//! even-odd rule, [`contains_with`] with either rule, [`contains_fills`] a
+//! drawing's shapes, and [`PolygonIndex`] answers the same faster for many
+//! queries.
 //!
 //! What is deliberately not done, and how it is reported:
 //!
@@ -26,11 +30,16 @@
 //!   `<metadata>`, ...) and unknown or foreign-namespace elements are
 //!   skipped with their children; `<line>` has no fill region.
 //! * `<style>` sheets (CSS selectors) are not applied.
-//! * The root `<svg>`'s `viewBox`, `width` and `height` are ignored: points
-//!   are in the root's user units, which is what the path data says.
-//! * The fill rule is chosen by the caller and applied to all polygons
-//!   together, so separate shapes that overlap cancel under even-odd (use
-//!   [`FillRule::NonZero`] with consistently drawn shapes for a union).
+//! * The root `<svg>`'s `viewBox` maps user units to the viewport as SVG
+//!   specifies: scaled to `width` and `height` (absolute lengths, in px;
+//!   one missing or a percentage takes the viewBox's aspect ratio, both
+//!   missing keep the viewBox's size) and aligned by
+//!   `preserveAspectRatio` (`none`, or `xMinYMin` ... `xMaxYMax` with
+//!   `meet` or `slice`). Content outside the viewport is kept, not clipped.
+//!   Without a `viewBox`, points are in user units.
+//! * `fill-rule` (`nonzero`, SVG's default, or `evenodd`; an attribute or
+//!   in `style`, inherited through groups) applies to each shape's own
+//!   subpaths; separate shapes never cancel each other.
 
 use std::fmt::Write as _;
 
@@ -80,6 +89,15 @@ pub enum FillRule {
     /// Inside when the outlines wind around the point a nonzero number of
     /// times (SVG `fill-rule="nonzero"`).
     NonZero,
+}
+
+/// One shape of a drawing: its closed subpaths and the rule that fills them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Fill {
+    /// The shape's `fill-rule`.
+    pub rule: FillRule,
+    /// Its subpaths, flattened.
+    pub polygons: Vec<Polygon>,
 }
 
 /// Why an SVG document or path could not be turned into polygons.
@@ -988,7 +1006,8 @@ pub fn load_svg(text: &str) -> Result<Vec<Polygon>, SvgError> {
 
 #[derive(Clone, Copy)]
 enum Mode {
-    Render(Mat),
+    /// Draw the children with this transform and (inherited) fill rule.
+    Render(Mat, FillRule),
     Skip,
 }
 
@@ -1029,6 +1048,18 @@ impl Unsupported {
 /// Like [`load_svg`], with the chord tolerance given (in user units of the
 /// output, after transforms).
 pub fn load_svg_with_tolerance(text: &str, tolerance: f64) -> Result<Vec<Polygon>, SvgError> {
+    Ok(load_svg_fills_with_tolerance(text, tolerance)?.into_iter().flat_map(|f| f.polygons).collect())
+}
+
+/// Like [`load_svg`], keeping each shape's polygons and fill rule together
+/// (see [`contains_fills`]).
+pub fn load_svg_fills(text: &str) -> Result<Vec<Fill>, SvgError> {
+    load_svg_fills_with_tolerance(text, DEFAULT_TOLERANCE)
+}
+
+/// Like [`load_svg_fills`], with the chord tolerance given (in units of the
+/// output, after transforms and the viewBox).
+pub fn load_svg_fills_with_tolerance(text: &str, tolerance: f64) -> Result<Vec<Fill>, SvgError> {
     check_tolerance(tolerance)?;
     let mut sc = Scanner { s: text, pos: 0, line: 1 };
     let mut stack: Vec<(&str, usize, Mode)> = Vec::new();
@@ -1053,11 +1084,17 @@ pub fn load_svg_with_tolerance(text: &str, tolerance: f64) -> Result<Vec<Polygon
                             ));
                         }
                         seen_root = true;
-                        element(&tag, "g", IDENTITY, tolerance, &mut budget, &mut polys, &mut unsupported)?
+                        let view = view_box(&tag)?;
+                        let root = (IDENTITY, FillRule::NonZero);
+                        match element(&tag, "g", root, tolerance, &mut budget, &mut polys, &mut unsupported)? {
+                            // The root's own transform applies after its viewBox.
+                            Mode::Render(m, rule) => Mode::Render(mul(m, view), rule),
+                            Mode::Skip => Mode::Skip,
+                        }
                     }
                     Some((_, _, Mode::Skip)) => Mode::Skip,
-                    Some(&(_, _, Mode::Render(m))) => {
-                        element(&tag, local, m, tolerance, &mut budget, &mut polys, &mut unsupported)?
+                    Some(&(_, _, Mode::Render(m, rule))) => {
+                        element(&tag, local, (m, rule), tolerance, &mut budget, &mut polys, &mut unsupported)?
                     }
                 };
                 if !tag.self_closing {
@@ -1097,16 +1134,111 @@ pub fn load_svg_with_tolerance(text: &str, tolerance: f64) -> Result<Vec<Polygon
     Ok(polys)
 }
 
+/// The root's viewBox transform (user units to viewport units), from its
+/// `viewBox`, `width`, `height` and `preserveAspectRatio`.
+fn view_box(tag: &Tag<'_>) -> Result<Mat, SvgError> {
+    let attr_err = |attribute: &str, message: String| SvgError::Attribute {
+        line: tag.line,
+        element: tag.name.to_owned(),
+        attribute: attribute.to_owned(),
+        message,
+    };
+    let Some(vb) = tag.attr("viewBox") else {
+        return Ok(IDENTITY);
+    };
+    let mut lx = Lexer::new(vb);
+    let mut v = [0.0; 4];
+    for (k, slot) in v.iter_mut().enumerate() {
+        lx.skip_wsp_comma();
+        *slot = match lx.number() {
+            Some(n) if n.is_finite() => n,
+            _ => {
+                return Err(attr_err(
+                    "viewBox",
+                    format!(
+                        "'{}' is not four numbers (min-x, min-y, width, height): number {} is missing",
+                        vb.trim(),
+                        k + 1
+                    ),
+                ));
+            }
+        };
+    }
+    lx.skip_wsp_comma();
+    if lx.peek().is_some() {
+        return Err(attr_err("viewBox", format!("'{}' has more than four numbers", vb.trim())));
+    }
+    let [x, y, w, h] = v;
+    if !(w > 0.0 && h > 0.0) {
+        return Err(attr_err("viewBox", format!("'{}': its width and height must be positive", vb.trim())));
+    }
+    // An absolute length, or None for a missing, `auto` or percentage one.
+    let size = |name: &str| -> Result<Option<f64>, SvgError> {
+        match tag.attr(name).map(str::trim) {
+            None | Some("auto") => Ok(None),
+            Some(t) if t.ends_with('%') => Ok(None),
+            Some(t) => match parse_length(t) {
+                Ok(n) if n > 0.0 => Ok(Some(n)),
+                Ok(_) => Err(attr_err(name, format!("'{t}' must be positive"))),
+                Err(m) => Err(attr_err(name, m)),
+            },
+        }
+    };
+    let (vw, vh) = match (size("width")?, size("height")?) {
+        (Some(a), Some(b)) => (a, b),
+        (Some(a), None) => (a, a * h / w),
+        (None, Some(b)) => (b * w / h, b),
+        (None, None) => (w, h),
+    };
+    let par = tag.attr("preserveAspectRatio").unwrap_or("xMidYMid meet").trim();
+    let mut words = par.split_ascii_whitespace();
+    let mut align = words.next().unwrap_or("xMidYMid");
+    if align == "defer" {
+        align = words.next().unwrap_or("xMidYMid");
+    }
+    let slice = match words.next() {
+        None | Some("meet") => false,
+        Some("slice") => true,
+        Some(other) => {
+            return Err(attr_err("preserveAspectRatio", format!("'{other}' is neither 'meet' nor 'slice'")));
+        }
+    };
+    let (sx, sy) = (vw / w, vh / h);
+    if align == "none" {
+        return Ok([sx, 0.0, 0.0, sy, -x * sx, -y * sy]);
+    }
+    let frac = |c: &str| match c {
+        "Min" => Some(0.0),
+        "Mid" => Some(0.5),
+        "Max" => Some(1.0),
+        _ => None,
+    };
+    let parsed = align
+        .strip_prefix('x')
+        .and_then(|r| r.get(..3).zip(r.get(3..)))
+        .and_then(|(ax, rest)| Some((frac(ax)?, frac(rest.strip_prefix('Y')?)?)));
+    let Some((fx, fy)) = parsed else {
+        return Err(attr_err(
+            "preserveAspectRatio",
+            format!("'{align}' is not 'none' or one of xMinYMin ... xMaxYMax"),
+        ));
+    };
+    let k = if slice { sx.max(sy) } else { sx.min(sy) };
+    let tx = -x * k + fx * (vw - w * k);
+    let ty = -y * k + fy * (vh - h * k);
+    Ok([k, 0.0, 0.0, k, tx, ty])
+}
+
 /// Handles one element under a rendered parent with transform `parent`:
 /// draws it if it is a shape, and says how to treat its children.
 #[allow(clippy::too_many_arguments)]
 fn element(
     tag: &Tag<'_>,
     local: &str,
-    parent: Mat,
+    (parent, parent_rule): (Mat, FillRule),
     tolerance: f64,
     budget: &mut usize,
-    polys: &mut Vec<Polygon>,
+    polys: &mut Vec<Fill>,
     unsupported: &mut Unsupported,
 ) -> Result<Mode, SvgError> {
     const SHAPES: [&str; 6] = ["path", "rect", "circle", "ellipse", "polygon", "polyline"];
@@ -1122,6 +1254,7 @@ fn element(
     }
     // Presentation that changes geometry.
     let mut hidden = tag.attr("display").is_some_and(|v| v.trim() == "none");
+    let mut rule_written = tag.attr("fill-rule").map(|v| ("fill-rule", v.trim().to_owned()));
     for name in ["clip-path", "mask"] {
         if tag.attr(name).is_some_and(|v| v.trim() != "none") {
             unsupported.note(format!("the '{name}' attribute"), tag.line);
@@ -1135,6 +1268,8 @@ fn element(
             let (k, v) = (k.trim(), v.trim());
             match k {
                 "display" if v == "none" => hidden = true,
+                // The style attribute wins over the presentation attribute.
+                "fill-rule" => rule_written = Some(("style", v.to_owned())),
                 "transform" => unsupported.note("a CSS transform in 'style'".into(), tag.line),
                 "clip-path" | "mask" if v != "none" => {
                     unsupported.note(format!("'{k}' in 'style'"), tag.line);
@@ -1157,8 +1292,16 @@ fn element(
         None => IDENTITY,
     };
     let m = mul(parent, own);
+    let rule = match rule_written.as_ref().map(|(a, v)| (*a, v.as_str())) {
+        None | Some((_, "inherit")) => parent_rule,
+        Some((_, "nonzero")) => FillRule::NonZero,
+        Some((_, "evenodd")) => FillRule::EvenOdd,
+        Some((attribute, other)) => {
+            return Err(attr_err(attribute, format!("fill-rule '{other}' is neither 'nonzero' nor 'evenodd'")));
+        }
+    };
     if !SHAPES.contains(&local) {
-        return Ok(Mode::Render(m));
+        return Ok(Mode::Render(m, rule));
     }
 
     let segs = shape_segments(tag, local, &attr_err)?;
@@ -1174,14 +1317,18 @@ fn element(
         Flat { tol: tolerance / s, user_tol: tolerance, budget: *budget, paths: Vec::new(), cur: Vec::new() };
     flat.run(&segs)?;
     *budget = flat.budget;
+    let mut fill = Fill { rule, polygons: Vec::new() };
     polygons(
         flat.paths,
         |p| {
             let q = apply(m, p);
             [q[0], -q[1]]
         },
-        polys,
+        &mut fill.polygons,
     );
+    if !fill.polygons.is_empty() {
+        polys.push(fill);
+    }
     Ok(Mode::Skip)
 }
 
@@ -1360,6 +1507,12 @@ pub fn contains_with(polys: &[Polygon], p: [f64; 2], rule: FillRule) -> bool {
     rule.inside(winding)
 }
 
+/// Whether `p` is inside a drawing: inside one of its shapes, each under
+/// its own rule. For many queries, build [`PolygonIndex::of_fills`].
+pub fn contains_fills(fills: &[Fill], p: [f64; 2]) -> bool {
+    fills.iter().any(|f| contains_with(&f.polygons, p, f.rule))
+}
+
 impl FillRule {
     fn inside(self, winding: i64) -> bool {
         match self {
@@ -1387,9 +1540,12 @@ const MAX_BANDS: usize = 1 << 16;
 /// Answers are identical to [`contains_with`].
 #[derive(Debug, Clone)]
 pub struct PolygonIndex {
-    rule: FillRule,
-    /// Non-horizontal edges with finite coordinates.
+    /// The fill rule of each group of polygons (one shape of a drawing).
+    rules: Vec<FillRule>,
+    /// Non-horizontal edges with finite coordinates, group by group.
     edges: Vec<[P; 2]>,
+    /// Each edge's group, nondecreasing.
+    group: Vec<u32>,
     /// Lowest and highest y of the edges.
     y_range: [f64; 2],
     /// Bands per unit of y.
@@ -1408,16 +1564,33 @@ fn band_of(y: f64, y0: f64, scale: f64, n: usize) -> usize {
 }
 
 impl PolygonIndex {
-    /// Indexes `polys` for inside tests under `rule`.
+    /// Indexes `polys` for inside tests under `rule`, all together.
     pub fn new(polys: &[Polygon], rule: FillRule) -> Self {
+        Self::build(std::iter::once((rule, polys)))
+    }
+
+    /// Indexes a drawing's shapes, each under its own rule: answers are
+    /// identical to [`contains_fills`].
+    pub fn of_fills(fills: &[Fill]) -> Self {
+        Self::build(fills.iter().map(|f| (f.rule, f.polygons.as_slice())))
+    }
+
+    fn build<'a>(groups: impl Iterator<Item = (FillRule, &'a [Polygon])>) -> Self {
         let mut edges = Vec::new();
-        for poly in polys {
-            let pts = &poly.points;
-            for (i, &a) in pts.iter().enumerate() {
-                let b = pts[(i + 1) % pts.len()];
-                // Horizontal and non-finite edges never count.
-                if a[1] != b[1] && a.iter().chain(&b).all(|c| c.is_finite()) {
-                    edges.push([a, b]);
+        let mut group = Vec::new();
+        let mut rules = Vec::new();
+        for (rule, polys) in groups {
+            let g = u32::try_from(rules.len()).unwrap_or(u32::MAX);
+            rules.push(rule);
+            for poly in polys {
+                let pts = &poly.points;
+                for (i, &a) in pts.iter().enumerate() {
+                    let b = pts[(i + 1) % pts.len()];
+                    // Horizontal and non-finite edges never count.
+                    if a[1] != b[1] && a.iter().chain(&b).all(|c| c.is_finite()) {
+                        edges.push([a, b]);
+                        group.push(g);
+                    }
                 }
             }
         }
@@ -1462,11 +1635,12 @@ impl PolygonIndex {
                     fill[b] += 1;
                 }
             }
-            return Self { rule, edges, y_range: [lo, hi], scale, bands, starts, items };
+            return Self { rules, edges, group, y_range: [lo, hi], scale, bands, starts, items };
         }
     }
 
-    /// Whether `p` is inside, exactly as [`contains_with`] would answer.
+    /// Whether `p` is inside, exactly as [`contains_with`] (or, for
+    /// [`Self::of_fills`], [`contains_fills`]) would answer.
     pub fn contains(&self, p: [f64; 2]) -> bool {
         if !(p[1] >= self.y_range[0] && p[1] <= self.y_range[1]) {
             return false;
@@ -1475,13 +1649,24 @@ impl PolygonIndex {
         let (Some(&s), Some(&e)) = (self.starts.get(b), self.starts.get(b + 1)) else {
             return false;
         };
+        // A band's edges come in group order: sum each group's winding.
         let mut winding = 0;
+        let mut current: Option<u32> = None;
+        let inside = |g: Option<u32>, w: i64| g.and_then(|g| self.rules.get(g as usize)).is_some_and(|r| r.inside(w));
         for &i in self.items.get(s..e).unwrap_or_default() {
-            if let Some(&[a, b]) = self.edges.get(i as usize) {
-                winding += crossing(a, b, p);
+            let (Some(&[a, b]), Some(&g)) = (self.edges.get(i as usize), self.group.get(i as usize)) else {
+                continue;
+            };
+            if current != Some(g) {
+                if inside(current, winding) {
+                    return true;
+                }
+                current = Some(g);
+                winding = 0;
             }
+            winding += crossing(a, b, p);
         }
-        self.rule.inside(winding)
+        inside(current, winding)
     }
 }
 
@@ -1622,7 +1807,7 @@ mod tests {
   <!ENTITY x "y">
 ]>
 <!-- a comment with <path d="M0 0 h9 v9 z"/> in it -->
-<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100" width="100mm">
+<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
   <title>test &amp; such</title>
   <defs><path id="hidden" d="M0 0 h50 v50 h-50 z"/></defs>
   <path d='M0 0 H10 V10 H0 Z' fill="none" stroke="black"/>
@@ -1819,6 +2004,119 @@ mod tests {
             if end < DOC.trim_end().len() - "</svg>".len() {
                 prop_assert!(r.is_err());
             }
+        }
+    }
+
+    /// A pentagram drawn as one self-crossing path: its centre pentagon is
+    /// wound twice.
+    fn pentagram(rule_attr: &str) -> String {
+        let pts: Vec<String> = (0..5)
+            .map(|k| {
+                let a = PI / 2.0 + f64::from(k * 2) * 2.0 * PI / 5.0;
+                format!("{:.6},{:.6}", 50.0 + 40.0 * a.cos(), 50.0 - 40.0 * a.sin())
+            })
+            .collect();
+        format!(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><path {rule_attr} d="M{} Z"/></svg>"#,
+            pts.join(" L")
+        )
+    }
+
+    #[test]
+    fn fill_rule_of_a_pentagram() {
+        // SVG's default is nonzero: the centre is filled.
+        for attr in ["", r#"fill-rule="nonzero""#, r#"style="fill-rule: nonzero""#] {
+            let fills = load_svg_fills(&pentagram(attr)).unwrap();
+            assert_eq!(fills[0].rule, FillRule::NonZero, "{attr}");
+            assert!(contains_fills(&fills, [50.0, -50.0]), "{attr}");
+            assert!(PolygonIndex::of_fills(&fills).contains([50.0, -50.0]), "{attr}");
+            // A point of the star is inside either way.
+            assert!(contains_fills(&fills, [50.0, -15.0]), "{attr}");
+        }
+        for attr in [
+            r#"fill-rule="evenodd""#,
+            r#"style="fill-rule:evenodd""#,
+            r#"fill-rule="nonzero" style="fill-rule:evenodd""#,
+        ] {
+            let fills = load_svg_fills(&pentagram(attr)).unwrap();
+            assert_eq!(fills[0].rule, FillRule::EvenOdd, "{attr}");
+            assert!(!contains_fills(&fills, [50.0, -50.0]), "{attr}");
+            assert!(!PolygonIndex::of_fills(&fills).contains([50.0, -50.0]), "{attr}");
+            assert!(contains_fills(&fills, [50.0, -15.0]), "{attr}");
+        }
+        // Inherited from a group, and overridden below it.
+        let doc = pentagram("").replace("<path", r#"<g fill-rule="evenodd"><path"#).replace("</svg>", "</g></svg>");
+        assert!(!contains_fills(&load_svg_fills(&doc).unwrap(), [50.0, -50.0]));
+        let doc = doc.replace("<path", r#"<path fill-rule="inherit""#);
+        assert!(!contains_fills(&load_svg_fills(&doc).unwrap(), [50.0, -50.0]));
+        let bad = pentagram(r#"fill-rule="odd""#);
+        let e = load_svg_fills(&bad).unwrap_err();
+        assert!(matches!(&e, SvgError::Attribute { attribute, .. } if attribute == "fill-rule"), "{e}");
+    }
+
+    #[test]
+    fn separate_shapes_never_cancel() {
+        // Two overlapping squares, each even-odd: their overlap is in both.
+        let doc = r#"<svg xmlns="http://www.w3.org/2000/svg" fill-rule="evenodd">
+            <rect width="10" height="10"/><rect x="5" y="5" width="10" height="10"/></svg>"#;
+        let fills = load_svg_fills(doc).unwrap();
+        assert_eq!(fills.len(), 2);
+        assert!(contains_fills(&fills, [7.0, -7.0]));
+        assert!(PolygonIndex::of_fills(&fills).contains([7.0, -7.0]));
+        assert!(!PolygonIndex::of_fills(&fills).contains([12.0, -2.0]));
+    }
+
+    #[test]
+    fn view_box_maps_user_units() {
+        let square = |root: &str| {
+            let doc = format!(
+                r#"<svg xmlns="http://www.w3.org/2000/svg" {root}><rect x="10" y="10" width="10" height="10"/></svg>"#
+            );
+            let polys = load_svg(&doc).unwrap();
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for q in &polys[0].points {
+                for i in 0..2 {
+                    lo[i] = lo[i].min(q[i]);
+                    hi[i] = hi[i].max(q[i]);
+                }
+            }
+            // Back to SVG's y-down for reading.
+            [lo[0], -hi[1], hi[0], -lo[1]]
+        };
+        let close = |a: [f64; 4], b: [f64; 4]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9);
+        // No viewBox: user units.
+        assert!(close(square(""), [10.0, 10.0, 20.0, 20.0]));
+        // viewBox without a size: its own size, shifted to its origin.
+        assert!(close(square(r#"viewBox="10 10 40 40""#), [0.0, 0.0, 10.0, 10.0]));
+        // Scaled to width and height (px), uniformly.
+        assert!(close(square(r#"viewBox="0 0 40 40" width="400" height="400""#), [100.0, 100.0, 200.0, 200.0]));
+        // One length given: the other follows the aspect ratio; mm are px.
+        let mm = 96.0 / 25.4;
+        let got = square(r#"viewBox="0 0 40 20" width="40mm""#);
+        assert!(close(got, [10.0 * mm, 10.0 * mm, 20.0 * mm, 20.0 * mm]), "{got:?}");
+        // meet (the default) centres the smaller scale: 400x200 viewport,
+        // 40x40 viewBox, scale 5, shifted 100 right.
+        let got = square(r#"viewBox="0 0 40 40" width="400" height="200""#);
+        assert!(close(got, [150.0, 50.0, 200.0, 100.0]), "{got:?}");
+        let got = square(r#"viewBox="0 0 40 40" width="400" height="200" preserveAspectRatio="xMinYMax meet""#);
+        assert!(close(got, [50.0, 50.0, 100.0, 100.0]), "{got:?}");
+        // slice takes the larger scale; none stretches.
+        let got = square(r#"viewBox="0 0 40 40" width="400" height="200" preserveAspectRatio="xMidYMin slice""#);
+        assert!(close(got, [100.0, 100.0, 200.0, 200.0]), "{got:?}");
+        let got = square(r#"viewBox="0 0 40 40" width="400" height="200" preserveAspectRatio="none""#);
+        assert!(close(got, [100.0, 50.0, 200.0, 100.0]), "{got:?}");
+        // The root's transform applies after the viewBox.
+        let got = square(r#"viewBox="0 0 40 40" width="400" height="400" transform="translate(1 2)""#);
+        assert!(close(got, [101.0, 102.0, 201.0, 202.0]), "{got:?}");
+        for bad in [
+            r#"viewBox="0 0 0 10""#,
+            r#"viewBox="0 0 10""#,
+            r#"viewBox="0 0 1 1 1""#,
+            r#"viewBox="0 0 1 1" preserveAspectRatio="xMidYMid cover""#,
+            r#"viewBox="0 0 1 1" preserveAspectRatio="middle""#,
+        ] {
+            let doc = format!(r#"<svg xmlns="http://www.w3.org/2000/svg" {bad}><rect width="1" height="1"/></svg>"#);
+            assert!(matches!(load_svg(&doc), Err(SvgError::Attribute { .. })), "{bad}");
         }
     }
 }

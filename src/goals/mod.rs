@@ -294,7 +294,7 @@ pub fn generate_visited(
     };
     let primary = show.viewpoints.first();
     let kfs = &show.timeline.keyframes;
-    let mut files = FileCache::default();
+    let mut files = FileCache::with_assets(show.assets.clone());
     let mut errors: Vec<GoalError> = vec![];
     let mut last: Option<Finished> = None;
     // Each keyframe's goals, for the morphs that leave from or go to it.
@@ -1232,7 +1232,13 @@ pub fn study(show: &ir::Show, weights: &[Option<f64>]) -> Option<Study> {
     let Scene::Actors(actors) = &f.scene else { return None };
     let n = f.vehicles;
     let pitch = show.fleet.vehicle.min_separation;
-    let set = sample::sample(actors, show.sampling.points_per_vehicle * n, pitch, &mut FileCache::default()).ok()?;
+    let set = sample::sample(
+        actors,
+        show.sampling.points_per_vehicle * n,
+        pitch,
+        &mut FileCache::with_assets(show.assets.clone()),
+    )
+    .ok()?;
     let stop = Stop { max_iterations: 1000, tolerance: 0.0, min_drift: 0.0 };
     let mut rng = Rng::new(show.sampling.seed, 0x6b6d_6561_6e73);
     let g0 = lloyd(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, stop).centres;

@@ -17,6 +17,7 @@
 use std::collections::BTreeMap;
 
 use crate::geom::affine::{Affine, add, dist2, norm, sub};
+use crate::geom::assets::Assets;
 use crate::geom::{mesh, svg};
 use crate::ir::{Actor, Rgb, Shape};
 
@@ -66,46 +67,65 @@ pub enum SampleError {
     },
 }
 
-/// Reads mesh and SVG files once per run.
+/// The mesh and SVG assets of a run: those lowering stored (never read
+/// again), and, for an IR that has none (one read back from a file), each
+/// file read once, its hash checked.
 #[derive(Default)]
 pub struct FileCache {
+    assets: Assets,
     meshes: BTreeMap<String, Result<std::sync::Arc<MeshSolid>, String>>,
-    svgs: BTreeMap<String, Result<std::sync::Arc<Vec<svg::Polygon>>, String>>,
+    svgs: BTreeMap<String, Result<std::sync::Arc<Vec<svg::Fill>>, String>>,
 }
 
 /// A closed mesh ready for inside tests.
 pub struct MeshSolid {
-    index: mesh::MeshIndex,
+    index: std::sync::Arc<mesh::MeshIndex>,
     min: [f64; 3],
     max: [f64; 3],
 }
 
 impl FileCache {
+    /// A cache that takes assets from `assets` (lowering's store) first.
+    #[must_use]
+    pub fn with_assets(assets: Assets) -> Self {
+        Self { assets, ..Self::default() }
+    }
+
     fn mesh(&mut self, path: &str, sha256: &str) -> Result<std::sync::Arc<MeshSolid>, String> {
+        let assets = &self.assets;
         self.meshes
             .entry(path.to_string())
             .or_insert_with(|| {
-                let bytes = read_checked(path, sha256)?;
-                let format = mesh::MeshFormat::from_extension(
-                    std::path::Path::new(path).extension().and_then(|e| e.to_str()).unwrap_or(""),
-                )
-                .ok_or_else(|| "not a mesh format the compiler reads".to_string())?;
-                let m = mesh::load_mesh(&bytes, format).map_err(|e| e.to_string())?;
-                let index = mesh::MeshIndex::new(&m).map_err(|e| e.to_string())?;
+                let index = match assets.mesh(sha256) {
+                    Some(index) => index,
+                    None => {
+                        let bytes = read_checked(path, sha256)?;
+                        let format = mesh::MeshFormat::from_extension(
+                            std::path::Path::new(path).extension().and_then(|e| e.to_str()).unwrap_or(""),
+                        )
+                        .ok_or_else(|| "not a mesh format the compiler reads".to_string())?;
+                        let m = mesh::load_mesh(&bytes, format).map_err(|e| e.to_string())?;
+                        std::sync::Arc::new(mesh::MeshIndex::new(&m).map_err(|e| e.to_string())?)
+                    }
+                };
                 let stats = *index.stats();
                 Ok(std::sync::Arc::new(MeshSolid { index, min: stats.bbox_min, max: stats.bbox_max }))
             })
             .clone()
     }
 
-    fn svg(&mut self, path: &str, sha256: &str) -> Result<std::sync::Arc<Vec<svg::Polygon>>, String> {
+    fn svg(&mut self, path: &str, sha256: &str) -> Result<std::sync::Arc<Vec<svg::Fill>>, String> {
+        let assets = &self.assets;
         self.svgs
             .entry(path.to_string())
             .or_insert_with(|| {
+                if let Some(fills) = assets.svg(sha256) {
+                    return Ok(fills);
+                }
                 let bytes = read_checked(path, sha256)?;
                 let text = String::from_utf8(bytes).map_err(|_| "the file is not UTF-8 text".to_string())?;
-                let polys = svg::load_svg(&text).map_err(|e| e.to_string())?;
-                Ok(std::sync::Arc::new(polys))
+                let fills = svg::load_svg_fills(&text).map_err(|e| e.to_string())?;
+                Ok(std::sync::Arc::new(fills))
             })
             .clone()
     }
@@ -160,7 +180,8 @@ enum Prim {
     Disc {
         r: f64,
     },
-    /// Filled polygons in the X-Z plane (points are (x, z)).
+    /// Filled polygons in the X-Z plane (points are (x, z)), grouped
+    /// into shapes each filled by its own rule.
     Area {
         index: svg::PolygonIndex,
         min: [f64; 2],
@@ -346,7 +367,7 @@ impl Walk<'_> {
             Shape::Disc { radius } => Prim::Disc { r: *radius },
             Shape::Polygon { points } => {
                 let poly = svg::Polygon { points: points.clone() };
-                area(vec![poly])
+                area(vec![svg::Fill { rule: svg::FillRule::EvenOdd, polygons: vec![poly] }])
             }
             Shape::Text { text, size } => text_cells(text, *size),
             Shape::Svg { path, sha256, height } => match self.files.svg(path, sha256) {
@@ -393,9 +414,9 @@ impl Walk<'_> {
     }
 }
 
-fn area(polys: Vec<svg::Polygon>) -> Prim {
+fn area(fills: Vec<svg::Fill>) -> Prim {
     let (mut min, mut max) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &polys {
+    for p in fills.iter().flat_map(|f| &f.polygons) {
         for q in &p.points {
             for i in 0..2 {
                 min[i] = min[i].min(q[i]);
@@ -407,15 +428,15 @@ fn area(polys: Vec<svg::Polygon>) -> Prim {
         min = [0.0; 2];
         max = [0.0; 2];
     }
-    let index = svg::PolygonIndex::new(&polys, svg::FillRule::default());
+    let index = svg::PolygonIndex::of_fills(&fills);
     Prim::Area { index, min, max }
 }
 
 /// An SVG drawing in the X-Z plane: y flipped (SVG's y points down), scaled
 /// to `height`, centred.
-fn svg_area(polys: &[svg::Polygon], height: f64) -> Prim {
+fn svg_area(fills: &[svg::Fill], height: f64) -> Prim {
     let (mut min, mut max) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in polys {
+    for p in fills.iter().flat_map(|f| &f.polygons) {
         for q in &p.points {
             for i in 0..2 {
                 min[i] = min[i].min(q[i]);
@@ -427,10 +448,11 @@ fn svg_area(polys: &[svg::Polygon], height: f64) -> Prim {
     let k = if tall > 0.0 && tall.is_finite() { height / tall } else { 1.0 };
     let cx = (min[0] + max[0]) / 2.0;
     let cy = (min[1] + max[1]) / 2.0;
-    let placed = polys
-        .iter()
-        .map(|p| svg::Polygon { points: p.points.iter().map(|q| [(q[0] - cx) * k, -(q[1] - cy) * k]).collect() })
-        .collect();
+    let place = |p: &svg::Polygon| svg::Polygon {
+        points: p.points.iter().map(|q| [(q[0] - cx) * k, -(q[1] - cy) * k]).collect(),
+    };
+    let placed =
+        fills.iter().map(|f| svg::Fill { rule: f.rule, polygons: f.polygons.iter().map(place).collect() }).collect();
     area(placed)
 }
 

@@ -1,7 +1,9 @@
 //! Shapes that come from files or text (meshes, SVG drawings, text in the
 //! built-in font): the front end resolves and validates them, so that a
 //! bad file is a diagnostic with the span that names it, before any pass
-//! runs. Results are cached per file.
+//! runs. Results are cached per file, and every file is read once: what is
+//! read goes, prepared, into the asset store ([`crate::geom::assets`]) by
+//! its SHA-256, where the passes find it.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -9,15 +11,22 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 
 use super::error::LowerError;
-use super::program::read_bytes;
+use super::program::{read_bytes, read_bytes_limited};
+use crate::geom::assets::Assets;
 use crate::ir::MeshFormat;
 use crate::source::Span;
+
+/// The most bytes read from one mesh file: 1 GiB, room for a mesh of the
+/// most triangles a mesh may have ([`crate::geom::mesh::MAX_TRIANGLES`]) in
+/// binary STL or PLY, or about 25 million in OBJ text.
+pub const MAX_MESH_BYTES: u64 = 1 << 30;
 
 /// Validated files, by path.
 #[derive(Default)]
 pub struct ShapeFiles {
     meshes: BTreeMap<PathBuf, Result<(MeshFormat, String), Problem>>,
     svgs: BTreeMap<PathBuf, Result<String, Problem>>,
+    assets: Assets,
 }
 
 /// Why a file cannot be used.
@@ -25,6 +34,8 @@ pub struct ShapeFiles {
 enum Problem {
     /// It cannot be read at all.
     Unreadable(String),
+    /// It is larger than the compiler reads.
+    TooLarge(String),
     /// It is read but is not a usable drawing or solid.
     Invalid(String),
 }
@@ -35,6 +46,17 @@ impl Problem {
             Problem::Unreadable(reason) => {
                 LowerError::Unreadable { path: path.to_string_lossy().into_owned(), reason, span }
             }
+            Problem::TooLarge(reason) => LowerError::InvalidShapeFile {
+                what: format!("`{written}`"),
+                reason,
+                span,
+                help: Some(format!(
+                    "a mesh file may have at most {MAX_MESH_BYTES} bytes (1 GiB) and {} triangles; \
+                     simplify it (decimate it in the modelling tool), or export it as binary STL or PLY, \
+                     which take about half the bytes of OBJ text",
+                    crate::geom::mesh::MAX_TRIANGLES
+                )),
+            },
             Problem::Invalid(reason) => {
                 LowerError::InvalidShapeFile { what: format!("`{written}`"), reason, span, help: Some(help.into()) }
             }
@@ -50,6 +72,12 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 impl ShapeFiles {
+    /// The assets read so far, by SHA-256.
+    #[must_use]
+    pub fn assets(&self) -> &Assets {
+        &self.assets
+    }
+
     /// Checks that every character of `text` is in the built-in font.
     ///
     /// # Errors
@@ -79,15 +107,17 @@ impl ShapeFiles {
     /// # Errors
     /// The file cannot be read or holds no closed path.
     pub fn check_svg(&mut self, path: &Path, written: &str, span: Span) -> Result<String, LowerError> {
+        let assets = &mut self.assets;
         let res = self.svgs.entry(path.to_path_buf()).or_insert_with(|| {
             let bytes = read_bytes(path).map_err(Problem::Unreadable)?;
-            let text =
-                String::from_utf8(bytes.clone()).map_err(|_| Problem::Invalid("the file is not UTF-8 text".into()))?;
-            let polys = crate::geom::svg::load_svg(&text).map_err(|e| Problem::Invalid(e.to_string()))?;
-            if polys.is_empty() {
+            let sha256 = sha256_hex(&bytes);
+            let text = String::from_utf8(bytes).map_err(|_| Problem::Invalid("the file is not UTF-8 text".into()))?;
+            let fills = crate::geom::svg::load_svg_fills(&text).map_err(|e| Problem::Invalid(e.to_string()))?;
+            if fills.is_empty() {
                 return Err(Problem::Invalid("the drawing has no filled path, polygon or basic shape".into()));
             }
-            Ok(sha256_hex(&bytes))
+            assets.insert_svg(&sha256, std::sync::Arc::new(fills));
+            Ok(sha256)
         });
         res.clone().map_err(|p| {
             p.into_error(
@@ -128,11 +158,23 @@ impl ShapeFiles {
             crate::geom::mesh::MeshFormat::Stl => MeshFormat::Stl,
             crate::geom::mesh::MeshFormat::Ply => MeshFormat::Ply,
         };
+        let assets = &mut self.assets;
         let res = self.meshes.entry(path.to_path_buf()).or_insert_with(|| {
-            let bytes = read_bytes(path).map_err(Problem::Unreadable)?;
-            let mesh = crate::geom::mesh::load_mesh(&bytes, gformat).map_err(|e| Problem::Invalid(e.to_string()))?;
-            crate::geom::mesh::validate_solid(&mesh).map_err(|e| Problem::Invalid(e.to_string()))?;
-            Ok((format, sha256_hex(&bytes)))
+            let bytes = read_bytes_limited(path, MAX_MESH_BYTES).map_err(|e| match e {
+                super::program::ReadError::TooLarge(reason) => Problem::TooLarge(reason),
+                super::program::ReadError::Other(reason) => Problem::Unreadable(reason),
+            })?;
+            let sha256 = sha256_hex(&bytes);
+            let mesh = crate::geom::mesh::load_mesh(&bytes, gformat).map_err(|e| match e {
+                crate::geom::mesh::MeshError::TooLarge { .. } => Problem::TooLarge(e.to_string()),
+                e => Problem::Invalid(e.to_string()),
+            })?;
+            // The bytes are no longer needed: free them before the index
+            // is built, which is when memory peaks.
+            drop(bytes);
+            let index = crate::geom::mesh::MeshIndex::new(&mesh).map_err(|e| Problem::Invalid(e.to_string()))?;
+            assets.insert_mesh(&sha256, std::sync::Arc::new(index));
+            Ok((format, sha256))
         });
         res.clone().map_err(|p| {
             p.into_error(

@@ -59,7 +59,7 @@ impl Program {
     }
 }
 
-/// The most bytes read from one imported or mesh file.
+/// The most bytes read from one imported or SVG file (meshes: `MAX_MESH_BYTES`).
 pub const MAX_IMPORT_BYTES: u64 = syntax::MAX_FILE_BYTES as u64;
 
 struct Loader {
@@ -118,23 +118,45 @@ pub fn read_text(path: &Path) -> Result<String, String> {
 /// # Errors
 /// A message saying why it cannot be read.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>, String> {
-    let meta = std::fs::metadata(path).map_err(|e| io_reason(&e))?;
+    read_bytes_limited(path, MAX_IMPORT_BYTES).map_err(|e| match e {
+        ReadError::TooLarge(m) | ReadError::Other(m) => m,
+    })
+}
+
+/// Why [`read_bytes_limited`] read nothing.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReadError {
+    /// The file has (or grew to) more bytes than the limit.
+    TooLarge(String),
+    /// Any other reason: missing, a folder, a device, an I/O error.
+    Other(String),
+}
+
+/// [`read_bytes`] with the size limit given.
+///
+/// # Errors
+/// Why it cannot be read, telling a file over the limit apart.
+pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, ReadError> {
+    let other = |e: &std::io::Error| ReadError::Other(io_reason(e));
+    let meta = std::fs::metadata(path).map_err(|e| other(&e))?;
     if meta.is_dir() {
-        return Err("it is a folder, not a file".into());
+        return Err(ReadError::Other("it is a folder, not a file".into()));
     }
     if !meta.is_file() {
-        return Err("it is not a regular file (a device, a pipe or a socket); only files are read".into());
+        return Err(ReadError::Other(
+            "it is not a regular file (a device, a pipe or a socket); only files are read".into(),
+        ));
     }
-    let too_large = |len: u64| format!("it is {len} bytes; the limit is {MAX_IMPORT_BYTES}");
-    if meta.len() > MAX_IMPORT_BYTES {
-        return Err(too_large(meta.len()));
+    if meta.len() > limit {
+        return Err(ReadError::TooLarge(format!("it is {} bytes; the limit is {limit}", meta.len())));
     }
-    let f = std::fs::File::open(path).map_err(|e| io_reason(&e))?;
-    let mut bytes = Vec::new();
-    std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_IMPORT_BYTES + 1), &mut bytes)
-        .map_err(|e| io_reason(&e))?;
-    if bytes.len() as u64 > MAX_IMPORT_BYTES {
-        return Err(format!("it grew past the limit of {MAX_IMPORT_BYTES} bytes while it was read"));
+    let f = std::fs::File::open(path).map_err(|e| other(&e))?;
+    // The size is known: one allocation of the right size (capped, in case
+    // the file is replaced by a larger one as it is read).
+    let mut bytes = Vec::with_capacity(usize::try_from(meta.len().min(limit)).unwrap_or(0));
+    std::io::Read::read_to_end(&mut std::io::Read::take(f, limit + 1), &mut bytes).map_err(|e| other(&e))?;
+    if bytes.len() as u64 > limit {
+        return Err(ReadError::TooLarge(format!("it grew past the limit of {limit} bytes while it was read")));
     }
     Ok(bytes)
 }

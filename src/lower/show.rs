@@ -164,6 +164,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
         simulation,
         output,
         spans,
+        assets: ev.files.assets().clone(),
     })
 }
 

@@ -1,0 +1,69 @@
+//! The asset store: every mesh and SVG file a show uses, read once by
+//! lowering, validated and prepared (a mesh as its inside-test index, a
+//! drawing as its filled shapes), keyed by the SHA-256 of the file's bytes.
+//!
+//! The IR names a file by its path and hash; the passes look the hash up
+//! here and never read the file again, so what they sample is exactly what
+//! lowering checked, even if the file changes or disappears in between.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::sync::Arc;
+
+use super::mesh::MeshIndex;
+use super::svg::Fill;
+
+/// Prepared assets by the SHA-256 (hex) of their bytes.
+///
+/// Cloning is cheap (the assets are shared). Two stores are equal when
+/// they hold the same hashes, which is when they hold the same assets.
+#[derive(Clone, Default)]
+pub struct Assets {
+    meshes: BTreeMap<String, Arc<MeshIndex>>,
+    svgs: BTreeMap<String, Arc<Vec<Fill>>>,
+}
+
+impl Assets {
+    /// Stores a mesh's index under the hash of its file.
+    pub fn insert_mesh(&mut self, sha256: &str, index: Arc<MeshIndex>) {
+        self.meshes.insert(sha256.to_owned(), index);
+    }
+
+    /// Stores a drawing's filled shapes under the hash of its file.
+    pub fn insert_svg(&mut self, sha256: &str, fills: Arc<Vec<Fill>>) {
+        self.svgs.insert(sha256.to_owned(), fills);
+    }
+
+    /// The mesh whose file has this hash, if stored.
+    #[must_use]
+    pub fn mesh(&self, sha256: &str) -> Option<Arc<MeshIndex>> {
+        self.meshes.get(sha256).cloned()
+    }
+
+    /// The drawing whose file has this hash, if stored.
+    #[must_use]
+    pub fn svg(&self, sha256: &str) -> Option<Arc<Vec<Fill>>> {
+        self.svgs.get(sha256).cloned()
+    }
+
+    /// Whether nothing is stored.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.meshes.is_empty() && self.svgs.is_empty()
+    }
+}
+
+impl PartialEq for Assets {
+    fn eq(&self, other: &Self) -> bool {
+        self.meshes.keys().eq(other.meshes.keys()) && self.svgs.keys().eq(other.svgs.keys())
+    }
+}
+
+impl fmt::Debug for Assets {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Assets")
+            .field("meshes", &self.meshes.keys().collect::<Vec<_>>())
+            .field("svgs", &self.svgs.keys().collect::<Vec<_>>())
+            .finish()
+    }
+}
