@@ -132,10 +132,11 @@ fn the_goals_pass_reads_what_lowering_read_not_the_files() {
     let o = goals::generate(&ir, &showc::progress::Progress::default());
     assert!(o.errors.is_empty(), "{:?}", o.errors);
     assert_eq!(positions(&o.goals.unwrap()), expected);
-    // An IR without the store (as read back from a file) reads the files
-    // and finds them changed.
-    let mut bare = ir.clone();
-    bare.assets = Default::default();
+    // An IR read back from its RON has no store but equals the IR; its
+    // passes read the files and find them changed.
+    let bare: showc::ir::Show = ron::from_str(&showc::report::ir_ron(&ir).unwrap()).unwrap();
+    assert_eq!(bare, ir);
+    assert!(bare.assets.is_empty() && !ir.assets.is_empty());
     let o = goals::generate(&bare, &showc::progress::Progress::default());
     assert!(o.goals.is_none());
     let codes: Vec<String> = o.errors.iter().map(|e| miette::Diagnostic::code(e).unwrap().to_string()).collect();

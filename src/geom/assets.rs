@@ -15,8 +15,10 @@ use super::svg::Fill;
 
 /// Prepared assets by the SHA-256 (hex) of their bytes.
 ///
-/// Cloning is cheap (the assets are shared). Two stores are equal when
-/// they hold the same hashes, which is when they hold the same assets.
+/// Cloning is cheap (the assets are shared). The store is a cache of what
+/// the IR's shapes name by hash, so it takes no part in comparing IRs: any
+/// two stores are equal (an IR read back from RON, which has none, equals
+/// the IR it was written from).
 #[derive(Clone, Default)]
 pub struct Assets {
     meshes: BTreeMap<String, Arc<MeshIndex>>,
@@ -54,8 +56,8 @@ impl Assets {
 }
 
 impl PartialEq for Assets {
-    fn eq(&self, other: &Self) -> bool {
-        self.meshes.keys().eq(other.meshes.keys()) && self.svgs.keys().eq(other.svgs.keys())
+    fn eq(&self, _: &Self) -> bool {
+        true
     }
 }
 
