@@ -28,7 +28,10 @@ pub enum Applicability {
     /// Applying it as is fixes the diagnostic: tools may apply it unasked.
     MachineApplicable,
     /// It may fix the diagnostic, or change what the show means: a person
-    /// should look first.
+    /// should look first. A diagnostic's maybe-incorrect edits are an
+    /// alternative to its machine-applicable ones, applied instead of them
+    /// (fewer vehicles instead of a larger shape, a vehicle with higher
+    /// limits instead of more time).
     MaybeIncorrect,
 }
 
@@ -503,10 +506,14 @@ fn describe(fixes: &[Suggestion], sources: &SourceMap) -> Option<String> {
             let line = file.map_or(loc.line, |x| x.line_col(r.start).0);
             let old = file.and_then(|x| x.text.get(r.start..r.end)).unwrap_or("");
             let new = r.replacement.trim();
+            let kind = match r.applicability {
+                Applicability::MachineApplicable => "suggested edit",
+                Applicability::MaybeIncorrect => "alternative edit",
+            };
             Some(if old.is_empty() {
-                format!("suggested edit (line {line}): insert `{new}`")
+                format!("{kind} (line {line}): insert `{new}`")
             } else {
-                format!("suggested edit (line {line}): `{}` → `{new}`", old.trim())
+                format!("{kind} (line {line}): `{}` → `{new}`", old.trim())
             })
         })
         .collect();

@@ -62,6 +62,28 @@ pub struct ShowSpans {
     pub frames: Option<Span>,
     /// The vehicle definition.
     pub vehicle: Span,
+    /// Where a limit override goes (not in `ir.json`: spans of the text,
+    /// for suggested edits).
+    #[serde(skip)]
+    pub vehicle_edit: VehicleEdit,
+}
+
+/// The spans a limit override needs: the fleet's vehicle, and the
+/// definition's properties as written.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VehicleEdit {
+    /// The vehicle's name after the fleet's `×`.
+    pub fleet_path: Span,
+    /// That name as written (`show_drone`, `vehicles::show_drone`).
+    pub path: String,
+    /// The definition's property block, braces included.
+    pub body: Span,
+    /// Each property the definition writes: its key and the whole
+    /// property's span (`max_climb 3 m/s`).
+    pub props: Vec<(String, Span)>,
+    /// Whether the definition is in the show's own file (else the
+    /// standard library or an import, which an override never edits).
+    pub local: bool,
 }
 
 /// The fleet: how many vehicles, of which type.
@@ -479,6 +501,10 @@ pub struct Keyframe {
     pub dark_transition: bool,
     /// How many vehicles draw it.
     pub vehicles: usize,
+    /// The span of its `using` value, if written (where a suggested count
+    /// goes).
+    #[serde(skip)]
+    pub using_span: Option<Span>,
     /// What the others do.
     pub spare: Spare,
     /// What it shows.

@@ -3,7 +3,10 @@
 //! show pinned beside it (`NAME.fixed`, rewritten by `SHOWC_BLESS=1`). The
 //! test applies the suggestions, compares the result with the pinned file,
 //! compiles the fixed show through every pass and checks that the codes
-//! that had suggestions are gone.
+//! that had suggestions are gone. The machine-applicable edits make
+//! `NAME.fixed`; the maybe-incorrect ones are alternatives (fewer vehicles,
+//! a vehicle with higher limits), applied instead of them into
+//! `NAME.alt.fixed` and checked the same way.
 //!
 //! Over the flight diagnostics (too small, infeasible, verification,
 //! simulation) it measures the share of suggestions that clear their
@@ -14,7 +17,7 @@
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
-use showc::diag::{self, Format, Resolved};
+use showc::diag::{self, Applicability, Format, Resolved};
 use showc::driver;
 
 /// The work budget the cases are held to, as the corpus holds its files.
@@ -50,11 +53,18 @@ fn is_flight(code: &str) -> bool {
 struct Case {
     name: String,
     /// Codes that carried suggestions, each with whether it is gone after
-    /// the fix.
+    /// the fix (the alternatives' codes marked `(alternative)`).
     codes: Vec<(String, bool)>,
     /// A failure of the harness itself (pinned file differs, missing …).
     error: Option<String>,
 }
+
+/// The two fixes a case may have: the machine-applicable edits (pinned as
+/// `NAME.fixed`) and the alternatives, maybe-incorrect edits applied
+/// instead of them (`NAME.alt.fixed`: `using N` for a shape too small, a
+/// limit override for a move too fast).
+const VARIANTS: [(&str, Applicability); 2] =
+    [("fixed", Applicability::MachineApplicable), ("alt.fixed", Applicability::MaybeIncorrect)];
 
 fn run(path: &Path) -> Option<Case> {
     let name = rel(path);
@@ -64,62 +74,74 @@ fn run(path: &Path) -> Option<Case> {
     // before the passes (tests/ui/budget holds such a case).
     let _ = showc::budget::apply(&mut c, Some(MEMORY));
     let _ = driver::run_passes(&mut c, showc::stage::Stage::Simulate);
-    let mut fixes: Vec<Resolved> = vec![];
-    let mut codes: Vec<String> = vec![];
-    for (d, s) in c.diags.iter_with_suggestions() {
-        let resolved: Vec<Resolved> = s.iter().filter_map(|x| x.resolve(&c.sources)).collect();
-        if resolved.iter().any(|r| r.file == name) {
-            let code = d.code().map(|x| x.to_string()).unwrap_or_default();
-            if !codes.contains(&code) {
-                codes.push(code);
+    let mut case = Case { name: name.clone(), codes: vec![], error: None };
+    let mut any = false;
+    for (ext, applicability) in VARIANTS {
+        let mut fixes: Vec<Resolved> = vec![];
+        let mut codes: Vec<String> = vec![];
+        for (d, s) in c.diags.iter_with_suggestions() {
+            let resolved: Vec<Resolved> = s
+                .iter()
+                .filter(|x| x.applicability == applicability)
+                .filter_map(|x| x.resolve(&c.sources))
+                .collect();
+            if resolved.iter().any(|r| r.file == name) {
+                let code = d.code().map(|x| x.to_string()).unwrap_or_default();
+                if !codes.contains(&code) {
+                    codes.push(code);
+                }
+                fixes.extend(resolved);
             }
-            fixes.extend(resolved);
         }
-    }
-    let pinned_path = path.with_extension("fixed");
-    if codes.is_empty() {
-        if pinned_path.exists() {
-            return Some(Case {
-                name,
-                codes: vec![],
-                error: Some(format!("{} is pinned but no diagnostic has a suggestion", rel(&pinned_path))),
-            });
-        }
-        return None;
-    }
-    let fixed = diag::apply(&text, &name, &fixes);
-    let mut error = None;
-    if std::env::var_os("SHOWC_BLESS").is_some() {
-        if let Err(e) = std::fs::write(&pinned_path, &fixed) {
-            error = Some(e.to_string());
-        }
-    } else {
-        match std::fs::read_to_string(&pinned_path) {
-            Ok(p) if p == fixed => {}
-            Ok(p) => {
-                error = Some(format!(
-                    "the fixed show differs from {}:\n--- pinned\n{p}\n--- now\n{fixed}",
+        let pinned_path = path.with_extension(ext);
+        if codes.is_empty() {
+            if pinned_path.exists() {
+                case.error.get_or_insert(format!(
+                    "{} is pinned but no diagnostic has such a suggestion",
                     rel(&pinned_path)
-                ))
+                ));
             }
-            Err(_) => error = Some(format!("no {}: run with SHOWC_BLESS=1 to write it", rel(&pinned_path))),
+            continue;
         }
+        any = true;
+        let fixed = diag::apply(&text, &name, &fixes);
+        if std::env::var_os("SHOWC_BLESS").is_some() {
+            if let Err(e) = std::fs::write(&pinned_path, &fixed) {
+                case.error.get_or_insert(e.to_string());
+            }
+        } else {
+            match std::fs::read_to_string(&pinned_path) {
+                Ok(p) if p == fixed => {}
+                Ok(p) => {
+                    case.error.get_or_insert(format!(
+                        "the fixed show differs from {}:\n--- pinned\n{p}\n--- now\n{fixed}",
+                        rel(&pinned_path)
+                    ));
+                }
+                Err(_) => {
+                    case.error.get_or_insert(format!("no {}: run with SHOWC_BLESS=1 to write it", rel(&pinned_path)));
+                }
+            }
+        }
+        let dir = path.parent().map(Path::to_path_buf);
+        let mut f = driver::compile_bytes(&name, fixed.as_bytes(), dir);
+        let _ = showc::budget::apply(&mut f, Some(MEMORY));
+        let _ = driver::run_passes(&mut f, showc::stage::Stage::Simulate);
+        let after = f.diags.codes();
+        if f.diags.has_input_errors() {
+            let rendered = diag::render(&f.diags, &f.sources, Format::Human { colour: false });
+            case.error.get_or_insert(format!("{} is not understood:\n{rendered}", rel(&pinned_path)));
+        }
+        let mark = if applicability == Applicability::MaybeIncorrect { " (alternative)" } else { "" };
+        let codes: Vec<(String, bool)> =
+            codes.into_iter().map(|k| (format!("{k}{mark}"), !after.contains(&k))).collect();
+        if codes.iter().any(|(_, gone)| !gone) {
+            let rendered = diag::render(&f.diags, &f.sources, Format::Human { colour: false });
+            eprintln!("{}: after the fix:\n{rendered}", rel(&pinned_path));
+        }
+        case.codes.extend(codes);
     }
-    let dir = path.parent().map(Path::to_path_buf);
-    let mut f = driver::compile_bytes(&name, fixed.as_bytes(), dir);
-    let _ = showc::budget::apply(&mut f, Some(MEMORY));
-    let _ = driver::run_passes(&mut f, showc::stage::Stage::Simulate);
-    let after = f.diags.codes();
-    if f.diags.has_input_errors() {
-        let rendered = diag::render(&f.diags, &f.sources, Format::Human { colour: false });
-        error.get_or_insert(format!("the fixed show is not understood:\n{rendered}"));
-    }
-    let codes: Vec<(String, bool)> = codes.into_iter().map(|k| (k.clone(), !after.contains(&k))).collect();
-    if codes.iter().any(|(_, gone)| !gone) {
-        let rendered = diag::render(&f.diags, &f.sources, Format::Human { colour: false });
-        eprintln!("{name}: after the fix:\n{rendered}");
-    }
-    Some(Case { name, codes, error })
+    (any || case.error.is_some()).then_some(case)
 }
 
 #[test]

@@ -275,6 +275,38 @@ pub fn generate_visited(
     progress: &crate::progress::Progress,
     visit: &mut dyn FnMut(&FrameGoals, &PointSet),
 ) -> Outcome {
+    let (mut out, mut queries) = run_pass(show, progress, visit);
+    if !queries.is_empty() {
+        let started = std::time::Instant::now();
+        progress.phase("goals: checking the suggested fixes");
+        #[allow(clippy::cast_possible_truncation)]
+        progress.recount((show.timeline.frames.len() * queries.len() * (MAX_FIT_PROBES + MAX_SCALE_PROBES)) as u64);
+        for q in &mut queries {
+            if let Some(first) = q.scale {
+                q.checked = scale_that_fits(show, progress, q, first);
+                q.scale = q.checked.or(q.scale);
+            }
+            let fit = count_that_fits(show, progress, q);
+            if let Some(GoalError::TooSmall { help, suggestions, .. }) =
+                out.errors.iter_mut().find(|e| matches!(e, GoalError::TooSmall { span, .. } if *span == q.span))
+            {
+                let (h, s) = too_small_help(q, fit);
+                *help = Some(h);
+                *suggestions = s;
+            }
+        }
+        out.goals_seconds += started.elapsed().as_secs_f64();
+    }
+    out
+}
+
+/// The pass itself, without the search for how many vehicles fit: the
+/// outcome, and one query per shape found too small.
+fn run_pass(
+    show: &ir::Show,
+    progress: &crate::progress::Progress,
+    visit: &mut dyn FnMut(&FrameGoals, &PointSet),
+) -> (Outcome, Vec<FitQuery>) {
     let started = std::time::Instant::now();
     let mut viewpoint_seconds = 0.0;
     let vehicle = &show.fleet.vehicle;
@@ -296,6 +328,7 @@ pub fn generate_visited(
     let kfs = &show.timeline.keyframes;
     let mut files = FileCache::default();
     let mut errors: Vec<GoalError> = vec![];
+    let mut queries: Vec<FitQuery> = vec![];
     let mut last: Option<Finished> = None;
     // Each keyframe's goals, for the morphs that leave from or go to it.
     let mut at_keyframe: Vec<Option<(SceneGoals, FrameGoals)>> = vec![None; kfs.len()];
@@ -327,7 +360,7 @@ pub fn generate_visited(
                     _ if let Some(fg) = repeated(&sg, f, &at_keyframe) => fg,
                     _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s, f.toward.is_some())),
                 };
-                check_fits(&sg, &fg, f, primary, &s, &mut errors);
+                check_fits(&sg, &fg, f, primary, &s, &mut errors, &mut queries);
                 visit(&fg, &sg.set);
                 if f.toward.is_none() {
                     at_keyframe[f.keyframe] = Some((sg.clone(), fg.clone()));
@@ -396,13 +429,14 @@ pub fn generate_visited(
     });
     let total = started.elapsed().as_secs_f64();
     let sample_seconds = s.sample_seconds.get();
-    Outcome {
+    let out = Outcome {
         goals,
         errors,
         sample_seconds,
         goals_seconds: (total - viewpoint_seconds - sample_seconds).max(0.0),
         viewpoint_seconds,
-    }
+    };
+    (out, queries)
 }
 
 /// Keeps one diagnostic per placement and kind (per file for files).
@@ -870,7 +904,8 @@ fn closest_pair(goals: &[[f64; 3]]) -> Option<Pair> {
 }
 
 /// Flags a frame whose emitted goals come closer than the fleet's minimum
-/// separation.
+/// separation; the first time a placement is flagged, `queries` gets what
+/// the search for the count that fits needs.
 fn check_fits(
     sg: &SceneGoals,
     fg: &FrameGoals,
@@ -878,6 +913,7 @@ fn check_fits(
     primary: Option<&ir::Viewpoint>,
     s: &Settings,
     errors: &mut Vec<GoalError>,
+    queries: &mut Vec<FitQuery>,
 ) {
     let min_sep = s.min_separation;
     let (Some(d), Some(i)) = (fg.min_spacing, fg.closest) else { return };
@@ -891,39 +927,25 @@ fn check_fits(
     let dim = part.map_or(3, |p| p.dim.max(1));
     let volumetric_ok = closest_pair(&sg.g0).is_some_and(|(d0, _, _)| d0 >= min_sep * 0.999);
     let k = min_sep / d.max(1e-12);
-    let fit = how_many_fit(&sg.set.points, n, dim, k, s);
-    // Rounded up: a factor rounded to the nearest could fall short.
-    let k = (k * 100.0 - 1e-9).ceil() / 100.0;
-    let vehicles = |m: usize| if m == 1 { "1 vehicle".to_string() } else { format!("{m} vehicles") };
-    let mut help = if d <= 0.0 {
-        format!("two goals coincide: draw it with at most {} (`using {fit}`), or make the shape larger", vehicles(fit))
+    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let estimate = ((n as f64) / k.powi(i32::from(dim))).floor().clamp(1.0, n.saturating_sub(1).max(1) as f64) as usize;
+    let weight = if volumetric_ok {
+        primary.and_then(|v| v.weight).map(|w| {
+            format!("; the volumetric goals are far enough apart, so a larger viewpoint weight (now {}) also helps", fmt(w))
+        })
     } else {
-        format!(
-            "scale the shape by at least {k:.2} (the suggested edit; a larger shape may need more time for its moves), or draw it with at most {} (`using {fit}`)",
-            vehicles(fit)
-        )
+        None
     };
-    if volumetric_ok {
-        if let Some(w) = primary.and_then(|v| v.weight) {
-            help.push_str(&format!(
-                "; the volumetric goals are far enough apart, so a larger viewpoint weight (now {}) also helps",
-                fmt(w)
-            ));
-        }
-    }
-    let suggestions = if d > 0.0 {
-        actor
-            .map(|a| {
-                vec![crate::diag::Suggestion::insert(
-                    a.span,
-                    crate::diag::Anchor::BeforeLastAt,
-                    format!("scale {k:.2} "),
-                )]
-            })
-            .unwrap_or_default()
-    } else {
-        vec![]
+    let q = FitQuery {
+        span: actor.map(|a| a.span).unwrap_or_default(),
+        estimate,
+        // Rounded up: a factor rounded to the nearest could fall short.
+        scale: (d > 0.0).then(|| (k * 100.0 - 1e-9).ceil() / 100.0),
+        weight: weight.unwrap_or_default(),
+        checked: None,
     };
+    let before = errors.len();
+    let (help, suggestions) = too_small_help(&q, Fit::Estimate(q.estimate));
     push_once(
         errors,
         GoalError::TooSmall {
@@ -932,44 +954,219 @@ fn check_fits(
             time: fmt(f.time),
             spacing: fmt(d),
             needed: fmt(min_sep),
-            span: actor.map(|a| a.span).unwrap_or_default(),
+            span: q.span,
             help: Some(help),
             suggestions,
         },
     );
+    if errors.len() > before {
+        queries.push(q);
+    }
 }
 
-/// How many vehicles the point set holds at the separation: found by
-/// bisection with k-means (volumetric goals) for fleets up to 2,000, and
-/// estimated from the spacing (`n / k^dim`) above that.
-fn how_many_fit(points: &[[f64; 3]], n: usize, dim: u8, k: f64, s: &Settings) -> usize {
-    #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let estimate = ((n as f64) / k.powi(i32::from(dim))).floor().max(1.0) as usize;
-    if n > 2000 {
-        return estimate.min(n - 1);
-    }
-    let stop = Stop { max_iterations: 100, ..s.stop };
-    let ok = |m: usize| {
-        if m <= 1 {
-            return true;
-        }
-        let mut rng = Rng::new(s.seed, 0x6669_7473);
-        let c = lloyd(points, kmeans_pp(points, m, &mut rng), Update::Mean, stop);
-        // With room to spare: the pass's own goals (warm-started, then
-        // optimised for the viewpoint) land near these, not on them.
-        closest_pair(&c.centres).is_none_or(|(d, _, _)| d >= s.min_separation * 1.05)
+/// What the search for the count that fits a shape needs.
+struct FitQuery {
+    /// The placement found too small.
+    span: Span,
+    /// The count the spacing predicts (`n / k^dim`), where the search
+    /// starts.
+    estimate: usize,
+    /// The scale factor that brings the closest goals to the separation,
+    /// rounded up (`None`: two goals coincide).
+    scale: Option<f64>,
+    /// The help's note on the viewpoint's weight, if any.
+    weight: String,
+    /// The scale, once the goals pass checked it.
+    checked: Option<f64>,
+}
+
+/// How many vehicles fit, as far as the search found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Fit {
+    /// Not searched (yet, or the show is beyond the search's budget): the
+    /// spacing's estimate, unchecked.
+    Estimate(usize),
+    /// `using N` on the keyframe, checked by the pass itself: that show's
+    /// goals keep the separation at this placement.
+    Checked {
+        /// The count.
+        count: usize,
+        /// The keyframe's head.
+        head: Span,
+        /// Its `using` value, if written.
+        using: Option<Span>,
+    },
+}
+
+/// The help and suggestions of a shape too small: the scale (the
+/// machine-applicable edit), and `using N` where the pass checked it (the
+/// alternative edit, maybe-incorrect: fewer vehicles draw the keyframe).
+fn too_small_help(q: &FitQuery, fit: Fit) -> (String, Vec<crate::diag::Suggestion>) {
+    use crate::diag::{Anchor, Applicability, Suggestion};
+    let vehicles = |m: usize| if m == 1 { "1 vehicle".to_string() } else { format!("{m} vehicles") };
+    let fewer = match fit {
+        Fit::Checked { count, .. } => format!(
+            "draw it with at most {} (`using {count}`, the alternative edit: the goals pass checked that {count} fit)",
+            vehicles(count)
+        ),
+        Fit::Estimate(m) => format!("draw it with fewer vehicles (about {m}, not checked)"),
     };
-    // The largest m < n that fits.
-    let (mut lo, mut hi) = (1usize, n);
-    while hi - lo > 1 {
-        let mid = lo + (hi - lo) / 2;
-        if ok(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
+    let checked = if q.checked.is_some() { ", checked by the goals pass over the keyframe's hold" } else { "" };
+    let mut help = match q.scale {
+        None => format!("two goals coincide: {fewer}, or make the shape larger"),
+        Some(k) => format!(
+            "scale the shape by {k:.2} (the suggested edit{checked}; a larger shape has longer moves, which the later passes check: they may then need more time or fail the simulation's tracking), or {fewer}"
+        ),
+    };
+    help.push_str(&q.weight);
+    let mut out = vec![];
+    if let Some(k) = q.scale {
+        out.push(Suggestion::insert(q.span, Anchor::BeforeLastAt, format!("scale {k:.2} ")));
     }
-    lo
+    if let Fit::Checked { count, head, using } = fit {
+        let mut s = match using {
+            Some(u) => Suggestion::replace(u, count.to_string()),
+            None => Suggestion::insert(head, Anchor::AfterKeyframeName, format!(" using {count}")),
+        };
+        s.applicability = Applicability::MaybeIncorrect;
+        out.push(s);
+    }
+    (help, out)
+}
+
+/// The most probes of the search for the count that fits: a bisection
+/// between 1 and the vehicles drawing the shape, started at the spacing's
+/// estimate (12 probes settle 4,096 counts).
+const MAX_FIT_PROBES: usize = 12;
+
+/// The most goal positions one probe may compute (the frames up to the end
+/// of the keyframe's move out, times their vehicles): a probe reruns the
+/// goals pass over those frames, so the search costs at most
+/// [`MAX_FIT_PROBES`] such passes. Beyond it the help gives the estimate,
+/// unchecked.
+const MAX_FIT_WORK: usize = 400_000;
+
+/// The keyframe whose placement `span` is, and the show cut after the end
+/// of that keyframe's frames (`hold_only`: after its hold, without the move
+/// out of it) for the trial runs of the searches; `None` when no keyframe
+/// holds the placement or the trial is beyond [`MAX_FIT_WORK`].
+fn trial_show(show: &ir::Show, span: Span, hold_only: bool) -> Option<(usize, ir::Show)> {
+    let kfs = &show.timeline.keyframes;
+    let k = kfs.iter().position(|kf| kf.actors.iter().any(|a| a.span == span))?;
+    let keep = |f: &&ir::Frame| f.keyframe < k || (f.keyframe == k && (!hold_only || f.toward.is_none()));
+    let frames: Vec<ir::Frame> = show.timeline.frames.iter().take_while(keep).cloned().collect();
+    let work: usize = frames.iter().map(|f| f.vehicles).sum();
+    (work <= MAX_FIT_WORK).then(|| (k, ir::Show { timeline: ir::Timeline { frames, ..show.timeline.clone() }, ..show.clone() }))
+}
+
+/// Whether the goals pass, run on `trial`, finds the placement `span` far
+/// enough apart.
+fn passes_at(trial: &ir::Show, progress: &crate::progress::Progress, span: Span) -> bool {
+    let (o, _) = run_pass(trial, progress, &mut |_, _| {});
+    !o.errors.iter().any(|e| match e {
+        GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => *s == span,
+        GoalError::File { .. } => true,
+    })
+}
+
+/// `shape` with `scale k` written before its last top-level `at` (what the
+/// suggested edit does): the outermost translation's shape scaled about
+/// its own origin; `None` when it has no translation.
+fn scaled_before_at(shape: &Shape, k: f64) -> Option<Shape> {
+    Some(match shape {
+        Shape::Translate { offset, shape } => {
+            Shape::Translate { offset: *offset, shape: Box::new(Shape::Scale { factors: [k; 3], shape: shape.clone() }) }
+        }
+        Shape::Rotate { angles, shape } => Shape::Rotate { angles: *angles, shape: Box::new(scaled_before_at(shape, k)?) },
+        Shape::Scale { factors, shape } => Shape::Scale { factors: *factors, shape: Box::new(scaled_before_at(shape, k)?) },
+        Shape::Colour { rgb, shape } => Shape::Colour { rgb: *rgb, shape: Box::new(scaled_before_at(shape, k)?) },
+        Shape::Dark(shape) => Shape::Dark(Box::new(scaled_before_at(shape, k)?)),
+        _ => return None,
+    })
+}
+
+/// The most probes of the search for a scale that fits: from the factor
+/// that brings the closest goals to the separation, 3 % more each time
+/// (six probes reach 1.19 × the first).
+const MAX_SCALE_PROBES: usize = 6;
+
+/// The scale the suggested edit writes, checked by the goals pass on the
+/// same settings and seed: the keyframe's frames with the placement scaled
+/// (its hold; the move out of it is evaluated with the shape as written,
+/// so it is left to the later passes), the first factor of at most
+/// [`MAX_SCALE_PROBES`] that keeps its goals apart. A sampled shape is not
+/// exactly its scaled copy, and the goals start from the previous
+/// keyframe's and follow the viewpoint: the first factor can fall a
+/// centimetre short. `None`: not checked (no keyframe, beyond the budget,
+/// or no probe passed).
+fn scale_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &FitQuery, first: f64) -> Option<f64> {
+    let (k, mut trial) = trial_show(show, q.span, true)?;
+    let original: Vec<ir::Frame> = trial.timeline.frames.clone();
+    let mut factor = first;
+    for _ in 0..MAX_SCALE_PROBES {
+        for (f, o) in trial.timeline.frames.iter_mut().zip(&original) {
+            if f.keyframe != k {
+                continue;
+            }
+            if let (Scene::Actors(actors), Scene::Actors(orig)) = (&mut f.scene, &o.scene) {
+                for (a, b) in actors.iter_mut().zip(orig) {
+                    if a.span == q.span {
+                        a.shape = scaled_before_at(&b.shape, factor)?;
+                    }
+                }
+            }
+        }
+        if passes_at(&trial, progress, q.span) {
+            return Some(factor);
+        }
+        factor = (factor * 103.0 - 1e-9).ceil() / 100.0;
+    }
+    None
+}
+
+/// How many vehicles the keyframe of the placement `q.span` can use so
+/// that the goals pass, on the same settings and seed, finds the
+/// placement's goals far enough apart: the pass rerun on the show with
+/// that keyframe's `using` changed (the frames up to the end of its move
+/// out: later frames do not change earlier goals), the largest count found
+/// by bisection within [`MAX_FIT_PROBES`] probes.
+fn count_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &FitQuery) -> Fit {
+    let unchecked = Fit::Estimate(q.estimate);
+    let kfs = &show.timeline.keyframes;
+    let Some((k, mut trial)) = trial_show(show, q.span, false) else { return unchecked };
+    if kfs[k].vehicles < 2 {
+        return unchecked;
+    }
+    let mut fits = |m: usize| {
+        trial.timeline.keyframes[k].vehicles = m;
+        let kfs = trial.timeline.keyframes.clone();
+        for f in &mut trial.timeline.frames {
+            // As the timeline sets them: a move uses the larger count.
+            f.vehicles = match f.toward {
+                Some(b) => kfs[f.keyframe].vehicles.max(kfs[b].vehicles),
+                None => kfs[f.keyframe].vehicles,
+            };
+        }
+        passes_at(&trial, progress, q.span)
+    };
+    // `lo` fits (once probed), `hi` does not.
+    let (mut lo, mut hi) = (0usize, kfs[k].vehicles);
+    let mut probe = q.estimate.clamp(1, hi - 1);
+    for _ in 0..MAX_FIT_PROBES {
+        if fits(probe) {
+            lo = probe;
+        } else {
+            hi = probe;
+        }
+        if hi - lo <= 1 || hi <= 1 {
+            break;
+        }
+        probe = if lo == 0 { (hi / 2).max(1) } else { lo + (hi - lo) / 2 };
+    }
+    if lo == 0 {
+        return unchecked;
+    }
+    Fit::Checked { count: lo, head: kfs[k].span, using: kfs[k].using_span }
 }
 
 fn fmt(x: f64) -> String {

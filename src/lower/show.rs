@@ -98,7 +98,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
     let vehicle = fleet_vehicle(ev, vehicle_path, fleet_span);
 
     let site = site(ev, settings.get("site").map(|s| s.0));
-    let (Some(n), Some((vehicle, vehicle_span))) = (n, vehicle) else {
+    let (Some(n), Some((vehicle, vehicle_span, vehicle_edit))) = (n, vehicle) else {
         ev.unbind_to(mark);
         return None;
     };
@@ -148,6 +148,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
         land: land.map(|l| l.1),
         frames: frames.map(|f| f.1),
         vehicle: vehicle_span,
+        vehicle_edit,
     };
     Some(ir::Show {
         ir_version: ir::IR_VERSION,
@@ -167,7 +168,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
     })
 }
 
-fn fleet_vehicle(ev: &mut Eval<'_>, path: &[ast::Ident], span: Span) -> Option<(ir::Vehicle, Span)> {
+fn fleet_vehicle(ev: &mut Eval<'_>, path: &[ast::Ident], span: Span) -> Option<(ir::Vehicle, Span, ir::VehicleEdit)> {
     let pspan = path.first().map_or(span, |f| f.span.to(path.last().map_or(f.span, |l| l.span)));
     let e = ast::Expr { kind: ast::ExprKind::Path(path.to_vec()), span: pspan };
     match ev.eval(&e) {
@@ -176,7 +177,14 @@ fn fleet_vehicle(ev: &mut Eval<'_>, path: &[ast::Ident], span: Span) -> Option<(
             let ast::Item::Vehicle(def) = &ev.prog.modules[id.module].ast.items[id.item] else {
                 return None;
             };
-            Some((v, def.name.span))
+            let edit = ir::VehicleEdit {
+                fleet_path: pspan,
+                path: path.iter().map(|i| i.name.as_str()).collect::<Vec<_>>().join("::"),
+                body: def.props.span,
+                props: def.props.props.iter().map(|p| (p.key.name.clone(), p.span)).collect(),
+                local: ev.prog.sources.file_of(def.span.start) == ev.prog.sources.file_of(span.start),
+            };
+            Some((v, def.name.span, edit))
         }
         Value::Error => None,
         other => {

@@ -137,7 +137,8 @@ pub fn lower_timeline(
                 hold,
                 ease: opts.ease,
                 dark_transition: opts.dark,
-                vehicles: opts.using.unwrap_or(fleet),
+                vehicles: opts.using.map_or(fleet, |(u, _)| u),
+                using_span: opts.using.map(|(_, s)| s),
                 spare: opts.spare,
                 actors: vec![],
                 span: k.head,
@@ -201,7 +202,7 @@ fn snap(ev: &mut Eval<'_>, t: f64, origin: f64, period: f64, span: Span, what: &
 struct Options {
     ease: Ease,
     hold: Option<(f64, Span)>,
-    using: Option<usize>,
+    using: Option<(usize, Span)>,
     spare: Spare,
     dark: bool,
 }
@@ -241,7 +242,7 @@ fn options(ev: &mut Eval<'_>, k: &ast::Keyframe, fleet: usize, out: &mut Options
             KeyframeOption::Using(e, _) => {
                 #[allow(clippy::cast_possible_truncation)]
                 if let Some(u) = count(ev, e, "the number of vehicles a keyframe uses", 1, fleet as u64) {
-                    out.using = Some(u as usize);
+                    out.using = Some((u as usize, e.span));
                 }
             }
             KeyframeOption::Spare(id, _) => {

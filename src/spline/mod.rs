@@ -939,8 +939,163 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
         }
     }
     let retimed = retime(show, plan, &worst);
-    out.extend(worst.into_iter().map(|(key, n)| diagnose(show, plan, key, &n, &retimed)));
+    let raised = limit_override(show, plan, &worst);
+    out.extend(worst.into_iter().map(|(key, n)| diagnose(show, plan, key, &n, &retimed, raised.as_ref())));
     out
+}
+
+/// The rate limits (m/s) and acceleration limits (m/s²) a vehicle has.
+const RATE_LIMITS: [&str; 4] = ["max_speed", "max_horizontal_speed", "max_climb", "max_descent"];
+const ACCEL_LIMITS: [&str; 2] = ["max_accel", "max_vertical_accel"];
+
+fn limit_of(v: &ir::Vehicle, name: &str) -> f64 {
+    match name {
+        "max_speed" => v.max_speed,
+        "max_horizontal_speed" => v.max_horizontal_speed,
+        "max_climb" => v.max_climb,
+        "max_descent" => v.max_descent,
+        "max_accel" => v.max_accel,
+        _ => v.max_vertical_accel,
+    }
+}
+
+/// The limits a straight move along `d` needs so that its own limits (the
+/// smallest of the rate limits along the line, and of the acceleration
+/// limits) grow by `s` and `s²`: a rest-to-rest move within them then
+/// takes 1/s of its time. Each limit that binds along the line below that
+/// is raised to it; the others are kept.
+fn raise_along(v: &ir::Vehicle, d: [f64; 3], s: f64, out: &mut Vec<(&'static str, f64)>) {
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if len <= 1e-9 || !s.is_finite() || s <= 1.0 {
+        return;
+    }
+    let horiz = d[0].hypot(d[1]) / len;
+    let vert = d[2].abs() / len;
+    // Each limit's share of the motion along the line (0: not bound).
+    let share = |name: &str| match name {
+        "max_speed" | "max_accel" => 1.0,
+        "max_horizontal_speed" => horiz,
+        "max_climb" if d[2] > 0.0 => vert,
+        "max_descent" if d[2] < 0.0 => vert,
+        "max_vertical_accel" => vert,
+        _ => 0.0,
+    };
+    for (names, factor) in [(&RATE_LIMITS[..], s), (&ACCEL_LIMITS[..], s * s)] {
+        // The line's own limit: the smallest of limit / share.
+        let along = names
+            .iter()
+            .filter(|n| share(n) > 1e-9)
+            .map(|n| limit_of(v, n) / share(n))
+            .fold(f64::INFINITY, f64::min);
+        if !along.is_finite() {
+            continue;
+        }
+        let want = along * factor;
+        for n in names {
+            let need = want * share(n);
+            if share(n) > 1e-9 && need > limit_of(v, n) {
+                push_max(out, n, need);
+            }
+        }
+    }
+}
+
+fn push_max(out: &mut Vec<(&'static str, f64)>, name: &'static str, value: f64) {
+    match out.iter_mut().find(|(n, _)| *n == name) {
+        Some(x) => x.1 = x.1.max(value),
+        None => out.push((name, value)),
+    }
+}
+
+/// The alternative to more time: a vehicle with higher limits, written in
+/// the show (never in the standard library). Each failing move's limits
+/// along its line are raised by what it lacks: the planned share of the
+/// new limits (`motion::PLAN_MARGIN`) flies it in the time it has (a
+/// rest-to-rest move: its rate limit × s, its acceleration × s², s the
+/// time it needs within that share over the time it has; a step: s its
+/// speed over the limit, over that share). The limits then kept
+/// consistent (a component at most `max_speed`, the vertical acceleration
+/// at most `max_accel`), rounded up to 0.1; `None` past a limit's range.
+/// The edits: where the show defines the vehicle, its properties (the
+/// written value replaced, or the property added after the last one);
+/// otherwise a vehicle extending the fleet's, inserted before the show,
+/// and the fleet flying it. The values and the edit text, for the help.
+fn limit_override(
+    show: &ir::Show,
+    plan: &Plan,
+    worst: &[(Option<usize>, Need)],
+) -> Option<(Vec<crate::diag::Suggestion>, String)> {
+    use crate::diag::{Anchor, Applicability, Suggestion};
+    let v = &show.fleet.vehicle;
+    let m = crate::assign::motion::PLAN_MARGIN;
+    let mut raise: Vec<(&'static str, f64)> = vec![];
+    for (_, n) in worst {
+        let track = plan.tracks.get(n.vehicle)?;
+        let (p, q) = (track.positions.get(n.from)?, track.positions.get(n.to)?);
+        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        let s = match n.what {
+            "time" => n.plan_time / n.limit.max(1e-9),
+            "acceleration" => (n.ratio / m).sqrt(),
+            _ => n.ratio / m,
+        };
+        raise_along(v, d, s, &mut raise);
+    }
+    if raise.is_empty() {
+        return None;
+    }
+    // Consistent: the components within the overall limits.
+    let get = |raise: &[(&str, f64)], name: &str| raise.iter().find(|(n, _)| *n == name).map_or(limit_of(v, name), |x| x.1);
+    let top = ["max_horizontal_speed", "max_climb", "max_descent"].iter().map(|n| get(&raise, n)).fold(0.0, f64::max);
+    if top > v.max_speed {
+        push_max(&mut raise, "max_speed", top);
+    }
+    let va = get(&raise, "max_vertical_accel");
+    if va > v.max_accel {
+        push_max(&mut raise, "max_accel", va);
+    }
+    let order = |n: &str| RATE_LIMITS.iter().chain(&ACCEL_LIMITS).position(|x| *x == n).unwrap_or(9);
+    raise.sort_by_key(|(n, _)| order(n));
+    let mut props = vec![];
+    for (name, value) in &raise {
+        let value = ((value * 10.0) - 1e-9).ceil() / 10.0;
+        let range = crate::limits::Limit::named(name)?;
+        if !(value <= range.max) {
+            return None;
+        }
+        let unit = if ACCEL_LIMITS.contains(name) { "m/s²" } else { "m/s" };
+        props.push((*name, format!("{name} {} {unit}", crate::lower::types::fmt_num(value))));
+    }
+    let edit = &show.spans.vehicle_edit;
+    let maybe = |mut s: Suggestion| {
+        s.applicability = Applicability::MaybeIncorrect;
+        s
+    };
+    let mut out = vec![];
+    let text = props.iter().map(|(_, t)| t.as_str()).collect::<Vec<_>>().join(", ");
+    if edit.local {
+        let mut added = vec![];
+        for (name, t) in &props {
+            match edit.props.iter().find(|(k, _)| k == name) {
+                Some((_, span)) => out.push(maybe(Suggestion::replace(*span, t.clone()))),
+                None => added.push(t.as_str()),
+            }
+        }
+        if !added.is_empty() {
+            let list = added.join(", ");
+            out.push(maybe(match edit.props.last() {
+                Some((_, last)) => Suggestion::insert(Span::new(last.end, last.end), Anchor::Replace, format!(", {list}")),
+                None => Suggestion::insert(Span::new(edit.body.start + 1, edit.body.start + 1), Anchor::Replace, format!(" {list} ")),
+            }));
+        }
+        Some((out, format!("`{text}` in `vehicle {}`", v.name)))
+    } else {
+        let name = format!("fast_{}", v.name);
+        let item = format!("vehicle {name} : {} {{ {text} }}\n\n", edit.path);
+        let at = show.spans.show.start;
+        out.push(maybe(Suggestion::insert(Span::new(at, at), Anchor::Replace, item)));
+        out.push(maybe(Suggestion::replace(edit.fleet_path, name.clone())));
+        Some((out, format!("`{text}` in a vehicle `{name}` that extends `{}`, flown by the fleet", edit.path)))
+    }
 }
 
 /// The limits a straight rest-to-rest move from `p` to `q` is bound by, in
@@ -1040,13 +1195,19 @@ fn move_times(show: &ir::Show, period: f64, b: usize, n: &Need) -> (f64, f64, f6
     (start, dur, need_dur)
 }
 
-fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need, retimed: &[Option<f64>]) -> SplineError {
+fn diagnose(
+    show: &ir::Show,
+    plan: &Plan,
+    key: Option<usize>,
+    n: &Need,
+    retimed: &[Option<f64>],
+    raised: Option<&(Vec<crate::diag::Suggestion>, String)>,
+) -> SplineError {
     let fmt = |x: f64| crate::lower::types::fmt_num((x * 100.0).round() / 100.0);
     let period = plan.frame_period;
     let (t0, t1) = (plan.time(n.from), plan.time(n.to));
     // Show time: the plan knows the flight time of show time 0.
     let show_t = |t: f64| t - plan.show_start();
-    let v = &show.fleet.vehicle;
     let (unit, limit_name) = match n.what {
         "speed" => ("m/s", "max_speed"),
         "horizontal speed" => ("m/s", "max_horizontal_speed"),
@@ -1109,16 +1270,12 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need, retimed:
             fmt(n.limit)
         )
     };
-    // A limit raised to the step's need keeps the step's average within
-    // it, not the smoothed spline: an "at least", never a suggestion.
-    let raise = if n.what == "time" {
-        String::new()
-    } else {
-        format!(
-            "; raising {limit_name} to at least {} {unit} (a `vehicle` that extends `{}` in the show) may also do, if the vehicles can fly it and the acceleration allows",
-            crate::lower::types::fmt_num((n.needed * 100.0 - 1e-6).ceil() / 100.0),
-            v.name
-        )
+    // The alternative: higher limits, in a vehicle of the show's own.
+    let raise = match raised {
+        Some((_, text)) => format!(
+            "; or, if the vehicles can fly it, give them higher limits: {text} (the alternative edit; every move is then planned, verified and simulated again with them, which may find more)"
+        ),
+        None => String::new(),
     };
     let later = retimed.iter().skip(b + 1).filter(|t| t.is_some()).count();
     let also = if later > 0 {
@@ -1130,7 +1287,7 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need, retimed:
     } else {
         String::new()
     };
-    let suggestions = retimed
+    let mut suggestions: Vec<crate::diag::Suggestion> = retimed
         .iter()
         .enumerate()
         .filter_map(|(k, t)| {
@@ -1139,6 +1296,9 @@ fn diagnose(show: &ir::Show, plan: &Plan, key: Option<usize>, n: &Need, retimed:
             })
         })
         .collect();
+    if let Some((edits, _)) = raised {
+        suggestions.extend(edits.iter().cloned());
+    }
     SplineError::Infeasible {
         what,
         span: kb.span,
