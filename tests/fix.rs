@@ -80,11 +80,8 @@ fn run(path: &Path) -> Option<Case> {
         let mut fixes: Vec<Resolved> = vec![];
         let mut codes: Vec<String> = vec![];
         for (d, s) in c.diags.iter_with_suggestions() {
-            let resolved: Vec<Resolved> = s
-                .iter()
-                .filter(|x| x.applicability == applicability)
-                .filter_map(|x| x.resolve(&c.sources))
-                .collect();
+            let resolved: Vec<Resolved> =
+                s.iter().filter(|x| x.applicability == applicability).filter_map(|x| x.resolve(&c.sources)).collect();
             if resolved.iter().any(|r| r.file == name) {
                 let code = d.code().map(|x| x.to_string()).unwrap_or_default();
                 if !codes.contains(&code) {
@@ -96,10 +93,8 @@ fn run(path: &Path) -> Option<Case> {
         let pinned_path = path.with_extension(ext);
         if codes.is_empty() {
             if pinned_path.exists() {
-                case.error.get_or_insert(format!(
-                    "{} is pinned but no diagnostic has such a suggestion",
-                    rel(&pinned_path)
-                ));
+                case.error
+                    .get_or_insert(format!("{} is pinned but no diagnostic has such a suggestion", rel(&pinned_path)));
             }
             continue;
         }

@@ -281,12 +281,29 @@ pub fn generate_visited(
         progress.phase("goals: checking the suggested fixes");
         #[allow(clippy::cast_possible_truncation)]
         progress.recount((show.timeline.frames.len() * queries.len() * (MAX_FIT_PROBES + MAX_SCALE_PROBES)) as u64);
+        // The counts are one fix together: each searched with the counts
+        // found before it applied, keeping their placements apart too; and
+        // offered only when every placement got one.
+        let mut base = show.clone();
+        let mut settled: Vec<Span> = vec![];
+        let mut fits = vec![];
         for q in &mut queries {
             if let Some(first) = q.scale {
                 q.checked = scale_that_fits(show, progress, q, first);
                 q.scale = q.checked.or(q.scale);
             }
-            let fit = count_that_fits(show, progress, q);
+            let fit = count_that_fits(&base, progress, q, &settled);
+            if let Fit::Checked { count, .. } = fit {
+                if let Some(k) = keyframe_of(&base, q.span) {
+                    set_using(&mut base, k, count);
+                }
+                settled.push(q.span);
+            }
+            fits.push(fit);
+        }
+        let all = fits.iter().all(|f| matches!(f, Fit::Checked { .. }));
+        for (q, fit) in queries.iter().zip(fits) {
+            let fit = if all { fit } else { Fit::Estimate(q.estimate) };
             if let Some(GoalError::TooSmall { help, suggestions, .. }) =
                 out.errors.iter_mut().find(|e| matches!(e, GoalError::TooSmall { span, .. } if *span == q.span))
             {
@@ -931,7 +948,10 @@ fn check_fits(
     let estimate = ((n as f64) / k.powi(i32::from(dim))).floor().clamp(1.0, n.saturating_sub(1).max(1) as f64) as usize;
     let weight = if volumetric_ok {
         primary.and_then(|v| v.weight).map(|w| {
-            format!("; the volumetric goals are far enough apart, so a larger viewpoint weight (now {}) also helps", fmt(w))
+            format!(
+                "; the volumetric goals are far enough apart, so a larger viewpoint weight (now {}) also helps",
+                fmt(w)
+            )
         })
     } else {
         None
@@ -1051,20 +1071,40 @@ const MAX_FIT_WORK: usize = 400_000;
 /// out of it) for the trial runs of the searches; `None` when no keyframe
 /// holds the placement or the trial is beyond [`MAX_FIT_WORK`].
 fn trial_show(show: &ir::Show, span: Span, hold_only: bool) -> Option<(usize, ir::Show)> {
-    let kfs = &show.timeline.keyframes;
-    let k = kfs.iter().position(|kf| kf.actors.iter().any(|a| a.span == span))?;
+    let k = keyframe_of(show, span)?;
     let keep = |f: &&ir::Frame| f.keyframe < k || (f.keyframe == k && (!hold_only || f.toward.is_none()));
     let frames: Vec<ir::Frame> = show.timeline.frames.iter().take_while(keep).cloned().collect();
     let work: usize = frames.iter().map(|f| f.vehicles).sum();
-    (work <= MAX_FIT_WORK).then(|| (k, ir::Show { timeline: ir::Timeline { frames, ..show.timeline.clone() }, ..show.clone() }))
+    (work <= MAX_FIT_WORK)
+        .then(|| (k, ir::Show { timeline: ir::Timeline { frames, ..show.timeline.clone() }, ..show.clone() }))
 }
 
-/// Whether the goals pass, run on `trial`, finds the placement `span` far
-/// enough apart.
-fn passes_at(trial: &ir::Show, progress: &crate::progress::Progress, span: Span) -> bool {
+/// The keyframe that holds the placement `span`.
+fn keyframe_of(show: &ir::Show, span: Span) -> Option<usize> {
+    show.timeline.keyframes.iter().position(|kf| kf.actors.iter().any(|a| a.span == span))
+}
+
+/// `using m` on keyframe `k`: its count and its frames', as the timeline
+/// sets them (a move uses the larger of its two keyframes' counts).
+fn set_using(show: &mut ir::Show, k: usize, m: usize) {
+    let Some(kf) = show.timeline.keyframes.get_mut(k) else { return };
+    kf.vehicles = m;
+    let counts: Vec<usize> = show.timeline.keyframes.iter().map(|kf| kf.vehicles).collect();
+    let count = |i: usize| counts.get(i).copied().unwrap_or(0);
+    for f in &mut show.timeline.frames {
+        f.vehicles = match f.toward {
+            Some(b) => count(f.keyframe).max(count(b)),
+            None => count(f.keyframe),
+        };
+    }
+}
+
+/// Whether the goals pass, run on `trial`, finds the placement `span` (and
+/// every one of `also`) far enough apart.
+fn passes_at(trial: &ir::Show, progress: &crate::progress::Progress, span: Span, also: &[Span]) -> bool {
     let (o, _) = run_pass(trial, progress, &mut |_, _| {});
     !o.errors.iter().any(|e| match e {
-        GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => *s == span,
+        GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => *s == span || also.contains(s),
         GoalError::File { .. } => true,
     })
 }
@@ -1074,11 +1114,16 @@ fn passes_at(trial: &ir::Show, progress: &crate::progress::Progress, span: Span)
 /// its own origin; `None` when it has no translation.
 fn scaled_before_at(shape: &Shape, k: f64) -> Option<Shape> {
     Some(match shape {
-        Shape::Translate { offset, shape } => {
-            Shape::Translate { offset: *offset, shape: Box::new(Shape::Scale { factors: [k; 3], shape: shape.clone() }) }
+        Shape::Translate { offset, shape } => Shape::Translate {
+            offset: *offset,
+            shape: Box::new(Shape::Scale { factors: [k; 3], shape: shape.clone() }),
+        },
+        Shape::Rotate { angles, shape } => {
+            Shape::Rotate { angles: *angles, shape: Box::new(scaled_before_at(shape, k)?) }
         }
-        Shape::Rotate { angles, shape } => Shape::Rotate { angles: *angles, shape: Box::new(scaled_before_at(shape, k)?) },
-        Shape::Scale { factors, shape } => Shape::Scale { factors: *factors, shape: Box::new(scaled_before_at(shape, k)?) },
+        Shape::Scale { factors, shape } => {
+            Shape::Scale { factors: *factors, shape: Box::new(scaled_before_at(shape, k)?) }
+        }
         Shape::Colour { rgb, shape } => Shape::Colour { rgb: *rgb, shape: Box::new(scaled_before_at(shape, k)?) },
         Shape::Dark(shape) => Shape::Dark(Box::new(scaled_before_at(shape, k)?)),
         _ => return None,
@@ -1116,7 +1161,7 @@ fn scale_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &Fi
                 }
             }
         }
-        if passes_at(&trial, progress, q.span) {
+        if passes_at(&trial, progress, q.span, &[]) {
             return Some(factor);
         }
         factor = (factor * 103.0 - 1e-9).ceil() / 100.0;
@@ -1129,8 +1174,9 @@ fn scale_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &Fi
 /// placement's goals far enough apart: the pass rerun on the show with
 /// that keyframe's `using` changed (the frames up to the end of its move
 /// out: later frames do not change earlier goals), the largest count found
-/// by bisection within [`MAX_FIT_PROBES`] probes.
-fn count_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &FitQuery) -> Fit {
+/// by bisection within [`MAX_FIT_PROBES`] probes. `show` carries the counts
+/// found for the placements before (`settled`), which must stay apart too.
+fn count_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &FitQuery, settled: &[Span]) -> Fit {
     let unchecked = Fit::Estimate(q.estimate);
     let kfs = &show.timeline.keyframes;
     let Some((k, mut trial)) = trial_show(show, q.span, false) else { return unchecked };
@@ -1138,16 +1184,8 @@ fn count_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &Fi
         return unchecked;
     }
     let mut fits = |m: usize| {
-        trial.timeline.keyframes[k].vehicles = m;
-        let kfs = trial.timeline.keyframes.clone();
-        for f in &mut trial.timeline.frames {
-            // As the timeline sets them: a move uses the larger count.
-            f.vehicles = match f.toward {
-                Some(b) => kfs[f.keyframe].vehicles.max(kfs[b].vehicles),
-                None => kfs[f.keyframe].vehicles,
-            };
-        }
-        passes_at(&trial, progress, q.span)
+        set_using(&mut trial, k, m);
+        passes_at(&trial, progress, q.span, settled)
     };
     // `lo` fits (once probed), `hi` does not.
     let (mut lo, mut hi) = (0usize, kfs[k].vehicles);

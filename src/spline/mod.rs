@@ -982,11 +982,8 @@ fn raise_along(v: &ir::Vehicle, d: [f64; 3], s: f64, out: &mut Vec<(&'static str
     };
     for (names, factor) in [(&RATE_LIMITS[..], s), (&ACCEL_LIMITS[..], s * s)] {
         // The line's own limit: the smallest of limit / share.
-        let along = names
-            .iter()
-            .filter(|n| share(n) > 1e-9)
-            .map(|n| limit_of(v, n) / share(n))
-            .fold(f64::INFINITY, f64::min);
+        let along =
+            names.iter().filter(|n| share(n) > 1e-9).map(|n| limit_of(v, n) / share(n)).fold(f64::INFINITY, f64::min);
         if !along.is_finite() {
             continue;
         }
@@ -1044,7 +1041,8 @@ fn limit_override(
         return None;
     }
     // Consistent: the components within the overall limits.
-    let get = |raise: &[(&str, f64)], name: &str| raise.iter().find(|(n, _)| *n == name).map_or(limit_of(v, name), |x| x.1);
+    let get =
+        |raise: &[(&str, f64)], name: &str| raise.iter().find(|(n, _)| *n == name).map_or(limit_of(v, name), |x| x.1);
     let top = ["max_horizontal_speed", "max_climb", "max_descent"].iter().map(|n| get(&raise, n)).fold(0.0, f64::max);
     if top > v.max_speed {
         push_max(&mut raise, "max_speed", top);
@@ -1083,8 +1081,14 @@ fn limit_override(
         if !added.is_empty() {
             let list = added.join(", ");
             out.push(maybe(match edit.props.last() {
-                Some((_, last)) => Suggestion::insert(Span::new(last.end, last.end), Anchor::Replace, format!(", {list}")),
-                None => Suggestion::insert(Span::new(edit.body.start + 1, edit.body.start + 1), Anchor::Replace, format!(" {list} ")),
+                Some((_, last)) => {
+                    Suggestion::insert(Span::new(last.end, last.end), Anchor::Replace, format!(", {list}"))
+                }
+                None => Suggestion::insert(
+                    Span::new(edit.body.start + 1, edit.body.start + 1),
+                    Anchor::Replace,
+                    format!(" {list} "),
+                ),
             }));
         }
         Some((out, format!("`{text}` in `vehicle {}`", v.name)))
