@@ -216,7 +216,15 @@ fn a_shape_too_small_for_its_vehicles_says_how_much_larger() {
     assert_eq!(c.diags.codes(), vec!["showc::goals::too_small"]);
     assert!(c.diags.has_flight_errors() && !c.diags.has_input_errors());
     let text = showc::diag::render(&c.diags, &c.sources, showc::diag::Format::Human { colour: false });
-    assert!(text.contains("scale the shape by at least"), "{text}");
+    assert!(text.contains("suggested edit (line 5): insert `scale 1.88`"), "{text}");
+    // The count is the goals pass's own: `using 6`, the alternative edit.
+    let help: String =
+        c.diags.iter().filter_map(|d| miette::Diagnostic::help(d.as_ref()).map(|h| h.to_string())).collect();
+    assert!(help.starts_with("scale the shape by 1.88 (the suggested edit, checked by the goals pass"), "{help}");
+    assert!(help.contains("(`using 6`, the alternative edit: the goals pass checked that 6 fit)"), "{help}");
+    let kinds: Vec<showc::diag::Applicability> =
+        c.diags.iter_with_suggestions().flat_map(|(_, s)| s.iter().map(|x| x.applicability)).collect();
+    assert_eq!(kinds, [showc::diag::Applicability::MachineApplicable, showc::diag::Applicability::MaybeIncorrect]);
 }
 
 #[test]

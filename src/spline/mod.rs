@@ -1057,7 +1057,7 @@ fn limit_override(
     for (name, value) in &raise {
         let value = ((value * 10.0) - 1e-9).ceil() / 10.0;
         let range = crate::limits::Limit::named(name)?;
-        if !(value <= range.max) {
+        if !value.is_finite() || value > range.max {
             return None;
         }
         let unit = if ACCEL_LIMITS.contains(name) { "m/s²" } else { "m/s" };
