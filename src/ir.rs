@@ -62,15 +62,15 @@ pub struct ShowSpans {
     pub frames: Option<Span>,
     /// The vehicle definition.
     pub vehicle: Span,
-    /// Where a limit override goes (not in `ir.json`: spans of the text,
-    /// for suggested edits).
-    #[serde(skip)]
+    /// Where a limit override goes (spans of the text, for suggested
+    /// edits).
+    #[serde(default)]
     pub vehicle_edit: VehicleEdit,
 }
 
 /// The spans a limit override needs: the fleet's vehicle, and the
 /// definition's properties as written.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct VehicleEdit {
     /// The vehicle's name after the fleet's `×`.
     pub fleet_path: Span,
@@ -503,7 +503,7 @@ pub struct Keyframe {
     pub vehicles: usize,
     /// The span of its `using` value, if written (where a suggested count
     /// goes).
-    #[serde(skip)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub using_span: Option<Span>,
     /// What the others do.
     pub spare: Spare,

@@ -417,7 +417,7 @@ pub fn ir_without_spans(ir: &ir::Show) -> Value {
     fn strip(v: &mut Value) {
         match v {
             Value::Object(m) => {
-                m.retain(|k, _| !matches!(k.as_str(), "span" | "line" | "spans"));
+                m.retain(|k, _| !matches!(k.as_str(), "span" | "line" | "spans" | "using_span"));
                 m.values_mut().for_each(strip);
             }
             Value::Array(a) => a.iter_mut().for_each(strip),

@@ -1059,12 +1059,16 @@ fn too_small_help(q: &FitQuery, fit: Fit) -> (String, Vec<crate::diag::Suggestio
 /// estimate (12 probes settle 4,096 counts).
 const MAX_FIT_PROBES: usize = 12;
 
-/// The most goal positions one probe may compute (the frames up to the end
-/// of the keyframe's move out, times their vehicles): a probe reruns the
-/// goals pass over those frames, so the search costs at most
-/// [`MAX_FIT_PROBES`] such passes. Beyond it the help gives the estimate,
-/// unchecked.
-const MAX_FIT_WORK: usize = 400_000;
+/// The most work one probe may do, in vehicles × frames that run k-means
+/// (a keyframe's first frame and every frame of a move; a hold repeats its
+/// first frame's goals): a probe reruns the goals pass over the frames up to
+/// the end of the keyframe's move out, so the searches cost at most
+/// [`MAX_FIT_PROBES`] + [`MAX_SCALE_PROBES`] such passes for each shape
+/// too small. 5,000 is a 12 s move of 28 vehicles at 10 Hz, or 5 frames of
+/// 1,000; beyond it the help gives the spacing's estimate, unchecked, and
+/// the scale unchecked (the old k-means search for the count, 10 fresh
+/// k-means of 1,000 goals, took minutes on such a show).
+const MAX_FIT_WORK: usize = 5_000;
 
 /// The keyframe whose placement `span` is, and the show cut after the end
 /// of that keyframe's frames (`hold_only`: after its hold, without the move
@@ -1074,7 +1078,15 @@ fn trial_show(show: &ir::Show, span: Span, hold_only: bool) -> Option<(usize, ir
     let k = keyframe_of(show, span)?;
     let keep = |f: &&ir::Frame| f.keyframe < k || (f.keyframe == k && (!hold_only || f.toward.is_none()));
     let frames: Vec<ir::Frame> = show.timeline.frames.iter().take_while(keep).cloned().collect();
-    let work: usize = frames.iter().map(|f| f.vehicles).sum();
+    let work: usize = frames
+        .iter()
+        .enumerate()
+        .filter(|(i, f)| {
+            let prev = i.checked_sub(1).and_then(|j| frames.get(j));
+            f.toward.is_some() || prev.is_none_or(|p| p.keyframe != f.keyframe || p.toward.is_some())
+        })
+        .map(|(_, f)| f.vehicles)
+        .sum();
     (work <= MAX_FIT_WORK)
         .then(|| (k, ir::Show { timeline: ir::Timeline { frames, ..show.timeline.clone() }, ..show.clone() }))
 }
