@@ -6,6 +6,12 @@
 //! `--max-memory` is refused with `showc::budget::memory` (exit 2), saying
 //! the figure and what drives it, before a pass has allocated anything.
 //!
+//! The same estimate gives the run time of each pass on two cores
+//! ([`Estimate::seconds`], calibrated on measured runs; see the comment of
+//! the model's constants): a run longer than [`LONG_SECONDS`] is warned of
+//! with `showc::budget::long` before the passes start, naming what makes it
+//! long and how to shorten it. `--verbose` prints both estimates.
+//!
 //! The memory model is calibrated on the record shows' measured peaks (see
 //! the book's scale chapter): a fixed part, a part per vehicle and flight
 //! frame (goals, tracks, splines, Bézier pieces, the simulation's paths),
@@ -18,6 +24,7 @@ use thiserror::Error;
 
 use crate::ir;
 use crate::source::Span;
+use crate::stage::Stage;
 
 /// Bytes that do not depend on the show (the binary, the standard
 /// library, the thread pools).
@@ -33,6 +40,62 @@ const PER_POINT: f64 = 160.0;
 const PER_QP_KNOT: f64 = 12_000.0;
 /// The fewest workers assumed (the pool may be smaller on a small machine).
 const WORKERS: f64 = 2.0;
+
+// The run-time model: seconds of each pass on two cores, fitted to
+// `showc check --verbose` (`--threads 2`) on the machine the project is
+// measured on: the record shows on a quiet machine (the book's scale
+// chapter), the small ones shared with other work.
+//
+// | show | vehicles × flight frames | goals | spline | verify | simulate |
+// | --- | --- | --- | --- | --- | --- |
+// | fig5_sphere_square | 15 × 229 | 0.12 s | 0.08 s | 0.004 s | 0.55 s |
+// | 8 vehicles, a 1,024 s hold | 8 × 2,217 | 0.01 s | 1.2 s | 0.02 s | 7.2 s |
+// | 8 vehicles, a 4,096 s hold | 8 × 8,361 | 0.03 s | 5.4 s | 0.17 s | 35.6 s |
+// | 8 vehicles, a 16,384 s hold | 8 × 32,937 | 0.12 s | 26.8 s | – | – |
+// | 8 vehicles, a shape 4 km away | 8 × 4,737 | 0.01 s | 3.4 s | 0.10 s | 21.9 s |
+// | record_1000 | 1,000 × 1,100 | 6.4 s | 6.5 s | 1.6 s | 18.7 s |
+// | record_5000 | 5,000 × 1,210 | 49.1 s | 35.0 s | 14.2 s | 105.8 s |
+// | record_16000 | 16,000 × 1,317 | 191.2 s | 120.6 s | 57.7 s | 409.8 s |
+//
+// The spline's QPs share their matrices across the fleet, so each worker
+// pays once for a track's set-up (growing a little faster than its
+// length, F^1.2) and every vehicle a part per knot. The simulation pays a
+// fixed part per control step of the whole fleet (the step's set-up and
+// its hand-out to the workers: most of a small fleet's time) and a part
+// per vehicle and control step. The fit is within a factor of 1.5 of
+// every figure of the table but the small shows' goals, which are short.
+// The model gives fig5 1.1 s, record_1000 41.9 s (measured 34.3 s),
+// record_5000 4 min (3.5 min), record_16000 12 min (13.6 min); 8 vehicles
+// holding for 65,536 s about 12 min (the spline 3 min, the simulation
+// 9 min), and a shape 99 km away about 10 min.
+
+/// Goals: seconds per point sampled and per log2 of the fleet (k-means'
+/// tree searches).
+const GOALS_POINT: f64 = 14e-9;
+/// Assign: seconds per vehicle–goal pair of an assignment.
+const ASSIGN_PAIR: f64 = 25e-9;
+/// Assign: seconds per vehicle-frame of the tracks.
+const ASSIGN_FRAME: f64 = 1e-6;
+/// Spline: seconds per vehicle-knot.
+const SPLINE_KNOT: f64 = 5.8e-6;
+/// Spline: a worker's set-up of a track of F knots is `SPLINE_SETUP` ×
+/// F^1.2 seconds.
+const SPLINE_SETUP: f64 = 5.5e-5;
+/// Verify: seconds per vehicle-piece.
+const VERIFY_PIECE: f64 = 0.5e-6;
+/// Verify: seconds per pair tested in a window.
+const VERIFY_PAIR: f64 = 35e-9;
+/// Simulate: seconds per control step of the fleet (both runs counted).
+const SIM_FLEET_STEP: f64 = 200e-6;
+/// Simulate: seconds per vehicle and control step (both runs counted).
+const SIM_STEP: f64 = 0.85e-6;
+
+/// A run of the passes estimated longer than this, s, is warned of
+/// (`showc::budget::long`) before they start: five minutes, past which a
+/// user waiting at a terminal or a CI job's log deserves to know why and
+/// how to shorten it. No shipped show but record_16000 (13.6 min on two
+/// cores) reaches it; record_5000 (3.5 min) does not.
+pub const LONG_SECONDS: f64 = 300.0;
 
 /// What a show asks the passes to do.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,6 +123,11 @@ pub struct Estimate {
     pub verify_pairs: f64,
     /// Peak memory of the passes, bytes.
     pub memory_bytes: f64,
+    /// The run time of each pass, s, on two cores (the model's
+    /// calibration: the constants below): goals (with the viewpoint), assign,
+    /// spline, verify, simulate. The same on any machine, so that what
+    /// the show is told does not depend on where it is compiled.
+    pub seconds: Vec<(Stage, f64)>,
     /// What the memory is mostly for: `(what, bytes)`, largest first.
     pub parts: Vec<(&'static str, f64)>,
     /// The span most responsible (the longest keyframe hold, the
@@ -92,6 +160,85 @@ pub enum BudgetError {
         #[help]
         help: Option<String>,
     },
+}
+
+/// A warning of the budget: the show is admitted, but will take long.
+#[derive(Debug, Error, Diagnostic)]
+pub enum BudgetWarning {
+    /// The passes' estimated run time is over [`LONG_SECONDS`].
+    #[error("this show will take about {time} to compile (estimated for two cores), {most} of it in the {stage} pass")]
+    #[diagnostic(code(showc::budget::long), severity(Warning))]
+    Long {
+        /// The estimate, formatted.
+        time: String,
+        /// The share of the longest pass, formatted.
+        most: String,
+        /// The longest pass.
+        stage: &'static str,
+        /// The span responsible.
+        #[label("{label}")]
+        span: Option<Span>,
+        /// What the label says.
+        label: String,
+        /// How to lower it.
+        #[help]
+        help: Option<String>,
+    },
+}
+
+impl Estimate {
+    /// The estimated run time of the passes through `through`, s.
+    #[must_use]
+    pub fn seconds_through(&self, through: Stage) -> f64 {
+        self.seconds.iter().filter(|(s, _)| *s <= through).map(|(_, t)| t).sum()
+    }
+}
+
+/// The warning for a run of the passes through `through` estimated to take
+/// longer than [`LONG_SECONDS`]: how long, the pass that takes most of it,
+/// what makes it long (the frames, the vehicles, the flight's length) and
+/// how to lower it. `None` for a shorter run.
+#[must_use]
+pub fn long(est: &Estimate, through: Stage) -> Option<BudgetWarning> {
+    let total = est.seconds_through(through);
+    if !(total > LONG_SECONDS) {
+        return None;
+    }
+    let (stage, most) = est
+        .seconds
+        .iter()
+        .filter(|(s, _)| *s <= through)
+        .fold((Stage::Simulate, 0.0), |(bs, bt), &(s, t)| if t > bt { (s, t) } else { (bs, bt) });
+    Some(BudgetWarning::Long {
+        time: fmt_duration(total),
+        most: fmt_duration(most),
+        stage: stage.name(),
+        span: est.blame,
+        label: format!(
+            "{} vehicles × {} flight frames ({} s of flight)",
+            est.vehicles,
+            fmt1(est.flight_frames.round()),
+            fmt1(est.flight_s.round())
+        ),
+        help: Some(format!(
+            "{}; the run time follows vehicles × flight frames (the spline and the simulation); `--verbose` prints the estimate per pass",
+            est.advice
+        )),
+    })
+}
+
+/// `12 min`, `1.5 h`, `40 s`.
+#[must_use]
+pub fn fmt_duration(s: f64) -> String {
+    if !s.is_finite() {
+        "an unbounded time".into()
+    } else if s >= 5400.0 {
+        format!("{} h", fmt1((s / 360.0).round() / 10.0))
+    } else if s >= 90.0 {
+        format!("{} min", fmt1((s / 60.0).round()))
+    } else {
+        format!("{} s", fmt1(s))
+    }
 }
 
 /// Estimates the work and memory of the passes on `ir`.
@@ -165,6 +312,16 @@ pub fn estimate(ir: &ir::Show) -> Estimate {
             ),
         )
     };
+    let knots = n * flight_frames;
+    let setups = n.min(WORKERS) * SPLINE_SETUP * flight_frames.max(0.0).powf(1.2);
+    let fleet_steps = if n > 0.0 { sim_steps / n } else { 0.0 };
+    let seconds = vec![
+        (Stage::Goals, points_sampled * GOALS_POINT * n.max(2.0).log2()),
+        (Stage::Assign, assignment_pairs * ASSIGN_PAIR + knots * ASSIGN_FRAME),
+        (Stage::Spline, knots * SPLINE_KNOT + setups),
+        (Stage::Verify, knots * VERIFY_PIECE + verify_pairs * VERIFY_PAIR),
+        (Stage::Simulate, fleet_steps * SIM_FLEET_STEP + sim_steps * SIM_STEP),
+    ];
     Estimate {
         vehicles: ir.fleet.count,
         flight_s,
@@ -176,6 +333,7 @@ pub fn estimate(ir: &ir::Show) -> Estimate {
         sim_steps,
         verify_pairs,
         memory_bytes,
+        seconds,
         parts,
         blame,
         advice,
@@ -214,21 +372,6 @@ pub fn check(ir: &ir::Show, est: &Estimate, max_bytes: Option<u64>) -> Result<()
             fmt1(est.flight_s)
         )),
     })
-}
-
-/// Estimates the work of a compiled show and pushes the refusal, if any,
-/// into its diagnostics (so that no pass runs): what `showc build` and
-/// `showc check` do right after lowering. `None` when nothing was lowered.
-pub fn apply(c: &mut crate::driver::Compiled, max_bytes: Option<u64>) -> Option<Estimate> {
-    let ir = c.ir.as_ref()?;
-    if c.diags.has_errors() {
-        return None;
-    }
-    let est = estimate(ir);
-    if let Err(e) = check(ir, &est, max_bytes) {
-        c.diags.push(e);
-    }
-    Some(est)
 }
 
 /// The machine's memory, bytes (Linux `MemTotal`; `None` elsewhere).
@@ -295,6 +438,59 @@ fn fmt1(x: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn lowered(fleet: usize, hold_s: u32, x: &str) -> ir::Show {
+        let text = format!(
+            "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\nshow \"s\" {{\n    fleet {fleet} × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n    frames 2 Hz\n    at 0 s hold {hold_s} s {{ sphere(radius: 3 m) at ({x}, 0 m, 10 m) }}\n    land\n}}\n"
+        );
+        let c = crate::driver::compile_bytes("s.show", text.as_bytes(), None);
+        assert!(!c.diags.has_errors(), "{:?}", c.diags);
+        c.ir.unwrap()
+    }
+
+    #[test]
+    fn a_long_hold_or_a_far_shape_is_warned_of_and_a_small_show_is_not() {
+        // The two cases: a 65,536 s hold and a shape 99 km away.
+        for ir in [lowered(8, 65_536, "0 m"), lowered(8, 0, "99 km")] {
+            let est = estimate(&ir);
+            let total = est.seconds_through(Stage::LAST);
+            assert!(total > LONG_SECONDS, "{total} s");
+            let w = long(&est, Stage::LAST).unwrap();
+            let text = w.to_string();
+            assert!(text.contains("min"), "{text}");
+            let help = miette::Diagnostic::help(&w).map(|h| h.to_string()).unwrap_or_default();
+            assert!(help.contains("shorten") || help.contains("nearer"), "{help}");
+            // Only the passes asked for count: through the goals it is short.
+            assert!(long(&est, Stage::Viewpoint).is_none());
+            assert!(long(&est, Stage::Lower).is_none());
+        }
+        let small = estimate(&lowered(8, 60, "0 m"));
+        assert!(small.seconds_through(Stage::LAST) < 60.0, "{:?}", small.seconds);
+        assert!(long(&small, Stage::LAST).is_none());
+    }
+
+    #[test]
+    fn the_model_is_within_its_stated_factor_of_the_measured_runs() {
+        // (hold s, measured spline s, measured simulate s): the table of the
+        // model's comment, 8 vehicles on two cores.
+        for (hold, spline, sim) in [(1024, 1.2, 7.2), (4096, 5.4, 35.6)] {
+            let est = estimate(&lowered(8, hold, "0 m"));
+            let of = |s: Stage| est.seconds.iter().find(|(x, _)| *x == s).map_or(0.0, |x| x.1);
+            for (model, measured) in [(of(Stage::Spline), spline), (of(Stage::Simulate), sim)] {
+                let ratio: f64 = model / measured;
+                assert!((1.0 / 1.5..=1.5).contains(&ratio), "hold {hold}: {model} s against {measured} s");
+            }
+        }
+    }
+
+    #[test]
+    fn durations_read_as_people_say_them() {
+        assert_eq!(fmt_duration(0.04), "0 s");
+        assert_eq!(fmt_duration(42.0), "42 s");
+        assert_eq!(fmt_duration(720.0), "12 min");
+        assert_eq!(fmt_duration(22_320.0), "6.2 h");
+        assert_eq!(fmt_duration(f64::INFINITY), "an unbounded time");
+    }
 
     #[test]
     fn sizes_parse() {

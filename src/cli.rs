@@ -100,7 +100,10 @@ enum Command {
     Verify {
         /// The .skyc file.
         file: PathBuf,
-        /// Write the report (JSON) here; `-` for stdout.
+        /// Output folder for report.json and report.html (default: build/<file stem>/).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// Also write the report (JSON) here; `-` for stdout.
         #[arg(long)]
         report: Option<PathBuf>,
         /// The vehicle model (from std::vehicles) for its volume and any limit the file does not give.
@@ -327,6 +330,7 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
         }
         Command::Verify {
             file,
+            out,
             report,
             vehicle,
             min_distance,
@@ -344,7 +348,7 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
                 max_accel,
                 max_altitude,
             };
-            verify_skyc(&g, &file, report.as_deref(), &vehicle, &o)
+            verify_skyc(&g, &file, out, report.as_deref(), &vehicle, &o)
         }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Completions { shell } => {
@@ -410,7 +414,48 @@ fn format_of(g: &Global) -> Format {
 }
 
 fn print_diags(g: &Global, c: &Compiled) {
-    let text = diag::render(&c.diags, &c.sources, format_of(g));
+    print_diags_from(g, c, 0);
+}
+
+/// The work estimate, made before the passes start (the driver's, with
+/// `--max-memory`): said with `--verbose`, and a warning it gives (a long
+/// run) printed at once, with the diagnostics before it, rather than after
+/// the passes. Returns how many diagnostics are printed already.
+fn admit(g: &Global, c: &mut Compiled, through: Stage) -> usize {
+    c.max_memory = g.max_memory;
+    let before = c.diags.len();
+    say_estimate(g, driver::estimate_work(c, through), through);
+    if c.diags.len() > before && !c.diags.has_errors() {
+        let text = render_range(g, c, 0, c.diags.len());
+        let _ = std::io::stderr().write_all(text.as_bytes());
+        return c.diags.len();
+    }
+    0
+}
+
+/// The diagnostics `from..to`, rendered.
+fn render_range(g: &Global, c: &Compiled, from: usize, to: usize) -> String {
+    let mut out = String::new();
+    for (d, fixes) in c.diags.iter_with_suggestions().take(to).skip(from) {
+        match format_of(g) {
+            Format::Human { colour } => out.push_str(&diag::render_human_with(d.as_ref(), fixes, &c.sources, colour)),
+            Format::Json => {
+                out.push_str(&diag::render_json_with(d.as_ref(), fixes, &c.sources));
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+/// Prints the diagnostics from the `from`-th on (those before it were
+/// printed already), then the count of errors and warnings.
+fn print_diags_from(g: &Global, c: &Compiled, from: usize) {
+    let text = if from == 0 {
+        diag::render(&c.diags, &c.sources, format_of(g))
+    } else {
+        render_range(g, c, from, c.diags.len())
+    };
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(text.as_bytes());
     if g.format == OutFormat::Human && !g.quiet {
@@ -457,8 +502,9 @@ fn timings(g: &Global, c: &Compiled) {
     }
 }
 
-/// Says the work estimate (`--verbose`).
-fn say_estimate(g: &Global, e: Option<&crate::budget::Estimate>) {
+/// Says the work estimate (`--verbose`): the memory, and the run time of
+/// the passes through `through`, each pass's beside it.
+fn say_estimate(g: &Global, e: Option<&crate::budget::Estimate>, through: Stage) {
     if let (true, Some(e)) = (g.verbose, e) {
         say(
             g,
@@ -471,6 +517,22 @@ fn say_estimate(g: &Global, e: Option<&crate::budget::Estimate>) {
                 e.sim_steps
             ),
         );
+        let passes: Vec<String> = e
+            .seconds
+            .iter()
+            .filter(|(s, _)| *s <= through)
+            .map(|(s, t)| format!("{} {}", s.name(), crate::budget::fmt_duration(*t)))
+            .collect();
+        if !passes.is_empty() {
+            say(
+                g,
+                &format!(
+                    "  estimate   {} of passes on two cores ({})",
+                    crate::budget::fmt_duration(e.seconds_through(through)),
+                    passes.join(", ")
+                ),
+            );
+        }
     }
 }
 
@@ -539,14 +601,14 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         print_plain(g, e);
         return EXIT_INPUT;
     }
-    say_estimate(g, crate::budget::apply(&mut c, g.max_memory).as_ref());
     // As far as the last item needs (and no further).
     let through = emit.iter().map(|i| stage_of(i)).max().unwrap_or(Stage::Lower);
+    let said = admit(g, &mut c, through);
     // The reporter runs through the passes and the writes, to the commit.
     let mut reporter = Reporter::start(g);
     let passes = driver::run_passes_observed(&mut c, through, reporter.progress());
     reporter.suspend(|| {
-        print_diags(g, &c);
+        print_diags_from(g, &c, said);
         timings(g, &c);
     });
     let Some(ir) = c.ir.as_ref() else {
@@ -854,13 +916,21 @@ fn stdlib_vehicle(name: &str) -> Option<crate::ir::Vehicle> {
     c.ir.map(|ir| ir.fleet.vehicle)
 }
 
+/// `showc verify`: checks and flies a .skyc file and writes report.json
+/// and report.html into `out` (by default `build/<file stem>/`) by the
+/// folder rule of [`output`], as `build` does; `--report` also writes the
+/// JSON elsewhere (`-`: stdout).
 fn verify_skyc(
     g: &Global,
     file: &Path,
+    out: Option<PathBuf>,
     report_path: Option<&Path>,
     vehicle: &str,
     o: &crate::skyc::check::Overrides,
 ) -> u8 {
+    let dir = out.unwrap_or_else(|| default_out(file));
+    crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
+    let t = Instant::now();
     let name = file.to_string_lossy().into_owned();
     let bytes = match std::fs::read(file) {
         Ok(b) => b,
@@ -869,6 +939,18 @@ fn verify_skyc(
             return EXIT_INPUT;
         }
     };
+    // The file read is an input: a folder holding it is never used.
+    let inputs = vec![file.to_path_buf()];
+    if let Err(e) = output::prepare(&dir, &inputs) {
+        print_plain(g, e);
+        return EXIT_INPUT;
+    }
+    if let Some(p) = report_path.filter(|p| *p != Path::new("-")) {
+        if let Err(e) = output::refuse_input(p, &inputs) {
+            print_plain(g, e);
+            return EXIT_INPUT;
+        }
+    }
     let Some(model) = stdlib_vehicle(vehicle) else {
         print_plain(g, DriverError::UnknownVehicle { name: vehicle.to_string() });
         return EXIT_INPUT;
@@ -880,40 +962,52 @@ fn verify_skyc(
             return EXIT_INPUT;
         }
     };
-    let t = Instant::now();
+    let checking = Instant::now();
     let checked = crate::skyc::check::check(&show, &model, o);
     let simulated = crate::skyc::check::simulate(&show, &model, &checked);
+    let verify_seconds = checking.elapsed().as_secs_f64();
     let mut faults = crate::skyc::check::faults(&show, &checked);
     faults.extend(crate::skyc::check::sim_faults(&show, &simulated));
     let failed = !faults.is_empty();
     for f in faults {
         print_plain(g, f);
     }
+    let mut r = crate::skyc::check::report(&name, &show, vehicle, &checked);
+    let th = &simulated.thresholds;
+    r["simulation"] = serde_json::json!({
+        "passed": crate::sim::passes(&simulated.nominal, th),
+        "nominal": crate::sim::run_json(&simulated.nominal, th),
+        "disturbed": crate::sim::run_json(&simulated.disturbed, th),
+        "thresholds": {
+            "tracking_p99_m": th.tracking_p99,
+            "synchrony_p99_m": th.synchrony_p99,
+            "min_separation_m": th.min_separation,
+        },
+    });
+    let mut text = serde_json::to_string_pretty(&r).unwrap_or_default();
+    text.push('\n');
+    // The folder, whole or not at all; then the extra copy.
+    let mut outputs = match Outputs::new(&dir, &inputs) {
+        Ok(o) => o,
+        Err(e) => {
+            print_plain(g, e);
+            return EXIT_INPUT;
+        }
+    };
+    for (file_name, bytes) in [("report.json", text.as_bytes()), ("report.html", crate::html::verify_html(&r).as_bytes())] {
+        if let Err(e) = outputs.add(file_name, bytes) {
+            print_plain(g, e);
+            return EXIT_INPUT;
+        }
+    }
+    outputs.timing("verify", verify_seconds);
+    outputs.timing("total", t.elapsed().as_secs_f64());
+    if let Err(e) = outputs.commit() {
+        print_plain(g, e);
+        return EXIT_INPUT;
+    }
     if let Some(p) = report_path {
-        let mut r = crate::skyc::check::report(&name, &show, vehicle, &checked);
-        let th = &simulated.thresholds;
-        r["simulation"] = serde_json::json!({
-            "passed": crate::sim::passes(&simulated.nominal, th),
-            "nominal": crate::sim::run_json(&simulated.nominal, th),
-            "disturbed": crate::sim::run_json(&simulated.disturbed, th),
-            "thresholds": {
-                "tracking_p99_m": th.tracking_p99,
-                "synchrony_p99_m": th.synchrony_p99,
-                "min_separation_m": th.min_separation,
-            },
-        });
-        let mut text = serde_json::to_string_pretty(&r).unwrap_or_default();
-        text.push('\n');
-        let ok = if p == Path::new("-") {
-            std::io::stdout().write_all(text.as_bytes()).is_ok()
-        } else {
-            std::fs::write(p, text).is_ok()
-        };
-        if !ok {
-            print_plain(
-                g,
-                DriverError::Write { path: p.to_string_lossy().into_owned(), reason: "cannot write".into() },
-            );
+        if !write_out(g, p, text.as_bytes()) {
             return EXIT_INPUT;
         }
     }
@@ -930,8 +1024,9 @@ fn verify_skyc(
         ),
     );
     if g.verbose {
-        say(g, &format!("  verify     {:>9.3} ms", t.elapsed().as_secs_f64() * 1000.0));
+        say(g, &format!("  verify     {:>9.3} ms", verify_seconds * 1000.0));
     }
+    say(g, &format!("wrote report.json, report.html, manifest.json, timings.json to {}", dir.display()));
     if failed { EXIT_FAIL } else { EXIT_OK }
 }
 
@@ -949,25 +1044,24 @@ fn check(
         print_plain(g, e);
         return EXIT_INPUT;
     }
-    say_estimate(g, crate::budget::apply(&mut c, g.max_memory).as_ref());
+    let said = admit(g, &mut c, Stage::LAST);
     let reporter = Reporter::start(g);
     let passes = driver::run_passes_observed(&mut c, Stage::LAST, reporter.progress());
     drop(reporter);
-    print_diags(g, &c);
+    print_diags_from(g, &c, said);
     timings(g, &c);
     let code = exit_code(&c);
+    // A file this run read (the show, an import, a mesh) is never
+    // written over.
+    let inputs = output::inputs_of(&c);
     let write = |path: &Path, text: String| -> bool {
-        if path == Path::new("-") {
-            let _ = std::io::stdout().write_all(text.as_bytes());
-            return true;
-        }
-        match std::fs::write(path, text) {
-            Ok(()) => true,
-            Err(e) => {
-                print_plain(g, DriverError::Write { path: path.to_string_lossy().into_owned(), reason: e.to_string() });
-                false
+        if path != Path::new("-") {
+            if let Err(e) = output::refuse_input(path, &inputs) {
+                print_plain(g, e);
+                return false;
             }
         }
+        write_out(g, path, text.as_bytes())
     };
     if let Some(p) = report_path {
         if !write(p, report::report_json(&c, &passes)) {
@@ -1007,7 +1101,27 @@ fn check(
     code
 }
 
+/// Writes one file a command was asked for, whole or not at all (see
+/// [`output::write_file`]); `-` is stdout. A failure is said; returns
+/// whether it was written.
+fn write_out(g: &Global, path: &Path, bytes: &[u8]) -> bool {
+    if path == Path::new("-") {
+        let _ = std::io::stdout().write_all(bytes);
+        return true;
+    }
+    match output::write_file(path, None, |w| w.write_all(bytes)) {
+        Ok(()) => true,
+        Err(e) => {
+            print_plain(g, e);
+            false
+        }
+    }
+}
+
 fn fmt(g: &Global, file: &Path, check_only: bool) -> u8 {
+    if !check_only {
+        crate::interrupt::install(Some(file), g.format == OutFormat::Json);
+    }
     let c = driver::compile_file_syntax(file);
     let (formatted, original) = match c {
         Ok(pair) => pair,
@@ -1023,10 +1137,12 @@ fn fmt(g: &Global, file: &Path, check_only: bool) -> u8 {
         say(g, &format!("{} is not formatted; run `showc fmt {}`", file.display(), file.display()));
         return EXIT_FAIL;
     }
-    match std::fs::write(file, formatted) {
+    // Only the show given is rewritten, whole, and only if it still holds
+    // what was formatted.
+    match output::write_file(file, Some(original.as_bytes()), |w| w.write_all(formatted.as_bytes())) {
         Ok(()) => EXIT_OK,
         Err(e) => {
-            print_plain(g, DriverError::Write { path: file.to_string_lossy().into_owned(), reason: e.to_string() });
+            print_plain(g, e);
             EXIT_INPUT
         }
     }

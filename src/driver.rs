@@ -143,9 +143,39 @@ fn failed_stage(c: &Compiled) -> Option<Stage> {
         .min()
 }
 
+/// Estimates the work of the passes (see [`crate::budget`]) and admits the
+/// show or not, once: over the memory budget ([`Compiled::max_memory`],
+/// else the machine's memory) it pushes `showc::budget::memory`, and no
+/// pass runs; when the passes through `through` would run long it pushes
+/// the warning `showc::budget::long`. [`run_passes`] calls it before the
+/// first pass unless the caller has (the command line does, to say the
+/// estimate and the warning before the passes start). `None` when there is
+/// nothing to estimate: no IR, or errors already.
+pub fn estimate_work(c: &mut Compiled, through: Stage) -> Option<&crate::budget::Estimate> {
+    if c.estimate.is_none() {
+        let ir = c.ir.as_ref()?;
+        if c.diags.has_errors() {
+            return None;
+        }
+        let est = crate::budget::estimate(ir);
+        match crate::budget::check(ir, &est, c.max_memory) {
+            Err(e) => c.diags.push(e),
+            Ok(()) => {
+                if let Some(w) = crate::budget::long(&est, through) {
+                    c.diags.push(w);
+                }
+            }
+        }
+        c.estimate = Some(est);
+    }
+    c.estimate.as_ref()
+}
+
 /// Runs the passes on a lowered show, as far as `through`; their
-/// diagnostics, timings and whether each ran go into `c`. Nothing runs when
-/// the front end reported errors.
+/// diagnostics, timings and whether each ran go into `c`. The work
+/// estimate comes first ([`estimate_work`]): a show over the memory budget
+/// is refused there and no pass runs. Nothing runs when the front end
+/// reported errors.
 pub fn run_passes(c: &mut Compiled, through: Stage) -> Passes {
     run_passes_observed(c, through, &crate::progress::Progress::default())
 }
@@ -175,6 +205,8 @@ fn gate<T>(c: &mut Compiled, stage: Stage, value: Option<&T>) -> Option<Skip> {
 /// it is (for a progress bar).
 pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::progress::Progress) -> Passes {
     let mut out = Passes::default();
+    // No pass allocates before the estimate has admitted the show.
+    let _ = estimate_work(c, through);
     // The first reason a stage cannot run: every stage after it shares it.
     let mut stop: Option<Skip> = if c.diags.has_errors() || c.ir.is_none() && !c.library {
         Some(Skip::InputErrors)
@@ -356,6 +388,13 @@ pub struct Compiled {
     pub timings: Vec<(&'static str, f64)>,
     /// Which stages ran, and why the others did not.
     pub stages: Record,
+    /// The memory the passes may use, bytes (`--max-memory`); `None`: the
+    /// machine's memory. [`run_passes`] refuses a show whose estimate is
+    /// over it before the first pass.
+    pub max_memory: Option<u64>,
+    /// The work estimate the passes were admitted on ([`estimate_work`]),
+    /// once made.
+    pub estimate: Option<crate::budget::Estimate>,
 }
 
 /// Reads and lowers the show at `path`.
@@ -377,6 +416,8 @@ pub fn compile_file(path: &Path) -> Compiled {
                 diags,
                 timings: vec![],
                 stages,
+                max_memory: None,
+                estimate: None,
             };
         }
     };
@@ -420,7 +461,16 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
             let mut stages = Record::default();
             stages.ran(Stage::Parse);
             stages.skipped(Stage::Lower, Skip::InputErrors);
-            return Compiled { sources: Arc::new(map), ir: None, library: false, diags, timings: vec![], stages };
+            return Compiled {
+                sources: Arc::new(map),
+                ir: None,
+                library: false,
+                diags,
+                timings: vec![],
+                stages,
+                max_memory: None,
+                estimate: None,
+            };
         }
     };
     let (prog, mut diags) = lower::load(name, text, dir);
@@ -454,6 +504,8 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
         diags,
         timings: vec![("parse", parse_time), ("lower", lower_time)],
         stages,
+        max_memory: None,
+        estimate: None,
     }
 }
 
@@ -484,6 +536,8 @@ pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Box<Compiled
             diags,
             timings: vec![],
             stages: Record::default(),
+            max_memory: None,
+            estimate: None,
         })
     };
     let bytes = match read_input(path) {
@@ -550,6 +604,38 @@ mod tests {
         assert!(c.diags.is_empty());
         assert!(c.stages.skipped_list().iter().all(|(_, why)| *why == Skip::NotRequested));
         assert_eq!(c.stages.run(), [Stage::Parse, Stage::Lower]);
+    }
+
+    #[test]
+    fn run_passes_itself_refuses_a_show_over_the_memory_budget() {
+        // A library caller that only calls run_passes gets the guard: with
+        // the knob at 1 kB, the refusal and no pass run.
+        let mut c = lowered();
+        c.max_memory = Some(1000);
+        let passes = super::run_passes(&mut c, Stage::LAST);
+        assert_eq!(c.diags.codes(), ["showc::budget::memory"]);
+        assert!(c.diags.has_input_errors());
+        assert!(passes.goals.is_none());
+        assert_eq!(c.stages.run(), [Stage::Parse, Stage::Lower]);
+        assert!(c.estimate.as_ref().is_some_and(|e| e.memory_bytes > 1000.0));
+        // Without the knob, the machine's memory: a show that needs far
+        // more than any machine has is refused all the same.
+        let text = "import std::vehicles::show_drone\nimport std::shapes::sphere\nshow \"s\" {\n    fleet 100000 × show_drone\n    at 0 s hold 24 h {\n        sphere(radius: 300 m) at (0 m, 0 m, 400 m)\n    }\n}\n";
+        let mut c = super::compile_bytes("s.show", text.as_bytes(), None);
+        assert!(c.ir.is_some() && !c.diags.has_errors(), "{:?}", c.diags);
+        let passes = super::run_passes(&mut c, Stage::LAST);
+        assert_eq!(c.diags.codes(), ["showc::budget::memory"]);
+        assert!(passes.goals.is_none() && !c.stages.has_run(Stage::Goals));
+    }
+
+    #[test]
+    fn the_estimate_is_made_once_and_a_short_show_is_not_warned() {
+        let mut c = lowered();
+        let first = super::estimate_work(&mut c, Stage::LAST).cloned();
+        assert!(first.is_some());
+        let _ = super::run_passes(&mut c, Stage::LAST);
+        assert_eq!(c.estimate, first, "run_passes kept the estimate it was given");
+        assert!(!c.diags.codes().iter().any(|d| d.starts_with("showc::budget::")), "{:?}", c.diags);
     }
 
     #[test]

@@ -1247,3 +1247,85 @@ mod tests {
         assert!(cam.horizon().unwrap() < 0.0);
     }
 }
+
+/// `report.html` of `showc verify`: the imported show's verdict, the
+/// limits it was checked against and where they came from, the
+/// certified figures, every violation and the simulation, from the
+/// `report.json` it sits beside (`r`).
+#[must_use]
+pub fn verify_html(r: &Value) -> String {
+    let title = r["source"]["title"].as_str().unwrap_or("(untitled)");
+    let ver = &r["verification"];
+    let mut s = String::with_capacity(1 << 14);
+    let _ = write!(
+        s,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{} — showc verify</title>\n<style>\n{CSS}</style>\n</head>\n<body>\n",
+        esc(title)
+    );
+    let sim_passed = r["simulation"]["passed"].as_bool().unwrap_or(false);
+    let passed = ver["passed"].as_bool().unwrap_or(false) && sim_passed;
+    let _ = writeln!(
+        s,
+        "<header class=\"verdict {}\"><h1>{}</h1><p>{} · {} drones from <code>{}</code>, checked as <code>{}</code>: {}</p></header>\n<main>",
+        if passed { "ok" } else { "fail" },
+        esc(title),
+        if passed { "Verified and simulated" } else { "Not flyable as it is" },
+        jtext(&r["source"]["drones"]),
+        jtext(&r["source"]["file"]),
+        jtext(&r["vehicle_model"]),
+        if passed {
+            "every limit holds for every instant, and the simulation passed."
+        } else {
+            "see the violations and the simulation below."
+        }
+    );
+    s.push_str("<section id=\"limits\"><h2>Limits</h2>\n<table>\n");
+    if let Some(limits) = r["limits"].as_object() {
+        for (k, v) in limits.iter().filter(|(k, _)| *k != "from") {
+            let from = r["limits"]["from"].get(k.as_str()).map_or_else(String::new, jtext);
+            let _ = writeln!(s, "<tr><td>{}</td><td>{}</td><td>{from}</td></tr>", esc(k), jtext(v));
+        }
+    }
+    s.push_str("</table></section>\n<section id=\"checks\"><h2>Checks</h2>\n<table>\n");
+    if let Some(figures) = ver.as_object() {
+        for (k, f) in figures.iter().filter(|(_, f)| f.get("value").is_some()) {
+            let _ = writeln!(
+                s,
+                "<tr><td>{}</td><td>{}</td><td>limit {}</td><td>{}</td><td>t = {} s</td></tr>",
+                esc(k),
+                jnum(&f["value"], 3),
+                jnum(&f["limit"], 3),
+                vehicles(&f["vehicles"]),
+                jnum(&f["t_s"], 2)
+            );
+        }
+    }
+    s.push_str("</table>\n");
+    let violations = ver["violations"].as_array().map_or(&[][..], Vec::as_slice);
+    if violations.is_empty() {
+        s.push_str("<p>No violation.</p>\n");
+    } else {
+        let _ = writeln!(s, "<h3>{}</h3>\n<ul class=\"diags\">", plural(violations.len(), "violation", "violations"));
+        for x in violations {
+            let value = if x["unbounded"].as_bool().unwrap_or(false) { "unbounded".into() } else { jnum(&x["value"], 3) };
+            let _ = writeln!(
+                s,
+                "<li>{} of {}: {value} (limit {}) at t = {} s</li>",
+                jtext(&x["check"]),
+                vehicles(&x["vehicles"]),
+                jnum(&x["limit"], 3),
+                jnum(&x["t_s"], 2)
+            );
+        }
+        s.push_str("</ul>\n");
+    }
+    s.push_str("</section>\n");
+    simulation(&mut s, r);
+    let _ = writeln!(
+        s,
+        "</main>\n<footer>showc {} · report schema {}</footer>\n</body>\n</html>",
+        esc(env!("CARGO_PKG_VERSION")),
+        r["schema_version"].as_u64().unwrap_or(0)
+    );
+    s
+}

@@ -1,6 +1,7 @@
-//! SIGINT and SIGTERM: a build or a check that is interrupted removes the
-//! temporary folders it made, leaves the previous build as it was, prints
-//! one line on stderr and exits 130 (SIGINT) or 143 (SIGTERM).
+//! SIGINT and SIGTERM: a command that is interrupted (`build`, `check`,
+//! `verify`, `fmt`) removes the temporary folders and files it made, leaves
+//! the previous build and every file it would have replaced as they were,
+//! prints one line on stderr and exits 130 (SIGINT) or 143 (SIGTERM).
 //!
 //! The signals are read by a thread of their own (signal-hook's iterator),
 //! not in a signal handler, so the clean-up may take locks, remove folders
@@ -34,11 +35,14 @@ struct State {
     dir: Option<PathBuf>,
     /// Whether the new build is in place already.
     written: bool,
+    /// The single files written so far (`check --report`, `fmt`).
+    wrote: Vec<PathBuf>,
     /// Whether diagnostics are JSON lines (`--format json`).
     json: bool,
 }
 
-static STATE: Mutex<State> = Mutex::new(State { remove: Vec::new(), dir: None, written: false, json: false });
+static STATE: Mutex<State> =
+    Mutex::new(State { remove: Vec::new(), dir: None, written: false, wrote: Vec::new(), json: false });
 
 /// Whether a [`Held`] lock is taken (a second signal then waits).
 static BUSY: AtomicBool = AtomicBool::new(false);
@@ -118,6 +122,10 @@ fn interrupted(code: u8, name: &str) -> ! {
     }
     let line = match (&st.dir, st.written) {
         (Some(d), true) => format!("interrupted ({name}) after the build was written to {}", d.display()),
+        _ if !st.wrote.is_empty() => {
+            let files: Vec<String> = st.wrote.iter().map(|p| p.display().to_string()).collect();
+            format!("interrupted ({name}) after {} was written; nothing else was", files.join(", "))
+        }
         (Some(d), false) if std::fs::symlink_metadata(d).is_ok() => {
             format!("interrupted ({name}): nothing was written; {} is as it was", d.display())
         }
@@ -165,6 +173,11 @@ impl Held {
     /// The new build is in place.
     pub fn written(&mut self) {
         self.state.written = true;
+    }
+
+    /// A single file (`check --report`, `fmt`'s rewrite) is in place.
+    pub fn wrote(&mut self, path: &Path) {
+        self.state.wrote.push(path.to_path_buf());
     }
 }
 

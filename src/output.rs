@@ -59,6 +59,18 @@ pub enum OutputError {
         #[help]
         help: String,
     },
+    /// A file output (`check --report`, …) names a file the run reads.
+    #[error("`{path}` is `{input}`, which this run reads; refusing to write over it")]
+    #[diagnostic(
+        code(showc::output::is_input),
+        help("write the report to a file of its own (e.g. report.json), never over the show or a file it imports")
+    )]
+    IsInput {
+        /// The path given.
+        path: String,
+        /// The input it is.
+        input: String,
+    },
     /// The output path is a file or a symbolic link.
     #[error("`{path}` exists and is {what}, not a folder")]
     #[diagnostic(
@@ -315,8 +327,13 @@ pub fn inputs_of(c: &crate::driver::Compiled) -> Vec<PathBuf> {
 }
 
 /// Removes a temporary folder of ours, its marker last (so that a removal
-/// cut short leaves a folder still recognised as ours).
+/// cut short leaves a folder still recognised as ours), or a temporary
+/// file of ours ([`write_file`]).
 pub fn remove_ours(path: &Path) {
+    if std::fs::symlink_metadata(path).is_ok_and(|m| !m.is_dir()) {
+        let _ = std::fs::remove_file(path);
+        return;
+    }
     if let Ok(rd) = std::fs::read_dir(path) {
         for e in rd.flatten() {
             if e.file_name() == MARKER {
@@ -418,6 +435,127 @@ fn marker_text() -> String {
     )
 }
 
+/// Refuses a file output that is (or links to) one of `inputs`.
+///
+/// # Errors
+/// [`OutputError::IsInput`].
+pub fn refuse_input(path: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    let Ok(real) = std::fs::canonicalize(path) else { return Ok(()) };
+    match inputs.iter().find(|i| std::fs::canonicalize(i).is_ok_and(|c| c == real)) {
+        Some(input) => Err(OutputError::IsInput { path: shown(path), input: shown(input) }),
+        None => Ok(()),
+    }
+}
+
+/// Where a single file goes: a regular file is replaced whole (written
+/// beside it and renamed over it), anything else that is not a folder (a
+/// terminal, a pipe, `/dev/null`) is written as a stream.
+enum FileTarget {
+    /// Replace this file (the target of a symbolic link, which stays).
+    Replace(PathBuf),
+    /// Write through: not a file to keep or to replace.
+    Stream,
+}
+
+/// For the tests: pause this long after a temporary file or folder is
+/// made, so that a signal can be sent while it is there
+/// (`SHOWC_WRITE_PAUSE_MS`, at most a minute; unset, no pause).
+fn test_pause() {
+    if let Some(ms) = std::env::var("SHOWC_WRITE_PAUSE_MS").ok().and_then(|s| s.trim().parse::<u64>().ok()) {
+        std::thread::sleep(std::time::Duration::from_millis(ms.min(60_000)));
+    }
+}
+
+/// Writes one file of a command (`check --report`, `--junit`, `--sarif`,
+/// `verify --report`, `fmt`'s rewrite) as `write` streams it, whole or not
+/// at all: into a temporary file beside it (`.NAME.showc-tmp-PID`), renamed
+/// over it once complete, keeping the permissions of the file it replaces.
+/// A failed write or an interruption ([`crate::interrupt`] removes the
+/// temporary file) leaves what was at `path` as it was. A symbolic link is
+/// kept and its target replaced; a path that is not a regular file (a
+/// terminal, a pipe, `/dev/null`) is written as a stream; a folder is
+/// refused. With `unchanged`, the file must still hold those bytes when it
+/// is replaced (what `fmt` read), or nothing is written.
+///
+/// # Errors
+/// [`OutputError::NotDir`]'s counterpart for a folder, or the write fails;
+/// `path` is then as it was.
+pub fn write_file(
+    path: &Path,
+    unchanged: Option<&[u8]>,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), OutputError> {
+    let fail = |reason: String| OutputError::Write(DriverError::Write { path: shown(path), reason });
+    let target = match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => return Err(fail("it is a folder".into())),
+        Ok(m) if m.is_file() => FileTarget::Replace(std::fs::canonicalize(path).map_err(|e| fail(e.to_string()))?),
+        Ok(_) => FileTarget::Stream,
+        // Missing: made. (A dangling link: its target is made.)
+        Err(_) => FileTarget::Replace(match std::fs::read_link(path) {
+            Ok(to) if to.is_absolute() => to,
+            Ok(to) => parent_of(path).join(to),
+            Err(_) => path.to_path_buf(),
+        }),
+    };
+    let FileTarget::Replace(real) = target else {
+        let mut f = std::fs::OpenOptions::new().write(true).open(path).map_err(|e| werr(path, &e))?;
+        return write(&mut f).and_then(|()| f.flush()).map_err(|e| werr(path, &e));
+    };
+    let name = real.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = parent_of(&real).join(format!(".{name}.showc-tmp-{}", std::process::id()));
+    let previous = std::fs::metadata(&real).ok();
+    let file = {
+        let mut held = crate::interrupt::lock();
+        // Only a file of ours (this PID's, from an earlier attempt) is
+        // there to replace; anything else is not ours to remove.
+        if std::fs::symlink_metadata(&tmp).is_ok() {
+            return Err(fail(format!(
+                "`{}` is in the way of showc's temporary file, and showc did not make it",
+                shown(&tmp)
+            )));
+        }
+        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| werr(&tmp, &e))?;
+        held.track(&tmp);
+        file
+    };
+    let discard = |e: OutputError| {
+        let mut held = crate::interrupt::lock();
+        let _ = std::fs::remove_file(&tmp);
+        held.untrack(&tmp);
+        e
+    };
+    test_pause();
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    if let Err(e) = write(&mut w).and_then(|()| w.flush()) {
+        return Err(discard(werr(path, &e)));
+    }
+    match w.into_inner() {
+        Ok(f) => {
+            if let Err(e) = f.sync_all() {
+                return Err(discard(werr(path, &e)));
+            }
+        }
+        Err(e) => return Err(discard(werr(path, e.error()))),
+    }
+    if let Some(m) = &previous {
+        let _ = std::fs::set_permissions(&tmp, m.permissions());
+    }
+    let mut held = crate::interrupt::lock();
+    if let Some(want) = unchanged {
+        if std::fs::read(&real).ok().as_deref() != Some(want) {
+            drop(held);
+            return Err(discard(fail("it changed while showc was working on it; nothing was written".into())));
+        }
+    }
+    if let Err(e) = std::fs::rename(&tmp, &real) {
+        drop(held);
+        return Err(discard(werr(path, &e)));
+    }
+    held.untrack(&tmp);
+    held.wrote(path);
+    Ok(())
+}
+
 /// Checks the target (see [`check_target`]) and, if it may be used, removes
 /// the leftovers of killed builds beside it (see [`remove_stale`]): what a
 /// build does as it starts.
@@ -469,6 +607,7 @@ impl Outputs {
             return Err(werr(&tmp, &e));
         }
         drop(held);
+        test_pause();
         Ok(Outputs {
             dir: dir.to_path_buf(),
             tmp,
@@ -602,13 +741,62 @@ impl Drop for Outputs {
 mod tests {
     use std::path::{Path, PathBuf};
 
-    use super::{MARKER, OutputError, Outputs, check_target, remove_stale};
+    use std::io::Write;
+
+    use super::{MARKER, OutputError, Outputs, check_target, remove_stale, write_file};
 
     fn scratch(name: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("showc-output-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         d
+    }
+
+    #[test]
+    fn a_single_file_is_replaced_whole_or_not_at_all() {
+        let dir = scratch("single");
+        let p = dir.join("report.json");
+        std::fs::write(&p, "previous").unwrap();
+        // A write that fails half-way: the previous file, no temporary one.
+        let failed = write_file(&p, None, |w| {
+            w.write_all(b"half")?;
+            Err(std::io::Error::other("disk full"))
+        });
+        assert!(failed.is_err());
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "previous");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "no temporary file left");
+        // One that succeeds replaces it, keeping its permissions.
+        #[cfg(unix)]
+        std::fs::set_permissions(&p, std::os::unix::fs::PermissionsExt::from_mode(0o640)).unwrap();
+        write_file(&p, None, |w| w.write_all(b"new")).unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "new");
+        #[cfg(unix)]
+        assert_eq!(std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(&p).unwrap().permissions()) & 0o777, 0o640);
+        // With `unchanged`, a file that changed meanwhile is not written over.
+        let refused = write_file(&p, Some(b"what was read"), |w| w.write_all(b"formatted"));
+        assert!(refused.is_err());
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "new");
+        // A folder is refused; a missing file is made.
+        assert!(write_file(&dir, None, |w| w.write_all(b"x")).is_err());
+        write_file(&dir.join("made.json"), None, |w| w.write_all(b"made")).unwrap();
+        assert_eq!(std::fs::read_to_string(dir.join("made.json")).unwrap(), "made");
+        assert_eq!(files(&dir), ["made.json", "report.json"]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symbolic_link_is_kept_and_its_target_replaced_and_a_device_is_streamed() {
+        let dir = scratch("link");
+        std::fs::write(dir.join("real.show"), "old").unwrap();
+        std::os::unix::fs::symlink("real.show", dir.join("link.show")).unwrap();
+        write_file(&dir.join("link.show"), Some(b"old"), |w| w.write_all(b"new")).unwrap();
+        assert!(std::fs::symlink_metadata(dir.join("link.show")).unwrap().file_type().is_symlink());
+        assert_eq!(std::fs::read_to_string(dir.join("real.show")).unwrap(), "new");
+        // /dev/null is written to, never replaced.
+        write_file(Path::new("/dev/null"), None, |w| w.write_all(b"gone")).unwrap();
+        assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

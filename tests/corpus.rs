@@ -73,16 +73,20 @@ const LAST_STAGE: showc::stage::Stage = showc::stage::Stage::LAST;
 const CORPUS_MEMORY: u64 = 16_000_000_000;
 
 /// A file compiled through every stage, except the record-scale shows
-/// (`shows/scale/`), which are only parsed and lowered: their passes are
-/// the scale issue's benchmarks, too slow for the test budget.
+/// (`shows/scale/`), which are only parsed, lowered and estimated: their
+/// passes are the scale issue's benchmarks, too slow for the test budget;
+/// and the work budget's UI cases (`tests/ui/budget/`), whose passes are
+/// the long run they warn of.
 fn compiled(path: &Path) -> driver::Compiled {
     let relative = rel(path);
     let mut c = driver::compile_file(Path::new(&relative));
-    // The work estimate, as `showc check --max-memory 16GB` makes it (a
-    // fixed limit, so that the messages do not depend on the machine);
-    // the record-scale shows are estimated too.
-    let _ = showc::budget::apply(&mut c, Some(CORPUS_MEMORY));
-    if !relative.starts_with("shows/scale/") {
+    // The driver's work estimate, as `showc check --max-memory 16GB` makes
+    // it (a fixed limit, so that the messages do not depend on the
+    // machine); the record-scale shows are estimated too, as for a check.
+    c.max_memory = Some(CORPUS_MEMORY);
+    if relative.starts_with("shows/scale/") || relative.starts_with("tests/ui/budget/") {
+        let _ = driver::estimate_work(&mut c, LAST_STAGE);
+    } else {
         let _ = driver::run_passes(&mut c, LAST_STAGE);
     }
     c
@@ -206,7 +210,7 @@ fn book_trials(out: &mut Vec<Trial>) {
                     out.push(Trial::test(name.clone(), move || {
                         let want = expected(&src).unwrap_or_default();
                         let mut c = driver::compile_bytes(&name, src.as_bytes(), dir);
-                        let _ = showc::budget::apply(&mut c, Some(CORPUS_MEMORY));
+                        c.max_memory = Some(CORPUS_MEMORY);
                         let _ = driver::run_passes(&mut c, LAST_STAGE);
                         check_codes(&c, &want)
                     }));

@@ -60,9 +60,10 @@ fn run(path: &Path) -> Option<Case> {
     let name = rel(path);
     let text = std::fs::read_to_string(path).ok()?;
     let mut c = driver::compile_file(Path::new(&name));
-    // As `showc check` does: a show beyond the work budget is refused
-    // before the passes (tests/ui/budget holds such a case).
-    let _ = showc::budget::apply(&mut c, Some(MEMORY));
+    // As `showc check --max-memory` does: a show beyond the work budget is
+    // refused by the driver before the passes (tests/ui/budget holds such
+    // a case).
+    c.max_memory = Some(MEMORY);
     let _ = driver::run_passes(&mut c, showc::stage::Stage::Simulate);
     let mut fixes: Vec<Resolved> = vec![];
     let mut codes: Vec<String> = vec![];
@@ -107,7 +108,7 @@ fn run(path: &Path) -> Option<Case> {
     }
     let dir = path.parent().map(Path::to_path_buf);
     let mut f = driver::compile_bytes(&name, fixed.as_bytes(), dir);
-    let _ = showc::budget::apply(&mut f, Some(MEMORY));
+    f.max_memory = Some(MEMORY);
     let _ = driver::run_passes(&mut f, showc::stage::Stage::Simulate);
     let after = f.diags.codes();
     if f.diags.has_input_errors() {

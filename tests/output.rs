@@ -13,6 +13,8 @@ use std::time::{Duration, Instant};
 
 use tempfile::TempDir;
 
+mod common;
+
 /// A small show (6 vehicles, a few seconds to build).
 const GOOD: &str = "\
 import std::vehicles::paper_quadrotor
@@ -430,6 +432,191 @@ fn a_signal_at_any_moment_leaves_either_build_whole() {
         }
     }
     eprintln!("{interrupted} interrupted, {completed} completed");
+}
+
+// ------------------------------------------------- single files and verify
+
+/// Starts `args` with every temporary file and folder held for `pause_ms`,
+/// waits until `tmp` (relative to the sandbox, with `{pid}` for the
+/// child's id) exists, sends `signal` and returns how it ended.
+#[cfg(unix)]
+fn interrupt_at(sb: &Sandbox, args: &[&str], tmp: &str, signal: &str) -> Output {
+    let child = sb
+        .command(args)
+        .env("SHOWC_WRITE_PAUSE_MS", "20000")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let tmp = sb.join(&tmp.replace("{pid}", &child.id().to_string()));
+    let t = Instant::now();
+    while std::fs::symlink_metadata(&tmp).is_err() {
+        assert!(t.elapsed() < Duration::from_secs(120), "{} never appeared", tmp.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let _ = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+    child.wait_with_output().unwrap()
+}
+
+#[cfg(unix)]
+#[test]
+fn check_files_are_replaced_whole_and_a_signal_while_writing_keeps_the_previous() {
+    let sb = Sandbox::new();
+    let (code, _) = sb.run(&["check", "good.show", "--report", "r.json", "--junit", "j.xml", "--sarif", "s.sarif"]);
+    assert_eq!(code, 0);
+    let report = std::fs::read(sb.join("r.json")).unwrap();
+    assert!(serde_json::from_slice::<serde_json::Value>(&report).is_ok());
+    // Each file is written beside itself, then renamed: a signal while it
+    // is written leaves the previous one, and no temporary file.
+    std::fs::write(sb.join("r.json"), "previous").unwrap();
+    for (signal, name, code) in [("-INT", "SIGINT", 130), ("-TERM", "SIGTERM", 143)] {
+        let out = interrupt_at(&sb, &["check", "good.show", "--report", "r.json"], ".r.json.showc-tmp-{pid}", signal);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{stderr}");
+        assert_eq!(stderr.trim(), format!("interrupted ({name}): nothing was written"));
+        assert_eq!(std::fs::read_to_string(sb.join("r.json")).unwrap(), "previous");
+        assert_eq!(names(sb.path()), ["good.show", "j.xml", "r.json", "s.sarif"], "no temporary file left");
+    }
+    // A signal after the report, while the JUnit file is written: the line
+    // says what was written.
+    let out = interrupt_at(
+        &sb,
+        &["check", "good.show", "--report", "r.json", "--junit", "j.xml"],
+        ".j.xml.showc-tmp-{pid}",
+        "-INT",
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert_eq!(stderr.trim(), "interrupted (SIGINT) after r.json was written; nothing else was");
+    assert_eq!(std::fs::read(sb.join("r.json")).unwrap(), report);
+    assert_eq!(names(sb.path()), ["good.show", "j.xml", "r.json", "s.sarif"]);
+}
+
+#[test]
+fn check_never_writes_over_what_it_reads_nor_into_a_folder() {
+    let sb = Sandbox::new();
+    let before = tree(sb.path());
+    for flag in ["--report", "--junit", "--sarif"] {
+        let (code, stderr) = sb.run(&["check", "good.show", flag, "good.show"]);
+        assert_eq!(code, 2, "{stderr}");
+        assert!(stderr.contains("showc::output::is_input"), "{stderr}");
+        assert_eq!(tree(sb.path()), before, "the show is untouched");
+    }
+    std::fs::create_dir(sb.join("folder")).unwrap();
+    let (code, stderr) = sb.run(&["check", "good.show", "--report", "folder"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("showc::output::write") && stderr.contains("it is a folder"), "{stderr}");
+    // A device is written to, not replaced.
+    #[cfg(unix)]
+    assert_eq!(sb.run(&["check", "good.show", "--report", "/dev/null"]).0, 0);
+}
+
+#[cfg(unix)]
+#[test]
+fn fmt_rewrites_only_the_show_given_whole_through_a_link_and_a_signal_keeps_it() {
+    let sb = Sandbox::new();
+    let messy = GOOD.replace("    fleet 6", "fleet    6");
+    sb.file("messy.show", &messy);
+    sb.file("other.show", &messy);
+    std::fs::set_permissions(sb.join("messy.show"), std::os::unix::fs::PermissionsExt::from_mode(0o600)).unwrap();
+    // Interrupted while the formatted text is written: the show as it was.
+    for (signal, name, code) in [("-INT", "SIGINT", 130), ("-TERM", "SIGTERM", 143)] {
+        let out = interrupt_at(&sb, &["fmt", "messy.show"], ".messy.show.showc-tmp-{pid}", signal);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{stderr}");
+        assert_eq!(stderr.trim(), format!("interrupted ({name}): nothing was written; messy.show is as it was"));
+        assert_eq!(std::fs::read_to_string(sb.join("messy.show")).unwrap(), messy);
+        assert_eq!(names(sb.path()), ["good.show", "messy.show", "other.show"], "no temporary file left");
+    }
+    // Through a symbolic link: the link stays, its target is formatted,
+    // with the permissions it had; nothing else changes.
+    std::os::unix::fs::symlink("messy.show", sb.join("link.show")).unwrap();
+    assert_eq!(sb.run(&["fmt", "link.show"]).0, 0);
+    assert!(std::fs::symlink_metadata(sb.join("link.show")).unwrap().file_type().is_symlink());
+    assert_eq!(std::fs::read_to_string(sb.join("messy.show")).unwrap(), GOOD);
+    let mode = std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(sb.join("messy.show")).unwrap().permissions());
+    assert_eq!(mode & 0o777, 0o600);
+    assert_eq!(std::fs::read_to_string(sb.join("other.show")).unwrap(), messy);
+    assert_eq!(names(sb.path()), ["good.show", "link.show", "messy.show", "other.show"]);
+    // Edited by someone else while fmt works: refused, the edit kept.
+    let mut child = sb
+        .command(&["fmt", "other.show"])
+        .env("SHOWC_WRITE_PAUSE_MS", "1500")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let tmp = sb.join(&format!(".other.show.showc-tmp-{}", child.id()));
+    let t = Instant::now();
+    while !tmp.exists() {
+        assert!(child.try_wait().unwrap().is_none() && t.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    sb.file("other.show", "// the user's edit\n");
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("changed while showc was working on it"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(sb.join("other.show")).unwrap(), "// the user's edit\n");
+    assert_eq!(names(sb.path()), ["good.show", "link.show", "messy.show", "other.show"]);
+}
+
+/// A sandbox holding the Skybrush fixture as `show.skyc`.
+fn skyc_sandbox() -> Sandbox {
+    let sb = Sandbox::new();
+    std::fs::write(sb.join("show.skyc"), common::skybrush::skyc()).unwrap();
+    sb
+}
+
+#[test]
+fn verify_writes_its_reports_into_a_folder_by_the_build_rule() {
+    let sb = skyc_sandbox();
+    // By default build/<file stem>/: report.json, report.html, the manifest
+    // and the timings.
+    let (code, stderr) = sb.run(&["verify", "show.skyc"]);
+    assert!(code == 0 || code == 1, "{stderr}");
+    let out = sb.join("build/show");
+    assert_eq!(names(&out), ["manifest.json", "report.html", "report.json", "timings.json"]);
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let listed: Vec<&String> = manifest["files"].as_object().unwrap().keys().collect();
+    assert_eq!(listed, ["report.html", "report.json"]);
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["source"]["format"], "skyc");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>") && html.contains("Limits") && html.contains("Simulation"));
+    assert!(stderr.contains("wrote report.json, report.html, manifest.json, timings.json to build/show"), "{stderr}");
+    // Again: its own folder is replaced.
+    assert_eq!(sb.run(&["verify", "show.skyc"]).0, code);
+    // -o: a folder holding anything else is refused, named, untouched.
+    sb.file("mine/notes.txt", "mine");
+    let before = tree(sb.path());
+    let (c, stderr) = sb.run(&["verify", "show.skyc", "-o", "mine"]);
+    assert_eq!(c, 2, "{stderr}");
+    assert!(stderr.contains("showc::output::exists") && stderr.contains("notes.txt"), "{stderr}");
+    // And so is a folder holding the .skyc file it reads.
+    let (c, stderr) = sb.run(&["verify", "show.skyc", "-o", "."]);
+    assert_eq!(c, 2, "{stderr}");
+    assert!(stderr.contains("showc::output::holds_input"), "{stderr}");
+    assert_eq!(tree(sb.path()), before, "nothing written, nothing removed");
+    // An unreadable file: exit 2, nothing written.
+    let (c, _) = sb.run(&["verify", "missing.skyc", "-o", "fresh"]);
+    assert_eq!(c, 2);
+    assert!(!sb.join("fresh").exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn verify_interrupted_keeps_the_previous_folder() {
+    let sb = skyc_sandbox();
+    let code = sb.run(&["verify", "show.skyc", "-o", "out"]).0;
+    assert!(code == 0 || code == 1);
+    let before = built(&sb.join("out"));
+    let out = interrupt_at(&sb, &["verify", "show.skyc", "-o", "out"], ".out.showc-tmp-{pid}", "-TERM");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(143), "{stderr}");
+    assert_eq!(stderr.lines().last().unwrap_or(""), "interrupted (SIGTERM): nothing was written; out is as it was");
+    assert_eq!(built(&sb.join("out")), before);
+    assert_eq!(names(sb.path()), ["good.show", "out", "show.skyc"], "no temporary folder left");
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {

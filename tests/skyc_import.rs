@@ -27,7 +27,9 @@ fn verify(args: &[&str]) -> (Option<i32>, Value, String) {
     let rp = dir.path().join("r.json");
     let mut all = vec!["verify"];
     all.extend_from_slice(args);
-    all.extend_from_slice(&["--report", rp.to_str().unwrap()]);
+    // The folder too (`build/<stem>/` by default), inside the scratch.
+    let out = dir.path().join("out");
+    all.extend_from_slice(&["--report", rp.to_str().unwrap(), "-o", out.to_str().unwrap()]);
     let o = showc(&all, &root());
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     let r = std::fs::read_to_string(&rp).ok().map_or(Value::Null, |t| serde_json::from_str(&t).unwrap());
