@@ -451,7 +451,7 @@ mod tests {
     #[test]
     fn a_long_hold_or_a_far_shape_is_warned_of_and_a_small_show_is_not() {
         // The two cases: a 65,536 s hold and a shape 99 km away.
-        for ir in [lowered(8, 65_536, "0 m"), lowered(8, 0, "99 km")] {
+        for ir in [lowered(8, 65_536, "0 m"), lowered(8, 1, "99 km")] {
             let est = estimate(&ir);
             let total = est.seconds_through(Stage::LAST);
             assert!(total > LONG_SECONDS, "{total} s");

@@ -994,7 +994,9 @@ fn verify_skyc(
             return EXIT_INPUT;
         }
     };
-    for (file_name, bytes) in [("report.json", text.as_bytes()), ("report.html", crate::html::verify_html(&r).as_bytes())] {
+    for (file_name, bytes) in
+        [("report.json", text.as_bytes()), ("report.html", crate::html::verify_html(&r).as_bytes())]
+    {
         if let Err(e) = outputs.add(file_name, bytes) {
             print_plain(g, e);
             return EXIT_INPUT;

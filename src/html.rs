@@ -1307,7 +1307,8 @@ pub fn verify_html(r: &Value) -> String {
     } else {
         let _ = writeln!(s, "<h3>{}</h3>\n<ul class=\"diags\">", plural(violations.len(), "violation", "violations"));
         for x in violations {
-            let value = if x["unbounded"].as_bool().unwrap_or(false) { "unbounded".into() } else { jnum(&x["value"], 3) };
+            let value =
+                if x["unbounded"].as_bool().unwrap_or(false) { "unbounded".into() } else { jnum(&x["value"], 3) };
             let _ = writeln!(
                 s,
                 "<li>{} of {}: {value} (limit {}) at t = {} s</li>",

@@ -741,8 +741,6 @@ impl Drop for Outputs {
 mod tests {
     use std::path::{Path, PathBuf};
 
-    use std::io::Write;
-
     use super::{MARKER, OutputError, Outputs, check_target, remove_stale, write_file};
 
     fn scratch(name: &str) -> std::path::PathBuf {
@@ -771,7 +769,10 @@ mod tests {
         write_file(&p, None, |w| w.write_all(b"new")).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "new");
         #[cfg(unix)]
-        assert_eq!(std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(&p).unwrap().permissions()) & 0o777, 0o640);
+        assert_eq!(
+            std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(&p).unwrap().permissions()) & 0o777,
+            0o640
+        );
         // With `unchanged`, a file that changed meanwhile is not written over.
         let refused = write_file(&p, Some(b"what was read"), |w| w.write_all(b"formatted"));
         assert!(refused.is_err());

@@ -1099,3 +1099,71 @@ fn a_progress_bar_names_the_stage_and_counts_on_a_terminal_only() {
         assert!(!run("--quiet").contains("simulate"));
     }
 }
+
+// ------------------------------------------------------------ the work estimate
+
+#[test]
+fn verbose_prints_the_run_time_estimate_of_the_passes_it_runs() {
+    let sb = Sandbox::new();
+    sb.file("good.show", std::fs::read(root().join("shows/paper/fig5_sphere_square.show")).unwrap());
+    let out = sb.showc().args(["--verbose", "check", "good.show"]).run();
+    out.code(0);
+    let line = out.stderr.lines().find(|l| l.contains("of passes on two cores")).unwrap_or_default();
+    for pass in ["goals", "assign", "spline", "verify", "simulate"] {
+        assert!(line.contains(pass), "{pass} in: {}", out.stderr);
+    }
+    // Through `splines`, only the passes that run.
+    let out = sb.showc().args(["--verbose", "build", "good.show", "--emit", "splines", "-o", "out"]).run();
+    out.code(0);
+    let line = out.stderr.lines().find(|l| l.contains("of passes on two cores")).unwrap_or_default();
+    assert!(line.contains("spline") && !line.contains("simulate"), "{}", out.stderr);
+}
+
+/// The long-run warning comes before the passes start: seconds into a run
+/// estimated at minutes, it is on stderr already.
+#[test]
+fn a_long_run_is_warned_of_before_the_passes_start() {
+    let sb = Sandbox::new();
+    sb.file("long.show", std::fs::read(root().join("tests/ui/budget/long.show")).unwrap());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_showc"))
+        .args(["check", "long.show"])
+        .current_dir(sb.path())
+        .env("NO_COLOR", "1")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let started = std::time::Instant::now();
+    let mut seen = vec![];
+    while started.elapsed() < std::time::Duration::from_secs(60) {
+        match rx.recv_timeout(std::time::Duration::from_millis(200)) {
+            Ok(line) => {
+                let done = line.contains("help:");
+                seen.push(line);
+                if done {
+                    break;
+                }
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+    }
+    let still_running = child.try_wait().unwrap().is_none();
+    let _ = child.kill();
+    let _ = child.wait();
+    let text = seen.join("\n");
+    assert!(text.contains("showc::budget::long") && text.contains("simulate pass"), "{text}");
+    assert!(text.contains("8 vehicles × 131241 flight frames"), "{text}");
+    assert!(still_running, "the warning came while the passes ran, not after them: {text}");
+}

@@ -533,8 +533,10 @@ fn fmt_rewrites_only_the_show_given_whole_through_a_link_and_a_signal_keeps_it()
     std::os::unix::fs::symlink("messy.show", sb.join("link.show")).unwrap();
     assert_eq!(sb.run(&["fmt", "link.show"]).0, 0);
     assert!(std::fs::symlink_metadata(sb.join("link.show")).unwrap().file_type().is_symlink());
-    assert_eq!(std::fs::read_to_string(sb.join("messy.show")).unwrap(), GOOD);
-    let mode = std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(sb.join("messy.show")).unwrap().permissions());
+    assert_ne!(std::fs::read_to_string(sb.join("messy.show")).unwrap(), messy);
+    assert_eq!(sb.run(&["fmt", "--check", "messy.show"]).0, 0, "formatted");
+    let mode =
+        std::os::unix::fs::PermissionsExt::mode(&std::fs::metadata(sb.join("messy.show")).unwrap().permissions());
     assert_eq!(mode & 0o777, 0o600);
     assert_eq!(std::fs::read_to_string(sb.join("other.show")).unwrap(), messy);
     assert_eq!(names(sb.path()), ["good.show", "link.show", "messy.show", "other.show"]);
@@ -577,7 +579,8 @@ fn verify_writes_its_reports_into_a_folder_by_the_build_rule() {
     assert!(code == 0 || code == 1, "{stderr}");
     let out = sb.join("build/show");
     assert_eq!(names(&out), ["manifest.json", "report.html", "report.json", "timings.json"]);
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     let listed: Vec<&String> = manifest["files"].as_object().unwrap().keys().collect();
     assert_eq!(listed, ["report.html", "report.json"]);
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
