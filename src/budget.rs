@@ -315,12 +315,18 @@ pub fn estimate(ir: &ir::Show) -> Estimate {
     let knots = n * flight_frames;
     let setups = n.min(WORKERS) * SPLINE_SETUP * flight_frames.max(0.0).powf(1.2);
     let fleet_steps = if n > 0.0 { sim_steps / n } else { 0.0 };
+    // A takeoff or a return longer than the assignment's longest phase is
+    // refused there (`showc::assign::too_slow`, at once): the passes after
+    // it do not run, and take no time.
+    #[allow(clippy::cast_precision_loss)]
+    let refused = travel_s / 2.0 / period > crate::assign::MAX_PHASE_FRAMES as f64;
+    let after_assign = if refused { 0.0 } else { 1.0 };
     let seconds = vec![
         (Stage::Goals, points_sampled * GOALS_POINT * n.max(2.0).log2()),
         (Stage::Assign, assignment_pairs * ASSIGN_PAIR + knots * ASSIGN_FRAME),
-        (Stage::Spline, knots * SPLINE_KNOT + setups),
-        (Stage::Verify, knots * VERIFY_PIECE + verify_pairs * VERIFY_PAIR),
-        (Stage::Simulate, fleet_steps * SIM_FLEET_STEP + sim_steps * SIM_STEP),
+        (Stage::Spline, after_assign * (knots * SPLINE_KNOT + setups)),
+        (Stage::Verify, after_assign * (knots * VERIFY_PIECE + verify_pairs * VERIFY_PAIR)),
+        (Stage::Simulate, after_assign * (fleet_steps * SIM_FLEET_STEP + sim_steps * SIM_STEP)),
     ];
     Estimate {
         vehicles: ir.fleet.count,
@@ -464,6 +470,13 @@ mod tests {
             assert!(long(&est, Stage::Viewpoint).is_none());
             assert!(long(&est, Stage::Lower).is_none());
         }
+        // A vehicle too slow for its takeoff is refused by the assignment
+        // at once: not a long run.
+        let text = "import std::shapes::sphere\nvehicle snail {\n    radius 0.2 m\n    height 0.3 m\n    max_speed 0.000001 m/s\n    max_accel 2 m/s²\n}\nshow \"Slow\" {\n    fleet 4 × snail\n    at 0 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }\n}\n";
+        let c = crate::driver::compile_bytes("s.show", text.as_bytes(), None);
+        assert!(!c.diags.has_errors(), "{:?}", c.diags);
+        let est = estimate(c.ir.as_ref().unwrap());
+        assert!(long(&est, Stage::LAST).is_none(), "{:?}", est.seconds);
         let small = estimate(&lowered(8, 60, "0 m"));
         assert!(small.seconds_through(Stage::LAST) < 60.0, "{:?}", small.seconds);
         assert!(long(&small, Stage::LAST).is_none());
