@@ -201,7 +201,7 @@ impl Estimate {
 #[must_use]
 pub fn long(est: &Estimate, through: Stage) -> Option<BudgetWarning> {
     let total = est.seconds_through(through);
-    if !(total > LONG_SECONDS) {
+    if total.is_nan() || total <= LONG_SECONDS {
         return None;
     }
     let (stage, most) = est

@@ -1214,40 +1214,6 @@ fn pair(x: f64, y: f64) -> String {
     if b.starts_with('-') { format!("{a}{b}") } else { format!("{a} {b}") }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn escapes_and_numbers() {
-        assert_eq!(esc("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&apos;");
-        assert_eq!(num(-0.0001, 2), "0.00");
-        assert_eq!(num(1.23456, 3), "1.235");
-        assert_eq!(num(f64::NAN, 3), "—");
-        assert_eq!(pair(1.0, -2.0), "1.0-2.0");
-    }
-
-    #[test]
-    fn closest_pair_finds_the_pair() {
-        let mut p = vec![[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [5.0, 0.3, 0.4], [10.0, 10.0, 0.0]];
-        assert!((closest_pair(&mut p) - 0.5).abs() < 1e-12);
-        let mut one = vec![[0.0; 3]];
-        assert!(closest_pair(&mut one).is_infinite());
-    }
-
-    #[test]
-    fn camera_looks_at_its_target() {
-        let cam = Camera::new([0.0, -40.0, 1.7], [0.0, 0.0, 10.0]);
-        let q = cam.project([0.0, 0.0, 10.0]).unwrap();
-        assert!(q[0].abs() < 1e-12 && q[1].abs() < 1e-12);
-        // +X is to the right when looking along +Y.
-        assert!(cam.project([1.0, 0.0, 10.0]).unwrap()[0] > 0.0);
-        assert!(cam.project([0.0, 0.0, 11.0]).unwrap()[1] > 0.0);
-        assert!(cam.project([0.0, -50.0, 10.0]).is_none());
-        assert!(cam.horizon().unwrap() < 0.0);
-    }
-}
-
 /// `report.html` of `showc verify`: the imported show's verdict, the
 /// limits it was checked against and where they came from, the
 /// certified figures, every violation and the simulation, from the
@@ -1329,4 +1295,38 @@ pub fn verify_html(r: &Value) -> String {
         r["schema_version"].as_u64().unwrap_or(0)
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn escapes_and_numbers() {
+        assert_eq!(esc("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&apos;");
+        assert_eq!(num(-0.0001, 2), "0.00");
+        assert_eq!(num(1.23456, 3), "1.235");
+        assert_eq!(num(f64::NAN, 3), "—");
+        assert_eq!(pair(1.0, -2.0), "1.0-2.0");
+    }
+
+    #[test]
+    fn closest_pair_finds_the_pair() {
+        let mut p = vec![[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [5.0, 0.3, 0.4], [10.0, 10.0, 0.0]];
+        assert!((closest_pair(&mut p) - 0.5).abs() < 1e-12);
+        let mut one = vec![[0.0; 3]];
+        assert!(closest_pair(&mut one).is_infinite());
+    }
+
+    #[test]
+    fn camera_looks_at_its_target() {
+        let cam = Camera::new([0.0, -40.0, 1.7], [0.0, 0.0, 10.0]);
+        let q = cam.project([0.0, 0.0, 10.0]).unwrap();
+        assert!(q[0].abs() < 1e-12 && q[1].abs() < 1e-12);
+        // +X is to the right when looking along +Y.
+        assert!(cam.project([1.0, 0.0, 10.0]).unwrap()[0] > 0.0);
+        assert!(cam.project([0.0, 0.0, 11.0]).unwrap()[1] > 0.0);
+        assert!(cam.project([0.0, -50.0, 10.0]).is_none());
+        assert!(cam.horizon().unwrap() < 0.0);
+    }
 }
