@@ -573,6 +573,24 @@ fn default_out(file: &Path) -> PathBuf {
     PathBuf::from("build").join(stem)
 }
 
+/// `verify`'s default folder: `build/<file stem>/`, except for a `.skyc`
+/// inside a showc output folder (one holding `manifest.json`, as
+/// `build/fig5/show.skyc` does), whose stem names no show: there
+/// `build/<that folder's name>-verify/`, so that verifying each build's
+/// `show.skyc` neither shares one `build/show/` nor replaces the build of a
+/// show named `show`.
+fn default_verify_out(file: &Path) -> PathBuf {
+    let parent = file.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if parent.join("manifest.json").is_file() {
+        let folder =
+            std::fs::canonicalize(parent).ok().and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()));
+        if let Some(folder) = folder {
+            return PathBuf::from("build").join(format!("{folder}-verify"));
+        }
+    }
+    default_out(file)
+}
+
 fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_unsafe: bool, sim: &SimArgs) -> u8 {
     let known: Vec<&str> = EMIT_ITEMS.iter().map(|(n, _)| *n).collect();
     for item in emit {
@@ -917,7 +935,7 @@ fn stdlib_vehicle(name: &str) -> Option<crate::ir::Vehicle> {
 }
 
 /// `showc verify`: checks and flies a .skyc file and writes report.json
-/// and report.html into `out` (by default `build/<file stem>/`) by the
+/// and report.html into `out` (by default [`default_verify_out`]) by the
 /// folder rule of [`output`], as `build` does; `--report` also writes the
 /// JSON elsewhere (`-`: stdout).
 fn verify_skyc(
@@ -928,7 +946,7 @@ fn verify_skyc(
     vehicle: &str,
     o: &crate::skyc::check::Overrides,
 ) -> u8 {
-    let dir = out.unwrap_or_else(|| default_out(file));
+    let dir = out.unwrap_or_else(|| default_verify_out(file));
     crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
     let t = Instant::now();
     let name = file.to_string_lossy().into_owned();

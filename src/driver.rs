@@ -397,6 +397,23 @@ pub struct Compiled {
     pub estimate: Option<crate::budget::Estimate>,
 }
 
+impl Compiled {
+    /// A compilation that stopped before it had an IR: what was read, what
+    /// was said, and which stages ran.
+    fn stopped(sources: SourceMap, diags: Diagnostics, stages: Record) -> Self {
+        Compiled {
+            sources: Arc::new(sources),
+            ir: None,
+            library: false,
+            diags,
+            timings: vec![],
+            stages,
+            max_memory: None,
+            estimate: None,
+        }
+    }
+}
+
 /// Reads and lowers the show at `path`.
 #[must_use]
 pub fn compile_file(path: &Path) -> Compiled {
@@ -409,16 +426,7 @@ pub fn compile_file(path: &Path) -> Compiled {
             let mut stages = Record::default();
             stages.skipped(Stage::Parse, Skip::InputErrors);
             stages.skipped(Stage::Lower, Skip::InputErrors);
-            return Compiled {
-                sources: Arc::new(SourceMap::new()),
-                ir: None,
-                library: false,
-                diags,
-                timings: vec![],
-                stages,
-                max_memory: None,
-                estimate: None,
-            };
+            return Compiled::stopped(SourceMap::new(), diags, stages);
         }
     };
     let dir = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
@@ -461,16 +469,7 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
             let mut stages = Record::default();
             stages.ran(Stage::Parse);
             stages.skipped(Stage::Lower, Skip::InputErrors);
-            return Compiled {
-                sources: Arc::new(map),
-                ir: None,
-                library: false,
-                diags,
-                timings: vec![],
-                stages,
-                max_memory: None,
-                estimate: None,
-            };
+            return Compiled::stopped(map, diags, stages);
         }
     };
     let (prog, mut diags) = lower::load(name, text, dir);
@@ -528,18 +527,7 @@ pub fn require_show(c: &mut Compiled) {
 /// The file cannot be read or does not parse.
 pub fn compile_file_syntax(path: &Path) -> Result<(String, String), Box<Compiled>> {
     let name = path.to_string_lossy().into_owned();
-    let fail = |diags: Diagnostics, sources: SourceMap| {
-        Box::new(Compiled {
-            sources: Arc::new(sources),
-            ir: None,
-            library: false,
-            diags,
-            timings: vec![],
-            stages: Record::default(),
-            max_memory: None,
-            estimate: None,
-        })
-    };
+    let fail = |diags: Diagnostics, sources: SourceMap| Box::new(Compiled::stopped(sources, diags, Record::default()));
     let bytes = match read_input(path) {
         Ok(b) => b,
         Err(e) => {

@@ -473,7 +473,9 @@ fn test_pause() {
 /// A failed write or an interruption ([`crate::interrupt`] removes the
 /// temporary file) leaves what was at `path` as it was. A symbolic link is
 /// kept and its target replaced; a path that is not a regular file (a
-/// terminal, a pipe, `/dev/null`) is written as a stream; a folder is
+/// terminal, a pipe, `/dev/null`), or that is under `/dev` or `/proc`
+/// (`/dev/stdout` even when it is redirected to a file), is written as a
+/// stream; a folder is
 /// refused. With `unchanged`, the file must still hold those bytes when it
 /// is replaced (what `fmt` read), or nothing is written.
 ///
@@ -486,6 +488,24 @@ pub fn write_file(
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), OutputError> {
     let fail = |reason: String| OutputError::Write(DriverError::Write { path: shown(path), reason });
+    match stream_of(path) {
+        Some(Stream::Stdout) => {
+            let mut out = std::io::stdout().lock();
+            return write(&mut out).and_then(|()| out.flush()).map_err(|e| werr(path, &e));
+        }
+        Some(Stream::Stderr) => {
+            let mut out = std::io::stderr().lock();
+            return write(&mut out).and_then(|()| out.flush()).map_err(|e| werr(path, &e));
+        }
+        Some(Stream::Other) => {
+            // Appended: reopening an inherited descriptor's file through
+            // its link starts at offset 0, which would write over what the
+            // caller's `>>` (or our own earlier lines) put there.
+            let mut f = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| werr(path, &e))?;
+            return write(&mut f).and_then(|()| f.flush()).map_err(|e| werr(path, &e));
+        }
+        None => {}
+    }
     let target = match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => return Err(fail("it is a folder".into())),
         Ok(m) if m.is_file() => FileTarget::Replace(std::fs::canonicalize(path).map_err(|e| fail(e.to_string()))?),
@@ -506,8 +526,9 @@ pub fn write_file(
     let previous = std::fs::metadata(&real).ok();
     let file = {
         let mut held = crate::interrupt::lock();
-        // Only a file of ours (this PID's, from an earlier attempt) is
-        // there to replace; anything else is not ours to remove.
+        // A file of this name is left by a killed run whose PID was ours,
+        // or is someone else's: a file carries no marker to tell which, so
+        // it is not removed, and the write is refused, naming it.
         if std::fs::symlink_metadata(&tmp).is_ok() {
             return Err(fail(format!(
                 "`{}` is in the way of showc's temporary file, and showc did not make it",
@@ -554,6 +575,42 @@ pub fn write_file(
     held.untrack(&tmp);
     held.wrote(path);
     Ok(())
+}
+
+/// A path that names a stream of this process rather than a file: written
+/// as a stream, never replaced.
+enum Stream {
+    /// `/dev/stdout`, `/dev/fd/1`, `/proc/self/fd/1`.
+    Stdout,
+    /// `/dev/stderr`, `/dev/fd/2`, `/proc/self/fd/2`.
+    Stderr,
+    /// Another path under `/dev` or `/proc`, or a link into them.
+    Other,
+}
+
+/// Whether `path`, or a link it leads through, is under `/dev` or `/proc`.
+/// Such a path is a stream even when it resolves to a regular file:
+/// `/dev/stdout` of a run whose output is redirected to `ci.log` resolves
+/// to `ci.log`, and replacing it would wipe the log.
+fn stream_of(path: &Path) -> Option<Stream> {
+    let mut at = path.to_path_buf();
+    for _ in 0..8 {
+        let text = at.to_string_lossy();
+        match text.as_ref() {
+            "/dev/stdout" | "/dev/fd/1" | "/proc/self/fd/1" => return Some(Stream::Stdout),
+            "/dev/stderr" | "/dev/fd/2" | "/proc/self/fd/2" => return Some(Stream::Stderr),
+            _ => {}
+        }
+        if at.starts_with("/dev") || at.starts_with("/proc") {
+            return Some(Stream::Other);
+        }
+        match std::fs::read_link(&at) {
+            Ok(to) if to.is_absolute() => at = to,
+            Ok(to) => at = parent_of(&at).join(to),
+            Err(_) => return None,
+        }
+    }
+    None
 }
 
 /// Checks the target (see [`check_target`]) and, if it may be used, removes

@@ -942,6 +942,21 @@ fn check_writes_the_report_junit_and_sarif() {
     out.code(0);
     let r: Value = serde_json::from_str(&out.stdout).unwrap();
     assert_eq!(r["understood"], true);
+    // `--report /dev/stdout` with stdout appended to a log: the log keeps
+    // what it held (a path under /dev that resolves to a regular file is a
+    // stream, not a file to replace).
+    let log = sb.join("ci.log");
+    std::fs::write(&log, "earlier line\n").unwrap();
+    let appended = std::fs::OpenOptions::new().append(true).open(&log).unwrap();
+    sb.showc()
+        .args(["--quiet", "check", "good.show", "--report", "/dev/stdout"])
+        .stdout_to(Stdio::from(appended))
+        .run()
+        .code(0);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let rest = text.strip_prefix("earlier line\n").unwrap_or_else(|| panic!("the log lost its first line:\n{text}"));
+    let r: Value = serde_json::from_str(rest).unwrap();
+    assert_eq!(r["understood"], true);
 }
 
 // ---------------------------------------------------------------- help and friends

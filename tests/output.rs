@@ -590,6 +590,16 @@ fn verify_writes_its_reports_into_a_folder_by_the_build_rule() {
     assert!(stderr.contains("wrote report.json, report.html, manifest.json, timings.json to build/show"), "{stderr}");
     // Again: its own folder is replaced.
     assert_eq!(sb.run(&["verify", "show.skyc"]).0, code);
+    // A build's show.skyc (in a folder with a manifest) is verified into
+    // build/<folder>-verify/, not into build/show/, which it would replace.
+    let show_build = tree(&out);
+    sb.file("build/fig5/manifest.json", r#"{"generator":"showc","version":"0","files":{}}"#);
+    std::fs::copy(sb.join("show.skyc"), sb.join("build/fig5/show.skyc")).unwrap();
+    let (c, stderr) = sb.run(&["verify", "build/fig5/show.skyc"]);
+    assert_eq!(c, code, "{stderr}");
+    assert!(stderr.contains("to build/fig5-verify"), "{stderr}");
+    assert_eq!(names(&sb.join("build/fig5-verify")), ["manifest.json", "report.html", "report.json", "timings.json"]);
+    assert_eq!(tree(&out), show_build, "build/show was touched");
     // -o: a folder holding anything else is refused, named, untouched.
     sb.file("mine/notes.txt", "mine");
     let before = tree(sb.path());
