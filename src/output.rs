@@ -535,7 +535,7 @@ pub fn write_file(
                 shown(&tmp)
             )));
         }
-        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| werr(&tmp, &e))?;
+        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| werr(path, &e))?;
         held.track(&tmp);
         file
     };
@@ -839,6 +839,11 @@ mod tests {
         write_file(&dir.join("made.json"), None, |w| w.write_all(b"made")).unwrap();
         assert_eq!(std::fs::read_to_string(dir.join("made.json")).unwrap(), "made");
         assert_eq!(files(&dir), ["made.json", "report.json"]);
+        // A file in a folder that is not there: the message names the file
+        // asked for, not the temporary file beside it.
+        let lost = dir.join("no/such/folder/report.json");
+        let e = write_file(&lost, None, |w| w.write_all(b"x")).unwrap_err().to_string();
+        assert!(e.contains("no/such/folder/report.json`") && !e.contains("showc-tmp"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 
