@@ -2,7 +2,9 @@
 //! show is built whole (`showc build`, every pass and every output) on 1
 //! and 2 threads, and the time of every pass, the total, the wall-clock
 //! time of the process and its peak memory are read back from the
-//! build's `timings.json`.
+//! build's `timings.json`, with the bytes of every file the build wrote
+//! (a default build: `show.skyc`, or its parts above 5,000 vehicles, and
+//! the report) and the time spent writing them (`emit`).
 //!
 //! ```text
 //! cargo bench --bench scale                                   # record_1000, 1 and 2 threads
@@ -56,6 +58,19 @@ fn run(show: &str, threads: usize) -> Result<Value, String> {
     };
     let timings = read("timings.json")?;
     let report = read("report.json")?;
+    // Every file written, by name (sorted), and their total.
+    let mut files = serde_json::Map::new();
+    let mut entries: Vec<(String, u64)> = std::fs::read_dir(&out)
+        .map_err(|e| e.to_string())?
+        .filter_map(Result::ok)
+        .filter_map(|e| Some((e.file_name().to_string_lossy().into_owned(), e.metadata().ok()?.len())))
+        .collect();
+    entries.sort();
+    let mut total = 0u64;
+    for (name, bytes) in entries {
+        total += bytes;
+        files.insert(name, json!(bytes));
+    }
     let _ = std::fs::remove_dir_all(&out);
     let s = &report["show"];
     Ok(json!({
@@ -67,23 +82,26 @@ fn run(show: &str, threads: usize) -> Result<Value, String> {
         "exit": status.code(),
         "wall_s": wall,
         "peak_memory_bytes": timings["peak_memory_bytes"],
+        "emit_s": timings["emit"],
+        "output_bytes": total,
+        "files": files,
         "timings": timings,
     }))
 }
 
 fn header() {
     println!(
-        "| show | vehicles | duration | threads | {} | wall | peak memory | exit |",
+        "| show | vehicles | duration | threads | {} | wall | peak memory | outputs | exit |",
         PASSES.iter().map(|p| (*p).to_string()).collect::<Vec<_>>().join(" | ")
     );
-    println!("|{}", " --- |".repeat(8 + PASSES.len()));
+    println!("|{}", " --- |".repeat(9 + PASSES.len()));
 }
 
 fn row(r: &Value) {
     let t = &r["timings"];
     let secs: Vec<String> = PASSES.iter().map(|p| t[*p].as_f64().map_or("–".into(), |s| format!("{s:.1} s"))).collect();
     println!(
-        "| {} | {} | {} s | {} | {} | {:.1} s | {:.2} GB | {} |",
+        "| {} | {} | {} s | {} | {} | {:.1} s | {:.2} GB | {:.1} MB | {} |",
         r["show"].as_str().unwrap_or("?"),
         r["vehicles"],
         r["show_duration_s"],
@@ -91,8 +109,15 @@ fn row(r: &Value) {
         secs.join(" | "),
         r["wall_s"].as_f64().unwrap_or(f64::NAN),
         r["peak_memory_bytes"].as_f64().unwrap_or(f64::NAN) / 1e9,
+        r["output_bytes"].as_f64().unwrap_or(f64::NAN) / 1e6,
         r["exit"],
     );
+    // Each file's bytes, on a line of its own after the row.
+    if let Some(files) = r["files"].as_object() {
+        let each: Vec<String> =
+            files.iter().map(|(name, b)| format!("{name} {:.2} MB", b.as_f64().unwrap_or(f64::NAN) / 1e6)).collect();
+        println!("  files: {}; emit {:.1} s", each.join(", "), r["emit_s"].as_f64().unwrap_or(f64::NAN));
+    }
 }
 
 /// One log-log plot of each pass's time against `x` over `rows`.

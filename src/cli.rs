@@ -71,9 +71,15 @@ enum Command {
         /// Output folder (default: build/<file stem>/).
         #[arg(short, long)]
         out: Option<PathBuf>,
-        /// What to write, comma-separated: ir, goals, assignment, splines, tables, skyc, report.
-        #[arg(long, value_delimiter = ',', default_value = "tables,skyc,report")]
-        emit: Vec<String>,
+        /// What to write, comma-separated: ir, goals, assignment, splines, tables, skybrush-csv, skyc, report.
+        // The list is said here, not by clap (whose per-item help would
+        // turn `--help` into its long layout); `Emit::DEFAULT` is this
+        // default, which a test holds.
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "skyc,report", hide_possible_values = true)]
+        emit: Vec<Emit>,
+        /// Also write the samples into trajectories.json (with `--emit tables`).
+        #[arg(long)]
+        table_samples: bool,
         /// Write show.skyc even when the show fails a check.
         #[arg(long)]
         allow_unsafe: bool,
@@ -271,28 +277,97 @@ fn apply_sim_args(c: &mut Compiled, a: &SimArgs) -> Result<(), DriverError> {
     Ok(())
 }
 
-/// The `--emit` items and the files they write.
-pub const EMIT_ITEMS: &[(&str, &[&str])] = &[
-    ("ir", &["ir.ron"]),
-    ("goals", &["goals.json"]),
-    ("assignment", &["assignment.json"]),
-    ("splines", &["splines.json"]),
-    ("tables", &["trajectories.csv", "trajectories.json"]),
-    ("skyc", &["show.skyc"]),
-    ("report", &["report.json", "report.html"]),
-];
+/// An `--emit` item: what a build writes. Written in this order, whatever
+/// the order asked for; an item asked for twice is written once.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Emit {
+    /// ir.ron: the lowered show.
+    Ir,
+    /// goals.json: the goal positions of every frame.
+    Goals,
+    /// assignment.json: the vehicles' tracks.
+    Assignment,
+    /// splines.json: the solved splines.
+    Splines,
+    /// trajectories.csv (samples), trajectories.json (exact segments) and skybrush-csv.zip.
+    Tables,
+    /// skybrush-csv.zip: one CSV per drone, Skybrush's CSV layout.
+    SkybrushCsv,
+    /// show.skyc: Skybrush's compiled show.
+    Skyc,
+    /// report.json and report.html.
+    Report,
+}
 
-/// The stage an `--emit` item needs.
-fn stage_of(item: &str) -> Stage {
-    match item {
-        "ir" => Stage::Lower,
-        "goals" => Stage::Viewpoint,
-        "assignment" => Stage::Assign,
-        "splines" => Stage::Spline,
-        // The tables, the .skyc file and the report are of a checked show:
-        // they need every stage.
-        _ => Stage::LAST,
+impl Emit {
+    /// What a build writes when `--emit` is not given.
+    pub const DEFAULT: &'static [Emit] = &[Emit::Skyc, Emit::Report];
+
+    /// The item's name on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Emit::Ir => "ir",
+            Emit::Goals => "goals",
+            Emit::Assignment => "assignment",
+            Emit::Splines => "splines",
+            Emit::Tables => "tables",
+            Emit::SkybrushCsv => "skybrush-csv",
+            Emit::Skyc => "skyc",
+            Emit::Report => "report",
+        }
     }
+
+    /// The files it writes (`skyc`: one, or above 5,000 vehicles the
+    /// parts `show.partKofN.skyc` instead).
+    #[must_use]
+    pub fn files(self) -> &'static [&'static str] {
+        match self {
+            Emit::Ir => &["ir.ron"],
+            Emit::Goals => &["goals.json"],
+            Emit::Assignment => &["assignment.json"],
+            Emit::Splines => &["splines.json"],
+            Emit::Tables => &["trajectories.csv", "trajectories.json", crate::skyc::csv::FILE],
+            Emit::SkybrushCsv => &[crate::skyc::csv::FILE],
+            Emit::Skyc => &["show.skyc"],
+            Emit::Report => &["report.json", "report.html"],
+        }
+    }
+
+    /// The last stage it needs: the pipeline runs as far as the last item
+    /// asked for needs, and no further.
+    #[must_use]
+    pub fn stage(self) -> Stage {
+        match self {
+            Emit::Ir => Stage::Lower,
+            Emit::Goals => Stage::Viewpoint,
+            Emit::Assignment => Stage::Assign,
+            Emit::Splines => Stage::Spline,
+            // The tables, the .skyc file and the report are of a checked
+            // show: they need every stage.
+            Emit::Tables | Emit::SkybrushCsv | Emit::Skyc | Emit::Report => Stage::LAST,
+        }
+    }
+}
+
+/// clap's refusal of an `--emit` value, as the diagnostic
+/// `showc::usage::emit` naming the item and listing the items; `None` for
+/// any other usage error.
+fn unknown_emit(e: &clap::Error) -> Option<DriverError> {
+    use clap::error::{ContextKind, ContextValue};
+    if e.kind() != clap::error::ErrorKind::InvalidValue {
+        return None;
+    }
+    match e.get(ContextKind::InvalidArg) {
+        Some(ContextValue::String(arg)) if arg.starts_with("--emit") => {}
+        _ => return None,
+    }
+    let item = match e.get(ContextKind::InvalidValue) {
+        Some(ContextValue::String(v)) => v.clone(),
+        _ => String::new(),
+    };
+    let names: Vec<&str> = Emit::value_variants().iter().map(|i| i.name()).collect();
+    Some(DriverError::UnknownEmit { item, help: Some(format!("the items are {}", names.join(", "))) })
 }
 
 /// Runs the command line; returns the exit code.
@@ -306,6 +381,12 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
                 clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
                     let _ = e.print();
                     EXIT_OK
+                }
+                _ if unknown_emit(&e).is_some() => {
+                    if let Some(d) = unknown_emit(&e) {
+                        print_with(if json { Format::Json } else { human() }, d);
+                    }
+                    EXIT_INPUT
                 }
                 _ if json => {
                     print_usage_json(&e);
@@ -324,7 +405,12 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
     }
     let g = cli.global.clone();
     match cli.command {
-        Command::Build { file, out, emit, allow_unsafe, sim } => build(&g, &file, out, &emit, allow_unsafe, &sim),
+        Command::Build { file, out, emit, table_samples, allow_unsafe, sim } => {
+            let mut emit = emit;
+            emit.sort_unstable();
+            emit.dedup();
+            build(&g, &file, out, &emit, Writes { allow_unsafe, table_samples }, &sim)
+        }
         Command::Check { file, report, junit, sarif, sim } => {
             check(&g, &file, report.as_deref(), junit.as_deref(), sarif.as_deref(), &sim)
         }
@@ -406,11 +492,14 @@ fn print_usage_json(e: &clap::Error) {
 fn format_of(g: &Global) -> Format {
     match g.format {
         OutFormat::Json => Format::Json,
-        OutFormat::Human => {
-            let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-            Format::Human { colour }
-        }
+        OutFormat::Human => human(),
     }
+}
+
+/// The human format, in colour on a terminal unless `NO_COLOR` is set.
+fn human() -> Format {
+    let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+    Format::Human { colour }
 }
 
 fn print_diags(g: &Global, c: &Compiled) {
@@ -478,10 +567,15 @@ fn print_diags_from(g: &Global, c: &Compiled, from: usize) {
 
 /// Prints diagnostics that have no compiled sources (usage, output folder).
 fn print_plain(g: &Global, d: impl miette::Diagnostic + Send + Sync + 'static) {
+    print_with(format_of(g), d);
+}
+
+/// [`print_plain`] in the format `f`.
+fn print_with(f: Format, d: impl miette::Diagnostic + Send + Sync + 'static) {
     let mut diags = Diagnostics::default();
     diags.push(d);
     let sources = std::sync::Arc::new(crate::source::SourceMap::new());
-    let _ = std::io::stderr().write_all(diag::render(&diags, &sources, format_of(g)).as_bytes());
+    let _ = std::io::stderr().write_all(diag::render(&diags, &sources, f).as_bytes());
 }
 
 /// A line for people on stderr. Not with `--format json`, where stderr
@@ -591,20 +685,17 @@ fn default_verify_out(file: &Path) -> PathBuf {
     default_out(file)
 }
 
-fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_unsafe: bool, sim: &SimArgs) -> u8 {
-    let known: Vec<&str> = EMIT_ITEMS.iter().map(|(n, _)| *n).collect();
-    for item in emit {
-        if !known.contains(&item.as_str()) {
-            print_plain(
-                g,
-                DriverError::UnknownEmit {
-                    item: item.clone(),
-                    help: Some(format!("the items are {}", known.join(", "))),
-                },
-            );
-            return EXIT_INPUT;
-        }
-    }
+/// How `build` writes what it writes: the flags beside `--emit`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Writes {
+    /// Write show.skyc even when the show fails a check.
+    allow_unsafe: bool,
+    /// Put the samples into trajectories.json.
+    table_samples: bool,
+}
+
+fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writes, sim: &SimArgs) -> u8 {
+    let Writes { allow_unsafe, table_samples } = how;
     let dir = out.unwrap_or_else(|| default_out(file));
     crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
     let t = Instant::now();
@@ -620,7 +711,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         return EXIT_INPUT;
     }
     // As far as the last item needs (and no further).
-    let through = emit.iter().map(|i| stage_of(i)).max().unwrap_or(Stage::Lower);
+    let through = emit.iter().map(|i| i.stage()).max().unwrap_or(Stage::Lower);
     let said = admit(g, &mut c, through);
     // The reporter runs through the passes and the writes, to the commit.
     let mut reporter = Reporter::start(g);
@@ -661,24 +752,39 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
         reporter.progress().tick();
         // Each item's file and its text (none: not computed, and the
         // diagnostics say why).
-        let (name, text): (&str, Option<Result<String, String>>) = match item.as_str() {
-            "ir" => ("ir.ron", Some(report::ir_ron(ir))),
-            "goals" => ("goals.json", passes.goals.as_ref().map(crate::goals::to_json)),
-            "assignment" => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
-            "splines" => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
-            "report" => {
+        let (name, text): (&str, Option<Result<String, String>>) = match *item {
+            Emit::Ir => ("ir.ron", Some(report::ir_ron(ir))),
+            Emit::Goals => ("goals.json", passes.goals.as_ref().map(crate::goals::to_json)),
+            Emit::Assignment => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
+            Emit::Splines => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
+            Emit::Report => {
                 written!(outputs.add("report.html", crate::html::report_html(&c, &passes).as_bytes()));
                 ("report.json", Some(Ok(report::report_json(&c, &passes))))
             }
-            "tables" => {
+            Emit::Tables | Emit::SkybrushCsv => {
                 if let (Some(plan), Some(sp)) = (passes.plan.as_ref(), passes.splines.as_ref()) {
                     let rate = ir.output.table_rate;
-                    written!(outputs.add_with("trajectories.csv", |w| crate::tables::write_csv(w, plan, sp, rate)));
-                    written!(outputs.add_with("trajectories.json", |w| crate::tables::write_json(w, plan, sp, rate)));
+                    if *item == Emit::Tables {
+                        written!(outputs.add_with("trajectories.csv", |w| crate::tables::write_csv(w, plan, sp, rate)));
+                        written!(outputs.add_with("trajectories.json", |w| crate::tables::write_json(
+                            w,
+                            plan,
+                            sp,
+                            rate,
+                            table_samples
+                        )));
+                    }
+                    // `tables,skybrush-csv`: the archive once.
+                    if *item == Emit::SkybrushCsv || !emit.contains(&Emit::SkybrushCsv) {
+                        written!(
+                            outputs
+                                .add_with(crate::skyc::csv::FILE, |w| crate::skyc::csv::write_zip(w, plan, sp, rate))
+                        );
+                    }
                 }
                 continue;
             }
-            "skyc" => {
+            Emit::Skyc => {
                 let unsafe_show = c.diags.has_flight_errors();
                 match (passes.plan.as_ref(), passes.splines.as_ref()) {
                     (Some(plan), Some(sp)) if !unsafe_show || allow_unsafe => {
@@ -721,8 +827,6 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[String], allow_u
                 }
                 continue;
             }
-            // Every item was checked against EMIT_ITEMS above.
-            _ => continue,
         };
         match text {
             Some(Ok(text)) => written!(outputs.add(name, text.as_bytes())),
@@ -1168,5 +1272,53 @@ fn fmt(g: &Global, file: &Path, check_only: bool) -> u8 {
             print_plain(g, e);
             EXIT_INPUT
         }
+    }
+}
+
+#[cfg(test)]
+#[cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used))]
+mod tests {
+    use super::{Cli, Command, Emit};
+    use clap::{CommandFactory, Parser, ValueEnum};
+
+    fn emit_of(args: &[&str]) -> Vec<Emit> {
+        match Cli::try_parse_from(args).unwrap().command {
+            Command::Build { emit, .. } => emit,
+            _ => unreachable!(),
+        }
+    }
+
+    #[test]
+    fn the_default_is_skyc_and_report() {
+        assert_eq!(emit_of(&["showc", "build", "a.show"]), Emit::DEFAULT);
+        assert_eq!(Emit::DEFAULT, [Emit::Skyc, Emit::Report]);
+        assert_eq!(
+            emit_of(&["showc", "build", "a.show", "--emit", "tables,skybrush-csv"]),
+            [Emit::Tables, Emit::SkybrushCsv]
+        );
+    }
+
+    #[test]
+    fn the_help_lists_every_item_by_its_name() {
+        let mut cmd = Cli::command();
+        let build = cmd.find_subcommand_mut("build").unwrap();
+        let emit = build.get_arguments().find(|a| a.get_id() == "emit").unwrap();
+        let help = emit.get_help().unwrap().to_string();
+        let names: Vec<&str> = Emit::value_variants().iter().map(|e| e.name()).collect();
+        assert!(help.ends_with(&names.join(", ")), "{help}");
+        for e in Emit::value_variants() {
+            // The name clap parses is the name said.
+            assert_eq!(e.to_possible_value().unwrap().get_name(), e.name());
+            assert!(!e.files().is_empty());
+        }
+    }
+
+    #[test]
+    fn an_unknown_item_is_the_emit_usage_error() {
+        let e = Cli::try_parse_from(["showc", "build", "a.show", "--emit", "ir,pictures"]).unwrap_err();
+        let d = super::unknown_emit(&e).unwrap();
+        assert!(d.to_string().contains("`pictures`"), "{d}");
+        let other = Cli::try_parse_from(["showc", "build", "a.show", "--bogus"]).unwrap_err();
+        assert!(super::unknown_emit(&other).is_none());
     }
 }

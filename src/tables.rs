@@ -2,7 +2,7 @@
 //! row per vehicle and sample (position, velocity, acceleration and light
 //! at a fixed rate), and `trajectories.json`, per vehicle the exact
 //! piecewise polynomial (each B-spline span as its cubic Bézier segment)
-//! and the same samples. Flight time throughout (t = 0 s when the first
+//! and, when asked for (`--table-samples`), the same samples. Flight time throughout (t = 0 s when the first
 //! vehicle leaves the ground); numbers printed with a fixed format, so the
 //! same show gives the same bytes.
 
@@ -14,7 +14,8 @@ use crate::assign::{Plan, Track};
 use crate::spline::{Spline, Splines};
 
 /// The version of `trajectories.json`'s layout.
-pub const SCHEMA_VERSION: u32 = 1;
+/// 2: the samples are present only when asked for.
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The CSV header, with units.
 pub const CSV_HEADER: &str = "vehicle,t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,ax_mps2,ay_mps2,az_mps2,r,g,b";
@@ -197,17 +198,17 @@ fn point(p: [f64; 3]) -> String {
     format!("[{},{},{}]", exact(p[0]), exact(p[1]), exact(p[2]))
 }
 
-/// `trajectories.json`: per vehicle its Bézier segments (exact) and its
-/// samples, with the sample times once for all.
+/// `trajectories.json`: per vehicle its Bézier segments (exact) and, with
+/// `samples`, its samples at `rate` Hz, with the sample times once for all.
 #[must_use]
-pub fn json(plan: &Plan, splines: &Splines, rate: f64) -> String {
+pub fn json(plan: &Plan, splines: &Splines, rate: f64, samples: bool) -> String {
     let mut out = Vec::new();
-    let _ = write_json(&mut out, plan, splines, rate);
+    let _ = write_json(&mut out, plan, splines, rate, samples);
     String::from_utf8(out).unwrap_or_default()
 }
 
 /// One vehicle's object of `trajectories.json`.
-fn vehicle_json(plan: &Plan, i: usize, v: &crate::spline::VehicleSpline, times: &[f64]) -> String {
+fn vehicle_json(plan: &Plan, i: usize, v: &crate::spline::VehicleSpline, times: Option<&[f64]>) -> String {
     let s = &v.spline;
     let mut o = String::new();
     let _ = write!(o, "{{\"id\":{i},\"name\":\"drone_{i:04}\",\"segments\":[");
@@ -227,6 +228,10 @@ fn vehicle_json(plan: &Plan, i: usize, v: &crate::spline::VehicleSpline, times: 
             point(p.ctrl[3])
         );
     }
+    let Some(times) = times else {
+        o.push_str("]}");
+        return o;
+    };
     o.push_str("],\"samples\":{");
     let samples: Vec<Sample> = times.iter().map(|&t| sample(s, plan.tracks.get(i), plan.frame_period, t)).collect();
     let names = ["x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "ax_mps2", "ay_mps2", "az_mps2"];
@@ -260,25 +265,34 @@ fn vehicle_json(plan: &Plan, i: usize, v: &crate::spline::VehicleSpline, times: 
 ///
 /// # Errors
 /// A write fails.
-pub fn write_json(w: &mut dyn std::io::Write, plan: &Plan, splines: &Splines, rate: f64) -> std::io::Result<()> {
-    let times = sample_times(splines, rate);
+pub fn write_json(
+    w: &mut dyn std::io::Write,
+    plan: &Plan,
+    splines: &Splines,
+    rate: f64,
+    samples: bool,
+) -> std::io::Result<()> {
+    let times = samples.then(|| sample_times(splines, rate));
     let mut out = String::new();
     let _ = write!(
         out,
-        "{{\"schema_version\":{SCHEMA_VERSION},\"time\":\"flight time, s (0 when the first vehicle leaves the ground)\",\"show_start_s\":{},\"duration_s\":{},\"rate_hz\":{},\"segments\":\"cubic Bezier, four control points per segment, m; position at u = (t - t0)/(t1 - t0) is the Bernstein sum\",\"t_s\":[",
+        "{{\"schema_version\":{SCHEMA_VERSION},\"time\":\"flight time, s (0 when the first vehicle leaves the ground)\",\"show_start_s\":{},\"duration_s\":{},\"segments\":\"cubic Bezier, four control points per segment, m; position at u = (t - t0)/(t1 - t0) is the Bernstein sum\",",
         exact(plan.show_start()),
         exact(end_of(splines)),
-        exact(rate)
     );
-    for (n, t) in times.iter().enumerate() {
-        if n > 0 {
-            out.push(',');
+    if let Some(times) = &times {
+        let _ = write!(out, "\"rate_hz\":{},\"t_s\":[", exact(rate));
+        for (n, t) in times.iter().enumerate() {
+            if n > 0 {
+                out.push(',');
+            }
+            push_fixed(&mut out, *t);
         }
-        push_fixed(&mut out, *t);
+        out.push_str("],");
     }
-    out.push_str("],\"vehicles\":[\n");
+    out.push_str("\"vehicles\":[\n");
     w.write_all(out.as_bytes())?;
-    let format = |i: usize| vehicle_json(plan, i, &splines.vehicles[i], &times);
+    let format = |i: usize| vehicle_json(plan, i, &splines.vehicles[i], times.as_deref());
     pipelined(splines.vehicles.len(), &format, &mut |i, b| {
         if i > 0 {
             w.write_all(b",\n")?;

@@ -7,6 +7,7 @@
 //! fixed number formatting.
 
 pub mod check;
+pub mod csv;
 pub mod import;
 pub mod lights;
 
@@ -129,6 +130,17 @@ pub fn location(o: &ir::GeoOrigin) -> Value {
     })
 }
 
+/// How every entry of the archives showc writes (`.skyc`,
+/// `skybrush-csv.zip`) is stored: deflated, with the zip epoch
+/// (1980-01-01 00:00) as its time and mode 644, so that the same show gives
+/// the same bytes.
+pub(crate) fn entry_options() -> zip::write::SimpleFileOptions {
+    zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default())
+        .unix_permissions(0o644)
+}
+
 /// `show.json` and the per-drone files of vehicles `range`, as (path,
 /// JSON) in archive order.
 /// Drones whose files are made at once (in parallel) before they are
@@ -198,10 +210,7 @@ fn part(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range<
         "swarm": { "drones": drones },
     });
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-    let opts = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated)
-        .last_modified_time(zip::DateTime::default())
-        .unix_permissions(0o644);
+    let opts = entry_options();
     let mut put = |name: &str, text: &str| -> Result<(), String> {
         w.start_file(name, opts).map_err(|e| e.to_string())?;
         w.write_all(text.as_bytes()).map_err(|e| e.to_string())
