@@ -80,7 +80,7 @@ enum Command {
         /// Also write the samples into trajectories.json (with `--emit tables`).
         #[arg(long)]
         table_samples: bool,
-        /// Write show.skyc even when the show fails a check.
+        /// Write show.skyc (and skybrush-csv.zip) even when the show fails a check.
         #[arg(long)]
         allow_unsafe: bool,
         #[command(flatten)]
@@ -688,7 +688,7 @@ fn default_verify_out(file: &Path) -> PathBuf {
 /// How `build` writes what it writes: the flags beside `--emit`.
 #[derive(Clone, Copy, Debug, Default)]
 struct Writes {
-    /// Write show.skyc even when the show fails a check.
+    /// Write show.skyc and skybrush-csv.zip even when the show fails a check.
     allow_unsafe: bool,
     /// Put the samples into trajectories.json.
     table_samples: bool,
@@ -746,8 +746,10 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
             }
         };
     }
-    // show.skyc withheld: the show fails a check and --allow-unsafe is not given.
-    let mut withheld = false;
+    // The files a flight controller could fly (show.skyc, skybrush-csv.zip)
+    // withheld: the show fails a check and --allow-unsafe is not given.
+    let unsafe_show = c.diags.has_flight_errors() && !allow_unsafe;
+    let mut withheld: Vec<&str> = vec![];
     for item in emit {
         reporter.progress().tick();
         // Each item's file and its text (none: not computed, and the
@@ -775,7 +777,10 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
                         )));
                     }
                     // `tables,skybrush-csv`: the archive once.
-                    if *item == Emit::SkybrushCsv || !emit.contains(&Emit::SkybrushCsv) {
+                    let once = *item == Emit::SkybrushCsv || !emit.contains(&Emit::SkybrushCsv);
+                    if once && unsafe_show {
+                        withheld.push(crate::skyc::csv::FILE);
+                    } else if once {
                         written!(
                             outputs
                                 .add_with(crate::skyc::csv::FILE, |w| crate::skyc::csv::write_zip(w, plan, sp, rate))
@@ -785,9 +790,8 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
                 continue;
             }
             Emit::Skyc => {
-                let unsafe_show = c.diags.has_flight_errors();
                 match (passes.plan.as_ref(), passes.splines.as_ref()) {
-                    (Some(plan), Some(sp)) if !unsafe_show || allow_unsafe => {
+                    (Some(plan), Some(sp)) if !unsafe_show => {
                         let count = sp.vehicles.len();
                         if count > crate::skyc::MAX_DRONES {
                             let parts = count.div_ceil(crate::skyc::MAX_DRONES);
@@ -822,7 +826,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
                             return EXIT_INPUT;
                         }
                     }
-                    (Some(_), Some(_)) => withheld = true,
+                    (Some(_), Some(_)) => withheld.insert(0, "show.skyc"),
                     _ => {}
                 }
                 continue;
@@ -862,8 +866,15 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
         return EXIT_INPUT;
     }
     stages_note(g, &c);
-    if withheld {
-        say(g, "show.skyc not written: the show fails a check (write it anyway with --allow-unsafe)");
+    if !withheld.is_empty() {
+        say(
+            g,
+            &format!(
+                "{} not written: the show fails a check (write {} anyway with --allow-unsafe)",
+                withheld.join(", "),
+                if withheld.len() == 1 { "it" } else { "them" }
+            ),
+        );
     }
     let mut written = names;
     written.push("manifest.json".into());

@@ -168,6 +168,17 @@ fn a_show_that_fails_a_check_gets_no_skyc_unless_asked() {
     let (code, dir) = built(bad, &["--allow-unsafe"]);
     assert_eq!(code, Some(1));
     assert!(dir.path().join("out/show.skyc").exists());
+    // Skybrush's per-drone CSVs are as flyable: withheld the same way, and
+    // said (the other tables are written, for the designer to look at).
+    let o = showc(&["build", root().join(bad).to_str().unwrap(), "-o", "out", "--emit", "tables,skyc"], dir.path());
+    assert_eq!(o.status.code(), Some(1));
+    let said = String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("show.skyc, skybrush-csv.zip not written: the show fails a check"), "{said}");
+    assert!(!dir.path().join("out/skybrush-csv.zip").exists() && !dir.path().join("out/show.skyc").exists());
+    assert!(dir.path().join("out/trajectories.csv").exists());
+    let (code, dir) = built(bad, &["--emit", "skybrush-csv", "--allow-unsafe"]);
+    assert_eq!(code, Some(1));
+    assert!(dir.path().join("out/skybrush-csv.zip").exists());
 }
 
 /// The light programs of a Skybrush show decode as its commands say:
