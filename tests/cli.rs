@@ -1,4 +1,4 @@
-//! The `showc` binary against the contract of DESIGN.md: commands, exit
+//! The `showc` binary against its contract (ARCHITECTURE.md, "The contract"): commands, exit
 //! codes, diagnostics (human and JSON), the output folder, `--emit`, the
 //! manifest, determinism, the CI reports, help, version, completions, `fmt`
 //! and `--quiet`.

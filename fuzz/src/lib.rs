@@ -14,7 +14,7 @@ use showc::diag::{self, Format};
 use showc::driver::{self, Compiled};
 use showc::syntax::fmt;
 
-/// The fields of a JSON diagnostic (DESIGN.md, "The contract").
+/// The fields of a JSON diagnostic (ARCHITECTURE.md, "The contract").
 pub const JSON_FIELDS: &[&str] = &["code", "severity", "message", "file", "line", "column", "span", "help", "labels"];
 
 /// Runs parse, lower and fmt on `data` as the main file `fuzz.show` with no
