@@ -22,7 +22,7 @@
 use miette::Diagnostic;
 use thiserror::Error;
 
-use crate::ir;
+use crate::ir::{self, Shape};
 use crate::source::Span;
 use crate::stage::Stage;
 
@@ -246,24 +246,38 @@ pub fn fmt_duration(s: f64) -> String {
 #[allow(clippy::cast_precision_loss)]
 pub fn estimate(ir: &ir::Show) -> Estimate {
     let n = ir.fleet.count as f64;
-    let v = &ir.fleet.vehicle;
     let period = ir.timeline.frame_period.max(1e-3);
     let frames = ir.timeline.frames.len() as f64;
     let show_s = (ir.timeline.end() - ir.timeline.keyframes.first().map_or(0.0, |k| k.time)).max(0.0);
-    // The approach and the return: from the pads to the farthest shape and
-    // back, at the slower of the speeds, plus the climb.
-    let pads = ir.launch.positions.iter().chain(&ir.landing.positions).map(|p| crate::limits::norm(p));
-    let pad_reach = pads.fold(0.0, f64::max);
-    let (far, far_span) = ir
+    let (_, far_span) = ir
         .timeline
         .keyframes
         .iter()
         .flat_map(|k| k.actors.iter())
         .map(|a| (a.shape.reach(), a.span))
         .fold((0.0, None), |(m, s), (r, sp)| if r > m { (r, Some(sp)) } else { (m, s) });
-    let speed = v.max_horizontal_speed.min(v.max_speed).max(1e-3);
-    let climb = v.max_climb.min(v.max_descent).max(1e-3);
-    let travel_s = 2.0 * ((far + pad_reach) / speed + ir.site.max_altitude.min(far + 100.0) / climb);
+    // The takeoff and landing as the assignment times them (the same
+    // function), the goals stood in for by the first and last keyframes'
+    // shapes, at the point of a ball around them nearest each pad. A phase
+    // it refuses stops the flight there: the passes after it do not run.
+    let pads = ir.fleet.count.min(ir.launch.positions.len()).min(ir.landing.positions.len());
+    let (launch, spots) = (&ir.launch.positions[..pads], &ir.landing.positions[..pads]);
+    let near = |k: Option<&ir::Keyframe>, pads: &[[f64; 3]]| -> Vec<[f64; 3]> {
+        let b = k.map_or(([0.0; 3], 0.0), |k| ball_of(k.actors.iter().map(|a| &a.shape)));
+        pads.iter().map(|p| nearest_in_ball(b, p)).collect()
+    };
+    let first = near(ir.timeline.keyframes.first(), launch);
+    let last = near(ir.timeline.keyframes.last(), spots);
+    let phases = crate::assign::ground_moves(ir, launch, &first, &last, spots);
+    let refused = phases.iter().any(crate::assign::GroundMove::refused);
+    let travel_s = if refused { 0.0 } else { phases.iter().map(crate::assign::GroundMove::seconds).sum() };
+    // The longest way from a pad to the shapes or back, m.
+    let far = launch
+        .iter()
+        .zip(&first)
+        .chain(spots.iter().zip(&last))
+        .map(|(p, q)| crate::limits::norm(&sub(p, q)))
+        .fold(0.0, f64::max);
     let flight_s = show_s + travel_s + 10.0;
     let flight_frames = flight_s / period;
     let ppv = ir.sampling.points_per_vehicle as f64;
@@ -318,8 +332,6 @@ pub fn estimate(ir: &ir::Show) -> Estimate {
     // A takeoff or a return longer than the assignment's longest phase is
     // refused there (`showc::assign::too_slow`, at once): the passes after
     // it do not run, and take no time.
-    #[allow(clippy::cast_precision_loss)]
-    let refused = travel_s / 2.0 / period > crate::assign::MAX_PHASE_FRAMES as f64;
     let after_assign = if refused { 0.0 } else { 1.0 };
     let seconds = vec![
         (Stage::Goals, points_sampled * GOALS_POINT * n.max(2.0).log2()),
@@ -344,6 +356,68 @@ pub fn estimate(ir: &ir::Show) -> Estimate {
         blame,
         advice,
     }
+}
+
+/// A ball (centre, radius, m) holding every point of `shapes`: each
+/// shape's translations followed down to its parts, a rotated part taken
+/// about the origin.
+fn ball_of<'a>(shapes: impl Iterator<Item = &'a Shape>) -> ([f64; 3], f64) {
+    let balls: Vec<([f64; 3], f64)> = shapes.map(ball).collect();
+    enclose(&balls)
+}
+
+/// A ball holding the balls `balls`: about their centres' mean.
+fn enclose(balls: &[([f64; 3], f64)]) -> ([f64; 3], f64) {
+    if balls.is_empty() {
+        return ([0.0; 3], 0.0);
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let m = balls.len() as f64;
+    let mut c = [0.0; 3];
+    for (b, _) in balls {
+        for (x, y) in c.iter_mut().zip(b) {
+            *x += y / m;
+        }
+    }
+    let r = balls.iter().map(|(b, r)| crate::limits::norm(&sub(b, &c)) + r).fold(0.0, f64::max);
+    (c, r)
+}
+
+/// A ball (centre, radius, m) holding every point of `s`.
+fn ball(s: &Shape) -> ([f64; 3], f64) {
+    match s {
+        Shape::Translate { offset, shape } => {
+            let (c, r) = ball(shape);
+            ([c[0] + offset[0], c[1] + offset[1], c[2] + offset[2]], r)
+        }
+        Shape::Scale { factors, shape } => {
+            let (c, r) = ball(shape);
+            let k = factors.iter().fold(0.0_f64, |a, f| a.max(f.abs()));
+            ([c[0] * factors[0], c[1] * factors[1], c[2] * factors[2]], r * k)
+        }
+        Shape::Rotate { shape, .. } => {
+            let (c, r) = ball(shape);
+            ([0.0; 3], crate::limits::norm(&c) + r)
+        }
+        Shape::Colour { shape, .. } | Shape::Dark(shape) => ball(shape),
+        Shape::Union(parts) => enclose(&parts.iter().map(ball).collect::<Vec<_>>()),
+        other => ([0.0; 3], other.reach()),
+    }
+}
+
+fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// The point of the ball `(c, r)` nearest `p` (`p` itself inside it).
+fn nearest_in_ball((c, r): ([f64; 3], f64), p: &[f64; 3]) -> [f64; 3] {
+    let d = sub(p, &c);
+    let len = crate::limits::norm(&d);
+    if len <= r {
+        return *p;
+    }
+    let k = r / len;
+    [c[0] + d[0] * k, c[1] + d[1] * k, c[2] + d[2] * k]
 }
 
 /// Refuses the show when the estimate's memory exceeds `max_bytes` (the
@@ -480,6 +554,32 @@ mod tests {
         let small = estimate(&lowered(8, 60, "0 m"));
         assert!(small.seconds_through(Stage::LAST) < 60.0, "{:?}", small.seconds);
         assert!(long(&small, Stage::LAST).is_none());
+    }
+
+    #[test]
+    fn pads_and_a_shape_far_from_the_origin_are_timed_from_each_other() {
+        // Pads and the shape 5 km from the origin, metres apart: the
+        // takeoff is short, as the assignment times it. Measured from the
+        // origin (10 km at 0.1 m/s, over the 50,000 s a phase may last at
+        // 2 Hz), it was predicted refused, and the long run not warned of.
+        let text = |hold: u32| {
+            format!(
+                "import std::shapes::sphere\nvehicle snail {{\n    radius 0.2 m\n    height 0.3 m\n    max_speed 0.1 m/s\n    max_accel 2 m/s²\n}}\nshow \"Far\" {{\n    fleet 8 × snail\n    launch grid(spacing: 2 m) at (5 km, 0 m, 0 m)\n    frames 2 Hz\n    at 0 s hold {hold} s {{ sphere(radius: 3 m) at (5 km, 0 m, 10 m) }}\n    land\n}}\n"
+            )
+        };
+        let of = |est: &Estimate, s: Stage| est.seconds.iter().find(|(x, _)| *x == s).map_or(0.0, |x| x.1);
+        let mut c = crate::driver::compile_bytes("far.show", text(2).as_bytes(), None);
+        assert!(!c.diags.has_errors(), "{:?}", c.diags);
+        let est = estimate(c.ir.as_ref().unwrap());
+        assert!(of(&est, Stage::Spline) > 0.0, "{:?}", est.seconds);
+        assert!(est.flight_s < 2_000.0, "{} s", est.flight_s);
+        let _ = crate::driver::run_passes(&mut c, Stage::Assign);
+        let codes = c.diags.codes();
+        assert!(!codes.iter().any(|k| k == "showc::assign::too_slow"), "{codes:?}");
+        let c = crate::driver::compile_bytes("far.show", text(65_536).as_bytes(), None);
+        let est = estimate(c.ir.as_ref().unwrap());
+        assert!(of(&est, Stage::Spline) > 0.0, "{:?}", est.seconds);
+        assert!(long(&est, Stage::LAST).is_some(), "{:?}", est.seconds);
     }
 
     #[test]

@@ -426,36 +426,17 @@ fn admit(g: &Global, c: &mut Compiled, through: Stage) -> usize {
     let before = c.diags.len();
     say_estimate(g, driver::estimate_work(c, through), through);
     if c.diags.len() > before && !c.diags.has_errors() {
-        let text = render_range(g, c, 0, c.diags.len());
+        let text = diag::render_from(&c.diags, &c.sources, format_of(g), 0);
         let _ = std::io::stderr().write_all(text.as_bytes());
         return c.diags.len();
     }
     0
 }
 
-/// The diagnostics `from..to`, rendered.
-fn render_range(g: &Global, c: &Compiled, from: usize, to: usize) -> String {
-    let mut out = String::new();
-    for (d, fixes) in c.diags.iter_with_suggestions().take(to).skip(from) {
-        match format_of(g) {
-            Format::Human { colour } => out.push_str(&diag::render_human_with(d.as_ref(), fixes, &c.sources, colour)),
-            Format::Json => {
-                out.push_str(&diag::render_json_with(d.as_ref(), fixes, &c.sources));
-                out.push('\n');
-            }
-        }
-    }
-    out
-}
-
 /// Prints the diagnostics from the `from`-th on (those before it were
 /// printed already), then the count of errors and warnings.
 fn print_diags_from(g: &Global, c: &Compiled, from: usize) {
-    let text = if from == 0 {
-        diag::render(&c.diags, &c.sources, format_of(g))
-    } else {
-        render_range(g, c, from, c.diags.len())
-    };
+    let text = diag::render_from(&c.diags, &c.sources, format_of(g), from);
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(text.as_bytes());
     if g.format == OutFormat::Human && !g.quiet {

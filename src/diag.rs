@@ -443,8 +443,16 @@ pub enum Format {
 /// Renders every diagnostic in the chosen format.
 #[must_use]
 pub fn render(diags: &Diagnostics, sources: &Arc<SourceMap>, format: Format) -> String {
+    render_from(diags, sources, format, 0)
+}
+
+/// The diagnostics from the `from`-th on, rendered as [`render`] renders
+/// them all: the one way every diagnostic is printed, whether it is said
+/// early (a warning before the passes start) or after the passes.
+#[must_use]
+pub fn render_from(diags: &Diagnostics, sources: &Arc<SourceMap>, format: Format, from: usize) -> String {
     let mut out = String::new();
-    for (d, fixes) in diags.iter_with_suggestions() {
+    for (d, fixes) in diags.iter_with_suggestions().skip(from) {
         match format {
             Format::Human { colour } => out.push_str(&render_human_with(d.as_ref(), fixes, sources, colour)),
             Format::Json => {

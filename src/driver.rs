@@ -228,6 +228,17 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         out.goals = absorb(c, Stage::Goals, o);
         c.stages.ran(Stage::Viewpoint);
         stop = gate(c, Stage::Goals, out.goals.as_ref());
+        // Goals outside the site end the run here, before the trajectories
+        // are planned: the verification would find them only after.
+        if let (None, true, Some(goals)) = (&stop, wanted(Stage::Assign), out.goals.as_ref()) {
+            let off = crate::verify::goals_on_site(&ir, goals);
+            if !off.is_empty() {
+                for e in off {
+                    c.diags.push(e);
+                }
+                stop = Some(Skip::Failed { stage: Stage::Viewpoint });
+            }
+        }
     }
     if let (None, true, Some(goals)) = (&stop, wanted(Stage::Assign), out.goals.as_ref()) {
         progress.stage("assign", 0);

@@ -522,6 +522,15 @@ pub struct Keyframe {
 }
 
 impl Keyframe {
+    /// Progress (0 to 1, eased) at show time `t` of the move from this
+    /// keyframe (after its hold) to `next`: how far a blended or morphed
+    /// frame of the move is.
+    #[must_use]
+    pub fn move_alpha(&self, next: &Keyframe, t: f64) -> f64 {
+        let hold_end = self.time + self.hold;
+        next.ease.apply((t - hold_end) / (next.time - hold_end))
+    }
+
     /// How diagnostics name it: `` `name` (line 14) ``, or `the keyframe at
     /// line 14` when unnamed.
     #[must_use]

@@ -1136,12 +1136,12 @@ fn verbose_prints_the_run_time_estimate_of_the_passes_it_runs() {
 
 /// The long-run warning comes before the passes start: seconds into a run
 /// estimated at minutes, it is on stderr already.
-#[test]
-fn a_long_run_is_warned_of_before_the_passes_start() {
-    let sb = Sandbox::new();
-    sb.file("long.show", std::fs::read(root().join("tests/ui/budget/long.show")).unwrap());
+/// Runs `showc ARGS` in `sb`, reads its stderr line by line until `done`
+/// says a line is the last wanted (or a minute passes), then stops it:
+/// the lines, and whether it was still running then.
+fn early_lines(sb: &Sandbox, args: &[&str], done: impl Fn(&str) -> bool) -> (Vec<String>, bool) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_showc"))
-        .args(["check", "long.show"])
+        .args(args)
         .current_dir(sb.path())
         .env("NO_COLOR", "1")
         .stdin(Stdio::null())
@@ -1164,9 +1164,9 @@ fn a_long_run_is_warned_of_before_the_passes_start() {
     while started.elapsed() < std::time::Duration::from_secs(60) {
         match rx.recv_timeout(std::time::Duration::from_millis(200)) {
             Ok(line) => {
-                let done = line.contains("help:");
+                let last = done(&line);
                 seen.push(line);
-                if done {
+                if last {
                     break;
                 }
             }
@@ -1177,6 +1177,51 @@ fn a_long_run_is_warned_of_before_the_passes_start() {
     let still_running = child.try_wait().unwrap().is_none();
     let _ = child.kill();
     let _ = child.wait();
+    (seen, still_running)
+}
+
+/// The early warning (the work estimate's, printed before the passes
+/// start) goes through the one rendering every diagnostic does: on the
+/// terminal and in `--format json` it is exactly what the library renders
+/// for it, and its JSON object has the same keys as a pass's warning.
+#[test]
+fn an_early_warning_is_printed_as_a_pass_warning_is() {
+    use showc::diag::{self, Format};
+    let sb = Sandbox::new();
+    let long = std::fs::read(root().join("tests/ui/budget/long.show")).unwrap();
+    sb.file("long.show", long.clone());
+    let mut c = showc::driver::compile_bytes("long.show", &long, None);
+    let _ = showc::driver::estimate_work(&mut c, showc::stage::Stage::LAST);
+    let human = diag::render(&c.diags, &c.sources, Format::Human { colour: false });
+    let want: Vec<&str> = human.lines().collect();
+    let (seen, running) = early_lines(&sb, &["check", "long.show"], |_| false);
+    let _ = running;
+    assert!(want.len() > 3, "{human}");
+    assert_eq!(seen.get(..want.len()), Some(&want.iter().map(|l| l.to_string()).collect::<Vec<_>>()[..]), "{human}");
+    let json = diag::render(&c.diags, &c.sources, Format::Json);
+    let (seen, running) = early_lines(&sb, &["check", "--format", "json", "long.show"], |_| true);
+    assert!(running, "{seen:?}");
+    assert_eq!(seen.first().map(String::as_str), json.lines().next(), "{seen:?}");
+    let early: Value = serde_json::from_str(&seen[0]).unwrap();
+    assert_eq!(early["code"], "showc::budget::long", "{early}");
+    // A pass's warning (the assignment's), from the end of a run.
+    sb.file("tight.show", std::fs::read(root().join("tests/ui/assign/close_handover.show")).unwrap());
+    let out = sb.showc().args(["check", "--format", "json", "tight.show"]).run();
+    let late: Value = out
+        .json_diags()
+        .into_iter()
+        .find(|v| v["code"] == "showc::assign::close_handover")
+        .unwrap_or_else(|| panic!("{}", out.stderr));
+    let keys = |v: &Value| v.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()).unwrap_or_default();
+    assert_eq!(keys(&early), keys(&late), "{early}\n{late}");
+    assert_eq!(early["severity"], late["severity"], "{early}\n{late}");
+}
+
+#[test]
+fn a_long_run_is_warned_of_before_the_passes_start() {
+    let sb = Sandbox::new();
+    sb.file("long.show", std::fs::read(root().join("tests/ui/budget/long.show")).unwrap());
+    let (seen, still_running) = early_lines(&sb, &["check", "long.show"], |l| l.contains("help:"));
     let text = seen.join("\n");
     assert!(text.contains("showc::budget::long") && text.contains("simulate pass"), "{text}");
     assert!(text.contains("8 vehicles × 131241 flight frames"), "{text}");

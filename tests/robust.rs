@@ -37,7 +37,11 @@ mod fuzz_body;
 /// CLI's large stack to survive deep input.
 const STACK: usize = 2 * 1024 * 1024;
 
-/// The longest one case may take (debug builds are slower than release).
+/// The most processor time one case's work may use (debug builds are
+/// slower than release). Counted as [`check_mutant`] counts a check's: the
+/// processor time the system says the work used (Linux; the clock
+/// elsewhere), so that a loaded machine's waiting is not counted against
+/// the show; the clock's time, ten times the budget, bounds the wait.
 const CASE_BUDGET: Duration = Duration::from_secs(20);
 
 fn config(cases: u32) -> Config {
@@ -54,17 +58,53 @@ fn config(cases: u32) -> Config {
 
 /// Compiles `bytes` (as a file of `dir`) and checks every property.
 fn run(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Result<driver::Compiled, String> {
+    // Lowering and the checks below run on this thread alone (no pass
+    // runs here), so this thread's processor time is the work's.
     let t = Instant::now();
+    let cpu0 = thread_cpu_time();
     let c = driver::compile_bytes(name, bytes, dir.clone());
     fuzz_body::check_compiled(&c)?;
     if let Ok(text) = std::str::from_utf8(bytes) {
         let compiled = (!c.diags.has_errors()).then_some(&c);
         fuzz_body::check_fmt(text, compiled, dir)?;
     }
-    if t.elapsed() > CASE_BUDGET {
-        return Err(format!("{name}: took {:?}", t.elapsed()));
+    let took = t.elapsed();
+    let cpu = cpu0.and_then(|a| Some(thread_cpu_time()?.saturating_sub(a)));
+    let over = match cpu {
+        Some(cpu) => cpu > CASE_BUDGET || took > 10 * CASE_BUDGET,
+        None => took > CASE_BUDGET,
+    };
+    if over {
+        return Err(format!("{name}: took {took:?} ({cpu:?} of processor time)"));
     }
     Ok(c)
+}
+
+/// The case budget counts the work's processor time, not the clock's:
+/// a thread that waits (as a case does on a loaded machine) uses almost
+/// none, one that computes uses its time.
+#[test]
+fn the_case_budget_counts_processor_time() {
+    let Some(a) = thread_cpu_time() else {
+        eprintln!("skipped: no per-thread processor time on this system");
+        return;
+    };
+    std::thread::sleep(Duration::from_millis(400));
+    let b = thread_cpu_time().unwrap();
+    assert!(b - a < Duration::from_millis(150), "waiting used {:?}", b - a);
+    // Computing: the time advances (however loaded the machine, within
+    // a minute of the clock), and never faster than the clock.
+    let t = Instant::now();
+    let mut x = 0u64;
+    let mut c = b;
+    while c - b < Duration::from_millis(300) && t.elapsed() < Duration::from_secs(60) {
+        for _ in 0..100_000 {
+            x = std::hint::black_box(x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1));
+        }
+        c = thread_cpu_time().unwrap();
+    }
+    assert!(c - b >= Duration::from_millis(300), "computing for {:?} used {:?} ({x})", t.elapsed(), c - b);
+    assert!(c - b <= t.elapsed() + Duration::from_millis(20), "{:?} in {:?}", c - b, t.elapsed());
 }
 
 /// Runs `f` on a thread with a [`STACK`]-sized stack.
@@ -1181,7 +1221,18 @@ fn check_mutant(i: u64, work: &Path, limit: Duration) -> CheckedMutant {
 /// used so far, from `/proc/PID/stat` (Linux; `None` elsewhere or once it
 /// has ended).
 fn cpu_time(pid: u32) -> Option<Duration> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    stat_cpu_time(&format!("/proc/{pid}/stat"))
+}
+
+/// The processor time the calling thread has used so far (Linux; `None`
+/// elsewhere), as [`cpu_time`] reads a process's.
+fn thread_cpu_time() -> Option<Duration> {
+    stat_cpu_time("/proc/thread-self/stat")
+}
+
+/// utime + stime of a `/proc/…/stat` file.
+fn stat_cpu_time(path: &str) -> Option<Duration> {
+    let stat = std::fs::read_to_string(path).ok()?;
     // After the command's name (in brackets, which may hold spaces), the
     // 12th and 13th fields are utime and stime, in clock ticks (100 a
     // second on Linux).

@@ -113,6 +113,66 @@ pub enum AssignError {
 /// 14 hours): beyond it the vehicle's limits are not a drone's.
 pub const MAX_PHASE_FRAMES: usize = 100_000;
 
+/// One of the four straight moves of takeoff and landing, timed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GroundMove {
+    /// What the diagnostics call it (`climb`, `descent` …).
+    pub name: &'static str,
+    /// The limits on the move's shared progress (`None`: nobody moves).
+    pub limits: Option<motion::Limits>,
+    /// Frames of the frame period it takes.
+    pub frames: usize,
+}
+
+impl GroundMove {
+    /// Its shortest time, s (0 when nobody moves).
+    #[must_use]
+    pub fn seconds(&self) -> f64 {
+        self.limits.map_or(0.0, motion::min_time)
+    }
+
+    /// Whether the assignment refuses it (`showc::assign::too_slow`): over
+    /// [`MAX_PHASE_FRAMES`] frames, or no finite time.
+    #[must_use]
+    pub fn refused(&self) -> bool {
+        self.frames > MAX_PHASE_FRAMES || !self.seconds().is_finite()
+    }
+}
+
+/// The takeoff's and the landing's moves of vehicle `i` launched from
+/// `launch[i]`, at `first[i]` at the show's first frame and `last[i]` at
+/// its last, landing on `spots[i]`: the climb to the safe altitude above
+/// its pad, the approach to the first formation, the return to above its
+/// landing spot and the descent, each the shortest rest-to-rest move within
+/// the limits on the frame grid. The assignment times its tracks by them;
+/// the work estimate calls it with the shapes' places for the goals, to
+/// tell a show the assignment will refuse.
+#[must_use]
+pub fn ground_moves(
+    show: &ir::Show,
+    launch: &[[f64; 3]],
+    first: &[[f64; 3]],
+    last: &[[f64; 3]],
+    spots: &[[f64; 3]],
+) -> [GroundMove; 4] {
+    let v = &show.fleet.vehicle;
+    let period = show.timeline.frame_period;
+    let safe = show.site.min_nav_altitude.max(show.site.min_altitude);
+    let above = |p: &[f64; 3]| [p[0], p[1], p[2].max(safe)];
+    let climb_top: Vec<[f64; 3]> = launch.iter().map(above).collect();
+    let land_above: Vec<[f64; 3]> = spots.iter().map(above).collect();
+    let phase = |name, from: &[[f64; 3]], to: &[[f64; 3]]| {
+        let limits = motion::limits(from, to, v);
+        GroundMove { name, limits, frames: motion::frames_needed(limits, period) }
+    };
+    [
+        phase("climb", launch, &climb_top),
+        phase("approach to the first formation", &climb_top, first),
+        phase("return to the landing spots", last, &land_above),
+        phase("descent", &land_above, spots),
+    ]
+}
+
 /// Frames a vehicle waits at the top of its climb, and above its landing
 /// spot before descending: with three equal control points there, its
 /// B-spline turns from vertical to horizontal flight only above the safe
@@ -487,42 +547,32 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
 
     // --- Takeoff and landing timing.
     let first_pos = &states[0].pos.clone();
-    let climb_frames = motion::frames_needed(motion::limits(&launch[..n], &climb_top, v), period);
-    let approach_limits = motion::limits(&climb_top, first_pos, v);
-    let approach_frames = motion::frames_needed(approach_limits, period);
     let last_pos = &states[states.len() - 1].pos.clone();
     let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
     let land_of = square(last_pos, &land_above).ok_or(None)?.goal;
     let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
     let spots: Vec<[f64; 3]> = land_of.iter().map(|&j| landing[j]).collect();
-    let return_limits = motion::limits(last_pos, &targets, v);
-    let return_frames = motion::frames_needed(return_limits, period);
-    let descend_limits = motion::limits(&targets, &spots, v);
-    let descend_frames = motion::frames_needed(descend_limits, period);
+    let timed = ground_moves(show, &launch[..n], first_pos, last_pos, &spots);
+    let [climb, approach, back, descend] = timed;
+    let (climb_frames, approach_frames) = (climb.frames, approach.frames);
+    let (approach_limits, return_limits, descend_limits) = (approach.limits, back.limits, descend.limits);
+    let (return_frames, descend_frames) = (back.frames, descend.frames);
 
     // Phases beyond any show's length: limits that are not a drone's.
     #[allow(clippy::cast_precision_loss)]
     let max_phase_s = MAX_PHASE_FRAMES as f64 * period;
-    for (phase, count, limits) in [
-        ("climb", climb_frames, motion::limits(&launch[..n], &climb_top, v)),
-        ("approach to the first formation", approach_frames, approach_limits),
-        ("return to the landing spots", return_frames, return_limits),
-        ("descent", descend_frames, descend_limits),
-    ] {
-        let time = limits.map_or(0.0, motion::min_time);
-        if count > MAX_PHASE_FRAMES || !time.is_finite() {
-            return Err(Some(Box::new(AssignError::TooSlow {
-                phase: phase.into(),
-                seconds: fmt(time.min(1e300)),
-                span: show.spans.vehicle,
-                help: Some(format!(
-                    "takeoff and landing are timed from max_speed, max_climb, max_descent, max_accel and max_vertical_accel: raise them (a phase may last at most {} frames, {} s at this frame rate)",
-                    MAX_PHASE_FRAMES,
-                    fmt(max_phase_s)
-                )),
-                suggestions: vec![],
-            })));
-        }
+    if let Some(p) = timed.iter().find(|p| p.refused()) {
+        return Err(Some(Box::new(AssignError::TooSlow {
+            phase: p.name.into(),
+            seconds: fmt(p.seconds().min(1e300)),
+            span: show.spans.vehicle,
+            help: Some(format!(
+                "takeoff and landing are timed from max_speed, max_climb, max_descent, max_accel and max_vertical_accel: raise them (a phase may last at most {} frames, {} s at this frame rate)",
+                MAX_PHASE_FRAMES,
+                fmt(max_phase_s)
+            )),
+            suggestions: vec![],
+        })));
     }
     // Waits only where there is a climb or a descent.
     let dwell_up = if climb_frames > 0 { DWELL_FRAMES } else { 0 };
@@ -576,7 +626,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
     // approach, whose last frame is show frame 0 (written by the show
     // below). With nothing to approach, show frame 0 is the wait's last
     // frame.
-    let climb_limits = motion::limits(&launch[..n], &climb_top, v);
+    let climb_limits = climb.limits;
     let climb_last =
         if approach_frames == 0 && dwell_up == 0 { climb_frames.checked_sub(1) } else { Some(climb_frames) };
     if let Some(last) = climb_last {

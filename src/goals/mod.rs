@@ -287,9 +287,17 @@ pub fn generate_visited(
         let mut base = show.clone();
         let mut settled: Vec<Span> = vec![];
         let mut fits = vec![];
+        let flagged: Vec<Span> = out
+            .errors
+            .iter()
+            .filter_map(|e| match e {
+                GoalError::TooSmall { span, .. } | GoalError::TooFewPoints { span, .. } => Some(*span),
+                GoalError::File { .. } => None,
+            })
+            .collect();
         for q in &mut queries {
             if let Some(first) = q.scale {
-                q.checked = scale_that_fits(show, progress, q, first);
+                q.checked = scale_that_fits(show, progress, q, first, &flagged);
                 q.scale = q.checked.or(q.scale);
             }
             let fit = count_that_fits(&base, progress, q, &settled);
@@ -1031,17 +1039,25 @@ fn too_small_help(q: &FitQuery, fit: Fit) -> (String, Vec<crate::diag::Suggestio
         ),
         Fit::Estimate(m) => format!("draw it with fewer vehicles (about {m}, not checked)"),
     };
-    let checked = if q.checked.is_some() { ", checked by the goals pass over the keyframe's hold" } else { "" };
+    let checked = if q.checked.is_some() {
+        "the suggested edit, checked by the goals pass over the keyframe's hold and the move out of it"
+    } else {
+        "not checked: the goals pass could not confirm a factor for the keyframe's hold and the move out of it"
+    };
     let mut help = match q.scale {
         None => format!("two goals coincide: {fewer}, or make the shape larger"),
         Some(k) => format!(
-            "scale the shape by {k:.2} (the suggested edit{checked}; a larger shape has longer moves, which the later passes check: they may then need more time or fail the simulation's tracking), or {fewer}"
+            "scale the shape by {k:.2} ({checked}; a larger shape has longer moves, which the later passes check: they may then need more time or fail the simulation's tracking), or {fewer}"
         ),
     };
     help.push_str(&q.weight);
     let mut out = vec![];
     if let Some(k) = q.scale {
-        out.push(Suggestion::insert(q.span, Anchor::BeforeLastAt, format!("scale {k:.2} ")));
+        let mut s = Suggestion::insert(q.span, Anchor::BeforeLastAt, format!("scale {k:.2} "));
+        if q.checked.is_none() {
+            s.applicability = Applicability::MaybeIncorrect;
+        }
+        out.push(s);
     }
     if let Fit::Checked { count, head, using } = fit {
         let mut s = match using {
@@ -1071,12 +1087,12 @@ const MAX_FIT_PROBES: usize = 12;
 const MAX_FIT_WORK: usize = 5_000;
 
 /// The keyframe whose placement `span` is, and the show cut after the end
-/// of that keyframe's frames (`hold_only`: after its hold, without the move
-/// out of it) for the trial runs of the searches; `None` when no keyframe
-/// holds the placement or the trial is beyond [`MAX_FIT_WORK`].
-fn trial_show(show: &ir::Show, span: Span, hold_only: bool) -> Option<(usize, ir::Show)> {
+/// of that keyframe's frames (its hold and the move out of it) for the
+/// trial runs of the searches; `None` when no keyframe holds the placement
+/// or the trial is beyond [`MAX_FIT_WORK`].
+fn trial_show(show: &ir::Show, span: Span) -> Option<(usize, ir::Show)> {
     let k = keyframe_of(show, span)?;
-    let keep = |f: &&ir::Frame| f.keyframe < k || (f.keyframe == k && (!hold_only || f.toward.is_none()));
+    let keep = |f: &&ir::Frame| f.keyframe <= k;
     let frames: Vec<ir::Frame> = show.timeline.frames.iter().take_while(keep).cloned().collect();
     let work: usize = frames
         .iter()
@@ -1148,37 +1164,172 @@ fn scaled_before_at(shape: &Shape, k: f64) -> Option<Shape> {
 const MAX_SCALE_PROBES: usize = 6;
 
 /// The scale the suggested edit writes, checked by the goals pass on the
-/// same settings and seed: the keyframe's frames with the placement scaled
-/// (its hold; the move out of it is evaluated with the shape as written,
-/// so it is left to the later passes), the first factor of at most
-/// [`MAX_SCALE_PROBES`] that keeps its goals apart. A sampled shape is not
-/// exactly its scaled copy, and the goals start from the previous
-/// keyframe's and follow the viewpoint: the first factor can fall a
-/// centimetre short. `None`: not checked (no keyframe, beyond the budget,
-/// or no probe passed).
-fn scale_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &FitQuery, first: f64) -> Option<f64> {
-    let (k, mut trial) = trial_show(show, q.span, true)?;
+/// same settings and seed: the keyframe's frames, its hold and the move out
+/// of it, as the show with the edit lowers them ([`scaled_scene`]), the
+/// first factor of at most [`MAX_SCALE_PROBES`] whose goals keep the
+/// separation at this placement and bring no other placement of those
+/// frames too close (`flagged`: the placements the pass found too small as
+/// written, which their own searches fix). A sampled shape is not exactly
+/// its scaled copy, and the goals start from the previous keyframe's and
+/// follow the viewpoint: the first factor can fall a centimetre short.
+/// `None`: not checked (no keyframe, beyond the budget, a move whose
+/// lowering the IR cannot tell, or no probe passed).
+fn scale_that_fits(
+    show: &ir::Show,
+    progress: &crate::progress::Progress,
+    q: &FitQuery,
+    first: f64,
+    flagged: &[Span],
+) -> Option<f64> {
+    let (k, mut trial) = trial_show(show, q.span)?;
     let original: Vec<ir::Frame> = trial.timeline.frames.clone();
     let mut factor = first;
     for _ in 0..MAX_SCALE_PROBES {
         for (f, o) in trial.timeline.frames.iter_mut().zip(&original) {
-            if f.keyframe != k {
-                continue;
-            }
-            if let (Scene::Actors(actors), Scene::Actors(orig)) = (&mut f.scene, &o.scene) {
-                for (a, b) in actors.iter_mut().zip(orig) {
-                    if a.span == q.span {
-                        a.shape = scaled_before_at(&b.shape, factor)?;
-                    }
-                }
+            if f.keyframe == k {
+                f.scene = scaled_scene(o, &show.timeline.keyframes, q.span, factor)?;
             }
         }
-        if passes_at(&trial, progress, q.span, &[]) {
+        let (o, _) = run_pass(&trial, progress, &mut |_, _| {});
+        let clear = !o.errors.iter().any(|e| match e {
+            GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => {
+                *s == q.span || !flagged.contains(s)
+            }
+            GoalError::File { .. } => true,
+        });
+        if clear {
             return Some(factor);
         }
         factor = (factor * 103.0 - 1e-9).ceil() / 100.0;
     }
     None
+}
+
+/// The scene of frame `f` (of the keyframe holding the placement `span`:
+/// its hold or its move out) in the show with `scale factor` written before
+/// the placement's last `at`, as lowering makes it. The hold shows the
+/// scaled shape. A move blends each shape with its namesake in the next
+/// keyframe where their structures match (`lower::interp::lerp_shape`),
+/// else it is a morph between the two keyframes: the scale written on one
+/// side turns a blended move into a morph, and can turn a morph into a
+/// blend (the next keyframe's shape scaled there too). `None` when the IR
+/// cannot tell which lowering gives (two different primitives, which
+/// lowering may blend by their parameters) or the shape has no `at`.
+fn scaled_scene(f: &ir::Frame, kfs: &[ir::Keyframe], span: Span, factor: f64) -> Option<Scene> {
+    let scaled = |actors: &[Actor]| -> Option<Vec<Actor>> {
+        actors
+            .iter()
+            .map(|a| {
+                if a.span == span {
+                    Some(Actor { shape: scaled_before_at(&a.shape, factor)?, ..a.clone() })
+                } else {
+                    Some(a.clone())
+                }
+            })
+            .collect()
+    };
+    let Some(b) = f.toward else {
+        return match &f.scene {
+            Scene::Actors(actors) => Some(Scene::Actors(scaled(actors)?)),
+            Scene::Morph { .. } => None,
+        };
+    };
+    let (kf, next) = (kfs.get(f.keyframe)?, kfs.get(b)?);
+    let alpha = kf.move_alpha(next, f.time);
+    let from = scaled(&kf.actors)?;
+    let morph = Scene::Morph { from: from.clone(), to: next.actors.clone(), alpha };
+    let namesake = |a: &Actor| next.actors.iter().find(|b| b.name == a.name);
+    if from.len() != next.actors.len() || from.iter().any(|a| namesake(a).is_none()) {
+        return Some(morph);
+    }
+    let mut actors = Vec::with_capacity(from.len());
+    let mut unknown = false;
+    for a in &from {
+        let original = match &f.scene {
+            Scene::Actors(o) if a.span != span => o.iter().find(|x| x.span == a.span),
+            _ => None,
+        };
+        if let Some(o) = original {
+            // Not edited, and blended as written: the same blend.
+            actors.push(o.clone());
+            continue;
+        }
+        match blend_ir(&a.shape, &namesake(a)?.shape, alpha) {
+            Blend::Shape(shape) => actors.push(Actor { shape, ..a.clone() }),
+            Blend::Morph => return Some(morph),
+            Blend::Unknown => unknown = true,
+        }
+    }
+    (!unknown).then_some(Scene::Actors(actors))
+}
+
+/// What lowering makes of two keyframes' shapes at a point of the move
+/// between them, as far as their IR tells.
+enum Blend {
+    /// They blend into this shape.
+    Shape(Shape),
+    /// Their structures differ: the move is a morph.
+    Morph,
+    /// Two different primitives (or files): lowering may blend their
+    /// parameters or not.
+    Unknown,
+}
+
+/// [`Blend`] of `a` and `b` at `t`, wrapper by wrapper as
+/// `lower::interp::lerp_shape` blends them (a shape of the show's own
+/// `shape` definitions is taken as its body).
+fn blend_ir(a: &Shape, b: &Shape, t: f64) -> Blend {
+    use crate::lower::interp::lerp3;
+    if a == b {
+        return Blend::Shape(a.clone());
+    }
+    let inner = |x: &Shape, y: &Shape, wrap: &dyn Fn(Box<Shape>) -> Shape| match blend_ir(x, y, t) {
+        Blend::Shape(s) => Blend::Shape(wrap(Box::new(s))),
+        other => other,
+    };
+    match (a, b) {
+        (Shape::Translate { offset: o, shape: x }, Shape::Translate { offset: p, shape: y }) => {
+            inner(x, y, &|s| Shape::Translate { offset: lerp3(*o, *p, t), shape: s })
+        }
+        (Shape::Rotate { angles: o, shape: x }, Shape::Rotate { angles: p, shape: y }) => {
+            inner(x, y, &|s| Shape::Rotate { angles: lerp3(*o, *p, t), shape: s })
+        }
+        (Shape::Scale { factors: o, shape: x }, Shape::Scale { factors: p, shape: y }) => {
+            inner(x, y, &|s| Shape::Scale { factors: lerp3(*o, *p, t), shape: s })
+        }
+        (Shape::Colour { rgb: o, shape: x }, Shape::Colour { rgb: p, shape: y }) => {
+            inner(x, y, &|s| Shape::Colour { rgb: lerp3(*o, *p, t), shape: s })
+        }
+        (Shape::Dark(x), Shape::Dark(y)) => inner(x, y, &Shape::Dark),
+        (Shape::Union(x), Shape::Union(y)) if x.len() == y.len() => {
+            let mut parts = Vec::with_capacity(x.len());
+            let mut unknown = false;
+            for (p, q) in x.iter().zip(y) {
+                match blend_ir(p, q, t) {
+                    Blend::Shape(s) => parts.push(s),
+                    Blend::Morph => return Blend::Morph,
+                    Blend::Unknown => unknown = true,
+                }
+            }
+            if unknown { Blend::Unknown } else { Blend::Shape(Shape::Union(parts)) }
+        }
+        (x, y) if is_wrapper(x) || is_wrapper(y) => Blend::Morph,
+        _ => Blend::Unknown,
+    }
+}
+
+/// Whether `s` is a transform, a colour, darkness or a union (what
+/// lowering blends part by part), not a primitive or a file.
+fn is_wrapper(s: &Shape) -> bool {
+    matches!(
+        s,
+        Shape::Translate { .. }
+            | Shape::Rotate { .. }
+            | Shape::Scale { .. }
+            | Shape::Colour { .. }
+            | Shape::Dark(_)
+            | Shape::Union(_)
+    )
 }
 
 /// How many vehicles the keyframe of the placement `q.span` can use so
@@ -1191,7 +1342,7 @@ fn scale_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &Fi
 fn count_that_fits(show: &ir::Show, progress: &crate::progress::Progress, q: &FitQuery, settled: &[Span]) -> Fit {
     let unchecked = Fit::Estimate(q.estimate);
     let kfs = &show.timeline.keyframes;
-    let Some((k, mut trial)) = trial_show(show, q.span, false) else { return unchecked };
+    let Some((k, mut trial)) = trial_show(show, q.span) else { return unchecked };
     if kfs[k].vehicles < 2 {
         return unchecked;
     }

@@ -29,7 +29,9 @@ pub fn lerp_value(a: &Value, b: &Value, t: f64) -> Option<Value> {
     })
 }
 
-fn lerp3(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
+/// Blends two triples component by component (as a blended move's
+/// transforms and colours are).
+pub(crate) fn lerp3(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
     [lerp(a[0], b[0], t), lerp(a[1], b[1], t), lerp(a[2], b[2], t)]
 }
 

@@ -6,7 +6,7 @@
 mod error;
 pub mod eval;
 mod files;
-mod interp;
+pub(crate) mod interp;
 mod intrinsics;
 pub mod program;
 mod props;

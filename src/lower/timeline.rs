@@ -369,8 +369,7 @@ fn frames(ev: &mut Eval<'_>, kfs: &[Kf], period: f64) -> Option<Vec<Frame>> {
             }
         } else {
             let next = &kfs[i + 1];
-            let raw = (t - hold_end) / (next.ir.time - hold_end);
-            let alpha = next.ir.ease.apply(raw);
+            let alpha = k.ir.move_alpha(&next.ir, t);
             Frame {
                 index,
                 time: t,

@@ -527,7 +527,7 @@ fn shift_fix(
 ) -> Option<(Vec<crate::diag::Suggestion>, [f64; 3])> {
     let kf = show.timeline.keyframes.get(key)?;
     let [actor] = kf.actors.as_slice() else { return None };
-    let up = |d: f64| ((d + 0.1) * 10.0 - 1e-9).ceil() / 10.0;
+    let up = clearing;
     let shift = match x.check {
         Check::MaxAltitude => [0.0, 0.0, -up(x.value - x.limit)],
         Check::MinAltitude => [0.0, 0.0, up(x.limit - x.value)],
@@ -543,13 +543,126 @@ fn shift_fix(
         }
         _ => return None,
     };
+    Some((move_edit(actor, shift), shift))
+}
+
+/// The edit that appends the move `shift` (m, to 0.1 m) to `actor`'s
+/// placement: a world translation, whatever the modifiers before it.
+fn move_edit(actor: &ir::Actor, shift: [f64; 3]) -> Vec<crate::diag::Suggestion> {
     let r = |v: f64| {
         let v = (v * 10.0).round() / 10.0;
         crate::lower::types::fmt_num(if v == 0.0 { 0.0 } else { v })
     };
     let text = format!(" at ({} m, {} m, {} m)", r(shift[0]), r(shift[1]), r(shift[2]));
     let end = crate::source::Span::new(actor.span.end, actor.span.end);
-    Some((vec![crate::diag::Suggestion::insert(end, crate::diag::Anchor::Replace, text)], shift))
+    vec![crate::diag::Suggestion::insert(end, crate::diag::Anchor::Replace, text)]
+}
+
+/// The amount a shape moves to clear a limit it is `d` beyond: `d` plus
+/// 0.1 m, rounded up to 0.1 m.
+fn clearing(d: f64) -> f64 {
+    ((d + 0.1) * 10.0 - 1e-9).ceil() / 10.0
+}
+
+/// The goals of every held keyframe against the site, as soon as the goals
+/// pass has made them: a held formation's vehicles stay at its goals, so a
+/// goal above `max_altitude` or outside a geofence (beyond the
+/// verification's tolerances) is a violation the verification would report
+/// after planning the whole flight. One diagnostic per keyframe and
+/// family (the verification's codes), at the worst goal, with the move
+/// that clears it for a keyframe of one shape.
+#[must_use]
+pub fn goals_on_site(show: &ir::Show, goals: &crate::goals::Goals) -> Vec<VerifyError> {
+    let kfs = &show.timeline.keyframes;
+    let ceiling = show.site.max_altitude;
+    let mut out = vec![];
+    for (k, kf) in kfs.iter().enumerate() {
+        let Some(i) = show.timeline.frames.iter().position(|f| f.keyframe == k && f.toward.is_none() && f.hold) else {
+            continue;
+        };
+        let Some(g) = goals.frames.get(i) else { continue };
+        let t = fmt(g.time);
+        let one = match kf.actors.as_slice() {
+            [actor] => Some(actor),
+            _ => None,
+        };
+        let top = g.positions.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
+        if top > ceiling + fleet::tolerance(ceiling) {
+            let dz = clearing(top - ceiling);
+            let (help, suggestions) = match one {
+                Some(a) => (
+                    format!(
+                        "move the shape by (0 m, 0 m, -{} m) so that it stays within the site's altitudes (the suggested edit appends the move to its placement; a shape moved elsewhere may meet another check), or scale it",
+                        fmt(dz)
+                    ),
+                    move_edit(a, [0.0, 0.0, -dz]),
+                ),
+                None => (
+                    format!(
+                        "lower or scale the shapes by at least {} m so that they stay within the site's altitudes",
+                        fmt(dz)
+                    ),
+                    vec![],
+                ),
+            };
+            out.push(VerifyError {
+                family: Family::Altitude,
+                what: format!(
+                    "the goals of {} reach {} m at show time {t} s, beyond the site's max_altitude of {} m (found by the goals pass, before the trajectories are planned)",
+                    kf.label(),
+                    fmt(top),
+                    fmt(ceiling)
+                ),
+                span: kf.span,
+                label: "here".into(),
+                from: None,
+                help,
+                suggestions,
+            });
+        }
+        for (n, fence) in show.site.geofence.iter().enumerate() {
+            let ccw = ir::Fence { points: counter_clockwise(&fence.points), span: fence.span };
+            let worst = g
+                .positions
+                .iter()
+                .map(|p| outside(&ccw, [p[0], p[1]]))
+                .fold((f64::NEG_INFINITY, [0.0, 0.0]), |a, b| if b.0 > a.0 { b } else { a });
+            if worst.0 <= fleet::FENCE_TOL {
+                continue;
+            }
+            let d = clearing(worst.0);
+            let shift = [-worst.1[0] * d, -worst.1[1] * d, 0.0];
+            let (help, suggestions) = match one {
+                Some(a) => (
+                    format!(
+                        "move the shape by ({} m, {} m, 0 m) so that it stays inside the geofence (the suggested edit appends the move to its placement; a shape moved elsewhere may meet another check), or scale it",
+                        fmt((shift[0] * 10.0).round() / 10.0),
+                        fmt((shift[1] * 10.0).round() / 10.0)
+                    ),
+                    move_edit(a, shift),
+                ),
+                None => (
+                    format!("move or scale the shapes by at least {} m so that they stay inside the geofence", fmt(d)),
+                    vec![],
+                ),
+            };
+            out.push(VerifyError {
+                family: Family::Geofence,
+                what: format!(
+                    "a goal of {} is {} m outside geofence {} at show time {t} s (found by the goals pass, before the trajectories are planned)",
+                    kf.label(),
+                    fmt(worst.0),
+                    n + 1
+                ),
+                span: kf.span,
+                label: "here".into(),
+                from: Some(fence.span),
+                help,
+                suggestions,
+            });
+        }
+    }
+    out
 }
 
 /// Raises the keyframe's only shape so that its lowest goal is 0.5 m above
