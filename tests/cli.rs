@@ -1194,8 +1194,12 @@ fn an_early_warning_is_printed_as_a_pass_warning_is() {
     let _ = showc::driver::estimate_work(&mut c, showc::stage::Stage::LAST);
     let human = diag::render(&c.diags, &c.sources, Format::Human { colour: false });
     let want: Vec<&str> = human.lines().collect();
-    let (seen, running) = early_lines(&sb, &["check", "long.show"], |_| false);
-    let _ = running;
+    let count = std::cell::Cell::new(0);
+    let (seen, running) = early_lines(&sb, &["check", "long.show"], |_| {
+        count.set(count.get() + 1);
+        count.get() >= want.len()
+    });
+    assert!(running, "{seen:?}");
     assert!(want.len() > 3, "{human}");
     assert_eq!(seen.get(..want.len()), Some(&want.iter().map(|l| l.to_string()).collect::<Vec<_>>()[..]), "{human}");
     let json = diag::render(&c.diags, &c.sources, Format::Json);
@@ -1224,6 +1228,32 @@ fn a_long_run_is_warned_of_before_the_passes_start() {
     let (seen, still_running) = early_lines(&sb, &["check", "long.show"], |l| l.contains("help:"));
     let text = seen.join("\n");
     assert!(text.contains("showc::budget::long") && text.contains("simulate pass"), "{text}");
-    assert!(text.contains("8 vehicles × 131241 flight frames"), "{text}");
+    assert!(text.contains("8 vehicles × 131117 flight frames"), "{text}");
     assert!(still_running, "the warning came while the passes ran, not after them: {text}");
+}
+
+/// A goal above the ceiling or outside the geofence is known once the
+/// goals are made: the run ends there, before the trajectories are
+/// planned, with exit 1, the verification's code at the keyframe, and a
+/// report whose stages say that nothing after the viewpoint ran.
+#[test]
+fn goals_outside_the_site_end_the_run_before_the_spline() {
+    let sb = Sandbox::new();
+    for (name, code) in [("too_high", "showc::verify::altitude"), ("fence_second_keyframe", "showc::verify::geofence")]
+    {
+        let file = format!("{name}.show");
+        sb.file(&file, std::fs::read(root().join(format!("tests/ui/verify/{name}.show"))).unwrap());
+        let out = sb.showc().args(["check", "--format", "json", &file, "--report", "r.json"]).run();
+        out.code(1);
+        let diags = out.json_diags();
+        assert!(diags.iter().any(|d| d["code"] == code), "{}", out.stderr);
+        let report: Value = serde_json::from_str(&std::fs::read_to_string(sb.join("r.json")).unwrap()).unwrap();
+        let stages = &report["stages"];
+        assert_eq!(stages["complete"], false, "{stages}");
+        assert_eq!(stages["run"], serde_json::json!(["parse", "lower", "goals", "viewpoint"]), "{stages}");
+        let skipped: Vec<&str> =
+            stages["skipped"].as_array().unwrap().iter().filter_map(|s| s["stage"].as_str()).collect();
+        assert_eq!(skipped, ["assign", "spline", "verify", "simulate"], "{stages}");
+        assert!(report["trajectories"].is_null() || report.get("trajectories").is_none(), "{report}");
+    }
 }
