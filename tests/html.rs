@@ -107,7 +107,7 @@ fn the_report_of_fig5_is_deterministic_and_self_contained() {
 
 #[test]
 fn a_failing_show_says_so_first_with_its_diagnostic() {
-    let (c, passes) = build("tests/ui/verify/too_high.show");
+    let (c, passes) = build("tests/ui/verify/too_high_passing.show");
     assert!(c.diags.has_flight_errors());
     let h = showc::html::report_html(&c, &passes);
     let verdict = &h[..h.find("id=\"summary\"").unwrap()];

@@ -160,7 +160,7 @@ fn named_keyframes_become_cues_and_a_geographic_origin_the_location() {
 
 #[test]
 fn a_show_that_fails_a_check_gets_no_skyc_unless_asked() {
-    let bad = "tests/ui/verify/too_high.show";
+    let bad = "tests/ui/verify/too_high_passing.show";
     let (code, dir) = built(bad, &[]);
     assert_eq!(code, Some(1));
     assert!(!dir.path().join("out/show.skyc").exists());

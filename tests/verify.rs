@@ -317,7 +317,7 @@ fn violations_in_the_report_name_their_keyframes() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let report = dir.join("report.json");
-    let show = root().join("tests/ui/verify/too_high.show");
+    let show = root().join("tests/ui/verify/too_high_passing.show");
     let out = showc(&["check", show.to_str().unwrap(), "--report", report.to_str().unwrap()], &dir);
     assert_eq!(out.status.code(), Some(1));
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
@@ -357,7 +357,7 @@ fn a_build_that_fails_verification_exits_1_and_still_reports() {
     let dir = std::env::temp_dir().join(format!("showc-verify-build-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let show = root().join("tests/ui/verify/outside_fence.show");
+    let show = root().join("tests/ui/verify/outside_fence_passing.show");
     let out = showc(&["build", show.to_str().unwrap(), "-o", "out"], &dir);
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     let stderr = String::from_utf8_lossy(&out.stderr);
