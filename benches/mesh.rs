@@ -6,7 +6,12 @@
 //! ```text
 //! cargo bench --bench mesh                      # 2,000,000 triangles, 200 vehicles
 //! cargo bench --bench mesh -- --rings 300 --fleet 100
+//! cargo bench --bench mesh -- --cylinder-only --segments 40 --ratio 1000
 //! ```
+//!
+//! Then the inside test alone on a long thin mesh: a cylinder 1000 times as
+//! long as it is wide, along x, queried at points spread over its bounding
+//! box (peak memory is the sphere's: it is printed first).
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -75,7 +80,91 @@ fn write_sphere(out: &mut impl std::io::Write, n: usize) -> std::io::Result<usiz
     Ok(triangles)
 }
 
+/// A long thin cylinder along x, `segments` around and about square
+/// triangles, `ratio` times as long as it is wide (radius 1). Each ring is
+/// turned half a segment from the last, so that no side triangle is seen
+/// edge-on along x (as a scanned or modelled rod is not exactly straight).
+fn long_cylinder(segments: u32, ratio: f64) -> showc::geom::mesh::Mesh {
+    let step = 2.0 * std::f64::consts::PI / f64::from(segments);
+    let length = 2.0 * ratio;
+    let rings = (length / step).ceil().max(1.0) as u32;
+    let mut vertices = Vec::new();
+    for i in 0..=rings {
+        let x = length * f64::from(i) / f64::from(rings);
+        let turn = if i % 2 == 0 { 0.0 } else { 0.5 * step };
+        for j in 0..segments {
+            let a = f64::from(j) * step + turn;
+            vertices.push([x, a.cos(), a.sin()]);
+        }
+    }
+    let at = |i: u32, j: u32| i * segments + j % segments;
+    let mut triangles = Vec::new();
+    for i in 0..rings {
+        for j in 0..segments {
+            // Outward: counter-clockwise seen from outside.
+            if i % 2 == 0 {
+                triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+                triangles.push([at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)]);
+            } else {
+                triangles.push([at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
+                triangles.push([at(i, j), at(i, j + 1), at(i + 1, j + 1)]);
+            }
+        }
+    }
+    let c0 = vertices.len() as u32;
+    vertices.push([0.0, 0.0, 0.0]);
+    let c1 = vertices.len() as u32;
+    vertices.push([length, 0.0, 0.0]);
+    for j in 0..segments {
+        triangles.push([c0, at(0, j + 1), at(0, j)]);
+        triangles.push([c1, at(rings, j), at(rings, j + 1)]);
+    }
+    showc::geom::mesh::Mesh { vertices, triangles }
+}
+
+/// The inside test on a long thin cylinder: the index's build time and
+/// the time per query of points spread over its bounding box.
+fn bench_long_cylinder() {
+    let segments: u32 = arg("--segments").and_then(|s| s.parse().ok()).unwrap_or(40);
+    let ratio: f64 = arg("--ratio").and_then(|s| s.parse().ok()).unwrap_or(1000.0);
+    let queries: usize = arg("--queries").and_then(|s| s.parse().ok()).unwrap_or(200_000);
+    let m = long_cylinder(segments, ratio);
+    let t = Instant::now();
+    let index = match showc::geom::mesh::MeshIndex::new(&m) {
+        Ok(i) => i,
+        Err(e) => {
+            eprintln!("the cylinder is not a solid: {e}");
+            std::process::exit(1);
+        }
+    };
+    let build = t.elapsed().as_secs_f64();
+    let (lo, hi) = (index.stats().bbox_min, index.stats().bbox_max);
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let points: Vec<[f64; 3]> =
+        (0..queries).map(|_| [0, 1, 2].map(|k| lo[k] + (hi[k] - lo[k]) * next())).collect();
+    let t = Instant::now();
+    let inside = points.iter().filter(|&&p| index.contains(p)).count();
+    let query = t.elapsed().as_secs_f64();
+    println!(
+        "long cylinder {ratio}:1 along x: {} triangles, index built in {build:.2} s; \
+         {queries} queries in {query:.2} s ({:.2} µs each, {:.1} % inside)",
+        m.triangles.len(),
+        query / queries as f64 * 1e6,
+        100.0 * inside as f64 / queries as f64
+    );
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "--cylinder-only") {
+        bench_long_cylinder();
+        return;
+    }
     let rings: usize = arg("--rings").and_then(|s| s.parse().ok()).unwrap_or(708);
     let fleet: usize = arg("--fleet").and_then(|s| s.parse().ok()).unwrap_or(200);
     let Ok(dir) = tempfile::tempdir() else {
@@ -121,4 +210,9 @@ fn main() {
     println!("goals ({} points sampled, {fleet} goals): {goals:.2} s", g.frames[0].points);
     println!("load + sample: {:.2} s", lower + goals);
     println!("peak memory: {:.0} MB (before loading: {before:.0} MB)", peak_mb());
+    drop(g);
+    drop(ir);
+    if std::env::args().all(|a| a != "--sphere-only") {
+        bench_long_cylinder();
+    }
 }

@@ -1180,65 +1180,58 @@ fn check_edges(triangles: &[[u32; 3]]) -> Result<(), MeshError> {
 
 // -------------------------------------------------------- inside test ----
 
-/// Largest grid side of a [`MeshIndex`].
-const MAX_GRID: usize = 2048;
+/// Most triangles in a leaf of a [`MeshIndex`]'s bounding volume hierarchy.
+const LEAF: usize = 4;
 
 /// A closed mesh prepared for fast inside tests.
 ///
-/// The test casts a ray from the query point along +x and sums the signs of
-/// the triangles it crosses: +1 where the ray leaves through a triangle
-/// (its normal has a positive x component), -1 where it enters. The sum is
-/// the winding number of the surface around the point, and the point is
-/// inside when it is not zero (the nonzero rule). So a mesh made of closed
-/// parts that overlap, as modelling tools export a figure built of parts,
-/// is the union of its parts: the overlap is inside, not a hole as a
+/// The test casts a ray from the query point along one axis and sums the
+/// signs of the triangles it crosses: +1 where the ray leaves through a
+/// triangle (its outward normal points along the ray), -1 where it enters.
+/// The sum is the winding number of the surface around the point, and the
+/// point is inside when it is not zero (the nonzero rule). So a mesh made of
+/// closed parts that overlap, as modelling tools export a figure built of
+/// parts, is the union of its parts: the overlap is inside, not a hole as a
 /// parity count would make it. A cavity modelled as an inward-facing inner
 /// surface still winds to zero and stays empty.
 ///
-/// Triangles are projected onto the y-z plane and bucketed in a uniform 2-D
-/// grid, so a query only looks at the triangles whose projection overlaps
-/// the point's grid cell.
+/// The triangles are held in a bounding volume hierarchy (boxes split at
+/// the median centroid along their longest side, at most four triangles a
+/// leaf), so a ray only looks at the triangles whose boxes it meets. The ray
+/// goes the shortest way out of the mesh's bounding box (of +x, -x, +y, -y,
+/// +z, -z, the first of the shortest), so it stays short whichever way a
+/// long mesh lies: a ray along the length of a long, dense mesh would meet
+/// box after box. For a closed, consistently oriented mesh the winding
+/// number does not depend on the ray, so the choice only changes the work.
 ///
-/// Ties are broken consistently: a point whose projection lies exactly on a
-/// projected edge or vertex counts for the triangles on one fixed side, as if
-/// it were nudged by an infinitesimal, fixed offset. Edge functions are
-/// evaluated from a canonical endpoint, so two triangles sharing an edge see
-/// exactly opposite values. Thus points on grid lines that align with the
-/// mesh's edges and vertices (the usual case for sampling lattices) are
-/// classified correctly; only points within rounding error of the surface
-/// itself may go either way.
+/// Ties are broken consistently: a point whose projection (onto the plane
+/// across the ray) lies exactly on a projected edge or vertex counts for the
+/// triangles on one fixed side, as if it were nudged by an infinitesimal,
+/// fixed offset. Edge functions are evaluated from a canonical endpoint, so
+/// two triangles sharing an edge see exactly opposite values. Thus points on
+/// grid lines that align with the mesh's edges and vertices (the usual case
+/// for sampling lattices) are classified correctly; only points within
+/// rounding error of the surface itself may go either way.
 #[derive(Debug, Clone)]
 pub struct MeshIndex {
     stats: MeshStats,
-    /// Triangles whose y-z projection has positive area, reordered so the
-    /// projection winds counter-clockwise.
+    /// The triangles, in the order of the hierarchy's leaves.
     tris: Vec<[[f64; 3]; 3]>,
-    /// For each of `tris`, +1 when the triangle faces +x (a ray along +x
-    /// leaves the solid through it), -1 when it faces -x.
-    signs: Vec<i8>,
-    /// Grid origin (y, z).
-    origin: [f64; 2],
-    /// Grid extent maximum (y, z).
-    end: [f64; 2],
-    /// Cells per unit length (y, z).
-    scale: [f64; 2],
-    /// Cells along (y, z).
-    cells: [usize; 2],
-    /// Start of each cell's run in `items` (compressed rows), plus the end.
-    starts: Vec<usize>,
-    /// Triangle indices into `tris`, cell by cell.
-    items: Vec<u32>,
+    /// The hierarchy, root first; a node's first child follows it.
+    nodes: Vec<Node>,
 }
 
-/// Cell of coordinate `v` along one axis: monotone in `v`, clamped.
-fn cell_of(v: f64, origin: f64, scale: f64, n: usize) -> usize {
-    let f = ((v - origin) * scale).floor();
-    if f >= 1.0 {
-        // n >= 1; `as` saturates for huge values.
-        (f as usize).min(n - 1)
-    } else {
-        0
-    }
+/// A node of the bounding volume hierarchy.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    /// Smallest corner of the box of its triangles.
+    lo: [f64; 3],
+    /// Largest corner.
+    hi: [f64; 3],
+    /// A leaf: its first triangle in `tris`. Otherwise: its second child.
+    first: u32,
+    /// A leaf: how many triangles (at least 1). Otherwise 0.
+    count: u32,
 }
 
 /// Twice the signed area of (u, v, q), positive when q is left of u→v.
@@ -1261,92 +1254,148 @@ fn yz(p: [f64; 3]) -> [f64; 2] {
     [p[1], p[2]]
 }
 
+/// A ray along an axis: `axis` (0, 1, 2 for x, y, z) and its direction.
+#[derive(Debug, Clone, Copy)]
+struct Ray {
+    axis: usize,
+    forward: bool,
+}
+
+impl Ray {
+    /// `p` in the ray's frame: (along the ray, then the two other axes in
+    /// cyclic order), so that the ray runs along +x of the frame. For +x
+    /// this is `p` itself.
+    fn local(self, p: [f64; 3]) -> [f64; 3] {
+        let k = self.axis;
+        let w = if self.forward { p[k] } else { -p[k] };
+        [w, p[(k + 1) % 3], p[(k + 2) % 3]]
+    }
+
+    /// Whether the ray from `p` can meet anything in the box `lo`..`hi`.
+    fn meets(self, p: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> bool {
+        let k = self.axis;
+        let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+        let ahead = if self.forward { hi[k] > p[k] } else { lo[k] < p[k] };
+        ahead && p[a] >= lo[a] && p[a] <= hi[a] && p[b] >= lo[b] && p[b] <= hi[b]
+    }
+
+    /// The sign of triangle `t`'s crossing by the ray from `p`: +1 leaving
+    /// the solid, -1 entering, 0 not crossed (or seen edge-on).
+    fn crossing(self, t: &[[f64; 3]; 3], p: [f64; 3]) -> i64 {
+        let [a, b, c] = t.map(|v| self.local(v));
+        let q = self.local(p);
+        if a[0].max(b[0]).max(c[0]) <= q[0] {
+            return 0;
+        }
+        let o = edge(yz(a), yz(b), yz(c));
+        // In the ray's frame the ray leaves through a triangle whose
+        // projection winds counter-clockwise; the frame is a mirror image
+        // of the mesh's for the negative directions.
+        let (t, sign) = if o > 0.0 {
+            ([a, b, c], 1)
+        } else if o < 0.0 {
+            ([a, c, b], -1)
+        } else {
+            // Edge-on triangles are never crossed.
+            return 0;
+        };
+        if !crosses(&t, q) {
+            return 0;
+        }
+        if self.forward { sign } else { -sign }
+    }
+}
+
 impl MeshIndex {
     /// Validates `mesh` as a solid (see [`validate_solid`]) and builds the
     /// index.
     pub fn new(mesh: &Mesh) -> Result<Self, MeshError> {
         let stats = validate_solid(mesh)?;
-        let mut tris = Vec::with_capacity(mesh.triangles.len());
-        let mut signs = Vec::with_capacity(mesh.triangles.len());
-        for t in &mesh.triangles {
-            let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-            let o = edge(yz(a), yz(b), yz(c));
-            if o > 0.0 {
-                tris.push([a, b, c]);
-                signs.push(1);
-            } else if o < 0.0 {
-                tris.push([a, c, b]);
-                signs.push(-1);
+        let corners = |t: &[u32; 3]| t.map(|i| mesh.vertices[i as usize]);
+        // Centroids (times 3) with the triangle's number: the build orders
+        // these, contiguous, and breaks ties by number, so the hierarchy is
+        // a function of the mesh alone.
+        let mut items: Vec<([f64; 3], u32)> = mesh
+            .triangles
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let [a, b, c] = corners(t);
+                // Fits: validation refuses more than MAX_TRIANGLES.
+                ([a[0] + b[0] + c[0], a[1] + b[1] + c[1], a[2] + b[2] + c[2]], i as u32)
+            })
+            .collect();
+        let mut nodes: Vec<Node> = Vec::with_capacity(2 * items.len() / LEAF + 1);
+        let empty = Node { lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], first: 0, count: 0 };
+        // (range of `items`, the node whose second child this is).
+        let mut stack: Vec<(usize, usize, Option<usize>)> = vec![(0, items.len(), None)];
+        while let Some((start, end, parent)) = stack.pop() {
+            let at = nodes.len();
+            if let Some(parent) = parent {
+                if let Some(n) = nodes.get_mut(parent) {
+                    n.first = at as u32;
+                }
             }
-            // Edge-on triangles (o == 0) are never crossed by a +x ray.
-        }
-        let origin = [stats.bbox_min[1], stats.bbox_min[2]];
-        let end = [stats.bbox_max[1], stats.bbox_max[2]];
-        let extent = [end[0] - origin[0], end[1] - origin[1]];
-        let n = tris.len().max(1) as f64;
-        // About one cell per triangle, square-ish cells.
-        let aspect = if extent[1] > 0.0 { extent[0] / extent[1] } else { 1.0 };
-        let side = |x: f64| {
-            if x.is_finite() { (x.round() as usize).clamp(1, MAX_GRID) } else { 1 }
-        };
-        let mut cells = [side((n * aspect).sqrt()), side((n / aspect).sqrt())];
-        let budget = 8 * tris.len() as u64 + 1024;
-        let (starts, items, scale) = loop {
-            let scale = [
-                if extent[0] > 0.0 { cells[0] as f64 / extent[0] } else { 0.0 },
-                if extent[1] > 0.0 { cells[1] as f64 / extent[1] } else { 0.0 },
-            ];
-            let range = |t: &[[f64; 3]; 3], axis: usize| {
-                let lo = t[0][axis + 1].min(t[1][axis + 1]).min(t[2][axis + 1]);
-                let hi = t[0][axis + 1].max(t[1][axis + 1]).max(t[2][axis + 1]);
-                (
-                    cell_of(lo, origin[axis], scale[axis], cells[axis]),
-                    cell_of(hi, origin[axis], scale[axis], cells[axis]),
-                )
-            };
-            let refs: u64 = tris
-                .iter()
-                .map(|t| {
-                    let (y0, y1) = range(t, 0);
-                    let (z0, z1) = range(t, 1);
-                    ((y1.saturating_sub(y0) + 1) * (z1.saturating_sub(z0) + 1)) as u64
-                })
-                .sum();
-            if refs > budget && (cells[0] > 1 || cells[1] > 1) {
-                cells = [(cells[0] / 2).max(1), (cells[1] / 2).max(1)];
+            let len = end - start;
+            if len <= LEAF {
+                // `start` and `len` fit in u32 (at most MAX_TRIANGLES).
+                nodes.push(Node { first: start as u32, count: len.max(1) as u32, ..empty });
                 continue;
             }
-            let n_cells = cells[0] * cells[1];
-            let mut starts = vec![0usize; n_cells + 1];
-            for t in &tris {
-                let (y0, y1) = range(t, 0);
-                let (z0, z1) = range(t, 1);
-                for iz in z0..=z1 {
-                    for iy in y0..=y1 {
-                        starts[iz * cells[0] + iy + 1] += 1;
+            let slice = &mut items[start..end];
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            for (c, _) in slice.iter() {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(c[k]);
+                    hi[k] = hi[k].max(c[k]);
+                }
+            }
+            let mut axis = 0;
+            for k in 1..3 {
+                if hi[k] - lo[k] > hi[axis] - lo[axis] {
+                    axis = k;
+                }
+            }
+            let mid = len / 2;
+            slice.select_nth_unstable_by(mid, |x, y| x.0[axis].total_cmp(&y.0[axis]).then(x.1.cmp(&y.1)));
+            nodes.push(empty);
+            // The first child is built next, so it lands at `at + 1`.
+            stack.push((start + mid, end, Some(at)));
+            stack.push((start, start + mid, None));
+        }
+        let tris: Vec<[[f64; 3]; 3]> =
+            items.iter().map(|&(_, i)| corners(&mesh.triangles[i as usize])).collect();
+        drop(items);
+        // Boxes, children before parents (every child comes after its
+        // parent).
+        for i in (0..nodes.len()).rev() {
+            let n = nodes[i];
+            let (mut lo, mut hi) = (n.lo, n.hi);
+            let mut grow = |l: [f64; 3], h: [f64; 3]| {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(l[k]);
+                    hi[k] = hi[k].max(h[k]);
+                }
+            };
+            if n.count > 0 {
+                let from = n.first as usize;
+                for t in tris.get(from..from + n.count as usize).unwrap_or_default() {
+                    for v in t {
+                        grow(*v, *v);
+                    }
+                }
+            } else {
+                for c in [i + 1, n.first as usize] {
+                    if let Some(child) = nodes.get(c) {
+                        grow(child.lo, child.hi);
                     }
                 }
             }
-            for i in 0..n_cells {
-                starts[i + 1] += starts[i];
-            }
-            let mut fill = starts.clone();
-            let mut items = vec![0u32; starts[n_cells]];
-            for (ti, t) in tris.iter().enumerate() {
-                let (y0, y1) = range(t, 0);
-                let (z0, z1) = range(t, 1);
-                let ti = u32::try_from(ti).unwrap_or(u32::MAX);
-                for iz in z0..=z1 {
-                    for iy in y0..=y1 {
-                        let c = iz * cells[0] + iy;
-                        items[fill[c]] = ti;
-                        fill[c] += 1;
-                    }
-                }
-            }
-            break (starts, items, scale);
-        };
-        Ok(Self { stats, tris, signs, origin, end, scale, cells, starts, items })
+            nodes[i].lo = lo;
+            nodes[i].hi = hi;
+        }
+        Ok(Self { stats, tris, nodes })
     }
 
     /// The solid's statistics, from validation.
@@ -1370,29 +1419,56 @@ impl MeshIndex {
         if !(0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]) {
             return 0;
         }
-        let q = yz(p);
-        if q[0] > self.end[0] || q[1] > self.end[1] {
-            return 0;
+        self.winding_along(p, Self::shortest_way_out(p, lo, hi))
+    }
+
+    /// Of the six axis directions, the first of those leaving the box
+    /// `lo`..`hi` soonest from `p`.
+    fn shortest_way_out(p: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> Ray {
+        let mut best = (f64::INFINITY, Ray { axis: 0, forward: true });
+        for axis in 0..3 {
+            for (forward, d) in [(true, hi[axis] - p[axis]), (false, p[axis] - lo[axis])] {
+                if d < best.0 {
+                    best = (d, Ray { axis, forward });
+                }
+            }
         }
-        let iy = cell_of(q[0], self.origin[0], self.scale[0], self.cells[0]);
-        let iz = cell_of(q[1], self.origin[1], self.scale[1], self.cells[1]);
-        let c = iz * self.cells[0] + iy;
-        let (Some(&s), Some(&e)) = (self.starts.get(c), self.starts.get(c + 1)) else {
-            return 0;
-        };
+        best.1
+    }
+
+    /// The winding number around `p` counted along `ray`.
+    fn winding_along(&self, p: [f64; 3], ray: Ray) -> i64 {
+        self.winding_counted(p, ray).0
+    }
+
+    /// [`Self::winding_along`], and how many nodes it looked at.
+    fn winding_counted(&self, p: [f64; 3], ray: Ray) -> (i64, usize) {
+        let mut visited = 0usize;
         let mut winding = 0i64;
-        for &ti in self.items.get(s..e).unwrap_or_default() {
-            let (Some(t), Some(&sign)) = (self.tris.get(ti as usize), self.signs.get(ti as usize)) else {
-                continue;
-            };
-            if t[0][0].max(t[1][0]).max(t[2][0]) <= p[0] {
+        // Median splits halve every range, so the depth is at most
+        // log2(MAX_TRIANGLES) + 1 < 64.
+        let mut stack = [0u32; 64];
+        let mut top = 1usize;
+        while top > 0 {
+            top -= 1;
+            let i = stack[top];
+            let Some(n) = self.nodes.get(i as usize) else { continue };
+            visited += 1;
+            if !ray.meets(p, n.lo, n.hi) {
                 continue;
             }
-            if crosses(t, p) {
-                winding += i64::from(sign);
+            if n.count > 0 {
+                let from = n.first as usize;
+                for t in self.tris.get(from..from + n.count as usize).unwrap_or_default() {
+                    winding += ray.crossing(t, p);
+                }
+            } else if top + 2 <= stack.len() {
+                stack[top] = n.first;
+                stack[top + 1] = i + 1;
+                top += 2;
             }
         }
-        winding
+        (winding, visited)
     }
 }
 
@@ -2086,6 +2162,110 @@ mod tests {
         // Outside both.
         assert_eq!(idx.winding([0.5, 1.2, -0.9]), 0);
         assert!(!idx.contains([0.5, 1.2, -0.9]));
+    }
+
+    /// The winding number along +x by brute force: every triangle, the
+    /// sign of each the ray crosses.
+    fn brute_winding(m: &Mesh, p: [f64; 3]) -> i64 {
+        let ray = Ray { axis: 0, forward: true };
+        m.triangles.iter().map(|t| ray.crossing(&t.map(|i| m.vertices[i as usize]), p)).sum()
+    }
+
+    #[test]
+    fn every_ray_gives_the_same_winding() {
+        // Overlapping parts (winding 2) around a cavity (winding 0), the
+        // cavity's sphere coarser than the outer ones.
+        let s = sphere(16);
+        let mut inner = sphere(8);
+        for p in &mut inner.vertices {
+            *p = p.map(|c| c * 0.4);
+        }
+        let m = two_parts(&two_parts(&s, &s, [0.9, 0.2, -0.1], false), &inner, [0.0; 3], true);
+        let idx = MeshIndex::new(&m).unwrap();
+        let (lo, hi) = (idx.stats().bbox_min, idx.stats().bbox_max);
+        let mut state = 0x1234_5678_9abc_def1_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut seen = [0usize; 3];
+        for _ in 0..3000 {
+            let p = [0, 1, 2].map(|k| lo[k] + (hi[k] - lo[k]) * next());
+            let w = brute_winding(&m, p);
+            for axis in 0..3 {
+                for forward in [true, false] {
+                    assert_eq!(idx.winding_along(p, Ray { axis, forward }), w, "{p:?} {axis} {forward}");
+                }
+            }
+            assert_eq!(idx.winding(p), w, "{p:?}");
+            seen[w.clamp(0, 2) as usize] += 1;
+        }
+        assert!(seen.iter().all(|&n| n > 50), "{seen:?}");
+    }
+
+    /// A cylinder of radius 1 along x, `ratio` times as long as wide, each
+    /// ring turned half a segment (no side triangle edge-on along x).
+    fn long_cylinder(segments: u32, ratio: f64) -> Mesh {
+        let step = 2.0 * std::f64::consts::PI / f64::from(segments);
+        let length = 2.0 * ratio;
+        let rings = (length / step).ceil() as u32;
+        let mut vertices = Vec::new();
+        for i in 0..=rings {
+            let x = length * f64::from(i) / f64::from(rings);
+            let turn = if i % 2 == 0 { 0.0 } else { 0.5 * step };
+            for j in 0..segments {
+                let a = f64::from(j) * step + turn;
+                vertices.push([x, a.cos(), a.sin()]);
+            }
+        }
+        let at = |i: u32, j: u32| i * segments + j % segments;
+        let mut triangles = Vec::new();
+        for i in 0..rings {
+            for j in 0..segments {
+                if i % 2 == 0 {
+                    triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+                    triangles.push([at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)]);
+                } else {
+                    triangles.push([at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
+                    triangles.push([at(i, j), at(i, j + 1), at(i + 1, j + 1)]);
+                }
+            }
+        }
+        let c0 = vertices.len() as u32;
+        vertices.push([0.0, 0.0, 0.0]);
+        vertices.push([length, 0.0, 0.0]);
+        for j in 0..segments {
+            triangles.push([c0, at(0, j + 1), at(0, j)]);
+            triangles.push([c0 + 1, at(rings, j), at(rings, j + 1)]);
+        }
+        Mesh { vertices, triangles }
+    }
+
+    #[test]
+    fn a_long_mesh_is_queried_across_not_along() {
+        let m = long_cylinder(16, 300.0);
+        let idx = MeshIndex::new(&m).unwrap();
+        assert!(m.triangles.len() > 40_000, "{}", m.triangles.len());
+        let (mut across, mut along) = (0usize, 0usize);
+        let n = 400;
+        for k in 0..n {
+            // Points inside, spread along the length.
+            let p = [600.0 * (k as f64 + 0.5) / n as f64, 0.3, -0.2];
+            let ray = MeshIndex::shortest_way_out(p, idx.stats().bbox_min, idx.stats().bbox_max);
+            assert_ne!(ray.axis, 0);
+            let (w, visited) = idx.winding_counted(p, ray);
+            assert_eq!(w, 1);
+            across += visited;
+            let (w, visited) = idx.winding_counted(p, Ray { axis: 0, forward: true });
+            assert_eq!(w, 1);
+            along += visited;
+        }
+        // Across, a query looks at a few dozen nodes wherever it is; along
+        // the length, at every box between it and the end.
+        assert!(across / n < 100, "{}", across / n);
+        assert!(along > 20 * across, "{along} vs {across}");
     }
 
     #[test]
