@@ -35,8 +35,10 @@
 //!   one missing or a percentage takes the viewBox's aspect ratio, both
 //!   missing keep the viewBox's size) and aligned by
 //!   `preserveAspectRatio` (`none`, or `xMinYMin` ... `xMaxYMax` with
-//!   `meet` or `slice`). Content outside the viewport is kept, not clipped.
-//!   Without a `viewBox`, points are in user units.
+//!   `meet` or `slice`). Content outside the viewport (the rectangle of
+//!   `width` by `height`, or of the viewBox's size) is clipped away, as the
+//!   root `<svg>` clips it. Without a `viewBox`, points are in user units,
+//!   clipped to `width` by `height` when both are absolute lengths.
 //! * `fill-rule` (`nonzero`, SVG's default, or `evenodd`; an attribute or
 //!   in `style`, inherited through groups) applies to each shape's own
 //!   subpaths; separate shapes never cancel each other.
@@ -151,6 +153,21 @@ pub enum SvgError {
          with an area)"
     )]
     NoShapes,
+
+    /// Every filled shape lies outside the root's viewport.
+    #[error(
+        "all {shapes} filled shape(s) lie outside the drawing's viewport ({width} by {height} \
+         from its top left corner), which clips them away; move them inside it, or widen the \
+         `viewBox` (or `width` and `height`)"
+    )]
+    OutsideViewport {
+        /// How many shapes were drawn before clipping.
+        shapes: usize,
+        /// The viewport's width, in its units.
+        width: f64,
+        /// Its height.
+        height: f64,
+    },
 
     /// Flattening would produce more than [`MAX_POINTS`] points.
     #[error(
@@ -1068,6 +1085,7 @@ pub fn load_svg_fills_with_tolerance(text: &str, tolerance: f64) -> Result<Vec<F
     let mut unsupported = Unsupported::default();
     let mut polys = Vec::new();
     let mut budget = MAX_POINTS;
+    let mut viewport = None;
     while let Some(event) = sc.next()? {
         match event {
             Event::Open(tag) => {
@@ -1084,7 +1102,8 @@ pub fn load_svg_fills_with_tolerance(text: &str, tolerance: f64) -> Result<Vec<F
                             ));
                         }
                         seen_root = true;
-                        let view = view_box(&tag)?;
+                        let (view, size) = view_box(&tag)?;
+                        viewport = size;
                         let root = (IDENTITY, FillRule::NonZero);
                         match element(&tag, "g", root, tolerance, &mut budget, &mut polys, &mut unsupported)? {
                             // The root's own transform applies after its viewBox.
@@ -1131,20 +1150,104 @@ pub fn load_svg_fills_with_tolerance(text: &str, tolerance: f64) -> Result<Vec<F
     if polys.is_empty() {
         return Err(SvgError::NoShapes);
     }
+    if let Some([w, h]) = viewport {
+        // The viewport, y flipped as the points are.
+        let drawn = polys.len();
+        polys = clip_fills(polys, [0.0, -h], [w, 0.0]);
+        if polys.is_empty() {
+            return Err(SvgError::OutsideViewport { shapes: drawn, width: w, height: h });
+        }
+    }
     Ok(polys)
 }
 
+/// The part of each shape inside the rectangle `lo`..`hi`: every subpath
+/// clipped to it (Sutherland–Hodgman), which keeps the winding number of
+/// every point inside the rectangle and gives 0 outside it, so each
+/// shape's fill rule still fills what it filled there. Subpaths left with
+/// no area, and shapes left with none, are dropped.
+fn clip_fills(fills: Vec<Fill>, lo: P, hi: P) -> Vec<Fill> {
+    fills
+        .into_iter()
+        .filter_map(|f| {
+            let polygons: Vec<Polygon> = f
+                .polygons
+                .into_iter()
+                .filter_map(|p| {
+                    let points = clip_polygon(p.points, lo, hi);
+                    let q = Polygon { points };
+                    (q.points.len() >= 3 && q.area() != 0.0).then_some(q)
+                })
+                .collect();
+            (!polygons.is_empty()).then_some(Fill { rule: f.rule, polygons })
+        })
+        .collect()
+}
+
+/// A closed polygon clipped to the rectangle `lo`..`hi`, one side at a time.
+fn clip_polygon(mut points: Vec<P>, lo: P, hi: P) -> Vec<P> {
+    // (axis, bound, keep the side above it)
+    for (axis, bound, above) in [(0, lo[0], true), (0, hi[0], false), (1, lo[1], true), (1, hi[1], false)] {
+        if points.is_empty() {
+            break;
+        }
+        let inside = |p: P| if above { p[axis] >= bound } else { p[axis] <= bound };
+        let cross = |a: P, b: P| {
+            let t = (bound - a[axis]) / (b[axis] - a[axis]);
+            let mut q = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+            // Exactly on the side, whatever the rounding.
+            q[axis] = bound;
+            q
+        };
+        let mut out = Vec::with_capacity(points.len() + 4);
+        let n = points.len();
+        for i in 0..n {
+            let (a, b) = (points[(i + n - 1) % n], points[i]);
+            match (inside(a), inside(b)) {
+                (true, true) => out.push(b),
+                (true, false) => out.push(cross(a, b)),
+                (false, true) => {
+                    out.push(cross(a, b));
+                    out.push(b);
+                }
+                (false, false) => {}
+            }
+        }
+        out.dedup();
+        while out.len() > 1 && out.first() == out.last() {
+            out.pop();
+        }
+        points = out;
+    }
+    points
+}
+
 /// The root's viewBox transform (user units to viewport units), from its
-/// `viewBox`, `width`, `height` and `preserveAspectRatio`.
-fn view_box(tag: &Tag<'_>) -> Result<Mat, SvgError> {
+/// `viewBox`, `width`, `height` and `preserveAspectRatio`, and the
+/// viewport's size (width, height) where it is known: from the `viewBox`
+/// (and the sizes), or from an absolute `width` and `height` without one.
+fn view_box(tag: &Tag<'_>) -> Result<(Mat, Option<[f64; 2]>), SvgError> {
     let attr_err = |attribute: &str, message: String| SvgError::Attribute {
         line: tag.line,
         element: tag.name.to_owned(),
         attribute: attribute.to_owned(),
         message,
     };
+    // An absolute length, or None for a missing, `auto` or percentage one.
+    let size = |name: &str| -> Result<Option<f64>, SvgError> {
+        match tag.attr(name).map(str::trim) {
+            None | Some("auto") => Ok(None),
+            Some(t) if t.ends_with('%') => Ok(None),
+            Some(t) => match parse_length(t) {
+                Ok(n) if n > 0.0 => Ok(Some(n)),
+                Ok(_) => Err(attr_err(name, format!("'{t}' must be positive"))),
+                Err(m) => Err(attr_err(name, m)),
+            },
+        }
+    };
     let Some(vb) = tag.attr("viewBox") else {
-        return Ok(IDENTITY);
+        let viewport = size("width")?.zip(size("height")?).map(|(w, h)| [w, h]);
+        return Ok((IDENTITY, viewport));
     };
     let mut lx = Lexer::new(vb);
     let mut v = [0.0; 4];
@@ -1172,18 +1275,6 @@ fn view_box(tag: &Tag<'_>) -> Result<Mat, SvgError> {
     if !(w > 0.0 && h > 0.0) {
         return Err(attr_err("viewBox", format!("'{}': its width and height must be positive", vb.trim())));
     }
-    // An absolute length, or None for a missing, `auto` or percentage one.
-    let size = |name: &str| -> Result<Option<f64>, SvgError> {
-        match tag.attr(name).map(str::trim) {
-            None | Some("auto") => Ok(None),
-            Some(t) if t.ends_with('%') => Ok(None),
-            Some(t) => match parse_length(t) {
-                Ok(n) if n > 0.0 => Ok(Some(n)),
-                Ok(_) => Err(attr_err(name, format!("'{t}' must be positive"))),
-                Err(m) => Err(attr_err(name, m)),
-            },
-        }
-    };
     let (vw, vh) = match (size("width")?, size("height")?) {
         (Some(a), Some(b)) => (a, b),
         (Some(a), None) => (a, a * h / w),
@@ -1205,7 +1296,7 @@ fn view_box(tag: &Tag<'_>) -> Result<Mat, SvgError> {
     };
     let (sx, sy) = (vw / w, vh / h);
     if align == "none" {
-        return Ok([sx, 0.0, 0.0, sy, -x * sx, -y * sy]);
+        return Ok(([sx, 0.0, 0.0, sy, -x * sx, -y * sy], Some([vw, vh])));
     }
     let frac = |c: &str| match c {
         "Min" => Some(0.0),
@@ -1226,7 +1317,7 @@ fn view_box(tag: &Tag<'_>) -> Result<Mat, SvgError> {
     let k = if slice { sx.max(sy) } else { sx.min(sy) };
     let tx = -x * k + fx * (vw - w * k);
     let ty = -y * k + fy * (vh - h * k);
-    Ok([k, 0.0, 0.0, k, tx, ty])
+    Ok(([k, 0.0, 0.0, k, tx, ty], Some([vw, vh])))
 }
 
 /// Handles one element under a rendered parent with transform `parent`:
@@ -1802,12 +1893,14 @@ mod tests {
         ));
     }
 
+    // No viewBox and no size, so nothing is clipped: shapes lie at
+    // negative x and past x = 100.
     const DOC: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <!DOCTYPE svg PUBLIC "-//W3C//DTD SVG 1.1//EN" "http://www.w3.org/Graphics/SVG/1.1/DTD/svg11.dtd" [
   <!ENTITY x "y">
 ]>
 <!-- a comment with <path d="M0 0 h9 v9 z"/> in it -->
-<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+<svg xmlns="http://www.w3.org/2000/svg">
   <title>test &amp; such</title>
   <defs><path id="hidden" d="M0 0 h50 v50 h-50 z"/></defs>
   <path d='M0 0 H10 V10 H0 Z' fill="none" stroke="black"/>
@@ -2064,6 +2157,52 @@ mod tests {
         assert!(contains_fills(&fills, [7.0, -7.0]));
         assert!(PolygonIndex::of_fills(&fills).contains([7.0, -7.0]));
         assert!(!PolygonIndex::of_fills(&fills).contains([12.0, -2.0]));
+    }
+
+    #[test]
+    fn content_outside_the_viewport_is_clipped() {
+        let fills = |root: &str, body: &str| {
+            load_svg_fills(&format!(r#"<svg xmlns="http://www.w3.org/2000/svg" {root}>{body}</svg>"#))
+        };
+        let area = |f: &[Fill]| f.iter().flat_map(|f| &f.polygons).map(|p| p.area().abs()).sum::<f64>();
+        // Half of a rect sticks out left of the viewBox: that half is cut.
+        let f = fills(r#"viewBox="0 0 100 100""#, r#"<rect x="-50" y="10" width="100" height="20"/>"#).unwrap();
+        assert!((area(&f) - 50.0 * 20.0).abs() < 1e-9, "{}", area(&f));
+        assert!(contains_fills(&f, [25.0, -20.0]));
+        assert!(!contains_fills(&f, [-25.0, -20.0]));
+        // Beyond the bottom and the right, too.
+        let f = fills(r#"viewBox="0 0 100 100""#, r#"<rect x="90" y="90" width="30" height="30"/>"#).unwrap();
+        assert!((area(&f) - 100.0).abs() < 1e-9, "{}", area(&f));
+        // `meet` letterboxes a square viewBox in a wide viewport: the bands
+        // beside it are in the viewport, kept; past the viewport is cut.
+        // Scale 5, shifted 100 right: user x -20..0 is viewport 0..100.
+        let root = r#"viewBox="0 0 40 40" width="400" height="200""#;
+        let f = fills(root, r#"<rect x="-30" y="0" width="30" height="10"/>"#).unwrap();
+        assert!((area(&f) - 100.0 * 50.0).abs() < 1e-6, "{}", area(&f));
+        // `slice` fills the viewport with the viewBox: its overflow is cut
+        // (scale 10, the viewBox's y 0..40 shown as 0..200: y 20..40 is out).
+        let root = r#"viewBox="0 0 40 40" width="400" height="200" preserveAspectRatio="xMidYMin slice""#;
+        let f = fills(root, r#"<rect x="0" y="0" width="40" height="40"/>"#).unwrap();
+        assert!((area(&f) - 400.0 * 200.0).abs() < 1e-6, "{}", area(&f));
+        // Without a viewBox, width and height clip; without them, nothing does.
+        let f = fills(r#"width="10" height="10""#, r#"<rect x="5" y="5" width="10" height="10"/>"#).unwrap();
+        assert!((area(&f) - 25.0).abs() < 1e-9, "{}", area(&f));
+        let f = fills("", r#"<rect x="-5" y="-5" width="10" height="10"/>"#).unwrap();
+        assert!((area(&f) - 100.0).abs() < 1e-9, "{}", area(&f));
+        // A clipped pentagram keeps its fill rule: nonzero fills the centre,
+        // evenodd leaves it empty, in the part that is kept.
+        let star = "M50 0 L79.4 90.5 L2.4 34.5 L97.6 34.5 L20.6 90.5 Z";
+        for (rule, centre) in [("nonzero", true), ("evenodd", false)] {
+            let body = format!(r#"<path fill-rule="{rule}" d="{star}"/>"#);
+            let f = fills(r#"viewBox="0 0 100 55""#, &body).unwrap();
+            assert_eq!(contains_fills(&f, [50.0, -45.0]), centre, "{rule}");
+            assert!(contains_fills(&f, [50.0, -10.0]), "{rule}");
+            assert!(!contains_fills(&f, [25.0, -80.0]), "{rule}");
+        }
+        // Everything outside: refused, saying so.
+        let e = fills(r#"viewBox="0 0 10 10""#, r#"<circle cx="50" cy="50" r="5"/>"#).unwrap_err();
+        assert!(matches!(e, SvgError::OutsideViewport { shapes: 1, .. }), "{e}");
+        assert!(e.to_string().contains("outside the drawing's viewport"), "{e}");
     }
 
     #[test]
