@@ -249,6 +249,38 @@ fn speed_and_acceleration_diagnostics_name_the_vehicle_and_the_keyframes() {
 }
 
 #[test]
+fn a_velocity_jump_and_the_acceleration_beside_it_are_two_diagnostics_with_units() {
+    let (c, p) = compiled("shows/paper/fig5_sphere_square.show");
+    let ir = c.ir.as_ref().unwrap();
+    let plan = p.plan.as_ref().unwrap();
+    let t = plan.show_start() + 2.5;
+    let lim = showc::verify::limits(ir);
+    // Twice the acceleration limit for 1 s from rest, then a hold: the
+    // piece breaks the limit itself and its end jumps to rest.
+    let a = 2.0 * lim.accel;
+    let jumpy = Trajectory::new(vec![
+        Piece::line([0.0, 0.0, 10.0], [0.0, 0.0, 10.0], 0.0, t - 1.0),
+        Piece::quadratic([[0.0, 0.0, 10.0], [0.0, 0.0, 10.0], [0.5 * a, 0.0, 10.0]], t - 1.0, t),
+        Piece::line([0.5 * a, 0.0, 10.0], [0.5 * a, 0.0, 10.0], t, t + 2.0),
+    ]);
+    let v = fleet::verify(&[jumpy], &lim);
+    let keys: Vec<Vec<usize>> = v.violations.iter().map(|x| showc::verify::keyframes_around(ir, plan, x.t_s)).collect();
+    let diags = showc::verify::diagnose(ir, plan, &v, &keys);
+    let acc: Vec<String> = diags
+        .iter()
+        .filter(|d| d.code().unwrap().to_string() == "showc::verify::acceleration")
+        .map(ToString::to_string)
+        .collect();
+    assert_eq!(acc.len(), 2, "{acc:#?}");
+    let fig = |x: f64| showc::lower::types::fmt_num((x * 1000.0).round() / 1000.0);
+    let jump = acc.iter().find(|m| m.contains("changes velocity at once")).expect("the jump");
+    assert!(jump.contains(&format!("by {} m/s at a join", fig(a))), "{jump}");
+    assert!(!jump.contains("inf") && !jump.contains("between"), "{jump}");
+    let piece = acc.iter().find(|m| m.contains("of acceleration")).expect("the piece");
+    assert!(piece.contains(&format!("reaches {} m/s² of acceleration", fig(a))), "{piece}");
+}
+
+#[test]
 fn the_repair_parts_vehicles_that_straight_moves_bring_too_close() {
     let (c, p) = compiled("shows/examples/ring_to_torus.show");
     assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());

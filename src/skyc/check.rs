@@ -51,96 +51,7 @@ pub struct Checked {
     pub jumps: Vec<Jump>,
 }
 
-/// Where a jump of velocity is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum JumpKind {
-    /// Where two segments meet.
-    Join,
-    /// An airborne trajectory's first instant: it starts moving.
-    Start,
-    /// An airborne trajectory's last instant: it ends moving.
-    End,
-}
-
-/// A velocity that changes at once: an unbounded acceleration.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Jump {
-    /// The drone.
-    pub drone: usize,
-    /// Where.
-    pub kind: JumpKind,
-    /// When, s.
-    pub t_s: f64,
-    /// By how much the velocity changes, m/s.
-    pub dv: f64,
-    /// The altitude there, m.
-    pub z: f64,
-}
-
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
-/// One drone's accelerations, each violation once: every velocity jump
-/// (at each join, and at an airborne start or end), and, apart from them,
-/// every stretch of pieces whose own acceleration breaks `limit`.
-fn accelerations(
-    i: usize,
-    pieces: &[crate::verify::bezier::Piece],
-    limit: f64,
-    ground: f64,
-) -> (Vec<Jump>, Vec<fleet::Violation>) {
-    let mut jumps = vec![];
-    let mut stretches: Vec<fleet::Violation> = vec![];
-    let timed: Vec<&crate::verify::bezier::Piece> = pieces.iter().filter(|p| p.t1 - p.t0 > 1e-12).collect();
-    let tol = fleet::tolerance(limit);
-    let mut last: Option<[f64; 3]> = None;
-    for p in &timed {
-        let v0 = p.velocity(0.0);
-        if let Some(e) = last {
-            let dv = norm([v0[0] - e[0], v0[1] - e[1], v0[2] - e[2]]);
-            if dv > fleet::JOIN_TOL * norm(v0).max(1.0) {
-                jumps.push(Jump { drone: i, kind: JumpKind::Join, t_s: p.t0, dv, z: p.at(0.0)[2] });
-            }
-        }
-        last = Some(p.velocity(1.0));
-        let ((a, u), _) = p.max_acceleration();
-        if a > limit + tol {
-            let t = p.t0 + u * (p.t1 - p.t0);
-            match stretches.last_mut() {
-                Some(s) if (p.t0 - s.to_s).abs() <= 1e-9 * (1.0 + s.to_s.abs()) => {
-                    s.to_s = p.t1;
-                    if a > s.value {
-                        s.value = a;
-                        s.t_s = t;
-                    }
-                }
-                _ => stretches.push(fleet::Violation {
-                    check: Check::Acceleration,
-                    vehicles: vec![i],
-                    t_s: t,
-                    from_s: p.t0,
-                    to_s: p.t1,
-                    value: a,
-                    limit,
-                    fence: None,
-                }),
-            }
-        }
-    }
-    let moving = |v: [f64; 3]| norm(v) > fleet::JOIN_TOL * norm(v).max(1.0);
-    if let (Some(first), Some(end)) = (timed.first(), timed.last()) {
-        let (v, z) = (first.velocity(0.0), first.at(0.0)[2]);
-        if moving(v) && z > ground {
-            jumps.insert(0, Jump { drone: i, kind: JumpKind::Start, t_s: first.t0, dv: norm(v), z });
-        }
-        let (v, z) = (end.velocity(1.0), end.at(1.0)[2]);
-        if moving(v) && z > ground {
-            jumps.push(Jump { drone: i, kind: JumpKind::End, t_s: end.t1, dv: norm(v), z });
-        }
-    }
-    (jumps, stretches)
-}
+pub use crate::verify::fleet::{Jump, JumpKind};
 
 /// Checks `show` with the vehicle model `v` (its volume, and any limit
 /// neither the file nor a flag gives).
@@ -197,25 +108,18 @@ pub fn check(show: &Show, v: &ir::Vehicle, o: &Overrides) -> Checked {
         })
         .collect();
     let mut verification = fleet::verify(&fleet, &limits);
-    // The accelerations, each violation once: the verifier merges a jump at
-    // a join with the pieces beside it that break the limit themselves.
+    // The accelerations, each violation once, over the pieces as the file
+    // gives them, with an airborne start or end judged too (the verifier
+    // judges the joins and pieces alone).
     let mut jumps = vec![];
     verification.violations.retain(|v| v.check != Check::Acceleration);
     for (i, d) in show.drones.iter().enumerate() {
-        let (j, stretches) = accelerations(i, &d.pieces, accel, ground);
-        verification.violations.extend(j.iter().map(|j| fleet::Violation {
-            check: Check::Acceleration,
-            vehicles: vec![i],
-            t_s: j.t_s,
-            from_s: j.t_s,
-            to_s: j.t_s,
-            value: f64::INFINITY,
-            limit: accel,
-            fence: None,
-        }));
+        let (j, stretches) = fleet::accelerations(i, &d.pieces, accel, ground);
+        verification.violations.extend(j.iter().map(|j| j.violation(accel)));
         verification.violations.extend(stretches);
         jumps.extend(j);
     }
+    verification.jumps = jumps.iter().filter(|j| j.kind == JumpKind::Join).cloned().collect();
     verification.violations.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
     let closest = if fleet.len() <= EXACT_CLOSEST_UP_TO {
         fleet::closest_pair(&fleet, 1e-6)

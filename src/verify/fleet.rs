@@ -301,8 +301,13 @@ pub struct Verification {
     pub max_altitude: Option<Figure>,
     /// Smallest distance inside the geofences (negative: outside).
     pub min_geofence_margin: Option<Figure>,
-    /// Every limit broken, in time order.
+    /// Every limit broken, in time order. A velocity jump is an
+    /// acceleration violation of its own (value infinite, at one instant),
+    /// never merged with the pieces beside it.
     pub violations: Vec<Violation>,
+    /// Every velocity jump at a join, by vehicle and time: what each
+    /// infinite acceleration violation is, in m/s.
+    pub jumps: Vec<Jump>,
     /// Pairs of pieces whose distance was bounded.
     pub pairs_checked: usize,
     /// Pairs skipped because both vehicles were in a ground phase.
@@ -385,11 +390,112 @@ fn less(a: f64, b: f64) -> bool {
     a < b
 }
 
+/// Where a jump of velocity is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JumpKind {
+    /// Where two pieces meet.
+    Join,
+    /// An airborne trajectory's first instant: it starts moving.
+    Start,
+    /// An airborne trajectory's last instant: it ends moving.
+    End,
+}
+
+/// A velocity that changes at once: an unbounded acceleration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Jump {
+    /// The vehicle.
+    pub drone: usize,
+    /// Where.
+    pub kind: JumpKind,
+    /// When, s.
+    pub t_s: f64,
+    /// By how much the velocity changes, m/s.
+    pub dv: f64,
+    /// The altitude there, m.
+    pub z: f64,
+}
+
+impl Jump {
+    /// The acceleration violation it is: infinite, at its instant.
+    #[must_use]
+    pub fn violation(&self, limit: f64) -> Violation {
+        Violation {
+            check: Check::Acceleration,
+            vehicles: vec![self.drone],
+            t_s: self.t_s,
+            from_s: self.t_s,
+            to_s: self.t_s,
+            value: f64::INFINITY,
+            limit,
+            fence: None,
+        }
+    }
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// One vehicle's accelerations, each violation once: every velocity jump
+/// (at each join, and, above `ground` m, where the trajectory starts or
+/// ends moving), and, apart from them, every stretch of contiguous pieces
+/// whose own acceleration breaks `limit`, with its worst value. A jump is
+/// never merged with the pieces beside it, so a piece that breaks the limit
+/// itself is listed with its figure whether or not its ends jump.
+#[must_use]
+pub fn accelerations(i: usize, pieces: &[Piece], limit: f64, ground: f64) -> (Vec<Jump>, Vec<Violation>) {
+    let mut jumps = vec![];
+    let mut st = Stretches::new();
+    let timed: Vec<&Piece> = pieces.iter().filter(|p| p.t1 - p.t0 > 1e-12).collect();
+    let tol = tolerance(limit);
+    let mut last: Option<[f64; 3]> = None;
+    for p in &timed {
+        // A velocity that jumps where two pieces join (straight segments
+        // meeting at an angle, say) needs an unbounded acceleration.
+        let v0 = p.velocity(0.0);
+        if let Some(e) = last {
+            let dv = norm3([v0[0] - e[0], v0[1] - e[1], v0[2] - e[2]]);
+            if dv > JOIN_TOL * norm3(v0).max(1.0) {
+                jumps.push(Jump { drone: i, kind: JumpKind::Join, t_s: p.t0, dv, z: p.at(0.0)[2] });
+            }
+        }
+        last = Some(p.velocity(1.0));
+        let ((a, u), _) = p.max_acceleration();
+        if a > limit + tol {
+            let v = Violation {
+                check: Check::Acceleration,
+                vehicles: vec![i],
+                t_s: p.t0 + u * (p.t1 - p.t0),
+                from_s: p.t0,
+                to_s: p.t1,
+                value: a,
+                limit,
+                fence: None,
+            };
+            st.add(v, greater);
+        }
+    }
+    let moving = |v: [f64; 3]| norm3(v) > JOIN_TOL * norm3(v).max(1.0);
+    if let (Some(first), Some(end)) = (timed.first(), timed.last()) {
+        let (v, z) = (first.velocity(0.0), first.at(0.0)[2]);
+        if moving(v) && z > ground {
+            jumps.insert(0, Jump { drone: i, kind: JumpKind::Start, t_s: first.t0, dv: norm3(v), z });
+        }
+        let (v, z) = (end.velocity(1.0), end.at(1.0)[2]);
+        if moving(v) && z > ground {
+            jumps.push(Jump { drone: i, kind: JumpKind::End, t_s: end.t1, dv: norm3(v), z });
+        }
+    }
+    (jumps, st.finish())
+}
+
 /// The figures and violations of one vehicle.
 #[derive(Default)]
 struct Own {
     figs: [Option<Figure>; 9],
     violations: Vec<Violation>,
+    jumps: Vec<Jump>,
 }
 
 const F_SPEED: usize = 0;
@@ -437,34 +543,11 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
         limit,
         fence,
     };
-    // The velocity where the last piece of some duration ended.
-    let mut last_end: Option<[f64; 3]> = None;
     for (n, p) in pieces.iter().enumerate() {
         // A piece of no duration is a point the pieces around it reach.
         if (p.t1 - p.t0).partial_cmp(&1e-12) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
-        // A velocity that jumps where two pieces join (straight segments
-        // meeting at an angle, say) needs an unbounded acceleration.
-        let (v0, v1) = (p.velocity(0.0), p.velocity(1.0));
-        if let Some(e) = last_end {
-            let jump = ((v0[0] - e[0]).powi(2) + (v0[1] - e[1]).powi(2) + (v0[2] - e[2]).powi(2)).sqrt();
-            let scale = (v0[0].powi(2) + v0[1].powi(2) + v0[2].powi(2)).sqrt().max(1.0);
-            if jump > JOIN_TOL * scale {
-                let v = Violation {
-                    check: Check::Acceleration,
-                    vehicles: subject.clone(),
-                    t_s: p.t0,
-                    from_s: p.t0,
-                    to_s: p.t0,
-                    value: f64::INFINITY,
-                    limit: lim.accel,
-                    fence: None,
-                };
-                st.add(v, greater);
-            }
-        }
-        last_end = Some(v1);
         let ground = ground.get(n).copied().unwrap_or(false);
         let time = |u: f64| p.t0 + u * (p.t1 - p.t0);
         // Maxima of the velocity: speed, horizontal, climb, descent. A piece
@@ -490,15 +573,13 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
                 st.add(viol(check, p, time(m.at), m.lower, limit, None), greater);
             }
         }
+        // The acceleration's violations (jumps and stretches) come from
+        // `accelerations`, below; the vertical one's from here.
         let ((a, ua), (az, uz)) = p.max_acceleration();
-        for (check, f, limit, value, u) in [
-            (Check::Acceleration, F_ACCEL, lim.accel, a, ua),
-            (Check::VerticalAcceleration, F_VACCEL, lim.vertical_accel, az, uz),
-        ] {
-            keep(&mut o.figs[f], fig(value, Some(limit), time(u)), true);
-            if value > limit + tolerance(limit) {
-                st.add(viol(check, p, time(u), value, limit, None), greater);
-            }
+        keep(&mut o.figs[F_ACCEL], fig(a, Some(lim.accel), time(ua)), true);
+        keep(&mut o.figs[F_VACCEL], fig(az, Some(lim.vertical_accel), time(uz)), true);
+        if az > lim.vertical_accel + tolerance(lim.vertical_accel) {
+            st.add(viol(Check::VerticalAcceleration, p, time(uz), az, lim.vertical_accel, None), greater);
         }
         // Altitude: the highest always, the lowest outside ground phases.
         let (top, bottom) = p.altitude_range(tolerance(lim.max_altitude) / 4.0);
@@ -545,6 +626,13 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
         }
     }
     o.violations = st.finish();
+    // Every jump and every stretch of pieces beyond the limit, each once;
+    // a trajectory here starts and ends where it was given (no airborne
+    // start or end is judged).
+    let (jumps, stretches) = accelerations(i, pieces, lim.accel, f64::INFINITY);
+    o.violations.extend(jumps.iter().map(|j| j.violation(lim.accel)));
+    o.violations.extend(stretches);
+    o.jumps = jumps;
     o
 }
 
@@ -1003,6 +1091,7 @@ impl<'l> Session<'l> {
                 }
             }
             violations.extend(o.violations);
+            out.jumps.extend(o.jumps);
         }
         // Pairs, window by window. The gap prunes pairs that cannot come
         // within the separation or touch; a pair beyond it is clear by at
@@ -1231,6 +1320,31 @@ mod tests {
             separation: 1.0,
             model: Model::Cylinder { xy: 0.8, z: 0.5 },
         }
+    }
+
+    #[test]
+    fn a_jump_and_the_piece_beside_it_are_two_violations() {
+        // From rest, 8 m/s² for 1 s (beyond the 5 m/s² limit), then a hold:
+        // the velocity drops from 8 m/s to 0 at the join.
+        let a = 8.0;
+        let speed_up = Piece::quadratic([[0.0, 0.0, 10.0], [0.0, 0.0, 10.0], [0.5 * a, 0.0, 10.0]], 0.0, 1.0);
+        let hold = Piece::line([0.5 * a, 0.0, 10.0], [0.5 * a, 0.0, 10.0], 1.0, 2.0);
+        let v = verify(&[Trajectory::new(vec![speed_up, hold])], &limits());
+        let acc: Vec<&Violation> = v.violations.iter().filter(|x| x.check == Check::Acceleration).collect();
+        assert_eq!(acc.len(), 2, "{acc:#?}");
+        let jump = acc.iter().find(|x| x.value.is_infinite()).unwrap();
+        assert_eq!((jump.t_s, jump.from_s, jump.to_s), (1.0, 1.0, 1.0));
+        let piece = acc.iter().find(|x| x.value.is_finite()).unwrap();
+        assert!((piece.value - a).abs() < 1e-9, "{piece:?}");
+        assert_eq!((piece.from_s, piece.to_s), (0.0, 1.0));
+        assert_eq!(v.jumps.len(), 1);
+        assert_eq!((v.jumps[0].kind, v.jumps[0].t_s), (JumpKind::Join, 1.0));
+        assert!((v.jumps[0].dv - a).abs() < 1e-9, "{:?}", v.jumps[0]);
+        // The same from the shared function, which also judges an airborne
+        // end (none here: the hold ends at rest).
+        let (jumps, stretches) = accelerations(0, &[speed_up, hold], 5.0, 0.0);
+        assert_eq!(jumps, v.jumps);
+        assert_eq!(stretches.len(), 1);
     }
 
     /// A vehicle through `points`, one every 0.5 s from `t0`, each a line

@@ -329,24 +329,38 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
         Check::Geofence => x.value,
         _ => (x.value - x.limit) / x.limit.abs().max(1e-9),
     };
-    let mut groups: Vec<(Family, Vec<usize>, usize, usize)> = vec![]; // family, keys, worst index, count
+    // A velocity jump (an infinite acceleration at a join) is spoken of by
+    // how much the velocity changes, and listed apart from the pieces whose
+    // own acceleration breaks the limit, as `showc verify` lists them.
+    let jump = |x: &Violation| {
+        (x.check == Check::Acceleration && x.value.is_infinite()).then(|| {
+            v.jumps
+                .iter()
+                .find(|j| x.vehicles.first() == Some(&j.drone) && j.t_s == x.t_s)
+                .map_or(f64::INFINITY, |j| j.dv)
+        })
+    };
+    let rank = |x: &Violation| jump(x).unwrap_or_else(|| severity(x));
+    // family, keys, a jump, worst index, count
+    let mut groups: Vec<(Family, Vec<usize>, bool, usize, usize)> = vec![];
     for (n, x) in v.violations.iter().enumerate() {
         let k = keys.get(n).cloned().unwrap_or_default();
         let f = family(x.check);
-        match groups.iter_mut().find(|g| g.0 == f && g.1 == k) {
+        let j = jump(x).is_some();
+        match groups.iter_mut().find(|g| g.0 == f && g.1 == k && g.2 == j) {
             Some(g) => {
-                g.3 += 1;
-                if severity(x) > severity(&v.violations[g.2]) {
-                    g.2 = n;
+                g.4 += 1;
+                if rank(x) > rank(&v.violations[g.3]) {
+                    g.3 = n;
                 }
             }
-            None => groups.push((f, k, n, 1)),
+            None => groups.push((f, k, j, n, 1)),
         }
     }
     let kfs = &show.timeline.keyframes;
     groups
         .into_iter()
-        .map(|(f, k, n, count)| {
+        .map(|(f, k, _, n, count)| {
             let x = &v.violations[n];
             let (limit_name, unit, what) = describe(x.check);
             let show_t = x.t_s - plan.show_start();
@@ -365,6 +379,10 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
                 _ => "the fleet".into(),
             };
             let value = match x.check {
+                _ if let Some(dv) = jump(x) => format!(
+                    "changes velocity at once, by {} m/s at a join of its trajectory (an unbounded acceleration)",
+                    fmt(dv)
+                ),
                 Check::Separation => format!("come {} m apart (centre to centre)", fmt(x.value)),
                 Check::Clearance => format!(
                     "come closer than their volumes and margin allow (clearance ratio {}, below 1)",
@@ -388,12 +406,12 @@ pub fn diagnose(show: &ir::Show, plan: &Plan, v: &Verification, keys: &[Vec<usiz
                 _ => format!(", beyond the fleet's {limit_name} of {} {unit}", fmt(x.limit)),
             };
             let others = if count > 1 { format!(" ({} more in this move)", count - 1) } else { String::new() };
+            let between =
+                if x.from_s < x.to_s { format!(", between {} s and {} s", fmt(x.from_s), fmt(x.to_s)) } else { String::new() };
             let message = format!(
-                "{who} {value} at {} s (show time {} s, between {} s and {} s){against}, {place}{others}",
+                "{who} {value} at {} s (show time {} s{between}){against}, {place}{others}",
                 fmt(x.t_s),
                 fmt(show_t),
-                fmt(x.from_s),
-                fmt(x.to_s)
             );
             let (span, label, from) = match k.as_slice() {
                 [a, b] => (kfs[*b].span, "here".to_string(), Some(kfs[*a].span)),
