@@ -538,3 +538,63 @@ fn verification_messages_give_each_violation_once_with_its_worst_figure_and_unit
         assert!(!m.contains("(worst"), "{m}");
     }
 }
+
+/// A show of 10,000 drones, twice what Skybrush loads (skybrush.js's
+/// `MAX_DRONE_COUNT`, 5,000), verified end to end: `showc verify` warns
+/// that Skybrush would refuse it, still checks every drone and pair, and
+/// passes. The trajectories are short (one smooth 0.5 m climb over 2 s
+/// each) so that the run is quick (about 4 s of processor time); the work
+/// is bounded by an address-space limit on the process, two worker threads
+/// (the run needs under 100 MB; a quadratic pair list or a per-drone copy
+/// of the archive would not fit), not by the clock.
+#[test]
+fn ten_thousand_drones_are_verified_with_skybrushs_limit_named() {
+    use common::skybrush::trajectory;
+    const N: usize = 10_000;
+    let trajectories: Vec<Value> = (0..N)
+        .map(|i| {
+            // A 100 × 100 grid, 6 m apart: never within the 5 m limit.
+            let (x, y) = ((i % 100) as f64 * 6.0, (i / 100) as f64 * 6.0);
+            let (a, b) = ([x, y, 10.0], [x, y, 10.5]);
+            // At rest at both ends: control points on the ends.
+            trajectory(&[(0.0, a, vec![]), (2.0, b, vec![a, b])])
+        })
+        .collect();
+    let validation = serde_json::json!({ "minDistance": 5, "maxAccelerationXY": 4, "maxAccelerationZ": 4,
+        "maxVelocityXY": 8, "maxVelocityZ": 3, "maxAltitude": 150 });
+    let f = common::skybrush::file_of(&common::skybrush::show_of(&trajectories, &validation));
+    let dir = tempfile::tempdir().unwrap();
+    let rp = dir.path().join("r.json");
+    let out = dir.path().join("out");
+    let args = ["--format", "json", "verify", f.path().to_str().unwrap(), "--report", rp.to_str().unwrap(), "-o"];
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_showc"));
+    // Few threads, so that the address space is the show's, not the
+    // allocator's arenas of many cores.
+    cmd.env("RAYON_NUM_THREADS", "2");
+    if cfg!(target_os = "linux") && std::path::Path::new("/bin/sh").exists() {
+        // 4 GiB of address space in all (threads' stacks and allocator
+        // arenas included): what the show itself needs is a few hundred MB.
+        cmd = std::process::Command::new("/bin/sh");
+        cmd.env("RAYON_NUM_THREADS", "2");
+        cmd.args(["-c", "ulimit -v 4194304 && exec \"$0\" \"$@\"", env!("CARGO_BIN_EXE_showc")]);
+    } else {
+        eprintln!("no /bin/sh with ulimit here: the memory bound is not applied");
+    }
+    let o = cmd.args(args).arg(&out).current_dir(root()).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let diags: Vec<Value> = err.lines().filter_map(|l| serde_json::from_str::<Value>(l).ok()).collect();
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let warning = diags
+        .iter()
+        .find(|d| d["code"] == "showc::skyc::too_many_drones")
+        .unwrap_or_else(|| panic!("no too_many_drones warning in {err}"));
+    assert_eq!(warning["severity"], "warning", "{warning}");
+    let msg = warning["message"].as_str().unwrap();
+    assert!(msg.contains("10000 drones") && msg.contains("MAX_DRONE_COUNT"), "{msg}");
+    assert!(diags.iter().all(|d| d["severity"] != "error"), "{err}");
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&rp).unwrap()).unwrap();
+    assert_eq!(r["source"]["drones"], N);
+    assert_eq!(r["verification"]["passed"], true);
+    let closest = r["verification"]["min_separation_m"]["value"].as_f64().unwrap();
+    assert!((closest - 6.0).abs() < 1e-6, "{closest}");
+}
