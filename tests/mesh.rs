@@ -144,6 +144,32 @@ fn the_goals_pass_reads_what_lowering_read_not_the_files() {
 }
 
 #[test]
+fn a_mesh_is_stored_under_the_hash_of_all_its_bytes() {
+    // A PLY tetrahedron followed by 200 kB the parser never needs (it stops
+    // after the last element): the file is parsed as it is read, and the
+    // rest read too, so the store's key is the SHA-256 of the whole file.
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n".to_vec();
+    bytes.extend((0..200_000u32).map(|i| b'a' + (i % 26) as u8));
+    std::fs::write(dir.path().join("t.ply"), &bytes).unwrap();
+    std::fs::write(
+        dir.path().join("test.show"),
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::mesh\nshow \"t\" {\n    fleet 4 × paper_quadrotor\n    at 0 s { mesh(file: \"t.ply\") at (0 m, 0 m, 30 m) }\n}\n",
+    )
+    .unwrap();
+    let c = driver::compile_file(&dir.path().join("test.show"));
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    let ir = c.ir.unwrap();
+    let index = ir.assets.mesh(&showc::lower::sha256_hex(&bytes)).expect("stored under the file's hash");
+    assert_eq!(index.stats().triangles, 4);
+    // A syntax error keeps its line number.
+    std::fs::write(dir.path().join("t.ply"), b"ply\nformat ascii 1.0\nelement vertex 1\nbogus line\n").unwrap();
+    let c = driver::compile_file(&dir.path().join("test.show"));
+    let e = c.diags.iter().next().unwrap().to_string();
+    assert!(e.contains("PLY line 4"), "{e}");
+}
+
+#[test]
 fn a_mesh_file_over_the_limit_says_what_to_do() {
     let dir = tempfile::tempdir().unwrap();
     // A sparse file just over 1 GiB: no disk space used, never read.

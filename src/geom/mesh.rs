@@ -13,6 +13,7 @@
 
 use std::collections::HashMap;
 use std::fmt;
+use std::io::{BufRead, Read};
 
 use thiserror::Error;
 
@@ -180,6 +181,13 @@ pub enum MeshError {
         limit: u64,
     },
 
+    /// The file could not be read to its end (an I/O error).
+    #[error("the file could not be read: {message}")]
+    Read {
+        /// The reason.
+        message: String,
+    },
+
     /// A mesh without triangles.
     #[error("the mesh has no triangles (is the file empty, or a point cloud?)")]
     Empty,
@@ -314,11 +322,26 @@ pub struct MeshStats {
 ///
 /// The result is not checked to be a solid: see [`validate_solid`].
 pub fn load_mesh(bytes: &[u8], format: MeshFormat) -> Result<Mesh, MeshError> {
+    load_mesh_from(&mut &bytes[..], format, Some(bytes.len() as u64))
+}
+
+/// [`load_mesh`] from a buffered reader, read once from the start, so that
+/// memory follows the mesh, not the file: lines and binary records are
+/// parsed as they are read. `len`, the file's size in bytes where it is
+/// known, tells a binary STL from an ASCII one (a binary STL's size follows
+/// from its triangle count) and sizes the vertex list of a PLY file; the
+/// reader may stop before its end (after an error, an STL's last facet or a
+/// PLY's last element). I/O errors are [`MeshError::Read`].
+pub fn load_mesh_from<R: BufRead>(reader: &mut R, format: MeshFormat, len: Option<u64>) -> Result<Mesh, MeshError> {
     match format {
-        MeshFormat::Obj => load_obj(bytes),
-        MeshFormat::Stl => load_stl(bytes),
-        MeshFormat::Ply => load_ply(bytes),
+        MeshFormat::Obj => load_obj(reader),
+        MeshFormat::Stl => load_stl(reader, len),
+        MeshFormat::Ply => load_ply(reader, len),
     }
+}
+
+fn io_error(e: &std::io::Error) -> MeshError {
+    MeshError::Read { message: e.to_string() }
 }
 
 fn too_large(format: MeshFormat, what: &'static str, count: u64) -> MeshError {
@@ -326,13 +349,37 @@ fn too_large(format: MeshFormat, what: &'static str, count: u64) -> MeshError {
     MeshError::TooLarge { format, what, count, limit: limit as u64 }
 }
 
-/// Splits `bytes` into lines (on `\n`, dropping a trailing `\r`), numbered
-/// from 1.
-fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
-    bytes.split(|&b| b == b'\n').enumerate().map(|(i, l)| {
-        let l = l.strip_suffix(b"\r").unwrap_or(l);
-        (i + 1, l)
-    })
+/// The lines of a reader (split on `\n`, a trailing `\r` dropped),
+/// numbered from 1, one at a time. As splitting the whole text would, the
+/// text after the last `\n` is a line even when empty.
+struct Lines<'r, R: BufRead> {
+    reader: &'r mut R,
+    buf: Vec<u8>,
+    number: usize,
+    /// Whether a line may still follow (the text so far ends with `\n`).
+    more: bool,
+}
+
+impl<'r, R: BufRead> Lines<'r, R> {
+    fn new(reader: &'r mut R) -> Self {
+        Self { reader, buf: Vec::new(), number: 0, more: true }
+    }
+
+    fn next_line(&mut self) -> Result<Option<(usize, &[u8])>, MeshError> {
+        if !self.more {
+            return Ok(None);
+        }
+        self.buf.clear();
+        self.reader.read_until(b'\n', &mut self.buf).map_err(|e| io_error(&e))?;
+        self.number += 1;
+        let mut line = &self.buf[..];
+        match line.strip_suffix(b"\n") {
+            Some(l) => line = l,
+            None => self.more = false,
+        }
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
+        Ok(Some((self.number, line)))
+    }
 }
 
 fn words(line: &[u8]) -> impl Iterator<Item = &[u8]> {
@@ -360,7 +407,7 @@ fn show(word: &[u8]) -> String {
 
 // ---------------------------------------------------------------- OBJ ----
 
-fn load_obj(bytes: &[u8]) -> Result<Mesh, MeshError> {
+fn load_obj<R: BufRead>(reader: &mut R) -> Result<Mesh, MeshError> {
     const F: MeshFormat = MeshFormat::Obj;
     let syntax = |line: usize, message: String| MeshError::Syntax { format: F, line, message };
     let mut vertices: Vec<[f64; 3]> = Vec::new();
@@ -372,7 +419,8 @@ fn load_obj(bytes: &[u8]) -> Result<Mesh, MeshError> {
     let mut forward: Vec<(usize, u64)> = Vec::new();
     let mut poly: Vec<u32> = Vec::new();
 
-    for (line_no, line) in lines(bytes) {
+    let mut lines = Lines::new(reader);
+    while let Some((line_no, line)) = lines.next_line()? {
         let line = match line.iter().position(|&b| b == b'#') {
             Some(i) => &line[..i],
             None => line,
@@ -486,49 +534,73 @@ impl Welder {
     }
 }
 
-fn load_stl(bytes: &[u8]) -> Result<Mesh, MeshError> {
+fn load_stl<R: BufRead>(reader: &mut R, len: Option<u64>) -> Result<Mesh, MeshError> {
+    // The header: up to 84 bytes (80 of text, the triangle count).
+    let mut head = Vec::with_capacity(84);
+    reader.by_ref().take(84).read_to_end(&mut head).map_err(|e| io_error(&e))?;
     let header_count =
-        bytes.get(80..84).and_then(|b| <[u8; 4]>::try_from(b).ok()).map(|b| u64::from(u32::from_le_bytes(b)));
+        head.get(80..84).and_then(|b| <[u8; 4]>::try_from(b).ok()).map(|b| u64::from(u32::from_le_bytes(b)));
     let binary_size = header_count.map(|n| 84 + 50 * n);
-    if binary_size == Some(bytes.len() as u64) {
-        return load_stl_binary(bytes);
+    if let (Some(count), Some(size)) = (header_count, binary_size)
+        && len == Some(size)
+    {
+        return load_stl_binary(reader, count);
     }
-    let trimmed = bytes.trim_ascii_start();
-    if trimmed.starts_with(b"solid") {
-        match load_stl_ascii(bytes) {
+    // The file's size: given, or counted (the rest is read to find it).
+    let size = |reader: &mut R| -> Result<u64, MeshError> {
+        match len {
+            Some(n) => Ok(n),
+            None => std::io::copy(reader, &mut std::io::sink())
+                .map(|rest| head.len() as u64 + rest)
+                .map_err(|e| io_error(&e)),
+        }
+    };
+    let text = head.trim_ascii_start();
+    if text.starts_with(b"solid") || (text.is_empty() && head.len() == 84) {
+        let mut nul = head.contains(&0);
+        let mut chained = (&head[..]).chain(&mut *reader);
+        match load_stl_ascii(&mut chained, &mut nul) {
             Ok(m) => return Ok(m),
             Err(e) => {
                 // A binary file whose header begins with "solid" but whose
                 // size is wrong: report the size, not the text error.
-                if bytes.len() >= 84 && bytes.contains(&0) {
+                if nul && head.len() == 84 {
                     if let (Some(count), Some(expected)) = (header_count, binary_size) {
-                        return Err(MeshError::StlSize { count, expected, actual: bytes.len() as u64 });
+                        let actual = size(reader)?;
+                        return Err(MeshError::StlSize { count, expected, actual });
                     }
                 }
                 return Err(e);
             }
         }
     }
+    let actual = size(reader)?;
     match (header_count, binary_size) {
-        (Some(count), Some(expected)) => Err(MeshError::StlSize { count, expected, actual: bytes.len() as u64 }),
+        (Some(count), Some(expected)) => Err(MeshError::StlSize { count, expected, actual }),
         _ => Err(MeshError::Truncated {
             format: MeshFormat::Stl,
-            message: format!(
-                "{} bytes: not ASCII STL (no 'solid'), and a binary STL has at least 84 bytes",
-                bytes.len()
-            ),
+            message: format!("{actual} bytes: not ASCII STL (no 'solid'), and a binary STL has at least 84 bytes"),
         }),
     }
 }
 
-fn load_stl_binary(bytes: &[u8]) -> Result<Mesh, MeshError> {
-    let count = (bytes.len() - 84) / 50;
-    if count > MAX_TRIANGLES {
-        return Err(too_large(MeshFormat::Stl, "triangles", count as u64));
+/// The triangles of a binary STL, after its 84-byte header.
+fn load_stl_binary<R: BufRead>(reader: &mut R, count: u64) -> Result<Mesh, MeshError> {
+    if count > MAX_TRIANGLES as u64 {
+        return Err(too_large(MeshFormat::Stl, "triangles", count));
     }
     let mut welder = Welder::default();
-    let mut triangles = Vec::with_capacity(count);
-    for rec in bytes[84..].chunks_exact(50) {
+    // Fits: at most MAX_TRIANGLES.
+    let mut triangles = Vec::with_capacity(count as usize);
+    let mut rec = [0u8; 50];
+    for n in 0..count {
+        reader.read_exact(&mut rec).map_err(|e| match e.kind() {
+            std::io::ErrorKind::UnexpectedEof => MeshError::Truncated {
+                format: MeshFormat::Stl,
+                message: format!("binary STL stops at triangle {n} of {count}"),
+            },
+            _ => io_error(&e),
+        })?;
         let mut tri = [0u32; 3];
         for (k, t) in tri.iter_mut().enumerate() {
             let mut p = [0.0; 3];
@@ -544,7 +616,9 @@ fn load_stl_binary(bytes: &[u8]) -> Result<Mesh, MeshError> {
     Ok(Mesh { vertices: welder.vertices, triangles })
 }
 
-fn load_stl_ascii(bytes: &[u8]) -> Result<Mesh, MeshError> {
+/// An ASCII STL; `nul` is set when a line read holds a NUL byte (a sign of
+/// a binary file).
+fn load_stl_ascii<R: BufRead>(reader: &mut R, nul: &mut bool) -> Result<Mesh, MeshError> {
     const F: MeshFormat = MeshFormat::Stl;
     #[derive(PartialEq)]
     enum State {
@@ -560,8 +634,10 @@ fn load_stl_ascii(bytes: &[u8]) -> Result<Mesh, MeshError> {
     let mut triangles = Vec::new();
     let mut tri = [0u32; 3];
     let mut last_line = 0;
-    for (line_no, line) in lines(bytes) {
+    let mut lines = Lines::new(reader);
+    while let Some((line_no, line)) = lines.next_line()? {
         last_line = line_no;
+        *nul |= line.contains(&0);
         let mut ws = words(line);
         let Some(kw) = ws.next() else { continue };
         match (kw, &state) {
@@ -715,17 +791,32 @@ enum Encoding {
 enum ReadError {
     End,
     Bad(String),
+    Io(String),
 }
 
-/// The body of a PLY file, read one scalar at a time. Every scalar type
-/// fits in an `f64` exactly.
-struct Body<'a> {
-    bytes: &'a [u8],
-    pos: usize,
+impl From<std::io::Error> for ReadError {
+    fn from(e: std::io::Error) -> Self {
+        match e.kind() {
+            std::io::ErrorKind::UnexpectedEof => ReadError::End,
+            _ => ReadError::Io(e.to_string()),
+        }
+    }
+}
+
+/// The body of a PLY file, read one scalar at a time from the reader.
+/// Every scalar type fits in an `f64` exactly.
+struct Body<'r, R: BufRead> {
+    reader: &'r mut R,
+    /// Bytes of the body read so far.
+    pos: u64,
+    /// The body's size, where the file's is known.
+    len: Option<u64>,
     encoding: Encoding,
+    /// The current ASCII word.
+    word: Vec<u8>,
 }
 
-impl Body<'_> {
+impl<R: BufRead> Body<'_, R> {
     fn read(&mut self, ty: Scalar) -> Result<f64, ReadError> {
         match self.encoding {
             Encoding::Ascii => self.read_ascii(ty),
@@ -733,12 +824,31 @@ impl Body<'_> {
         }
     }
 
+    /// The next whitespace-separated word into `self.word`.
+    fn next_word(&mut self) -> Result<(), ReadError> {
+        self.word.clear();
+        loop {
+            let buf = self.reader.fill_buf()?;
+            if buf.is_empty() {
+                return if self.word.is_empty() { Err(ReadError::End) } else { Ok(()) };
+            }
+            let skip = if self.word.is_empty() { buf.iter().take_while(|b| b.is_ascii_whitespace()).count() } else { 0 };
+            let rest = &buf[skip..];
+            let n = rest.iter().take_while(|b| !b.is_ascii_whitespace()).count();
+            self.word.extend_from_slice(&rest[..n]);
+            let used = skip + n;
+            let ended = n < rest.len();
+            self.reader.consume(used);
+            self.pos += used as u64;
+            if ended && !self.word.is_empty() {
+                return Ok(());
+            }
+        }
+    }
+
     fn read_ascii(&mut self, ty: Scalar) -> Result<f64, ReadError> {
-        let rest = self.bytes.get(self.pos..).unwrap_or_default();
-        let start = rest.iter().position(|b| !b.is_ascii_whitespace()).ok_or(ReadError::End)?;
-        let len = rest[start..].iter().position(|b| b.is_ascii_whitespace()).unwrap_or(rest.len() - start);
-        let word = &rest[start..start + len];
-        self.pos += start + len;
+        self.next_word()?;
+        let word = &self.word[..];
         if ty.is_integer() {
             let v = parse_i64(word).ok_or_else(|| ReadError::Bad(format!("'{}' is not an integer", show(word))))?;
             let (lo, hi) = ty.range();
@@ -753,10 +863,9 @@ impl Body<'_> {
 
     fn read_binary(&mut self, ty: Scalar) -> Result<f64, ReadError> {
         let n = ty.size();
-        let b = self.bytes.get(self.pos..self.pos.saturating_add(n)).ok_or(ReadError::End)?;
-        self.pos += n;
         let mut a = [0u8; 8];
-        a[..n].copy_from_slice(b);
+        self.reader.read_exact(&mut a[..n])?;
+        self.pos += n as u64;
         if self.encoding == Encoding::Big {
             a[..n].reverse();
         }
@@ -777,21 +886,24 @@ impl Body<'_> {
     /// Skips `n` fixed-size records of `size` bytes (binary only).
     fn skip_bytes(&mut self, n: u64, size: usize) -> Result<(), ReadError> {
         let total = n.checked_mul(size as u64).ok_or(ReadError::End)?;
-        let left = (self.bytes.len() - self.pos.min(self.bytes.len())) as u64;
-        if total > left {
+        if self.remaining().is_some_and(|left| total > left) {
             return Err(ReadError::End);
         }
-        // total <= left <= usize::MAX.
-        self.pos += total as usize;
+        let skipped = std::io::copy(&mut self.reader.by_ref().take(total), &mut std::io::sink())?;
+        self.pos += skipped;
+        if skipped < total {
+            return Err(ReadError::End);
+        }
         Ok(())
     }
 
-    fn remaining(&self) -> usize {
-        self.bytes.len().saturating_sub(self.pos)
+    /// Bytes of the body not yet read, where the file's size is known.
+    fn remaining(&self) -> Option<u64> {
+        self.len.map(|n| n.saturating_sub(self.pos))
     }
 }
 
-fn load_ply(bytes: &[u8]) -> Result<Mesh, MeshError> {
+fn load_ply<R: BufRead>(reader: &mut R, len: Option<u64>) -> Result<Mesh, MeshError> {
     const F: MeshFormat = MeshFormat::Ply;
     let syntax = |line: usize, message: String| MeshError::Syntax { format: F, line, message };
     let malformed = |message: String| MeshError::Malformed { format: F, message };
@@ -800,13 +912,18 @@ fn load_ply(bytes: &[u8]) -> Result<Mesh, MeshError> {
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
     let mut body_start = None;
-    let mut pos = 0usize;
+    let mut pos = 0u64;
     let mut line_no = 0usize;
-    while pos < bytes.len() {
-        let end = bytes[pos..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |i| pos + i);
-        let raw = &bytes[pos..end];
-        let line = raw.strip_suffix(b"\r").unwrap_or(raw);
-        pos = (end + 1).min(bytes.len());
+    let mut raw = Vec::new();
+    loop {
+        raw.clear();
+        let n = reader.read_until(b'\n', &mut raw).map_err(|e| io_error(&e))?;
+        if n == 0 {
+            break;
+        }
+        pos += n as u64;
+        let line = raw.strip_suffix(b"\n").unwrap_or(&raw);
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
         line_no += 1;
         let mut ws = words(line);
         if line_no == 1 {
@@ -927,7 +1044,8 @@ fn load_ply(bytes: &[u8]) -> Result<Mesh, MeshError> {
     }
 
     // ---- body
-    let mut body = Body { bytes, pos: body_start, encoding };
+    let mut body =
+        Body { reader, pos: 0, len: len.map(|n| n.saturating_sub(body_start)), encoding, word: Vec::new() };
     let mut vertices: Vec<[f64; 3]> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     let mut poly: Vec<u32> = Vec::new();
@@ -939,6 +1057,7 @@ fn load_ply(bytes: &[u8]) -> Result<Mesh, MeshError> {
                 message: format!("element '{el_name}' stops at item {item} of {}", el.count),
             },
             ReadError::Bad(m) => malformed(format!("element '{el_name}' item {item}: {m}")),
+            ReadError::Io(message) => MeshError::Read { message },
         };
         let fixed_size: Option<usize> = el
             .props
@@ -950,7 +1069,7 @@ fn load_ply(bytes: &[u8]) -> Result<Mesh, MeshError> {
             .sum();
         if ei == vi {
             let per = fixed_size.unwrap_or(1).max(1);
-            let cap = (el.count).min((body.remaining() / per) as u64);
+            let cap = (el.count).min(body.remaining().unwrap_or(0) / per as u64);
             vertices.reserve(cap as usize);
             for item in 0..el.count {
                 let mut p = [0.0; 3];
@@ -1012,7 +1131,7 @@ fn load_ply(bytes: &[u8]) -> Result<Mesh, MeshError> {
 }
 
 /// Reads (and for lists, discards) one property; returns a scalar's value.
-fn read_prop(body: &mut Body<'_>, kind: PropKind) -> Result<f64, ReadError> {
+fn read_prop<R: BufRead>(body: &mut Body<'_, R>, kind: PropKind) -> Result<f64, ReadError> {
     match kind {
         PropKind::Scalar(s) => body.read(s),
         PropKind::List { count, item } => {
@@ -1647,6 +1766,59 @@ mod tests {
             e(&mut b, &1.5f64.to_le_bytes());
         }
         b
+    }
+
+    #[test]
+    fn streamed_reading_gives_what_the_bytes_give() {
+        // Whole files, and every one cut, garbled or extended, read through
+        // a one-byte and a 7-byte buffer: the same mesh or the same error
+        // (its line number included) as from the bytes in memory.
+        for m in [cube(), tetra()] {
+            for (name, bytes, format) in all_files(&m) {
+                let mut variants = vec![bytes.clone()];
+                for cut in [1, 7, 40, 83, 84, 85, bytes.len() / 2, bytes.len() - 3] {
+                    variants.push(bytes[..cut.min(bytes.len())].to_vec());
+                }
+                for at in [0, 5, 90, bytes.len() / 3, bytes.len() - 2] {
+                    let mut b = bytes.clone();
+                    if let Some(x) = b.get_mut(at) {
+                        *x = b'#';
+                    }
+                    variants.push(b);
+                }
+                let mut longer = bytes.clone();
+                longer.extend_from_slice(b"\nv 1 2\n");
+                variants.push(longer);
+                for v in &variants {
+                    let whole = load_mesh(v, format);
+                    for cap in [1, 7] {
+                        let streamed =
+                            load_mesh_from(&mut std::io::BufReader::with_capacity(cap, &v[..]), format, Some(v.len() as u64));
+                        assert_eq!(streamed, whole, "{name}, {} bytes, buffer {cap}", v.len());
+                    }
+                    // Without the size, OBJ, ASCII STL and PLY read the same.
+                    if !name.starts_with("stl binary") {
+                        let unsized_ = load_mesh_from(&mut &v[..], format, None);
+                        assert_eq!(unsized_.is_ok(), whole.is_ok(), "{name}, {} bytes", v.len());
+                    }
+                }
+            }
+        }
+        // A syntax error keeps its line number through the stream.
+        let text = b"v 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 x\n";
+        let e = load_mesh_from(&mut std::io::BufReader::with_capacity(3, &text[..]), MeshFormat::Obj, None);
+        assert!(matches!(e, Err(MeshError::Syntax { line: 5, .. })), "{e:?}");
+        // An I/O error is a read error, not a panic or a parse error.
+        struct Failing;
+        impl std::io::Read for Failing {
+            fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
+                Err(std::io::Error::other("the disk is gone"))
+            }
+        }
+        for format in [MeshFormat::Obj, MeshFormat::Stl, MeshFormat::Ply] {
+            let e = load_mesh_from(&mut std::io::BufReader::new(Failing), format, Some(1000));
+            assert!(matches!(&e, Err(MeshError::Read { message }) if message.contains("the disk is gone")), "{e:?}");
+        }
     }
 
     fn all_files(m: &Mesh) -> Vec<(&'static str, Vec<u8>, MeshFormat)> {

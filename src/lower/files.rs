@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use sha2::{Digest, Sha256};
 
 use super::error::LowerError;
-use super::program::{read_bytes, read_bytes_limited};
+use super::program::read_bytes;
 use crate::geom::assets::Assets;
 use crate::ir::MeshFormat;
 use crate::source::Span;
@@ -61,6 +61,69 @@ impl Problem {
                 LowerError::InvalidShapeFile { what: format!("`{written}`"), reason, span, help: Some(help.into()) }
             }
         }
+    }
+}
+
+/// Reads a mesh file once, parsing it as it is read (so that the file is
+/// never held whole in memory) and hashing the bytes parsed, to the end of
+/// the file: the mesh and the SHA-256 of exactly the bytes it came from.
+fn read_mesh(path: &Path, format: crate::geom::mesh::MeshFormat) -> Result<(crate::geom::mesh::Mesh, String), Problem> {
+    let meta = std::fs::metadata(path).map_err(|e| Problem::Unreadable(super::program::io_reason(&e)))?;
+    if meta.is_dir() {
+        return Err(Problem::Unreadable("it is a folder, not a file".into()));
+    }
+    if !meta.is_file() {
+        return Err(Problem::Unreadable(
+            "it is not a regular file (a device, a pipe or a socket); only files are read".into(),
+        ));
+    }
+    if meta.len() > MAX_MESH_BYTES {
+        return Err(Problem::TooLarge(format!("it is {} bytes; the limit is {MAX_MESH_BYTES}", meta.len())));
+    }
+    let file = std::fs::File::open(path).map_err(|e| Problem::Unreadable(super::program::io_reason(&e)))?;
+    let hashing = Hashing { inner: file, hash: Sha256::new(), read: 0, limit: MAX_MESH_BYTES };
+    let mut reader = std::io::BufReader::with_capacity(1 << 16, hashing);
+    let grew = || Problem::TooLarge(format!("it grew past the limit of {MAX_MESH_BYTES} bytes while it was read"));
+    let parsed = crate::geom::mesh::load_mesh_from(&mut reader, format, Some(meta.len()));
+    let over = |r: &std::io::BufReader<Hashing>| r.get_ref().read > r.get_ref().limit;
+    let mesh = match parsed {
+        Ok(mesh) => mesh,
+        Err(_) if over(&reader) => return Err(grew()),
+        Err(e @ crate::geom::mesh::MeshError::TooLarge { .. }) => return Err(Problem::TooLarge(e.to_string())),
+        Err(crate::geom::mesh::MeshError::Read { message }) => return Err(Problem::Unreadable(message)),
+        Err(e) => return Err(Problem::Invalid(e.to_string())),
+    };
+    // The rest of the file (a parser may stop at its last element), so
+    // that the hash is of the whole file.
+    let drained = std::io::copy(&mut reader, &mut std::io::sink());
+    if over(&reader) {
+        return Err(grew());
+    }
+    drained.map_err(|e| Problem::Unreadable(super::program::io_reason(&e)))?;
+    let d = reader.into_inner().hash.finalize();
+    Ok((mesh, d.iter().map(|b| format!("{b:02x}")).collect()))
+}
+
+/// A reader that hashes what it reads and fails past `limit` bytes.
+struct Hashing {
+    inner: std::fs::File,
+    hash: Sha256,
+    read: u64,
+    limit: u64,
+}
+
+impl std::io::Read for Hashing {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.read > self.limit {
+            return Err(std::io::Error::other("the file grew past the limit while it was read"));
+        }
+        let n = self.inner.read(buf)?;
+        self.read += n as u64;
+        if self.read > self.limit {
+            return Err(std::io::Error::other("the file grew past the limit while it was read"));
+        }
+        self.hash.update(&buf[..n]);
+        Ok(n)
     }
 }
 
@@ -160,18 +223,7 @@ impl ShapeFiles {
         };
         let assets = &mut self.assets;
         let res = self.meshes.entry(path.to_path_buf()).or_insert_with(|| {
-            let bytes = read_bytes_limited(path, MAX_MESH_BYTES).map_err(|e| match e {
-                super::program::ReadError::TooLarge(reason) => Problem::TooLarge(reason),
-                super::program::ReadError::Other(reason) => Problem::Unreadable(reason),
-            })?;
-            let sha256 = sha256_hex(&bytes);
-            let mesh = crate::geom::mesh::load_mesh(&bytes, gformat).map_err(|e| match e {
-                crate::geom::mesh::MeshError::TooLarge { .. } => Problem::TooLarge(e.to_string()),
-                e => Problem::Invalid(e.to_string()),
-            })?;
-            // The bytes are no longer needed: free them before the index
-            // is built, which is when memory peaks.
-            drop(bytes);
+            let (mesh, sha256) = read_mesh(path, gformat)?;
             let index = crate::geom::mesh::MeshIndex::new(&mesh).map_err(|e| Problem::Invalid(e.to_string()))?;
             assets.insert_mesh(&sha256, std::sync::Arc::new(index));
             Ok((format, sha256))
