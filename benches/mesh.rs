@@ -34,6 +34,18 @@ fn peak_mb() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
+/// The process's resident memory now, MB (Linux; 0 elsewhere).
+fn current_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
 /// A UV sphere of radius 10 with `n` rings and 2n segments (4n(n-1)
 /// triangles), as OBJ text written to `out` in chunks.
 fn write_sphere(out: &mut impl std::io::Write, n: usize) -> std::io::Result<usize> {
@@ -212,6 +224,33 @@ fn main() {
     println!("peak memory: {:.0} MB (before loading: {before:.0} MB)", peak_mb());
     drop(g);
     drop(ir);
+    // Parsing alone, streamed and from the file read whole first: the peak
+    // memory above what the process held before (Linux resets the peak
+    // when 5 is written to /proc/self/clear_refs).
+    for streamed in [true, false] {
+        let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
+        let base = current_mb();
+        let t = Instant::now();
+        let mesh = if streamed {
+            std::fs::File::open(&obj).ok().and_then(|f| {
+                showc::geom::mesh::load_mesh_from(
+                    &mut std::io::BufReader::with_capacity(1 << 16, f),
+                    showc::geom::mesh::MeshFormat::Obj,
+                    Some(bytes),
+                )
+                .ok()
+            })
+        } else {
+            std::fs::read(&obj).ok().and_then(|b| showc::geom::mesh::load_mesh(&b, showc::geom::mesh::MeshFormat::Obj).ok())
+        };
+        let took = t.elapsed().as_secs_f64();
+        let n = mesh.as_ref().map_or(0, |m| m.triangles.len());
+        let peak = if reset { format!("{:.0} MB", peak_mb() - base) } else { "unknown".into() };
+        println!(
+            "parse alone, {}: {n} triangles in {took:.2} s, peak {peak} above the {base:.0} MB held before",
+            if streamed { "streamed" } else { "file read whole first" }
+        );
+    }
     if std::env::args().all(|a| a != "--sphere-only") {
         bench_long_cylinder();
     }

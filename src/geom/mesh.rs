@@ -1483,9 +1483,12 @@ impl MeshIndex {
             stack.push((start + mid, end, Some(at)));
             stack.push((start, start + mid, None));
         }
-        let tris: Vec<[[f64; 3]; 3]> =
-            items.iter().map(|&(_, i)| corners(&mesh.triangles[i as usize])).collect();
+        // The order alone, so that the centroids are freed before the
+        // triangles are copied (memory peaks here).
+        let order: Vec<u32> = items.iter().map(|&(_, i)| i).collect();
         drop(items);
+        let tris: Vec<[[f64; 3]; 3]> = order.iter().map(|&i| corners(&mesh.triangles[i as usize])).collect();
+        drop(order);
         // Boxes, children before parents (every child comes after its
         // parent).
         for i in (0..nodes.len()).rev() {
