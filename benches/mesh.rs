@@ -158,8 +158,7 @@ fn bench_long_cylinder() {
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let points: Vec<[f64; 3]> =
-        (0..queries).map(|_| [0, 1, 2].map(|k| lo[k] + (hi[k] - lo[k]) * next())).collect();
+    let points: Vec<[f64; 3]> = (0..queries).map(|_| [0, 1, 2].map(|k| lo[k] + (hi[k] - lo[k]) * next())).collect();
     let t = Instant::now();
     let inside = points.iter().filter(|&&p| index.contains(p)).count();
     let query = t.elapsed().as_secs_f64();
@@ -241,7 +240,9 @@ fn main() {
                 .ok()
             })
         } else {
-            std::fs::read(&obj).ok().and_then(|b| showc::geom::mesh::load_mesh(&b, showc::geom::mesh::MeshFormat::Obj).ok())
+            std::fs::read(&obj)
+                .ok()
+                .and_then(|b| showc::geom::mesh::load_mesh(&b, showc::geom::mesh::MeshFormat::Obj).ok())
         };
         let took = t.elapsed().as_secs_f64();
         let n = mesh.as_ref().map_or(0, |m| m.triangles.len());

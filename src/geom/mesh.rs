@@ -832,7 +832,8 @@ impl<R: BufRead> Body<'_, R> {
             if buf.is_empty() {
                 return if self.word.is_empty() { Err(ReadError::End) } else { Ok(()) };
             }
-            let skip = if self.word.is_empty() { buf.iter().take_while(|b| b.is_ascii_whitespace()).count() } else { 0 };
+            let skip =
+                if self.word.is_empty() { buf.iter().take_while(|b| b.is_ascii_whitespace()).count() } else { 0 };
             let rest = &buf[skip..];
             let n = rest.iter().take_while(|b| !b.is_ascii_whitespace()).count();
             self.word.extend_from_slice(&rest[..n]);
@@ -1044,8 +1045,7 @@ fn load_ply<R: BufRead>(reader: &mut R, len: Option<u64>) -> Result<Mesh, MeshEr
     }
 
     // ---- body
-    let mut body =
-        Body { reader, pos: 0, len: len.map(|n| n.saturating_sub(body_start)), encoding, word: Vec::new() };
+    let mut body = Body { reader, pos: 0, len: len.map(|n| n.saturating_sub(body_start)), encoding, word: Vec::new() };
     let mut vertices: Vec<[f64; 3]> = Vec::new();
     let mut triangles: Vec<[u32; 3]> = Vec::new();
     let mut poly: Vec<u32> = Vec::new();
@@ -1795,8 +1795,11 @@ mod tests {
                 for v in &variants {
                     let whole = load_mesh(v, format);
                     for cap in [1, 7] {
-                        let streamed =
-                            load_mesh_from(&mut std::io::BufReader::with_capacity(cap, &v[..]), format, Some(v.len() as u64));
+                        let streamed = load_mesh_from(
+                            &mut std::io::BufReader::with_capacity(cap, &v[..]),
+                            format,
+                            Some(v.len() as u64),
+                        );
                         assert_eq!(streamed, whole, "{name}, {} bytes, buffer {cap}", v.len());
                     }
                     // Without the size, OBJ, ASCII STL and PLY read the same.
