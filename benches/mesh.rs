@@ -92,55 +92,13 @@ fn write_sphere(out: &mut impl std::io::Write, n: usize) -> std::io::Result<usiz
     Ok(triangles)
 }
 
-/// A long thin cylinder along x, `segments` around and about square
-/// triangles, `ratio` times as long as it is wide (radius 1). Each ring is
-/// turned half a segment from the last, so that no side triangle is seen
-/// edge-on along x (as a scanned or modelled rod is not exactly straight).
-fn long_cylinder(segments: u32, ratio: f64) -> showc::geom::mesh::Mesh {
-    let step = 2.0 * std::f64::consts::PI / f64::from(segments);
-    let length = 2.0 * ratio;
-    let rings = (length / step).ceil().max(1.0) as u32;
-    let mut vertices = Vec::new();
-    for i in 0..=rings {
-        let x = length * f64::from(i) / f64::from(rings);
-        let turn = if i % 2 == 0 { 0.0 } else { 0.5 * step };
-        for j in 0..segments {
-            let a = f64::from(j) * step + turn;
-            vertices.push([x, a.cos(), a.sin()]);
-        }
-    }
-    let at = |i: u32, j: u32| i * segments + j % segments;
-    let mut triangles = Vec::new();
-    for i in 0..rings {
-        for j in 0..segments {
-            // Outward: counter-clockwise seen from outside.
-            if i % 2 == 0 {
-                triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
-                triangles.push([at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)]);
-            } else {
-                triangles.push([at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
-                triangles.push([at(i, j), at(i, j + 1), at(i + 1, j + 1)]);
-            }
-        }
-    }
-    let c0 = vertices.len() as u32;
-    vertices.push([0.0, 0.0, 0.0]);
-    let c1 = vertices.len() as u32;
-    vertices.push([length, 0.0, 0.0]);
-    for j in 0..segments {
-        triangles.push([c0, at(0, j + 1), at(0, j)]);
-        triangles.push([c1, at(rings, j), at(rings, j + 1)]);
-    }
-    showc::geom::mesh::Mesh { vertices, triangles }
-}
-
 /// The inside test on a long thin cylinder: the index's build time and
 /// the time per query of points spread over its bounding box.
 fn bench_long_cylinder() {
     let segments: u32 = arg("--segments").and_then(|s| s.parse().ok()).unwrap_or(40);
     let ratio: f64 = arg("--ratio").and_then(|s| s.parse().ok()).unwrap_or(1000.0);
     let queries: usize = arg("--queries").and_then(|s| s.parse().ok()).unwrap_or(200_000);
-    let m = long_cylinder(segments, ratio);
+    let m = showc::geom::mesh::long_cylinder(segments, ratio);
     let t = Instant::now();
     let index = match showc::geom::mesh::MeshIndex::new(&m) {
         Ok(i) => i,

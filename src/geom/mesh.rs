@@ -1614,6 +1614,50 @@ fn crosses(t: &[[f64; 3]; 3], p: [f64; 3]) -> bool {
     x > p[0]
 }
 
+/// A long thin cylinder along x (a mesh the inside test's benchmark and
+/// tests query: long along one axis, dense across), `segments` around and about square
+/// triangles, `ratio` times as long as it is wide (radius 1). Each ring is
+/// turned half a segment from the last, so that no side triangle is seen
+/// edge-on along x (as a scanned or modelled rod is not exactly straight).
+#[must_use]
+pub fn long_cylinder(segments: u32, ratio: f64) -> Mesh {
+    let step = 2.0 * std::f64::consts::PI / f64::from(segments);
+    let length = 2.0 * ratio;
+    let rings = (length / step).ceil().max(1.0) as u32;
+    let mut vertices = Vec::new();
+    for i in 0..=rings {
+        let x = length * f64::from(i) / f64::from(rings);
+        let turn = if i % 2 == 0 { 0.0 } else { 0.5 * step };
+        for j in 0..segments {
+            let a = f64::from(j) * step + turn;
+            vertices.push([x, a.cos(), a.sin()]);
+        }
+    }
+    let at = |i: u32, j: u32| i * segments + j % segments;
+    let mut triangles = Vec::new();
+    for i in 0..rings {
+        for j in 0..segments {
+            // Outward: counter-clockwise seen from outside.
+            if i % 2 == 0 {
+                triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+                triangles.push([at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)]);
+            } else {
+                triangles.push([at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
+                triangles.push([at(i, j), at(i, j + 1), at(i + 1, j + 1)]);
+            }
+        }
+    }
+    let c0 = vertices.len() as u32;
+    vertices.push([0.0, 0.0, 0.0]);
+    let c1 = vertices.len() as u32;
+    vertices.push([length, 0.0, 0.0]);
+    for j in 0..segments {
+        triangles.push([c0, at(0, j + 1), at(0, j)]);
+        triangles.push([c1, at(rings, j), at(rings, j + 1)]);
+    }
+    Mesh { vertices, triangles }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
@@ -2381,44 +2425,6 @@ mod tests {
             seen[w.clamp(0, 2) as usize] += 1;
         }
         assert!(seen.iter().all(|&n| n > 50), "{seen:?}");
-    }
-
-    /// A cylinder of radius 1 along x, `ratio` times as long as wide, each
-    /// ring turned half a segment (no side triangle edge-on along x).
-    fn long_cylinder(segments: u32, ratio: f64) -> Mesh {
-        let step = 2.0 * std::f64::consts::PI / f64::from(segments);
-        let length = 2.0 * ratio;
-        let rings = (length / step).ceil() as u32;
-        let mut vertices = Vec::new();
-        for i in 0..=rings {
-            let x = length * f64::from(i) / f64::from(rings);
-            let turn = if i % 2 == 0 { 0.0 } else { 0.5 * step };
-            for j in 0..segments {
-                let a = f64::from(j) * step + turn;
-                vertices.push([x, a.cos(), a.sin()]);
-            }
-        }
-        let at = |i: u32, j: u32| i * segments + j % segments;
-        let mut triangles = Vec::new();
-        for i in 0..rings {
-            for j in 0..segments {
-                if i % 2 == 0 {
-                    triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
-                    triangles.push([at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)]);
-                } else {
-                    triangles.push([at(i, j), at(i + 1, j + 1), at(i + 1, j)]);
-                    triangles.push([at(i, j), at(i, j + 1), at(i + 1, j + 1)]);
-                }
-            }
-        }
-        let c0 = vertices.len() as u32;
-        vertices.push([0.0, 0.0, 0.0]);
-        vertices.push([length, 0.0, 0.0]);
-        for j in 0..segments {
-            triangles.push([c0, at(0, j + 1), at(0, j)]);
-            triangles.push([c0 + 1, at(rings, j), at(rings, j + 1)]);
-        }
-        Mesh { vertices, triangles }
     }
 
     #[test]
