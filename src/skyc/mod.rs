@@ -36,31 +36,57 @@ pub fn drone_name(i: usize) -> String {
 
 /// Rounds to the nanometre (or nanosecond) so that the JSON is short and
 /// stable; the trajectory's exactness is kept to far below any use.
-fn r9(x: f64) -> Value {
+fn round9(x: f64) -> f64 {
     let v = (x * 1e9).round() / 1e9;
-    json!(if v == 0.0 { 0.0 } else { v })
+    if v == 0.0 { 0.0 } else { v }
+}
+
+/// [`round9`] as a JSON number.
+fn r9(x: f64) -> Value {
+    json!(round9(x))
 }
 
 fn p3(p: [f64; 3]) -> Value {
     Value::Array(p.iter().map(|&x| r9(x)).collect())
 }
 
+/// A point of `trajectory.json` rounded by [`round9`].
+fn q3(p: [f64; 3]) -> [f64; 3] {
+    p.map(round9)
+}
+
+/// A drone's `trajectory.json`, serialised straight from its numbers (a
+/// big show's export spends its time here and in deflate). The fields are
+/// in the order of their keys, as a JSON object's are written.
+#[derive(serde::Serialize)]
+struct Trajectory {
+    #[serde(rename = "landingTime")]
+    landing_time: f64,
+    /// `[t, end point, control points]`: a straight segment has none, a
+    /// Bézier segment its two inner ones.
+    points: Vec<(f64, [f64; 3], Vec<[f64; 3]>)>,
+    #[serde(rename = "takeoffTime")]
+    takeoff_time: f64,
+    version: u32,
+}
+
 /// A vehicle's trajectory: its spline's spans as cubic Bézier segments
 /// (`[t, end, [c1, c2]]`), each held stretch (every control point of the
 /// span the same) merged into one straight segment of at most
 /// [`MAX_SEGMENT_S`].
-fn trajectory(s: &crate::spline::Spline, end: f64) -> Value {
-    let mut points: Vec<Value> = vec![];
+fn trajectory(s: &crate::spline::Spline, end: f64) -> Trajectory {
+    let done =
+        |landing: f64, points| Trajectory { landing_time: round9(landing), points, takeoff_time: 0.0, version: 1 };
     let segs = s.segments();
     if segs == 0 {
-        let p = s.position(0.0);
-        return json!({ "version": 1, "takeoffTime": 0.0, "landingTime": r9(end), "points": [[0.0, p3(p), []], [r9(end.max(1e-3)), p3(p), []]] });
+        let p = q3(s.position(0.0));
+        return done(end, vec![(0.0, p, vec![]), (round9(end.max(1e-3)), p, vec![])]);
     }
     let first = s.piece(0);
-    points.push(json!([r9(first.t0), p3(first.ctrl[0]), []]));
+    let mut points = vec![(round9(first.t0), q3(first.ctrl[0]), vec![])];
     // An open hold: (its start time, its position).
     let mut hold: Option<(f64, [f64; 3])> = None;
-    let close = |points: &mut Vec<Value>, hold: &mut Option<(f64, [f64; 3])>, upto: f64| {
+    let close = |points: &mut Vec<_>, hold: &mut Option<(f64, [f64; 3])>, upto: f64| {
         if let Some((t0, p)) = hold.take() {
             // Split a long hold into pieces of at most MAX_SEGMENT_S.
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -68,7 +94,7 @@ fn trajectory(s: &crate::spline::Spline, end: f64) -> Value {
             for k in 1..=parts {
                 #[allow(clippy::cast_precision_loss)]
                 let t = t0 + (upto - t0) * k as f64 / parts as f64;
-                points.push(json!([r9(t), p3(p), []]));
+                points.push((round9(t), q3(p), vec![]));
             }
         }
     };
@@ -82,11 +108,11 @@ fn trajectory(s: &crate::spline::Spline, end: f64) -> Value {
             continue;
         }
         close(&mut points, &mut hold, pc.t0);
-        points.push(json!([r9(pc.t1), p3(pc.ctrl[3]), [p3(pc.ctrl[1]), p3(pc.ctrl[2])]]));
+        points.push((round9(pc.t1), q3(pc.ctrl[3]), vec![q3(pc.ctrl[1]), q3(pc.ctrl[2])]));
     }
     let last = s.piece(segs - 1).t1;
     close(&mut points, &mut hold, last);
-    json!({ "version": 1, "takeoffTime": 0.0, "landingTime": r9(last), "points": points })
+    done(last, points)
 }
 
 /// A vehicle's light program from its plan track: the colour of each frame,
@@ -210,28 +236,40 @@ fn part(show: &ir::Show, plan: &Plan, splines: &Splines, range: std::ops::Range<
         "swarm": { "drones": drones },
     });
     let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-    let opts = entry_options();
-    let mut put = |name: &str, text: &str| -> Result<(), String> {
-        w.start_file(name, opts).map_err(|e| e.to_string())?;
-        w.write_all(text.as_bytes()).map_err(|e| e.to_string())
-    };
-    put("show.json", &serde_json::to_string(&main).map_err(|e| e.to_string())?)?;
+    w.start_file("show.json", entry_options()).map_err(|e| e.to_string())?;
+    w.write_all(serde_json::to_string(&main).map_err(|e| e.to_string())?.as_bytes()).map_err(|e| e.to_string())?;
     drop(main);
     for chunk in ids.chunks(CHUNK) {
-        let made: Vec<Result<[(String, String); 2], String>> = chunk
+        let made: Vec<Result<Vec<u8>, String>> = chunk
             .par_iter()
             .map(|&i| {
                 let (traj, light, _) = paths(i);
                 let t = serde_json::to_string(&trajectory(&splines.vehicles[i].spline, end));
                 let l = serde_json::to_string(&lights_of(plan, i));
-                Ok([(traj, t.map_err(|e| e.to_string())?), (light, l.map_err(|e| e.to_string())?)])
+                deflated(&[(traj, t.map_err(|e| e.to_string())?), (light, l.map_err(|e| e.to_string())?)])
             })
             .collect();
-        for files in made {
-            for (name, text) in files? {
-                put(&name, &text)?;
-            }
+        for entries in made {
+            let archive = zip::ZipArchive::new(std::io::Cursor::new(entries?)).map_err(|e| e.to_string())?;
+            w.merge_archive(archive).map_err(|e| e.to_string())?;
         }
+    }
+    w.finish().map(std::io::Cursor::into_inner).map_err(|e| e.to_string())
+}
+
+/// `files` (name, text) as a zip of their own, each entry deflated with
+/// [`entry_options`]: a drone's entries are compressed on its own thread,
+/// then copied into the part as they are (`merge_archive` copies the
+/// compressed bytes), so the part's bytes do not depend on the number of
+/// threads.
+///
+/// # Errors
+/// A failure of the zip writer (in memory: not expected).
+fn deflated(files: &[(String, String)]) -> Result<Vec<u8>, String> {
+    let mut w = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    for (name, text) in files {
+        w.start_file(name.as_str(), entry_options()).map_err(|e| e.to_string())?;
+        w.write_all(text.as_bytes()).map_err(|e| e.to_string())?;
     }
     w.finish().map(std::io::Cursor::into_inner).map_err(|e| e.to_string())
 }
