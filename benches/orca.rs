@@ -7,6 +7,13 @@
 //! 1 m/s (shorter within 1 m). The run ends when every agent is within two
 //! radii of its goal.
 //!
+//! Each step is the simulation's own (`showc::sim::neighbours`): the k-d
+//! tree over the positions, every agent's neighbours from its Verlet
+//! candidates or the tree (`Neighbours::find`), its velocity from their
+//! ORCA planes (`avoid`, the reach unbounded, as the reference's agents
+//! have no acceleration limit), the candidates renewed when too many
+//! searched the tree; agents in parallel.
+//!
 //! `cargo bench --bench orca` prints the steps, the time per step, agent-
 //! steps per second, the time until all arrive and the smallest separation
 //! after the first 5 s: each step, over the pairs of each agent with the
@@ -20,10 +27,21 @@
 
 use std::time::{Duration, Instant};
 
-use showc::sim::orca::{Agent, FleetStep, Params, V3};
+use rayon::prelude::*;
+use showc::sim::neighbours::{CANDIDATE_REACH, Candidates, MAX_NEIGHBOURS, Neighbours, avoid, renew_after};
+use showc::sim::orca::{Agent, KdTree, Plane, Solver, V3};
 
 fn distance(a: V3, b: V3) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// One thread's buffers, as the simulation keeps them.
+#[derive(Default)]
+struct Scratch {
+    seeds: Vec<(f64, usize)>,
+    found: Vec<(f64, usize)>,
+    planes: Vec<Plane>,
+    solver: Solver,
 }
 
 fn main() {
@@ -45,8 +63,7 @@ fn main() {
     let n = start.len();
     let goals: Vec<V3> = start.iter().map(|p| [-p[0], -p[1], -p[2]]).collect();
     let radius = 1.5;
-    let params =
-        Params { neighbour_distance: 15.0, max_neighbours: 10, tau: 10.0, dt: 0.125, max_speed: 2.0, max_dv: None };
+    let (neighbour_distance, tau, dt, max_speed) = (15.0, 10.0, 0.125, 2.0);
     // Pairs that start overlapping are left out of the separation figure.
     let mut overlapping = std::collections::BTreeSet::new();
     for a in 0..n {
@@ -58,8 +75,13 @@ fn main() {
     }
     let mut agents: Vec<Agent> = start.iter().map(|&position| Agent { position, velocity: [0.0; 3], radius }).collect();
     let mut preferred = vec![[0.0; 3]; n];
-    let mut next = vec![[0.0; 3]; n];
-    let mut step = FleetStep::default();
+    let mut points: Vec<V3> = vec![];
+    let mut tree = KdTree::default();
+    let mut candidates = vec![Candidates::default(); n];
+    let mut lists: Vec<Vec<usize>> = vec![vec![]; n];
+    let mut next: Vec<(V3, bool)> = vec![];
+    let all: Vec<usize> = (0..n).collect();
+    let mut renew = true;
     let mut steps = 0usize;
     let mut closest = f64::INFINITY;
     let mut timed = Duration::ZERO;
@@ -70,18 +92,62 @@ fn main() {
             let l = distance(*g, a.position);
             *pref = if l > 1.0 { to.map(|x| x / l) } else { to };
         }
-        step.new_velocities(&agents, &preferred, &params, &mut next);
-        for (a, v) in agents.iter_mut().zip(&next) {
+        points.clear();
+        points.extend(agents.iter().map(|a| a.position));
+        tree.build(&points);
+        let moved: Vec<f64> = agents.iter().zip(&candidates).map(|(a, c)| distance(a.position, c.origin())).collect();
+        let d_max = moved.iter().fold(0.0f64, |m, &d| m.max(if d.is_nan() { f64::INFINITY } else { d }));
+        let search = Neighbours {
+            tree: &tree,
+            points: &points,
+            slot: &all,
+            active: &all,
+            distance: neighbour_distance,
+            reach: neighbour_distance * (1.0 + CANDIDATE_REACH),
+            renew,
+            d_max,
+        };
+        let (agents_ref, preferred_ref) = (&agents, &preferred);
+        candidates
+            .par_iter_mut()
+            .zip(&mut lists)
+            .enumerate()
+            .map_init(
+                || Scratch { planes: Vec::with_capacity(MAX_NEIGHBOURS), ..Scratch::default() },
+                |s, (i, (c, list))| {
+                    let searched = search.find(i, c, moved[i], &mut s.seeds, &mut s.found);
+                    list.clear();
+                    list.extend(s.found.iter().map(|e| e.1));
+                    let a = &agents_ref[i];
+                    let others = list.iter().map(|&j| (&agents_ref[j], true));
+                    let (_, v) = avoid(
+                        a,
+                        others,
+                        preferred_ref[i],
+                        a.velocity,
+                        max_speed,
+                        f64::INFINITY,
+                        tau,
+                        dt,
+                        &mut s.planes,
+                        &mut s.solver,
+                    );
+                    (v, searched)
+                },
+            )
+            .collect_into_vec(&mut next);
+        renew = renew_after(next.iter().filter(|o| o.1).count(), n);
+        for (a, (v, _)) in agents.iter_mut().zip(&next) {
             a.velocity = *v;
             for (x, dx) in a.position.iter_mut().zip(v) {
-                *x += dx * params.dt;
+                *x += dx * dt;
             }
         }
         timed += t0.elapsed();
         steps += 1;
-        if steps as f64 * params.dt > 5.0 {
-            for k in 0..n {
-                for &j in step.neighbours(k) {
+        if steps as f64 * dt > 5.0 {
+            for (k, list) in lists.iter().enumerate() {
+                for &j in list {
                     if !overlapping.contains(&(k.min(j), k.max(j))) {
                         closest = closest.min(distance(agents[k].position, agents[j].position));
                     }
@@ -97,7 +163,7 @@ fn main() {
         secs,
         secs * 1e3 / steps as f64,
         (n * steps) as f64 / secs / 1e6,
-        steps as f64 * params.dt,
+        steps as f64 * dt,
         closest
     );
     if json {
@@ -106,12 +172,12 @@ fn main() {
             "threads": threads,
             "steps": steps,
             "seconds": secs,
-            "dt": params.dt,
+            "dt": dt,
             "radius": radius,
-            "neighbour_distance": params.neighbour_distance,
-            "max_neighbours": params.max_neighbours,
-            "tau": params.tau,
-            "max_speed": params.max_speed,
+            "neighbour_distance": neighbour_distance,
+            "max_neighbours": MAX_NEIGHBOURS,
+            "tau": tau,
+            "max_speed": max_speed,
             "min_separation": closest,
             "start": start,
         });

@@ -15,9 +15,9 @@
 //! [`solve_reachable`] adds the vehicle's dynamics: the new velocity must
 //! also be reachable within the step (a ball of radius a_max·dt around the
 //! current one), the speed limit then kept by planes tangent to the speed
-//! sphere. Neighbours come from a [`KdTree`] rebuilt every step, and
-//! [`FleetStep`] runs a whole fleet's step in parallel, its results the same
-//! whatever the number of threads.
+//! sphere. Neighbours come from a [`KdTree`] rebuilt every step
+//! (see [`super::neighbours`], which runs a vehicle's step as the
+//! simulation does).
 
 /// A 3-vector.
 pub type V3 = [f64; 3];
@@ -617,60 +617,6 @@ pub fn neighbours(positions: &[V3], distance: f64, max: usize) -> Vec<Vec<usize>
         .collect()
 }
 
-/// What a fleet's avoidance step shares (the reference implementation's
-/// agent defaults and time step).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Params {
-    /// Only neighbours closer than this are avoided, m.
-    pub neighbour_distance: f64,
-    /// At most this many neighbours, the nearest, are avoided.
-    pub max_neighbours: usize,
-    /// Time horizon of the avoidance, s.
-    pub tau: f64,
-    /// Time step, s.
-    pub dt: f64,
-    /// Speed limit, m/s.
-    pub max_speed: f64,
-    /// The largest change of velocity within a step (a_max·dt), m/s, when
-    /// the velocity cannot jump (see [`solve_reachable`]).
-    pub max_dv: Option<f64>,
-}
-
-/// One avoidance step of a whole fleet: every agent's neighbours (a
-/// [`KdTree`] over the positions) and new velocity, in parallel. The tree,
-/// the neighbour lists and the solvers' scratch are kept from step to step.
-#[derive(Clone, Debug, Default)]
-pub struct FleetStep {
-    tree: KdTree,
-    neighbours: Vec<Vec<usize>>,
-}
-
-/// One thread's buffers for [`FleetStep::new_velocities`].
-#[derive(Default)]
-struct Scratch {
-    found: Vec<(f64, usize)>,
-    planes: Vec<Plane>,
-    shifted: Vec<Plane>,
-    projected: Vec<Plane>,
-}
-
-/// Where agent `i`'s neighbour search can start from: below the
-/// (squared distance, index) of the `max_neighbours`-th nearest of its
-/// last step's neighbours `last` (agents move little in a step, so that is
-/// close to the new one), or else strictly within the neighbour distance.
-/// `seeds` is scratch.
-fn warm_limit(
-    agents: &[Agent],
-    i: usize,
-    last: &[usize],
-    params: &Params,
-    seeds: &mut Vec<(f64, usize)>,
-) -> (f64, usize) {
-    let range = (params.neighbour_distance * params.neighbour_distance, 0);
-    let p = agents[i].position;
-    limit_of(|j| agents[j].position, agents.len(), p, i, last.iter().copied(), range, params.max_neighbours, seeds)
-}
-
 /// The search limit for the `max` nearest of `count` points (`position`
 /// of each) to `p`, `exclude` left out, within `range`: the `max`-th
 /// (squared distance, index) among the candidates `last` when they hold
@@ -699,54 +645,6 @@ fn limit_of(
     // Every one of the `max` nearest is at most the `max`-th seed.
     let (_, &mut (e, j), _) = seeds.select_nth_unstable_by(max - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     (e, j + 1)
-}
-
-impl FleetStep {
-    /// Every agent's new velocity into `out`, given its `preferred` one: it
-    /// avoids its [`Params::max_neighbours`] nearest within
-    /// [`Params::neighbour_distance`] (ties by index), all from the current
-    /// positions and velocities, so the order the agents are taken in (and
-    /// the number of threads) does not matter.
-    ///
-    /// # Panics
-    /// When `preferred` or `out` is not as long as `agents`.
-    pub fn new_velocities(&mut self, agents: &[Agent], preferred: &[V3], params: &Params, out: &mut [V3]) {
-        use rayon::prelude::*;
-        assert!(preferred.len() == agents.len() && out.len() == agents.len(), "one velocity per agent");
-        self.tree.build_from(agents.iter().map(|a| a.position));
-        self.neighbours.resize_with(agents.len(), Vec::new);
-        let tree = &self.tree;
-        out.par_iter_mut().zip(&mut self.neighbours).enumerate().for_each_init(
-            Scratch::default,
-            |s, (i, (v, list))| {
-                let a = &agents[i];
-                let limit = warm_limit(agents, i, list, params, &mut s.found);
-                tree.nearest_below(a.position, i, limit, params.max_neighbours, &mut s.found);
-                list.clear();
-                list.extend(s.found.iter().map(|e| e.1));
-                s.planes.clear();
-                s.planes.extend(list.iter().map(|&j| plane(a, &agents[j], params.tau, params.dt)));
-                *v = match params.max_dv {
-                    None => solve_in(&s.planes, 0, preferred[i], params.max_speed, &mut s.projected),
-                    Some(dv) => solve_reachable_in(
-                        &s.planes,
-                        preferred[i],
-                        params.max_speed,
-                        a.velocity,
-                        dv,
-                        &mut s.shifted,
-                        &mut s.projected,
-                    ),
-                };
-            },
-        );
-    }
-
-    /// The neighbours agent `i` avoided in the last step, nearest first.
-    #[must_use]
-    pub fn neighbours(&self, i: usize) -> &[usize] {
-        &self.neighbours[i]
-    }
 }
 
 #[cfg(test)]
@@ -989,55 +887,5 @@ mod tests {
             }
         }
         assert!(neighbours(&[], 1.0, 3).is_empty());
-    }
-
-    #[test]
-    fn the_fleet_step_is_that_of_one_agent_at_a_time_on_any_number_of_threads() {
-        let mut r = Rng::new(96, 0);
-        let start: Vec<Agent> = (0..600)
-            .map(|_| Agent {
-                position: random_in_cube(&mut r, 20.0),
-                velocity: random_in_cube(&mut r, 1.0),
-                radius: 0.5,
-            })
-            .collect();
-        for max_dv in [None, Some(0.2)] {
-            let params =
-                Params { neighbour_distance: 6.0, max_neighbours: 10, tau: 5.0, dt: 0.1, max_speed: 1.5, max_dv };
-            // A few steps (the later ones start their searches from the
-            // earlier ones' neighbours): each step's agents, lists and velocities.
-            let fly = |threads: usize| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-                let mut step = FleetStep::default();
-                let mut agents = start.clone();
-                let mut out = vec![[0.0; 3]; agents.len()];
-                let mut record = vec![];
-                for _ in 0..5 {
-                    let preferred: Vec<V3> = agents.iter().map(|a| unit(scale(a.position, -1.0))).collect();
-                    pool.install(|| step.new_velocities(&agents, &preferred, &params, &mut out));
-                    let lists: Vec<Vec<usize>> = (0..agents.len()).map(|i| step.neighbours(i).to_vec()).collect();
-                    record.push((agents.clone(), preferred, lists, out.clone()));
-                    for (a, v) in agents.iter_mut().zip(&out) {
-                        a.velocity = *v;
-                        a.position = add(a.position, scale(*v, params.dt));
-                    }
-                }
-                record
-            };
-            let one = fly(1);
-            assert_eq!(one, fly(3));
-            for (agents, preferred, lists, out) in &one {
-                let positions: Vec<V3> = agents.iter().map(|a| a.position).collect();
-                assert_eq!(lists, &neighbours(&positions, 6.0, 10));
-                for (i, a) in agents.iter().enumerate() {
-                    let others: Vec<Agent> = lists[i].iter().map(|&j| agents[j]).collect();
-                    let v = match max_dv {
-                        None => new_velocity(a, &others, preferred[i], 1.5, 5.0, 0.1),
-                        Some(dv) => new_velocity_reachable(a, &others, preferred[i], 1.5, 5.0, 0.1, dv),
-                    };
-                    assert_eq!(out[i], v);
-                }
-            }
-        }
     }
 }

@@ -1,0 +1,333 @@
+//! The avoidance's neighbour search and each vehicle's avoidance step,
+//! as the simulation runs them: every vehicle's [`MAX_NEIGHBOURS`] nearest
+//! within the neighbour distance (ties by index) from its [`Candidates`]
+//! when they are certain of them, else from the k-d tree; then its new
+//! velocity from their ORCA planes within its reach ([`avoid`]). The ORCA
+//! benchmark times these same functions.
+
+use super::orca::{self, KdTree};
+use super::v3::{self, V3, add, scale, sub};
+
+/// The most neighbours each vehicle's avoidance considers.
+pub const MAX_NEIGHBOURS: usize = 10;
+
+/// The candidates each vehicle keeps for its neighbour search between two
+/// renewals (see [`Candidates`]).
+const CANDIDATES: usize = 2 * MAX_NEIGHBOURS;
+
+/// How far beyond the neighbour distance the candidates are searched at a
+/// renewal, as a share of it: a vehicle with fewer neighbours than it may
+/// have can then tell for a while that nobody has come within reach.
+pub const CANDIDATE_REACH: f64 = 0.25;
+
+/// The candidates are renewed, for every vehicle, after a step in which
+/// more than this share of the fleet had to search the whole tree.
+const RENEW_SHARE: f64 = 1.0 / 8.0;
+
+/// Rounding allowance of the candidates' guarantee, m: a bound has to
+/// hold by this much to be trusted.
+const GUARD_SLACK: f64 = 1e-6;
+
+/// The vehicles among which one's neighbours are looked for between two
+/// renewals, so that most steps need no search of the k-d tree (a Verlet
+/// list, as molecular dynamics keeps them).
+///
+/// At a renewal, each vehicle keeps its [`CANDIDATES`] nearest within
+/// the neighbour distance and [`CANDIDATE_REACH`] beyond it, and `guard`:
+/// how far the nearest of the others was (the next one, or the search's
+/// reach). Since then, vehicle i has moved `d_i` and none has moved more
+/// than `d_max`, so every other vehicle is still at least
+/// `guard − d_i − d_max` away. When that is beyond the farthest neighbour
+/// the candidates give (beyond the neighbour distance when they give
+/// fewer than [`MAX_NEIGHBOURS`]), the candidates' nearest are exactly
+/// the tree's; otherwise the vehicle searches the tree. Either way its
+/// neighbours are the same, bit for bit.
+#[derive(Clone, Copy, Debug)]
+pub struct Candidates {
+    len: usize,
+    /// Vehicle indices, the first `len`.
+    ids: [u32; CANDIDATES],
+    /// Where it was in the squashed space at the renewal.
+    origin: V3,
+    /// Every vehicle not a candidate was at least this far then, m.
+    guard: f64,
+    /// The nearest of those (its index), when the renewal found one: with
+    /// the candidates, the next renewal's search starts from it.
+    next: Option<u32>,
+}
+
+impl Candidates {
+    /// The candidates of a vehicle at `me` from `found`: its nearest
+    /// (squared distance, vehicle index) within `reach`, nearest first (ties
+    /// by index), at most [`CANDIDATES`] + 1 of them.
+    fn renewed(me: V3, found: &[(f64, usize)], reach: f64) -> Candidates {
+        // Vehicle indices fit 32 bits: a fleet's states alone would take
+        // hundreds of gigabytes long before they did not.
+        #[allow(clippy::cast_possible_truncation)]
+        let id = |j: usize| j as u32;
+        let mut c =
+            Candidates { len: found.len().min(CANDIDATES), ids: [0; CANDIDATES], origin: me, guard: reach, next: None };
+        for (d, &(_, j)) in c.ids.iter_mut().zip(found) {
+            *d = id(j);
+        }
+        if let Some(&(e, j)) = found.get(CANDIDATES) {
+            c.guard = e.sqrt();
+            c.next = Some(id(j));
+        }
+        c
+    }
+
+    /// The vehicles it kept (the candidates, then the next nearest).
+    fn kept(&self) -> impl Iterator<Item = usize> + '_ {
+        self.ids[..self.len].iter().chain(&self.next).map(|&j| j as usize)
+    }
+}
+
+/// Keeps of `found` (nearest first) its neighbours: the first, at most
+/// [`MAX_NEIGHBOURS`], strictly within `distance`.
+fn keep_nearest(found: &mut Vec<(f64, usize)>, distance: f64) {
+    let range = distance * distance;
+    let within = found.iter().take(MAX_NEIGHBOURS).take_while(|&&(e, _)| e < range).count();
+    found.truncate(within);
+}
+
+/// One control step's neighbour search over the flying vehicles: their
+/// squashed positions `points` (the tree's, by index among the flying),
+/// each vehicle's index there (`slot`, `usize::MAX` once it has dropped)
+/// and back (`active`).
+pub struct Neighbours<'a> {
+    /// The k-d tree over `points`.
+    pub tree: &'a KdTree,
+    /// The flying vehicles' squashed positions, by index among the flying.
+    pub points: &'a [V3],
+    /// Each vehicle's index in `points` (`usize::MAX` once it has dropped).
+    pub slot: &'a [usize],
+    /// The vehicle at each index of `points`.
+    pub active: &'a [usize],
+    /// The neighbour distance, m.
+    pub distance: f64,
+    /// The candidates' search reach, m.
+    pub reach: f64,
+    /// Whether every vehicle renews its candidates this step.
+    pub renew: bool,
+    /// The most any vehicle has moved since the last renewal, m.
+    pub d_max: f64,
+}
+
+impl Neighbours<'_> {
+    /// Vehicle `i`'s neighbours into `found` as (squared distance, vehicle
+    /// index), nearest first, ties by index: at most [`MAX_NEIGHBOURS`]
+    /// strictly within the distance, bit for bit the tree's. From its
+    /// candidates `c` when they are certain of them (it having moved
+    /// `moved` since the renewal), else from the tree, the search started
+    /// from the candidates; renewing them first when the step does. `true`
+    /// when it searched the tree for want of certainty.
+    pub fn find(
+        &self,
+        i: usize,
+        c: &mut Candidates,
+        moved: f64,
+        seeds: &mut Vec<(f64, usize)>,
+        found: &mut Vec<(f64, usize)>,
+    ) -> bool {
+        let me = self.points[self.slot[i]];
+        let unsure = !self.renew && !self.among_candidates(c, me, moved, found);
+        if self.renew || unsure {
+            let (range, max) = if self.renew { (self.reach, CANDIDATES + 1) } else { (self.distance, MAX_NEIGHBOURS) };
+            let last = c.kept().map(|j| self.slot[j]);
+            self.tree.nearest_warm(self.points, self.slot[i], range, max, last, seeds, found);
+            for x in found.iter_mut() {
+                x.1 = self.active[x.1];
+            }
+        }
+        if self.renew {
+            *c = Candidates::renewed(me, found, self.reach);
+            keep_nearest(found, self.distance);
+        }
+        unsure
+    }
+
+    /// The neighbours among the candidates into `found`: `true` when they
+    /// are certainly the fleet's (see [`Candidates`]).
+    fn among_candidates(&self, c: &Candidates, me: V3, moved: f64, found: &mut Vec<(f64, usize)>) -> bool {
+        found.clear();
+        let range = self.distance * self.distance;
+        for &j in &c.ids[..c.len] {
+            let j = j as usize;
+            // A dropped vehicle is not among the flying.
+            let Some(&p) = self.points.get(self.slot[j]) else { continue };
+            // As the tree computes it: the same bits.
+            let d = sub(p, me);
+            let e = v3::dot(d, d);
+            if e < range {
+                found.push((e, j));
+            }
+        }
+        found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        found.truncate(MAX_NEIGHBOURS);
+        let farthest = if found.len() == MAX_NEIGHBOURS { found[MAX_NEIGHBOURS - 1].0.sqrt() } else { self.distance };
+        c.guard - moved - self.d_max > farthest + GUARD_SLACK
+    }
+}
+
+impl Default for Candidates {
+    /// None yet: the first step renews them.
+    fn default() -> Candidates {
+        Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0, next: None }
+    }
+}
+
+impl Candidates {
+    /// Where the vehicle was in the squashed space at the last renewal.
+    #[must_use]
+    pub fn origin(&self) -> V3 {
+        self.origin
+    }
+}
+
+/// Whether every vehicle renews its candidates at the next step, after one
+/// in which `searched` of the `flying` vehicles had to search the tree.
+#[must_use]
+pub fn renew_after(searched: usize, flying: usize) -> bool {
+    #[allow(clippy::cast_precision_loss)]
+    let share = searched as f64 / flying.max(1) as f64;
+    share > RENEW_SHARE
+}
+
+/// One vehicle's avoidance: `me` among its neighbours (each with whether
+/// it avoids too; one that does not leaves all the avoidance to `me`), its
+/// preferred velocity `preferred` and last command `last` (all in the
+/// squashed space), the speed limit and the reach `max_dv` (a_max·dt) of
+/// one step `dt`, time horizon `tau`. Gives (the velocity without
+/// neighbours, the avoidance's velocity); `planes` is scratch.
+#[allow(clippy::too_many_arguments)]
+pub fn avoid<'a>(
+    me: &orca::Agent,
+    near: impl Iterator<Item = (&'a orca::Agent, bool)>,
+    preferred: V3,
+    last: V3,
+    max_speed: f64,
+    max_dv: f64,
+    tau: f64,
+    dt: f64,
+    planes: &mut Vec<orca::Plane>,
+    solver: &mut orca::Solver,
+) -> (V3, V3) {
+    planes.clear();
+    planes.extend(near.map(|(b, responsive)| {
+        let pl = orca::plane(me, b, tau, dt);
+        if responsive {
+            pl
+        } else {
+            // It will not avoid: all the avoidance is ours.
+            orca::Plane { point: add(me.velocity, scale(sub(pl.point, me.velocity), 2.0)), ..pl }
+        }
+    }));
+    let free = solver.solve_reachable(&[], preferred, max_speed, last, max_dv);
+    let v = if planes.is_empty() { free } else { solver.solve_reachable(planes, preferred, max_speed, last, max_dv) };
+    (free, v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+    use crate::sim::v3::norm;
+
+    /// Points that drift, some in groups, some alone, some not at all, half
+    /// of them from a grid (ties of distance), some dropping out on the
+    /// way: each step, every vehicle's neighbours are the tree's, bit for
+    /// bit, whether the candidates were sure of them, the tree was searched
+    /// or the candidates renewed; most steps they are sure; and often
+    /// enough a vehicle's neighbours include one that was not among its
+    /// candidates, so the guarantee is what keeps it right.
+    #[test]
+    fn candidates_give_the_trees_neighbours_when_they_are_sure() {
+        let n = 400;
+        let mut rng = Rng::new(7, 1);
+        let mut u = || rng.next_f64();
+        #[allow(clippy::cast_precision_loss)]
+        let mut p: Vec<V3> = (0..n)
+            .map(|i| {
+                if i < n / 2 {
+                    [2.0 * (i % 10) as f64, 2.0 * (i / 10 % 10) as f64, 2.0 * (i / 100) as f64]
+                } else {
+                    [40.0 * u(), 40.0 * u(), 12.0 * u()]
+                }
+            })
+            .collect();
+        let v: Vec<V3> = (0..n)
+            .map(|i| match i % 4 {
+                0 => [0.0; 3],
+                1 => [0.25, 0.0, 0.05],
+                _ if i < n / 2 => [0.0; 3],
+                _ => [0.3 * (u() - 0.5), 0.3 * (u() - 0.5), 0.1 * (u() - 0.5)],
+            })
+            .collect();
+        let (distance, reach) = (6.0, 6.0 * (1.0 + CANDIDATE_REACH));
+        let mut flying = vec![true; n];
+        let mut cands = vec![Candidates::default(); n];
+        let (mut renew, mut renewals, mut sure_count, mut unsure_count, mut stale) = (true, 0, 0, 0, 0);
+        let (mut found, mut exact, mut seeds) = (vec![], vec![], vec![]);
+        for step in 0..60 {
+            // Some drop out between two renewals (their candidates' lists
+            // still hold them).
+            if step >= 10 && !renew && flying[0] {
+                for i in (0..n).step_by(7) {
+                    flying[i] = false;
+                }
+            }
+            // The tree over the flying vehicles, as the simulation has it.
+            let active: Vec<usize> = (0..n).filter(|&i| flying[i]).collect();
+            let mut slot = vec![usize::MAX; n];
+            for (a, &i) in active.iter().enumerate() {
+                slot[i] = a;
+            }
+            let points: Vec<V3> = active.iter().map(|&i| p[i]).collect();
+            let tree = KdTree::new(&points);
+            let moved: Vec<f64> = (0..n).map(|i| norm(sub(p[i], cands[i].origin))).collect();
+            let d_max = active.iter().fold(0.0f64, |m, &i| m.max(moved[i]));
+            let search = Neighbours {
+                tree: &tree,
+                points: &points,
+                slot: &slot,
+                active: &active,
+                distance,
+                reach,
+                renew,
+                d_max,
+            };
+            let mut searched = 0;
+            for (a, &i) in active.iter().enumerate() {
+                tree.nearest(p[i], a, distance, MAX_NEIGHBOURS, &mut exact);
+                for x in &mut exact {
+                    x.1 = active[x.1];
+                }
+                if !renew && exact.iter().any(|&(_, j)| !cands[i].kept().any(|k| k == j)) {
+                    stale += 1;
+                }
+                let unsure = search.find(i, &mut cands[i], moved[i], &mut seeds, &mut found);
+                assert_eq!(found, exact, "vehicle {i} at step {step} (renewal: {renew})");
+                if renew {
+                    continue;
+                }
+                if unsure {
+                    unsure_count += 1;
+                    searched += 1;
+                } else {
+                    sure_count += 1;
+                }
+            }
+            renewals += usize::from(renew);
+            #[allow(clippy::cast_precision_loss)]
+            let share = f64::from(searched) / active.len() as f64;
+            renew = share > RENEW_SHARE;
+            for (x, d) in p.iter_mut().zip(&v) {
+                *x = add(*x, *d);
+            }
+        }
+        assert!(sure_count > 4 * unsure_count && unsure_count > 0, "{sure_count} sure, {unsure_count} searched");
+        assert!(stale > 0, "no vehicle ever had a neighbour outside its candidates");
+        assert!(renewals > 1, "renewed only at the start");
+    }
+}
