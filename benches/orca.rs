@@ -28,10 +28,12 @@
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
+use showc::geom::kdtree::KdTree;
+use showc::math::Vec3;
 use showc::sim::neighbours::{CANDIDATE_REACH, Candidates, MAX_NEIGHBOURS, Neighbours, avoid, renew_after};
-use showc::sim::orca::{Agent, KdTree, Plane, Solver, V3};
+use showc::sim::orca::{Agent, Plane, Solver};
 
-fn distance(a: V3, b: V3) -> f64 {
+fn distance(a: Vec3, b: Vec3) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
@@ -46,7 +48,7 @@ struct Scratch {
 
 fn main() {
     let json = std::env::args().any(|a| a == "--json");
-    let mut start: Vec<V3> = vec![];
+    let mut start: Vec<Vec3> = vec![];
     let two_pi = std::f64::consts::TAU;
     let mut i = 0.0f64;
     while i < 5.0 * two_pi {
@@ -55,13 +57,13 @@ fn main() {
         let mut j = 0.0f64;
         while j < rho / 2.5 {
             let a = j * two_pi / (rho / 2.5);
-            start.push([rho * a.cos(), rho * a.sin(), z]);
+            start.push(Vec3::new(rho * a.cos(), rho * a.sin(), z));
             j += 1.0;
         }
         i += 1.0;
     }
     let n = start.len();
-    let goals: Vec<V3> = start.iter().map(|p| [-p[0], -p[1], -p[2]]).collect();
+    let goals: Vec<Vec3> = start.iter().map(|p| -p).collect();
     let radius = 1.5;
     let (neighbour_distance, tau, dt, max_speed) = (15.0, 10.0, 0.125, 2.0);
     // Pairs that start overlapping are left out of the separation figure.
@@ -73,13 +75,14 @@ fn main() {
             }
         }
     }
-    let mut agents: Vec<Agent> = start.iter().map(|&position| Agent { position, velocity: [0.0; 3], radius }).collect();
-    let mut preferred = vec![[0.0; 3]; n];
-    let mut points: Vec<V3> = vec![];
+    let mut agents: Vec<Agent> =
+        start.iter().map(|&position| Agent { position, velocity: Vec3::zeros(), radius }).collect();
+    let mut preferred = vec![Vec3::zeros(); n];
+    let mut points: Vec<[f64; 3]> = vec![];
     let mut tree = KdTree::default();
     let mut candidates = vec![Candidates::default(); n];
     let mut lists: Vec<Vec<usize>> = vec![vec![]; n];
-    let mut next: Vec<(V3, bool)> = vec![];
+    let mut next: Vec<(Vec3, bool)> = vec![];
     let all: Vec<usize> = (0..n).collect();
     let mut renew = true;
     let mut steps = 0usize;
@@ -88,12 +91,12 @@ fn main() {
     while !agents.iter().zip(&goals).all(|(a, g)| distance(a.position, *g) < 2.0 * radius) && steps <= 100_000 {
         let t0 = Instant::now();
         for ((pref, a), g) in preferred.iter_mut().zip(&agents).zip(&goals) {
-            let to = [g[0] - a.position[0], g[1] - a.position[1], g[2] - a.position[2]];
+            let to = g - a.position;
             let l = distance(*g, a.position);
             *pref = if l > 1.0 { to.map(|x| x / l) } else { to };
         }
         points.clear();
-        points.extend(agents.iter().map(|a| a.position));
+        points.extend(agents.iter().map(|a| <[f64; 3]>::from(a.position)));
         tree.build(&points);
         let moved: Vec<f64> = agents.iter().zip(&candidates).map(|(a, c)| distance(a.position, c.origin())).collect();
         let d_max = moved.iter().fold(0.0f64, |m, &d| m.max(if d.is_nan() { f64::INFINITY } else { d }));
@@ -179,7 +182,7 @@ fn main() {
             "tau": tau,
             "max_speed": max_speed,
             "min_separation": closest,
-            "start": start,
+            "start": start.iter().map(|p| <[f64; 3]>::from(*p)).collect::<Vec<_>>(),
         });
         println!("{line}");
     }

@@ -23,6 +23,7 @@ use miette::Diagnostic;
 use thiserror::Error;
 
 use crate::ir::{self, Shape};
+use crate::math::{AsVec3, hypot_len};
 use crate::source::Span;
 use crate::stage::Stage;
 
@@ -276,7 +277,7 @@ pub fn estimate(ir: &ir::Show) -> Estimate {
         .iter()
         .zip(&first)
         .chain(spots.iter().zip(&last))
-        .map(|(p, q)| crate::limits::norm(&sub(p, q)))
+        .map(|(p, q)| hypot_len((p.vec3() - q.vec3()).as_slice()))
         .fold(0.0, f64::max);
     let flight_s = show_s + travel_s + 10.0;
     let flight_frames = flight_s / period;
@@ -379,7 +380,7 @@ fn enclose(balls: &[([f64; 3], f64)]) -> ([f64; 3], f64) {
             *x += y / m;
         }
     }
-    let r = balls.iter().map(|(b, r)| crate::limits::norm(&sub(b, &c)) + r).fold(0.0, f64::max);
+    let r = balls.iter().map(|(b, r)| hypot_len((b.vec3() - c.vec3()).as_slice()) + r).fold(0.0, f64::max);
     (c, r)
 }
 
@@ -397,7 +398,7 @@ fn ball(s: &Shape) -> ([f64; 3], f64) {
         }
         Shape::Rotate { shape, .. } => {
             let (c, r) = ball(shape);
-            ([0.0; 3], crate::limits::norm(&c) + r)
+            ([0.0; 3], hypot_len(&c) + r)
         }
         Shape::Colour { shape, .. } | Shape::Dark(shape) => ball(shape),
         Shape::Union(parts) => enclose(&parts.iter().map(ball).collect::<Vec<_>>()),
@@ -405,14 +406,10 @@ fn ball(s: &Shape) -> ([f64; 3], f64) {
     }
 }
 
-fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
 /// The point of the ball `(c, r)` nearest `p` (`p` itself inside it).
 fn nearest_in_ball((c, r): ([f64; 3], f64), p: &[f64; 3]) -> [f64; 3] {
-    let d = sub(p, &c);
-    let len = crate::limits::norm(&d);
+    let d = p.vec3() - c.vec3();
+    let len = hypot_len(d.as_slice());
     if len <= r {
         return *p;
     }

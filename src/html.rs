@@ -18,6 +18,8 @@ use rayon::prelude::*;
 use serde_json::Value;
 
 use crate::driver::{Compiled, Passes};
+use crate::geom::closest::closest_pair;
+use crate::math::{AsVec3, Vec3, try_unit, unit_or};
 
 /// The envelopes are sampled at least at this rate, Hz, on every knot
 /// and evenly between them…
@@ -637,37 +639,6 @@ fn sample_times(duration: f64, period: f64) -> Vec<f64> {
     ts
 }
 
-fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-
-/// The smallest distance between two of `p` (reordered): sorted along the
-/// axis of largest extent, each point compared with those closer along it
-/// than the best so far.
-fn closest_pair(p: &mut [[f64; 3]]) -> f64 {
-    if p.len() < 2 {
-        return f64::INFINITY;
-    }
-    let extent = |d: usize| {
-        let (lo, hi) = p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), q| (l.min(q[d]), h.max(q[d])));
-        hi - lo
-    };
-    let axis = (0..3).fold(0, |a, d| if extent(d) > extent(a) { d } else { a });
-    p.sort_by(|a, b| a[axis].total_cmp(&b[axis]));
-    let mut best = f64::INFINITY;
-    for i in 0..p.len() {
-        for j in i + 1..p.len() {
-            let dx = p[j][axis] - p[i][axis];
-            if dx * dx >= best {
-                break;
-            }
-            let d2 = (0..3).map(|d| (p[j][d] - p[i][d]).powi(2)).sum::<f64>();
-            best = best.min(d2);
-        }
-    }
-    best.sqrt()
-}
-
 /// A curve of a plot.
 struct Curve {
     label: String,
@@ -804,7 +775,10 @@ fn plots(s: &mut String, c: &Compiled, passes: &Passes, v: &Value) {
             .par_iter()
             .map(|&t| {
                 vs.iter().fold((0.0, 0.0), |(v, a), x| {
-                    (f64::max(v, norm(x.spline.velocity(t))), f64::max(a, norm(x.spline.acceleration(t))))
+                    (
+                        f64::max(v, x.spline.velocity(t).vec3().norm()),
+                        f64::max(a, x.spline.acceleration(t).vec3().norm()),
+                    )
                 })
             })
             .collect();
@@ -855,8 +829,8 @@ fn plots(s: &mut String, c: &Compiled, passes: &Passes, v: &Value) {
         let nn: Vec<f64> = ts
             .par_iter()
             .map(|&t| {
-                let mut p: Vec<[f64; 3]> = vs.iter().step_by(step).map(|x| x.spline.position(t)).collect();
-                closest_pair(&mut p)
+                let p: Vec<[f64; 3]> = vs.iter().step_by(step).map(|x| x.spline.position(t)).collect();
+                closest_pair(&p).map_or(f64::INFINITY, |c| c.0)
             })
             .collect();
         let which = if step > 1 {
@@ -946,56 +920,38 @@ fn plots(s: &mut String, c: &Compiled, passes: &Passes, v: &Value) {
 
 // ---------------------------------------------------------------- audience
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn unit(a: [f64; 3]) -> Option<[f64; 3]> {
-    let n = norm(a);
-    (n > 1e-12).then(|| a.map(|x| x / n))
-}
-
 /// A pinhole camera at `eye` looking at `target`, up = +Z (+Y when looking
 /// straight up or down).
 struct Camera {
-    eye: [f64; 3],
-    forward: [f64; 3],
-    right: [f64; 3],
-    up: [f64; 3],
+    eye: Vec3,
+    forward: Vec3,
+    right: Vec3,
+    up: Vec3,
 }
 
 impl Camera {
     fn new(eye: [f64; 3], target: [f64; 3]) -> Self {
-        let forward = unit(sub(target, eye)).unwrap_or([0.0, 1.0, 0.0]);
-        let right = unit(cross(forward, [0.0, 0.0, 1.0]))
-            .or_else(|| unit(cross(forward, [0.0, 1.0, 0.0])))
-            .unwrap_or([1.0, 0.0, 0.0]);
-        let up = cross(right, forward);
-        Camera { eye, forward, right, up }
+        let forward = unit_or(target.vec3() - eye.vec3(), Vec3::y());
+        let right =
+            try_unit(forward.cross(&Vec3::z())).or_else(|| try_unit(forward.cross(&Vec3::y()))).unwrap_or(Vec3::x());
+        let up = right.cross(&forward);
+        Camera { eye: eye.vec3(), forward, right, up }
     }
 
     /// Image-plane coordinates (x right, y up, focal length 1), none
     /// behind the camera.
     fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
-        let d = sub(p, self.eye);
-        let z = dot(d, self.forward);
-        (z > 1e-6).then(|| [dot(d, self.right) / z, dot(d, self.up) / z])
+        let d = p.vec3() - self.eye;
+        let z = d.dot(&self.forward);
+        (z > 1e-6).then(|| [d.dot(&self.right) / z, d.dot(&self.up) / z])
     }
 
     /// The horizon's height in the image plane (none when looking straight
     /// up or down).
     fn horizon(&self) -> Option<f64> {
-        let h = unit([self.forward[0], self.forward[1], 0.0])?;
-        let z = dot(h, self.forward);
-        (z > 1e-6).then(|| dot(h, self.up) / z)
+        let h = try_unit(Vec3::new(self.forward[0], self.forward[1], 0.0))?;
+        let z = h.dot(&self.forward);
+        (z > 1e-6).then(|| h.dot(&self.up) / z)
     }
 }
 
@@ -1066,7 +1022,10 @@ fn audience(s: &mut String, c: &Compiled, passes: &Passes) {
     let (eye, from) = match ir.viewpoints.first() {
         Some(vp) => (vp.position, format!("viewpoint “{}”", vp.name)),
         None => {
-            let reach = scenes.iter().flat_map(|(_, p)| p.iter().map(|q| norm(sub(q.0, target)))).fold(0.0, f64::max);
+            let reach = scenes
+                .iter()
+                .flat_map(|(_, p)| p.iter().map(|q| (q.0.vec3() - target.vec3()).norm()))
+                .fold(0.0, f64::max);
             (
                 [target[0], target[1] - (3.0 * reach).max(30.0), 1.7],
                 "a default viewpoint (the show names none) in front of the formations, along −Y".to_string(),
@@ -1118,7 +1077,7 @@ fn audience(s: &mut String, c: &Compiled, passes: &Passes) {
         }
     );
     s.push_str("<div class=\"views\">\n");
-    let bar = scale_bar(norm(sub(target, eye)), scale);
+    let bar = scale_bar((target.vec3() - eye.vec3()).norm(), scale);
     for v in &views {
         view_svg(s, v, &cam, scale, radius, bar.as_ref());
     }
@@ -1308,14 +1267,6 @@ mod tests {
         assert_eq!(num(1.23456, 3), "1.235");
         assert_eq!(num(f64::NAN, 3), "—");
         assert_eq!(pair(1.0, -2.0), "1.0-2.0");
-    }
-
-    #[test]
-    fn closest_pair_finds_the_pair() {
-        let mut p = vec![[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [5.0, 0.3, 0.4], [10.0, 10.0, 0.0]];
-        assert!((closest_pair(&mut p) - 0.5).abs() < 1e-12);
-        let mut one = vec![[0.0; 3]];
-        assert!(closest_pair(&mut one).is_infinite());
     }
 
     #[test]

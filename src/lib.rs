@@ -18,6 +18,7 @@ pub mod html;
 pub mod interrupt;
 pub mod ir;
 pub mod limits;
+pub use geom::math;
 pub mod lower;
 pub mod output;
 pub mod plot;

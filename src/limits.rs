@@ -234,13 +234,6 @@ pub fn vehicle_limits() -> &'static [Limit] {
     &LIMITS[..14]
 }
 
-/// The distance of a point from the origin, m (NaN stays NaN).
-#[must_use]
-pub fn norm(p: &[f64]) -> f64 {
-    // `hypot` does not overflow where the squares would (1e200 m).
-    p.iter().fold(0.0, |a, x| a.hypot(*x))
-}
-
 /// A count computed from floats (a duration over a step, ...) as a
 /// `usize`, or `None` when it is not a finite number of at most `max`: a
 /// pass's guard before it indexes or allocates with it.

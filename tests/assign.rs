@@ -6,7 +6,7 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use showc::assign::lsap::{Warm, is_certified, is_certified_with, solve, solve_warm, solve_with};
-use showc::geom::affine::dist2;
+use showc::math::dist2;
 use showc::rng::Rng;
 
 fn points(n: usize, seed: u64, side: f64) -> Vec<[f64; 3]> {

@@ -11,9 +11,9 @@ use common::{root, showc};
 
 use showc::assign::{self, Method, Phase, Plan, Role, motion};
 use showc::driver;
-use showc::geom::affine::dist2;
 use showc::goals::Goals;
 use showc::ir;
+use showc::math::dist2;
 
 fn planned(file: &str) -> (ir::Show, Goals, Plan) {
     let mut c = driver::compile_file(&root().join(file));

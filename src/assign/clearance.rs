@@ -69,7 +69,7 @@ pub fn step(from: &[[f64; 3]], to: &[[f64; 3]], radius: f64) -> Option<Closest> 
     let mid: Vec<[f64; 3]> = (0..n)
         .map(|i| [0.5 * (from[i][0] + to[i][0]), 0.5 * (from[i][1] + to[i][1]), 0.5 * (from[i][2] + to[i][2])])
         .collect();
-    let longest = (0..n).map(|i| crate::geom::affine::dist2(from[i], to[i]).sqrt()).fold(0.0f64, f64::max);
+    let longest = (0..n).map(|i| crate::math::dist2(from[i], to[i]).sqrt()).fold(0.0f64, f64::max);
     let cell = (radius + longest).max(1e-6);
     let key = |p: &[f64; 3]| -> [i64; 3] {
         #[allow(clippy::cast_possible_truncation)]

@@ -21,7 +21,7 @@
 //! centred on the problem, which keeps the cancellation small (relative
 //! error about 1e-15 of the problem's squared extent).
 
-use crate::goals::kdtree::KdTree;
+use crate::geom::kdtree::KdTree;
 
 const NONE: u32 = u32::MAX;
 

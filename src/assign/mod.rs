@@ -41,6 +41,7 @@ use thiserror::Error;
 
 use crate::goals::Goals;
 use crate::ir::{self, Rgb, Spare};
+use crate::math::{AsVec3, dist2};
 use crate::source::Span;
 use clearance::Closest;
 use motion::{Profile, lerp};
@@ -381,18 +382,6 @@ fn centroid(ps: &[[f64; 3]]) -> [f64; 3] {
     c.map(|x| x / n)
 }
 
-fn sub(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn add(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-fn d2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    crate::geom::affine::dist2(*a, *b)
-}
-
 /// One show frame's state: per vehicle its position, slot and light.
 #[derive(Clone)]
 struct State {
@@ -475,7 +464,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
     let mut handovers_show: Vec<(usize, Method, usize)> = vec![]; // (show frame where it ends, method, keyframe)
     // The first frame: from the climb tops, spares to their park positions.
     let first = &goals.frames[0];
-    let park_cost: Vec<f64> = (0..n).map(|i| d2(&climb_top[i], &park[i])).collect();
+    let park_cost: Vec<f64> = (0..n).map(|i| dist2(climb_top[i], park[i])).collect();
     let goal_of = hand_over(&first.positions, &climb_top, &park_cost).ok_or(None)?;
     states.push(place(&goal_of, first, park, frames[0].dark));
     let first_of_keyframe = |k: usize| frames.iter().position(|f| f.keyframe == k && f.toward.is_none());
@@ -496,7 +485,8 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
                 let from = &from;
                 let spare_cost: Vec<f64> = (0..n).map(|i| spare_cost(from, i, tl.keyframes[b].spare, park)).collect();
                 let goal_of = hand_over(&ge.positions, &from.pos, &spare_cost).ok_or(None)?;
-                let shift = sub(&centroid(&ge.positions), &centroid(&goals.frames[s].positions));
+                let shift: [f64; 3] =
+                    (centroid(&ge.positions).vec3() - centroid(&goals.frames[s].positions).vec3()).into();
                 let end = place_from(&goal_of, ge, from, park, &shift, tl.keyframes[b].spare, frames[e].dark);
                 let hold_end = tl.keyframes[a].time + tl.keyframes[a].hold;
                 let span = tl.keyframes[b].time - hold_end;
@@ -529,7 +519,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
                         st.colour[i] = light(g, gi as usize, f.dark);
                     }
                     Slot::Park => st.pos[i] = park[i],
-                    Slot::Dark(off) => st.pos[i] = add(&c, &off),
+                    Slot::Dark(off) => st.pos[i] = (c.vec3() + off.vec3()).into(),
                 }
             }
             st
@@ -537,7 +527,8 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
             // Not expected from the goals pass, but safe: re-match here.
             let spare_cost: Vec<f64> = (0..n).map(|i| spare_cost(prev, i, f.spare, park)).collect();
             let goal_of = hand_over(&g.positions, &prev.pos, &spare_cost).ok_or(None)?;
-            let shift = sub(&centroid(&g.positions), &centroid(&goals.frames[k - 1].positions));
+            let shift: [f64; 3] =
+                (centroid(&g.positions).vec3() - centroid(&goals.frames[k - 1].positions).vec3()).into();
             handovers_show.push((k, Method::Optimal, f.toward.unwrap_or(f.keyframe)));
             place_from(&goal_of, g, prev, park, &shift, f.spare, f.dark)
         };
@@ -699,7 +690,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
             (c, t)
         })
     };
-    let sq = |from: usize, to: usize| -> f64 { tracks.iter().map(|t| d2(&t.positions[from], &t.positions[to])).sum() };
+    let sq = |from: usize, to: usize| -> f64 { tracks.iter().map(|t| dist2(t.positions[from], t.positions[to])).sum() };
     let spares_at = |k: usize| tracks.iter().filter(|t| matches!(t.roles[k], Role::Park | Role::Dark)).count();
     let mut handovers = vec![Handover {
         kind: HandoverKind::Takeoff,
@@ -766,7 +757,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
 fn spare_cost(st: &State, i: usize, mode: Spare, park: &[[f64; 3]]) -> f64 {
     match (st.slot[i], mode) {
         (Slot::Park | Slot::Dark(_), _) | (Slot::Goal(_), Spare::Dark) => 0.0,
-        (Slot::Goal(_), Spare::Park) => d2(&st.pos[i], &park[i]),
+        (Slot::Goal(_), Spare::Park) => dist2(st.pos[i], park[i]),
     }
 }
 
@@ -821,8 +812,8 @@ fn place_from(
             (Slot::Park, _) | (Slot::Goal(_), Spare::Park) => Slot::Park,
             (Slot::Dark(off), _) => Slot::Dark(off),
             (Slot::Goal(_), Spare::Dark) => {
-                let p = add(&from.pos[i], shift);
-                Slot::Dark(sub(&p, &c))
+                let p = from.pos[i].vec3() + shift.vec3();
+                Slot::Dark((p - c.vec3()).into())
             }
         };
         st.slot[i] = slot;
@@ -832,7 +823,7 @@ fn place_from(
                 st.role[i] = Role::Park;
             }
             Slot::Dark(off) => {
-                st.pos[i] = add(&c, &off);
+                st.pos[i] = (c.vec3() + off.vec3()).into();
                 st.role[i] = Role::Dark;
             }
             Slot::Goal(_) => {}

@@ -1,6 +1,8 @@
 //! Affine maps of 3-D space (a 3×3 matrix and a translation): how a shape's
 //! transforms (`at`, `rotate`, `scale`) place its primitives in the world.
 
+use crate::math::AsVec3;
+
 /// `p ↦ m·p + t`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Affine {
@@ -48,13 +50,13 @@ impl Affine {
     /// `self ∘ other`: apply `other` first, then `self`.
     #[must_use]
     pub fn then_after(&self, other: &Affine) -> Affine {
-        Affine { m: mat_mul(&self.m, &other.m), t: add(self.apply_linear(other.t), self.t) }
+        Affine { m: mat_mul(&self.m, &other.m), t: (self.apply_linear(other.t).vec3() + self.t.vec3()).into() }
     }
 
     /// The image of a point.
     #[must_use]
     pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
-        add(self.apply_linear(p), self.t)
+        (self.apply_linear(p).vec3() + self.t.vec3()).into()
     }
 
     /// The image of a vector (no translation).
@@ -101,13 +103,13 @@ impl Affine {
     pub fn xz_area_factor(&self) -> f64 {
         let ex = self.apply_linear([1.0, 0.0, 0.0]);
         let ez = self.apply_linear([0.0, 0.0, 1.0]);
-        norm(cross(ex, ez))
+        ex.vec3().cross(&ez.vec3()).norm()
     }
 
     /// How much the map stretches the vector `v`.
     #[must_use]
     pub fn stretch(&self, v: [f64; 3]) -> f64 {
-        norm(self.apply_linear(v))
+        self.apply_linear(v).vec3().norm()
     }
 }
 
@@ -121,59 +123,10 @@ fn mat_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     out
 }
 
-/// `a + b`.
-#[must_use]
-#[inline]
-pub fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-/// `a − b`.
-#[must_use]
-#[inline]
-pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-/// `k·a`.
-#[must_use]
-#[inline]
-pub fn scale(a: [f64; 3], k: f64) -> [f64; 3] {
-    [a[0] * k, a[1] * k, a[2] * k]
-}
-
-/// `a · b`.
-#[must_use]
-#[inline]
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// `a × b`.
-#[must_use]
-#[inline]
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-/// |a|.
-#[must_use]
-#[inline]
-pub fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
-/// |a − b|².
-#[must_use]
-#[inline]
-pub fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let d = sub(a, b);
-    dot(d, d)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::dist2;
 
     fn close(a: [f64; 3], b: [f64; 3]) -> bool {
         dist2(a, b) < 1e-20

@@ -17,6 +17,8 @@ use std::io::{BufRead, Read};
 
 use thiserror::Error;
 
+use crate::math::AsVec3;
+
 /// The most triangles a mesh may have (after fan triangulation of polygons).
 pub const MAX_TRIANGLES: usize = 20_000_000;
 
@@ -1150,22 +1152,6 @@ fn read_prop<R: BufRead>(body: &mut Body<'_, R>, kind: PropKind) -> Result<f64, 
 
 // --------------------------------------------------------- validation ----
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
 /// Checks that a mesh is a closed, consistently oriented solid, and measures
 /// it.
 ///
@@ -1208,14 +1194,14 @@ pub fn validate_solid(mesh: &Mesh) -> Result<MeshStats, MeshError> {
             }
         }
     }
-    let diag = norm(sub(hi, lo));
+    let diag = (hi.vec3() - lo.vec3()).norm();
 
     let area_tol = DEGENERATE_AREA * diag * diag;
     let mut first_degenerate = None;
     let mut degenerate = 0usize;
     for (i, t) in mesh.triangles.iter().enumerate() {
         let [a, b, c] = t.map(v);
-        let area = 0.5 * norm(cross(sub(b, a), sub(c, a)));
+        let area = 0.5 * (b.vec3() - a.vec3()).cross(&(c.vec3() - a.vec3())).norm();
         // An overflow to NaN counts as degenerate.
         if area.is_nan() || area <= area_tol {
             degenerate += 1;
@@ -1231,8 +1217,8 @@ pub fn validate_solid(mesh: &Mesh) -> Result<MeshStats, MeshError> {
     let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])];
     let mut six_volume = 0.0;
     for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| sub(v(i), centre));
-        six_volume += dot(a, cross(b, c));
+        let [a, b, c] = t.map(|i| v(i).vec3() - centre.vec3());
+        six_volume += a.dot(&b.cross(&c));
     }
     let volume = six_volume / 6.0;
     if volume.is_nan() || volume.abs() <= ZERO_VOLUME * diag * diag * diag {
@@ -2138,7 +2124,7 @@ mod tests {
             for j in 0..n {
                 for k in 0..n {
                     let p = [i, j, k].map(|c| -1.1 + 2.2 * f64::from(c) / f64::from(n - 1));
-                    let r = dot(p, p).sqrt();
+                    let r = p.vec3().norm();
                     let got = idx.contains(p);
                     if r < 0.99 {
                         assert!(got, "{p:?}");

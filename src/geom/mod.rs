@@ -1,4 +1,6 @@
-//! Shapes for the front end: meshes, SVG outlines and the built-in text font.
+//! Shapes for the front end: meshes, SVG outlines and the built-in text font;
+//! [`math`], the project's one vector and rotation arithmetic; [`kdtree`],
+//! its one k-d tree; [`closest`], its one closest-pair routine.
 //!
 //! Shapes in a show come from files ([`mesh`] for OBJ/STL/PLY solids, [`svg`]
 //! for 2-D outlines) and from text ([`font`] for `text("...")`). Everything
@@ -8,6 +10,9 @@
 
 pub mod affine;
 pub mod assets;
+pub mod closest;
 pub mod font;
+pub mod kdtree;
+pub mod math;
 pub mod mesh;
 pub mod svg;

@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use super::kdtree::{KdTree, Nearest2, d2};
+use crate::geom::kdtree::{KdTree, Nearest2, d2};
 use crate::rng::Rng;
 
 /// Points per parallel task.

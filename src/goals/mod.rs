@@ -13,7 +13,6 @@
 //! separation is a diagnostic at the placement, saying how many fit or how
 //! much larger the shape must be.
 
-pub mod kdtree;
 pub mod kmeans;
 pub mod sample;
 pub mod viewpoint;
@@ -909,23 +908,10 @@ fn bbox(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
 /// Two goals and their distance, m.
 type Pair = (f64, usize, usize);
 
-/// The smallest distance between two goals, and the two.
+/// The smallest distance between two goals, and the two (ties to the
+/// lowest-numbered pair).
 fn closest_pair(goals: &[[f64; 3]]) -> Option<Pair> {
-    if goals.len() < 2 {
-        return None;
-    }
-    let tree = kdtree::KdTree::new(goals);
-    goals
-        .par_iter()
-        .enumerate()
-        .map(|(i, g)| {
-            let nn = tree.nearest2(g);
-            // The nearest is the goal itself (or a copy of it at distance 0).
-            let (other, d) = if nn.first as usize == i { (nn.second, nn.d2) } else { (nn.first, nn.d1) };
-            (d, i, other as usize)
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
-        .map(|(d, i, j)| (d.sqrt(), i, j))
+    crate::geom::closest::closest_pair(goals)
 }
 
 /// Flags a frame whose emitted goals come closer than the fleet's minimum

@@ -16,10 +16,11 @@
 
 use std::collections::BTreeMap;
 
-use crate::geom::affine::{Affine, add, dist2, norm, sub};
+use crate::geom::affine::Affine;
 use crate::geom::assets::Assets;
 use crate::geom::{mesh, svg};
 use crate::ir::{Actor, Rgb, Shape};
+use crate::math::{AsVec3, dist2};
 
 /// The colour of a part that has none.
 pub const DEFAULT_RGB: Rgb = [1.0, 1.0, 1.0];
@@ -294,10 +295,10 @@ impl Prim {
 }
 
 fn seg_dist2(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
-    let ab = sub(b, a);
-    let len2 = crate::geom::affine::dot(ab, ab);
-    let t = if len2 > 0.0 { (crate::geom::affine::dot(sub(p, a), ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    dist2(p, add(a, crate::geom::affine::scale(ab, t)))
+    let ab = b.vec3() - a.vec3();
+    let len2 = ab.dot(&ab);
+    let t = if len2 > 0.0 { ((p.vec3() - a.vec3()).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    dist2(p, (a.vec3() + ab * t).into())
 }
 
 /// A primitive placed in the world.
@@ -318,7 +319,7 @@ struct Leaf {
 
 impl Leaf {
     fn contains_world(&self, p: [f64; 3]) -> bool {
-        let slack = 1e-9 * (1.0 + norm(sub(self.max, self.min)));
+        let slack = 1e-9 * (1.0 + (self.max.vec3() - self.min.vec3()).norm());
         if (0..3).any(|i| p[i] < self.min[i] - slack || p[i] > self.max[i] + slack) {
             return false;
         }
@@ -393,7 +394,7 @@ impl Walk<'_> {
                 max[i] = max[i].max(w[i]);
             }
         }
-        let eps = 1e-9 * (1.0 + norm(sub(hi, lo)));
+        let eps = 1e-9 * (1.0 + (hi.vec3() - lo.vec3()).norm());
         self.leaves.push(Leaf {
             prim,
             to_world: map,
@@ -522,7 +523,7 @@ fn candidate(prim: &Prim, lo: [f64; 3], hi: [f64; 3], n: u64) -> [f64; 3] {
         Prim::Point => [0.0; 3],
         Prim::Segment { a, b } => {
             let t = roberts(n, 1)[0];
-            add(*a, crate::geom::affine::scale(sub(*b, *a), t))
+            (a.vec3() + (b.vec3() - a.vec3()) * t).into()
         }
         _ if prim.dim() == 2 => {
             let u = roberts(n, 2);
@@ -542,7 +543,7 @@ fn world_measure(leaf: &Leaf, inside_fraction: f64) -> f64 {
         0 => 0.0,
         1 => {
             if let Prim::Segment { a, b } = leaf.prim {
-                norm(sub(m.apply(b), m.apply(a)))
+                (m.apply(b).vec3() - m.apply(a).vec3()).norm()
             } else {
                 0.0
             }
@@ -652,6 +653,7 @@ pub fn sample(actors: &[Actor], target: usize, pitch: f64, files: &mut FileCache
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::Vec3;
     use crate::source::Span;
 
     fn actor(shape: Shape) -> Actor {
@@ -667,9 +669,9 @@ mod tests {
     fn a_sphere_is_filled_evenly_and_deterministically() {
         let s = run(vec![Shape::Sphere { radius: 2.0 }], 5000);
         assert!((4900..=5100).contains(&s.points.len()), "{}", s.points.len());
-        assert!(s.points.iter().all(|p| norm(*p) <= 2.0 + 1e-12));
+        assert!(s.points.iter().all(|p| p.vec3().norm() <= 2.0 + 1e-12));
         // Half the volume of a ball lies within r / 2^(1/3).
-        let inner = s.points.iter().filter(|p| norm(**p) <= 2.0 / 2f64.cbrt()).count();
+        let inner = s.points.iter().filter(|p| p.vec3().norm() <= 2.0 / 2f64.cbrt()).count();
         #[allow(clippy::cast_precision_loss)]
         let frac = inner as f64 / s.points.len() as f64;
         assert!((frac - 0.5).abs() < 0.02, "{frac}");
@@ -683,11 +685,11 @@ mod tests {
         let (outer, inner) = (3.0f64, 2.0f64);
         let s = run(vec![Shape::Shell { outer, inner }], 8000);
         assert!((7800..=8200).contains(&s.points.len()), "{}", s.points.len());
-        assert!(s.points.iter().all(|p| (inner - 1e-12..=outer + 1e-12).contains(&norm(*p))));
+        assert!(s.points.iter().all(|p| (inner - 1e-12..=outer + 1e-12).contains(&p.vec3().norm())));
         // Solid, not a surface: the fraction within a middle radius is
         // that of the volume, (r³ − inner³) / (outer³ − inner³).
         let mid = 2.5f64;
-        let within = s.points.iter().filter(|p| norm(**p) <= mid).count();
+        let within = s.points.iter().filter(|p| p.vec3().norm() <= mid).count();
         #[allow(clippy::cast_precision_loss)]
         let frac = within as f64 / s.points.len() as f64;
         let want = (mid.powi(3) - inner.powi(3)) / (outer.powi(3) - inner.powi(3));
@@ -715,7 +717,7 @@ mod tests {
         let b = run(vec![Shape::Translate { offset: [5.0, 0.0, 2.0], shape: Box::new(ball) }], 800);
         assert_eq!(a.points.len(), b.points.len());
         for (p, q) in a.points.iter().zip(&b.points) {
-            assert!(dist2(add(*p, [5.0, 0.0, 2.0]), *q) < 1e-24);
+            assert!(dist2((p.vec3() + Vec3::new(5.0, 0.0, 2.0)).into(), *q) < 1e-24);
         }
         assert_eq!(b.parts[0].rgb, [1.0, 0.0, 0.0]);
     }

@@ -6,20 +6,20 @@
 //! its original depth n·(g0 − x̄), so the view from v is the optimised one.
 
 use super::kmeans::{Clustering, Stop, Update, inertia, lloyd};
-use crate::geom::affine::{add, cross, dot, norm, scale, sub};
+use crate::math::{AsVec3, Vec3};
 
 /// The image plane of a viewpoint for a point set.
 #[derive(Clone, Copy, Debug)]
 pub struct ViewPlane {
     /// The object centre x̄.
-    pub centre: [f64; 3],
+    pub centre: Vec3,
     /// The normal n, from the viewpoint toward the object.
-    pub normal: [f64; 3],
+    pub normal: Vec3,
     /// Unit vectors spanning the plane: `u` horizontal (unless the view is
     /// vertical), `w` completing a right-handed frame with n.
-    pub u: [f64; 3],
+    pub u: Vec3,
     /// See `u`.
-    pub w: [f64; 3],
+    pub w: Vec3,
 }
 
 impl ViewPlane {
@@ -31,45 +31,45 @@ impl ViewPlane {
         if points.is_empty() {
             return None;
         }
-        let mut c = [0.0; 3];
+        let mut c = Vec3::zeros();
         for p in points {
-            c = add(c, *p);
+            c += p.vec3();
         }
         #[allow(clippy::cast_precision_loss)]
-        let centre = scale(c, 1.0 / points.len() as f64);
-        let d = sub(centre, v);
-        let len = norm(d);
+        let centre = c * (1.0 / points.len() as f64);
+        let d = centre - v.vec3();
+        let len = d.norm();
         if len.is_nan() || len < 1e-9 {
             return None;
         }
-        let normal = scale(d, 1.0 / len);
+        let normal = d * (1.0 / len);
         // Horizontal axis: n × z, unless n is (nearly) vertical.
-        let mut u = cross(normal, [0.0, 0.0, 1.0]);
-        if norm(u) < 1e-6 {
-            u = cross(normal, [0.0, 1.0, 0.0]);
+        let mut u = normal.cross(&Vec3::z());
+        if u.norm() < 1e-6 {
+            u = normal.cross(&Vec3::y());
         }
-        let u = scale(u, 1.0 / norm(u));
-        let w = cross(u, normal);
+        let u = u * (1.0 / u.norm());
+        let w = u.cross(&normal);
         Some(ViewPlane { centre, normal, u, w })
     }
 
     /// A point in plane coordinates.
     #[must_use]
     pub fn project(&self, p: [f64; 3]) -> [f64; 2] {
-        let r = sub(p, self.centre);
-        [dot(r, self.u), dot(r, self.w)]
+        let r = p.vec3() - self.centre;
+        [r.dot(&self.u), r.dot(&self.w)]
     }
 
     /// Depth along the normal, from the centre.
     #[must_use]
     pub fn depth(&self, p: [f64; 3]) -> f64 {
-        dot(sub(p, self.centre), self.normal)
+        (p.vec3() - self.centre).dot(&self.normal)
     }
 
     /// Back to 3-D at `depth`.
     #[must_use]
     pub fn lift(&self, q: [f64; 2], depth: f64) -> [f64; 3] {
-        add(self.centre, add(scale(self.u, q[0]), add(scale(self.w, q[1]), scale(self.normal, depth))))
+        (self.centre + (self.u * q[0] + (self.w * q[1] + self.normal * depth))).into()
     }
 }
 
@@ -149,8 +149,8 @@ mod tests {
         let mut out = vec![];
         while out.len() < n {
             let p = [r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0];
-            if dot(p, p) <= 1.0 {
-                out.push(add(scale(p, 3.0), [0.0, 0.0, 10.0]));
+            if p.vec3().dot(&p.vec3()) <= 1.0 {
+                out.push((p.vec3() * 3.0 + Vec3::new(0.0, 0.0, 10.0)).into());
             }
         }
         out
@@ -160,15 +160,15 @@ mod tests {
     fn projection_round_trips_and_keeps_depth() {
         let pts = ball(1000);
         let plane = ViewPlane::new(&pts, [40.0, 0.0, 10.0]).unwrap();
-        assert!(dot(plane.normal, [-1.0, 0.0, 0.0]) > 0.999);
+        assert!(plane.normal.dot(&-Vec3::x()) > 0.999);
         for p in pts.iter().take(50) {
             let back = plane.lift(plane.project(*p), plane.depth(*p));
-            assert!(norm(sub(back, *p)) < 1e-12);
+            assert!((back.vec3() - p.vec3()).norm() < 1e-12);
         }
-        assert!(ViewPlane::new(&pts, plane.centre).is_none());
+        assert!(ViewPlane::new(&pts, plane.centre.into()).is_none());
         // Looking straight down still gives a frame.
-        let down = ViewPlane::new(&pts, add(plane.centre, [0.0, 0.0, 50.0])).unwrap();
-        assert!((norm(down.u) - 1.0).abs() < 1e-12 && dot(down.u, down.normal).abs() < 1e-12);
+        let down = ViewPlane::new(&pts, (plane.centre + Vec3::new(0.0, 0.0, 50.0)).into()).unwrap();
+        assert!((down.u.norm() - 1.0).abs() < 1e-12 && down.u.dot(&down.normal).abs() < 1e-12);
     }
 
     #[test]

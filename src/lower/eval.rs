@@ -1604,7 +1604,7 @@ impl<'p> Eval<'p> {
 
 /// Whether a position is within the domain's reach of the origin.
 fn within_reach(c: &[f64]) -> bool {
-    crate::limits::norm(c) <= crate::limits::MAX_DISTANCE_M
+    crate::math::hypot_len(c) <= crate::limits::MAX_DISTANCE_M
 }
 
 /// The error for a position (or a vector of lengths) beyond the domain.
@@ -1615,7 +1615,7 @@ fn far_away(what: &str, c: &[f64], span: Span) -> LowerError {
         value: format!(
             "({}), {} m away",
             c.iter().map(|x| format!("{} m", fmt_num(*x))).collect::<Vec<_>>().join(", "),
-            fmt_num(crate::limits::norm(c))
+            fmt_num(crate::math::hypot_len(c))
         ),
         span,
         help: Some("a show is flown within 100 km of its origin: check the units and the exponent".into()),

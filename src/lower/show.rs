@@ -314,7 +314,7 @@ fn layout(
         ev.errors.push(LowerError::OutOfRange {
             what: format!("position {i} of {what}"),
             constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
-            value: format!("{} m away", fmt_num(crate::limits::norm(&p[..]))),
+            value: format!("{} m away", fmt_num(crate::math::hypot_len(&p[..]))),
             span: at(i),
             help: Some(
                 "a show is flown within 100 km of its origin: check the spacing, the units and the exponent".into(),
@@ -331,7 +331,7 @@ fn layout(
     // closer than their separation is the verification's to report (the
     // climbs side by side), as it says where and when.
     let sep = 2.0 * vehicle.radius;
-    if let Some((i, j, d)) = closest_pair(&layout.positions, sep) {
+    if let Some((d, i, j)) = crate::geom::closest::closest_pair(&layout.positions).filter(|c| c.0 < sep) {
         ev.errors.push(LowerError::OutOfRange {
             what: format!("the distance between positions {i} and {j} of {what}"),
             constraint: format!("at least twice the vehicles' radius ({} m)", fmt_num(sep)),
@@ -350,26 +350,6 @@ fn layout(
         return None;
     }
     Some(layout)
-}
-
-/// The first pair of points closer than `limit` (a sweep along X, so it is
-/// near-linear for spread-out layouts).
-fn closest_pair(points: &[[f64; 3]], limit: f64) -> Option<(usize, usize, f64)> {
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    order.sort_by(|&a, &b| points[a][0].total_cmp(&points[b][0]).then(a.cmp(&b)));
-    let mut best: Option<(usize, usize, f64)> = None;
-    for (k, &i) in order.iter().enumerate() {
-        for &j in &order[k + 1..] {
-            if points[j][0] - points[i][0] >= limit {
-                break;
-            }
-            let d = dist(points[i], points[j]);
-            if d < limit && best.is_none_or(|b| d < b.2) {
-                best = Some((i.min(j), i.max(j), d));
-            }
-        }
-    }
-    best
 }
 
 /// Checks pads or landing spots against the ground (z ≥ 0) and every
@@ -437,11 +417,7 @@ fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
 }
 
 fn within_reach(p: &[f64]) -> bool {
-    crate::limits::norm(p) <= crate::limits::MAX_DISTANCE_M
-}
-
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    crate::math::hypot_len(p) <= crate::limits::MAX_DISTANCE_M
 }
 
 fn frame_period(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<f64> {
@@ -497,7 +473,7 @@ fn viewpoint(ev: &mut Eval<'_>, v: &ast::Viewpoint, i: usize) -> Option<Viewpoin
             ev.errors.push(LowerError::OutOfRange {
                 what: "a viewpoint".into(),
                 constraint: format!("within {} m (100 km) of the origin", fmt_num(crate::limits::MAX_DISTANCE_M)),
-                value: format!("{} m away", fmt_num(crate::limits::norm(&c))),
+                value: format!("{} m away", fmt_num(crate::math::hypot_len(&c))),
                 span: v.position.span,
                 help: Some("a viewpoint is where the audience stands, within sight of the show".into()),
             });

@@ -16,7 +16,7 @@ use crate::ir::Gains;
 use crate::spline::Spline;
 use crate::verify::bezier::Piece;
 
-use super::v3::{V3, add, axpy, dot, norm, scale, sub, unit};
+use crate::math::{Vec3, try_unit, unit_or};
 
 /// How much a second between a waypoint and the clock weighs against its
 /// distance in the closest-waypoint search, m/s.
@@ -34,7 +34,7 @@ enum Source<'a> {
     /// least one).
     Pieces(&'a [Piece]),
     /// Waypoints given whole: (x, v, a) at each.
-    Samples(Vec<[V3; 3]>),
+    Samples(Vec<[Vec3; 3]>),
 }
 
 /// A vehicle's trajectory sampled at a fixed step from flight time 0.
@@ -55,7 +55,7 @@ pub struct Path<'a> {
     len: usize,
     source: Source<'a>,
     /// The kept waypoints, (x, v, a); waypoint k at `k & mask`.
-    ring: Vec<[V3; 3]>,
+    ring: Vec<[Vec3; 3]>,
     mask: usize,
     /// The kept waypoints are `lo..hi`.
     lo: usize,
@@ -86,7 +86,7 @@ impl<'a> Path<'a> {
     #[must_use]
     pub fn of_pieces(pieces: &'a [Piece], dt: f64, end: f64) -> Path<'a> {
         if pieces.is_empty() {
-            return Path::sampled(dt, vec![[0.0; 3]], vec![[0.0; 3]], vec![[0.0; 3]]);
+            return Path::sampled(dt, vec![Vec3::zeros()], vec![Vec3::zeros()], vec![Vec3::zeros()]);
         }
         Path::new(Source::Pieces(pieces), dt, end, waypoints(dt, end))
     }
@@ -95,8 +95,8 @@ impl<'a> Path<'a> {
     /// acceleration there, every `dt` from 0 (the shortest of the three
     /// sets the length).
     #[must_use]
-    pub fn sampled(dt: f64, x: Vec<V3>, v: Vec<V3>, a: Vec<V3>) -> Path<'a> {
-        let w: Vec<[V3; 3]> = x.into_iter().zip(v).zip(a).map(|((x, v), a)| [x, v, a]).collect();
+    pub fn sampled(dt: f64, x: Vec<Vec3>, v: Vec<Vec3>, a: Vec<Vec3>) -> Path<'a> {
+        let w: Vec<[Vec3; 3]> = x.into_iter().zip(v).zip(a).map(|((x, v), a)| [x, v, a]).collect();
         let len = w.len();
         #[allow(clippy::cast_precision_loss)]
         let end = len.saturating_sub(1) as f64 * dt;
@@ -116,33 +116,33 @@ impl<'a> Path<'a> {
     }
 
     /// Waypoint `k` evaluated: (x, v, a).
-    fn eval(&self, k: usize) -> [V3; 3] {
+    fn eval(&self, k: usize) -> [Vec3; 3] {
         #[allow(clippy::cast_precision_loss)]
         let t = (k as f64 * self.dt).min(self.end);
         match &self.source {
-            Source::Spline(s) => [s.position(t), s.velocity(t), s.acceleration(t)],
+            Source::Spline(s) => [s.position(t).into(), s.velocity(t).into(), s.acceleration(t).into()],
             Source::Pieces(pieces) => {
                 let (Some(first), Some(last)) = (pieces.first(), pieces.last()) else {
-                    return [[0.0; 3]; 3];
+                    return [Vec3::zeros(); 3];
                 };
                 if t <= first.t0 {
-                    [first.ctrl[0], [0.0; 3], [0.0; 3]]
+                    [first.ctrl[0].into(), Vec3::zeros(), Vec3::zeros()]
                 } else if t >= last.t1 {
-                    [last.ctrl[3], [0.0; 3], [0.0; 3]]
+                    [last.ctrl[3].into(), Vec3::zeros(), Vec3::zeros()]
                 } else {
                     let i = pieces.partition_point(|q| q.t1 < t).min(pieces.len() - 1);
                     let q = &pieces[i];
                     let u = ((t - q.t0) / (q.t1 - q.t0).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
-                    [q.at(u), q.velocity(u), q.acceleration(u)]
+                    [q.at(u).into(), q.velocity(u).into(), q.acceleration(u).into()]
                 }
             }
-            Source::Samples(w) => w.get(k).copied().unwrap_or([[0.0; 3]; 3]),
+            Source::Samples(w) => w.get(k).copied().unwrap_or([Vec3::zeros(); 3]),
         }
     }
 
     /// Waypoint `k` (< `len()`): from the ring when kept there.
     #[inline]
-    fn get(&self, k: usize) -> [V3; 3] {
+    fn get(&self, k: usize) -> [Vec3; 3] {
         if k >= self.lo && k < self.hi { self.ring[k & self.mask] } else { self.eval(k) }
     }
 
@@ -164,7 +164,7 @@ impl<'a> Path<'a> {
         }
         if hi - lo > self.ring.len() {
             let cap = (hi - lo).next_power_of_two();
-            self.ring = vec![[[0.0; 3]; 3]; cap];
+            self.ring = vec![[Vec3::zeros(); 3]; cap];
             self.mask = cap - 1;
             (self.lo, self.hi) = (lo, lo);
         }
@@ -184,33 +184,33 @@ impl<'a> Path<'a> {
     /// Waypoint x_k (at k·dt), m.
     #[must_use]
     #[inline]
-    pub fn x(&self, k: usize) -> V3 {
+    pub fn x(&self, k: usize) -> Vec3 {
         self.get(k)[0]
     }
 
     /// The trajectory's velocity at waypoint k, m/s.
     #[must_use]
     #[inline]
-    pub fn v(&self, k: usize) -> V3 {
+    pub fn v(&self, k: usize) -> Vec3 {
         self.get(k)[1]
     }
 
     /// The trajectory's acceleration at waypoint k, m/s².
     #[must_use]
     #[inline]
-    pub fn a(&self, k: usize) -> V3 {
+    pub fn a(&self, k: usize) -> Vec3 {
         self.get(k)[2]
     }
 
     /// The first waypoint, m.
     #[must_use]
-    pub fn first(&self) -> V3 {
+    pub fn first(&self) -> Vec3 {
         self.x(0)
     }
 
     /// The last waypoint, m.
     #[must_use]
-    pub fn last(&self) -> V3 {
+    pub fn last(&self) -> Vec3 {
         self.x(self.len.saturating_sub(1))
     }
 
@@ -224,7 +224,7 @@ impl<'a> Path<'a> {
 
     /// The position at time `t`, linear between waypoints.
     #[must_use]
-    pub fn position(&self, t: f64) -> V3 {
+    pub fn position(&self, t: f64) -> Vec3 {
         let last = self.len.saturating_sub(1);
         let u = (t / self.dt).clamp(0.0, last as f64);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -232,7 +232,7 @@ impl<'a> Path<'a> {
         #[allow(clippy::cast_precision_loss)]
         let f = u - k as f64;
         let (a, b) = (self.x(k), self.x((k + 1).min(last)));
-        axpy(a, f, sub(b, a))
+        a + (b - a) * f
     }
 }
 
@@ -240,7 +240,7 @@ impl<'a> Path<'a> {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Command {
     /// The preferred velocity v_pref of eq. (15), m/s.
-    pub preferred: V3,
+    pub preferred: Vec3,
     /// The closest waypoint's index i.
     pub closest: usize,
     /// Along-track error e_at, m.
@@ -258,15 +258,15 @@ pub struct Command {
 /// least its lag², which grows with |i − k|, so the search stops once the
 /// lag² alone exceeds the best cost found (usually after a few segments
 /// rather than the window's eighty).
-fn closest_segment(path: &Path<'_>, k: usize, lo: usize, hi: usize, position: V3) -> usize {
+fn closest_segment(path: &Path<'_>, k: usize, lo: usize, hi: usize, position: Vec3) -> usize {
     let last = path.len().saturating_sub(1);
     let cost = |i: usize, lag2: f64| {
         let (a, b) = (path.x(i), path.x(i + 1));
-        let ab = sub(b, a);
-        let l2 = dot(ab, ab);
-        let s = if l2 > 0.0 { (dot(sub(position, a), ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
-        let d = sub(position, axpy(a, s, ab));
-        dot(d, d) + lag2
+        let ab = b - a;
+        let l2 = ab.dot(&ab);
+        let s = if l2 > 0.0 { ((position - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let d = position - (a + ab * s);
+        d.dot(&d) + lag2
     };
     // (cost, i); only a finite cost replaces the default, as in the scan.
     let mut best = (f64::INFINITY, k.min(last.saturating_sub(1)));
@@ -304,7 +304,7 @@ fn closest_segment(path: &Path<'_>, k: usize, lo: usize, hi: usize, position: V3
 /// show clock `t` (flight time, s), the closest waypoints searched within
 /// `window` s of `t`.
 #[must_use]
-pub fn preferred(path: &Path<'_>, g: &Gains, t: f64, window: f64, position: V3, velocity: V3) -> Command {
+pub fn preferred(path: &Path<'_>, g: &Gains, t: f64, window: f64, position: Vec3, velocity: Vec3) -> Command {
     let last = path.len().saturating_sub(1);
     let k = path.index(t);
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -318,29 +318,29 @@ pub fn preferred(path: &Path<'_>, g: &Gains, t: f64, window: f64, position: V3, 
     let xi = path.x(i);
     let xj = path.position(t + g.lookahead);
     let ai = path.a(i);
-    let ff = scale(ai, g.feed_forward);
-    let step = sub(path.x((i + 1).min(last)), xi);
+    let ff = ai * g.feed_forward;
+    let step = path.x((i + 1).min(last)) - xi;
     // Slower than this along the segment is a hold: its direction is
     // numerical noise, not a tangent.
-    let moving = norm(step) > HOLD_SPEED * path.dt;
-    let Some(ti) = unit(step).filter(|_| moving) else {
+    let moving = step.norm() > HOLD_SPEED * path.dt;
+    let Some(ti) = try_unit(step).filter(|_| moving) else {
         // A hold: PD towards x_j.
-        let e = sub(xj, position);
-        let v = add(add(scale(e, g.along_p), scale(velocity, -g.along_d)), ff);
-        return Command { preferred: v, closest: i, along: norm(e), cross: 0.0 };
+        let e = xj - position;
+        let v = e * g.along_p + velocity * -g.along_d + ff;
+        return Command { preferred: v, closest: i, along: e.norm(), cross: 0.0 };
     };
-    let vi = dot(path.v(i), ti).max(0.0);
+    let vi = path.v(i).dot(&ti).max(0.0);
     // n_i: perpendicular to t_i, in the plane of t_i and the vehicle.
-    let off = sub(xi, position);
-    let perp = axpy(off, -dot(off, ti), ti);
-    let ni = unit(perp).unwrap_or([0.0; 3]);
-    let e_at = dot(sub(xj, position), ti);
-    let de_at = vi - dot(velocity, ti);
-    let e_ct = dot(off, ni);
-    let de_ct = -dot(velocity, ni);
+    let off = xi - position;
+    let perp = off + ti * -off.dot(&ti);
+    let ni = unit_or(perp, Vec3::zeros());
+    let e_at = (xj - position).dot(&ti);
+    let de_at = vi - velocity.dot(&ti);
+    let e_ct = off.dot(&ni);
+    let de_ct = -velocity.dot(&ni);
     let u_at = g.along_p * e_at + g.along_d * de_at;
     let u_ct = g.cross_p * e_ct + g.cross_d * de_ct;
-    let v = add(add(scale(ti, vi + u_at), scale(ni, u_ct)), ff);
+    let v = ti * (vi + u_at) + ni * u_ct + ff;
     Command { preferred: v, closest: i, along: e_at, cross: e_ct }
 }
 
@@ -349,12 +349,12 @@ mod tests {
     use super::*;
 
     /// Along +X at 2 m/s for 10 s, as waypoints.
-    fn line() -> (Vec<V3>, Vec<V3>, Vec<V3>) {
+    fn line() -> (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>) {
         let n = 101;
         (
-            (0..n).map(|k| [0.2 * f64::from(k), 0.0, 10.0]).collect(),
-            vec![[2.0, 0.0, 0.0]; n as usize],
-            vec![[0.0; 3]; n as usize],
+            (0..n).map(|k| Vec3::new(0.2 * f64::from(k), 0.0, 10.0)).collect(),
+            vec![Vec3::new(2.0, 0.0, 0.0); n as usize],
+            vec![Vec3::zeros(); n as usize],
         )
     }
 
@@ -371,15 +371,15 @@ mod tests {
     fn on_the_trajectory_and_in_step_it_asks_for_the_trajectory_velocity() {
         let p = line_path();
         let g = Gains { lookahead: 0.0, ..gains() };
-        let c = preferred(&p, &g, 3.0, 1.0, [6.0, 0.0, 10.0], [2.0, 0.0, 0.0]);
-        assert!(norm(sub(c.preferred, [2.0, 0.0, 0.0])) < 1e-9, "{c:?}");
+        let c = preferred(&p, &g, 3.0, 1.0, Vec3::new(6.0, 0.0, 10.0), Vec3::new(2.0, 0.0, 0.0));
+        assert!((c.preferred - Vec3::new(2.0, 0.0, 0.0)).norm() < 1e-9, "{c:?}");
     }
 
     #[test]
     fn behind_it_speeds_up_and_off_to_the_side_it_steers_back() {
         let p = line_path();
         let g = Gains { lookahead: 0.0, ..gains() };
-        let c = preferred(&p, &g, 3.0, 1.0, [5.0, 1.0, 10.0], [2.0, 0.0, 0.0]);
+        let c = preferred(&p, &g, 3.0, 1.0, Vec3::new(5.0, 1.0, 10.0), Vec3::new(2.0, 0.0, 0.0));
         assert!(c.preferred[0] > 2.0, "not catching up: {c:?}");
         assert!(c.preferred[1] < 0.0, "not steering back: {c:?}");
         assert!((c.along - 1.0).abs() < 1e-9 && (c.cross - 1.0).abs() < 1e-9, "{c:?}");
@@ -392,20 +392,21 @@ mod tests {
         // at t = 9 s.
         let (mut x, mut v, a) = line();
         for k in 50..x.len() {
-            x[k] = [0.2 * (100 - k) as f64, 0.0, 10.0];
-            v[k] = [-2.0, 0.0, 0.0];
+            x[k] = Vec3::new(0.2 * (100 - k) as f64, 0.0, 10.0);
+            v[k] = Vec3::new(-2.0, 0.0, 0.0);
         }
         let p = Path::sampled(0.1, x, v, a);
-        let c = preferred(&p, &gains(), 1.0, 1.0, [2.0, 0.0, 10.0], [2.0, 0.0, 0.0]);
+        let c = preferred(&p, &gains(), 1.0, 1.0, Vec3::new(2.0, 0.0, 10.0), Vec3::new(2.0, 0.0, 0.0));
         assert!(c.closest < 20 && c.preferred[0] > 0.0, "{c:?}");
-        let c = preferred(&p, &gains(), 9.0, 1.0, [2.0, 0.0, 10.0], [-2.0, 0.0, 0.0]);
+        let c = preferred(&p, &gains(), 9.0, 1.0, Vec3::new(2.0, 0.0, 10.0), Vec3::new(-2.0, 0.0, 0.0));
         assert!(c.closest > 80 && c.preferred[0] < 0.0, "{c:?}");
     }
 
     #[test]
     fn on_a_hold_it_returns_to_the_point() {
-        let p = Path::sampled(0.1, vec![[1.0, 2.0, 3.0]; 50], vec![[0.0; 3]; 50], vec![[0.0; 3]; 50]);
-        let c = preferred(&p, &gains(), 2.0, 1.0, [1.0, 2.0, 2.0], [0.0; 3]);
+        let p =
+            Path::sampled(0.1, vec![Vec3::new(1.0, 2.0, 3.0); 50], vec![Vec3::zeros(); 50], vec![Vec3::zeros(); 50]);
+        let c = preferred(&p, &gains(), 2.0, 1.0, Vec3::new(1.0, 2.0, 2.0), Vec3::zeros());
         assert!(c.preferred[2] > 0.0 && c.preferred[0].abs() < 1e-12, "{c:?}");
     }
 
@@ -443,10 +444,10 @@ mod tests {
         let mut p = Path::of_pieces(&pieces, 0.1, 3.0);
         p.slide(0.0, 3.0);
         assert_eq!(p.len(), 31);
-        assert_eq!((p.first(), p.v(0)), ([0.0; 3], [0.0; 3]));
-        assert_eq!((p.last(), p.v(30)), ([3.0, 0.0, 0.0], [0.0; 3]));
+        assert_eq!((p.first(), p.v(0)), (Vec3::zeros(), Vec3::zeros()));
+        assert_eq!((p.last(), p.v(30)), (Vec3::new(3.0, 0.0, 0.0), Vec3::zeros()));
         assert!((p.x(15)[0] - 1.5).abs() < 1e-9 && p.v(15)[0] > 0.0);
         let none = Path::of_pieces(&[], 0.1, 3.0);
-        assert_eq!((none.len(), none.first()), (1, [0.0; 3]));
+        assert_eq!((none.len(), none.first()), (1, Vec3::zeros()));
     }
 }

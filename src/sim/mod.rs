@@ -21,7 +21,6 @@ pub mod follow;
 pub mod neighbours;
 pub mod orca;
 pub mod quad;
-pub mod v3;
 pub mod wind;
 
 use std::time::Instant;
@@ -37,9 +36,10 @@ use crate::rng::Rng;
 use crate::source::Span;
 use crate::spline::Splines;
 
-use neighbours::{CANDIDATE_REACH, Candidates, Neighbours};
+use crate::geom::kdtree::KdTree;
+use crate::math::{Vec3, clamp_norm};
 pub use neighbours::MAX_NEIGHBOURS;
-use v3::{V3, add, norm, scale, sub};
+use neighbours::{CANDIDATE_REACH, Candidates, Neighbours};
 
 /// A step where |v − v_pref| exceeds this is an avoidance activation, m/s.
 pub const ACTIVATION: f64 = 0.05;
@@ -51,7 +51,6 @@ pub const WINDOW_S: f64 = 2.0;
 /// Each path keeps the waypoints of this long either side of the clock
 /// (and of the look-ahead point), s: those a step usually reads.
 const RING_S: f64 = 0.25;
-
 
 /// The trajectories are flown this long past their end, s, so that the
 /// last descent settles on the ground.
@@ -226,7 +225,7 @@ pub struct Snapshot {
     /// Show time, s.
     pub show_t_s: f64,
     /// Every vehicle's simulated position, m.
-    pub positions: Vec<V3>,
+    pub positions: Vec<Vec3>,
 }
 
 /// The result of one run.
@@ -253,7 +252,7 @@ pub struct Run {
     /// The fleet at each keyframe, with the mean path.
     pub snapshots: Vec<Snapshot>,
     /// The fleet's mean simulated position at each control step.
-    pub mean_path: Vec<V3>,
+    pub mean_path: Vec<Vec3>,
     /// Wall-clock time of the run, s.
     pub seconds: f64,
 }
@@ -326,9 +325,9 @@ struct Vehicle<'a> {
     figures: VehicleFigures,
     /// The velocity last commanded: the avoidance's next one is within
     /// reach of it at the acceleration limit.
-    command: V3,
+    command: Vec3,
     /// Its rate of change over the last control step, m/s².
-    feed: V3,
+    feed: Vec3,
     sum: f64,
     samples: u64,
 }
@@ -337,13 +336,13 @@ struct Vehicle<'a> {
 #[derive(Clone, Copy, Debug)]
 struct Work {
     /// Its offset from its plan, m.
-    offset: V3,
+    offset: Vec3,
     /// Whether it counts in the errors (not failed).
     counted: bool,
     /// |offset|, m.
     error: f64,
     /// Where it senses it is, m.
-    sensed: V3,
+    sensed: Vec3,
     /// What the avoidance sees of it (squashed space).
     agent: orca::Agent,
     /// Whether it avoids (not hovering after a failure).
@@ -356,11 +355,11 @@ struct Work {
 impl Default for Work {
     fn default() -> Work {
         Work {
-            offset: [0.0; 3],
+            offset: Vec3::zeros(),
             counted: false,
             error: 0.0,
-            sensed: [0.0; 3],
-            agent: orca::Agent { position: [0.0; 3], velocity: [0.0; 3], radius: 0.0 },
+            sensed: Vec3::zeros(),
+            agent: orca::Agent { position: Vec3::zeros(), velocity: Vec3::zeros(), radius: 0.0 },
             responsive: false,
             moved: 0.0,
         }
@@ -388,11 +387,11 @@ struct Near {
 #[derive(Clone, Debug, Default)]
 struct Out {
     /// v_pref, m/s.
-    pref: V3,
+    pref: Vec3,
     /// The velocity without neighbours (v_pref within reach), m/s.
-    free: V3,
+    free: Vec3,
     /// The avoidance's velocity, m/s.
-    v: V3,
+    v: Vec3,
     /// Its pairs' candidates for the closest approach: the first, and the
     /// first smallest (NaN distances aside).
     closest: Option<(Closest, Closest)>,
@@ -417,7 +416,7 @@ fn closest_of(fleet: &[Vehicle<'_>], i: usize, near: &[usize], ground: f64, t: f
         if p[2] < ground && q[2] < ground {
             continue;
         }
-        let d = norm(sub(p, q));
+        let d = (p - q).norm();
         let c = Closest { distance: d, vehicles: [i, j], t_s: t };
         if first.is_none() {
             first = Some(c.clone());
@@ -519,8 +518,8 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                 noise: Rng::new(sim.seed, 0x5EED_0000 + i as u64),
                 failure,
                 figures: VehicleFigures { failed_at: failure.map(|f| f.0), ..VehicleFigures::default() },
-                command: [0.0; 3],
-                feed: [0.0; 3],
+                command: Vec3::zeros(),
+                feed: Vec3::zeros(),
                 sum: 0.0,
                 samples: 0,
             }
@@ -560,8 +559,8 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
     let mut candidates: Vec<Candidates> = vec![Candidates::default(); n];
     let reach = neighbour_distance * (1.0 + CANDIDATE_REACH);
     let mut renew = true;
-    let mut points: Vec<V3> = vec![];
-    let mut tree = orca::KdTree::default();
+    let mut points: Vec<[f64; 3]> = vec![];
+    let mut tree = KdTree::default();
     let mut out: Vec<Out> = vec![];
     if let Some(p) = setup.progress {
         p.recount(steps as u64 + 1);
@@ -597,10 +596,10 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
             // clock and the look-ahead point.
             f.path.slide(t - behind, t + ahead);
             if measure {
-                w.offset = sub(f.state.position, f.path.position(t));
+                w.offset = f.state.position - f.path.position(t);
                 w.counted = !f.figures.failed_at.is_some_and(|at| t >= at);
                 if w.counted {
-                    let e = norm(w.offset);
+                    let e = w.offset.norm();
                     w.error = e;
                     f.sum += e;
                     f.samples += 1;
@@ -616,43 +615,47 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
             let p = f.state.position;
             w.sensed = if noise > 0.0 {
                 let r = &mut f.noise;
-                [p[0] + noise * r.next_normal(), p[1] + noise * r.next_normal(), p[2] + noise * r.next_normal()]
+                Vec3::new(
+                    p[0] + noise * r.next_normal(),
+                    p[1] + noise * r.next_normal(),
+                    p[2] + noise * r.next_normal(),
+                )
             } else {
                 p
             };
             let v = f.state.velocity;
             w.agent = orca::Agent {
-                position: [w.sensed[0], w.sensed[1], w.sensed[2] * kz],
-                velocity: [v[0], v[1], v[2] * kz],
+                position: Vec3::new(w.sensed[0], w.sensed[1], w.sensed[2] * kz),
+                velocity: Vec3::new(v[0], v[1], v[2] * kz),
                 radius: axy / 2.0,
             };
-            w.moved = norm(sub(w.agent.position, c.origin()));
+            w.moved = (w.agent.position - c.origin()).norm();
             w.responsive = !matches!(f.failure, Some((at, FailureMode::Hover)) if t >= at);
         });
         // The fleet's errors and mean position, in vehicle order.
         if measure {
-            let mut sum = [0.0; 3];
+            let mut sum = Vec3::zeros();
             let mut ok = 0usize;
             for &i in &active {
                 if work[i].counted {
-                    sum = add(sum, work[i].offset);
+                    sum += work[i].offset;
                     ok += 1;
                 }
             }
             #[allow(clippy::cast_precision_loss)]
-            let mean = if ok == 0 { [0.0; 3] } else { scale(sum, 1.0 / ok as f64) };
+            let mean = if ok == 0 { Vec3::zeros() } else { sum * (1.0 / ok as f64) };
             for &i in &active {
                 let w = &work[i];
                 if w.counted {
                     tracking.add(w.error, i, t);
-                    synchrony.add(norm(sub(w.offset, mean)), i, t);
+                    synchrony.add((w.offset - mean).norm(), i, t);
                 }
             }
             #[allow(clippy::cast_precision_loss)]
             let centre = if active.is_empty() {
-                [0.0; 3]
+                Vec3::zeros()
             } else {
-                scale(active.iter().fold([0.0; 3], |s, &i| add(s, fleet[i].state.position)), 1.0 / active.len() as f64)
+                active.iter().fold(Vec3::zeros(), |s, &i| s + fleet[i].state.position) * (1.0 / active.len() as f64)
             };
             mean_path.push(centre);
             for &(ft, st) in shows {
@@ -669,7 +672,7 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
             break;
         }
         points.clear();
-        points.extend(active.iter().map(|&i| work[i].agent.position));
+        points.extend(active.iter().map(|&i| <[f64; 3]>::from(work[i].agent.position)));
         tree.build(&points);
         // The most any vehicle has moved since the candidates' renewal; a
         // vehicle lost to NaN counts as having gone anywhere (no tree search
@@ -723,9 +726,9 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                         return o;
                     }
                     let c = follow::preferred(&f.path, gains, t, WINDOW_S, w.sensed, f.state.velocity);
-                    let pref = v3::clamp_norm(c.preferred, veh.max_speed);
-                    let sq = [pref[0], pref[1], pref[2] * kz];
-                    let last = [f.command[0], f.command[1], f.command[2] * kz];
+                    let pref = clamp_norm(c.preferred, veh.max_speed);
+                    let sq = Vec3::new(pref[0], pref[1], pref[2] * kz);
+                    let last = Vec3::new(f.command[0], f.command[1], f.command[2] * kz);
                     let others = near.iter().map(|&j| (&work_ref[j].agent, work_ref[j].responsive));
                     let (free, v) = neighbours::avoid(
                         &w.agent,
@@ -740,8 +743,8 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                         &mut s.solver,
                     );
                     o.pref = pref;
-                    o.free = [free[0], free[1], free[2] / kz];
-                    o.v = [v[0], v[1], v[2] / kz];
+                    o.free = Vec3::new(free[0], free[1], free[2] / kz);
+                    o.v = Vec3::new(v[0], v[1], v[2] / kz);
                     o
                 },
             )
@@ -765,10 +768,10 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
         if flying.get(traced).copied().unwrap_or(false) {
             let f = &fleet[traced];
             trace.t.push(t);
-            trace.sim.push(norm(f.state.velocity));
-            trace.pref.push(norm(out[traced].pref));
+            trace.sim.push(f.state.velocity.norm());
+            trace.pref.push(out[traced].pref.norm());
             let pk = f.path.index(t);
-            trace.traj.push(norm(f.path.v(pk)));
+            trace.traj.push(f.path.v(pk).norm());
         }
         // Take the commands, and fly.
         activations += fleet
@@ -780,17 +783,17 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
                 if !on {
                     return 0;
                 }
-                let act = w.responsive && norm(sub(o.v, o.free)) > ACTIVATION;
+                let act = w.responsive && (o.v - o.free).norm() > ACTIVATION;
                 if act {
                     v.figures.activations += 1;
                 }
-                v.feed = scale(sub(o.v, v.command), 1.0 / ctrl);
+                v.feed = (o.v - v.command) * (1.0 / ctrl);
                 v.command = o.v;
                 let (cmd, feed) = (v.command, v.feed);
                 for _ in 0..sub_steps {
-                    let air = norm(v.state.velocity);
+                    let air = v.state.velocity.norm();
                     let wnd = v.wind.step(h, v.state.position[2], air);
-                    stepper.step(&mut v.state, cmd, feed, wnd);
+                    stepper.step(&mut v.state, cmd, feed, wnd.into());
                 }
                 u64::from(act)
             })
@@ -1050,9 +1053,6 @@ pub fn report(show: &ir::Show, o: &Outcome) -> Value {
 #[cfg(test)]
 pub(crate) mod tests {
     use crate::ir;
-
-    use super::*;
-
 
     /// A small show with the paper's quadrotor, lowered; `body` goes in
     /// the show block after the fleet.

@@ -5,8 +5,9 @@
 //! velocity from their ORCA planes within its reach ([`avoid`]). The ORCA
 //! benchmark times these same functions.
 
-use super::orca::{self, KdTree};
-use super::v3::{self, V3, add, scale, sub};
+use super::orca;
+use crate::geom::kdtree::{KdTree, d2};
+use crate::math::Vec3;
 
 /// The most neighbours each vehicle's avoidance considers.
 pub const MAX_NEIGHBOURS: usize = 10;
@@ -48,7 +49,7 @@ pub struct Candidates {
     /// Vehicle indices, the first `len`.
     ids: [u32; CANDIDATES],
     /// Where it was in the squashed space at the renewal.
-    origin: V3,
+    origin: Vec3,
     /// Every vehicle not a candidate was at least this far then, m.
     guard: f64,
     /// The nearest of those (its index), when the renewal found one: with
@@ -60,7 +61,7 @@ impl Candidates {
     /// The candidates of a vehicle at `me` from `found`: its nearest
     /// (squared distance, vehicle index) within `reach`, nearest first (ties
     /// by index), at most [`CANDIDATES`] + 1 of them.
-    fn renewed(me: V3, found: &[(f64, usize)], reach: f64) -> Candidates {
+    fn renewed(me: Vec3, found: &[(f64, usize)], reach: f64) -> Candidates {
         // Vehicle indices fit 32 bits: a fleet's states alone would take
         // hundreds of gigabytes long before they did not.
         #[allow(clippy::cast_possible_truncation)]
@@ -97,9 +98,9 @@ fn keep_nearest(found: &mut Vec<(f64, usize)>, distance: f64) {
 /// and back (`active`).
 pub struct Neighbours<'a> {
     /// The k-d tree over `points`.
-    pub tree: &'a KdTree,
+    pub tree: &'a KdTree<3>,
     /// The flying vehicles' squashed positions, by index among the flying.
-    pub points: &'a [V3],
+    pub points: &'a [[f64; 3]],
     /// Each vehicle's index in `points` (`usize::MAX` once it has dropped).
     pub slot: &'a [usize],
     /// The vehicle at each index of `points`.
@@ -130,7 +131,7 @@ impl Neighbours<'_> {
         seeds: &mut Vec<(f64, usize)>,
         found: &mut Vec<(f64, usize)>,
     ) -> bool {
-        let me = self.points[self.slot[i]];
+        let me = &self.points[self.slot[i]];
         let unsure = !self.renew && !self.among_candidates(c, me, moved, found);
         if self.renew || unsure {
             let (range, max) = if self.renew { (self.reach, CANDIDATES + 1) } else { (self.distance, MAX_NEIGHBOURS) };
@@ -141,7 +142,7 @@ impl Neighbours<'_> {
             }
         }
         if self.renew {
-            *c = Candidates::renewed(me, found, self.reach);
+            *c = Candidates::renewed(Vec3::from(*me), found, self.reach);
             keep_nearest(found, self.distance);
         }
         unsure
@@ -149,16 +150,15 @@ impl Neighbours<'_> {
 
     /// The neighbours among the candidates into `found`: `true` when they
     /// are certainly the fleet's (see [`Candidates`]).
-    fn among_candidates(&self, c: &Candidates, me: V3, moved: f64, found: &mut Vec<(f64, usize)>) -> bool {
+    fn among_candidates(&self, c: &Candidates, me: &[f64; 3], moved: f64, found: &mut Vec<(f64, usize)>) -> bool {
         found.clear();
         let range = self.distance * self.distance;
         for &j in &c.ids[..c.len] {
             let j = j as usize;
             // A dropped vehicle is not among the flying.
-            let Some(&p) = self.points.get(self.slot[j]) else { continue };
+            let Some(p) = self.points.get(self.slot[j]) else { continue };
             // As the tree computes it: the same bits.
-            let d = sub(p, me);
-            let e = v3::dot(d, d);
+            let e = d2(p, me);
             if e < range {
                 found.push((e, j));
             }
@@ -173,14 +173,14 @@ impl Neighbours<'_> {
 impl Default for Candidates {
     /// None yet: the first step renews them.
     fn default() -> Candidates {
-        Candidates { len: 0, ids: [0; CANDIDATES], origin: [0.0; 3], guard: 0.0, next: None }
+        Candidates { len: 0, ids: [0; CANDIDATES], origin: Vec3::zeros(), guard: 0.0, next: None }
     }
 }
 
 impl Candidates {
     /// Where the vehicle was in the squashed space at the last renewal.
     #[must_use]
-    pub fn origin(&self) -> V3 {
+    pub fn origin(&self) -> Vec3 {
         self.origin
     }
 }
@@ -204,15 +204,15 @@ pub fn renew_after(searched: usize, flying: usize) -> bool {
 pub fn avoid<'a>(
     me: &orca::Agent,
     near: impl Iterator<Item = (&'a orca::Agent, bool)>,
-    preferred: V3,
-    last: V3,
+    preferred: Vec3,
+    last: Vec3,
     max_speed: f64,
     max_dv: f64,
     tau: f64,
     dt: f64,
     planes: &mut Vec<orca::Plane>,
     solver: &mut orca::Solver,
-) -> (V3, V3) {
+) -> (Vec3, Vec3) {
     planes.clear();
     planes.extend(near.map(|(b, responsive)| {
         let pl = orca::plane(me, b, tau, dt);
@@ -220,7 +220,7 @@ pub fn avoid<'a>(
             pl
         } else {
             // It will not avoid: all the avoidance is ours.
-            orca::Plane { point: add(me.velocity, scale(sub(pl.point, me.velocity), 2.0)), ..pl }
+            orca::Plane { point: me.velocity + (pl.point - me.velocity) * 2.0, ..pl }
         }
     }));
     let free = solver.solve_reachable(&[], preferred, max_speed, last, max_dv);
@@ -232,7 +232,6 @@ pub fn avoid<'a>(
 mod tests {
     use super::*;
     use crate::rng::Rng;
-    use crate::sim::v3::norm;
 
     /// Points that drift, some in groups, some alone, some not at all, half
     /// of them from a grid (ties of distance), some dropping out on the
@@ -247,21 +246,21 @@ mod tests {
         let mut rng = Rng::new(7, 1);
         let mut u = || rng.next_f64();
         #[allow(clippy::cast_precision_loss)]
-        let mut p: Vec<V3> = (0..n)
+        let mut p: Vec<Vec3> = (0..n)
             .map(|i| {
                 if i < n / 2 {
-                    [2.0 * (i % 10) as f64, 2.0 * (i / 10 % 10) as f64, 2.0 * (i / 100) as f64]
+                    Vec3::new(2.0 * (i % 10) as f64, 2.0 * (i / 10 % 10) as f64, 2.0 * (i / 100) as f64)
                 } else {
-                    [40.0 * u(), 40.0 * u(), 12.0 * u()]
+                    Vec3::new(40.0 * u(), 40.0 * u(), 12.0 * u())
                 }
             })
             .collect();
-        let v: Vec<V3> = (0..n)
+        let v: Vec<Vec3> = (0..n)
             .map(|i| match i % 4 {
-                0 => [0.0; 3],
-                1 => [0.25, 0.0, 0.05],
-                _ if i < n / 2 => [0.0; 3],
-                _ => [0.3 * (u() - 0.5), 0.3 * (u() - 0.5), 0.1 * (u() - 0.5)],
+                0 => Vec3::zeros(),
+                1 => Vec3::new(0.25, 0.0, 0.05),
+                _ if i < n / 2 => Vec3::zeros(),
+                _ => Vec3::new(0.3 * (u() - 0.5), 0.3 * (u() - 0.5), 0.1 * (u() - 0.5)),
             })
             .collect();
         let (distance, reach) = (6.0, 6.0 * (1.0 + CANDIDATE_REACH));
@@ -283,9 +282,9 @@ mod tests {
             for (a, &i) in active.iter().enumerate() {
                 slot[i] = a;
             }
-            let points: Vec<V3> = active.iter().map(|&i| p[i]).collect();
+            let points: Vec<[f64; 3]> = active.iter().map(|&i| p[i].into()).collect();
             let tree = KdTree::new(&points);
-            let moved: Vec<f64> = (0..n).map(|i| norm(sub(p[i], cands[i].origin))).collect();
+            let moved: Vec<f64> = (0..n).map(|i| (p[i] - cands[i].origin).norm()).collect();
             let d_max = active.iter().fold(0.0f64, |m, &i| m.max(moved[i]));
             let search = Neighbours {
                 tree: &tree,
@@ -299,7 +298,7 @@ mod tests {
             };
             let mut searched = 0;
             for (a, &i) in active.iter().enumerate() {
-                tree.nearest(p[i], a, distance, MAX_NEIGHBOURS, &mut exact);
+                tree.nearest(&points[a], a, distance, MAX_NEIGHBOURS, &mut exact);
                 for x in &mut exact {
                     x.1 = active[x.1];
                 }
@@ -323,7 +322,7 @@ mod tests {
             let share = f64::from(searched) / active.len() as f64;
             renew = share > RENEW_SHARE;
             for (x, d) in p.iter_mut().zip(&v) {
-                *x = add(*x, *d);
+                *x += *d;
             }
         }
         assert!(sure_count > 4 * unsure_count && unsure_count > 0, "{sure_count} sure, {unsure_count} searched");

@@ -14,15 +14,10 @@
 
 use crate::ir;
 
-use super::v3::{V3, add, axpy, cross, dot, norm, scale, sub, unit};
+use crate::math::{Mat3, Rotation, Vec3, unit_or};
 
 /// Gravity, m/s².
 pub const G: f64 = 9.806_65;
-
-/// A rotation matrix, body to world, by rows.
-pub type M3 = [[f64; 3]; 3];
-
-const IDENTITY: M3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
 /// A vehicle type's physical and control parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -30,13 +25,13 @@ pub struct Params {
     /// Mass, kg.
     pub mass: f64,
     /// Principal moments of inertia, kg m².
-    pub inertia: V3,
+    pub inertia: Vec3,
     /// Largest collective thrust, N.
     pub max_thrust: f64,
     /// Largest tilt of the thrust from the vertical, rad.
     pub max_tilt: f64,
     /// Largest body torques, N m.
-    pub max_torque: V3,
+    pub max_torque: Vec3,
     /// Linear drag coefficient, N per m/s of airspeed.
     pub drag: f64,
     /// Natural frequency of the attitude loop, rad/s.
@@ -66,12 +61,12 @@ impl Params {
         let velocity_p = 1.0 / (3.0 * tau);
         Params {
             mass: m,
-            inertia: [0.25 * m * r * r, 0.25 * m * r * r, 0.5 * m * r * r],
+            inertia: Vec3::new(0.25 * m * r * r, 0.25 * m * r * r, 0.5 * m * r * r),
             max_thrust,
             max_tilt: v.max_tilt,
             // Two rotors against two for roll and pitch; yaw from the rotors'
             // drag torque, a few percent of the thrust moment.
-            max_torque: [0.5 * arm * max_thrust, 0.5 * arm * max_thrust, 0.05 * arm * max_thrust],
+            max_torque: Vec3::new(0.5 * arm * max_thrust, 0.5 * arm * max_thrust, 0.05 * arm * max_thrust),
             drag: 0.1 * m * G / v.max_speed.max(0.1),
             attitude_wn: 2.0 / tau,
             attitude_zeta: 0.8,
@@ -92,15 +87,15 @@ impl Params {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct State {
     /// Position, m.
-    pub position: V3,
+    pub position: Vec3,
     /// Velocity, m/s.
-    pub velocity: V3,
+    pub velocity: Vec3,
     /// Attitude, body to world.
-    pub attitude: M3,
+    pub attitude: Rotation,
     /// Body angular velocity, rad/s.
-    pub rates: V3,
+    pub rates: Vec3,
     /// The velocity loop's integral of its error, m/s · s.
-    pub integral: V3,
+    pub integral: Vec3,
     /// The height of the ground under it (its pad), m.
     pub floor: f64,
 }
@@ -108,8 +103,15 @@ pub struct State {
 impl State {
     /// At rest, level, at `position` on ground of height `floor`.
     #[must_use]
-    pub fn at_rest(position: V3, floor: f64) -> State {
-        State { position, velocity: [0.0; 3], attitude: IDENTITY, rates: [0.0; 3], integral: [0.0; 3], floor }
+    pub fn at_rest(position: Vec3, floor: f64) -> State {
+        State {
+            position,
+            velocity: Vec3::zeros(),
+            attitude: Rotation::identity(),
+            rates: Vec3::zeros(),
+            integral: Vec3::zeros(),
+            floor,
+        }
     }
 
     /// Whether it sits on the ground.
@@ -119,49 +121,40 @@ impl State {
     }
 }
 
-fn column(m: &M3, c: usize) -> V3 {
-    [m[0][c], m[1][c], m[2][c]]
+fn column(m: &Rotation, c: usize) -> Vec3 {
+    m.matrix().column(c).into_owned()
 }
 
 /// Rodrigues: the rotation by the vector `w` (axis times angle).
-fn exp_so3(w: V3) -> M3 {
-    let th = norm(w);
+fn exp_so3(w: Vec3) -> Rotation {
+    let th = w.norm();
     let (a, b) = if th < 1e-8 {
         (1.0 - th * th / 6.0, 0.5 - th * th / 24.0)
     } else {
         (th.sin() / th, (1.0 - th.cos()) / (th * th))
     };
-    let k = [[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]];
-    std::array::from_fn(|i| {
-        std::array::from_fn(|j| {
-            let kk: f64 = (0..3).map(|l| k[i][l] * k[l][j]).sum();
-            IDENTITY[i][j] + a * k[i][j] + b * kk
-        })
-    })
-}
-
-fn mul_mm(a: &M3, b: &M3) -> M3 {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|l| a[i][l] * b[l][j]).sum()))
+    // I + a·K + b·K², K = [w]×, each entry summed in the order written.
+    let k = w.cross_matrix();
+    Rotation::from_matrix_unchecked(Mat3::identity() + k * a + (k * k) * b)
 }
 
 /// Re-orthonormalises the columns (Gram–Schmidt from the thrust axis).
-fn orthonormalise(m: &M3) -> M3 {
-    let z = unit(column(m, 2)).unwrap_or([0.0, 0.0, 1.0]);
+fn orthonormalise(m: &Rotation) -> Rotation {
+    let z = unit_or(column(m, 2), Vec3::z());
     let x0 = column(m, 0);
-    let x = unit(axpy(x0, -dot(x0, z), z)).unwrap_or([1.0, 0.0, 0.0]);
-    let y = cross(z, x);
-    [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]]
+    let x = unit_or(x0 + z * -x0.dot(&z), Vec3::x());
+    let y = z.cross(&x);
+    Rotation::from_matrix_unchecked(Mat3::from_columns(&[x, y, z]))
 }
 
 /// The thrust vector (world, N) the velocity loop asks for, with the
 /// integral's rate of change; the vertical takes priority over the
 /// horizontal within the thrust and tilt limits.
-fn thrust_vector(p: &Params, c: &Constants, s: &State, command: V3, feed: V3) -> (V3, V3) {
-    let e = sub(command, s.velocity);
+fn thrust_vector(p: &Params, c: &Constants, s: &State, command: Vec3, feed: Vec3) -> (Vec3, Vec3) {
+    let e = command - s.velocity;
     // The command's own acceleration and the known drag at the commanded
     // speed (no wind assumed) are fed forward.
-    let acc =
-        add(add(add(scale(e, p.velocity_p), scale(s.integral, p.velocity_i)), scale(command, c.drag_per_mass)), feed);
+    let acc = e * p.velocity_p + s.integral * p.velocity_i + command * c.drag_per_mass + feed;
     let fz = (p.mass * (acc[2] + G)).clamp(0.0, p.max_thrust);
     let room = (c.max_thrust2 - fz * fz).max(0.0).sqrt();
     let max_xy = (fz * c.tan_tilt).min(room);
@@ -170,14 +163,14 @@ fn thrust_vector(p: &Params, c: &Constants, s: &State, command: V3, feed: V3) ->
     let k = if nxy > max_xy && nxy > 0.0 { max_xy / nxy } else { 1.0 };
     let saturated = k < 1.0 || fz <= 0.0 || fz >= p.max_thrust;
     // No wind-up while saturated: the integral holds.
-    let di = if saturated { [0.0; 3] } else { e };
-    ([fxy[0] * k, fxy[1] * k, fz], di)
+    let di = if saturated { Vec3::zeros() } else { e };
+    (Vec3::new(fxy[0] * k, fxy[1] * k, fz), di)
 }
 
 /// Advances `s` by `dt` under the velocity `command` (m/s), its rate of
 /// change `feed` (m/s², fed forward, as a flight stack does with its
 /// set-point generator's acceleration) and the `wind` (air velocity, m/s).
-pub fn step(p: &Params, s: &mut State, command: V3, feed: V3, wind: V3, dt: f64) {
+pub fn step(p: &Params, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, dt: f64) {
     Stepper::new(p, dt).step(s, command, feed, wind);
 }
 
@@ -202,9 +195,9 @@ struct Constants {
     /// max_thrust².
     max_thrust2: f64,
     /// −J ω_n², per axis.
-    stiffness: V3,
+    stiffness: Vec3,
     /// J 2 ζ ω_n, per axis.
-    damping: V3,
+    damping: Vec3,
 }
 
 impl Constants {
@@ -215,8 +208,8 @@ impl Constants {
             tan_tilt: p.max_tilt.tan(),
             drag_per_mass: p.drag / p.mass,
             max_thrust2: p.max_thrust * p.max_thrust,
-            stiffness: std::array::from_fn(|k| -j[k] * wn * wn),
-            damping: std::array::from_fn(|k| j[k] * 2.0 * z * wn),
+            stiffness: Vec3::from_fn(|k, _| -j[k] * wn * wn),
+            damping: Vec3::from_fn(|k, _| j[k] * 2.0 * z * wn),
         }
     }
 }
@@ -233,49 +226,53 @@ impl<'a> Stepper<'a> {
     }
 
     /// [`step`]: advances `s` by the step.
-    pub fn step(&self, s: &mut State, command: V3, feed: V3, wind: V3) {
+    pub fn step(&self, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3) {
         for _ in 0..self.n {
             substep(self.p, &self.k, s, command, feed, wind, self.h);
         }
     }
 }
 
-fn substep(p: &Params, c: &Constants, s: &mut State, command: V3, feed: V3, wind: V3, h: f64) {
+fn substep(p: &Params, c: &Constants, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, h: f64) {
     let (f, di) = thrust_vector(p, c, s, command, feed);
-    s.integral = axpy(s.integral, h, di);
+    s.integral += di * h;
     // Attitude: the body z axis towards the thrust vector, heading held.
-    let b3 = unit(f).unwrap_or([0.0, 0.0, 1.0]);
-    let b2 = unit(cross(b3, [1.0, 0.0, 0.0])).unwrap_or([0.0, 1.0, 0.0]);
-    let b1 = cross(b2, b3);
-    let rd: M3 = [[b1[0], b2[0], b3[0]], [b1[1], b2[1], b3[1]], [b1[2], b2[2], b3[2]]];
+    let b3 = unit_or(f, Vec3::z());
+    let b2 = unit_or(b3.cross(&Vec3::x()), Vec3::y());
+    let b1 = b2.cross(&b3);
+    let rd = Mat3::from_columns(&[b1, b2, b3]);
     let r = &s.attitude;
     // e_R = ½ (R_dᵀ R − Rᵀ R_d)^∨
-    let rdt_r: M3 = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|l| rd[l][i] * r[l][j]).sum()));
-    let er = [0.5 * (rdt_r[2][1] - rdt_r[1][2]), 0.5 * (rdt_r[0][2] - rdt_r[2][0]), 0.5 * (rdt_r[1][0] - rdt_r[0][1])];
+    let rdt_r = rd.transpose() * r.matrix();
+    let er = Vec3::new(
+        0.5 * (rdt_r[(2, 1)] - rdt_r[(1, 2)]),
+        0.5 * (rdt_r[(0, 2)] - rdt_r[(2, 0)]),
+        0.5 * (rdt_r[(1, 0)] - rdt_r[(0, 1)]),
+    );
     let j = p.inertia;
     let w = s.rates;
-    let jw = [j[0] * w[0], j[1] * w[1], j[2] * w[2]];
-    let gyro = cross(w, jw);
+    let jw = j.component_mul(&w);
+    let gyro = w.cross(&jw);
     // −J ω_n² e_R − J 2 ζ ω_n ω + ω × Jω, clamped.
-    let torque: V3 = std::array::from_fn(|k| {
+    let torque = Vec3::from_fn(|k, _| {
         (c.stiffness[k] * er[k] - c.damping[k] * w[k] + gyro[k]).clamp(-p.max_torque[k], p.max_torque[k])
     });
     // Collective thrust: the thrust vector along the body axis.
-    let thrust = dot(f, column(r, 2)).clamp(0.0, p.max_thrust);
+    let thrust = f.dot(&column(r, 2)).clamp(0.0, p.max_thrust);
     // Rigid body, semi-implicit.
-    let wdot: V3 = std::array::from_fn(|k| (torque[k] - gyro[k]) / j[k]);
-    s.rates = axpy(s.rates, h, wdot);
-    let air = sub(s.velocity, wind);
-    let force = add(scale(column(r, 2), thrust), scale(air, -p.drag));
-    let acc = [force[0] / p.mass, force[1] / p.mass, force[2] / p.mass - G];
-    s.velocity = axpy(s.velocity, h, acc);
-    s.position = axpy(s.position, h, s.velocity);
-    s.attitude = orthonormalise(&mul_mm(&s.attitude, &exp_so3(scale(s.rates, h))));
+    let wdot = Vec3::from_fn(|k, _| (torque[k] - gyro[k]) / j[k]);
+    s.rates += wdot * h;
+    let air = s.velocity - wind;
+    let force = column(r, 2) * thrust + air * -p.drag;
+    let acc = Vec3::new(force[0] / p.mass, force[1] / p.mass, force[2] / p.mass - G);
+    s.velocity += acc * h;
+    s.position += s.velocity * h;
+    s.attitude = orthonormalise(&(s.attitude * exp_so3(s.rates * h)));
     // The ground holds it up (and, touching it, still).
     if s.position[2] < s.floor {
         s.position[2] = s.floor;
         if s.velocity[2] < 0.0 {
-            s.velocity = [0.0; 3];
+            s.velocity = Vec3::zeros();
         }
     }
 }
@@ -291,14 +288,14 @@ mod tests {
     #[test]
     fn it_hovers_on_the_ground_and_in_the_air() {
         let p = params();
-        let mut s = State::at_rest([0.0, 0.0, 0.0], 0.0);
+        let mut s = State::at_rest(Vec3::new(0.0, 0.0, 0.0), 0.0);
         for _ in 0..500 {
-            step(&p, &mut s, [0.0; 3], [0.0; 3], [0.0; 3], 0.01);
+            step(&p, &mut s, Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), 0.01);
         }
-        assert!(norm(s.position) < 1e-9 && norm(s.velocity) < 1e-9, "{s:?}");
-        let mut s = State::at_rest([0.0, 0.0, 10.0], 0.0);
+        assert!(s.position.norm() < 1e-9 && s.velocity.norm() < 1e-9, "{s:?}");
+        let mut s = State::at_rest(Vec3::new(0.0, 0.0, 10.0), 0.0);
         for _ in 0..500 {
-            step(&p, &mut s, [0.0; 3], [0.0; 3], [0.0; 3], 0.01);
+            step(&p, &mut s, Vec3::zeros(), Vec3::zeros(), Vec3::zeros(), 0.01);
         }
         assert!((s.position[2] - 10.0).abs() < 1e-6, "{s:?}");
     }
@@ -306,23 +303,23 @@ mod tests {
     #[test]
     fn it_follows_a_velocity_command_and_settles_on_it() {
         let p = params();
-        let mut s = State::at_rest([0.0, 0.0, 10.0], 0.0);
-        let cmd = [2.0, -1.0, 0.5];
+        let mut s = State::at_rest(Vec3::new(0.0, 0.0, 10.0), 0.0);
+        let cmd = Vec3::new(2.0, -1.0, 0.5);
         let tau = p.velocity_time_constant();
         let mut t = 0.0;
         let mut half = None;
         while t < 20.0 * tau {
-            step(&p, &mut s, cmd, [0.0; 3], [0.0; 3], 0.01);
+            step(&p, &mut s, cmd, Vec3::zeros(), Vec3::zeros(), 0.01);
             t += 0.01;
-            if half.is_none() && norm(sub(s.velocity, cmd)) < 0.5 * norm(cmd) {
+            if half.is_none() && (s.velocity - cmd).norm() < 0.5 * cmd.norm() {
                 half = Some(t);
             }
         }
         // Half way within about a time constant (the attitude loop first
         // tilts the thrust), and settled, the integral's overshoot gone.
         assert!(half.is_some_and(|h| h < 1.5 * tau), "half way at {half:?} s, time constant {tau} s");
-        let err = norm(sub(s.velocity, cmd));
-        assert!(err < 0.02 * norm(cmd), "after twenty time constants: {:?}", s.velocity);
+        let err = (s.velocity - cmd).norm();
+        assert!(err < 0.02 * cmd.norm(), "after twenty time constants: {:?}", s.velocity);
         // The thrust axis tilted forward along the horizontal command while
         // accelerating, and is near level again at a steady speed.
         assert!(column(&s.attitude, 2)[2] > p.max_tilt.cos() - 1e-9);
@@ -331,13 +328,13 @@ mod tests {
     #[test]
     fn the_integral_holds_it_against_a_steady_wind() {
         let p = params();
-        let mut s = State::at_rest([0.0, 0.0, 10.0], 0.0);
-        let wind = [-5.0, 0.0, 0.0];
+        let mut s = State::at_rest(Vec3::new(0.0, 0.0, 10.0), 0.0);
+        let wind = Vec3::new(-5.0, 0.0, 0.0);
         let mut drift: f64 = 0.0;
         for k in 0..3000 {
-            step(&p, &mut s, [0.0; 3], [0.0; 3], wind, 0.01);
+            step(&p, &mut s, Vec3::zeros(), Vec3::zeros(), wind, 0.01);
             if k > 2000 {
-                drift = drift.max(norm(s.velocity));
+                drift = drift.max(s.velocity.norm());
             }
         }
         assert!(drift < 0.01, "still drifting at {drift} m/s");
@@ -349,10 +346,10 @@ mod tests {
     #[test]
     fn tilt_and_thrust_stay_within_their_limits() {
         let p = params();
-        let mut s = State::at_rest([0.0, 0.0, 10.0], 0.0);
+        let mut s = State::at_rest(Vec3::new(0.0, 0.0, 10.0), 0.0);
         let mut worst: f64 = 1.0;
         for _ in 0..300 {
-            step(&p, &mut s, [30.0, 0.0, 0.0], [0.0; 3], [0.0; 3], 0.01);
+            step(&p, &mut s, Vec3::new(30.0, 0.0, 0.0), Vec3::zeros(), Vec3::zeros(), 0.01);
             worst = worst.min(column(&s.attitude, 2)[2]);
         }
         // The attitude loop overshoots a little at most.

@@ -662,7 +662,7 @@ fn fidelity(s: &Spline, goals: &[[f64; 3]], draws: &[bool]) -> (f64, f64) {
         }
         #[allow(clippy::cast_precision_loss)]
         let p = s.position(k as f64 * s.period);
-        let d = crate::geom::affine::dist2(p, *g).sqrt();
+        let d = crate::math::dist2(p, *g).sqrt();
         worst = worst.max(d);
         sum += d;
         count += 1;
@@ -854,7 +854,7 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
                 continue;
             }
             let (p, q) = (t.positions[s0 + fa], t.positions[s0 + fb]);
-            let d = crate::geom::affine::dist2(p, q).sqrt();
+            let d = crate::math::dist2(p, q).sqrt();
             // The straight line's own limits: a vertical move is bound by
             // the climb or descent rate and the vertical acceleration.
             let Some(lp) = crate::assign::motion::limits(&[p], &[q], v) else { continue };

@@ -636,7 +636,7 @@ pub fn repair(
     for &veh in &changed {
         let (old, new) = (&splines.vehicles[veh], &current.vehicles[veh]);
         for (a, b) in old.spline.control.iter().zip(&new.spline.control) {
-            report.max_shift_m = report.max_shift_m.max(crate::geom::affine::dist2(*a, *b).sqrt());
+            report.max_shift_m = report.max_shift_m.max(crate::math::dist2(*a, *b).sqrt());
         }
         report.fidelity_before_m = report.fidelity_before_m.max(old.fidelity_max);
         report.fidelity_after_m = report.fidelity_after_m.max(new.fidelity_max);
