@@ -17,7 +17,7 @@ fn main() -> ExitCode {
     let mut c = showc::driver::compile_file(Path::new(show));
     let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Simulate);
     let start = std::time::Instant::now();
-    let html = showc::html::report_html(&c, &passes);
+    let html = showc::html::report_html(&c, &passes, &showc::report::report(&c, &passes));
     let took = start.elapsed().as_secs_f64();
     if let Err(e) = std::fs::write(out, &html) {
         eprintln!("{out}: {e}");

@@ -741,8 +741,9 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
             Emit::Assignment => ("assignment.json", passes.plan.as_ref().map(|p| crate::assign::to_json(ir, p))),
             Emit::Splines => ("splines.json", passes.splines.as_ref().map(crate::spline::to_json)),
             Emit::Report => {
-                written!(outputs.add("report.html", crate::html::report_html(&c, &passes).as_bytes()));
-                ("report.json", Some(Ok(report::report_json(&c, &passes))))
+                let r = report::report(&c, &passes);
+                written!(outputs.add("report.html", crate::html::report_html(&c, &passes, &r).as_bytes()));
+                ("report.json", Some(Ok(report::to_json(&r))))
             }
             Emit::Tables | Emit::SkybrushCsv => {
                 if let (Some(plan), Some(sp)) = (passes.plan.as_ref(), passes.splines.as_ref()) {
@@ -1089,18 +1090,15 @@ fn verify_skyc(
     for f in faults {
         print_plain(g, f);
     }
-    let mut r = crate::skyc::check::report(&name, &show, vehicle, &checked);
     let th = &simulated.thresholds;
-    r["simulation"] = serde_json::json!({
-        "passed": crate::sim::passes(&simulated.nominal, th),
-        "nominal": crate::sim::run_json(&simulated.nominal, th),
-        "disturbed": crate::sim::run_json(&simulated.disturbed, th),
-        "thresholds": {
-            "tracking_p99_m": th.tracking_p99,
-            "synchrony_p99_m": th.synchrony_p99,
-            "min_separation_m": th.min_separation,
-        },
-    });
+    let simulation = crate::sim::SimulationReport {
+        disturbed: crate::sim::RunReport::of(&simulated.disturbed, th),
+        nominal: crate::sim::RunReport::of(&simulated.nominal, th),
+        passed: crate::sim::passes(&simulated.nominal, th),
+        settings: None,
+        thresholds: crate::sim::ThresholdsReport::of(th),
+    };
+    let r = crate::skyc::check::report(&name, &show, vehicle, &checked, simulation);
     let mut text = serde_json::to_string_pretty(&r).unwrap_or_default();
     text.push('\n');
     // The folder, whole or not at all; then the extra copy.

@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::sync::Arc;
 
 use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme, Severity};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::source::{SourceMap, Sources, Span};
 
@@ -22,7 +22,7 @@ use crate::source::{SourceMap, Sources, Span};
 pub type Diag = Box<dyn Diagnostic + Send + Sync + 'static>;
 
 /// How sure a suggestion is to be right, as rustc says it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Applicability {
     /// Applying it as is fixes the diagnostic: tools may apply it unasked.
@@ -578,41 +578,67 @@ impl Diagnostic for WithSource<'_> {
     }
 }
 
-#[derive(Serialize)]
-struct JsonSpan {
-    start: usize,
-    end: usize,
+/// A byte range in a file, as the JSON form gives it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct JsonSpan {
+    /// First byte.
+    pub start: usize,
+    /// One past the last byte.
+    pub end: usize,
 }
 
-#[derive(Serialize)]
-struct JsonLabel {
-    span: JsonSpan,
-    text: Option<String>,
-    file: Option<String>,
-    line: Option<usize>,
-    column: Option<usize>,
+/// A label of a diagnostic in its JSON form.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct JsonLabel {
+    /// Where (byte offsets in its file).
+    pub span: JsonSpan,
+    /// Its text, if any.
+    pub text: Option<String>,
+    /// Its file, if the source map knows it.
+    pub file: Option<String>,
+    /// Its line (1-based).
+    pub line: Option<usize>,
+    /// Its column (1-based, characters).
+    pub column: Option<usize>,
 }
 
-#[derive(Serialize)]
-struct JsonDiag {
-    code: Option<String>,
-    severity: &'static str,
-    message: String,
-    file: Option<String>,
-    line: Option<usize>,
-    column: Option<usize>,
-    span: Option<JsonSpan>,
-    help: Option<String>,
-    labels: Vec<JsonLabel>,
-    suggestions: Vec<JsonSuggestion>,
+/// A diagnostic in its JSON form (`--format json`, the fields in the
+/// order of that line; see [`render_json`]).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct JsonDiag {
+    /// Its stable code.
+    pub code: Option<String>,
+    /// `error`, `warning` or `advice`.
+    pub severity: &'static str,
+    /// The message.
+    pub message: String,
+    /// The primary label's file.
+    pub file: Option<String>,
+    /// Its line (1-based).
+    pub line: Option<usize>,
+    /// Its column (1-based, characters).
+    pub column: Option<usize>,
+    /// Its byte range.
+    pub span: Option<JsonSpan>,
+    /// The help line.
+    pub help: Option<String>,
+    /// Every label, the primary first.
+    pub labels: Vec<JsonLabel>,
+    /// The suggested edits.
+    pub suggestions: Vec<JsonSuggestion>,
 }
 
-#[derive(Serialize)]
-struct JsonSuggestion {
-    file: String,
-    span: JsonSpan,
-    replacement: String,
-    applicability: Applicability,
+/// A suggested edit in the JSON form.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct JsonSuggestion {
+    /// The file it edits.
+    pub file: String,
+    /// The bytes it replaces (equal ends insert).
+    pub span: JsonSpan,
+    /// The new text.
+    pub replacement: String,
+    /// How sure it is.
+    pub applicability: Applicability,
 }
 
 /// A diagnostic as one line of JSON: `code`, `severity`, `message`, `file`,
@@ -629,6 +655,13 @@ pub fn render_json(d: &(dyn Diagnostic + Send + Sync), sources: &SourceMap) -> S
 /// `maybe-incorrect`).
 #[must_use]
 pub fn render_json_with(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion], sources: &SourceMap) -> String {
+    serde_json::to_string(&json_diag(d, fixes, sources)).unwrap_or_else(|_| "{}".into())
+}
+
+/// The JSON form of a diagnostic and its suggestions, typed (what
+/// [`render_json_with`] prints).
+#[must_use]
+pub fn json_diag(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion], sources: &SourceMap) -> JsonDiag {
     let severity = match d.severity() {
         Some(Severity::Warning) => "warning",
         Some(Severity::Advice) => "advice",
@@ -641,7 +674,7 @@ pub fn render_json_with(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion]
         sources.locate(span)
     };
     let primary = labels.first().and_then(locate);
-    let json = JsonDiag {
+    JsonDiag {
         code: d.code().map(|c| c.to_string()),
         severity,
         message: d.to_string(),
@@ -676,8 +709,7 @@ pub fn render_json_with(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion]
                 applicability: r.applicability,
             })
             .collect(),
-    };
-    serde_json::to_string(&json).unwrap_or_else(|_| "{}".into())
+    }
 }
 
 #[cfg(test)]

@@ -4,20 +4,23 @@
 //! (speed, acceleration and nearest-neighbour envelopes, tracking errors,
 //! the paper's figures 5 and 6) and the audience's view of every keyframe.
 //!
-//! Everything but the plots is read from `report.json`
-//! ([`crate::report::report_json`]), so the page says what the JSON says;
-//! the plots sample the passes' results. No network: inline CSS and SVG
+//! Everything but the plots is read from the typed report
+//! ([`crate::report::Report`], what `report.json` is written from), so
+//! the page says what the JSON says; the plots sample the passes' results. No network: inline CSS and SVG
 //! only, no script, no font. Deterministic: same input, same bytes (fixed
 //! float formatting, results gathered in order, no times).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use crate::assign::Method;
+use crate::driver::{Compiled, Passes};
+use crate::report::{Level, Report};
+use crate::sim::{RunReport, SimulationReport, StatsReport, TurbulenceReport};
+use crate::skyc::check::VerifyReport;
+use crate::verify::{Check, Figure, GroundPhase, VerificationReport};
 use plotters::prelude::*;
 use rayon::prelude::*;
-use serde_json::Value;
-
-use crate::driver::{Compiled, Passes};
 
 /// The envelopes are sampled at least at this rate, Hz, on every knot
 /// and evenly between them…
@@ -66,34 +69,34 @@ ul.diags{padding-left:18px}ul.diags li{margin:4px 0}
 footer{font-size:12px;color:#777;text-align:center;padding:12px}
 ";
 
-/// `report.html` for what has run (see the module's documentation): the
-/// same compilation and passes give the same bytes.
+/// `report.html` for what has run (see the module's documentation), from
+/// the report `r` of the same compilation and passes: the same
+/// compilation and passes give the same bytes.
 #[must_use]
-pub fn report_html(c: &Compiled, passes: &Passes) -> String {
-    let v: Value = serde_json::from_str(&crate::report::report_json(c, passes)).unwrap_or(Value::Null);
-    let title = v["show"]["title"].as_str().unwrap_or("(no show)");
+pub fn report_html(c: &Compiled, passes: &Passes, r: &Report) -> String {
+    let title = r.show.as_ref().map_or("(no show)", |s| s.title.as_str());
     let mut s = String::with_capacity(1 << 16);
     let _ = write!(
         s,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{} — showc report</title>\n<style>\n{CSS}</style>\n</head>\n<body>\n",
         esc(title)
     );
-    verdict(&mut s, c, &v);
+    verdict(&mut s, c, r);
     s.push_str(
         "<nav><a href=\"#diagnostics\">Diagnostics</a><a href=\"#summary\">Summary</a><a href=\"#checks\">Checks</a><a href=\"#simulation\">Simulation</a><a href=\"#plots\">Plots</a><a href=\"#audience\">Audience view</a></nav>\n<main>\n",
     );
-    diagnostics(&mut s, &v);
-    summary(&mut s, c, &v);
-    checks(&mut s, &v);
-    simulation(&mut s, &v);
-    plots(&mut s, c, passes, &v);
+    diagnostics(&mut s, r);
+    summary(&mut s, c, r);
+    checks(&mut s, r);
+    simulation(&mut s, r.simulation.as_ref());
+    plots(&mut s, c, passes, r);
     audience(&mut s, c, passes);
     let _ = writeln!(
         s,
         "</main>\n<footer>showc {} · input SHA-256 <code>{}</code> · report schema {}</footer>\n</body>\n</html>",
-        esc(v["compiler"]["version"].as_str().unwrap_or("?")),
-        esc(v["input_sha256"].as_str().unwrap_or("—")),
-        v["schema_version"].as_u64().unwrap_or(0)
+        esc(&r.compiler.version),
+        esc(r.input_sha256.as_deref().unwrap_or("—")),
+        r.schema_version
     );
     s
 }
@@ -114,26 +117,25 @@ fn num(x: f64, d: usize) -> String {
     if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') { s[1..].to_string() } else { s }
 }
 
-/// A JSON number with `d` decimals, "—" when absent.
-fn jnum(v: &Value, d: usize) -> String {
-    v.as_f64().map_or_else(|| "—".into(), |x| num(x, d))
+/// A number as the report has it: none when it is not finite (the JSON
+/// writes those as `null`).
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
 }
 
-/// A JSON value as plain text (strings unquoted), escaped.
-fn jtext(v: &Value) -> String {
-    match v {
-        Value::Null => "—".into(),
-        Value::String(s) => esc(s),
-        Value::Number(n) if n.is_u64() || n.is_i64() => n.to_string(),
-        Value::Number(n) => n.as_f64().map_or_else(|| esc(&n.to_string()), |x| num(x, 3)),
-        other => esc(&other.to_string()),
-    }
+/// An optional number with `d` decimals, "—" when absent.
+fn onum(x: Option<f64>, d: usize) -> String {
+    x.map_or_else(|| "—".into(), |x| num(x, d))
+}
+
+/// Optional text, escaped; "—" when absent.
+fn otext(x: Option<&str>) -> String {
+    x.map_or_else(|| "—".into(), esc)
 }
 
 /// Vehicles as "#3" or "#3 and #7".
-fn vehicles(v: &Value) -> String {
-    let list: Vec<String> =
-        v.as_array().map(|a| a.iter().map(|x| format!("#{}", jtext(x))).collect()).unwrap_or_default();
+fn vehicles(v: &[usize]) -> String {
+    let list: Vec<String> = v.iter().map(|x| format!("#{x}")).collect();
     list.join(" and ")
 }
 
@@ -153,21 +155,20 @@ fn missing(s: &mut String, what: &str) {
 
 // ---------------------------------------------------------------- sections
 
-fn verdict(s: &mut String, c: &Compiled, v: &Value) {
+fn verdict(s: &mut String, c: &Compiled, r: &Report) {
     let errors = c.diags.error_count();
     let warnings = c.diags.len() - errors;
     let warn_note =
         if warnings > 0 { format!(" {} below.", plural(warnings, "warning", "warnings")) } else { String::new() };
-    let ver = &v["verification"];
-    let sim = &v["simulation"];
+    let ver = r.verification.as_ref();
+    let sim = r.simulation.as_ref();
     let (class, head, line) = if c.diags.has_input_errors() {
         (
             "fail",
             format!("Not understood: {}", plural(errors, "error", "errors")),
             "The input has errors (exit code 2): the show cannot be compiled, nothing is flown.".to_string(),
         )
-    } else if c.diags.has_flight_errors() || ver["passed"] == Value::Bool(false) || sim["passed"] == Value::Bool(false)
-    {
+    } else if c.diags.has_flight_errors() || ver.is_some_and(|v| !v.passed) || sim.is_some_and(|x| !x.passed) {
         (
             "fail",
             format!("Fails {}", plural(errors.max(1), "check", "checks")),
@@ -176,20 +177,20 @@ fn verdict(s: &mut String, c: &Compiled, v: &Value) {
         )
     } else if c.ir.is_none() {
         ("warn", "No show".to_string(), "The file defines no show (a library module).".to_string())
-    } else if ver.is_null() || !c.stages.complete() {
+    } else if ver.is_none() || !c.stages.complete() {
         (
             "warn",
             "Not verified".to_string(),
             "No error was found, but the verification did not run: the show is not known to be safe.".to_string(),
         )
-    } else if sim.is_null() {
+    } else if sim.is_none() {
         (
             "warn",
             "Verified, not simulated".to_string(),
             "Every verification check passed; the simulation did not run.".to_string(),
         )
     } else {
-        let pairs = ver["pairs_checked"].as_u64().unwrap_or(0);
+        let pairs = ver.map_or(0, |v| v.pairs_checked);
         (
             "ok",
             "Ready to fly".to_string(),
@@ -219,30 +220,30 @@ fn stages_line(c: &Compiled) -> String {
     format!("<p class=\"stages\">{}</p>", esc(&text))
 }
 
-fn diagnostics(s: &mut String, v: &Value) {
+fn diagnostics(s: &mut String, r: &Report) {
     s.push_str("<section id=\"diagnostics\"><h2>Diagnostics</h2>\n");
-    let list = v["diagnostics"].as_array().map(Vec::as_slice).unwrap_or_default();
-    if list.is_empty() {
+    if r.diagnostics.is_empty() {
         s.push_str("<p>None: the compiler reported no error and no warning.</p>\n");
     } else {
         s.push_str("<ul class=\"diags\">\n");
-        for d in list {
-            let sev = d["severity"].as_str().unwrap_or("error");
-            let class = if sev == "error" { "bad" } else { "na" };
-            let at = match (d["file"].as_str(), d["line"].as_u64()) {
-                (Some(f), Some(l)) => format!(" at <code>{}:{l}:{}</code>", esc(f), d["column"].as_u64().unwrap_or(1)),
+        for d in &r.diagnostics {
+            let sev = d.severity.name();
+            let class = if d.severity == Level::Error { "bad" } else { "na" };
+            let at = match (d.file.as_deref(), d.line) {
+                (Some(f), Some(l)) => format!(" at <code>{}:{l}:{}</code>", esc(f), d.column.unwrap_or(1)),
                 _ => String::new(),
             };
-            let help = d["help"]
-                .as_str()
+            let help = d
+                .help
+                .as_deref()
                 .map(|h| format!("<br><span class=\"na\">help: {}</span>", esc(h)))
                 .unwrap_or_default();
             let _ = writeln!(
                 s,
                 "<li><span class=\"{class}\">{}</span> <code>{}</code>{at}: {}{help}</li>",
                 esc(sev),
-                esc(d["code"].as_str().unwrap_or("(no code)")),
-                esc(d["message"].as_str().unwrap_or(""))
+                esc(d.code.as_deref().unwrap_or("(no code)")),
+                esc(&d.message)
             );
         }
         s.push_str("</ul>\n");
@@ -254,82 +255,83 @@ fn row(s: &mut String, k: &str, v: &str) {
     let _ = writeln!(s, "<tr><th>{}</th><td>{v}</td></tr>", esc(k));
 }
 
-fn summary(s: &mut String, c: &Compiled, v: &Value) {
+/// A hand-over's method, as the report names it.
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::Optimal => "optimal",
+        Method::Kept => "kept",
+    }
+}
+
+fn summary(s: &mut String, c: &Compiled, r: &Report) {
     s.push_str("<section id=\"summary\"><h2>Summary</h2>\n");
-    let show = &v["show"];
-    if show.is_null() {
+    if r.show.is_none() {
         missing(s, "No show summary: the input was not understood, so there is no show to describe.");
     }
     s.push_str("<table>\n");
     if let Some((_, f)) = c.sources.files().next() {
         row(s, "File", &format!("<code>{}</code>", esc(&f.name)));
     }
-    if !show.is_null() {
-        row(s, "Title", &jtext(&show["title"]));
-        row(s, "Vehicles", &format!("{} × <code>{}</code>", jtext(&show["vehicles"]), jtext(&show["vehicle_type"])));
-        row(s, "Show duration", &format!("{} s (show time)", jnum(&show["show_duration_s"], 2)));
-        let a = &v["assignment"];
-        if !a.is_null() {
+    if let Some(show) = &r.show {
+        row(s, "Title", &esc(&show.title));
+        row(s, "Vehicles", &format!("{} × <code>{}</code>", show.vehicles, esc(&show.vehicle_type)));
+        row(s, "Show duration", &format!("{} s (show time)", num(show.show_duration_s, 2)));
+        if let Some(a) = &r.assignment {
             row(
                 s,
                 "Flight",
                 &format!(
                     "{} s in all; show time 0 is flight time {} s (<code>show_start_s</code>); the landing takes {} s",
-                    jnum(&a["flight_duration_s"], 2),
-                    jnum(&v["show_start_s"], 2),
-                    jnum(&a["landing_s"], 2)
+                    num(a.flight_duration_s, 2),
+                    onum(r.show_start_s, 2),
+                    num(a.landing_s, 2)
                 ),
             );
         }
-        row(
-            s,
-            "Frames",
-            &format!("{} goal frames, every {} s", jtext(&show["frames"]), jnum(&show["frame_period_s"], 3)),
-        );
-        let cues: Vec<String> = show["cues"]
-            .as_array()
-            .map(|a| a.iter().map(|q| format!("{} ({} s)", jtext(&q["name"]), jnum(&q["show_time_s"], 2))).collect())
-            .unwrap_or_default();
+        row(s, "Frames", &format!("{} goal frames, every {} s", show.frames, num(show.frame_period_s, 3)));
+        let cues: Vec<String> =
+            show.cues.iter().map(|q| format!("{} ({} s)", esc(&q.name), num(q.show_time_s, 2))).collect();
         let cues = if cues.is_empty() { "none named".to_string() } else { cues.join(", ") };
-        row(s, "Keyframes", &format!("{}; cues: {cues}", jtext(&show["keyframes"])));
+        row(s, "Keyframes", &format!("{}; cues: {cues}", show.keyframes));
     }
-    let reached: Vec<String> = ["assignment", "trajectories", "verification", "simulation"]
-        .iter()
-        .map(|k| {
-            if v[*k].is_null() {
-                format!("<span class=\"na\">{k} —</span>")
-            } else {
-                format!("<span class=\"pass\">{k} ✓</span>")
-            }
-        })
-        .collect();
+    let reached: Vec<String> = [
+        ("assignment", r.assignment.is_some()),
+        ("trajectories", r.trajectories.is_some()),
+        ("verification", r.verification.is_some()),
+        ("simulation", r.simulation.is_some()),
+    ]
+    .iter()
+    .map(|&(k, ran)| {
+        if ran { format!("<span class=\"pass\">{k} ✓</span>") } else { format!("<span class=\"na\">{k} —</span>") }
+    })
+    .collect();
     row(s, "Results", &reached.join(" · "));
-    row(s, "Compiler", &format!("showc {}", jtext(&v["compiler"]["version"])));
-    row(s, "Input SHA-256", &format!("<code>{}</code>", jtext(&v["input_sha256"])));
+    row(s, "Compiler", &format!("showc {}", esc(&r.compiler.version)));
+    row(s, "Input SHA-256", &format!("<code>{}</code>", otext(r.input_sha256.as_deref())));
     s.push_str("</table>\n");
-    if let Some(h) = v["assignment"]["handovers"].as_array().filter(|h| !h.is_empty()) {
+    if let Some(h) = r.assignment.as_ref().map(|a| &a.handovers).filter(|h| !h.is_empty()) {
         s.push_str("<h3>Hand-overs</h3>\n<table><tr><th>name</th><th>flight time</th><th>method</th><th>spares</th><th>closest straight-line approach</th></tr>\n");
         for x in h {
-            let cl = &x["clearance_m"];
-            let clear = if cl.is_null() {
-                "—".to_string()
-            } else {
-                format!(
-                    "{} m (limit {} m), {} at {} s",
-                    jnum(&cl["value"], 3),
-                    jnum(&cl["limit"], 3),
-                    vehicles(&cl["vehicles"]),
-                    jnum(&cl["t_s"], 2)
-                )
-            };
+            let clear = x.clearance_m.as_ref().map_or_else(
+                || "—".to_string(),
+                |cl| {
+                    format!(
+                        "{} m (limit {} m), {} at {} s",
+                        num(cl.value, 3),
+                        onum(cl.limit, 3),
+                        vehicles(&cl.vehicles),
+                        num(cl.t_s, 2)
+                    )
+                },
+            );
             let _ = writeln!(
                 s,
                 "<tr><td>{}</td><td class=\"n\">{}–{} s</td><td>{}</td><td class=\"n\">{}</td><td>{clear}</td></tr>",
-                jtext(&x["name"]),
-                jnum(&x["from_s"], 2),
-                jnum(&x["to_s"], 2),
-                jtext(&x["method"]),
-                jtext(&x["spares"])
+                esc(&x.name),
+                num(x.from_s, 2),
+                num(x.to_s, 2),
+                method_name(x.method),
+                x.spares
             );
         }
         s.push_str("</table>\n");
@@ -344,48 +346,44 @@ enum Dir {
     Min,
 }
 
-/// The verification figures: key in `report.json`, label, unit, which
-/// side of the limit is safe, the violations' check name.
-const FIGURES: [(&str, &str, &str, Dir, &str); 11] = [
-    ("min_separation_m", "Separation, centre to centre", "m", Dir::Min, "separation"),
-    ("min_clearance_ratio", "Clearance ratio (≥ 1: volumes plus margin never touch)", "", Dir::Min, "clearance"),
-    ("max_speed_mps", "Speed", "m/s", Dir::Max, "speed"),
-    ("max_horizontal_speed_mps", "Horizontal speed", "m/s", Dir::Max, "horizontal_speed"),
-    ("max_climb_mps", "Climb rate", "m/s", Dir::Max, "climb"),
-    ("max_descent_mps", "Descent rate", "m/s", Dir::Max, "descent"),
-    ("max_accel_mps2", "Acceleration", "m/s²", Dir::Max, "acceleration"),
-    ("max_vertical_accel_mps2", "Vertical acceleration", "m/s²", Dir::Max, "vertical_acceleration"),
-    ("min_altitude_m", "Lowest altitude (ground phases exempt)", "m", Dir::Min, "min_altitude"),
-    ("max_altitude_m", "Highest altitude", "m", Dir::Max, "max_altitude"),
-    ("min_geofence_margin_m", "Geofence margin", "m", Dir::Min, "geofence"),
-];
+/// The verification figures of `v`: the figure, label, unit, which side
+/// of the limit is safe, the violations' check.
+fn figures(v: &VerificationReport) -> [(Option<&Figure>, &'static str, &'static str, Dir, Check); 11] {
+    [
+        (v.min_separation_m.as_ref(), "Separation, centre to centre", "m", Dir::Min, Check::Separation),
+        (
+            v.min_clearance_ratio.as_ref(),
+            "Clearance ratio (≥ 1: volumes plus margin never touch)",
+            "",
+            Dir::Min,
+            Check::Clearance,
+        ),
+        (v.max_speed_mps.as_ref(), "Speed", "m/s", Dir::Max, Check::Speed),
+        (v.max_horizontal_speed_mps.as_ref(), "Horizontal speed", "m/s", Dir::Max, Check::HorizontalSpeed),
+        (v.max_climb_mps.as_ref(), "Climb rate", "m/s", Dir::Max, Check::Climb),
+        (v.max_descent_mps.as_ref(), "Descent rate", "m/s", Dir::Max, Check::Descent),
+        (v.max_accel_mps2.as_ref(), "Acceleration", "m/s²", Dir::Max, Check::Acceleration),
+        (v.max_vertical_accel_mps2.as_ref(), "Vertical acceleration", "m/s²", Dir::Max, Check::VerticalAcceleration),
+        (v.min_altitude_m.as_ref(), "Lowest altitude (ground phases exempt)", "m", Dir::Min, Check::MinAltitude),
+        (v.max_altitude_m.as_ref(), "Highest altitude", "m", Dir::Max, Check::MaxAltitude),
+        (v.min_geofence_margin_m.as_ref(), "Geofence margin", "m", Dir::Min, Check::Geofence),
+    ]
+}
 
-fn checks(s: &mut String, v: &Value) {
+fn checks(s: &mut String, r: &Report) {
     s.push_str("<section id=\"checks\"><h2>Checks</h2>\n");
-    let ver = &v["verification"];
-    if ver.is_null() {
-        missing(
-            s,
-            "Not verified: the verification runs only when every vehicle's trajectory was solved and no earlier flight error was reported.",
-        );
-    } else {
-        let tol = ver["tolerance_rel"].as_f64().unwrap_or(0.0);
-        let violated: Vec<&str> = ver["violations"]
-            .as_array()
-            .map(|a| a.iter().filter_map(|x| x["check"].as_str()).collect())
-            .unwrap_or_default();
+    if let Some(ver) = &r.verification {
+        let tol = ver.tolerance_rel;
+        let violated: Vec<Check> = ver.violations.iter().map(|x| x.check).collect();
         let _ = writeln!(
             s,
             "<p>Certified over every instant of the flight (Bernstein bounds, relative tolerance {tol:e}); times are flight times, from the first takeoff.</p>"
         );
         s.push_str("<table><tr><th>check</th><th>value</th><th>limit</th><th>margin</th><th>margin %</th><th>where</th><th>result</th></tr>\n");
-        for (key, label, unit, dir, check) in FIGURES {
-            let f = &ver[key];
-            if f.is_null() {
-                continue;
-            }
-            let value = f["value"].as_f64();
-            let limit = f["limit"].as_f64();
+        for (f, label, unit, dir, check) in figures(ver) {
+            let Some(f) = f else { continue };
+            let value = finite(f.value);
+            let limit = f.limit.and_then(finite);
             let margin = match (value, limit) {
                 (Some(x), Some(l)) => Some(if dir == Dir::Max { l - x } else { x - l }),
                 _ => None,
@@ -404,144 +402,144 @@ fn checks(s: &mut String, v: &Value) {
                 "<td class=\"pass\">pass</td>"
             };
             let u = if unit.is_empty() { String::new() } else { format!(" {unit}") };
-            let at = format!("{} at {} s", vehicles(&f["vehicles"]), jnum(&f["t_s"], 2));
+            let at = format!("{} at {} s", vehicles(&f.vehicles), num(f.t_s, 2));
             let _ = writeln!(
                 s,
                 "<tr{}><td>{}</td><td class=\"n\">{}{u}</td><td class=\"n\">{}{u}</td><td class=\"n\">{}{u}</td><td class=\"n\">{pct}</td><td class=\"w\">{at}</td>{result}</tr>",
                 if broken { " class=\"failed\"" } else { "" },
                 esc(label),
-                value.map_or_else(|| "—".into(), |x| num(x, 3)),
-                limit.map_or_else(|| "—".into(), |x| num(x, 3)),
-                margin.map_or_else(|| "—".into(), |x| num(x, 3)),
+                onum(value, 3),
+                onum(limit, 3),
+                onum(margin, 3),
             );
         }
         s.push_str("</table>\n");
-        if let Some(list) = ver["violations"].as_array().filter(|a| !a.is_empty()) {
-            let total = ver["violations_total"].as_u64().unwrap_or(list.len() as u64);
+        let list = &ver.violations;
+        if !list.is_empty() {
+            let total = ver.violations_total;
             let _ = writeln!(
                 s,
                 "<h3>Violations ({total}{})</h3>\n<table><tr><th>check</th><th>vehicles</th><th>worst at</th><th>from–to</th><th>value</th><th>limit</th><th>keyframes</th></tr>",
-                if total > list.len() as u64 { format!(", the first {} listed", list.len()) } else { String::new() }
+                if total > list.len() { format!(", the first {} listed", list.len()) } else { String::new() }
             );
             for x in list {
-                let kfs: Vec<String> = x["keyframes"]
-                    .as_array()
-                    .map(|a| {
-                        a.iter()
-                            .map(|k| {
-                                let name = k["name"].as_str().map(|n| format!("“{}” ", esc(n))).unwrap_or_default();
-                                format!("{name}at {} s (line {})", jnum(&k["show_time_s"], 2), jtext(&k["line"]))
-                            })
-                            .collect()
+                let kfs: Vec<String> = x
+                    .keyframes
+                    .iter()
+                    .map(|k| {
+                        let name = k.name.as_deref().map(|n| format!("“{}” ", esc(n))).unwrap_or_default();
+                        format!("{name}at {} s (line {})", num(k.show_time_s, 2), k.line)
                     })
-                    .unwrap_or_default();
+                    .collect();
                 let _ = writeln!(
                     s,
                     "<tr class=\"failed\"><td>{}</td><td>{}</td><td class=\"n\">{} s</td><td class=\"n\">{}–{} s</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td></tr>",
-                    jtext(&x["check"]),
-                    vehicles(&x["vehicles"]),
-                    jnum(&x["t_s"], 2),
-                    jnum(&x["from_s"], 2),
-                    jnum(&x["to_s"], 2),
-                    jnum(&x["value"], 3),
-                    jnum(&x["limit"], 3),
+                    x.check.name(),
+                    vehicles(&x.vehicles),
+                    num(x.t_s, 2),
+                    num(x.from_s, 2),
+                    num(x.to_s, 2),
+                    num(x.value, 3),
+                    num(x.limit, 3),
                     kfs.join("; ")
                 );
             }
             s.push_str("</table>\n");
         }
-        if let Some(ex) = ver["exemptions"].as_array().filter(|a| !a.is_empty()) {
+        if !ver.exemptions.is_empty() {
             s.push_str("<h3>Exempt ground phases</h3>\n<ul>\n");
-            for e in ex {
-                let when = if e["until_s"].is_null() {
-                    format!("from {} s", jnum(&e["from_s"], 2))
-                } else {
-                    format!("until {} s", jnum(&e["until_s"], 2))
+            for e in &ver.exemptions {
+                let when = match e.until_s.and_then(finite) {
+                    None => format!("from {} s", onum(e.from_s, 2)),
+                    Some(t) => format!("until {} s", num(t, 2)),
                 };
-                let list: Vec<String> =
-                    e["checks"].as_array().map(|a| a.iter().map(jtext).collect()).unwrap_or_default();
+                let list: Vec<&str> = e.checks.iter().map(|c| c.name()).collect();
+                let phase = match e.phase {
+                    GroundPhase::Takeoff => "takeoff",
+                    GroundPhase::Landing => "landing",
+                };
                 let _ = writeln!(
                     s,
-                    "<li>{}: below {} m, {when} ({}): {}</li>",
-                    jtext(&e["phase"]),
-                    jnum(&e["below_m"], 2),
+                    "<li>{phase}: below {} m, {when} ({}): {}</li>",
+                    num(e.below_m, 2),
                     list.join(", "),
-                    jtext(&e["why"])
+                    esc(&e.why)
                 );
             }
             s.push_str("</ul>\n");
         }
-        let r = &ver["repair"];
-        if r["rounds"].as_u64().is_some_and(|n| n > 0) {
+        let rep = &ver.repair;
+        if rep.rounds > 0 {
             let _ = writeln!(
                 s,
                 "<p>Repair: {} round(s), {} separating constraints on {} vehicle(s), control points moved by at most {} m.</p>",
-                jtext(&r["rounds"]),
-                jtext(&r["constraints"]),
-                r["vehicles"].as_array().map_or(0, Vec::len),
-                jnum(&r["max_shift_m"], 3)
+                rep.rounds,
+                rep.constraints,
+                rep.vehicles.len(),
+                num(rep.max_shift_m, 3)
             );
         }
+    } else {
+        missing(
+            s,
+            "Not verified: the verification runs only when every vehicle's trajectory was solved and no earlier flight error was reported.",
+        );
     }
-    let tr = &v["trajectories"];
-    if !tr.is_null() {
+    if let Some(tr) = &r.trajectories {
         let _ = writeln!(
             s,
             "<h3>Trajectory fit</h3>\n<p>{} vehicles solved, {} accepted, {} failed; the splines stay within {} m of the plan (mean {} m).</p>",
-            jtext(&tr["vehicles_solved"]),
-            jtext(&tr["vehicles_accepted"]),
-            jtext(&tr["vehicles_failed"]),
-            jnum(&tr["fidelity_max_m"]["value"], 3),
-            jnum(&tr["fidelity_mean_m"], 3)
+            tr.vehicles_solved,
+            tr.vehicles_accepted,
+            tr.vehicles_failed,
+            num(tr.fidelity_max_m.value, 3),
+            num(tr.fidelity_mean_m, 3)
         );
     }
     s.push_str("</section>\n");
 }
 
-fn simulation(s: &mut String, v: &Value) {
+fn simulation(s: &mut String, sim: Option<&SimulationReport>) {
     s.push_str("<section id=\"simulation\"><h2>Simulation</h2>\n");
-    let sim = &v["simulation"];
-    if sim.is_null() {
+    let Some(sim) = sim else {
         missing(s, "Not simulated: the simulation runs only when the verification ran and passed.");
         s.push_str("</section>\n");
         return;
-    }
-    let (n, d) = (&sim["nominal"], &sim["disturbed"]);
-    let th = &sim["thresholds"];
+    };
+    let (n, d) = (&sim.nominal, &sim.disturbed);
+    let th = &sim.thresholds;
     let _ = writeln!(
         s,
         "<p>The verified trajectories flown twice by the quadrotor model with the paper's controller and 3-D reciprocal avoidance: nominal (no disturbance) and disturbed. Thresholds: tracking p99 {} m, synchrony p99 {} m, separation {} m.</p>",
-        jnum(&th["tracking_p99_m"], 3),
-        jnum(&th["synchrony_p99_m"], 3),
-        jnum(&th["min_separation_m"], 3)
+        num(th.tracking_p99_m, 3),
+        num(th.synchrony_p99_m, 3),
+        num(th.min_separation_m, 3)
     );
     s.push_str("<table class=\"sim\"><tr><th>figure</th><th>nominal</th><th>disturbed</th><th>limit</th></tr>\n");
-    let stat_rows = |s: &mut String, key: &str, label: &str| {
-        let (a, b) = (&n[key], &d[key]);
-        let limit = a["p99"]["limit"].clone();
-        let cell = |x: &Value, k: &str| {
-            let f = &x[k];
-            let vbad = f["value"].as_f64().zip(limit.as_f64()).is_some_and(|(v, l)| v > l);
-            format!("<td class=\"n{}\">{} m</td>", if vbad { " bad" } else { "" }, jnum(&f["value"], 3))
+    let stat_rows = |s: &mut String, a: &StatsReport, b: &StatsReport, label: &str| {
+        let limit = a.p99.limit.and_then(finite);
+        let cell = |x: &StatsReport| {
+            let vbad = finite(x.p99.value).zip(limit).is_some_and(|(v, l)| v > l);
+            format!("<td class=\"n{}\">{} m</td>", if vbad { " bad" } else { "" }, num(x.p99.value, 3))
         };
         let _ = writeln!(
             s,
             "<tr><td>{} p99</td>{}{}<td class=\"n\">{} m</td></tr>",
             esc(label),
-            cell(a, "p99"),
-            cell(b, "p99"),
-            jnum(&limit, 3)
+            cell(a),
+            cell(b),
+            onum(limit, 3)
         );
         let _ = writeln!(
             s,
             "<tr><td>{} mean</td><td class=\"n\">{} m</td><td class=\"n\">{} m</td><td class=\"na\">—</td></tr>",
             esc(label),
-            jnum(&a["mean"], 3),
-            jnum(&b["mean"], 3)
+            num(a.mean, 3),
+            num(b.mean, 3)
         );
-        let where_ = |x: &Value| {
-            let m = &x["max"];
-            format!("{} m ({} at {} s)", jnum(&m["value"], 3), vehicles(&m["vehicles"]), jnum(&m["t_s"], 2))
+        let where_ = |x: &StatsReport| {
+            let m = &x.max;
+            format!("{} m ({} at {} s)", num(m.value, 3), vehicles(&m.vehicles), num(m.t_s, 2))
         };
         let _ = writeln!(
             s,
@@ -551,20 +549,19 @@ fn simulation(s: &mut String, v: &Value) {
             where_(b)
         );
     };
-    stat_rows(s, "tracking_error_m", "Tracking error");
-    stat_rows(s, "synchrony_error_m", "Synchrony error");
-    let sep = |x: &Value| {
-        let m = &x["min_separation_m"];
-        if m.is_null() {
+    stat_rows(s, &n.tracking_error_m, &d.tracking_error_m, "Tracking error");
+    stat_rows(s, &n.synchrony_error_m, &d.synchrony_error_m, "Synchrony error");
+    let sep = |x: &RunReport| {
+        let Some(m) = &x.min_separation_m else {
             return "<td class=\"na\">—</td>".to_string();
-        }
-        let bad = m["value"].as_f64().zip(m["limit"].as_f64()).is_some_and(|(v, l)| v < l);
+        };
+        let bad = finite(m.value).zip(m.limit.and_then(finite)).is_some_and(|(v, l)| v < l);
         format!(
             "<td class=\"n{}\">{} m ({} at {} s)</td>",
             if bad { " bad" } else { "" },
-            jnum(&m["value"], 3),
-            vehicles(&m["vehicles"]),
-            jnum(&m["t_s"], 2)
+            num(m.value, 3),
+            vehicles(&m.vehicles),
+            num(m.t_s, 2)
         )
     };
     let _ = writeln!(
@@ -572,42 +569,33 @@ fn simulation(s: &mut String, v: &Value) {
         "<tr><td>Closest approach</td>{}{}<td class=\"n\">{} m</td></tr>",
         sep(n),
         sep(d),
-        jnum(&th["min_separation_m"], 3)
+        num(th.min_separation_m, 3)
     );
     let _ = writeln!(
         s,
         "<tr><td>Avoidance activations (steps with |v − v_pref| &gt; 0.05 m/s)</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"na\">—</td></tr>",
-        jtext(&n["avoidance_activations"]),
-        jtext(&d["avoidance_activations"])
+        n.avoidance_activations, d.avoidance_activations
     );
-    let dist = |x: &Value| {
-        let q = &x["disturbances"];
-        if q.is_null() {
-            return "—".to_string();
-        }
-        let fails = q["failures"].as_array().map_or(0, Vec::len);
-        let calm = ["wind_mps", "position_noise_m"].iter().all(|k| q[*k].as_f64() == Some(0.0))
-            && q["turbulence"].as_str() == Some("none");
+    let dist = |x: &RunReport| {
+        let q = &x.disturbances;
+        let fails = q.failures.len();
+        let calm = q.wind_mps == 0.0 && q.position_noise_m == 0.0 && q.turbulence == TurbulenceReport::None;
         if calm && fails == 0 {
             return "none".to_string();
         }
         format!(
             "wind {} m/s from {}°, turbulence {}, position noise {} m, {}{}",
-            jnum(&q["wind_mps"], 1),
-            jnum(&q["wind_from_deg"], 0),
-            jtext(&q["turbulence"]),
-            jnum(&q["position_noise_m"], 3),
+            num(q.wind_mps, 1),
+            num(q.wind_from_deg, 0),
+            q.turbulence.name(),
+            num(q.position_noise_m, 3),
             plural(fails, "failure", "failures"),
-            if q["default"] == Value::Bool(true) { " (defaults, for information)" } else { "" }
+            if q.default { " (defaults, for information)" } else { "" }
         )
     };
     let _ =
         writeln!(s, "<tr><td>Disturbances</td><td>{}</td><td>{}</td><td class=\"na\">—</td></tr>", dist(n), dist(d));
-    let pass = |x: &Value| match x["passed"].as_bool() {
-        Some(true) => "<td class=\"pass\">pass</td>",
-        Some(false) => "<td class=\"bad\">FAIL</td>",
-        None => "<td class=\"na\">—</td>",
-    };
+    let pass = |x: &RunReport| if x.passed { "<td class=\"pass\">pass</td>" } else { "<td class=\"bad\">FAIL</td>" };
     let _ = writeln!(s, "<tr><td>Result</td>{}{}<td></td></tr>", pass(n), pass(d));
     s.push_str("</table>\n</section>\n");
 }
@@ -780,7 +768,7 @@ fn stride(n: usize, max: usize) -> usize {
     n.div_ceil(max.max(1)).max(1)
 }
 
-fn plots(s: &mut String, c: &Compiled, passes: &Passes, v: &Value) {
+fn plots(s: &mut String, c: &Compiled, passes: &Passes, r: &Report) {
     s.push_str("<section id=\"plots\"><h2>Plots</h2>\n");
     let (Some(ir), Some(plan)) = (c.ir.as_ref(), passes.plan.as_ref()) else {
         missing(
@@ -893,22 +881,20 @@ fn plots(s: &mut String, c: &Compiled, passes: &Passes, v: &Value) {
             "No trajectories: the spline stage did not run or did not solve every vehicle, so the speed, acceleration and distance envelopes are missing.",
         );
     }
-    let sim = &v["simulation"];
-    if sim.is_null() {
-        missing(s, "Not simulated: no tracking errors and no figures 5 and 6.");
-    } else {
-        let per = |run: &str| -> Vec<(f64, f64)> {
-            let list = sim[run]["vehicles"].as_array().map(Vec::as_slice).unwrap_or_default();
-            let step = stride(list.len(), MAX_POINTS);
-            list.iter()
+    if let Some(sim) = &r.simulation {
+        let per = |run: &RunReport| -> Vec<(f64, f64)> {
+            let step = stride(run.vehicles.len(), MAX_POINTS);
+            #[allow(clippy::cast_precision_loss)]
+            run.vehicles
+                .iter()
                 .step_by(step)
-                .filter_map(|x| Some((x["vehicle"].as_f64()?, x["tracking_max_m"]["value"].as_f64()?)))
+                .filter_map(|x| Some((x.vehicle as f64, finite(x.tracking_max_m.value)?)))
                 .collect()
         };
-        let (nom, dis) = (per("nominal"), per("disturbed"));
+        let (nom, dis) = (per(&sim.nominal), per(&sim.disturbed));
         #[allow(clippy::cast_precision_loss)]
         let n = ir.fleet.count.max(1) as f64;
-        let th = sim["thresholds"]["tracking_p99_m"].as_f64().unwrap_or(f64::NAN);
+        let th = finite(sim.thresholds.tracking_p99_m).unwrap_or(f64::NAN);
         figure(
             s,
             chart(
@@ -940,6 +926,8 @@ fn plots(s: &mut String, c: &Compiled, passes: &Passes, v: &Value) {
                 o.nominal.trace.vehicle
             );
         }
+    } else {
+        missing(s, "Not simulated: no tracking errors and no figures 5 and 6.");
     }
     s.push_str("</section>\n");
 }
@@ -1217,28 +1205,27 @@ fn pair(x: f64, y: f64) -> String {
 /// `report.html` of `showc verify`: the imported show's verdict, the
 /// limits it was checked against and where they came from, the
 /// certified figures, every violation and the simulation, from the
-/// `report.json` it sits beside (`r`).
+/// report it sits beside (`r`).
 #[must_use]
-pub fn verify_html(r: &Value) -> String {
-    let title = r["source"]["title"].as_str().unwrap_or("(untitled)");
-    let ver = &r["verification"];
+pub fn verify_html(r: &VerifyReport) -> String {
+    let title = r.source.title.as_deref().unwrap_or("(untitled)");
+    let ver = &r.verification;
     let mut s = String::with_capacity(1 << 14);
     let _ = write!(
         s,
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{} — showc verify</title>\n<style>\n{CSS}</style>\n</head>\n<body>\n",
         esc(title)
     );
-    let sim_passed = r["simulation"]["passed"].as_bool().unwrap_or(false);
-    let passed = ver["passed"].as_bool().unwrap_or(false) && sim_passed;
+    let passed = ver.passed && r.simulation.passed;
     let _ = writeln!(
         s,
         "<header class=\"verdict {}\"><h1>{}</h1><p>{} · {} drones from <code>{}</code>, checked as <code>{}</code>: {}</p></header>\n<main>",
         if passed { "ok" } else { "fail" },
         esc(title),
         if passed { "Verified and simulated" } else { "Not flyable as it is" },
-        jtext(&r["source"]["drones"]),
-        jtext(&r["source"]["file"]),
-        jtext(&r["vehicle_model"]),
+        r.source.drones,
+        esc(&r.source.file),
+        esc(&r.vehicle_model),
         if passed {
             "every limit holds for every instant, and the simulation passed."
         } else {
@@ -1246,53 +1233,48 @@ pub fn verify_html(r: &Value) -> String {
         }
     );
     s.push_str("<section id=\"limits\"><h2>Limits</h2>\n<table>\n");
-    if let Some(limits) = r["limits"].as_object() {
-        for (k, v) in limits.iter().filter(|(k, _)| *k != "from") {
-            let from = r["limits"]["from"].get(k.as_str()).map_or_else(String::new, jtext);
-            let _ = writeln!(s, "<tr><td>{}</td><td>{}</td><td>{from}</td></tr>", esc(k), jtext(v));
-        }
+    for (k, v, from) in r.limits.entries() {
+        let _ = writeln!(s, "<tr><td>{}</td><td>{}</td><td>{}</td></tr>", esc(k), num(v, 3), from.name());
     }
     s.push_str("</table></section>\n<section id=\"checks\"><h2>Checks</h2>\n<table>\n");
-    if let Some(figures) = ver.as_object() {
-        for (k, f) in figures.iter().filter(|(_, f)| f.get("value").is_some()) {
-            let _ = writeln!(
-                s,
-                "<tr><td>{}</td><td>{}</td><td>limit {}</td><td>{}</td><td>t = {} s</td></tr>",
-                esc(k),
-                jnum(&f["value"], 3),
-                jnum(&f["limit"], 3),
-                vehicles(&f["vehicles"]),
-                jnum(&f["t_s"], 2)
-            );
-        }
+    for (k, f) in ver.figures() {
+        let Some(f) = f else { continue };
+        let _ = writeln!(
+            s,
+            "<tr><td>{}</td><td>{}</td><td>limit {}</td><td>{}</td><td>t = {} s</td></tr>",
+            esc(k),
+            num(f.value, 3),
+            onum(f.limit, 3),
+            vehicles(&f.vehicles),
+            num(f.t_s, 2)
+        );
     }
     s.push_str("</table>\n");
-    let violations = ver["violations"].as_array().map_or(&[][..], Vec::as_slice);
+    let violations = &ver.violations;
     if violations.is_empty() {
         s.push_str("<p>No violation.</p>\n");
     } else {
         let _ = writeln!(s, "<h3>{}</h3>\n<ul class=\"diags\">", plural(violations.len(), "violation", "violations"));
         for x in violations {
-            let value =
-                if x["unbounded"].as_bool().unwrap_or(false) { "unbounded".into() } else { jnum(&x["value"], 3) };
+            let value = if x.unbounded { "unbounded".into() } else { onum(x.value, 3) };
             let _ = writeln!(
                 s,
                 "<li>{} of {}: {value} (limit {}) at t = {} s</li>",
-                jtext(&x["check"]),
-                vehicles(&x["vehicles"]),
-                jnum(&x["limit"], 3),
-                jnum(&x["t_s"], 2)
+                x.check.name(),
+                vehicles(&x.vehicles),
+                num(x.limit, 3),
+                num(x.t_s, 2)
             );
         }
         s.push_str("</ul>\n");
     }
     s.push_str("</section>\n");
-    simulation(&mut s, r);
+    simulation(&mut s, Some(&r.simulation));
     let _ = writeln!(
         s,
         "</main>\n<footer>showc {} · report schema {}</footer>\n</body>\n</html>",
         esc(env!("CARGO_PKG_VERSION")),
-        r["schema_version"].as_u64().unwrap_or(0)
+        r.schema_version
     );
     s
 }

@@ -9,11 +9,14 @@ use miette::Severity;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use crate::diag::primary_span;
+use crate::assign::Method;
+use crate::diag::{Applicability, JsonDiag, JsonSpan, primary_span};
 use crate::driver::{self, Compiled};
 use crate::ir;
 use crate::lower::sha256_hex;
+use crate::sim::SimulationReport;
 use crate::stage::{Skip, Stage};
+use crate::verify::{Figure, VerificationReport};
 
 /// The version of `report.json`'s layout.
 pub const REPORT_SCHEMA_VERSION: u32 = 1;
@@ -33,28 +36,28 @@ fn input_hash(c: &Compiled) -> Option<String> {
     c.sources.files().next().map(|(_, f)| sha256_hex(f.text.as_bytes()))
 }
 
-fn diag_list(c: &Compiled) -> Vec<Value> {
+fn diag_list(c: &Compiled) -> Vec<Diagnostic> {
     c.diags
         .iter_with_suggestions()
-        .map(|(d, fixes)| {
-            serde_json::from_str(&crate::diag::render_json_with(d.as_ref(), fixes, &c.sources)).unwrap_or(Value::Null)
-        })
+        .map(|(d, fixes)| Diagnostic::of(crate::diag::json_diag(d.as_ref(), fixes, &c.sources)))
         .collect()
 }
 
 /// `report.json`, typed: what every reader of the report (report.html,
 /// the tests, tools outside showc) relies on. Fields are in the order of
-/// their keys, so the file's bytes are those of a sorted map. The pass
-/// sections that are still built as JSON trees are [`Value`]s (`null`
-/// when their stage did not run).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// their keys, so the file's bytes are those of a sorted map; every
+/// section is a type of its own, `null` (`None`) when its stage did not
+/// run. A reader that meets a key it does not know fails
+/// (`deny_unknown_fields`), so a key renamed on one side only is found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Report {
-    /// The assignment section (`null`: the assign stage did not run).
-    pub assignment: Value,
+    /// The assignment section (none: the assign stage did not run).
+    pub assignment: Option<Assignment>,
     /// The compiler that wrote it.
     pub compiler: Compiler,
-    /// Every diagnostic, as `--format json` prints it.
-    pub diagnostics: Vec<Value>,
+    /// Every diagnostic, with the fields `--format json` prints.
+    pub diagnostics: Vec<Diagnostic>,
     /// SHA-256 of the main file.
     pub input_sha256: Option<String>,
     /// The layout's version ([`REPORT_SCHEMA_VERSION`]).
@@ -63,21 +66,218 @@ pub struct Report {
     pub show: Option<Summary>,
     /// The flight time of show time 0.
     pub show_start_s: Option<f64>,
-    /// The simulation section.
-    pub simulation: Value,
+    /// The simulation section (none: the simulate stage did not run).
+    pub simulation: Option<SimulationReport>,
     /// Which stages ran, and why the others did not.
     pub stages: Stages,
-    /// The trajectories section.
-    pub trajectories: Value,
+    /// The trajectories section (none: the spline stage did not run).
+    pub trajectories: Option<Trajectories>,
     /// Whether the input was understood (a show lowered, or a library
     /// without errors).
     pub understood: bool,
-    /// The verification section.
-    pub verification: Value,
+    /// The verification section (none: the verify stage did not run).
+    pub verification: Option<VerificationReport>,
+}
+
+/// `assignment`: the flight's timing and its hand-overs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Assignment {
+    /// From the first takeoff to the last touchdown, s.
+    pub flight_duration_s: f64,
+    /// The hand-overs, in flight order.
+    pub handovers: Vec<Handover>,
+    /// From the end of the show to the last touchdown, s.
+    pub landing_s: f64,
+    /// The flight time of show time 0, s.
+    pub takeoff_s: f64,
+}
+
+/// A hand-over of the assignment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Handover {
+    /// The closest two vehicles come in it flying straight, with the
+    /// separation as its limit (none if no pair comes within twice the
+    /// separation).
+    pub clearance_m: Option<Figure>,
+    /// Its first flight time, s.
+    pub from_s: f64,
+    /// How the matching was found.
+    pub method: Method,
+    /// `takeoff`, `landing` or the keyframe's name.
+    pub name: String,
+    /// Vehicles spare at its end.
+    pub spares: usize,
+    /// Σ over vehicles of the squared distance moved, m².
+    pub squared_distance_m2: f64,
+    /// Its last flight time, s.
+    pub to_s: f64,
+}
+
+/// `trajectories`: the spline pass's results over the fleet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trajectories {
+    /// The largest distance from a goal at a drawing knot, m (no limit).
+    pub fidelity_max_m: Worst,
+    /// Its mean over the vehicles, m.
+    pub fidelity_mean_m: f64,
+    /// The largest acceleration at the dense checks, m/s².
+    pub max_accel_mps2: Worst,
+    /// The largest speed at the dense checks, m/s.
+    pub max_speed_mps: Worst,
+    /// Vehicles whose trajectory was accepted without a full solve.
+    pub vehicles_accepted: usize,
+    /// Vehicles without a trajectory.
+    pub vehicles_failed: usize,
+    /// Vehicles solved.
+    pub vehicles_solved: usize,
+}
+
+/// The worst value over the fleet, its limit and the vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Worst {
+    /// The limit, if any.
+    pub limit: Option<f64>,
+    /// The value.
+    pub value: f64,
+    /// The vehicle (one).
+    pub vehicles: Vec<usize>,
+}
+
+/// A diagnostic as the report holds it: the fields of `--format json`
+/// ([`crate::diag::JsonDiag`]), in key order.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Diagnostic {
+    /// Its stable code.
+    pub code: Option<String>,
+    /// The primary label's column (1-based, characters).
+    pub column: Option<usize>,
+    /// The primary label's file.
+    pub file: Option<String>,
+    /// The help line.
+    pub help: Option<String>,
+    /// Every label, the primary first.
+    pub labels: Vec<Label>,
+    /// The primary label's line (1-based).
+    pub line: Option<usize>,
+    /// The message.
+    pub message: String,
+    /// How bad.
+    pub severity: Level,
+    /// The primary label's byte range.
+    pub span: Option<ByteRange>,
+    /// The suggested edits.
+    pub suggestions: Vec<Edit>,
+}
+
+/// How bad a diagnostic is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Level {
+    /// An error.
+    Error,
+    /// A warning.
+    Warning,
+    /// Advice.
+    Advice,
+}
+
+impl Level {
+    /// Its name, as the JSON gives it.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Error => "error",
+            Level::Warning => "warning",
+            Level::Advice => "advice",
+        }
+    }
+}
+
+/// A byte range in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ByteRange {
+    /// One past the last byte.
+    pub end: usize,
+    /// The first byte.
+    pub start: usize,
+}
+
+/// A label of a diagnostic.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Label {
+    /// Its column (1-based, characters).
+    pub column: Option<usize>,
+    /// Its file.
+    pub file: Option<String>,
+    /// Its line (1-based).
+    pub line: Option<usize>,
+    /// Its byte range.
+    pub span: ByteRange,
+    /// Its text.
+    pub text: Option<String>,
+}
+
+/// A suggested edit.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Edit {
+    /// How sure it is.
+    pub applicability: Applicability,
+    /// The file it edits.
+    pub file: String,
+    /// The new text.
+    pub replacement: String,
+    /// The bytes it replaces (equal ends insert).
+    pub span: ByteRange,
+}
+
+impl Diagnostic {
+    /// The report's form of a diagnostic's JSON form.
+    #[must_use]
+    pub fn of(d: JsonDiag) -> Diagnostic {
+        let range = |s: JsonSpan| ByteRange { end: s.end, start: s.start };
+        Diagnostic {
+            code: d.code,
+            column: d.column,
+            file: d.file,
+            help: d.help,
+            labels: d
+                .labels
+                .into_iter()
+                .map(|l| Label { column: l.column, file: l.file, line: l.line, span: range(l.span), text: l.text })
+                .collect(),
+            line: d.line,
+            message: d.message,
+            severity: match d.severity {
+                "warning" => Level::Warning,
+                "advice" => Level::Advice,
+                _ => Level::Error,
+            },
+            span: d.span.map(range),
+            suggestions: d
+                .suggestions
+                .into_iter()
+                .map(|e| Edit {
+                    applicability: e.applicability,
+                    file: e.file,
+                    replacement: e.replacement,
+                    span: range(e.span),
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The compiler's name and version.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Compiler {
     /// Always `showc`.
     pub name: String,
@@ -86,7 +286,8 @@ pub struct Compiler {
 }
 
 /// The show at a glance.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Summary {
     /// Named keyframes.
     pub cues: Vec<Cue>,
@@ -107,7 +308,8 @@ pub struct Summary {
 }
 
 /// A named keyframe.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Cue {
     /// Its name.
     pub name: String,
@@ -116,7 +318,8 @@ pub struct Cue {
 }
 
 /// `stages`: what ran, and what did not with why.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Stages {
     /// Whether every stage ran: `false` for a build that stopped early on
     /// request and for any run that stopped on an error.
@@ -128,7 +331,8 @@ pub struct Stages {
 }
 
 /// A stage that did not run.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Skipped {
     /// Why, for people (`not requested`, `spline found the show not
     /// flyable`, …).
@@ -156,11 +360,11 @@ impl Stages {
     }
 }
 
-/// `report.json` for what has run: the show's summary, the stages run and
-/// the diagnostics. Later stages add their sections (`verification`,
-/// `simulation`); keys are never renamed.
+/// The report of what has run: the show's summary, the stages run, the
+/// diagnostics and each pass's section (`None` for a stage that did not
+/// run); keys are never renamed.
 #[must_use]
-pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
+pub fn report(c: &Compiled, passes: &driver::Passes) -> Report {
     let summary = c.ir.as_ref().map(|ir| Summary {
         title: ir.title.clone(),
         vehicles: ir.fleet.count,
@@ -178,81 +382,86 @@ pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
     });
     // The flight-time axis (contract): show time 0 is `show_start_s`.
     let assignment = passes.plan.as_ref().map(|p| {
-        let fig = |h: &crate::assign::Handover| {
-            h.clearance.map(|(cl, t)| {
-                json!({
-                    "value": cl.distance,
-                    "limit": c.ir.as_ref().map(|ir| ir.fleet.vehicle.min_separation),
-                    "vehicles": cl.vehicles,
-                    "t_s": t,
+        let limit = c.ir.as_ref().map(|ir| ir.fleet.vehicle.min_separation);
+        let show_end = p.phases.iter().find(|s| s.phase == crate::assign::Phase::Show).map_or(0, |s| s.to);
+        Assignment {
+            flight_duration_s: p.duration(),
+            handovers: p
+                .handovers
+                .iter()
+                .map(|h| Handover {
+                    clearance_m: h.clearance.map(|(cl, t)| Figure {
+                        limit,
+                        t_s: t,
+                        value: cl.distance,
+                        vehicles: cl.vehicles.to_vec(),
+                    }),
+                    from_s: p.time(h.from),
+                    method: h.method,
+                    name: h.name.clone(),
+                    spares: h.spares,
+                    squared_distance_m2: h.squared_distance,
+                    to_s: p.time(h.to),
                 })
-            })
-        };
-        json!({
-            "flight_duration_s": p.duration(),
-            "takeoff_s": p.show_start(),
-            "landing_s": p.duration() - p.time(p.phases.iter().find(|s| s.phase == crate::assign::Phase::Show).map_or(0, |s| s.to)),
-            "handovers": p.handovers.iter().map(|h| json!({
-                "name": h.name,
-                "from_s": p.time(h.from),
-                "to_s": p.time(h.to),
-                "method": h.method,
-                "squared_distance_m2": h.squared_distance,
-                "spares": h.spares,
-                "clearance_m": fig(h),
-            })).collect::<Vec<_>>(),
-        })
+                .collect(),
+            landing_s: p.duration() - p.time(show_end),
+            takeoff_s: p.show_start(),
+        }
     });
     let trajectories = passes.splines.as_ref().map(|sp| {
         let vs = &sp.vehicles;
-        let worst = |f: &dyn Fn(&crate::spline::VehicleSpline) -> f64| {
-            vs.iter()
+        let worst = |f: &dyn Fn(&crate::spline::VehicleSpline) -> f64, limit: Option<f64>| {
+            let (value, i) = vs
+                .iter()
                 .enumerate()
                 .map(|(i, v)| (f(v), i))
-                .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a })
+                .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a });
+            Worst { limit, value, vehicles: vec![i] }
         };
         let (vmax, amax) = c.ir.as_ref().map(|ir| (ir.fleet.vehicle.max_speed, ir.fleet.vehicle.max_accel)).unzip();
-        let (speed, sv) = worst(&|v| v.max_speed);
-        let (accel, av) = worst(&|v| v.max_accel);
-        let (fid, fv) = worst(&|v| v.fidelity_max);
         #[allow(clippy::cast_precision_loss)]
         let mean_fid = vs.iter().map(|v| v.fidelity_mean).sum::<f64>() / vs.len().max(1) as f64;
         let count = |s: crate::spline::Status| vs.iter().filter(|v| v.status == s).count();
-        json!({
-            "vehicles_solved": count(crate::spline::Status::Solved),
-            "vehicles_accepted": count(crate::spline::Status::Accepted),
-            "vehicles_failed": count(crate::spline::Status::Failed),
-            "max_speed_mps": { "value": speed, "limit": vmax, "vehicles": [sv] },
-            "max_accel_mps2": { "value": accel, "limit": amax, "vehicles": [av] },
-            "fidelity_max_m": { "value": fid, "limit": null, "vehicles": [fv] },
-            "fidelity_mean_m": mean_fid,
-        })
+        Trajectories {
+            fidelity_max_m: worst(&|v| v.fidelity_max, None),
+            fidelity_mean_m: mean_fid,
+            max_accel_mps2: worst(&|v| v.max_accel, amax),
+            max_speed_mps: worst(&|v| v.max_speed, vmax),
+            vehicles_accepted: count(crate::spline::Status::Accepted),
+            vehicles_failed: count(crate::spline::Status::Failed),
+            vehicles_solved: count(crate::spline::Status::Solved),
+        }
     });
-    let verification = match (c.ir.as_ref(), passes.verified.as_ref()) {
-        (Some(ir), Some(v)) => crate::verify::report(ir, v),
-        _ => Value::Null,
-    };
-    let simulation = match (c.ir.as_ref(), passes.simulated.as_ref()) {
-        (Some(ir), Some(o)) => crate::sim::report(ir, o),
-        _ => Value::Null,
-    };
-    let v = Report {
-        schema_version: REPORT_SCHEMA_VERSION,
-        simulation,
-        trajectories: trajectories.unwrap_or(Value::Null),
-        verification,
-        show_start_s: passes.plan.as_ref().map(crate::assign::Plan::show_start),
-        assignment: assignment.unwrap_or(Value::Null),
+    let verification = c.ir.as_ref().zip(passes.verified.as_ref()).map(|(ir, v)| crate::verify::report(ir, v));
+    let simulation = c.ir.as_ref().zip(passes.simulated.as_ref()).map(|(ir, o)| crate::sim::report(ir, o));
+    Report {
+        assignment,
         compiler: Compiler { name: "showc".into(), version: env!("CARGO_PKG_VERSION").into() },
-        input_sha256: input_hash(c),
-        understood: c.ir.is_some() || (c.library && !c.diags.has_errors()),
-        show: summary,
-        stages: Stages::of(&c.stages),
         diagnostics: diag_list(c),
-    };
-    let mut s = serde_json::to_string_pretty(&v).unwrap_or_default();
+        input_sha256: input_hash(c),
+        schema_version: REPORT_SCHEMA_VERSION,
+        show: summary,
+        show_start_s: passes.plan.as_ref().map(crate::assign::Plan::show_start),
+        simulation,
+        stages: Stages::of(&c.stages),
+        trajectories,
+        understood: c.ir.is_some() || (c.library && !c.diags.has_errors()),
+        verification,
+    }
+}
+
+/// `report.json`'s text: `r` as pretty JSON, with a final newline.
+#[must_use]
+pub fn to_json(r: &Report) -> String {
+    let mut s = serde_json::to_string_pretty(r).unwrap_or_default();
     s.push('\n');
     s
+}
+
+/// `report.json` for what has run ([`report`] as text).
+#[must_use]
+pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
+    to_json(&report(c, passes))
 }
 
 /// Text escaped for XML and HTML (element content and quoted attributes).

@@ -62,12 +62,16 @@ fn svg_balanced(html: &str) -> usize {
 fn the_report_of_fig5_is_deterministic_and_self_contained() {
     let (c, passes) = build("shows/paper/fig5_sphere_square.show");
     assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
-    let a = showc::html::report_html(&c, &passes);
-    let b = showc::html::report_html(&c, &passes);
+    let a = showc::html::report_html(&c, &passes, &showc::report::report(&c, &passes));
+    let b = showc::html::report_html(&c, &passes, &showc::report::report(&c, &passes));
     assert_eq!(a, b, "two renderings differ");
     // A second compilation gives the same bytes too.
     let (c2, passes2) = build("shows/paper/fig5_sphere_square.show");
-    assert_eq!(a, showc::html::report_html(&c2, &passes2), "two compilations differ");
+    assert_eq!(
+        a,
+        showc::html::report_html(&c2, &passes2, &showc::report::report(&c2, &passes2)),
+        "two compilations differ"
+    );
 
     assert!(a.starts_with("<!DOCTYPE html>"));
     assert!(a.trim_end().ends_with("</html>"));
@@ -109,7 +113,7 @@ fn the_report_of_fig5_is_deterministic_and_self_contained() {
 fn a_failing_show_says_so_first_with_its_diagnostic() {
     let (c, passes) = build("tests/ui/verify/too_high_passing.show");
     assert!(c.diags.has_flight_errors());
-    let h = showc::html::report_html(&c, &passes);
+    let h = showc::html::report_html(&c, &passes, &showc::report::report(&c, &passes));
     let verdict = &h[..h.find("id=\"summary\"").unwrap()];
     assert!(verdict.contains("Fails 1 check"), "{verdict}");
     assert!(verdict.contains("showc::verify::altitude"));
@@ -122,14 +126,14 @@ fn a_failing_show_says_so_first_with_its_diagnostic() {
     // Not simulated: said, not hidden.
     assert!(h.contains("Not simulated"));
     svg_balanced(&h);
-    assert_eq!(h, showc::html::report_html(&c, &passes));
+    assert_eq!(h, showc::html::report_html(&c, &passes, &showc::report::report(&c, &passes)));
 }
 
 #[test]
 fn a_show_not_understood_still_gets_a_page() {
     let (c, passes) = build("tests/ui/units/vector_first_plain.show");
     assert!(c.diags.has_input_errors());
-    let h = showc::html::report_html(&c, &passes);
+    let h = showc::html::report_html(&c, &passes, &showc::report::report(&c, &passes));
     assert!(h.contains("Not understood: 1 error"));
     for code in c.diags.codes() {
         assert!(h.contains(&code), "no {code}");
@@ -146,7 +150,7 @@ fn text_from_the_show_is_escaped() {
     assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
     // Only as far as the plan: the page says what is missing.
     let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Assign);
-    let h = showc::html::report_html(&c, &passes);
+    let h = showc::html::report_html(&c, &passes, &showc::report::report(&c, &passes));
     assert!(!h.contains("<b>Tom"), "unescaped title");
     assert!(h.contains("&lt;b&gt;Tom &amp; &apos;Jerry&apos;&lt;/b&gt;"));
     assert!(h.contains("No trajectories"));

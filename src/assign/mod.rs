@@ -36,7 +36,7 @@ pub mod motion;
 pub mod priced;
 
 use miette::Diagnostic;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::goals::Goals;
@@ -249,7 +249,7 @@ pub struct Track {
 }
 
 /// How a hand-over's matching was found.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Solved exactly (least total squared distance).

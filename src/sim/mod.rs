@@ -27,7 +27,7 @@ use std::time::Instant;
 
 use miette::{Diagnostic, LabeledSpan};
 use rayon::prelude::*;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 
 use crate::assign::Plan;
 use crate::ir::{self, Disturbances, FailureMode, Turbulence};
@@ -35,6 +35,7 @@ use crate::progress::Progress;
 use crate::rng::Rng;
 use crate::source::Span;
 use crate::spline::Splines;
+use crate::verify::Figure;
 
 use v3::{V3, add, norm, scale, sub};
 
@@ -1130,83 +1131,321 @@ fn judge(show: &ir::Show, plan: &Plan, run: &str, r: &Run, th: &Thresholds) -> V
     out
 }
 
-fn stats_json(s: &Stats, limit: Option<f64>) -> Value {
-    json!({
-        "mean": s.mean,
-        "p99": { "value": s.p99, "limit": limit },
-        "max": { "value": s.max, "limit": null, "vehicles": [s.vehicle], "t_s": s.t_s },
-    })
+/// `report.json`'s `simulation` section (and `showc verify`'s), fields in
+/// key order: both runs, the thresholds and the settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationReport {
+    /// The disturbed run.
+    pub disturbed: RunReport,
+    /// The nominal run.
+    pub nominal: RunReport,
+    /// Whether the simulation passed.
+    pub passed: bool,
+    /// The settings flown (a build's report; `showc verify` flies the
+    /// defaults and leaves them out).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<SettingsReport>,
+    /// The thresholds.
+    pub thresholds: ThresholdsReport,
 }
 
-/// One run's part of the report (`simulation.nominal`, `.disturbed`).
-#[must_use]
-pub fn run_json(r: &Run, th: &Thresholds) -> Value {
-    let d = &r.disturbances;
-    let turb = match d.turbulence {
-        Turbulence::None => "none",
-        Turbulence::Light => "light",
-        Turbulence::Moderate => "moderate",
-        Turbulence::Severe => "severe",
-    };
-    let passed = r.default_disturbances
-        || r.tracking.p99 <= th.tracking_p99
-            && r.synchrony.p99 <= th.synchrony_p99
-            && r.closest.as_ref().is_none_or(|c| c.distance >= th.min_separation);
-    json!({
-        "passed": passed,
-        "tracking_error_m": stats_json(&r.tracking, Some(th.tracking_p99)),
-        "synchrony_error_m": stats_json(&r.synchrony, Some(th.synchrony_p99)),
-        "min_separation_m": r.closest.as_ref().map(|c| json!({
-            "value": c.distance, "limit": th.min_separation, "vehicles": c.vehicles, "t_s": c.t_s,
-        })),
-        "avoidance_activations": r.activations,
-        "disturbances": {
-            "default": r.default_disturbances,
-            "wind_mps": d.wind_speed,
-            "wind_from_deg": d.wind_from.to_degrees(),
-            "turbulence": turb,
-            "position_noise_m": d.position_noise,
-            "failures": d.failures.iter().map(|f| json!({
-                "vehicle": f.vehicle,
-                "t_s": f.at,
-                "mode": match f.mode { FailureMode::Hover => "hover", FailureMode::Drop => "drop" },
-            })).collect::<Vec<_>>(),
-        },
-        "control_steps": r.steps,
-        "vehicles": r.vehicles.iter().enumerate().map(|(i, v)| json!({
-            "vehicle": i,
-            "tracking_mean_m": v.tracking_mean,
-            "tracking_max_m": { "value": v.tracking_max, "limit": null, "vehicles": [i], "t_s": v.tracking_max_t },
-            "avoidance_activations": v.activations,
-            "failed_at_s": v.failed_at,
-        })).collect::<Vec<_>>(),
-    })
+/// The thresholds a run is held to, m.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThresholdsReport {
+    /// The closest approach allowed.
+    pub min_separation_m: f64,
+    /// The synchrony error's p99.
+    pub synchrony_p99_m: f64,
+    /// The tracking error's p99.
+    pub tracking_p99_m: f64,
+}
+
+impl ThresholdsReport {
+    /// The thresholds as the report gives them.
+    #[must_use]
+    pub fn of(th: &Thresholds) -> ThresholdsReport {
+        ThresholdsReport {
+            min_separation_m: th.min_separation,
+            synchrony_p99_m: th.synchrony_p99,
+            tracking_p99_m: th.tracking_p99,
+        }
+    }
+}
+
+/// The simulation's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SettingsReport {
+    /// The avoidance volume's half sizes, m.
+    pub avoidance_volume_m: AvoidanceVolume,
+    /// The controller's rate, Hz.
+    pub control_rate_hz: f64,
+    /// The controller's gains.
+    pub gains: GainsReport,
+    /// The avoidance's time horizon, s.
+    pub horizon_s: f64,
+    /// The seed of the disturbances.
+    pub seed: u64,
+    /// The integration step, s.
+    pub step_s: f64,
+}
+
+/// The avoidance volume: horizontal and vertical, m.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AvoidanceVolume {
+    /// Horizontal.
+    pub xy: f64,
+    /// Vertical.
+    pub z: f64,
+}
+
+/// The controller gains ([`ir::Gains`]) in the report's key order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainsReport {
+    /// K_atd.
+    pub along_d: f64,
+    /// K_atp, 1/s.
+    pub along_p: f64,
+    /// K_ctd.
+    pub cross_d: f64,
+    /// K_ctp, 1/s.
+    pub cross_p: f64,
+    /// K_ff, s.
+    pub feed_forward: f64,
+    /// How far ahead x_j is taken, s.
+    pub lookahead: f64,
+}
+
+/// One run (`simulation.nominal`, `.disturbed`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunReport {
+    /// Control steps where some vehicle's avoidance changed its velocity.
+    pub avoidance_activations: u64,
+    /// Control steps flown.
+    pub control_steps: usize,
+    /// The disturbances flown.
+    pub disturbances: DisturbancesReport,
+    /// The closest two vehicles came (none when no pair came near).
+    pub min_separation_m: Option<Figure>,
+    /// Whether the run kept its thresholds (a run with the default
+    /// disturbances, for information, always does).
+    pub passed: bool,
+    /// The synchrony error.
+    pub synchrony_error_m: StatsReport,
+    /// The tracking error.
+    pub tracking_error_m: StatsReport,
+    /// Each vehicle's figures.
+    pub vehicles: Vec<VehicleReport>,
+}
+
+/// An error's statistics over a run, m.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StatsReport {
+    /// The largest, where and when (no limit).
+    pub max: Figure,
+    /// The mean.
+    pub mean: f64,
+    /// The 99th percentile and its threshold.
+    pub p99: Bound,
+}
+
+/// A value and its limit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bound {
+    /// The limit, if any.
+    pub limit: Option<f64>,
+    /// The value.
+    pub value: f64,
+}
+
+/// The disturbances of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbancesReport {
+    /// Whether they are the light defaults, for information.
+    pub default: bool,
+    /// The vehicles that fail.
+    pub failures: Vec<FailureReport>,
+    /// Position-sensing noise, m (standard deviation per axis).
+    pub position_noise_m: f64,
+    /// The turbulence.
+    pub turbulence: TurbulenceReport,
+    /// Where the wind blows from, degrees counter-clockwise from +X.
+    pub wind_from_deg: f64,
+    /// The steady wind, m/s.
+    pub wind_mps: f64,
+}
+
+/// The turbulence's strength, as the report names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TurbulenceReport {
+    /// None.
+    None,
+    /// Light.
+    Light,
+    /// Moderate.
+    Moderate,
+    /// Severe.
+    Severe,
+}
+
+impl TurbulenceReport {
+    /// Its name in the report.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            TurbulenceReport::None => "none",
+            TurbulenceReport::Light => "light",
+            TurbulenceReport::Moderate => "moderate",
+            TurbulenceReport::Severe => "severe",
+        }
+    }
+}
+
+/// A vehicle that fails.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailureReport {
+    /// What it does.
+    pub mode: FailureModeReport,
+    /// When, s (flight time).
+    pub t_s: f64,
+    /// Which vehicle.
+    pub vehicle: usize,
+}
+
+/// What a failing vehicle does, as the report names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureModeReport {
+    /// It hovers in place.
+    Hover,
+    /// It drops out.
+    Drop,
+}
+
+/// One vehicle's figures in a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleReport {
+    /// Control steps where its avoidance changed its velocity.
+    pub avoidance_activations: u64,
+    /// When it failed, s (none if it did not).
+    pub failed_at_s: Option<f64>,
+    /// Its largest tracking error, when (no limit).
+    pub tracking_max_m: Figure,
+    /// Its mean tracking error, m.
+    pub tracking_mean_m: f64,
+    /// Its index.
+    pub vehicle: usize,
+}
+
+fn stats_report(s: &Stats, limit: Option<f64>) -> StatsReport {
+    StatsReport {
+        max: Figure { limit: None, t_s: s.t_s, value: s.max, vehicles: vec![s.vehicle] },
+        mean: s.mean,
+        p99: Bound { limit, value: s.p99 },
+    }
+}
+
+impl RunReport {
+    /// One run's part of the report.
+    #[must_use]
+    pub fn of(r: &Run, th: &Thresholds) -> RunReport {
+        let d = &r.disturbances;
+        RunReport {
+            avoidance_activations: r.activations,
+            control_steps: r.steps,
+            disturbances: DisturbancesReport {
+                default: r.default_disturbances,
+                failures: d
+                    .failures
+                    .iter()
+                    .map(|f| FailureReport {
+                        mode: match f.mode {
+                            FailureMode::Hover => FailureModeReport::Hover,
+                            FailureMode::Drop => FailureModeReport::Drop,
+                        },
+                        t_s: f.at,
+                        vehicle: f.vehicle,
+                    })
+                    .collect(),
+                position_noise_m: d.position_noise,
+                turbulence: match d.turbulence {
+                    Turbulence::None => TurbulenceReport::None,
+                    Turbulence::Light => TurbulenceReport::Light,
+                    Turbulence::Moderate => TurbulenceReport::Moderate,
+                    Turbulence::Severe => TurbulenceReport::Severe,
+                },
+                wind_from_deg: d.wind_from.to_degrees(),
+                wind_mps: d.wind_speed,
+            },
+            min_separation_m: r.closest.as_ref().map(|c| Figure {
+                limit: Some(th.min_separation),
+                t_s: c.t_s,
+                value: c.distance,
+                vehicles: c.vehicles.to_vec(),
+            }),
+            passed: passes(r, th),
+            synchrony_error_m: stats_report(&r.synchrony, Some(th.synchrony_p99)),
+            tracking_error_m: stats_report(&r.tracking, Some(th.tracking_p99)),
+            vehicles: r
+                .vehicles
+                .iter()
+                .enumerate()
+                .map(|(i, v)| VehicleReport {
+                    avoidance_activations: v.activations,
+                    failed_at_s: v.failed_at,
+                    tracking_max_m: Figure {
+                        limit: None,
+                        t_s: v.tracking_max_t,
+                        value: v.tracking_max,
+                        vehicles: vec![i],
+                    },
+                    tracking_mean_m: v.tracking_mean,
+                    vehicle: i,
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The report's `simulation` section.
 #[must_use]
-pub fn report(show: &ir::Show, o: &Outcome) -> Value {
-    let th = o.thresholds;
+pub fn report(show: &ir::Show, o: &Outcome) -> SimulationReport {
+    let th = &o.thresholds;
     let s = &show.simulation;
-    let (axy, az) = avoidance_volume(&show.fleet.vehicle);
-    json!({
-        "passed": o.diagnostics.is_empty(),
-        "nominal": run_json(&o.nominal, &th),
-        "disturbed": run_json(&o.disturbed, &th),
-        "thresholds": {
-            "tracking_p99_m": th.tracking_p99,
-            "synchrony_p99_m": th.synchrony_p99,
-            "min_separation_m": th.min_separation,
-        },
-        "settings": {
-            "step_s": s.step,
-            "control_rate_hz": s.control_rate,
-            "horizon_s": s.horizon,
-            "seed": s.seed,
-            "avoidance_volume_m": { "xy": axy, "z": az },
-            "gains": s.gains,
-        },
-    })
+    let (xy, z) = avoidance_volume(&show.fleet.vehicle);
+    let g = &s.gains;
+    SimulationReport {
+        disturbed: RunReport::of(&o.disturbed, th),
+        nominal: RunReport::of(&o.nominal, th),
+        passed: o.diagnostics.is_empty(),
+        settings: Some(SettingsReport {
+            avoidance_volume_m: AvoidanceVolume { xy, z },
+            control_rate_hz: s.control_rate,
+            gains: GainsReport {
+                along_d: g.along_d,
+                along_p: g.along_p,
+                cross_d: g.cross_d,
+                cross_p: g.cross_p,
+                feed_forward: g.feed_forward,
+                lookahead: g.lookahead,
+            },
+            horizon_s: s.horizon,
+            seed: s.seed,
+            step_s: s.step,
+        }),
+        thresholds: ThresholdsReport::of(th),
+    }
 }
 
 #[cfg(test)]

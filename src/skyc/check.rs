@@ -4,7 +4,7 @@
 //! a vehicle model's.
 
 use miette::Diagnostic;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::import::Show;
@@ -37,8 +37,8 @@ const EXACT_CLOSEST_UP_TO: usize = 500;
 pub struct Checked {
     /// The limits used.
     pub limits: Limits,
-    /// Where each came from: "flag", "file" or "vehicle".
-    pub sources: Vec<(&'static str, &'static str)>,
+    /// Where each came from.
+    pub sources: LimitSources,
     /// The verification.
     pub verification: Verification,
     /// The closest two drones came, exactly.
@@ -53,29 +53,83 @@ pub struct Checked {
 
 pub use crate::verify::fleet::{Jump, JumpKind};
 
+/// Where a limit came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitSource {
+    /// A command-line flag.
+    Flag,
+    /// The file's validation settings.
+    File,
+    /// The vehicle model (or the default).
+    Vehicle,
+}
+
+impl LimitSource {
+    /// Its name in the report.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            LimitSource::Flag => "flag",
+            LimitSource::File => "file",
+            LimitSource::Vehicle => "vehicle",
+        }
+    }
+}
+
+/// Where each limit came from (`limits.from` in the report, keys in
+/// order).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitSources {
+    /// The largest acceleration.
+    pub max_accel: LimitSource,
+    /// The largest vertical acceleration.
+    pub max_accel_z: LimitSource,
+    /// The highest altitude.
+    pub max_altitude: LimitSource,
+    /// The largest climb rate.
+    pub max_climb: LimitSource,
+    /// The largest descent rate.
+    pub max_descent: LimitSource,
+    /// The largest horizontal speed.
+    pub max_speed_xy: LimitSource,
+    /// The smallest centre distance.
+    pub min_distance: LimitSource,
+    /// The navigation altitude.
+    pub min_nav_altitude: LimitSource,
+}
+
 /// Checks `show` with the vehicle model `v` (its volume, and any limit
 /// neither the file nor a flag gives).
 #[must_use]
 pub fn check(show: &Show, v: &ir::Vehicle, o: &Overrides) -> Checked {
     let val = &show.validation;
-    let mut sources = vec![];
-    let mut pick = |name: &'static str, flag: Option<f64>, file: Option<f64>, model: f64| -> f64 {
-        let (x, from) = match (flag, file) {
-            (Some(x), _) => (x, "flag"),
-            (None, Some(x)) => (x, "file"),
-            _ => (model, "vehicle"),
-        };
-        sources.push((name, from));
-        x
+    let pick = |flag: Option<f64>, file: Option<f64>, model: f64| -> (f64, LimitSource) {
+        match (flag, file) {
+            (Some(x), _) => (x, LimitSource::Flag),
+            (None, Some(x)) => (x, LimitSource::File),
+            _ => (model, LimitSource::Vehicle),
+        }
     };
-    let separation = pick("min_distance", o.min_distance, val.min_distance, v.min_separation);
-    let horizontal = pick("max_speed_xy", o.max_speed, val.max_velocity_xy, v.max_horizontal_speed);
-    let climb = pick("max_climb", o.max_climb, val.max_velocity_z_up.or(val.max_velocity_z), v.max_climb);
-    let descent = pick("max_descent", o.max_descent, val.max_velocity_z, v.max_descent);
-    let accel = pick("max_accel", o.max_accel, val.max_acceleration_xy, v.max_accel);
-    let vertical_accel = pick("max_accel_z", o.max_accel, val.max_acceleration_z, v.max_vertical_accel);
-    let max_altitude = pick("max_altitude", o.max_altitude, val.max_altitude, 120.0);
-    let min_nav_altitude = pick("min_nav_altitude", None, val.min_nav_altitude, 0.0);
+    let (separation, min_distance) = pick(o.min_distance, val.min_distance, v.min_separation);
+    let (horizontal, max_speed_xy) = pick(o.max_speed, val.max_velocity_xy, v.max_horizontal_speed);
+    let (climb, max_climb) = pick(o.max_climb, val.max_velocity_z_up.or(val.max_velocity_z), v.max_climb);
+    let (descent, max_descent) = pick(o.max_descent, val.max_velocity_z, v.max_descent);
+    let (accel, max_accel) = pick(o.max_accel, val.max_acceleration_xy, v.max_accel);
+    let (vertical_accel, max_accel_z) = pick(o.max_accel, val.max_acceleration_z, v.max_vertical_accel);
+    let (max_altitude, max_altitude_from) = pick(o.max_altitude, val.max_altitude, 120.0);
+    let (min_nav_altitude, min_nav_altitude_from) = pick(None, val.min_nav_altitude, 0.0);
+    let sources = LimitSources {
+        max_accel,
+        max_accel_z,
+        max_altitude: max_altitude_from,
+        max_climb,
+        max_descent,
+        max_speed_xy,
+        min_distance,
+        min_nav_altitude: min_nav_altitude_from,
+    };
     let model = crate::verify::model_of(v);
     let fences = show.fences.iter().map(|f| crate::verify::counter_clockwise(f)).collect();
     let limits = Limits {
@@ -294,65 +348,244 @@ pub fn faults(show: &Show, c: &Checked) -> Vec<Fault> {
     out
 }
 
-fn figure(f: Option<&Figure>) -> Value {
-    f.map_or(Value::Null, |f| json!({ "value": f.value, "limit": f.limit, "vehicles": f.vehicles, "t_s": f.t_s }))
+/// The report of `showc verify` (`report.json` beside the imported show),
+/// fields in key order.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerifyReport {
+    /// The limits checked against, and where each came from.
+    pub limits: VerifyLimits,
+    /// The layout's version ([`crate::report::REPORT_SCHEMA_VERSION`]).
+    pub schema_version: u32,
+    /// The simulation of the imported show (no settings: the defaults).
+    pub simulation: crate::sim::SimulationReport,
+    /// The file checked.
+    pub source: Source,
+    /// The vehicle model's name.
+    pub vehicle_model: String,
+    /// The certified figures and the violations.
+    pub verification: VerifyChecks,
 }
 
-/// The report of `showc verify --report`.
+/// The imported file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Source {
+    /// Its drones.
+    pub drones: usize,
+    /// Its name.
+    pub file: String,
+    /// Always `skyc`.
+    pub format: String,
+    /// Where the show is, if the file says.
+    pub location: Option<SourceLocation>,
+    /// The show's title, if the file gives one.
+    pub title: Option<String>,
+}
+
+/// Where an imported show is.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SourceLocation {
+    /// Altitude of the origin, m, if given.
+    pub altitude_m: Option<f64>,
+    /// Latitude, degrees.
+    pub latitude_deg: f64,
+    /// Longitude, degrees.
+    pub longitude_deg: f64,
+    /// The show's +X axis, degrees from north.
+    pub orientation_deg: f64,
+}
+
+/// The limits checked, in Skybrush's terms.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerifyLimits {
+    /// Where each came from.
+    pub from: LimitSources,
+    /// Largest acceleration, m/s².
+    pub max_accel_mps2: f64,
+    /// Largest vertical acceleration, m/s².
+    pub max_accel_z_mps2: f64,
+    /// Highest altitude, m.
+    pub max_altitude_m: f64,
+    /// Largest climb rate, m/s.
+    pub max_climb_mps: f64,
+    /// Largest descent rate, m/s.
+    pub max_descent_mps: f64,
+    /// Largest horizontal speed, m/s.
+    pub max_speed_xy_mps: f64,
+    /// Smallest centre distance, m.
+    pub min_distance_m: f64,
+    /// The navigation altitude, m.
+    pub min_nav_altitude_m: f64,
+}
+
+impl VerifyLimits {
+    /// Every limit with its key and where it came from, in key order.
+    #[must_use]
+    pub fn entries(&self) -> [(&'static str, f64, LimitSource); 8] {
+        let f = &self.from;
+        [
+            ("max_accel_mps2", self.max_accel_mps2, f.max_accel),
+            ("max_accel_z_mps2", self.max_accel_z_mps2, f.max_accel_z),
+            ("max_altitude_m", self.max_altitude_m, f.max_altitude),
+            ("max_climb_mps", self.max_climb_mps, f.max_climb),
+            ("max_descent_mps", self.max_descent_mps, f.max_descent),
+            ("max_speed_xy_mps", self.max_speed_xy_mps, f.max_speed_xy),
+            ("min_distance_m", self.min_distance_m, f.min_distance),
+            ("min_nav_altitude_m", self.min_nav_altitude_m, f.min_nav_altitude),
+        ]
+    }
+}
+
+/// The checks of an imported show.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerifyChecks {
+    /// The ground phases left out of the lowest altitude.
+    pub exemptions: VerifyExemptions,
+    /// Largest acceleration.
+    pub max_accel_mps2: Option<Figure>,
+    /// Highest altitude.
+    pub max_altitude_m: Option<Figure>,
+    /// Largest climb rate.
+    pub max_climb_mps: Option<Figure>,
+    /// Largest descent rate.
+    pub max_descent_mps: Option<Figure>,
+    /// Largest horizontal speed.
+    pub max_horizontal_speed_mps: Option<Figure>,
+    /// Largest speed.
+    pub max_speed_mps: Option<Figure>,
+    /// Lowest altitude outside the ground phases.
+    pub min_altitude_m: Option<Figure>,
+    /// Smallest clearance ratio.
+    pub min_clearance_ratio: Option<Figure>,
+    /// Smallest centre distance (exact).
+    pub min_separation_m: Option<Figure>,
+    /// Whether every check passed.
+    pub passed: bool,
+    /// Every violation.
+    pub violations: Vec<VerifyViolation>,
+}
+
+impl VerifyChecks {
+    /// Every figure with its key, in key order.
+    #[must_use]
+    pub fn figures(&self) -> [(&'static str, Option<&Figure>); 9] {
+        [
+            ("max_accel_mps2", self.max_accel_mps2.as_ref()),
+            ("max_altitude_m", self.max_altitude_m.as_ref()),
+            ("max_climb_mps", self.max_climb_mps.as_ref()),
+            ("max_descent_mps", self.max_descent_mps.as_ref()),
+            ("max_horizontal_speed_mps", self.max_horizontal_speed_mps.as_ref()),
+            ("max_speed_mps", self.max_speed_mps.as_ref()),
+            ("min_altitude_m", self.min_altitude_m.as_ref()),
+            ("min_clearance_ratio", self.min_clearance_ratio.as_ref()),
+            ("min_separation_m", self.min_separation_m.as_ref()),
+        ]
+    }
+}
+
+/// The ground phases of an imported show.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerifyExemptions {
+    /// Drones with ground phases.
+    pub drones: usize,
+    /// Below what, for people.
+    pub ground_phase_below_m: String,
+}
+
+/// A violation of an imported show.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerifyViolation {
+    /// What.
+    pub check: Check,
+    /// The limit.
+    pub limit: f64,
+    /// The drones' names, where the file gives them.
+    pub names: Vec<Option<String>>,
+    /// The worst instant, s.
+    pub t_s: f64,
+    /// Whether the value is unbounded (a velocity jump).
+    pub unbounded: bool,
+    /// The value at the worst instant (none when unbounded).
+    pub value: Option<f64>,
+    /// The drone, or the pair.
+    pub vehicles: Vec<usize>,
+}
+
+/// The report of `showc verify --report`, with the simulation `simulation`.
 #[must_use]
-pub fn report(file: &str, show: &Show, vehicle: &str, c: &Checked) -> Value {
+pub fn report(
+    file: &str,
+    show: &Show,
+    vehicle: &str,
+    c: &Checked,
+    simulation: crate::sim::SimulationReport,
+) -> VerifyReport {
     let v = &c.verification;
     let l = &c.limits;
-    json!({
-        "schema_version": crate::report::REPORT_SCHEMA_VERSION,
-        "source": {
-            "format": "skyc",
-            "file": file,
-            "title": show.title,
-            "drones": show.drones.len(),
-            "location": show.location.as_ref().map(|l| json!({
-                "latitude_deg": l.latitude_deg,
-                "longitude_deg": l.longitude_deg,
-                "altitude_m": l.altitude_m,
-                "orientation_deg": l.orientation_deg,
-            })),
+    VerifyReport {
+        limits: VerifyLimits {
+            from: c.sources.clone(),
+            max_accel_mps2: l.accel,
+            max_accel_z_mps2: l.vertical_accel,
+            max_altitude_m: l.max_altitude,
+            max_climb_mps: l.climb,
+            max_descent_mps: l.descent,
+            max_speed_xy_mps: l.horizontal_speed,
+            min_distance_m: l.separation,
+            min_nav_altitude_m: l.min_nav_altitude,
         },
-        "vehicle_model": vehicle,
-        "limits": {
-            "min_distance_m": l.separation,
-            "max_speed_xy_mps": l.horizontal_speed,
-            "max_climb_mps": l.climb,
-            "max_descent_mps": l.descent,
-            "max_accel_mps2": l.accel,
-            "max_accel_z_mps2": l.vertical_accel,
-            "max_altitude_m": l.max_altitude,
-            "min_nav_altitude_m": l.min_nav_altitude,
-            "from": c.sources.iter().map(|(k, s)| (k.to_string(), json!(s))).collect::<serde_json::Map<_, _>>(),
+        schema_version: crate::report::REPORT_SCHEMA_VERSION,
+        simulation,
+        source: Source {
+            drones: show.drones.len(),
+            file: file.to_string(),
+            format: "skyc".into(),
+            location: show.location.as_ref().map(|l| SourceLocation {
+                altitude_m: l.altitude_m,
+                latitude_deg: l.latitude_deg,
+                longitude_deg: l.longitude_deg,
+                orientation_deg: l.orientation_deg,
+            }),
+            title: show.title.clone(),
         },
-        "verification": {
-            "passed": v.passed(),
-            "min_separation_m": figure(c.closest.as_ref()),
-            "min_clearance_ratio": figure(v.min_clearance_ratio.as_ref()),
-            "max_speed_mps": figure(v.max_speed.as_ref()),
-            "max_horizontal_speed_mps": figure(v.max_horizontal_speed.as_ref()),
-            "max_climb_mps": figure(v.max_climb.as_ref()),
-            "max_descent_mps": figure(v.max_descent.as_ref()),
-            "max_accel_mps2": figure(v.max_accel.as_ref()),
-            "min_altitude_m": figure(v.min_altitude.as_ref()),
-            "max_altitude_m": figure(v.max_altitude.as_ref()),
-            "violations": v.violations.iter().map(|x| json!({
-                "check": x.check.name(),
-                "vehicles": x.vehicles,
-                "names": x.vehicles.iter().map(|&i| show.drones.get(i).map(|d| d.name.clone())).collect::<Vec<_>>(),
-                "t_s": x.t_s,
-                // An unbounded value (a velocity jump) is null.
-                "value": if x.value.is_finite() { json!(x.value) } else { Value::Null },
-                "unbounded": !x.value.is_finite(),
-                "limit": x.limit,
-            })).collect::<Vec<_>>(),
-            "exemptions": { "ground_phase_below_m": "the vehicle model's height plus margin", "drones": c.grounded },
+        vehicle_model: vehicle.to_string(),
+        verification: VerifyChecks {
+            exemptions: VerifyExemptions {
+                drones: c.grounded,
+                ground_phase_below_m: "the vehicle model's height plus margin".into(),
+            },
+            max_accel_mps2: v.max_accel.clone(),
+            max_altitude_m: v.max_altitude.clone(),
+            max_climb_mps: v.max_climb.clone(),
+            max_descent_mps: v.max_descent.clone(),
+            max_horizontal_speed_mps: v.max_horizontal_speed.clone(),
+            max_speed_mps: v.max_speed.clone(),
+            min_altitude_m: v.min_altitude.clone(),
+            min_clearance_ratio: v.min_clearance_ratio.clone(),
+            min_separation_m: c.closest.clone(),
+            passed: v.passed(),
+            violations: v
+                .violations
+                .iter()
+                .map(|x| VerifyViolation {
+                    check: x.check,
+                    limit: x.limit,
+                    names: x.vehicles.iter().map(|&i| show.drones.get(i).map(|d| d.name.clone())).collect(),
+                    t_s: x.t_s,
+                    // An unbounded value (a velocity jump) is null.
+                    unbounded: !x.value.is_finite(),
+                    value: Some(x.value).filter(|x| x.is_finite()),
+                    vehicles: x.vehicles.clone(),
+                })
+                .collect(),
         },
-    })
+    }
 }
 
 /// The simulation of an imported show: both runs (nominal, and the default

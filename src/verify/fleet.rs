@@ -9,7 +9,7 @@
 //! the limit (not only a bound that is).
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::bezier::{Piece, close_boxes, min_clearance_ratio, min_distance};
 
@@ -188,7 +188,7 @@ pub struct Limits {
 }
 
 /// What a check is about.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Check {
     /// Centre-to-centre distance.
@@ -239,17 +239,20 @@ impl Check {
 }
 
 /// A measured figure: its worst value over the fleet and flight, where
-/// (vehicles) and when.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// (vehicles) and when. It is also the report's figure object (`limit`,
+/// `t_s`, `value`, `vehicles`, fields in key order) wherever a figure has a
+/// place and a time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Figure {
-    /// The value reached.
-    pub value: f64,
     /// The limit (none for figures without one).
     pub limit: Option<f64>,
-    /// The vehicle, or the pair.
-    pub vehicles: Vec<usize>,
     /// When, s (flight time).
     pub t_s: f64,
+    /// The value reached.
+    pub value: f64,
+    /// The vehicle, or the pair.
+    pub vehicles: Vec<usize>,
 }
 
 /// A limit broken: the worst instant of one vehicle's (or pair's)

@@ -19,7 +19,7 @@ pub mod fleet;
 pub mod repair;
 
 use miette::Diagnostic;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::assign::Plan;
@@ -748,79 +748,195 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &crate::pr
 /// The most violations listed in `report.json` (all are counted).
 pub const REPORT_VIOLATIONS: usize = 1000;
 
+/// `report.json`'s `verification` section (fields in key order): the
+/// certified figures, the violations with the keyframes around them, the
+/// exempt ground phases and the repair.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerificationReport {
+    /// The exempt ground phases: takeoff then landing (none when no
+    /// vehicle has one).
+    pub exemptions: Vec<Exemption>,
+    /// Largest acceleration.
+    pub max_accel_mps2: Option<Figure>,
+    /// Highest altitude.
+    pub max_altitude_m: Option<Figure>,
+    /// Largest climb rate.
+    pub max_climb_mps: Option<Figure>,
+    /// Largest descent rate.
+    pub max_descent_mps: Option<Figure>,
+    /// Largest horizontal speed.
+    pub max_horizontal_speed_mps: Option<Figure>,
+    /// Largest speed.
+    pub max_speed_mps: Option<Figure>,
+    /// Largest vertical acceleration.
+    pub max_vertical_accel_mps2: Option<Figure>,
+    /// Lowest altitude outside the ground phases.
+    pub min_altitude_m: Option<Figure>,
+    /// Smallest clearance ratio (≥ 1 is clear).
+    pub min_clearance_ratio: Option<Figure>,
+    /// Smallest margin inside the geofences.
+    pub min_geofence_margin_m: Option<Figure>,
+    /// Smallest centre-to-centre distance.
+    pub min_separation_m: Option<Figure>,
+    /// Pairs of vehicles checked.
+    pub pairs_checked: usize,
+    /// Pairs left out while both were in a ground phase.
+    pub pairs_exempt: usize,
+    /// Whether every check passed.
+    pub passed: bool,
+    /// What the repair did.
+    pub repair: repair::Report,
+    /// The relative tolerance of the certified bounds.
+    pub tolerance_rel: f64,
+    /// The first [`REPORT_VIOLATIONS`] violations.
+    pub violations: Vec<ReportedViolation>,
+    /// How many violations there are in all.
+    pub violations_total: usize,
+}
+
+/// A ground phase left out of some checks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Exemption {
+    /// Below this altitude a vehicle is in the phase, m.
+    pub below_m: f64,
+    /// The checks it is exempt from.
+    pub checks: Vec<Check>,
+    /// The landing phase: from this flight time on, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_s: Option<f64>,
+    /// Which phase.
+    pub phase: GroundPhase,
+    /// The takeoff phase: until this flight time, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub until_s: Option<f64>,
+    /// Vehicles with the phase.
+    pub vehicles: usize,
+    /// Why it is exempt, for people.
+    pub why: String,
+}
+
+/// A ground phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GroundPhase {
+    /// Rising from the pad.
+    Takeoff,
+    /// Settling onto the landing spot.
+    Landing,
+}
+
+/// A violation as the report lists it: the [`Violation`] and the keyframes
+/// around it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportedViolation {
+    /// What.
+    pub check: Check,
+    /// For geofences: which (0-based, in the order written); `null`
+    /// otherwise.
+    pub fence: Option<usize>,
+    /// The stretch beyond the limit, s.
+    pub from_s: f64,
+    /// The keyframes around it.
+    pub keyframes: Vec<KeyframeRef>,
+    /// The limit.
+    pub limit: f64,
+    /// The worst instant, s.
+    pub t_s: f64,
+    /// The stretch's end, s.
+    pub to_s: f64,
+    /// The value at the worst instant.
+    pub value: f64,
+    /// The vehicle, or the pair.
+    pub vehicles: Vec<usize>,
+}
+
+/// A keyframe named by a violation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeyframeRef {
+    /// Its line in the show.
+    pub line: usize,
+    /// Its name, if any.
+    pub name: Option<String>,
+    /// Its show time, s.
+    pub show_time_s: f64,
+}
+
 /// The report's `verification` section.
 #[must_use]
-pub fn report(show: &ir::Show, v: &Verified) -> Value {
+pub fn report(show: &ir::Show, v: &Verified) -> VerificationReport {
     let r = &v.verification;
-    let fig = |f: &Option<Figure>| serde_json::to_value(f).unwrap_or(Value::Null);
     let kfs = &show.timeline.keyframes;
-    let violations: Vec<Value> = r
+    let violations = r
         .violations
         .iter()
         .zip(&v.keyframes)
         .take(REPORT_VIOLATIONS)
-        .map(|(x, k)| {
-            json!({
-                "check": x.check,
-                "vehicles": x.vehicles,
-                "t_s": x.t_s,
-                "from_s": x.from_s,
-                "to_s": x.to_s,
-                "value": x.value,
-                "limit": x.limit,
-                "fence": x.fence,
-                "keyframes": k.iter().map(|&i| json!({
-                    "name": kfs[i].name,
-                    "line": kfs[i].line,
-                    "show_time_s": kfs[i].time,
-                })).collect::<Vec<_>>(),
-            })
+        .map(|(x, k)| ReportedViolation {
+            check: x.check,
+            fence: x.fence,
+            from_s: x.from_s,
+            keyframes: k
+                .iter()
+                .map(|&i| KeyframeRef { line: kfs[i].line, name: kfs[i].name.clone(), show_time_s: kfs[i].time })
+                .collect(),
+            limit: x.limit,
+            t_s: x.t_s,
+            to_s: x.to_s,
+            value: x.value,
+            vehicles: x.vehicles.clone(),
         })
         .collect();
     let e = &v.exemptions;
+    let ground = vec![Check::MinAltitude, Check::Separation, Check::Clearance];
     let exemptions = if e.vehicles == 0 {
         vec![]
     } else {
         vec![
-            json!({
-                "phase": "takeoff",
-                "checks": ["min_altitude", "separation", "clearance"],
-                "below_m": e.height,
-                "vehicles": e.vehicles,
-                "until_s": e.takeoff_until_s,
-                "why": "a vehicle rising from its pad is below the lowest altitude, and beside its neighbours' pads (laid out by the launch layout); pairs are left out only while both are in a ground phase",
-            }),
-            json!({
-                "phase": "landing",
-                "checks": ["min_altitude", "separation", "clearance"],
-                "below_m": e.height,
-                "vehicles": e.vehicles,
-                "from_s": e.landing_from_s,
-                "why": "a vehicle settling onto its landing spot, as at takeoff",
-            }),
+            Exemption {
+                below_m: e.height,
+                checks: ground.clone(),
+                from_s: None,
+                phase: GroundPhase::Takeoff,
+                until_s: Some(e.takeoff_until_s),
+                vehicles: e.vehicles,
+                why: "a vehicle rising from its pad is below the lowest altitude, and beside its neighbours' pads (laid out by the launch layout); pairs are left out only while both are in a ground phase".into(),
+            },
+            Exemption {
+                below_m: e.height,
+                checks: ground,
+                from_s: Some(e.landing_from_s),
+                phase: GroundPhase::Landing,
+                until_s: None,
+                vehicles: e.vehicles,
+                why: "a vehicle settling onto its landing spot, as at takeoff".into(),
+            },
         ]
     };
-    json!({
-        "passed": r.passed(),
-        "tolerance_rel": fleet::REL_TOL,
-        "min_separation_m": fig(&r.min_separation),
-        "min_clearance_ratio": fig(&r.min_clearance_ratio),
-        "max_speed_mps": fig(&r.max_speed),
-        "max_horizontal_speed_mps": fig(&r.max_horizontal_speed),
-        "max_climb_mps": fig(&r.max_climb),
-        "max_descent_mps": fig(&r.max_descent),
-        "max_accel_mps2": fig(&r.max_accel),
-        "max_vertical_accel_mps2": fig(&r.max_vertical_accel),
-        "min_altitude_m": fig(&r.min_altitude),
-        "max_altitude_m": fig(&r.max_altitude),
-        "min_geofence_margin_m": fig(&r.min_geofence_margin),
-        "violations": violations,
-        "violations_total": r.violations.len(),
-        "exemptions": exemptions,
-        "pairs_checked": r.pairs_checked,
-        "pairs_exempt": r.pairs_exempt,
-        "repair": v.repair.to_json(),
-    })
+    VerificationReport {
+        exemptions,
+        max_accel_mps2: r.max_accel.clone(),
+        max_altitude_m: r.max_altitude.clone(),
+        max_climb_mps: r.max_climb.clone(),
+        max_descent_mps: r.max_descent.clone(),
+        max_horizontal_speed_mps: r.max_horizontal_speed.clone(),
+        max_speed_mps: r.max_speed.clone(),
+        max_vertical_accel_mps2: r.max_vertical_accel.clone(),
+        min_altitude_m: r.min_altitude.clone(),
+        min_clearance_ratio: r.min_clearance_ratio.clone(),
+        min_geofence_margin_m: r.min_geofence_margin.clone(),
+        min_separation_m: r.min_separation.clone(),
+        pairs_checked: r.pairs_checked,
+        pairs_exempt: r.pairs_exempt,
+        passed: r.passed(),
+        repair: v.repair.clone(),
+        tolerance_rel: fleet::REL_TOL,
+        violations,
+        violations_total: r.violations.len(),
+    }
 }
 
 /// The closest two vehicles come, certified.

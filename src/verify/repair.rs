@@ -19,7 +19,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use rayon::prelude::*;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 
 use super::fleet::{self, Check, Limits, Model, Verification};
 use crate::assign::{Plan, Role};
@@ -41,8 +41,10 @@ pub const MAX_REPAIR_ROUNDS: usize = 16;
 /// (14), about a tenth of the budget.
 pub const MAX_REPAIR_WORK: usize = 2_000_000;
 
-/// Why the repair stopped with pairs still too close.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Why the repair stopped with pairs still too close (`rounds`, `work` in
+/// the report).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Stop {
     /// After [`MAX_REPAIR_ROUNDS`] rounds.
     Rounds,
@@ -58,51 +60,55 @@ const SAMPLES_PER_SEGMENT: usize = 8;
 /// converging in 16 rounds).
 const ALLOWANCE: f64 = 0.05;
 
-/// A pair the repair worked on.
-#[derive(Clone, Debug, PartialEq)]
+/// A pair the repair worked on (in `report.json`'s `verification.repair`,
+/// fields in key order).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Pair {
-    /// The two vehicles.
-    pub vehicles: [usize; 2],
-    /// The stretch first found too close, s.
-    pub from_s: f64,
-    /// Its end, s.
-    pub to_s: f64,
+    /// The closest they came after the repair, m (centre to centre).
+    pub after_m: f64,
     /// The closest they came before the repair, m (centre to centre).
     pub before_m: f64,
-    /// ... and after, m.
-    pub after_m: f64,
+    /// The stretch first found too close, s.
+    pub from_s: f64,
     /// Whether they are now clear.
     pub repaired: bool,
+    /// Its end, s.
+    pub to_s: f64,
+    /// The two vehicles.
+    pub vehicles: [usize; 2],
 }
 
-/// What the repair did.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// What the repair did: `report.json`'s `verification.repair`, fields in
+/// key order.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Report {
-    /// Rounds of re-solves.
-    pub rounds: usize,
-    /// The pairs found too close.
-    pub pairs: Vec<Pair>,
-    /// Vehicles whose trajectories changed.
-    pub vehicles: Vec<usize>,
-    /// The largest move of a control point of those, m: a bound of how far
-    /// any of their trajectories moved, at any instant.
-    pub max_shift_m: f64,
-    /// The largest distance from a goal at a drawing knot, before and
-    /// after, over the vehicles changed, m.
-    pub fidelity_before_m: f64,
-    /// After.
-    pub fidelity_after_m: f64,
     /// Half-space constraints written in the last round.
     pub constraints: usize,
     /// Re-solves that failed (the constraints and the limits could not all
     /// hold); those vehicles kept their previous trajectory.
     pub failed_solves: usize,
-    /// Half-space constraints summed over the re-solves of every round
-    /// (what [`MAX_REPAIR_WORK`] bounds).
-    pub work: usize,
+    /// The largest distance from a goal at a drawing knot over the
+    /// vehicles changed, after the repair, m.
+    pub fidelity_after_m: f64,
+    /// The same before the repair, m.
+    pub fidelity_before_m: f64,
+    /// The largest move of a control point of those, m: a bound of how far
+    /// any of their trajectories moved, at any instant.
+    pub max_shift_m: f64,
+    /// The pairs found too close.
+    pub pairs: Vec<Pair>,
+    /// Rounds of re-solves.
+    pub rounds: usize,
     /// Why it stopped while pairs were still too close (none: it cleared
     /// them, or found none).
     pub stopped: Option<Stop>,
+    /// Vehicles whose trajectories changed.
+    pub vehicles: Vec<usize>,
+    /// Half-space constraints summed over the re-solves of every round
+    /// (what [`MAX_REPAIR_WORK`] bounds).
+    pub work: usize,
 }
 
 impl Report {
@@ -118,35 +124,6 @@ impl Report {
                 if self.rounds == 1 { "" } else { "s" },
                 self.work
             ),
-        })
-    }
-}
-
-impl Report {
-    /// The report's `repair` object.
-    #[must_use]
-    pub fn to_json(&self) -> Value {
-        json!({
-            "rounds": self.rounds,
-            "pairs": self.pairs.iter().map(|p| json!({
-                "vehicles": p.vehicles,
-                "from_s": p.from_s,
-                "to_s": p.to_s,
-                "before_m": p.before_m,
-                "after_m": p.after_m,
-                "repaired": p.repaired,
-            })).collect::<Vec<_>>(),
-            "vehicles": self.vehicles,
-            "max_shift_m": self.max_shift_m,
-            "fidelity_before_m": self.fidelity_before_m,
-            "fidelity_after_m": self.fidelity_after_m,
-            "constraints": self.constraints,
-            "failed_solves": self.failed_solves,
-            "work": self.work,
-            "stopped": self.stopped.map(|s| match s {
-                Stop::Rounds => "rounds",
-                Stop::Work => "work",
-            }),
         })
     }
 }
@@ -657,7 +634,7 @@ mod budget_tests {
         assert!(why.contains("after 3 rounds") && why.contains(&MAX_REPAIR_WORK.to_string()), "{why}");
         r.stopped = Some(Stop::Rounds);
         assert!(r.stopped_because().unwrap().contains(&MAX_REPAIR_ROUNDS.to_string()));
-        assert_eq!(r.to_json()["stopped"], "rounds");
+        assert_eq!(serde_json::to_value(&r).unwrap()["stopped"], "rounds");
     }
 }
 
