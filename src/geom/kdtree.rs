@@ -23,7 +23,7 @@ const PARALLEL_BUILD: usize = 4096;
 
 /// A node: the points `begin..end` (in tree order) and their bounding box;
 /// its children, when it has more than [`LEAF`] points, are the next node
-/// and `right`.
+/// (the points at most `at` along `axis`) and `right` (those at least `at`).
 #[derive(Clone, Copy, Debug)]
 struct Node<const K: usize> {
     lo: [f64; K],
@@ -31,6 +31,8 @@ struct Node<const K: usize> {
     begin: usize,
     end: usize,
     right: usize,
+    axis: usize,
+    at: f64,
 }
 
 /// The tree: the points in tree order, each with its index.
@@ -103,8 +105,14 @@ fn below(a: (f64, usize), b: (f64, usize)) -> bool {
 
 /// What a search collects: it offers every point whose (squared distance,
 /// index) is below the sink's limit, and visits a node only when its box
-/// is within the limit's distance.
+/// (or, with [`Sink::PLANE`], the half-space beyond its parent's split
+/// plane) is within the limit's distance.
 trait Sink {
+    /// Whether the search prunes by the split plane alone: one subtraction
+    /// a node instead of two boxes' distances, the quicker test for the
+    /// one or two nearest, whose limit shrinks fast (k-means' queries);
+    /// the boxes prune more for the many neighbours within a range.
+    const PLANE: bool = false;
     /// The pair a point must be below to be offered.
     fn limit(&self) -> (f64, usize);
     /// A point below the limit.
@@ -112,6 +120,7 @@ trait Sink {
 }
 
 impl Sink for Nearest2 {
+    const PLANE: bool = true;
     fn limit(&self) -> (f64, usize) {
         (self.d2, self.second as usize)
     }
@@ -125,6 +134,7 @@ impl Sink for Nearest2 {
 struct Best((u32, f64));
 
 impl Sink for Best {
+    const PLANE: bool = true;
     fn limit(&self) -> (f64, usize) {
         (self.0.1, self.0.0 as usize)
     }
@@ -306,7 +316,7 @@ impl<const K: usize> KdTree<K> {
     }
 
     /// Offers what node `id` holds below the sink's limit.
-    fn search(&self, id: usize, p: &[f64; K], sink: &mut impl Sink) {
+    fn search<S: Sink>(&self, id: usize, p: &[f64; K], sink: &mut S) {
         let node = &self.nodes[id];
         if node.end - node.begin <= LEAF {
             for (q, j) in &self.points[node.begin..node.end] {
@@ -319,6 +329,16 @@ impl<const K: usize> KdTree<K> {
             return;
         }
         let (l, r) = (id + 1, node.right);
+        if S::PLANE {
+            let diff = p[node.axis] - node.at;
+            let (near, far) = if diff < 0.0 { (l, r) } else { (r, l) };
+            self.search(near, p, sink);
+            // `<=`: a point on the plane at the limit's distance may win a tie.
+            if diff * diff <= sink.limit().0 {
+                self.search(far, p, sink);
+            }
+            return;
+        }
         let (dl, dr) = (box_distance2(&self.nodes[l], p), box_distance2(&self.nodes[r], p));
         let ((first, d_first), (second, d_second)) = if dl <= dr { ((l, dl), (r, dr)) } else { ((r, dr), (l, dl)) };
         // A box at exactly the limit's distance may hold a point below it.
@@ -334,7 +354,8 @@ impl<const K: usize> KdTree<K> {
 /// The box of `points` and, when it holds more than [`LEAF`], the axis to
 /// split it along (its widest side, the first of equals) with `points`
 /// partitioned at the median along it.
-fn partition<const K: usize>(points: &mut [([f64; K], u32)]) -> ([f64; K], [f64; K], Option<usize>) {
+#[allow(clippy::type_complexity)]
+fn partition<const K: usize>(points: &mut [([f64; K], u32)]) -> ([f64; K], [f64; K], Option<(usize, usize, f64)>) {
     let (mut lo, mut hi) = ([f64::INFINITY; K], [f64::NEG_INFINITY; K]);
     for (p, _) in points.iter() {
         for k in 0..K {
@@ -353,17 +374,18 @@ fn partition<const K: usize>(points: &mut [([f64; K], u32)]) -> ([f64; K], [f64;
     }
     let mid = points.len() / 2;
     points.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
-    (lo, hi, Some(mid))
+    (lo, hi, Some((mid, axis, points[mid].0[axis])))
 }
 
 /// Adds the node of `points` (which start at `begin` in tree order) and its
 /// subtree to `nodes`; returns its index.
 fn split<const K: usize>(points: &mut [([f64; K], u32)], begin: usize, nodes: &mut Vec<Node<K>>) -> usize {
     let end = begin + points.len();
-    let (lo, hi, mid) = partition(points);
+    let (lo, hi, cut) = partition(points);
     let id = nodes.len();
-    nodes.push(Node { lo, hi, begin, end, right: 0 });
-    if let Some(mid) = mid {
+    let (axis, at) = cut.map_or((0, 0.0), |c| (c.1, c.2));
+    nodes.push(Node { lo, hi, begin, end, right: 0, axis, at });
+    if let Some((mid, _, _)) = cut {
         let (left, right) = points.split_at_mut(mid);
         split(left, begin, nodes);
         nodes[id].right = split(right, begin + mid, nodes);
@@ -380,14 +402,14 @@ fn split_parallel<const K: usize>(points: &mut [([f64; K], u32)], begin: usize) 
         return nodes;
     }
     let end = begin + points.len();
-    let (lo, hi, mid) = partition(points);
-    let Some(mid) = mid else {
-        return vec![Node { lo, hi, begin, end, right: 0 }];
+    let (lo, hi, cut) = partition(points);
+    let Some((mid, axis, at)) = cut else {
+        return vec![Node { lo, hi, begin, end, right: 0, axis: 0, at: 0.0 }];
     };
     let (left, right) = points.split_at_mut(mid);
     let (l, r) = rayon::join(|| split_parallel(left, begin), || split_parallel(right, begin + mid));
     let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
-    nodes.push(Node { lo, hi, begin, end, right: 1 + l.len() });
+    nodes.push(Node { lo, hi, begin, end, right: 1 + l.len(), axis, at });
     let shift = |n: &Node<K>, by: usize| Node { right: if n.right == 0 { 0 } else { n.right + by }, ..*n };
     nodes.extend(l.iter().map(|n| shift(n, 1)));
     nodes.extend(r.iter().map(|n| shift(n, 1 + l.len())));
