@@ -899,13 +899,20 @@ impl Reporter {
         } else {
             Some(Mode::Heartbeat)
         };
-        let every = std::env::var("SHOWC_HEARTBEAT_SECONDS")
+        let asked = std::env::var("SHOWC_HEARTBEAT_SECONDS")
             .ok()
             .and_then(|s| s.trim().parse::<f64>().ok())
-            .filter(|s| s.is_finite() && *s > 0.0 && *s < 1e6)
-            .map_or(crate::progress::HEARTBEAT, std::time::Duration::from_secs_f64);
+            .filter(|s| s.is_finite() && *s >= 0.0 && *s < 1e6);
+        // 0: a line as each stage starts, however short, beside the
+        // default period's lines.
+        let every_stage = asked == Some(0.0);
+        let every = asked.filter(|s| *s > 0.0).map_or(crate::progress::HEARTBEAT, std::time::Duration::from_secs_f64);
+        let progress = crate::progress::Progress::default();
+        if every_stage && mode == Some(Mode::Heartbeat) {
+            progress.record();
+        }
         let mut r = Reporter {
-            progress: std::sync::Arc::new(crate::progress::Progress::default()),
+            progress: std::sync::Arc::new(progress),
             done: std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
             thread: None,
             mode,
@@ -999,13 +1006,20 @@ fn heartbeat(
     beat: &std::sync::Mutex<crate::progress::Heartbeat>,
     start: Instant,
 ) {
+    let started = || {
+        for name in progress.take_started() {
+            let _ = writeln!(std::io::stderr(), "{}", crate::progress::line(start.elapsed(), &name, 0, 0));
+        }
+    };
     while !done.load(std::sync::atomic::Ordering::Relaxed) {
+        started();
         let line = beat.lock().ok().and_then(|mut b| b.poll(start.elapsed(), progress));
         if let Some(line) = line {
             let _ = writeln!(std::io::stderr(), "{line}");
         }
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
+    started();
 }
 
 /// 2 when the input is not understood, 1 when the show cannot be flown.

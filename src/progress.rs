@@ -18,6 +18,10 @@ pub struct Progress {
     done: AtomicU64,
     total: AtomicU64,
     cancelled: AtomicBool,
+    /// Every stage and phase started, in order, once [`Progress::record`]
+    /// asked for them (a heartbeat of period 0); drained by
+    /// [`Progress::take_started`].
+    started: Mutex<Option<Vec<String>>>,
 }
 
 impl Progress {
@@ -33,6 +37,25 @@ impl Progress {
             s.clear();
             s.push_str(name);
         }
+        if let Ok(mut started) = self.started.lock()
+            && let Some(list) = started.as_mut()
+        {
+            list.push(name.to_string());
+        }
+    }
+
+    /// From now on, keeps the name of every stage and phase started, however
+    /// short, for [`Progress::take_started`].
+    pub fn record(&self) {
+        if let Ok(mut started) = self.started.lock() {
+            started.get_or_insert_with(Vec::new);
+        }
+    }
+
+    /// The stages and phases started since the last call, in order (none
+    /// unless [`Progress::record`] was called).
+    pub fn take_started(&self) -> Vec<String> {
+        self.started.lock().ok().and_then(|mut s| s.as_mut().map(std::mem::take)).unwrap_or_default()
     }
 
     /// The running stage (or phase) starts a new count of `total` units.
@@ -180,5 +203,20 @@ mod tests {
         assert_eq!(p.snapshot(), ("spline: round 2".to_string(), 1000, 1000));
         p.stage("verify", 0);
         assert_eq!(p.snapshot(), ("verify".to_string(), 0, 0));
+    }
+
+    #[test]
+    fn recording_keeps_every_stage_however_short_and_only_once_asked() {
+        let p = Progress::default();
+        p.stage("parse", 0);
+        assert!(p.take_started().is_empty());
+        p.record();
+        p.stage("goals", 4);
+        p.phase("goals: viewpoint");
+        p.stage("assign", 0);
+        assert_eq!(p.take_started(), ["goals", "goals: viewpoint", "assign"]);
+        assert!(p.take_started().is_empty());
+        p.stage("emit", 2);
+        assert_eq!(p.take_started(), ["emit"]);
     }
 }

@@ -114,22 +114,35 @@ fn a_library_checks_without_claiming_a_flight() {
 #[test]
 fn off_a_terminal_a_heartbeat_line_names_each_stage_as_it_runs_emit_included() {
     // Seen: CI logs stayed empty for 900 s of repair rounds and through
-    // 17–32 s of writing files. The period is 30 s; the test sets 10 ms.
+    // 17–32 s of writing files. The period is 30 s. With a period of 0 a
+    // line names each stage as it starts, however short (seen: a CI
+    // machine ran fig7's splines between two polls of a 10 ms period, so
+    // a test on the period alone depended on the machine's speed).
     let dir = tempfile::tempdir().unwrap();
     let show = root().join("shows/paper/fig7_walking_human.show");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
-        .args(["build", show.to_str().unwrap(), "-o", "out", "--threads", "1"])
-        .env("SHOWC_HEARTBEAT_SECONDS", "0.01")
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "{err}");
-    let beats: Vec<&str> = err.lines().filter(|l| l.starts_with("showc: ")).collect();
-    for stage in ["goals and viewpoint (frames)", "spline (vehicles)", "simulate: nominal", "emit (files)"] {
-        assert!(beats.iter().any(|l| l.contains(stage)), "no heartbeat named {stage}: {beats:?}");
+    let heartbeat = |period: &str, out: &str| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+            .args(["build", show.to_str().unwrap(), "-o", out, "--threads", "1"])
+            .env("SHOWC_HEARTBEAT_SECONDS", period)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        assert!(!err.contains('\u{1b}'), "no escape codes off a terminal");
+        err.lines().filter(|l| l.starts_with("showc: ")).map(str::to_string).collect::<Vec<_>>()
+    };
+    let beats = heartbeat("0", "out");
+    let mut at = 0;
+    for stage in ["goals and viewpoint (frames)", "spline (vehicles)", "verify", "simulate: nominal", "emit (files)"] {
+        let found = beats[at..].iter().position(|l| l.contains(stage));
+        assert!(found.is_some(), "no heartbeat named {stage} after line {at}: {beats:?}");
+        at += found.unwrap_or(0);
     }
-    assert!(!err.contains('\u{1b}'), "no escape codes off a terminal");
+    // A period of 10 ms over a build of about a second: lines that name
+    // the stage running and its count.
+    let beats = heartbeat("0.01", "out1");
+    assert!(beats.iter().any(|l| l.contains('/')), "{beats:?}");
     // The default period is 30 s: a short build prints none, and --quiet
     // none ever.
     let quiet = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
