@@ -21,10 +21,7 @@ pub const EXIT_OK: u8 = 0;
 pub const EXIT_FAIL: u8 = 1;
 /// Exit code: the input is not understood, or the usage is wrong.
 pub const EXIT_INPUT: u8 = 2;
-/// Exit code: interrupted by SIGINT (Ctrl-C); the previous build is intact.
-pub const EXIT_SIGINT: u8 = 130;
-/// Exit code: interrupted by SIGTERM; the previous build is intact.
-pub const EXIT_SIGTERM: u8 = 143;
+pub use crate::interrupt::{EXIT_SIGINT, EXIT_SIGTERM};
 
 /// showc: a compiler for drone light shows.
 #[derive(Parser, Debug)]

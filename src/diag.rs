@@ -4,9 +4,10 @@
 //!
 //! A diagnostic may carry [`Suggestion`]s: edits of the source that fix it
 //! (a later keyframe time, `using N`, a `scale` modifier, a limit override).
-//! A pass attaches them by implementing [`Suggest`] on its error type (the
-//! flight passes' types are recognised by [`Diagnostics::push`]), or any
-//! stage gives them explicitly with [`Diagnostics::push_with_suggestions`].
+//! A pass attaches them by implementing [`Suggest`] and [`Finding`] on its
+//! error type and pushing its errors with [`Diagnostics::push_finding`], or
+//! any stage gives them explicitly with
+//! [`Diagnostics::push_with_suggestions`].
 //! JSON prints them as `suggestions`; the human form lists them after the
 //! help.
 
@@ -202,26 +203,18 @@ pub trait Suggest {
     fn suggestions(&self) -> Vec<Suggestion>;
 }
 
-/// The suggestions of a diagnostic of a type that implements [`Suggest`]
-/// (the flight passes' error types).
-fn suggestions_of<D: 'static>(d: &D) -> Vec<Suggestion> {
-    let any = d as &dyn std::any::Any;
-    if let Some(e) = any.downcast_ref::<crate::goals::GoalError>() {
-        return e.suggestions();
+/// What a pass's diagnostic type implements: its suggestions, and whether
+/// an error of it says the show, understood, cannot be flown (exit code 1)
+/// rather than that the input is not understood (exit 2). The flight
+/// passes' error types are findings; [`Diagnostics::push_finding`] takes
+/// them, and the kind goes with the diagnostic from there: it is known by
+/// its type, never read back from its code.
+pub trait Finding: Suggest {
+    /// Whether it is about flying the show (the default) rather than the
+    /// input.
+    fn unflyable(&self) -> bool {
+        true
     }
-    if let Some(e) = any.downcast_ref::<crate::assign::AssignError>() {
-        return e.suggestions();
-    }
-    if let Some(e) = any.downcast_ref::<crate::spline::SplineError>() {
-        return e.suggestions();
-    }
-    if let Some(e) = any.downcast_ref::<crate::verify::VerifyError>() {
-        return e.suggestions();
-    }
-    if let Some(e) = any.downcast_ref::<crate::sim::SimError>() {
-        return e.suggestions();
-    }
-    vec![]
 }
 
 /// A diagnostic a later pass resolved (a hand-over found close, then
@@ -285,6 +278,8 @@ pub struct Diagnostics {
     items: Vec<Diag>,
     /// Each item's suggestions.
     fixes: Vec<Vec<Suggestion>>,
+    /// Whether each item is a flight finding ([`Finding::unflyable`]).
+    flight: Vec<bool>,
 }
 
 impl std::fmt::Debug for Diagnostics {
@@ -294,29 +289,51 @@ impl std::fmt::Debug for Diagnostics {
 }
 
 impl Diagnostics {
-    /// Adds one, with its suggestions if its type has them ([`Suggest`]).
+    /// Adds one about the input (an error of it: exit code 2).
     pub fn push<D: Diagnostic + Send + Sync + 'static>(&mut self, d: D) {
-        let fixes = suggestions_of(&d);
-        self.items.push(Box::new(d));
-        self.fixes.push(fixes);
+        self.push_with_suggestions(d, vec![]);
     }
 
-    /// Adds one with these suggestions.
+    /// Adds one about the input, with these suggestions.
     pub fn push_with_suggestions(&mut self, d: impl Diagnostic + Send + Sync + 'static, fixes: Vec<Suggestion>) {
         self.items.push(Box::new(d));
         self.fixes.push(fixes);
+        self.flight.push(false);
     }
 
-    /// Adds one already boxed.
+    /// Adds a pass's finding, with its suggestions; an error of it says the
+    /// show cannot be flown (exit code 1) when [`Finding::unflyable`] says
+    /// so.
+    pub fn push_finding<D: Diagnostic + Finding + Send + Sync + 'static>(&mut self, d: D) {
+        let fixes = d.suggestions();
+        let flight = d.unflyable();
+        self.items.push(Box::new(d));
+        self.fixes.push(fixes);
+        self.flight.push(flight);
+    }
+
+    /// Adds one about the input, already boxed.
     pub fn push_boxed(&mut self, d: Diag) {
         self.items.push(d);
         self.fixes.push(vec![]);
+        self.flight.push(false);
+    }
+
+    /// A pass's findings, in order ([`Diagnostics::push_finding`]).
+    #[must_use]
+    pub fn findings<D: Diagnostic + Finding + Send + Sync + 'static>(found: impl IntoIterator<Item = D>) -> Self {
+        let mut d = Diagnostics::default();
+        for e in found {
+            d.push_finding(e);
+        }
+        d
     }
 
     /// Moves all of `other` in.
     pub fn extend(&mut self, other: Diagnostics) {
         self.items.extend(other.items);
         self.fixes.extend(other.fixes);
+        self.flight.extend(other.flight);
     }
 
     /// Marks the diagnostic at `index` (in the order pushed) as resolved by a
@@ -346,7 +363,7 @@ impl Diagnostics {
     /// every error but those of the flight checks.
     #[must_use]
     pub fn has_input_errors(&self) -> bool {
-        self.items.iter().any(|d| is_error(d.as_ref()) && !is_flight(d.as_ref()))
+        self.items.iter().zip(&self.flight).any(|(d, flight)| is_error(d.as_ref()) && !flight)
     }
 
     /// Whether any error says the show, understood, cannot be flown (exit
@@ -354,7 +371,7 @@ impl Diagnostics {
     /// failed verification or simulation.
     #[must_use]
     pub fn has_flight_errors(&self) -> bool {
-        self.items.iter().any(|d| is_error(d.as_ref()) && is_flight(d.as_ref()))
+        self.items.iter().zip(&self.flight).any(|(d, flight)| is_error(d.as_ref()) && *flight)
     }
 
     /// How many errors.
@@ -389,30 +406,30 @@ impl Diagnostics {
     /// Sorts by position (file order, then offset), keeping the order of
     /// diagnostics at the same place, and drops exact repeats.
     pub fn sort(&mut self) {
-        let mut both: Vec<(Diag, Vec<Suggestion>)> =
-            std::mem::take(&mut self.items).into_iter().zip(std::mem::take(&mut self.fixes)).collect();
-        both.sort_by_key(|(d, _)| primary_span(d.as_ref()).map_or(u32::MAX, |s| s.start));
+        let mut both: Vec<((Diag, Vec<Suggestion>), bool)> = std::mem::take(&mut self.items)
+            .into_iter()
+            .zip(std::mem::take(&mut self.fixes))
+            .zip(std::mem::take(&mut self.flight))
+            .collect();
+        both.sort_by_key(|((d, _), _)| primary_span(d.as_ref()).map_or(u32::MAX, |s| s.start));
         let mut seen = std::collections::BTreeSet::new();
-        both.retain(|(d, _)| {
+        both.retain(|((d, _), _)| {
             let key =
                 (d.code().map(|c| c.to_string()), d.to_string(), primary_span(d.as_ref()).map(|s| (s.start, s.end)));
             seen.insert(key)
         });
-        (self.items, self.fixes) = both.into_iter().unzip();
+        let (pairs, flight): (Vec<_>, Vec<_>) = both.into_iter().unzip();
+        (self.items, self.fixes) = pairs.into_iter().unzip();
+        self.flight = flight;
     }
 }
 
-/// Code prefixes of the flight checks: a show with such an error is
-/// understood, but not flyable.
+/// The code areas of the flight findings, for tools and tests that read
+/// codes (a show with such an error is understood, but not flyable). The
+/// compiler itself knows a finding by its type ([`Finding`]); a test holds
+/// the two to each other.
 pub const FLIGHT_CODES: &[&str] =
     &["showc::goals::", "showc::assign::", "showc::spline::", "showc::verify::", "showc::sim::", "showc::stage::"];
-
-fn is_flight(d: &(dyn Diagnostic + Send + Sync)) -> bool {
-    d.code().is_some_and(|c| {
-        let c = c.to_string();
-        FLIGHT_CODES.iter().any(|p| c.starts_with(p))
-    })
-}
 
 fn is_error(d: &(dyn Diagnostic + Send + Sync)) -> bool {
     matches!(d.severity(), None | Some(Severity::Error))

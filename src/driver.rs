@@ -104,6 +104,15 @@ pub enum StageError {
     },
 }
 
+impl crate::diag::Suggest for StageError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        vec![]
+    }
+}
+
+/// A stage that did not run or pass is a fault that stops the show flying.
+impl crate::diag::Finding for StageError {}
+
 /// The results of the compiler passes (after lowering).
 #[derive(Debug, Default)]
 pub struct Passes {
@@ -234,7 +243,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
             let off = crate::verify::goals_on_site(&ir, goals);
             if !off.is_empty() {
                 for e in off {
-                    c.diags.push(e);
+                    c.diags.push_finding(e);
                 }
                 stop = Some(Skip::Failed { stage: Stage::Viewpoint });
             }
@@ -289,7 +298,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         (&stop, wanted(Stage::Verify), out.plan.as_ref(), out.splines.as_ref())
     {
         progress.stage("verify", 0);
-        let o: StageOutput<crate::stage::Verification> = crate::verify::run(&ir, plan, splines, progress).into();
+        let o: StageOutput<crate::verify::VerifyOutput> = crate::verify::run(&ir, plan, splines, progress).into();
         let v = absorb(c, Stage::Verify, o);
         stop = gate(c, Stage::Verify, v.as_ref());
         if let Some(v) = v {
@@ -332,7 +341,7 @@ fn resolve_close(c: &mut Compiled, close: &[(usize, [usize; 2])], v: &crate::ver
     if !separated {
         return;
     }
-    let num = |x: f64| crate::lower::types::fmt_num((x * 1000.0).round() / 1000.0);
+    let num = |x: f64| crate::text::fmt_num((x * 1000.0).round() / 1000.0);
     for &(index, [a, b]) in close {
         let pair = v.repair.pairs.iter().find(|p| p.vehicles == [a.min(b), a.max(b)] && p.repaired);
         let note = match pair {
@@ -361,7 +370,7 @@ fn settle_skipped(c: &mut Compiled, through: Stage, stop: Option<&Skip>) {
         let why = if s > through { Skip::NotRequested } else { stop.cloned().unwrap_or(Skip::NoResult { stage: s }) };
         if let Skip::NoResult { .. } = why {
             if !said {
-                c.diags.push(StageError::NotRun { stage: s, reason: why.reason() });
+                c.diags.push_finding(StageError::NotRun { stage: s, reason: why.reason() });
                 said = true;
             }
         }
@@ -376,11 +385,11 @@ fn settle_passed(c: &mut Compiled, out: &Passes) {
         return;
     }
     if out.verified.as_ref().is_some_and(|v| !v.verification.passed()) {
-        c.diags.push(StageError::NotPassed { stage: Stage::Verify });
+        c.diags.push_finding(StageError::NotPassed { stage: Stage::Verify });
     }
     if let Some(o) = out.simulated.as_ref() {
         if !crate::sim::passes(&o.nominal, &o.thresholds) || !crate::sim::passes(&o.disturbed, &o.thresholds) {
-            c.diags.push(StageError::NotPassed { stage: Stage::Simulate });
+            c.diags.push_finding(StageError::NotPassed { stage: Stage::Simulate });
         }
     }
 }

@@ -18,6 +18,11 @@ use std::sync::{Mutex, MutexGuard, PoisonError};
 use miette::Diagnostic;
 use thiserror::Error;
 
+/// Exit code: interrupted by SIGINT (Ctrl-C); the previous build is intact.
+pub const EXIT_SIGINT: u8 = 130;
+/// Exit code: interrupted by SIGTERM; the previous build is intact.
+pub const EXIT_SIGTERM: u8 = 143;
+
 /// The line an interruption prints; with `--format json`, as a diagnostic.
 #[derive(Debug, Error, Diagnostic)]
 #[error("{line}")]
@@ -29,8 +34,10 @@ pub struct Interrupted {
 
 /// What an interruption has to undo and say.
 struct State {
-    /// Our temporary folders, removed on interruption.
-    remove: Vec<PathBuf>,
+    /// Our temporary folders and files, each with how it is removed on
+    /// interruption (the output module's `remove_ours`: this module knows
+    /// no folder layout).
+    remove: Vec<(PathBuf, fn(&Path))>,
     /// The output folder of a build (for the message), if any.
     dir: Option<PathBuf>,
     /// Whether the new build is in place already.
@@ -82,11 +89,7 @@ fn listen() {
     let spawned = std::thread::Builder::new().name("showc-signals".into()).spawn(move || {
         let mut first = true;
         for sig in signals.forever() {
-            let (code, name) = if sig == SIGTERM {
-                (crate::cli::EXIT_SIGTERM, "SIGTERM")
-            } else {
-                (crate::cli::EXIT_SIGINT, "SIGINT")
-            };
+            let (code, name) = if sig == SIGTERM { (EXIT_SIGTERM, "SIGTERM") } else { (EXIT_SIGINT, "SIGINT") };
             if first {
                 first = false;
                 // Apart, so that this thread still sees a second signal.
@@ -117,8 +120,8 @@ fn interrupted(code: u8, name: &str) -> ! {
     // Holding stderr, so that nothing the interrupted work prints (a write
     // that fails as its folder goes) comes between.
     let mut err = std::io::stderr().lock();
-    for p in &st.remove {
-        crate::output::remove_ours(p);
+    for (p, remove) in &st.remove {
+        remove(p);
     }
     let line = match (&st.dir, st.written) {
         (Some(d), true) => format!("interrupted ({name}) after the build was written to {}", d.display()),
@@ -160,14 +163,14 @@ pub fn lock() -> Held {
 }
 
 impl Held {
-    /// `path` is ours: removed on interruption.
-    pub fn track(&mut self, path: &Path) {
-        self.state.remove.push(path.to_path_buf());
+    /// `path` is ours: removed on interruption, by `remove`.
+    pub fn track(&mut self, path: &Path, remove: fn(&Path)) {
+        self.state.remove.push((path.to_path_buf(), remove));
     }
 
     /// `path` is no longer ours to remove (renamed into place, or removed).
     pub fn untrack(&mut self, path: &Path) {
-        self.state.remove.retain(|p| p != path);
+        self.state.remove.retain(|(p, _)| p != path);
     }
 
     /// The new build is in place.

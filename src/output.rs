@@ -536,7 +536,7 @@ pub fn write_file(
             )));
         }
         let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| werr(path, &e))?;
-        held.track(&tmp);
+        held.track(&tmp, remove_ours);
         file
     };
     let discard = |e: OutputError| {
@@ -657,7 +657,7 @@ impl Outputs {
             }
         }
         std::fs::create_dir(&tmp).map_err(|e| werr(&tmp, &e))?;
-        held.track(&tmp);
+        held.track(&tmp, remove_ours);
         if let Err(e) = std::fs::write(tmp.join(MARKER), marker_text()) {
             let _ = std::fs::remove_dir_all(&tmp);
             held.untrack(&tmp);
@@ -735,7 +735,7 @@ impl Outputs {
                 let _ = std::fs::write(tmp.join(MARKER), marker_text());
                 return Err(werr(&dir, &e));
             }
-            held.track(&old);
+            held.track(&old, remove_ours);
             // So that a next build recognises it if this one is killed now.
             let _ = std::fs::write(old.join(MARKER), marker_text());
         }
@@ -875,7 +875,7 @@ mod tests {
             serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
         for name in ["a.txt", "b.csv"] {
             let bytes = std::fs::read(dir.join(name)).unwrap();
-            assert_eq!(manifest["files"][name], crate::lower::sha256_hex(&bytes).as_str());
+            assert_eq!(manifest["files"][name], crate::text::sha256_hex(&bytes).as_str());
         }
         let left: Vec<_> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(left, vec![std::ffi::OsString::from("out")], "no temporary folder left");

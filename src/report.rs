@@ -12,8 +12,8 @@ use serde_json::{Value, json};
 use crate::diag::primary_span;
 use crate::driver::{self, Compiled};
 use crate::ir;
-use crate::lower::sha256_hex;
 use crate::stage::{Skip, Stage};
+use crate::text::sha256_hex;
 
 /// The version of `report.json`'s layout.
 pub const REPORT_SCHEMA_VERSION: u32 = 1;

@@ -230,61 +230,6 @@ impl<T> StageOutput<T> {
     }
 }
 
-fn boxed<E: miette::Diagnostic + Send + Sync + 'static>(v: Vec<E>) -> Diagnostics {
-    let mut d = Diagnostics::default();
-    for e in v {
-        d.push(e);
-    }
-    d
-}
-
-impl From<crate::goals::Outcome> for StageOutput<crate::goals::Goals> {
-    fn from(o: crate::goals::Outcome) -> Self {
-        StageOutput {
-            value: o.goals,
-            diagnostics: boxed(o.errors),
-            timings: vec![("sample", o.sample_seconds), ("goals", o.goals_seconds), ("viewpoint", o.viewpoint_seconds)],
-        }
-    }
-}
-
-impl From<crate::assign::Outcome> for StageOutput<crate::assign::Plan> {
-    fn from(o: crate::assign::Outcome) -> Self {
-        StageOutput::new(Stage::Assign, o.plan, boxed(o.warnings), o.seconds)
-    }
-}
-
-impl From<crate::spline::Outcome> for StageOutput<crate::spline::Splines> {
-    fn from(o: crate::spline::Outcome) -> Self {
-        StageOutput::new(Stage::Spline, o.splines, boxed(o.diagnostics), o.seconds)
-    }
-}
-
-/// The verify pass's value: what it found, and the trajectories after the
-/// repair where it changed them.
-#[derive(Debug)]
-pub struct Verification {
-    /// The verification.
-    pub verified: crate::verify::Verified,
-    /// The repaired trajectories (none when nothing was repaired).
-    pub repaired: Option<crate::spline::Splines>,
-}
-
-impl From<crate::verify::Outcome> for StageOutput<Verification> {
-    fn from(o: crate::verify::Outcome) -> Self {
-        let value = o.verified.map(|verified| Verification { verified, repaired: o.repaired });
-        StageOutput::new(Stage::Verify, value, boxed(o.diagnostics), o.seconds)
-    }
-}
-
-impl From<crate::sim::Outcome> for StageOutput<crate::sim::Outcome> {
-    fn from(o: crate::sim::Outcome) -> Self {
-        let diagnostics = boxed(o.diagnostics.clone());
-        let seconds = o.seconds;
-        StageOutput::new(Stage::Simulate, Some(o), diagnostics, seconds)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::{Record, Skip, Stage};

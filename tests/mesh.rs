@@ -160,7 +160,7 @@ fn a_mesh_is_stored_under_the_hash_of_all_its_bytes() {
     let c = driver::compile_file(&dir.path().join("test.show"));
     assert!(!c.diags.has_errors(), "{:?}", c.diags);
     let ir = c.ir.unwrap();
-    let index = ir.assets.mesh(&showc::lower::sha256_hex(&bytes)).expect("stored under the file's hash");
+    let index = ir.assets.mesh(&showc::text::sha256_hex(&bytes)).expect("stored under the file's hash");
     assert_eq!(index.stats().triangles, 4);
     // A syntax error keeps its line number.
     std::fs::write(dir.path().join("t.ply"), b"ply\nformat ascii 1.0\nelement vertex 1\nbogus line\n").unwrap();

@@ -272,7 +272,7 @@ fn a_velocity_jump_and_the_acceleration_beside_it_are_two_diagnostics_with_units
         .map(ToString::to_string)
         .collect();
     assert_eq!(acc.len(), 2, "{acc:#?}");
-    let fig = |x: f64| showc::lower::types::fmt_num((x * 1000.0).round() / 1000.0);
+    let fig = |x: f64| showc::text::fmt_num((x * 1000.0).round() / 1000.0);
     let jump = acc.iter().find(|m| m.contains("changes velocity at once")).expect("the jump");
     assert!(jump.contains(&format!("by {} m/s at a join", fig(a))), "{jump}");
     assert!(!jump.contains("inf") && !jump.contains("between"), "{jump}");

@@ -31,9 +31,11 @@
 //! fleet's separation.
 
 pub mod clearance;
-pub mod lsap;
+/// The exact assignment solver is a module of its own ([`crate::lsap`]),
+/// shared with the goals pass.
+pub use crate::lsap;
 pub mod motion;
-pub mod priced;
+pub use crate::lsap::priced;
 
 use miette::Diagnostic;
 use serde::Serialize;
@@ -57,6 +59,15 @@ impl crate::diag::Suggest for AssignError {
             AssignError::TooSlow { suggestions, .. } => suggestions.clone(),
             AssignError::Close { .. } => vec![],
         }
+    }
+}
+
+impl crate::diag::Finding for AssignError {}
+
+impl From<Outcome> for crate::stage::StageOutput<Plan> {
+    fn from(o: Outcome) -> Self {
+        let d = crate::diag::Diagnostics::findings(o.warnings);
+        crate::stage::StageOutput::new(crate::stage::Stage::Assign, o.plan, d, o.seconds)
     }
 }
 
@@ -430,7 +441,7 @@ fn square(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<lsap::Matching> {
 }
 
 fn fmt(x: f64) -> String {
-    crate::lower::types::fmt_num(x)
+    crate::text::fmt_num(x)
 }
 
 /// Runs the pass.

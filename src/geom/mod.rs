@@ -9,5 +9,6 @@
 pub mod affine;
 pub mod assets;
 pub mod font;
+pub mod kdtree;
 pub mod mesh;
 pub mod svg;

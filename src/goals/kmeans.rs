@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use super::kdtree::{KdTree, Nearest2, d2};
+use crate::geom::kdtree::{KdTree, Nearest2, d2, spatial_order};
 use crate::rng::Rng;
 
 /// Points per parallel task.
@@ -176,43 +176,6 @@ pub fn kmeans_pp<const K: usize>(points: &[[f64; K]], k: usize, rng: &mut Rng) -
 /// distances, so that a new centre updates only the blocks it can reach and
 /// a draw walks blocks before points.
 const PP_BLOCK: usize = 256;
-
-/// The points' indices in space-filling-curve (Morton) order, ties by index:
-/// consecutive runs of it are compact in space.
-pub(crate) fn spatial_order<const K: usize>(points: &[[f64; K]]) -> Vec<u32> {
-    let mut lo = [f64::INFINITY; K];
-    let mut hi = [f64::NEG_INFINITY; K];
-    for p in points {
-        for d in 0..K {
-            lo[d] = lo[d].min(p[d]);
-            hi[d] = hi[d].max(p[d]);
-        }
-    }
-    let bits = (63 / K.max(1)).min(21);
-    #[allow(clippy::cast_precision_loss)]
-    let cells = ((1u64 << bits) - 1) as f64;
-    let code = |p: &[f64; K]| -> u64 {
-        let mut q = [0u64; K];
-        for d in 0..K {
-            let span = hi[d] - lo[d];
-            let u = if span > 0.0 { ((p[d] - lo[d]) / span).clamp(0.0, 1.0) } else { 0.0 };
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let c = (u * cells) as u64;
-            q[d] = c;
-        }
-        let mut m = 0u64;
-        for bit in (0..bits).rev() {
-            for c in &q {
-                m = (m << 1) | ((c >> bit) & 1);
-            }
-        }
-        m
-    };
-    #[allow(clippy::cast_possible_truncation)]
-    let mut keyed: Vec<(u64, u32)> = points.par_iter().enumerate().map(|(i, p)| (code(p), i as u32)).collect();
-    keyed.par_sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
-}
 
 /// Prefix sums of non-negative values with point updates (a Fenwick tree):
 /// the k-means++ draw in O(log n).

@@ -13,7 +13,9 @@
 //! separation is a diagnostic at the placement, saying how many fit or how
 //! much larger the shape must be.
 
-pub mod kdtree;
+/// The k-d tree is geometry's ([`crate::geom::kdtree`]), shared with the
+/// assignment solver.
+pub use crate::geom::kdtree;
 pub mod kmeans;
 pub mod sample;
 pub mod viewpoint;
@@ -38,6 +40,23 @@ impl crate::diag::Suggest for GoalError {
         match self {
             GoalError::TooSmall { suggestions, .. } => suggestions.clone(),
             _ => vec![],
+        }
+    }
+}
+
+impl crate::diag::Finding for GoalError {
+    /// A file that changed under the build is an input error.
+    fn unflyable(&self) -> bool {
+        !matches!(self, GoalError::File { .. })
+    }
+}
+
+impl From<Outcome> for crate::stage::StageOutput<Goals> {
+    fn from(o: Outcome) -> Self {
+        crate::stage::StageOutput {
+            value: o.goals,
+            diagnostics: crate::diag::Diagnostics::findings(o.errors),
+            timings: vec![("sample", o.sample_seconds), ("goals", o.goals_seconds), ("viewpoint", o.viewpoint_seconds)],
         }
     }
 }
@@ -639,7 +658,7 @@ const LARGE_MATCHING: usize = 1024;
 /// goals, the unmatched ones follow in index order; where fewer, the new
 /// goals keep the order of the old goals they are matched to.
 fn follow(old: &[[f64; 3]], new: &[[f64; 3]]) -> Vec<usize> {
-    use crate::assign::lsap;
+    use crate::lsap;
     let identity = || (0..new.len()).collect::<Vec<usize>>();
     if old.len() == new.len() && old.len() >= LARGE_MATCHING {
         // A large formation change: the exact solver on candidate pairs,

@@ -133,7 +133,7 @@ impl FileCache {
 
 fn read_checked(path: &str, sha256: &str) -> Result<Vec<u8>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
-    if crate::lower::sha256_hex(&bytes) != sha256 {
+    if crate::text::sha256_hex(&bytes) != sha256 {
         return Err("the file changed since the show was checked".into());
     }
     Ok(bytes)

@@ -15,6 +15,7 @@ use super::program::read_bytes;
 use crate::geom::assets::Assets;
 use crate::ir::MeshFormat;
 use crate::source::Span;
+use crate::text::sha256_hex;
 
 /// The most bytes read from one mesh file: 1 GiB, room for a mesh of the
 /// most triangles a mesh may have ([`crate::geom::mesh::MAX_TRIANGLES`]) in
@@ -125,13 +126,6 @@ impl std::io::Read for Hashing {
         self.hash.update(&buf[..n]);
         Ok(n)
     }
-}
-
-/// SHA-256 of bytes, in hex.
-#[must_use]
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    let d = Sha256::digest(bytes);
-    d.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 impl ShapeFiles {

@@ -19,8 +19,8 @@ mod vehicle;
 
 use std::collections::BTreeSet;
 
+pub use crate::text::sha256_hex;
 pub use error::LowerError;
-pub use files::sha256_hex;
 pub use program::{Program, load};
 pub use show::grid_positions;
 pub use vehicle::{DEFAULT_MARGIN, VEHICLE_PROPS};

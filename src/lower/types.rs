@@ -5,6 +5,9 @@ use super::value::Value;
 use crate::source::Span;
 use crate::units::Dim;
 
+/// Lowering's number format is the crate's ([`crate::text::fmt_num`]).
+pub use crate::text::fmt_num;
+
 /// A parameter's type.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Ty {
@@ -204,24 +207,6 @@ pub fn unit_error(expected: Dim, found: Dim, span: Span) -> LowerError {
             help: Some(format!("{} is written like `{}`", expected.describe(), expected.example())),
         }
     }
-}
-
-/// A number as diagnostics print it: short, no trailing zeros.
-#[must_use]
-pub fn fmt_num(x: f64) -> String {
-    if x.is_nan() {
-        return "NaN".into();
-    }
-    if x.is_infinite() {
-        return if x > 0.0 { "infinity".into() } else { "-infinity".into() };
-    }
-    let r = (x * 1000.0).round() / 1000.0;
-    if r.abs() >= 1e9 || (r != 0.0 && r.abs() < 1e-3) {
-        return format!("{x:e}");
-    }
-    let s = format!("{r:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.to_string() }
 }
 
 /// A quantity as diagnostics print it, with the unit of its dimension.

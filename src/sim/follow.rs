@@ -14,7 +14,7 @@
 
 use crate::ir::Gains;
 use crate::spline::Spline;
-use crate::verify::bezier::Piece;
+use crate::spline::bezier::Piece;
 
 use super::v3::{V3, add, axpy, dot, norm, scale, sub, unit};
 

@@ -1042,6 +1042,16 @@ impl crate::diag::Suggest for SimError {
     }
 }
 
+impl crate::diag::Finding for SimError {}
+
+impl From<Outcome> for crate::stage::StageOutput<Outcome> {
+    fn from(o: Outcome) -> Self {
+        let d = crate::diag::Diagnostics::findings(o.diagnostics.clone());
+        let seconds = o.seconds;
+        crate::stage::StageOutput::new(crate::stage::Stage::Simulate, Some(o), d, seconds)
+    }
+}
+
 impl Diagnostic for SimError {
     fn code<'a>(&'a self) -> Option<Box<dyn std::fmt::Display + 'a>> {
         Some(Box::new(self.code))

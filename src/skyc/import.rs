@@ -24,7 +24,7 @@ use serde_json::Value;
 use thiserror::Error;
 
 use crate::limits::{COORDINATE, DURATION, Limit};
-use crate::verify::bezier::Piece;
+use crate::spline::bezier::Piece;
 
 /// The most bytes one entry of the archive may decompress to (256 MiB).
 pub const MAX_ENTRY_BYTES: u64 = 256 << 20;

@@ -11,6 +11,7 @@
 //! choice: no oscillation); how near is reported as the shape fidelity.
 
 pub mod basis;
+pub mod bezier;
 pub mod qp;
 
 use clarabel::solver::SolverStatus;
@@ -46,6 +47,15 @@ impl crate::diag::Suggest for SplineError {
             SplineError::Infeasible { suggestions, .. } => suggestions.clone(),
             SplineError::Inexact { .. } => vec![],
         }
+    }
+}
+
+impl crate::diag::Finding for SplineError {}
+
+impl From<Outcome> for crate::stage::StageOutput<Splines> {
+    fn from(o: Outcome) -> Self {
+        let d = crate::diag::Diagnostics::findings(o.diagnostics);
+        crate::stage::StageOutput::new(crate::stage::Stage::Spline, o.splines, d, o.seconds)
     }
 }
 
@@ -156,10 +166,10 @@ impl Spline {
 
     /// Segment `seg` as a cubic Bézier piece on its flight-time interval.
     #[must_use]
-    pub fn piece(&self, seg: usize) -> crate::verify::bezier::Piece {
+    pub fn piece(&self, seg: usize) -> bezier::Piece {
         #[allow(clippy::cast_precision_loss)]
         let t0 = seg as f64 * self.period;
-        crate::verify::bezier::Piece::from_bspline(&self.points(seg), t0, t0 + self.period)
+        bezier::Piece::from_bspline(&self.points(seg), t0, t0 + self.period)
     }
 
     /// Velocity on segment `seg` at local time `u`, m/s.
@@ -1061,7 +1071,7 @@ fn limit_override(
             return None;
         }
         let unit = if ACCEL_LIMITS.contains(name) { "m/s²" } else { "m/s" };
-        props.push((*name, format!("{name} {} {unit}", crate::lower::types::fmt_num(value))));
+        props.push((*name, format!("{name} {} {unit}", crate::text::fmt_num(value))));
     }
     let edit = &show.spans.vehicle_edit;
     let maybe = |mut s: Suggestion| {
@@ -1107,7 +1117,7 @@ fn limit_override(
 /// max_descent, whichever is smallest along the line) and its acceleration
 /// limit (max_accel or max_vertical_accel).
 fn binding_limits(v: &ir::Vehicle, p: [f64; 3], q: [f64; 3]) -> String {
-    let fmt = |x: f64| crate::lower::types::fmt_num((x * 100.0).round() / 100.0);
+    let fmt = |x: f64| crate::text::fmt_num((x * 100.0).round() / 100.0);
     let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
     let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
     let horiz = d[0].hypot(d[1]);
@@ -1207,7 +1217,7 @@ fn diagnose(
     retimed: &[Option<f64>],
     raised: Option<&(Vec<crate::diag::Suggestion>, String)>,
 ) -> SplineError {
-    let fmt = |x: f64| crate::lower::types::fmt_num((x * 100.0).round() / 100.0);
+    let fmt = |x: f64| crate::text::fmt_num((x * 100.0).round() / 100.0);
     let period = plan.frame_period;
     let (t0, t1) = (plan.time(n.from), plan.time(n.to));
     // Show time: the plan knows the flight time of show time 0.
@@ -1295,9 +1305,7 @@ fn diagnose(
         .iter()
         .enumerate()
         .filter_map(|(k, t)| {
-            t.map(|t| {
-                crate::diag::Suggestion::replace(kfs[k].span, format!("at {} s", crate::lower::types::fmt_num(t)))
-            })
+            t.map(|t| crate::diag::Suggestion::replace(kfs[k].span, format!("at {} s", crate::text::fmt_num(t))))
         })
         .collect();
     if let Some((edits, _)) = raised {
@@ -1310,9 +1318,9 @@ fn diagnose(
         from: a.map(|a| a.span),
         help: Some(format!(
             "move this keyframe to {} s (the move then has {} s instead of {} s){also}{raise}",
-            crate::lower::types::fmt_num(need_t),
-            crate::lower::types::fmt_num(need_t - new_start),
-            crate::lower::types::fmt_num(dur),
+            crate::text::fmt_num(need_t),
+            crate::text::fmt_num(need_t - new_start),
+            crate::text::fmt_num(dur),
         )),
         suggestions,
     }

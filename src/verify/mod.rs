@@ -14,7 +14,9 @@
 //! - This module: the pass on a compiled show — its limits and ground
 //!   phases, the diagnostics that point at keyframes, and the report.
 
-pub mod bezier;
+/// The Bézier pieces are the spline pass's ([`crate::spline::bezier`]); the
+/// verification reads them.
+pub use crate::spline::bezier;
 pub mod fleet;
 pub mod repair;
 
@@ -103,6 +105,26 @@ pub struct VerifyError {
 impl crate::diag::Suggest for VerifyError {
     fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
         self.suggestions.clone()
+    }
+}
+
+impl crate::diag::Finding for VerifyError {}
+
+/// The verify pass's value: what it found, and the trajectories after the
+/// repair where it changed them.
+#[derive(Debug)]
+pub struct VerifyOutput {
+    /// The verification.
+    pub verified: Verified,
+    /// The repaired trajectories (none when nothing was repaired).
+    pub repaired: Option<Splines>,
+}
+
+impl From<Outcome> for crate::stage::StageOutput<VerifyOutput> {
+    fn from(o: Outcome) -> Self {
+        let value = o.verified.map(|verified| VerifyOutput { verified, repaired: o.repaired });
+        let d = crate::diag::Diagnostics::findings(o.diagnostics);
+        crate::stage::StageOutput::new(crate::stage::Stage::Verify, value, d, o.seconds)
     }
 }
 
@@ -315,7 +337,7 @@ fn describe(c: Check) -> (&'static str, &'static str, &'static str) {
 }
 
 fn fmt(x: f64) -> String {
-    crate::lower::types::fmt_num((x * 1000.0).round() / 1000.0)
+    crate::text::fmt_num((x * 1000.0).round() / 1000.0)
 }
 
 /// One diagnostic per check and move: the worst violation, with how many
@@ -569,7 +591,7 @@ fn shift_fix(
 fn move_edit(actor: &ir::Actor, shift: [f64; 3]) -> Vec<crate::diag::Suggestion> {
     let r = |v: f64| {
         let v = (v * 10.0).round() / 10.0;
-        crate::lower::types::fmt_num(if v == 0.0 { 0.0 } else { v })
+        crate::text::fmt_num(if v == 0.0 { 0.0 } else { v })
     };
     let text = format!(" at ({} m, {} m, {} m)", r(shift[0]), r(shift[1]), r(shift[2]));
     let end = crate::source::Span::new(actor.span.end, actor.span.end);
@@ -703,7 +725,7 @@ fn raise_fix(show: &ir::Show, plan: &Plan, key: usize) -> Option<(Vec<crate::dia
     if dz <= 0.0 {
         return None;
     }
-    let text = format!(" at (0 m, 0 m, {} m)", crate::lower::types::fmt_num(dz));
+    let text = format!(" at (0 m, 0 m, {} m)", crate::text::fmt_num(dz));
     let end = crate::source::Span::new(actor.span.end, actor.span.end);
     Some((vec![crate::diag::Suggestion::insert(end, crate::diag::Anchor::Replace, text)], dz))
 }

@@ -1,7 +1,7 @@
 //! The exact square assignment on candidate pairs, priced against every
 //! pair: what makes a 16,000-vehicle hand-over cheap.
 //!
-//! [`super::lsap`]'s searches relax every remaining column at each step, so
+//! [`crate::lsap`]'s searches relax every remaining column at each step, so
 //! a search that reaches s rows costs s·N; on a far-travelling hand-over at
 //! N = 16,000 those searches took minutes. Here each row keeps a short list
 //! of candidate columns — its [`CANDIDATES`] smallest reduced costs
@@ -22,7 +22,7 @@
 //! perfect matching) doubles the lists of the rows it reached and starts
 //! again; with every column listed it always succeeds.
 
-use super::lsap::{Matching, Placed, Stats, augment, row_reduction_passes};
+use super::{Matching, Placed, Stats, augment, row_reduction_passes};
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -450,8 +450,8 @@ impl Priced<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::assign::lsap;
-    use crate::assign::lsap::tests::points;
+    use crate::lsap;
+    use crate::lsap::tests::points;
     use crate::rng::Rng;
 
     fn check(a: &[[f64; 3]], b: &[[f64; 3]], k: usize) -> Stats {

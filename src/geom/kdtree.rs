@@ -2,6 +2,10 @@
 //! nearest centres" in one descent: what Lloyd's algorithm with Hamerly's
 //! bounds needs (the nearest for the assignment, the second for the bound).
 //! Ties go to the lower index, so results never depend on the build order.
+//! Also [`spatial_order`], the points in Morton order. Shared by the goals
+//! pass (k-means) and the assignment solver ([`crate::lsap`]).
+
+use rayon::prelude::*;
 
 /// Points per leaf.
 const LEAF: usize = 8;
@@ -211,6 +215,43 @@ fn build<const K: usize>(centres: &[[f64; K]], ids: &mut [u32], offset: usize, n
     let right = build(centres, r, offset + mid, nodes);
     nodes[me as usize] = Node::Split { dim: dim as u8, at, left, right };
     me
+}
+
+/// The points' indices in space-filling-curve (Morton) order, ties by index:
+/// consecutive runs of it are compact in space.
+pub(crate) fn spatial_order<const K: usize>(points: &[[f64; K]]) -> Vec<u32> {
+    let mut lo = [f64::INFINITY; K];
+    let mut hi = [f64::NEG_INFINITY; K];
+    for p in points {
+        for d in 0..K {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let bits = (63 / K.max(1)).min(21);
+    #[allow(clippy::cast_precision_loss)]
+    let cells = ((1u64 << bits) - 1) as f64;
+    let code = |p: &[f64; K]| -> u64 {
+        let mut q = [0u64; K];
+        for d in 0..K {
+            let span = hi[d] - lo[d];
+            let u = if span > 0.0 { ((p[d] - lo[d]) / span).clamp(0.0, 1.0) } else { 0.0 };
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let c = (u * cells) as u64;
+            q[d] = c;
+        }
+        let mut m = 0u64;
+        for bit in (0..bits).rev() {
+            for c in &q {
+                m = (m << 1) | ((c >> bit) & 1);
+            }
+        }
+        m
+    };
+    #[allow(clippy::cast_possible_truncation)]
+    let mut keyed: Vec<(u64, u32)> = points.par_iter().enumerate().map(|(i, p)| (code(p), i as u32)).collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 #[cfg(test)]

@@ -20,8 +20,13 @@
 //! to vector instructions; a cost is |a|² + |b|² − 2a·b on coordinates
 //! centred on the problem, which keeps the cancellation small (relative
 //! error about 1e-15 of the problem's squared extent).
+//!
+//! Square problems of [`LARGE`] or more go through [`priced`]. Shared by the
+//! assignment pass and the goals pass (which matches goals frame to frame).
 
-use crate::goals::kdtree::KdTree;
+pub mod priced;
+
+use crate::geom::kdtree::KdTree;
 
 const NONE: u32 = u32::MAX;
 
@@ -57,9 +62,9 @@ pub struct Stats {
     /// Dijkstra searches.
     pub searches: usize,
     /// Columns scanned over all searches (candidate pairs relaxed, for
-    /// [`super::priced`]).
+    /// [`priced`]).
     pub scanned: usize,
-    /// Pricing rounds ([`super::priced`]; 0 for the dense searches).
+    /// Pricing rounds ([`priced`]; 0 for the dense searches).
     pub rounds: usize,
 }
 
@@ -120,7 +125,7 @@ pub const LARGE: usize = 1024;
 /// [`GROUP`] along a space-filling curve, each run by its centroid, solved
 /// by this same function down to [`LARGE`] — and each column's dual is the
 /// coarse row duals' c-transform, min over coarse rows a of c(a, b) − u_a.
-/// From these duals [`super::priced`] solves the problem on candidate pairs
+/// From these duals [`priced`] solves the problem on candidate pairs
 /// (each row's few cheapest columns), priced against every pair until the
 /// optimality certificate holds over all of them: as exact as [`solve`],
 /// with searches whose steps cost a row's candidates instead of N. Should
@@ -140,7 +145,7 @@ pub fn solve_large(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<(Matching, St
     // The searches over candidate pairs, priced against all; should they
     // not certify, the dense searches from the same duals (the dense
     // solver's arrays are made only then).
-    super::priced::solve(rows, cols, v.clone()).or_else(|| {
+    priced::solve(rows, cols, v.clone()).or_else(|| {
         let mut solver = Solver::new(rows, cols, None)?;
         solver.start_v = Some(v);
         solver.run(None)
@@ -153,7 +158,7 @@ fn estimate(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<Vec<f64>> {
     // The coarse problem: runs of GROUP consecutive points in space-filling
     // order, each by its centroid, on both sides.
     let coarse_of = |ps: &[[f64; 3]]| -> Vec<[f64; 3]> {
-        let order = crate::goals::kmeans::spatial_order(ps);
+        let order = crate::geom::kdtree::spatial_order(ps);
         order
             .chunks(GROUP)
             .map(|run| {

@@ -1,0 +1,48 @@
+//! How numbers and hashes are written as text, the same way by every stage:
+//! [`fmt_num`], a number as diagnostics print it, and [`sha256_hex`], the
+//! SHA-256 of bytes as the IR, the manifest and the report give it. A small
+//! module of its own so that the passes need not reach into lowering for
+//! them.
+
+use sha2::{Digest, Sha256};
+
+/// A number as diagnostics print it: short, no trailing zeros.
+#[must_use]
+pub fn fmt_num(x: f64) -> String {
+    if x.is_nan() {
+        return "NaN".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "infinity".into() } else { "-infinity".into() };
+    }
+    let r = (x * 1000.0).round() / 1000.0;
+    if r.abs() >= 1e9 || (r != 0.0 && r.abs() < 1e-3) {
+        return format!("{x:e}");
+    }
+    let s = format!("{r:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+/// SHA-256 of bytes, in hex.
+#[must_use]
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{fmt_num, sha256_hex};
+
+    #[test]
+    fn numbers_are_short_and_hashes_hex() {
+        assert_eq!(fmt_num(2.5000), "2.5");
+        assert_eq!(fmt_num(-0.0001), "0");
+        assert_eq!(fmt_num(1.5e10), "1.5e10");
+        assert_eq!(fmt_num(-0.0), "0");
+        assert_eq!(fmt_num(f64::INFINITY), "infinity");
+        assert_eq!(sha256_hex(b"").len(), 64);
+        assert!(sha256_hex(b"").starts_with("e3b0c442"));
+    }
+}
