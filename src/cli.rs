@@ -11,6 +11,7 @@ use clap::{Args, CommandFactory, Parser, Subcommand, ValueEnum};
 
 use crate::diag::{self, Diagnostics, Format};
 use crate::driver::{self, Compiled, DriverError};
+use crate::output::OutputError;
 use crate::output::{self, Outputs};
 use crate::report;
 use crate::stage::{Skip, Stage};
@@ -22,6 +23,55 @@ pub const EXIT_FAIL: u8 = 1;
 /// Exit code: the input is not understood, or the usage is wrong.
 pub const EXIT_INPUT: u8 = 2;
 pub use crate::interrupt::{EXIT_SIGINT, EXIT_SIGTERM};
+
+/// Errors of the command line's use: what clap cannot check by itself. The
+/// command line joins them with the pipeline's ([`DriverError`]) and the
+/// outputs' ([`OutputError`]).
+#[derive(Debug, thiserror::Error, miette::Diagnostic)]
+pub enum UsageError {
+    /// What clap refused (an unknown flag, a missing or bad argument), as
+    /// one JSON diagnostic.
+    #[error("{message}")]
+    #[diagnostic(code(showc::usage::args))]
+    Args {
+        /// Clap's first line.
+        message: String,
+        /// The rest: usage and tips.
+        #[help]
+        help: Option<String>,
+    },
+    /// A `--fail` vehicle the fleet does not have.
+    #[error("--fail names vehicle {vehicle}, but the fleet has {count} (numbered from 0)")]
+    #[diagnostic(code(showc::usage::fail), help("vehicles are numbered 0 to count − 1, as in every output file"))]
+    NoSuchVehicle {
+        /// The vehicle named.
+        vehicle: usize,
+        /// The fleet's size.
+        count: usize,
+    },
+    /// A `--vehicle` the standard library does not have.
+    #[error("no vehicle `{name}` in std::vehicles")]
+    #[diagnostic(
+        code(showc::usage::vehicle),
+        help(
+            "the vehicles are paper_quadrotor, show_drone, heavy_show_drone and indoor_micro (see the book's standard library chapter)"
+        )
+    )]
+    UnknownVehicle {
+        /// The name given.
+        name: String,
+    },
+    /// An `--emit` item that does not exist.
+    #[error("unknown --emit item `{item}`")]
+    #[diagnostic(code(showc::usage::emit))]
+    UnknownEmit {
+        /// The item.
+        item: String,
+        /// The items.
+        #[help]
+        help: Option<String>,
+    },
+}
 
 /// showc: a compiler for drone light shows.
 #[derive(Parser, Debug)]
@@ -244,7 +294,7 @@ fn failure_arg(text: &str) -> Result<crate::ir::Failure, String> {
 
 /// Puts the command line's disturbances into the show; a failing vehicle
 /// the fleet does not have is a usage error.
-fn apply_sim_args(c: &mut Compiled, a: &SimArgs) -> Result<(), DriverError> {
+fn apply_sim_args(c: &mut Compiled, a: &SimArgs) -> Result<(), UsageError> {
     let Some(ir) = c.ir.as_mut() else { return Ok(()) };
     let d = &mut ir.simulation.disturbances;
     if let Some(w) = a.wind {
@@ -267,7 +317,7 @@ fn apply_sim_args(c: &mut Compiled, a: &SimArgs) -> Result<(), DriverError> {
     if !a.fail.is_empty() {
         let count = ir.fleet.count;
         if let Some(f) = a.fail.iter().find(|f| f.vehicle >= count) {
-            return Err(DriverError::NoSuchVehicle { vehicle: f.vehicle, count });
+            return Err(UsageError::NoSuchVehicle { vehicle: f.vehicle, count });
         }
         d.failures.clone_from(&a.fail);
     }
@@ -350,7 +400,7 @@ impl Emit {
 /// clap's refusal of an `--emit` value, as the diagnostic
 /// `showc::usage::emit` naming the item and listing the items; `None` for
 /// any other usage error.
-fn unknown_emit(e: &clap::Error) -> Option<DriverError> {
+fn unknown_emit(e: &clap::Error) -> Option<UsageError> {
     use clap::error::{ContextKind, ContextValue};
     if e.kind() != clap::error::ErrorKind::InvalidValue {
         return None;
@@ -364,7 +414,7 @@ fn unknown_emit(e: &clap::Error) -> Option<DriverError> {
         _ => String::new(),
     };
     let names: Vec<&str> = Emit::value_variants().iter().map(|i| i.name()).collect();
-    Some(DriverError::UnknownEmit { item, help: Some(format!("the items are {}", names.join(", "))) })
+    Some(UsageError::UnknownEmit { item, help: Some(format!("the items are {}", names.join(", "))) })
 }
 
 /// Runs the command line; returns the exit code.
@@ -463,16 +513,6 @@ fn wants_json(args: &[std::ffi::OsString]) -> bool {
     json
 }
 
-/// A usage error (unknown flag, missing or bad argument).
-#[derive(Debug, thiserror::Error, miette::Diagnostic)]
-#[error("{message}")]
-#[diagnostic(code(showc::usage::args))]
-struct UsageError {
-    message: String,
-    #[help]
-    help: Option<String>,
-}
-
 /// Prints clap's error as one JSON diagnostic: the first line is the
 /// message, the rest (usage, tips) the help.
 fn print_usage_json(e: &clap::Error) {
@@ -482,7 +522,7 @@ fn print_usage_json(e: &clap::Error) {
     let message = first.strip_prefix("error: ").unwrap_or(first).trim().to_string();
     let rest: Vec<&str> = lines.map(str::trim).filter(|l| !l.is_empty()).collect();
     let help = (!rest.is_empty()).then(|| rest.join("\n"));
-    let line = diag::render_json(&UsageError { message, help }, &crate::source::SourceMap::new());
+    let line = diag::render_json(&UsageError::Args { message, help }, &crate::source::SourceMap::new());
     let _ = writeln!(std::io::stderr(), "{line}");
 }
 
@@ -680,7 +720,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
     let mut c = driver::compile_file(file);
     driver::require_show(&mut c);
     // Before the passes: a folder that cannot be used fails at once.
-    if let Err(e) = output::prepare(&dir, &output::inputs_of(&c)) {
+    if let Err(e) = output::prepare(&dir, &c.inputs()) {
         print_plain(g, e);
         return EXIT_INPUT;
     }
@@ -706,7 +746,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
     }
     let emitting = std::time::Instant::now();
     reporter.progress().stage("emit (files)", emit.len() as u64);
-    let mut outputs = match Outputs::new(&dir, &output::inputs_of(&c)) {
+    let mut outputs = match Outputs::new(&dir, &c.inputs()) {
         Ok(o) => o,
         Err(e) => {
             reporter.stop();
@@ -796,7 +836,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
                             reporter.stop();
                             print_plain(
                                 g,
-                                DriverError::Write {
+                                OutputError::Write {
                                     path: dir.join("show.skyc").to_string_lossy().into_owned(),
                                     reason,
                                 },
@@ -814,7 +854,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
             Some(Ok(text)) => written!(outputs.add(name, text.as_bytes())),
             Some(Err(reason)) => {
                 reporter.stop();
-                print_plain(g, DriverError::Write { path: dir.join(name).to_string_lossy().into_owned(), reason });
+                print_plain(g, OutputError::Write { path: dir.join(name).to_string_lossy().into_owned(), reason });
                 return EXIT_INPUT;
             }
             None => {}
@@ -1063,7 +1103,7 @@ fn verify_skyc(
         }
     }
     let Some(model) = stdlib_vehicle(vehicle) else {
-        print_plain(g, DriverError::UnknownVehicle { name: vehicle.to_string() });
+        print_plain(g, UsageError::UnknownVehicle { name: vehicle.to_string() });
         return EXIT_INPUT;
     };
     let show = match crate::skyc::import::read(&name, &bytes) {
@@ -1169,7 +1209,7 @@ fn check(
     let code = exit_code(&c);
     // A file this run read (the show, an import, a mesh) is never
     // written over.
-    let inputs = output::inputs_of(&c);
+    let inputs = c.inputs();
     let write = |path: &Path, text: String| -> bool {
         if path != Path::new("-") {
             if let Err(e) = output::refuse_input(path, &inputs) {

@@ -701,6 +701,50 @@ pub fn render_json_with(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion]
 mod tests {
     use super::*;
 
+    /// An error whose code looks like a pass's, and whose kind says otherwise.
+    #[derive(Debug, thiserror::Error, miette::Diagnostic)]
+    #[error("x")]
+    #[diagnostic(code(showc::goals::lookalike))]
+    struct Lookalike {
+        flight: bool,
+    }
+
+    impl Suggest for Lookalike {
+        fn suggestions(&self) -> Vec<Suggestion> {
+            vec![Suggestion::replace(Span::default(), "y")]
+        }
+    }
+
+    impl Finding for Lookalike {
+        fn unflyable(&self) -> bool {
+            self.flight
+        }
+    }
+
+    #[test]
+    fn a_finding_is_known_by_how_it_was_pushed_never_by_its_code() {
+        // The same code, pushed about the input: exit 2, not 1.
+        let mut d = Diagnostics::default();
+        d.push(Lookalike { flight: true });
+        assert!(d.has_input_errors() && !d.has_flight_errors());
+        assert!(d.iter_with_suggestions().all(|(_, s)| s.is_empty()));
+        // Pushed as a finding: its kind and suggestions come from its type,
+        // and stay with it through extend, sort and resolve.
+        let mut f = Diagnostics::default();
+        f.push_finding(Lookalike { flight: true });
+        f.push_finding(Lookalike { flight: false });
+        let mut all = Diagnostics::default();
+        all.extend(f);
+        all.sort();
+        assert_eq!(all.len(), 1, "exact repeats dropped");
+        assert!(all.has_flight_errors() && !all.has_input_errors());
+        assert_eq!(all.iter_with_suggestions().next().map(|(_, s)| s.len()), Some(1));
+        all.resolve(0, "settled".into());
+        assert!(!all.has_errors());
+        let input = Diagnostics::findings([Lookalike { flight: false }]);
+        assert!(input.has_input_errors() && !input.has_flight_errors());
+    }
+
     #[test]
     fn anchors_find_their_place() {
         assert_eq!(last_top_level_at("sphere(radius: 1 m) at (0 m, 0 m, 5 m)"), Some(20));

@@ -13,14 +13,16 @@ use std::time::Instant;
 use miette::Diagnostic;
 use thiserror::Error;
 
+pub use crate::compiled::{Compiled, Passes};
 use crate::diag::Diagnostics;
-use crate::ir;
 use crate::lower::{self, program};
 use crate::source::SourceMap;
 use crate::stage::{Record, Skip, Stage, StageOutput};
 use crate::syntax::{self, ParseError};
 
-/// Errors of the driver itself (files and folders, not the show's text).
+/// Errors of the pipeline besides the stages' own: the input file. The
+/// output folder's errors are [`crate::output::OutputError`], the command
+/// line's `cli::UsageError`.
 #[derive(Debug, Error, Diagnostic)]
 pub enum DriverError {
     /// The input file cannot be read.
@@ -31,46 +33,6 @@ pub enum DriverError {
         path: String,
         /// Why.
         reason: String,
-    },
-    /// Writing an output failed.
-    #[error("cannot write `{path}`: {reason}")]
-    #[diagnostic(code(showc::output::write), help("check that the folder is writable and the disk not full"))]
-    Write {
-        /// The path.
-        path: String,
-        /// Why.
-        reason: String,
-    },
-    /// A `--fail` vehicle the fleet does not have.
-    #[error("--fail names vehicle {vehicle}, but the fleet has {count} (numbered from 0)")]
-    #[diagnostic(code(showc::usage::fail), help("vehicles are numbered 0 to count − 1, as in every output file"))]
-    NoSuchVehicle {
-        /// The vehicle named.
-        vehicle: usize,
-        /// The fleet's size.
-        count: usize,
-    },
-    /// A `--vehicle` the standard library does not have.
-    #[error("no vehicle `{name}` in std::vehicles")]
-    #[diagnostic(
-        code(showc::usage::vehicle),
-        help(
-            "the vehicles are paper_quadrotor, show_drone, heavy_show_drone and indoor_micro (see the book's standard library chapter)"
-        )
-    )]
-    UnknownVehicle {
-        /// The name given.
-        name: String,
-    },
-    /// An `--emit` item that does not exist.
-    #[error("unknown --emit item `{item}`")]
-    #[diagnostic(code(showc::usage::emit))]
-    UnknownEmit {
-        /// The item.
-        item: String,
-        /// The items.
-        #[help]
-        help: Option<String>,
     },
 }
 
@@ -113,45 +75,6 @@ impl crate::diag::Suggest for StageError {
 /// A stage that did not run or pass is a fault that stops the show flying.
 impl crate::diag::Finding for StageError {}
 
-/// The results of the compiler passes (after lowering).
-#[derive(Debug, Default)]
-pub struct Passes {
-    /// Goal positions per frame (goals and viewpoint stages).
-    pub goals: Option<crate::goals::Goals>,
-    /// Every vehicle's goals and timing through the flight (assign stage).
-    pub plan: Option<crate::assign::Plan>,
-    /// Every vehicle's trajectory (spline stage; repaired by the verify
-    /// stage where two vehicles came too close).
-    pub splines: Option<crate::spline::Splines>,
-    /// What verification found (verify stage).
-    pub verified: Option<crate::verify::Verified>,
-    /// The nominal and disturbed simulations (simulate stage).
-    pub simulated: Option<crate::sim::Outcome>,
-}
-
-/// The stage whose diagnostic codes start with `code`'s prefix, for the
-/// flight checks' codes (`showc::goals::…` → goals).
-fn flight_stage(code: &str) -> Option<Stage> {
-    let area = code.strip_prefix("showc::")?.split("::").next()?;
-    match area {
-        "goals" => Some(Stage::Goals),
-        "assign" => Some(Stage::Assign),
-        "spline" => Some(Stage::Spline),
-        "verify" => Some(Stage::Verify),
-        "sim" => Some(Stage::Simulate),
-        _ => None,
-    }
-}
-
-/// The first stage that reported a flight error, if any.
-fn failed_stage(c: &Compiled) -> Option<Stage> {
-    c.diags
-        .iter()
-        .filter(|d| matches!(d.severity(), None | Some(miette::Severity::Error)))
-        .filter_map(|d| d.code().and_then(|code| flight_stage(&code.to_string())))
-        .min()
-}
-
 /// Estimates the work of the passes (see [`crate::budget`]) and admits the
 /// show or not, once: over the memory budget ([`Compiled::max_memory`],
 /// else the machine's memory) it pushes `showc::budget::memory`, and no
@@ -193,6 +116,9 @@ pub fn run_passes(c: &mut Compiled, through: Stage) -> Passes {
 /// stage as run.
 fn absorb<T>(c: &mut Compiled, stage: Stage, o: StageOutput<T>) -> Option<T> {
     c.stages.ran(stage);
+    if o.diagnostics.has_flight_errors() {
+        c.stages.found_unflyable(stage);
+    }
     for (name, secs) in o.timings {
         c.timings.push((name, secs));
     }
@@ -207,7 +133,7 @@ fn gate<T>(c: &mut Compiled, stage: Stage, value: Option<&T>) -> Option<Skip> {
     if value.is_some() {
         return None;
     }
-    Some(failed_stage(c).map_or(Skip::NoResult { stage }, |failed| Skip::Failed { stage: failed }))
+    Some(c.stages.failed().map_or(Skip::NoResult { stage }, |failed| Skip::Failed { stage: failed }))
 }
 
 /// [`run_passes`], telling `progress` each stage as it starts and how far
@@ -245,6 +171,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
                 for e in off {
                     c.diags.push_finding(e);
                 }
+                c.stages.found_unflyable(Stage::Viewpoint);
                 stop = Some(Skip::Failed { stage: Stage::Viewpoint });
             }
         }
@@ -284,7 +211,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     // Goals that break the separation (an error of the goals pass) are
     // reported where they are made, not again at every instant.
     if stop.is_none() && wanted(Stage::Verify) {
-        if let Some(failed) = failed_stage(c) {
+        if let Some(failed) = c.stages.failed() {
             stop = Some(Skip::Failed { stage: failed });
         } else if out
             .splines
@@ -311,7 +238,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     }
     // The simulation flies only trajectories the verification passed.
     if stop.is_none() && wanted(Stage::Simulate) {
-        if let Some(failed) = failed_stage(c) {
+        if let Some(failed) = c.stages.failed() {
             stop = Some(Skip::Failed { stage: failed });
         }
     }
@@ -390,46 +317,6 @@ fn settle_passed(c: &mut Compiled, out: &Passes) {
     if let Some(o) = out.simulated.as_ref() {
         if !crate::sim::passes(&o.nominal, &o.thresholds) || !crate::sim::passes(&o.disturbed, &o.thresholds) {
             c.diags.push_finding(StageError::NotPassed { stage: Stage::Simulate });
-        }
-    }
-}
-
-/// What running the front end gave.
-pub struct Compiled {
-    /// Every source file read.
-    pub sources: Arc<SourceMap>,
-    /// The IR, if the show was understood.
-    pub ir: Option<ir::Show>,
-    /// Whether the main file holds no show (a library).
-    pub library: bool,
-    /// All diagnostics.
-    pub diags: Diagnostics,
-    /// Seconds per stage, in order.
-    pub timings: Vec<(&'static str, f64)>,
-    /// Which stages ran, and why the others did not.
-    pub stages: Record,
-    /// The memory the passes may use, bytes (`--max-memory`); `None`: the
-    /// machine's memory. [`run_passes`] refuses a show whose estimate is
-    /// over it before the first pass.
-    pub max_memory: Option<u64>,
-    /// The work estimate the passes were admitted on ([`estimate_work`]),
-    /// once made.
-    pub estimate: Option<crate::budget::Estimate>,
-}
-
-impl Compiled {
-    /// A compilation that stopped before it had an IR: what was read, what
-    /// was said, and which stages ran.
-    fn stopped(sources: SourceMap, diags: Diagnostics, stages: Record) -> Self {
-        Compiled {
-            sources: Arc::new(sources),
-            ir: None,
-            library: false,
-            diags,
-            timings: vec![],
-            stages,
-            max_memory: None,
-            estimate: None,
         }
     }
 }

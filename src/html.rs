@@ -17,7 +17,7 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 use serde_json::Value;
 
-use crate::driver::{Compiled, Passes};
+use crate::compiled::{Compiled, Passes};
 
 /// The envelopes are sampled at least at this rate, Hz, on every knot
 /// and evenly between them…

@@ -10,6 +10,7 @@
 pub mod assign;
 pub mod budget;
 pub mod cli;
+pub mod compiled;
 pub mod diag;
 pub mod driver;
 pub mod geom;

@@ -23,8 +23,6 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
 
-use crate::driver::DriverError;
-
 /// The marker file in each temporary folder showc makes: only a folder
 /// carrying it is ever removed as a leftover.
 pub const MARKER: &str = ".showc-temporary";
@@ -85,10 +83,15 @@ pub enum OutputError {
         /// What it is.
         what: &'static str,
     },
-    /// Writing failed.
-    #[error(transparent)]
-    #[diagnostic(transparent)]
-    Write(#[from] DriverError),
+    /// Writing an output failed.
+    #[error("cannot write `{path}`: {reason}")]
+    #[diagnostic(code(showc::output::write), help("check that the folder is writable and the disk not full"))]
+    Write {
+        /// The path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// The files of one build. Each is written, as it is made, into a
@@ -131,7 +134,7 @@ impl<W: Write> Write for Hashing<W> {
 }
 
 fn werr(p: &Path, e: &std::io::Error) -> OutputError {
-    OutputError::Write(DriverError::Write { path: p.to_string_lossy().into_owned(), reason: e.to_string() })
+    OutputError::Write { path: p.to_string_lossy().into_owned(), reason: e.to_string() }
 }
 
 fn shown(p: &Path) -> String {
@@ -297,35 +300,6 @@ fn examine(
     })
 }
 
-/// The files a compiled show reads: its source files (the standard
-/// library's are in the binary) and the meshes and drawings its shapes
-/// name. A folder holding one of them is never used for outputs.
-#[must_use]
-pub fn inputs_of(c: &crate::driver::Compiled) -> Vec<PathBuf> {
-    fn assets(shape: &crate::ir::Shape, out: &mut Vec<PathBuf>) {
-        use crate::ir::Shape as S;
-        match shape {
-            S::Svg { path, .. } | S::Mesh { path, .. } => out.push(PathBuf::from(path)),
-            S::Union(v) => v.iter().for_each(|s| assets(s, out)),
-            S::Translate { shape, .. } | S::Rotate { shape, .. } | S::Scale { shape, .. } | S::Colour { shape, .. } => {
-                assets(shape, out);
-            }
-            S::Dark(shape) => assets(shape, out),
-            _ => {}
-        }
-    }
-    let mut out: Vec<PathBuf> =
-        c.sources.files().map(|(_, f)| PathBuf::from(&f.name)).filter(|p| p.is_file()).collect();
-    if let Some(ir) = &c.ir {
-        for k in &ir.timeline.keyframes {
-            k.actors.iter().for_each(|a| assets(&a.shape, &mut out));
-        }
-    }
-    out.sort();
-    out.dedup();
-    out
-}
-
 /// Removes a temporary folder of ours, its marker last (so that a removal
 /// cut short leaves a folder still recognised as ours), or a temporary
 /// file of ours ([`write_file`]).
@@ -487,7 +461,7 @@ pub fn write_file(
     unchanged: Option<&[u8]>,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), OutputError> {
-    let fail = |reason: String| OutputError::Write(DriverError::Write { path: shown(path), reason });
+    let fail = |reason: String| OutputError::Write { path: shown(path), reason };
     match stream_of(path) {
         Some(Stream::Stdout) => {
             let mut out = std::io::stdout().lock();
@@ -627,7 +601,7 @@ pub fn prepare(dir: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
 
 impl Outputs {
     /// Starts the outputs of a build into `dir` that reads `inputs` (see
-    /// [`inputs_of`]): checks the target, removes leftovers of killed builds
+    /// [`crate::compiled::Compiled::inputs`]): checks the target, removes leftovers of killed builds
     /// and makes the temporary folder beside it.
     ///
     /// # Errors
@@ -651,7 +625,7 @@ impl Outputs {
             if std::fs::symlink_metadata(p).is_ok() {
                 if !is_ours(p) {
                     let reason = "it is in the way of showc's temporary folder, and showc did not make it".to_string();
-                    return Err(OutputError::Write(DriverError::Write { path: shown(p), reason }));
+                    return Err(OutputError::Write { path: shown(p), reason });
                 }
                 remove_ours(p);
             }
@@ -772,7 +746,7 @@ impl Outputs {
         };
         let p = self.tmp.join("manifest.json");
         let mut m = serde_json::to_vec_pretty(&manifest)
-            .map_err(|e| DriverError::Write { path: p.to_string_lossy().into_owned(), reason: e.to_string() })?;
+            .map_err(|e| OutputError::Write { path: p.to_string_lossy().into_owned(), reason: e.to_string() })?;
         m.push(b'\n');
         std::fs::write(&p, m).map_err(|e| werr(&p, &e))?;
         let timings: BTreeMap<&str, f64> = self.timings.iter().map(|(k, v)| (k.as_str(), *v)).collect();

@@ -9,8 +9,8 @@ use miette::Severity;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
+use crate::compiled::{Compiled, Passes};
 use crate::diag::primary_span;
-use crate::driver::{self, Compiled};
 use crate::ir;
 use crate::stage::{Skip, Stage};
 use crate::text::sha256_hex;
@@ -160,7 +160,7 @@ impl Stages {
 /// the diagnostics. Later stages add their sections (`verification`,
 /// `simulation`); keys are never renamed.
 #[must_use]
-pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
+pub fn report_json(c: &Compiled, passes: &Passes) -> String {
     let summary = c.ir.as_ref().map(|ir| Summary {
         title: ir.title.clone(),
         vehicles: ir.fleet.count,
@@ -296,7 +296,7 @@ const JUNIT_CHECKS: &[(&str, &str, &str)] = &[
 /// JUnit XML: one test case per check, failed by the errors of its code
 /// (with their messages and places), skipped when its stage did not run.
 #[must_use]
-pub fn junit(c: &Compiled, passes: &driver::Passes, file: &Path) -> String {
+pub fn junit(c: &Compiled, passes: &Passes, file: &Path) -> String {
     let ran = |stage: &str| match stage {
         "lower" => true,
         "goals" => passes.goals.is_some(),

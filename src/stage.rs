@@ -129,17 +129,32 @@ pub enum Status {
     Skipped(Skip),
 }
 
-/// The record of a run: each stage's [`Status`], in order. Stages never
-/// reached are skipped for the reason of the first stage that stopped.
+/// The record of a run: each stage's [`Status`], in order, and the first
+/// stage whose findings say the show cannot be flown. Stages never reached
+/// are skipped for the reason of the first stage that stopped.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Record {
     entries: Vec<(Stage, Status)>,
+    unflyable: Option<Stage>,
 }
 
 impl Record {
     /// Records `stage` as run.
     pub fn ran(&mut self, stage: Stage) {
         self.set(stage, Status::Ran);
+    }
+
+    /// Records that `stage` found the show not flyable (a flight error of
+    /// its own: the driver knows it by the output it took it from, never by
+    /// a diagnostic's code).
+    pub fn found_unflyable(&mut self, stage: Stage) {
+        self.unflyable = Some(self.unflyable.map_or(stage, |s| s.min(stage)));
+    }
+
+    /// The first stage that found the show not flyable, if any.
+    #[must_use]
+    pub fn failed(&self) -> Option<Stage> {
+        self.unflyable
     }
 
     /// Records `stage` as skipped, for `why`.
@@ -258,5 +273,15 @@ mod tests {
         }
         assert!(r.complete());
         assert_eq!(r.skipped_list(), []);
+    }
+
+    #[test]
+    fn the_first_stage_that_found_the_show_not_flyable_is_kept() {
+        let mut r = Record::default();
+        assert_eq!(r.failed(), None);
+        r.found_unflyable(Stage::Verify);
+        r.found_unflyable(Stage::Spline);
+        r.found_unflyable(Stage::Simulate);
+        assert_eq!(r.failed(), Some(Stage::Spline));
     }
 }

@@ -299,6 +299,7 @@ const LAYERS: &[&[&str]] = &[
     &["diag", "stage", "interrupt", "syntax", "geom", "limits", "lsap"],
     &["ir", "lower"],
     &["goals", "assign", "spline", "verify", "sim", "budget"],
+    &["compiled"],
     &["driver", "tables", "skyc", "report", "html", "output"],
     &["cli"],
 ];
@@ -321,4 +322,16 @@ fn every_module_uses_only_its_layer_or_those_below() {
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn the_outputs_do_not_use_the_driver() {
+    // They read a compilation (`compiled`), never run one; their errors are
+    // their own.
+    let edges = graph();
+    for m in ["output", "html", "report", "tables", "skyc"] {
+        let row = edges.get(m).cloned().unwrap_or_default();
+        assert!(!row.contains_key("driver"), "{m} uses the driver ({})", row["driver"]);
+        assert!(!row.contains_key("cli"), "{m} uses the command line ({})", row["cli"]);
+    }
 }
