@@ -17,7 +17,7 @@ pub use crate::compiled::{Compiled, Passes};
 use crate::diag::Diagnostics;
 use crate::lower::{self, program};
 use crate::source::SourceMap;
-use crate::stage::{Record, Skip, Stage, StageOutput};
+use crate::stage::{Pass, Record, Skip, Stage, StageOutput};
 use crate::syntax::{self, ParseError};
 
 /// Errors of the pipeline besides the stages' own: the input file. The
@@ -112,8 +112,15 @@ pub fn run_passes(c: &mut Compiled, through: Stage) -> Passes {
     run_passes_observed(c, through, &crate::progress::Progress::default())
 }
 
+/// Runs pass `P` on `input` and takes its output into `c`.
+fn run_pass<P: Pass>(c: &mut Compiled, input: &P::Input<'_>, progress: &crate::progress::Progress) -> Option<P::Output> {
+    let o = P::run(input, progress);
+    absorb(c, P::STAGE, o)
+}
+
 /// Takes a pass's output into `c`: its diagnostics and timings, and the
-/// stage as run.
+/// stage as run (and as the one that found the show not flyable, when its
+/// output holds a flight error).
 fn absorb<T>(c: &mut Compiled, stage: Stage, o: StageOutput<T>) -> Option<T> {
     c.stages.ran(stage);
     if o.diagnostics.has_flight_errors() {
@@ -159,8 +166,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     let mut close: Vec<(usize, [usize; 2])> = vec![];
     if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
-        let o: StageOutput<crate::goals::Goals> = crate::goals::generate(&ir, progress).into();
-        out.goals = absorb(c, Stage::Goals, o);
+        out.goals = run_pass::<crate::goals::GoalsPass>(c, &ir, progress);
         c.stages.ran(Stage::Viewpoint);
         stop = gate(c, Stage::Goals, out.goals.as_ref());
         // Goals outside the site end the run here, before the trajectories
@@ -178,32 +184,22 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     }
     if let (None, true, Some(goals)) = (&stop, wanted(Stage::Assign), out.goals.as_ref()) {
         progress.stage("assign", 0);
-        let mut plan = crate::assign::plan(&ir, goals);
         // Goals that already break the separation (an error of the
         // goals pass) make every hand-over near them close: say it once.
-        if c.diags.has_flight_errors() {
-            plan.warnings.retain(|w| !matches!(w, crate::assign::AssignError::Close { .. }));
-        }
+        let input = crate::assign::Input { ir: &ir, goals, quiet_close: c.diags.has_flight_errors() };
         // Where each close hand-over's warning will sit, to say later
         // whether the verification resolved it.
         let first = c.diags.len();
-        close = plan
-            .warnings
-            .iter()
-            .enumerate()
-            .filter_map(|(k, w)| match w {
-                crate::assign::AssignError::Close { a, b, .. } => Some((first + k, [*a, *b])),
-                _ => None,
-            })
-            .collect();
-        let o: StageOutput<crate::assign::Plan> = plan.into();
-        out.plan = absorb(c, Stage::Assign, o);
+        if let Some(a) = run_pass::<crate::assign::AssignPass>(c, &input, progress) {
+            close = a.close.iter().map(|&(k, pair)| (first + k, pair)).collect();
+            out.plan = Some(a.plan);
+        }
         stop = gate(c, Stage::Assign, out.plan.as_ref());
     }
     if let (None, true, Some(plan)) = (&stop, wanted(Stage::Spline), out.plan.as_ref()) {
         progress.stage("spline (vehicles)", plan.tracks.len() as u64);
-        let o: StageOutput<crate::spline::Splines> = crate::spline::solve(&ir, plan, progress).into();
-        out.splines = absorb(c, Stage::Spline, o);
+        let input = crate::spline::Input { ir: &ir, plan };
+        out.splines = run_pass::<crate::spline::SplinePass>(c, &input, progress);
         stop = gate(c, Stage::Spline, out.splines.as_ref());
     }
     // Verification proves what the trajectories do; a spline that failed
@@ -225,8 +221,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         (&stop, wanted(Stage::Verify), out.plan.as_ref(), out.splines.as_ref())
     {
         progress.stage("verify", 0);
-        let o: StageOutput<crate::verify::VerifyOutput> = crate::verify::run(&ir, plan, splines, progress).into();
-        let v = absorb(c, Stage::Verify, o);
+        let input = crate::verify::Input { ir: &ir, plan, splines };
+        let v = run_pass::<crate::verify::VerifyPass>(c, &input, progress);
         stop = gate(c, Stage::Verify, v.as_ref());
         if let Some(v) = v {
             if let Some(r) = v.repaired {
@@ -246,8 +242,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         (&stop, wanted(Stage::Simulate), out.plan.as_ref(), out.splines.as_ref())
     {
         progress.stage("simulate (control steps)", 0);
-        let o: StageOutput<crate::sim::Outcome> = crate::sim::run(&ir, plan, splines, progress).into();
-        out.simulated = absorb(c, Stage::Simulate, o);
+        let input = crate::verify::Input { ir: &ir, plan, splines };
+        out.simulated = run_pass::<crate::sim::SimulatePass>(c, &input, progress);
     }
     c.ir = Some(ir);
     settle_skipped(c, through, stop.as_ref());

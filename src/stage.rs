@@ -223,6 +223,22 @@ impl Record {
     }
 }
 
+/// A compiler pass, in the one shape every pass has: it reads its input
+/// (the IR and the previous stages' results, never a file), ticks
+/// `progress` (and looks there for cancellation), and gives one
+/// [`StageOutput`]. Its stage names it in the record, the timings and the
+/// report.
+pub trait Pass {
+    /// The stage it is.
+    const STAGE: Stage;
+    /// What it reads.
+    type Input<'a>;
+    /// What it makes.
+    type Output;
+    /// Runs it: its value, every diagnostic, its timings.
+    fn run(input: &Self::Input<'_>, progress: &crate::progress::Progress) -> StageOutput<Self::Output>;
+}
+
 /// What a pass gives the driver: its value (none when it could not make
 /// one; its diagnostics then say why), every diagnostic it found, and the
 /// seconds it spent, by the name `timings.json` gives them (a pass may

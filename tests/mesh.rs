@@ -132,8 +132,8 @@ fn the_goals_pass_reads_what_lowering_read_not_the_files() {
     let o = goals::generate(&ir, &showc::progress::Progress::default());
     assert!(o.errors.is_empty(), "{:?}", o.errors);
     assert_eq!(positions(&o.goals.unwrap()), expected);
-    // An IR read back from its RON has no store but equals the IR; its
-    // passes read the files and find them changed.
+    // An IR read back from its RON has no store but equals the IR; the
+    // goals pass reads no file, so it finds the contents missing.
     let bare: showc::ir::Show = ron::from_str(&showc::report::ir_ron(&ir).unwrap()).unwrap();
     assert_eq!(bare, ir);
     assert!(bare.assets.is_empty() && !ir.assets.is_empty());
@@ -213,4 +213,23 @@ fn an_svg_pentagram_is_filled_by_its_fill_rule() {
     let (nonzero, evenodd) = (centre("nonzero"), centre("evenodd"));
     assert!(nonzero >= 10, "nonzero: {nonzero} goals in the centre");
     assert_eq!(evenodd, 0, "evenodd: {evenodd} goals in the centre");
+}
+
+#[test]
+fn the_goals_pass_reads_no_file_even_when_the_files_are_there() {
+    // The files are untouched, but an IR read back from RON has no store:
+    // the pass refuses it instead of reading them.
+    let dir = tempfile::tempdir().unwrap();
+    let path = assets_show(dir.path());
+    let c = driver::compile_file(&path);
+    assert!(!c.diags.has_errors(), "{:?}", c.diags);
+    let ir = c.ir.unwrap();
+    let bare: showc::ir::Show = ron::from_str(&showc::report::ir_ron(&ir).unwrap()).unwrap();
+    let o = goals::generate(&bare, &showc::progress::Progress::default());
+    assert!(o.goals.is_none());
+    let codes: Vec<String> = o.errors.iter().map(|e| miette::Diagnostic::code(e).unwrap().to_string()).collect();
+    assert!(!codes.is_empty() && codes.iter().all(|c| c == "showc::io::changed"), "{codes:?}");
+    // The stage's output says it is an input error (exit 2), by its type.
+    let out: showc::stage::StageOutput<goals::Goals> = o.into();
+    assert!(out.diagnostics.has_input_errors() && !out.diagnostics.has_flight_errors());
 }

@@ -64,6 +64,57 @@ impl crate::diag::Suggest for AssignError {
 
 impl crate::diag::Finding for AssignError {}
 
+/// What the assignment pass reads.
+pub struct Input<'a> {
+    /// The show.
+    pub ir: &'a ir::Show,
+    /// Its goals.
+    pub goals: &'a Goals,
+    /// Whether the goals already break the separation (an error of the
+    /// goals pass): every hand-over near them is then close, said once
+    /// there, so no `close_handover` warning is given.
+    pub quiet_close: bool,
+}
+
+/// The assignment pass's value: the plan, and its close hand-overs (the
+/// index of each warning among the stage's diagnostics, and the pair), for
+/// the verification to resolve.
+#[derive(Debug)]
+pub struct Assigned {
+    /// The plan.
+    pub plan: Plan,
+    /// The close hand-overs' warnings: index and vehicles.
+    pub close: Vec<(usize, [usize; 2])>,
+}
+
+/// The assignment pass ([`plan`]), in the stages' shape.
+pub struct AssignPass;
+
+impl crate::stage::Pass for AssignPass {
+    const STAGE: crate::stage::Stage = crate::stage::Stage::Assign;
+    type Input<'a> = Input<'a>;
+    type Output = Assigned;
+
+    fn run(input: &Input<'_>, _progress: &crate::progress::Progress) -> crate::stage::StageOutput<Assigned> {
+        let mut o = plan(input.ir, input.goals);
+        if input.quiet_close {
+            o.warnings.retain(|w| !matches!(w, AssignError::Close { .. }));
+        }
+        let close = o
+            .warnings
+            .iter()
+            .enumerate()
+            .filter_map(|(k, w)| match w {
+                AssignError::Close { a, b, .. } => Some((k, [*a, *b])),
+                _ => None,
+            })
+            .collect();
+        let d = crate::diag::Diagnostics::findings(o.warnings);
+        let value = o.plan.map(|plan| Assigned { plan, close });
+        crate::stage::StageOutput::new(Self::STAGE, value, d, o.seconds)
+    }
+}
+
 impl From<Outcome> for crate::stage::StageOutput<Plan> {
     fn from(o: Outcome) -> Self {
         let d = crate::diag::Diagnostics::findings(o.warnings);

@@ -51,6 +51,19 @@ impl crate::diag::Finding for GoalError {
     }
 }
 
+/// The goals and viewpoint pass ([`generate`]), in the stages' shape.
+pub struct GoalsPass;
+
+impl crate::stage::Pass for GoalsPass {
+    const STAGE: crate::stage::Stage = crate::stage::Stage::Goals;
+    type Input<'a> = ir::Show;
+    type Output = Goals;
+
+    fn run(show: &ir::Show, progress: &crate::progress::Progress) -> crate::stage::StageOutput<Goals> {
+        generate(show, progress).into()
+    }
+}
+
 impl From<Outcome> for crate::stage::StageOutput<Goals> {
     fn from(o: Outcome) -> Self {
         crate::stage::StageOutput {

@@ -67,9 +67,9 @@ pub enum SampleError {
     },
 }
 
-/// The mesh and SVG assets of a run: those lowering stored (never read
-/// again), and, for an IR that has none (one read back from a file), each
-/// file read once, its hash checked.
+/// The mesh and SVG assets of a run: those lowering stored, looked up by
+/// the hash the IR names. The pass never reads a file: an IR without its
+/// store (one read back from RON) gives `showc::io::changed`, not a read.
 #[derive(Default)]
 pub struct FileCache {
     assets: Assets,
@@ -85,7 +85,7 @@ pub struct MeshSolid {
 }
 
 impl FileCache {
-    /// A cache that takes assets from `assets` (lowering's store) first.
+    /// A cache that takes assets from `assets` (lowering's store) only.
     #[must_use]
     pub fn with_assets(assets: Assets) -> Self {
         Self { assets, ..Self::default() }
@@ -96,18 +96,7 @@ impl FileCache {
         self.meshes
             .entry(path.to_string())
             .or_insert_with(|| {
-                let index = match assets.mesh(sha256) {
-                    Some(index) => index,
-                    None => {
-                        let bytes = read_checked(path, sha256)?;
-                        let format = mesh::MeshFormat::from_extension(
-                            std::path::Path::new(path).extension().and_then(|e| e.to_str()).unwrap_or(""),
-                        )
-                        .ok_or_else(|| "not a mesh format the compiler reads".to_string())?;
-                        let m = mesh::load_mesh(&bytes, format).map_err(|e| e.to_string())?;
-                        std::sync::Arc::new(mesh::MeshIndex::new(&m).map_err(|e| e.to_string())?)
-                    }
-                };
+                let index = assets.mesh(sha256).ok_or_else(not_stored)?;
                 let stats = *index.stats();
                 Ok(std::sync::Arc::new(MeshSolid { index, min: stats.bbox_min, max: stats.bbox_max }))
             })
@@ -119,24 +108,18 @@ impl FileCache {
         self.svgs
             .entry(path.to_string())
             .or_insert_with(|| {
-                if let Some(fills) = assets.svg(sha256) {
-                    return Ok(fills);
-                }
-                let bytes = read_checked(path, sha256)?;
-                let text = String::from_utf8(bytes).map_err(|_| "the file is not UTF-8 text".to_string())?;
-                let fills = svg::load_svg_fills(&text).map_err(|e| e.to_string())?;
-                Ok(std::sync::Arc::new(fills))
+                assets.svg(sha256).ok_or_else(not_stored)
             })
             .clone()
     }
 }
 
-fn read_checked(path: &str, sha256: &str) -> Result<Vec<u8>, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read it: {e}"))?;
-    if crate::text::sha256_hex(&bytes) != sha256 {
-        return Err("the file changed since the show was checked".into());
-    }
-    Ok(bytes)
+/// Why a file the IR names is not in its store: the pass never reads a
+/// file, so the IR must come from lowering in this run (one read back from
+/// RON carries no files), and a file lowering read differently than the IR
+/// says (its hash) is not there either.
+fn not_stored() -> String {
+    "no file with these contents was read when the show was lowered (the file changed since the show was checked, or the IR was read back without its files): compile the show again".into()
 }
 
 /// A primitive in its local frame.

@@ -1044,6 +1044,19 @@ impl crate::diag::Suggest for SimError {
 
 impl crate::diag::Finding for SimError {}
 
+/// The simulate pass ([`run`]), in the stages' shape.
+pub struct SimulatePass;
+
+impl crate::stage::Pass for SimulatePass {
+    const STAGE: crate::stage::Stage = crate::stage::Stage::Simulate;
+    type Input<'a> = crate::verify::Input<'a>;
+    type Output = Outcome;
+
+    fn run(input: &crate::verify::Input<'_>, progress: &Progress) -> crate::stage::StageOutput<Outcome> {
+        run(input.ir, input.plan, input.splines, progress).into()
+    }
+}
+
 impl From<Outcome> for crate::stage::StageOutput<Outcome> {
     fn from(o: Outcome) -> Self {
         let d = crate::diag::Diagnostics::findings(o.diagnostics.clone());

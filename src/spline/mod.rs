@@ -52,6 +52,27 @@ impl crate::diag::Suggest for SplineError {
 
 impl crate::diag::Finding for SplineError {}
 
+/// What the spline pass reads.
+pub struct Input<'a> {
+    /// The show.
+    pub ir: &'a ir::Show,
+    /// The assignment's plan.
+    pub plan: &'a Plan,
+}
+
+/// The spline pass ([`solve`]), in the stages' shape.
+pub struct SplinePass;
+
+impl crate::stage::Pass for SplinePass {
+    const STAGE: crate::stage::Stage = crate::stage::Stage::Spline;
+    type Input<'a> = Input<'a>;
+    type Output = Splines;
+
+    fn run(input: &Input<'_>, progress: &crate::progress::Progress) -> crate::stage::StageOutput<Splines> {
+        solve(input.ir, input.plan, progress).into()
+    }
+}
+
 impl From<Outcome> for crate::stage::StageOutput<Splines> {
     fn from(o: Outcome) -> Self {
         let d = crate::diag::Diagnostics::findings(o.diagnostics);

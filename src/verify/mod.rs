@@ -120,6 +120,29 @@ pub struct VerifyOutput {
     pub repaired: Option<Splines>,
 }
 
+/// What the verify and simulate passes read.
+pub struct Input<'a> {
+    /// The show.
+    pub ir: &'a ir::Show,
+    /// The assignment's plan.
+    pub plan: &'a Plan,
+    /// The trajectories (for the simulation, as verified and repaired).
+    pub splines: &'a Splines,
+}
+
+/// The verify pass ([`run`]), in the stages' shape.
+pub struct VerifyPass;
+
+impl crate::stage::Pass for VerifyPass {
+    const STAGE: crate::stage::Stage = crate::stage::Stage::Verify;
+    type Input<'a> = Input<'a>;
+    type Output = VerifyOutput;
+
+    fn run(input: &Input<'_>, progress: &crate::progress::Progress) -> crate::stage::StageOutput<VerifyOutput> {
+        run(input.ir, input.plan, input.splines, progress).into()
+    }
+}
+
 impl From<Outcome> for crate::stage::StageOutput<VerifyOutput> {
     fn from(o: Outcome) -> Self {
         let value = o.verified.map(|verified| VerifyOutput { verified, repaired: o.repaired });
