@@ -113,7 +113,11 @@ pub fn run_passes(c: &mut Compiled, through: Stage) -> Passes {
 }
 
 /// Runs pass `P` on `input` and takes its output into `c`.
-fn run_pass<P: Pass>(c: &mut Compiled, input: &P::Input<'_>, progress: &crate::progress::Progress) -> Option<P::Output> {
+fn run_pass<P: Pass>(
+    c: &mut Compiled,
+    input: &P::Input<'_>,
+    progress: &crate::progress::Progress,
+) -> Option<P::Output> {
     let o = P::run(input, progress);
     absorb(c, P::STAGE, o)
 }

@@ -32,12 +32,15 @@ pub struct Interrupted {
     pub line: String,
 }
 
+/// How a tracked path is removed.
+type Remove = fn(&Path);
+
 /// What an interruption has to undo and say.
 struct State {
     /// Our temporary folders and files, each with how it is removed on
     /// interruption (the output module's `remove_ours`: this module knows
     /// no folder layout).
-    remove: Vec<(PathBuf, fn(&Path))>,
+    remove: Vec<(PathBuf, Remove)>,
     /// The output folder of a build (for the message), if any.
     dir: Option<PathBuf>,
     /// Whether the new build is in place already.
@@ -164,7 +167,7 @@ pub fn lock() -> Held {
 
 impl Held {
     /// `path` is ours: removed on interruption, by `remove`.
-    pub fn track(&mut self, path: &Path, remove: fn(&Path)) {
+    pub fn track(&mut self, path: &Path, remove: Remove) {
         self.state.remove.push((path.to_path_buf(), remove));
     }
 

@@ -4,6 +4,8 @@
 //! it. Unit tests (`#[cfg(test)] mod …`) are left out: like `tests/`, they
 //! may use any module. Comments and string literals are left out too.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 

@@ -105,12 +105,7 @@ impl FileCache {
 
     fn svg(&mut self, path: &str, sha256: &str) -> Result<std::sync::Arc<Vec<svg::Fill>>, String> {
         let assets = &self.assets;
-        self.svgs
-            .entry(path.to_string())
-            .or_insert_with(|| {
-                assets.svg(sha256).ok_or_else(not_stored)
-            })
-            .clone()
+        self.svgs.entry(path.to_string()).or_insert_with(|| assets.svg(sha256).ok_or_else(not_stored)).clone()
     }
 }
 
