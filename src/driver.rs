@@ -13,14 +13,16 @@ use std::time::Instant;
 use miette::Diagnostic;
 use thiserror::Error;
 
+pub use crate::compiled::{Compiled, Passes};
 use crate::diag::Diagnostics;
-use crate::ir;
 use crate::lower::{self, program};
 use crate::source::SourceMap;
-use crate::stage::{Record, Skip, Stage, StageOutput};
+use crate::stage::{Pass, Record, Skip, Stage, StageOutput};
 use crate::syntax::{self, ParseError};
 
-/// Errors of the driver itself (files and folders, not the show's text).
+/// Errors of the pipeline besides the stages' own: the input file. The
+/// output folder's errors are [`crate::output::OutputError`], the command
+/// line's `cli::UsageError`.
 #[derive(Debug, Error, Diagnostic)]
 pub enum DriverError {
     /// The input file cannot be read.
@@ -31,46 +33,6 @@ pub enum DriverError {
         path: String,
         /// Why.
         reason: String,
-    },
-    /// Writing an output failed.
-    #[error("cannot write `{path}`: {reason}")]
-    #[diagnostic(code(showc::output::write), help("check that the folder is writable and the disk not full"))]
-    Write {
-        /// The path.
-        path: String,
-        /// Why.
-        reason: String,
-    },
-    /// A `--fail` vehicle the fleet does not have.
-    #[error("--fail names vehicle {vehicle}, but the fleet has {count} (numbered from 0)")]
-    #[diagnostic(code(showc::usage::fail), help("vehicles are numbered 0 to count − 1, as in every output file"))]
-    NoSuchVehicle {
-        /// The vehicle named.
-        vehicle: usize,
-        /// The fleet's size.
-        count: usize,
-    },
-    /// A `--vehicle` the standard library does not have.
-    #[error("no vehicle `{name}` in std::vehicles")]
-    #[diagnostic(
-        code(showc::usage::vehicle),
-        help(
-            "the vehicles are paper_quadrotor, show_drone, heavy_show_drone and indoor_micro (see the book's standard library chapter)"
-        )
-    )]
-    UnknownVehicle {
-        /// The name given.
-        name: String,
-    },
-    /// An `--emit` item that does not exist.
-    #[error("unknown --emit item `{item}`")]
-    #[diagnostic(code(showc::usage::emit))]
-    UnknownEmit {
-        /// The item.
-        item: String,
-        /// The items.
-        #[help]
-        help: Option<String>,
     },
 }
 
@@ -104,44 +66,14 @@ pub enum StageError {
     },
 }
 
-/// The results of the compiler passes (after lowering).
-#[derive(Debug, Default)]
-pub struct Passes {
-    /// Goal positions per frame (goals and viewpoint stages).
-    pub goals: Option<crate::goals::Goals>,
-    /// Every vehicle's goals and timing through the flight (assign stage).
-    pub plan: Option<crate::assign::Plan>,
-    /// Every vehicle's trajectory (spline stage; repaired by the verify
-    /// stage where two vehicles came too close).
-    pub splines: Option<crate::spline::Splines>,
-    /// What verification found (verify stage).
-    pub verified: Option<crate::verify::Verified>,
-    /// The nominal and disturbed simulations (simulate stage).
-    pub simulated: Option<crate::sim::Outcome>,
-}
-
-/// The stage whose diagnostic codes start with `code`'s prefix, for the
-/// flight checks' codes (`showc::goals::…` → goals).
-fn flight_stage(code: &str) -> Option<Stage> {
-    let area = code.strip_prefix("showc::")?.split("::").next()?;
-    match area {
-        "goals" => Some(Stage::Goals),
-        "assign" => Some(Stage::Assign),
-        "spline" => Some(Stage::Spline),
-        "verify" => Some(Stage::Verify),
-        "sim" => Some(Stage::Simulate),
-        _ => None,
+impl crate::diag::Suggest for StageError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        vec![]
     }
 }
 
-/// The first stage that reported a flight error, if any.
-fn failed_stage(c: &Compiled) -> Option<Stage> {
-    c.diags
-        .iter()
-        .filter(|d| matches!(d.severity(), None | Some(miette::Severity::Error)))
-        .filter_map(|d| d.code().and_then(|code| flight_stage(&code.to_string())))
-        .min()
-}
+/// A stage that did not run or pass is a fault that stops the show flying.
+impl crate::diag::Finding for StageError {}
 
 /// Estimates the work of the passes (see [`crate::budget`]) and admits the
 /// show or not, once: over the memory budget ([`Compiled::max_memory`],
@@ -180,10 +112,24 @@ pub fn run_passes(c: &mut Compiled, through: Stage) -> Passes {
     run_passes_observed(c, through, &crate::progress::Progress::default())
 }
 
+/// Runs pass `P` on `input` and takes its output into `c`.
+fn run_pass<P: Pass>(
+    c: &mut Compiled,
+    input: &P::Input<'_>,
+    progress: &crate::progress::Progress,
+) -> Option<P::Output> {
+    let o = P::run(input, progress);
+    absorb(c, P::STAGE, o)
+}
+
 /// Takes a pass's output into `c`: its diagnostics and timings, and the
-/// stage as run.
+/// stage as run (and as the one that found the show not flyable, when its
+/// output holds a flight error).
 fn absorb<T>(c: &mut Compiled, stage: Stage, o: StageOutput<T>) -> Option<T> {
     c.stages.ran(stage);
+    if o.diagnostics.has_flight_errors() {
+        c.stages.found_unflyable(stage);
+    }
     for (name, secs) in o.timings {
         c.timings.push((name, secs));
     }
@@ -198,7 +144,7 @@ fn gate<T>(c: &mut Compiled, stage: Stage, value: Option<&T>) -> Option<Skip> {
     if value.is_some() {
         return None;
     }
-    Some(failed_stage(c).map_or(Skip::NoResult { stage }, |failed| Skip::Failed { stage: failed }))
+    Some(c.stages.failed().map_or(Skip::NoResult { stage }, |failed| Skip::Failed { stage: failed }))
 }
 
 /// [`run_passes`], telling `progress` each stage as it starts and how far
@@ -224,8 +170,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     let mut close: Vec<(usize, [usize; 2])> = vec![];
     if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
-        let o: StageOutput<crate::goals::Goals> = crate::goals::generate(&ir, progress).into();
-        out.goals = absorb(c, Stage::Goals, o);
+        out.goals = run_pass::<crate::goals::GoalsPass>(c, &ir, progress);
         c.stages.ran(Stage::Viewpoint);
         stop = gate(c, Stage::Goals, out.goals.as_ref());
         // Goals outside the site end the run here, before the trajectories
@@ -234,40 +179,31 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
             let off = crate::verify::goals_on_site(&ir, goals);
             if !off.is_empty() {
                 for e in off {
-                    c.diags.push(e);
+                    c.diags.push_finding(e);
                 }
+                c.stages.found_unflyable(Stage::Viewpoint);
                 stop = Some(Skip::Failed { stage: Stage::Viewpoint });
             }
         }
     }
     if let (None, true, Some(goals)) = (&stop, wanted(Stage::Assign), out.goals.as_ref()) {
         progress.stage("assign", 0);
-        let mut plan = crate::assign::plan(&ir, goals);
         // Goals that already break the separation (an error of the
         // goals pass) make every hand-over near them close: say it once.
-        if c.diags.has_flight_errors() {
-            plan.warnings.retain(|w| !matches!(w, crate::assign::AssignError::Close { .. }));
-        }
+        let input = crate::assign::Input { ir: &ir, goals, quiet_close: c.diags.has_flight_errors() };
         // Where each close hand-over's warning will sit, to say later
         // whether the verification resolved it.
         let first = c.diags.len();
-        close = plan
-            .warnings
-            .iter()
-            .enumerate()
-            .filter_map(|(k, w)| match w {
-                crate::assign::AssignError::Close { a, b, .. } => Some((first + k, [*a, *b])),
-                _ => None,
-            })
-            .collect();
-        let o: StageOutput<crate::assign::Plan> = plan.into();
-        out.plan = absorb(c, Stage::Assign, o);
+        if let Some(a) = run_pass::<crate::assign::AssignPass>(c, &input, progress) {
+            close = a.close.iter().map(|&(k, pair)| (first + k, pair)).collect();
+            out.plan = Some(a.plan);
+        }
         stop = gate(c, Stage::Assign, out.plan.as_ref());
     }
     if let (None, true, Some(plan)) = (&stop, wanted(Stage::Spline), out.plan.as_ref()) {
         progress.stage("spline (vehicles)", plan.tracks.len() as u64);
-        let o: StageOutput<crate::spline::Splines> = crate::spline::solve(&ir, plan, progress).into();
-        out.splines = absorb(c, Stage::Spline, o);
+        let input = crate::spline::Input { ir: &ir, plan };
+        out.splines = run_pass::<crate::spline::SplinePass>(c, &input, progress);
         stop = gate(c, Stage::Spline, out.splines.as_ref());
     }
     // Verification proves what the trajectories do; a spline that failed
@@ -275,7 +211,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     // Goals that break the separation (an error of the goals pass) are
     // reported where they are made, not again at every instant.
     if stop.is_none() && wanted(Stage::Verify) {
-        if let Some(failed) = failed_stage(c) {
+        if let Some(failed) = c.stages.failed() {
             stop = Some(Skip::Failed { stage: failed });
         } else if out
             .splines
@@ -289,8 +225,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         (&stop, wanted(Stage::Verify), out.plan.as_ref(), out.splines.as_ref())
     {
         progress.stage("verify", 0);
-        let o: StageOutput<crate::stage::Verification> = crate::verify::run(&ir, plan, splines, progress).into();
-        let v = absorb(c, Stage::Verify, o);
+        let input = crate::verify::Input { ir: &ir, plan, splines };
+        let v = run_pass::<crate::verify::VerifyPass>(c, &input, progress);
         stop = gate(c, Stage::Verify, v.as_ref());
         if let Some(v) = v {
             if let Some(r) = v.repaired {
@@ -302,7 +238,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     }
     // The simulation flies only trajectories the verification passed.
     if stop.is_none() && wanted(Stage::Simulate) {
-        if let Some(failed) = failed_stage(c) {
+        if let Some(failed) = c.stages.failed() {
             stop = Some(Skip::Failed { stage: failed });
         }
     }
@@ -310,8 +246,8 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         (&stop, wanted(Stage::Simulate), out.plan.as_ref(), out.splines.as_ref())
     {
         progress.stage("simulate (control steps)", 0);
-        let o: StageOutput<crate::sim::Outcome> = crate::sim::run(&ir, plan, splines, progress).into();
-        out.simulated = absorb(c, Stage::Simulate, o);
+        let input = crate::verify::Input { ir: &ir, plan, splines };
+        out.simulated = run_pass::<crate::sim::SimulatePass>(c, &input, progress);
     }
     c.ir = Some(ir);
     settle_skipped(c, through, stop.as_ref());
@@ -332,7 +268,7 @@ fn resolve_close(c: &mut Compiled, close: &[(usize, [usize; 2])], v: &crate::ver
     if !separated {
         return;
     }
-    let num = |x: f64| crate::lower::types::fmt_num((x * 1000.0).round() / 1000.0);
+    let num = |x: f64| crate::text::fmt_num((x * 1000.0).round() / 1000.0);
     for &(index, [a, b]) in close {
         let pair = v.repair.pairs.iter().find(|p| p.vehicles == [a.min(b), a.max(b)] && p.repaired);
         let note = match pair {
@@ -361,7 +297,7 @@ fn settle_skipped(c: &mut Compiled, through: Stage, stop: Option<&Skip>) {
         let why = if s > through { Skip::NotRequested } else { stop.cloned().unwrap_or(Skip::NoResult { stage: s }) };
         if let Skip::NoResult { .. } = why {
             if !said {
-                c.diags.push(StageError::NotRun { stage: s, reason: why.reason() });
+                c.diags.push_finding(StageError::NotRun { stage: s, reason: why.reason() });
                 said = true;
             }
         }
@@ -376,51 +312,11 @@ fn settle_passed(c: &mut Compiled, out: &Passes) {
         return;
     }
     if out.verified.as_ref().is_some_and(|v| !v.verification.passed()) {
-        c.diags.push(StageError::NotPassed { stage: Stage::Verify });
+        c.diags.push_finding(StageError::NotPassed { stage: Stage::Verify });
     }
     if let Some(o) = out.simulated.as_ref() {
         if !crate::sim::passes(&o.nominal, &o.thresholds) || !crate::sim::passes(&o.disturbed, &o.thresholds) {
-            c.diags.push(StageError::NotPassed { stage: Stage::Simulate });
-        }
-    }
-}
-
-/// What running the front end gave.
-pub struct Compiled {
-    /// Every source file read.
-    pub sources: Arc<SourceMap>,
-    /// The IR, if the show was understood.
-    pub ir: Option<ir::Show>,
-    /// Whether the main file holds no show (a library).
-    pub library: bool,
-    /// All diagnostics.
-    pub diags: Diagnostics,
-    /// Seconds per stage, in order.
-    pub timings: Vec<(&'static str, f64)>,
-    /// Which stages ran, and why the others did not.
-    pub stages: Record,
-    /// The memory the passes may use, bytes (`--max-memory`); `None`: the
-    /// machine's memory. [`run_passes`] refuses a show whose estimate is
-    /// over it before the first pass.
-    pub max_memory: Option<u64>,
-    /// The work estimate the passes were admitted on ([`estimate_work`]),
-    /// once made.
-    pub estimate: Option<crate::budget::Estimate>,
-}
-
-impl Compiled {
-    /// A compilation that stopped before it had an IR: what was read, what
-    /// was said, and which stages ran.
-    fn stopped(sources: SourceMap, diags: Diagnostics, stages: Record) -> Self {
-        Compiled {
-            sources: Arc::new(sources),
-            ir: None,
-            library: false,
-            diags,
-            timings: vec![],
-            stages,
-            max_memory: None,
-            estimate: None,
+            c.diags.push_finding(StageError::NotPassed { stage: Stage::Simulate });
         }
     }
 }

@@ -14,7 +14,6 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use crate::assign::Method;
-use crate::driver::{Compiled, Passes};
 use crate::report::{Level, Report};
 use crate::sim::{RunReport, SimulationReport, StatsReport, TurbulenceReport};
 use crate::skyc::check::VerifyReport;
@@ -22,6 +21,7 @@ use crate::verify::{Check, Figure, GroundPhase, VerificationReport};
 use plotters::prelude::*;
 use rayon::prelude::*;
 
+use crate::compiled::{Compiled, Passes};
 use crate::geom::closest::closest_pair;
 use crate::math::{AsVec3, Vec3, try_unit, unit_or};
 

@@ -10,12 +10,12 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use crate::assign::Method;
+use crate::compiled::{Compiled, Passes};
 use crate::diag::{Applicability, JsonDiag, JsonSpan, primary_span};
-use crate::driver::{self, Compiled};
 use crate::ir;
-use crate::lower::sha256_hex;
 use crate::sim::SimulationReport;
 use crate::stage::{Skip, Stage};
+use crate::text::sha256_hex;
 use crate::verify::{Figure, VerificationReport};
 
 /// The version of `report.json`'s layout.
@@ -364,7 +364,7 @@ impl Stages {
 /// diagnostics and each pass's section (`None` for a stage that did not
 /// run); keys are never renamed.
 #[must_use]
-pub fn report(c: &Compiled, passes: &driver::Passes) -> Report {
+pub fn report(c: &Compiled, passes: &Passes) -> Report {
     let summary = c.ir.as_ref().map(|ir| Summary {
         title: ir.title.clone(),
         vehicles: ir.fleet.count,
@@ -460,7 +460,7 @@ pub fn to_json(r: &Report) -> String {
 
 /// `report.json` for what has run ([`report`] as text).
 #[must_use]
-pub fn report_json(c: &Compiled, passes: &driver::Passes) -> String {
+pub fn report_json(c: &Compiled, passes: &Passes) -> String {
     to_json(&report(c, passes))
 }
 
@@ -505,7 +505,7 @@ const JUNIT_CHECKS: &[(&str, &str, &str)] = &[
 /// JUnit XML: one test case per check, failed by the errors of its code
 /// (with their messages and places), skipped when its stage did not run.
 #[must_use]
-pub fn junit(c: &Compiled, passes: &driver::Passes, file: &Path) -> String {
+pub fn junit(c: &Compiled, passes: &Passes, file: &Path) -> String {
     let ran = |stage: &str| match stage {
         "lower" => true,
         "goals" => passes.goals.is_some(),

@@ -129,17 +129,32 @@ pub enum Status {
     Skipped(Skip),
 }
 
-/// The record of a run: each stage's [`Status`], in order. Stages never
-/// reached are skipped for the reason of the first stage that stopped.
+/// The record of a run: each stage's [`Status`], in order, and the first
+/// stage whose findings say the show cannot be flown. Stages never reached
+/// are skipped for the reason of the first stage that stopped.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Record {
     entries: Vec<(Stage, Status)>,
+    unflyable: Option<Stage>,
 }
 
 impl Record {
     /// Records `stage` as run.
     pub fn ran(&mut self, stage: Stage) {
         self.set(stage, Status::Ran);
+    }
+
+    /// Records that `stage` found the show not flyable (a flight error of
+    /// its own: the driver knows it by the output it took it from, never by
+    /// a diagnostic's code).
+    pub fn found_unflyable(&mut self, stage: Stage) {
+        self.unflyable = Some(self.unflyable.map_or(stage, |s| s.min(stage)));
+    }
+
+    /// The first stage that found the show not flyable, if any.
+    #[must_use]
+    pub fn failed(&self) -> Option<Stage> {
+        self.unflyable
     }
 
     /// Records `stage` as skipped, for `why`.
@@ -208,6 +223,22 @@ impl Record {
     }
 }
 
+/// A compiler pass, in the one shape every pass has: it reads its input
+/// (the IR and the previous stages' results, never a file), ticks
+/// `progress` (and looks there for cancellation), and gives one
+/// [`StageOutput`]. Its stage names it in the record, the timings and the
+/// report.
+pub trait Pass {
+    /// The stage it is.
+    const STAGE: Stage;
+    /// What it reads.
+    type Input<'a>;
+    /// What it makes.
+    type Output;
+    /// Runs it: its value, every diagnostic, its timings.
+    fn run(input: &Self::Input<'_>, progress: &crate::progress::Progress) -> StageOutput<Self::Output>;
+}
+
 /// What a pass gives the driver: its value (none when it could not make
 /// one; its diagnostics then say why), every diagnostic it found, and the
 /// seconds it spent, by the name `timings.json` gives them (a pass may
@@ -227,61 +258,6 @@ impl<T> StageOutput<T> {
     #[must_use]
     pub fn new(stage: Stage, value: Option<T>, diagnostics: Diagnostics, seconds: f64) -> StageOutput<T> {
         StageOutput { value, diagnostics, timings: vec![(stage.name(), seconds)] }
-    }
-}
-
-fn boxed<E: miette::Diagnostic + Send + Sync + 'static>(v: Vec<E>) -> Diagnostics {
-    let mut d = Diagnostics::default();
-    for e in v {
-        d.push(e);
-    }
-    d
-}
-
-impl From<crate::goals::Outcome> for StageOutput<crate::goals::Goals> {
-    fn from(o: crate::goals::Outcome) -> Self {
-        StageOutput {
-            value: o.goals,
-            diagnostics: boxed(o.errors),
-            timings: vec![("sample", o.sample_seconds), ("goals", o.goals_seconds), ("viewpoint", o.viewpoint_seconds)],
-        }
-    }
-}
-
-impl From<crate::assign::Outcome> for StageOutput<crate::assign::Plan> {
-    fn from(o: crate::assign::Outcome) -> Self {
-        StageOutput::new(Stage::Assign, o.plan, boxed(o.warnings), o.seconds)
-    }
-}
-
-impl From<crate::spline::Outcome> for StageOutput<crate::spline::Splines> {
-    fn from(o: crate::spline::Outcome) -> Self {
-        StageOutput::new(Stage::Spline, o.splines, boxed(o.diagnostics), o.seconds)
-    }
-}
-
-/// The verify pass's value: what it found, and the trajectories after the
-/// repair where it changed them.
-#[derive(Debug)]
-pub struct Verification {
-    /// The verification.
-    pub verified: crate::verify::Verified,
-    /// The repaired trajectories (none when nothing was repaired).
-    pub repaired: Option<crate::spline::Splines>,
-}
-
-impl From<crate::verify::Outcome> for StageOutput<Verification> {
-    fn from(o: crate::verify::Outcome) -> Self {
-        let value = o.verified.map(|verified| Verification { verified, repaired: o.repaired });
-        StageOutput::new(Stage::Verify, value, boxed(o.diagnostics), o.seconds)
-    }
-}
-
-impl From<crate::sim::Outcome> for StageOutput<crate::sim::Outcome> {
-    fn from(o: crate::sim::Outcome) -> Self {
-        let diagnostics = boxed(o.diagnostics.clone());
-        let seconds = o.seconds;
-        StageOutput::new(Stage::Simulate, Some(o), diagnostics, seconds)
     }
 }
 
@@ -313,5 +289,15 @@ mod tests {
         }
         assert!(r.complete());
         assert_eq!(r.skipped_list(), []);
+    }
+
+    #[test]
+    fn the_first_stage_that_found_the_show_not_flyable_is_kept() {
+        let mut r = Record::default();
+        assert_eq!(r.failed(), None);
+        r.found_unflyable(Stage::Verify);
+        r.found_unflyable(Stage::Spline);
+        r.found_unflyable(Stage::Simulate);
+        assert_eq!(r.failed(), Some(Stage::Spline));
     }
 }

@@ -31,9 +31,11 @@
 //! fleet's separation.
 
 pub mod clearance;
-pub mod lsap;
+/// The exact assignment solver is a module of its own ([`crate::lsap`]),
+/// shared with the goals pass.
+pub use crate::lsap;
 pub mod motion;
-pub mod priced;
+pub use crate::lsap::priced;
 
 use miette::Diagnostic;
 use serde::{Deserialize, Serialize};
@@ -58,6 +60,66 @@ impl crate::diag::Suggest for AssignError {
             AssignError::TooSlow { suggestions, .. } => suggestions.clone(),
             AssignError::Close { .. } => vec![],
         }
+    }
+}
+
+impl crate::diag::Finding for AssignError {}
+
+/// What the assignment pass reads.
+pub struct Input<'a> {
+    /// The show.
+    pub ir: &'a ir::Show,
+    /// Its goals.
+    pub goals: &'a Goals,
+    /// Whether the goals already break the separation (an error of the
+    /// goals pass): every hand-over near them is then close, said once
+    /// there, so no `close_handover` warning is given.
+    pub quiet_close: bool,
+}
+
+/// The assignment pass's value: the plan, and its close hand-overs (the
+/// index of each warning among the stage's diagnostics, and the pair), for
+/// the verification to resolve.
+#[derive(Debug)]
+pub struct Assigned {
+    /// The plan.
+    pub plan: Plan,
+    /// The close hand-overs' warnings: index and vehicles.
+    pub close: Vec<(usize, [usize; 2])>,
+}
+
+/// The assignment pass ([`plan`]), in the stages' shape.
+pub struct AssignPass;
+
+impl crate::stage::Pass for AssignPass {
+    const STAGE: crate::stage::Stage = crate::stage::Stage::Assign;
+    type Input<'a> = Input<'a>;
+    type Output = Assigned;
+
+    fn run(input: &Input<'_>, _progress: &crate::progress::Progress) -> crate::stage::StageOutput<Assigned> {
+        let mut o = plan(input.ir, input.goals);
+        if input.quiet_close {
+            o.warnings.retain(|w| !matches!(w, AssignError::Close { .. }));
+        }
+        let close = o
+            .warnings
+            .iter()
+            .enumerate()
+            .filter_map(|(k, w)| match w {
+                AssignError::Close { a, b, .. } => Some((k, [*a, *b])),
+                _ => None,
+            })
+            .collect();
+        let d = crate::diag::Diagnostics::findings(o.warnings);
+        let value = o.plan.map(|plan| Assigned { plan, close });
+        crate::stage::StageOutput::new(Self::STAGE, value, d, o.seconds)
+    }
+}
+
+impl From<Outcome> for crate::stage::StageOutput<Plan> {
+    fn from(o: Outcome) -> Self {
+        let d = crate::diag::Diagnostics::findings(o.warnings);
+        crate::stage::StageOutput::new(crate::stage::Stage::Assign, o.plan, d, o.seconds)
     }
 }
 
@@ -419,7 +481,7 @@ fn square(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<lsap::Matching> {
 }
 
 fn fmt(x: f64) -> String {
-    crate::lower::types::fmt_num(x)
+    crate::text::fmt_num(x)
 }
 
 /// Runs the pass.

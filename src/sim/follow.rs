@@ -14,7 +14,7 @@
 
 use crate::ir::Gains;
 use crate::spline::Spline;
-use crate::verify::bezier::Piece;
+use crate::spline::bezier::Piece;
 
 use crate::math::{Vec3, try_unit, unit_or};
 
