@@ -59,7 +59,10 @@ fn source_codes() -> BTreeMap<String, Vec<String>> {
     files_with_ext(&root().join("src"), "rs", &mut files);
     let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for f in files {
-        let text = std::fs::read_to_string(&f).unwrap();
+        let whole = std::fs::read_to_string(&f).unwrap();
+        // A file's unit tests may define look-alike codes of their own: they
+        // are not the program's.
+        let text = whole.split("#[cfg(test)]\nmod tests").next().unwrap_or(&whole);
         // Codes of derived diagnostics, and of hand-written ones (their
         // `code()` returns a string literal).
         for pattern in ["code(showc::", "\"showc::"] {

@@ -89,7 +89,9 @@ fn defined_codes() -> Vec<(String, String)> {
     files(&root().join("src"), "rs", &mut sources);
     let mut out = BTreeSet::new();
     for path in sources {
-        let text = std::fs::read_to_string(&path).unwrap();
+        let whole = std::fs::read_to_string(&path).unwrap();
+        // Look-alike codes of a file's unit tests are not the program's.
+        let text = whole.split("#[cfg(test)]\nmod tests").next().unwrap_or(&whole);
         let rel = path.strip_prefix(root()).unwrap_or(&path).to_string_lossy().replace('\\', "/");
         for pattern in ["code(showc::", "\"showc::"] {
             for (at, _) in text.match_indices(pattern) {
