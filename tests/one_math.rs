@@ -68,7 +68,7 @@ fn vector_helpers_and_trees_are_defined_once() {
 #[test]
 fn the_orca_benchmark_times_the_simulations_step() {
     let bench = std::fs::read_to_string(root().join("benches/orca.rs")).unwrap();
-    let step = std::fs::read_to_string(root().join("src/sim/mod.rs")).unwrap();
+    let step = std::fs::read_to_string(root().join("src/sim/flight.rs")).unwrap();
     for f in ["neighbours::avoid(", "search.find("] {
         assert!(step.contains(f) || step.contains(f.trim_start_matches("neighbours::")), "the simulation calls {f}");
     }
