@@ -501,10 +501,23 @@ pub fn plan(show: &ir::Show, goals: &Goals) -> Outcome {
     out
 }
 
-#[allow(clippy::too_many_lines)]
-fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>>> {
+/// What the pass's steps give up with: `None` when the inputs leave no plan
+/// to make (an earlier pass has said why), else the diagnostic.
+type Refusal = Option<Box<AssignError>>;
+
+/// A hand-over solved in the show: the show frame where it ends, how it was
+/// found, and the keyframe it leads to.
+type ShowHandover = (usize, Method, usize);
+
+/// The first show frame of keyframe `k` (not a move toward another).
+fn first_of_keyframe(frames: &[ir::Frame], k: usize) -> Option<usize> {
+    frames.iter().position(|f| f.keyframe == k && f.toward.is_none())
+}
+
+/// Builds the plan: the show's states, the flight around them, the tracks,
+/// their phases and hand-overs, and the pads' spacing.
+fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Refusal> {
     let n = show.fleet.count;
-    let v = &show.fleet.vehicle;
     let tl = &show.timeline;
     let period = tl.frame_period;
     let frames = &tl.frames;
@@ -520,16 +533,56 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
     let safe = show.site.min_nav_altitude.max(show.site.min_altitude);
     let above = |p: &[f64; 3]| [p[0], p[1], p[2].max(safe)];
     let climb_top: Vec<[f64; 3]> = launch[..n].iter().map(above).collect();
+    let (states, handovers_show) = show_states(show, goals, &climb_top)?;
+    let around = around_show(show, &states, climb_top)?;
+    let tracks = tracks_of(show, &around, states);
+    if tracks.iter().any(|t| t.positions.len() != around.total) {
+        return Err(None);
+    }
+    let phases = phases_of(&around);
+    let handovers = handovers_of(show, &tracks, &around, &handovers_show);
+    let pads = |ps: &[[f64; 3]]| clearance::step(ps, ps, radius_of(show)).map(|c| c.distance);
+    let pad_spacing = match (pads(&launch[..n]), pads(&landing[..n])) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
+    Ok(Plan {
+        frame_period: period,
+        frames: around.total,
+        show_frame0: around.show0,
+        show_time0: frames[0].time,
+        phases,
+        tracks,
+        handovers,
+        pad_spacing,
+    })
+}
 
-    // --- Through the show: a state per show frame.
+/// The clearance checks' search radius: twice the required separation.
+fn radius_of(show: &ir::Show) -> f64 {
+    2.0 * show.fleet.vehicle.min_separation.max(1e-3)
+}
+
+/// Through the show: a state per show frame, from the first frame's
+/// hand-over at the climb tops (spares to their park positions) on; each
+/// frame's goal i continuing goal i, or a move whose count of vehicles
+/// changes handed over whole at its end. With the hand-overs solved.
+fn show_states(
+    show: &ir::Show,
+    goals: &Goals,
+    climb_top: &[[f64; 3]],
+) -> Result<(Vec<State>, Vec<ShowHandover>), Refusal> {
+    let n = show.fleet.count;
+    let tl = &show.timeline;
+    let frames = &tl.frames;
+    let park = &show.park.positions;
     let mut states: Vec<State> = Vec::with_capacity(frames.len());
-    let mut handovers_show: Vec<(usize, Method, usize)> = vec![]; // (show frame where it ends, method, keyframe)
+    let mut handovers_show: Vec<ShowHandover> = vec![];
     // The first frame: from the climb tops, spares to their park positions.
     let first = &goals.frames[0];
     let park_cost: Vec<f64> = (0..n).map(|i| dist2(climb_top[i], park[i])).collect();
-    let goal_of = hand_over(&first.positions, &climb_top, &park_cost).ok_or(None)?;
+    let goal_of = hand_over(&first.positions, climb_top, &park_cost).ok_or(None)?;
     states.push(place(&goal_of, first, park, frames[0].dark));
-    let first_of_keyframe = |k: usize| frames.iter().position(|f| f.keyframe == k && f.toward.is_none());
     let mut k = 1;
     while k < frames.len() {
         let f = &frames[k];
@@ -540,7 +593,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
             let count_changes = tl.keyframes[a].vehicles != tl.keyframes[b].vehicles;
             if count_changes {
                 // The whole move is one hand-over, solved at its end.
-                let e = first_of_keyframe(b).ok_or(None)?;
+                let e = first_of_keyframe(frames, b).ok_or(None)?;
                 let s = k - 1;
                 let ge = &goals.frames[e];
                 let from = states[s].clone();
@@ -597,19 +650,50 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
         states.push(state);
         k += 1;
     }
+    Ok((states, handovers_show))
+}
 
-    // --- Takeoff and landing timing.
-    let first_pos = &states[0].pos.clone();
-    let last_pos = &states[states.len() - 1].pos.clone();
+/// The flight around the show: where each vehicle climbs to and where it
+/// lands, the four timed moves, and the frames of each part.
+struct AroundShow {
+    /// Above each pad, at the safe altitude: the climb's ends.
+    climb_top: Vec<[f64; 3]>,
+    /// Above each vehicle's landing spot: the return's ends.
+    targets: Vec<[f64; 3]>,
+    /// Each vehicle's landing spot.
+    spots: Vec<[f64; 3]>,
+    /// The climb, the approach, the return and the descent.
+    moves: [GroundMove; 4],
+    /// Frames waited at the top of the climb.
+    dwell_up: usize,
+    /// Frames waited above the landing spot.
+    dwell_down: usize,
+    /// The plan's frame of show frame 0.
+    show0: usize,
+    /// The plan's frame of the last show frame.
+    show_last: usize,
+    /// The plan's frames.
+    total: usize,
+}
+
+/// Takeoff and landing timing: each vehicle's landing spot (the least
+/// squared way from the show's last frame), the four moves timed, refused
+/// when one is beyond any show's length (`showc::assign::too_slow`).
+fn around_show(show: &ir::Show, states: &[State], climb_top: Vec<[f64; 3]>) -> Result<AroundShow, Refusal> {
+    let n = show.fleet.count;
+    let period = show.timeline.frame_period;
+    let launch = &show.launch.positions;
+    let landing = &show.landing.positions;
+    let safe = show.site.min_nav_altitude.max(show.site.min_altitude);
+    let above = |p: &[f64; 3]| [p[0], p[1], p[2].max(safe)];
+    let first_pos = &states[0].pos;
+    let last_pos = &states[states.len() - 1].pos;
     let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
     let land_of = square(last_pos, &land_above).ok_or(None)?.goal;
     let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
     let spots: Vec<[f64; 3]> = land_of.iter().map(|&j| landing[j]).collect();
     let timed = ground_moves(show, &launch[..n], first_pos, last_pos, &spots);
     let [climb, approach, back, descend] = timed;
-    let (climb_frames, approach_frames) = (climb.frames, approach.frames);
-    let (approach_limits, return_limits, descend_limits) = (approach.limits, back.limits, descend.limits);
-    let (return_frames, descend_frames) = (back.frames, descend.frames);
 
     // Phases beyond any show's length: limits that are not a drone's.
     #[allow(clippy::cast_precision_loss)]
@@ -628,11 +712,29 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
         })));
     }
     // Waits only where there is a climb or a descent.
-    let dwell_up = if climb_frames > 0 { DWELL_FRAMES } else { 0 };
-    let dwell_down = if descend_frames > 0 { DWELL_FRAMES } else { 0 };
-    let show0 = climb_frames + dwell_up + approach_frames;
-    let show_last = show0 + frames.len() - 1;
-    let total = show_last + return_frames + dwell_down + descend_frames + 1;
+    let dwell_up = if climb.frames > 0 { DWELL_FRAMES } else { 0 };
+    let dwell_down = if descend.frames > 0 { DWELL_FRAMES } else { 0 };
+    let show0 = climb.frames + dwell_up + approach.frames;
+    let show_last = show0 + show.timeline.frames.len() - 1;
+    let total = show_last + back.frames + dwell_down + descend.frames + 1;
+    Ok(AroundShow { climb_top, targets, spots, moves: timed, dwell_up, dwell_down, show0, show_last, total })
+}
+
+/// The tracks, frame by frame: on the pads, the climb, the wait at its
+/// top, the approach, the show's states, the return, the wait above the
+/// landing spot and the descent.
+fn tracks_of(show: &ir::Show, around: &AroundShow, mut states: Vec<State>) -> Vec<Track> {
+    let n = show.fleet.count;
+    let period = show.timeline.frame_period;
+    let launch = &show.launch.positions;
+    let [climb, approach, back, descend] = around.moves;
+    let (climb_frames, approach_frames) = (climb.frames, approach.frames);
+    let (approach_limits, return_limits, descend_limits) = (approach.limits, back.limits, descend.limits);
+    let (return_frames, descend_frames) = (back.frames, descend.frames);
+    let (climb_top, targets, spots) = (&around.climb_top, &around.targets, &around.spots);
+    let (dwell_up, dwell_down, total) = (around.dwell_up, around.dwell_down, around.total);
+    let first_pos = &states[0].pos.clone();
+    let last_pos = &states[states.len() - 1].pos.clone();
     let mut tracks: Vec<Track> = (0..n)
         .map(|i| Track {
             positions: Vec::with_capacity(total),
@@ -683,18 +785,13 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
     let climb_last =
         if approach_frames == 0 && dwell_up == 0 { climb_frames.checked_sub(1) } else { Some(climb_frames) };
     if let Some(last) = climb_last {
-        segment(&mut tracks, &launch[..n], &climb_top, climb_frames, climb_limits, Role::Climb, 0..=last);
+        segment(&mut tracks, &launch[..n], climb_top, climb_frames, climb_limits, Role::Climb, 0..=last);
     }
-    wait(
-        &mut tracks,
-        &climb_top,
-        if approach_frames == 0 { dwell_up.saturating_sub(1) } else { dwell_up },
-        Role::Climb,
-    );
+    wait(&mut tracks, climb_top, if approach_frames == 0 { dwell_up.saturating_sub(1) } else { dwell_up }, Role::Climb);
     if approach_frames > 1 {
         segment(
             &mut tracks,
-            &climb_top,
+            climb_top,
             first_pos,
             approach_frames,
             approach_limits,
@@ -715,36 +812,56 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
         }
     }
     if return_frames > 0 {
-        segment(&mut tracks, last_pos, &targets, return_frames, return_limits, Role::Return, 1..=return_frames);
+        segment(&mut tracks, last_pos, targets, return_frames, return_limits, Role::Return, 1..=return_frames);
     }
-    wait(&mut tracks, &targets, dwell_down, Role::Descend);
+    wait(&mut tracks, targets, dwell_down, Role::Descend);
     if descend_frames > 0 {
-        segment(&mut tracks, &targets, &spots, descend_frames, descend_limits, Role::Descend, 1..=descend_frames);
+        segment(&mut tracks, targets, spots, descend_frames, descend_limits, Role::Descend, 1..=descend_frames);
     }
     debug_assert!(tracks.iter().all(|t| t.positions.len() == total));
-    if tracks.iter().any(|t| t.positions.len() != total) {
-        return Err(None);
-    }
+    tracks
+}
 
+/// The plan's phases: the climb (with the wait at its top), the approach,
+/// the show, the return and the descent (with the wait before it); those
+/// of no frames left out, but for the show.
+fn phases_of(around: &AroundShow) -> Vec<PhaseSpan> {
+    let [climb, _, back, _] = around.moves;
+    let (show0, show_last, total) = (around.show0, around.show_last, around.total);
     let mut phases = vec![];
     let mut push = |phase, from: usize, to: usize| {
         if to > from || (phase == Phase::Show) {
             phases.push(PhaseSpan { phase, from, to });
         }
     };
-    let climbed = climb_frames + dwell_up;
-    let returned = show_last + return_frames;
+    let climbed = climb.frames + around.dwell_up;
+    let returned = show_last + back.frames;
     push(Phase::Climb, 0, climbed);
     push(Phase::Approach, climbed, show0);
     push(Phase::Show, show0, show_last);
     push(Phase::Return, show_last, returned);
     push(Phase::Descend, returned, total - 1);
+    phases
+}
 
-    // --- Hand-overs and their clearance.
+/// The hand-overs and their clearance: the takeoff, one a keyframe after
+/// the first (kept, or solved in the show: `handovers_show`), the landing.
+fn handovers_of(
+    show: &ir::Show,
+    tracks: &[Track],
+    around: &AroundShow,
+    handovers_show: &[ShowHandover],
+) -> Vec<Handover> {
+    let tl = &show.timeline;
+    let period = tl.frame_period;
+    let frames = &tl.frames;
+    let [climb, _, back, _] = around.moves;
+    let (show0, total) = (around.show0, around.total);
+    let returned = around.show_last + back.frames;
     // Positions of one frame, gathered from the tracks when a step needs
     // them (no frame-major copy of the whole flight).
     let at = |k: usize| -> Vec<[f64; 3]> { tracks.iter().map(|t| t.positions[k]).collect() };
-    let radius = 2.0 * v.min_separation.max(1e-3);
+    let radius = radius_of(show);
     let closest = |from: usize, to: usize| {
         clearance::over(at, from..to.min(total - 1), radius).map(|(k, c)| {
             #[allow(clippy::cast_precision_loss)]
@@ -763,11 +880,11 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
         method: Method::Optimal,
         squared_distance: sq(0, show0),
         spares: spares_at(show0),
-        clearance: closest(climb_frames, show0),
+        clearance: closest(climb.frames, show0),
     }];
     for kf in tl.keyframes.iter().skip(1) {
-        let Some(e) = first_of_keyframe(kf.index) else { continue };
-        let Some(s0) = first_of_keyframe(kf.index - 1) else { continue };
+        let Some(e) = first_of_keyframe(frames, kf.index) else { continue };
+        let Some(s0) = first_of_keyframe(frames, kf.index - 1) else { continue };
         let (from, to) = (show0 + s0, show0 + e);
         let method =
             handovers_show.iter().find(|(end, _, b)| *b == kf.index && *end <= e).map_or(Method::Kept, |(_, m, _)| *m);
@@ -783,7 +900,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
             clearance: closest(from, to),
         });
     }
-    let last_kf_first = first_of_keyframe(tl.keyframes.len().saturating_sub(1)).unwrap_or(0);
+    let last_kf_first = first_of_keyframe(frames, tl.keyframes.len().saturating_sub(1)).unwrap_or(0);
     let from = show0 + last_kf_first;
     handovers.push(Handover {
         kind: HandoverKind::Landing,
@@ -796,21 +913,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Option<Box<AssignError>
         spares: 0,
         clearance: closest(from, returned),
     });
-    let pads = |ps: &[[f64; 3]]| clearance::step(ps, ps, radius).map(|c| c.distance);
-    let pad_spacing = match (pads(&launch[..n]), pads(&landing[..n])) {
-        (Some(a), Some(b)) => Some(a.min(b)),
-        (a, b) => a.or(b),
-    };
-    Ok(Plan {
-        frame_period: period,
-        frames: total,
-        show_frame0: show0,
-        show_time0: frames[0].time,
-        phases,
-        tracks,
-        handovers,
-        pad_spacing,
-    })
+    handovers
 }
 
 /// What being spare costs vehicle `i` of state `st` under a keyframe's
