@@ -387,11 +387,331 @@ fn refly(
     }
 }
 
+/// A round's score: the pairs too close, then all violations, then how
+/// far short the pairs are in all (m); lower is better.
+type Score = (usize, usize, f64);
+
+/// The score of a verification.
+fn score_of(v: &Verification) -> Score {
+    let close: Vec<_> =
+        v.violations.iter().filter(|x| matches!(x.check, Check::Separation | Check::Clearance)).collect();
+    let short: f64 = close.iter().map(|x| (x.limit - x.value).max(0.0)).sum();
+    (close.len(), v.violations.len(), short)
+}
+
+/// Whether score `a` is better (lower) than `b`.
+fn better(a: &Score, b: &Score) -> bool {
+    a.0.cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.total_cmp(&b.2)) == std::cmp::Ordering::Less
+}
+
+/// The pairs a verification finds too close: (vehicle, vehicle, from,
+/// to, the worst instant), s.
+fn too_close(v: &Verification) -> Vec<(usize, usize, f64, f64, f64)> {
+    v.violations
+        .iter()
+        .filter(|x| matches!(x.check, Check::Separation | Check::Clearance))
+        .filter_map(|x| match x.vehicles.as_slice() {
+            [i, j] => Some((*i, *j, x.from_s, x.to_s, x.t_s)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// How near vehicles `i` and `j` of `s` come from `from` to `to` (a frame
+/// `period` either side), m: the least upper bound of their pieces'.
+fn pair_distance(s: &Splines, [i, j]: [usize; 2], from: f64, to: f64, period: f64) -> f64 {
+    let (a, b) = (super::trajectory(&s.vehicles[i].spline), super::trajectory(&s.vehicles[j].spline));
+    let mut best = f64::INFINITY;
+    for (pa, pb) in a.pieces.iter().zip(&b.pieces) {
+        if pa.t1 < from - period || pa.t0 > to + period {
+            continue;
+        }
+        best = best.min(super::bezier::min_distance(pa, pb, 1e-6).upper);
+    }
+    best
+}
+
+/// Whether the repair may move segment `seg` of vehicle `veh`: a segment
+/// moves the control points of frames seg − 1 to seg + 2; none may be of
+/// a climb or descent, nor the frame before a descent (the first of the
+/// three equal points above the landing spot).
+fn free_segment(plan: &Plan, veh: usize, seg: usize) -> bool {
+    let roles = &plan.tracks[veh].roles;
+    let vertical = |k: usize| matches!(roles.get(k), Some(Role::Climb | Role::Descend));
+    (seg.saturating_sub(1)..seg + 3).all(|k| !vertical(k) && roles.get(k + 1) != Some(&Role::Descend))
+}
+
+/// The vertical parts of the flights of `per`'s vehicles stay vertical:
+/// the position of each segment whose planned goals share one (x, y) is
+/// pinned there, to a millimetre ([`PIN`]), at its ends and middle.
+fn pin_verticals(plan: &Plan, segments: usize, per: &mut BTreeMap<usize, Vec<HalfSpace>>) {
+    for (veh, hs) in per {
+        let g = &plan.tracks[*veh].positions;
+        for seg in 0..segments {
+            let goals: Vec<&[f64; 3]> = (seg.saturating_sub(1)..(seg + 3).min(g.len())).map(|k| &g[k]).collect();
+            let (x, y) = (goals[0][0], goals[0][1]);
+            if free_segment(plan, *veh, seg) || goals.iter().any(|p| (p[0] - x).abs() > 1e-9 || (p[1] - y).abs() > 1e-9)
+            {
+                continue;
+            }
+            for u in [0.0, 0.5, 1.0] {
+                for (n, c) in [([1.0, 0.0, 0.0], x), ([0.0, 1.0, 0.0], y)] {
+                    hs.push(HalfSpace { seg, u, normal: n, offset: c - PIN, hard: true });
+                    hs.push(HalfSpace { seg, u, normal: n.map(|v: f64| -v), offset: -c - PIN, hard: true });
+                }
+            }
+        }
+    }
+}
+
+/// The best round so far: its score, the splines of the vehicles it
+/// changed, its verification and the vehicles it changed.
+struct Best {
+    /// Its score.
+    score: Score,
+    /// The splines of the vehicles it changed.
+    kept: BTreeMap<usize, spline::VehicleSpline>,
+    /// Its verification.
+    verification: Verification,
+    /// The vehicles it changed.
+    changed: BTreeSet<usize>,
+}
+
+/// A repair in progress: what it reads, and what its rounds have done.
+struct Repairing<'a> {
+    /// The show.
+    show: &'a ir::Show,
+    /// The plan the splines fly.
+    plan: &'a Plan,
+    /// The splines as first solved.
+    splines: &'a Splines,
+    /// The checks' limits.
+    lim: &'a Limits,
+    /// The frame period, s.
+    period: f64,
+    /// Segments of each spline.
+    segments: usize,
+    /// The QP's structure without the repair's rows.
+    base: spline::qp::Structure,
+    /// Nearer than this, a pair's segments next to a stretch found too
+    /// close are kept apart with it, m.
+    reach: f64,
+    /// What was done.
+    report: Report,
+    /// The splines as repaired so far.
+    current: Splines,
+    /// Their verification.
+    verification: Verification,
+    /// Pairs and the segments (and instants) where they are kept apart,
+    /// growing.
+    active: BTreeMap<[usize; 2], (BTreeSet<usize>, Vec<f64>)>,
+    /// Each pair found, with its distance before.
+    pairs: BTreeMap<[usize; 2], Pair>,
+    /// The vehicles changed.
+    changed: BTreeSet<usize>,
+    /// The best round so far.
+    best: Best,
+    /// The vehicles' neighbours, made in the first round.
+    near: Option<Neighbours>,
+}
+
+impl<'a> Repairing<'a> {
+    /// A repair of `splines` (of at least three knots), first verified as
+    /// `first`.
+    fn new(show: &'a ir::Show, plan: &'a Plan, splines: &'a Splines, lim: &'a Limits, first: Verification) -> Self {
+        let period = splines.period;
+        let k = splines.knots;
+        let changed = BTreeSet::new();
+        let best = Best {
+            score: score_of(&first),
+            kept: BTreeMap::new(),
+            verification: first.clone(),
+            changed: changed.clone(),
+        };
+        Repairing {
+            show,
+            plan,
+            splines,
+            lim,
+            period,
+            segments: k - 1,
+            base: spline::lazy_structure(k, &show.fleet.vehicle, period),
+            reach: lim.separation * (1.0 + 2.0 * ALLOWANCE),
+            report: Report::default(),
+            current: splines.clone(),
+            verification: first,
+            active: BTreeMap::new(),
+            pairs: BTreeMap::new(),
+            changed,
+            best,
+            near: None,
+        }
+    }
+
+    /// Marks the segments where each pair `found` too close is kept apart
+    /// (and its worst instant), and records the pair.
+    fn mark(&mut self, found: &[(usize, usize, f64, f64, f64)]) {
+        let (plan, splines, period, segments) = (self.plan, self.splines, self.period, self.segments);
+        let free = |veh: usize, seg: usize| free_segment(plan, veh, seg);
+        for &(i, j, from, to, worst) in found {
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let (mut s0, mut s1) = (
+                ((from / period).floor() as usize).saturating_sub(1),
+                ((to / period).ceil() as usize + 1).min(segments),
+            );
+            // The whole run of segments on which the two fly near the
+            // distance needed: two vehicles side by side for long are kept
+            // apart over all of it at once. Kept apart only where found,
+            // the curve gives way just outside, and the pair is found again
+            // a segment or two further each round.
+            (s0, s1) = near_run(&self.current.vehicles[i].spline, &self.current.vehicles[j].spline, s0..s1, self.reach);
+            let (set, times) = self.active.entry([i, j]).or_default();
+            // Not where either climbs or descends: below the navigation
+            // altitude a vehicle moves only vertically, and the pads are
+            // the launch layout's.
+            set.extend((s0..s1.max(s0 + 1).min(segments)).filter(|&seg| free(i, seg) || free(j, seg)));
+            let (seg, _) = splines.vehicles[i].spline.locate(worst);
+            if free(i, seg) && free(j, seg) {
+                times.push(worst);
+            }
+            self.pairs.entry([i, j]).or_insert_with(|| Pair {
+                vehicles: [i, j],
+                from_s: from,
+                to_s: to,
+                before_m: pair_distance(splines, [i, j], from, to, period),
+                after_m: f64::NAN,
+                repaired: false,
+            });
+        }
+    }
+
+    /// Every active pair's constraints about the current solution, with
+    /// the vertical parts pinned: each vehicle's half-spaces.
+    fn constraints(&mut self) -> Vec<(usize, Vec<HalfSpace>)> {
+        let plan = self.plan;
+        let free = |veh: usize, seg: usize| free_segment(plan, veh, seg);
+        let splines = self.splines;
+        let near = self.near.get_or_insert_with(|| Neighbours::new(splines));
+        let mut per = round_constraints(&self.current, &self.active, self.lim, &free, near);
+        self.report.constraints = per.values().map(Vec::len).sum();
+        pin_verticals(plan, self.segments, &mut per);
+        per.into_iter().collect()
+    }
+
+    /// Solves each vehicle's QP with its half-spaces `jobs` (in parallel)
+    /// and takes what did not fail: which vehicles moved.
+    fn solve(&mut self, jobs: &[(usize, Vec<HalfSpace>)]) -> Vec<bool> {
+        let (plan, period, base) = (self.plan, self.period, &self.base);
+        let v = &self.show.fleet.vehicle;
+        let samples = self.show.spline.speed_samples.max(1);
+        let solved: Vec<(usize, spline::VehicleSpline)> = jobs
+            .par_iter()
+            .map(|(veh, hs)| {
+                let t = &plan.tracks[*veh];
+                let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
+                (*veh, spline::fit(&t.positions, period, v, base, None, &draws, samples, hs))
+            })
+            .collect();
+        let mut moved = vec![false; self.current.vehicles.len()];
+        for (veh, s) in solved {
+            if s.status == Status::Failed {
+                self.report.failed_solves += 1;
+                continue;
+            }
+            self.current.vehicles[veh] = s;
+            self.changed.insert(veh);
+            moved[veh] = true;
+        }
+        moved
+    }
+
+    /// Verifies again what the `moved` vehicles take part in (only that
+    /// can have changed: their own checks and their pairs, the rest kept),
+    /// and keeps the round if it is the best so far.
+    fn reverify(
+        &mut self,
+        session: &mut fleet::Session<'_>,
+        grounds: &mut [Option<fleet::Ground>],
+        moved: &[bool],
+        height: f64,
+    ) {
+        if let Some(near) = &mut self.near {
+            near.changed.extend(moved.iter().enumerate().filter(|(_, m)| **m).map(|(v, _)| v));
+        }
+        refly(session, grounds, &self.current, moved, height);
+        let fresh = session.verify_moved(moved);
+        let verification = &mut self.verification;
+        verification.violations.retain(|x| !x.vehicles.iter().any(|&v| moved.get(v).copied().unwrap_or(false)));
+        verification.violations.extend(fresh.violations);
+        verification
+            .violations
+            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));
+        // The best round so far is kept: fewest violations of any kind
+        // (a re-solve keeps speed and acceleration, not necessarily the
+        // altitudes or the geofence), pairs too close first.
+        let score = score_of(&self.verification);
+        if better(&score, &self.best.score) {
+            let kept = self.changed.iter().map(|&v| (v, self.current.vehicles[v].clone())).collect();
+            self.best = Best { score, kept, verification: self.verification.clone(), changed: self.changed.clone() };
+        }
+    }
+
+    /// Back to the best round (the vehicles changed since fly as they did
+    /// then, or as first solved), and the figures of the whole fleet, once,
+    /// on what is kept.
+    fn finish(
+        mut self,
+        session: &mut fleet::Session<'_>,
+        grounds: &mut [Option<fleet::Ground>],
+        height: f64,
+    ) -> Repaired {
+        let splines = self.splines;
+        let Best { kept, verification: kept_verification, changed: kept_changed, .. } = self.best;
+        let mut current = self.current;
+        let mut report = self.report;
+        let mut back = vec![false; current.vehicles.len()];
+        for &veh in &self.changed {
+            let then = kept.get(&veh).unwrap_or(&splines.vehicles[veh]);
+            if *then != current.vehicles[veh] {
+                current.vehicles[veh] = then.clone();
+                back[veh] = true;
+            }
+        }
+        refly(session, grounds, &current, &back, height);
+        let mut verification = kept_verification;
+        let changed = kept_changed;
+        if changed.is_empty() {
+            report.pairs = self.pairs.into_values().collect();
+            return Repaired { verification, report, splines: None, exemptions: None };
+        }
+        verification = session.verify_all();
+        let exemptions = super::exemptions(grounds, height);
+        let still: BTreeSet<[usize; 2]> = too_close(&verification).into_iter().map(|(i, j, ..)| [i, j]).collect();
+        for p in self.pairs.values_mut() {
+            p.after_m = pair_distance(&current, p.vehicles, p.from_s, p.to_s, self.period);
+            p.repaired = !still.contains(&p.vehicles);
+        }
+        report.pairs = self.pairs.into_values().collect();
+        report.vehicles = changed.iter().copied().collect();
+        for &veh in &changed {
+            let (old, new) = (&splines.vehicles[veh], &current.vehicles[veh]);
+            for (a, b) in old.spline.control.iter().zip(&new.spline.control) {
+                report.max_shift_m = report.max_shift_m.max(crate::math::dist2(*a, *b).sqrt());
+            }
+            report.fidelity_before_m = report.fidelity_before_m.max(old.fidelity_max);
+            report.fidelity_after_m = report.fidelity_after_m.max(new.fidelity_max);
+        }
+        Repaired { verification, report, splines: Some(current), exemptions: Some(exemptions) }
+    }
+}
+
 /// Repairs the pairs `first` found too close: `session` holds the fleet
 /// `splines` flies (with its ground phases, `grounds`), and flies the
-/// repaired one after.
+/// repaired one after. Each round keeps apart the pairs found too close
+/// (over the run of segments where they fly near), re-solves the vehicles
+/// concerned and verifies them again; the best round stands.
 #[must_use]
-#[allow(clippy::too_many_lines, clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
 pub fn repair(
     show: &ir::Show,
     plan: &Plan,
@@ -403,222 +723,40 @@ pub fn repair(
     progress: &crate::progress::Progress,
 ) -> Repaired {
     let lim = session.limits();
-    let v = &show.fleet.vehicle;
-    let period = splines.period;
-    let k = splines.knots;
-    let mut report = Report::default();
-    let mut current = splines.clone();
-    let mut verification = first;
-    if k < 3 {
-        return Repaired { verification, report, splines: None, exemptions: None };
+    if splines.knots < 3 {
+        return Repaired { verification: first, report: Report::default(), splines: None, exemptions: None };
     }
-    let base = spline::lazy_structure(k, v, period);
-    let samples = show.spline.speed_samples.max(1);
-    let segments = k - 1;
-    // Pairs and the segments where they are kept apart, growing.
-    let mut active: BTreeMap<[usize; 2], (BTreeSet<usize>, Vec<f64>)> = BTreeMap::new();
-    let mut pairs: BTreeMap<[usize; 2], Pair> = BTreeMap::new();
-    let mut changed: BTreeSet<usize> = BTreeSet::new();
-    // A round's score: the pairs too close, then all violations, then how
-    // far short the pairs are in all (m); lower is better.
-    let score_of = |v: &Verification| {
-        let close: Vec<_> =
-            v.violations.iter().filter(|x| matches!(x.check, Check::Separation | Check::Clearance)).collect();
-        let short: f64 = close.iter().map(|x| (x.limit - x.value).max(0.0)).sum();
-        (close.len(), v.violations.len(), short)
-    };
-    let better = |a: &(usize, usize, f64), b: &(usize, usize, f64)| {
-        a.0.cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.total_cmp(&b.2)) == std::cmp::Ordering::Less
-    };
-    // The best round: its score, the splines of the vehicles it changed,
-    // its verification.
-    let mut best = (score_of(&verification), BTreeMap::new(), verification.clone(), changed.clone());
-    let mut near: Option<Neighbours> = None;
-    let close = |v: &Verification| -> Vec<(usize, usize, f64, f64, f64)> {
-        v.violations
-            .iter()
-            .filter(|x| matches!(x.check, Check::Separation | Check::Clearance))
-            .filter_map(|x| match x.vehicles.as_slice() {
-                [i, j] => Some((*i, *j, x.from_s, x.to_s, x.t_s)),
-                _ => None,
-            })
-            .collect()
-    };
-    let distance = |s: &Splines, [i, j]: [usize; 2], from: f64, to: f64| -> f64 {
-        let (a, b) = (super::trajectory(&s.vehicles[i].spline), super::trajectory(&s.vehicles[j].spline));
-        let mut best = f64::INFINITY;
-        for (pa, pb) in a.pieces.iter().zip(&b.pieces) {
-            if pa.t1 < from - period || pa.t0 > to + period {
-                continue;
-            }
-            best = best.min(super::bezier::min_distance(pa, pb, 1e-6).upper);
-        }
-        best
-    };
-    // A segment moves the control points of frames seg − 1 to seg + 2;
-    // none may be of a climb or descent, nor the frame before a descent
-    // (the first of the three equal points above the landing spot).
-    let free = |veh: usize, seg: usize| -> bool {
-        let roles = &plan.tracks[veh].roles;
-        let vertical = |k: usize| matches!(roles.get(k), Some(Role::Climb | Role::Descend));
-        (seg.saturating_sub(1)..seg + 3).all(|k| !vertical(k) && roles.get(k + 1) != Some(&Role::Descend))
-    };
-    // Nearer than this, a pair's segments next to a stretch found too close
-    // are kept apart with it.
-    let reach = lim.separation * (1.0 + 2.0 * ALLOWANCE);
+    let mut r = Repairing::new(show, plan, splines, lim, first);
     for round in 0..MAX_REPAIR_ROUNDS {
-        let found = close(&verification);
+        let found = too_close(&r.verification);
         if found.is_empty() {
             break;
         }
-        report.rounds = round + 1;
+        r.report.rounds = round + 1;
         progress.phase(&format!("verify: repair round {} ({} pairs too close)", round + 1, found.len()));
-        for &(i, j, from, to, worst) in &found {
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let (mut s0, mut s1) = (
-                ((from / period).floor() as usize).saturating_sub(1),
-                ((to / period).ceil() as usize + 1).min(segments),
-            );
-            // The whole run of segments on which the two fly near the
-            // distance needed: two vehicles side by side for long are kept
-            // apart over all of it at once. Kept apart only where found,
-            // the curve gives way just outside, and the pair is found again
-            // a segment or two further each round.
-            (s0, s1) = near_run(&current.vehicles[i].spline, &current.vehicles[j].spline, s0..s1, reach);
-            let (set, times) = active.entry([i, j]).or_default();
-            // Not where either climbs or descends: below the navigation
-            // altitude a vehicle moves only vertically, and the pads are
-            // the launch layout's.
-            set.extend((s0..s1.max(s0 + 1).min(segments)).filter(|&seg| free(i, seg) || free(j, seg)));
-            let (seg, _) = splines.vehicles[i].spline.locate(worst);
-            if free(i, seg) && free(j, seg) {
-                times.push(worst);
-            }
-            pairs.entry([i, j]).or_insert_with(|| Pair {
-                vehicles: [i, j],
-                from_s: from,
-                to_s: to,
-                before_m: distance(splines, [i, j], from, to),
-                after_m: f64::NAN,
-                repaired: false,
-            });
-        }
-        // Every active pair's constraints about the current solution.
-        let near = near.get_or_insert_with(|| Neighbours::new(splines));
-        let per = round_constraints(&current, &active, lim, &free, near);
-        report.constraints = per.values().map(Vec::len).sum();
-        // The vertical parts of their flights stay vertical: the position
-        // of each segment whose planned goals share one (x, y) is pinned
-        // there, to a millimetre, at its ends and middle.
-        let mut per = per;
-        for (veh, hs) in &mut per {
-            let g = &plan.tracks[*veh].positions;
-            for seg in 0..segments {
-                let goals: Vec<&[f64; 3]> = (seg.saturating_sub(1)..(seg + 3).min(g.len())).map(|k| &g[k]).collect();
-                let (x, y) = (goals[0][0], goals[0][1]);
-                if free(*veh, seg) || goals.iter().any(|p| (p[0] - x).abs() > 1e-9 || (p[1] - y).abs() > 1e-9) {
-                    continue;
-                }
-                for u in [0.0, 0.5, 1.0] {
-                    for (n, c) in [([1.0, 0.0, 0.0], x), ([0.0, 1.0, 0.0], y)] {
-                        hs.push(HalfSpace { seg, u, normal: n, offset: c - PIN, hard: true });
-                        hs.push(HalfSpace { seg, u, normal: n.map(|v: f64| -v), offset: -c - PIN, hard: true });
-                    }
-                }
-            }
-        }
-        let jobs: Vec<(usize, Vec<HalfSpace>)> = per.into_iter().collect();
+        r.mark(&found);
+        let jobs = r.constraints();
         let work: usize = jobs.iter().map(|(_, hs)| hs.len()).sum();
-        if report.work + work > MAX_REPAIR_WORK && round > 0 {
+        if r.report.work + work > MAX_REPAIR_WORK && round > 0 {
             // The best round so far stands; the pairs it leaves are what
             // the pass reports, and the diagnostics say why.
-            report.stopped = Some(Stop::Work);
+            r.report.stopped = Some(Stop::Work);
             break;
         }
-        report.work += work;
+        r.report.work += work;
         progress.phase(&format!(
             "verify: repair round {} ({} pairs too close, {} constraint rows)",
             round + 1,
             found.len(),
             work
         ));
-        let solved: Vec<(usize, spline::VehicleSpline)> = jobs
-            .par_iter()
-            .map(|(veh, hs)| {
-                let t = &plan.tracks[*veh];
-                let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
-                (*veh, spline::fit(&t.positions, period, v, &base, None, &draws, samples, hs))
-            })
-            .collect();
-        let mut moved = vec![false; current.vehicles.len()];
-        for (veh, s) in solved {
-            if s.status == Status::Failed {
-                report.failed_solves += 1;
-                continue;
-            }
-            current.vehicles[veh] = s;
-            changed.insert(veh);
-            moved[veh] = true;
-        }
-        // Only what the moved vehicles take part in can have changed: their
-        // own checks and their pairs are verified again, the rest kept.
-        near.changed.extend(moved.iter().enumerate().filter(|(_, m)| **m).map(|(v, _)| v));
-        refly(session, grounds, &current, &moved, height);
-        let fresh = session.verify_moved(&moved);
-        verification.violations.retain(|x| !x.vehicles.iter().any(|&v| moved.get(v).copied().unwrap_or(false)));
-        verification.violations.extend(fresh.violations);
-        verification
-            .violations
-            .sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.check.cmp(&b.check)).then(a.vehicles.cmp(&b.vehicles)));
-        // The best round so far is kept: fewest violations of any kind
-        // (a re-solve keeps speed and acceleration, not necessarily the
-        // altitudes or the geofence), pairs too close first.
-        let score = score_of(&verification);
-        if better(&score, &best.0) {
-            let kept = changed.iter().map(|&v| (v, current.vehicles[v].clone())).collect();
-            best = (score, kept, verification.clone(), changed.clone());
-        }
+        let moved = r.solve(&jobs);
+        r.reverify(session, grounds, &moved, height);
     }
-    if report.stopped.is_none() && report.rounds == MAX_REPAIR_ROUNDS && !close(&verification).is_empty() {
-        report.stopped = Some(Stop::Rounds);
+    if r.report.stopped.is_none() && r.report.rounds == MAX_REPAIR_ROUNDS && !too_close(&r.verification).is_empty() {
+        r.report.stopped = Some(Stop::Rounds);
     }
-    let (_, kept, kept_verification, kept_changed) = best;
-    // Back to the best round: the vehicles changed since fly as they did
-    // then (or as first solved).
-    let mut back = vec![false; current.vehicles.len()];
-    for &veh in &changed {
-        let then = kept.get(&veh).unwrap_or(&splines.vehicles[veh]);
-        if *then != current.vehicles[veh] {
-            current.vehicles[veh] = then.clone();
-            back[veh] = true;
-        }
-    }
-    refly(session, grounds, &current, &back, height);
-    verification = kept_verification;
-    changed = kept_changed;
-    if changed.is_empty() {
-        report.pairs = pairs.into_values().collect();
-        return Repaired { verification, report, splines: None, exemptions: None };
-    }
-    // The figures of the whole fleet, once, on what is kept.
-    verification = session.verify_all();
-    let exemptions = super::exemptions(grounds, height);
-    let still: BTreeSet<[usize; 2]> = close(&verification).into_iter().map(|(i, j, ..)| [i, j]).collect();
-    for p in pairs.values_mut() {
-        p.after_m = distance(&current, p.vehicles, p.from_s, p.to_s);
-        p.repaired = !still.contains(&p.vehicles);
-    }
-    report.pairs = pairs.into_values().collect();
-    report.vehicles = changed.iter().copied().collect();
-    for &veh in &changed {
-        let (old, new) = (&splines.vehicles[veh], &current.vehicles[veh]);
-        for (a, b) in old.spline.control.iter().zip(&new.spline.control) {
-            report.max_shift_m = report.max_shift_m.max(crate::math::dist2(*a, *b).sqrt());
-        }
-        report.fidelity_before_m = report.fidelity_before_m.max(old.fidelity_max);
-        report.fidelity_after_m = report.fidelity_after_m.max(new.fidelity_max);
-    }
-    Repaired { verification, report, splines: Some(current), exemptions: Some(exemptions) }
+    r.finish(session, grounds, height)
 }
 
 #[cfg(test)]
