@@ -233,8 +233,9 @@ pub struct Viewpoint {
     pub span: Span,
 }
 
-/// An RGB colour, each channel 0-1.
-pub type Rgb = [f64; 3];
+/// An RGB colour, each channel 0-1: its own type ([`crate::math::Rgb`]),
+/// written as a plain array.
+pub use crate::math::Rgb;
 
 /// A shape, fully evaluated: primitives in their local frame under
 /// transforms. Flat shapes lie in the local X-Z plane (upright, facing the

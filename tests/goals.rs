@@ -74,7 +74,7 @@ fn goals_move_with_a_rigidly_moving_shape() {
     for f in &g.frames {
         assert_eq!(f.positions.len(), 15);
         assert!(f.positions.iter().flatten().all(|x| x.is_finite()));
-        assert!(f.colours.iter().all(|c| (c[0] - 1.0).abs() < 1e-9 && (c[1] - 0x88 as f64 / 255.0).abs() < 1e-9));
+        assert!(f.colours.iter().all(|c| (c.r() - 1.0).abs() < 1e-9 && (c.g() - 0x88 as f64 / 255.0).abs() < 1e-9));
     }
     // The viewpoint (ĉ = 0.5) lowers the 2-D cost and raises the 3-D one.
     let c = &g.frames[0].coverage;
@@ -180,8 +180,8 @@ fn a_shape_drawn_again_in_another_colour_takes_its_first_goals() {
     assert_eq!(sorted(first), sorted(again));
     assert_ne!(sorted(first), sorted(box_));
     assert_eq!(first.coverage.cost_2d, again.coverage.cost_2d);
-    assert!(first.colours.iter().all(|c| *c == [1.0, 0.0, 0.0]), "{:?}", first.colours[0]);
-    assert!(again.colours.iter().all(|c| *c == [1.0, 1.0, 1.0]), "{:?}", again.colours[0]);
+    assert!(first.colours.iter().all(|c| c.0 == [1.0, 0.0, 0.0]), "{:?}", first.colours[0]);
+    assert!(again.colours.iter().all(|c| c.0 == [1.0, 1.0, 1.0]), "{:?}", again.colours[0]);
 }
 
 #[test]

@@ -116,7 +116,7 @@ fn layers(s: &Shape) -> (Vec<String>, &Shape) {
                 shape
             }
             Shape::Colour { rgb, shape } => {
-                out.push(format!("colour{:?}", rgb.map(|c| (c * 255.0).round())));
+                out.push(format!("colour{:?}", rgb.0.map(|c| (c * 255.0).round())));
                 shape
             }
             Shape::Dark(shape) => {
@@ -718,14 +718,14 @@ fn colours_and_lights_off() {
     assert_eq!(l, ["colour[255.0, 215.0, 0.0]"]);
     let s = one_shape("sphere() color rgb(10, 20, 30)");
     let Shape::Colour { rgb, .. } = s else { panic!() };
-    approx3(rgb, [10.0 / 255.0, 20.0 / 255.0, 30.0 / 255.0]);
+    approx3(rgb.0, [10.0 / 255.0, 20.0 / 255.0, 30.0 / 255.0]);
     let s = one_shape("sphere() color hsv(120 deg, 1, 1)");
     let Shape::Colour { rgb, .. } = s else { panic!() };
-    approx3(rgb, [0.0, 1.0, 0.0]);
+    approx3(rgb.0, [0.0, 1.0, 0.0]);
     // Parts of a union keep their own colours; one part can be dark.
     let s = one_shape("union(sphere() color red, cube() at (3 m, 0 m, 0 m) lights off) color blue");
     let Shape::Colour { rgb, shape } = s else { panic!() };
-    approx3(rgb, [0.0, 0.0, 1.0]);
+    approx3(rgb.0, [0.0, 0.0, 1.0]);
     let Shape::Union(parts) = *shape else { panic!() };
     assert_eq!(layers(&parts[0]).0, ["colour[255.0, 0.0, 0.0]"]);
     assert_eq!(layers(&parts[1]).0, ["dark", "at[3.0, 0.0, 0.0]"]);
@@ -1314,7 +1314,7 @@ fn colours_interpolate_between_keyframes() {
     ));
     let Scene::Actors(a) = &ir.timeline.frames[1].scene else { panic!() };
     let Shape::Colour { rgb, .. } = &a[0].shape else { panic!() };
-    approx3(*rgb, [0.5, 0.0, 0.5]);
+    approx3(rgb.0, [0.5, 0.0, 0.5]);
 }
 
 #[test]

@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::goals::Goals;
-use crate::ir::{self, Rgb, Spare};
+use crate::ir::{self, Spare};
 use crate::math::{AsVec3, dist2};
 use crate::source::Span;
 use clearance::Closest;
@@ -422,11 +422,6 @@ enum Slot {
     Park,
     /// Spare with the formation: its offset from the formation's centre.
     Dark([f64; 3]),
-}
-
-fn to_u8(c: &Rgb) -> [u8; 3] {
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
 }
 
 fn centroid(ps: &[[f64; 3]]) -> [f64; 3] {
@@ -931,7 +926,7 @@ fn light(g: &crate::goals::FrameGoals, gi: usize, dark: bool) -> [u8; 3] {
     if dark || !g.lit.get(gi).copied().unwrap_or(false) {
         [0, 0, 0]
     } else {
-        g.colours.get(gi).map_or([0, 0, 0], to_u8)
+        g.colours.get(gi).map_or([0, 0, 0], |c| c.to_bytes())
     }
 }
 

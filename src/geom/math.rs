@@ -95,6 +95,42 @@ pub fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
 #[serde(transparent)]
 pub struct Rgb(pub [f64; 3]);
 
+impl Rgb {
+    /// White, every channel full.
+    pub const WHITE: Rgb = Rgb([1.0; 3]);
+
+    /// Red, 0-1.
+    #[must_use]
+    pub fn r(self) -> f64 {
+        self.0[0]
+    }
+
+    /// Green, 0-1.
+    #[must_use]
+    pub fn g(self) -> f64 {
+        self.0[1]
+    }
+
+    /// Blue, 0-1.
+    #[must_use]
+    pub fn b(self) -> f64 {
+        self.0[2]
+    }
+
+    /// `f` of each channel.
+    #[must_use]
+    pub fn map(self, f: impl FnMut(f64) -> f64) -> Rgb {
+        Rgb(self.0.map(f))
+    }
+
+    /// The channels as bytes, 0-255 (clamped to 0-1 first, rounded).
+    #[must_use]
+    pub fn to_bytes(self) -> [u8; 3] {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        self.0.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8)
+    }
+}
+
 impl From<[f64; 3]> for Rgb {
     fn from(c: [f64; 3]) -> Rgb {
         Rgb(c)
@@ -110,6 +146,23 @@ impl From<Rgb> for [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_colour_is_written_as_a_plain_array_and_read_back() {
+        let c = Rgb([1.0, 0.5, 0.0]);
+        assert_eq!(serde_json::to_string(&c).unwrap(), "[1.0,0.5,0.0]");
+        assert_eq!(serde_json::to_string(&c).unwrap(), serde_json::to_string(&c.0).unwrap());
+        assert_eq!(ron::to_string(&c).unwrap(), ron::to_string(&c.0).unwrap());
+        assert_eq!(serde_json::from_str::<Rgb>("[1.0,0.5,0.0]").unwrap(), c);
+        assert_eq!((c.r(), c.g(), c.b()), (1.0, 0.5, 0.0));
+    }
+
+    #[test]
+    fn a_colour_becomes_bytes_clamped_and_rounded() {
+        assert_eq!(Rgb([1.0, 0.5, 0.0]).to_bytes(), [255, 128, 0]);
+        assert_eq!(Rgb([2.0, -1.0, 0.1]).to_bytes(), [255, 0, 26]);
+        assert_eq!(Rgb::WHITE.map(|x| x * 0.5), Rgb([0.5; 3]));
+    }
 
     #[test]
     fn a_zero_vector_gives_the_fallback_and_others_their_direction() {

@@ -1317,7 +1317,7 @@ fn blend_ir(a: &Shape, b: &Shape, t: f64) -> Blend {
             inner(x, y, &|s| Shape::Scale { factors: lerp3(*o, *p, t), shape: s })
         }
         (Shape::Colour { rgb: o, shape: x }, Shape::Colour { rgb: p, shape: y }) => {
-            inner(x, y, &|s| Shape::Colour { rgb: lerp3(*o, *p, t), shape: s })
+            inner(x, y, &|s| Shape::Colour { rgb: Rgb(lerp3(o.0, p.0, t)), shape: s })
         }
         (Shape::Dark(x), Shape::Dark(y)) => inner(x, y, &Shape::Dark),
         (Shape::Union(x), Shape::Union(y)) if x.len() == y.len() => {
@@ -1563,7 +1563,7 @@ fn morph(f: &ir::Frame, a: &FrameGoals, b: &FrameGoals, alpha: f64) -> FrameGoal
     };
     let common = a.positions.len().min(b.positions.len());
     let mut positions: Vec<[f64; 3]> = a.positions.iter().zip(&b.positions).map(|(p, q)| lerp(p, q)).collect();
-    let mut colours: Vec<Rgb> = a.colours.iter().zip(&b.colours).map(|(p, q)| lerp(p, q)).collect();
+    let mut colours: Vec<Rgb> = a.colours.iter().zip(&b.colours).map(|(p, q)| Rgb(lerp(&p.0, &q.0))).collect();
     let mut lit: Vec<bool> =
         a.lit.iter().zip(&b.lit).map(|(x, y)| !f.dark && if alpha < 0.5 { *x } else { *y }).collect();
     let longer = if a.positions.len() > common { a } else { b };

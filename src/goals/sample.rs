@@ -23,7 +23,7 @@ use crate::ir::{Actor, Rgb, Shape};
 use crate::math::{AsVec3, dist2};
 
 /// The colour of a part that has none.
-pub const DEFAULT_RGB: Rgb = [1.0, 1.0, 1.0];
+pub const DEFAULT_RGB: Rgb = Rgb::WHITE;
 
 /// Points drawn to estimate a leaf's measure (its share of the budget).
 const PROBE: u64 = 4096;
@@ -690,14 +690,14 @@ mod tests {
 
     #[test]
     fn moving_a_shape_moves_its_points_exactly() {
-        let ball = Shape::Colour { rgb: [1.0, 0.0, 0.0], shape: Box::new(Shape::Sphere { radius: 1.0 }) };
+        let ball = Shape::Colour { rgb: Rgb([1.0, 0.0, 0.0]), shape: Box::new(Shape::Sphere { radius: 1.0 }) };
         let a = run(vec![ball.clone()], 800);
         let b = run(vec![Shape::Translate { offset: [5.0, 0.0, 2.0], shape: Box::new(ball) }], 800);
         assert_eq!(a.points.len(), b.points.len());
         for (p, q) in a.points.iter().zip(&b.points) {
             assert!(dist2((p.vec3() + Vec3::new(5.0, 0.0, 2.0)).into(), *q) < 1e-24);
         }
-        assert_eq!(b.parts[0].rgb, [1.0, 0.0, 0.0]);
+        assert_eq!(b.parts[0].rgb, Rgb([1.0, 0.0, 0.0]));
     }
 
     #[test]
@@ -754,10 +754,10 @@ mod tests {
 
     #[test]
     fn colours_follow_their_parts_and_dark_wins() {
-        let red = Shape::Colour { rgb: [1.0, 0.0, 0.0], shape: Box::new(Shape::Sphere { radius: 1.0 }) };
+        let red = Shape::Colour { rgb: Rgb([1.0, 0.0, 0.0]), shape: Box::new(Shape::Sphere { radius: 1.0 }) };
         let s = run(
             vec![Shape::Colour {
-                rgb: [0.0, 0.0, 1.0],
+                rgb: Rgb([0.0, 0.0, 1.0]),
                 shape: Box::new(Shape::Union(vec![
                     red,
                     Shape::Dark(Box::new(Shape::Translate {
@@ -768,9 +768,9 @@ mod tests {
             }],
             1000,
         );
-        assert_eq!(s.parts[0].rgb, [1.0, 0.0, 0.0]);
+        assert_eq!(s.parts[0].rgb, Rgb([1.0, 0.0, 0.0]));
         assert!(s.parts[0].lit);
-        assert_eq!(s.parts[1].rgb, [0.0, 0.0, 1.0]);
+        assert_eq!(s.parts[1].rgb, Rgb([0.0, 0.0, 1.0]));
         assert!(!s.parts[1].lit);
     }
 }

@@ -12,7 +12,7 @@ use super::program::{Global, Program};
 use super::suggest::did_you_mean;
 use super::types::{TYPE_NAMES, Ty, check, fmt_num, unit_error};
 use super::value::{Builtin, DefId, LayoutVal, Origin, ShapeVal, Value};
-use crate::ir::Shape;
+use crate::ir::{Rgb, Shape};
 use crate::source::Span;
 use crate::stdlib;
 use crate::syntax::ast::{self, BinOp, Expr, ExprKind, Modifier, UnOp};
@@ -488,7 +488,7 @@ impl<'p> Eval<'p> {
                 Vector(v.iter().map(|c| c * k).collect(), dv.times(*dk))
             }
             (BinOp::Mul, Colour(c), Num(k, d)) | (BinOp::Mul, Num(k, d), Colour(c)) if *d == Dim::NONE => {
-                Colour([(c[0] * k).clamp(0.0, 1.0), (c[1] * k).clamp(0.0, 1.0), (c[2] * k).clamp(0.0, 1.0)])
+                Colour(c.map(|x| (x * k).clamp(0.0, 1.0)))
             }
             (BinOp::Div, Num(x, dx), Num(y, dy)) => {
                 if *y == 0.0 {
@@ -637,9 +637,9 @@ impl<'p> Eval<'p> {
             (Value::Vector(c, d), "x") => Value::Num(c[0], *d),
             (Value::Vector(c, d), "y") => Value::Num(c[1], *d),
             (Value::Vector(c, d), "z") if c.len() == 3 => Value::Num(c[2], *d),
-            (Value::Colour(c), "r") => Value::Num(c[0], Dim::NONE),
-            (Value::Colour(c), "g") => Value::Num(c[1], Dim::NONE),
-            (Value::Colour(c), "b") => Value::Num(c[2], Dim::NONE),
+            (Value::Colour(c), "r") => Value::Num(c.r(), Dim::NONE),
+            (Value::Colour(c), "g") => Value::Num(c.g(), Dim::NONE),
+            (Value::Colour(c), "b") => Value::Num(c.b(), Dim::NONE),
             _ => self.err(LowerError::TypeMismatch {
                 expected: "a vector (.x, .y, .z) or a colour (.r, .g, .b)".into(),
                 found: format!("{} with field `.{}`", v.describe(), f.name),
@@ -1347,23 +1347,23 @@ fn add_mismatch(op: BinOp, a: Dim, b: Dim, span: Span) -> LowerError {
 
 /// `#rgb` or `#rrggbb` to 0-1 channels.
 #[must_use]
-pub fn parse_colour(text: &str) -> Option<[f64; 3]> {
+pub fn parse_colour(text: &str) -> Option<Rgb> {
     let hex = text.strip_prefix('#')?;
     if !hex.chars().all(|c| c.is_ascii_hexdigit()) {
         return None;
     }
     let chan = |s: &str| u8::from_str_radix(s, 16).ok().map(|v| f64::from(v) / 255.0);
     match hex.len() {
-        6 => Some([chan(&hex[0..2])?, chan(&hex[2..4])?, chan(&hex[4..6])?]),
+        6 => Some(Rgb([chan(&hex[0..2])?, chan(&hex[2..4])?, chan(&hex[4..6])?])),
         3 => {
             let d = |i: usize| chan(&hex[i..=i].repeat(2));
-            Some([d(0)?, d(1)?, d(2)?])
+            Some(Rgb([d(0)?, d(1)?, d(2)?]))
         }
         _ => None,
     }
 }
 
-fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
+fn hsv(h: f64, s: f64, v: f64) -> Rgb {
     let h = h.to_degrees().rem_euclid(360.0) / 60.0;
     let c = v * s;
     let x = c * (1.0 - (h % 2.0 - 1.0).abs());
@@ -1377,5 +1377,5 @@ fn hsv(h: f64, s: f64, v: f64) -> [f64; 3] {
         4 => (x, 0.0, c),
         _ => (c, 0.0, x),
     };
-    [r + m, g + m, b + m]
+    Rgb([r + m, g + m, b + m])
 }

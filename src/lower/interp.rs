@@ -4,7 +4,7 @@
 
 use super::eval::Eval;
 use super::value::{ShapeVal, Value};
-use crate::ir::Shape;
+use crate::ir::{Rgb, Shape};
 use crate::source::Span;
 
 fn lerp(a: f64, b: f64, t: f64) -> f64 {
@@ -20,7 +20,7 @@ pub fn lerp_value(a: &Value, b: &Value, t: f64) -> Option<Value> {
         (Value::Vector(x, dx), Value::Vector(y, dy)) if dx == dy && x.len() == y.len() => {
             Value::Vector(x.iter().zip(y).map(|(p, q)| lerp(*p, *q, t)).collect(), *dx)
         }
-        (Value::Colour(x), Value::Colour(y)) => Value::Colour(lerp3(*x, *y, t)),
+        (Value::Colour(x), Value::Colour(y)) => Value::Colour(Rgb(lerp3(x.0, y.0, t))),
         (Value::List(x), Value::List(y)) if x.len() == y.len() => {
             Value::List(x.iter().zip(y).map(|(p, q)| lerp_value(p, q, t)).collect::<Option<Vec<_>>>()?)
         }
@@ -129,7 +129,7 @@ pub fn lerp_shape(ev: &mut Eval<'_>, a: &ShapeVal, b: &ShapeVal, t: f64, span: S
             ShapeVal::Scale(lerp3(*o1, *o2, t), Box::new(lerp_shape(ev, s1, s2, t, span)?))
         }
         (ShapeVal::Colour(c1, s1), ShapeVal::Colour(c2, s2)) => {
-            ShapeVal::Colour(lerp3(*c1, *c2, t), Box::new(lerp_shape(ev, s1, s2, t, span)?))
+            ShapeVal::Colour(Rgb(lerp3(c1.0, c2.0, t)), Box::new(lerp_shape(ev, s1, s2, t, span)?))
         }
         (ShapeVal::Dark(s1), ShapeVal::Dark(s2)) => ShapeVal::Dark(Box::new(lerp_shape(ev, s1, s2, t, span)?)),
         _ => return None,

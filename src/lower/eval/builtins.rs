@@ -4,6 +4,7 @@
 //! name and lives with the layouts.
 
 use super::{Eval, add_mismatch, hsv};
+use crate::ir::Rgb;
 use crate::lower::error::LowerError;
 use crate::lower::types::{Ty, check, fmt_num};
 use crate::lower::value::{Builtin, ShapeVal, Value};
@@ -291,7 +292,7 @@ impl Eval<'_> {
             }
             *slot = x / 255.0;
         }
-        Value::Colour(rgb)
+        Value::Colour(Rgb(rgb))
     }
 
     fn hsv(&mut self, c: &Call) -> Value {
