@@ -167,10 +167,10 @@ pub(crate) fn entry_options() -> zip::write::SimpleFileOptions {
         .unix_permissions(0o644)
 }
 
-/// `show.json` and the per-drone files of vehicles `range`, as (path,
-/// JSON) in archive order.
-/// Drones whose files are made at once (in parallel) before they are
-/// compressed: the memory a part needs is theirs, not the whole fleet's.
+/// Drones whose files are made and compressed at once (in parallel, each
+/// drone's on its own thread, [`deflated`]) before they are copied into
+/// the part in vehicle order: the memory a part needs is theirs, not the
+/// whole fleet's.
 const CHUNK: usize = 64;
 
 /// One `.skyc` file for the vehicles `range`: `show.json`, then each

@@ -279,34 +279,21 @@ impl Eval<'_> {
     }
 
     fn rgb(&mut self, c: &Call) -> Value {
-        if !self.arity(c, 3) {
+        let Some(rgb) = self.numbers(c, [Dim::NONE; 3]) else {
             return Value::Error;
-        }
-        let mut rgb = [0.0; 3];
-        for (i, slot) in rgb.iter_mut().enumerate() {
-            let Some(x) = self.number(c, i, Dim::NONE) else {
-                return Value::Error;
-            };
+        };
+        for (i, &x) in rgb.iter().enumerate() {
             if !(0.0..=255.0).contains(&x) {
                 return self.outside(c, i, "a colour channel".into(), "from 0 to 255", x);
             }
-            *slot = x / 255.0;
         }
-        Value::Colour(Rgb(rgb))
+        Value::Colour(Rgb(rgb.map(|x| x / 255.0)))
     }
 
     fn hsv(&mut self, c: &Call) -> Value {
-        if !self.arity(c, 3) {
+        let Some([h, s, v]) = self.numbers(c, [Dim::ANGLE, Dim::NONE, Dim::NONE]) else {
             return Value::Error;
-        }
-        let mut hsv_ = [0.0; 3];
-        for (i, d) in [Dim::ANGLE, Dim::NONE, Dim::NONE].into_iter().enumerate() {
-            let Some(x) = self.number(c, i, d) else {
-                return Value::Error;
-            };
-            hsv_[i] = x;
-        }
-        let [h, s, v] = hsv_;
+        };
         for (x, i) in [(s, 1), (v, 2)] {
             if !(0.0..=1.0).contains(&x) {
                 return self.outside(c, i, "saturation and value".into(), "from 0 to 1", x);
