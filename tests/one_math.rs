@@ -1,7 +1,8 @@
 //! The house keeps one of each: one vector arithmetic (`geom::math`, on
-//! nalgebra), one k-d tree (`geom::kdtree`), and the ORCA benchmark times
-//! the simulation's own step. Read from the sources, so a helper written
-//! again in another module fails here.
+//! nalgebra), one colour type (`geom::math::Rgb`), one k-d tree
+//! (`geom::kdtree`), and the ORCA benchmark times the simulation's own
+//! step. Read from the sources, so a helper written again in another
+//! module fails here.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
@@ -53,6 +54,10 @@ fn vector_helpers_and_trees_are_defined_once() {
                         hit(name);
                     }
                 }
+            }
+            // A colour is its own type, not three numbers typed as a position.
+            if defines(line, "type", "Rgb") || rel != "src/geom/math.rs" && defines(line, "struct", "Rgb") {
+                hit("Rgb, the colour, defined outside geom::math");
             }
             if rel != "src/geom/kdtree.rs" && defines(line, "struct", "KdTree") {
                 hit("a second k-d tree");
