@@ -1,7 +1,8 @@
 //! The house keeps one of each: one vector arithmetic (`geom::math`, on
-//! nalgebra), one k-d tree (`geom::kdtree`), and the ORCA benchmark times
-//! the simulation's own step. Read from the sources, so a helper written
-//! again in another module fails here.
+//! nalgebra), one colour type (`geom::math::Rgb`), one k-d tree
+//! (`geom::kdtree`), and the ORCA benchmark times the simulation's own
+//! step. Read from the sources, so a helper written again in another
+//! module fails here.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
@@ -54,6 +55,10 @@ fn vector_helpers_and_trees_are_defined_once() {
                     }
                 }
             }
+            // A colour is its own type, not three numbers typed as a position.
+            if defines(line, "type", "Rgb") || rel != "src/geom/math.rs" && defines(line, "struct", "Rgb") {
+                hit("Rgb, the colour, defined outside geom::math");
+            }
             if rel != "src/geom/kdtree.rs" && defines(line, "struct", "KdTree") {
                 hit("a second k-d tree");
             }
@@ -68,7 +73,7 @@ fn vector_helpers_and_trees_are_defined_once() {
 #[test]
 fn the_orca_benchmark_times_the_simulations_step() {
     let bench = std::fs::read_to_string(root().join("benches/orca.rs")).unwrap();
-    let step = std::fs::read_to_string(root().join("src/sim/mod.rs")).unwrap();
+    let step = std::fs::read_to_string(root().join("src/sim/flight.rs")).unwrap();
     for f in ["neighbours::avoid(", "search.find("] {
         assert!(step.contains(f) || step.contains(f.trim_start_matches("neighbours::")), "the simulation calls {f}");
     }
