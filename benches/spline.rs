@@ -37,6 +37,7 @@ fn vehicle() -> Vehicle {
         max_descent: VMAX,
         max_accel: AMAX,
         max_vertical_accel: AMAX,
+        max_jerk: None,
         min_separation: 1.0,
         margin: 0.1,
         separation: SeparationModel::Cylinder,

@@ -26,6 +26,7 @@ fn vehicle() -> Vehicle {
         max_descent: 3.5,
         max_accel: 2.0,
         max_vertical_accel: 2.0,
+        max_jerk: None,
         min_separation: 0.8,
         margin: 0.1,
         separation: SeparationModel::Cylinder,

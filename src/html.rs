@@ -350,10 +350,17 @@ enum Dir {
 }
 
 /// The verification figures of `v`: the figure, label, unit, which side
-/// of the limit is safe, the violations' check.
-fn figures(v: &VerificationReport) -> [(Option<&Figure>, &'static str, &'static str, Dir, Check); 11] {
+/// of the limit is safe, the violations' check. A vehicle limit's label
+/// and unit are its row of the table ([`crate::limits::VEHICLE_LIMITS`]);
+/// an optional limit left unset has no figure, and no row.
+fn figures(v: &VerificationReport) -> [(Option<&Figure>, &'static str, &'static str, Dir, Check); 12] {
+    fn limit(f: Option<&Figure>, c: Check, dir: Dir) -> (Option<&Figure>, &'static str, &'static str, Dir, Check) {
+        let (label, unit) =
+            crate::limits::VehicleLimit::of_check(c.name()).map_or(("", ""), |r| (r.label, r.unit()));
+        (f, label, unit, dir, c)
+    }
     [
-        (v.min_separation_m.as_ref(), "Separation, centre to centre", "m", Dir::Min, Check::Separation),
+        limit(v.min_separation_m.as_ref(), Check::Separation, Dir::Min),
         (
             v.min_clearance_ratio.as_ref(),
             "Clearance ratio (≥ 1: volumes plus margin never touch)",
@@ -361,12 +368,13 @@ fn figures(v: &VerificationReport) -> [(Option<&Figure>, &'static str, &'static 
             Dir::Min,
             Check::Clearance,
         ),
-        (v.max_speed_mps.as_ref(), "Speed", "m/s", Dir::Max, Check::Speed),
-        (v.max_horizontal_speed_mps.as_ref(), "Horizontal speed", "m/s", Dir::Max, Check::HorizontalSpeed),
-        (v.max_climb_mps.as_ref(), "Climb rate", "m/s", Dir::Max, Check::Climb),
-        (v.max_descent_mps.as_ref(), "Descent rate", "m/s", Dir::Max, Check::Descent),
-        (v.max_accel_mps2.as_ref(), "Acceleration", "m/s²", Dir::Max, Check::Acceleration),
-        (v.max_vertical_accel_mps2.as_ref(), "Vertical acceleration", "m/s²", Dir::Max, Check::VerticalAcceleration),
+        limit(v.max_speed_mps.as_ref(), Check::Speed, Dir::Max),
+        limit(v.max_horizontal_speed_mps.as_ref(), Check::HorizontalSpeed, Dir::Max),
+        limit(v.max_climb_mps.as_ref(), Check::Climb, Dir::Max),
+        limit(v.max_descent_mps.as_ref(), Check::Descent, Dir::Max),
+        limit(v.max_accel_mps2.as_ref(), Check::Acceleration, Dir::Max),
+        limit(v.max_vertical_accel_mps2.as_ref(), Check::VerticalAcceleration, Dir::Max),
+        limit(v.max_jerk_mps3.as_ref(), Check::Jerk, Dir::Max),
         (v.min_altitude_m.as_ref(), "Lowest altitude (ground phases exempt)", "m", Dir::Min, Check::MinAltitude),
         (v.max_altitude_m.as_ref(), "Highest altitude", "m", Dir::Max, Check::MaxAltitude),
         (v.min_geofence_margin_m.as_ref(), "Geofence margin", "m", Dir::Min, Check::Geofence),

@@ -139,6 +139,9 @@ pub struct Vehicle {
     pub max_accel: f64,
     /// Maximum vertical acceleration, m/s² (defaults to `max_accel`).
     pub max_vertical_accel: f64,
+    /// Maximum jerk (norm), m/s³; `None`: no limit (the default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_jerk: Option<f64>,
     /// Minimum centre-to-centre distance, m.
     pub min_separation: f64,
     /// Margin added to the volumes in clearance checks, m.
@@ -153,6 +156,26 @@ pub struct Vehicle {
     pub max_tilt: f64,
     /// Attitude loop time constant, s (simulation).
     pub attitude_time_constant: f64,
+}
+
+impl Vehicle {
+    /// The value of a vehicle limit of the table
+    /// ([`crate::limits::VEHICLE_LIMITS`]), by its row; `None` for an
+    /// optional limit left unset, or a row that is not a vehicle's.
+    #[must_use]
+    pub fn limit(&self, row: &crate::limits::VehicleLimit) -> Option<f64> {
+        match row.name() {
+            "max_speed" => Some(self.max_speed),
+            "max_horizontal_speed" => Some(self.max_horizontal_speed),
+            "max_climb" => Some(self.max_climb),
+            "max_descent" => Some(self.max_descent),
+            "max_accel" => Some(self.max_accel),
+            "max_vertical_accel" => Some(self.max_vertical_accel),
+            "max_jerk" => self.max_jerk,
+            "min_separation" => Some(self.min_separation),
+            _ => None,
+        }
+    }
 }
 
 /// One position per vehicle.

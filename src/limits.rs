@@ -127,6 +127,18 @@ pub const MAX_DESCENT: Limit =
 /// The largest acceleration (the norm).
 pub const MAX_ACCEL: Limit =
     lim("max_accel", Dim::ACCEL, "m/s²", 0.0, false, 100.0, Some("max_accel_mps2"), "about 10 g");
+/// The largest jerk (the norm of the acceleration's rate of change);
+/// unset by default.
+pub const MAX_JERK: Limit = lim(
+    "max_jerk",
+    Dim::JERK,
+    "m/s³",
+    0.0,
+    false,
+    10_000.0,
+    Some("max_jerk_mps3"),
+    "a rotor's thrust changes within milliseconds: 10000 m/s³ (1000 g per second) is beyond any multicopter",
+);
 /// The largest vertical acceleration.
 pub const MAX_VERTICAL_ACCEL: Limit = lim(
     "max_vertical_accel",
@@ -211,6 +223,7 @@ pub const LIMITS: &[Limit] = &[
     MAX_DESCENT,
     MAX_ACCEL,
     MAX_VERTICAL_ACCEL,
+    MAX_JERK,
     MIN_SEPARATION,
     MARGIN,
     MASS,
@@ -231,7 +244,138 @@ pub const LIMITS: &[Limit] = &[
 /// The vehicle limits (the rows a `vehicle` block writes).
 #[must_use]
 pub fn vehicle_limits() -> &'static [Limit] {
-    &LIMITS[..14]
+    &LIMITS[..15]
+}
+
+/// A vehicle limit that the trajectories are planned and verified
+/// against: its row of [`LIMITS`] and every name it goes by downstream.
+/// This is the one place a limit is named; the spline pass, the
+/// verification, `report.json`, `report.html` and the `.skyc` export read
+/// these rows (and a unit test holds each one to its serde key).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VehicleLimit {
+    /// The row: the property name (`max_speed`), unit, range, report key
+    /// (`max_speed_mps`) and why.
+    pub limit: Limit,
+    /// The check's name as the spline pass, the verification and the
+    /// report's violations spell it (`speed`).
+    pub check: &'static str,
+    /// The quantity in words, for messages (`speed`).
+    pub quantity: &'static str,
+    /// The row's label in `report.html`'s checks (`Speed`).
+    pub label: &'static str,
+    /// The field of the `.skyc` file's `validation` object that carries
+    /// it, where Skybrush has one (`maxVelocityXY`); `None`: the export
+    /// leaves it out.
+    pub skyc: Option<&'static str>,
+    /// Whether a vehicle may leave it unset (no limit: no constraint, no
+    /// figure in the report).
+    pub optional: bool,
+}
+
+/// The vehicle limits the trajectories keep to, in the order a vehicle
+/// lists them.
+pub const VEHICLE_LIMITS: &[VehicleLimit] = &[
+    VehicleLimit {
+        limit: MAX_SPEED,
+        check: "speed",
+        quantity: "speed",
+        label: "Speed",
+        skyc: None,
+        optional: false,
+    },
+    VehicleLimit {
+        limit: MAX_HORIZONTAL_SPEED,
+        check: "horizontal_speed",
+        quantity: "horizontal speed",
+        label: "Horizontal speed",
+        skyc: Some("maxVelocityXY"),
+        optional: false,
+    },
+    VehicleLimit {
+        limit: MAX_CLIMB,
+        check: "climb",
+        quantity: "climb rate",
+        label: "Climb rate",
+        skyc: Some("maxVelocityZUp"),
+        optional: false,
+    },
+    VehicleLimit {
+        limit: MAX_DESCENT,
+        check: "descent",
+        quantity: "descent rate",
+        label: "Descent rate",
+        skyc: Some("maxVelocityZ"),
+        optional: false,
+    },
+    VehicleLimit {
+        limit: MAX_ACCEL,
+        check: "acceleration",
+        quantity: "acceleration",
+        label: "Acceleration",
+        skyc: Some("maxAccelerationXY"),
+        optional: false,
+    },
+    VehicleLimit {
+        limit: MAX_VERTICAL_ACCEL,
+        check: "vertical_acceleration",
+        quantity: "vertical acceleration",
+        label: "Vertical acceleration",
+        skyc: Some("maxAccelerationZ"),
+        optional: false,
+    },
+    VehicleLimit {
+        limit: MAX_JERK,
+        check: JERK_CHECK,
+        quantity: "jerk",
+        label: "Jerk",
+        skyc: None,
+        optional: true,
+    },
+    VehicleLimit {
+        limit: MIN_SEPARATION,
+        check: "separation",
+        quantity: "distance",
+        label: "Separation, centre to centre",
+        skyc: Some("minDistance"),
+        optional: false,
+    },
+];
+
+/// The jerk check's name (the spline pass's and the verification's).
+pub const JERK_CHECK: &str = "jerk";
+
+impl VehicleLimit {
+    /// The row of a property (`max_jerk`).
+    #[must_use]
+    pub fn named(name: &str) -> Option<&'static VehicleLimit> {
+        VEHICLE_LIMITS.iter().find(|l| l.limit.name == name)
+    }
+
+    /// The row of a check (`jerk`).
+    #[must_use]
+    pub fn of_check(check: &str) -> Option<&'static VehicleLimit> {
+        VEHICLE_LIMITS.iter().find(|l| l.check == check)
+    }
+
+    /// The property's name (`max_jerk`).
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        self.limit.name
+    }
+
+    /// The unit (`m/s³`).
+    #[must_use]
+    pub fn unit(&self) -> &'static str {
+        self.limit.unit
+    }
+
+    /// The key of the figure in `report.json`'s verification
+    /// (`max_jerk_mps3`).
+    #[must_use]
+    pub fn report_key(&self) -> &'static str {
+        self.limit.report_key.unwrap_or(self.limit.name)
+    }
 }
 
 /// A count computed from floats (a duration over a step, ...) as a

@@ -33,6 +33,8 @@ impl Dim {
     pub const SPEED: Dim = Dim { m: 1, s: -1, kg: 0, rad: 0 };
     /// Metres per second squared.
     pub const ACCEL: Dim = Dim { m: 1, s: -2, kg: 0, rad: 0 };
+    /// Metres per second cubed (jerk).
+    pub const JERK: Dim = Dim { m: 1, s: -3, kg: 0, rad: 0 };
     /// Radians.
     pub const ANGLE: Dim = Dim { m: 0, s: 0, kg: 0, rad: 1 };
     /// Per second.
@@ -88,6 +90,7 @@ impl Dim {
             (Dim::TIME, "a time"),
             (Dim::SPEED, "a speed"),
             (Dim::ACCEL, "an acceleration"),
+            (Dim::JERK, "a jerk"),
             (Dim::ANGLE, "an angle"),
             (Dim::FREQUENCY, "a frequency"),
             (Dim::MASS, "a mass"),
@@ -109,6 +112,7 @@ impl Dim {
             (Dim::TIME, "5 s"),
             (Dim::SPEED, "3.5 m/s"),
             (Dim::ACCEL, "2 m/s²"),
+            (Dim::JERK, "20 m/s³"),
             (Dim::ANGLE, "30 deg"),
             (Dim::FREQUENCY, "2 Hz"),
             (Dim::MASS, "1.2 kg"),
@@ -297,6 +301,8 @@ mod tests {
         assert_eq!(parse_unit("m/s"), Ok((1.0, Dim::SPEED)));
         assert_eq!(parse_unit("m/s²"), Ok((1.0, Dim::ACCEL)));
         assert_eq!(parse_unit("m/s^2"), Ok((1.0, Dim::ACCEL)));
+        assert_eq!(parse_unit("m/s³"), Ok((1.0, Dim::JERK)));
+        assert_eq!(parse_unit("m/s^3"), Ok((1.0, Dim::JERK)));
         assert_eq!(parse_unit("kg*m/s^2"), Ok((1.0, Dim::FORCE)));
         let (k, d) = parse_unit("km/h").unwrap();
         assert!((k - 1.0 / 3.6).abs() < 1e-12);

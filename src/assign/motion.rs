@@ -150,6 +150,7 @@ mod tests {
             max_descent: 0.5,
             max_accel: 2.0,
             max_vertical_accel: 1.0,
+            max_jerk: None,
             min_separation: 1.0,
             margin: 0.1,
             separation: crate::ir::SeparationModel::Cylinder,

@@ -19,6 +19,7 @@ pub const VEHICLE_PROPS: &[&str] = &[
     "max_descent",
     "max_accel",
     "max_vertical_accel",
+    "max_jerk",
     "min_separation",
     "margin",
     "separation",
@@ -120,6 +121,8 @@ fn vehicle_props(
     let max_descent = opt(ev, "max_descent", Dim::SPEED, from_base(bw.max_descent, |b| b.max_descent));
     let max_vertical_accel =
         opt(ev, "max_vertical_accel", Dim::ACCEL, from_base(bw.max_vertical_accel, |b| b.max_vertical_accel));
+    // Optional, no default: inherited as written.
+    let max_jerk = opt(ev, "max_jerk", Dim::JERK, b.and_then(|b| b.max_jerk));
     // A component limit above the overall one would be silently capped:
     // say so where it is written.
     if let Some(vmax) = max_speed {
@@ -191,6 +194,7 @@ fn vehicle_props(
         max_descent: max_descent.unwrap_or(max_speed).min(max_speed),
         max_accel,
         max_vertical_accel: max_vertical_accel.unwrap_or(max_accel).min(max_accel),
+        max_jerk,
         min_separation,
         margin,
         separation,

@@ -140,6 +140,8 @@ pub fn check(show: &Show, v: &ir::Vehicle, o: &Overrides) -> Checked {
         descent,
         accel,
         vertical_accel,
+        // A .skyc carries no jerk limit (Skybrush has no field for it).
+        jerk: None,
         min_altitude: 0.0,
         max_altitude,
         min_nav_altitude,
@@ -222,6 +224,7 @@ fn spoken(check: Check) -> (&'static str, &'static str, bool) {
         Check::Descent => ("descent rate", "m/s", false),
         Check::Acceleration => ("acceleration", "m/s²", false),
         Check::VerticalAcceleration => ("vertical acceleration", "m/s²", false),
+        Check::Jerk => ("jerk", "m/s³", false),
         Check::MinAltitude => ("altitude", "m", true),
         Check::MaxAltitude => ("altitude", "m", false),
         Check::NavAltitude => ("horizontal speed below the navigation altitude", "m/s", false),

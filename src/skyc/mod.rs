@@ -126,19 +126,20 @@ fn lights_of(plan: &Plan, i: usize) -> Value {
     json!({ "version": 1, "data": base64::engine::general_purpose::STANDARD.encode(code) })
 }
 
-/// The fleet's limits as Skybrush validates them.
+/// The fleet's limits as Skybrush validates them: the site's altitudes,
+/// and every vehicle limit whose row of the table names a Skybrush field
+/// (a limit without one, such as `max_jerk`, is left out).
 fn validation(show: &ir::Show) -> Value {
     let v = &show.fleet.vehicle;
-    json!({
-        "maxAltitude": r9(show.site.max_altitude),
-        "maxVelocityXY": r9(v.max_horizontal_speed),
-        "maxVelocityZ": r9(v.max_descent),
-        "maxVelocityZUp": r9(v.max_climb),
-        "minDistance": r9(v.min_separation),
-        "maxAccelerationXY": r9(v.max_accel),
-        "maxAccelerationZ": r9(v.max_vertical_accel),
-        "minNavAltitude": r9(show.site.min_nav_altitude),
-    })
+    let mut out = serde_json::Map::new();
+    out.insert("maxAltitude".into(), json!(r9(show.site.max_altitude)));
+    for row in crate::limits::VEHICLE_LIMITS {
+        if let (Some(field), Some(x)) = (row.skyc, v.limit(row)) {
+            out.insert(field.into(), json!(r9(x)));
+        }
+    }
+    out.insert("minNavAltitude".into(), json!(r9(show.site.min_nav_altitude)));
+    Value::Object(out)
 }
 
 /// The site's origin as `environment.location`, in the layout Skybrush

@@ -408,6 +408,16 @@ impl Piece {
         (norm, vert)
     }
 
+    /// The jerk, m/s³: constant on a cubic piece, 6 (p₃ − 3p₂ + 3p₁ − p₀)
+    /// / T³ (T the piece's duration), so its norm is the piece's maximum
+    /// exactly.
+    #[must_use]
+    pub fn jerk(&self) -> [f64; 3] {
+        let t = self.t1 - self.t0;
+        let c = &self.ctrl;
+        std::array::from_fn(|d| 6.0 * (c[3][d] - 3.0 * c[2][d] + 3.0 * c[1][d] - c[0][d]) / (t * t * t))
+    }
+
     /// The largest value of the linear function n·(x, y) − c over the piece
     /// (n a unit normal of a geofence edge pointing outwards: > 0 is
     /// outside), certified to `tol`.

@@ -185,6 +185,13 @@ impl Spline {
         comb(&basis::dd_weights(u), &self.points(i)).map(|x| x / (self.period * self.period))
     }
 
+    /// Jerk on segment `seg` (constant there), m/s³: the third difference
+    /// of its control points over Δt̃³.
+    #[must_use]
+    pub fn jerk(&self, seg: usize) -> [f64; 3] {
+        comb(&qp::JERK_WEIGHTS, &self.points(seg)).map(|x| x / (self.period * self.period * self.period))
+    }
+
     /// Segment `seg` as a cubic Bézier piece on its flight-time interval.
     #[must_use]
     pub fn piece(&self, seg: usize) -> bezier::Piece {
@@ -242,8 +249,10 @@ impl Spline {
 /// A limit exceeded by a solved spline.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Excess {
-    /// Which limit: "speed", "horizontal_speed", "climb", "descent",
-    /// "acceleration", "vertical_acceleration".
+    /// Which limit: its check's name in the table of vehicle limits
+    /// ([`crate::limits::VehicleLimit::check`]): "speed",
+    /// "horizontal_speed", "climb", "descent", "acceleration",
+    /// "vertical_acceleration", "jerk".
     pub check: &'static str,
     /// The segment.
     pub segment: usize,
@@ -315,7 +324,24 @@ pub fn check(s: &Spline, v: &ir::Vehicle) -> (Vec<Excess>, f64, f64) {
             });
         }
     }
+    // Jerk is constant on a segment.
+    if let Some(limit) = v.max_jerk {
+        for seg in 0..s.segments() {
+            let j = s.jerk(seg);
+            let value = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt();
+            if over(value, limit) {
+                out.push(Excess { check: crate::limits::JERK_CHECK, segment: seg, at: 0.5, value, limit });
+            }
+        }
+    }
     (out, vmax, amax)
+}
+
+/// Whether an excess is of a speed limit (the ones bounded at samples,
+/// which more samples can settle); acceleration and jerk are bounded
+/// everywhere from the first solve.
+fn is_speed(e: &Excess) -> bool {
+    crate::limits::VehicleLimit::of_check(e.check).is_some_and(|l| l.limit.dim == crate::units::Dim::SPEED)
 }
 
 /// Segments whose speed (any of the speed limits) comes within `frac` of
@@ -412,6 +438,7 @@ pub fn limits(v: &ir::Vehicle, period: f64) -> qp::Limits {
         descent: below(v.max_descent),
         accel: v.max_accel * period * period * m,
         vertical_accel: v.max_vertical_accel.min(v.max_accel) * period * period * m,
+        jerk: v.max_jerk.map(|j| j * period * period * period * m),
     }
 }
 
@@ -539,7 +566,7 @@ pub fn fit(
             break;
         }
         let infeasible = matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible);
-        let speed: Vec<&Excess> = excess.iter().filter(|e| !e.check.contains("acceleration")).collect();
+        let speed: Vec<&Excess> = excess.iter().filter(|e| is_speed(e)).collect();
         result = Some(Attempt {
             control: spline.control.clone(),
             status: Status::Failed,
@@ -674,6 +701,13 @@ fn localise(
                 value: v.max_speed * m + s / period,
                 limit: v.max_speed,
             }),
+            qp::Group::Jerk(seg) => v.max_jerk.map(|j| Excess {
+                check: crate::limits::JERK_CHECK,
+                segment: seg,
+                at: 0.5,
+                value: j * m + s / (period * period * period),
+                limit: j,
+            }),
             qp::Group::Separation => None,
         })
         .collect();
@@ -800,7 +834,8 @@ struct Need {
     from: usize,
     to: usize,
     /// "speed", "horizontal speed", "climb rate", "descent rate",
-    /// "acceleration", or "time" (a stop-to-stop move).
+    /// "acceleration", "jerk" (the quantities of the table of vehicle
+    /// limits), or "time" (a stop-to-stop move).
     what: &'static str,
     needed: f64,
     limit: f64,
@@ -891,7 +926,12 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
             let Some(lp) = crate::assign::motion::limits(&[p], &[q], v) else { continue };
             let m = crate::assign::motion::PLAN_MARGIN;
             let full = crate::assign::motion::Limits { rate: lp.rate / m, accel: lp.accel / m };
-            let need = crate::assign::motion::min_time(full);
+            // The jerk limit alone: a rest-to-rest move of d within jerk j
+            // takes at least (32 d / j)^(1/3) (jerk +j, −j, −j, +j, a
+            // quarter each), whatever the other limits.
+            let by_jerk = |j: f64| (32.0 * d / j).cbrt();
+            let need = v.max_jerk.map_or(0.0, by_jerk).max(crate::assign::motion::min_time(full));
+            let plan_time = v.max_jerk.map_or(0.0, |j| by_jerk(j * m)).max(crate::assign::motion::min_time(lp));
             if need > dur * over {
                 out.push(Need {
                     ratio: need / dur,
@@ -902,7 +942,7 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
                     needed: need,
                     limit: dur,
                     distance: d,
-                    plan_time: crate::assign::motion::min_time(lp),
+                    plan_time,
                     limits: binding_limits(v, p, q),
                     key: Some(b),
                 });
@@ -920,7 +960,13 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
     for (i, s) in vehicles.iter().enumerate() {
         if s.status == Status::Failed && !needs.iter().any(|n| n.vehicle == i) {
             if let Some(e) = s.excess.first() {
-                let what = if e.check.contains("acceleration") { "acceleration" } else { "speed" };
+                let what = if e.check == crate::limits::JERK_CHECK {
+                    "jerk"
+                } else if e.check.contains("acceleration") {
+                    "acceleration"
+                } else {
+                    "speed"
+                };
                 needs.push(Need {
                     ratio: e.value / e.limit,
                     vehicle: i,
@@ -1061,6 +1107,20 @@ fn limit_override(
         let track = plan.tracks.get(n.vehicle)?;
         let (p, q) = (track.positions.get(n.from)?, track.positions.get(n.to)?);
         let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        if n.what == "jerk" {
+            // Jerk alone: the limit raised to what the move needs, over the
+            // planned share.
+            push_max(&mut raise, "max_jerk", n.needed / m);
+            continue;
+        }
+        if let (Some(j), "time") = (v.max_jerk, n.what) {
+            // Bound by the jerk within its planned share: (32 d / (j m))^(1/3)
+            // over the time it has, cubed.
+            let t = (32.0 * n.distance / (j * m)).cbrt();
+            if t > n.limit {
+                push_max(&mut raise, "max_jerk", j * (t / n.limit.max(1e-9)).powi(3));
+            }
+        }
         let s = match n.what {
             "time" => n.plan_time / n.limit.max(1e-9),
             "acceleration" => (n.ratio / m).sqrt(),
@@ -1091,7 +1151,7 @@ fn limit_override(
         if !value.is_finite() || value > range.max {
             return None;
         }
-        let unit = if ACCEL_LIMITS.contains(name) { "m/s²" } else { "m/s" };
+        let unit = range.unit;
         props.push((*name, format!("{name} {} {unit}", crate::text::fmt_num(value))));
     }
     let edit = &show.spans.vehicle_edit;
@@ -1164,7 +1224,11 @@ fn binding_limits(v: &ir::Vehicle, p: [f64; 3], q: [f64; 3]) -> String {
             accel = ("max_vertical_accel", v.max_vertical_accel, along);
         }
     }
-    format!("{} {} m/s and {} {} m/s²", speed.0, fmt(speed.1), accel.0, fmt(accel.1))
+    let limits = format!("{} {} m/s and {} {} m/s²", speed.0, fmt(speed.1), accel.0, fmt(accel.1));
+    match v.max_jerk {
+        Some(j) => format!("{limits} (and max_jerk {} m/s³)", fmt(j)),
+        None => limits,
+    }
 }
 
 /// The show retimed so that every failing move gets the time it needs:
@@ -1243,14 +1307,11 @@ fn diagnose(
     let (t0, t1) = (plan.time(n.from), plan.time(n.to));
     // Show time: the plan knows the flight time of show time 0.
     let show_t = |t: f64| t - plan.show_start();
-    let (unit, limit_name) = match n.what {
-        "speed" => ("m/s", "max_speed"),
-        "horizontal speed" => ("m/s", "max_horizontal_speed"),
-        "climb rate" => ("m/s", "max_climb"),
-        "descent rate" => ("m/s", "max_descent"),
-        "acceleration" => ("m/s²", "max_accel"),
-        _ => ("s", "max_speed"),
-    };
+    // The limit by the quantity's name in the table ("time": a move's).
+    let (unit, limit_name) = crate::limits::VEHICLE_LIMITS
+        .iter()
+        .find(|l| l.quantity == n.what)
+        .map_or(("s", "max_speed"), |l| (l.unit(), l.name()));
     let Some(b) = key else {
         return SplineError::Infeasible {
             what: format!(

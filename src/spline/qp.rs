@@ -33,7 +33,17 @@ pub struct Limits {
     pub accel: f64,
     /// Vertical acceleration.
     pub vertical_accel: f64,
+    /// Jerk (norm), if the vehicle has a limit: a uniform cubic
+    /// B-spline's third derivative is constant on a segment, the third
+    /// difference −x̃ᵢ + 3x̃ᵢ₊₁ − 3x̃ᵢ₊₂ + x̃ᵢ₊₃ of its control points (in
+    /// B-spline time; a limit j becomes j·Δt̃³), so one cone a segment
+    /// bounds it everywhere.
+    pub jerk: Option<f64>,
 }
+
+/// The weights of a segment's jerk (its control points' third
+/// difference, B-spline time).
+pub const JERK_WEIGHTS: [f64; 4] = [-1.0, 3.0, -3.0, 1.0];
 
 /// Where a control point comes from: `coef · z[var] + cp · p + cq · q`.
 #[derive(Clone, Copy, Debug)]
@@ -113,6 +123,8 @@ pub enum Group {
     Accel(usize),
     /// The speed limits on a segment.
     Speed(usize),
+    /// The jerk limit on a segment.
+    Jerk(usize),
     /// The half-spaces (the repair's separation constraints), all at once:
     /// where they cannot all hold, the smallest shortfall.
     Separation,
@@ -281,6 +293,9 @@ impl Structure {
         if relaxed {
             groups.extend((0..knots).map(Group::Accel));
             groups.extend((0..knots - 1).map(Group::Speed));
+            if lim.jerk.is_some() {
+                groups.extend((0..knots - 1).map(Group::Jerk));
+            }
         }
         if !extra.is_empty() {
             groups.push(Group::Separation);
@@ -326,6 +341,17 @@ impl Structure {
                 rows.bound(&l, 2, lim.vertical_accel);
             }
             rows.cone(&l, &[0, 1, 2], lim.accel);
+        }
+        // Jerk on every segment (its norm; constant on the segment).
+        if let Some(j) = lim.jerk {
+            for seg in 0..segments {
+                let l = Lin::of(&src, seg, &JERK_WEIGHTS);
+                if l.is_zero() {
+                    continue;
+                }
+                rows.slack = slack_of(Group::Jerk(seg));
+                rows.cone(&l, &[0, 1, 2], j);
+            }
         }
         // Speed at the samples of every segment (eq. 11), and at the end.
         let add_speed = |rows: &mut Rows, seg: usize, w: [f64; 4]| {

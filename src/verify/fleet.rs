@@ -169,6 +169,8 @@ pub struct Limits {
     pub accel: f64,
     /// Vertical acceleration, m/s².
     pub vertical_accel: f64,
+    /// Jerk (norm), m/s³, if the vehicles have a limit.
+    pub jerk: Option<f64>,
     /// Lowest altitude outside the ground phases, m.
     pub min_altitude: f64,
     /// Highest altitude, m.
@@ -207,6 +209,8 @@ pub enum Check {
     Acceleration,
     /// Vertical acceleration.
     VerticalAcceleration,
+    /// Jerk (norm).
+    Jerk,
     /// Below the lowest altitude.
     MinAltitude,
     /// Above the highest altitude.
@@ -230,6 +234,7 @@ impl Check {
             Check::Descent => "descent",
             Check::Acceleration => "acceleration",
             Check::VerticalAcceleration => "vertical_acceleration",
+            Check::Jerk => crate::limits::JERK_CHECK,
             Check::MinAltitude => "min_altitude",
             Check::MaxAltitude => "max_altitude",
             Check::NavAltitude => "nav_altitude",
@@ -298,6 +303,8 @@ pub struct Verification {
     pub max_accel: Option<Figure>,
     /// Largest vertical acceleration.
     pub max_vertical_accel: Option<Figure>,
+    /// Largest jerk (none without a jerk limit).
+    pub max_jerk: Option<Figure>,
     /// Lowest altitude outside the ground phases.
     pub min_altitude: Option<Figure>,
     /// Highest altitude.
@@ -496,7 +503,7 @@ pub fn accelerations(i: usize, pieces: &[Piece], limit: f64, ground: f64) -> (Ve
 /// The figures and violations of one vehicle.
 #[derive(Default)]
 struct Own {
-    figs: [Option<Figure>; 9],
+    figs: [Option<Figure>; 10],
     violations: Vec<Violation>,
     jumps: Vec<Jump>,
 }
@@ -510,6 +517,7 @@ const F_VACCEL: usize = 5;
 const F_ZMIN: usize = 6;
 const F_ZMAX: usize = 7;
 const F_FENCE: usize = 8;
+const F_JERK: usize = 9;
 
 /// Outward unit normals and offsets of a counter-clockwise convex polygon's
 /// edges: n·p − c > 0 is outside.
@@ -583,6 +591,14 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
         keep(&mut o.figs[F_VACCEL], fig(az, Some(lim.vertical_accel), time(uz)), true);
         if az > lim.vertical_accel + tolerance(lim.vertical_accel) {
             st.add(viol(Check::VerticalAcceleration, p, time(uz), az, lim.vertical_accel, None), greater);
+        }
+        // Jerk, where limited: constant on the piece, exact.
+        if let Some(limit) = lim.jerk {
+            let j = norm3(p.jerk());
+            keep(&mut o.figs[F_JERK], fig(j, Some(limit), time(0.5)), true);
+            if j > limit + tolerance(limit) {
+                st.add(viol(Check::Jerk, p, time(0.5), j, limit, None), greater);
+            }
         }
         // Altitude: the highest always, the lowest outside ground phases.
         let (top, bottom) = p.altitude_range(tolerance(lim.max_altitude) / 4.0);
@@ -1077,7 +1093,7 @@ impl<'l> Session<'l> {
         let mut out = Verification::default();
         let mut violations = vec![];
         for o in owns {
-            let [speed, hspeed, climb, descent, accel, vaccel, zmin, zmax, fence] = o.figs;
+            let [speed, hspeed, climb, descent, accel, vaccel, zmin, zmax, fence, jerk] = o.figs;
             for (slot, f, max) in [
                 (&mut out.max_speed, speed, true),
                 (&mut out.max_horizontal_speed, hspeed, true),
@@ -1085,6 +1101,7 @@ impl<'l> Session<'l> {
                 (&mut out.max_descent, descent, true),
                 (&mut out.max_accel, accel, true),
                 (&mut out.max_vertical_accel, vaccel, true),
+                (&mut out.max_jerk, jerk, true),
                 (&mut out.min_altitude, zmin, false),
                 (&mut out.max_altitude, zmax, true),
                 (&mut out.min_geofence_margin, fence, false),

@@ -43,7 +43,7 @@ pub enum Family {
     Separation,
     /// A speed limit: speed, horizontal, climb, descent (`showc::verify::speed`).
     Speed,
-    /// An acceleration limit (`showc::verify::acceleration`).
+    /// An acceleration limit, or the jerk's (`showc::verify::acceleration`).
     Acceleration,
     /// Below the lowest or above the highest altitude (`showc::verify::altitude`).
     Altitude,
@@ -73,7 +73,7 @@ impl Family {
         match c {
             Check::Separation | Check::Clearance => Family::Separation,
             Check::Speed | Check::HorizontalSpeed | Check::Climb | Check::Descent => Family::Speed,
-            Check::Acceleration | Check::VerticalAcceleration => Family::Acceleration,
+            Check::Acceleration | Check::VerticalAcceleration | Check::Jerk => Family::Acceleration,
             Check::MinAltitude | Check::MaxAltitude => Family::Altitude,
             Check::NavAltitude => Family::NavAltitude,
             Check::Geofence => Family::Geofence,
@@ -257,6 +257,7 @@ pub fn limits(show: &ir::Show) -> Limits {
         descent: v.max_descent,
         accel: v.max_accel,
         vertical_accel: v.max_vertical_accel,
+        jerk: v.max_jerk,
         min_altitude: show.site.min_altitude,
         max_altitude: show.site.max_altitude,
         min_nav_altitude: show.site.min_nav_altitude,
@@ -342,16 +343,21 @@ pub fn keyframes_around(show: &ir::Show, plan: &Plan, t: f64) -> Vec<usize> {
 
 /// The limit's name in the fleet's or site's terms, its unit, and the
 /// diagnostic family.
+/// A vehicle limit's check reads its row of the table.
 fn describe(c: Check) -> (&'static str, &'static str, &'static str) {
+    if let Some(row) = crate::limits::VehicleLimit::of_check(c.name()) {
+        return (row.name(), row.unit(), row.quantity);
+    }
     match c {
-        Check::Separation => ("min_separation", "m", "distance"),
+        Check::Separation
+        | Check::Speed
+        | Check::HorizontalSpeed
+        | Check::Climb
+        | Check::Descent
+        | Check::Acceleration
+        | Check::VerticalAcceleration
+        | Check::Jerk => ("a vehicle limit", "", "value"),
         Check::Clearance => ("the vehicles' volumes plus margin", "", "clearance ratio"),
-        Check::Speed => ("max_speed", "m/s", "speed"),
-        Check::HorizontalSpeed => ("max_horizontal_speed", "m/s", "horizontal speed"),
-        Check::Climb => ("max_climb", "m/s", "climb rate"),
-        Check::Descent => ("max_descent", "m/s", "descent rate"),
-        Check::Acceleration => ("max_accel", "m/s²", "acceleration"),
-        Check::VerticalAcceleration => ("max_vertical_accel", "m/s²", "vertical acceleration"),
         Check::MinAltitude => ("min_altitude", "m", "altitude"),
         Check::MaxAltitude => ("max_altitude", "m", "altitude"),
         Check::NavAltitude => ("min_nav_altitude", "m/s", "horizontal speed below the navigation altitude"),
@@ -812,6 +818,9 @@ pub struct VerificationReport {
     pub max_descent_mps: Option<Figure>,
     /// Largest horizontal speed.
     pub max_horizontal_speed_mps: Option<Figure>,
+    /// Largest jerk: only with a jerk limit (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_jerk_mps3: Option<Figure>,
     /// Largest speed.
     pub max_speed_mps: Option<Figure>,
     /// Largest vertical acceleration.
@@ -968,6 +977,7 @@ pub fn report(show: &ir::Show, v: &Verified) -> VerificationReport {
         max_climb_mps: r.max_climb.clone(),
         max_descent_mps: r.max_descent.clone(),
         max_horizontal_speed_mps: r.max_horizontal_speed.clone(),
+        max_jerk_mps3: r.max_jerk.clone(),
         max_speed_mps: r.max_speed.clone(),
         max_vertical_accel_mps2: r.max_vertical_accel.clone(),
         min_altitude_m: r.min_altitude.clone(),
