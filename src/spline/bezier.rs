@@ -706,6 +706,30 @@ mod tests {
         ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
     }
 
+    /// The jerk formula 6 (p₃ − 3p₂ + 3p₁ − p₀) / T³ against the third
+    /// finite difference of the position (exact for a cubic: Δ³x = x‴ h³),
+    /// on pieces of several durations, and against the acceleration's
+    /// slope.
+    #[test]
+    fn jerk_is_the_third_difference_of_the_position() {
+        let mut r = Rng::new(7, 0);
+        for (n, t) in [0.1, 0.5, 1.0, 3.0].into_iter().cycle().take(40).enumerate() {
+            let mut p = random_piece(&mut r, 10.0);
+            p.t0 = n as f64;
+            p.t1 = p.t0 + t;
+            let j = p.jerk();
+            let h = 0.25;
+            let (x0, x1, x2, x3) = (p.at(0.1), p.at(0.1 + h), p.at(0.1 + 2.0 * h), p.at(0.1 + 3.0 * h));
+            let dt = h * t;
+            for d in 0..3 {
+                let fd = (x3[d] - 3.0 * x2[d] + 3.0 * x1[d] - x0[d]) / (dt * dt * dt);
+                assert!((fd - j[d]).abs() <= 1e-9 * j[d].abs().max(1.0), "{fd} vs {}", j[d]);
+                let slope = (p.acceleration(1.0)[d] - p.acceleration(0.0)[d]) / t;
+                assert!((slope - j[d]).abs() <= 1e-9 * j[d].abs().max(1.0), "{slope} vs {}", j[d]);
+            }
+        }
+    }
+
     #[test]
     fn bspline_pieces_are_the_same_curve() {
         let p = [[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [3.0, 1.0, 1.0], [4.0, 4.0, 2.0]];

@@ -1,0 +1,172 @@
+//! `max_jerk` end to end, the worked example of a vehicle limit said once
+//! (`limits::VEHICLE_LIMITS`): lowering, the QP's cone per segment, the
+//! certified check, `report.json`'s figure (present only when the limit is
+//! set), `report.html`'s row, and the `.skyc` export leaving it out; and
+//! every row of the table read by the QP, the verification, the report and
+//! the export.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use serde_json::Value;
+use showc::driver;
+use showc::limits::{self, VEHICLE_LIMITS, VehicleLimit};
+use showc::spline::Spline;
+use showc::stage::Stage;
+
+/// A small show (six vehicles, one held sphere); `vehicle` is the fleet's
+/// vehicle's body.
+fn show(vehicle: &str) -> String {
+    format!(
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\nvehicle smooth : paper_quadrotor {{ {vehicle} }}\n\nshow \"Smooth\" {{\n    fleet 6 × smooth\n    launch grid(spacing: 3 m) at (-5 m, -5 m, 0 m)\n    at 0 s hold 6 s {{\n        sphere(radius: 4 m) at (0 m, 0 m, 10 m) color #ffffff\n    }}\n    land\n}}\n"
+    )
+}
+
+fn build(text: &str) -> (showc::compiled::Compiled, showc::compiled::Passes) {
+    let mut c = driver::compile_bytes("smooth.show", text.as_bytes(), None);
+    let passes = driver::run_passes(&mut c, Stage::Verify);
+    (c, passes)
+}
+
+/// The largest jerk of the verified trajectories, m/s³.
+fn max_jerk(passes: &showc::compiled::Passes) -> f64 {
+    let splines = passes.splines.as_ref().unwrap();
+    splines
+        .vehicles
+        .iter()
+        .flat_map(|v| (0..v.spline.segments()).map(|k| v.spline.jerk(k)))
+        .map(|j| (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt())
+        .fold(0.0, f64::max)
+}
+
+fn verification(c: &showc::compiled::Compiled, passes: &showc::compiled::Passes) -> Value {
+    let text = showc::report::report_json(c, passes);
+    let v: Value = serde_json::from_str(&text).unwrap();
+    v["verification"].clone()
+}
+
+/// The `.skyc`'s `settings.validation` object.
+fn validation(c: &showc::compiled::Compiled, p: &showc::compiled::Passes) -> Value {
+    let files =
+        showc::skyc::export(c.ir.as_ref().unwrap(), p.plan.as_ref().unwrap(), p.splines.as_ref().unwrap()).unwrap();
+    let (_, bytes) = files.iter().find(|(n, _)| n == "show.skyc").unwrap();
+    let mut zip = zip::ZipArchive::new(std::io::Cursor::new(bytes)).unwrap();
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut zip.by_name("show.json").unwrap(), &mut text).unwrap();
+    let v: Value = serde_json::from_str(&text).unwrap();
+    v["settings"]["validation"].clone()
+}
+
+#[test]
+fn a_tight_jerk_limit_is_met_and_reported() {
+    // Without a limit the show's trajectories jerk at about 3.3 m/s³.
+    let (c0, free) = build(&show(""));
+    assert!(!c0.diags.has_errors(), "{:?}", c0.diags.codes());
+    let unlimited = max_jerk(&free);
+    assert!(unlimited > 2.5, "{unlimited}");
+    let v0 = verification(&c0, &free);
+    assert!(v0.get("max_jerk_mps3").is_none(), "no limit, no figure: {v0}");
+    // With 2 m/s³ the QP keeps to it and the certified check agrees.
+    let (c, limited) = build(&show("max_jerk 2 m/s³"));
+    assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
+    let tol = 1.0 + showc::spline::LIMIT_TOLERANCE;
+    let got = max_jerk(&limited);
+    assert!(got <= 2.0 * tol, "{got}");
+    let v = verification(&c, &limited);
+    assert_eq!(v["passed"], Value::Bool(true));
+    let fig = &v["max_jerk_mps3"];
+    assert_eq!(fig["limit"].as_f64(), Some(2.0));
+    let value = fig["value"].as_f64().unwrap();
+    assert!(value <= 2.0 * tol && (value - got).abs() < 1e-9, "{value} vs {got}");
+    // The page has the row only when the limit is set.
+    let r = showc::report::report(&c, &limited);
+    let r0 = showc::report::report(&c0, &free);
+    let html = showc::html::report_html(&c, &limited, &r);
+    let html0 = showc::html::report_html(&c0, &free, &r0);
+    assert!(html.contains("<td>Jerk</td>") && !html0.contains("<td>Jerk</td>"));
+    // The `.skyc` has no field for it: the export is the same with or without.
+    assert_eq!(validation(&c, &limited), validation(&c0, &free));
+}
+
+/// `m/s³` and `m/s^3` parse; the range is the table's.
+#[test]
+fn max_jerk_is_lowered_in_its_units_and_range() {
+    for unit in ["m/s³", "m/s^3"] {
+        let (c, _) = {
+            let mut c = driver::compile_bytes("j.show", show(&format!("max_jerk 20 {unit}")).as_bytes(), None);
+            let p = driver::run_passes(&mut c, Stage::Lower);
+            (c, p)
+        };
+        assert!(!c.diags.has_errors(), "{unit}: {:?}", c.diags.codes());
+        assert_eq!(c.ir.as_ref().unwrap().fleet.vehicle.max_jerk, Some(20.0));
+    }
+    let mut c = driver::compile_bytes("j.show", show("").as_bytes(), None);
+    let _ = driver::run_passes(&mut c, Stage::Lower);
+    assert_eq!(c.ir.as_ref().unwrap().fleet.vehicle.max_jerk, None, "unset by default");
+    for bad in ["0 m/s³", "20000 m/s³", "2 m/s²"] {
+        let mut c = driver::compile_bytes("j.show", show(&format!("max_jerk {bad}")).as_bytes(), None);
+        let _ = driver::run_passes(&mut c, Stage::Lower);
+        assert!(c.diags.has_errors(), "{bad} accepted");
+    }
+    assert!(limits::MAX_JERK.contains(10_000.0) && !limits::MAX_JERK.contains(0.0));
+}
+
+/// A spline's jerk (the third difference of its control points over Δt³)
+/// is its Bézier pieces' and the third finite difference of its position.
+#[test]
+fn a_splines_jerk_is_its_pieces_and_the_positions_third_difference() {
+    let control: Vec<[f64; 3]> =
+        (0..9).map(|i| [f64::from(i).sin() * 3.0, f64::from(i * i) * 0.1, f64::from(i).cos()]).collect();
+    let s = Spline { period: 0.4, control };
+    for k in 0..s.segments() {
+        let j = s.jerk(k);
+        let b = s.piece(k).jerk();
+        let t0 = k as f64 * s.period;
+        let h = s.period / 4.0;
+        let x: Vec<[f64; 3]> = (0..4).map(|i| s.position(t0 + 0.05 * s.period + h * f64::from(i))).collect();
+        for d in 0..3 {
+            assert!((j[d] - b[d]).abs() < 1e-9 * j[d].abs().max(1.0));
+            let fd = (x[3][d] - 3.0 * x[2][d] + 3.0 * x[1][d] - x[0][d]) / (h * h * h);
+            assert!((fd - j[d]).abs() < 1e-6 * j[d].abs().max(1.0), "{fd} vs {}", j[d]);
+        }
+    }
+}
+
+/// Every vehicle limit of the table is read downstream: the lowering takes
+/// the property, the IR has its value, its check is a verification check
+/// of that name, its report key is a figure key of `report.json` (with a
+/// jerk limit set, every key is there, its limit the vehicle's), and its `.skyc` field is exactly
+/// the export's.
+#[test]
+fn every_vehicle_limit_has_a_row_that_every_stage_reads() {
+    let (c, passes) = build(&show("max_jerk 5 m/s³"));
+    assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
+    let v = verification(&c, &passes);
+    let vehicle = &c.ir.as_ref().unwrap().fleet.vehicle;
+    let validation = validation(&c, &passes);
+    let mut skyc_fields: Vec<&str> = validation.as_object().unwrap().keys().map(String::as_str).collect();
+    skyc_fields.retain(|k| !matches!(*k, "maxAltitude" | "minNavAltitude"));
+    let mut from_table: Vec<&str> = VEHICLE_LIMITS.iter().filter_map(|r| r.skyc).collect();
+    skyc_fields.sort_unstable();
+    from_table.sort_unstable();
+    assert_eq!(skyc_fields, from_table, "the .skyc's vehicle limits are the table's");
+    for row in VEHICLE_LIMITS {
+        let name = row.name();
+        assert!(showc::lower::VEHICLE_PROPS.contains(&name), "`{name}` is no vehicle property");
+        assert_eq!(limits::Limit::named(name), Some(&row.limit), "`{name}`: its row of LIMITS");
+        assert_eq!(VehicleLimit::named(name), Some(row));
+        assert!(vehicle.limit(row).is_some() || row.optional, "`{name}`: the IR has no value");
+        let check: showc::verify::Check = serde_json::from_value(Value::String(row.check.into()))
+            .unwrap_or_else(|e| panic!("`{}` is no check: {e}", row.check));
+        assert_eq!(check.name(), row.check);
+        // A figure, or null where none was found (no pair came near).
+        let fig = v.get(row.report_key()).unwrap_or_else(|| panic!("no key `{}`", row.report_key()));
+        if fig.is_object() {
+            assert_eq!(fig["limit"].as_f64(), vehicle.limit(row), "`{}`", row.report_key());
+        } else {
+            assert!(fig.is_null() && row.check == "separation", "`{}`: {fig}", row.report_key());
+        }
+        if let (Some(field), Some(x)) = (row.skyc, vehicle.limit(row)) {
+            assert!((validation[field].as_f64().unwrap() - x).abs() < 1e-9, "`{field}`");
+        }
+        assert!(!row.label.is_empty() && !row.quantity.is_empty());
+    }
+}
