@@ -56,6 +56,7 @@ fn limits() -> Limits {
         descent: 2.0,
         accel: 4.0,
         vertical_accel: 3.0,
+        jerk: None,
         min_altitude: 0.0,
         max_altitude: 400.0,
         min_nav_altitude: 2.0,

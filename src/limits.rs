@@ -276,14 +276,7 @@ pub struct VehicleLimit {
 /// The vehicle limits the trajectories keep to, in the order a vehicle
 /// lists them.
 pub const VEHICLE_LIMITS: &[VehicleLimit] = &[
-    VehicleLimit {
-        limit: MAX_SPEED,
-        check: "speed",
-        quantity: "speed",
-        label: "Speed",
-        skyc: None,
-        optional: false,
-    },
+    VehicleLimit { limit: MAX_SPEED, check: "speed", quantity: "speed", label: "Speed", skyc: None, optional: false },
     VehicleLimit {
         limit: MAX_HORIZONTAL_SPEED,
         check: "horizontal_speed",
@@ -324,14 +317,7 @@ pub const VEHICLE_LIMITS: &[VehicleLimit] = &[
         skyc: Some("maxAccelerationZ"),
         optional: false,
     },
-    VehicleLimit {
-        limit: MAX_JERK,
-        check: JERK_CHECK,
-        quantity: "jerk",
-        label: "Jerk",
-        skyc: None,
-        optional: true,
-    },
+    VehicleLimit { limit: MAX_JERK, check: JERK_CHECK, quantity: "jerk", label: "Jerk", skyc: None, optional: true },
     VehicleLimit {
         limit: MIN_SEPARATION,
         check: "separation",

@@ -170,3 +170,22 @@ fn every_vehicle_limit_has_a_row_that_every_stage_reads() {
         assert!(!row.label.is_empty() && !row.quantity.is_empty());
     }
 }
+
+/// The book's table of vehicle limits has every row of the table, with its
+/// unit and report key, and the verification chapter names every check.
+#[test]
+fn the_book_has_every_vehicle_limit() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let domains = std::fs::read_to_string(root.join("book/src/reference/domains.md")).unwrap();
+    let verification = std::fs::read_to_string(root.join("book/src/verification.md")).unwrap();
+    for row in VEHICLE_LIMITS {
+        let start = format!("| `{}` | {} |", row.name(), row.unit());
+        let line = domains.lines().find(|l| l.starts_with(&start));
+        assert!(
+            line.is_some_and(|l| l.contains(&format!("`{}`", row.report_key()))),
+            "domains.md has no row `{start} … `{}``",
+            row.report_key()
+        );
+        assert!(verification.contains(&format!("`{}`", row.check)), "verification.md: no check `{}`", row.check);
+    }
+}

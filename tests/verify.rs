@@ -31,6 +31,7 @@ fn loose() -> Limits {
         descent: 5.0,
         accel: 5.0,
         vertical_accel: 5.0,
+        jerk: None,
         min_altitude: 1.0,
         max_altitude: 100.0,
         min_nav_altitude: 2.0,

@@ -1122,7 +1122,17 @@ fn limit_override(
             }
         }
         let s = match n.what {
-            "time" => n.plan_time / n.limit.max(1e-9),
+            // The rate and acceleration limits' own share of the time (the
+            // jerk's is raised above).
+            "time" => {
+                let lp = crate::assign::motion::limits(&[*p], &[*q], v);
+                let t = if v.max_jerk.is_some() {
+                    lp.map_or(n.plan_time, crate::assign::motion::min_time)
+                } else {
+                    n.plan_time
+                };
+                t / n.limit.max(1e-9)
+            }
             "acceleration" => (n.ratio / m).sqrt(),
             _ => n.ratio / m,
         };
