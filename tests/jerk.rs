@@ -189,3 +189,46 @@ fn the_book_has_every_vehicle_limit() {
         assert!(verification.contains(&format!("`{}`", row.check)), "verification.md: no check `{}`", row.check);
     }
 }
+
+/// The certified check: a trajectory whose jerk is beyond `max_jerk` is a
+/// `jerk` violation of the acceleration family, with its exact value; the
+/// same trajectory passes without the limit, and has no jerk figure.
+#[test]
+fn the_verification_finds_a_jerk_beyond_the_limit() {
+    use showc::spline::bezier::Piece;
+    use showc::verify::fleet::{self, Trajectory};
+    use showc::verify::{Check, Family};
+    // A gentle S in x over 4 s at 10 m: jerk 6 · (1 − 3·0 + 3·0 − 0) / 4³ =
+    // 6/64 m/s³ (control points 0, 0, 0, 1 m).
+    let ctrl = [[0.0, 0.0, 10.0], [0.0, 0.0, 10.0], [0.0, 0.0, 10.0], [1.0, 0.0, 10.0]];
+    let piece = Piece { t0: 0.0, t1: 4.0, ctrl };
+    let expected = 6.0 / 64.0;
+    assert!((showc::math::dist2(piece.jerk(), [0.0; 3]).sqrt() - expected).abs() < 1e-12);
+    let lim = |jerk: Option<f64>| fleet::Limits {
+        speed: 10.0,
+        horizontal_speed: 10.0,
+        climb: 10.0,
+        descent: 10.0,
+        accel: 10.0,
+        vertical_accel: 10.0,
+        jerk,
+        min_altitude: 1.0,
+        max_altitude: 100.0,
+        min_nav_altitude: 0.0,
+        nav_speed: 0.05,
+        fences: vec![],
+        separation: 1.0,
+        model: fleet::Model::Cylinder { xy: 0.5, z: 0.4 },
+    };
+    let fleet = vec![Trajectory::new(vec![piece])];
+    let free = fleet::verify(&fleet, &lim(None));
+    assert!(free.max_jerk.is_none());
+    assert!(!free.violations.iter().any(|x| x.check == Check::Jerk));
+    let ok = fleet::verify(&fleet, &lim(Some(0.1)));
+    assert!(!ok.violations.iter().any(|x| x.check == Check::Jerk));
+    assert!((ok.max_jerk.as_ref().unwrap().value - expected).abs() < 1e-12);
+    let tight = fleet::verify(&fleet, &lim(Some(0.05)));
+    let x = tight.violations.iter().find(|x| x.check == Check::Jerk).expect("a jerk violation");
+    assert!((x.value - expected).abs() < 1e-12 && x.limit == 0.05);
+    assert_eq!(Family::of(Check::Jerk).code(), "showc::verify::acceleration");
+}

@@ -1,8 +1,9 @@
 //! The trajectory QP of the paper's section IV for one vehicle, built for
 //! clarabel: the corrected control points x̃ minimise ∫ |S̃ − S|² (eq. 7–8)
 //! subject to the acceleration limits at every knot (eq. 9–10 per
-//! dimension, and a second-order cone on its norm) and the speed limits at
-//! samples of every segment (eq. 11, as second-order cones).
+//! dimension, and a second-order cone on its norm), the speed limits at
+//! samples of every segment (eq. 11, as second-order cones) and, for a
+//! vehicle with `max_jerk`, a cone on every segment's jerk.
 //!
 //! Units are B-spline time (one segment per unit, eq. 6): a speed limit v
 //! becomes v·Δt̃ and an acceleration limit a·Δt̃². The boundary conditions
