@@ -408,6 +408,16 @@ impl Piece {
         (norm, vert)
     }
 
+    /// The jerk, m/s³: constant on a cubic piece, 6 (p₃ − 3p₂ + 3p₁ − p₀)
+    /// / T³ (T the piece's duration), so its norm is the piece's maximum
+    /// exactly.
+    #[must_use]
+    pub fn jerk(&self) -> [f64; 3] {
+        let t = self.t1 - self.t0;
+        let c = &self.ctrl;
+        std::array::from_fn(|d| 6.0 * (c[3][d] - 3.0 * c[2][d] + 3.0 * c[1][d] - c[0][d]) / (t * t * t))
+    }
+
     /// The largest value of the linear function n·(x, y) − c over the piece
     /// (n a unit normal of a geofence edge pointing outwards: > 0 is
     /// outside), certified to `tol`.
@@ -694,6 +704,30 @@ mod tests {
 
     fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
         ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    }
+
+    /// The jerk formula 6 (p₃ − 3p₂ + 3p₁ − p₀) / T³ against the third
+    /// finite difference of the position (exact for a cubic: Δ³x = x‴ h³),
+    /// on pieces of several durations, and against the acceleration's
+    /// slope.
+    #[test]
+    fn jerk_is_the_third_difference_of_the_position() {
+        let mut r = Rng::new(7, 0);
+        for (n, t) in [0.1, 0.5, 1.0, 3.0].into_iter().cycle().take(40).enumerate() {
+            let mut p = random_piece(&mut r, 10.0);
+            p.t0 = n as f64;
+            p.t1 = p.t0 + t;
+            let j = p.jerk();
+            let h = 0.25;
+            let (x0, x1, x2, x3) = (p.at(0.1), p.at(0.1 + h), p.at(0.1 + 2.0 * h), p.at(0.1 + 3.0 * h));
+            let dt = h * t;
+            for d in 0..3 {
+                let fd = (x3[d] - 3.0 * x2[d] + 3.0 * x1[d] - x0[d]) / (dt * dt * dt);
+                assert!((fd - j[d]).abs() <= 1e-9 * j[d].abs().max(1.0), "{fd} vs {}", j[d]);
+                let slope = (p.acceleration(1.0)[d] - p.acceleration(0.0)[d]) / t;
+                assert!((slope - j[d]).abs() <= 1e-9 * j[d].abs().max(1.0), "{slope} vs {}", j[d]);
+            }
+        }
     }
 
     #[test]
