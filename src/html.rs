@@ -355,7 +355,8 @@ enum Dir {
 /// an optional limit left unset has no figure, and no row.
 fn figures(v: &VerificationReport) -> [(Option<&Figure>, &'static str, &'static str, Dir, Check); 12] {
     fn limit(f: Option<&Figure>, c: Check, dir: Dir) -> (Option<&Figure>, &'static str, &'static str, Dir, Check) {
-        let (label, unit) = crate::limits::VehicleLimit::of_check(c.name()).map_or(("", ""), |r| (r.label, r.unit()));
+        let (label, unit) =
+            crate::limits::VehicleLimit::of_check(c.name()).map_or(("", ""), |r| (r.label, r.unit_symbol()));
         (f, label, unit, dir, c)
     }
     [

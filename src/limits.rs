@@ -352,7 +352,7 @@ impl VehicleLimit {
 
     /// The unit (`m/s³`).
     #[must_use]
-    pub fn unit(&self) -> &'static str {
+    pub fn unit_symbol(&self) -> &'static str {
         self.limit.unit
     }
 

@@ -179,7 +179,7 @@ fn the_book_has_every_vehicle_limit() {
     let domains = std::fs::read_to_string(root.join("book/src/reference/domains.md")).unwrap();
     let verification = std::fs::read_to_string(root.join("book/src/verification.md")).unwrap();
     for row in VEHICLE_LIMITS {
-        let start = format!("| `{}` | {} |", row.name(), row.unit());
+        let start = format!("| `{}` | {} |", row.name(), row.unit_symbol());
         let line = domains.lines().find(|l| l.starts_with(&start));
         assert!(
             line.is_some_and(|l| l.contains(&format!("`{}`", row.report_key()))),

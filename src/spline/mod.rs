@@ -1321,7 +1321,7 @@ fn diagnose(
     let (unit, limit_name) = crate::limits::VEHICLE_LIMITS
         .iter()
         .find(|l| l.quantity == n.what)
-        .map_or(("s", "max_speed"), |l| (l.unit(), l.name()));
+        .map_or(("s", "max_speed"), |l| (l.unit_symbol(), l.name()));
     let Some(b) = key else {
         return SplineError::Infeasible {
             what: format!(

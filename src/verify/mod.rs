@@ -346,7 +346,7 @@ pub fn keyframes_around(show: &ir::Show, plan: &Plan, t: f64) -> Vec<usize> {
 /// A vehicle limit's check reads its row of the table.
 fn describe(c: Check) -> (&'static str, &'static str, &'static str) {
     if let Some(row) = crate::limits::VehicleLimit::of_check(c.name()) {
-        return (row.name(), row.unit(), row.quantity);
+        return (row.name(), row.unit_symbol(), row.quantity);
     }
     match c {
         Check::Separation
