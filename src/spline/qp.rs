@@ -70,6 +70,31 @@ struct RowB {
     normal: Option<[f64; 3]>,
 }
 
+/// The sparse LDLᵀ factorisation of clarabel's KKT systems. Every solve of
+/// the compiler uses QDLDL; faer-sparse (cargo feature `faer`) is there to
+/// be measured against it (`benches/qp_backend.rs`, the figures in the
+/// book's splines chapter).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// QDLDL, clarabel's own (the default).
+    Qdldl,
+    /// faer's sparse LDLᵀ, on one thread.
+    #[cfg(feature = "faer")]
+    Faer,
+}
+
+impl Backend {
+    /// clarabel's name for it (`direct_solve_method`).
+    #[must_use]
+    pub fn method(self) -> &'static str {
+        match self {
+            Backend::Qdldl => "qdldl",
+            #[cfg(feature = "faer")]
+            Backend::Faer => "faer",
+        }
+    }
+}
+
 /// A half-space a vehicle's trajectory must keep to at one instant:
 /// `normal · S(t) ≥ offset`, S at local time `u` of segment `seg`. The
 /// verification pass's repair writes these to keep two vehicles apart.
@@ -413,11 +438,16 @@ impl Structure {
     /// (duality gap 1e-6 relative: the cost is the objective itself, see
     /// [`Structure::solve`]; feasibility 1e-8, well inside the 1e-6 margin of
     /// the limits, which a 1e-6 feasibility tolerance broke), and iterative refinement
-    /// stopped at 1e-10 after at most three steps. Clarabel's faer-sparse
-    /// solver measured the same as its default QDLDL here (22.1 vs 21.3 ms
-    /// per vehicle at N = 200 in `benches/spline.rs`), so the default is
-    /// kept. Data updates need the problem as given: no presolve.
+    /// stopped at 1e-10 after at most three steps. The factorisation is
+    /// QDLDL, named rather than left to clarabel's "auto" (which, built with
+    /// its faer-sparse feature, picks faer by an estimate of the flops).
+    /// Data updates need the problem as given: no presolve.
     fn settings() -> DefaultSettings<f64> {
+        Self::settings_for(Backend::Qdldl)
+    }
+
+    /// [`Structure::settings`] with the given factorisation.
+    fn settings_for(backend: Backend) -> DefaultSettings<f64> {
         let mut st: DefaultSettings<f64> = DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
@@ -431,7 +461,22 @@ impl Structure {
         st.iterative_refinement_reltol = 1e-10;
         st.iterative_refinement_abstol = 1e-10;
         st.iterative_refinement_max_iter = 3;
+        st.direct_solve_method = backend.method().to_string();
+        // One thread: the passes already run one solve per core.
+        #[cfg(feature = "faer")]
+        if backend == Backend::Faer {
+            st.max_threads = 1;
+        }
         st
+    }
+
+    /// [`Structure::solver`] with the given factorisation (the backend
+    /// benchmark compares them on the same problem).
+    #[must_use]
+    pub fn solver_with(&self, backend: Backend) -> Option<DefaultSolver<f64>> {
+        let q = vec![0.0; self.variables()];
+        let b = self.b(&[0.0; 3], &[0.0; 3]);
+        DefaultSolver::new(&self.p, &q, &self.a, &b, &self.cones, Self::settings_for(backend)).ok()
     }
 
     /// [`Structure::solver`] with an iteration limit: a solve that stops
@@ -585,4 +630,64 @@ fn sym_upper_mul(m: &CscMatrix<f64>, x: &[f64]) -> Vec<f64> {
         }
     }
     y
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn limits() -> Limits {
+        Limits { speed: 1.5, horizontal: None, climb: None, descent: None, accel: 0.5, vertical_accel: 0.5 }
+    }
+
+    /// A zig-zag too sharp for the limits: the solve must correct it.
+    fn problem() -> (Structure, Vec<[f64; 3]>) {
+        let knots = 30;
+        let goals: Vec<[f64; 3]> = (0..knots)
+            .map(|k| {
+                let f = k as f64;
+                [f, if k % 2 == 0 { 0.0 } else { 1.2 }, 0.1 * f]
+            })
+            .collect();
+        let mut x = vec![goals[0]];
+        x.extend_from_slice(&goals);
+        x.push(goals[knots - 1]);
+        let st = Structure::new(knots, vec![vec![0.0, 0.5]; knots - 1], vec![false; knots - 1], &limits());
+        (st, x)
+    }
+
+    #[test]
+    fn every_solve_factors_with_qdldl_by_name() {
+        // Named, not "auto": with clarabel's faer-sparse feature on, "auto"
+        // would pick faer for some sizes and the output would change.
+        let (st, _) = problem();
+        let s = st.solver().unwrap();
+        assert_eq!(s.settings().direct_solve_method, "qdldl");
+        assert_eq!(st.solver_limited(5).unwrap().settings().direct_solve_method, "qdldl");
+        assert_eq!(st.solver_with(Backend::Qdldl).unwrap().settings().direct_solve_method, "qdldl");
+        assert_eq!(Backend::Qdldl.method(), "qdldl");
+    }
+
+    #[cfg(feature = "faer")]
+    #[test]
+    fn faer_solves_the_same_problem_to_the_same_spline() {
+        let (st, x) = problem();
+        let (p, q) = (x[0], x[x.len() - 1]);
+        let mut a = st.solver_with(Backend::Qdldl).unwrap();
+        let mut b = st.solver_with(Backend::Faer).unwrap();
+        assert_eq!(b.settings().direct_solve_method, "faer");
+        let (sa, _, za) = st.solve(&mut a, &x, &p, &q).unwrap();
+        let (sb, _, zb) = st.solve(&mut b, &x, &p, &q).unwrap();
+        assert_eq!(sa, clarabel::solver::SolverStatus::Solved);
+        assert_eq!(sb, clarabel::solver::SolverStatus::Solved);
+        let (ca, cb) = (st.control(&za, &p, &q), st.control(&zb, &p, &q));
+        let (oa, ob) = (st.objective(&ca, &x), st.objective(&cb, &x));
+        assert!(oa > 1e-3, "the limits bind: {oa}");
+        assert!((oa - ob).abs() <= 1e-6 * oa, "{oa} vs {ob}");
+        for (u, v) in ca.iter().zip(&cb) {
+            for d in 0..3 {
+                assert!((u[d] - v[d]).abs() < 1e-5, "{u:?} vs {v:?}");
+            }
+        }
+    }
 }
