@@ -148,7 +148,13 @@ fn repair(name: &'static str, n: usize) -> Case {
                 let centres = (d.map(|v| v / norm), SEPARATION);
                 for (nrm, need) in [model, centres] {
                     let other: f64 = (0..3).map(|k| nrm[k] * pb[k]).sum();
-                    extra.push(qp::HalfSpace { seg, u, normal: nrm, offset: other + need * (1.0 + ALLOWANCE), hard: false });
+                    extra.push(qp::HalfSpace {
+                        seg,
+                        u,
+                        normal: nrm,
+                        offset: other + need * (1.0 + ALLOWANCE),
+                        hard: false,
+                    });
                 }
             }
         }
@@ -159,20 +165,37 @@ fn repair(name: &'static str, n: usize) -> Case {
         .map(|h| qp::HalfSpace { offset: h.offset - (0..3).map(|d| h.normal[d] * centre[d]).sum::<f64>(), ..*h })
         .collect();
     let base = spline::lazy_structure(knots, &vehicle(), DT);
-    let structure =
-        qp::Structure::with_halfspaces(knots, base.samples.clone(), base.hull.clone(), &spline::limits(&vehicle(), DT), &extra);
+    let structure = qp::Structure::with_halfspaces(
+        knots,
+        base.samples.clone(),
+        base.hull.clone(),
+        &spline::limits(&vehicle(), DT),
+        &extra,
+    );
     let (p, q) = (x[0], x[x.len() - 1]);
     Case { name, structure, x, p, q, halfspaces: extra.len() }
 }
 
+/// A solve's outcome.
+#[derive(Clone)]
+struct Solved {
+    iterations: u32,
+    status: String,
+    control: Vec<[f64; 3]>,
+    objective: f64,
+}
+
+/// Builds a case, given its name.
+type Builder = fn(&'static str) -> Case;
+
 /// One solve as a fit's round does it: a solver set up, then solved.
 #[inline(never)]
-fn solve_once(case: &Case, backend: qp::Backend) -> Option<(u32, String, Vec<[f64; 3]>, f64)> {
+fn solve_once(case: &Case, backend: qp::Backend) -> Option<Solved> {
     let mut solver = case.structure.solver_with(backend)?;
-    let (status, its, z) = case.structure.solve(&mut solver, &case.x, &case.p, &case.q)?;
+    let (status, iterations, z) = case.structure.solve(&mut solver, &case.x, &case.p, &case.q)?;
     let control = case.structure.control(&z, &case.p, &case.q);
     let objective = case.structure.objective(&control, &case.x);
-    Some((its, format!("{status:?}"), control, objective))
+    Some(Solved { iterations, status: format!("{status:?}"), control, objective })
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -189,7 +212,7 @@ fn main() {
     let reps: usize = arg(&args, "--reps").and_then(|r| r.parse().ok()).unwrap_or(5);
     let only_case = arg(&args, "--case");
     let only_backend = arg(&args, "--backend");
-    let builders: [(&'static str, fn(&'static str) -> Case); 4] = [
+    let builders: [(&'static str, Builder); 4] = [
         ("n200", |s| full(s, 200)),
         ("n2000", |s| full(s, 2000)),
         ("n5000", |s| full(s, 5000)),
@@ -206,7 +229,7 @@ fn main() {
         }
         let case = build(name);
         let mut times = vec![vec![]; backends.len()];
-        let mut last: Vec<Option<(u32, String, Vec<[f64; 3]>, f64)>> = vec![None; backends.len()];
+        let mut last: Vec<Option<Solved>> = vec![None; backends.len()];
         for _ in 0..reps {
             for (b, backend) in backends.iter().enumerate() {
                 if only_backend.as_deref().is_some_and(|o| o != backend.method()) {
@@ -219,12 +242,17 @@ fn main() {
             }
         }
         let ms: Vec<f64> = times.iter().map(|t| if t.is_empty() { f64::NAN } else { median(t.clone()) }).collect();
-        let its: Vec<String> = last.iter().map(|o| o.as_ref().map_or("-".into(), |o| o.0.to_string())).collect();
-        let status: Vec<String> = last.iter().map(|o| o.as_ref().map_or("-".into(), |o| o.1.clone())).collect();
+        let its: Vec<String> =
+            last.iter().map(|o| o.as_ref().map_or("-".into(), |o| o.iterations.to_string())).collect();
+        let status: Vec<String> = last.iter().map(|o| o.as_ref().map_or("-".into(), |o| o.status.clone())).collect();
         let (dobj, dctrl) = match (&last[0], &last[1]) {
             (Some(a), Some(b)) => (
-                (a.3 - b.3).abs() / a.3.abs().max(1e-12),
-                a.2.iter().zip(&b.2).flat_map(|(p, q)| (0..3).map(move |d| (p[d] - q[d]).abs())).fold(0.0, f64::max),
+                (a.objective - b.objective).abs() / a.objective.abs().max(1e-12),
+                a.control
+                    .iter()
+                    .zip(&b.control)
+                    .flat_map(|(p, q)| (0..3).map(move |d| (p[d] - q[d]).abs()))
+                    .fold(0.0, f64::max),
             ),
             _ => (f64::NAN, f64::NAN),
         };
