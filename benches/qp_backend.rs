@@ -24,7 +24,7 @@
 //! `cargo bench --features faer --bench qp_backend` prints the table.
 //! `-- --case NAME --backend qdldl|faer --reps 1` runs one case and one
 //! backend only, for an instruction counter (`valgrind --tool=callgrind
-//! --toggle-collect=qp_backend::solve_once`).
+//! --toggle-collect='*solve_once*'` counts the set-up and solve alone).
 
 use std::hint::black_box;
 use std::time::Instant;
