@@ -56,6 +56,7 @@ fn vehicle() -> Vehicle {
         max_descent: VMAX,
         max_accel: AMAX,
         max_vertical_accel: AMAX,
+        max_jerk: None,
         min_separation: SEPARATION,
         margin: 0.1,
         separation: SeparationModel::Cylinder,

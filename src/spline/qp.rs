@@ -664,7 +664,7 @@ mod tests {
     use super::*;
 
     fn limits() -> Limits {
-        Limits { speed: 1.5, horizontal: None, climb: None, descent: None, accel: 0.5, vertical_accel: 0.5 }
+        Limits { speed: 1.5, horizontal: None, climb: None, descent: None, accel: 0.5, vertical_accel: 0.5, jerk: None }
     }
 
     /// A zig-zag too sharp for the limits: the solve must correct it.
