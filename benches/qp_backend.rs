@@ -29,61 +29,20 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use showc::ir::{SeparationModel, Vehicle};
+#[path = "common/walk.rs"]
+mod walk;
+
 use showc::rng::Rng;
 use showc::spline::{self, qp};
+use walk::{DT, SEPARATION, vehicle, walk};
 
-const DT: f64 = 0.5;
-const VMAX: f64 = 3.0;
-const AMAX: f64 = 2.0;
 const K: usize = 4;
 /// The repair's instants per segment (0, 1/8, …, 1).
 const REPAIR_SAMPLES: usize = 8;
 /// Neighbours the repaired vehicle flies past.
 const NEIGHBOURS: usize = 3;
-/// Separation and the cylinder's horizontal size, m.
-const SEPARATION: f64 = 1.0;
+/// The half-spaces ask for the whole distance plus this share (5 %).
 const ALLOWANCE: f64 = 0.05;
-
-fn vehicle() -> Vehicle {
-    Vehicle {
-        name: "bench".into(),
-        radius: 0.2,
-        height: 0.3,
-        max_speed: VMAX,
-        max_horizontal_speed: VMAX,
-        max_climb: VMAX,
-        max_descent: VMAX,
-        max_accel: AMAX,
-        max_vertical_accel: AMAX,
-        max_jerk: None,
-        min_separation: SEPARATION,
-        margin: 0.1,
-        separation: SeparationModel::Cylinder,
-        mass: 1.0,
-        thrust_to_weight: 2.0,
-        max_tilt: 0.6,
-        attitude_time_constant: 0.1,
-    }
-}
-
-/// `knots` goals of a random walk, steps uniform in a ball of radius r.
-fn walk(knots: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
-    let r = 0.8 * VMAX * DT;
-    let mut p = [0.0, 0.0, 20.0];
-    let mut out = vec![p];
-    while out.len() < knots {
-        let s = loop {
-            let s = [rng.next_f64() * 2.0 - 1.0, rng.next_f64() * 2.0 - 1.0, rng.next_f64() * 2.0 - 1.0];
-            if s[0] * s[0] + s[1] * s[1] + s[2] * s[2] <= 1.0 {
-                break s;
-            }
-        };
-        p = [p[0] + r * s[0], p[1] + r * s[1], p[2] + r * s[2]];
-        out.push(p);
-    }
-    out
-}
 
 /// A problem: its structure and one vehicle's data, centred as `fit` does.
 struct Case {

@@ -12,59 +12,18 @@
 //! writes the instances and our objectives for `benches/spline_vs_python.py`.
 
 mod common;
+#[path = "common/walk.rs"]
+mod walk;
 
 use common::{dump_dir, write_f64s};
 use rayon::prelude::*;
 use std::time::Instant;
 
-use showc::ir::{SeparationModel, Vehicle};
 use showc::rng::Rng;
 use showc::spline;
+use walk::{DT, vehicle, walk};
 
-const DT: f64 = 0.5;
-const VMAX: f64 = 3.0;
-const AMAX: f64 = 2.0;
 const K: usize = 4;
-
-fn vehicle() -> Vehicle {
-    Vehicle {
-        name: "bench".into(),
-        radius: 0.2,
-        height: 0.3,
-        max_speed: VMAX,
-        max_horizontal_speed: VMAX,
-        max_climb: VMAX,
-        max_descent: VMAX,
-        max_accel: AMAX,
-        max_vertical_accel: AMAX,
-        max_jerk: None,
-        min_separation: 1.0,
-        margin: 0.1,
-        separation: SeparationModel::Cylinder,
-        mass: 1.0,
-        thrust_to_weight: 2.0,
-        max_tilt: 0.6,
-        attitude_time_constant: 0.1,
-    }
-}
-
-/// `knots` goals of a random walk, steps uniform in a ball of radius r.
-fn walk(knots: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
-    let r = 0.8 * VMAX * DT;
-    let mut p = [0.0, 0.0, 20.0];
-    let mut out = vec![p];
-    while out.len() < knots {
-        let s = loop {
-            let s = [rng.next_f64() * 2.0 - 1.0, rng.next_f64() * 2.0 - 1.0, rng.next_f64() * 2.0 - 1.0];
-            if s[0] * s[0] + s[1] * s[1] + s[2] * s[2] <= 1.0 {
-                break s;
-            }
-        };
-        p = [p[0] + r * s[0], p[1] + r * s[1], p[2] + r * s[2]];
-        out.push(p);
-    }
-    out
-}
 
 fn main() -> std::io::Result<()> {
     let dump = dump_dir();
