@@ -1025,15 +1025,10 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
 const RATE_LIMITS: [&str; 4] = ["max_speed", "max_horizontal_speed", "max_climb", "max_descent"];
 const ACCEL_LIMITS: [&str; 2] = ["max_accel", "max_vertical_accel"];
 
+/// The vehicle's value of the limit `name` (one of [`RATE_LIMITS`] and
+/// [`ACCEL_LIMITS`]), read through the table of vehicle limits.
 fn limit_of(v: &ir::Vehicle, name: &str) -> f64 {
-    match name {
-        "max_speed" => v.max_speed,
-        "max_horizontal_speed" => v.max_horizontal_speed,
-        "max_climb" => v.max_climb,
-        "max_descent" => v.max_descent,
-        "max_accel" => v.max_accel,
-        _ => v.max_vertical_accel,
-    }
+    crate::limits::VehicleLimit::named(name).and_then(|row| v.limit(row)).unwrap_or(f64::INFINITY)
 }
 
 /// The limits a straight move along `d` needs so that its own limits (the
