@@ -595,8 +595,38 @@ impl Diagnostic for WithSource<'_> {
     }
 }
 
+/// How bad a diagnostic is, as its JSON form names it (`error`,
+/// `warning`, `advice`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Level {
+    /// An error.
+    Error,
+    /// A warning.
+    Warning,
+    /// Advice.
+    Advice,
+}
+
+impl Level {
+    /// Its name, as the JSON gives it.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Error => "error",
+            Level::Warning => "warning",
+            Level::Advice => "advice",
+        }
+    }
+}
+
+// The JSON form's types are also `report.json`'s `diagnostics` (which
+// writes every object's keys sorted), so they read back too: a key they do
+// not know is refused.
+
 /// A byte range in a file, as the JSON form gives it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JsonSpan {
     /// First byte.
     pub start: usize,
@@ -605,7 +635,8 @@ pub struct JsonSpan {
 }
 
 /// A label of a diagnostic in its JSON form.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JsonLabel {
     /// Where (byte offsets in its file).
     pub span: JsonSpan,
@@ -621,12 +652,13 @@ pub struct JsonLabel {
 
 /// A diagnostic in its JSON form (`--format json`, the fields in the
 /// order of that line; see [`render_json`]).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JsonDiag {
     /// Its stable code.
     pub code: Option<String>,
     /// `error`, `warning` or `advice`.
-    pub severity: &'static str,
+    pub severity: Level,
     /// The message.
     pub message: String,
     /// The primary label's file.
@@ -646,7 +678,8 @@ pub struct JsonDiag {
 }
 
 /// A suggested edit in the JSON form.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JsonSuggestion {
     /// The file it edits.
     pub file: String,
@@ -680,9 +713,9 @@ pub fn render_json_with(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion]
 #[must_use]
 pub fn json_diag(d: &(dyn Diagnostic + Send + Sync), fixes: &[Suggestion], sources: &SourceMap) -> JsonDiag {
     let severity = match d.severity() {
-        Some(Severity::Warning) => "warning",
-        Some(Severity::Advice) => "advice",
-        _ => "error",
+        Some(Severity::Warning) => Level::Warning,
+        Some(Severity::Advice) => Level::Advice,
+        _ => Level::Error,
     };
     let labels: Vec<miette::LabeledSpan> = d.labels().map(Iterator::collect).unwrap_or_default();
     let locate = |l: &miette::LabeledSpan| {

@@ -11,7 +11,8 @@ use serde_json::{Value, json};
 
 use crate::assign::Method;
 use crate::compiled::{Compiled, Passes};
-use crate::diag::{Applicability, JsonDiag, JsonSpan, primary_span};
+pub use crate::diag::Level;
+use crate::diag::{JsonDiag, primary_span};
 use crate::ir;
 use crate::sim::SimulationReport;
 use crate::stage::{Skip, Stage};
@@ -36,11 +37,16 @@ fn input_hash(c: &Compiled) -> Option<String> {
     c.sources.files().next().map(|(_, f)| sha256_hex(f.text.as_bytes()))
 }
 
-fn diag_list(c: &Compiled) -> Vec<Diagnostic> {
-    c.diags
-        .iter_with_suggestions()
-        .map(|(d, fixes)| Diagnostic::of(crate::diag::json_diag(d.as_ref(), fixes, &c.sources)))
-        .collect()
+fn diag_list(c: &Compiled) -> Vec<JsonDiag> {
+    c.diags.iter_with_suggestions().map(|(d, fixes)| crate::diag::json_diag(d.as_ref(), fixes, &c.sources)).collect()
+}
+
+/// `v` written with every object's keys sorted, as the whole report is:
+/// the diagnostics are `--format json`'s objects ([`JsonDiag`]), whose
+/// fields are in that line's order.
+fn sorted_keys<T: Serialize, S: serde::Serializer>(v: &T, s: S) -> Result<S::Ok, S::Error> {
+    // serde_json's map is sorted (its `preserve_order` feature is off).
+    serde_json::to_value(v).map_err(serde::ser::Error::custom)?.serialize(s)
 }
 
 /// `report.json`, typed: what every reader of the report (report.html,
@@ -56,8 +62,10 @@ pub struct Report {
     pub assignment: Option<Assignment>,
     /// The compiler that wrote it.
     pub compiler: Compiler,
-    /// Every diagnostic, with the fields `--format json` prints.
-    pub diagnostics: Vec<Diagnostic>,
+    /// Every diagnostic, with the fields `--format json` prints (its
+    /// type), keys sorted.
+    #[serde(serialize_with = "sorted_keys")]
+    pub diagnostics: Vec<JsonDiag>,
     /// SHA-256 of the main file.
     pub input_sha256: Option<String>,
     /// The layout's version ([`REPORT_SCHEMA_VERSION`]).
@@ -145,134 +153,6 @@ pub struct Worst {
     pub value: f64,
     /// The vehicle (one).
     pub vehicles: Vec<usize>,
-}
-
-/// A diagnostic as the report holds it: the fields of `--format json`
-/// ([`crate::diag::JsonDiag`]), in key order.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Diagnostic {
-    /// Its stable code.
-    pub code: Option<String>,
-    /// The primary label's column (1-based, characters).
-    pub column: Option<usize>,
-    /// The primary label's file.
-    pub file: Option<String>,
-    /// The help line.
-    pub help: Option<String>,
-    /// Every label, the primary first.
-    pub labels: Vec<Label>,
-    /// The primary label's line (1-based).
-    pub line: Option<usize>,
-    /// The message.
-    pub message: String,
-    /// How bad.
-    pub severity: Level,
-    /// The primary label's byte range.
-    pub span: Option<ByteRange>,
-    /// The suggested edits.
-    pub suggestions: Vec<Edit>,
-}
-
-/// How bad a diagnostic is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Level {
-    /// An error.
-    Error,
-    /// A warning.
-    Warning,
-    /// Advice.
-    Advice,
-}
-
-impl Level {
-    /// Its name, as the JSON gives it.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Level::Error => "error",
-            Level::Warning => "warning",
-            Level::Advice => "advice",
-        }
-    }
-}
-
-/// A byte range in a file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ByteRange {
-    /// One past the last byte.
-    pub end: usize,
-    /// The first byte.
-    pub start: usize,
-}
-
-/// A label of a diagnostic.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Label {
-    /// Its column (1-based, characters).
-    pub column: Option<usize>,
-    /// Its file.
-    pub file: Option<String>,
-    /// Its line (1-based).
-    pub line: Option<usize>,
-    /// Its byte range.
-    pub span: ByteRange,
-    /// Its text.
-    pub text: Option<String>,
-}
-
-/// A suggested edit.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Edit {
-    /// How sure it is.
-    pub applicability: Applicability,
-    /// The file it edits.
-    pub file: String,
-    /// The new text.
-    pub replacement: String,
-    /// The bytes it replaces (equal ends insert).
-    pub span: ByteRange,
-}
-
-impl Diagnostic {
-    /// The report's form of a diagnostic's JSON form.
-    #[must_use]
-    pub fn of(d: JsonDiag) -> Diagnostic {
-        let range = |s: JsonSpan| ByteRange { end: s.end, start: s.start };
-        Diagnostic {
-            code: d.code,
-            column: d.column,
-            file: d.file,
-            help: d.help,
-            labels: d
-                .labels
-                .into_iter()
-                .map(|l| Label { column: l.column, file: l.file, line: l.line, span: range(l.span), text: l.text })
-                .collect(),
-            line: d.line,
-            message: d.message,
-            severity: match d.severity {
-                "warning" => Level::Warning,
-                "advice" => Level::Advice,
-                _ => Level::Error,
-            },
-            span: d.span.map(range),
-            suggestions: d
-                .suggestions
-                .into_iter()
-                .map(|e| Edit {
-                    applicability: e.applicability,
-                    file: e.file,
-                    replacement: e.replacement,
-                    span: range(e.span),
-                })
-                .collect(),
-        }
-    }
 }
 
 /// The compiler's name and version.
