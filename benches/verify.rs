@@ -107,7 +107,7 @@ fn show(path: &str, runs: usize) {
             v.repair.pairs.len(),
             v.repair.vehicles.len(),
             v.verification.violations.len(),
-            v.verification.min_separation.as_ref().map_or(f64::NAN, |f| f.value),
+            v.verification.figures.get(showc::verify::Check::Separation).map_or(f64::NAN, |f| f.value),
             if close.is_empty() { "none".to_string() } else { close.join(", ") }
         );
     }
@@ -149,7 +149,7 @@ fn main() {
             "{n:>6} {pieces:>10.3} {best:>10.3} {:>12} {:>14.3} {:>10.3}",
             v.pairs_checked,
             best * 1e3 / n as f64,
-            v.min_separation.map_or(f64::NAN, |f| f.value)
+            v.figures.get(showc::verify::Check::Separation).map_or(f64::NAN, |f| f.value)
         );
     }
 }

@@ -264,7 +264,7 @@ fn resolve_close(c: &mut Compiled, close: &[(usize, [usize; 2])], v: &crate::ver
         !v.verification.violations.iter().any(|x| {
             matches!(x.check, crate::verify::fleet::Check::Separation | crate::verify::fleet::Check::Clearance)
         });
-    let Some(closest) = v.verification.min_separation.as_ref() else { return };
+    let Some(closest) = v.verification.figures.get(crate::verify::Check::Separation) else { return };
     if !separated {
         return;
     }

@@ -17,7 +17,7 @@ use crate::assign::Method;
 use crate::report::{Level, Report};
 use crate::sim::{RunReport, SimulationReport, StatsReport, TurbulenceReport};
 use crate::skyc::check::VerifyReport;
-use crate::verify::{Check, Figure, GroundPhase, VerificationReport};
+use crate::verify::{Check, GroundPhase};
 use plotters::prelude::*;
 use rayon::prelude::*;
 
@@ -349,38 +349,6 @@ enum Dir {
     Min,
 }
 
-/// The verification figures of `v`: the figure, label, unit, which side
-/// of the limit is safe, the violations' check. A vehicle limit's label
-/// and unit are its row of the table ([`crate::limits::VEHICLE_LIMITS`]);
-/// an optional limit left unset has no figure, and no row.
-fn figures(v: &VerificationReport) -> [(Option<&Figure>, &'static str, &'static str, Dir, Check); 12] {
-    fn limit(f: Option<&Figure>, c: Check, dir: Dir) -> (Option<&Figure>, &'static str, &'static str, Dir, Check) {
-        let (label, unit) =
-            crate::limits::VehicleLimit::of_check(c.name()).map_or(("", ""), |r| (r.label, r.unit_symbol()));
-        (f, label, unit, dir, c)
-    }
-    [
-        limit(v.min_separation_m.as_ref(), Check::Separation, Dir::Min),
-        (
-            v.min_clearance_ratio.as_ref(),
-            "Clearance ratio (≥ 1: volumes plus margin never touch)",
-            "",
-            Dir::Min,
-            Check::Clearance,
-        ),
-        limit(v.max_speed_mps.as_ref(), Check::Speed, Dir::Max),
-        limit(v.max_horizontal_speed_mps.as_ref(), Check::HorizontalSpeed, Dir::Max),
-        limit(v.max_climb_mps.as_ref(), Check::Climb, Dir::Max),
-        limit(v.max_descent_mps.as_ref(), Check::Descent, Dir::Max),
-        limit(v.max_accel_mps2.as_ref(), Check::Acceleration, Dir::Max),
-        limit(v.max_vertical_accel_mps2.as_ref(), Check::VerticalAcceleration, Dir::Max),
-        limit(v.max_jerk_mps3.as_ref(), Check::Jerk, Dir::Max),
-        (v.min_altitude_m.as_ref(), "Lowest altitude (ground phases exempt)", "m", Dir::Min, Check::MinAltitude),
-        (v.max_altitude_m.as_ref(), "Highest altitude", "m", Dir::Max, Check::MaxAltitude),
-        (v.min_geofence_margin_m.as_ref(), "Geofence margin", "m", Dir::Min, Check::Geofence),
-    ]
-}
-
 fn checks(s: &mut String, r: &Report) {
     s.push_str("<section id=\"checks\"><h2>Checks</h2>\n");
     if let Some(ver) = &r.verification {
@@ -391,8 +359,13 @@ fn checks(s: &mut String, r: &Report) {
             "<p>Certified over every instant of the flight (Bernstein bounds, relative tolerance {tol:e}); times are flight times, from the first takeoff.</p>"
         );
         s.push_str("<table><tr><th>check</th><th>value</th><th>limit</th><th>margin</th><th>margin %</th><th>where</th><th>result</th></tr>\n");
-        for (f, label, unit, dir, check) in figures(ver) {
+        // A row per figure, in the table's order; its label and unit are
+        // its row's (a vehicle limit's from the table of vehicle limits).
+        // An optional limit left unset has no figure, and no row.
+        for (row, f) in ver.figures.rows() {
             let Some(f) = f else { continue };
+            let (label, unit, check) = (row.label(), row.unit(), row.check);
+            let dir = if row.largest { Dir::Max } else { Dir::Min };
             let value = finite(f.value);
             let limit = f.limit.and_then(finite);
             let margin = match (value, limit) {
@@ -1205,7 +1178,7 @@ pub fn verify_html(r: &VerifyReport) -> String {
         let _ = writeln!(s, "<tr><td>{}</td><td>{}</td><td>{}</td></tr>", esc(k), num(v, 3), from.name());
     }
     s.push_str("</table></section>\n<section id=\"checks\"><h2>Checks</h2>\n<table>\n");
-    for (k, f) in ver.figures() {
+    for (k, f) in ver.figures.keyed() {
         let Some(f) = f else { continue };
         let _ = writeln!(
             s,

@@ -338,6 +338,13 @@ impl VehicleLimit {
         VEHICLE_LIMITS.iter().find(|l| l.limit.name == name)
     }
 
+    /// The row of a limit of [`LIMITS`] (`MAX_CLIMB`), if it is a
+    /// vehicle limit the trajectories keep to.
+    #[must_use]
+    pub fn of_limit(limit: &Limit) -> Option<&'static VehicleLimit> {
+        VehicleLimit::named(limit.name)
+    }
+
     /// The row of a check (`jerk`).
     #[must_use]
     pub fn of_check(check: &str) -> Option<&'static VehicleLimit> {

@@ -222,13 +222,87 @@ fn the_verification_finds_a_jerk_beyond_the_limit() {
     };
     let fleet = vec![Trajectory::new(vec![piece])];
     let free = fleet::verify(&fleet, &lim(None));
-    assert!(free.max_jerk.is_none());
+    assert!(free.figures.get(Check::Jerk).is_none());
     assert!(!free.violations.iter().any(|x| x.check == Check::Jerk));
     let ok = fleet::verify(&fleet, &lim(Some(0.1)));
     assert!(!ok.violations.iter().any(|x| x.check == Check::Jerk));
-    assert!((ok.max_jerk.as_ref().unwrap().value - expected).abs() < 1e-12);
+    assert!((ok.figures.get(Check::Jerk).unwrap().value - expected).abs() < 1e-12);
     let tight = fleet::verify(&fleet, &lim(Some(0.05)));
     let x = tight.violations.iter().find(|x| x.check == Check::Jerk).expect("a jerk violation");
     assert!((x.value - expected).abs() < 1e-12 && x.limit == 0.05);
     assert_eq!(Family::of(Check::Jerk).code(), "showc::verify::acceleration");
+}
+
+/// The figures of the limits are keyed by the table: every vehicle limit
+/// has its figure row, whose report key, label and unit are its row's (and
+/// every other figure row is no vehicle limit); the build's report writes
+/// every row (null when missing, an optional limit's left out) and
+/// `showc verify`'s the nine of an imported show, in key order; and a
+/// `.skyc`'s limits are imported from the fields the table names, as the
+/// export writes them.
+#[test]
+fn the_figures_and_the_skyc_fields_are_read_from_the_table() {
+    use showc::skyc::check::Imported;
+    use showc::verify::figures::{FIGURE_ROWS, FigureRow, Figures};
+    for row in VEHICLE_LIMITS {
+        let check: showc::verify::Check = serde_json::from_value(Value::String(row.check.into())).unwrap();
+        let fig = FigureRow::of(check).unwrap_or_else(|| panic!("`{}`: no figure row", row.check));
+        assert_eq!(fig.vehicle_limit(), Some(row));
+        assert_eq!(fig.key(), row.report_key());
+        assert_eq!(fig.label(), row.label);
+        assert_eq!(fig.unit(), row.unit_symbol());
+        assert_eq!(fig.optional(), row.optional);
+    }
+    for fig in &FIGURE_ROWS {
+        let of_check = VehicleLimit::of_check(fig.check.name());
+        assert_eq!(fig.own.is_none(), of_check.is_some(), "`{}`", fig.check.name());
+    }
+    let keys = |v: Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+    let built = serde_json::to_value(Figures::<showc::verify::figures::Build>::default()).unwrap();
+    let mut all: Vec<String> =
+        FIGURE_ROWS.iter().filter(|r| !r.optional()).map(|r| r.key().to_string()).collect::<Vec<_>>();
+    all.sort();
+    assert!(built.as_object().unwrap().values().all(Value::is_null));
+    assert_eq!(keys(built), all, "the build's report: every row but the optional ones when missing");
+    let imported = serde_json::to_value(Figures::<Imported>::default()).unwrap();
+    assert_eq!(
+        keys(imported),
+        [
+            "max_accel_mps2",
+            "max_altitude_m",
+            "max_climb_mps",
+            "max_descent_mps",
+            "max_horizontal_speed_mps",
+            "max_speed_mps",
+            "min_altitude_m",
+            "min_clearance_ratio",
+            "min_separation_m"
+        ]
+    );
+    // Every limit a different value, each imported from its field.
+    let (c, passes) = build(&show(
+        "max_speed 4 m/s, max_horizontal_speed 3.1 m/s, max_climb 2.2 m/s, max_descent 1.3 m/s, max_accel 2.4 m/s², max_vertical_accel 1.7 m/s², min_separation 1.6 m",
+    ));
+    assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
+    let files =
+        showc::skyc::export(c.ir.as_ref().unwrap(), passes.plan.as_ref().unwrap(), passes.splines.as_ref().unwrap())
+            .unwrap();
+    let (_, bytes) = files.iter().find(|(n, _)| n == "show.skyc").unwrap();
+    let imported = showc::skyc::import::read("show.skyc", bytes).unwrap();
+    let val = &imported.validation;
+    let vehicle = &c.ir.as_ref().unwrap().fleet.vehicle;
+    let got = [
+        ("max_horizontal_speed", val.max_velocity_xy),
+        ("max_climb", val.max_velocity_z_up),
+        ("max_descent", val.max_velocity_z),
+        ("max_accel", val.max_acceleration_xy),
+        ("max_vertical_accel", val.max_acceleration_z),
+        ("min_separation", val.min_distance),
+    ];
+    for (name, x) in got {
+        let row = VehicleLimit::named(name).unwrap();
+        assert!(row.skyc.is_some(), "`{name}` has a .skyc field");
+        assert_eq!(x, vehicle.limit(row), "`{name}` imported from `{}`", row.skyc.unwrap());
+    }
+    assert_eq!(VEHICLE_LIMITS.iter().filter(|r| r.skyc.is_some()).count(), got.len());
 }

@@ -72,13 +72,13 @@ fn figures_of_a_compiled_show_bracket_sampling_every_millisecond() {
         }
     }
     let tol = |x: f64| 1e-4 * x + 1e-9;
-    let speed = v.max_speed.as_ref().unwrap().value;
+    let speed = v.figures.get(Check::Speed).unwrap().value;
     assert!(speed + tol(speed) >= vmax && speed <= vmax + 1e-3, "speed {speed} vs sampled {vmax}");
-    let accel = v.max_accel.as_ref().unwrap().value;
+    let accel = v.figures.get(Check::Acceleration).unwrap().value;
     assert!(accel + 1e-9 >= amax && accel <= amax + 1e-2, "accel {accel} vs sampled {amax}");
-    let top = v.max_altitude.as_ref().unwrap().value;
+    let top = v.figures.get(Check::MaxAltitude).unwrap().value;
     assert!(top + tol(top) >= zmax && top <= zmax + 1e-3);
-    let sep = v.min_separation.as_ref().unwrap();
+    let sep = v.figures.get(Check::Separation).unwrap();
     assert!(sep.value <= closest + 1e-4 * sep.value, "certified {} above sampled {closest}", sep.value);
     assert!(sep.value >= sep.limit.unwrap());
 }
@@ -102,7 +102,7 @@ fn uneven_pair() -> Vec<Trajectory> {
 fn uneven_pieces_are_paired_on_their_common_intervals() {
     let fleet = uneven_pair();
     let v = fleet::verify(&fleet, &loose());
-    let sep = v.min_separation.unwrap();
+    let sep = v.figures.get(Check::Separation).cloned().unwrap();
     let mut sampled = f64::INFINITY;
     for k in 0..=8000 {
         let t = f64::from(k) / 1000.0;
@@ -375,10 +375,10 @@ fn the_ellipsoid_model_scales_the_axes() {
     let cyl = fleet::verify(&fleet, &lim);
     // 3 m apart is beyond the pruning gap (1.5 × the 1 m separation): the
     // pair is clear without a closer look, and no figure is below the gap.
-    assert!(cyl.min_clearance_ratio.is_none() && cyl.min_separation.is_none(), "{cyl:?}");
+    assert!(cyl.figures.get(Check::Clearance).is_none() && cyl.figures.get(Check::Separation).is_none(), "{cyl:?}");
     lim.model = Model::Ellipsoid { xy: 4.0, z: 2.0 };
     let ell = fleet::verify(&fleet, &lim);
-    let r = ell.min_clearance_ratio.unwrap();
+    let r = ell.figures.get(Check::Clearance).cloned().unwrap();
     // √((3/4)² + (1/2)²) at the crossing, t = 2 s.
     assert!((r.value - (0.75f64.powi(2) + 0.25).sqrt()).abs() < 1e-3 && (r.t_s - 2.0).abs() < 1e-2, "{r:?}");
     assert!(ell.violations.iter().any(|x| x.check == Check::Clearance));

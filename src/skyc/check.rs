@@ -9,6 +9,7 @@ use thiserror::Error;
 
 use super::import::Show;
 use crate::ir;
+use crate::verify::figures::{FigureRow, Figures, Missing, Section};
 use crate::verify::fleet::{self, Check, Figure, Limits, Trajectory, Verification};
 
 /// Limits given on the command line (each replaces the file's).
@@ -180,7 +181,7 @@ pub fn check(show: &Show, v: &ir::Vehicle, o: &Overrides) -> Checked {
     let closest = if fleet.len() <= EXACT_CLOSEST_UP_TO {
         fleet::closest_pair(&fleet, 1e-6)
     } else {
-        verification.min_separation.clone()
+        verification.figures.get(Check::Separation).cloned()
     }
     .map(|f| Figure { limit: Some(separation), ..f });
     Checked { limits, sources, verification, closest, grounded, jumps }
@@ -213,22 +214,21 @@ fn code_of(c: Check) -> &'static str {
 }
 
 /// How a check's figure is spoken of: its words, its unit, and whether a
-/// smaller value is the worse.
+/// smaller value is the worse. A vehicle limit's are its row's of the
+/// table of vehicle limits (its words and unit; a minimum, the
+/// separation, is broken below).
 fn spoken(check: Check) -> (&'static str, &'static str, bool) {
+    if let (Some(row), Some(fig)) = (crate::limits::VehicleLimit::of_check(check.name()), FigureRow::of(check)) {
+        return (row.quantity, row.unit_symbol(), !fig.largest);
+    }
     match check {
-        Check::Separation => ("distance", "m", true),
         Check::Clearance => ("clearance ratio (the vehicles' volumes plus margin; 1 is touching)", "", true),
-        Check::Speed => ("speed", "m/s", false),
-        Check::HorizontalSpeed => ("horizontal speed", "m/s", false),
-        Check::Climb => ("climb rate", "m/s", false),
-        Check::Descent => ("descent rate", "m/s", false),
-        Check::Acceleration => ("acceleration", "m/s²", false),
-        Check::VerticalAcceleration => ("vertical acceleration", "m/s²", false),
-        Check::Jerk => ("jerk", "m/s³", false),
         Check::MinAltitude => ("altitude", "m", true),
         Check::MaxAltitude => ("altitude", "m", false),
         Check::NavAltitude => ("horizontal speed below the navigation altitude", "m/s", false),
         Check::Geofence => ("distance outside the geofence", "m", false),
+        // The vehicle limits, above.
+        _ => (check.name(), "", false),
     }
 }
 
@@ -448,45 +448,29 @@ impl VerifyLimits {
 pub struct VerifyChecks {
     /// The ground phases left out of the lowest altitude.
     pub exemptions: VerifyExemptions,
-    /// Largest acceleration.
-    pub max_accel_mps2: Option<Figure>,
-    /// Highest altitude.
-    pub max_altitude_m: Option<Figure>,
-    /// Largest climb rate.
-    pub max_climb_mps: Option<Figure>,
-    /// Largest descent rate.
-    pub max_descent_mps: Option<Figure>,
-    /// Largest horizontal speed.
-    pub max_horizontal_speed_mps: Option<Figure>,
-    /// Largest speed.
-    pub max_speed_mps: Option<Figure>,
-    /// Lowest altitude outside the ground phases.
-    pub min_altitude_m: Option<Figure>,
-    /// Smallest clearance ratio.
-    pub min_clearance_ratio: Option<Figure>,
-    /// Smallest centre distance (exact).
-    pub min_separation_m: Option<Figure>,
+    /// The figures of the limits an imported show is reported with
+    /// ([`Imported`]), each `null` when there is none; the smallest centre
+    /// distance is the exact closest approach.
+    #[serde(flatten)]
+    pub figures: Figures<Imported>,
     /// Whether every check passed.
     pub passed: bool,
     /// Every violation.
     pub violations: Vec<VerifyViolation>,
 }
 
-impl VerifyChecks {
-    /// Every figure with its key, in key order.
-    #[must_use]
-    pub fn figures(&self) -> [(&'static str, Option<&Figure>); 9] {
-        [
-            ("max_accel_mps2", self.max_accel_mps2.as_ref()),
-            ("max_altitude_m", self.max_altitude_m.as_ref()),
-            ("max_climb_mps", self.max_climb_mps.as_ref()),
-            ("max_descent_mps", self.max_descent_mps.as_ref()),
-            ("max_horizontal_speed_mps", self.max_horizontal_speed_mps.as_ref()),
-            ("max_speed_mps", self.max_speed_mps.as_ref()),
-            ("min_altitude_m", self.min_altitude_m.as_ref()),
-            ("min_clearance_ratio", self.min_clearance_ratio.as_ref()),
-            ("min_separation_m", self.min_separation_m.as_ref()),
-        ]
+/// The figures `showc verify`'s report writes: every row but the
+/// vertical acceleration's, the jerk's (a `.skyc` has no jerk limit) and
+/// the geofence margin's; a missing figure is `null`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Imported;
+
+impl Section for Imported {
+    fn written(row: &FigureRow) -> Option<Missing> {
+        match row.check {
+            Check::VerticalAcceleration | Check::Jerk | Check::Geofence => None,
+            _ => Some(Missing::Null),
+        }
     }
 }
 
@@ -563,15 +547,7 @@ pub fn report(
                 drones: c.grounded,
                 ground_phase_below_m: "the vehicle model's height plus margin".into(),
             },
-            max_accel_mps2: v.max_accel.clone(),
-            max_altitude_m: v.max_altitude.clone(),
-            max_climb_mps: v.max_climb.clone(),
-            max_descent_mps: v.max_descent.clone(),
-            max_horizontal_speed_mps: v.max_horizontal_speed.clone(),
-            max_speed_mps: v.max_speed.clone(),
-            min_altitude_m: v.min_altitude.clone(),
-            min_clearance_ratio: v.min_clearance_ratio.clone(),
-            min_separation_m: c.closest.clone(),
+            figures: figures(c),
             passed: v.passed(),
             violations: v
                 .violations
@@ -589,6 +565,13 @@ pub fn report(
                 .collect(),
         },
     }
+}
+
+/// The figures of the check, the closest approach the exact one.
+fn figures(c: &Checked) -> Figures<Imported> {
+    let mut f = c.verification.figures.clone().into_section::<Imported>();
+    f.set(Check::Separation, c.closest.clone());
+    f
 }
 
 /// The simulation of an imported show: both runs (nominal, and the default

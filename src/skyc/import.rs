@@ -666,14 +666,20 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
     let settings = field(&mut ar, "settings")?;
     let val = settings.get("validation").cloned().unwrap_or(Value::Null);
     let g = |k: &str| top.number(&val, "/settings/validation", k, "a validation limit is a number (m, m/s or m/s²)");
+    // A vehicle limit's field is its row's in the table of vehicle limits
+    // (what the export writes); the altitudes are the site's.
+    let limit = |l: &crate::limits::Limit| match crate::limits::VehicleLimit::of_limit(l).and_then(|r| r.skyc) {
+        Some(field) => g(field),
+        None => Ok(None),
+    };
     let validation = Validation {
         max_altitude: g("maxAltitude")?,
-        max_velocity_xy: g("maxVelocityXY")?,
-        max_velocity_z: g("maxVelocityZ")?,
-        max_velocity_z_up: g("maxVelocityZUp")?,
-        min_distance: g("minDistance")?,
-        max_acceleration_xy: g("maxAccelerationXY")?,
-        max_acceleration_z: g("maxAccelerationZ")?,
+        max_velocity_xy: limit(&crate::limits::MAX_HORIZONTAL_SPEED)?,
+        max_velocity_z: limit(&crate::limits::MAX_DESCENT)?,
+        max_velocity_z_up: limit(&crate::limits::MAX_CLIMB)?,
+        min_distance: limit(&crate::limits::MIN_SEPARATION)?,
+        max_acceleration_xy: limit(&crate::limits::MAX_ACCEL)?,
+        max_acceleration_z: limit(&crate::limits::MAX_VERTICAL_ACCEL)?,
         min_nav_altitude: g("minNavAltitude")?,
     };
     let fences = settings

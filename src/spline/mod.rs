@@ -22,6 +22,7 @@ use thiserror::Error;
 
 use crate::assign::{Plan, Role};
 use crate::ir;
+use crate::limits::{self, Limit};
 use crate::source::Span;
 
 /// The shared tolerance of the limits: a spline passes when every speed and
@@ -1021,14 +1022,16 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
     out
 }
 
-/// The rate limits (m/s) and acceleration limits (m/s²) a vehicle has.
-const RATE_LIMITS: [&str; 4] = ["max_speed", "max_horizontal_speed", "max_climb", "max_descent"];
-const ACCEL_LIMITS: [&str; 2] = ["max_accel", "max_vertical_accel"];
+/// The rate limits (m/s) and acceleration limits (m/s²) a vehicle has:
+/// rows of the table of limits, in the order a vehicle lists them.
+const RATE_LIMITS: [&Limit; 4] =
+    [&limits::MAX_SPEED, &limits::MAX_HORIZONTAL_SPEED, &limits::MAX_CLIMB, &limits::MAX_DESCENT];
+const ACCEL_LIMITS: [&Limit; 2] = [&limits::MAX_ACCEL, &limits::MAX_VERTICAL_ACCEL];
 
-/// The vehicle's value of the limit `name` (one of [`RATE_LIMITS`] and
+/// The vehicle's value of the limit `l` (one of [`RATE_LIMITS`] and
 /// [`ACCEL_LIMITS`]), read through the table of vehicle limits.
-fn limit_of(v: &ir::Vehicle, name: &str) -> f64 {
-    crate::limits::VehicleLimit::named(name).and_then(|row| v.limit(row)).unwrap_or(f64::INFINITY)
+fn limit_of(v: &ir::Vehicle, l: &Limit) -> f64 {
+    limits::VehicleLimit::of_limit(l).and_then(|row| v.limit(row)).unwrap_or(f64::INFINITY)
 }
 
 /// The limits a straight move along `d` needs so that its own limits (the
@@ -1036,43 +1039,48 @@ fn limit_of(v: &ir::Vehicle, name: &str) -> f64 {
 /// limits) grow by `s` and `s²`: a rest-to-rest move within them then
 /// takes 1/s of its time. Each limit that binds along the line below that
 /// is raised to it; the others are kept.
-fn raise_along(v: &ir::Vehicle, d: [f64; 3], s: f64, out: &mut Vec<(&'static str, f64)>) {
+fn raise_along(v: &ir::Vehicle, d: [f64; 3], s: f64, out: &mut Vec<(&'static Limit, f64)>) {
     let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
     if len <= 1e-9 || !s.is_finite() || s <= 1.0 {
         return;
     }
     let horiz = d[0].hypot(d[1]) / len;
     let vert = d[2].abs() / len;
-    // Each limit's share of the motion along the line (0: not bound).
-    let share = |name: &str| match name {
-        "max_speed" | "max_accel" => 1.0,
-        "max_horizontal_speed" => horiz,
-        "max_climb" if d[2] > 0.0 => vert,
-        "max_descent" if d[2] < 0.0 => vert,
-        "max_vertical_accel" => vert,
-        _ => 0.0,
-    };
-    for (names, factor) in [(&RATE_LIMITS[..], s), (&ACCEL_LIMITS[..], s * s)] {
+    // Each limit's share of the motion along the line (0: not bound), in
+    // the order of [`RATE_LIMITS`] and [`ACCEL_LIMITS`].
+    let [speed, horizontal, climb, descent] = RATE_LIMITS;
+    let [accel, vertical] = ACCEL_LIMITS;
+    let rates = [
+        (speed, 1.0),
+        (horizontal, horiz),
+        (climb, if d[2] > 0.0 { vert } else { 0.0 }),
+        (descent, if d[2] < 0.0 { vert } else { 0.0 }),
+    ];
+    let accels = [(accel, 1.0), (vertical, vert)];
+    for (rows, factor) in [(&rates[..], s), (&accels[..], s * s)] {
         // The line's own limit: the smallest of limit / share.
-        let along =
-            names.iter().filter(|n| share(n) > 1e-9).map(|n| limit_of(v, n) / share(n)).fold(f64::INFINITY, f64::min);
+        let along = rows
+            .iter()
+            .filter(|(_, share)| *share > 1e-9)
+            .map(|&(l, share)| limit_of(v, l) / share)
+            .fold(f64::INFINITY, f64::min);
         if !along.is_finite() {
             continue;
         }
         let want = along * factor;
-        for n in names {
-            let need = want * share(n);
-            if share(n) > 1e-9 && need > limit_of(v, n) {
-                push_max(out, n, need);
+        for &(l, share) in rows {
+            let need = want * share;
+            if share > 1e-9 && need > limit_of(v, l) {
+                push_max(out, l, need);
             }
         }
     }
 }
 
-fn push_max(out: &mut Vec<(&'static str, f64)>, name: &'static str, value: f64) {
-    match out.iter_mut().find(|(n, _)| *n == name) {
+fn push_max(out: &mut Vec<(&'static Limit, f64)>, limit: &'static Limit, value: f64) {
+    match out.iter_mut().find(|(l, _)| l.name == limit.name) {
         Some(x) => x.1 = x.1.max(value),
-        None => out.push((name, value)),
+        None => out.push((limit, value)),
     }
 }
 
@@ -1097,7 +1105,7 @@ fn limit_override(
     use crate::diag::{Anchor, Applicability, Suggestion};
     let v = &show.fleet.vehicle;
     let m = crate::assign::motion::PLAN_MARGIN;
-    let mut raise: Vec<(&'static str, f64)> = vec![];
+    let mut raise: Vec<(&'static Limit, f64)> = vec![];
     for (_, n) in worst {
         let track = plan.tracks.get(n.vehicle)?;
         let (p, q) = (track.positions.get(n.from)?, track.positions.get(n.to)?);
@@ -1105,7 +1113,7 @@ fn limit_override(
         if n.what == "jerk" {
             // Jerk alone: the limit raised to what the move needs, over the
             // planned share.
-            push_max(&mut raise, "max_jerk", n.needed / m);
+            push_max(&mut raise, &limits::MAX_JERK, n.needed / m);
             continue;
         }
         if let (Some(j), "time") = (v.max_jerk, n.what) {
@@ -1113,7 +1121,7 @@ fn limit_override(
             // over the time it has, cubed.
             let t = (32.0 * n.distance / (j * m)).cbrt();
             if t > n.limit {
-                push_max(&mut raise, "max_jerk", j * (t / n.limit.max(1e-9)).powi(3));
+                push_max(&mut raise, &limits::MAX_JERK, j * (t / n.limit.max(1e-9)).powi(3));
             }
         }
         let s = match n.what {
@@ -1137,27 +1145,29 @@ fn limit_override(
         return None;
     }
     // Consistent: the components within the overall limits.
-    let get =
-        |raise: &[(&str, f64)], name: &str| raise.iter().find(|(n, _)| *n == name).map_or(limit_of(v, name), |x| x.1);
-    let top = ["max_horizontal_speed", "max_climb", "max_descent"].iter().map(|n| get(&raise, n)).fold(0.0, f64::max);
+    let get = |raise: &[(&Limit, f64)], l: &Limit| {
+        raise.iter().find(|(n, _)| n.name == l.name).map_or(limit_of(v, l), |x| x.1)
+    };
+    let [speed, components @ ..] = RATE_LIMITS;
+    let [accel, vertical] = ACCEL_LIMITS;
+    let top = components.iter().map(|l| get(&raise, l)).fold(0.0, f64::max);
     if top > v.max_speed {
-        push_max(&mut raise, "max_speed", top);
+        push_max(&mut raise, speed, top);
     }
-    let va = get(&raise, "max_vertical_accel");
+    let va = get(&raise, vertical);
     if va > v.max_accel {
-        push_max(&mut raise, "max_accel", va);
+        push_max(&mut raise, accel, va);
     }
-    let order = |n: &str| RATE_LIMITS.iter().chain(&ACCEL_LIMITS).position(|x| *x == n).unwrap_or(9);
-    raise.sort_by_key(|(n, _)| order(n));
+    let order = |l: &Limit| RATE_LIMITS.iter().chain(&ACCEL_LIMITS).position(|x| x.name == l.name).unwrap_or(9);
+    raise.sort_by_key(|(l, _)| order(l));
     let mut props = vec![];
-    for (name, value) in &raise {
+    for (range, value) in &raise {
         let value = ((value * 10.0) - 1e-9).ceil() / 10.0;
-        let range = crate::limits::Limit::named(name)?;
         if !value.is_finite() || value > range.max {
             return None;
         }
-        let unit = range.unit;
-        props.push((*name, format!("{name} {} {unit}", crate::text::fmt_num(value))));
+        let (name, unit) = (range.name, range.unit);
+        props.push((name, format!("{name} {} {unit}", crate::text::fmt_num(value))));
     }
     let edit = &show.spans.vehicle_edit;
     let maybe = |mut s: Suggestion| {
@@ -1207,32 +1217,36 @@ fn binding_limits(v: &ir::Vehicle, p: [f64; 3], q: [f64; 3]) -> String {
     let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
     let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
     let horiz = d[0].hypot(d[1]);
-    let mut speed = ("max_speed", v.max_speed, v.max_speed);
+    let mut speed = (limits::MAX_SPEED.name, v.max_speed, v.max_speed);
     let mut candidates = vec![];
     if horiz > 1e-9 {
-        candidates.push(("max_horizontal_speed", v.max_horizontal_speed, v.max_horizontal_speed * len / horiz));
+        candidates.push((
+            limits::MAX_HORIZONTAL_SPEED.name,
+            v.max_horizontal_speed,
+            v.max_horizontal_speed * len / horiz,
+        ));
     }
     if d[2] > 1e-9 {
-        candidates.push(("max_climb", v.max_climb, v.max_climb * len / d[2]));
+        candidates.push((limits::MAX_CLIMB.name, v.max_climb, v.max_climb * len / d[2]));
     } else if d[2] < -1e-9 {
-        candidates.push(("max_descent", v.max_descent, v.max_descent * len / -d[2]));
+        candidates.push((limits::MAX_DESCENT.name, v.max_descent, v.max_descent * len / -d[2]));
     }
     for c in candidates {
         if c.2 < speed.2 {
             speed = c;
         }
     }
-    let mut accel = ("max_accel", v.max_accel, v.max_accel);
+    let mut accel = (limits::MAX_ACCEL.name, v.max_accel, v.max_accel);
     if d[2].abs() > 1e-9 {
         let along = v.max_vertical_accel * len / d[2].abs();
         if along < accel.2 {
-            accel = ("max_vertical_accel", v.max_vertical_accel, along);
+            accel = (limits::MAX_VERTICAL_ACCEL.name, v.max_vertical_accel, along);
         }
     }
-    let limits = format!("{} {} m/s and {} {} m/s²", speed.0, fmt(speed.1), accel.0, fmt(accel.1));
+    let text = format!("{} {} m/s and {} {} m/s²", speed.0, fmt(speed.1), accel.0, fmt(accel.1));
     match v.max_jerk {
-        Some(j) => format!("{limits} (and max_jerk {} m/s³)", fmt(j)),
-        None => limits,
+        Some(j) => format!("{text} (and {} {} {})", limits::MAX_JERK.name, fmt(j), limits::MAX_JERK.unit),
+        None => text,
     }
 }
 

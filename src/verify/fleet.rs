@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::bezier::{Piece, close_boxes, min_clearance_ratio, min_distance};
+use super::figures::{Figures, keep};
 
 /// The tolerance of every check, relative to its limit: 0.01 %.
 pub const REL_TOL: f64 = 1e-4;
@@ -287,30 +288,13 @@ pub struct Violation {
 /// What verification found.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Verification {
-    /// Smallest centre-to-centre distance (outside exempt ground phases).
-    pub min_separation: Option<Figure>,
-    /// Smallest clearance ratio of the model (≥ 1 is clear).
-    pub min_clearance_ratio: Option<Figure>,
-    /// Largest speed.
-    pub max_speed: Option<Figure>,
-    /// Largest horizontal speed.
-    pub max_horizontal_speed: Option<Figure>,
-    /// Largest climb rate.
-    pub max_climb: Option<Figure>,
-    /// Largest descent rate.
-    pub max_descent: Option<Figure>,
-    /// Largest acceleration.
-    pub max_accel: Option<Figure>,
-    /// Largest vertical acceleration.
-    pub max_vertical_accel: Option<Figure>,
-    /// Largest jerk (none without a jerk limit).
-    pub max_jerk: Option<Figure>,
-    /// Lowest altitude outside the ground phases.
-    pub min_altitude: Option<Figure>,
-    /// Highest altitude.
-    pub max_altitude: Option<Figure>,
-    /// Smallest distance inside the geofences (negative: outside).
-    pub min_geofence_margin: Option<Figure>,
+    /// The worst value of every check that has a figure: the smallest
+    /// separation (outside exempt ground phases) and clearance ratio (≥ 1
+    /// is clear), the largest speeds, accelerations and jerk (none without
+    /// a jerk limit), the lowest altitude outside the ground phases, the
+    /// highest, and the smallest distance inside the geofences (negative:
+    /// outside).
+    pub figures: Figures,
     /// Every limit broken, in time order. A velocity jump is an
     /// acceleration violation of its own (value infinite, at one instant),
     /// never merged with the pieces beside it.
@@ -329,25 +313,6 @@ impl Verification {
     #[must_use]
     pub fn passed(&self) -> bool {
         self.violations.is_empty()
-    }
-}
-
-/// A running extreme: the larger (or smaller) value wins, ties to the
-/// earlier vehicle and time, so the result is the same however the work is
-/// split.
-fn better(a: &Option<Figure>, b: &Figure, max: bool) -> bool {
-    match a {
-        None => true,
-        Some(a) => {
-            let (x, y) = if max { (b.value, a.value) } else { (a.value, b.value) };
-            x > y || (x == y && (b.vehicles.clone(), b.t_s) < (a.vehicles.clone(), a.t_s))
-        }
-    }
-}
-
-fn keep(slot: &mut Option<Figure>, f: Figure, max: bool) {
-    if better(slot, &f, max) {
-        *slot = Some(f);
     }
 }
 
@@ -503,21 +468,10 @@ pub fn accelerations(i: usize, pieces: &[Piece], limit: f64, ground: f64) -> (Ve
 /// The figures and violations of one vehicle.
 #[derive(Default)]
 struct Own {
-    figs: [Option<Figure>; 10],
+    figs: Figures,
     violations: Vec<Violation>,
     jumps: Vec<Jump>,
 }
-
-const F_SPEED: usize = 0;
-const F_HSPEED: usize = 1;
-const F_CLIMB: usize = 2;
-const F_DESCENT: usize = 3;
-const F_ACCEL: usize = 4;
-const F_VACCEL: usize = 5;
-const F_ZMIN: usize = 6;
-const F_ZMAX: usize = 7;
-const F_FENCE: usize = 8;
-const F_JERK: usize = 9;
 
 /// Outward unit normals and offsets of a counter-clockwise convex polygon's
 /// edges: n·p − c > 0 is outside.
@@ -565,21 +519,21 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
         // whose coarse bound is within the limit and below the vehicle's
         // largest value so far can change neither: it is not subdivided.
         let coarse = p.coarse_speeds();
-        let maxima: [(Check, usize, f64, &dyn Fn() -> super::bezier::Max); 4] = [
-            (Check::Speed, F_SPEED, lim.speed, &|| p.max_speed(tolerance(lim.speed) / 4.0)),
-            (Check::HorizontalSpeed, F_HSPEED, lim.horizontal_speed, &|| {
+        let maxima: [(Check, f64, &dyn Fn() -> super::bezier::Max); 4] = [
+            (Check::Speed, lim.speed, &|| p.max_speed(tolerance(lim.speed) / 4.0)),
+            (Check::HorizontalSpeed, lim.horizontal_speed, &|| {
                 p.max_horizontal_speed(tolerance(lim.horizontal_speed) / 4.0)
             }),
-            (Check::Climb, F_CLIMB, lim.climb, &|| p.max_vertical_speed(1.0, tolerance(lim.climb) / 4.0)),
-            (Check::Descent, F_DESCENT, lim.descent, &|| p.max_vertical_speed(-1.0, tolerance(lim.descent) / 4.0)),
+            (Check::Climb, lim.climb, &|| p.max_vertical_speed(1.0, tolerance(lim.climb) / 4.0)),
+            (Check::Descent, lim.descent, &|| p.max_vertical_speed(-1.0, tolerance(lim.descent) / 4.0)),
         ];
-        for (n, (check, f, limit, exact)) in maxima.into_iter().enumerate() {
-            let known = o.figs[f].as_ref().map_or(f64::NEG_INFINITY, |x| x.value);
+        for (n, (check, limit, exact)) in maxima.into_iter().enumerate() {
+            let known = o.figs.get(check).map_or(f64::NEG_INFINITY, |x| x.value);
             if coarse[n] <= known && coarse[n] <= limit + tolerance(limit) {
                 continue;
             }
             let m = exact();
-            keep(&mut o.figs[f], fig(m.lower.max(0.0), Some(limit), time(m.at)), true);
+            o.figs.keep(check, fig(m.lower.max(0.0), Some(limit), time(m.at)));
             if m.upper > limit + tolerance(limit) {
                 st.add(viol(check, p, time(m.at), m.lower, limit, None), greater);
             }
@@ -587,28 +541,28 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
         // The acceleration's violations (jumps and stretches) come from
         // `accelerations`, below; the vertical one's from here.
         let ((a, ua), (az, uz)) = p.max_acceleration();
-        keep(&mut o.figs[F_ACCEL], fig(a, Some(lim.accel), time(ua)), true);
-        keep(&mut o.figs[F_VACCEL], fig(az, Some(lim.vertical_accel), time(uz)), true);
+        o.figs.keep(Check::Acceleration, fig(a, Some(lim.accel), time(ua)));
+        o.figs.keep(Check::VerticalAcceleration, fig(az, Some(lim.vertical_accel), time(uz)));
         if az > lim.vertical_accel + tolerance(lim.vertical_accel) {
             st.add(viol(Check::VerticalAcceleration, p, time(uz), az, lim.vertical_accel, None), greater);
         }
         // Jerk, where limited: constant on the piece, exact.
         if let Some(limit) = lim.jerk {
             let j = norm3(p.jerk());
-            keep(&mut o.figs[F_JERK], fig(j, Some(limit), time(0.5)), true);
+            o.figs.keep(Check::Jerk, fig(j, Some(limit), time(0.5)));
             if j > limit + tolerance(limit) {
                 st.add(viol(Check::Jerk, p, time(0.5), j, limit, None), greater);
             }
         }
         // Altitude: the highest always, the lowest outside ground phases.
         let (top, bottom) = p.altitude_range(tolerance(lim.max_altitude) / 4.0);
-        keep(&mut o.figs[F_ZMAX], fig(top.lower, Some(lim.max_altitude), time(top.at)), true);
+        o.figs.keep(Check::MaxAltitude, fig(top.lower, Some(lim.max_altitude), time(top.at)));
         if top.upper > lim.max_altitude + tolerance(lim.max_altitude) {
             st.add(viol(Check::MaxAltitude, p, time(top.at), top.lower, lim.max_altitude, None), greater);
         }
         if !ground {
             // `bottom` is a maximum of −z: lower is reached, upper bounds.
-            keep(&mut o.figs[F_ZMIN], fig(bottom.lower, Some(lim.min_altitude), time(bottom.at)), false);
+            o.figs.keep(Check::MinAltitude, fig(bottom.lower, Some(lim.min_altitude), time(bottom.at)));
             if bottom.upper < lim.min_altitude - tolerance(lim.min_altitude) {
                 st.add(viol(Check::MinAltitude, p, time(bottom.at), bottom.lower, lim.min_altitude, None), less);
             }
@@ -616,7 +570,7 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
             // A ground phase is exempt from `min_altitude` because the
             // vehicle is on (or just above) its pad or spot: never below the
             // ground itself.
-            keep(&mut o.figs[F_ZMIN], fig(bottom.lower, Some(0.0), time(bottom.at)), false);
+            o.figs.keep(Check::MinAltitude, fig(bottom.lower, Some(0.0), time(bottom.at)));
             st.add(viol(Check::MinAltitude, p, time(bottom.at), bottom.lower, 0.0, None), less);
         }
         // Only vertical moves below the navigation altitude.
@@ -638,7 +592,7 @@ fn own(i: usize, pieces: &[Piece], ground: &[bool], lim: &Limits, fences: &[Vec<
             if worst.1 == f64::NEG_INFINITY {
                 continue;
             }
-            keep(&mut o.figs[F_FENCE], fig(-worst.0, Some(0.0), time(worst.2)), false);
+            o.figs.keep(Check::Geofence, fig(-worst.0, Some(0.0), time(worst.2)));
             if worst.1 > FENCE_TOL {
                 st.add(viol(Check::Geofence, p, time(worst.2), worst.0, 0.0, Some(k)), greater);
             }
@@ -1093,23 +1047,7 @@ impl<'l> Session<'l> {
         let mut out = Verification::default();
         let mut violations = vec![];
         for o in owns {
-            let [speed, hspeed, climb, descent, accel, vaccel, zmin, zmax, fence, jerk] = o.figs;
-            for (slot, f, max) in [
-                (&mut out.max_speed, speed, true),
-                (&mut out.max_horizontal_speed, hspeed, true),
-                (&mut out.max_climb, climb, true),
-                (&mut out.max_descent, descent, true),
-                (&mut out.max_accel, accel, true),
-                (&mut out.max_vertical_accel, vaccel, true),
-                (&mut out.max_jerk, jerk, true),
-                (&mut out.min_altitude, zmin, false),
-                (&mut out.max_altitude, zmax, true),
-                (&mut out.min_geofence_margin, fence, false),
-            ] {
-                if let Some(f) = f {
-                    keep(slot, f, max);
-                }
-            }
+            out.figures.merge(o.figs);
             violations.extend(o.violations);
             out.jumps.extend(o.jumps);
         }
@@ -1176,8 +1114,8 @@ impl<'l> Session<'l> {
                 exempt += e;
                 checked += c;
             }
-            out.min_separation = sep_f;
-            out.min_clearance_ratio = clr_f;
+            out.figures.set(Check::Separation, sep_f);
+            out.figures.set(Check::Clearance, clr_f);
             out.pairs_checked = checked;
             out.pairs_exempt = exempt;
             // Window by window, merged per pair over contiguous windows.

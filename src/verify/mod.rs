@@ -9,6 +9,8 @@
 //! - [`fleet`]: the checks over a whole fleet of piecewise trajectories of
 //!   any knot times, pairs pruned window by window (sweep and prune, or a
 //!   uniform grid for a solid formation).
+//! - [`figures`]: the figures of the limits, one per row of a table,
+//!   as the verification finds them and both reports write them.
 //! - [`repair`]: separation constraints added to the trajectory QPs of the
 //!   vehicles concerned, re-solved until the show is certified.
 //! - This module: the pass on a compiled show — its limits and ground
@@ -17,6 +19,7 @@
 /// The Bézier pieces are the spline pass's ([`crate::spline::bezier`]); the
 /// verification reads them.
 pub use crate::spline::bezier;
+pub mod figures;
 pub mod fleet;
 pub mod repair;
 
@@ -29,6 +32,7 @@ use crate::ir;
 use crate::source::Span;
 use crate::spline::{Spline, Splines};
 use bezier::{MinDistance, Piece, close_pairs, min_distance};
+pub use figures::{FIGURE_ROWS, FigureRow, Figures};
 pub use fleet::{Check, Figure, Limits, Model, Trajectory, Verification, Violation};
 use rayon::prelude::*;
 
@@ -808,31 +812,11 @@ pub struct VerificationReport {
     /// The exempt ground phases: takeoff then landing (none when no
     /// vehicle has one).
     pub exemptions: Vec<Exemption>,
-    /// Largest acceleration.
-    pub max_accel_mps2: Option<Figure>,
-    /// Highest altitude.
-    pub max_altitude_m: Option<Figure>,
-    /// Largest climb rate.
-    pub max_climb_mps: Option<Figure>,
-    /// Largest descent rate.
-    pub max_descent_mps: Option<Figure>,
-    /// Largest horizontal speed.
-    pub max_horizontal_speed_mps: Option<Figure>,
-    /// Largest jerk: only with a jerk limit (absent otherwise).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_jerk_mps3: Option<Figure>,
-    /// Largest speed.
-    pub max_speed_mps: Option<Figure>,
-    /// Largest vertical acceleration.
-    pub max_vertical_accel_mps2: Option<Figure>,
-    /// Lowest altitude outside the ground phases.
-    pub min_altitude_m: Option<Figure>,
-    /// Smallest clearance ratio (≥ 1 is clear).
-    pub min_clearance_ratio: Option<Figure>,
-    /// Smallest margin inside the geofences.
-    pub min_geofence_margin_m: Option<Figure>,
-    /// Smallest centre-to-centre distance.
-    pub min_separation_m: Option<Figure>,
+    /// The figures of the limits (`max_accel_mps2` … `min_separation_m`),
+    /// each `null` when there is none, but the jerk's left out without a
+    /// jerk limit.
+    #[serde(flatten)]
+    pub figures: Figures,
     /// Pairs of vehicles checked.
     pub pairs_checked: usize,
     /// Pairs left out while both were in a ground phase.
@@ -972,18 +956,7 @@ pub fn report(show: &ir::Show, v: &Verified) -> VerificationReport {
     };
     VerificationReport {
         exemptions,
-        max_accel_mps2: r.max_accel.clone(),
-        max_altitude_m: r.max_altitude.clone(),
-        max_climb_mps: r.max_climb.clone(),
-        max_descent_mps: r.max_descent.clone(),
-        max_horizontal_speed_mps: r.max_horizontal_speed.clone(),
-        max_jerk_mps3: r.max_jerk.clone(),
-        max_speed_mps: r.max_speed.clone(),
-        max_vertical_accel_mps2: r.max_vertical_accel.clone(),
-        min_altitude_m: r.min_altitude.clone(),
-        min_clearance_ratio: r.min_clearance_ratio.clone(),
-        min_geofence_margin_m: r.min_geofence_margin.clone(),
-        min_separation_m: r.min_separation.clone(),
+        figures: r.figures.clone(),
         pairs_checked: r.pairs_checked,
         pairs_exempt: r.pairs_exempt,
         passed: r.passed(),
