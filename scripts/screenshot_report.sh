@@ -11,8 +11,8 @@
 #     (report.html must be self-contained: no network at all),
 #   - Chromium logs a console error or a failed or attempted network load,
 #   - or the screenshot is missing.
-# Installs Debian's `chromium` package when no Chromium is on the PATH
-# (needs root and the Debian archive).
+# Installs Debian's `chromium` package when no Chromium is on the PATH,
+# with scripts/install-test-deps.sh.
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
@@ -21,16 +21,11 @@ out=${2:-build/report-screenshot}
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 
+bash scripts/install-test-deps.sh >&2 || exit 1
 browser=""
 for b in chromium chromium-browser google-chrome; do
     if command -v "$b" >/dev/null 2>&1; then browser=$b; break; fi
 done
-if [ -z "$browser" ]; then
-    echo "installing Debian's chromium" >&2
-    export DEBIAN_FRONTEND=noninteractive
-    apt-get install -y chromium >/dev/null 2>&1 || { apt-get update >/dev/null && apt-get install -y chromium >/dev/null; }
-    browser=chromium
-fi
 
 # The report: through the CLI when it writes report.html, else through the
 # example that calls showc::html::report_html directly.

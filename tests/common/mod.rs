@@ -15,4 +15,5 @@ pub fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
 }
 
+pub mod browser;
 pub mod skybrush;
