@@ -232,3 +232,17 @@ fn the_verification_finds_a_jerk_beyond_the_limit() {
     assert!((x.value - expected).abs() < 1e-12 && x.limit == 0.05);
     assert_eq!(Family::of(Check::Jerk).code(), "showc::verify::acceleration");
 }
+
+#[test]
+fn a_jerk_limit_far_below_the_takeoffs_needs_slows_the_takeoff_instead_of_swinging_it() {
+    // The takeoff and landing were once timed without the jerk limit, so
+    // at 0.3 m/s³ the spline swung a vehicle sideways below
+    // min_nav_altitude (showc::verify::nav_altitude). They now fly the
+    // S-curve: slower, vertical, and within the limit.
+    let (c, passes) = build(&show("max_jerk 0.3 m/s³"));
+    assert!(c.diags.is_empty(), "{:?}", c.diags.codes());
+    let j = max_jerk(&passes);
+    assert!(j <= 0.3 + 1e-6, "jerk {j}");
+    let v = verification(&c, &passes);
+    assert_eq!(v["passed"], Value::Bool(true), "{v}");
+}

@@ -11,6 +11,12 @@
 //! speed, horizontal speed, climb, descent, acceleration, vertical
 //! acceleration) stays within [`PLAN_MARGIN`] of the limits; everyone
 //! arrives together and at rest.
+//!
+//! With a `max_jerk`, the acceleration itself ramps at the jerk limit (an
+//! S-curve: jerk up, constant acceleration, jerk down, cruise, and the
+//! mirror image to stop), so the move takes as long as a jerk-limited
+//! vehicle needs and the spline pass gets samples it can follow without
+//! swinging off the straight line. Without one, the trapezoid above.
 
 use crate::ir::Vehicle;
 
@@ -27,6 +33,8 @@ pub struct Limits {
     pub rate: f64,
     /// Largest |d²s/dt²|.
     pub accel: f64,
+    /// Largest |d³s/dt³| (∞ without a `max_jerk`).
+    pub jerk: f64,
 }
 
 /// The limits on the shared progress of straight moves `from[i] → to[i]`
@@ -55,20 +63,56 @@ pub fn limits(from: &[[f64; 3]], to: &[[f64; 3]], v: &Vehicle) -> Option<Limits>
         if d[2].abs() > 1e-12 {
             accel = accel.min(v.max_vertical_accel / d[2].abs());
         }
-        let here = Limits { rate: rate * PLAN_MARGIN, accel: accel * PLAN_MARGIN };
+        let jerk = v.max_jerk.map_or(f64::INFINITY, |j| j / len);
+        let here = Limits { rate: rate * PLAN_MARGIN, accel: accel * PLAN_MARGIN, jerk: jerk * PLAN_MARGIN };
         out = Some(match out {
             None => here,
-            Some(o) => Limits { rate: o.rate.min(here.rate), accel: o.accel.min(here.accel) },
+            Some(o) => {
+                Limits { rate: o.rate.min(here.rate), accel: o.accel.min(here.accel), jerk: o.jerk.min(here.jerk) }
+            }
         });
     }
     out
 }
 
-/// The shortest rest-to-rest time for a progress from 0 to 1: d/v + v/a
-/// when the cruise speed is reached (d ≥ v²/a), else 2√(d/a), with d = 1.
+/// The shortest rest-to-rest time for a progress from 0 to 1. Without a
+/// jerk limit: d/v + v/a when the cruise speed is reached (d ≥ v²/a), else
+/// 2√(d/a), with d = 1. With one: d/v + τ(v) when the cruise is reached
+/// (d ≥ v·τ(v), [`ramp_time`]), else 2τ(w) for the peak rate w with
+/// w·τ(w) = d.
 #[must_use]
 pub fn min_time(l: Limits) -> f64 {
-    if l.rate * l.rate <= l.accel { 1.0 / l.rate + l.rate / l.accel } else { 2.0 / l.accel.sqrt() }
+    if !l.jerk.is_finite() {
+        return if l.rate * l.rate <= l.accel { 1.0 / l.rate + l.rate / l.accel } else { 2.0 / l.accel.sqrt() };
+    }
+    if l.rate * ramp_time(l, l.rate) <= 1.0 {
+        1.0 / l.rate + ramp_time(l, l.rate)
+    } else {
+        2.0 * ramp_time(l, peak_without_cruise(l))
+    }
+}
+
+/// τ(w): the time a jerk-limited move takes from rest to rate `w` (and,
+/// mirrored, from `w` to rest): w/a + a/j when the acceleration limit is
+/// reached (w ≥ a²/j), else 2√(w/j). The distance it covers is w·τ(w)/2.
+#[must_use]
+pub fn ramp_time(l: Limits, w: f64) -> f64 {
+    if w * l.jerk >= l.accel * l.accel { w / l.accel + l.accel / l.jerk } else { 2.0 * (w / l.jerk).sqrt() }
+}
+
+/// The peak rate w of a jerk-limited move with no cruise: w·τ(w) = 1, in
+/// closed form for either branch of τ.
+fn peak_without_cruise(l: Limits) -> f64 {
+    let (a, j) = (l.accel, l.jerk);
+    // Acceleration limit reached: w²/a + w·a/j = 1.
+    let b = a * a / j;
+    let w = (-b + (b * b + 4.0 * a).sqrt()) / 2.0;
+    if w * j >= a * a {
+        w
+    } else {
+        // Not reached: 2·w^{3/2}/√j = 1.
+        (j.sqrt() / 2.0).powf(2.0 / 3.0)
+    }
 }
 
 /// Frames of `period` a move needs: its shortest time rounded up to the
@@ -88,13 +132,16 @@ pub fn frames_needed(l: Option<Limits>, period: f64) -> usize {
 }
 
 /// The progress profile of a move lasting `duration` (≥ the shortest time
-/// for `l`): trapezoidal speed at acceleration `l.accel`, its cruise rate
-/// the one that makes it arrive at exactly `duration`.
+/// for `l`): trapezoidal speed at acceleration `l.accel` (an S-curve at
+/// jerk `l.jerk` when that is finite), its cruise rate the one that makes
+/// it arrive at exactly `duration`.
 #[derive(Clone, Copy, Debug)]
 pub struct Profile {
     duration: f64,
     accel: f64,
     cruise: f64,
+    /// The jerk of the S-curve (∞: the trapezoid).
+    jerk: f64,
 }
 
 impl Profile {
@@ -102,10 +149,13 @@ impl Profile {
     #[must_use]
     pub fn new(l: Limits, duration: f64) -> Self {
         let a = l.accel;
+        if l.jerk.is_finite() {
+            return Profile { duration, accel: a, cruise: s_curve_cruise(l, duration), jerk: l.jerk };
+        }
         // d = v·T − v²/a with d = 1: the smaller root.
         let disc = (a * a * duration * duration - 4.0 * a).max(0.0);
         let cruise = ((a * duration - disc.sqrt()) / 2.0).min(l.rate.max(0.0));
-        Profile { duration, accel: a, cruise }
+        Profile { duration, accel: a, cruise, jerk: f64::INFINITY }
     }
 
     /// Progress at time `t` (0 to 1) after the start.
@@ -114,6 +164,9 @@ impl Profile {
         let (a, v, big_t) = (self.accel, self.cruise, self.duration);
         if big_t <= 0.0 || a <= 0.0 || v <= 0.0 {
             return if t >= big_t { 1.0 } else { 0.0 };
+        }
+        if self.jerk.is_finite() {
+            return self.s_curve_at(t.clamp(0.0, big_t)).clamp(0.0, 1.0);
         }
         let t = t.clamp(0.0, big_t);
         let t1 = v / a;
@@ -127,6 +180,68 @@ impl Profile {
         };
         s.clamp(0.0, 1.0)
     }
+}
+
+impl Profile {
+    /// The S-curve's progress at `t` in [0, T]: the ramp to the cruise
+    /// rate, the cruise, and the ramp down as the ramp up mirrored.
+    fn s_curve_at(&self, t: f64) -> f64 {
+        let l = Limits { rate: self.cruise, accel: self.accel, jerk: self.jerk };
+        let w = self.cruise;
+        let tau = ramp_time(l, w);
+        let ramp = |t: f64| ramp_progress(l, w, tau, t);
+        if t <= tau {
+            ramp(t)
+        } else if t <= self.duration - tau {
+            w * tau / 2.0 + w * (t - tau)
+        } else {
+            1.0 - ramp(self.duration - t)
+        }
+    }
+}
+
+/// Progress at `t` ∈ [0, τ] of the jerk-limited ramp from rest to rate
+/// `w`: jerk j up to acceleration a (or to the half of a shorter ramp),
+/// constant acceleration, jerk −j down to `w`. The ramp covers w·τ/2.
+fn ramp_progress(l: Limits, w: f64, tau: f64, t: f64) -> f64 {
+    let j = l.jerk;
+    // The jerk phases: a/j each when the acceleration limit is reached,
+    // else half the ramp each.
+    let tj = if w * j >= l.accel * l.accel { l.accel / j } else { tau / 2.0 };
+    if t <= tj {
+        j * t * t * t / 6.0
+    } else if t <= tau - tj {
+        let u = t - tj;
+        let peak = j * tj;
+        j * tj * tj * tj / 6.0 + j * tj * tj / 2.0 * u + peak * u * u / 2.0
+    } else {
+        let r = tau - t;
+        w * tau / 2.0 - (w * r - j * r * r * r / 6.0)
+    }
+}
+
+/// The cruise rate w of an S-curve move from 0 to 1 that lasts exactly
+/// `duration`: the slowest w with 1/w + τ(w) = duration, capped at the
+/// rate limit. Bisection: on the rates that leave room for a cruise
+/// (w·τ(w) ≤ 1), 1/w + τ(w) falls as w grows.
+fn s_curve_cruise(l: Limits, duration: f64) -> f64 {
+    let cap = l.rate.max(0.0).min(peak_without_cruise(l));
+    if !(cap > 0.0 && duration.is_finite()) {
+        return cap;
+    }
+    if 1.0 / cap + ramp_time(l, cap) >= duration {
+        return cap;
+    }
+    let (mut lo, mut hi) = (0.0_f64, cap);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= 0.0 || 1.0 / mid + ramp_time(l, mid) > duration {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
 }
 
 /// `p + (q − p)·s`.
@@ -204,10 +319,62 @@ mod tests {
     #[test]
     fn shortest_times_in_closed_form() {
         // Cruise reached: 1/v + v/a; not reached: 2/√a.
-        assert!((min_time(Limits { rate: 0.5, accel: 1.0 }) - 2.5).abs() < 1e-12);
-        assert!((min_time(Limits { rate: 10.0, accel: 4.0 }) - 1.0).abs() < 1e-12);
+        assert!((min_time(Limits { rate: 0.5, accel: 1.0, jerk: f64::INFINITY }) - 2.5).abs() < 1e-12);
+        assert!((min_time(Limits { rate: 10.0, accel: 4.0, jerk: f64::INFINITY }) - 1.0).abs() < 1e-12);
         assert_eq!(frames_needed(None, 0.5), 0);
-        assert_eq!(frames_needed(Some(Limits { rate: 10.0, accel: 4.0 }), 0.5), 2);
+        assert_eq!(frames_needed(Some(Limits { rate: 10.0, accel: 4.0, jerk: f64::INFINITY }), 0.5), 2);
         assert!(limits(&[[1.0; 3]], &[[1.0; 3]], &vehicle()).is_none());
+    }
+
+    #[test]
+    fn jerk_limited_shortest_times_in_closed_form() {
+        let inf = f64::INFINITY;
+        // Cruise and the acceleration limit reached: 1/v + v/a + a/j.
+        let l = Limits { rate: 0.5, accel: 1.0, jerk: 4.0 };
+        assert!((min_time(l) - (2.0 + 0.5 + 0.25)).abs() < 1e-12);
+        // No cruise, the acceleration limit reached: 2(w/a + a/j) with
+        // w² + w/4 = 1.
+        let l = Limits { rate: 10.0, accel: 1.0, jerk: 4.0 };
+        let w = (-0.25 + (0.0625_f64 + 4.0).sqrt()) / 2.0;
+        assert!((min_time(l) - 2.0 * (w + 0.25)).abs() < 1e-12);
+        // Neither: w = (√j/2)^(2/3), T = 4√(w/j); a huge accel limit.
+        let l = Limits { rate: 10.0, accel: 1e6, jerk: 2.0 };
+        let w = (2.0_f64.sqrt() / 2.0).powf(2.0 / 3.0);
+        assert!((min_time(l) - 4.0 * (w / 2.0).sqrt()).abs() < 1e-12);
+        // A jerk limit only lengthens a move, and a huge one changes nearly nothing.
+        for (rate, accel) in [(0.5, 1.0), (10.0, 4.0), (0.2, 0.1)] {
+            let free = min_time(Limits { rate, accel, jerk: inf });
+            assert!(min_time(Limits { rate, accel, jerk: 3.0 }) > free);
+            assert!((min_time(Limits { rate, accel, jerk: 1e9 }) - free).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn the_s_curve_arrives_on_time_within_every_limit_of_the_progress() {
+        for (l, extra) in [
+            (Limits { rate: 0.5, accel: 1.0, jerk: 4.0 }, 0.0),
+            (Limits { rate: 0.5, accel: 1.0, jerk: 4.0 }, 1.7),
+            (Limits { rate: 10.0, accel: 1.0, jerk: 4.0 }, 0.0),
+            (Limits { rate: 10.0, accel: 1e6, jerk: 2.0 }, 0.3),
+            (Limits { rate: 0.05, accel: 0.2, jerk: 0.1 }, 5.0),
+        ] {
+            let t = min_time(l) + extra;
+            let p = Profile::new(l, t);
+            assert!(p.at(0.0).abs() < 1e-12 && (p.at(t) - 1.0).abs() < 1e-9, "{l:?}: ends at {}", p.at(t));
+            // Finite differences: rate, acceleration and jerk of the
+            // progress within the limits, and the progress monotone.
+            let dt = t / 20_000.0;
+            let s: Vec<f64> = (0..=20_000).map(|i| p.at(f64::from(i) * dt)).collect();
+            for w in s.windows(4) {
+                let v = (w[1] - w[0]) / dt;
+                let a = (w[2] - 2.0 * w[1] + w[0]) / (dt * dt);
+                let j = (w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]) / (dt * dt * dt);
+                assert!(v >= -1e-9 && v <= l.rate * (1.0 + 1e-6), "{l:?}: rate {v}");
+                assert!(a.abs() <= l.accel * (1.0 + 1e-3) + 1e-6, "{l:?}: accel {a}");
+                // A jerk phase's boundary falls inside one window:
+                // the difference there is at most the jump, 2j.
+                assert!(j.abs() <= 2.0 * l.jerk * (1.0 + 1e-3), "{l:?}: jerk {j}");
+            }
+        }
     }
 }

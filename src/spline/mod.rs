@@ -925,13 +925,11 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
             // the climb or descent rate and the vertical acceleration.
             let Some(lp) = crate::assign::motion::limits(&[p], &[q], v) else { continue };
             let m = crate::assign::motion::PLAN_MARGIN;
-            let full = crate::assign::motion::Limits { rate: lp.rate / m, accel: lp.accel / m };
-            // The jerk limit alone: a rest-to-rest move of d within jerk j
-            // takes at least (32 d / j)^(1/3) (jerk +j, −j, −j, +j, a
-            // quarter each), whatever the other limits.
-            let by_jerk = |j: f64| (32.0 * d / j).cbrt();
-            let need = v.max_jerk.map_or(0.0, by_jerk).max(crate::assign::motion::min_time(full));
-            let plan_time = v.max_jerk.map_or(0.0, |j| by_jerk(j * m)).max(crate::assign::motion::min_time(lp));
+            let full = crate::assign::motion::Limits { rate: lp.rate / m, accel: lp.accel / m, jerk: lp.jerk / m };
+            // With a jerk limit, the S-curve's time (at least (32 d / j)^(1/3),
+            // jerk +j, −j, −j, +j a quarter each, whatever the other limits).
+            let need = crate::assign::motion::min_time(full);
+            let plan_time = crate::assign::motion::min_time(lp);
             if need > dur * over {
                 out.push(Need {
                     ratio: need / dur,
@@ -1076,6 +1074,27 @@ fn push_max(out: &mut Vec<(&'static str, f64)>, name: &'static str, value: f64) 
     }
 }
 
+/// The factor k by which the jerk limit alone must grow for a planned move
+/// under `lp` to take at most `time`: `None` when the rate and acceleration
+/// limits alone already need that long (or a factor past 10⁶ would). The
+/// S-curve's time falls as the jerk limit grows, so bisection finds it.
+fn jerk_alone(lp: crate::assign::motion::Limits, time: f64) -> Option<f64> {
+    use crate::assign::motion::{Limits, min_time};
+    let with = |k: f64| min_time(Limits { jerk: lp.jerk * k, ..lp });
+    if with(1e6) > time {
+        return None;
+    }
+    if with(1.0) <= time {
+        return Some(1.0);
+    }
+    let (mut lo, mut hi) = (1.0_f64, 1e6_f64);
+    for _ in 0..200 {
+        let mid = (lo * hi).sqrt();
+        if with(mid) > time { lo = mid } else { hi = mid }
+    }
+    Some(hi)
+}
+
 /// The alternative to more time: a vehicle with higher limits, written in
 /// the show (never in the standard library). Each failing move's limits
 /// along its line are raised by what it lacks: the planned share of the
@@ -1108,26 +1127,25 @@ fn limit_override(
             push_max(&mut raise, "max_jerk", n.needed / m);
             continue;
         }
-        if let (Some(j), "time") = (v.max_jerk, n.what) {
-            // Bound by the jerk within its planned share: (32 d / (j m))^(1/3)
-            // over the time it has, cubed.
-            let t = (32.0 * n.distance / (j * m)).cbrt();
-            if t > n.limit {
-                push_max(&mut raise, "max_jerk", j * (t / n.limit.max(1e-9)).powi(3));
+        if let (Some(j), "time", Some(lp)) = (v.max_jerk, n.what, crate::assign::motion::limits(&[*p], &[*q], v)) {
+            // Bound with the jerk: the planned S-curve (within the planned
+            // share of each limit) must fit the time the move has.
+            if let Some(k) = jerk_alone(lp, n.limit) {
+                // The jerk limit alone raised, when the rate and
+                // acceleration limits leave room: the smallest factor that
+                // fits.
+                push_max(&mut raise, "max_jerk", j * k);
+            } else {
+                // Else every limit scaled as time is: rates × s, accelerations
+                // × s², the jerk × s³ fly the same S-curve s times faster.
+                let s = crate::assign::motion::min_time(lp) / n.limit.max(1e-9);
+                push_max(&mut raise, "max_jerk", j * s.powi(3));
+                raise_along(v, d, s, &mut raise);
             }
+            continue;
         }
         let s = match n.what {
-            // The rate and acceleration limits' own share of the time (the
-            // jerk's is raised above).
-            "time" => {
-                let lp = crate::assign::motion::limits(&[*p], &[*q], v);
-                let t = if v.max_jerk.is_some() {
-                    lp.map_or(n.plan_time, crate::assign::motion::min_time)
-                } else {
-                    n.plan_time
-                };
-                t / n.limit.max(1e-9)
-            }
+            "time" => n.plan_time / n.limit.max(1e-9),
             "acceleration" => (n.ratio / m).sqrt(),
             _ => n.ratio / m,
         };
