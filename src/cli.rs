@@ -118,11 +118,11 @@ enum Command {
         /// Output folder (default: build/<file stem>/).
         #[arg(short, long)]
         out: Option<PathBuf>,
-        /// What to write, comma-separated: ir, goals, assignment, splines, tables, skybrush-csv, skyc, report.
+        /// What to write, comma-separated: ir, goals, assignment, splines, tables, skybrush-csv, skyc, report, preview.
         // The list is said here, not by clap (whose per-item help would
         // turn `--help` into its long layout); `Emit::DEFAULT` is this
         // default, which a test holds.
-        #[arg(long, value_enum, value_delimiter = ',', default_value = "skyc,report", hide_possible_values = true)]
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "skyc,report,preview", hide_possible_values = true)]
         emit: Vec<Emit>,
         /// Also write the samples into trajectories.json (with `--emit tables`).
         #[arg(long)]
@@ -153,7 +153,7 @@ enum Command {
     Verify {
         /// The .skyc file.
         file: PathBuf,
-        /// Output folder for report.json and report.html (default: build/<file stem>/).
+        /// Output folder for report.json, report.html and preview.html (default: build/<file stem>/).
         #[arg(short, long)]
         out: Option<PathBuf>,
         /// Also write the report (JSON) here; `-` for stdout.
@@ -344,11 +344,14 @@ pub enum Emit {
     Skyc,
     /// report.json and report.html.
     Report,
+    /// preview.html: the show played in 3-D in a browser (written for a
+    /// show that fails too: it is not flown).
+    Preview,
 }
 
 impl Emit {
     /// What a build writes when `--emit` is not given.
-    pub const DEFAULT: &'static [Emit] = &[Emit::Skyc, Emit::Report];
+    pub const DEFAULT: &'static [Emit] = &[Emit::Skyc, Emit::Report, Emit::Preview];
 
     /// The item's name on the command line.
     #[must_use]
@@ -362,6 +365,7 @@ impl Emit {
             Emit::SkybrushCsv => "skybrush-csv",
             Emit::Skyc => "skyc",
             Emit::Report => "report",
+            Emit::Preview => "preview",
         }
     }
 
@@ -378,6 +382,7 @@ impl Emit {
             Emit::SkybrushCsv => &[crate::skyc::csv::FILE],
             Emit::Skyc => &["show.skyc"],
             Emit::Report => &["report.json", "report.html"],
+            Emit::Preview => &["preview.html"],
         }
     }
 
@@ -390,9 +395,9 @@ impl Emit {
             Emit::Goals => Stage::Viewpoint,
             Emit::Assignment => Stage::Assign,
             Emit::Splines => Stage::Spline,
-            // The tables, the .skyc file and the report are of a checked
-            // show: they need every stage.
-            Emit::Tables | Emit::SkybrushCsv | Emit::Skyc | Emit::Report => Stage::LAST,
+            // The tables, the .skyc file, the report and the preview are
+            // of a checked show: they need every stage.
+            Emit::Tables | Emit::SkybrushCsv | Emit::Skyc | Emit::Report | Emit::Preview => Stage::LAST,
         }
     }
 }
@@ -782,6 +787,10 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
                 written!(outputs.add("report.html", crate::html::report_html(&c, &passes, &r).as_bytes()));
                 ("report.json", Some(Ok(report::to_json(&r))))
             }
+            // Never withheld (it flies nothing); none without a plan.
+            Emit::Preview => {
+                ("preview.html", crate::preview::of_build(ir, &passes).map(|s| Ok(crate::preview::html(&s))))
+            }
             Emit::Tables | Emit::SkybrushCsv => {
                 if let (Some(plan), Some(sp)) = (passes.plan.as_ref(), passes.splines.as_ref()) {
                     let rate = ir.output.table_rate;
@@ -1160,9 +1169,12 @@ fn verify_skyc(
             return EXIT_INPUT;
         }
     };
-    for (file_name, bytes) in
-        [("report.json", text.as_bytes()), ("report.html", crate::html::verify_html(&r).as_bytes())]
-    {
+    let preview = crate::preview::html(&crate::preview::of_skyc(&show, &checked.verification.violations, failed));
+    for (file_name, bytes) in [
+        ("report.json", text.as_bytes()),
+        ("report.html", crate::html::verify_html(&r).as_bytes()),
+        ("preview.html", preview.as_bytes()),
+    ] {
         if let Err(e) = outputs.add(file_name, bytes) {
             print_plain(g, e);
             return EXIT_INPUT;
@@ -1194,7 +1206,7 @@ fn verify_skyc(
     if g.verbose {
         say(g, &format!("  verify     {:>9.3} ms", verify_seconds * 1000.0));
     }
-    say(g, &format!("wrote report.json, report.html, manifest.json, timings.json to {}", dir.display()));
+    say(g, &format!("wrote report.json, report.html, preview.html, manifest.json, timings.json to {}", dir.display()));
     if failed { EXIT_FAIL } else { EXIT_OK }
 }
 
@@ -1332,7 +1344,7 @@ mod tests {
     #[test]
     fn the_default_is_skyc_and_report() {
         assert_eq!(emit_of(&["showc", "build", "a.show"]), Emit::DEFAULT);
-        assert_eq!(Emit::DEFAULT, [Emit::Skyc, Emit::Report]);
+        assert_eq!(Emit::DEFAULT, [Emit::Skyc, Emit::Report, Emit::Preview]);
         assert_eq!(
             emit_of(&["showc", "build", "a.show", "--emit", "tables,skybrush-csv"]),
             [Emit::Tables, Emit::SkybrushCsv]

@@ -24,6 +24,7 @@ pub mod lower;
 pub mod lsap;
 pub mod output;
 pub mod plot;
+pub mod preview;
 pub mod progress;
 pub mod report;
 pub mod rng;

@@ -302,7 +302,7 @@ const LAYERS: &[&[&str]] = &[
     &["ir", "lower"],
     &["goals", "assign", "spline", "verify", "sim", "budget"],
     &["compiled"],
-    &["driver", "tables", "skyc", "report", "html", "output"],
+    &["driver", "tables", "skyc", "report", "html", "preview", "output"],
     &["cli"],
 ];
 
@@ -331,7 +331,7 @@ fn the_outputs_do_not_use_the_driver() {
     // They read a compilation (`compiled`), never run one; their errors are
     // their own.
     let edges = graph();
-    for m in ["output", "html", "report", "tables", "skyc"] {
+    for m in ["output", "html", "report", "tables", "skyc", "preview"] {
         let row = edges.get(m).cloned().unwrap_or_default();
         assert!(!row.contains_key("driver"), "{m} uses the driver ({})", row["driver"]);
         assert!(!row.contains_key("cli"), "{m} uses the command line ({})", row["cli"]);

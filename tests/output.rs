@@ -573,21 +573,21 @@ fn skyc_sandbox() -> Sandbox {
 #[test]
 fn verify_writes_its_reports_into_a_folder_by_the_build_rule() {
     let sb = skyc_sandbox();
-    // By default build/<file stem>/: report.json, report.html, the manifest
-    // and the timings.
+    // By default build/<file stem>/: report.json, report.html,
+    // preview.html, the manifest and the timings.
     let (code, stderr) = sb.run(&["verify", "show.skyc"]);
     assert!(code == 0 || code == 1, "{stderr}");
     let out = sb.join("build/show");
-    assert_eq!(names(&out), ["manifest.json", "report.html", "report.json", "timings.json"]);
+    assert_eq!(names(&out), ["manifest.json", "preview.html", "report.html", "report.json", "timings.json"]);
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     let listed: Vec<&String> = manifest["files"].as_object().unwrap().keys().collect();
-    assert_eq!(listed, ["report.html", "report.json"]);
+    assert_eq!(listed, ["preview.html", "report.html", "report.json"]);
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["source"]["format"], "skyc");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>") && html.contains("Limits") && html.contains("Simulation"));
-    assert!(stderr.contains("wrote report.json, report.html, manifest.json, timings.json to build/show"), "{stderr}");
+    assert!(stderr.contains("wrote report.json, report.html, preview.html, manifest.json, timings.json to build/show"), "{stderr}");
     // Again: its own folder is replaced.
     assert_eq!(sb.run(&["verify", "show.skyc"]).0, code);
     // A build's show.skyc (in a folder with a manifest) is verified into
@@ -598,7 +598,10 @@ fn verify_writes_its_reports_into_a_folder_by_the_build_rule() {
     let (c, stderr) = sb.run(&["verify", "build/fig5/show.skyc"]);
     assert_eq!(c, code, "{stderr}");
     assert!(stderr.contains("to build/fig5-verify"), "{stderr}");
-    assert_eq!(names(&sb.join("build/fig5-verify")), ["manifest.json", "report.html", "report.json", "timings.json"]);
+    assert_eq!(
+        names(&sb.join("build/fig5-verify")),
+        ["manifest.json", "preview.html", "report.html", "report.json", "timings.json"]
+    );
     assert_eq!(tree(&out), show_build, "build/show was touched");
     // -o: a folder holding anything else is refused, named, untouched.
     sb.file("mine/notes.txt", "mine");

@@ -212,6 +212,9 @@ pub struct Drone {
     pub takeoff_time: f64,
     /// Its trajectory on the show's clock.
     pub pieces: Vec<Piece>,
+    /// Its light program's byte code (`lights.json`'s `data`, decoded
+    /// from base64), if it has one that reads; nothing checks it.
+    pub lights: Option<Vec<u8>>,
 }
 
 /// A show read from a `.skyc` file.
@@ -765,7 +768,16 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
             }
         };
         let pieces_of = drone_pieces(&place, &tat, &name, &t)?;
-        out.push(Drone { name, home, takeoff_time: pieces_of.0, pieces: pieces_of.1 });
+        // The lights, for the preview only: a program that cannot be read
+        // is left out, never an error.
+        let lights = match get(&mut ar, "lights") {
+            Ok(Some((l, _, _))) => l.get("data").and_then(Value::as_str).and_then(|d| {
+                use base64::Engine as _;
+                base64::engine::general_purpose::STANDARD.decode(d.trim()).ok()
+            }),
+            _ => None,
+        };
+        out.push(Drone { name, home, takeoff_time: pieces_of.0, pieces: pieces_of.1, lights });
     }
     Ok(Show { title, drones: out, validation, fences, location })
 }
