@@ -1,6 +1,6 @@
 //! Outputs sized for people: what a default build writes, and how many
-//! bytes per vehicle-second of flight. A default build writes `show.skyc`
-//! and the report (no tables: they are on request), and its size per
+//! bytes per vehicle-second of flight. A default build writes `show.skyc`,
+//! the report and the preview (no tables: they are on request), and its size per
 //! vehicle-second is held under a bound, so that a change that puts the
 //! sampled tables (or samples in any file) back into the defaults fails
 //! here.
@@ -20,9 +20,11 @@ const FIG5: &str = "shows/paper/fig5_sphere_square.show";
 /// plus a margin of 26 % for the report's growth. The tables back in the
 /// default would add 1,692 (trajectories.csv 1,053, trajectories.json 538,
 /// skybrush-csv.zip 101), the samples in trajectories.json 961 more: either
-/// fails here. (A default item added later, such as a preview, brings its
-/// own allowance here, measured the same way.)
-const MAX_BYTES_PER_VEHICLE_SECOND: f64 = 700.0;
+/// fails here. (A default item added later brings its own allowance here,
+/// measured the same way.) The preview, `preview.html`, is 59,598 bytes of
+/// fig5's build (the player 34,691, its data 24,913: under half of
+/// show.skyc), 102 B/(vehicle·s): its allowance is 120.
+const MAX_BYTES_PER_VEHICLE_SECOND: f64 = 700.0 + 120.0;
 
 #[test]
 fn a_default_build_writes_the_skyc_and_the_report_within_its_size() {
@@ -34,7 +36,7 @@ fn a_default_build_writes_the_skyc_and_the_report_within_its_size() {
     let mut names: Vec<String> =
         std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
-    assert_eq!(names, ["manifest.json", "report.html", "report.json", "show.skyc", "timings.json"]);
+    assert_eq!(names, ["manifest.json", "preview.html", "report.html", "report.json", "show.skyc", "timings.json"]);
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let vehicles = report["show"]["vehicles"].as_f64().unwrap();
