@@ -36,49 +36,53 @@
      at qOff[i]). Lights: keys [lOff[i], lOff[i+1]). */
   var pOff = new Uint32Array(N + 1), tOff = new Uint32Array(N + 1), qOff = new Uint32Array(N + 1);
   var lOff = new Uint32Array(N + 1);
-  var Tl = [], Pl = [], LTl = [], LCl = [], LFl = [];
-  (function decode() {
+  /* Two passes: the first counts, the second fills typed arrays of
+     exactly that size (a 16,000-drone show is never held as JS arrays). */
+  var T = null, P3 = null, LT = null, LC = null, LF = null;
+  function decode(fill) {
     at = 4;
     if (uv() !== META.version) throw new Error('unknown data version');
     var n = uv();
     if (n !== N) throw new Error('data for ' + n + ' vehicles, names for ' + N);
     var LU = META.lengthUnit, TU = META.timeUnit;
-    var np = 0, nt = 0, nq = 0, nl = 0;
+    var np = 0, nt = 0, nq = 0, nl = 0, x, y, z;
     for (var i = 0; i < n; i++) {
       pOff[i] = np; tOff[i] = nt; qOff[i] = nq; lOff[i] = nl;
       var count = uv();
       var t = sv();
-      var p = [sv(), sv(), sv()];
-      Tl.push(t * TU); nt++;
-      Pl.push(p[0] * LU - C[0], p[1] * LU - C[1], p[2] * LU - C[2]); nq++;
+      x = sv(); y = sv(); z = sv();
+      if (fill) { T[nt] = t * TU; P3[3 * nq] = x * LU - C[0]; P3[3 * nq + 1] = y * LU - C[1]; P3[3 * nq + 2] = z * LU - C[2]; }
+      nt++; nq++;
       for (var k = 0; k < count; k++) {
         var h = uv();
         t += Math.floor(h / 2);
-        if (h % 2) {
-          for (var s = 0; s < 3; s++) Pl.push(p[0] * LU - C[0], p[1] * LU - C[1], p[2] * LU - C[2]);
-        } else {
-          for (var s2 = 0; s2 < 3; s2++) {
-            p[0] += sv(); p[1] += sv(); p[2] += sv();
-            Pl.push(p[0] * LU - C[0], p[1] * LU - C[1], p[2] * LU - C[2]);
-          }
+        for (var s = 0; s < 3; s++) {
+          if (h % 2 === 0) { x += sv(); y += sv(); z += sv(); }
+          if (fill) { P3[3 * nq] = x * LU - C[0]; P3[3 * nq + 1] = y * LU - C[1]; P3[3 * nq + 2] = z * LU - C[2]; }
+          nq++;
         }
-        Tl.push(t * TU); nt++; nq += 3;
+        if (fill) T[nt] = t * TU;
+        nt++;
       }
       np += count;
       var keys = uv(), f = 0;
       for (var j = 0; j < keys; j++) {
         var hk = uv();
         f += Math.floor(hk / 2);
-        LTl.push(f / META.lightFps); LFl.push(hk % 2);
-        LCl.push(bytes[at], bytes[at + 1], bytes[at + 2]); at += 3;
+        if (fill) {
+          LT[nl] = f / META.lightFps; LF[nl] = hk % 2;
+          LC[3 * nl] = bytes[at]; LC[3 * nl + 1] = bytes[at + 1]; LC[3 * nl + 2] = bytes[at + 2];
+        }
+        at += 3; nl++;
       }
-      nl += keys;
     }
     pOff[n] = np; tOff[n] = nt; qOff[n] = nq; lOff[n] = nl;
-  })();
-  var T = new Float64Array(Tl), P3 = new Float32Array(Pl);
-  var LT = new Float64Array(LTl), LC = new Uint8Array(LCl), LF = new Uint8Array(LFl);
-  Tl = Pl = LTl = LCl = LFl = null;
+    return [nt, nq, nl];
+  }
+  var sizes = decode(false);
+  T = new Float64Array(sizes[0]); P3 = new Float32Array(3 * sizes[1]);
+  LT = new Float64Array(sizes[2]); LC = new Uint8Array(3 * sizes[2]); LF = new Uint8Array(sizes[2]);
+  decode(true);
   bytes = null;
 
   /* ---- evaluation ---- */
