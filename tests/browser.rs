@@ -58,3 +58,260 @@ fn a_page_that_fetches_or_logs_is_caught() {
     // WebGL 2 is there (SwiftShader), which the preview needs.
     assert_eq!(b.eval(&page, "window.gl").unwrap(), serde_json::json!(true));
 }
+
+// ---------------------------------------------------------------------------
+// preview.html
+
+/// A show built twice: by the library (for the positions the tests expect)
+/// and by the binary (the page under test).
+struct Built {
+    _dir: tempfile::TempDir,
+    preview: std::path::PathBuf,
+    /// Every vehicle's trajectory (the final splines).
+    splines: Vec<showc::spline::Spline>,
+    /// The first viewpoint's position.
+    viewpoint: [f64; 3],
+    /// The flight time of show time 0.
+    show_start: f64,
+    /// The verification's findings: (flight time, from, to, the vehicles).
+    violations: Vec<(f64, f64, f64, Vec<usize>)>,
+}
+
+fn built(rel: &str) -> Built {
+    let show = common::root().join(rel);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let _ = common::showc(&["build", "-q", show.to_str().unwrap(), "-o", out.to_str().unwrap()], dir.path());
+    let preview = out.join("preview.html");
+    assert!(preview.is_file(), "{rel}: no preview.html");
+    let mut c = showc::driver::compile_file(&show);
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Verify);
+    let ir = c.ir.as_ref().unwrap();
+    let splines = passes.splines.as_ref().unwrap().vehicles.iter().map(|v| v.spline.clone()).collect();
+    let violations = passes
+        .verified
+        .as_ref()
+        .map(|v| v.verification.violations.iter().map(|x| (x.t_s, x.from_s, x.to_s, x.vehicles.clone())).collect())
+        .unwrap_or_default();
+    Built {
+        _dir: dir,
+        preview,
+        splines,
+        viewpoint: ir.viewpoints[0].position,
+        show_start: passes.plan.as_ref().unwrap().show_start(),
+        violations,
+    }
+}
+
+/// The perspective camera of the preview chapter (book/src/preview.md),
+/// computed here from the show, not read from the page.
+struct Camera {
+    eye: nalgebra::Vector3<f64>,
+    r: nalgebra::Vector3<f64>,
+    u: nalgebra::Vector3<f64>,
+    d: nalgebra::Vector3<f64>,
+    f: f64,
+    w: f64,
+    h: f64,
+}
+
+impl Camera {
+    /// `cam=audience`: eye the first viewpoint, target the centre of the
+    /// box of every trajectory piece's end points, 60°, up +z.
+    fn audience(b: &Built, w: f64, h: f64) -> Camera {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for s in &b.splines {
+            for k in 0..s.segments() {
+                let p = s.piece(k);
+                for q in [p.ctrl[0], p.ctrl[3]] {
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(q[a]);
+                        hi[a] = hi[a].max(q[a]);
+                    }
+                }
+            }
+        }
+        let target = nalgebra::Vector3::from_fn(|a, _| (lo[a] + hi[a]) / 2.0);
+        let eye = nalgebra::Vector3::from(b.viewpoint);
+        let d = (target - eye).normalize();
+        let r = d.cross(&nalgebra::Vector3::z()).normalize();
+        let u = r.cross(&d);
+        Camera { eye, r, u, d, f: 1.0 / (30.0_f64.to_radians()).tan(), w, h }
+    }
+
+    /// Where `p` is drawn, CSS pixels from the top left; `None` behind.
+    fn pixel(&self, p: [f64; 3]) -> Option<(f64, f64, f64)> {
+        let q = nalgebra::Vector3::from(p) - self.eye;
+        let z = q.dot(&self.d);
+        if z <= 0.0 {
+            return None;
+        }
+        let x = self.f * self.h / self.w * q.dot(&self.r) / z;
+        let y = self.f * q.dot(&self.u) / z;
+        Some(((x + 1.0) / 2.0 * self.w, (1.0 - y) / 2.0 * self.h, z))
+    }
+
+    /// A drone's disc diameter at depth `z`, CSS pixels.
+    fn disc(&self, z: f64) -> f64 {
+        (0.25 * self.f * self.h / (2.0 * z)).max(4.0)
+    }
+}
+
+const W: u32 = 800;
+const H: u32 = 600;
+
+/// Opens the preview at `fragment` and waits until it is drawn.
+fn open_preview(b: &mut Browser, built: &Built, fragment: &str) -> common::browser::Page {
+    let url = format!("{}#{fragment}", file_url(&built.preview));
+    let page = b.open(&url, W, H).unwrap();
+    b.eval(&page, "window.showcPreview.ready.then(() => true)").unwrap();
+    page
+}
+
+/// How much brighter than the background a pixel is (its brightest channel).
+fn lift(img: &common::browser::Image, bg: [u8; 4], x: i64, y: i64) -> i32 {
+    img.at(x, y).map_or(0, |p| (0..3).map(|c| i32::from(p[c]) - i32::from(bg[c])).max().unwrap_or(0))
+}
+
+#[test]
+fn the_preview_draws_every_drone_where_the_show_puts_it_and_nothing_elsewhere() {
+    let Some(mut b) = Browser::or_skip("the_preview_draws_every_drone_where_the_show_puts_it") else { return };
+    let built = built("shows/paper/fig5_sphere_square.show");
+    // Half way between the first two keyframes: every drone moving at
+    // about 2 m/s, so a second off would move it by tens of pixels.
+    let t = built.show_start + 2.5;
+    let page = open_preview(&mut b, &built, &format!("t={t}&cam=audience&ui=0"));
+    let faults = b.faults(&page);
+    assert!(faults.is_empty(), "{faults:#?}");
+    let img = b.screenshot(&page).unwrap();
+    assert_eq!((img.width, img.height), (W, H));
+    let cam = Camera::audience(&built, f64::from(W), f64::from(H));
+    // The page's own account agrees with ours (a mismatch here says which
+    // of time, position or camera is wrong before the pixels do).
+    let api_t = b.eval(&page, "showcPreview.time()").unwrap().as_f64().unwrap();
+    assert!((api_t - t).abs() < 1e-3, "time {api_t} vs {t}");
+    let expected: Vec<[f64; 3]> = built.splines.iter().map(|s| s.position(t)).collect();
+    let drawn = b.eval(&page, "showcPreview.positions()").unwrap();
+    for (i, (e, d)) in expected.iter().zip(drawn.as_array().unwrap()).enumerate() {
+        for a in 0..3 {
+            let got = d[a].as_f64().unwrap();
+            assert!((got - e[a]).abs() < 2e-3, "vehicle {i} axis {a}: drawn at {got}, the show has {}", e[a]);
+        }
+    }
+    let bg = img.at(2, 2).unwrap();
+    let spots: Vec<(f64, f64, f64)> = expected.iter().filter_map(|p| cam.pixel(*p)).collect();
+    assert_eq!(spots.len(), expected.len(), "every drone in front of the camera");
+    let evidence = std::env::temp_dir().join("showc-preview-fig5.png");
+    // Every drone is drawn at its projection.
+    for (i, &(x, y, _)) in spots.iter().enumerate() {
+        assert!(x > 3.0 && y > 3.0 && x < f64::from(W) - 3.0 && y < f64::from(H) - 3.0, "drone {i} off screen");
+        #[allow(clippy::cast_possible_truncation)]
+        let best = (-1..=1)
+            .flat_map(|dy| (-1..=1).map(move |dx| (dx, dy)))
+            .map(|(dx, dy)| lift(&img, bg, x.round() as i64 + dx, y.round() as i64 + dy))
+            .max()
+            .unwrap();
+        if best < 60 {
+            img.save(&evidence).unwrap();
+        }
+        assert!(best >= 60, "drone {i}: nothing lit at ({x:.1}, {y:.1}); screenshot {}", evidence.display());
+    }
+    // And nothing is lit away from them: a wrong camera or time would light
+    // pixels where no drone is.
+    let mut lit = 0;
+    let mut stray = vec![];
+    for y in 0..i64::from(H) {
+        for x in 0..i64::from(W) {
+            if lift(&img, bg, x, y) < 60 {
+                continue;
+            }
+            lit += 1;
+            #[allow(clippy::cast_precision_loss)]
+            let near = spots.iter().any(|&(sx, sy, z)| {
+                let r = cam.disc(z) / 2.0 + 2.0;
+                (sx - x as f64).hypot(sy - y as f64) <= r
+            });
+            if !near {
+                stray.push((x, y));
+            }
+        }
+    }
+    if !stray.is_empty() {
+        img.save(&evidence).unwrap();
+    }
+    assert!(lit >= spots.len(), "{lit} lit pixels for {} drones", spots.len());
+    assert!(
+        stray.is_empty(),
+        "{} lit pixels away from every drone, e.g. {:?}; screenshot {}",
+        stray.len(),
+        &stray[..stray.len().min(5)],
+        evidence.display()
+    );
+}
+
+#[test]
+fn a_failing_shows_preview_draws_its_violation_at_its_instant_and_only_then() {
+    let Some(mut b) = Browser::or_skip("a_failing_shows_preview_draws_its_violation") else { return };
+    let built = built("tests/ui/verify/packed_launch.show");
+    // The last finding (in the landing), drawn while the time is in its
+    // stretch beyond the limit.
+    let (t, _, _, pair) = built.violations.last().cloned().expect("the show fails its clearance check");
+    let cam = Camera::audience(&built, f64::from(W), f64::from(H));
+    let mid: [f64; 3] = {
+        let (a, c) = (built.splines[pair[0]].position(t), built.splines[pair[1]].position(t));
+        std::array::from_fn(|k| (a[k] + c[k]) / 2.0)
+    };
+    let (mx, my, _) = cam.pixel(mid).expect("the pair in front of the audience");
+    // Red: the marks of a finding (the drones of this show are blue, and
+    // dim grey while their lights are off).
+    let red_near = |img: &common::browser::Image| {
+        let mut n = 0;
+        for dy in -40..=40 {
+            for dx in -40..=40 {
+                #[allow(clippy::cast_possible_truncation)]
+                if let Some(p) = img.at(mx.round() as i64 + dx, my.round() as i64 + dy) {
+                    if p[0] > 170 && p[1] < 110 && p[2] < 110 {
+                        n += 1;
+                    }
+                }
+            }
+        }
+        n
+    };
+    let page = open_preview(&mut b, &built, &format!("t={t}&cam=audience"));
+    let faults = b.faults(&page);
+    assert!(faults.is_empty(), "{faults:#?}");
+    assert_eq!(b.eval(&page, "showcPreview.verified").unwrap(), serde_json::json!(false));
+    let found = b.eval(&page, "showcPreview.findings()").unwrap();
+    let list = found.as_array().unwrap();
+    assert_eq!(list.len(), built.violations.len(), "every finding listed");
+    assert!(
+        list.iter().any(|f| (f["t"].as_f64().unwrap() - t).abs() < 1e-3
+            && f["vehicles"] == serde_json::json!(pair)
+            && f["kind"] == "clearance"),
+        "{found}"
+    );
+    let at = b.screenshot(&page).unwrap();
+    let evidence = std::env::temp_dir().join("showc-preview-violation.png");
+    let n_at = red_near(&at);
+    if n_at < 10 {
+        at.save(&evidence).unwrap();
+    }
+    assert!(n_at >= 10, "no red mark near the pair at ({mx:.0}, {my:.0}) at {t} s; screenshot {}", evidence.display());
+    // During the takeoff, outside every finding's stretch, no mark there.
+    let early = 1.0;
+    assert!(built.violations.iter().all(|v| early < v.1 - 0.25 || early > v.2 + 0.25));
+    b.eval(&page, &format!("showcPreview.setTime({early}).then(() => true)")).unwrap();
+    let before = b.screenshot(&page).unwrap();
+    let n_before = red_near(&before);
+    if n_before > 0 {
+        before.save(&evidence).unwrap();
+    }
+    assert_eq!(
+        n_before,
+        0,
+        "a red mark near the pair at {early} s, long before the violation; screenshot {}",
+        evidence.display()
+    );
+}

@@ -260,7 +260,8 @@ impl Browser {
                 "Log.entryAdded" => out.push(format!("log: {}", p["entry"]["text"])),
                 "Network.requestWillBeSent" => {
                     let url = p["request"]["url"].as_str().unwrap_or("");
-                    if url != page.url && !url.starts_with("data:") && !url.starts_with("about:") {
+                    let own = page.url.split('#').next().unwrap_or(&page.url);
+                    if url != own && !url.starts_with("data:") && !url.starts_with("about:") {
                         out.push(format!("request: {url}"));
                     }
                 }
