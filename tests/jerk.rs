@@ -306,3 +306,17 @@ fn the_figures_and_the_skyc_fields_are_read_from_the_table() {
     }
     assert_eq!(VEHICLE_LIMITS.iter().filter(|r| r.skyc.is_some()).count(), got.len());
 }
+
+#[test]
+fn a_jerk_limit_far_below_the_takeoffs_needs_slows_the_takeoff_instead_of_swinging_it() {
+    // The takeoff and landing were once timed without the jerk limit, so
+    // at 0.3 m/s³ the spline swung a vehicle sideways below
+    // min_nav_altitude (showc::verify::nav_altitude). They now fly the
+    // S-curve: slower, vertical, and within the limit.
+    let (c, passes) = build(&show("max_jerk 0.3 m/s³"));
+    assert!(c.diags.is_empty(), "{:?}", c.diags.codes());
+    let j = max_jerk(&passes);
+    assert!(j <= 0.3 + 1e-6, "jerk {j}");
+    let v = verification(&c, &passes);
+    assert_eq!(v["passed"], Value::Bool(true), "{v}");
+}
