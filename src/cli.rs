@@ -122,7 +122,13 @@ enum Command {
         // The list is said here, not by clap (whose per-item help would
         // turn `--help` into its long layout); `Emit::DEFAULT` is this
         // default, which a test holds.
-        #[arg(long, value_enum, value_delimiter = ',', default_value = "skyc,report,preview", hide_possible_values = true)]
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "skyc,report,preview",
+            hide_possible_values = true
+        )]
         emit: Vec<Emit>,
         /// Also write the samples into trajectories.json (with `--emit tables`).
         #[arg(long)]

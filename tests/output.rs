@@ -587,7 +587,10 @@ fn verify_writes_its_reports_into_a_folder_by_the_build_rule() {
     assert_eq!(report["source"]["format"], "skyc");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>") && html.contains("Limits") && html.contains("Simulation"));
-    assert!(stderr.contains("wrote report.json, report.html, preview.html, manifest.json, timings.json to build/show"), "{stderr}");
+    assert!(
+        stderr.contains("wrote report.json, report.html, preview.html, manifest.json, timings.json to build/show"),
+        "{stderr}"
+    );
     // Again: its own folder is replaced.
     assert_eq!(sb.run(&["verify", "show.skyc"]).0, code);
     // A build's show.skyc (in a folder with a manifest) is verified into

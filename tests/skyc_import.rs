@@ -427,7 +427,8 @@ fn a_zip_bomb_is_refused_at_the_cap_without_inflating_it() {
 
 #[test]
 fn more_drones_than_skybrush_loads_is_a_warning_naming_its_rule() {
-    let one = showc::skyc::import::Drone { name: "d".into(), home: None, takeoff_time: 0.0, pieces: vec![], lights: None };
+    let one =
+        showc::skyc::import::Drone { name: "d".into(), home: None, takeoff_time: 0.0, pieces: vec![], lights: None };
     let mut show = showc::skyc::import::Show {
         title: None,
         drones: vec![one; 5000],

@@ -180,7 +180,12 @@ fn plan_lights(plan: &Plan, i: usize) -> Vec<(f64, [u8; 3], bool)> {
 /// A planned track as straight moves between its frames' positions.
 fn plan_pieces(plan: &Plan, i: usize) -> Vec<Piece> {
     let Some(track) = plan.tracks.get(i) else { return vec![] };
-    track.positions.windows(2).enumerate().map(|(k, w)| Piece::line(w[0], w[1], plan.time(k), plan.time(k + 1))).collect()
+    track
+        .positions
+        .windows(2)
+        .enumerate()
+        .map(|(k, w)| Piece::line(w[0], w[1], plan.time(k), plan.time(k + 1)))
+        .collect()
 }
 
 /// The words of a violation.
