@@ -189,6 +189,8 @@ fn a_show_that_fails_verification_lists_its_findings() {
     assert_eq!(m["verified"], false);
     let f = m["findings"].as_array().unwrap();
     assert!(!f.is_empty());
+    let plural = if f.len() == 1 { "" } else { "s" };
+    assert_eq!(m["status"], format!("not verified: {} finding{plural}", f.len()));
     let fence = f.iter().find(|x| x["kind"] == "geofence").expect("a geofence finding");
     assert!(fence["message"].as_str().unwrap().contains("drone_"), "{fence}");
     assert!(fence["t"].as_f64().unwrap() > 0.0);

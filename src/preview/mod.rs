@@ -235,6 +235,11 @@ fn findings(violations: &[Violation], vehicles: &[Vehicle]) -> Vec<Finding> {
         .collect()
 }
 
+/// The banner of a show with `n` findings.
+fn not_verified(n: usize) -> String {
+    format!("not verified: {n} finding{}", if n == 1 { "" } else { "s" })
+}
+
 /// The scene of a build: the final splines (after repair) where the
 /// spline stage gave them, else the planned tracks as straight moves
 /// ("not verified"); `None` without a plan (the show stopped before its
@@ -288,7 +293,7 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
     } else if passes.verified.is_none() {
         "not verified: the verification did not run".to_string()
     } else if !passed {
-        format!("not verified: {} findings", findings.len())
+        not_verified(findings.len())
     } else {
         String::new()
     };
@@ -340,7 +345,7 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
         north: north(origin.as_ref()),
         show_start: 0.0,
         verified: !failed,
-        status: if failed { format!("not verified: {} findings", findings.len()) } else { String::new() },
+        status: if failed { not_verified(findings.len()) } else { String::new() },
         findings,
     }
 }

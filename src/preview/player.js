@@ -8,9 +8,9 @@
   var $ = function (id) { return document.getElementById(id); };
   var canvas = $('view');
   var N = META.vehicles.length;
-  var readyResolve;
+  var readyResolve, readyReject;
   var api = {};
-  api.ready = new Promise(function (r) { readyResolve = r; });
+  api.ready = new Promise(function (r, j) { readyResolve = r; readyReject = j; });
   api.verified = !!META.verified;
   window.showcPreview = api;
 
@@ -25,7 +25,10 @@
   var at = 4;
   function uv() {
     var v = 0, mul = 1, b;
-    do { b = bytes[at++]; v += (b & 127) * mul; mul *= 128; } while (b & 128);
+    do {
+      if (at >= bytes.length) throw new Error('the data is cut short');
+      b = bytes[at++]; v += (b & 127) * mul; mul *= 128;
+    } while (b & 128);
     return v;
   }
   function sv() { var u = uv(); return (u % 2) ? -(u + 1) / 2 : u / 2; }
@@ -79,10 +82,17 @@
     pOff[n] = np; tOff[n] = nt; qOff[n] = nq; lOff[n] = nl;
     return [nt, nq, nl];
   }
-  var sizes = decode(false);
-  T = new Float64Array(sizes[0]); P3 = new Float32Array(3 * sizes[1]);
-  LT = new Float64Array(sizes[2]); LC = new Uint8Array(3 * sizes[2]); LF = new Uint8Array(sizes[2]);
-  decode(true);
+  try {
+    var sizes = decode(false);
+    T = new Float64Array(sizes[0]); P3 = new Float32Array(3 * sizes[1]);
+    LT = new Float64Array(sizes[2]); LC = new Uint8Array(3 * sizes[2]); LF = new Uint8Array(sizes[2]);
+    decode(true);
+  } catch (e) {
+    $('msg').textContent = 'The show\'s data in this page cannot be read: ' + e.message;
+    $('msg').hidden = false;
+    readyReject(e);
+    return;
+  }
   bytes = null;
 
   /* ---- evaluation ---- */
@@ -225,7 +235,11 @@
 
   /* ---- WebGL2 ---- */
   var gl = canvas.getContext('webgl2', { antialias: false, preserveDrawingBuffer: true, alpha: false });
-  if (!gl) { $('msg').textContent = 'This preview needs WebGL2.'; $('msg').hidden = false; return; }
+  if (!gl) {
+    $('msg').textContent = 'This preview needs WebGL2.'; $('msg').hidden = false;
+    readyReject(new Error('no WebGL2'));
+    return;
+  }
   function shader(type, src) {
     var s = gl.createShader(type); gl.shaderSource(s, src); gl.compileShader(s);
     if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(s));
