@@ -21,8 +21,8 @@ const FIG5: &str = "shows/paper/fig5_sphere_square.show";
 /// default would add 1,692 (trajectories.csv 1,053, trajectories.json 538,
 /// skybrush-csv.zip 101), the samples in trajectories.json 961 more: either
 /// fails here. (A default item added later brings its own allowance here,
-/// measured the same way.) The preview, `preview.html`, is 59,598 bytes of
-/// fig5's build (the player 34,691, its data 24,913: under half of
+/// measured the same way.) The preview, `preview.html`, is 60,197 bytes of
+/// fig5's build (the player 35,290, its data 24,913: under half of
 /// show.skyc), 102 B/(vehicle·s): its allowance is 120.
 const MAX_BYTES_PER_VEHICLE_SECOND: f64 = 700.0 + 120.0;
 
