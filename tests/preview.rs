@@ -58,7 +58,7 @@ fn the_data_decodes_to_the_splines_within_the_quantisation() {
     assert_eq!(m["vehicles"][0], "drone_0000");
     // A control point within half a millimetre per axis, a time within
     // 50 µs: the curve within √3·0.5 mm plus what 50 µs moves it.
-    let vmax = passes.verified.as_ref().unwrap().verification.max_speed.as_ref().unwrap().value;
+    let vmax = passes.verified.as_ref().unwrap().verification.figures.get(showc::verify::Check::Speed).unwrap().value;
     let tol = 3f64.sqrt() * 0.5e-3 + vmax * 0.5 * showc::preview::TIME_UNIT + 1e-9;
     let end = splines[0].spline.period * splines[0].spline.segments() as f64;
     let mut worst = 0.0f64;
