@@ -215,6 +215,11 @@ impl Browser {
         Ok(Page { session, url: url.to_string() })
     }
 
+    /// Closes the tab.
+    pub fn close(&mut self, page: &Page) -> Result<(), String> {
+        self.call(Some(&page.session), "Page.close", json!({})).map(|_| ())
+    }
+
     /// Evaluates `expr` in the page, awaiting a promise, and returns its
     /// value; an exception is an `Err` with its text.
     pub fn eval(&mut self, page: &Page, expr: &str) -> Result<Value, String> {
