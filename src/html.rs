@@ -364,7 +364,7 @@ fn checks(s: &mut String, r: &Report) {
         // An optional limit left unset has no figure, and no row.
         for (row, f) in ver.figures.rows() {
             let Some(f) = f else { continue };
-            let (label, unit, check) = (row.label(), row.unit(), row.check);
+            let (label, unit, check) = (row.label(), row.unit_symbol(), row.check);
             let dir = if row.largest { Dir::Max } else { Dir::Min };
             let value = finite(f.value);
             let limit = f.limit.and_then(finite);

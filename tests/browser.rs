@@ -315,3 +315,23 @@ fn a_failing_shows_preview_draws_its_violation_at_its_instant_and_only_then() {
         evidence.display()
     );
 }
+
+/// The book's picture of the preview (book/src/figures/preview.png): fig5
+/// from its audience at show time 7.5 s, with the controls. Written where
+/// `SHOWC_SCREENSHOT_OUT` says (`scripts/screenshot_preview.sh` sets it);
+/// always checked for the drones drawn in their colour.
+#[test]
+fn the_books_screenshot_of_the_preview_shows_the_fleet_lit() {
+    let Some(mut b) = Browser::or_skip("the_books_screenshot_of_the_preview") else { return };
+    let built = built("shows/paper/fig5_sphere_square.show");
+    let page = open_preview(&mut b, &built, "st=7.5&cam=audience");
+    let faults = b.faults(&page);
+    assert!(faults.is_empty(), "{faults:#?}");
+    let img = b.screenshot(&page).unwrap();
+    // The sphere is orange (#ff8800): its discs' pixels are there.
+    let orange = img.rgba.chunks(4).filter(|p| p[0] > 200 && p[1] > 90 && p[1] < 170 && p[2] < 60).count();
+    assert!(orange >= 15 * 8, "{orange} orange pixels for 15 drones");
+    if let Some(out) = std::env::var_os("SHOWC_SCREENSHOT_OUT") {
+        img.save(std::path::Path::new(&out)).unwrap();
+    }
+}

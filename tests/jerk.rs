@@ -250,7 +250,7 @@ fn the_figures_and_the_skyc_fields_are_read_from_the_table() {
         assert_eq!(fig.vehicle_limit(), Some(row));
         assert_eq!(fig.key(), row.report_key());
         assert_eq!(fig.label(), row.label);
-        assert_eq!(fig.unit(), row.unit_symbol());
+        assert_eq!(fig.unit_symbol(), row.unit_symbol());
         assert_eq!(fig.optional(), row.optional);
     }
     for fig in &FIGURE_ROWS {

@@ -99,7 +99,7 @@ impl FigureRow {
 
     /// The unit (`m/s`; empty for a ratio).
     #[must_use]
-    pub fn unit(&self) -> &'static str {
+    pub fn unit_symbol(&self) -> &'static str {
         match (self.own, self.vehicle_limit()) {
             (Some(o), _) => o.unit,
             (None, Some(l)) => l.unit_symbol(),
