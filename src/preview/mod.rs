@@ -25,6 +25,7 @@ use serde::Serialize;
 
 use crate::assign::Plan;
 use crate::ir;
+use crate::skyc::lights::varint;
 use crate::spline::Splines;
 use crate::spline::bezier::Piece;
 use crate::verify::fleet::{Check, Violation};
@@ -347,19 +348,6 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
         verified: !failed,
         status: if failed { not_verified(findings.len()) } else { String::new() },
         findings,
-    }
-}
-
-fn varint(out: &mut Vec<u8>, mut v: u64) {
-    loop {
-        #[allow(clippy::cast_possible_truncation)]
-        let b = (v & 0x7f) as u8;
-        v >>= 7;
-        if v == 0 {
-            out.push(b);
-            return;
-        }
-        out.push(b | 0x80);
     }
 }
 

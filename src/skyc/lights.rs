@@ -26,7 +26,9 @@ mod op {
     pub const SET_PYRO_ALL: u8 = 21;
 }
 
-fn varint(out: &mut Vec<u8>, mut v: u64) {
+/// Appends `v` as an unsigned LEB128 varint (7 bits a byte, low bits
+/// first), the light program's integers and the preview's data.
+pub(crate) fn varint(out: &mut Vec<u8>, mut v: u64) {
     loop {
         #[allow(clippy::cast_possible_truncation)]
         let b = (v & 0x7f) as u8;
