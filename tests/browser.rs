@@ -193,6 +193,7 @@ fn the_preview_draws_every_drone_where_the_show_puts_it_and_nothing_elsewhere() 
     assert!((api_t - t).abs() < 1e-3, "time {api_t} vs {t}");
     let expected: Vec<[f64; 3]> = built.splines.iter().map(|s| s.position(t)).collect();
     let drawn = b.eval(&page, "showcPreview.positions()").unwrap();
+    assert_eq!(drawn.as_array().map(Vec::len), Some(expected.len()), "a position for every vehicle");
     for (i, (e, d)) in expected.iter().zip(drawn.as_array().unwrap()).enumerate() {
         for a in 0..3 {
             let got = d[a].as_f64().unwrap();
@@ -248,6 +249,8 @@ fn the_preview_draws_every_drone_where_the_show_puts_it_and_nothing_elsewhere() 
         &stray[..stray.len().min(5)],
         evidence.display()
     );
+    let late = b.faults(&page);
+    assert!(late.is_empty(), "after the screenshot: {late:#?}");
 }
 
 #[test]
@@ -314,6 +317,8 @@ fn a_failing_shows_preview_draws_its_violation_at_its_instant_and_only_then() {
         "a red mark near the pair at {early} s, long before the violation; screenshot {}",
         evidence.display()
     );
+    let late = b.faults(&page);
+    assert!(late.is_empty(), "after seeking: {late:#?}");
 }
 
 /// The book's picture of the preview (book/src/figures/preview.png): fig5
@@ -333,5 +338,24 @@ fn the_books_screenshot_of_the_preview_shows_the_fleet_lit() {
     assert!(orange >= 15 * 8, "{orange} orange pixels for 15 drones");
     if let Some(out) = std::env::var_os("SHOWC_SCREENSHOT_OUT") {
         img.save(std::path::Path::new(&out)).unwrap();
+    }
+    let late = b.faults(&page);
+    assert!(late.is_empty(), "after the screenshot: {late:#?}");
+}
+
+/// A fragment the page cannot read (a broken escape, an empty or hex time)
+/// is left out: the page still opens, plays from the start, and says
+/// nothing in the console.
+#[test]
+fn a_malformed_fragment_is_ignored_not_an_error() {
+    let Some(mut b) = Browser::or_skip("a_malformed_fragment_is_ignored_not_an_error") else { return };
+    let built = built("shows/paper/fig5_sphere_square.show");
+    for fragment in ["t=%E0&cam=%", "t=&st=0x10", "t=12.5.3&paused=1"] {
+        let page = open_preview(&mut b, &built, fragment);
+        let faults = b.faults(&page);
+        assert!(faults.is_empty(), "#{fragment}: {faults:#?}");
+        let t = b.eval(&page, "showcPreview.time()").unwrap().as_f64().unwrap();
+        assert!(t < 2.0, "#{fragment}: no time was given, yet the page is at {t} s");
+        b.close(&page).unwrap();
     }
 }

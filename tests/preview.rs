@@ -245,3 +245,65 @@ fn the_players_script_parses() {
     let check = std::process::Command::new("node").arg("--check").arg(&path).output().unwrap();
     assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
 }
+
+/// Crafted data that overflows a time, a coordinate or the light clock is
+/// an error, never a panic (decode once added them unchecked).
+#[test]
+fn data_that_overflows_is_refused_not_a_panic() {
+    fn varint(out: &mut Vec<u8>, mut v: u64) {
+        loop {
+            let b = u8::try_from(v & 0x7f).unwrap();
+            v >>= 7;
+            if v == 0 {
+                out.push(b);
+                return;
+            }
+            out.push(b | 0x80);
+        }
+    }
+    let head = |out: &mut Vec<u8>| {
+        out.extend_from_slice(b"SHPV");
+        varint(out, showc::preview::VERSION);
+        varint(out, 1);
+    };
+    // A start time at i64::MAX (zigzag u64::MAX - 1), then a still piece of
+    // the longest duration.
+    let mut time = vec![];
+    head(&mut time);
+    varint(&mut time, 1);
+    varint(&mut time, u64::MAX - 1);
+    for _ in 0..3 {
+        varint(&mut time, 0);
+    }
+    varint(&mut time, (u64::MAX >> 1) << 1 | 1);
+    varint(&mut time, 0);
+    // A coordinate at i64::MAX, then a moving piece that adds to it.
+    let mut point = vec![];
+    head(&mut point);
+    varint(&mut point, 1);
+    varint(&mut point, 0);
+    varint(&mut point, u64::MAX - 1);
+    varint(&mut point, 0);
+    varint(&mut point, 0);
+    varint(&mut point, 2);
+    for _ in 0..9 {
+        varint(&mut point, 2);
+    }
+    varint(&mut point, 0);
+    // Three light keys each at the largest step (2^63 − 1 frames).
+    let mut light = vec![];
+    head(&mut light);
+    varint(&mut light, 0);
+    for _ in 0..4 {
+        varint(&mut light, 0);
+    }
+    varint(&mut light, 3);
+    for _ in 0..3 {
+        varint(&mut light, u64::MAX);
+        light.extend_from_slice(&[1, 2, 3]);
+    }
+    for (what, bytes) in [("time", time), ("point", point), ("light", light)] {
+        let got = showc::preview::decode(&bytes);
+        assert!(got.as_ref().is_err_and(|e| e.contains("out of range")), "{what}: {got:?}");
+    }
+}

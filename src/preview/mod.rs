@@ -454,10 +454,14 @@ pub struct Decoded {
     pub lights: Vec<(f64, [u8; 3], bool)>,
 }
 
+/// What [`decode`] says of a time, point or light clock that overflows.
+const OUT_OF_RANGE: &str = "a time or a coordinate out of range";
+
 /// Reads the binary block back.
 ///
 /// # Errors
-/// Not the layout of [`encode`] (cut short, another magic or version).
+/// Not the layout of [`encode`] (cut short, another magic or version, a
+/// value that overflows).
 pub fn decode(bytes: &[u8]) -> Result<Vec<Decoded>, String> {
     struct R<'a> {
         b: &'a [u8],
@@ -505,13 +509,13 @@ pub fn decode(bytes: &[u8]) -> Result<Vec<Decoded>, String> {
         for _ in 0..count {
             let h = r.next()?;
             #[allow(clippy::cast_possible_wrap)]
-            let t1 = t + (h >> 1) as i64;
+            let t1 = t.checked_add((h >> 1) as i64).ok_or(OUT_OF_RANGE)?;
             let start = p.map(lu);
             let mut c = [start; 4];
             if h & 1 == 0 {
                 for slot in c.iter_mut().skip(1) {
                     for x in &mut p {
-                        *x += r.zig()?;
+                        *x = x.checked_add(r.zig()?).ok_or(OUT_OF_RANGE)?;
                     }
                     *slot = p.map(lu);
                 }
@@ -524,7 +528,7 @@ pub fn decode(bytes: &[u8]) -> Result<Vec<Decoded>, String> {
         let mut f = 0u64;
         for _ in 0..k {
             let h = r.next()?;
-            f += h >> 1;
+            f = f.checked_add(h >> 1).ok_or(OUT_OF_RANGE)?;
             let c = [r.byte()?, r.byte()?, r.byte()?];
             #[allow(clippy::cast_precision_loss)]
             lights.push((f as f64 / LIGHT_FPS, c, h & 1 == 1));

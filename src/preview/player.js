@@ -11,6 +11,9 @@
   var readyResolve, readyReject;
   var api = {};
   api.ready = new Promise(function (r, j) { readyResolve = r; readyReject = j; });
+  /* A page that cannot play says so on the page; a rejection nobody awaits
+     is not also an error in the console. */
+  api.ready.catch(function () {});
   api.verified = !!META.verified;
   window.showcPreview = api;
 
@@ -240,16 +243,20 @@
     readyReject(new Error('no WebGL2'));
     return;
   }
+  /* A shader the browser refuses: null, and the reason kept for the page. */
+  var glError = null;
   function shader(type, src) {
     var s = gl.createShader(type); gl.shaderSource(s, src); gl.compileShader(s);
-    if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(s));
+    if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) { glError = gl.getShaderInfoLog(s) || 'shader'; return null; }
     return s;
   }
   function program(vs, fs) {
+    var v = shader(gl.VERTEX_SHADER, vs), f = shader(gl.FRAGMENT_SHADER, fs);
+    if (!v || !f) return null;
     var p = gl.createProgram();
-    gl.attachShader(p, shader(gl.VERTEX_SHADER, vs)); gl.attachShader(p, shader(gl.FRAGMENT_SHADER, fs));
+    gl.attachShader(p, v); gl.attachShader(p, f);
     gl.linkProgram(p);
-    if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(p));
+    if (!gl.getProgramParameter(p, gl.LINK_STATUS)) { glError = gl.getProgramInfoLog(p) || 'link'; return null; }
     return p;
   }
   /* The fleet: one point sprite a drone, all in one drawArrays(POINTS)
@@ -276,6 +283,11 @@
     '#version 300 es\nlayout(location=0) in vec3 pos; layout(location=1) in vec4 col; uniform mat4 vp; out vec4 c;\n' +
     'void main() { gl_Position = vp * vec4(pos, 1.0); c = col; }\n',
     '#version 300 es\nprecision mediump float; in vec4 c; out vec4 o; void main() { o = c; }\n');
+  if (!discs || !lines) {
+    $('msg').textContent = 'This browser\'s WebGL2 refused the preview\'s shaders: ' + glError; $('msg').hidden = false;
+    readyReject(new Error(glError));
+    return;
+  }
   var U = {
     vp: gl.getUniformLocation(discs, 'vp'), maxPx: gl.getUniformLocation(discs, 'maxPx'),
     size: gl.getUniformLocation(discs, 'size'), minPx: gl.getUniformLocation(discs, 'minPx'),
@@ -369,11 +381,16 @@
   function applyHash() {
     var q = {};
     location.hash.replace(/^#/, '').split('&').forEach(function (kv) {
-      var i = kv.indexOf('='); if (i > 0) q[decodeURIComponent(kv.slice(0, i))] = decodeURIComponent(kv.slice(i + 1));
+      var i = kv.indexOf('=');
+      if (i <= 0) return;
+      /* A malformed escape (`%`, `%E0`) leaves that pair out. */
+      try { q[decodeURIComponent(kv.slice(0, i))] = decodeURIComponent(kv.slice(i + 1)); } catch (e) { /* skipped */ }
     });
+    /* A time is a decimal number (`12.5`, `-1`, `2e1`), never empty or hex. */
+    var number = /^[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$/i;
     var given = false;
-    if (q.t !== undefined && isFinite(+q.t)) { time = clampT(+q.t); given = true; }
-    else if (q.st !== undefined && isFinite(+q.st)) { time = clampT(+q.st + META.showStart); given = true; }
+    if (q.t !== undefined && number.test(q.t)) { time = clampT(+q.t); given = true; }
+    else if (q.st !== undefined && number.test(q.st)) { time = clampT(+q.st + META.showStart); given = true; }
     setCamera(q.cam || 'orbit');
     setPlaying(q.paused !== undefined ? q.paused !== '1' : !given);
     ui = q.ui !== '0';

@@ -17,6 +17,7 @@
 #![allow(dead_code)]
 
 use std::io::{BufRead, BufReader, Write};
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
@@ -102,7 +103,10 @@ impl Browser {
             .arg("about:blank")
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
-            .stderr(Stdio::null());
+            .stderr(Stdio::null())
+            // Its own process group, so that the renderers and the GPU
+            // process go with it when the test ends.
+            .process_group(0);
         let mut child = cmd.spawn().map_err(|e| format!("{}: {e}", bin.display()))?;
         let to = child.stdin.take().ok_or("no pipe to Chromium")?;
         let from = child.stdout.take().ok_or("no pipe from Chromium")?;
@@ -279,14 +283,22 @@ impl Browser {
 
 impl Drop for Browser {
     fn drop(&mut self) {
-        let _ = self.call(None, "Browser.close", json!({}));
+        // Asked to close (not waited for: a hung browser must not hold the
+        // test), given five seconds, then its whole process group killed.
+        let id = self.next;
+        if let Ok(mut bytes) = serde_json::to_vec(&json!({ "id": id, "method": "Browser.close", "params": {} })) {
+            bytes.push(0);
+            let _ = self.to.write_all(&bytes);
+        }
         let until = Instant::now() + Duration::from_secs(5);
         while Instant::now() < until {
             if let Ok(Some(_)) = self.child.try_wait() {
-                return;
+                break;
             }
             std::thread::sleep(Duration::from_millis(50));
         }
+        let group = format!("-{}", self.child.id());
+        let _ = Command::new("kill").args(["-KILL", "--", &group]).stderr(Stdio::null()).status();
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
