@@ -463,26 +463,13 @@ const OUT_OF_RANGE: &str = "a time or a coordinate out of range";
 /// Not the layout of [`encode`] (cut short, another magic or version, a
 /// value that overflows).
 pub fn decode(bytes: &[u8]) -> Result<Vec<Decoded>, String> {
-    struct R<'a> {
-        b: &'a [u8],
-        i: usize,
-    }
+    struct R<'a>(crate::skyc::lights::Reader<'a>);
     impl R<'_> {
         fn byte(&mut self) -> Result<u8, String> {
-            let v = *self.b.get(self.i).ok_or("cut short")?;
-            self.i += 1;
-            Ok(v)
+            self.0.byte().ok_or_else(|| "cut short".to_string())
         }
         fn next(&mut self) -> Result<u64, String> {
-            let mut v = 0u64;
-            for shift in (0..64).step_by(7) {
-                let b = self.byte()?;
-                v |= u64::from(b & 0x7f) << shift;
-                if b & 0x80 == 0 {
-                    return Ok(v);
-                }
-            }
-            Err("a varint too long".into())
+            self.0.varint().ok_or_else(|| "cut short, or a varint too long".to_string())
         }
         fn zig(&mut self) -> Result<i64, String> {
             let u = self.next()?;
@@ -493,7 +480,8 @@ pub fn decode(bytes: &[u8]) -> Result<Vec<Decoded>, String> {
     if bytes.get(..4) != Some(b"SHPV".as_slice()) {
         return Err("not a preview data block".into());
     }
-    let mut r = R { b: bytes, i: 4 };
+    let mut r = R(crate::skyc::lights::Reader::new(bytes));
+    r.0.pos = 4;
     if r.next()? != VERSION {
         return Err("another version".into());
     }

@@ -129,32 +129,55 @@ impl Decoded {
     }
 }
 
+/// Reads the bytes [`varint`] writes: one byte, or one varint (7 bits a
+/// byte, low bits first); `None` when the bytes end first or a varint runs
+/// past 64 bits. The light programs' decoder and the preview's share it.
+pub(crate) struct Reader<'a> {
+    bytes: &'a [u8],
+    /// The next byte's offset.
+    pub(crate) pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    /// A reader at the start of `bytes`.
+    pub(crate) fn new(bytes: &'a [u8]) -> Self {
+        Reader { bytes, pos: 0 }
+    }
+
+    /// The next byte.
+    pub(crate) fn byte(&mut self) -> Option<u8> {
+        let v = *self.bytes.get(self.pos)?;
+        self.pos += 1;
+        Some(v)
+    }
+
+    /// The next varint.
+    pub(crate) fn varint(&mut self) -> Option<u64> {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let b = self.byte()?;
+            v |= u64::from(b & 0x7f) << shift;
+            if b & 0x80 == 0 {
+                return Some(v);
+            }
+        }
+        None
+    }
+}
+
 /// Reads a program. Loops are unrolled (a forever loop plays once); pyro
 /// commands are skipped.
 ///
 /// # Errors
 /// A command cut short or a code not in the table.
 pub fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
-    struct R<'a> {
-        b: &'a [u8],
-        i: usize,
-    }
+    struct R<'a>(Reader<'a>);
     impl R<'_> {
         fn byte(&mut self) -> Result<u8, DecodeError> {
-            let v = *self.b.get(self.i).ok_or(DecodeError::Truncated(self.i))?;
-            self.i += 1;
-            Ok(v)
+            self.0.byte().ok_or(DecodeError::Truncated(self.0.pos))
         }
         fn varint(&mut self) -> Result<u64, DecodeError> {
-            let mut v = 0u64;
-            for shift in (0..64).step_by(7) {
-                let b = self.byte()?;
-                v |= u64::from(b & 0x7f) << shift;
-                if b & 0x80 == 0 {
-                    return Ok(v);
-                }
-            }
-            Err(DecodeError::Truncated(self.i))
+            self.0.varint().ok_or(DecodeError::Truncated(self.0.pos))
         }
         fn rgb(&mut self) -> Result<[u8; 3], DecodeError> {
             Ok([self.byte()?, self.byte()?, self.byte()?])
@@ -173,7 +196,7 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
             _ => [255, 255, 255],
         })
     }
-    let mut r = R { b: bytes, i: 0 };
+    let mut r = R(Reader::new(bytes));
     let mut out = Decoded::default();
     let mut t: u64 = 0;
     // Loop stack: (start offset, iterations left).
@@ -181,12 +204,12 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
     #[allow(clippy::cast_precision_loss)]
     let secs = |f: u64| f as f64 / FPS;
     let mut steps = 0usize;
-    while r.i < bytes.len() {
+    while r.0.pos < bytes.len() {
         steps += 1;
         if steps > 10_000_000 {
             break;
         }
-        let at = r.i;
+        let at = r.0.pos;
         let c = r.byte()?;
         match c {
             op::END => break,
@@ -211,13 +234,13 @@ pub fn decode(bytes: &[u8]) -> Result<Decoded, DecodeError> {
             }
             op::LOOP_BEGIN => {
                 let n = r.byte()?;
-                loops.push((r.i, if n == 0 { 1 } else { u32::from(n) }));
+                loops.push((r.0.pos, if n == 0 { 1 } else { u32::from(n) }));
             }
             op::LOOP_END => {
                 if let Some(top) = loops.last_mut() {
                     top.1 = top.1.saturating_sub(1);
                     if top.1 > 0 {
-                        r.i = top.0;
+                        r.0.pos = top.0;
                     } else {
                         loops.pop();
                     }
