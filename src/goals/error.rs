@@ -1,0 +1,84 @@
+//! The goals pass's errors: too few points, a shape too small for its
+//! vehicles (with the edits that fix it), a file that changed under the
+//! build.
+
+use miette::Diagnostic;
+use thiserror::Error;
+
+use crate::source::Span;
+
+impl crate::diag::Suggest for GoalError {
+    fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        match self {
+            GoalError::TooSmall { suggestions, .. } => suggestions.clone(),
+            _ => vec![],
+        }
+    }
+}
+
+impl crate::diag::Finding for GoalError {
+    /// A file that changed under the build is an input error.
+    fn unflyable(&self) -> bool {
+        !matches!(self, GoalError::File { .. })
+    }
+}
+
+/// Errors of the goals pass.
+#[derive(Debug, Error, Diagnostic, Clone)]
+pub enum GoalError {
+    /// The shapes give fewer distinct points than there are vehicles.
+    #[error("{what} gives {points} point{} to draw, but {vehicles} vehicles draw it", if *points == 1 { "" } else { "s" })]
+    #[diagnostic(code(showc::goals::too_few_points))]
+    TooFewPoints {
+        /// What is drawn.
+        what: String,
+        /// Points sampled.
+        points: usize,
+        /// Vehicles.
+        vehicles: usize,
+        /// The placement.
+        #[label("drawn here")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+    },
+    /// The shapes are too small for their vehicles at the fleet's minimum
+    /// separation.
+    #[error(
+        "{what} is too small for {vehicles} vehicles: at show time {time} s its goals come {spacing} m apart, and the fleet needs {needed} m"
+    )]
+    #[diagnostic(code(showc::goals::too_small))]
+    TooSmall {
+        /// What is drawn.
+        what: String,
+        /// Vehicles.
+        vehicles: usize,
+        /// Show time of the first frame where it happens.
+        time: String,
+        /// The smallest distance between two goals, m.
+        spacing: String,
+        /// The fleet's minimum separation, m.
+        needed: String,
+        /// The placement.
+        #[label("drawn here")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+        /// The edits that fix it.
+        suggestions: Vec<crate::diag::Suggestion>,
+    },
+    /// A mesh or SVG file changed or vanished since the show was checked.
+    #[error("`{path}`: {reason}")]
+    #[diagnostic(code(showc::io::changed), help("compile again; the file must not change during a build"))]
+    File {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+        /// The placement.
+        #[label("drawn here")]
+        span: Span,
+    },
+}
