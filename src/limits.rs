@@ -271,65 +271,142 @@ pub struct VehicleLimit {
     /// Whether a vehicle may leave it unset (no limit: no constraint, no
     /// figure in the report).
     pub optional: bool,
+    /// What of a vector (a velocity, an acceleration, a jerk, a distance)
+    /// it limits.
+    pub axis: Axis,
 }
+
+/// What of a vector a limit limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axis {
+    /// Its length.
+    Norm,
+    /// The length of its horizontal part.
+    Horizontal,
+    /// Its upward part (negative when it points down).
+    Up,
+    /// Its downward part (negative when it points up).
+    Down,
+    /// The size of its vertical part, up or down.
+    Vertical,
+}
+
+impl Axis {
+    /// The part of `x` limited.
+    #[must_use]
+    pub fn of(self, x: [f64; 3]) -> f64 {
+        (self.measure())(x)
+    }
+
+    /// [`Axis::of`] as a function.
+    #[must_use]
+    pub fn measure(self) -> fn([f64; 3]) -> f64 {
+        match self {
+            Axis::Norm => |x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt(),
+            Axis::Horizontal => |x| x[0].hypot(x[1]),
+            Axis::Up => |x| x[2],
+            Axis::Down => |x| -x[2],
+            Axis::Vertical => |x| x[2].abs(),
+        }
+    }
+}
+
+/// The top speed: the row of [`MAX_SPEED`].
+pub const SPEED_ROW: VehicleLimit = VehicleLimit {
+    limit: MAX_SPEED,
+    check: "speed",
+    quantity: "speed",
+    label: "Speed",
+    skyc: None,
+    optional: false,
+    axis: Axis::Norm,
+};
+
+/// The top horizontal speed: the row of [`MAX_HORIZONTAL_SPEED`].
+pub const HORIZONTAL_SPEED_ROW: VehicleLimit = VehicleLimit {
+    limit: MAX_HORIZONTAL_SPEED,
+    check: "horizontal_speed",
+    quantity: "horizontal speed",
+    label: "Horizontal speed",
+    skyc: Some("maxVelocityXY"),
+    optional: false,
+    axis: Axis::Horizontal,
+};
+
+/// The top climb rate: the row of [`MAX_CLIMB`].
+pub const CLIMB_ROW: VehicleLimit = VehicleLimit {
+    limit: MAX_CLIMB,
+    check: "climb",
+    quantity: "climb rate",
+    label: "Climb rate",
+    skyc: Some("maxVelocityZUp"),
+    optional: false,
+    axis: Axis::Up,
+};
+
+/// The top descent rate: the row of [`MAX_DESCENT`].
+pub const DESCENT_ROW: VehicleLimit = VehicleLimit {
+    limit: MAX_DESCENT,
+    check: "descent",
+    quantity: "descent rate",
+    label: "Descent rate",
+    skyc: Some("maxVelocityZ"),
+    optional: false,
+    axis: Axis::Down,
+};
+
+/// The largest acceleration: the row of [`MAX_ACCEL`].
+pub const ACCEL_ROW: VehicleLimit = VehicleLimit {
+    limit: MAX_ACCEL,
+    check: "acceleration",
+    quantity: "acceleration",
+    label: "Acceleration",
+    skyc: Some("maxAccelerationXY"),
+    optional: false,
+    axis: Axis::Norm,
+};
+
+/// The largest vertical acceleration: the row of [`MAX_VERTICAL_ACCEL`].
+pub const VERTICAL_ACCEL_ROW: VehicleLimit = VehicleLimit {
+    limit: MAX_VERTICAL_ACCEL,
+    check: "vertical_acceleration",
+    quantity: "vertical acceleration",
+    label: "Vertical acceleration",
+    skyc: Some("maxAccelerationZ"),
+    optional: false,
+    axis: Axis::Vertical,
+};
+
+/// The largest jerk: the row of [`MAX_JERK`].
+pub const JERK_ROW: VehicleLimit = VehicleLimit {
+    limit: MAX_JERK,
+    check: "jerk",
+    quantity: "jerk",
+    label: "Jerk",
+    skyc: None,
+    optional: true,
+    axis: Axis::Norm,
+};
+
+/// The smallest distance between two vehicles' centres: the row of
+/// [`MIN_SEPARATION`].
+pub const SEPARATION_ROW: VehicleLimit = VehicleLimit {
+    limit: MIN_SEPARATION,
+    check: "separation",
+    quantity: "distance",
+    label: "Separation, centre to centre",
+    skyc: Some("minDistance"),
+    optional: false,
+    axis: Axis::Norm,
+};
 
 /// The vehicle limits the trajectories keep to, in the order a vehicle
 /// lists them.
-pub const VEHICLE_LIMITS: &[VehicleLimit] = &[
-    VehicleLimit { limit: MAX_SPEED, check: "speed", quantity: "speed", label: "Speed", skyc: None, optional: false },
-    VehicleLimit {
-        limit: MAX_HORIZONTAL_SPEED,
-        check: "horizontal_speed",
-        quantity: "horizontal speed",
-        label: "Horizontal speed",
-        skyc: Some("maxVelocityXY"),
-        optional: false,
-    },
-    VehicleLimit {
-        limit: MAX_CLIMB,
-        check: "climb",
-        quantity: "climb rate",
-        label: "Climb rate",
-        skyc: Some("maxVelocityZUp"),
-        optional: false,
-    },
-    VehicleLimit {
-        limit: MAX_DESCENT,
-        check: "descent",
-        quantity: "descent rate",
-        label: "Descent rate",
-        skyc: Some("maxVelocityZ"),
-        optional: false,
-    },
-    VehicleLimit {
-        limit: MAX_ACCEL,
-        check: "acceleration",
-        quantity: "acceleration",
-        label: "Acceleration",
-        skyc: Some("maxAccelerationXY"),
-        optional: false,
-    },
-    VehicleLimit {
-        limit: MAX_VERTICAL_ACCEL,
-        check: "vertical_acceleration",
-        quantity: "vertical acceleration",
-        label: "Vertical acceleration",
-        skyc: Some("maxAccelerationZ"),
-        optional: false,
-    },
-    VehicleLimit { limit: MAX_JERK, check: JERK_CHECK, quantity: "jerk", label: "Jerk", skyc: None, optional: true },
-    VehicleLimit {
-        limit: MIN_SEPARATION,
-        check: "separation",
-        quantity: "distance",
-        label: "Separation, centre to centre",
-        skyc: Some("minDistance"),
-        optional: false,
-    },
-];
+pub const VEHICLE_LIMITS: &[VehicleLimit] =
+    &[SPEED_ROW, HORIZONTAL_SPEED_ROW, CLIMB_ROW, DESCENT_ROW, ACCEL_ROW, VERTICAL_ACCEL_ROW, JERK_ROW, SEPARATION_ROW];
 
 /// The jerk check's name (the spline pass's and the verification's).
-pub const JERK_CHECK: &str = "jerk";
+pub const JERK_CHECK: &str = JERK_ROW.check;
 
 impl VehicleLimit {
     /// The row of a property (`max_jerk`).
@@ -349,6 +426,14 @@ impl VehicleLimit {
     #[must_use]
     pub fn of_check(check: &str) -> Option<&'static VehicleLimit> {
         VEHICLE_LIMITS.iter().find(|l| l.check == check)
+    }
+
+    /// The first row of its dimension, whose quantity names its family in
+    /// a message (`speed` for every speed, `acceleration` for both
+    /// accelerations).
+    #[must_use]
+    pub fn family(&self) -> Option<&'static VehicleLimit> {
+        VEHICLE_LIMITS.iter().find(|r| r.limit.dim == self.limit.dim)
     }
 
     /// The property's name (`max_jerk`).

@@ -157,6 +157,7 @@ fn every_vehicle_limit_has_a_row_that_every_stage_reads() {
         let check: showc::verify::Check = serde_json::from_value(Value::String(row.check.into()))
             .unwrap_or_else(|e| panic!("`{}` is no check: {e}", row.check));
         assert_eq!(check.name(), row.check);
+        assert_eq!(check.vehicle_limit(), Some(row), "`{}`: the check's row", row.check);
         // A figure, or null where none was found (no pair came near).
         let fig = v.get(row.report_key()).unwrap_or_else(|| panic!("no key `{}`", row.report_key()));
         if fig.is_object() {
@@ -256,6 +257,7 @@ fn the_figures_and_the_skyc_fields_are_read_from_the_table() {
     for fig in &FIGURE_ROWS {
         let of_check = VehicleLimit::of_check(fig.check.name());
         assert_eq!(fig.own.is_none(), of_check.is_some(), "`{}`", fig.check.name());
+        assert_eq!(fig.check.vehicle_limit(), of_check, "`{}`", fig.check.name());
     }
     let keys = |v: Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
     let built = serde_json::to_value(Figures::<showc::verify::figures::Build>::default()).unwrap();

@@ -251,9 +251,7 @@ impl Spline {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Excess {
     /// Which limit: its check's name in the table of vehicle limits
-    /// ([`crate::limits::VehicleLimit::check`]): "speed",
-    /// "horizontal_speed", "climb", "descent", "acceleration",
-    /// "vertical_acceleration", "jerk".
+    /// ([`crate::limits::VehicleLimit::check`], `speed` to `jerk`).
     pub check: &'static str,
     /// The segment.
     pub segment: usize,
@@ -265,17 +263,18 @@ pub struct Excess {
     pub limit: f64,
 }
 
-/// A speed limit: its name, its value and what it limits of a velocity.
+/// A speed limit: its check's name, its value and what it limits of a
+/// velocity.
 type SpeedCheck = (&'static str, f64, fn([f64; 3]) -> f64);
 
-/// The speed limits of a vehicle.
-fn speed_checks(v: &ir::Vehicle) -> [SpeedCheck; 4] {
-    [
-        ("speed", v.max_speed, |x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()),
-        ("horizontal_speed", v.max_horizontal_speed, |x| x[0].hypot(x[1])),
-        ("climb", v.max_climb, |x| x[2]),
-        ("descent", v.max_descent, |x| -x[2]),
-    ]
+/// The speed limits of a vehicle: the rows of the table of vehicle limits
+/// that limit a speed, in its order.
+fn speed_checks(v: &ir::Vehicle) -> Vec<SpeedCheck> {
+    limits::VEHICLE_LIMITS
+        .iter()
+        .filter(|row| row.limit.dim == crate::units::Dim::SPEED)
+        .filter_map(|row| Some((row.check, v.limit(row)?, row.axis.measure())))
+        .collect()
 }
 
 /// Every limit a spline exceeds (beyond the tolerance), speeds between the
@@ -285,18 +284,20 @@ pub fn check(s: &Spline, v: &ir::Vehicle) -> (Vec<Excess>, f64, f64) {
     let mut out = vec![];
     let over = |value: f64, limit: f64| value > limit * (1.0 + LIMIT_TOLERANCE);
     let (mut vmax, mut amax) = (0.0f64, 0.0f64);
+    let speeds = speed_checks(v);
+    let speed = limits::SPEED_ROW.check;
     for seg in 0..s.segments() {
-        for (check, limit, f) in speed_checks(v) {
+        for &(check, limit, f) in &speeds {
             // The hull bound settles most segments without a search: one
             // that cannot exceed the limit (nor, for the speed, the largest
             // speed so far) needs no more.
             let bound = s.seg_bound(seg, &f);
-            let settled = !over(bound, limit) && (check != "speed" || bound <= vmax);
+            let settled = !over(bound, limit) && (check != speed || bound <= vmax);
             if settled {
                 continue;
             }
             let (value, at) = s.seg_max(seg, &f);
-            if check == "speed" {
+            if check == speed {
                 vmax = vmax.max(value);
             }
             if over(value, limit) {
@@ -313,11 +314,11 @@ pub fn check(s: &Spline, v: &ir::Vehicle) -> (Vec<Excess>, f64, f64) {
         let seg = k.min(s.segments().saturating_sub(1));
         let at = if k < s.segments() { 0.0 } else { 1.0 };
         if over(norm, v.max_accel) {
-            out.push(Excess { check: "acceleration", segment: seg, at, value: norm, limit: v.max_accel });
+            out.push(Excess { check: limits::ACCEL_ROW.check, segment: seg, at, value: norm, limit: v.max_accel });
         }
         if over(a[2].abs(), v.max_vertical_accel) {
             out.push(Excess {
-                check: "vertical_acceleration",
+                check: limits::VERTICAL_ACCEL_ROW.check,
                 segment: seg,
                 at,
                 value: a[2].abs(),
@@ -348,9 +349,10 @@ fn is_speed(e: &Excess) -> bool {
 /// Segments whose speed (any of the speed limits) comes within `frac` of
 /// its limit somewhere.
 fn near_limit(s: &Spline, v: &ir::Vehicle, frac: f64) -> Vec<usize> {
+    let speeds = speed_checks(v);
     (0..s.segments())
         .filter(|&seg| {
-            speed_checks(v).iter().any(|(_, limit, f)| {
+            speeds.iter().any(|(_, limit, f)| {
                 let near = limit * (1.0 - frac);
                 s.seg_bound(seg, f) > near && s.seg_max(seg, f).0 > near
             })
@@ -689,14 +691,14 @@ fn localise(
         .filter(|(_, s)| *s > 1e-6)
         .filter_map(|(g, s)| match g {
             qp::Group::Accel(k) => Some(Excess {
-                check: "acceleration",
+                check: limits::ACCEL_ROW.check,
                 segment: k.min(segments - 1),
                 at: if k < segments { 0.0 } else { 1.0 },
                 value: v.max_accel * m + s / (period * period),
                 limit: v.max_accel,
             }),
             qp::Group::Speed(seg) => Some(Excess {
-                check: "speed",
+                check: limits::SPEED_ROW.check,
                 segment: seg,
                 at: 0.5,
                 value: v.max_speed * m + s / period,
@@ -825,6 +827,12 @@ fn move_at(show: &ir::Show, plan: &Plan, frame: usize) -> Option<(Option<usize>,
     })
 }
 
+/// A [`Need`] of time: a stop-to-stop move's, not a limit's quantity.
+const MOVE_TIME: &str = "time";
+
+/// The acceleration's quantity (the family of both accelerations).
+const ACCELERATION: &str = limits::ACCEL_ROW.quantity;
+
 /// What a move needs beyond a limit.
 #[derive(Clone, Debug)]
 struct Need {
@@ -868,6 +876,12 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
     // from its park position has no goal to keep up with; the verification
     // pass checks where it goes).
     let visible = |t: &crate::assign::Track, k: usize| matches!(t.roles[k], Role::Draw | Role::Move);
+    // The speed limits, by the table's rows (their quantities name them).
+    let speeds: Vec<(&limits::VehicleLimit, f64)> = limits::VEHICLE_LIMITS
+        .iter()
+        .filter(|row| row.limit.dim == crate::units::Dim::SPEED)
+        .filter_map(|row| Some((row, v.limit(row)?)))
+        .collect();
     for (i, t) in plan.tracks.iter().enumerate() {
         let g = &t.positions;
         for k in s0..s1 {
@@ -875,12 +889,7 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
                 continue;
             }
             let d: [f64; 3] = std::array::from_fn(|c| (g[k + 1][c] - g[k][c]) / period);
-            let checks = [
-                ("speed", (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt(), v.max_speed),
-                ("horizontal speed", d[0].hypot(d[1]), v.max_horizontal_speed),
-                ("climb rate", d[2], v.max_climb),
-                ("descent rate", -d[2], v.max_descent),
-            ];
+            let checks = speeds.iter().map(|&(row, limit)| (row.quantity, row.axis.of(d), limit));
             for (what, needed, limit) in checks {
                 if needed > limit * over {
                     let key = move_at(show, plan, k + 1).map(|m| m.1);
@@ -937,7 +946,7 @@ fn closed_form(show: &ir::Show, plan: &Plan) -> Vec<Need> {
                     vehicle: i,
                     from: s0 + fa,
                     to: s0 + fb,
-                    what: "time",
+                    what: MOVE_TIME,
                     needed: need,
                     limit: dur,
                     distance: d,
@@ -959,13 +968,10 @@ fn explain(show: &ir::Show, plan: &Plan, vehicles: &[VehicleSpline]) -> Vec<Spli
     for (i, s) in vehicles.iter().enumerate() {
         if s.status == Status::Failed && !needs.iter().any(|n| n.vehicle == i) {
             if let Some(e) = s.excess.first() {
-                let what = if e.check == crate::limits::JERK_CHECK {
-                    "jerk"
-                } else if e.check.contains("acceleration") {
-                    "acceleration"
-                } else {
-                    "speed"
-                };
+                // Named by its family (a speed, an acceleration, the jerk).
+                let what = limits::VehicleLimit::of_check(e.check)
+                    .and_then(limits::VehicleLimit::family)
+                    .map_or(limits::SPEED_ROW.quantity, |row| row.quantity);
                 needs.push(Need {
                     ratio: e.value / e.limit,
                     vehicle: i,
@@ -1129,13 +1135,13 @@ fn limit_override(
         let track = plan.tracks.get(n.vehicle)?;
         let (p, q) = (track.positions.get(n.from)?, track.positions.get(n.to)?);
         let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
-        if n.what == "jerk" {
+        if n.what == limits::JERK_ROW.quantity {
             // Jerk alone: the limit raised to what the move needs, over the
             // planned share.
             push_max(&mut raise, &limits::MAX_JERK, n.needed / m);
             continue;
         }
-        if let (Some(j), "time", Some(lp)) = (v.max_jerk, n.what, crate::assign::motion::limits(&[*p], &[*q], v)) {
+        if let (Some(j), MOVE_TIME, Some(lp)) = (v.max_jerk, n.what, crate::assign::motion::limits(&[*p], &[*q], v)) {
             // Bound with the jerk: the planned S-curve (within the planned
             // share of each limit) must fit the time the move has.
             if let Some(k) = jerk_alone(lp, n.limit) {
@@ -1153,8 +1159,8 @@ fn limit_override(
             continue;
         }
         let s = match n.what {
-            "time" => n.plan_time / n.limit.max(1e-9),
-            "acceleration" => (n.ratio / m).sqrt(),
+            MOVE_TIME => n.plan_time / n.limit.max(1e-9),
+            ACCELERATION => (n.ratio / m).sqrt(),
             _ => n.ratio / m,
         };
         raise_along(v, d, s, &mut raise);
@@ -1305,7 +1311,7 @@ fn move_times(show: &ir::Show, period: f64, b: usize, n: &Need) -> (f64, f64, f6
     let dur = (kfs[b].time - start).max(period);
     let want = (dur * n.ratio).max(n.plan_time);
     let mut need_dur = ((want / period - 1e-9).ceil() * period).max(dur + period);
-    if n.what != "time" && n.limit > 0.0 {
+    if n.what != MOVE_TIME && n.limit > 0.0 {
         // The steps sample the move's ease on the frame grid: the fastest
         // step of N frames is the largest rise of the eased progress
         // between two frames, which does not scale exactly with 1/N. Grow
@@ -1348,7 +1354,7 @@ fn diagnose(
     let (unit, limit_name) = crate::limits::VEHICLE_LIMITS
         .iter()
         .find(|l| l.quantity == n.what)
-        .map_or(("s", "max_speed"), |l| (l.unit_symbol(), l.name()));
+        .map_or(("s", limits::MAX_SPEED.name), |l| (l.unit_symbol(), l.name()));
     let Some(b) = key else {
         return SplineError::Infeasible {
             what: format!(
@@ -1377,7 +1383,7 @@ fn diagnose(
     let new_start = a.and_then(|a| retimed.get(a.index).copied().flatten().map(|t| t + a.hold)).unwrap_or(start);
     let need_t = retimed.get(b).copied().flatten().unwrap_or(new_start + need_dur);
     let name = kb.label();
-    let what = if n.what == "time" {
+    let what = if n.what == MOVE_TIME {
         format!(
             "vehicle {} cannot fly the move into {name}: it stops at both ends and flies {} m in {} s (flight time {} s to {} s, show time {} s to {} s); with {} that takes at least {} s",
             n.vehicle,
@@ -1484,4 +1490,60 @@ pub fn to_json(s: &Splines) -> Result<String, String> {
     let mut out = serde_json::to_string(&v).map_err(|e| e.to_string())?;
     out.push('\n');
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The table's words are the spline pass's: its speed checks are the
+    /// table's speed rows (a row added there is checked here, by its name
+    /// and axis), every row's check and quantity name it alone (the
+    /// diagnostics find a row by its quantity), and an excess is named by
+    /// its family's quantity.
+    #[test]
+    fn the_checks_and_their_words_are_the_tables() {
+        let v = ir::Vehicle {
+            name: "t".into(),
+            radius: 0.2,
+            height: 0.3,
+            max_speed: 1.0,
+            max_horizontal_speed: 2.0,
+            max_climb: 3.0,
+            max_descent: 4.0,
+            max_accel: 5.0,
+            max_vertical_accel: 6.0,
+            max_jerk: None,
+            min_separation: 1.0,
+            margin: 0.1,
+            separation: ir::SeparationModel::Cylinder,
+            mass: 1.0,
+            thrust_to_weight: 2.0,
+            max_tilt: 0.5,
+            attitude_time_constant: 0.1,
+        };
+        let x = [3.0, 4.0, -12.0];
+        let got: Vec<(&str, f64, f64)> = speed_checks(&v).iter().map(|(c, l, f)| (*c, *l, f(x))).collect();
+        assert_eq!(
+            got,
+            [("speed", 1.0, 13.0), ("horizontal_speed", 2.0, 5.0), ("climb", 3.0, -12.0), ("descent", 4.0, 12.0)]
+        );
+        let rows = limits::VEHICLE_LIMITS;
+        for (i, row) in rows.iter().enumerate() {
+            assert!(!row.check.is_empty() && !row.quantity.is_empty() && !row.label.is_empty(), "`{}`", row.name());
+            for other in &rows[i + 1..] {
+                assert!(row.check != other.check && row.quantity != other.quantity, "`{}` twice", row.check);
+            }
+            assert_eq!(limits::VehicleLimit::of_check(row.check), Some(row));
+            assert!(row.quantity != MOVE_TIME, "`{}`: a move's need of time is no limit", row.check);
+            let family = row.family().map(|f| f.quantity);
+            assert!(family.is_some_and(|q| rows.iter().any(|r| r.quantity == q)), "`{}`", row.check);
+            if v.limit(row).is_some() && row.limit.dim == crate::units::Dim::SPEED {
+                assert!(speed_checks(&v).iter().any(|c| c.0 == row.check), "`{}` not checked", row.check);
+            }
+        }
+        assert_eq!(limits::VERTICAL_ACCEL_ROW.family().map(|r| r.quantity), Some(ACCELERATION));
+        assert_eq!(limits::CLIMB_ROW.family().map(|r| r.quantity), Some("speed"));
+        assert_eq!(limits::JERK_ROW.family().map(|r| r.quantity), Some("jerk"));
+    }
 }

@@ -240,23 +240,44 @@ pub enum Check {
 }
 
 impl Check {
-    /// Its name in reports and messages.
+    /// Its name in reports and messages: a vehicle limit's is its row's
+    /// (`crate::limits::VEHICLE_LIMITS`), the others' are the verification's
+    /// own.
     #[must_use]
     pub fn name(self) -> &'static str {
+        match self.named() {
+            Ok(row) => row.check,
+            Err(name) => name,
+        }
+    }
+
+    /// The row of the table of vehicle limits this check keeps to; `None`
+    /// for the checks of no vehicle limit (clearance, altitudes, fences).
+    #[must_use]
+    pub fn vehicle_limit(self) -> Option<&'static crate::limits::VehicleLimit> {
+        self.named().ok()
+    }
+
+    /// The row a check is named by, or its own name.
+    fn named(self) -> Result<&'static crate::limits::VehicleLimit, &'static str> {
+        use crate::limits::{
+            ACCEL_ROW, CLIMB_ROW, DESCENT_ROW, HORIZONTAL_SPEED_ROW, JERK_ROW, SEPARATION_ROW, SPEED_ROW,
+            VERTICAL_ACCEL_ROW,
+        };
         match self {
-            Check::Separation => "separation",
-            Check::Clearance => "clearance",
-            Check::Speed => "speed",
-            Check::HorizontalSpeed => "horizontal_speed",
-            Check::Climb => "climb",
-            Check::Descent => "descent",
-            Check::Acceleration => "acceleration",
-            Check::VerticalAcceleration => "vertical_acceleration",
-            Check::Jerk => crate::limits::JERK_CHECK,
-            Check::MinAltitude => "min_altitude",
-            Check::MaxAltitude => "max_altitude",
-            Check::NavAltitude => "nav_altitude",
-            Check::Geofence => "geofence",
+            Check::Separation => Ok(&SEPARATION_ROW),
+            Check::Clearance => Err("clearance"),
+            Check::Speed => Ok(&SPEED_ROW),
+            Check::HorizontalSpeed => Ok(&HORIZONTAL_SPEED_ROW),
+            Check::Climb => Ok(&CLIMB_ROW),
+            Check::Descent => Ok(&DESCENT_ROW),
+            Check::Acceleration => Ok(&ACCEL_ROW),
+            Check::VerticalAcceleration => Ok(&VERTICAL_ACCEL_ROW),
+            Check::Jerk => Ok(&JERK_ROW),
+            Check::MinAltitude => Err("min_altitude"),
+            Check::MaxAltitude => Err("max_altitude"),
+            Check::NavAltitude => Err("nav_altitude"),
+            Check::Geofence => Err("geofence"),
         }
     }
 }
