@@ -25,19 +25,23 @@ fn label(w: Option<f64>) -> String {
 
 fn figure(s: &Study, other: [f64; 3], caption: &str) -> String {
     let plane = s.plane;
-    // Another angle: an orthographic view along `other`.
-    let side = goals::viewpoint::ViewPlane::new(&s.sample, {
-        let c = plane.centre;
-        [c[0] - other[0] * 50.0, c[1] - other[1] * 50.0, c[2] - other[2] * 50.0]
-    });
+    // Another angle: the view from 50 m along `other`.
+    let side = goals::viewpoint::ViewPlane::new(
+        &s.sample,
+        {
+            let c = plane.centre;
+            [c[0] - other[0] * 50.0, c[1] - other[1] * 50.0, c[2] - other[2] * 50.0]
+        },
+        plane.fov,
+    );
     let mut panels = vec![];
     for (view, name) in [(side, "other angle"), (Some(plane), "from the viewpoint")] {
         let Some(v) = view else { continue };
         for r in &s.rows {
             panels.push(Panel {
                 title: format!("{}, {name}", label(r.weight)),
-                cloud: s.sample.iter().step_by(4).map(|p| v.project(*p)).collect(),
-                dots: r.goals.iter().map(|g| (v.project(*g), [0.85, 0.25, 0.1])).collect(),
+                cloud: s.sample.iter().step_by(4).filter_map(|p| v.image(*p)).collect(),
+                dots: r.goals.iter().filter_map(|g| Some((v.image(*g)?, [0.85, 0.25, 0.1]))).collect(),
             });
         }
     }

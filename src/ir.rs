@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::source::Span;
 
 /// The version of this IR's layout, written into `ir.ron`.
-pub const IR_VERSION: u32 = 1;
+pub const IR_VERSION: u32 = 2;
 
 /// A lowered show.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -252,8 +252,24 @@ pub struct Viewpoint {
     pub position: [f64; 3],
     /// The weight ĉ; `None` is ĉ = ∞ (volumetric coverage only).
     pub weight: Option<f64>,
+    /// The field of view, rad: the full angle of the view cone around the
+    /// line from the viewpoint to the formation's centre, more than 0 and
+    /// less than π ([`DEFAULT_FOV`] unless written; an IR of version 1 has
+    /// none and reads as the default).
+    #[serde(default = "default_fov")]
+    pub fov: f64,
     /// Where it is written.
     pub span: Span,
+    /// Where its `fov` value is written, if it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fov_span: Option<Span>,
+}
+
+/// A viewpoint's field of view when the show gives none: 60°, rad.
+pub const DEFAULT_FOV: f64 = std::f64::consts::FRAC_PI_3;
+
+fn default_fov() -> f64 {
+    DEFAULT_FOV
 }
 
 /// An RGB colour, each channel 0-1: its own type ([`crate::math::Rgb`]),

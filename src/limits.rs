@@ -209,6 +209,17 @@ pub const SCALE: Limit =
 /// An angle (a rotation, a heading).
 pub const ANGLE: Limit =
     lim("an angle", Dim::ANGLE, "rad", -1e6, true, 1e6, None, "finite; beyond a million radians is a mistake");
+/// A viewpoint's field of view: the full angle of its view cone.
+pub const FOV: Limit = lim(
+    "a field of view",
+    Dim::ANGLE,
+    "rad",
+    0.0,
+    false,
+    179f64.to_radians(),
+    None,
+    "a cone in front of the eye: more than 0°, less than a half-space",
+);
 /// A count given in a show (rows, columns, a range's length, ...).
 pub const COUNT: Limit = lim("a count", Dim::NONE, "", 0.0, true, 1e6, None, "bounded, as the work follows it");
 
@@ -238,6 +249,7 @@ pub const LIMITS: &[Limit] = &[
     SPACING,
     SCALE,
     ANGLE,
+    FOV,
     COUNT,
 ];
 

@@ -71,6 +71,9 @@ struct Built {
     splines: Vec<showc::spline::Spline>,
     /// The first viewpoint's position.
     viewpoint: [f64; 3],
+    /// Its camera's vertical field of view, degrees, as the page reads it
+    /// (the scene's `fovDeg`).
+    fov_deg: f64,
     /// The flight time of show time 0.
     show_start: f64,
     /// The verification's findings: (flight time, from, to, the vehicles).
@@ -98,6 +101,7 @@ fn built(rel: &str) -> Built {
         preview,
         splines,
         viewpoint: ir.viewpoints[0].position,
+        fov_deg: showc::preview::of_build(ir, &passes).unwrap().viewpoints[0].fov_deg,
         show_start: passes.plan.as_ref().unwrap().show_start(),
         violations,
     }
@@ -117,7 +121,8 @@ struct Camera {
 
 impl Camera {
     /// `cam=audience`: eye the first viewpoint, target the centre of the
-    /// box of every trajectory piece's end points, 60°, up +z.
+    /// box of every trajectory piece's end points, the viewpoint's field of
+    /// view, up +z.
     fn audience(b: &Built, w: f64, h: f64) -> Camera {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
@@ -137,7 +142,7 @@ impl Camera {
         let d = (target - eye).normalize();
         let r = d.cross(&nalgebra::Vector3::z()).normalize();
         let u = r.cross(&d);
-        Camera { eye, r, u, d, f: 1.0 / (30.0_f64.to_radians()).tan(), w, h }
+        Camera { eye, r, u, d, f: 1.0 / (b.fov_deg / 2.0).to_radians().tan(), w, h }
     }
 
     /// Where `p` is drawn, CSS pixels from the top left; `None` behind.

@@ -38,7 +38,7 @@ use viewpoint::ViewPlane;
 impl crate::diag::Suggest for GoalError {
     fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
         match self {
-            GoalError::TooSmall { suggestions, .. } => suggestions.clone(),
+            GoalError::TooSmall { suggestions, .. } | GoalError::OutOfView { suggestions, .. } => suggestions.clone(),
             _ => vec![],
         }
     }
@@ -118,6 +118,37 @@ pub enum GoalError {
         #[help]
         help: Option<String>,
         /// The edits that fix it.
+        suggestions: Vec<crate::diag::Suggestion>,
+    },
+    /// A viewpoint does not see some goals: they are outside its view cone
+    /// (a warning: they are flown, unseen from there).
+    #[error(
+        "viewpoint `{viewpoint}` does not see {unseen} of the {goals} goals at show time {time} s{more}: they are outside its {fov}° field of view"
+    )]
+    #[diagnostic(code(showc::goals::out_of_view), severity(Warning))]
+    OutOfView {
+        /// The viewpoint's name.
+        viewpoint: String,
+        /// Goals unseen in the first frame where some are.
+        unseen: usize,
+        /// The frame's goals.
+        goals: usize,
+        /// That frame's show time, s.
+        time: String,
+        /// The viewpoint's field of view, degrees.
+        fov: String,
+        /// The other keyframes where it happens, in words (or nothing).
+        more: String,
+        /// The viewpoint.
+        #[label("seen from here")]
+        span: Span,
+        /// The keyframe of that frame.
+        #[label("goals outside the view")]
+        keyframe: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+        /// The edit that widens the field of view.
         suggestions: Vec<crate::diag::Suggestion>,
     },
     /// A mesh or SVG file changed or vanished since the show was checked.
@@ -324,7 +355,7 @@ pub fn generate_visited(
             .iter()
             .filter_map(|e| match e {
                 GoalError::TooSmall { span, .. } | GoalError::TooFewPoints { span, .. } => Some(*span),
-                GoalError::File { .. } => None,
+                GoalError::File { .. } | GoalError::OutOfView { .. } => None,
             })
             .collect();
         for q in &mut queries {
@@ -391,6 +422,7 @@ fn run_pass(
     let mut at_keyframe: Vec<Option<(SceneGoals, FrameGoals)>> = vec![None; kfs.len()];
     let mut ends: Option<((usize, usize), FrameGoals, FrameGoals)> = None;
     let mut frames = Vec::with_capacity(show.timeline.frames.len());
+    let mut watch = viewpoint::Watch::default();
     let mut timed = |f: &mut dyn FnMut() -> FrameGoals| {
         let t = std::time::Instant::now();
         let out = f();
@@ -418,6 +450,7 @@ fn run_pass(
                     _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s, f.toward.is_some())),
                 };
                 check_fits(&sg, &fg, f, primary, &s, &mut errors, &mut queries);
+                watch.frame(&show.viewpoints, &sg.set.points, &fg.positions, f);
                 visit(&fg, &sg.set);
                 if f.toward.is_none() {
                     at_keyframe[f.keyframe] = Some((sg.clone(), fg.clone()));
@@ -478,6 +511,7 @@ fn run_pass(
             }
         }
     }
+    errors.extend(watch.warnings(&show.viewpoints, kfs));
     let complete = frames.len() == show.timeline.frames.len();
     let goals = complete.then(|| Goals {
         viewpoint: primary.map(|v| v.name.clone()),
@@ -502,6 +536,7 @@ fn push_once(errors: &mut Vec<GoalError>, e: GoalError) {
         GoalError::TooFewPoints { span, .. } => (0, *span, String::new()),
         GoalError::TooSmall { span, .. } => (1, *span, String::new()),
         GoalError::File { path, .. } => (2, Span::default(), path.clone()),
+        GoalError::OutOfView { span, .. } => (3, *span, String::new()),
     };
     if !errors.iter().any(|x| key(x) == key(&e)) {
         errors.push(e);
@@ -1153,6 +1188,7 @@ fn passes_at(trial: &ir::Show, progress: &crate::progress::Progress, span: Span,
     !o.errors.iter().any(|e| match e {
         GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => *s == span || also.contains(s),
         GoalError::File { .. } => true,
+        GoalError::OutOfView { .. } => false,
     })
 }
 
@@ -1215,6 +1251,7 @@ fn scale_that_fits(
                 *s == q.span || !flagged.contains(s)
             }
             GoalError::File { .. } => true,
+            GoalError::OutOfView { .. } => false,
         });
         if clear {
             return Some(factor);
@@ -1442,7 +1479,7 @@ fn finish(
     in_move: bool,
 ) -> FrameGoals {
     let points = &sg.set.points;
-    let plane = primary.and_then(|v| ViewPlane::new(points, v.position));
+    let plane = primary.and_then(|v| ViewPlane::of(points, v));
     let mut positions = sg.g0.clone();
     let mut viewpoint_iterations = 0;
     let mut blend = None;
@@ -1457,7 +1494,7 @@ fn finish(
             };
             let o = viewpoint::optimise(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, stop);
             viewpoint_iterations = o.clustering.iterations;
-            view_assign = Some(o.clustering.assign);
+            view_assign = Some(o.assign);
             let (safe, lambda, pair) = keep_apart(&sg.g0, &o.goals, s.min_separation);
             positions = safe;
             blend = Some(lambda);
@@ -1473,7 +1510,7 @@ fn finish(
         .enumerate()
         .filter_map(|(i, v)| {
             let hint = if i == 0 { view_assign.as_deref().or(hint3) } else { hint3 };
-            ViewPlane::new(points, v.position).map(|pl| ViewCost {
+            ViewPlane::of(points, v).map(|pl| ViewCost {
                 viewpoint: v.name.clone(),
                 cost_2d: viewpoint::cost_2d_from(points, &positions, &pl, hint),
             })
@@ -1659,7 +1696,7 @@ pub fn study(show: &ir::Show, weights: &[Option<f64>]) -> Option<Study> {
     let stop = Stop { max_iterations: 1000, tolerance: 0.0, min_drift: 0.0 };
     let mut rng = Rng::new(show.sampling.seed, 0x6b6d_6561_6e73);
     let g0 = lloyd(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, stop).centres;
-    let plane = ViewPlane::new(&set.points, v.position)?;
+    let plane = ViewPlane::of(&set.points, v)?;
     let rows = weights
         .iter()
         .map(|w| {

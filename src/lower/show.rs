@@ -516,8 +516,44 @@ fn viewpoint(ev: &mut Eval<'_>, v: &ast::Viewpoint, i: usize) -> Option<Viewpoin
             }
         },
     };
+    let fov = match &v.fov {
+        None => crate::ir::DEFAULT_FOV,
+        Some(f) => fov(ev, f)?,
+    };
     let name = v.name.as_ref().map_or_else(|| format!("viewpoint_{i}"), |n| n.name.clone());
-    Some(Viewpoint { name, position, weight, span: v.span })
+    Some(Viewpoint { name, position, weight, fov, span: v.span, fov_span: v.fov.as_ref().map(|f| f.span) })
+}
+
+/// A viewpoint's field of view: an angle within the cone's range (more
+/// than 0°, at most 179°).
+fn fov(ev: &mut Eval<'_>, f: &ast::Expr) -> Option<f64> {
+    let x = match ev.eval(f) {
+        Value::Num(x, d) if d == Dim::ANGLE => x,
+        Value::Error => return None,
+        other => {
+            ev.errors.push(LowerError::TypeMismatch {
+                expected: "an angle".into(),
+                found: other.describe(),
+                span: f.span,
+                help: Some("`fov 60°` (or `fov 60 deg`): the full angle of the view cone".into()),
+            });
+            return None;
+        }
+    };
+    let l = &crate::limits::FOV;
+    if !l.contains(x) {
+        ev.errors.push(LowerError::OutOfRange {
+            what: "a viewpoint's field of view".into(),
+            constraint: super::props::limit_text(l, Dim::ANGLE),
+            value: super::types::fmt_quantity(x, Dim::ANGLE),
+            span: f.span,
+            help: Some(
+                "the field of view is the full angle of the cone the viewpoint sees; 60° (the default) is a person's comfortable view, a wide-angle camera's about 90°".into(),
+            ),
+        });
+        return None;
+    }
+    Some(x)
 }
 
 /// Site defaults: ground to 120 m (a common legal ceiling), horizontal

@@ -46,8 +46,6 @@ pub const TIME_UNIT: f64 = 1e-4;
 pub const LIGHT_FPS: f64 = crate::skyc::lights::FPS;
 /// The data layout's version.
 pub const VERSION: u64 = 1;
-/// The audience cameras' vertical field of view, degrees.
-pub const AUDIENCE_FOV_DEG: f64 = 60.0;
 
 /// One vehicle as the page plays it.
 #[derive(Clone, Debug, PartialEq)]
@@ -284,7 +282,7 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
     let viewpoints = show
         .viewpoints
         .iter()
-        .map(|v| View { name: v.name.clone(), position: v.position, fov_deg: AUDIENCE_FOV_DEG })
+        .map(|v| View { name: v.name.clone(), position: v.position, fov_deg: v.fov.to_degrees() })
         .collect();
     let violations = passes.verified.as_ref().map(|v| v.verification.violations.as_slice()).unwrap_or_default();
     let findings = findings(violations, &vehicles);

@@ -242,7 +242,7 @@ pub enum Stmt {
         /// The statement.
         span: Span,
     },
-    /// `viewpoint NAME? at POS (weight W)?`
+    /// `viewpoint NAME? at POS (weight W)? (fov A)?`
     Viewpoint(Viewpoint),
     /// `let NAME = expr`
     Let(Let),
@@ -286,6 +286,8 @@ pub struct Viewpoint {
     pub position: Expr,
     /// Its weight ĉ, if given.
     pub weight: Option<Expr>,
+    /// Its field of view, if given.
+    pub fov: Option<Expr>,
     /// The statement.
     pub span: Span,
 }

@@ -911,11 +911,20 @@ impl<'a> Formatter<'a> {
                 parts.push(self.token_after(end, "at"));
                 parts.push(Doc::Space);
                 parts.push(self.expr(&v.position));
-                if let Some(w) = &v.weight {
+                // `weight` and `fov` as written, in either order.
+                let mut clauses: Vec<(&str, &Expr)> =
+                    [("weight", v.weight.as_ref()), ("fov", v.fov.as_ref())]
+                        .into_iter()
+                        .filter_map(|(k, e)| e.map(|e| (k, e)))
+                        .collect();
+                clauses.sort_by_key(|(_, e)| e.span.start);
+                let mut end = v.position.span.end;
+                for (k, e) in clauses {
                     parts.push(Doc::Space);
-                    parts.push(self.token_after(v.position.span.end, "weight"));
+                    parts.push(self.token_after(end, k));
                     parts.push(Doc::Space);
-                    parts.push(self.expr(w));
+                    parts.push(self.expr(e));
+                    end = e.span.end;
                 }
                 cat(parts)
             }

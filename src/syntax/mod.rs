@@ -48,6 +48,7 @@ pub const KEYWORDS: &[&str] = &[
     "frames",
     "viewpoint",
     "park",
+    "fov",
 ];
 
 /// Files larger than this are refused before parsing (a show is a script;

@@ -336,6 +336,9 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::kw_dark => "`dark`",
         Rule::kw_spare => "`spare`",
         Rule::kw_weight => "`weight`",
+        Rule::kw_fov => "`fov`",
+        Rule::vp_weight => "a viewpoint's weight",
+        Rule::vp_fov => "a viewpoint's field of view",
         Rule::kw_fleet => "`fleet`",
         Rule::kw_launch => "`launch`",
         Rule::kw_land => "`land`",
@@ -641,18 +644,16 @@ impl<'f> Builder<'f> {
                 let mut name = None;
                 let mut position = error;
                 let mut weight = None;
-                let mut seen_pos = false;
+                let mut fov = None;
                 for c in Self::operands(p) {
                     match c.as_rule() {
                         Rule::ident => name = Some(self.ident(&c)),
-                        _ if !seen_pos => {
-                            position = self.expr(c);
-                            seen_pos = true;
-                        }
-                        _ => weight = Some(self.expr(c)),
+                        Rule::vp_weight => weight = Self::operands(c).next().map(|w| self.expr(w)),
+                        Rule::vp_fov => fov = Self::operands(c).next().map(|f| self.expr(f)),
+                        _ => position = self.expr(c),
                     }
                 }
-                Stmt::Viewpoint(Viewpoint { name, position, weight, span })
+                Stmt::Viewpoint(Viewpoint { name, position, weight, fov, span })
             }
             Rule::let_stmt => Stmt::Let(self.let_stmt(p)),
             Rule::keyframe => Stmt::Keyframe(self.keyframe(p)),
@@ -1040,6 +1041,7 @@ fn is_keyword(r: Rule) -> bool {
             | Rule::kw_dark
             | Rule::kw_spare
             | Rule::kw_weight
+            | Rule::kw_fov
             | Rule::kw_fleet
             | Rule::kw_launch
             | Rule::kw_land
