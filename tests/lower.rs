@@ -603,6 +603,36 @@ fn viewpoints() {
 }
 
 #[test]
+fn a_viewpoints_field_of_view() {
+    let ir = lower(&format!(
+        "{FLEET}viewpoint a at (0 m, -40 m, 1.7 m) weight 0.5 fov 75°\nviewpoint b at (10 m, 0 m, 0 m) fov 1 rad weight 0\nviewpoint c at (0 m, 40 m, 0 m)\nat 0 s {{ sphere(radius: 5 m) }}"
+    ));
+    let vp = &ir.viewpoints;
+    assert!((vp[0].fov - 75f64.to_radians()).abs() < 1e-12 && vp[0].weight == Some(0.5));
+    assert!((vp[1].fov - 1.0).abs() < 1e-12 && vp[1].weight == Some(0.0));
+    assert_eq!(vp[2].fov, ir::DEFAULT_FOV);
+    assert!((ir::DEFAULT_FOV - 60f64.to_radians()).abs() < 1e-15);
+    assert!(vp[0].fov_span.is_some() && vp[2].fov_span.is_none());
+    for bad in ["0°", "180°", "-5 deg", "179.5°"] {
+        fails_with(
+            &format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov {bad}\nat 0 s {{ sphere() }}"),
+            "showc::value::out_of_range",
+        );
+    }
+    fails_with(&format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 60\nat 0 s {{ sphere() }}"), "showc::types::mismatch");
+    fails_with(&format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 2 m\nat 0 s {{ sphere() }}"), "showc::types::mismatch");
+    // 179° is the widest.
+    let ir = lower(&format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 179°\nat 0 s {{ sphere() }}"));
+    assert!((ir.viewpoints[0].fov - 179f64.to_radians()).abs() < 1e-12);
+    // An IR written before the field of view reads with the default.
+    let full = showc::report::ir_ron(&ir).unwrap();
+    let ron = full.replace("fov: 3.12413936106985,", "");
+    assert_ne!(ron, full, "no fov in the RON");
+    let back: ir::Show = ron::from_str(&ron).unwrap();
+    assert_eq!(back.viewpoints[0].fov, ir::DEFAULT_FOV);
+}
+
+#[test]
 fn viewpoint_errors() {
     fails_with(
         &format!("{FLEET}viewpoint at (0 m, 0 m, 0 m) weight -1\nat 0 s {{ sphere() }}"),
@@ -1430,7 +1460,7 @@ fn the_ron_of_a_paper_show_is_stable() {
     assert_eq!(a, b);
     // Plain numbers are written as they are, without float noise.
     for needle in
-        ["ir_version: 1", "count: 15", "radius: 0.35", "max_speed: 3.5", "frame_period: 0.5", "weight: Some(0.5)"]
+        ["ir_version: 2", "count: 15", "radius: 0.35", "max_speed: 3.5", "frame_period: 0.5", "weight: Some(0.5)"]
     {
         assert!(a.contains(needle), "{needle} not in the RON");
     }

@@ -307,3 +307,15 @@ fn data_that_overflows_is_refused_not_a_panic() {
         assert!(got.as_ref().is_err_and(|e| e.contains("out of range")), "{what}: {got:?}");
     }
 }
+
+#[test]
+fn each_audience_camera_has_its_viewpoints_field_of_view() {
+    let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\nshow \"Fov\" {\n    fleet 6 × paper_quadrotor\n    viewpoint near at (0 m, -40 m, 1.7 m) weight 0.5 fov 35°\n    viewpoint far at (40 m, 0 m, 1.7 m)\n    at 0 s hold 2 s { sphere(radius: 2 m) at (0 m, 0 m, 8 m) }\n}\n";
+    let mut c = showc::driver::compile_bytes("fov.show", text.as_bytes(), None);
+    let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Assign);
+    assert!(!c.diags.has_errors(), "{:?}", c.diags.codes());
+    let scene = showc::preview::of_build(c.ir.as_ref().unwrap(), &passes).unwrap();
+    let m = meta(&showc::preview::html(&scene));
+    let fov = |i: usize| m["viewpoints"][i]["fovDeg"].as_f64().unwrap();
+    assert!((fov(0) - 35.0).abs() < 1e-9 && (fov(1) - 60.0).abs() < 1e-9, "{}", m["viewpoints"]);
+}

@@ -1326,6 +1326,16 @@ show "c" { // after show brace
     }
 
     #[test]
+    fn a_viewpoints_weight_and_fov_keep_their_order_and_comments() {
+        let out = check("show \"x\" {\n viewpoint a at (0 m, -40 m, 1.7 m)  fov 50°   weight 0.5\nviewpoint at p weight inf /* w */ fov (2 * 30 deg)\n at 0 s {}\n}\n");
+        assert_eq!(
+            out,
+            "show \"x\" {\n    viewpoint a at (0 m, -40 m, 1.7 m) fov 50° weight 0.5\n    viewpoint at p weight inf /* w */ fov (2 * 30 deg)\n    at 0 s {}\n}\n"
+        );
+        assert_eq!(check(&out), out);
+    }
+
+    #[test]
     fn a_value_before_a_keyframe_keeps_its_modifiers() {
         // `at T {` starts the next keyframe; `at P` alone is a modifier.
         let out = check("show \"x\" {\n let b = a at (1, 2) color #f00\n at 0 s { b }\n}\n");
