@@ -507,7 +507,7 @@ mod tests {
             let central = optimise(&pts, &g0, None, &far, c_hat, stop).goals;
             let ortho = orthographic(&pts, &g0, &far, c_hat, stop);
             let worst = central.iter().zip(&ortho).map(|(a, b)| (a.vec3() - b.vec3()).norm()).fold(0.0, f64::max);
-            assert!(worst < 1e-4, "ĉ = {c_hat}: {worst} m apart");
+            assert!(worst < 2e-5, "ĉ = {c_hat}: {worst} m apart");
             // From 40 m the perspective differs, visibly.
             let near = ViewPlane::new(&pts, [40.0, 3.0, 10.0], FOV).unwrap();
             let central = optimise(&pts, &g0, None, &near, c_hat, stop).goals;
