@@ -508,11 +508,14 @@ mod tests {
             let ortho = orthographic(&pts, &g0, &far, c_hat, stop);
             let worst = central.iter().zip(&ortho).map(|(a, b)| (a.vec3() - b.vec3()).norm()).fold(0.0, f64::max);
             assert!(worst < 2e-5, "ĉ = {c_hat}: {worst} m apart");
+            eprintln!("ĉ = {c_hat}: from 10⁶ m, the goals within {worst:.1e} m of the orthographic ones");
             // From 40 m the perspective differs, visibly.
             let near = ViewPlane::new(&pts, [40.0, 3.0, 10.0], FOV).unwrap();
             let central = optimise(&pts, &g0, None, &near, c_hat, stop).goals;
             let ortho = orthographic(&pts, &g0, &near, c_hat, stop);
             let worst = central.iter().zip(&ortho).map(|(a, b)| (a.vec3() - b.vec3()).norm()).fold(0.0, f64::max);
+            let mean = central.iter().zip(&ortho).map(|(a, b)| (a.vec3() - b.vec3()).norm()).sum::<f64>() / 20.0;
+            eprintln!("ĉ = {c_hat}: from 40 m, the goals {mean:.3} m from the orthographic ones on average, at most {worst:.3} m");
             assert!(worst > 1e-2, "ĉ = {c_hat}: only {worst} m apart from 40 m");
         }
     }
