@@ -619,8 +619,14 @@ fn a_viewpoints_field_of_view() {
             "showc::value::out_of_range",
         );
     }
-    fails_with(&format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 60\nat 0 s {{ sphere() }}"), "showc::types::mismatch");
-    fails_with(&format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 2 m\nat 0 s {{ sphere() }}"), "showc::types::mismatch");
+    fails_with(
+        &format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 60\nat 0 s {{ sphere() }}"),
+        "showc::types::mismatch",
+    );
+    fails_with(
+        &format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 2 m\nat 0 s {{ sphere() }}"),
+        "showc::types::mismatch",
+    );
     // 179° is the widest.
     let ir = lower(&format!("{FLEET}viewpoint at (0 m, -40 m, 0 m) fov 179°\nat 0 s {{ sphere() }}"));
     assert!((ir.viewpoints[0].fov - 179f64.to_radians()).abs() < 1e-12);

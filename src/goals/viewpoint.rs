@@ -177,7 +177,10 @@ impl Seen {
     /// in the images' indices.
     fn hint(&self, hint: Option<&[u32]>) -> Option<Vec<u32>> {
         hint.map(|h| {
-            self.xi.iter().map(|&j| h.get(j).and_then(|&g| self.gmap.get(g as usize)).copied().unwrap_or(u32::MAX)).collect()
+            self.xi
+                .iter()
+                .map(|&j| h.get(j).and_then(|&g| self.gmap.get(g as usize)).copied().unwrap_or(u32::MAX))
+                .collect()
         })
     }
 }
@@ -299,7 +302,13 @@ struct Watched {
 
 impl Watch {
     /// Looks at one frame's points and goals from every viewpoint.
-    pub fn frame(&mut self, views: &[crate::ir::Viewpoint], points: &[[f64; 3]], goals: &[[f64; 3]], f: &crate::ir::Frame) {
+    pub fn frame(
+        &mut self,
+        views: &[crate::ir::Viewpoint],
+        points: &[[f64; 3]],
+        goals: &[[f64; 3]],
+        f: &crate::ir::Frame,
+    ) {
         if self.views.len() < views.len() {
             self.views.resize(views.len(), Watched::default());
         }
@@ -348,7 +357,11 @@ impl Watch {
                 (
                     format!(
                         "no field of view under 180° sees them all ({} would be needed: goals beside or behind the eye); move the viewpoint back, farther from the formations",
-                        if needed >= 180.0 { "180° or more".to_string() } else { format!("{}°", crate::text::fmt_num(needed.ceil())) }
+                        if needed >= 180.0 {
+                            "180° or more".to_string()
+                        } else {
+                            format!("{}°", crate::text::fmt_num(needed.ceil()))
+                        }
                     ),
                     vec![],
                 )
@@ -515,7 +528,9 @@ mod tests {
             let ortho = orthographic(&pts, &g0, &near, c_hat, stop);
             let worst = central.iter().zip(&ortho).map(|(a, b)| (a.vec3() - b.vec3()).norm()).fold(0.0, f64::max);
             let mean = central.iter().zip(&ortho).map(|(a, b)| (a.vec3() - b.vec3()).norm()).sum::<f64>() / 20.0;
-            eprintln!("ĉ = {c_hat}: from 40 m, the goals {mean:.3} m from the orthographic ones on average, at most {worst:.3} m");
+            eprintln!(
+                "ĉ = {c_hat}: from 40 m, the goals {mean:.3} m from the orthographic ones on average, at most {worst:.3} m"
+            );
             assert!(worst > 1e-2, "ĉ = {c_hat}: only {worst} m apart from 40 m");
         }
     }

@@ -912,11 +912,10 @@ impl<'a> Formatter<'a> {
                 parts.push(Doc::Space);
                 parts.push(self.expr(&v.position));
                 // `weight` and `fov` as written, in either order.
-                let mut clauses: Vec<(&str, &Expr)> =
-                    [("weight", v.weight.as_ref()), ("fov", v.fov.as_ref())]
-                        .into_iter()
-                        .filter_map(|(k, e)| e.map(|e| (k, e)))
-                        .collect();
+                let mut clauses: Vec<(&str, &Expr)> = [("weight", v.weight.as_ref()), ("fov", v.fov.as_ref())]
+                    .into_iter()
+                    .filter_map(|(k, e)| e.map(|e| (k, e)))
+                    .collect();
                 clauses.sort_by_key(|(_, e)| e.span.start);
                 let mut end = v.position.span.end;
                 for (k, e) in clauses {
@@ -1327,7 +1326,9 @@ show "c" { // after show brace
 
     #[test]
     fn a_viewpoints_weight_and_fov_keep_their_order_and_comments() {
-        let out = check("show \"x\" {\n viewpoint a at (0 m, -40 m, 1.7 m)  fov 50°   weight 0.5\nviewpoint at p weight inf /* w */ fov (2 * 30 deg)\n at 0 s {}\n}\n");
+        let out = check(
+            "show \"x\" {\n viewpoint a at (0 m, -40 m, 1.7 m)  fov 50°   weight 0.5\nviewpoint at p weight inf /* w */ fov (2 * 30 deg)\n at 0 s {}\n}\n",
+        );
         assert_eq!(
             out,
             "show \"x\" {\n    viewpoint a at (0 m, -40 m, 1.7 m) fov 50° weight 0.5\n    viewpoint at p weight inf /* w */ fov (2 * 30 deg)\n    at 0 s {}\n}\n"
