@@ -319,3 +319,35 @@ fn each_audience_camera_has_its_viewpoints_field_of_view() {
     let fov = |i: usize| m["viewpoints"][i]["fovDeg"].as_f64().unwrap();
     assert!((fov(0) - 35.0).abs() < 1e-9 && (fov(1) - 60.0).abs() < 1e-9, "{}", m["viewpoints"]);
 }
+
+#[test]
+fn verify_of_a_skyc_marks_its_cues_as_keyframes() {
+    // A show with named keyframes: its .skyc carries them as cues (flight
+    // time), and `showc verify` of that file marks them on the timeline.
+    let dir = tempfile::tempdir().unwrap();
+    let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\nshow \"Cues\" {\n    fleet 6 × paper_quadrotor\n    at 0 s \"open\" hold 2 s { sphere(radius: 2 m) at (0 m, 0 m, 8 m) }\n    at 6 s \"high\" hold 2 s { sphere(radius: 2 m) at (0 m, 0 m, 12 m) }\n    land\n}\n";
+    std::fs::write(dir.path().join("cues.show"), text).unwrap();
+    let out = showc(&["build", "-q", "cues.show", "-o", "b", "--emit", "skyc"], dir.path());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes = std::fs::read(dir.path().join("b/show.skyc")).unwrap();
+    let show = showc::skyc::import::read("show.skyc", &bytes).unwrap();
+    let names: Vec<&str> = show.cues.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["open", "high"]);
+    assert!((show.cues[1].time - show.cues[0].time - 6.0).abs() < 1e-6 && show.cues[0].time > 0.0);
+    let out = showc(&["verify", "b/show.skyc", "-o", "v"], dir.path());
+    assert!(out.status.code() == Some(0) || out.status.code() == Some(1));
+    let m = meta(&std::fs::read_to_string(dir.path().join("v/preview.html")).unwrap());
+    for key in ["keyframes", "cues"] {
+        let marks = m[key].as_array().unwrap();
+        assert_eq!(marks.len(), 2, "{key}: {marks:?}");
+        for (mark, cue) in marks.iter().zip(&show.cues) {
+            assert_eq!(mark["name"], cue.name.as_str());
+            assert!((mark["t"].as_f64().unwrap() - cue.time).abs() < 1e-9, "{mark}");
+        }
+    }
+    // Skybrush's own example has no cues: none read, no error.
+    if let Some(p) = common::skybrush::skybrush_example() {
+        let show = showc::skyc::import::read("test-show.skyc", &std::fs::read(p).unwrap()).unwrap();
+        assert!(show.cues.is_empty());
+    }
+}

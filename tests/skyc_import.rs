@@ -435,6 +435,7 @@ fn more_drones_than_skybrush_loads_is_a_warning_naming_its_rule() {
         validation: showc::skyc::import::Validation::default(),
         fences: vec![],
         location: None,
+        cues: vec![],
     };
     assert!(showc::skyc::import::warnings("f.skyc", &show).is_empty());
     show.drones.push(show.drones[0].clone());
@@ -598,4 +599,15 @@ fn ten_thousand_drones_are_verified_with_skybrushs_limit_named() {
     assert_eq!(r["verification"]["passed"], true);
     let closest = r["verification"]["min_separation_m"]["value"].as_f64().unwrap();
     assert!((closest - 6.0).abs() < 1e-6, "{closest}");
+}
+
+#[test]
+fn cues_are_read_in_time_order_named_and_those_not_understood_left_out() {
+    let show = r#"{"version": 1, "settings": {"cues": {"version": 1, "items": [{"time": 12.5, "name": "spiral"}, {"time": 3}, {"time": "soon", "name": "bad"}, {"name": "no time"}, {"time": 1e300, "name": "far"}]}}, "swarm": {"drones": [{"settings": {"trajectory": {"$ref": "t.json"}}}]}}"#;
+    let s = read(&zip_of(&[("show.json", show), ("t.json", LINE)])).unwrap();
+    let cues: Vec<(f64, &str)> = s.cues.iter().map(|c| (c.time, c.name.as_str())).collect();
+    assert_eq!(cues, [(3.0, "cue 2"), (12.5, "spiral")]);
+    // No cues: none.
+    let s = read(&zip_of(&[("show.json", &drone_ref("t.json")), ("t.json", LINE)])).unwrap();
+    assert!(s.cues.is_empty());
 }

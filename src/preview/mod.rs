@@ -314,7 +314,8 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
 
 /// The scene of `showc verify FILE.skyc`: the imported trajectories (the
 /// file's clock taken as flight time), their lights as the file gives
-/// them, its geofences and north, and the check's violations.
+/// them, its cues as the keyframe marks, its geofences and north, and the
+/// check's violations.
 #[must_use]
 pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], failed: bool) -> Scene {
     let vehicles: Vec<Vehicle> = show
@@ -327,6 +328,9 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
         })
         .collect();
     let findings = findings(violations, &vehicles);
+    // The file's cues are its keyframe marks (its clock is the flight time
+    // and, with no show start of its own, the show time too).
+    let cues: Vec<Mark> = show.cues.iter().map(|c| Mark { name: c.name.clone(), show_t: c.time, t: c.time }).collect();
     let origin = show.location.as_ref().map(|l| ir::GeoOrigin {
         latitude_deg: l.latitude_deg,
         longitude_deg: l.longitude_deg,
@@ -337,8 +341,8 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
         title: show.title.clone().unwrap_or_default(),
         pads: show.drones.iter().map(|d| d.home.unwrap_or_else(|| position(&d.pieces, f64::NEG_INFINITY))).collect(),
         vehicles,
-        keyframes: vec![],
-        cues: vec![],
+        keyframes: cues.clone(),
+        cues,
         viewpoints: vec![],
         fences: show.fences.clone(),
         north: north(origin.as_ref()),

@@ -230,6 +230,17 @@ pub struct Show {
     pub fences: Vec<Vec<[f64; 2]>>,
     /// Its geographic origin, if it has one.
     pub location: Option<Location>,
+    /// Its cues (`settings.cues.items`), in time order.
+    pub cues: Vec<Cue>,
+}
+
+/// A cue of a `.skyc` file: a named instant of the show.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cue {
+    /// Its time, s, on the file's clock (the trajectories').
+    pub time: f64,
+    /// Its name (`cue N`, from 1, when it has none).
+    pub name: String,
 }
 
 /// What Skybrush would refuse in `show` though showc checks it: more
@@ -707,6 +718,26 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
                 .collect()
         })
         .unwrap_or_default();
+    // The cues: those with a finite time, in time order; a cue is a mark
+    // on the timeline, so one that is not understood is left out.
+    let mut cues: Vec<Cue> = settings
+        .get("cues")
+        .and_then(|c| c.get("items"))
+        .and_then(Value::as_array)
+        .map(|items| {
+            items
+                .iter()
+                .enumerate()
+                .filter_map(|(i, c)| {
+                    let time = c.get("time").and_then(num).filter(|t| crate::limits::COORDINATE.contains(*t))?;
+                    let name =
+                        c.get("name").and_then(Value::as_str).map_or_else(|| format!("cue {}", i + 1), str::to_string);
+                    Some(Cue { time, name })
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    cues.sort_by(|a, b| a.time.total_cmp(&b.time));
     let environment = field(&mut ar, "environment")?;
     let location = match environment.get("location") {
         None | Some(Value::Null) => None,
@@ -785,7 +816,7 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
         };
         out.push(Drone { name, home, takeoff_time: pieces_of.0, pieces: pieces_of.1, lights });
     }
-    Ok(Show { title, drones: out, validation, fences, location })
+    Ok(Show { title, drones: out, validation, fences, location, cues })
 }
 
 /// `environment.location` in Skybrush Studio's layout.
