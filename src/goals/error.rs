@@ -10,7 +10,7 @@ use crate::source::Span;
 impl crate::diag::Suggest for GoalError {
     fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
         match self {
-            GoalError::TooSmall { suggestions, .. } => suggestions.clone(),
+            GoalError::TooSmall { suggestions, .. } | GoalError::OutOfView { suggestions, .. } => suggestions.clone(),
             _ => vec![],
         }
     }
@@ -67,6 +67,37 @@ pub enum GoalError {
         #[help]
         help: Option<String>,
         /// The edits that fix it.
+        suggestions: Vec<crate::diag::Suggestion>,
+    },
+    /// A viewpoint does not see some goals: they are outside its view cone
+    /// (a warning: they are flown, unseen from there).
+    #[error(
+        "viewpoint `{viewpoint}` does not see {unseen} of the {goals} goals at show time {time} s{more}: they are outside its {fov}° field of view"
+    )]
+    #[diagnostic(code(showc::goals::out_of_view), severity(Warning))]
+    OutOfView {
+        /// The viewpoint's name.
+        viewpoint: String,
+        /// Goals unseen in the first frame where some are.
+        unseen: usize,
+        /// The frame's goals.
+        goals: usize,
+        /// That frame's show time, s.
+        time: String,
+        /// The viewpoint's field of view, degrees.
+        fov: String,
+        /// The other keyframes where it happens, in words (or nothing).
+        more: String,
+        /// The viewpoint.
+        #[label("seen from here")]
+        span: Span,
+        /// The keyframe of that frame.
+        #[label("goals outside the view")]
+        keyframe: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+        /// The edit that widens the field of view.
         suggestions: Vec<crate::diag::Suggestion>,
     },
     /// A mesh or SVG file changed or vanished since the show was checked.

@@ -213,6 +213,7 @@ fn passes_at(trial: &ir::Show, progress: &crate::progress::Progress, span: Span,
     !o.errors.iter().any(|e| match e {
         GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => *s == span || also.contains(s),
         GoalError::File { .. } => true,
+        GoalError::OutOfView { .. } => false,
     })
 }
 

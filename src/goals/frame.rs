@@ -61,7 +61,7 @@ pub(super) fn finish(
     in_move: bool,
 ) -> FrameGoals {
     let points = &sg.set.points;
-    let plane = primary.and_then(|v| ViewPlane::new(points, v.position));
+    let plane = primary.and_then(|v| ViewPlane::of(points, v));
     let mut positions = sg.g0.clone();
     let mut viewpoint_iterations = 0;
     let mut blend = None;
@@ -76,7 +76,7 @@ pub(super) fn finish(
             };
             let o = viewpoint::optimise(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, stop);
             viewpoint_iterations = o.clustering.iterations;
-            view_assign = Some(o.clustering.assign);
+            view_assign = Some(o.assign);
             let (safe, lambda, pair) = keep_apart(&sg.g0, &o.goals, s.min_separation);
             positions = safe;
             blend = Some(lambda);
@@ -92,7 +92,7 @@ pub(super) fn finish(
         .enumerate()
         .filter_map(|(i, v)| {
             let hint = if i == 0 { view_assign.as_deref().or(hint3) } else { hint3 };
-            ViewPlane::new(points, v.position).map(|pl| ViewCost {
+            ViewPlane::of(points, v).map(|pl| ViewCost {
                 viewpoint: v.name.clone(),
                 cost_2d: viewpoint::cost_2d_from(points, &positions, &pl, hint),
             })

@@ -256,7 +256,7 @@ pub fn generate_visited(
             .iter()
             .filter_map(|e| match e {
                 GoalError::TooSmall { span, .. } | GoalError::TooFewPoints { span, .. } => Some(*span),
-                GoalError::File { .. } => None,
+                GoalError::File { .. } | GoalError::OutOfView { .. } => None,
             })
             .collect();
         for q in &mut queries {
@@ -323,6 +323,7 @@ fn run_pass(
     let mut at_keyframe: Vec<Option<(SceneGoals, FrameGoals)>> = vec![None; kfs.len()];
     let mut ends: Option<((usize, usize), FrameGoals, FrameGoals)> = None;
     let mut frames = Vec::with_capacity(show.timeline.frames.len());
+    let mut watch = viewpoint::Watch::default();
     let mut timed = |f: &mut dyn FnMut() -> FrameGoals| {
         let t = std::time::Instant::now();
         let out = f();
@@ -350,6 +351,7 @@ fn run_pass(
                     _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s, f.toward.is_some())),
                 };
                 check_fits(&sg, &fg, f, primary, &s, &mut errors, &mut queries);
+                watch.frame(&show.viewpoints, &sg.set.points, &fg.positions, f);
                 visit(&fg, &sg.set);
                 if f.toward.is_none() {
                     at_keyframe[f.keyframe] = Some((sg.clone(), fg.clone()));
@@ -410,6 +412,7 @@ fn run_pass(
             }
         }
     }
+    errors.extend(watch.warnings(&show.viewpoints, kfs));
     let complete = frames.len() == show.timeline.frames.len();
     let goals = complete.then(|| Goals {
         viewpoint: primary.map(|v| v.name.clone()),
@@ -434,6 +437,7 @@ fn push_once(errors: &mut Vec<GoalError>, e: GoalError) {
         GoalError::TooFewPoints { span, .. } => (0, *span, String::new()),
         GoalError::TooSmall { span, .. } => (1, *span, String::new()),
         GoalError::File { path, .. } => (2, Span::default(), path.clone()),
+        GoalError::OutOfView { span, .. } => (3, *span, String::new()),
     };
     if !errors.iter().any(|x| key(x) == key(&e)) {
         errors.push(e);

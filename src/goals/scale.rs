@@ -66,6 +66,7 @@ pub(super) fn scale_that_fits(
                 *s == q.span || !flagged.contains(s)
             }
             GoalError::File { .. } => true,
+            GoalError::OutOfView { .. } => false,
         });
         if clear {
             return Some(factor);

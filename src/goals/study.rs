@@ -61,7 +61,7 @@ pub fn study(show: &ir::Show, weights: &[Option<f64>]) -> Option<Study> {
     let stop = Stop { max_iterations: 1000, tolerance: 0.0, min_drift: 0.0 };
     let mut rng = Rng::new(show.sampling.seed, 0x6b6d_6561_6e73);
     let g0 = lloyd(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, stop).centres;
-    let plane = ViewPlane::new(&set.points, v.position)?;
+    let plane = ViewPlane::of(&set.points, v)?;
     let rows = weights
         .iter()
         .map(|w| {

@@ -46,8 +46,6 @@ pub const TIME_UNIT: f64 = 1e-4;
 pub const LIGHT_FPS: f64 = crate::skyc::lights::FPS;
 /// The data layout's version.
 pub const VERSION: u64 = 1;
-/// The audience cameras' vertical field of view, degrees.
-pub const AUDIENCE_FOV_DEG: f64 = 60.0;
 
 /// One vehicle as the page plays it.
 #[derive(Clone, Debug, PartialEq)]
@@ -284,7 +282,7 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
     let viewpoints = show
         .viewpoints
         .iter()
-        .map(|v| View { name: v.name.clone(), position: v.position, fov_deg: AUDIENCE_FOV_DEG })
+        .map(|v| View { name: v.name.clone(), position: v.position, fov_deg: v.fov.to_degrees() })
         .collect();
     let violations = passes.verified.as_ref().map(|v| v.verification.violations.as_slice()).unwrap_or_default();
     let findings = findings(violations, &vehicles);
@@ -316,7 +314,8 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
 
 /// The scene of `showc verify FILE.skyc`: the imported trajectories (the
 /// file's clock taken as flight time), their lights as the file gives
-/// them, its geofences and north, and the check's violations.
+/// them, its cues as the keyframe marks, its geofences and north, and the
+/// check's violations.
 #[must_use]
 pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], failed: bool) -> Scene {
     let vehicles: Vec<Vehicle> = show
@@ -329,6 +328,9 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
         })
         .collect();
     let findings = findings(violations, &vehicles);
+    // The file's cues are its keyframe marks (its clock is the flight time
+    // and, with no show start of its own, the show time too).
+    let cues: Vec<Mark> = show.cues.iter().map(|c| Mark { name: c.name.clone(), show_t: c.time, t: c.time }).collect();
     let origin = show.location.as_ref().map(|l| ir::GeoOrigin {
         latitude_deg: l.latitude_deg,
         longitude_deg: l.longitude_deg,
@@ -339,8 +341,8 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
         title: show.title.clone().unwrap_or_default(),
         pads: show.drones.iter().map(|d| d.home.unwrap_or_else(|| position(&d.pieces, f64::NEG_INFINITY))).collect(),
         vehicles,
-        keyframes: vec![],
-        cues: vec![],
+        keyframes: cues.clone(),
+        cues,
         viewpoints: vec![],
         fences: show.fences.clone(),
         north: north(origin.as_ref()),
