@@ -101,6 +101,10 @@ struct Global {
     /// default: the machine's memory).
     #[arg(long, global = true, value_name = "SIZE", value_parser = crate::budget::parse_size)]
     max_memory: Option<u64>,
+    /// Run every pass, reading and keeping nothing in the pass cache (the
+    /// user's cache folder; `SHOWC_CACHE=off` does the same).
+    #[arg(long, global = true)]
+    no_cache: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -625,6 +629,17 @@ fn timings(g: &Global, c: &Compiled) {
     }
 }
 
+/// Says which passes the cache gave and which ran (`--verbose`).
+fn say_cache(g: &Global, cache: &crate::cache::Cache) {
+    if g.verbose && cache.is_on() {
+        let st = cache.take_stats();
+        let names = |v: &[Stage]| {
+            if v.is_empty() { "none".to_string() } else { v.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ") }
+        };
+        say(g, &format!("  cache      reused: {}; ran and kept: {}", names(&st.hits), names(&st.misses)));
+    }
+}
+
 /// Says the work estimate (`--verbose`): the memory, and the run time of
 /// the passes through `through`, each pass's beside it.
 fn say_estimate(g: &Global, e: Option<&crate::budget::Estimate>, through: Stage) {
@@ -744,10 +759,12 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
     let said = admit(g, &mut c, through);
     // The reporter runs through the passes and the writes, to the commit.
     let mut reporter = Reporter::start(g);
-    let passes = driver::run_passes_observed(&mut c, through, reporter.progress());
+    let cache = pass_cache(g, Some(&dir));
+    let passes = driver::run_passes_cached(&mut c, through, reporter.progress(), &cache);
     reporter.suspend(|| {
         print_diags_from(g, &c, said);
         timings(g, &c);
+        say_cache(g, &cache);
     });
     let Some(ir) = c.ir.as_ref() else {
         return EXIT_INPUT;
@@ -915,6 +932,27 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
     written.push("timings.json".into());
     say(g, &format!("wrote {} to {}", written.join(", "), dir.display()));
     exit_code(&c)
+}
+
+/// The pass cache of a command ([`crate::cache`]): in the user's cache
+/// folder unless `--no-cache` or `SHOWC_CACHE=off` says otherwise, or the
+/// folder is unknown (then in memory only, which one build never reads
+/// back), or the folder would be inside the output folder `out` (never:
+/// an output folder holds outputs only).
+fn pass_cache(g: &Global, out: Option<&Path>) -> crate::cache::Cache {
+    use crate::cache::Cache;
+    if g.no_cache || std::env::var("SHOWC_CACHE").is_ok_and(|v| v == "off" || v == "0") {
+        return Cache::off();
+    }
+    let Some(dir) = Cache::default_dir() else { return Cache::memory() };
+    let inside = |o: &Path| {
+        let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+        abs(&dir).starts_with(abs(o))
+    };
+    if out.is_some_and(inside) {
+        return Cache::memory();
+    }
+    Cache::with_dir(dir, Cache::default_max())
 }
 
 /// Says how far a run is, on stderr, from a thread of its own, until it is
@@ -1232,10 +1270,12 @@ fn check(
     }
     let said = admit(g, &mut c, Stage::LAST);
     let reporter = Reporter::start(g);
-    let passes = driver::run_passes_observed(&mut c, Stage::LAST, reporter.progress());
+    let cache = pass_cache(g, None);
+    let passes = driver::run_passes_cached(&mut c, Stage::LAST, reporter.progress(), &cache);
     drop(reporter);
     print_diags_from(g, &c, said);
     timings(g, &c);
+    say_cache(g, &cache);
     let code = exit_code(&c);
     // A file this run read (the show, an import, a mesh) is never
     // written over.

@@ -39,7 +39,7 @@ pub enum Applicability {
 /// Where a suggestion's text goes, relative to its span. Passes know spans,
 /// not the text; the anchors that need the text are resolved against the
 /// source map when the suggestion is printed or applied.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Anchor {
     /// The replacement takes the span's place.
     Replace,
@@ -52,7 +52,7 @@ pub enum Anchor {
 }
 
 /// An edit of the source that fixes a diagnostic.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Suggestion {
     /// The span it concerns (a point span inserts).
     pub span: Span,
@@ -346,6 +346,20 @@ impl Diagnostics {
         let placeholder: Diag = Box::new(Placeholder);
         let inner = std::mem::replace(&mut self.items[index], placeholder);
         self.items[index] = Box::new(Settled { inner, note });
+    }
+
+    /// Adds one with its suggestions and kind as another list had them
+    /// (what [`Diagnostics::iter_full`] gave): a diagnostic read back.
+    pub fn push_as(&mut self, d: Diag, fixes: Vec<Suggestion>, flight: bool) {
+        self.items.push(d);
+        self.fixes.push(fixes);
+        self.flight.push(flight);
+    }
+
+    /// The diagnostics with their suggestions and whether each is a flight
+    /// finding.
+    pub fn iter_full(&self) -> impl Iterator<Item = (&Diag, &[Suggestion], bool)> {
+        self.iter_with_suggestions().zip(self.flight.iter()).map(|((d, f), &flight)| (d, f, flight))
     }
 
     /// The diagnostics with their suggestions.

@@ -13,6 +13,7 @@ use std::time::Instant;
 use miette::Diagnostic;
 use thiserror::Error;
 
+use crate::cache::{Cache, ShowKey};
 pub use crate::compiled::{Compiled, Passes};
 use crate::diag::Diagnostics;
 use crate::lower::{self, program};
@@ -112,13 +113,35 @@ pub fn run_passes(c: &mut Compiled, through: Stage) -> Passes {
     run_passes_observed(c, through, &crate::progress::Progress::default())
 }
 
-/// Runs pass `P` on `input` and takes its output into `c`.
+/// The pass cache and the show's key in it, for one run of the passes.
+struct Cached<'a> {
+    cache: &'a Cache,
+    /// `None`: the cache is off, or the IR could not be keyed.
+    show: Option<ShowKey>,
+}
+
+/// Runs pass `P` on `input` and takes its output into `c`; the cache's
+/// result instead when it has one for this show (`extra`: what the pass
+/// reads besides the IR, as bytes), else keeps the result there.
 fn run_pass<P: Pass>(
     c: &mut Compiled,
     input: &P::Input<'_>,
     progress: &crate::progress::Progress,
-) -> Option<P::Output> {
+    cached: &Cached<'_>,
+    extra: &[u8],
+) -> Option<P::Output>
+where
+    P::Output: serde::Serialize + serde::de::DeserializeOwned,
+{
+    if let Some(show) = &cached.show {
+        if let Some(o) = cached.cache.load::<P::Output>(show, P::STAGE, extra) {
+            return absorb(c, P::STAGE, o);
+        }
+    }
     let o = P::run(input, progress);
+    if let Some(show) = &cached.show {
+        cached.cache.store(show, P::STAGE, extra, &o);
+    }
     absorb(c, P::STAGE, o)
 }
 
@@ -150,6 +173,17 @@ fn gate<T>(c: &mut Compiled, stage: Stage, value: Option<&T>) -> Option<Skip> {
 /// [`run_passes`], telling `progress` each stage as it starts and how far
 /// it is (for a progress bar).
 pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::progress::Progress) -> Passes {
+    run_passes_cached(c, through, progress, &Cache::off())
+}
+
+/// [`run_passes_observed`] with a pass cache: a pass whose result `cache`
+/// holds for this show is not run again ([`crate::cache`] says when).
+pub fn run_passes_cached(
+    c: &mut Compiled,
+    through: Stage,
+    progress: &crate::progress::Progress,
+    cache: &Cache,
+) -> Passes {
     let mut out = Passes::default();
     // No pass allocates before the estimate has admitted the show.
     let _ = estimate_work(c, through);
@@ -166,11 +200,12 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         return out;
     };
     let wanted = |s: Stage| s <= through;
+    let cached = Cached { cache, show: if cache.is_on() { ShowKey::of(&ir) } else { None } };
     // The close hand-overs' warnings: their place in `c.diags` and pair.
     let mut close: Vec<(usize, [usize; 2])> = vec![];
     if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
-        out.goals = run_pass::<crate::goals::GoalsPass>(c, &ir, progress);
+        out.goals = run_pass::<crate::goals::GoalsPass>(c, &ir, progress, &cached, &[]);
         c.stages.ran(Stage::Viewpoint);
         stop = gate(c, Stage::Goals, out.goals.as_ref());
         // Goals outside the site end the run here, before the trajectories
@@ -194,7 +229,9 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
         // Where each close hand-over's warning will sit, to say later
         // whether the verification resolved it.
         let first = c.diags.len();
-        if let Some(a) = run_pass::<crate::assign::AssignPass>(c, &input, progress) {
+        if let Some(a) =
+            run_pass::<crate::assign::AssignPass>(c, &input, progress, &cached, &[u8::from(input.quiet_close)])
+        {
             close = a.close.iter().map(|&(k, pair)| (first + k, pair)).collect();
             out.plan = Some(a.plan);
         }
@@ -203,7 +240,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     if let (None, true, Some(plan)) = (&stop, wanted(Stage::Spline), out.plan.as_ref()) {
         progress.stage("spline (vehicles)", plan.tracks.len() as u64);
         let input = crate::spline::Input { ir: &ir, plan };
-        out.splines = run_pass::<crate::spline::SplinePass>(c, &input, progress);
+        out.splines = run_pass::<crate::spline::SplinePass>(c, &input, progress, &cached, &[]);
         stop = gate(c, Stage::Spline, out.splines.as_ref());
     }
     // Verification proves what the trajectories do; a spline that failed
@@ -226,7 +263,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     {
         progress.stage("verify", 0);
         let input = crate::verify::Input { ir: &ir, plan, splines };
-        let v = run_pass::<crate::verify::VerifyPass>(c, &input, progress);
+        let v = run_pass::<crate::verify::VerifyPass>(c, &input, progress, &cached, &[]);
         stop = gate(c, Stage::Verify, v.as_ref());
         if let Some(v) = v {
             if let Some(r) = v.repaired {
@@ -247,7 +284,7 @@ pub fn run_passes_observed(c: &mut Compiled, through: Stage, progress: &crate::p
     {
         progress.stage("simulate (control steps)", 0);
         let input = crate::verify::Input { ir: &ir, plan, splines };
-        out.simulated = run_pass::<crate::sim::SimulatePass>(c, &input, progress);
+        out.simulated = run_pass::<crate::sim::SimulatePass>(c, &input, progress, &cached, &[]);
     }
     c.ir = Some(ir);
     settle_skipped(c, through, stop.as_ref());

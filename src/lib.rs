@@ -9,6 +9,7 @@
 
 pub mod assign;
 pub mod budget;
+pub mod cache;
 pub mod cli;
 pub mod compiled;
 pub mod diag;

@@ -8,7 +8,12 @@ use miette::{MietteSpanContents, SourceCode, SourceSpan, SpanContents};
 use serde::{Deserialize, Serialize};
 
 /// A byte range in the shared offset space of a [`SourceMap`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+///
+/// It is written as `{start, end}`, except while the pass cache
+/// ([`spans::Table`]) writes or reads an entry: then a span of the show
+/// is its place in the show's table of spans, so that an entry made before
+/// an edit that only moved text is read back at the new offsets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Span {
     /// First byte, inclusive.
     pub start: u32,
@@ -39,6 +44,201 @@ impl Span {
     #[must_use]
     pub fn is_empty(self) -> bool {
         self.end <= self.start
+    }
+}
+
+/// How a span is written outside the cache: its two offsets.
+#[derive(Serialize, Deserialize)]
+#[serde(rename = "Span")]
+struct Offsets {
+    start: u32,
+    end: u32,
+}
+
+impl Serialize for Span {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match spans::written(*self) {
+            Some(w) => w.serialize(s),
+            None => Offsets { start: self.start, end: self.end }.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Span {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        if spans::reading() {
+            let w = spans::Written::deserialize(d)?;
+            spans::read(w).map_err(serde::de::Error::custom)
+        } else {
+            let o = Offsets::deserialize(d)?;
+            Ok(Span { start: o.start, end: o.end })
+        }
+    }
+}
+
+pub mod spans {
+    //! Spans as the pass cache writes them: a span of the show by its place
+    //! in the show's table (every span its IR holds, in the order they are
+    //! serialised), any other by its offsets. While a [`Table`] is in use
+    //! on a thread (`Table::writing`, `Table::reading`), [`super::Span`]'s
+    //! serde goes through it; at any other time it is plain.
+
+    use std::cell::RefCell;
+    use std::collections::HashMap;
+
+    use serde::{Deserialize, Serialize};
+
+    use super::Span;
+
+    /// A span as the cache writes it.
+    #[derive(Serialize, Deserialize)]
+    pub enum Written {
+        /// The show's span at this place of its table.
+        Show(u32),
+        /// A span the show's IR does not hold, by its offsets.
+        Other(u32, u32),
+    }
+
+    /// The spans of a show, in order, and the place of each.
+    #[derive(Clone, Debug, Default, PartialEq, Eq)]
+    pub struct Table {
+        spans: Vec<Span>,
+        place: HashMap<Span, u32>,
+    }
+
+    enum Mode {
+        /// Recording: every new span joins the table (the key of an IR).
+        Grow(Table),
+        /// Writing against a fixed table; `other`: a span outside it was
+        /// written.
+        Write { table: Table, other: bool },
+        /// Reading: places are read into this table's spans.
+        Read { table: Table, bad: bool },
+    }
+
+    thread_local! {
+        static MODE: RefCell<Option<Mode>> = const { RefCell::new(None) };
+    }
+
+    /// Runs `f` with `mode` in force on this thread, and gives it back.
+    fn with_mode<T>(mode: Mode, f: impl FnOnce() -> T) -> (T, Mode) {
+        let before = MODE.with(|m| m.borrow_mut().replace(mode));
+        let out = f();
+        let mode = MODE.with(|m| std::mem::replace(&mut *m.borrow_mut(), before));
+        // The mode set above is there unless `f` replaced it, which only
+        // this module does, and always gives back.
+        (out, mode.unwrap_or(Mode::Grow(Table::default())))
+    }
+
+    impl Table {
+        /// Runs `f` (which serialises an IR), collecting every span it
+        /// writes into a new table, each written as its place.
+        pub fn record<T>(f: impl FnOnce() -> T) -> (T, Table) {
+            match with_mode(Mode::Grow(Table::default()), f) {
+                (out, Mode::Grow(t)) => (out, t),
+                (out, _) => (out, Table::default()),
+            }
+        }
+
+        /// Runs `f` (which serialises a pass's result) writing the spans of
+        /// this table by their place; `true` with it when a span outside the
+        /// table was written (by its offsets).
+        pub fn writing<T>(&self, f: impl FnOnce() -> T) -> (T, bool) {
+            match with_mode(Mode::Write { table: self.clone(), other: false }, f) {
+                (out, Mode::Write { other, .. }) => (out, other),
+                (out, _) => (out, true),
+            }
+        }
+
+        /// Runs `f` (which deserialises what [`Table::writing`] wrote
+        /// against another table of the same length) reading each place as
+        /// this table's span there; `false` with it when a place is outside
+        /// the table.
+        pub fn reading<T>(&self, f: impl FnOnce() -> T) -> (T, bool) {
+            match with_mode(Mode::Read { table: self.clone(), bad: false }, f) {
+                (out, Mode::Read { bad, .. }) => (out, !bad),
+                (out, _) => (out, false),
+            }
+        }
+
+        /// The spans, in order.
+        #[must_use]
+        pub fn spans(&self) -> &[Span] {
+            &self.spans
+        }
+
+        /// How many spans.
+        #[must_use]
+        pub fn len(&self) -> usize {
+            self.spans.len()
+        }
+
+        /// Whether it has none.
+        #[must_use]
+        pub fn is_empty(&self) -> bool {
+            self.spans.is_empty()
+        }
+
+        /// The order of the spans' ends among each other (each start and
+        /// end by its rank among all of them, ties equal): what a pass can
+        /// tell of spans besides which is which, since passes never see the
+        /// text. Two tables with the same shape put the same spans in the
+        /// same order.
+        #[must_use]
+        pub fn shape(&self) -> Vec<(u32, u32)> {
+            let mut ends: Vec<u32> = self.spans.iter().flat_map(|s| [s.start, s.end]).collect();
+            ends.sort_unstable();
+            ends.dedup();
+            let rank = |x: u32| u32::try_from(ends.partition_point(|&e| e < x)).unwrap_or(u32::MAX);
+            self.spans.iter().map(|s| (rank(s.start), rank(s.end))).collect()
+        }
+
+        fn place(&mut self, s: Span, grow: bool) -> Option<u32> {
+            if let Some(&p) = self.place.get(&s) {
+                return Some(p);
+            }
+            if !grow {
+                return None;
+            }
+            let p = u32::try_from(self.spans.len()).ok()?;
+            self.spans.push(s);
+            self.place.insert(s, p);
+            Some(p)
+        }
+    }
+
+    /// How `s` is written now: `None` outside the cache.
+    pub(super) fn written(s: Span) -> Option<Written> {
+        MODE.with(|m| match m.borrow_mut().as_mut() {
+            None | Some(Mode::Read { .. }) => None,
+            Some(Mode::Grow(t)) => Some(t.place(s, true).map_or(Written::Other(s.start, s.end), Written::Show)),
+            Some(Mode::Write { table, other }) => Some(match table.place(s, false) {
+                Some(p) => Written::Show(p),
+                None => {
+                    *other = true;
+                    Written::Other(s.start, s.end)
+                }
+            }),
+        })
+    }
+
+    /// Whether spans are read as the cache wrote them.
+    pub(super) fn reading() -> bool {
+        MODE.with(|m| matches!(m.borrow().as_ref(), Some(Mode::Read { .. })))
+    }
+
+    /// The span `w` stands for.
+    pub(super) fn read(w: Written) -> Result<Span, &'static str> {
+        MODE.with(|m| match (m.borrow_mut().as_mut(), w) {
+            (_, Written::Other(start, end)) => Ok(Span { start, end }),
+            (Some(Mode::Read { table, bad }), Written::Show(p)) => {
+                table.spans.get(p as usize).copied().ok_or_else(|| {
+                    *bad = true;
+                    "a span's place is outside the table"
+                })
+            }
+            (_, Written::Show(_)) => Err("a span's place read outside the cache"),
+        })
     }
 }
 

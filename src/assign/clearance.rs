@@ -5,9 +5,10 @@
 //! costs about O(N), not O(N²).
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// The closest approach of two vehicles.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Closest {
     /// Centre-to-centre distance, m.
     pub distance: f64,

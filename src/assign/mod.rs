@@ -80,7 +80,7 @@ pub struct Input<'a> {
 /// The assignment pass's value: the plan, and its close hand-overs (the
 /// index of each warning among the stage's diagnostics, and the pair), for
 /// the verification to resolve.
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Assigned {
     /// The plan.
     pub plan: Plan,
@@ -244,7 +244,7 @@ pub fn ground_moves(
 pub const DWELL_FRAMES: usize = 2;
 
 /// What a vehicle does at a frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
     /// Climbing from its launch position.
@@ -268,7 +268,7 @@ pub enum Role {
 }
 
 /// A phase of the flight, as a range of frames.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// The vertical climb.
@@ -284,7 +284,7 @@ pub enum Phase {
 }
 
 /// A phase's frames, `from..=to` (flight frames).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PhaseSpan {
     /// The phase.
     pub phase: Phase,
@@ -295,7 +295,7 @@ pub struct PhaseSpan {
 }
 
 /// One vehicle's plan, frame by frame on the flight-time grid.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Track {
     /// Positions, m.
     pub positions: Vec<[f64; 3]>,
@@ -322,7 +322,7 @@ pub enum Method {
 }
 
 /// Which hand-over.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HandoverKind {
     /// From the pads to the first formation.
@@ -335,7 +335,7 @@ pub enum HandoverKind {
 
 /// A hand-over: the takeoff, the move into a keyframe (and its holds), or
 /// the landing.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Handover {
     /// Which.
     pub kind: HandoverKind,
@@ -360,7 +360,7 @@ pub struct Handover {
 }
 
 /// The plan of the whole flight.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
     /// Time between frames Δt̃, s.
     pub frame_period: f64,

@@ -16,6 +16,7 @@
 /// The k-d tree is geometry's ([`crate::geom::kdtree`]), shared with the
 /// assignment solver.
 pub use crate::geom::kdtree;
+use serde::{Deserialize, Serialize};
 pub mod kmeans;
 pub mod sample;
 pub mod viewpoint;
@@ -24,7 +25,6 @@ use std::sync::Arc;
 
 use miette::Diagnostic;
 use rayon::prelude::*;
-use serde::Serialize;
 use thiserror::Error;
 
 use crate::geom::affine::Affine;
@@ -135,7 +135,7 @@ pub enum GoalError {
 }
 
 /// The 2-D coverage cost for one viewpoint.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ViewCost {
     /// The viewpoint's name.
     pub viewpoint: String,
@@ -145,7 +145,7 @@ pub struct ViewCost {
 
 /// Coverage of a frame (eq. 16), `None` for a morph frame (its goals are
 /// between two shapes' and cover neither).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Coverage {
     /// Σ over points of the squared distance to the nearest goal, m², for
     /// the emitted goals.
@@ -162,7 +162,7 @@ pub struct Coverage {
 }
 
 /// How a frame's k-means started.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Start {
     /// k-means++ seeding.
@@ -181,7 +181,7 @@ pub enum Start {
 }
 
 /// The goals of one frame.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FrameGoals {
     /// The frame's index.
     pub frame: usize,
@@ -216,7 +216,7 @@ pub struct FrameGoals {
 }
 
 /// The pass's result.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Goals {
     /// The primary viewpoint's name, if any.
     pub viewpoint: Option<String>,

@@ -102,7 +102,7 @@ pub fn avoidance_volume(v: &ir::Vehicle) -> (f64, f64) {
 }
 
 /// Statistics of an error over every (vehicle, sample).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
     /// Mean, m.
     pub mean: f64,
@@ -117,7 +117,7 @@ pub struct Stats {
 }
 
 /// One vehicle's figures in a run.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct VehicleFigures {
     /// Mean tracking error, m.
     pub tracking_mean: f64,
@@ -132,7 +132,7 @@ pub struct VehicleFigures {
 }
 
 /// The closest two vehicles came.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Closest {
     /// Centre distance, m.
     pub distance: f64,
@@ -143,7 +143,7 @@ pub struct Closest {
 }
 
 /// One vehicle's speeds over a run (figure 6).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Trace {
     /// The vehicle.
     pub vehicle: usize,
@@ -158,7 +158,7 @@ pub struct Trace {
 }
 
 /// The fleet's positions at an instant (figure 5).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
     /// Flight time, s.
     pub t_s: f64,
@@ -169,7 +169,7 @@ pub struct Snapshot {
 }
 
 /// The result of one run.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Run {
     /// The disturbances flown.
     pub disturbances: Disturbances,
@@ -198,7 +198,7 @@ pub struct Run {
 }
 
 /// The thresholds a run must keep, m.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Thresholds {
     /// Largest p99 tracking error.
     pub tracking_p99: f64,
@@ -241,7 +241,7 @@ pub fn thresholds_of(v: &ir::Vehicle, t: &ir::SimThresholds) -> Thresholds {
 }
 
 /// What the simulation pass returns.
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Outcome {
     /// The two runs.
     pub nominal: Run,
@@ -339,11 +339,12 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &Progress)
 }
 
 /// A simulation threshold broken.
-#[derive(Clone, Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error, Serialize, Deserialize)]
 #[error("{what}")]
 pub struct SimError {
     /// Its code.
-    pub code: &'static str,
+    #[serde(deserialize_with = "crate::cache::interned")]
+    pub code: crate::cache::StaticStr,
     /// The message.
     pub what: String,
     /// The keyframe around the worst instant (or the fleet).

@@ -10,6 +10,7 @@
 //! spot. The curve passes near its goals, not through them (the paper's
 //! choice: no oscillation); how near is reported as the shape fidelity.
 
+use serde::{Deserialize, Serialize};
 pub mod basis;
 pub mod bezier;
 pub mod qp;
@@ -17,7 +18,6 @@ pub mod qp;
 use clarabel::solver::SolverStatus;
 use miette::Diagnostic;
 use rayon::prelude::*;
-use serde::Serialize;
 use thiserror::Error;
 
 use crate::assign::{Plan, Role};
@@ -122,7 +122,7 @@ pub enum SplineError {
 }
 
 /// A uniform cubic B-spline on the flight-time axis: knot k at k·period.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Spline {
     /// Time between knots, s.
     pub period: f64,
@@ -248,13 +248,14 @@ impl Spline {
 }
 
 /// A limit exceeded by a solved spline.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Excess {
     /// Which limit: its check's name in the table of vehicle limits
     /// ([`crate::limits::VehicleLimit::check`]): "speed",
     /// "horizontal_speed", "climb", "descent", "acceleration",
     /// "vertical_acceleration", "jerk".
-    pub check: &'static str,
+    #[serde(deserialize_with = "crate::cache::interned")]
+    pub check: crate::cache::StaticStr,
     /// The segment.
     pub segment: usize,
     /// Local time in it.
@@ -359,7 +360,7 @@ fn near_limit(s: &Spline, v: &ir::Vehicle, frac: f64) -> Vec<usize> {
 }
 
 /// How a vehicle's QP ended.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// Solved and every limit verified.
@@ -373,7 +374,7 @@ pub enum Status {
 }
 
 /// One vehicle's result.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VehicleSpline {
     /// The spline.
     pub spline: Spline,
@@ -400,7 +401,7 @@ pub struct VehicleSpline {
 }
 
 /// The pass's result.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Splines {
     /// Time between knots Δt̃, s.
     pub period: f64,

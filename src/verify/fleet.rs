@@ -263,7 +263,7 @@ pub struct Figure {
 
 /// A limit broken: the worst instant of one vehicle's (or pair's)
 /// contiguous stretch beyond it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Violation {
     /// What.
     pub check: Check,
@@ -286,7 +286,7 @@ pub struct Violation {
 }
 
 /// What verification found.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Verification {
     /// The worst value of every check that has a figure: the smallest
     /// separation (outside exempt ground phases) and clearance ratio (≥ 1
@@ -366,7 +366,7 @@ fn less(a: f64, b: f64) -> bool {
 }
 
 /// Where a jump of velocity is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum JumpKind {
     /// Where two pieces meet.
     Join,
@@ -377,7 +377,7 @@ pub enum JumpKind {
 }
 
 /// A velocity that changes at once: an unbounded acceleration.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Jump {
     /// The vehicle.
     pub drone: usize,

@@ -116,7 +116,7 @@ impl crate::diag::Finding for VerifyError {}
 
 /// The verify pass's value: what it found, and the trajectories after the
 /// repair where it changed them.
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct VerifyOutput {
     /// The verification.
     pub verified: Verified,
@@ -177,7 +177,7 @@ impl Diagnostic for VerifyError {
 }
 
 /// The ground phases the checks leave out, and why.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Exemptions {
     /// Below this altitude, at the start and the end of its flight, a
     /// vehicle is in a ground phase, m.
@@ -191,7 +191,7 @@ pub struct Exemptions {
 }
 
 /// What the pass found, for the report.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Verified {
     /// The checks' results on the final trajectories.
     pub verification: Verification,

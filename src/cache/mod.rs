@@ -1,0 +1,434 @@
+//! The pass cache: each pass's result, with its diagnostics, kept under the
+//! hash of everything it reads, so that a build whose inputs a pass has seen
+//! before reuses its result instead of running it again.
+//!
+//! **The key** of a pass is the SHA-256 of: the cache's format, the
+//! compiler itself (the hash of its executable, so a rebuilt compiler never
+//! reads another's entries), the stage, and the show's IR — every field,
+//! the meshes and drawings by the SHA-256 of their bytes — with each source
+//! span written as its place in the IR's table of spans and the order of
+//! those spans' ends. Every pass is a function of the IR (the earlier
+//! passes' results are themselves functions of it), so an equal key means
+//! an equal result; the passes are deterministic on any number of threads.
+//! An edit that only moves text (a comment, a blank line, a renamed `let`)
+//! keeps every key: the entry's spans are read back at their new offsets.
+//! A span a pass made itself (not one of the IR's) is kept by its offsets,
+//! and such an entry is used only where no offset moved.
+//!
+//! **Where:** in memory (bounded, for `showc watch`, which rebuilds in one
+//! process) and in the user's cache folder (`$SHOWC_CACHE_DIR`, else
+//! `$XDG_CACHE_HOME/showc`, else `~/.cache/showc`), bounded in size: past
+//! the bound, the entries used least recently are removed. An entry is
+//! written to a file of its own beside it and renamed into place, so a
+//! reader never sees half of one; a file that does not decode is a miss.
+//! `--no-cache` turns both off. The cache is never in an output folder.
+
+pub mod stored;
+
+use std::collections::{HashMap, VecDeque};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Instant;
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::diag::Diagnostics;
+use crate::source::spans::Table;
+use crate::stage::{Stage, StageOutput};
+pub use stored::Stored;
+
+/// The format of the entries; a new one never reads an old one's.
+const FORMAT: &[u8] = b"showc-pass-cache 1\n";
+
+/// The bound on the memory layer, bytes.
+pub const MEMORY_BYTES: u64 = 1 << 30;
+
+/// The bound on the folder, bytes (`SHOWC_CACHE_MAX_BYTES` sets another).
+pub const DISK_BYTES: u64 = 4 << 30;
+
+/// A hash.
+pub type Hash = [u8; 32];
+
+/// What the cache makes of a show's IR: the hash every key of a build
+/// starts from, and the IR's spans.
+#[derive(Clone, Debug)]
+pub struct ShowKey {
+    hash: Hash,
+    table: Table,
+    /// The spans' offsets, hashed: an entry holding a span of its own
+    /// is read only where they are the same.
+    offsets: Hash,
+}
+
+/// How the cache did in a build, stage by stage.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// The stages whose result was read from the cache.
+    pub hits: Vec<Stage>,
+    /// The stages that ran and whose result was then kept.
+    pub misses: Vec<Stage>,
+}
+
+/// The pass cache.
+pub struct Cache {
+    on: bool,
+    memory: Mutex<Memory>,
+    disk: Option<Disk>,
+    stats: Mutex<Stats>,
+}
+
+#[derive(Default)]
+struct Memory {
+    entries: HashMap<Hash, Arc<Vec<u8>>>,
+    /// Least recently used first.
+    order: VecDeque<Hash>,
+    bytes: u64,
+    max: u64,
+}
+
+struct Disk {
+    dir: PathBuf,
+    max: u64,
+}
+
+/// Writes into a hash.
+struct HashWriter(Sha256);
+
+impl std::io::Write for HashWriter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.update(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// The compiler's own hash (of its executable), once; `None` when it cannot
+/// be read (then nothing is kept on disk: another build of the compiler
+/// could not be told apart).
+fn compiler() -> Option<Hash> {
+    static ID: OnceLock<Option<Hash>> = OnceLock::new();
+    *ID.get_or_init(|| {
+        let bytes = std::fs::read(std::env::current_exe().ok()?).ok()?;
+        Some(Sha256::digest(&bytes).into())
+    })
+}
+
+fn hex(h: &Hash) -> String {
+    h.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl ShowKey {
+    /// The key of `ir`; `None` if it cannot be serialised (then nothing is
+    /// cached).
+    #[must_use]
+    pub fn of(ir: &crate::ir::Show) -> Option<ShowKey> {
+        let mut w = HashWriter(Sha256::new());
+        w.0.update(FORMAT);
+        let (ok, table) = Table::record(|| ciborium::into_writer(ir, &mut w).is_ok());
+        if !ok {
+            return None;
+        }
+        for (s, e) in table.shape() {
+            w.0.update(s.to_le_bytes());
+            w.0.update(e.to_le_bytes());
+        }
+        let mut o = Sha256::new();
+        for s in table.spans() {
+            o.update(s.start.to_le_bytes());
+            o.update(s.end.to_le_bytes());
+        }
+        Some(ShowKey { hash: w.0.finalize().into(), table, offsets: o.finalize().into() })
+    }
+
+    /// The key of `stage` in this show, with `extra` (what the driver gives
+    /// the pass besides the IR).
+    fn stage(&self, stage: Stage, extra: &[u8]) -> Hash {
+        let mut h = Sha256::new();
+        h.update(FORMAT);
+        h.update(compiler().unwrap_or([0; 32]));
+        h.update(stage.name().as_bytes());
+        h.update([0]);
+        h.update(self.hash);
+        h.update(extra);
+        h.finalize().into()
+    }
+}
+
+/// An entry as written.
+#[derive(Serialize)]
+struct EntryRef<'a, T> {
+    value: Option<&'a T>,
+    diags: &'a [Stored],
+    timings: Vec<&'a str>,
+}
+
+/// An entry as read.
+#[derive(Deserialize)]
+struct Entry<T> {
+    value: Option<T>,
+    diags: Vec<Stored>,
+    timings: Vec<String>,
+}
+
+/// The names the timings of a pass use (`timings.json`'s keys), as
+/// static strings, for the names an entry read back carries.
+fn timing_name(s: &str) -> Option<&'static str> {
+    const NAMES: &[&str] = &["sample", "goals", "viewpoint", "assign", "spline", "verify", "repair", "simulate"];
+    NAMES.iter().copied().find(|n| *n == s).or_else(|| Stage::from_name(s).map(Stage::name))
+}
+
+impl Cache {
+    /// A cache that keeps nothing (`--no-cache`).
+    #[must_use]
+    pub fn off() -> Cache {
+        Cache { on: false, memory: Mutex::default(), disk: None, stats: Mutex::default() }
+    }
+
+    /// A cache in memory only.
+    #[must_use]
+    pub fn memory() -> Cache {
+        Cache {
+            on: true,
+            memory: Mutex::new(Memory { max: MEMORY_BYTES, ..Memory::default() }),
+            disk: None,
+            stats: Mutex::default(),
+        }
+    }
+
+    /// A cache in memory and in `dir` (created when first written), its
+    /// folder bounded to `max` bytes.
+    #[must_use]
+    pub fn with_dir(dir: PathBuf, max: u64) -> Cache {
+        let disk = compiler().map(|_| Disk { dir, max });
+        Cache { disk, ..Cache::memory() }
+    }
+
+    /// The user's cache folder for showc: `$SHOWC_CACHE_DIR`, else
+    /// `$XDG_CACHE_HOME/showc`, else `$HOME/.cache/showc`; `None` when none
+    /// is set.
+    #[must_use]
+    pub fn default_dir() -> Option<PathBuf> {
+        let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+        var("SHOWC_CACHE_DIR")
+            .or_else(|| var("XDG_CACHE_HOME").map(|d| d.join("showc")))
+            .or_else(|| var("HOME").map(|d| d.join(".cache").join("showc")))
+    }
+
+    /// The folder's bound: `SHOWC_CACHE_MAX_BYTES`, else [`DISK_BYTES`].
+    #[must_use]
+    pub fn default_max() -> u64 {
+        std::env::var("SHOWC_CACHE_MAX_BYTES").ok().and_then(|v| v.trim().parse().ok()).unwrap_or(DISK_BYTES)
+    }
+
+    /// Whether it keeps anything.
+    #[must_use]
+    pub fn is_on(&self) -> bool {
+        self.on
+    }
+
+    /// The folder, if it keeps entries on disk.
+    #[must_use]
+    pub fn dir(&self) -> Option<&Path> {
+        self.disk.as_ref().map(|d| d.dir.as_path())
+    }
+
+    /// How it did since the last call, and starts counting again.
+    pub fn take_stats(&self) -> Stats {
+        self.stats.lock().map(|mut s| std::mem::take(&mut *s)).unwrap_or_default()
+    }
+
+    fn note(&self, stage: Stage, hit: bool) {
+        if let Ok(mut s) = self.stats.lock() {
+            if hit { s.hits.push(stage) } else { s.misses.push(stage) }
+        }
+    }
+
+    /// The result of `stage` for `show` (with `extra`), if kept.
+    pub fn load<T: DeserializeOwned>(&self, show: &ShowKey, stage: Stage, extra: &[u8]) -> Option<StageOutput<T>> {
+        if !self.on {
+            return None;
+        }
+        let start = Instant::now();
+        let key = show.stage(stage, extra);
+        let bytes = self.memory_get(&key).or_else(|| self.disk_get(&key))?;
+        let out = decode::<T>(&bytes, &key, show)?;
+        self.memory_put(key, Arc::clone(&bytes));
+        self.note(stage, true);
+        let mut out = out;
+        // A read takes this long; the pass's own parts took no time.
+        if let Some(first) = out.timings.first_mut() {
+            first.1 = start.elapsed().as_secs_f64();
+        }
+        Some(out)
+    }
+
+    /// Keeps `out` as the result of `stage` for `show` (with `extra`);
+    /// nothing when a diagnostic cannot be kept exactly.
+    pub fn store<T: Serialize>(&self, show: &ShowKey, stage: Stage, extra: &[u8], out: &StageOutput<T>) {
+        if !self.on {
+            return;
+        }
+        let Some(diags) = out
+            .diagnostics
+            .iter_full()
+            .map(|(d, f, flight)| Stored::of(d.as_ref(), f, flight))
+            .collect::<Option<Vec<_>>>()
+        else {
+            return;
+        };
+        let key = show.stage(stage, extra);
+        let entry =
+            EntryRef { value: out.value.as_ref(), diags: &diags, timings: out.timings.iter().map(|t| t.0).collect() };
+        let mut body = Vec::new();
+        let (ok, other) = show.table.writing(|| ciborium::into_writer(&entry, &mut body).is_ok());
+        if !ok {
+            return;
+        }
+        let mut bytes = Vec::with_capacity(body.len() + 100);
+        bytes.extend_from_slice(FORMAT);
+        bytes.extend_from_slice(&key);
+        bytes.extend_from_slice(&if other { show.offsets } else { [0; 32] });
+        bytes.extend_from_slice(&body);
+        let bytes = Arc::new(bytes);
+        self.disk_put(&key, &bytes);
+        self.memory_put(key, bytes);
+        self.note(stage, false);
+    }
+
+    fn memory_get(&self, key: &Hash) -> Option<Arc<Vec<u8>>> {
+        let m = self.memory.lock().ok()?;
+        m.entries.get(key).cloned()
+    }
+
+    fn memory_put(&self, key: Hash, bytes: Arc<Vec<u8>>) {
+        let Ok(mut m) = self.memory.lock() else { return };
+        let size = bytes.len() as u64;
+        if size > m.max {
+            return;
+        }
+        if let Some(old) = m.entries.insert(key, bytes) {
+            m.bytes -= old.len() as u64;
+        }
+        m.bytes += size;
+        m.order.retain(|k| k != &key);
+        m.order.push_back(key);
+        while m.bytes > m.max {
+            let Some(k) = m.order.pop_front() else { break };
+            if let Some(old) = m.entries.remove(&k) {
+                m.bytes -= old.len() as u64;
+            }
+        }
+    }
+
+    fn disk_get(&self, key: &Hash) -> Option<Arc<Vec<u8>>> {
+        let d = self.disk.as_ref()?;
+        let path = d.path(key);
+        let bytes = std::fs::read(&path).ok()?;
+        // Used now: the last to be removed when the folder is over its bound.
+        if let Ok(f) = std::fs::File::options().write(true).open(&path) {
+            let _ = f.set_modified(std::time::SystemTime::now());
+        }
+        Some(Arc::new(bytes))
+    }
+
+    fn disk_put(&self, key: &Hash, bytes: &[u8]) {
+        let Some(d) = self.disk.as_ref() else { return };
+        let path = d.path(key);
+        let Some(folder) = path.parent() else { return };
+        if std::fs::create_dir_all(folder).is_err() {
+            return;
+        }
+        let tmp = folder.join(format!(".{}.{}.tmp", hex(key), std::process::id()));
+        let written = std::fs::File::create(&tmp).and_then(|mut f| f.write_all(bytes));
+        if written.is_err() || std::fs::rename(&tmp, &path).is_err() {
+            let _ = std::fs::remove_file(&tmp);
+            return;
+        }
+        d.bound();
+    }
+}
+
+impl Disk {
+    fn path(&self, key: &Hash) -> PathBuf {
+        let h = hex(key);
+        self.dir.join("passes").join(&h[..2]).join(format!("{h}.cbor"))
+    }
+
+    /// Removes the entries used least recently until the folder is within
+    /// its bound (only entries: files the cache wrote, `*.cbor`).
+    fn bound(&self) {
+        let mut files: Vec<(std::time::SystemTime, u64, PathBuf)> = vec![];
+        let Ok(dirs) = std::fs::read_dir(self.dir.join("passes")) else { return };
+        for sub in dirs.flatten() {
+            let Ok(entries) = std::fs::read_dir(sub.path()) else { continue };
+            for e in entries.flatten() {
+                let p = e.path();
+                if p.extension().is_none_or(|x| x != "cbor") {
+                    continue;
+                }
+                if let Ok(m) = e.metadata() {
+                    files.push((m.modified().unwrap_or(std::time::UNIX_EPOCH), m.len(), p));
+                }
+            }
+        }
+        let mut total: u64 = files.iter().map(|f| f.1).sum();
+        files.sort();
+        for (_, size, p) in files {
+            if total <= self.max {
+                break;
+            }
+            if std::fs::remove_file(&p).is_ok() {
+                total -= size;
+            }
+        }
+    }
+}
+
+/// An entry's result, if the bytes are one for `key` and its spans can be
+/// read in `show`.
+fn decode<T: DeserializeOwned>(bytes: &[u8], key: &Hash, show: &ShowKey) -> Option<StageOutput<T>> {
+    let rest = bytes.strip_prefix(FORMAT)?;
+    let (k, rest) = rest.split_at_checked(32)?;
+    let (exact, body) = rest.split_at_checked(32)?;
+    if k != key || (exact != [0; 32] && exact != show.offsets) {
+        return None;
+    }
+    let (entry, ok) = show.table.reading(|| ciborium::from_reader::<Entry<T>, _>(body).ok());
+    let entry = entry.filter(|_| ok)?;
+    let mut diagnostics = Diagnostics::default();
+    for d in entry.diags {
+        let (fixes, flight) = (d.suggestions(), d.flight());
+        diagnostics.push_as(Box::new(d), fixes, flight);
+    }
+    let timings = entry.timings.iter().map(|t| timing_name(t).map(|n| (n, 0.0))).collect::<Option<Vec<_>>>()?;
+    Some(StageOutput { value: entry.value, diagnostics, timings })
+}
+
+/// Reads a string a result holds as `&'static str` (a code, a check's
+/// name): each distinct one is kept once for the life of the process, so
+/// reading entries again and again does not grow the memory.
+///
+/// # Errors
+/// When the deserialiser's does.
+pub fn interned<'de, D: serde::Deserializer<'de>>(d: D) -> Result<&'static str, D::Error> {
+    static SEEN: OnceLock<Mutex<std::collections::HashSet<&'static str>>> = OnceLock::new();
+    let s = String::deserialize(d)?;
+    let mut seen =
+        SEEN.get_or_init(Mutex::default).lock().map_err(|_| serde::de::Error::custom("interner poisoned"))?;
+    if let Some(&k) = seen.get(s.as_str()) {
+        return Ok(k);
+    }
+    let k: &'static str = Box::leak(s.into_boxed_str());
+    seen.insert(k);
+    Ok(k)
+}
+
+/// A `&'static str` field a result holds, under a name serde does not take
+/// for a borrowed string (it borrows fields written `&str` from the input,
+/// which a cache entry cannot lend for ever): read with [`interned`].
+pub type StaticStr = &'static str;
