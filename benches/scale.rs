@@ -46,6 +46,7 @@ fn run(show: &str, threads: usize) -> Result<Value, String> {
     let out = std::env::temp_dir().join(format!("showc-scale-{show}-{threads}-{}", std::process::id()));
     let clock = Instant::now();
     let status = Command::new(env!("CARGO_BIN_EXE_showc"))
+        .env("SHOWC_CACHE", "off")
         .args(["build", "-q", "--threads", &threads.to_string(), "-o"])
         .arg(&out)
         .arg(&file)

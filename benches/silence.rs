@@ -79,6 +79,7 @@ fn main() {
     if std::path::Path::new("/usr/bin/script").exists() {
         let cmd = format!("{} build {show_s} -o {} --threads {threads}", bin.display(), out("tty"));
         let mut c = Command::new("/usr/bin/script");
+        c.env("SHOWC_CACHE", "off");
         c.args(["-qfec", &cmd, "/dev/null"]).stdout(Stdio::piped()).stderr(Stdio::null());
         measure("terminal", &mut c, |child| child.stdout.take().map(|r| Box::new(r) as Box<dyn Read>));
     } else {
@@ -86,6 +87,7 @@ fn main() {
     }
     // Off a terminal: stderr is a pipe; the heartbeat's lines.
     let mut c = Command::new(&bin);
+    c.env("SHOWC_CACHE", "off");
     c.args(["build", &show_s, "-o", &out("pipe"), "--threads", &threads]).stdout(Stdio::null()).stderr(Stdio::piped());
     measure("off a terminal", &mut c, |child| child.stderr.take().map(|r| Box::new(r) as Box<dyn Read>));
     let _ = std::fs::remove_dir_all(&dir);

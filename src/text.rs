@@ -1,6 +1,7 @@
 //! How numbers and hashes are written as text, the same way by every stage:
 //! [`fmt_num`], a number as diagnostics print it, and [`sha256_hex`], the
-//! SHA-256 of bytes as the IR, the manifest and the report give it. A small
+//! SHA-256 of bytes as the IR, the manifest and the report give it; and
+//! [`interned`], a name read back as a `&'static str`. A small
 //! module of its own so that the passes need not reach into lowering for
 //! them.
 
@@ -30,6 +31,33 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     let d = Sha256::digest(bytes);
     d.iter().map(|b| format!("{b:02x}")).collect()
 }
+
+/// Reads a string a result holds as `&'static str` (a code, a check's
+/// name): each distinct one is kept once for the life of the process, so
+/// reading entries again and again does not grow the memory.
+///
+/// # Errors
+/// When the deserialiser's does.
+pub fn interned<'de, D: serde::Deserializer<'de>>(d: D) -> Result<&'static str, D::Error> {
+    static SEEN: std::sync::OnceLock<std::sync::Mutex<std::collections::HashSet<&'static str>>> =
+        std::sync::OnceLock::new();
+    let s = <String as serde::Deserialize>::deserialize(d)?;
+    let mut seen = SEEN
+        .get_or_init(std::sync::Mutex::default)
+        .lock()
+        .map_err(|_| serde::de::Error::custom("interner poisoned"))?;
+    if let Some(&k) = seen.get(s.as_str()) {
+        return Ok(k);
+    }
+    let k: &'static str = Box::leak(s.into_boxed_str());
+    seen.insert(k);
+    Ok(k)
+}
+
+/// A `&'static str` field a result holds, under a name serde does not take
+/// for a borrowed string (it borrows fields written `&str` from the input,
+/// which a cache entry cannot lend for ever): read with [`interned`].
+pub type StaticStr = &'static str;
 
 #[cfg(test)]
 mod tests {

@@ -262,6 +262,8 @@ fn run_block(dir: &Path, setup: &[String], steps: &[Step]) -> Result<Vec<Vec<Str
         .current_dir(dir)
         .env("PATH", std::env::join_paths(paths).map_err(|e| e.to_string())?)
         .env("NO_COLOR", "1")
+        // Each block runs every pass: none reads another's results.
+        .env("SHOWC_CACHE", "off")
         .env_remove("SHOWC_HEARTBEAT_SECONDS")
         .output()
         .map_err(|e| format!("sh: {e}"))?;

@@ -73,6 +73,7 @@ impl Showc {
     fn run(self) -> Out {
         let what = format!("showc {}", self.args.iter().map(|a| a.to_string_lossy()).collect::<Vec<_>>().join(" "));
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_showc"));
+        cmd.env("SHOWC_CACHE", "off");
         cmd.args(&self.args).env("NO_COLOR", "1").stdin(Stdio::null());
         if let Some(d) = &self.cwd {
             cmd.current_dir(d);
@@ -437,6 +438,7 @@ fn unwritable_stdout_and_stderr_are_not_a_panic() {
         // A closed pipe: the reading end is gone before showc writes.
         for which in ["stdout", "stderr"] {
             let mut cmd = Command::new(env!("CARGO_BIN_EXE_showc"));
+            cmd.env("SHOWC_CACHE", "off");
             cmd.args(*args).current_dir(sb.path()).stdin(Stdio::null());
             if which == "stdout" {
                 cmd.stdout(Stdio::piped()).stderr(Stdio::null());
@@ -1072,6 +1074,7 @@ fn a_build_killed_part_way_leaves_the_previous_outputs_whole() {
     let first = consistent(&tree(&sb.join("out"))).expect("the first build is whole");
     for delay_ms in [5, 40, 150, 400, 900, 1600] {
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+            .env("SHOWC_CACHE", "off")
             .args(["build", other.to_str().unwrap(), "-o", "out", "-q"])
             .current_dir(sb.path())
             .spawn()
@@ -1091,7 +1094,11 @@ fn a_build_killed_part_way_leaves_the_previous_outputs_whole() {
 fn a_progress_bar_names_the_stage_and_counts_on_a_terminal_only() {
     let show = root().join("shows/paper/fig5_sphere_square.show");
     // Not a terminal (a CI log): no spinner, no escape codes.
-    let out = Command::new(env!("CARGO_BIN_EXE_showc")).args(["check", show.to_str().unwrap()]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_showc"))
+        .env("SHOWC_CACHE", "off")
+        .args(["check", show.to_str().unwrap()])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains('\u{1b}') && !err.contains("simulate 0s"), "{err}");
     // On a pseudo-terminal (util-linux `script`, where there is one), the
@@ -1099,7 +1106,11 @@ fn a_progress_bar_names_the_stage_and_counts_on_a_terminal_only() {
     if Path::new("/usr/bin/script").exists() {
         let run = |extra: &str| {
             let cmd = format!("{} check {} {extra}", env!("CARGO_BIN_EXE_showc"), show.to_str().unwrap());
-            let o = Command::new("/usr/bin/script").args(["-qec", &cmd, "/dev/null"]).output().unwrap();
+            let o = Command::new("/usr/bin/script")
+                .env("SHOWC_CACHE", "off")
+                .args(["-qec", &cmd, "/dev/null"])
+                .output()
+                .unwrap();
             String::from_utf8_lossy(&o.stdout).into_owned()
         };
         // The bar is drawn when the terminal's refresh (every 100 ms) falls
@@ -1141,6 +1152,7 @@ fn verbose_prints_the_run_time_estimate_of_the_passes_it_runs() {
 /// the lines, and whether it was still running then.
 fn early_lines(sb: &Sandbox, args: &[&str], done: impl Fn(&str) -> bool) -> (Vec<String>, bool) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_showc"))
+        .env("SHOWC_CACHE", "off")
         .args(args)
         .current_dir(sb.path())
         .env("NO_COLOR", "1")

@@ -64,6 +64,7 @@ impl Sandbox {
 
     fn command(&self, args: &[&str]) -> Command {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_showc"));
+        cmd.env("SHOWC_CACHE", "off");
         cmd.args(args).current_dir(self.path()).env("NO_COLOR", "1").stdin(Stdio::null());
         cmd
     }

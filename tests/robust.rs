@@ -1160,6 +1160,7 @@ fn check_mutant(i: u64, work: &Path, limit: Duration) -> CheckedMutant {
     let stderr = std::fs::File::create(work.join("stderr.txt")).unwrap();
     let t = Instant::now();
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+        .env("SHOWC_CACHE", "off")
         .arg("check")
         .arg(&file)
         .arg("--report")

@@ -569,6 +569,7 @@ fn ten_thousand_drones_are_verified_with_skybrushs_limit_named() {
     let out = dir.path().join("out");
     let args = ["--format", "json", "verify", f.path().to_str().unwrap(), "--report", rp.to_str().unwrap(), "-o"];
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_showc"));
+    cmd.env("SHOWC_CACHE", "off");
     // Few threads, so that the address space is the show's, not the
     // allocator's arenas of many cores.
     cmd.env("RAYON_NUM_THREADS", "2");
@@ -576,7 +577,7 @@ fn ten_thousand_drones_are_verified_with_skybrushs_limit_named() {
         // 4 GiB of address space in all (threads' stacks and allocator
         // arenas included): what the show itself needs is a few hundred MB.
         cmd = std::process::Command::new("/bin/sh");
-        cmd.env("RAYON_NUM_THREADS", "2");
+        cmd.env("RAYON_NUM_THREADS", "2").env("SHOWC_CACHE", "off");
         cmd.args(["-c", "ulimit -v 4194304 && exec \"$0\" \"$@\"", env!("CARGO_BIN_EXE_showc")]);
     } else {
         eprintln!("no /bin/sh with ulimit here: the memory bound is not applied");

@@ -122,6 +122,7 @@ fn off_a_terminal_a_heartbeat_line_names_each_stage_as_it_runs_emit_included() {
     let show = root().join("shows/paper/fig7_walking_human.show");
     let heartbeat = |period: &str, out: &str| {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+            .env("SHOWC_CACHE", "off")
             .args(["build", show.to_str().unwrap(), "-o", out, "--threads", "1"])
             .env("SHOWC_HEARTBEAT_SECONDS", period)
             .current_dir(dir.path())
@@ -146,6 +147,7 @@ fn off_a_terminal_a_heartbeat_line_names_each_stage_as_it_runs_emit_included() {
     // The default period is 30 s: a short build prints none, and --quiet
     // none ever.
     let quiet = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+        .env("SHOWC_CACHE", "off")
         .args(["build", show.to_str().unwrap(), "-o", "out2", "--quiet"])
         .env("SHOWC_HEARTBEAT_SECONDS", "0.01")
         .current_dir(dir.path())

@@ -408,27 +408,3 @@ fn decode<T: DeserializeOwned>(bytes: &[u8], key: &Hash, show: &ShowKey) -> Opti
     let timings = entry.timings.iter().map(|t| timing_name(t).map(|n| (n, 0.0))).collect::<Option<Vec<_>>>()?;
     Some(StageOutput { value: entry.value, diagnostics, timings })
 }
-
-/// Reads a string a result holds as `&'static str` (a code, a check's
-/// name): each distinct one is kept once for the life of the process, so
-/// reading entries again and again does not grow the memory.
-///
-/// # Errors
-/// When the deserialiser's does.
-pub fn interned<'de, D: serde::Deserializer<'de>>(d: D) -> Result<&'static str, D::Error> {
-    static SEEN: OnceLock<Mutex<std::collections::HashSet<&'static str>>> = OnceLock::new();
-    let s = String::deserialize(d)?;
-    let mut seen =
-        SEEN.get_or_init(Mutex::default).lock().map_err(|_| serde::de::Error::custom("interner poisoned"))?;
-    if let Some(&k) = seen.get(s.as_str()) {
-        return Ok(k);
-    }
-    let k: &'static str = Box::leak(s.into_boxed_str());
-    seen.insert(k);
-    Ok(k)
-}
-
-/// A `&'static str` field a result holds, under a name serde does not take
-/// for a borrowed string (it borrows fields written `&str` from the input,
-/// which a cache entry cannot lend for ever): read with [`interned`].
-pub type StaticStr = &'static str;

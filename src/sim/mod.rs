@@ -343,8 +343,8 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &Progress)
 #[error("{what}")]
 pub struct SimError {
     /// Its code.
-    #[serde(deserialize_with = "crate::cache::interned")]
-    pub code: crate::cache::StaticStr,
+    #[serde(deserialize_with = "crate::text::interned")]
+    pub code: crate::text::StaticStr,
     /// The message.
     pub what: String,
     /// The keyframe around the worst instant (or the fleet).

@@ -254,8 +254,8 @@ pub struct Excess {
     /// ([`crate::limits::VehicleLimit::check`]): "speed",
     /// "horizontal_speed", "climb", "descent", "acceleration",
     /// "vertical_acceleration", "jerk".
-    #[serde(deserialize_with = "crate::cache::interned")]
-    pub check: crate::cache::StaticStr,
+    #[serde(deserialize_with = "crate::text::interned")]
+    pub check: crate::text::StaticStr,
     /// The segment.
     pub segment: usize,
     /// Local time in it.

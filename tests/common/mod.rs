@@ -12,7 +12,7 @@ pub fn root() -> PathBuf {
 
 /// Runs `showc ARGS` in `cwd`.
 pub fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_showc")).args(args).current_dir(cwd).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_showc")).env("SHOWC_CACHE", "off").args(args).current_dir(cwd).output().unwrap()
 }
 
 pub mod browser;
