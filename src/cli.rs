@@ -101,6 +101,10 @@ struct Global {
     /// default: the machine's memory).
     #[arg(long, global = true, value_name = "SIZE", value_parser = crate::budget::parse_size)]
     max_memory: Option<u64>,
+    /// Whether a build's own lines (its diagnostics, progress and
+    /// messages) are held back: `watch` prints its own, when they change.
+    #[arg(skip)]
+    hush: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -136,6 +140,37 @@ enum Command {
         /// Write show.skyc (and skybrush-csv.zip) even when the show fails a check.
         #[arg(long)]
         allow_unsafe: bool,
+        #[command(flatten)]
+        sim: SimArgs,
+    },
+    /// Build a show, rebuild it whenever a file it reads changes, and serve its preview with live reload.
+    Watch {
+        /// The show file.
+        file: PathBuf,
+        /// Output folder (default: build/<file stem>/).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// What to write, as `build --emit` (preview is always written).
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "skyc,report,preview",
+            hide_possible_values = true
+        )]
+        emit: Vec<Emit>,
+        /// Also write the samples into trajectories.json (with `--emit tables`).
+        #[arg(long)]
+        table_samples: bool,
+        /// Write show.skyc (and skybrush-csv.zip) even when the show fails a check.
+        #[arg(long)]
+        allow_unsafe: bool,
+        /// The port to serve on (0: a free one).
+        #[arg(long, default_value_t = crate::watch::DEFAULT_PORT)]
+        port: u16,
+        /// The address to serve on (default: 127.0.0.1, this machine only).
+        #[arg(long, value_name = "ADDR")]
+        bind: Option<String>,
         #[command(flatten)]
         sim: SimArgs,
     },
@@ -494,6 +529,15 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
             };
             verify_skyc(&g, &file, out, report.as_deref(), &vehicle, &o)
         }
+        Command::Watch { file, out, emit, table_samples, allow_unsafe, port, bind, sim } => {
+            let mut emit = emit;
+            // The preview is what is served.
+            emit.push(Emit::Preview);
+            emit.sort_unstable();
+            emit.dedup();
+            let how = Writes { allow_unsafe, table_samples };
+            watch(&g, &file, out, &emit, how, &sim, (bind.as_deref(), port))
+        }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Completions { shell } => {
             // Into a buffer first: the generator panics on a failed write
@@ -562,7 +606,7 @@ fn admit(g: &Global, c: &mut Compiled, through: Stage) -> usize {
     c.max_memory = g.max_memory;
     let before = c.diags.len();
     say_estimate(g, driver::estimate_work(c, through), through);
-    if c.diags.len() > before && !c.diags.has_errors() {
+    if c.diags.len() > before && !c.diags.has_errors() && !g.hush {
         let text = diag::render_from(&c.diags, &c.sources, format_of(g), 0);
         let _ = std::io::stderr().write_all(text.as_bytes());
         return c.diags.len();
@@ -573,6 +617,9 @@ fn admit(g: &Global, c: &mut Compiled, through: Stage) -> usize {
 /// Prints the diagnostics from the `from`-th on (those before it were
 /// printed already), then the count of errors and warnings.
 fn print_diags_from(g: &Global, c: &Compiled, from: usize) {
+    if g.hush {
+        return;
+    }
     let text = diag::render_from(&c.diags, &c.sources, format_of(g), from);
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(text.as_bytes());
@@ -611,7 +658,7 @@ fn print_with(f: Format, d: impl miette::Diagnostic + Send + Sync + 'static) {
 /// holds only diagnostics, one JSON object a line; a failed write (a
 /// closed stderr) is ignored, not a panic.
 fn say(g: &Global, msg: &str) {
-    if !g.quiet && g.format == OutFormat::Human {
+    if !g.quiet && !g.hush && g.format == OutFormat::Human {
         let _ = writeln!(std::io::stderr(), "{msg}");
     }
 }
@@ -724,54 +771,92 @@ struct Writes {
 }
 
 fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writes, sim: &SimArgs) -> u8 {
-    let Writes { allow_unsafe, table_samples } = how;
     let dir = out.unwrap_or_else(|| default_out(file));
     crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
+    let progress = std::sync::Arc::new(crate::progress::Progress::default());
+    build_once(g, &Job { file, dir: &dir, emit, how, sim }, &progress).code
+}
+
+/// What one build is asked to do: `build`'s arguments, and each of
+/// `watch`'s rebuilds.
+struct Job<'a> {
+    file: &'a Path,
+    dir: &'a Path,
+    emit: &'a [Emit],
+    how: Writes,
+    sim: &'a SimArgs,
+}
+
+/// What one build gave.
+struct Built {
+    /// The compilation (its diagnostics, sources and inputs).
+    compiled: Compiled,
+    /// The diagnostics said outside the compilation (the output folder's,
+    /// the command line's), in the order said.
+    plain: Diagnostics,
+    /// The exit code.
+    code: u8,
+    /// The files written, when the folder was committed.
+    wrote: Option<Vec<String>>,
+}
+
+/// One build: compile, run the passes as far as `job.emit` needs, write the
+/// folder; what `build` runs once and `watch` at each change. Prints as
+/// `build` does (unless `g.hush`). When `progress` is cancelled (a newer
+/// edit) before the folder is committed, nothing is written.
+fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progress::Progress>) -> Built {
+    let &Job { file, dir, emit, how, sim } = job;
+    let Writes { allow_unsafe, table_samples } = how;
+    let dir = dir.to_path_buf();
     let t = Instant::now();
+    let mut plain = Diagnostics::default();
     let mut c = driver::compile_file(file);
     driver::require_show(&mut c);
     // Before the passes: a folder that cannot be used fails at once.
     if let Err(e) = output::prepare(&dir, &c.inputs()) {
-        print_plain(g, e);
-        return EXIT_INPUT;
+        fail(g, &mut plain, e);
+        return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
     }
     if let Err(e) = apply_sim_args(&mut c, sim) {
-        print_plain(g, e);
-        return EXIT_INPUT;
+        fail(g, &mut plain, e);
+        return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
     }
     // As far as the last item needs (and no further).
     let through = emit.iter().map(|i| i.stage()).max().unwrap_or(Stage::Lower);
     let said = admit(g, &mut c, through);
     // The reporter runs through the passes and the writes, to the commit.
-    let mut reporter = Reporter::start(g);
+    let mut reporter = Reporter::with(g, progress.clone());
+    // The one run of the passes.
     let passes = driver::run_passes_observed(&mut c, through, reporter.progress());
     reporter.suspend(|| {
         print_diags_from(g, &c, said);
         timings(g, &c);
     });
-    let Some(ir) = c.ir.as_ref() else {
-        return EXIT_INPUT;
-    };
-    if c.diags.has_input_errors() {
-        return EXIT_INPUT;
+    if c.ir.is_none() || c.diags.has_input_errors() || progress.is_cancelled() {
+        drop(reporter);
+        return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
     }
+    let Some(ir) = c.ir.as_ref() else {
+        return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
+    };
     let emitting = std::time::Instant::now();
     reporter.progress().stage("emit (files)", emit.len() as u64);
+    // A write that fails: said, and the build stops with nothing replaced.
+    macro_rules! stopped {
+        ($e:expr) => {{
+            reporter.stop();
+            fail(g, &mut plain, $e);
+            return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
+        }};
+    }
     let mut outputs = match Outputs::new(&dir, &c.inputs()) {
         Ok(o) => o,
-        Err(e) => {
-            reporter.stop();
-            print_plain(g, e);
-            return EXIT_INPUT;
-        }
+        Err(e) => stopped!(e),
     };
-    // A write that fails: said, and the build stops with nothing replaced.
     macro_rules! written {
         ($e:expr) => {
             if let Err(e) = $e {
-                reporter.stop();
-                print_plain(g, e);
-                return EXIT_INPUT;
+                stopped!(e);
             }
         };
     }
@@ -830,7 +915,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
                         if count > crate::skyc::MAX_DRONES {
                             let parts = count.div_ceil(crate::skyc::MAX_DRONES);
                             reporter.suspend(|| {
-                                print_plain(g, crate::skyc::Split { count, parts, max: crate::skyc::MAX_DRONES });
+                                fail(g, &mut plain, crate::skyc::Split { count, parts, max: crate::skyc::MAX_DRONES });
                             });
                         }
                         // Each part written as soon as it is made; a write
@@ -844,20 +929,13 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
                             })
                         });
                         if let Some(e) = failed {
-                            reporter.stop();
-                            print_plain(g, e);
-                            return EXIT_INPUT;
+                            stopped!(e);
                         }
                         if let Err(reason) = made {
-                            reporter.stop();
-                            print_plain(
-                                g,
-                                OutputError::Write {
-                                    path: dir.join("show.skyc").to_string_lossy().into_owned(),
-                                    reason,
-                                },
-                            );
-                            return EXIT_INPUT;
+                            stopped!(OutputError::Write {
+                                path: dir.join("show.skyc").to_string_lossy().into_owned(),
+                                reason,
+                            });
                         }
                     }
                     (Some(_), Some(_)) => withheld.insert(0, "show.skyc"),
@@ -869,9 +947,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
         match text {
             Some(Ok(text)) => written!(outputs.add(name, text.as_bytes())),
             Some(Err(reason)) => {
-                reporter.stop();
-                print_plain(g, OutputError::Write { path: dir.join(name).to_string_lossy().into_owned(), reason });
-                return EXIT_INPUT;
+                stopped!(OutputError::Write { path: dir.join(name).to_string_lossy().into_owned(), reason })
             }
             None => {}
         }
@@ -888,6 +964,12 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
         outputs.timing("peak_memory_bytes", bytes as f64);
     }
     let names: Vec<String> = outputs.names().map(str::to_string).collect();
+    // A newer edit: this build is not shown (its folder is dropped whole).
+    if progress.is_cancelled() {
+        drop(outputs);
+        drop(reporter);
+        return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
+    }
     reporter.progress().phase("emit: moving the folder into place");
     let committed = outputs.commit();
     reporter.stop();
@@ -896,8 +978,8 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
         say_peak(g);
     }
     if let Err(e) = committed {
-        print_plain(g, e);
-        return EXIT_INPUT;
+        fail(g, &mut plain, e);
+        return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
     }
     stages_note(g, &c);
     if !withheld.is_empty() {
@@ -914,8 +996,134 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
     written.push("manifest.json".into());
     written.push("timings.json".into());
     say(g, &format!("wrote {} to {}", written.join(", "), dir.display()));
-    exit_code(&c)
+    let code = exit_code(&c);
+    Built { compiled: c, plain, code, wrote: Some(written) }
 }
+
+/// `showc watch`: checks that the show can be read and the address served,
+/// serves the output folder (see [`crate::watch`]), prints the URL on
+/// stdout, and builds as `build` does at once and after every change,
+/// printing the diagnostics when they change and a line a build. Runs
+/// until SIGINT or SIGTERM ([`crate::interrupt`]: 130 / 143, the folder
+/// whole).
+fn watch(
+    g: &Global,
+    file: &Path,
+    out: Option<PathBuf>,
+    emit: &[Emit],
+    how: Writes,
+    sim: &SimArgs,
+    (bind, port): (Option<&str>, u16),
+) -> u8 {
+    let dir = out.unwrap_or_else(|| default_out(file));
+    crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
+    crate::interrupt::watching();
+    // The show is there to begin with (a later build may find it gone).
+    if let Err(e) = std::fs::read(file) {
+        print_plain(g, DriverError::Unreadable { path: file.to_string_lossy().into_owned(), reason: e.to_string() });
+        return EXIT_INPUT;
+    }
+    let listener = match crate::watch::bind_address(bind).and_then(|ip| crate::watch::listen(ip, port)) {
+        Ok(l) => l,
+        Err(e) => {
+            print_plain(g, e);
+            return EXIT_INPUT;
+        }
+    };
+    let addr = match listener.local_addr() {
+        Ok(a) => a,
+        Err(e) => {
+            print_plain(g, crate::watch::WatchError::Listen { addr: format!("port {port}"), reason: e.to_string() });
+            return EXIT_INPUT;
+        }
+    };
+    if !addr.ip().is_loopback() {
+        print_plain(g, crate::watch::WatchError::Exposed { addr: addr.to_string() });
+    }
+    let state = crate::watch::State::new(&dir);
+    crate::watch::http::serve(listener, crate::watch::handler(&state));
+    // The URL, on stdout whatever the format, for a person or a script.
+    {
+        let mut o = std::io::stdout().lock();
+        let _ = writeln!(o, "showc watch: serving {} at {} (Ctrl-C stops)", dir.display(), crate::watch::url(addr));
+        let _ = o.flush();
+    }
+    let mut hushed = g.clone();
+    hushed.hush = true;
+    let job = Job { file, dir: &dir, emit, how, sim };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    crate::watch::run(
+        &state,
+        file,
+        crate::watch::Timing::default(),
+        &stop,
+        |progress| watch_outcome(g, file, build_once(&hushed, &job, progress)),
+        |p| watch_report(g, &dir, p),
+    );
+    EXIT_OK
+}
+
+/// A build as the watch loop keeps it: its diagnostics (the compilation's,
+/// then those said outside it) as JSON and as the terminal shows them.
+fn watch_outcome(g: &Global, file: &Path, b: Built) -> crate::watch::Outcome {
+    let c = &b.compiled;
+    let none = std::sync::Arc::new(crate::source::SourceMap::new());
+    let mut diagnostics: Vec<diag::JsonDiag> =
+        c.diags.iter_with_suggestions().map(|(d, f)| diag::json_diag(d.as_ref(), f, &c.sources)).collect();
+    diagnostics.extend(b.plain.iter_with_suggestions().map(|(d, f)| diag::json_diag(d.as_ref(), f, &none)));
+    let mut rendered = diag::render(&c.diags, &c.sources, format_of(g));
+    rendered.push_str(&diag::render(&b.plain, &none, format_of(g)));
+    let mut inputs = c.inputs();
+    if !inputs.iter().any(|p| p == file) {
+        inputs.push(file.to_path_buf());
+    }
+    crate::watch::Outcome {
+        exit_code: b.code,
+        diagnostics,
+        rendered,
+        preview: b.wrote.as_ref().is_some_and(|w| w.iter().any(|n| n == "preview.html")),
+        inputs,
+    }
+}
+
+/// Says a published build: its diagnostics when they changed, then one line
+/// (what changed, the build, how long, and what it gave).
+fn watch_report(g: &Global, dir: &Path, p: &crate::watch::Published<'_>) {
+    let o = p.outcome;
+    if p.diagnostics_changed && !g.quiet || g.format == OutFormat::Json && p.diagnostics_changed {
+        let _ = std::io::stderr().write_all(o.rendered.as_bytes());
+    }
+    let errors = o.diagnostics.iter().filter(|d| d.severity == diag::Level::Error).count();
+    let warnings = o.diagnostics.len() - errors;
+    let count = |n: usize, what: &str| format!("{n} {what}{}", if n == 1 { "" } else { "s" });
+    let said = match (errors, warnings) {
+        (0, 0) => String::new(),
+        (0, w) => format!(", {}", count(w, "warning")),
+        (e, 0) => format!(", {}", count(e, "error")),
+        (e, w) => format!(", {}, {}", count(e, "error"), count(w, "warning")),
+    };
+    let verdict = match o.exit_code {
+        EXIT_OK => format!("ok{said}; wrote {}", dir.display()),
+        EXIT_FAIL => format!("the show cannot be flown{said}; the preview shows why"),
+        _ if p.preview > 0 => format!("not built{said}; the page keeps the preview of build {}", p.preview),
+        _ => format!("not built{said}; no preview yet"),
+    };
+    let changed: Vec<String> = p.changed.iter().map(|f| f.display().to_string()).collect();
+    let what = if changed.is_empty() { String::new() } else { format!("{} changed: ", changed.join(", ")) };
+    say(g, &format!("{what}build {} in {:.2} s: {verdict}", p.build, p.seconds));
+}
+
+/// Says `e` (as [`print_plain`], unless `g.hush`) and keeps it in `plain`.
+fn fail(g: &Global, plain: &mut Diagnostics, e: impl miette::Diagnostic + Send + Sync + 'static) {
+    let from = plain.len();
+    plain.push(e);
+    if !g.hush {
+        let sources = std::sync::Arc::new(crate::source::SourceMap::new());
+        let text = diag::render_from(plain, &sources, format_of(g), from);
+        let _ = std::io::stderr().write_all(text.as_bytes());
+    }
+}
+
 
 /// Says how far a run is, on stderr, from a thread of its own, until it is
 /// dropped: on a terminal (human format, no `--quiet`) a progress bar
@@ -944,7 +1152,12 @@ enum Mode {
 
 impl Reporter {
     fn start(g: &Global) -> Reporter {
-        let mode = if g.quiet || g.format != OutFormat::Human {
+        Reporter::with(g, std::sync::Arc::new(crate::progress::Progress::default()))
+    }
+
+    /// [`Reporter::start`], saying how far `progress` is.
+    fn with(g: &Global, progress: std::sync::Arc<crate::progress::Progress>) -> Reporter {
+        let mode = if g.quiet || g.hush || g.format != OutFormat::Human {
             None
         } else if std::io::stderr().is_terminal() {
             Some(Mode::Bar)
@@ -959,12 +1172,11 @@ impl Reporter {
         // default period's lines.
         let every_stage = asked == Some(0.0);
         let every = asked.filter(|s| *s > 0.0).map_or(crate::progress::HEARTBEAT, std::time::Duration::from_secs_f64);
-        let progress = crate::progress::Progress::default();
         if every_stage && mode == Some(Mode::Heartbeat) {
             progress.record();
         }
         let mut r = Reporter {
-            progress: std::sync::Arc::new(progress),
+            progress,
             done: std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
             thread: None,
             mode,

@@ -49,10 +49,18 @@ struct State {
     wrote: Vec<PathBuf>,
     /// Whether diagnostics are JSON lines (`--format json`).
     json: bool,
+    /// Whether the command is `watch`, which a signal is the way to end.
+    watching: bool,
 }
 
-static STATE: Mutex<State> =
-    Mutex::new(State { remove: Vec::new(), dir: None, written: false, wrote: Vec::new(), json: false });
+static STATE: Mutex<State> = Mutex::new(State {
+    remove: Vec::new(),
+    dir: None,
+    written: false,
+    wrote: Vec::new(),
+    json: false,
+    watching: false,
+});
 
 /// Whether a [`Held`] lock is taken (a second signal then waits).
 static BUSY: AtomicBool = AtomicBool::new(false);
@@ -116,6 +124,12 @@ fn listen() {
     INSTALLED.store(false, Ordering::SeqCst);
 }
 
+/// The command is `showc watch`: an interruption is how it ends, and its
+/// line says so (and what the output folder holds).
+pub fn watching() {
+    state().watching = true;
+}
+
 /// The clean-up: waits for a commit in progress, removes our temporary
 /// folders, says so in one line and exits.
 fn interrupted(code: u8, name: &str) -> ! {
@@ -127,6 +141,10 @@ fn interrupted(code: u8, name: &str) -> ! {
         remove(p);
     }
     let line = match (&st.dir, st.written) {
+        (Some(d), _) if st.watching && std::fs::symlink_metadata(d).is_ok() => {
+            format!("showc watch stopped ({name}); {} holds the last build written, whole", d.display())
+        }
+        _ if st.watching => format!("showc watch stopped ({name}); nothing was written"),
         (Some(d), true) => format!("interrupted ({name}) after the build was written to {}", d.display()),
         _ if !st.wrote.is_empty() => {
             let files: Vec<String> = st.wrote.iter().map(|p| p.display().to_string()).collect();

@@ -39,3 +39,4 @@ pub mod tables;
 pub mod text;
 pub mod units;
 pub mod verify;
+pub mod watch;

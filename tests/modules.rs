@@ -302,7 +302,7 @@ const LAYERS: &[&[&str]] = &[
     &["ir", "lower"],
     &["goals", "assign", "spline", "verify", "sim", "budget"],
     &["compiled"],
-    &["driver", "tables", "skyc", "report", "html", "preview", "output"],
+    &["driver", "tables", "skyc", "report", "html", "preview", "output", "watch"],
     &["cli"],
 ];
 

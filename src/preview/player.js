@@ -371,11 +371,23 @@
   function setPlaying(p) { playing = p; $('play').textContent = p ? 'pause' : 'play'; last = null; scheduleHash(); }
   function seek(t) { time = clampT(t); dirty = true; scheduleHash(); }
 
-  function hashNow() {
+  /* The state as a fragment: time, camera (an orbit camera's pose too:
+     azimuth and elevation in degrees, distance, target in the show's
+     metres), paused, ui. */
+  function fragment() {
     var parts = ['t=' + fmt(time, 3), 'cam=' + (cam.mode.indexOf('audience') === 0 ?
-      'audience:' + cam.mode.slice(9) : cam.mode), 'paused=' + (playing ? 0 : 1)];
+      'audience:' + cam.mode.slice(9) : cam.mode)];
+    if (cam.mode === 'orbit') {
+      var deg = 180 / Math.PI;
+      parts.push('orbit=' + [fmt(cam.az * deg, 4), fmt(cam.el * deg, 4), fmt(cam.dist, 3), fmt(cam.target[0] + C[0], 3),
+        fmt(cam.target[1] + C[1], 3), fmt(cam.target[2] + C[2], 3)].join(','));
+    }
+    parts.push('paused=' + (playing ? 0 : 1));
     if (!ui) parts.push('ui=0');
-    try { history.replaceState(null, '', '#' + parts.join('&')); } catch (e) { /* a file: URL may refuse */ }
+    return parts.join('&');
+  }
+  function hashNow() {
+    try { history.replaceState(null, '', '#' + fragment()); } catch (e) { /* a file: URL may refuse */ }
   }
   function scheduleHash() { if (hashTimer === null) hashTimer = setTimeout(function () { hashTimer = null; hashNow(); }, 250); }
   function applyHash() {
@@ -392,6 +404,15 @@
     if (q.t !== undefined && number.test(q.t)) { time = clampT(+q.t); given = true; }
     else if (q.st !== undefined && number.test(q.st)) { time = clampT(+q.st + META.showStart); given = true; }
     setCamera(q.cam || 'orbit');
+    /* An orbit camera's pose: six numbers, else the default orbit. */
+    var pose = (q.orbit || '').split(',');
+    if (cam.mode === 'orbit' && pose.length === 6 && pose.every(function (v) { return number.test(v); })) {
+      var rad = Math.PI / 180;
+      cam.az = +pose[0] * rad; cam.el = Math.max(-1.55, Math.min(1.55, +pose[1] * rad));
+      cam.dist = Math.max(1e-3, +pose[2]);
+      cam.target = [+pose[3] - C[0], +pose[4] - C[1], +pose[5] - C[2]];
+      orbitEye();
+    }
     setPlaying(q.paused !== undefined ? q.paused !== '1' : !given);
     ui = q.ui !== '0';
     document.body.classList.toggle('noui', !ui);
@@ -621,6 +642,8 @@
     return new Promise(function (r) { afterDraw.push(r); });
   };
   api.time = function () { return time; };
+  /* The fragment that opens the page as it is now (what a reload keeps). */
+  api.fragment = fragment;
   api.camera = function () {
     return { eye: [cam.eye[0] + C[0], cam.eye[1] + C[1], cam.eye[2] + C[2]],
       target: [cam.target[0] + C[0], cam.target[1] + C[1], cam.target[2] + C[2]],
