@@ -54,6 +54,10 @@ pub const STATUS_PATH: &str = "/__showc/status";
 /// at each change.
 pub const EVENTS_PATH: &str = "/__showc/events";
 
+/// The exit code of a build whose input was not understood (`showc
+/// build`'s 2).
+const INPUT_ERRORS: u8 = 2;
+
 /// The page's reload client.
 const CLIENT: &str = include_str!("client.js");
 
@@ -426,6 +430,17 @@ pub fn run(
                 let mut next = outcome.inputs.clone();
                 if !next.iter().any(|i| i == main) {
                     next.push(main.to_path_buf());
+                }
+                // A show not understood names only the files it got as far
+                // as: the files of the build before stay watched (a broken
+                // mesh is fixed in the mesh).
+                if outcome.exit_code == INPUT_ERRORS {
+                    for f in &p.1 {
+                        if !next.contains(f) {
+                            next.push(f.clone());
+                        }
+                    }
+                    next.sort();
                 }
                 if next != p.1 {
                     p.1 = next;

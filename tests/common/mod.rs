@@ -17,3 +17,4 @@ pub fn showc(args: &[&str], cwd: &Path) -> std::process::Output {
 
 pub mod browser;
 pub mod skybrush;
+pub mod watch;
