@@ -359,3 +359,90 @@ fn a_malformed_fragment_is_ignored_not_an_error() {
         b.close(&page).unwrap();
     }
 }
+
+/// `showc watch`'s page: opened at a time, paused, from an orbit camera
+/// the user then zooms; an edit of the show reloads the page with the new
+/// build, at the same time, from the same camera, still paused; a broken
+/// edit lists its diagnostics over the page, which keeps its preview.
+#[test]
+fn a_live_reload_keeps_the_time_the_camera_and_the_pause() {
+    let Some(mut b) = Browser::or_skip("a_live_reload_keeps_the_time_the_camera_and_the_pause") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("small.show");
+    let show = |colour: &str| {
+        format!(
+            "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\nshow \"Small\" {{\n    fleet 6 × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n    frames 2 Hz\n\n    at 0 s {{ sphere(radius: 2 m) at (0 m, 0 m, 10 m) color {colour} }}\n    at 5 s {{ sphere(radius: 3 m) at (0 m, 5 m, 10 m) color #0088ff }}\n    land\n}}\n"
+        )
+    };
+    std::fs::write(&file, show("#ff8800")).unwrap();
+    let mut w = common::watch::Watch::start(dir.path(), &["small.show"], &[]);
+    w.build(1);
+    let page = b.open(&format!("{}#t=3.25&cam=orbit&orbit=30,20,40,1,2,8&paused=1", w.url), W, H).unwrap();
+    b.eval(&page, "window.showcPreview.ready.then(() => true)").unwrap();
+    // The pose of the fragment: target (1, 2, 8), 40 m away at 30° azimuth, 20° up.
+    let cam = b.eval(&page, "showcPreview.camera()").unwrap();
+    let v = |x: &serde_json::Value| -> Vec<f64> { x.as_array().unwrap().iter().map(|c| c.as_f64().unwrap()).collect() };
+    let (a, e) = (30f64.to_radians(), 20f64.to_radians());
+    let want = [1.0 + 40.0 * e.cos() * a.cos(), 2.0 + 40.0 * e.cos() * a.sin(), 8.0 + 40.0 * e.sin()];
+    for (got, want) in v(&cam["eye"]).iter().zip(want) {
+        assert!((got - want).abs() < 1e-3, "eye {cam}");
+    }
+    // The user zooms: the reload must keep what the camera is now.
+    b.eval(&page, "document.getElementById('view').dispatchEvent(new WheelEvent('wheel', { deltaY: 300, bubbles: true, cancelable: true })); true").unwrap();
+    let before = b.eval(&page, "({ t: showcPreview.time(), cam: showcPreview.camera(), build: window.showcWatchPreview })").unwrap();
+    assert_eq!(before["build"].as_u64(), Some(1));
+    assert!((before["t"].as_f64().unwrap() - 3.25).abs() < 1e-9, "{before}");
+    let dist = |c: &serde_json::Value| {
+        v(&c["eye"]).iter().zip(v(&c["target"])).map(|(e, t)| (e - t).powi(2)).sum::<f64>().sqrt()
+    };
+    assert!((dist(&before["cam"]) - 40.0 * 0.3f64.exp()).abs() < 1e-6, "{before}");
+
+    // An edit: the page reloads itself with build 2.
+    std::fs::write(&file, show("#ff0000")).unwrap();
+    w.build(2);
+    let until = std::time::Instant::now() + common::watch::DEADLINE;
+    loop {
+        // While the page reloads an evaluation may fail: asked again.
+        if b.eval(&page, "window.showcWatchPreview").ok().and_then(|x| x.as_u64()) == Some(2) {
+            break;
+        }
+        assert!(std::time::Instant::now() < until, "the page did not reload");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    b.eval(&page, "window.showcPreview.ready.then(() => true)").unwrap();
+    let after = b.eval(&page, "({ t: showcPreview.time(), cam: showcPreview.camera(), hash: location.hash })").unwrap();
+    assert!((after["t"].as_f64().unwrap() - 3.25).abs() < 1e-3, "{after}");
+    for key in ["eye", "target", "up"] {
+        for (g, w0) in v(&after["cam"][key]).iter().zip(v(&before["cam"][key])) {
+            assert!((g - w0).abs() < 1e-2, "{key}: before {before}, after {after}");
+        }
+    }
+    assert!(after["hash"].as_str().unwrap().contains("paused=1"), "{after}");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let later = b.eval(&page, "showcPreview.time()").unwrap().as_f64().unwrap();
+    assert!((later - after["t"].as_f64().unwrap()).abs() < 1e-9, "paused, yet the time moved");
+
+    // A broken edit: its diagnostics over the page, the preview kept.
+    std::fs::write(&file, show("#zz0000")).unwrap();
+    w.build(3);
+    let until = std::time::Instant::now() + common::watch::DEADLINE;
+    let text = loop {
+        let t = b.eval(&page, "document.getElementById('showc-watch').innerText").unwrap();
+        let t = t.as_str().unwrap_or_default().to_string();
+        if t.contains("showc::value::colour") {
+            break t;
+        }
+        assert!(std::time::Instant::now() < until, "no diagnostics on the page: {t:?}");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    assert!(text.contains("error showc::value::colour: `#zz0000` is not a colour (small.show:9:"), "{text}");
+    assert!(text.contains("showing the preview of build 2"), "{text}");
+    let kept = b.eval(&page, "({ build: window.showcWatchPreview, t: showcPreview.time() })").unwrap();
+    assert_eq!(kept["build"].as_u64(), Some(2), "{kept}");
+    assert!((kept["t"].as_f64().unwrap() - 3.25).abs() < 1e-3, "{kept}");
+    // Nothing said in the console; no request but to the server (the
+    // event stream, the browser's own favicon).
+    let own = format!("request: {}", w.url);
+    let faults: Vec<String> = b.faults(&page).into_iter().filter(|f| !f.starts_with(&own)).collect();
+    assert!(faults.is_empty(), "{faults:#?}");
+}

@@ -64,6 +64,7 @@ pub type Handler = Arc<dyn Fn(&Request) -> Reply + Send + Sync>;
 fn reason(status: u16) -> &'static str {
     match status {
         200 => "OK",
+        204 => "No Content",
         400 => "Bad Request",
         404 => "Not Found",
         405 => "Method Not Allowed",
@@ -181,10 +182,13 @@ fn read_head(r: &mut impl BufRead) -> Result<String, u16> {
 /// Writes a whole response; HEAD gets the headers alone.
 fn write_body(w: &mut impl Write, head_only: bool, status: u16, content_type: &str, body: &[u8]) -> std::io::Result<()> {
     let mut out = format!(
-        "HTTP/1.1 {status} {}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n",
-        reason(status),
-        body.len()
+        "HTTP/1.1 {status} {}\r\nContent-Type: {content_type}\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n",
+        reason(status)
     );
+    // A 204 has no body, and says no length.
+    if status != 204 {
+        out.push_str(&format!("Content-Length: {}\r\n", body.len()));
+    }
     if status == 405 {
         out.push_str("Allow: GET, HEAD\r\n");
     }

@@ -239,8 +239,9 @@ fn waiting_page() -> String {
 }
 
 /// What the server answers: `/` (and `/preview.html`) the preview with the
-/// client, [`STATUS_PATH`] and [`EVENTS_PATH`] the status, any other plain
-/// name a file of the folder ([`http::file_name`]), everything else 404.
+/// client, [`STATUS_PATH`] and [`EVENTS_PATH`] the status, `/favicon.ico`
+/// nothing (204), any other plain name a file of the folder
+/// ([`http::file_name`]), everything else 404.
 #[must_use]
 pub fn handler(state: &Arc<State>) -> Handler {
     let state = state.clone();
@@ -262,6 +263,8 @@ fn answer(state: &Arc<State>, req: &Request) -> Reply {
         STATUS_PATH => {
             Reply::Body { status: 200, content_type: "application/json", body: status_json(&state.status()).into_bytes() }
         }
+        // What a browser asks for by itself: nothing, and no error.
+        "/favicon.ico" => Reply::Body { status: 204, content_type: "image/x-icon", body: vec![] },
         EVENTS_PATH => {
             let state = state.clone();
             Reply::Events(Box::new(move |w: &mut dyn Write| events(&state, w)))

@@ -96,7 +96,9 @@ impl Browser {
                 // WebGL on the CPU: SwiftShader is the only renderer here.
                 "--use-angle=swiftshader",
                 "--enable-unsafe-swiftshader",
-                "--host-resolver-rules=MAP * ~NOTFOUND",
+                // No name resolves; 127.0.0.1 (what `showc watch` serves
+                // on in the tests) is reached.
+                "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
                 "--allow-file-access-from-files",
             ])
             .arg(format!("--user-data-dir={}", profile.path().display()))
