@@ -143,7 +143,7 @@ enum Command {
         #[command(flatten)]
         sim: SimArgs,
     },
-    /// Build a show, rebuild it whenever a file it reads changes, and serve its preview with live reload.
+    /// Build a show, rebuild it on every change, and serve its preview with live reload.
     Watch {
         /// The show file.
         file: PathBuf,

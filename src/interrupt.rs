@@ -1,7 +1,9 @@
 //! SIGINT and SIGTERM: a command that is interrupted (`build`, `check`,
-//! `verify`, `fmt`) removes the temporary folders and files it made, leaves
-//! the previous build and every file it would have replaced as they were,
-//! prints one line on stderr and exits 130 (SIGINT) or 143 (SIGTERM).
+//! `verify`, `fmt`, `watch`) removes the temporary folders and files it
+//! made, leaves the previous build and every file it would have replaced as
+//! they were, prints one line on stderr and exits 130 (SIGINT) or 143
+//! (SIGTERM). For `watch`, which runs until it is interrupted, the line
+//! says that the watch stopped and what the output folder holds.
 //!
 //! The signals are read by a thread of their own (signal-hook's iterator),
 //! not in a signal handler, so the clean-up may take locks, remove folders

@@ -17,8 +17,9 @@ use std::path::{Path, PathBuf};
 /// write), `showc::output::holds_input` (`-o` names a folder holding a
 /// file the build reads), `showc::output::not_a_folder` (`-o` names a file
 /// or a symbolic link) and
-/// `showc::output::write` (an output file cannot be written), and
-/// `showc::interrupt::signal` (SIGINT or SIGTERM).
+/// `showc::output::write` (an output file cannot be written),
+/// `showc::interrupt::signal` (SIGINT or SIGTERM), and `showc::watch::*`
+/// (`showc watch`'s address and port).
 const CLI_ONLY_STAGES: &[&str] = &[
     // Command-line usage: flags, arguments, `--emit` items.
     "showc::usage::",
@@ -26,6 +27,8 @@ const CLI_ONLY_STAGES: &[&str] = &[
     "showc::output::",
     // SIGINT / SIGTERM (tests/output.rs).
     "showc::interrupt::",
+    // `showc watch`'s address and port (tests/watch.rs).
+    "showc::watch::",
     // .skyc files read by `showc verify` (tests/skyc_import.rs) and written
     // by `showc build` (tests/skyc.rs): not .show input.
     "showc::skyc::",
