@@ -1090,7 +1090,8 @@ fn watch_outcome(g: &Global, file: &Path, b: Built) -> crate::watch::Outcome {
 /// (what changed, the build, how long, and what it gave).
 fn watch_report(g: &Global, dir: &Path, p: &crate::watch::Published<'_>) {
     let o = p.outcome;
-    if p.diagnostics_changed && !g.quiet || g.format == OutFormat::Json && p.diagnostics_changed {
+    // Diagnostics are printed with --quiet too, as by every command.
+    if p.diagnostics_changed {
         let _ = std::io::stderr().write_all(o.rendered.as_bytes());
     }
     let errors = o.diagnostics.iter().filter(|d| d.severity == diag::Level::Error).count();
@@ -1123,7 +1124,6 @@ fn fail(g: &Global, plain: &mut Diagnostics, e: impl miette::Diagnostic + Send +
         let _ = std::io::stderr().write_all(text.as_bytes());
     }
 }
-
 
 /// Says how far a run is, on stderr, from a thread of its own, until it is
 /// dropped: on a terminal (human format, no `--quiet`) a progress bar

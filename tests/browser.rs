@@ -389,7 +389,9 @@ fn a_live_reload_keeps_the_time_the_camera_and_the_pause() {
     }
     // The user zooms: the reload must keep what the camera is now.
     b.eval(&page, "document.getElementById('view').dispatchEvent(new WheelEvent('wheel', { deltaY: 300, bubbles: true, cancelable: true })); true").unwrap();
-    let before = b.eval(&page, "({ t: showcPreview.time(), cam: showcPreview.camera(), build: window.showcWatchPreview })").unwrap();
+    let before = b
+        .eval(&page, "({ t: showcPreview.time(), cam: showcPreview.camera(), build: window.showcWatchPreview })")
+        .unwrap();
     assert_eq!(before["build"].as_u64(), Some(1));
     assert!((before["t"].as_f64().unwrap() - 3.25).abs() < 1e-9, "{before}");
     let dist = |c: &serde_json::Value| {

@@ -139,7 +139,11 @@ fn an_edit_is_rebuilt_and_served_a_broken_one_keeps_the_last_good_preview_and_ct
     let s = w.build(3);
     assert_eq!((s["exit_code"].as_u64(), s["preview"].as_u64()), (Some(2), Some(2)), "{s}");
     let d = &s["diagnostics"][0];
-    assert_eq!((d["code"].as_str(), d["severity"].as_str(), d["line"].as_u64()), (Some("showc::value::colour"), Some("error"), Some(9)), "{s}");
+    assert_eq!(
+        (d["code"].as_str(), d["severity"].as_str(), d["line"].as_u64()),
+        (Some("showc::value::colour"), Some("error"), Some(9)),
+        "{s}"
+    );
     assert_eq!(d["file"].as_str(), Some("small.show"));
     let page = w.get("/").text();
     assert!(page.contains("window.showcWatchPreview = 2;"));
@@ -154,7 +158,10 @@ fn an_edit_is_rebuilt_and_served_a_broken_one_keeps_the_last_good_preview_and_ct
     // Fixed: served again.
     std::fs::write(&file, show("#00ff00")).unwrap();
     let s = w.build(5);
-    assert_eq!((s["exit_code"].as_u64(), s["preview"].as_u64(), s["diagnostics"].as_array().map(Vec::len)), (Some(0), Some(5), Some(0)));
+    assert_eq!(
+        (s["exit_code"].as_u64(), s["preview"].as_u64(), s["diagnostics"].as_array().map(Vec::len)),
+        (Some(0), Some(5), Some(0))
+    );
     assert!(colours(&w.get("/").text()).contains(&[0, 255, 0]));
 
     // The terminal: a line a build, saying what changed.
@@ -192,7 +199,13 @@ fn a_signal_during_a_rebuild_leaves_the_previous_build_whole() {
             std::thread::sleep(std::time::Duration::from_millis(10));
         }
         assert_eq!(w.signal(signal), Some(code));
-        assert!(w.stderr().trim_end().ends_with(&format!("showc watch stopped ({name}); build/small holds the last build written, whole")), "{}", w.stderr());
+        assert!(
+            w.stderr()
+                .trim_end()
+                .ends_with(&format!("showc watch stopped ({name}); build/small holds the last build written, whole")),
+            "{}",
+            w.stderr()
+        );
         assert_whole(&out);
         assert_eq!(std::fs::read(out.join("preview.html")).unwrap(), before, "{signal}: the previous build");
     }
@@ -209,7 +222,11 @@ fn an_imported_show_a_mesh_and_a_drawing_are_inputs_and_each_edit_rebuilds() {
         "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 10 10\"><rect x=\"0\" y=\"0\" width=\"10\" height=\"10\"/></svg>\n",
     )
     .unwrap();
-    std::fs::write(sub.join("parts.show"), "import std::shapes::sphere\nshape blob(r: length = 2 m) {\n    sphere(radius: r)\n}\n").unwrap();
+    std::fs::write(
+        sub.join("parts.show"),
+        "import std::shapes::sphere\nshape blob(r: length = 2 m) {\n    sphere(radius: r)\n}\n",
+    )
+    .unwrap();
     std::fs::write(
         sub.join("main.show"),
         "import std::vehicles::paper_quadrotor
@@ -234,13 +251,16 @@ show \"Imports\" {
     assert!(!c.diags.has_errors(), "{:?}", c.diags);
     let canon = |p: &Path| std::fs::canonicalize(p).unwrap();
     let inputs: BTreeSet<_> = c.inputs().iter().map(|p| canon(p)).collect();
-    let want: BTreeSet<_> = ["main.show", "parts.show", "cube.obj", "logo.svg"].iter().map(|f| canon(&sub.join(f))).collect();
+    let want: BTreeSet<_> =
+        ["main.show", "parts.show", "cube.obj", "logo.svg"].iter().map(|f| canon(&sub.join(f))).collect();
     assert_eq!(inputs, want);
 
     let mut w = Watch::start(dir.path(), &["sub/main.show", "-o", "out"], &[]);
     w.build(1);
     let mut n = 1;
-    for (file, from, to) in [("parts.show", "2 m", "3 m"), ("cube.obj", "v ", "v  "), ("logo.svg", "width=\"10\"", "width=\"9\"")] {
+    for (file, from, to) in
+        [("parts.show", "2 m", "3 m"), ("cube.obj", "v ", "v  "), ("logo.svg", "width=\"10\"", "width=\"9\"")]
+    {
         let p = sub.join(file);
         let text = std::fs::read_to_string(&p).unwrap();
         assert!(text.contains(from), "{file}");
@@ -275,7 +295,9 @@ fn a_burst_of_saves_is_built_once_or_twice_and_the_last_wins() {
     }
     // Settled: the last save is served, from fewer builds than saves.
     let s = w.wait("the last save", |s| {
-        s["building"] == false && colours(&String::from_utf8_lossy(&std::fs::read(dir.path().join("build/small/preview.html")).unwrap())).contains(&[255, 0, 0])
+        s["building"] == false
+            && colours(&String::from_utf8_lossy(&std::fs::read(dir.path().join("build/small/preview.html")).unwrap()))
+                .contains(&[255, 0, 0])
             && s["preview"] == s["build"]
     });
     let builds = s["build"].as_u64().unwrap();

@@ -46,8 +46,11 @@ pub enum Reply {
     },
     /// A stream of server-sent events (`text/event-stream`): the function
     /// writes events until the client goes or it returns.
-    Events(Box<dyn FnOnce(&mut dyn Write) + Send>),
+    Events(Stream),
 }
+
+/// What writes an event stream: until the client goes, or it returns.
+pub type Stream = Box<dyn FnOnce(&mut dyn Write) + Send>;
 
 impl Reply {
     /// A plain-text answer with `status`.
@@ -164,7 +167,10 @@ fn read_head(r: &mut impl BufRead) -> Result<String, u16> {
     let mut head = Vec::new();
     loop {
         let mut line = Vec::new();
-        let n = r.take((MAX_HEAD - head.len().min(MAX_HEAD)) as u64 + 1).read_until(b'\n', &mut line).map_err(|_| 400u16)?;
+        let n = r
+            .take((MAX_HEAD - head.len().min(MAX_HEAD)) as u64 + 1)
+            .read_until(b'\n', &mut line)
+            .map_err(|_| 400u16)?;
         if n == 0 {
             return Err(400);
         }
@@ -180,7 +186,13 @@ fn read_head(r: &mut impl BufRead) -> Result<String, u16> {
 }
 
 /// Writes a whole response; HEAD gets the headers alone.
-fn write_body(w: &mut impl Write, head_only: bool, status: u16, content_type: &str, body: &[u8]) -> std::io::Result<()> {
+fn write_body(
+    w: &mut impl Write,
+    head_only: bool,
+    status: u16,
+    content_type: &str,
+    body: &[u8],
+) -> std::io::Result<()> {
     let mut out = format!(
         "HTTP/1.1 {status} {}\r\nContent-Type: {content_type}\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n",
         reason(status)

@@ -95,7 +95,9 @@ pub enum WatchError {
     #[error("port {port} on {ip} is in use")]
     #[diagnostic(
         code(showc::watch::port_in_use),
-        help("another program (or another showc watch) serves there: choose another port with --port N, or --port 0 for a free one")
+        help(
+            "another program (or another showc watch) serves there: choose another port with --port N, or --port 0 for a free one"
+        )
     )]
     PortInUse {
         /// The address.
@@ -260,9 +262,11 @@ fn answer(state: &Arc<State>, req: &Request) -> Reply {
                 .map_or_else(waiting_page, |p| with_client(&p, preview));
             Reply::Body { status: 200, content_type: "text/html; charset=utf-8", body: page.into_bytes() }
         }
-        STATUS_PATH => {
-            Reply::Body { status: 200, content_type: "application/json", body: status_json(&state.status()).into_bytes() }
-        }
+        STATUS_PATH => Reply::Body {
+            status: 200,
+            content_type: "application/json",
+            body: status_json(&state.status()).into_bytes(),
+        },
         // What a browser asks for by itself: nothing, and no error.
         "/favicon.ico" => Reply::Body { status: 204, content_type: "image/x-icon", body: vec![] },
         EVENTS_PATH => {
@@ -508,7 +512,15 @@ mod tests {
         std::os::unix::fs::symlink(root.path().join("secret.show"), dir.join("link.json")).unwrap();
         let state = State::new(&dir);
         assert_eq!(get(&state, "/report.json"), (200, "{}".into()));
-        for bad in ["/../secret.show", "/%2e%2e/secret.show", "/..%2Fsecret.show", "/sub/x.json", "/sub", "/link.json", "/nope"] {
+        for bad in [
+            "/../secret.show",
+            "/%2e%2e/secret.show",
+            "/..%2Fsecret.show",
+            "/sub/x.json",
+            "/sub",
+            "/link.json",
+            "/nope",
+        ] {
             assert_eq!(get(&state, bad).0, 404, "{bad}");
         }
         // No preview published yet: the waiting page, with the client.

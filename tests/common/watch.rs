@@ -107,12 +107,8 @@ impl Watch {
         let split = bytes.windows(4).position(|w| w == b"\r\n\r\n").expect("no head") + 4;
         let head = String::from_utf8_lossy(&bytes[..split]).into_owned();
         let status = head.split(' ').nth(1).unwrap().parse().unwrap();
-        let content_type = head
-            .lines()
-            .find_map(|l| l.strip_prefix("Content-Type: "))
-            .unwrap_or_default()
-            .trim()
-            .to_string();
+        let content_type =
+            head.lines().find_map(|l| l.strip_prefix("Content-Type: ")).unwrap_or_default().trim().to_string();
         Answer { status, content_type, body: bytes[split..].to_vec() }
     }
 
