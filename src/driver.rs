@@ -139,7 +139,8 @@ where
         }
     }
     let o = P::run(input, progress);
-    if let Some(show) = &cached.show {
+    // A run told to stop may have stopped short: never kept.
+    if let (Some(show), false) = (&cached.show, progress.is_cancelled()) {
         cached.cache.store(show, P::STAGE, extra, &o);
     }
     absorb(c, P::STAGE, o)

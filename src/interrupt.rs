@@ -1,7 +1,9 @@
 //! SIGINT and SIGTERM: a command that is interrupted (`build`, `check`,
-//! `verify`, `fmt`) removes the temporary folders and files it made, leaves
-//! the previous build and every file it would have replaced as they were,
-//! prints one line on stderr and exits 130 (SIGINT) or 143 (SIGTERM).
+//! `verify`, `fmt`, `watch`) removes the temporary folders and files it
+//! made, leaves the previous build and every file it would have replaced as
+//! they were, prints one line on stderr and exits 130 (SIGINT) or 143
+//! (SIGTERM). For `watch`, which runs until it is interrupted, the line
+//! says that the watch stopped and what the output folder holds.
 //!
 //! The signals are read by a thread of their own (signal-hook's iterator),
 //! not in a signal handler, so the clean-up may take locks, remove folders
@@ -49,10 +51,18 @@ struct State {
     wrote: Vec<PathBuf>,
     /// Whether diagnostics are JSON lines (`--format json`).
     json: bool,
+    /// Whether the command is `watch`, which a signal is the way to end.
+    watching: bool,
 }
 
-static STATE: Mutex<State> =
-    Mutex::new(State { remove: Vec::new(), dir: None, written: false, wrote: Vec::new(), json: false });
+static STATE: Mutex<State> = Mutex::new(State {
+    remove: Vec::new(),
+    dir: None,
+    written: false,
+    wrote: Vec::new(),
+    json: false,
+    watching: false,
+});
 
 /// Whether a [`Held`] lock is taken (a second signal then waits).
 static BUSY: AtomicBool = AtomicBool::new(false);
@@ -116,6 +126,12 @@ fn listen() {
     INSTALLED.store(false, Ordering::SeqCst);
 }
 
+/// The command is `showc watch`: an interruption is how it ends, and its
+/// line says so (and what the output folder holds).
+pub fn watching() {
+    state().watching = true;
+}
+
 /// The clean-up: waits for a commit in progress, removes our temporary
 /// folders, says so in one line and exits.
 fn interrupted(code: u8, name: &str) -> ! {
@@ -127,6 +143,10 @@ fn interrupted(code: u8, name: &str) -> ! {
         remove(p);
     }
     let line = match (&st.dir, st.written) {
+        (Some(d), _) if st.watching && std::fs::symlink_metadata(d).is_ok() => {
+            format!("showc watch stopped ({name}); {} holds the last build written, whole", d.display())
+        }
+        _ if st.watching => format!("showc watch stopped ({name}); nothing was written"),
         (Some(d), true) => format!("interrupted ({name}) after the build was written to {}", d.display()),
         _ if !st.wrote.is_empty() => {
             let files: Vec<String> = st.wrote.iter().map(|p| p.display().to_string()).collect();

@@ -40,3 +40,4 @@ pub mod tables;
 pub mod text;
 pub mod units;
 pub mod verify;
+pub mod watch;
