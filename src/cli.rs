@@ -789,7 +789,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
     let dir = out.unwrap_or_else(|| default_out(file));
     crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
     let progress = std::sync::Arc::new(crate::progress::Progress::default());
-    let cache = pass_cache(g, Some(&dir));
+    let cache = pass_cache(g, Some(&dir), false);
     build_once(g, &Job { file, dir: &dir, emit, how, sim, cache: &cache }, &progress).code
 }
 
@@ -1069,7 +1069,7 @@ fn watch(
     }
     let mut hushed = g.clone();
     hushed.hush = true;
-    let cache = pass_cache(g, Some(&dir));
+    let cache = pass_cache(g, Some(&dir), true);
     let job = Job { file, dir: &dir, emit, how, sim, cache: &cache };
     let stop = std::sync::atomic::AtomicBool::new(false);
     crate::watch::run(
@@ -1147,23 +1147,25 @@ fn fail(g: &Global, plain: &mut Diagnostics, e: impl miette::Diagnostic + Send +
 
 /// The pass cache of a command ([`crate::cache`]): in the user's cache
 /// folder unless `--no-cache` or `SHOWC_CACHE=off` says otherwise, or the
-/// folder is unknown (then in memory only, which one build never reads
-/// back), or the folder would be inside the output folder `out` (never:
-/// an output folder holds outputs only).
-fn pass_cache(g: &Global, out: Option<&Path>) -> crate::cache::Cache {
+/// folder is unknown or would be inside the output folder `out` (never: an
+/// output folder holds outputs only); in memory too when `memory` (`watch`,
+/// which builds again and again in one process), and then only there when
+/// the folder cannot be used.
+fn pass_cache(g: &Global, out: Option<&Path>, memory: bool) -> crate::cache::Cache {
     use crate::cache::Cache;
     if g.no_cache || std::env::var("SHOWC_CACHE").is_ok_and(|v| v == "off" || v == "0") {
         return Cache::off();
     }
-    let Some(dir) = Cache::default_dir() else { return Cache::memory() };
+    let in_memory = || if memory { Cache::memory() } else { Cache::off() };
+    let Some(dir) = Cache::default_dir() else { return in_memory() };
     let inside = |o: &Path| {
         let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
         abs(&dir).starts_with(abs(o))
     };
     if out.is_some_and(inside) {
-        return Cache::memory();
+        return in_memory();
     }
-    Cache::with_dir(dir, Cache::default_max())
+    Cache::with_dir(dir, Cache::default_max(), memory)
 }
 
 /// Says how far a run is, on stderr, from a thread of its own, until it is
@@ -1485,7 +1487,7 @@ fn check(
     }
     let said = admit(g, &mut c, Stage::LAST);
     let reporter = Reporter::start(g);
-    let cache = pass_cache(g, None);
+    let cache = pass_cache(g, None, false);
     let passes = driver::run_passes_cached(&mut c, Stage::LAST, reporter.progress(), &cache);
     drop(reporter);
     print_diags_from(g, &c, said);

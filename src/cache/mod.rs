@@ -200,12 +200,15 @@ impl Cache {
         }
     }
 
-    /// A cache in memory and in `dir` (created when first written), its
-    /// folder bounded to `max` bytes.
+    /// A cache in `dir` (created when first written), its folder bounded
+    /// to `max` bytes, and in memory too when `memory` (for a process that
+    /// builds again and again, as `showc watch`; a single build would only
+    /// hold every entry until it ends).
     #[must_use]
-    pub fn with_dir(dir: PathBuf, max: u64) -> Cache {
+    pub fn with_dir(dir: PathBuf, max: u64, memory: bool) -> Cache {
         let disk = compiler().map(|_| Disk { dir, max });
-        Cache { disk, ..Cache::memory() }
+        let max_memory = if memory { MEMORY_BYTES } else { 0 };
+        Cache { disk, memory: Mutex::new(Memory { max: max_memory, ..Memory::default() }), ..Cache::memory() }
     }
 
     /// The user's cache folder for showc: `$SHOWC_CACHE_DIR`, else
@@ -284,20 +287,40 @@ impl Cache {
         let key = show.stage(stage, extra);
         let entry =
             EntryRef { value: out.value.as_ref(), diags: &diags, timings: out.timings.iter().map(|t| t.0).collect() };
-        let mut body = Vec::new();
-        let (ok, other) = show.table.writing(|| ciborium::into_writer(&entry, &mut body).is_ok());
-        if !ok {
-            return;
+        let head = |w: &mut dyn std::io::Write| -> std::io::Result<()> {
+            w.write_all(FORMAT)?;
+            w.write_all(&key)?;
+            // Where the offsets' hash goes, once the body has said whether
+            // it holds a span of its own.
+            w.write_all(&[0; 32])
+        };
+        let exact = |other: bool| if other { show.offsets } else { [0; 32] };
+        if self.memory_max() > 0 {
+            let mut bytes = Vec::new();
+            if head(&mut bytes).is_err() {
+                return;
+            }
+            let (ok, other) = show.table.writing(|| ciborium::into_writer(&entry, &mut bytes).is_ok());
+            if !ok {
+                return;
+            }
+            bytes[FORMAT.len() + 32..FORMAT.len() + 64].copy_from_slice(&exact(other));
+            let bytes = Arc::new(bytes);
+            self.disk_put(&key, |w| w.write_all(&bytes).ok().map(|()| None));
+            self.memory_put(key, bytes);
+        } else {
+            // Straight into the file: an entry is never held whole in memory.
+            self.disk_put(&key, |w| {
+                head(w).ok()?;
+                let (ok, other) = show.table.writing(|| ciborium::into_writer(&entry, &mut *w).is_ok());
+                ok.then(|| Some(exact(other)))
+            });
         }
-        let mut bytes = Vec::with_capacity(body.len() + 100);
-        bytes.extend_from_slice(FORMAT);
-        bytes.extend_from_slice(&key);
-        bytes.extend_from_slice(&if other { show.offsets } else { [0; 32] });
-        bytes.extend_from_slice(&body);
-        let bytes = Arc::new(bytes);
-        self.disk_put(&key, &bytes);
-        self.memory_put(key, bytes);
         self.note(stage, false);
+    }
+
+    fn memory_max(&self) -> u64 {
+        self.memory.lock().map_or(0, |m| m.max)
     }
 
     fn memory_get(&self, key: &Hash) -> Option<Arc<Vec<u8>>> {
@@ -336,7 +359,11 @@ impl Cache {
         Some(Arc::new(bytes))
     }
 
-    fn disk_put(&self, key: &Hash, bytes: &[u8]) {
+    /// Writes an entry with `write` into a file beside its place (`write`
+    /// gives `None` when it failed, else the offsets' hash to put in the
+    /// header, if it has one), and renames it into place.
+    fn disk_put(&self, key: &Hash, write: impl FnOnce(&mut dyn std::io::Write) -> Option<Option<Hash>>) {
+        use std::io::{Seek, SeekFrom};
         let Some(d) = self.disk.as_ref() else { return };
         let path = d.path(key);
         let Some(folder) = path.parent() else { return };
@@ -344,8 +371,17 @@ impl Cache {
             return;
         }
         let tmp = folder.join(format!(".{}.{}.tmp", hex(key), std::process::id()));
-        let written = std::fs::File::create(&tmp).and_then(|mut f| f.write_all(bytes));
-        if written.is_err() || std::fs::rename(&tmp, &path).is_err() {
+        let written = std::fs::File::create(&tmp).ok().and_then(|f| {
+            let mut w = std::io::BufWriter::new(f);
+            let exact = write(&mut w)?;
+            let mut f = w.into_inner().ok()?;
+            if let Some(h) = exact {
+                f.seek(SeekFrom::Start(FORMAT.len() as u64 + 32)).ok()?;
+                f.write_all(&h).ok()?;
+            }
+            Some(())
+        });
+        if written.is_none() || std::fs::rename(&tmp, &path).is_err() {
             let _ = std::fs::remove_file(&tmp);
             return;
         }
