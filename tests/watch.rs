@@ -356,3 +356,32 @@ fn serving_on_every_interface_warns_that_the_network_can_read_the_show() {
     quiet.build(1);
     assert!(!quiet.stderr().contains("showc::watch::exposed"), "{}", quiet.stderr());
 }
+
+#[test]
+fn a_first_build_that_fails_serves_a_waiting_page_until_one_builds_and_json_stays_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("small.show");
+    std::fs::write(&file, show("#zz0000")).unwrap();
+    let mut w = Watch::start(dir.path(), &["small.show", "--format", "json"], &[]);
+    let s = w.build(1);
+    assert_eq!((s["exit_code"].as_u64(), s["preview"].as_u64()), (Some(2), Some(0)), "{s}");
+    let page = w.get("/");
+    assert_eq!(page.status, 200);
+    assert!(page.text().contains("showc-waiting") && page.text().contains("window.showcWatchPreview = 0;"));
+    assert!(!dir.path().join("build/small").exists(), "a show not understood writes nothing");
+    std::fs::write(&file, show("#00ff00")).unwrap();
+    let s = w.build(2);
+    assert_eq!((s["exit_code"].as_u64(), s["preview"].as_u64()), (Some(0), Some(2)), "{s}");
+    assert!(colours(&w.get("/").text()).contains(&[0, 255, 0]));
+    // Stderr: JSON lines only (the diagnostic, once); the URL on stdout.
+    let err = w.stderr();
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    let d: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+    assert_eq!(d["code"], "showc::value::colour");
+    assert!(w.stdout().starts_with("showc watch: serving build/small at http://127.0.0.1:"), "{}", w.stdout());
+    assert_eq!(w.signal("-TERM"), Some(143));
+    let last: serde_json::Value = serde_json::from_str(w.stderr().lines().last().unwrap()).unwrap();
+    assert_eq!(last["code"], "showc::interrupt::signal");
+    assert_whole(&dir.path().join("build/small"));
+}

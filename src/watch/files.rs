@@ -74,6 +74,19 @@ impl Watched {
         self.files = next;
     }
 
+    /// [`Watched::set`], returning the files new to the set that were
+    /// modified at `since` or after (or are missing): what a build that
+    /// started at `since` may have read before an edit.
+    pub fn set_since(&mut self, paths: &[PathBuf], since: std::time::SystemTime) -> Vec<PathBuf> {
+        let new: Vec<PathBuf> = paths.iter().filter(|p| !self.files.contains_key(*p)).cloned().collect();
+        self.set(paths);
+        // The file system's clock is coarse: a tick's margin.
+        let since = since.checked_sub(std::time::Duration::from_millis(20)).unwrap_or(since);
+        new.into_iter()
+            .filter(|p| self.files.get(p).and_then(|s| s.stamp.as_ref()).and_then(|s| s.modified).is_none_or(|m| m >= since))
+            .collect()
+    }
+
     /// The files watched.
     pub fn paths(&self) -> impl Iterator<Item = &Path> {
         self.files.keys().map(PathBuf::as_path)
@@ -147,6 +160,32 @@ mod tests {
         f.set_modified(before + std::time::Duration::from_secs(1)).unwrap();
         std::fs::rename(&tmp, &a).unwrap();
         assert_eq!(w.changed(), vec![a.clone()]);
+    }
+
+    #[test]
+    fn a_new_file_written_since_a_build_started_is_said() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.show"), dir.path().join("b.show"));
+        std::fs::write(&a, "a").unwrap();
+        std::fs::write(&b, "b").unwrap();
+        let old = std::time::SystemTime::now() - std::time::Duration::from_secs(60);
+        for p in [&a, &b] {
+            std::fs::File::options().write(true).open(p).unwrap().set_modified(old).unwrap();
+        }
+        let mut w = Watched::default();
+        w.set(std::slice::from_ref(&a));
+        let start = std::time::SystemTime::now();
+        // b was read by the build, then written: said; a was watched
+        // already (its changes are the poll's to see).
+        std::fs::write(&a, "a2").unwrap();
+        std::fs::write(&b, "b2").unwrap();
+        assert_eq!(w.set_since(&[a.clone(), b.clone()], start), vec![b.clone()]);
+        // An old file new to the set is not.
+        let c = dir.path().join("c.show");
+        std::fs::write(&c, "c").unwrap();
+        std::fs::File::options().write(true).open(&c).unwrap().set_modified(old).unwrap();
+        assert!(w.set_since(&[a.clone(), b, c], start).is_empty());
+        assert_eq!(w.changed(), vec![a]);
     }
 
     #[test]

@@ -367,34 +367,32 @@ pub fn run(
     // When the files last changed, and which (the watcher's to set).
     let pending: Mutex<(Option<Instant>, Vec<PathBuf>)> = Mutex::new((Some(Instant::now()), vec![]));
     let wake = Condvar::new();
-    // The paths to watch, with a count the watcher compares to its own.
-    let paths: Mutex<(u64, Vec<PathBuf>)> = Mutex::new((0, vec![main.to_path_buf()]));
+    // The files watched: the show, seen before the first build reads it;
+    // after each build, what it read (the builder sets them before it
+    // publishes, so that an edit made after a build is shown is seen).
+    let watched = Mutex::new(files::Watched::default());
+    lock(&watched).set(&[main.to_path_buf()]);
     let current: Mutex<Arc<Progress>> = Mutex::new(Arc::new(Progress::default()));
     let mut first = true;
+    // A change: when, which files, and the running build cancelled.
+    let changed = |files: Vec<PathBuf>| {
+        let mut p = lock(&pending);
+        p.0 = Some(Instant::now());
+        for c in files {
+            if !p.1.contains(&c) {
+                p.1.push(c);
+            }
+        }
+        drop(p);
+        lock(&current).cancel();
+        wake.notify_all();
+    };
     std::thread::scope(|scope| {
         scope.spawn(|| {
-            let mut watched = files::Watched::default();
-            let mut seen_version = u64::MAX;
             while !stop.load(Ordering::SeqCst) {
-                {
-                    let p = lock(&paths);
-                    if p.0 != seen_version {
-                        watched.set(&p.1);
-                        seen_version = p.0;
-                    }
-                }
-                let changed = watched.changed();
-                if !changed.is_empty() {
-                    let mut p = lock(&pending);
-                    p.0 = Some(Instant::now());
-                    for c in changed {
-                        if !p.1.contains(&c) {
-                            p.1.push(c);
-                        }
-                    }
-                    drop(p);
-                    lock(&current).cancel();
-                    wake.notify_all();
+                let files = lock(&watched).changed();
+                if !files.is_empty() {
+                    changed(files);
                 }
                 std::thread::sleep(timing.poll);
             }
@@ -431,9 +429,10 @@ pub fn run(
             *lock(&current) = progress.clone();
             state.update(|s| s.building = true);
             let started = Instant::now();
+            let started_at = std::time::SystemTime::now();
             let outcome = build(&progress);
             {
-                let mut p = lock(&paths);
+                let mut w = lock(&watched);
                 let mut next = outcome.inputs.clone();
                 if !next.iter().any(|i| i == main) {
                     next.push(main.to_path_buf());
@@ -442,16 +441,18 @@ pub fn run(
                 // as: the files of the build before stay watched (a broken
                 // mesh is fixed in the mesh).
                 if outcome.exit_code == INPUT_ERRORS {
-                    for f in &p.1 {
-                        if !next.contains(f) {
-                            next.push(f.clone());
+                    for f in w.paths() {
+                        if !next.iter().any(|n| n == f) {
+                            next.push(f.to_path_buf());
                         }
                     }
-                    next.sort();
                 }
-                if next != p.1 {
-                    p.1 = next;
-                    p.0 += 1;
+                // A file first read by this build and written since it
+                // started may have been read before its edit: built again.
+                let fresh = w.set_since(&next, started_at);
+                drop(w);
+                if !fresh.is_empty() {
+                    changed(fresh);
                 }
             }
             first = false;
