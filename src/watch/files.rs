@@ -83,7 +83,9 @@ impl Watched {
         // The file system's clock is coarse: a tick's margin.
         let since = since.checked_sub(std::time::Duration::from_millis(20)).unwrap_or(since);
         new.into_iter()
-            .filter(|p| self.files.get(p).and_then(|s| s.stamp.as_ref()).and_then(|s| s.modified).is_none_or(|m| m >= since))
+            .filter(|p| {
+                self.files.get(p).and_then(|s| s.stamp.as_ref()).and_then(|s| s.modified).is_none_or(|m| m >= since)
+            })
             .collect()
     }
 
