@@ -354,8 +354,11 @@ fn a_malformed_fragment_is_ignored_not_an_error() {
         let page = open_preview(&mut b, &built, fragment);
         let faults = b.faults(&page);
         assert!(faults.is_empty(), "#{fragment}: {faults:#?}");
+        // A time misread from these would be 12.5 s or more (12.5 from
+        // `12.5.3`, 16 from `0x10`); the page plays in real time from 0,
+        // so below 10 s however slowly the machine lets it start.
         let t = b.eval(&page, "showcPreview.time()").unwrap().as_f64().unwrap();
-        assert!(t < 2.0, "#{fragment}: no time was given, yet the page is at {t} s");
+        assert!(t < 10.0, "#{fragment}: no time was given, yet the page is at {t} s");
         b.close(&page).unwrap();
     }
 }
