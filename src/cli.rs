@@ -679,7 +679,7 @@ fn timings(g: &Global, c: &Compiled) {
 /// Says which passes the cache gave and which ran (`--verbose`).
 fn say_cache(g: &Global, cache: &crate::cache::Cache) {
     if g.verbose && cache.is_on() {
-        let st = cache.take_stats();
+        let st = cache.stats();
         let names = |v: &[Stage]| {
             if v.is_empty() { "none".to_string() } else { v.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ") }
         };
@@ -844,7 +844,8 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
     let said = admit(g, &mut c, through);
     // The reporter runs through the passes and the writes, to the commit.
     let mut reporter = Reporter::with(g, progress.clone());
-    // The one run of the passes.
+    // The one run of the passes (the cache counts this run's reads).
+    let _ = cache.take_stats();
     let passes = driver::run_passes_cached(&mut c, through, reporter.progress(), cache);
     reporter.suspend(|| {
         print_diags_from(g, &c, said);
@@ -1077,7 +1078,7 @@ fn watch(
         file,
         crate::watch::Timing::default(),
         &stop,
-        |progress| watch_outcome(g, file, build_once(&hushed, &job, progress)),
+        |progress| watch_outcome(g, file, build_once(&hushed, &job, progress), &cache),
         |p| watch_report(g, &dir, p),
     );
     EXIT_OK
@@ -1085,7 +1086,7 @@ fn watch(
 
 /// A build as the watch loop keeps it: its diagnostics (the compilation's,
 /// then those said outside it) as JSON and as the terminal shows them.
-fn watch_outcome(g: &Global, file: &Path, b: Built) -> crate::watch::Outcome {
+fn watch_outcome(g: &Global, file: &Path, b: Built, cache: &crate::cache::Cache) -> crate::watch::Outcome {
     let c = &b.compiled;
     let none = std::sync::Arc::new(crate::source::SourceMap::new());
     let mut diagnostics: Vec<diag::JsonDiag> =
@@ -1103,6 +1104,8 @@ fn watch_outcome(g: &Global, file: &Path, b: Built) -> crate::watch::Outcome {
         rendered,
         preview: b.wrote.as_ref().is_some_and(|w| w.iter().any(|n| n == "preview.html")),
         inputs,
+        reused: cache.stats().hits.iter().map(|s| s.name().to_string()).collect(),
+        ran: cache.stats().misses.iter().map(|s| s.name().to_string()).collect(),
     }
 }
 

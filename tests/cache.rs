@@ -70,6 +70,7 @@ fn results_read_back_say_and_write_what_the_passes_did_even_after_text_moved() {
     let shows = pass_shows();
     assert!(shows.len() >= 10, "the UI corpus has pass diagnostics of many kinds: {}", shows.len());
     let mut reused = 0;
+    let mut moved_back = 0;
     for path in shows {
         let text = std::fs::read_to_string(&path).unwrap();
         let name = path.to_string_lossy().into_owned();
@@ -83,14 +84,24 @@ fn results_read_back_say_and_write_what_the_passes_did_even_after_text_moved() {
         assert_eq!(again.hits, kept.misses, "{name}: every kept result is read back");
         assert!(again.misses.is_empty(), "{name}");
         reused += again.hits.len();
-        // Two lines and a blank added above everything: every span moves.
-        let moved = format!("// moved down\n//\n\n{text}");
+        // Words added to the first line: every span after moves, no line.
+        let moved = format!("// and a note{text}");
         let fresh = run(&name, &moved, dir, &Cache::off());
         assert_eq!(run(&name, &moved, dir, &cache), fresh, "{name}: read back after the text moved");
+        // Read back, except a result holding a span its pass made (not one
+        // of the IR's), which is kept by its offsets and so runs again.
         let after = cache.take_stats();
-        assert!(after.hits.len() + after.misses.len() == kept.misses.len(), "{name}: {after:?}");
+        assert_eq!(after.hits.len() + after.misses.len(), kept.misses.len(), "{name}: {after:?}");
+        moved_back += after.hits.len();
+        // A line added above everything: the passes name keyframes by
+        // line, so every pass runs again, and says the new lines.
+        let lower = format!("//\n{text}");
+        assert_eq!(run(&name, &lower, dir, &cache), run(&name, &lower, dir, &Cache::off()), "{name}: a line added");
+        let after = cache.take_stats();
+        assert!(after.hits.is_empty(), "{name}: {after:?}");
     }
     assert!(reused > 20, "results were read back: {reused}");
+    assert!(moved_back * 10 >= reused * 7, "after the text moved, {moved_back} of {reused} results were read back");
 }
 
 #[test]

@@ -385,3 +385,44 @@ fn a_first_build_that_fails_serves_a_waiting_page_until_one_builds_and_json_stay
     assert_eq!(last["code"], "showc::interrupt::signal");
     assert_whole(&dir.path().join("build/small"));
 }
+
+/// The cache across rebuilds: an edit that only moves text reads every
+/// pass back; one that changes the show runs them again; both serve what a
+/// build without the cache writes.
+#[test]
+fn a_rebuild_reads_back_what_did_not_change_and_runs_what_did() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("small.show");
+    std::fs::write(&file, show("#ff8800")).unwrap();
+    let cache = dir.path().join("cache").to_string_lossy().into_owned();
+    let mut w = Watch::start(dir.path(), &["small.show"], &[("SHOWC_CACHE_DIR", &cache), ("SHOWC_CACHE", "on")]);
+    let all = ["goals", "assign", "spline", "verify", "simulate"];
+    let s = w.build(1);
+    assert_eq!(s["exit_code"].as_u64(), Some(0), "{s}");
+    assert_eq!(s["ran"], serde_json::json!(all), "{s}");
+    // Spaces in the first line: the same show, every span after it moved.
+    let moved = |t: &str| t.replacen("import std::", "import    std::", 1);
+    std::fs::write(&file, moved(&show("#ff8800"))).unwrap();
+    let s = w.build(2);
+    assert_eq!((s["reused"].clone(), s["ran"].clone()), (serde_json::json!(all), serde_json::json!([])), "{s}");
+    let read_back = w.get("/report.json").body;
+    // The second keyframe later: every pass runs again.
+    std::fs::write(&file, moved(&show("#ff8800")).replace("at 5 s", "at 6 s")).unwrap();
+    let s = w.build(3);
+    assert_eq!((s["reused"].clone(), s["ran"].clone()), (serde_json::json!([]), serde_json::json!(all)), "{s}");
+    // What was read back is what a build without the cache writes.
+    std::fs::write(&file, moved(&show("#ff8800"))).unwrap();
+    let fresh = dir.path().join("fresh");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_showc"))
+        .args(["build", "--no-cache", "small.show", "-o"])
+        .arg(&fresh)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        read_back,
+        std::fs::read(fresh.join("report.json")).unwrap(),
+        "report.json read back after the text moved"
+    );
+}

@@ -240,6 +240,12 @@ impl Cache {
         self.disk.as_ref().map(|d| d.dir.as_path())
     }
 
+    /// How it did since [`Cache::take_stats`] was last called.
+    #[must_use]
+    pub fn stats(&self) -> Stats {
+        self.stats.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+
     /// How it did since the last call, and starts counting again.
     pub fn take_stats(&self) -> Stats {
         self.stats.lock().map(|mut s| std::mem::take(&mut *s)).unwrap_or_default()

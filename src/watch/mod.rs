@@ -168,6 +168,10 @@ pub struct Outcome {
     pub preview: bool,
     /// The files it read (watched until the next build).
     pub inputs: Vec<PathBuf>,
+    /// The passes it read from the pass cache, and those it ran.
+    pub reused: Vec<String>,
+    /// See `reused`.
+    pub ran: Vec<String>,
 }
 
 /// The latest build, as served at [`STATUS_PATH`].
@@ -183,6 +187,10 @@ pub struct Status {
     pub exit_code: Option<u8>,
     /// The latest build's diagnostics.
     pub diagnostics: Vec<JsonDiag>,
+    /// The passes the latest build read from the pass cache.
+    pub reused: Vec<String>,
+    /// The passes it ran.
+    pub ran: Vec<String>,
 }
 
 /// What the server and the loop share.
@@ -481,6 +489,8 @@ pub fn run(
                 s.preview = preview;
                 s.exit_code = Some(outcome.exit_code);
                 s.diagnostics = outcome.diagnostics;
+                s.reused = outcome.reused;
+                s.ran = outcome.ran;
             });
         }
     });
