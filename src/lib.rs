@@ -9,6 +9,7 @@
 
 pub mod assign;
 pub mod budget;
+pub mod cache;
 pub mod cli;
 pub mod compiled;
 pub mod diag;
@@ -39,3 +40,4 @@ pub mod tables;
 pub mod text;
 pub mod units;
 pub mod verify;
+pub mod watch;

@@ -16,6 +16,7 @@
 /// The k-d tree is geometry's ([`crate::geom::kdtree`]), shared with the
 /// assignment solver.
 pub use crate::geom::kdtree;
+use serde::{Deserialize, Serialize};
 mod error;
 mod fit;
 mod frame;
@@ -28,8 +29,6 @@ mod study;
 pub mod viewpoint;
 
 use std::sync::Arc;
-
-use serde::Serialize;
 
 pub use error::GoalError;
 use fit::{Fit, FitQuery, MAX_FIT_PROBES, check_fits, count_that_fits, keyframe_of, set_using, too_small_help};
@@ -67,7 +66,7 @@ impl From<Outcome> for crate::stage::StageOutput<Goals> {
 }
 
 /// The 2-D coverage cost for one viewpoint.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ViewCost {
     /// The viewpoint's name.
     pub viewpoint: String,
@@ -77,7 +76,7 @@ pub struct ViewCost {
 
 /// Coverage of a frame (eq. 16), `None` for a morph frame (its goals are
 /// between two shapes' and cover neither).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Coverage {
     /// Σ over points of the squared distance to the nearest goal, m², for
     /// the emitted goals.
@@ -94,7 +93,7 @@ pub struct Coverage {
 }
 
 /// How a frame's k-means started.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Start {
     /// k-means++ seeding.
@@ -113,7 +112,7 @@ pub enum Start {
 }
 
 /// The goals of one frame.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FrameGoals {
     /// The frame's index.
     pub frame: usize,
@@ -148,7 +147,7 @@ pub struct FrameGoals {
 }
 
 /// The pass's result.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Goals {
     /// The primary viewpoint's name, if any.
     pub viewpoint: Option<String>,

@@ -2,18 +2,18 @@
 //! between the samples included), named by the table of vehicle limits,
 //! and the segments whose speed comes near a limit.
 
-use serde::Serialize;
-
 use super::{LIMIT_TOLERANCE, Spline};
 use crate::ir;
 use crate::limits;
+use serde::{Deserialize, Serialize};
 
 /// A limit exceeded by a solved spline.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Excess {
     /// Which limit: its check's name in the table of vehicle limits
     /// ([`crate::limits::VehicleLimit::check`], `speed` to `jerk`).
-    pub check: &'static str,
+    #[serde(deserialize_with = "crate::text::interned")]
+    pub check: crate::text::StaticStr,
     /// The segment.
     pub segment: usize,
     /// Local time in it.

@@ -10,6 +10,7 @@
 //! spot. The curve passes near its goals, not through them (the paper's
 //! choice: no oscillation); how near is reported as the shape fidelity.
 
+use serde::{Deserialize, Serialize};
 pub mod basis;
 pub mod bezier;
 mod check;
@@ -20,7 +21,6 @@ mod raise;
 
 use miette::Diagnostic;
 use rayon::prelude::*;
-use serde::Serialize;
 use thiserror::Error;
 
 pub use check::{Excess, check};
@@ -128,7 +128,7 @@ pub enum SplineError {
 }
 
 /// A uniform cubic B-spline on the flight-time axis: knot k at k·period.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Spline {
     /// Time between knots, s.
     pub period: f64,
@@ -254,7 +254,7 @@ impl Spline {
 }
 
 /// How a vehicle's QP ended.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// Solved and every limit verified.
@@ -268,7 +268,7 @@ pub enum Status {
 }
 
 /// One vehicle's result.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VehicleSpline {
     /// The spline.
     pub spline: Spline,
@@ -295,7 +295,7 @@ pub struct VehicleSpline {
 }
 
 /// The pass's result.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Splines {
     /// Time between knots Δt̃, s.
     pub period: f64,

@@ -301,7 +301,7 @@ pub struct Figure {
 
 /// A limit broken: the worst instant of one vehicle's (or pair's)
 /// contiguous stretch beyond it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Violation {
     /// What.
     pub check: Check,
@@ -324,7 +324,7 @@ pub struct Violation {
 }
 
 /// What verification found.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Verification {
     /// The worst value of every check that has a figure: the smallest
     /// separation (outside exempt ground phases) and clearance ratio (≥ 1

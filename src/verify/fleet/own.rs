@@ -5,6 +5,7 @@
 use super::{Check, FENCE_TOL, Figure, GROUND_TOLERANCE, JOIN_TOL, Limits, NAV_ALTITUDE_TOL, Violation, tolerance};
 use crate::verify::bezier::Piece;
 use crate::verify::figures::Figures;
+use serde::{Deserialize, Serialize};
 
 /// Violations of one subject and check, merged over contiguous stretches.
 pub(super) struct Stretches {
@@ -56,7 +57,7 @@ pub(super) fn less(a: f64, b: f64) -> bool {
 }
 
 /// Where a jump of velocity is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum JumpKind {
     /// Where two pieces meet.
     Join,
@@ -67,7 +68,7 @@ pub enum JumpKind {
 }
 
 /// A velocity that changes at once: an unbounded acceleration.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Jump {
     /// The vehicle.
     pub drone: usize,
