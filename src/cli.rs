@@ -117,66 +117,48 @@ enum OutFormat {
     Json,
 }
 
+/// What `build` and `watch` both take: the show, where its outputs go,
+/// what they are, and the simulation's flags.
+#[derive(Args, Debug)]
+struct BuildArgs {
+    /// The show file.
+    file: PathBuf,
+    /// Output folder (default: build/<file stem>/).
+    #[arg(short, long)]
+    out: Option<PathBuf>,
+    /// What to write, comma-separated: ir, goals, assignment, splines, tables, skybrush-csv, skyc, report, preview (watch always writes preview).
+    // The list is said here, not by clap (whose per-item help would
+    // turn `--help` into its long layout); `Emit::DEFAULT` is this
+    // default, which a test holds.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "skyc,report,preview", hide_possible_values = true)]
+    emit: Vec<Emit>,
+    /// Also write the samples into trajectories.json (with `--emit tables`).
+    #[arg(long)]
+    table_samples: bool,
+    /// Write show.skyc (and skybrush-csv.zip) even when the show fails a check.
+    #[arg(long)]
+    allow_unsafe: bool,
+    #[command(flatten)]
+    sim: SimArgs,
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Compile a show and write its outputs.
     Build {
-        /// The show file.
-        file: PathBuf,
-        /// Output folder (default: build/<file stem>/).
-        #[arg(short, long)]
-        out: Option<PathBuf>,
-        /// What to write, comma-separated: ir, goals, assignment, splines, tables, skybrush-csv, skyc, report, preview.
-        // The list is said here, not by clap (whose per-item help would
-        // turn `--help` into its long layout); `Emit::DEFAULT` is this
-        // default, which a test holds.
-        #[arg(
-            long,
-            value_enum,
-            value_delimiter = ',',
-            default_value = "skyc,report,preview",
-            hide_possible_values = true
-        )]
-        emit: Vec<Emit>,
-        /// Also write the samples into trajectories.json (with `--emit tables`).
-        #[arg(long)]
-        table_samples: bool,
-        /// Write show.skyc (and skybrush-csv.zip) even when the show fails a check.
-        #[arg(long)]
-        allow_unsafe: bool,
         #[command(flatten)]
-        sim: SimArgs,
+        args: BuildArgs,
     },
     /// Build a show, rebuild it on every change, and serve its preview with live reload.
     Watch {
-        /// The show file.
-        file: PathBuf,
-        /// Output folder (default: build/<file stem>/).
-        #[arg(short, long)]
-        out: Option<PathBuf>,
-        /// What to write, as `build --emit` (preview is always written).
-        #[arg(
-            long,
-            value_enum,
-            value_delimiter = ',',
-            default_value = "skyc,report,preview",
-            hide_possible_values = true
-        )]
-        emit: Vec<Emit>,
-        /// Also write the samples into trajectories.json (with `--emit tables`).
-        #[arg(long)]
-        table_samples: bool,
-        /// Write show.skyc (and skybrush-csv.zip) even when the show fails a check.
-        #[arg(long)]
-        allow_unsafe: bool,
+        #[command(flatten)]
+        args: BuildArgs,
         /// The port to serve on (0: a free one).
         #[arg(long, default_value_t = crate::watch::DEFAULT_PORT)]
         port: u16,
         /// The address to serve on (default: 127.0.0.1, this machine only).
         #[arg(long, value_name = "ADDR")]
         bind: Option<String>,
-        #[command(flatten)]
-        sim: SimArgs,
     },
     /// Compile and check a show without writing its outputs (what a show's CI runs).
     Check {
@@ -502,7 +484,7 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
     }
     let g = cli.global.clone();
     match cli.command {
-        Command::Build { file, out, emit, table_samples, allow_unsafe, sim } => {
+        Command::Build { args: BuildArgs { file, out, emit, table_samples, allow_unsafe, sim } } => {
             let mut emit = emit;
             emit.sort_unstable();
             emit.dedup();
@@ -533,7 +515,7 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
             };
             verify_skyc(&g, &file, out, report.as_deref(), &vehicle, &o)
         }
-        Command::Watch { file, out, emit, table_samples, allow_unsafe, port, bind, sim } => {
+        Command::Watch { args: BuildArgs { file, out, emit, table_samples, allow_unsafe, sim }, port, bind } => {
             let mut emit = emit;
             // The preview is what is served.
             emit.push(Emit::Preview);
@@ -1602,7 +1584,7 @@ mod tests {
 
     fn emit_of(args: &[&str]) -> Vec<Emit> {
         match Cli::try_parse_from(args).unwrap().command {
-            Command::Build { emit, .. } => emit,
+            Command::Build { args } => args.emit,
             _ => unreachable!(),
         }
     }
@@ -1624,7 +1606,7 @@ mod tests {
         let emit = build.get_arguments().find(|a| a.get_id() == "emit").unwrap();
         let help = emit.get_help().unwrap().to_string();
         let names: Vec<&str> = Emit::value_variants().iter().map(|e| e.name()).collect();
-        assert!(help.ends_with(&names.join(", ")), "{help}");
+        assert!(help.contains(&format!(": {} (", names.join(", "))), "{help}");
         for e in Emit::value_variants() {
             // The name clap parses is the name said.
             assert_eq!(e.to_possible_value().unwrap().get_name(), e.name());
