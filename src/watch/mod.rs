@@ -545,7 +545,10 @@ mod tests {
         // The file on disk is as built.
         assert_eq!(std::fs::read_to_string(dir.join("preview.html")).unwrap(), "<html><body>P</body></html>");
         let (_, status) = get(&state, STATUS_PATH);
-        assert_eq!(status, r#"{"build":0,"building":false,"preview":3,"exit_code":null,"diagnostics":[]}"#);
+        assert_eq!(
+            status,
+            r#"{"build":0,"building":false,"preview":3,"exit_code":null,"diagnostics":[],"reused":[],"ran":[]}"#
+        );
     }
 
     #[test]
