@@ -1080,14 +1080,15 @@ fn watch_outcome(g: &Global, file: &Path, b: Built, cache: &crate::cache::Cache)
     if !inputs.iter().any(|p| p == file) {
         inputs.push(file.to_path_buf());
     }
+    let used = cache.stats();
     crate::watch::Outcome {
         exit_code: b.code,
         diagnostics,
         rendered,
         preview: b.wrote.as_ref().is_some_and(|w| w.iter().any(|n| n == "preview.html")),
         inputs,
-        reused: cache.stats().hits.iter().map(|s| s.name().to_string()).collect(),
-        ran: cache.stats().misses.iter().map(|s| s.name().to_string()).collect(),
+        reused: used.hits.iter().map(|s| s.name().to_string()).collect(),
+        ran: used.misses.iter().map(|s| s.name().to_string()).collect(),
     }
 }
 

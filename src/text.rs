@@ -32,26 +32,30 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     d.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Reads a string a result holds as `&'static str` (a code, a check's
-/// name): each distinct one is kept once for the life of the process, so
+/// `s` as a `&'static str` (a code, a check's or a timing's name read
+/// back): each distinct one is kept once for the life of the process, so
 /// reading entries again and again does not grow the memory.
+#[must_use]
+pub fn intern(s: &str) -> &'static str {
+    static SEEN: std::sync::OnceLock<std::sync::Mutex<std::collections::HashSet<&'static str>>> =
+        std::sync::OnceLock::new();
+    let mut seen =
+        SEEN.get_or_init(std::sync::Mutex::default).lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(&k) = seen.get(s) {
+        return k;
+    }
+    let k: &'static str = Box::leak(s.to_owned().into_boxed_str());
+    seen.insert(k);
+    k
+}
+
+/// Reads a string a result holds as `&'static str`, through [`intern`].
 ///
 /// # Errors
 /// When the deserialiser's does.
 pub fn interned<'de, D: serde::Deserializer<'de>>(d: D) -> Result<&'static str, D::Error> {
-    static SEEN: std::sync::OnceLock<std::sync::Mutex<std::collections::HashSet<&'static str>>> =
-        std::sync::OnceLock::new();
     let s = <String as serde::Deserialize>::deserialize(d)?;
-    let mut seen = SEEN
-        .get_or_init(std::sync::Mutex::default)
-        .lock()
-        .map_err(|_| serde::de::Error::custom("interner poisoned"))?;
-    if let Some(&k) = seen.get(s.as_str()) {
-        return Ok(k);
-    }
-    let k: &'static str = Box::leak(s.into_boxed_str());
-    seen.insert(k);
-    Ok(k)
+    Ok(intern(&s))
 }
 
 /// A `&'static str` field a result holds, under a name serde does not take

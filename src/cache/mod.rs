@@ -175,13 +175,6 @@ struct Entry<T> {
     timings: Vec<String>,
 }
 
-/// The names the timings of a pass use (`timings.json`'s keys), as
-/// static strings, for the names an entry read back carries.
-fn timing_name(s: &str) -> Option<&'static str> {
-    const NAMES: &[&str] = &["sample", "goals", "viewpoint", "assign", "spline", "verify", "repair", "simulate"];
-    NAMES.iter().copied().find(|n| *n == s).or_else(|| Stage::from_name(s).map(Stage::name))
-}
-
 impl Cache {
     /// A cache that keeps nothing (`--no-cache`).
     #[must_use]
@@ -265,10 +258,9 @@ impl Cache {
         let start = Instant::now();
         let key = show.stage(stage, extra);
         let bytes = self.memory_get(&key).or_else(|| self.disk_get(&key))?;
-        let out = decode::<T>(&bytes, &key, show)?;
+        let mut out = decode::<T>(&bytes, &key, show)?;
         self.memory_put(key, Arc::clone(&bytes));
         self.note(stage, true);
-        let mut out = out;
         // A read takes this long; the pass's own parts took no time.
         if let Some(first) = out.timings.first_mut() {
             first.1 = start.elapsed().as_secs_f64();
@@ -447,6 +439,6 @@ fn decode<T: DeserializeOwned>(bytes: &[u8], key: &Hash, show: &ShowKey) -> Opti
         let (fixes, flight) = (d.suggestions(), d.flight());
         diagnostics.push_as(Box::new(d), fixes, flight);
     }
-    let timings = entry.timings.iter().map(|t| timing_name(t).map(|n| (n, 0.0))).collect::<Option<Vec<_>>>()?;
+    let timings = entry.timings.iter().map(|t| (crate::text::intern(t), 0.0)).collect();
     Some(StageOutput { value: entry.value, diagnostics, timings })
 }
