@@ -665,7 +665,11 @@ fn say_cache(g: &Global, cache: &crate::cache::Cache) {
         let names = |v: &[Stage]| {
             if v.is_empty() { "none".to_string() } else { v.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ") }
         };
-        say(g, &format!("  cache      reused: {}; ran and kept: {}", names(&st.hits), names(&st.misses)));
+        if st.build {
+            say(g, &format!("  cache      reused: {} and the files (the same build)", names(&st.hits)));
+        } else {
+            say(g, &format!("  cache      reused: {}; ran and kept: {}", names(&st.hits), names(&st.misses)));
+        }
     }
 }
 
@@ -826,9 +830,25 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
     let said = admit(g, &mut c, through);
     // The reporter runs through the passes and the writes, to the commit.
     let mut reporter = Reporter::with(g, progress.clone());
-    // The one run of the passes (the cache counts this run's reads).
+    // The one run of the passes (the cache counts this run's reads), or
+    // none: the same build kept whole, whose files are copied below.
     let _ = cache.take_stats();
-    let passes = driver::run_passes_cached(&mut c, through, reporter.progress(), cache);
+    let (first_diag, first_timing) = (c.diags.len(), c.timings.len());
+    let show_key = if cache.is_on() { c.ir.as_ref().and_then(crate::cache::ShowKey::of) } else { None };
+    let build_key = show_key
+        .as_ref()
+        .filter(|_| !c.diags.has_errors())
+        .map(|k| crate::cache::build::BuildKey::of(k, &c.sources, &build_options(emit, how, through, c.max_memory)));
+    let mut replay = build_key.as_ref().and_then(|k| cache.load_build(k));
+    let reused = replay.is_some();
+    let passes = if let Some(r) = replay.as_mut() {
+        c.stages = std::mem::take(&mut r.stages);
+        c.timings.extend(r.timings.iter().map(|&t| (t, 0.0)));
+        c.diags.extend(std::mem::take(&mut r.diags));
+        driver::Passes::default()
+    } else {
+        driver::run_passes_keyed(&mut c, through, reporter.progress(), cache, show_key)
+    };
     reporter.suspend(|| {
         print_diags_from(g, &c, said);
         timings(g, &c);
@@ -866,7 +886,16 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
     // withheld: the show fails a check and --allow-unsafe is not given.
     let unsafe_show = c.diags.has_flight_errors() && !allow_unsafe;
     let mut withheld: Vec<&str> = vec![];
-    for item in emit {
+    if let Some(r) = replay {
+        withheld = r.withheld.iter().map(|w| crate::text::intern(w)).collect();
+        written!(r.copy_each(|name, len, from| {
+            outputs.add_with(name, |to| {
+                let n = std::io::copy(from, to)?;
+                if n == len { Ok(()) } else { Err(std::io::Error::other("the cache's copy of it ends early")) }
+            })
+        }));
+    }
+    for item in emit.iter().filter(|_| !reused) {
         reporter.progress().tick();
         // Each item's file and its text (none: not computed, and the
         // diagnostics say why).
@@ -983,6 +1012,19 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
         fail(g, &mut plain, e);
         return Built { compiled: c, plain, code: EXIT_INPUT, wrote: None };
     }
+    // The whole build kept, for the next of the same text; not one that
+    // said more than its compilation holds (that would not be said again).
+    if let (Some(key), false, true) = (&build_key, reused, plain.is_empty()) {
+        let withheld: Vec<String> = withheld.iter().map(|w| (*w).to_string()).collect();
+        let said = crate::cache::build::Said {
+            diags: &c.diags,
+            from: first_diag,
+            stages: &c.stages,
+            timings: c.timings[first_timing..].iter().map(|t| t.0).collect(),
+            withheld: &withheld,
+        };
+        cache.store_build(key, &said, &dir, &names);
+    }
     stages_note(g, &c);
     if !withheld.is_empty() {
         say(
@@ -1000,6 +1042,20 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
     say(g, &format!("wrote {} to {}", written.join(", "), dir.display()));
     let code = exit_code(&c);
     Built { compiled: c, plain, code, wrote: Some(written) }
+}
+
+/// The options that shape a build's files, as bytes for its key in the
+/// cache (the sources and the IR are the rest of it).
+fn build_options(emit: &[Emit], how: Writes, through: Stage, max_memory: Option<u64>) -> Vec<u8> {
+    let items: Vec<String> = emit.iter().map(|e| format!("{e:?}")).collect();
+    format!(
+        "emit={};allow_unsafe={};table_samples={};through={};max_memory={max_memory:?}",
+        items.join(","),
+        how.allow_unsafe,
+        how.table_samples,
+        through.name()
+    )
+    .into_bytes()
 }
 
 /// `showc watch`: checks that the show can be read and the address served,
@@ -1089,6 +1145,7 @@ fn watch_outcome(g: &Global, file: &Path, b: Built, cache: &crate::cache::Cache)
         inputs,
         reused: used.hits.iter().map(|s| s.name().to_string()).collect(),
         ran: used.misses.iter().map(|s| s.name().to_string()).collect(),
+        copied: used.build,
     }
 }
 

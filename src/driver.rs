@@ -185,6 +185,19 @@ pub fn run_passes_cached(
     progress: &crate::progress::Progress,
     cache: &Cache,
 ) -> Passes {
+    let show = if cache.is_on() { c.ir.as_ref().and_then(ShowKey::of) } else { None };
+    run_passes_keyed(c, through, progress, cache, show)
+}
+
+/// [`run_passes_cached`] with the show's key already made (`None`: the
+/// cache is not used).
+pub fn run_passes_keyed(
+    c: &mut Compiled,
+    through: Stage,
+    progress: &crate::progress::Progress,
+    cache: &Cache,
+    show: Option<ShowKey>,
+) -> Passes {
     let mut out = Passes::default();
     // No pass allocates before the estimate has admitted the show.
     let _ = estimate_work(c, through);
@@ -201,7 +214,7 @@ pub fn run_passes_cached(
         return out;
     };
     let wanted = |s: Stage| s <= through;
-    let cached = Cached { cache, show: if cache.is_on() { ShowKey::of(&ir) } else { None } };
+    let cached = Cached { cache, show };
     // The close hand-overs' warnings: their place in `c.diags` and pair.
     let mut close: Vec<(usize, [usize; 2])> = vec![];
     if stop.is_none() && wanted(Stage::Goals) {

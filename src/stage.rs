@@ -121,7 +121,7 @@ impl Skip {
 }
 
 /// Whether a stage ran, and if not, why.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Status {
     /// It ran (whatever it found).
     Ran,
@@ -132,7 +132,7 @@ pub enum Status {
 /// The record of a run: each stage's [`Status`], in order, and the first
 /// stage whose findings say the show cannot be flown. Stages never reached
 /// are skipped for the reason of the first stage that stopped.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Record {
     entries: Vec<(Stage, Status)>,
     unflyable: Option<Stage>,

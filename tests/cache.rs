@@ -157,24 +157,40 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
 }
 
 #[test]
-fn a_build_again_reads_every_pass_from_the_folder_and_writes_the_same_bytes() {
+fn a_build_again_copies_the_same_build_and_moved_text_reads_every_pass() {
     let tmp = tempfile::tempdir().unwrap();
     let cache = tmp.path().join("cache");
-    let show = common::root().join("shows/paper/fig5_sphere_square.show");
-    let show = show.to_str().unwrap();
+    let path = tmp.path().join("fig5.show");
+    let text = std::fs::read_to_string(common::root().join("shows/paper/fig5_sphere_square.show")).unwrap();
+    std::fs::write(&path, &text).unwrap();
+    let show = path.to_str().unwrap();
     let out = |n: &str| tmp.path().join(n).to_string_lossy().into_owned();
     let a = showc_in(&["build", "-v", show, "-o", &out("a")], tmp.path(), &cache);
     assert_eq!(a.status.code(), Some(0), "{}", String::from_utf8_lossy(&a.stderr));
     let said = String::from_utf8_lossy(&a.stderr);
     assert!(said.contains("reused: none; ran and kept: goals, assign, spline, verify, simulate"), "{said}");
     assert!(files(&cache).iter().any(|p| p.extension().is_some_and(|x| x == "cbor")));
+    assert!(files(&cache).iter().any(|p| p.extension().is_some_and(|x| x == "build")), "the build is kept whole");
+    // The same text: the build's files, copied.
     let b = showc_in(&["build", "-v", show, "-o", &out("b")], tmp.path(), &cache);
     let said = String::from_utf8_lossy(&b.stderr);
-    assert!(said.contains("reused: goals, assign, spline, verify, simulate; ran and kept: none"), "{said}");
+    assert!(said.contains("reused: goals, assign, spline, verify, simulate and the files (the same build)"), "{said}");
     let c = showc_in(&["build", "--no-cache", show, "-o", &out("c")], tmp.path(), &cache);
     assert_eq!(c.status.code(), Some(0));
     assert_eq!(outputs(&tmp.path().join("a")), outputs(&tmp.path().join("b")), "from the cache");
     assert_eq!(outputs(&tmp.path().join("a")), outputs(&tmp.path().join("c")), "without the cache");
+    // Moved text (a space more, on a line before all the show's): every
+    // pass read back, the files made again (the report quotes the text),
+    // as without the cache.
+    assert!(text.contains("\nimport "));
+    std::fs::write(&path, text.replacen("\nimport ", "\nimport  ", 1)).unwrap();
+    let moved = show;
+    let m = showc_in(&["build", "-v", moved, "-o", &out("m")], tmp.path(), &cache);
+    let said = String::from_utf8_lossy(&m.stderr);
+    assert!(said.contains("reused: goals, assign, spline, verify, simulate; ran and kept: none"), "{said}");
+    let n = showc_in(&["build", "--no-cache", moved, "-o", &out("n")], tmp.path(), &cache);
+    assert_eq!(n.status.code(), Some(0));
+    assert_eq!(outputs(&tmp.path().join("m")), outputs(&tmp.path().join("n")), "moved text, from the cache");
     // An entry that does not decode is a miss, not an error.
     for f in files(&cache) {
         std::fs::write(&f, b"not an entry").unwrap();
@@ -182,7 +198,65 @@ fn a_build_again_reads_every_pass_from_the_folder_and_writes_the_same_bytes() {
     let d = showc_in(&["build", "-v", show, "-o", &out("d")], tmp.path(), &cache);
     let said = String::from_utf8_lossy(&d.stderr);
     assert!(said.contains("reused: none;"), "{said}");
-    assert_eq!(outputs(&tmp.path().join("a")), outputs(&tmp.path().join("d")), "after a damaged entry");
+    assert_eq!(outputs(&tmp.path().join("m")), outputs(&tmp.path().join("d")), "after a damaged entry");
+}
+
+/// A build copied from the cache says what the build said, word for word,
+/// and exits as it did: a show that fails a check (its flyable files
+/// withheld), one with warnings, one that flies.
+#[test]
+fn a_copied_build_says_and_exits_as_the_build_did() {
+    let root = common::root();
+    for (show, code) in [
+        ("tests/ui/verify/packed_launch.show", 1),
+        ("tests/ui/verify/outside_fence.show", 1),
+        ("shows/paper/fig5_sphere_square.show", 0),
+    ] {
+        let tmp = tempfile::tempdir().unwrap();
+        let cache = tmp.path().join("cache");
+        let path = root.join(show);
+        let out = tmp.path().join("out").to_string_lossy().into_owned();
+        let build = |extra: &[&str]| {
+            let mut args = vec!["build", path.to_str().unwrap(), "-o", &out];
+            args.extend_from_slice(extra);
+            let r = showc_in(&args, &root, &cache);
+            let files = outputs(&tmp.path().join("out"));
+            (r.status.code(), String::from_utf8_lossy(&r.stderr).into_owned(), files)
+        };
+        let fresh = build(&["--no-cache"]);
+        assert_eq!(fresh.0, Some(code), "{show}: {}", fresh.1);
+        let first = build(&[]);
+        let copied = build(&[]);
+        let json = build(&["--format", "json"]);
+        let json_again = build(&["--format", "json"]);
+        assert_eq!(first, fresh, "{show}: a build that keeps itself");
+        assert_eq!(copied, fresh, "{show}: a build copied from the cache");
+        assert_eq!(json, json_again, "{show}: in JSON too");
+        let kept = files(&cache).into_iter().filter(|p| p.extension().is_some_and(|x| x == "build")).count();
+        assert_eq!(kept, 1, "{show}: one build kept (the format of the diagnostics is not in the key)");
+        let v = showc_in(&["build", "-v", path.to_str().unwrap(), "-o", &out], &root, &cache);
+        assert!(String::from_utf8_lossy(&v.stderr).contains("(the same build)"), "{show}");
+    }
+}
+
+/// Another option that shapes the files is another build.
+#[test]
+fn other_files_asked_for_are_another_build() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let show = common::root().join("shows/paper/fig5_sphere_square.show");
+    let show = show.to_str().unwrap();
+    let out = |n: &str| tmp.path().join(n).to_string_lossy().into_owned();
+    let a = showc_in(&["build", show, "-o", &out("a")], tmp.path(), &cache);
+    assert_eq!(a.status.code(), Some(0));
+    for (n, extra) in [("t", "tables"), ("s", "report")] {
+        let r = showc_in(&["build", "-v", show, "-o", &out(n), "--emit", extra], tmp.path(), &cache);
+        let said = String::from_utf8_lossy(&r.stderr);
+        assert!(!said.contains("(the same build)"), "--emit {extra}: {said}");
+        let fresh = showc_in(&["build", "--no-cache", show, "-o", &out("f"), "--emit", extra], tmp.path(), &cache);
+        assert_eq!(fresh.status.code(), Some(0));
+        assert_eq!(outputs(&tmp.path().join(n)), outputs(&tmp.path().join("f")), "--emit {extra}");
+    }
 }
 
 #[test]

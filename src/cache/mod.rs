@@ -23,6 +23,7 @@
 //! reader never sees half of one; a file that does not decode is a miss.
 //! `--no-cache` turns both off. The cache is never in an output folder.
 
+pub mod build;
 pub mod stored;
 
 use std::collections::{HashMap, VecDeque};
@@ -70,6 +71,9 @@ pub struct Stats {
     pub hits: Vec<Stage>,
     /// The stages that ran and whose result was then kept.
     pub misses: Vec<Stage>,
+    /// Whether the whole build was read from the cache (its files copied,
+    /// no pass read or run: [`build`]).
+    pub build: bool,
 }
 
 /// The pass cache.
@@ -394,19 +398,22 @@ impl Disk {
     }
 
     /// Removes the entries used least recently until the folder is within
-    /// its bound (only entries: files the cache wrote, `*.cbor`).
+    /// its bound (only entries: files the cache wrote, the passes'
+    /// `passes/*/*.cbor` and the builds' `builds/*/*.build`).
     fn bound(&self) {
         let mut files: Vec<(std::time::SystemTime, u64, PathBuf)> = vec![];
-        let Ok(dirs) = std::fs::read_dir(self.dir.join("passes")) else { return };
-        for sub in dirs.flatten() {
-            let Ok(entries) = std::fs::read_dir(sub.path()) else { continue };
-            for e in entries.flatten() {
-                let p = e.path();
-                if p.extension().is_none_or(|x| x != "cbor") {
-                    continue;
-                }
-                if let Ok(m) = e.metadata() {
-                    files.push((m.modified().unwrap_or(std::time::UNIX_EPOCH), m.len(), p));
+        for (folder, ext) in [("passes", "cbor"), ("builds", "build")] {
+            let Ok(dirs) = std::fs::read_dir(self.dir.join(folder)) else { continue };
+            for sub in dirs.flatten() {
+                let Ok(entries) = std::fs::read_dir(sub.path()) else { continue };
+                for e in entries.flatten() {
+                    let p = e.path();
+                    if p.extension().is_none_or(|x| x != ext) {
+                        continue;
+                    }
+                    if let Ok(m) = e.metadata() {
+                        files.push((m.modified().unwrap_or(std::time::UNIX_EPOCH), m.len(), p));
+                    }
                 }
             }
         }

@@ -172,6 +172,9 @@ pub struct Outcome {
     pub reused: Vec<String>,
     /// See `reused`.
     pub ran: Vec<String>,
+    /// Whether its files were copied from a build of the same text kept in
+    /// the cache (no pass read or run).
+    pub copied: bool,
 }
 
 /// The latest build, as served at [`STATUS_PATH`].
@@ -191,6 +194,9 @@ pub struct Status {
     pub reused: Vec<String>,
     /// The passes it ran.
     pub ran: Vec<String>,
+    /// Whether its files were copied from a build of the same text kept in
+    /// the cache.
+    pub copied: bool,
 }
 
 /// What the server and the loop share.
@@ -490,6 +496,7 @@ pub fn run(
                 s.exit_code = Some(outcome.exit_code);
                 s.diagnostics = outcome.diagnostics;
                 s.reused = outcome.reused;
+                s.copied = outcome.copied;
                 s.ran = outcome.ran;
             });
         }
@@ -547,7 +554,7 @@ mod tests {
         let (_, status) = get(&state, STATUS_PATH);
         assert_eq!(
             status,
-            r#"{"build":0,"building":false,"preview":3,"exit_code":null,"diagnostics":[],"reused":[],"ran":[]}"#
+            r#"{"build":0,"building":false,"preview":3,"exit_code":null,"diagnostics":[],"reused":[],"ran":[],"copied":false}"#
         );
     }
 
