@@ -776,7 +776,7 @@ fn build(g: &Global, file: &Path, out: Option<PathBuf>, emit: &[Emit], how: Writ
     crate::interrupt::install(Some(&dir), g.format == OutFormat::Json);
     let progress = std::sync::Arc::new(crate::progress::Progress::default());
     let cache = pass_cache(g, Some(&dir), false);
-    build_once(g, &Job { file, dir: &dir, emit, how, sim, cache: &cache }, &progress).code
+    build_once(g, &Job { file, dir: &dir, emit, how, sim, cache: &cache, early: None }, &progress).code
 }
 
 /// What one build is asked to do: `build`'s arguments, and each of
@@ -789,6 +789,9 @@ struct Job<'a> {
     sim: &'a SimArgs,
     /// The pass cache (one for all of `watch`'s rebuilds).
     cache: &'a crate::cache::Cache,
+    /// Given `preview.html` as soon as it is made, before the other files
+    /// (`watch` serves it at once).
+    early: Option<&'a (dyn Fn(String) + Sync)>,
 }
 
 /// What one build gave.
@@ -809,7 +812,7 @@ struct Built {
 /// `build` does (unless `g.hush`). When `progress` is cancelled (a newer
 /// edit) before the folder is committed, nothing is written.
 fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progress::Progress>) -> Built {
-    let &Job { file, dir, emit, how, sim, cache } = job;
+    let &Job { file, dir, emit, how, sim, cache, early } = job;
     let Writes { allow_unsafe, table_samples } = how;
     let dir = dir.to_path_buf();
     let t = Instant::now();
@@ -895,7 +898,10 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
             })
         }));
     }
-    for item in emit.iter().filter(|_| !reused) {
+    // The preview first (where it is asked for): the page can show it while
+    // the rest is written.
+    let order = emit.iter().filter(|&&e| e == Emit::Preview).chain(emit.iter().filter(|&&e| e != Emit::Preview));
+    for item in order.filter(|_| !reused) {
         reporter.progress().tick();
         // Each item's file and its text (none: not computed, and the
         // diagnostics say why).
@@ -911,7 +917,11 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
             }
             // Never withheld (it flies nothing); none without a plan.
             Emit::Preview => {
-                ("preview.html", crate::preview::of_build(ir, &passes).map(|s| Ok(crate::preview::html(&s))))
+                let page = crate::preview::of_build(ir, &passes).map(|s| crate::preview::html(&s));
+                if let (Some(show), Some(page)) = (early, &page) {
+                    show(page.clone());
+                }
+                ("preview.html", page.map(Ok))
             }
             Emit::Tables | Emit::SkybrushCsv => {
                 if let (Some(plan), Some(sp)) = (passes.plan.as_ref(), passes.splines.as_ref()) {
@@ -1109,7 +1119,8 @@ fn watch(
     let mut hushed = g.clone();
     hushed.hush = true;
     let cache = pass_cache(g, Some(&dir), true);
-    let job = Job { file, dir: &dir, emit, how, sim, cache: &cache };
+    let early = |page: String| state.show_early(page);
+    let job = Job { file, dir: &dir, emit, how, sim, cache: &cache, early: Some(&early) };
     let stop = std::sync::atomic::AtomicBool::new(false);
     crate::watch::run(
         &state,

@@ -206,6 +206,21 @@ pub struct State {
     status: Mutex<Status>,
     /// Rung at each change of `status`.
     bell: Condvar,
+    /// The preview of the build running, served before its folder is
+    /// written (see [`State::show_early`]): its number and the page.
+    early: Mutex<Early>,
+}
+
+/// The preview of a build shown before its folder is in place.
+#[derive(Default)]
+struct Early {
+    /// The number the running build is published as.
+    next: u64,
+    /// Whether the running build showed its preview.
+    shown: bool,
+    /// The page served, with the build it is of, until a newer preview
+    /// is in the folder.
+    page: Option<(u64, String)>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -216,7 +231,27 @@ impl State {
     /// Serving `dir`, before any build.
     #[must_use]
     pub fn new(dir: &Path) -> Arc<State> {
-        Arc::new(State { dir: dir.to_path_buf(), status: Mutex::new(Status::default()), bell: Condvar::new() })
+        Arc::new(State {
+            dir: dir.to_path_buf(),
+            status: Mutex::new(Status::default()),
+            bell: Condvar::new(),
+            early: Mutex::default(),
+        })
+    }
+
+    /// Serves `page` (the `preview.html` the running build has made) at
+    /// once, as the preview of that build, before the build has written
+    /// its other files and moved its folder into place: the page reloads
+    /// into it while the rest is written. The folder's own file is served
+    /// again once a newer build puts its preview there.
+    pub fn show_early(&self, page: String) {
+        let n = {
+            let mut e = lock(&self.early);
+            e.shown = true;
+            e.page = Some((e.next, page));
+            e.next
+        };
+        self.update(|s| s.preview = n);
     }
 
     /// The status now.
@@ -270,8 +305,9 @@ fn answer(state: &Arc<State>, req: &Request) -> Reply {
     match path {
         "/" | "/preview.html" => {
             let preview = state.status().preview;
-            let page = std::fs::read_to_string(state.dir.join("preview.html"))
-                .ok()
+            let early = lock(&state.early).page.as_ref().filter(|(n, _)| *n == preview).map(|(_, p)| p.clone());
+            let page = early
+                .or_else(|| std::fs::read_to_string(state.dir.join("preview.html")).ok())
                 .filter(|_| preview > 0)
                 .map_or_else(waiting_page, |p| with_client(&p, preview));
             Reply::Body { status: 200, content_type: "text/html; charset=utf-8", body: page.into_bytes() }
@@ -441,6 +477,11 @@ pub fn run(
             }
             let progress = Arc::new(Progress::default());
             *lock(&current) = progress.clone();
+            {
+                let mut e = lock(&state.early);
+                e.next = published + 1;
+                e.shown = false;
+            }
             state.update(|s| s.building = true);
             let started = Instant::now();
             let started_at = std::time::SystemTime::now();
@@ -470,13 +511,22 @@ pub fn run(
                 }
             }
             first = false;
+            let shown = std::mem::take(&mut lock(&state.early).shown);
             if progress.is_cancelled() {
-                // A newer change: it builds next, and this result is not shown.
+                // A newer change: it builds next, and this result is not
+                // published. A preview it showed stays served (under its
+                // number, which the next build does not take).
+                if shown {
+                    published += 1;
+                    preview = published;
+                }
                 continue;
             }
             published += 1;
             if outcome.preview {
                 preview = published;
+                // The folder holds it now.
+                lock(&state.early).page = None;
             }
             let changed = last_diags.as_ref() != Some(&outcome.diagnostics);
             report(&Published {
@@ -556,6 +606,82 @@ mod tests {
             status,
             r#"{"build":0,"building":false,"preview":3,"exit_code":null,"diagnostics":[],"reused":[],"ran":[],"copied":false}"#
         );
+    }
+
+    #[test]
+    fn a_preview_shown_early_is_served_before_its_build_ends_and_keeps_its_number() {
+        let dir = tempfile::tempdir().unwrap();
+        let main = dir.path().join("a.show");
+        std::fs::write(&main, "0").unwrap();
+        let state = State::new(dir.path());
+        let stop = AtomicBool::new(false);
+        let builds = AtomicU64::new(0);
+        // Each step the test lets a build take.
+        let (go, steps) = std::sync::mpsc::channel::<()>();
+        let steps = Mutex::new(steps);
+        let timing = Timing { poll: Duration::from_millis(10), debounce: Duration::from_millis(20) };
+        let wait_for = |what: &dyn Fn(&Status) -> bool| {
+            let until = Instant::now() + Duration::from_secs(10);
+            while !what(&state.status()) && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            state.status()
+        };
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                run(
+                    &state,
+                    &main,
+                    timing,
+                    &stop,
+                    |progress| {
+                        let n = builds.fetch_add(1, Ordering::SeqCst);
+                        let text = std::fs::read_to_string(&main).unwrap();
+                        if text == "broken" {
+                            return Outcome { exit_code: INPUT_ERRORS, ..Outcome::default() };
+                        }
+                        state.show_early(format!("<html><body>early {n}</body></html>"));
+                        steps.lock().unwrap().recv().unwrap();
+                        if n == 1 {
+                            // Overtaken by an edit after its preview showed.
+                            std::fs::write(&main, "broken").unwrap();
+                            let until = Instant::now() + Duration::from_secs(10);
+                            while !progress.is_cancelled() && Instant::now() < until {
+                                std::thread::sleep(Duration::from_millis(5));
+                            }
+                            return Outcome::default();
+                        }
+                        std::fs::write(
+                            dir.path().join("preview.html"),
+                            format!("<html><body>folder {n}</body></html>"),
+                        )
+                        .unwrap();
+                        Outcome { preview: true, ..Outcome::default() }
+                    },
+                    |_| {},
+                );
+            });
+            // Build 1's preview, served while it runs.
+            let st = wait_for(&|s| s.preview == 1);
+            assert_eq!((st.build, st.preview, st.building), (0, 1, true));
+            let (_, page) = get(&state, "/");
+            assert!(page.starts_with("<html><body>early 0<script>\nwindow.showcWatchPreview = 1;"), "{page}");
+            go.send(()).unwrap();
+            let st = wait_for(&|s| s.build == 1);
+            assert_eq!((st.build, st.preview, st.building), (1, 1, false));
+            assert!(get(&state, "/").1.starts_with("<html><body>folder 0<script>"), "the folder's, once in place");
+            // An edit: the next build shows its preview, then is overtaken
+            // by a broken edit that builds nothing; the page it showed
+            // stays, under its number, and the broken build is number 3.
+            std::fs::write(&main, "1").unwrap();
+            let st = wait_for(&|s| s.preview == 2);
+            assert_eq!((st.build, st.preview, st.building), (1, 2, true));
+            go.send(()).unwrap();
+            let st = wait_for(&|s| s.build == 3);
+            assert_eq!((st.build, st.preview, st.exit_code), (3, 2, Some(INPUT_ERRORS)));
+            assert!(get(&state, "/").1.starts_with("<html><body>early 1<script>\nwindow.showcWatchPreview = 2;"));
+            stop.store(true, Ordering::SeqCst);
+        });
     }
 
     #[test]
