@@ -419,6 +419,31 @@ pub enum Shape {
 }
 
 impl Shape {
+    /// Whether `self` and `other` are the same shape but for their colour
+    /// values: the same tree of primitives, transforms, colour nodes and
+    /// darkness with the same numbers, each colour node against a colour
+    /// node whatever its RGB. The passes decide by this where they compare
+    /// shapes, so that recolouring a show never moves a drone.
+    #[must_use]
+    pub fn same_but_colours(&self, other: &Shape) -> bool {
+        match (self, other) {
+            (Shape::Colour { shape: a, .. }, Shape::Colour { shape: b, .. }) | (Shape::Dark(a), Shape::Dark(b)) => {
+                a.same_but_colours(b)
+            }
+            (Shape::Union(a), Shape::Union(b)) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_but_colours(y))
+            }
+            (Shape::Translate { offset: p, shape: a }, Shape::Translate { offset: q, shape: b })
+            | (Shape::Rotate { angles: p, shape: a }, Shape::Rotate { angles: q, shape: b })
+            | (Shape::Scale { factors: p, shape: a }, Shape::Scale { factors: q, shape: b }) => {
+                p == q && a.same_but_colours(b)
+            }
+            // Primitives and files carry no colour; a wrapper against
+            // anything else differs.
+            _ => self == other,
+        }
+    }
+
     /// An upper bound of the distance from the origin of any point of the
     /// shape, m (NaN when a number in it is not finite). Flat shapes and
     /// files are bounded by their size (text by its length in capitals, a
@@ -473,6 +498,22 @@ pub struct Actor {
     pub shape: Shape,
     /// Where it is placed.
     pub span: Span,
+}
+
+impl Actor {
+    /// Whether `self` and `other` are the same actor (name, placement and
+    /// shape) but for their colour values ([`Shape::same_but_colours`]).
+    #[must_use]
+    pub fn same_but_colours(&self, other: &Actor) -> bool {
+        self.name == other.name && self.span == other.span && self.shape.same_but_colours(&other.shape)
+    }
+}
+
+/// Whether two lists of actors are the same but for their colour values
+/// ([`Actor::same_but_colours`]).
+#[must_use]
+pub fn same_actors_but_colours(a: &[Actor], b: &[Actor]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.same_but_colours(y))
 }
 
 /// What a goal frame shows.

@@ -445,7 +445,6 @@ struct State {
     pos: Vec<[f64; 3]>,
     slot: Vec<Slot>,
     role: Vec<Role>,
-    colour: Vec<[u8; 3]>,
 }
 
 /// Assigns `goals` (one set per show frame) to the vehicles where they are
@@ -509,6 +508,116 @@ fn first_of_keyframe(frames: &[ir::Frame], k: usize) -> Option<usize> {
     frames.iter().position(|f| f.keyframe == k && f.toward.is_none())
 }
 
+/// A step of the show after its first frame.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    /// Show frame k: goal i continues goal i.
+    Frame(usize),
+    /// A move from keyframe `from` to keyframe `to` whose count of vehicles
+    /// changes, handed over whole at its end: show frames `first` (after
+    /// the state at `first - 1`) up to `end`, the later keyframe's first.
+    Handover {
+        /// The keyframe the move leaves.
+        from: usize,
+        /// The keyframe it goes to.
+        to: usize,
+        /// Its first show frame.
+        first: usize,
+        /// The later keyframe's first show frame, where it is solved.
+        end: usize,
+    },
+}
+
+/// The show's steps after its first frame, from the timeline alone: what
+/// the pass places the vehicles by, and [`recolour`] lights them by.
+fn steps(tl: &ir::Timeline) -> Result<Vec<Step>, Refusal> {
+    let frames = &tl.frames;
+    let mut out = vec![];
+    let mut k = 1;
+    while k < frames.len() {
+        let f = &frames[k];
+        if let Some(b) = f.toward {
+            let a = f.keyframe;
+            if tl.keyframes[a].vehicles != tl.keyframes[b].vehicles {
+                let e = first_of_keyframe(frames, b).ok_or(None)?;
+                out.push(Step::Handover { from: a, to: b, first: k, end: e });
+                k = e + 1;
+                continue;
+            }
+        }
+        out.push(Step::Frame(k));
+        k += 1;
+    }
+    Ok(out)
+}
+
+/// How far along a hand-over move from keyframe `a` to keyframe `b` frame
+/// `fj` is, 0 to 1, eased as the later keyframe says.
+fn move_alpha(tl: &ir::Timeline, a: usize, b: usize, fj: &ir::Frame) -> f64 {
+    let hold_end = tl.keyframes[a].time + tl.keyframes[a].hold;
+    let span = tl.keyframes[b].time - hold_end;
+    let raw = if span > 0.0 { (fj.time - hold_end) / span } else { 1.0 };
+    tl.keyframes[b].ease.apply(raw)
+}
+
+/// Sets every track's `colours` as the assignment pass sets them for `ir`,
+/// given `goals` lit for `ir` and a `plan` made by the pass for an IR that
+/// differs from `ir` only in its colour values (where the vehicles go never
+/// depends on them). The pass itself lights its tracks with this function,
+/// so the result is the pass's own for `ir`. A vehicle drawing goal g of a
+/// show frame shows that goal's light (black when unlit or in a dark
+/// frame); one that draws at both ends of a hand-over move shows its colour
+/// blended between the two ends (black in a dark frame); every other frame
+/// is black. A plan that does not fit `ir` (its frames or vehicles) is
+/// left as it is.
+pub fn recolour(ir: &ir::Show, goals: &Goals, plan: &mut Plan) {
+    let tl = &ir.timeline;
+    let frames = &tl.frames;
+    let Ok(steps) = steps(tl) else { return };
+    if goals.frames.len() != frames.len() {
+        return;
+    }
+    // Each hand-over move's frames: the show frames of its two ends and how
+    // far along the frame is.
+    let mut blend: Vec<Option<(usize, usize, f64)>> = vec![None; frames.len()];
+    for step in steps {
+        if let Step::Handover { from: a, to: b, first, end } = step {
+            for (j, fj) in frames.iter().enumerate().take(end).skip(first) {
+                blend[j] = Some((first - 1, end, move_alpha(tl, a, b, fj)));
+            }
+        }
+    }
+    let show0 = plan.show_frame0;
+    for t in &mut plan.tracks {
+        let draws = |j: usize| -> [u8; 3] {
+            match (t.roles.get(show0 + j), t.goals.get(show0 + j)) {
+                (Some(Role::Draw), Some(&gi)) => light(&goals.frames[j], gi as usize, frames[j].dark),
+                _ => [0, 0, 0],
+            }
+        };
+        let colours: Vec<[u8; 3]> = (0..t.roles.len())
+            .map(|k| {
+                let Some(j) = k.checked_sub(show0).filter(|&j| j < frames.len()) else { return [0, 0, 0] };
+                match t.roles[k] {
+                    Role::Draw => draws(j),
+                    Role::Move if !frames[j].dark => match blend[j] {
+                        Some((s, e, alpha)) => mix(draws(s), draws(e), alpha),
+                        None => [0, 0, 0],
+                    },
+                    _ => [0, 0, 0],
+                }
+            })
+            .collect();
+        t.colours = colours;
+    }
+}
+
+/// A colour `alpha` of the way from `p` to `q`, rounded.
+fn mix(p: [u8; 3], q: [u8; 3], alpha: f64) -> [u8; 3] {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    std::array::from_fn(|c| (f64::from(p[c]) + (f64::from(q[c]) - f64::from(p[c])) * alpha).round() as u8)
+}
+
 /// Builds the plan: the show's states, the flight around them, the tracks,
 /// their phases and hand-overs, and the pads' spacing.
 fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Refusal> {
@@ -541,7 +650,7 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Refusal> {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),
     };
-    Ok(Plan {
+    let mut plan = Plan {
         frame_period: period,
         frames: around.total,
         show_frame0: around.show0,
@@ -550,7 +659,10 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Refusal> {
         tracks,
         handovers,
         pad_spacing,
-    })
+    };
+    // The lights, from the goals' and the tracks' roles alone.
+    recolour(show, goals, &mut plan);
+    Ok(plan)
 }
 
 /// The clearance checks' search radius: twice the required separation.
@@ -577,18 +689,12 @@ fn show_states(
     let first = &goals.frames[0];
     let park_cost: Vec<f64> = (0..n).map(|i| dist2(climb_top[i], park[i])).collect();
     let goal_of = hand_over(&first.positions, climb_top, &park_cost).ok_or(None)?;
-    states.push(place(&goal_of, first, park, frames[0].dark));
-    let mut k = 1;
-    while k < frames.len() {
-        let f = &frames[k];
-        let prev = &states[k - 1];
-        let g = &goals.frames[k];
-        if let Some(b) = f.toward {
-            let a = f.keyframe;
-            let count_changes = tl.keyframes[a].vehicles != tl.keyframes[b].vehicles;
-            if count_changes {
+    states.push(place(&goal_of, first, park));
+    for step in steps(tl)? {
+        let k = match step {
+            Step::Frame(k) => k,
+            Step::Handover { from: a, to: b, first: k, end: e } => {
                 // The whole move is one hand-over, solved at its end.
-                let e = first_of_keyframe(frames, b).ok_or(None)?;
                 let s = k - 1;
                 let ge = &goals.frames[e];
                 let from = states[s].clone();
@@ -597,21 +703,19 @@ fn show_states(
                 let goal_of = hand_over(&ge.positions, &from.pos, &spare_cost).ok_or(None)?;
                 let shift: [f64; 3] =
                     (centroid(&ge.positions).vec3() - centroid(&goals.frames[s].positions).vec3()).into();
-                let end = place_from(&goal_of, ge, from, park, &shift, tl.keyframes[b].spare, frames[e].dark);
-                let hold_end = tl.keyframes[a].time + tl.keyframes[a].hold;
-                let span = tl.keyframes[b].time - hold_end;
+                let end = place_from(&goal_of, ge, from, park, &shift, tl.keyframes[b].spare);
                 for (j, fj) in frames.iter().enumerate().take(e).skip(k) {
-                    let raw = if span > 0.0 { (fj.time - hold_end) / span } else { 1.0 };
-                    let alpha = tl.keyframes[b].ease.apply(raw);
-                    states.push(between(from, &end, alpha, fj.dark));
+                    states.push(between(from, &end, move_alpha(tl, a, b, fj)));
                     debug_assert_eq!(states.len(), j + 1);
                 }
                 states.push(end);
                 handovers_show.push((e, Method::Optimal, b));
-                k = e + 1;
                 continue;
             }
-        }
+        };
+        let f = &frames[k];
+        let prev = &states[k - 1];
+        let g = &goals.frames[k];
         // Goal i continues goal i.
         let m = g.positions.len();
         let coherent = prev.slot.iter().all(|s| !matches!(s, Slot::Goal(i) if *i as usize >= m))
@@ -619,14 +723,13 @@ fn show_states(
         let state = if coherent {
             let c = centroid(&g.positions);
             let mut st = prev.clone();
-            // Four arrays of the state by vehicle.
+            // Three arrays of the state by vehicle.
             #[allow(clippy::needless_range_loop)]
             for i in 0..n {
                 match prev.slot[i] {
                     Slot::Goal(gi) => {
                         st.pos[i] = g.positions[gi as usize];
                         st.role[i] = Role::Draw;
-                        st.colour[i] = light(g, gi as usize, f.dark);
                     }
                     Slot::Park => st.pos[i] = park[i],
                     Slot::Dark(off) => st.pos[i] = (c.vec3() + off.vec3()).into(),
@@ -640,10 +743,9 @@ fn show_states(
             let shift: [f64; 3] =
                 (centroid(&g.positions).vec3() - centroid(&goals.frames[k - 1].positions).vec3()).into();
             handovers_show.push((k, Method::Optimal, f.toward.unwrap_or(f.keyframe)));
-            place_from(&goal_of, g, prev, park, &shift, f.spare, f.dark)
+            place_from(&goal_of, g, prev, park, &shift, f.spare)
         };
         states.push(state);
-        k += 1;
     }
     Ok((states, handovers_show))
 }
@@ -735,7 +837,7 @@ fn tracks_of(show: &ir::Show, around: &AroundShow, mut states: Vec<State>) -> Ve
             positions: Vec::with_capacity(total),
             goals: Vec::with_capacity(total),
             roles: Vec::with_capacity(total),
-            colours: Vec::with_capacity(total),
+            colours: vec![],
             launch: launch[i],
             landing: spots[i],
         })
@@ -757,7 +859,6 @@ fn tracks_of(show: &ir::Show, around: &AroundShow, mut states: Vec<State>) -> Ve
                 t.positions.push(lerp(&from[i], &to[i], s));
                 t.goals.push(NO_GOAL);
                 t.roles.push(role);
-                t.colours.push([0, 0, 0]);
             }
         }
     };
@@ -768,7 +869,6 @@ fn tracks_of(show: &ir::Show, around: &AroundShow, mut states: Vec<State>) -> Ve
                 t.positions.push(at[i]);
                 t.goals.push(NO_GOAL);
                 t.roles.push(role);
-                t.colours.push([0, 0, 0]);
             }
         }
     };
@@ -803,7 +903,6 @@ fn tracks_of(show: &ir::Show, around: &AroundShow, mut states: Vec<State>) -> Ve
                 _ => NO_GOAL,
             });
             t.roles.push(st.role[i]);
-            t.colours.push(st.colour[i]);
         }
     }
     if return_frames > 0 {
@@ -931,15 +1030,10 @@ fn light(g: &crate::goals::FrameGoals, gi: usize, dark: bool) -> [u8; 3] {
 }
 
 /// The first show frame's state, from a hand-over (spares park).
-fn place(goal_of: &[Option<u32>], g: &crate::goals::FrameGoals, park: &[[f64; 3]], dark: bool) -> State {
+fn place(goal_of: &[Option<u32>], g: &crate::goals::FrameGoals, park: &[[f64; 3]]) -> State {
     let n = goal_of.len();
-    let parked = State {
-        pos: park[..n].to_vec(),
-        slot: vec![Slot::Park; n],
-        role: vec![Role::Park; n],
-        colour: vec![[0, 0, 0]; n],
-    };
-    place_from(goal_of, g, &parked, park, &[0.0; 3], Spare::Park, dark)
+    let parked = State { pos: park[..n].to_vec(), slot: vec![Slot::Park; n], role: vec![Role::Park; n] };
+    place_from(goal_of, g, &parked, park, &[0.0; 3], Spare::Park)
 }
 
 /// A state after a hand-over from `from`: drawing vehicles at their goals,
@@ -952,7 +1046,6 @@ fn place_from(
     park: &[[f64; 3]],
     shift: &[f64; 3],
     spare: Spare,
-    dark: bool,
 ) -> State {
     let n = goal_of.len();
     let c = centroid(&g.positions);
@@ -962,10 +1055,8 @@ fn place_from(
             st.pos[i] = g.positions[gi as usize];
             st.slot[i] = Slot::Goal(gi);
             st.role[i] = Role::Draw;
-            st.colour[i] = light(g, gi as usize, dark);
             continue;
         }
-        st.colour[i] = [0, 0, 0];
         // A vehicle already spare stays as it is; a new spare takes the
         // keyframe's mode.
         let slot = match (from.slot[i], spare) {
@@ -993,8 +1084,9 @@ fn place_from(
 }
 
 /// A frame of a hand-over move: every vehicle `alpha` of the way along its
-/// straight line; lit only if it draws at both ends (its colour blended).
-fn between(a: &State, b: &State, alpha: f64, dark: bool) -> State {
+/// straight line; moving as a drawing vehicle only if it draws at both ends
+/// (lit so by [`recolour`]).
+fn between(a: &State, b: &State, alpha: f64) -> State {
     let n = a.pos.len();
     let mut st = b.clone();
     for i in 0..n {
@@ -1009,13 +1101,6 @@ fn between(a: &State, b: &State, alpha: f64, dark: bool) -> State {
             Role::Move
         } else {
             Role::Transit
-        };
-        st.colour[i] = if draws && !dark {
-            let (p, q) = (a.colour[i], b.colour[i]);
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            std::array::from_fn(|c| (f64::from(p[c]) + (f64::from(q[c]) - f64::from(p[c])) * alpha).round() as u8)
-        } else {
-            [0, 0, 0]
         };
     }
     st

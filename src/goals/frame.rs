@@ -8,17 +8,69 @@ use super::viewpoint::{self, ViewPlane};
 use super::{
     Coverage, FrameGoals, MOVE_VIEW_ITERATIONS, Pair, SceneGoals, Settings, Start, ViewCost, closest_pair, sample,
 };
-use crate::ir::{self, Rgb};
+use super::{LightSource, PartLights};
+use crate::ir::{self, Actor, Rgb, Scene};
 
-/// Colours and lights of goals from their parts (a dark frame is unlit).
-fn lights(sg: &SceneGoals, dark: bool) -> (Vec<Rgb>, Vec<bool>) {
-    sg.part
+/// Colours and lights of goals lit as the parts `p.part` of `actors` (a
+/// part's colour and light from [`sample::part_lights`]; a goal of no part
+/// is white and lit; a dark frame is unlit).
+pub(super) fn lights_of(actors: &[Actor], p: &PartLights) -> (Vec<Rgb>, Vec<bool>) {
+    let parts = sample::part_lights(actors);
+    p.part
         .iter()
-        .map(|&p| {
-            let part = sg.set.parts.get(p as usize);
-            (part.map_or(sample::DEFAULT_RGB, |q| q.rgb), !dark && part.is_none_or(|q| q.lit))
+        .map(|&k| {
+            let part = parts.get(k as usize);
+            (part.map_or(sample::DEFAULT_RGB, |q| q.0), !p.dark && part.is_none_or(|q| q.1))
         })
         .unzip()
+}
+
+/// A morph frame's colours and lights: goal i's colour `alpha` of the way
+/// from goal i's of the earlier keyframe (lit as `a`, parts of `from`) to
+/// goal i's of the later (`b`, parts of `to`), lit as the nearer end unless
+/// the frame is dark; the goals only one keyframe has keep its colours,
+/// unlit.
+pub(super) fn morph_lights(
+    from: &[Actor],
+    a: &PartLights,
+    to: &[Actor],
+    b: &PartLights,
+    alpha: f64,
+    dark: bool,
+) -> (Vec<Rgb>, Vec<bool>) {
+    let (ca, la) = lights_of(from, a);
+    let (cb, lb) = lights_of(to, b);
+    let lerp = |p: &[f64; 3], q: &[f64; 3]| {
+        [p[0] + (q[0] - p[0]) * alpha, p[1] + (q[1] - p[1]) * alpha, p[2] + (q[2] - p[2]) * alpha]
+    };
+    let common = ca.len().min(cb.len());
+    let mut colours: Vec<Rgb> = ca.iter().zip(&cb).map(|(p, q)| Rgb(lerp(&p.0, &q.0))).collect();
+    let mut lit: Vec<bool> = la.iter().zip(&lb).map(|(x, y)| !dark && if alpha < 0.5 { *x } else { *y }).collect();
+    let longer = if ca.len() > common { &ca } else { &cb };
+    colours.extend_from_slice(&longer[common..]);
+    lit.extend(std::iter::repeat_n(false, longer.len() - common));
+    (colours, lit)
+}
+
+/// A frame's colours and lights from where they come from (`source`) and
+/// the frame's scene and darkness: what the pass computed them with, and
+/// what [`super::recolour`] computes them with again. `None` when the
+/// source does not fit the scene (a morph's source for a frame of actors,
+/// or the other way round).
+pub(super) fn frame_lights(source: &LightSource, scene: &Scene, dark: bool) -> Option<(Vec<Rgb>, Vec<bool>)> {
+    match (source, scene) {
+        (LightSource::Parts(p), Scene::Actors(actors)) => Some(lights_of(actors, p)),
+        (LightSource::Morph { from: a, to: b }, Scene::Morph { from, to, alpha }) => {
+            Some(morph_lights(from, a, to, b, *alpha, dark))
+        }
+        _ => None,
+    }
+}
+
+/// How a scene's goals are lit in frame `f`: as their parts, in its
+/// darkness.
+fn parts_in(sg: &SceneGoals, f: &ir::Frame) -> PartLights {
+    PartLights { part: sg.part.clone(), dark: f.dark }
 }
 
 /// The frame goals of a scene that repeats an earlier keyframe of `known`
@@ -35,12 +87,14 @@ pub(super) fn repeated(
 /// same shapes, an earlier keyframe's for one that repeats its points —
 /// in this frame's colours and lights.
 pub(super) fn relabel(prev: &FrameGoals, f: &ir::Frame, sg: &SceneGoals) -> FrameGoals {
-    let (colours, lit) = lights(sg, f.dark);
+    let parts = parts_in(sg, f);
+    let (colours, lit) = lights_of(&sg.actors, &parts);
     FrameGoals {
         frame: f.index,
         time: f.time,
         colours,
         lit,
+        source: LightSource::Parts(parts),
         start: sg.start,
         kmeans_iterations: 0,
         viewpoint_iterations: 0,
@@ -113,13 +167,15 @@ pub(super) fn finish(
         cost_2d_volumetric: volumetric_2d,
         views: view_costs,
     };
-    let (colours, lit) = lights(sg, f.dark);
+    let parts = parts_in(sg, f);
+    let (colours, lit) = lights_of(&sg.actors, &parts);
     FrameGoals {
         frame: f.index,
         time: f.time,
         positions,
         colours,
         lit,
+        source: LightSource::Parts(parts),
         points: points.len(),
         start: sg.start,
         kmeans_iterations: sg.iterations,
@@ -176,25 +232,25 @@ fn keep_apart(g0: &[[f64; 3]], opt: &[[f64; 3]], min_sep: f64) -> (Vec<[f64; 3]>
 /// keyframes use different numbers of vehicles, the goals only one of them
 /// has stay where that keyframe has them, unlit: those vehicles are spare
 /// in the other keyframe, and the assignment pass takes them to their place.
+/// The colours and lights are the frame's own ([`frame_lights`]: the parts
+/// of the morph's two scenes as `a` and `b` were lit).
 pub(super) fn morph(f: &ir::Frame, a: &FrameGoals, b: &FrameGoals, alpha: f64) -> FrameGoals {
     let lerp = |p: &[f64; 3], q: &[f64; 3]| {
         [p[0] + (q[0] - p[0]) * alpha, p[1] + (q[1] - p[1]) * alpha, p[2] + (q[2] - p[2]) * alpha]
     };
     let common = a.positions.len().min(b.positions.len());
     let mut positions: Vec<[f64; 3]> = a.positions.iter().zip(&b.positions).map(|(p, q)| lerp(p, q)).collect();
-    let mut colours: Vec<Rgb> = a.colours.iter().zip(&b.colours).map(|(p, q)| Rgb(lerp(&p.0, &q.0))).collect();
-    let mut lit: Vec<bool> =
-        a.lit.iter().zip(&b.lit).map(|(x, y)| !f.dark && if alpha < 0.5 { *x } else { *y }).collect();
     let longer = if a.positions.len() > common { a } else { b };
     positions.extend_from_slice(&longer.positions[common..]);
-    colours.extend_from_slice(&longer.colours[common..]);
-    lit.extend(std::iter::repeat_n(false, longer.positions.len() - common));
+    let source = LightSource::Morph { from: a.source.parts(), to: b.source.parts() };
+    let (colours, lit) = frame_lights(&source, &f.scene, f.dark).unwrap_or_default();
     FrameGoals {
         frame: f.index,
         time: f.time,
         positions,
         colours,
         lit,
+        source,
         points: 0,
         start: Start::Morph,
         kmeans_iterations: 0,

@@ -124,6 +124,11 @@ pub struct FrameGoals {
     pub colours: Vec<Rgb>,
     /// Whether each goal is lit.
     pub lit: Vec<bool>,
+    /// Where the colours and lights come from, so that they can be found
+    /// again for an IR that differs only in its colour values
+    /// ([`recolour`]). Kept by the pass cache; not written to `goals.json`.
+    #[serde(default)]
+    pub source: LightSource,
     /// Points sampled.
     pub points: usize,
     /// How k-means started.
@@ -144,6 +149,72 @@ pub struct FrameGoals {
     closest: Option<usize>,
     /// Coverage costs.
     pub coverage: Coverage,
+}
+
+/// How a scene's goals are lit: goal i as part `part[i]` of the scene's
+/// point set (leaf `part[i]` of its shapes, [`sample::part_lights`]).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PartLights {
+    /// Each goal's part.
+    pub part: Vec<u32>,
+    /// Whether the frame they were lit in is dark (every goal unlit).
+    pub dark: bool,
+}
+
+/// Where a frame's colours and lights come from. Only the colour values
+/// are read from the IR again; everything else here is decided without
+/// them, so goals computed for one IR are lit for another that differs
+/// only in its colours by [`recolour`].
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LightSource {
+    /// The parts of the frame's own scene (its actors).
+    Parts(PartLights),
+    /// A morph frame: goal i between goal i of the earlier keyframe's
+    /// goals, lit as `from` (parts of the morph's `from` actors), and goal
+    /// i of the later one's, lit as `to` (parts of its `to` actors).
+    Morph {
+        /// How the earlier keyframe's goals were lit.
+        from: PartLights,
+        /// How the later keyframe's goals were lit.
+        to: PartLights,
+    },
+}
+
+impl Default for LightSource {
+    fn default() -> Self {
+        LightSource::Parts(PartLights::default())
+    }
+}
+
+impl LightSource {
+    /// The parts of a scene's goals (empty for a morph's, which no scene
+    /// lights by).
+    fn parts(&self) -> PartLights {
+        match self {
+            LightSource::Parts(p) => p.clone(),
+            LightSource::Morph { .. } => PartLights::default(),
+        }
+    }
+}
+
+/// Sets every frame's `colours` and `lit` as the goals pass sets them for
+/// `ir`, given `goals` computed by the pass for an IR that differs from
+/// `ir` only in its colour values (the goals' positions never depend on
+/// them). The pass itself lights every frame through the same functions,
+/// so the result is the pass's own for `ir`. A frame that `ir` does not
+/// have, or whose scene is of another kind, is left as it is.
+pub fn recolour(ir: &ir::Show, goals: &mut Goals) {
+    let frames = &ir.timeline.frames;
+    for fg in &mut goals.frames {
+        let f = match frames.get(fg.frame) {
+            Some(f) if f.index == fg.frame => Some(f),
+            _ => frames.iter().find(|f| f.index == fg.frame),
+        };
+        if let Some((colours, lit)) = f.and_then(|f| frame::frame_lights(&fg.source, &f.scene, f.dark)) {
+            fg.colours = colours;
+            fg.lit = lit;
+        }
+    }
 }
 
 /// The pass's result.
@@ -378,7 +449,9 @@ fn run_pass(
                         })
                     };
                     let a = match at_keyframe[f.keyframe].clone() {
-                        Some((g, fg)) if g.actors == *from && g.g0.len() == n0 => Ok((g, fg)),
+                        Some((g, fg)) if ir::same_actors_but_colours(&g.actors, from) && g.g0.len() == n0 => {
+                            Ok((g, fg))
+                        }
                         _ => solve(from, n0, last.as_ref().map(|l| &l.scene)),
                     };
                     // The later keyframe's goals start from the earlier's, so
@@ -461,11 +534,65 @@ fn closest_pair(goals: &[[f64; 3]]) -> Option<Pair> {
 /// # Errors
 /// Serialisation failed (not expected for finite data).
 pub fn to_json(goals: &Goals) -> Result<String, String> {
+    /// A frame as `goals.json` has it: [`FrameGoals`]' fields in order,
+    /// without the light source (the cache's, not the user's).
+    #[derive(Serialize)]
+    struct Frame<'a> {
+        frame: usize,
+        time: f64,
+        positions: &'a [[f64; 3]],
+        colours: &'a [Rgb],
+        lit: &'a [bool],
+        points: usize,
+        start: Start,
+        kmeans_iterations: usize,
+        viewpoint_iterations: usize,
+        viewpoint_blend: Option<f64>,
+        min_spacing: Option<f64>,
+        coverage: &'a Coverage,
+    }
+    impl<'a> From<&'a FrameGoals> for Frame<'a> {
+        fn from(f: &'a FrameGoals) -> Self {
+            let FrameGoals {
+                frame,
+                time,
+                positions,
+                colours,
+                lit,
+                source: _,
+                points,
+                start,
+                kmeans_iterations,
+                viewpoint_iterations,
+                viewpoint_blend,
+                min_spacing,
+                closest: _,
+                coverage,
+            } = f;
+            Frame {
+                frame: *frame,
+                time: *time,
+                positions,
+                colours,
+                lit,
+                points: *points,
+                start: *start,
+                kmeans_iterations: *kmeans_iterations,
+                viewpoint_iterations: *viewpoint_iterations,
+                viewpoint_blend: *viewpoint_blend,
+                min_spacing: *min_spacing,
+                coverage,
+            }
+        }
+    }
     #[derive(Serialize)]
     struct File<'a> {
         schema_version: u32,
-        #[serde(flatten)]
-        goals: &'a Goals,
+        viewpoint: &'a Option<String>,
+        weight: Option<f64>,
+        frames: Vec<Frame<'a>>,
     }
-    serde_json::to_string_pretty(&File { schema_version: 1, goals }).map(|s| s + "\n").map_err(|e| e.to_string())
+    let Goals { viewpoint, weight, frames } = goals;
+    let file = File { schema_version: 1, viewpoint, weight: *weight, frames: frames.iter().map(Frame::from).collect() };
+    serde_json::to_string_pretty(&file).map(|s| s + "\n").map_err(|e| e.to_string())
 }

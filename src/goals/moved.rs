@@ -33,16 +33,19 @@ fn placement(s: &Shape) -> (Affine, &Shape) {
 }
 
 /// The map taking shape `a` onto shape `b` when `b` is `a` placed
-/// otherwise (the same shape, colours and lights under other outer
-/// transforms).
+/// otherwise (the same shape and lights under other outer transforms). The
+/// colours are not compared: where a drone goes never depends on its
+/// colour, so a shape that moves rigidly and changes colour still carries
+/// its goals.
 fn placed_map(a: &Shape, b: &Shape) -> Option<Affine> {
     match (a, b) {
-        (Shape::Colour { rgb: ca, shape: sa }, Shape::Colour { rgb: cb, shape: sb }) if ca == cb => placed_map(sa, sb),
-        (Shape::Dark(sa), Shape::Dark(sb)) => placed_map(sa, sb),
+        (Shape::Colour { shape: sa, .. }, Shape::Colour { shape: sb, .. }) | (Shape::Dark(sa), Shape::Dark(sb)) => {
+            placed_map(sa, sb)
+        }
         _ => {
             let (pa, ia) = placement(a);
             let (pb, ib) = placement(b);
-            (ia == ib).then(|| pa.inverse().map(|inv| pb.then_after(&inv))).flatten()
+            ia.same_but_colours(ib).then(|| pa.inverse().map(|inv| pb.then_after(&inv))).flatten()
         }
     }
 }

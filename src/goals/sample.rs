@@ -312,27 +312,65 @@ struct Walk<'a> {
     error: Option<SampleError>,
 }
 
+/// The one walk of a shape tree: `visit` is given every leaf (a primitive
+/// or a file) in order, with the map that places it in the world, the
+/// colour nearest it (inner colours win) and whether it is lit (inside a
+/// `dark`, it is not). Sampling builds its parts from these leaves, and the
+/// goals pass finds a frame's colours again from them without sampling
+/// ([`part_lights`]): part k of a point set is leaf k of this walk.
+fn walk_leaves(
+    s: &Shape,
+    map: Affine,
+    rgb: Option<Rgb>,
+    lit: bool,
+    visit: &mut dyn FnMut(&Shape, Affine, Option<Rgb>, bool),
+) {
+    match s {
+        Shape::Union(parts) => {
+            for p in parts {
+                walk_leaves(p, map, rgb, lit, visit);
+            }
+        }
+        Shape::Translate { offset, shape } => {
+            walk_leaves(shape, map.then_after(&Affine::translation(*offset)), rgb, lit, visit);
+        }
+        Shape::Rotate { angles, shape } => {
+            walk_leaves(shape, map.then_after(&Affine::rotation(*angles)), rgb, lit, visit)
+        }
+        Shape::Scale { factors, shape } => {
+            walk_leaves(shape, map.then_after(&Affine::scaling(*factors)), rgb, lit, visit)
+        }
+        Shape::Colour { rgb: c, shape } => walk_leaves(shape, map, Some(*c), lit, visit),
+        Shape::Dark(shape) => walk_leaves(shape, map, rgb, false, visit),
+        leaf => visit(leaf, map, rgb, lit),
+    }
+}
+
+/// The colour and light of each part of a scene (part k of its point set,
+/// in the order [`sample`] makes them), found by walking its shapes without
+/// sampling a point: a part with no colour is [`DEFAULT_RGB`].
+#[must_use]
+pub fn part_lights(actors: &[Actor]) -> Vec<(Rgb, bool)> {
+    let mut out = vec![];
+    for a in actors {
+        walk_leaves(&a.shape, Affine::IDENTITY, None, true, &mut |_, _, rgb, lit| {
+            out.push((rgb.unwrap_or(DEFAULT_RGB), lit));
+        });
+    }
+    out
+}
+
 impl Walk<'_> {
-    fn shape(&mut self, s: &Shape, map: Affine, rgb: Option<Rgb>, lit: bool) {
+    /// A leaf of [`walk_leaves`], placed by `map`.
+    fn leaf(&mut self, s: &Shape, map: Affine, rgb: Option<Rgb>, lit: bool) {
         let prim = match s {
-            Shape::Union(parts) => {
-                for p in parts {
-                    self.shape(p, map, rgb, lit);
-                }
-                return;
-            }
-            Shape::Translate { offset, shape } => {
-                return self.shape(shape, map.then_after(&Affine::translation(*offset)), rgb, lit);
-            }
-            Shape::Rotate { angles, shape } => {
-                return self.shape(shape, map.then_after(&Affine::rotation(*angles)), rgb, lit);
-            }
-            Shape::Scale { factors, shape } => {
-                return self.shape(shape, map.then_after(&Affine::scaling(*factors)), rgb, lit);
-            }
-            // Inner colours win: the colour nearest the primitive applies.
-            Shape::Colour { rgb: c, shape } => return self.shape(shape, map, Some(*c), lit),
-            Shape::Dark(shape) => return self.shape(shape, map, rgb, false),
+            // Not leaves: [`walk_leaves`] goes through them.
+            Shape::Union(_)
+            | Shape::Translate { .. }
+            | Shape::Rotate { .. }
+            | Shape::Scale { .. }
+            | Shape::Colour { .. }
+            | Shape::Dark(_) => return,
             Shape::Sphere { radius } => Prim::Ball { r: *radius },
             Shape::Shell { outer, inner } => Prim::Shell { outer: *outer, inner: *inner },
             Shape::Box { size } => Prim::Cuboid { half: size.map(|x| x / 2.0) },
@@ -541,7 +579,7 @@ pub fn sample(actors: &[Actor], target: usize, pitch: f64, files: &mut FileCache
     let mut walk = Walk { files, leaves: vec![], actor: 0, error: None };
     for (i, a) in actors.iter().enumerate() {
         walk.actor = i;
-        walk.shape(&a.shape, Affine::IDENTITY, None, true);
+        walk_leaves(&a.shape, Affine::IDENTITY, None, true, &mut |s, map, rgb, lit| walk.leaf(s, map, rgb, lit));
     }
     if let Some(e) = walk.error {
         return Err(e);

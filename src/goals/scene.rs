@@ -24,8 +24,11 @@ pub(super) fn scene_goals(
     files: &mut FileCache,
 ) -> Result<SceneGoals, Box<GoalError>> {
     if let Some(p) = prev {
-        if p.actors == actors && p.g0.len() == n {
+        // The same shapes (whatever their colours): the same goals. The
+        // scene keeps this frame's actors, whose colours its lights read.
+        if crate::ir::same_actors_but_colours(&p.actors, actors) && p.g0.len() == n {
             return Ok(SceneGoals {
+                actors: actors.to_vec(),
                 start: Start::Same,
                 iterations: 0,
                 view_init: None,
@@ -225,6 +228,9 @@ pub(super) fn permute(sg: &mut SceneGoals, fg: &mut FrameGoals, order: &[usize])
     apply(&mut fg.positions, order);
     apply(&mut fg.colours, order);
     apply(&mut fg.lit, order);
+    if let super::LightSource::Parts(p) = &mut fg.source {
+        apply(&mut p.part, order);
+    }
 }
 
 /// The clustering with its centres renumbered: new centre i is old
