@@ -4,6 +4,7 @@
 //! positions, plan positions and splines, and `goals::recolour` /
 //! `assign::recolour` turn the results for one IR into the passes' own
 //! results for the other (`goals.json` and `assignment.json` byte for byte).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use showc::compiled::{Compiled, Passes};
 use showc::goals::Start;

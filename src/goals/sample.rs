@@ -312,6 +312,10 @@ struct Walk<'a> {
     error: Option<SampleError>,
 }
 
+/// What [`walk_leaves`] gives each leaf: the leaf, the map that places it,
+/// its colour (if any) and whether it is lit.
+type LeafVisit<'a> = dyn FnMut(&Shape, Affine, Option<Rgb>, bool) + 'a;
+
 /// The one walk of a shape tree: `visit` is given every leaf (a primitive
 /// or a file) in order, with the map that places it in the world, the
 /// colour nearest it (inner colours win) and whether it is lit (inside a
@@ -323,7 +327,7 @@ fn walk_leaves(
     map: Affine,
     rgb: Option<Rgb>,
     lit: bool,
-    visit: &mut dyn FnMut(&Shape, Affine, Option<Rgb>, bool),
+    visit: &mut LeafVisit<'_>,
 ) {
     match s {
         Shape::Union(parts) => {
