@@ -31,7 +31,9 @@ const PROBE: u64 = 4096;
 /// A part of a frame: points of one leaf share its colour and actor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Part {
-    /// LED colour.
+    /// LED colour, as sampled. The goals pass lights goals from the frame's
+    /// own shapes instead ([`part_lights`]): a point set carried to a later
+    /// frame (a hold, a rigid move) keeps the colours it was sampled in.
     pub rgb: Rgb,
     /// False where the shape is drawn with lights off.
     pub lit: bool,
@@ -322,13 +324,7 @@ type LeafVisit<'a> = dyn FnMut(&Shape, Affine, Option<Rgb>, bool) + 'a;
 /// `dark`, it is not). Sampling builds its parts from these leaves, and the
 /// goals pass finds a frame's colours again from them without sampling
 /// ([`part_lights`]): part k of a point set is leaf k of this walk.
-fn walk_leaves(
-    s: &Shape,
-    map: Affine,
-    rgb: Option<Rgb>,
-    lit: bool,
-    visit: &mut LeafVisit<'_>,
-) {
+fn walk_leaves(s: &Shape, map: Affine, rgb: Option<Rgb>, lit: bool, visit: &mut LeafVisit<'_>) {
     match s {
         Shape::Union(parts) => {
             for p in parts {
