@@ -133,8 +133,28 @@ fn run_pass<P: Pass>(
 where
     P::Output: serde::Serialize + serde::de::DeserializeOwned,
 {
+    run_pass_lit::<P>(c, input, progress, cached, extra, |_| {})
+}
+
+/// [`run_pass`], with `relight` given a result read back: the cache keys
+/// passes without the show's colours, so a result holding lights has them
+/// lit again from this show's.
+fn run_pass_lit<P: Pass>(
+    c: &mut Compiled,
+    input: &P::Input<'_>,
+    progress: &crate::progress::Progress,
+    cached: &Cached<'_>,
+    extra: &[u8],
+    relight: impl FnOnce(&mut P::Output),
+) -> Option<P::Output>
+where
+    P::Output: serde::Serialize + serde::de::DeserializeOwned,
+{
     if let Some(show) = &cached.show {
-        if let Some(o) = cached.cache.load::<P::Output>(show, P::STAGE, extra) {
+        if let Some(mut o) = cached.cache.load::<P::Output>(show, P::STAGE, extra) {
+            if let Some(v) = o.value.as_mut() {
+                relight(v);
+            }
             return absorb(c, P::STAGE, o);
         }
     }
@@ -219,7 +239,8 @@ pub fn run_passes_keyed(
     let mut close: Vec<(usize, [usize; 2])> = vec![];
     if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
-        out.goals = run_pass::<crate::goals::GoalsPass>(c, &ir, progress, &cached, &[]);
+        out.goals =
+            run_pass_lit::<crate::goals::GoalsPass>(c, &ir, progress, &cached, &[], |g| crate::goals::recolour(&ir, g));
         c.stages.ran(Stage::Viewpoint);
         stop = gate(c, Stage::Goals, out.goals.as_ref());
         // Goals outside the site end the run here, before the trajectories
@@ -243,9 +264,9 @@ pub fn run_passes_keyed(
         // Where each close hand-over's warning will sit, to say later
         // whether the verification resolved it.
         let first = c.diags.len();
-        if let Some(a) =
-            run_pass::<crate::assign::AssignPass>(c, &input, progress, &cached, &[u8::from(input.quiet_close)])
-        {
+        let quiet = [u8::from(input.quiet_close)];
+        let relight = |a: &mut crate::assign::Assigned| crate::assign::recolour(&ir, goals, &mut a.plan);
+        if let Some(a) = run_pass_lit::<crate::assign::AssignPass>(c, &input, progress, &cached, &quiet, relight) {
             close = a.close.iter().map(|&(k, pair)| (first + k, pair)).collect();
             out.plan = Some(a.plan);
         }

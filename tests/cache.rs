@@ -123,6 +123,72 @@ fn an_edit_that_changes_the_show_runs_the_passes_again() {
     assert_eq!(st.misses.len(), 5);
 }
 
+/// An edit of colours alone: every pass read back (the key leaves colours
+/// out), the lights lit again from the edited show, and the same report,
+/// diagnostics and files as the edited show built without the cache.
+#[test]
+fn a_colour_only_edit_reads_every_pass_back_and_lights_it_anew() {
+    for (show, from, to) in [
+        ("shows/paper/fig5_sphere_square.show", "color #ff8800", "color #2288ff"),
+        ("shows/examples/ring_to_torus.show", "", ""),
+    ] {
+        let path = common::root().join(show);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let name = path.to_string_lossy().into_owned();
+        let dir = path.parent().unwrap();
+        // The first colour another (ring_to_torus: its first named colour
+        // swapped for its second).
+        let edited = if from.is_empty() { swap_first_colour(&text) } else { text.replacen(from, to, 1) };
+        assert_ne!(edited, text, "{show}: a colour to edit");
+        let cache = Cache::memory();
+        let _ = run(&name, &text, dir, &cache);
+        assert_eq!(cache.take_stats().misses.len(), 5, "{show}");
+        let fresh = run(&name, &edited, dir, &Cache::off());
+        assert_eq!(run(&name, &edited, dir, &cache), fresh, "{show}: the edited show from the cache");
+        let st = cache.take_stats();
+        assert_eq!((st.hits.len(), st.misses.len()), (5, 0), "{show}: every pass read back: {st:?}");
+        // And the files, byte for byte.
+        let tmp = tempfile::tempdir().unwrap();
+        let copy = tmp.path().join("show.show");
+        let disk = tmp.path().join("cache");
+        let out = |n: &str| tmp.path().join(n).to_string_lossy().into_owned();
+        let emit = "goals,assignment,splines,tables,skyc,report,preview";
+        for (t, n) in [(&text, "a"), (&edited, "b")] {
+            std::fs::write(&copy, t).unwrap();
+            let r = showc_in(&["build", "-v", copy.to_str().unwrap(), "-o", &out(n), "--emit", emit], dir, &disk);
+            assert!(r.status.code().is_some_and(|c| c < 2), "{}", String::from_utf8_lossy(&r.stderr));
+            if n == "b" {
+                let said = String::from_utf8_lossy(&r.stderr);
+                assert!(said.contains("reused: goals, assign, spline, verify, simulate; ran and kept: none"), "{said}");
+            }
+        }
+        let r = showc_in(&["build", "--no-cache", copy.to_str().unwrap(), "-o", &out("c"), "--emit", emit], dir, &disk);
+        assert!(r.status.code().is_some_and(|c| c < 2));
+        let (b, c) = (outputs(&tmp.path().join("b")), outputs(&tmp.path().join("c")));
+        assert_eq!(b.len(), c.len());
+        for ((nb, fb), (nc, fc)) in b.iter().zip(&c) {
+            assert_eq!(nb, nc);
+            assert!(fb == fc, "{show}: {nb} differs from the build without the cache");
+        }
+        assert_ne!(outputs(&tmp.path().join("a")), b, "{show}: the edit shows in the files");
+    }
+}
+
+/// The first `color NAME` of `text` made the next other colour it names.
+fn swap_first_colour(text: &str) -> String {
+    let names: Vec<(usize, &str)> = text
+        .match_indices(" color ")
+        .filter_map(|(i, m)| {
+            let at = i + m.len();
+            let end = at + text[at..].find(|c: char| !c.is_alphanumeric() && c != '_')?;
+            Some((at, &text[at..end]))
+        })
+        .collect();
+    let Some(&(at, first)) = names.first() else { return text.to_string() };
+    let Some(other) = names.iter().map(|n| n.1).find(|n| *n != first) else { return text.to_string() };
+    format!("{}{other}{}", &text[..at], &text[at + first.len()..])
+}
+
 /// `showc` with its cache in `cache`.
 fn showc_in(args: &[&str], cwd: &Path, cache: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_showc"))

@@ -7,7 +7,11 @@
 //! reads another's entries), the stage, and the show's IR — every field,
 //! the meshes and drawings by the SHA-256 of their bytes — with each source
 //! span written as its place in the IR's table of spans and the order of
-//! those spans' ends. Every pass is a function of the IR (the earlier
+//! those spans' ends, and every colour left out: no position depends on a
+//! colour's value, and the lights of a result read back are made again
+//! from the IR ([`crate::goals::recolour`], [`crate::assign::recolour`]),
+//! so an edit of colours alone reads every pass back. Every pass is a
+//! function of the IR (the earlier
 //! passes' results are themselves functions of it), so an equal key means
 //! an equal result; the passes are deterministic on any number of threads.
 //! An edit that only moves text (a comment, a blank line, a renamed `let`)
@@ -58,6 +62,10 @@ pub type Hash = [u8; 32];
 #[derive(Clone, Debug)]
 pub struct ShowKey {
     hash: Hash,
+    /// The IR's hash with every colour left out: the passes' key (no
+    /// position depends on a colour; the lights of a result read back are
+    /// made again from the IR, [`crate::goals::recolour`]).
+    blind: Hash,
     table: Table,
     /// The spans' offsets, hashed: an entry holding a span of its own
     /// is read only where they are the same.
@@ -146,7 +154,16 @@ impl ShowKey {
             o.update(s.start.to_le_bytes());
             o.update(s.end.to_le_bytes());
         }
-        Some(ShowKey { hash: w.0.finalize().into(), table, offsets: o.finalize().into() })
+        let mut b = HashWriter(Sha256::new());
+        b.0.update(FORMAT);
+        if !table.writing(|| crate::math::colour_blind(|| ciborium::into_writer(ir, &mut b).is_ok())).0 {
+            return None;
+        }
+        for (s, e) in table.shape() {
+            b.0.update(s.to_le_bytes());
+            b.0.update(e.to_le_bytes());
+        }
+        Some(ShowKey { hash: w.0.finalize().into(), blind: b.0.finalize().into(), table, offsets: o.finalize().into() })
     }
 
     /// The key of `stage` in this show, with `extra` (what the driver gives
@@ -157,7 +174,7 @@ impl ShowKey {
         h.update(compiler().unwrap_or([0; 32]));
         h.update(stage.name().as_bytes());
         h.update([0]);
-        h.update(self.hash);
+        h.update(self.blind);
         h.update(extra);
         h.finalize().into()
     }

@@ -90,10 +90,31 @@ pub fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 /// A colour, linear RGB in [0, 1] each: not a position, though it is three
-/// numbers too. Written to files as a plain array.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+/// numbers too. Written to files as a plain array (and as nothing while
+/// [`colour_blind`] runs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize)]
 #[serde(transparent)]
 pub struct Rgb(pub [f64; 3]);
+
+thread_local! {
+    static BLIND: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with every [`Rgb`] it serialises written as nothing (a unit):
+/// what the pass cache keys a show's positions by, since no position
+/// depends on a colour's value.
+pub fn colour_blind<T>(f: impl FnOnce() -> T) -> T {
+    let before = BLIND.with(|b| b.replace(true));
+    let out = f();
+    BLIND.with(|b| b.set(before));
+    out
+}
+
+impl serde::Serialize for Rgb {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if BLIND.with(std::cell::Cell::get) { s.serialize_unit() } else { self.0.serialize(s) }
+    }
+}
 
 impl Rgb {
     /// White, every channel full.
