@@ -18,6 +18,23 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// A step that failed, said.
+trait Or<T> {
+    fn or_say(self, what: &str) -> Result<T, String>;
+}
+
+impl<T, E: std::fmt::Display> Or<T> for Result<T, E> {
+    fn or_say(self, what: &str) -> Result<T, String> {
+        self.map_err(|e| format!("{what}: {e}"))
+    }
+}
+
+impl<T> Or<T> for Option<T> {
+    fn or_say(self, what: &str) -> Result<T, String> {
+        self.ok_or_else(|| what.to_string())
+    }
+}
+
 fn arg(name: &str) -> Option<String> {
     let args: Vec<String> = std::env::args().collect();
     args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned()
@@ -55,16 +72,17 @@ fn n(s: &serde_json::Value, key: &str) -> u64 {
 }
 
 /// The show's folder copied (its `.show` files and assets, one level).
-fn copy_folder(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).expect("a temporary folder");
-    for e in std::fs::read_dir(from).expect("the show's folder").flatten() {
+fn copy_folder(from: &Path, to: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(to).or_say("a temporary folder")?;
+    for e in std::fs::read_dir(from).or_say("the show's folder")?.flatten() {
         let p = e.path();
         if p.is_file() {
-            std::fs::copy(&p, to.join(e.file_name())).expect("a copy");
+            std::fs::copy(&p, to.join(e.file_name())).or_say("a copy")?;
         } else if p.is_dir() {
-            copy_folder(&p, &to.join(e.file_name()));
+            copy_folder(&p, &to.join(e.file_name()))?;
         }
     }
+    Ok(())
 }
 
 /// The first `color NAME` made the next other colour the show names.
@@ -83,17 +101,22 @@ fn recoloured(text: &str) -> Option<String> {
 }
 
 fn main() {
+    if let Err(e) = bench() {
+        println!("watch bench: {e}");
+    }
+}
+
+fn bench() -> Result<(), String> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let show = root.join(arg("--show").unwrap_or_else(|| "shows/scale/record_1000.show".into()));
     let threads = arg("--threads").unwrap_or_else(|| "2".into());
     let tmp = std::env::temp_dir().join(format!("showc-bench-watch-{}", std::process::id()));
     let folder = tmp.join("show");
-    copy_folder(show.parent().expect("a folder"), &folder);
-    let file = folder.join(show.file_name().expect("a file"));
-    let text = std::fs::read_to_string(&file).expect("the show");
+    copy_folder(show.parent().or_say("a folder")?, &folder)?;
+    let file = folder.join(show.file_name().or_say("a file")?);
+    let text = std::fs::read_to_string(&file).or_say("the show")?;
     let Some(edited) = recoloured(&text) else {
-        println!("{}: no two `color NAME`s to swap", show.display());
-        return;
+        return Err(format!("{}: no two `color NAME`s to swap", show.display()));
     };
     let (out, cache) = (tmp.join("out"), tmp.join("cache"));
     let exe = env!("CARGO_BIN_EXE_showc");
@@ -106,13 +129,13 @@ fn main() {
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
-        .expect("showc watch");
+        .or_say("showc watch")?;
     let mut line = String::new();
-    let stdout = child.stdout.take().expect("its stdout");
-    BufReader::new(stdout).read_line(&mut line).expect("the URL line");
-    let addr = line.split("http://").nth(1).and_then(|u| u.split('/').next()).expect("an address").to_string();
+    let stdout = child.stdout.take().or_say("its stdout")?;
+    BufReader::new(stdout).read_line(&mut line).or_say("the URL line")?;
+    let addr = line.split("http://").nth(1).and_then(|u| u.split('/').next()).or_say("an address")?.to_string();
     let start = Instant::now();
-    let first = until(&addr, Duration::from_secs(1800), |s| n(s, "build") >= 1).expect("the first build");
+    let first = until(&addr, Duration::from_secs(1800), |s| n(s, "build") >= 1).or_say("the first build")?;
     println!(
         "{}: first build {:.2} s (exit {}, ran {})",
         show.display(),
@@ -121,10 +144,10 @@ fn main() {
         first["ran"]
     );
     let edit = |text: &str, what: &str| {
-        let before = status(&addr).expect("a status");
+        let before = status(&addr).or_say("a status")?;
         let (build, preview) = (n(&before, "build"), n(&before, "preview"));
         let saved = Instant::now();
-        std::fs::write(&file, text).expect("the edit");
+        std::fs::write(&file, text).or_say("the edit")?;
         let shown = until(&addr, Duration::from_secs(600), |s| n(s, "preview") > preview);
         let page_at = saved.elapsed().as_secs_f64();
         let page = get(&addr, "/").map_or(0, |p| p.len());
@@ -132,7 +155,7 @@ fn main() {
         let done = until(&addr, Duration::from_secs(600), |s| {
             n(s, "build") > build && !s["building"].as_bool().unwrap_or(true)
         })
-        .expect("the build");
+        .or_say("the build")?;
         println!(
             "{what}: preview served {:.2} s after the save, read ({:.1} MB) at {read_at:.2} s; build published at {:.2} s \
              (reused {}, ran {}, copied {}){}",
@@ -144,9 +167,10 @@ fn main() {
             done["copied"],
             if shown.is_none() { " — no new preview" } else { "" }
         );
+        Ok::<(), String>(())
     };
-    edit(&edited, "colour-only edit");
-    edit(&text, "edit undone");
+    edit(&edited, "colour-only edit")?;
+    edit(&text, "edit undone")?;
     let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
     let _ = child.wait();
     let rebuilt = Instant::now();
@@ -157,7 +181,8 @@ fn main() {
         .env("SHOWC_CACHE_DIR", &cache)
         .env_remove("SHOWC_CACHE")
         .output()
-        .expect("showc build");
+        .or_say("showc build")?;
     println!("unchanged rebuild (showc build): {:.2} s (exit {:?})", rebuilt.elapsed().as_secs_f64(), r.status.code());
     let _ = std::fs::remove_dir_all(&tmp);
+    Ok(())
 }
