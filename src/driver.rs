@@ -133,14 +133,22 @@ fn run_pass<P: Pass>(
 where
     P::Output: serde::Serialize + serde::de::DeserializeOwned,
 {
+    // A run told to stop runs no further pass.
+    if progress.is_cancelled() {
+        return None;
+    }
     if let Some(show) = &cached.show {
         if let Some(o) = cached.cache.load::<P::Output>(show, P::STAGE, extra) {
             return absorb(c, P::STAGE, o);
         }
     }
     let o = P::run(input, progress);
-    // A run told to stop may have stopped short: never kept.
-    if let (Some(show), false) = (&cached.show, progress.is_cancelled()) {
+    // A run told to stop may have stopped short: never kept, nor taken
+    // (the stage did not run to its end).
+    if progress.is_cancelled() {
+        return None;
+    }
+    if let Some(show) = &cached.show {
         cached.cache.store(show, P::STAGE, extra, &o);
     }
     absorb(c, P::STAGE, o)
@@ -207,7 +215,9 @@ pub fn run_passes_cached(
     if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
         out.goals = run_pass::<crate::goals::GoalsPass>(c, &ir, progress, &cached, &[]);
-        c.stages.ran(Stage::Viewpoint);
+        if c.stages.has_run(Stage::Goals) {
+            c.stages.ran(Stage::Viewpoint);
+        }
         stop = gate(c, Stage::Goals, out.goals.as_ref());
         // Goals outside the site end the run here, before the trajectories
         // are planned: the verification would find them only after.
@@ -288,6 +298,10 @@ pub fn run_passes_cached(
         out.simulated = run_pass::<crate::sim::SimulatePass>(c, &input, progress, &cached, &[]);
     }
     c.ir = Some(ir);
+    // Cancelled: the stage running then and every one after it.
+    if progress.is_cancelled() && stop != Some(Skip::InputErrors) {
+        stop = Some(Skip::Cancelled);
+    }
     settle_skipped(c, through, stop.as_ref());
     settle_passed(c, &out);
     out

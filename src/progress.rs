@@ -18,6 +18,11 @@ pub struct Progress {
     done: AtomicU64,
     total: AtomicU64,
     cancelled: AtomicBool,
+    /// Every tick since the start, never reset by a new stage (what the
+    /// tests count a pass's units of work by).
+    ticks: AtomicU64,
+    /// [`Progress::cancel_at`]'s tick (0: none).
+    cancel_at: AtomicU64,
     /// Every stage and phase started, in order, once [`Progress::record`]
     /// asked for them (a heartbeat of period 0); drained by
     /// [`Progress::take_started`].
@@ -67,10 +72,36 @@ impl Progress {
     /// One unit done.
     pub fn tick(&self) {
         self.done.fetch_add(1, Ordering::Relaxed);
+        let ticks = self.ticks.fetch_add(1, Ordering::Relaxed) + 1;
+        let at = self.cancel_at.load(Ordering::Relaxed);
+        if at > 0 && ticks >= at {
+            self.cancel();
+        }
     }
 
-    /// Asks the running stage to stop (an interrupt, a newer edit): passes
-    /// that look at [`Progress::is_cancelled`] stop at their next unit.
+    /// Every tick so far, across stages (a new stage's count does not reset
+    /// it): how many units of work the passes have done.
+    #[must_use]
+    pub fn ticks(&self) -> u64 {
+        self.ticks.load(Ordering::Relaxed)
+    }
+
+    /// Cancels the run as the `n`-th tick (counted as [`Progress::ticks`]
+    /// counts) is made, on whichever thread makes it (for tests: a newer
+    /// edit arriving at a known point of a pass, without a clock). 0 never
+    /// cancels.
+    pub fn cancel_at(&self, n: u64) {
+        self.cancel_at.store(n, Ordering::Relaxed);
+        if n > 0 && self.ticks() >= n {
+            self.cancel();
+        }
+    }
+
+    /// Asks the running stage to stop (an interrupt, a newer edit): every
+    /// pass looks at [`Progress::is_cancelled`] at each of its units of work
+    /// (a frame, a vehicle, a time window, a control step) and, once it is
+    /// set, stops there and gives no value and no diagnostic; the driver
+    /// then runs no further pass.
     pub fn cancel(&self) {
         self.cancelled.store(true, Ordering::Relaxed);
     }
@@ -218,5 +249,30 @@ mod tests {
         assert!(p.take_started().is_empty());
         p.stage("emit", 2);
         assert_eq!(p.take_started(), ["emit"]);
+    }
+
+    #[test]
+    fn cancel_at_cancels_on_the_nth_tick_across_stages_and_threads() {
+        let p = Progress::default();
+        p.cancel_at(5);
+        p.stage("goals", 3);
+        (0..3).for_each(|_| p.tick());
+        assert!(!p.is_cancelled());
+        p.stage("spline", 10);
+        p.tick();
+        assert!(!p.is_cancelled());
+        std::thread::scope(|s| {
+            s.spawn(|| p.tick());
+        });
+        assert!(p.is_cancelled() && p.ticks() == 5);
+        // Asked for at a tick already made: at once.
+        let q = Progress::default();
+        q.tick();
+        q.cancel_at(1);
+        assert!(q.is_cancelled());
+        let r = Progress::default();
+        r.cancel_at(0);
+        (0..10).for_each(|_| r.tick());
+        assert!(!r.is_cancelled());
     }
 }

@@ -104,6 +104,10 @@ pub enum Skip {
         /// The stage whose result is missing.
         stage: Stage,
     },
+    /// The run was cancelled (a newer edit in `showc watch`): the stage
+    /// running then stopped without a result, and none after it ran. Such a
+    /// run is never written, shown or kept in the pass cache.
+    Cancelled,
 }
 
 impl Skip {
@@ -116,6 +120,7 @@ impl Skip {
             Skip::Library => "a library has no show to fly".into(),
             Skip::Failed { stage } => format!("{stage} found the show not flyable"),
             Skip::NoResult { stage } => format!("{stage} gave no result"),
+            Skip::Cancelled => "the run was cancelled".into(),
         }
     }
 }
@@ -254,6 +259,28 @@ pub struct StageOutput<T> {
 }
 
 impl<T> StageOutput<T> {
+    /// What a pass gives when its run was cancelled
+    /// ([`crate::progress::Progress::cancel`]) before it finished: no
+    /// value, no diagnostic (what it found so far is of a run cut short),
+    /// and the seconds it spent under `stage`'s name.
+    #[must_use]
+    pub fn cancelled(stage: Stage, seconds: f64) -> StageOutput<T> {
+        StageOutput { value: None, diagnostics: Diagnostics::default(), timings: vec![(stage.name(), seconds)] }
+    }
+
+    /// `self`, or [`StageOutput::cancelled`] when `progress` was cancelled
+    /// while the pass ran (its value and diagnostics may be of a run cut
+    /// short): what every pass's [`Pass::run`] returns.
+    #[must_use]
+    pub fn unless_cancelled(self, stage: Stage, progress: &crate::progress::Progress) -> StageOutput<T> {
+        if progress.is_cancelled() {
+            let seconds = self.timings.iter().map(|t| t.1).sum();
+            StageOutput::cancelled(stage, seconds)
+        } else {
+            self
+        }
+    }
+
     /// A result with its diagnostics and one timing under `stage`'s name.
     #[must_use]
     pub fn new(stage: Stage, value: Option<T>, diagnostics: Diagnostics, seconds: f64) -> StageOutput<T> {

@@ -96,8 +96,11 @@ impl crate::stage::Pass for AssignPass {
     type Input<'a> = Input<'a>;
     type Output = Assigned;
 
-    fn run(input: &Input<'_>, _progress: &crate::progress::Progress) -> crate::stage::StageOutput<Assigned> {
-        let mut o = plan(input.ir, input.goals);
+    fn run(input: &Input<'_>, progress: &crate::progress::Progress) -> crate::stage::StageOutput<Assigned> {
+        let mut o = plan_observed(input.ir, input.goals, progress);
+        if progress.is_cancelled() {
+            return crate::stage::StageOutput::cancelled(Self::STAGE, o.seconds);
+        }
         if input.quiet_close {
             o.warnings.retain(|w| !matches!(w, AssignError::Close { .. }));
         }
@@ -482,9 +485,17 @@ fn fmt(x: f64) -> String {
 /// Runs the pass.
 #[must_use]
 pub fn plan(show: &ir::Show, goals: &Goals) -> Outcome {
+    plan_observed(show, goals, &crate::progress::Progress::default())
+}
+
+/// [`plan`], ticking `progress` at each show frame and each hand-over's
+/// clearance, and stopping at the next of them once it is cancelled (no
+/// plan then).
+#[must_use]
+pub fn plan_observed(show: &ir::Show, goals: &Goals, progress: &crate::progress::Progress) -> Outcome {
     let started = std::time::Instant::now();
     let mut out = Outcome::default();
-    match build(show, goals) {
+    match build(show, goals, progress) {
         Ok(p) => {
             out.warnings = warnings(show, &p);
             out.plan = Some(p);
@@ -511,7 +522,7 @@ fn first_of_keyframe(frames: &[ir::Frame], k: usize) -> Option<usize> {
 
 /// Builds the plan: the show's states, the flight around them, the tracks,
 /// their phases and hand-overs, and the pads' spacing.
-fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Refusal> {
+fn build(show: &ir::Show, goals: &Goals, progress: &crate::progress::Progress) -> Result<Plan, Refusal> {
     let n = show.fleet.count;
     let tl = &show.timeline;
     let period = tl.frame_period;
@@ -528,14 +539,19 @@ fn build(show: &ir::Show, goals: &Goals) -> Result<Plan, Refusal> {
     let safe = show.site.min_nav_altitude.max(show.site.min_altitude);
     let above = |p: &[f64; 3]| [p[0], p[1], p[2].max(safe)];
     let climb_top: Vec<[f64; 3]> = launch[..n].iter().map(above).collect();
-    let (states, handovers_show) = show_states(show, goals, &climb_top)?;
+    let (states, handovers_show) = show_states(show, goals, &climb_top, progress)?;
+    // Cancelled: no plan (a step's result is then of a run cut short).
+    let go_on = || if progress.is_cancelled() { Err(None) } else { Ok(()) };
+    go_on()?;
     let around = around_show(show, &states, climb_top)?;
+    go_on()?;
     let tracks = tracks_of(show, &around, states);
     if tracks.iter().any(|t| t.positions.len() != around.total) {
         return Err(None);
     }
     let phases = phases_of(&around);
-    let handovers = handovers_of(show, &tracks, &around, &handovers_show);
+    let handovers = handovers_of(show, &tracks, &around, &handovers_show, progress);
+    go_on()?;
     let pads = |ps: &[[f64; 3]]| clearance::step(ps, ps, radius_of(show)).map(|c| c.distance);
     let pad_spacing = match (pads(&launch[..n]), pads(&landing[..n])) {
         (Some(a), Some(b)) => Some(a.min(b)),
@@ -566,6 +582,7 @@ fn show_states(
     show: &ir::Show,
     goals: &Goals,
     climb_top: &[[f64; 3]],
+    progress: &crate::progress::Progress,
 ) -> Result<(Vec<State>, Vec<ShowHandover>), Refusal> {
     let n = show.fleet.count;
     let tl = &show.timeline;
@@ -573,13 +590,23 @@ fn show_states(
     let park = &show.park.positions;
     let mut states: Vec<State> = Vec::with_capacity(frames.len());
     let mut handovers_show: Vec<ShowHandover> = vec![];
+    if progress.is_cancelled() {
+        return Err(None);
+    }
     // The first frame: from the climb tops, spares to their park positions.
     let first = &goals.frames[0];
     let park_cost: Vec<f64> = (0..n).map(|i| dist2(climb_top[i], park[i])).collect();
     let goal_of = hand_over(&first.positions, climb_top, &park_cost).ok_or(None)?;
     states.push(place(&goal_of, first, park, frames[0].dark));
     let mut k = 1;
+    progress.tick();
     while k < frames.len() {
+        // A frame (or a move's hand-over, solved at its first frame) at a
+        // time; cancelled: no further one.
+        if progress.is_cancelled() {
+            return Err(None);
+        }
+        progress.tick();
         let f = &frames[k];
         let prev = &states[k - 1];
         let g = &goals.frames[k];
@@ -846,6 +873,7 @@ fn handovers_of(
     tracks: &[Track],
     around: &AroundShow,
     handovers_show: &[ShowHandover],
+    progress: &crate::progress::Progress,
 ) -> Vec<Handover> {
     let tl = &show.timeline;
     let period = tl.frame_period;
@@ -857,7 +885,12 @@ fn handovers_of(
     // them (no frame-major copy of the whole flight).
     let at = |k: usize| -> Vec<[f64; 3]> { tracks.iter().map(|t| t.positions[k]).collect() };
     let radius = radius_of(show);
+    // Each hand-over's clearance is a unit; cancelled: none computed.
     let closest = |from: usize, to: usize| {
+        progress.tick();
+        if progress.is_cancelled() {
+            return None;
+        }
         clearance::over(at, from..to.min(total - 1), radius).map(|(k, c)| {
             #[allow(clippy::cast_precision_loss)]
             let t = (k as f64 + c.at) * period;

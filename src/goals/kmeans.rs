@@ -328,12 +328,25 @@ pub fn kmeans_pp_from<const K: usize>(
 
 /// Runs Lloyd's algorithm from `init` (one centre per cluster).
 #[must_use]
-#[allow(clippy::too_many_lines)]
 pub fn lloyd<const K: usize>(
     points: &[[f64; K]],
     init: Vec<[f64; K]>,
     update: Update<'_, K>,
     stop: Stop,
+) -> Clustering<K> {
+    lloyd_until(points, init, update, stop, None)
+}
+
+/// [`lloyd`], which also stops before an iteration once `progress` is
+/// cancelled (the result is then of the iterations run, and not converged).
+#[must_use]
+#[allow(clippy::too_many_lines)]
+pub fn lloyd_until<const K: usize>(
+    points: &[[f64; K]],
+    init: Vec<[f64; K]>,
+    update: Update<'_, K>,
+    stop: Stop,
+    progress: Option<&crate::progress::Progress>,
 ) -> Clustering<K> {
     let k = init.len();
     let n = points.len();
@@ -378,7 +391,7 @@ pub fn lloyd<const K: usize>(
     // once they may have moved a quarter of the mean half gap.
     let mut nb: Option<Neighbours> = None;
     loop {
-        if iterations >= stop.max_iterations {
+        if iterations >= stop.max_iterations || progress.is_some_and(crate::progress::Progress::is_cancelled) {
             break;
         }
         iterations += 1;

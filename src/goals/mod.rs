@@ -51,7 +51,7 @@ impl crate::stage::Pass for GoalsPass {
     type Output = Goals;
 
     fn run(show: &ir::Show, progress: &crate::progress::Progress) -> crate::stage::StageOutput<Goals> {
-        generate(show, progress).into()
+        crate::stage::StageOutput::from(generate(show, progress)).unless_cancelled(Self::STAGE, progress)
     }
 }
 
@@ -181,7 +181,10 @@ struct SceneGoals {
 }
 
 /// Options of the pass (from the IR's sampling settings).
-struct Settings {
+struct Settings<'a> {
+    /// Looked at for cancellation inside a frame's k-means and viewpoint
+    /// iterations.
+    progress: &'a crate::progress::Progress,
     target: usize,
     pitch: f64,
     stop: Stop,
@@ -259,6 +262,9 @@ pub fn generate_visited(
             })
             .collect();
         for q in &mut queries {
+            if progress.is_cancelled() {
+                break;
+            }
             if let Some(first) = q.scale {
                 q.checked = scale_that_fits(show, progress, q, first, &flagged);
                 q.scale = q.checked.or(q.scale);
@@ -299,6 +305,7 @@ fn run_pass(
     let mut viewpoint_seconds = 0.0;
     let vehicle = &show.fleet.vehicle;
     let s = Settings {
+        progress,
         target: show.sampling.points_per_vehicle.max(1),
         pitch: vehicle.min_separation,
         // Goals that move less than a thousandth of the separation in an
@@ -330,6 +337,10 @@ fn run_pass(
         out
     };
     for f in &show.timeline.frames {
+        // Cancelled: no further frame (the pass then gives nothing).
+        if progress.is_cancelled() {
+            break;
+        }
         progress.tick();
         match &f.scene {
             Scene::Actors(actors) => {

@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use super::kmeans::{self, Update, kmeans_pp, lloyd};
+use super::kmeans::{self, Update, kmeans_pp, lloyd_until};
 use super::moved::{moved_scene, warm_start};
 use super::sample::{self, FileCache, PointSet};
 use super::{FrameGoals, GoalError, SceneGoals, Settings, Start, what};
@@ -101,7 +101,7 @@ pub(super) fn scene_goals(
         }
         None => (kmeans_pp(&set.points, n, &mut rng), Start::Seeded, None),
     };
-    let mut c = lloyd(&set.points, init, Update::Mean, s.stop);
+    let mut c = lloyd_until(&set.points, init, Update::Mean, s.stop, Some(s.progress));
     let mut start = start;
     let restructured = prev.is_some_and(|p| !same_structure(&p.actors, actors));
     if start == Start::Previous && restructured {
@@ -110,7 +110,7 @@ pub(super) fn scene_goals(
         // logo). Seed afresh too, keep the better, and order a fresh result
         // like the previous goals so that goal i stays the same vehicle's as
         // far as it can.
-        let fresh = lloyd(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, s.stop);
+        let fresh = lloyd_until(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, s.stop, Some(s.progress));
         if fresh.inertia < c.inertia * 0.98 {
             if let Some(p) = prev {
                 let order = follow(&p.g0, &fresh.centres);

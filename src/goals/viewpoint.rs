@@ -19,7 +19,7 @@
 //! and both terms of eq. (1) are squared 2-D distances, so the optimum is
 //! the same.
 
-use super::kmeans::{Clustering, Stop, Update, inertia, lloyd};
+use super::kmeans::{Clustering, Stop, Update, inertia, lloyd_until};
 use crate::math::{AsVec3, Vec3};
 
 /// A viewpoint's image plane for a point set, seen through a pinhole at
@@ -217,6 +217,21 @@ pub fn optimise(
     c_hat: f64,
     stop: Stop,
 ) -> ViewOptimised {
+    optimise_until(points, g0, init, plane, c_hat, stop, None)
+}
+
+/// [`optimise`], whose iterations stop once `progress` is cancelled (the
+/// goals are then of the iterations run).
+#[must_use]
+pub fn optimise_until(
+    points: &[[f64; 3]],
+    g0: &[[f64; 3]],
+    init: Option<&[[f64; 3]]>,
+    plane: &ViewPlane,
+    c_hat: f64,
+    stop: Stop,
+    progress: Option<&crate::progress::Progress>,
+) -> ViewOptimised {
     let seen = Seen::new(points, g0, plane);
     let start: Vec<[f64; 2]> = match init {
         Some(i) if i.len() == g0.len() => {
@@ -226,7 +241,7 @@ pub fn optimise(
     };
     #[allow(clippy::cast_precision_loss)]
     let c = if g0.is_empty() { 0.0 } else { c_hat * seen.x2.len() as f64 / g0.len() as f64 };
-    let clustering = lloyd(&seen.x2, start, Update::Anchored { anchors: &seen.g2, c }, stop);
+    let clustering = lloyd_until(&seen.x2, start, Update::Anchored { anchors: &seen.g2, c }, stop, progress);
     let mut held = vec![0usize; seen.g2.len()];
     for &a in &clustering.assign {
         if let Some(h) = held.get_mut(a as usize) {
@@ -403,7 +418,7 @@ pub fn cost_3d_from(points: &[[f64; 3]], goals: &[[f64; 3]], hint: Option<&[u32]
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::goals::kmeans::kmeans_pp;
+    use crate::goals::kmeans::{kmeans_pp, lloyd};
     use crate::rng::Rng;
 
     fn ball(n: usize) -> Vec<[f64; 3]> {

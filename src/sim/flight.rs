@@ -683,6 +683,11 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
     }
     for k in 0..=steps {
         if let Some(p) = run.progress {
+            // Cancelled: no further step (the run is then of the steps
+            // flown, and the pass gives nothing).
+            if p.is_cancelled() {
+                break;
+            }
             p.tick();
         }
         #[allow(clippy::cast_precision_loss)]

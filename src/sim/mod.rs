@@ -324,10 +324,20 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &Progress)
     let clock = Instant::now();
     progress.phase("simulate: nominal (control steps)");
     let nominal = fly(show, plan, splines, &Disturbances::none(), false, progress);
+    let th = thresholds(show);
+    // Cancelled: neither the second flight nor a judgement of runs cut
+    // short (the pass gives nothing).
+    if progress.is_cancelled() {
+        let seconds = clock.elapsed().as_secs_f64();
+        return Outcome { disturbed: nominal.clone(), nominal, diagnostics: vec![], thresholds: th, seconds };
+    }
     let (d, default) = disturbed_conditions(&show.simulation.disturbances);
     progress.phase("simulate: disturbed (control steps)");
     let disturbed = fly(show, plan, splines, &d, default, progress);
-    let th = thresholds(show);
+    if progress.is_cancelled() {
+        let seconds = clock.elapsed().as_secs_f64();
+        return Outcome { nominal, disturbed, diagnostics: vec![], thresholds: th, seconds };
+    }
     let mut diagnostics = vec![];
     diagnostics.extend(judge(show, plan, "nominal", &nominal, &th));
     // The default disturbances are for information: a show is held to
@@ -374,7 +384,8 @@ impl crate::stage::Pass for SimulatePass {
     type Output = Outcome;
 
     fn run(input: &crate::verify::Input<'_>, progress: &Progress) -> crate::stage::StageOutput<Outcome> {
-        run(input.ir, input.plan, input.splines, progress).into()
+        crate::stage::StageOutput::from(run(input.ir, input.plan, input.splines, progress))
+            .unless_cancelled(Self::STAGE, progress)
     }
 }
 

@@ -59,6 +59,7 @@ struct Attempt {
 /// Solves one vehicle's spline from its planned positions (one per knot),
 /// given the shared structure and a solver for it.
 #[allow(clippy::too_many_arguments)]
+#[must_use]
 pub fn fit(
     goals: &[[f64; 3]],
     period: f64,
@@ -68,6 +69,23 @@ pub fn fit(
     draws: &[bool],
     speed_samples: usize,
     extra: &[qp::HalfSpace],
+) -> VehicleSpline {
+    fit_until(goals, period, v, base, solver, draws, speed_samples, extra, None)
+}
+
+/// [`fit`], which solves no further round once `progress` is cancelled
+/// (the spline is then of the rounds solved).
+#[allow(clippy::too_many_arguments)]
+pub fn fit_until(
+    goals: &[[f64; 3]],
+    period: f64,
+    v: &ir::Vehicle,
+    base: &qp::Structure,
+    solver: Option<&mut clarabel::solver::DefaultSolver<f64>>,
+    draws: &[bool],
+    speed_samples: usize,
+    extra: &[qp::HalfSpace],
+    progress: Option<&crate::progress::Progress>,
 ) -> VehicleSpline {
     let k = goals.len();
     // Centred: the problem's numbers stay of the show's size.
@@ -115,6 +133,11 @@ pub fn fit(
         }
     }
     for round in 0..MAX_ROUNDS {
+        // Cancelled: no further round (the spline is then of the rounds
+        // solved, and the pass gives nothing).
+        if round > 0 && progress.is_some_and(crate::progress::Progress::is_cancelled) {
+            break;
+        }
         let st = structure.as_ref().unwrap_or(base);
         let slv = match (round, solver.as_deref_mut()) {
             (0, Some(s)) if structure.is_none() => Some(s),

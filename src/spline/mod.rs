@@ -25,7 +25,7 @@ use thiserror::Error;
 
 pub use check::{Excess, check};
 use explain::explain;
-pub use fit::{fit, lazy_structure, limits, sample_times};
+pub use fit::{fit, fit_until, lazy_structure, limits, sample_times};
 
 use crate::assign::{Plan, Role};
 use crate::ir;
@@ -76,7 +76,7 @@ impl crate::stage::Pass for SplinePass {
     type Output = Splines;
 
     fn run(input: &Input<'_>, progress: &crate::progress::Progress) -> crate::stage::StageOutput<Splines> {
-        solve(input.ir, input.plan, progress).into()
+        crate::stage::StageOutput::from(solve(input.ir, input.plan, progress)).unless_cancelled(Self::STAGE, progress)
     }
 }
 
@@ -362,19 +362,29 @@ pub fn solve(show: &ir::Show, plan: &Plan, progress: &crate::progress::Progress)
         let base = lazy_structure(k, v, period);
         variables = base.variables();
         constraints = base.constraints();
-        vehicles = plan
+        // A vehicle at a time; cancelled: no further one, and no splines.
+        let fitted: Option<Vec<VehicleSpline>> = plan
             .tracks
             .par_iter()
             .map_init(
                 || base.solver(),
                 |slv, t| {
+                    if progress.is_cancelled() {
+                        return None;
+                    }
                     let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
-                    let fitted = fit(&t.positions, period, v, &base, slv.as_mut(), &draws, samples, &[]);
+                    let fitted =
+                        fit_until(&t.positions, period, v, &base, slv.as_mut(), &draws, samples, &[], Some(progress));
                     progress.tick();
-                    fitted
+                    Some(fitted)
                 },
             )
             .collect();
+        let Some(fitted) = fitted.filter(|_| !progress.is_cancelled()) else {
+            out.seconds = started.elapsed().as_secs_f64();
+            return out;
+        };
+        vehicles = fitted;
     }
     for (i, s) in vehicles.iter().enumerate() {
         if s.status == Status::Accepted {

@@ -143,7 +143,8 @@ impl crate::stage::Pass for VerifyPass {
     type Output = VerifyOutput;
 
     fn run(input: &Input<'_>, progress: &crate::progress::Progress) -> crate::stage::StageOutput<VerifyOutput> {
-        run(input.ir, input.plan, input.splines, progress).into()
+        crate::stage::StageOutput::from(run(input.ir, input.plan, input.splines, progress))
+            .unless_cancelled(Self::STAGE, progress)
     }
 }
 
@@ -771,8 +772,13 @@ pub fn run(show: &ir::Show, plan: &Plan, splines: &Splines, progress: &crate::pr
     let height = ground_height(show);
     let (fleet, mut grounds) = grounded_fleet(splines, height);
     let exemptions = exemptions(&grounds, height);
-    let mut session = fleet::Session::new(fleet, &lim);
+    let mut session = fleet::Session::new(fleet, &lim).observed(progress);
     let first = session.verify_all();
+    // Cancelled: no repair, no diagnostic (the pass gives nothing).
+    if progress.is_cancelled() {
+        let seconds = started.elapsed().as_secs_f64();
+        return Outcome { verified: None, repaired: None, diagnostics: vec![], seconds };
+    }
     let (verification, exemptions, report, repaired) =
         if first.violations.iter().any(|v| matches!(v.check, Check::Separation | Check::Clearance)) {
             let r = repair::repair(show, plan, splines, first, &mut session, &mut grounds, height, progress);

@@ -513,6 +513,8 @@ struct Repairing<'a> {
     best: Best,
     /// The vehicles' neighbours, made in the first round.
     near: Option<Neighbours>,
+    /// Looked at for cancellation in each vehicle's solve.
+    progress: Option<&'a crate::progress::Progress>,
 }
 
 impl<'a> Repairing<'a> {
@@ -545,6 +547,7 @@ impl<'a> Repairing<'a> {
             changed,
             best,
             near: None,
+            progress: None,
         }
     }
 
@@ -606,10 +609,14 @@ impl<'a> Repairing<'a> {
         let samples = self.show.spline.speed_samples.max(1);
         let solved: Vec<(usize, spline::VehicleSpline)> = jobs
             .par_iter()
-            .map(|(veh, hs)| {
+            .filter_map(|(veh, hs)| {
+                // Cancelled: no further vehicle solved.
+                if self.progress.is_some_and(crate::progress::Progress::is_cancelled) {
+                    return None;
+                }
                 let t = &plan.tracks[*veh];
                 let draws: Vec<bool> = t.roles.iter().map(|r| *r == Role::Draw).collect();
-                (*veh, spline::fit(&t.positions, period, v, base, None, &draws, samples, hs))
+                Some((*veh, spline::fit_until(&t.positions, period, v, base, None, &draws, samples, hs, self.progress)))
             })
             .collect();
         let mut moved = vec![false; self.current.vehicles.len()];
@@ -727,9 +734,11 @@ pub fn repair(
         return Repaired { verification: first, report: Report::default(), splines: None, exemptions: None };
     }
     let mut r = Repairing::new(show, plan, splines, lim, first);
+    r.progress = Some(progress);
     for round in 0..MAX_REPAIR_ROUNDS {
         let found = too_close(&r.verification);
-        if found.is_empty() {
+        // Cancelled: no further round (the pass then gives nothing).
+        if found.is_empty() || progress.is_cancelled() {
             break;
         }
         r.report.rounds = round + 1;

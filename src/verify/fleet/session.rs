@@ -30,6 +30,9 @@ pub struct Session<'l> {
     current: std::collections::BTreeMap<usize, Vec<Option<Aabb>>>,
     /// An update no longer fits the windows: everything is checked again.
     stale: bool,
+    /// Ticked per vehicle's own checks and per window of pairs, and looked
+    /// at for cancellation there ([`Session::observed`]).
+    progress: Option<&'l crate::progress::Progress>,
 }
 
 impl<'l> Session<'l> {
@@ -51,7 +54,36 @@ impl<'l> Session<'l> {
             let windows = (((end - start) / width).ceil() as usize).max(1);
             Grid { start, end, width, windows }
         });
-        Session { lim, fences, fleet, grid, gap, index: None, current: std::collections::BTreeMap::new(), stale: false }
+        Session {
+            lim,
+            fences,
+            fleet,
+            grid,
+            gap,
+            index: None,
+            current: std::collections::BTreeMap::new(),
+            stale: false,
+            progress: None,
+        }
+    }
+
+    /// The session, ticking `progress` at each vehicle's own checks and
+    /// each window of pairs, and checking nothing further once it is
+    /// cancelled (a check's result is then of a run cut short).
+    #[must_use]
+    pub fn observed(mut self, progress: &'l crate::progress::Progress) -> Session<'l> {
+        self.progress = Some(progress);
+        self
+    }
+
+    /// Whether the session's progress was cancelled; else one unit ticked.
+    fn stopped(&self) -> bool {
+        let Some(p) = self.progress else { return false };
+        if p.is_cancelled() {
+            return true;
+        }
+        p.tick();
+        false
     }
 
     /// The limits checked.
@@ -119,7 +151,7 @@ impl<'l> Session<'l> {
             .par_iter()
             .enumerate()
             .map(|(i, (t, lead, trail))| {
-                if marked(i) {
+                if marked(i) && !self.stopped() {
                     let n = t.pieces.len() - trail;
                     let ground = t.ground.get(*lead..n.min(t.ground.len())).unwrap_or(&[]);
                     own(i, &t.pieces[*lead..n], ground, lim, &self.fences)
@@ -158,6 +190,9 @@ impl<'l> Session<'l> {
                         involved.dedup();
                         grid.block(b)
                             .map(|k| {
+                                if self.stopped() {
+                                    return Found::default();
+                                }
                                 let (a, z) = grid.window(k);
                                 let clips: Vec<Option<Clip>> =
                                     involved.iter().map(|&i| clip(&self.fleet[i].0, a, z)).collect();
@@ -174,6 +209,9 @@ impl<'l> Session<'l> {
                 None => (0..grid.windows)
                     .into_par_iter()
                     .map(|k| {
+                        if self.stopped() {
+                            return Found::default();
+                        }
                         let (a, b) = grid.window(k);
                         let clips: Vec<Option<Clip>> = self.fleet.iter().map(|t| clip(&t.0, a, b)).collect();
                         let boxes: Vec<Option<Aabb>> = clips.iter().map(|c| c.as_ref().map(|c| (c.lo, c.hi))).collect();
