@@ -887,10 +887,10 @@ fn handovers_of(
     let radius = radius_of(show);
     // Each hand-over's clearance is a unit; cancelled: none computed.
     let closest = |from: usize, to: usize| {
-        progress.tick();
         if progress.is_cancelled() {
             return None;
         }
+        progress.tick();
         clearance::over(at, from..to.min(total - 1), radius).map(|(k, c)| {
             #[allow(clippy::cast_precision_loss)]
             let t = (k as f64 + c.at) * period;
