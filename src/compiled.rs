@@ -34,6 +34,9 @@ pub struct Compiled {
     pub sources: Arc<SourceMap>,
     /// The IR, if the show was understood.
     pub ir: Option<ir::Show>,
+    /// Every mesh and drawing file lowering named, read or not (one that
+    /// is missing leaves no IR, yet a rebuild waits for it).
+    pub shape_files: Vec<PathBuf>,
     /// Whether the main file holds no show (a library).
     pub library: bool,
     /// All diagnostics.
@@ -58,6 +61,7 @@ impl Compiled {
         Compiled {
             sources: Arc::new(sources),
             ir: None,
+            shape_files: vec![],
             library: false,
             diags,
             timings: vec![],
@@ -70,8 +74,10 @@ impl Compiled {
 
 impl Compiled {
     /// The files the show reads: its source files (the standard library's
-    /// are in the binary) and the meshes and drawings its shapes name. A
-    /// folder holding one of them is never used for outputs.
+    /// are in the binary) and the meshes and drawings its shapes name
+    /// (those lowering named too, missing or not, even when it gave no
+    /// IR). A folder holding one of them is never used for outputs, and
+    /// `showc watch` rebuilds when one changes (or appears).
     #[must_use]
     pub fn inputs(&self) -> Vec<PathBuf> {
         fn assets(shape: &ir::Shape, out: &mut Vec<PathBuf>) {
@@ -96,6 +102,7 @@ impl Compiled {
                 k.actors.iter().for_each(|a| assets(&a.shape, &mut out));
             }
         }
+        out.extend(self.shape_files.iter().cloned());
         out.sort();
         out.dedup();
         out

@@ -436,14 +436,16 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
     let t = Instant::now();
     let has_show = prog.modules[prog.main].ast.items.iter().any(|i| matches!(i, syntax::ast::Item::Show(_)));
     let mut ir = None;
+    let mut shape_files = vec![];
     let mut stages = Record::default();
     stages.ran(Stage::Parse);
     stages.skipped(Stage::Lower, Skip::InputErrors);
     if !diags.has_errors() {
         stages.ran(Stage::Lower);
         if has_show {
-            let (out, d) = lower::lower(&prog);
+            let (out, d, named) = lower::lower_reading(&prog);
             ir = out;
+            shape_files = named;
             diags.extend(d);
         } else if prog.modules[prog.main].ast.items.is_empty() {
             // Nothing at all (an empty or truncated file, or only comments):
@@ -458,6 +460,7 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
     Compiled {
         sources: Arc::new(prog.sources),
         ir,
+        shape_files,
         library: !has_show,
         diags,
         timings: vec![("parse", parse_time), ("lower", lower_time)],

@@ -989,6 +989,10 @@ fn audience(s: &mut String, c: &Compiled, passes: &Passes) {
     }
     #[allow(clippy::cast_precision_loss)]
     let target = sum.map(|x| x / count as f64);
+    // The viewpoint's field of view, as the viewpoint optimisation and the
+    // preview's audience camera see it (none: the default viewpoint, whose
+    // panels are scaled to hold every vehicle).
+    let fov = ir.viewpoints.first().map(|vp| vp.fov).filter(|f| *f > 1e-6 && *f < std::f64::consts::PI - 1e-6);
     let (eye, from) = match ir.viewpoints.first() {
         Some(vp) => (vp.position, format!("viewpoint “{}”", vp.name)),
         None => {
@@ -1015,13 +1019,24 @@ fn audience(s: &mut String, c: &Compiled, passes: &Passes) {
             view
         })
         .collect();
-    // One scale for every panel, so that the panels compare.
+    // One scale for every panel, so that the panels compare: the
+    // viewpoint's field of view the panel's height (a central projection
+    // with the audience's angle: a narrower one draws the formation
+    // larger, and what it leaves out falls outside the panel), else every
+    // vehicle in view.
     let reach = views
         .iter()
         .flat_map(|v| v.lit.iter().map(|q| q.0).chain(v.dark.iter().copied()))
         .fold([1e-9f64; 2], |m, q| [m[0].max(q[0].abs()), m[1].max(q[1].abs())]);
     let pad = 12.0;
-    let scale = ((VIEW_W / 2.0 - pad) / reach[0]).min((VIEW_H / 2.0 - pad) / reach[1]);
+    let scale = match fov {
+        Some(f) => (VIEW_H / 2.0) / (f / 2.0).tan(),
+        None => ((VIEW_W / 2.0 - pad) / reach[0]).min((VIEW_H / 2.0 - pad) / reach[1]),
+    };
+    let lens = match fov {
+        Some(f) => format!("a pinhole camera with the viewpoint's field of view ({}° from the panel's top to its bottom)", num(f.to_degrees(), 0)),
+        None => "a pinhole camera scaled to hold every vehicle".to_string(),
+    };
     let radius = if chosen.len() <= 100 {
         3.5
     } else if chosen.len() <= 500 {
@@ -1031,7 +1046,7 @@ fn audience(s: &mut String, c: &Compiled, passes: &Passes) {
     };
     let _ = writeln!(
         s,
-        "<p>Seen from {} at ({}, {}, {}) m, looking at the formations' centroid ({}, {}, {}) m: a pinhole camera, up = +Z, one scale for every keyframe, the planned positions at each keyframe's flight time and the lights of its frame{}. {}</p>",
+        "<p>Seen from {} at ({}, {}, {}) m, looking at the formations' centroid ({}, {}, {}) m: {}, up = +Z, one scale for every keyframe, the planned positions at each keyframe's flight time and the lights of its frame{}. {}</p>",
         esc(&from),
         num(eye[0], 1),
         num(eye[1], 1),
@@ -1039,6 +1054,7 @@ fn audience(s: &mut String, c: &Compiled, passes: &Passes) {
         num(target[0], 1),
         num(target[1], 1),
         num(target[2], 1),
+        esc(&lens),
         if splines.is_some() { "" } else { " (the plan's frames: there are no trajectories)" },
         if step > 1 {
             format!("Every {step}th vehicle is drawn ({} of {n}).", chosen.len())

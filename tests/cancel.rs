@@ -156,3 +156,50 @@ fn a_cancelled_run_runs_no_further_pass_and_keeps_nothing_in_the_cache() {
     let json = |c: &Compiled, p: &Passes| showc::report::report_json(c, p);
     assert_eq!(json(&again, &passes_again), json(&whole, &passes));
 }
+
+/// How promptly a cancellation is seen, measured rather than asserted:
+/// the longest stretch between two ticks (each unit of work ticks next to
+/// its check) in each stage, over a whole run of the show at
+/// `SHOWC_PROMPT_SHOW` (fig5 unless given). A watcher polls the count
+/// every 0.2 ms. `cargo test --release --test cancel -- --ignored
+/// --nocapture`.
+#[test]
+#[ignore = "a measurement: prints the longest unit of work of each pass"]
+fn the_longest_unit_of_work_of_each_pass() {
+    let path = std::env::var_os("SHOWC_PROMPT_SHOW")
+        .map_or_else(|| common::root().join("shows/paper/fig5_sphere_square.show"), std::path::PathBuf::from);
+    let mut c = driver::compile_file(&path);
+    assert!(c.ir.is_some(), "{:?}", c.diags.codes());
+    let progress = Progress::default();
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let longest = std::thread::scope(|s| {
+        let watcher = s.spawn(|| {
+            let mut longest: Vec<(String, f64)> = vec![];
+            let (mut last, mut since) = (progress.ticks(), std::time::Instant::now());
+            let mut stage = String::new();
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_micros(200));
+                let (name, _, _) = progress.snapshot();
+                let pass = name.split([':', ' ']).next().unwrap_or("").to_string();
+                let now = progress.ticks();
+                if now != last || pass != stage {
+                    let gap = since.elapsed().as_secs_f64();
+                    match longest.iter_mut().find(|l| l.0 == stage) {
+                        Some(l) => l.1 = l.1.max(gap),
+                        None => longest.push((stage.clone(), gap)),
+                    }
+                    (last, since, stage) = (now, std::time::Instant::now(), pass);
+                }
+            }
+            longest
+        });
+        let t = std::time::Instant::now();
+        let _ = driver::run_passes_observed(&mut c, Stage::LAST, &progress);
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        println!("{}: passes in {:.1} s, {} ticks", path.display(), t.elapsed().as_secs_f64(), progress.ticks());
+        watcher.join().unwrap()
+    });
+    for (stage, secs) in longest {
+        println!("  {stage:<10} longest unit {:.1} ms", secs * 1000.0);
+    }
+}

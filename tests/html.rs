@@ -158,3 +158,50 @@ fn text_from_the_show_is_escaped() {
     // The audience's view falls back to the plan's frames.
     assert_eq!(svg_balanced(&h), 2);
 }
+
+/// The lit dots of the first audience panel of `html`: their x in the
+/// panel, px.
+fn first_panel_xs(html: &str) -> Vec<f64> {
+    let section = &html[html.find("id=\"audience\"").unwrap()..];
+    let figure = &section[section.find("<figure>").unwrap()..section.find("</figure>").unwrap()];
+    // The lit dots: paths whose stroke is a colour other than the rings'.
+    let mut xs = vec![];
+    for path in figure.split("<path d=\"").skip(1) {
+        let (d, rest) = path.split_once('"').unwrap();
+        if !rest.contains("stroke=\"#ff8800\"") {
+            continue;
+        }
+        for m in d.split('M').skip(1) {
+            let m = m.trim_end_matches("h0");
+            // `x y` or `x-y`: the x is up to the space or the second sign.
+            let end = m[1..].find([' ', '-']).map_or(m.len(), |i| i + 1);
+            xs.push(m[..end].parse().unwrap());
+        }
+    }
+    xs
+}
+
+#[test]
+fn the_audience_panels_see_through_the_viewpoints_field_of_view() {
+    // The same show seen through 30° and 60°: the narrower draws the
+    // formation larger (by tan 30° / tan 15°, about 2.15), centred alike.
+    let show = |fov: &str| {
+        format!(
+            "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\nshow \"Fov\" {{\n    fleet 8 × paper_quadrotor\n    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)\n    viewpoint audience at (0 m, -40 m, 1.7 m) fov {fov}\n    at 0 s {{ sphere(radius: 3 m) at (0 m, 0 m, 10 m) color #ff8800 }}\n}}\n"
+        )
+    };
+    let spread = |fov: &str| {
+        let mut c = showc::driver::compile_bytes("fov.show", show(fov).as_bytes(), None);
+        assert!(c.ir.is_some(), "{:?}", c.diags);
+        let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Spline);
+        let r = showc::report::report(&c, &passes);
+        let html = showc::html::report_html(&c, &passes, &r);
+        assert!(html.contains(&format!("field of view ({}° from the panel", fov.trim_end_matches('°'))), "{fov}");
+        let xs = first_panel_xs(&html);
+        assert_eq!(xs.len(), 8, "{fov}: {xs:?}");
+        xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) - xs.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let (narrow, wide) = (spread("30°"), spread("60°"));
+    let ratio = narrow / wide;
+    assert!((ratio - 2.15).abs() < 0.15, "30°: {narrow} px, 60°: {wide} px, ratio {ratio}");
+}

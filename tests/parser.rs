@@ -275,7 +275,8 @@ fn error_span(e: &ParseError) -> Span {
         | ParseError::UnterminatedComment { span }
         | ParseError::Unbalanced { span, .. }
         | ParseError::Number { span, .. }
-        | ParseError::Escape { span, .. } => *span,
+        | ParseError::Escape { span, .. }
+        | ParseError::Repeated { span, .. } => *span,
     }
 }
 
@@ -568,6 +569,28 @@ fn viewpoint_forms() {
     );
     assert_eq!(show1("viewpoint at p"), "(viewpoint p)");
     assert_eq!(show1("viewpoint top at p weight inf"), "(viewpoint top p weight inf)");
+}
+
+#[test]
+fn a_viewpoint_clause_given_twice_is_said_at_the_second() {
+    // Before, a generic syntax error; now its own code, at the second
+    // clause, the first labelled, and the first kept.
+    for (body, second, first) in [
+        ("viewpoint a at p weight 0.5 fov 50° fov 70°", "fov 70°", "fov 50°"),
+        ("viewpoint a at p fov 50° weight 0.5 weight 0.2", "weight 0.2", "weight 0.5"),
+        ("viewpoint a at p weight 0.5 fov 50° weight 0.2", "weight 0.2", "weight 0.5"),
+    ] {
+        let src = format!("show \"t\" {{\n{body}\n}}");
+        let errs = errors(&src);
+        assert_eq!(errs.len(), 1, "{body}: {errs:?}");
+        assert_eq!(code(&errs[0]), "showc::parse::repeated", "{body}");
+        assert_eq!(text(&src, error_span(&errs[0])), second, "{body}");
+        let ParseError::Repeated { first: at, help, .. } = &errs[0] else { unreachable!() };
+        assert_eq!(text(&src, *at), first, "{body}");
+        assert!(help.contains("keep one"), "{help}");
+    }
+    // Once each, in either order: no error.
+    assert_eq!(show1("viewpoint a at p fov 50° weight 0.5").matches("weight").count(), 1);
 }
 
 #[test]

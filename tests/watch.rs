@@ -283,6 +283,61 @@ show \"Imports\" {
 }
 
 #[test]
+fn a_mesh_missing_at_the_first_build_is_watched_and_its_appearance_rebuilds() {
+    // The first build fails in lowering (the mesh is not there), so it
+    // has no IR to learn the mesh from: the mesh is watched all the same,
+    // not built again and again while missing, and built when it appears.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("gem.show"),
+        "import std::vehicles::paper_quadrotor
+import std::shapes::mesh
+
+show \"Gem\" {
+    fleet 6 × paper_quadrotor
+    launch grid(spacing: 2 m) at (0 m, 0 m, 0 m)
+    frames 2 Hz
+
+    at 0 s { mesh(\"gem.obj\", size: 6 m) at (0 m, 5 m, 10 m) color #0088ff }
+    land
+}
+",
+    )
+    .unwrap();
+    let c = showc::driver::compile_file(&dir.path().join("gem.show"));
+    assert!(c.ir.is_none() && c.diags.codes() == ["showc::io::unreadable"], "{:?}", c.diags.codes());
+    assert!(c.inputs().iter().any(|p| p.ends_with("gem.obj")), "{:?}", c.inputs());
+    let mut w = Watch::start(dir.path(), &["gem.show"], &[]);
+    let s = w.build(1);
+    assert_eq!(s["exit_code"].as_u64(), Some(2), "{s}");
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    assert_eq!(w.status()["build"].as_u64(), Some(1), "built again with nothing changed: {}", w.stderr());
+    std::fs::copy(common::root().join("tests/ui/assets/cube.obj"), dir.path().join("gem.obj")).unwrap();
+    let s = w.build(2);
+    assert_eq!((s["exit_code"].as_u64(), s["preview"].as_u64()), (Some(0), Some(2)), "{s}");
+    assert!(w.stderr().contains("gem.obj changed: build 2 in "), "{}", w.stderr());
+}
+
+#[test]
+fn a_watch_in_these_tests_has_a_cache_folder_of_its_own() {
+    // Not the user's: with HOME and XDG_CACHE_HOME pointed at empty
+    // folders, nothing is written there, and the watch's own folder holds
+    // the passes.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("small.show"), show("#ff8800")).unwrap();
+    let (home, xdg) = (dir.path().join("home"), dir.path().join("xdg"));
+    std::fs::create_dir(&home).unwrap();
+    std::fs::create_dir(&xdg).unwrap();
+    let env = [("HOME", home.to_str().unwrap()), ("XDG_CACHE_HOME", xdg.to_str().unwrap())];
+    let mut w = Watch::start(dir.path(), &["small.show"], &env);
+    let s = w.build(1);
+    assert_eq!(s["exit_code"].as_u64(), Some(0), "{s}");
+    assert_eq!(std::fs::read_dir(&home).unwrap().count() + std::fs::read_dir(&xdg).unwrap().count(), 0);
+    let own = w.cache_dir().unwrap();
+    assert!(std::fs::read_dir(own).unwrap().next().is_some(), "nothing in {}", own.display());
+}
+
+#[test]
 fn a_burst_of_saves_is_built_once_or_twice_and_the_last_wins() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("small.show");

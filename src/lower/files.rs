@@ -28,6 +28,9 @@ pub struct ShapeFiles {
     meshes: BTreeMap<PathBuf, Result<(MeshFormat, String), Problem>>,
     svgs: BTreeMap<PathBuf, Result<String, Problem>>,
     assets: Assets,
+    /// Every mesh and drawing file named, read or not (missing, a folder,
+    /// an unknown format): what a rebuild watches.
+    named: std::collections::BTreeSet<PathBuf>,
 }
 
 /// Why a file cannot be used.
@@ -135,6 +138,13 @@ impl ShapeFiles {
         &self.assets
     }
 
+    /// Every mesh and drawing file named so far, whether it could be read
+    /// or not, in order.
+    #[must_use]
+    pub fn named(&self) -> Vec<PathBuf> {
+        self.named.iter().cloned().collect()
+    }
+
     /// Checks that every character of `text` is in the built-in font.
     ///
     /// # Errors
@@ -164,6 +174,7 @@ impl ShapeFiles {
     /// # Errors
     /// The file cannot be read or holds no closed path.
     pub fn check_svg(&mut self, path: &Path, written: &str, span: Span) -> Result<String, LowerError> {
+        self.named.insert(path.to_path_buf());
         let assets = &mut self.assets;
         let res = self.svgs.entry(path.to_path_buf()).or_insert_with(|| {
             let bytes = read_bytes(path).map_err(Problem::Unreadable)?;
@@ -193,6 +204,7 @@ impl ShapeFiles {
     /// Unknown format, unreadable file, or a mesh that is not a closed,
     /// consistently oriented solid.
     pub fn check_mesh(&mut self, path: &Path, written: &str, span: Span) -> Result<(MeshFormat, String), LowerError> {
+        self.named.insert(path.to_path_buf());
         if path.is_dir() {
             let path = path.to_string_lossy().into_owned();
             return Err(LowerError::Unreadable { path, reason: "it is a folder, not a file".into(), span });

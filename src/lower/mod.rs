@@ -33,6 +33,15 @@ use crate::syntax::ast;
 /// the diagnostics (warnings included) either way.
 #[must_use]
 pub fn lower(prog: &Program) -> (Option<ir::Show>, Diagnostics) {
+    let (ir, diags, _) = lower_reading(prog);
+    (ir, diags)
+}
+
+/// [`lower`], with every mesh and drawing file the show names, whether it
+/// could be read or not (a show that names a missing mesh has no IR, yet
+/// the mesh is what a rebuild waits for).
+#[must_use]
+pub fn lower_reading(prog: &Program) -> (Option<ir::Show>, Diagnostics, Vec<std::path::PathBuf>) {
     let mut diags = Diagnostics::default();
     let main = &prog.modules[prog.main];
     let shows: Vec<&ast::ShowDef> =
@@ -40,7 +49,7 @@ pub fn lower(prog: &Program) -> (Option<ir::Show>, Diagnostics) {
     let Some(show) = shows.first() else {
         let f = prog.sources.file(main.file);
         diags.push(LowerError::NoShow { span: f.span(0, 0) });
-        return (None, diags);
+        return (None, diags, vec![]);
     };
     for extra in &shows[1..] {
         diags.push(LowerError::MultipleShows { span: extra.title.span, first: show.title.span });
@@ -53,7 +62,7 @@ pub fn lower(prog: &Program) -> (Option<ir::Show>, Diagnostics) {
         diags.push(e);
     }
     diags.sort();
-    (if failed { None } else { out }, diags)
+    (if failed { None } else { out }, diags, ev.files.named())
 }
 
 /// Checks every item of a library file (no show needed): each shape is

@@ -129,6 +129,26 @@ pub enum ParseError {
         span: Span,
     },
 
+    /// A clause given twice where it may be given once (a viewpoint's
+    /// `weight` or `fov`).
+    #[error("`{clause}` is given twice in this {what}")]
+    #[diagnostic(code(showc::parse::repeated))]
+    Repeated {
+        /// The clause's keyword.
+        clause: &'static str,
+        /// What it is a clause of.
+        what: &'static str,
+        /// The second one.
+        #[label("a second `{clause}`")]
+        span: Span,
+        /// The first one.
+        #[label("the first `{clause}`")]
+        first: Span,
+        /// What to change.
+        #[help]
+        help: String,
+    },
+
     /// An unknown escape in a string.
     #[error("unknown escape `{text}` in a string")]
     #[diagnostic(code(showc::parse::escape), help("the escapes are \\\" \\\\ \\n \\t and \\u{{hex}}"))]

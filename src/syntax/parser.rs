@@ -645,13 +645,45 @@ impl<'f> Builder<'f> {
                 let mut position = error;
                 let mut weight = None;
                 let mut fov = None;
+                // Where each clause was first given: a second one is an
+                // error at it (the first is kept).
+                let (mut weight_at, mut fov_at): (Option<Span>, Option<Span>) = (None, None);
                 for c in Self::operands(p) {
-                    match c.as_rule() {
-                        Rule::ident => name = Some(self.ident(&c)),
-                        Rule::vp_weight => weight = Self::operands(c).next().map(|w| self.expr(w)),
-                        Rule::vp_fov => fov = Self::operands(c).next().map(|f| self.expr(f)),
-                        _ => position = self.expr(c),
+                    let (clause, at, slot, help) = match c.as_rule() {
+                        Rule::ident => {
+                            name = Some(self.ident(&c));
+                            continue;
+                        }
+                        Rule::vp_weight => (
+                            "weight",
+                            &mut weight_at,
+                            &mut weight,
+                            "a viewpoint has one weight (ĉ, how much its 2-D view counts against the 3-D coverage): keep one `weight` and remove the other",
+                        ),
+                        Rule::vp_fov => (
+                            "fov",
+                            &mut fov_at,
+                            &mut fov,
+                            "a viewpoint has one field of view (the angle its camera sees, 60° unless given): keep one `fov` and remove the other",
+                        ),
+                        _ => {
+                            position = self.expr(c);
+                            continue;
+                        }
+                    };
+                    let here = self.span(&c);
+                    if let Some(first) = *at {
+                        self.errors.borrow_mut().push(ParseError::Repeated {
+                            clause,
+                            what: "viewpoint",
+                            span: here,
+                            first,
+                            help: help.to_string(),
+                        });
+                        continue;
                     }
+                    *at = Some(here);
+                    *slot = Self::operands(c).next().map(|e| self.expr(e));
                 }
                 Stmt::Viewpoint(Viewpoint { name, position, weight, fov, span })
             }

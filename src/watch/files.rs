@@ -75,8 +75,11 @@ impl Watched {
     }
 
     /// [`Watched::set`], returning the files new to the set that were
-    /// modified at `since` or after (or are missing): what a build that
-    /// started at `since` may have read before an edit.
+    /// modified at `since` or after: what a build that started at `since`
+    /// may have read before an edit. A file missing now is not among them
+    /// (a mesh the show names that is not there yet: the build said so,
+    /// and its appearance is a change the next poll sees), so a show that
+    /// names a missing file is not built again and again.
     pub fn set_since(&mut self, paths: &[PathBuf], since: std::time::SystemTime) -> Vec<PathBuf> {
         let new: Vec<PathBuf> = paths.iter().filter(|p| !self.files.contains_key(*p)).cloned().collect();
         self.set(paths);
@@ -84,7 +87,10 @@ impl Watched {
         let since = since.checked_sub(std::time::Duration::from_millis(20)).unwrap_or(since);
         new.into_iter()
             .filter(|p| {
-                self.files.get(p).and_then(|s| s.stamp.as_ref()).and_then(|s| s.modified).is_none_or(|m| m >= since)
+                self.files
+                    .get(p)
+                    .and_then(|s| s.stamp.as_ref())
+                    .is_some_and(|s| s.modified.is_none_or(|m| m >= since))
             })
             .collect()
     }
@@ -188,6 +194,20 @@ mod tests {
         std::fs::File::options().write(true).open(&c).unwrap().set_modified(old).unwrap();
         assert!(w.set_since(&[a.clone(), b, c], start).is_empty());
         assert_eq!(w.changed(), vec![a]);
+    }
+
+    #[test]
+    fn a_missing_file_new_to_the_set_is_watched_and_its_appearance_seen() {
+        // A show names a mesh that is not there: watched, not built again
+        // at once, and built again when it appears.
+        let dir = tempfile::tempdir().unwrap();
+        let mesh = dir.path().join("gem.obj");
+        let mut w = Watched::default();
+        let start = std::time::SystemTime::now();
+        assert!(w.set_since(std::slice::from_ref(&mesh), start).is_empty());
+        assert!(w.changed().is_empty());
+        std::fs::write(&mesh, "v 0 0 0\n").unwrap();
+        assert_eq!(w.changed(), vec![mesh]);
     }
 
     #[test]

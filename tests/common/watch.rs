@@ -1,7 +1,9 @@
 //! Running `showc watch` in a test: started with `--port 0` in a folder,
 //! its URL read from stdout, asked over plain TCP (so that a path is sent
 //! as written, `..` and all), its status polled until a condition holds or
-//! a generous deadline passes, and ended with a signal.
+//! a generous deadline passes, and ended with a signal. Each has a pass
+//! cache folder of its own (a temporary one, unless the test gives
+//! `SHOWC_CACHE_DIR`), never the user's.
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use std::io::{BufRead, BufReader, Read, Write};
@@ -24,6 +26,8 @@ pub struct Watch {
     pub addr: SocketAddr,
     stderr: Arc<Mutex<String>>,
     stdout: Arc<Mutex<String>>,
+    /// Its pass cache folder, unless the test gave one.
+    cache: Option<tempfile::TempDir>,
 }
 
 /// An answer: status, content type, body.
@@ -44,10 +48,15 @@ impl Answer {
 }
 
 impl Watch {
-    /// `showc watch ARGS --port 0` in `cwd`, with `env`; waits for its URL.
+    /// `showc watch ARGS --port 0` in `cwd`, with `env` (and a cache folder
+    /// of its own unless `env` names one); waits for its URL.
     pub fn start(cwd: &Path, args: &[&str], env: &[(&str, &str)]) -> Watch {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_showc"));
         cmd.arg("watch").args(args).args(["--port", "0"]).current_dir(cwd);
+        let cache = (!env.iter().any(|(k, _)| *k == "SHOWC_CACHE_DIR")).then(|| tempfile::tempdir().unwrap());
+        if let Some(c) = &cache {
+            cmd.env("SHOWC_CACHE_DIR", c.path());
+        }
         cmd.envs(env.iter().copied()).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
         let mut child = cmd.spawn().unwrap();
         let stderr = Arc::new(Mutex::new(String::new()));
@@ -84,7 +93,12 @@ impl Watch {
             std::thread::sleep(Duration::from_millis(20));
         };
         let addr = url.trim_start_matches("http://").trim_end_matches('/').parse().unwrap();
-        Watch { child, url, addr, stderr, stdout }
+        Watch { child, url, addr, stderr, stdout, cache }
+    }
+
+    /// Its own pass cache folder (none when the test gave one).
+    pub fn cache_dir(&self) -> Option<&Path> {
+        self.cache.as_ref().map(tempfile::TempDir::path)
     }
 
     /// What it printed on stderr so far.
