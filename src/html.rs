@@ -1034,7 +1034,10 @@ fn audience(s: &mut String, c: &Compiled, passes: &Passes) {
         None => ((VIEW_W / 2.0 - pad) / reach[0]).min((VIEW_H / 2.0 - pad) / reach[1]),
     };
     let lens = match fov {
-        Some(f) => format!("a pinhole camera with the viewpoint's field of view ({}° from the panel's top to its bottom)", num(f.to_degrees(), 0)),
+        Some(f) => format!(
+            "a pinhole camera with the viewpoint's field of view ({}° from the panel's top to its bottom)",
+            num(f.to_degrees(), 0)
+        ),
         None => "a pinhole camera scaled to hold every vehicle".to_string(),
     };
     let radius = if chosen.len() <= 100 {

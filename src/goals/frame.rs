@@ -74,7 +74,15 @@ pub(super) fn finish(
             } else {
                 s.stop
             };
-            let o = viewpoint::optimise_until(points, &sg.g0, sg.view_init.as_deref(), plane, c_hat, stop, Some(s.progress));
+            let o = viewpoint::optimise_until(
+                points,
+                &sg.g0,
+                sg.view_init.as_deref(),
+                plane,
+                c_hat,
+                stop,
+                Some(s.progress),
+            );
             viewpoint_iterations = o.clustering.iterations;
             view_assign = Some(o.assign);
             let (safe, lambda, pair) = keep_apart(&sg.g0, &o.goals, s.min_separation);

@@ -110,7 +110,8 @@ pub(super) fn scene_goals(
         // logo). Seed afresh too, keep the better, and order a fresh result
         // like the previous goals so that goal i stays the same vehicle's as
         // far as it can.
-        let fresh = lloyd_until(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, s.stop, Some(s.progress));
+        let fresh =
+            lloyd_until(&set.points, kmeans_pp(&set.points, n, &mut rng), Update::Mean, s.stop, Some(s.progress));
         if fresh.inertia < c.inertia * 0.98 {
             if let Some(p) = prev {
                 let order = follow(&p.g0, &fresh.centres);

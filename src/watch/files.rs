@@ -87,10 +87,7 @@ impl Watched {
         let since = since.checked_sub(std::time::Duration::from_millis(20)).unwrap_or(since);
         new.into_iter()
             .filter(|p| {
-                self.files
-                    .get(p)
-                    .and_then(|s| s.stamp.as_ref())
-                    .is_some_and(|s| s.modified.is_none_or(|m| m >= since))
+                self.files.get(p).and_then(|s| s.stamp.as_ref()).is_some_and(|s| s.modified.is_none_or(|m| m >= since))
             })
             .collect()
     }
