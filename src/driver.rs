@@ -150,6 +150,10 @@ fn run_pass_lit<P: Pass>(
 where
     P::Output: serde::Serialize + serde::de::DeserializeOwned,
 {
+    // A run told to stop runs no further pass.
+    if progress.is_cancelled() {
+        return None;
+    }
     if let Some(show) = &cached.show {
         if let Some(mut o) = cached.cache.load::<P::Output>(show, P::STAGE, extra) {
             if let Some(v) = o.value.as_mut() {
@@ -159,8 +163,12 @@ where
         }
     }
     let o = P::run(input, progress);
-    // A run told to stop may have stopped short: never kept.
-    if let (Some(show), false) = (&cached.show, progress.is_cancelled()) {
+    // A run told to stop may have stopped short: never kept, nor taken
+    // (the stage did not run to its end).
+    if progress.is_cancelled() {
+        return None;
+    }
+    if let Some(show) = &cached.show {
         cached.cache.store(show, P::STAGE, extra, &o);
     }
     absorb(c, P::STAGE, o)
@@ -241,7 +249,9 @@ pub fn run_passes_keyed(
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
         out.goals =
             run_pass_lit::<crate::goals::GoalsPass>(c, &ir, progress, &cached, &[], |g| crate::goals::recolour(&ir, g));
-        c.stages.ran(Stage::Viewpoint);
+        if c.stages.has_run(Stage::Goals) {
+            c.stages.ran(Stage::Viewpoint);
+        }
         stop = gate(c, Stage::Goals, out.goals.as_ref());
         // Goals outside the site end the run here, before the trajectories
         // are planned: the verification would find them only after.
@@ -322,6 +332,10 @@ pub fn run_passes_keyed(
         out.simulated = run_pass::<crate::sim::SimulatePass>(c, &input, progress, &cached, &[]);
     }
     c.ir = Some(ir);
+    // Cancelled: the stage running then and every one after it.
+    if progress.is_cancelled() && stop != Some(Skip::InputErrors) {
+        stop = Some(Skip::Cancelled);
+    }
     settle_skipped(c, through, stop.as_ref());
     settle_passed(c, &out);
     out
@@ -456,14 +470,16 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
     let t = Instant::now();
     let has_show = prog.modules[prog.main].ast.items.iter().any(|i| matches!(i, syntax::ast::Item::Show(_)));
     let mut ir = None;
+    let mut shape_files = vec![];
     let mut stages = Record::default();
     stages.ran(Stage::Parse);
     stages.skipped(Stage::Lower, Skip::InputErrors);
     if !diags.has_errors() {
         stages.ran(Stage::Lower);
         if has_show {
-            let (out, d) = lower::lower(&prog);
+            let (out, d, named) = lower::lower_reading(&prog);
             ir = out;
+            shape_files = named;
             diags.extend(d);
         } else if prog.modules[prog.main].ast.items.is_empty() {
             // Nothing at all (an empty or truncated file, or only comments):
@@ -478,6 +494,7 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
     Compiled {
         sources: Arc::new(prog.sources),
         ir,
+        shape_files,
         library: !has_show,
         diags,
         timings: vec![("parse", parse_time), ("lower", lower_time)],
