@@ -155,7 +155,12 @@ impl Cache {
         let mut record = vec![0; usize::try_from(len).ok()?];
         body.read_exact(&mut record).ok()?;
         let r: RecordOwned = ciborium::from_reader(record.as_slice()).ok()?;
-        // The files must all be there: a shorter entry is a miss.
+        // Each file a plain name of the folder (never a path out of it, nor
+        // a file the folder makes itself), and all of them there: any other
+        // entry is a miss.
+        if !r.files.iter().all(|(name, _)| plain_name(name)) {
+            return None;
+        }
         let size = std::fs::metadata(&path).ok()?.len();
         let files_len: u64 = r.files.iter().map(|f| f.1).sum();
         if size != head.len() as u64 + len + files_len {
@@ -245,5 +250,31 @@ impl Cache {
             return;
         }
         d.bound();
+    }
+}
+
+/// Whether `name` is a file of an output folder a build writes: a plain
+/// name (no folder, not hidden), not the manifest or the timings.
+fn plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('.')
+        && !name.contains(['/', '\\', '\0'])
+        && std::path::Path::new(name).file_name().is_some_and(|f| f == name)
+        && name != "manifest.json"
+        && name != "timings.json"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::plain_name;
+
+    #[test]
+    fn only_plain_names_of_the_folder_are_copied() {
+        for ok in ["show.skyc", "report.html", "trajectories.csv", "show-part2.skyc"] {
+            assert!(plain_name(ok), "{ok}");
+        }
+        for bad in ["", "..", ".hidden", "../x", "a/b", "/etc/passwd", "a\\b", "manifest.json", "timings.json"] {
+            assert!(!plain_name(bad), "{bad}");
+        }
     }
 }
