@@ -174,6 +174,57 @@ where
     absorb(c, P::STAGE, o)
 }
 
+/// The goals pass through the cache: its whole result when kept (lit
+/// again for this show), else the pass run from the longest prefix of the
+/// frame loop kept for a show whose frames before it read the same
+/// ([`crate::goals::prefix_reads`]), keeping the result and, when the run
+/// was not cancelled, the loop's state at every boundary it passed.
+fn run_goals(
+    c: &mut Compiled,
+    ir: &crate::ir::Show,
+    progress: &crate::progress::Progress,
+    cached: &Cached<'_>,
+) -> Option<crate::goals::Goals> {
+    use crate::goals::{GoalsPass, Snapshot};
+    let Some(show) = &cached.show else {
+        return run_pass_lit::<GoalsPass>(c, ir, progress, cached, &[], |_| {});
+    };
+    if progress.is_cancelled() {
+        return None;
+    }
+    if let Some(mut o) = cached.cache.load::<crate::goals::Goals>(show, Stage::Goals, &[]) {
+        if let Some(g) = o.value.as_mut() {
+            crate::goals::recolour(ir, g);
+        }
+        return absorb(c, Stage::Goals, o);
+    }
+    let (head, frames) = crate::goals::prefix_reads(ir);
+    let keys = crate::cache::PrefixKey::all(Stage::Goals, &head, &frames, &crate::goals::prefix_boundaries(ir));
+    let resume = keys
+        .iter()
+        .rev()
+        .find_map(|k| cached.cache.load_prefix::<Snapshot>(k, |s| s.at() == k.at()).map(|s| (k.at(), s)));
+    let from = resume.as_ref().map_or(0, |r| r.0);
+    // The states the run passes, to keep once it has run to its end.
+    let mut kept: Vec<Snapshot> = vec![];
+    let outcome = crate::goals::generate_resumed(ir, progress, resume.map(|r| r.1), &mut |s| {
+        if s.at() > from {
+            kept.push(s.clone());
+        }
+    });
+    let o = StageOutput::from(outcome).unless_cancelled(Stage::Goals, progress);
+    if progress.is_cancelled() {
+        return None;
+    }
+    for s in &kept {
+        if let Some(k) = keys.iter().find(|k| k.at() == s.at()) {
+            cached.cache.store_prefix(k, s);
+        }
+    }
+    cached.cache.store(show, Stage::Goals, &[], &o);
+    absorb(c, Stage::Goals, o)
+}
+
 /// Takes a pass's output into `c`: its diagnostics and timings, and the
 /// stage as run (and as the one that found the show not flyable, when its
 /// output holds a flight error).
@@ -247,8 +298,7 @@ pub fn run_passes_keyed(
     let mut close: Vec<(usize, [usize; 2])> = vec![];
     if stop.is_none() && wanted(Stage::Goals) {
         progress.stage("goals and viewpoint (frames)", ir.timeline.frames.len() as u64);
-        out.goals =
-            run_pass_lit::<crate::goals::GoalsPass>(c, &ir, progress, &cached, &[], |g| crate::goals::recolour(&ir, g));
+        out.goals = run_goals(c, &ir, progress, &cached);
         if c.stages.has_run(Stage::Goals) {
             c.stages.ran(Stage::Viewpoint);
         }

@@ -161,6 +161,16 @@ pub mod spans {
             }
         }
 
+        /// The table of its first `n` spans: the table
+        /// [`Table::record`] had made when it had recorded `n` (see
+        /// [`recorded`]).
+        #[must_use]
+        pub fn prefix(&self, n: usize) -> Table {
+            let spans: Vec<Span> = self.spans.iter().take(n).copied().collect();
+            let place = self.place.iter().filter(|&(_, &p)| (p as usize) < n).map(|(&s, &p)| (s, p)).collect();
+            Table { spans, place }
+        }
+
         /// The spans, in order.
         #[must_use]
         pub fn spans(&self) -> &[Span] {
@@ -219,6 +229,16 @@ pub mod spans {
                     Written::Other(s.start, s.end)
                 }
             }),
+        })
+    }
+
+    /// How many spans the table being recorded on this thread holds so far
+    /// (0 when none is).
+    #[must_use]
+    pub fn recorded() -> usize {
+        MODE.with(|m| match m.borrow().as_ref() {
+            Some(Mode::Grow(t)) => t.len(),
+            _ => 0,
         })
     }
 

@@ -41,7 +41,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::diag::Diagnostics;
-use crate::source::spans::Table;
+use crate::source::spans::{self, Table};
 use crate::stage::{Stage, StageOutput};
 pub use stored::Stored;
 
@@ -82,6 +82,11 @@ pub struct Stats {
     /// Whether the whole build was read from the cache (its files copied,
     /// no pass read or run: [`build`]).
     pub build: bool,
+    /// The item a pass's run resumed from, with the state kept before it
+    /// ([`Cache::load_prefix`]; the goals pass: a frame of the timeline).
+    pub resumed_at: Option<usize>,
+    /// How many such states a run kept ([`Cache::store_prefix`]).
+    pub prefixes_kept: usize,
 }
 
 /// The pass cache.
@@ -116,6 +121,23 @@ impl std::io::Write for HashWriter {
     }
     fn flush(&mut self) -> std::io::Result<()> {
         Ok(())
+    }
+}
+
+/// Writes into a writer, hashing what it writes (a sealed entry's body).
+struct Sealed<'a> {
+    w: &'a mut dyn std::io::Write,
+    hash: Sha256,
+}
+
+impl std::io::Write for Sealed<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.w.write(buf)?;
+        self.hash.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.w.flush()
     }
 }
 
@@ -306,36 +328,87 @@ impl Cache {
         let key = show.stage(stage, extra);
         let entry =
             EntryRef { value: out.value.as_ref(), diags: &diags, timings: out.timings.iter().map(|t| t.0).collect() };
+        self.put(&key, &show.table, show.offsets, &entry, false);
+        self.note(stage, false);
+    }
+
+    /// The state a pass kept under `key` ([`Cache::store_prefix`]), if
+    /// kept, read whole, with its spans at their places in this show and
+    /// found `valid`; else a miss.
+    pub fn load_prefix<T: DeserializeOwned>(&self, key: &PrefixKey, valid: impl FnOnce(&T) -> bool) -> Option<T> {
+        if !self.on {
+            return None;
+        }
+        let bytes = self.memory_get(&key.key).or_else(|| self.disk_get(&key.key))?;
+        let body = body_of(&bytes, &key.key, &key.offsets)?;
+        // Sealed: a state that decodes yet was damaged would resume a run
+        // wrongly, where a damaged result of a whole pass rarely decodes.
+        let (body, seal) = body.split_at_checked(body.len().checked_sub(32)?)?;
+        if Sha256::digest(body).as_slice() != seal {
+            return None;
+        }
+        let (value, ok) = key.table.reading(|| ciborium::from_reader::<T, _>(body).ok());
+        let value = value.filter(|v| ok && valid(v))?;
+        self.memory_put(key.key, Arc::clone(&bytes));
+        if let Ok(mut s) = self.stats.lock() {
+            s.resumed_at = Some(key.at);
+        }
+        Some(value)
+    }
+
+    /// Keeps `value`, a pass's state before item [`PrefixKey::at`], under
+    /// `key`.
+    pub fn store_prefix<T: Serialize>(&self, key: &PrefixKey, value: &T) {
+        if !self.on {
+            return;
+        }
+        self.put(&key.key, &key.table, key.offsets, value, true);
+        if let Ok(mut s) = self.stats.lock() {
+            s.prefixes_kept += 1;
+        }
+    }
+
+    /// Writes `value` under `key`, its spans by their places in `table`
+    /// (the header saying `offsets` when a span outside it was written),
+    /// followed by the SHA-256 of the body when `seal`.
+    fn put<T: Serialize>(&self, key: &Hash, table: &Table, offsets: Hash, value: &T, seal: bool) {
         let head = |w: &mut dyn std::io::Write| -> std::io::Result<()> {
             w.write_all(FORMAT)?;
-            w.write_all(&key)?;
+            w.write_all(key)?;
             // Where the offsets' hash goes, once the body has said whether
             // it holds a span of its own.
             w.write_all(&[0; 32])
         };
-        let exact = |other: bool| if other { show.offsets } else { [0; 32] };
+        let exact = |other: bool| if other { offsets } else { [0; 32] };
         if self.memory_max() > 0 {
             let mut bytes = Vec::new();
             if head(&mut bytes).is_err() {
                 return;
             }
-            let (ok, other) = show.table.writing(|| ciborium::into_writer(&entry, &mut bytes).is_ok());
+            let (ok, other) = table.writing(|| ciborium::into_writer(value, &mut bytes).is_ok());
             if !ok {
                 return;
             }
             bytes[FORMAT.len() + 32..FORMAT.len() + 64].copy_from_slice(&exact(other));
+            if seal {
+                let digest = Sha256::digest(&bytes[FORMAT.len() + 64..]);
+                bytes.extend_from_slice(&digest);
+            }
             let bytes = Arc::new(bytes);
-            self.disk_put(&key, |w| w.write_all(&bytes).ok().map(|()| None));
-            self.memory_put(key, bytes);
+            self.disk_put(key, |w| w.write_all(&bytes).ok().map(|()| None));
+            self.memory_put(*key, bytes);
         } else {
             // Straight into the file: an entry is never held whole in memory.
-            self.disk_put(&key, |w| {
+            self.disk_put(key, |w| {
                 head(w).ok()?;
-                let (ok, other) = show.table.writing(|| ciborium::into_writer(&entry, &mut *w).is_ok());
+                let mut sealed = Sealed { w, hash: Sha256::new() };
+                let (ok, other) = table.writing(|| ciborium::into_writer(value, &mut sealed).is_ok());
+                if seal {
+                    sealed.w.write_all(&sealed.hash.finalize()).ok()?;
+                }
                 ok.then(|| Some(exact(other)))
             });
         }
-        self.note(stage, false);
     }
 
     fn memory_max(&self) -> u64 {
@@ -450,12 +523,7 @@ impl Disk {
 /// An entry's result, if the bytes are one for `key` and its spans can be
 /// read in `show`.
 fn decode<T: DeserializeOwned>(bytes: &[u8], key: &Hash, show: &ShowKey) -> Option<StageOutput<T>> {
-    let rest = bytes.strip_prefix(FORMAT)?;
-    let (k, rest) = rest.split_at_checked(32)?;
-    let (exact, body) = rest.split_at_checked(32)?;
-    if k != key || (exact != [0; 32] && exact != show.offsets) {
-        return None;
-    }
+    let body = body_of(bytes, key, &show.offsets)?;
     let (entry, ok) = show.table.reading(|| ciborium::from_reader::<Entry<T>, _>(body).ok());
     let entry = entry.filter(|_| ok)?;
     let mut diagnostics = Diagnostics::default();
@@ -465,4 +533,96 @@ fn decode<T: DeserializeOwned>(bytes: &[u8], key: &Hash, show: &ShowKey) -> Opti
     }
     let timings = entry.timings.iter().map(|t| (crate::text::intern(t), 0.0)).collect();
     Some(StageOutput { value: entry.value, diagnostics, timings })
+}
+
+/// The body of an entry, if the bytes are one for `key` whose spans can be
+/// read where the spans' offsets hash to `offsets`.
+fn body_of<'a>(bytes: &'a [u8], key: &Hash, offsets: &Hash) -> Option<&'a [u8]> {
+    let rest = bytes.strip_prefix(FORMAT)?;
+    let (k, rest) = rest.split_at_checked(32)?;
+    let (exact, body) = rest.split_at_checked(32)?;
+    (k == key && (exact == [0; 32] || exact == offsets)).then_some(body)
+}
+
+/// The key of the state a pass has reached before item [`PrefixKey::at`]
+/// of a sequence it works through in order (the goals pass: before a frame
+/// of the timeline), when that state is a function of what the pass read
+/// so far: a head (its settings) and the items before it. The key is the
+/// SHA-256 of the cache's format, the compiler, the stage, and those reads
+/// as the show's key has them (every colour left out, each span by its
+/// place in the table of the spans read so far, with the order of their
+/// ends): an edit of a later item, or one that only moves text, keeps it.
+#[derive(Clone, Debug)]
+pub struct PrefixKey {
+    at: usize,
+    key: Hash,
+    /// The spans read before the item, in order.
+    table: Table,
+    /// Their offsets, hashed (for a state holding a span of its own).
+    offsets: Hash,
+}
+
+impl PrefixKey {
+    /// The item the state is the one before.
+    #[must_use]
+    pub fn at(&self) -> usize {
+        self.at
+    }
+
+    /// The keys of `stage`'s state before each item of `at` (increasing,
+    /// at most `items.len()`), for a pass that reads `head` and then
+    /// `items` in order; none when they cannot be serialised.
+    #[must_use]
+    pub fn all<H: Serialize, I: Serialize>(stage: Stage, head: &H, items: &[I], at: &[usize]) -> Vec<PrefixKey> {
+        let mut w = HashWriter(Sha256::new());
+        w.0.update(FORMAT);
+        w.0.update(compiler().unwrap_or([0; 32]));
+        w.0.update(b"prefix ");
+        w.0.update(stage.name().as_bytes());
+        w.0.update([0]);
+        // Each boundary's hash of the reads before it, and how many spans
+        // they held.
+        let mut marks: Vec<(usize, Sha256, usize)> = vec![];
+        let (ok, table) = Table::record(|| {
+            crate::math::colour_blind(|| {
+                if ciborium::into_writer(head, &mut w).is_err() {
+                    return false;
+                }
+                let mut next = at.iter().copied().peekable();
+                for (i, item) in items.iter().enumerate() {
+                    while let Some(j) = next.next_if(|&j| j <= i) {
+                        if j == i {
+                            marks.push((i, w.0.clone(), spans::recorded()));
+                        }
+                    }
+                    if ciborium::into_writer(item, &mut w).is_err() {
+                        return false;
+                    }
+                }
+                if next.any(|j| j == items.len()) {
+                    marks.push((items.len(), w.0.clone(), spans::recorded()));
+                }
+                true
+            })
+        });
+        if !ok {
+            return vec![];
+        }
+        marks
+            .into_iter()
+            .map(|(at, mut h, n)| {
+                let table = table.prefix(n);
+                for (s, e) in table.shape() {
+                    h.update(s.to_le_bytes());
+                    h.update(e.to_le_bytes());
+                }
+                let mut o = Sha256::new();
+                for s in table.spans() {
+                    o.update(s.start.to_le_bytes());
+                    o.update(s.end.to_le_bytes());
+                }
+                PrefixKey { at, key: h.finalize().into(), table, offsets: o.finalize().into() }
+            })
+            .collect()
+    }
 }

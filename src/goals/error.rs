@@ -24,7 +24,7 @@ impl crate::diag::Finding for GoalError {
 }
 
 /// Errors of the goals pass.
-#[derive(Debug, Error, Diagnostic, Clone)]
+#[derive(Debug, Error, Diagnostic, Clone, serde::Serialize, serde::Deserialize)]
 pub enum GoalError {
     /// The shapes give fewer distinct points than there are vehicles.
     #[error("{what} gives {points} point{} to draw, but {vehicles} vehicles draw it", if *points == 1 { "" } else { "s" })]

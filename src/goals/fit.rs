@@ -71,6 +71,7 @@ pub(super) fn check_fits(
 }
 
 /// What the search for the count that fits a shape needs.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub(super) struct FitQuery {
     /// The placement found too small.
     pub(super) span: Span,
@@ -209,7 +210,7 @@ pub(super) fn set_using(show: &mut ir::Show, k: usize, m: usize) {
 /// Whether the goals pass, run on `trial`, finds the placement `span` (and
 /// every one of `also`) far enough apart.
 fn passes_at(trial: &ir::Show, progress: &crate::progress::Progress, span: Span, also: &[Span]) -> bool {
-    let (o, _) = run_pass(trial, progress, &mut |_, _| {});
+    let (o, _) = run_pass(trial, progress, &mut |_, _| {}, None, None);
     !o.errors.iter().any(|e| match e {
         GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => *s == span || also.contains(s),
         GoalError::File { .. } => true,

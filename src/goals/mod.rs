@@ -144,8 +144,9 @@ pub struct FrameGoals {
     /// The smallest distance between two goals, m (`None` for a morph
     /// frame or a single goal).
     pub min_spacing: Option<f64>,
-    /// One goal of the closest pair.
-    #[serde(skip)]
+    /// One goal of the closest pair (kept by the pass cache, for a run
+    /// resumed from a [`Snapshot`]; not written to `goals.json`).
+    #[serde(default)]
     closest: Option<usize>,
     /// Coverage costs.
     pub coverage: Coverage,
@@ -229,7 +230,7 @@ pub struct Goals {
 }
 
 /// The goals of one scene.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct SceneGoals {
     actors: Vec<Actor>,
     /// The points, shared by the frames that show the same shapes.
@@ -292,6 +293,7 @@ pub struct Outcome {
 pub const MOVE_VIEW_ITERATIONS: usize = 15;
 
 /// A scene's goals after the viewpoint, kept for the frames that follow.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct Finished {
     scene: SceneGoals,
     goals: FrameGoals,
@@ -312,7 +314,33 @@ pub fn generate_visited(
     progress: &crate::progress::Progress,
     visit: &mut dyn FnMut(&FrameGoals, &PointSet),
 ) -> Outcome {
-    let (mut out, mut queries) = run_pass(show, progress, visit);
+    generate_from(show, progress, visit, None, None)
+}
+
+/// [`generate`], the frame loop resumed from `resume` (a [`Snapshot`] of
+/// this show's loop, or of one whose frames before it read the same:
+/// [`prefix_reads`]) instead of the first frame, and `keep` handed the
+/// loop's state at every [`prefix_boundaries`] frame it reaches, before
+/// the frame (never once the run is cancelled). The result is the
+/// pass's own for `show`, bit for bit: the loop's state before a frame is
+/// a function of what the frames before it read, and nothing else.
+pub fn generate_resumed(
+    show: &ir::Show,
+    progress: &crate::progress::Progress,
+    resume: Option<Snapshot>,
+    keep: &mut dyn FnMut(&Snapshot),
+) -> Outcome {
+    generate_from(show, progress, &mut |_, _| {}, resume, Some(keep))
+}
+
+fn generate_from(
+    show: &ir::Show,
+    progress: &crate::progress::Progress,
+    visit: &mut dyn FnMut(&FrameGoals, &PointSet),
+    resume: Option<Snapshot>,
+    keep: Option<&mut dyn FnMut(&Snapshot)>,
+) -> Outcome {
+    let (mut out, mut queries) = run_pass(show, progress, visit, resume, keep);
     if !queries.is_empty() {
         let started = std::time::Instant::now();
         progress.phase("goals: checking the suggested fixes");
@@ -365,12 +393,107 @@ pub fn generate_visited(
     out
 }
 
+/// The frame loop's state before one of its frames: the goals and
+/// problems of the frames before it, the scene the next frame starts
+/// from, each keyframe's goals so far (for the repeats and morphs), the
+/// morph in progress and what the viewpoints saw. The frames before a
+/// [`prefix_boundaries`] frame read only the show's settings, their own
+/// frames and the vehicle counts of their keyframes ([`prefix_reads`]), so
+/// the state there is the same for every show that agrees on those: the
+/// pass cache keeps it, and [`generate_resumed`] goes on from it. The
+/// assets are not in it: the frames name them by hash, and a resumed run
+/// looks them up in its own show's store.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// The frame it is the state before (an index of the timeline's frames).
+    next: usize,
+    last: Option<Finished>,
+    at_keyframe: Vec<Option<(SceneGoals, FrameGoals)>>,
+    ends: Option<((usize, usize), FrameGoals, FrameGoals)>,
+    frames: Vec<FrameGoals>,
+    errors: Vec<GoalError>,
+    queries: Vec<FitQuery>,
+    watch: viewpoint::Watch,
+}
+
+impl Snapshot {
+    /// The frame it is the state before.
+    #[must_use]
+    pub fn at(&self) -> usize {
+        self.next
+    }
+}
+
+/// Whether frame `j` starts a keyframe's hold or a move (its keyframe or
+/// the keyframe it moves toward is not the previous frame's): every frame
+/// before it is then computed without a later keyframe's shapes (a move
+/// toward keyframe b is made from b's, a morph's first frame solves b).
+fn is_boundary(frames: &[ir::Frame], j: usize) -> bool {
+    match (j.checked_sub(1).and_then(|i| frames.get(i)), frames.get(j)) {
+        (Some(a), Some(b)) => (a.keyframe, a.toward) != (b.keyframe, b.toward),
+        _ => false,
+    }
+}
+
+/// The frames a snapshot may be taken before, in order: the first frame of
+/// every keyframe's hold and of every move but the show's first. An edit
+/// of keyframe k leaves the state before the move toward it unchanged.
+#[must_use]
+pub fn prefix_boundaries(show: &ir::Show) -> Vec<usize> {
+    let frames = &show.timeline.frames;
+    (1..frames.len()).filter(|&j| is_boundary(frames, j)).collect()
+}
+
+/// What every frame of the loop reads of the show besides its own frame:
+/// the sampling settings, the fleet's vehicle, the viewpoints.
+#[derive(Serialize)]
+pub struct PrefixHead<'a> {
+    sampling: &'a ir::Sampling,
+    vehicle: &'a ir::Vehicle,
+    viewpoints: &'a [ir::Viewpoint],
+}
+
+/// What frame j of the loop reads besides the [`PrefixHead`]: the frame
+/// (its scene, with the assets by hash), and the vehicle counts of its
+/// keyframe and of the one it moves toward (a morph's two formations).
+#[derive(Serialize)]
+pub struct PrefixFrame<'a> {
+    frame: &'a ir::Frame,
+    vehicles: Option<usize>,
+    toward: Option<usize>,
+}
+
+/// Exactly what the loop reads before each frame: the state before frame
+/// j (a [`Snapshot`]) is a function of the head and the first j frames'
+/// reads, nothing else of the show.
+#[must_use]
+pub fn prefix_reads(show: &ir::Show) -> (PrefixHead<'_>, Vec<PrefixFrame<'_>>) {
+    let kfs = &show.timeline.keyframes;
+    let head = PrefixHead { sampling: &show.sampling, vehicle: &show.fleet.vehicle, viewpoints: &show.viewpoints };
+    let frames = show
+        .timeline
+        .frames
+        .iter()
+        .map(|f| PrefixFrame {
+            frame: f,
+            vehicles: kfs.get(f.keyframe).map(|k| k.vehicles),
+            toward: f.toward.and_then(|k| kfs.get(k)).map(|k| k.vehicles),
+        })
+        .collect();
+    (head, frames)
+}
+
 /// The pass itself, without the search for how many vehicles fit: the
-/// outcome, and one query per shape found too small.
+/// outcome, and one query per shape found too small. From `resume`'s
+/// frame on when given (its goals lit again for `show`, whose colours the
+/// snapshot's key leaves out), `keep` handed the state at each boundary
+/// after it.
 fn run_pass(
     show: &ir::Show,
     progress: &crate::progress::Progress,
     visit: &mut dyn FnMut(&FrameGoals, &PointSet),
+    resume: Option<Snapshot>,
+    mut keep: Option<&mut dyn FnMut(&Snapshot)>,
 ) -> (Outcome, Vec<FitQuery>) {
     let started = std::time::Instant::now();
     let mut viewpoint_seconds = 0.0;
@@ -393,24 +516,47 @@ fn run_pass(
     let primary = show.viewpoints.first();
     let kfs = &show.timeline.keyframes;
     let mut files = FileCache::with_assets(show.assets.clone());
-    let mut errors: Vec<GoalError> = vec![];
-    let mut queries: Vec<FitQuery> = vec![];
-    let mut last: Option<Finished> = None;
-    // Each keyframe's goals, for the morphs that leave from or go to it.
-    let mut at_keyframe: Vec<Option<(SceneGoals, FrameGoals)>> = vec![None; kfs.len()];
-    let mut ends: Option<((usize, usize), FrameGoals, FrameGoals)> = None;
-    let mut frames = Vec::with_capacity(show.timeline.frames.len());
-    let mut watch = viewpoint::Watch::default();
+    let resumed = resume.is_some();
+    let mut st = resume.unwrap_or_else(|| Snapshot {
+        next: 0,
+        last: None,
+        // Each keyframe's goals, for the morphs that leave from or go to it.
+        at_keyframe: vec![],
+        ends: None,
+        frames: Vec::with_capacity(show.timeline.frames.len()),
+        errors: vec![],
+        queries: vec![],
+        watch: viewpoint::Watch::default(),
+    });
+    // A snapshot holds the keyframes its frames reached; the rest are none.
+    st.at_keyframe.resize(kfs.len(), None);
+    let Snapshot { next: first, mut last, mut at_keyframe, mut ends, mut frames, mut errors, mut queries, mut watch } =
+        st;
     let mut timed = |f: &mut dyn FnMut() -> FrameGoals| {
         let t = std::time::Instant::now();
         let out = f();
         viewpoint_seconds += t.elapsed().as_secs_f64();
         out
     };
-    for f in &show.timeline.frames {
+    for (j, f) in show.timeline.frames.iter().enumerate().skip(first) {
         // Cancelled: no further frame (the pass then gives nothing).
         if progress.is_cancelled() {
             break;
+        }
+        if j > first && is_boundary(&show.timeline.frames, j) {
+            if let Some(keep) = keep.as_mut() {
+                let snap = Snapshot {
+                    next: j,
+                    last: last.clone(),
+                    at_keyframe: at_keyframe.clone(),
+                    ends: ends.clone(),
+                    frames: frames.clone(),
+                    errors: errors.clone(),
+                    queries: queries.clone(),
+                    watch: watch.clone(),
+                };
+                keep(&snap);
+            }
         }
         progress.tick();
         match &f.scene {
@@ -497,11 +643,18 @@ fn run_pass(
     }
     errors.extend(watch.warnings(&show.viewpoints, kfs));
     let complete = frames.len() == show.timeline.frames.len();
-    let goals = complete.then(|| Goals {
+    let mut goals = complete.then(|| Goals {
         viewpoint: primary.map(|v| v.name.clone()),
         weight: primary.and_then(|v| v.weight),
         frames,
     });
+    // The snapshot's frames were lit for the show it was made in, which
+    // may differ in its colours: every frame is lit again for this one.
+    if resumed {
+        if let Some(g) = goals.as_mut() {
+            recolour(show, g);
+        }
+    }
     let total = started.elapsed().as_secs_f64();
     let sample_seconds = s.sample_seconds.get();
     let out = Outcome {

@@ -29,7 +29,7 @@ pub const DEFAULT_RGB: Rgb = Rgb::WHITE;
 const PROBE: u64 = 4096;
 
 /// A part of a frame: points of one leaf share its colour and actor.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Part {
     /// LED colour, as sampled. The goals pass lights goals from the frame's
     /// own shapes instead ([`part_lights`]): a point set carried to a later
@@ -46,7 +46,7 @@ pub struct Part {
 }
 
 /// A frame's point set.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct PointSet {
     /// The points, m.
     pub points: Vec<[f64; 3]>,

@@ -60,7 +60,7 @@ pub(super) fn scale_that_fits(
                 f.scene = scaled_scene(o, &show.timeline.keyframes, q.span, factor)?;
             }
         }
-        let (o, _) = run_pass(&trial, progress, &mut |_, _| {});
+        let (o, _) = run_pass(&trial, progress, &mut |_, _| {}, None, None);
         let clear = !o.errors.iter().any(|e| match e {
             GoalError::TooSmall { span: s, .. } | GoalError::TooFewPoints { span: s, .. } => {
                 *s == q.span || !flagged.contains(s)

@@ -299,12 +299,12 @@ pub fn unseen(goals: &[[f64; 3]], plane: &ViewPlane) -> usize {
 /// frame has goals outside its view cone, where first, and the widest
 /// angle from its axis of any point or goal of any frame (the field of
 /// view that would see them all is twice it).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Watch {
     views: Vec<Watched>,
 }
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct Watched {
     /// The widest angle from the axis, rad, over every frame looked at.
     reach: f64,
