@@ -670,6 +670,9 @@ fn say_cache(g: &Global, cache: &crate::cache::Cache) {
         } else {
             say(g, &format!("  cache      reused: {}; ran and kept: {}", names(&st.hits), names(&st.misses)));
         }
+        if let Some(j) = st.resumed_at {
+            say(g, &format!("  cache      goals resumed at frame {j}: the frames before it read back"));
+        }
     }
 }
 

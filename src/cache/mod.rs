@@ -19,6 +19,16 @@
 //! A span a pass made itself (not one of the IR's) is kept by its offsets,
 //! and such an entry is used only where no offset moved.
 //!
+//! **Prefixes.** A pass that works through a sequence in order, its
+//! state before an item a function of what it read so far (the goals
+//! pass's frame loop: [`crate::goals::prefix_reads`]), keeps that state
+//! under a [`PrefixKey`]: the hash of those reads alone, keyed as the IR
+//! is (colours left out, spans by their place in the table of the spans
+//! read so far). An edit of a later item keeps the key, and the pass goes
+//! on from the longest state kept ([`Cache::load_prefix`]). Such an entry
+//! is sealed with the SHA-256 of its body: one damaged yet decodable would
+//! resume a run wrongly.
+//!
 //! **Where:** in memory (bounded, for `showc watch`, which rebuilds in one
 //! process) and in the user's cache folder (`$SHOWC_CACHE_DIR`, else
 //! `$XDG_CACHE_HOME/showc`, else `~/.cache/showc`), bounded in size: past
