@@ -45,8 +45,12 @@ fn raise_last(text: &str) -> Option<String> {
 }
 
 fn shows() -> Vec<PathBuf> {
+    in_folders(&["shows/paper", "shows/examples"])
+}
+
+fn in_folders(folders: &[&str]) -> Vec<PathBuf> {
     let mut out = vec![];
-    for folder in ["shows/paper", "shows/examples"] {
+    for folder in folders {
         for e in std::fs::read_dir(common::root().join(folder)).unwrap().flatten() {
             let p = e.path();
             if p.extension().is_some_and(|x| x == "show") {
@@ -60,9 +64,23 @@ fn shows() -> Vec<PathBuf> {
 
 #[test]
 fn an_edit_of_the_last_keyframe_resumes_before_its_move_and_gives_the_goals_of_a_run_without_the_cache() {
+    assert!(resumes(&shows()) >= 4, "shows of several keyframes resumed");
+}
+
+/// The goals pass's own diagnostics of the frames before the edit (a
+/// shape too small, with the counts and scales its fix queries checked on
+/// the whole edited show) are those of a run without the cache.
+#[test]
+fn the_diagnostics_of_the_frames_read_back_are_a_run_without_the_cache() {
+    assert!(resumes(&in_folders(&["tests/ui/goals"])) >= 2, "UI cases of several keyframes resumed");
+}
+
+/// Runs each show, then its last keyframe raised with the same cache and
+/// without one; how many resumed.
+fn resumes(shows: &[PathBuf]) -> usize {
     let mut resumed = 0;
-    for path in shows() {
-        let text = std::fs::read_to_string(&path).unwrap();
+    for path in shows {
+        let text = std::fs::read_to_string(path).unwrap();
         let name = path.to_string_lossy().into_owned();
         let dir = path.parent().unwrap();
         let cache = Cache::memory();
@@ -74,7 +92,7 @@ fn an_edit_of_the_last_keyframe_resumes_before_its_move_and_gives_the_goals_of_a
         let stats = cache.take_stats();
         assert_eq!(again, fresh, "{name}: the resumed goals are a run's without the cache");
         assert_eq!(before, last_move, "{name}: the edit keeps the timeline");
-        let last_move = last_move.unwrap();
+        let Some(last_move) = last_move else { continue };
         if last_move == 0 {
             // One keyframe: nothing before it to keep.
             assert_eq!(kept.prefixes_kept, 0, "{name}");
@@ -86,7 +104,7 @@ fn an_edit_of_the_last_keyframe_resumes_before_its_move_and_gives_the_goals_of_a
         assert!(stats.misses.contains(&Stage::Goals), "{name}: the edited show's goals are computed");
         resumed += 1;
     }
-    assert!(resumed >= 4, "shows of several keyframes resumed: {resumed}");
+    resumed
 }
 
 #[test]
