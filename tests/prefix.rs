@@ -102,6 +102,16 @@ fn resumes(shows: &[PathBuf]) -> usize {
         assert!(kept.prefixes_kept > 0, "{name}: the first run keeps its states");
         assert_eq!(stats.resumed_at, Some(last_move), "{name}: resumed at the move toward the last keyframe");
         assert!(stats.misses.contains(&Stage::Goals), "{name}: the edited show's goals are computed");
+        // The same edit with the text moved before every keyframe: the
+        // states' spans are read back at the new offsets.
+        let cache = Cache::memory();
+        let _ = goals(&name, &text, dir, &cache);
+        let _ = cache.take_stats();
+        let moved = format!("// text moved by a line\n{edited}");
+        let (fresh, _) = goals(&name, &moved, dir, &Cache::off());
+        let (again, _) = goals(&name, &moved, dir, &cache);
+        assert_eq!(again, fresh, "{name}: moved text, resumed");
+        assert_eq!(cache.take_stats().resumed_at, Some(last_move), "{name}: moved text keeps the states' keys");
         resumed += 1;
     }
     resumed
@@ -168,5 +178,27 @@ fn a_damaged_state_is_a_miss() {
     }
     let (again, _) = goals(&name, &edited, dir, &cache);
     assert_eq!(cache.take_stats().resumed_at, None);
+    assert_eq!(again, fresh);
+}
+
+/// The states are kept without the colours (as every pass's result is):
+/// an edit of the colours of the earlier keyframes and of the last one's
+/// shape resumes too, its frames lit again for the edited show.
+#[test]
+fn an_edit_of_earlier_colours_resumes_and_lights_the_frames_read_back_anew() {
+    let path = common::root().join("shows/paper/fig5_sphere_square.show");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let name = path.to_string_lossy().into_owned();
+    let dir = path.parent().unwrap();
+    let cache = Cache::memory();
+    let (_, last_move) = goals(&name, &text, dir, &cache);
+    let _ = cache.take_stats();
+    let colour = "color #ff8800";
+    assert!(text.contains(colour));
+    let edited = raise_last(&text).unwrap().replacen(colour, "color #0088ff", 1);
+    let (fresh, _) = goals(&name, &edited, dir, &Cache::off());
+    assert!(fresh.contains("0.5333333333333333"), "the new colour is in goals.json");
+    let (again, _) = goals(&name, &edited, dir, &cache);
+    assert_eq!(cache.take_stats().resumed_at, last_move);
     assert_eq!(again, fresh);
 }
