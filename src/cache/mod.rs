@@ -338,7 +338,7 @@ impl Cache {
         let key = show.stage(stage, extra);
         let entry =
             EntryRef { value: out.value.as_ref(), diags: &diags, timings: out.timings.iter().map(|t| t.0).collect() };
-        self.put(&key, &show.table, show.offsets, &entry, false);
+        self.put(&key, &show.table, show.offsets, &entry, false, true);
         self.note(stage, false);
     }
 
@@ -359,7 +359,9 @@ impl Cache {
         }
         let (value, ok) = key.table.reading(|| ciborium::from_reader::<T, _>(body).ok());
         let value = value.filter(|v| ok && valid(v))?;
-        self.memory_put(key.key, Arc::clone(&bytes));
+        if self.disk.is_none() {
+            self.memory_put(key.key, Arc::clone(&bytes));
+        }
         if let Ok(mut s) = self.stats.lock() {
             s.resumed_at = Some(key.at);
         }
@@ -372,7 +374,10 @@ impl Cache {
         if !self.on {
             return;
         }
-        self.put(&key.key, &key.table, key.offsets, value, true);
+        // On disk only where there is a disk: a show's states are large
+        // (every earlier keyframe's points), and in watch's memory they
+        // would push out the passes' results a colour-only edit reads.
+        self.put(&key.key, &key.table, key.offsets, value, true, self.disk.is_none());
         if let Ok(mut s) = self.stats.lock() {
             s.prefixes_kept += 1;
         }
@@ -380,8 +385,9 @@ impl Cache {
 
     /// Writes `value` under `key`, its spans by their places in `table`
     /// (the header saying `offsets` when a span outside it was written),
-    /// followed by the SHA-256 of the body when `seal`.
-    fn put<T: Serialize>(&self, key: &Hash, table: &Table, offsets: Hash, value: &T, seal: bool) {
+    /// followed by the SHA-256 of the body when `seal`; in memory too when
+    /// `memory` (and the memory layer is on).
+    fn put<T: Serialize>(&self, key: &Hash, table: &Table, offsets: Hash, value: &T, seal: bool, memory: bool) {
         let head = |w: &mut dyn std::io::Write| -> std::io::Result<()> {
             w.write_all(FORMAT)?;
             w.write_all(key)?;
@@ -390,7 +396,7 @@ impl Cache {
             w.write_all(&[0; 32])
         };
         let exact = |other: bool| if other { offsets } else { [0; 32] };
-        if self.memory_max() > 0 {
+        if memory && self.memory_max() > 0 {
             let mut bytes = Vec::new();
             if head(&mut bytes).is_err() {
                 return;
