@@ -46,7 +46,7 @@ impl BuildKey {
         let mut h = Sha256::new();
         h.update(FORMAT);
         h.update(super::compiler().unwrap_or([0; 32]));
-        h.update(show.hash);
+        h.update(show.blind);
         h.update(show.offsets);
         for (_, f) in sources.files() {
             for part in [f.name.as_bytes(), f.text.as_bytes()] {

@@ -71,7 +71,6 @@ pub type Hash = [u8; 32];
 /// starts from, and the IR's spans.
 #[derive(Clone, Debug)]
 pub struct ShowKey {
-    hash: Hash,
     /// The IR's hash with every colour left out: the passes' key (no
     /// position depends on a colour; the lights of a result read back are
     /// made again from the IR, [`crate::goals::recolour`]).
@@ -173,7 +172,9 @@ impl ShowKey {
     pub fn of(ir: &crate::ir::Show) -> Option<ShowKey> {
         let mut w = HashWriter(Sha256::new());
         w.0.update(FORMAT);
-        let (ok, table) = Table::record(|| ciborium::into_writer(ir, &mut w).is_ok());
+        // Once, colour-blind: builds are keyed by their sources' text too,
+        // which holds the colours.
+        let (ok, table) = Table::record(|| crate::math::colour_blind(|| ciborium::into_writer(ir, &mut w).is_ok()));
         if !ok {
             return None;
         }
@@ -186,16 +187,7 @@ impl ShowKey {
             o.update(s.start.to_le_bytes());
             o.update(s.end.to_le_bytes());
         }
-        let mut b = HashWriter(Sha256::new());
-        b.0.update(FORMAT);
-        if !table.writing(|| crate::math::colour_blind(|| ciborium::into_writer(ir, &mut b).is_ok())).0 {
-            return None;
-        }
-        for (s, e) in table.shape() {
-            b.0.update(s.to_le_bytes());
-            b.0.update(e.to_le_bytes());
-        }
-        Some(ShowKey { hash: w.0.finalize().into(), blind: b.0.finalize().into(), table, offsets: o.finalize().into() })
+        Some(ShowKey { blind: w.0.finalize().into(), table, offsets: o.finalize().into() })
     }
 
     /// The key of `stage` in this show, with `extra` (what the driver gives
