@@ -414,17 +414,7 @@ mod tests {
     use crate::goals::viewpoint;
     use crate::rng::Rng;
 
-    fn ball(n: usize) -> Vec<[f64; 3]> {
-        let mut r = Rng::new(5, 0);
-        let mut out = vec![];
-        while out.len() < n {
-            let p = [r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0, r.next_f64() * 2.0 - 1.0];
-            if p.vec3().dot(&p.vec3()) <= 1.0 {
-                out.push((p.vec3() * 3.0 + Vec3::new(0.0, 0.0, 10.0)).into());
-            }
-        }
-        out
-    }
+    use crate::goals::viewpoint::tests::ball;
 
     const FOV: f64 = std::f64::consts::FRAC_PI_3;
     const STOP: Stop = Stop { max_iterations: 300, tolerance: 0.0, min_drift: 0.0 };

@@ -416,12 +416,14 @@ pub fn cost_3d_from(points: &[[f64; 3]], goals: &[[f64; 3]], hint: Option<&[u32]
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::goals::kmeans::{kmeans_pp, lloyd};
     use crate::rng::Rng;
 
-    fn ball(n: usize) -> Vec<[f64; 3]> {
+    /// `n` points uniform in a ball of radius 3 m about (0, 0, 10 m), also
+    /// the area optimisation's test object.
+    pub(crate) fn ball(n: usize) -> Vec<[f64; 3]> {
         let mut r = Rng::new(5, 0);
         let mut out = vec![];
         while out.len() < n {

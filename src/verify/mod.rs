@@ -718,6 +718,8 @@ fn clearing(d: f64) -> f64 {
 pub fn goals_on_site(show: &ir::Show, goals: &crate::goals::Goals) -> Vec<VerifyError> {
     let kfs = &show.timeline.keyframes;
     let ceiling = show.site.max_altitude;
+    // The site's keep-out volumes and audiences, made once for every hold.
+    let lim = limits(show);
     let mut out = vec![];
     for (k, kf) in kfs.iter().enumerate() {
         let Some(i) = show.timeline.frames.iter().position(|f| f.keyframe == k && f.toward.is_none() && f.hold) else {
@@ -804,7 +806,7 @@ pub fn goals_on_site(show: &ir::Show, goals: &crate::goals::Goals) -> Vec<Verify
                 suggestions,
             });
         }
-        out.extend(zones_on_hold(show, kf, &g.positions, g.time));
+        out.extend(zones_on_hold(show, &lim, kf, &g.positions, g.time));
     }
     out
 }
@@ -813,8 +815,7 @@ pub fn goals_on_site(show: &ir::Show, goals: &crate::goals::Goals) -> Vec<Verify
 /// keyframe (at show time `t`): one diagnostic per volume or audience, at
 /// the worst goal, with the move that clears every goal for a keyframe of
 /// one shape.
-fn zones_on_hold(show: &ir::Show, kf: &ir::Keyframe, goals: &[[f64; 3]], t: f64) -> Vec<VerifyError> {
-    let lim = limits(show);
+fn zones_on_hold(show: &ir::Show, lim: &Limits, kf: &ir::Keyframe, goals: &[[f64; 3]], t: f64) -> Vec<VerifyError> {
     let mut out = vec![];
     let one = match kf.actors.as_slice() {
         [actor] => Some(actor),
