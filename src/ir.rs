@@ -464,6 +464,11 @@ pub struct Viewpoint {
     /// for a point viewpoint (`at …`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub area: Option<Area>,
+    /// Its share of the audience (`share S`, more than 0), against the
+    /// other viewpoints' that the goals are optimised for; `None` is 1
+    /// ([`Viewpoint::share`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub share: Option<f64>,
 }
 
 /// An audience area: a polygon of seats on the ground (z = 0), every
@@ -625,6 +630,18 @@ impl Viewpoint {
             Some(a) => a.corners.clone(),
             None => vec![[self.position[0], self.position[1]]],
         }
+    }
+
+    /// Its share of the audience: as written, 1 unless written.
+    #[must_use]
+    pub fn share(&self) -> f64 {
+        self.share.unwrap_or(1.0)
+    }
+
+    /// Whether the goals are optimised for it: it has a finite weight ĉ.
+    #[must_use]
+    pub fn optimised(&self) -> bool {
+        self.weight.is_some()
     }
 }
 

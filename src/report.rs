@@ -111,8 +111,8 @@ pub struct AreaReport {
     /// Its keyframes, in order: the figures of each keyframe's first goal
     /// frame.
     pub keyframes: Vec<AreaKeyframe>,
-    /// Whether the goals were optimised for it (the primary viewpoint,
-    /// with a finite weight).
+    /// Whether the goals were optimised for it (a finite weight: with
+    /// others, by its share).
     pub optimised: bool,
     /// Its seats.
     pub seats: usize,
@@ -147,8 +147,7 @@ fn audience(c: &Compiled, passes: &Passes) -> Option<Audience> {
     let areas: Vec<AreaReport> = ir
         .viewpoints
         .iter()
-        .enumerate()
-        .filter_map(|(i, v)| {
+        .filter_map(|v| {
             let area = v.area.as_ref()?;
             let keyframes = ir
                 .timeline
@@ -173,7 +172,7 @@ fn audience(c: &Compiled, passes: &Passes) -> Option<Audience> {
                 .collect();
             Some(AreaReport {
                 keyframes,
-                optimised: i == 0 && v.weight.is_some(),
+                optimised: v.optimised(),
                 seats: area.seats().len(),
                 viewpoint: v.name.clone(),
             })

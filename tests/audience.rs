@@ -193,3 +193,130 @@ fn the_books_audience_table_is_what_the_example_computes() {
         assert!(c.median < a.median, "{}: {c:?} against {a:?}", r.name);
     }
 }
+
+/// The first goal frame of a show with these viewpoints: its goals and
+/// each viewpoint's 2-D cost.
+fn first_frame(viewpoints: &str) -> (Vec<[f64; 3]>, Vec<f64>) {
+    let mut c = driver::compile_bytes("t.show", show(viewpoints).as_bytes(), None);
+    assert!(!c.diags.has_errors(), "{viewpoints}: {:?}", c.diags);
+    let passes = driver::run_passes(&mut c, showc::stage::Stage::Viewpoint);
+    let f = passes.goals.as_ref().unwrap().frames[0].clone();
+    (f.positions, f.coverage.views.iter().map(|v| v.cost_2d).collect())
+}
+
+const FRONT: &str = "viewpoint front at (0 m, -40 m, 10 m) weight 0.5";
+const SIDE: &str = "viewpoint side at (40 m, 0 m, 10 m) weight 0.5";
+
+#[test]
+fn several_viewpoints_share_the_goals_by_their_shares() {
+    // Alone, each viewpoint's goals are best for it.
+    let (front_only, fc) = first_frame(&format!("{FRONT}\n    viewpoint side at (40 m, 0 m, 10 m)"));
+    let (side_only, sc) = first_frame(&format!("viewpoint front at (0 m, -40 m, 10 m)\n    {SIDE}"));
+    // A viewpoint without a weight is watched, not optimised for: the
+    // goals are the other's alone, and the same whichever is declared first.
+    let (side_first, _) = first_frame(&format!("viewpoint side at (40 m, 0 m, 10 m)\n    {FRONT}"));
+    assert_eq!(side_first, front_only);
+    assert_ne!(front_only, side_only);
+    // Both with a weight: both are optimised for, so the side sees better
+    // than when the goals were the front's alone, and the front worse than
+    // its own optimum.
+    let (both, bc) = first_frame(&format!("{FRONT}\n    {SIDE}"));
+    assert!(bc[1] < fc[1], "the side: {} with both against {} for the front alone", bc[1], fc[1]);
+    assert!(bc[0] > fc[0] && bc[0] < sc[0], "the front: {} between {} and {}", bc[0], fc[0], sc[0]);
+    // (That the combination lowers the shares' expected eq. 1 below
+    // either viewpoint's own optimum is a unit test of `goals::area`.)
+    // Shares weigh them: the side with 4 times the front's audience sees
+    // better than with an equal share, the front worse.
+    let (_, heavy) = first_frame(&format!("{FRONT}\n    {SIDE} share 4"));
+    assert!(heavy[1] < bc[1] && heavy[0] > bc[0], "share 4: {heavy:?} against {bc:?}");
+    // Only the ratio counts: shares 2 and 2 are shares 1 and 1.
+    let (twice, _) = first_frame(&format!("{FRONT} share 2\n    {SIDE} share 2"));
+    let far = both.iter().zip(&twice).map(|(a, b)| dist(a, b)).fold(0.0, f64::max);
+    assert!(far < 1e-9, "shares 2:2 against 1:1: {far} m");
+    // The order the viewpoints are declared in does not matter (to the
+    // sums' rounding).
+    let (swapped, _) = first_frame(&format!("{SIDE}\n    {FRONT}"));
+    let far = both.iter().zip(&swapped).map(|(a, b)| dist(a, b)).fold(0.0, f64::max);
+    assert!(far < 1e-6, "declared the other way round: {far} m");
+}
+
+#[test]
+fn an_area_and_a_point_combine_the_areas_share_among_its_seats() {
+    let field = "viewpoint field area rect(centre: (0 m, -50 m), size: (60 m, 20 m)) weight 0.5";
+    let (alone, ac) = first_frame(&format!("{field}\n    viewpoint side at (40 m, 0 m, 10 m)"));
+    let (both, bc) = first_frame(&format!("{field}\n    {SIDE}"));
+    assert_ne!(alone, both);
+    assert!(bc[1] < ac[1], "the side point sees better with its share: {} against {}", bc[1], ac[1]);
+    // The area as a whole weighs one share, however many seats it has: a
+    // denser field (4 times the seats) pulls no harder on the goals.
+    let dense = "viewpoint field area rect(centre: (0 m, -50 m), size: (60 m, 20 m)) spacing 1 m weight 0.5";
+    let (_, dc) = first_frame(&format!("{dense}\n    {SIDE}"));
+    assert!(
+        (dc[1] - bc[1]).abs() < 0.05 * bc[1],
+        "the side: {} with the dense field, {} with the sparse",
+        dc[1],
+        bc[1]
+    );
+}
+
+#[test]
+fn a_share_is_a_positive_plain_number() {
+    let ir = lower(&format!("{FRONT} share 2.5"));
+    assert_eq!(ir.viewpoints[0].share, Some(2.5));
+    assert_eq!(ir.viewpoints[0].share(), 2.5);
+    let ir = lower(FRONT);
+    assert_eq!((ir.viewpoints[0].share, ir.viewpoints[0].share()), (None, 1.0));
+    assert!(!showc::report::ir_ron(&ir).unwrap().contains("share"), "no share written: none in the IR");
+    for bad in ["share 0", "share -1", "share 2 m", "share inf"] {
+        let c = codes(&format!("{FRONT} {bad}"));
+        assert!(!c.is_empty(), "{bad}: no diagnostic");
+    }
+    // Given twice: said as such.
+    assert!(codes(&format!("{FRONT} share 1 share 2")).iter().any(|c| c == "showc::parse::repeated"));
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// The book's table of several viewpoints (goals chapter): the human of
+/// the paper, 60 vehicles, a front and a side stand, each case's 2-D cost
+/// from either stand and the 3-D cost.
+fn viewpoints_table() -> String {
+    let cases = [
+        ("no optimisation", "weight inf", "weight inf"),
+        ("the front alone", "weight 0.5", ""),
+        ("the side alone", "", "weight 0.5"),
+        ("both, equal shares", "weight 0.5", "weight 0.5"),
+        ("both, the side `share 3`", "weight 0.5", "weight 0.5 share 3"),
+    ];
+    let mut out = String::from(
+        "| goals optimised for | front's 2-D cost (m²) | side's 2-D cost (m²) | 3-D cost (m²) |\n|---|---:|---:|---:|\n",
+    );
+    for (name, front, side) in cases {
+        let text = format!(
+            "import std::vehicles::paper_quadrotor\nimport std::shapes::human\n\nshow \"Two stands\" {{\n    fleet 60 × paper_quadrotor\n    viewpoint front at (0 m, -40 m, 1.7 m) {front}\n    viewpoint side at (40 m, 0 m, 1.7 m) {side}\n    at 0 s hold 10 s {{ human(height: 12 m) at (0 m, 0 m, 4 m) }}\n}}\n"
+        );
+        let mut c = driver::compile_bytes("t.show", text.as_bytes(), None);
+        assert!(!c.diags.has_errors(), "{name}: {:?}", c.diags);
+        let passes = driver::run_passes(&mut c, showc::stage::Stage::Viewpoint);
+        let f = &passes.goals.as_ref().unwrap().frames[0].coverage;
+        out += &format!(
+            "| {name} | {:.1} | {:.1} | {:.1} |\n",
+            f.views[0].cost_2d,
+            f.views[1].cost_2d,
+            f.cost_3d.unwrap()
+        );
+    }
+    out
+}
+
+#[test]
+fn the_books_viewpoints_table_is_what_the_compiler_computes() {
+    let md = std::fs::read_to_string(root().join("book/src/goals.md")).unwrap();
+    let start =
+        md.find("<!-- viewpoints-table -->").expect("the table's start marker") + "<!-- viewpoints-table -->".len();
+    let end = md.find("<!-- /viewpoints-table -->").expect("the table's end marker");
+    let want = viewpoints_table();
+    assert_eq!(md[start..end].trim().to_string() + "\n", want, "book/src/goals.md's viewpoints table is now:\n{want}");
+}

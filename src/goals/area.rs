@@ -38,9 +38,7 @@ use rayon::prelude::*;
 use super::kmeans::Stop;
 use super::viewpoint::ViewPlane;
 use crate::geom::kdtree::{KdTree, d2};
-use crate::math::AsVec3;
-#[cfg(test)]
-use crate::math::Vec3;
+use crate::math::{AsVec3, Mat3, Vec3};
 
 /// The most seats of an area the optimisation looks at. Each seat costs
 /// a projection and a nearest-goal search of every point per iteration;
@@ -59,6 +57,8 @@ pub struct Seat {
     pub plane: ViewPlane,
     /// Its weight ω_s (the seats' weights sum to 1).
     pub weight: f64,
+    /// Its viewpoint's weight ĉ (c_s = ĉ·|X_s|/N).
+    pub c_hat: f64,
 }
 
 /// Up to `max` seats of `seats` (eyes, m) for the optimisation and their
@@ -195,9 +195,9 @@ fn anchor(view: &SeatView, goals: &[[f64; 3]], g0: &[[f64; 3]]) -> f64 {
     view.c * goals.iter().zip(g0).filter_map(|(g, h)| Some(d2(&p.image(*g)?, &p.image(*h)?))).sum::<f64>()
 }
 
-/// Optimises `g0` (the volumetric goals of `points`) for the seats with
-/// weight `c_hat`, each goal moving in its plane facing `axis` (the area's
-/// centre's view). The iteration starts at `init` if given (put back into
+/// Optimises `g0` (the volumetric goals of `points`) for the seats (each
+/// with its viewpoint's ĉ), each goal moving in its plane facing `axis`
+/// (the area's centre's view, or [`common_axis`] for several viewpoints). The iteration starts at `init` if given (put back into
 /// each goal's plane), else at G0. Stops as [`super::viewpoint::optimise`]
 /// does, and once `progress` is cancelled.
 #[must_use]
@@ -208,7 +208,6 @@ pub fn optimise_until(
     init: Option<&[[f64; 3]]>,
     seats: &[Seat],
     axis: &ViewPlane,
-    c_hat: f64,
     stop: Stop,
     progress: Option<&crate::progress::Progress>,
 ) -> AreaOptimised {
@@ -229,7 +228,7 @@ pub fn optimise_until(
         .map(|s| {
             let x2: Vec<[f64; 2]> =
                 points.iter().filter(|p| s.plane.sees(**p)).filter_map(|p| s.plane.image(*p)).collect();
-            let c = if k == 0 { 0.0 } else { c_hat * x2.len() as f64 / k as f64 };
+            let c = if k == 0 { 0.0 } else { s.c_hat * x2.len() as f64 / k as f64 };
             SeatView { seat: *s, x2, c }
         })
         .collect();
@@ -332,10 +331,40 @@ pub fn optimise_until(
     AreaOptimised { goals, iterations, history, converged }
 }
 
+/// The direction the goals move across when several viewpoints share
+/// them: the seats' viewing directions n_s (each from the seat to the
+/// points' centre) averaged with the seats' weights, as a plane through the
+/// centre facing it. Where the directions cancel (audiences on opposite
+/// sides: the mean shorter than a tenth), the axis they look along, sign
+/// aside: the principal eigenvector of Σ ω_s n_s n_sᵀ, turned toward the
+/// heavier side. `None` without seats.
+#[must_use]
+pub fn common_axis(points: &[[f64; 3]], seats: &[Seat], fov: f64) -> Option<ViewPlane> {
+    let first = seats.first()?;
+    let mut mean = Vec3::zeros();
+    let mut m = Mat3::zeros();
+    for s in seats {
+        let n = s.plane.normal;
+        mean += n * s.weight;
+        m += n * n.transpose() * s.weight;
+    }
+    let total: f64 = seats.iter().map(|s| s.weight).sum();
+    let n = if mean.norm() > 0.1 * total {
+        mean.normalize()
+    } else {
+        let e = nalgebra::SymmetricEigen::new(m);
+        let k = e.eigenvalues.imax();
+        let v: Vec3 = e.eigenvectors.column(k).into_owned();
+        if v.dot(&mean) < 0.0 { -v } else { v }
+    };
+    let centre = first.plane.centre;
+    ViewPlane::new(points, (centre - n * first.plane.distance).into(), fov)
+}
+
 /// The expected eq. (1) of `goals` over the seats (the objective the
 /// optimisation lowers), for tests and figures.
 #[must_use]
-pub fn objective(points: &[[f64; 3]], g0: &[[f64; 3]], goals: &[[f64; 3]], seats: &[Seat], c_hat: f64) -> f64 {
+pub fn objective(points: &[[f64; 3]], g0: &[[f64; 3]], goals: &[[f64; 3]], seats: &[Seat]) -> f64 {
     let k = g0.len();
     seats
         .iter()
@@ -343,7 +372,7 @@ pub fn objective(points: &[[f64; 3]], g0: &[[f64; 3]], goals: &[[f64; 3]], seats
             let x2: Vec<[f64; 2]> =
                 points.iter().filter(|p| s.plane.sees(**p)).filter_map(|p| s.plane.image(*p)).collect();
             #[allow(clippy::cast_precision_loss)]
-            let c = if k == 0 { 0.0 } else { c_hat * x2.len() as f64 / k as f64 };
+            let c = if k == 0 { 0.0 } else { s.c_hat * x2.len() as f64 / k as f64 };
             let v = SeatView { seat: *s, x2, c };
             let l = look(&v, goals, &[]);
             s.weight * (l.inertia + anchor(&v, goals, g0))
@@ -351,13 +380,14 @@ pub fn objective(points: &[[f64; 3]], g0: &[[f64; 3]], goals: &[[f64; 3]], seats
         .sum()
 }
 
-/// The seats' views of a frame's points with their weights (`None` for a
-/// seat at the points' centre).
+/// The seats' views of a frame's points with their weights, for a
+/// viewpoint of field of view `fov` and weight `c_hat` (none for a seat at
+/// the points' centre).
 #[must_use]
-pub fn seats_of(points: &[[f64; 3]], seats: &[([f64; 3], f64)], fov: f64) -> Vec<Seat> {
+pub fn seats_of(points: &[[f64; 3]], seats: &[([f64; 3], f64)], fov: f64, c_hat: f64) -> Vec<Seat> {
     seats
         .iter()
-        .filter_map(|(s, wt)| ViewPlane::new(points, *s, fov).map(|plane| Seat { plane, weight: *wt }))
+        .filter_map(|(s, wt)| ViewPlane::new(points, *s, fov).map(|plane| Seat { plane, weight: *wt, c_hat }))
         .collect()
 }
 
@@ -427,8 +457,8 @@ mod tests {
         let plane = ViewPlane::new(&pts, eye, FOV).unwrap();
         for c_hat in [0.5, 0.0] {
             let point = viewpoint::optimise(&pts, &g0, None, &plane, c_hat, STOP);
-            let seats = seats_of(&pts, &[(eye, 1.0)], FOV);
-            let area = optimise_until(&pts, &g0, None, &seats, &plane, c_hat, STOP, None);
+            let seats = seats_of(&pts, &[(eye, 1.0)], FOV, c_hat);
+            let area = optimise_until(&pts, &g0, None, &seats, &plane, STOP, None);
             let worst =
                 point.goals.iter().zip(&area.goals).map(|(a, b)| (a.vec3() - b.vec3()).norm()).fold(0.0, f64::max);
             assert!(worst < 1e-9, "ĉ = {c_hat}: {worst} m apart");
@@ -451,13 +481,12 @@ mod tests {
         let chosen = optimisation_seats(&all, OPTIMISATION_SEATS);
         assert_eq!(chosen.len(), OPTIMISATION_SEATS);
         assert!((chosen.iter().map(|s| s.1).sum::<f64>() - 1.0).abs() < 1e-12);
-        let seats = seats_of(&pts, &chosen, FOV);
         let axis = ViewPlane::new(&pts, area.centre(), FOV).unwrap();
         for c_hat in [0.5, 0.0] {
-            let o = optimise_until(&pts, &g0, None, &seats, &axis, c_hat, STOP, None);
+            let seats = seats_of(&pts, &chosen, FOV, c_hat);
+            let o = optimise_until(&pts, &g0, None, &seats, &axis, STOP, None);
             assert!(o.history.windows(2).all(|w| w[1] <= w[0]), "{:?}", o.history);
-            let (start, end) =
-                (objective(&pts, &g0, &g0, &seats, c_hat), objective(&pts, &g0, &o.goals, &seats, c_hat));
+            let (start, end) = (objective(&pts, &g0, &g0, &seats), objective(&pts, &g0, &o.goals, &seats));
             assert!(end < 0.95 * start, "ĉ = {c_hat}: {start} → {end}");
             // Depth along the area's axis kept.
             for (g, h) in o.goals.iter().zip(&g0) {
@@ -491,5 +520,52 @@ mod tests {
         assert!(few.iter().all(|s| s.1 == 0.2));
         let f = SeatCosts::of(&[3.0, 1.0, 2.0, 10.0]).unwrap();
         assert_eq!((f.best, f.median, f.worst, f.mean, f.seats), (1.0, 2.0, 10.0, 4.0, 4));
+    }
+
+    #[test]
+    fn several_viewpoints_lower_their_shared_objective_below_either_alone() {
+        let pts = ball(6000);
+        let g0 = lloyd(&pts, kmeans_pp(&pts, 24, &mut Rng::new(3, 0)), Update::Mean, STOP).centres;
+        let (front, side) = ([0.0, -40.0, 10.0], [40.0, 0.0, 10.0]);
+        for c_hat in [0.5, 0.0] {
+            let both: Vec<Seat> = [front, side].iter().flat_map(|e| seats_of(&pts, &[(*e, 0.5)], FOV, c_hat)).collect();
+            let axis = common_axis(&pts, &both, FOV).unwrap();
+            let o = optimise_until(&pts, &g0, None, &both, &axis, STOP, None);
+            let shared = objective(&pts, &g0, &o.goals, &both);
+            for eye in [front, side] {
+                let plane = ViewPlane::new(&pts, eye, FOV).unwrap();
+                let alone = viewpoint::optimise(&pts, &g0, None, &plane, c_hat, STOP).goals;
+                let theirs = objective(&pts, &g0, &alone, &both);
+                assert!(shared < theirs, "ĉ = {c_hat}, {eye:?}: {shared} shared against {theirs} for its goals");
+            }
+            assert!(shared < objective(&pts, &g0, &g0, &both));
+        }
+    }
+
+    #[test]
+    fn the_common_axis_is_the_mean_view_or_the_line_they_look_along() {
+        let pts = ball(2000);
+        let c = ViewPlane::new(&pts, [0.0, -40.0, 0.0], FOV).unwrap().centre;
+        let at = |e: [f64; 3], w: f64| seats_of(&pts, &[(e, w)], FOV, 0.5);
+        let axis = |seats: Vec<Seat>| common_axis(&pts, &seats, FOV).unwrap().normal;
+        let toward = |e: [f64; 3]| (c - Vec3::from(e)).normalize();
+        // One seat: its own view.
+        let one = axis(at([0.0, -40.0, c[2]], 1.0));
+        assert!((one - toward([0.0, -40.0, c[2]])).norm() < 1e-9);
+        // A front and a side of equal shares: halfway between.
+        let (f, s) = ([c[0], c[1] - 40.0, c[2]], [c[0] + 40.0, c[1], c[2]]);
+        let mid = axis([at(f, 0.5), at(s, 0.5)].concat());
+        assert!((mid - (toward(f) + toward(s)).normalize()).norm() < 1e-9, "{mid:?}");
+        // Unequal shares lean toward the heavier.
+        let lean = axis([at(f, 0.2), at(s, 0.8)].concat());
+        assert!(lean.dot(&toward(s)) > mid.dot(&toward(s)));
+        // Opposite sides: the line between them, toward the heavier side
+        // (the mean alone would be nearly nothing).
+        let b = [c[0], c[1] + 40.0, c[2]];
+        let line = axis([at(f, 0.52), at(b, 0.48)].concat());
+        assert!((line - toward(f)).norm() < 1e-9, "{line:?}");
+        let line = axis([at(f, 0.48), at(b, 0.52)].concat());
+        assert!((line - toward(b)).norm() < 1e-9, "{line:?}");
+        assert!(common_axis(&pts, &[], FOV).is_none());
     }
 }

@@ -1,4 +1,4 @@
-//! A frame's goals from its scene's: optimised for the primary viewpoint
+//! A frame's goals from its scene's: optimised for the viewpoints
 //! (kept the separation apart) with their coverage costs, the same goals in
 //! another frame's lights, and a morph frame's goals between two
 //! keyframes'.
@@ -103,7 +103,7 @@ pub(super) fn relabel(prev: &FrameGoals, f: &ir::Frame, sg: &SceneGoals) -> Fram
     }
 }
 
-/// A frame's goals from its scene's: optimised for the primary viewpoint,
+/// A frame's goals from its scene's: optimised for the viewpoints,
 /// with their coverage costs. `in_move` is a frame inside a move (between
 /// two keyframes), whose viewpoint optimisation runs at most
 /// [`MOVE_VIEW_ITERATIONS`] iterations.
@@ -122,48 +122,44 @@ pub(super) fn finish(
     let mut blend = None;
     let mut closest = None;
     let mut view_assign = None;
-    if let (Some(v), Some(plane)) = (primary, plane.as_ref()) {
-        if let Some(c_hat) = v.weight {
-            let stop = if in_move {
-                Stop { max_iterations: s.stop.max_iterations.min(MOVE_VIEW_ITERATIONS), ..s.stop }
-            } else {
-                s.stop
-            };
-            let goals = if let Some(a) = s.areas.first().and_then(Option::as_ref) {
-                // An area: its seats' expected view, each goal in its
-                // plane facing the area's centre.
-                let seats = area::seats_of(points, &a.chosen, v.fov);
-                let o = area::optimise_until(
-                    points,
-                    &sg.g0,
-                    sg.view_init.as_deref(),
-                    &seats,
-                    plane,
-                    c_hat,
-                    stop,
-                    Some(s.progress),
-                );
-                viewpoint_iterations = o.iterations;
-                o.goals
-            } else {
-                let o = viewpoint::optimise_until(
-                    points,
-                    &sg.g0,
-                    sg.view_init.as_deref(),
-                    plane,
-                    c_hat,
-                    stop,
-                    Some(s.progress),
-                );
-                viewpoint_iterations = o.clustering.iterations;
+    let stop = if in_move {
+        Stop { max_iterations: s.stop.max_iterations.min(MOVE_VIEW_ITERATIONS), ..s.stop }
+    } else {
+        s.stop
+    };
+    let optimised = match targets(points, views, s) {
+        Target::None => None,
+        // One point viewpoint: the paper's optimisation in its image.
+        Target::Point(i, v, pl) => {
+            let o = viewpoint::optimise_until(
+                points,
+                &sg.g0,
+                sg.view_init.as_deref(),
+                &pl,
+                v.weight.unwrap_or(f64::INFINITY),
+                stop,
+                Some(s.progress),
+            );
+            viewpoint_iterations = o.clustering.iterations;
+            if i == 0 {
                 view_assign = Some(o.assign);
-                o.goals
-            };
-            let (safe, lambda, pair) = keep_apart(&sg.g0, &goals, s.min_separation);
-            positions = safe;
-            blend = Some(lambda);
-            closest = Some(pair);
+            }
+            Some(o.goals)
         }
+        // Seats (one area's, or several viewpoints'): their expected view,
+        // each goal in its plane facing the axis.
+        Target::Seats(seats, axis) => {
+            let o =
+                area::optimise_until(points, &sg.g0, sg.view_init.as_deref(), &seats, &axis, stop, Some(s.progress));
+            viewpoint_iterations = o.iterations;
+            Some(o.goals)
+        }
+    };
+    if let Some(goals) = optimised {
+        let (safe, lambda, pair) = keep_apart(&sg.g0, &goals, s.min_separation);
+        positions = safe;
+        blend = Some(lambda);
+        closest = Some(pair);
     }
     let closest = closest.unwrap_or_else(|| closest_pair(&positions));
     // The costs' nearest-goal searches start from the assignments known:
@@ -219,6 +215,53 @@ pub(super) fn finish(
         min_spacing: closest.map(|(d, _, _)| d),
         closest: closest.map(|(_, i, _)| i),
         coverage,
+    }
+}
+
+/// What a frame's goals are optimised for.
+enum Target<'v> {
+    /// Nothing: no viewpoint with a finite weight sees the frame.
+    None,
+    /// One point viewpoint (its index and plane).
+    Point(usize, &'v ir::Viewpoint, ViewPlane),
+    /// Seats: one area's, or those of several viewpoints, each weighing
+    /// its viewpoint's share of the audience shared among its seats; and
+    /// the axis the goals move across.
+    Seats(Vec<area::Seat>, ViewPlane),
+}
+
+/// The viewpoints the goals are optimised for: every one with a finite
+/// weight ĉ that has a view of the points, each weighing its share
+/// (`share`, 1 unless written) over the shares of those, an area's shared
+/// among its optimisation seats by theirs.
+fn targets<'v>(points: &[[f64; 3]], views: &'v [ir::Viewpoint], s: &Settings) -> Target<'v> {
+    let chosen: Vec<(usize, &ir::Viewpoint, ViewPlane)> = views
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.optimised())
+        .filter_map(|(i, v)| ViewPlane::of(points, v).map(|pl| (i, v, pl)))
+        .collect();
+    let seats_of = |i: usize, v: &ir::Viewpoint, share: f64| -> Vec<area::Seat> {
+        let c_hat = v.weight.unwrap_or(f64::INFINITY);
+        let eyes: Vec<([f64; 3], f64)> = match s.areas.get(i).and_then(Option::as_ref) {
+            Some(a) => a.chosen.iter().map(|(e, w)| (*e, w * share)).collect(),
+            None => vec![(v.position, share)],
+        };
+        area::seats_of(points, &eyes, v.fov, c_hat)
+    };
+    match chosen.as_slice() {
+        [] => Target::None,
+        [(i, v, pl)] if s.areas.get(*i).is_none_or(Option::is_none) => Target::Point(*i, v, *pl),
+        [(i, v, pl)] => Target::Seats(seats_of(*i, v, 1.0), *pl),
+        many => {
+            let total: f64 = many.iter().map(|(_, v, _)| v.share()).sum();
+            let seats: Vec<area::Seat> = many.iter().flat_map(|(i, v, _)| seats_of(*i, v, v.share() / total)).collect();
+            let fov = many.iter().map(|(_, v, _)| v.fov).fold(0.0, f64::max);
+            match area::common_axis(points, &seats, fov) {
+                Some(axis) => Target::Seats(seats, axis),
+                None => Target::None,
+            }
+        }
     }
 }
 

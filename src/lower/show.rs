@@ -600,8 +600,44 @@ fn viewpoint(ev: &mut Eval<'_>, v: &ast::Viewpoint, i: usize) -> Option<Viewpoin
         None => crate::ir::DEFAULT_FOV,
         Some(f) => fov(ev, f)?,
     };
+    let share = match &v.share {
+        None => None,
+        Some(e) => Some(share(ev, e)?),
+    };
     let name = v.name.as_ref().map_or_else(|| format!("viewpoint_{i}"), |n| n.name.clone());
-    Some(Viewpoint { name, position, weight, fov, span: v.span, fov_span: v.fov.as_ref().map(|f| f.span), area })
+    Some(Viewpoint { name, position, weight, fov, span: v.span, fov_span: v.fov.as_ref().map(|f| f.span), area, share })
+}
+
+/// A viewpoint's share of the audience (`share S`): a plain number more
+/// than 0.
+fn share(ev: &mut Eval<'_>, e: &ast::Expr) -> Option<f64> {
+    match ev.eval(e) {
+        Value::Num(x, Dim::NONE) if x > 0.0 && x.is_finite() => Some(x),
+        Value::Num(x, Dim::NONE) => {
+            ev.errors.push(LowerError::OutOfRange {
+                what: "a viewpoint's share of the audience".into(),
+                constraint: "more than 0 and finite".into(),
+                value: fmt_num(x),
+                span: e.span,
+                help: Some(
+                    "a share weighs a viewpoint against the others the goals are optimised for (1 unless given); \
+                     to keep a viewpoint's figures without optimising for it, give it no `weight`"
+                        .into(),
+                ),
+            });
+            None
+        }
+        Value::Error => None,
+        other => {
+            ev.errors.push(LowerError::TypeMismatch {
+                expected: "a plain number".into(),
+                found: other.describe(),
+                span: e.span,
+                help: Some("`share 2`: twice the audience of a viewpoint of share 1".into()),
+            });
+            None
+        }
+    }
 }
 
 /// A point viewpoint's position (`at POS`), m; no area clause on it.

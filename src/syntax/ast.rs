@@ -315,6 +315,9 @@ pub struct Viewpoint {
     /// An area's seat density (`density D`, seats per m²), if given.
     #[serde(default)]
     pub density: Option<Expr>,
+    /// Its share of the audience (`share S`), if given.
+    #[serde(default)]
+    pub share: Option<Expr>,
 }
 
 /// A `music` statement.

@@ -915,6 +915,7 @@ impl<'a> Formatter<'a> {
                 let mut clauses: Vec<(&str, &Expr)> = [
                     ("weight", v.weight.as_ref()),
                     ("fov", v.fov.as_ref()),
+                    ("share", v.share.as_ref()),
                     ("eye", v.eye.as_ref()),
                     ("spacing", v.spacing.as_ref()),
                     ("density", v.density.as_ref()),
@@ -1403,11 +1404,11 @@ show "c" { // after show brace
     #[test]
     fn a_viewpoints_weight_and_fov_keep_their_order_and_comments() {
         let out = check(
-            "show \"x\" {\n viewpoint a at (0 m, -40 m, 1.7 m)  fov 50°   weight 0.5\nviewpoint at p weight inf /* w */ fov (2 * 30 deg)\n at 0 s {}\n}\n",
+            "show \"x\" {\n viewpoint a at (0 m, -40 m, 1.7 m)  fov 50°   weight 0.5  share  2\nviewpoint at p weight inf /* w */ fov (2 * 30 deg)\n at 0 s {}\n}\n",
         );
         assert_eq!(
             out,
-            "show \"x\" {\n    viewpoint a at (0 m, -40 m, 1.7 m) fov 50° weight 0.5\n    viewpoint at p weight inf /* w */ fov (2 * 30 deg)\n    at 0 s {}\n}\n"
+            "show \"x\" {\n    viewpoint a at (0 m, -40 m, 1.7 m) fov 50° weight 0.5 share 2\n    viewpoint at p weight inf /* w */ fov (2 * 30 deg)\n    at 0 s {}\n}\n"
         );
         assert_eq!(check(&out), out);
     }

@@ -348,6 +348,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::kw_fov => "`fov`",
         Rule::vp_weight => "a viewpoint's weight",
         Rule::vp_fov => "a viewpoint's field of view",
+        Rule::vp_share => "a viewpoint's share of the audience",
         Rule::vp_area => "an audience area",
         Rule::vp_eye => "an area's eye height",
         Rule::vp_spacing => "an area's seat spacing",
@@ -356,6 +357,7 @@ fn rule_name(r: Rule) -> Option<&'static str> {
         Rule::kw_eye => "`eye`",
         Rule::kw_spacing => "`spacing`",
         Rule::kw_density => "`density`",
+        Rule::kw_share => "`share`",
         Rule::kw_fleet => "`fleet`",
         Rule::kw_launch => "`launch`",
         Rule::kw_land => "`land`",
@@ -670,6 +672,7 @@ impl<'f> Builder<'f> {
                 let mut position = error;
                 let mut weight = None;
                 let mut fov = None;
+                let mut share = None;
                 let (mut eye, mut spacing, mut density) = (None, None, None);
                 let mut area = false;
                 // Where each clause was first given: a second one is an
@@ -677,6 +680,7 @@ impl<'f> Builder<'f> {
                 // say the same (one seat per spacing², or density seats per
                 // m²): one of them.
                 let (mut weight_at, mut fov_at): (Option<Span>, Option<Span>) = (None, None);
+                let mut share_at: Option<Span> = None;
                 let (mut eye_at, mut seats_at): (Option<Span>, Option<Span>) = (None, None);
                 for c in Self::operands(p) {
                     let (clause, at, slot, help) = match c.as_rule() {
@@ -716,6 +720,12 @@ impl<'f> Builder<'f> {
                             &mut weight,
                             "a viewpoint has one weight (ĉ, how much its 2-D view counts against the 3-D coverage): keep one `weight` and remove the other",
                         ),
+                        Rule::vp_share => (
+                            "share",
+                            &mut share_at,
+                            &mut share,
+                            "a viewpoint has one share (its part of the audience, against the other viewpoints'): keep one `share` and remove the other",
+                        ),
                         Rule::vp_fov => (
                             "fov",
                             &mut fov_at,
@@ -741,7 +751,7 @@ impl<'f> Builder<'f> {
                     *at = Some(here);
                     *slot = Self::operands(c).next().map(|e| self.expr(e));
                 }
-                Stmt::Viewpoint(Viewpoint { name, position, weight, fov, span, area, eye, spacing, density })
+                Stmt::Viewpoint(Viewpoint { name, position, weight, fov, span, area, eye, spacing, density, share })
             }
             Rule::music_stmt => {
                 let mut path = StringLit { value: String::new(), span };
@@ -1223,5 +1233,6 @@ fn is_keyword(r: Rule) -> bool {
             | Rule::kw_eye
             | Rule::kw_spacing
             | Rule::kw_density
+            | Rule::kw_share
     )
 }
