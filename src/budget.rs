@@ -73,6 +73,12 @@ const WORKERS: f64 = 2.0;
 /// Goals: seconds per point sampled and per log2 of the fleet (k-means'
 /// tree searches).
 const GOALS_POINT: f64 = 14e-9;
+/// Goals: how many times a point viewpoint's pass the goals take when the
+/// goals are optimised for an audience area (its seats, 9 at a keyframe
+/// and 3 inside a move): record_1000 with a 500-seat field took 5 to 9
+/// times its point viewpoint's pass (the goals chapter).
+const GOALS_CROWD: f64 = 6.0;
+
 /// Assign: seconds per vehicle–goal pair of an assignment.
 const ASSIGN_PAIR: f64 = 25e-9;
 /// Assign: seconds per vehicle-frame of the tracks.
@@ -197,6 +203,12 @@ impl Estimate {
     pub fn seconds_through(&self, through: Stage) -> f64 {
         self.seconds.iter().filter(|(s, _)| *s <= through).map(|(_, t)| t).sum()
     }
+}
+
+/// [`GOALS_CROWD`] for a show whose goals are optimised for an audience
+/// area, else 1.
+fn crowd_factor(ir: &ir::Show) -> f64 {
+    if ir.viewpoints.iter().any(|v| v.optimised() && v.area.is_some()) { GOALS_CROWD } else { 1.0 }
 }
 
 /// The warning for a run of the passes through `through` estimated to take
@@ -339,7 +351,7 @@ pub fn estimate(ir: &ir::Show) -> Estimate {
     // it do not run, and take no time.
     let after_assign = if refused { 0.0 } else { 1.0 };
     let seconds = vec![
-        (Stage::Goals, points_sampled * GOALS_POINT * n.max(2.0).log2()),
+        (Stage::Goals, points_sampled * GOALS_POINT * n.max(2.0).log2() * crowd_factor(ir)),
         (Stage::Assign, assignment_pairs * ASSIGN_PAIR + knots * ASSIGN_FRAME),
         (Stage::Spline, after_assign * (knots * SPLINE_KNOT + setups)),
         (Stage::Verify, after_assign * (knots * VERIFY_PIECE + verify_pairs * VERIFY_PAIR)),
@@ -556,6 +568,34 @@ mod tests {
         let small = estimate(&lowered(8, 60, "0 m"));
         assert!(small.seconds_through(Stage::LAST) < 60.0, "{:?}", small.seconds);
         assert!(long(&small, Stage::LAST).is_none());
+    }
+
+    #[test]
+    fn a_crowd_optimised_for_costs_the_goals_more_than_a_point() {
+        let mut ir = lowered(8, 60, "0 m");
+        let goals = |ir: &ir::Show| estimate(ir).seconds.iter().find(|(s, _)| *s == Stage::Goals).unwrap().1;
+        let alone = goals(&ir);
+        let area = crate::ir::Area {
+            corners: vec![[-30.0, -60.0], [30.0, -60.0], [30.0, -40.0], [-30.0, -40.0]],
+            eye_height: 1.7,
+            spacing: 2.0,
+        };
+        let mut v = crate::ir::Viewpoint {
+            name: "field".into(),
+            position: area.centre(),
+            weight: None,
+            fov: crate::ir::DEFAULT_FOV,
+            span: Span::default(),
+            fov_span: None,
+            area: Some(area),
+            share: None,
+        };
+        // Watched only: no optimisation, no more time.
+        ir.viewpoints = vec![v.clone()];
+        assert_eq!(goals(&ir), alone);
+        v.weight = Some(0.5);
+        ir.viewpoints = vec![v];
+        assert!((goals(&ir) - GOALS_CROWD * alone).abs() < 1e-9 * alone);
     }
 
     #[test]

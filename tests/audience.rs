@@ -280,7 +280,7 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 }
 
 /// The book's table of several viewpoints (goals chapter): the human of
-/// the paper, 60 vehicles, a front and a side stand, each case's 2-D cost
+/// the paper, 30 vehicles, a front and a side stand, each case's 2-D cost
 /// from either stand and the 3-D cost.
 fn viewpoints_table() -> String {
     let cases = [
@@ -295,7 +295,7 @@ fn viewpoints_table() -> String {
     );
     for (name, front, side) in cases {
         let text = format!(
-            "import std::vehicles::paper_quadrotor\nimport std::shapes::human\n\nshow \"Two stands\" {{\n    fleet 60 × paper_quadrotor\n    viewpoint front at (0 m, -40 m, 1.7 m) {front}\n    viewpoint side at (40 m, 0 m, 1.7 m) {side}\n    at 0 s hold 10 s {{ human(height: 12 m) at (0 m, 0 m, 4 m) }}\n}}\n"
+            "import std::vehicles::paper_quadrotor\nimport std::shapes::human\n\nshow \"Two stands\" {{\n    fleet 30 × paper_quadrotor\n    viewpoint front at (0 m, -40 m, 1.7 m) {front}\n    viewpoint side at (40 m, 0 m, 1.7 m) {side}\n    at 0 s hold 10 s {{ human(height: 16 m) at (0 m, 0 m, 3 m) }}\n}}\n"
         );
         let mut c = driver::compile_bytes("t.show", text.as_bytes(), None);
         assert!(!c.diags.has_errors(), "{name}: {:?}", c.diags);

@@ -46,6 +46,19 @@ use crate::math::{AsVec3, Mat3, Vec3};
 /// the area, out to its far corners.
 pub const OPTIMISATION_SEATS: usize = 9;
 
+/// The seats a frame inside a move looks through: the first 3 of the
+/// same farthest-point order (the seat by the centre and the two seats
+/// farthest from it, the far corners of a rectangle). Such a frame is seen
+/// for one frame period and starts from the frame before; a move has
+/// many of them.
+pub const MOVE_SEATS: usize = 3;
+
+/// The most points a seat's figure looks at: above it, an even subset
+/// (every k-th point) whose cost is scaled by the points over the subset.
+/// Each figure projects the points and finds each one's nearest goal, for
+/// every seat of the area, for the goals and for the volumetric goals.
+pub const FIGURE_POINTS: usize = 10_000;
+
 /// Points a chunk of the parallel assignment holds (the sums are in chunk
 /// order, whatever the threads).
 const CHUNK: usize = 2048;
@@ -155,6 +168,12 @@ fn look(view: &SeatView, goals: &[[f64; 3]], hint: &[u32]) -> Look {
         place[i as usize] = u32::try_from(p).unwrap_or(u32::MAX);
     }
     let tree = KdTree::new(&front);
+    // A point nearer its hint than half the way from the hint to its
+    // nearest other image has the hint as its nearest, strictly (Elkan's
+    // lemma): no search, the same result. The margin keeps rounding from
+    // making a tie of it.
+    let reach: Vec<f64> =
+        if front.len() > 1 { front.par_iter().map(|c| tree.nearest2(c).d2 * (0.25 - 1e-9)).collect() } else { vec![] };
     let mut assign = vec![u32::MAX; view.x2.len()];
     let parts: Vec<f64> = assign
         .par_chunks_mut(CHUNK)
@@ -169,7 +188,10 @@ fn look(view: &SeatView, goals: &[[f64; 3]], hint: &[u32]) -> Look {
                     .and_then(|&g| place.get(g as usize))
                     .filter(|&&p| p != u32::MAX)
                     .map(|&p| (p, d2(&front[p as usize], q)));
-                let (p, d) = tree.nearest_from(q, h);
+                let (p, d) = match h {
+                    Some((p, d)) if reach.get(p as usize).is_some_and(|&r| d < r) => (p, d),
+                    _ => tree.nearest_from(q, h),
+                };
                 *aj = index[p as usize];
                 s += d;
             }
@@ -425,9 +447,40 @@ impl SeatCosts {
 /// Every seat's 2-D cost of `goals` (the seats' eyes, m), in seat order.
 #[must_use]
 pub fn seat_costs(points: &[[f64; 3]], goals: &[[f64; 3]], seats: &[[f64; 3]], fov: f64) -> Vec<f64> {
+    seat_costs_from(points, goals, seats, fov, None)
+}
+
+/// [`seat_costs`], each point's nearest-goal search starting at `hint` (a
+/// goal per point, such as the volumetric assignment): faster, the same
+/// result. Over at most [`FIGURE_POINTS`] of the points (an even subset,
+/// scaled to all of them), the seat's view still the whole set's.
+#[must_use]
+pub fn seat_costs_from(
+    points: &[[f64; 3]],
+    goals: &[[f64; 3]],
+    seats: &[[f64; 3]],
+    fov: f64,
+    hint: Option<&[u32]>,
+) -> Vec<f64> {
+    let n = points.len();
+    let stride = n.div_ceil(FIGURE_POINTS).max(1);
+    let (few, few_hint): (Vec<[f64; 3]>, Option<Vec<u32>>) = if stride == 1 {
+        (points.to_vec(), hint.map(<[u32]>::to_vec))
+    } else {
+        (points.iter().step_by(stride).copied().collect(), hint.map(|h| h.iter().step_by(stride).copied().collect()))
+    };
+    #[allow(clippy::cast_precision_loss)]
+    let scale = if few.is_empty() { 1.0 } else { n as f64 / few.len() as f64 };
     seats
         .par_iter()
-        .map(|s| ViewPlane::new(points, *s, fov).map_or(0.0, |p| super::viewpoint::cost_2d(points, goals, &p)))
+        .map(|s| {
+            // The seat's view is that of every point (its centre the
+            // shape's), its cost the subset's.
+            ViewPlane::new(points, *s, fov).map_or(0.0, |p| {
+                let c = super::viewpoint::cost_2d_from(&few, goals, &p, few_hint.as_deref());
+                if stride == 1 { c } else { c * scale }
+            })
+        })
         .collect()
 }
 
@@ -567,5 +620,28 @@ mod tests {
         let line = axis([at(f, 0.48), at(b, 0.52)].concat());
         assert!((line - toward(b)).norm() < 1e-9, "{line:?}");
         assert!(common_axis(&pts, &[], FOV).is_none());
+    }
+
+    #[test]
+    fn the_figures_look_at_a_subset_of_a_large_point_set() {
+        let eyes = [[0.0, -40.0, 1.7], [25.0, -45.0, 1.7], [-25.0, -35.0, 1.7]];
+        // Few points: every one of them, with or without a hint.
+        let pts = ball(3000);
+        let g0 = lloyd(&pts, kmeans_pp(&pts, 30, &mut Rng::new(1, 0)), Update::Mean, STOP).centres;
+        let tree = KdTree::new(&g0);
+        let hint: Vec<u32> = pts.iter().map(|p| tree.nearest_from(p, None).0).collect();
+        assert_eq!(seat_costs_from(&pts, &g0, &eyes, FOV, Some(&hint)), seat_costs(&pts, &g0, &eyes, FOV));
+        let full: Vec<f64> =
+            eyes.iter().map(|e| viewpoint::cost_2d(&pts, &g0, &ViewPlane::new(&pts, *e, FOV).unwrap())).collect();
+        assert_eq!(seat_costs(&pts, &g0, &eyes, FOV), full);
+        // Many: an even subset, scaled, within 3 % of every point's cost.
+        let pts = ball(4 * FIGURE_POINTS);
+        let few = Stop { max_iterations: 10, ..STOP };
+        let g0 = lloyd(&pts, kmeans_pp(&pts, 300, &mut Rng::new(1, 0)), Update::Mean, few).centres;
+        for (e, est) in eyes.iter().zip(seat_costs(&pts, &g0, &eyes, FOV)) {
+            let all = viewpoint::cost_2d(&pts, &g0, &ViewPlane::new(&pts, *e, FOV).unwrap());
+            assert!((est - all).abs() < 0.03 * all, "{e:?}: {est} estimated, {all} over every point");
+            assert_ne!(est, all, "a subset was looked at");
+        }
     }
 }

@@ -127,7 +127,7 @@ pub(super) fn finish(
     } else {
         s.stop
     };
-    let optimised = match targets(points, views, s) {
+    let optimised = match targets(points, views, s, in_move) {
         Target::None => None,
         // One point viewpoint: the paper's optimisation in its image.
         Target::Point(i, v, pl) => {
@@ -171,7 +171,7 @@ pub(super) fn finish(
         .filter_map(|(i, v)| {
             let hint = if i == 0 { view_assign.as_deref().or(hint3) } else { hint3 };
             if let Some(a) = s.areas.get(i).and_then(Option::as_ref) {
-                let (cost_2d, seats) = area_cost(points, &positions, a, v.fov, in_move);
+                let (cost_2d, seats) = area_cost(points, &positions, a, v.fov, in_move, hint3);
                 return Some(ViewCost { viewpoint: v.name.clone(), cost_2d, seats });
             }
             ViewPlane::of(points, v).map(|pl| ViewCost {
@@ -188,7 +188,7 @@ pub(super) fn finish(
     let volumetric_3d = viewpoint::cost_3d_from(points, &sg.g0, hint3);
     let volumetric_2d = match (optimised, view_costs.first(), primary_area) {
         (false, Some(primary), _) => plane.as_ref().map(|_| primary.cost_2d),
-        (true, _, Some(a)) => primary.map(|v| area_cost(points, &sg.g0, a, v.fov, in_move).0),
+        (true, _, Some(a)) => primary.map(|v| area_cost(points, &sg.g0, a, v.fov, in_move, hint3).0),
         _ => plane.as_ref().map(|pl| viewpoint::cost_2d_from(points, &sg.g0, pl, hint3)),
     };
     let coverage = Coverage {
@@ -234,7 +234,7 @@ enum Target<'v> {
 /// weight ĉ that has a view of the points, each weighing its share
 /// (`share`, 1 unless written) over the shares of those, an area's shared
 /// among its optimisation seats by theirs.
-fn targets<'v>(points: &[[f64; 3]], views: &'v [ir::Viewpoint], s: &Settings) -> Target<'v> {
+fn targets<'v>(points: &[[f64; 3]], views: &'v [ir::Viewpoint], s: &Settings, in_move: bool) -> Target<'v> {
     let chosen: Vec<(usize, &ir::Viewpoint, ViewPlane)> = views
         .iter()
         .enumerate()
@@ -244,7 +244,7 @@ fn targets<'v>(points: &[[f64; 3]], views: &'v [ir::Viewpoint], s: &Settings) ->
     let seats_of = |i: usize, v: &ir::Viewpoint, share: f64| -> Vec<area::Seat> {
         let c_hat = v.weight.unwrap_or(f64::INFINITY);
         let eyes: Vec<([f64; 3], f64)> = match s.areas.get(i).and_then(Option::as_ref) {
-            Some(a) => a.chosen.iter().map(|(e, w)| (*e, w * share)).collect(),
+            Some(a) => a.optimised(in_move).iter().map(|(e, w)| (*e, w * share)).collect(),
             None => vec![(v.position, share)],
         };
         area::seats_of(points, &eyes, v.fov, c_hat)
@@ -268,20 +268,23 @@ fn targets<'v>(points: &[[f64; 3]], views: &'v [ir::Viewpoint], s: &Settings) ->
 /// An area's 2-D cost of `goals`: at a keyframe or a hold, the mean over
 /// every seat with the seats' figures; in a move's frame (seen for one
 /// frame period, and as many as the move has), the weighted mean over the
-/// optimisation's seats, without figures.
+/// move's optimisation seats, without figures. Each point's nearest-goal
+/// search starts at `hint` (the volumetric assignment).
 fn area_cost(
     points: &[[f64; 3]],
     goals: &[[f64; 3]],
     a: &super::AreaSeats,
     fov: f64,
     in_move: bool,
+    hint: Option<&[u32]>,
 ) -> (f64, Option<area::SeatCosts>) {
     if in_move {
-        let eyes: Vec<[f64; 3]> = a.chosen.iter().map(|c| c.0).collect();
-        let costs = area::seat_costs(points, goals, &eyes, fov);
-        return (costs.iter().zip(&a.chosen).map(|(c, s)| c * s.1).sum(), None);
+        let seats = a.optimised(true);
+        let eyes: Vec<[f64; 3]> = seats.iter().map(|c| c.0).collect();
+        let costs = area::seat_costs_from(points, goals, &eyes, fov, hint);
+        return (costs.iter().zip(seats).map(|(c, s)| c * s.1).sum(), None);
     }
-    let seats = area::SeatCosts::of(&area::seat_costs(points, goals, &a.all, fov));
+    let seats = area::SeatCosts::of(&area::seat_costs_from(points, goals, &a.all, fov, hint));
     (seats.map_or(0.0, |c| c.mean), seats)
 }
 

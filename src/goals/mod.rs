@@ -283,13 +283,22 @@ struct AreaSeats {
     all: Vec<[f64; 3]>,
     /// The optimisation's seats and weights.
     chosen: Vec<([f64; 3], f64)>,
+    /// Those of a frame inside a move, fewer.
+    in_move: Vec<([f64; 3], f64)>,
 }
 
 impl AreaSeats {
     fn of(v: &ir::Viewpoint) -> Option<AreaSeats> {
         let all = v.area.as_ref()?.seats();
         let chosen = area::optimisation_seats(&all, area::OPTIMISATION_SEATS);
-        Some(AreaSeats { all, chosen })
+        let in_move = area::optimisation_seats(&all, area::MOVE_SEATS);
+        Some(AreaSeats { all, chosen, in_move })
+    }
+
+    /// The seats the optimisation of a frame looks through: fewer inside
+    /// a move.
+    fn optimised(&self, in_move: bool) -> &[([f64; 3], f64)] {
+        if in_move { &self.in_move } else { &self.chosen }
     }
 }
 
