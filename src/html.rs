@@ -265,6 +265,7 @@ fn method_name(m: Method) -> &'static str {
     match m {
         Method::Optimal => "optimal",
         Method::Kept => "kept",
+        Method::Balanced => "balanced",
     }
 }
 

@@ -48,6 +48,10 @@ pub struct Show {
     /// The soundtrack and its beats, if the show declares them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub music: Option<Music>,
+    /// The assignment's settings (the `assignment` block); left out of the
+    /// IR's text when they are the default (least squared distance).
+    #[serde(default, skip_serializing_if = "AssignSettings::is_default")]
+    pub assignment: AssignSettings,
     /// The mesh and SVG files the show uses, read and prepared by
     /// lowering, by the SHA-256 their shapes name (not serialised: an IR
     /// read back has none, and the passes then read the files, checking
@@ -1039,6 +1043,31 @@ pub struct Sampling {
     pub max_iterations: usize,
     /// Relative tolerance on the k-means cost.
     pub tolerance: f64,
+}
+
+/// The assignment pass's settings.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AssignSettings {
+    /// `balance energy`: match vehicles to goals by the energy each move
+    /// costs, weighted toward the vehicles that have spent the most, with
+    /// this weight λ (`balance_weight`, dimensionless, 0 to 10). `None`:
+    /// least total squared distance, the paper's objective.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub balance_energy: Option<f64>,
+}
+
+impl AssignSettings {
+    /// The default weight λ of `balance energy`.
+    pub const DEFAULT_WEIGHT: f64 = 1.0;
+    /// The largest fleet `balance energy` takes: its matchings hold a
+    /// cost per pair (N² numbers, 32 MB at this size).
+    pub const MAX_FLEET: usize = 2000;
+
+    /// Whether these are the defaults (nothing written in the IR).
+    #[must_use]
+    pub fn is_default(&self) -> bool {
+        *self == AssignSettings::default()
+    }
 }
 
 /// Trajectory optimisation settings.

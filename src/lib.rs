@@ -29,6 +29,7 @@ pub mod output;
 pub mod plot;
 pub mod preview;
 pub mod progress;
+pub mod rotor;
 pub mod report;
 pub mod rng;
 pub mod sim;

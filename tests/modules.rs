@@ -299,7 +299,7 @@ fn the_reader_sees_paths_groups_and_skips_tests_comments_and_strings() {
 const LAYERS: &[&[&str]] = &[
     &["source", "units", "rng", "text", "progress", "stdlib", "plot"],
     &["diag", "stage", "interrupt", "syntax", "geom", "limits", "lsap", "music"],
-    &["ir", "lower"],
+    &["ir", "lower", "rotor"],
     &["goals", "assign", "spline", "verify", "sim", "energy", "budget", "cache"],
     &["compiled"],
     &["driver", "tables", "skyc", "report", "html", "preview", "output", "watch"],

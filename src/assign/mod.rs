@@ -30,6 +30,7 @@
 //! reported per hand-over, and a warning names the pair when it is below the
 //! fleet's separation.
 
+mod balance;
 pub mod clearance;
 /// The exact assignment solver is a module of its own ([`crate::lsap`]),
 /// shared with the goals pass.
@@ -322,6 +323,9 @@ pub enum Method {
     Optimal,
     /// Kept from the goals pass's correspondence (goal i stays goal i).
     Kept,
+    /// Solved exactly for the energy balance (`balance energy`: each
+    /// move's energy, weighted toward the vehicles that have spent most).
+    Balanced,
 }
 
 /// Which hand-over.
@@ -541,7 +545,11 @@ enum Step {
 
 /// The show's steps after its first frame, from the timeline alone: what
 /// the pass places the vehicles by, and [`recolour`] lights them by.
-fn steps(tl: &ir::Timeline) -> Result<Vec<Step>, Refusal> {
+///
+/// With `balance energy` (`balanced`), every move into a keyframe is a
+/// hand-over, as one whose count changes is: the balance matches again at
+/// each keyframe.
+fn steps(tl: &ir::Timeline, balanced: bool) -> Result<Vec<Step>, Refusal> {
     let frames = &tl.frames;
     let mut out = vec![];
     let mut k = 1;
@@ -549,12 +557,20 @@ fn steps(tl: &ir::Timeline) -> Result<Vec<Step>, Refusal> {
         let f = &frames[k];
         if let Some(b) = f.toward {
             let a = f.keyframe;
-            if tl.keyframes[a].vehicles != tl.keyframes[b].vehicles {
+            if balanced || tl.keyframes[a].vehicles != tl.keyframes[b].vehicles {
                 let e = first_of_keyframe(frames, b).ok_or(None)?;
                 out.push(Step::Handover { from: a, to: b, first: k, end: e });
                 k = e + 1;
                 continue;
             }
+        }
+        // A keyframe entered with no move before it (right after the last
+        // one's hold).
+        let a = frames[k - 1].keyframe;
+        if balanced && f.toward.is_none() && f.keyframe != a && first_of_keyframe(frames, f.keyframe) == Some(k) {
+            out.push(Step::Handover { from: a, to: f.keyframe, first: k, end: k });
+            k += 1;
+            continue;
         }
         out.push(Step::Frame(k));
         k += 1;
@@ -584,7 +600,7 @@ fn move_alpha(tl: &ir::Timeline, a: usize, b: usize, fj: &ir::Frame) -> f64 {
 pub fn recolour(ir: &ir::Show, goals: &Goals, plan: &mut Plan) {
     let tl = &ir.timeline;
     let frames = &tl.frames;
-    let Ok(steps) = steps(tl) else { return };
+    let Ok(steps) = steps(tl, ir.assignment.balance_energy.is_some()) else { return };
     if goals.frames.len() != frames.len() {
         return;
     }
@@ -648,11 +664,11 @@ fn build(show: &ir::Show, goals: &Goals, progress: &crate::progress::Progress) -
     let safe = show.site.min_nav_altitude.max(show.site.min_altitude);
     let above = |p: &[f64; 3]| [p[0], p[1], p[2].max(safe)];
     let climb_top: Vec<[f64; 3]> = launch[..n].iter().map(above).collect();
-    let (states, handovers_show) = show_states(show, goals, &climb_top, progress)?;
+    let (states, handovers_show, balance) = show_states(show, goals, &climb_top, progress)?;
     // Cancelled: no plan (a step's result is then of a run cut short).
     let go_on = || if progress.is_cancelled() { Err(None) } else { Ok(()) };
     go_on()?;
-    let around = around_show(show, &states, climb_top)?;
+    let around = around_show(show, &states, climb_top, balance.as_ref())?;
     go_on()?;
     let tracks = tracks_of(show, &around, states);
     if tracks.iter().any(|t| t.positions.len() != around.total) {
@@ -681,6 +697,19 @@ fn build(show: &ir::Show, goals: &Goals, progress: &crate::progress::Progress) -
     Ok(plan)
 }
 
+/// Whether a balanced hand-over from `from` to `balanced` keeps its
+/// vehicles apart, flying straight, as well as the least squared distance
+/// (to `least`) does, or by one and a half times the separation: the least
+/// squared distance never sends two vehicles across each other's way (for
+/// any two, (a − c)·(b − d) ≥ 0), a weighted cost may. Where it would bring
+/// two closer, the hand-over stays the least squared distance.
+fn clear_enough(show: &ir::Show, from: &[[f64; 3]], balanced: &[[f64; 3]], least: &[[f64; 3]]) -> bool {
+    let radius = radius_of(show);
+    let closest = |to: &[[f64; 3]]| clearance::step(from, to, radius).map_or(f64::INFINITY, |c| c.distance);
+    let b = closest(balanced);
+    b >= 1.5 * show.fleet.vehicle.min_separation || b >= closest(least)
+}
+
 /// The clearance checks' search radius: twice the required separation.
 fn radius_of(show: &ir::Show) -> f64 {
     2.0 * show.fleet.vehicle.min_separation.max(1e-3)
@@ -695,7 +724,7 @@ fn show_states(
     goals: &Goals,
     climb_top: &[[f64; 3]],
     progress: &crate::progress::Progress,
-) -> Result<(Vec<State>, Vec<ShowHandover>), Refusal> {
+) -> Result<(Vec<State>, Vec<ShowHandover>, Option<balance::Balance>), Refusal> {
     let n = show.fleet.count;
     let tl = &show.timeline;
     let frames = &tl.frames;
@@ -710,8 +739,28 @@ fn show_states(
     let park_cost: Vec<f64> = (0..n).map(|i| dist2(climb_top[i], park[i])).collect();
     let goal_of = hand_over(&first.positions, climb_top, &park_cost).ok_or(None)?;
     states.push(place(&goal_of, first, park));
+    // The balance starts at the climb tops (every vehicle alike there) and
+    // follows the approach to the first state.
+    let mut balance = balance::Balance::of(show, climb_top);
+    if let Some(b) = balance.as_mut() {
+        let to = &states[0].pos;
+        let limits = motion::limits(climb_top, to, &show.fleet.vehicle);
+        let frames = motion::frames_needed(limits, tl.frame_period);
+        if let Some(l) = limits {
+            #[allow(clippy::cast_precision_loss)]
+            let prof = Profile::new(l, frames as f64 * tl.frame_period);
+            for s in 1..frames {
+                #[allow(clippy::cast_precision_loss)]
+                let a = prof.at(s as f64 * tl.frame_period);
+                let at: Vec<[f64; 3]> = climb_top.iter().zip(to).map(|(p, q)| lerp(p, q, a)).collect();
+                b.advance(&at);
+            }
+        }
+        b.advance(to);
+    }
     progress.tick();
-    for step in steps(tl)? {
+    let balanced = balance.is_some();
+    for step in steps(tl, balanced)? {
         // A frame (or a move's hand-over, solved at its first frame) at a
         // time; cancelled: no further one.
         if progress.is_cancelled() {
@@ -726,17 +775,42 @@ fn show_states(
                 let ge = &goals.frames[e];
                 let from = states[s].clone();
                 let from = &from;
-                let spare_cost: Vec<f64> = (0..n).map(|i| spare_cost(from, i, tl.keyframes[b].spare, park)).collect();
-                let goal_of = hand_over(&ge.positions, &from.pos, &spare_cost).ok_or(None)?;
                 let shift: [f64; 3] =
                     (centroid(&ge.positions).vec3() - centroid(&goals.frames[s].positions).vec3()).into();
-                let end = place_from(&goal_of, ge, from, park, &shift, tl.keyframes[b].spare);
+                let spare = tl.keyframes[b].spare;
+                let spare_cost: Vec<f64> = (0..n).map(|i| spare_cost(from, i, spare, park)).collect();
+                let least = hand_over(&ge.positions, &from.pos, &spare_cost).ok_or(None)?;
+                let (goal_of, method) = match balance.as_ref() {
+                    Some(bal) => {
+                        // Where each vehicle would go as a spare, and how far
+                        // along the move is at each of its frames.
+                        let spare_at = place_from(&vec![None; n], ge, from, park, &shift, spare).pos;
+                        let mut alphas: Vec<f64> =
+                            frames.iter().take(e).skip(k).map(|fj| move_alpha(tl, a, b, fj)).collect();
+                        alphas.push(1.0);
+                        let balanced = bal.hand_over(&ge.positions, &from.pos, &spare_at, &alphas).ok_or(None)?;
+                        let end_of = |g: &[Option<u32>]| place_from(g, ge, from, park, &shift, spare).pos;
+                        if clear_enough(show, &from.pos, &end_of(&balanced), &end_of(&least)) {
+                            (balanced, Method::Balanced)
+                        } else {
+                            (least, Method::Optimal)
+                        }
+                    }
+                    None => (least, Method::Optimal),
+                };
+                let end = place_from(&goal_of, ge, from, park, &shift, spare);
                 for (j, fj) in frames.iter().enumerate().take(e).skip(k) {
                     states.push(between(from, &end, move_alpha(tl, a, b, fj)));
                     debug_assert_eq!(states.len(), j + 1);
+                    if let Some(bal) = balance.as_mut() {
+                        bal.advance(&states[j].pos);
+                    }
+                }
+                if let Some(bal) = balance.as_mut() {
+                    bal.advance(&end.pos);
                 }
                 states.push(end);
-                handovers_show.push((e, Method::Optimal, b));
+                handovers_show.push((e, method, b));
                 continue;
             }
         };
@@ -772,9 +846,12 @@ fn show_states(
             handovers_show.push((k, Method::Optimal, f.toward.unwrap_or(f.keyframe)));
             place_from(&goal_of, g, prev, park, &shift, f.spare)
         };
+        if let Some(bal) = balance.as_mut() {
+            bal.advance(&state.pos);
+        }
         states.push(state);
     }
-    Ok((states, handovers_show))
+    Ok((states, handovers_show, balance))
 }
 
 /// The flight around the show: where each vehicle climbs to and where it
@@ -802,8 +879,14 @@ struct AroundShow {
 
 /// Takeoff and landing timing: each vehicle's landing spot (the least
 /// squared way from the show's last frame), the four moves timed, refused
-/// when one is beyond any show's length (`showc::assign::too_slow`).
-fn around_show(show: &ir::Show, states: &[State], climb_top: Vec<[f64; 3]>) -> Result<AroundShow, Refusal> {
+/// when one is beyond any show's length (`showc::assign::too_slow`). With
+/// the energy balance, the landing spots are the balance's.
+fn around_show(
+    show: &ir::Show,
+    states: &[State],
+    climb_top: Vec<[f64; 3]>,
+    balance: Option<&balance::Balance>,
+) -> Result<AroundShow, Refusal> {
     let n = show.fleet.count;
     let period = show.timeline.frame_period;
     let launch = &show.launch.positions;
@@ -813,7 +896,25 @@ fn around_show(show: &ir::Show, states: &[State], climb_top: Vec<[f64; 3]>) -> R
     let first_pos = &states[0].pos;
     let last_pos = &states[states.len() - 1].pos;
     let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
-    let land_of = square(last_pos, &land_above).ok_or(None)?.goal;
+    let mut land_of = square(last_pos, &land_above).ok_or(None)?.goal;
+    if let Some(b) = balance {
+        // The return flown as the distance matching would time it.
+        let to: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
+        let limits = motion::limits(last_pos, &to, &show.fleet.vehicle);
+        let frames = motion::frames_needed(limits, period);
+        if let Some(l) = limits.filter(|_| frames > 0 && frames <= MAX_PHASE_FRAMES) {
+            #[allow(clippy::cast_precision_loss)]
+            let prof = Profile::new(l, frames as f64 * period);
+            #[allow(clippy::cast_precision_loss)]
+            let alphas: Vec<f64> =
+                (1..=frames).map(|s| if s == frames { 1.0 } else { prof.at(s as f64 * period) }).collect();
+            let balanced = b.landing(last_pos, &land_above, &alphas).ok_or(None)?.goal;
+            let at = |g: &[usize]| -> Vec<[f64; 3]> { g.iter().map(|&j| land_above[j]).collect() };
+            if clear_enough(show, last_pos, &at(&balanced), &to) {
+                land_of = balanced;
+            }
+        }
+    }
     let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
     let spots: Vec<[f64; 3]> = land_of.iter().map(|&j| landing[j]).collect();
     let timed = ground_moves(show, &launch[..n], first_pos, last_pos, &spots);
@@ -1035,7 +1136,7 @@ fn handovers_of(
         keyframe: None,
         from,
         to: total - 1,
-        method: Method::Optimal,
+        method: if show.assignment.balance_energy.is_some() { Method::Balanced } else { Method::Optimal },
         squared_distance: sq(from, total - 1),
         spares: 0,
         clearance: closest(from, returned),

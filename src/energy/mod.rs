@@ -16,7 +16,9 @@
 //! `showc::energy::battery` (exit 1), at the keyframe where it spends its
 //! battery fastest, with the capacity that would suffice.
 
-pub mod model;
+/// The rotor power model lives below the passes ([`crate::rotor`]): the
+/// assignment's energy balance reads it too.
+pub use crate::rotor as model;
 
 use std::time::Instant;
 

@@ -941,9 +941,50 @@ pub enum LowerError {
         #[help]
         help: Option<String>,
     },
+
+    /// `balance_weight` in an `assignment` block whose balance is off.
+    #[error("`balance_weight` does nothing without `balance energy`")]
+    #[diagnostic(code(showc::show::balance_unused), severity(Warning))]
+    BalanceUnused {
+        /// The weight's key.
+        #[label("a weight of a balance that is off")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+        /// The edit that clears it.
+        edit: crate::diag::Suggestion,
+    },
+
+    /// `balance energy` for a fleet larger than it takes.
+    #[error("`balance energy` takes fleets of at most {most} vehicles; this one has {vehicles}")]
+    #[diagnostic(code(showc::show::balance_fleet))]
+    BalanceFleet {
+        /// The fleet's size.
+        vehicles: usize,
+        /// The largest it takes.
+        most: usize,
+        /// The `energy` word.
+        #[label("the energy balance")]
+        span: Span,
+        /// What to change.
+        #[help]
+        help: Option<String>,
+        /// The edit that clears it.
+        edit: crate::diag::Suggestion,
+    },
 }
 
 impl LowerError {
+    /// The edits that fix it (most lowering errors have none).
+    #[must_use]
+    pub fn suggestions(&self) -> Vec<crate::diag::Suggestion> {
+        match self {
+            LowerError::BalanceUnused { edit, .. } | LowerError::BalanceFleet { edit, .. } => vec![edit.clone()],
+            _ => vec![],
+        }
+    }
+
     /// The span of the primary label, to move it (see `Eval::call_shape`:
     /// a problem found inside the standard library is shown at the call in
     /// the user's file).
@@ -978,6 +1019,8 @@ impl LowerError {
             | LowerError::MissingProperty { span, .. }
             | LowerError::UnknownBlock { span, .. }
             | LowerError::UnknownChoice { span, .. }
+            | LowerError::BalanceUnused { span, .. }
+            | LowerError::BalanceFleet { span, .. }
             | LowerError::LayoutCount { span, .. }
             | LowerError::BadGeofence { span, .. }
             | LowerError::BadArea { span, .. }

@@ -61,7 +61,8 @@ pub fn lower_reading(prog: &Program) -> (Option<ir::Show>, Diagnostics, Vec<std:
     lint_unused_items(prog, &ev.used, &mut ev.errors);
     let failed = ev.errors.iter().any(|e| !is_warning(e)) || shows.len() > 1;
     for e in ev.errors {
-        diags.push(e);
+        let fixes = e.suggestions();
+        diags.push_with_suggestions(e, fixes);
     }
     diags.sort();
     (if failed { None } else { out }, diags, ev.files.named())
@@ -110,6 +111,7 @@ fn is_warning(e: &LowerError) -> bool {
             | LowerError::Unchanged { .. }
             | LowerError::PastEnd { .. }
             | LowerError::NotInSkyc { .. }
+            | LowerError::BalanceUnused { .. }
     )
 }
 

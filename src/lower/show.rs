@@ -20,7 +20,7 @@ use crate::units::Dim;
 pub const MAX_FLEET: u64 = 100_000;
 
 /// Settings blocks a show may hold.
-pub const SETTINGS_BLOCKS: &[&str] = &["site", "sampling", "spline", "simulation", "output"];
+pub const SETTINGS_BLOCKS: &[&str] = &["site", "sampling", "spline", "simulation", "output", "assignment"];
 
 /// Lowers a show. Returns `None` if anything needed is missing (the
 /// reasons are in `ev.errors`).
@@ -165,6 +165,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
     let spline = spline(ev, settings.get("spline").map(|s| s.0));
     let simulation = simulation(ev, settings.get("simulation").map(|s| s.0), n);
     let output = output(ev, settings.get("output").map(|s| s.0));
+    let assignment = assignment(ev, settings.get("assignment").map(|s| s.0), n);
     ev.unbind_to(mark);
 
     let spans = ShowSpans {
@@ -192,6 +193,7 @@ pub fn lower_show(ev: &mut Eval<'_>, show: &ast::ShowDef) -> Option<ir::Show> {
         output,
         spans,
         music,
+        assignment,
         assets: ev.files.assets().clone(),
     })
 }
@@ -905,6 +907,50 @@ fn output(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>) -> OutputSettings {
     };
     let p = Props::new(ev, "output", b, &["table_rate"], &[]);
     OutputSettings { table_rate: p.num(ev, "table_rate", Dim::FREQUENCY, Range::Within(0.1, 1000.0), 10.0) }
+}
+
+/// The `assignment` block: `balance distance` (the default, the paper's
+/// least total squared distance) or `balance energy`, with its weight
+/// `balance_weight` (λ, 0 to 10, default 1).
+fn assignment(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> ir::AssignSettings {
+    let Some(b) = block else { return ir::AssignSettings::default() };
+    let p = Props::new(ev, "assignment", b, &["balance", "balance_weight"], &[]);
+    let balance = p.word(ev, "balance", "balance", &["distance", "energy"], "distance");
+    let weight = p.num_opt(ev, "balance_weight", Dim::NONE, Range::Within(0.0, 10.0));
+    if balance != "energy" {
+        if let Some(w) = p.get("balance_weight") {
+            // The weight of a balance that is off: the designer meant it
+            // on (add it), or turned it off on purpose (the weight goes).
+            let (edit, help) = match p.get("balance") {
+                None => (
+                    crate::diag::Suggestion::replace(Span::new(w.span.start, w.span.start), "balance energy, "),
+                    "`balance_weight` weighs `balance energy`, which is off: add `balance energy` to the block (or remove the weight)",
+                ),
+                Some(_) => (
+                    crate::diag::Suggestion::replace(w.span, ""),
+                    "`balance_weight` weighs `balance energy`, and this block says `balance distance`: remove the weight (or write `balance energy`)",
+                ),
+            };
+            ev.errors.push(LowerError::BalanceUnused { span: w.key.span, help: Some(help.into()), edit });
+        }
+        return ir::AssignSettings::default();
+    }
+    if n > ir::AssignSettings::MAX_FLEET {
+        if let Some(e) = p.expr(ev, "balance") {
+            ev.errors.push(LowerError::BalanceFleet {
+                vehicles: n,
+                most: ir::AssignSettings::MAX_FLEET,
+                span: e.span,
+                help: Some(format!(
+                    "the energy-balanced matchings hold a cost for every vehicle-goal pair; for a fleet over {} write `balance distance` (the default)",
+                    ir::AssignSettings::MAX_FLEET
+                )),
+                edit: crate::diag::Suggestion::replace(e.span, "distance"),
+            });
+        }
+        return ir::AssignSettings::default();
+    }
+    ir::AssignSettings { balance_energy: Some(weight.unwrap_or(ir::AssignSettings::DEFAULT_WEIGHT)) }
 }
 
 fn simulation(ev: &mut Eval<'_>, block: Option<&ast::PropBlock>, n: usize) -> Simulation {

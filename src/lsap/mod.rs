@@ -21,9 +21,12 @@
 //! centred on the problem, which keeps the cancellation small (relative
 //! error about 1e-15 of the problem's squared extent).
 //!
-//! Square problems of [`LARGE`] or more go through [`priced`]. Shared by the
+//! Square problems of [`LARGE`] or more go through [`priced`]; a cost that
+//! is not a squared distance plus a column's constant (a weight per
+//! vehicle, for instance) goes through [`general`]. Shared by the
 //! assignment pass and the goals pass (which matches goals frame to frame).
 
+pub mod general;
 pub mod priced;
 
 use crate::geom::kdtree::KdTree;
