@@ -27,11 +27,9 @@
 //! augmenting paths on the cost of every vehicle-goal pair, certified by its
 //! duals.
 
-use rayon::prelude::*;
-
-use super::motion::lerp;
 use crate::ir;
-use crate::lsap::{self, Matching};
+use crate::lsap;
+use crate::math::dist2;
 use crate::rotor::Model;
 
 /// The largest |λ (e_j − ē) / σ_e| a weight is made from: beyond it the
@@ -135,49 +133,19 @@ impl Balance {
         self.spent.iter().map(|e| (self.weight * (e - mean) / sd).clamp(-MAX_EXPONENT, MAX_EXPONENT).exp()).collect()
     }
 
-    /// The energy above hovering of a move from `from` to `to`, straight,
-    /// `alphas` of the way at its frames (the last 1), from `v0`, J.
-    fn move_energy(&self, from: &[f64; 3], to: &[f64; 3], alphas: &[f64], v0: &[f64; 3]) -> f64 {
-        let (mut p, mut v, mut e) = (*from, *v0, 0.0);
-        for &s in alphas {
-            let q = lerp(from, to, s);
-            let (nv, de) = self.step(&p, &q, &v);
-            e += de;
-            (p, v) = (q, nv);
-        }
-        e
-    }
-
     /// A hand-over: `goals` (rows) to the vehicles at `from` (columns),
-    /// flown `alphas` of the way at the move's frames, each vehicle also
-    /// able to be spare at the cost of its way to `spare_at` (when there are
-    /// fewer goals than vehicles). Like `hand_over`, each vehicle's goal.
-    pub(super) fn hand_over(
-        &self,
-        goals: &[[f64; 3]],
-        from: &[[f64; 3]],
-        spare_at: &[[f64; 3]],
-        alphas: &[f64],
-    ) -> Option<Vec<Option<u32>>> {
+    /// each vehicle also able to be spare at the cost of its way to
+    /// `spare_at` (when there are fewer goals than vehicles): least
+    /// Σ w_j (|g_i − p_j|² − |s_j − p_j|²). Like `hand_over`, each vehicle's
+    /// goal.
+    pub(super) fn hand_over(&self, goals: &[[f64; 3]], from: &[[f64; 3]], spare_at: &[[f64; 3]]) -> Option<Vec<Option<u32>>> {
         let n = from.len();
         let m = goals.len().min(n);
         let w = self.weights();
-        let spare: Vec<f64> = if m < n {
-            (0..n).map(|j| self.move_energy(&from[j], &spare_at[j], alphas, &self.velocity[j])).collect()
-        } else {
-            vec![0.0; n]
-        };
-        let cost: Vec<f64> = (0..m)
-            .into_par_iter()
-            .flat_map_iter(|i| {
-                let (w, spare) = (&w, &spare);
-                (0..n).map(move |j| {
-                    w[j] * (self.move_energy(&from[j], &goals[i], alphas, &self.velocity[j]) - spare[j])
-                })
-            })
-            .collect();
-        let matched = lsap::general::solve(m, n, |i, j| cost[i * n + j])?;
-        debug_assert!(lsap::general::is_certified(m, n, |i, j| cost[i * n + j], &matched, 1e-9));
+        let offsets: Vec<f64> =
+            if m < n { (0..n).map(|j| -w[j] * dist2(from[j], spare_at[j])).collect() } else { vec![] };
+        let matched = lsap::general::solve_weighted(&goals[..m], from, &w, &offsets)?;
+        debug_assert!(lsap::general::is_certified_weighted(&goals[..m], from, &w, &offsets, &matched, 1e-9));
         let mut goal_of = vec![None; n];
         for (g, &v) in matched.goal.iter().enumerate() {
             #[allow(clippy::cast_possible_truncation)]
@@ -188,27 +156,20 @@ impl Balance {
         Some(goal_of)
     }
 
-    /// The landing: each vehicle at `last` (rows) to a spot above the
-    /// landing pads `spots` (columns), flown `alphas` of the way at the
-    /// return's frames.
-    pub(super) fn landing(&self, last: &[[f64; 3]], spots: &[[f64; 3]], alphas: &[f64]) -> Option<Matching> {
+    /// The landing: each vehicle at `last` to a spot above the landing pads
+    /// `spots`, least Σ w_i |l_i − s|²; each vehicle's spot.
+    pub(super) fn landing(&self, last: &[[f64; 3]], spots: &[[f64; 3]]) -> Option<Vec<usize>> {
         let n = last.len();
         if spots.len() != n {
             return None;
         }
-        let w = self.weights();
-        if std::env::var_os("SHOWC_DEBUG_BALANCE").is_some() {
-            eprintln!("spent {:?}", self.spent.iter().map(|e| (e / 3.6).round() / 1000.0).collect::<Vec<_>>());
-            eprintln!("w {:?}", w);
+        // Spots as rows, vehicles (weighted) as columns; then inverted.
+        let matched = lsap::general::solve_weighted(spots, last, &self.weights(), &[])?;
+        let mut spot_of = vec![0; n];
+        for (s, &v) in matched.goal.iter().enumerate() {
+            spot_of[v] = s;
         }
-        let cost: Vec<f64> = (0..n)
-            .into_par_iter()
-            .flat_map_iter(|i| {
-                let w = &w;
-                (0..n).map(move |j| w[i] * self.move_energy(&last[i], &spots[j], alphas, &self.velocity[i]))
-            })
-            .collect();
-        lsap::general::solve(n, n, |i, j| cost[i * n + j])
+        Some(spot_of)
     }
 }
 
@@ -251,18 +212,35 @@ mod tests {
 
     #[test]
     fn a_tired_vehicle_gets_the_short_move() {
-        // Two vehicles, two goals: the plain least squared distance gives
-        // vehicle 0 the far goal, the balance (vehicle 0 has climbed) the near.
+        // Two vehicles, two goals: the least squared distance gives vehicle
+        // 0 the goal above it; the balance (vehicle 0 has climbed) sends the
+        // rested vehicle 1 up instead.
         let show = show_with(Some(1.0));
         let mut b = Balance::of(&show, &[[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]]).unwrap();
-        b.advance(&[[0.0, 0.0, 20.0], [4.0, 0.0, 0.0]]);
-        b.advance(&[[0.0, 0.0, 20.0], [4.0, 0.0, 0.0]]);
-        let goals = [[2.0, 0.0, 0.0], [20.0, 0.0, 20.0]];
-        let from = [[0.0, 0.0, 20.0], [4.0, 0.0, 0.0]];
-        let alphas: Vec<f64> = (1..=10).map(|k| f64::from(k) / 10.0).collect();
+        b.advance(&[[0.0, 0.0, 10.0], [4.0, 0.0, 0.0]]);
+        b.advance(&[[0.0, 0.0, 10.0], [4.0, 0.0, 0.0]]);
+        let from = [[0.0, 0.0, 10.0], [4.0, 0.0, 0.0]];
+        let goals = [[4.0, 0.0, 3.0], [0.0, 0.0, 14.0]];
         let d = lsap::solve(&goals, &from).unwrap();
-        assert_eq!(d.goal, vec![1, 0], "distance: vehicle 0 takes the far goal");
-        let got = b.hand_over(&goals, &from, &from, &alphas).unwrap();
-        assert_eq!(got, vec![Some(0), Some(1)]);
+        assert_eq!(d.goal, vec![1, 0], "distance: vehicle 0 takes the goal above it");
+        let got = b.hand_over(&goals, &from, &from).unwrap();
+        assert_eq!(got, vec![Some(1), Some(0)], "the rested vehicle 1 flies up");
+    }
+
+    #[test]
+    fn weight_zero_is_the_least_squared_distance() {
+        let show = show_with(Some(0.0));
+        let a = lsap::tests::points(30, 1, 20.0);
+        let g = lsap::tests::points(30, 2, 20.0);
+        let mut b = Balance::of(&show, &a).unwrap();
+        let moved: Vec<[f64; 3]> = a.iter().enumerate().map(|(i, p)| [p[0], p[1], p[2] + f64::from(i as u8)]).collect();
+        b.advance(&moved);
+        assert!(b.weights().iter().all(|&w| w == 1.0));
+        let got = b.hand_over(&g, &moved, &moved).unwrap();
+        let d = lsap::solve(&g, &moved).unwrap();
+        let cost = |goal_of: &[Option<u32>]| -> f64 {
+            goal_of.iter().enumerate().map(|(j, gi)| dist2(moved[j], g[gi.unwrap() as usize])).sum()
+        };
+        assert!((cost(&got) - d.cost).abs() <= 1e-9 * d.cost);
     }
 }

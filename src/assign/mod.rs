@@ -782,13 +782,9 @@ fn show_states(
                 let least = hand_over(&ge.positions, &from.pos, &spare_cost).ok_or(None)?;
                 let (goal_of, method) = match balance.as_ref() {
                     Some(bal) => {
-                        // Where each vehicle would go as a spare, and how far
-                        // along the move is at each of its frames.
+                        // Where each vehicle would go as a spare.
                         let spare_at = place_from(&vec![None; n], ge, from, park, &shift, spare).pos;
-                        let mut alphas: Vec<f64> =
-                            frames.iter().take(e).skip(k).map(|fj| move_alpha(tl, a, b, fj)).collect();
-                        alphas.push(1.0);
-                        let balanced = bal.hand_over(&ge.positions, &from.pos, &spare_at, &alphas).ok_or(None)?;
+                        let balanced = bal.hand_over(&ge.positions, &from.pos, &spare_at).ok_or(None)?;
                         let end_of = |g: &[Option<u32>]| place_from(g, ge, from, park, &shift, spare).pos;
                         if clear_enough(show, &from.pos, &end_of(&balanced), &end_of(&least)) {
                             (balanced, Method::Balanced)
@@ -898,21 +894,10 @@ fn around_show(
     let land_above: Vec<[f64; 3]> = landing[..n].iter().map(above).collect();
     let mut land_of = square(last_pos, &land_above).ok_or(None)?.goal;
     if let Some(b) = balance {
-        // The return flown as the distance matching would time it.
-        let to: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
-        let limits = motion::limits(last_pos, &to, &show.fleet.vehicle);
-        let frames = motion::frames_needed(limits, period);
-        if let Some(l) = limits.filter(|_| frames > 0 && frames <= MAX_PHASE_FRAMES) {
-            #[allow(clippy::cast_precision_loss)]
-            let prof = Profile::new(l, frames as f64 * period);
-            #[allow(clippy::cast_precision_loss)]
-            let alphas: Vec<f64> =
-                (1..=frames).map(|s| if s == frames { 1.0 } else { prof.at(s as f64 * period) }).collect();
-            let balanced = b.landing(last_pos, &land_above, &alphas).ok_or(None)?.goal;
-            let at = |g: &[usize]| -> Vec<[f64; 3]> { g.iter().map(|&j| land_above[j]).collect() };
-            if clear_enough(show, last_pos, &at(&balanced), &to) {
-                land_of = balanced;
-            }
+        let at = |g: &[usize]| -> Vec<[f64; 3]> { g.iter().map(|&j| land_above[j]).collect() };
+        let balanced = b.landing(last_pos, &land_above).ok_or(None)?;
+        if clear_enough(show, last_pos, &at(&balanced), &at(&land_of)) {
+            land_of = balanced;
         }
     }
     let targets: Vec<[f64; 3]> = land_of.iter().map(|&j| land_above[j]).collect();
