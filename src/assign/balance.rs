@@ -138,7 +138,12 @@ impl Balance {
     /// `spare_at` (when there are fewer goals than vehicles): least
     /// Σ w_j (|g_i − p_j|² − |s_j − p_j|²). Like `hand_over`, each vehicle's
     /// goal.
-    pub(super) fn hand_over(&self, goals: &[[f64; 3]], from: &[[f64; 3]], spare_at: &[[f64; 3]]) -> Option<Vec<Option<u32>>> {
+    pub(super) fn hand_over(
+        &self,
+        goals: &[[f64; 3]],
+        from: &[[f64; 3]],
+        spare_at: &[[f64; 3]],
+    ) -> Option<Vec<Option<u32>>> {
         let n = from.len();
         let m = goals.len().min(n);
         let w = self.weights();

@@ -219,7 +219,10 @@ mod tests {
                         let c = |i: usize, j: usize| w[j] * dist2(&a[i], &b[j]) + o.get(j).copied().unwrap_or(0.0);
                         let want = brute(a.len(), b.len(), &c);
                         let got: f64 = m.goal.iter().enumerate().map(|(i, &j)| c(i, j)).sum();
-                        assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{rows}+{extra} #{seed}: {got} vs {want}");
+                        assert!(
+                            (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                            "{rows}+{extra} #{seed}: {got} vs {want}"
+                        );
                         assert!(is_certified_weighted(&a, &b, &w, o, &m, 1e-9), "{rows}+{extra} #{seed}");
                     }
                 }
