@@ -108,4 +108,10 @@ fn the_books_balance_table_is_what_the_example_computes() {
         table::markdown(&rows),
         "book/src/energy.md's balance table is not `cargo run --release --example energy_balance`"
     );
+    for r in &rows {
+        let [off, on] = r.cases;
+        assert_eq!(off.balanced, 0, "{}: balance distance balances nothing", r.name);
+        assert!(on.balanced >= 1, "{}: the balance is used", r.name);
+        assert!(off.assign_s.is_finite() && on.assign_s.is_finite() && off.assign_s >= 0.0 && on.assign_s >= 0.0);
+    }
 }

@@ -127,7 +127,7 @@ impl Balance {
         let mean = self.spent.iter().sum::<f64>() / n;
         let sd = (self.spent.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
         // Spent alike (to a microjoule): no vehicle to favour.
-        if !(sd > 1e-6) {
+        if sd.is_nan() || sd <= 1e-6 {
             return vec![1.0; self.spent.len()];
         }
         self.spent.iter().map(|e| (self.weight * (e - mean) / sd).clamp(-MAX_EXPONENT, MAX_EXPONENT).exp()).collect()

@@ -518,6 +518,10 @@ type Refusal = Option<Box<AssignError>>;
 /// found, and the keyframe it leads to.
 type ShowHandover = (usize, Method, usize);
 
+/// The show's states, its hand-overs solved in the show, and the energy
+/// balance after them (when it is on).
+type ShowStates = (Vec<State>, Vec<ShowHandover>, Option<balance::Balance>);
+
 /// The first show frame of keyframe `k` (not a move toward another).
 fn first_of_keyframe(frames: &[ir::Frame], k: usize) -> Option<usize> {
     frames.iter().position(|f| f.keyframe == k && f.toward.is_none())
@@ -724,7 +728,7 @@ fn show_states(
     goals: &Goals,
     climb_top: &[[f64; 3]],
     progress: &crate::progress::Progress,
-) -> Result<(Vec<State>, Vec<ShowHandover>, Option<balance::Balance>), Refusal> {
+) -> Result<ShowStates, Refusal> {
     let n = show.fleet.count;
     let tl = &show.timeline;
     let frames = &tl.frames;
