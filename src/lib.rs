@@ -31,6 +31,7 @@ pub mod preview;
 pub mod progress;
 pub mod report;
 pub mod rng;
+pub mod rotor;
 pub mod sim;
 pub mod skyc;
 pub mod source;
