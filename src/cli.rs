@@ -1527,6 +1527,18 @@ fn verify_skyc(
             simulated.nominal.tracking.p99
         ),
     );
+    if let Some(a) = &show.audio {
+        say(
+            g,
+            &format!(
+                "the preview plays {} ({}, {} s) from {} s, the file's startTime",
+                a.name,
+                a.format.name(),
+                crate::text::fmt_num((a.duration * 10.0).round() / 10.0),
+                crate::text::fmt_num(a.start)
+            ),
+        );
+    }
     if g.verbose {
         say(g, &format!("  verify     {:>9.3} ms", verify_seconds * 1000.0));
     }

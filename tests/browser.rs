@@ -456,3 +456,338 @@ fn a_live_reload_keeps_the_time_the_camera_and_the_pause() {
     let faults: Vec<String> = b.faults(&page).into_iter().filter(|f| !f.starts_with(&own)).collect();
     assert!(faults.is_empty(), "{faults:#?}");
 }
+
+// ---------------------------------------------------------------------------
+// The soundtrack: the preview's <audio> follows the player.
+
+/// The drift past which `audio.js` moves the track back into step, s.
+const SYNC: f64 = 0.15;
+
+/// How far the show's clock and the track's may be apart at `speed`: the
+/// drift `audio.js` lets be, plus what a drift may grow by before it looks
+/// again (a frame, 1/60 s at 60 Hz, times the speed), plus the grain of
+/// the element's clock (an audio buffer, about 20 ms).
+fn drift_limit(speed: f64) -> f64 {
+    SYNC + speed / 60.0 + 0.02
+}
+
+/// The state of the page's soundtrack, as JavaScript (a promise): the
+/// show's clock, the track's start, and the element's clock, state and
+/// rate, read in a frame after the player has moved its clock to the
+/// frame's start, and that clock carried on to the instant the track's is
+/// read (on a busy machine the frame may have taken a tenth of a second to
+/// draw).
+const SOUND: &str = "new Promise(function (done) { requestAnimationFrame(function (frame) {
+  var el = document.getElementById('showc-audio');
+  var meta = JSON.parse(document.getElementById('showc-audio-meta').textContent);
+  var playing = document.getElementById('play').textContent === 'pause';
+  var speed = +document.getElementById('speed').value;
+  var now = performance.now();
+  done({ t: window.showcPreview.time() + (playing ? speed * (now - frame) / 1000 : 0), start: meta.start, mime: meta.mime, name: meta.name, cur: el.currentTime,
+    paused: el.paused, rate: el.playbackRate, button: document.getElementById('play').textContent,
+    seeks: window.showcTestSeeks || 0, duration: isFinite(el.duration) ? el.duration : null,
+    error: el.error ? el.error.code : null, ready: el.readyState, src: el.src.slice(0, 40) });
+}); })";
+
+/// A preview with a soundtrack, open in the browser.
+struct Sound<'a> {
+    b: &'a mut Browser,
+    page: common::browser::Page,
+}
+
+impl Sound<'_> {
+    /// Opens `preview` paused at flight time `t`, and counts the element's
+    /// seeks from then on.
+    fn open<'a>(b: &'a mut Browser, preview: &std::path::Path, t: f64) -> Sound<'a> {
+        let page = b.open(&format!("{}#t={t}&paused=1", file_url(preview)), W, H).unwrap();
+        b.eval(&page, "window.showcPreview.ready.then(() => true)").unwrap();
+        b.eval(
+            &page,
+            "window.showcTestSeeks = 0; document.getElementById('showc-audio').addEventListener('seeking', function () { window.showcTestSeeks++; }); true",
+        )
+        .unwrap();
+        Sound { b, page }
+    }
+
+    fn state(&mut self) -> serde_json::Value {
+        self.b.eval(&self.page, SOUND).unwrap()
+    }
+
+    /// The state once `cond` (JavaScript over the state `s`) holds; a
+    /// failure after 30 s, with the last state.
+    fn until(&mut self, cond: &str, what: &str) -> serde_json::Value {
+        let expr = format!("{SOUND}.then(function (s) {{ return {{ ok: !!({cond}), s: s }}; }})");
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        loop {
+            let v = self.b.eval(&self.page, &expr).unwrap();
+            if v["ok"] == true {
+                return v["s"].clone();
+            }
+            assert!(std::time::Instant::now() < deadline, "{what}: not within 30 s; last {}", v["s"]);
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+
+    fn run(&mut self, js: &str) {
+        self.b.eval(&self.page, &format!("{js}; true")).unwrap();
+    }
+
+    /// Presses the play / pause button.
+    fn press_play(&mut self) {
+        self.run("document.getElementById('play').click()");
+    }
+
+    /// Clicks the timeline at flight time `t` (a seek that keeps playing).
+    fn click_track(&mut self, t: f64) {
+        self.run(&format!(
+            "(function () {{
+              var r = document.getElementById('track').getBoundingClientRect();
+              var m = JSON.parse(document.getElementById('showc-meta').textContent);
+              var x = r.left + ({t} - m.span[0]) / (m.span[1] - m.span[0]) * r.width;
+              document.getElementById('track').dispatchEvent(new MouseEvent('mousedown', {{ clientX: x, clientY: r.top + 2, bubbles: true }}));
+              window.dispatchEvent(new MouseEvent('mouseup', {{ clientX: x, bubbles: true }}));
+            }})()"
+        ));
+    }
+
+    /// Chooses `speed` in the speed list.
+    fn choose_speed(&mut self, speed: &str) {
+        self.run(&format!(
+            "var s = document.getElementById('speed'); s.value = '{speed}'; s.dispatchEvent(new Event('change', {{ bubbles: true }}))"
+        ));
+    }
+
+    /// The state once the track has made its corrections after a play, a
+    /// seek or a speed change: no seek for half a second (each waits 0.3 s
+    /// for the track to settle, and `audio.js` learns a seek's delay from
+    /// the first).
+    fn settled(&mut self, what: &str) -> serde_json::Value {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        let mut since = (self.state(), std::time::Instant::now());
+        loop {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            let s = self.state();
+            if s["seeks"] != since.0["seeks"] {
+                since = (s, std::time::Instant::now());
+            } else if since.1.elapsed() >= std::time::Duration::from_millis(500) {
+                return s;
+            }
+            assert!(
+                std::time::Instant::now() < deadline,
+                "{what}: the track was still being sought after 30 s: {}",
+                since.0
+            );
+        }
+    }
+
+    /// While playing for `secs` s at `speed`: the track plays, never more
+    /// than [`drift_limit`] from the show's clock less its start, and on its
+    /// own clock (no seek was needed to keep it there). The samples, for
+    /// the failure message and the figures.
+    fn follows(&mut self, secs: f64, speed: f64, what: &str) -> Vec<f64> {
+        let first = self.settled(what);
+        let t0 = std::time::Instant::now();
+        let mut drifts = vec![];
+        let mut last = first.clone();
+        while t0.elapsed().as_secs_f64() < secs {
+            let s = self.state();
+            let drift = s["t"].as_f64().unwrap() - s["start"].as_f64().unwrap() - s["cur"].as_f64().unwrap();
+            assert!(s["paused"] == false, "{what}: the track paused while the show played: {s}");
+            assert!(drift.abs() <= drift_limit(speed), "{what}: the track is {drift} s off the show: {s}");
+            drifts.push(drift);
+            last = s;
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        assert_eq!(last["seeks"], first["seeks"], "{what}: the track had to be moved back into step: {first} … {last}");
+        let moved = last["cur"].as_f64().unwrap() - first["cur"].as_f64().unwrap();
+        assert!(
+            moved > 0.5 * speed * secs,
+            "{what}: the track moved {moved} s in {secs} s at {speed}×: {first} … {last}"
+        );
+        assert_eq!(last["rate"].as_f64(), Some(speed), "{what}: {last}");
+        drifts
+    }
+}
+
+/// Whether the state `s` is the track paused at `want` s (its clock set
+/// within a millisecond: `audio.js` moves a paused track to the show's time
+/// when it is more than 1 ms off).
+fn paused_at(want: f64) -> String {
+    format!("s.paused && Math.abs(s.cur - {want}) < 0.002")
+}
+
+/// A show with 4 drones set to `file` (`bytes` written beside it) from
+/// `offset` s, long enough to play past the track's end: built by the
+/// binary (`args` added), its folder and the flight time of the track's 0.
+fn show_with_music(file: &str, bytes: &[u8], offset: f64, args: &[&str]) -> (tempfile::TempDir, f64, String) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join(file), bytes).unwrap();
+    let text = format!(
+        "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\nshow \"Soundtrack\" {{\n    fleet 4 × paper_quadrotor\n    music \"{file}\" offset {offset} s\n    at 0 s {{ sphere(radius: 3 m) at (0 m, 0 m, 10 m) }}\n    at 30 s {{ sphere(radius: 3 m) at (4 m, 0 m, 10 m) }}\n}}\n"
+    );
+    std::fs::write(dir.path().join("show.show"), text).unwrap();
+    let mut all = vec!["build", "show.show", "-o", "out"];
+    all.extend_from_slice(args);
+    let o = common::showc(&all, dir.path());
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("out/report.json")).unwrap()).unwrap();
+    let start = report["show_start_s"].as_f64().unwrap() + offset;
+    (dir, start, stderr)
+}
+
+/// The length of an audio file as showc decodes it, s.
+fn decoded_length(bytes: &[u8], ext: &str) -> f64 {
+    showc::music::decode(bytes, Some(ext), false).unwrap().duration_s()
+}
+
+/// The element decoded the embedded file: no error, its length the file's
+/// (`tolerance` s: an MP3's length is the browser's estimate).
+fn decodes(s: &mut Sound<'_>, mime: &str, length: f64, tolerance: f64) -> serde_json::Value {
+    let st = s.until("s.ready >= 1 || s.error !== null", "the track's metadata");
+    assert!(st["error"].is_null(), "the browser could not decode the track: {st}");
+    assert_eq!(st["mime"], mime, "{st}");
+    assert!(st["src"].as_str().unwrap().starts_with(&format!("data:{mime};base64,")), "{st}");
+    let d = st["duration"].as_f64().unwrap_or_else(|| panic!("no finite duration: {st}"));
+    assert!((d - length).abs() <= tolerance, "the browser's length {d} s, the file's {length} s: {st}");
+    // Enough of it to play (a data: URL is there whole).
+    s.until("s.ready >= 3", "the track's data")
+}
+
+/// An MP3's length as a browser and symphonia see it may differ by a frame
+/// or two (the encoder's delay and padding, the browser's estimate from
+/// the bit rate): 576 samples a frame at 8 kHz, 0.072 s.
+const MP3_LENGTH: f64 = 2.0 * 0.072;
+
+/// The preview's `<audio>` follows the player through every control: it is
+/// silent before the music's offset, sought while paused and while
+/// playing, played and paused with the button, at each speed of the list,
+/// and silent after the track's end.
+#[test]
+fn the_previews_soundtrack_follows_the_player() {
+    let Some(mut b) = Browser::or_skip("the_previews_soundtrack_follows_the_player") else { return };
+    let mp3 = std::fs::read(common::root().join("shows/assets/pulse120.mp3")).unwrap();
+    let (dir, start, _) = show_with_music("pulse.mp3", &mp3, 2.0, &["-q"]);
+    let length = decoded_length(&mp3, "mp3");
+    let preview = dir.path().join("out/preview.html");
+    let mut s = Sound::open(&mut b, &preview, 0.0);
+    let st = decodes(&mut s, "audio/mpeg", length, MP3_LENGTH);
+    assert_eq!(st["name"], "pulse.mp3");
+    assert!((st["start"].as_f64().unwrap() - start).abs() < 1e-9, "the track's start {st}, the show's {start}");
+    let length = st["duration"].as_f64().unwrap();
+
+    // Before the offset, paused: silent, at the track's 0.
+    s.until(&paused_at(0.0), "paused before the offset");
+    // Sought while paused: the track's clock is the show's less the start.
+    s.run(&format!("window.showcPreview.setTime({})", start + 1.0));
+    s.until(&paused_at(1.0), "sought while paused");
+    // Played: the track plays, in step.
+    s.press_play();
+    s.until("!s.paused && s.button === 'pause' && s.cur > 1.1", "played");
+    let mut drifts = s.follows(1.5, 1.0, "playing");
+    // Sought while playing: the track jumps with the show and plays on.
+    s.click_track(start + 4.0);
+    let st = s.until(
+        &format!("!s.paused && Math.abs(s.t - s.start - s.cur) <= {} && s.cur > 3.8", drift_limit(1.0)),
+        "sought while playing",
+    );
+    assert!((st["t"].as_f64().unwrap() - start - 4.0).abs() < 0.5, "{st}");
+    drifts.extend(s.follows(1.0, 1.0, "playing after the seek"));
+    // Faster: the track's rate is the speed, and it keeps in step.
+    s.choose_speed("2");
+    s.until("s.rate === 2", "the speed 2×");
+    drifts.extend(s.follows(1.0, 2.0, "playing at 2×"));
+    s.choose_speed("4");
+    s.until("s.rate === 4", "the speed 4×");
+    s.click_track(start + 6.0);
+    drifts.extend(s.follows(1.0, 4.0, "playing at 4×"));
+    s.choose_speed("1");
+    s.until("s.rate === 1", "the speed 1×");
+    // Past the track's end while the show plays on: silent.
+    s.click_track(start + length + 1.0);
+    let st = s.until(&format!("s.button === 'pause' && {}", paused_at(length)), "after the track's end");
+    assert!(st["t"].as_f64().unwrap() > start + length, "{st}");
+    // Before the offset while playing: silent, and the track starts by
+    // itself when the show reaches it.
+    s.click_track(start - 1.0);
+    s.until(&format!("s.button === 'pause' && s.t < s.start && {}", paused_at(0.0)), "before the offset, playing");
+    s.until("!s.paused && s.t > s.start + 0.3", "the track starting at the offset");
+    drifts.extend(s.follows(1.0, 1.0, "playing from the offset"));
+    // Paused with the button: the track pauses at the show's time.
+    s.press_play();
+    let st = s.until("s.paused && s.button === 'play' && Math.abs(s.t - s.start - s.cur) < 0.002", "paused");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let later = s.state();
+    assert_eq!(later["cur"], st["cur"], "paused, yet the track moved: {st} … {later}");
+    // Every speed of the list is the track's rate.
+    for speed in ["0.25", "0.5", "1", "2", "4", "8"] {
+        s.choose_speed(speed);
+        s.until(&format!("s.rate === {speed} && s.paused"), &format!("the speed {speed}×"));
+    }
+    let worst = drifts.iter().fold(0f64, |m, d| m.max(d.abs()));
+    let mean = drifts.iter().sum::<f64>() / drifts.len() as f64;
+    eprintln!(
+        "soundtrack: {} samples while playing, drift (show less track) mean {mean:+.3} s, worst {worst:.3} s; {} seeks in all",
+        drifts.len(),
+        s.state()["seeks"]
+    );
+    let page = s.page;
+    let faults = b.faults(&page);
+    assert!(faults.is_empty(), "{faults:#?}");
+}
+
+/// A WAV soundtrack is left out of the `.skyc` (a warning) but plays in the
+/// preview: the browser decodes its data: URL and the track follows the
+/// player.
+#[test]
+fn a_wav_soundtrack_plays_in_the_preview() {
+    let Some(mut b) = Browser::or_skip("a_wav_soundtrack_plays_in_the_preview") else { return };
+    let samples = showc::music::beats::click_track(120.0, 0.5, 4.0, 0.02, 8000, 3);
+    let wav = common::wav(&samples, 8000);
+    let (dir, start, stderr) = show_with_music("click.wav", &wav, 1.0, &["--format", "json"]);
+    assert!(stderr.contains("showc::music::not_in_skyc"), "{stderr}");
+    let skyc = std::fs::read(dir.path().join("out/show.skyc")).unwrap();
+    let z = zip::ZipArchive::new(std::io::Cursor::new(skyc)).unwrap();
+    assert!(z.file_names().all(|n| !n.starts_with("media/")), "a WAV in the .skyc");
+    let length = decoded_length(&wav, "wav");
+    assert!((length - 4.0).abs() < 1e-3, "{length}");
+    let mut s = Sound::open(&mut b, &dir.path().join("out/preview.html"), start + 0.5);
+    // A WAV's length is in its header: exact to a sample.
+    decodes(&mut s, "audio/wav", length, 1e-3);
+    s.until(&paused_at(0.5), "paused at 0.5 s of the track");
+    s.press_play();
+    s.until("!s.paused && s.cur > 0.6", "played");
+    s.follows(1.5, 1.0, "the WAV playing");
+    s.press_play();
+    s.until("s.paused && Math.abs(s.t - s.start - s.cur) < 0.002", "paused");
+    let page = s.page;
+    let faults = b.faults(&page);
+    assert!(faults.is_empty(), "{faults:#?}");
+}
+
+/// `showc verify`'s preview of a `.skyc` built from a show with an MP3
+/// soundtrack plays it from the file's `media.audio.startTime`, in step.
+#[test]
+fn the_verify_preview_of_a_skyc_plays_its_soundtrack() {
+    let Some(mut b) = Browser::or_skip("the_verify_preview_of_a_skyc_plays_its_soundtrack") else { return };
+    let mp3 = std::fs::read(common::root().join("tests/fixtures/music/click120.mp3")).unwrap();
+    let (dir, start, _) = show_with_music("click.mp3", &mp3, 2.0, &["-q"]);
+    let o = common::showc(&["verify", "-q", "out/show.skyc", "-o", "v"], dir.path());
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let length = decoded_length(&mp3, "mp3");
+    let mut s = Sound::open(&mut b, &dir.path().join("v/preview.html"), start + 1.0);
+    let st = decodes(&mut s, "audio/mpeg", length, MP3_LENGTH);
+    assert_eq!(st["name"], "click.mp3");
+    // The .skyc's clock is the flight time: the same start as the build's.
+    assert!((st["start"].as_f64().unwrap() - start).abs() < 1e-6, "{st} vs {start}");
+    s.until(&paused_at(1.0), "paused at 1 s of the track");
+    s.press_play();
+    s.until("!s.paused && s.cur > 1.1", "played");
+    s.follows(1.5, 1.0, "the verify preview playing");
+    s.press_play();
+    s.until("s.paused && Math.abs(s.t - s.start - s.cur) < 0.002", "paused");
+    let page = s.page;
+    let faults = b.faults(&page);
+    assert!(faults.is_empty(), "{faults:#?}");
+}

@@ -9,35 +9,9 @@ mod common;
 use std::io::Read as _;
 use std::path::Path;
 
-use common::{root, showc};
+use common::{root, showc, wav};
 use serde_json::Value;
 use showc::driver;
-
-/// A 16-bit mono WAV file of `samples`.
-fn wav(samples: &[f32], rate: u32) -> Vec<u8> {
-    let data_len = u32::try_from(samples.len() * 2).unwrap();
-    let mut out = Vec::new();
-    out.extend_from_slice(b"RIFF");
-    out.extend_from_slice(&(36 + data_len).to_le_bytes());
-    out.extend_from_slice(b"WAVEfmt ");
-    out.extend_from_slice(&16u32.to_le_bytes());
-    for v in [1u16, 1] {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out.extend_from_slice(&rate.to_le_bytes());
-    out.extend_from_slice(&(rate * 2).to_le_bytes());
-    for v in [2u16, 16] {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out.extend_from_slice(b"data");
-    out.extend_from_slice(&data_len.to_le_bytes());
-    for s in samples {
-        #[allow(clippy::cast_possible_truncation)]
-        let v = (s.clamp(-1.0, 1.0) * 32767.0) as i16;
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out
-}
 
 fn beats_json(file: &Path, cwd: &Path) -> Value {
     let out = showc(&["beats", file.to_str().unwrap(), "--format", "json"], cwd);
@@ -208,9 +182,40 @@ fn the_skyc_carries_the_mp3_and_the_preview_plays_it() {
         dir.path(),
     );
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // It says the preview plays the track, and from when.
+    let said = String::from_utf8_lossy(&out.stderr);
+    let line = format!(
+        "the preview plays track.mp3 (MP3, 24.2 s) from {} s, the file's startTime",
+        showc::text::fmt_num(audio["startTime"].as_f64().unwrap())
+    );
+    assert!(said.contains(&line), "{said}");
     // The preview embeds the track with its start.
     let page = std::fs::read_to_string(out_dir.join("preview.html")).unwrap();
     assert!(page.contains("<audio id=\"showc-audio\" preload=\"auto\" src=\"data:audio/mpeg;base64,"));
+    let built = embedded_audio(&page).unwrap();
+    assert_eq!(built.1, mp3);
+    assert!((built.0["start"].as_f64().unwrap() - (start + 1.5)).abs() < 1e-6, "{}", built.0);
+    // So does showc verify's, from the .skyc's media.audio: the same bytes,
+    // name, length and start (the file's clock is the flight time).
+    let page = std::fs::read_to_string(dir.path().join("v/preview.html")).unwrap();
+    let (meta, bytes) = embedded_audio(&page).expect("showc verify's preview has no soundtrack");
+    assert_eq!(bytes, mp3);
+    assert_eq!(meta["name"], "track.mp3");
+    assert_eq!(meta["mime"], "audio/mpeg");
+    assert_eq!(meta["start"].as_f64(), audio["startTime"].as_f64(), "{meta}");
+    assert!((meta["duration"].as_f64().unwrap() - built.0["duration"].as_f64().unwrap()).abs() < 1e-9, "{meta}");
+}
+
+/// The soundtrack a preview page embeds: its meta (name, MIME, start,
+/// duration) and the bytes of its data: URL.
+fn embedded_audio(page: &str) -> Option<(Value, Vec<u8>)> {
+    use base64::Engine as _;
+    let src = page.split("<audio id=\"showc-audio\" preload=\"auto\" src=\"data:").nth(1)?;
+    let b64 = src.split_once(";base64,")?.1.split('"').next()?;
+    let bytes = base64::engine::general_purpose::STANDARD.decode(b64).ok()?;
+    let meta =
+        page.split("<script type=\"application/json\" id=\"showc-audio-meta\">").nth(1)?.split("</script>").next()?;
+    Some((serde_json::from_str(meta).ok()?, bytes))
 }
 
 #[test]

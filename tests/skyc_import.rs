@@ -437,6 +437,8 @@ fn more_drones_than_skybrush_loads_is_a_warning_naming_its_rule() {
         keep_out: vec![],
         location: None,
         cues: vec![],
+        audio: None,
+        audio_skipped: None,
     };
     assert!(showc::skyc::import::warnings("f.skyc", &show).is_empty());
     show.drones.push(show.drones[0].clone());
@@ -612,4 +614,143 @@ fn cues_are_read_in_time_order_named_and_those_not_understood_left_out() {
     // No cues: none.
     let s = read(&zip_of(&[("show.json", &drone_ref("t.json")), ("t.json", LINE)])).unwrap();
     assert!(s.cues.is_empty());
+}
+
+/// A zip of entries given as bytes.
+fn zip_bytes(entries: &[(&str, &[u8])]) -> Vec<u8> {
+    let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    for (name, bytes) in entries {
+        z.start_file(*name, zip::write::SimpleFileOptions::default()).unwrap();
+        z.write_all(bytes).unwrap();
+    }
+    z.finish().unwrap().into_inner()
+}
+
+/// A show.json of one drone (its trajectory in `t.json`) with `media`.
+fn with_media(media: &str) -> String {
+    format!(
+        r#"{{"version": 1, "media": {media}, "swarm": {{"drones": [{{"settings": {{"name": "d", "trajectory": {{"$ref": "t.json"}}}}}}]}}}}"#
+    )
+}
+
+fn fixture_mp3() -> Vec<u8> {
+    std::fs::read(root().join("tests/fixtures/music/click120.mp3")).unwrap()
+}
+
+fn base64_of(bytes: &[u8]) -> String {
+    use base64::Engine as _;
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+#[test]
+fn a_skyc_soundtrack_is_read_in_each_form_the_format_allows() {
+    let mp3 = fixture_mp3();
+    let length = showc::music::decode(&mp3, Some("mp3"), false).unwrap().duration_s();
+    let b64 = base64_of(&mp3);
+    // As the export writes it: an entry of the archive, named by a $ref.
+    let media = r#"{"audio": {"data": {"$ref": "./media/audio.mp3"}, "filename": "song.mp3", "mediaType": "audio/mpeg", "startTime": 3.5}}"#;
+    let s = read(&zip_bytes(&[
+        ("show.json", with_media(media).as_bytes()),
+        ("t.json", LINE.as_bytes()),
+        ("media/audio.mp3", &mp3),
+    ]))
+    .unwrap();
+    let a = s.audio.as_ref().unwrap();
+    assert_eq!((a.name.as_str(), a.format, a.start), ("song.mp3", showc::music::AudioFormat::Mp3, 3.5));
+    assert_eq!(*a.bytes, mp3);
+    assert!((a.duration - length).abs() < 1e-9, "{} vs {length}", a.duration);
+    assert!(s.audio_skipped.is_none() && showc::skyc::import::warnings("t.skyc", &s).is_empty());
+    // Inline base64, with a data: URL's prefix or without, and with no name
+    // or start (the format's name, the clock's 0).
+    for data in [b64.clone(), format!("data:audio/mpeg;base64,{b64}")] {
+        let s = read(&zip_of(&[
+            ("show.json", &with_media(&format!(r#"{{"audio": {{"data": "{data}"}}}}"#))),
+            ("t.json", LINE),
+        ]))
+        .unwrap();
+        let a = s.audio.as_ref().unwrap();
+        assert_eq!((a.name.as_str(), a.start), ("audio.mp3", 0.0));
+        assert_eq!(*a.bytes, mp3);
+    }
+    // media itself by $ref, into another entry; the data by a $ref with a
+    // pointer to a base64 string there.
+    let s = read(&zip_of(&[
+        ("show.json", &with_media(r#"{"$ref": "m.json#"}"#)),
+        ("m.json", &format!(r##"{{"audio": {{"data": {{"$ref": "#/blob"}}, "startTime": -1.25}}, "blob": "{b64}"}}"##)),
+        ("t.json", LINE),
+    ]))
+    .unwrap();
+    let a = s.audio.as_ref().unwrap();
+    assert_eq!(a.start, -1.25);
+    assert_eq!(*a.bytes, mp3);
+    // No media, or media without audio: silent, without a word.
+    for media in ["null", "{}", r#"{"audio": null}"#] {
+        let s = read(&zip_of(&[("show.json", &with_media(media)), ("t.json", LINE)])).unwrap();
+        assert!(s.audio.is_none() && s.audio_skipped.is_none(), "{media}");
+    }
+}
+
+/// A soundtrack is optional in the format (a show flies without one), so
+/// one that cannot be played is a warning naming where and why, the file
+/// is checked as it would be without it, and its preview is silent.
+#[test]
+fn a_broken_skyc_soundtrack_is_a_warning_and_a_silent_preview() {
+    let b64 = base64_of(&fixture_mp3());
+    let cases: Vec<(String, &str, &str)> = vec![
+        (r#"{"audio": {"data": "not base64!"}}"#.into(), "/media/audio/data", "not the file in base64"),
+        (r#"{"audio": {"filename": "a.mp3", "mediaType": "audio/mpeg"}}"#.into(), "/media/audio/data", "has no data"),
+        (
+            r#"{"audio": {"data": {"$ref": "./media/gone.mp3"}}}"#.into(),
+            "/media/audio/data",
+            "names media/gone.mp3, which the archive does not have",
+        ),
+        (
+            r#"{"audio": {"data": {"$ref": "../up.mp3"}}}"#.into(),
+            "/media/audio/data",
+            "climbs out of the archive's root",
+        ),
+        (r#"{"audio": {"data": {"$ref": "./t.json"}}}"#.into(), "/media/audio/data", "do not decode"),
+        (r#"{"audio": {"data": "aGVsbG8="}}"#.into(), "/media/audio/data", "do not decode"),
+        (r#"{"audio": {"data": 42}}"#.into(), "/media/audio/data", "neither base64 nor a $ref"),
+        (format!(r#"{{"audio": {{"data": "{b64}", "startTime": "soon"}}}}"#), "/media/audio/startTime", "not a number"),
+        (format!(r#"{{"audio": {{"data": "{b64}", "startTime": 1e9}}}}"#), "/media/audio/startTime", "more than 24 h"),
+        (format!(r#"{{"audio": {{"data": "{b64}", "mediaType": 3}}}}"#), "/media/audio/mediaType", "not a string"),
+        (r#"{"audio": "song.mp3"}"#.into(), "/media/audio", "not an object"),
+        (r#"{"$ref": "nowhere.json#"}"#.into(), "/media", "which the archive does not have"),
+    ];
+    for (media, at, reason) in &cases {
+        let s = read(&zip_of(&[("show.json", &with_media(media)), ("t.json", LINE)]))
+            .unwrap_or_else(|e| panic!("{media}: refused, not warned: {e}"));
+        assert!(s.audio.is_none(), "{media}");
+        let w = showc::skyc::import::warnings("t.skyc", &s);
+        assert_eq!(w.len(), 1, "{media}: {w:?}");
+        let msg = w[0].to_string();
+        assert!(msg.contains(&format!("show.json at {at}:")) && msg.contains(reason), "{media}: {msg}");
+        assert!(msg.ends_with("the preview is silent"), "{msg}");
+        assert_eq!(miette::Diagnostic::code(&w[0]).unwrap().to_string(), "showc::skyc::audio");
+        assert_eq!(miette::Diagnostic::severity(&w[0]), Some(miette::Severity::Warning));
+        assert!(miette::Diagnostic::help(&w[0]).is_some_and(|h| !h.to_string().is_empty()));
+    }
+    // On the command line: the warning with its code, the same verdict as
+    // the file without media, and a preview without a track.
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, media: &str| {
+        let f = dir.path().join(name);
+        std::fs::write(&f, zip_of(&[("show.json", &with_media(media)), ("t.json", LINE)])).unwrap();
+        let out = dir.path().join(format!("{name}.out"));
+        let o = showc(&["verify", f.to_str().unwrap(), "-o", out.to_str().unwrap(), "--format", "json"], dir.path());
+        let page = std::fs::read_to_string(out.join("preview.html")).unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned(), page)
+    };
+    let (plain_code, plain_err, plain_page) = run("plain.skyc", "null");
+    assert!(!plain_err.contains("showc::skyc::audio") && !plain_page.contains("showc-audio"), "{plain_err}");
+    let (code, err, page) = run("broken.skyc", r#"{"audio": {"data": "not base64!"}}"#);
+    assert_eq!(code, plain_code, "{err}");
+    let warning = err
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .find(|d| d["code"] == "showc::skyc::audio")
+        .unwrap_or_else(|| panic!("no showc::skyc::audio warning: {err}"));
+    assert_eq!(warning["severity"], "warning", "{warning}");
+    assert!(!page.contains("showc-audio"), "a broken track in the preview");
 }

@@ -15,18 +15,39 @@
   function unblock() { blocked = false; }
   window.addEventListener('pointerdown', unblock, true);
   window.addEventListener('keydown', unblock, true);
-  function step() {
+  /* A track sought while it plays is heard a moment later (measured in
+     Chromium: about 0.1 s), by which time the show has moved on by that
+     moment times the speed; at 2x and above that alone is more than the
+     0.15 s allowed, and a track always sought again would stutter. So a
+     seek aims ahead by the delay, learnt from the drift seen once the track
+     has settled after the seek before (at most 0.5 s; a drift too large to
+     be the delay, a seek of the user's, teaches nothing), and the drift is
+     not judged while a seek is under way or settling (0.3 s). */
+  var lead = 0, settle = 0, judged = true;
+  function step(frame) {
     var playing = document.getElementById('play').textContent === 'pause';
     var speed = +document.getElementById('speed').value || 1;
-    var t = api.time() - A.start;
+    var now = performance.now();
+    /* The player's clock is as of this frame's start, the track's as of
+       now: on a busy machine, drawing the frame before may take a tenth of
+       a second, which the show has moved on by since. */
+    var t = api.time() - A.start + (playing ? speed * Math.max(0, now - frame) / 1000 : 0);
     var end = isFinite(el.duration) ? el.duration : A.duration;
     var inside = t >= 0 && t < end;
     if (el.playbackRate !== speed) el.playbackRate = speed;
     if (playing && inside) {
-      if (Math.abs(el.currentTime - t) > 0.15) el.currentTime = t;
-      if (el.paused && !blocked) {
+      if (!el.paused && !el.seeking && now >= settle) {
+        var drift = el.currentTime - t;
+        if (!judged && Math.abs(drift) <= 0.5 * speed) lead = Math.min(0.5, Math.max(0, lead - drift / speed));
+        judged = true;
+        if (Math.abs(drift) > 0.15) { el.currentTime = Math.min(end, t + lead * speed); settle = now + 300; judged = false; }
+      } else if (el.paused && Math.abs(el.currentTime - t) > 0.15) {
+        el.currentTime = t;
+      }
+      if (el.paused && !el.ended && !blocked) {
         var p = el.play();
         if (p && p.catch) p.catch(function () { blocked = true; });
+        settle = now + 300;
       }
     } else {
       if (!el.paused) el.pause();

@@ -368,8 +368,9 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
 
 /// The scene of `showc verify FILE.skyc`: the imported trajectories (the
 /// file's clock taken as flight time), their lights as the file gives
-/// them, its cues as the keyframe marks, its geofences and north, and the
-/// check's violations.
+/// them, its cues as the keyframe marks, its geofences and north, its
+/// soundtrack (`media.audio`, from its `startTime`) and the check's
+/// violations.
 #[must_use]
 pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], failed: bool) -> Scene {
     let vehicles: Vec<Vehicle> = show
@@ -409,7 +410,14 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
         verified: !failed,
         status: if failed { not_verified(findings.len()) } else { String::new() },
         findings,
-        audio: None,
+        // The file's soundtrack, on the same clock as its trajectories.
+        audio: show.audio.as_ref().map(|a| Audio {
+            name: a.name.clone(),
+            mime: a.format.mime(),
+            start: a.start,
+            duration: a.duration,
+            bytes: a.bytes.clone(),
+        }),
     }
 }
 

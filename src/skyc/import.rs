@@ -161,6 +161,20 @@ pub enum ImportWarning {
         /// Skybrush's limit.
         max: usize,
     },
+    /// A soundtrack (`media.audio`) that cannot be played: the file is
+    /// checked and previewed without it.
+    #[error("`{file}`: show.json at {at}: {reason}; the preview is silent")]
+    #[diagnostic(code(showc::skyc::audio), severity(Warning), help("{help}"))]
+    Audio {
+        /// The file.
+        file: String,
+        /// The JSON path (`/media/audio/data`).
+        at: String,
+        /// What is wrong.
+        reason: String,
+        /// What to do.
+        help: String,
+    },
 }
 
 /// The limits a show states for itself (`settings.validation`).
@@ -235,6 +249,39 @@ pub struct Show {
     pub location: Option<Location>,
     /// Its cues (`settings.cues.items`), in time order.
     pub cues: Vec<Cue>,
+    /// Its soundtrack (`media.audio`), if it has one that plays.
+    pub audio: Option<Audio>,
+    /// Why a soundtrack it names is left out ([`ImportWarning::Audio`]).
+    pub audio_skipped: Option<AudioSkipped>,
+}
+
+/// The soundtrack of a `.skyc` file (`media.audio`), decoded once to know
+/// its format and length.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Audio {
+    /// Its file name (`filename`; `audio` and the format's extension when
+    /// it has none).
+    pub name: String,
+    /// Its container, found in its bytes (`mediaType` is only a hint).
+    pub format: crate::music::AudioFormat,
+    /// The time on the file's clock (the trajectories') at which the
+    /// track's time 0 plays, s (`startTime`; 0 when absent).
+    pub start: f64,
+    /// Its length, s.
+    pub duration: f64,
+    /// The file's bytes.
+    pub bytes: std::sync::Arc<Vec<u8>>,
+}
+
+/// A `media.audio` that cannot be played, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AudioSkipped {
+    /// The JSON path in show.json (`/media/audio/data`).
+    pub at: String,
+    /// What is wrong.
+    pub reason: String,
+    /// What to do.
+    pub help: String,
 }
 
 /// A cue of a `.skyc` file: a named instant of the show.
@@ -256,6 +303,14 @@ pub fn warnings(file: &str, show: &Show) -> Vec<ImportWarning> {
             file: file.into(),
             count: show.drones.len(),
             max: SKYBRUSH_MAX_DRONES,
+        });
+    }
+    if let Some(a) = &show.audio_skipped {
+        out.push(ImportWarning::Audio {
+            file: file.into(),
+            at: a.at.clone(),
+            reason: a.reason.clone(),
+            help: a.help.clone(),
         });
     }
     out
@@ -355,6 +410,34 @@ fn join(base: &str, path: &str) -> Result<String, &'static str> {
 impl Archive<'_> {
     fn too_large(&self, what: String) -> ImportError {
         ImportError::TooLarge { file: self.file.into(), what }
+    }
+
+    /// Entry `name`'s bytes as they are (a soundtrack), through the caps.
+    fn raw(&mut self, name: &str) -> Result<Option<Vec<u8>>, ImportError> {
+        use std::io::Read as _;
+        let file = self.file.to_string();
+        let total_left = MAX_ARCHIVE_BYTES.saturating_sub(self.read);
+        let left = MAX_ENTRY_BYTES.min(total_left);
+        let f = match self.zip.by_name(name) {
+            Ok(f) => f,
+            Err(zip::result::ZipError::FileNotFound) => return Ok(None),
+            Err(e) => return Err(ImportError::Unreadable { file, reason: format!("{name}: {e}") }),
+        };
+        let mut capped = Capped { inner: f, left, read: 0, over: false };
+        let mut out = vec![];
+        let got = capped.read_to_end(&mut out);
+        let (over, read) = (capped.over, capped.read);
+        drop(capped);
+        self.read += read;
+        if over {
+            return Err(self.too_large(format!(
+                "{name} decompresses to more than {} MiB, the most showc reads from one entry (or the archive's {} MiB in all)",
+                MAX_ENTRY_BYTES >> 20,
+                MAX_ARCHIVE_BYTES >> 20
+            )));
+        }
+        got.map_err(|e| ImportError::Unreadable { file, reason: format!("{name}: {e}") })?;
+        Ok(Some(out))
     }
 
     /// Parses entry `name`, streamed through the caps.
@@ -825,7 +908,175 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Show, ImportError> {
         };
         out.push(Drone { name, home, takeoff_time: pieces_of.0, pieces: pieces_of.1, lights });
     }
-    Ok(Show { title, drones: out, validation, fences, keep_out, location, cues })
+    let (audio, audio_skipped) = match top_v.get("media") {
+        None | Some(Value::Null) => (None, None),
+        Some(m) => match media_audio(&mut ar, m, &main, &format!("{top_at}/media"))? {
+            Ok(a) => (a, None),
+            Err(why) => (None, Some(why)),
+        },
+    };
+    Ok(Show { title, drones: out, validation, fences, keep_out, location, cues, audio, audio_skipped })
+}
+
+/// The longest a soundtrack's `startTime` may be from the clock's 0: a
+/// show's longest duration.
+const MAX_AUDIO_START_S: f64 = crate::limits::MAX_DURATION_S;
+
+/// `media` (at `at` of `doc`): its `audio`, if any, or why it cannot be
+/// played. A soundtrack is optional in the format (a show flies without
+/// it), so a broken one is a warning, never a refusal; only what breaks the
+/// archive as a whole (a cap exceeded, a damaged zip) is an error.
+fn media_audio(
+    ar: &mut Archive<'_>,
+    media: &Value,
+    doc: &Doc,
+    at: &str,
+) -> Result<Result<Option<Audio>, AudioSkipped>, ImportError> {
+    let layout = "Skybrush reads the soundtrack from media.audio: {\"data\": {\"$ref\": \"./media/audio.mp3\"} or the file in base64, \"mediaType\": \"audio/mpeg\", \"filename\": …, \"startTime\": seconds on the show's clock}";
+    let skip =
+        |at: &str, reason: String, help: &str| Ok(Err(AudioSkipped { at: at.into(), reason, help: help.into() }));
+    // A `$ref` that cannot be followed is the soundtrack's fault only.
+    let followed = |ar: &mut Archive<'_>, v: &Value, d: &Doc, at: &str| match ar.resolve(v, d, at, &mut vec![]) {
+        Ok((v, d, a)) => Ok(Ok((v.into_owned(), d, a))),
+        Err(ImportError::Reference { reference, reason, .. }) => Ok(Err(AudioSkipped {
+            at: at.into(),
+            reason: format!("$ref \"{reference}\" {reason}"),
+            help: layout.into(),
+        })),
+        Err(e) => Err(e),
+    };
+    let (media, mdoc, mat) = match followed(ar, media, doc, at)? {
+        Ok(x) => x,
+        Err(why) => return Ok(Err(why)),
+    };
+    let Some(audio) = media.get("audio").filter(|a| !a.is_null()) else { return Ok(Ok(None)) };
+    let aat = format!("{mat}/audio");
+    let (audio, adoc, aat) = match followed(ar, audio, &mdoc, &aat)? {
+        Ok(x) => x,
+        Err(why) => return Ok(Err(why)),
+    };
+    let Some(fields) = audio.as_object() else {
+        return skip(&aat, format!("the soundtrack is {}, not an object", shown(&audio)), layout);
+    };
+    let text = |key: &str| -> Result<Option<String>, String> {
+        match fields.get(key) {
+            None | Some(Value::Null) => Ok(None),
+            Some(Value::String(s)) => Ok(Some(s.clone())),
+            Some(v) => Err(format!("{key} is {}, not a string", shown(v))),
+        }
+    };
+    let name = match text("filename") {
+        Ok(n) => n,
+        Err(why) => return skip(&format!("{aat}/filename"), why, layout),
+    };
+    let media_type = match text("mediaType") {
+        Ok(m) => m,
+        Err(why) => return skip(&format!("{aat}/mediaType"), why, layout),
+    };
+    let start = match fields.get("startTime") {
+        None | Some(Value::Null) => 0.0,
+        Some(v) => match num(v) {
+            Some(t) if t.abs() <= MAX_AUDIO_START_S => t,
+            Some(t) => {
+                return skip(
+                    &format!("{aat}/startTime"),
+                    format!("startTime is {t} s, more than 24 h (86400 s) from the show's clock's 0"),
+                    "startTime is when the track starts on the show's clock, s; a value beyond a show's length is a damaged file or a unit mistake",
+                );
+            }
+            None => {
+                return skip(&format!("{aat}/startTime"), format!("startTime is {}, not a number", shown(v)), layout);
+            }
+        },
+    };
+    let dat = format!("{aat}/data");
+    let bytes = match fields.get("data") {
+        None | Some(Value::Null) => {
+            return skip(&dat, "the soundtrack has no data".into(), layout);
+        }
+        Some(Value::String(s)) => match base64_of(s) {
+            Some(b) => b,
+            None => {
+                return skip(
+                    &dat,
+                    format!("data is {}, not the file in base64", shown(&Value::String(s.clone()))),
+                    "give the file's bytes in standard base64 (A-Z, a-z, 0-9, +, /, = padding), or a $ref to an entry of the archive that holds them",
+                );
+            }
+        },
+        Some(d) => match d.get("$ref").and_then(Value::as_str) {
+            // A reference without a pointer names a whole entry: the
+            // file's own bytes (what the export writes).
+            Some(r) if r.split_once('#').is_none_or(|(_, f)| f.is_empty()) => {
+                let path = r.split_once('#').map_or(r, |(p, _)| p);
+                let entry = match join(&adoc.name, &percent_decode(path)) {
+                    Ok(e) if !e.is_empty() => e,
+                    Ok(_) => return skip(&dat, format!("$ref \"{r}\" names no entry"), layout),
+                    Err(why) => return skip(&dat, format!("$ref \"{r}\" {why}"), layout),
+                };
+                match ar.raw(&entry)? {
+                    Some(b) => b,
+                    None => {
+                        return skip(
+                            &dat,
+                            format!("$ref \"{r}\" names {entry}, which the archive does not have"),
+                            "put the audio file into the archive under the name the $ref gives, or export the show again",
+                        );
+                    }
+                }
+            }
+            // A reference into JSON: a base64 string there.
+            Some(_) => match followed(ar, d, &adoc, &dat)? {
+                Ok((Value::String(s), _, _)) => match base64_of(&s) {
+                    Some(b) => b,
+                    None => return skip(&dat, "the string its $ref names is not the file in base64".into(), layout),
+                },
+                Ok((v, _, _)) => {
+                    return skip(&dat, format!("its $ref names {}, not the file in base64", shown(&v)), layout);
+                }
+                Err(why) => return Ok(Err(why)),
+            },
+            None => return skip(&dat, format!("data is {}, neither base64 nor a $ref", shown(d)), layout),
+        },
+    };
+    let extension = name.as_deref().and_then(|n| std::path::Path::new(n).extension()).and_then(|e| e.to_str());
+    let decoded = match crate::music::decode(&bytes, extension, false) {
+        Ok(d) => d,
+        Err(e) => {
+            let said = media_type.as_deref().map_or_else(String::new, |m| format!(" (its mediaType says {m})"));
+            return skip(
+                &dat,
+                format!("the soundtrack's bytes{said} do not decode: {e}"),
+                "export the track again as MP3, the format Skybrush plays, and put it into the .skyc file",
+            );
+        }
+    };
+    let format = decoded.format;
+    let name = name.filter(|n| !n.trim().is_empty()).unwrap_or_else(|| {
+        format!(
+            "audio.{}",
+            match format {
+                crate::music::AudioFormat::Mp3 => "mp3",
+                crate::music::AudioFormat::Wav => "wav",
+                crate::music::AudioFormat::Flac => "flac",
+                crate::music::AudioFormat::Ogg => "ogg",
+            }
+        )
+    });
+    Ok(Ok(Some(Audio { name, format, start, duration: decoded.duration_s(), bytes: std::sync::Arc::new(bytes) })))
+}
+
+/// The bytes of a base64 text (standard alphabet, white space and a
+/// `data:…;base64,` prefix allowed), or `None`.
+fn base64_of(s: &str) -> Option<Vec<u8>> {
+    use base64::Engine as _;
+    let s = s.trim();
+    let s = if s.starts_with("data:") { s.split_once(";base64,")?.1 } else { s };
+    let clean: String = s.chars().filter(|c| !c.is_ascii_whitespace()).collect();
+    if clean.is_empty() {
+        return None;
+    }
+    base64::engine::general_purpose::STANDARD.decode(clean).ok()
 }
 
 /// `environment.location` in Skybrush Studio's layout.
