@@ -93,8 +93,9 @@ impl Browser {
                 "--disable-extensions",
                 "--hide-scrollbars",
                 "--mute-audio",
-                // The preview's soundtrack starts without a click (muted,
-                // its clock still runs).
+                // The preview's soundtrack starts without a click: without
+                // this, headless Chromium refuses `play()` (NotAllowedError)
+                // until the page is touched. Muted, its clock still runs.
                 "--autoplay-policy=no-user-gesture-required",
                 // WebGL on the CPU: SwiftShader is the only renderer here.
                 "--use-angle=swiftshader",
