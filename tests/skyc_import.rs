@@ -731,6 +731,15 @@ fn a_broken_skyc_soundtrack_is_a_warning_and_a_silent_preview() {
         assert_eq!(miette::Diagnostic::severity(&w[0]), Some(miette::Severity::Warning));
         assert!(miette::Diagnostic::help(&w[0]).is_some_and(|h| !h.to_string().is_empty()));
     }
+    // Where a $ref led: the entry the fault is in.
+    let s = read(&zip_of(&[
+        ("show.json", &with_media(r#"{"$ref": "m.json#"}"#)),
+        ("m.json", r#"{"audio": {"data": 42}}"#),
+        ("t.json", LINE),
+    ]))
+    .unwrap();
+    let msg = showc::skyc::import::warnings("t.skyc", &s)[0].to_string();
+    assert!(msg.contains("`t.skyc`: m.json at /audio/data: data is 42, neither base64 nor a $ref"), "{msg}");
     // On the command line: the warning with its code, the same verdict as
     // the file without media, and a preview without a track.
     let dir = tempfile::tempdir().unwrap();

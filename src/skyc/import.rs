@@ -163,12 +163,14 @@ pub enum ImportWarning {
     },
     /// A soundtrack (`media.audio`) that cannot be played: the file is
     /// checked and previewed without it.
-    #[error("`{file}`: show.json at {at}: {reason}; the preview is silent")]
+    #[error("`{file}`: {entry} at {at}: {reason}; the preview is silent")]
     #[diagnostic(code(showc::skyc::audio), severity(Warning), help("{help}"))]
     Audio {
         /// The file.
         file: String,
-        /// The JSON path (`/media/audio/data`).
+        /// The entry (`show.json`, or the one a `$ref` led to).
+        entry: String,
+        /// The JSON path there (`/media/audio/data`).
         at: String,
         /// What is wrong.
         reason: String,
@@ -276,7 +278,9 @@ pub struct Audio {
 /// A `media.audio` that cannot be played, and why.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AudioSkipped {
-    /// The JSON path in show.json (`/media/audio/data`).
+    /// The entry (`show.json`, or the one a `$ref` led to).
+    pub entry: String,
+    /// The JSON path there (`/media/audio/data`).
     pub at: String,
     /// What is wrong.
     pub reason: String,
@@ -308,6 +312,7 @@ pub fn warnings(file: &str, show: &Show) -> Vec<ImportWarning> {
     if let Some(a) = &show.audio_skipped {
         out.push(ImportWarning::Audio {
             file: file.into(),
+            entry: a.entry.clone(),
             at: a.at.clone(),
             reason: a.reason.clone(),
             help: a.help.clone(),
@@ -933,12 +938,14 @@ fn media_audio(
     at: &str,
 ) -> Result<Result<Option<Audio>, AudioSkipped>, ImportError> {
     let layout = "Skybrush reads the soundtrack from media.audio: {\"data\": {\"$ref\": \"./media/audio.mp3\"} or the file in base64, \"mediaType\": \"audio/mpeg\", \"filename\": …, \"startTime\": seconds on the show's clock}";
-    let skip =
-        |at: &str, reason: String, help: &str| Ok(Err(AudioSkipped { at: at.into(), reason, help: help.into() }));
+    let skip = |entry: &str, at: &str, reason: String, help: &str| {
+        Ok(Err(AudioSkipped { entry: entry.into(), at: at.into(), reason, help: help.into() }))
+    };
     // A `$ref` that cannot be followed is the soundtrack's fault only.
     let followed = |ar: &mut Archive<'_>, v: &Value, d: &Doc, at: &str| match ar.resolve(v, d, at, &mut vec![]) {
         Ok((v, d, a)) => Ok(Ok((v.into_owned(), d, a))),
         Err(ImportError::Reference { reference, reason, .. }) => Ok(Err(AudioSkipped {
+            entry: d.name.clone(),
             at: at.into(),
             reason: format!("$ref \"{reference}\" {reason}"),
             help: layout.into(),
@@ -956,7 +963,7 @@ fn media_audio(
         Err(why) => return Ok(Err(why)),
     };
     let Some(fields) = audio.as_object() else {
-        return skip(&aat, format!("the soundtrack is {}, not an object", shown(&audio)), layout);
+        return skip(&adoc.name, &aat, format!("the soundtrack is {}, not an object", shown(&audio)), layout);
     };
     let text = |key: &str| -> Result<Option<String>, String> {
         match fields.get(key) {
@@ -967,11 +974,11 @@ fn media_audio(
     };
     let name = match text("filename") {
         Ok(n) => n,
-        Err(why) => return skip(&format!("{aat}/filename"), why, layout),
+        Err(why) => return skip(&adoc.name, &format!("{aat}/filename"), why, layout),
     };
     let media_type = match text("mediaType") {
         Ok(m) => m,
-        Err(why) => return skip(&format!("{aat}/mediaType"), why, layout),
+        Err(why) => return skip(&adoc.name, &format!("{aat}/mediaType"), why, layout),
     };
     let start = match fields.get("startTime") {
         None | Some(Value::Null) => 0.0,
@@ -979,25 +986,32 @@ fn media_audio(
             Some(t) if t.abs() <= MAX_AUDIO_START_S => t,
             Some(t) => {
                 return skip(
+                    &adoc.name,
                     &format!("{aat}/startTime"),
                     format!("startTime is {t} s, more than 24 h (86400 s) from the show's clock's 0"),
                     "startTime is when the track starts on the show's clock, s; a value beyond a show's length is a damaged file or a unit mistake",
                 );
             }
             None => {
-                return skip(&format!("{aat}/startTime"), format!("startTime is {}, not a number", shown(v)), layout);
+                return skip(
+                    &adoc.name,
+                    &format!("{aat}/startTime"),
+                    format!("startTime is {}, not a number", shown(v)),
+                    layout,
+                );
             }
         },
     };
     let dat = format!("{aat}/data");
     let bytes = match fields.get("data") {
         None | Some(Value::Null) => {
-            return skip(&dat, "the soundtrack has no data".into(), layout);
+            return skip(&adoc.name, &dat, "the soundtrack has no data".into(), layout);
         }
         Some(Value::String(s)) => match base64_of(s) {
             Some(b) => b,
             None => {
                 return skip(
+                    &adoc.name,
                     &dat,
                     format!("data is {}, not the file in base64", shown(&Value::String(s.clone()))),
                     "give the file's bytes in standard base64 (A-Z, a-z, 0-9, +, /, = padding), or a $ref to an entry of the archive that holds them",
@@ -1011,13 +1025,14 @@ fn media_audio(
                 let path = r.split_once('#').map_or(r, |(p, _)| p);
                 let entry = match join(&adoc.name, &percent_decode(path)) {
                     Ok(e) if !e.is_empty() => e,
-                    Ok(_) => return skip(&dat, format!("$ref \"{r}\" names no entry"), layout),
-                    Err(why) => return skip(&dat, format!("$ref \"{r}\" {why}"), layout),
+                    Ok(_) => return skip(&adoc.name, &dat, format!("$ref \"{r}\" names no entry"), layout),
+                    Err(why) => return skip(&adoc.name, &dat, format!("$ref \"{r}\" {why}"), layout),
                 };
                 match ar.raw(&entry)? {
                     Some(b) => b,
                     None => {
                         return skip(
+                            &adoc.name,
                             &dat,
                             format!("$ref \"{r}\" names {entry}, which the archive does not have"),
                             "put the audio file into the archive under the name the $ref gives, or export the show again",
@@ -1029,14 +1044,26 @@ fn media_audio(
             Some(_) => match followed(ar, d, &adoc, &dat)? {
                 Ok((Value::String(s), _, _)) => match base64_of(&s) {
                     Some(b) => b,
-                    None => return skip(&dat, "the string its $ref names is not the file in base64".into(), layout),
+                    None => {
+                        return skip(
+                            &adoc.name,
+                            &dat,
+                            "the string its $ref names is not the file in base64".into(),
+                            layout,
+                        );
+                    }
                 },
                 Ok((v, _, _)) => {
-                    return skip(&dat, format!("its $ref names {}, not the file in base64", shown(&v)), layout);
+                    return skip(
+                        &adoc.name,
+                        &dat,
+                        format!("its $ref names {}, not the file in base64", shown(&v)),
+                        layout,
+                    );
                 }
                 Err(why) => return Ok(Err(why)),
             },
-            None => return skip(&dat, format!("data is {}, neither base64 nor a $ref", shown(d)), layout),
+            None => return skip(&adoc.name, &dat, format!("data is {}, neither base64 nor a $ref", shown(d)), layout),
         },
     };
     let extension = name.as_deref().and_then(|n| std::path::Path::new(n).extension()).and_then(|e| e.to_str());
@@ -1045,6 +1072,7 @@ fn media_audio(
         Err(e) => {
             let said = media_type.as_deref().map_or_else(String::new, |m| format!(" (its mediaType says {m})"));
             return skip(
+                &adoc.name,
                 &dat,
                 format!("the soundtrack's bytes{said} do not decode: {e}"),
                 "export the track again as MP3, the format Skybrush plays, and put it into the .skyc file",
