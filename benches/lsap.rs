@@ -20,6 +20,12 @@
 //! certificate holds over every pair. With `--dump DIR` the instances are
 //! written too, for `--pair`; `--priced-only` skips the dense solves.
 //!
+//! `-- --weighted` times the energy balance's matchings
+//! ([`lsap::general::solve_weighted`]: every pair's cost, a weight per
+//! vehicle) on consecutive frames of N = 500, 1000 and 2000, the
+//! weights exp(z/2) of a standard normal z, against the distance matching
+//! of the same frames.
+//!
 //! `-- --takeoff N` solves a record-sized takeoff alone with
 //! [`lsap::solve_large`]: N pads on a 2 m grid at 5 m to N random points in
 //! a ball sized like `shows/scale/record.show`'s globe.
@@ -219,8 +225,30 @@ fn takeoff(n: usize) {
     );
 }
 
+/// `-- --weighted`: the balance's weighted matchings, timed.
+fn weighted() {
+    println!("{:>6} {:>12} {:>12} {:>22}", "N", "weighted s", "distance s", "weighted cost");
+    for n in [500, 1000, 2000] {
+        let mut rng = Rng::new(13, n as u64);
+        let a = cube(n, &mut rng);
+        let b = noisy(&a, &mut rng);
+        let w: Vec<f64> = (0..n).map(|_| (0.5 * gauss(&mut rng)).exp()).collect();
+        let t = Instant::now();
+        let m = lsap::general::solve_weighted(&a, &b, &w, &[]).unwrap_or_else(|| std::process::exit(3));
+        let weighted_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let _ = lsap::solve(&a, &b).unwrap_or_else(|| std::process::exit(3));
+        let distance_s = t.elapsed().as_secs_f64();
+        println!("{n:>6} {weighted_s:>12.3} {distance_s:>12.3} {:>22.6}", m.cost);
+    }
+}
+
 fn main() -> std::io::Result<()> {
     let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "--weighted") {
+        weighted();
+        return Ok(());
+    }
     if let Some(i) = args.iter().position(|a| a == "--takeoff") {
         let Some(n) = args.get(i + 1).and_then(|s| s.parse().ok()) else { std::process::exit(2) };
         takeoff(n);

@@ -642,12 +642,19 @@ impl Viewpoint {
         self.share.unwrap_or(1.0)
     }
 
-    /// Whether the goals are optimised for it: it has a finite weight ĉ.
+    /// Whether the goals are optimised for it: it has a finite weight ĉ
+    /// below [`WEIGHT_AS_INF`].
     #[must_use]
     pub fn optimised(&self) -> bool {
-        self.weight.is_some()
+        self.weight.is_some_and(|w| w < WEIGHT_AS_INF)
     }
 }
+
+/// The weight ĉ from which a viewpoint's goals are its volumetric goals,
+/// as for `inf`: its anchor then holds every goal within 10⁻¹² of the way
+/// to the optimum, and larger weights overflow the update's sums (a
+/// weight of 1e308 gave goals that were not numbers).
+pub const WEIGHT_AS_INF: f64 = 1e12;
 
 /// A viewpoint's field of view when the show gives none: 60°, rad.
 pub const DEFAULT_FOV: f64 = std::f64::consts::FRAC_PI_3;

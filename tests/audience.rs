@@ -320,3 +320,19 @@ fn the_books_viewpoints_table_is_what_the_compiler_computes() {
     let want = viewpoints_table();
     assert_eq!(md[start..end].trim().to_string() + "\n", want, "book/src/goals.md's viewpoints table is now:\n{want}");
 }
+
+#[test]
+fn a_weight_too_large_to_compute_with_is_inf() {
+    // A weight of 1e308 once overflowed the update: goals that were not
+    // numbers, "not seen", and no assignment. From 1e12 a weight is `inf`.
+    let (inf, _) = first_frame("viewpoint a at (0 m, -40 m, 10 m) weight inf");
+    for w in ["1e308", "1e12"] {
+        let (huge, costs) = first_frame(&format!("viewpoint a at (0 m, -40 m, 10 m) weight {w}"));
+        assert_eq!(huge, inf, "weight {w}");
+        assert!(costs.iter().all(|c| c.is_finite()), "weight {w}: {costs:?}");
+        let (two, _) = first_frame(&format!("viewpoint a at (0 m, -40 m, 10 m) weight {w}\n    {FRONT}"));
+        let (one, _) = first_frame(FRONT);
+        assert_eq!(two, one, "weight {w} beside the front");
+    }
+    assert_eq!(showc::ir::WEIGHT_AS_INF, 1e12);
+}

@@ -1340,8 +1340,9 @@ fn assert_no_broken_promise(run: &[CheckedMutant]) {
     assert!(bad.is_empty(), "{} broken promises:\n{}", bad.len(), bad.join("\n"));
 }
 
-/// A mutant `showc check` finds not flyable (exit 1).
-const EXIT_1_MUTANT: u64 = 444;
+/// A mutant `showc check` finds not flyable (exit 1): table1_rhino without
+/// its body, too small for its vehicles.
+const EXIT_1_MUTANT: u64 = 469;
 
 /// The smoke run's mutants.
 /// (The mutants that lower and are then refused, exit 2, are refused by
