@@ -33,6 +33,8 @@
 //! each chosen seat weighted by the share of the area's seats nearest it);
 //! the figures look at every seat.
 
+use std::borrow::Cow;
+
 use rayon::prelude::*;
 
 use super::kmeans::Stop;
@@ -464,10 +466,14 @@ pub fn seat_costs_from(
 ) -> Vec<f64> {
     let n = points.len();
     let stride = n.div_ceil(FIGURE_POINTS).max(1);
-    let (few, few_hint): (Vec<[f64; 3]>, Option<Vec<u32>>) = if stride == 1 {
-        (points.to_vec(), hint.map(<[u32]>::to_vec))
+    // At most FIGURE_POINTS points: all of them, borrowed.
+    let (few, few_hint): (Cow<'_, [[f64; 3]]>, Option<Cow<'_, [u32]>>) = if stride == 1 {
+        (Cow::Borrowed(points), hint.map(Cow::Borrowed))
     } else {
-        (points.iter().step_by(stride).copied().collect(), hint.map(|h| h.iter().step_by(stride).copied().collect()))
+        (
+            Cow::Owned(points.iter().step_by(stride).copied().collect()),
+            hint.map(|h| Cow::Owned(h.iter().step_by(stride).copied().collect())),
+        )
     };
     #[allow(clippy::cast_precision_loss)]
     let scale = if few.is_empty() { 1.0 } else { n as f64 / few.len() as f64 };

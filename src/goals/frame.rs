@@ -116,7 +116,9 @@ pub(super) fn finish(
     in_move: bool,
 ) -> FrameGoals {
     let points = &sg.set.points;
-    let plane = primary.and_then(|v| ViewPlane::of(points, v));
+    // Each viewpoint's view of the points, once (the primary's first).
+    let planes: Vec<Option<ViewPlane>> = views.iter().map(|v| ViewPlane::of(points, v)).collect();
+    let plane = primary.and(planes.first().copied().flatten());
     let mut positions = sg.g0.clone();
     let mut viewpoint_iterations = 0;
     let mut blend = None;
@@ -127,7 +129,7 @@ pub(super) fn finish(
     } else {
         s.stop
     };
-    let optimised = match targets(points, views, s, in_move) {
+    let optimised = match targets(points, views, &planes, s, in_move) {
         Target::None => None,
         // One point viewpoint: the paper's optimisation in its image.
         Target::Point(i, v, pl) => {
@@ -174,7 +176,7 @@ pub(super) fn finish(
                 let (cost_2d, seats) = area_cost(points, &positions, a, v.fov, in_move, hint3);
                 return Some(ViewCost { viewpoint: v.name.clone(), cost_2d, seats });
             }
-            ViewPlane::of(points, v).map(|pl| ViewCost {
+            planes[i].map(|pl| ViewCost {
                 viewpoint: v.name.clone(),
                 cost_2d: viewpoint::cost_2d_from(points, &positions, &pl, hint),
                 seats: None,
@@ -233,13 +235,21 @@ enum Target<'v> {
 /// The viewpoints the goals are optimised for: every one with a finite
 /// weight ĉ that has a view of the points, each weighing its share
 /// (`share`, 1 unless written) over the shares of those, an area's shared
-/// among its optimisation seats by theirs.
-fn targets<'v>(points: &[[f64; 3]], views: &'v [ir::Viewpoint], s: &Settings, in_move: bool) -> Target<'v> {
+/// among its optimisation seats by theirs (`planes`: each viewpoint's
+/// view of the points).
+fn targets<'v>(
+    points: &[[f64; 3]],
+    views: &'v [ir::Viewpoint],
+    planes: &[Option<ViewPlane>],
+    s: &Settings,
+    in_move: bool,
+) -> Target<'v> {
     let chosen: Vec<(usize, &ir::Viewpoint, ViewPlane)> = views
         .iter()
+        .zip(planes)
         .enumerate()
-        .filter(|(_, v)| v.optimised())
-        .filter_map(|(i, v)| ViewPlane::of(points, v).map(|pl| (i, v, pl)))
+        .filter(|(_, (v, _))| v.optimised())
+        .filter_map(|(i, (v, pl))| pl.map(|pl| (i, v, pl)))
         .collect();
     let seats_of = |i: usize, v: &ir::Viewpoint, share: f64| -> Vec<area::Seat> {
         let c_hat = v.weight.unwrap_or(f64::INFINITY);
