@@ -467,14 +467,10 @@ pub fn seat_costs_from(
     let n = points.len();
     let stride = n.div_ceil(FIGURE_POINTS).max(1);
     // At most FIGURE_POINTS points: all of them, borrowed.
-    let (few, few_hint): (Cow<'_, [[f64; 3]]>, Option<Cow<'_, [u32]>>) = if stride == 1 {
-        (Cow::Borrowed(points), hint.map(Cow::Borrowed))
-    } else {
-        (
-            Cow::Owned(points.iter().step_by(stride).copied().collect()),
-            hint.map(|h| Cow::Owned(h.iter().step_by(stride).copied().collect())),
-        )
-    };
+    let few: Cow<'_, [[f64; 3]]> =
+        if stride == 1 { Cow::Borrowed(points) } else { Cow::Owned(points.iter().step_by(stride).copied().collect()) };
+    let few_hint: Option<Cow<'_, [u32]>> = hint
+        .map(|h| if stride == 1 { Cow::Borrowed(h) } else { Cow::Owned(h.iter().step_by(stride).copied().collect()) });
     #[allow(clippy::cast_precision_loss)]
     let scale = if few.is_empty() { 1.0 } else { n as f64 / few.len() as f64 };
     seats
