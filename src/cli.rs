@@ -221,6 +221,12 @@ enum Command {
         /// The audio file (MP3, WAV, FLAC or Ogg Vorbis).
         file: PathBuf,
     },
+    /// Serve the show language to an editor: diagnostics as you type, hover, completion, navigation, formatting (Language Server Protocol over stdio).
+    Lsp {
+        /// Accepted for the clients that pass it: stdio is the only transport.
+        #[arg(long)]
+        stdio: bool,
+    },
     /// Print a shell completion script.
     Completions {
         /// The shell.
@@ -531,6 +537,7 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
         }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Beats { file } => beats(&g, &file),
+        Command::Lsp { stdio: _ } => crate::lsp::run_stdio(),
         Command::Completions { shell } => {
             // Into a buffer first: the generator panics on a failed write
             // (a closed pipe), and a panic is never an answer.

@@ -513,9 +513,32 @@ fn read_input(path: &Path) -> Result<Vec<u8>, DriverError> {
     Ok(buf)
 }
 
+/// The parsed modules of a compilation (see [`compile_keeping`]).
+#[derive(Debug, Default)]
+pub struct Modules {
+    /// Every module: the main file and all it imports.
+    pub list: Vec<lower::program::Module>,
+    /// The main file's place in `list`.
+    pub main: usize,
+}
+
 /// Lowers a show given as bytes (`dir`: where relative imports start).
 #[must_use]
 pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled {
+    compile_keeping(name, bytes, dir, None).0
+}
+
+/// [`compile_bytes`], reading mesh, drawing and audio files through `kept`
+/// (see [`lower::FileCache`]), and giving the parsed modules too (the
+/// language server answers from their trees; `Compiled::sources` holds
+/// their text).
+#[must_use]
+pub fn compile_keeping(
+    name: &str,
+    bytes: &[u8],
+    dir: Option<PathBuf>,
+    kept: Option<Arc<lower::FileCache>>,
+) -> (Compiled, Modules) {
     let t = Instant::now();
     let text = match std::str::from_utf8(bytes) {
         Ok(s) => s.to_string(),
@@ -529,10 +552,10 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
             let mut stages = Record::default();
             stages.ran(Stage::Parse);
             stages.skipped(Stage::Lower, Skip::InputErrors);
-            return Compiled::stopped(map, diags, stages);
+            return (Compiled::stopped(map, diags, stages), Modules::default());
         }
     };
-    let (prog, mut diags) = lower::load(name, text, dir);
+    let (mut prog, mut diags) = lower::load(name, text, dir);
     let parse_time = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let has_show = prog.modules[prog.main].ast.items.iter().any(|i| matches!(i, syntax::ast::Item::Show(_)));
@@ -544,7 +567,7 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
     if !diags.has_errors() {
         stages.ran(Stage::Lower);
         if has_show {
-            let (out, d, named) = lower::lower_reading(&prog);
+            let (out, d, named) = lower::lower_keeping(&prog, kept);
             ir = out;
             shape_files = named;
             diags.extend(d);
@@ -558,7 +581,8 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
         }
     }
     let lower_time = t.elapsed().as_secs_f64();
-    Compiled {
+    let modules = Modules { list: std::mem::take(&mut prog.modules), main: prog.main };
+    let compiled = Compiled {
         sources: Arc::new(prog.sources),
         ir,
         shape_files,
@@ -568,7 +592,8 @@ pub fn compile_bytes(name: &str, bytes: &[u8], dir: Option<PathBuf>) -> Compiled
         stages,
         max_memory: None,
         estimate: None,
-    }
+    };
+    (compiled, modules)
 }
 
 /// For `showc build`, which needs a show: a library file (no `show`

@@ -24,6 +24,7 @@ pub mod limits;
 pub use geom::math;
 pub mod lower;
 pub mod lsap;
+pub mod lsp;
 pub mod music;
 pub mod output;
 pub mod plot;

@@ -302,7 +302,7 @@ const LAYERS: &[&[&str]] = &[
     &["ir", "lower", "rotor"],
     &["goals", "assign", "spline", "verify", "sim", "energy", "budget", "cache"],
     &["compiled"],
-    &["driver", "tables", "skyc", "report", "html", "preview", "output", "watch"],
+    &["driver", "tables", "skyc", "report", "html", "preview", "output", "watch", "lsp"],
     &["cli"],
 ];
 

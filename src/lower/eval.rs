@@ -83,6 +83,13 @@ impl<'p> Eval<'p> {
         }
     }
 
+    /// [`Eval::new`], reading mesh, drawing and audio files through `kept`
+    /// (files unchanged since an earlier compilation are not read again).
+    #[must_use]
+    pub fn keeping(prog: &'p Program, kept: std::sync::Arc<super::files::FileCache>) -> Self {
+        Self { files: ShapeFiles::keeping(kept), ..Self::new(prog) }
+    }
+
     /// Runs `f` with module `m` as the scope and no locals (how a global
     /// item is evaluated wherever it is used).
     pub fn in_module<R>(&mut self, m: usize, f: impl FnOnce(&mut Self) -> R) -> R {

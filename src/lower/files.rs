@@ -31,6 +31,104 @@ pub struct ShapeFiles {
     /// Every mesh and drawing file named, read or not (missing, a folder,
     /// an unknown format): what a rebuild watches.
     named: std::collections::BTreeSet<PathBuf>,
+    /// What earlier compilations of the same process read, when kept.
+    kept: Option<std::sync::Arc<FileCache>>,
+}
+
+/// Files read and prepared by earlier compilations, kept across them (the
+/// language server compiles at every keystroke): a file whose `stat` (size,
+/// modification time, inode) is unchanged is not read again, and one that
+/// changed but hashes to the same SHA-256 is not prepared again (its mesh
+/// index or drawing is taken from the store under that hash).
+#[derive(Default)]
+pub struct FileCache {
+    inner: std::sync::Mutex<Kept>,
+}
+
+#[derive(Default)]
+struct Kept {
+    meshes: BTreeMap<PathBuf, (Stamp, MeshRead)>,
+    svgs: BTreeMap<PathBuf, (Stamp, Result<String, Problem>)>,
+    audio: BTreeMap<PathBuf, (Stamp, AudioRead)>,
+    assets: Assets,
+    /// How many files were read (for the tests: a second compilation of
+    /// unchanged files reads none).
+    reads: u64,
+}
+
+/// A mesh file as read: its format and SHA-256, or why it cannot be used.
+type MeshRead = Result<(MeshFormat, String), Problem>;
+
+/// A soundtrack as read: its SHA-256 and what the decoder found, or why it
+/// cannot be used.
+type AudioRead = Result<(String, crate::music::Decoded), AudioProblem>;
+
+/// Why a soundtrack cannot be used, as kept across compilations (the
+/// error is made with each compilation's span).
+#[derive(Clone)]
+enum AudioProblem {
+    Unreadable(String),
+    Undecodable(String),
+}
+
+impl AudioProblem {
+    fn into_error(self, path: &Path, span: Span) -> LowerError {
+        let path = path.to_string_lossy().into_owned();
+        match self {
+            AudioProblem::Unreadable(reason) => LowerError::Unreadable { path, reason, span },
+            AudioProblem::Undecodable(reason) => LowerError::MusicUndecodable {
+                path,
+                reason,
+                span,
+                help: Some(
+                    "the soundtrack is an MP3, WAV, FLAC or Ogg Vorbis file; export the track again in one of them (MP3 for a .skyc)"
+                        .into(),
+                ),
+            },
+        }
+    }
+}
+
+/// What a `stat` says of a file: size, modification time, inode.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Stamp {
+    len: u64,
+    modified: Option<std::time::SystemTime>,
+    inode: u64,
+}
+
+impl Stamp {
+    fn of(path: &Path) -> Option<Stamp> {
+        let m = std::fs::metadata(path).ok()?;
+        #[cfg(unix)]
+        let inode = std::os::unix::fs::MetadataExt::ino(&m);
+        #[cfg(not(unix))]
+        let inode = 0;
+        // A file modified within the last two seconds may change again
+        // within the same tick of the file system's clock: not trusted.
+        let modified = m.modified().ok();
+        let fresh = modified.is_some_and(|t| t.elapsed().map_or(true, |d| d.as_secs() < 2));
+        if fresh {
+            return None;
+        }
+        Some(Stamp { len: m.len(), modified, inode })
+    }
+}
+
+impl FileCache {
+    /// How many files the compilations using it have read.
+    #[must_use]
+    pub fn reads(&self) -> u64 {
+        self.inner.lock().map_or(0, |k| k.reads)
+    }
+
+    /// Forgets every file (they are read again at the next compilation).
+    pub fn clear(&self) {
+        if let Ok(mut k) = self.inner.lock() {
+            let reads = k.reads;
+            *k = Kept { reads, ..Kept::default() };
+        }
+    }
 }
 
 /// Why a file cannot be used.
@@ -132,6 +230,19 @@ impl std::io::Read for Hashing {
 }
 
 impl ShapeFiles {
+    /// Validation that reads what `kept` does not already hold, and keeps
+    /// what it reads there.
+    #[must_use]
+    pub fn keeping(kept: std::sync::Arc<FileCache>) -> Self {
+        ShapeFiles { kept: Some(kept), ..ShapeFiles::default() }
+    }
+
+    fn counted_read(&self) {
+        if let Some(Ok(mut k)) = self.kept.as_ref().map(|k| k.inner.lock()) {
+            k.reads += 1;
+        }
+    }
+
     /// The assets read so far, by SHA-256.
     #[must_use]
     pub fn assets(&self) -> &Assets {
@@ -176,22 +287,45 @@ impl ShapeFiles {
     /// The file cannot be read, or is no audio the compiler decodes.
     pub fn check_audio(&mut self, path: &Path, span: Span) -> Result<(String, crate::music::Decoded), LowerError> {
         self.named.insert(path.to_path_buf());
-        let shown = path.to_string_lossy().into_owned();
+        let stamp = self.kept.as_ref().and_then(|_| Stamp::of(path));
+        if let (Some(kept), Some(stamp)) = (&self.kept, &stamp)
+            && let Ok(k) = kept.inner.lock()
+            && let Some((was, res)) = k.audio.get(path)
+            && was == stamp
+        {
+            let res = res.clone();
+            if let Ok((sha, _)) = &res
+                && let Some(bytes) = k.assets.audio(sha)
+            {
+                self.assets.insert_audio(sha, bytes);
+            }
+            // The span is this compilation's.
+            return res.map_err(|e| e.into_error(path, span));
+        }
+        let res = self.read_audio(path);
+        if let (Some(kept), Some(stamp)) = (&self.kept, stamp)
+            && let Ok(mut k) = kept.inner.lock()
+        {
+            if let Ok((sha, _)) = &res
+                && let Some(bytes) = self.assets.audio(sha)
+            {
+                k.assets.insert_audio(sha, bytes);
+            }
+            k.audio.insert(path.to_path_buf(), (stamp, res.clone()));
+        }
+        res.map_err(|e| e.into_error(path, span))
+    }
+
+    fn read_audio(&mut self, path: &Path) -> Result<(String, crate::music::Decoded), AudioProblem> {
+        self.counted_read();
         let bytes = super::program::read_bytes_limited(path, crate::music::MAX_AUDIO_BYTES).map_err(|e| {
             let (super::program::ReadError::TooLarge(reason) | super::program::ReadError::Other(reason)) = e;
-            LowerError::Unreadable { path: shown.clone(), reason, span }
+            AudioProblem::Unreadable(reason)
         })?;
         let sha256 = sha256_hex(&bytes);
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        let decoded = crate::music::decode(&bytes, ext.as_deref(), false).map_err(|e| LowerError::MusicUndecodable {
-            path: shown.clone(),
-            reason: e.to_string(),
-            span,
-            help: Some(
-                "the soundtrack is an MP3, WAV, FLAC or Ogg Vorbis file; export the track again in one of them (MP3 for a .skyc)"
-                    .into(),
-            ),
-        })?;
+        let decoded = crate::music::decode(&bytes, ext.as_deref(), false)
+            .map_err(|e| AudioProblem::Undecodable(e.to_string()))?;
         self.assets.insert_audio(&sha256, std::sync::Arc::new(bytes));
         Ok((sha256, decoded))
     }
@@ -202,10 +336,33 @@ impl ShapeFiles {
     /// The file cannot be read or holds no closed path.
     pub fn check_svg(&mut self, path: &Path, written: &str, span: Span) -> Result<String, LowerError> {
         self.named.insert(path.to_path_buf());
+        let stamp = self.kept.as_ref().and_then(|_| Stamp::of(path));
+        if !self.svgs.contains_key(path)
+            && let (Some(kept), Some(stamp)) = (&self.kept, &stamp)
+            && let Ok(k) = kept.inner.lock()
+            && let Some((was, res)) = k.svgs.get(path)
+            && was == stamp
+        {
+            if let Ok(sha) = res
+                && let Some(fills) = k.assets.svg(sha)
+            {
+                self.assets.insert_svg(sha, fills);
+            }
+            self.svgs.insert(path.to_path_buf(), res.clone());
+        }
+        let fresh = !self.svgs.contains_key(path);
         let assets = &mut self.assets;
+        let kept = self.kept.clone();
         let res = self.svgs.entry(path.to_path_buf()).or_insert_with(|| {
+            if let Some(Ok(mut k)) = kept.as_ref().map(|k| k.inner.lock()) {
+                k.reads += 1;
+            }
             let bytes = read_bytes(path).map_err(Problem::Unreadable)?;
             let sha256 = sha256_hex(&bytes);
+            if let Some(fills) = kept.as_ref().and_then(|k| k.inner.lock().ok()).and_then(|k| k.assets.svg(&sha256)) {
+                assets.insert_svg(&sha256, fills);
+                return Ok(sha256);
+            }
             let text = String::from_utf8(bytes).map_err(|_| Problem::Invalid("the file is not UTF-8 text".into()))?;
             let fills = crate::geom::svg::load_svg_fills(&text).map_err(|e| Problem::Invalid(e.to_string()))?;
             if fills.is_empty() {
@@ -214,7 +371,19 @@ impl ShapeFiles {
             assets.insert_svg(&sha256, std::sync::Arc::new(fills));
             Ok(sha256)
         });
-        res.clone().map_err(|p| {
+        let res = res.clone();
+        if fresh
+            && let (Some(kept), Some(stamp)) = (&self.kept, stamp)
+            && let Ok(mut k) = kept.inner.lock()
+        {
+            if let Ok(sha) = &res
+                && let Some(fills) = self.assets.svg(sha)
+            {
+                k.assets.insert_svg(sha, fills);
+            }
+            k.svgs.insert(path.to_path_buf(), (stamp, res.clone()));
+        }
+        res.map_err(|p| {
             p.into_error(
                 path,
                 written,
@@ -254,14 +423,49 @@ impl ShapeFiles {
             crate::geom::mesh::MeshFormat::Stl => MeshFormat::Stl,
             crate::geom::mesh::MeshFormat::Ply => MeshFormat::Ply,
         };
+        let stamp = self.kept.as_ref().and_then(|_| Stamp::of(path));
+        if !self.meshes.contains_key(path)
+            && let (Some(kept), Some(stamp)) = (&self.kept, &stamp)
+            && let Ok(k) = kept.inner.lock()
+            && let Some((was, res)) = k.meshes.get(path)
+            && was == stamp
+        {
+            if let Ok((_, sha)) = res
+                && let Some(index) = k.assets.mesh(sha)
+            {
+                self.assets.insert_mesh(sha, index);
+            }
+            self.meshes.insert(path.to_path_buf(), res.clone());
+        }
+        let fresh = !self.meshes.contains_key(path);
         let assets = &mut self.assets;
+        let kept = self.kept.clone();
         let res = self.meshes.entry(path.to_path_buf()).or_insert_with(|| {
+            if let Some(Ok(mut k)) = kept.as_ref().map(|k| k.inner.lock()) {
+                k.reads += 1;
+            }
             let (mesh, sha256) = read_mesh(path, gformat)?;
+            if let Some(index) = kept.as_ref().and_then(|k| k.inner.lock().ok()).and_then(|k| k.assets.mesh(&sha256)) {
+                assets.insert_mesh(&sha256, index);
+                return Ok((format, sha256));
+            }
             let index = crate::geom::mesh::MeshIndex::new(&mesh).map_err(|e| Problem::Invalid(e.to_string()))?;
             assets.insert_mesh(&sha256, std::sync::Arc::new(index));
             Ok((format, sha256))
         });
-        res.clone().map_err(|p| {
+        let res = res.clone();
+        if fresh
+            && let (Some(kept), Some(stamp)) = (&self.kept, stamp)
+            && let Ok(mut k) = kept.inner.lock()
+        {
+            if let Ok((_, sha)) = &res
+                && let Some(index) = self.assets.mesh(sha)
+            {
+                k.assets.insert_mesh(sha, index);
+            }
+            k.meshes.insert(path.to_path_buf(), (stamp, res.clone()));
+        }
+        res.map_err(|p| {
             p.into_error(
                 path,
                 written,

@@ -23,6 +23,7 @@ use std::collections::BTreeSet;
 
 pub use crate::text::sha256_hex;
 pub use error::LowerError;
+pub use files::FileCache;
 pub use program::{Program, load};
 pub use show::grid_positions;
 pub use vehicle::{DEFAULT_MARGIN, VEHICLE_PROPS};
@@ -44,6 +45,16 @@ pub fn lower(prog: &Program) -> (Option<ir::Show>, Diagnostics) {
 /// the mesh is what a rebuild waits for).
 #[must_use]
 pub fn lower_reading(prog: &Program) -> (Option<ir::Show>, Diagnostics, Vec<std::path::PathBuf>) {
+    lower_keeping(prog, None)
+}
+
+/// [`lower_reading`], reading files through `kept` when given (see
+/// [`FileCache`]).
+#[must_use]
+pub fn lower_keeping(
+    prog: &Program,
+    kept: Option<std::sync::Arc<FileCache>>,
+) -> (Option<ir::Show>, Diagnostics, Vec<std::path::PathBuf>) {
     let mut diags = Diagnostics::default();
     let main = &prog.modules[prog.main];
     let shows: Vec<&ast::ShowDef> =
@@ -56,7 +67,10 @@ pub fn lower_reading(prog: &Program) -> (Option<ir::Show>, Diagnostics, Vec<std:
     for extra in &shows[1..] {
         diags.push(LowerError::MultipleShows { span: extra.title.span, first: show.title.span });
     }
-    let mut ev = eval::Eval::new(prog);
+    let mut ev = match kept {
+        Some(k) => eval::Eval::keeping(prog, k),
+        None => eval::Eval::new(prog),
+    };
     let out = show::lower_show(&mut ev, show);
     lint_unused_items(prog, &ev.used, &mut ev.errors);
     let failed = ev.errors.iter().any(|e| !is_warning(e)) || shows.len() > 1;

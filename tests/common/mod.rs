@@ -42,5 +42,6 @@ pub fn wav(samples: &[f32], rate: u32) -> Vec<u8> {
 }
 
 pub mod browser;
+pub mod lsp;
 pub mod skybrush;
 pub mod watch;
