@@ -1483,3 +1483,43 @@ fn show_lets_are_in_scope_in_every_settings_block() {
     approx(ir.simulation.disturbances.wind_speed, 3.0);
     approx(ir.simulation.step, 0.004);
 }
+
+#[test]
+fn the_file_cache_reads_an_unchanged_mesh_and_soundtrack_once() {
+    // What the language server compiles through at every keystroke: a
+    // second compilation of unchanged files reads none; a changed file is
+    // read again (and a same-bytes rewrite is read but not prepared again).
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(root.join("shows/assets/gem.obj"), dir.path().join("gem.obj")).unwrap();
+    std::fs::copy(root.join("shows/assets/pulse120.mp3"), dir.path().join("track.mp3")).unwrap();
+    let old = std::time::SystemTime::now() - std::time::Duration::from_secs(60);
+    for f in ["gem.obj", "track.mp3"] {
+        std::fs::File::options().write(true).open(dir.path().join(f)).unwrap().set_modified(old).unwrap();
+    }
+    let text = "import std::vehicles::show_drone\nimport std::shapes::mesh\nshow \"m\" {\n    fleet 10 × show_drone\n    music \"track.mp3\"\n    at 0 s {\n        mesh(\"gem.obj\", size: 20 m) at (0 m, 0 m, 30 m)\n    }\n}\n";
+    let kept = std::sync::Arc::new(showc::lower::FileCache::default());
+    let compile = || {
+        let (c, _) = showc::driver::compile_keeping(
+            "m.show",
+            text.as_bytes(),
+            Some(dir.path().to_path_buf()),
+            Some(std::sync::Arc::clone(&kept)),
+        );
+        assert!(c.ir.is_some(), "{:?}", c.diags);
+        c
+    };
+    let first = compile();
+    assert_eq!(kept.reads(), 2);
+    let second = compile();
+    assert_eq!(kept.reads(), 2, "unchanged files are not read again");
+    assert_eq!(first.ir, second.ir);
+    // The mesh changes: read again, and the IR names its new hash.
+    let mut obj = std::fs::read_to_string(dir.path().join("gem.obj")).unwrap();
+    obj.push_str("\n# a comment\n");
+    std::fs::write(dir.path().join("gem.obj"), obj).unwrap();
+    std::fs::File::options().write(true).open(dir.path().join("gem.obj")).unwrap().set_modified(old).unwrap();
+    let third = compile();
+    assert_eq!(kept.reads(), 3);
+    assert_ne!(first.ir, third.ir, "the mesh's new hash");
+}

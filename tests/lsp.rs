@@ -213,3 +213,57 @@ fn a_panic_in_a_request_is_caught_logged_and_answered() {
     assert!(c.alive());
     assert_eq!(c.shutdown(), Some(0));
 }
+
+#[test]
+fn an_imported_file_is_watched() {
+    let lib = "// A shape of the show's own.\nshape blob(r: length = 2 m) {\n    sphere(radius: r)\n}\nimport std::shapes::sphere\n";
+    let show = "import std::vehicles::paper_quadrotor\nimport \"lib.show\"::{blob}\n\nshow \"W\" {\n    fleet 4 × paper_quadrotor\n    at 0 s {\n        blob() at (0 m, 0 m, 10 m)\n    }\n}\n";
+    let (dir, uri) = setup(show);
+    std::fs::write(dir.path().join("lib.show"), lib).unwrap();
+    let (mut c, _) = Client::start(dir.path(), &["utf-16"]);
+    c.open(&uri, show);
+    assert_eq!(c.diagnostics(&uri, Some(1)), Vec::<Value>::new());
+    // Definition goes into the imported file.
+    let def = c.request("textDocument/definition", Client::at(&uri, 6, 9));
+    assert!(def["uri"].as_str().unwrap().ends_with("/lib.show"), "{def}");
+    assert_eq!(def["range"]["start"]["line"], 1);
+    // The library breaks on disk: the show's diagnostics say so, unasked.
+    std::fs::write(dir.path().join("lib.show"), lib.replace("2 m", "2 furlong")).unwrap();
+    let d = c.diagnostics(&uri, Some(1));
+    assert_eq!(codes(&d), ["showc::units::unknown"], "{d:?}");
+    assert!(d[0]["message"].as_str().unwrap().contains("lib.show:2:"), "{d:?}");
+    // Mended: clean again.
+    std::fs::write(dir.path().join("lib.show"), lib).unwrap();
+    assert_eq!(c.diagnostics(&uri, Some(1)), Vec::<Value>::new());
+    assert_eq!(c.shutdown(), Some(0));
+}
+
+#[test]
+fn memory_after_ten_thousand_edits_stays_within_a_tenth_of_that_after_one_thousand() {
+    let (dir, uri) = setup(SHOW);
+    let (mut c, _) = Client::start(dir.path(), &["utf-16"]);
+    c.open(&uri, SHOW);
+    let _ = c.diagnostics(&uri, Some(1));
+    // Each edit waits for its diagnostics, so that every one is analysed:
+    // a character typed into `let r = 2 m` and taken out again, every
+    // third one an error (`2 mq`), with hovers and completions between.
+    let mut rss = vec![];
+    for v in 2..=10_001i64 {
+        let (range, text) = if v % 2 == 0 { ([[3, 11], [3, 11]], if v % 3 == 0 { "q" } else { "0" }) } else { ([[3, 11], [3, 12]], "") };
+        c.change(&uri, v, range, text);
+        let _ = c.diagnostics(&uri, Some(v));
+        if v % 10 == 0 {
+            let _ = c.request("textDocument/hover", Client::at(&uri, 8, 9));
+            let _ = c.request("textDocument/documentSymbol", json!({ "textDocument": { "uri": uri } }));
+        }
+        if v == 1_001 || v == 10_001 {
+            rss.push(c.rss_kb().unwrap());
+        }
+    }
+    let (at_1k, at_10k) = (rss[0], rss[1]);
+    eprintln!("RSS after 1,000 edits {at_1k} kB, after 10,000 {at_10k} kB");
+    #[allow(clippy::cast_precision_loss)]
+    let ratio = at_10k as f64 / at_1k as f64;
+    assert!(ratio <= 1.1, "RSS grew {ratio:.3}× from 1,000 to 10,000 edits ({at_1k} → {at_10k} kB)");
+    assert_eq!(c.shutdown(), Some(0));
+}
