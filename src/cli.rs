@@ -221,7 +221,7 @@ enum Command {
         /// The audio file (MP3, WAV, FLAC or Ogg Vorbis).
         file: PathBuf,
     },
-    /// Serve the show language to an editor: diagnostics as you type, hover, completion, navigation, formatting (Language Server Protocol over stdio).
+    /// Serve the show language to an editor (the Language Server Protocol, over stdio).
     Lsp {
         /// Accepted for the clients that pass it: stdio is the only transport.
         #[arg(long)]
@@ -537,7 +537,9 @@ pub fn run(args: Vec<std::ffi::OsString>) -> u8 {
         }
         Command::Fmt { file, check } => fmt(&g, &file, check),
         Command::Beats { file } => beats(&g, &file),
-        Command::Lsp { stdio: _ } => crate::lsp::run_stdio(),
+        Command::Lsp { stdio: _ } => {
+            crate::lsp::run_stdio(crate::lsp::Options { no_cache: g.no_cache, max_memory: g.max_memory })
+        }
         Command::Completions { shell } => {
             // Into a buffer first: the generator panics on a failed write
             // (a closed pipe), and a panic is never an answer.

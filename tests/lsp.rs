@@ -193,6 +193,17 @@ fn unknown_requests_and_bad_params_are_errors_and_the_server_lives_on() {
     // A position far past the end, a document never opened: answers.
     let _ = c.request("textDocument/hover", Client::at(&uri, 9999, 9999));
     assert_eq!(c.request("textDocument/definition", Client::at("file:///nowhere.show", 0, 0)), Value::Null);
+    // Typing on the empty line after the last line break (the property
+    // test found this slicing past the line's end, caught by the guard).
+    let last = u32::try_from(SHOW.lines().count()).unwrap();
+    c.change(&uri, 2, [[last, 0], [last, 0]], "// end\n");
+    assert_eq!(c.diagnostics(&uri, Some(2)), Vec::<Value>::new());
+    assert!(!c.seen.iter().any(|n| n["method"] == "window/logMessage"), "{:?}", c.seen);
+    let f = c.request(
+        "textDocument/formatting",
+        json!({ "textDocument": { "uri": uri }, "options": { "tabSize": 4, "insertSpaces": true } }),
+    );
+    assert_eq!(f, json!([]), "appended at the end, as showc fmt keeps it");
     assert!(c.alive());
     assert_eq!(c.shutdown(), Some(0));
 }
@@ -227,6 +238,16 @@ fn an_imported_file_is_watched() {
     let def = c.request("textDocument/definition", Client::at(&uri, 6, 9));
     assert!(def["uri"].as_str().unwrap().ends_with("/lib.show"), "{def}");
     assert_eq!(def["range"]["start"]["line"], 1);
+    // Rename `blob` from its use: the show and the library both change.
+    let edit = c.request(
+        "textDocument/rename",
+        json!({ "textDocument": { "uri": uri }, "position": { "line": 6, "character": 9 }, "newName": "ball" }),
+    );
+    let changes = edit["changes"].as_object().unwrap();
+    let lib_uri = changes.keys().find(|k| k.ends_with("/lib.show")).unwrap().clone();
+    assert_eq!(changes[&uri].as_array().unwrap().len(), 2, "the import and the use: {edit}");
+    assert_eq!(changes[&lib_uri].as_array().unwrap().len(), 1, "the definition: {edit}");
+    assert_eq!(changes[&lib_uri][0]["range"]["start"], json!({ "line": 1, "character": 6 }));
     // The library breaks on disk: the show's diagnostics say so, unasked.
     std::fs::write(dir.path().join("lib.show"), lib.replace("2 m", "2 furlong")).unwrap();
     let d = c.diagnostics(&uri, Some(1));
@@ -249,7 +270,11 @@ fn memory_after_ten_thousand_edits_stays_within_a_tenth_of_that_after_one_thousa
     // third one an error (`2 mq`), with hovers and completions between.
     let mut rss = vec![];
     for v in 2..=10_001i64 {
-        let (range, text) = if v % 2 == 0 { ([[3, 11], [3, 11]], if v % 3 == 0 { "q" } else { "0" }) } else { ([[3, 11], [3, 12]], "") };
+        let (range, text) = if v % 2 == 0 {
+            ([[3, 11], [3, 11]], if v % 3 == 0 { "q" } else { "0" })
+        } else {
+            ([[3, 11], [3, 12]], "")
+        };
         c.change(&uri, v, range, text);
         let _ = c.diagnostics(&uri, Some(v));
         if v % 10 == 0 {

@@ -72,19 +72,26 @@ pub struct Checks {
     running: BTreeMap<Uri, Running>,
     last: BTreeMap<Uri, CheckResult>,
     cache: Arc<crate::cache::Cache>,
+    max_memory: Option<u64>,
 }
 
 impl Checks {
     /// No check yet; finished checks are sent on `tx`.
     #[must_use]
-    pub fn new(tx: Sender<CheckResult>) -> Checks {
-        let off = std::env::var("SHOWC_CACHE").is_ok_and(|v| v == "off" || v == "0");
+    pub fn new(tx: Sender<CheckResult>, options: super::Options) -> Checks {
+        let off = options.no_cache || std::env::var("SHOWC_CACHE").is_ok_and(|v| v == "off" || v == "0");
         let cache = match crate::cache::Cache::default_dir() {
             Some(dir) if !off => crate::cache::Cache::with_dir(dir, crate::cache::Cache::default_max(), true),
             _ if !off => crate::cache::Cache::memory(),
             _ => crate::cache::Cache::off(),
         };
-        Checks { tx, running: BTreeMap::new(), last: BTreeMap::new(), cache: Arc::new(cache) }
+        Checks {
+            tx,
+            running: BTreeMap::new(),
+            last: BTreeMap::new(),
+            cache: Arc::new(cache),
+            max_memory: options.max_memory,
+        }
     }
 
     /// Checks the document's text in the background (cancelling a check of
@@ -103,13 +110,19 @@ impl Checks {
         let progress = Arc::new(Progress::default());
         self.running.insert(uri.clone(), Running { version: doc.version, progress: Arc::clone(&progress) });
         let key = uri.clone();
-        let (uri, version, text, tx, cache) =
-            (uri.clone(), doc.version, doc.text().to_string(), self.tx.clone(), Arc::clone(&self.cache));
+        let (uri, version, text, tx, cache, max_memory) = (
+            uri.clone(),
+            doc.version,
+            doc.text().to_string(),
+            self.tx.clone(),
+            Arc::clone(&self.cache),
+            self.max_memory,
+        );
         let spawned = std::thread::Builder::new().name("showc-check".into()).spawn(move || {
             let done = Arc::new(AtomicBool::new(false));
             let reporter = token.map(|t| report_progress(t, Arc::clone(&progress), Arc::clone(&done), sender));
             let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                run(&uri, version, &text, &kept, &progress, &cache)
+                run(&uri, version, &text, &kept, &progress, &cache, max_memory)
             }));
             done.store(true, Ordering::SeqCst);
             if let Some(r) = reporter {
@@ -215,12 +228,14 @@ fn run(
     kept: &Arc<crate::lower::FileCache>,
     progress: &Progress,
     cache: &crate::cache::Cache,
+    max_memory: Option<u64>,
 ) -> CheckResult {
     let t = Instant::now();
     let path = analysis::uri_path(uri);
     let name = path.as_ref().map_or_else(|| uri.as_str().to_string(), |p| p.to_string_lossy().into_owned());
     let dir = path.as_ref().and_then(|p| p.parent()).map(std::path::Path::to_path_buf);
     let (mut c, _) = crate::driver::compile_keeping(&name, text.as_bytes(), dir, Some(Arc::clone(kept)));
+    c.max_memory = max_memory;
     let front = c.diags.len();
     let passes = crate::driver::run_passes_cached(&mut c, Stage::LAST, progress, cache);
     let diags = c

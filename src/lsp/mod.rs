@@ -82,21 +82,37 @@ pub struct Server {
     shutting_down: bool,
 }
 
+/// What the command line sets for the server's background checks.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Options {
+    /// Run every pass, reading and keeping nothing in the pass cache.
+    pub no_cache: bool,
+    /// Refuse a show whose estimated memory is more than this (bytes).
+    pub max_memory: Option<u64>,
+}
+
 /// Runs the server on stdin and stdout until the client says `exit`;
 /// returns the process's exit code (0 after `shutdown`, 1 otherwise, as
 /// the protocol says).
 #[must_use]
-pub fn run_stdio() -> u8 {
+pub fn run_stdio(options: Options) -> u8 {
     let (connection, io) = Connection::stdio();
-    let code = serve(&connection);
+    let code = serve_with(&connection, options);
     drop(connection);
     let _ = io.join();
     code
 }
 
-/// Serves one client over `connection` (stdio, or memory in the tests).
+/// Serves one client over `connection` (stdio, or memory in the
+/// benchmark) with the default options.
 #[must_use]
 pub fn serve(connection: &Connection) -> u8 {
+    serve_with(connection, Options::default())
+}
+
+/// [`serve`] with `options`.
+#[must_use]
+pub fn serve_with(connection: &Connection, options: Options) -> u8 {
     let Ok((id, params)) = connection.initialize_start() else { return 1 };
     let params: lt::InitializeParams = serde_json::from_value(params).unwrap_or_default();
     let enc = negotiate(&params);
@@ -115,7 +131,7 @@ pub fn serve(connection: &Connection) -> u8 {
         enc,
         docs: BTreeMap::new(),
         kept: Arc::new(crate::lower::FileCache::default()),
-        checks: Checks::new(check_tx),
+        checks: Checks::new(check_tx, options),
         watched: crate::watch::files::Watched::default(),
         work_done,
         next_id: 0,

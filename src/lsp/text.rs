@@ -115,7 +115,8 @@ impl Doc {
     /// The end of a line's text (before its line break).
     fn line_end(&self, line: usize) -> usize {
         let next = self.lines.get(line + 1).copied().unwrap_or(self.text.len());
-        let s = &self.text[..next];
+        let start = self.lines.get(line).copied().unwrap_or(next);
+        let s = &self.text[start..next];
         if s.ends_with("\r\n") {
             next - 2
         } else if s.ends_with('\n') {
@@ -161,9 +162,9 @@ mod tests {
         let d = Doc::new("fleet 3 × q\nrotate 90° at (1 m², 😀x)\n".into(), 1);
         let x = d.text().find('x').unwrap_or(0);
         assert_eq!(d.position(x, Encoding::Utf16), pos(1, 23));
-        assert_eq!(d.position(x, Encoding::Utf8), pos(1, 26));
+        assert_eq!(d.position(x, Encoding::Utf8), pos(1, 27));
         assert_eq!(d.offset(pos(1, 23), Encoding::Utf16), x);
-        assert_eq!(d.offset(pos(1, 26), Encoding::Utf8), x);
+        assert_eq!(d.offset(pos(1, 27), Encoding::Utf8), x);
         let q = d.text().find('q').unwrap_or(0);
         assert_eq!(d.position(q, Encoding::Utf16), pos(0, 10));
         assert_eq!(d.position(q, Encoding::Utf8), pos(0, 11));
@@ -186,6 +187,9 @@ mod tests {
         assert_eq!(d.text(), "a\r\nb×\nc\n");
         assert_eq!(d.line_count(), 4);
         assert_eq!(d.position(d.text().len(), Encoding::Utf16), pos(3, 0));
+        // The empty line after the last line break.
+        assert_eq!(d.offset(pos(3, 0), Encoding::Utf16), d.text().len());
+        assert_eq!(d.offset(pos(3, 7), Encoding::Utf8), d.text().len());
         // Out of range and inside a character: clamped, never a panic.
         d.edit(5, 999, "");
         assert_eq!(d.text(), "a\r\nb");

@@ -19,6 +19,8 @@ pub struct Client {
     next: i64,
     /// Notifications received and not yet taken, in order.
     pub notes: Vec<Value>,
+    /// Every notification received, taken or not.
+    pub seen: Vec<Value>,
     /// The server's requests received (method, params), answered with null.
     pub server_requests: Vec<(String, Value)>,
 }
@@ -54,7 +56,7 @@ impl Client {
                 }
             }
         });
-        let mut c = Client { child, stdin, rx, next: 0, notes: vec![], server_requests: vec![] };
+        let mut c = Client { child, stdin, rx, next: 0, notes: vec![], seen: vec![], server_requests: vec![] };
         let init = c.request(
             "initialize",
             json!({
@@ -111,6 +113,7 @@ impl Client {
                         self.send(&json!({ "jsonrpc": "2.0", "id": id, "result": null }));
                     } else {
                         self.notes.push(v.clone());
+                        self.seen.push(v.clone());
                     }
                 }
                 Some(v)
