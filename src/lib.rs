@@ -38,6 +38,7 @@ pub mod skyc;
 pub mod source;
 pub mod spline;
 pub mod stage;
+pub mod stamp;
 pub mod stdlib;
 pub mod syntax;
 pub mod tables;

@@ -20,6 +20,8 @@ use std::path::{Path, PathBuf};
 
 use miette::Diagnostic;
 use serde::Serialize;
+
+use crate::stamp::Stamp;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
 
@@ -148,24 +150,6 @@ struct Manifest<'a> {
     files: BTreeMap<&'a str, String>,
 }
 
-/// A file as last seen: its size, modification time and (on Unix) inode.
-#[derive(Clone, Debug, PartialEq, Eq)]
-struct Stamp {
-    len: u64,
-    modified: Option<std::time::SystemTime>,
-    inode: u64,
-}
-
-impl Stamp {
-    fn of(m: &std::fs::Metadata) -> Stamp {
-        #[cfg(unix)]
-        let inode = std::os::unix::fs::MetadataExt::ino(m);
-        #[cfg(not(unix))]
-        let inode = 0;
-        Stamp { len: m.len(), modified: m.modified().ok(), inode }
-    }
-}
-
 /// The files showc's `manifest.json` in `dir` lists, with their SHA-256;
 /// `None` when there is none (no file, a symbolic link, not showc's).
 fn read_manifest(dir: &Path) -> Option<BTreeMap<String, String>> {
@@ -255,7 +239,7 @@ fn examine(
         } else if !ft.is_file() {
             Some(format!("{name} (not a regular file)"))
         } else if let Some(listed) = &manifest {
-            let stamp = Stamp::of(&meta);
+            let stamp = Stamp::of_metadata(&meta);
             if (name == "manifest.json" || name == "timings.json") && os.to_str().is_some() {
                 None
             } else if let Some(want) = listed.get(&name).filter(|_| os.to_str().is_some()) {

@@ -297,7 +297,7 @@ fn the_reader_sees_paths_groups_and_skips_tests_comments_and_strings() {
 /// The layers ARCHITECTURE.md gives: a module uses only modules of its own
 /// layer or below (within a layer, the graph above has no cycle).
 const LAYERS: &[&[&str]] = &[
-    &["source", "units", "rng", "text", "progress", "stdlib", "plot"],
+    &["source", "units", "rng", "text", "progress", "stdlib", "plot", "stamp"],
     &["diag", "stage", "interrupt", "syntax", "geom", "limits", "lsap", "music"],
     &["ir", "lower", "rotor"],
     &["goals", "assign", "spline", "verify", "sim", "energy", "budget", "cache"],

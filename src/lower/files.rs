@@ -15,6 +15,7 @@ use super::program::read_bytes;
 use crate::geom::assets::Assets;
 use crate::ir::MeshFormat;
 use crate::source::Span;
+use crate::stamp::Stamp;
 use crate::text::sha256_hex;
 
 /// The most bytes read from one mesh file: 1 GiB, room for a mesh of the
@@ -89,30 +90,11 @@ impl AudioProblem {
     }
 }
 
-/// What a `stat` says of a file: size, modification time, inode.
-#[derive(Clone, Debug, PartialEq, Eq)]
-struct Stamp {
-    len: u64,
-    modified: Option<std::time::SystemTime>,
-    inode: u64,
-}
-
-impl Stamp {
-    fn of(path: &Path) -> Option<Stamp> {
-        let m = std::fs::metadata(path).ok()?;
-        #[cfg(unix)]
-        let inode = std::os::unix::fs::MetadataExt::ino(&m);
-        #[cfg(not(unix))]
-        let inode = 0;
-        // A file modified within the last two seconds may change again
-        // within the same tick of the file system's clock: not trusted.
-        let modified = m.modified().ok();
-        let fresh = modified.is_some_and(|t| t.elapsed().map_or(true, |d| d.as_secs() < 2));
-        if fresh {
-            return None;
-        }
-        Some(Stamp { len: m.len(), modified, inode })
-    }
+/// A file's stamp, when it is old enough to be trusted: a file modified
+/// within the last two seconds may change again within the same tick of
+/// the file system's clock, so it is read again.
+fn settled(path: &Path) -> Option<Stamp> {
+    Stamp::of(path).filter(|s| !s.recent(2))
 }
 
 impl FileCache {
@@ -287,7 +269,7 @@ impl ShapeFiles {
     /// The file cannot be read, or is no audio the compiler decodes.
     pub fn check_audio(&mut self, path: &Path, span: Span) -> Result<(String, crate::music::Decoded), LowerError> {
         self.named.insert(path.to_path_buf());
-        let stamp = self.kept.as_ref().and_then(|_| Stamp::of(path));
+        let stamp = self.kept.as_ref().and_then(|_| settled(path));
         if let (Some(kept), Some(stamp)) = (&self.kept, &stamp)
             && let Ok(k) = kept.inner.lock()
             && let Some((was, res)) = k.audio.get(path)
@@ -336,7 +318,7 @@ impl ShapeFiles {
     /// The file cannot be read or holds no closed path.
     pub fn check_svg(&mut self, path: &Path, written: &str, span: Span) -> Result<String, LowerError> {
         self.named.insert(path.to_path_buf());
-        let stamp = self.kept.as_ref().and_then(|_| Stamp::of(path));
+        let stamp = self.kept.as_ref().and_then(|_| settled(path));
         if !self.svgs.contains_key(path)
             && let (Some(kept), Some(stamp)) = (&self.kept, &stamp)
             && let Ok(k) = kept.inner.lock()
@@ -423,7 +405,7 @@ impl ShapeFiles {
             crate::geom::mesh::MeshFormat::Stl => MeshFormat::Stl,
             crate::geom::mesh::MeshFormat::Ply => MeshFormat::Ply,
         };
-        let stamp = self.kept.as_ref().and_then(|_| Stamp::of(path));
+        let stamp = self.kept.as_ref().and_then(|_| settled(path));
         if !self.meshes.contains_key(path)
             && let (Some(kept), Some(stamp)) = (&self.kept, &stamp)
             && let Ok(k) = kept.inner.lock()

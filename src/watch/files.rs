@@ -19,28 +19,13 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+use crate::stamp::Stamp;
+
 /// A file as last seen: `None` when it was missing (or unreadable).
 #[derive(Clone, Debug, PartialEq, Eq)]
 struct Seen {
     stamp: Option<Stamp>,
     hash: Option<[u8; 32]>,
-}
-
-/// What a `stat` gives: size, modification time, inode.
-#[derive(Clone, Debug, PartialEq, Eq)]
-struct Stamp {
-    len: u64,
-    modified: Option<std::time::SystemTime>,
-    inode: u64,
-}
-
-fn stamp(path: &Path) -> Option<Stamp> {
-    let m = std::fs::metadata(path).ok()?;
-    #[cfg(unix)]
-    let inode = std::os::unix::fs::MetadataExt::ino(&m);
-    #[cfg(not(unix))]
-    let inode = 0;
-    Some(Stamp { len: m.len(), modified: m.modified().ok(), inode })
 }
 
 fn hash(path: &Path) -> Option<[u8; 32]> {
@@ -51,7 +36,7 @@ fn hash(path: &Path) -> Option<[u8; 32]> {
 }
 
 fn look(path: &Path) -> Seen {
-    let stamp = stamp(path);
+    let stamp = Stamp::of(path);
     let hash = stamp.as_ref().and_then(|_| hash(path));
     Seen { stamp, hash }
 }
@@ -87,7 +72,10 @@ impl Watched {
         let since = since.checked_sub(std::time::Duration::from_millis(20)).unwrap_or(since);
         new.into_iter()
             .filter(|p| {
-                self.files.get(p).and_then(|s| s.stamp.as_ref()).is_some_and(|s| s.modified.is_none_or(|m| m >= since))
+                self.files
+                    .get(p)
+                    .and_then(|s| s.stamp.as_ref())
+                    .is_some_and(|s| s.modified().is_none_or(|m| m >= since))
             })
             .collect()
     }
@@ -102,15 +90,11 @@ impl Watched {
     pub fn changed(&mut self) -> Vec<PathBuf> {
         let mut out = vec![];
         for (p, seen) in &mut self.files {
-            let now = stamp(p);
+            let now = Stamp::of(p);
             // A file's time has the clock's coarse granularity: one written
             // twice within a tick, keeping its size, keeps its stamp. So a
             // file changed in the last two seconds is hashed anyway.
-            let recent = now
-                .as_ref()
-                .and_then(|s| s.modified)
-                .and_then(|m| m.elapsed().ok())
-                .is_some_and(|age| age < std::time::Duration::from_secs(2));
+            let recent = now.as_ref().is_some_and(|s| s.recent(2));
             if now == seen.stamp && !recent {
                 continue;
             }
