@@ -25,7 +25,7 @@ pub use crate::text::sha256_hex;
 pub use error::LowerError;
 pub use files::FileCache;
 pub use program::{Program, load};
-pub use show::grid_positions;
+pub use show::{SETTINGS_BLOCKS, grid_positions};
 pub use vehicle::{DEFAULT_MARGIN, VEHICLE_PROPS};
 
 use crate::diag::Diagnostics;
