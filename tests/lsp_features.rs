@@ -110,7 +110,9 @@ fn hover_gives_a_users_own_shape_and_its_doc() {
     assert!(h.contains("Two balls, `gap` apart."), "{h}");
     // Completion inside its call: its parameters, the given one left out.
     let (l, ch) = at(text, 11, "6 m)", 3);
-    let items = c.request("textDocument/completion", Client::at(&uri, l, ch));
+    c.change(&uri, 2, [[l, ch], [l, ch]], ", ");
+    let _ = c.diagnostics(&uri, Some(2));
+    let items = c.request("textDocument/completion", Client::at(&uri, l, ch + 2));
     let names = labels(&items);
     assert!(!names.contains(&"gap".to_string()), "given already: {names:?}");
     let size = items.as_array().unwrap().iter().find(|i| i["label"] == "size").expect("size offered");

@@ -114,7 +114,9 @@ impl Doc {
 
     /// The end of a line's text (before its line break).
     fn line_end(&self, line: usize) -> usize {
-        let next = self.lines.get(line + 1).copied().unwrap_or(self.text.len());
+        // The last line has no break of its own (the text's last `\n`, if
+        // any, ends the line before it).
+        let Some(&next) = self.lines.get(line + 1) else { return self.text.len() };
         let s = &self.text[..next];
         if s.ends_with("\r\n") {
             next - 2
@@ -176,6 +178,14 @@ mod tests {
         let e = d.text().find('😀').unwrap_or(0);
         assert_eq!(d.offset(pos(1, 22), Encoding::Utf16), e);
         assert_eq!(d.position(e + 2, Encoding::Utf16), d.position(e, Encoding::Utf16));
+    }
+
+    #[test]
+    fn the_empty_last_line_has_positions() {
+        let d = Doc::new("a\n".into(), 1);
+        assert_eq!(d.offset(pos(1, 0), Encoding::Utf16), 2);
+        assert_eq!(d.offset(pos(1, 5), Encoding::Utf8), 2);
+        assert_eq!(d.offset(pos(0, 5), Encoding::Utf8), 1);
     }
 
     #[test]

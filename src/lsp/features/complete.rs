@@ -57,6 +57,17 @@ pub fn completion(c: &Ctx<'_>, offset: usize) -> Option<Vec<CompletionItem>> {
     if in_comment_or_string(before) {
         return Some(vec![]);
     }
+    // A line being typed may unbalance the file's brackets, and then the
+    // front end has no trees to take names from: the names are those of
+    // the text with this line blanked (same length, so every offset holds).
+    let repaired;
+    let c = &match repair(c, line_start) {
+        Some(a) => {
+            repaired = a;
+            Ctx { uri: c.uri, doc: c.doc, analysis: &repaired, enc: c.enc, checked: c.checked }
+        }
+        None => Ctx { uri: c.uri, doc: c.doc, analysis: c.analysis, enc: c.enc, checked: c.checked },
+    };
     let a = c.analysis;
     let trimmed = before.trim_start();
     if let Some(path) = trimmed.strip_prefix("import ") {
@@ -129,6 +140,27 @@ pub fn completion(c: &Ctx<'_>, offset: usize) -> Option<Vec<CompletionItem>> {
         }
     }
     Some(out)
+}
+
+/// The analysis of the text with the cursor's line blanked, when the
+/// text as it is did not parse and that one does.
+fn repair(c: &Ctx<'_>, line_start: usize) -> Option<Analysis> {
+    let parsed = |a: &Analysis| {
+        main_module(a).is_some_and(|m| !m.ast.items.is_empty())
+            && !a.diags.iter().any(|d| d.code.as_deref().is_some_and(|k| k.starts_with("showc::parse::")))
+    };
+    if parsed(c.analysis) {
+        return None;
+    }
+    let text = c.doc.text();
+    let line_end = text[line_start..].find('\n').map_or(text.len(), |i| line_start + i);
+    let mut blanked = String::with_capacity(text.len());
+    blanked.push_str(&text[..line_start]);
+    blanked.extend(std::iter::repeat_n(' ', line_end - line_start));
+    blanked.push_str(&text[line_end..]);
+    let doc = crate::lsp::text::Doc::new(blanked, c.doc.version);
+    let a = crate::lsp::analysis::analyse(c.uri, &doc, &std::sync::Arc::new(crate::lower::FileCache::default()));
+    main_module(&a).is_some_and(|m| !m.ast.items.is_empty()).then_some(a)
 }
 
 /// Whether the line so far ends with a value a modifier may follow (a
