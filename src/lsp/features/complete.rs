@@ -8,7 +8,7 @@ use lsp_types::{
     CompletionItem, CompletionItemKind, Documentation, InsertTextFormat, MarkupContent, MarkupKind, TextEdit,
 };
 
-use super::hover::{self, KEYWORD_DOCS, doc_above, doc_comment, in_comment_or_string, keyword_doc, main_module};
+use super::hover::{self, doc_above, doc_comment, in_comment_or_string, keyword_doc, main_module};
 use crate::lower::{SETTINGS_BLOCKS, VEHICLE_PROPS};
 use crate::lsp::Ctx;
 use crate::lsp::analysis::Analysis;
@@ -203,7 +203,8 @@ fn keywords(words: &[&str]) -> Vec<CompletionItem> {
 }
 
 fn markdown(text: String) -> Option<Documentation> {
-    (!text.is_empty()).then(|| Documentation::MarkupContent(MarkupContent { kind: MarkupKind::Markdown, value: text }))
+    (!text.is_empty())
+        .then_some(Documentation::MarkupContent(MarkupContent { kind: MarkupKind::Markdown, value: text }))
 }
 
 fn keyword_item(word: &str, kind: CompletionItemKind) -> CompletionItem {
@@ -537,7 +538,11 @@ fn import_position(c: &Ctx<'_>) -> lsp_types::Range {
     let a = c.analysis;
     let end = main_module(a)
         .and_then(|m| {
-            m.ast.items.iter().filter_map(|i| if let ast::Item::Import(imp) = i { Some(imp.span) } else { None }).last()
+            m.ast
+                .items
+                .iter()
+                .filter_map(|i| if let ast::Item::Import(imp) = i { Some(imp.span) } else { None })
+                .next_back()
         })
         .and_then(|s| a.local(s))
         .map_or(0, |(_, e)| {
@@ -683,7 +688,7 @@ fn module_items(_a: &Analysis, module: &str) -> Vec<CompletionItem> {
 /// Every word completion may offer as a keyword has a line of help.
 #[cfg(test)]
 fn documented() -> bool {
-    TOP.iter().chain(SHOW).chain(OPTIONS).all(|w| KEYWORD_DOCS.iter().any(|(k, _)| k == w))
+    TOP.iter().chain(SHOW).chain(OPTIONS).all(|w| super::hover::KEYWORD_DOCS.iter().any(|(k, _)| k == w))
 }
 
 #[cfg(test)]
