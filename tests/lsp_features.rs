@@ -360,3 +360,67 @@ fn inlay_hints_and_lenses_carry_counts_flight_times_and_the_preview() {
     assert_eq!(lenses[1]["command"]["title"], "▶ Preview at 12 s");
     assert_eq!(c.shutdown(), Some(0));
 }
+
+#[test]
+fn every_position_of_the_shipped_examples_is_answered() {
+    // Hover and completion at every character, tokens and hints of the
+    // whole file: answers, never an error (a panic would be one).
+    for name in ["shows/examples/music_pulse.show", "shows/examples/gem_site.show", "shows/paper/fig2_human.show"] {
+        let path = common::root().join(name);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let uri = file_uri(&path);
+        for offer in [vec!["utf-8"], vec!["utf-16"]] {
+            let (mut c, _) = Client::start(path.parent().unwrap(), &offer);
+            c.open(&uri, &text);
+            let _ = c.diagnostics(&uri, Some(1));
+            let mut hovers = 0;
+            for (l, line) in text.lines().enumerate() {
+                let l = u32::try_from(l).unwrap();
+                let units = if offer[0] == "utf-8" { line.len() } else { line.encode_utf16().count() };
+                for ch in 0..=u32::try_from(units).unwrap() {
+                    let h = c.request("textDocument/hover", Client::at(&uri, l, ch));
+                    hovers += usize::from(!h.is_null());
+                    let _ = c.request("textDocument/completion", Client::at(&uri, l, ch));
+                }
+            }
+            assert!(hovers > text.lines().count(), "{name}: {hovers} hovers");
+            let t = c.request("textDocument/semanticTokens/full", json!({ "textDocument": { "uri": uri } }));
+            assert!(t["data"].as_array().unwrap().len() > 50, "{name}");
+            let _ = hints(&mut c, &uri, (0, 9999));
+            let _ = c.request("textDocument/codeLens", json!({ "textDocument": { "uri": uri } }));
+            assert!(c.alive());
+            assert_eq!(c.shutdown(), Some(0));
+        }
+    }
+}
+
+#[test]
+fn a_show_typed_line_by_line_is_answered_at_every_step() {
+    // The text as it is while typed: every line cut in half, the rest not
+    // written yet. Completion, hover, tokens and hints answer each.
+    let path = common::root().join("shows/examples/music_pulse.show");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let (dir, uri) = setup(&text);
+    let (mut c, _) = Client::start(dir.path(), &["utf-16"]);
+    c.open(&uri, &text);
+    let _ = c.diagnostics(&uri, Some(1));
+    let lines: Vec<&str> = text.lines().collect();
+    for (k, line) in lines.iter().enumerate() {
+        let half: String = line.chars().take(line.chars().count() / 2).collect();
+        let typed = format!("{}{half}", lines[..k].iter().map(|l| format!("{l}\n")).collect::<String>());
+        let version = i64::try_from(k).unwrap() + 2;
+        c.notify(
+            "textDocument/didChange",
+            json!({ "textDocument": { "uri": uri, "version": version }, "contentChanges": [{ "text": typed }] }),
+        );
+        let _ = c.diagnostics(&uri, Some(version));
+        let (l, ch) = (u32::try_from(k).unwrap(), u32::try_from(half.encode_utf16().count()).unwrap());
+        let _ = c.request("textDocument/completion", Client::at(&uri, l, ch));
+        let _ = c.request("textDocument/hover", Client::at(&uri, l, ch.saturating_sub(1)));
+        let _ = c.request("textDocument/semanticTokens/full", json!({ "textDocument": { "uri": uri } }));
+        let _ = hints(&mut c, &uri, (0, l + 1));
+        let _ = c.request("textDocument/codeLens", json!({ "textDocument": { "uri": uri } }));
+    }
+    assert!(c.alive());
+    assert_eq!(c.shutdown(), Some(0));
+}
