@@ -95,6 +95,9 @@ fn hover_says_quantities_shapes_vehicles_lets_and_keywords() {
     assert!(h.contains("show time: 12 s"), "{h}");
     assert!(h.contains("vehicles: 4 of 4"), "{h}");
     assert!(h.contains("save the show"), "{h}");
+    // A module of an import path: the standard library's own words.
+    let h = hover(&mut c, &uri, at(SHOW, 1, "shapes", 2));
+    assert!(h.contains("the shapes a show draws"), "{h}");
     // Nothing in a comment.
     let h = c.request("textDocument/hover", Client::at(&uri, 4, 5));
     assert_eq!(h, Value::Null);

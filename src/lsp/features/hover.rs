@@ -33,6 +33,9 @@ fn hover_text(c: &Ctx<'_>, g: u32) -> Option<(String, Span)> {
             return Some((t, o.span));
         }
     }
+    if let Some(t) = module_hover(a, g) {
+        return Some(t);
+    }
     if let Some((i, k)) = keyframes(a).into_iter().find(|(_, k)| k.head.start <= g && g <= k.head.end) {
         return Some((keyframe_text(c, i, k), k.head));
     }
@@ -60,6 +63,50 @@ fn hover_text(c: &Ctx<'_>, g: u32) -> Option<(String, Span)> {
     }
     let doc = keyword_doc(word)?;
     Some((format!("```show\n{word}\n```\n{doc}"), a.global(ws, we)?))
+}
+
+/// A module named in an import path (`shapes` of `import std::shapes::sphere`):
+/// what it is, and a standard library module's opening comment.
+fn module_hover(a: &Analysis, g: u32) -> Option<(String, Span)> {
+    let m = main_module(a)?;
+    for item in &m.ast.items {
+        let ast::Item::Import(imp) = item else { continue };
+        if !(imp.span.start <= g && g <= imp.span.end) {
+            continue;
+        }
+        match &imp.from {
+            ast::ImportFrom::Path(p) => {
+                let modules =
+                    if matches!(imp.what, ast::ImportWhat::Single) { p.len().saturating_sub(1) } else { p.len() };
+                let i = p[..modules].iter().position(|id| id.span.start <= g && g <= id.span.end)?;
+                let name: Vec<&str> = p[..=i].iter().map(|id| id.name.as_str()).collect();
+                let name = name.join("::");
+                let text = match crate::stdlib::source(&name) {
+                    Some(src) => {
+                        let doc: Vec<&str> = src
+                            .lines()
+                            .skip_while(|l| l.starts_with("// expect:"))
+                            .take_while(|l| l.starts_with("//"))
+                            .map(|l| l.trim_start_matches('/').trim())
+                            .collect();
+                        format!("```show\n{name}\n```\nstandard library module\n\n{}", doc.join("\n"))
+                    }
+                    None if name == "std" => {
+                        "```show\nstd\n```\nthe standard library: `std::shapes`, `std::vehicles`, `std::colors`"
+                            .to_string()
+                    }
+                    None => format!("```show\n{name}\n```\nmodule"),
+                };
+                return Some((text, p[i].span));
+            }
+            ast::ImportFrom::File(f) => {
+                if f.span.start <= g && g <= f.span.end {
+                    return Some((format!("imported file `{}`, relative to this show's folder", f.value), f.span));
+                }
+            }
+        }
+    }
+    None
 }
 
 /// The main module, when the analysis has one.
