@@ -106,11 +106,17 @@ fn hover_says_quantities_shapes_vehicles_lets_and_keywords() {
 
 #[test]
 fn hover_gives_a_users_own_shape_and_its_doc() {
-    let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\n// Two balls, `gap` apart.\nshape pair(gap: length = 4 m, size: length = 1 m) {\n    sphere(radius: size) at (gap / 2, 0 m, 0 m) + sphere(radius: size) at (-gap / 2, 0 m, 0 m)\n}\n\nshow \"Own\" {\n    fleet 8 × paper_quadrotor\n    at 0 s {\n        pair(gap: 6 m) at (0 m, 0 m, 10 m)\n    }\n}\n";
+    let text = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\n// Two balls, `gap` apart.\nshape pair(gap: length = 4 m, size: length = 1 m) {\n    sphere(radius: size) at (gap / 2, 0 m, 0 m) + sphere(radius: size) at (-gap / 2, 0 m, 0 m)\n}\n\nshow \"Own\" {\n    fleet 8 × paper_quadrotor\n    at 0 s {\n        pair(gap: 6 m) at (0 m, 0 m, 10 m)\n    }\n}\n\n// A slower one.\nvehicle slow: paper_quadrotor {\n    max_speed 2 m/s\n}\n";
     let (_dir, uri, mut c) = open(text, &["utf-16"]);
     let h = hover(&mut c, &uri, at(text, 11, "pair", 1));
     assert!(h.contains("shape pair(gap: length = 4 m, size: length = 1 m)"), "{h}");
     assert!(h.contains("Two balls, `gap` apart."), "{h}");
+    // A vehicle the fleet does not fly: what it writes and inherits.
+    let h = hover(&mut c, &uri, at(text, 16, "slow", 1));
+    assert!(h.contains("A slower one."), "{h}");
+    assert!(h.contains("- max_speed: 2 m/s\n"), "{h}");
+    assert!(h.contains("- radius: 0.35 m (from `paper_quadrotor`)"), "{h}");
+    assert!(!h.contains("3.5 m/s"), "overridden: {h}");
     // Completion inside its call: its parameters, the given one left out.
     let (l, ch) = at(text, 11, "6 m)", 3);
     c.change(&uri, 2, [[l, ch], [l, ch]], ", ");

@@ -340,7 +340,7 @@ pub(super) fn name_text(a: &Analysis, ix: &Index, sym: Sym) -> Option<String> {
     match sym {
         Sym::Item(m, i) => {
             let item = modules.get(m)?.ast.items.get(i)?;
-            Some(item_text(a, m, item))
+            Some(item_text(a, ix, m, item))
         }
         Sym::Local(span) => {
             let name = a.compiled.sources.text(span).to_string();
@@ -419,7 +419,7 @@ fn worth(e: &Expr) -> String {
     }
 }
 
-fn item_text(a: &Analysis, m: usize, item: &ast::Item) -> String {
+fn item_text(a: &Analysis, ix: &Index, m: usize, item: &ast::Item) -> String {
     let from = module_name(a, m);
     match item {
         ast::Item::Shape(s) => {
@@ -438,16 +438,38 @@ fn item_text(a: &Analysis, m: usize, item: &ast::Item) -> String {
                 }
                 None => {
                     text.push_str(
-                        "Written (the show's fleet is not of this type, so its defaults are not lowered):\n\n",
+                        "As written (the show's fleet is not of this type, so the limits left to defaults are not lowered):\n\n",
                     );
-                    if let Some(b) = &v.base {
-                        let base: Vec<&str> = b.iter().map(|i| i.name.as_str()).collect();
-                        text.push_str(&format!("- based on `{}`\n", base.join("::")));
-                    }
-                    for p in &v.props.props {
-                        let value = a.compiled.sources.text(p.span);
-                        let value = value.strip_prefix(p.key.name.as_str()).unwrap_or(value).trim();
-                        text.push_str(&format!("- {}: {value}\n", p.key.name));
+                    let mut seen: Vec<&str> = vec![];
+                    let mut cur = Some(v);
+                    let mut base: Option<&str> = None;
+                    let mut depth = 0;
+                    while let Some(vd) = cur {
+                        for p in &vd.props.props {
+                            if seen.contains(&p.key.name.as_str()) {
+                                continue;
+                            }
+                            seen.push(&p.key.name);
+                            let value = a.compiled.sources.text(p.span);
+                            let value = value.strip_prefix(p.key.name.as_str()).unwrap_or(value).trim();
+                            match base {
+                                Some(b) => text.push_str(&format!("- {}: {value} (from `{b}`)\n", p.key.name)),
+                                None => text.push_str(&format!("- {}: {value}\n", p.key.name)),
+                            }
+                        }
+                        // The vehicle it is based on, as the index resolved it.
+                        cur = None;
+                        depth += 1;
+                        if depth < 16
+                            && let Some(last) = vd.base.as_ref().and_then(|b| b.last())
+                            && let Some(o) = ix.at(last.span.start)
+                            && let Sym::Item(m, i) = o.sym
+                            && let Some(ast::Item::Vehicle(bv)) =
+                                a.modules.list.get(m).and_then(|md| md.ast.items.get(i))
+                        {
+                            base = Some(&bv.name.name);
+                            cur = Some(bv);
+                        }
                     }
                 }
             }
