@@ -163,9 +163,9 @@ mod tests {
         let d = Doc::new("fleet 3 × q\nrotate 90° at (1 m², 😀x)\n".into(), 1);
         let x = d.text().find('x').unwrap_or(0);
         assert_eq!(d.position(x, Encoding::Utf16), pos(1, 23));
-        assert_eq!(d.position(x, Encoding::Utf8), pos(1, 26));
+        assert_eq!(d.position(x, Encoding::Utf8), pos(1, 27));
         assert_eq!(d.offset(pos(1, 23), Encoding::Utf16), x);
-        assert_eq!(d.offset(pos(1, 26), Encoding::Utf8), x);
+        assert_eq!(d.offset(pos(1, 27), Encoding::Utf8), x);
         let q = d.text().find('q').unwrap_or(0);
         assert_eq!(d.position(q, Encoding::Utf16), pos(0, 10));
         assert_eq!(d.position(q, Encoding::Utf8), pos(0, 11));
