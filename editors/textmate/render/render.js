@@ -9,9 +9,10 @@
 //       (shows/, stdlib/) and fails if any token of them is scoped invalid.*
 //       (an unknown unit, a bad escape or colour), which the compiler accepts
 //       in none of them.
-//   node render.js --html OUT.html SHOW.show [FIRST_LINE LAST_LINE]
-//       writes SHOW's lines, highlighted with the grammar and coloured after
-//       VS Code's default dark theme (Dark+), as one HTML page.
+//   node render.js --html OUT.html SHOW.show[:FIRST-LAST]...
+//       writes each SHOW's lines (FIRST to LAST, else all), highlighted with
+//       the grammar and coloured after VS Code's default dark theme (Dark+),
+//       as editor panes side by side on one HTML page.
 //
 // Needs `npm install` in this folder once; nothing here runs in CI.
 'use strict';
@@ -168,32 +169,41 @@ function escapeHtml(s) {
     return s.replace(/&/g, '&amp;').replace(/</g, '&lt;').replace(/>/g, '&gt;');
 }
 
-async function html(out, file, first, last) {
-    const { grammar } = await load();
-    const text = fs.readFileSync(file, 'utf8');
-    const toks = tokenize(grammar, text);
-    const from = first ? Number(first) : 1;
-    const to = last ? Number(last) : toks.length;
+// One editor pane: a file's lines FIRST..LAST, numbered, each token coloured.
+function pane(grammar, spec) {
+    const m = /^(.*?)(?::(\d+)-(\d+))?$/.exec(spec);
+    const file = path.resolve(m[1]);
+    const toks = tokenize(grammar, fs.readFileSync(file, 'utf8'));
+    while (toks.length > 1 && toks[toks.length - 1].length === 0) toks.pop();
+    const from = m[2] ? Number(m[2]) : 1;
+    const to = m[3] ? Math.min(Number(m[3]), toks.length) : toks.length;
     const rows = [];
-    for (let i = from; i <= to && i <= toks.length; i++) {
+    for (let i = from; i <= to; i++) {
         const cells = toks[i - 1]
             .map((t) => `<span style="color:${colour(t.scopes)}" title="${t.scopes.join(' ')}">${escapeHtml(t.text)}</span>`)
             .join('');
-        rows.push(`<div class="l"><span class="n">${i}</span>${cells}</div>`);
+        rows.push(`<div><span class="n">${i}</span>${cells}</div>`);
     }
-    const name = path.relative(ROOT, file);
+    return `<div class="pane"><div class="bar"><span class="tab">${escapeHtml(path.basename(file))}</span></div>
+<pre>${rows.join('')}</pre></div>`;
+}
+
+async function html(out, specs) {
+    const { grammar } = await load();
+    const panes = specs.map((s) => pane(grammar, s));
     const page = `<!doctype html>
-<html><head><meta charset="utf-8"><title>${escapeHtml(name)}</title>
+<html><head><meta charset="utf-8"><title>.show highlighting</title>
 <style>
-body { margin: 0; background: ${BACKGROUND}; color: ${FOREGROUND}; }
+body { margin: 0; background: ${BACKGROUND}; color: ${FOREGROUND}; display: flex; }
+.pane { flex: none; padding-right: 24px; border-right: 1px solid #444444; }
+.pane:last-child { flex: 1; border-right: none; }
+.bar { background: #252526; }
 .tab { font: 13px sans-serif; color: #FFFFFF; background: ${BACKGROUND}; padding: 8px 16px;
        border-top: 1px solid #007ACC; display: inline-block; }
-.bar { background: #252526; }
-pre { margin: 0; padding: 8px 0; font: 14px/19px "DejaVu Sans Mono", monospace; white-space: pre; }
-.n { display: inline-block; width: 3em; margin-right: 1.5em; text-align: right; color: #858585; }
+pre { margin: 0; padding: 8px 0; font: 14px/19px "DejaVu Sans Mono", monospace; white-space: pre; overflow: hidden; }
+.n { display: inline-block; width: 2.5em; margin-right: 1.5em; text-align: right; color: #858585; }
 </style></head>
-<body><div class="bar"><span class="tab">${escapeHtml(path.basename(file))}</span></div>
-<pre>${rows.join('\n')}</pre></body></html>
+<body>${panes.join('\n')}</body></html>
 `;
     fs.writeFileSync(out, page);
 }
@@ -202,8 +212,8 @@ const args = process.argv.slice(2);
 if (args[0] === '--check') {
     check().catch((e) => { console.error(e); process.exit(1); });
 } else if (args[0] === '--html' && args.length >= 3) {
-    html(args[1], args[2], args[3], args[4]).catch((e) => { console.error(e); process.exit(1); });
+    html(args[1], args.slice(2)).catch((e) => { console.error(e); process.exit(1); });
 } else {
-    console.error('usage: render.js --check | --html OUT.html SHOW.show [FIRST_LINE LAST_LINE]');
+    console.error('usage: render.js --check | --html OUT.html SHOW.show[:FIRST-LAST]...');
     process.exit(2);
 }
