@@ -461,6 +461,7 @@ show "Everything" {
     launch grid(spacing: 3 m) at (0 m, 10 m, 0 m)
     land at 60 s
     frames 2 Hz
+    let rings = for j in 0..count { ring() }
     music "track.mp3" offset 2 s
     tempo 120 bpm meter 4/4 downbeat 0.5 s
     viewpoint lawn at (0 m, -70 m, 1.7 m) weight inf fov 60°
@@ -533,6 +534,9 @@ fn every_construct_gets_its_scope() {
         ("at", 2, "keyword.control.timeline"),
         ("frames", 0, "keyword.other.statement"),
         ("Hz", 0, "keyword.other.unit"),
+        ("rings", 0, "variable.other.constant"),
+        ("j", 0, "variable.other.loop"),
+        ("count", 0, "variable.other"),
         ("music", 0, "keyword.other.statement"),
         ("offset", 0, "keyword.other.clause"),
         ("tempo", 0, "keyword.other.statement"),
