@@ -2,7 +2,9 @@
 //! configured with nothing but the book's settings (the `init.lua` block of
 //! `book/src/editors.md`, read from the chapter so that what the book says
 //! is what is tested), opens a show with an unknown unit and must receive
-//! showc's diagnostic, with its code, on the line `showc check` puts it.
+//! showc's diagnostic, with its code, on the line `showc check` puts it;
+//! then the unit is corrected in the buffer, unsaved, and the diagnostic
+//! must go (the edit reached the server as it was typed).
 //!
 //! Skips with a message when no `nvim` is on the PATH, unless
 //! `SHOWC_REQUIRE_NVIM` is set (`.ci/run` sets it once
@@ -72,12 +74,30 @@ local diagnostics = {}
 for _, d in ipairs(vim.diagnostic.get(0)) do
   table.insert(diagnostics, { code = d.code, lnum = d.lnum, col = d.col, message = d.message, severity = d.severity })
 end
+-- As the designer would: the unit corrected in the buffer (not saved),
+-- and the diagnostic must go.
+local cleared = false
+if got then
+  local line = vim.api.nvim_buf_get_lines(0, 7, 8, false)[1]
+  local s, e = line:find("meters", 1, true)
+  vim.api.nvim_buf_set_text(0, 7, s - 1, 7, e, { "m" })
+  cleared = vim.wait(60000, function()
+    for _, d in ipairs(vim.diagnostic.get(0)) do
+      if d.code == "showc::units::unknown" then return false end
+    end
+    return true
+  end, 50)
+end
 local clients = {}
 for _, c in pairs(vim.lsp.get_active_clients()) do
   table.insert(clients, c.name)
 end
 local f = assert(io.open(out, "w"))
-f:write(vim.fn.json_encode({ got = got, diagnostics = diagnostics, clients = clients, filetype = vim.bo.filetype }))
+f:write(vim.fn.json_encode({
+  got = got, diagnostics = diagnostics, cleared = cleared, alive = alive(), clients = clients,
+  filetype = vim.bo.filetype,
+  text = vim.api.nvim_buf_get_lines(0, 7, 8, false)[1],
+}))
 f:close()
 vim.cmd("qall!")
 "#;
@@ -184,4 +204,9 @@ fn neovim_with_the_books_settings_receives_the_diagnostic() {
     assert_eq!(d["lnum"].as_u64(), Some(line - 1), "{d}");
     assert!(d["message"].as_str().is_some_and(|m| m.contains("meters")), "{d}");
     assert_eq!(d["severity"], 1, "an error is Neovim's severity 1: {d}");
+    // The edit in the buffer, sent as you type, cleared it.
+    assert_eq!(result["text"], "        sphere(radius: 3 m) at (0 m, 0 m, 10 m)", "{result}");
+    assert_eq!(result["cleared"], true, "the corrected unit's diagnostic stayed: {result}\nlsp.log:\n{log}");
+    // Cleared by the server's answer, not by its exit.
+    assert_eq!(result["alive"], true, "the server stopped: {result}\nlsp.log:\n{log}");
 }
