@@ -2,7 +2,8 @@
 //! configured with nothing but the book's settings (the `init.lua` block of
 //! `book/src/editors.md`, read from the chapter so that what the book says
 //! is what is tested), opens a show with an unknown unit and must receive
-//! showc's diagnostic, with its code, on the line `showc check` puts it;
+//! showc's diagnostic, with its code, on the line and column `showc check`
+//! puts it (after letters outside ASCII, which Neovim 0.7 counts in UTF-16);
 //! then the unit is corrected in the buffer, unsaved, and the diagnostic
 //! must go (the edit reached the server as it was typed).
 //!
@@ -43,18 +44,21 @@ fn book_block(chapter: &str, name: &str) -> String {
     body[first + 1..first + end + 1].to_string()
 }
 
-/// The show the editor opens: an unknown unit (`meters`) on line 8.
+/// The show the editor opens: an unknown unit (`meters`) on line 7, after
+/// a label with letters outside ASCII (`é`, `²`: two bytes each in UTF-8,
+/// one unit each in UTF-16), so that a column in the wrong encoding shows.
 const SHOW: &str = "// A show with a typo in a unit.
 import std::vehicles::show_drone
 import std::shapes::sphere
 
 show \"Typo\" {
     fleet 4 × show_drone
-    at 0 s hold 5 s {
-        sphere(radius: 3 meters) at (0 m, 0 m, 10 m)
-    }
+    at 0 s \"Café ²\" hold 5 s { sphere(radius: 3 meters) at (0 m, 0 m, 10 m) }
 }
 ";
+
+/// The line the unit is on, as the editor shows it after the correction.
+const CORRECTED: &str = "    at 0 s \"Café ²\" hold 5 s { sphere(radius: 3 m) at (0 m, 0 m, 10 m) }";
 
 /// What the test runs in Neovim after the show is open: wait for the
 /// diagnostics (or for the client to stop), write them (and the clients
@@ -78,9 +82,10 @@ end
 -- and the diagnostic must go.
 local cleared = false
 if got then
-  local line = vim.api.nvim_buf_get_lines(0, 7, 8, false)[1]
+  local n = diagnostics[1].lnum
+  local line = vim.api.nvim_buf_get_lines(0, n, n + 1, false)[1]
   local s, e = line:find("meters", 1, true)
-  vim.api.nvim_buf_set_text(0, 7, s - 1, 7, e, { "m" })
+  vim.api.nvim_buf_set_text(0, n, s - 1, n, e, { "m" })
   cleared = vim.wait(60000, function()
     for _, d in ipairs(vim.diagnostic.get(0)) do
       if d.code == "showc::units::unknown" then return false end
@@ -96,14 +101,15 @@ local f = assert(io.open(out, "w"))
 f:write(vim.fn.json_encode({
   got = got, diagnostics = diagnostics, cleared = cleared, alive = alive(), clients = clients,
   filetype = vim.bo.filetype,
-  text = vim.api.nvim_buf_get_lines(0, 7, 8, false)[1],
+  text = vim.api.nvim_buf_get_lines(0, 6, 7, false)[1],
 }))
 f:close()
 vim.cmd("qall!")
 "#;
 
-/// `showc check --format json`'s first diagnostic: its code and line.
-fn check_says(showc: &Path, file: &Path) -> (String, u64) {
+/// `showc check --format json`'s first diagnostic: its code, its line and
+/// its first byte.
+fn check_says(showc: &Path, file: &Path) -> (String, u64, usize) {
     let out = Command::new(showc)
         .args(["--format", "json", "check"])
         .arg(file)
@@ -112,7 +118,8 @@ fn check_says(showc: &Path, file: &Path) -> (String, u64) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     let first = stderr.lines().find(|l| l.starts_with('{')).unwrap_or_else(|| panic!("check printed {stderr}"));
     let d: Value = serde_json::from_str(first).unwrap_or_else(|e| panic!("{first}: {e}"));
-    (d["code"].as_str().unwrap_or_default().to_string(), d["line"].as_u64().unwrap_or_default())
+    let start = d["span"]["start"].as_u64().and_then(|b| usize::try_from(b).ok()).unwrap_or_default();
+    (d["code"].as_str().unwrap_or_default().to_string(), d["line"].as_u64().unwrap_or_default(), start)
 }
 
 #[test]
@@ -133,9 +140,16 @@ fn neovim_with_the_books_settings_receives_the_diagnostic() {
     std::fs::write(&show, SHOW).unwrap_or_else(|e| panic!("{e}"));
     let out = dir.path().join("result.json");
 
-    let (code, line) = check_says(&showc, &show);
+    let (code, line, start) = check_says(&showc, &show);
     assert_eq!(code, "showc::units::unknown", "the show's mistake is not the one this test is about");
-    assert_eq!(line, 8);
+    assert_eq!(line, 7);
+    // Neovim's column is a byte of the line, whatever the server's encoding.
+    let line_start = SHOW[..start].rfind('\n').map_or(0, |i| i + 1);
+    let col = start - line_start;
+    assert!(
+        SHOW[line_start..start].len() > SHOW[line_start..start].chars().count(),
+        "no letter outside ASCII before it"
+    );
 
     // The book's settings run `showc lsp` from the PATH, as a reader's
     // editor would: the binary under test comes first on it. HOME and the
@@ -202,10 +216,11 @@ fn neovim_with_the_books_settings_receives_the_diagnostic() {
     let Some(d) = found else { panic!("no {code} among {diagnostics:?}") };
     // Neovim's lines are 0-based; showc's 1-based.
     assert_eq!(d["lnum"].as_u64(), Some(line - 1), "{d}");
+    assert_eq!(d["col"].as_u64(), u64::try_from(col).ok(), "the column, in bytes of the line: {d}");
     assert!(d["message"].as_str().is_some_and(|m| m.contains("meters")), "{d}");
     assert_eq!(d["severity"], 1, "an error is Neovim's severity 1: {d}");
     // The edit in the buffer, sent as you type, cleared it.
-    assert_eq!(result["text"], "        sphere(radius: 3 m) at (0 m, 0 m, 10 m)", "{result}");
+    assert_eq!(result["text"], CORRECTED, "{result}");
     assert_eq!(result["cleared"], true, "the corrected unit's diagnostic stayed: {result}\nlsp.log:\n{log}");
     // Cleared by the server's answer, not by its exit.
     assert_eq!(result["alive"], true, "the server stopped: {result}\nlsp.log:\n{log}");
