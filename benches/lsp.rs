@@ -150,12 +150,23 @@ impl Client {
 fn summary(name: &str, mut ms: Vec<f64>) {
     ms.sort_by(f64::total_cmp);
     let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
-    println!("{name:<44} median {:>6.2} ms   p95 {:>6.2} ms   max {:>6.2} ms   ({} edits)", at(0.5), at(0.95), at(1.0), ms.len());
+    println!(
+        "{name:<44} median {:>6.2} ms   p95 {:>6.2} ms   max {:>6.2} ms   ({} edits)",
+        at(0.5),
+        at(0.95),
+        at(1.0),
+        ms.len()
+    );
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let lines = args.iter().position(|a| a == "--lines").and_then(|i| args.get(i + 1)).and_then(|v| v.parse().ok()).unwrap_or(300);
+    let lines = args
+        .iter()
+        .position(|a| a == "--lines")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
     let dir = std::env::temp_dir().join(format!("showc-bench-lsp-{}", std::process::id()));
     std::fs::create_dir_all(&dir).ok();
     let text = long_show(&dir, lines);
@@ -170,7 +181,10 @@ fn main() {
     let _ = c.request("initialize", json!({ "capabilities": {} }));
     c.send_note("initialized", json!({}));
     let t = Instant::now();
-    c.send_note("textDocument/didOpen", json!({ "textDocument": { "uri": uri, "languageId": "show", "version": 1, "text": text } }));
+    c.send_note(
+        "textDocument/didOpen",
+        json!({ "textDocument": { "uri": uri, "languageId": "show", "version": 1, "text": text } }),
+    );
     let first = c.diagnostics_list(1);
     let n = first.len();
     println!(
@@ -182,7 +196,12 @@ fn main() {
     );
     // Clean but for one warning: a WAV soundtrack is left out of a .skyc.
     let errors = first.iter().filter(|d| d["severity"] == 1).count();
-    assert_eq!(errors, 0, "the benchmark's show compiles: {:?}", first.iter().take(3).map(|d| &d["message"]).collect::<Vec<_>>());
+    assert_eq!(
+        errors,
+        0,
+        "the benchmark's show compiles: {:?}",
+        first.iter().take(3).map(|d| &d["message"]).collect::<Vec<_>>()
+    );
     // The comment line of the first keyframe: a keystroke at a time.
     let comment = text.lines().position(|l| l.trim_start().starts_with("// Keyframe 0")).unwrap_or(0) as u32;
     let mut version = 1;

@@ -249,7 +249,11 @@ fn memory_after_ten_thousand_edits_stays_within_a_tenth_of_that_after_one_thousa
     // third one an error (`2 mq`), with hovers and completions between.
     let mut rss = vec![];
     for v in 2..=10_001i64 {
-        let (range, text) = if v % 2 == 0 { ([[3, 11], [3, 11]], if v % 3 == 0 { "q" } else { "0" }) } else { ([[3, 11], [3, 12]], "") };
+        let (range, text) = if v % 2 == 0 {
+            ([[3, 11], [3, 11]], if v % 3 == 0 { "q" } else { "0" })
+        } else {
+            ([[3, 11], [3, 12]], "")
+        };
         c.change(&uri, v, range, text);
         let _ = c.diagnostics(&uri, Some(v));
         if v % 10 == 0 {

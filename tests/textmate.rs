@@ -691,3 +691,48 @@ fn the_vscode_extension_carries_this_grammar_and_starts_showc_lsp() {
         assert!(main.contains(needle), "extension.js lacks {needle}");
     }
 }
+
+#[test]
+fn every_book_example_that_compiles_is_highlighted_without_an_invalid_token_or_an_open_rule() {
+    let mut chapters = Vec::new();
+    let mut stack = vec![root().join("book/src")];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "md") {
+                chapters.push(p);
+            }
+        }
+    }
+    chapters.sort();
+    let mut t = Tokenizer::new();
+    let (mut blocks, mut bad) = (0, Vec::new());
+    for f in &chapters {
+        let text = std::fs::read_to_string(f).unwrap_or_default();
+        let mut rest = text.as_str();
+        while let Some(open) = rest.find("```show\n") {
+            let body = &rest[open + 8..];
+            let Some(end) = body.find("\n```") else { break };
+            let src = &body[..end];
+            rest = &body[end..];
+            // Only the examples the corpus test compiles without an error.
+            if !src.starts_with("// expect: ok") {
+                continue;
+            }
+            blocks += 1;
+            let s = t.tokenize(src);
+            let at = text.len() - rest.len();
+            let line = text[..at].matches('\n').count();
+            if let Some(inv) = s.scopes.iter().flatten().find(|x| x.starts_with("invalid.")) {
+                bad.push(format!("{}: the block ending on line {line}: {inv}", f.display()));
+            }
+            if s.scopes.last().map(Vec::len) != Some(1) {
+                bad.push(format!("{}: the block ending on line {line} leaves a rule open", f.display()));
+            }
+        }
+    }
+    assert!(blocks >= 40, "only {blocks} blocks");
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
