@@ -8,7 +8,8 @@
 //       refuses fails, naming its rule), then tokenizes every shipped show
 //       (shows/, stdlib/) and fails if any token of them is scoped invalid.*
 //       (an unknown unit, a bad escape or colour), which the compiler accepts
-//       in none of them.
+//       in none of them, nor in the book's examples that compile (which must
+//       also close every rule they open).
 //   node render.js --html OUT.html SHOW.show[:FIRST-LAST]...
 //       writes each SHOW's lines (FIRST to LAST, else all), highlighted with
 //       the grammar and coloured after VS Code's default dark theme (Dark+),
@@ -76,6 +77,16 @@ function tokenize(grammar, text) {
     return out;
 }
 
+function bookChapters(dir) {
+    const out = [];
+    for (const e of fs.readdirSync(dir, { withFileTypes: true })) {
+        const p = path.join(dir, e.name);
+        if (e.isDirectory()) out.push(...bookChapters(p));
+        else if (e.name.endsWith('.md')) out.push(p);
+    }
+    return out.sort();
+}
+
 function showFiles(dir) {
     const out = [];
     for (const e of fs.readdirSync(dir, { withFileTypes: true })) {
@@ -115,7 +126,32 @@ async function check() {
             }
         });
     }
-    console.log(`${files.length} shipped shows (${lines} lines) tokenized, ${failed} failures`);
+    console.log(`${files.length} shipped .show files (shows/, stdlib/; ${lines} lines) tokenized, ${failed} failures`);
+    // The book's examples that compile: no invalid token, every rule closed.
+    let blocks = 0;
+    for (const f of bookChapters(path.join(ROOT, 'book', 'src'))) {
+        const text = fs.readFileSync(f, 'utf8');
+        for (const m of text.matchAll(/```show\n([\s\S]*?)\n```/g)) {
+            if (!m[1].startsWith('// expect: ok')) continue;
+            blocks++;
+            const where = `${path.relative(ROOT, f)}:${text.slice(0, m.index).split('\n').length}`;
+            let state = vsctm.INITIAL;
+            for (const line of m[1].split('\n')) {
+                const r = grammar.tokenizeLine(line, state);
+                state = r.ruleStack;
+                const bad = r.tokens.flatMap((t) => t.scopes).find((s) => s.startsWith('invalid.'));
+                if (bad) {
+                    console.error(`${where}: ${JSON.stringify(line)} has ${bad}`);
+                    failed++;
+                }
+            }
+            if (state.depth > 1) {
+                console.error(`${where}: the block leaves a rule open`);
+                failed++;
+            }
+        }
+    }
+    console.log(`${blocks} book examples that compile tokenized, ${failed} failures`);
     process.exit(failed === 0 ? 0 : 1);
 }
 
