@@ -53,7 +53,7 @@ fn long_show(dir: &Path, lines: usize) -> String {
     while s.lines().count() + 6 < lines {
         let t = k * 10;
         let body = match k % 4 {
-            0 => format!("sphere(radius: size) color red at centre"),
+            0 => "sphere(radius: size) color red at centre".to_string(),
             1 => format!("walker(length: 30 m, lift: {} m) color white at centre", k % 5),
             2 => format!("mesh(\"gem.obj\", size: 30 m) color blue rotate (0°, 0°, {}°) at centre", (k * 15) % 360),
             _ => format!("torus(major: size, minor: 4 m) rotate (90°, 0°, {}°) at centre", (k * 10) % 360),
