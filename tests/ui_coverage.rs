@@ -18,8 +18,9 @@ use std::path::{Path, PathBuf};
 /// file the build reads), `showc::output::not_a_folder` (`-o` names a file
 /// or a symbolic link) and
 /// `showc::output::write` (an output file cannot be written),
-/// `showc::interrupt::signal` (SIGINT or SIGTERM), and `showc::watch::*`
-/// (`showc watch`'s address and port).
+/// `showc::interrupt::signal` (SIGINT or SIGTERM), `showc::watch::*`
+/// (`showc watch`'s address and port) and `showc::lsp::*` (the language
+/// server's hint while a check runs).
 const CLI_ONLY_STAGES: &[&str] = &[
     // Command-line usage: flags, arguments, `--emit` items.
     "showc::usage::",
@@ -34,6 +35,9 @@ const CLI_ONLY_STAGES: &[&str] = &[
     "showc::skyc::",
     // `showc beats FILE` reads an audio file, not a show (tests/music.rs).
     "showc::beats::",
+    // The language server's own hints in the editor, while a check runs
+    // (tests/lsp.rs).
+    "showc::lsp::",
 ];
 
 /// Single codes no `.show` file can produce, and the test that covers each:
