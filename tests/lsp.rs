@@ -8,18 +8,10 @@ mod common;
 
 use std::time::Duration;
 
-use common::lsp::{Client, file_uri};
+use common::lsp::{Client, setup};
 use serde_json::{Value, json};
 
 const SHOW: &str = "import std::vehicles::paper_quadrotor\nimport std::shapes::sphere\n\nlet r = 2 m\n\nshow \"Test\" {\n    fleet 4 × paper_quadrotor\n    at 0 s {\n        sphere(radius: r) at (0 m, 0 m, 10 m)\n    }\n    at 12 s {\n        sphere(radius: r * 2) at (0 m, 0 m, 10 m)\n    }\n}\n";
-
-fn setup(text: &str) -> (tempfile::TempDir, String) {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("test.show");
-    std::fs::write(&path, text).unwrap();
-    let uri = file_uri(&path);
-    (dir, uri)
-}
 
 fn codes(diags: &[Value]) -> Vec<String> {
     diags.iter().map(|d| d["code"].as_str().unwrap_or("").to_string()).collect()

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::lsp::{Client, file_uri};
+use common::lsp::{Client, file_uri, setup};
 use serde_json::{Value, json};
 
 const SHOW: &str = "import std::vehicles::paper_quadrotor
@@ -25,14 +25,6 @@ show \"Features\" {
     }
 }
 ";
-
-fn setup(text: &str) -> (tempfile::TempDir, String) {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("test.show");
-    std::fs::write(&path, text).unwrap();
-    let uri = file_uri(&path);
-    (dir, uri)
-}
 
 /// The line and UTF-16 column of the first `needle` on line `line`, plus
 /// `plus` characters.

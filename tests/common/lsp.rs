@@ -247,3 +247,13 @@ fn read_message(r: &mut impl BufRead) -> Option<Value> {
 pub fn file_uri(path: &Path) -> String {
     format!("file://{}", path.display()).replace(' ', "%20")
 }
+
+/// A temporary folder holding `text` as `test.show`, and the file's
+/// address.
+pub fn setup(text: &str) -> (tempfile::TempDir, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("test.show");
+    std::fs::write(&path, text).unwrap();
+    let uri = file_uri(&path);
+    (dir, uri)
+}

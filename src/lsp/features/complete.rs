@@ -650,12 +650,7 @@ fn import_items(a: &Analysis, path: &str) -> Vec<CompletionItem> {
             let rest = m.strip_prefix(prefix)?.strip_prefix("::")?;
             let src = crate::stdlib::source(m).unwrap_or("");
             // The module's own comment: its second line on (after `// expect:`).
-            let doc: Vec<&str> = src
-                .lines()
-                .skip_while(|l| l.starts_with("// expect:"))
-                .take_while(|l| l.starts_with("//"))
-                .map(|l| l.trim_start_matches('/').trim())
-                .collect();
+            let doc = super::module_doc(src);
             Some(CompletionItem {
                 label: rest.to_string(),
                 kind: Some(CompletionItemKind::MODULE),

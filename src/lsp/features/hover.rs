@@ -83,12 +83,7 @@ fn module_hover(a: &Analysis, g: u32) -> Option<(String, Span)> {
                 let name = name.join("::");
                 let text = match crate::stdlib::source(&name) {
                     Some(src) => {
-                        let doc: Vec<&str> = src
-                            .lines()
-                            .skip_while(|l| l.starts_with("// expect:"))
-                            .take_while(|l| l.starts_with("//"))
-                            .map(|l| l.trim_start_matches('/').trim())
-                            .collect();
+                        let doc = super::module_doc(src);
                         format!("```show\n{name}\n```\nstandard library module\n\n{}", doc.join("\n"))
                     }
                     None if name == "std" => {

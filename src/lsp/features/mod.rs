@@ -19,3 +19,14 @@ pub use tokens::{legend, semantic_tokens};
 
 #[allow(unused_imports)]
 use super::Ctx;
+
+/// A standard library module's own comment: the `//` lines that open its
+/// source, after its `// expect:` line, without the slashes.
+#[must_use]
+fn module_doc(src: &str) -> Vec<&str> {
+    src.lines()
+        .skip_while(|l| l.starts_with("// expect:"))
+        .take_while(|l| l.starts_with("//"))
+        .map(|l| l.trim_start_matches('/').trim())
+        .collect()
+}
