@@ -126,7 +126,6 @@ fn after_save_the_passes_say_too_small_with_a_fix() {
     assert_eq!(codes(&d), ["showc::goals::too_small"]);
     assert_eq!(d[0]["source"], "showc check");
     assert!(c.server_requests.iter().any(|(m, _)| m == "window/workDoneProgress/create"));
-    assert!(c.notes.iter().chain([&json!(null)]).count() > 0);
     // The code action applies the machine-applicable edit: `scale 1.88`.
     let range = d[0]["range"].clone();
     let actions = c.request(

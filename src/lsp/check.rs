@@ -188,12 +188,6 @@ impl Checks {
         self.last.get(uri)
     }
 
-    /// Whether a check of the document is running.
-    #[must_use]
-    pub fn running(&self, uri: &Uri) -> bool {
-        self.running.contains_key(uri)
-    }
-
     /// The protocol diagnostics the checks add to the document: the last
     /// check's, when it checked this very text, and a hint while one runs.
     #[must_use]
