@@ -20,6 +20,21 @@
 //! rows already in FILE) writes `scale_vehicles.svg` (each pass's time
 //! against the number of vehicles) and `scale_duration.svg` (against the
 //! show's duration, at a fixed fleet) into DIR.
+//!
+//! A show is a name in `shows/scale/` or a path to any `.show` file (the
+//! paper's shows, for instance). `--runs N` builds each show N times and
+//! keeps the run of median total (its row says `runs`); `--baseline BIN`
+//! builds each show with the showc binary BIN too (a build of the previous
+//! code), alternating with the current one run by run so that both meet the
+//! same machine, and prints the ratio of each pass's time (baseline over
+//! current) after each pair of rows:
+//!
+//! ```text
+//! cargo bench --bench scale -- --shows record_1000 --threads 2 --runs 3 --baseline /tmp/showc-before
+//! ```
+//!
+//! `check` in the rows is the sum of the passes `showc check` runs (every
+//! pass from `sample` to `energy`), the figure the speed targets are set on.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -28,8 +43,14 @@ use std::time::Instant;
 use plotters::prelude::*;
 use serde_json::{Value, json};
 
-/// The passes, in pipeline order, as `timings.json` names them.
-const PASSES: [&str; 9] = ["sample", "goals", "viewpoint", "assign", "spline", "verify", "simulate", "emit", "total"];
+/// The passes, in pipeline order, as `timings.json` names them, then the
+/// sum of those `showc check` runs (`check`, added by [`run`]), the
+/// outputs' writing and the whole build.
+const PASSES: [&str; 11] =
+    ["sample", "goals", "viewpoint", "assign", "spline", "verify", "simulate", "energy", "check", "emit", "total"];
+
+/// The passes `showc check` runs, summed into `check`.
+const CHECKED: [&str; 8] = ["sample", "goals", "viewpoint", "assign", "spline", "verify", "simulate", "energy"];
 
 fn arg(name: &str) -> Option<String> {
     let args: Vec<String> = std::env::args().collect();
@@ -40,12 +61,18 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Builds `show` on `threads` threads; its row.
-fn run(show: &str, threads: usize) -> Result<Value, String> {
-    let file = root().join("shows/scale").join(format!("{show}.show"));
-    let out = std::env::temp_dir().join(format!("showc-scale-{show}-{threads}-{}", std::process::id()));
+/// A show's file: a path as given, or a name in `shows/scale/`.
+fn show_file(show: &str) -> PathBuf {
+    if show.ends_with(".show") { PathBuf::from(show) } else { root().join("shows/scale").join(format!("{show}.show")) }
+}
+
+/// Builds `show` on `threads` threads with the showc binary `bin`; its row.
+fn run(bin: &Path, show: &str, threads: usize) -> Result<Value, String> {
+    let file = show_file(show);
+    let stem = file.file_stem().map_or_else(|| "show".into(), |s| s.to_string_lossy().into_owned());
+    let out = std::env::temp_dir().join(format!("showc-scale-{stem}-{threads}-{}", std::process::id()));
     let clock = Instant::now();
-    let status = Command::new(env!("CARGO_BIN_EXE_showc"))
+    let status = Command::new(bin)
         .env("SHOWC_CACHE", "off")
         .args(["build", "-q", "--threads", &threads.to_string(), "-o"])
         .arg(&out)
@@ -57,8 +84,10 @@ fn run(show: &str, threads: usize) -> Result<Value, String> {
         let text = std::fs::read_to_string(out.join(name)).map_err(|e| format!("{name}: {e}"))?;
         serde_json::from_str(&text).map_err(|e| format!("{name}: {e}"))
     };
-    let timings = read("timings.json")?;
+    let mut timings = read("timings.json")?;
     let report = read("report.json")?;
+    let check: f64 = CHECKED.iter().filter_map(|p| timings[*p].as_f64()).sum();
+    timings["check"] = json!(check);
     // Every file written, by name (sorted), and their total.
     let mut files = serde_json::Map::new();
     let mut entries: Vec<(String, u64)> = std::fs::read_dir(&out)
@@ -75,7 +104,8 @@ fn run(show: &str, threads: usize) -> Result<Value, String> {
     let _ = std::fs::remove_dir_all(&out);
     let s = &report["show"];
     Ok(json!({
-        "show": show,
+        "show": stem,
+        "binary": bin.display().to_string(),
         "threads": threads,
         "vehicles": s["vehicles"],
         "show_duration_s": s["show_duration_s"],
@@ -92,18 +122,42 @@ fn run(show: &str, threads: usize) -> Result<Value, String> {
 
 fn header() {
     println!(
-        "| show | vehicles | duration | threads | {} | wall | peak memory | outputs | exit |",
+        "| show | code | vehicles | duration | threads | {} | wall | peak memory | outputs | exit |",
         PASSES.iter().map(|p| (*p).to_string()).collect::<Vec<_>>().join(" | ")
     );
-    println!("|{}", " --- |".repeat(9 + PASSES.len()));
+    println!("|{}", " --- |".repeat(10 + PASSES.len()));
+}
+
+/// The run of median total among `runs` (the lower middle of an even count).
+fn median(mut runs: Vec<Value>) -> Option<Value> {
+    let total = |r: &Value| r["timings"]["total"].as_f64().unwrap_or(f64::INFINITY);
+    runs.sort_by(|a, b| total(a).total_cmp(&total(b)));
+    let n = runs.len();
+    let mut m = runs.into_iter().nth(n.saturating_sub(1) / 2)?;
+    m["runs"] = json!(n);
+    Some(m)
+}
+
+/// Each pass's time in `base` over its time in `cur`, as a line.
+fn ratios(base: &Value, cur: &Value) -> String {
+    let each: Vec<String> = PASSES
+        .iter()
+        .filter_map(|p| {
+            let (b, c) = (base["timings"][*p].as_f64()?, cur["timings"][*p].as_f64()?);
+            (c > 0.0 && b > 0.0).then(|| format!("{p} {:.2}×", b / c))
+        })
+        .collect();
+    format!("  baseline / current: {}", each.join(", "))
 }
 
 fn row(r: &Value) {
     let t = &r["timings"];
     let secs: Vec<String> = PASSES.iter().map(|p| t[*p].as_f64().map_or("–".into(), |s| format!("{s:.1} s"))).collect();
     println!(
-        "| {} | {} | {} s | {} | {} | {:.1} s | {:.2} GB | {:.1} MB | {} |",
+        "| {} | {}{} | {} | {} s | {} | {} | {:.1} s | {:.2} GB | {:.1} MB | {} |",
         r["show"].as_str().unwrap_or("?"),
+        r["code"].as_str().unwrap_or("current"),
+        r["runs"].as_u64().map_or(String::new(), |n| format!(", median of {n}")),
         r["vehicles"],
         r["show_duration_s"],
         r["threads"],
@@ -176,32 +230,61 @@ fn main() {
     let mut rows: Vec<Value> = results
         .as_ref()
         .and_then(|p| std::fs::read_to_string(p).ok())
-        .map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect())
+        .map(|t| {
+            t.lines()
+                .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+                .filter(|r| r["code"] != "baseline")
+                .collect()
+        })
         .unwrap_or_default();
     if !shows.is_empty() {
         header();
     }
+    let current = PathBuf::from(env!("CARGO_BIN_EXE_showc"));
+    let baseline = arg("--baseline").map(PathBuf::from);
+    let runs: usize = arg("--runs").and_then(|r| r.parse().ok()).unwrap_or(1).max(1);
     for show in &shows {
         for &t in &threads {
-            match run(show, t) {
-                Ok(r) => {
-                    row(&r);
-                    if let Some(p) = &results {
-                        use std::io::Write as _;
-                        let line = format!("{r}\n");
-                        let written = std::fs::OpenOptions::new()
-                            .create(true)
-                            .append(true)
-                            .open(p)
-                            .and_then(|mut f| f.write_all(line.as_bytes()));
-                        if let Err(e) = written {
-                            eprintln!("{}: {e}", p.display());
-                        }
+            // Current and baseline alternate, run by run.
+            let (mut cur, mut base) = (vec![], vec![]);
+            for _ in 0..runs {
+                for (bin, into) in
+                    std::iter::once((&current, &mut cur)).chain(baseline.as_ref().map(|b| (b, &mut base)))
+                {
+                    match run(bin, show, t) {
+                        Ok(r) => into.push(r),
+                        Err(e) => eprintln!("{show} on {t} threads ({}): {e}", bin.display()),
                     }
-                    rows.push(r);
                 }
-                Err(e) => eprintln!("{show} on {t} threads: {e}"),
             }
+            let picked: Vec<Value> = [("current", median(cur)), ("baseline", median(base))]
+                .into_iter()
+                .filter_map(|(code, r)| {
+                    let mut r = r?;
+                    r["code"] = json!(code);
+                    Some(r)
+                })
+                .collect();
+            for r in &picked {
+                row(r);
+                if let Some(p) = &results {
+                    use std::io::Write as _;
+                    let line = format!("{r}\n");
+                    let written = std::fs::OpenOptions::new()
+                        .create(true)
+                        .append(true)
+                        .open(p)
+                        .and_then(|mut f| f.write_all(line.as_bytes()));
+                    if let Err(e) = written {
+                        eprintln!("{}: {e}", p.display());
+                    }
+                }
+            }
+            if let [c, b] = picked.as_slice() {
+                println!("{}", ratios(b, c));
+            }
+            // Only the current code's rows are plotted.
+            rows.extend(picked.into_iter().filter(|r| r["code"] == "current"));
         }
     }
     if let Some(dir) = arg("--plot") {

@@ -27,6 +27,7 @@
 //! assignment pass and the goals pass (which matches goals frame to frame).
 
 pub mod general;
+pub mod power;
 pub mod priced;
 
 use crate::geom::kdtree::KdTree;
@@ -179,7 +180,7 @@ fn estimate(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<Vec<f64>> {
     };
     let (sub_rows, sub_cols) = (coarse_of(rows), coarse_of(cols));
     let (coarse, _) = solve_large(&sub_rows, &sub_cols)?;
-    Some(estimate_from(cols, &sub_rows, &coarse))
+    estimate_from(cols, &sub_rows, &coarse)
 }
 
 /// Column duals extended from a coarse solution (see [`solve_large`]): the
@@ -187,12 +188,17 @@ fn estimate(rows: &[[f64; 3]], cols: &[[f64; 3]]) -> Option<Vec<f64>> {
 /// c(a, b) − u_a. At a coarse column it is that column's dual (its matched
 /// pair is tight, and no pair is below); between them it interpolates
 /// without the jumps of extending each column from its nearest coarse one,
-/// which left twice as many rows to search. N·N/8 cost evaluations, in
-/// parallel.
-fn estimate_from(cols: &[[f64; 3]], sub_rows: &[[f64; 3]], coarse: &Matching) -> Vec<f64> {
+/// which left twice as many rows to search. Each minimum is a query of a
+/// [`power::PowerTree`] over the coarse rows weighted by their duals (the
+/// same minimum as a scan of all N/8 of them), in parallel.
+fn estimate_from(cols: &[[f64; 3]], sub_rows: &[[f64; 3]], coarse: &Matching) -> Option<Vec<f64>> {
     use rayon::prelude::*;
+    let tree = power::PowerTree::new(sub_rows, &coarse.u)?;
     cols.par_iter()
-        .map(|b| sub_rows.iter().zip(&coarse.u).map(|(a, u)| cost(a, b) - u).fold(f64::INFINITY, f64::min))
+        .map_init(Vec::new, |out, b| {
+            tree.smallest(b, 1, out);
+            out.first().map(|p| p.0)
+        })
         .collect()
 }
 

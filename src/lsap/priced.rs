@@ -11,17 +11,20 @@
 //!
 //! The restriction costs no optimality, because every candidate solution is
 //! priced: once every row is matched, each row's smallest reduced cost over
-//! *all* N columns is computed (a dense, vectorised, parallel scan, N² cost
-//! evaluations and no search), and a row for which some column outside its
-//! list is cheaper than its dual allows gets those columns, its dual
-//! lowered to the new minimum, and its column freed for a new search. The
-//! loop ends when no row is violated: then u_i + v_j ≤ c(i, j) for every
-//! pair (to a rounding tolerance) with equality on the matched pairs —
-//! the same certificate as the dense solver's, checked over all N² pairs.
+//! *all* N columns is computed, in parallel, by a k-d tree over the columns
+//! weighted by their duals that skips only the columns it proves dearer
+//! ([`super::power`]; it replaced a scan of all N² pairs, the same answer),
+//! and a row for which some column outside its list is cheaper than its
+//! dual allows gets those columns, its dual lowered to the new minimum, and
+//! its column freed for a new search. The loop ends when no row is
+//! violated: then u_i + v_j ≤ c(i, j) for every pair (to a rounding
+//! tolerance) with equality on the matched pairs — the same certificate as
+//! the dense solver's, over all N² pairs.
 //! A search that cannot reach a free column (the candidate pairs have no
 //! perfect matching) doubles the lists of the rows it reached and starts
 //! again; with every column listed it always succeeds.
 
+use super::power::PowerTree;
 use super::{Matching, Placed, Stats, augment, row_reduction_passes};
 use rayon::prelude::*;
 use std::cmp::Ordering;
@@ -32,8 +35,8 @@ pub const CANDIDATES: usize = 12;
 
 const NONE: u32 = u32::MAX;
 
-/// Pricing rounds before giving up (each one N² cost evaluations; two or
-/// three are typical). Past it the result would not be certified, so the
+/// Pricing rounds before giving up (each one a query of every row; two to
+/// five are typical). Past it the result would not be certified, so the
 /// solve reports failure and the caller falls back to the dense solver.
 const MAX_ROUNDS: usize = 64;
 
@@ -65,75 +68,13 @@ impl Ord for Entry {
     }
 }
 
-/// Columns as structure-of-arrays, for the pricing scans.
-struct Columns {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-}
-
-/// Lanes of the pricing scan.
-const LANES: usize = 8;
-
-/// The `k` smallest `c(a, b_j) − v_j`, ascending by (value, column).
-#[allow(clippy::needless_range_loop)] // lanes indexed alike on purpose
-fn smallest_k(a: &[f64; 3], cols: &Columns, v: &[f64], k: usize, out: &mut Vec<(f64, u32)>) {
-    out.clear();
-    let n = v.len();
-    let k = k.min(n);
-    if k == 0 {
-        return;
-    }
-    let mut worst = f64::INFINITY;
-    let full = n - n % LANES;
-    let push = |out: &mut Vec<(f64, u32)>, worst: &mut f64, h: f64, j: usize| {
-        #[allow(clippy::cast_possible_truncation)]
-        let e = (h, j as u32);
-        let at = out.partition_point(|p| p.0 < h || (p.0 == h && p.1 < e.1));
-        if at < k {
-            if out.len() == k {
-                out.pop();
-            }
-            out.insert(at, e);
-            if out.len() == k {
-                *worst = out[k - 1].0;
-            }
-        }
-    };
-    let mut start = 0;
-    while start < full {
-        let mut h = [0.0; LANES];
-        for l in 0..LANES {
-            let j = start + l;
-            let d = [a[0] - cols.x[j], a[1] - cols.y[j], a[2] - cols.z[j]];
-            h[l] = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] - v[j];
-        }
-        // Rarely true once the list is full: a branch that predicts.
-        if h.iter().any(|&x| x <= worst) {
-            for (l, &x) in h.iter().enumerate() {
-                if x <= worst {
-                    push(out, &mut worst, x, start + l);
-                }
-            }
-        }
-        start += LANES;
-    }
-    for j in full..n {
-        let d = [a[0] - cols.x[j], a[1] - cols.y[j], a[2] - cols.z[j]];
-        let x = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] - v[j];
-        if x <= worst {
-            push(out, &mut worst, x, j);
-        }
-    }
-}
-
 /// Each row's `k[i]` smallest reduced-cost columns, in parallel.
-fn price(rows: &[[f64; 3]], cols: &Columns, v: &[f64], k: &[usize]) -> Vec<Vec<(f64, u32)>> {
+fn price(rows: &[[f64; 3]], cols: &PowerTree, k: &[usize]) -> Vec<Vec<(f64, u32)>> {
     let mut out = vec![Vec::new(); rows.len()];
     out.par_chunks_mut(PRICE_CHUNK).enumerate().for_each(|(c, chunk)| {
         for (r, o) in chunk.iter_mut().enumerate() {
             let i = c * PRICE_CHUNK + r;
-            smallest_k(&rows[i], cols, v, k[i], o);
+            cols.smallest(&rows[i], k[i], o);
         }
     });
     out
@@ -143,7 +84,8 @@ fn price(rows: &[[f64; 3]], cols: &Columns, v: &[f64], k: &[usize]) -> Vec<Vec<(
 struct Priced<'a> {
     rows: &'a [[f64; 3]],
     cols: &'a [[f64; 3]],
-    soa: Columns,
+    /// The columns, weighted by their duals as of the last pricing.
+    tree: PowerTree,
     /// Candidate columns per row.
     adj: Vec<Vec<u32>>,
     /// How many smallest columns a row's pricing asks for.
@@ -183,16 +125,12 @@ pub fn solve_with_candidates(rows: &[[f64; 3]], cols: &[[f64; 3]], v: Vec<f64>, 
         return None;
     }
     let extent = rows.iter().chain(cols).flatten().fold(1.0f64, |s, x| s.max(x.abs()));
-    let soa = Columns {
-        x: cols.iter().map(|p| p[0]).collect(),
-        y: cols.iter().map(|p| p[1]).collect(),
-        z: cols.iter().map(|p| p[2]).collect(),
-    };
+    let tree = PowerTree::new(cols, &v)?;
     let dual = v.iter().fold(0.0f64, |s, x| s.max(x.abs()));
     let mut s = Priced {
         rows,
         cols,
-        soa,
+        tree,
         adj: vec![Vec::new(); n],
         k: vec![k.max(1); n],
         u: vec![0.0; n],
@@ -220,7 +158,7 @@ impl Priced<'_> {
         let n = self.rows.len();
         // Round 0: every row's dual is its smallest reduced cost; it takes
         // that column if still free.
-        let lists = price(self.rows, &self.soa, &self.v, &self.k);
+        let lists = price(self.rows, &self.tree, &self.k);
         let mut free: Vec<u32> = Vec::new();
         for (i, list) in lists.into_iter().enumerate() {
             let (h, j) = *list.first()?;
@@ -246,12 +184,13 @@ impl Priced<'_> {
                 let cur = free[next];
                 next += 1;
                 while !self.search(cur) {
-                    self.grow(cur, &mut free);
+                    self.grow(cur, &mut free)?;
                 }
             }
             free.clear();
             // Pricing: every row against every column.
-            let lists = price(self.rows, &self.soa, &self.v, &self.k);
+            self.tree.reweigh(&self.v)?;
+            let lists = price(self.rows, &self.tree, &self.k);
             for (i, list) in lists.into_iter().enumerate() {
                 let (h, _) = *list.first()?;
                 if h < self.u[i] - self.tol {
@@ -337,7 +276,7 @@ impl Priced<'_> {
     /// A search from `cur` found no free column: every row it reached asks
     /// for twice as many candidates, and those whose dual the new columns
     /// undercut are freed (`cur` itself is searched again).
-    fn grow(&mut self, cur: u32, free: &mut Vec<u32>) {
+    fn grow(&mut self, cur: u32, free: &mut Vec<u32>) -> Option<()> {
         let n = self.rows.len();
         let reached: Vec<u32> = std::iter::once(cur)
             .chain(self.touched.iter().filter_map(|&j| {
@@ -346,11 +285,12 @@ impl Priced<'_> {
             }))
             .collect();
         self.reset();
+        self.tree.reweigh(&self.v)?;
         for &r in &reached {
             let r = r as usize;
             self.k[r] = (self.k[r] * 2).min(n);
             let mut list = Vec::new();
-            smallest_k(&self.rows[r], &self.soa, &self.v, self.k[r], &mut list);
+            self.tree.smallest(&self.rows[r], self.k[r], &mut list);
             let Some(&(h, _)) = list.first() else { continue };
             if h < self.u[r] - self.tol && r != cur as usize {
                 self.widen(r, &list, h, free);
@@ -359,6 +299,7 @@ impl Priced<'_> {
                 self.add_candidates(r, &list);
             }
         }
+        Some(())
     }
 
     /// Adds the columns of `list` that row i does not list yet.
