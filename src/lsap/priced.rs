@@ -80,14 +80,35 @@ fn price(rows: &[[f64; 3]], cols: &PowerTree, k: &[usize]) -> Vec<Vec<(f64, u32)
     out
 }
 
+/// A candidate column of a row and their cost (computed once, when it is
+/// listed: the searches read it for every relaxation).
+#[derive(Clone, Copy, Debug)]
+struct Cand {
+    j: u32,
+    c: f64,
+}
+
+/// A column's Dijkstra label: together, so that a relaxation touches one
+/// cache line of the column's.
+#[derive(Clone, Copy, Debug)]
+struct Label {
+    dist: f64,
+    pred: u32,
+    done: bool,
+}
+
+impl Label {
+    const CLEAR: Label = Label { dist: f64::INFINITY, pred: NONE, done: false };
+}
+
 /// The solver's state.
 struct Priced<'a> {
     rows: &'a [[f64; 3]],
     cols: &'a [[f64; 3]],
     /// The columns, weighted by their duals as of the last pricing.
     tree: PowerTree,
-    /// Candidate columns per row.
-    adj: Vec<Vec<u32>>,
+    /// Candidate columns per row, each with its cost c(i, j).
+    adj: Vec<Vec<Cand>>,
     /// How many smallest columns a row's pricing asks for.
     k: Vec<usize>,
     u: Vec<f64>,
@@ -95,9 +116,7 @@ struct Priced<'a> {
     col4row: Vec<u32>,
     row4col: Vec<u32>,
     /// Dijkstra's labels, by column (reset after each search).
-    dist: Vec<f64>,
-    pred: Vec<u32>,
-    done: Vec<bool>,
+    labels: Vec<Label>,
     touched: Vec<u32>,
     heap: BinaryHeap<Entry>,
     tol: f64,
@@ -137,9 +156,7 @@ pub fn solve_with_candidates(rows: &[[f64; 3]], cols: &[[f64; 3]], v: Vec<f64>, 
         v,
         col4row: vec![NONE; n],
         row4col: vec![NONE; n],
-        dist: vec![f64::INFINITY; n],
-        pred: vec![NONE; n],
-        done: vec![false; n],
+        labels: vec![Label::CLEAR; n],
         touched: Vec::new(),
         heap: BinaryHeap::new(),
         // Well above the rounding of c − v on this problem's scale, well
@@ -163,7 +180,8 @@ impl Priced<'_> {
         for (i, list) in lists.into_iter().enumerate() {
             let (h, j) = *list.first()?;
             self.u[i] = h;
-            self.adj[i] = list.iter().map(|p| p.1).collect();
+            self.adj[i] =
+                list.iter().map(|p| Cand { j: p.1, c: cost(&self.rows[i], &self.cols[p.1 as usize]) }).collect();
             #[allow(clippy::cast_possible_truncation)]
             if self.row4col[j as usize] == NONE {
                 self.col4row[i] = j;
@@ -218,10 +236,9 @@ impl Priced<'_> {
     /// One step of [`Self::reduce`]: free row i takes its cheapest listed
     /// column.
     fn reduction_step(&mut self, i: usize) -> Placed {
-        let a = &self.rows[i];
         let (mut b1, mut b2) = ((f64::INFINITY, NONE), (f64::INFINITY, NONE));
-        for &j in &self.adj[i] {
-            let h = cost(a, &self.cols[j as usize]) - self.v[j as usize];
+        for &Cand { j, c } in &self.adj[i] {
+            let h = c - self.v[j as usize];
             if h < b1.0 || (h == b1.0 && j < b1.1) {
                 b2 = b1;
                 b1 = (h, j);
@@ -281,7 +298,7 @@ impl Priced<'_> {
         let reached: Vec<u32> = std::iter::once(cur)
             .chain(self.touched.iter().filter_map(|&j| {
                 let r = self.row4col[j as usize];
-                (r != NONE && self.done[j as usize]).then_some(r)
+                (r != NONE && self.labels[j as usize].done).then_some(r)
             }))
             .collect();
         self.reset();
@@ -305,8 +322,9 @@ impl Priced<'_> {
     /// Adds the columns of `list` that row i does not list yet.
     fn add_candidates(&mut self, i: usize, list: &[(f64, u32)]) {
         for &(_, j) in list {
-            if !self.adj[i].contains(&j) {
-                self.adj[i].push(j);
+            if !self.adj[i].iter().any(|c| c.j == j) {
+                let c = cost(&self.rows[i], &self.cols[j as usize]);
+                self.adj[i].push(Cand { j, c });
             }
         }
     }
@@ -314,9 +332,7 @@ impl Priced<'_> {
     fn reset(&mut self) {
         for &j in &self.touched {
             let j = j as usize;
-            self.dist[j] = f64::INFINITY;
-            self.pred[j] = NONE;
-            self.done[j] = false;
+            self.labels[j] = Label::CLEAR;
         }
         self.touched.clear();
         self.heap.clear();
@@ -324,22 +340,24 @@ impl Priced<'_> {
 
     /// Relaxes row r's candidates at distance d.
     fn relax(&mut self, r: u32, d: f64) {
-        let (a, ur) = (&self.rows[r as usize], self.u[r as usize]);
-        for &j in &self.adj[r as usize] {
+        let ur = self.u[r as usize];
+        let (labels, v, touched, heap) = (&mut self.labels, &self.v, &mut self.touched, &mut self.heap);
+        for &Cand { j, c } in &self.adj[r as usize] {
             let ju = j as usize;
-            if self.done[ju] {
+            let l = &mut labels[ju];
+            if l.done {
                 continue;
             }
             // Reduced costs are ≥ 0 up to rounding; a rounding below 0
             // must not make a label smaller than the one popped.
-            let nd = d + (cost(a, &self.cols[ju]) - ur - self.v[ju]).max(0.0);
-            if nd < self.dist[ju] {
-                if self.dist[ju] == f64::INFINITY {
-                    self.touched.push(j);
+            let nd = d + (c - ur - v[ju]).max(0.0);
+            if nd < l.dist {
+                if l.dist == f64::INFINITY {
+                    touched.push(j);
                 }
-                self.dist[ju] = nd;
-                self.pred[ju] = r;
-                self.heap.push(Entry(nd, j));
+                l.dist = nd;
+                l.pred = r;
+                heap.push(Entry(nd, j));
             }
         }
         self.stats.scanned += self.adj[r as usize].len();
@@ -358,10 +376,10 @@ impl Priced<'_> {
                 return false;
             };
             let ju = j as usize;
-            if self.done[ju] || d > self.dist[ju] {
+            if self.labels[ju].done || d > self.labels[ju].dist {
                 continue;
             }
-            self.done[ju] = true;
+            self.labels[ju].done = true;
             finals.push(j);
             let r = self.row4col[ju];
             if r == NONE {
@@ -374,15 +392,15 @@ impl Priced<'_> {
         self.u[cur as usize] += min_val;
         for &j in &finals {
             let ju = j as usize;
-            let delta = min_val - self.dist[ju];
+            let delta = min_val - self.labels[ju].dist;
             if j != sink {
                 let r = self.row4col[ju] as usize;
                 self.u[r] += delta;
             }
             self.v[ju] -= delta;
         }
-        let pred = &self.pred;
-        augment(&mut self.row4col, &mut self.col4row, sink, cur, |j| pred[j as usize]);
+        let labels = &self.labels;
+        augment(&mut self.row4col, &mut self.col4row, sink, cur, |j| labels[j as usize].pred);
         self.reset();
         true
     }
