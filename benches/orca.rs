@@ -8,7 +8,7 @@
 //! radii of its goal.
 //!
 //! Each step is the simulation's own (`showc::sim::neighbours`): the k-d
-//! tree over the positions, every agent's neighbours from its Verlet
+//! tree over the positions (built only when a search needs it), every agent's neighbours from its Verlet
 //! candidates or the tree (`Neighbours::find`), its velocity from their
 //! ORCA planes (`avoid`, the reach unbounded, as the reference's agents
 //! have no acceleration limit), the candidates renewed when too many
@@ -30,7 +30,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use showc::geom::kdtree::KdTree;
 use showc::math::Vec3;
-use showc::sim::neighbours::{CANDIDATE_REACH, Candidates, MAX_NEIGHBOURS, Neighbours, avoid, renew_after};
+use showc::sim::neighbours::{CANDIDATE_REACH, Candidates, LazyTree, MAX_NEIGHBOURS, Neighbours, avoid, renew_after};
 use showc::sim::orca::{Agent, Plane, Solver};
 
 fn distance(a: Vec3, b: Vec3) -> f64 {
@@ -86,6 +86,8 @@ fn main() {
     let all: Vec<usize> = (0..n).collect();
     let mut renew = true;
     let mut steps = 0usize;
+    // Steps that built the k-d tree (the others' candidates were sure).
+    let mut built = 0usize;
     let mut closest = f64::INFINITY;
     let mut timed = Duration::ZERO;
     while !agents.iter().zip(&goals).all(|(a, g)| distance(a.position, *g) < 2.0 * radius) && steps <= 100_000 {
@@ -97,11 +99,15 @@ fn main() {
         }
         points.clear();
         points.extend(agents.iter().map(|a| <[f64; 3]>::from(a.position)));
-        tree.build(&points);
+        let lazy = if renew {
+            LazyTree::built(std::mem::take(&mut tree), &points)
+        } else {
+            LazyTree::new(std::mem::take(&mut tree))
+        };
         let moved: Vec<f64> = agents.iter().zip(&candidates).map(|(a, c)| distance(a.position, c.origin())).collect();
         let d_max = moved.iter().fold(0.0f64, |m, &d| m.max(if d.is_nan() { f64::INFINITY } else { d }));
         let search = Neighbours {
-            tree: &tree,
+            tree: &lazy,
             points: &points,
             slot: &all,
             active: &all,
@@ -139,6 +145,8 @@ fn main() {
                 },
             )
             .collect_into_vec(&mut next);
+        built += usize::from(lazy.is_built());
+        tree = lazy.into_inner();
         renew = renew_after(next.iter().filter(|o| o.1).count(), n);
         for (a, (v, _)) in agents.iter_mut().zip(&next) {
             a.velocity = *v;
@@ -169,6 +177,7 @@ fn main() {
         steps as f64 * dt,
         closest
     );
+    println!("the k-d tree built at {built} of the {steps} steps (at the others, every agent's candidates were sure)");
     if json {
         let line = serde_json::json!({
             "agents": n,

@@ -10,6 +10,8 @@
 //! for the whole fleet, the disturbed run (wind, turbulence, noise) too.
 //! `-- --quick` flies 250 vehicles only. `-- --show FILE` flies that
 //! show's whole fleet instead (with `--quick`, the nominal run only).
+//! `-- --compile-only` stops before the flights: under callgrind, its
+//! instruction count taken from a whole run's is the flights' alone.
 //!
 //! `-- --gains` instead sweeps the controller's gains on the paper's
 //! figure 5 show (15 vehicles, nominal run) and prints the tracking and
@@ -94,6 +96,9 @@ fn main() {
         t.elapsed().as_secs_f64(),
         rayon::current_num_threads()
     );
+    if std::env::args().any(|a| a == "--compile-only") {
+        return;
+    }
     let all = splines.vehicles.len();
     let sizes: Vec<usize> = match (file, quick) {
         (Some(_), _) => vec![all],

@@ -237,6 +237,17 @@ impl<const K: usize> KdTree<K> {
         }
     }
 
+    /// [`KdTree::build`] on this thread alone, however many the points:
+    /// the same tree.
+    pub fn build_sequential(&mut self, points: &[[f64; K]]) {
+        self.points.clear();
+        self.points.extend(points.iter().copied().zip(0..));
+        self.nodes.clear();
+        if !self.points.is_empty() {
+            split(&mut self.points, 0, &mut self.nodes);
+        }
+    }
+
     /// The two nearest points of `q`.
     #[must_use]
     pub fn nearest2(&self, q: &[f64; K]) -> Nearest2 {
@@ -526,6 +537,20 @@ mod tests {
             b.offer(i as u32, d2(p, q));
         }
         b
+    }
+
+    #[test]
+    fn a_sequential_build_is_the_parallel_one() {
+        let mut rng = Rng::new(5, 0);
+        let c: Vec<[f64; 3]> =
+            (0..3 * PARALLEL_BUILD).map(|_| [rng.next_f64(), rng.next_f64(), (rng.next_f64() * 9.0).floor()]).collect();
+        let (mut a, mut b) = (KdTree::default(), KdTree::default());
+        a.build(&c);
+        b.build_sequential(&c);
+        // Debug shows every field of every node and point, bit for bit
+        // (shortest round-trip decimals).
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        assert!(a.nodes.len() > 2 * PARALLEL_BUILD / LEAF);
     }
 
     #[test]

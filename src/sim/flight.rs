@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::neighbours::{self, CANDIDATE_REACH, Candidates, MAX_NEIGHBOURS, Neighbours};
+use super::neighbours::{self, CANDIDATE_REACH, Candidates, LazyTree, MAX_NEIGHBOURS, Neighbours};
 use super::{
     ACTIVATION, BIN_M, Closest, RING_S, Run, SETTLE_S, Setup, Snapshot, Stats, Trace, VehicleFigures, WINDOW_S,
     avoidance_volume, follow, orca, quad, wind,
@@ -277,7 +277,7 @@ struct Flight<'s, 'p> {
     renew: bool,
     /// The flying vehicles' squashed positions (the k-d tree's points).
     points: Vec<[f64; 3]>,
-    /// The k-d tree over `points`.
+    /// The k-d tree's buffers (built over `points` when a step needs it).
     tree: KdTree<3>,
     /// Each vehicle's avoidance step.
     out: Vec<Out>,
@@ -509,7 +509,10 @@ impl<'s, 'p> Flight<'s, 'p> {
         let work = &self.work;
         self.points.clear();
         self.points.extend(self.active.iter().map(|&i| <[f64; 3]>::from(work[i].agent.position)));
-        self.tree.build(&self.points);
+        // A renewal searches the tree for every vehicle: built now (in
+        // parallel when large); otherwise when some vehicle first needs it.
+        let spare = std::mem::take(&mut self.tree);
+        let tree = if self.renew { LazyTree::built(spare, &self.points) } else { LazyTree::new(spare) };
         // The most any vehicle has moved since the candidates' renewal; a
         // vehicle lost to NaN counts as having gone anywhere (no tree search
         // finds it, but nothing else is assumed of it).
@@ -522,7 +525,7 @@ impl<'s, 'p> Flight<'s, 'p> {
         let (max_speed, max_dv) = (self.max_speed, self.max_dv);
         let fleet_ref = &self.fleet;
         let search = Neighbours {
-            tree: &self.tree,
+            tree: &tree,
             points: &self.points,
             slot: &self.slot,
             active: &self.active,
@@ -581,6 +584,7 @@ impl<'s, 'p> Flight<'s, 'p> {
                 },
             )
             .collect_into_vec(&mut self.out);
+        self.tree = tree.into_inner();
         self.renew = neighbours::renew_after(self.out.iter().filter(|o| o.searched).count(), self.active.len());
     }
 
@@ -633,10 +637,16 @@ impl<'s, 'p> Flight<'s, 'p> {
                 v.feed = (o.v - v.command) * (1.0 / ctrl);
                 v.command = o.v;
                 let (cmd, feed) = (v.command, v.feed);
-                for _ in 0..sub_steps {
-                    let air = v.state.velocity.norm();
-                    let wnd = v.wind.step(h, v.state.position[2], air);
-                    stepper.step(&mut v.state, cmd, feed, wnd.into());
+                // The turbulence's filters at the altitude and airspeed of
+                // the control step's start, held over its sub-steps (each
+                // still drawing its own gust).
+                let gusts = &mut v.wind;
+                match gusts.coefficients(h, v.state.position[2], v.state.velocity.norm()) {
+                    Some(c) => stepper.steps(&mut v.state, cmd, feed, sub_steps, |_| gusts.step_with(&c).into()),
+                    None => {
+                        let steady = gusts.steady().into();
+                        stepper.steps(&mut v.state, cmd, feed, sub_steps, |_| steady);
+                    }
                 }
                 u64::from(act)
             })

@@ -5,6 +5,8 @@
 //! velocity from their ORCA planes within its reach ([`avoid`]). The ORCA
 //! benchmark times these same functions.
 
+use std::sync::{Mutex, OnceLock};
+
 use super::orca;
 use crate::geom::kdtree::{KdTree, d2};
 use crate::math::Vec3;
@@ -92,13 +94,69 @@ fn keep_nearest(found: &mut Vec<(f64, usize)>, distance: f64) {
     found.truncate(within);
 }
 
+/// A step's k-d tree over the flying vehicles' squashed positions, built
+/// when a search first needs it: most steps, every vehicle's candidates
+/// are certain of its neighbours, and no tree is built at all. Whoever
+/// builds it, it is the same tree, so the neighbours are the same.
+#[derive(Debug, Default)]
+pub struct LazyTree {
+    built: OnceLock<KdTree<3>>,
+    /// The buffers it builds into.
+    spare: Mutex<KdTree<3>>,
+}
+
+impl LazyTree {
+    /// A tree not built yet, which will build into `spare`'s buffers.
+    #[must_use]
+    pub fn new(spare: KdTree<3>) -> LazyTree {
+        LazyTree { built: OnceLock::new(), spare: Mutex::new(spare) }
+    }
+
+    /// The tree over `points` built now, in `spare`'s buffers (in
+    /// parallel where they are many): for a step that will search it for
+    /// every vehicle.
+    #[must_use]
+    pub fn built(mut spare: KdTree<3>, points: &[[f64; 3]]) -> LazyTree {
+        spare.build(points);
+        LazyTree { built: OnceLock::from(spare), spare: Mutex::default() }
+    }
+
+    /// The tree over `points` (the same points at every call), built by
+    /// the first caller; the others wait for it. Built sequentially: a
+    /// parallel build run from within the fleet's parallel loop could
+    /// steal another vehicle's search, which would wait for this very
+    /// tree.
+    pub fn get(&self, points: &[[f64; 3]]) -> &KdTree<3> {
+        self.built.get_or_init(|| {
+            let mut t = self.spare.lock().map(|mut s| std::mem::take(&mut *s)).unwrap_or_default();
+            t.build_sequential(points);
+            t
+        })
+    }
+
+    /// Whether it was built.
+    #[must_use]
+    pub fn is_built(&self) -> bool {
+        self.built.get().is_some()
+    }
+
+    /// Its buffers, for the next step's tree.
+    #[must_use]
+    pub fn into_inner(self) -> KdTree<3> {
+        match self.built.into_inner() {
+            Some(t) => t,
+            None => self.spare.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner),
+        }
+    }
+}
+
 /// One control step's neighbour search over the flying vehicles: their
 /// squashed positions `points` (the tree's, by index among the flying),
 /// each vehicle's index there (`slot`, `usize::MAX` once it has dropped)
 /// and back (`active`).
 pub struct Neighbours<'a> {
-    /// The k-d tree over `points`.
-    pub tree: &'a KdTree<3>,
+    /// The k-d tree over `points`, built when a vehicle first searches it.
+    pub tree: &'a LazyTree,
     /// The flying vehicles' squashed positions, by index among the flying.
     pub points: &'a [[f64; 3]],
     /// Each vehicle's index in `points` (`usize::MAX` once it has dropped).
@@ -136,7 +194,7 @@ impl Neighbours<'_> {
         if self.renew || unsure {
             let (range, max) = if self.renew { (self.reach, CANDIDATES + 1) } else { (self.distance, MAX_NEIGHBOURS) };
             let last = c.kept().map(|j| self.slot[j]);
-            self.tree.nearest_warm(self.points, self.slot[i], range, max, last, seeds, found);
+            self.tree.get(self.points).nearest_warm(self.points, self.slot[i], range, max, last, seeds, found);
             for x in found.iter_mut() {
                 x.1 = self.active[x.1];
             }
@@ -266,7 +324,7 @@ mod tests {
         let (distance, reach) = (6.0, 6.0 * (1.0 + CANDIDATE_REACH));
         let mut flying = vec![true; n];
         let mut cands = vec![Candidates::default(); n];
-        let (mut renew, mut renewals, mut sure_count, mut unsure_count, mut stale) = (true, 0, 0, 0, 0);
+        let (mut renew, mut renewals, mut sure_count, mut unsure_count, mut stale, mut quiet) = (true, 0, 0, 0, 0, 0);
         let (mut found, mut exact, mut seeds) = (vec![], vec![], vec![]);
         for step in 0..60 {
             // Some drop out between two renewals (their candidates' lists
@@ -284,10 +342,12 @@ mod tests {
             }
             let points: Vec<[f64; 3]> = active.iter().map(|&i| p[i].into()).collect();
             let tree = KdTree::new(&points);
+            // Built when first searched (the same tree).
+            let lazy = LazyTree::new(KdTree::default());
             let moved: Vec<f64> = (0..n).map(|i| (p[i] - cands[i].origin).norm()).collect();
             let d_max = active.iter().fold(0.0f64, |m, &i| m.max(moved[i]));
             let search = Neighbours {
-                tree: &tree,
+                tree: &lazy,
                 points: &points,
                 slot: &slot,
                 active: &active,
@@ -317,6 +377,9 @@ mod tests {
                     sure_count += 1;
                 }
             }
+            // Built only when some vehicle searched it.
+            assert_eq!(lazy.is_built(), renew || searched > 0, "step {step}");
+            quiet += usize::from(!lazy.is_built());
             renewals += usize::from(renew);
             #[allow(clippy::cast_precision_loss)]
             let share = f64::from(searched) / active.len() as f64;
@@ -328,5 +391,6 @@ mod tests {
         assert!(sure_count > 4 * unsure_count && unsure_count > 0, "{sure_count} sure, {unsure_count} searched");
         assert!(stale > 0, "no vehicle ever had a neighbour outside its candidates");
         assert!(renewals > 1, "renewed only at the start");
+        assert!(quiet > 0, "the tree was built at every step");
     }
 }

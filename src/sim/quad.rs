@@ -125,17 +125,43 @@ fn column(m: &Rotation, c: usize) -> Vec3 {
     m.matrix().column(c).into_owned()
 }
 
-/// Rodrigues: the rotation by the vector `w` (axis times angle).
-fn exp_so3(w: Vec3) -> Rotation {
-    let th = w.norm();
-    let (a, b) = if th < 1e-8 {
-        (1.0 - th * th / 6.0, 0.5 - th * th / 24.0)
+/// Below this θ² (θ = 0.03 rad, a body rate of 3 rad/s over a 10 ms
+/// step) the exponential map's coefficients are taken from their series:
+/// the first term left out is below 2·10⁻¹⁸, under the rounding of 1.
+const SERIES_THETA2: f64 = 9e-4;
+
+/// Rodrigues: the rotation by the vector `w` (axis times angle), as a
+/// matrix, I + a·K + b·K² with K = [w]× — written I(1 − b θ²) + a K +
+/// b w wᵀ, since K² = w wᵀ − θ² I. At the tiny angles of a sub-step, a =
+/// sin θ / θ and b = (1 − cos θ) / θ² come from their series (exact to
+/// rounding, without the sine, cosine and square root).
+fn exp_so3(w: Vec3) -> Mat3 {
+    let t2 = w.dot(&w);
+    let (a, b) = if t2 < SERIES_THETA2 {
+        (
+            1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0)),
+            0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0))),
+        )
     } else {
-        (th.sin() / th, (1.0 - th.cos()) / (th * th))
+        let th = t2.sqrt();
+        let (sin, cos) = th.sin_cos();
+        (sin / th, (1.0 - cos) / t2)
     };
-    // I + a·K + b·K², K = [w]×, each entry summed in the order written.
-    let k = w.cross_matrix();
-    Rotation::from_matrix_unchecked(Mat3::identity() + k * a + (k * k) * b)
+    let d = 1.0 - b * t2;
+    let (x, y, z) = (w[0], w[1], w[2]);
+    let (bx, by, bz) = (b * x, b * y, b * z);
+    let (ax, ay, az) = (a * x, a * y, a * z);
+    Mat3::new(
+        d + bx * x,
+        bx * y - az,
+        bx * z + ay,
+        bx * y + az,
+        d + by * y,
+        by * z - ax,
+        bx * z - ay,
+        by * z + ax,
+        d + bz * z,
+    )
 }
 
 /// Re-orthonormalises the columns (Gram–Schmidt from the thrust axis).
@@ -159,7 +185,9 @@ fn thrust_vector(p: &Params, c: &Constants, s: &State, command: Vec3, feed: Vec3
     let room = (c.max_thrust2 - fz * fz).max(0.0).sqrt();
     let max_xy = (fz * c.tan_tilt).min(room);
     let fxy = [p.mass * acc[0], p.mass * acc[1]];
-    let nxy = fxy[0].hypot(fxy[1]);
+    // Forces of newtons: the squares neither overflow nor underflow where
+    // it matters, so no `hypot`.
+    let nxy = (fxy[0] * fxy[0] + fxy[1] * fxy[1]).sqrt();
     let k = if nxy > max_xy && nxy > 0.0 { max_xy / nxy } else { 1.0 };
     let saturated = k < 1.0 || fz <= 0.0 || fz >= p.max_thrust;
     // No wind-up while saturated: the integral holds.
@@ -175,7 +203,8 @@ pub fn step(p: &Params, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, dt
 }
 
 /// [`step`] for a fixed `dt`, what it works out once (the sub-steps, the
-/// tilt limit's tangent) worked out beforehand: the same result.
+/// tilt limit's tangent, the reciprocals of the mass and inertia) worked
+/// out beforehand.
 #[derive(Clone, Copy, Debug)]
 pub struct Stepper<'a> {
     p: &'a Params,
@@ -184,8 +213,7 @@ pub struct Stepper<'a> {
     k: Constants,
 }
 
-/// What every sub-step works out from the parameters alone (each the same
-/// operations in the same order as written out in place).
+/// What every sub-step works out from the parameters alone.
 #[derive(Clone, Copy, Debug)]
 struct Constants {
     /// tan(max_tilt).
@@ -198,6 +226,10 @@ struct Constants {
     stiffness: Vec3,
     /// J 2 ζ ω_n, per axis.
     damping: Vec3,
+    /// 1 / mass.
+    inv_mass: f64,
+    /// 1 / J, per axis.
+    inv_inertia: Vec3,
 }
 
 impl Constants {
@@ -210,6 +242,8 @@ impl Constants {
             max_thrust2: p.max_thrust * p.max_thrust,
             stiffness: Vec3::from_fn(|k, _| -j[k] * wn * wn),
             damping: Vec3::from_fn(|k, _| j[k] * 2.0 * z * wn),
+            inv_mass: 1.0 / p.mass,
+            inv_inertia: Vec3::from_fn(|k, _| 1.0 / j[k]),
         }
     }
 }
@@ -227,27 +261,41 @@ impl<'a> Stepper<'a> {
 
     /// [`step`]: advances `s` by the step.
     pub fn step(&self, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3) {
-        for _ in 0..self.n {
-            substep(self.p, &self.k, s, command, feed, wind, self.h);
+        self.steps(s, command, feed, 1, |_| wind);
+    }
+
+    /// `count` steps under one `command` and `feed`, each in the wind that
+    /// `wind` gives for the state at its start (the wind's own step): a
+    /// control step of the simulation. The same flight as `count` calls of
+    /// [`Stepper::step`] but for the attitude's re-orthonormalisation, done
+    /// once at the end rather than after every sub-step (in between, the
+    /// exponential map's rotations keep it orthonormal to a few roundings).
+    pub fn steps(&self, s: &mut State, command: Vec3, feed: Vec3, count: usize, mut wind: impl FnMut(&State) -> Vec3) {
+        for _ in 0..count {
+            let air = wind(s);
+            for _ in 0..self.n {
+                substep(self.p, &self.k, s, command, feed, air, self.h);
+            }
         }
+        s.attitude = orthonormalise(&s.attitude);
     }
 }
 
 fn substep(p: &Params, c: &Constants, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, h: f64) {
     let (f, di) = thrust_vector(p, c, s, command, feed);
     s.integral += di * h;
-    // Attitude: the body z axis towards the thrust vector, heading held.
+    // Attitude: the body z axis towards the thrust vector, heading held:
+    // b₂ along b₃ × x, b₁ = b₂ × b₃.
     let b3 = unit_or(f, Vec3::z());
-    let b2 = unit_or(b3.cross(&Vec3::x()), Vec3::y());
+    let b2 = unit_or(Vec3::new(0.0, b3[2], -b3[1]), Vec3::y());
     let b1 = b2.cross(&b3);
-    let rd = Mat3::from_columns(&[b1, b2, b3]);
-    let r = &s.attitude;
-    // e_R = ½ (R_dᵀ R − Rᵀ R_d)^∨
-    let rdt_r = rd.transpose() * r.matrix();
+    let m = s.attitude.matrix();
+    let (r0, r1, r2) = (m.column(0), m.column(1), m.column(2));
+    // e_R = ½ (R_dᵀ R − Rᵀ R_d)^∨, (R_dᵀ R)_ij = b_i · r_j.
     let er = Vec3::new(
-        0.5 * (rdt_r[(2, 1)] - rdt_r[(1, 2)]),
-        0.5 * (rdt_r[(0, 2)] - rdt_r[(2, 0)]),
-        0.5 * (rdt_r[(1, 0)] - rdt_r[(0, 1)]),
+        0.5 * (b3.dot(&r1) - b2.dot(&r2)),
+        0.5 * (b1.dot(&r2) - b3.dot(&r0)),
+        0.5 * (b2.dot(&r0) - b1.dot(&r1)),
     );
     let j = p.inertia;
     let w = s.rates;
@@ -258,16 +306,17 @@ fn substep(p: &Params, c: &Constants, s: &mut State, command: Vec3, feed: Vec3, 
         (c.stiffness[k] * er[k] - c.damping[k] * w[k] + gyro[k]).clamp(-p.max_torque[k], p.max_torque[k])
     });
     // Collective thrust: the thrust vector along the body axis.
-    let thrust = f.dot(&column(r, 2)).clamp(0.0, p.max_thrust);
+    let axis = r2.into_owned();
+    let thrust = f.dot(&axis).clamp(0.0, p.max_thrust);
     // Rigid body, semi-implicit.
-    let wdot = Vec3::from_fn(|k, _| (torque[k] - gyro[k]) / j[k]);
+    let wdot = Vec3::from_fn(|k, _| (torque[k] - gyro[k]) * c.inv_inertia[k]);
     s.rates += wdot * h;
     let air = s.velocity - wind;
-    let force = column(r, 2) * thrust + air * -p.drag;
-    let acc = Vec3::new(force[0] / p.mass, force[1] / p.mass, force[2] / p.mass - G);
+    let force = axis * thrust + air * -p.drag;
+    let acc = Vec3::new(force[0] * c.inv_mass, force[1] * c.inv_mass, force[2] * c.inv_mass - G);
     s.velocity += acc * h;
     s.position += s.velocity * h;
-    s.attitude = orthonormalise(&(s.attitude * exp_so3(s.rates * h)));
+    s.attitude = Rotation::from_matrix_unchecked(m * exp_so3(s.rates * h));
     // The ground holds it up (and, touching it, still).
     if s.position[2] < s.floor {
         s.position[2] = s.floor;
@@ -283,6 +332,49 @@ mod tests {
 
     fn params() -> Params {
         Params::of(&crate::sim::tests::show("").fleet.vehicle)
+    }
+
+    #[test]
+    fn the_exponential_map_is_the_rotation_by_the_vector() {
+        // Either side of the series' bound and far beyond it, along every
+        // axis and a skew one: nalgebra's rotation by the scaled axis.
+        for th in [0.0, 1e-9, 1e-4, 0.01, 0.0299, 0.0301, 0.1, 1.0, 3.0] {
+            for axis in [Vec3::x(), Vec3::y(), Vec3::z(), Vec3::new(0.3, -0.5, 0.81).normalize()] {
+                let w = axis * th;
+                let ours = exp_so3(w);
+                let theirs = *Rotation::new(w).matrix();
+                let err = (ours - theirs).abs().max();
+                assert!(err < 4.0 * f64::EPSILON, "θ {th}: {err:e}\n{ours}\n{theirs}");
+                let ortho = (ours.transpose() * ours - Mat3::identity()).abs().max();
+                assert!(ortho < 4.0 * f64::EPSILON, "θ {th}: not orthonormal by {ortho:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_control_step_is_its_sub_steps_flown_in_turn() {
+        // `steps` re-orthonormalises once at the end; `step` after every
+        // sub-step: the same flight to a few roundings, in a gusty wind
+        // that depends on the state as the simulation's does.
+        let p = params();
+        let stepper = Stepper::new(&p, 0.01);
+        let gust = |s: &State| Vec3::new(3.0 * (s.position[2]).sin(), -2.0, 0.5 * s.velocity[0].cos());
+        let (mut a, mut b) =
+            (State::at_rest(Vec3::new(0.0, 0.0, 10.0), 0.0), State::at_rest(Vec3::new(0.0, 0.0, 10.0), 0.0));
+        for k in 0..400 {
+            #[allow(clippy::cast_precision_loss)]
+            let cmd = Vec3::new(4.0 * (k as f64 * 0.05).sin(), 2.0, -0.5);
+            stepper.steps(&mut a, cmd, Vec3::zeros(), 5, gust);
+            for _ in 0..5 {
+                let w = gust(&b);
+                stepper.step(&mut b, cmd, Vec3::zeros(), w);
+            }
+        }
+        assert!((a.position - b.position).norm() < 1e-9, "{:?} vs {:?}", a.position, b.position);
+        assert!((a.velocity - b.velocity).norm() < 1e-9, "{:?} vs {:?}", a.velocity, b.velocity);
+        let m = a.attitude.matrix();
+        assert!((m.transpose() * m - Mat3::identity()).abs().max() < 1e-15);
+        assert!((m - b.attitude.matrix()).abs().max() < 1e-9);
     }
 
     #[test]

@@ -150,29 +150,63 @@ fn decay(r: f64) -> (f64, f64) {
     (1.0 + a_minus_1, a_minus_1)
 }
 
-/// One exact step of the unit-variance first-order Gauss–Markov process,
-/// given [`decay`] of r = V dt / L.
-fn first_order_at(x: f64, (a, a_minus_1): (f64, f64), rng: &mut Rng) -> f64 {
+/// One exact step of the unit-variance first-order Gauss–Markov process:
+/// x ← a x + √(1 − a²) η, given a and √(1 − a²) ([`Coefficients::first`]).
+fn first_order_at(x: f64, (a, q_sqrt): (f64, f64), rng: &mut Rng) -> f64 {
+    a * x + q_sqrt * rng.next_normal()
+}
+
+/// The first-order step's a = e^{−r} and √(1 − a²), given [`decay`] of r.
+fn first_order_coefficients((a, a_minus_1): (f64, f64)) -> (f64, f64) {
     // 1 − a², the noise variance.
     let q = -a_minus_1 * (1.0 + a);
-    a * x + q.sqrt() * rng.next_normal()
+    (a, q.sqrt())
 }
 
-/// One exact step of the normalised second-order (Dryden v, w) state,
-/// r = V dt / L.
-fn second_order(x: [f64; 2], r: f64, rng: &mut Rng) -> [f64; 2] {
-    second_order_at(x, r, decay(r), rng)
+/// A step of the normalised second-order (Dryden v, w) state worked out
+/// from r = V dt / L: a = e^{−r}, r, and the Cholesky factor of its noise
+/// covariance (l₁₁, l₂₁, l₂₂).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SecondOrder {
+    a: f64,
+    r: f64,
+    l11: f64,
+    l21: f64,
+    l22: f64,
 }
 
-/// [`second_order`] given [`decay`] of r.
-fn second_order_at(x: [f64; 2], r: f64, (a, a_minus_1): (f64, f64), rng: &mut Rng) -> [f64; 2] {
-    let [g0, g1, g2] = gamma_tails(r, a, a_minus_1);
-    // Cholesky of Q = [[g₀, g₁/2], [g₁/2, g₂/2]] (g₀ = 0 only when r = 0).
-    let l11 = g0.sqrt();
-    let l21 = if l11 > 0.0 { 0.5 * g1 / l11 } else { 0.0 };
-    let l22 = (0.5 * g2 - l21 * l21).max(0.0).sqrt();
-    let (n1, n2) = (rng.next_normal(), rng.next_normal());
-    [a * x[0] + l11 * n1, a * (r * x[0] + x[1]) + l21 * n1 + l22 * n2]
+impl SecondOrder {
+    /// The step of r, given [`decay`] of r.
+    fn of(r: f64, (a, a_minus_1): (f64, f64)) -> SecondOrder {
+        let [g0, g1, g2] = gamma_tails(r, a, a_minus_1);
+        // Cholesky of Q = [[g₀, g₁/2], [g₁/2, g₂/2]] (g₀ = 0 only when r = 0).
+        let l11 = g0.sqrt();
+        let l21 = if l11 > 0.0 { 0.5 * g1 / l11 } else { 0.0 };
+        let l22 = (0.5 * g2 - l21 * l21).max(0.0).sqrt();
+        SecondOrder { a, r, l11, l21, l22 }
+    }
+
+    /// One exact step of the state `x`.
+    fn step(&self, x: [f64; 2], rng: &mut Rng) -> [f64; 2] {
+        let (n1, n2) = (rng.next_normal(), rng.next_normal());
+        [self.a * x[0] + self.l11 * n1, self.a * (self.r * x[0] + x[1]) + self.l21 * n1 + self.l22 * n2]
+    }
+}
+
+/// What a step of the turbulence works out from its length, the altitude
+/// and the airspeed before it draws anything: the intensities, and each
+/// filter's decay and noise factors ([`Wind::coefficients`]). A step with
+/// them ([`Wind::step_with`]) is exact for those parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coefficients {
+    /// [σ_u, σ_v, σ_w], m/s.
+    sigma: [f64; 3],
+    /// The u filter's a and √(1 − a²).
+    first: (f64, f64),
+    /// The v filter's step.
+    v: SecondOrder,
+    /// The w filter's step.
+    w: SecondOrder,
 }
 
 /// The unit-variance Dryden v/w output of a normalised second-order state.
@@ -247,8 +281,20 @@ impl Wind {
     /// there and then: steady plus turbulence, m/s, world frame, z up.
     /// [`Turbulence::None`] returns exactly the steady wind.
     pub fn step(&mut self, dt: f64, altitude_m: f64, airspeed: f64) -> [f64; 3] {
+        match self.coefficients(dt, altitude_m, airspeed) {
+            Some(c) => self.step_with(&c),
+            None => self.steady,
+        }
+    }
+
+    /// What [`Wind::step`] works out from `dt`, `altitude_m` and
+    /// `airspeed` before it draws (`None` for [`Turbulence::None`]): a step
+    /// with them is [`Wind::step_with`], and several steps of the same
+    /// length at nearly the same altitude and airspeed may share them.
+    #[must_use]
+    pub fn coefficients(&self, dt: f64, altitude_m: f64, airspeed: f64) -> Option<Coefficients> {
         if self.turbulence == Turbulence::None {
-            return self.steady;
+            return None;
         }
         let passing = airspeed.max(self.speed).max(MIN_PASSING_SPEED);
         // Not passing × max(dt, 0): ∞ × 0 would be NaN.
@@ -256,13 +302,25 @@ impl Wind {
         let (sigma, [l_u, l_v, l_w]) = parameters(self.turbulence, altitude_m);
         let r = |l: f64| (distance / l).min(R_MAX);
         // L_u = L_v: one decay for both (the same as two).
-        let (r_u, r_v) = (r(l_u), r(l_v));
+        let (r_u, r_v, r_w) = (r(l_u), r(l_v), r(l_w));
         let d_u = decay(r_u);
         let d_v = if r_v.to_bits() == r_u.to_bits() { d_u } else { decay(r_v) };
-        self.u = first_order_at(self.u, d_u, &mut self.rng);
-        self.v = second_order_at(self.v, r_v, d_v, &mut self.rng);
-        self.w = second_order(self.w, r(l_w), &mut self.rng);
-        let gust = self.gust(sigma);
+        Some(Coefficients {
+            sigma,
+            first: first_order_coefficients(d_u),
+            v: SecondOrder::of(r_v, d_v),
+            w: SecondOrder::of(r_w, decay(r_w)),
+        })
+    }
+
+    /// Advances the turbulence by the step `c` stands for and returns the
+    /// wind velocity then: [`Wind::step`] with its coefficients worked out
+    /// beforehand (the same bits).
+    pub fn step_with(&mut self, c: &Coefficients) -> [f64; 3] {
+        self.u = first_order_at(self.u, c.first, &mut self.rng);
+        self.v = c.v.step(self.v, &mut self.rng);
+        self.w = c.w.step(self.w, &mut self.rng);
+        let gust = self.gust(c.sigma);
         [self.steady[0] + gust[0], self.steady[1] + gust[1], self.steady[2] + gust[2]]
     }
 
@@ -504,6 +562,45 @@ mod tests {
             let got = wind.gust(sigma);
             assert!(got.iter().zip(want).all(|(x, y)| (x - y).abs() < 1e-12), "{got:?} {want:?}");
         }
+    }
+
+    #[test]
+    fn coefficients_held_over_a_control_step_change_the_gusts_by_little() {
+        // A vehicle climbing at 5 m/s and speeding up through the air: the
+        // simulation works the filters out at each control step's start
+        // and holds them over its five sub-steps. The same draws, so the
+        // gusts differ only by how far the parameters moved in 50 ms.
+        let (mut fresh, mut held) =
+            (Wind::new(3.0, 0.0, Turbulence::Moderate, 9, 4), Wind::new(3.0, 0.0, Turbulence::Moderate, 9, 4));
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        let steady = fresh.steady();
+        for k in 0..2000 {
+            let at = |s: usize| {
+                #[allow(clippy::cast_precision_loss)]
+                let t = (5 * k + s) as f64 * DT;
+                (5.0 + 5.0 * t, 2.0 + 0.2 * t)
+            };
+            let (h0, v0) = at(0);
+            let c = held.coefficients(DT, h0, v0).unwrap_or_else(|| panic!("no turbulence"));
+            for s in 0..5 {
+                let (h, v) = at(s);
+                let a = fresh.step(DT, h, v);
+                let b = held.step_with(&c);
+                if k == 0 && s == 0 {
+                    // The first step is the same step.
+                    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+                }
+                for i in 0..3 {
+                    worst = worst.max((a[i] - b[i]).abs());
+                    scale = scale.max((a[i] - steady[i]).abs());
+                }
+            }
+        }
+        // Gusts of metres per second (moderate turbulence), the held
+        // filters' within a hundredth of them of the fresh filters'.
+        assert!(scale > 1.0, "{scale}");
+        assert!(worst < 0.01 * scale, "held coefficients moved a gust by {worst} m/s of {scale}");
+        assert!(worst > 0.0, "held coefficients changed nothing: the test tests nothing");
     }
 
     #[test]
