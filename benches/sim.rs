@@ -13,6 +13,10 @@
 //! `-- --compile-only` stops before the flights: under callgrind, its
 //! instruction count taken from a whole run's is the flights' alone.
 //!
+//! `-- --parts` instead times a vehicle's control step taken apart (the
+//! quadrotor's integration steps, the turbulence's with its filters worked
+//! out at each step or held over the control step).
+//!
 //! `-- --gains` instead sweeps the controller's gains on the paper's
 //! figure 5 show (15 vehicles, nominal run) and prints the tracking and
 //! synchrony errors of each combination, best first: how the defaults
@@ -69,9 +73,68 @@ fn sweep() {
     }
 }
 
+/// `-- --parts`: a vehicle's control step taken apart, each part timed on
+/// one thread over many steps: the quadrotor's five integration steps
+/// (`quad::Stepper::steps`), and the Dryden turbulence's five steps with
+/// the filters worked out at each (`wind::Wind::step`) or once for the
+/// control step (`wind::Wind::coefficients`, then `step_with`, as the
+/// simulation does).
+fn parts() {
+    use showc::math::Vec3;
+    use showc::sim::{quad, wind};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/paper/fig5_sphere_square.show");
+    let c = driver::compile_file(&path);
+    let Some(show) = c.ir.as_ref() else {
+        eprintln!("the show did not compile");
+        std::process::exit(1);
+    };
+    let p = quad::Params::of(&show.fleet.vehicle);
+    let h = show.simulation.step;
+    let stepper = quad::Stepper::new(&p, h);
+    let steps = 200_000u32;
+    // A vehicle climbing and weaving through a gusty wind.
+    let mut s = quad::State::at_rest(Vec3::new(0.0, 0.0, 10.0), 0.0);
+    let t = Instant::now();
+    for k in 0..steps {
+        let a = f64::from(k) * 0.05;
+        let cmd = Vec3::new(3.0 * a.sin(), 2.0 * a.cos(), 0.5 * (0.3 * a).sin());
+        stepper.steps(&mut s, cmd, Vec3::zeros(), 5, |q| Vec3::new(3.0, 0.5 * q.position[2].sin(), 0.0));
+    }
+    let quad_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
+    let mut fresh = wind::Wind::new(3.0, 0.0, Turbulence::Light, 1, 0);
+    let mut sum = 0.0;
+    let t = Instant::now();
+    for k in 0..steps {
+        let alt = 20.0 + 10.0 * (f64::from(k) * 1e-3).sin();
+        for _ in 0..5 {
+            sum += fresh.step(h, alt, 4.0)[0];
+        }
+    }
+    let fresh_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
+    let mut held = wind::Wind::new(3.0, 0.0, Turbulence::Light, 1, 0);
+    let t = Instant::now();
+    for k in 0..steps {
+        let alt = 20.0 + 10.0 * (f64::from(k) * 1e-3).sin();
+        if let Some(c) = held.coefficients(h, alt, 4.0) {
+            for _ in 0..5 {
+                sum += held.step_with(&c)[0];
+            }
+        }
+    }
+    let held_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
+    println!("one vehicle's control step (5 integration steps of {:.0} ms), {steps} steps, one thread:", h * 1e3);
+    println!("  quadrotor                      {quad_ns:8.0} ns (ends at {:.1} m)", s.position.norm());
+    println!("  turbulence, filters per step   {fresh_ns:8.0} ns");
+    println!("  turbulence, filters held       {held_ns:8.0} ns (checksum {sum:.3})");
+}
+
 fn main() {
     if std::env::args().any(|a| a == "--gains") {
         sweep();
+        return;
+    }
+    if std::env::args().any(|a| a == "--parts") {
+        parts();
         return;
     }
     let quick = std::env::args().any(|a| a == "--quick");

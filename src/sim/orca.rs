@@ -16,7 +16,7 @@
 //! also be reachable within the step (a ball of radius a_max·dt around the
 //! current one), the speed limit then kept by planes tangent to the speed
 //! sphere. Neighbours come from the k-d tree
-//! ([`crate::geom::kdtree::KdTree`]) rebuilt every step (see
+//! ([`crate::geom::kdtree::KdTree`]), built at each step that searches it (see
 //! [`super::neighbours`], which runs a vehicle's step as the simulation
 //! does).
 
