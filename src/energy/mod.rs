@@ -256,7 +256,7 @@ fn fly(
         let t0 = t_off + j as f64 * STEP_S;
         let t1 = (t0 + STEP_S).min(t_land);
         let (tm, dt) = (0.5 * (t0 + t1), t1 - t0);
-        let (p, v, a) = (spline.position(tm), spline.velocity(tm), spline.acceleration(tm));
+        let [p, v, a] = spline.state(tm);
         if let Some(w) = w.as_mut() {
             let rel = [v[0] - gust[0], v[1] - gust[1], v[2] - gust[2]];
             let airspeed = (rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2]).sqrt();

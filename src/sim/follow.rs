@@ -120,7 +120,7 @@ impl<'a> Path<'a> {
         #[allow(clippy::cast_precision_loss)]
         let t = (k as f64 * self.dt).min(self.end);
         match &self.source {
-            Source::Spline(s) => [s.position(t).into(), s.velocity(t).into(), s.acceleration(t).into()],
+            Source::Spline(s) => s.state(t).map(Vec3::from),
             Source::Pieces(pieces) => {
                 let (Some(first), Some(last)) = (pieces.first(), pieces.last()) else {
                     return [Vec3::zeros(); 3];

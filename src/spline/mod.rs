@@ -192,6 +192,20 @@ impl Spline {
         comb(&basis::dd_weights(u), &self.points(i)).map(|x| x / (self.period * self.period))
     }
 
+    /// Position, velocity and acceleration at flight time `t`, from one
+    /// look-up of the segment: [`Spline::position`], [`Spline::velocity`]
+    /// and [`Spline::acceleration`], bit for bit (the same operations).
+    #[must_use]
+    pub fn state(&self, t: f64) -> [[f64; 3]; 3] {
+        let (i, u) = self.locate(t);
+        let c = self.points(i);
+        [
+            comb(&basis::weights(u), &c),
+            comb(&basis::d_weights(u), &c).map(|x| x / self.period),
+            comb(&basis::dd_weights(u), &c).map(|x| x / (self.period * self.period)),
+        ]
+    }
+
     /// Jerk on segment `seg` (constant there), m/s³: the third difference
     /// of its control points over Δt̃³.
     #[must_use]
@@ -440,4 +454,27 @@ pub fn to_json(s: &Splines) -> Result<String, String> {
     let mut out = serde_json::to_string(&v).map_err(|e| e.to_string())?;
     out.push('\n');
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_state_is_the_three_evaluations_bit_for_bit() {
+        // A short spline (fewer control points than a segment reads), a
+        // long one, and times before, inside, on the knots and after.
+        let long: Vec<[f64; 3]> =
+            (0..12).map(|i| f64::from(i)).map(|x| [x.sin() * 3.0, x * x * 0.1, 1.0 + x.cos()]).collect();
+        for control in [vec![[1.0, 2.0, 3.0], [2.0, 2.5, 3.5]], long] {
+            let s = Spline { period: 0.5, control };
+            for k in -4..60 {
+                let t = f64::from(k) * 0.0937;
+                let [p, v, a] = s.state(t);
+                assert_eq!(p.map(f64::to_bits), s.position(t).map(f64::to_bits), "t {t}");
+                assert_eq!(v.map(f64::to_bits), s.velocity(t).map(f64::to_bits), "t {t}");
+                assert_eq!(a.map(f64::to_bits), s.acceleration(t).map(f64::to_bits), "t {t}");
+            }
+        }
+    }
 }
