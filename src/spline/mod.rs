@@ -464,8 +464,7 @@ mod tests {
     fn a_state_is_the_three_evaluations_bit_for_bit() {
         // A short spline (fewer control points than a segment reads), a
         // long one, and times before, inside, on the knots and after.
-        let long: Vec<[f64; 3]> =
-            (0..12).map(|i| f64::from(i)).map(|x| [x.sin() * 3.0, x * x * 0.1, 1.0 + x.cos()]).collect();
+        let long: Vec<[f64; 3]> = (0..12).map(f64::from).map(|x| [x.sin() * 3.0, x * x * 0.1, 1.0 + x.cos()]).collect();
         for control in [vec![[1.0, 2.0, 3.0], [2.0, 2.5, 3.5]], long] {
             let s = Spline { period: 0.5, control };
             for k in -4..60 {
