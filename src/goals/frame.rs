@@ -106,7 +106,8 @@ pub(super) fn relabel(prev: &FrameGoals, f: &ir::Frame, sg: &SceneGoals) -> Fram
 /// A frame's goals from its scene's: optimised for the viewpoints,
 /// with their coverage costs. `in_move` is a frame inside a move (between
 /// two keyframes), whose viewpoint optimisation runs at most
-/// [`MOVE_VIEW_ITERATIONS`] iterations.
+/// [`MOVE_VIEW_ITERATIONS`] iterations. Also gives the primary point
+/// viewpoint's assignment of the points (a hint for the next frame's).
 pub(super) fn finish(
     f: &ir::Frame,
     sg: &SceneGoals,
@@ -114,7 +115,7 @@ pub(super) fn finish(
     views: &[ir::Viewpoint],
     s: &Settings,
     in_move: bool,
-) -> FrameGoals {
+) -> (FrameGoals, Option<Vec<u32>>) {
     let points = &sg.set.points;
     // Each viewpoint's view of the points, once (the primary's first).
     let planes: Vec<Option<ViewPlane>> = views.iter().map(|v| ViewPlane::of(points, v)).collect();
@@ -133,10 +134,14 @@ pub(super) fn finish(
         Target::None => None,
         // One point viewpoint: the paper's optimisation in its image.
         Target::Point(i, v, pl) => {
-            let o = viewpoint::optimise_until(
+            // The first assignment starts from the last frame's view of
+            // these points, or from the volumetric one.
+            let hint = sg.view_assign.as_deref().map_or(sg.assign.as_slice(), Vec::as_slice);
+            let o = viewpoint::optimise_hinted(
                 points,
                 &sg.g0,
                 sg.view_init.as_deref(),
+                Some(hint),
                 &pl,
                 v.weight.unwrap_or(f64::INFINITY),
                 stop,
@@ -202,7 +207,7 @@ pub(super) fn finish(
     };
     let parts = parts_in(sg, f);
     let (colours, lit) = lights_of(&sg.actors, &parts);
-    FrameGoals {
+    let fg = FrameGoals {
         frame: f.index,
         time: f.time,
         positions,
@@ -217,7 +222,8 @@ pub(super) fn finish(
         min_spacing: closest.map(|(d, _, _)| d),
         closest: closest.map(|(_, i, _)| i),
         coverage,
-    }
+    };
+    (fg, view_assign)
 }
 
 /// What a frame's goals are optimised for.

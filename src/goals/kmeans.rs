@@ -154,6 +154,32 @@ fn local2<const K: usize>(p: &[f64; K], a: u32, s: u32, centres: &[[f64; K]], nb
     nb.complete.then_some(best)
 }
 
+/// The squared distance from `p` to its nearest centre, found among the
+/// neighbours of centre `c` (at squared distance `d` from `p`), or `None`
+/// where the neighbour row does not reach far enough (the tree then
+/// answers).
+///
+/// The nearest centre is no farther from `p` than `c`, so it lies within
+/// `2·|p − c|` of `c` (triangle inequality): a row that reaches beyond that
+/// holds it. The value is the minimum of the same squared distances the
+/// tree would compare, so the same bits.
+#[inline]
+fn local1<const K: usize>(p: &[f64; K], c: u32, d: f64, centres: &[[f64; K]], nb: &Neighbours) -> Option<f64> {
+    if nb.m == 0 || !d.is_finite() {
+        return None;
+    }
+    // A little slack for rounding: a candidate too many costs nothing.
+    let reach = 2.0 * d.sqrt() * (1.0 + 1e-9) + 1e-12;
+    let mut best = d;
+    for &(dist, j) in &nb.list[c as usize * nb.m..(c as usize + 1) * nb.m] {
+        if dist - nb.slack > reach {
+            return Some(best);
+        }
+        best = best.min(d2(p, &centres[j as usize]));
+    }
+    nb.complete.then_some(best)
+}
+
 /// The sum of `f(i)` over `0..n`, in a fixed order whatever the threads.
 fn ordered_sum(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {
     let parts: Vec<f64> = (0..n.div_ceil(CHUNK))
@@ -340,10 +366,29 @@ pub fn lloyd<const K: usize>(
 /// [`lloyd`], which also stops before an iteration once `progress` is
 /// cancelled (the result is then of the iterations run, and not converged).
 #[must_use]
-#[allow(clippy::too_many_lines)]
 pub fn lloyd_until<const K: usize>(
     points: &[[f64; K]],
     init: Vec<[f64; K]>,
+    update: Update<'_, K>,
+    stop: Stop,
+    progress: Option<&crate::progress::Progress>,
+) -> Clustering<K> {
+    lloyd_hinted(points, init, None, update, stop, progress)
+}
+
+/// [`lloyd_until`] whose initial assignment starts from `hint`: per point,
+/// a centre it is likely nearest to (such as the assignment of the frame
+/// before, moved with the shape). A point's two nearest centres are then
+/// looked for among its hint's nearest centres first, the k-d tree
+/// answering where those do not reach; the assignment, and so the whole
+/// result, is the same whatever the hint holds (indices out of range are
+/// ignored), only faster for a good one.
+#[must_use]
+#[allow(clippy::too_many_lines)]
+pub fn lloyd_hinted<const K: usize>(
+    points: &[[f64; K]],
+    init: Vec<[f64; K]>,
+    hint: Option<&[u32]>,
     update: Update<'_, K>,
     stop: Stop,
     progress: Option<&crate::progress::Progress>,
@@ -373,12 +418,30 @@ pub fn lloyd_until<const K: usize>(
             converged: false,
         };
     }
+    // The neighbour rows, kept while the centres move little: made again
+    // once they may have moved a quarter of the mean half gap. A hinted
+    // start makes them for the initial centres, and the first iteration
+    // keeps them (with the centres' moves as slack).
+    let mut nb: Option<Neighbours> = None;
     // Initial assignment: exact two nearest centres.
     {
         let tree = KdTree::new(&centres);
+        let hint = hint.filter(|_| k > 1);
+        if hint.is_some() {
+            nb = Some(Neighbours::new(&tree, &centres));
+        }
+        let rows = nb.as_ref();
+        let centres = &centres;
         assign.par_chunks_mut(CHUNK).zip(bounds.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (a, b))| {
             for (j, (ai, bi)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
-                let nn = tree.nearest2(&points[c * CHUNK + j]);
+                let p = &points[c * CHUNK + j];
+                // The hint and its nearest other centre: the two nearest
+                // lie within reach of the hint's row, or the tree answers.
+                let local = hint.and_then(|h| h.get(c * CHUNK + j)).zip(rows).and_then(|(&h, nb)| {
+                    let s = nb.list.get((h as usize).checked_mul(nb.m)?)?.1;
+                    local2(p, h, s, centres, nb)
+                });
+                let nn = local.unwrap_or_else(|| tree.nearest2(p));
                 *ai = nn.first;
                 *bi = Bound { upper: nn.d1.sqrt(), lower: nn.d2.sqrt(), second: nn.second };
             }
@@ -387,9 +450,6 @@ pub fn lloyd_until<const K: usize>(
     let mut iterations = 0;
     let mut previous = f64::INFINITY;
     let mut half_gap = vec![0.0; k];
-    // The neighbour rows, kept while the centres move little: made again
-    // once they may have moved a quarter of the mean half gap.
-    let mut nb: Option<Neighbours> = None;
     loop {
         if iterations >= stop.max_iterations || progress.is_some_and(crate::progress::Progress::is_cancelled) {
             break;
@@ -570,12 +630,14 @@ pub fn inertia<const K: usize>(points: &[[f64; K]], centres: &[[f64; K]], hint: 
         return 0.0;
     }
     let tree = KdTree::new(centres);
-    // A point nearer its hint than half the way to the hint's nearest other
-    // centre has the hint as its nearest centre, strictly (Elkan's lemma):
-    // no search. The margin keeps rounding from making a tie of it.
-    let reach: Vec<f64> = match hint {
-        Some(_) if centres.len() > 1 => centres.par_iter().map(|c| tree.nearest2(c).d2 * (0.25 - 1e-9)).collect(),
-        _ => vec![],
+    // Each centre's nearest others: a point's nearest centre is looked for
+    // among its hint's first (no farther from the hint than twice the
+    // point's distance to it); a point nearer its hint than half the way to
+    // the hint's nearest other centre needs no other distance (Elkan's
+    // lemma). The tree answers where a row does not reach.
+    let rows = match hint {
+        Some(_) if centres.len() > 1 => Some(Neighbours::new(&tree, centres)),
+        _ => None,
     };
     ordered_sum(points.len(), |j| {
         let p = &points[j];
@@ -584,9 +646,9 @@ pub fn inertia<const K: usize>(points: &[[f64; K]], centres: &[[f64; K]], hint: 
             .filter(|&&c| (c as usize) < centres.len())
             .map(|&c| (c, d2(&centres[c as usize], p)));
         if let Some((c, d)) = h
-            && reach.get(c as usize).is_some_and(|&r| d < r)
+            && let Some(nearest) = rows.as_ref().and_then(|nb| local1(p, c, d, centres, nb))
         {
-            return d;
+            return nearest;
         }
         let (c, _) = tree.nearest_from(p, h);
         d2(p, &centres[c as usize])
@@ -723,6 +785,36 @@ mod tests {
         assert_eq!(fast.assign, a);
         for (x, y) in fast.centres.iter().zip(&c) {
             assert!(d2(x, y) < 1e-20);
+        }
+    }
+
+    #[test]
+    fn a_hinted_start_changes_nothing() {
+        // The first assignment looked for among the hint's nearest centres
+        // is the tree's, whatever the hint: right (the assignment the
+        // centres had), shifted to a neighbour, wrong, out of range.
+        for (dims, n, k, seed) in [(2usize, 20_000, 300, 1u64), (3, 12_000, 200, 2), (2, 500, 2, 3)] {
+            let pts: Vec<[f64; 3]> =
+                blob(n, seed).iter().map(|p| [p[0], p[1], if dims == 3 { p[2] } else { 0.0 }]).collect();
+            let init = kmeans_pp(&pts, k, &mut Rng::new(seed, 5));
+            let stop = Stop { max_iterations: 12, tolerance: 0.0, min_drift: 0.0 };
+            let anchored = Update::Anchored { anchors: &init, c: 3.0 };
+            for update in [Update::Mean, anchored] {
+                let plain = lloyd(&pts, init.clone(), update, stop);
+                let tree = KdTree::new(&init);
+                let right: Vec<u32> = pts.iter().map(|p| tree.nearest2(p).first).collect();
+                let second: Vec<u32> = pts.iter().map(|p| tree.nearest2(p).second).collect();
+                #[allow(clippy::cast_possible_truncation)]
+                let wrong: Vec<u32> = (0..n).map(|j| (j * 7 % k) as u32).collect();
+                for hint in [right, second, wrong, vec![u32::MAX; n], vec![0; 3]] {
+                    let h = lloyd_hinted(&pts, init.clone(), Some(&hint), update, stop, None);
+                    assert_eq!(h.assign, plain.assign);
+                    assert_eq!(h.centres, plain.centres);
+                    assert_eq!(h.iterations, plain.iterations);
+                    assert_eq!(h.history, plain.history);
+                    assert_eq!(h.objective.to_bits(), plain.objective.to_bits());
+                }
+            }
         }
     }
 

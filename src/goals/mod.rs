@@ -256,6 +256,12 @@ struct SceneGoals {
     view_init: Option<Vec<[f64; 3]>>,
     /// The goals after the viewpoint, once known.
     view: Option<Vec<[f64; 3]>>,
+    /// Each point's goal in the primary viewpoint's image at the last frame
+    /// optimised for it with these points (moved with them): where the next
+    /// optimisation's first assignment starts looking. A hint only, never
+    /// the result; not kept in a snapshot.
+    #[serde(skip)]
+    view_assign: Option<Arc<Vec<u32>>>,
     /// The earlier keyframe whose goals these are ([`Start::Repeat`]).
     repeats: Option<usize>,
 }
@@ -519,6 +525,10 @@ pub fn prefix_reads(show: &ir::Show) -> (PrefixHead<'_>, Vec<PrefixFrame<'_>>) {
     (head, frames)
 }
 
+/// A frame's point set and goals, and what each viewpoint saw of them
+/// ([`viewpoint::Watch::look`]).
+type Looked = (Arc<PointSet>, Vec<[f64; 3]>, Vec<Option<(f64, usize)>>);
+
 /// The pass itself, without the search for how many vehicles fit: the
 /// outcome, and one query per shape found too small. From `resume`'s
 /// frame on when given (its goals lit again for `show`, whose colours the
@@ -569,6 +579,8 @@ fn run_pass(
     st.at_keyframe.resize(kfs.len(), None);
     let Snapshot { next: first, mut last, mut at_keyframe, mut ends, mut frames, mut errors, mut queries, mut watch } =
         st;
+    // The points, goals and view of the last frame the viewpoints looked at.
+    let mut looked: Option<Looked> = None;
     let mut timed = |f: &mut dyn FnMut() -> FrameGoals| {
         let t = std::time::Instant::now();
         let out = f();
@@ -608,20 +620,38 @@ fn run_pass(
                         continue;
                     }
                 };
+                let mut view_assign = None;
                 let fg = match &last {
                     // The same shapes: the same goals (lights per frame).
                     Some(l) if sg.start == Start::Same => relabel(&l.goals, f, &sg),
                     _ if let Some(fg) = repeated(&sg, f, &at_keyframe) => fg,
-                    _ => timed(&mut || finish(f, &sg, primary, &show.viewpoints, &s, f.toward.is_some())),
+                    _ => timed(&mut || {
+                        let (fg, assign) = finish(f, &sg, primary, &show.viewpoints, &s, f.toward.is_some());
+                        view_assign = assign;
+                        fg
+                    }),
                 };
                 check_fits(&sg, &fg, f, primary, &s, &mut errors, &mut queries);
-                watch.frame(&show.viewpoints, &sg.set.points, &fg.positions, f);
+                // A frame showing the points and goals looked at last (a
+                // hold) is seen as they were: no need to look again.
+                let again =
+                    looked.as_ref().is_some_and(|(set, goals, _)| Arc::ptr_eq(set, &sg.set) && *goals == fg.positions);
+                if !again {
+                    let seen = viewpoint::Watch::look(&show.viewpoints, &sg.set.points, &fg.positions);
+                    looked = Some((sg.set.clone(), fg.positions.clone(), seen));
+                }
+                if let Some((_, _, seen)) = &looked {
+                    watch.seen(seen, fg.positions.len(), f);
+                }
                 visit(&fg, &sg.set);
+                let mut sg = sg;
+                if let Some(a) = view_assign {
+                    sg.view_assign = Some(Arc::new(a));
+                }
                 if f.toward.is_none() {
                     at_keyframe[f.keyframe] = Some((sg.clone(), fg.clone()));
                 }
                 frames.push(fg.clone());
-                let mut sg = sg;
                 sg.view = Some(fg.positions.clone());
                 last = Some(Finished { scene: sg, goals: fg });
             }
@@ -638,7 +668,7 @@ fn run_pass(
                             if let Some(fg) = repeated(&g, f, known) {
                                 return (g, fg);
                             }
-                            let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s, false));
+                            let fg = timed(&mut || finish(f, &g, primary, &show.viewpoints, &s, false).0);
                             (g, fg)
                         })
                     };

@@ -104,6 +104,9 @@ pub(super) fn moved_scene(prev: &SceneGoals, actors: &[Actor], n: usize) -> Opti
         start: Start::Moved,
         view_init: prev.view.as_ref().map(|v| carry(v)),
         view: None,
+        // The same points, moved: the previous view's assignment is where
+        // this frame's starts looking.
+        view_assign: prev.view_assign.clone(),
         repeats: None,
     })
 }

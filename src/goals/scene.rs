@@ -86,6 +86,7 @@ pub(super) fn scene_goals(
             start: Start::Repeat,
             view_init: None,
             view: None,
+            view_assign: None,
             repeats: Some(k),
         });
     }
@@ -136,6 +137,7 @@ pub(super) fn scene_goals(
         start,
         view_init,
         view: None,
+        view_assign: None,
         repeats: None,
     })
 }

@@ -19,7 +19,7 @@
 //! and both terms of eq. (1) are squared 2-D distances, so the optimum is
 //! the same.
 
-use super::kmeans::{Clustering, Stop, Update, inertia, lloyd_until};
+use super::kmeans::{Clustering, Stop, Update, inertia, lloyd_hinted};
 use crate::math::{AsVec3, Vec3};
 
 /// A viewpoint's image plane for a point set, seen through a pinhole at
@@ -232,6 +232,25 @@ pub fn optimise_until(
     stop: Stop,
     progress: Option<&crate::progress::Progress>,
 ) -> ViewOptimised {
+    optimise_hinted(points, g0, init, None, plane, c_hat, stop, progress)
+}
+
+/// [`optimise_until`] whose first assignment of the points' images starts
+/// from `hint`, a goal per point (such as the frame before's
+/// [`ViewOptimised::assign`], moved with the shape): faster for a good
+/// hint, the same result whatever it holds.
+#[must_use]
+#[allow(clippy::too_many_arguments)]
+pub fn optimise_hinted(
+    points: &[[f64; 3]],
+    g0: &[[f64; 3]],
+    init: Option<&[[f64; 3]]>,
+    hint: Option<&[u32]>,
+    plane: &ViewPlane,
+    c_hat: f64,
+    stop: Stop,
+    progress: Option<&crate::progress::Progress>,
+) -> ViewOptimised {
     let seen = Seen::new(points, g0, plane);
     let start: Vec<[f64; 2]> = match init {
         Some(i) if i.len() == g0.len() => {
@@ -241,7 +260,9 @@ pub fn optimise_until(
     };
     #[allow(clippy::cast_precision_loss)]
     let c = if g0.is_empty() { 0.0 } else { c_hat * seen.x2.len() as f64 / g0.len() as f64 };
-    let clustering = lloyd_until(&seen.x2, start, Update::Anchored { anchors: &seen.g2, c }, stop, progress);
+    let hint = seen.hint(hint);
+    let clustering =
+        lloyd_hinted(&seen.x2, start, hint.as_deref(), Update::Anchored { anchors: &seen.g2, c }, stop, progress);
     let mut held = vec![0usize; seen.g2.len()];
     for &a in &clustering.assign {
         if let Some(h) = held.get_mut(a as usize) {
@@ -285,7 +306,18 @@ pub fn cost_2d_from(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane, 
 /// `goals`, rad: the field of view that would see them all is twice it.
 #[must_use]
 pub fn reach(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane) -> f64 {
-    points.iter().chain(goals).map(|p| plane.angle(*p)).fold(0.0, f64::max)
+    // The widest angle is that of the smallest cosine (arccos falls): one
+    // arccos, not one per point. The eye itself counts as angle 0.
+    let smallest = points
+        .iter()
+        .chain(goals)
+        .filter_map(|p| {
+            let r = p.vec3() - plane.eye;
+            let len = r.norm();
+            (len >= 1e-12).then(|| (r.dot(&plane.normal) / len).clamp(-1.0, 1.0))
+        })
+        .fold(f64::INFINITY, f64::min);
+    if smallest.is_finite() { smallest.acos().max(0.0) } else { 0.0 }
 }
 
 /// How many of `goals` the view does not see (outside its cone or behind
@@ -324,15 +356,33 @@ impl Watch {
         goals: &[[f64; 3]],
         f: &crate::ir::Frame,
     ) {
-        if self.views.len() < views.len() {
-            self.views.resize(views.len(), Watched::default());
+        let looked = Watch::look(views, points, goals);
+        self.seen(&looked, goals.len(), f);
+    }
+
+    /// What every viewpoint sees of a frame's points and goals: its widest
+    /// angle from the axis and how many goals it does not see (`None` for a
+    /// viewpoint with no view of them). The same for the same points and
+    /// goals: a frame that shows its predecessor's again need not look.
+    #[must_use]
+    pub fn look(views: &[crate::ir::Viewpoint], points: &[[f64; 3]], goals: &[[f64; 3]]) -> Vec<Option<(f64, usize)>> {
+        views
+            .iter()
+            .map(|v| ViewPlane::of(points, v).map(|plane| (reach(points, goals, &plane), unseen(goals, &plane))))
+            .collect()
+    }
+
+    /// Records what [`Watch::look`] saw of frame `f`, which has `goals`
+    /// goals.
+    pub fn seen(&mut self, looked: &[Option<(f64, usize)>], goals: usize, f: &crate::ir::Frame) {
+        if self.views.len() < looked.len() {
+            self.views.resize(looked.len(), Watched::default());
         }
-        for (v, w) in views.iter().zip(&mut self.views) {
-            let Some(plane) = ViewPlane::of(points, v) else { continue };
-            w.reach = w.reach.max(reach(points, goals, &plane));
-            let n = unseen(goals, &plane);
+        for (l, w) in looked.iter().zip(&mut self.views) {
+            let Some((r, n)) = *l else { continue };
+            w.reach = w.reach.max(r);
             if n > 0 {
-                w.first.get_or_insert((f.keyframe, f.time, n, goals.len()));
+                w.first.get_or_insert((f.keyframe, f.time, n, goals));
                 if !w.keyframes.contains(&f.keyframe) {
                     w.keyframes.push(f.keyframe);
                 }
