@@ -8,6 +8,13 @@
 //! figures as JSON, for `benches/kmeans_vs_sklearn.py` to run scikit-learn
 //! on the same data in the same run.
 //!
+//! Then, at each size, what the hinted searches save: the coverage cost
+//! (eq. 16) of the result, searched from the tree alone and from the
+//! assignment as a hint; and a turning frame's 2-D optimisation (the
+//! shell's points projected, its converged centres turned by 1.5° as the
+//! start), its first assignment from the tree and from the frame before's.
+//! Each pair gives the same bits (checked), only the time differs.
+//!
 //! `cargo bench --bench kmeans -- --show FILE [--goals OUT]` instead runs
 //! only the goals pass (sampling, k-means, viewpoint) on a show, prints the
 //! time of its two stages, and writes `goals.json` to OUT if given: the
@@ -18,7 +25,7 @@ mod common;
 use common::{dump_dir, write_f64s};
 use std::time::Instant;
 
-use showc::goals::kmeans::{Stop, Update, lloyd};
+use showc::goals::kmeans::{Stop, Update, inertia, lloyd, lloyd_hinted};
 use showc::rng::Rng;
 
 /// Points uniformly in the shell between radii 8 and 10 m.
@@ -112,5 +119,53 @@ fn main() -> std::io::Result<()> {
     if let Some(dir) = &dump {
         std::fs::write(dir.join("showc.json"), format!("[{}]\n", results.join(",\n")))?;
     }
+    hinted(repeats);
     Ok(())
+}
+
+/// The best of `repeats` timings of `f`, s, and its last result.
+fn best_of<T>(repeats: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut out = f();
+    for _ in 0..repeats {
+        let t = Instant::now();
+        out = f();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    (best, out)
+}
+
+/// The hinted searches against the tree alone, at the three sizes.
+fn hinted(repeats: usize) {
+    println!(
+        "{:>8} {:>6} {:>14} {:>14} {:>16} {:>16}",
+        "points", "goals", "cost ms", "cost hinted", "turn 2-D ms", "turn hinted"
+    );
+    for (n, k) in [(50_000, 500), (100_000, 1000), (200_000, 2000)] {
+        let pts = shell(n, 7);
+        let full = Stop { max_iterations: 30, tolerance: 0.0, min_drift: 0.0 };
+        let r = lloyd(&pts, init(&pts, k, 7), Update::Mean, full);
+        let (plain, a) = best_of(repeats, || inertia(&pts, &r.centres, None));
+        let (fast, b) = best_of(repeats, || inertia(&pts, &r.centres, Some(&r.assign)));
+        assert_eq!(a.to_bits(), b.to_bits(), "the hinted cost differs");
+        // A turning frame: the 2-D problem of the frame before converged,
+        // its centres turned by 1.5° as this one's start.
+        let flat: Vec<[f64; 2]> = pts.iter().map(|p| [p[0], p[1]]).collect();
+        let before = lloyd(&flat, init(&pts, k, 7).iter().map(|c| [c[0], c[1]]).collect(), Update::Mean, full);
+        let (s, c) = 1.5f64.to_radians().sin_cos();
+        let turned: Vec<[f64; 2]> = before.centres.iter().map(|g| [c * g[0] - s * g[1], s * g[0] + c * g[1]]).collect();
+        let moves = Stop { max_iterations: 15, tolerance: 0.0, min_drift: 0.0 };
+        let update = Update::Anchored { anchors: &turned, c: 50.0 };
+        let (slow2, x) = best_of(repeats, || lloyd(&flat, turned.clone(), update, moves));
+        let (fast2, y) =
+            best_of(repeats, || lloyd_hinted(&flat, turned.clone(), Some(&before.assign), update, moves, None));
+        assert!(x.assign == y.assign && x.centres == y.centres, "the hinted optimisation differs");
+        println!(
+            "{n:>8} {k:>6} {:>14.2} {:>14.2} {:>16.2} {:>16.2}",
+            plain * 1e3,
+            fast * 1e3,
+            slow2 * 1e3,
+            fast2 * 1e3
+        );
+    }
 }
