@@ -8,6 +8,12 @@
 //! limit). The problem's structure, shared by every vehicle of a show, is
 //! built once and timed apart.
 //!
+//! Each case also runs with clarabel on every round (a solver limited
+//! below the standard iterations turns the fast paths off): `clarabel s`
+//! is its time per vehicle, `active` how many vehicles the active-set
+//! solve settled without clarabel, and `rel obj` the largest relative
+//! difference of the objectives of the two.
+//!
 //! `cargo bench --bench spline` prints the figures; `-- --dump DIR` also
 //! writes the instances and our objectives for `benches/spline_vs_python.py`.
 
@@ -30,8 +36,17 @@ fn main() -> std::io::Result<()> {
     let v = vehicle();
     let mut json = vec![];
     println!(
-        "{:>6} {:>9} {:>12} {:>14} {:>10} {:>8} {:>9}",
-        "N", "vehicles", "structure s", "per vehicle s", "total s", "iters", "solves"
+        "{:>6} {:>9} {:>12} {:>14} {:>10} {:>8} {:>9} {:>11} {:>7} {:>9}",
+        "N",
+        "vehicles",
+        "structure s",
+        "per vehicle s",
+        "total s",
+        "iters",
+        "solves",
+        "clarabel s",
+        "active",
+        "rel obj"
     );
     for (n, vehicles) in [(60usize, 50usize), (200, 50), (600, 20), (200, 1000)] {
         let knots = n - 2;
@@ -57,7 +72,30 @@ fn main() -> std::io::Result<()> {
         let iters = out.iter().map(|o| o.iterations).sum::<u32>() as f64 / vehicles as f64;
         let solves = out.iter().map(|o| o.solves).sum::<usize>() as f64 / vehicles as f64;
         assert!(out.iter().all(|o| o.status == spline::Status::Solved), "every vehicle solved");
-        println!("{n:>6} {vehicles:>9} {structure:>12.4} {per:>14.5} {total:>10.3} {iters:>8.1} {solves:>9.2}");
+        let limit = spline::qp::MAX_ITER - 1;
+        let t = Instant::now();
+        let slow: Vec<spline::VehicleSpline> = if fleet {
+            goals
+                .par_iter()
+                .map_init(
+                    || base.solver_limited(limit),
+                    |s, g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K, &[]),
+                )
+                .collect()
+        } else {
+            let mut s = base.solver_limited(limit);
+            goals.iter().map(|g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K, &[])).collect()
+        };
+        let slow_per = t.elapsed().as_secs_f64() / vehicles as f64;
+        let active = out.iter().zip(&slow).filter(|(o, s)| o.iterations != s.iterations).count();
+        let rel = out
+            .iter()
+            .zip(&slow)
+            .map(|(o, s)| (o.objective - s.objective).abs() / s.objective.max(f64::MIN_POSITIVE))
+            .fold(0.0, f64::max);
+        println!(
+            "{n:>6} {vehicles:>9} {structure:>12.4} {per:>14.5} {total:>10.3} {iters:>8.1} {solves:>9.2} {slow_per:>11.5} {active:>7} {rel:>9.2e}"
+        );
         let objectives: Vec<String> = out.iter().map(|o| format!("{:e}", o.objective / DT)).collect();
         json.push(format!(
             "{{\"n\": {n}, \"vehicles\": {vehicles}, \"per_vehicle_s\": {per}, \"total_s\": {total}, \"objectives\": [{}]}}",

@@ -281,3 +281,95 @@ fn the_certified_separation_of_a_show_brackets_dense_sampling() {
     assert!(got.distance.upper <= sampled + tol, "{got:?} vs sampled {sampled}");
     assert!(got.distance.lower >= sampled - 2.0 * tol, "{got:?} vs sampled {sampled}");
 }
+
+/// The padded reference control points and the end points of `goals`.
+fn padded(goals: &[[f64; 3]]) -> (Vec<[f64; 3]>, [f64; 3], [f64; 3]) {
+    let mut x = vec![goals[0]];
+    x.extend_from_slice(goals);
+    x.push(goals[goals.len() - 1]);
+    (x, goals[0], goals[goals.len() - 1])
+}
+
+fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    a.iter().zip(b).flat_map(|(u, v)| (0..3).map(move |d| (u[d] - v[d]).abs())).fold(0.0, f64::max)
+}
+
+#[test]
+fn the_active_set_solve_is_clarabels_optimum() {
+    // Fig. 3's square: the corners break the acceleration limit, so the
+    // unconstrained optimum is refused, and the optimum found from the
+    // constraints it breaks is the one clarabel finds on the whole problem
+    // (with no speed cone, and with every segment's four samples).
+    let period = 0.5;
+    let v = vehicle(2.4, 2.0);
+    let goals = square(2.0, period);
+    let n = goals.len();
+    let (x, p, q) = padded(&goals);
+    let lim = spline::limits(&v, period);
+    for samples in [vec![vec![]; n - 1], vec![spline::sample_times(4); n - 1]] {
+        let st = spline::qp::Structure::new(n, samples, vec![false; n - 1], &lim);
+        let free = st.unconstrained(&x, &p, &q).unwrap();
+        assert!(!st.admits(&free, &p, &q), "the corners break a limit");
+        let (status, _, z, kept) = st.solve_active(&p, &q, &free, spline::qp::MAX_ITER).unwrap();
+        assert_eq!(status, clarabel::solver::SolverStatus::Solved);
+        assert!(kept > 0 && kept < st.constraints() / 4, "{kept} cones kept");
+        let mut s = st.solver().unwrap();
+        let (cs, _, zc) = st.solve(&mut s, &x, &p, &q).unwrap();
+        assert_eq!(cs, clarabel::solver::SolverStatus::Solved);
+        let (a, c) = (st.control(&z, &p, &q), st.control(&zc, &p, &q));
+        let (oa, oc) = (st.objective(&a, &x), st.objective(&c, &x));
+        assert!(oa > 1e-3, "the limits bind: {oa}");
+        assert!((oa - oc).abs() <= 1e-5 * oc, "objective {oa} against clarabel's {oc}");
+        assert!(max_diff(&a, &c) < 1e-4, "control points {} apart", max_diff(&a, &c));
+        assert!(spline::check(&Spline { period, control: a }, &v).0.is_empty());
+    }
+}
+
+#[test]
+fn the_unconstrained_optimum_is_taken_only_where_it_keeps_every_limit() {
+    let period = 0.5;
+    let goals = square(2.0, period);
+    let n = goals.len();
+    // A solver limited below the standard iterations gets every round:
+    // clarabel on the whole problem, as before the fast paths.
+    let clarabel_only = |v: &ir::Vehicle| {
+        let base = spline::lazy_structure(n, v, period);
+        let mut s = base.solver_limited(spline::qp::MAX_ITER - 1).unwrap();
+        spline::fit(&goals, period, v, &base, Some(&mut s), &vec![true; n], 4, &[])
+    };
+    // Loose limits: the unconstrained optimum keeps them all, is taken
+    // without an interior-point iteration, and is clarabel's optimum.
+    let loose = vehicle(50.0, 50.0);
+    let fast = solve(&goals, period, &loose, 4);
+    let slow = clarabel_only(&loose);
+    assert_eq!(
+        (fast.status.clone(), fast.solver_status.as_str(), fast.iterations),
+        (Status::Solved, spline::UNCONSTRAINED, 0)
+    );
+    assert_eq!(slow.solver_status, "Solved");
+    assert!(slow.iterations > 0);
+    assert!(max_diff(&fast.spline.control, &slow.spline.control) < 1e-5);
+    assert!(fast.objective <= slow.objective * (1.0 + 1e-9), "{} against {}", fast.objective, slow.objective);
+    // Tight limits: not taken; the active-set optimum is clarabel's.
+    let tight = vehicle(2.4, 2.0);
+    let fast = solve(&goals, period, &tight, 4);
+    let slow = clarabel_only(&tight);
+    assert_eq!(fast.status, Status::Solved);
+    assert_ne!(fast.solver_status, spline::UNCONSTRAINED);
+    assert!(fast.iterations > 0);
+    assert!(max_diff(&fast.spline.control, &slow.spline.control) < 1e-4);
+    assert!(
+        (fast.objective - slow.objective).abs() <= 1e-5 * slow.objective,
+        "{} against {}",
+        fast.objective,
+        slow.objective
+    );
+    // A structure with a slack unknown (a soft half-space) is clarabel's.
+    let (x, p, q) = padded(&goals);
+    let h = spline::qp::HalfSpace { seg: 3, u: 0.5, normal: [1.0, 0.0, 0.0], offset: -100.0, hard: false };
+    let lim = spline::limits(&loose, period);
+    let st = spline::qp::Structure::with_halfspaces(n, vec![vec![]; n - 1], vec![false; n - 1], &lim, &[h]);
+    let free = st.unconstrained(&x, &p, &q).unwrap();
+    assert!(st.admits(&free, &p, &q));
+    assert!(st.solve_active(&p, &q, &free, spline::qp::MAX_ITER).is_none());
+}

@@ -9,6 +9,11 @@ use super::check::{check, is_speed, near_limit};
 use super::{Excess, MAX_ROUNDS, PREDICT, SOLVE_MARGIN, Spline, Status, VehicleSpline, qp};
 use crate::ir;
 
+/// The solver status of a vehicle whose last round's optimum was the
+/// unconstrained one (no interior-point solve: see
+/// [`qp::Structure::unconstrained`]).
+pub const UNCONSTRAINED: &str = "Unconstrained";
+
 /// The limits in B-spline units for a frame period.
 #[must_use]
 pub fn limits(v: &ir::Vehicle, period: f64) -> qp::Limits {
@@ -132,6 +137,15 @@ pub fn fit_until(
             structure = Some(qp::Structure::with_halfspaces(k, samples, base.hull.clone(), &limits(v, period), &[]));
         }
     }
+    // The unconstrained optimum (one banded solve), from which each round
+    // finds its QP's optimum by the constraints it breaks
+    // ([`qp::Structure::solve_active`]); where that does not settle, the
+    // round is clarabel's on the whole problem. A solver limited below the
+    // standard iterations is a request to see that solver stop early:
+    // it gets every round.
+    let limited = max_iter.is_some_and(|m| m < qp::MAX_ITER);
+    let free_optimum =
+        (k >= 3 && !limited).then(|| structure.as_ref().unwrap_or(base).unconstrained(&x, &p, &q)).flatten();
     for round in 0..MAX_ROUNDS {
         // Cancelled: no further round (the spline is then of the rounds
         // solved, and the pass gives nothing).
@@ -139,21 +153,29 @@ pub fn fit_until(
             break;
         }
         let st = structure.as_ref().unwrap_or(base);
-        let slv = match (round, solver.as_deref_mut()) {
-            (0, Some(s)) if structure.is_none() => Some(s),
-            _ => {
-                fresh = match max_iter {
-                    Some(m) => st.solver_limited(m),
-                    None => st.solver(),
-                };
-                fresh.as_mut()
-            }
+        let active = free_optimum.as_ref().and_then(|z| st.solve_active(&p, &q, z, qp::MAX_ITER));
+        let (status, z) = if let Some((status, its, z, kept)) = active {
+            iterations += its;
+            solver_status = if kept == 0 { String::from(UNCONSTRAINED) } else { format!("{status:?}") };
+            (status, z)
+        } else {
+            let slv = match (round, solver.as_deref_mut()) {
+                (0, Some(s)) if structure.is_none() => Some(s),
+                _ => {
+                    fresh = match max_iter {
+                        Some(m) => st.solver_limited(m),
+                        None => st.solver(),
+                    };
+                    fresh.as_mut()
+                }
+            };
+            let Some(slv) = slv else { break };
+            let Some((status, its, z)) = st.solve(slv, &x, &p, &q) else { break };
+            iterations += its;
+            solver_status = format!("{status:?}");
+            (status, z)
         };
-        let Some(slv) = slv else { break };
-        let Some((status, its, z)) = st.solve(slv, &x, &p, &q) else { break };
         solves += 1;
-        iterations += its;
-        solver_status = format!("{status:?}");
         let control = uncentre(st.control(&z, &p, &q));
         let spline = Spline { period, control };
         let (excess, vmax, amax) = check(&spline, v);

@@ -25,7 +25,7 @@ use thiserror::Error;
 
 pub use check::{Excess, check};
 use explain::explain;
-pub use fit::{fit, fit_until, lazy_structure, limits, sample_times};
+pub use fit::{UNCONSTRAINED, fit, fit_until, lazy_structure, limits, sample_times};
 
 use crate::assign::{Plan, Role};
 use crate::ir;
@@ -274,7 +274,9 @@ pub struct VehicleSpline {
     pub spline: Spline,
     /// How it ended.
     pub status: Status,
-    /// The solver's last status, as clarabel names it.
+    /// The solver's last status, as clarabel names it, or [`UNCONSTRAINED`]
+    /// when the last round's optimum was the unconstrained one (no
+    /// interior-point solve).
     pub solver_status: String,
     /// Interior-point iterations, all rounds.
     pub iterations: u32,

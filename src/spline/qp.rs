@@ -140,6 +140,65 @@ pub struct Structure {
     free: usize,
     /// In a relaxed problem, what each slack loosens.
     pub groups: Vec<Group>,
+    /// The Cholesky factor of one dimension's block of P (every dimension
+    /// has the same), for the unconstrained optimum ([`Structure::unconstrained`]).
+    band: Band,
+    /// A row by row: each row's (column, value), for the active-set solve.
+    a_rows: Vec<Vec<(usize, f64)>>,
+}
+
+/// The Cholesky factor L (P = L Lᵀ) of a symmetric positive definite band
+/// matrix of half-bandwidth 3, row by row: `l[i][j]` is L[i][i + j − 3]
+/// (`l[i][3]` the diagonal). P's block of one dimension has this band: a
+/// control point shares a segment with the three either side of it.
+#[derive(Clone, Debug)]
+struct Band {
+    l: Vec<[f64; 4]>,
+}
+
+impl Band {
+    /// Factors the band matrix whose entry (r, c), r ≤ c ≤ r + 3, is
+    /// `entry(r, c)`; none if it is not positive definite.
+    fn factor(n: usize, entry: impl Fn(usize, usize) -> f64) -> Option<Band> {
+        let mut l = vec![[0.0; 4]; n];
+        for i in 0..n {
+            for j in i.saturating_sub(3)..=i {
+                // L[i][j] = (P[j][i] − Σ_{k<j} L[i][k] L[j][k]) / L[j][j]
+                let mut sum = entry(j, i);
+                for k in i.saturating_sub(3)..j {
+                    sum -= l[i][k + 3 - i] * l[j][k + 3 - j];
+                }
+                if j == i {
+                    if sum <= 0.0 || !sum.is_finite() {
+                        return None;
+                    }
+                    l[i][3] = sum.sqrt();
+                } else {
+                    l[i][j + 3 - i] = sum / l[j][3];
+                }
+            }
+        }
+        Some(Band { l })
+    }
+
+    /// Solves P y = r in place (forward, then backward substitution).
+    fn solve(&self, r: &mut [f64]) {
+        let n = self.l.len();
+        for i in 0..n {
+            let mut sum = r[i];
+            for k in i.saturating_sub(3)..i {
+                sum -= self.l[i][k + 3 - i] * r[k];
+            }
+            r[i] = sum / self.l[i][3];
+        }
+        for i in (0..n).rev() {
+            let mut sum = r[i];
+            for k in i + 1..(i + 4).min(n) {
+                sum -= self.l[k][i + 3 - k] * r[k];
+            }
+            r[i] = sum / self.l[i][3];
+        }
+    }
 }
 
 /// What a slack of a relaxed problem loosens.
@@ -155,6 +214,9 @@ pub enum Group {
     /// where they cannot all hold, the smallest shortfall.
     Separation,
 }
+
+/// Interior-point iterations a solve may take.
+pub const MAX_ITER: u32 = 200;
 
 /// The cost of a unit of slack in a relaxed problem: far above what any
 /// correction costs, so that slack is used only where no correction helps.
@@ -350,6 +412,9 @@ impl Structure {
                 pv.push(v);
             }
         }
+        let band =
+            Band::factor(knots - 2, |r, c| p_map.get(&(r, c)).map_or(0.0, |&v| if r == c { v } else { v / 2.0 }))
+                .unwrap_or(Band { l: vec![] });
         let p = CscMatrix::new_from_triplets(ntot, ntot, pi, pj, pv);
         let mut rows = Rows { trip: (vec![], vec![], vec![]), rows: vec![], cones: vec![], slack: None };
         let slack_of = |g: Group| groups.iter().position(|x| *x == g).map(|i| nvar + i);
@@ -438,7 +503,26 @@ impl Structure {
         let m = rows.rows.len();
         let (ai, aj, av) = rows.trip;
         let a = CscMatrix::new_from_triplets(m, ntot, ai, aj, av);
-        Structure { knots, src, p, a, cones: rows.cones, rows: rows.rows, samples, hull, free: nvar, groups }
+        let mut a_rows = vec![vec![]; m];
+        for j in 0..a.n {
+            for k in a.colptr[j]..a.colptr[j + 1] {
+                a_rows[a.rowval[k]].push((j, a.nzval[k]));
+            }
+        }
+        Structure {
+            knots,
+            src,
+            p,
+            a,
+            cones: rows.cones,
+            rows: rows.rows,
+            samples,
+            hull,
+            free: nvar,
+            groups,
+            band,
+            a_rows,
+        }
     }
 
     /// Unknowns.
@@ -478,7 +562,7 @@ impl Structure {
         let mut st: DefaultSettings<f64> = DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
-            .max_iter(200)
+            .max_iter(MAX_ITER)
             .build()
             .unwrap_or_default();
         st.tol_gap_abs = 1e-6;
@@ -608,6 +692,29 @@ impl Structure {
         p: &[f64; 3],
         q: &[f64; 3],
     ) -> Option<(clarabel::solver::SolverStatus, u32, Vec<f64>)> {
+        let (z0, qv, bv) = self.data(x, p, q);
+        solver.update_q(&qv).ok()?;
+        solver.update_b(&bv).ok()?;
+        solver.solve();
+        let s = &solver.solution;
+        let z: Vec<f64> = s.x.iter().zip(&z0).map(|(d, z)| d + z).collect();
+        Some((s.status, s.iterations, z))
+    }
+
+    /// A vehicle's data in the solver's unknowns (the corrections from
+    /// z₀, the goals): z₀, the linear cost q + P z₀ and b − A z₀.
+    fn data(&self, x: &[[f64; 3]], p: &[f64; 3], q: &[f64; 3]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (z0, qv) = self.cost(x, p, q);
+        let mut bv = self.b(p, q);
+        let az = csc_mul(&self.a, &z0);
+        for (a, b) in bv.iter_mut().zip(&az) {
+            *a -= b;
+        }
+        (z0, qv, bv)
+    }
+
+    /// z₀ and the linear cost q + P z₀ of [`Structure::data`].
+    fn cost(&self, x: &[[f64; 3]], p: &[f64; 3], q: &[f64; 3]) -> (Vec<f64>, Vec<f64>) {
         // z₀: free variable v is control point v + 2.
         let z0: Vec<f64> =
             (0..self.variables()).map(|i| if i < self.free { x[i / 3 + 2][i % 3] } else { 0.0 }).collect();
@@ -619,17 +726,276 @@ impl Structure {
         for (a, b) in qv.iter_mut().zip(&pz) {
             *a += b;
         }
-        let mut bv = self.b(p, q);
-        let az = csc_mul(&self.a, &z0);
-        for (a, b) in bv.iter_mut().zip(&az) {
+        (z0, qv)
+    }
+
+    /// The unconstrained optimum: the unknowns (slacks at zero) that
+    /// minimise the objective with no limit at all, one banded solve a
+    /// dimension (P's block of a dimension has half-bandwidth 3), O(K).
+    /// The objective is strictly convex, so where this point keeps every
+    /// constraint of a structure ([`Structure::admits`]) it is that QP's
+    /// optimum, exactly, and no interior-point solve is needed. It does not
+    /// depend on the samples, the hull or the half-spaces: one per vehicle
+    /// serves every round. None for a structure too small to factor.
+    #[must_use]
+    pub fn unconstrained(&self, x: &[[f64; 3]], p: &[f64; 3], q: &[f64; 3]) -> Option<Vec<f64>> {
+        let n = self.knots.checked_sub(2)?;
+        if self.band.l.len() != n || n == 0 {
+            return None;
+        }
+        let (mut z, qv) = self.cost(x, p, q);
+        let mut r = vec![0.0; n];
+        for d in 0..3 {
+            for (i, ri) in r.iter_mut().enumerate() {
+                *ri = -qv[3 * i + d];
+            }
+            self.band.solve(&mut r);
+            for (i, ri) in r.iter().enumerate() {
+                z[3 * i + d] += ri;
+            }
+        }
+        z.iter().all(|v| v.is_finite()).then_some(z)
+    }
+
+    /// Whether the unknowns `z` (for the end points `p`, `q`) keep every
+    /// constraint of this structure, exactly as written (the limits
+    /// tightened by the solve margin; no tolerance): s = b − A z in every
+    /// cone.
+    #[must_use]
+    pub fn admits(&self, z: &[f64], p: &[f64; 3], q: &[f64; 3]) -> bool {
+        if z.len() != self.variables() {
+            return false;
+        }
+        let mut s = self.b(p, q);
+        let az = csc_mul(&self.a, z);
+        for (a, b) in s.iter_mut().zip(&az) {
             *a -= b;
         }
-        solver.update_q(&qv).ok()?;
-        solver.update_b(&bv).ok()?;
-        solver.solve();
-        let s = &solver.solution;
-        let z: Vec<f64> = s.x.iter().zip(&z0).map(|(d, z)| d + z).collect();
-        Some((s.status, s.iterations, z))
+        let mut at = 0;
+        for cone in &self.cones {
+            let (n, ok): (usize, fn(&[f64]) -> bool) = match cone {
+                SupportedConeT::NonnegativeConeT(n) => (*n, |r| r.iter().all(|v| *v >= 0.0)),
+                SupportedConeT::SecondOrderConeT(n) => {
+                    (*n, |r| r[0] >= 0.0 && r[1..].iter().map(|v| v * v).sum::<f64>() <= r[0] * r[0])
+                }
+                _ => return false,
+            };
+            if !s.get(at..at + n).is_some_and(|r| !r.is_empty() && ok(r)) {
+                return false;
+            }
+            at += n;
+        }
+        at == s.len()
+    }
+
+    /// s = b − A z.
+    fn slack_of(&self, z: &[f64], b: &[f64]) -> Vec<f64> {
+        let mut s = b.to_vec();
+        let az = csc_mul(&self.a, z);
+        for (a, b) in s.iter_mut().zip(&az) {
+            *a -= b;
+        }
+        s
+    }
+
+    /// The cones as (first row, rows, second-order?).
+    fn blocks(&self) -> Option<Vec<(usize, usize, bool)>> {
+        let mut at = 0;
+        let mut out = Vec::with_capacity(self.cones.len());
+        for cone in &self.cones {
+            let (n, soc) = match cone {
+                SupportedConeT::NonnegativeConeT(n) => (*n, false),
+                SupportedConeT::SecondOrderConeT(n) => (*n, true),
+                _ => return None,
+            };
+            out.push((at, n, soc));
+            at += n;
+        }
+        Some(out)
+    }
+
+    /// The QP's optimum by its active constraints, from the unconstrained
+    /// optimum `free` ([`Structure::unconstrained`]): the constraints that
+    /// point breaks are kept, the rest dropped, and that relaxation is
+    /// solved in the space of its constraints' values alone, then the
+    /// constraints the new point breaks join, until it breaks none. The
+    /// point it ends at keeps every constraint and is the optimum of a
+    /// relaxation, so it is this problem's optimum (to the solver's
+    /// tolerance on the small problem).
+    ///
+    /// The relaxation with the constraint rows F (each a linear functional
+    /// of the unknowns) has its optimum at z = z_u + P⁻¹ Fᵀ μ (its
+    /// optimality conditions: P (z − z_u) + Fᵀ λ = 0), where the cost rises
+    /// by ½ μᵀ M μ, M = F P⁻¹ Fᵀ, and the rows' values move by M μ: a QP
+    /// in μ, a few unknowns a constraint, with P⁻¹ applied by the band
+    /// factor. A constraint's rows are written once (a row and its
+    /// negation, as a bound writes them, are one functional).
+    ///
+    /// None when the structure has slack unknowns (the repair's soft
+    /// half-spaces, the relaxed problem), when the small problem does not
+    /// end `Solved` within `max_iter` iterations, or when the active
+    /// constraints grow past half the problem's: the whole problem is then
+    /// for clarabel. The small problem is solved to a gap of 10⁻¹⁰
+    /// (absolute and relative) and a feasibility of 10⁻¹⁰: it costs little,
+    /// and its cost is the rise over the unconstrained optimum, which the
+    /// whole problem's 10⁻⁶ would leave off by 10⁻⁵ of the objective. Else the status, iterations, the
+    /// unknowns and how many cones were kept.
+    #[must_use]
+    pub fn solve_active(
+        &self,
+        p: &[f64; 3],
+        q: &[f64; 3],
+        free: &[f64],
+        max_iter: u32,
+    ) -> Option<(clarabel::solver::SolverStatus, u32, Vec<f64>, usize)> {
+        use clarabel::solver::SolverStatus;
+        let n = self.knots.checked_sub(2)?;
+        if self.free != self.variables() || free.len() != self.variables() || self.band.l.len() != n {
+            return None;
+        }
+        let blocks = self.blocks()?;
+        let b = self.b(p, q);
+        let s_free = self.slack_of(free, &b);
+        let inside = |s: &[f64], &(at, len, soc): &(usize, usize, bool)| {
+            let r = &s[at..at + len];
+            if soc {
+                r[0] >= 0.0 && r[1..].iter().map(|v| v * v).sum::<f64>() <= r[0] * r[0]
+            } else {
+                r.iter().all(|v| *v >= 0.0)
+            }
+        };
+        let mut kept = vec![false; blocks.len()];
+        let mut count = 0;
+        let mut z = free.to_vec();
+        let mut s = s_free.clone();
+        let mut iterations = 0;
+        for _ in 0..8 {
+            let fresh: Vec<usize> = (0..blocks.len()).filter(|&c| !kept[c] && !inside(&s, &blocks[c])).collect();
+            if fresh.is_empty() {
+                return Some((SolverStatus::Solved, iterations, z, count));
+            }
+            for c in fresh {
+                kept[c] = true;
+                count += 1;
+            }
+            if 2 * count > blocks.len() {
+                return None;
+            }
+            // The kept rows' functionals, each once (up to sign).
+            let mut index = std::collections::BTreeMap::<Vec<(usize, u64)>, usize>::new();
+            let mut funcs: Vec<&[(usize, f64)]> = vec![];
+            let mut row_of: Vec<(usize, Option<(usize, f64)>)> = vec![];
+            for (c, &(at, len, _)) in blocks.iter().enumerate() {
+                if !kept[c] {
+                    continue;
+                }
+                for r in at..at + len {
+                    let row = &self.a_rows[r];
+                    let Some(&(_, first)) = row.first() else {
+                        row_of.push((r, None));
+                        continue;
+                    };
+                    let sign = if first < 0.0 { -1.0 } else { 1.0 };
+                    let key: Vec<(usize, u64)> = row.iter().map(|&(j, v)| (j, (sign * v).to_bits())).collect();
+                    let f = *index.entry(key).or_insert_with(|| {
+                        funcs.push(row);
+                        funcs.len() - 1
+                    });
+                    // The functional is sign · row.
+                    row_of.push((r, Some((f, sign))));
+                }
+            }
+            // Y = P⁻¹ Fᵀ (the sign of each functional is that of its first
+            // row's first coefficient: F_f = sign · row).
+            let signs: Vec<f64> = funcs.iter().map(|row| if row[0].1 < 0.0 { -1.0 } else { 1.0 }).collect();
+            let ys: Vec<Vec<f64>> = funcs
+                .iter()
+                .zip(&signs)
+                .map(|(row, sg)| {
+                    let mut y = vec![0.0; 3 * n];
+                    for &(j, v) in row.iter() {
+                        y[j] += sg * v;
+                    }
+                    let mut r = vec![0.0; n];
+                    for d in 0..3 {
+                        if (0..n).all(|i| y[3 * i + d] == 0.0) {
+                            continue;
+                        }
+                        for (i, ri) in r.iter_mut().enumerate() {
+                            *ri = y[3 * i + d];
+                        }
+                        self.band.solve(&mut r);
+                        for (i, ri) in r.iter().enumerate() {
+                            y[3 * i + d] = *ri;
+                        }
+                    }
+                    y
+                })
+                .collect();
+            let nf = funcs.len();
+            let mut m = vec![vec![0.0; nf]; nf];
+            for f in 0..nf {
+                for g in 0..nf {
+                    m[f][g] = signs[g] * funcs[g].iter().map(|&(j, v)| v * ys[f][j]).sum::<f64>();
+                }
+            }
+            // Symmetric in exact arithmetic; its upper triangle is the cost.
+            let (mut pi, mut pj, mut pv) = (vec![], vec![], vec![]);
+            for f in 0..nf {
+                for g in f..nf {
+                    if m[f][g] != 0.0 {
+                        pi.push(f);
+                        pj.push(g);
+                        pv.push(0.5 * (m[f][g] + m[g][f]));
+                    }
+                }
+            }
+            let (mut ai, mut aj, mut av, mut bv) = (vec![], vec![], vec![], vec![]);
+            let mut cones = vec![];
+            for (c, &(_, len, soc)) in blocks.iter().enumerate() {
+                if kept[c] {
+                    cones.push(if soc {
+                        SupportedConeT::SecondOrderConeT(len)
+                    } else {
+                        SupportedConeT::NonnegativeConeT(len)
+                    });
+                }
+            }
+            for (i, (r, f)) in row_of.iter().enumerate() {
+                bv.push(s_free[*r]);
+                if let Some((f, sign)) = f {
+                    for g in 0..nf {
+                        if m[*f][g] != 0.0 {
+                            ai.push(i);
+                            aj.push(g);
+                            av.push(sign * m[*f][g]);
+                        }
+                    }
+                }
+            }
+            let pm = CscMatrix::new_from_triplets(nf, nf, pi, pj, pv);
+            let am = CscMatrix::new_from_triplets(row_of.len(), nf, ai, aj, av);
+            let mut settings = Self::settings();
+            settings.max_iter = max_iter;
+            settings.tol_gap_abs = 1e-10;
+            settings.tol_gap_rel = 1e-10;
+            settings.tol_feas = 1e-10;
+            let mut solver = DefaultSolver::new(&pm, &vec![0.0; nf], &am, &bv, &cones, settings).ok()?;
+            solver.solve();
+            let sol = &solver.solution;
+            if sol.status != SolverStatus::Solved || !sol.x.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            iterations += sol.iterations;
+            z = free.to_vec();
+            for (y, mu) in ys.iter().zip(&sol.x) {
+                for (zj, yj) in z.iter_mut().zip(y) {
+                    *zj += mu * yj;
+                }
+            }
+            s = self.slack_of(&z, &b);
+        }
+        None
     }
 }
 
