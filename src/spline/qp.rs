@@ -182,6 +182,7 @@ impl Band {
     }
 
     /// Solves P y = r in place (forward, then backward substitution).
+    #[allow(clippy::needless_range_loop)]
     fn solve(&self, r: &mut [f64]) {
         let n = self.l.len();
         for i in 0..n {
@@ -834,13 +835,15 @@ impl Structure {
     /// None when the structure has slack unknowns (the repair's soft
     /// half-spaces, the relaxed problem), when the small problem does not
     /// end `Solved` within `max_iter` iterations, or when the active
-    /// constraints grow past half the problem's: the whole problem is then
-    /// for clarabel. The small problem is solved to a gap of 10⁻¹⁰
+    /// constraints grow past half the problem's cones or their functionals
+    /// past an eighth of its unknowns: the whole problem is then for
+    /// clarabel. The small problem is solved to a gap of 10⁻¹⁰
     /// (absolute and relative) and a feasibility of 10⁻¹⁰: it costs little,
     /// and its cost is the rise over the unconstrained optimum, which the
     /// whole problem's 10⁻⁶ would leave off by 10⁻⁵ of the objective. Else the status, iterations, the
     /// unknowns and how many cones were kept.
     #[must_use]
+    #[allow(clippy::needless_range_loop, clippy::too_many_lines)]
     pub fn solve_active(
         &self,
         p: &[f64; 3],
@@ -904,6 +907,13 @@ impl Structure {
                     // The functional is sign · row.
                     row_of.push((r, Some((f, sign))));
                 }
+            }
+            // The small problem is dense (P⁻¹ couples every pair): past
+            // one functional per eight unknowns its factorisations cost
+            // more than the whole banded problem's (measured on the paper's
+            // shows, whose vehicles keep limits at a tenth of their knots).
+            if 8 * funcs.len() > self.variables() {
+                return None;
             }
             // Y = P⁻¹ Fᵀ (the sign of each functional is that of its first
             // row's first coefficient: F_f = sign · row).
