@@ -10,8 +10,8 @@
 //!
 //! Each case also runs with clarabel on every round (a solver limited
 //! below the standard iterations turns the fast paths off): `clarabel s`
-//! is its time per vehicle, `active` how many vehicles the active-set
-//! solve settled without clarabel, and `rel obj` the largest relative
+//! is its time per vehicle, `active` how many vehicles the fast paths
+//! settled without clarabel (their splines differ from its), and `rel obj` the largest relative
 //! difference of the objectives of the two.
 //!
 //! `cargo bench --bench spline` prints the figures; `-- --dump DIR` also
@@ -87,7 +87,9 @@ fn main() -> std::io::Result<()> {
             goals.iter().map(|g| spline::fit(g, DT, &v, &base, s.as_mut(), &draws, K, &[])).collect()
         };
         let slow_per = t.elapsed().as_secs_f64() / vehicles as f64;
-        let active = out.iter().zip(&slow).filter(|(o, s)| o.iterations != s.iterations).count();
+        // clarabel's fallback gives the old spline bit for bit: a vehicle
+        // whose spline differs took the fast path.
+        let active = out.iter().zip(&slow).filter(|(o, s)| o.spline.control != s.spline.control).count();
         let rel = out
             .iter()
             .zip(&slow)

@@ -296,13 +296,27 @@ fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
 
 #[test]
 fn the_active_set_solve_is_clarabels_optimum() {
-    // Fig. 3's square: the corners break the acceleration limit, so the
-    // unconstrained optimum is refused, and the optimum found from the
-    // constraints it breaks is the one clarabel finds on the whole problem
-    // (with no speed cone, and with every segment's four samples).
+    // Fig. 3's square, a side 60 m long: the corners break the
+    // acceleration limit, so the unconstrained optimum is refused, and the
+    // optimum found from the constraints it breaks (a few knots of 248, so
+    // the small problem stays under its cap) is the one clarabel finds on
+    // the whole problem (with no speed cone, and with every segment's four
+    // samples).
     let period = 0.5;
     let v = vehicle(2.4, 2.0);
-    let goals = square(2.0, period);
+    let goals: Vec<[f64; 3]> = {
+        // 2 m/s along each side, held at rest at both ends.
+        let mut out = vec![[0.0, 0.0, 5.0]; 4];
+        let corners = [[0.0, 0.0, 5.0], [60.0, 0.0, 5.0], [60.0, 60.0, 5.0], [0.0, 60.0, 5.0], [0.0, 0.0, 5.0]];
+        for w in corners.windows(2) {
+            for s in 1..=60 {
+                let a = f64::from(s) / 60.0;
+                out.push(std::array::from_fn(|d| w[0][d] + (w[1][d] - w[0][d]) * a));
+            }
+        }
+        out.extend(std::iter::repeat_n(corners[4], 4));
+        out
+    };
     let n = goals.len();
     let (x, p, q) = padded(&goals);
     let lim = spline::limits(&v, period);
