@@ -294,6 +294,21 @@ fn max_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     a.iter().zip(b).flat_map(|(u, v)| (0..3).map(move |d| (u[d] - v[d]).abs())).fold(0.0, f64::max)
 }
 
+/// Fig. 3's square with sides of 60 m at 2 m/s (Δt̃ = 0.5 s), held at rest
+/// at both ends: 248 knots.
+fn long_square() -> Vec<[f64; 3]> {
+    let mut out = vec![[0.0, 0.0, 5.0]; 4];
+    let corners = [[0.0, 0.0, 5.0], [60.0, 0.0, 5.0], [60.0, 60.0, 5.0], [0.0, 60.0, 5.0], [0.0, 0.0, 5.0]];
+    for w in corners.windows(2) {
+        for s in 1..=60 {
+            let a = f64::from(s) / 60.0;
+            out.push(std::array::from_fn(|d| w[0][d] + (w[1][d] - w[0][d]) * a));
+        }
+    }
+    out.extend(std::iter::repeat_n(corners[4], 4));
+    out
+}
+
 #[test]
 fn the_active_set_solve_is_clarabels_optimum() {
     // Fig. 3's square, a side 60 m long: the corners break the
@@ -304,19 +319,7 @@ fn the_active_set_solve_is_clarabels_optimum() {
     // samples).
     let period = 0.5;
     let v = vehicle(2.4, 2.0);
-    let goals: Vec<[f64; 3]> = {
-        // 2 m/s along each side, held at rest at both ends.
-        let mut out = vec![[0.0, 0.0, 5.0]; 4];
-        let corners = [[0.0, 0.0, 5.0], [60.0, 0.0, 5.0], [60.0, 60.0, 5.0], [0.0, 60.0, 5.0], [0.0, 0.0, 5.0]];
-        for w in corners.windows(2) {
-            for s in 1..=60 {
-                let a = f64::from(s) / 60.0;
-                out.push(std::array::from_fn(|d| w[0][d] + (w[1][d] - w[0][d]) * a));
-            }
-        }
-        out.extend(std::iter::repeat_n(corners[4], 4));
-        out
-    };
+    let goals = long_square();
     let n = goals.len();
     let (x, p, q) = padded(&goals);
     let lim = spline::limits(&v, period);
@@ -342,8 +345,9 @@ fn the_active_set_solve_is_clarabels_optimum() {
 #[test]
 fn the_unconstrained_optimum_is_taken_only_where_it_keeps_every_limit() {
     let period = 0.5;
-    let goals = square(2.0, period);
+    let goals = long_square();
     let n = goals.len();
+    assert!(n >= spline::ACTIVE_MIN_KNOTS);
     // A solver limited below the standard iterations gets every round:
     // clarabel on the whole problem, as before the fast paths.
     let clarabel_only = |v: &ir::Vehicle| {

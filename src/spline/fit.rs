@@ -14,6 +14,14 @@ use crate::ir;
 /// [`qp::Structure::unconstrained`]).
 pub const UNCONSTRAINED: &str = "Unconstrained";
 
+/// Knots from which the fast paths are tried: below, the whole problem
+/// is cheap (tens of milliseconds a show), the small dense problem can
+/// cost more than it (the paper's Fig. 5: 17 % more instructions), and the
+/// shows keep clarabel's splines bit for bit (the repair's choices, which
+/// side two vehicles pass on in a symmetric swap, follow from the last
+/// digits of the splines it starts from).
+pub const ACTIVE_MIN_KNOTS: usize = 200;
+
 /// The limits in B-spline units for a frame period.
 #[must_use]
 pub fn limits(v: &ir::Vehicle, period: f64) -> qp::Limits {
@@ -144,8 +152,9 @@ pub fn fit_until(
     // standard iterations is a request to see that solver stop early:
     // it gets every round.
     let limited = max_iter.is_some_and(|m| m < qp::MAX_ITER);
-    let free_optimum =
-        (k >= 3 && !limited).then(|| structure.as_ref().unwrap_or(base).unconstrained(&x, &p, &q)).flatten();
+    let free_optimum = (k >= ACTIVE_MIN_KNOTS && !limited)
+        .then(|| structure.as_ref().unwrap_or(base).unconstrained(&x, &p, &q))
+        .flatten();
     for round in 0..MAX_ROUNDS {
         // Cancelled: no further round (the spline is then of the rounds
         // solved, and the pass gives nothing).

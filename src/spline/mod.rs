@@ -25,7 +25,7 @@ use thiserror::Error;
 
 pub use check::{Excess, check};
 use explain::explain;
-pub use fit::{UNCONSTRAINED, fit, fit_until, lazy_structure, limits, sample_times};
+pub use fit::{ACTIVE_MIN_KNOTS, UNCONSTRAINED, fit, fit_until, lazy_structure, limits, sample_times};
 
 use crate::assign::{Plan, Role};
 use crate::ir;
