@@ -157,7 +157,7 @@ fn row(r: &Value) {
         "| {} | {}{} | {} | {} s | {} | {} | {:.1} s | {:.2} GB | {:.1} MB | {} |",
         r["show"].as_str().unwrap_or("?"),
         r["code"].as_str().unwrap_or("current"),
-        r["runs"].as_u64().map_or(String::new(), |n| format!(", median of {n}")),
+        r["runs"].as_u64().filter(|&n| n > 1).map_or(String::new(), |n| format!(", median of {n}")),
         r["vehicles"],
         r["show_duration_s"],
         r["threads"],
