@@ -264,35 +264,12 @@ fn build(points: &[[f64; 3]], order: &mut [u32], base: usize, nodes: &mut Vec<No
     id
 }
 
-/// Solves the 3×3 system m x = r (Gaussian elimination with partial
-/// pivoting); `None` when it is singular.
-fn solve3(mut m: [[f64; 3]; 3], mut r: [f64; 3]) -> Option<[f64; 3]> {
-    for col in 0..3 {
-        let piv = (col..3).fold(col, |p, i| if m[i][col].abs() > m[p][col].abs() { i } else { p });
-        if m[piv][col].abs() <= 0.0 || !m[piv][col].is_finite() {
-            return None;
-        }
-        m.swap(col, piv);
-        r.swap(col, piv);
-        let (top, rest) = m.split_at_mut(col + 1);
-        let pivot = top[col];
-        for (i, row) in rest.iter_mut().enumerate() {
-            let f = row[col] / pivot[col];
-            for (x, p) in row.iter_mut().zip(&pivot).skip(col) {
-                *x -= f * p;
-            }
-            r[col + 1 + i] -= f * r[col];
-        }
-    }
-    let mut x = [0.0; 3];
-    for i in (0..3).rev() {
-        let mut s = r[i];
-        for c in i + 1..3 {
-            s -= m[i][c] * x[c];
-        }
-        x[i] = s / m[i][i];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
+/// Solves the 3×3 system m x = r (nalgebra's LU); `None` when it is
+/// singular or the answer is not finite.
+fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
+    let m = crate::math::Mat3::from_fn(|i, j| m[i][j]);
+    let x = m.lu().solve(&crate::math::Vec3::from(r))?;
+    x.iter().all(|v| v.is_finite()).then(|| x.into())
 }
 
 #[cfg(test)]
