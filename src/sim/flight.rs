@@ -315,7 +315,8 @@ impl<'s, 'p> Flight<'s, 'p> {
                 Vehicle {
                     path,
                     state: quad::State::at_rest(start, floor),
-                    wind: wind::Wind::new(dist.wind_speed, dist.wind_from, dist.turbulence, sim.seed, i),
+                    wind: wind::Wind::new(dist.wind_speed, dist.wind_from, dist.turbulence, sim.seed, i)
+                        .drawing(wind::Normals::Ziggurat),
                     noise: Rng::new(sim.seed, 0x5EED_0000 + i as u64),
                     failure,
                     figures: VehicleFigures { failed_at: failure.map(|f| f.0), ..VehicleFigures::default() },
@@ -412,6 +413,7 @@ impl<'s, 'p> Flight<'s, 'p> {
     fn sense(&mut self, k: usize, t: f64, measure: bool) {
         let (behind, ahead, steps, noise, kz, axy) =
             (self.behind, self.ahead, self.steps, self.noise, self.kz, self.axy);
+        let zig = wind::Ziggurat::tables();
         self.fleet.par_iter_mut().zip(&mut self.work).zip(&self.flying).zip(&self.candidates).for_each(
             |(((f, w), &on), c)| {
                 if !on {
@@ -440,11 +442,7 @@ impl<'s, 'p> Flight<'s, 'p> {
                 let p = f.state.position;
                 w.sensed = if noise > 0.0 {
                     let r = &mut f.noise;
-                    Vec3::new(
-                        p[0] + noise * r.next_normal(),
-                        p[1] + noise * r.next_normal(),
-                        p[2] + noise * r.next_normal(),
-                    )
+                    Vec3::new(p[0] + noise * zig.normal(r), p[1] + noise * zig.normal(r), p[2] + noise * zig.normal(r))
                 } else {
                     p
                 };

@@ -308,6 +308,87 @@ fn solve_reachable_in(
     }
 }
 
+/// Whether `result` keeps to every plane, each shifted by −`shift` first,
+/// by the very test the linear program makes ([`lp3`]'s, on the shifted
+/// planes [`solve_reachable_in`] builds): when it does, adding the planes
+/// after those already solved for changes nothing.
+fn keeps(planes: &[Plane], shift: Option<Vec3>, result: Vec3) -> bool {
+    planes.iter().all(|p| {
+        let point = match shift {
+            Some(c) => p.point - c,
+            None => p.point,
+        };
+        p.normal.dot(&(point - result)) <= 0.0
+    })
+}
+
+/// ([`solve_reachable`] without planes, [`solve_reachable`] with
+/// `planes`), bit for bit, the second usually without solving again: the
+/// linear program takes the speed's planes first and then each of
+/// `planes` in turn, changing its result only at a plane the result
+/// breaks; so when every result of the program without them (the
+/// tangent planes' rounds included) keeps to all of `planes`, by the same
+/// test, the program with them follows the same steps to the same
+/// velocity. Otherwise it is solved with them.
+fn solve_pair_in(
+    planes: &[Plane],
+    preferred: Vec3,
+    max_speed: f64,
+    current: Vec3,
+    max_dv: f64,
+    shifted: &mut Vec<Plane>,
+    projected: &mut Vec<Plane>,
+) -> (Vec3, Vec3) {
+    let speed = current.norm_squared().sqrt();
+    let with = |shifted: &mut Vec<Plane>, projected: &mut Vec<Plane>| {
+        solve_reachable_in(planes, preferred, max_speed, current, max_dv, shifted, projected)
+    };
+    if max_dv >= speed + max_speed {
+        let free = solve_in(&[], 0, preferred, max_speed, projected);
+        let v = if keeps(planes, None, free) { free } else { with(shifted, projected) };
+        return (free, v);
+    }
+    if speed - max_dv >= max_speed {
+        // Planes or none, the slowest reachable velocity.
+        let v = current * ((speed - max_dv) / speed);
+        return (v, v);
+    }
+    let preferred_rel = preferred - current;
+    if speed + max_dv <= max_speed {
+        let r = solve_in(&[], 0, preferred_rel, max_dv, projected);
+        let free = r + current;
+        let v = if keeps(planes, Some(current), r) { free } else { with(shifted, projected) };
+        return (free, v);
+    }
+    // The tangent planes' rounds of [`solve_reachable_in`] without planes,
+    // each result tested against `planes`.
+    let tangent = |u: Vec3| Plane { point: u * max_speed - current, normal: u * -1.0 };
+    shifted.clear();
+    shifted.push(tangent(current * (1.0 / speed)));
+    let mut hard = 1;
+    let mut same = true;
+    let free = loop {
+        let (r, failed) = lp3(shifted, max_dv, preferred_rel, false);
+        let r = if failed == shifted.len() {
+            same = same && keeps(planes, Some(current), r);
+            r
+        } else {
+            // The fallback weighs every later plane: not the same steps.
+            same = false;
+            lp4(shifted, if failed < hard { 0 } else { hard }, failed, max_dv, r, projected)
+        };
+        let v = r + current;
+        let s = v.norm_squared().sqrt();
+        if hard == MAX_CUTS || s <= max_speed * (1.0 + SPEED_TOLERANCE) {
+            break v;
+        }
+        shifted.insert(hard, tangent(v * (1.0 / s)));
+        hard += 1;
+    };
+    let v = if same { free } else { with(shifted, projected) };
+    (free, v)
+}
+
 /// The linear programs' scratch, kept from one call to the next so that a
 /// fleet's step allocates nothing per vehicle.
 #[derive(Clone, Debug, Default)]
@@ -327,6 +408,21 @@ impl Solver {
         max_dv: f64,
     ) -> Vec3 {
         solve_reachable_in(planes, preferred, max_speed, current, max_dv, &mut self.shifted, &mut self.projected)
+    }
+
+    /// ([`solve_reachable`] without planes, [`solve_reachable`] with
+    /// `planes`): the velocity without neighbours and the avoidance's, bit
+    /// for bit those two solves, the second skipped when no plane would
+    /// change the first (see [`solve_pair_in`]).
+    pub fn solve_pair(
+        &mut self,
+        planes: &[Plane],
+        preferred: Vec3,
+        max_speed: f64,
+        current: Vec3,
+        max_dv: f64,
+    ) -> (Vec3, Vec3) {
+        solve_pair_in(planes, preferred, max_speed, current, max_dv, &mut self.shifted, &mut self.projected)
     }
 }
 
@@ -506,6 +602,52 @@ mod tests {
             }
         }
         assert!(infeasible > 50, "{infeasible}");
+    }
+
+    #[test]
+    fn the_pair_is_the_two_solves_bit_for_bit() {
+        // Planes near and far (most far enough to leave the free velocity
+        // alone), feasible or not, in each of the reachable set's cases (the
+        // speed ball inside the reachable one, beyond it, the reachable ball
+        // inside the speed ball, and the tangent planes' rounds): the pair
+        // is the two plain solves to the bit; both the skip and the second
+        // solve happen in each case.
+        let mut r = Rng::new(96, 0);
+        let mut seen = [[0usize; 2]; 4];
+        for k in 0..4000 {
+            let (mut current, _, max_speed) = random_dynamics(&mut r);
+            let case = k % 4;
+            let max_dv = match case {
+                0 => current.norm() + max_speed + r.next_f64(),
+                1 => {
+                    current = unit_or(random_in_cube(&mut r, 0.5), Vec3::x()) * (max_speed + 0.5);
+                    0.4 * r.next_f64()
+                }
+                2 => (max_speed - current.norm()) * r.next_f64(),
+                _ => (max_speed - current.norm()) + 0.05 + r.next_f64(),
+            };
+            let inside = random_in_cube(&mut r, 2.0);
+            let feasible = r.next_f64() < 0.7;
+            let mut planes = random_planes(&mut r, inside, feasible);
+            let far = 1.0 + 6.0 * r.next_f64();
+            for p in &mut planes {
+                p.point -= p.normal * far;
+            }
+            let pref = random_in_cube(&mut r, 3.0);
+            let mut solver = Solver::default();
+            let (free, v) = solver.solve_pair(&planes, pref, max_speed, current, max_dv);
+            let want_free = solve_reachable(&[], pref, max_speed, current, max_dv);
+            let want = solve_reachable(&planes, pref, max_speed, current, max_dv);
+            let bits = |x: Vec3| x.map(f64::to_bits);
+            assert_eq!(bits(free), bits(want_free), "case {case}, step {k}");
+            assert_eq!(bits(v), bits(want), "case {case}, step {k}");
+            seen[case][usize::from(bits(v) != bits(free))] += 1;
+        }
+        // Beyond the speed limit, planes or none, the slowest reachable.
+        assert_eq!(seen[1][1], 0, "{seen:?}");
+        for (case, [same, other]) in seen.iter().enumerate() {
+            assert!(*same > 100 && (case == 1 || *other > 50), "case {case}: {seen:?}");
+        }
     }
 
     #[test]

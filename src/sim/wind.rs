@@ -150,10 +150,135 @@ fn decay(r: f64) -> (f64, f64) {
     (1.0 + a_minus_1, a_minus_1)
 }
 
+/// The ziggurat's layers (Marsaglia and Tsang's method, in Doornik's
+/// form): 128 of equal area under the normal density's right half, the
+/// base layer's right edge at [`ZIG_R`], each of area [`ZIG_V`].
+const ZIG_LAYERS: usize = 128;
+/// The base layer's right edge, where the tail begins.
+const ZIG_R: f64 = 3.442_619_855_899;
+/// Each layer's area.
+const ZIG_V: f64 = 9.912_563_035_262_17e-3;
+
+/// The ziggurat's tables: each layer's right edge x_i (x₀ the base's
+/// equivalent width V / f(R), x₁ = R, x_128 = 0) and x_{i+1} / x_i. One
+/// set for the program ([`Ziggurat::tables`]), worked out at its first
+/// use.
+#[derive(Debug)]
+pub struct Ziggurat {
+    x: [f64; ZIG_LAYERS + 1],
+    ratio: [f64; ZIG_LAYERS],
+}
+
+impl Ziggurat {
+    /// The tables (worked out once).
+    #[must_use]
+    pub fn tables() -> &'static Ziggurat {
+        static TABLES: std::sync::OnceLock<Ziggurat> = std::sync::OnceLock::new();
+        TABLES.get_or_init(|| {
+            let mut x = [0.0; ZIG_LAYERS + 1];
+            let mut f = (-0.5 * ZIG_R * ZIG_R).exp();
+            x[0] = ZIG_V / f;
+            x[1] = ZIG_R;
+            for i in 2..ZIG_LAYERS {
+                x[i] = (-2.0 * (ZIG_V / x[i - 1] + f).ln()).sqrt();
+                f = (-0.5 * x[i] * x[i]).exp();
+            }
+            let ratio = std::array::from_fn(|i| x[i + 1] / x[i]);
+            Ziggurat { x, ratio }
+        })
+    }
+
+    /// One draw's layer and signed uniform: the low 7 bits of 64 and
+    /// the top 53 (disjoint bits, so independent), the uniform in [−1, 1)
+    /// exact in an f64.
+    #[inline]
+    fn layer(rng: &mut Rng) -> (usize, f64) {
+        let bits = rng.next_u64();
+        #[allow(clippy::cast_precision_loss)]
+        let u = ((bits >> 11) as f64) * (2.0 / 9_007_199_254_740_992.0) - 1.0;
+        #[allow(clippy::cast_possible_truncation)]
+        let i = (bits & 0x7F) as usize;
+        (i, u)
+    }
+
+    /// A standard normal number by the ziggurat method: one 64-bit draw
+    /// gives the layer and a signed uniform; inside the layer's rectangle
+    /// under the density (98.8 % of the draws) that is all. Otherwise the
+    /// wedge is sampled by rejection against the density, and the base
+    /// layer's overhang from the tail beyond R (Marsaglia's tail method).
+    /// The same distribution as [`Rng::next_normal`]'s polar method, from
+    /// other draws, at a fraction of its cost (no logarithm, square root or
+    /// division on the fast path).
+    #[inline]
+    pub fn normal(&self, rng: &mut Rng) -> f64 {
+        let (i, u) = Ziggurat::layer(rng);
+        if u.abs() < self.ratio[i] {
+            return u * self.x[i];
+        }
+        self.beyond(rng, i, u)
+    }
+
+    /// [`Ziggurat::normal`] when its first draw `(i, u)` fell outside the
+    /// layer's rectangle: the wedge, the tail, or a draw again.
+    #[cold]
+    #[inline(never)]
+    fn beyond(&self, rng: &mut Rng, mut i: usize, mut u: f64) -> f64 {
+        loop {
+            if i == 0 {
+                // The tail beyond R, on the side of u's sign.
+                loop {
+                    let a = (1.0 - rng.next_f64()).ln() / ZIG_R;
+                    let b = (1.0 - rng.next_f64()).ln();
+                    if -2.0 * b >= a * a {
+                        return if u < 0.0 { a - ZIG_R } else { ZIG_R - a };
+                    }
+                }
+            }
+            // The wedge between x_{i+1} and x_i: accept under the density.
+            let x = u * self.x[i];
+            let f0 = (-0.5 * (self.x[i] * self.x[i] - x * x)).exp();
+            let f1 = (-0.5 * (self.x[i + 1] * self.x[i + 1] - x * x)).exp();
+            if f1 + rng.next_f64() * (f0 - f1) < 1.0 {
+                return x;
+            }
+            (i, u) = Ziggurat::layer(rng);
+            if u.abs() < self.ratio[i] {
+                return u * self.x[i];
+            }
+        }
+    }
+}
+
+/// A standard normal number by the ziggurat method
+/// ([`Ziggurat::normal`] with [`Ziggurat::tables`]).
+#[must_use]
+pub fn ziggurat_normal(rng: &mut Rng) -> f64 {
+    Ziggurat::tables().normal(rng)
+}
+
+/// How a [`Wind`] draws its normal numbers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Normals {
+    /// [`Rng::next_normal`] (the polar method).
+    Polar,
+    /// [`Ziggurat::normal`]: the same distribution, other draws, cheaper.
+    Ziggurat,
+}
+
+/// A standard normal number: from the ziggurat `zig` when there is one,
+/// else by the polar method.
+#[inline]
+fn draw(rng: &mut Rng, zig: Option<&Ziggurat>) -> f64 {
+    match zig {
+        Some(z) => z.normal(rng),
+        None => rng.next_normal(),
+    }
+}
+
 /// One exact step of the unit-variance first-order Gauss–Markov process:
 /// x ← a x + √(1 − a²) η, given a and √(1 − a²) ([`Coefficients::first`]).
-fn first_order_at(x: f64, (a, q_sqrt): (f64, f64), rng: &mut Rng) -> f64 {
-    a * x + q_sqrt * rng.next_normal()
+fn first_order_at(x: f64, (a, q_sqrt): (f64, f64), rng: &mut Rng, how: Option<&Ziggurat>) -> f64 {
+    a * x + q_sqrt * draw(rng, how)
 }
 
 /// The first-order step's a = e^{−r} and √(1 − a²), given [`decay`] of r.
@@ -187,8 +312,9 @@ impl SecondOrder {
     }
 
     /// One exact step of the state `x`.
-    fn step(&self, x: [f64; 2], rng: &mut Rng) -> [f64; 2] {
-        let (n1, n2) = (rng.next_normal(), rng.next_normal());
+    fn step(&self, x: [f64; 2], rng: &mut Rng, how: Option<&Ziggurat>) -> [f64; 2] {
+        let n1 = draw(rng, how);
+        let n2 = draw(rng, how);
         [self.a * x[0] + self.l11 * n1, self.a * (self.r * x[0] + x[1]) + self.l21 * n1 + self.l22 * n2]
     }
 }
@@ -228,6 +354,9 @@ pub struct Wind {
     turbulence: Turbulence,
     /// This vehicle's stream.
     rng: Rng,
+    /// The ziggurat its steps' normal numbers are drawn from, if not by
+    /// the polar method.
+    zig: Option<&'static Ziggurat>,
     /// The normalised u state.
     u: f64,
     /// The normalised v state.
@@ -263,10 +392,24 @@ impl Wind {
             along,
             turbulence,
             rng,
+            zig: None,
             u,
             v,
             w,
         }
+    }
+
+    /// The same wind with its steps' normal numbers drawn as `how` says
+    /// (from the same stream; the stationary start is drawn by
+    /// [`Wind::new`] either way): [`Normals::Ziggurat`] gives turbulence
+    /// of the same statistics from other draws.
+    #[must_use]
+    pub fn drawing(mut self, how: Normals) -> Wind {
+        self.zig = match how {
+            Normals::Polar => None,
+            Normals::Ziggurat => Some(Ziggurat::tables()),
+        };
+        self
     }
 
     /// The steady wind velocity, m/s (world frame, horizontal).
@@ -317,9 +460,9 @@ impl Wind {
     /// wind velocity then: [`Wind::step`] with its coefficients worked out
     /// beforehand (the same bits).
     pub fn step_with(&mut self, c: &Coefficients) -> [f64; 3] {
-        self.u = first_order_at(self.u, c.first, &mut self.rng);
-        self.v = c.v.step(self.v, &mut self.rng);
-        self.w = c.w.step(self.w, &mut self.rng);
+        self.u = first_order_at(self.u, c.first, &mut self.rng, self.zig);
+        self.v = c.v.step(self.v, &mut self.rng, self.zig);
+        self.w = c.w.step(self.w, &mut self.rng, self.zig);
         let gust = self.gust(c.sigma);
         [self.steady[0] + gust[0], self.steady[1] + gust[1], self.steady[2] + gust[2]]
     }
@@ -378,10 +521,17 @@ mod tests {
     /// The sums over `vehicles` independent runs of `steps` steps at
     /// `altitude` of `seed`'s wind blowing from +X with no steady speed,
     /// with the autocorrelation sums at `lags` (in steps).
-    fn sums(turbulence: Turbulence, altitude: f64, seed: u64, vehicles: usize, steps: usize, lags: &[usize]) -> Sums {
+    fn sums(
+        turbulence: Turbulence,
+        altitude: f64,
+        (seed, how): (u64, Normals),
+        vehicles: usize,
+        steps: usize,
+        lags: &[usize],
+    ) -> Sums {
         let mut out = Sums { squares: [0.0; 3], count: 0.0, lagged: vec![[[0.0; 2]; 3]; lags.len()] };
         for vehicle in 0..vehicles {
-            let mut wind = Wind::new(0.0, 0.0, turbulence, seed, vehicle);
+            let mut wind = Wind::new(0.0, 0.0, turbulence, seed, vehicle).drawing(how);
             let series: Vec<[f64; 3]> = (0..steps)
                 .map(|_| {
                     let g = wind.step(DT, altitude, AIRSPEED);
@@ -464,11 +614,17 @@ mod tests {
         // estimates' standard errors (measured over 20 other seeds) are
         // 2 % (u), 1.1 % (v), 0.6 % (w); the bounds are 4–7 of them. (This
         // seed's σ_u comes out 4.3 % low.)
+        // The ziggurat's draws (the simulation's) within the same bounds.
         let sigma = intensities(Turbulence::Moderate, ALTITUDE);
-        let sums = sums(Turbulence::Moderate, ALTITUDE, 2024, VEHICLES, STEPS, &[]);
-        for (axis, want) in sigma.into_iter().enumerate() {
-            let got = sums.rms(axis);
-            assert!((got / want - 1.0).abs() < [0.08, 0.08, 0.03][axis], "axis {axis}: {got} vs σ = {want}");
+        for how in [Normals::Polar, Normals::Ziggurat] {
+            let sums = sums(Turbulence::Moderate, ALTITUDE, (2024, how), VEHICLES, STEPS, &[]);
+            for (axis, want) in sigma.into_iter().enumerate() {
+                let got = sums.rms(axis);
+                assert!(
+                    (got / want - 1.0).abs() < [0.08, 0.08, 0.03][axis],
+                    "{how:?}, axis {axis}: {got} vs σ = {want}"
+                );
+            }
         }
         // Light and severe run the same normalised states, scaled by 1/2 and
         // 3/2 (W₂₀ = 15 and 45 kt against 30): their standard deviations
@@ -497,7 +653,14 @@ mod tests {
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let lag = |l: f64| (l / AIRSPEED / DT).round() as usize;
         let lags = [lag(l_u), lag(l_v), lag(l_w), lag(2.0 * l_w), 100];
-        let sums = sums(Turbulence::Moderate, altitude, 2024, VEHICLES, STEPS, &lags);
+        // The same bounds for the ziggurat's draws (the simulation's).
+        for how in [Normals::Polar, Normals::Ziggurat] {
+            dryden_shape(&sums(Turbulence::Moderate, altitude, (2024, how), VEHICLES, STEPS, &lags), l_u);
+        }
+    }
+
+    /// The autocorrelations `autocorrelation_has_the_dryden_shape` asks for.
+    fn dryden_shape(sums: &Sums, l_u: f64) {
         // u at lag L/V: e^{−1}.
         let e1 = (-1.0_f64).exp();
         let rho_u = sums.rho(0, 0);
@@ -513,6 +676,33 @@ mod tests {
         // And u at a short lag, 1 s: e^{−V τ/L}.
         let rho_short = sums.rho(4, 0);
         assert!((rho_short - (-AIRSPEED * 1.0 / l_u).exp()).abs() < 0.015, "{rho_short}");
+    }
+
+    #[test]
+    fn the_ziggurat_draws_the_standard_normal() {
+        // 10⁶ draws: the mean, variance and fourth moment (standard errors
+        // 0.001, 0.0014, 0.01), the shares beyond 1, 2 and 3 (0.3173,
+        // 0.0455, 0.0027: errors 0.0005, 0.0002, 0.00005) and beyond the
+        // base layer's edge R = 3.4426 (the tail's own sampler: 5.76e-4,
+        // error 2.4e-5), each side alike; the bounds are 5 errors.
+        let mut rng = Rng::new(5, 9);
+        let n = 1_000_000;
+        let xs: Vec<f64> = (0..n).map(|_| ziggurat_normal(&mut rng)).collect();
+        #[allow(clippy::cast_precision_loss)]
+        let share = |f: &dyn Fn(f64) -> bool| xs.iter().filter(|&&x| f(x)).count() as f64 / f64::from(n);
+        let moment = |k: i32| xs.iter().map(|x| x.powi(k)).sum::<f64>() / f64::from(n);
+        assert!(moment(1).abs() < 0.005, "mean {}", moment(1));
+        assert!((moment(2) - 1.0).abs() < 0.007, "variance {}", moment(2));
+        assert!((moment(4) - 3.0).abs() < 0.05, "fourth moment {}", moment(4));
+        for (beyond, want, err) in [(1.0, 0.317_31, 5e-4), (2.0, 0.045_50, 2.1e-4), (3.0, 0.002_70, 5.2e-5)] {
+            let got = share(&|x: f64| x.abs() > beyond);
+            assert!((got - want).abs() < 5.0 * err, "beyond {beyond}: {got} vs {want}");
+        }
+        let (hi, lo) = (share(&|x: f64| x > ZIG_R), share(&|x: f64| x < -ZIG_R));
+        assert!((hi - 2.88e-4).abs() < 5.0 * 1.7e-5 && (lo - 2.88e-4).abs() < 5.0 * 1.7e-5, "tails {hi}, {lo}");
+        // Deterministic: the same stream, the same draws.
+        let mut again = Rng::new(5, 9);
+        assert!(xs[..1000].iter().all(|&x| x.to_bits() == ziggurat_normal(&mut again).to_bits()));
     }
 
     #[test]
