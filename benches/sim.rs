@@ -15,7 +15,9 @@
 //!
 //! `-- --parts` instead times a vehicle's control step taken apart (the
 //! quadrotor's integration steps, the turbulence's with its filters worked
-//! out at each step or held over the control step).
+//! out at each step or held over the control step, with the polar
+//! method's normal draws or the ziggurat's), and one normal draw by
+//! either method.
 //!
 //! `-- --gains` instead sweeps the controller's gains on the paper's
 //! figure 5 show (15 vehicles, nominal run) and prints the tracking and
@@ -77,8 +79,9 @@ fn sweep() {
 /// one thread over many steps: the quadrotor's five integration steps
 /// (`quad::Stepper::steps`), and the Dryden turbulence's five steps with
 /// the filters worked out at each (`wind::Wind::step`) or once for the
-/// control step (`wind::Wind::coefficients`, then `step_with`, as the
-/// simulation does).
+/// control step (`wind::Wind::coefficients`, then `step_with`), with the
+/// polar method's normal draws or the ziggurat's (as the simulation
+/// does); and a normal draw alone by either.
 fn parts() {
     use showc::math::Vec3;
     use showc::sim::{quad, wind};
@@ -122,10 +125,38 @@ fn parts() {
         }
     }
     let held_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
+    // The same with the ziggurat's normal draws (the simulation's).
+    let mut zig = wind::Wind::new(3.0, 0.0, Turbulence::Light, 1, 0).drawing(wind::Normals::Ziggurat);
+    let t = Instant::now();
+    for k in 0..steps {
+        let alt = 20.0 + 10.0 * (f64::from(k) * 1e-3).sin();
+        if let Some(c) = zig.coefficients(h, alt, 4.0) {
+            for _ in 0..5 {
+                sum += zig.step_with(&c)[0];
+            }
+        }
+    }
+    let zig_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
+    // A normal number alone, by either method.
+    let draws = 2_000_000u32;
+    let mut rng = showc::rng::Rng::new(1, 2);
+    let t = Instant::now();
+    for _ in 0..draws {
+        sum += rng.next_normal();
+    }
+    let polar_ns = t.elapsed().as_secs_f64() / f64::from(draws) * 1e9;
+    let table = wind::Ziggurat::tables();
+    let t = Instant::now();
+    for _ in 0..draws {
+        sum += table.normal(&mut rng);
+    }
+    let ziggurat_ns = t.elapsed().as_secs_f64() / f64::from(draws) * 1e9;
     println!("one vehicle's control step (5 integration steps of {:.0} ms), {steps} steps, one thread:", h * 1e3);
     println!("  quadrotor                      {quad_ns:8.0} ns (ends at {:.1} m)", s.position.norm());
     println!("  turbulence, filters per step   {fresh_ns:8.0} ns");
-    println!("  turbulence, filters held       {held_ns:8.0} ns (checksum {sum:.3})");
+    println!("  turbulence, filters held       {held_ns:8.0} ns");
+    println!("  the same, ziggurat draws       {zig_ns:8.0} ns (checksum {sum:.3})");
+    println!("one normal number: polar method {polar_ns:.1} ns, ziggurat {ziggurat_ns:.1} ns");
 }
 
 fn main() {

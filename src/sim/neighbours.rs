@@ -94,30 +94,6 @@ fn keep_nearest(found: &mut Vec<(f64, usize)>, distance: f64) {
     found.truncate(within);
 }
 
-/// The order of (squared distance, index) pairs the neighbours are kept
-/// in: nearest first, ties by index. For the distances kept (finite or
-/// infinite, never negative nor NaN: a sum of squares within the range)
-/// the bits' order is `f64::total_cmp`'s, and cheaper to compare.
-fn rank(&(e, j): &(f64, usize)) -> (u64, usize) {
-    (e.to_bits(), j)
-}
-
-/// Inserts `x` into `found` (at most [`MAX_NEIGHBOURS`], in [`rank`]
-/// order) where it belongs, dropping the farthest when full: the list a
-/// sort of every pair and a cut to [`MAX_NEIGHBOURS`] would give, bit for
-/// bit, without the sort.
-fn insert_nearest(found: &mut Vec<(f64, usize)>, x: (f64, usize)) {
-    let key = rank(&x);
-    if found.len() == MAX_NEIGHBOURS && found.last().is_some_and(|l| key >= rank(l)) {
-        return;
-    }
-    let at = found.partition_point(|y| rank(y) < key);
-    if found.len() == MAX_NEIGHBOURS {
-        found.pop();
-    }
-    found.insert(at, x);
-}
-
 /// A step's k-d tree over the flying vehicles' squashed positions, built
 /// when a search first needs it: most steps, every vehicle's candidates
 /// are certain of its neighbours, and no tree is built at all. Whoever
@@ -242,9 +218,11 @@ impl Neighbours<'_> {
             // As the tree computes it: the same bits.
             let e = d2(p, me);
             if e < range {
-                insert_nearest(found, (e, j));
+                found.push((e, j));
             }
         }
+        found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        found.truncate(MAX_NEIGHBOURS);
         let farthest = if found.len() == MAX_NEIGHBOURS { found[MAX_NEIGHBOURS - 1].0.sqrt() } else { self.distance };
         c.guard - moved - self.d_max > farthest + GUARD_SLACK
     }
@@ -311,40 +289,6 @@ pub fn avoid<'a>(
 mod tests {
     use super::*;
     use crate::rng::Rng;
-
-    #[test]
-    fn inserting_keeps_what_a_sort_and_a_cut_keep() {
-        // Random distances with many ties (a grid's), a few infinite, in
-        // random order: the inserted list is the sorted one cut to
-        // MAX_NEIGHBOURS, bit for bit, at every length.
-        let mut rng = Rng::new(3, 8);
-        for _ in 0..2000 {
-            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            let n = (rng.next_f64() * 25.0) as usize;
-            let mut ids: Vec<usize> = (0..n).map(|k| 3 * k + 1).collect();
-            for k in (1..n).rev() {
-                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-                ids.swap(k, (rng.next_f64() * (k + 1) as f64) as usize);
-            }
-            let pairs: Vec<(f64, usize)> = ids
-                .iter()
-                .map(|&j| {
-                    let u = rng.next_f64();
-                    let e = if u < 0.05 { f64::INFINITY } else { (4.0 * u).floor() * 0.25 + u * u * 1e-300 };
-                    (if u < 0.5 { (4.0 * u).floor() } else { e }, j)
-                })
-                .collect();
-            let mut inserted = vec![];
-            for &x in &pairs {
-                insert_nearest(&mut inserted, x);
-            }
-            let mut sorted = pairs.clone();
-            sorted.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            sorted.truncate(MAX_NEIGHBOURS);
-            let bits = |v: &[(f64, usize)]| v.iter().map(|&(e, j)| (e.to_bits(), j)).collect::<Vec<_>>();
-            assert_eq!(bits(&inserted), bits(&sorted), "{pairs:?}");
-        }
-    }
 
     /// Points that drift, some in groups, some alone, some not at all, half
     /// of them from a grid (ties of distance), some dropping out on the
