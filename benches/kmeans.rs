@@ -15,6 +15,11 @@
 //! start), its first assignment from the tree and from the frame before's.
 //! Each pair gives the same bits (checked), only the time differs.
 //!
+//! Last, the k-means++ seeding at those sizes and on to the record's
+//! largest (1.6 million points, 16,000 goals): its time and its time per
+//! goal, which a seeding that tested every block of points for every new
+//! centre would see grow with the points.
+//!
 //! `cargo bench --bench kmeans -- --show FILE [--goals OUT]` instead runs
 //! only the goals pass (sampling, k-means, viewpoint) on a show, prints the
 //! time of its two stages, and writes `goals.json` to OUT if given: the
@@ -25,7 +30,7 @@ mod common;
 use common::{dump_dir, write_f64s};
 use std::time::Instant;
 
-use showc::goals::kmeans::{Stop, Update, inertia, lloyd, lloyd_hinted};
+use showc::goals::kmeans::{Stop, Update, inertia, kmeans_pp, lloyd, lloyd_hinted};
 use showc::rng::Rng;
 
 /// Points uniformly in the shell between radii 8 and 10 m.
@@ -120,6 +125,7 @@ fn main() -> std::io::Result<()> {
         std::fs::write(dir.join("showc.json"), format!("[{}]\n", results.join(",\n")))?;
     }
     hinted(repeats);
+    seeding(if quick { 1 } else { 3 });
     Ok(())
 }
 
@@ -167,5 +173,19 @@ fn hinted(repeats: usize) {
             slow2 * 1e3,
             fast2 * 1e3
         );
+    }
+}
+
+/// The k-means++ seeding of the shell, 100 points per goal, up to the
+/// record's largest frame.
+fn seeding(repeats: usize) {
+    println!("{:>8} {:>6} {:>14} {:>16}", "points", "goals", "seeding ms", "us per goal");
+    for k in [500, 1000, 2000, 5000, 16_000] {
+        let pts = shell(100 * k, 7);
+        let (secs, c) = best_of(repeats, || kmeans_pp(&pts, k, &mut Rng::new(7, 2)));
+        assert_eq!(c.len(), k);
+        #[allow(clippy::cast_precision_loss)]
+        let per = secs / k as f64;
+        println!("{:>8} {k:>6} {:>14.1} {:>16.2}", 100 * k, secs * 1e3, per * 1e6);
     }
 }

@@ -130,6 +130,10 @@ pub(super) fn finish(
     } else {
         s.stop
     };
+    // What the primary view sees of the points: its optimisation and its
+    // two costs share one projection (the same numbers as three).
+    let primary_seen = std::cell::OnceCell::new();
+    let seen_of = |pl: &ViewPlane| primary_seen.get_or_init(|| viewpoint::SeenPoints::of(points, pl));
     let optimised = match targets(points, views, &planes, s, in_move) {
         Target::None => None,
         // One point viewpoint: the paper's optimisation in its image.
@@ -137,7 +141,10 @@ pub(super) fn finish(
             // The first assignment starts from the last frame's view of
             // these points, or from the volumetric one.
             let hint = sg.view_assign.as_deref().map_or(sg.assign.as_slice(), Vec::as_slice);
-            let o = viewpoint::optimise_hinted(
+            let own = viewpoint::SeenPoints::of;
+            let seen = if i == 0 { seen_of(&pl) } else { &own(points, &pl) };
+            let o = viewpoint::optimise_seen(
+                seen,
                 points,
                 &sg.g0,
                 sg.view_init.as_deref(),
@@ -183,7 +190,11 @@ pub(super) fn finish(
             }
             planes[i].map(|pl| ViewCost {
                 viewpoint: v.name.clone(),
-                cost_2d: viewpoint::cost_2d_from(points, &positions, &pl, hint),
+                cost_2d: if i == 0 {
+                    viewpoint::cost_2d_seen(seen_of(&pl), &positions, &pl, hint)
+                } else {
+                    viewpoint::cost_2d_from(points, &positions, &pl, hint)
+                },
                 seats: None,
             })
         })
@@ -196,7 +207,7 @@ pub(super) fn finish(
     let volumetric_2d = match (optimised, view_costs.first(), primary_area) {
         (false, Some(primary), _) => plane.as_ref().map(|_| primary.cost_2d),
         (true, _, Some(a)) => primary.map(|v| area_cost(points, &sg.g0, a, v.fov, in_move, hint3).0),
-        _ => plane.as_ref().map(|pl| viewpoint::cost_2d_from(points, &sg.g0, pl, hint3)),
+        _ => plane.as_ref().map(|pl| viewpoint::cost_2d_seen(seen_of(pl), &sg.g0, pl, hint3)),
     };
     let coverage = Coverage {
         cost_3d: Some(if optimised { viewpoint::cost_3d_from(points, &positions, hint3) } else { volumetric_3d }),

@@ -310,8 +310,10 @@ pub fn kmeans_pp_from<const K: usize>(
         })
         .collect();
     let farthest = |dist: &[f64], b: &[u32]| b.iter().map(|&i| dist[i as usize]).fold(0.0, f64::max);
-    let mut far: Vec<f64> = blocks.iter().map(|b| farthest(&dist, b)).collect();
+    let far: Vec<f64> = blocks.iter().map(|b| farthest(&dist, b)).collect();
+    let mut reach = BlockTree::new(&boxes, far);
     let mut sums = Fenwick::new(&dist);
+    let mut visit = Vec::new();
     while centres.len() < k {
         let total = sums.total();
         let pick = if total > 0.0 && total.is_finite() {
@@ -327,17 +329,11 @@ pub fn kmeans_pp_from<const K: usize>(
         };
         let c = points[pick];
         centres.push(c);
-        for (b, (lo, hi)) in boxes.iter().enumerate() {
-            let mut gap = 0.0;
-            for d in 0..K {
-                let e = (lo[d] - c[d]).max(c[d] - hi[d]).max(0.0);
-                gap += e * e;
-            }
-            // No point of the block comes nearer than `gap`: none of them
-            // is nearer to `c` than to its centre.
-            if gap >= far[b] {
-                continue;
-            }
+        // The blocks the new centre can bring a point nearer in, in
+        // their order (the sums' updates, and so their rounding, in the
+        // order of a scan of every block).
+        reach.reached(&c, &mut visit);
+        for &b in &visit {
             for &i in blocks[b] {
                 let i = i as usize;
                 let nd = d2(&points[i], &c);
@@ -346,10 +342,104 @@ pub fn kmeans_pp_from<const K: usize>(
                     dist[i] = nd;
                 }
             }
-            far[b] = farthest(&dist, blocks[b]);
+            reach.set_far(b, farthest(&dist, blocks[b]));
         }
     }
     centres
+}
+
+/// The k-means++ seeding's blocks in a binary tree over their order: each
+/// node holds the box of its blocks and the largest squared distance of
+/// their points to the centres so far, so that a new centre passes over a
+/// whole subtree whose box is no nearer than that distance (no point of it
+/// comes nearer to the new centre than to its own) instead of testing each
+/// of its blocks. A block's box lies in its ancestors' boxes, so the gap to
+/// an ancestor's box is at most the block's, in floating point too (the
+/// same monotone operations): the blocks left are exactly those a test of
+/// every block leaves, in the same order, and the seeding is the same bit
+/// for bit, in O(log) per centre where it reaches few blocks instead of
+/// O(blocks).
+struct BlockTree<const K: usize> {
+    /// Leaves from `size` on (block b at `size + b`), padded to a power of
+    /// two with empty boxes.
+    size: usize,
+    lo: Vec<[f64; K]>,
+    hi: Vec<[f64; K]>,
+    far: Vec<f64>,
+    stack: Vec<usize>,
+}
+
+impl<const K: usize> BlockTree<K> {
+    fn new(boxes: &[([f64; K], [f64; K])], far: Vec<f64>) -> BlockTree<K> {
+        let size = boxes.len().next_power_of_two();
+        let mut t = BlockTree {
+            size,
+            lo: vec![[f64::INFINITY; K]; 2 * size],
+            hi: vec![[f64::NEG_INFINITY; K]; 2 * size],
+            far: vec![0.0; 2 * size],
+            stack: Vec::new(),
+        };
+        for (b, ((lo, hi), f)) in boxes.iter().zip(far).enumerate() {
+            t.lo[size + b] = *lo;
+            t.hi[size + b] = *hi;
+            t.far[size + b] = f;
+        }
+        for v in (1..size).rev() {
+            let (l, r) = (2 * v, 2 * v + 1);
+            for d in 0..K {
+                t.lo[v][d] = t.lo[l][d].min(t.lo[r][d]);
+                t.hi[v][d] = t.hi[l][d].max(t.hi[r][d]);
+            }
+            t.far[v] = t.far[l].max(t.far[r]);
+        }
+        t
+    }
+
+    /// The squared distance from `c` to node `v`'s box (the block scan's
+    /// arithmetic; an empty box is infinitely far).
+    #[inline]
+    fn gap(&self, v: usize, c: &[f64; K]) -> f64 {
+        let mut gap = 0.0;
+        for d in 0..K {
+            let e = (self.lo[v][d] - c[d]).max(c[d] - self.hi[v][d]).max(0.0);
+            gap += e * e;
+        }
+        gap
+    }
+
+    /// The blocks whose box comes nearer to `c` than their farthest
+    /// point's distance, in increasing order, into `out`.
+    fn reached(&mut self, c: &[f64; K], out: &mut Vec<usize>) {
+        out.clear();
+        let mut stack = std::mem::take(&mut self.stack);
+        stack.clear();
+        stack.push(1);
+        while let Some(v) = stack.pop() {
+            // No point of the node's blocks comes nearer than the gap:
+            // none of them is nearer to `c` than to its centre.
+            if self.gap(v, c) >= self.far[v] {
+                continue;
+            }
+            if v >= self.size {
+                out.push(v - self.size);
+            } else {
+                // The right child below the left: the left's blocks first.
+                stack.push(2 * v + 1);
+                stack.push(2 * v);
+            }
+        }
+        self.stack = stack;
+    }
+
+    /// Block `b`'s largest distance is now `f` (never larger than before).
+    fn set_far(&mut self, b: usize, f: f64) {
+        let mut v = self.size + b;
+        self.far[v] = f;
+        while v > 1 {
+            v /= 2;
+            self.far[v] = self.far[2 * v].max(self.far[2 * v + 1]);
+        }
+    }
 }
 
 /// Runs Lloyd's algorithm from `init` (one centre per cluster).
@@ -722,6 +812,46 @@ mod tests {
             }
         }
         centres
+    }
+
+    #[test]
+    fn the_block_tree_leaves_the_blocks_a_scan_leaves() {
+        // Boxes of random blocks, random farthest distances (some zero), and
+        // centres inside, beside and far from them: the tree's blocks are
+        // those whose gap is below their distance, in order, also after
+        // their distances shrink.
+        let mut r = Rng::new(11, 3);
+        for nb in [1usize, 2, 7, 64, 129] {
+            let boxes: Vec<([f64; 3], [f64; 3])> = (0..nb)
+                .map(|_| {
+                    let lo = [r.next_f64() * 20.0, r.next_f64() * 20.0, r.next_f64() * 5.0];
+                    (lo, [lo[0] + r.next_f64() * 3.0, lo[1] + r.next_f64() * 3.0, lo[2] + r.next_f64()])
+                })
+                .collect();
+            let mut far: Vec<f64> = (0..nb).map(|b| if b % 5 == 0 { 0.0 } else { r.next_f64() * 30.0 }).collect();
+            let mut tree = BlockTree::new(&boxes, far.clone());
+            let mut got = vec![];
+            for round in 0..50 {
+                let c = [r.next_f64() * 30.0 - 5.0, r.next_f64() * 30.0 - 5.0, r.next_f64() * 8.0 - 1.0];
+                let scan: Vec<usize> = (0..nb)
+                    .filter(|&b| {
+                        let (lo, hi) = boxes[b];
+                        let mut gap = 0.0;
+                        for d in 0..3 {
+                            let e = (lo[d] - c[d]).max(c[d] - hi[d]).max(0.0);
+                            gap += e * e;
+                        }
+                        gap < far[b]
+                    })
+                    .collect();
+                tree.reached(&c, &mut got);
+                assert_eq!(got, scan, "{nb} blocks, round {round}");
+                for &b in &scan {
+                    far[b] *= r.next_f64();
+                    tree.set_far(b, far[b]);
+                }
+            }
+        }
     }
 
     #[test]

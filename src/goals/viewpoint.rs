@@ -19,6 +19,8 @@
 //! and both terms of eq. (1) are squared 2-D distances, so the optimum is
 //! the same.
 
+use rayon::prelude::*;
+
 use super::kmeans::{Clustering, Stop, Update, inertia, lloyd_hinted};
 use crate::math::{AsVec3, Vec3};
 
@@ -132,14 +134,76 @@ impl ViewPlane {
     }
 }
 
-/// What the view sees of a point set and goals: the seen points' images,
-/// the images of the goals in front of the eye, and which goal of the
-/// whole set each image is.
-struct Seen {
+/// What a view sees of a point set: the images of the points in its cone,
+/// and their indices. A frame's optimisation and its two costs in the
+/// primary view (of the optimised and of the volumetric goals) see the same
+/// points: [`SeenPoints::of`] once serves the three.
+#[derive(Clone, Debug)]
+pub struct SeenPoints {
     /// The seen points' images.
     x2: Vec<[f64; 2]>,
     /// Their indices in the point set.
     xi: Vec<usize>,
+}
+
+/// Points a task of the view's projection, in parallel.
+const SEEN_CHUNK: usize = 4096;
+
+impl SeenPoints {
+    /// The points of `points` that `plane` sees ([`ViewPlane::sees`]), their
+    /// images ([`ViewPlane::image`]) in point order: the same numbers as
+    /// the two calls (the ray and its depth along the normal worked out
+    /// once, by the same operations), in parallel.
+    #[must_use]
+    pub fn of(points: &[[f64; 3]], plane: &ViewPlane) -> SeenPoints {
+        let parts: Vec<(Vec<[f64; 2]>, Vec<usize>)> = points
+            .par_chunks(SEEN_CHUNK)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let (mut x2, mut xi) = (Vec::with_capacity(chunk.len()), Vec::with_capacity(chunk.len()));
+                for (j, p) in chunk.iter().enumerate() {
+                    let r = p.vec3() - plane.eye;
+                    let z = r.dot(&plane.normal);
+                    // `sees`, then `image`'s own test and projection.
+                    if z > 0.0 && z >= plane.cos_half * r.norm() && z > 1e-9 * plane.distance {
+                        let k = plane.distance / z;
+                        x2.push([k * r.dot(&plane.u), k * r.dot(&plane.w)]);
+                        xi.push(c * SEEN_CHUNK + j);
+                    }
+                }
+                (x2, xi)
+            })
+            .collect();
+        let total = parts.iter().map(|p| p.0.len()).sum();
+        let (mut x2, mut xi) = (Vec::with_capacity(total), Vec::with_capacity(total));
+        for (a, b) in parts {
+            x2.extend(a);
+            xi.extend(b);
+        }
+        SeenPoints { x2, xi }
+    }
+
+    /// How many points are seen.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.x2.len()
+    }
+
+    /// Whether none is.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.x2.is_empty()
+    }
+}
+
+/// What the view sees of a point set and goals: the seen points' images,
+/// the images of the goals in front of the eye, and which goal of the
+/// whole set each image is.
+struct Seen<'a> {
+    /// The seen points' images.
+    x2: &'a [[f64; 2]],
+    /// Their indices in the point set.
+    xi: &'a [usize],
     /// The images of the goals in front of the eye.
     g2: Vec<[f64; 2]>,
     /// Their indices among the goals.
@@ -148,17 +212,10 @@ struct Seen {
     gmap: Vec<u32>,
 }
 
-impl Seen {
-    fn new(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane) -> Seen {
-        let (mut x2, mut xi) = (Vec::with_capacity(points.len()), Vec::with_capacity(points.len()));
-        for (j, p) in points.iter().enumerate() {
-            if plane.sees(*p)
-                && let Some(q) = plane.image(*p)
-            {
-                x2.push(q);
-                xi.push(j);
-            }
-        }
+impl<'a> Seen<'a> {
+    /// The view of `goals`, with the points' view `seen` (of the same
+    /// plane).
+    fn with(seen: &'a SeenPoints, goals: &[[f64; 3]], plane: &ViewPlane) -> Seen<'a> {
         let (mut g2, mut gi, mut gmap) = (vec![], vec![], vec![u32::MAX; goals.len()]);
         for (i, g) in goals.iter().enumerate() {
             if let Some(q) = plane.image(*g) {
@@ -170,7 +227,7 @@ impl Seen {
                 gi.push(i);
             }
         }
-        Seen { x2, xi, g2, gi, gmap }
+        Seen { x2: &seen.x2, xi: &seen.xi, g2, gi, gmap }
     }
 
     /// A per-point hint of goals (of the whole set) for the seen points,
@@ -251,7 +308,25 @@ pub fn optimise_hinted(
     stop: Stop,
     progress: Option<&crate::progress::Progress>,
 ) -> ViewOptimised {
-    let seen = Seen::new(points, g0, plane);
+    optimise_seen(&SeenPoints::of(points, plane), points, g0, init, hint, plane, c_hat, stop, progress)
+}
+
+/// [`optimise_hinted`] with the points' view already worked out (`seen`,
+/// [`SeenPoints::of`] of `points` and `plane`): the same result.
+#[must_use]
+#[allow(clippy::too_many_arguments)]
+pub fn optimise_seen(
+    seen: &SeenPoints,
+    points: &[[f64; 3]],
+    g0: &[[f64; 3]],
+    init: Option<&[[f64; 3]]>,
+    hint: Option<&[u32]>,
+    plane: &ViewPlane,
+    c_hat: f64,
+    stop: Stop,
+    progress: Option<&crate::progress::Progress>,
+) -> ViewOptimised {
+    let seen = Seen::with(seen, g0, plane);
     let start: Vec<[f64; 2]> = match init {
         Some(i) if i.len() == g0.len() => {
             seen.gi.iter().zip(&seen.g2).map(|(&k, a)| plane.image(i[k]).unwrap_or(*a)).collect()
@@ -262,7 +337,7 @@ pub fn optimise_hinted(
     let c = if g0.is_empty() { 0.0 } else { c_hat * seen.x2.len() as f64 / g0.len() as f64 };
     let hint = seen.hint(hint);
     let clustering =
-        lloyd_hinted(&seen.x2, start, hint.as_deref(), Update::Anchored { anchors: &seen.g2, c }, stop, progress);
+        lloyd_hinted(seen.x2, start, hint.as_deref(), Update::Anchored { anchors: &seen.g2, c }, stop, progress);
     let mut held = vec![0usize; seen.g2.len()];
     for &a in &clustering.assign {
         if let Some(h) = held.get_mut(a as usize) {
@@ -297,9 +372,16 @@ pub fn cost_2d(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane) -> f6
 /// result.
 #[must_use]
 pub fn cost_2d_from(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane, hint: Option<&[u32]>) -> f64 {
-    let seen = Seen::new(points, goals, plane);
+    cost_2d_seen(&SeenPoints::of(points, plane), goals, plane, hint)
+}
+
+/// [`cost_2d_from`] with the points' view already worked out (`seen`,
+/// [`SeenPoints::of`] of the points and `plane`): the same cost.
+#[must_use]
+pub fn cost_2d_seen(seen: &SeenPoints, goals: &[[f64; 3]], plane: &ViewPlane, hint: Option<&[u32]>) -> f64 {
+    let seen = Seen::with(seen, goals, plane);
     let hint = seen.hint(hint);
-    inertia(&seen.x2, &seen.g2, hint.as_deref())
+    inertia(seen.x2, &seen.g2, hint.as_deref())
 }
 
 /// The largest angle from the view's axis n of any of `points` and
@@ -308,15 +390,14 @@ pub fn cost_2d_from(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane, 
 pub fn reach(points: &[[f64; 3]], goals: &[[f64; 3]], plane: &ViewPlane) -> f64 {
     // The widest angle is that of the smallest cosine (arccos falls): one
     // arccos, not one per point. The eye itself counts as angle 0.
-    let smallest = points
-        .iter()
-        .chain(goals)
-        .filter_map(|p| {
-            let r = p.vec3() - plane.eye;
-            let len = r.norm();
-            (len >= 1e-12).then(|| (r.dot(&plane.normal) / len).clamp(-1.0, 1.0))
-        })
-        .fold(f64::INFINITY, f64::min);
+    // The smallest of a set whatever the order: the points in parallel.
+    let cosine = |p: &[f64; 3]| {
+        let r = p.vec3() - plane.eye;
+        let len = r.norm();
+        (len >= 1e-12).then(|| (r.dot(&plane.normal) / len).clamp(-1.0, 1.0))
+    };
+    let least = |c: &[[f64; 3]]| c.iter().filter_map(cosine).fold(f64::INFINITY, f64::min);
+    let smallest = points.par_chunks(SEEN_CHUNK).map(least).reduce(|| f64::INFINITY, f64::min).min(least(goals));
     if smallest.is_finite() { smallest.acos().max(0.0) } else { 0.0 }
 }
 
@@ -511,6 +592,45 @@ pub(crate) mod tests {
         // Looking straight down still gives a frame.
         let down = ViewPlane::new(&pts, (plane.centre + Vec3::new(0.0, 0.0, 50.0)).into(), FOV).unwrap();
         assert!((down.u.norm() - 1.0).abs() < 1e-12 && down.u.dot(&down.normal).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_shared_projection_is_the_plain_one() {
+        // A ball larger than the cone, partly behind the eye, and more
+        // points than one task takes: the parallel projection keeps the
+        // points `sees` and `image` keep, with their images, in order; the
+        // costs and the optimisation from it are those from the points.
+        let mut pts = ball(3 * SEEN_CHUNK + 17);
+        let eye = [12.0, 0.0, 10.0];
+        for (j, p) in pts.iter_mut().enumerate() {
+            let k = if j % 3 == 0 { 4.5 } else { 1.0 };
+            *p = [eye[0] + (p[0] - eye[0]) * k, p[1] * k, 10.0 + (p[2] - 10.0) * k];
+        }
+        let plane = ViewPlane::new(&pts, eye, 0.6).unwrap();
+        let seen = SeenPoints::of(&pts, &plane);
+        let plain: Vec<(usize, [f64; 2])> = pts
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| plane.sees(**p))
+            .filter_map(|(j, p)| plane.image(*p).map(|q| (j, q)))
+            .collect();
+        assert!(plain.len() > 100 && plain.len() < pts.len() / 2, "{} of {} seen", plain.len(), pts.len());
+        assert_eq!(seen.len(), plain.len());
+        for ((j, q), (sj, sq)) in plain.iter().zip(seen.xi.iter().zip(&seen.x2)) {
+            assert_eq!(j, sj);
+            assert_eq!(q.map(f64::to_bits), sq.map(f64::to_bits), "point {j}");
+        }
+        // The widest angle, in parallel: the largest of the arc cosines.
+        let widest = pts.iter().map(|p| plane.angle(*p)).fold(0.0, f64::max);
+        assert_eq!(reach(&pts, &[], &plane).to_bits(), widest.to_bits());
+        let g0 = kmeans_pp(&pts, 40, &mut Rng::new(3, 1));
+        let stop = Stop { max_iterations: 5, tolerance: 0.0, min_drift: 0.0 };
+        let a = optimise_hinted(&pts, &g0, None, None, &plane, 0.5, stop, None);
+        let b = optimise_seen(&seen, &pts, &g0, None, None, &plane, 0.5, stop, None);
+        assert_eq!(a.goals, b.goals);
+        assert_eq!(a.assign, b.assign);
+        let plain_cost = cost_2d_from(&pts, &a.goals, &plane, None);
+        assert_eq!(cost_2d_seen(&seen, &a.goals, &plane, None).to_bits(), plain_cost.to_bits());
     }
 
     #[test]
