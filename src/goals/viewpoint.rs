@@ -596,16 +596,13 @@ pub(crate) mod tests {
 
     #[test]
     fn the_shared_projection_is_the_plain_one() {
-        // A ball larger than the cone, partly behind the eye, and more
-        // points than one task takes: the parallel projection keeps the
-        // points `sees` and `image` keep, with their images, in order; the
-        // costs and the optimisation from it are those from the points.
-        let mut pts = ball(3 * SEEN_CHUNK + 17);
-        let eye = [12.0, 0.0, 10.0];
-        for (j, p) in pts.iter_mut().enumerate() {
-            let k = if j % 3 == 0 { 4.5 } else { 1.0 };
-            *p = [eye[0] + (p[0] - eye[0]) * k, p[1] * k, 10.0 + (p[2] - 10.0) * k];
-        }
+        // The eye inside a ball, looking across it through a narrow cone:
+        // points behind the eye, outside the cone and inside it, more than
+        // one task takes. The parallel projection keeps the points `sees`
+        // and `image` keep, with their images, in order; the costs and the
+        // optimisation from it are those from the points.
+        let pts = ball(3 * SEEN_CHUNK + 17);
+        let eye = [1.0, 0.0, 10.0];
         let plane = ViewPlane::new(&pts, eye, 0.6).unwrap();
         let seen = SeenPoints::of(&pts, &plane);
         let plain: Vec<(usize, [f64; 2])> = pts
