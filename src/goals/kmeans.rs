@@ -399,9 +399,10 @@ impl<const K: usize> BlockTree<K> {
     /// arithmetic; an empty box is infinitely far).
     #[inline]
     fn gap(&self, v: usize, c: &[f64; K]) -> f64 {
+        let (lo, hi) = (&self.lo[v], &self.hi[v]);
         let mut gap = 0.0;
-        for d in 0..K {
-            let e = (self.lo[v][d] - c[d]).max(c[d] - self.hi[v][d]).max(0.0);
+        for ((l, h), x) in lo.iter().zip(hi).zip(c) {
+            let e = (l - x).max(x - h).max(0.0);
             gap += e * e;
         }
         gap
