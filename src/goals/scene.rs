@@ -168,8 +168,9 @@ fn same_structure(a: &[Actor], b: &[Actor]) -> bool {
 }
 
 /// From this many goals a square matching is solved with
-/// [`crate::assign::lsap::solve_large`].
-const LARGE_MATCHING: usize = 1024;
+/// [`crate::assign::lsap::solve_large`] (its own threshold,
+/// [`crate::lsap::LARGE`]).
+const LARGE_MATCHING: usize = 256;
 
 /// An order of `new` following `old`: goal i of the result is the goal of
 /// `new` that goal i of `old` moves to in the assignment of least total

@@ -120,9 +120,15 @@ pub fn solve_stats(rows: &[[f64; 3]], cols: &[[f64; 3]], offsets: &[f64]) -> Opt
 }
 
 /// Problems at least this large are solved by [`solve_large`] from
-/// [`solve`] and in the assignment pass: below it the dense searches alone
-/// are as fast.
-pub const LARGE: usize = 1024;
+/// [`solve`] and in the assignment pass, below it by the dense searches.
+/// It was 1,024 until the pricing's power-distance tree
+/// ([`power`]) made the candidate-pair solve cheaper: at 256, record_1000's
+/// hand-overs and the goals pass's orderings of its 1,000 fresh goals come
+/// here, with the same `goals.json` and `report.json` to the byte, and its
+/// assign pass took 1.19 → 0.76 s, its goals pass 3.0 → 2.1 s (one run each,
+/// in turn, 2 threads). Where between 256 and 1,024 the two cost the same
+/// was not measured again.
+pub const LARGE: usize = 256;
 
 /// Solves a square problem like [`solve`], for large N: duals are first
 /// estimated on a coarse problem — the points of each side in runs of
