@@ -466,9 +466,12 @@ const SYNC: f64 = 0.15;
 /// How far the show's clock and the track's may be apart at `speed`: the
 /// drift `audio.js` lets be, plus what a drift may grow by before it looks
 /// again (a frame, 1/60 s at 60 Hz, times the speed), plus the grain of
-/// the element's clock (an audio buffer, about 20 ms).
+/// the element's clock: it moves on once an audio buffer, about 20 ms of
+/// real time, which at `speed` is `speed` times that of the track (a CI
+/// run saw 0.2105 s at 2×, above the 0.203 s this allowed with the grain
+/// taken at 1×).
 fn drift_limit(speed: f64) -> f64 {
-    SYNC + speed / 60.0 + 0.02
+    SYNC + speed / 60.0 + 0.02 * speed
 }
 
 /// The state of the page's soundtrack, as JavaScript (a promise): the
