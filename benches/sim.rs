@@ -114,29 +114,23 @@ fn parts() {
         }
     }
     let fresh_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
-    let mut held = wind::Wind::new(3.0, 0.0, Turbulence::Light, 1, 0);
-    let t = Instant::now();
-    for k in 0..steps {
-        let alt = 20.0 + 10.0 * (f64::from(k) * 1e-3).sin();
-        if let Some(c) = held.coefficients(h, alt, 4.0) {
-            for _ in 0..5 {
-                sum += held.step_with(&c)[0];
+    // The coefficients held over a control step's five integration steps,
+    // with the polar method's normal draws and with the ziggurat's (the
+    // simulation's).
+    let mut held_run = |mut w: wind::Wind| {
+        let t = Instant::now();
+        for k in 0..steps {
+            let alt = 20.0 + 10.0 * (f64::from(k) * 1e-3).sin();
+            if let Some(c) = w.coefficients(h, alt, 4.0) {
+                for _ in 0..5 {
+                    sum += w.step_with(&c)[0];
+                }
             }
         }
-    }
-    let held_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
-    // The same with the ziggurat's normal draws (the simulation's).
-    let mut zig = wind::Wind::new(3.0, 0.0, Turbulence::Light, 1, 0).drawing(wind::Normals::Ziggurat);
-    let t = Instant::now();
-    for k in 0..steps {
-        let alt = 20.0 + 10.0 * (f64::from(k) * 1e-3).sin();
-        if let Some(c) = zig.coefficients(h, alt, 4.0) {
-            for _ in 0..5 {
-                sum += zig.step_with(&c)[0];
-            }
-        }
-    }
-    let zig_ns = t.elapsed().as_secs_f64() / f64::from(steps) * 1e9;
+        t.elapsed().as_secs_f64() / f64::from(steps) * 1e9
+    };
+    let held_ns = held_run(wind::Wind::new(3.0, 0.0, Turbulence::Light, 1, 0));
+    let zig_ns = held_run(wind::Wind::new(3.0, 0.0, Turbulence::Light, 1, 0).drawing(wind::Normals::Ziggurat));
     // A normal number alone, by either method.
     let draws = 2_000_000u32;
     let mut rng = showc::rng::Rng::new(1, 2);
