@@ -585,7 +585,7 @@ impl Sound<'_> {
 
     /// While playing for `secs` s at `speed`: the track plays, never more
     /// than [`drift_limit`] from the show's clock less its start, and on its
-    /// own clock (no seek was needed to keep it there). The samples, for
+    /// own clock (at most one seek was needed to keep it there). The samples, for
     /// the failure message and the figures.
     fn follows(&mut self, secs: f64, speed: f64, what: &str) -> Vec<f64> {
         let first = self.settled(what);
@@ -601,7 +601,12 @@ impl Sound<'_> {
             last = s;
             std::thread::sleep(std::time::Duration::from_millis(50));
         }
-        assert_eq!(last["seeks"], first["seeks"], "{what}: the track had to be moved back into step: {first} … {last}");
+        // A track whose seeks did not aim ahead by their delay would be
+        // sought again every few tenths of a second (a stutter); one
+        // correction is a hiccup of a busy machine's sound, which the page
+        // is there to mend.
+        let seeks = last["seeks"].as_u64().unwrap() - first["seeks"].as_u64().unwrap();
+        assert!(seeks <= 1, "{what}: the track had to be moved back into step {seeks} times: {first} … {last}");
         let moved = last["cur"].as_f64().unwrap() - first["cur"].as_f64().unwrap();
         assert!(
             moved > 0.5 * speed * secs,
@@ -669,7 +674,7 @@ const MP3_LENGTH: f64 = 2.0 * 0.072;
 /// and silent after the track's end.
 #[test]
 fn the_previews_soundtrack_follows_the_player() {
-    let Some(mut b) = Browser::or_skip("the_previews_soundtrack_follows_the_player") else { return };
+    let Some(mut b) = Browser::alone_or_skip("the_previews_soundtrack_follows_the_player") else { return };
     let mp3 = std::fs::read(common::root().join("shows/assets/pulse120.mp3")).unwrap();
     let (dir, start, _) = show_with_music("pulse.mp3", &mp3, 2.0, &["-q"]);
     let length = decoded_length(&mp3, "mp3");
@@ -745,7 +750,7 @@ fn the_previews_soundtrack_follows_the_player() {
 /// player.
 #[test]
 fn a_wav_soundtrack_plays_in_the_preview() {
-    let Some(mut b) = Browser::or_skip("a_wav_soundtrack_plays_in_the_preview") else { return };
+    let Some(mut b) = Browser::alone_or_skip("a_wav_soundtrack_plays_in_the_preview") else { return };
     let samples = showc::music::beats::click_track(120.0, 0.5, 4.0, 0.02, 8000, 3);
     let wav = common::wav(&samples, 8000);
     let (dir, start, stderr) = show_with_music("click.wav", &wav, 1.0, &["--format", "json"]);
@@ -773,7 +778,7 @@ fn a_wav_soundtrack_plays_in_the_preview() {
 /// soundtrack plays it from the file's `media.audio.startTime`, in step.
 #[test]
 fn the_verify_preview_of_a_skyc_plays_its_soundtrack() {
-    let Some(mut b) = Browser::or_skip("the_verify_preview_of_a_skyc_plays_its_soundtrack") else { return };
+    let Some(mut b) = Browser::alone_or_skip("the_verify_preview_of_a_skyc_plays_its_soundtrack") else { return };
     let mp3 = std::fs::read(common::root().join("tests/fixtures/music/click120.mp3")).unwrap();
     let (dir, start, _) = show_with_music("click.mp3", &mp3, 2.0, &["-q"]);
     let o = common::showc(&["verify", "-q", "out/show.skyc", "-o", "v"], dir.path());

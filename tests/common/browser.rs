@@ -21,6 +21,7 @@ use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::time::{Duration, Instant};
 
 use base64::Engine;
@@ -55,6 +56,31 @@ pub struct Browser {
     /// Events that arrived while waiting for an answer, oldest first.
     events: Vec<Value>,
     profile: tempfile::TempDir,
+    /// This browser's turn on the machine, held until it is closed.
+    _turn: Turn,
+}
+
+/// The turns of a test binary's browsers. The tests of a binary run side by
+/// side; most share the machine, but one that times a page against the
+/// wall clock (the soundtrack's tests) runs alone, with no other Chromium
+/// drawing beside it on a small machine.
+static TURNS: RwLock<()> = RwLock::new(());
+
+/// A browser's turn: shared with the others, or alone.
+enum Turn {
+    Shared(RwLockReadGuard<'static, ()>),
+    Alone(RwLockWriteGuard<'static, ()>),
+}
+
+impl Turn {
+    /// Waits for a turn (a test that failed holding one leaves it free).
+    fn take(alone: bool) -> Turn {
+        if alone {
+            Turn::Alone(TURNS.write().unwrap_or_else(|e| e.into_inner()))
+        } else {
+            Turn::Shared(TURNS.read().unwrap_or_else(|e| e.into_inner()))
+        }
+    }
 }
 
 /// One tab, attached to its own session.
@@ -67,6 +93,10 @@ pub struct Page {
 impl Browser {
     /// Starts Chromium, or says why it cannot.
     pub fn launch() -> Result<Browser, String> {
+        Browser::launch_in(Turn::take(false))
+    }
+
+    fn launch_in(turn: Turn) -> Result<Browser, String> {
         let bin = binary().ok_or_else(|| {
             format!(
                 "no Chromium on the PATH (looked for {}); `scripts/install-test-deps.sh` installs Debian's",
@@ -135,13 +165,24 @@ impl Browser {
                 }
             }
         });
-        Ok(Browser { child, to, from: rx, next: 1, events: vec![], profile })
+        Ok(Browser { child, to, from: rx, next: 1, events: vec![], profile, _turn: turn })
     }
 
     /// A browser, or `None` after printing why the test is skipped. With
     /// `SHOWC_REQUIRE_BROWSER` set, a missing browser panics instead.
     pub fn or_skip(test: &str) -> Option<Browser> {
-        match Browser::launch() {
+        Browser::skip_or(test, Browser::launch())
+    }
+
+    /// As [`Browser::or_skip`], for a test that times the page against the
+    /// wall clock: it waits until no other browser of its binary is open,
+    /// and none opens until it is done.
+    pub fn alone_or_skip(test: &str) -> Option<Browser> {
+        Browser::skip_or(test, Browser::launch_in(Turn::take(true)))
+    }
+
+    fn skip_or(test: &str, launched: Result<Browser, String>) -> Option<Browser> {
+        match launched {
             Ok(b) => Some(b),
             Err(why) => {
                 assert!(std::env::var_os("SHOWC_REQUIRE_BROWSER").is_none(), "{test}: {why}");
