@@ -477,6 +477,16 @@ pub fn machine_memory() -> Option<u64> {
     kb.checked_mul(1024)
 }
 
+/// The process's peak resident memory so far, bytes (Linux `VmHWM`;
+/// `None` elsewhere).
+#[must_use]
+pub fn peak_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kb.checked_mul(1024)
+}
+
 /// Parses a size such as `4GB`, `512 MB`, `1.5GiB` or `1000000` (bytes).
 ///
 /// # Errors

@@ -667,7 +667,11 @@ fn say(g: &Global, msg: &str) {
 fn timings(g: &Global, c: &Compiled) {
     if g.verbose {
         for (stage, t) in &c.timings {
-            say(g, &format!("  {stage:<10} {:>9.3} ms", t * 1000.0));
+            // A pass's line ends with the peak memory as it ended.
+            let peak = c.peaks.iter().find(|p| p.0 == *stage);
+            #[allow(clippy::cast_precision_loss)]
+            let peak = peak.map_or(String::new(), |p| format!("   peak {:>9.1} MB", p.1 as f64 / 1e6));
+            say(g, &format!("  {stage:<10} {:>9.3} ms{peak}", t * 1000.0));
         }
         say_peak(g);
     }
@@ -735,10 +739,7 @@ fn say_peak(g: &Global) {
 
 /// The process's peak resident memory so far (`VmHWM`, Linux only).
 fn peak_memory_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+    crate::budget::peak_memory()
 }
 
 /// Says which stages ran; when the command stopped early on request, that

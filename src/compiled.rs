@@ -45,6 +45,12 @@ pub struct Compiled {
     pub diags: Diagnostics,
     /// Seconds per stage, in order.
     pub timings: Vec<(&'static str, f64)>,
+    /// The process's peak resident memory as each pass that ran ended,
+    /// bytes, by the name of the pass's last line in [`Compiled::timings`],
+    /// in order (Linux; none elsewhere, and none for a result read from the
+    /// cache). The peak never falls, so the pass whose figure rises is the
+    /// one that raised it.
+    pub peaks: Vec<(&'static str, u64)>,
     /// Which stages ran, and why the others did not.
     pub stages: Record,
     /// The memory the passes may use, bytes (`--max-memory`); `None`: the
@@ -67,6 +73,7 @@ impl Compiled {
             library: false,
             diags,
             timings: vec![],
+            peaks: vec![],
             stages,
             max_memory: None,
             estimate: None,

@@ -168,6 +168,7 @@ where
     if progress.is_cancelled() {
         return None;
     }
+    note_peak(c, &o);
     if let Some(show) = &cached.show {
         cached.cache.store(show, P::STAGE, extra, &o);
     }
@@ -216,6 +217,7 @@ fn run_goals(
     if progress.is_cancelled() {
         return None;
     }
+    note_peak(c, &o);
     for s in &kept {
         if let Some(k) = keys.iter().find(|k| k.at() == s.at()) {
             cached.cache.store_prefix(k, s);
@@ -223,6 +225,14 @@ fn run_goals(
     }
     cached.cache.store(show, Stage::Goals, &[], &o);
     absorb(c, Stage::Goals, o)
+}
+
+/// Notes the peak memory as the pass that gave `o` ended, by the name of
+/// its last timing.
+fn note_peak<T>(c: &mut Compiled, o: &StageOutput<T>) {
+    if let (Some(b), Some(last)) = (crate::budget::peak_memory(), o.timings.last()) {
+        c.peaks.push((last.0, b));
+    }
 }
 
 /// Takes a pass's output into `c`: its diagnostics and timings, and the
@@ -589,6 +599,7 @@ pub fn compile_keeping(
         library: !has_show,
         diags,
         timings: vec![("parse", parse_time), ("lower", lower_time)],
+        peaks: vec![],
         stages,
         max_memory: None,
         estimate: None,

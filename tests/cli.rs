@@ -1145,6 +1145,38 @@ fn verbose_prints_the_run_time_estimate_of_the_passes_it_runs() {
     assert!(line.contains("spline") && !line.contains("simulate"), "{}", out.stderr);
 }
 
+/// Each pass's line of `--verbose` ends with the peak memory as the pass
+/// ended (Linux): one for every pass that ran (the goals' on their last
+/// line, the viewpoint's), none for parse and lower,
+/// never falling, and the last within the process's peak.
+#[test]
+fn verbose_gives_the_peak_memory_as_each_pass_ended() {
+    if !std::path::Path::new("/proc/self/status").exists() {
+        return;
+    }
+    let sb = Sandbox::new();
+    sb.file("good.show", std::fs::read(root().join("shows/paper/fig5_sphere_square.show")).unwrap());
+    let out = sb.showc().args(["--verbose", "check", "good.show"]).run();
+    out.code(0);
+    let mb = |l: &str, key: &str| -> Option<f64> {
+        let (_, rest) = l.split_once(key)?;
+        rest.trim().strip_suffix("MB")?.trim().parse().ok()
+    };
+    let mut peaks = vec![];
+    for pass in ["parse", "lower", "viewpoint", "assign", "spline", "verify", "simulate", "energy"] {
+        let line = out.stderr.lines().find(|l| l.trim_start().starts_with(&format!("{pass} "))).unwrap_or_default();
+        let peak = mb(line, " peak ");
+        if matches!(pass, "parse" | "lower") {
+            assert!(peak.is_none(), "{pass}: {line}");
+        } else {
+            peaks.push(peak.unwrap_or_else(|| panic!("no peak on {pass}'s line: {}", out.stderr)));
+        }
+    }
+    assert!(peaks.windows(2).all(|w| w[0] <= w[1]) && peaks[0] > 1.0, "{peaks:?}");
+    let whole = out.stderr.lines().find_map(|l| mb(l, "peak mem")).unwrap();
+    assert!(peaks.last().copied().unwrap() <= whole, "{peaks:?} {whole}");
+}
+
 /// The long-run warning comes before the passes start: seconds into a run
 /// estimated at minutes, it is on stderr already.
 /// Runs `showc ARGS` in `sb`, reads its stderr line by line until `done`
