@@ -167,11 +167,6 @@ fn same_structure(a: &[Actor], b: &[Actor]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.name == y.name && shape(&x.shape, &y.shape))
 }
 
-/// From this many goals a square matching is solved with
-/// [`crate::assign::lsap::solve_large`] (its own threshold,
-/// [`crate::lsap::LARGE`]).
-const LARGE_MATCHING: usize = 256;
-
 /// An order of `new` following `old`: goal i of the result is the goal of
 /// `new` that goal i of `old` moves to in the assignment of least total
 /// squared distance (exact, [`crate::assign::lsap`]). Where `new` has more
@@ -180,9 +175,10 @@ const LARGE_MATCHING: usize = 256;
 pub(super) fn follow(old: &[[f64; 3]], new: &[[f64; 3]]) -> Vec<usize> {
     use crate::lsap;
     let identity = || (0..new.len()).collect::<Vec<usize>>();
-    if old.len() == new.len() && old.len() >= LARGE_MATCHING {
-        // A large formation change: the exact solver on candidate pairs,
-        // from duals estimated on a coarse problem (the same optimum).
+    if old.len() == new.len() {
+        // A formation change of as many goals: the exact solver, on
+        // candidate pairs from duals estimated on a coarse problem when
+        // it is large ([`crate::lsap::LARGE`] goals or more), else dense.
         let Some((m, _)) = lsap::solve_large(old, new) else { return identity() };
         return m.goal;
     }
