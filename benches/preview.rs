@@ -28,29 +28,33 @@ fn arg(name: &str) -> Option<String> {
     args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned()
 }
 
-/// The scene's fleet tiled to `n` vehicles.
-fn tile(scene: &preview::Scene, n: usize) -> preview::Scene {
-    let base = scene.vehicles.len();
+/// The scene's fleet (its vehicles `base`) tiled to `n` vehicles.
+fn tile(scene: &preview::Scene, base: &[preview::Vehicle], n: usize) -> preview::Scene {
     let mut out = scene.clone();
-    out.vehicles.clear();
     out.pads.clear();
     out.findings.clear();
     for j in 0..n {
-        let copy = j / base;
-        #[allow(clippy::cast_precision_loss)]
-        let shift = [3.1 * (copy % 40) as f64, 2.7 * (copy / 40) as f64, 0.0];
-        let moved = |p: [f64; 3]| [p[0] + shift[0], p[1] + shift[1], p[2]];
-        let mut v = scene.vehicles[j % base].clone();
+        out.pads.push(moved(scene.pads[j % base.len()], j / base.len()));
+    }
+    out.fleet = preview::Fleet::of(n, |j| {
+        let copy = j / base.len();
+        let mut v = base[j % base.len()].clone();
         v.name = format!("drone_{j:05}");
         for p in &mut v.pieces {
             for c in &mut p.ctrl {
-                *c = moved(*c);
+                *c = moved(*c, copy);
             }
         }
-        out.vehicles.push(v);
-        out.pads.push(moved(scene.pads[j % base]));
-    }
+        v
+    });
     out
+}
+
+/// A point of copy `copy` of the fleet: the copies side by side, 40 a row.
+fn moved(p: [f64; 3], copy: usize) -> [f64; 3] {
+    #[allow(clippy::cast_precision_loss)]
+    let shift = [3.1 * (copy % 40) as f64, 2.7 * (copy / 40) as f64];
+    [p[0] + shift[0], p[1] + shift[1], p[2]]
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -78,12 +82,15 @@ fn main() -> Result<(), String> {
     let passes = showc::driver::run_passes(&mut c, showc::stage::Stage::Verify);
     let ir = c.ir.as_ref().ok_or("the show has no IR")?;
     let scene = preview::of_build(ir, &passes).ok_or("the show has no preview")?;
+    let plan = passes.plan.as_ref().ok_or("the show has no plan")?;
+    let base: Vec<preview::Vehicle> =
+        (0..plan.tracks.len()).map(|i| preview::build_vehicle(plan, passes.splines.as_ref(), i)).collect();
     let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
     println!("{show}, tiled; {frames} frames a run, median of {runs}, 1280×720, orbit camera");
     println!("{:>9} {:>12} {:>14} {:>8}", "vehicles", "page, MB", "first frame, s", "fps");
     for n in counts {
         let page_path = dir.path().join(format!("preview_{n}.html"));
-        let html = preview::html(&tile(&scene, n));
+        let html = preview::html(&tile(&scene, &base, n));
         std::fs::write(&page_path, &html).map_err(|e| e.to_string())?;
         let (mut fps, mut ready) = (vec![], vec![]);
         for _ in 0..runs {

@@ -63,6 +63,40 @@ pub struct Vehicle {
     pub lights: Vec<(f64, [u8; 3], bool)>,
 }
 
+/// The vehicles as the page carries them: their names and the binary
+/// block of their trajectories and lights (the layout in the module's
+/// doc), with the box and the time span of their flight. Made one vehicle
+/// at a time ([`Fleet::of`]), so that a large fleet's pieces are never all
+/// held at once: a vehicle's pieces (112 bytes each) are encoded in a few
+/// bytes and dropped before the next vehicle's are made.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Fleet {
+    /// The vehicles' names, in order.
+    pub names: Vec<String>,
+    /// The binary block.
+    pub data: Vec<u8>,
+    /// The box of every piece's start and end point.
+    pub bounds: [[f64; 3]; 2],
+    /// The first piece's start and the last one's end, flight time, s.
+    pub span: [f64; 2],
+}
+
+impl Fleet {
+    /// The fleet of `count` vehicles, each made by `vehicle(i)` and
+    /// encoded before the next is made.
+    pub fn of(count: usize, mut vehicle: impl FnMut(usize) -> Vehicle) -> Fleet {
+        let mut e = Encoder::new(count);
+        let mut names = Vec::with_capacity(count);
+        for i in 0..count {
+            let v = vehicle(i);
+            e.push(&v);
+            names.push(v.name);
+        }
+        let (data, bounds, span) = e.finish();
+        Fleet { names, data, bounds, span }
+    }
+}
+
 /// A keyframe (or a cue) on the timeline.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Mark {
@@ -114,8 +148,8 @@ pub struct Finding {
 pub struct Scene {
     /// The show's title.
     pub title: String,
-    /// The vehicles, in order.
-    pub vehicles: Vec<Vehicle>,
+    /// The vehicles, in order, as the page carries them.
+    pub fleet: Fleet,
     /// The keyframes.
     pub keyframes: Vec<Mark>,
     /// The cues (named keyframes, or a `.skyc` file's cues).
@@ -255,14 +289,17 @@ fn message(v: &Violation, names: &[String]) -> String {
     )
 }
 
-/// The findings of `violations` on `vehicles`.
-fn findings(violations: &[Violation], vehicles: &[Vehicle]) -> Vec<Finding> {
-    let names: Vec<String> = vehicles.iter().map(|v| v.name.clone()).collect();
+/// The findings of `violations` on the vehicles `names`, the pieces of
+/// vehicle `i` by `pieces(i)`.
+fn findings<'p>(
+    violations: &[Violation],
+    names: &[String],
+    pieces: impl Fn(usize) -> Option<&'p [Piece]>,
+) -> Vec<Finding> {
     violations
         .iter()
         .map(|v| {
-            let ps: Vec<[f64; 3]> =
-                v.vehicles.iter().filter_map(|&i| vehicles.get(i)).map(|x| position(&x.pieces, v.t_s)).collect();
+            let ps: Vec<[f64; 3]> = v.vehicles.iter().filter_map(|&i| pieces(i)).map(|x| position(x, v.t_s)).collect();
             #[allow(clippy::cast_precision_loss)]
             let n = ps.len().max(1) as f64;
             let position = std::array::from_fn(|k| ps.iter().map(|p| p[k]).sum::<f64>() / n);
@@ -275,7 +312,7 @@ fn findings(violations: &[Violation], vehicles: &[Vehicle]) -> Vec<Finding> {
                 position,
                 value: v.value,
                 limit: v.limit,
-                message: message(v, &names),
+                message: message(v, names),
             }
         })
         .collect()
@@ -284,6 +321,21 @@ fn findings(violations: &[Violation], vehicles: &[Vehicle]) -> Vec<Finding> {
 /// The banner of a show with `n` findings.
 fn not_verified(n: usize) -> String {
     format!("not verified: {n} finding{}", if n == 1 { "" } else { "s" })
+}
+
+/// Vehicle `i` of a build as the page plays it: its final spline's pieces
+/// where the spline stage gave them, else its planned track as straight
+/// moves; its lights from its plan track.
+#[must_use]
+pub fn build_vehicle(plan: &Plan, splines: Option<&Splines>, i: usize) -> Vehicle {
+    Vehicle {
+        name: crate::skyc::drone_name(i),
+        pieces: match splines.and_then(|s| s.vehicles.get(i)) {
+            Some(v) => (0..v.spline.segments()).map(|k| v.spline.piece(k)).collect(),
+            None => plan_pieces(plan, i),
+        },
+        lights: plan_lights(plan, i),
+    }
 }
 
 /// The scene of a build: the final splines (after repair) where the
@@ -295,19 +347,7 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
     let plan = passes.plan.as_ref()?;
     let n = plan.tracks.len();
     let splines: Option<&Splines> = passes.splines.as_ref().filter(|s| s.vehicles.len() == n);
-    let vehicles: Vec<Vehicle> = (0..n)
-        .map(|i| Vehicle {
-            name: crate::skyc::drone_name(i),
-            pieces: match splines {
-                Some(s) => {
-                    let sp = &s.vehicles[i].spline;
-                    (0..sp.segments()).map(|k| sp.piece(k)).collect()
-                }
-                None => plan_pieces(plan, i),
-            },
-            lights: plan_lights(plan, i),
-        })
-        .collect();
+    let fleet = Fleet::of(n, |i| build_vehicle(plan, splines, i));
     let start = plan.show_start();
     let keyframes: Vec<Mark> = show
         .timeline
@@ -332,7 +372,17 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
         .map(|v| View { name: v.name.clone(), position: v.position, fov_deg: v.fov.to_degrees() })
         .collect();
     let violations = passes.verified.as_ref().map(|v| v.verification.violations.as_slice()).unwrap_or_default();
-    let findings = findings(violations, &vehicles);
+    // The pieces of the vehicles the findings name, made again (the
+    // fleet's were dropped as they were encoded).
+    let involved: std::collections::BTreeMap<usize, Vec<Piece>> = violations
+        .iter()
+        .flat_map(|v| v.vehicles.iter().copied())
+        .filter(|&i| i < n)
+        .collect::<std::collections::BTreeSet<usize>>()
+        .into_iter()
+        .map(|i| (i, build_vehicle(plan, splines, i).pieces))
+        .collect();
+    let findings = findings(violations, &fleet.names, |i| involved.get(&i).map(Vec::as_slice));
     let passed = passes.verified.as_ref().is_some_and(|v| v.verification.violations.is_empty());
     let status = if splines.is_none() {
         "not verified: the trajectories could not be made; the planned tracks are played as straight moves".to_string()
@@ -346,7 +396,7 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
     Some(Scene {
         title: show.title.clone(),
         pads: plan.tracks.iter().map(|t| t.launch).collect(),
-        vehicles,
+        fleet,
         keyframes,
         cues,
         viewpoints,
@@ -373,16 +423,15 @@ pub fn of_build(show: &ir::Show, passes: &crate::compiled::Passes) -> Option<Sce
 /// violations.
 #[must_use]
 pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], failed: bool) -> Scene {
-    let vehicles: Vec<Vehicle> = show
-        .drones
-        .iter()
-        .map(|d| Vehicle {
+    let fleet = Fleet::of(show.drones.len(), |i| {
+        let d = &show.drones[i];
+        Vehicle {
             name: d.name.clone(),
             pieces: d.pieces.clone(),
             lights: d.lights.as_deref().map(keys_of).unwrap_or_default(),
-        })
-        .collect();
-    let findings = findings(violations, &vehicles);
+        }
+    });
+    let findings = findings(violations, &fleet.names, |i| show.drones.get(i).map(|d| d.pieces.as_slice()));
     // The file's cues are its keyframe marks (its clock is the flight time
     // and, with no show start of its own, the show time too).
     let cues: Vec<Mark> = show.cues.iter().map(|c| Mark { name: c.name.clone(), show_t: c.time, t: c.time }).collect();
@@ -395,7 +444,7 @@ pub fn of_skyc(show: &crate::skyc::import::Show, violations: &[Violation], faile
     Scene {
         title: show.title.clone().unwrap_or_default(),
         pads: show.drones.iter().map(|d| d.home.unwrap_or_else(|| position(&d.pieces, f64::NEG_INFINITY))).collect(),
-        vehicles,
+        fleet,
         keyframes: cues.clone(),
         cues,
         viewpoints: vec![],
@@ -436,11 +485,53 @@ fn quant(x: f64, unit: f64) -> i64 {
 /// The binary block of `vehicles` (the layout in the module's doc).
 #[must_use]
 pub fn encode(vehicles: &[Vehicle]) -> Vec<u8> {
-    let mut out = b"SHPV".to_vec();
-    varint(&mut out, VERSION);
-    varint(&mut out, vehicles.len() as u64);
-    let qp = |p: [f64; 3]| p.map(|x| quant(x, LENGTH_UNIT));
+    let mut e = Encoder::new(vehicles.len());
     for v in vehicles {
+        e.push(v);
+    }
+    e.finish().0
+}
+
+/// The binary block written one vehicle at a time, with the box and time
+/// span of the pieces seen.
+struct Encoder {
+    out: Vec<u8>,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    span: [f64; 2],
+}
+
+impl Encoder {
+    /// A block for `count` vehicles (the header written).
+    fn new(count: usize) -> Encoder {
+        let mut out = b"SHPV".to_vec();
+        varint(&mut out, VERSION);
+        varint(&mut out, count as u64);
+        Encoder { out, lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3], span: [f64::INFINITY, f64::NEG_INFINITY] }
+    }
+
+    /// The block, the box of every piece's start and end point, and the
+    /// span of time (zeros for no piece).
+    fn finish(self) -> (Vec<u8>, [[f64; 3]; 2], [f64; 2]) {
+        if self.lo[0] > self.hi[0] {
+            return (self.out, [[0.0; 3]; 2], [0.0, 0.0]);
+        }
+        (self.out, [self.lo, self.hi], self.span)
+    }
+
+    /// Writes vehicle `v`.
+    fn push(&mut self, v: &Vehicle) {
+        for p in &v.pieces {
+            for c in [p.ctrl[0], p.ctrl[3]] {
+                for (k, &x) in c.iter().enumerate() {
+                    self.lo[k] = self.lo[k].min(x);
+                    self.hi[k] = self.hi[k].max(x);
+                }
+            }
+            self.span = [self.span[0].min(p.t0), self.span[1].max(p.t1)];
+        }
+        let out = &mut self.out;
+        let qp = |p: [f64; 3]| p.map(|x| quant(x, LENGTH_UNIT));
         // Pieces, merging runs of still ones; a gap is held still.
         let mut body = vec![];
         let mut count = 0u64;
@@ -494,24 +585,23 @@ pub fn encode(vehicles: &[Vehicle]) -> Vec<u8> {
             count += 1;
         }
         flush(&mut body, &mut count, &mut still_until, &mut t_last);
-        varint(&mut out, count);
-        signed(&mut out, t_start);
+        varint(out, count);
+        signed(out, t_start);
         for x in qp(start.1) {
-            signed(&mut out, x);
+            signed(out, x);
         }
         out.extend_from_slice(&body);
         // Lights.
-        varint(&mut out, v.lights.len() as u64);
+        varint(out, v.lights.len() as u64);
         let mut f_last = 0i64;
         for &(t, c, fade) in &v.lights {
             let f = quant(t, 1.0 / LIGHT_FPS).max(f_last);
             #[allow(clippy::cast_sign_loss)]
-            varint(&mut out, (((f - f_last) as u64) << 1) | u64::from(fade));
+            varint(out, (((f - f_last) as u64) << 1) | u64::from(fade));
             out.extend_from_slice(&c);
             f_last = f;
         }
     }
-    out
 }
 
 /// A vehicle read back from the binary block: its pieces (still ones as
@@ -647,26 +737,6 @@ pub struct KeepOutView {
 /// The frame step of the ←/→ keys, s.
 pub const STEP_S: f64 = 1.0 / 25.0;
 
-/// The box of every piece's start and end point, and the span of time.
-fn extent(vehicles: &[Vehicle]) -> ([[f64; 3]; 2], [f64; 2]) {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    let mut span = [f64::INFINITY, f64::NEG_INFINITY];
-    for p in vehicles.iter().flat_map(|v| &v.pieces) {
-        for c in [p.ctrl[0], p.ctrl[3]] {
-            for k in 0..3 {
-                lo[k] = lo[k].min(c[k]);
-                hi[k] = hi[k].max(c[k]);
-            }
-        }
-        span = [span[0].min(p.t0), span[1].max(p.t1)];
-    }
-    if lo[0] > hi[0] {
-        return ([[0.0; 3]; 2], [0.0, 0.0]);
-    }
-    ([lo, hi], span)
-}
-
 /// A JSON text safe inside a `<script>` element (no `<`, so no
 /// `</script>`; only strings hold one).
 fn script_json<T: Serialize>(v: &T) -> String {
@@ -681,13 +751,13 @@ fn escape(s: &str) -> String {
 /// The page of `scene`: the same scene gives the same bytes.
 #[must_use]
 pub fn html(scene: &Scene) -> String {
-    let (bounds, span) = extent(&scene.vehicles);
+    let (bounds, span) = (scene.fleet.bounds, scene.fleet.span);
     let meta = Meta {
         version: VERSION,
         title: &scene.title,
         verified: scene.verified,
         status: &scene.status,
-        vehicles: scene.vehicles.iter().map(|v| v.name.as_str()).collect(),
+        vehicles: scene.fleet.names.iter().map(String::as_str).collect(),
         length_unit: LENGTH_UNIT,
         time_unit: TIME_UNIT,
         light_fps: LIGHT_FPS,
@@ -704,7 +774,7 @@ pub fn html(scene: &Scene) -> String {
         north: scene.north,
         findings: &scene.findings,
     };
-    let data = base64::engine::general_purpose::STANDARD.encode(encode(&scene.vehicles));
+    let data = base64::engine::general_purpose::STANDARD.encode(&scene.fleet.data);
     let title = if scene.title.is_empty() { "preview".to_string() } else { format!("{} — preview", scene.title) };
     // Placeholders are replaced in one pass, in the order they appear, so
     // that nothing inserted is searched again.
