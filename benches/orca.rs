@@ -30,7 +30,9 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use showc::geom::kdtree::KdTree;
 use showc::math::Vec3;
-use showc::sim::neighbours::{CANDIDATE_REACH, Candidates, LazyTree, MAX_NEIGHBOURS, Neighbours, avoid, renew_after};
+use showc::sim::neighbours::{
+    CANDIDATE_REACH, Candidates, Drift, LazyTree, MAX_NEIGHBOURS, Neighbours, avoid, renew_after,
+};
 use showc::sim::orca::{Agent, Plane, Solver};
 
 fn distance(a: Vec3, b: Vec3) -> f64 {
@@ -88,6 +90,9 @@ fn main() {
     let mut steps = 0usize;
     // Steps that built the k-d tree (the others' candidates were sure).
     let mut built = 0usize;
+    // Agent-steps that searched the tree for want of sure candidates (a
+    // renewal's searches not counted).
+    let mut searched = 0usize;
     let mut closest = f64::INFINITY;
     let mut timed = Duration::ZERO;
     while !agents.iter().zip(&goals).all(|(a, g)| distance(a.position, *g) < 2.0 * radius) && steps <= 100_000 {
@@ -104,8 +109,8 @@ fn main() {
         } else {
             LazyTree::new(std::mem::take(&mut tree))
         };
-        let moved: Vec<f64> = agents.iter().zip(&candidates).map(|(a, c)| distance(a.position, c.origin())).collect();
-        let d_max = moved.iter().fold(0.0f64, |m, &d| m.max(if d.is_nan() { f64::INFINITY } else { d }));
+        let shift: Vec<Vec3> = agents.iter().zip(&candidates).map(|(a, c)| a.position - c.origin()).collect();
+        let drift = Drift::of(shift.iter().copied());
         let search = Neighbours {
             tree: &lazy,
             points: &points,
@@ -114,7 +119,7 @@ fn main() {
             distance: neighbour_distance,
             reach: neighbour_distance * (1.0 + CANDIDATE_REACH),
             renew,
-            d_max,
+            drift,
         };
         let (agents_ref, preferred_ref) = (&agents, &preferred);
         candidates
@@ -124,7 +129,7 @@ fn main() {
             .map_init(
                 || Scratch { planes: Vec::with_capacity(MAX_NEIGHBOURS), ..Scratch::default() },
                 |s, (i, (c, list))| {
-                    let searched = search.find(i, c, moved[i], &mut s.seeds, &mut s.found);
+                    let searched = search.find(i, c, shift[i], &mut s.seeds, &mut s.found);
                     list.clear();
                     list.extend(s.found.iter().map(|e| e.1));
                     let a = &agents_ref[i];
@@ -147,7 +152,9 @@ fn main() {
             .collect_into_vec(&mut next);
         built += usize::from(lazy.is_built());
         tree = lazy.into_inner();
-        renew = renew_after(next.iter().filter(|o| o.1).count(), n);
+        let unsure = next.iter().filter(|o| o.1).count();
+        searched += unsure;
+        renew = renew_after(unsure, n);
         for (a, (v, _)) in agents.iter_mut().zip(&next) {
             a.velocity = *v;
             for (x, dx) in a.position.iter_mut().zip(v) {
@@ -178,6 +185,7 @@ fn main() {
         closest
     );
     println!("the k-d tree built at {built} of the {steps} steps (at the others, every agent's candidates were sure)");
+    println!("{searched} of the {} agent-steps searched it, their candidates unsure (renewals aside)", n * steps);
     if json {
         let line = serde_json::json!({
             "agents": n,

@@ -109,9 +109,9 @@ struct Work {
     agent: orca::Agent,
     /// Whether it avoids (not hovering after a failure).
     responsive: bool,
-    /// How far it has moved in the squashed space since its candidates
-    /// were renewed, m.
-    moved: f64,
+    /// Its displacement in the squashed space since its candidates were
+    /// renewed, m.
+    shift: Vec3,
 }
 
 impl Default for Work {
@@ -123,7 +123,7 @@ impl Default for Work {
             sensed: Vec3::zeros(),
             agent: orca::Agent { position: Vec3::zeros(), velocity: Vec3::zeros(), radius: 0.0 },
             responsive: false,
-            moved: 0.0,
+            shift: Vec3::zeros(),
         }
     }
 }
@@ -281,6 +281,10 @@ struct Flight<'s, 'p> {
     tree: KdTree<3>,
     /// Each vehicle's avoidance step.
     out: Vec<Out>,
+    /// Whether every step renews every vehicle's candidates (each vehicle's
+    /// neighbours from the tree at every step): the plain search, which
+    /// the tests compare the candidates' with.
+    plain: bool,
 }
 
 impl<'s, 'p> Flight<'s, 'p> {
@@ -384,6 +388,7 @@ impl<'s, 'p> Flight<'s, 'p> {
             points: vec![],
             tree: KdTree::default(),
             out: vec![],
+            plain: false,
         }
     }
 
@@ -452,7 +457,7 @@ impl<'s, 'p> Flight<'s, 'p> {
                     velocity: Vec3::new(v[0], v[1], v[2] * kz),
                     radius: axy / 2.0,
                 };
-                w.moved = (w.agent.position - c.origin()).norm();
+                w.shift = w.agent.position - c.origin();
                 w.responsive = !matches!(f.failure, Some((at, FailureMode::Hover)) if t >= at);
             },
         );
@@ -511,13 +516,10 @@ impl<'s, 'p> Flight<'s, 'p> {
         // parallel when large); otherwise when some vehicle first needs it.
         let spare = std::mem::take(&mut self.tree);
         let tree = if self.renew { LazyTree::built(spare, &self.points) } else { LazyTree::new(spare) };
-        // The most any vehicle has moved since the candidates' renewal; a
-        // vehicle lost to NaN counts as having gone anywhere (no tree search
-        // finds it, but nothing else is assumed of it).
-        let d_max = self
-            .active
-            .iter()
-            .fold(0.0f64, |m, &i| m.max(if work[i].moved.is_nan() { f64::INFINITY } else { work[i].moved }));
+        // How the fleet has moved since the candidates' renewal; a vehicle
+        // lost to NaN counts as having gone anywhere (no tree search finds
+        // it, but nothing else is assumed of it).
+        let drift = neighbours::Drift::of(self.active.iter().map(|&i| work[i].shift));
         let gains = &self.sim.gains;
         let (veh, kz, ground, ctrl, tau) = (self.veh, self.kz, self.ground, self.ctrl, self.tau);
         let (max_speed, max_dv) = (self.max_speed, self.max_dv);
@@ -530,7 +532,7 @@ impl<'s, 'p> Flight<'s, 'p> {
             distance: self.neighbour_distance,
             reach: self.reach,
             renew: self.renew,
-            d_max,
+            drift,
         };
         self.fleet
             .par_iter()
@@ -545,7 +547,7 @@ impl<'s, 'p> Flight<'s, 'p> {
                     if !on {
                         return o;
                     }
-                    o.searched = search.find(i, c, work[i].moved, &mut s.seeds, &mut s.found);
+                    o.searched = search.find(i, c, work[i].shift, &mut s.seeds, &mut s.found);
                     nb.len = s.found.len();
                     for (d, &(_, j)) in nb.ids.iter_mut().zip(s.found.iter()) {
                         *d = j;
@@ -583,7 +585,8 @@ impl<'s, 'p> Flight<'s, 'p> {
             )
             .collect_into_vec(&mut self.out);
         self.tree = tree.into_inner();
-        self.renew = neighbours::renew_after(self.out.iter().filter(|o| o.searched).count(), self.active.len());
+        self.renew =
+            self.plain || neighbours::renew_after(self.out.iter().filter(|o| o.searched).count(), self.active.len());
     }
 
     /// The closest pair so far (when `measure`): the first smallest in
@@ -682,9 +685,22 @@ impl<'s, 'p> Flight<'s, 'p> {
 /// run's memory grows with the fleet, not with the fleet times the flight.
 #[must_use]
 pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturbances, default: bool) -> Run {
+    fly_searching(setup, paths, dist, default, false)
+}
+
+/// [`fly_paths`], each vehicle's neighbours searched in the tree at every
+/// step when `plain` (else from its candidates when they are sure).
+fn fly_searching(
+    setup: &Setup<'_>,
+    paths: Vec<follow::Path<'_>>,
+    dist: &Disturbances,
+    default: bool,
+    plain: bool,
+) -> Run {
     let clock = Instant::now();
     let params = quad::Params::of(setup.vehicle);
     let mut run = Flight::new(setup, &params, paths, dist);
+    run.plain = plain;
     let steps = run.steps;
     if let Some(p) = run.progress {
         p.recount(steps as u64 + 1);
@@ -714,4 +730,51 @@ pub fn fly_paths(setup: &Setup<'_>, paths: Vec<follow::Path<'_>>, dist: &Disturb
         run.fly_step();
     }
     run.finish(dist, default, clock)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's figure 5 show (fifteen vehicles that take off, fly a
+    /// sphere and a square and land together), flown nominal and in 5 m/s
+    /// of wind with light turbulence and 2 cm of sensing noise: the flight
+    /// whose neighbours come from the candidates when they are sure of
+    /// them is the flight whose neighbours come from the tree at every
+    /// step, bit for bit (every figure, every vehicle's, the trace and
+    /// the snapshots).
+    #[test]
+    fn the_candidates_fly_the_plain_searchs_flight() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shows/paper/fig5_sphere_square.show");
+        let mut c = crate::driver::compile_file(&path);
+        let passes = crate::driver::run_passes(&mut c, crate::stage::Stage::Spline);
+        let (Some(show), Some(plan), Some(splines)) = (c.ir.as_ref(), passes.plan.as_ref(), passes.splines.as_ref())
+        else {
+            panic!("fig5 did not compile: {:?}", c.diags);
+        };
+        #[allow(clippy::cast_precision_loss)]
+        let end = splines.vehicles.iter().map(|v| v.spline.period * v.spline.segments() as f64).fold(0.0, f64::max);
+        let ctrl = 1.0 / show.simulation.control_rate;
+        let setup = Setup {
+            sim: &show.simulation,
+            vehicle: &show.fleet.vehicle,
+            ground: crate::verify::ground_height(show),
+            end,
+            snapshots: super::super::snapshot_times(show, plan),
+            progress: None,
+        };
+        let windy = Disturbances {
+            wind_speed: 5.0,
+            wind_from: 30.0,
+            turbulence: ir::Turbulence::Light,
+            position_noise: 0.02,
+            failures: vec![],
+        };
+        for dist in [Disturbances::none(), windy] {
+            let paths = || splines.vehicles.iter().map(|v| follow::Path::of(&v.spline, ctrl, end)).collect();
+            let fast = fly_searching(&setup, paths(), &dist, false, false);
+            let plain = fly_searching(&setup, paths(), &dist, false, true);
+            assert_eq!(Run { seconds: 0.0, ..fast }, Run { seconds: 0.0, ..plain }, "wind {}", dist.wind_speed);
+        }
+    }
 }

@@ -45,6 +45,13 @@ const GUARD_SLACK: f64 = 1e-6;
 /// fewer than [`MAX_NEIGHBOURS`]), the candidates' nearest are exactly
 /// the tree's; otherwise the vehicle searches the tree. Either way its
 /// neighbours are the same, bit for bit.
+///
+/// What matters is how far two vehicles have moved apart, not how far
+/// each has moved: with `δ` each vehicle's displacement since the renewal
+/// and `c` any fixed vector, |δ_i − δ_j| ≤ |δ_i − c| + max_j |δ_j − c|.
+/// A fleet that climbs, lands or travels together has moved far and apart
+/// little, so the bound the step takes is the smaller of the two (see
+/// [`Drift`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Candidates {
     len: usize,
@@ -92,6 +99,25 @@ fn keep_nearest(found: &mut Vec<(f64, usize)>, distance: f64) {
     let range = distance * distance;
     let within = found.iter().take(MAX_NEIGHBOURS).take_while(|&&(e, _)| e < range).count();
     found.truncate(within);
+}
+
+/// Keeps `k` among the `n` smallest keys so far, `top[..n]` in increasing
+/// order (at most its length of them).
+#[inline]
+fn keep_nearer(top: &mut [u128], n: &mut usize, k: u128) {
+    let mut b = if *n < top.len() {
+        *n += 1;
+        *n - 1
+    } else if top.last().is_some_and(|&l| k < l) {
+        top.len() - 1
+    } else {
+        return;
+    };
+    while b > 0 && top[b - 1] > k {
+        top[b] = top[b - 1];
+        b -= 1;
+    }
+    top[b] = k;
 }
 
 /// A step's k-d tree over the flying vehicles' squashed positions, built
@@ -169,28 +195,79 @@ pub struct Neighbours<'a> {
     pub reach: f64,
     /// Whether every vehicle renews its candidates this step.
     pub renew: bool,
-    /// The most any vehicle has moved since the last renewal, m.
+    /// How the flying vehicles have moved since the last renewal.
+    pub drift: Drift,
+}
+
+/// How the flying vehicles have moved since the candidates' renewal: the
+/// most any has moved, and how far from the centre of their displacements'
+/// bounding box the farthest displacement is (each infinite when some
+/// vehicle's displacement is NaN: it may have gone anywhere).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drift {
+    /// The longest displacement, m.
     pub d_max: f64,
+    /// The centre of the displacements' bounding box, m.
+    pub centre: Vec3,
+    /// The longest distance of a displacement from `centre`, m.
+    pub spread: f64,
+}
+
+impl Drift {
+    /// Of the flying vehicles' displacements `shifts` (each position less
+    /// its position at the renewal, squashed space).
+    #[must_use]
+    pub fn of<I: Iterator<Item = Vec3> + Clone>(shifts: I) -> Drift {
+        let mut lo = Vec3::repeat(f64::INFINITY);
+        let mut hi = Vec3::repeat(f64::NEG_INFINITY);
+        let mut d_max = 0.0f64;
+        for d in shifts.clone() {
+            let m = d.norm();
+            if m.is_nan() {
+                return Drift { d_max: f64::INFINITY, centre: Vec3::zeros(), spread: f64::INFINITY };
+            }
+            d_max = d_max.max(m);
+            lo = lo.inf(&d);
+            hi = hi.sup(&d);
+        }
+        if d_max == 0.0 {
+            return Drift { d_max, centre: Vec3::zeros(), spread: 0.0 };
+        }
+        let centre = (lo + hi) * 0.5;
+        let spread = shifts.fold(0.0f64, |m, d| m.max((d - centre).norm()));
+        Drift { d_max, centre, spread }
+    }
+
+    /// The most a vehicle displaced by `shift` may have come nearer to any
+    /// other since the renewal, m (infinite when `shift` is NaN).
+    #[must_use]
+    pub fn margin(&self, shift: Vec3) -> f64 {
+        let moved = shift.norm();
+        if moved.is_nan() {
+            return f64::INFINITY;
+        }
+        (moved + self.d_max).min((shift - self.centre).norm() + self.spread)
+    }
 }
 
 impl Neighbours<'_> {
     /// Vehicle `i`'s neighbours into `found` as (squared distance, vehicle
     /// index), nearest first, ties by index: at most [`MAX_NEIGHBOURS`]
     /// strictly within the distance, bit for bit the tree's. From its
-    /// candidates `c` when they are certain of them (it having moved
-    /// `moved` since the renewal), else from the tree, the search started
+    /// candidates `c` when they are certain of them (it having been
+    /// displaced by `shift` since the renewal), else from the tree, the search started
     /// from the candidates; renewing them first when the step does. `true`
     /// when it searched the tree for want of certainty.
     pub fn find(
         &self,
         i: usize,
         c: &mut Candidates,
-        moved: f64,
+        shift: Vec3,
         seeds: &mut Vec<(f64, usize)>,
         found: &mut Vec<(f64, usize)>,
     ) -> bool {
         let me = &self.points[self.slot[i]];
-        let unsure = !self.renew && !self.among_candidates(c, me, moved, found);
+        let unsure = !self.renew && !self.among_candidates(c, me, self.drift.margin(shift), found);
         if self.renew || unsure {
             let (range, max) = if self.renew { (self.reach, CANDIDATES + 1) } else { (self.distance, MAX_NEIGHBOURS) };
             let last = c.kept().map(|j| self.slot[j]);
@@ -207,24 +284,34 @@ impl Neighbours<'_> {
     }
 
     /// The neighbours among the candidates into `found`: `true` when they
-    /// are certainly the fleet's (see [`Candidates`]).
-    fn among_candidates(&self, c: &Candidates, me: &[f64; 3], moved: f64, found: &mut Vec<(f64, usize)>) -> bool {
+    /// are certainly the fleet's (see [`Candidates`]), no other vehicle having
+    /// come nearer to it than by `margin` since the renewal.
+    fn among_candidates(&self, c: &Candidates, me: &[f64; 3], margin: f64, found: &mut Vec<(f64, usize)>) -> bool {
         found.clear();
         let range = self.distance * self.distance;
+        // Each candidate within the distance as one integer key, its squared
+        // distance's bits above its index: a distance that passed `e <
+        // range` is neither NaN nor negative (a sum of squares, +0 at
+        // least), and such floats order by their bits as `total_cmp` orders
+        // them, so the keys order as (distance, index) did. The nearest ten
+        // are kept in order as they come: the candidates come nearest first
+        // as at the renewal, and a few steps later mostly still are, so most
+        // of the farther ten are turned away by one comparison.
+        let mut top = [0u128; MAX_NEIGHBOURS];
+        let mut n = 0;
         for &j in &c.ids[..c.len] {
-            let j = j as usize;
             // A dropped vehicle is not among the flying.
-            let Some(p) = self.points.get(self.slot[j]) else { continue };
+            let Some(p) = self.points.get(self.slot[j as usize]) else { continue };
             // As the tree computes it: the same bits.
             let e = d2(p, me);
             if e < range {
-                found.push((e, j));
+                keep_nearer(&mut top, &mut n, (u128::from(e.to_bits()) << 32) | u128::from(j));
             }
         }
-        found.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        found.truncate(MAX_NEIGHBOURS);
+        #[allow(clippy::cast_possible_truncation)]
+        found.extend(top[..n].iter().map(|&k| (f64::from_bits((k >> 32) as u64), (k & 0xFFFF_FFFF) as usize)));
         let farthest = if found.len() == MAX_NEIGHBOURS { found[MAX_NEIGHBOURS - 1].0.sqrt() } else { self.distance };
-        c.guard - moved - self.d_max > farthest + GUARD_SLACK
+        c.guard - margin > farthest + GUARD_SLACK
     }
 }
 
@@ -299,6 +386,58 @@ mod tests {
     /// candidates, so the guarantee is what keeps it right.
     #[test]
     fn candidates_give_the_trees_neighbours_when_they_are_sure() {
+        let (sure, unsure) = fly_candidates(Vec3::zeros(), true);
+        assert!(sure > 4 * unsure && unsure > 0, "{sure} sure, {unsure} searched");
+    }
+
+    /// The same points carried along together, about half a metre a step
+    /// (a fleet that climbs or travels as one): the neighbours are still
+    /// the tree's, and the candidates as often sure of them as when the
+    /// fleet stood (within a tenth), since the bound counts how far the
+    /// vehicles moved apart. Counting how far each moved instead, as a
+    /// vehicle's own displacement plus the fleet's largest (the bound
+    /// alone, as it was), leaves them unsure within a few steps of every
+    /// renewal: then not even four in five steps are sure (two in three).
+    #[test]
+    fn a_fleet_moving_together_keeps_its_candidates() {
+        let wind = Vec3::new(0.4, -0.2, 0.2);
+        let (still_sure, _) = fly_candidates(Vec3::zeros(), true);
+        let (sure, unsure) = fly_candidates(wind, true);
+        assert!(sure > 4 * unsure, "{sure} sure, {unsure} searched");
+        assert!(10 * sure > 9 * still_sure, "{sure} sure, against {still_sure} when not carried");
+        let (own_sure, own_unsure) = fly_candidates(wind, false);
+        assert!(own_sure < 4 * own_unsure, "{own_sure} sure, {own_unsure} searched by the own displacements");
+    }
+
+    /// The bound on how much nearer two vehicles came: the smaller of the
+    /// two sums, infinite for a NaN displacement.
+    #[test]
+    fn the_drift_bounds_how_far_two_vehicles_moved_apart() {
+        let shifts = [Vec3::new(1.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0), Vec3::new(2.0, 0.5, 0.0)];
+        let d = Drift::of(shifts.iter().copied());
+        assert_eq!(d.d_max, 3.0);
+        assert_eq!(d.centre, Vec3::new(2.0, 0.25, 0.0));
+        for a in shifts {
+            for b in shifts {
+                assert!((a - b).norm() <= d.margin(a) + 1e-12, "{a} {b}");
+            }
+        }
+        // Far from the centre, the fleet's largest displacement is the
+        // smaller bound.
+        assert_eq!(d.margin(Vec3::new(-10.0, 0.0, 0.0)), 10.0 + 3.0);
+        let nan = Drift::of([Vec3::zeros(), Vec3::new(f64::NAN, 0.0, 0.0)].into_iter());
+        assert_eq!(nan.margin(Vec3::zeros()), f64::INFINITY);
+        assert_eq!(d.margin(Vec3::new(0.0, f64::NAN, 0.0)), f64::INFINITY);
+        let still = Drift::of([Vec3::zeros(); 3].into_iter());
+        assert_eq!(still.margin(Vec3::zeros()), 0.0);
+    }
+
+    /// Flies the points of the tests above, each also carried by `common`
+    /// a step, the candidates' bound counting how far the vehicles moved
+    /// apart when `apart` (else each one's displacement plus the fleet's
+    /// largest only): (steps whose candidates were sure, steps that
+    /// searched).
+    fn fly_candidates(common: Vec3, apart: bool) -> (usize, usize) {
         let n = 400;
         let mut rng = Rng::new(7, 1);
         let mut u = || rng.next_f64();
@@ -343,8 +482,11 @@ mod tests {
             let tree = KdTree::new(&points);
             // Built when first searched (the same tree).
             let lazy = LazyTree::new(KdTree::default());
-            let moved: Vec<f64> = (0..n).map(|i| (p[i] - cands[i].origin).norm()).collect();
-            let d_max = active.iter().fold(0.0f64, |m, &i| m.max(moved[i]));
+            let shift: Vec<Vec3> = (0..n).map(|i| p[i] - cands[i].origin).collect();
+            let mut drift = Drift::of(active.iter().map(|&i| shift[i]));
+            if !apart {
+                drift.spread = f64::INFINITY;
+            }
             let search = Neighbours {
                 tree: &lazy,
                 points: &points,
@@ -353,7 +495,7 @@ mod tests {
                 distance,
                 reach,
                 renew,
-                d_max,
+                drift,
             };
             let mut searched = 0;
             for (a, &i) in active.iter().enumerate() {
@@ -364,7 +506,7 @@ mod tests {
                 if !renew && exact.iter().any(|&(_, j)| !cands[i].kept().any(|k| k == j)) {
                     stale += 1;
                 }
-                let unsure = search.find(i, &mut cands[i], moved[i], &mut seeds, &mut found);
+                let unsure = search.find(i, &mut cands[i], shift[i], &mut seeds, &mut found);
                 assert_eq!(found, exact, "vehicle {i} at step {step} (renewal: {renew})");
                 if renew {
                     continue;
@@ -384,12 +526,14 @@ mod tests {
             let share = f64::from(searched) / active.len() as f64;
             renew = share > RENEW_SHARE;
             for (x, d) in p.iter_mut().zip(&v) {
-                *x += *d;
+                *x += *d + common;
             }
         }
-        assert!(sure_count > 4 * unsure_count && unsure_count > 0, "{sure_count} sure, {unsure_count} searched");
-        assert!(stale > 0, "no vehicle ever had a neighbour outside its candidates");
-        assert!(renewals > 1, "renewed only at the start");
-        assert!(quiet > 0, "the tree was built at every step");
+        if apart {
+            assert!(stale > 0, "no vehicle ever had a neighbour outside its candidates");
+            assert!(renewals > 1, "renewed only at the start");
+            assert!(quiet > 0, "the tree was built at every step");
+        }
+        (sure_count, unsure_count)
     }
 }

@@ -181,7 +181,7 @@ fn thrust_vector(p: &Params, c: &Constants, s: &State, command: Vec3, feed: Vec3
     // The command's own acceleration and the known drag at the commanded
     // speed (no wind assumed) are fed forward.
     let acc = e * p.velocity_p + s.integral * p.velocity_i + command * c.drag_per_mass + feed;
-    let fz = (p.mass * (acc[2] + G)).clamp(0.0, p.max_thrust);
+    let fz = clamp(p.mass * (acc[2] + G), 0.0, p.max_thrust);
     let room = (c.max_thrust2 - fz * fz).max(0.0).sqrt();
     let max_xy = (fz * c.tan_tilt).min(room);
     let fxy = [p.mass * acc[0], p.mass * acc[1]];
@@ -281,6 +281,20 @@ impl<'a> Stepper<'a> {
     }
 }
 
+/// `x` within `lo..=hi` (for `lo <= hi`): what `f64::clamp` gives, NaN
+/// included, without its check of the bounds' order (the sub-step's bounds
+/// are the vehicle's limits, ordered once and for all).
+#[inline]
+fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
+    if x < lo {
+        lo
+    } else if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
 fn substep(p: &Params, c: &Constants, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, h: f64) {
     let (f, di) = thrust_vector(p, c, s, command, feed);
     s.integral += di * h;
@@ -303,11 +317,11 @@ fn substep(p: &Params, c: &Constants, s: &mut State, command: Vec3, feed: Vec3, 
     let gyro = w.cross(&jw);
     // −J ω_n² e_R − J 2 ζ ω_n ω + ω × Jω, clamped.
     let torque = Vec3::from_fn(|k, _| {
-        (c.stiffness[k] * er[k] - c.damping[k] * w[k] + gyro[k]).clamp(-p.max_torque[k], p.max_torque[k])
+        clamp(c.stiffness[k] * er[k] - c.damping[k] * w[k] + gyro[k], -p.max_torque[k], p.max_torque[k])
     });
     // Collective thrust: the thrust vector along the body axis.
     let axis = r2.into_owned();
-    let thrust = f.dot(&axis).clamp(0.0, p.max_thrust);
+    let thrust = clamp(f.dot(&axis), 0.0, p.max_thrust);
     // Rigid body, semi-implicit.
     let wdot = Vec3::from_fn(|k, _| (torque[k] - gyro[k]) * c.inv_inertia[k]);
     s.rates += wdot * h;
