@@ -16,7 +16,7 @@
 //! the book's scale chapter): a fixed part, a part per vehicle and flight
 //! frame (goals, tracks, splines, Bézier pieces, the simulation's paths),
 //! a part per sampled point of the largest frame, and a QP per worker that
-//! grows with the length of one vehicle's track. It errs high: 1.5 to 3.2
+//! grows with the length of one vehicle's track. It errs high: 1.7 to 2
 //! times the measured peaks of `showc check` on the record shows.
 
 use miette::Diagnostic;
