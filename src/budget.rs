@@ -471,18 +471,21 @@ pub fn check(ir: &ir::Show, est: &Estimate, max_bytes: Option<u64>) -> Result<()
 /// The machine's memory, bytes (Linux `MemTotal`; `None` elsewhere).
 #[must_use]
 pub fn machine_memory() -> Option<u64> {
-    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = info.lines().find(|l| l.starts_with("MemTotal:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    kb.checked_mul(1024)
+    proc_bytes("/proc/meminfo", "MemTotal:")
 }
 
 /// The process's peak resident memory so far, bytes (Linux `VmHWM`;
 /// `None` elsewhere).
 #[must_use]
 pub fn peak_memory() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    proc_bytes("/proc/self/status", "VmHWM:")
+}
+
+/// The figure of the line starting with `key` in the Linux file `path`
+/// (`KEY: N kB`), bytes.
+fn proc_bytes(path: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     kb.checked_mul(1024)
 }

@@ -731,15 +731,10 @@ fn say_estimate(g: &Global, e: Option<&crate::budget::Estimate>, through: Stage)
 
 /// Says the peak memory so far (`--verbose`).
 fn say_peak(g: &Global) {
-    if let Some(b) = peak_memory_bytes() {
+    if let Some(b) = crate::budget::peak_memory() {
         #[allow(clippy::cast_precision_loss)]
         say(g, &format!("  {:<10} {:>9.1} MB", "peak mem", b as f64 / 1e6));
     }
-}
-
-/// The process's peak resident memory so far (`VmHWM`, Linux only).
-fn peak_memory_bytes() -> Option<u64> {
-    crate::budget::peak_memory()
 }
 
 /// Says which stages ran; when the command stopped early on request, that
@@ -1019,7 +1014,7 @@ fn build_once(g: &Global, job: &Job<'_>, progress: &std::sync::Arc<crate::progre
     let emit_seconds = emitting.elapsed().as_secs_f64();
     outputs.timing("emit", emit_seconds);
     outputs.timing("total", t.elapsed().as_secs_f64());
-    if let Some(bytes) = peak_memory_bytes() {
+    if let Some(bytes) = crate::budget::peak_memory() {
         #[allow(clippy::cast_precision_loss)]
         outputs.timing("peak_memory_bytes", bytes as f64);
     }
