@@ -281,6 +281,9 @@ struct Flight<'s, 'p> {
     tree: KdTree<3>,
     /// Each vehicle's avoidance step.
     out: Vec<Out>,
+    /// Each vehicle's wind for each integration step of the control step
+    /// (`sub_steps` a vehicle), m/s.
+    air: Vec<Vec3>,
     /// Whether every step renews every vehicle's candidates (each vehicle's
     /// neighbours from the tree at every step): the plain search, which
     /// the tests compare the candidates' with.
@@ -388,6 +391,7 @@ impl<'s, 'p> Flight<'s, 'p> {
             points: vec![],
             tree: KdTree::default(),
             out: vec![],
+            air: vec![],
             plain: false,
         }
     }
@@ -618,16 +622,22 @@ impl<'s, 'p> Flight<'s, 'p> {
 
     /// Takes the avoidance's commands and flies the control step (the
     /// vehicles' own loops and dynamics at the integration step, in the
-    /// wind), counting the activations.
+    /// wind), counting the activations. Each vehicle's gusts for the step
+    /// are drawn first (they do not depend on its state within the step);
+    /// then the fleet is flown four vehicles at a time, side by side
+    /// ([`quad::Stepper::steps4`]: each vehicle as it flies alone, bit for
+    /// bit).
     fn fly_step(&mut self) {
-        let (ctrl, sub_steps, h, stepper) = (self.ctrl, self.sub_steps, self.h, &self.stepper);
+        let (ctrl, sub_steps, h) = (self.ctrl, self.sub_steps, self.h);
+        self.air.resize(self.n * sub_steps, Vec3::zeros());
         self.activations += self
             .fleet
             .par_iter_mut()
+            .zip(self.air.par_chunks_mut(sub_steps))
             .zip(&self.out)
             .zip(&self.work)
             .zip(&self.flying)
-            .map(|(((v, o), w), &on)| {
+            .map(|((((v, air), o), w), &on)| {
                 if !on {
                     return 0;
                 }
@@ -637,21 +647,36 @@ impl<'s, 'p> Flight<'s, 'p> {
                 }
                 v.feed = (o.v - v.command) * (1.0 / ctrl);
                 v.command = o.v;
-                let (cmd, feed) = (v.command, v.feed);
                 // The turbulence's filters at the altitude and airspeed of
                 // the control step's start, held over its sub-steps (each
                 // still drawing its own gust).
                 let gusts = &mut v.wind;
                 match gusts.coefficients(h, v.state.position[2], v.state.velocity.norm()) {
-                    Some(c) => stepper.steps(&mut v.state, cmd, feed, sub_steps, |_| gusts.step_with(&c).into()),
-                    None => {
-                        let steady = gusts.steady().into();
-                        stepper.steps(&mut v.state, cmd, feed, sub_steps, |_| steady);
-                    }
+                    Some(c) => air.iter_mut().for_each(|a| *a = gusts.step_with(&c).into()),
+                    None => air.fill(gusts.steady().into()),
                 }
                 u64::from(act)
             })
             .sum::<u64>();
+        let stepper = &self.stepper;
+        self.fleet.par_chunks_mut(4).zip(self.air.par_chunks(4 * sub_steps)).zip(self.flying.par_chunks(4)).for_each(
+            |((vs, air), on)| {
+                // A lane without a flying vehicle flies a copy of the first
+                // lane's, and is let go.
+                let Some(first) = on.iter().position(|&f| f) else { return };
+                let pick = |l: usize| if on.get(l).copied().unwrap_or(false) { l } else { first };
+                let mut states: [quad::State; 4] = std::array::from_fn(|l| vs[pick(l)].state);
+                let command = std::array::from_fn(|l| vs[pick(l)].command);
+                let feed = std::array::from_fn(|l| vs[pick(l)].feed);
+                let winds = std::array::from_fn(|l| &air[pick(l) * sub_steps..(pick(l) + 1) * sub_steps]);
+                stepper.steps4(&mut states, &command, &feed, winds);
+                for (l, v) in vs.iter_mut().enumerate() {
+                    if on[l] {
+                        v.state = states[l];
+                    }
+                }
+            },
+        );
     }
 
     /// The run's figures: each vehicle's mean tracking error, the fleet's

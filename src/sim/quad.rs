@@ -14,7 +14,10 @@
 
 use crate::ir;
 
-use crate::math::{Mat3, Rotation, Vec3, unit_or};
+use nalgebra::{Matrix3, Vector3};
+use simba::simd::{SimdBool, SimdPartialOrd, SimdRealField, SimdValue, WideF64x4};
+
+use crate::math::{Mat3, Rotation, TINY, Vec3, unit_or};
 
 /// Gravity, m/s².
 pub const G: f64 = 9.806_65;
@@ -130,28 +133,77 @@ fn column(m: &Rotation, c: usize) -> Vec3 {
 /// the first term left out is below 2·10⁻¹⁸, under the rounding of 1.
 const SERIES_THETA2: f64 = 9e-4;
 
+/// Four vehicles' numbers side by side, one lane each.
+pub type Wide = WideF64x4;
+
+/// What a sub-step computes with: one vehicle's numbers (`f64`) or four
+/// vehicles' side by side ([`Wide`]). The sub-step is one generic
+/// function, and every operation in it is one lane by lane (additions,
+/// products, quotients and square roots, each rounded as the `f64` one;
+/// comparisons and choices by lane), so each lane of a [`Wide`] sub-step
+/// is the one-vehicle sub-step, bit for bit.
+pub trait Lane: SimdRealField<Element = f64> + Copy {
+    /// a = sin θ / θ and b = (1 − cos θ) / θ² of θ² = `t2`: below
+    /// [`SERIES_THETA2`] from their series (exact to rounding, without the
+    /// sine, cosine and square root), else from the sine and cosine.
+    fn rodrigues(t2: Self) -> (Self, Self);
+}
+
+/// The series of [`Lane::rodrigues`].
+#[inline]
+fn rodrigues_series<T: Lane>(t2: T) -> (T, T) {
+    let c = |x: f64| T::splat(x);
+    let one = c(1.0);
+    (
+        one - t2 / c(6.0) * (one - t2 / c(20.0) * (one - t2 / c(42.0))),
+        c(0.5) * (one - t2 / c(12.0) * (one - t2 / c(30.0) * (one - t2 / c(56.0)))),
+    )
+}
+
+impl Lane for f64 {
+    #[inline]
+    fn rodrigues(t2: f64) -> (f64, f64) {
+        if t2 < SERIES_THETA2 {
+            rodrigues_series(t2)
+        } else {
+            let th = t2.sqrt();
+            let (sin, cos) = th.sin_cos();
+            (sin / th, (1.0 - cos) / t2)
+        }
+    }
+}
+
+impl Lane for Wide {
+    #[inline]
+    fn rodrigues(t2: Wide) -> (Wide, Wide) {
+        let (mut a, mut b) = rodrigues_series(t2);
+        // A lane past the series' bound (a fast turn) takes the one-vehicle
+        // coefficients.
+        if !t2.simd_lt(Wide::splat(SERIES_THETA2)).all() {
+            for lane in 0..Wide::LANES {
+                let t = t2.extract(lane);
+                if t >= SERIES_THETA2 || t.is_nan() {
+                    let (x, y) = f64::rodrigues(t);
+                    a.replace(lane, x);
+                    b.replace(lane, y);
+                }
+            }
+        }
+        (a, b)
+    }
+}
+
 /// Rodrigues: the rotation by the vector `w` (axis times angle), as a
 /// matrix, I + a·K + b·K² with K = [w]× — written I(1 − b θ²) + a K +
-/// b w wᵀ, since K² = w wᵀ − θ² I. At the tiny angles of a sub-step, a =
-/// sin θ / θ and b = (1 − cos θ) / θ² come from their series (exact to
-/// rounding, without the sine, cosine and square root).
-fn exp_so3(w: Vec3) -> Mat3 {
+/// b w wᵀ, since K² = w wᵀ − θ² I, with a and b of [`Lane::rodrigues`].
+fn exp_so3<T: Lane>(w: Vector3<T>) -> Matrix3<T> {
     let t2 = w.dot(&w);
-    let (a, b) = if t2 < SERIES_THETA2 {
-        (
-            1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0)),
-            0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0))),
-        )
-    } else {
-        let th = t2.sqrt();
-        let (sin, cos) = th.sin_cos();
-        (sin / th, (1.0 - cos) / t2)
-    };
-    let d = 1.0 - b * t2;
+    let (a, b) = T::rodrigues(t2);
+    let d = T::splat(1.0) - b * t2;
     let (x, y, z) = (w[0], w[1], w[2]);
     let (bx, by, bz) = (b * x, b * y, b * z);
     let (ax, ay, az) = (a * x, a * y, a * z);
-    Mat3::new(
+    Matrix3::new(
         d + bx * x,
         bx * y - az,
         bx * z + ay,
@@ -173,26 +225,180 @@ fn orthonormalise(m: &Rotation) -> Rotation {
     Rotation::from_matrix_unchecked(Mat3::from_columns(&[x, y, z]))
 }
 
+/// `x` within `lo..=hi` (for `lo <= hi`), lane by lane: what `f64::clamp`
+/// gives, NaN included, without its check of the bounds' order (the
+/// sub-step's bounds are the vehicle's limits, ordered once and for all).
+#[inline]
+fn clamp<T: Lane>(x: T, lo: T, hi: T) -> T {
+    lo.select(x.simd_lt(lo), hi.select(x.simd_gt(hi), x))
+}
+
+/// [`unit_or`], lane by lane: `v · (1/|v|)`, or `fallback` where `v` is
+/// at most [`TINY`] long (or NaN).
+#[inline]
+fn unit_or_lanes<T: Lane>(v: Vector3<T>, fallback: Vector3<T>) -> Vector3<T> {
+    let n = v.norm();
+    let unit = v * (T::splat(1.0) / n);
+    let has = n.simd_gt(T::splat(TINY));
+    Vector3::new(unit[0].select(has, fallback[0]), unit[1].select(has, fallback[1]), unit[2].select(has, fallback[2]))
+}
+
+/// One vehicle's state in a sub-step (or four vehicles', lane by lane).
+#[derive(Clone, Copy, Debug)]
+struct Body<T: Lane> {
+    position: Vector3<T>,
+    velocity: Vector3<T>,
+    attitude: Matrix3<T>,
+    rates: Vector3<T>,
+    integral: Vector3<T>,
+    floor: T,
+}
+
+impl Body<f64> {
+    fn of(s: &State) -> Body<f64> {
+        Body {
+            position: s.position,
+            velocity: s.velocity,
+            attitude: *s.attitude.matrix(),
+            rates: s.rates,
+            integral: s.integral,
+            floor: s.floor,
+        }
+    }
+
+    fn store(&self, s: &mut State) {
+        s.position = self.position;
+        s.velocity = self.velocity;
+        s.attitude = Rotation::from_matrix_unchecked(self.attitude);
+        s.rates = self.rates;
+        s.integral = self.integral;
+    }
+}
+
+/// Four vectors as one of four lanes.
+fn wide3(v: [Vec3; 4]) -> Vector3<Wide> {
+    Vector3::from_fn(|k, _| Wide::from([v[0][k], v[1][k], v[2][k], v[3][k]]))
+}
+
+/// Lane `lane` of a vector of lanes.
+fn lane3(v: &Vector3<Wide>, lane: usize) -> Vec3 {
+    Vec3::from_fn(|k, _| v[k].extract(lane))
+}
+
+impl Body<Wide> {
+    fn of(s: &[State; 4]) -> Body<Wide> {
+        let m = |r: usize, c: usize| Wide::from(std::array::from_fn::<f64, 4, _>(|l| s[l].attitude.matrix()[(r, c)]));
+        Body {
+            position: wide3(std::array::from_fn(|l| s[l].position)),
+            velocity: wide3(std::array::from_fn(|l| s[l].velocity)),
+            attitude: Matrix3::from_fn(m),
+            rates: wide3(std::array::from_fn(|l| s[l].rates)),
+            integral: wide3(std::array::from_fn(|l| s[l].integral)),
+            floor: Wide::from(std::array::from_fn::<f64, 4, _>(|l| s[l].floor)),
+        }
+    }
+
+    fn store(&self, s: &mut [State; 4]) {
+        for (lane, s) in s.iter_mut().enumerate() {
+            s.position = lane3(&self.position, lane);
+            s.velocity = lane3(&self.velocity, lane);
+            s.attitude = Rotation::from_matrix_unchecked(Mat3::from_fn(|r, c| self.attitude[(r, c)].extract(lane)));
+            s.rates = lane3(&self.rates, lane);
+            s.integral = lane3(&self.integral, lane);
+        }
+    }
+}
+
+/// What every sub-step works out from the parameters alone (in lanes of
+/// `T`: the same numbers in each).
+#[derive(Clone, Copy, Debug)]
+struct Constants<T: Lane> {
+    mass: T,
+    max_thrust: T,
+    velocity_p: T,
+    velocity_i: T,
+    /// −drag.
+    neg_drag: T,
+    /// tan(max_tilt).
+    tan_tilt: T,
+    /// drag / mass.
+    drag_per_mass: T,
+    /// max_thrust².
+    max_thrust2: T,
+    /// −J ω_n², per axis.
+    stiffness: Vector3<T>,
+    /// J 2 ζ ω_n, per axis.
+    damping: Vector3<T>,
+    /// The principal moments of inertia J.
+    inertia: Vector3<T>,
+    /// The largest body torques, and their negatives.
+    max_torque: Vector3<T>,
+    min_torque: Vector3<T>,
+    /// 1 / mass.
+    inv_mass: T,
+    /// 1 / J, per axis.
+    inv_inertia: Vector3<T>,
+    /// The sub-step, s.
+    h: T,
+}
+
+impl<T: Lane> Constants<T> {
+    fn of(p: &Params, h: f64) -> Constants<T> {
+        let j = p.inertia;
+        let (wn, z) = (p.attitude_wn, p.attitude_zeta);
+        let s = |x: f64| T::splat(x);
+        let v = |f: &dyn Fn(usize) -> f64| Vector3::from_fn(|k, _| T::splat(f(k)));
+        Constants {
+            mass: s(p.mass),
+            max_thrust: s(p.max_thrust),
+            velocity_p: s(p.velocity_p),
+            velocity_i: s(p.velocity_i),
+            neg_drag: s(-p.drag),
+            tan_tilt: s(p.max_tilt.tan()),
+            drag_per_mass: s(p.drag / p.mass),
+            max_thrust2: s(p.max_thrust * p.max_thrust),
+            stiffness: v(&|k| -j[k] * wn * wn),
+            damping: v(&|k| j[k] * 2.0 * z * wn),
+            inertia: v(&|k| j[k]),
+            max_torque: v(&|k| p.max_torque[k]),
+            min_torque: v(&|k| -p.max_torque[k]),
+            inv_mass: s(1.0 / p.mass),
+            inv_inertia: v(&|k| 1.0 / j[k]),
+            h: s(h),
+        }
+    }
+}
+
 /// The thrust vector (world, N) the velocity loop asks for, with the
 /// integral's rate of change; the vertical takes priority over the
 /// horizontal within the thrust and tilt limits.
-fn thrust_vector(p: &Params, c: &Constants, s: &State, command: Vec3, feed: Vec3) -> (Vec3, Vec3) {
+#[inline]
+fn thrust_vector<T: Lane>(
+    c: &Constants<T>,
+    s: &Body<T>,
+    command: &Vector3<T>,
+    feed: &Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
+    let zero = T::splat(0.0);
     let e = command - s.velocity;
     // The command's own acceleration and the known drag at the commanded
     // speed (no wind assumed) are fed forward.
-    let acc = e * p.velocity_p + s.integral * p.velocity_i + command * c.drag_per_mass + feed;
-    let fz = clamp(p.mass * (acc[2] + G), 0.0, p.max_thrust);
-    let room = (c.max_thrust2 - fz * fz).max(0.0).sqrt();
-    let max_xy = (fz * c.tan_tilt).min(room);
-    let fxy = [p.mass * acc[0], p.mass * acc[1]];
+    let acc = e * c.velocity_p + s.integral * c.velocity_i + command * c.drag_per_mass + feed;
+    let fz = clamp(c.mass * (acc[2] + T::splat(G)), zero, c.max_thrust);
+    let rest = c.max_thrust2 - fz * fz;
+    let room = rest.select(rest.simd_gt(zero), zero).simd_sqrt();
+    let tilt = fz * c.tan_tilt;
+    let max_xy = tilt.select(tilt.simd_le(room), room);
+    let fxy = [c.mass * acc[0], c.mass * acc[1]];
     // Forces of newtons: the squares neither overflow nor underflow where
     // it matters, so no `hypot`.
-    let nxy = (fxy[0] * fxy[0] + fxy[1] * fxy[1]).sqrt();
-    let k = if nxy > max_xy && nxy > 0.0 { max_xy / nxy } else { 1.0 };
-    let saturated = k < 1.0 || fz <= 0.0 || fz >= p.max_thrust;
+    let nxy = (fxy[0] * fxy[0] + fxy[1] * fxy[1]).simd_sqrt();
+    let one = T::splat(1.0);
+    let k = (max_xy / nxy).select(nxy.simd_gt(max_xy) & nxy.simd_gt(zero), one);
+    let saturated = k.simd_lt(one) | fz.simd_le(zero) | fz.simd_ge(c.max_thrust);
     // No wind-up while saturated: the integral holds.
-    let di = if saturated { Vec3::zeros() } else { e };
-    (Vec3::new(fxy[0] * k, fxy[1] * k, fz), di)
+    let di = Vector3::new(zero.select(saturated, e[0]), zero.select(saturated, e[1]), zero.select(saturated, e[2]));
+    (Vector3::new(fxy[0] * k, fxy[1] * k, fz), di)
 }
 
 /// Advances `s` by `dt` under the velocity `command` (m/s), its rate of
@@ -204,48 +410,13 @@ pub fn step(p: &Params, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, dt
 
 /// [`step`] for a fixed `dt`, what it works out once (the sub-steps, the
 /// tilt limit's tangent, the reciprocals of the mass and inertia) worked
-/// out beforehand.
+/// out beforehand, for one vehicle and for four side by side.
 #[derive(Clone, Copy, Debug)]
 pub struct Stepper<'a> {
     p: &'a Params,
     n: usize,
-    h: f64,
-    k: Constants,
-}
-
-/// What every sub-step works out from the parameters alone.
-#[derive(Clone, Copy, Debug)]
-struct Constants {
-    /// tan(max_tilt).
-    tan_tilt: f64,
-    /// drag / mass.
-    drag_per_mass: f64,
-    /// max_thrust².
-    max_thrust2: f64,
-    /// −J ω_n², per axis.
-    stiffness: Vec3,
-    /// J 2 ζ ω_n, per axis.
-    damping: Vec3,
-    /// 1 / mass.
-    inv_mass: f64,
-    /// 1 / J, per axis.
-    inv_inertia: Vec3,
-}
-
-impl Constants {
-    fn of(p: &Params) -> Constants {
-        let j = p.inertia;
-        let (wn, z) = (p.attitude_wn, p.attitude_zeta);
-        Constants {
-            tan_tilt: p.max_tilt.tan(),
-            drag_per_mass: p.drag / p.mass,
-            max_thrust2: p.max_thrust * p.max_thrust,
-            stiffness: Vec3::from_fn(|k, _| -j[k] * wn * wn),
-            damping: Vec3::from_fn(|k, _| j[k] * 2.0 * z * wn),
-            inv_mass: 1.0 / p.mass,
-            inv_inertia: Vec3::from_fn(|k, _| 1.0 / j[k]),
-        }
-    }
+    one: Constants<f64>,
+    four: Constants<Wide>,
 }
 
 impl<'a> Stepper<'a> {
@@ -256,7 +427,13 @@ impl<'a> Stepper<'a> {
         let n = ((p.attitude_wn * dt / 0.2).ceil() as usize).max(1);
         #[allow(clippy::cast_precision_loss)]
         let h = dt / n as f64;
-        Stepper { p, n, h, k: Constants::of(p) }
+        Stepper { p, n, one: Constants::of(p, h), four: Constants::of(p, h) }
+    }
+
+    /// The vehicle's parameters.
+    #[must_use]
+    pub fn params(&self) -> &Params {
+        self.p
     }
 
     /// [`step`]: advances `s` by the step.
@@ -273,71 +450,87 @@ impl<'a> Stepper<'a> {
     pub fn steps(&self, s: &mut State, command: Vec3, feed: Vec3, count: usize, mut wind: impl FnMut(&State) -> Vec3) {
         for _ in 0..count {
             let air = wind(s);
+            let mut b = Body::<f64>::of(s);
             for _ in 0..self.n {
-                substep(self.p, &self.k, s, command, feed, air, self.h);
+                substep(&self.one, &mut b, &command, &feed, &air);
             }
+            b.store(s);
         }
         s.attitude = orthonormalise(&s.attitude);
     }
-}
 
-/// `x` within `lo..=hi` (for `lo <= hi`): what `f64::clamp` gives, NaN
-/// included, without its check of the bounds' order (the sub-step's bounds
-/// are the vehicle's limits, ordered once and for all).
-#[inline]
-fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
-    if x < lo {
-        lo
-    } else if x > hi {
-        hi
-    } else {
-        x
+    /// [`Stepper::steps`] for four vehicles side by side, in a wind that
+    /// does not depend on their states: vehicle `l` under `command[l]` and
+    /// `feed[l]`, its step `k` in the wind `air[l][k]` (`count` = the
+    /// shortest of the four). Each state as `steps` leaves it, bit for bit
+    /// (the one sub-step, lane by lane).
+    pub fn steps4(&self, s: &mut [State; 4], command: &[Vec3; 4], feed: &[Vec3; 4], air: [&[Vec3]; 4]) {
+        let count = air.iter().map(|a| a.len()).min().unwrap_or(0);
+        let (cmd, ff) = (wide3(*command), wide3(*feed));
+        let mut b = Body::<Wide>::of(s);
+        for winds in (0..count).map(|k| std::array::from_fn(|l| air[l][k])) {
+            let wind = wide3(winds);
+            for _ in 0..self.n {
+                substep(&self.four, &mut b, &cmd, &ff, &wind);
+            }
+        }
+        b.store(s);
+        for s in s.iter_mut() {
+            s.attitude = orthonormalise(&s.attitude);
+        }
     }
 }
 
-fn substep(p: &Params, c: &Constants, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, h: f64) {
-    let (f, di) = thrust_vector(p, c, s, command, feed);
+/// One integration step of the vehicle's loops and dynamics (or four
+/// vehicles', lane by lane).
+#[inline]
+fn substep<T: Lane>(c: &Constants<T>, s: &mut Body<T>, command: &Vector3<T>, feed: &Vector3<T>, wind: &Vector3<T>) {
+    let h = c.h;
+    let (zero, one) = (T::splat(0.0), T::splat(1.0));
+    let (f, di) = thrust_vector(c, s, command, feed);
     s.integral += di * h;
     // Attitude: the body z axis towards the thrust vector, heading held:
     // b₂ along b₃ × x, b₁ = b₂ × b₃.
-    let b3 = unit_or(f, Vec3::z());
-    let b2 = unit_or(Vec3::new(0.0, b3[2], -b3[1]), Vec3::y());
+    let b3 = unit_or_lanes(f, Vector3::new(zero, zero, one));
+    let b2 = unit_or_lanes(Vector3::new(zero, b3[2], -b3[1]), Vector3::new(zero, one, zero));
     let b1 = b2.cross(&b3);
-    let m = s.attitude.matrix();
+    let m = s.attitude;
     let (r0, r1, r2) = (m.column(0), m.column(1), m.column(2));
     // e_R = ½ (R_dᵀ R − Rᵀ R_d)^∨, (R_dᵀ R)_ij = b_i · r_j.
-    let er = Vec3::new(
-        0.5 * (b3.dot(&r1) - b2.dot(&r2)),
-        0.5 * (b1.dot(&r2) - b3.dot(&r0)),
-        0.5 * (b2.dot(&r0) - b1.dot(&r1)),
+    let half = T::splat(0.5);
+    let er = Vector3::new(
+        half * (b3.dot(&r1) - b2.dot(&r2)),
+        half * (b1.dot(&r2) - b3.dot(&r0)),
+        half * (b2.dot(&r0) - b1.dot(&r1)),
     );
-    let j = p.inertia;
     let w = s.rates;
-    let jw = j.component_mul(&w);
+    let jw = c.inertia.component_mul(&w);
     let gyro = w.cross(&jw);
     // −J ω_n² e_R − J 2 ζ ω_n ω + ω × Jω, clamped.
-    let torque = Vec3::from_fn(|k, _| {
-        clamp(c.stiffness[k] * er[k] - c.damping[k] * w[k] + gyro[k], -p.max_torque[k], p.max_torque[k])
+    let torque = Vector3::from_fn(|k, _| {
+        clamp(c.stiffness[k] * er[k] - c.damping[k] * w[k] + gyro[k], c.min_torque[k], c.max_torque[k])
     });
     // Collective thrust: the thrust vector along the body axis.
     let axis = r2.into_owned();
-    let thrust = clamp(f.dot(&axis), 0.0, p.max_thrust);
+    let thrust = clamp(f.dot(&axis), zero, c.max_thrust);
     // Rigid body, semi-implicit.
-    let wdot = Vec3::from_fn(|k, _| (torque[k] - gyro[k]) * c.inv_inertia[k]);
+    let wdot = Vector3::from_fn(|k, _| (torque[k] - gyro[k]) * c.inv_inertia[k]);
     s.rates += wdot * h;
     let air = s.velocity - wind;
-    let force = axis * thrust + air * -p.drag;
-    let acc = Vec3::new(force[0] * c.inv_mass, force[1] * c.inv_mass, force[2] * c.inv_mass - G);
+    let force = axis * thrust + air * c.neg_drag;
+    let acc = Vector3::new(force[0] * c.inv_mass, force[1] * c.inv_mass, force[2] * c.inv_mass - T::splat(G));
     s.velocity += acc * h;
     s.position += s.velocity * h;
-    s.attitude = Rotation::from_matrix_unchecked(m * exp_so3(s.rates * h));
+    s.attitude = m * exp_so3(s.rates * h);
     // The ground holds it up (and, touching it, still).
-    if s.position[2] < s.floor {
-        s.position[2] = s.floor;
-        if s.velocity[2] < 0.0 {
-            s.velocity = Vec3::zeros();
-        }
-    }
+    let below = s.position[2].simd_lt(s.floor);
+    s.position[2] = s.floor.select(below, s.position[2]);
+    let stop = below & s.velocity[2].simd_lt(zero);
+    s.velocity = Vector3::new(
+        zero.select(stop, s.velocity[0]),
+        zero.select(stop, s.velocity[1]),
+        zero.select(stop, s.velocity[2]),
+    );
 }
 
 #[cfg(test)]
@@ -389,6 +582,84 @@ mod tests {
         let m = a.attitude.matrix();
         assert!((m.transpose() * m - Mat3::identity()).abs().max() < 1e-15);
         assert!((m - b.attitude.matrix()).abs().max() < 1e-9);
+    }
+
+    /// Four vehicles flown side by side are each the vehicle flown alone,
+    /// bit for bit, whatever each lane does: sitting on the ground and
+    /// pushed into it, climbing at full thrust, tilted to the limit by a
+    /// fast horizontal command, spun past the exponential map's series
+    /// bound, in gusts of its own; and a lane that is NaN leaves the others
+    /// alone.
+    #[test]
+    fn four_vehicles_side_by_side_fly_as_each_alone() {
+        let p = params();
+        let stepper = Stepper::new(&p, 0.01);
+        let spun = State { rates: Vec3::new(9.0, -4.0, 2.0), ..State::at_rest(Vec3::new(3.0, 1.0, 20.0), 0.0) };
+        let starts = [
+            State::at_rest(Vec3::new(0.0, 0.0, 0.0), 0.0),
+            State::at_rest(Vec3::new(2.0, 0.0, 10.0), 0.0),
+            State::at_rest(Vec3::new(-2.0, 5.0, 30.0), 1.0),
+            spun,
+        ];
+        let commands = |k: usize| -> [Vec3; 4] {
+            #[allow(clippy::cast_precision_loss)]
+            let t = k as f64 * 0.05;
+            [
+                Vec3::new(0.0, 0.0, -3.0),
+                Vec3::new(0.5 * t.sin(), 0.0, 40.0),
+                Vec3::new(30.0 * (2.0 * t).cos(), -20.0, -1.0),
+                Vec3::new(-1.0, 2.0 * t.cos(), 0.5),
+            ]
+        };
+        let gust = |l: usize, k: usize, j: usize| {
+            #[allow(clippy::cast_precision_loss)]
+            let x = (l * 31 + k * 7 + j) as f64;
+            Vec3::new(4.0 * (0.3 * x).sin(), -3.0 + (0.11 * x).cos(), 0.7 * (0.05 * x).sin())
+        };
+        let check = |starts: [State; 4], nan_lane: Option<usize>| {
+            let mut four = starts;
+            let mut alone = starts;
+            let mut feed = [Vec3::zeros(); 4];
+            for k in 0..300 {
+                let mut c = commands(k);
+                if let Some(l) = nan_lane {
+                    c[l] = Vec3::new(f64::NAN, 0.0, 0.0);
+                }
+                let air: Vec<Vec<Vec3>> = (0..4).map(|l| (0..5).map(|j| gust(l, k, j)).collect()).collect();
+                stepper.steps4(&mut four, &c, &feed, [&air[0], &air[1], &air[2], &air[3]]);
+                for l in 0..4 {
+                    let mut j = 0;
+                    stepper.steps(&mut alone[l], c[l], feed[l], 5, |_| {
+                        j += 1;
+                        air[l][j - 1]
+                    });
+                }
+                for l in 0..4 {
+                    if Some(l) == nan_lane {
+                        continue;
+                    }
+                    let (a, b) = (four[l], alone[l]);
+                    let bits = |s: &State| -> Vec<u64> {
+                        s.position
+                            .iter()
+                            .chain(&s.velocity)
+                            .chain(s.attitude.matrix().iter())
+                            .chain(&s.rates)
+                            .chain(&s.integral)
+                            .map(|x| x.to_bits())
+                            .collect()
+                    };
+                    assert_eq!(bits(&a), bits(&b), "lane {l} at step {k}: {a:?} against {b:?}");
+                }
+                feed = c.map(|v| v * 0.1);
+            }
+            four
+        };
+        let end = check(starts, None);
+        assert!(end[0].grounded(), "lane 0 left the ground: {:?}", end[0]);
+        assert!(end[1].position[2] > 30.0, "lane 1 did not climb: {:?}", end[1]);
+        let end = check(starts, Some(2));
+        assert!(end[2].position[0].is_nan(), "the NaN lane flew: {:?}", end[2]);
     }
 
     #[test]
