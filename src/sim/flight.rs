@@ -244,7 +244,7 @@ struct Flight<'s, 'p> {
     /// Control steps to fly.
     steps: usize,
     /// The vehicles' integrator.
-    stepper: quad::Stepper<'p>,
+    stepper: quad::Stepper,
     /// The fleet.
     fleet: Vec<Vehicle<'p>>,
     /// The tracking errors.

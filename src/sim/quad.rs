@@ -412,28 +412,21 @@ pub fn step(p: &Params, s: &mut State, command: Vec3, feed: Vec3, wind: Vec3, dt
 /// tilt limit's tangent, the reciprocals of the mass and inertia) worked
 /// out beforehand, for one vehicle and for four side by side.
 #[derive(Clone, Copy, Debug)]
-pub struct Stepper<'a> {
-    p: &'a Params,
+pub struct Stepper {
     n: usize,
     one: Constants<f64>,
     four: Constants<Wide>,
 }
 
-impl<'a> Stepper<'a> {
+impl Stepper {
     /// Steps of `dt` for a vehicle of parameters `p`.
     #[must_use]
-    pub fn new(p: &'a Params, dt: f64) -> Stepper<'a> {
+    pub fn new(p: &Params, dt: f64) -> Stepper {
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let n = ((p.attitude_wn * dt / 0.2).ceil() as usize).max(1);
         #[allow(clippy::cast_precision_loss)]
         let h = dt / n as f64;
-        Stepper { p, n, one: Constants::of(p, h), four: Constants::of(p, h) }
-    }
-
-    /// The vehicle's parameters.
-    #[must_use]
-    pub fn params(&self) -> &Params {
-        self.p
+        Stepper { n, one: Constants::of(p, h), four: Constants::of(p, h) }
     }
 
     /// [`step`]: advances `s` by the step.
