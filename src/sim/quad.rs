@@ -138,7 +138,7 @@ pub type Wide = WideF64x4;
 
 /// What a sub-step computes with: one vehicle's numbers (`f64`) or four
 /// vehicles' side by side ([`Wide`]). The sub-step is one generic
-/// function, and every operation in it is one lane by lane (additions,
+/// function, and every operation in it is lane by lane (additions,
 /// products, quotients and square roots, each rounded as the `f64` one;
 /// comparisons and choices by lane), so each lane of a [`Wide`] sub-step
 /// is the one-vehicle sub-step, bit for bit.
